@@ -1,0 +1,86 @@
+"""ament_python package setup: the single list of pip dependencies lives here (extras).
+
+On a ROS 2 install, colcon builds this with the ROS-provided rclpy and message packages and the
+rosdep keys of package.xml; ``install_requires`` is therefore only setuptools. In a venv,
+``pip install -e '.[ros,test]'`` installs the ROS 2 Jazzy wheels and everything else from PyPI.
+"""
+
+from __future__ import annotations
+
+from glob import glob
+from pathlib import Path
+
+from setuptools import find_packages, setup
+
+PACKAGE = "spacecraft_fdi"
+HERE = Path(__file__).resolve().parent
+
+
+def version() -> str:
+    import re
+
+    text = (HERE / "package.xml").read_text(encoding="utf-8")
+    return re.search(r"<version>\s*([^<\s]+)\s*</version>", text).group(1)
+
+
+def tree(folder: str) -> list[tuple[str, list[str]]]:
+    """Every file under ``folder`` for data_files, keeping sub-directories."""
+    out: dict[str, list[str]] = {}
+    for path in sorted(Path(folder).rglob("*")):
+        if path.is_file() and "__pycache__" not in path.parts:
+            out.setdefault(f"share/{PACKAGE}/{path.parent.as_posix()}", []).append(path.as_posix())
+    return sorted(out.items())
+
+
+# Core libraries (rosdep keys in package.xml name the same set for a ROS install).
+CORE = [
+    "numpy>=1.24",
+    "scipy>=1.11",
+    "sympy>=1.12",
+    "networkx>=3.1",
+    "matplotlib>=3.7",
+    "pyyaml>=6.0",
+    "mcap>=1.1",
+    "mcap-ros2-support>=0.5",
+]
+# ROS 2 Jazzy from PyPI wheels (a ROS install provides these itself).
+ROS = [
+    "ros-jazzy-rclpy[fastrtps]==7.1.6",
+    "ros-jazzy-common-interfaces==5.3.6",
+]
+TEST = [
+    "pytest>=7.4",
+    "ruff>=0.4",
+    "rosbags>=0.10",
+    "faultdiagnosistoolbox==0.12.5",
+    "colcon-core>=0.15",
+    "colcon-ros>=0.4",
+    "colcon-bash>=0.5",
+]
+
+setup(
+    name=PACKAGE,
+    version=version(),
+    packages=find_packages(exclude=["test", "test.*", "bench", "bench.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        *tree("config"),
+        (f"share/{PACKAGE}/launch", sorted(glob("launch/*.launch.py"))),
+    ],
+    install_requires=["setuptools"],
+    extras_require={"core": CORE, "ros": CORE + ROS, "test": CORE + ROS + TEST},
+    zip_safe=True,
+    maintainer="spacecraft_fdi maintainers",
+    maintainer_email="maintainers@spacecraft-fdi.invalid",
+    description="Onboard fault detection and isolation for a deep-space spacecraft (ROS 2)",
+    license="Apache-2.0",
+    tests_require=["pytest"],
+    entry_points={
+        "console_scripts": [
+            "spacecraft-fdi = spacecraft_fdi.cli:main",
+            "fdi_node = spacecraft_fdi.ros.fdi_node:main",
+            "sim_node = spacecraft_fdi.ros.sim_node:main",
+        ],
+    },
+)

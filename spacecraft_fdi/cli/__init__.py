@@ -1,0 +1,71 @@
+"""The ``spacecraft-fdi`` command line: one subcommand per module in this package.
+
+Each subcommand module defines ``register(subparsers)``, which adds its parser and sets
+``func`` (called with the parsed arguments, returning an exit code). Modules import their heavy
+dependencies inside ``func`` so that ``--help`` stays fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from spacecraft_fdi.errors import FdiError
+from spacecraft_fdi.resources import package_version
+
+SUBCOMMANDS: tuple[str, ...] = (
+    "analyze",
+    "select",
+    "sensors",
+    "residuals",
+    "simulate",
+    "calibrate",
+    "replay",
+    "report",
+)
+"""Subcommand modules, in the order ``--help`` lists them."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the argument parser with every available subcommand registered."""
+    parser = argparse.ArgumentParser(
+        prog="spacecraft-fdi",
+        description="Fault detection and isolation for a deep-space spacecraft: analyse a model, "
+        "select ARRs, simulate faults, replay recorded MCAP bags, write a report.",
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {package_version()}")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in SUBCOMMANDS:
+        try:
+            module = importlib.import_module(f"spacecraft_fdi.cli.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name == f"spacecraft_fdi.cli.{name}":
+                continue  # not written yet
+            raise
+        module.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; return the process exit code (2 for bad input)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 0
+    try:
+        return int(args.func(args) or 0)
+    except FdiError as exc:
+        if args.debug:
+            raise
+        print(f"spacecraft-fdi {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,72 @@
+"""Test hygiene shared by every test, ROS tests especially.
+
+* ``ROS_LOG_DIR`` in a temp dir, ``AMENT_PREFIX_PATH`` = the venv (for message definitions and
+  package lookups), ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a ``ROS_DOMAIN_ID`` distinct
+  per test session (derived from the pid), set before anything imports rclpy.
+* ``wait_for(predicate, timeout)`` and ``wait_for_matched(...)`` wait for DDS discovery with a
+  timeout instead of sleeping.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+
+_SESSION_TMP = Path(tempfile.mkdtemp(prefix="spacecraft_fdi_test_"))
+os.environ.setdefault("ROS_LOG_DIR", str(_SESSION_TMP / "ros_log"))
+os.environ["ROS_LOG_DIR"] = str(_SESSION_TMP / "ros_log")
+os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+# Domain ids 0..101 are safe for Fast DDS port arithmetic; avoid 0 (the default users run on).
+os.environ["ROS_DOMAIN_ID"] = str(1 + os.getpid() % 100)
+os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def wait_for(predicate: Callable[[], bool], timeout: float = 10.0, *, interval: float = 0.02,
+             what: str = "condition") -> None:
+    """Poll ``predicate`` until true; fail the test with ``what`` after ``timeout`` seconds."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return
+        time.sleep(interval)
+    pytest.fail(f"timed out after {timeout:.1f} s waiting for {what}")
+
+
+def wait_for_matched(entity, count: int = 1, timeout: float = 10.0, *, spin=None) -> None:
+    """Wait until a publisher has ``count`` matched subscriptions (or a subscription publishers).
+
+    ``spin`` (optional) is called on each poll, e.g. ``lambda: rclpy.spin_once(node, timeout_sec=0)``.
+    """
+    getter = getattr(entity, "get_subscription_count", None) or entity.get_publisher_count
+
+    def matched() -> bool:
+        if spin is not None:
+            spin()
+        return getter() >= count
+
+    wait_for(matched, timeout, what=f"{count} DDS match(es) on {getattr(entity, 'topic_name', entity)}")
+
+
+@pytest.fixture
+def ros_env() -> dict[str, str]:
+    """Environment for child processes (nodes) of this test session."""
+    env = dict(os.environ)
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+@pytest.fixture(scope="session")
+def packaged_model():
+    """The packaged deep_space_probe model."""
+    from spacecraft_fdi.model import load_model
+
+    return load_model()
