@@ -24,7 +24,7 @@ def share_dir() -> Path:
         from ament_index_python.packages import get_package_share_directory
 
         return Path(get_package_share_directory(PACKAGE))
-    except Exception as exc:  # noqa: BLE001 - any lookup failure means "not installed"
+    except Exception as exc:
         raise FileNotFoundError(
             f"cannot find the {PACKAGE} share directory: no source tree next to {__file__} "
             f"and the ament index has no '{PACKAGE}' (is AMENT_PREFIX_PATH set?)"

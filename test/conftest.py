@@ -44,7 +44,8 @@ def wait_for(predicate: Callable[[], bool], timeout: float = 10.0, *, interval: 
 def wait_for_matched(entity, count: int = 1, timeout: float = 10.0, *, spin=None) -> None:
     """Wait until a publisher has ``count`` matched subscriptions (or a subscription publishers).
 
-    ``spin`` (optional) is called on each poll, e.g. ``lambda: rclpy.spin_once(node, timeout_sec=0)``.
+    ``spin`` (optional) is called on each poll, e.g.
+    ``lambda: rclpy.spin_once(node, timeout_sec=0)``.
     """
     getter = getattr(entity, "get_subscription_count", None) or entity.get_publisher_count
 
@@ -53,7 +54,8 @@ def wait_for_matched(entity, count: int = 1, timeout: float = 10.0, *, spin=None
             spin()
         return getter() >= count
 
-    wait_for(matched, timeout, what=f"{count} DDS match(es) on {getattr(entity, 'topic_name', entity)}")
+    topic = getattr(entity, "topic_name", entity)
+    wait_for(matched, timeout, what=f"{count} DDS match(es) on {topic}")
 
 
 @pytest.fixture

@@ -117,7 +117,8 @@ def model_from_dict(data: Any, *, source: Path | str = "<memory>") -> Model:
                 raise ModelError(f"{src}: name '{n}' is declared {where}")
             seen[n] = cls
     if not classes["measured"] and not classes["inputs"]:
-        raise ModelError(f"{src}: the model has no known signals (signals.measured, signals.inputs)")
+        raise ModelError(f"{src}: the model has no known signals "
+                         "(signals.measured, signals.inputs)")
 
     raw_eqs = data["equations"]
     if not isinstance(raw_eqs, list) or not raw_eqs:
@@ -143,7 +144,8 @@ def model_from_dict(data: Any, *, source: Path | str = "<memory>") -> Model:
 
     groups = {e.group for e in equations}
     levels = _levels(data.get("levels"), groups, src)
-    default_level = data.get("default_level", next(iter(levels), FULL_LEVEL) if levels else FULL_LEVEL)
+    first = next(iter(levels), FULL_LEVEL)
+    default_level = data.get("default_level", first)
     if default_level != FULL_LEVEL and default_level not in levels:
         raise ModelError(f"{src}: default_level '{default_level}' is not a level "
                          f"(levels: {', '.join([*levels, FULL_LEVEL])})")
@@ -172,7 +174,8 @@ def _parameters(raw: Any, src: str) -> dict[str, float]:
             continue
         if not isinstance(key, str) or not key.isidentifier():
             raise ModelError(f"{src}: parameter name {key!r} is not an identifier")
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        number = isinstance(value, (int, float)) and not isinstance(value, bool)
+        if not number or not math.isfinite(value):
             raise ModelError(f"{src}: parameter '{key}' must be a finite number, got {value!r}")
         out[key] = float(value)
     return out
@@ -217,7 +220,8 @@ def _equation(
     params: frozenset[str],
 ) -> Equation:
     if not isinstance(raw, Mapping):
-        raise ModelError(f"{src}: equations[{index}] must be a mapping with id, group, lhs, expr")
+        raise ModelError(f"{src}: equations[{index}] must be a mapping with id, group, lhs, "
+                         "expr")
     line = raw.get(_LINE, "?")
     eq_id = raw.get("id")
     if not isinstance(eq_id, str) or not eq_id:

@@ -123,7 +123,8 @@ class Model:
         for eq in self.equations:
             if eq.id == eq_id:
                 return eq
-        raise KeyError(f"{self.source}: no equation '{eq_id}' (ids: {', '.join(self.equation_ids)})")
+        ids = ", ".join(self.equation_ids)
+        raise KeyError(f"{self.source}: no equation '{eq_id}' (ids: {ids})")
 
     def signal_class(self, name: str) -> str:
         """Return ``"unknown"``, ``"measured"``, ``"input"``, ``"fault"`` or ``"parameter"``."""

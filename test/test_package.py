@@ -1,0 +1,161 @@
+"""The package as users install it: metadata, CLI entry, colcon build, ROS-free core."""
+
+from __future__ import annotations
+
+import configparser
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+from conftest import ROOT, wait_for
+
+from spacecraft_fdi import __version__
+from spacecraft_fdi.cli import SUBCOMMANDS, build_parser, main
+
+
+def test_package_xml_is_format_3_with_the_runtime_dependencies():
+    root = ET.parse(ROOT / "package.xml").getroot()
+    assert root.get("format") == "3"
+    assert root.findtext("name") == "spacecraft_fdi"
+    assert root.findtext("export/build_type") == "ament_python"
+    exec_deps = {e.text for e in root.findall("exec_depend")}
+    for dep in ("rclpy", "std_msgs", "sensor_msgs", "geometry_msgs", "diagnostic_msgs",
+                "builtin_interfaces", "rosgraph_msgs", "python3-numpy", "python3-scipy",
+                "python3-sympy", "python3-networkx", "python3-yaml"):
+        assert dep in exec_deps, dep
+    assert "python3-pytest" in {e.text for e in root.findall("test_depend")}
+    assert root.findtext("version") == __version__
+
+
+def test_setup_cfg_puts_scripts_where_ros2_run_finds_them():
+    cfg = configparser.ConfigParser()
+    cfg.read(ROOT / "setup.cfg")
+    assert cfg["develop"]["script_dir"] == "$base/lib/spacecraft_fdi"
+    assert cfg["install"]["install_scripts"] == "$base/lib/spacecraft_fdi"
+
+
+def test_version_flag_prints_the_package_xml_version(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0
+    assert capsys.readouterr().out.strip() == f"spacecraft-fdi {__version__}"
+
+
+def test_help_lists_every_subcommand():
+    text = build_parser().format_help()
+    for name in SUBCOMMANDS:
+        assert name in text, name
+    # Every listed subcommand module exists: none is silently missing.
+    for name in SUBCOMMANDS:
+        assert (ROOT / "spacecraft_fdi" / "cli" / f"{name}.py").is_file(), name
+
+
+def test_console_script_runs():
+    exe = Path(sys.prefix) / "bin" / "spacecraft-fdi"
+    out = subprocess.run([str(exe), "--help"], capture_output=True, text=True, check=True)
+    assert "usage: spacecraft-fdi" in out.stdout
+
+
+CORE_MODULES = ["model", "analysis", "selection", "sensors", "residuals", "detection", "fdi",
+                "sim", "signals", "errors"]
+
+
+def test_core_never_imports_rclpy():
+    code = (
+        "import importlib, pkgutil, sys\n"
+        "import spacecraft_fdi\n"
+        f"for name in {CORE_MODULES!r}:\n"
+        "    mod = importlib.import_module('spacecraft_fdi.' + name)\n"
+        "    for info in pkgutil.walk_packages(getattr(mod, '__path__', []), mod.__name__ + '.'):\n"
+        "        importlib.import_module(info.name)\n"
+        "bad = sorted(m for m in sys.modules if m.split('.')[0] in "
+        "('rclpy', 'sensor_msgs', 'geometry_msgs', 'std_msgs', 'diagnostic_msgs'))\n"
+        "print(bad)\n"
+        "sys.exit(1 if bad else 0)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 0, out.stdout + out.stderr
+
+
+@pytest.fixture(scope="module")
+def colcon_install(tmp_path_factory) -> Path:
+    colcon = shutil.which("colcon", path=str(Path(sys.prefix) / "bin"))
+    if colcon is None:
+        pytest.fail("colcon is not installed: pip install colcon-core colcon-ros colcon-bash "
+                    "(the test extras)")
+    work = tmp_path_factory.mktemp("colcon")
+    src = work / "src" / "spacecraft_fdi"
+    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(
+        ".venv", ".git", "build", "install", "log", "__pycache__", "*.egg-info", "demo_out"))
+    out = subprocess.run(
+        [colcon, "build", "--merge-install", "--base-paths", str(work / "src"),
+         "--build-base", str(work / "build"), "--install-base", str(work / "install")],
+        cwd=work, capture_output=True, text=True, timeout=300,
+    )
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    return work / "install"
+
+
+def test_colcon_build_installs_executables_index_and_share(colcon_install: Path):
+    lib = colcon_install / "lib" / "spacecraft_fdi"
+    for exe in ("fdi_node", "sim_node", "spacecraft-fdi"):
+        assert (lib / exe).is_file() and os.access(lib / exe, os.X_OK), exe
+    index = colcon_install / "share" / "ament_index" / "resource_index" / "packages"
+    assert (index / "spacecraft_fdi").is_file()
+    share = colcon_install / "share" / "spacecraft_fdi"
+    assert (share / "package.xml").is_file()
+    for rel in Path(ROOT / "config").rglob("*"):
+        if rel.is_file():
+            assert (share / "config" / rel.relative_to(ROOT / "config")).is_file(), rel
+    launch_files = sorted(p.name for p in (ROOT / "launch").glob("*.launch.py"))
+    assert launch_files, "no launch files in launch/"
+    for name in launch_files:
+        assert (share / "launch" / name).is_file(), name
+
+
+def _install_env(install: Path) -> dict[str, str]:
+    env = dict(os.environ)
+    site = next((install / "lib").glob("python3*/site-packages"))
+    env["PYTHONPATH"] = f"{site}{os.pathsep}{env.get('PYTHONPATH', '')}"
+    env["AMENT_PREFIX_PATH"] = f"{install}{os.pathsep}{sys.prefix}"
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("exe", ["fdi_node", "sim_node"])
+def test_installed_nodes_start_and_stop_on_sigint(colcon_install: Path, exe: str, tmp_path):
+    import rclpy
+
+    env = _install_env(colcon_install)
+    # The installed copy must be the one that runs, with its share/ from the ament index.
+    check = subprocess.run(
+        [sys.executable, "-c", "import spacecraft_fdi.resources as r; print(r.share_dir())"],
+        env=env, capture_output=True, text=True, cwd=tmp_path, check=True)
+    assert Path(check.stdout.strip()) == colcon_install / "share" / "spacecraft_fdi"
+
+    proc = subprocess.Popen([str(colcon_install / "lib" / "spacecraft_fdi" / exe)], env=env,
+                            cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("test_probe_" + exe, context=context)
+    try:
+        wait_for(lambda: proc.poll() is None and exe in node.get_node_names(), 20.0,
+                 what=f"{exe} to appear in the ROS graph")
+        proc.send_signal(signal.SIGINT)
+        rc = proc.wait(timeout=20)
+        output = proc.stdout.read() if proc.stdout else ""
+        assert rc == 0, output
+        assert not re.search(r"Traceback", output), output
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        node.destroy_node()
+        rclpy.shutdown(context=context)
