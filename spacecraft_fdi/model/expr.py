@@ -97,7 +97,8 @@ def parse_side(text: str, *, offset: int = 0) -> sp.Expr:
     try:
         tree = ast.parse(stripped, mode="eval")
     except SyntaxError as exc:
-        col = offset + lead + (exc.offset or 1)
+        # Python reports offset 0 for an error at the end of the text ("x +")
+        col = offset + lead + (exc.offset or len(stripped) + 1)
         raise ExprSyntaxError(f"syntax error: {exc.msg}", col) from None
     return _convert(tree.body, offset + lead)
 

@@ -1,0 +1,180 @@
+"""The model file format (docs/model-format.md): loading, validation messages, levels."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+import yaml
+
+from spacecraft_fdi.errors import ModelError
+from spacecraft_fdi.model import FULL_LEVEL, load_model, model_from_dict
+
+BASE = {
+    "name": "tiny",
+    "parameters": {"a": 2.0},
+    "signals": {"unknown": ["x"], "measured": ["y1", "y2"], "inputs": ["u"]},
+    "faults": ["f1", "f2"],
+    "levels": {"sensors": ["sensor"]},
+    "default_level": "sensors",
+    "equations": [
+        {"id": "E1", "group": "sensor", "lhs": "y1", "expr": "y1 = x + f1"},
+        {"id": "E2", "group": "sensor", "lhs": "y2", "expr": "y2 = x + f2"},
+        {"id": "E3", "group": "plant", "lhs": "x", "expr": "der(x) = -a*x + u"},
+    ],
+}
+
+
+def _write(tmp_path: Path, data: dict | str) -> Path:
+    path = tmp_path / "model.yaml"
+    path.write_text(data if isinstance(data, str) else yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def _with_eq(index: int, **fields: str) -> dict:
+    data = yaml.safe_load(yaml.safe_dump(BASE))
+    data["equations"][index].update(fields)
+    return data
+
+
+def test_tiny_model_loads(tmp_path: Path) -> None:
+    model = load_model(_write(tmp_path, BASE))
+    assert model.name == "tiny"
+    assert model.known == ("y1", "y2", "u")
+    assert model.equation("E3").derivatives == frozenset({"x"})
+    assert model.equation("E1").rhs_vertices == frozenset({"x", "f1"})
+    assert model.path == tmp_path / "model.yaml"
+    assert model.restrict().equation_ids == ("E1", "E2")
+    assert model.restrict(FULL_LEVEL).equation_ids == ("E1", "E2", "E3")
+
+
+@pytest.mark.parametrize(
+    ("index", "fields", "message"),
+    [
+        (0, {"expr": "y1 = x + zz"}, r"equation E1: unknown name 'zz' in 'y1 = x \+ zz'"),
+        (0, {"lhs": "y2"}, r"equation E1: lhs 'y2' does not appear in its expr"),
+        (0, {"lhs": "f1"}, r"equation E1: lhs 'f1' must be a signal \(a fault\)"),
+        (0, {"lhs": "a"}, r"equation E1: lhs 'a' must be a signal \(a parameter\)"),
+        (0, {"expr": "y1 = x = f1"}, r"equation E1: column 8: an equation needs exactly one '=', "
+                                     r"found 2"),
+        (0, {"expr": "y1 = x + f1 +"}, r"equation E1: column 14: syntax error"),
+        (0, {"expr": "y1 = x + * f1"}, r"equation E1: column 10: syntax error"),
+        (0, {"expr": "y1 = foo(x) + f1"}, r"equation E1: column 6: unknown function 'foo' "
+                                          r"\(allowed: abs, .*sqrt"),
+        (0, {"expr": "y1 = der(x + 1) + f1"}, r"equation E1: column 6: der\(\) takes a signal "
+                                              r"name"),
+        (0, {"expr": "y1 == x + f1"}, r"equation E1: column 4: comparison operators are not "
+                                     r"allowed; write one '=' in 'y1 == x \+ f1'"),
+        (0, {"expr": "y1 = x + f1 + 'text'"}, r"equation E1: column 15: only numbers are "
+                                              r"allowed as constants"),
+        (0, {"expr": "y1 = x.real + f1"}, r"equation E1: column 6: Attribute is not "
+                                          r"allowed in a model expression"),
+        (0, {"expr": "y1 = sin(x, x) + f1"}, r"equation E1: column 6: wrong number of "
+                                             r"arguments for sin\(\)"),
+        (0, {"expr": "y1 = x + f1", "note": 3, "colour": "red"}, r"equation E1: unknown field\(s\) "
+                                                     r"\['colour'\] \(allowed: expr, group, id, "
+                                                     r"lhs, note\)"),
+        (0, {"expr": ""}, r"equation E1: missing or empty 'expr'"),
+        (2, {"expr": "der(x) = a*x"}, r"equation E3: relates 'x' to nothing else"),
+    ],
+)
+def test_equation_errors_name_file_line_and_id(tmp_path: Path, index: int, fields: dict,
+                                               message: str) -> None:
+    path = _write(tmp_path, _with_eq(index, **fields))
+    with pytest.raises(ModelError, match=re.escape(str(path)) + r":\d+: " + message):
+        load_model(path)
+
+
+def test_duplicate_id(tmp_path: Path) -> None:
+    data = _with_eq(1, id="E1")
+    with pytest.raises(ModelError, match=r"model.yaml:\d+: equation E1: duplicate id "
+                                         r"\(first defined on line \d+\)"):
+        load_model(_write(tmp_path, data))
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"signals": {"unknown": ["x", "y1"], "measured": ["y1", "y2"], "inputs": ["u"]}},
+         r"name 'y1' is declared in both unknown and measured"),
+        ({"signals": {"unknown": ["x", "x"], "measured": ["y1", "y2"], "inputs": ["u"]}},
+         r"name 'x' is declared twice"),
+        ({"faults": ["f1", "f2", "a"]}, r"name 'a' is declared in both faults and parameters"),
+        ({"faults": ["f1", "f2", "f9"]}, r"fault 'f9' is never used in an equation"),
+        ({"faults": ["f1", "f2", "der"]}, r"'der' in faults is a reserved name"),
+        ({"levels": {"sensors": ["nope"]}}, r"level 'sensors' names group\(s\) \['nope'\] that no "
+                                            r"equation has"),
+        ({"levels": {"full": ["sensor"]}}, r"level 'full' is built in"),
+        ({"default_level": "plantwide"}, r"default_level 'plantwide' is not a level"),
+        ({"colour": 1}, r"unknown top-level key\(s\) \['colour'\]"),
+        ({"parameters": {"a": "two"}}, r"parameter 'a' must be a finite number"),
+        ({"signals": {"unknown": ["x"], "weird": ["q"]}},
+         r"unknown signal class\(es\) \['weird'\]"),
+        ({"signals": {"unknown": ["x", "y1", "y2", "u"]}}, r"the model has no known signals"),
+        ({"equations": []}, r"'equations' must be a non-empty list"),
+        ({"faults": ["f1", "2bad"]}, r"'faults' holds '2bad', which is not a valid name"),
+    ],
+)
+def test_model_errors(tmp_path: Path, change: dict, message: str) -> None:
+    data = yaml.safe_load(yaml.safe_dump(BASE))
+    data.update(change)
+    path = _write(tmp_path, data)
+    with pytest.raises(ModelError, match=re.escape(str(path)) + r": " + message):
+        load_model(path)
+
+
+def test_missing_key_and_bad_yaml_and_unreadable(tmp_path: Path) -> None:
+    data = yaml.safe_load(yaml.safe_dump(BASE))
+    del data["faults"]
+    with pytest.raises(ModelError, match=r"missing top-level key 'faults'"):
+        load_model(_write(tmp_path, data))
+    with pytest.raises(ModelError, match=r"model.yaml:2:\d+: not valid YAML"):
+        load_model(_write(tmp_path, "name: x\n  bad: [\n"))
+    with pytest.raises(ModelError, match=r"nothere.yaml: cannot read"):
+        load_model(tmp_path / "nothere.yaml")
+    with pytest.raises(ModelError, match=r"<memory>: a model file must be a mapping"):
+        model_from_dict([1, 2])
+
+
+def test_unknown_level() -> None:
+    model = load_model()
+    with pytest.raises(ModelError, match=r"deep_space_probe.yaml: unknown level 'nope' "
+                                         r"\(levels: assembly, subsystem, system, full\)"):
+        model.restrict("nope")
+
+
+def test_model_without_levels_is_analysed_whole(tmp_path: Path) -> None:
+    data = yaml.safe_load(yaml.safe_dump(BASE))
+    del data["levels"], data["default_level"]
+    model = load_model(_write(tmp_path, data))
+    assert model.default_level == FULL_LEVEL
+    assert model.restrict().equation_ids == ("E1", "E2", "E3")
+
+
+def test_packaged_model_ids_names_and_levels() -> None:
+    model = load_model()
+    ids = model.equation_ids
+    assert [i for i in ids if not i.endswith("a")] == [f"C{k}" for k in range(1, 24)]
+    assert set(ids) - {f"C{k}" for k in range(1, 24)} == {"C9a", "C10a", "C11a"}
+    assert model.measured == ("g1", "g2", "g3", "phi_u", "theta_u", "varpi1", "varpi2", "varpi3")
+    assert model.inputs == ("ux", "uy", "uz")
+    assert model.faults == ("f1", "f2", "f3", "f_phi", "f_theta", "f_w1", "f_w2", "f_w3")
+    assert model.default_level == "system"
+    assert list(model.levels) == ["assembly", "subsystem", "system"]
+
+
+def test_full_level_adds_estimator_and_controller() -> None:
+    model = load_model()
+    system, full = model.restrict("system"), model.restrict(FULL_LEVEL)
+    assert system.level == "system" and full.level == FULL_LEVEL
+    assert system.equation_ids == tuple(f"C{k}" for k in (*range(1, 6), *range(12, 24)))
+    added = [e for e in full.equation_ids if e not in system.equation_ids]
+    assert added == ["C6", "C7", "C8", "C9", "C10", "C11", "C9a", "C10a", "C11a"]
+    assert {full.equation(e).group for e in added} == {"estimator", "controller"}
+    # the added equations carry no fault and add only the onboard-computed unknowns
+    assert all(not full.equation(e).faults for e in added)
+    assert set(full.unknown) - set(system.unknown) == {
+        "phi_hat", "theta_hat", "psi_hat", "eta_x", "eta_y", "eta_z"}
+    assert full.known == system.known and full.faults == system.faults
+    assert model.restrict().equation_ids == system.equation_ids  # default level
