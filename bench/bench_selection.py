@@ -1,0 +1,195 @@
+"""Benchmark ARR selection: exact ILP (HiGHS) against the paper's BPSO and a greedy baseline.
+
+Usage::
+
+    python bench/bench_selection.py [--no-write] [--quick]
+
+Measures, and writes its section of ``bench/RESULTS.md`` (other sections are kept):
+
+1. the packaged model's ARR sets (paper and complete modes; structural if available);
+2. composed models: k independent copies of the paper's / complete mode's ARR sets (up to 200
+   ARRs; the ILP splits them into independent blocks);
+3. ILP time against size on random signature matrices (up to 200 ARRs), sparse and dense;
+4. the objective of ILP, BPSO and greedy on 50 seeded random signature matrices.
+
+Goal (issue 4): ILP selection <= 1 s for up to 200 ARRs; ILP never worse than BPSO.
+``time_s`` is the whole ``select_arrs`` call (matrices, solve, diagnosability check).
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import statistics
+import time
+from pathlib import Path
+
+from spacecraft_fdi.analysis.result import Arr
+from spacecraft_fdi.selection import select_arrs
+from spacecraft_fdi.selection.synthetic import random_arrs
+
+RESULTS = Path(__file__).resolve().parent / "RESULTS.md"
+HEADING = "## bench/bench_selection.py: ARR selection (ILP, BPSO, greedy)"
+
+
+def _copies(arrs: list[Arr], faults: tuple[str, ...], k: int) -> tuple[list[Arr], tuple[str, ...]]:
+    out = [Arr(f"{a.id}_{c}", a.equations, tuple(f"{f}_{c}" for f in a.faults), a.known)
+           for c in range(k) for a in arrs]
+    return out, tuple(f"{f}_{c}" for c in range(k) for f in faults)
+
+
+def _model_sets() -> dict[str, tuple[list[Arr], tuple[str, ...]]]:
+    from spacecraft_fdi.analysis import analyze
+    from spacecraft_fdi.model import load_model
+
+    model = load_model()
+    sets = {}
+    for mode in ("paper", "complete", "structural"):
+        try:
+            res = analyze(model, mode=mode)
+        except Exception as exc:  # report, keep benchmarking
+            print(f"{mode} mode unavailable: {type(exc).__name__}: {exc}")
+            continue
+        sets[mode] = (list(res.arrs), tuple(res.faults))
+    return sets
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--no-write", action="store_true", help="do not update RESULTS.md")
+    parser.add_argument("--quick", action="store_true", help="fewer instances (smoke run)")
+    args = parser.parse_args()
+    import scipy
+    import scipy.optimize
+
+    lines = [HEADING, "",
+             f"`python bench/bench_selection.py` (Python {platform.python_version()}, scipy "
+             f"{scipy.__version__} / HiGHS, 2 shared cores). Criterion: directional (default; "
+             "implies the paper's pairwise rows). Times are the whole `select_arrs` call. "
+             "Goal: ILP <= 1 s for up to 200 ARRs; ILP never worse than BPSO.", ""]
+
+    # 1. the packaged model
+    sets = _model_sets()
+    lines += ["### Packaged model (deep_space_probe, default level)", "",
+              "| mode | ARRs | solver | selected | count | optimal | ms |",
+              "|---|---:|---|---|---:|---|---:|"]
+    for mode, (arrs, faults) in sets.items():
+        for solver in ("ilp", "bpso", "greedy"):
+            r = select_arrs(arrs, faults, solver=solver, seed=0)
+            sel = " ".join(r.selected) if r.count <= 10 else f"{r.count} ARRs"
+            lines.append(f"| {mode} | {len(arrs)} | {solver} | {sel} | {r.count} | "
+                         f"{r.optimal} | {r.time_s * 1e3:.1f} |")
+    print("\n".join(lines))
+
+    # 2. composed models
+    lines += ["", "### Composed models: k independent copies", "",
+              "| base | k | ARRs | faults | ILP count | optimal | blocks | ILP ms | BPSO count |"
+              " greedy count |", "|---|---:|---:|---:|---:|---|---:|---:|---:|---:|"]
+    for mode, ks in (("paper", (1, 5, 10, 25)), ("complete", (1, 2, 4, 8)),
+                     ("structural", (1, 2, 3))):
+        if mode not in sets:
+            continue
+        base, bf = sets[mode]
+        for k in ks:
+            arrs, faults = _copies(base, bf, k)
+            if len(arrs) > 200:
+                break
+            r = select_arrs(arrs, faults)
+            b = select_arrs(arrs, faults, solver="bpso", seed=0)
+            g = select_arrs(arrs, faults, solver="greedy")
+            lines.append(f"| {mode} | {k} | {len(arrs)} | {len(faults)} | {r.count} | "
+                         f"{r.optimal} | {r.stats.get('blocks', 0)} + {r.stats.get('forced', 0)}"
+                         f" forced | {r.time_s * 1e3:.1f} | {b.count} | {g.count} |")
+            print(lines[-1])
+
+    # 3. time against size
+    seeds = range(2 if args.quick else 5)
+    lines += ["", "### ILP time against size (random signature matrices)", "",
+              "sparse: each ARR sensitive to 1-4 of 12 faults; dense: each entry 1 with "
+              "probability 0.3, 20 faults. Time limit 10 s; `proven` counts HiGHS-proven optima.",
+              "", "| family | ARRs | instances | proven | median s | max s | median count |",
+              "|---|---:|---:|---:|---:|---:|---:|"]
+    for family in ("sparse", "dense"):
+        for n in (25, 50, 100, 200):
+            times, counts, proven = [], [], 0
+            for seed in seeds:
+                if family == "sparse":
+                    arrs, faults = random_arrs(n_arrs=n, n_faults=12, support=(1, 4), seed=seed)
+                else:
+                    arrs, faults = random_arrs(n_arrs=n, n_faults=20, density=0.3, seed=seed)
+                r = select_arrs(arrs, faults, time_limit_s=10.0)
+                times.append(r.time_s)
+                counts.append(r.count)
+                proven += r.optimal
+            lines.append(f"| {family} | {n} | {len(times)} | {proven} | "
+                         f"{statistics.median(times):.3f} | {max(times):.3f} | "
+                         f"{statistics.median(counts):g} |")
+            print(lines[-1])
+
+    # 4. objective on 50 random matrices
+    n_inst = 10 if args.quick else 50
+    sizes = (20, 50, 100, 200)
+    rows = []
+    t_start = time.perf_counter()
+    for i in range(n_inst):
+        n = sizes[i % len(sizes)]
+        nf = 8 + (i % 5)
+        arrs, faults = random_arrs(n_arrs=n, n_faults=nf, support=(1, 4), seed=100 + i)
+        r = select_arrs(arrs, faults, time_limit_s=5.0)
+        b = select_arrs(arrs, faults, solver="bpso", seed=i)
+        g = select_arrs(arrs, faults, solver="greedy")
+        rows.append((n, nf, r.count, r.optimal, r.time_s, b.count, b.time_s, g.count, g.time_s))
+    wall = time.perf_counter() - t_start
+
+    def cmp(j: int) -> str:
+        better = sum(row[2] < row[j] for row in rows)
+        equal = sum(row[2] == row[j] for row in rows)
+        worse = sum(row[2] > row[j] for row in rows)
+        excess = statistics.mean(row[j] - row[2] for row in rows)
+        return f"{better} / {equal} / {worse} | {excess:.2f}"
+
+    lines += ["", f"### Objective on {n_inst} random signature matrices", "",
+              f"ARRs cycling {sizes}, 8-12 faults, each ARR sensitive to 1-4 faults (seeds 100.."
+              f"{100 + n_inst - 1}); ILP time limit 5 s, BPSO defaults (40 particles, 200 "
+              f"iterations, seed = instance index). Wall time {wall:.0f} s.", "",
+              "| vs | ILP better / equal / worse | mean extra ARRs |", "|---|---|---:|",
+              f"| BPSO | {cmp(5)} |", f"| greedy | {cmp(7)} |", "",
+              "| solver | median s | max s | proven optimal |", "|---|---:|---:|---:|",
+              f"| ilp | {statistics.median(r[4] for r in rows):.3f} | "
+              f"{max(r[4] for r in rows):.3f} | {sum(r[3] for r in rows)} of {len(rows)} |",
+              f"| bpso | {statistics.median(r[6] for r in rows):.3f} | "
+              f"{max(r[6] for r in rows):.3f} | - |",
+              f"| greedy | {statistics.median(r[8] for r in rows):.3f} | "
+              f"{max(r[8] for r in rows):.3f} | - |"]
+    by_size = []
+    for n in sizes:
+        sub = [r for r in rows if r[0] == n]
+        by_size.append(f"| {n} | {len(sub)} | {sum(r[3] for r in sub)} | "
+                       f"{statistics.median(r[4] for r in sub):.3f} | "
+                       f"{max(r[4] for r in sub):.3f} | "
+                       f"{statistics.mean(r[2] for r in sub):.2f} | "
+                       f"{statistics.mean(r[5] for r in sub):.2f} | "
+                       f"{statistics.mean(r[7] for r in sub):.2f} |")
+    lines += ["", "| ARRs | instances | ILP proven | ILP median s | ILP max s | mean ILP | "
+              "mean BPSO | mean greedy |", "|---:|---:|---:|---:|---:|---:|---:|---:|", *by_size]
+    section = "\n".join(lines) + "\n"
+    print(section)
+    if not args.no_write:
+        _write_section(section)
+        print(f"updated {RESULTS}")
+
+
+def _write_section(section: str) -> None:
+    text = RESULTS.read_text(encoding="utf-8") if RESULTS.exists() else "# Benchmark results\n"
+    start = text.find(HEADING)
+    if start < 0:
+        text = text.rstrip("\n") + "\n\n" + section
+    else:
+        end = text.find("\n## ", start + len(HEADING))
+        tail = text[end + 1:] if end >= 0 else ""
+        text = text[:start] + section + ("\n" + tail if tail else "")
+    RESULTS.write_text(text, encoding="utf-8")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,128 @@
+"""``spacecraft-fdi select``: the fewest ARRs with the full set's detectability and isolability.
+
+Runs the analysis (``paper``, ``complete`` or ``structural`` mode), selects ARRs (exact ILP by
+default; ``bpso`` is the paper's swarm, ``greedy`` a baseline), checks that detectability and
+isolability are unchanged, prints a table, optionally writes a JSON document, and writes the
+selection file the online side reads (``config/selection.yaml`` unless ``--out``/``--no-write``).
+
+Example:
+    spacecraft-fdi select --mode paper --json sel.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+MODES = ("paper", "complete", "structural")
+CAUSALITIES = ("der", "int", "mixed")
+SOLVER_NAMES = ("ilp", "bpso", "greedy")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``select`` subcommand."""
+    p = subparsers.add_parser(
+        "select", help="select the fewest ARRs keeping detectability and isolability",
+        description="Analyse MODEL, select the fewest ARRs with the same detectability and "
+        "isolability (paper section 2.3, solved exactly by default) and write the selection "
+        "file the online side reads.")
+    p.add_argument("model", nargs="?", default=None, metavar="MODEL",
+                   help="model file (default: the packaged deep_space_probe model)")
+    p.add_argument("--mode", choices=MODES, default="paper", help="analysis mode (default paper)")
+    p.add_argument("--level", default=None, help="diagnosis level (default: the model's)")
+    p.add_argument("--causality", choices=CAUSALITIES, default=None,
+                   help="structural mode: causality the residuals must respect (default mixed)")
+    p.add_argument("--solver", choices=SOLVER_NAMES, default="ilp",
+                   help="ilp (exact, HiGHS; default), bpso (the paper's swarm), greedy")
+    p.add_argument("--criterion", choices=("directional", "pairwise"), default="directional",
+                   help="isolability to keep: directional matrix (default) or the paper's "
+                   "pairwise Theorem 2 only")
+    p.add_argument("--seed", type=int, default=0, help="BPSO seed (default 0)")
+    p.add_argument("--time-limit", type=float, default=10.0, metavar="S",
+                   help="solver time limit in s (default 10)")
+    p.add_argument("--json", metavar="FILE", default=None,
+                   help="write the result as JSON to FILE ('-' for stdout)")
+    out = p.add_mutually_exclusive_group()
+    out.add_argument("--out", metavar="FILE", default=None,
+                     help="selection file to write (default config/selection.yaml)")
+    out.add_argument("--no-write", action="store_true", help="do not write a selection file")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Analyse, select, check, report and write; return 0."""
+    from spacecraft_fdi.analysis import analyze
+    from spacecraft_fdi.errors import SelectionError
+    from spacecraft_fdi.model import load_model
+    from spacecraft_fdi.selection import (
+        Selection,
+        default_selection_path,
+        diagnosability,
+        select_arrs,
+        write_selection,
+    )
+
+    model = load_model(args.model)
+    result = analyze(model, mode=args.mode, level=args.level,
+                     causality=args.causality or "mixed")
+    sel = select_arrs(result.arrs, result.faults, solver=args.solver, criterion=args.criterion,
+                      seed=args.seed, time_limit_s=args.time_limit)
+    full = diagnosability(result.arrs, result.faults)
+    written: Path | None = None
+    if not args.no_write:
+        if not sel.arrs:
+            raise SelectionError(f"{model.source}: no fault is detectable in {args.mode} mode, "
+                                 "so no ARR is selected and there is no selection file to write "
+                                 "(use --no-write)")
+        target = Path(args.out) if args.out else default_selection_path()
+        written = write_selection(target, Selection(
+            model=Path(model.source), level=result.level, mode=result.mode,
+            causality=result.causality, solver=sel.solver, optimal=sel.optimal, arrs=sel.arrs))
+    doc: dict[str, Any] = {
+        "model": result.model,
+        "model_file": model.source,
+        "level": result.level,
+        "mode": result.mode,
+        "causality": result.causality,
+        **sel.to_json(),
+        "full": {
+            "count": len(result.arrs),
+            "ids": [a.id for a in result.arrs],
+            "detectable": list(full["detectable"]),
+            "non_isolable": [list(g) for g in full["groups"]],
+            "isolability": {f: list(v) for f, v in full["isolability"].items()},
+        },
+        "selection_file": str(written) if written else None,
+    }
+    if args.json == "-":
+        json.dump(doc, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+    else:
+        _print_table(doc, sel.arrs)
+        if args.json:
+            path = Path(args.json)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+    return 0
+
+
+def _print_table(doc: dict[str, Any], arrs: tuple[Any, ...]) -> None:
+    mode = doc["mode"] + (f" ({doc['causality']})" if doc["causality"] else "")
+    print(f"model {doc['model']}  level {doc['level']}  mode {mode}")
+    proven = "optimal (proven)" if doc["optimal"] else "not proven optimal"
+    print(f"solver {doc['solver']}: {doc['count']} of {doc['total']} ARRs, {proven}, "
+          f"{doc['time_s'] * 1e3:.1f} ms")
+    width = max([len(a.id) for a in arrs] + [3])
+    for a in arrs:
+        print(f"  {a.id:<{width}}  faults {' '.join(a.faults):<28} equations "
+              f"{' '.join(a.equations)}")
+    groups = ", ".join("{" + " ".join(g) + "}" for g in doc["non_isolable"]) or "none"
+    print(f"detectable: {' '.join(doc['detectable']) or 'none'}"
+          f"  (undetectable: {' '.join(doc['undetectable']) or 'none'})")
+    print(f"non-isolable groups: {groups}  (same as the full set: checked, criterion "
+          f"{doc['criterion']})")
+    if doc["selection_file"]:
+        print(f"selection written to {doc['selection_file']}")

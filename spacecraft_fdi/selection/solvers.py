@@ -1,0 +1,332 @@
+"""Solvers of the covering program ``min sum(x)  s.t.  A x >= 1,  x in {0,1}^m``.
+
+``A`` is a 0/1 matrix (rows = requirements, columns = ARRs), e.g. the row-reduced ``M3`` of
+:mod:`spacecraft_fdi.selection.cover`. ``rank[j]`` is column j's tie-break priority (0 = most
+preferred; :func:`spacecraft_fdi.selection.select.select_arrs` ranks by natural ARR-id order).
+
+* :func:`solve_ilp`: exact, scipy.optimize.milp (HiGHS branch and cut), two stages: (1) minimise
+  the count, (2) with ``sum(x) <= k*`` fixed, minimise ``sum(rank[j] x_j)`` so that among equal
+  counts the lowest ids win. ``optimal`` is true only when HiGHS proves stage 1 optimal.
+* :func:`solve_greedy`: Chvatal's set-cover greedy (most uncovered rows; ties lowest rank), then
+  redundancy elimination (drop selected columns, highest rank first, while still feasible).
+* :func:`solve_bpso`: binary particle swarm (Kennedy & Eberhart 1997), the paper's method, with
+  an inertia weight falling linearly (Shi & Eberhart), a penalty fitness and a final repair.
+
+Every solver returns a feasible ``x`` (bool array) or raises :class:`SelectionError`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from spacecraft_fdi.errors import SelectionError
+from spacecraft_fdi.selection.cover import reduce_rows
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What a solver returns.
+
+    Attributes:
+        x: Selected columns (bool, length m), feasible.
+        optimal: True only when the count is proven minimal.
+        lower_bound: A proven lower bound on the count (ILP), else ``None``.
+        stats: Solver details (JSON-ready).
+    """
+
+    x: np.ndarray
+    optimal: bool
+    lower_bound: int | None = None
+    stats: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class BpsoParams:
+    """Binary-PSO parameters (defaults used by ``--solver bpso``).
+
+    Attributes:
+        particles: Swarm size.
+        iterations: Iterations (the swarm also stops at the time limit).
+        inertia: Inertia weight at the first and last iteration (linear in between).
+        c1: Cognitive (personal-best) acceleration.
+        c2: Social (global-best) acceleration.
+        vmax: Velocity clamp; ``P(x_j = 1) = sigmoid(v_j)`` lies in [sigmoid(-vmax), ...].
+        p_init: Probability of a 1 in the random initial positions.
+    """
+
+    particles: int = 40
+    iterations: int = 200
+    inertia: tuple[float, float] = (0.9, 0.4)
+    c1: float = 2.0
+    c2: float = 2.0
+    vmax: float = 4.0
+    p_init: float = 0.5
+
+
+def _check(a: np.ndarray, rank: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    a = np.asarray(a, dtype=np.uint8)
+    if a.ndim != 2:
+        raise SelectionError(f"cover matrix must be 2-D, got shape {a.shape}")
+    rank = np.asarray(rank, dtype=np.int64)
+    if rank.shape != (a.shape[1],):
+        raise SelectionError(f"rank has shape {rank.shape}, expected ({a.shape[1]},)")
+    if a.shape[0] and not np.all(a.any(axis=1)):
+        bad = int(np.flatnonzero(~a.any(axis=1))[0])
+        raise SelectionError(f"infeasible covering program: row {bad} has no ARR")
+    return a, rank
+
+
+def is_feasible(a: np.ndarray, x: np.ndarray) -> bool:
+    """True when every row of ``a`` has a selected column."""
+    if a.shape[0] == 0:
+        return True
+    return bool(np.all(a[:, np.asarray(x, dtype=bool)].any(axis=1)))
+
+
+def _complete_and_prune(a: np.ndarray, rank: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Greedy completion of the uncovered rows, then redundancy elimination (highest rank first)."""
+    x = np.asarray(x, dtype=bool).copy()
+    af = a.astype(np.int32)
+    uncovered = ~(af[:, x].any(axis=1)) if x.any() else np.ones(a.shape[0], dtype=bool)
+    while uncovered.any():
+        gains = af[uncovered].sum(axis=0)
+        gains[x] = -1
+        best = gains.max()
+        cands = np.flatnonzero(gains == best)
+        j = int(cands[np.argmin(rank[cands])])
+        x[j] = True
+        uncovered &= ~a[:, j].astype(bool)
+    cover = af[:, x].sum(axis=1) if a.shape[0] else np.zeros(0, dtype=np.int32)
+    for j in sorted(np.flatnonzero(x), key=lambda c: -rank[c]):
+        col = af[:, j]
+        if np.all(cover - col >= 1):
+            x[j] = False
+            cover = cover - col
+    return x
+
+
+def reduce_columns(a: np.ndarray, rank: np.ndarray) -> np.ndarray:
+    """Indices of the columns kept after rank-safe dominance, alternating with row reduction.
+
+    Column j is dropped when another column k covers every row j covers and ``rank[k] <
+    rank[j]``: any selection using j stays feasible, no larger and of lower rank sum with k
+    instead. Columns covering no row are dropped. Exact for the count and for the tie-break.
+    """
+    keep = np.arange(a.shape[1])
+    sub = a
+    for _ in range(20):
+        cols = sub.T.astype(np.float32)
+        outside = cols @ (1.0 - cols).T  # outside[j, k]: rows j covers and k does not
+        r = rank[keep]
+        dominated = (outside == 0.0) & (r[None, :] < r[:, None])
+        drop = dominated.any(axis=1) | ~sub.any(axis=0)
+        if not drop.any():
+            break
+        keep = keep[~drop]
+        sub = reduce_rows(sub[:, ~drop])
+    return keep
+
+
+def solve_greedy(a: np.ndarray, rank: np.ndarray) -> Outcome:
+    """Set-cover greedy with redundancy elimination (deterministic)."""
+    a, rank = _check(a, rank)
+    x = _complete_and_prune(a, rank, np.zeros(a.shape[1], dtype=bool))
+    return Outcome(x=x, optimal=a.shape[0] == 0, stats={})
+
+
+def blocks(a: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Independent blocks of a covering matrix: ``(rows, columns)`` index arrays.
+
+    Rows and columns are connected when the column covers the row; each connected component is
+    a separate covering program (e.g. one per spacecraft copy in a composed model), ordered by
+    its first column.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    r, m = a.shape
+    ri, ci = np.nonzero(a)
+    n = r + m
+    graph = coo_matrix((np.ones(len(ri)), (ri, r + ci)), shape=(n, n))
+    _, label = connected_components(graph, directed=False)
+    out = []
+    for comp in np.unique(label[r:]):
+        rows = np.flatnonzero(label[:r] == comp)
+        cols = np.flatnonzero(label[r:] == comp)
+        if len(rows):
+            out.append((rows, cols))
+    out.sort(key=lambda rc: int(rc[1][0]))
+    return out
+
+
+def _ilp_block(a: np.ndarray, rank: np.ndarray, deadline: float) -> tuple[
+        np.ndarray, bool, int | None, dict[str, Any]]:
+    """Two-stage ILP on one block (columns already reduced); ``x`` over its columns."""
+    from scipy.optimize import Bounds, LinearConstraint, milp
+
+    m = a.shape[1]
+    if m == 1:
+        return np.ones(1, dtype=bool), True, 1, {"stage1_s": 0.0, "tie_break_proven": True}
+    t0 = time.perf_counter()
+    cover = LinearConstraint(a.astype(float), lb=1.0, ub=np.inf)
+    integrality = np.ones(m)
+    bounds = Bounds(0.0, 1.0)
+    limit = max(deadline - t0, 1e-3)
+    res1 = milp(np.ones(m), constraints=[cover], integrality=integrality, bounds=bounds,
+                options={"time_limit": limit, "disp": False})
+    stats: dict[str, Any] = {"stage1_status": res1.message,
+                             "stage1_nodes": int(getattr(res1, "mip_node_count", 0) or 0)}
+    optimal = res1.status == 0
+    if res1.x is None:
+        x = np.zeros(m, dtype=bool)
+        k = m + 1
+    else:
+        x = np.round(res1.x).astype(bool)
+        k = int(x.sum())
+    stats["stage1_s"] = time.perf_counter() - t0
+    if not optimal:  # time limit: never return worse than the greedy cover
+        xg = _complete_and_prune(a, rank, np.zeros(m, dtype=bool))
+        if int(xg.sum()) < k or not is_feasible(a, x):
+            x, k = xg, int(xg.sum())
+            stats["incumbent"] = "greedy"
+    # the tie-break may not cost more than the count did (at least 0.5 s), within the limit
+    remaining = min(deadline - time.perf_counter(), max(0.5, stats["stage1_s"]))
+    proven = False
+    if remaining > 0 and m > 1:
+        weights = (rank - rank.min() + 1).astype(float)
+        count = LinearConstraint(np.ones((1, m)), lb=-np.inf, ub=float(k))
+        res2 = milp(weights, constraints=[cover, count], integrality=integrality, bounds=bounds,
+                    options={"time_limit": remaining, "disp": False, "mip_rel_gap": 0.0})
+        stats["stage2_status"] = res2.message
+        if res2.x is not None:
+            x2 = np.round(res2.x).astype(bool)
+            if int(x2.sum()) <= k and is_feasible(a, x2):
+                x = x2
+        proven = res2.status == 0
+    elif m <= 1:
+        proven = True
+    stats["tie_break_proven"] = bool(proven and optimal)
+    bound = getattr(res1, "mip_dual_bound", None)
+    lower = int(np.ceil(bound - 1e-6)) if bound is not None and np.isfinite(bound) else None
+    if optimal:
+        lower = int(x.sum())
+    return x, optimal, lower, stats
+
+
+def solve_ilp(a: np.ndarray, rank: np.ndarray, *, time_limit_s: float = 10.0) -> Outcome:
+    """Exact 0-1 program with HiGHS (scipy.optimize.milp); lowest-rank tie-break.
+
+    Exact reductions first (duplicate and superset rows, rank-safe dominated columns), then
+    each independent block (:func:`blocks`) is solved on its own, in two stages: minimum count,
+    then minimum rank sum at that count. ``optimal`` is true only when HiGHS proves the count
+    of every block optimal. At the time limit, the better of HiGHS's incumbent and the greedy
+    cover is kept (so the ILP is never worse than greedy).
+    """
+    a, rank = _check(a, rank)
+    m = a.shape[1]
+    if a.shape[0] == 0:
+        return Outcome(x=np.zeros(m, dtype=bool), optimal=True, lower_bound=0,
+                       stats={"blocks": 0})
+    t0 = time.perf_counter()
+    deadline = t0 + float(time_limit_s)
+    keep = reduce_columns(a, rank)
+    sub = reduce_rows(a[:, keep])
+    x = np.zeros(m, dtype=bool)
+    # essential columns: a row only one column covers forces it (in every feasible selection)
+    single = sub.sum(axis=1) == 1
+    forced = np.unique(np.argmax(sub[single], axis=1)) if single.any() else np.zeros(0, int)
+    x[keep[forced]] = True
+    if len(forced):
+        sub = sub[~sub[:, forced].any(axis=1)]
+    optimal, lower = True, len(forced)
+    per_block = []
+    for rows, cols in blocks(sub):
+        xb, ok, lb, st = _ilp_block(reduce_rows(sub[np.ix_(rows, cols)]), rank[keep[cols]],
+                                    deadline)
+        x[keep[cols[xb]]] = True
+        optimal &= ok
+        lower = None if (lower is None or lb is None) else lower + lb
+        per_block.append({"rows": len(rows), "columns": len(cols), **st})
+    if not is_feasible(a, x):  # pragma: no cover - HiGHS returned an infeasible point
+        raise SelectionError("ILP (HiGHS) returned an infeasible selection")
+    stats: dict[str, Any] = {
+        "reduced_shape": [int(sub.shape[0]), int(sub.shape[1])],
+        "forced": len(forced),
+        "blocks": len(per_block),
+        "tie_break_proven": all(b["tie_break_proven"] for b in per_block),
+        "stage1_s": sum(b["stage1_s"] for b in per_block),
+    }
+    if len(per_block) <= 3:
+        stats["block_stats"] = per_block
+    return Outcome(x=x, optimal=bool(optimal), lower_bound=lower, stats=stats)
+
+
+def solve_bpso(a: np.ndarray, rank: np.ndarray, *, seed: int = 0,
+               params: BpsoParams | None = None, time_limit_s: float = 10.0) -> Outcome:
+    """Binary particle swarm (seeded; same seed and input, same answer).
+
+    Position bits ``x_j`` are resampled each iteration as ``x_j = [u < sigmoid(v_j)]`` with
+    ``v <- w v + c1 r1 (pbest - x) + c2 r2 (gbest - x)`` clamped to ``[-vmax, vmax]``. Fitness
+    is ``sum(x) + (m + 1) * (uncovered rows)``, so every feasible point beats every infeasible
+    one. Repair (so the answer is feasible): at the end every personal best is completed
+    greedily (column covering most uncovered rows, ties lowest rank) and pruned (redundant
+    columns dropped, highest rank first); the smallest result wins (ties: lowest rank sum, then
+    lowest particle index).
+    """
+    a, rank = _check(a, rank)
+    p = params or BpsoParams()
+    if p.particles < 1 or p.iterations < 0:
+        raise SelectionError(f"BPSO needs particles >= 1 and iterations >= 0, got {p}")
+    m = a.shape[1]
+    if a.shape[0] == 0:
+        return Outcome(x=np.zeros(m, dtype=bool), optimal=True, stats={"iterations": 0})
+    rng = np.random.default_rng(seed)
+    af = a.astype(np.float32).T  # m x R
+    penalty = m + 1.0
+
+    def fitness(xs: np.ndarray) -> np.ndarray:
+        uncovered = (xs.astype(np.float32) @ af == 0).sum(axis=1)
+        return xs.sum(axis=1) + penalty * uncovered
+
+    t0 = time.perf_counter()
+    xs = rng.random((p.particles, m)) < p.p_init
+    vs = rng.uniform(-p.vmax, p.vmax, (p.particles, m))
+    fit = fitness(xs)
+    pbest, pfit = xs.copy(), fit.copy()
+    g = int(np.argmin(pfit))
+    done = 0
+    w0, w1 = p.inertia
+    for it in range(p.iterations):
+        if time.perf_counter() - t0 > time_limit_s:
+            break
+        w = w0 + (w1 - w0) * (it / max(p.iterations - 1, 1))
+        r1 = rng.random((p.particles, m))
+        r2 = rng.random((p.particles, m))
+        xf = xs.astype(float)
+        vs = (w * vs + p.c1 * r1 * (pbest.astype(float) - xf)
+              + p.c2 * r2 * (pbest[g].astype(float) - xf))
+        np.clip(vs, -p.vmax, p.vmax, out=vs)
+        xs = rng.random((p.particles, m)) < 1.0 / (1.0 + np.exp(-vs))
+        fit = fitness(xs)
+        better = fit < pfit
+        pbest[better], pfit[better] = xs[better], fit[better]
+        g = int(np.argmin(pfit))
+        done = it + 1
+    best_x: np.ndarray | None = None
+    best_key: tuple[int, int] | None = None
+    raw_best = int(pfit[g])
+    for i in range(p.particles):
+        x = _complete_and_prune(a, rank, pbest[i])
+        key = (int(x.sum()), int(rank[x].sum()))
+        if best_key is None or key < best_key:
+            best_x, best_key = x, key
+    assert best_x is not None
+    return Outcome(x=best_x, optimal=False, stats={
+        "iterations": done, "particles": p.particles, "seed": seed,
+        "swarm_best_fitness": raw_best,
+        "swarm_best_feasible": bool(raw_best <= m),
+    })
