@@ -39,3 +39,11 @@ class SelectionError(FdiError, RuntimeError):
 
 class ResidualError(FdiError, ValueError):
     """A residual cannot be generated or compiled from the model and ARR."""
+
+
+class ReportError(FdiError, RuntimeError):
+    """The report cannot be built as asked (``strict`` and a section is unavailable)."""
+
+
+class MessageError(FdiError, ValueError):
+    """A ROS message cannot be converted to a stream sample (names the topic and field)."""

@@ -1,0 +1,73 @@
+"""``spacecraft-fdi simulate``: run a scenario and write a rosbag2 MCAP (what sim_node
+publishes, plus ground truth on /truth/*)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``simulate`` subcommand."""
+    p = subparsers.add_parser(
+        "simulate",
+        help="simulate a scenario and write an MCAP bag",
+        description="Simulate the spacecraft (closed loop, sensors, faults) for a scenario and "
+        "write a rosbag2-compatible MCAP: /gyro /uv_sensor /wheels /torque_cmd exactly as "
+        "sim_node publishes them, plus ground truth on /truth/*.",
+    )
+    p.add_argument("--scenario", required=True, metavar="NAME|FILE",
+                   help="packaged scenario (nominal, case1..case5) or a scenario YAML file")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="simulated time in s (default: the scenario's)")
+    p.add_argument("--seed", type=int, default=None, metavar="N",
+                   help="noise seed (default: the scenario's)")
+    p.add_argument("--config", default=None, metavar="FILE",
+                   help="simulator configuration (default: packaged config/sim.yaml)")
+    p.add_argument("--no-truth", action="store_true", help="omit the /truth/* topics")
+    p.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd")
+    p.add_argument("--out", required=True, metavar="FILE.mcap", help="output MCAP file")
+    p.set_defaults(func=run)
+
+
+class _Progress:
+    """A one-line progress bar on stderr (only when stderr is a terminal)."""
+
+    def __init__(self, total: float) -> None:
+        self.total = max(total, 1e-9)
+        self.enabled = sys.stderr.isatty()
+        self.t0 = time.monotonic()
+
+    def __call__(self, t: float) -> None:
+        if not self.enabled:
+            return
+        frac = min(1.0, t / self.total)
+        bar = "#" * int(30 * frac)
+        sys.stderr.write(f"\rsimulate [{bar:<30}] {t:7.1f}/{self.total:.1f} s sim "
+                         f"({time.monotonic() - self.t0:4.1f} s)")
+        if frac >= 1.0:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+def run(args: argparse.Namespace) -> int:
+    """Simulate and write the bag; print a one-line summary."""
+    from spacecraft_fdi.errors import ScenarioError
+    from spacecraft_fdi.ros.simbag import write_sim_bag
+    from spacecraft_fdi.sim import Simulator, load_scenario, load_sim_config
+
+    config = load_sim_config(args.config)
+    scenario = load_scenario(args.scenario)
+    if args.duration is not None and not args.duration > 0:
+        raise ScenarioError(f"--duration must be > 0 s, got {args.duration}")
+    sim = Simulator(config, scenario, seed=args.seed, duration=args.duration,
+                    truth=not args.no_truth)
+    t0 = time.monotonic()
+    counts = write_sim_bag(args.out, sim, compression=args.compression,
+                           progress=_Progress(sim.duration))
+    wall = time.monotonic() - t0
+    total = sum(counts.values())
+    print(f"{args.out}: scenario {scenario.name} seed {sim.seed}, {sim.duration:g} s simulated "
+          f"in {wall:.2f} s, {total} messages on {len(counts)} topics")
+    return 0
