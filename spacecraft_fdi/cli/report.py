@@ -1,0 +1,69 @@
+"""``spacecraft-fdi report``: the paper's figures and tables, regenerated and extended.
+
+Example:
+    spacecraft-fdi report --out report/                       # packaged model, five cases
+    spacecraft-fdi report my_model.yaml --out r/ --cases case1 --duration 600 --seed 3
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from typing import Any
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``report`` subcommand."""
+    p = subparsers.add_parser(
+        "report",
+        help="write the report: digraph, tables, selection, sensor placement, fault cases",
+        description="Write a self-contained report directory (report.md, report.html, "
+        "report.json, figures/*.png): the model's weighted digraph, derivable and AR nodes, "
+        "ARRs and signature matrices, detectability and isolability for every mode and level, "
+        "ARR selection (ILP vs BPSO vs greedy), sensor placement, and for each fault case the "
+        "residual plots and detection/isolation results. See docs/report.md.",
+    )
+    p.add_argument("model", nargs="?", metavar="MODEL", default=None,
+                   help="model YAML file (default: the packaged deep_space_probe model)")
+    p.add_argument("--out", metavar="DIR", default="report",
+                   help="output directory (default: ./report)")
+    p.add_argument("--cases", metavar="LIST", default=None,
+                   help="comma-separated scenarios to simulate and replay (packaged names or "
+                   "files; default: every packaged case*; 'none' for no case)")
+    p.add_argument("--duration", metavar="S", type=float, default=None,
+                   help="override every scenario's duration (s)")
+    p.add_argument("--seed", metavar="N", type=int, default=None,
+                   help="override every scenario's seed")
+    p.add_argument("--no-full-graph", action="store_true",
+                   help="draw only the default level's digraph, not level full's too")
+    p.add_argument("--workers", metavar="N", type=int, default=None,
+                   help="processes for the fault cases (default: 2; 1 = in this process)")
+    p.add_argument("--strict", action="store_true",
+                   help="fail (exit 2) if any section cannot be built instead of noting it")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Build the report; print where it is and which sections are unavailable."""
+    import json
+
+    from spacecraft_fdi.report import build_report
+
+    cases = None
+    if args.cases is not None:
+        cases = [] if args.cases.strip().lower() in ("", "none") else \
+            [c.strip() for c in args.cases.split(",") if c.strip()]
+    t0 = time.perf_counter()
+    path = build_report(args.model, out_dir=args.out, cases=cases, duration=args.duration,
+                        seed=args.seed, full_graph=not args.no_full_graph, strict=args.strict,
+                        workers=args.workers)
+    data = json.loads((path.parent / "report.json").read_text(encoding="utf-8"))
+    print(f"report written to {path} (and {path.with_suffix('.html').name}, report.json, "
+          f"{len(data['figures'])} figures) in {time.perf_counter() - t0:.1f} s")
+    for section, reason in data["unavailable"].items():
+        print(f"spacecraft-fdi report: warning: section '{section}' unavailable: {reason}",
+              file=sys.stderr)
+    for part, reason in data.get("partial", {}).items():
+        print(f"spacecraft-fdi report: warning: {part} left out: {reason}", file=sys.stderr)
+    return 0
