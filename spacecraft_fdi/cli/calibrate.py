@@ -1,0 +1,64 @@
+"""``spacecraft-fdi calibrate``: residual thresholds from nominal recordings."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from spacecraft_fdi.fdi.options import add_core_options, config_from_args
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``calibrate`` subcommand."""
+    p = subparsers.add_parser(
+        "calibrate",
+        help="calibrate residual thresholds from nominal bags",
+        description="Run the residuals over nominal recordings (bags, or in-process simulations"
+        " with --simulate) and write thresholds = max(margin * max|r|, k_sigma * 1.4826 * "
+        "MAD(r)) over the valid ticks (after filter warm-up). Residuals are keyed by their "
+        "equation set. See docs/detection.md.",
+    )
+    p.add_argument("bags", nargs="*", metavar="BAG", help="nominal MCAP bags")
+    add_core_options(p, thresholds=False)
+    p.add_argument("--simulate", default=None, metavar="SCENARIO",
+                   help="also simulate this scenario in-process (e.g. nominal)")
+    p.add_argument("--seeds", default="101,102,103,104,105", metavar="N,N,...",
+                   help="seeds for --simulate (default 101..105)")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="duration for --simulate (default: the scenario's)")
+    p.add_argument("--margin", type=float, default=1.5, help="multiplier on max |r| (1.5)")
+    p.add_argument("--k-sigma", type=float, default=6.0,
+                   help="floor in robust standard deviations (6)")
+    p.add_argument("--merge", default=None, metavar="FILE",
+                   help="keep the entries of this thresholds file for other equation sets")
+    p.add_argument("--out", required=True, metavar="FILE", help="thresholds file to write")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Calibrate and write the thresholds file."""
+    from spacecraft_fdi.detection.thresholds import load_thresholds, write_thresholds
+    from spacecraft_fdi.errors import ConfigError
+    from spacecraft_fdi.fdi.calibration import calibrate_recordings
+
+    if not args.bags and not args.simulate:
+        raise ConfigError("calibrate: give nominal bags and/or --simulate SCENARIO")
+    config = config_from_args(args, thresholds=False)
+    recordings: list[object] = list(args.bags)
+    if args.simulate:
+        try:
+            seeds = [int(s) for s in args.seeds.split(",") if s.strip()]
+        except ValueError:
+            raise ConfigError(f"calibrate: --seeds must be integers separated by commas, got "
+                              f"{args.seeds!r}") from None
+        recordings += [("sim", args.simulate, seed, args.duration) for seed in seeds]
+    thr = calibrate_recordings(config, recordings, margin=args.margin, k_sigma=args.k_sigma)
+    if args.merge:
+        thr = load_thresholds(args.merge).merged(thr)
+    write_thresholds(args.out, thr)
+    for e in thr.entries:
+        sys.stdout.write(f"{e.id:8s} {{{' '.join(e.equations)}}}: threshold {e.threshold:.4g} "
+                         f"(nominal max {e.nominal_max:.4g}, sigma {e.nominal_sigma:.3g}, "
+                         f"{e.ticks} ticks)\n")
+    sys.stdout.write(f"wrote {args.out}\n")
+    return 0

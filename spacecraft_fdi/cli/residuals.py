@@ -1,0 +1,72 @@
+"""``spacecraft-fdi residuals``: print the residuals generated from the model for an ARR set."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``residuals`` subcommand."""
+    p = subparsers.add_parser(
+        "residuals",
+        help="derive and print the residual of each ARR from the model",
+        description="For each ARR (every ARR of an analysis mode, or a selection file), derive "
+        "its residual from the model equations with sympy (residual equation, matching, "
+        "solve/integrate, substitution; see docs/residuals.md) and print it with the ARR id, "
+        "its equations and faults, and how each fault enters it.",
+    )
+    p.add_argument("model", nargs="?", default=None, metavar="MODEL",
+                   help="model file (default: the packaged deep_space_probe)")
+    p.add_argument("--mode", choices=("paper", "complete", "structural"), default=None,
+                   help="every ARR of this analysis mode (default: paper, unless --selection)")
+    p.add_argument("--level", default=None, help="model level (default: the model's)")
+    p.add_argument("--selection", default=None, metavar="FILE",
+                   help="the ARRs of a selection file instead of a mode")
+    p.add_argument("--pretty", action="store_true", help="sympy pretty-printing")
+    p.add_argument("--steps", action="store_true", help="also print how each unknown is computed")
+    p.add_argument("--json", default=None, metavar="FILE", help="write the residuals as JSON")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Generate and print."""
+    import sympy as sp
+
+    from spacecraft_fdi.detection.isolation import fault_sensitivity
+    from spacecraft_fdi.fdi.setup import resolve_arrs
+    from spacecraft_fdi.model import load_model
+    from spacecraft_fdi.residuals import generate_residual
+
+    model = load_model(args.model)
+    if args.selection:
+        arrs = resolve_arrs(args.selection)
+    else:
+        arrs = resolve_arrs(args.mode or "paper", model=model, level=args.level)
+    out = sys.stdout
+    docs = []
+    for a in arrs:
+        r = generate_residual(model, a)
+        sens = {f: fault_sensitivity(r, f, faults=model.faults, parameters=model.parameters)
+                for f in model.faults}
+        sens = {f: c for f, c in sens.items() if c != "none"}
+        out.write(f"{a.id}  equations {{{' '.join(a.equations)}}}  faults "
+                  f"{{{' '.join(a.faults)}}}  residual equation {r.residual_equation}\n")
+        if args.steps:
+            for s in r.steps:
+                out.write(f"    {s.variable} = {s.value}    ({s.equation}, {s.how})\n")
+        body = sp.pretty(r.expr, use_unicode=True) if args.pretty else f"r = {r.expr}"
+        out.write("    " + body.replace("\n", "\n    ") + "\n")
+        out.write("    fault response: " + ", ".join(f"{f} {c}" for f, c in sens.items()) + "\n")
+        docs.append({"id": a.id, "equations": list(a.equations), "faults": list(a.faults),
+                     "residual_equation": r.residual_equation, "residual": str(r.expr),
+                     "fault_residual": str(r.fault_expr), "known": list(r.known),
+                     "steps": [{"variable": s.variable, "equation": s.equation, "how": s.how,
+                                "value": str(s.value)} for s in r.steps],
+                     "sensitivity": sens, "cost": list(r.cost)})
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as f:
+            json.dump({"model": model.name, "residuals": docs}, f, indent=2)
+            f.write("\n")
+    return 0

@@ -1,0 +1,8 @@
+"""Detection and isolation: thresholds (calibration), persistence, signature-based isolation."""
+
+from __future__ import annotations
+
+from spacecraft_fdi.detection.isolation import Isolator, fault_sensitivity
+from spacecraft_fdi.detection.persistence import Persistence
+
+__all__ = ["Isolator", "Persistence", "fault_sensitivity"]

@@ -1,0 +1,414 @@
+"""``FdiCore``: stream alignment + residuals + detection + isolation, one code path.
+
+The live ``fdi_node`` and offline ``replay`` both feed raw samples ``(stream, stamp_s, values)``
+into :meth:`FdiCore.ingest` and get :class:`FdiOutput` objects back, one per evaluation tick.
+
+Alignment policy (``docs/residuals.md``):
+
+* Evaluation ticks lie on the absolute grid ``t_k = k / eval_rate_hz`` (integer nanoseconds), the
+  first one being the first grid point at or after the earliest first stamp of any stream.
+* Tick ``t`` is evaluated once every stream has delivered a sample with stamp ``>= t``
+  (watermark), or once some stream has delivered a sample with stamp ``> t + max_staleness_s``
+  (the laggards are then judged at ``t`` with what they have). Each stream contributes its latest
+  sample with stamp ``<= t``; a stream whose latest such sample is older than
+  ``t - max_staleness_s`` (or that has none) is STALE for that tick. Outputs therefore depend
+  only on each stream's own sample sequence, never on the cross-stream interleaving or the
+  arrival times (as long as no stream lags another by more than ``max_staleness_s``).
+* Within a stream, a stamp not later than the previous one is ignored and counted
+  (``stats['out_of_order']``, ``stats['duplicate']``). A non-finite value is counted
+  (``stats['nan_samples']``): the residuals using that signal are INVALID for the tick and the
+  filters hold the last good value of that signal (they are never fed NaN).
+
+Example:
+    >>> core = FdiCore(FdiConfig.default())                      # doctest: +SKIP
+    >>> core.ingest("gyro", 0.0, (0.0, 0.0, 0.0))                # doctest: +SKIP
+    []
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+
+from spacecraft_fdi.errors import ConfigError
+from spacecraft_fdi.signals import COMPONENTS, STREAMS, stream_of
+
+STATES: tuple[str, ...] = ("OK", "PENDING", "FAULT", "STALE", "INVALID")
+"""Residual states. OK: in bounds; PENDING: exceeding, fewer than ``persistence_on`` ticks in a
+row; FAULT: ``persistence_on`` exceedances in a row, cleared by ``persistence_off`` in-bounds ticks
+(never when latched); STALE: an input stream is stale; INVALID: a non-finite input, or filter
+warm-up."""
+
+COMPONENT_STATES: tuple[str, ...] = ("OK", "SUSPECT", "FAULT", "STALE", "INVALID")
+"""Component states: FAULT when the component's fault is the only isolated candidate, SUSPECT when
+it is in a candidate group with others, STALE/INVALID when its stream is, else OK."""
+
+_NS = 1_000_000_000
+
+
+@dataclass(frozen=True)
+class FdiConfig:
+    """What ``FdiCore`` evaluates and how.
+
+    Attributes:
+        model: Model file.
+        selection: Selection file (``config/selection.yaml``); its ARRs are evaluated unless
+            ``arrs`` is given.
+        thresholds: Thresholds file (``None``: every residual gets an infinite threshold, so
+            nothing fires; used by ``calibrate``).
+        eval_rate_hz: Evaluation clock rate (Hz).
+        max_staleness_s: A stream whose latest sample is older than this at a tick is STALE (s).
+        persistence_on: Consecutive exceedances that set FAULT.
+        persistence_off: Consecutive in-bounds ticks that clear FAULT.
+        latch: Keep FAULT once set.
+        arrs: Optional ARR set overriding the selection file (``replay --arrs paper``).
+        level: Model level for the ARRs (``None``: the selection's level, else the default).
+        filter_cutoff_hz: State-variable filter cutoff (``None``: from the thresholds file,
+            else 0.1 Hz; see ``docs/residuals.md``).
+        leak_time_s: Leaky-integrator forgetting time constant (``None``: thresholds file,
+            else 1000 s).
+        isolation_settle_s: Time a fired pattern must be unchanged before quiet residuals
+            exonerate faults (s).
+    """
+
+    model: Path
+    selection: Path
+    thresholds: Path | None
+    eval_rate_hz: float = 10.0
+    max_staleness_s: float = 0.5
+    persistence_on: int = 3
+    persistence_off: int = 10
+    latch: bool = False
+    arrs: tuple[Any, ...] | None = field(default=None, compare=False)
+    level: str | None = None
+    filter_cutoff_hz: float | None = None
+    leak_time_s: float | None = None
+    isolation_settle_s: float = 10.0
+
+    def __post_init__(self) -> None:
+        checks = [
+            (self.eval_rate_hz > 0 and math.isfinite(self.eval_rate_hz), "eval_rate_hz",
+             "a positive finite rate in Hz"),
+            (self.max_staleness_s > 0, "max_staleness_s", "positive (s)"),
+            (self.persistence_on >= 1, "persistence_on", "an integer >= 1"),
+            (self.persistence_off >= 1, "persistence_off", "an integer >= 1"),
+            (self.filter_cutoff_hz is None or self.filter_cutoff_hz > 0, "filter_cutoff_hz",
+             "positive (Hz)"),
+            (self.leak_time_s is None or self.leak_time_s > 0, "leak_time_s", "positive (s)"),
+            (self.isolation_settle_s >= 0, "isolation_settle_s", ">= 0 (s)"),
+        ]
+        for ok, name, what in checks:
+            if not ok:
+                raise ConfigError(f"FdiConfig: {name} must be {what}, got {getattr(self, name)!r}")
+
+    @classmethod
+    def default(cls, **overrides: Any) -> FdiConfig:
+        """The packaged model, ``config/selection.yaml`` and ``config/thresholds.yaml``."""
+        from spacecraft_fdi.resources import config_path, packaged_model_path
+
+        thresholds = config_path("thresholds.yaml")
+        base: dict[str, Any] = {
+            "model": packaged_model_path(),
+            "selection": config_path("selection.yaml"),
+            "thresholds": thresholds if thresholds.is_file() else None,
+        }
+        base.update(overrides)
+        return cls(**base)
+
+
+@dataclass(frozen=True)
+class FdiOutput:
+    """The result of one evaluation tick.
+
+    Attributes:
+        stamp_s: Tick time (s, same clock as the message stamps).
+        residuals: Residual values in ``FdiCore.residual_ids`` order (NaN when INVALID/STALE).
+        thresholds: Thresholds, same order.
+        states: Per-residual state (:data:`STATES`).
+        fired: Ids of the residuals in FAULT now.
+        candidates: Isolation: groups of candidate faults (each sorted; empty when nothing fired).
+        support: Candidate fault -> fired residuals it explains.
+        stream_status: Stream -> ``OK`` / ``STALE`` / ``INVALID``.
+        component_status: Component (gyro1..wheel3) -> :data:`COMPONENT_STATES`.
+    """
+
+    stamp_s: float
+    residuals: tuple[float, ...]
+    thresholds: tuple[float, ...]
+    states: tuple[str, ...]
+    fired: tuple[str, ...]
+    candidates: tuple[tuple[str, ...], ...]
+    support: Mapping[str, tuple[str, ...]]
+    stream_status: Mapping[str, str]
+    component_status: Mapping[str, str]
+    exonerated: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    """Fault ruled out -> the quiet residuals that exonerated it (``docs/detection.md``)."""
+
+
+class _StreamBuffer:
+    """One stream's samples not yet consumed by a tick (bounded by the staleness window)."""
+
+    __slots__ = ("current", "first_ns", "last_ns", "name", "pending", "width")
+
+    def __init__(self, name: str, width: int) -> None:
+        self.name = name
+        self.width = width
+        self.pending: deque[tuple[int, tuple[float, ...], bool]] = deque()
+        self.current: tuple[int, tuple[float, ...], bool] | None = None  # latest <= tick
+        self.last_ns: int | None = None                       # latest accepted stamp
+        self.first_ns: int | None = None
+
+    def advance_to(self, tick_ns: int) -> None:
+        while self.pending and self.pending[0][0] <= tick_ns:
+            self.current = self.pending.popleft()
+
+
+class FdiCore:
+    """Streaming fault detection and isolation over raw stream samples.
+
+    Args:
+        config: What to evaluate (:class:`FdiConfig`).
+
+    Raises:
+        ConfigError: bad selection/threshold files or options.
+        ModelError: bad model file.
+        ResidualError: an ARR cannot be turned into a residual.
+    """
+
+    def __init__(self, config: FdiConfig) -> None:
+        from spacecraft_fdi.fdi.setup import build_pipeline
+
+        self.config = config
+        pipe = build_pipeline(config)
+        self._pipe = pipe
+        self.residual_ids: tuple[str, ...] = pipe.residual_ids
+        self.faults: tuple[str, ...] = pipe.faults
+        self.signature: Mapping[str, tuple[str, ...]] = MappingProxyType(dict(pipe.signature))
+        self.residual_signals: Mapping[str, tuple[str, ...]] = MappingProxyType(
+            dict(pipe.residual_signals))
+        self.threshold_values: tuple[float, ...] = tuple(float(v) for v in pipe.thresholds)
+        self._period_ns = round(_NS / config.eval_rate_hz)
+        self._stale_ns = round(config.max_staleness_s * _NS)
+        self._buffers = {s: _StreamBuffer(s, len(v)) for s, v in STREAMS.items()}
+        used = {stream_of(n) for n in pipe.signals}
+        self._wm = [self._buffers[s] for s in STREAMS if s in used]
+        self._next_tick: int | None = None
+        self._runner = pipe.bank.stream()
+        self._detector = pipe.make_detector()
+        self._uses = pipe.uses
+        nsig = len(pipe.signals)
+        self._held_list = [0.0] * nsig
+        self._have_list = [False] * nsig
+        self._bad_sig = [0] * nsig          # 0 good, 1 invalid, 2 stale
+        self._all_have = False
+        self._sig_table = [(i, stream_of(n), STREAMS[stream_of(n)].index(n))
+                           for i, n in enumerate(pipe.signals)]
+        self._res_sigs = [[j for j in range(nsig) if pipe.uses[k, j]]
+                          for k in range(len(pipe.residual_ids))]
+        self._comp_cache: dict[object, Mapping[str, str]] = {}
+        self._ticks = 0
+        self._stats: dict[str, int] = {"samples": 0, "nan_samples": 0, "out_of_order": 0,
+                                       "duplicate": 0, "unknown_stream": 0, "bad_width": 0,
+                                       "ticks": 0, "stale_ticks": 0}
+
+    # -- public API -------------------------------------------------------------------------
+    @property
+    def stats(self) -> Mapping[str, int]:
+        """Counters: samples, nan_samples, out_of_order, duplicate, unknown_stream, bad_width,
+        ticks, stale_ticks."""
+        return MappingProxyType(dict(self._stats))
+
+    @property
+    def signals(self) -> tuple[str, ...]:
+        """Model signals the residuals read (from the streams)."""
+        return self._pipe.signals
+
+    def ingest(self, stream: str, stamp_s: float, values: Sequence[float]) -> list[FdiOutput]:
+        """Accept one sample; return the outputs of the ticks it completed (possibly none).
+
+        ``stream`` is a key of :data:`spacecraft_fdi.signals.STREAMS`; ``values`` its signals in
+        order (unknown streams and wrong widths are counted and ignored, never raised: a live
+        node must not crash on a bad message).
+        """
+        buf = self._buffers.get(stream)
+        if buf is None:
+            self._stats["unknown_stream"] += 1
+            return []
+        if len(values) != buf.width:
+            self._stats["bad_width"] += 1
+            return []
+        if not math.isfinite(stamp_s):
+            self._stats["out_of_order"] += 1
+            return []
+        ns = round(stamp_s * _NS)
+        if buf.last_ns is not None and ns <= buf.last_ns:
+            self._stats["duplicate" if ns == buf.last_ns else "out_of_order"] += 1
+            return []
+        arr = tuple(map(float, values))
+        self._stats["samples"] += 1
+        finite = all(map(math.isfinite, arr))
+        if not finite:
+            self._stats["nan_samples"] += 1
+        buf.last_ns = ns
+        if buf.first_ns is None:
+            buf.first_ns = ns
+        buf.pending.append((ns, arr, finite))
+        return self._run_ready()
+
+    def flush(self) -> list[FdiOutput]:
+        """End of input: evaluate every tick up to the latest stamp of any stream."""
+        out: list[FdiOutput] = []
+        latest = max((b.last_ns for b in self._wm if b.last_ns is not None), default=None)
+        if latest is None:
+            return out
+        self._init_clock()
+        while self._next_tick is not None and self._next_tick <= latest:
+            out.append(self._evaluate(self._next_tick))
+        return out
+
+    def stale_check(self, now_s: float) -> list[FdiOutput]:
+        """Live timer hook: evaluate ticks up to ``now_s - max_staleness_s`` (streams silent
+        since then come out STALE). Replay never calls it."""
+        limit = round(now_s * _NS) - self._stale_ns
+        out: list[FdiOutput] = []
+        if all(b.last_ns is None for b in self._buffers.values()):
+            return out
+        self._init_clock()
+        while self._next_tick is not None and self._next_tick <= limit:
+            out.append(self._evaluate(self._next_tick))
+        return out
+
+    # -- internals --------------------------------------------------------------------------
+    def _init_clock(self) -> None:
+        if self._next_tick is None:
+            firsts = [b.first_ns for b in self._wm if b.first_ns is not None] or [
+                b.first_ns for b in self._buffers.values() if b.first_ns is not None]
+            first = min(firsts)
+            self._next_tick = -((-first) // self._period_ns) * self._period_ns
+
+    def _run_ready(self) -> list[FdiOutput]:
+        out: list[FdiOutput] = []
+        lasts = [b.last_ns for b in self._wm]
+        known = [x for x in lasts if x is not None]
+        if not known:
+            return out
+        newest = max(known)
+        if self._next_tick is None:
+            if None in lasts and newest <= min(known) + self._stale_ns:
+                return out
+            self._init_clock()
+        while True:
+            t = self._next_tick
+            assert t is not None
+            watermark = None not in lasts and min(lasts) >= t  # type: ignore[type-var]
+            if not (watermark or newest > t + self._stale_ns):
+                break
+            out.append(self._evaluate(t))
+        return out
+
+    def _evaluate(self, tick_ns: int) -> FdiOutput:
+        stream_status: dict[str, str] = {}
+        for name, buf in self._buffers.items():
+            pend = buf.pending
+            while pend and pend[0][0] <= tick_ns:
+                buf.current = pend.popleft()
+            cur = buf.current
+            if cur is None or tick_ns - cur[0] > self._stale_ns:
+                stream_status[name] = "STALE"
+            elif not cur[2]:
+                stream_status[name] = "INVALID"
+            else:
+                stream_status[name] = "OK"
+        held = self._held_list
+        have = self._have_list
+        bad_sig = self._bad_sig
+        any_stale = False
+        for i, stream, pos in self._sig_table:
+            st = stream_status[stream]
+            if st == "STALE":
+                bad_sig[i] = 2
+                any_stale = True
+                continue
+            v = self._buffers[stream].current[1][pos]  # type: ignore[index]
+            if st == "OK" or math.isfinite(v):
+                held[i] = v
+                have[i] = True
+                bad_sig[i] = 0
+            else:
+                bad_sig[i] = 1
+        for i, h in enumerate(have):
+            if not h and bad_sig[i] == 0:
+                bad_sig[i] = 1
+        if any_stale:
+            self._stats["stale_ticks"] += 1
+        if self._all_have:
+            r = self._runner.step(np.array(held), None)
+        else:
+            self._all_have = all(have)
+            r = self._runner.step(np.array(held), np.array(have))
+        rl = r.tolist()
+        warm = self._runner.warm_list
+        nres = len(rl)
+        stale_r = [False] * nres
+        invalid_r = [False] * nres
+        resid = list(rl)
+        nan = float("nan")
+        for k, sigs in enumerate(self._res_sigs):
+            worst = 0
+            for i in sigs:
+                if bad_sig[i] > worst:
+                    worst = bad_sig[i]
+            if worst == 2:
+                stale_r[k] = True
+                resid[k] = nan
+            elif worst == 1:
+                invalid_r[k] = True
+                resid[k] = nan
+            elif not warm[k]:
+                invalid_r[k] = True
+        out = self._detector.step(tick_ns / _NS, rl, stale=stale_r, invalid=invalid_r)
+        self._next_tick = tick_ns + self._period_ns
+        self._ticks += 1
+        self._stats["ticks"] += 1
+        key = (tuple(stream_status.values()), out.candidates)
+        comp = self._comp_cache.get(key)
+        if comp is None:
+            comp = MappingProxyType(component_status(stream_status, out.candidates))
+            if len(self._comp_cache) < 1024:
+                self._comp_cache[key] = comp
+        return FdiOutput(
+            stamp_s=tick_ns / _NS,
+            residuals=tuple(resid),
+            thresholds=self.threshold_values,
+            states=out.states,
+            fired=out.fired,
+            candidates=out.candidates,
+            support=MappingProxyType(dict(out.support)),
+            stream_status=MappingProxyType(stream_status),
+            component_status=comp,
+            exonerated=MappingProxyType(dict(out.exonerated)),
+        )
+
+
+def component_status(stream_status: Mapping[str, str],
+                     candidates: tuple[tuple[str, ...], ...]) -> dict[str, str]:
+    """Component -> state: FAULT (sole candidate), SUSPECT (in a candidate group with others),
+    else its stream's STALE/INVALID, else OK."""
+    flat = [f for g in candidates for f in g]
+    out: dict[str, str] = {}
+    for comp, (fault, signal) in COMPONENTS.items():
+        st = stream_status.get(stream_of(signal), "OK")
+        if fault in flat:
+            out[comp] = "FAULT" if flat == [fault] else "SUSPECT"
+        elif st != "OK":
+            out[comp] = st
+        else:
+            out[comp] = "OK"
+    return out

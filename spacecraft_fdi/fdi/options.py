@@ -1,0 +1,57 @@
+"""Command-line options shared by ``replay`` and ``calibrate`` (FdiConfig from arguments)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+
+def add_core_options(p: argparse.ArgumentParser, *, thresholds: bool = True) -> None:
+    """Add ``--arrs --model --selection --rate --cutoff --leak`` (+ ``--thresholds``,
+    persistence) to a parser."""
+    p.add_argument("--arrs", default=None, metavar="paper|complete|structural|FILE",
+                   help="ARR set: every ARR of an analysis mode (unselected) or a selection "
+                   "file (default: config/selection.yaml, what fdi_node uses)")
+    p.add_argument("--model", default=None, metavar="FILE",
+                   help="model file (default: the packaged deep_space_probe)")
+    p.add_argument("--rate", type=float, default=10.0, metavar="HZ",
+                   help="evaluation rate (default 10 Hz)")
+    p.add_argument("--max-staleness", type=float, default=0.5, metavar="S",
+                   help="a stream older than this at a tick is STALE (default 0.5 s)")
+    p.add_argument("--cutoff", type=float, default=None, metavar="HZ",
+                   help="state-variable filter cutoff (default: the thresholds file's, 0.1 Hz)")
+    p.add_argument("--leak", type=float, default=None, metavar="S",
+                   help="leaky-integrator time constant (default: thresholds file's, 1000 s)")
+    if thresholds:
+        p.add_argument("--thresholds", default=None, metavar="FILE",
+                       help="thresholds file (default: config/thresholds.yaml)")
+        p.add_argument("--on", type=int, default=3, metavar="N",
+                       help="consecutive exceedances that set FAULT (default 3)")
+        p.add_argument("--off", type=int, default=10, metavar="M",
+                       help="consecutive in-bounds ticks that clear FAULT (default 10)")
+        p.add_argument("--latch", action="store_true", help="keep FAULT once set")
+
+
+def config_from_args(args: argparse.Namespace, *, thresholds: bool = True) -> Any:
+    """Build the :class:`~spacecraft_fdi.fdi.core.FdiConfig` the options describe."""
+    from spacecraft_fdi.fdi.core import FdiConfig
+    from spacecraft_fdi.fdi.setup import ARR_MODES, resolve_arrs
+    from spacecraft_fdi.model import load_model
+
+    over: dict[str, Any] = {"eval_rate_hz": args.rate, "max_staleness_s": args.max_staleness,
+                            "filter_cutoff_hz": args.cutoff, "leak_time_s": args.leak}
+    if args.model:
+        over["model"] = Path(args.model)
+    if args.arrs in ARR_MODES:
+        model = load_model(args.model) if args.model else None
+        over["arrs"] = resolve_arrs(args.arrs, model=model)
+    elif args.arrs:
+        over["selection"] = Path(args.arrs)
+    if thresholds:
+        if args.thresholds:
+            over["thresholds"] = Path(args.thresholds)
+        over.update(persistence_on=args.on, persistence_off=args.off, latch=args.latch)
+    else:
+        over["thresholds"] = None
+    return FdiConfig.default(**over)

@@ -1,0 +1,364 @@
+"""Compile generated residuals into one numeric evaluator, run batch or streaming.
+
+Every known signal a residual reads goes through the same state-variable filter (SVF): the
+binomial low-pass ``H(s) = wc^n / (s + wc)^n`` realised in companion form, whose states are the
+filtered signal and its first ``n-1`` derivatives. The residual is the model relation evaluated
+on these consistently filtered signals: for a relation that is linear in the signals the result
+is exactly ``H(s)`` applied to the ideal residual. ``n = 3`` (``FilterSpec.order``) for every
+bank: first derivatives roll off as ``1/omega^2``, second ones as ``1/omega``;
+``wc = 2*pi*cutoff_hz``. The SVF is discretised exactly for a sample-and-hold
+input (zero-order hold, by matrix exponential) at the evaluation rate.
+
+``integral(e)`` becomes a leaky integrator ``dI/dt = e - I/tau`` (``tau = leak_time_s``),
+discretised by ZOH: ``I[k] = a*I[k-1] + tau*(1-a)*e[k]``, ``a = exp(-dt/tau)``. The unknown
+initial value of the integrated state is replaced by "forgotten over tau": the error this
+makes is the integrated state's content below ``1/tau`` (its slow mean), small for the regulated
+attitude angles and rates it integrates here; a constant gyro bias b gives at most ``tau*b``
+instead of a ramp. See ``docs/residuals.md``.
+
+Sampling: a measurement sample is the signal's value at its stamp, so the ZOH filter sees it
+half a period late; a command (model input, e.g. the torque ``u``) is itself piecewise constant
+from its stamp, which ZOH models exactly. To give both the same lag, the signals listed in
+``held_inputs`` are averaged over two consecutive ticks (a half-sample delay) before the SVF.
+Without this ``ARR1 = J1*der(varpi1) + ux`` moves by ``J1*dt/2*d2(varpi1)/dt2`` whenever the
+command changes quickly (wheel at its torque limit in the gyro saturation cases).
+
+Two ways to run the same discrete filters: :meth:`ResidualBank.batch` (whole recording,
+``scipy.signal.lfilter`` with the transfer functions of the same state-space matrices) and
+:meth:`ResidualBank.stream` (one tick at a time, bounded memory). Both start each signal's filter
+at rest at its first good value (the filter processes the deviation from that value).
+
+Example:
+    >>> from spacecraft_fdi.model import load_model
+    >>> from spacecraft_fdi.analysis.result import Arr
+    >>> from spacecraft_fdi.residuals import generate_residual
+    >>> m = load_model()
+    >>> r = generate_residual(m, Arr("ARR1", ("C18", "C21"), ("f_w1",), ()))
+    >>> bank = compile_residuals([r], m.parameters, rate_hz=10.0)
+    >>> bank.signals, bank.order
+    (('ux', 'varpi1'), 3)
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+import scipy.signal
+import sympy as sp
+
+from spacecraft_fdi.errors import ResidualError
+from spacecraft_fdi.model.expr import der, integral
+from spacecraft_fdi.residuals.generate import (
+    Residual,
+    derivative_order,
+    max_derivative_order,
+    substitute_parameters,
+)
+
+
+@dataclass(frozen=True)
+class FilterSpec:
+    """Numeric settings of the compiled residuals.
+
+    Attributes:
+        cutoff_hz: SVF cutoff ``wc / (2 pi)`` (Hz).
+        leak_time_s: Leaky-integrator time constant ``tau`` (s).
+        warmup_factor: Residuals are INVALID for ``warmup_factor * n / wc`` seconds after their
+            signals' first good sample (filter start-up transient).
+        order: SVF order ``n``, the same for every bank so that a residual's numbers (and its
+            calibrated threshold) do not depend on which other residuals are evaluated with it;
+            derivatives up to order ``n - 1`` are available.
+    """
+
+    cutoff_hz: float = 0.1
+    leak_time_s: float = 1000.0
+    warmup_factor: float = 4.0
+    order: int = 3
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.order, int) and self.order >= 2):
+            raise ResidualError(f"FilterSpec: order must be an integer >= 2, got {self.order!r}")
+        for name in ("cutoff_hz", "leak_time_s", "warmup_factor"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ResidualError(f"FilterSpec: {name} must be a positive number, got {v!r}")
+
+
+def svf_matrices(order: int, cutoff_hz: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """ZOH-discretised binomial SVF ``(Ad, Bd)``; the state is ``[y, y', ..., y^(n-1)]``.
+
+    Example:
+        >>> ad, bd = svf_matrices(2, 1.0, 0.01)
+        >>> ad.shape, bd.shape
+        ((2, 2), (2,))
+    """
+    wc = 2.0 * math.pi * cutoff_hz
+    coeffs = np.poly(np.full(order, -wc))  # s^n + c1 s^(n-1) + ... + cn
+    a = np.zeros((order, order))
+    a[:-1, 1:] = np.eye(order - 1)
+    a[-1, :] = -coeffs[1:][::-1]
+    b = np.zeros(order)
+    b[-1] = wc**order
+    m = np.zeros((order + 1, order + 1))
+    m[:order, :order] = a
+    m[:order, order] = b
+    e = scipy.linalg.expm(m * dt)
+    return e[:order, :order], e[:order, order]
+
+
+def _symbol(name: str, k: int) -> sp.Symbol:
+    return sp.Symbol(f"{name}__d{k}")
+
+
+class ResidualBank:
+    """Compiled residuals sharing one SVF per signal and the leaky integrators.
+
+    Attributes:
+        ids: Residual ids.
+        signals: Known signals read, sorted (column order of :meth:`batch` input).
+        order: SVF order ``n``.
+        uses: ``(R, S)`` bool, residual ``i`` reads signal ``j``.
+        dt: Evaluation period (s).
+        warmup_ticks: Ticks after a signal's first good sample before residuals reading it are
+            valid.
+    """
+
+    def __init__(self, residuals: Sequence[Residual], parameters: Mapping[str, float], *,
+                 rate_hz: float, spec: FilterSpec | None = None,
+                 held_inputs: Sequence[str] = ()) -> None:
+        if not residuals:
+            raise ResidualError("compile_residuals: no residuals to compile")
+        if not (rate_hz > 0 and math.isfinite(rate_hz)):
+            raise ResidualError(f"compile_residuals: rate_hz must be positive, got {rate_hz!r}")
+        self.spec = spec or FilterSpec()
+        self.ids = tuple(r.id for r in residuals)
+        self.dt = 1.0 / rate_hz
+        exprs = [r.numeric(parameters) for r in residuals]
+        leftover = set().union(*(e.free_symbols for e in exprs)) - {
+            sp.Symbol(n) for r in residuals for n in r.known}
+        if leftover:
+            raise ResidualError(f"compile_residuals: symbols {sorted(map(str, leftover))} are "
+                                "neither known signals nor model parameters")
+        self.signals = tuple(sorted({n for r in residuals for n in r.known}))
+        held = set(held_inputs)
+        self.half_delay = np.array([s in held for s in self.signals], dtype=bool)
+        kmax = max(max_derivative_order(e) for e in exprs)
+        self.order = n = self.spec.order
+        if kmax >= n:
+            worst = next(r.id for r, e in zip(residuals, exprs, strict=True)
+                         if max_derivative_order(e) == kmax)
+            raise ResidualError(f"compile_residuals: residual {worst} needs derivative order "
+                                f"{kmax}, the state-variable filter of order {n} gives up to "
+                                f"{n - 1} (FilterSpec.order)")
+        self.ad, self.bd = svf_matrices(n, self.spec.cutoff_hz, self.dt)
+        # derivative atoms -> filter state symbols
+        reps: dict[sp.Expr, sp.Expr] = {}
+        for e in exprs:
+            for app in e.atoms(der):
+                name, k = derivative_order(app)
+                reps[app] = _symbol(name, k)
+        plain = {sp.Symbol(s): _symbol(s, 0) for s in self.signals}
+        exprs = [e.xreplace(reps).xreplace(plain) for e in exprs]
+        # integrals, innermost first, deduplicated
+        self.integrands: list[sp.Expr] = []
+        int_syms: list[sp.Symbol] = []
+        known_int: dict[sp.Expr, sp.Symbol] = {}
+        while any(e.has(integral) for e in exprs):
+            inner = {a for e in exprs for a in e.atoms(integral) if not a.args[0].has(integral)}
+            step: dict[sp.Expr, sp.Symbol] = {}
+            for app in sorted(inner, key=sp.default_sort_key):
+                body = sp.expand(app.args[0])
+                sym = known_int.get(body)
+                if sym is None:
+                    sym = sp.Symbol(f"I__{len(int_syms)}")
+                    known_int[body] = sym
+                    int_syms.append(sym)
+                    self.integrands.append(body)
+                step[app] = sym
+            exprs = [e.xreplace(step) for e in exprs]
+        self.exprs = tuple(exprs)
+        self._fsyms = [_symbol(s, k) for s in self.signals for k in range(n)]
+        self._isyms = int_syms
+        args = self._fsyms + int_syms
+        self._f_stream = sp.lambdify(args, list(exprs), modules="math", cse=True)
+        self._f_batch = sp.lambdify(args, list(exprs), modules="numpy", cse=True)
+        self._int_stream = [sp.lambdify(args, e, modules="math") for e in self.integrands]
+        self._int_batch = [sp.lambdify(args, e, modules="numpy") for e in self.integrands]
+        tau = self.spec.leak_time_s
+        self.leak_a = math.exp(-self.dt / tau)
+        self.leak_b = tau * (1.0 - self.leak_a)
+        # which signals each residual depends on (directly or through its integrals)
+        int_uses = []
+        for body in self.integrands:
+            names = set()
+            for s in body.free_symbols:
+                if str(s).startswith("I__"):
+                    names |= int_uses[int(str(s)[3:])]
+                else:
+                    names.add(str(s).rsplit("__d", 1)[0])
+            int_uses.append(names)
+        self.uses = np.zeros((len(self.ids), len(self.signals)), dtype=bool)
+        for i, e in enumerate(exprs):
+            names = set()
+            for s in e.free_symbols:
+                if str(s).startswith("I__"):
+                    names |= int_uses[int(str(s)[3:])]
+                else:
+                    names.add(str(s).rsplit("__d", 1)[0])
+            for j, sig in enumerate(self.signals):
+                self.uses[i, j] = sig in names
+        self.uses_int = self.uses.astype(np.int64)
+        wc = 2.0 * math.pi * self.spec.cutoff_hz
+        self.warmup_ticks = math.ceil(self.spec.warmup_factor * n / wc / self.dt)
+        # transfer functions of each state output y[k] = Ad x[k] + Bd u[k] (batch path)
+        self._tf: list[tuple[np.ndarray, np.ndarray]] = []
+        for k in range(n):
+            b, a = scipy.signal.ss2tf(self.ad, self.bd[:, None], self.ad[k:k + 1, :],
+                                      self.bd[k:k + 1, None])
+            self._tf.append((np.ravel(b), np.ravel(a)))
+
+    # -- streaming ---------------------------------------------------------------------------
+    def stream(self) -> ResidualStream:
+        """A fresh streaming evaluator (bounded memory: one filter state per signal)."""
+        return ResidualStream(self)
+
+    # -- batch -------------------------------------------------------------------------------
+    def batch(self, x: np.ndarray, have: np.ndarray | None = None
+              ) -> tuple[np.ndarray, np.ndarray]:
+        """Evaluate a whole recording.
+
+        Args:
+            x: ``(N, S)`` signal values per tick (columns = :attr:`signals`), finite, with the
+                last good value held where a sample was bad (as :class:`FdiCore` does).
+            have: ``(N, S)`` bool, a good value has been seen at or before this tick (default:
+                all True).
+
+        Returns:
+            ``(residuals (N, R), warm (N, R) bool)``.
+        """
+        x = np.asarray(x, dtype=float)
+        nt, ns = x.shape
+        if ns != len(self.signals):
+            raise ResidualError(f"batch: expected {len(self.signals)} columns "
+                                f"({', '.join(self.signals)}), got {ns}")
+        have = np.ones_like(x, dtype=bool) if have is None else np.asarray(have, dtype=bool)
+        n = self.order
+        cols: list[np.ndarray] = []
+        since = np.zeros((nt, ns), dtype=np.int64)
+        for j in range(ns):
+            idx = np.flatnonzero(have[:, j])
+            out = np.zeros((nt, n))
+            if idx.size:
+                i0 = idx[0]
+                off = x[i0, j]
+                u = x[i0:, j] - off
+                if self.half_delay[j]:
+                    u = 0.5 * (u + np.concatenate(([u[0]], u[:-1])))
+                for k, (b, a) in enumerate(self._tf):
+                    out[i0:, k] = scipy.signal.lfilter(b, a, u)
+                out[i0:, 0] += off
+                since[i0:, j] = np.arange(1, nt - i0 + 1)
+            cols.extend(out[:, k] for k in range(n))
+        ints: list[np.ndarray] = []
+        zeros = np.zeros(nt)
+        for j, f in enumerate(self._int_batch):
+            later = [zeros] * (len(self._int_batch) - j)
+            e = np.broadcast_to(np.asarray(f(*cols, *ints, *later), dtype=float), (nt,))
+            ints.append(scipy.signal.lfilter([self.leak_b], [1.0, -self.leak_a], e))
+        vals = self._f_batch(*cols, *ints)
+        r = np.column_stack([np.broadcast_to(np.asarray(v, dtype=float), (nt,)) for v in vals])
+        warm_sig = since > self.warmup_ticks
+        warm = np.ones((nt, len(self.ids)), dtype=bool)
+        for i in range(len(self.ids)):
+            cols_i = np.flatnonzero(self.uses[i])
+            if cols_i.size:
+                warm[:, i] = warm_sig[:, cols_i].all(axis=1)
+        return r, warm
+
+
+class ResidualStream:
+    """Streaming evaluation of a :class:`ResidualBank`, one tick per :meth:`step`."""
+
+    def __init__(self, bank: ResidualBank) -> None:
+        self.bank = bank
+        ns = len(bank.signals)
+        self._x = np.zeros((ns, bank.order))
+        self._off = np.zeros(ns)
+        self._started = np.zeros(ns, dtype=bool)
+        self._since = np.zeros(ns, dtype=np.int64)
+        self._ints = [0.0] * len(bank.integrands)
+        self._prev = np.zeros(ns)
+        self._all_started = False
+        self._all_warm = False
+        self._any_half = bool(bank.half_delay.any())
+        self.warm_list = [False] * len(bank.ids)
+        self._adt = bank.ad.T.copy()
+        self._bd = bank.bd.copy()[None, :]
+        self.warm = np.zeros(len(bank.ids), dtype=bool)
+
+    def step(self, x: np.ndarray, have: np.ndarray | None = None) -> np.ndarray:
+        """Advance one tick with signal values ``x`` (S,) (held where bad) and ``have`` (S,)
+        (a good value has been seen; default all); return the residuals (R,)."""
+        b = self.bank
+        x = np.asarray(x, dtype=float)
+        if not self._all_started:
+            hv = np.ones(len(x), dtype=bool) if have is None else np.asarray(have, dtype=bool)
+            new = hv & ~self._started
+            if new.any():
+                self._off[new] = x[new]
+                self._x[new] = 0.0
+                self._prev[new] = 0.0
+                self._started |= new
+            self._all_started = bool(self._started.all())
+            u = np.where(self._started, x - self._off, 0.0)
+        else:
+            u = x - self._off
+        if self._any_half:
+            hd = b.half_delay
+            prev = self._prev
+            self._prev = u
+            u = np.where(hd, 0.5 * (u + prev), u)
+        self._x = self._x @ self._adt + u[:, None] * self._bd
+        self._since += self._started
+        vals = self._x.copy()
+        vals[:, 0] += self._off
+        args = vals.ravel().tolist()
+        ints = self._ints
+        nint = len(ints)
+        for j, f in enumerate(b._int_stream):
+            e = float(f(*args, *ints[:j], *([0.0] * (nint - j))))
+            ints[j] = b.leak_a * ints[j] + b.leak_b * e
+        r = np.asarray(b._f_stream(*args, *ints), dtype=float)
+        if not self._all_warm:
+            cold = (self._since <= b.warmup_ticks).astype(np.int64)
+            self.warm = (b.uses_int @ cold) == 0
+            self.warm_list = self.warm.tolist()
+            self._all_warm = bool(self.warm.all())
+        return r
+
+
+def compile_residuals(residuals: Sequence[Residual], parameters: Mapping[str, float], *,
+                      rate_hz: float, spec: FilterSpec | None = None,
+                      held_inputs: Sequence[str] = ()) -> ResidualBank:
+    """Compile residuals for evaluation at ``rate_hz`` (see the module docstring).
+
+    Raises:
+        ResidualError: nothing to compile, bad rate, or symbols that are neither signals nor
+            parameters.
+    """
+    return ResidualBank(residuals, parameters, rate_hz=rate_hz, spec=spec,
+                        held_inputs=held_inputs)
+
+
+__all__ = [
+    "FilterSpec",
+    "ResidualBank",
+    "ResidualStream",
+    "compile_residuals",
+    "substitute_parameters",
+    "svf_matrices",
+]

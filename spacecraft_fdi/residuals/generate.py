@@ -1,0 +1,361 @@
+"""Residual generation: turn an ARR (a set of model equations) into one residual expression.
+
+For an ARR with equations E and unknowns X (|E| = |X| + 1, or more equations than needed):
+
+1. Every *candidate* is a residual equation ``e_r`` in E plus a perfect matching of |X| other
+   equations to the unknowns. Each matched equation computes its variable either
+   algebraically (``sympy.solve``; the variable appears undifferentiated) or, when the variable
+   appears only as ``der(x)``, by integration (``x = integral(...)``, unknown initial value).
+2. The matched equations are solved in dependency order (a cyclic order is rejected); a
+   derivative of a computed variable is obtained by the chain rule
+   (:func:`spacecraft_fdi.model.expr.time_derivative`), of an integrated one by dropping the
+   integral.
+3. The residual is ``left - right`` of ``e_r`` with every unknown substituted: an expression in
+   known signals, their time derivatives and integrals, and the faults (kept symbolically:
+   setting them to zero gives the computable residual; keeping them gives its fault response).
+   A denominator that depends on signals is multiplied out (same zero set, no division by a
+   near-zero rate).
+4. Among the candidates the cheapest wins, by :func:`candidate_cost`: (derivative order above
+   one, integrals, signal-dependent denominator, derivative order, operation count, position).
+
+Nothing here knows the spacecraft: changing the model file changes the residuals.
+
+Example:
+    >>> from spacecraft_fdi.model import load_model
+    >>> from spacecraft_fdi.analysis.result import Arr
+    >>> m = load_model()
+    >>> r = generate_residual(m, Arr("ARR8", ("C2", "C5", "C16"), ("f2", "f_theta"), ()))
+    >>> r.residual_equation, str(r.expr)
+    ('C2', 'g2 + w0 - der(theta_u)')
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+from spacecraft_fdi.analysis.result import Arr
+from spacecraft_fdi.errors import ResidualError
+from spacecraft_fdi.model.expr import der, integral, time_derivative
+from spacecraft_fdi.model.model import Equation, Model
+
+_MAX_CANDIDATES = 20000
+_ENOUGH = 8
+
+
+@dataclass(frozen=True)
+class Step:
+    """One matched equation: ``equation`` computes ``variable`` by ``how`` (solve/integrate)."""
+
+    equation: str
+    variable: str
+    how: str
+    value: sp.Expr = field(compare=False)
+
+
+@dataclass(frozen=True)
+class Residual:
+    """A residual generated from a model and an ARR.
+
+    Attributes:
+        id: The ARR id.
+        equations: The ARR's equations.
+        faults: Faults the ARR is (structurally) sensitive to.
+        residual_equation: The equation evaluated as the residual.
+        steps: How each unknown was computed, in evaluation order.
+        fault_expr: The residual with the fault symbols kept (its fault response).
+        expr: The computable residual (faults = 0); symbols are known signals and parameters,
+            with ``der(...)`` and ``integral(...)``.
+        known: Known signals it reads, sorted.
+        cost: The :func:`candidate_cost` tuple that chose it.
+        candidates: How many (residual equation, matching) candidates were valid.
+    """
+
+    id: str
+    equations: tuple[str, ...]
+    faults: tuple[str, ...]
+    residual_equation: str
+    steps: tuple[Step, ...]
+    fault_expr: sp.Expr = field(compare=False)
+    expr: sp.Expr = field(compare=False)
+    known: tuple[str, ...] = ()
+    cost: tuple[int, ...] = ()
+    candidates: int = 0
+
+    def numeric(self, parameters: Mapping[str, float]) -> sp.Expr:
+        """``expr`` with the model parameters substituted."""
+        return substitute_parameters(self.expr, parameters)
+
+    def describe(self) -> str:
+        """One line per step and the residual, for ``spacecraft-fdi residuals``."""
+        lines = [f"{self.id}: equations {' '.join(self.equations)}; faults "
+                 f"{' '.join(self.faults) or '-'}; residual equation {self.residual_equation}"]
+        for s in self.steps:
+            lines.append(f"  {s.variable} from {s.equation} ({s.how}): {s.value}")
+        lines.append(f"  r = {self.expr}")
+        return "\n".join(lines)
+
+
+def substitute_parameters(expr: sp.Expr, parameters: Mapping[str, float]) -> sp.Expr:
+    """Replace parameter symbols (also inside ``der``/``integral``) by their values."""
+    subs = {sp.Symbol(k): sp.Float(v) for k, v in parameters.items()}
+    return expr.xreplace(subs)
+
+
+def derivative_order(app: sp.Expr) -> tuple[str, int]:
+    """``der(der(x))`` -> ``('x', 2)``; a symbol -> ``(name, 0)``."""
+    k = 0
+    while isinstance(app, der):
+        app = app.args[0]
+        k += 1
+    return str(app), k
+
+
+def max_derivative_order(expr: sp.Expr, names: Iterable[str] | None = None) -> int:
+    """Highest derivative order of a signal in ``expr`` (restricted to ``names`` if given)."""
+    keep = None if names is None else set(names)
+    best = 0
+    for app in expr.atoms(der):
+        name, k = derivative_order(app)
+        if keep is None or name in keep:
+            best = max(best, k)
+    return best
+
+
+def candidate_cost(expr: sp.Expr, known: Iterable[str], *, signal_denominator: bool,
+                   order: int) -> tuple[int, int, int, int, int, int]:
+    """Cost of a candidate residual, smallest wins (documented in ``docs/residuals.md``).
+
+    ``(derivative order above 1, number of integrals, 1 if a signal-dependent denominator had
+    to be multiplied out, highest derivative order, operation count, position of the residual
+    equation in the ARR)``. First derivatives come from the state-variable filter that every
+    signal goes through anyway (noise gain ~ bandwidth); each further order multiplies the
+    noise by the bandwidth again, so second derivatives are avoided first; then integrals
+    (unknown initial values, drift); then divisions by signals (ill-conditioned near zero);
+    then keep it small.
+    """
+    k = max_derivative_order(expr, known)
+    return (max(k - 1, 0), len(expr.atoms(integral)), int(signal_denominator), k,
+            int(sp.count_ops(expr)), order)
+
+
+_CACHE: dict[tuple[object, ...], Residual] = {}
+
+
+def generate_residual(model: Model, arr: Arr) -> Residual:
+    """Derive the residual of ``arr`` from ``model`` (see the module docstring).
+
+    Results are cached per process by content (the ARR's equation texts, the signal classes
+    and parameter names), so a changed model file gives a fresh derivation.
+
+    Raises:
+        ResidualError: an equation is not in the model, the ARR is not overdetermined, or no
+            (residual equation, matching) candidate can be solved.
+    """
+    try:
+        eqs = [model.equation(e) for e in arr.equations]
+    except KeyError as exc:
+        raise ResidualError(f"{arr.id}: {exc.args[0]}") from None
+    key = (arr.id, tuple(arr.faults), tuple((e.id, e.lhs, e.expr) for e in eqs),
+           model.unknown, model.known, model.faults, tuple(sorted(model.parameters)))
+    hit = _CACHE.get(key)
+    if hit is None:
+        hit = _CACHE[key] = _generate(model, arr, eqs)
+    return hit
+
+
+def _generate(model: Model, arr: Arr, eqs: list[Equation]) -> Residual:
+    unknown = set(model.unknown)
+    xs = sorted(set().union(*(e.signals for e in eqs)) & unknown)
+    if len(eqs) < len(xs) + 1:
+        raise ResidualError(f"{model.source}: {arr.id}: {len(eqs)} equations "
+                            f"({' '.join(arr.equations)}) for {len(xs)} unknowns ({' '.join(xs)}):"
+                            " not overdetermined, no residual")
+    known = set(model.known)
+    faults = set(model.faults)
+    params = frozenset(model.parameters)
+    best: tuple[tuple[int, ...], Residual] | None = None
+    valid = 0
+    # Enumerate the structures first (cheap), then solve them fewest integrations first; stop
+    # once a candidate without second derivatives, integrals or signal denominators is found
+    # and _ENOUGH more have been tried (large non-minimal sets have hundreds of matchings).
+    structures = []
+    for order, e_r in enumerate(eqs):
+        rest = [e for e in eqs if e is not e_r]
+        for matching in _matchings(rest, xs):
+            n_int = sum(1 for x, e in matching.items() if not _appearances(e, x)[0])
+            structures.append((n_int, order, len(structures), e_r, matching))
+            if len(structures) >= _MAX_CANDIDATES:
+                break
+    structures.sort(key=lambda c: c[:3])
+    since_good = None
+    for _n_int, order, _i, e_r, matching in structures:
+        if since_good is not None:
+            since_good += 1
+            if since_good > _ENOUGH:
+                break
+        built = _build(e_r, matching, xs, known | faults, params)
+        if built is None:
+            continue
+        steps, fexpr, denom = built
+        valid += 1
+        rexpr = _zero_faults(fexpr, faults)
+        if rexpr == 0:
+            continue
+        cost = candidate_cost(rexpr, known, signal_denominator=denom, order=order)
+        if since_good is None and cost[:3] == (0, 0, 0):
+            since_good = 0
+        if best is None or cost < best[0]:
+            names = sorted(str(s) for s in rexpr.free_symbols if str(s) in known)
+            res = Residual(id=arr.id, equations=tuple(arr.equations),
+                           faults=tuple(arr.faults), residual_equation=e_r.id,
+                           steps=tuple(steps), fault_expr=fexpr, expr=rexpr,
+                           known=tuple(names), cost=cost)
+            best = (cost, res)
+    if best is None:
+        raise ResidualError(f"{model.source}: {arr.id}: no residual equation and matching of "
+                            f"{' '.join(arr.equations)} to the unknowns {' '.join(xs)} can be "
+                            "solved (algebraic loops, several roots, or only higher derivatives)")
+    res = best[1]
+    return Residual(id=res.id, equations=res.equations, faults=res.faults,
+                    residual_equation=res.residual_equation, steps=res.steps,
+                    fault_expr=res.fault_expr, expr=res.expr, known=res.known, cost=res.cost,
+                    candidates=valid)
+
+
+def generate_residuals(model: Model, arrs: Sequence[Arr]) -> tuple[Residual, ...]:
+    """:func:`generate_residual` for each ARR, in order."""
+    return tuple(generate_residual(model, a) for a in arrs)
+
+
+# -- internals -------------------------------------------------------------------------------
+def _matchings(eqs: Sequence[Equation], xs: Sequence[str]) -> Iterable[dict[str, Equation]]:
+    """Every assignment of distinct equations to the unknowns xs (each containing its var)."""
+    if len(eqs) < len(xs):
+        return
+    options = [[e for e in eqs if x in e.signals] for x in xs]
+    if any(not o for o in options):
+        return
+    for combo in itertools.product(*options):
+        if len({id(e) for e in combo}) == len(combo):
+            yield dict(zip(xs, combo, strict=True))
+
+
+def _zero_faults(expr: sp.Expr, faults: set[str]) -> sp.Expr:
+    reps: dict[sp.Expr, sp.Expr] = {}
+    for app in expr.atoms(der):
+        name, _k = derivative_order(app)
+        if name in faults:
+            reps[app] = sp.Integer(0)
+    expr = expr.xreplace(reps)
+    expr = expr.xreplace({sp.Symbol(f): sp.Integer(0) for f in faults})
+    return sp.expand(expr)
+
+
+def _appearances(eq: Equation, x: str) -> tuple[bool, set[int]]:
+    """(x appears undifferentiated, set of derivative orders of x) in eq."""
+    body = eq.residual
+    sym = sp.Symbol(x)
+    orders = set()
+    reps = {}
+    for app in body.atoms(der):
+        name, k = derivative_order(app)
+        if name == x:
+            orders.add(k)
+        reps[app] = sp.Dummy()
+    plain = sym in body.xreplace(reps).free_symbols
+    return plain, orders
+
+
+def _build(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[str],
+           allowed: set[str], params: frozenset[str]
+           ) -> tuple[list[Step], sp.Expr, bool] | None:
+    """Solve the matching in dependency order and substitute into e_r; None if impossible."""
+    how: dict[str, str] = {}
+    for x, e in matching.items():
+        plain, orders = _appearances(e, x)
+        if plain and not orders:
+            how[x] = "solve"
+        elif not plain and orders == {1}:
+            how[x] = "integrate"
+        else:
+            return None
+    deps = {x: (matching[x].signals & set(xs)) - {x} for x in xs}
+    order: list[str] = []
+    done: set[str] = set()
+    while len(order) < len(xs):
+        ready = [x for x in xs if x not in done and deps[x] <= done]
+        if not ready:
+            return None  # algebraic loop
+        for x in ready:
+            order.append(x)
+            done.add(x)
+    values: dict[str, sp.Expr] = {}
+    steps: list[Step] = []
+    for x in order:
+        e = matching[x]
+        body = _substitute(e.residual, values, params)
+        if body is None:
+            return None
+        if how[x] == "solve":
+            sols = _solve(body, sp.Symbol(x))
+        else:
+            d = sp.Dummy("d")
+            sols = _solve(body.xreplace({der(sp.Symbol(x)): d}), d)
+            sols = [integral(s) for s in sols]
+        if len(sols) != 1:
+            return None
+        value = sols[0]
+        values[x] = value
+        steps.append(Step(equation=e.id, variable=x, how=how[x], value=value))
+    resid = _substitute(e_r.residual, values, params)
+    if resid is None:
+        return None
+    resid, denom = _clear_denominator(resid, allowed)
+    names = {str(s) for s in resid.free_symbols}
+    if names - allowed - params:
+        return None
+    return steps, resid, denom
+
+
+def _solve(body: sp.Expr, var: sp.Symbol) -> list[sp.Expr]:
+    # Isolate der/integral atoms so sympy treats them as opaque symbols.
+    atoms = {a: sp.Dummy() for a in body.atoms(der) | body.atoms(integral)}
+    back = {v: k for k, v in atoms.items()}
+    if var in atoms:
+        return []
+    try:
+        sols = sp.solve(body.xreplace(atoms), var, dict=False)
+    except (NotImplementedError, ValueError):
+        return []
+    return [s.xreplace(back) for s in sols]
+
+
+def _substitute(expr: sp.Expr, values: Mapping[str, sp.Expr],
+                params: frozenset[str]) -> sp.Expr | None:
+    """Replace computed unknowns and their derivatives (chain rule) in ``expr``."""
+    reps: dict[sp.Expr, sp.Expr] = {}
+    for app in expr.atoms(der):
+        name, k = derivative_order(app)
+        if name in values:
+            v = values[name]
+            for _ in range(k):
+                v = time_derivative(v, params)
+            reps[app] = v
+    out = expr.xreplace(reps)
+    out = out.xreplace({sp.Symbol(n): v for n, v in values.items()})
+    return out
+
+
+def _clear_denominator(expr: sp.Expr, allowed: set[str]) -> tuple[sp.Expr, bool]:
+    atoms = {a: sp.Dummy() for a in expr.atoms(der) | expr.atoms(integral)}
+    back = {v: k for k, v in atoms.items()}
+    body = sp.together(expr.xreplace(atoms))
+    num, den = sp.fraction(body)
+    den_names = {str(s) for s in den.xreplace(back).free_symbols}
+    if den_names & allowed:
+        return sp.expand(num.xreplace(back)), True
+    return sp.expand(body.xreplace(back)), False

@@ -1,0 +1,184 @@
+"""FdiCore: stream alignment, interleaving independence, NaN/out-of-order/stale policy,
+streaming == batch."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from spacecraft_fdi.errors import ConfigError
+from spacecraft_fdi.fdi import FdiConfig, FdiCore
+from spacecraft_fdi.fdi.batch import interleave, run_batch, run_streaming
+from spacecraft_fdi.fdi.setup import resolve_arrs
+from spacecraft_fdi.sim import load_sim_config
+from spacecraft_fdi.sim.scenario import scenario_from_dict
+from spacecraft_fdi.sim.simulator import simulate
+
+
+@pytest.fixture(scope="module")
+def paper_config():
+    return FdiConfig.default(arrs=resolve_arrs("paper"))
+
+
+@pytest.fixture(scope="module")
+def short_case5():
+    """300 s with wheel 1 friction from 150 s (the case-5 fault, earlier)."""
+    sc = scenario_from_dict({"duration": 300.0, "seed": 5, "faults": [
+        {"target": "wheel1", "type": "friction", "start": 150.0, "magnitude": 0.005}]})
+    res = simulate(load_sim_config(), sc, truth=False)
+    return {s: (d.stamps_ns, d.values) for s, d in res.streams.items()}
+
+
+def _key(outs):
+    return [(o.stamp_s, o.residuals, o.states, o.fired, o.candidates, dict(o.stream_status))
+            for o in outs]
+
+
+def _same(a, b):
+    assert len(a) == len(b)
+    for x, y in zip(a, b, strict=True):
+        assert x.stamp_s == y.stamp_s
+        assert x.states == y.states and x.fired == y.fired and x.candidates == y.candidates
+        assert dict(x.stream_status) == dict(y.stream_status)
+        for u, v in zip(x.residuals, y.residuals, strict=True):
+            assert (math.isnan(u) and math.isnan(v)) or u == v
+
+
+def test_interleaving_does_not_matter(paper_config, short_case5):
+    samples = interleave(short_case5)
+    ref = run_streaming(paper_config, samples)
+    assert ref and ref[-1].fired == ("ARR1",)
+    rng = np.random.default_rng(7)
+    for _ in range(2):
+        # random arrival delays below max_staleness, per-stream order kept
+        delay = rng.uniform(0.0, 0.4, len(samples))
+        arrival = [(s[1] + d, i) for i, (s, d) in enumerate(zip(samples, delay, strict=True))]
+        order = [i for _a, i in sorted(arrival)]
+        per_stream_last: dict[str, float] = {}
+        shuffled = []
+        for i in order:
+            shuffled.append(samples[i])
+        # sorting by arrival may swap two samples of one stream: restore per-stream order
+        by_stream: dict[str, list] = {}
+        for s in samples:
+            by_stream.setdefault(s[0], []).append(s)
+        pos = dict.fromkeys(by_stream, 0)
+        fixed = []
+        for s in shuffled:
+            fixed.append(by_stream[s[0]][pos[s[0]]])
+            pos[s[0]] += 1
+            per_stream_last[s[0]] = s[1]
+        assert fixed != samples
+        _same(run_streaming(paper_config, fixed), ref)
+
+
+def test_streaming_equals_batch(paper_config, short_case5):
+    ref = run_streaming(paper_config, interleave(short_case5))
+    bat = run_batch(paper_config, short_case5)
+    assert len(ref) == len(bat)
+    assert [o.states for o in ref] == [o.states for o in bat]
+    assert [o.candidates for o in ref] == [o.candidates for o in bat]
+    a = np.array([o.residuals for o in ref])
+    b = np.array([o.residuals for o in bat])
+    scale = np.nanmax(np.abs(a), axis=0)
+    assert np.all(np.nanmax(np.abs(a - b), axis=0) <= 1e-9 * scale)
+
+
+def test_nan_marks_invalid_and_does_not_poison(paper_config, short_case5):
+    samples = interleave(short_case5)
+    bad = list(samples)
+    hits = [i for i, s in enumerate(samples) if s[0] == "gyro" and 100.0 <= s[1] < 100.25]
+    for i in hits:
+        st, stamp, vals = bad[i]
+        bad[i] = (st, stamp, (float("nan"), vals[1], vals[2]))
+    core = FdiCore(paper_config)
+    outs = run_streaming(core, bad)
+    assert core.stats["nan_samples"] == len(hits) == 3
+    by_t = {round(o.stamp_s, 3): o for o in outs}
+    ids = core.residual_ids
+    o = by_t[100.1]
+    uses_g1 = [i for i, r in enumerate(ids) if "g1" in core.residual_signals[r]]
+    assert o.stream_status["gyro"] == "INVALID"
+    for i in range(len(ids)):
+        if i in uses_g1:
+            assert o.states[i] == "INVALID" and math.isnan(o.residuals[i])
+        else:
+            assert o.states[i] != "INVALID" and math.isfinite(o.residuals[i])
+    # afterwards every residual is finite again, and the run equals one where the bad sample
+    # was replaced by the held (last good) value: hold-last-good is the documented policy
+    held = list(samples)
+    prev = samples[hits[0] - 4] if samples[hits[0] - 4][0] == "gyro" else None
+    last_good = next(s for s in reversed(samples[:hits[0]]) if s[0] == "gyro")
+    for i in hits:
+        st, stamp, vals = held[i]
+        held[i] = (st, stamp, (last_good[2][0], vals[1], vals[2]))
+    ref = run_streaming(paper_config, held)
+    del prev
+    late = [o for o in outs if o.stamp_s > 101.0]
+    assert all(all(math.isfinite(v) for v in o.residuals) for o in late)
+    ref_late = [o for o in ref if o.stamp_s > 101.0]
+    for x, y in zip(late, ref_late, strict=True):
+        assert x.residuals == y.residuals
+
+
+def test_out_of_order_and_duplicates_are_ignored_and_counted(paper_config):
+    core = FdiCore(paper_config)
+    core.ingest("gyro", 1.0, (0.0, 0.0, 0.0))
+    core.ingest("gyro", 1.0, (9.0, 9.0, 9.0))
+    core.ingest("gyro", 0.5, (9.0, 9.0, 9.0))
+    core.ingest("nonsense", 1.0, (0.0,))
+    core.ingest("gyro", 1.1, (0.0, 0.0))
+    st = core.stats
+    assert (st["duplicate"], st["out_of_order"], st["unknown_stream"], st["bad_width"]) == (
+        1, 1, 1, 1)
+    assert st["samples"] == 1
+
+
+def test_a_silent_stream_goes_stale_and_recovers(paper_config, short_case5):
+    samples = [s for s in interleave(short_case5)
+               if not (s[0] == "uv_sensor" and 120.0 <= s[1] < 130.0)]
+    outs = run_streaming(paper_config, samples)
+    by_t = {round(o.stamp_s, 3): o for o in outs}
+    core = FdiCore(paper_config)
+    ids = core.residual_ids
+    i7 = ids.index("ARR7")
+    assert by_t[125.0].stream_status["uv_sensor"] == "STALE"
+    assert by_t[125.0].states[i7] == "STALE" and math.isnan(by_t[125.0].residuals[i7])
+    assert by_t[125.0].states[ids.index("ARR1")] == "OK"
+    assert by_t[119.9].stream_status["uv_sensor"] == "OK"
+    assert by_t[140.0].stream_status["uv_sensor"] == "OK"
+
+
+def test_stale_check_when_every_input_stops(paper_config, short_case5):
+    core = FdiCore(paper_config)
+    for s in interleave(short_case5):
+        if s[1] > 50.0:
+            break
+        core.ingest(*s)
+    outs = core.stale_check(60.0)
+    assert outs and outs[-1].stamp_s == pytest.approx(59.5)
+    assert set(outs[-1].stream_status.values()) == {"STALE"}
+    assert set(outs[-1].states) == {"STALE"}
+    assert outs[-1].component_status["gyro1"] == "STALE"
+
+
+def test_config_is_validated():
+    with pytest.raises(ConfigError, match="eval_rate_hz must be"):
+        FdiConfig.default(eval_rate_hz=0.0)
+    with pytest.raises(ConfigError, match="persistence_on must be"):
+        FdiConfig.default(persistence_on=0)
+
+
+def test_thresholds_from_another_rate_are_refused():
+    with pytest.raises(ConfigError, match=r"calibrated at eval_rate_hz=10\.0"):
+        FdiCore(FdiConfig.default(arrs=resolve_arrs("paper"), eval_rate_hz=20.0))
+
+
+def test_api_surface(paper_config):
+    core = FdiCore(paper_config)
+    assert core.residual_ids == tuple(f"ARR{i}" for i in range(1, 9))
+    assert core.signature["ARR7"] == ("f1", "f3", "f_phi")
+    assert set(core.faults) == {"f1", "f2", "f3", "f_phi", "f_theta", "f_w1", "f_w2", "f_w3"}
+    assert core.ingest("gyro", 0.0, (0.0, 0.0, 0.0)) == []

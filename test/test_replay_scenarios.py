@@ -1,0 +1,122 @@
+"""End-to-end acceptance on the packaged scenarios (simulated in-process, and through MCAP)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from spacecraft_fdi.cli import main
+from spacecraft_fdi.fdi import FdiConfig
+from spacecraft_fdi.fdi.batch import run_batch
+from spacecraft_fdi.fdi.calibration import simulate_streams
+from spacecraft_fdi.fdi.replay import replay_bag, summarize
+from spacecraft_fdi.fdi.setup import build_pipeline, resolve_arrs
+from spacecraft_fdi.resources import config_path
+
+PAPER_EXPECTED = {
+    "case1": (["ARR7"], [["f_phi"]]),
+    "case2": (["ARR8"], [["f_theta"]]),
+    "case3": (["ARR4", "ARR5", "ARR6", "ARR7"], [["f1", "f3"]]),
+    "case4": (["ARR4", "ARR5", "ARR6", "ARR7"], [["f1", "f3"]]),
+    "case5": (["ARR1"], [["f_w1"]]),
+}
+
+
+@pytest.fixture(scope="module")
+def cases():
+    return {c: simulate_streams(c) for c in PAPER_EXPECTED}
+
+
+@pytest.fixture(scope="module")
+def paper_pipeline():
+    return build_pipeline(FdiConfig.default(arrs=resolve_arrs("paper")))
+
+
+def _summary(pipe, streams, onset):
+    outs = run_batch(pipe, streams)
+    return summarize(outs, residual_ids=pipe.residual_ids, start_s=0.0,
+                     end_s=outs[-1].stamp_s, fault_onset_s=onset)
+
+
+@pytest.mark.parametrize("case", sorted(PAPER_EXPECTED))
+def test_paper_arrs_give_the_papers_patterns(cases, paper_pipeline, case):
+    streams, onset = cases[case]
+    s = _summary(paper_pipeline, streams, onset)
+    fired, candidates = PAPER_EXPECTED[case]
+    assert s["fired"] == fired
+    assert s["candidates"] == candidates
+    assert s["first_alarm_time"] >= onset       # nothing before the fault
+    assert 0.0 <= s["detection_delay"] < 30.0
+
+
+@pytest.mark.parametrize(("case", "expected"), [("case3", [["f1"]]), ("case4", [["f3"]])])
+def test_gyro_separating_set_isolates_gyro1_from_gyro3(cases, case, expected):
+    pipe = build_pipeline(FdiConfig.default(
+        arrs=resolve_arrs(config_path("selection_gyro_separating.yaml"))))
+    streams, onset = cases[case]
+    s = _summary(pipe, streams, onset)
+    assert s["candidates"] == expected
+    assert s["first_alarm_time"] >= onset
+
+
+def test_nominal_raises_no_alarm_two_seeds(paper_pipeline):
+    for seed in (1, 2):
+        streams, _ = simulate_streams("nominal", seed=seed)
+        s = _summary(paper_pipeline, streams, None)
+        assert s["fired"] == [] and s["candidates"] == [] and s["first_alarm_time"] is None
+
+
+@pytest.mark.slow
+def test_nominal_raises_no_alarm_ten_seeds():
+    pipe = build_pipeline(FdiConfig.default(arrs=resolve_arrs("paper")))
+    sep = build_pipeline(FdiConfig.default(
+        arrs=resolve_arrs(config_path("selection_gyro_separating.yaml"))))
+    for seed in range(1, 11):
+        streams, _ = simulate_streams("nominal", seed=seed)
+        for p in (pipe, sep):
+            s = _summary(p, streams, None)
+            assert s["fired"] == [], (seed, s["alarms"])
+
+
+def test_replay_of_an_mcap_through_the_cli(tmp_path):
+    from spacecraft_fdi.ros.simbag import write_sim_bag
+    from spacecraft_fdi.sim import Simulator, load_sim_config
+    from spacecraft_fdi.sim.scenario import scenario_from_dict
+
+    sc = scenario_from_dict({"duration": 200.0, "seed": 3, "faults": [
+        {"target": "uv_y", "type": "bias", "start": 120.0, "magnitude": 0.005}]})
+    bag = tmp_path / "uvy.mcap"
+    write_sim_bag(bag, Simulator(load_sim_config(), sc))
+    out = tmp_path / "summary.json"
+    assert main(["replay", str(bag), "--arrs", "paper", "--json", str(out)]) == 0
+    s = json.loads(out.read_text())
+    assert {"duration", "first_alarm_time", "fired", "alarms", "candidates",
+            "detection_delay"} <= set(s)
+    assert s["fired"] == ["ARR8"] and s["candidates"] == [["f_theta"]]
+    assert s["fault_onset"] == pytest.approx(120.0)
+    assert 0.0 <= s["detection_delay"] < 5.0
+    assert s["alarms"][0] == {"residual": "ARR8", "time": s["first_alarm_time"]}
+    assert s["duration"] == pytest.approx(199.9, abs=0.11)
+    # the library call gives the same, streaming and batch
+    cfg = FdiConfig.default(arrs=resolve_arrs("paper"))
+    a = replay_bag(bag, config=cfg)
+    b = replay_bag(bag, config=cfg, engine="batch")
+    assert a.summary["fired"] == b.summary["fired"] == s["fired"]
+    assert a.summary["alarms"] == b.summary["alarms"] == s["alarms"]
+    ra = np.array([o.residuals for o in a.outputs])
+    rb = np.array([o.residuals for o in b.outputs])
+    assert np.allclose(ra, rb, rtol=0, atol=1e-9 * np.nanmax(np.abs(ra)), equal_nan=True)
+
+
+def test_replay_rejects_a_bag_without_sensor_topics(tmp_path):
+    from spacecraft_fdi.bag import BagWriter
+    from spacecraft_fdi.errors import BagError
+    from spacecraft_fdi.fdi.replay import read_bag_samples
+
+    bag = tmp_path / "empty.mcap"
+    with BagWriter(bag) as w:
+        w.add_topic("/other", "std_msgs/msg/String")
+    with pytest.raises(BagError, match="none of the topics"):
+        read_bag_samples(bag)

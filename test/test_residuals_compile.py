@@ -1,0 +1,117 @@
+"""Compiled residuals: batch == streaming, filter accuracy, NaN does not poison."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from spacecraft_fdi.analysis import analyze
+from spacecraft_fdi.errors import ResidualError
+from spacecraft_fdi.model import load_model
+from spacecraft_fdi.residuals import generate_residuals
+from spacecraft_fdi.residuals.compile import FilterSpec, compile_residuals, svf_matrices
+
+
+@pytest.fixture(scope="module")
+def bank():
+    model = load_model()
+    res = generate_residuals(model, analyze(model, mode="paper").arrs)
+    return compile_residuals(res, model.parameters, rate_hz=10.0, held_inputs=model.inputs)
+
+
+def _signals(n: int, k: int, seed: int = 0) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    base = rng.normal(size=k) * 30.0
+    return base + np.cumsum(rng.normal(size=(n, k)), axis=0) * 1e-3
+
+
+def test_batch_equals_streaming(bank):
+    x = _signals(5000, len(bank.signals))
+    have = np.ones_like(x, dtype=bool)
+    have[:40, 2] = False  # one signal starts late
+    rb, wb = bank.batch(x, have)
+    st = bank.stream()
+    rows, warm = [], []
+    for xi, hi in zip(x, have, strict=True):
+        rows.append(st.step(xi, hi))
+        warm.append(st.warm.copy())
+    rs = np.array(rows)
+    scale = np.max(np.abs(rb), axis=0)
+    assert np.all(np.max(np.abs(rb - rs), axis=0) <= 1e-9 * scale)
+    assert np.array_equal(np.array(warm), wb)
+
+
+def test_svf_derivative_of_a_ramp_and_a_sine():
+    # the SVF's first derivative of a ramp converges to the slope, of a slow sine to its rate
+    from spacecraft_fdi.analysis.result import Arr
+    from spacecraft_fdi.residuals import generate_residual
+
+    model = load_model()
+    r = generate_residual(model, Arr("ARR8", ("C2", "C5", "C16"), ("f2", "f_theta"), ()))
+    bank = compile_residuals([r], model.parameters, rate_hz=10.0, spec=FilterSpec(cutoff_hz=0.1))
+    t = np.arange(0, 200, 0.1)
+    slope = 2e-4
+    # theta_u ramps at slope, g2 = slope - w0: the relation holds, the residual must vanish
+    x = np.column_stack([slope - model.parameters["w0"] + 0 * t, slope * t])
+    res, warm = bank.batch(x)
+    assert np.max(np.abs(res[warm])) < 1e-3 * slope   # warm-up tail
+    assert np.max(np.abs(res[-500:])) < 1e-6 * slope   # settled: exact
+    w = 2 * math.pi * 0.005
+    x = np.column_stack([1e-3 * w * np.cos(w * t) - model.parameters["w0"], 1e-3 * np.sin(w * t)])
+    res, warm = bank.batch(x)
+    # a 0.005 Hz signal through a 0.1 Hz filter: relative error ~ phase lag of 3 poles
+    assert np.max(np.abs(res[warm])) < 0.2 * 1e-3 * w
+
+
+def test_svf_matrices_are_a_stable_discretisation():
+    ad, bd = svf_matrices(3, 0.1, 0.1)
+    assert np.all(np.abs(np.linalg.eigvals(ad)) < 1)
+    # unit DC gain on the filtered signal, zero steady-state derivatives
+    x = np.linalg.solve(np.eye(3) - ad, bd)
+    assert np.allclose(x, [1.0, 0.0, 0.0], atol=1e-12)
+
+
+def test_bad_rate_and_empty_bank_are_refused():
+    model = load_model()
+    with pytest.raises(ResidualError, match="no residuals"):
+        compile_residuals([], model.parameters, rate_hz=10.0)
+    res = generate_residuals(model, analyze(model, mode="paper").arrs[:1])
+    with pytest.raises(ResidualError, match="rate_hz must be positive"):
+        compile_residuals(res, model.parameters, rate_hz=0.0)
+    with pytest.raises(ResidualError, match="cutoff_hz must be a positive number"):
+        FilterSpec(cutoff_hz=-1.0)
+
+
+def test_batch_wrong_width_is_refused(bank):
+    with pytest.raises(ResidualError, match="expected 11 columns"):
+        bank.batch(np.zeros((10, 3)))
+
+
+def test_a_residuals_numbers_do_not_depend_on_the_bank():
+    model = load_model()
+    res = generate_residuals(model, analyze(model, mode="paper").arrs)
+    full = compile_residuals(res, model.parameters, rate_hz=10.0)
+    alone = compile_residuals([res[7]], model.parameters, rate_hz=10.0)
+    x = _signals(2000, len(full.signals), seed=3)
+    cols = [full.signals.index(s) for s in alone.signals]
+    a, _ = full.batch(x)
+    b, _ = alone.batch(x[:, cols])
+    assert np.array_equal(a[:, 7], b[:, 0])
+
+
+def test_derivative_order_beyond_the_filter_is_refused():
+    from spacecraft_fdi.analysis.result import Arr
+    from spacecraft_fdi.model import model_from_dict
+    from spacecraft_fdi.residuals import generate_residual
+
+    m = model_from_dict({
+        "name": "m", "signals": {"unknown": ["x"], "measured": ["y"], "inputs": ["u"]},
+        "faults": ["f"],
+        "equations": [{"id": "E1", "lhs": "y", "expr": "y = x + f"},
+                      {"id": "E2", "lhs": "x", "expr": "der(der(x)) = u"}]})
+    r = generate_residual(m, Arr("R", ("E1", "E2"), ("f",), ()))
+    compile_residuals([r], {}, rate_hz=10.0)  # order 3: second derivative fine
+    with pytest.raises(ResidualError, match="needs derivative order 2"):
+        compile_residuals([r], {}, rate_hz=10.0, spec=FilterSpec(order=2))

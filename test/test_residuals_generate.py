@@ -1,0 +1,134 @@
+"""Residuals generated from the model equal the paper's eq. 11 (up to sign and scale)."""
+
+from __future__ import annotations
+
+import pytest
+import sympy as sp
+
+from spacecraft_fdi.analysis import analyze
+from spacecraft_fdi.analysis.result import Arr
+from spacecraft_fdi.errors import ResidualError
+from spacecraft_fdi.model import der, integral, load_model, model_from_dict
+from spacecraft_fdi.residuals import generate_residual
+
+S = sp.Symbol
+
+
+def _paper_eq11() -> dict[str, sp.Expr]:
+    """Eq. 11 of the paper with hx = J1*varpi1 etc. substituted, faults kept."""
+    g1, g2, g3, phi_u, theta_u = S("g1"), S("g2"), S("g3"), S("phi_u"), S("theta_u")
+    f1, f2, f3, fphi, fth = S("f1"), S("f2"), S("f3"), S("f_phi"), S("f_theta")
+    fw = [S("f_w1"), S("f_w2"), S("f_w3")]
+    u = [S("ux"), S("uy"), S("uz")]
+    dh = [S(f"J{i}") * der(S(f"varpi{i}")) for i in (1, 2, 3)]
+    ix, iy, iz, w0 = S("Ix"), S("Iy"), S("Iz"), S("w0")
+    return {
+        "ARR1": dh[0] + u[0] - fw[0],
+        "ARR2": dh[1] + u[1] - fw[1],
+        "ARR3": dh[2] + u[2] - fw[2],
+        "ARR4": ix * (der(g1) - der(f1)) + (iz - iy) * (g2 - f2) * (g3 - f3) + dh[0],
+        "ARR5": iy * (der(g2) - der(f2)) + (ix - iz) * (g3 - f3) * (g1 - f1) + dh[1],
+        "ARR6": iz * (der(g3) - der(f3)) + (iy - ix) * (g1 - f1) * (g2 - f2) + dh[2],
+        "ARR7": der(phi_u) - der(fphi) - g1 + f1
+        - w0 * integral(g3 - f3 - w0 * phi_u + w0 * fphi),
+        "ARR8": der(theta_u) - der(fth) - g2 + f2 - w0,
+    }
+
+
+def _canon(e: sp.Expr) -> sp.Expr:
+    return sp.expand(e.replace(integral, lambda a: integral(sp.expand(a))))
+
+
+def _zero(e: sp.Expr, faults: list[str]) -> sp.Expr:
+    reps = {der(S(f)): 0 for f in faults}
+    return e.xreplace(reps).xreplace({S(f): 0 for f in faults})
+
+
+def _ratio(a: sp.Expr, b: sp.Expr) -> sp.Expr:
+    return sp.simplify(_canon(a) / _canon(b))
+
+
+@pytest.fixture(scope="module")
+def paper_residuals():
+    model = load_model()
+    arrs = analyze(model, mode="paper").arrs
+    return model, {a.id: generate_residual(model, a) for a in arrs}
+
+
+@pytest.mark.parametrize("arr_id", [f"ARR{i}" for i in range(1, 9)])
+def test_generated_equals_eq11(paper_residuals, arr_id):
+    model, res = paper_residuals
+    r = res[arr_id]
+    paper = _paper_eq11()[arr_id]
+    # computable residual (faults zero) and the fault response, same constant factor
+    k = _ratio(r.expr, _zero(paper, list(model.faults)))
+    assert k.is_number and k != 0, (arr_id, r.expr)
+    assert abs(float(k)) == 1.0
+    kf = _ratio(r.fault_expr, paper)
+    assert kf.is_number and sp.simplify(kf - k) == 0
+
+
+def test_arr7_keeps_the_integral_form(paper_residuals):
+    _, res = paper_residuals
+    r = res["ARR7"]
+    assert r.expr.atoms(integral), r.expr
+    assert max(len(a.args) for a in r.expr.atoms(der)) == 1
+    assert [s.how for s in r.steps if s.variable == "psi"] == ["integrate"]
+
+
+def test_arr8_is_the_derivative_form(paper_residuals):
+    _, res = paper_residuals
+    assert not res["ARR8"].expr.atoms(integral)
+    assert res["ARR8"].expr.atoms(der) == {der(S("theta_u"))}
+
+
+def test_changing_the_model_changes_the_residual():
+    base = load_model()
+    data = {
+        "name": "tweaked", "parameters": dict(base.parameters),
+        "signals": {"unknown": ["hx"], "measured": ["varpi1"], "inputs": ["ux"]},
+        "faults": ["f_w1"],
+        "equations": [
+            {"id": "C18", "lhs": "varpi1", "expr": "J1*der(varpi1) = -ux - 0.5*varpi1 + f_w1"},
+            {"id": "C21", "lhs": "hx", "expr": "hx = J1*varpi1"},
+        ],
+    }
+    m = model_from_dict(data)
+    r = generate_residual(m, Arr("ARR1", ("C18", "C21"), ("f_w1",), ()))
+    assert sp.simplify(r.expr - (S("J1") * der(S("varpi1")) + S("ux") + 0.5 * S("varpi1"))) == 0
+
+
+def test_structural_mso_separating_gyros():
+    model = load_model()
+    r = generate_residual(model, Arr("M", ("C1", "C2", "C12", "C13", "C21", "C22"),
+                                     ("f1", "f2"), ()))
+    names = {str(s) for s in r.expr.free_symbols}
+    assert "g3" not in names and {"g1", "g2"} <= names
+    assert S("f3") not in r.fault_expr.free_symbols
+
+
+def test_not_overdetermined_is_refused():
+    model = load_model()
+    with pytest.raises(ResidualError, match="not overdetermined"):
+        generate_residual(model, Arr("X", ("C1", "C12"), ("f1",), ()))
+
+
+def test_unknown_equation_is_refused():
+    model = load_model()
+    with pytest.raises(ResidualError, match="no equation 'C99'"):
+        generate_residual(model, Arr("X", ("C1", "C99"), ("f1",), ()))
+
+
+def test_residuals_command_prints_and_writes_json(tmp_path, capsys):
+    import json
+
+    from spacecraft_fdi.cli import main
+
+    out = tmp_path / "r.json"
+    assert main(["residuals", "--steps", "--json", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "ARR7  equations {C1 C3 C4 C15 C17}" in text
+    assert "psi = integral(" in text and "fault response: f1 direct" in text
+    doc = json.loads(out.read_text())
+    assert [r["id"] for r in doc["residuals"]] == [f"ARR{i}" for i in range(1, 9)]
+    assert doc["residuals"][0]["sensitivity"] == {"f_w1": "direct"}
