@@ -1,0 +1,28 @@
+# fdi_node parameters (ROS 2 params-file format):
+#   ros2 run spacecraft_fdi fdi_node --ros-args --params-file config/fdi.yaml
+# Every parameter, its unit and range: docs/ros.md (or `ros2 param describe /fdi_node NAME`).
+fdi_node:
+  ros__parameters:
+    model: ""                  # model file; "" = packaged config/models/deep_space_probe.yaml
+    selection: ""              # ARR selection; "" = packaged config/selection.yaml
+    thresholds: ""             # thresholds; "" = packaged config/thresholds.yaml
+    topics:
+      gyro: /gyro              # sensor_msgs/msg/Imu
+      uv_sensor: /uv_sensor    # geometry_msgs/msg/Vector3Stamped
+      wheels: /wheels          # sensor_msgs/msg/JointState
+      torque_cmd: /torque_cmd  # geometry_msgs/msg/Vector3Stamped
+    qos_depth: 10              # input history depth (best effort, KEEP_LAST), messages
+    eval_rate_hz: 10.0         # residual evaluation rate, Hz
+    max_staleness_s: 0.5       # older input (message time) -> STALE, s
+    input_timeout_s: 0.5       # wall-clock input silence before the STALE check runs, s
+    persistence_on: 3          # exceedances in a row that set FAULT
+    persistence_off: 10        # in-bound ticks in a row that clear FAULT
+    latch: false               # keep FAULT once set
+    stale_check_period_s: 0.1  # wall-clock period of the input-silence check, s
+    diagnostics_period_s: 1.0  # /diagnostics at least this often (and on change), s
+    log_path: ""               # MCAP log of all inputs and outputs; "" = no log
+    log_split_size_mb: 0.0     # new file past this size, MiB; 0 = one file
+    log_max_files: 0           # keep this many split files; 0 = all
+    log_chunk_size_kb: 256     # MCAP chunk size: SIGKILL loses at most the chunk in progress
+    log_flush_period_s: 2.0    # also end a chunk after this much wall time, s
+    log_compression: zstd      # zstd, lz4 or none

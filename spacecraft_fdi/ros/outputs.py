@@ -1,0 +1,313 @@
+"""FdiOutput -> standard ROS 2 messages, shared by ``fdi_node`` and ``replay --out``.
+
+One :class:`OutputBuilder` turns each :class:`~spacecraft_fdi.fdi.core.FdiOutput` (one
+evaluation tick of the FDI core) into the messages the live node publishes, so a results MCAP
+written offline holds the same topics and the same content as the node's own log.
+
+Topics (standard message types only):
+
+==================  ====================================  ====================================
+topic               type                                  content
+==================  ====================================  ====================================
+/fdi/residuals      std_msgs/msg/Float64MultiArray        residual values (model units), NaN
+                                                          when STALE/INVALID; one layout dim,
+                                                          label = residual ids joined by ","
+/fdi/states         std_msgs/msg/Int32MultiArray          per residual state code (STATE_CODES)
+/fdi/flags          std_msgs/msg/Int32MultiArray          per residual fault flag (1 = FAULT)
+/fdi/isolation      std_msgs/msg/String                   JSON: stamp, fired, states,
+                                                          candidates, support, components
+/fdi/thresholds     std_msgs/msg/Float64MultiArray        thresholds, same layout (latched)
+/diagnostics        diagnostic_msgs/msg/DiagnosticArray   one status per component, residual,
+                                                          stream, plus isolation
+==================  ====================================  ====================================
+
+Example:
+    >>> builder = OutputBuilder(("ARR1", "ARR4"), {"ARR1": ("f_w1",), "ARR4": ("f1", "f3")})
+    >>> builder.residual_label
+    'ARR1,ARR4'
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from std_msgs.msg import Float64MultiArray, Int32MultiArray, MultiArrayDimension, String
+
+from spacecraft_fdi.signals import COMPONENTS, STREAMS
+
+STATE_CODES: Mapping[str, int] = {"OK": 0, "PENDING": 1, "FAULT": 2, "STALE": 3, "INVALID": 4}
+"""Residual state name -> integer code on ``/fdi/states``."""
+
+DIAG_PREFIX = "spacecraft_fdi"
+"""Prefix of every DiagnosticStatus name: ``"spacecraft_fdi: components/gyro1"``."""
+
+_LEVELS: Mapping[str, bytes] = {
+    "OK": DiagnosticStatus.OK,
+    "PENDING": DiagnosticStatus.WARN,
+    "SUSPECT": DiagnosticStatus.WARN,
+    "WARN": DiagnosticStatus.WARN,
+    "INVALID": DiagnosticStatus.WARN,
+    "FAULT": DiagnosticStatus.ERROR,
+    "FAULTY": DiagnosticStatus.ERROR,
+    "ERROR": DiagnosticStatus.ERROR,
+    "STALE": DiagnosticStatus.STALE,
+}
+
+
+@dataclass(frozen=True)
+class OutputTopics:
+    """Output topic names (node parameters ``topics.*`` may override them)."""
+
+    residuals: str = "/fdi/residuals"
+    states: str = "/fdi/states"
+    flags: str = "/fdi/flags"
+    isolation: str = "/fdi/isolation"
+    thresholds: str = "/fdi/thresholds"
+    diagnostics: str = "/diagnostics"
+
+    def items(self) -> tuple[tuple[str, str], ...]:
+        """Return ``(key, topic)`` pairs in publication order."""
+        return tuple((key, getattr(self, key)) for key in
+                     ("flags", "isolation", "states", "residuals", "thresholds", "diagnostics"))
+
+
+OUTPUT_TYPES: Mapping[str, type] = {
+    "residuals": Float64MultiArray,
+    "states": Int32MultiArray,
+    "flags": Int32MultiArray,
+    "isolation": String,
+    "thresholds": Float64MultiArray,
+    "diagnostics": DiagnosticArray,
+}
+"""Output key -> message class."""
+
+
+def name_of(value: Any) -> str:
+    """Return the upper-case name of a state/status given as an enum or a string."""
+    name = getattr(value, "name", None)
+    return str(name if name is not None else value).upper()
+
+
+def level_of(status: Any) -> bytes:
+    """Return the DiagnosticStatus level (bytes) for a state/status name.
+
+    Unknown names map to WARN (never silently OK).
+    """
+    return _LEVELS.get(name_of(status), DiagnosticStatus.WARN)
+
+
+def stamp_msg(stamp_s: float) -> Time:
+    """Return a builtin_interfaces/Time for a stamp in seconds (rounded to ns)."""
+    ns = round(stamp_s * 1e9)
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def _per_residual(values: Any, ids: Sequence[str]) -> list[Any]:
+    if isinstance(values, Mapping):
+        return [values[rid] for rid in ids]
+    return list(values)
+
+
+def _group_list(candidates: Iterable[Any]) -> list[list[str]]:
+    groups = []
+    for group in candidates:
+        groups.append(sorted([group] if isinstance(group, str) else [str(f) for f in group]))
+    return groups
+
+
+def _support_of(support: Mapping[Any, Any], group: list[str]) -> list[str]:
+    """Residual ids supporting a candidate group, whatever key form the core uses."""
+    for key in (tuple(group), frozenset(group), ",".join(group),
+                group[0] if len(group) == 1 else None):
+        if key is not None and key in support:
+            return sorted(str(r) for r in support[key])
+    found: set[str] = set()
+    for fault in group:
+        found.update(str(r) for r in support.get(fault, ()))
+    return sorted(found)
+
+
+class OutputBuilder:
+    """Build the output messages for each FDI evaluation tick.
+
+    Args:
+        residual_ids: residual ids in core order (fixes the array order on every topic).
+        signature: residual id -> faults it is sensitive to.
+        diagnostics_period_s: ``/diagnostics`` is emitted at least this often (in stamp
+            time) and on every change of any level; 0 emits on every tick.
+        hardware_id: DiagnosticStatus.hardware_id of non-component statuses.
+    """
+
+    def __init__(self, residual_ids: Sequence[str], signature: Mapping[str, Sequence[str]], *,
+                 diagnostics_period_s: float = 1.0, hardware_id: str = DIAG_PREFIX) -> None:
+        self.residual_ids: tuple[str, ...] = tuple(residual_ids)
+        self.signature = {rid: tuple(signature.get(rid, ())) for rid in self.residual_ids}
+        self.diagnostics_period_s = float(diagnostics_period_s)
+        self.hardware_id = hardware_id
+        self.residual_label = ",".join(self.residual_ids)
+        self._last_diag_stamp: float | None = None
+        self._last_levels: tuple[Any, ...] | None = None
+
+    # -- arrays --------------------------------------------------------------------------------
+    def _layout(self, array: Any) -> Any:
+        n = len(self.residual_ids)
+        array.layout.dim = [MultiArrayDimension(label=self.residual_label, size=n, stride=n)]
+        array.layout.data_offset = 0
+        return array
+
+    def residuals_msg(self, values: Sequence[float]) -> Float64MultiArray:
+        """Float64MultiArray of residual values (NaN kept: Foxglove shows a gap)."""
+        return self._layout(Float64MultiArray(data=[float(v) for v in values]))
+
+    def thresholds_msg(self, thresholds: Any) -> Float64MultiArray:
+        """Float64MultiArray of thresholds in residual order (published once, latched)."""
+        return self.residuals_msg(_per_residual(thresholds, self.residual_ids))
+
+    def states_msg(self, states: Sequence[Any]) -> Int32MultiArray:
+        """Int32MultiArray of state codes (:data:`STATE_CODES`)."""
+        return self._layout(Int32MultiArray(data=[STATE_CODES.get(name_of(s), 4) for s in states]))
+
+    def flags_msg(self, states: Sequence[Any]) -> Int32MultiArray:
+        """Int32MultiArray of fault flags: 1 where the residual state is FAULT."""
+        return self._layout(Int32MultiArray(data=[int(name_of(s) == "FAULT") for s in states]))
+
+    # -- isolation -----------------------------------------------------------------------------
+    def isolation_dict(self, out: Any) -> dict[str, Any]:
+        """Plain-data view of one output (the JSON of ``/fdi/isolation``)."""
+        states = [name_of(s) for s in _per_residual(out.states, self.residual_ids)]
+        groups = _group_list(out.candidates)
+        support = getattr(out, "support", {}) or {}
+        return {
+            "stamp": float(out.stamp_s),
+            "residual_ids": list(self.residual_ids),
+            "fired": sorted(str(r) for r in out.fired),
+            "states": dict(zip(self.residual_ids, states)),
+            "candidates": groups,
+            "support": [{"faults": g, "residuals": _support_of(support, g)} for g in groups],
+            "components": {c: name_of(s) for c, s in dict(out.component_status).items()},
+            "streams": {s: name_of(v) for s, v in dict(out.stream_status).items()},
+        }
+
+    def isolation_msg(self, out: Any) -> String:
+        """std_msgs/String holding :meth:`isolation_dict` as compact JSON (NaN-free)."""
+        return String(data=json.dumps(self.isolation_dict(out), separators=(",", ":")))
+
+    # -- diagnostics ---------------------------------------------------------------------------
+    def diagnostics_msg(self, out: Any, *, extra: Sequence[DiagnosticStatus] = ()) \
+            -> DiagnosticArray:
+        """DiagnosticArray: components, residuals, streams and isolation (plus ``extra``)."""
+        iso = self.isolation_dict(out)
+        values = _per_residual(out.residuals, self.residual_ids)
+        thresholds = _per_residual(out.thresholds, self.residual_ids)
+        statuses: list[DiagnosticStatus] = []
+        suspects = {f for g in iso["candidates"] for f in g}
+        for comp, (fault, signal) in COMPONENTS.items():
+            status = iso["components"].get(comp, "OK")
+            groups = [",".join(g) for g in iso["candidates"] if fault in g]
+            message = status if not groups else f"{status}: candidate in [{'; '.join(groups)}]"
+            statuses.append(DiagnosticStatus(
+                level=level_of(status), name=f"{DIAG_PREFIX}: components/{comp}",
+                message=message, hardware_id=comp,
+                values=[KeyValue(key="fault", value=fault), KeyValue(key="signal", value=signal),
+                        KeyValue(key="status", value=status),
+                        KeyValue(key="candidate", value=str(fault in suspects).lower())]))
+        for rid, state, value, thr in zip(self.residual_ids, iso["states"].values(), values,
+                                          thresholds):
+            statuses.append(DiagnosticStatus(
+                level=level_of(state), name=f"{DIAG_PREFIX}: residuals/{rid}", message=state,
+                hardware_id=self.hardware_id,
+                values=[KeyValue(key="value", value=_num(value)),
+                        KeyValue(key="threshold", value=_num(thr)),
+                        KeyValue(key="faults", value=",".join(self.signature[rid]))]))
+        for stream in STREAMS:
+            status = iso["streams"].get(stream, "OK")
+            statuses.append(DiagnosticStatus(
+                level=level_of(status), name=f"{DIAG_PREFIX}: streams/{stream}", message=status,
+                hardware_id=self.hardware_id, values=[KeyValue(key="status", value=status)]))
+        if iso["candidates"]:
+            level, message = DiagnosticStatus.ERROR, "candidates: " + " | ".join(
+                ",".join(g) for g in iso["candidates"])
+        elif iso["fired"]:
+            level, message = DiagnosticStatus.WARN, "fired, no consistent candidate"
+        elif any(v != "OK" for v in iso["streams"].values()):
+            bad = [k for k, v in iso["streams"].items() if v != "OK"]
+            level = DiagnosticStatus.STALE if all(
+                iso["streams"][k] == "STALE" for k in bad) else DiagnosticStatus.WARN
+            message = "inputs not OK: " + ", ".join(f"{k} {iso['streams'][k]}" for k in bad)
+        elif any(s == "PENDING" for s in iso["states"].values()):
+            level, message = DiagnosticStatus.WARN, "pending"
+        else:
+            level, message = DiagnosticStatus.OK, "no fault"
+        statuses.append(DiagnosticStatus(
+            level=level, name=f"{DIAG_PREFIX}: isolation", message=message,
+            hardware_id=self.hardware_id,
+            values=[KeyValue(key="fired", value=",".join(iso["fired"])),
+                    *[KeyValue(key=f"support[{','.join(s['faults'])}]",
+                               value=",".join(s["residuals"])) for s in iso["support"]]]))
+        statuses.extend(extra)
+        array = DiagnosticArray(status=statuses)
+        array.header.stamp = stamp_msg(out.stamp_s)
+        return array
+
+    def diagnostics_due(self, out: Any) -> bool:
+        """Whether ``/diagnostics`` is emitted for this tick (period elapsed or a level changed).
+
+        Deterministic in the stamps: the node and ``replay --out`` emit on the same ticks.
+        """
+        levels = (tuple(name_of(s) for s in _per_residual(out.states, self.residual_ids)),
+                  tuple(sorted((c, name_of(s)) for c, s in dict(out.component_status).items())),
+                  tuple(sorted((c, name_of(s)) for c, s in dict(out.stream_status).items())),
+                  tuple(tuple(g) for g in _group_list(out.candidates)))
+        due = (self._last_diag_stamp is None or levels != self._last_levels
+               or out.stamp_s - self._last_diag_stamp >= self.diagnostics_period_s
+               or out.stamp_s < self._last_diag_stamp)
+        if due:
+            self._last_diag_stamp = float(out.stamp_s)
+            self._last_levels = levels
+        return due
+
+    def iter_build(self, out: Any, *,
+                   extra_diagnostics: Callable[[], Sequence[DiagnosticStatus]] | None = None,
+                   ) -> Iterator[tuple[str, Any]]:
+        """Yield ``(key, message)`` for one tick lazily, latency-critical topics first
+        (``flags``, ``isolation``, ``states``, ``residuals``, then ``diagnostics`` when due), so
+        a publisher can send each one as soon as it is built.
+
+        Keys are the fields of :class:`OutputTopics` (``thresholds`` is not per tick);
+        ``extra_diagnostics`` is called only when ``/diagnostics`` is due.
+        """
+        states = _per_residual(out.states, self.residual_ids)
+        yield "flags", self.flags_msg(states)
+        yield "isolation", self.isolation_msg(out)
+        yield "states", self.states_msg(states)
+        yield "residuals", self.residuals_msg(_per_residual(out.residuals, self.residual_ids))
+        if self.diagnostics_due(out):
+            extra = extra_diagnostics() if extra_diagnostics is not None else ()
+            yield "diagnostics", self.diagnostics_msg(out, extra=extra)
+
+    def build(self, out: Any) -> list[tuple[str, Any]]:
+        """All messages of one tick (:meth:`iter_build` as a list)."""
+        return list(self.iter_build(out))
+
+
+def _num(value: Any) -> str:
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        return str(value)
+    return "nan" if math.isnan(number) else f"{number:.6g}"
+
+
+def node_status(counters: Mapping[str, Any], *, level: bytes = DiagnosticStatus.OK,
+                message: str = "running") -> DiagnosticStatus:
+    """DiagnosticStatus ``"spacecraft_fdi: node"`` carrying the node's counters."""
+    return DiagnosticStatus(level=level, name=f"{DIAG_PREFIX}: node", message=message,
+                            hardware_id=DIAG_PREFIX,
+                            values=[KeyValue(key=str(k), value=str(v))
+                                    for k, v in counters.items()])

@@ -1,0 +1,173 @@
+"""fdi_node parameters: one table of names, defaults, descriptors (ranges, units, read-only).
+
+The table drives the node's ``declare_parameter`` calls, the params file ``config/fdi.yaml``
+check and the docs. Values out of range or of the wrong type are refused by rclpy at declare
+time; :func:`declare_all` turns that into one :class:`~spacecraft_fdi.errors.ConfigError` that
+names the parameter, the value given and the accepted range.
+
+Example:
+    >>> PARAMS["eval_rate_hz"].range
+    (0.1, 1000.0)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from spacecraft_fdi.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One node parameter.
+
+    Attributes:
+        default: default value (its Python type fixes the ROS parameter type).
+        description: one line, with the unit.
+        range: inclusive (min, max) for numbers, or None.
+        read_only: cannot change after start (only via a params file / --ros-args -p).
+    """
+
+    default: Any
+    description: str
+    range: tuple[float, float] | None = None
+    read_only: bool = True
+
+
+PARAMS: Mapping[str, ParamSpec] = {
+    "model": ParamSpec("", "model file (YAML); empty = packaged deep_space_probe model"),
+    "selection": ParamSpec("", "ARR selection file; empty = packaged config/selection.yaml"),
+    "thresholds": ParamSpec("", "residual thresholds file; empty = packaged thresholds"),
+    "topics.gyro": ParamSpec("/gyro", "input topic, sensor_msgs/msg/Imu (rad/s)"),
+    "topics.uv_sensor": ParamSpec("/uv_sensor",
+                                  "input topic, geometry_msgs/msg/Vector3Stamped (rad)"),
+    "topics.wheels": ParamSpec("/wheels", "input topic, sensor_msgs/msg/JointState (rad/s)"),
+    "topics.torque_cmd": ParamSpec("/torque_cmd",
+                                   "input topic, geometry_msgs/msg/Vector3Stamped (N*m)"),
+    "qos_depth": ParamSpec(10, "input subscription history depth (KEEP_LAST, best effort), "
+                           "messages", (1, 10000)),
+    "eval_rate_hz": ParamSpec(10.0, "evaluation clock rate of the residuals, Hz", (0.1, 1000.0)),
+    "max_staleness_s": ParamSpec(0.5, "a stream older than this (message time) is STALE, s",
+                                 (0.001, 3600.0)),
+    "input_timeout_s": ParamSpec(0.5, "wall-clock input silence before the STALE check runs, "
+                                 "s (guards fast simulations against CPU hiccups)",
+                                 (0.001, 3600.0)),
+    "persistence_on": ParamSpec(3, "consecutive exceedances that set FAULT, ticks", (1, 100000)),
+    "persistence_off": ParamSpec(10, "consecutive in-bound ticks that clear FAULT, ticks",
+                                 (1, 100000)),
+    "latch": ParamSpec(False, "keep FAULT once set (until restart)"),
+    "stale_check_period_s": ParamSpec(0.1, "wall-clock period of the input-silence check, s",
+                                      (0.01, 60.0)),
+    "diagnostics_period_s": ParamSpec(1.0, "/diagnostics at least this often (message time), "
+                                      "and on every level change, s", (0.0, 3600.0),
+                                      read_only=False),
+    "log_path": ParamSpec("", "MCAP log of every input and output; empty = no log"),
+    "log_split_size_mb": ParamSpec(0.0, "start a new log file past this size, MiB; 0 = never",
+                                   (0.0, 1.0e6)),
+    "log_max_files": ParamSpec(0, "keep at most this many split files (oldest deleted); "
+                               "0 = keep all", (0, 100000)),
+    "log_chunk_size_kb": ParamSpec(256, "MCAP chunk size, KiB: after SIGKILL the log is "
+                                   "recoverable up to the last complete chunk", (1, 1048576)),
+    "log_flush_period_s": ParamSpec(2.0, "also end an MCAP chunk after this much wall time, s",
+                                    (0.01, 3600.0)),
+    "log_compression": ParamSpec("zstd", "MCAP chunk compression: zstd, lz4 or none"),
+}
+"""Parameter name -> spec, in declaration order."""
+
+CHOICES: Mapping[str, tuple[str, ...]] = {"log_compression": ("zstd", "lz4", "none")}
+
+
+def descriptor(name: str, spec: ParamSpec) -> Any:
+    """Return the rcl_interfaces ParameterDescriptor of one parameter."""
+    from rcl_interfaces.msg import (
+        FloatingPointRange,
+        IntegerRange,
+        ParameterDescriptor,
+        ParameterType,
+    )
+
+    kinds = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
+             float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
+    desc = ParameterDescriptor(name=name, type=kinds[type(spec.default)],
+                               description=spec.description, read_only=spec.read_only)
+    if name in CHOICES:
+        desc.additional_constraints = "one of: " + ", ".join(CHOICES[name])
+    if spec.range is not None:
+        low, high = spec.range
+        if isinstance(spec.default, float):
+            desc.floating_point_range = [FloatingPointRange(from_value=float(low),
+                                                            to_value=float(high), step=0.0)]
+        else:
+            desc.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=1)]
+    return desc
+
+
+def check_value(name: str, value: Any) -> None:
+    """Raise ConfigError if ``value`` is not acceptable for parameter ``name``."""
+    spec = PARAMS[name]
+    kind = type(spec.default)
+    if kind is float and isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
+        raise ConfigError(f"fdi_node parameter '{name}': expected {kind.__name__}, got "
+                          f"{type(value).__name__} {value!r}"
+                          + (" (write e.g. 10.0, not 10)" if kind is float else ""))
+    if spec.range is not None and not spec.range[0] <= value <= spec.range[1]:
+        raise ConfigError(f"fdi_node parameter '{name}' = {value!r} is out of range "
+                          f"[{spec.range[0]}, {spec.range[1]}] ({spec.description})")
+    if name in CHOICES and value not in CHOICES[name]:
+        raise ConfigError(f"fdi_node parameter '{name}' = {value!r}: must be one of "
+                          f"{', '.join(CHOICES[name])}")
+    if name.startswith("topics.") and not (isinstance(value, str) and value.strip()):
+        raise ConfigError(f"fdi_node parameter '{name}': empty topic name")
+
+
+def declare_all(node: Any) -> dict[str, Any]:
+    """Declare every parameter on ``node``; return name -> value (checked).
+
+    Raises:
+        ConfigError: a value from a params file or ``-p`` is of the wrong type or out of range.
+    """
+    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+
+    values: dict[str, Any] = {}
+    for name, spec in PARAMS.items():
+        try:
+            param = node.declare_parameter(name, spec.default, descriptor(name, spec))
+        except InvalidParameterTypeException as exc:
+            hint = " (write e.g. 10.0, not 10)" if isinstance(spec.default, float) else ""
+            given = getattr(node, "_parameter_overrides", {}).get(name)
+            shown = f", got {given.value!r}" if given is not None else ""
+            raise ConfigError(f"fdi_node parameter '{name}': wrong type, expected "
+                              f"{type(spec.default).__name__}{shown}{hint} "
+                              f"({spec.description})") from exc
+        except InvalidParameterValueException as exc:
+            given = getattr(node, "_parameter_overrides", {}).get(name)
+            shown = f" = {given.value!r}" if given is not None else ""
+            rng = f" out of range [{spec.range[0]}, {spec.range[1]}]" if spec.range else ""
+            raise ConfigError(f"fdi_node parameter '{name}'{shown}{rng} "
+                              f"({spec.description})") from exc
+        value = param.value
+        if isinstance(spec.default, float) and isinstance(value, int):
+            value = float(value)
+        check_value(name, value)
+        values[name] = value
+    return values
+
+
+def params_file_text(values: Mapping[str, Any] | None = None) -> str:
+    """Return a ROS params-file YAML (``fdi_node: ros__parameters: ...``) with the defaults."""
+    import yaml
+
+    merged = {name: spec.default for name, spec in PARAMS.items()}
+    merged.update(values or {})
+    nested: dict[str, Any] = {}
+    for name, value in merged.items():
+        head, _, tail = name.partition(".")
+        if tail:
+            nested.setdefault(head, {})[tail] = value
+        else:
+            nested[name] = value
+    return yaml.safe_dump({"fdi_node": {"ros__parameters": nested}}, sort_keys=False)

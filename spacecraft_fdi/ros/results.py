@@ -1,0 +1,97 @@
+"""``replay --out RESULTS.mcap``: FDI outputs as the live node publishes them, into an MCAP.
+
+The same :class:`~spacecraft_fdi.ros.outputs.OutputBuilder` as ``fdi_node`` builds the messages,
+so a results file holds ``/fdi/residuals``, ``/fdi/states``, ``/fdi/flags``, ``/fdi/isolation``,
+``/fdi/thresholds`` and ``/diagnostics`` with the node's content (the node adds its own
+``spacecraft_fdi: node`` status to ``/diagnostics``). Log time = the tick stamp.
+
+Example (what ``spacecraft-fdi replay BAG --out RESULTS.mcap`` does)::
+
+    with ResultsWriter.for_config("results.mcap", config) as writer:
+        result = replay_bag(bag, config=config, callback=writer.write)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+from spacecraft_fdi.ros.outputs import OUTPUT_TYPES, OutputBuilder, OutputTopics
+
+
+class ResultsWriter:
+    """Incremental results MCAP (for replays that stream outputs).
+
+    Args:
+        path: output file.
+        core: what produced the outputs: an :class:`~spacecraft_fdi.fdi.core.FdiCore` or the
+            pipeline of :func:`~spacecraft_fdi.fdi.setup.build_pipeline` (residual ids,
+            signature, thresholds).
+        diagnostics_period_s: as the node parameter of that name.
+        topics: output topic names (the node's defaults).
+
+    Raises:
+        BagError: the file cannot be written.
+    """
+
+    def __init__(self, path: str | Path, *, core: Any, diagnostics_period_s: float = 1.0,
+                 topics: OutputTopics | None = None, compression: str = "zstd") -> None:
+        from spacecraft_fdi.bag import BagWriter, msgtype_of, sensor_qos_yaml
+
+        self.topics = topics or OutputTopics()
+        self.builder = OutputBuilder(core.residual_ids, dict(core.signature),
+                                     diagnostics_period_s=diagnostics_period_s)
+        thresholds = getattr(core, "threshold_values", None)
+        if thresholds is None:
+            thresholds = core.thresholds
+        self._thresholds = tuple(float(t) for t in thresholds)
+        self._bag = BagWriter(path, compression=compression)
+        for key, topic in self.topics.items():
+            qos = sensor_qos_yaml(reliable=True, depth=1 if key == "thresholds" else 10)
+            self._bag.add_topic(topic, msgtype_of(OUTPUT_TYPES[key]), qos=qos)
+        self.count = 0
+        self._started = False
+
+    @classmethod
+    def for_config(cls, path: str | Path, config: Any, *,
+                   diagnostics_period_s: float = 1.0) -> ResultsWriter:
+        """Writer for the outputs of ``FdiCore(config)`` (builds the cached pipeline)."""
+        from spacecraft_fdi.fdi.setup import build_pipeline
+
+        return cls(path, core=build_pipeline(config),
+                   diagnostics_period_s=diagnostics_period_s)
+
+    def write(self, out: Any) -> None:
+        """Write the messages of one :class:`FdiOutput`."""
+        ns = round(out.stamp_s * 1e9)
+        if not self._started:
+            self._started = True
+            self._bag.write(self.topics.thresholds, self.builder.thresholds_msg(self._thresholds),
+                            ns)
+        for key, msg in self.builder.build(out):
+            self._bag.write(getattr(self.topics, key), msg, ns)
+            self.count += 1
+
+    def close(self) -> None:
+        """Finalize the file."""
+        self._bag.close()
+
+    def __enter__(self) -> ResultsWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def write_results(path: str | Path, outputs: Iterable[Any], *, core: Any,
+                  diagnostics_period_s: float = 1.0) -> int:
+    """Write every output to ``path``; return the number of messages written.
+
+    Raises:
+        BagError: the file cannot be written.
+    """
+    with ResultsWriter(path, core=core, diagnostics_period_s=diagnostics_period_s) as writer:
+        for out in outputs:
+            writer.write(out)
+    return writer.count

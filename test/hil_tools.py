@@ -1,0 +1,168 @@
+"""Helpers of the node and HIL tests: node processes, a listening test node, log reading.
+
+Real processes over real DDS (the session's private ROS_DOMAIN_ID from conftest); every wait
+is a poll with a timeout, never a bare sleep.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+
+class NodeProcess:
+    """``python -m MODULE --ros-args ...`` as a child process, output in ``log``."""
+
+    def __init__(self, module: str, ros_args: Sequence[str], *, env: dict[str, str],
+                 log: Path, cwd: Path | None = None) -> None:
+        self.module = module
+        self.log = log
+        self._out = open(log, "wb")
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", module, "--ros-args", *ros_args],
+            stdout=self._out, stderr=subprocess.STDOUT, env=env, cwd=cwd)
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def text(self) -> str:
+        return self.log.read_text(encoding="utf-8", errors="replace")
+
+    def send(self, sig: int) -> None:
+        if self.alive():
+            self.proc.send_signal(sig)
+
+    def wait(self, timeout: float = 20.0) -> int:
+        try:
+            rc = self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait(timeout=10)
+            self._out.close()
+            pytest.fail(f"{self.module} did not exit within {timeout} s:\n{self.text()[-3000:]}")
+        self._out.close()
+        return rc
+
+    def stop(self, sig: int = signal.SIGINT, timeout: float = 20.0) -> int:
+        self.send(sig)
+        return self.wait(timeout)
+
+
+class Listener:
+    """A test node collecting what fdi_node publishes (isolation JSON, diagnostics, flags)."""
+
+    def __init__(self, name: str = "hil_listener") -> None:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from std_msgs.msg import Float64MultiArray, String
+
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.isolation: list[dict[str, Any]] = []
+        self.diagnostics: list[Any] = []
+        self.residuals: list[Any] = []
+        self.subs = [
+            self.node.create_subscription(String, "/fdi/isolation",
+                                          lambda m: self.isolation.append(json.loads(m.data)),
+                                          1000),
+            self.node.create_subscription(DiagnosticArray, "/diagnostics",
+                                          self.diagnostics.append, 1000),
+            self.node.create_subscription(Float64MultiArray, "/fdi/residuals",
+                                          self.residuals.append, 1000),
+        ]
+
+    def spin(self, seconds: float = 0.0) -> None:
+        self.executor.spin_once(timeout_sec=seconds)
+
+    def spin_until(self, predicate: Callable[[], bool], timeout: float, what: str) -> None:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            self.spin(0.02)
+            if predicate():
+                return
+        pytest.fail(f"timed out after {timeout:.0f} s waiting for {what}")
+
+    def statuses(self, name: str) -> list[Any]:
+        """Every DiagnosticStatus received with this exact name, in order."""
+        return [s for arr in self.diagnostics for s in arr.status if s.name == name]
+
+    def node_counters(self) -> dict[str, str]:
+        found = self.statuses("spacecraft_fdi: node")
+        return {kv.key: kv.value for kv in found[-1].values} if found else {}
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
+def wait_matched(listener: Listener, entities: Sequence[Any], timeout: float = 30.0,
+                 *, what: str = "DDS matches") -> None:
+    """Spin ``listener`` until every publisher has a subscriber / subscription a publisher."""
+    def ok() -> bool:
+        for e in entities:
+            getter = getattr(e, "get_subscription_count", None) or e.get_publisher_count
+            if getter() < 1:
+                return False
+        return True
+
+    listener.spin_until(ok, timeout, what)
+
+
+def fdi_node_args(*, log_path: Path | None = None, params: dict[str, Any] | None = None,
+                  params_file: Path | None = None) -> list[str]:
+    args: list[str] = []
+    if params_file is not None:
+        args += ["--params-file", str(params_file)]
+    merged = dict(params or {})
+    if log_path is not None:
+        merged["log_path"] = str(log_path)
+    for key, value in merged.items():
+        text = str(value).lower() if isinstance(value, bool) else str(value)
+        args += ["-p", f"{key}:={text}"]
+    return args
+
+
+def log_isolation(paths: Any) -> list[dict[str, Any]]:
+    """The /fdi/isolation JSON records of an MCAP log (or results file), in log order."""
+    from spacecraft_fdi.bag import read_bag
+
+    return [json.loads(m.message.data) for m in read_bag(paths, topics=["/fdi/isolation"])]
+
+
+def ros_env_with(env: dict[str, str], **extra: str) -> dict[str, str]:
+    out = dict(env)
+    out.update(extra)
+    return out
+
+
+def kill_quietly(*procs: NodeProcess) -> None:
+    for p in procs:
+        if p.alive():
+            p.proc.kill()
+            try:
+                p.proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                pass
+        try:
+            p._out.close()
+        except OSError:
+            pass
+
+
+__all__ = ["Listener", "NodeProcess", "fdi_node_args", "kill_quietly", "log_isolation",
+           "os", "ros_env_with", "wait_matched"]

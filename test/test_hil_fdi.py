@@ -1,0 +1,239 @@
+"""Hardware-in-the-loop style tests: sim_node and fdi_node as separate processes over real DDS.
+
+The simulator runs faster than real time (x20) on shortened scenarios written in ``tmp_path``:
+each packaged case with its fault onset moved to ``ONSET`` s and the run ending ``TAIL`` s later
+(same targets, types, magnitudes and seed). What fdi_node publishes must equal
+``spacecraft-fdi replay`` of ``spacecraft-fdi simulate`` on the same scenario and seed, and the
+replay of the node's own MCAP log must reproduce the node's outputs tick by tick.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import signal
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+import yaml
+from conftest import ROOT
+from hil_tools import Listener, NodeProcess, fdi_node_args, kill_quietly, log_isolation
+
+pytestmark = pytest.mark.ros
+
+ONSET = 120.0       # s, fault onset in the shortened scenarios
+TAIL = 80.0         # s of run after the onset
+RTF = 20.0          # simulated seconds per wall second
+CASES = ["nominal", "case1", "case2", "case3", "case4", "case5"]
+INPUT_TOPICS = ("/gyro", "/uv_sensor", "/wheels", "/torque_cmd")
+
+
+def short_scenario(name: str, tmp_path: Path, *, onset: float = ONSET,
+                   tail: float = TAIL) -> tuple[Path, int, float]:
+    """Write the packaged scenario ``name`` with its onset moved to ``onset``."""
+    doc = yaml.safe_load((ROOT / "config" / "scenarios" / f"{name}.yaml").read_text())
+    faults = doc.get("faults") or []
+    first = min((f["start"] for f in faults), default=onset)
+    for f in faults:
+        shift = onset - first
+        f["start"] = f["start"] + shift
+        if f.get("end") is not None:
+            f["end"] = f["end"] + shift
+    doc["faults"] = faults
+    doc["duration"] = onset + tail
+    path = tmp_path / f"{name}_short.yaml"
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
+    return path, int(doc["seed"]), float(doc["duration"])
+
+
+def run_cli(*args: str, env: dict[str, str], timeout: float = 120.0) -> str:
+    proc = subprocess.run([sys.executable, "-m", "spacecraft_fdi", *args], env=env,
+                          capture_output=True, text=True, timeout=timeout, check=False)
+    assert proc.returncode == 0, f"spacecraft-fdi {' '.join(args)}:\n{proc.stderr[-3000:]}"
+    return proc.stdout
+
+
+def replay_summary(bag: Path, tmp_path: Path, env: dict[str, str], *,
+                   out: Path | None = None) -> dict[str, Any]:
+    summary = tmp_path / f"{bag.stem}_summary.json"
+    extra = ["--out", str(out)] if out is not None else []
+    run_cli("replay", str(bag), "--json", str(summary), *extra, env=env)
+    return json.loads(summary.read_text())
+
+
+def simulate_bag(scenario: Path, seed: int, bag: Path) -> None:
+    """What ``spacecraft-fdi simulate --scenario FILE --seed N --no-truth --out BAG`` does."""
+    from spacecraft_fdi.ros.simbag import write_sim_bag
+    from spacecraft_fdi.sim import Simulator, load_scenario, load_sim_config
+
+    write_sim_bag(bag, Simulator(load_sim_config(), load_scenario(scenario), seed=seed,
+                                 truth=False))
+
+
+def replay(bag: Path, *, out: Path | None = None) -> dict[str, Any]:
+    """What ``spacecraft-fdi replay BAG [--out RESULTS]`` does with its default options."""
+    from spacecraft_fdi.fdi.core import FdiConfig
+    from spacecraft_fdi.fdi.replay import replay_bag
+    from spacecraft_fdi.ros.results import ResultsWriter
+
+    config = FdiConfig.default()
+    if out is None:
+        return replay_bag(bag, config=config).summary
+    with ResultsWriter.for_config(out, config) as writer:
+        return replay_bag(bag, config=config, callback=writer.write).summary
+
+
+def node_result(log: Path) -> tuple[list[dict[str, Any]], list[str], list[list[str]]]:
+    """The node's input-driven isolation records, fired set and final candidates (its log)."""
+    from spacecraft_fdi.bag import read_bag
+
+    last_input = max(m.message.header.stamp.sec + m.message.header.stamp.nanosec * 1e-9
+                     for m in read_bag(log, topics=INPUT_TOPICS))
+    from spacecraft_fdi.analysis.result import equation_sort_key
+
+    records = [r for r in log_isolation(log) if r["stamp"] <= last_input + 1e-9]
+    fired = sorted({rid for r in records for rid in r["fired"]}, key=equation_sort_key)
+    # as replay's summary: the candidates of the last alarm episode
+    final = next((r["candidates"] for r in reversed(records) if r["candidates"]), [])
+    return records, fired, final
+
+
+def residual_arrays(path: Path) -> list[list[float]]:
+    from spacecraft_fdi.bag import read_bag
+
+    return [list(m.message.data) for m in read_bag(path, topics=["/fdi/residuals"])]
+
+
+def same_floats(a: list[float], b: list[float]) -> bool:
+    return len(a) == len(b) and all((math.isnan(x) and math.isnan(y)) or x == y
+                                    for x, y in zip(a, b))
+
+
+def start_pair(tmp_path: Path, env: dict[str, str], listener: Listener, scenario: Path,
+               seed: int, duration: float, *, use_sim_time: bool = False,
+               tag: str = "") -> tuple[NodeProcess, NodeProcess, Path]:
+    log = tmp_path / f"fdi_log{tag}.mcap"
+    fdi = NodeProcess("spacecraft_fdi.ros.fdi_node", fdi_node_args(log_path=log, params={
+        "qos_depth": 200, "input_timeout_s": 2.0, "use_sim_time": use_sim_time}),
+        env=env, log=tmp_path / f"fdi{tag}.log")
+    sim = start_sim(tmp_path, env, scenario, seed, duration, tag=tag)
+    return fdi, sim, log
+
+
+def start_sim(tmp_path: Path, env: dict[str, str], scenario: Path, seed: int, duration: float,
+              *, tag: str = "") -> NodeProcess:
+    return NodeProcess("spacecraft_fdi.ros.sim_node", [
+        "-p", f"scenario:={scenario}", "-p", f"seed:={seed}", "-p", f"duration:={duration}",
+        "-p", f"real_time_factor:={RTF}", "-p", "wait_for_subscribers:=1",
+        "-p", "wait_timeout:=90.0", "-p", "publish_truth:=false", "-p", "qos_depth:=200"],
+        env=env, log=tmp_path / f"sim{tag}.log")
+
+
+@pytest.fixture
+def listener():
+    node = Listener("hil_listener")
+    yield node
+    node.close()
+
+
+def all_stale(record: dict[str, Any]) -> bool:
+    return all(v == "STALE" for v in record["streams"].values())
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_node_equals_replay(case, tmp_path, ros_env, listener):
+    scenario, seed, duration = short_scenario(case, tmp_path)
+    fdi, sim, log = start_pair(tmp_path, ros_env, listener, scenario, seed, duration,
+                               use_sim_time=case == "case3")
+    try:
+        assert sim.wait(timeout=duration / RTF + 120) == 0, sim.text()[-3000:]
+            # the node has seen the end of the inputs when it reports every stream STALE
+        listener.spin_until(lambda: bool(listener.isolation) and all_stale(listener.isolation[-1]),
+                            30, "fdi_node to report STALE after the simulator ended")
+        assert fdi.stop(signal.SIGINT) == 0, fdi.text()[-3000:]
+    finally:
+        kill_quietly(fdi, sim)
+
+    records, fired, candidates = node_result(log)
+    assert records, "fdi_node published no isolation result"
+
+    # the same scenario and seed simulated offline and replayed (in this process: the code
+    # `spacecraft-fdi simulate` and `spacecraft-fdi replay` run; test_replay_cli_out runs them)
+    bag = tmp_path / f"{case}.mcap"
+    simulate_bag(scenario, seed, bag)
+    reference = replay(bag)
+    assert fired == reference["fired"], f"{case}: node fired {fired}, replay {reference}"
+    assert candidates == reference["candidates"], f"{case}: node {candidates}, replay {reference}"
+    if case == "nominal":
+        assert fired == [] and candidates == []
+    else:
+        assert fired, f"{case}: nothing fired within {TAIL} s of the onset"
+
+    # replaying the node's own log reproduces what it published, tick by tick
+    results = tmp_path / f"{case}_results.mcap"
+    replay(log, out=results)
+    replayed = log_isolation(results)
+    assert replayed[:len(records)] == records
+    node_res = residual_arrays(log)[:len(records)]
+    rep_res = residual_arrays(results)[:len(records)]
+    assert all(same_floats(a, b) for a, b in zip(node_res, rep_res))
+
+
+def test_sim_restart_stale_then_recovery(tmp_path, ros_env, listener):
+    scenario, seed, duration = short_scenario("nominal", tmp_path, tail=400.0)
+    fdi, sim, _log = start_pair(tmp_path, ros_env, listener, scenario, seed, duration)
+    sim2 = None
+    try:
+        listener.spin_until(lambda: any(r["stamp"] >= 10.0 and not all_stale(r)
+                                        for r in listener.isolation), 90,
+                            "fdi_node outputs from the first simulator run")
+        sim.send(signal.SIGKILL)
+        sim.wait(20)
+        gyro_diag = "spacecraft_fdi: streams/gyro"
+        from diagnostic_msgs.msg import DiagnosticStatus
+
+        listener.spin_until(lambda: any(s.level == DiagnosticStatus.STALE
+                                        for s in listener.statuses(gyro_diag)), 30,
+                            "STALE on /diagnostics after the simulator was killed")
+        comp = listener.statuses("spacecraft_fdi: components/gyro1")
+        assert comp and comp[-1].level == DiagnosticStatus.STALE
+        n_before = len(listener.isolation)
+        sim2 = start_sim(tmp_path, ros_env, scenario, seed, duration, tag="_2")
+        listener.spin_until(lambda: any(r["stamp"] >= 10.0 and not all_stale(r)
+                                        and all(v == "OK" for v in r["streams"].values())
+                                        for r in listener.isolation[n_before:]), 90,
+                            "fdi_node to recover on the restarted simulator")
+        assert fdi.alive()
+        listener.spin_until(lambda: int(listener.node_counters().get("resets", "0")) >= 1, 30,
+                            "the node to report the time reset")
+        ok = listener.statuses(gyro_diag)
+        assert ok[-1].level == DiagnosticStatus.OK
+        sim2.send(signal.SIGINT)
+        assert sim2.wait(30) == 0
+        assert fdi.stop(signal.SIGTERM) == 0, fdi.text()[-3000:]
+    finally:
+        kill_quietly(fdi, sim, *([sim2] if sim2 else []))
+    assert "FDI state reset" in fdi.text()
+
+
+def test_replay_cli_out_holds_the_node_topics(tmp_path, ros_env):
+    """``spacecraft-fdi simulate`` + ``replay --json --out``: RESULTS.mcap has the node's topics
+    and the summary equals the in-process replay used above."""
+    from spacecraft_fdi.bag import bag_topics
+
+    scenario, seed, _duration = short_scenario("case1", tmp_path, onset=30.0, tail=30.0)
+    bag = tmp_path / "case1.mcap"
+    run_cli("simulate", "--scenario", str(scenario), "--seed", str(seed), "--out", str(bag),
+            env=ros_env)
+    results = tmp_path / "results.mcap"
+    summary = replay_summary(bag, tmp_path, ros_env, out=results)
+    topics = bag_topics(results)
+    assert {t: n for t, (_ty, n) in topics.items()}["/fdi/isolation"] == summary["ticks"]
+    assert topics["/diagnostics"][0] == "diagnostic_msgs/msg/DiagnosticArray"
+    assert topics["/fdi/residuals"][0] == "std_msgs/msg/Float64MultiArray"
+    assert {"/fdi/states", "/fdi/flags", "/fdi/thresholds"} <= set(topics)
+    mine = replay(bag)
+    assert (mine["fired"], mine["candidates"]) == (summary["fired"], summary["candidates"])

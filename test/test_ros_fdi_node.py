@@ -1,0 +1,284 @@
+"""fdi_node as a real process over DDS: parameters, inputs faults, logging and signals."""
+
+from __future__ import annotations
+
+import math
+import signal
+from pathlib import Path
+
+import pytest
+import yaml
+from conftest import ROOT
+from hil_tools import Listener, NodeProcess, fdi_node_args, kill_quietly, wait_matched
+
+from spacecraft_fdi.errors import ConfigError
+
+pytestmark = pytest.mark.ros
+
+STREAM_VALUES = {"gyro": (0.0, 0.0, 0.0), "uv_sensor": (0.0, 0.0), "wheels": (0.0, 0.0, 0.0),
+                 "torque_cmd": (0.0, 0.0, 0.0)}
+
+
+# -- parameters ---------------------------------------------------------------------------------
+def _declare(overrides: dict):
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.parameter import Parameter
+
+    from spacecraft_fdi.ros.params import declare_all
+
+    ctx = Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node("fdi_node", context=ctx, parameter_overrides=[
+        Parameter(k, value=v) for k, v in overrides.items()])
+    try:
+        return declare_all(node)
+    finally:
+        node.destroy_node()
+        ctx.try_shutdown()
+
+
+@pytest.mark.parametrize(("overrides", "match"), [
+    ({"eval_rate_hz": 5000.0}, r"'eval_rate_hz' = 5000.0 out of range \[0.1, 1000.0\]"),
+    ({"eval_rate_hz": 10}, r"'eval_rate_hz': wrong type, expected float, got 10 \(write e.g"),
+    ({"persistence_on": 0}, r"'persistence_on' = 0 out of range \[1, 100000\]"),
+    ({"persistence_off": "many"}, r"'persistence_off': wrong type, expected int"),
+    ({"qos_depth": 0}, r"'qos_depth' = 0 out of range"),
+    ({"log_compression": "gzip"}, r"'log_compression' = 'gzip': must be one of zstd, lz4, none"),
+    ({"topics.gyro": ""}, r"'topics.gyro': empty topic name"),
+])
+def test_bad_parameter_refused(overrides, match):
+    with pytest.raises(ConfigError, match=match):
+        _declare(overrides)
+
+
+def test_parameters_declared_with_descriptors():
+    from spacecraft_fdi.ros.params import PARAMS, descriptor
+
+    values = _declare({"eval_rate_hz": 20.0})
+    assert values["eval_rate_hz"] == 20.0
+    assert set(values) == set(PARAMS)
+    d = descriptor("eval_rate_hz", PARAMS["eval_rate_hz"])
+    assert d.read_only and d.floating_point_range[0].to_value == 1000.0 and "Hz" in d.description
+    assert not descriptor("diagnostics_period_s", PARAMS["diagnostics_period_s"]).read_only
+
+
+def test_params_file_lists_every_parameter_with_its_default():
+    from spacecraft_fdi.ros.params import PARAMS
+
+    doc = yaml.safe_load((ROOT / "config" / "fdi.yaml").read_text())
+    params = doc["fdi_node"]["ros__parameters"]
+    flat = {}
+    for key, value in params.items():
+        if isinstance(value, dict):
+            flat.update({f"{key}.{k}": v for k, v in value.items()})
+        else:
+            flat[key] = value
+    assert flat == {name: spec.default for name, spec in PARAMS.items()}
+
+
+def test_params_file_bad_value_exits_with_message(tmp_path, ros_env):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("fdi_node:\n  ros__parameters:\n    max_staleness_s: -1.0\n")
+    node = NodeProcess("spacecraft_fdi.ros.fdi_node", ["--params-file", str(bad)],
+                       env=ros_env, log=tmp_path / "node.log")
+    assert node.wait(60) == 2
+    assert "fdi_node: error: fdi_node parameter 'max_staleness_s' = -1.0 out of range" \
+        in node.text()
+
+
+def test_missing_model_file_exits_with_message(tmp_path, ros_env):
+    node = NodeProcess("spacecraft_fdi.ros.fdi_node",
+                       ["-p", f"model:={tmp_path / 'nope.yaml'}"], env=ros_env,
+                       log=tmp_path / "node.log")
+    assert node.wait(60) == 2
+    assert "parameter 'model': no such file" in node.text()
+
+
+# -- a live node fed by a test publisher --------------------------------------------------------
+@pytest.fixture
+def feeder():
+    from spacecraft_fdi.ros.convert import _CLASSES
+    from spacecraft_fdi.ros.qos import sensor_qos
+
+    listener = Listener("test_feeder")
+    pubs = {s: listener.node.create_publisher(c, f"/{s}", sensor_qos(reliable=True, depth=100))
+            for s, c in _CLASSES.items()}
+    listener.pubs = pubs
+    yield listener
+    listener.close()
+
+
+def _publish(feeder, stream, stamp_s, values):
+    from spacecraft_fdi.ros.convert import sample_to_msg
+
+    feeder.pubs[stream].publish(sample_to_msg(stream, stamp_s, values))
+
+
+def _publish_all(feeder, k0, k1, *, dt=0.1, values=STREAM_VALUES):
+    """One sample per stream per step, paced (~200 steps/s) like a fast simulator."""
+    for k in range(k0, k1):
+        for stream, vals in values.items():
+            _publish(feeder, stream, k * dt, vals)
+        feeder.spin(0.005)
+
+
+def _start(tmp_path, ros_env, feeder, **params):
+    log = tmp_path / "fdi_log.mcap"
+    node = NodeProcess("spacecraft_fdi.ros.fdi_node", fdi_node_args(log_path=log, params=params),
+                       env=ros_env, log=tmp_path / "node.log")
+    try:
+        wait_matched(feeder, [*feeder.pubs.values(), *feeder.subs], timeout=60,
+                     what="fdi_node subscriptions and publications")
+    except BaseException:
+        kill_quietly(node)
+        raise
+    return node, log
+
+
+def test_nan_out_of_order_and_burst_are_counted_never_crash(tmp_path, ros_env, feeder):
+    node, _log = _start(tmp_path, ros_env, feeder, qos_depth=50, diagnostics_period_s=0.0)
+    try:
+        _publish_all(feeder, 0, 40)
+        feeder.spin_until(lambda: any(r["stamp"] >= 2.0 for r in feeder.isolation), 30,
+                          "outputs of the clean samples")
+        # NaN gyro samples -> the residuals reading the gyro are INVALID, counted
+        nan = dict(STREAM_VALUES, gyro=(math.nan, 0.0, 0.0))
+        _publish_all(feeder, 40, 45, values=nan)
+        # out of order: a stamp far in the past on every stream
+        for stream, vals in STREAM_VALUES.items():
+            _publish(feeder, stream, 0.05, vals)
+        _publish_all(feeder, 45, 60)
+        feeder.spin_until(lambda: feeder.node_counters().get("core.out_of_order", "0") != "0"
+                          and feeder.node_counters().get("core.nan_samples", "0") != "0", 30,
+                          "nan/out-of-order counters in the node status")
+        invalid = [r for r in feeder.isolation if 4.0 <= r["stamp"] <= 4.5]
+        assert invalid and any("INVALID" in r["states"].values() for r in invalid)
+        assert int(feeder.node_counters()["core.out_of_order"]) >= 4
+        assert node.alive()
+        assert "input warnings (counts)" in node.text()
+
+        # bounded queues: best-effort KEEP_LAST subscription (DDS discovery does not carry the
+        # depth: the node reports it), the node holds no queue of its own
+        from rclpy.qos import ReliabilityPolicy
+
+        infos = [i for i in feeder.node.get_subscriptions_info_by_topic("/gyro")
+                 if i.node_name == "fdi_node"]
+        assert [i.qos_profile.reliability for i in infos] == [ReliabilityPolicy.BEST_EFFORT]
+        assert feeder.node_counters()["qos_depth"] == "50"
+        # bursts far faster than the evaluation rate (1 kHz stamps, no spinning between)
+        rss = []
+        start = 6.0
+        for _burst in range(3):
+            for k in range(3000):
+                _publish(feeder, "gyro", start + k * 0.001, (0.0, 0.0, 0.0))
+            start += 3.5
+            _publish_all(feeder, round(start * 10), round(start * 10) + 5)
+            start += 0.5
+            feeder.spin_until(lambda s=start: any(r["stamp"] >= s - 1.1
+                                                  for r in feeder.isolation), 60,
+                              "the node to catch up after a burst")
+            rss.append(int(feeder.node_counters()["rss_kib"]))
+        assert node.alive()
+        assert rss[2] - rss[1] < 20_000, f"resident memory grows with bursts: {rss} KiB"
+        received = int(feeder.node_counters()["received.gyro"])
+        assert 0 < received <= 40 + 5 + 1 + 15 + 3 * (3000 + 5)
+    finally:
+        rc = node.stop(signal.SIGINT)
+    assert rc == 0, node.text()[-3000:]
+
+
+def _summary(path: Path):
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as f:
+        return make_reader(f).get_summary()
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_log_is_finalized_on_signal(tmp_path, ros_env, feeder, sig):
+    from rosbags.highlevel import AnyReader
+
+    node, log = _start(tmp_path, ros_env, feeder)
+    _publish_all(feeder, 0, 30)
+    feeder.spin_until(lambda: any(r["stamp"] >= 2.0 for r in feeder.isolation), 30,
+                      "outputs")
+    counted = feeder.node_counters()
+    assert node.stop(sig) == 0, node.text()[-3000:]
+
+    summary = _summary(log)             # mcap: summary + statistics present
+    assert summary is not None and summary.statistics.message_count > 0
+    topics = {c.topic for c in summary.channels.values()}
+    assert {"/gyro", "/uv_sensor", "/wheels", "/torque_cmd", "/fdi/residuals", "/fdi/states",
+            "/fdi/flags", "/fdi/isolation", "/fdi/thresholds", "/diagnostics"} <= topics
+    assert {s.encoding for s in summary.schemas.values()} == {"ros2msg"}
+    with AnyReader([log]) as reader:     # rosbags: types from the embedded ros2msg schemas
+        counts = {c.topic: c.msgcount for c in reader.connections}
+        types = {c.topic: c.msgtype for c in reader.connections}
+        for conn, _t, raw in reader.messages(
+                connections=[c for c in reader.connections if c.topic == "/diagnostics"]):
+            msg = reader.deserialize(raw, conn.msgtype)
+            assert msg.status[0].name == "spacecraft_fdi: components/gyro1"
+            break
+    assert types["/fdi/residuals"] == "std_msgs/msg/Float64MultiArray"
+    assert types["/diagnostics"] == "diagnostic_msgs/msg/DiagnosticArray"
+    assert counts["/gyro"] >= int(counted["received.gyro"]) >= 1
+
+
+def test_sigkill_log_keeps_completed_chunks(tmp_path, ros_env, feeder):
+    from mcap.reader import NonSeekingReader
+
+    node, log = _start(tmp_path, ros_env, feeder, log_chunk_size_kb=4,
+                       log_flush_period_s=0.2, qos_depth=100)
+    try:
+        _publish_all(feeder, 0, 100)
+        feeder.spin_until(lambda: any(r["stamp"] >= 9.0 for r in feeder.isolation), 30,
+                          "outputs")
+        # inputs stopped: the node's status (sent with its STALE ticks) reports what it got
+        n_diag = len(feeder.diagnostics)
+        feeder.spin_until(lambda: len(feeder.diagnostics) >= n_diag + 2, 20, "STALE ticks")
+        received = int(feeder.node_counters()["received.gyro"])
+        # one more diagnostics (>= 1 s, > 2 flush periods of wall time): all chunks on disk
+        feeder.spin_until(lambda: len(feeder.diagnostics) >= n_diag + 3, 20, "one more tick")
+    finally:
+        node.send(signal.SIGKILL)
+        node.wait(20)
+    from mcap.exceptions import McapError
+
+    try:                                # no summary/footer: the writer never finished
+        summary = _summary(log)
+    except McapError:
+        summary = None
+    assert summary is None
+    topics: dict[str, int] = {}
+    with open(log, "rb") as f:
+        try:
+            for _schema, channel, _message in NonSeekingReader(f).iter_messages(
+                    log_time_order=False):
+                topics[channel.topic] = topics.get(channel.topic, 0) + 1
+        except Exception:  # noqa: BLE001 - the truncated tail after the last chunk
+            pass
+    assert received >= 10
+    assert topics.get("/gyro", 0) == received, topics
+    assert topics.get("/fdi/isolation", 0) >= received - 5, topics
+    from spacecraft_fdi.bag import read_bag
+
+    assert sum(1 for m in read_bag(log) if m.topic == "/gyro") == topics["/gyro"]
+
+
+def test_log_split_and_max_files(tmp_path, ros_env, feeder):
+    from spacecraft_fdi.bag import read_bag
+
+    node, log = _start(tmp_path, ros_env, feeder, log_split_size_mb=0.02, log_max_files=3,
+                       log_chunk_size_kb=4, qos_depth=100)
+    _publish_all(feeder, 0, 150)
+    feeder.spin_until(lambda: any(r["stamp"] >= 14.0 for r in feeder.isolation), 30, "outputs")
+    assert node.stop(signal.SIGINT) == 0, node.text()[-3000:]
+    parts = sorted(tmp_path.glob("fdi_log_*.mcap"), key=lambda p: int(p.stem.split("_")[-1]))
+    assert not log.exists() and len(parts) == 3, parts       # oldest parts deleted
+    assert int(parts[0].stem.split("_")[-1]) >= 1
+    for part in parts:                                         # each part is complete
+        summary = _summary(part)
+        assert summary is not None and summary.statistics.message_count > 0
+        assert part.stat().st_size < 0.02 * 1024 * 1024 + 64 * 1024
+    assert any(m.topic == "/fdi/isolation" for m in read_bag(parts))
