@@ -1,10 +1,12 @@
-"""The README demo: a simulated fault case over ROS 2, diagnosed live by ``fdi_node``.
+"""The README demo: offline analysis, a simulated fault case over ROS 2, the report.
 
-Starts ``sim_node`` and ``fdi_node`` as separate processes (real DDS, localhost only), runs the
-simulator faster than real time, logs every input and output of the FDI node to an MCAP file,
+First prints the offline analysis of the packaged model (the paper's method and the structural
+method, and the ARR selection the node evaluates). Then starts ``sim_node`` and ``fdi_node`` as
+separate processes (real DDS, localhost only), runs the simulator faster than real time, logs
+every input and output of the FDI node to an MCAP file,
 prints the alarms as they arrive and the final diagnosis (fired residuals, candidate faults,
 detection delay), checks that ``replay`` of the log reproduces it, and says how to open the log
-in Foxglove.
+in Foxglove. Last, writes the report (``spacecraft-fdi report``) into ``OUT_DIR/report``.
 
 Run::
 
@@ -59,7 +61,28 @@ def _parser() -> argparse.ArgumentParser:
                    help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else one derived from the pid "
                    "so a demo never talks to a running system)")
     p.add_argument("--discovery-timeout", type=float, default=60.0, metavar="S")
+    p.add_argument("--no-report", action="store_true",
+                   help="skip the report (OUT_DIR/report/report.md, about 30-40 s)")
     return p
+
+
+def _print_analysis() -> None:
+    """Print the offline side: paper vs structural diagnosability and the online selection."""
+    from spacecraft_fdi.analysis import analyze
+    from spacecraft_fdi.model import load_model
+    from spacecraft_fdi.selection.file import load_selection
+
+    model = load_model()
+    print(f"offline analysis of {model.name} ({model.source}), level {model.default_level}:")
+    for mode, causality in (("paper", None), ("complete", None), ("structural", "mixed")):
+        res = analyze(model, mode=mode, causality=causality or "mixed")
+        groups = " ".join("{" + " ".join(g) + "}" for g in res.non_isolable) or "none"
+        label = mode if causality is None else f"{mode} ({causality} causality)"
+        print(f"  {label:29s} {len(res.arrs):3d} ARRs, detectable {len(res.detectable)}/"
+              f"{len(res.faults)}, non-isolable groups: {groups}")
+    sel = load_selection()
+    print(f"  online selection ({sel.mode}, {sel.solver}): {' '.join(sel.selected)}\n",
+          flush=True)
 
 
 def _scenario_file(case: str, *, short: bool, out_dir: Path) -> tuple[Path, dict[str, Any]]:
@@ -222,7 +245,16 @@ def run(args: argparse.Namespace) -> int:
                 child.stop(signal.SIGINT)
         node.destroy_node()
         ctx.try_shutdown()
-    return _report(log, onset=onset, out_dir=out_dir)
+    code = _report(log, onset=onset, out_dir=out_dir)
+    if code == 0 and not args.no_report:
+        from spacecraft_fdi.report import build_report
+
+        print("\nwriting the report (analysis tables, figures, the five fault cases)...",
+              flush=True)
+        started = time.monotonic()
+        path = build_report(out_dir=out_dir / "report")
+        print(f"report: {path} (and report.html beside it), {time.monotonic() - started:.0f} s")
+    return code
 
 
 def _spin(node: Any, ctx: Any) -> None:
@@ -304,6 +336,7 @@ def main(argv: Sequence[str] | None = None) -> int:
               file=sys.stderr)
         return 2
     try:
+        _print_analysis()
         return run(args)
     except DemoError as exc:
         print(f"spacecraft_fdi demo: error: {exc}", file=sys.stderr)

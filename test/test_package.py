@@ -147,8 +147,12 @@ def test_installed_nodes_start_and_stop_on_sigint(colcon_install: Path, exe: str
     rclpy.init(context=context)
     node = rclpy.create_node("test_probe_" + exe, context=context)
     try:
-        wait_for(lambda: proc.poll() is None and exe in node.get_node_names(), 20.0,
-                 what=f"{exe} to appear in the ROS graph")
+        # Up = in the graph with its first output publisher (fdi_node builds its residuals
+        # first); SIGINT during start-up must be clean too, but that is not what this checks.
+        topic = {"fdi_node": "/fdi/residuals", "sim_node": "/gyro"}[exe]
+        wait_for(lambda: proc.poll() is None and exe in node.get_node_names()
+                 and node.count_publishers(topic) >= 1, 60.0,
+                 what=f"{exe} to appear in the ROS graph with a publisher on {topic}")
         proc.send_signal(signal.SIGINT)
         rc = proc.wait(timeout=20)
         output = proc.stdout.read() if proc.stdout else ""

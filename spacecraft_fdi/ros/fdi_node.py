@@ -354,6 +354,10 @@ def main(args: Sequence[str] | None = None) -> int:
         print(f"fdi_node: error: {exc}", file=sys.stderr, flush=True)
         rclpy.try_shutdown()
         return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        # SIGINT/SIGTERM while the residuals are still being generated: a clean stop.
+        rclpy.try_shutdown()
+        return 0
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
