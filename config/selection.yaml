@@ -4,6 +4,7 @@ level: system
 mode: paper
 causality: null
 solver: ilp
+criterion: strong
 optimal: true
 arrs:
 - id: ARR1
@@ -26,6 +27,16 @@ arrs:
   equations: [C1, C2, C3, C12, C21]
   faults: [f1, f2, f3]
   known: [g1, g2, g3, varpi1]
+- id: ARR5
+  node: wy
+  equations: [C1, C2, C3, C13, C22]
+  faults: [f1, f2, f3]
+  known: [g1, g2, g3, varpi2]
+- id: ARR6
+  node: wz
+  equations: [C1, C2, C3, C14, C23]
+  faults: [f1, f2, f3]
+  known: [g1, g2, g3, varpi3]
 - id: ARR7
   node: phi
   equations: [C1, C3, C4, C15, C17]

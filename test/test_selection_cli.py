@@ -91,10 +91,13 @@ def test_selection_file_round_trip(tmp_path: Path) -> None:
         "system", "paper", None, "ilp", True)
 
 
-def test_packaged_selection_file_is_the_paper_optimum() -> None:
+def test_packaged_selection_file_is_the_strong_paper_selection() -> None:
+    # `select --mode paper --criterion strong` (test_selection_strong.py checks it is exactly
+    # what the command writes); the structural optimum (6 ARRs) loses practical isolation
     sel = load_selection()
     assert sel.mode == "paper" and sel.solver == "ilp" and sel.optimal is True
-    assert sel.selected == ("ARR1", "ARR2", "ARR3", "ARR4", "ARR7", "ARR8")
+    assert sel.criterion == "strong"
+    assert sel.selected == ("ARR1", "ARR2", "ARR3", "ARR4", "ARR5", "ARR6", "ARR7", "ARR8")
     assert sel.model == packaged_model_path().resolve()
 
 

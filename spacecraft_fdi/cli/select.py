@@ -5,8 +5,14 @@ default; ``bpso`` is the paper's swarm, ``greedy`` a baseline), checks that dete
 isolability are unchanged, prints a table, optionally writes a JSON document, and writes the
 selection file the online side reads (``config/selection.yaml`` unless ``--out``/``--no-write``).
 
+``--criterion strong`` generates each ARR's residual from the model and keeps every ordered
+pair the full set isolates robustly (docs/selection.md, "Structural minimum vs practical
+isolation"); the packaged ``config/selection.yaml`` is written by
+``spacecraft-fdi select --mode paper --criterion strong``.
+
 Example:
     spacecraft-fdi select --mode paper --json sel.json
+    spacecraft-fdi select --mode paper --criterion strong
 """
 
 from __future__ import annotations
@@ -20,6 +26,7 @@ from typing import Any
 MODES = ("paper", "complete", "structural")
 CAUSALITIES = ("der", "int", "mixed")
 SOLVER_NAMES = ("ilp", "bpso", "greedy")
+CRITERION_NAMES = ("directional", "pairwise", "strong")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -37,9 +44,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="structural mode: causality the residuals must respect (default mixed)")
     p.add_argument("--solver", choices=SOLVER_NAMES, default="ilp",
                    help="ilp (exact, HiGHS; default), bpso (the paper's swarm), greedy")
-    p.add_argument("--criterion", choices=("directional", "pairwise"), default="directional",
-                   help="isolability to keep: directional matrix (default) or the paper's "
-                   "pairwise Theorem 2 only")
+    p.add_argument("--criterion", choices=CRITERION_NAMES, default="directional",
+                   help="isolability to keep: directional matrix (default), the paper's "
+                   "pairwise Theorem 2 only, or strong: every pair the full set isolates "
+                   "robustly (a quiet residual strongly sensitive to the other fault; what the "
+                   "packaged online selection uses)")
     p.add_argument("--seed", type=int, default=0, help="BPSO seed (default 0)")
     p.add_argument("--time-limit", type=float, default=10.0, metavar="S",
                    help="solver time limit in s (default 10)")
@@ -69,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
     result = analyze(model, mode=args.mode, level=args.level,
                      causality=args.causality or "mixed")
     sel = select_arrs(result.arrs, result.faults, solver=args.solver, criterion=args.criterion,
-                      seed=args.seed, time_limit_s=args.time_limit)
+                      model=model, seed=args.seed, time_limit_s=args.time_limit)
     full = diagnosability(result.arrs, result.faults)
     written: Path | None = None
     if not args.no_write:
@@ -78,9 +87,14 @@ def run(args: argparse.Namespace) -> int:
                                  "so no ARR is selected and there is no selection file to write "
                                  "(use --no-write)")
         target = Path(args.out) if args.out else default_selection_path()
+        if not args.out and sel.criterion != "strong":
+            print(f"note: {target} is what fdi_node and replay read by default; the packaged one "
+                  "is `select --mode paper --criterion strong` (the structural optimum loses "
+                  "practical isolation, docs/selection.md)", file=sys.stderr)
         written = write_selection(target, Selection(
             model=Path(model.source), level=result.level, mode=result.mode,
-            causality=result.causality, solver=sel.solver, optimal=sel.optimal, arrs=sel.arrs))
+            causality=result.causality, solver=sel.solver, optimal=sel.optimal, arrs=sel.arrs,
+            criterion=sel.criterion))
     doc: dict[str, Any] = {
         "model": result.model,
         "model_file": model.source,
@@ -122,7 +136,18 @@ def _print_table(doc: dict[str, Any], arrs: tuple[Any, ...]) -> None:
     groups = ", ".join("{" + " ".join(g) + "}" for g in doc["non_isolable"]) or "none"
     print(f"detectable: {' '.join(doc['detectable']) or 'none'}"
           f"  (undetectable: {' '.join(doc['undetectable']) or 'none'})")
-    print(f"non-isolable groups: {groups}  (same as the full set: checked, criterion "
-          f"{doc['criterion']})")
+    if doc["criterion"] == "strong":
+        print(f"non-isolable groups: {groups}  (structural isolability "
+              f"{'kept' if doc['structural_kept'] else 'NOT kept'}: reported, criterion strong)")
+        print(f"robust pairs of the full set: {len(doc['robust_pairs'])}, all kept (checked)")
+        weak = {f: v for f, v in doc["robust_isolability"].items() if v}
+        for f, v in weak.items():
+            print(f"  {f} is not robustly isolable from {' '.join(v)} (no residual quiet under "
+                  f"{f} is strongly sensitive to them)")
+        for a, why in doc["unusable"].items():
+            print(f"  left out {a}: {why}")
+    else:
+        print(f"non-isolable groups: {groups}  (same as the full set: checked, criterion "
+              f"{doc['criterion']})")
     if doc["selection_file"]:
         print(f"selection written to {doc['selection_file']}")

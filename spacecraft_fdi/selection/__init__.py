@@ -16,6 +16,7 @@ from spacecraft_fdi.selection.cover import (
     directional_matrices,
     natural_key,
     reduce_rows,
+    strong_matrices,
 )
 from spacecraft_fdi.selection.file import (
     Selection,
@@ -24,6 +25,11 @@ from spacecraft_fdi.selection.file import (
     write_selection,
 )
 from spacecraft_fdi.selection.select import SOLVERS, SelectionResult, diagnosability, select_arrs
+from spacecraft_fdi.selection.sensitivity import (
+    StrongSensitivity,
+    robust_pairs,
+    strong_sensitivity,
+)
 from spacecraft_fdi.selection.solvers import BpsoParams
 
 __all__ = [
@@ -32,6 +38,7 @@ __all__ = [
     "BpsoParams",
     "Selection",
     "SelectionResult",
+    "StrongSensitivity",
     "cover_matrices",
     "default_selection_path",
     "diagnosability",
@@ -39,6 +46,9 @@ __all__ = [
     "load_selection",
     "natural_key",
     "reduce_rows",
+    "robust_pairs",
     "select_arrs",
+    "strong_matrices",
+    "strong_sensitivity",
     "write_selection",
 ]

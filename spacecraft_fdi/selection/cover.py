@@ -35,13 +35,16 @@ import numpy as np
 
 from spacecraft_fdi.analysis.result import Arr
 from spacecraft_fdi.analysis.signature import signature_matrix
+from spacecraft_fdi.errors import SelectionError
 
-CRITERIA: tuple[str, ...] = ("directional", "pairwise")
-"""Isolability criteria the selection can keep: directional (default) or the paper's pairwise."""
+CRITERIA: tuple[str, ...] = ("directional", "pairwise", "strong")
+"""Isolability criteria the selection can keep: directional (default), the paper's pairwise, or
+``strong`` (the robust, exoneration-based pairs of :func:`strong_matrices`; needs the model)."""
 
 RowLabel = tuple[str, ...]
 """A row of M3: ``(f,)`` detectability of f; ``(fi, fj)`` pairwise (XOR) isolability;
-``(fi, "from", fj)`` directional isolability of fi from fj."""
+``(fi, "from", fj)`` directional isolability of fi from fj; ``(fi, "robust", fj)`` robust
+isolability of fi from fj (strong criterion)."""
 
 
 def natural_key(text: str) -> tuple[tuple[int, int | str], ...]:
@@ -101,6 +104,54 @@ def directional_matrices(arrs: Sequence[Arr], faults: Sequence[str]) -> tuple[
         labels.extend((faults[a], "from", faults[b]) for b in nz)
     m2 = (np.vstack(blocks) if blocks else np.zeros((0, len(arrs)))).astype(np.uint8)
     m2 = m2.reshape(-1, len(arrs))
+    return m1, m2, np.vstack([m1, m2]).astype(np.uint8), labels
+
+
+def strong_matrices(arrs: Sequence[Arr], faults: Sequence[str], s: np.ndarray,
+                    g: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[RowLabel]]:
+    """Like :func:`cover_matrices` with robust (strong-sensitivity) isolability rows.
+
+    Args:
+        arrs: The ARR set (columns).
+        faults: The faults.
+        s: Strong-sensitivity matrix (ARRs x faults, 1 where the fault enters the generated
+            residual directly or through its derivative; see
+            :mod:`spacecraft_fdi.selection.sensitivity`).
+        g: Generated-residual signature (ARRs x faults, 1 where the fault enters at all).
+
+    Detectability rows are ``M1`` (structural, as before). Row ``(fi, "robust", fj)`` of ``M2``
+    holds the ARRs with ``S[fj] = 1`` and ``G[fi] = 0``: quiet under fi, their quietness rules
+    fj out. All-zero rows (fi never robustly isolable from fj in this set) are dropped.
+
+    Example:
+        >>> import numpy as np
+        >>> from spacecraft_fdi.analysis.result import Arr
+        >>> arrs = [Arr("A", ("C1",), ("f1", "f2"), ()), Arr("B", ("C2",), ("f2",), ())]
+        >>> s = np.array([[1, 0], [0, 1]]); g = np.array([[1, 1], [0, 1]])
+        >>> _, m2, _, labels = strong_matrices(arrs, ("f1", "f2"), s, g)
+        >>> m2.tolist(), labels[2:]
+        ([[0, 1]], [('f1', 'robust', 'f2')])
+    """
+    h = signature_matrix(arrs, faults)
+    m1_full = h.T
+    det = [i for i in range(len(faults)) if m1_full[i].any()]
+    m1 = m1_full[det]
+    labels: list[RowLabel] = [(faults[i],) for i in det]
+    s_t = np.asarray(s, dtype=np.uint8).T  # faults x ARRs
+    quiet = 1 - np.asarray(g, dtype=np.uint8).T
+    if s_t.shape != m1_full.shape or quiet.shape != m1_full.shape:
+        raise SelectionError(f"S and G must be {len(arrs)} ARRs x {len(faults)} faults, got "
+                         f"{np.shape(s)} and {np.shape(g)}")
+    rows = []
+    for i in range(len(faults)):
+        for j in range(len(faults)):
+            if i == j:
+                continue
+            row = quiet[i] & s_t[j]
+            if row.any():
+                rows.append(row)
+                labels.append((faults[i], "robust", faults[j]))
+    m2 = np.array(rows, dtype=np.uint8).reshape(len(rows), len(arrs))
     return m1, m2, np.vstack([m1, m2]).astype(np.uint8), labels
 
 

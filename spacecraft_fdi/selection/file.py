@@ -10,6 +10,7 @@ analysis. Format (YAML)::
     mode: paper                           # paper | complete | structural
     causality: null                       # structural mode: der | int | mixed
     solver: ilp
+    criterion: strong                     # optional: directional | pairwise | strong
     optimal: true
     arrs:
       - {id: ARR1, node: varpi1, equations: [C18, C21], faults: [f_w1], known: [ux, varpi1]}
@@ -29,7 +30,7 @@ from spacecraft_fdi.errors import ConfigError
 from spacecraft_fdi.model.loader import read_yaml
 from spacecraft_fdi.resources import config_path
 
-_KEYS = {"model", "level", "mode", "causality", "solver", "optimal", "arrs", "note"}
+_KEYS = {"model", "level", "mode", "causality", "solver", "criterion", "optimal", "arrs", "note"}
 
 
 def default_selection_path() -> Path:
@@ -49,6 +50,8 @@ class Selection:
         solver: Solver that selected them (``"all"`` for an unselected set).
         optimal: True only when the solver proved the selection minimal.
         arrs: The selected ARRs.
+        criterion: Isolability criterion of the selection (``None``: not recorded, e.g. a
+            hand-written set).
     """
 
     model: Path
@@ -58,6 +61,7 @@ class Selection:
     solver: str
     optimal: bool
     arrs: tuple[Arr, ...]
+    criterion: str | None = None
 
     @property
     def selected(self) -> tuple[str, ...]:
@@ -80,6 +84,7 @@ def write_selection(path: str | Path, selection: Selection) -> Path:
         "mode": selection.mode,
         "causality": selection.causality,
         "solver": selection.solver,
+        **({"criterion": selection.criterion} if selection.criterion else {}),
         "optimal": bool(selection.optimal),
         "arrs": [
             {"id": a.id, "node": a.node, "equations": list(a.equations),
@@ -143,4 +148,5 @@ def load_selection(path: str | Path | None = None) -> Selection:
         solver=str(data.get("solver", "all")),
         optimal=bool(data.get("optimal", False)),
         arrs=tuple(arrs),
+        criterion=None if data.get("criterion") is None else str(data["criterion"]),
     )

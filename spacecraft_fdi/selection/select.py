@@ -14,7 +14,7 @@ from __future__ import annotations
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -27,6 +27,7 @@ from spacecraft_fdi.selection.cover import (
     directional_matrices,
     natural_key,
     reduce_rows,
+    strong_matrices,
 )
 from spacecraft_fdi.selection.solvers import (
     BpsoParams,
@@ -36,6 +37,9 @@ from spacecraft_fdi.selection.solvers import (
     solve_greedy,
     solve_ilp,
 )
+
+if TYPE_CHECKING:
+    from spacecraft_fdi.model.model import Model
 
 SOLVERS: tuple[str, ...] = ("ilp", "bpso", "greedy")
 """Solver names: exact ILP (HiGHS), the paper's binary PSO, set-cover greedy."""
@@ -49,21 +53,36 @@ class SelectionResult:
         selected: Ids of the selected ARRs, in the input order.
         arrs: The selected ARRs.
         count: ``len(selected)``.
-        total: Number of ARRs in the full set.
+        total: Number of ARRs in the full set (``strong``: the usable ones, see ``unusable``).
         solver: ``"ilp"``, ``"bpso"`` or ``"greedy"``.
         optimal: True only when the solver proved the count minimal (ILP with HiGHS status
             optimal; any solver on an empty program).
-        criterion: Isolability kept: ``"directional"`` (default) or ``"pairwise"`` (paper).
+        criterion: Isolability kept: ``"directional"`` (default), ``"pairwise"`` (paper) or
+            ``"strong"`` (robust pairs, see :func:`select_arrs`).
         faults: The faults considered, in the given order.
         detectable: Detectable faults (same as the full set), in fault order.
         undetectable: The other faults.
-        non_isolable: Ambiguity groups by Theorem 2 (same as the full set), as ``analyze``.
+        non_isolable: Ambiguity groups by Theorem 2 of the selection, as ``analyze`` (same as
+            the full set's, checked, except with ``strong``: see ``structural_kept``).
         isolability: Fault -> faults it is NOT isolable from (directional), of the selection.
         time_s: Wall time of the whole selection (matrices, solve, check), s.
         seed: BPSO seed (``None`` for the deterministic solvers).
         lower_bound: Proven lower bound on the count (ILP), else ``None``.
         rows: Rows of the covering program after reduction (duplicates and supersets dropped).
         stats: Solver details.
+        robust_pairs: ``strong`` only: ordered pairs ``(fi, fj)`` the full set isolates
+            robustly (some ARR quiet under fi is strongly sensitive to fj, so its quietness
+            rules fj out); the selection keeps all of them (checked).
+        robust_kept: ``strong`` only: True (the check raises otherwise); ``None`` for the
+            other criteria.
+        robust_isolability: ``strong`` only: detectable fault fi -> detectable faults fj the
+            selection cannot rule out robustly when fi occurs (same as the full set's).
+        strong: ``strong`` only: ARR id -> faults entering its generated residual strongly
+            (``direct``/``derivative``), for every usable ARR of the full set.
+        unusable: ``strong`` only: ARR id -> why its residual cannot run online (left out of
+            the full set the selection is compared with).
+        structural_kept: ``strong`` only: whether the selection also keeps the full set's
+            Theorem-2 pairs and directional isolability (reported, not required).
     """
 
     selected: tuple[str, ...]
@@ -83,10 +102,16 @@ class SelectionResult:
     lower_bound: int | None = None
     rows: int = 0
     stats: Mapping[str, Any] = field(default_factory=dict)
+    robust_pairs: tuple[tuple[str, str], ...] = ()
+    robust_kept: bool | None = None
+    robust_isolability: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    strong: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    unusable: Mapping[str, str] = field(default_factory=dict)
+    structural_kept: bool | None = None
 
     def to_json(self) -> dict[str, Any]:
         """Return the ``select --json`` keys that describe the selection itself."""
-        return {
+        doc: dict[str, Any] = {
             "selected": list(self.selected),
             "count": self.count,
             "total": self.total,
@@ -105,6 +130,16 @@ class SelectionResult:
             "stats": dict(self.stats),
             "arrs": [a.to_json() for a in self.arrs],
         }
+        if self.criterion == "strong":
+            doc.update({
+                "robust_pairs": [list(p) for p in self.robust_pairs],
+                "robust_kept": self.robust_kept,
+                "robust_isolability": {f: list(v) for f, v in self.robust_isolability.items()},
+                "strong_sensitivity": {a: list(v) for a, v in self.strong.items()},
+                "unusable": dict(self.unusable),
+                "structural_kept": self.structural_kept,
+            })
+        return doc
 
 
 def _validate(arrs: Sequence[Arr], faults: Sequence[str], solver: str, criterion: str) -> None:
@@ -181,9 +216,35 @@ def check_same(full: Mapping[str, Any], sub: Mapping[str, Any], *, criterion: st
                              f"diagnosability: {'; '.join(problems)}")
 
 
+def robust_isolability(pairs: Sequence[tuple[str, str]], detectable: Sequence[str]
+                       ) -> dict[str, tuple[str, ...]]:
+    """Detectable fi -> detectable fj (fj != fi) with ``(fi, fj)`` not in ``pairs``."""
+    have = set(pairs)
+    return {fi: tuple(fj for fj in detectable if fj != fi and (fi, fj) not in have)
+            for fi in detectable}
+
+
+def check_strong(full: Mapping[str, Any], sub: Mapping[str, Any],
+                 pairs_full: Sequence[tuple[str, str]], pairs_sub: Sequence[tuple[str, str]],
+                 *, solver: str) -> None:
+    """Raise :class:`SelectionError` unless ``sub`` keeps detectability and the robust pairs."""
+    problems = []
+    if full["detectable"] != sub["detectable"]:
+        lost = sorted(set(full["detectable"]) - set(sub["detectable"]))
+        problems.append(f"detectability lost for {lost}")
+    lost_pairs = sorted(set(pairs_full) - set(pairs_sub))
+    if lost_pairs:
+        problems.append(f"robust isolability lost for (fault, fault it no longer rules out): "
+                        f"{lost_pairs}")
+    if problems:
+        raise SelectionError(f"solver '{solver}' returned a selection that changes "
+                             f"diagnosability (criterion strong): {'; '.join(problems)}")
+
+
 def select_arrs(arrs: Sequence[Arr], faults: Sequence[str], *, solver: str = "ilp",
-                criterion: str = "directional", seed: int = 0, time_limit_s: float = 10.0,
-                bpso: BpsoParams | None = None) -> SelectionResult:
+                criterion: str = "directional", model: Model | None = None, seed: int = 0,
+                time_limit_s: float = 10.0, bpso: BpsoParams | None = None
+                ) -> SelectionResult:
     """Select the fewest ARRs with the same detectability and isolability as ``arrs``.
 
     Args:
@@ -193,7 +254,15 @@ def select_arrs(arrs: Sequence[Arr], faults: Sequence[str], *, solver: str = "il
         solver: ``"ilp"`` (exact), ``"bpso"`` (paper) or ``"greedy"``.
         criterion: ``"directional"`` keeps the directional isolability matrix (rows
             ``M1[i] & ~M1[j]``; implies the paper's XOR rows); ``"pairwise"`` is the paper's
-            program exactly (M3 = [M1; M2 XOR rows]) and keeps Theorem 2's pairs only.
+            program exactly (M3 = [M1; M2 XOR rows]) and keeps Theorem 2's pairs only;
+            ``"strong"`` keeps detectability and every ordered pair the full set isolates
+            *robustly* -- some ARR has ``S[fj] = 1`` (fj enters its generated residual
+            directly or through its derivative, the isolator's exonerating classes) and does
+            not contain fi -- by rows ``S[:, fj] & ~G[:, fi]``
+            (:func:`~spacecraft_fdi.selection.cover.strong_matrices`). ARRs whose residual
+            cannot run online are left out (``unusable``).
+        model: The model the ARRs come from; required by ``"strong"`` (the residuals are
+            generated from it), ignored otherwise.
         seed: BPSO random seed.
         time_limit_s: Solver time limit, s (ILP: HiGHS; BPSO: stops iterating).
         bpso: BPSO parameters (default :class:`BpsoParams`).
@@ -204,8 +273,17 @@ def select_arrs(arrs: Sequence[Arr], faults: Sequence[str], *, solver: str = "il
 
     Raises:
         SelectionError: invalid input (empty set, unknown solver or criterion, duplicate ids,
-            ARR fault not in ``faults``), solver failure, or a selection that changes
-            detectability or isolability.
+            ARR fault not in ``faults``), solver failure, a selection that changes
+            detectability or isolability, or ``"strong"`` without ``model`` (or with no ARR
+            whose residual can be generated).
+
+    Example (strong; the paper's ARR4..ARR6 each see one gyro strongly, so all are kept):
+        >>> from spacecraft_fdi.model import load_model
+        >>> from spacecraft_fdi.analysis import analyze
+        >>> m = load_model()
+        >>> res = analyze(m, mode="paper")
+        >>> select_arrs(res.arrs, res.faults, criterion="strong", model=m).count
+        8
     """
     _validate(arrs, faults, solver, criterion)
     if not time_limit_s > 0:
@@ -214,8 +292,24 @@ def select_arrs(arrs: Sequence[Arr], faults: Sequence[str], *, solver: str = "il
     if solver == "ilp":
         import scipy.optimize  # noqa: F401 - import outside the timed work
     t0 = time.perf_counter()
-    build = directional_matrices if criterion == "directional" else cover_matrices
-    _, _, m3, _ = build(arrs, faults)
+    sens = None
+    if criterion == "strong":
+        if model is None:
+            raise SelectionError(
+                "criterion 'strong' needs the model: pass select_arrs(..., model=MODEL) (the "
+                "strong-sensitivity matrix is read from the residuals generated from it)")
+        from spacecraft_fdi.selection.sensitivity import strong_sensitivity
+
+        sens = strong_sensitivity(model, arrs, faults)
+        if not sens.ids:
+            raise SelectionError(f"{model.source}: criterion 'strong': no ARR's residual can be "
+                                 f"generated and run online ({dict(sens.unusable)})")
+        usable = set(sens.ids)
+        arrs = [a for a in arrs if a.id in usable]
+        _, _, m3, _ = strong_matrices(arrs, faults, sens.s, sens.g)
+    else:
+        build = directional_matrices if criterion == "directional" else cover_matrices
+        _, _, m3, _ = build(arrs, faults)
     order = sorted(range(len(arrs)), key=lambda i: (natural_key(arrs[i].id), i))
     rank = np.empty(len(arrs), dtype=np.int64)
     rank[order] = np.arange(len(arrs))
@@ -232,7 +326,25 @@ def select_arrs(arrs: Sequence[Arr], faults: Sequence[str], *, solver: str = "il
     chosen = tuple(arrs[i] for i in range(len(arrs)) if outcome.x[i])
     full = diagnosability(arrs, faults)
     sub = diagnosability(chosen, faults)
-    check_same(full, sub, criterion=criterion, solver=solver)
+    extra: dict[str, Any] = {}
+    if sens is not None:
+        from spacecraft_fdi.selection.sensitivity import robust_pairs
+
+        keep = np.array([bool(outcome.x[i]) for i in range(len(arrs))])
+        pairs_full = robust_pairs(sens.s, sens.g, faults)
+        pairs_sub = robust_pairs(sens.s[keep], sens.g[keep], faults)
+        check_strong(full, sub, pairs_full, pairs_sub, solver=solver)
+        extra = {
+            "robust_pairs": pairs_full,
+            "robust_kept": True,
+            "robust_isolability": robust_isolability(pairs_sub, sub["detectable"]),
+            "strong": sens.strong,
+            "unusable": dict(sens.unusable),
+            "structural_kept": bool(full["pairs"] == sub["pairs"]
+                                    and full["isolability"] == sub["isolability"]),
+        }
+    else:
+        check_same(full, sub, criterion=criterion, solver=solver)
     elapsed = time.perf_counter() - t0
     return SelectionResult(
         selected=tuple(a_.id for a_ in chosen),
@@ -252,4 +364,5 @@ def select_arrs(arrs: Sequence[Arr], faults: Sequence[str], *, solver: str = "il
         lower_bound=outcome.lower_bound,
         rows=int(a.shape[0]),
         stats=outcome.stats,
+        **extra,
     )

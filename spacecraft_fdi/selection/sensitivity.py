@@ -1,0 +1,132 @@
+"""Strong-sensitivity matrix S of an ARR set: which faults a quiet residual can rule out.
+
+For the ``strong`` selection criterion (:func:`spacecraft_fdi.selection.select_arrs`). Each ARR's
+residual is generated from the model (:func:`spacecraft_fdi.residuals.generate_residual`) and
+each fault's way into it is classified by the isolator's own rule
+(:func:`spacecraft_fdi.detection.isolation.fault_sensitivity`): ``direct`` and ``derivative``
+are *strong* (a quiet residual exonerates the fault, ``EXONERATING``); ``modulated`` and
+``integral`` are weak (never exonerate); ``none`` means the generated residual does not contain
+the fault at all (possible for non-minimal equation sets, whose cheapest residual may use a
+subset of the equations).
+
+* ``S[a, f] = 1`` when fault f enters ARR a's residual strongly;
+* ``G[a, f] = 1`` when it enters at all (the signature the isolator uses, ``G <= H``).
+
+ARRs whose residual cannot be generated, or needs a derivative beyond the state-variable filter
+(order ``FilterSpec().order - 1``), cannot run online; they are reported as ``unusable``.
+
+Example:
+    >>> from spacecraft_fdi.model import load_model
+    >>> from spacecraft_fdi.analysis.result import Arr
+    >>> m = load_model()
+    >>> sens = strong_sensitivity(m, [Arr("ARR7", ("C1", "C3", "C4", "C15", "C17"),
+    ...                                   ("f1", "f3", "f_phi"), ())], ("f1", "f3", "f_phi"))
+    >>> sens.strong["ARR7"], sens.classes[("ARR7", "f3")]
+    (('f1', 'f_phi'), 'integral')
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from spacecraft_fdi.analysis.result import Arr
+from spacecraft_fdi.detection.isolation import EXONERATING, fault_sensitivity
+from spacecraft_fdi.errors import ResidualError
+from spacecraft_fdi.model.model import Model
+from spacecraft_fdi.residuals.compile import FilterSpec
+from spacecraft_fdi.residuals.generate import generate_residual, max_derivative_order
+
+
+@dataclass(frozen=True)
+class StrongSensitivity:
+    """How each fault enters each usable ARR's generated residual.
+
+    Attributes:
+        ids: Ids of the usable ARRs (rows of ``s`` and ``g``), in input order.
+        faults: The faults (columns), in the given order.
+        s: Strong-sensitivity matrix, uint8 (usable ARRs x faults).
+        g: Generated-residual signature, uint8 (1 where the class is not ``none``).
+        classes: ``(arr id, fault) -> class`` for every fault of the ARR's structural signature.
+        unusable: ARR id -> why its residual cannot run online (not generated / derivative order).
+    """
+
+    ids: tuple[str, ...]
+    faults: tuple[str, ...]
+    s: np.ndarray
+    g: np.ndarray
+    classes: Mapping[tuple[str, str], str]
+    unusable: Mapping[str, str]
+
+    @property
+    def strong(self) -> dict[str, tuple[str, ...]]:
+        """ARR id -> faults entering its residual strongly (rows of ``s``)."""
+        return {a: tuple(f for j, f in enumerate(self.faults) if self.s[i, j])
+                for i, a in enumerate(self.ids)}
+
+
+def strong_sensitivity(model: Model, arrs: Sequence[Arr], faults: Sequence[str]
+                       ) -> StrongSensitivity:
+    """Generate each ARR's residual from ``model`` and classify each of its faults.
+
+    Args:
+        model: The model the ARRs were derived from.
+        arrs: The ARR set.
+        faults: The faults (columns of ``s``/``g``); faults outside an ARR's structural
+            signature are 0 in its rows.
+
+    Returns:
+        The :class:`StrongSensitivity` of the usable ARRs.
+    """
+    faults = tuple(faults)
+    limit = FilterSpec().order - 1
+    ids: list[str] = []
+    s_rows: list[list[int]] = []
+    g_rows: list[list[int]] = []
+    classes: dict[tuple[str, str], str] = {}
+    unusable: dict[str, str] = {}
+    for a in arrs:
+        try:
+            r = generate_residual(model, a)
+        except ResidualError as exc:
+            unusable[a.id] = f"no residual: {exc}"
+            continue
+        order = max_derivative_order(r.expr)
+        if order > limit:
+            unusable[a.id] = (f"needs a derivative of order {order}, beyond the state-variable "
+                              f"filter (order <= {limit})")
+            continue
+        own = set(a.faults)
+        s_row, g_row = [], []
+        for f in faults:
+            cls = (fault_sensitivity(r, f, faults=model.faults, parameters=model.parameters)
+                   if f in own else "none")
+            if f in own:
+                classes[(a.id, f)] = cls
+            s_row.append(int(cls in EXONERATING))
+            g_row.append(int(cls != "none"))
+        ids.append(a.id)
+        s_rows.append(s_row)
+        g_rows.append(g_row)
+    shape = (len(ids), len(faults))
+    return StrongSensitivity(
+        ids=tuple(ids), faults=faults,
+        s=np.array(s_rows, dtype=np.uint8).reshape(shape),
+        g=np.array(g_rows, dtype=np.uint8).reshape(shape),
+        classes=classes, unusable=unusable)
+
+
+def robust_pairs(s: np.ndarray, g: np.ndarray, faults: Sequence[str]
+                 ) -> tuple[tuple[str, str], ...]:
+    """Ordered pairs ``(fi, fj)`` robustly isolable: some ARR has ``S[fj] = 1``, ``G[fi] = 0``.
+
+    Such an ARR stays quiet under fi and its quietness rules fj out (the isolator's
+    exoneration), so fi is never reported as the ambiguity "fi or fj" once settled.
+    """
+    # cover[i, j] = number of ARRs quiet under fi and strongly sensitive to fj
+    cover = (1.0 - g.astype(np.float32)).T @ s.astype(np.float32)
+    n = len(faults)
+    return tuple((faults[i], faults[j]) for i in range(n) for j in range(n)
+                 if i != j and cover[i, j] > 0)
