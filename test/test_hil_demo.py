@@ -13,12 +13,14 @@ pytestmark = pytest.mark.ros
 def test_demo_short_case3(tmp_path, ros_env):
     out = tmp_path / "demo_out"
     proc = subprocess.run([sys.executable, "-m", "spacecraft_fdi.demo", "--short", "--rtf",
-                           "20", "--out-dir", str(out)], env=ros_env, capture_output=True,
-                          text=True, timeout=180, check=False)
+                           "20", "--out-dir", str(out), "--no-report"], env=ros_env,
+                          capture_output=True, text=True, timeout=180, check=False)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     text = proc.stdout
-    assert "fired residuals : ARR4, ARR7" in text
-    assert "candidate       : [f1, f3]  supported by ARR4, ARR7" in text
+    # The packaged selection (all 8 paper ARRs): gyro 1 saturation moves ARR4-ARR7.
+    assert "fired residuals : ARR4, ARR5, ARR6, ARR7" in text
+    assert "candidate       : [f1, f3]  supported by ARR4, ARR5, ARR6, ARR7" in text
+    assert "offline analysis of deep_space_probe" in text
     assert "detection delay" in text and "-> same as live" in text
     assert "open it in Foxglove" in text
     assert (out / "fdi_log.mcap").is_file()

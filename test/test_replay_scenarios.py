@@ -80,7 +80,8 @@ def test_nominal_raises_no_alarm_ten_seeds():
             assert s["fired"] == [], (seed, s["alarms"])
 
 
-def test_replay_of_an_mcap_through_the_cli(tmp_path):
+def test_replay_of_an_mcap_through_the_cli(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
     from spacecraft_fdi.ros.simbag import write_sim_bag
     from spacecraft_fdi.sim import Simulator, load_sim_config
     from spacecraft_fdi.sim.scenario import scenario_from_dict
@@ -92,6 +93,11 @@ def test_replay_of_an_mcap_through_the_cli(tmp_path):
     out = tmp_path / "summary.json"
     assert main(["replay", str(bag), "--arrs", "paper", "--json", str(out)]) == 0
     s = json.loads(out.read_text())
+    capsys.readouterr()
+    assert main(["replay", str(bag), "--arrs", "paper", "--json", "-"]) == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["fired"] == s["fired"]  # stdout holds the JSON alone
+    assert "replayed" in captured.err and not (tmp_path / "-").exists()
     assert {"duration", "first_alarm_time", "fired", "alarms", "candidates",
             "detection_delay"} <= set(s)
     assert s["fired"] == ["ARR8"] and s["candidates"] == [["f_theta"]]

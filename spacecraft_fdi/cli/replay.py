@@ -26,7 +26,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--engine", choices=("stream", "batch"), default="stream",
                    help="stream: FdiCore sample by sample (the node's code path, default); "
                    "batch: whole-recording filters (same numbers, faster)")
-    p.add_argument("--json", default=None, metavar="SUMMARY", help="write the summary JSON here")
+    p.add_argument("--json", default=None, metavar="SUMMARY",
+                   help="write the summary JSON here (- for stdout)")
     p.add_argument("--out", default=None, metavar="RESULTS.mcap",
                    help="write residuals, flags, isolation and diagnostics on the node's topics")
     p.set_defaults(func=run)
@@ -58,11 +59,14 @@ def run(args: argparse.Namespace) -> int:
             writer.close()
     s = result.summary
     s["timing"] = {"read_s": round(t_read, 3), "run_s": round(t_run, 3)}
-    if args.json:
+    if args.json == "-":  # JSON alone on stdout, the readable summary on stderr
+        json.dump(s, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+    elif args.json:
         with open(args.json, "w", encoding="utf-8") as f:
             json.dump(s, f, indent=2)
             f.write("\n")
-    out = sys.stdout
+    out = sys.stderr if args.json == "-" else sys.stdout
     out.write(f"replayed {args.bag}: {s['duration']:.1f} s, {s['ticks']} ticks, "
               f"{len(data.samples)} samples (read {t_read:.2f} s, run {t_run:.2f} s)\n")
     out.write(f"residuals: {' '.join(s['arrs'])}\n")
