@@ -50,7 +50,7 @@ ROS = [
 ]
 TEST = [
     "pytest>=7.4",
-    "ruff>=0.4",
+    "ruff==0.17.7",  # pinned: lint results must not change under CI
     "rosbags>=0.10",
     "faultdiagnosistoolbox==0.12.5",
     "colcon-core>=0.15",
