@@ -1,10 +1,10 @@
 """Benchmark: offline replay throughput (streaming FdiCore and batch), and the diagnosis table.
 
 For a 2000 s packaged case at 10 Hz (4 streams, 80 000 samples, 20 000 ticks): write the MCAP
-with the simulator, then time reading it (MCAP + CDR deserialisation + msg -> sample), the
-streaming engine (``FdiCore.ingest`` per sample, the node's code path) and the batch engine
-(whole-recording ``lfilter``). Reports samples/s and x real time. Goal (issue 6): a 2000 s case
-at 10 Hz replays in <= 2 s.
+with the simulator, then time reading it (MCAP + CDR decoding + msg -> sample, fast and
+generic), the streaming engine (``FdiCore.ingest`` per sample, the node's code path) and the
+batch engine (whole-recording ``lfilter``). Reports samples/s and x real time. Goal (issue 6):
+a 2000 s case at 10 Hz replays in <= 2 s.
 
 Also runs every packaged case with the paper's 8 ARRs and with the gyro-separating set
 (``config/selection_gyro_separating.yaml``) and tabulates fired residuals, candidates,
@@ -45,18 +45,27 @@ def _throughput(lines: list[str]) -> None:
         t0 = time.perf_counter()
         write_sim_bag(bag, Simulator(load_sim_config(), load_scenario("case3")))
         t_sim = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        data = read_bag_samples(bag)
-        t_read = time.perf_counter() - t0
+        t_read = t_generic = float("inf")
+        for _ in range(3):
+            t0 = time.perf_counter()
+            data = read_bag_samples(bag)
+            t_read = min(t_read, time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            read_bag_samples(bag, fast=False)
+            t_generic = min(t_generic, time.perf_counter() - t0)
     n = len(data.samples)
     duration = max(s[1] for s in data.samples) - min(s[1] for s in data.samples)
     lines.append(f"Bag: packaged case3, {duration:.0f} s at 10 Hz, {n} sensor samples (+ truth); "
                  f"simulated and written in {t_sim:.2f} s; read + converted in {t_read:.2f} s "
-                 f"({n / t_read:,.0f} samples/s).")
+                 f"({n / t_read:,.0f} samples/s; best of 3: sensor topics and /truth/faults "
+                 f"only, fast chunk reader, fast CDR decoders); every message through rclpy "
+                 f"`deserialize_message` + `msg_to_sample` (`fast=False`): {t_generic:.2f} s "
+                 f"({n / t_generic:,.0f} samples/s).")
     lines.append("")
     lines.append("| ARR set | engine | residuals | run s | samples/s | x real time | "
                  "read + run s |")
     lines.append("|---|---|---:|---:|---:|---:|---:|")
+    totals: list[tuple[str, float]] = []
     for name, arrs in (("paper", resolve_arrs("paper")),
                        ("default selection", resolve_arrs(config_path("selection.yaml"))),
                        ("gyro-separating", resolve_arrs(
@@ -69,14 +78,19 @@ def _throughput(lines: list[str]) -> None:
                 t0 = time.perf_counter()
                 replay_samples(data, config=cfg, engine=engine, keep_outputs=False)
                 best = min(best, time.perf_counter() - t0)
+            totals.append((f"{name} {engine}", t_read + best))
             lines.append(f"| {name} | {engine} | {len(arrs)} | {best:.2f} | {n / best:,.0f} | "
                          f"{duration / best:,.0f} | {t_read + best:.2f} |")
             print(lines[-1], flush=True)
     lines.append("")
+    over = [k for k, t in totals if t > 2.0]
     lines.append("`run` includes building FdiCore (sympy generation cached, lambdify and filter "
-                 "design ~0.2 s). Goal <= 2 s for the 2000 s case: the streaming run (the node's "
-                 "code path) and the batch run are below it; reading the MCAP (rclpy CDR "
-                 "deserialisation of every message) adds the read time.")
+                 "design ~0.2 s). Goal <= 2 s for the 2000 s case (read + run): "
+                 + ("met by every row." if not over else
+                    f"met by {len(totals) - len(over)} of {len(totals)} rows (over: "
+                    f"{', '.join(over)}).")
+                 + " The `spacecraft-fdi replay` command adds imports and the sympy "
+                 "generation of the residuals (not cached across processes).")
 
 
 def _diagnosis(lines: list[str]) -> None:

@@ -1,7 +1,8 @@
 """Simulator benchmark: a 2000 s scenario simulated, and simulated + written to MCAP.
 
 Runs ``simulate()`` (arrays only) and ``write_sim_bag()`` (what ``spacecraft-fdi simulate``
-does: every published and truth message, CDR, zstd chunks) for the packaged case3 scenario,
+does: every published and truth message, CDR, zstd chunks; fast CDR encoders, and for
+comparison ``fast=False``: rclpy serialisation) for the packaged case3 scenario,
 best of N runs, and writes its section of ``bench/RESULTS.md`` (other sections are kept).
 Goal (issue 5): a 2000 s scenario simulated and written in a few seconds.
 
@@ -33,7 +34,7 @@ def main() -> None:
     args = parser.parse_args()
     os.environ.setdefault("AMENT_PREFIX_PATH", os.environ.get("VIRTUAL_ENV", ""))
     cfg, sc = load_sim_config(), load_scenario(args.scenario)
-    sim_times, bag_times, truthless = [], [], []
+    sim_times, bag_times, truthless, generic = [], [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "bench.mcap"
         for _ in range(args.repeat):
@@ -43,6 +44,9 @@ def main() -> None:
             t0 = time.perf_counter()
             counts = write_sim_bag(out, Simulator(cfg, sc))
             bag_times.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            write_sim_bag(out, Simulator(cfg, sc), fast=False)
+            generic.append(time.perf_counter() - t0)
             t0 = time.perf_counter()
             counts_nt = write_sim_bag(out, Simulator(cfg, sc, truth=False))
             truthless.append(time.perf_counter() - t0)
@@ -69,6 +73,14 @@ def main() -> None:
         f"| simulate + write MCAP, sensor topics only | {n_nt} | {size / 1e6:.1f} MB | "
         f"{min(truthless):.2f} | {statistics.median(truthless):.2f} | "
         f"{sc.duration / min(truthless):.0f} |",
+        f"| same with /truth/*, rclpy serialize_message (`fast=False`, the old path) | "
+        f"{n_msgs} | - | {min(generic):.2f} | {statistics.median(generic):.2f} | "
+        f"{sc.duration / min(generic):.0f} |",
+        "",
+        "Messages are encoded by `spacecraft_fdi.bag.cdr` (precompiled struct layouts of the "
+        "messages `sample_to_msg`/`truth_to_msg` build; byte-identical to the trimmed rclpy "
+        "serialisation except zero instead of uninitialised padding, "
+        "test/test_bag_fastpath.py); /truth/faults still goes through rclpy.",
         "",
     ]
     section = "\n".join(lines)

@@ -8,9 +8,9 @@ Example:
     ...     print(m.topic, m.msgtype, m.log_time_ns, m.message)
 """
 
-from spacecraft_fdi.bag.reader import BagMessage, bag_topics, read_bag
+from spacecraft_fdi.bag.reader import BagMessage, RawMessage, bag_topics, read_bag, read_bag_raw
 from spacecraft_fdi.bag.schema import message_class, msgtype_of, ros2msg_schema
 from spacecraft_fdi.bag.writer import BagWriter, sensor_qos_yaml, serialize
 
-__all__ = ["BagMessage", "BagWriter", "bag_topics", "message_class", "msgtype_of", "read_bag",
-           "ros2msg_schema", "sensor_qos_yaml", "serialize"]
+__all__ = ["BagMessage", "BagWriter", "RawMessage", "bag_topics", "message_class", "msgtype_of",
+           "read_bag", "read_bag_raw", "ros2msg_schema", "sensor_qos_yaml", "serialize"]

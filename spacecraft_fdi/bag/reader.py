@@ -11,8 +11,9 @@ from __future__ import annotations
 import heapq
 import struct
 from collections.abc import Iterable, Iterator, Sequence
+from operator import itemgetter
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any, BinaryIO, NamedTuple
 
 from spacecraft_fdi.bag.schema import message_class
 from spacecraft_fdi.errors import BagError
@@ -58,7 +59,9 @@ def bag_files(paths: str | Path | Sequence[str | Path]) -> list[Path]:
     return out
 
 
-def _iter_file(path: Path, topics: frozenset[str] | None) -> Iterator[tuple[int, str, str, bytes]]:
+def _iter_file(path: Path, topics: frozenset[str] | None
+               ) -> Iterator[tuple[int, str, str, bytes, bytes]]:
+    """``(log_time, topic, msgtype, data, schema data)`` of one file in log-time order."""
     from mcap.exceptions import McapError
     from mcap.reader import NonSeekingReader, make_reader
 
@@ -73,10 +76,14 @@ def _iter_file(path: Path, topics: frozenset[str] | None) -> Iterator[tuple[int,
         except (McapError, ValueError, EOFError, struct.error):
             summary = None
         if summary is not None:
+            rows = _fast_rows(path, f, summary, topics)
+            if rows is not None:
+                yield from rows
+                return
             for schema, channel, message in reader.iter_messages(
                     topics=list(topics) if topics is not None else None, log_time_order=True):
                 _check(path, schema, channel)
-                yield message.log_time, channel.topic, schema.name, message.data
+                yield message.log_time, channel.topic, schema.name, message.data, schema.data
             return
         # no summary (writer killed): sequential read up to the last complete record
         f.seek(0)
@@ -86,13 +93,108 @@ def _iter_file(path: Path, topics: frozenset[str] | None) -> Iterator[tuple[int,
                     log_time_order=False):
                 if topics is None or channel.topic in topics:
                     _check(path, schema, channel)
-                    rows.append((message.log_time, channel.topic, schema.name, message.data))
+                    rows.append((message.log_time, channel.topic, schema.name, message.data,
+                                 schema.data))
         except BagError:
             raise
         except Exception:  # noqa: BLE001, S110 - the truncated tail of a killed writer
             pass
         rows.sort(key=lambda r: r[0])
         yield from rows
+
+
+_CHUNK_HEAD = struct.Struct("<BQQQQII")
+_MSG_HEAD = struct.Struct("<HIQQ")
+_U64 = struct.Struct("<Q")
+_OP_MESSAGE = 0x05
+
+
+def _decompress(kind: str, data: bytes, size: int) -> bytes | None:
+    if kind == "":
+        return data
+    if kind == "zstd":
+        import zstandard
+
+        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+    if kind == "lz4":
+        import lz4.frame
+
+        return lz4.frame.decompress(data)
+    return None
+
+
+def _fast_rows(path: Path, f: BinaryIO, summary: Any, topics: frozenset[str] | None
+               ) -> list[tuple[int, str, str, bytes, bytes]] | None:
+    """Every wanted message of a chunked file with summary, read chunk by chunk with one
+    tight loop per chunk (the mcap library builds several objects per message).
+
+    Same order as ``iter_messages(log_time_order=True)``: log time, then file position.
+    Returns ``None`` (caller uses the mcap library) for anything unusual: no chunk index,
+    a message on a channel the summary lacks, unknown compression, a malformed chunk.
+    """
+    chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
+    if not chunks:
+        return None
+    known = set(summary.channels)
+    wanted: dict[int, tuple[str, str, bytes]] = {}
+    bad: dict[int, tuple[Any, Any]] = {}   # checked (raise) at their first message, as the
+    for cid, ch in summary.channels.items():   # library path does
+        if topics is None or ch.topic in topics:
+            schema = summary.schemas.get(ch.schema_id)
+            if schema is None or ch.message_encoding != "cdr":
+                bad[cid] = (schema, ch)
+            else:
+                wanted[cid] = (ch.topic, schema.name, schema.data)
+    rows: list[tuple[int, str, str, bytes, bytes]] = []
+    if not wanted and not bad:
+        return rows
+    unpack_msg = _MSG_HEAD.unpack_from
+    unpack_u64 = _U64.unpack_from
+    append = rows.append
+    try:
+        for ci in chunks:
+            offsets = ci.message_index_offsets
+            if offsets and not any(cid in wanted or cid in bad for cid in offsets):
+                continue
+            f.seek(ci.chunk_start_offset)
+            buf = f.read(ci.chunk_length)
+            op, _length, _t0, _t1, size, _crc, n = _CHUNK_HEAD.unpack_from(buf, 0)
+            if op != 0x06:
+                return None
+            pos = _CHUNK_HEAD.size
+            kind = buf[pos:pos + n].decode("utf-8")
+            pos += n
+            rlen = unpack_u64(buf, pos)[0]
+            pos += 8
+            if pos + rlen > len(buf):
+                return None
+            recs = _decompress(kind, buf[pos:pos + rlen], size)
+            if recs is None or len(recs) != size:
+                return None
+            pos, end = 0, len(recs)
+            while pos < end:
+                op = recs[pos]
+                start = pos + 9
+                pos = start + unpack_u64(recs, pos + 1)[0]
+                if op == _OP_MESSAGE:
+                    cid, _seq, log_time, _pub = unpack_msg(recs, start)
+                    item = wanted.get(cid)
+                    if item is not None:
+                        append((log_time, item[0], item[1], recs[start + 22:pos], item[2]))
+                    elif cid in bad:
+                        _check(path, *bad[cid])
+                    elif cid not in known:
+                        return None
+            if pos != end:
+                return None
+    except BagError:
+        raise
+    except (struct.error, ValueError, OSError, ImportError):
+        return None
+    except Exception:  # noqa: BLE001 - zstandard/lz4 errors: let the mcap library report
+        return None
+    rows.sort(key=itemgetter(0))
+    return rows
 
 
 def _check(path: Path, schema: Any, channel: Any) -> None:
@@ -121,7 +223,7 @@ def read_bag(paths: str | Path | Sequence[str | Path], *, topics: Iterable[str] 
     wanted = frozenset(topics) if topics is not None else None
     streams = [_iter_file(p, wanted) for p in bag_files(paths)]
     merged = streams[0] if len(streams) == 1 else heapq.merge(*streams, key=lambda r: r[0])
-    for log_time, topic, msgtype, data in merged:
+    for log_time, topic, msgtype, data, _schema in merged:
         if deserialize:
             try:
                 msg = deserialize_message(data, message_class(msgtype))
@@ -132,6 +234,33 @@ def read_bag(paths: str | Path | Sequence[str | Path], *, topics: Iterable[str] 
         else:
             msg = data
         yield BagMessage(topic, msgtype, log_time, msg)
+
+
+class RawMessage(NamedTuple):
+    """One undecoded message: topic, type name, log time (ns), CDR bytes, and the channel's
+    schema text as stored in the bag (ros2msg, bytes)."""
+
+    log_time_ns: int
+    topic: str
+    msgtype: str
+    data: bytes
+    schema: bytes
+
+
+def read_bag_raw(paths: str | Path | Sequence[str | Path], *,
+                 topics: Iterable[str] | None = None) -> Iterator[RawMessage]:
+    """Yield the undecoded messages of a bag in log-time order (as :func:`read_bag` with
+    ``deserialize=False``, plus each channel's schema text: what a fast decoder checks
+    before it trusts its hard-coded layout).
+
+    Raises:
+        BagError: missing file, not an MCAP/ROS 2 bag.
+    """
+    wanted = frozenset(topics) if topics is not None else None
+    streams = [_iter_file(p, wanted) for p in bag_files(paths)]
+    merged = streams[0] if len(streams) == 1 else heapq.merge(*streams, key=lambda r: r[0])
+    for row in merged:
+        yield RawMessage(*row)
 
 
 def bag_topics(paths: str | Path | Sequence[str | Path]) -> dict[str, tuple[str, int]]:

@@ -18,6 +18,7 @@
 
 from __future__ import annotations
 
+import struct
 import threading
 from pathlib import Path
 from types import TracebackType
@@ -27,6 +28,63 @@ from spacecraft_fdi.bag.schema import cdr_length, has_sequence, msgtype_of, ros2
 from spacecraft_fdi.errors import BagError
 
 _COMPRESSION = ("zstd", "lz4", "none")
+_LEAN = True
+"""Use the lean ``add_message`` (:func:`_make_writer`); ``False``: the plain mcap writer."""
+_MSG_RECORD = struct.Struct("<BQHIQQ")   # opcode 0x05, record length, channel, seq, times
+_LEAN_ATTRS = ("_Writer__statistics", "_Writer__chunk_builder", "_Writer__chunk_size",
+               "_Writer__finalize_chunk")
+
+
+def _make_writer(stream: BinaryIO, **kwargs: Any) -> Any:
+    """An ``mcap.writer.Writer`` whose ``add_message`` appends the Message record to the
+    chunk in one step (the library builds a record object and writes it field by field, a few
+    microseconds a message). The file is byte-for-byte what the library writes (tested);
+    if this mcap version lacks the internals it relies on, the plain library writer."""
+    from mcap.records import MessageIndex
+    from mcap.writer import Writer
+
+    class _LeanWriter(Writer):
+        def add_message(self, channel_id: int, log_time: int, data: bytes,
+                        publish_time: int, sequence: int = 0) -> None:
+            stats = self._Writer__statistics
+            cb = self._Writer__chunk_builder
+            if cb is None:
+                super().add_message(channel_id, log_time, data, publish_time, sequence)
+                return
+            if stats.message_count == 0:
+                stats.message_start_time = log_time
+            elif log_time < stats.message_start_time:
+                stats.message_start_time = log_time
+            if log_time > stats.message_end_time:
+                stats.message_end_time = log_time
+            stats.channel_message_counts[channel_id] += 1
+            stats.message_count += 1
+            if cb.num_messages == 0:
+                cb.message_start_time = log_time
+            elif log_time < cb.message_start_time:
+                cb.message_start_time = log_time
+            if log_time > cb.message_end_time:
+                cb.message_end_time = log_time
+            buf = cb.record_writer._buffer
+            index = cb.message_indices.get(channel_id)
+            if not index:
+                index = cb.message_indices[channel_id] = MessageIndex(channel_id=channel_id,
+                                                                      records=[])
+            index.records.append((log_time, buf.tell()))
+            cb.num_messages += 1
+            buf.write(_MSG_RECORD.pack(0x05, 22 + len(data), channel_id, sequence, log_time,
+                                       publish_time))
+            buf.write(data)
+            if buf.tell() > self._Writer__chunk_size:
+                self._Writer__finalize_chunk()
+
+    writer = _LeanWriter(stream, **kwargs)
+    cb = getattr(writer, "_Writer__chunk_builder", None)
+    if (all(hasattr(writer, a) for a in _LEAN_ATTRS) and cb is not None
+            and hasattr(cb, "record_writer") and hasattr(cb.record_writer, "_buffer")
+            and hasattr(cb, "message_indices") and hasattr(cb, "num_messages")):
+        return writer
+    return Writer(stream, **kwargs)
 
 
 def sensor_qos_yaml(*, reliable: bool = False, depth: int = 5) -> str:
@@ -121,9 +179,9 @@ class BagWriter:
             self._file = open(path, "wb")
         except OSError as exc:
             raise BagError(f"{path}: cannot write: {exc.strerror or exc}") from None
-        self._writer = Writer(self._file, chunk_size=self._chunk_size,
-                              compression=self._compression, use_statistics=True,
-                              use_summary_offsets=True)
+        self._writer = (_make_writer if _LEAN else Writer)(
+            self._file, chunk_size=self._chunk_size, compression=self._compression,
+            use_statistics=True, use_summary_offsets=True)
         self._writer.start(profile="ros2", library="spacecraft_fdi")
         self._channels, self._schemas = {}, {}
         self.paths.append(path)

@@ -313,3 +313,71 @@ def sample_message(stream: str, stamp_s: float, values: Sequence[float], *,
     if stream in STREAMS:
         return DEFAULT_TOPICS[stream], sample_to_msg(stream, stamp_s, values, stamp_ns=stamp_ns)
     return TRUTH_TOPICS[stream], truth_to_msg(stream, stamp_s, values, stamp_ns=stamp_ns)
+
+
+def cdr_sample_decoder(stream: str, msgtype: str, schema: str | bytes | None = None
+                       ) -> Any:
+    """A fast ``data -> (stamp_ns, values) | None`` for raw CDR of a stream message, or
+    ``None`` when there is none for this stream/type/schema.
+
+    The decoder gives exactly ``msg_to_sample_ns(stream, deserialize_message(data, cls))``
+    for the buffers it accepts; it returns ``None`` for anything else (other encapsulation,
+    a buffer that is not exactly the encoded length, JointState names other than
+    wheel1..wheel3 in that order or velocity of another length...), and the caller takes
+    the generic path (``deserialize_message`` + :func:`msg_to_sample_ns`), which also
+    raises the errors. ``schema`` is the bag's ros2msg text for the channel: unless it is
+    the installed definition (comments ignored) there is no fast decoder.
+
+    Example:
+        >>> from spacecraft_fdi.bag import serialize
+        >>> dec = cdr_sample_decoder("uv_sensor", "geometry_msgs/msg/Vector3Stamped",
+        ...                          ros2msg_schema_of("uv_sensor"))
+        >>> dec(serialize(sample_to_msg("uv_sensor", 2.0, (0.5, -0.25)))[1])
+        (2000000000, (0.5, -0.25))
+    """
+    from spacecraft_fdi.bag import cdr
+
+    if STREAM_MSGTYPES.get(stream) != msgtype or not cdr.schema_matches(msgtype, schema):
+        return None
+    giga = 1_000_000_000
+    if stream == "gyro":
+        imu = cdr.decode_imu_angular_velocity
+
+        def gyro(data: bytes) -> tuple[int, tuple[float, ...]] | None:
+            r = imu(data)
+            if r is None:
+                return None
+            return r[0] * giga + r[1], (r[2], r[3], r[4])
+        return gyro
+    if stream in ("uv_sensor", "torque_cmd"):
+        v3s = cdr.decode_vector3_stamped
+        if stream == "uv_sensor":
+            def uv(data: bytes) -> tuple[int, tuple[float, ...]] | None:
+                r = v3s(data)
+                if r is None:
+                    return None
+                return r[0] * giga + r[1], (r[2], r[3])
+            return uv
+
+        def torque(data: bytes) -> tuple[int, tuple[float, ...]] | None:
+            r = v3s(data)
+            if r is None:
+                return None
+            return r[0] * giga + r[1], (r[2], r[3], r[4])
+        return torque
+    js = cdr.decode_joint_state
+    joints = tuple(WHEEL_JOINTS)
+
+    def wheels(data: bytes) -> tuple[int, tuple[float, ...]] | None:
+        r = js(data)
+        if r is None or r[2] != joints or len(r[4]) != len(joints):
+            return None
+        return r[0] * giga + r[1], r[4]
+    return wheels
+
+
+def ros2msg_schema_of(stream: str) -> str:
+    """The installed ros2msg schema text of a stream's message type."""
+    from spacecraft_fdi.bag.schema import ros2msg_schema
+
+    return ros2msg_schema(msgtype_of_stream(stream))

@@ -1,0 +1,327 @@
+"""Fast CDR (little-endian, XCDR1 as rmw_fastrtps writes it) for the fixed sensor types.
+
+The generic path is ``rclpy.serialization`` (:func:`spacecraft_fdi.bag.serialize`,
+``deserialize_message``). This module encodes and decodes the few message types the simulator
+writes and the FDI reads at high rate, with precompiled :mod:`struct` layouts:
+
+* encoders (``encode_*``) give byte-for-byte what :func:`spacecraft_fdi.bag.serialize` gives
+  (rclpy serialisation trimmed to the encoded length);
+* decoders (``decode_*``) are strict: they return ``None`` for anything they do not fully
+  recognise (other encapsulation, truncated or longer buffers, strings that are not clean
+  UTF-8, other joint names...), and the caller then takes the generic rclpy path.
+
+Both assume the installed ``.msg`` definitions are the ones hard-coded here;
+:func:`layout_matches` checks that (callers fall back to rclpy when it is false).
+
+Example:
+    >>> data = encode_vector3_stamped(1, 500, "body", 0.1, 0.2, 0.0)
+    >>> decode_vector3_stamped(data)
+    (1, 500, 0.1, 0.2, 0.0)
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Sequence
+from functools import cache
+
+from spacecraft_fdi.bag.schema import _fields, _split, ros2msg_schema
+from spacecraft_fdi.errors import BagError
+
+ENCAPSULATION = b"\x00\x01\x00\x00"
+"""CDR little-endian encapsulation header (what rclpy writes)."""
+
+_EXPECTED: dict[str, tuple[tuple[str, str, str, int], ...]] = {
+    "builtin_interfaces/Time": (("int32", "one", "", 0), ("uint32", "one", "", 0)),
+    "std_msgs/Header": (("builtin_interfaces/Time", "one", "", 0), ("string", "one", "", 0)),
+    "geometry_msgs/Vector3": (("float64", "one", "", 0),) * 3,
+    "geometry_msgs/Quaternion": (("float64", "one", "", 0),) * 4,
+    "geometry_msgs/Vector3Stamped": (("std_msgs/Header", "one", "", 0),
+                                     ("geometry_msgs/Vector3", "one", "", 0)),
+    "sensor_msgs/Imu": (("std_msgs/Header", "one", "", 0),
+                        ("geometry_msgs/Quaternion", "one", "", 0), ("float64", "fixed", "", 9),
+                        ("geometry_msgs/Vector3", "one", "", 0), ("float64", "fixed", "", 9),
+                        ("geometry_msgs/Vector3", "one", "", 0), ("float64", "fixed", "", 9)),
+    "sensor_msgs/JointState": (("std_msgs/Header", "one", "", 0), ("string", "seq", "", 0),
+                               ("float64", "seq", "", 0), ("float64", "seq", "", 0),
+                               ("float64", "seq", "", 0)),
+}
+_DEPS = {
+    "geometry_msgs/Vector3Stamped": ("std_msgs/Header", "builtin_interfaces/Time",
+                                     "geometry_msgs/Vector3"),
+    "sensor_msgs/Imu": ("std_msgs/Header", "builtin_interfaces/Time", "geometry_msgs/Vector3",
+                        "geometry_msgs/Quaternion"),
+    "sensor_msgs/JointState": ("std_msgs/Header", "builtin_interfaces/Time"),
+}
+FAST_MSGTYPES = ("geometry_msgs/msg/Vector3Stamped", "sensor_msgs/msg/Imu",
+                 "sensor_msgs/msg/JointState")
+"""Message types with a fast encoder and decoder here."""
+
+
+@cache
+def layout_matches(msgtype: str) -> bool:
+    """Whether the installed definition of ``msgtype`` (and its dependencies) is the layout
+    this module hard-codes (``False`` for types it does not handle or cannot find)."""
+    try:
+        pkg, name = _split(msgtype)
+    except BagError:
+        return False
+    root = f"{pkg}/{name}"
+    if root not in _DEPS:
+        return False
+    try:
+        return all(_fields(*t.split("/")) == _EXPECTED[t] for t in (root, *_DEPS[root]))
+    except BagError:
+        return False
+
+
+_BUILTIN = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
+            "int32", "uint32", "int64", "uint64", "string", "wstring"}
+
+
+def _qualify(ftype: str, pkg: str) -> str:
+    base, bracket, rest = ftype.partition("[")
+    core = base.split("<=", 1)[0]
+    if core in _BUILTIN or "/" in core:
+        return ftype
+    owner = "std_msgs" if core == "Header" else pkg
+    return f"{owner}/{base}{bracket}{rest}"
+
+
+def _normalize(schema: str, msgtype: str) -> tuple[str, ...]:
+    """Schema lines without comments and blank lines, whitespace collapsed, relative type
+    names qualified with their package (``Vector3`` in geometry_msgs -> ``geometry_msgs/
+    Vector3``), field default values dropped, so that rosbag2's and rosbags' spellings of one
+    definition compare equal."""
+    pkg = msgtype.split("/", 1)[0]
+    out = []
+    for raw in schema.splitlines():
+        line = " ".join(raw.split("#", 1)[0].split())
+        if not line:
+            continue
+        if line.startswith("MSG: "):
+            pkg = line[5:].split("/", 1)[0]
+        elif not line.startswith("==="):
+            ftype, _sp, rest = line.partition(" ")
+            if rest and "=" not in rest:   # a field (default values do not change layout)
+                line = f"{_qualify(ftype, pkg)} {rest.split()[0]}"
+        out.append(line)
+    return tuple(out)
+
+
+@cache
+def _local_normalized(msgtype: str) -> tuple[str, ...]:
+    return _normalize(ros2msg_schema(msgtype), msgtype)
+
+
+def schema_matches(msgtype: str, schema: str | bytes | None) -> bool:
+    """Whether a bag's ros2msg ``schema`` text for ``msgtype`` is the installed definition
+    (comments and blank lines ignored) and that definition is the hard-coded layout."""
+    if schema is None or not layout_matches(msgtype):
+        return False
+    text = schema.decode("utf-8", "replace") if isinstance(schema, bytes) else schema
+    try:
+        return _normalize(text, msgtype) == _local_normalized(msgtype)
+    except BagError:
+        return False
+
+
+# -- encoders --------------------------------------------------------------------------------
+
+def _pad(pos: int, align: int) -> tuple[str, int]:
+    """Padding (struct format) to align body offset ``pos`` (counted from the start of the
+    buffer, body starts at 4) and the new offset."""
+    p = -(pos - 4) % align
+    return (f"{p}x" if p else ""), pos + p
+
+
+def _string(pos: int, text: str) -> tuple[str, bytes, int]:
+    raw = text.encode("utf-8") + b"\x00"
+    pad, pos = _pad(pos, 4)
+    return f"{pad}I{len(raw)}s", raw, pos + 4 + len(raw)
+
+
+@cache
+def _header_layout(frame_id: str) -> tuple[str, bytes, int]:
+    fmt, raw, pos = _string(12, frame_id)
+    return "<4siI" + fmt, raw, pos
+
+
+@cache
+def _vector3_stamped_struct(frame_id: str) -> tuple[struct.Struct, bytes]:
+    fmt, raw, pos = _header_layout(frame_id)
+    pad, pos = _pad(pos, 8)
+    return struct.Struct(fmt + pad + "3d"), raw
+
+
+@cache
+def _imu_struct(frame_id: str) -> tuple[struct.Struct, bytes]:
+    fmt, raw, pos = _header_layout(frame_id)
+    pad, pos = _pad(pos, 8)
+    return struct.Struct(fmt + pad + "37d"), raw
+
+
+def encode_vector3_stamped(sec: int, nanosec: int, frame_id: str, x: float, y: float,
+                           z: float) -> bytes:
+    """CDR of a ``geometry_msgs/msg/Vector3Stamped`` (stamp sec/nanosec, frame, vector m or
+    whatever the topic's unit)."""
+    st, raw = _vector3_stamped_struct(frame_id)
+    return st.pack(ENCAPSULATION, sec, nanosec, len(raw), raw, x, y, z)
+
+
+def encode_imu(sec: int, nanosec: int, frame_id: str, orientation: Sequence[float],
+               orientation_covariance: Sequence[float], angular_velocity: Sequence[float],
+               angular_velocity_covariance: Sequence[float],
+               linear_acceleration: Sequence[float],
+               linear_acceleration_covariance: Sequence[float]) -> bytes:
+    """CDR of a ``sensor_msgs/msg/Imu`` (orientation x,y,z,w; covariances 9 values each,
+    row-major; angular velocity rad/s; linear acceleration m/s²)."""
+    st, raw = _imu_struct(frame_id)
+    return st.pack(ENCAPSULATION, sec, nanosec, len(raw), raw, *orientation,
+                   *orientation_covariance, *angular_velocity, *angular_velocity_covariance,
+                   *linear_acceleration, *linear_acceleration_covariance)
+
+
+@cache
+def _joint_state_struct(frame_id: str, names: tuple[str, ...], n_pos: int, n_vel: int,
+                        n_eff: int) -> tuple[struct.Struct, tuple]:
+    fmt, raw, pos = _header_layout(frame_id)
+    fixed: list = [len(raw), raw]
+    pad, pos = _pad(pos, 4)
+    fmt += pad + "I"
+    pos += 4
+    fixed.append(len(names))
+    for name in names:
+        f, r, pos = _string(pos, name)
+        fmt += f
+        fixed.extend((len(r), r))
+    for n in (n_pos, n_vel, n_eff):
+        pad, pos = _pad(pos, 4)
+        fmt += pad + "I{}"          # count, then the doubles (filled at pack time)
+        pos += 4
+        if n:
+            pad, pos = _pad(pos, 8)
+            fmt = fmt.format(pad + f"{n}d")
+            pos += 8 * n
+        else:
+            fmt = fmt.format("")
+    return struct.Struct(fmt), tuple(fixed)
+
+
+def encode_joint_state(sec: int, nanosec: int, frame_id: str, names: Sequence[str],
+                       position: Sequence[float], velocity: Sequence[float],
+                       effort: Sequence[float]) -> bytes:
+    """CDR of a ``sensor_msgs/msg/JointState`` (rad or m, rad/s or m/s, N·m or N)."""
+    st, fixed = _joint_state_struct(frame_id, tuple(names), len(position), len(velocity),
+                                    len(effort))
+    return st.pack(ENCAPSULATION, sec, nanosec, *fixed, len(position), *position,
+                   len(velocity), *velocity, len(effort), *effort)
+
+
+# -- decoders --------------------------------------------------------------------------------
+
+_HDR = struct.Struct("<iII")
+_U32 = struct.Struct("<I")
+_D3 = struct.Struct("<3d")
+
+
+def _string_at(data: bytes, pos: int) -> tuple[str, int] | None:
+    """A CDR string at ``pos`` (aligned already) -> (text, end), strict."""
+    if pos + 4 > len(data):
+        return None
+    n = _U32.unpack_from(data, pos)[0]
+    end = pos + 4 + n
+    if n == 0 or end > len(data) or data[end - 1] != 0:
+        return None
+    raw = data[pos + 4:end - 1]
+    if b"\x00" in raw:
+        return None
+    try:
+        return raw.decode("utf-8"), end
+    except UnicodeDecodeError:
+        return None
+
+
+def decode_header(data: bytes) -> tuple[int, int, str, int] | None:
+    """``(sec, nanosec, frame_id, end offset)`` of the leading std_msgs/Header, or ``None``."""
+    if len(data) < 17 or data[:4] != ENCAPSULATION:
+        return None
+    sec, nsec, n = _HDR.unpack_from(data, 4)
+    end = 16 + n
+    if n == 0 or end > len(data) or data[end - 1] != 0:
+        return None
+    raw = data[16:end - 1]
+    if b"\x00" in raw:
+        return None
+    try:
+        return sec, nsec, raw.decode("utf-8"), end
+    except UnicodeDecodeError:
+        return None
+
+
+def decode_vector3_stamped(data: bytes) -> tuple[int, int, float, float, float] | None:
+    """``(sec, nanosec, x, y, z)`` of an exact Vector3Stamped buffer, or ``None``."""
+    h = decode_header(data)
+    if h is None:
+        return None
+    pos = h[3]
+    pos += -(pos - 4) % 8
+    if pos + 24 != len(data):
+        return None
+    x, y, z = _D3.unpack_from(data, pos)
+    return h[0], h[1], x, y, z
+
+
+def decode_imu_angular_velocity(data: bytes) -> tuple[int, int, float, float, float] | None:
+    """``(sec, nanosec, wx, wy, wz)`` (rad/s) of an exact Imu buffer, or ``None``."""
+    h = decode_header(data)
+    if h is None:
+        return None
+    pos = h[3]
+    pos += -(pos - 4) % 8
+    if pos + 296 != len(data):
+        return None
+    x, y, z = _D3.unpack_from(data, pos + 104)
+    return h[0], h[1], x, y, z
+
+
+def decode_joint_state(data: bytes) -> tuple[int, int, tuple[str, ...], tuple[float, ...],
+                                             tuple[float, ...], tuple[float, ...]] | None:
+    """``(sec, nanosec, names, position, velocity, effort)`` of an exact JointState buffer,
+    or ``None``."""
+    h = decode_header(data)
+    if h is None:
+        return None
+    pos = h[3]
+    size = len(data)
+    pos += -(pos - 4) % 4
+    if pos + 4 > size:
+        return None
+    count = _U32.unpack_from(data, pos)[0]
+    pos += 4
+    names = []
+    for _ in range(count):
+        pos += -(pos - 4) % 4
+        s = _string_at(data, pos)
+        if s is None:
+            return None
+        names.append(s[0])
+        pos = s[1]
+    seqs = []
+    for _ in range(3):
+        pos += -(pos - 4) % 4
+        if pos + 4 > size:
+            return None
+        n = _U32.unpack_from(data, pos)[0]
+        pos += 4
+        if n:
+            pos += -(pos - 4) % 8
+            if pos + 8 * n > size:
+                return None
+            seqs.append(struct.unpack_from(f"<{n}d", data, pos))
+            pos += 8 * n
+        else:
+            seqs.append(())
+    if pos != size:
+        return None
+    return h[0], h[1], tuple(names), seqs[0], seqs[1], seqs[2]
