@@ -13,13 +13,13 @@ import argparse
 import platform
 import statistics
 import time
-from pathlib import Path
+
+from results import RESULTS, write_section
 
 from spacecraft_fdi.analysis import analyze
 from spacecraft_fdi.model import load_model
 
 HEADING = "## bench/bench_analysis.py: paper and complete modes"
-RESULTS = Path(__file__).resolve().parent / "RESULTS.md"
 LEVELS = ("system", "assembly", "subsystem", "full")
 
 
@@ -67,20 +67,9 @@ def main() -> None:
     section = "\n".join(lines) + "\n"
     print(section)
     if not args.no_write:
-        _write_section(section)
+        write_section(HEADING, section)
         print(f"updated {RESULTS}")
 
-
-def _write_section(section: str) -> None:
-    text = RESULTS.read_text(encoding="utf-8") if RESULTS.exists() else "# Benchmark results\n"
-    start = text.find(HEADING)
-    if start < 0:
-        text = text.rstrip("\n") + "\n\n" + section
-    else:
-        end = text.find("\n## ", start + len(HEADING))
-        tail = text[end + 1:] if end >= 0 else ""
-        text = text[:start] + section + ("\n" + tail if tail else "")
-    RESULTS.write_text(text, encoding="utf-8")
 
 
 if __name__ == "__main__":

@@ -27,10 +27,11 @@ import tempfile
 import time
 from pathlib import Path
 
+from results import RESULTS, write_section
+
 HEADING = "## bench/bench_node.py: fdi_node latency and CPU"
 NOTE = (" `received` is read from the node's `/diagnostics` counters, snapshotted when the last "
         "step's tick completes, so up to 3 messages published after it are not counted yet")
-RESULTS = Path(__file__).resolve().parent / "RESULTS.md"
 STREAM_VALUES = {"uv_sensor": (0.0, 0.0), "wheels": (0.0, 0.0, 0.0),
                  "torque_cmd": (0.0, 0.0, 0.0), "gyro": (0.0, 0.0, 0.0)}
 
@@ -281,7 +282,7 @@ def main() -> None:
             except subprocess.TimeoutExpired:
                 p.kill()
     if not args.no_write:
-        _write_section(_section(lat, loads, args))
+        write_section(HEADING, _section(lat, loads, args))
         print(f"updated {RESULTS}")
 
 
@@ -316,17 +317,6 @@ def _section(lat: dict, loads: list[dict], args: argparse.Namespace) -> str:
                      f"{r['received']}/{r['sent']} | {'yes' if r['caught_up'] else 'no'} |")
     return "\n".join(lines) + "\n"
 
-
-def _write_section(section: str) -> None:
-    text = RESULTS.read_text(encoding="utf-8") if RESULTS.exists() else "# Benchmark results\n"
-    start = text.find(HEADING)
-    if start < 0:
-        text = text.rstrip("\n") + "\n\n" + section
-    else:
-        end = text.find("\n## ", start + len(HEADING))
-        tail = text[end + 1:] if end >= 0 else ""
-        text = text[:start] + section + ("\n" + tail if tail else "")
-    RESULTS.write_text(text, encoding="utf-8")
 
 
 if __name__ == "__main__":

@@ -23,6 +23,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from results import RESULTS, write_section
 
 from spacecraft_fdi.fdi import FdiConfig
 from spacecraft_fdi.fdi.batch import run_batch
@@ -32,7 +33,6 @@ from spacecraft_fdi.fdi.setup import build_pipeline, resolve_arrs
 from spacecraft_fdi.resources import config_path
 
 HEADING = "## bench/bench_replay.py: replay throughput and diagnosis"
-RESULTS = Path(__file__).resolve().parent / "RESULTS.md"
 CASES = ("case1", "case2", "case3", "case4", "case5")
 
 
@@ -148,20 +148,9 @@ def main() -> None:
     section = "\n".join(lines) + "\n"
     print(section)
     if not args.no_write:
-        _write_section(section)
+        write_section(HEADING, section)
         print(f"updated {RESULTS}")
 
-
-def _write_section(section: str) -> None:
-    text = RESULTS.read_text(encoding="utf-8") if RESULTS.exists() else "# Benchmark results\n"
-    start = text.find(HEADING)
-    if start < 0:
-        text = text.rstrip("\n") + "\n\n" + section
-    else:
-        end = text.find("\n## ", start + len(HEADING))
-        tail = text[end + 1:] if end >= 0 else ""
-        text = text[:start] + section + ("\n" + tail if tail else "")
-    RESULTS.write_text(text, encoding="utf-8")
 
 
 if __name__ == "__main__":

@@ -16,12 +16,12 @@ import os
 import platform
 import tempfile
 import time
-from pathlib import Path
+
+from results import RESULTS, write_section
 
 from spacecraft_fdi.report import build_report
 
 HEADING = "## bench/bench_report.py: the report (packaged model, five cases)"
-RESULTS = Path(__file__).resolve().parent / "RESULTS.md"
 
 
 def main() -> None:
@@ -61,20 +61,9 @@ def main() -> None:
     section = "\n".join(lines) + "\n"
     print(section)
     if not args.no_write:
-        _write_section(section)
+        write_section(HEADING, section)
         print(f"updated {RESULTS}")
 
-
-def _write_section(section: str) -> None:
-    text = RESULTS.read_text(encoding="utf-8") if RESULTS.exists() else "# Benchmark results\n"
-    start = text.find(HEADING)
-    if start < 0:
-        text = text.rstrip("\n") + "\n\n" + section
-    else:
-        end = text.find("\n## ", start + len(HEADING))
-        tail = text[end + 1:] if end >= 0 else ""
-        text = text[:start] + section + ("\n" + tail if tail else "")
-    RESULTS.write_text(text, encoding="utf-8")
 
 
 if __name__ == "__main__":

@@ -22,13 +22,13 @@ import argparse
 import platform
 import statistics
 import time
-from pathlib import Path
+
+from results import RESULTS, write_section
 
 from spacecraft_fdi.analysis.result import Arr
 from spacecraft_fdi.selection import select_arrs
 from spacecraft_fdi.selection.synthetic import random_arrs
 
-RESULTS = Path(__file__).resolve().parent / "RESULTS.md"
 HEADING = "## bench/bench_selection.py: ARR selection (ILP, BPSO, greedy)"
 
 
@@ -175,20 +175,9 @@ def main() -> None:
     section = "\n".join(lines) + "\n"
     print(section)
     if not args.no_write:
-        _write_section(section)
+        write_section(HEADING, section)
         print(f"updated {RESULTS}")
 
-
-def _write_section(section: str) -> None:
-    text = RESULTS.read_text(encoding="utf-8") if RESULTS.exists() else "# Benchmark results\n"
-    start = text.find(HEADING)
-    if start < 0:
-        text = text.rstrip("\n") + "\n\n" + section
-    else:
-        end = text.find("\n## ", start + len(HEADING))
-        tail = text[end + 1:] if end >= 0 else ""
-        text = text[:start] + section + ("\n" + tail if tail else "")
-    RESULTS.write_text(text, encoding="utf-8")
 
 
 if __name__ == "__main__":

@@ -19,11 +19,12 @@ import tempfile
 import time
 from pathlib import Path
 
+from results import RESULTS, write_section
+
 from spacecraft_fdi.ros.simbag import write_sim_bag
 from spacecraft_fdi.sim import Simulator, load_scenario, load_sim_config, simulate
 
 HEADING = "## bench/bench_sim.py: simulator and MCAP writing"
-RESULTS = Path(__file__).resolve().parent / "RESULTS.md"
 
 
 def main() -> None:
@@ -86,20 +87,9 @@ def main() -> None:
     section = "\n".join(lines)
     print(section)
     if not args.no_write:
-        _write_section(section)
+        write_section(HEADING, section)
         print(f"updated {RESULTS}")
 
-
-def _write_section(section: str) -> None:
-    text = RESULTS.read_text(encoding="utf-8") if RESULTS.exists() else "# Benchmark results\n"
-    start = text.find(HEADING)
-    if start < 0:
-        text = text.rstrip("\n") + "\n\n" + section
-    else:
-        end = text.find("\n## ", start + len(HEADING))
-        tail = text[end + 1:] if end >= 0 else ""
-        text = text[:start] + section + ("\n" + tail if tail else "")
-    RESULTS.write_text(text, encoding="utf-8")
 
 
 if __name__ == "__main__":

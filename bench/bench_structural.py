@@ -30,6 +30,8 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from results import RESULTS, write_section
+
 from spacecraft_fdi.analysis.structural import analyze_structural
 from spacecraft_fdi.analysis.structure.graph import Structure, bits, structure_of
 from spacecraft_fdi.analysis.structure.mso import count_search_nodes, find_mso_masks
@@ -37,7 +39,6 @@ from spacecraft_fdi.analysis.structure.samples import copies, random_model
 from spacecraft_fdi.model import load_model
 from spacecraft_fdi.model.model import Model
 
-RESULTS = Path(__file__).resolve().parent / "RESULTS.md"
 HEADING = "## bench/bench_structural.py: structural analysis against FDT"
 
 _FDT_SCRIPT = r"""
@@ -177,20 +178,9 @@ def main() -> None:
     section = "\n".join(lines) + "\n"
     print(section)
     if not args.no_write:
-        _write_section(section)
+        write_section(HEADING, section)
         print(f"updated {RESULTS}")
 
-
-def _write_section(section: str) -> None:
-    text = RESULTS.read_text(encoding="utf-8") if RESULTS.exists() else "# Benchmark results\n"
-    start = text.find(HEADING)
-    if start < 0:
-        text = text.rstrip("\n") + "\n\n" + section
-    else:
-        end = text.find("\n## ", start + len(HEADING))
-        tail = text[end + 1:] if end >= 0 else ""
-        text = text[:start] + section + ("\n" + tail if tail else "")
-    RESULTS.write_text(text, encoding="utf-8")
 
 
 if __name__ == "__main__":
