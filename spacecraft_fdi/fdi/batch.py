@@ -26,7 +26,13 @@ from types import MappingProxyType
 
 import numpy as np
 
-from spacecraft_fdi.fdi.core import FdiConfig, FdiCore, FdiOutput, component_status
+from spacecraft_fdi.fdi.core import (
+    PERIOD_WINDOW,
+    FdiConfig,
+    FdiCore,
+    FdiOutput,
+    component_status,
+)
 from spacecraft_fdi.fdi.setup import Pipeline, build_pipeline
 from spacecraft_fdi.signals import STREAMS, stream_of
 
@@ -79,6 +85,61 @@ def _clean(stamps: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return stamps[keep], np.asarray(values, dtype=float)[keep]
 
 
+def sample_periods(stamps_ns: np.ndarray, default_ns: int) -> np.ndarray:
+    """Per sample: the median of the stream's last :data:`PERIOD_WINDOW` stamp intervals up to
+    that sample (the upper median of fewer at the start; ``default_ns`` for the first sample),
+    as ``FdiCore`` computes it while ingesting (ns, int64)."""
+    st = np.asarray(stamps_ns, dtype=np.int64)
+    n = st.size
+    out = np.full(n, default_ns, dtype=np.int64)
+    d = np.diff(st)
+    for i in range(1, min(n, PERIOD_WINDOW)):
+        w = np.sort(d[:i])
+        out[i] = w[i // 2]
+    if n > PERIOD_WINDOW:
+        win = np.lib.stride_tricks.sliding_window_view(d, PERIOD_WINDOW)
+        out[PERIOD_WINDOW:] = np.sort(win, axis=1)[:, PERIOD_WINDOW // 2]
+    return out
+
+
+def _align(st: np.ndarray, vals: np.ndarray, ticks: np.ndarray, *, stale_ns: int,
+           default_period_ns: int, dropped_policy: bool) -> tuple[np.ndarray, np.ndarray,
+                                                                   np.ndarray, np.ndarray]:
+    """One stream's values at the ticks and its status code (0 OK, 1 INVALID, 2 STALE), with
+    the masks of interpolated and missing ticks (vectorised :func:`core.sample_mode`)."""
+    nt = ticks.size
+    n = st.size
+    idx = np.searchsorted(st, ticks, side="right") - 1
+    ok = idx >= 0
+    ic = np.where(ok, idx, 0)
+    age = np.where(ok, ticks - (st[ic] if n else 0), 0)
+    live = ok & (age <= stale_ns)
+    use = live.copy()
+    interp = np.zeros(nt, dtype=bool)
+    missing = np.zeros(nt, dtype=bool)
+    if dropped_policy and n:
+        period = sample_periods(st, default_period_ns)[ic]
+        inext = np.minimum(ic + 1, n - 1)
+        gap = st[inext] - st[ic]
+        has_next = ok & (ic + 1 < n) & (gap <= stale_ns)
+        exact = 10 * age <= period
+        normal = np.where(has_next, 2 * gap <= 3 * period, 2 * age <= 3 * period)
+        use = live & (exact | normal)
+        interp = live & ~use & has_next
+        missing = live & ~use & ~has_next
+    v = np.full((nt, vals.shape[1] if vals.ndim == 2 else 0), np.nan)
+    v[use] = vals[idx[use]]
+    if interp.any():
+        a = vals[ic[interp]]
+        b = vals[ic[interp] + 1]
+        w = (ticks[interp] - st[ic[interp]]).astype(float) / (
+            st[ic[interp] + 1] - st[ic[interp]]).astype(float)
+        v[interp] = a + (b - a) * w[:, None]
+    finite = np.isfinite(v).all(axis=1)
+    code = np.where(~live, 2, np.where(finite, 0, 1))
+    return v, code, interp, missing
+
+
 def run_batch(config: FdiConfig | Pipeline, streams: StreamArrays,
               callback: Callable[[FdiOutput], None] | None = None) -> list[FdiOutput]:
     """Evaluate a whole recording at once (same outputs as :func:`run_streaming`)."""
@@ -101,23 +162,23 @@ def run_batch(config: FdiConfig | Pipeline, streams: StreamArrays,
     nt = ticks.size
     status: dict[str, np.ndarray] = {}
     picked: dict[str, np.ndarray] = {}
+    gone: dict[str, np.ndarray] = {}   # no data for the tick (MISSING or STALE)
     for s in STREAMS:
         st, vals = clean[s]
-        idx = np.searchsorted(st, ticks, side="right") - 1
-        ok = idx >= 0
-        age_ok = np.zeros(nt, dtype=bool)
-        age_ok[ok] = ticks[ok] - st[idx[ok]] <= stale_ns
-        v = np.full((nt, len(STREAMS[s])), np.nan)
-        v[age_ok] = vals[idx[age_ok]]
-        finite = np.isfinite(v).all(axis=1)
-        code = np.where(~age_ok, 2, np.where(finite, 0, 1))  # 0 OK, 1 INVALID, 2 STALE
-        status[s] = code
+        v, code, _interp, missing = _align(
+            st, vals.reshape(st.size, len(STREAMS[s])), ticks, stale_ns=stale_ns,
+            default_period_ns=stale_ns, dropped_policy=s in used)
+        status[s] = code  # 0 OK, 1 INVALID, 2 STALE
         picked[s] = v
+        gone[s] = missing | (code == 2)
     sig = pipe.signals
     x = np.zeros((nt, len(sig)))
     have = np.zeros((nt, len(sig)), dtype=bool)
     valid = np.zeros((nt, len(sig)), dtype=bool)
     stale = np.zeros((nt, len(sig)), dtype=bool)
+    cold = np.zeros((nt, len(sig)), dtype=bool)
+    tick_no = np.arange(nt)
+    warmup = pipe.bank.warmup_ticks
     for j, name in enumerate(sig):
         s = stream_of(name)
         col = picked[s][:, STREAMS[s].index(name)]
@@ -130,6 +191,10 @@ def run_batch(config: FdiConfig | Pipeline, streams: StreamArrays,
         have[:, j] = h
         valid[:, j] = good
         stale[:, j] = status[s] == 2
+        # re-warm-up after a data outage: like the start-up, warmup_ticks ticks INVALID
+        g = gone[s]
+        last_gone = np.maximum.accumulate(np.where(g, tick_no, -warmup - 1))
+        cold[:, j] = ~g & (tick_no - last_gone <= warmup)
     r, warm = pipe.bank.batch(x, have)
     uses = pipe.uses
     bad_stale = (stale[:, None, :] & uses[None, :, :]).any(axis=2)
@@ -140,7 +205,8 @@ def run_batch(config: FdiConfig | Pipeline, streams: StreamArrays,
     codes = np.column_stack([status[s] for s in STREAMS])
     out: list[FdiOutput] = []
     rl = r.tolist()
-    inv = (bad_invalid | ~warm).tolist()
+    rewarm = (cold[:, None, :] & uses[None, :, :]).any(axis=2)
+    inv = (bad_invalid | ~warm | rewarm).tolist()
     stl = bad_stale.tolist()
     nan = float("nan")
     for k in range(nt):

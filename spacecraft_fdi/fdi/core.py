@@ -9,11 +9,20 @@ Alignment policy (``docs/residuals.md``):
   first one being the first grid point at or after the earliest first stamp of any stream.
 * Tick ``t`` is evaluated once every stream has delivered a sample with stamp ``>= t``
   (watermark), or once some stream has delivered a sample with stamp ``> t + max_staleness_s``
-  (the laggards are then judged at ``t`` with what they have). Each stream contributes its latest
-  sample with stamp ``<= t``; a stream whose latest such sample is older than
-  ``t - max_staleness_s`` (or that has none) is STALE for that tick. Outputs therefore depend
-  only on each stream's own sample sequence, never on the cross-stream interleaving or the
-  arrival times (as long as no stream lags another by more than ``max_staleness_s``).
+  and every lagging stream's value at ``t`` is decided (see dropped samples below). Each stream
+  contributes its latest sample with stamp ``<= t``; a stream whose latest such sample is older
+  than ``t - max_staleness_s`` (or that has none) is STALE for that tick. Outputs therefore
+  depend only on each stream's own sample sequence, never on the cross-stream interleaving or
+  the arrival times (as long as no stream lags another by more than ``max_staleness_s``).
+* Dropped samples (:func:`sample_mode`): the latest sample ``p <= t`` is used when it is at
+  ``t`` (within a tenth of the stream's period ``P``, the median of its last 9 stamp intervals)
+  or when the interval to the stream's next sample ``n`` is normal (``n - p <= 1.5 P``; no
+  next sample yet: ``t - p <= 1.5 P``). Otherwise a sample is missing: with a next sample and
+  ``n - p <= max_staleness_s`` the value is interpolated linearly between ``p`` and ``n``
+  (``stats['interpolated']``); without one the stream is INVALID for the tick
+  (``stats['missing']``, the filters hold the last good value), then STALE as above. After
+  such an outage (MISSING or STALE ticks) the residuals reading the stream stay INVALID for
+  the filter warm-up time once its data is back (the held-value transient is masked).
 * Within a stream, a stamp not later than the previous one is ignored and counted
   (``stats['out_of_order']``, ``stats['duplicate']``). A non-finite value is counted
   (``stats['nan_samples']``): the residuals using that signal are INVALID for the tick and the
@@ -43,14 +52,51 @@ from spacecraft_fdi.signals import COMPONENTS, STREAMS, stream_of
 STATES: tuple[str, ...] = ("OK", "PENDING", "FAULT", "STALE", "INVALID")
 """Residual states. OK: in bounds; PENDING: exceeding, fewer than ``persistence_on`` ticks in a
 row; FAULT: ``persistence_on`` exceedances in a row, cleared by ``persistence_off`` in-bounds ticks
-(never when latched); STALE: an input stream is stale; INVALID: a non-finite input, or filter
-warm-up."""
+(never when latched); STALE: an input stream is stale; INVALID: a non-finite input, a dropped
+sample that cannot be bridged, or filter warm-up (at start and after a data outage)."""
 
 COMPONENT_STATES: tuple[str, ...] = ("OK", "SUSPECT", "FAULT", "STALE", "INVALID")
 """Component states: FAULT when the component's fault is the only isolated candidate, SUSPECT when
 it is in a candidate group with others, STALE/INVALID when its stream is, else OK."""
 
 _NS = 1_000_000_000
+PERIOD_WINDOW = 9
+"""Stamp intervals (the latest ones, up to and including a sample's) whose median is the
+stream's sample period ``P`` at that sample. A stream's first sample has no period yet; it gets
+``P = max_staleness_s`` (nothing can be judged missing before the second sample)."""
+
+USE, INTERPOLATE, MISSING, STALE = 0, 1, 2, 3
+"""Modes of :func:`sample_mode`."""
+
+
+def sample_mode(age_ns: int, gap_ns: int | None, period_ns: int, stale_ns: int) -> int:
+    """How a stream's value at a tick is formed (the dropped-sample policy, both engines).
+
+    Args:
+        age_ns: Tick minus the stamp of the stream's latest sample at or before it (ns).
+        gap_ns: Stamp interval from that sample to the stream's next one when it is at most
+            ``stale_ns``, else ``None`` (no usable next sample: stopped, or a long gap) (ns).
+        period_ns: The stream's sample period ``P`` at that sample (ns).
+        stale_ns: ``max_staleness_s`` (ns).
+
+    Returns:
+        ``USE`` the latest sample (at the tick, or no sample missing), ``INTERPOLATE`` between
+        it and the next, ``MISSING`` (INVALID: a sample is missing, nothing later to bridge
+        with) or ``STALE``.
+
+    Example:
+        >>> P = 100_000_000
+        >>> cases = ((0, P), (P, 2 * P), (2 * P, None), (6 * P, None))
+        >>> [sample_mode(a, g, P, 5 * P) for a, g in cases]
+        [0, 1, 2, 3]
+    """
+    if age_ns > stale_ns:
+        return STALE
+    if 10 * age_ns <= period_ns:
+        return USE
+    if gap_ns is not None:
+        return USE if 2 * gap_ns <= 3 * period_ns else INTERPOLATE
+    return USE if 2 * age_ns <= 3 * period_ns else MISSING
 
 
 @dataclass(frozen=True)
@@ -155,15 +201,19 @@ class FdiOutput:
 class _StreamBuffer:
     """One stream's samples not yet consumed by a tick (bounded by the staleness window)."""
 
-    __slots__ = ("current", "first_ns", "last_ns", "name", "pending", "width")
+    __slots__ = ("current", "first_ns", "intervals", "last_ns", "last_period", "name", "pending",
+                 "width")
 
     def __init__(self, name: str, width: int) -> None:
         self.name = name
         self.width = width
-        self.pending: deque[tuple[int, tuple[float, ...], bool]] = deque()
-        self.current: tuple[int, tuple[float, ...], bool] | None = None  # latest <= tick
+        # (stamp_ns, values, finite, period_ns)
+        self.pending: deque[tuple[int, tuple[float, ...], bool, int]] = deque()
+        self.current: tuple[int, tuple[float, ...], bool, int] | None = None  # latest <= tick
         self.last_ns: int | None = None                       # latest accepted stamp
         self.first_ns: int | None = None
+        self.intervals: deque[int] = deque(maxlen=PERIOD_WINDOW)
+        self.last_period = 0
 
     def advance_to(self, tick_ns: int) -> None:
         while self.pending and self.pending[0][0] <= tick_ns:
@@ -199,6 +249,7 @@ class FdiCore:
         self._buffers = {s: _StreamBuffer(s, len(v)) for s, v in STREAMS.items()}
         used = {stream_of(n) for n in pipe.signals}
         self._wm = [self._buffers[s] for s in STREAMS if s in used]
+        self._used = frozenset(used)
         self._next_tick: int | None = None
         self._runner = pipe.bank.stream()
         self._detector = pipe.make_detector()
@@ -207,6 +258,8 @@ class FdiCore:
         self._held_list = [0.0] * nsig
         self._have_list = [False] * nsig
         self._bad_sig = [0] * nsig          # 0 good, 1 invalid, 2 stale
+        self._rewarm = [0] * nsig           # ticks of re-warm-up left after a data outage
+        self._warmup_ticks = pipe.bank.warmup_ticks
         self._all_have = False
         self._sig_table = [(i, stream_of(n), STREAMS[stream_of(n)].index(n))
                            for i, n in enumerate(pipe.signals)]
@@ -216,13 +269,15 @@ class FdiCore:
         self._ticks = 0
         self._stats: dict[str, int] = {"samples": 0, "nan_samples": 0, "out_of_order": 0,
                                        "duplicate": 0, "unknown_stream": 0, "bad_width": 0,
-                                       "ticks": 0, "stale_ticks": 0}
+                                       "ticks": 0, "stale_ticks": 0, "interpolated": 0,
+                                       "missing": 0}
 
     # -- public API -------------------------------------------------------------------------
     @property
     def stats(self) -> Mapping[str, int]:
         """Counters: samples, nan_samples, out_of_order, duplicate, unknown_stream, bad_width,
-        ticks, stale_ticks."""
+        ticks, stale_ticks, interpolated and missing (stream-ticks of a used stream whose
+        sample for the tick was dropped: bridged by interpolation, or INVALID)."""
         return MappingProxyType(dict(self._stats))
 
     @property
@@ -256,10 +311,15 @@ class FdiCore:
         finite = all(map(math.isfinite, arr))
         if not finite:
             self._stats["nan_samples"] += 1
+        if buf.last_ns is not None:
+            buf.intervals.append(ns - buf.last_ns)
+        iv = buf.intervals
+        period = sorted(iv)[len(iv) // 2] if iv else self._stale_ns
         buf.last_ns = ns
+        buf.last_period = period
         if buf.first_ns is None:
             buf.first_ns = ns
-        buf.pending.append((ns, arr, finite))
+        buf.pending.append((ns, arr, finite, period))
         return self._run_ready()
 
     def flush(self) -> list[FdiOutput]:
@@ -308,35 +368,80 @@ class FdiCore:
             t = self._next_tick
             assert t is not None
             watermark = None not in lasts and min(lasts) >= t  # type: ignore[type-var]
-            if not (watermark or newest > t + self._stale_ns):
+            if not (watermark or (newest > t + self._stale_ns and self._decided(t, newest))):
                 break
             out.append(self._evaluate(t))
         return out
 
+    def _decided(self, t: int, newest: int) -> bool:
+        """Whether every stream behind ``t`` has a known value mode at ``t``: a sample at ``t``,
+        STALE, or no next sample within ``max_staleness_s`` of its latest one can still come
+        (another stream is ``2 max_staleness_s`` past it: the arrival-lag bound)."""
+        stale = self._stale_ns
+        for b in self._wm:
+            last = b.last_ns
+            if last is None or last >= t:
+                continue
+            age = t - last
+            if age > stale or 10 * age <= b.last_period or newest > last + 2 * stale:
+                continue
+            return False
+        return True
+
     def _evaluate(self, tick_ns: int) -> FdiOutput:
         stream_status: dict[str, str] = {}
+        values: dict[str, tuple[float, ...] | None] = {}
+        stale_ns = self._stale_ns
         for name, buf in self._buffers.items():
             pend = buf.pending
             while pend and pend[0][0] <= tick_ns:
                 buf.current = pend.popleft()
             cur = buf.current
-            if cur is None or tick_ns - cur[0] > self._stale_ns:
+            if cur is None or tick_ns - cur[0] > stale_ns:
                 stream_status[name] = "STALE"
-            elif not cur[2]:
-                stream_status[name] = "INVALID"
+                values[name] = None
+                continue
+            mode = USE
+            if name in self._used:
+                nxt = pend[0] if pend and pend[0][0] - cur[0] <= stale_ns else None
+                mode = sample_mode(tick_ns - cur[0], None if nxt is None else nxt[0] - cur[0],
+                                   cur[3], stale_ns)
+            if mode == USE:
+                values[name] = cur[1]
+                stream_status[name] = "OK" if cur[2] else "INVALID"
+            elif mode == INTERPOLATE:
+                assert nxt is not None
+                w = float(tick_ns - cur[0]) / float(nxt[0] - cur[0])
+                v = tuple(a + (b - a) * w for a, b in zip(cur[1], nxt[1], strict=True))
+                values[name] = v
+                stream_status[name] = "OK" if all(map(math.isfinite, v)) else "INVALID"
+                self._stats["interpolated"] += 1
             else:
-                stream_status[name] = "OK"
+                values[name] = None
+                stream_status[name] = "INVALID"
+                self._stats["missing"] += 1
         held = self._held_list
         have = self._have_list
         bad_sig = self._bad_sig
         any_stale = False
+        rewarm = self._rewarm
+        cold_sig = [False] * len(held)
         for i, stream, pos in self._sig_table:
             st = stream_status[stream]
             if st == "STALE":
                 bad_sig[i] = 2
                 any_stale = True
+                rewarm[i] = self._warmup_ticks
                 continue
-            v = self._buffers[stream].current[1][pos]  # type: ignore[index]
+            vals = values[stream]
+            if vals is None:
+                bad_sig[i] = 1
+                rewarm[i] = self._warmup_ticks
+                continue
+            if rewarm[i]:
+                cold_sig[i] = True
+                rewarm[i] -= 1
+            v = vals[pos]
             if st == "OK" or math.isfinite(v):
                 held[i] = v
                 have[i] = True
@@ -346,6 +451,7 @@ class FdiCore:
         for i, h in enumerate(have):
             if not h and bad_sig[i] == 0:
                 bad_sig[i] = 1
+        any_cold = any(cold_sig)
         if any_stale:
             self._stats["stale_ticks"] += 1
         if self._all_have:
@@ -371,7 +477,7 @@ class FdiCore:
             elif worst == 1:
                 invalid_r[k] = True
                 resid[k] = nan
-            elif not warm[k]:
+            elif not warm[k] or (any_cold and any(cold_sig[i] for i in sigs)):
                 invalid_r[k] = True
         out = self._detector.step(tick_ns / _NS, rl, stale=stale_r, invalid=invalid_r)
         self._next_tick = tick_ns + self._period_ns
