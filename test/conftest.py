@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 import os
+import shutil
 import sys
 import tempfile
 import time
@@ -19,7 +20,6 @@ from pathlib import Path
 import pytest
 
 _SESSION_TMP = Path(tempfile.mkdtemp(prefix="spacecraft_fdi_test_"))
-os.environ.setdefault("ROS_LOG_DIR", str(_SESSION_TMP / "ros_log"))
 os.environ["ROS_LOG_DIR"] = str(_SESSION_TMP / "ros_log")
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -28,6 +28,12 @@ os.environ["ROS_DOMAIN_ID"] = str(1 + os.getpid() % 100)
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
 
 ROOT = Path(__file__).resolve().parent.parent
+
+
+def pytest_sessionfinish(session, exitstatus) -> None:
+    """Remove this session's temp dir (ROS logs) unless the run failed (keep it to inspect)."""
+    if exitstatus == 0:
+        shutil.rmtree(_SESSION_TMP, ignore_errors=True)
 
 
 def wait_for(predicate: Callable[[], bool], timeout: float = 10.0, *, interval: float = 0.02,

@@ -9,11 +9,11 @@ Example:
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 from typing import Any, TextIO
+
+from spacecraft_fdi.cli._io import write_json
 
 MODES = ("paper", "complete", "structural")
 CAUSALITIES = ("der", "int", "mixed")
@@ -44,24 +44,17 @@ def register(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the analysis and print/write the result."""
     from spacecraft_fdi.analysis import analyze
-    from spacecraft_fdi.errors import ConfigError
     from spacecraft_fdi.model import load_model
 
     model = load_model(args.model)
     result = analyze(model, mode=args.mode, level=args.level, causality=args.causality)
     doc = result.to_json()
     if args.json == "-":
-        json.dump(doc, sys.stdout, indent=2)
-        sys.stdout.write("\n")
+        write_json("-", doc)
         return 0
     print_tables(result, out=sys.stdout)
     if args.json:
-        path = Path(args.json)
-        try:
-            path.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
-        except OSError as exc:
-            raise ConfigError(f"{path}: cannot write JSON: {exc.strerror or exc}") from None
-        print(f"\nJSON written to {path}")
+        print(f"\nJSON written to {write_json(args.json, doc)}")
     return 0
 
 

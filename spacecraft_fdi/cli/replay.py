@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 
+from spacecraft_fdi.cli._io import write_json
 from spacecraft_fdi.fdi.options import add_core_options, config_from_args
 
 
@@ -59,13 +59,8 @@ def run(args: argparse.Namespace) -> int:
             writer.close()
     s = result.summary
     s["timing"] = {"read_s": round(t_read, 3), "run_s": round(t_run, 3)}
-    if args.json == "-":  # JSON alone on stdout, the readable summary on stderr
-        json.dump(s, sys.stdout, indent=2)
-        sys.stdout.write("\n")
-    elif args.json:
-        with open(args.json, "w", encoding="utf-8") as f:
-            json.dump(s, f, indent=2)
-            f.write("\n")
+    if args.json:  # "-": JSON alone on stdout, the readable summary on stderr
+        write_json(args.json, s)
     out = sys.stderr if args.json == "-" else sys.stdout
     out.write(f"replayed {args.bag}: {s['duration']:.1f} s, {s['ticks']} ticks, "
               f"{len(data.samples)} samples (read {t_read:.2f} s, run {t_run:.2f} s)\n")

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
+
+from spacecraft_fdi.cli._io import write_json
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -44,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
         arrs = resolve_arrs(args.selection)
     else:
         arrs = resolve_arrs(args.mode or "paper", model=model, level=args.level)
-    out = sys.stdout
+    out = sys.stderr if args.json == "-" else sys.stdout
     docs = []
     for a in arrs:
         r = generate_residual(model, a)
@@ -66,7 +67,5 @@ def run(args: argparse.Namespace) -> int:
                                 "value": str(s.value)} for s in r.steps],
                      "sensitivity": sens, "cost": list(r.cost)})
     if args.json:
-        with open(args.json, "w", encoding="utf-8") as f:
-            json.dump({"model": model.name, "residuals": docs}, f, indent=2)
-            f.write("\n")
+        write_json(args.json, {"model": model.name, "residuals": docs})
     return 0

@@ -18,10 +18,11 @@ Example:
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any
+
+from spacecraft_fdi.cli._io import write_json
 
 MODES = ("paper", "complete", "structural")
 CAUSALITIES = ("der", "int", "mixed")
@@ -112,14 +113,11 @@ def run(args: argparse.Namespace) -> int:
         "selection_file": str(written) if written else None,
     }
     if args.json == "-":
-        json.dump(doc, sys.stdout, indent=2)
-        sys.stdout.write("\n")
+        write_json("-", doc)
     else:
         _print_table(doc, sel.arrs)
         if args.json:
-            path = Path(args.json)
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+            write_json(args.json, doc)
     return 0
 
 

@@ -9,10 +9,10 @@ Example:
 from __future__ import annotations
 
 import argparse
-import json
 import sys
-from pathlib import Path
 from typing import Any, TextIO
+
+from spacecraft_fdi.cli._io import write_json
 
 CAUSALITIES = ("der", "int", "mixed")
 
@@ -47,7 +47,6 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Compute the sensor sets and print/write them."""
-    from spacecraft_fdi.errors import ConfigError
     from spacecraft_fdi.model import load_model
     from spacecraft_fdi.sensors import place_sensors
 
@@ -59,17 +58,11 @@ def run(args: argparse.Namespace) -> int:
                            candidates=candidates, max_size=args.max_size)
     doc = result.to_json()
     if args.json == "-":
-        json.dump(doc, sys.stdout, indent=2)
-        sys.stdout.write("\n")
+        write_json("-", doc)
         return 0
     print_result(doc, out=sys.stdout)
     if args.json:
-        path = Path(args.json)
-        try:
-            path.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
-        except OSError as exc:
-            raise ConfigError(f"{path}: cannot write JSON: {exc.strerror or exc}") from None
-        print(f"\nJSON written to {path}")
+        print(f"\nJSON written to {write_json(args.json, doc)}")
     return 0
 
 
