@@ -25,10 +25,11 @@ from pathlib import Path
 import numpy as np
 from results import RESULTS, write_section
 
+from spacecraft_fdi.bag.samples import read_bag_samples
 from spacecraft_fdi.fdi import FdiConfig
 from spacecraft_fdi.fdi.batch import run_batch
 from spacecraft_fdi.fdi.calibration import simulate_streams
-from spacecraft_fdi.fdi.replay import read_bag_samples, replay_samples, summarize
+from spacecraft_fdi.fdi.replay import replay_samples, summarize
 from spacecraft_fdi.fdi.setup import build_pipeline, resolve_arrs
 from spacecraft_fdi.resources import config_path
 

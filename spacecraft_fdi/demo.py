@@ -308,8 +308,8 @@ def _report(log: Path, *, onset: float | None, out_dir: Path) -> int:
     print(f"\nMCAP log: {log} ({log.stat().st_size / 1e6:.1f} MB, {total} messages on "
           f"{len(topics)} topics)")
     try:
+        from spacecraft_fdi.bag.samples import replay_bag
         from spacecraft_fdi.fdi.core import FdiConfig
-        from spacecraft_fdi.fdi.replay import replay_bag
 
         summary = replay_bag(log, config=FdiConfig.default()).summary
         same = summary["fired"] == fired and summary["candidates"] == (

@@ -19,8 +19,8 @@ from pathlib import Path
 import pytest
 
 from spacecraft_fdi.bag import BagWriter, cdr, read_bag, read_bag_raw, serialize
+from spacecraft_fdi.bag.samples import read_bag_samples
 from spacecraft_fdi.errors import MessageError
-from spacecraft_fdi.fdi.replay import read_bag_samples
 from spacecraft_fdi.ros.convert import (
     cdr_sample_decoder,
     msg_to_sample_ns,

@@ -75,8 +75,8 @@ def simulate_bag(scenario: Path, seed: int, bag: Path) -> None:
 
 def replay(bag: Path, *, out: Path | None = None) -> dict[str, Any]:
     """What ``spacecraft-fdi replay BAG [--out RESULTS]`` does with its default options."""
+    from spacecraft_fdi.bag.samples import replay_bag
     from spacecraft_fdi.fdi.core import FdiConfig
-    from spacecraft_fdi.fdi.replay import replay_bag
     from spacecraft_fdi.ros.results import ResultsWriter
 
     config = FdiConfig.default()

@@ -66,6 +66,35 @@ CORE_MODULES = ["model", "analysis", "selection", "sensors", "residuals", "detec
                 "sim", "signals", "errors"]
 
 
+ROS_PACKAGES = {"rclpy", "rcl_interfaces", "rosidl_runtime_py", "rosidl_parser", "rosgraph_msgs",
+                "builtin_interfaces", "std_msgs", "sensor_msgs", "geometry_msgs",
+                "diagnostic_msgs", "ament_index_python", "launch", "launch_ros"}
+
+
+def test_core_sources_import_no_ros_package_even_lazily():
+    """An AST scan: function-level imports count too (sys.modules would not see them)."""
+    import ast
+
+    allowed = {"resources.py": {"ament_index_python"}}  # share-dir lookup of a colcon install
+    offenders = []
+    for name in CORE_MODULES:
+        base = ROOT / "spacecraft_fdi" / name
+        files = sorted(base.rglob("*.py")) if base.is_dir() else [base.with_suffix(".py")]
+        for path in files:
+            for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+                if isinstance(node, ast.Import):
+                    mods = [a.name for a in node.names]
+                elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
+                    mods = [node.module]
+                else:
+                    continue
+                for mod in mods:
+                    top = mod.split(".")[0]
+                    if top in ROS_PACKAGES and top not in allowed.get(path.name, set()):
+                        offenders.append(f"{path.relative_to(ROOT)}:{node.lineno} {mod}")
+    assert not offenders, offenders
+
+
 def test_core_never_imports_rclpy():
     code = (
         "import importlib, pkgutil, sys\n"

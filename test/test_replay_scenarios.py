@@ -7,11 +7,12 @@ import json
 import numpy as np
 import pytest
 
+from spacecraft_fdi.bag.samples import replay_bag
 from spacecraft_fdi.cli import main
 from spacecraft_fdi.fdi import FdiConfig
 from spacecraft_fdi.fdi.batch import run_batch
 from spacecraft_fdi.fdi.calibration import simulate_streams
-from spacecraft_fdi.fdi.replay import replay_bag, summarize
+from spacecraft_fdi.fdi.replay import summarize
 from spacecraft_fdi.fdi.setup import build_pipeline, resolve_arrs
 from spacecraft_fdi.resources import config_path
 
@@ -118,8 +119,8 @@ def test_replay_of_an_mcap_through_the_cli(tmp_path, capsys, monkeypatch):
 
 def test_replay_rejects_a_bag_without_sensor_topics(tmp_path):
     from spacecraft_fdi.bag import BagWriter
+    from spacecraft_fdi.bag.samples import read_bag_samples
     from spacecraft_fdi.errors import BagError
-    from spacecraft_fdi.fdi.replay import read_bag_samples
 
     bag = tmp_path / "empty.mcap"
     with BagWriter(bag) as w:

@@ -260,12 +260,23 @@ class BagWriter:
     def flush(self) -> None:
         """End the chunk in progress and flush it to the file (no fsync): everything written
         so far survives a SIGKILL. Call it periodically (e.g. once a second) for durability;
-        each call costs some compression ratio."""
+        each call costs some compression ratio. Idempotent (no messages since the last call:
+        nothing is written); a no-op on a closed writer or when it interrupted a write.
+
+        Raises:
+            OSError: the file cannot be written (e.g. disk full).
+        """
         if self._closed or self._busy:
             return
         with self._lock:
-            if self._writer is not None:
-                self._writer.flush()
+            writer = self._writer
+            if writer is not None:
+                if hasattr(writer, "flush"):
+                    writer.flush()            # finishes the chunk, writes, flushes the stream
+                else:                         # mcap versions without Writer.flush
+                    writer._Writer__finalize_chunk()
+            if self._file is not None:
+                self._file.flush()
 
     # -- closing -----------------------------------------------------------------------------
     @property

@@ -52,7 +52,10 @@ def run(args: argparse.Namespace) -> int:
             raise ConfigError(f"calibrate: --seeds must be integers separated by commas, got "
                               f"{args.seeds!r}") from None
         recordings += [("sim", args.simulate, seed, args.duration) for seed in seeds]
-    thr = calibrate_recordings(config, recordings, margin=args.margin, k_sigma=args.k_sigma)
+    from spacecraft_fdi.bag.samples import read_bag_samples
+
+    thr = calibrate_recordings(config, recordings, margin=args.margin, k_sigma=args.k_sigma,
+                               load=lambda path: read_bag_samples(path).arrays())
     if args.merge:
         thr = load_thresholds(args.merge).merged(thr)
     write_thresholds(args.out, thr)

@@ -35,8 +35,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Replay and print the summary."""
+    from spacecraft_fdi.bag.samples import read_bag_samples
     from spacecraft_fdi.fdi.core import FdiCore
-    from spacecraft_fdi.fdi.replay import read_bag_samples, replay_samples
+    from spacecraft_fdi.fdi.replay import replay_samples
 
     config = config_from_args(args)
     t0 = time.perf_counter()

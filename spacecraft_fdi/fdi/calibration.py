@@ -11,12 +11,13 @@ Example:
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
 from spacecraft_fdi.detection.thresholds import Thresholds, calibrate_thresholds
+from spacecraft_fdi.errors import ConfigError
 from spacecraft_fdi.fdi.batch import run_batch
 from spacecraft_fdi.fdi.core import FdiConfig
 from spacecraft_fdi.fdi.setup import build_pipeline
@@ -46,10 +47,18 @@ def residual_samples(config: FdiConfig, streams: Mapping[str, tuple[np.ndarray, 
 
 
 def calibrate_recordings(config: FdiConfig, recordings: Sequence[Any], *, margin: float = 1.5,
-                         k_sigma: float = 6.0) -> Thresholds:
-    """Thresholds from nominal recordings (see the module docstring)."""
-    from spacecraft_fdi.fdi.replay import read_bag_samples
+                         k_sigma: float = 6.0,
+                         load: Callable[[Any], Mapping[str, tuple[np.ndarray, np.ndarray]]]
+                         | None = None) -> Thresholds:
+    """Thresholds from nominal recordings (see the module docstring).
 
+    A recording is ``("sim", scenario, seed, duration)`` (simulated here) or anything ``load``
+    turns into per-stream ``(stamps_ns, values)`` arrays (the CLI passes a bag reader, so this
+    module stays ROS-free).
+
+    Raises:
+        ConfigError: a recording that is not simulated and no ``load`` was given.
+    """
     cfg = FdiConfig(**{**config.__dict__, "thresholds": None})
     pipe = build_pipeline(cfg)
     chunks: list[np.ndarray] = []
@@ -61,7 +70,9 @@ def calibrate_recordings(config: FdiConfig, recordings: Sequence[Any], *, margin
             names.append(f"simulated {scenario} seed {seed}"
                          + (f" {duration:g} s" if duration else ""))
         else:
-            streams = read_bag_samples(rec).arrays()
+            if load is None:
+                raise ConfigError(f"calibrate: cannot load recording {rec!r} (no loader given)")
+            streams = load(rec)
             names.append(str(rec))
         _t, r = residual_samples(cfg, streams, pipe)
         chunks.append(r)

@@ -105,11 +105,6 @@ def time_from_ns(ns: int) -> Time:
     return Time(sec=sec, nanosec=nsec)
 
 
-def time_from_s(stamp_s: float) -> Time:
-    """``builtin_interfaces/Time`` from seconds (rounded to the nanosecond)."""
-    return time_from_ns(round(stamp_s * 1e9))
-
-
 def time_to_ns(t: Any) -> int:
     """Integer nanoseconds of a ``builtin_interfaces/Time``."""
     return int(t.sec) * 1_000_000_000 + int(t.nanosec)
@@ -305,14 +300,6 @@ def msg_to_truth(stream: str, msg: Any) -> tuple[float, tuple[float, ...]]:
         dev = tuple(float(d["deviation"]) for d in by_key)
         return time_to_ns(msg.header.stamp) * 1e-9, (*active, *dev)
     raise MessageError(f"unknown truth stream '{stream}'")
-
-
-def sample_message(stream: str, stamp_s: float, values: Sequence[float], *,
-                   stamp_ns: int | None = None) -> tuple[str, Any]:
-    """``(topic, message)`` for any simulator stream (published or truth)."""
-    if stream in STREAMS:
-        return DEFAULT_TOPICS[stream], sample_to_msg(stream, stamp_s, values, stamp_ns=stamp_ns)
-    return TRUTH_TOPICS[stream], truth_to_msg(stream, stamp_s, values, stamp_ns=stamp_ns)
 
 
 def cdr_sample_decoder(stream: str, msgtype: str, schema: str | bytes | None = None

@@ -1,11 +1,12 @@
 """``fdi_node``: the onboard FDI as a ROS 2 node (rclpy), feeding the same FdiCore as replay.
 
-Subscribes (sensor-data QoS: best effort, KEEP_LAST ``qos_depth``) to ``/gyro``, ``/uv_sensor``,
-``/wheels`` and ``/torque_cmd`` (names from the ``topics.*`` parameters, remappable with
-``--ros-args -r``), converts each message with :mod:`spacecraft_fdi.ros.convert` to a sample
-``(stream, stamp_s, values)`` using the message's header stamp (never arrival time, so the result
-is the same with or without ``use_sim_time``), and feeds :meth:`FdiCore.ingest` — the code path
-of ``spacecraft-fdi replay``. Each evaluation tick is published by
+Subscribes (sensor-data QoS: best effort, KEEP_LAST ``qos_depth``; reliable with
+``qos_reliability:=reliable``) to ``/gyro``, ``/uv_sensor``, ``/wheels`` and ``/torque_cmd``
+(names from the ``topics.*`` parameters, remappable with ``--ros-args -r``), converts each
+message with :mod:`spacecraft_fdi.ros.convert` to a sample ``(stream, stamp_s, values)`` using
+the message's header stamp (never arrival time, so the result is the same with or without
+``use_sim_time``), and feeds :meth:`FdiCore.ingest` — the code path of ``spacecraft-fdi
+replay``. Each evaluation tick is published by
 :class:`~spacecraft_fdi.ros.outputs.OutputBuilder` on ``/fdi/flags``, ``/fdi/isolation``,
 ``/fdi/states``, ``/fdi/residuals`` and (at ``diagnostics_period_s`` and on change)
 ``/diagnostics``.
@@ -44,7 +45,7 @@ try:
 except ImportError:  # pragma: no cover - layout of other rclpy versions
     RCLError = RuntimeError
 
-from spacecraft_fdi.errors import FdiError
+from spacecraft_fdi.errors import BagError, ConfigError, FdiError
 from spacecraft_fdi.ros.convert import msg_to_sample
 from spacecraft_fdi.ros.outputs import OUTPUT_TYPES, OutputBuilder, OutputTopics, node_status
 from spacecraft_fdi.ros.params import declare_all
@@ -52,10 +53,6 @@ from spacecraft_fdi.ros.qos import sensor_qos
 from spacecraft_fdi.signals import STREAMS
 
 NODE_NAME = "fdi_node"
-
-RESET_AFTER_SILENCE = True
-"""A backward stamp jump after every stream went STALE resets the FDI state (sim restart)."""
-
 
 WARNING_COUNTERS = frozenset({"nan_samples", "out_of_order", "duplicate", "unknown_stream",
                               "bad_width"})
@@ -71,8 +68,18 @@ def input_types() -> dict[str, type]:
             "torque_cmd": Vector3Stamped}
 
 
-def make_config(values: dict[str, Any]) -> Any:
-    """FdiConfig from the node parameters (empty file names keep the packaged defaults)."""
+CONFIG_PARAMS = ("eval_rate_hz", "max_staleness_s", "persistence_on", "persistence_off",
+                 "latch")
+"""Node parameters copied one to one into :class:`~spacecraft_fdi.fdi.core.FdiConfig` fields."""
+
+
+def make_config(values: Mapping[str, Any]) -> Any:
+    """FdiConfig from the node parameters (empty file names keep the packaged defaults).
+
+    Raises:
+        ConfigError: a model/selection/thresholds file does not exist, or FdiConfig has no
+            field for one of :data:`CONFIG_PARAMS` (the node would silently ignore it).
+    """
     from spacecraft_fdi.fdi.core import FdiConfig
 
     config = FdiConfig.default()
@@ -82,13 +89,13 @@ def make_config(values: dict[str, Any]) -> Any:
         if values[key]:
             path = Path(values[key]).expanduser()
             if not path.is_file():
-                from spacecraft_fdi.errors import ConfigError
-
                 raise ConfigError(f"fdi_node parameter '{key}': no such file: {path}")
             changes[key] = path
-    for key in ("eval_rate_hz", "max_staleness_s", "persistence_on", "persistence_off", "latch"):
-        if key in names:
-            changes[key] = values[key]
+    for key in CONFIG_PARAMS:
+        if key not in names:
+            raise ConfigError(f"fdi_node parameter '{key}': spacecraft_fdi.fdi.core.FdiConfig "
+                              f"has no field '{key}' (the node and the core disagree)")
+        changes[key] = values[key]
     return replace(config, **changes)
 
 
@@ -154,7 +161,8 @@ class FdiNode(Node):
         self._emit("thresholds", self.builder.thresholds_msg(self.core.threshold_values))
 
         types = input_types()
-        qos = sensor_qos(depth=self.values["qos_depth"])
+        reliable_in = self.values["qos_reliability"] == "reliable"
+        qos = sensor_qos(reliable=reliable_in, depth=self.values["qos_depth"])
         self._subs = []
         for stream, topic in self.input_topics.items():
             msg_type = types[stream]
@@ -164,7 +172,8 @@ class FdiNode(Node):
                 qos, raw=True)
             self._subs.append(sub)
             if self.log is not None:
-                self.log.add_topic(sub.topic_name, msg_type, depth=self.values["qos_depth"])
+                self.log.add_topic(sub.topic_name, msg_type, reliable=reliable_in,
+                                   depth=self.values["qos_depth"])
         self._resolved = {s: sub.topic_name for s, sub in zip(self.input_topics, self._subs)}
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._stale_timer = self.create_timer(self.values["stale_check_period_s"],
@@ -206,11 +215,14 @@ class FdiNode(Node):
             # shutting down (SIGINT/SIGTERM arrived during this callback): it is still logged
 
     def _log_write(self, topic: str, data: bytes, log_time_ns: int) -> None:
+        # a full disk or an unopenable split file must not kill the onboard FDI: count, warn
         try:
             self.log.write(topic, data, log_time_ns=log_time_ns)
-        except OSError as exc:
+        except (OSError, BagError) as exc:
             self.counters["log_errors"] += 1
-            self.get_logger().error(f"MCAP log write failed: {exc}", throttle_duration_sec=5.0)
+            self.get_logger().warning(
+                f"MCAP log write failed on {topic}: {exc}; {self.counters['log_errors']} "
+                f"log errors so far", throttle_duration_sec=5.0)
 
     def _log_outputs(self, sent: list[tuple[str, Any]], log_time_ns: int) -> None:
         if self.log is not None:
@@ -237,7 +249,7 @@ class FdiNode(Node):
                 f"{self.input_topics[stream]}: message ignored ({exc}); "
                 f"{self.counters['conversion_errors']} so far", throttle_duration_sec=2.0)
             return
-        if self._all_stale and self._newest_stamp is not None and RESET_AFTER_SILENCE \
+        if self._all_stale and self._newest_stamp is not None \
                 and stamp_s < self._newest_stamp - self.values["max_staleness_s"]:
             self._reset(stamp_s)
         if self._newest_stamp is None or stamp_s >= self._newest_stamp:
@@ -302,7 +314,12 @@ class FdiNode(Node):
 
     def _on_stale_timer(self) -> None:
         if self.log is not None:
-            self.log.tick()
+            try:
+                self.log.tick()
+            except (OSError, BagError) as exc:
+                self.counters["log_errors"] += 1
+                self.get_logger().warning(f"MCAP log flush failed: {exc}",
+                                          throttle_duration_sec=5.0)
         if self._newest_stamp is None:
             return
         silence = time.monotonic() - self._newest_arrival

@@ -121,15 +121,7 @@ class McapLogger:
         """End the chunk in progress and hand the bytes to the OS (survives SIGKILL)."""
         if self._bag.closed:
             return
-        flush = getattr(self._bag, "flush", None)
-        if flush is not None:
-            flush()
-        else:  # BagWriter without a public flush(): its mcap writer and file
-            writer, stream = self._bag._writer, self._bag._file
-            if writer is not None:
-                writer.flush()
-            if stream is not None:
-                stream.flush()
+        self._bag.flush()
         self._pending = 0
         self._last_flush = time.monotonic()
 

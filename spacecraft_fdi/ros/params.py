@@ -3,7 +3,8 @@
 The table drives the node's ``declare_parameter`` calls, the params file ``config/fdi.yaml``
 check and the docs. Values out of range or of the wrong type are refused by rclpy at declare
 time; :func:`declare_all` turns that into one :class:`~spacecraft_fdi.errors.ConfigError` that
-names the parameter, the value given and the accepted range.
+names the node, the parameter, the value given and the accepted range. ``sim_node`` has its own
+table (:data:`spacecraft_fdi.ros.sim_node.PARAMS`) and passes it as ``specs``.
 
 Example:
     >>> PARAMS["eval_rate_hz"].range
@@ -28,12 +29,14 @@ class ParamSpec:
         description: one line, with the unit.
         range: inclusive (min, max) for numbers, or None.
         read_only: cannot change after start (only via a params file / --ros-args -p).
+        choices: the accepted values of a string parameter, or None (any).
     """
 
     default: Any
     description: str
     range: tuple[float, float] | None = None
     read_only: bool = True
+    choices: tuple[str, ...] | None = None
 
 
 PARAMS: Mapping[str, ParamSpec] = {
@@ -46,8 +49,11 @@ PARAMS: Mapping[str, ParamSpec] = {
     "topics.wheels": ParamSpec("/wheels", "input topic, sensor_msgs/msg/JointState (rad/s)"),
     "topics.torque_cmd": ParamSpec("/torque_cmd",
                                    "input topic, geometry_msgs/msg/Vector3Stamped (N*m)"),
-    "qos_depth": ParamSpec(10, "input subscription history depth (KEEP_LAST, best effort), "
-                           "messages", (1, 10000)),
+    "qos_depth": ParamSpec(10, "input subscription history depth (KEEP_LAST), messages",
+                           (1, 10000)),
+    "qos_reliability": ParamSpec("best_effort", "input subscriptions' reliability: best_effort "
+                                 "(sensor-data QoS) or reliable (matches reliable publishers "
+                                 "only)", choices=("best_effort", "reliable")),
     "eval_rate_hz": ParamSpec(10.0, "evaluation clock rate of the residuals, Hz", (0.1, 1000.0)),
     "max_staleness_s": ParamSpec(0.5, "a stream older than this (message time) is STALE, s",
                                  (0.001, 3600.0)),
@@ -72,11 +78,14 @@ PARAMS: Mapping[str, ParamSpec] = {
                                    "recoverable up to the last complete chunk", (1, 1048576)),
     "log_flush_period_s": ParamSpec(2.0, "also end an MCAP chunk after this much wall time, s",
                                     (0.01, 3600.0)),
-    "log_compression": ParamSpec("zstd", "MCAP chunk compression: zstd, lz4 or none"),
+    "log_compression": ParamSpec("zstd", "MCAP chunk compression: zstd, lz4 or none",
+                                 choices=("zstd", "lz4", "none")),
 }
-"""Parameter name -> spec, in declaration order."""
+"""fdi_node parameter name -> spec, in declaration order."""
 
-CHOICES: Mapping[str, tuple[str, ...]] = {"log_compression": ("zstd", "lz4", "none")}
+CHOICES: Mapping[str, tuple[str, ...]] = {name: spec.choices for name, spec in PARAMS.items()
+                                          if spec.choices is not None}
+"""fdi_node string parameters with a fixed set of values."""
 
 
 def descriptor(name: str, spec: ParamSpec) -> Any:
@@ -92,8 +101,8 @@ def descriptor(name: str, spec: ParamSpec) -> Any:
              float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
     desc = ParameterDescriptor(name=name, type=kinds[type(spec.default)],
                                description=spec.description, read_only=spec.read_only)
-    if name in CHOICES:
-        desc.additional_constraints = "one of: " + ", ".join(CHOICES[name])
+    if spec.choices is not None:
+        desc.additional_constraints = "one of: " + ", ".join(spec.choices)
     if spec.range is not None:
         low, high = spec.range
         if isinstance(spec.default, float):
@@ -104,64 +113,81 @@ def descriptor(name: str, spec: ParamSpec) -> Any:
     return desc
 
 
-def check_value(name: str, value: Any) -> None:
-    """Raise ConfigError if ``value`` is not acceptable for parameter ``name``."""
-    spec = PARAMS[name]
+def check_value(name: str, value: Any, *, specs: Mapping[str, ParamSpec] = PARAMS,
+                owner: str = "fdi_node") -> None:
+    """Raise ConfigError if ``value`` is not acceptable for parameter ``name`` of ``owner``.
+
+    Raises:
+        KeyError: ``name`` is not in ``specs``.
+        ConfigError: wrong type, out of range, not one of the choices, empty topic name.
+    """
+    spec = specs[name]
     kind = type(spec.default)
     if kind is float and isinstance(value, int) and not isinstance(value, bool):
         value = float(value)
     if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
-        raise ConfigError(f"fdi_node parameter '{name}': expected {kind.__name__}, got "
+        raise ConfigError(f"{owner} parameter '{name}': expected {kind.__name__}, got "
                           f"{type(value).__name__} {value!r}"
                           + (" (write e.g. 10.0, not 10)" if kind is float else ""))
     if spec.range is not None and not spec.range[0] <= value <= spec.range[1]:
-        raise ConfigError(f"fdi_node parameter '{name}' = {value!r} is out of range "
+        raise ConfigError(f"{owner} parameter '{name}' = {value!r} is out of range "
                           f"[{spec.range[0]}, {spec.range[1]}] ({spec.description})")
-    if name in CHOICES and value not in CHOICES[name]:
-        raise ConfigError(f"fdi_node parameter '{name}' = {value!r}: must be one of "
-                          f"{', '.join(CHOICES[name])}")
+    if spec.choices is not None and value not in spec.choices:
+        raise ConfigError(f"{owner} parameter '{name}' = {value!r}: must be one of "
+                          f"{', '.join(spec.choices)}")
     if name.startswith("topics.") and not (isinstance(value, str) and value.strip()):
-        raise ConfigError(f"fdi_node parameter '{name}': empty topic name")
+        raise ConfigError(f"{owner} parameter '{name}': empty topic name")
 
 
-def declare_all(node: Any) -> dict[str, Any]:
-    """Declare every parameter on ``node``; return name -> value (checked).
+def declare_all(node: Any, specs: Mapping[str, ParamSpec] = PARAMS) -> dict[str, Any]:
+    """Declare every parameter of ``specs`` on ``node``; return name -> value (checked).
+
+    Messages name the node (``node.get_name()``), e.g.
+    ``sim_node parameter 'real_time_factor' = 0.0 out of range [0.001, 10000.0] (...)``.
 
     Raises:
         ConfigError: a value from a params file or ``-p`` is of the wrong type or out of range.
     """
     from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 
+    owner = node.get_name()
     values: dict[str, Any] = {}
-    for name, spec in PARAMS.items():
+    for name, spec in specs.items():
         try:
             param = node.declare_parameter(name, spec.default, descriptor(name, spec))
         except InvalidParameterTypeException as exc:
             hint = " (write e.g. 10.0, not 10)" if isinstance(spec.default, float) else ""
             given = getattr(node, "_parameter_overrides", {}).get(name)
             shown = f", got {given.value!r}" if given is not None else ""
-            raise ConfigError(f"fdi_node parameter '{name}': wrong type, expected "
+            raise ConfigError(f"{owner} parameter '{name}': wrong type, expected "
                               f"{type(spec.default).__name__}{shown}{hint} "
                               f"({spec.description})") from exc
         except InvalidParameterValueException as exc:
             given = getattr(node, "_parameter_overrides", {}).get(name)
             shown = f" = {given.value!r}" if given is not None else ""
             rng = f" out of range [{spec.range[0]}, {spec.range[1]}]" if spec.range else ""
-            raise ConfigError(f"fdi_node parameter '{name}'{shown}{rng} "
+            raise ConfigError(f"{owner} parameter '{name}'{shown}{rng} "
                               f"({spec.description})") from exc
         value = param.value
         if isinstance(spec.default, float) and isinstance(value, int):
             value = float(value)
-        check_value(name, value)
+        check_value(name, value, specs=specs, owner=owner)
         values[name] = value
     return values
 
 
-def params_file_text(values: Mapping[str, Any] | None = None) -> str:
-    """Return a ROS params-file YAML (``fdi_node: ros__parameters: ...``) with the defaults."""
+def params_file_text(values: Mapping[str, Any] | None = None, *,
+                     specs: Mapping[str, ParamSpec] = PARAMS, node_name: str = "fdi_node") -> str:
+    """Return a ROS params-file YAML (``NODE: ros__parameters: ...``): the defaults of
+    ``specs`` updated with ``values``; dotted names (``topics.gyro``) become nested maps.
+
+    Example:
+        >>> params_file_text({"eval_rate_hz": 20.0}).splitlines()[:3]
+        ['fdi_node:', '  ros__parameters:', "    model: ''"]
+    """
     import yaml
 
-    merged = {name: spec.default for name, spec in PARAMS.items()}
+    merged = {name: spec.default for name, spec in specs.items()}
     merged.update(values or {})
     nested: dict[str, Any] = {}
     for name, value in merged.items():
@@ -170,4 +196,4 @@ def params_file_text(values: Mapping[str, Any] | None = None) -> str:
             nested.setdefault(head, {})[tail] = value
         else:
             nested[name] = value
-    return yaml.safe_dump({"fdi_node": {"ros__parameters": nested}}, sort_keys=False)
+    return yaml.safe_dump({node_name: {"ros__parameters": nested}}, sort_keys=False)

@@ -13,7 +13,6 @@ Example (what ``spacecraft-fdi replay BAG --out RESULTS.mcap`` does)::
 
 from __future__ import annotations
 
-from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -83,15 +82,3 @@ class ResultsWriter:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-
-def write_results(path: str | Path, outputs: Iterable[Any], *, core: Any,
-                  diagnostics_period_s: float = 1.0) -> int:
-    """Write every output to ``path``; return the number of messages written.
-
-    Raises:
-        BagError: the file cannot be written.
-    """
-    with ResultsWriter(path, core=core, diagnostics_period_s=diagnostics_period_s) as writer:
-        for out in outputs:
-            writer.write(out)
-    return writer.count

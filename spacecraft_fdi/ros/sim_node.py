@@ -3,9 +3,11 @@
 Same code path and samples as ``spacecraft-fdi simulate`` (the :class:`Simulator` event
 stream): for one scenario and seed the node publishes exactly what the bag holds. Topics:
 ``/gyro`` ``/uv_sensor`` ``/wheels`` ``/torque_cmd`` (sensor-data QoS) and ground truth
-``/truth/*``; with ``real_time_factor != 1`` it also publishes ``/clock`` (so subscribers can run
-with ``use_sim_time``). Exits 0 when the scenario's duration has run, or on SIGINT/SIGTERM
-after a clean shutdown; 1 when ``wait_for_subscribers`` times out; 2 on bad parameters.
+``/truth/*``, and ``/clock`` (every new sample time, at any ``real_time_factor``, so subscribers
+can run with ``use_sim_time``). With ``wait_for_subscribers:=N`` it starts once every sensor
+topic has N matched subscriptions. Exit codes: 0 when the scenario's duration has run, or on
+SIGINT/SIGTERM after a clean shutdown; 1 when ``wait_for_subscribers`` times out; 2 on bad
+parameters (one line naming the parameter); 3 when a callback of its executor raised.
 Before exiting at the end it waits (up to 2 s) until reliable subscribers acknowledged every
 message (``qos_reliability:=reliable``), so a test or recorder gets the complete run.
 
@@ -18,18 +20,13 @@ import signal
 import sys
 import threading
 import time
+import traceback
 from collections.abc import Sequence
 from typing import Any
 
 import rclpy
-from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
-    ParameterType,
-)
 from rclpy.duration import Duration
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
@@ -44,6 +41,7 @@ from spacecraft_fdi.ros.convert import (
     topic_of,
     truth_to_msg,
 )
+from spacecraft_fdi.ros.params import ParamSpec, declare_all
 from spacecraft_fdi.ros.qos import sensor_qos
 from spacecraft_fdi.sim import (
     SENSOR_STREAMS,
@@ -56,15 +54,33 @@ from spacecraft_fdi.sim import (
 NODE_NAME = "sim_node"
 
 
-def _desc(text: str, ptype: int, *, read_only: bool = True,
-          frange: tuple[float, float] | None = None,
-          irange: tuple[int, int] | None = None) -> ParameterDescriptor:
-    d = ParameterDescriptor(description=text, type=ptype, read_only=read_only)
-    if frange is not None:
-        d.floating_point_range = [FloatingPointRange(from_value=frange[0], to_value=frange[1])]
-    if irange is not None:
-        d.integer_range = [IntegerRange(from_value=irange[0], to_value=irange[1], step=1)]
-    return d
+PARAMS: dict[str, ParamSpec] = {
+    "scenario": ParamSpec("nominal", "packaged scenario name (nominal, case1..case5) or a "
+                          "scenario YAML file"),
+    "seed": ParamSpec(-1, "noise seed; -1 = the scenario's", (-1, 2**31 - 1)),
+    "real_time_factor": ParamSpec(1.0, "simulated s per wall s: 1 = real time, > 1 faster",
+                                  (1e-3, 1e4)),
+    "duration": ParamSpec(0.0, "simulated time, s; 0 = the scenario's", (0.0, 1e9)),
+    "config": ParamSpec("", "simulator configuration file; empty = packaged config/sim.yaml"),
+    "publish_truth": ParamSpec(True, "publish ground truth on /truth/*"),
+    "wait_for_subscribers": ParamSpec(0, "before starting, wait until every sensor topic has "
+                                      "this many matched subscriptions (0 = do not wait)",
+                                      (0, 1000)),
+    "wait_timeout": ParamSpec(30.0, "s to wait for subscribers before giving up (exit 1)",
+                              (0.0, 3600.0)),
+    "qos_reliability": ParamSpec("best_effort", "sensor topics' reliability: best_effort "
+                                 "(sensor-data QoS) or reliable",
+                                 choices=("best_effort", "reliable")),
+    "qos_depth": ParamSpec(5, "sensor topics' keep-last depth, messages", (1, 100000)),
+}
+"""sim_node parameter name -> spec (read-only: read once at start), in declaration order."""
+
+EXIT_TIMEOUT = 1
+"""Exit code: ``wait_for_subscribers`` timed out."""
+EXIT_CONFIG = 2
+"""Exit code: bad parameter, scenario or configuration."""
+EXIT_CALLBACK = 3
+"""Exit code: a callback of the node's executor raised (logged)."""
 
 
 class SimNode(Node):
@@ -72,53 +88,26 @@ class SimNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
-        p = self.declare_parameter
-        p("scenario", "nominal", _desc("packaged scenario name (nominal, case1..case5) or a "
-                                       "scenario YAML file", ParameterType.PARAMETER_STRING))
-        p("seed", -1, _desc("noise seed; -1 = the scenario's", ParameterType.PARAMETER_INTEGER,
-                            irange=(-1, 2**31 - 1)))
-        p("real_time_factor", 1.0, _desc("simulated s per wall s: 1 = real time, > 1 faster "
-                                         "(then /clock is published too)",
-                                         ParameterType.PARAMETER_DOUBLE, frange=(1e-3, 1e4)))
-        p("duration", 0.0, _desc("simulated time, s; 0 = the scenario's",
-                                 ParameterType.PARAMETER_DOUBLE, frange=(0.0, 1e9)))
-        p("config", "", _desc("simulator configuration file; empty = packaged config/sim.yaml",
-                              ParameterType.PARAMETER_STRING))
-        p("publish_truth", True, _desc("publish ground truth on /truth/*",
-                                       ParameterType.PARAMETER_BOOL))
-        p("wait_for_subscribers", 0, _desc("before starting, wait until this many subscriptions "
-                                           "match /gyro (0 = do not wait)",
-                                           ParameterType.PARAMETER_INTEGER, irange=(0, 1000)))
-        p("wait_timeout", 30.0, _desc("s to wait for subscribers before giving up (exit 1)",
-                                      ParameterType.PARAMETER_DOUBLE, frange=(0.0, 3600.0)))
-        p("qos_reliability", "best_effort",
-          _desc("sensor topics' reliability: best_effort (sensor-data QoS) or reliable",
-                ParameterType.PARAMETER_STRING))
-        p("qos_depth", 5, _desc("sensor topics' keep-last depth", ParameterType.PARAMETER_INTEGER,
-                                irange=(1, 100000)))
-        get = self.get_parameter
-        rel = get("qos_reliability").value
-        if rel not in ("best_effort", "reliable"):
-            raise FdiError(f"parameter 'qos_reliability' must be best_effort or reliable, "
-                           f"got {rel!r}")
-        config = load_sim_config(get("config").value or None)
-        scenario = load_scenario(get("scenario").value)
-        seed = get("seed").value
-        duration = get("duration").value
-        self.real_time_factor = float(get("real_time_factor").value)
-        self.wait_for_subscribers = int(get("wait_for_subscribers").value)
-        self.wait_timeout = float(get("wait_timeout").value)
+        values = declare_all(self, PARAMS)
+        rel = values["qos_reliability"]
+        config = load_sim_config(values["config"] or None)
+        scenario = load_scenario(values["scenario"])
+        seed = values["seed"]
+        duration = values["duration"]
+        self.real_time_factor = float(values["real_time_factor"])
+        self.wait_for_subscribers = int(values["wait_for_subscribers"])
+        self.wait_timeout = float(values["wait_timeout"])
+        self.spin_error: BaseException | None = None
+        """Set by :func:`main` when the executor thread died on a callback error."""
         self.simulator = Simulator(config, scenario, seed=None if seed < 0 else seed,
                                    duration=duration if duration > 0 else None,
-                                   truth=bool(get("publish_truth").value))
-        qos = sensor_qos(reliable=rel == "reliable", depth=int(get("qos_depth").value))
+                                   truth=bool(values["publish_truth"]))
+        qos = sensor_qos(reliable=rel == "reliable", depth=int(values["qos_depth"]))
         streams = (*SENSOR_STREAMS, *(TRUTH_STREAMS if self.simulator.truth else ()))
         self.pubs = {s: self.create_publisher(message_class(msgtype_of_stream(s)), topic_of(s),
                                               qos) for s in streams}
-        self.clock_pub = None
-        if self.real_time_factor != 1.0:
-            self.clock_pub = self.create_publisher(
-                Clock, "/clock", QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        self.clock_pub = self.create_publisher(
+            Clock, "/clock", QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
         self.published = 0
         self.get_logger().info(
             f"scenario {scenario.name} seed {self.simulator.seed}, {self.simulator.duration:g} s "
@@ -127,16 +116,22 @@ class SimNode(Node):
     def run(self, stop: threading.Event) -> int:
         """Publish every sample on time; return the exit code."""
         if self.wait_for_subscribers > 0:
+            # every sensor topic: a subscription matched on /gyro only would lose the first
+            # samples of the other topics
             deadline = time.monotonic() + self.wait_timeout
-            gyro = self.pubs["gyro"]
-            while gyro.get_subscription_count() < self.wait_for_subscribers:
+            sensors = [self.pubs[s] for s in SENSOR_STREAMS]
+            while True:
+                missing = [p.topic_name for p in sensors
+                           if p.get_subscription_count() < self.wait_for_subscribers]
+                if not missing:
+                    break
                 if stop.is_set():
-                    return 0
+                    return self._stopped()
                 if time.monotonic() > deadline:
                     self.get_logger().error(
                         f"timed out after {self.wait_timeout:g} s waiting for "
-                        f"{self.wait_for_subscribers} subscriber(s) on {gyro.topic_name}")
-                    return 1
+                        f"{self.wait_for_subscribers} subscriber(s) on {', '.join(missing)}")
+                    return EXIT_TIMEOUT
                 stop.wait(0.01)
         start_ns = round(self.simulator.config.start_time * 1e9)
         wall0 = time.monotonic()
@@ -146,14 +141,12 @@ class SimNode(Node):
         clock = Clock()
         for sample in self.simulator.events():
             if stop.is_set():
-                self.get_logger().info("stopped by signal")
-                return 0
+                return self._stopped()
             due = wall0 + (sample.stamp_ns - start_ns) * 1e-9 / rtf
             delay = due - time.monotonic()
             if delay > 0 and stop.wait(delay):
-                self.get_logger().info("stopped by signal")
-                return 0
-            if self.clock_pub is not None and sample.stamp_ns != last_clock:
+                return self._stopped()
+            if sample.stamp_ns != last_clock:
                 clock.clock = time_from_ns(sample.stamp_ns)
                 self.clock_pub.publish(clock)
                 last_clock = sample.stamp_ns
@@ -169,6 +162,14 @@ class SimNode(Node):
         for pub in self.pubs.values():
             pub.wait_for_all_acked(Duration(seconds=2.0))
         self.get_logger().info(f"scenario done: {self.published} messages published")
+        return 0
+
+    def _stopped(self) -> int:
+        if self.spin_error is not None:
+            self.get_logger().error(f"stopped: the executor failed after {self.published} "
+                                    f"messages")
+            return EXIT_CALLBACK
+        self.get_logger().info("stopped by signal")
         return 0
 
 
@@ -191,16 +192,25 @@ def main(args: Sequence[str] | None = None) -> int:
         try:
             node = SimNode()
         except FdiError as exc:
-            print(f"{NODE_NAME}: error: {exc}", file=sys.stderr)
-            return 2
+            print(f"{NODE_NAME}: error: {exc}", file=sys.stderr, flush=True)
+            return EXIT_CONFIG
         executor = SingleThreadedExecutor()
         executor.add_node(node)
+        sim_node = node
 
         def spin() -> None:
             try:
                 executor.spin()
-            except Exception:  # noqa: BLE001, S110 - shutdown while spinning
-                pass
+            except ExternalShutdownException:
+                pass                  # rclpy.shutdown() in main's finally: the normal end
+            except Exception as exc:  # noqa: BLE001 - reported, and the exit code says so
+                if not rclpy.ok():
+                    return            # raised while shutting down
+                sim_node.get_logger().error(f"executor callback failed: "
+                                            f"{type(exc).__name__}: {exc}\n"
+                                            f"{traceback.format_exc()}")
+                sim_node.spin_error = exc
+                stop.set()
 
         spinner = threading.Thread(target=spin, daemon=True)
         spinner.start()
@@ -214,6 +224,8 @@ def main(args: Sequence[str] | None = None) -> int:
             executor.shutdown(timeout_sec=1.0)
         if node is not None:
             node.destroy_node()
+    if node is not None and node.spin_error is not None and code == 0:
+        code = EXIT_CALLBACK          # the executor died even though the run completed
     return code
 
 
