@@ -167,6 +167,8 @@ def place_sensors(model: Model, *, causality: str = "mixed", require: str = "iso
         if x not in model.unknown:
             raise ModelError(f"{model.source}: sensor candidate '{x}' is not an unknown "
                              f"signal of the model (unknowns: {', '.join(model.unknown)})")
+    if max_size is not None and max_size < 0:
+        raise AnalysisError(f"{model.source}: max_size (--max-size) must be >= 0, got {max_size}")
     limit = len(cands) if max_size is None else min(max_size, len(cands))
     total = sum(_binom(len(cands), k) for k in range(limit + 1))
     if total > MAX_SUBSETS:

@@ -36,6 +36,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from spacecraft_fdi.errors import ScenarioError
 from spacecraft_fdi.signals import COMPONENTS, STREAMS
 from spacecraft_fdi.sim.config import SimConfig
 from spacecraft_fdi.sim.scenario import Fault, Scenario
@@ -166,7 +167,8 @@ class Simulator:
         self.seed = int(scenario.seed if seed is None else seed)
         self.duration = float(scenario.duration if duration is None else duration)
         if not self.duration > 0:
-            raise ValueError(f"duration must be > 0 s, got {self.duration}")
+            raise ScenarioError(f"{scenario.path or scenario.name}: field 'duration' must be "
+                                f"> 0 s, got {self.duration:g}")
         self.truth = truth
 
     # -- plant -------------------------------------------------------------------------------
