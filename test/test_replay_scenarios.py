@@ -23,6 +23,8 @@ PAPER_EXPECTED = {
     "case4": (["ARR4", "ARR5", "ARR6", "ARR7"], [["f1", "f3"]]),
     "case5": (["ARR1"], [["f_w1"]]),
 }
+# Detection delays (s) the README states; deterministic for the packaged seeds.
+PAPER_DELAYS = {"case1": 0.6, "case2": 0.4, "case3": 0.2, "case4": 0.2, "case5": 0.7}
 
 
 @pytest.fixture(scope="module")
@@ -49,7 +51,7 @@ def test_paper_arrs_give_the_papers_patterns(cases, paper_pipeline, case):
     assert s["fired"] == fired
     assert s["candidates"] == candidates
     assert s["first_alarm_time"] >= onset       # nothing before the fault
-    assert 0.0 <= s["detection_delay"] < 30.0
+    assert s["detection_delay"] == pytest.approx(PAPER_DELAYS[case], abs=0.15)
 
 
 @pytest.mark.parametrize(("case", "expected"), [("case3", [["f1"]]), ("case4", [["f3"]])])
@@ -60,6 +62,10 @@ def test_gyro_separating_set_isolates_gyro1_from_gyro3(cases, case, expected):
     s = _summary(pipe, streams, onset)
     assert s["candidates"] == expected
     assert s["first_alarm_time"] >= onset
+    # The separating residual (README: 43 s / 107 s after onset) is what names the gyro.
+    separating = {"case3": "ARR12c", "case4": "ARR13c"}[case]
+    when = min(a["time"] for a in s["alarms"] if a["residual"] == separating)
+    assert when - onset == pytest.approx({"case3": 43.0, "case4": 107.0}[case], abs=2.0)
 
 
 def test_nominal_raises_no_alarm_two_seeds(paper_pipeline):
