@@ -52,3 +52,25 @@ def test_calibrate_with_bad_duration_is_one_line_error(tmp_path, capsys):
                  "--out", str(tmp_path / "t.yaml")])
     assert code == 2
     assert "duration" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", ["analyze", "select"])
+def test_causality_outside_structural_mode_is_refused(command, capsys):
+    assert main([command, "--mode", "paper", "--causality", "int", "--json", "-"]) == 2
+    assert "--causality applies to --mode structural only" in capsys.readouterr().err
+
+
+def test_replay_options_default_to_the_core_config():
+    import argparse
+
+    from spacecraft_fdi.cli._options import add_core_options, config_from_args
+    from spacecraft_fdi.fdi.core import FdiConfig
+
+    parser = argparse.ArgumentParser()
+    add_core_options(parser)
+    config = config_from_args(parser.parse_args([]))
+    default = FdiConfig.default()
+    for name in ("eval_rate_hz", "max_staleness_s", "persistence_on", "persistence_off",
+                 "latch"):
+        assert getattr(config, name) == getattr(default, name), name
+    assert config_from_args(parser.parse_args(["--on", "5"])).persistence_on == 5

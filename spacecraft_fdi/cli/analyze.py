@@ -34,7 +34,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--level", metavar="NAME", default=None,
                    help="diagnosis level (default: the model's default_level; 'full' = every "
                    "equation)")
-    p.add_argument("--causality", choices=CAUSALITIES, default="mixed",
+    p.add_argument("--causality", choices=CAUSALITIES, default=None,
                    help="structural mode: residual causality (default: mixed)")
     p.add_argument("--json", metavar="FILE", default=None,
                    help="write the result as JSON to FILE ('-' for stdout, no tables)")
@@ -47,7 +47,12 @@ def run(args: argparse.Namespace) -> int:
     from spacecraft_fdi.model import load_model
 
     model = load_model(args.model)
-    result = analyze(model, mode=args.mode, level=args.level, causality=args.causality)
+    from spacecraft_fdi.errors import ConfigError
+
+    if args.causality is not None and args.mode != "structural":
+        raise ConfigError(f"--causality applies to --mode structural only (mode is {args.mode})")
+    result = analyze(model, mode=args.mode, level=args.level,
+                     causality=args.causality or "mixed")
     doc = result.to_json()
     if args.json == "-":
         write_json("-", doc)

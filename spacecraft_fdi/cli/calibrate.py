@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from spacecraft_fdi.fdi.options import add_core_options, config_from_args
+from spacecraft_fdi.cli._options import add_core_options, config_from_args
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

@@ -7,7 +7,7 @@ import sys
 import time
 
 from spacecraft_fdi.cli._io import write_json
-from spacecraft_fdi.fdi.options import add_core_options, config_from_args
+from spacecraft_fdi.cli._options import add_core_options, config_from_args
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -36,7 +36,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Replay and print the summary."""
     from spacecraft_fdi.bag.samples import read_bag_samples
-    from spacecraft_fdi.fdi.core import FdiCore
     from spacecraft_fdi.fdi.replay import replay_samples
 
     config = config_from_args(args)
@@ -48,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
     if args.out:
         from spacecraft_fdi.ros.results import ResultsWriter
 
-        writer = ResultsWriter(args.out, core=FdiCore(config))
+        writer = ResultsWriter.for_config(args.out, config)
         callback = writer.write
     try:
         t1 = time.perf_counter()

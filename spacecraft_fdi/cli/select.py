@@ -65,7 +65,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Analyse, select, check, report and write; return 0."""
     from spacecraft_fdi.analysis import analyze
-    from spacecraft_fdi.errors import SelectionError
+    from spacecraft_fdi.errors import ConfigError, SelectionError
     from spacecraft_fdi.model import load_model
     from spacecraft_fdi.selection import (
         Selection,
@@ -75,6 +75,8 @@ def run(args: argparse.Namespace) -> int:
         write_selection,
     )
 
+    if args.causality is not None and args.mode != "structural":
+        raise ConfigError(f"--causality applies to --mode structural only (mode is {args.mode})")
     model = load_model(args.model)
     result = analyze(model, mode=args.mode, level=args.level,
                      causality=args.causality or "mixed")

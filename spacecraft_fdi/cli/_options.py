@@ -1,10 +1,21 @@
-"""Command-line options shared by ``replay`` and ``calibrate`` (FdiConfig from arguments)."""
+"""Command-line options shared by ``replay`` and ``calibrate`` (FdiConfig from arguments).
+
+Defaults are not repeated here: an option left out keeps :class:`FdiConfig`'s default, the
+same one fdi_node's parameters start from.
+"""
 
 from __future__ import annotations
 
 import argparse
+from dataclasses import fields
 from pathlib import Path
 from typing import Any
+
+
+def _default(name: str) -> Any:
+    from spacecraft_fdi.fdi.core import FdiConfig
+
+    return next(f.default for f in fields(FdiConfig) if f.name == name)
 
 
 def add_core_options(p: argparse.ArgumentParser, *, thresholds: bool = True) -> None:
@@ -15,10 +26,11 @@ def add_core_options(p: argparse.ArgumentParser, *, thresholds: bool = True) -> 
                    "file (default: config/selection.yaml, what fdi_node uses)")
     p.add_argument("--model", default=None, metavar="FILE",
                    help="model file (default: the packaged deep_space_probe)")
-    p.add_argument("--rate", type=float, default=10.0, metavar="HZ",
-                   help="evaluation rate (default 10 Hz)")
-    p.add_argument("--max-staleness", type=float, default=0.5, metavar="S",
-                   help="a stream older than this at a tick is STALE (default 0.5 s)")
+    p.add_argument("--rate", type=float, default=None, metavar="HZ",
+                   help=f"evaluation rate (default {_default('eval_rate_hz'):g} Hz)")
+    p.add_argument("--max-staleness", type=float, default=None, metavar="S",
+                   help="a stream older than this at a tick is STALE "
+                   f"(default {_default('max_staleness_s'):g} s)")
     p.add_argument("--cutoff", type=float, default=None, metavar="HZ",
                    help="state-variable filter cutoff (default: the thresholds file's, 0.1 Hz)")
     p.add_argument("--leak", type=float, default=None, metavar="S",
@@ -26,11 +38,14 @@ def add_core_options(p: argparse.ArgumentParser, *, thresholds: bool = True) -> 
     if thresholds:
         p.add_argument("--thresholds", default=None, metavar="FILE",
                        help="thresholds file (default: config/thresholds.yaml)")
-        p.add_argument("--on", type=int, default=3, metavar="N",
-                       help="consecutive exceedances that set FAULT (default 3)")
-        p.add_argument("--off", type=int, default=10, metavar="M",
-                       help="consecutive in-bounds ticks that clear FAULT (default 10)")
-        p.add_argument("--latch", action="store_true", help="keep FAULT once set")
+        p.add_argument("--on", type=int, default=None, metavar="N",
+                       help="consecutive exceedances that set FAULT "
+                       f"(default {_default('persistence_on')})")
+        p.add_argument("--off", type=int, default=None, metavar="M",
+                       help="consecutive in-bounds ticks that clear FAULT "
+                       f"(default {_default('persistence_off')})")
+        p.add_argument("--latch", action="store_true", default=None,
+                       help="keep FAULT once set")
 
 
 def config_from_args(args: argparse.Namespace, *, thresholds: bool = True) -> Any:
@@ -39,8 +54,9 @@ def config_from_args(args: argparse.Namespace, *, thresholds: bool = True) -> An
     from spacecraft_fdi.fdi.setup import ARR_MODES, resolve_arrs
     from spacecraft_fdi.model import load_model
 
-    over: dict[str, Any] = {"eval_rate_hz": args.rate, "max_staleness_s": args.max_staleness,
-                            "filter_cutoff_hz": args.cutoff, "leak_time_s": args.leak}
+    given = {"eval_rate_hz": args.rate, "max_staleness_s": args.max_staleness,
+             "filter_cutoff_hz": args.cutoff, "leak_time_s": args.leak}
+    over: dict[str, Any] = {k: v for k, v in given.items() if v is not None}
     if args.model:
         over["model"] = Path(args.model)
     if args.arrs in ARR_MODES:
@@ -51,7 +67,9 @@ def config_from_args(args: argparse.Namespace, *, thresholds: bool = True) -> An
     if thresholds:
         if args.thresholds:
             over["thresholds"] = Path(args.thresholds)
-        over.update(persistence_on=args.on, persistence_off=args.off, latch=args.latch)
+        persistence = {"persistence_on": args.on, "persistence_off": args.off,
+                       "latch": args.latch}
+        over.update({k: v for k, v in persistence.items() if v is not None})
     else:
         over["thresholds"] = None
     return FdiConfig.default(**over)
