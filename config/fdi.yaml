@@ -11,7 +11,8 @@ fdi_node:
       uv_sensor: /uv_sensor    # geometry_msgs/msg/Vector3Stamped
       wheels: /wheels          # sensor_msgs/msg/JointState
       torque_cmd: /torque_cmd  # geometry_msgs/msg/Vector3Stamped
-    qos_depth: 10              # input history depth (best effort, KEEP_LAST), messages
+    qos_depth: 10              # input history depth (KEEP_LAST), messages
+    qos_reliability: best_effort  # or reliable (then the publishers must be reliable)
     eval_rate_hz: 10.0         # residual evaluation rate, Hz
     max_staleness_s: 0.5       # older input (message time) -> STALE, s
     input_timeout_s: 0.5       # wall-clock input silence before the STALE check runs, s

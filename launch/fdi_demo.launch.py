@@ -3,9 +3,10 @@
     ros2 launch spacecraft_fdi fdi_demo.launch.py scenario:=case3 real_time_factor:=20.0 \
         log_path:=/tmp/fdi_log.mcap
 
-Arguments: ``scenario`` (packaged name or file, default case3), ``seed`` (default 0),
-``real_time_factor`` (default 1.0), ``log_path`` (fdi_node MCAP log, default none),
-``use_sim_time`` (default true: both nodes follow sim_node's /clock).
+Arguments: ``scenario`` (packaged name or file, default case3), ``seed`` (default -1: the
+scenario's seed), ``real_time_factor`` (default 1.0), ``log_path`` (fdi_node MCAP log, default
+none), ``use_sim_time`` (default true: fdi_node's clock, used for the MCAP log times, follows the
+``/clock`` sim_node publishes at any real_time_factor).
 Params files: ``config/sim_node.yaml`` and ``config/fdi.yaml``; the arguments override them.
 """
 
@@ -32,13 +33,14 @@ def generate_launch_description() -> LaunchDescription:
     return LaunchDescription([
         DeclareLaunchArgument("scenario", default_value="case3",
                               description="packaged scenario name or scenario YAML file"),
-        DeclareLaunchArgument("seed", default_value="0", description="simulation seed"),
+        DeclareLaunchArgument("seed", default_value="-1",
+                              description="simulation seed; -1 = the scenario's"),
         DeclareLaunchArgument("real_time_factor", default_value="1.0",
                               description="simulated seconds per wall second"),
         DeclareLaunchArgument("log_path", default_value="",
                               description="fdi_node MCAP log file ('' = none)"),
         DeclareLaunchArgument("use_sim_time", default_value="true",
-                              description="follow sim_node's /clock"),
+                              description="fdi_node follows sim_node's /clock"),
         Node(
             package=PACKAGE,
             executable="sim_node",

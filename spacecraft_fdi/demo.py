@@ -190,13 +190,15 @@ def run(args: argparse.Namespace) -> int:
     fdi = sim = None
     try:
         fdi = _Child("fdi_node", "spacecraft_fdi.ros.fdi_node", [
-            "-p", f"log_path:={log}", "-p", "qos_depth:=200", "-p", "input_timeout_s:=2.0"],
+            "-p", f"log_path:={log}", "-p", "qos_depth:=200", "-p", "input_timeout_s:=2.0",
+            "-p", "qos_reliability:=reliable"],
             env=env, log=out_dir / "fdi_node.log")
         sim = _Child("sim_node", "spacecraft_fdi.ros.sim_node", [
             "-p", f"scenario:={scenario}", "-p", f"seed:={seed}",
             "-p", f"real_time_factor:={args.rtf}", "-p", "wait_for_subscribers:=1",
             "-p", f"wait_timeout:={args.discovery_timeout}", "-p", "publish_truth:=false",
-            "-p", "qos_depth:=200"], env=env, log=out_dir / "sim_node.log")
+            "-p", "qos_depth:=200", "-p", "qos_reliability:=reliable"], env=env,
+            log=out_dir / "sim_node.log")
         seen: set[str] = set()
         shown: list[Any] = [[]]
         done_at = None
@@ -214,7 +216,7 @@ def run(args: argparse.Namespace) -> int:
             if code is not None and done_at is None:
                 if code == 1:
                     raise DemoError(DISCOVERY_HELP.format(
-                        what="sim_node saw no subscriber on /gyro within "
+                        what="sim_node saw no subscriber on the sensor topics within "
                         f"{args.discovery_timeout:g} s", domain=domain,
                         range=env["ROS_AUTOMATIC_DISCOVERY_RANGE"]) + f"\n{sim.tail()}")
                 if code != 0:

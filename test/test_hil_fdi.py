@@ -113,22 +113,27 @@ def same_floats(a: list[float], b: list[float]) -> bool:
 
 
 def start_pair(tmp_path: Path, env: dict[str, str], listener: Listener, scenario: Path,
-               seed: int, duration: float, *, use_sim_time: bool = False,
+               seed: int, duration: float, *, use_sim_time: bool = False, reliable: bool = False,
                tag: str = "") -> tuple[NodeProcess, NodeProcess, Path]:
+    """fdi_node (logging) and sim_node; ``reliable``: reliable QoS on the sensor topics at both
+    ends (a reliable subscription does not match a best-effort publisher), so no sample is
+    lost under load and the live result is exactly the replay's."""
     log = tmp_path / f"fdi_log{tag}.mcap"
     fdi = NodeProcess("spacecraft_fdi.ros.fdi_node", fdi_node_args(log_path=log, params={
-        "qos_depth": 200, "input_timeout_s": 2.0, "use_sim_time": use_sim_time}),
+        "qos_depth": 200, "input_timeout_s": 2.0, "use_sim_time": use_sim_time,
+        "qos_reliability": "reliable" if reliable else "best_effort"}),
         env=env, log=tmp_path / f"fdi{tag}.log")
-    sim = start_sim(tmp_path, env, scenario, seed, duration, tag=tag)
+    sim = start_sim(tmp_path, env, scenario, seed, duration, reliable=reliable, tag=tag)
     return fdi, sim, log
 
 
 def start_sim(tmp_path: Path, env: dict[str, str], scenario: Path, seed: int, duration: float,
-              *, tag: str = "") -> NodeProcess:
+              *, reliable: bool = False, tag: str = "") -> NodeProcess:
     return NodeProcess("spacecraft_fdi.ros.sim_node", [
         "-p", f"scenario:={scenario}", "-p", f"seed:={seed}", "-p", f"duration:={duration}",
         "-p", f"real_time_factor:={RTF}", "-p", "wait_for_subscribers:=1",
-        "-p", "wait_timeout:=90.0", "-p", "publish_truth:=false", "-p", "qos_depth:=200"],
+        "-p", "wait_timeout:=90.0", "-p", "publish_truth:=false", "-p", "qos_depth:=200",
+        "-p", f"qos_reliability:={'reliable' if reliable else 'best_effort'}"],
         env=env, log=tmp_path / f"sim{tag}.log")
 
 
@@ -147,10 +152,10 @@ def all_stale(record: dict[str, Any]) -> bool:
 def test_node_equals_replay(case, tmp_path, ros_env, listener):
     scenario, seed, duration = short_scenario(case, tmp_path)
     fdi, sim, log = start_pair(tmp_path, ros_env, listener, scenario, seed, duration,
-                               use_sim_time=case == "case3")
+                               use_sim_time=case == "case3", reliable=True)
     try:
         assert sim.wait(timeout=duration / RTF + 120) == 0, sim.text()[-3000:]
-            # the node has seen the end of the inputs when it reports every stream STALE
+        # the node has seen the end of the inputs when it reports every stream STALE
         listener.spin_until(lambda: bool(listener.isolation) and all_stale(listener.isolation[-1]),
                             30, "fdi_node to report STALE after the simulator ended")
         assert fdi.stop(signal.SIGINT) == 0, fdi.text()[-3000:]

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import ROOT
+from conftest import ROOT, wait_for
 from hil_tools import Listener, NodeProcess, fdi_node_args, kill_quietly, wait_matched
 
 from spacecraft_fdi.errors import ConfigError
@@ -64,17 +64,55 @@ def test_parameters_declared_with_descriptors():
 
 
 def test_params_file_lists_every_parameter_with_its_default():
+    """config/fdi.yaml is the generated defaults file (same keys, nesting and values)."""
+    from spacecraft_fdi.ros.params import PARAMS, params_file_text
+
+    shipped = yaml.safe_load((ROOT / "config" / "fdi.yaml").read_text())
+    assert shipped == yaml.safe_load(params_file_text())
+    assert len(shipped["fdi_node"]["ros__parameters"]["topics"]) == 4
+    assert "qos_reliability" in PARAMS
+
+
+def test_make_config_copies_the_parameters_and_refuses_unknown_ones(monkeypatch):
+    from spacecraft_fdi.ros import fdi_node
     from spacecraft_fdi.ros.params import PARAMS
 
-    doc = yaml.safe_load((ROOT / "config" / "fdi.yaml").read_text())
-    params = doc["fdi_node"]["ros__parameters"]
-    flat = {}
-    for key, value in params.items():
-        if isinstance(value, dict):
-            flat.update({f"{key}.{k}": v for k, v in value.items()})
-        else:
-            flat[key] = value
-    assert flat == {name: spec.default for name, spec in PARAMS.items()}
+    values = {name: spec.default for name, spec in PARAMS.items()}
+    values.update(eval_rate_hz=20.0, persistence_on=5, latch=True)
+    config = fdi_node.make_config(values)
+    assert (config.eval_rate_hz, config.persistence_on, config.latch) == (20.0, 5, True)
+    # a node parameter meant for the core but without an FdiConfig field is an error, not
+    # silently dropped
+    monkeypatch.setattr(fdi_node, "CONFIG_PARAMS", (*fdi_node.CONFIG_PARAMS, "qos_depth"))
+    with pytest.raises(ConfigError, match=r"parameter 'qos_depth': .*FdiConfig has no field"):
+        fdi_node.make_config(values)
+
+
+def test_log_write_errors_are_counted_not_fatal(tmp_path):
+    """A BagError from the log (here: written after it was closed) is counted, the node goes on."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.parameter import Parameter
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import Imu
+
+    from spacecraft_fdi.ros.fdi_node import FdiNode
+
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        node = FdiNode(context=ctx, parameter_overrides=[
+            Parameter("log_path", value=str(tmp_path / "log.mcap"))])
+        try:
+            node.log.close()                      # every further write raises BagError
+            node._on_input("gyro", Imu, serialize_message(Imu()))
+            assert node.counters["received.gyro"] == 1
+            assert node.counters["log_errors"] >= 1
+        finally:
+            node.close()
+            node.destroy_node()
+    finally:
+        ctx.try_shutdown()
 
 
 def test_params_file_bad_value_exits_with_message(tmp_path, ros_env):
@@ -188,6 +226,27 @@ def test_nan_out_of_order_and_burst_are_counted_never_crash(tmp_path, ros_env, f
     assert rc == 0, node.text()[-3000:]
 
 
+def test_reliable_input_subscriptions(tmp_path, ros_env, feeder):
+    """qos_reliability:=reliable: the four input subscriptions are reliable (they match the
+    feeder's reliable publishers), the log records that QoS, and the node runs on them."""
+    from rclpy.qos import ReliabilityPolicy
+
+    node, log = _start(tmp_path, ros_env, feeder, qos_reliability="reliable", qos_depth=100)
+    try:
+        for topic in ("/gyro", "/uv_sensor", "/wheels", "/torque_cmd"):
+            infos = [i for i in feeder.node.get_subscriptions_info_by_topic(topic)
+                     if i.node_name == "fdi_node"]
+            assert [i.qos_profile.reliability for i in infos] == [ReliabilityPolicy.RELIABLE]
+        _publish_all(feeder, 0, 30)
+        feeder.spin_until(lambda: any(r["stamp"] >= 2.0 for r in feeder.isolation), 30,
+                          "outputs")
+        assert node.stop(signal.SIGINT) == 0, node.text()[-3000:]
+    finally:
+        kill_quietly(node)
+    gyro = [c for c in _summary(log).channels.values() if c.topic == "/gyro"]
+    assert "reliability: reliable" in gyro[0].metadata["offered_qos_profiles"]
+
+
 def _summary(path: Path):
     from mcap.reader import make_reader
 
@@ -200,11 +259,14 @@ def test_log_is_finalized_on_signal(tmp_path, ros_env, feeder, sig):
     from rosbags.highlevel import AnyReader
 
     node, log = _start(tmp_path, ros_env, feeder)
-    _publish_all(feeder, 0, 30)
-    feeder.spin_until(lambda: any(r["stamp"] >= 2.0 for r in feeder.isolation), 30,
-                      "outputs")
-    counted = feeder.node_counters()
-    assert node.stop(sig) == 0, node.text()[-3000:]
+    try:
+        _publish_all(feeder, 0, 30)
+        feeder.spin_until(lambda: any(r["stamp"] >= 2.0 for r in feeder.isolation), 30,
+                          "outputs")
+        counted = feeder.node_counters()
+        assert node.stop(sig) == 0, node.text()[-3000:]
+    finally:
+        kill_quietly(node)
 
     summary = _summary(log)             # mcap: summary + statistics present
     assert summary is not None and summary.statistics.message_count > 0
@@ -225,9 +287,44 @@ def test_log_is_finalized_on_signal(tmp_path, ros_env, feeder, sig):
     assert counts["/gyro"] >= int(counted["received.gyro"]) >= 1
 
 
-def test_sigkill_log_keeps_completed_chunks(tmp_path, ros_env, feeder):
+def _chunked_counts(path: Path) -> dict[str, int]:
+    """Messages per topic in the complete chunks of an MCAP being (or no longer) written,
+    read sequentially with mcap's NonSeekingReader (the recovery path after SIGKILL)."""
     from mcap.reader import NonSeekingReader
 
+    topics: dict[str, int] = {}
+    with open(path, "rb") as f:
+        try:
+            for _schema, channel, _message in NonSeekingReader(f).iter_messages(
+                    log_time_order=False):
+                topics[channel.topic] = topics.get(channel.topic, 0) + 1
+        except Exception:  # noqa: BLE001 - the truncated tail after the last chunk
+            pass
+    return topics
+
+
+def test_bag_writer_flush_ends_the_chunk_and_is_idempotent(tmp_path):
+    from sensor_msgs.msg import Imu
+
+    from spacecraft_fdi.bag import BagWriter, read_bag
+
+    path = tmp_path / "flush.mcap"
+    bag = BagWriter(path)
+    for k in range(5):
+        bag.write("/gyro", Imu(), k)
+    assert _chunked_counts(path) == {}          # still in the chunk being built
+    bag.flush()
+    size = path.stat().st_size
+    assert _chunked_counts(path) == {"/gyro": 5}
+    bag.flush()                                  # nothing new: nothing written
+    assert path.stat().st_size == size
+    bag.write("/gyro", Imu(), 5)
+    bag.close()
+    bag.flush()                                  # closed: a no-op
+    assert sum(1 for m in read_bag(path) if m.topic == "/gyro") == 6
+
+
+def test_sigkill_log_keeps_completed_chunks(tmp_path, ros_env, feeder):
     node, log = _start(tmp_path, ros_env, feeder, log_chunk_size_kb=4,
                        log_flush_period_s=0.2, qos_depth=100)
     try:
@@ -238,8 +335,10 @@ def test_sigkill_log_keeps_completed_chunks(tmp_path, ros_env, feeder):
         n_diag = len(feeder.diagnostics)
         feeder.spin_until(lambda: len(feeder.diagnostics) >= n_diag + 2, 20, "STALE ticks")
         received = int(feeder.node_counters()["received.gyro"])
-        # one more diagnostics (>= 1 s, > 2 flush periods of wall time): all chunks on disk
-        feeder.spin_until(lambda: len(feeder.diagnostics) >= n_diag + 3, 20, "one more tick")
+        # the flush timer ends the chunk in progress: wait until the file on disk holds every
+        # received /gyro message in complete chunks, then kill
+        wait_for(lambda: _chunked_counts(log).get("/gyro", 0) == received, 20,
+                 interval=0.1, what=f"{received} /gyro messages in complete chunks of {log}")
     finally:
         node.send(signal.SIGKILL)
         node.wait(20)
@@ -250,14 +349,7 @@ def test_sigkill_log_keeps_completed_chunks(tmp_path, ros_env, feeder):
     except McapError:
         summary = None
     assert summary is None
-    topics: dict[str, int] = {}
-    with open(log, "rb") as f:
-        try:
-            for _schema, channel, _message in NonSeekingReader(f).iter_messages(
-                    log_time_order=False):
-                topics[channel.topic] = topics.get(channel.topic, 0) + 1
-        except Exception:  # noqa: BLE001 - the truncated tail after the last chunk
-            pass
+    topics = _chunked_counts(log)
     assert received >= 10
     assert topics.get("/gyro", 0) == received, topics
     assert topics.get("/fdi/isolation", 0) >= received - 5, topics
@@ -271,9 +363,13 @@ def test_log_split_and_max_files(tmp_path, ros_env, feeder):
 
     node, log = _start(tmp_path, ros_env, feeder, log_split_size_mb=0.02, log_max_files=3,
                        log_chunk_size_kb=4, qos_depth=100)
-    _publish_all(feeder, 0, 150)
-    feeder.spin_until(lambda: any(r["stamp"] >= 14.0 for r in feeder.isolation), 30, "outputs")
-    assert node.stop(signal.SIGINT) == 0, node.text()[-3000:]
+    try:
+        _publish_all(feeder, 0, 150)
+        feeder.spin_until(lambda: any(r["stamp"] >= 14.0 for r in feeder.isolation), 30,
+                          "outputs")
+        assert node.stop(signal.SIGINT) == 0, node.text()[-3000:]
+    finally:
+        kill_quietly(node)
     parts = sorted(tmp_path.glob("fdi_log_*.mcap"), key=lambda p: int(p.stem.split("_")[-1]))
     assert not log.exists() and len(parts) == 3, parts       # oldest parts deleted
     assert int(parts[0].stem.split("_")[-1]) >= 1

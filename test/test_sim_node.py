@@ -8,7 +8,10 @@ import subprocess
 import sys
 
 import pytest
-from conftest import wait_for
+import yaml
+from conftest import ROOT, wait_for
+
+pytestmark = pytest.mark.ros
 
 
 def _start(env, *params: str) -> subprocess.Popen:
@@ -30,53 +33,66 @@ def node():
     rclpy.shutdown()
 
 
-def test_sim_node_publishes_the_simulated_samples_then_exits_0(node, ros_env):
+def _subscribe_sensors(node, qos, got: dict[str, list]) -> None:
+    """Subscribe ``node`` to every sensor topic (sim_node waits for all of them)."""
+    from spacecraft_fdi.ros.convert import _CLASSES, topic_of
+
+    for stream, cls in _CLASSES.items():
+        got.setdefault(stream, [])
+        node.create_subscription(cls, topic_of(stream), got[stream].append, qos)
+
+
+@pytest.mark.parametrize("rtf", [5.0, 1.0])
+def test_sim_node_publishes_the_simulated_samples_then_exits_0(node, ros_env, rtf):
     import rclpy
     from rosgraph_msgs.msg import Clock
-    from sensor_msgs.msg import Imu, JointState
 
     from spacecraft_fdi.ros.convert import msg_to_sample
     from spacecraft_fdi.ros.qos import sensor_qos
-    from spacecraft_fdi.sim import load_scenario, load_sim_config, simulate
+    from spacecraft_fdi.sim import SENSOR_STREAMS, load_scenario, load_sim_config, simulate
 
-    got: dict[str, list] = {"gyro": [], "wheels": [], "clock": []}
-    qos = sensor_qos(reliable=True, depth=100)   # reliable end to end: no sample lost
-    node.create_subscription(Imu, "/gyro", lambda m: got["gyro"].append(m), qos)
-    node.create_subscription(JointState, "/wheels", lambda m: got["wheels"].append(m), qos)
-    node.create_subscription(Clock, "/clock", lambda m: got["clock"].append(m), 10)
-    proc = _start(ros_env, "scenario:=case5", "duration:=3.0", "seed:=4",
-                  "real_time_factor:=5.0", "wait_for_subscribers:=1", "qos_reliability:=reliable",
-                  "qos_depth:=100")
+    got: dict[str, list] = {"clock": []}
+    _subscribe_sensors(node, sensor_qos(reliable=True, depth=100), got)  # reliable: no loss
+    node.create_subscription(Clock, "/clock", got["clock"].append, 10)
+    duration = 3.0 if rtf > 1 else 1.0
+    proc = _start(ros_env, "scenario:=case5", f"duration:={duration}", "seed:=4",
+                  f"real_time_factor:={rtf}", "wait_for_subscribers:=1",
+                  "qos_reliability:=reliable", "qos_depth:=100", "publish_truth:=false")
+    ref = simulate(load_sim_config(), load_scenario("case5"), seed=4, duration=duration)
+    expected = {s: len(ref.streams[s].values) for s in SENSOR_STREAMS}
     try:
         wait_for(lambda: (rclpy.spin_once(node, timeout_sec=0.05), proc.poll() is not None)[1],
                  timeout=60, what="sim_node to finish")
-        for _ in range(20):
-            rclpy.spin_once(node, timeout_sec=0.05)
         out = proc.stdout.read()
         assert proc.returncode == 0, out
+        # every sample of every sensor topic (the reliable writer acked them before exiting)
+        wait_for(lambda: (rclpy.spin_once(node, timeout_sec=0.05),
+                          all(len(got[s]) >= n for s, n in expected.items()))[1],
+                 timeout=20, what=f"the expected counts {expected}")
     finally:
         if proc.poll() is None:
             proc.kill()
-    ref = simulate(load_sim_config(), load_scenario("case5"), seed=4, duration=3.0)
-    assert len(got["gyro"]) == 30 and len(got["wheels"]) == 30
-    gyro = [msg_to_sample("gyro", m)[1] for m in got["gyro"]]
-    assert gyro == [tuple(v) for v in ref.streams["gyro"].values.tolist()]
-    assert got["clock"] and got["clock"][-1].clock.sec == 2
+    assert {s: len(got[s]) for s in expected} == expected
+    assert expected["gyro"] == round(duration * 10)
+    for stream, msgs in ((s, got[s]) for s in expected):
+        values = [msg_to_sample(stream, m)[1] for m in msgs]
+        assert values == [tuple(v) for v in ref.streams[stream].values.tolist()], stream
+    # /clock at any real-time factor (use_sim_time subscribers get a running clock)
+    assert got["clock"] and got["clock"][-1].clock.sec == round(duration) - 1
     assert "scenario done: " in out
 
 
 def test_sim_node_stops_cleanly_on_sigterm(node, ros_env):
     import rclpy
-    from sensor_msgs.msg import Imu
 
     from spacecraft_fdi.ros.qos import sensor_qos
 
-    got = []
-    node.create_subscription(Imu, "/gyro", got.append, sensor_qos())
+    got: dict[str, list] = {}
+    _subscribe_sensors(node, sensor_qos(), got)
     proc = _start(ros_env, "scenario:=nominal", "real_time_factor:=1.0",
                   "wait_for_subscribers:=1")
     try:
-        wait_for(lambda: (rclpy.spin_once(node, timeout_sec=0.05), len(got) >= 3)[1],
+        wait_for(lambda: (rclpy.spin_once(node, timeout_sec=0.05), len(got["gyro"]) >= 3)[1],
                  timeout=30, what="first /gyro messages")
         proc.send_signal(signal.SIGTERM)
         assert proc.wait(timeout=20) == 0
@@ -86,12 +102,44 @@ def test_sim_node_stops_cleanly_on_sigterm(node, ros_env):
     assert "stopped by signal" in proc.stdout.read()
 
 
-def test_sim_node_bad_parameters_exit_2(ros_env):
-    proc = _start(ros_env, "scenario:=no_such_case")
+@pytest.mark.parametrize(("param", "message"), [
+    ("scenario:=no_such_case", "unknown scenario 'no_such_case'"),
+    ("qos_reliability:=sometimes", "sim_node parameter 'qos_reliability' = 'sometimes': must be "
+                                   "one of best_effort, reliable"),
+    ("real_time_factor:=0.0", "sim_node parameter 'real_time_factor' = 0.0 out of range "
+                              "[0.001, 10000.0]"),
+    ("seed:=1.5", "sim_node parameter 'seed': wrong type, expected int, got 1.5"),
+    ("wait_for_subscribers:=-1", "sim_node parameter 'wait_for_subscribers' = -1 out of range"),
+])
+def test_sim_node_bad_parameters_exit_2(ros_env, param, message):
+    proc = _start(ros_env, param)
     assert proc.wait(timeout=30) == 2
-    assert "unknown scenario 'no_such_case'" in proc.stdout.read()
-    proc = _start(ros_env, "qos_reliability:=sometimes")
-    assert proc.wait(timeout=30) == 2
+    out = proc.stdout.read()
+    errors = [line for line in out.splitlines() if line.strip()]
+    assert errors == [errors[0]] and errors[0].startswith("sim_node: error: "), out
+    assert message in errors[0], out
+    assert "Traceback" not in out
+
+
+def test_sim_node_declares_its_parameter_table():
+    from spacecraft_fdi.ros.params import descriptor
+    from spacecraft_fdi.ros.sim_node import PARAMS
+
+    d = descriptor("real_time_factor", PARAMS["real_time_factor"])
+    assert d.read_only and d.floating_point_range[0].from_value == 1e-3
+    assert descriptor("qos_reliability", PARAMS["qos_reliability"]).additional_constraints \
+        == "one of: best_effort, reliable"
+
+
+def test_sim_node_params_file_lists_every_parameter():
+    """config/sim_node.yaml = the defaults of sim_node's table with the demo's choices."""
+    from spacecraft_fdi.ros.params import params_file_text
+    from spacecraft_fdi.ros.sim_node import PARAMS
+
+    shipped = yaml.safe_load((ROOT / "config" / "sim_node.yaml").read_text())
+    expected = params_file_text({"scenario": "case3", "wait_for_subscribers": 1},
+                                specs=PARAMS, node_name="sim_node")
+    assert shipped == yaml.safe_load(expected)
 
 
 def test_sim_node_wait_for_subscribers_times_out_with_exit_1(ros_env):
@@ -99,4 +147,22 @@ def test_sim_node_wait_for_subscribers_times_out_with_exit_1(ros_env):
     env["ROS_DOMAIN_ID"] = str((int(os.environ["ROS_DOMAIN_ID"]) + 50) % 100 + 1)
     proc = _start(env, "wait_for_subscribers:=1", "wait_timeout:=0.5")
     assert proc.wait(timeout=30) == 1
-    assert "timed out after 0.5 s waiting for 1 subscriber(s) on /gyro" in proc.stdout.read()
+    assert ("timed out after 0.5 s waiting for 1 subscriber(s) on /gyro, /uv_sensor, /wheels, "
+            "/torque_cmd") in proc.stdout.read()
+
+
+def test_sim_node_waits_for_every_sensor_topic(node, ros_env):
+    """A subscriber on /gyro alone does not start the run: it waits for the other topics."""
+    from sensor_msgs.msg import Imu
+
+    from spacecraft_fdi.ros.qos import sensor_qos
+
+    node.create_subscription(Imu, "/gyro", lambda _m: None, sensor_qos())
+    proc = _start(ros_env, "wait_for_subscribers:=1", "wait_timeout:=2.0")
+    try:
+        assert proc.wait(timeout=30) == 1
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    out = proc.stdout.read()
+    assert "subscriber(s) on /uv_sensor, /wheels, /torque_cmd" in out, out
