@@ -96,13 +96,9 @@ def _scenario_file(case: str, *, short: bool, out_dir: Path) -> tuple[Path, dict
         raise DemoError(f"no scenario '{case}' (packaged: {', '.join(CASES)}; or a .yaml file)")
     doc = yaml.safe_load(path.read_text(encoding="utf-8"))
     if short:
-        faults = doc.get("faults") or []
-        first = min((f["start"] for f in faults), default=120.0)
-        for f in faults:
-            f["start"] += 120.0 - first
-            if f.get("end") is not None:
-                f["end"] += 120.0 - first
-        doc["duration"] = 200.0
+        from spacecraft_fdi.sim.scenario import shortened
+
+        doc = shortened(doc, onset_s=120.0, tail_s=80.0)
         path = out_dir / f"{path.stem}_short.yaml"
         path.write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
     return path, doc

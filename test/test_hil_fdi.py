@@ -34,16 +34,10 @@ INPUT_TOPICS = ("/gyro", "/uv_sensor", "/wheels", "/torque_cmd")
 def short_scenario(name: str, tmp_path: Path, *, onset: float = ONSET,
                    tail: float = TAIL) -> tuple[Path, int, float]:
     """Write the packaged scenario ``name`` with its onset moved to ``onset``."""
-    doc = yaml.safe_load((ROOT / "config" / "scenarios" / f"{name}.yaml").read_text())
-    faults = doc.get("faults") or []
-    first = min((f["start"] for f in faults), default=onset)
-    for f in faults:
-        shift = onset - first
-        f["start"] = f["start"] + shift
-        if f.get("end") is not None:
-            f["end"] = f["end"] + shift
-    doc["faults"] = faults
-    doc["duration"] = onset + tail
+    from spacecraft_fdi.sim.scenario import shortened
+
+    doc = shortened(yaml.safe_load((ROOT / "config" / "scenarios" / f"{name}.yaml").read_text()),
+                    onset_s=onset, tail_s=tail)
     path = tmp_path / f"{name}_short.yaml"
     path.write_text(yaml.safe_dump(doc, sort_keys=False))
     return path, int(doc["seed"]), float(doc["duration"])

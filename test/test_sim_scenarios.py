@@ -92,3 +92,17 @@ def test_bad_sim_configs(tmp_path):
     for text, match in cases:
         with pytest.raises(ScenarioError, match=match):
             load_sim_config(_write(tmp_path, text))
+
+
+def test_shortened_moves_every_fault_with_the_first_and_keeps_the_source():
+    from spacecraft_fdi.sim.scenario import scenario_from_dict, shortened
+
+    doc = {"duration": 2000.0, "seed": 4, "faults": [
+        {"target": "gyro1", "type": "bias", "start": 1000.0, "end": 1500.0, "magnitude": 0.01},
+        {"target": "uv_x", "type": "stuck", "start": 1200.0}]}
+    short = shortened(doc, onset_s=120.0, tail_s=80.0)
+    assert short["duration"] == 200.0
+    assert [(f["start"], f.get("end")) for f in short["faults"]] == [(120.0, 620.0),
+                                                                      (320.0, None)]
+    assert doc["faults"][0]["start"] == 1000.0          # the source document is untouched
+    assert scenario_from_dict(short).duration == 200.0  # still a valid scenario

@@ -26,6 +26,7 @@ Example:
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -195,3 +196,30 @@ def _fault(raw: Any, index: int, src: str) -> Fault:
     if ftype == "noise" and magnitude is not None and magnitude < 0:
         raise ScenarioError(f"{src}: {entry}: field 'magnitude': noise sigma must be >= 0")
     return Fault(target=target, type=ftype, start=start, end=end, magnitude=magnitude)
+
+
+def shortened(doc: dict[str, Any], *, onset_s: float = 120.0, tail_s: float = 80.0
+              ) -> dict[str, Any]:
+    """Return a copy of a scenario document with its first fault moved to ``onset_s``.
+
+    Every fault keeps its timing relative to the first one; the run ends ``tail_s`` after the
+    onset. Used for quick looks (``demo --short``) and the HIL tests (200 s instead of 2000 s).
+
+    Example:
+        >>> shortened({"duration": 2000.0, "seed": 1,
+        ...            "faults": [{"target": "gyro1", "type": "bias", "start": 1000.0}]})
+        ... # doctest: +NORMALIZE_WHITESPACE
+        {'duration': 200.0, 'seed': 1,
+         'faults': [{'target': 'gyro1', 'type': 'bias', 'start': 120.0}]}
+    """
+    out = copy.deepcopy(doc)
+    faults = out.get("faults") or []
+    first = min((f["start"] for f in faults), default=onset_s)
+    shift = onset_s - first
+    for f in faults:
+        f["start"] = f["start"] + shift
+        if f.get("end") is not None:
+            f["end"] = f["end"] + shift
+    out["faults"] = faults
+    out["duration"] = onset_s + tail_s
+    return out
