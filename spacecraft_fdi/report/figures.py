@@ -99,7 +99,7 @@ def plot_isolability(panels: Mapping[str, Mapping[str, Sequence[str]]],
     ncols = min(k, 3)
     nrows = (k + ncols - 1) // ncols
     size = 0.36 * m + 1.2
-    fig_h = size * nrows + 1.3 + 0.4 * (nrows - 1)
+    fig_h = size * nrows + 1.3 + 0.7 * (nrows - 1)
     fig, axes = plt.subplots(nrows, ncols, figsize=(size * ncols + 0.6, fig_h), squeeze=False)
     cmap = ListedColormap([NOT_ISOLABLE, ISOLABLE, DIAGONAL, UNDETECTABLE])
     for idx, (name, iso) in enumerate(panels.items()):
@@ -145,7 +145,7 @@ def plot_isolability(panels: Mapping[str, Mapping[str, Sequence[str]]],
     fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=8, frameon=False,
                bbox_to_anchor=(0.5, 0.0))
     fig.suptitle(title, fontsize=11)
-    fig.tight_layout(rect=(0, 0.4 / fig_h, 1, 1 - 0.1 / fig_h), h_pad=2.0)
+    fig.tight_layout(rect=(0, 0.4 / fig_h, 1, 1 - 0.1 / fig_h), h_pad=3.5)
     out = _save(fig, path, dpi)
     plt.close(fig)
     return out
