@@ -44,8 +44,9 @@ class Arr:
     Attributes:
         id: Stable id, e.g. ``"ARR4"`` (paper mode numbers as the paper does).
         equations: Model equation ids it uses (no differential constraints), sorted.
-        faults: Faults it is sensitive to (structurally), sorted.
-        known: Known signals it uses, sorted.
+        faults: Faults it is sensitive to (structurally): sorted by name in paper/complete
+            mode, in model order in structural mode (the same for the packaged model).
+        known: Known signals it uses (ordered as ``faults``).
         node: The AR node (paper/complete modes) or ``None`` (structural).
         labels: The two labels of the AR node it pairs (paper/complete modes).
         causality: For MSOs: whether a residual is computable under ``der``, ``int``, ``mixed``.
