@@ -37,6 +37,7 @@ from spacecraft_fdi.analysis.structure.dm import (
     alternating_reach,
     dm_decomposition,
     max_matching,
+    underdetermined_reach,
 )
 from spacecraft_fdi.analysis.structure.graph import bits
 
@@ -129,21 +130,7 @@ def _minus_rows(incidence: Sequence[int], mask: int, columns: int) -> tuple[int,
     matched_x = 0
     for x in mate.values():
         matched_x |= 1 << x
-    minus_x = columns & ~matched_x
-    minus_e = 0
-    frontier = minus_x
-    while frontier:
-        new_e = 0
-        for e in bits(mask & ~minus_e):
-            if incidence[e] & frontier:
-                new_e |= 1 << e
-        minus_e |= new_e
-        new_x = 0
-        for e in bits(new_e):
-            new_x |= 1 << mate[e]
-        frontier = new_x & ~minus_x
-        minus_x |= new_x
-    return minus_e, minus_x
+    return underdetermined_reach(incidence, mask, columns & ~matched_x, mate)
 
 
 def causal_plus(incidence: Sequence[int], differential: Mapping[int, tuple[int, int]],

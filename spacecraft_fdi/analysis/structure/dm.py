@@ -127,6 +127,30 @@ class DMDecomposition:
         return out
 
 
+def underdetermined_reach(incidence: Sequence[int], equations: int, unmatched_x: int,
+                          mate_e: dict[int, int]) -> tuple[int, int]:
+    """M-: (equations, unknowns) reached from the unmatched unknowns by alternating paths.
+
+    Unknown -> the equations (of ``equations``) containing it -> their matched unknowns, until
+    nothing new is reached.
+    """
+    minus_x = unmatched_x
+    minus_e = 0
+    frontier = unmatched_x
+    while frontier:
+        new_e = 0
+        for e in bits(equations & ~minus_e):
+            if incidence[e] & frontier:
+                new_e |= 1 << e
+        minus_e |= new_e
+        new_x = 0
+        for e in bits(new_e):
+            new_x |= 1 << mate_e[e]
+        frontier = new_x & ~minus_x
+        minus_x |= new_x
+    return minus_e, minus_x
+
+
 def dm_decomposition(incidence: Sequence[int], equations: int | None = None) -> DMDecomposition:
     """Return the DM decomposition of the equations ``equations`` (default: all)."""
     if equations is None:
@@ -141,22 +165,8 @@ def dm_decomposition(incidence: Sequence[int], equations: int | None = None) -> 
     plus_x = 0
     for e in bits(plus):
         plus_x |= incidence[e]
-    # M-: from unmatched unknowns, unknown -> equations containing it -> their matched unknown.
     unmatched_x = xs_all & ~sum(1 << x for x in mate_x)
-    minus_x = unmatched_x
-    minus_e = 0
-    frontier = unmatched_x
-    while frontier:
-        new_e = 0
-        for e in bits(equations & ~minus_e & ~plus):
-            if incidence[e] & frontier:
-                new_e |= 1 << e
-        minus_e |= new_e
-        new_x = 0
-        for e in bits(new_e):
-            new_x |= 1 << mate_e[e]
-        frontier = new_x & ~minus_x
-        minus_x |= new_x
+    minus_e, minus_x = underdetermined_reach(incidence, equations & ~plus, unmatched_x, mate_e)
     zero = equations & ~plus & ~minus_e
     blocks = hall_components(incidence, zero, mate_e, mate_x)
     return DMDecomposition(minus_e, minus_x, blocks, plus, plus_x,
