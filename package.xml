@@ -11,24 +11,32 @@
   <maintainer email="maintainers@spacecraft-fdi.invalid">spacecraft_fdi maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- Every key is checked against ros/rosdistro: test/data/rosdep_keys.yaml names the file and
+       commit (test/test_rosdep_keys.py). `mcap` (Python) has no rosdep key: pip install it
+       (README, "Building and running on a ROS 2 Jazzy install"). -->
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
-  <exec_depend>builtin_interfaces</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>ros2launch</exec_depend>
+  <exec_depend>diagnostic_aggregator</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-sympy</exec_depend>
   <exec_depend>python3-networkx</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>python3-mcap-pip</exec_depend>
-  <exec_depend>python3-mcap-ros2-support-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-catkin-pkg-modules</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -10,7 +10,7 @@ from __future__ import annotations
 from glob import glob
 from pathlib import Path
 
-from setuptools import find_packages, setup
+from setuptools import Extension, find_packages, setup
 
 PACKAGE = "spacecraft_fdi"
 HERE = Path(__file__).resolve().parent
@@ -48,6 +48,12 @@ ROS = [
     "ros-jazzy-rclpy[fastrtps]==7.1.6",
     "ros-jazzy-common-interfaces==5.3.6",
 ]
+# Monte Carlo campaigns (spacecraft-fdi campaign): execution, the runs table, the progress bar.
+CAMPAIGN = [
+    "dask[distributed]>=2024.1",
+    "pyarrow>=14",
+    "tqdm>=4.60",
+]
 TEST = [
     "pytest>=7.4",
     "ruff==0.17.7",  # pinned: lint results must not change under CI
@@ -56,6 +62,13 @@ TEST = [
     "colcon-core>=0.15",
     "colcon-ros>=0.4",
     "colcon-bash>=0.5",
+]
+# Optional C extension: the inner MSO search (spacecraft_fdi/analysis/structure/_msoc.c, plain
+# C and Python.h, nothing else). optional=True: without a C compiler or the Python headers the
+# install still succeeds and the pure-Python search runs (mso.native_available() tells which).
+EXTENSIONS = [
+    Extension("spacecraft_fdi.analysis.structure._msoc",
+              ["spacecraft_fdi/analysis/structure/_msoc.c"], optional=True),
 ]
 
 setup(
@@ -69,8 +82,10 @@ setup(
         (f"share/{PACKAGE}/launch", sorted(glob("launch/*.launch.py"))),
     ],
     install_requires=["setuptools"],
-    extras_require={"core": CORE, "ros": CORE + ROS, "test": CORE + ROS + TEST},
-    zip_safe=True,
+    extras_require={"core": CORE, "ros": CORE + ROS, "campaign": CORE + CAMPAIGN,
+                    "test": CORE + ROS + CAMPAIGN + TEST},
+    ext_modules=EXTENSIONS,
+    zip_safe=False,
     maintainer="spacecraft_fdi maintainers",
     maintainer_email="maintainers@spacecraft-fdi.invalid",
     description="Onboard fault detection and isolation for a deep-space spacecraft (ROS 2)",

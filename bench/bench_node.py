@@ -122,7 +122,7 @@ class Bench:
     def _on_diag(self, msg) -> None:
         self.n_diag += 1
         for s in msg.status:
-            if s.name == "spacecraft_fdi: node":
+            if s.name == "fdi_node: node":
                 self.counters = {kv.key: kv.value for kv in s.values}
 
     def spin_until(self, pred, timeout: float) -> bool:

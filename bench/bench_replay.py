@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 from results import RESULTS, write_section
 
-from spacecraft_fdi.bag.samples import read_bag_samples
+from spacecraft_fdi.bag.samples import read_bag_checked, read_bag_samples
 from spacecraft_fdi.fdi import FdiConfig
 from spacecraft_fdi.fdi.batch import run_batch
 from spacecraft_fdi.fdi.calibration import simulate_streams
@@ -54,6 +54,18 @@ def _throughput(lines: list[str]) -> None:
             t0 = time.perf_counter()
             read_bag_samples(bag, fast=False)
             t_generic = min(t_generic, time.perf_counter() - t0)
+        # integrity checks: interleaved, CPU time (robust to other load), best of 7
+        t_nocrc = t_crc = t_checked = float("inf")
+        for _ in range(7):
+            t0 = time.process_time()
+            read_bag_samples(bag, crc_check=False)
+            t_nocrc = min(t_nocrc, time.process_time() - t0)
+            t0 = time.process_time()
+            read_bag_samples(bag)
+            t_crc = min(t_crc, time.process_time() - t0)
+            t0 = time.process_time()
+            read_bag_checked(bag)
+            t_checked = min(t_checked, time.process_time() - t0)
     n = len(data.samples)
     duration = max(s[1] for s in data.samples) - min(s[1] for s in data.samples)
     lines.append(f"Bag: packaged case3, {duration:.0f} s at 10 Hz, {n} sensor samples (+ truth); "
@@ -61,7 +73,11 @@ def _throughput(lines: list[str]) -> None:
                  f"({n / t_read:,.0f} samples/s; best of 3: sensor topics and /truth/faults "
                  f"only, fast chunk reader, fast CDR decoders); every message through rclpy "
                  f"`deserialize_message` + `msg_to_sample` (`fast=False`): {t_generic:.2f} s "
-                 f"({n / t_generic:,.0f} samples/s).")
+                 f"({n / t_generic:,.0f} samples/s). Integrity (CPU s, best of 7, "
+                 f"interleaved): read without CRC checks {t_nocrc:.3f}, with chunk CRCs "
+                 f"(the default) {t_crc:.3f} ({_pct(t_crc, t_nocrc)}), `read_bag_checked` "
+                 f"as `replay` reads (CRCs + the bag report: gaps, stamps, log times, "
+                 f"malformed messages) {t_checked:.3f} ({_pct(t_checked, t_nocrc)}).")
     lines.append("")
     lines.append("| ARR set | engine | residuals | run s | samples/s | x real time | "
                  "read + run s |")
@@ -92,6 +108,10 @@ def _throughput(lines: list[str]) -> None:
                     f"{', '.join(over)}).")
                  + " The `spacecraft-fdi replay` command adds imports and the sympy "
                  "generation of the residuals (not cached across processes).")
+
+
+def _pct(t: float, ref: float) -> str:
+    return f"{100 * (t / ref - 1):+.1f} %"
 
 
 def _diagnosis(lines: list[str]) -> None:

@@ -46,7 +46,8 @@ import json, sys, time
 import numpy as np
 import faultdiagnosistoolbox as fdt
 cases = json.load(open(sys.argv[1]))
-out = []
+repeat = int(sys.argv[2])
+models = []
 for c in cases:
     X = np.zeros((c["ne"], c["nx"]), dtype=np.int64)
     for i, row in enumerate(c["rows"]):
@@ -55,11 +56,17 @@ for c in cases:
     for d, lo, hi in c["diff"]:
         X[d, lo] = 2
         X[d, hi] = 3
-    m = fdt.DiagnosisModel({"type": "MatrixStruc", "X": X, "F": [], "Z": []})
-    t = time.perf_counter()
-    n = len(m.MSO())
-    out.append([time.perf_counter() - t, n])
-print(json.dumps(out))
+    models.append(fdt.DiagnosisModel({"type": "MatrixStruc", "X": X, "F": [], "Z": []}))
+runs = []
+for _ in range(repeat):
+    total = 0.0
+    n = 0
+    for m in models:
+        t = time.perf_counter()
+        n += len(m.MSO())
+        total += time.perf_counter() - t
+    runs.append(total)
+    print(json.dumps([runs, n]), flush=True)
 """
 
 
@@ -73,19 +80,28 @@ def _fdt_case(s: Structure) -> dict:
     }
 
 
-def run_fdt(structures: list[Structure], limit: float) -> tuple[float, int] | None:
-    """Total FDT MSO() time and total MSO count over the structures; None past ``limit`` s."""
+def run_fdt(structures: list[Structure], limit: float, repeat: int = 1
+            ) -> tuple[float, int, int] | None:
+    """FDT MSO() over the structures: (median total s, MSO count, runs); None past ``limit`` s.
+
+    The subprocess repeats the whole set ``repeat`` times; when the time limit cuts it after
+    at least one complete run, the runs it finished count.
+    """
     with tempfile.TemporaryDirectory() as tmp:
         case_file = Path(tmp) / "cases.json"
         case_file.write_text(json.dumps([_fdt_case(s) for s in structures]), encoding="utf-8")
         try:
-            proc = subprocess.run([sys.executable, "-c", _FDT_SCRIPT, str(case_file)],
-                                  capture_output=True, text=True, timeout=limit,
+            proc = subprocess.run([sys.executable, "-c", _FDT_SCRIPT, str(case_file),
+                                   str(repeat)], capture_output=True, text=True, timeout=limit,
                                   env=dict(os.environ), check=True)
-        except subprocess.TimeoutExpired:
-            return None
-    res = json.loads(proc.stdout.strip().splitlines()[-1])
-    return sum(t for t, _ in res), sum(n for _, n in res)
+            out = proc.stdout
+        except subprocess.TimeoutExpired as exc:
+            out = exc.stdout.decode() if isinstance(exc.stdout, bytes) else (exc.stdout or "")
+    lines = [ln for ln in out.strip().splitlines() if ln.startswith("[")]
+    if not lines:
+        return None
+    runs, n = json.loads(lines[-1])
+    return statistics.median(runs), n, len(runs)
 
 
 def _median(fn: Callable[[], object], repeat: int) -> float:
@@ -106,46 +122,53 @@ def _fmt(seconds: float | None, limit: float, note: str = "") -> str:
     return f"{seconds * 1e3:.2f} ms"
 
 
+SPARSE = {"n_unknown": 12, "n_known": 5, "n_equations": 17, "n_faults": 6}
+DENSE = {"n_unknown": 10, "n_known": 5, "n_equations": 20}
+
+
+def _load() -> str:
+    return f"{os.getloadavg()[0]:.1f}"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--limit", type=float, default=150.0, help="FDT time limit per case, s")
-    parser.add_argument("--random", type=int, default=50, help="number of random models")
+    parser.add_argument("--random", type=int, default=50, help="number of sparse random models")
+    parser.add_argument("--dense", type=int, default=12, help="number of dense random models")
+    parser.add_argument("--repeat", type=int, default=5, help="repeats (medians reported)")
     parser.add_argument("--no-write", action="store_true", help="do not update RESULTS.md")
     args = parser.parse_args()
 
     system = load_model().restrict("system")
-    cases: list[tuple[str, list[Model]]] = []
+    # (name, models, goal as a minimum speedup over FDT, run the full analysis)
+    cases: list[tuple[str, list[Model], float | None, bool]] = []
     for k in (1, 2, 3, 5, 10):
         cases.append((f"{k} independent cop{'y' if k == 1 else 'ies'}",
-                      [system if k == 1 else copies(system, k)]))
-    cases.append(("2 copies coupled by one equation", [copies(system, 2, coupled=True)]))
-    cases.append((f"{args.random} random models (sum)",
-                  [random_model(7000 + i, n_unknown=12, n_known=5, n_equations=17, n_faults=6)
-                   for i in range(args.random)]))
+                      [system if k == 1 else copies(system, k)], 100.0 if k >= 2 else None,
+                      True))
+    cases.append(("2 copies coupled by one equation", [copies(system, 2, coupled=True)], 100.0,
+                  True))
+    cases.append((f"A: {args.random} sparse random models (sum)",
+                  [random_model(7000 + i, **SPARSE) for i in range(args.random)], 2.0, True))
+    cases.append((f"B: {args.dense} dense random models (sum)",
+                  [random_model(7000 + i, **DENSE) for i in range(args.dense)], 2.0, False))
 
-    lines = [HEADING, ""]
-    lines.append(
-        f"Python {platform.python_version()}, {os.cpu_count()} cores; median of repeats after "
-        "a warm-up (ours), one run (FDT, `DiagnosisModel.MSO()` in a subprocess, limit "
-        f"{args.limit:g} s; after a timeout larger k are not run). \"ours MSO\" = MSO sets "
-        "only (like FDT's `MSO()`); \"ours full\" = `analyze_structural` (structure, DM, every "
-        "MSO with der/int/mixed causality, detectability, isolability). Goals (issue 4): "
-        ">= 100x at 2 independent copies, >= 10x on the coupled pair, linear growth in k.")
-    lines.append("")
-    lines.append("| case | equations | MSOs | search nodes | ours MSO | ours full | FDT MSO() "
-                 "| speedup (MSO) |")
-    lines.append("|---|---:|---:|---:|---:|---:|---:|---:|")
+    load_before = _load()
+    rows = []
     fdt_dead = False
-    for name, models in cases:
+    for name, models, goal, with_full in cases:
         structs = [structure_of(m) for m in models]
         n_msos = sum(len(find_mso_masks(s.incidence)) for s in structs)
         nodes = sum(count_search_nodes(s.incidence)[1] for s in structs)
         n_eq = sum(len(s.equations) for s in structs)
-        repeat = 5 if n_msos < 2000 else 3
+        repeat = args.repeat if n_msos < 50_000 else 3
         ours = _median(lambda structs=structs: [find_mso_masks(s.incidence) for s in structs],
                        repeat)
-        full = _median(lambda models=models: [analyze_structural(m) for m in models],
-                       max(1, repeat - 2))
+        py_repeat = 1 if n_msos > 50_000 else 3
+        pure = _median(lambda structs=structs: [find_mso_masks(s.incidence, engine="python")
+                                                for s in structs], py_repeat)
+        full = (_median(lambda models=models: [analyze_structural(m) for m in models],
+                        max(1, repeat - 2)) if with_full else None)
         is_copies = "independent" in name
         fdt_res = None
         note = ""
@@ -153,34 +176,76 @@ def main() -> None:
             note = " (not run)"
         else:
             print(f"FDT: {name} ...", flush=True)
-            fdt_res = run_fdt(structs, args.limit)
+            fdt_res = run_fdt(structs, args.limit, repeat=3)
             if fdt_res is None and is_copies:
                 fdt_dead = True
         if fdt_res is not None and fdt_res[1] != n_msos:
             raise SystemExit(f"{name}: FDT found {fdt_res[1]} MSO sets, we found {n_msos}")
         fdt_t = fdt_res[0] if fdt_res else None
+        fdt_txt = _fmt(fdt_t, args.limit, note)
+        if fdt_res is not None and fdt_res[2] > 1:
+            fdt_txt += f" (med. of {fdt_res[2]})"
         if fdt_t is None:
-            speed = f"> {args.limit / ours:.0f}x"
-        elif fdt_t >= ours:
-            speed = f"{fdt_t / ours:.0f}x"
+            ratio = args.limit / ours
+            speed = f"> {ratio:.0f}x"
         else:
-            speed = f"{fdt_t / ours:.2f}x (FDT faster)"
-        lines.append(f"| {name} | {n_eq} | {n_msos} | {nodes} | {_fmt(ours, args.limit)} | "
-                     f"{_fmt(full, args.limit)} | {_fmt(fdt_t, args.limit, note)} | {speed} |")
-        print(lines[-1], flush=True)
+            ratio = fdt_t / ours
+            speed = f"{ratio:.0f}x" if ratio >= 10 else f"{ratio:.1f}x"
+        pure_ratio = (fdt_t if fdt_t is not None else args.limit) / pure
+        pure_speed = ((">" if fdt_t is None else "")
+                      + (f"{pure_ratio:.0f}x" if pure_ratio >= 10 else f"{pure_ratio:.2f}x"))
+        if goal is None:
+            verdict = "-"
+        else:
+            verdict = f">= {goal:g}x: {'met' if ratio >= goal else 'NOT met'}"
+        rows.append(f"| {name} | {n_eq} | {n_msos} | {nodes} | {_fmt(ours, args.limit)} | "
+                    f"{_fmt(pure, args.limit)} | "
+                    f"{_fmt(full, args.limit) if full is not None else '(not run)'} | "
+                    f"{fdt_txt} | {speed} | {pure_speed} | {verdict} |")
+        print(rows[-1], flush=True)
+    load_after = _load()
+
+    from spacecraft_fdi.analysis.structure.mso import native_available
+    lines = [HEADING, ""]
+    lines.append(
+        f"Python {platform.python_version()}, {os.cpu_count()} cores shared with other "
+        f"engineers' jobs (1-min load average {load_before} before, {load_after} after: "
+        "timings are noisy, so every figure is a median). Ours: median of "
+        f"{args.repeat} runs after a warm-up (3 above 50,000 MSO sets; pure Python: 3, or 1 "
+        "above 50,000). FDT 0.12.5: `DiagnosisModel.MSO()` in a subprocess, the whole case "
+        f"repeated 3 times, median (limit {args.limit:g} s per case; after a timeout larger k "
+        "are not run). \"native\" = `find_mso_masks` with the default engine (the C "
+        f"extension `_msoc`, built: {native_available()}); \"pure Python\" = "
+        "`engine=\"python\"`; \"ours full\" = `analyze_structural` (structure, DM, every MSO "
+        "with der/int/mixed causality, detectability, isolability). Goals (issue 15): >= 2x "
+        "FDT on both random families, still >= 100x on the composed models (issue 4: >= 100x "
+        "at 2 independent copies, linear growth in k). Families (`random_model`, seeds "
+        f"7000...): A = {SPARSE}, B = {DENSE} (denser: about twice the redundancy, 84 to "
+        "32,000 MSO sets per model).")
+    lines.append("")
+    lines.append("| case | equations | MSOs | search nodes | ours MSO native | ours MSO pure "
+                 "Python | ours full | FDT MSO() | speedup native | speedup pure Python "
+                 "| goal |")
+    lines.append("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
+    lines += rows
     lines.append("")
     lines.append(
-        "Search nodes: Krysander-search nodes left after the decompositions (graph and matroid "
-        "components at every node, cut unknowns). Where FDT finishes, its MSO count equals ours "
-        "(checked in the run; the tests compare the sets themselves). Random models are "
-        "neither composed nor cut by one unknown, so the decompositions do not apply and the "
-        "Python search node (bitmask matching) is slower than FDT's C code per node.")
+        "Search nodes: Krysander-search nodes of the default engine (graph components and "
+        "cut unknowns first in Python; with the native engine a block of up to 64 equations "
+        "goes to the C search whole, which splits matroid components at every node). Where "
+        "FDT finishes, its MSO count equals ours (checked in the run; the tests compare the "
+        "sets, test_structural_random.py and test_structural_engines.py). What makes the "
+        "difference on random models: (1) a branch whose must-keep equations are dependent "
+        "is settled at once (it holds no MSO, or exactly that set), which removes most of the "
+        "dead branches that Krysander's algorithm and FDT walk (family B seeds 7000-7005: "
+        "423,229 nodes for 59,973 MSO sets in the previous search, 54,541 now in pure "
+        "Python); (2) the search runs in C on 64-bit masks. The pure-"
+        "Python path (no compiler at install, or a block above 64 equations) keeps (1).")
     section = "\n".join(lines) + "\n"
     print(section)
     if not args.no_write:
         write_section(HEADING, section)
         print(f"updated {RESULTS}")
-
 
 
 if __name__ == "__main__":

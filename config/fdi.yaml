@@ -1,13 +1,16 @@
 # fdi_node parameters (ROS 2 params-file format):
 #   ros2 run spacecraft_fdi fdi_node --ros-args --params-file config/fdi.yaml
 # Every parameter, its unit and range: docs/ros.md (or `ros2 param describe /fdi_node NAME`).
-fdi_node:
+# Keyed "/**" (any node name, any namespace): the file applies under -r __ns:=/sc1 too.
+# An unknown (e.g. misspelled) parameter stops the node with exit code 2.
+/**:
   ros__parameters:
+    autostart: true            # configure + activate at start; false = wait for lifecycle calls
     model: ""                  # model file; "" = packaged config/models/deep_space_probe.yaml
     selection: ""              # ARR selection; "" = packaged config/selection.yaml
     thresholds: ""             # thresholds; "" = packaged config/thresholds.yaml
     topics:
-      gyro: /gyro              # sensor_msgs/msg/Imu
+      gyro: /gyro              # sensor_msgs/msg/Imu; a relative name resolves in the namespace
       uv_sensor: /uv_sensor    # geometry_msgs/msg/Vector3Stamped
       wheels: /wheels          # sensor_msgs/msg/JointState
       torque_cmd: /torque_cmd  # geometry_msgs/msg/Vector3Stamped
@@ -22,8 +25,10 @@ fdi_node:
     stale_check_period_s: 0.1  # wall-clock period of the input-silence check, s
     diagnostics_period_s: 1.0  # /diagnostics at least this often (and on change), s
     log_path: ""               # MCAP log of all inputs and outputs; "" = no log
-    log_split_size_mb: 0.0     # new file past this size, MiB; 0 = one file
+    log_overwrite: false       # false: an existing log_path is kept, the log goes to STEM-<k>
+    log_split_size_mb: 0.0     # split past this size, MiB (a rosbag2 bag directory); 0 = one file
     log_max_files: 0           # keep this many split files; 0 = all
     log_chunk_size_kb: 256     # MCAP chunk size: SIGKILL loses at most the chunk in progress
     log_flush_period_s: 2.0    # also end a chunk after this much wall time, s
     log_compression: zstd      # zstd, lz4 or none
+    log_queue_size: 100000     # log writer-thread queue, messages; overflow dropped + counted

@@ -1,6 +1,7 @@
 # sim_node parameters (ROS 2 params-file format), used by launch/fdi_demo.launch.py:
 #   ros2 run spacecraft_fdi sim_node --ros-args --params-file config/sim_node.yaml
-sim_node:
+# Keyed "/**" (any node name, any namespace); an unknown parameter stops sim_node (exit 2).
+/**:
   ros__parameters:
     scenario: case3            # packaged name (nominal, case1..case5) or a scenario YAML file
     seed: -1                   # -1 = the scenario's seed

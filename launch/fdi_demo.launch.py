@@ -6,11 +6,14 @@
 Arguments: ``scenario`` (packaged name or file, default case3), ``seed`` (default -1: the
 scenario's seed), ``real_time_factor`` (default 1.0), ``log_path`` (fdi_node MCAP log, default
 none), ``use_sim_time`` (default true: fdi_node's clock, used for the MCAP log times, follows the
-``/clock`` sim_node publishes at any real_time_factor).
+``/clock`` sim_node publishes at any real_time_factor), ``aggregator`` (default false: true also
+starts diagnostic_aggregator's ``aggregator_node`` with ``config/diagnostic_aggregator.yaml``,
+publishing the grouped statuses on ``/diagnostics_agg``).
 Params files: ``config/sim_node.yaml`` and ``config/fdi.yaml``; the arguments override them.
 """
 
 from launch.actions import DeclareLaunchArgument
+from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
@@ -30,6 +33,7 @@ def generate_launch_description() -> LaunchDescription:
     rtf = LaunchConfiguration("real_time_factor")
     log_path = LaunchConfiguration("log_path")
     use_sim_time = LaunchConfiguration("use_sim_time")
+    aggregator_params = PathJoinSubstitution([share, "config", "diagnostic_aggregator.yaml"])
     return LaunchDescription([
         DeclareLaunchArgument("scenario", default_value="case3",
                               description="packaged scenario name or scenario YAML file"),
@@ -41,6 +45,15 @@ def generate_launch_description() -> LaunchDescription:
                               description="fdi_node MCAP log file ('' = none)"),
         DeclareLaunchArgument("use_sim_time", default_value="true",
                               description="fdi_node follows sim_node's /clock"),
+        DeclareLaunchArgument("aggregator", default_value="false",
+                              description="also run diagnostic_aggregator (/diagnostics_agg)"),
+        Node(
+            package="diagnostic_aggregator",
+            executable="aggregator_node",
+            output="screen",
+            parameters=[aggregator_params],
+            condition=IfCondition(LaunchConfiguration("aggregator")),
+        ),
         Node(
             package=PACKAGE,
             executable="sim_node",

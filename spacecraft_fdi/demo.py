@@ -316,10 +316,14 @@ def _report(log: Path, *, onset: float | None, out_dir: Path) -> int:
               f"{summary['candidates']} -> {'same as live' if same else 'DIFFERENT'}")
     except Exception as exc:  # noqa: BLE001 - the cross-check is informative only
         print(f"  (replay cross-check skipped: {exc})")
+    from spacecraft_fdi.resources import config_path
+
     print("\nopen it in Foxglove: File > Open local file > " + str(log) +
-          "\n  Plot panel: /fdi/residuals.data[0] .. data[n-1] (order: /fdi/thresholds layout "
-          "label),\n  State Transitions: /fdi/flags.data[i], Diagnostics panel: /diagnostics,"
-          "\n  Raw Messages: /fdi/isolation (JSON)."
+          "\n  with the layout (Layouts > Import from file) "
+          f"{config_path('foxglove', 'spacecraft_fdi.json')}:"
+          "\n  residuals vs thresholds (/fdi/residuals.data[i], /fdi/thresholds.data[i]), "
+          "state transitions (/fdi/states.data[i]),\n  Diagnostics (/diagnostics), "
+          "Raw Messages (/fdi/isolation, JSON)."
           f"\n  node logs: {out_dir / 'fdi_node.log'}, {out_dir / 'sim_node.log'}")
     return 0
 

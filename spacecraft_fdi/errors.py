@@ -47,3 +47,7 @@ class ReportError(FdiError, RuntimeError):
 
 class MessageError(FdiError, ValueError):
     """A ROS message cannot be converted to a stream sample (names the topic and field)."""
+
+
+class CampaignError(FdiError, ValueError):
+    """A Monte Carlo campaign file or output directory is malformed (names file, entry, field)."""

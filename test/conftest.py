@@ -5,10 +5,18 @@
   per test session (derived from the pid), set before anything imports rclpy.
 * ``wait_for(predicate, timeout)`` and ``wait_for_matched(...)`` wait for DDS discovery with a
   timeout instead of sleeping.
+* Tests needing the venv's test extras (``rosbags``, ``faultdiagnosistoolbox``, colcon, the
+  ``spacecraft-fdi`` console script: setup.py ``TEST``) are marked ``@pytest.mark.venv(...)`` or
+  call :func:`need_extra`. In the project venv (``./run test``) a missing extra fails the test;
+  elsewhere (``colcon test`` on a ROS install, which has none of them) the test is skipped with
+  the reason. A ``ModuleNotFoundError`` for one of :data:`VENV_ONLY_MODULES` is treated the same
+  way, so an unmarked test does not fail there either. ``SPACECRAFT_FDI_REQUIRE_EXTRAS=1``/``0``
+  forces either behaviour.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import shutil
 import sys
@@ -28,6 +36,71 @@ os.environ["ROS_DOMAIN_ID"] = str(1 + os.getpid() % 100)
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
 
 ROOT = Path(__file__).resolve().parent.parent
+
+
+VENV_ONLY_MODULES = frozenset({"rosbags", "faultdiagnosistoolbox"})
+"""Test-only imports no rosdep key provides (``venv_only`` in test/data/rosdep_keys.yaml)."""
+
+
+def extras_required() -> bool:
+    """Whether a missing venv test extra fails the test (True) or skips it (False).
+
+    True in the project's own venv (``.venv``, what ``./run test`` uses); False elsewhere, e.g.
+    ``colcon test`` with a ROS install's Python. ``SPACECRAFT_FDI_REQUIRE_EXTRAS`` overrides.
+    """
+    flag = os.environ.get("SPACECRAFT_FDI_REQUIRE_EXTRAS", "").strip()
+    if flag in ("0", "1"):
+        return flag == "1"
+    return Path(sys.prefix).resolve() == (ROOT / ".venv").resolve()
+
+
+def need_extra(what: str, why: str) -> None:
+    """Fail (project venv) or skip (ROS install) a test that lacks the venv test extra ``what``."""
+    message = (f"{what} is not installed ({why}); it comes with the venv's test extras: "
+               f"pip install -e '.[test]'")
+    if extras_required():
+        pytest.fail(message, pytrace=False)
+    pytest.skip(message)
+
+
+def importable(module: str) -> bool:
+    """Whether ``module`` can be imported (without importing it)."""
+    try:
+        return importlib.util.find_spec(module) is not None
+    except (ImportError, ValueError):
+        return False
+
+
+def pytest_runtest_setup(item) -> None:
+    """``@pytest.mark.venv("module", ..., reason=...)``: the modules must be importable."""
+    for mark in item.iter_markers("venv"):
+        for module in mark.args:
+            if not importable(module):
+                need_extra(module, mark.kwargs.get("reason", "a venv-only test dependency"))
+
+
+def _skip_missing_venv_module(exc: BaseException) -> None:
+    name = (getattr(exc, "name", None) or "").split(".")[0]
+    if isinstance(exc, ModuleNotFoundError) and name in VENV_ONLY_MODULES:
+        need_extra(name, "imported by this test")
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_call(item):
+    try:
+        return (yield)
+    except ModuleNotFoundError as exc:
+        _skip_missing_venv_module(exc)
+        raise
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_fixture_setup(fixturedef, request):
+    try:
+        return (yield)
+    except ModuleNotFoundError as exc:
+        _skip_missing_venv_module(exc)
+        raise
 
 
 def pytest_sessionfinish(session, exitstatus) -> None:

@@ -58,9 +58,14 @@ class NodeProcess:
 
 
 class Listener:
-    """A test node collecting what fdi_node publishes (isolation JSON, diagnostics, flags)."""
+    """A test node collecting what fdi_node publishes (isolation JSON, diagnostics, flags).
 
-    def __init__(self, name: str = "hil_listener") -> None:
+    ``ns``: the fdi_node's namespace (its ``fdi/*`` outputs are relative); ``prefix``: its
+    diagnostics status-name prefix (fully qualified node name without the leading "/").
+    """
+
+    def __init__(self, name: str = "hil_listener", *, ns: str = "",
+                 prefix: str = "fdi_node") -> None:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.context import Context
@@ -72,16 +77,17 @@ class Listener:
         self.node = rclpy.create_node(name, context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
+        self.prefix = prefix
         self.isolation: list[dict[str, Any]] = []
         self.diagnostics: list[Any] = []
         self.residuals: list[Any] = []
         self.subs = [
-            self.node.create_subscription(String, "/fdi/isolation",
+            self.node.create_subscription(String, f"{ns}/fdi/isolation",
                                           lambda m: self.isolation.append(json.loads(m.data)),
                                           1000),
             self.node.create_subscription(DiagnosticArray, "/diagnostics",
                                           self.diagnostics.append, 1000),
-            self.node.create_subscription(Float64MultiArray, "/fdi/residuals",
+            self.node.create_subscription(Float64MultiArray, f"{ns}/fdi/residuals",
                                           self.residuals.append, 1000),
         ]
 
@@ -101,7 +107,7 @@ class Listener:
         return [s for arr in self.diagnostics for s in arr.status if s.name == name]
 
     def node_counters(self) -> dict[str, str]:
-        found = self.statuses("spacecraft_fdi: node")
+        found = self.statuses(f"{self.prefix}: node")
         return {kv.key: kv.value for kv in found[-1].values} if found else {}
 
     def close(self) -> None:

@@ -3,14 +3,16 @@
 The FDT model is built here straight from the model's sympy equations (not from
 ``spacecraft_fdi.analysis.structure``), the way FDT's own examples do: ``der(x)`` of an unknown
 becomes a symbol ``dx`` plus ``DiffConstraint('dx', 'x')``; ``der(z)`` of a known signal is
-known, so it stays ``z``. If FDT is missing, :func:`fdt` fails the test loudly.
+known, so it stays ``z``. If FDT is missing, :func:`fdt` fails the test loudly in the project
+venv (``./run test``) and skips it, with the reason, where the venv's test extras are not
+installed (``colcon test`` on a ROS install: conftest's ``need_extra``).
 """
 
 from __future__ import annotations
 
 import numpy as np
-import pytest
 import sympy as sp
+from conftest import need_extra
 
 from spacecraft_fdi.model.expr import der
 from spacecraft_fdi.model.model import Model
@@ -21,11 +23,12 @@ INSTALL_HINT = ("the Fault Diagnosis Toolbox is the oracle of the structural tes
 
 
 def fdt():
-    """Import faultdiagnosistoolbox or fail the test (never skip)."""
+    """Import faultdiagnosistoolbox; fail the test in the project venv (never a silent skip
+    there), skip it with the reason on a ROS install."""
     try:
         import faultdiagnosistoolbox
     except ImportError as exc:  # pragma: no cover - the environment has it
-        pytest.fail(f"{INSTALL_HINT} ({exc})")
+        need_extra("faultdiagnosistoolbox", f"{INSTALL_HINT}; {exc}")
     return faultdiagnosistoolbox
 
 

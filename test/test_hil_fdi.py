@@ -191,13 +191,13 @@ def test_sim_restart_stale_then_recovery(tmp_path, ros_env, listener):
                             "fdi_node outputs from the first simulator run")
         sim.send(signal.SIGKILL)
         sim.wait(20)
-        gyro_diag = "spacecraft_fdi: streams/gyro"
+        gyro_diag = "fdi_node: streams/gyro"
         from diagnostic_msgs.msg import DiagnosticStatus
 
         listener.spin_until(lambda: any(s.level == DiagnosticStatus.STALE
                                         for s in listener.statuses(gyro_diag)), 30,
                             "STALE on /diagnostics after the simulator was killed")
-        comp = listener.statuses("spacecraft_fdi: components/gyro1")
+        comp = listener.statuses("fdi_node: components/gyro1")
         assert comp and comp[-1].level == DiagnosticStatus.STALE
         n_before = len(listener.isolation)
         sim2 = start_sim(tmp_path, ros_env, scenario, seed, duration, tag="_2")

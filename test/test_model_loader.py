@@ -178,3 +178,70 @@ def test_full_level_adds_estimator_and_controller() -> None:
         "phi_hat", "theta_hat", "psi_hat", "eta_x", "eta_y", "eta_z"}
     assert full.known == system.known and full.faults == system.faults
     assert model.restrict().equation_ids == system.equation_ids  # default level
+
+
+# -- issue 16: hostile expressions are refused at load, fast, naming the equation -------------
+
+@pytest.mark.parametrize(
+    ("expr", "message"),
+    [
+        ("y1 = x + f1 + 0*9**9**9", r"column 17: '9 \*\* 9 \*\* 9' overflows double precision"),
+        ("y1 = x + f1*sqrt(-1)", r"column 13: 'sqrt\(-1\)' is outside the function's real "
+                                 r"domain"),
+        ("y1 = x/0 + f1", r"column 6: division by zero"),
+        ("y1 = x/(1 - 1) + f1", r"column 6: division by zero"),
+        ("y1 = 1e999*x + f1", r"column 6: number literal is inf, not a finite real number"),
+        ("y1 = x + f1 + log(0)", r"column 15: 'log\(0\)' is outside the function's real domain"),
+        ("y1 = x + f1 + exp(1000)", r"column 15: 'exp\(1000\)' overflows double precision"),
+        ("y1 = x + f1 + log(x - x)", r"column 6: evaluates to .*zoo.*: zoo is not a finite real"),
+        ("y1 = x/(x - x) + f1", r"column 6: evaluates to f1 \+ zoo\*x: zoo is not a finite"),
+        ("y1 = x + f1 + sqrt(x - x - 1)", r"column 6: evaluates to .*I: I is not a finite real"),
+        ("y1 = x + f1 + acos(x - x + 2)", r"column 6: acos\(2\) is outside the function's real "
+                                          r"domain"),
+        ("y1 = x + f1 + atan2(x - x, 0)", r"column 6: evaluates to nan: nan is not a finite"),
+        ("y1 = x + f1 + (-8)**(1/3)", r"column 15: '\(-8\) \*\* \(1 / 3\)' is complex"),
+        ("y1 = x + f1 + x**(10**9)", r"column 15: exponent 1000000000 is larger than 100 in "
+                                     r"magnitude"),
+        ("y1 = x + f1 + ((1 + 1/10**15)**100)**100",
+         r"column 16: power of a number with about \d+ digits \(more than 400\)"),
+        ("y1 = x + f1 + 99999999999999999999*x", r"column 15: integer literal larger than "
+                                                 r"9007199254740992 \(2\*\*53\)"),
+        ("y1 = x + f1" + " + x" * 700, r"column 2001: equation longer than 2000 characters "
+                                       r"\(2811\)"),
+        ("y1 = x + f1 + " + "-(" * 150 + "x" + ")" * 150,
+         r"column \d+: expression nested deeper than 100 levels"),
+        ("y1 = x + f1 + der(a)", r"der\(\) of parameter 'a' in 'y1 = x \+ f1 \+ der\(a\)'"),
+    ],
+)
+def test_hostile_expressions_name_the_equation(tmp_path: Path, expr: str, message: str) -> None:
+    path = _write(tmp_path, _with_eq(0, expr=expr))
+    with pytest.raises(ModelError, match=re.escape(str(path)) + r":\d+: equation E1: " + message):
+        load_model(path)
+
+
+def test_long_expressions_are_shortened_in_messages(tmp_path: Path) -> None:
+    path = _write(tmp_path, _with_eq(0, expr="y1 = x + f1 + zz" + " + x" * 60))
+    with pytest.raises(ModelError, match=r"unknown name 'zz' in 'y1 = x \+ f1 \+ zz \+ x .*\.\.\.' "
+                                         r"\(not a declared"):
+        load_model(path)
+
+
+def test_numbers_and_powers_within_the_bounds_still_load(tmp_path: Path) -> None:
+    expr = "y1 = x + f1 + 2**10*x**2 + (1/2)**100*u - 1e300*a + sqrt(2) + exp(-1000) + abs(-3)"
+    eq = load_model(_write(tmp_path, _with_eq(0, expr=expr))).equation("E1")
+    assert eq.parameters == frozenset({"a"})
+
+
+def test_packaged_model_parses_as_plain_sympy_would() -> None:
+    """The hardened parser builds the same sympy trees as evaluating the (trusted) text."""
+    import sympy as sp
+
+    from spacecraft_fdi.model.expr import FUNCTIONS, der, split_equality
+
+    model = load_model()
+    for eq in model.equations:
+        left, right, _ = split_equality(eq.expr)
+        names = {n: sp.Symbol(n) for n in eq.signals | eq.faults | eq.parameters}
+        scope = {**names, **FUNCTIONS, "der": der}
+        assert eq.left == sp.sympify(left.strip(), locals=scope), eq.id
+        assert eq.right == sp.sympify(right.strip(), locals=scope), eq.id

@@ -1,8 +1,15 @@
-"""The package as users install it: metadata, CLI entry, colcon build, ROS-free core."""
+"""The package as users install it: metadata, LICENSE, CLI entry, colcon build, ROS-free core.
+
+Runs in the project venv and under ``colcon test`` on a ROS install alike: executables are
+looked up where each installs them (the venv's ``bin/``, ``PATH``, the ament prefix's
+``lib/spacecraft_fdi/``), colcon as ``python -m colcon`` or on ``PATH``; a missing venv extra
+fails the test in the venv and skips it elsewhere (conftest's ``need_extra``).
+"""
 
 from __future__ import annotations
 
 import configparser
+import hashlib
 import os
 import re
 import shutil
@@ -13,7 +20,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
-from conftest import ROOT, wait_for
+from conftest import ROOT, importable, need_extra, wait_for
 
 from spacecraft_fdi import __version__
 from spacecraft_fdi.cli import SUBCOMMANDS, build_parser, main
@@ -56,14 +63,89 @@ def test_help_lists_every_subcommand():
         assert (ROOT / "spacecraft_fdi" / "cli" / f"{name}.py").is_file(), name
 
 
+def _console_script(name: str) -> Path | None:
+    """The installed console script ``name``: the running venv's ``bin/``, else ``PATH``, else
+    the ament prefix's ``lib/spacecraft_fdi/`` (a colcon install, where ``ros2 run`` looks)."""
+    candidates = [Path(sys.prefix) / "bin" / name]
+    found = shutil.which(name)
+    if found:
+        candidates.append(Path(found))
+    try:
+        from ament_index_python.packages import get_package_prefix
+
+        candidates.append(Path(get_package_prefix("spacecraft_fdi")) / "lib" / "spacecraft_fdi"
+                          / name)
+    except Exception:  # noqa: BLE001 - no ament index entry: not a colcon install
+        pass
+    return next((c for c in candidates if c.is_file() and os.access(c, os.X_OK)), None)
+
+
 def test_console_script_runs():
-    exe = Path(sys.prefix) / "bin" / "spacecraft-fdi"
+    exe = _console_script("spacecraft-fdi")
+    if exe is None:
+        need_extra("the spacecraft-fdi console script",
+                   "not in the venv's bin/, on PATH or in the ament prefix's lib/spacecraft_fdi")
     out = subprocess.run([str(exe), "--help"], capture_output=True, text=True, check=True)
     assert "usage: spacecraft-fdi" in out.stdout
+    # the module form runs the same command line (for environments without the script)
+    mod = subprocess.run([sys.executable, "-m", "spacecraft_fdi", "--help"], capture_output=True,
+                         text=True, check=True, cwd=ROOT)
+    assert mod.stdout == out.stdout
+
+
+@pytest.mark.parametrize(("flag", "outcome"), [("1", "Failed"), ("0", "Skipped")])
+def test_missing_venv_extra_fails_in_the_venv_and_skips_elsewhere(monkeypatch, flag, outcome):
+    import conftest
+
+    monkeypatch.setenv("SPACECRAFT_FDI_REQUIRE_EXTRAS", flag)
+    assert conftest.extras_required() is (flag == "1")
+    expected = pytest.fail.Exception if outcome == "Failed" else pytest.skip.Exception
+    with pytest.raises(expected, match=r"rosbags is not installed .*venv's test extras"):
+        conftest.need_extra("rosbags", "an independent reader")
+    # an unmarked test's ModuleNotFoundError of a venv-only module: the same
+    with pytest.raises(expected, match="rosbags is not installed"):
+        conftest._skip_missing_venv_module(ModuleNotFoundError("x", name="rosbags.highlevel"))
+    # any other missing module is left alone (a real error)
+    conftest._skip_missing_venv_module(ModuleNotFoundError("x", name="numpy"))
+
+
+def test_project_venv_requires_the_extras(monkeypatch):
+    import conftest
+
+    monkeypatch.delenv("SPACECRAFT_FDI_REQUIRE_EXTRAS", raising=False)
+    assert conftest.extras_required() is (Path(sys.prefix).resolve() == ROOT / ".venv")
+
+
+APACHE_2_SHA256 = "cfc7749b96f63bd31c3c42b5c471bf756814053e847c10f3eb003417bc523d30"
+"""sha256 of the Apache License 2.0 text as the ASF distributes it (LICENSE-2.0.txt)."""
+
+
+def test_license_file_is_the_apache_2_text_package_xml_declares():
+    text = (ROOT / "LICENSE").read_bytes()
+    assert hashlib.sha256(text).hexdigest() == APACHE_2_SHA256
+    root = ET.parse(ROOT / "package.xml").getroot()
+    assert [e.text for e in root.findall("license")] == ["Apache-2.0"]
+    assert re.search(r'license="Apache-2.0"', (ROOT / "setup.py").read_text())
+
+
+def test_pytest_config_serves_colcon_test():
+    """colcon test runs pytest in the package directory: pytest.ini must find the tests and
+    register every marker the suite uses (unknown markers are errors under --strict-markers)."""
+    cfg = configparser.ConfigParser()
+    cfg.read(ROOT / "pytest.ini")
+    assert cfg["pytest"]["testpaths"].split() == ["test"]
+    registered = {line.split(":")[0].split("(")[0].strip()
+                  for line in cfg["pytest"]["markers"].strip().splitlines()}
+    used = set()
+    for path in (ROOT / "test").glob("*.py"):
+        used |= set(re.findall(r"pytest\.mark\.(\w+)", path.read_text(encoding="utf-8")))
+    builtin = {"parametrize", "skip", "skipif", "xfail", "usefixtures", "filterwarnings"}
+    assert used - builtin <= registered, used - builtin - registered
+    assert "venv" in registered
 
 
 CORE_MODULES = ["model", "analysis", "selection", "sensors", "residuals", "detection", "fdi",
-                "sim", "signals", "errors"]
+                "sim", "campaign", "signals", "errors"]
 
 
 ROS_PACKAGES = {"rclpy", "rcl_interfaces", "rosidl_runtime_py", "rosidl_parser", "rosgraph_msgs",
@@ -112,18 +194,27 @@ def test_core_never_imports_rclpy():
     assert out.returncode == 0, out.stdout + out.stderr
 
 
+def _colcon() -> list[str] | None:
+    """``python -m colcon`` with this interpreter (what the README's ROS steps run, so the
+    installed executables get this interpreter's ``#!``), else ``colcon`` on PATH."""
+    if importable("colcon_core"):
+        return [sys.executable, "-m", "colcon"]
+    found = shutil.which("colcon")
+    return [found] if found else None
+
+
 @pytest.fixture(scope="module")
 def colcon_install(tmp_path_factory) -> Path:
-    colcon = shutil.which("colcon", path=str(Path(sys.prefix) / "bin"))
+    colcon = _colcon()
     if colcon is None:
-        pytest.fail("colcon is not installed: pip install colcon-core colcon-ros colcon-bash "
-                    "(the test extras)")
+        need_extra("colcon", "pip install colcon-core colcon-ros colcon-bash (the test extras), "
+                   "or apt install python3-colcon-common-extensions")
     work = tmp_path_factory.mktemp("colcon")
     src = work / "src" / "spacecraft_fdi"
     shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(
         ".venv", ".git", "build", "install", "log", "__pycache__", "*.egg-info", "demo_out"))
     out = subprocess.run(
-        [colcon, "build", "--merge-install", "--base-paths", str(work / "src"),
+        [*colcon, "build", "--merge-install", "--base-paths", str(work / "src"),
          "--build-base", str(work / "build"), "--install-base", str(work / "install")],
         cwd=work, capture_output=True, text=True, timeout=300,
     )
@@ -146,6 +237,20 @@ def test_colcon_build_installs_executables_index_and_share(colcon_install: Path)
     assert launch_files, "no launch files in launch/"
     for name in launch_files:
         assert (share / "launch" / name).is_file(), name
+    # the shipped aggregator configuration and Foxglove layout are where docs/ros.md says
+    assert (share / "config" / "diagnostic_aggregator.yaml").is_file()
+    assert (share / "config" / "foxglove" / "spacecraft_fdi.json").is_file()
+
+
+def test_colcon_build_from_a_venv_puts_its_interpreter_in_the_executables(colcon_install: Path):
+    """The README's ROS steps rely on it: ``python -m colcon build`` run by the venv's python
+    (``--system-site-packages``, with the pip-only ``mcap``) writes that python into the
+    ``#!`` line, so ``ros2 run``/``ros2 launch`` start the nodes where ``mcap`` imports."""
+    if _colcon()[0] != sys.executable:
+        pytest.skip("colcon is not importable by this interpreter (colcon from PATH)")
+    for exe in ("fdi_node", "sim_node", "spacecraft-fdi"):
+        first = (colcon_install / "lib" / "spacecraft_fdi" / exe).read_text().splitlines()[0]
+        assert Path(first.removeprefix("#!").split()[0]) == Path(sys.executable), (exe, first)
 
 
 def _install_env(install: Path) -> dict[str, str]:

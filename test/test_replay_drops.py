@@ -206,21 +206,44 @@ def test_a_stream_that_stops_is_invalid_then_stale_never_fault(paper_config, nom
 def test_stale_check_after_silence_gives_invalid_then_stale(paper_config, nominal):
     core = FdiCore(paper_config)
     outs = []
-    for s in interleave(nominal):
+    samples = interleave(nominal)
+    for s in samples:
         if s[1] > 100.0:
             break
         outs += core.ingest(*s)
-    outs += core.stale_check(101.0)
-    by_t = {round(o.stamp_s, 3): o for o in outs}
-    assert set(by_t[100.0].stream_status.values()) == {"OK"}
-    assert set(by_t[100.1].stream_status.values()) == {"OK"}   # grace: one period
-    assert set(by_t[100.2].stream_status.values()) == {"INVALID"}
-    assert set(by_t[100.2].states) == {"INVALID"}
-    assert set(by_t[100.5].stream_status.values()) == {"INVALID"}
-    assert not any(o.fired for o in outs)
-    assert max(by_t) == 100.5
+    assert max(o.stamp_s for o in outs) == pytest.approx(100.0)
+    assert core.stale_check(100.55) == []                  # grace: one period, nothing to say
+    inv = core.stale_check(100.75)
+    assert [round(o.stamp_s, 3) for o in inv] == [100.2]
+    assert set(inv[0].stream_status.values()) == {"INVALID"}
+    assert set(inv[0].states) == {"INVALID"}
+    assert core.stale_check(100.78) == []                  # one status output per tick
+    assert set(core.stale_check(101.0)[0].stream_status.values()) == {"INVALID"}
     later = core.stale_check(102.0)
     assert set(later[-1].stream_status.values()) == {"STALE"}
+    assert not any(o.fired for o in inv + later)
+
+
+def test_stale_check_does_not_consume_ticks_real_data_can_fill(paper_config, nominal):
+    """A paused publisher whose stamps continue where they stopped: after the pause every
+    tick comes out with its real data (hardening finding 5)."""
+    samples = interleave(nominal)
+    ref = {round(o.stamp_s, 3): o for o in run_streaming(paper_config, samples)}
+    core = FdiCore(paper_config)
+    outs = []
+    paused = False
+    for s in samples:
+        if s[1] > 100.0 and not paused:
+            paused = True
+            for now in (101.0, 103.0, 106.0):              # the node's timer during the pause
+                assert all(set(o.stream_status.values()) != {"OK"}
+                           for o in core.stale_check(now))
+        outs += core.ingest(*s)
+    outs += core.flush()
+    got = {round(o.stamp_s, 3): o for o in outs}
+    assert set(got) == set(ref)
+    for t in (100.1, 100.5, 105.0, 110.0):
+        assert got[t].states == ref[t].states and got[t].residuals == ref[t].residuals
 
 
 def test_fault_with_drops_is_detected_and_isolated_as_without(paper_pipeline):

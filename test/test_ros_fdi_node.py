@@ -69,7 +69,8 @@ def test_params_file_lists_every_parameter_with_its_default():
 
     shipped = yaml.safe_load((ROOT / "config" / "fdi.yaml").read_text())
     assert shipped == yaml.safe_load(params_file_text())
-    assert len(shipped["fdi_node"]["ros__parameters"]["topics"]) == 4
+    assert list(shipped) == ["/**"]          # any node name, any namespace
+    assert len(shipped["/**"]["ros__parameters"]["topics"]) == 4
     assert "qos_reliability" in PARAMS
 
 
@@ -92,6 +93,7 @@ def test_log_write_errors_are_counted_not_fatal(tmp_path):
     """A BagError from the log (here: written after it was closed) is counted, the node goes on."""
     import rclpy
     from rclpy.context import Context
+    from rclpy.lifecycle import TransitionCallbackReturn
     from rclpy.parameter import Parameter
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import Imu
@@ -104,6 +106,8 @@ def test_log_write_errors_are_counted_not_fatal(tmp_path):
         node = FdiNode(context=ctx, parameter_overrides=[
             Parameter("log_path", value=str(tmp_path / "log.mcap"))])
         try:
+            assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
+            assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS
             node.log.close()                      # every further write raises BagError
             node._on_input("gyro", Imu, serialize_message(Imu()))
             assert node.counters["received.gyro"] == 1
@@ -280,7 +284,7 @@ def test_log_is_finalized_on_signal(tmp_path, ros_env, feeder, sig):
         for conn, _t, raw in reader.messages(
                 connections=[c for c in reader.connections if c.topic == "/diagnostics"]):
             msg = reader.deserialize(raw, conn.msgtype)
-            assert msg.status[0].name == "spacecraft_fdi: components/gyro1"
+            assert msg.status[0].name == "fdi_node: components/gyro1"
             break
     assert types["/fdi/residuals"] == "std_msgs/msg/Float64MultiArray"
     assert types["/diagnostics"] == "diagnostic_msgs/msg/DiagnosticArray"
@@ -370,11 +374,122 @@ def test_log_split_and_max_files(tmp_path, ros_env, feeder):
         assert node.stop(signal.SIGINT) == 0, node.text()[-3000:]
     finally:
         kill_quietly(node)
-    parts = sorted(tmp_path.glob("fdi_log_*.mcap"), key=lambda p: int(p.stem.split("_")[-1]))
+    # a split log is a rosbag2 bag directory fdi_log/ (fdi_log_<i>.mcap + metadata.yaml)
+    bag = tmp_path / "fdi_log"
+    parts = sorted(bag.glob("fdi_log_*.mcap"), key=lambda p: int(p.stem.split("_")[-1]))
     assert not log.exists() and len(parts) == 3, parts       # oldest parts deleted
+    listed = yaml.safe_load((bag / "metadata.yaml").read_text())
+    assert sorted(listed["rosbag2_bagfile_information"]["relative_file_paths"]) == \
+        sorted(p.name for p in parts)
     assert int(parts[0].stem.split("_")[-1]) >= 1
     for part in parts:                                         # each part is complete
         summary = _summary(part)
         assert summary is not None and summary.statistics.message_count > 0
         assert part.stat().st_size < 0.02 * 1024 * 1024 + 64 * 1024
     assert any(m.topic == "/fdi/isolation" for m in read_bag(parts))
+
+
+# -- unknown parameters, log file choice ---------------------------------------------------------
+def _refuse(overrides: dict) -> None:
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.parameter import Parameter
+
+    from spacecraft_fdi.ros.params import declare_all, refuse_unknown
+
+    ctx = Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node("fdi_node", context=ctx, parameter_overrides=[
+        Parameter(k, value=v) for k, v in overrides.items()])
+    try:
+        declare_all(node)
+        refuse_unknown(node)
+    finally:
+        node.destroy_node()
+        ctx.try_shutdown()
+
+
+@pytest.mark.parametrize(("overrides", "match"), [
+    ({"log_pth": "x.mcap"}, r"^unknown parameter 'log_pth' \(did you mean 'log_path'\?\)$"),
+    ({"topics.gyroo": "/imu"}, r"^unknown parameter 'topics.gyroo' \(did you mean 'topics.gyro'"),
+    ({"zzz_qqq": 1}, r"^unknown parameter 'zzz_qqq' \(parameters: see `ros2 param list"),
+    ({"eval_rate": 5.0, "lag_path": "x"},
+     r"^unknown parameter 'eval_rate' \(did you mean 'eval_rate_hz'\?\); 1 more unknown: "
+     r"lag_path$"),
+])
+def test_unknown_parameter_refused_with_nearest_name(overrides, match):
+    with pytest.raises(ConfigError, match=match):
+        _refuse(overrides)
+
+
+def test_rclpy_parameters_stay_valid():
+    _refuse({"use_sim_time": True, "start_type_description_service": False,
+             "eval_rate_hz": 20.0})
+
+
+def test_unknown_parameter_exits_2_with_one_line(tmp_path, ros_env):
+    node = NodeProcess("spacecraft_fdi.ros.fdi_node", ["-p", "log_pth:=x.mcap"], env=ros_env,
+                       log=tmp_path / "node.log")
+    assert node.wait(60) == 2
+    lines = node.text().strip().splitlines()
+    assert lines == ["fdi_node: error: unknown parameter 'log_pth' (did you mean 'log_path'?)"]
+
+
+def test_sim_node_refuses_unknown_parameter(tmp_path, ros_env):
+    node = NodeProcess("spacecraft_fdi.ros.sim_node", ["-p", "real_time_factr:=5.0"],
+                       env=ros_env, log=tmp_path / "sim.log")
+    assert node.wait(60) == 2
+    assert node.text().strip().splitlines() == [
+        "sim_node: error: unknown parameter 'real_time_factr' (did you mean "
+        "'real_time_factor'?)"]
+
+
+def test_failing_log_is_error_status_and_exit_0(tmp_path, ros_env, feeder):
+    """log_path:=/dev/full: every chunk write fails (ENOSPC); the node status says ERROR with
+    the reason, the FDI goes on, and SIGINT still exits 0 saying the log was not finalised."""
+    from diagnostic_msgs.msg import DiagnosticStatus
+
+    node = NodeProcess("spacecraft_fdi.ros.fdi_node", fdi_node_args(
+        log_path=Path("/dev/full"), params={"log_chunk_size_kb": 1, "diagnostics_period_s": 0.0,
+                                            "qos_depth": 100}),
+        env=ros_env, log=tmp_path / "node.log")
+    try:
+        wait_matched(feeder, [*feeder.pubs.values(), *feeder.subs], timeout=60,
+                     what="fdi_node subscriptions and publications")
+        _publish_all(feeder, 0, 60)
+        feeder.spin_until(lambda: any(s.level == DiagnosticStatus.ERROR
+                                      for s in feeder.statuses("fdi_node: node")), 30,
+                          "the node status to turn ERROR")
+        status = [s for s in feeder.statuses("fdi_node: node")
+                  if s.level == DiagnosticStatus.ERROR][-1]
+        assert status.message.startswith("log failing: ") and "No space" in status.message
+        feeder.spin_until(lambda: any(r["stamp"] >= 5.0 for r in feeder.isolation), 30,
+                          "outputs after the log failed (the FDI goes on)")
+        rc = node.stop(signal.SIGINT)
+    finally:
+        kill_quietly(node)
+    assert rc == 0, node.text()[-3000:]
+    assert "Traceback" not in node.text()
+    assert "MCAP log /dev/full NOT finalised" in node.text()
+
+
+def test_docs_parameter_table_matches_the_descriptors():
+    """docs/ros.md's fdi_node table lists exactly PARAMS, with each default and read-only flag."""
+    import re
+
+    from spacecraft_fdi.ros.params import PARAMS
+
+    text = (ROOT / "docs" / "ros.md").read_text()
+    section = text.split("## Parameters", 1)[1].split("\n## ", 1)[0]
+    rows = {m.group(1): m.groups()[1:] for m in re.finditer(
+        r"^\| `([\w.]+)` \|([^|]*)\|([^|]*)\|[^|]*\|([^|]*)\|", section, re.M)}
+    assert set(rows) == set(PARAMS)
+    kinds = {bool: "bool", int: "int", float: "double", str: "string"}
+    for name, spec in PARAMS.items():
+        kind, default, read_only = (c.strip() for c in rows[name])
+        assert kind == kinds[type(spec.default)], name
+        shown = default.strip("`").replace("\"", "")
+        expected = str(spec.default).lower() if isinstance(spec.default, bool) else \
+            str(spec.default)
+        assert shown == expected or float(shown.replace(" ", "")) == spec.default, name
+        assert (read_only == "yes") == spec.read_only, name            # "**no**" otherwise

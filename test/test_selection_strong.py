@@ -176,6 +176,6 @@ def test_cli_warns_when_the_default_file_gets_a_non_strong_selection(
         capsys: pytest.CaptureFixture[str]) -> None:
     target = tmp_path / "selection.yaml"
     monkeypatch.setattr("spacecraft_fdi.selection.default_selection_path", lambda: target)
-    assert main(["select", "--mode", "paper"]) == 0
+    assert main(["select", "--mode", "paper", "--install-default"]) == 0
     assert "--criterion strong" in capsys.readouterr().err
     assert load_selection(target).selected == ("ARR1", "ARR2", "ARR3", "ARR4", "ARR7", "ARR8")

@@ -118,6 +118,66 @@ def test_writer_rotates_files_and_close_is_idempotent(tmp_path):
         bag.write("/torque_cmd", sample_to_msg("torque_cmd", 0.0, (0, 0, 0)), 0)
 
 
+def test_writer_bag_directory_is_a_rosbag2_bag(tmp_path):
+    """directory=True: DIR/DIR_<i>.mcap + metadata.yaml (format 9) listing every kept part;
+    rosbags' rosbag2 Reader reads every message; each part has the ``rosbag2`` metadata record;
+    max_files drops the oldest parts from disk and from metadata.yaml."""
+    import yaml
+    from mcap.reader import make_reader
+    from rosbags.rosbag2 import Reader
+
+    from spacecraft_fdi.bag.writer import sensor_qos_yaml
+
+    bag_dir = tmp_path / "run"
+    bag = BagWriter(bag_dir, directory=True, max_bytes=20_000, compression="lz4", max_files=4,
+                    distro="jazzy")
+    bag.add_topic("/fdi/thresholds", "std_msgs/msg/Float64MultiArray",
+                  qos=sensor_qos_yaml(reliable=True, depth=1, transient_local=True))
+    from std_msgs.msg import Float64MultiArray
+
+    bag.write("/fdi/thresholds", Float64MultiArray(data=[1.0]), 1)
+    for k in range(3000):
+        bag.write("/torque_cmd", sample_to_msg("torque_cmd", k * 0.1, (k, 0.0, -1.0)),
+                  k * 100_000_000 + 2)
+    bag.close()
+    assert len(bag.paths) > 4 and bag.paths[0].name == "run_0.mcap"
+    kept = sorted(p.name for p in bag_dir.glob("*.mcap"))
+    assert kept == sorted(p.name for p in bag.paths[-4:])        # oldest parts deleted
+    meta = yaml.safe_load((bag_dir / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["version"] == 9 and meta["ros_distro"] == "jazzy"
+    assert meta["relative_file_paths"] == [p.name for p in bag.paths[-4:]]
+    assert [f["path"] for f in meta["files"]] == meta["relative_file_paths"]
+    with Reader(bag_dir) as reader:
+        xs = [msg_to_sample("torque_cmd", ts_deserialize(raw, c.msgtype))[1][0]
+              for c, _t, raw in reader.messages() if c.topic == "/torque_cmd"]
+        assert reader.message_count == meta["message_count"] == len(xs)
+    assert xs == [float(k) for k in range(3000 - len(xs), 3000)]   # the newest, in order
+    with open(bag_dir / meta["relative_file_paths"][-1], "rb") as f:
+        reader = make_reader(f)
+        records = [m for m in reader.iter_metadata() if m.name == "rosbag2"]
+        channels = {c.topic: c for c in reader.get_summary().channels.values()}
+    assert records[-1].metadata["ROS_DISTRO"] == "jazzy"
+    own = yaml.safe_load(records[-1].metadata["serialized_metadata"])
+    assert own["relative_file_paths"] == [meta["relative_file_paths"][-1]]
+    # every part declares every topic (as rosbag2's split), with its offered QoS
+    assert "durability: transient_local" in channels["/fdi/thresholds"].metadata[
+        "offered_qos_profiles"]
+    assert set(channels["/torque_cmd"].metadata) == {"offered_qos_profiles", "topic_type_hash"}
+    with pytest.raises(BagError, match="exists and is not a directory"):
+        BagWriter(next(bag_dir.glob("*.mcap")), directory=True)
+    with pytest.raises(BagError, match="max_files must be >= 0"):
+        BagWriter(tmp_path / "x", directory=True, max_files=-1)
+
+
+def ts_deserialize(raw: bytes, msgtype: str):
+    """rclpy's deserialisation of a raw CDR message of ``msgtype``."""
+    from rclpy.serialization import deserialize_message
+
+    from spacecraft_fdi.bag import message_class
+
+    return deserialize_message(raw, message_class(msgtype))
+
+
 def test_close_requested_during_a_write_finishes_the_file(tmp_path):
     bag = BagWriter(tmp_path / "s.mcap")
     bag._busy = True          # what a signal handler interrupting write() sees

@@ -77,6 +77,14 @@ def test_sim_node_publishes_the_simulated_samples_then_exits_0(node, ros_env, rt
     for stream, msgs in ((s, got[s]) for s in expected):
         values = [msg_to_sample(stream, m)[1] for m in msgs]
         assert values == [tuple(v) for v in ref.streams[stream].values.tolist()], stream
+    # Imu: the gyro noise is known, so the covariance says it (sigma^2 rad^2/s^2 on the
+    # diagonal, 0 off it) on every message, not "known, zero"
+    var = load_sim_config().gyro.sigma ** 2
+    assert var > 0
+    for m in got["gyro"]:
+        cov = list(m.angular_velocity_covariance)
+        assert cov == [var, 0.0, 0.0, 0.0, var, 0.0, 0.0, 0.0, var]
+        assert m.orientation_covariance[0] == -1.0 and m.linear_acceleration_covariance[0] == -1.0
     # /clock at any real-time factor (use_sim_time subscribers get a running clock)
     assert got["clock"] and got["clock"][-1].clock.sec == round(duration) - 1
     assert "scenario done: " in out
@@ -138,7 +146,7 @@ def test_sim_node_params_file_lists_every_parameter():
 
     shipped = yaml.safe_load((ROOT / "config" / "sim_node.yaml").read_text())
     expected = params_file_text({"scenario": "case3", "wait_for_subscribers": 1},
-                                specs=PARAMS, node_name="sim_node")
+                                specs=PARAMS)  # keyed "/**": any name, any namespace
     assert shipped == yaml.safe_load(expected)
 
 

@@ -102,7 +102,10 @@ def test_shortened_moves_every_fault_with_the_first_and_keeps_the_source():
         {"target": "uv_x", "type": "stuck", "start": 1200.0}]}
     short = shortened(doc, onset_s=120.0, tail_s=80.0)
     assert short["duration"] == 200.0
-    assert [(f["start"], f.get("end")) for f in short["faults"]] == [(120.0, 620.0),
-                                                                      (320.0, None)]
+    # the second fault would start at 320 s, after the 200 s run: left out (issue 16)
+    assert [(f["start"], f.get("end")) for f in short["faults"]] == [(120.0, 620.0)]
+    longer = shortened(doc, onset_s=120.0, tail_s=300.0)
+    assert [(f["start"], f.get("end")) for f in longer["faults"]] == [(120.0, 620.0),
+                                                                       (320.0, None)]
     assert doc["faults"][0]["start"] == 1000.0          # the source document is untouched
     assert scenario_from_dict(short).duration == 200.0  # still a valid scenario

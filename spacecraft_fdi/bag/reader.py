@@ -1,22 +1,40 @@
 """Read rosbag2 MCAP bags (ours, ``ros2 bag record`` or ``rosbags``) into ROS 2 messages.
 
 ``read_bag`` accepts a ``.mcap`` file, a rosbag2 directory (its ``metadata.yaml`` file list, or
-every ``*.mcap`` in it), or a list of files (e.g. the parts ``NAME_0.mcap``, ``NAME_1.mcap`` of
-a split bag); messages come in log-time order across files. A file without summary (a writer
-killed with SIGKILL) is read sequentially up to its last complete record.
+every ``*.mcap`` in it, sorted), or a list of files (e.g. the parts ``NAME_0.mcap``,
+``NAME_1.mcap`` of a split bag); messages come in log-time order across files (ties: file
+order).
+
+Integrity (``crc_check=True``, the default): every chunk read is checked against its stored
+CRC-32 of the uncompressed records, and the data and summary sections against theirs when the
+writer stored them (a stored 0 means "none"); a mismatch, a chunk that does not decompress
+(zstd/lz4) or a record that cannot be parsed raises :class:`~spacecraft_fdi.errors.BagError`
+naming the file and the byte offset. An edited bag is an error, not a warning: its contents
+are not what was recorded, and skipping the chunk would hide a hole in every stream it held
+(``crc_check=False`` reads it anyway).
+
+A file without summary (a writer killed with SIGKILL, a file cut short) is read sequentially
+up to its last complete record, and, when the caller passes ``issues``, a ``truncated``
+:class:`ReadIssue` says where it stops and what was read. ``issues`` also collects topics
+whose log times go back in file order (``log_time_back``), and files of a rosbag2 directory
+that ``metadata.yaml`` does not list or lists but that are missing.
 """
 
 from __future__ import annotations
 
 import heapq
 import struct
+import zlib
 from collections.abc import Iterable, Iterator, Sequence
+from dataclasses import dataclass
 from operator import itemgetter
 from pathlib import Path
 from typing import Any, BinaryIO, NamedTuple
 
 from spacecraft_fdi.bag.schema import message_class
 from spacecraft_fdi.errors import BagError
+
+MAGIC = b"\x89MCAP0\r\n"
 
 
 class BagMessage(NamedTuple):
@@ -29,108 +47,283 @@ class BagMessage(NamedTuple):
     message: Any
 
 
-def bag_files(paths: str | Path | Sequence[str | Path]) -> list[Path]:
-    """Resolve a file, a rosbag2 directory or a list of files to the MCAP files to read."""
+@dataclass(frozen=True)
+class ReadIssue:
+    """Something wrong with a bag that does not stop it being read.
+
+    ``kind``: ``truncated`` (no summary: read up to the last complete record),
+    ``summary_unreadable`` (complete data section, summary or footer damaged: read
+    sequentially),
+    ``log_time_back`` (a topic's log times decrease in file order), ``unlisted_file`` (an
+    ``.mcap`` in a rosbag2 directory that ``metadata.yaml`` does not list: read if it is a
+    later part ``DIR_<i>.mcap``, else not),
+    ``missing_file`` (listed but absent). ``message`` is the one-line text (names the file).
+    """
+
+    kind: str
+    path: str
+    message: str
+    topic: str | None = None
+    log_time_ns: int | None = None
+    count: int = 1
+
+
+def bag_files(paths: str | Path | Sequence[str | Path], *,
+              issues: list[ReadIssue] | None = None) -> list[Path]:
+    """Resolve a file, a rosbag2 directory or a list of files to the MCAP files to read.
+
+    A directory: the files ``metadata.yaml`` lists (``relative_file_paths``, relative to the
+    directory, or, as older rosbag2 wrote them, to its parent), then any part ``DIR_<i>.mcap``
+    numbered after them (the part a killed writer had open: ``metadata.yaml`` is rewritten
+    when a part is finished); other unlisted files are not read. Without ``metadata.yaml``,
+    every ``*.mcap`` in it, sorted by name (``NAME_2.mcap`` before ``NAME_10.mcap``).
+
+    Raises:
+        BagError: no such file or directory, no MCAP file in a directory, a ``metadata.yaml``
+            that is not UTF-8 YAML with a ``relative_file_paths`` list.
+    """
     items = [paths] if isinstance(paths, (str, Path)) else list(paths)
     out: list[Path] = []
     for item in items:
         p = Path(item)
         if p.is_dir():
             meta = p / "metadata.yaml"
-            files: list[Path] = []
-            if meta.is_file():
-                import yaml
-
-                try:
-                    info = yaml.safe_load(meta.read_text(encoding="utf-8"))
-                    rel = info["rosbag2_bagfile_information"]["relative_file_paths"]
-                    files = [p / r for r in rel]
-                except (KeyError, TypeError, yaml.YAMLError):
-                    files = []
-            if not files:
-                files = sorted(p.glob("*.mcap"))
+            files = (_listed_files(p, meta, issues) if meta.is_file()
+                     else sorted(p.glob("*.mcap"), key=_natural_key))
             if not files:
                 raise BagError(f"{p}: no .mcap files in the bag directory")
             out.extend(files)
         elif p.is_file():
             out.append(p)
+        elif p.exists():
+            raise BagError(f"{p}: not a regular file or directory (a device or pipe?)")
         else:
             raise BagError(f"{p}: no such bag file or directory")
     return out
 
 
-def _iter_file(path: Path, topics: frozenset[str] | None
-               ) -> Iterator[tuple[int, str, str, bytes, bytes]]:
-    """``(log_time, topic, msgtype, data, schema data)`` of one file in log-time order."""
-    from mcap.exceptions import McapError
-    from mcap.reader import NonSeekingReader, make_reader
+def _natural_key(p: Path) -> tuple[Any, ...]:
+    import re
 
-    with open(path, "rb") as f:
-        if f.read(8) != b"\x89MCAP0\r\n":
-            raise BagError(f"{path}: not an MCAP file (bad magic)")
-        f.seek(0)
-        summary = None
-        try:
-            reader = make_reader(f)
-            summary = reader.get_summary()
-        except (McapError, ValueError, EOFError, struct.error):
-            summary = None
-        if summary is not None:
-            rows = _fast_rows(path, f, summary, topics)
-            if rows is not None:
-                yield from rows
-                return
-            for schema, channel, message in reader.iter_messages(
-                    topics=list(topics) if topics is not None else None, log_time_order=True):
-                _check(path, schema, channel)
-                yield message.log_time, channel.topic, schema.name, message.data, schema.data
-            return
-        # no summary (writer killed): sequential read up to the last complete record
-        f.seek(0)
-        rows = []
-        try:
-            for schema, channel, message in NonSeekingReader(f).iter_messages(
-                    log_time_order=False):
-                if topics is None or channel.topic in topics:
-                    _check(path, schema, channel)
-                    rows.append((message.log_time, channel.topic, schema.name, message.data,
-                                 schema.data))
-        except BagError:
-            raise
-        except Exception:  # noqa: BLE001, S110 - the truncated tail of a killed writer
-            pass
-        rows.sort(key=lambda r: r[0])
-        yield from rows
+    return tuple(int(t) if t.isdigit() else t for t in re.split(r"(\d+)", p.name))
 
 
+def _listed_files(d: Path, meta: Path, issues: list[ReadIssue] | None) -> list[Path]:
+    import yaml
+
+    try:
+        text = meta.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise BagError(f"{meta}: not UTF-8 (byte {exc.start})") from None
+    except OSError as exc:
+        raise BagError(f"{meta}: cannot read: {exc.strerror or exc}") from None
+    try:
+        info = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" (line {mark.line + 1})" if mark is not None else ""
+        raise BagError(f"{meta}: not valid YAML{where}") from None
+    rel = (info.get("rosbag2_bagfile_information") or {}).get("relative_file_paths") \
+        if isinstance(info, dict) else None
+    if not isinstance(rel, list) or not all(isinstance(r, str) for r in rel):
+        raise BagError(f"{meta}: no rosbag2_bagfile_information.relative_file_paths list "
+                       "(not a rosbag2 metadata file?)")
+    files: list[Path] = []
+    for r in rel:
+        f = d / r
+        if not f.is_file() and (d.parent / r).is_file():
+            f = d.parent / r   # rosbag2 before Humble: paths relative to the parent
+        if f.is_file():
+            files.append(f)
+        elif issues is not None:
+            issues.append(ReadIssue("missing_file", str(d), f"{meta}: lists '{r}', which is "
+                                    "missing (not read)"))
+    # parts after the listed ones (DIR_<i>.mcap, i above every listed i): the part a killed
+    # writer had open (metadata.yaml is rewritten when a part is finished): read them
+    import re
+
+    part = re.compile(rf"{re.escape(d.name)}_(\d+)\.mcap")
+    listed = {f.resolve() for f in files}
+    last = max((int(m.group(1)) for f in files if (m := part.fullmatch(f.name))), default=-1)
+    for extra in sorted(d.glob("*.mcap"), key=_natural_key):
+        if extra.resolve() in listed:
+            continue
+        m = part.fullmatch(extra.name)
+        later = m is not None and int(m.group(1)) > last
+        if later:
+            files.append(extra)
+        if issues is not None:
+            what = ("read: the part in progress when the writer stopped?" if later
+                    else "not read")
+            issues.append(ReadIssue("unlisted_file", str(d), f"{extra}: not listed in "
+                                    f"{meta.name} ({what})"))
+    return files
+
+
+# -- record layouts (https://mcap.dev/spec) ---------------------------------------------------
 _CHUNK_HEAD = struct.Struct("<BQQQQII")
 _MSG_HEAD = struct.Struct("<HIQQ")
 _U64 = struct.Struct("<Q")
-_OP_MESSAGE = 0x05
+_U32 = struct.Struct("<I")
+_U16 = struct.Struct("<H")
+_FOOTER = struct.Struct("<BQQQI")
+_OP_HEADER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK = 0x01, 0x03, 0x04, 0x05, 0x06
+_OP_FOOTER, _OP_DATA_END = 0x02, 0x0F
+
+_MAX_CHUNK_BYTES = 1 << 32
+"""Largest uncompressed chunk accepted (the mcap library's record size limit, 4 GiB)."""
+Row = tuple[int, str, str, bytes, bytes]
+"""``(log_time_ns, topic, msgtype, CDR data, schema data)``."""
 
 
-def _decompress(kind: str, data: bytes, size: int) -> bytes | None:
+def _iter_file(path: Path, topics: frozenset[str] | None, *, crc_check: bool = True,
+               issues: list[ReadIssue] | None = None) -> Iterator[Row]:
+    """The rows of one file in log-time order (ties: file order)."""
+    try:
+        f = open(path, "rb")
+    except OSError as exc:
+        raise BagError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    with f:
+        if f.read(8) != MAGIC:
+            raise BagError(f"{path}: not an MCAP file (bad magic)")
+        rows = _summary_rows(path, f, topics, crc_check)
+        if rows is None:
+            # no summary (writer killed, file cut) or an unreadable one: sequential read
+            f.seek(0)
+            rows = _sequential_rows(path, f.read(), topics, crc_check, issues)
+    if issues is not None:
+        _log_time_issues(path, rows, issues)
+    rows.sort(key=itemgetter(0))
+    yield from rows
+
+
+def _summary_rows(path: Path, f: BinaryIO, topics: frozenset[str] | None,
+                  crc_check: bool) -> list[Row] | None:
+    """Rows (file order) of a file with a readable summary, or ``None`` without one."""
+    from mcap.reader import make_reader
+
+    try:
+        f.seek(0)
+        summary = make_reader(f).get_summary()
+    except Exception:  # noqa: BLE001 - any failure: no usable summary (read sequentially)
+        return None
+    if summary is None:
+        return None
+    if crc_check:
+        _check_section_crcs(path, f)
+    rows = _fast_rows(path, f, summary, topics, crc_check)
+    if rows is not None:
+        return rows
+    return _library_rows(path, f, topics, crc_check)
+
+
+def _library_rows(path: Path, f: BinaryIO, topics: frozenset[str] | None,
+                  crc_check: bool) -> list[Row]:
+    """The mcap library's reading (files the fast reader does not handle), errors as
+    :class:`BagError`."""
+    from mcap.reader import make_reader
+    from mcap.stream_reader import CRCValidationError
+
+    f.seek(0)
+    rows: list[Row] = []
+    try:
+        for schema, channel, message in make_reader(f, validate_crcs=crc_check).iter_messages(
+                topics=list(topics) if topics is not None else None, log_time_order=False):
+            _check(path, schema, channel)
+            rows.append((message.log_time, channel.topic, schema.name, message.data,
+                         schema.data))
+    except BagError:
+        raise
+    except CRCValidationError as exc:
+        raise BagError(f"{path}: {exc}: the file was modified or damaged (--no-crc-check "
+                       "reads it anyway)") from None
+    except Exception as exc:  # noqa: BLE001 - the library raises many kinds
+        raise BagError(f"{path}: unreadable MCAP ({type(exc).__name__}: {exc})") from None
+    return rows
+
+
+def _check_section_crcs(path: Path, f: BinaryIO) -> None:
+    """Check the summary CRC (footer) and the data section CRC (DataEnd) when stored."""
+    size = f.seek(0, 2)
+    fpos = size - 8 - _FOOTER.size
+    if fpos < 8:
+        return
+    f.seek(fpos)
+    op, _len, summary_start, _offsets, summary_crc = _FOOTER.unpack(f.read(_FOOTER.size))
+    if op != _OP_FOOTER:
+        return
+    if summary_start and summary_crc:
+        f.seek(summary_start)
+        got = zlib.crc32(f.read(fpos + _FOOTER.size - 4 - summary_start))
+        if got != summary_crc:
+            raise BagError(f"{path}: summary section at byte {summary_start}: CRC mismatch "
+                           f"(stored 0x{summary_crc:08x}, computed 0x{got:08x}): the file was "
+                           "modified or damaged (--no-crc-check reads it anyway)")
+    dpos = (summary_start or fpos) - 13
+    if dpos < 8:
+        return
+    f.seek(dpos)
+    head = f.read(13)
+    if len(head) != 13 or head[0] != _OP_DATA_END:
+        return
+    data_crc = _U32.unpack_from(head, 9)[0]
+    if not data_crc:
+        return
+    f.seek(0)
+    got, left = 0, dpos
+    while left > 0:
+        block = f.read(min(left, 1 << 24))
+        if not block:
+            break
+        got = zlib.crc32(block, got)
+        left -= len(block)
+    if got != data_crc:
+        raise BagError(f"{path}: data section (bytes 0-{dpos}): CRC mismatch (stored "
+                       f"0x{data_crc:08x}, computed 0x{got:08x}): the file was modified or "
+                       "damaged (--no-crc-check reads it anyway)")
+
+
+def _decompress(path: Path, offset: int, kind: str, data: bytes, size: int, crc: int,
+                crc_check: bool) -> bytes:
+    """A chunk's records, decompressed and (``crc_check``) checked against ``crc``."""
+    where = f"{path}: chunk at byte {offset}"
+    if size > _MAX_CHUNK_BYTES:
+        raise BagError(f"{where}: the header says {size} bytes uncompressed (more than "
+                       f"{_MAX_CHUNK_BYTES}: corrupt)")
     if kind == "":
-        return data
-    if kind == "zstd":
-        import zstandard
+        recs = data
+    elif kind in ("zstd", "lz4"):
+        try:
+            if kind == "zstd":
+                import zstandard
 
-        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
-    if kind == "lz4":
-        import lz4.frame
+                recs = zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+            else:
+                import lz4.frame
 
-        return lz4.frame.decompress(data)
-    return None
+                recs = lz4.frame.decompress(data)
+        except Exception as exc:  # noqa: BLE001 - zstandard.ZstdError, lz4's RuntimeError
+            raise BagError(f"{where}: corrupt {kind} data ({exc})") from None
+    else:
+        raise BagError(f"{where}: unsupported compression {kind!r}")
+    if len(recs) != size:
+        raise BagError(f"{where}: {len(recs)} bytes uncompressed, the chunk header says {size}")
+    if crc_check and crc:
+        got = zlib.crc32(recs)
+        if got != crc:
+            raise BagError(f"{where}: CRC mismatch (stored 0x{crc:08x}, computed 0x{got:08x}): "
+                           "the file was modified or damaged (--no-crc-check reads it anyway)")
+    return recs
 
 
-def _fast_rows(path: Path, f: BinaryIO, summary: Any, topics: frozenset[str] | None
-               ) -> list[tuple[int, str, str, bytes, bytes]] | None:
-    """Every wanted message of a chunked file with summary, read chunk by chunk with one
-    tight loop per chunk (the mcap library builds several objects per message).
+def _fast_rows(path: Path, f: BinaryIO, summary: Any, topics: frozenset[str] | None,
+               crc_check: bool) -> list[Row] | None:
+    """Every wanted message of a chunked file with summary (file order), read chunk by chunk
+    with one tight loop per chunk (the mcap library builds several objects per message).
 
-    Same order as ``iter_messages(log_time_order=True)``: log time, then file position.
     Returns ``None`` (caller uses the mcap library) for anything unusual: no chunk index,
-    a message on a channel the summary lacks, unknown compression, a malformed chunk.
+    a message on a channel the summary lacks, a record that does not parse. A chunk that
+    does not decompress or fails its CRC raises :class:`BagError`.
     """
     chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
     if not chunks:
@@ -145,12 +338,9 @@ def _fast_rows(path: Path, f: BinaryIO, summary: Any, topics: frozenset[str] | N
                 bad[cid] = (schema, ch)
             else:
                 wanted[cid] = (ch.topic, schema.name, schema.data)
-    rows: list[tuple[int, str, str, bytes, bytes]] = []
+    rows: list[Row] = []
     if not wanted and not bad:
         return rows
-    unpack_msg = _MSG_HEAD.unpack_from
-    unpack_u64 = _U64.unpack_from
-    append = rows.append
     try:
         for ci in chunks:
             offsets = ci.message_index_offsets
@@ -158,43 +348,200 @@ def _fast_rows(path: Path, f: BinaryIO, summary: Any, topics: frozenset[str] | N
                 continue
             f.seek(ci.chunk_start_offset)
             buf = f.read(ci.chunk_length)
-            op, _length, _t0, _t1, size, _crc, n = _CHUNK_HEAD.unpack_from(buf, 0)
-            if op != 0x06:
+            op, _length, _t0, _t1, size, crc, n = _CHUNK_HEAD.unpack_from(buf, 0)
+            if op != _OP_CHUNK:
                 return None
             pos = _CHUNK_HEAD.size
             kind = buf[pos:pos + n].decode("utf-8")
             pos += n
-            rlen = unpack_u64(buf, pos)[0]
+            rlen = _U64.unpack_from(buf, pos)[0]
             pos += 8
             if pos + rlen > len(buf):
                 return None
-            recs = _decompress(kind, buf[pos:pos + rlen], size)
-            if recs is None or len(recs) != size:
-                return None
-            pos, end = 0, len(recs)
-            while pos < end:
-                op = recs[pos]
-                start = pos + 9
-                pos = start + unpack_u64(recs, pos + 1)[0]
-                if op == _OP_MESSAGE:
-                    cid, _seq, log_time, _pub = unpack_msg(recs, start)
-                    item = wanted.get(cid)
-                    if item is not None:
-                        append((log_time, item[0], item[1], recs[start + 22:pos], item[2]))
-                    elif cid in bad:
-                        _check(path, *bad[cid])
-                    elif cid not in known:
-                        return None
-            if pos != end:
+            recs = _decompress(path, ci.chunk_start_offset, kind, buf[pos:pos + rlen], size,
+                               crc, crc_check)
+            if not _chunk_messages(path, recs, wanted, bad, known, rows, None):
                 return None
     except BagError:
         raise
-    except (struct.error, ValueError, OSError, ImportError):
+    except (struct.error, ValueError, OSError):
         return None
-    except Exception:  # noqa: BLE001 - zstandard/lz4 errors: let the mcap library report
-        return None
-    rows.sort(key=itemgetter(0))
     return rows
+
+
+def _chunk_messages(path: Path, recs: bytes, wanted: dict[int, tuple[str, str, bytes]],
+                    bad: dict[int, tuple[Any, Any]], known: set[int] | None, rows: list[Row],
+                    registry: _Registry | None) -> bool:
+    """Append the wanted messages of one chunk's records to ``rows``; ``False`` if a record
+    does not parse or names an unknown channel. ``registry`` (sequential reading) takes the
+    Schema and Channel records found in the chunk."""
+    unpack_msg = _MSG_HEAD.unpack_from
+    unpack_u64 = _U64.unpack_from
+    append = rows.append
+    pos, end = 0, len(recs)
+    while pos < end:
+        op = recs[pos]
+        start = pos + 9
+        pos = start + unpack_u64(recs, pos + 1)[0]
+        if op == _OP_MESSAGE:
+            cid, _seq, log_time, _pub = unpack_msg(recs, start)
+            item = wanted.get(cid)
+            if item is not None:
+                append((log_time, item[0], item[1], recs[start + 22:pos], item[2]))
+            elif cid in bad:
+                _check(path, *bad[cid])
+            elif known is not None and cid not in known:
+                return False
+        elif registry is not None and op in (_OP_SCHEMA, _OP_CHANNEL):
+            registry.add(op, recs[start:pos])
+    return pos == end
+
+
+class _Registry:
+    """Schemas and channels met while reading sequentially; fills ``wanted`` and ``bad`` as
+    :func:`_fast_rows` does from the summary."""
+
+    def __init__(self, path: Path, topics: frozenset[str] | None) -> None:
+        self.path, self.topics = path, topics
+        self.schemas: dict[int, tuple[str, bytes]] = {}
+        self.wanted: dict[int, tuple[str, str, bytes]] = {}
+        self.bad: dict[int, tuple[Any, Any]] = {}
+
+    def add(self, op: int, body: bytes) -> None:
+        if op == _OP_SCHEMA:
+            sid = _U16.unpack_from(body, 0)[0]
+            name, pos = _string(body, 2)
+            _enc, pos = _string(body, pos)
+            n = _U32.unpack_from(body, pos)[0]
+            self.schemas[sid] = (name, body[pos + 4:pos + 4 + n])
+            return
+        cid, sid = struct.unpack_from("<HH", body, 0)
+        topic, pos = _string(body, 4)
+        encoding, pos = _string(body, pos)
+        if self.topics is not None and topic not in self.topics:
+            return
+        schema = self.schemas.get(sid)
+        if schema is None or encoding != "cdr":
+            self.bad[cid] = (None if schema is None else _Named(*schema),
+                             _Channel(topic, encoding))
+        else:
+            self.wanted[cid] = (topic, schema[0], schema[1])
+
+
+class _Named(NamedTuple):
+    name: str
+    data: bytes
+
+
+class _Channel(NamedTuple):
+    topic: str
+    message_encoding: str
+
+
+def _string(buf: bytes, pos: int) -> tuple[str, int]:
+    n = _U32.unpack_from(buf, pos)[0]
+    end = pos + 4 + n
+    if end > len(buf):
+        raise struct.error("string runs past the record")
+    return buf[pos + 4:end].decode("utf-8"), end
+
+
+def _sequential_rows(path: Path, data: bytes, topics: frozenset[str] | None, crc_check: bool,
+                     issues: list[ReadIssue] | None) -> list[Row]:
+    """Rows (file order) of a file read record by record, up to the last complete one."""
+    reg = _Registry(path, topics)
+    rows: list[Row] = []
+    n = len(data)
+    pos = 8
+    stop = ""   # why reading stopped before DataEnd ("" = it reached DataEnd)
+    header = False
+    while True:
+        if pos + 9 > n:
+            stop = "file ends" if pos == n else "incomplete record"
+            break
+        op = data[pos]
+        end = pos + 9 + _U64.unpack_from(data, pos + 1)[0]
+        if end > n:
+            stop = "incomplete record"
+            break
+        if not header:
+            if op != _OP_HEADER:
+                raise BagError(f"{path}: not an MCAP file (no header record after the magic)")
+            header = True
+        body = data[pos + 9:end]
+        try:
+            if op in (_OP_SCHEMA, _OP_CHANNEL):
+                reg.add(op, body)
+            elif op == _OP_MESSAGE:
+                cid, _seq, log_time, _pub = _MSG_HEAD.unpack_from(body, 0)
+                item = reg.wanted.get(cid)
+                if item is not None:
+                    rows.append((log_time, item[0], item[1], body[22:], item[2]))
+                elif cid in reg.bad:
+                    _check(path, *reg.bad[cid])
+            elif op == _OP_CHUNK:
+                _t0, _t1, size, crc = struct.unpack_from("<QQQI", body, 0)
+                kind, p = _string(body, 28)
+                rlen = _U64.unpack_from(body, p)[0]
+                if p + 8 + rlen > len(body):
+                    raise struct.error("the records run past the chunk record")
+                recs = _decompress(path, pos, kind, body[p + 8:p + 8 + rlen], size, crc,
+                                   crc_check)
+                if not _chunk_messages(path, recs, reg.wanted, reg.bad, None, rows, reg):
+                    raise struct.error("a record runs past the chunk")
+            elif op == _OP_DATA_END:
+                dcrc = _U32.unpack_from(body, 0)[0]
+                if crc_check and dcrc and zlib.crc32(memoryview(data)[:pos]) != dcrc:
+                    raise BagError(f"{path}: data section (bytes 0-{pos}): CRC mismatch: the "
+                                   "file was modified or damaged (--no-crc-check reads it "
+                                   "anyway)")
+                break
+        except (struct.error, UnicodeDecodeError) as exc:
+            if op == _OP_CHUNK:
+                raise BagError(f"{path}: chunk at byte {pos}: malformed records ({exc})"
+                               ) from None
+            raise BagError(f"{path}: record at byte {pos} (opcode 0x{op:02x}) is malformed "
+                           f"({exc})") from None
+        pos = end
+    if not header:
+        raise BagError(f"{path}: not an MCAP file (ends at byte {n}, before its header record)")
+    if issues is not None:
+        last = max((r[0] for r in rows), default=None)
+        tail = "" if last is None else f", the last logged at {last * 1e-9:.3f} s"
+        if stop:
+            text = (f"{path}: truncated at byte {pos} of {n} ({stop}; no summary: the writer "
+                    f"was killed, or the file was cut or damaged): {len(rows)} messages "
+                    f"read{tail}; anything later is lost")
+        else:
+            text = (f"{path}: summary or footer unreadable (damaged?): read sequentially to "
+                    f"the end of its data, {len(rows)} messages{tail}")
+        issues.append(ReadIssue("truncated" if stop else "summary_unreadable", str(path),
+                                text, log_time_ns=last))
+    return rows
+
+
+def _log_time_issues(path: Path, rows: list[Row], issues: list[ReadIssue]) -> None:
+    """A ``log_time_back`` issue for each topic whose log times decrease in file order."""
+    if len(rows) < 2:
+        return
+    import numpy as np
+
+    lt = np.fromiter(map(itemgetter(0), rows), dtype=np.uint64, count=len(rows))
+    if not np.any(lt[1:] < lt[:-1]):
+        return
+    last: dict[str, int] = {}
+    back: dict[str, list[int]] = {}
+    for t, topic, *_rest in rows:
+        prev = last.get(topic)
+        if prev is not None and t < prev:
+            back.setdefault(topic, []).append(t)
+        last[topic] = t if prev is None else max(prev, t)
+    for topic, times in back.items():
+        issues.append(ReadIssue(
+            "log_time_back", str(path),
+            f"{path}: topic '{topic}': log time goes back {len(times)} times in file order "
+            f"(first to {times[0] * 1e-9:.3f} s): replayed in log-time order, not as recorded",
+            topic=topic, log_time_ns=times[0], count=len(times)))
 
 
 def _check(path: Path, schema: Any, channel: Any) -> None:
@@ -205,8 +552,16 @@ def _check(path: Path, schema: Any, channel: Any) -> None:
         raise BagError(f"{path}: topic '{channel.topic}' has no schema (message type unknown)")
 
 
+def _merged(paths: str | Path | Sequence[str | Path], topics: Iterable[str] | None,
+            crc_check: bool, issues: list[ReadIssue] | None) -> Iterator[Row]:
+    wanted = frozenset(topics) if topics is not None else None
+    streams = [_iter_file(p, wanted, crc_check=crc_check, issues=issues)
+               for p in bag_files(paths, issues=issues)]
+    return streams[0] if len(streams) == 1 else heapq.merge(*streams, key=itemgetter(0))
+
+
 def read_bag(paths: str | Path | Sequence[str | Path], *, topics: Iterable[str] | None = None,
-             deserialize: bool = True) -> Iterator[BagMessage]:
+             deserialize: bool = True, crc_check: bool = True) -> Iterator[BagMessage]:
     """Yield the messages of a bag in log-time order.
 
     Args:
@@ -214,16 +569,15 @@ def read_bag(paths: str | Path | Sequence[str | Path], *, topics: Iterable[str] 
         topics: Only these topics (default: all).
         deserialize: Deserialise with ``rclpy.serialization.deserialize_message`` (default);
             ``False`` yields the raw CDR bytes.
+        crc_check: Check chunk (and stored data/summary) CRCs (default).
 
     Raises:
-        BagError: missing file, not an MCAP/ROS 2 bag, or a message type with no Python class.
+        BagError: missing file, not an MCAP/ROS 2 bag, a CRC mismatch, a corrupt chunk, or a
+            message type with no Python class.
     """
     from rclpy.serialization import deserialize_message
 
-    wanted = frozenset(topics) if topics is not None else None
-    streams = [_iter_file(p, wanted) for p in bag_files(paths)]
-    merged = streams[0] if len(streams) == 1 else heapq.merge(*streams, key=lambda r: r[0])
-    for log_time, topic, msgtype, data, _schema in merged:
+    for log_time, topic, msgtype, data, _schema in _merged(paths, topics, crc_check, None):
         if deserialize:
             try:
                 msg = deserialize_message(data, message_class(msgtype))
@@ -248,18 +602,19 @@ class RawMessage(NamedTuple):
 
 
 def read_bag_raw(paths: str | Path | Sequence[str | Path], *,
-                 topics: Iterable[str] | None = None) -> Iterator[RawMessage]:
+                 topics: Iterable[str] | None = None, crc_check: bool = True,
+                 issues: list[ReadIssue] | None = None) -> Iterator[RawMessage]:
     """Yield the undecoded messages of a bag in log-time order (as :func:`read_bag` with
     ``deserialize=False``, plus each channel's schema text: what a fast decoder checks
     before it trusts its hard-coded layout).
 
+    ``issues``: a list that receives a :class:`ReadIssue` for each non-fatal problem
+    (truncated file, log time going back, unlisted or missing files of a directory).
+
     Raises:
-        BagError: missing file, not an MCAP/ROS 2 bag.
+        BagError: missing file, not an MCAP/ROS 2 bag, a CRC mismatch, a corrupt chunk.
     """
-    wanted = frozenset(topics) if topics is not None else None
-    streams = [_iter_file(p, wanted) for p in bag_files(paths)]
-    merged = streams[0] if len(streams) == 1 else heapq.merge(*streams, key=lambda r: r[0])
-    for row in merged:
+    for row in _merged(paths, topics, crc_check, issues):
         yield RawMessage(*row)
 
 

@@ -1,17 +1,42 @@
 """Bags to stream samples: the adapter between rosbag2 MCAP files and the ROS-free replay.
 
-:func:`read_bag_samples` converts every sensor message exactly as ``fdi_node`` does
-(:mod:`spacecraft_fdi.ros.convert`); :func:`replay_bag` reads a bag and runs
+:func:`read_bag_checked` converts every sensor message exactly as ``fdi_node`` does
+(:mod:`spacecraft_fdi.ros.convert`) and reports what is wrong with the bag
+(:class:`BagReport`); :func:`read_bag_samples` is the same reading, strict about malformed
+messages, without the report; :func:`replay_bag` reads a bag and runs
 :func:`spacecraft_fdi.fdi.replay.replay_samples` on it.
+
+What the report checks (design notes: ``docs/fault-catalogue.md``, ``docs/detection.md``):
+
+* **file level** (from :mod:`spacecraft_fdi.bag.reader`): a file without summary (truncated or
+  written by a killed process) read up to its last complete record; log times that go back
+  in file order; files of a rosbag2 directory not listed in ``metadata.yaml`` or missing;
+* **malformed messages**: a sensor message that does not convert (a JointState without
+  wheel1..3 or with mismatched lengths, CDR that does not deserialise) is skipped and
+  counted with its log time, as ``fdi_node`` skips and counts it (``conversion_errors``), so
+  the node's own log always replays. A topic of the wrong *type* is still an error: that is
+  a different bag, not a bad message;
+* **per stream**, from the message stamps in log-time order: no message at all; zero
+  (unset) stamps (every stamp 0, or a 0 after the stream's first sample: a first stamp of 0
+  is a simulation clock starting at 0); single stamps far ahead of both neighbours (spikes,
+  then left out of the checks below); stamps going back (or repeating); **sample gaps**:
+  intervals between successive new stamps longer than :data:`GAP_FACTOR` × the stream's
+  median interval (its nominal period, estimated from the bag), with the samples they lose;
+  a stream starting later or ending earlier than the bag by more than that.
+
+Times in warnings are seconds from the bag start (``BagSamples.start_s``, the replay
+summary's ``start_stamp``: the same clock as its ``alarms``), except log times (the MCAP log
+clock, absolute seconds), which say so.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from spacecraft_fdi.errors import BagError
+from spacecraft_fdi.errors import BagError, MessageError
 from spacecraft_fdi.fdi.core import FdiConfig, FdiOutput
 from spacecraft_fdi.fdi.replay import (
     TRUTH_FAULTS_TOPIC,
@@ -21,10 +46,116 @@ from spacecraft_fdi.fdi.replay import (
 )
 from spacecraft_fdi.signals import DEFAULT_TOPICS
 
+GAP_FACTOR = 1.5
+"""A sample gap is an interval longer than this many nominal (median) periods."""
+MAX_LISTED = 100
+"""At most this many gaps (and skipped-message log times) are listed per stream in the JSON
+(the counts are always complete)."""
+_SHOWN = 5
+"""Times named in a warning line."""
+
+
+@dataclass(frozen=True)
+class BagWarning:
+    """One thing wrong with a bag that replay goes on with (``--strict``: exit 2).
+
+    ``kind``: ``truncated``, ``summary_unreadable``, ``log_time_back``, ``unlisted_file``,
+    ``missing_file`` (file level), ``malformed`` (messages skipped), ``missing_stream``,
+    ``zero_stamps``, ``stamp_spikes``, ``stamps_back``, ``gaps``, ``late_start``,
+    ``early_end`` (per stream).
+    ``source``: the file or topic at fault. ``time_s``: s from the bag start (stamp clock);
+    ``log_time_s``: absolute MCAP log time (s); ``count``: how many occurrences;
+    ``times``: their times (s from bag start, or log times for ``malformed``,
+    ``zero_stamps``, ``log_time_back``), at most :data:`MAX_LISTED`.
+    """
+
+    kind: str
+    source: str
+    message: str
+    time_s: float | None = None
+    log_time_s: float | None = None
+    count: int = 1
+    times: tuple[float, ...] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        """The replay JSON's ``warnings`` entry."""
+        out: dict[str, Any] = {"kind": self.kind, "source": self.source, "count": self.count,
+                               "message": self.message}
+        if self.time_s is not None:
+            out["time"] = round(self.time_s, 6)
+        if self.log_time_s is not None:
+            out["log_time"] = round(self.log_time_s, 6)
+        if self.times:
+            out["times"] = [round(t, 6) for t in self.times]
+        return out
+
+
+@dataclass(frozen=True)
+class StreamGaps:
+    """Sample gaps of one stream (from its stamps; ``period_s`` = median interval, s)."""
+
+    topic: str
+    samples: int
+    period_s: float | None
+    count: int = 0
+    missing_samples: int = 0
+    longest_s: float = 0.0
+    gaps: tuple[tuple[float, float], ...] = ()
+    """``(time_s from bag start of the last sample before the gap, gap length_s)``, at most
+    :data:`MAX_LISTED`."""
+
+    def to_dict(self) -> dict[str, Any]:
+        """The replay JSON's ``stream_gaps`` entry."""
+        return {"topic": self.topic, "samples": self.samples,
+                "period_s": None if self.period_s is None else round(self.period_s, 9),
+                "count": self.count, "missing_samples": self.missing_samples,
+                "longest_s": round(self.longest_s, 6),
+                "gaps": [{"time": round(t, 6), "length_s": round(d, 6)} for t, d in self.gaps]}
+
+
+@dataclass(frozen=True)
+class BagReport:
+    """What :func:`read_bag_checked` found wrong with a bag."""
+
+    warnings: tuple[BagWarning, ...] = ()
+    stream_gaps: dict[str, StreamGaps] = field(default_factory=dict)
+    skipped: dict[str, int] = field(default_factory=dict)
+    """topic -> malformed messages skipped."""
+
+    def summary_fields(self) -> dict[str, Any]:
+        """``warnings`` and ``stream_gaps`` for the replay JSON."""
+        return {"warnings": [w.to_dict() for w in self.warnings],
+                "stream_gaps": {s: g.to_dict() for s, g in self.stream_gaps.items()}}
+
+
+@dataclass(frozen=True)
+class CheckedBag:
+    """Samples and report of :func:`read_bag_checked`."""
+
+    samples: BagSamples
+    report: BagReport
+
 
 def read_bag_samples(path: str | Path | Sequence[str | Path], *,
-                     topics: dict[str, str] | None = None, fast: bool = True) -> BagSamples:
-    """Read the sensor streams (and ``/truth/faults`` if present) of a bag.
+                     topics: dict[str, str] | None = None, fast: bool = True,
+                     crc_check: bool = True) -> BagSamples:
+    """Read the sensor streams (and ``/truth/faults`` if present) of a bag, strictly: a
+    malformed sensor message raises (see :func:`read_bag_checked` for the lenient reading
+    with a report, what ``replay`` and ``calibrate`` use).
+
+    Raises:
+        BagError: unreadable bag (CRC mismatch, corrupt chunk...), or none of the sensor
+            topics in it.
+        MessageError: a sensor message of the wrong type or with bad joint names.
+    """
+    return _read(path, topics=topics, fast=fast, crc_check=crc_check, skip_malformed=False
+                 ).samples
+
+
+def read_bag_checked(path: str | Path | Sequence[str | Path], *,
+                     topics: dict[str, str] | None = None, fast: bool = True,
+                     crc_check: bool = True) -> CheckedBag:
+    """Read the sensor streams (and ``/truth/faults`` if present) of a bag, and check it.
 
     Only the sensor topics and ``/truth/faults`` are read (other chunks are skipped through
     the MCAP chunk index). Each sensor message goes through
@@ -32,31 +163,47 @@ def read_bag_samples(path: str | Path | Sequence[str | Path], *,
     installed definition (exactly the ``(stamp, values)`` of ``deserialize_message`` +
     ``msg_to_sample``, strict), else, or for any buffer the fast decoder does not accept,
     through ``deserialize_message`` + :func:`~spacecraft_fdi.ros.convert.msg_to_sample`
-    (the ``fdi_node`` path). ``fast=False`` takes the generic path for every message.
+    (the ``fdi_node`` path); a message that path refuses is skipped and reported.
+    ``fast=False`` takes the generic path for every message.
 
     Args:
         path: ``.mcap`` file, rosbag2 directory or list of split files.
         topics: stream -> topic (default :data:`spacecraft_fdi.signals.DEFAULT_TOPICS`).
         fast: Use the fast CDR decoders where they apply (default).
+        crc_check: Check chunk CRCs (and data/summary CRCs where stored); default on.
 
     Raises:
-        BagError: unreadable bag, or none of the sensor topics in it.
-        MessageError: a sensor message of the wrong type or with bad joint names.
+        BagError: unreadable bag (CRC mismatch, corrupt chunk, not MCAP...), or no message
+            on any sensor topic (every sensor message malformed included).
+        MessageError: a sensor topic of the wrong message type.
     """
+    return _read(path, topics=topics, fast=fast, crc_check=crc_check, skip_malformed=True)
+
+
+def _read(path: str | Path | Sequence[str | Path], *, topics: dict[str, str] | None,
+          fast: bool, crc_check: bool, skip_malformed: bool) -> CheckedBag:
     from rclpy.serialization import deserialize_message
 
-    from spacecraft_fdi.bag import read_bag_raw
+    from spacecraft_fdi.bag.reader import ReadIssue, read_bag_raw
     from spacecraft_fdi.bag.schema import message_class
-    from spacecraft_fdi.ros.convert import cdr_sample_decoder, msg_to_sample, msg_to_truth
+    from spacecraft_fdi.ros.convert import (
+        STREAM_MSGTYPES,
+        cdr_sample_decoder,
+        msg_to_sample,
+        msg_to_truth,
+    )
 
     topic_map = dict(topics or DEFAULT_TOPICS)
     by_topic = {t: s for s, t in topic_map.items()}
     samples: list[tuple[str, float, tuple[float, ...]]] = []
-    counts = {s: 0 for s in topic_map}
+    stamps: dict[str, list[float]] = {s: [] for s in topic_map}
+    zeros: dict[str, list[int]] = {}
+    skipped: dict[str, list[tuple[int, str]]] = {}
     onset = None
     wanted = [*by_topic, TRUTH_FAULTS_TOPIC]
     classes: dict[str, Any] = {}
     decoders: dict[tuple[str, str, bytes], Any] = {}
+    issues: list[ReadIssue] = []
 
     def decode(topic: str, msgtype: str, data: bytes) -> Any:
         cls = classes.get(msgtype)
@@ -65,15 +212,22 @@ def read_bag_samples(path: str | Path | Sequence[str | Path], *,
         try:
             return deserialize_message(data, cls)
         except Exception as exc:  # noqa: BLE001 - rclpy raises plain exceptions
-            raise BagError(f"{path}: topic '{topic}': cannot deserialise a {msgtype}: "
+            raise BagError(f"{_where(path)}topic '{topic}': cannot deserialise a {msgtype}: "
                            f"{exc}") from None
 
     append = samples.append
     # raw CDR first: ground truth is only decoded until the onset is found
-    for _log_time, topic, msgtype, data, schema in read_bag_raw(path, topics=wanted):
+    for log_time, topic, msgtype, data, schema in read_bag_raw(
+            path, topics=wanted, crc_check=crc_check, issues=issues):
         if topic == TRUTH_FAULTS_TOPIC:
             if onset is None:
-                stamp, vals = msg_to_truth("truth_faults", decode(topic, msgtype, data))
+                try:
+                    stamp, vals = msg_to_truth("truth_faults", decode(topic, msgtype, data))
+                except (BagError, MessageError, KeyError, ValueError, TypeError) as exc:
+                    if not skip_malformed:
+                        raise
+                    skipped.setdefault(topic, []).append((log_time, _reason(exc, topic)))
+                    continue
                 n = len(vals) // 2
                 if any(v != 0.0 for v in vals[:n]):
                     onset = stamp
@@ -83,29 +237,203 @@ def read_bag_samples(path: str | Path | Sequence[str | Path], *,
         try:
             fastdec = decoders[key]
         except KeyError:
+            if msgtype != STREAM_MSGTYPES[stream]:
+                raise MessageError(f"{_where(path)}topic '{topic}': expected a "
+                                   f"{STREAM_MSGTYPES[stream]}, got {msgtype}") from None
             fastdec = decoders[key] = (cdr_sample_decoder(stream, msgtype, schema)
                                        if fast else None)
         got = fastdec(data) if fastdec is not None else None
         if got is None:
-            stamp, vals = msg_to_sample(stream, decode(topic, msgtype, data), topic=topic)
+            try:
+                stamp, vals = msg_to_sample(stream, decode(topic, msgtype, data), topic=topic)
+            except (BagError, MessageError) as exc:
+                if not skip_malformed:
+                    raise
+                skipped.setdefault(topic, []).append((log_time, _reason(exc, topic)))
+                continue
         else:
             stamp, vals = got[0] * 1e-9, got[1]
+        seen = stamps[stream]
+        if stamp == 0.0 and seen:   # a first stamp of 0 is sim time starting at 0
+            zeros.setdefault(stream, []).append(log_time)
         append((stream, stamp, vals))
-        counts[stream] += 1
+        seen.append(stamp)
     if not samples:
-        raise BagError(f"{path}: none of the topics {sorted(by_topic)} has a message "
+        lost = (f" ({sum(map(len, skipped.values()))} malformed messages skipped)"
+                if skipped else "")
+        raise BagError(f"{path}: none of the topics {sorted(by_topic)} has a message{lost} "
                        "(is this a spacecraft_fdi bag? see the README's topic table)")
-    return BagSamples(samples=samples, fault_onset_s=onset, counts=counts)
+    data_out = BagSamples(samples=samples, fault_onset_s=onset,
+                          counts={s: len(v) for s, v in stamps.items()})
+    report = _report(data_out, topic_map, stamps, zeros, skipped, issues)
+    return CheckedBag(samples=data_out, report=report)
+
+
+def _where(path: Any) -> str:
+    return f"{path}: " if isinstance(path, (str, Path)) else ""
+
+
+def _reason(exc: Exception, topic: str) -> str:
+    """The error's text after its ``[FILE: ]topic 'T': `` prefix (the warning names both)."""
+    text = str(exc)
+    prefix = f"topic '{topic}': "
+    i = text.find(prefix)
+    return text[i + len(prefix):] if i >= 0 else text
+
+
+def _times(ts: Sequence[float]) -> str:
+    shown = ", ".join(f"{t:.3f}" for t in ts[:_SHOWN])
+    return shown + (f", ... ({len(ts) - _SHOWN} more)" if len(ts) > _SHOWN else "")
+
+
+def _report(data: BagSamples, topic_map: dict[str, str], stamps: dict[str, list[float]],
+            zeros: dict[str, list[int]], skipped: dict[str, list[tuple[int, str]]],
+            issues: Sequence[Any]) -> BagReport:
+    import numpy as np
+
+    arrays = {s: np.asarray(v, dtype=float) for s, v in stamps.items()}
+    # = data.start_s (the min over every sample), from the arrays: 10x faster
+    start = min((float(a.min()) for a in arrays.values() if a.size), default=0.0)
+    warnings: list[BagWarning] = []
+    for i in issues:
+        warnings.append(BagWarning(
+            i.kind, i.topic or i.path, i.message, count=i.count,
+            log_time_s=None if i.log_time_ns is None else i.log_time_ns * 1e-9))
+    for topic, items in skipped.items():
+        reasons = sorted({r for _t, r in items})
+        lt = [t * 1e-9 for t, _r in items]
+        more = f"; and {len(reasons) - 1} other kinds" if len(reasons) > 1 else ""
+        warnings.append(BagWarning(
+            "malformed", topic,
+            f"topic '{topic}': skipped {len(items)} malformed messages ({reasons[0]}{more}) "
+            f"at log times {_times(lt)} s", log_time_s=lt[0], count=len(items),
+            times=tuple(lt[:MAX_LISTED])))
+    gaps_out: dict[str, StreamGaps] = {}
+    spans: dict[str, tuple[float, float, float]] = {}
+    for stream, topic in topic_map.items():
+        name = f"stream '{stream}' (topic {topic})"
+        st = arrays[stream]
+        if st.size == 0:
+            lost = len(skipped.get(topic, ()))
+            why = f"all {lost} of its messages malformed" if lost else "no message"
+            warnings.append(BagWarning(
+                "missing_stream", topic,
+                f"{name}: {why} in the bag: every residual that reads it stays STALE"))
+            gaps_out[stream] = StreamGaps(topic=topic, samples=0, period_s=None)
+            continue
+        keep = st != 0.0
+        keep[0] = True
+        nz = st[keep] if keep.any() and st.any() else st[:0]
+        z = zeros.get(stream, [])
+        if z:
+            lt = [t * 1e-9 for t in z]
+            what = (f"every stamp is 0 ({st.size} messages)" if nz.size == 0 else
+                    f"{len(z)} of {st.size} stamps are 0 after the first, at log times "
+                    f"{_times(lt)} s")
+            warnings.append(BagWarning(
+                "zero_stamps", topic, f"{name}: {what} (header.stamp unset)",
+                log_time_s=lt[0], count=len(z), times=tuple(lt[:MAX_LISTED])))
+        if nz.size == 0:
+            gaps_out[stream] = StreamGaps(topic=topic, samples=int(st.size), period_s=None)
+            continue
+        nz = _drop_spikes(nz, name, start, warnings, topic)
+        run_max = np.maximum.accumulate(nz)
+        back = np.flatnonzero(nz[1:] <= run_max[:-1]) + 1   # not newer than all before it
+        if back.size:
+            bt = nz[back] - start
+            first = int(back[0])
+            warnings.append(BagWarning(
+                "stamps_back", topic,
+                f"{name}: {back.size} stamps not newer than an earlier one (going back or "
+                f"repeated), first at t={bt[0]:.3f} s after t={run_max[first - 1] - start:.3f} s",
+                time_s=float(bt[0]), count=int(back.size),
+                times=tuple(float(t) for t in bt[:MAX_LISTED])))
+        adv = np.concatenate(([True], nz[1:] > run_max[:-1]))
+        seq = nz[adv]                              # what the core uses: strictly increasing
+        d = np.diff(seq)
+        period = float(np.median(d)) if d.size else None
+        g = StreamGaps(topic=topic, samples=int(st.size), period_s=period)
+        if period is not None and period > 0.0:
+            spans[stream] = (float(seq[0]), float(seq[-1]), period)
+            big = np.flatnonzero(d > GAP_FACTOR * period)
+            if big.size:
+                lengths = d[big]
+                missing = int(np.sum(np.maximum(np.rint(lengths / period) - 1, 1)))
+                at = seq[big] - start
+                g = StreamGaps(topic=topic, samples=int(st.size), period_s=period,
+                               count=int(big.size), missing_samples=missing,
+                               longest_s=float(lengths.max()),
+                               gaps=tuple((float(t), float(x)) for t, x in
+                                          zip(at[:MAX_LISTED], lengths[:MAX_LISTED],
+                                              strict=True)))
+                k = int(np.argmax(lengths))
+                warnings.append(BagWarning(
+                    "gaps", topic,
+                    f"{name}: {big.size} sample gaps (> {GAP_FACTOR:g} x its {period:.4g} s "
+                    f"period, ~{missing} samples missing), the longest {lengths[k]:.3f} s "
+                    f"after t={at[k]:.3f} s; at t={_times(list(at))} s",
+                    time_s=float(at[0]), count=int(big.size),
+                    times=tuple(float(t) for t in at[:MAX_LISTED])))
+        gaps_out[stream] = g
+    if spans:
+        t0 = min(s[0] for s in spans.values())
+        t1 = max(s[1] for s in spans.values())
+        for stream, (a, b, period) in spans.items():
+            topic = topic_map[stream]
+            name = f"stream '{stream}' (topic {topic})"
+            if a - t0 > GAP_FACTOR * period:
+                warnings.append(BagWarning(
+                    "late_start", topic, f"{name}: first sample at t={a - start:.3f} s, "
+                    f"{a - t0:.3f} s after the first of the other streams", time_s=a - start))
+            if t1 - b > GAP_FACTOR * period:
+                warnings.append(BagWarning(
+                    "early_end", topic, f"{name}: last sample at t={b - start:.3f} s, "
+                    f"{t1 - b:.3f} s before the bag ends", time_s=b - start))
+    return BagReport(warnings=tuple(warnings), stream_gaps=gaps_out,
+                     skipped={t: len(v) for t, v in skipped.items()})
+
+
+def _drop_spikes(nz: Any, name: str, start: float, warnings: list[BagWarning],
+                 topic: str) -> Any:
+    """Remove single stamps far ahead of both neighbours (the next stamp continues from the
+    previous one), with a ``stamp_spikes`` warning: one bad stamp must not turn every later
+    sample into "going back", nor make a gap of its jump (its place is a one-sample gap)."""
+    import numpy as np
+
+    if nz.size < 3:
+        return nz
+    d = np.diff(nz)
+    pos = d[d > 0]
+    if not pos.size:
+        return nz
+    limit = GAP_FACTOR * float(np.median(pos))
+    a, b, c = nz[:-2], nz[1:-1], nz[2:]
+    spike = np.flatnonzero((b - a > limit) & (c < b) & (c >= a) & (c - a <= 2 * limit)) + 1
+    if not spike.size:
+        return nz
+    ahead = nz[spike] - nz[spike - 1]
+    at = nz[spike - 1] - start
+    warnings.append(BagWarning(
+        "stamp_spikes", topic,
+        f"{name}: {spike.size} stamps far ahead of both neighbours (the largest "
+        f"{ahead.max():.6g} s ahead), after t={_times(list(at))} s: left out (their place "
+        "is a gap)",
+        time_s=float(at[0]), count=int(spike.size),
+        times=tuple(float(t) for t in at[:MAX_LISTED])))
+    return np.delete(nz, spike)
 
 
 def replay_bag(path: str | Path | Sequence[str | Path], *, config: FdiConfig,
                engine: str = "stream", callback: Callable[[FdiOutput], None] | None = None,
-               topics: dict[str, str] | None = None) -> ReplayResult:
+               topics: dict[str, str] | None = None, crc_check: bool = True) -> ReplayResult:
     """Read a bag and replay it (see :func:`replay_samples`). ``callback`` gets every
-    :class:`FdiOutput` in tick order (the hook ``replay --out`` uses).
+    :class:`FdiOutput` in tick order (the hook ``replay --out`` uses). The summary also
+    holds ``warnings`` and ``stream_gaps`` (:meth:`BagReport.summary_fields`).
 
     Raises:
         BagError: unreadable bag or no sensor topic.
     """
-    data = read_bag_samples(path, topics=topics)
-    return replay_samples(data, config=config, engine=engine, callback=callback)
+    checked = read_bag_checked(path, topics=topics, crc_check=crc_check)
+    result = replay_samples(checked.samples, config=config, engine=engine, callback=callback)
+    result.summary.update(checked.report.summary_fields())
+    return result

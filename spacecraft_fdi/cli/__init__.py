@@ -9,9 +9,11 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 
+from spacecraft_fdi.cli._io import check_finite_options
 from spacecraft_fdi.errors import FdiError
 from spacecraft_fdi.resources import package_version
 
@@ -24,6 +26,7 @@ SUBCOMMANDS: tuple[str, ...] = (
     "calibrate",
     "replay",
     "report",
+    "campaign",
 )
 """Subcommand modules, in the order ``--help`` lists them."""
 
@@ -57,14 +60,43 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 0
     try:
-        return int(args.func(args) or 0)
+        check_finite_options(args)
+        code = int(args.func(args) or 0)
+        _flush_stdout()
+        return code
     except FdiError as exc:
         if args.debug:
             raise
         print(f"spacecraft-fdi {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:
+        # Writers name their path themselves (FdiError above); this is the net for the tables
+        # printed to a stdout that cannot take them (``> /dev/full``) and any other site.
+        if args.debug:
+            raise
+        where = exc.filename if exc.filename is not None else "<stdout>"
+        print(f"spacecraft-fdi {args.command}: error: {where}: cannot write: "
+              f"{exc.strerror or exc}", file=sys.stderr)
+        _discard_stdout()
+        return 2
     except KeyboardInterrupt:
         return 130
+
+
+def _flush_stdout() -> None:
+    try:
+        sys.stdout.flush()
+    except OSError:
+        _discard_stdout()
+        raise
+
+
+def _discard_stdout() -> None:
+    """Point stdout at /dev/null so the interpreter's exit flush does not print a traceback."""
+    try:
+        sys.stdout = open(os.devnull, "w", encoding="utf-8")  # lives until exit
+    except OSError:
+        pass
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -18,7 +18,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "MAD(r)) over the valid ticks (after filter warm-up). Residuals are keyed by their "
         "equation set. See docs/detection.md.",
     )
-    p.add_argument("bags", nargs="*", metavar="BAG", help="nominal MCAP bags")
+    p.add_argument("bags", nargs="*", metavar="BAG",
+                   help="nominal MCAP bags (files or rosbag2 directories)")
     add_core_options(p, thresholds=False)
     p.add_argument("--simulate", default=None, metavar="SCENARIO",
                    help="also simulate this scenario in-process (e.g. nominal)")
@@ -29,9 +30,23 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--margin", type=float, default=1.5, help="multiplier on max |r| (1.5)")
     p.add_argument("--k-sigma", type=float, default=6.0,
                    help="floor in robust standard deviations (6)")
+    p.add_argument("--mtbfa-h", type=float, default=10_000.0, metavar="H",
+                   help="sequential tests: target mean time between false alarms per residual "
+                   "and test, hours of message time (10000)")
+    p.add_argument("--delta", type=float, default=1.0, metavar="SIGMAS",
+                   help="sequential tests: minimum change of interest in block sigmas (1)")
+    p.add_argument("--block-s", type=float, default=10.0, metavar="S",
+                   help="sequential tests: block length (10 s)")
+    p.add_argument("--window-s", type=float, default=300.0, metavar="S",
+                   help="long-horizon window (300 s)")
+    p.add_argument("--no-sequential", action="store_true",
+                   help="calibrate the threshold test only")
     p.add_argument("--merge", default=None, metavar="FILE",
                    help="keep the entries of this thresholds file for other equation sets")
     p.add_argument("--out", required=True, metavar="FILE", help="thresholds file to write")
+    from spacecraft_fdi.cli.replay import add_bag_check_options
+
+    add_bag_check_options(p)
     p.set_defaults(func=run)
 
 
@@ -52,16 +67,31 @@ def run(args: argparse.Namespace) -> int:
             raise ConfigError(f"calibrate: --seeds must be integers separated by commas, got "
                               f"{args.seeds!r}") from None
         recordings += [("sim", args.simulate, seed, args.duration) for seed in seeds]
-    from spacecraft_fdi.bag.samples import read_bag_samples
+    from spacecraft_fdi.cli.replay import read_checked
+    from spacecraft_fdi.detection.sequential import SequentialSettings
 
+    settings = None if args.no_sequential else SequentialSettings(
+        block_s=args.block_s, window_s=args.window_s, delta=args.delta, mtbfa_h=args.mtbfa_h)
     thr = calibrate_recordings(config, recordings, margin=args.margin, k_sigma=args.k_sigma,
-                               load=lambda path: read_bag_samples(path).arrays())
+                               load=lambda path: read_checked(args, path).samples.arrays(),
+                               sequential=settings)
     if args.merge:
         thr = load_thresholds(args.merge).merged(thr)
-    write_thresholds(args.out, thr)
+    try:
+        write_thresholds(args.out, thr)
+    except OSError as exc:
+        raise ConfigError(f"{args.out}: cannot write thresholds: {exc.strerror or exc}") from None
     for e in thr.entries:
         sys.stdout.write(f"{e.id:8s} {{{' '.join(e.equations)}}}: threshold {e.threshold:.4g} "
                          f"(nominal max {e.nominal_max:.4g}, sigma {e.nominal_sigma:.3g}, "
                          f"{e.ticks} ticks)\n")
+        q = e.sequential
+        if q:
+            win = (f", window limit {q['window_limit']:.3g} over {args.window_s:g} s"
+                   if q.get("window_limit") is not None else ", no window test")
+            sys.stdout.write(f"{'':8s} sequential: block mean {q['block_mean']:.3g} sigma "
+                             f"{q['cusum_sigma']:.3g}, CUSUM k {q['cusum_k']:.3g} h "
+                             f"{q['cusum_h']:.3g} ({args.mtbfa_h:g} h between false alarms)"
+                             f"{win}\n")
     sys.stdout.write(f"wrote {args.out}\n")
     return 0

@@ -5,9 +5,15 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from typing import TYPE_CHECKING
 
 from spacecraft_fdi.cli._io import write_json
 from spacecraft_fdi.cli._options import add_core_options, config_from_args
+
+if TYPE_CHECKING:
+    from pathlib import Path
+
+    from spacecraft_fdi.bag.samples import CheckedBag
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -19,9 +25,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "/uv_sensor /wheels /torque_cmd) through the same FdiCore as fdi_node, as fast as it "
         "can, and print what fired and the isolation. --json writes the summary (keys: "
         "duration, first_alarm_time, fired, alarms, candidates, detection_delay when the bag "
-        "has /truth/faults).",
+        "has /truth/faults; warnings and stream_gaps: what is wrong with the bag). Chunk "
+        "CRCs are checked; a truncated bag, a stream missing or with sample gaps, zero or "
+        "backward stamps, backward log times and skipped malformed messages are warnings on "
+        "stderr (--strict: exit 2).",
     )
-    p.add_argument("bag", metavar="BAG.mcap", help="bag file or rosbag2 directory")
+    p.add_argument("bag", metavar="BAG", help="bag file (.mcap), rosbag2 directory "
+                   "(metadata.yaml, or every .mcap in it) or the parts of a split bag",
+                   nargs="+")
     add_core_options(p)
     p.add_argument("--engine", choices=("stream", "batch"), default="stream",
                    help="stream: FdiCore sample by sample (the node's code path, default); "
@@ -30,39 +41,79 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="write the summary JSON here (- for stdout)")
     p.add_argument("--out", default=None, metavar="RESULTS.mcap",
                    help="write residuals, flags, isolation and diagnostics on the node's topics")
+    add_bag_check_options(p)
     p.set_defaults(func=run)
+
+
+def add_bag_check_options(p: argparse.ArgumentParser) -> None:
+    """``--strict`` and ``--no-crc-check`` (replay and calibrate)."""
+    p.add_argument("--strict", action="store_true",
+                   help="exit 2 (before running the core) when the bag has any warning")
+    p.add_argument("--no-crc-check", action="store_true",
+                   help="do not check chunk/data CRCs (read an edited or damaged bag anyway)")
+
+
+def read_checked(args: argparse.Namespace, bag: str | Path | list[str]) -> CheckedBag:
+    """Read ``bag`` with :func:`~spacecraft_fdi.bag.samples.read_bag_checked`, print each
+    warning on stderr (``spacecraft-fdi COMMAND: warning: ...``); with ``--strict`` any
+    warning is a :class:`~spacecraft_fdi.errors.BagError`. Returns the ``CheckedBag``."""
+    from spacecraft_fdi.bag.samples import read_bag_checked
+    from spacecraft_fdi.errors import BagError
+
+    checked = read_bag_checked(bag, crc_check=not args.no_crc_check)
+    warnings = checked.report.warnings
+    for w in warnings:
+        sys.stderr.write(f"spacecraft-fdi {args.command}: warning: {w.message}\n")
+    if warnings and args.strict:
+        raise BagError(f"{_name(bag)}: {len(warnings)} warning(s) and --strict "
+                       f"(first: {warnings[0].kind}, {warnings[0].source})")
+    return checked
+
+
+def _name(bag: str | Path | list[str]) -> str:
+    if isinstance(bag, (list, tuple)):
+        return str(bag[0]) if len(bag) == 1 else f"{bag[0]} (+{len(bag) - 1} files)"
+    return str(bag)
 
 
 def run(args: argparse.Namespace) -> int:
     """Replay and print the summary."""
-    from spacecraft_fdi.bag.samples import read_bag_samples
     from spacecraft_fdi.fdi.replay import replay_samples
 
     config = config_from_args(args)
+    bag = args.bag[0] if len(args.bag) == 1 else args.bag
     t0 = time.perf_counter()
-    data = read_bag_samples(args.bag)
+    checked = read_checked(args, bag)
+    data = checked.samples
     t_read = time.perf_counter() - t0
     writer = None
     callback = None
-    if args.out:
-        from spacecraft_fdi.ros.results import ResultsWriter
-
-        writer = ResultsWriter.for_config(args.out, config)
-        callback = writer.write
     try:
-        t1 = time.perf_counter()
-        result = replay_samples(data, config=config, engine=args.engine, callback=callback,
-                                keep_outputs=False)
-        t_run = time.perf_counter() - t1
-    finally:
-        if writer is not None:
-            writer.close()
+        if args.out:
+            from spacecraft_fdi.ros.results import ResultsWriter
+
+            writer = ResultsWriter.for_config(args.out, config)
+            callback = writer.write
+        try:
+            t1 = time.perf_counter()
+            result = replay_samples(data, config=config, engine=args.engine, callback=callback,
+                                    keep_outputs=False)
+            t_run = time.perf_counter() - t1
+        finally:
+            if writer is not None:
+                writer.close()
+    except OSError as exc:
+        from spacecraft_fdi.errors import BagError
+
+        raise BagError(f"{args.out}: cannot write the results MCAP: {exc.strerror or exc}") \
+            from None
     s = result.summary
+    s.update(checked.report.summary_fields())
     s["timing"] = {"read_s": round(t_read, 3), "run_s": round(t_run, 3)}
     if args.json:  # "-": JSON alone on stdout, the readable summary on stderr
         write_json(args.json, s)
     out = sys.stderr if args.json == "-" else sys.stdout
-    out.write(f"replayed {args.bag}: {s['duration']:.1f} s, {s['ticks']} ticks, "
+    out.write(f"replayed {_name(bag)}: {s['duration']:.1f} s, {s['ticks']} ticks, "
               f"{len(data.samples)} samples (read {t_read:.2f} s, run {t_run:.2f} s)\n")
     out.write(f"residuals: {' '.join(s['arrs'])}\n")
     if s["fired"]:
@@ -75,6 +126,8 @@ def run(args: argparse.Namespace) -> int:
         d = s["detection_delay"]
         out.write(f"fault onset {s['fault_onset']:.1f} s; detection delay "
                   f"{'-' if d is None else f'{d:.1f} s'}\n")
+    if s["warnings"]:
+        out.write(f"{len(s['warnings'])} bag warning(s) (on stderr; 'warnings' in --json)\n")
     if args.out:
         out.write(f"wrote {args.out}\n")
     return 0

@@ -39,6 +39,9 @@ def register(subparsers: Any) -> None:
                    help="draw only the default level's digraph, not level full's too")
     p.add_argument("--workers", metavar="N", type=int, default=None,
                    help="processes for the fault cases (default: 2; 1 = in this process)")
+    p.add_argument("--campaign", metavar="DIR", default=None,
+                   help="add the Monte Carlo campaign written by 'spacecraft-fdi campaign "
+                   "--out DIR' (summary tables and figures)")
     p.add_argument("--strict", action="store_true",
                    help="fail (exit 2) if any section cannot be built instead of noting it")
     p.set_defaults(func=run)
@@ -48,6 +51,7 @@ def run(args: argparse.Namespace) -> int:
     """Build the report; print where it is and which sections are unavailable."""
     import json
 
+    from spacecraft_fdi.errors import ReportError
     from spacecraft_fdi.report import build_report
 
     cases = None
@@ -55,10 +59,15 @@ def run(args: argparse.Namespace) -> int:
         cases = [] if args.cases.strip().lower() in ("", "none") else \
             [c.strip() for c in args.cases.split(",") if c.strip()]
     t0 = time.perf_counter()
-    path = build_report(args.model, out_dir=args.out, cases=cases, duration=args.duration,
-                        seed=args.seed, full_graph=not args.no_full_graph, strict=args.strict,
-                        workers=args.workers)
-    data = json.loads((path.parent / "report.json").read_text(encoding="utf-8"))
+    try:
+        path = build_report(args.model, out_dir=args.out, cases=cases, duration=args.duration,
+                            seed=args.seed, full_graph=not args.no_full_graph,
+                            strict=args.strict, workers=args.workers,
+                            campaign=args.campaign)
+        data = json.loads((path.parent / "report.json").read_text(encoding="utf-8"))
+    except OSError as exc:
+        where = exc.filename if exc.filename is not None else args.out
+        raise ReportError(f"{where}: cannot write the report: {exc.strerror or exc}") from None
     print(f"report written to {path} (and {path.with_suffix('.html').name}, report.json, "
           f"{len(data['figures'])} figures) in {time.perf_counter() - t0:.1f} s")
     for section, reason in data["unavailable"].items():

@@ -2,17 +2,21 @@
 
 Runs the analysis (``paper``, ``complete`` or ``structural`` mode), selects ARRs (exact ILP by
 default; ``bpso`` is the paper's swarm, ``greedy`` a baseline), checks that detectability and
-isolability are unchanged, prints a table, optionally writes a JSON document, and writes the
-selection file the online side reads (``config/selection.yaml`` unless ``--out``/``--no-write``).
+isolability are unchanged, prints a table, optionally writes a JSON document, and writes a
+selection file: ``selection.yaml`` in the current directory (or ``--out FILE``; ``--no-write``
+for none). Only ``--install-default`` writes the package's own ``config/selection.yaml``, which
+fdi_node, replay and calibrate read by default: a plain ``select`` never changes what the
+installed package does (it used to, and then ``replay`` and ``fdi_node`` could fail on the
+packaged model).
 
 ``--criterion strong`` generates each ARR's residual from the model and keeps every ordered
 pair the full set isolates robustly (docs/selection.md, "Structural minimum vs practical
 isolation"); the packaged ``config/selection.yaml`` is written by
-``spacecraft-fdi select --mode paper --criterion strong``.
+``spacecraft-fdi select --mode paper --criterion strong --install-default``.
 
 Example:
     spacecraft-fdi select --mode paper --json sel.json
-    spacecraft-fdi select --mode paper --criterion strong
+    spacecraft-fdi select --mode paper --criterion strong --out my_selection.yaml
 """
 
 from __future__ import annotations
@@ -28,6 +32,8 @@ MODES = ("paper", "complete", "structural")
 CAUSALITIES = ("der", "int", "mixed")
 SOLVER_NAMES = ("ilp", "bpso", "greedy")
 CRITERION_NAMES = ("directional", "pairwise", "strong")
+DEFAULT_OUT = "selection.yaml"
+"""Where ``select`` writes without ``--out``: relative to the current directory."""
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -35,8 +41,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "select", help="select the fewest ARRs keeping detectability and isolability",
         description="Analyse MODEL, select the fewest ARRs with the same detectability and "
-        "isolability (paper section 2.3, solved exactly by default) and write the selection "
-        "file the online side reads.")
+        "isolability (paper section 2.3, solved exactly by default) and write a selection "
+        "file (./selection.yaml unless --out; the package's default one only with "
+        "--install-default).")
     p.add_argument("model", nargs="?", default=None, metavar="MODEL",
                    help="model file (default: the packaged deep_space_probe model)")
     p.add_argument("--mode", choices=MODES, default="paper", help="analysis mode (default paper)")
@@ -57,8 +64,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="write the result as JSON to FILE ('-' for stdout)")
     out = p.add_mutually_exclusive_group()
     out.add_argument("--out", metavar="FILE", default=None,
-                     help="selection file to write (default config/selection.yaml)")
+                     help=f"selection file to write (default ./{DEFAULT_OUT}; give it to "
+                     "replay --arrs, calibrate --arrs or fdi_node -p selection:=FILE)")
     out.add_argument("--no-write", action="store_true", help="do not write a selection file")
+    out.add_argument("--install-default", action="store_true",
+                     help="write the package's config/selection.yaml, the default of fdi_node, "
+                     "replay and calibrate (the packaged one is --mode paper --criterion strong)")
     p.set_defaults(func=run)
 
 
@@ -89,8 +100,14 @@ def run(args: argparse.Namespace) -> int:
             raise SelectionError(f"{model.source}: no fault is detectable in {args.mode} mode, "
                                  "so no ARR is selected and there is no selection file to write "
                                  "(use --no-write)")
-        target = Path(args.out) if args.out else default_selection_path()
-        if not args.out and sel.criterion != "strong":
+        target = (default_selection_path() if args.install_default
+                  else Path(args.out or DEFAULT_OUT))
+        packaged = default_selection_path().parent.resolve()
+        if not args.install_default and target.resolve().is_relative_to(packaged):
+            raise ConfigError(f"{target}: is in the package's config directory {packaged}; "
+                              "give --install-default to replace the packaged selection, or "
+                              "--out elsewhere")
+        if args.install_default and sel.criterion != "strong":
             print(f"note: {target} is what fdi_node and replay read by default; the packaged one "
                   "is `select --mode paper --criterion strong` (the structural optimum loses "
                   "practical isolation, docs/selection.md)", file=sys.stderr)

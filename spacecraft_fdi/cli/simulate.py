@@ -7,6 +7,11 @@ import argparse
 import sys
 import time
 
+MAX_DURATION_S = 1.0e6
+"""Default ``--max-duration``, s (about 11.6 days): at the packaged rates 3.3 GB of zstd MCAP
+(12 GB uncompressed) in about 16 min, measured from 1000 s runs; a 1e9 s typo is refused before
+the file is opened, a longer run needs ``--max-duration`` raised on purpose."""
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``simulate`` subcommand."""
@@ -27,6 +32,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="simulator configuration (default: packaged config/sim.yaml)")
     p.add_argument("--no-truth", action="store_true", help="omit the /truth/* topics")
     p.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd")
+    p.add_argument("--max-duration", type=float, default=MAX_DURATION_S, metavar="S",
+                   help="refuse to simulate longer than this, s (default "
+                   f"{MAX_DURATION_S:g} s, about 11.6 days: a bound on the output size)")
     p.add_argument("--out", required=True, metavar="FILE.mcap", help="output MCAP file")
     p.set_defaults(func=run)
 
@@ -53,7 +61,7 @@ class _Progress:
 
 def run(args: argparse.Namespace) -> int:
     """Simulate and write the bag; print a one-line summary."""
-    from spacecraft_fdi.errors import ScenarioError
+    from spacecraft_fdi.errors import BagError, ScenarioError
     from spacecraft_fdi.ros.simbag import write_sim_bag
     from spacecraft_fdi.sim import Simulator, load_scenario, load_sim_config
 
@@ -61,11 +69,22 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     if args.duration is not None and not args.duration > 0:
         raise ScenarioError(f"--duration must be > 0 s, got {args.duration}")
+    if not args.max_duration > 0:
+        raise ScenarioError(f"--max-duration must be > 0 s, got {args.max_duration}")
+    duration = scenario.duration if args.duration is None else args.duration
+    if duration > args.max_duration:
+        what = "--duration" if args.duration is not None else \
+            f"{scenario.path or scenario.name}: field 'duration'"
+        raise ScenarioError(f"{what} ({duration:g} s) exceeds --max-duration "
+                            f"({args.max_duration:g} s); raise --max-duration to run it")
     sim = Simulator(config, scenario, seed=args.seed, duration=args.duration,
                     truth=not args.no_truth)
     t0 = time.monotonic()
-    counts = write_sim_bag(args.out, sim, compression=args.compression,
-                           progress=_Progress(sim.duration))
+    try:
+        counts = write_sim_bag(args.out, sim, compression=args.compression,
+                               progress=_Progress(sim.duration))
+    except OSError as exc:
+        raise BagError(f"{args.out}: cannot write the MCAP bag: {exc.strerror or exc}") from None
     wall = time.monotonic() - t0
     total = sum(counts.values())
     print(f"{args.out}: scenario {scenario.name} seed {sim.seed}, {sim.duration:g} s simulated "

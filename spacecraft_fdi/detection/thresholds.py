@@ -55,6 +55,9 @@ class ThresholdEntry:
     nominal_max: float = float("nan")
     nominal_sigma: float = float("nan")
     ticks: int = 0
+    sequential: Mapping[str, Any] | None = None
+    """Sequential-test parameters (:func:`~spacecraft_fdi.detection.sequential.calibrate_sequential`
+    keys); ``None``: not calibrated (the residual runs the threshold test only)."""
 
 
 @dataclass(frozen=True)
@@ -80,6 +83,20 @@ class Thresholds:
     k_sigma: float = 6.0
     recordings: tuple[str, ...] = ()
     path: Path | None = field(default=None, compare=False)
+    sequential: Mapping[str, Any] | None = None
+    """The ``sequential:`` settings the entries were calibrated with (``SequentialSettings``
+    fields), ``None`` in files without sequential calibration."""
+    monitors: Mapping[str, Any] | None = None
+    """The ``monitors:`` section: calibrated signal-level monitor settings
+    (:func:`~spacecraft_fdi.detection.monitors.settings_to_dict`), ``None`` if absent."""
+
+    def entry(self, equations: Sequence[str]) -> ThresholdEntry | None:
+        """The entry of the residual with this equation set, or ``None``."""
+        want = frozenset(equations)
+        for e in self.entries:
+            if frozenset(e.equations) == want:
+                return e
+        return None
 
     def lookup(self, equations: Sequence[str], residual_id: str = "?") -> float:
         """Threshold of the residual with this equation set.
@@ -104,7 +121,9 @@ class Thresholds:
         return Thresholds(entries=keep + other.entries, eval_rate_hz=other.eval_rate_hz,
                           cutoff_hz=other.cutoff_hz, leak_time_s=other.leak_time_s,
                           margin=other.margin, k_sigma=other.k_sigma,
-                          recordings=tuple(dict.fromkeys(self.recordings + other.recordings)))
+                          recordings=tuple(dict.fromkeys(self.recordings + other.recordings)),
+                          sequential=other.sequential,
+                          monitors=other.monitors or self.monitors)
 
 
 def calibrate_thresholds(ids: Sequence[str], equations: Sequence[Sequence[str]],
@@ -157,10 +176,15 @@ def write_thresholds(path: str | Path, thresholds: Thresholds) -> Path:
         "recordings": list(thresholds.recordings),
         "residuals": [
             {"id": e.id, "equations": list(e.equations), "threshold": e.threshold,
-             "nominal_max": e.nominal_max, "nominal_sigma": e.nominal_sigma, "ticks": e.ticks}
+             "nominal_max": e.nominal_max, "nominal_sigma": e.nominal_sigma, "ticks": e.ticks,
+             **({"sequential": dict(e.sequential)} if e.sequential else {})}
             for e in thresholds.entries
         ],
     }
+    if thresholds.sequential:
+        doc["sequential"] = dict(thresholds.sequential)
+    if thresholds.monitors:
+        doc["monitors"] = dict(thresholds.monitors)
     out.write_text(yaml.safe_dump(doc, sort_keys=False, default_flow_style=None, width=100),
                    encoding="utf-8")
     return out
@@ -212,8 +236,58 @@ def load_thresholds(path: str | Path | None = None) -> Thresholds:
             id=str(rid), equations=tuple(eqs), threshold=float(thr),
             nominal_max=float(item.get("nominal_max", float("nan"))),
             nominal_sigma=float(item.get("nominal_sigma", float("nan"))),
-            ticks=int(item.get("ticks", 0))))
+            ticks=int(item.get("ticks", 0)),
+            sequential=_sequential_entry(item.get("sequential"),
+                                         f"{file}: residuals[{i}] ({rid})")))
+    seq = data.get("sequential")
+    if seq is not None:
+        from spacecraft_fdi.detection.sequential import SequentialSettings
+
+        if not isinstance(seq, Mapping) or set(seq) - set(SequentialSettings.__dataclass_fields__):
+            raise ConfigError(f"{file}: 'sequential' must be a mapping with keys "
+                              f"{', '.join(SequentialSettings.__dataclass_fields__)}")
+        try:
+            SequentialSettings(**seq)
+        except ConfigError as exc:
+            raise ConfigError(f"{file}: {exc}") from None
+    mon = data.get("monitors")
+    if mon is not None:
+        from spacecraft_fdi.detection.monitors import settings_from_dict
+
+        settings_from_dict(mon, source=str(file))   # validate now: errors name the file
     return Thresholds(entries=tuple(entries), eval_rate_hz=nums["eval_rate_hz"],
                       cutoff_hz=nums["filter.cutoff_hz"], leak_time_s=nums["filter.leak_time_s"],
                       margin=float(data.get("margin", 1.5)), k_sigma=float(data.get("k_sigma", 6)),
-                      recordings=tuple(str(r) for r in data.get("recordings") or ()), path=file)
+                      recordings=tuple(str(r) for r in data.get("recordings") or ()), path=file,
+                      sequential=dict(seq) if seq is not None else None,
+                      monitors=dict(mon) if mon is not None else None)
+
+
+_SEQ_KEYS = ("block_mean", "block_sigma", "cusum_sigma", "cusum_k", "cusum_h", "window_sigma",
+             "window_limit", "blocks")
+
+
+def _sequential_entry(raw: Any, where: str) -> Mapping[str, Any] | None:
+    """Validate a residual's ``sequential`` mapping (numbers; window keys may be null)."""
+    if raw is None:
+        return None
+    if not isinstance(raw, Mapping):
+        raise ConfigError(f"{where}: 'sequential' must be a mapping")
+    unknown = sorted(set(raw) - set(_SEQ_KEYS))
+    if unknown:
+        raise ConfigError(f"{where}: unknown key(s) {unknown} in 'sequential' "
+                          f"(expected {', '.join(_SEQ_KEYS)})")
+    for key in ("block_mean", "block_sigma", "cusum_sigma", "cusum_k", "cusum_h"):
+        v = raw.get(key)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise ConfigError(f"{where}: sequential.{key} must be a finite number, got {v!r}")
+    for key in ("cusum_sigma", "cusum_k", "cusum_h"):
+        if raw[key] <= 0:
+            raise ConfigError(f"{where}: sequential.{key} must be positive, got {raw[key]!r}")
+    for key in ("window_sigma", "window_limit"):
+        v = raw.get(key)
+        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float))
+                              or not math.isfinite(v) or v <= 0):
+            raise ConfigError(f"{where}: sequential.{key} must be a positive number or null, "
+                              f"got {v!r}")
+    return dict(raw)

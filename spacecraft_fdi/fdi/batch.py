@@ -21,11 +21,14 @@ Example:
 
 from __future__ import annotations
 
+import heapq
 from collections.abc import Callable, Iterable, Mapping
 from types import MappingProxyType
+from typing import Any
 
 import numpy as np
 
+from spacecraft_fdi.detection.monitors import ALARMS, CODES, VERDICTS, run_channel
 from spacecraft_fdi.fdi.core import (
     PERIOD_WINDOW,
     FdiConfig,
@@ -34,24 +37,53 @@ from spacecraft_fdi.fdi.core import (
     component_status,
 )
 from spacecraft_fdi.fdi.setup import Pipeline, build_pipeline
+from spacecraft_fdi.fdi.timeguard import ACCEPT, SEGMENT, StampGuard
 from spacecraft_fdi.signals import STREAMS, stream_of
 
 _NS = 1_000_000_000
+WARMUP_CODE = CODES["WARMUP"]
+ALARM_CODES = np.array(sorted(CODES[a] for a in ALARMS), dtype=np.int8)
 StreamArrays = Mapping[str, tuple[np.ndarray, np.ndarray]]
 
 
-def interleave(streams: StreamArrays) -> list[tuple[str, float, tuple[float, ...]]]:
-    """All samples ``(stream, stamp_s, values)`` in stamp order (ties: STREAMS order)."""
+DEFAULT_JUMP_NS = 10 * _NS
+"""``FdiConfig.max_time_jump_s`` default, ns."""
+
+
+def interleave(streams: StreamArrays, *, jump_ns: int = DEFAULT_JUMP_NS
+               ) -> list[tuple[str, float, tuple[float, ...]]]:
+    """All samples ``(stream, stamp_s, values)`` in stamp order (ties: STREAMS order), each
+    stream keeping its own sequence: a k-way merge on :func:`arrival_keys` (a stream whose
+    stamps jump back is not re-sorted; a single bad stamp does not hold its stream back).
+    This is the order the batch engine assumes; the streaming core fed with it gives the
+    same outputs."""
     order = {s: i for i, s in enumerate(STREAMS)}
-    rows = []
+    per = []
     for name, (stamps, values) in streams.items():
         if name not in STREAMS:
             continue
-        for ns, vals in zip(np.asarray(stamps).tolist(), np.asarray(values).tolist(),
-                            strict=True):
-            rows.append((int(ns), order[name], name, tuple(vals)))
-    rows.sort(key=lambda r: (r[0], r[1]))
-    return [(name, ns / _NS, vals) for ns, _o, name, vals in rows]
+        st = np.asarray(stamps, dtype=np.int64)
+        per.append([(int(k), order[name], name, int(ns), tuple(vals)) for k, ns, vals in
+                    zip(arrival_keys(st, jump_ns).tolist(), st.tolist(),
+                        np.asarray(values).tolist(), strict=True)])
+    rows = heapq.merge(*per, key=lambda r: (r[0], r[1]))
+    return [(name, ns / _NS, vals) for _k, _o, name, ns, vals in rows]
+
+
+def arrival_keys(stamps_ns: np.ndarray, jump_ns: int = DEFAULT_JUMP_NS) -> np.ndarray:
+    """Where a stream's samples fall among the others' when only stamps are known: the
+    stream's own clock *unwrapped*: a step between consecutive stamps larger than ``jump_ns``
+    (either way) counts as one median sample period, a small step back as none. For
+    increasing stamps this is the stamps themselves; a single stamp far ahead does not hold
+    the rest of its stream back, and a clock that jumps back keeps its recorded order."""
+    st = np.asarray(stamps_ns, dtype=np.int64)
+    if st.size < 2:
+        return st
+    d = np.diff(st)
+    normal = (d > 0) & (d <= jump_ns)
+    period = int(np.median(d[normal])) if normal.any() else 1
+    steps = np.where(normal, d, np.where(np.abs(d) <= jump_ns, 0, period))
+    return st[0] + np.concatenate(([0], np.cumsum(steps)))
 
 
 def run_streaming(config: FdiConfig | FdiCore, samples: Iterable[tuple[str, float, object]],
@@ -140,24 +172,148 @@ def _align(st: np.ndarray, vals: np.ndarray, ticks: np.ndarray, *, stale_ns: int
     return v, code, interp, missing
 
 
+def guard_streams(streams: StreamArrays, used: Iterable[str], *, jump_ns: int
+                  ) -> tuple[list[dict[str, tuple[np.ndarray, np.ndarray]]], dict[str, int]]:
+    """Run the stamp guard (:mod:`spacecraft_fdi.fdi.timeguard`) over the samples in the order
+    of :func:`interleave`, as :class:`FdiCore` does when fed that way; return the accepted
+    samples per segment and the guard's counters."""
+    arrays = {s: (np.asarray(streams[s][0], dtype=np.int64),
+                  np.asarray(streams[s][1], dtype=float).reshape(-1, len(STREAMS[s])))
+              if s in streams else (np.zeros(0, dtype=np.int64), np.zeros((0, len(STREAMS[s]))))
+              for s in STREAMS}
+    guard = StampGuard(used, jump_ns=jump_ns)
+    if _guard_is_silent(arrays, used, jump_ns):
+        return [arrays], dict(guard.counts)
+    order = {s: i for i, s in enumerate(STREAMS)}
+    # k-way merge by stamp that keeps each stream's own sequence (a stream whose clock jumps
+    # back stays in its recorded order, as a node receives it)
+    keys = heapq.merge(*[[(int(k), order[s], s, i, int(t)) for i, (k, t) in
+                          enumerate(zip(arrival_keys(st, jump_ns).tolist(), st.tolist(),
+                                        strict=True))]
+                         for s, (st, _v) in arrays.items()])
+    segments: list[dict[str, list[int]]] = [{s: [] for s in STREAMS}]
+    for _k, _o, s, i, t in keys:
+        verdict, released = guard.accept(s, t, i)
+        if verdict == ACCEPT:
+            segments[-1][s].append(i)
+        elif verdict == SEGMENT:
+            segments.append({x: [] for x in STREAMS})
+            for rs, rt, ri in released:
+                guard.accept(rs, rt, ri)
+                segments[-1][rs].append(int(ri))  # type: ignore[call-overload]
+    out = []
+    for seg in segments:
+        out.append({s: (arrays[s][0][np.asarray(ix, dtype=np.int64)],
+                        arrays[s][1][np.asarray(ix, dtype=np.int64)]) for s, ix in seg.items()})
+    return out, dict(guard.counts)
+
+
+def _guard_is_silent(arrays: Mapping[str, tuple[np.ndarray, np.ndarray]], used: Iterable[str],
+                     jump_ns: int) -> bool:
+    """True when the guard would accept every sample in one segment: each stream strictly
+    increasing, the read streams' merged stamps never jumping by more than ``jump_ns``, and
+    every other stream's samples within ``jump_ns`` of that clock (the common case, checked
+    vectorised)."""
+    if any(st.size > 1 and not bool(np.all(np.diff(st) > 0)) for st, _v in arrays.values()):
+        return False
+    clock = np.sort(np.concatenate([arrays[s][0] for s in used] or [np.zeros(0, np.int64)]))
+    if clock.size > 1 and int(np.max(np.diff(clock))) > jump_ns:
+        return False
+    for s, (st, _v) in arrays.items():
+        if s in used or not st.size or not clock.size:
+            continue
+        i = np.searchsorted(clock, st, side="right") - 1
+        ahead = np.where(i >= 0, st - clock[np.maximum(i, 0)], 0)
+        if int(np.max(ahead)) > jump_ns or int(st[-1]) < int(clock[-1]) - jump_ns:
+            return False
+    return True
+
+
 def run_batch(config: FdiConfig | Pipeline, streams: StreamArrays,
               callback: Callable[[FdiOutput], None] | None = None) -> list[FdiOutput]:
-    """Evaluate a whole recording at once (same outputs as :func:`run_streaming`)."""
+    """Evaluate a whole recording at once (same outputs as :func:`run_streaming` fed in stamp
+    order: the same stamp guard, segments, plausibility ranges, filters and detector)."""
     pipe = config if isinstance(config, Pipeline) else build_pipeline(config)
+    cfg = pipe.config
+    used = [s for s in STREAMS if any(stream_of(n) == s for n in pipe.signals)]
+    segments, _counts = guard_streams(streams, used,
+                                      jump_ns=round(cfg.max_time_jump_s * _NS))
+    det = pipe.make_detector()
+    out: list[FdiOutput] = []
+    for seg in segments:
+        _run_segment(pipe, seg, used, det, out, callback)
+    return out
+
+
+def _plausible(pipe: Pipeline, stream: str, values: np.ndarray) -> np.ndarray:
+    lo, hi = pipe.limits_of(stream)
+    v = np.array(values, dtype=float, copy=True)
+    if v.size:
+        bad = np.isfinite(v) & ((v < np.asarray(lo)) | (v > np.asarray(hi)))
+        v[bad] = np.nan
+    return v
+
+
+def _monitor_alarms(pipe: Pipeline, streams: StreamArrays, ticks: np.ndarray,
+                    status: Mapping[str, np.ndarray]) -> list[Mapping[str, str]]:
+    """Per tick: signal -> monitor alarm, exactly as :class:`FdiCore` updates its monitors
+    (raw samples in stamp order as ticks consume them, a restart at every STALE tick)."""
+    nt = ticks.size
+    empty: Mapping[str, str] = MappingProxyType({})
+    bank = pipe.make_monitors()
+    if bank is None:
+        return [empty] * nt
+    per_tick: list[dict[str, str] | None] = [None] * nt
+    for settings in pipe.monitor_settings:
+        sig = settings.signal
+        stream = stream_of(sig)
+        st = np.asarray(streams[stream][0], dtype=np.int64)
+        raw = np.asarray(streams[stream][1], dtype=float).reshape(st.size, -1)
+        col = raw[:, STREAMS[stream].index(sig)] if st.size else np.zeros(0)
+        stale_ticks = ticks[status[stream] == 2]
+        # samples consumed by some tick
+        n_used = int(np.searchsorted(st, ticks[-1], side="right"))
+        st, col = st[:n_used], col[:n_used]
+        codes = np.full(n_used, WARMUP_CODE, dtype=np.int8)
+        if n_used:
+            # a restart between two samples when a STALE tick lies between them
+            before = np.searchsorted(stale_ticks, st, side="left")
+            cuts = np.flatnonzero(before[1:] != np.searchsorted(stale_ticks, st[:-1],
+                                                                side="right")) + 1
+            starts = np.concatenate(([0], cuts))
+            ends = np.concatenate((cuts, [n_used]))
+            for a, b in zip(starts.tolist(), ends.tolist(), strict=True):
+                codes[a:b] = run_channel(settings, col[a:b])
+        j = np.searchsorted(st, ticks, side="right") - 1
+        # the verdict at a tick: its last consumed sample's, unless a restart came after it
+        last_stale = np.searchsorted(stale_ticks, ticks, side="right")
+        after = np.where(j >= 0, np.searchsorted(stale_ticks, st[np.maximum(j, 0)],
+                                                 side="right") if n_used else 0, 0)
+        v = np.where((j >= 0) & (last_stale == after),
+                     codes[np.maximum(j, 0)] if n_used else WARMUP_CODE, WARMUP_CODE)
+        for k in np.flatnonzero(np.isin(v, ALARM_CODES)).tolist():
+            d = per_tick[k]
+            if d is None:
+                d = per_tick[k] = {}
+            d[sig] = VERDICTS[int(v[k])]
+    return [MappingProxyType(d) if d else empty for d in per_tick]
+
+
+def _run_segment(pipe: Pipeline, streams: StreamArrays, used: list[str], det: Any,
+                 out: list[FdiOutput], callback: Callable[[FdiOutput], None] | None) -> None:
     cfg = pipe.config
     period = round(_NS / cfg.eval_rate_hz)
     stale_ns = round(cfg.max_staleness_s * _NS)
-    clean = {s: _clean(*streams[s]) if s in streams else
-             (np.zeros(0, dtype=np.int64), np.zeros((0, len(STREAMS[s])))) for s in STREAMS}
-    used = [s for s in STREAMS if any(stream_of(n) == s for n in pipe.signals)]
+    clean = {s: (np.asarray(streams[s][0], dtype=np.int64), _plausible(pipe, s, streams[s][1]))
+             for s in STREAMS}
     firsts = [clean[s][0][0] for s in used if clean[s][0].size]
     if not firsts:
-        return []
+        return
     first = min(firsts)
     last = max(clean[s][0][-1] for s in used if clean[s][0].size)
     t0 = -((-first) // period) * period
     if last < t0:
-        return []
+        return
     ticks = np.arange(t0, last + 1, period, dtype=np.int64)
     nt = ticks.size
     status: dict[str, np.ndarray] = {}
@@ -192,26 +348,25 @@ def run_batch(config: FdiConfig | Pipeline, streams: StreamArrays,
         valid[:, j] = good
         stale[:, j] = status[s] == 2
         # re-warm-up after a data outage: like the start-up, warmup_ticks ticks INVALID
-        g = gone[s]
+        g = gone[s] | ~good   # dropouts, and non-finite/implausible values alike
         last_gone = np.maximum.accumulate(np.where(g, tick_no, -warmup - 1))
         cold[:, j] = ~g & (tick_no - last_gone <= warmup)
     r, warm = pipe.bank.batch(x, have)
     uses = pipe.uses
     bad_stale = (stale[:, None, :] & uses[None, :, :]).any(axis=2)
     bad_invalid = ((~valid & ~stale)[:, None, :] & uses[None, :, :]).any(axis=2)
-    det = pipe.make_detector()
     thr = tuple(float(v) for v in pipe.thresholds)
     names = {0: "OK", 1: "INVALID", 2: "STALE"}
     codes = np.column_stack([status[s] for s in STREAMS])
-    out: list[FdiOutput] = []
     rl = r.tolist()
+    mon_alarms = _monitor_alarms(pipe, streams, ticks, status)
     rewarm = (cold[:, None, :] & uses[None, :, :]).any(axis=2)
     inv = (bad_invalid | ~warm | rewarm).tolist()
     stl = bad_stale.tolist()
     nan = float("nan")
     for k in range(nt):
         t = int(ticks[k]) / _NS
-        o = det.step(t, rl[k], stale=stl[k], invalid=inv[k])
+        o = det.step(t, rl[k], stale=stl[k], invalid=inv[k], monitors=mon_alarms[k])
         ss = {s: names[int(c)] for s, c in zip(STREAMS, codes[k], strict=True)}
         resid = tuple(nan if (bad_invalid[k, i] or bad_stale[k, i]) else rl[k][i]
                       for i in range(len(rl[k])))
@@ -220,8 +375,11 @@ def run_batch(config: FdiConfig | Pipeline, streams: StreamArrays,
                        support=MappingProxyType(dict(o.support)),
                        stream_status=MappingProxyType(ss),
                        component_status=MappingProxyType(component_status(ss, o.candidates)),
-                       exonerated=MappingProxyType(dict(o.exonerated)))
+                       exonerated=MappingProxyType(dict(o.exonerated)),
+                       evidence=MappingProxyType(dict(o.evidence)),
+                       diagnoses=o.diagnoses, monitors=o.monitors,
+                       episode_start=o.episode_start, history=o.history,
+                       estimates=o.estimates)
         out.append(fo)
         if callback is not None:
             callback(fo)
-    return out

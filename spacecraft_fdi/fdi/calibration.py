@@ -11,16 +11,20 @@ Example:
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
+from spacecraft_fdi.detection.monitors import calibrate_channels, settings_to_dict
+from spacecraft_fdi.detection.sequential import SequentialSettings, calibrate_sequential
 from spacecraft_fdi.detection.thresholds import Thresholds, calibrate_thresholds
 from spacecraft_fdi.errors import ConfigError
 from spacecraft_fdi.fdi.batch import run_batch
 from spacecraft_fdi.fdi.core import FdiConfig
 from spacecraft_fdi.fdi.setup import build_pipeline
+from spacecraft_fdi.signals import STREAMS
 
 
 def simulate_streams(scenario: str, *, seed: int | None = None, duration: float | None = None
@@ -46,10 +50,43 @@ def residual_samples(config: FdiConfig, streams: Mapping[str, tuple[np.ndarray, 
     return np.array([o.stamp_s for o in outs]), r
 
 
+DEFAULT_SEQUENTIAL = SequentialSettings()
+
+
+def calibrate_monitors(pipe: Any, raw: Mapping[str, Sequence[tuple[np.ndarray, np.ndarray]]]
+                       ) -> dict[str, Any] | None:
+    """Signal-level monitor settings (``monitors:`` section) from the nominal raw samples of
+    every measured signal a stream carries: the nominal noise per channel, windows from the
+    stream's median sample rate, rails/quantisation steps from the limits file's ``monitors``
+    entries and ranges from its plausibility ranges."""
+    lim = pipe.limits_file
+    over = dict(lim.monitors) if lim is not None else {}
+    settings = []
+    for stream, names in STREAMS.items():
+        recs = raw.get(stream) or []
+        measured = [n for n in names if n in pipe.model.measured]
+        if not recs or not measured:
+            continue
+        dts = np.concatenate([np.diff(st) for st, _v in recs if st.size > 1])
+        if dts.size == 0:
+            continue
+        rate = 1e9 / float(np.median(dts))
+        sig = {n: [v[:, names.index(n)] for _st, v in recs] for n in measured}
+        settings += calibrate_channels(
+            sig, rate_hz=rate,
+            lsb={n: float(over[n]["lsb"]) for n in measured if "lsb" in over.get(n, {})},
+            rails={n: float(over[n]["rail"]) for n in measured
+                   if over.get(n, {}).get("rail") is not None},
+            ranges={n: pipe.plausibility[n] for n in measured if n in pipe.plausibility})
+    return settings_to_dict(settings) if settings else None
+
+
 def calibrate_recordings(config: FdiConfig, recordings: Sequence[Any], *, margin: float = 1.5,
                          k_sigma: float = 6.0,
                          load: Callable[[Any], Mapping[str, tuple[np.ndarray, np.ndarray]]]
-                         | None = None) -> Thresholds:
+                         | None = None,
+                         sequential: SequentialSettings | None = DEFAULT_SEQUENTIAL
+                         ) -> Thresholds:
     """Thresholds from nominal recordings (see the module docstring).
 
     A recording is ``("sim", scenario, seed, duration)`` (simulated here) or anything ``load``
@@ -62,6 +99,8 @@ def calibrate_recordings(config: FdiConfig, recordings: Sequence[Any], *, margin
     cfg = FdiConfig(**{**config.__dict__, "thresholds": None})
     pipe = build_pipeline(cfg)
     chunks: list[np.ndarray] = []
+    per_rec: list[tuple[int, np.ndarray]] = []
+    raw: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
     names: list[str] = []
     for rec in recordings:
         if isinstance(rec, tuple) and rec and rec[0] == "sim":
@@ -74,12 +113,28 @@ def calibrate_recordings(config: FdiConfig, recordings: Sequence[Any], *, margin
                 raise ConfigError(f"calibrate: cannot load recording {rec!r} (no loader given)")
             streams = load(rec)
             names.append(str(rec))
-        _t, r = residual_samples(cfg, streams, pipe)
+        for stream_name, (st, vals) in streams.items():
+            raw.setdefault(stream_name, []).append((np.asarray(st), np.asarray(vals)))
+        t, r = residual_samples(cfg, streams, pipe)
         chunks.append(r)
+        if t.size:
+            per_rec.append((round(float(t[0]) * cfg.eval_rate_hz), r))
     allr = np.vstack(chunks)
     spec = pipe.bank.spec
-    return calibrate_thresholds(
+    thr = calibrate_thresholds(
         pipe.residual_ids, [a.equations for a in pipe.arrs],
         [allr[:, i] for i in range(allr.shape[1])], eval_rate_hz=cfg.eval_rate_hz,
         cutoff_hz=spec.cutoff_hz, leak_time_s=spec.leak_time_s, margin=margin,
         k_sigma=k_sigma, recordings=names)
+    thr = dataclasses.replace(thr, monitors=calibrate_monitors(pipe, raw))
+    if sequential is None:
+        return thr
+    lh = pipe.long_horizon()
+    entries = []
+    for i, e in enumerate(thr.entries):
+        seq = calibrate_sequential([(t0, r[:, i]) for t0, r in per_rec], settings=sequential,
+                                   eval_rate_hz=cfg.eval_rate_hz, long_horizon=lh[e.id],
+                                   residual_id=e.id)
+        entries.append(dataclasses.replace(e, sequential=seq))
+    return dataclasses.replace(thr, entries=tuple(entries),
+                               sequential=dataclasses.asdict(sequential))

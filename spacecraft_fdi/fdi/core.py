@@ -46,7 +46,9 @@ from typing import Any
 
 import numpy as np
 
+from spacecraft_fdi.detection.diagnosis import Diagnosis, EpisodeChange
 from spacecraft_fdi.errors import ConfigError
+from spacecraft_fdi.fdi.timeguard import ACCEPT, SEGMENT, StampGuard
 from spacecraft_fdi.signals import COMPONENTS, STREAMS, stream_of
 
 STATES: tuple[str, ...] = ("OK", "PENDING", "FAULT", "STALE", "INVALID")
@@ -60,6 +62,7 @@ COMPONENT_STATES: tuple[str, ...] = ("OK", "SUSPECT", "FAULT", "STALE", "INVALID
 it is in a candidate group with others, STALE/INVALID when its stream is, else OK."""
 
 _NS = 1_000_000_000
+_NO_MON: Mapping[str, str] = MappingProxyType({})
 PERIOD_WINDOW = 9
 """Stamp intervals (the latest ones, up to and including a sample's) whose median is the
 stream's sample period ``P`` at that sample. A stream's first sample has no period yet; it gets
@@ -122,6 +125,20 @@ class FdiConfig:
             else 1000 s).
         isolation_settle_s: Time a fired pattern must be unchanged before quiet residuals
             exonerate faults (s).
+        sequential_tests: Run the block CUSUM and long-horizon window tests where the
+            thresholds file calibrated them (``detection/sequential.py``).
+        episode_reset_s: An alarm episode ends once every residual has been quiet this long
+            (s); until then what fired stays in the episode's evidence.
+        max_time_jump_s: A sample this far ahead of (or behind) the clock of the other
+            streams is quarantined; a jump shared by most streams starts a new segment
+            (``fdi/timeguard.py``) (s). Must exceed ``max_staleness_s`` and the slowest
+            stream's sample period.
+        limits: Limits file (``config/limits.yaml``): per-signal plausibility ranges and the
+            signal-level monitor settings (``None``: generic ``|value| <= 1e9``).
+        monitors: Run the signal-level monitors the thresholds file calibrated.
+        max_diagnosis_cardinality: Largest multiple-fault diagnosis (1..8).
+        estimates: Estimate the size and shape of the best diagnosis' faults
+            (``fdi/estimation.py``).
     """
 
     model: Path
@@ -137,6 +154,13 @@ class FdiConfig:
     filter_cutoff_hz: float | None = None
     leak_time_s: float | None = None
     isolation_settle_s: float = 10.0
+    sequential_tests: bool = True
+    episode_reset_s: float = 3600.0
+    max_time_jump_s: float = 10.0
+    limits: Path | None = None
+    monitors: bool = True
+    max_diagnosis_cardinality: int = 2
+    estimates: bool = True
 
     def __post_init__(self) -> None:
         checks = [
@@ -149,6 +173,15 @@ class FdiConfig:
              "positive (Hz)"),
             (self.leak_time_s is None or self.leak_time_s > 0, "leak_time_s", "positive (s)"),
             (self.isolation_settle_s >= 0, "isolation_settle_s", ">= 0 (s)"),
+            (self.episode_reset_s >= 0 and math.isfinite(self.episode_reset_s),
+             "episode_reset_s", ">= 0 and finite (s)"),
+            (math.isfinite(self.max_staleness_s), "max_staleness_s", "finite (s)"),
+            (isinstance(self.max_diagnosis_cardinality, int)
+             and not isinstance(self.max_diagnosis_cardinality, bool)
+             and 1 <= self.max_diagnosis_cardinality <= 8, "max_diagnosis_cardinality",
+             "an integer in 1..8"),
+            (math.isfinite(self.max_time_jump_s) and self.max_time_jump_s > self.max_staleness_s,
+             "max_time_jump_s", "finite and larger than max_staleness_s (s)"),
         ]
         for ok, name, what in checks:
             if not ok:
@@ -160,10 +193,12 @@ class FdiConfig:
         from spacecraft_fdi.resources import config_path, packaged_model_path
 
         thresholds = config_path("thresholds.yaml")
+        limits = config_path("limits.yaml")
         base: dict[str, Any] = {
             "model": packaged_model_path(),
             "selection": config_path("selection.yaml"),
             "thresholds": thresholds if thresholds.is_file() else None,
+            "limits": limits if limits.is_file() else None,
         }
         base.update(overrides)
         return cls(**base)
@@ -196,6 +231,19 @@ class FdiOutput:
     component_status: Mapping[str, str]
     exonerated: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
     """Fault ruled out -> the quiet residuals that exonerated it (``docs/detection.md``)."""
+    evidence: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    """Residual in FAULT -> the tests that put it there: ``threshold``, ``cusum``, ``window``."""
+    diagnoses: tuple[Diagnosis, ...] = ()
+    """Ranked minimal diagnoses (single and multiple faults, residual and monitor evidence),
+    best first; empty outside an alarm episode (``docs/detection.md``)."""
+    monitors: Mapping[str, str] = field(default_factory=dict)
+    """Signal -> signal-level monitor alarm (``FROZEN``, ``NOISE_HIGH`` ...) now."""
+    episode_start: float | None = None
+    """Stamp (s) at which the current alarm episode opened (``None``: no episode)."""
+    history: tuple[EpisodeChange, ...] = ()
+    """The episode's story: each change of its evidence and the diagnosis after it."""
+    estimates: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    """Fault of the best diagnosis -> its size and shape estimate (``fdi/estimation.py``)."""
 
 
 class _StreamBuffer:
@@ -207,9 +255,9 @@ class _StreamBuffer:
     def __init__(self, name: str, width: int) -> None:
         self.name = name
         self.width = width
-        # (stamp_ns, values, finite, period_ns)
-        self.pending: deque[tuple[int, tuple[float, ...], bool, int]] = deque()
-        self.current: tuple[int, tuple[float, ...], bool, int] | None = None  # latest <= tick
+        # (stamp_ns, values, finite, period_ns, raw values as received)
+        self.pending: deque[tuple[int, tuple[float, ...], bool, int, Any]] = deque()
+        self.current: tuple[int, tuple[float, ...], bool, int, Any] | None = None  # <= tick
         self.last_ns: int | None = None                       # latest accepted stamp
         self.first_ns: int | None = None
         self.intervals: deque[int] = deque(maxlen=PERIOD_WINDOW)
@@ -267,18 +315,31 @@ class FdiCore:
                           for k in range(len(pipe.residual_ids))]
         self._comp_cache: dict[object, Mapping[str, str]] = {}
         self._ticks = 0
-        self._stats: dict[str, int] = {"samples": 0, "nan_samples": 0, "out_of_order": 0,
-                                       "duplicate": 0, "unknown_stream": 0, "bad_width": 0,
+        self._stats: dict[str, int] = {"samples": 0, "nan_samples": 0, "implausible": 0,
+                                       "unknown_stream": 0, "bad_width": 0, "bad_stamp": 0,
                                        "ticks": 0, "stale_ticks": 0, "interpolated": 0,
                                        "missing": 0}
+        self._guard = StampGuard(self._used, jump_ns=round(config.max_time_jump_s * _NS))
+        self._last_out: FdiOutput | None = None
+        self._last_preview: int | None = None
+        self._monitors = pipe.make_monitors()
+        self._mon_index: dict[str, list[tuple[int, str]]] = {}
+        if self._monitors is not None:
+            for sig in self._monitors.signals:
+                st = stream_of(sig)
+                self._mon_index.setdefault(st, []).append((STREAMS[st].index(sig), sig))
+        self._limits = {s: pipe.limits_of(s) for s in STREAMS}
 
     # -- public API -------------------------------------------------------------------------
     @property
     def stats(self) -> Mapping[str, int]:
-        """Counters: samples, nan_samples, out_of_order, duplicate, unknown_stream, bad_width,
-        ticks, stale_ticks, interpolated and missing (stream-ticks of a used stream whose
-        sample for the tick was dropped: bridged by interpolation, or INVALID)."""
-        return MappingProxyType(dict(self._stats))
+        """Counters: samples, nan_samples (non-finite or implausible), implausible (outside
+        the signal's plausibility range), out_of_order, duplicate, time_jump (quarantined by
+        the stamp guard), segments, bad_stamp (non-finite or beyond the int64 ns range),
+        unknown_stream, bad_width, ticks, stale_ticks, interpolated and missing (stream-ticks
+        of a used stream whose sample for the tick was dropped: bridged by interpolation, or
+        INVALID)."""
+        return MappingProxyType({**self._stats, **self._guard.counts})
 
     @property
     def signals(self) -> tuple[str, ...]:
@@ -299,16 +360,37 @@ class FdiCore:
         if len(values) != buf.width:
             self._stats["bad_width"] += 1
             return []
-        if not math.isfinite(stamp_s):
-            self._stats["out_of_order"] += 1
+        if not (isinstance(stamp_s, (int, float)) and math.isfinite(stamp_s)
+                and abs(stamp_s) < 9.2e9):
+            self._stats["bad_stamp"] += 1
             return []
         ns = round(stamp_s * _NS)
-        if buf.last_ns is not None and ns <= buf.last_ns:
-            self._stats["duplicate" if ns == buf.last_ns else "out_of_order"] += 1
+        verdict, released = self._guard.accept(stream, ns, values)
+        if verdict == ACCEPT:
+            return self._accept(buf, ns, values)
+        if verdict != SEGMENT:
             return []
-        arr = tuple(map(float, values))
+        out = self.flush()
+        self._new_segment()
+        for s_name, s_ns, s_vals in released:
+            self._guard.accept(s_name, s_ns, s_vals)
+            out.extend(self._accept(self._buffers[s_name], s_ns, s_vals))  # type: ignore[arg-type]
+        return out
+
+    def _accept(self, buf: _StreamBuffer, ns: int, values: Sequence[float]) -> list[FdiOutput]:
+        lo, hi = self._limits[buf.name]
+        arr = []
+        finite = True
+        for j, v in enumerate(values):
+            v = float(v)
+            if not math.isfinite(v):
+                finite = False
+            elif not lo[j] <= v <= hi[j]:
+                self._stats["implausible"] += 1
+                v = math.nan
+                finite = False
+            arr.append(v)
         self._stats["samples"] += 1
-        finite = all(map(math.isfinite, arr))
         if not finite:
             self._stats["nan_samples"] += 1
         if buf.last_ns is not None:
@@ -319,8 +401,26 @@ class FdiCore:
         buf.last_period = period
         if buf.first_ns is None:
             buf.first_ns = ns
-        buf.pending.append((ns, arr, finite, period))
+        buf.pending.append((ns, tuple(arr), finite, period, values))
         return self._run_ready()
+
+    def _new_segment(self) -> None:
+        """Restart alignment and filters as at start-up; the detector carries on."""
+        for b in self._buffers.values():
+            b.pending.clear()
+            b.current = None
+            b.last_ns = b.first_ns = None
+            b.intervals.clear()
+            b.last_period = 0
+        self._next_tick = None
+        self._runner = self._pipe.bank.stream()
+        self._monitors = self._pipe.make_monitors()
+        n = len(self._held_list)
+        self._held_list = [0.0] * n
+        self._have_list = [False] * n
+        self._bad_sig = [0] * n
+        self._rewarm = [0] * n
+        self._all_have = False
 
     def flush(self) -> list[FdiOutput]:
         """End of input: evaluate every tick up to the latest stamp of any stream."""
@@ -334,16 +434,65 @@ class FdiCore:
         return out
 
     def stale_check(self, now_s: float) -> list[FdiOutput]:
-        """Live timer hook: evaluate ticks up to ``now_s - max_staleness_s`` (streams silent
-        since then come out STALE). Replay never calls it."""
+        """Live timer hook: a *status* output for the tick ``now_s - max_staleness_s`` when a
+        read stream has gone silent. Replay never calls it.
+
+        It does not consume ticks: the filters, detector and tick clock only move with data,
+        so when inputs resume (a paused simulator whose stamps continue where they stopped,
+        a link that was down for less than ``max_time_jump_s``) every tick is evaluated with
+        its real samples, and outputs resume with the data. The status output (at most one
+        per tick, and only past the last evaluated tick) says each stream's state at that
+        time (``INVALID`` once a sample is overdue, ``STALE`` past ``max_staleness_s``),
+        gives NaN for the residuals that read a silent stream, and otherwise repeats the
+        last evaluated states (``docs/ros.md``).
+        """
+        if all(b.last_ns is None for b in self._wm):
+            return []
         limit = round(now_s * _NS) - self._stale_ns
-        out: list[FdiOutput] = []
-        if all(b.last_ns is None for b in self._buffers.values()):
-            return out
-        self._init_clock()
-        while self._next_tick is not None and self._next_tick <= limit:
-            out.append(self._evaluate(self._next_tick))
-        return out
+        tick = (limit // self._period_ns) * self._period_ns
+        if (self._next_tick is not None and tick < self._next_tick) or \
+                tick == self._last_preview:
+            return []
+        stream_status: dict[str, str] = {}
+        for name, buf in self._buffers.items():
+            last = buf.last_ns
+            if last is None or tick - last > self._stale_ns:
+                stream_status[name] = "STALE"
+            elif 10 * (tick - last) <= buf.last_period or \
+                    2 * (tick - last) <= 3 * max(buf.last_period, 1):
+                stream_status[name] = "OK"
+            else:
+                stream_status[name] = "INVALID"
+        if all(stream_status[b.name] == "OK" for b in self._wm):
+            return []     # data is flowing: the ticks will come with it
+        self._last_preview = tick
+        prev = self._last_out
+        n = len(self.residual_ids)
+        states = list(prev.states) if prev is not None else ["INVALID"] * n
+        resid = list(prev.residuals) if prev is not None else [math.nan] * n
+        for k, sigs in enumerate(self._res_sigs):
+            worst = "OK"
+            for i in sigs:
+                st = stream_status[self._sig_table[i][1]]
+                if st == "STALE":
+                    worst = "STALE"
+                    break
+                if st == "INVALID":
+                    worst = "INVALID"
+            if worst != "OK":
+                states[k] = worst
+                resid[k] = math.nan
+        cands = prev.candidates if prev is not None else ()
+        return [FdiOutput(
+            stamp_s=tick / _NS, residuals=tuple(resid), thresholds=self.threshold_values,
+            states=tuple(states), fired=prev.fired if prev is not None else (),
+            candidates=cands, support=prev.support if prev is not None else {},
+            stream_status=MappingProxyType(stream_status),
+            component_status=MappingProxyType(component_status(stream_status, cands)),
+            diagnoses=prev.diagnoses if prev is not None else (),
+            episode_start=prev.episode_start if prev is not None else None,
+            history=prev.history if prev is not None else (),
+            estimates=prev.estimates if prev is not None else {})]
 
     # -- internals --------------------------------------------------------------------------
     def _init_clock(self) -> None:
@@ -392,14 +541,24 @@ class FdiCore:
         stream_status: dict[str, str] = {}
         values: dict[str, tuple[float, ...] | None] = {}
         stale_ns = self._stale_ns
+        mons = self._monitors
+        mon_index = self._mon_index
         for name, buf in self._buffers.items():
             pend = buf.pending
+            chans = mon_index.get(name) if mons is not None else None
             while pend and pend[0][0] <= tick_ns:
                 buf.current = pend.popleft()
+                if chans:
+                    raw = buf.current[4]
+                    for pos, sig in chans:
+                        mons.update(sig, raw[pos])  # type: ignore[union-attr]
             cur = buf.current
             if cur is None or tick_ns - cur[0] > stale_ns:
                 stream_status[name] = "STALE"
                 values[name] = None
+                if chans:
+                    for _pos, sig in chans:
+                        mons.reset(sig)  # type: ignore[union-attr]
                 continue
             mode = USE
             if name in self._used:
@@ -447,7 +606,10 @@ class FdiCore:
                 have[i] = True
                 bad_sig[i] = 0
             else:
+                # non-finite or implausible: like a dropout, the residuals reading it re-warm
+                # once good values are back (the held-value transient is masked)
                 bad_sig[i] = 1
+                rewarm[i] = self._warmup_ticks
         for i, h in enumerate(have):
             if not h and bad_sig[i] == 0:
                 bad_sig[i] = 1
@@ -479,7 +641,8 @@ class FdiCore:
                 resid[k] = nan
             elif not warm[k] or (any_cold and any(cold_sig[i] for i in sigs)):
                 invalid_r[k] = True
-        out = self._detector.step(tick_ns / _NS, rl, stale=stale_r, invalid=invalid_r)
+        out = self._detector.step(tick_ns / _NS, rl, stale=stale_r, invalid=invalid_r,
+                                  monitors=mons.alarms if mons is not None else _NO_MON)
         self._next_tick = tick_ns + self._period_ns
         self._ticks += 1
         self._stats["ticks"] += 1
@@ -489,7 +652,7 @@ class FdiCore:
             comp = MappingProxyType(component_status(stream_status, out.candidates))
             if len(self._comp_cache) < 1024:
                 self._comp_cache[key] = comp
-        return FdiOutput(
+        self._last_out = fo = FdiOutput(
             stamp_s=tick_ns / _NS,
             residuals=tuple(resid),
             thresholds=self.threshold_values,
@@ -500,7 +663,14 @@ class FdiCore:
             stream_status=MappingProxyType(stream_status),
             component_status=comp,
             exonerated=MappingProxyType(dict(out.exonerated)),
+            evidence=MappingProxyType(dict(out.evidence)),
+            diagnoses=out.diagnoses,
+            monitors=out.monitors,
+            episode_start=out.episode_start,
+            history=out.history,
+            estimates=out.estimates,
         )
+        return fo
 
 
 def component_status(stream_status: Mapping[str, str],

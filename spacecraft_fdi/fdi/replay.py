@@ -9,7 +9,7 @@ Summary (``replay --json``) keys:
 
 * ``duration``: s between the first and the last sensor sample;
 * ``first_alarm_time``: s from the first sensor sample to the first tick with a residual in
-  FAULT, or ``null``;
+  FAULT or a signal-level monitor in alarm, or ``null``;
 * ``fired``: sorted ids of the residuals that ever reached FAULT;
 * ``alarms``: ``[{residual, time}]``, every transition into FAULT (time from bag start);
 * ``candidates``: the final isolation: the candidate groups (each a sorted list of faults) at
@@ -17,7 +17,20 @@ Summary (``replay --json``) keys:
 * ``detection_delay``: ``first_alarm_time - fault_onset`` (s) when the bag has ground truth
   with a fault (else absent); ``fault_onset``: s from bag start;
 * ``support``: candidate fault -> residuals supporting it (last episode);
-* ``unexplained``: true when the last episode's fired pattern matches no single fault;
+* ``diagnoses``: the last episode's ranked minimal diagnoses (single and multiple faults, up
+  to ``max_diagnosis_cardinality``), best first: ``[{faults, support, cardinality,
+  monitor_hits, explained, rank}]``; ``support`` maps each fault to the residuals and monitor
+  evidence (``monitor:g1:FROZEN``) it explains;
+* ``unexplained``: true when something fired (or a monitor alarmed) and no diagnosis within the
+  cardinality bound explains the last episode (``candidates`` may be empty while a
+  two-fault diagnosis explains it);
+* ``monitor_alarms``: ``[{signal, verdict, time}]``, every transition of a signal-level
+  monitor into an alarm (time from bag start);
+* ``evidence``: residual -> the tests that fired it (``threshold``, ``cusum``, ``window``),
+  over the whole run;
+* ``episodes``: one per alarm episode ``{start, end, first_candidates, first_diagnosis,
+  history: [{time, added, candidates, best}]}`` (times from bag start; ``end`` null while
+  open): the diagnosis at first confirmed detection and how later evidence changed it;
 * ``arrs``, ``ticks``, ``stats`` (the core's counters), ``start_stamp`` (s, bag clock).
 
 Example:
@@ -83,38 +96,95 @@ class SummaryBuilder:
         self.prev: set[str] = set()
         self.first_alarm: float | None = None
         self.final: tuple[tuple[str, ...], ...] = ()
+        self.final_diag: tuple[Any, ...] = ()
         self.support: dict[str, list[str]] = {}
         self.unexplained = False
         self.ticks = 0
+        self.mon_prev: dict[str, str] = {}
+        self.mon_alarms: list[tuple[str, str, float]] = []
+        self.evidence: dict[str, set[str]] = {}
+        self.episodes: list[dict[str, Any]] = []
+        self._ep_start: float | None = None
+        self._last_stamp = 0.0
+        self.estimates: dict[str, Any] = {}
 
     def add(self, o: FdiOutput) -> None:
         self.ticks += 1
+        self._last_stamp = o.stamp_s
         now = set(o.fired)
         if now != self.prev:
             for rid in sorted(now - self.prev, key=equation_sort_key):
                 self.alarms.append((rid, o.stamp_s))
             self.prev = now
-        if now and self.first_alarm is None:
+        mons = o.monitors
+        if mons or self.mon_prev:
+            for sig, verdict in mons.items():
+                if self.mon_prev.get(sig) != verdict:
+                    self.mon_alarms.append((sig, verdict, o.stamp_s))
+            self.mon_prev = dict(mons)
+        if (now or mons) and self.first_alarm is None:
             self.first_alarm = o.stamp_s
         self.fired |= now
-        if now or o.candidates:
+        for rid, tests in o.evidence.items():
+            self.evidence.setdefault(rid, set()).update(tests)
+        if o.episode_start != self._ep_start:
+            if self._ep_start is not None and self.episodes:
+                self.episodes[-1]["end"] = o.stamp_s
+            self._ep_start = o.episode_start
+            if o.episode_start is not None:
+                self.episodes.append({"start": o.episode_start, "end": None,
+                                      "first_candidates": None, "first_diagnosis": None,
+                                      "history": []})
+        if o.episode_start is not None and self.episodes:
+            ep = self.episodes[-1]
+            if ep["first_candidates"] is None and (o.candidates or o.diagnoses):
+                ep["first_candidates"] = [list(g) for g in o.candidates]
+                ep["first_diagnosis"] = list(o.diagnoses[0].faults) if o.diagnoses else []
+            if len(o.history) != len(ep["history"]):
+                ep["history"] = list(o.history)
+        if now or o.candidates or o.diagnoses or mons:
             # inside an alarm episode: its latest isolation (empty = no single fault explains
             # the pattern); after the episode the last value is kept
             self.final = o.candidates
+            self.final_diag = o.diagnoses
             self.support = {f: list(v) for f, v in o.support.items()}
-            self.unexplained = not o.candidates
+            self.unexplained = not o.diagnoses
+        if o.estimates:
+            self.estimates = {f: dict(v) for f, v in o.estimates.items()}
 
     def result(self, *, residual_ids: Sequence[str], start_s: float, end_s: float,
                fault_onset_s: float | None = None) -> dict[str, Any]:
         first = None if self.first_alarm is None else self.first_alarm - start_s
+
+        def rel(t: float | None) -> float | None:
+            return None if t is None else round(t - start_s, 6)
+
+        episodes = []
+        for ep in self.episodes:
+            episodes.append({
+                "start": rel(ep["start"]), "end": rel(ep["end"]),
+                "first_candidates": ep["first_candidates"] or [],
+                "first_diagnosis": ep["first_diagnosis"] or [],
+                "history": [{"time": rel(h.time_s), "added": list(h.added),
+                             "candidates": [list(g) for g in h.candidates],
+                             "best": list(h.best)} for h in ep["history"]],
+            })
         out: dict[str, Any] = {
             "duration": round(end_s - start_s, 6),
             "first_alarm_time": None if first is None else round(first, 6),
             "fired": sorted(self.fired, key=equation_sort_key),
             "alarms": [{"residual": r, "time": round(t - start_s, 6)} for r, t in self.alarms],
             "candidates": [list(g) for g in self.final],
+            "diagnoses": [d.to_json() for d in self.final_diag],
             "support": self.support,
-            "unexplained": bool(self.fired) and self.unexplained,
+            "unexplained": bool(self.fired or self.mon_alarms) and self.unexplained,
+            "monitor_alarms": [{"signal": s, "verdict": v, "time": round(t - start_s, 6)}
+                               for s, v, t in self.mon_alarms],
+            "evidence": {r: sorted(v) for r, v in sorted(self.evidence.items(),
+                                                         key=lambda kv: equation_sort_key(
+                                                             kv[0]))},
+            "estimates": self.estimates,
+            "episodes": episodes,
             "arrs": list(residual_ids),
             "ticks": self.ticks,
         }

@@ -12,20 +12,41 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
+from types import MappingProxyType
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from spacecraft_fdi.analysis.result import Arr
+from spacecraft_fdi.analysis.result import Arr, equation_sort_key
+from spacecraft_fdi.detection.diagnosis import (
+    Diagnosis,
+    EpisodeChange,
+    exonerated_by,
+    rank_diagnoses,
+)
 from spacecraft_fdi.detection.isolation import Isolator, fault_sensitivity
+from spacecraft_fdi.detection.limits import DEFAULT_ABS_LIMIT, Limits, load_limits
+from spacecraft_fdi.detection.monitors import _FIELDS as MONITOR_FIELDS
+from spacecraft_fdi.detection.monitors import ChannelSettings, MonitorBank, settings_from_dict
 from spacecraft_fdi.detection.persistence import Persistence
+from spacecraft_fdi.detection.sequential import (
+    CUSUM,
+    WINDOW,
+    SequentialParams,
+    SequentialSettings,
+    SequentialTest,
+    has_long_horizon_form,
+    params_from_entry,
+)
 from spacecraft_fdi.detection.thresholds import Thresholds, load_thresholds
 from spacecraft_fdi.errors import ConfigError
+from spacecraft_fdi.fdi.estimation import Estimator, fault_coefficients
+from spacecraft_fdi.model.expr import der
 from spacecraft_fdi.model.loader import load_model
 from spacecraft_fdi.model.model import Model
 from spacecraft_fdi.residuals.compile import FilterSpec, ResidualBank, compile_residuals
-from spacecraft_fdi.residuals.generate import Residual, generate_residuals
-from spacecraft_fdi.signals import STREAMS
+from spacecraft_fdi.residuals.generate import Residual, derivative_order, generate_residuals
+from spacecraft_fdi.signals import COMPONENTS, STREAMS
 
 if TYPE_CHECKING:
     from spacecraft_fdi.fdi.core import FdiConfig
@@ -84,56 +105,174 @@ def resolve_arrs(spec: str | Path, *, model: Model | None = None, level: str | N
 
 @dataclass
 class DetectorOutput:
-    """One tick of detection: states, fired ids, isolation."""
+    """One tick of detection: states, fired ids, isolation, diagnoses."""
 
     states: tuple[str, ...]
     fired: tuple[str, ...]
     candidates: tuple[tuple[str, ...], ...]
     support: Mapping[str, tuple[str, ...]]
     exonerated: Mapping[str, tuple[str, ...]]
+    evidence: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    """Residual in FAULT -> the tests that put it there (``threshold``, ``cusum``, ``window``)."""
+    diagnoses: tuple[Diagnosis, ...] = ()
+    """Ranked minimal diagnoses of the episode (``detection/diagnosis.py``), best first."""
+    monitors: Mapping[str, str] = field(default_factory=dict)
+    """Signal -> monitor alarm verdict, for the channels in alarm now."""
+    episode_start: float | None = None
+    history: tuple[EpisodeChange, ...] = ()
+    estimates: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    """Fault of the best diagnosis -> size/shape estimate (``fdi/estimation.py``)."""
+
+
+_NO_EVIDENCE: Mapping[str, tuple[str, ...]] = MappingProxyType({})
+_NO_MON: Mapping[str, str] = MappingProxyType({})
+HISTORY_LIMIT = 32
+"""Episode changes kept (the first ones: the story of how a fault was first seen)."""
 
 
 class Detector:
-    """Persistence + episode bookkeeping + isolation (``docs/detection.md``)."""
+    """Persistence + sequential tests + episode bookkeeping + isolation + diagnoses
+    (``docs/detection.md``).
+
+    An *episode* opens when a residual reaches FAULT or a signal monitor alarms, and closes
+    once everything has been quiet for ``episode_reset_s``. Its evidence (every residual that
+    fired, every monitor alarm) only grows; single-fault candidates come from the residuals
+    (:class:`~spacecraft_fdi.detection.isolation.Isolator`, unchanged), the ranked
+    multiple-fault diagnoses from residuals and monitors together
+    (:func:`~spacecraft_fdi.detection.diagnosis.rank_diagnoses`).
+    """
 
     def __init__(self, ids: Sequence[str], thresholds: Sequence[float], isolator: Isolator, *,
-                 on: int, off: int, latch: bool, settle_s: float) -> None:
+                 on: int, off: int, latch: bool, settle_s: float,
+                 sequential: Sequence[SequentialParams | None] | None = None,
+                 eval_rate_hz: float = 10.0, episode_reset_s: float = 0.0,
+                 faults: Sequence[str] | None = None,
+                 signal_fault: Mapping[str, str] | None = None,
+                 max_cardinality: int = 2, estimator: Estimator | None = None) -> None:
         self.ids = tuple(ids)
         self.thresholds = [float(t) for t in thresholds]
         self.persistence = Persistence(len(ids), on=on, off=off, latch=latch)
+        seq = list(sequential) if sequential is not None else []
+        self.sequential = SequentialTest(seq) if any(p is not None for p in seq) else None
+        self.rate = float(eval_rate_hz)
         self.isolator = isolator
+        self.all_faults = tuple(faults) if faults is not None else isolator.faults
+        self.signal_fault = dict(signal_fault or {})
+        self.max_cardinality = int(max_cardinality)
         self.settle_s = float(settle_s)
         self.episode: set[str] = set()
+        self.ep_monitors: dict[str, frozenset[str]] = {}
         self.in_episode = False
         self.last_change = 0.0
+        self.reset_s = float(episode_reset_s)
+        self.quiet_since: float | None = None
+        self.episode_start: float | None = None
+        self.history: list[EpisodeChange] = []
         self.last_candidates: tuple[tuple[str, ...], ...] = ()
+        self._dcache: dict[Any, tuple[Diagnosis, ...]] = {}
+        self.estimator = estimator
 
     def step(self, stamp_s: float, r: Sequence[float], *, stale: Sequence[bool],
-             invalid: Sequence[bool]) -> DetectorOutput:
+             invalid: Sequence[bool], monitors: Mapping[str, str] = _NO_MON) -> DetectorOutput:
         states = self.persistence.step(r, self.thresholds, stale=stale, invalid=invalid)
-        active = [i for i, a in enumerate(self.persistence.active) if a]
+        pact = self.persistence.active
+        evidence = _NO_EVIDENCE
+        if self.sequential is not None:
+            valid = [not (a or b) for a, b in zip(stale, invalid, strict=True)]
+            bits = self.sequential.step(round(stamp_s * self.rate), r, valid)
+            if any(bits) or any(pact):
+                ev: dict[str, tuple[str, ...]] = {}
+                for i, b in enumerate(bits):
+                    tests = (("threshold",) if pact[i] else ()) + \
+                        (("cusum",) if b & CUSUM else ()) + (("window",) if b & WINDOW else ())
+                    if tests:
+                        ev[self.ids[i]] = tests
+                        if b and states[i] in ("OK", "PENDING"):
+                            states[i] = "FAULT"
+                evidence = ev
+            active = [i for i in range(len(pact)) if pact[i] or bits[i]]
+        else:
+            active = [i for i, a in enumerate(pact) if a]
+            if active:
+                evidence = {self.ids[i]: ("threshold",) for i in active}
         fired = tuple(self.ids[i] for i in active)
-        if fired:
+        mon_ids = {f"monitor:{sig}:{v}": sig for sig, v in monitors.items()
+                   if sig in self.signal_fault}
+        if fired or mon_ids:
+            self.quiet_since = None
             if not self.in_episode:
                 self.in_episode = True
                 self.episode = set()
+                self.ep_monitors = {}
+                self.history = []
                 self.last_change = stamp_s
+                self.episode_start = stamp_s
             new = set(fired) - self.episode
-            if new:
+            new_mon = [m for m in mon_ids if m not in self.ep_monitors]
+            if new or new_mon:
                 self.episode |= new
+                for m in new_mon:
+                    self.ep_monitors[m] = frozenset({self.signal_fault[mon_ids[m]]})
                 self.last_change = stamp_s
-        elif self.in_episode and all(s in ("OK", "STALE", "INVALID") for s in states):
-            self.in_episode = False
-            self.episode = set()
+                self._pending_change: tuple[str, ...] | None = tuple(
+                    sorted(new, key=equation_sort_key)) + tuple(sorted(new_mon))
+            else:
+                self._pending_change = None
+        else:
+            self._pending_change = None
+            if self.in_episode and all(s in ("OK", "STALE", "INVALID") for s in states):
+                # the episode stays open through a quiet spell shorter than episode_reset_s:
+                # a step fault seen through a derivative fires its residual only at onset,
+                # and what it builds up later (an integral, a window test) belongs to the
+                # same episode
+                if self.quiet_since is None:
+                    self.quiet_since = stamp_s
+                if stamp_s - self.quiet_since >= self.reset_s:
+                    self.in_episode = False
+                    self.episode = set()
+                    self.ep_monitors = {}
+                    self.quiet_since = None
+        if self.estimator is not None:
+            self.estimator.step(stamp_s, r, [not (a or b) for a, b in
+                                             zip(stale, invalid, strict=True)],
+                                episode_start=self.episode_start if self.in_episode else None)
         if not self.in_episode:
-            return DetectorOutput(tuple(states), fired, (), {}, {})
+            return DetectorOutput(tuple(states), fired, (), {}, {}, evidence,
+                                  monitors=MappingProxyType(dict(monitors)) if monitors
+                                  else _NO_MON)
         quiet = [self.ids[i] for i, s in enumerate(states)
                  if s == "OK" and self.ids[i] not in self.episode]
         settled = stamp_s - self.last_change >= self.settle_s
         cands, support, exon = self.isolator.candidates(fired=self.episode, quiet=quiet,
                                                         settled=settled)
+        diags = self._diagnoses(quiet, settled)
+        if self._pending_change is not None and len(self.history) < HISTORY_LIMIT:
+            self.history.append(EpisodeChange(stamp_s, self._pending_change, cands,
+                                              diags[0].faults if diags else ()))
         self.last_candidates = cands
-        return DetectorOutput(tuple(states), fired, cands, support, exon)
+        est: Mapping[str, Mapping[str, Any]] = {}
+        if self.estimator is not None and diags:
+            est = self.estimator.estimate(diags[0].support)
+        return DetectorOutput(tuple(states), fired, cands, support, exon, evidence,
+                              diagnoses=diags, estimates=est,
+                              monitors=MappingProxyType(dict(monitors)) if monitors
+                              else _NO_MON,
+                              episode_start=self.episode_start, history=tuple(self.history))
+
+    def _diagnoses(self, quiet: Sequence[str], settled: bool) -> tuple[Diagnosis, ...]:
+        key = (frozenset(self.episode), frozenset(quiet) if settled else None,
+               frozenset(self.ep_monitors))
+        hit = self._dcache.get(key)
+        if hit is not None:
+            return hit
+        sig = self.isolator.signature
+        exon = exonerated_by(quiet, sig, self.isolator.sensitivity) if settled else {}
+        diags = rank_diagnoses(fired={rid: sig.get(rid, frozenset()) for rid in self.episode},
+                               faults=self.all_faults, monitors=self.ep_monitors,
+                               exonerated=exon, max_cardinality=self.max_cardinality)
+        if len(self._dcache) < 4096:
+            self._dcache[key] = diags
+        return diags
 
 
 @dataclass
@@ -151,6 +290,23 @@ class Pipeline:
     config: FdiConfig
     threshold_file: Thresholds | None = None
     uses: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=bool))
+    sequential: tuple[SequentialParams | None, ...] = ()
+    """Per residual: calibrated sequential-test parameters (``None``: threshold test only)."""
+    monitor_settings: tuple[ChannelSettings, ...] = ()
+    """Signal-level monitors (thresholds file ``monitors:``, limits-file overrides)."""
+    plausibility: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+    """Model signal -> plausibility range ``(lo, hi)`` (limits file; others ``+-1e9``)."""
+    limits_file: Limits | None = None
+    _response: dict[str, dict[str, tuple[str, float]]] | None = None
+
+    def limits_of(self, stream: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """``(lo, hi)`` per value of a stream (plausibility ranges, in message order)."""
+        names = STREAMS[stream]
+        lo = tuple(self.plausibility.get(n, (-DEFAULT_ABS_LIMIT, DEFAULT_ABS_LIMIT))[0]
+                   for n in names)
+        hi = tuple(self.plausibility.get(n, (-DEFAULT_ABS_LIMIT, DEFAULT_ABS_LIMIT))[1]
+                   for n in names)
+        return lo, hi
 
     @property
     def residual_ids(self) -> tuple[str, ...]:
@@ -168,11 +324,58 @@ class Pipeline:
     def make_isolator(self) -> Isolator:
         return Isolator(self.signature, self.faults, self.sensitivity)
 
+    @property
+    def signal_fault(self) -> dict[str, str]:
+        """Measured signal -> the fault of its unit (the components table)."""
+        return {sig: fault for fault, sig in COMPONENTS.values()}
+
+    def make_monitors(self) -> MonitorBank | None:
+        """A fresh bank of the signal-level monitors (``None``: none configured/enabled)."""
+        if not self.monitor_settings or not self.config.monitors:
+            return None
+        return MonitorBank(self.monitor_settings)
+
     def make_detector(self) -> Detector:
         c = self.config
         return Detector(self.residual_ids, self.thresholds, self.make_isolator(),
                         on=c.persistence_on, off=c.persistence_off, latch=c.latch,
-                        settle_s=c.isolation_settle_s)
+                        settle_s=c.isolation_settle_s,
+                        sequential=self.sequential if c.sequential_tests else None,
+                        eval_rate_hz=c.eval_rate_hz, episode_reset_s=c.episode_reset_s,
+                        faults=self.model.faults, signal_fault=self.signal_fault,
+                        max_cardinality=c.max_diagnosis_cardinality,
+                        estimator=self.make_estimator())
+
+    def make_estimator(self) -> Estimator | None:
+        """The fault-size estimator over this pipeline's residuals (``None`` when disabled)."""
+        if not self.config.estimates:
+            return None
+        if self._response is None:
+            params = dict(self.model.parameters)
+            resp: dict[str, dict[str, tuple[str, float]]] = {}
+            for a, r in zip(self.arrs, self.residuals, strict=True):
+                for f in self.model.faults:
+                    cls = self.sensitivity.get((a.id, f))
+                    if cls not in ("direct", "derivative"):
+                        continue
+                    c = fault_coefficients(r, f, faults=self.model.faults, parameters=params,
+                                           cls=cls)
+                    if c is not None:
+                        resp.setdefault(a.id, {})[f] = (cls, c)
+            self._response = resp
+        mu = [p.mu if p is not None else 0.0 for p in self.sequential] or \
+            [0.0] * len(self.arrs)
+        return Estimator(self._response, self.residual_ids, mu=mu,
+                         rate_hz=self.config.eval_rate_hz)
+
+    def long_horizon(self) -> dict[str, bool]:
+        """Residual id -> gets the long-horizon window test (``detection/sequential.py``)."""
+        out = {}
+        for a, r in zip(self.arrs, self.residuals, strict=True):
+            sens = {f: c for (rid, f), c in self.sensitivity.items() if rid == a.id}
+            ders = any(derivative_order(app)[0] in r.known for app in r.expr.atoms(der))
+            out[a.id] = has_long_horizon_form(sens, ders)
+        return out
 
 
 def build_pipeline(config: FdiConfig) -> Pipeline:
@@ -230,6 +433,29 @@ def build_pipeline(config: FdiConfig) -> Pipeline:
                 sensitivity[(a.id, f)] = cls
         signature[a.id] = tuple(fs)
     faults = tuple(f for f in model.faults if any(f in fs for fs in signature.values()))
+    limits = load_limits(config.limits) if config.limits is not None else None
+    plaus = dict(limits.plausibility) if limits is not None else {}
+    mon_settings: list[ChannelSettings] = []
+    if thr_file is not None and thr_file.monitors:
+        over = limits.monitors if limits is not None else {}
+        for base in settings_from_dict(thr_file.monitors, source=str(thr_file.path)):
+            kw = {f: getattr(base, f) for f in MONITOR_FIELDS}
+            kw.update(over.get(base.signal, {}))
+            if base.signal in plaus:
+                kw["range"] = plaus[base.signal]
+            try:
+                mon_settings.append(ChannelSettings(base.signal, **kw))
+            except (ConfigError, TypeError) as exc:
+                where = limits.path if limits is not None else thr_file.path
+                raise ConfigError(f"{where}: monitors.{base.signal}: {exc}") from None
+    seq: tuple[SequentialParams | None, ...] = (None,) * len(arrs)
+    if thr_file is not None and thr_file.sequential:
+        settings = SequentialSettings(**thr_file.sequential)
+        seq = tuple(params_from_entry(
+            (e.sequential if (e := thr_file.entry(a.equations)) is not None else None),
+            settings=settings, eval_rate_hz=config.eval_rate_hz) for a in arrs)
     return Pipeline(model=model, arrs=arrs, residuals=residuals, bank=bank,
                     thresholds=thresholds, signature=signature, sensitivity=sensitivity,
-                    faults=faults, config=config, threshold_file=thr_file, uses=bank.uses)
+                    faults=faults, config=config, threshold_file=thr_file, uses=bank.uses,
+                    sequential=seq, monitor_settings=tuple(mon_settings), plausibility=plaus,
+                    limits_file=limits)

@@ -22,7 +22,12 @@ from typing import Any
 import yaml
 
 from spacecraft_fdi.errors import ModelError
-from spacecraft_fdi.model.expr import ExprSyntaxError, names_in, parse_equality
+from spacecraft_fdi.model.expr import (
+    ExprSyntaxError,
+    derivative_names,
+    names_in,
+    parse_equality,
+)
 from spacecraft_fdi.model.model import FULL_LEVEL, Equation, Model, make_equation
 from spacecraft_fdi.resources import packaged_model_path
 
@@ -34,28 +39,157 @@ _LINE = "__line__"
 _RESERVED = {"der", "integral", "t"}
 
 
+MAX_YAML_BYTES = 16 * 1024 * 1024
+"""Largest YAML file read, bytes (the packaged files are a few kB; /dev/zero must not hang)."""
+
+MAX_YAML_ALIASES = 100
+"""Most aliases (``*name``) one YAML document may use."""
+
+MAX_YAML_EXPANDED_NODES = 100_000
+"""Most nodes a YAML document may hold once its aliases are expanded (billion laughs)."""
+
+MAX_YAML_DEPTH = 64
+"""Deepest nesting of collections in a YAML document (deeper would hit Python's recursion)."""
+
+
 class _LineLoader(yaml.SafeLoader):
-    """A safe YAML loader that records the line of every mapping under ``__line__``."""
+    """A hardened safe YAML loader that records the line of every mapping under ``__line__``.
+
+    Besides the line numbers it refuses, with a ``yaml.MarkedYAMLError`` carrying the position:
+    a key repeated in one mapping (at any depth; YAML requires unique keys, PyYAML would keep
+    the last one silently), more than :data:`MAX_YAML_ALIASES` aliases, an alias that expands
+    the document past :data:`MAX_YAML_EXPANDED_NODES` nodes or refers to itself, and nesting
+    deeper than :data:`MAX_YAML_DEPTH`. Aliases are legal and resolved as usual below those
+    bounds; merge keys (``<<``) are not duplicates of the keys they merge.
+    """
+
+    def __init__(self, stream: str) -> None:
+        super().__init__(stream)
+        self._aliases = 0
+        self._depth = 0
+
+    def compose_node(self, parent: yaml.Node | None, index: Any) -> yaml.Node:
+        if self.check_event(yaml.AliasEvent):
+            self._aliases += 1
+            if self._aliases > MAX_YAML_ALIASES:
+                mark = self.peek_event().start_mark
+                raise yaml.composer.ComposerError(
+                    None, None, f"more than {MAX_YAML_ALIASES} aliases (alias bomb?)", mark)
+            return super().compose_node(parent, index)
+        self._depth += 1
+        try:
+            if self._depth > MAX_YAML_DEPTH:
+                mark = self.peek_event().start_mark
+                raise yaml.composer.ComposerError(
+                    None, None, f"nested deeper than {MAX_YAML_DEPTH} levels", mark)
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+
+    def get_single_node(self) -> yaml.Node | None:
+        node = super().get_single_node()
+        if node is not None and self._aliases:
+            _check_expansion(node)
+        return node
 
     def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+        if isinstance(node, yaml.MappingNode):
+            first: dict[Any, int] = {}
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    continue
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    line = first.get(key)
+                except TypeError:
+                    continue  # unhashable: the base class raises its own error
+                if line is not None:
+                    raise yaml.constructor.ConstructorError(
+                        None, None, f"duplicate key {key!r} (first on line {line})",
+                        key_node.start_mark)
+                first[key] = key_node.start_mark.line + 1
         mapping = super().construct_mapping(node, deep=deep)
         mapping[_LINE] = node.start_mark.line + 1
         return mapping
 
 
-def read_yaml(path: Path, *, error: type[Exception] = ModelError) -> Any:
-    """Read a YAML file with line numbers recorded on mappings (key ``__line__``)."""
+def _check_expansion(root: yaml.Node) -> None:
+    """Refuse a node graph whose alias expansion is too large or cyclic (no recursion)."""
+    size: dict[int, int] = {}
+    active: set[int] = set()
+    stack: list[tuple[yaml.Node, bool]] = [(root, False)]
+    while stack:
+        node, done = stack.pop()
+        key = id(node)
+        children: list[yaml.Node] = []
+        if isinstance(node, yaml.SequenceNode):
+            children = list(node.value)
+        elif isinstance(node, yaml.MappingNode):
+            children = [n for pair in node.value for n in pair]
+        if done:
+            active.discard(key)
+            total = 1 + sum(size[id(c)] for c in children)
+            if total > MAX_YAML_EXPANDED_NODES:
+                raise yaml.composer.ComposerError(
+                    None, None, f"aliases expand the document past {MAX_YAML_EXPANDED_NODES} "
+                    "nodes (alias bomb?)", node.start_mark)
+            size[key] = total
+            continue
+        if key in size:
+            continue
+        if key in active:
+            raise yaml.composer.ComposerError(None, None, "an alias refers to a collection "
+                                              "that contains it", node.start_mark)
+        active.add(key)
+        stack.append((node, True))
+        stack.extend((c, False) for c in children if id(c) not in size)
+
+
+def _utf8(data: bytes, path: Path, error: type[Exception]) -> str:
+    """Decode ``data`` as UTF-8 (a leading BOM is allowed) or raise ``error`` naming the byte."""
     try:
-        text = path.read_text(encoding="utf-8")
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        pos = exc.start
+        line = data.count(b"\n", 0, pos) + 1
+        col = pos - (data.rfind(b"\n", 0, pos) + 1) + 1
+        raise error(f"{path}:{line}:{col}: not UTF-8: byte 0x{data[pos]:02x} at byte offset "
+                    f"{pos} ({exc.reason})") from None
+
+
+def read_yaml(path: Path, *, error: type[Exception] = ModelError) -> Any:
+    """Read a YAML file with line numbers recorded on mappings (key ``__line__``).
+
+    Every YAML file spacecraft_fdi reads (model, scenario, simulator configuration, selection,
+    thresholds) goes through here, so they share one set of checks, each a one-line ``error``
+    naming the file (and the line and column where there is one): unreadable, larger than
+    :data:`MAX_YAML_BYTES`, not UTF-8 (the byte and its offset), not YAML, a duplicate key, an
+    alias bomb, or nesting too deep (see :class:`_LineLoader`).
+    """
+    try:
+        with open(path, "rb") as handle:
+            data = handle.read(MAX_YAML_BYTES + 1)
     except OSError as exc:
         raise error(f"{path}: cannot read: {exc.strerror or exc}") from None
+    if len(data) > MAX_YAML_BYTES:
+        raise error(f"{path}: larger than {MAX_YAML_BYTES} bytes, not read")
+    text = _utf8(data, path, error)
     try:
         return yaml.load(text, Loader=_LineLoader)  # noqa: S506 - a SafeLoader subclass
+    except yaml.reader.ReaderError as exc:
+        line = text.count("\n", 0, exc.position) + 1
+        col = exc.position - (text.rfind("\n", 0, exc.position) + 1) + 1
+        raise error(f"{path}:{line}:{col}: not valid YAML: {exc.reason} "
+                    f"(character #x{exc.character:04x})") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f":{mark.line + 1}:{mark.column + 1}" if mark is not None else ""
         problem = getattr(exc, "problem", None) or str(exc)
+        problem = " ".join(str(problem).split())
         raise error(f"{path}{where}: not valid YAML: {problem}") from None
+    except (RecursionError, MemoryError):
+        raise error(f"{path}: not read: the document is nested too deeply or too large") \
+            from None
 
 
 def strip_lines(value: Any) -> Any:
@@ -238,20 +372,25 @@ def _equation(
     if not isinstance(group, str) or not group:
         raise ModelError(f"{where}: 'group' must be a non-empty string")
     expr, lhs = raw["expr"], raw["lhs"].strip()
+    shown = repr(expr) if len(expr) <= 80 else repr(expr[:77] + "...")
     try:
         left, right = parse_equality(expr)
     except ExprSyntaxError as exc:
-        raise ModelError(f"{where}: {exc} in {expr!r}") from None
+        raise ModelError(f"{where}: {exc} in {shown}") from None
     names = names_in(left - right)
+    constant = sorted(derivative_names(left - right) & params)
+    if constant:
+        raise ModelError(f"{where}: der() of parameter '{constant[0]}' in {shown} (parameters "
+                         "are constants; differentiate a signal)")
     for n in sorted(names):
         if n not in signals and n not in faults and n not in params:
-            raise ModelError(f"{where}: unknown name '{n}' in {expr!r} "
+            raise ModelError(f"{where}: unknown name '{n}' in {shown} "
                              "(not a declared signal, fault or parameter)")
     if lhs not in signals:
         cls = "a fault" if lhs in faults else "a parameter" if lhs in params else "undeclared"
         raise ModelError(f"{where}: lhs '{lhs}' must be a signal ({cls})")
     if lhs not in names:
-        raise ModelError(f"{where}: lhs '{lhs}' does not appear in its expr {expr!r}")
+        raise ModelError(f"{where}: lhs '{lhs}' does not appear in its expr {shown}")
     if not (names & (signals | faults)) - {lhs}:
         raise ModelError(f"{where}: relates '{lhs}' to nothing else (no other signal or fault)")
     return make_equation(eq_id=eq_id, group=group, lhs=lhs, expr=expr, left=left, right=right,

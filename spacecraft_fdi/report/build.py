@@ -34,7 +34,8 @@ FIGURES_DIR = "figures"
 def build_report(model_path: str | Path | None = None, *, out_dir: str | Path,
                  cases: Sequence[str] | None = None, duration: float | None = None,
                  seed: int | None = None, full_graph: bool = True,
-                 strict: bool = False, workers: int | None = None) -> Path:
+                 strict: bool = False, workers: int | None = None,
+                 campaign: str | Path | None = None) -> Path:
     """Write the report into ``out_dir`` and return the path of ``report.md``.
 
     Args:
@@ -47,6 +48,8 @@ def build_report(model_path: str | Path | None = None, *, out_dir: str | Path,
         seed: Override every scenario's seed (one nominal run is then shared by all cases).
         full_graph: Also draw the digraph of level ``full``.
         strict: Raise :class:`ReportError` if any section is unavailable instead of noting it.
+        campaign: A campaign output directory (``spacecraft-fdi campaign --out DIR``): adds
+            the section "Monte Carlo campaign" (``report/campaign_section.py``).
         workers: Processes for the fault cases (``None``: 2, or 1 when this process runs other
             threads, where fork is unsafe; 1 = everything in this process).
 
@@ -62,6 +65,10 @@ def build_report(model_path: str | Path | None = None, *, out_dir: str | Path,
     if duration is not None and not (math.isfinite(duration) and duration > 0):
         raise ScenarioError(f"report: duration must be a positive number of seconds, "
                             f"got {duration!r}")
+    if campaign is not None:  # a bad directory fails up front, in one line
+        from spacecraft_fdi.report.campaign_section import load_campaign_summary
+
+        load_campaign_summary(campaign)
     model = load_model(model_path)
     out = Path(out_dir)
     figures = out / FIGURES_DIR
@@ -137,6 +144,9 @@ def build_report(model_path: str | Path | None = None, *, out_dir: str | Path,
     section("Sensor placement", lambda: _sensors(doc, model, data))
     fig_list += section("Fault cases", lambda: _cases(
         doc, model, case_list, duration, seed, figures, data, workers)) or []
+    if campaign is not None:
+        fig_list += section("Monte Carlo campaign", lambda: _campaign(
+            doc, campaign, figures, data)) or []
     _how_to_read(doc, model_path, case_list, duration, seed)
 
     timings["total"] = round(time.perf_counter() - t_start, 3)
@@ -212,6 +222,15 @@ def _cases(doc: Document, model, cases: Sequence[str], duration: float | None,
     data["cases"] = js
     for key, why in js.get("notes", {}).items():
         data["partial"][f"Fault cases: ARR set {key}"] = why
+    return figs
+
+
+def _campaign(doc: Document, campaign: str | Path, figures: Path, data: dict[str, Any]
+              ) -> list[str]:
+    from spacecraft_fdi.report.campaign_section import section_campaign
+
+    figs, js = section_campaign(doc, campaign, figures, FIGURES_DIR)
+    data["campaign"] = js
     return figs
 
 

@@ -16,12 +16,18 @@ makes is the integrated state's content below ``1/tau`` (its slow mean), small f
 attitude angles and rates it integrates here; a constant gyro bias b gives at most ``tau*b``
 instead of a ramp. See ``docs/residuals.md``.
 
-Sampling: a measurement sample is the signal's value at its stamp, so the ZOH filter sees it
-half a period late; a command (model input, e.g. the torque ``u``) is itself piecewise constant
-from its stamp, which ZOH models exactly. To give both the same lag, the signals listed in
-``held_inputs`` are averaged over two consecutive ticks (a half-sample delay) before the SVF.
-Without this ``ARR1 = J1*der(varpi1) + ux`` moves by ``J1*dt/2*d2(varpi1)/dt2`` whenever the
-command changes quickly (wheel at its torque limit in the gyro saturation cases).
+Sampling: a measurement sample is the signal's value at its stamp; a command (model input, e.g.
+the torque ``u``) is piecewise constant from its stamp (sample and hold). For a relation such as
+``ARR1 = J1*der(varpi1) + ux`` the hold makes the discrete relation *exact*: the wheel speed
+sampled at tick ``k`` has integrated the commands of ticks ``0 .. k-1``, so
+``J1*varpi1[k] + U[k]`` is constant with ``U[k] = dt * sum(u[0..k-1])``. The signals listed in
+``held_inputs`` are therefore not filtered themselves: their running sum ``U`` goes through the
+same SVF, and the filter's first derivative state stands for the command (its second for the
+command's derivative). ``J1*D(varpi1) + D(U)`` is then ``D(J1*varpi1 + U) = 0`` exactly, for
+any command profile: steps to the torque limit, saturation and fast manoeuvres leave no
+discretisation transient in the wheel relations (an earlier half-sample averaging left one
+of about ``J1*dt/2`` times the command's jerk, enough to cross the threshold when a command
+jumped to the 0.2 N*m limit). A held input may appear with derivative order up to ``n - 2``.
 
 Two ways to run the same discrete filters: :meth:`ResidualBank.batch` (whole recording,
 ``scipy.signal.lfilter`` with the transfer functions of the same state-space matrices) and
@@ -148,6 +154,14 @@ class ResidualBank:
         self.half_delay = np.array([s in held for s in self.signals], dtype=bool)
         kmax = max(max_derivative_order(e) for e in exprs)
         self.order = n = self.spec.order
+        for r, e in zip(residuals, exprs, strict=True):
+            for app in e.atoms(der):
+                name, k = derivative_order(app)
+                if name in held and k >= n - 1:
+                    raise ResidualError(
+                        f"compile_residuals: residual {r.id} needs derivative order {k} of the "
+                        f"held input {name}; held inputs go through the filter as their running "
+                        f"sum, which gives up to order {n - 2} (FilterSpec.order)")
         if kmax >= n:
             worst = next(r.id for r, e in zip(residuals, exprs, strict=True)
                          if max_derivative_order(e) == kmax)
@@ -257,9 +271,13 @@ class ResidualBank:
                 off = x[i0, j]
                 u = x[i0:, j] - off
                 if self.half_delay[j]:
-                    u = 0.5 * (u + np.concatenate(([u[0]], u[:-1])))
-                for k, (b, a) in enumerate(self._tf):
-                    out[i0:, k] = scipy.signal.lfilter(b, a, u)
+                    # held input: filter its running sum, read one derivative up
+                    run = self.dt * np.concatenate(([0.0], np.cumsum(u[:-1])))
+                    for k, (b, a) in enumerate(self._tf[1:]):
+                        out[i0:, k] = scipy.signal.lfilter(b, a, run)
+                else:
+                    for k, (b, a) in enumerate(self._tf):
+                        out[i0:, k] = scipy.signal.lfilter(b, a, u)
                 out[i0:, 0] += off
                 since[i0:, j] = np.arange(1, nt - i0 + 1)
             cols.extend(out[:, k] for k in range(n))
@@ -292,6 +310,7 @@ class ResidualStream:
         self._since = np.zeros(ns, dtype=np.int64)
         self._ints = [0.0] * len(bank.integrands)
         self._prev = np.zeros(ns)
+        self._run = np.zeros(ns)          # running sums of held inputs (deviation * dt)
         self._all_started = False
         self._all_warm = False
         self._any_half = bool(bank.half_delay.any())
@@ -312,6 +331,7 @@ class ResidualStream:
                 self._off[new] = x[new]
                 self._x[new] = 0.0
                 self._prev[new] = 0.0
+                self._run[new] = 0.0
                 self._started |= new
             self._all_started = bool(self._started.all())
             u = np.where(self._started, x - self._off, 0.0)
@@ -319,12 +339,17 @@ class ResidualStream:
             u = x - self._off
         if self._any_half:
             hd = b.half_delay
-            prev = self._prev
-            self._prev = u
-            u = np.where(hd, 0.5 * (u + prev), u)
+            self._run = self._run + b.dt * self._prev
+            self._prev = np.where(hd, u, 0.0)
+            u = np.where(hd, self._run, u)
         self._x = self._x @ self._adt + u[:, None] * self._bd
         self._since += self._started
-        vals = self._x.copy()
+        if self._any_half:
+            vals = np.where(b.half_delay[:, None],
+                            np.concatenate((self._x[:, 1:], np.zeros((len(u), 1))), axis=1),
+                            self._x)
+        else:
+            vals = self._x.copy()
         vals[:, 0] += self._off
         args = vals.ravel().tolist()
         ints = self._ints

@@ -1,15 +1,41 @@
-"""``fdi_node``: the onboard FDI as a ROS 2 node (rclpy), feeding the same FdiCore as replay.
+"""``fdi_node``: the onboard FDI as a managed (lifecycle) ROS 2 node, feeding the same FdiCore
+as replay.
 
-Subscribes (sensor-data QoS: best effort, KEEP_LAST ``qos_depth``; reliable with
-``qos_reliability:=reliable``) to ``/gyro``, ``/uv_sensor``, ``/wheels`` and ``/torque_cmd``
-(names from the ``topics.*`` parameters, remappable with ``--ros-args -r``), converts each
-message with :mod:`spacecraft_fdi.ros.convert` to a sample ``(stream, stamp_s, values)`` using
-the message's header stamp (never arrival time, so the result is the same with or without
-``use_sim_time``), and feeds :meth:`FdiCore.ingest` — the code path of ``spacecraft-fdi
-replay``. Each evaluation tick is published by
-:class:`~spacecraft_fdi.ros.outputs.OutputBuilder` on ``/fdi/flags``, ``/fdi/isolation``,
-``/fdi/states``, ``/fdi/residuals`` and (at ``diagnostics_period_s`` and on change)
-``/diagnostics``.
+Lifecycle (rclpy's ``rclpy.lifecycle.LifecycleNode``; the standard services
+``<node>/change_state``, ``<node>/get_state``, ... and ``<node>/transition_event``):
+
+* **unconfigured** (after construction): only the parameters exist (declared with descriptors
+  and checked; an unknown name is refused at once, before any transition).
+* **configure**: load the model, selection and thresholds, generate and compile the residuals
+  (:class:`FdiCore`), create the output publishers (lifecycle publishers: matched, silent).
+  A bad file fails the transition (back to *unconfigured*; the reason is logged).
+* **activate**: open the MCAP log (first activation after configure), subscribe to the inputs,
+  start the input-silence timer, enable the publishers and publish the (latched) thresholds.
+  Activating again after a *deactivate* starts a fresh FDI state (the node missed the inputs
+  in between, so its filters would resume on stale states): the residuals re-warm up.
+* **deactivate**: drop the subscriptions and the timer, disable the publishers, flush the log
+  (the file stays open: a later activate appends to it).
+* **cleanup** / **shutdown**: release the FdiCore and the publishers and finalise the log
+  (summary, statistics, footer). After *shutdown* (finalized) ``main`` exits with code 0.
+
+``autostart`` (default true) makes ``main`` run configure + activate itself, so
+``ros2 run spacecraft_fdi fdi_node`` works as an unmanaged node; a failed autostart transition
+exits with code 2 and one line naming the parameter or file at fault. With
+``-p autostart:=false`` a lifecycle manager (or ``ros2 lifecycle set /fdi_node configure``)
+drives it.
+
+Inputs (sensor-data QoS: best effort, KEEP_LAST ``qos_depth``; reliable with
+``qos_reliability:=reliable``) come from the ``topics.*`` parameters (default ``/gyro``,
+``/uv_sensor``, ``/wheels``, ``/torque_cmd``: absolute, like the simulator's and a driver's;
+a relative value resolves in the node's namespace; remappable with ``--ros-args -r``). Each
+message is converted with :mod:`spacecraft_fdi.ros.convert` to a sample
+``(stream, stamp_s, values)`` using its header stamp (never arrival time, so the result is the
+same with or without ``use_sim_time``) and fed to :meth:`FdiCore.ingest` — the code path of
+``spacecraft-fdi replay``. Each evaluation tick is published by
+:class:`~spacecraft_fdi.ros.outputs.OutputBuilder` on the relative topics ``fdi/flags``,
+``fdi/isolation``, ``fdi/states``, ``fdi/residuals`` (resolved in the node's namespace, each
+remappable) and (at ``diagnostics_period_s`` and on change) the absolute ``/diagnostics``, with
+status names ``<node>: <path>`` (:func:`~spacecraft_fdi.ros.outputs.diag_prefix`).
 
 Input silence: a wall-clock timer calls :meth:`FdiCore.stale_check` with the message time
 extrapolated from the newest stamp (newest stamp + wall time since it arrived), so streams go
@@ -20,7 +46,7 @@ the core and counted.
 Run::
 
     ros2 run spacecraft_fdi fdi_node --ros-args --params-file config/fdi.yaml
-    python -m spacecraft_fdi.ros.fdi_node --ros-args -p log_path:=fdi_log.mcap
+    python -m spacecraft_fdi.ros.fdi_node --ros-args -p log_path:=fdi_log.mcap -r __ns:=/sc1
 """
 
 from __future__ import annotations
@@ -28,6 +54,7 @@ from __future__ import annotations
 import os
 import sys
 import time
+import traceback
 from collections.abc import Mapping, Sequence
 from dataclasses import fields, replace
 from pathlib import Path
@@ -36,9 +63,10 @@ from typing import Any
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.task import Future
 
 try:
     from rclpy._rclpy_pybind11 import RCLError
@@ -47,9 +75,15 @@ except ImportError:  # pragma: no cover - layout of other rclpy versions
 
 from spacecraft_fdi.errors import BagError, ConfigError, FdiError
 from spacecraft_fdi.ros.convert import msg_to_sample
-from spacecraft_fdi.ros.outputs import OUTPUT_TYPES, OutputBuilder, OutputTopics, node_status
-from spacecraft_fdi.ros.params import declare_all
-from spacecraft_fdi.ros.qos import sensor_qos
+from spacecraft_fdi.ros.outputs import (
+    OUTPUT_TYPES,
+    OutputBuilder,
+    OutputTopics,
+    diag_prefix,
+    node_status,
+)
+from spacecraft_fdi.ros.params import declare_all, refuse_unknown
+from spacecraft_fdi.ros.qos import input_depth, sensor_qos
 from spacecraft_fdi.signals import STREAMS
 
 NODE_NAME = "fdi_node"
@@ -57,6 +91,10 @@ NODE_NAME = "fdi_node"
 WARNING_COUNTERS = frozenset({"nan_samples", "out_of_order", "duplicate", "unknown_stream",
                               "bad_width"})
 """Core counters whose increase is logged as a (throttled) warning."""
+
+SUCCESS = TransitionCallbackReturn.SUCCESS
+FAILURE = TransitionCallbackReturn.FAILURE
+ERROR = TransitionCallbackReturn.ERROR
 
 
 def input_types() -> dict[str, type]:
@@ -119,25 +157,65 @@ def rss_kib() -> int:
         return 0
 
 
-class FdiNode(Node):
-    """The FDI node. Build it after ``rclpy.init()``; call :meth:`close` before shutdown.
+class FdiNode(LifecycleNode):
+    """The FDI node (unconfigured after construction). Build it after ``rclpy.init()``; drive
+    it with :meth:`trigger_configure` / :meth:`trigger_activate` (or the lifecycle services);
+    call :meth:`close` before shutdown.
+
+    Attributes:
+        error: the reason of the last failed transition (one line), or None.
+        finalized: a Future done once the node reached *finalized* (shutdown transition).
 
     Raises:
-        ConfigError: a parameter is of the wrong type or out of range, a file is missing.
+        ConfigError: a parameter is of the wrong type, out of range, or unknown.
     """
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
         self.values = declare_all(self)
-        from spacecraft_fdi.fdi.core import FdiCore
-
-        self.config = make_config(self.values)
-        self.core = FdiCore(self.config)
-        signature = {rid: tuple(f) for rid, f in dict(self.core.signature).items()}
-        self.builder = OutputBuilder(self.core.residual_ids, signature,
-                                     diagnostics_period_s=self.values["diagnostics_period_s"])
+        refuse_unknown(self)
+        self.prefix = diag_prefix(self.get_fully_qualified_name())
         self.topics = OutputTopics()
         self.input_topics = {s: self.values[f"topics.{s}"] for s in STREAMS}
+        self.config: Any = None
+        self.core: Any = None
+        self.builder: OutputBuilder | None = None
+        self.log: Any = None
+        self.log_error: str | None = None
+        self.error: str | None = None
+        self.finalized = Future()
+        self._pubs: dict[str, Any] = {}
+        self._subs: list[Any] = []
+        self._resolved: dict[str, str] = {}
+        self._logged_topics: set[str] = set()
+        self._offered_topics: set[str] = set()
+        self._stale_timer: Any = None
+        self._activations = 0
+        self._reset_counters()
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._guard_change_state()
+
+    def _guard_change_state(self) -> None:
+        """rclpy 7.1's change_state service raises RCLError (and so ends the spin: the node
+        dies) on a transition that does not exist in the current state, e.g. ``activate``
+        while unconfigured. Answer ``success: false`` instead, as rclcpp does."""
+        service = self._service_change_state
+        inner = service.callback
+
+        def guarded(request: Any, response: Any) -> Any:
+            try:
+                return inner(request, response)
+            except RCLError as exc:
+                state = self._state_machine.current_state[1]
+                self.get_logger().warning(
+                    f"change_state: transition {request.transition.id} "
+                    f"'{request.transition.label}' refused in state '{state}' ({exc})")
+                response.success = False
+                return response
+
+        service.callback = guarded
+
+    def _reset_counters(self) -> None:
         self.counters: dict[str, int] = {f"received.{s}": 0 for s in STREAMS}
         self.counters.update(conversion_errors=0, outputs=0, resets=0, log_errors=0,
                              internal_errors=0)
@@ -145,58 +223,221 @@ class FdiNode(Node):
         self._newest_stamp: float | None = None
         self._newest_arrival = 0.0
         self._all_stale = False
-        self.log = self._open_log()
 
-        self._pubs: dict[str, Any] = {}
+    # -- lifecycle transitions -------------------------------------------------------------------
+    def _fail(self, transition: str, exc: BaseException) -> TransitionCallbackReturn:
+        self.error = str(exc)
+        self.get_logger().error(f"{transition} failed: {exc}")
+        return FAILURE
+
+    def _crash(self, transition: str) -> TransitionCallbackReturn:
+        # rclpy turns an exception of a transition callback into ERROR without a word: say it
+        self.error = f"{transition}: internal error (see the traceback above)"
+        self.get_logger().error(f"{transition} raised:\n{traceback.format_exc()}")
+        return ERROR
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Load model, selection, thresholds; build the residuals; create the publishers."""
+        try:
+            from spacecraft_fdi.fdi.core import FdiCore
+
+            self.config = make_config(self.values)
+            self.core = FdiCore(self.config)
+        except FdiError as exc:
+            self._release()
+            return self._fail("configure", exc)
+        except Exception:  # noqa: BLE001 - reported, then the lifecycle's error processing
+            self._release()
+            return self._crash("configure")
+        signature = {rid: tuple(f) for rid, f in dict(self.core.signature).items()}
+        self.builder = OutputBuilder(self.core.residual_ids, signature,
+                                     diagnostics_period_s=self.values["diagnostics_period_s"],
+                                     prefix=self.prefix)
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         for key, topic in self.topics.items():
             qos = reliable
             if key == "thresholds":
                 qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
-            self._pubs[key] = self.create_publisher(OUTPUT_TYPES[key], topic, qos)
-            if self.log is not None:
-                self.log.add_topic(self._pubs[key].topic_name, OUTPUT_TYPES[key], reliable=True,
-                                   depth=qos.depth)
-        self._emit("thresholds", self.builder.thresholds_msg(self.core.threshold_values))
-
-        types = input_types()
-        reliable_in = self.values["qos_reliability"] == "reliable"
-        qos = sensor_qos(reliable=reliable_in, depth=self.values["qos_depth"])
-        self._subs = []
-        for stream, topic in self.input_topics.items():
-            msg_type = types[stream]
-            sub = self.create_subscription(
-                msg_type, topic,
-                lambda data, s=stream, t=msg_type: self._on_input(s, t, data),
-                qos, raw=True)
-            self._subs.append(sub)
-            if self.log is not None:
-                self.log.add_topic(sub.topic_name, msg_type, reliable=reliable_in,
-                                   depth=self.values["qos_depth"])
-        self._resolved = {s: sub.topic_name for s, sub in zip(self.input_topics, self._subs)}
-        steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._stale_timer = self.create_timer(self.values["stale_check_period_s"],
-                                              self._on_stale_timer, clock=steady)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+            self._pubs[key] = self.create_lifecycle_publisher(OUTPUT_TYPES[key], topic, qos)
+        self._reset_counters()
+        self._activations = 0
+        self.error = None
         self.get_logger().info(
-            f"fdi_node: {len(self.core.residual_ids)} residuals "
-            f"({', '.join(self.core.residual_ids)}), inputs {self.input_topics}, "
-            f"eval {self.values['eval_rate_hz']} Hz, log {self.values['log_path'] or 'off'}")
+            f"configured: {len(self.core.residual_ids)} residuals "
+            f"({', '.join(self.core.residual_ids)}), eval {self.values['eval_rate_hz']} Hz, "
+            f"outputs {', '.join(p.topic_name for p in self._pubs.values())}")
+        return super().on_configure(state)
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Open the log, subscribe, start the silence timer, enable and prime the publishers."""
+        try:
+            if self.log is None and self.values["log_path"]:
+                self.log = self._open_log()
+            if self._activations:
+                self._restart_core()
+            types = input_types()
+            reliable_in = self.values["qos_reliability"] == "reliable"
+            qos = sensor_qos(reliable=reliable_in,
+                             depth=input_depth(self.values["qos_depth"], reliable=reliable_in))
+            for stream, topic in self.input_topics.items():
+                msg_type = types[stream]
+                sub = self.create_subscription(
+                    msg_type, topic,
+                    lambda data, s=stream, t=msg_type: self._on_input(s, t, data),
+                    qos, raw=True)
+                self._subs.append(sub)
+                self._resolved[stream] = sub.topic_name
+                self._log_topic(sub.topic_name, msg_type, reliable=reliable_in,
+                                depth=self.values["qos_depth"])
+            for key, pub in self._pubs.items():
+                if self.log is not None:
+                    qos_text, type_hash = self._own_offered(pub)
+                    self._log_topic(pub.topic_name, OUTPUT_TYPES[key], reliable=True,
+                                    depth=pub.qos_profile.depth, qos=qos_text,
+                                    type_hash=type_hash)
+            assert self.builder is not None
+            self.builder.stream_hardware_ids.update(self._resolved)
+            steady = Clock(clock_type=ClockType.STEADY_TIME)
+            self._stale_timer = self.create_timer(self.values["stale_check_period_s"],
+                                                  self._on_stale_timer, clock=steady)
+        except (FdiError, OSError) as exc:
+            self._stop_inputs()
+            return self._fail("activate", exc)
+        except Exception:  # noqa: BLE001 - reported, then the lifecycle's error processing
+            self._stop_inputs()
+            return self._crash("activate")
+        result = super().on_activate(state)      # enables the lifecycle publishers
+        self._activations += 1
+        self._emit("thresholds", self.builder.thresholds_msg(self.core.threshold_values))
+        self.get_logger().info(
+            f"active: inputs {self._resolved}, log {self._log_name()}")
+        return result
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Stop: drop subscriptions and timer, disable the publishers, flush the log."""
+        self._stop_inputs()
+        result = super().on_deactivate(state)
+        self._flush_log()
+        self.get_logger().info("inactive: inputs dropped, outputs disabled, log flushed")
+        return result
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Release the FDI core and the publishers; finalise the log."""
+        self._release()
+        self.get_logger().info("unconfigured: FDI released, log finalised")
+        return super().on_cleanup(state)
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """From any state: release everything and finalise the log (then ``main`` exits 0)."""
+        self._release()
+        result = super().on_shutdown(state)
+        self.finalized.set_result(True)
+        return result
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """After a transition raised: release everything, back to *unconfigured*."""
+        self._release()
+        return SUCCESS
+
+    def _stop_inputs(self) -> None:
+        for sub in self._subs:
+            self.destroy_subscription(sub)
+        self._subs = []
+        if self._stale_timer is not None:
+            self.destroy_timer(self._stale_timer)
+            self._stale_timer = None
+
+    def _release(self) -> None:
+        self._stop_inputs()
+        for pub in self._pubs.values():
+            self.destroy_lifecycle_publisher(pub)
+        self._pubs = {}
+        self.close()
+        self.core = None
+        self.builder = None
+
+    def _restart_core(self) -> None:
+        from spacecraft_fdi.fdi.core import FdiCore
+
+        self.core = FdiCore(self.config)  # the pipeline build is cached: ~0.1 s
+        signature = {rid: tuple(f) for rid, f in dict(self.core.signature).items()}
+        self.builder = OutputBuilder(self.core.residual_ids, signature,
+                                     diagnostics_period_s=self.values["diagnostics_period_s"],
+                                     prefix=self.prefix)
+        self._newest_stamp = None
+        self._all_stale = False
+        self._last_stats = {}
 
     # -- logging -------------------------------------------------------------------------------
     def _open_log(self) -> Any:
-        if not self.values["log_path"]:
-            return None
         from spacecraft_fdi.ros.logger import McapLogger
 
-        log = McapLogger(Path(self.values["log_path"]).expanduser(),
+        self._logged_topics = set()
+        self._offered_topics = set()
+        self.log_error = None
+        # an existing log is kept unless log_overwrite (the logger picks NAME-<k>, says why)
+        log = McapLogger(self.values["log_path"],
                          split_size_bytes=int(self.values["log_split_size_mb"] * 1024 * 1024),
                          max_files=self.values["log_max_files"],
                          chunk_size=self.values["log_chunk_size_kb"] * 1024,
                          flush_period_s=self.values["log_flush_period_s"],
-                         compression=self.values["log_compression"])
+                         compression=self.values["log_compression"],
+                         overwrite=self.values["log_overwrite"],
+                         queue_size=self.values["log_queue_size"])
+        if log.notice:
+            self.get_logger().warning(log.notice)
         return log
+
+    def _log_name(self) -> str:
+        return str(self.log.current_path) if self.log is not None else "off"
+
+    def _log_topic(self, topic: str, msg_type: type, *, reliable: bool, depth: int,
+                   qos: str | None = None, type_hash: str = "") -> None:
+        if self.log is not None and topic not in self._logged_topics:
+            self.log.add_topic(topic, msg_type, reliable=reliable, depth=depth, qos=qos,
+                               type_hash=type_hash)
+            self._logged_topics.add(topic)
+
+    def _log_offered(self, topic: str, msg_type: type) -> None:
+        """First message on an input: record the QoS its publishers offered (as rosbag2)."""
+        from spacecraft_fdi.ros.logger import offered_qos_yaml
+
+        self._offered_topics.add(topic)
+        try:
+            infos = self.get_publishers_info_by_topic(topic)
+        except (RCLError, RuntimeError):   # shutting down: keep the subscription's QoS
+            return
+        if infos and self.log is not None:
+            qos, type_hash = offered_qos_yaml(infos)
+            self.log.add_topic(topic, msg_type, qos=qos, type_hash=type_hash)
+
+    def _own_offered(self, pub: Any) -> tuple[str, str]:
+        """This node's publisher as DDS offers it, with its own history and depth."""
+        from spacecraft_fdi.ros.logger import own_qos_yaml
+
+        mine = [i for i in self.get_publishers_info_by_topic(pub.topic_name)
+                if i.node_name == self.get_name() and i.node_namespace == self.get_namespace()]
+        return own_qos_yaml(pub.qos_profile, mine)
+
+    def _check_log(self) -> None:
+        """A failure of the log's writer thread becomes the node's log error (status ERROR)."""
+        if self.log is not None and self.log.failed and self.log_error is None:
+            self._log_failed("write", self.log.error)
+
+    def _log_failed(self, what: str, exc: BaseException) -> None:
+        self.counters["log_errors"] += 1
+        self.log_error = f"{what}: {exc}"
+        self.get_logger().warning(
+            f"MCAP log {what} failed: {exc}; {self.counters['log_errors']} log errors so far",
+            throttle_duration_sec=5.0)
+
+    def _flush_log(self) -> None:
+        if self.log is not None:
+            try:
+                self.log.flush()
+            except (OSError, BagError) as exc:
+                self._log_failed("flush", exc)
 
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
@@ -219,10 +460,7 @@ class FdiNode(Node):
         try:
             self.log.write(topic, data, log_time_ns=log_time_ns)
         except (OSError, BagError) as exc:
-            self.counters["log_errors"] += 1
-            self.get_logger().warning(
-                f"MCAP log write failed on {topic}: {exc}; {self.counters['log_errors']} "
-                f"log errors so far", throttle_duration_sec=5.0)
+            self._log_failed(f"write on {topic}", exc)
 
     def _log_outputs(self, sent: list[tuple[str, Any]], log_time_ns: int) -> None:
         if self.log is not None:
@@ -237,16 +475,20 @@ class FdiNode(Node):
             self._process(stream, msg_type, data)
         finally:  # logged after the outputs went out (off the latency path), at arrival time
             if self.log is not None:
-                self._log_write(self.input_topics_resolved(stream), data, arrival_ns)
+                topic = self.input_topics_resolved(stream)
+                if topic not in self._offered_topics:
+                    self._log_offered(topic, msg_type)
+                self._log_write(topic, data, arrival_ns)
 
     def _process(self, stream: str, msg_type: type, data: bytes) -> None:
+        topic = self.input_topics_resolved(stream)
         try:
             msg = deserialize_message(data, msg_type)
-            stamp_s, values = msg_to_sample(stream, msg, topic=self.input_topics[stream])
+            stamp_s, values = msg_to_sample(stream, msg, topic=topic)
         except (FdiError, ValueError, TypeError, IndexError, KeyError) as exc:
             self.counters["conversion_errors"] += 1
             self.get_logger().warning(
-                f"{self.input_topics[stream]}: message ignored ({exc}); "
+                f"{topic}: message ignored ({exc}); "
                 f"{self.counters['conversion_errors']} so far", throttle_duration_sec=2.0)
             return
         if self._all_stale and self._newest_stamp is not None \
@@ -262,14 +504,14 @@ class FdiNode(Node):
             # a numerical surprise in the core must not kill the onboard FDI: count, report
             self.counters["internal_errors"] += 1
             self.get_logger().error(
-                f"{self.input_topics[stream]}: FDI evaluation failed ({type(exc).__name__}: "
+                f"{topic}: FDI evaluation failed ({type(exc).__name__}: "
                 f"{exc}); {self.counters['internal_errors']} so far",
                 throttle_duration_sec=5.0)
         self._warn_on_new_counts()
 
     def input_topics_resolved(self, stream: str) -> str:
         """The resolved (remapped) topic name of a stream's subscription."""
-        return self._resolved[stream]
+        return self._resolved.get(stream, self.input_topics[stream])
 
     def _reset(self, stamp_s: float) -> None:
         self.counters["resets"] += 1
@@ -283,6 +525,7 @@ class FdiNode(Node):
         self._newest_stamp = None
 
     def _publish(self, outputs: Sequence[Any]) -> None:
+        assert self.builder is not None
         for out in outputs:
             self.counters["outputs"] += 1
             sent = []
@@ -293,14 +536,20 @@ class FdiNode(Node):
             self._log_outputs(sent, self._now_ns())
 
     def _node_status(self) -> Any:
+        from diagnostic_msgs.msg import DiagnosticStatus
+
         counters: dict[str, Any] = dict(self.counters)
         counters.update({f"core.{k}": v for k, v in stats_dict(self.core.stats).items()})
         counters["rss_kib"] = rss_kib()
-        counters["qos_depth"] = self.values["qos_depth"]
+        counters["qos_depth"] = input_depth(self.values["qos_depth"],
+                                            reliable=self.values["qos_reliability"] == "reliable")
         if self.log is not None:
-            counters["log_bytes"] = self.log.bytes_written
-            counters["log_file"] = str(self.log.current_path)
-        return node_status(counters)
+            self._check_log()
+            counters.update(self.log.counters())
+        if self.log_error is not None:
+            return node_status(counters, level=DiagnosticStatus.ERROR,
+                               message=f"log failing: {self.log_error}", prefix=self.prefix)
+        return node_status(counters, prefix=self.prefix)
 
     def _warn_on_new_counts(self) -> None:
         stats = stats_dict(self.core.stats)
@@ -313,13 +562,7 @@ class FdiNode(Node):
                                           throttle_duration_sec=2.0)
 
     def _on_stale_timer(self) -> None:
-        if self.log is not None:
-            try:
-                self.log.tick()
-            except (OSError, BagError) as exc:
-                self.counters["log_errors"] += 1
-                self.get_logger().warning(f"MCAP log flush failed: {exc}",
-                                          throttle_duration_sec=5.0)
+        self._check_log()
         if self._newest_stamp is None:
             return
         silence = time.monotonic() - self._newest_arrival
@@ -349,20 +592,44 @@ class FdiNode(Node):
                 return SetParametersResult(successful=False, reason=str(exc))
         for param in params:
             if param.name == "diagnostics_period_s":
-                self.builder.diagnostics_period_s = float(param.value)
+                self.values["diagnostics_period_s"] = float(param.value)
+                if self.builder is not None:
+                    self.builder.diagnostics_period_s = float(param.value)
         return SetParametersResult(successful=True)
 
-    def close(self) -> None:
-        """Finalize the MCAP log (summary, statistics, footer). Safe to call twice."""
-        if self.log is not None:
-            self.log.close()
-            self.log = None
+    def close(self) -> str:
+        """Finalize the MCAP log (summary, statistics, footer). Safe to call twice.
+
+        Returns:
+            One line saying what became of the log ("" when there was none). A log that cannot
+            be finalised (disk full) is reported, never raised: the FDI stops cleanly anyway.
+        """
+        if self.log is None:
+            return ""
+        log, self.log = self.log, None
+        name = log.current_path
+        log.close()          # never raises: a failure is in log.error
+        if log.failed:
+            self.log_error = self.log_error or log.error
+            line = f"MCAP log {name} NOT finalised ({log.error}); {log.messages_on_disk} " \
+                   f"messages reached disk before the failure, {log.lost} lost, " \
+                   f"{log.dropped} dropped (recover the rest with `mcap recover`)"
+        else:
+            line = log.summary()
+            if self.log_error is not None:
+                line += f", but {self.counters['log_errors']} log errors (last: " \
+                        f"{self.log_error})"
+        self._logged_topics = set()
+        self._offered_topics = set()
+        self.get_logger().info(line)
+        return line
 
 
 def main(args: Sequence[str] | None = None) -> int:
     """Entry point of ``ros2 run spacecraft_fdi fdi_node``; returns the exit code.
 
-    Exit codes: 0 after SIGINT/SIGTERM (log finalized), 2 for bad parameters or files.
+    Exit codes: 0 after SIGINT/SIGTERM or the lifecycle shutdown transition (log finalised,
+    or its state said), 2 for bad or unknown parameters, files, or a failed autostart.
     """
     rclpy.init(args=args)
     try:
@@ -372,21 +639,33 @@ def main(args: Sequence[str] | None = None) -> int:
         rclpy.try_shutdown()
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
-        # SIGINT/SIGTERM while the residuals are still being generated: a clean stop.
         rclpy.try_shutdown()
         return 0
+    rc = 0
     try:
-        rclpy.spin(node)
+        if node.values["autostart"]:
+            for transition in (node.trigger_configure, node.trigger_activate):
+                if transition() != SUCCESS:
+                    print(f"fdi_node: error: {node.error or 'lifecycle transition failed'}",
+                          file=sys.stderr, flush=True)
+                    rc = 2
+                    break
+        if rc == 0:
+            rclpy.spin_until_future_complete(node, node.finalized)
+            # finalized by a change_state request: let its response and transition event out
+            deadline = time.monotonic() + 0.3
+            while node.context.ok() and time.monotonic() < deadline:
+                rclpy.spin_once(node, timeout_sec=0.05)
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        pass   # SIGINT while the residuals were being generated, or while spinning
     except RCLError:
         if node.context.ok():
             raise
     finally:
-        node.close()
+        node.close()        # logs what became of the MCAP log
         node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return rc
 
 
 if __name__ == "__main__":

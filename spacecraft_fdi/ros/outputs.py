@@ -4,22 +4,37 @@ One :class:`OutputBuilder` turns each :class:`~spacecraft_fdi.fdi.core.FdiOutput
 evaluation tick of the FDI core) into the messages the live node publishes, so a results MCAP
 written offline holds the same topics and the same content as the node's own log.
 
-Topics (standard message types only):
+Topics (standard message types only). The node publishes the ``fdi/*`` names *relative*, so
+they resolve in its namespace (``/fdi/residuals`` in the root namespace, ``/sc1/fdi/residuals``
+under ``-r __ns:=/sc1``) and each is remappable (``-r fdi/flags:=alarms``); ``/diagnostics``
+stays absolute, as every ROS diagnostics publisher and the aggregator expect:
 
 ==================  ====================================  ====================================
 topic               type                                  content
 ==================  ====================================  ====================================
-/fdi/residuals      std_msgs/msg/Float64MultiArray        residual values (model units), NaN
+fdi/residuals       std_msgs/msg/Float64MultiArray        residual values (model units), NaN
                                                           when STALE/INVALID; one layout dim,
                                                           label = residual ids joined by ","
-/fdi/states         std_msgs/msg/Int32MultiArray          per residual state code (STATE_CODES)
-/fdi/flags          std_msgs/msg/Int32MultiArray          per residual fault flag (1 = FAULT)
-/fdi/isolation      std_msgs/msg/String                   JSON: stamp, fired, states,
+fdi/states          std_msgs/msg/Int32MultiArray          per residual state code (STATE_CODES)
+fdi/flags           std_msgs/msg/Int32MultiArray          per residual fault flag (1 = FAULT)
+fdi/isolation       std_msgs/msg/String                   JSON: stamp, fired, states,
                                                           candidates, support, components
-/fdi/thresholds     std_msgs/msg/Float64MultiArray        thresholds, same layout (latched)
+fdi/thresholds      std_msgs/msg/Float64MultiArray        thresholds, same layout (latched)
 /diagnostics        diagnostic_msgs/msg/DiagnosticArray   one status per component, residual,
                                                           stream, plus isolation
 ==================  ====================================  ====================================
+
+Diagnostics follow diagnostic_updater's conventions: every status is named
+``"<node>: <path>"`` where ``<node>`` is the publishing node's name (diagnostic_updater uses
+``get_name()``; here the fully qualified name without its leading ``/``, so that two
+``fdi_node`` instances in different namespaces never share a status name: ``fdi_node:
+components/gyro1`` in the root namespace, ``sc1/fdi_node: components/gyro1`` under ``/sc1``).
+``<path>`` is ``components/<c>``, ``residuals/<id>``, ``streams/<s>``, ``isolation`` or
+``node``; diagnostic_aggregator's GenericAnalyzer turns "/" inside a name into " ", so the
+hierarchy is rebuilt by analyzer paths (``startswith``/``contains`` + ``remove_prefix`` on
+``"fdi_node: components/"``), not by the slashes. ``hardware_id`` never repeats the prefix
+(Foxglove shows ``"<hardware_id>: <name>"``): the component for components, the resolved input
+topic for streams, empty for computed statuses (residuals, isolation, node).
 
 Example:
     >>> builder = OutputBuilder(("ARR1", "ARR4"), {"ARR1": ("f_w1",), "ARR4": ("f1", "f3")})
@@ -44,8 +59,19 @@ from spacecraft_fdi.signals import COMPONENTS, STREAMS
 STATE_CODES: Mapping[str, int] = {"OK": 0, "PENDING": 1, "FAULT": 2, "STALE": 3, "INVALID": 4}
 """Residual state name -> integer code on ``/fdi/states``."""
 
-DIAG_PREFIX = "spacecraft_fdi"
-"""Prefix of every DiagnosticStatus name: ``"spacecraft_fdi: components/gyro1"``."""
+DIAG_PREFIX = "fdi_node"
+"""Default status-name prefix (the node name): ``"fdi_node: components/gyro1"``; the live node
+passes its own :func:`diag_prefix`."""
+
+
+def diag_prefix(fully_qualified_name: str) -> str:
+    """Status-name prefix of a node: its fully qualified name without the leading ``/``.
+
+    Example:
+        >>> diag_prefix("/fdi_node"), diag_prefix("/sc1/fdi_node")
+        ('fdi_node', 'sc1/fdi_node')
+    """
+    return fully_qualified_name.lstrip("/")
 
 _LEVELS: Mapping[str, bytes] = {
     "OK": DiagnosticStatus.OK,
@@ -62,14 +88,27 @@ _LEVELS: Mapping[str, bytes] = {
 
 @dataclass(frozen=True)
 class OutputTopics:
-    """Output topic names (node parameters ``topics.*`` may override them)."""
+    """Output topic names as the node creates them: relative (resolved in the node's namespace,
+    remappable with ``-r``) except ``/diagnostics``."""
 
-    residuals: str = "/fdi/residuals"
-    states: str = "/fdi/states"
-    flags: str = "/fdi/flags"
-    isolation: str = "/fdi/isolation"
-    thresholds: str = "/fdi/thresholds"
+    residuals: str = "fdi/residuals"
+    states: str = "fdi/states"
+    flags: str = "fdi/flags"
+    isolation: str = "fdi/isolation"
+    thresholds: str = "fdi/thresholds"
     diagnostics: str = "/diagnostics"
+
+    def absolute(self, namespace: str = "/") -> OutputTopics:
+        """The names resolved in ``namespace`` (what a bag records: absolute topic names).
+
+        Example:
+            >>> OutputTopics().absolute("/sc1").residuals
+            '/sc1/fdi/residuals'
+        """
+        base = "/" + namespace.strip("/")
+        resolve = {key: topic if topic.startswith("/") else
+                   f"{base.rstrip('/')}/{topic}" for key, topic in self.items()}
+        return OutputTopics(**resolve)
 
     def items(self) -> tuple[tuple[str, str], ...]:
         """Return ``(key, topic)`` pairs in publication order."""
@@ -141,15 +180,20 @@ class OutputBuilder:
         signature: residual id -> faults it is sensitive to.
         diagnostics_period_s: ``/diagnostics`` is emitted at least this often (in stamp
             time) and on every change of any level; 0 emits on every tick.
-        hardware_id: DiagnosticStatus.hardware_id of non-component statuses.
+        prefix: status-name prefix (:func:`diag_prefix` of the publishing node).
+        stream_hardware_ids: stream -> DiagnosticStatus.hardware_id of its status (the node
+            passes its resolved input topics); default the default topic names.
     """
 
     def __init__(self, residual_ids: Sequence[str], signature: Mapping[str, Sequence[str]], *,
-                 diagnostics_period_s: float = 1.0, hardware_id: str = DIAG_PREFIX) -> None:
+                 diagnostics_period_s: float = 1.0, prefix: str = DIAG_PREFIX,
+                 stream_hardware_ids: Mapping[str, str] | None = None) -> None:
         self.residual_ids: tuple[str, ...] = tuple(residual_ids)
         self.signature = {rid: tuple(signature.get(rid, ())) for rid in self.residual_ids}
         self.diagnostics_period_s = float(diagnostics_period_s)
-        self.hardware_id = hardware_id
+        self.prefix = prefix
+        self.stream_hardware_ids = {s: f"/{s}" for s in STREAMS}
+        self.stream_hardware_ids.update(stream_hardware_ids or {})
         self.residual_label = ",".join(self.residual_ids)
         self._last_diag_stamp: float | None = None
         self._last_levels: tuple[Any, ...] | None = None
@@ -192,6 +236,12 @@ class OutputBuilder:
             "support": [{"faults": g, "residuals": _support_of(support, g)} for g in groups],
             "components": {c: name_of(s) for c, s in dict(out.component_status).items()},
             "streams": {s: name_of(v) for s, v in dict(out.stream_status).items()},
+            "diagnoses": [d.to_json() for d in getattr(out, "diagnoses", ())],
+            "evidence": {r: list(v) for r, v in dict(getattr(out, "evidence", {})).items()},
+            "monitors": dict(getattr(out, "monitors", {})),
+            "estimates": {f: dict(v) for f, v in dict(getattr(out, "estimates", {})).items()},
+            "episode_start": getattr(out, "episode_start", None),
+            "first_diagnosis": (list(h[0].best) if (h := getattr(out, "history", ())) else []),
         }
 
     def isolation_msg(self, out: Any) -> String:
@@ -207,34 +257,52 @@ class OutputBuilder:
         thresholds = _per_residual(out.thresholds, self.residual_ids)
         statuses: list[DiagnosticStatus] = []
         suspects = {f for g in iso["candidates"] for f in g}
+        best = iso["diagnoses"][0]["faults"] if iso["diagnoses"] else []
         for comp, (fault, signal) in COMPONENTS.items():
             status = iso["components"].get(comp, "OK")
+            monitor = iso["monitors"].get(signal)
+            if monitor and status in ("OK", "SUSPECT"):
+                status = "FAULT"     # a signal-level monitor names this unit directly
             groups = [",".join(g) for g in iso["candidates"] if fault in g]
             message = status if not groups else f"{status}: candidate in [{'; '.join(groups)}]"
+            if monitor:
+                message += f" (monitor {monitor})"
+            est = iso["estimates"].get(fault)
+            extra_kv = [KeyValue(key="monitor", value=monitor or "OK"),
+                        KeyValue(key="in_best_diagnosis", value=str(fault in best).lower())]
+            if est:
+                extra_kv += [KeyValue(key="estimate_shape", value=str(est["shape"])),
+                             KeyValue(key="estimate", value=_num(est["value"])),
+                             KeyValue(key="estimate_sigma", value=_num(est["sigma"]))]
             statuses.append(DiagnosticStatus(
-                level=level_of(status), name=f"{DIAG_PREFIX}: components/{comp}",
+                level=level_of(status), name=f"{self.prefix}: components/{comp}",
                 message=message, hardware_id=comp,
                 values=[KeyValue(key="fault", value=fault), KeyValue(key="signal", value=signal),
                         KeyValue(key="status", value=status),
-                        KeyValue(key="candidate", value=str(fault in suspects).lower())]))
+                        KeyValue(key="candidate", value=str(fault in suspects).lower()),
+                        *extra_kv]))
         for rid, state, value, thr in zip(self.residual_ids, iso["states"].values(), values,
                                           thresholds):
             statuses.append(DiagnosticStatus(
-                level=level_of(state), name=f"{DIAG_PREFIX}: residuals/{rid}", message=state,
-                hardware_id=self.hardware_id,
+                level=level_of(state), name=f"{self.prefix}: residuals/{rid}", message=state,
+                hardware_id="",
                 values=[KeyValue(key="value", value=_num(value)),
                         KeyValue(key="threshold", value=_num(thr)),
                         KeyValue(key="faults", value=",".join(self.signature[rid]))]))
         for stream in STREAMS:
             status = iso["streams"].get(stream, "OK")
             statuses.append(DiagnosticStatus(
-                level=level_of(status), name=f"{DIAG_PREFIX}: streams/{stream}", message=status,
-                hardware_id=self.hardware_id, values=[KeyValue(key="status", value=status)]))
-        if iso["candidates"]:
-            level, message = DiagnosticStatus.ERROR, "candidates: " + " | ".join(
-                ",".join(g) for g in iso["candidates"])
-        elif iso["fired"]:
-            level, message = DiagnosticStatus.WARN, "fired, no consistent candidate"
+                level=level_of(status), name=f"{self.prefix}: streams/{stream}", message=status,
+                hardware_id=self.stream_hardware_ids.get(stream, ""),
+                values=[KeyValue(key="status", value=status)]))
+        if iso["candidates"] or iso["diagnoses"]:
+            level = DiagnosticStatus.ERROR
+            message = "candidates: " + (" | ".join(",".join(g) for g in iso["candidates"])
+                                        or "-")
+            if iso["diagnoses"]:
+                message += "; best diagnosis: " + ",".join(iso["diagnoses"][0]["faults"])
+        elif iso["fired"] or iso["monitors"]:
+            level, message = DiagnosticStatus.WARN, "fired, no diagnosis within the bound"
         elif any(v != "OK" for v in iso["streams"].values()):
             bad = [k for k, v in iso["streams"].items() if v != "OK"]
             level = DiagnosticStatus.STALE if all(
@@ -245,11 +313,17 @@ class OutputBuilder:
         else:
             level, message = DiagnosticStatus.OK, "no fault"
         statuses.append(DiagnosticStatus(
-            level=level, name=f"{DIAG_PREFIX}: isolation", message=message,
-            hardware_id=self.hardware_id,
+            level=level, name=f"{self.prefix}: isolation", message=message, hardware_id="",
             values=[KeyValue(key="fired", value=",".join(iso["fired"])),
                     *[KeyValue(key=f"support[{','.join(s['faults'])}]",
-                               value=",".join(s["residuals"])) for s in iso["support"]]]))
+                               value=",".join(s["residuals"])) for s in iso["support"]],
+                    *[KeyValue(key=f"diagnosis[{d['rank']}]", value=",".join(d["faults"]))
+                      for d in iso["diagnoses"][:5]],
+                    *[KeyValue(key=f"evidence[{r}]", value=",".join(v))
+                      for r, v in iso["evidence"].items()],
+                    *[KeyValue(key=f"estimate[{f}]",
+                               value=f"{e['shape']} {_num(e['value'])} +- {_num(e['sigma'])}")
+                      for f, e in iso["estimates"].items()]]))
         statuses.extend(extra)
         array = DiagnosticArray(status=statuses)
         array.header.stamp = stamp_msg(out.stamp_s)
@@ -263,7 +337,9 @@ class OutputBuilder:
         levels = (tuple(name_of(s) for s in _per_residual(out.states, self.residual_ids)),
                   tuple(sorted((c, name_of(s)) for c, s in dict(out.component_status).items())),
                   tuple(sorted((c, name_of(s)) for c, s in dict(out.stream_status).items())),
-                  tuple(tuple(g) for g in _group_list(out.candidates)))
+                  tuple(tuple(g) for g in _group_list(out.candidates)),
+                  tuple(sorted(dict(getattr(out, "monitors", {})).items())),
+                  tuple(d.faults for d in getattr(out, "diagnoses", ())[:1]))
         due = (self._last_diag_stamp is None or levels != self._last_levels
                or out.stamp_s - self._last_diag_stamp >= self.diagnostics_period_s
                or out.stamp_s < self._last_diag_stamp)
@@ -305,9 +381,9 @@ def _num(value: Any) -> str:
 
 
 def node_status(counters: Mapping[str, Any], *, level: bytes = DiagnosticStatus.OK,
-                message: str = "running") -> DiagnosticStatus:
-    """DiagnosticStatus ``"spacecraft_fdi: node"`` carrying the node's counters."""
-    return DiagnosticStatus(level=level, name=f"{DIAG_PREFIX}: node", message=message,
-                            hardware_id=DIAG_PREFIX,
+                message: str = "running", prefix: str = DIAG_PREFIX) -> DiagnosticStatus:
+    """DiagnosticStatus ``"<prefix>: node"`` carrying the node's counters (KeyValue pairs)."""
+    return DiagnosticStatus(level=level, name=f"{prefix}: node", message=message,
+                            hardware_id="",
                             values=[KeyValue(key=str(k), value=str(v))
                                     for k, v in counters.items()])

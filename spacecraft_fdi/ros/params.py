@@ -6,6 +6,18 @@ time; :func:`declare_all` turns that into one :class:`~spacecraft_fdi.errors.Con
 names the node, the parameter, the value given and the accepted range. ``sim_node`` has its own
 table (:data:`spacecraft_fdi.ros.sim_node.PARAMS`) and passes it as ``specs``.
 
+Unknown names are refused too (:func:`refuse_unknown`): rclpy keeps every ``-p`` / params-file
+override for the node in ``Node._parameter_overrides`` whether or not it is ever declared, so a
+misspelled ``-p log_pth:=x`` would otherwise run silently without a log. After
+:func:`declare_all` (and rclpy's own ``use_sim_time`` and ``start_type_description_service``)
+any override that names no declared parameter stops the node with
+``unknown parameter 'log_pth' (did you mean 'log_path'?)`` (``difflib.get_close_matches``).
+``qos_overrides.*`` are refused as well: the nodes do not enable rclpy's QoS overriding, so
+they would be ignored.
+
+Params files are keyed ``/**:`` (every node, any namespace), so one file applies to a node
+started under any namespace or name; :func:`params_file_text` writes that key by default.
+
 Example:
     >>> PARAMS["eval_rate_hz"].range
     (0.1, 1000.0)
@@ -40,6 +52,9 @@ class ParamSpec:
 
 
 PARAMS: Mapping[str, ParamSpec] = {
+    "autostart": ParamSpec(True, "configure and activate the managed (lifecycle) node at start; "
+                           "false = stay unconfigured until a lifecycle manager (or "
+                           "`ros2 lifecycle set`) drives the transitions"),
     "model": ParamSpec("", "model file (YAML); empty = packaged deep_space_probe model"),
     "selection": ParamSpec("", "ARR selection file; empty = packaged config/selection.yaml"),
     "thresholds": ParamSpec("", "residual thresholds file; empty = packaged thresholds"),
@@ -70,7 +85,10 @@ PARAMS: Mapping[str, ParamSpec] = {
                                       "and on every level change, s", (0.0, 3600.0),
                                       read_only=False),
     "log_path": ParamSpec("", "MCAP log of every input and output; empty = no log"),
-    "log_split_size_mb": ParamSpec(0.0, "start a new log file past this size, MiB; 0 = never",
+    "log_overwrite": ParamSpec(False, "overwrite an existing log_path; false = log to the first "
+                               "free STEM-<k>.mcap instead (said in the node's log)"),
+    "log_split_size_mb": ParamSpec(0.0, "split the log past this size, MiB (a rosbag2 bag "
+                                   "directory); 0 = one MCAP file",
                                    (0.0, 1.0e6)),
     "log_max_files": ParamSpec(0, "keep at most this many split files (oldest deleted); "
                                "0 = keep all", (0, 100000)),
@@ -80,6 +98,9 @@ PARAMS: Mapping[str, ParamSpec] = {
                                     (0.01, 3600.0)),
     "log_compression": ParamSpec("zstd", "MCAP chunk compression: zstd, lz4 or none",
                                  choices=("zstd", "lz4", "none")),
+    "log_queue_size": ParamSpec(100000, "messages queued for the log's writer thread; beyond "
+                                "that a message is dropped and counted (log_dropped)",
+                                (1, 10000000)),
 }
 """fdi_node parameter name -> spec, in declaration order."""
 
@@ -139,6 +160,31 @@ def check_value(name: str, value: Any, *, specs: Mapping[str, ParamSpec] = PARAM
         raise ConfigError(f"{owner} parameter '{name}': empty topic name")
 
 
+def refuse_unknown(node: Any) -> None:
+    """Raise ConfigError if a parameter override (``-p``, params file) names no declared
+    parameter of ``node``; call it after every parameter is declared.
+
+    Example message: ``unknown parameter 'log_pth' (did you mean 'log_path'?)``.
+
+    Raises:
+        ConfigError: the first unknown name (sorted), with the nearest declared names.
+    """
+    import difflib
+
+    overrides = getattr(node, "_parameter_overrides", {}) or {}
+    unknown = sorted(name for name in overrides if not node.has_parameter(name))
+    if not unknown:
+        return
+    name = unknown[0]
+    declared = sorted(node._parameters) if hasattr(node, "_parameters") else []
+    close = difflib.get_close_matches(name, declared, n=1, cutoff=0.6)
+    hint = f" (did you mean '{close[0]}'?)" if close else \
+        f" (parameters: see `ros2 param list /{node.get_name()}` or docs/ros.md)"
+    more = f"; {len(unknown) - 1} more unknown: {', '.join(unknown[1:])}" if len(unknown) > 1 \
+        else ""
+    raise ConfigError(f"unknown parameter '{name}'{hint}{more}")
+
+
 def declare_all(node: Any, specs: Mapping[str, ParamSpec] = PARAMS) -> dict[str, Any]:
     """Declare every parameter of ``specs`` on ``node``; return name -> value (checked).
 
@@ -177,13 +223,14 @@ def declare_all(node: Any, specs: Mapping[str, ParamSpec] = PARAMS) -> dict[str,
 
 
 def params_file_text(values: Mapping[str, Any] | None = None, *,
-                     specs: Mapping[str, ParamSpec] = PARAMS, node_name: str = "fdi_node") -> str:
-    """Return a ROS params-file YAML (``NODE: ros__parameters: ...``): the defaults of
-    ``specs`` updated with ``values``; dotted names (``topics.gyro``) become nested maps.
+                     specs: Mapping[str, ParamSpec] = PARAMS, node_name: str = "/**") -> str:
+    """Return a ROS params-file YAML (``/**: ros__parameters: ...``, i.e. any node in any
+    namespace; or ``node_name``): the defaults of ``specs`` updated with ``values``; dotted
+    names (``topics.gyro``) become nested maps.
 
     Example:
         >>> params_file_text({"eval_rate_hz": 20.0}).splitlines()[:3]
-        ['fdi_node:', '  ros__parameters:', "    model: ''"]
+        ['/**:', '  ros__parameters:', '    autostart: true']
     """
     import yaml
 

@@ -3,7 +3,10 @@
 The same :class:`~spacecraft_fdi.ros.outputs.OutputBuilder` as ``fdi_node`` builds the messages,
 so a results file holds ``/fdi/residuals``, ``/fdi/states``, ``/fdi/flags``, ``/fdi/isolation``,
 ``/fdi/thresholds`` and ``/diagnostics`` with the node's content (the node adds its own
-``spacecraft_fdi: node`` status to ``/diagnostics``). Log time = the tick stamp.
+``fdi_node: node`` status to ``/diagnostics``). Log time = the tick stamp. The topic names are
+the node's, resolved in the root namespace (``OutputTopics().absolute()``), and the status
+names carry the default node name (``fdi_node: components/gyro1``), so a results file and the
+log of an ``fdi_node`` started without namespace or rename line up in Foxglove.
 
 Example (what ``spacecraft-fdi replay BAG --out RESULTS.mcap`` does)::
 
@@ -16,7 +19,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from spacecraft_fdi.ros.outputs import OUTPUT_TYPES, OutputBuilder, OutputTopics
+from spacecraft_fdi.ros.outputs import DIAG_PREFIX, OUTPUT_TYPES, OutputBuilder, OutputTopics
 
 
 class ResultsWriter:
@@ -28,19 +31,21 @@ class ResultsWriter:
             pipeline of :func:`~spacecraft_fdi.fdi.setup.build_pipeline` (residual ids,
             signature, thresholds).
         diagnostics_period_s: as the node parameter of that name.
-        topics: output topic names (the node's defaults).
+        topics: output topic names (absolute; default: the node's, in the root namespace).
+        prefix: status-name prefix of ``/diagnostics`` (default the node's ``fdi_node``).
 
     Raises:
         BagError: the file cannot be written.
     """
 
     def __init__(self, path: str | Path, *, core: Any, diagnostics_period_s: float = 1.0,
-                 topics: OutputTopics | None = None, compression: str = "zstd") -> None:
+                 topics: OutputTopics | None = None, compression: str = "zstd",
+                 prefix: str = DIAG_PREFIX) -> None:
         from spacecraft_fdi.bag import BagWriter, msgtype_of, sensor_qos_yaml
 
-        self.topics = topics or OutputTopics()
+        self.topics = (topics or OutputTopics()).absolute()
         self.builder = OutputBuilder(core.residual_ids, dict(core.signature),
-                                     diagnostics_period_s=diagnostics_period_s)
+                                     diagnostics_period_s=diagnostics_period_s, prefix=prefix)
         thresholds = getattr(core, "threshold_values", None)
         if thresholds is None:
             thresholds = core.thresholds

@@ -2,7 +2,8 @@
 
 Same code path and samples as ``spacecraft-fdi simulate`` (the :class:`Simulator` event
 stream): for one scenario and seed the node publishes exactly what the bag holds. Topics:
-``/gyro`` ``/uv_sensor`` ``/wheels`` ``/torque_cmd`` (sensor-data QoS) and ground truth
+``/gyro`` (``angular_velocity_covariance`` diagonal = the configured gyro noise sigma^2,
+rad^2/s^2) ``/uv_sensor`` ``/wheels`` ``/torque_cmd`` (sensor-data QoS) and ground truth
 ``/truth/*``, and ``/clock`` (every new sample time, at any ``real_time_factor``, so subscribers
 can run with ``use_sim_time``). With ``wait_for_subscribers:=N`` it starts once every sensor
 topic has N matched subscriptions. Exit codes: 0 when the scenario's duration has run, or on
@@ -41,7 +42,7 @@ from spacecraft_fdi.ros.convert import (
     topic_of,
     truth_to_msg,
 )
-from spacecraft_fdi.ros.params import ParamSpec, declare_all
+from spacecraft_fdi.ros.params import ParamSpec, declare_all, refuse_unknown
 from spacecraft_fdi.ros.qos import sensor_qos
 from spacecraft_fdi.sim import (
     SENSOR_STREAMS,
@@ -89,6 +90,7 @@ class SimNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
         values = declare_all(self, PARAMS)
+        refuse_unknown(self)  # a misspelled -p is an error, not a silent default
         rel = values["qos_reliability"]
         config = load_sim_config(values["config"] or None)
         scenario = load_scenario(values["scenario"])
@@ -137,6 +139,10 @@ class SimNode(Node):
         wall0 = time.monotonic()
         rtf = self.real_time_factor
         reuse: dict[str, Any] = {}
+        # Imu.angular_velocity_covariance diagonal = the configured white noise per sample,
+        # sigma^2 in rad^2/s^2 (sigma = ARW * sqrt(gyro rate), sim/config.py); set once on the
+        # first message, kept by the in-place refills of the reused one
+        gyro_sigma = self.simulator.config.gyro.sigma
         last_clock = None
         clock = Clock()
         for sample in self.simulator.events():
@@ -153,7 +159,12 @@ class SimNode(Node):
             stream = sample.stream
             fill = sample_to_msg if stream in SENSOR_STREAMS else truth_to_msg
             out = reuse.get(stream)
-            msg = fill(stream, sample.stamp_s, sample.values, stamp_ns=sample.stamp_ns, out=out)
+            if out is None and stream == "gyro":
+                msg = fill(stream, sample.stamp_s, sample.values, stamp_ns=sample.stamp_ns,
+                           gyro_sigma=gyro_sigma)
+            else:
+                msg = fill(stream, sample.stamp_s, sample.values, stamp_ns=sample.stamp_ns,
+                           out=out)
             if out is None and stream != "truth_faults":
                 reuse[stream] = msg
             self.pubs[stream].publish(msg)

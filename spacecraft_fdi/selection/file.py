@@ -70,9 +70,12 @@ class Selection:
 
 
 def write_selection(path: str | Path, selection: Selection) -> Path:
-    """Write ``selection`` to ``path`` (model path stored relative to it when possible)."""
+    """Write ``selection`` to ``path`` (model path stored relative to it when possible).
+
+    Raises:
+        ConfigError: the file cannot be written (full disk, no such directory...; names it).
+    """
     out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
     try:
         model = os.path.relpath(selection.model.resolve(), out.parent.resolve())
     except ValueError:
@@ -92,7 +95,13 @@ def write_selection(path: str | Path, selection: Selection) -> Path:
             for a in selection.arrs
         ],
     }
-    out.write_text(yaml.safe_dump(doc, sort_keys=False, default_flow_style=None), encoding="utf-8")
+    text = yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(text, encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"{out}: cannot write the selection file: {exc.strerror or exc}") \
+            from None
     return out
 
 

@@ -32,6 +32,7 @@ from spacecraft_fdi.selection.cover import (
 from spacecraft_fdi.selection.solvers import (
     BpsoParams,
     Outcome,
+    code_bound_cuts,
     is_feasible,
     solve_bpso,
     solve_greedy,
@@ -109,6 +110,13 @@ class SelectionResult:
     unusable: Mapping[str, str] = field(default_factory=dict)
     structural_kept: bool | None = None
 
+    @property
+    def gap(self) -> int | None:
+        """Proven gap in ARRs, ``count - lower_bound`` (0 when optimal; ``None``: no bound)."""
+        if self.optimal:
+            return 0
+        return None if self.lower_bound is None else self.count - self.lower_bound
+
     def to_json(self) -> dict[str, Any]:
         """Return the ``select --json`` keys that describe the selection itself."""
         doc: dict[str, Any] = {
@@ -120,6 +128,7 @@ class SelectionResult:
             "criterion": self.criterion,
             "seed": self.seed,
             "lower_bound": self.lower_bound,
+            "gap": self.gap,
             "faults": list(self.faults),
             "detectable": list(self.detectable),
             "undetectable": list(self.undetectable),
@@ -316,7 +325,12 @@ def select_arrs(arrs: Sequence[Arr], faults: Sequence[str], *, solver: str = "il
     a = reduce_rows(m3)
     outcome: Outcome
     if solver == "ilp":
-        outcome = solve_ilp(a, rank, time_limit_s=time_limit_s)
+        # Sperner-type lower bounds from the fault codes (exact: valid for every feasible
+        # selection); the strong criterion's rows are not code conditions, so none there.
+        cuts = ([] if criterion == "strong" else
+                code_bound_cuts(signature_matrix(arrs, faults),
+                                directional=criterion == "directional"))
+        outcome = solve_ilp(a, rank, time_limit_s=time_limit_s, cuts=cuts)
     elif solver == "greedy":
         outcome = solve_greedy(a, rank)
     else:

@@ -6,7 +6,16 @@ preferred; :func:`spacecraft_fdi.selection.select.select_arrs` ranks by natural 
 
 * :func:`solve_ilp`: exact, scipy.optimize.milp (HiGHS branch and cut), two stages: (1) minimise
   the count, (2) with ``sum(x) <= k*`` fixed, minimise ``sum(rank[j] x_j)`` so that among equal
-  counts the lowest ids win. ``optimal`` is true only when HiGHS proves stage 1 optimal.
+  counts the lowest ids win. ``optimal`` is true only when stage 1 is proven optimal (by HiGHS,
+  or by a cover meeting a valid lower bound: see *cuts* below).
+
+Cuts. The caller may pass valid inequalities ``sum(x[mask]) >= rhs`` that the covering rows do
+not imply (:func:`code_bound_cuts` derives them from the fault signatures: the selected ARRs
+give every fault a binary code, and keeping directional isolability among t faults needs an
+antichain of t codes, hence at least ``antichain_bound(t)`` ARRs that split them -- Sperner's
+theorem). They raise HiGHS's root bound (the LP bound of these test-cover programs is weak: 5
+where the optimum is 6-9) and, when the greedy cover already meets the bound, stage 1 is
+skipped: the count is proven without branching.
 * :func:`solve_greedy`: Chvatal's set-cover greedy (most uncovered rows; ties lowest rank), then
   redundancy elimination (drop selected columns, highest rank first, while still feasible).
 * :func:`solve_bpso`: binary particle swarm (Kennedy & Eberhart 1997), the paper's method, with
@@ -18,6 +27,7 @@ Every solver returns a feasible ``x`` (bool array) or raises :class:`SelectionEr
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -131,6 +141,143 @@ def reduce_columns(a: np.ndarray, rank: np.ndarray) -> np.ndarray:
     return keep
 
 
+Cut = tuple[np.ndarray, int]
+"""A valid inequality ``sum(x[mask]) >= rhs`` over the columns (``mask`` bool, length m)."""
+
+
+def antichain_bound(t: int) -> int:
+    """Fewest ground elements k with an antichain of ``t`` subsets: ``C(k, k//2) >= t``.
+
+    Sperner's theorem: the largest antichain of subsets of a k-set has ``C(k, floor(k/2))``
+    members. ``antichain_bound(20) == 6`` (C(6, 3) = 20).
+    """
+    from math import comb
+
+    k = 0
+    while comb(k, k // 2) < t:
+        k += 1
+    return k
+
+
+def distinct_bound(t: int) -> int:
+    """Fewest bits k giving ``t`` distinct non-zero codes: ``2**k - 1 >= t``."""
+    return max(0, int(t).bit_length()) if t > 0 else 0
+
+
+def code_bound_cuts(h: np.ndarray, *, directional: bool) -> list[Cut]:
+    """Sperner-type cuts from a signature matrix ``h`` (ARRs x faults, 0/1).
+
+    A selection gives fault f the code ``{selected ARRs sensitive to f}``. Take a set T of
+    faults that the full set isolates pairwise (a greedy clique, highest degree first):
+
+    * directional (every ordered pair of T isolable: fi's code not inside fj's): the codes of T
+      form an antichain; ARRs holding all of T or none of it add the same bit to every code, so
+      the ARRs that *split* T alone must number ``antichain_bound(|T|)``;
+    * pairwise (distinct codes) with detectability (non-zero codes): the ARRs meeting T number
+      at least ``distinct_bound(|T|)``.
+
+    Returns at most one cut (none when T has fewer than 3 faults: nothing beyond the rows).
+    """
+    h = np.asarray(h, dtype=bool)
+    if h.ndim != 2 or h.shape[0] == 0:
+        return []
+    hf = h.astype(np.float32)
+    only = hf.T @ (1.0 - hf)            # only[i, j]: ARRs with fault i and not fault j
+    if directional:
+        adj = (only > 0) & (only.T > 0)
+    else:
+        adj = (only + only.T) > 0
+    det = h.any(axis=0)
+    adj &= det[:, None] & det[None, :]
+    np.fill_diagonal(adj, False)
+    order = sorted(np.flatnonzero(det), key=lambda i: (-int(adj[i].sum()), int(i)))
+    clique: list[int] = []
+    for i in order:
+        if all(adj[i, j] for j in clique):
+            clique.append(int(i))
+    if len(clique) < 3:
+        return []
+    inside = h[:, clique].sum(axis=1)
+    if directional:
+        mask = (inside > 0) & (inside < len(clique))
+        rhs = antichain_bound(len(clique))
+    else:
+        mask = inside > 0
+        rhs = distinct_bound(len(clique))
+    return [(mask, int(rhs))]
+
+
+def cover_of_size(a: np.ndarray, k: int, *, steps: int = 3000, restart: int = 300,
+                  seed: int = 0, deadline: float | None = None) -> np.ndarray | None:
+    """Look for a cover with ``k`` columns: min-conflicts local search (seeded, deterministic).
+
+    Start from a randomised greedy choice of ``k`` columns; each step picks an uncovered row
+    at random and swaps one selected column for one of that row's columns, the swap leaving
+    the fewest uncovered rows (random tie-break, a 5-step tabu on the column dropped); a new
+    start every ``restart`` steps. Returns the cover (bool over columns) or ``None`` after
+    ``steps`` steps in all (or at ``deadline``,
+    ``time.perf_counter()`` s). Used to reach a proven lower bound: finding no cover proves
+    nothing.
+    """
+    if k <= 0 or k > a.shape[1]:
+        return None
+    rng = np.random.default_rng(seed)
+    af = a.astype(np.int32)
+    cols_of_row = [np.flatnonzero(row) for row in a]
+    done = 0
+    while done < steps:
+        run = min(restart, steps - done)
+        x = _min_conflicts(af, cols_of_row, k, rng, run, deadline)
+        if x is not None:
+            return x
+        if deadline is not None and time.perf_counter() > deadline:
+            return None
+        done += run
+    return None
+
+
+def _min_conflicts(af: np.ndarray, cols_of_row: list[np.ndarray], k: int,
+                   rng: np.random.Generator, steps: int, deadline: float | None
+                   ) -> np.ndarray | None:
+    """One run of :func:`cover_of_size` from a fresh randomised greedy start."""
+    r, m = af.shape
+    x = np.zeros(m, dtype=bool)
+    cover = np.zeros(r, dtype=np.int32)
+    for _ in range(k):
+        gains = af[cover == 0].sum(axis=0)
+        gains[x] = -1
+        j = int(rng.choice(np.flatnonzero(gains == gains.max())))
+        x[j] = True
+        cover += af[:, j]
+    tabu = np.zeros(m, dtype=np.int64)
+    for step in range(steps):
+        uncovered = cover == 0
+        if not uncovered.any():
+            return x
+        if deadline is not None and time.perf_counter() > deadline:
+            return None
+        cin = cols_of_row[int(rng.choice(np.flatnonzero(uncovered)))]
+        best: tuple[int, int] | None = None
+        best_v = np.inf
+        for jo in np.flatnonzero(x):
+            if tabu[jo] > step:
+                continue
+            after = uncovered | ((cover == 1) & (af[:, jo] == 1))
+            v = after.sum() - af[after][:, cin].sum(axis=0) + 0.5 * rng.random(len(cin))
+            i = int(np.argmin(v))
+            if v[i] < best_v:
+                best_v, best = float(v[i]), (int(jo), int(cin[i]))
+        if best is None:
+            continue
+        jo, ji = best
+        x[jo] = False
+        cover -= af[:, jo]
+        x[ji] = True
+        cover += af[:, ji]
+        tabu[jo] = step + 5
+    return x if not (cover == 0).any() else None
+
+
 def solve_greedy(a: np.ndarray, rank: np.ndarray) -> Outcome:
     """Set-cover greedy with redundancy elimination (deterministic)."""
     a, rank = _check(a, rank)
@@ -163,9 +310,12 @@ def blocks(a: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
     return out
 
 
-def _ilp_block(a: np.ndarray, rank: np.ndarray, deadline: float) -> tuple[
-        np.ndarray, bool, int | None, dict[str, Any]]:
-    """Two-stage ILP on one block (columns already reduced); ``x`` over its columns."""
+def _ilp_block(a: np.ndarray, rank: np.ndarray, deadline: float,
+               cuts: Sequence[Cut] = ()) -> tuple[np.ndarray, bool, int | None, dict[str, Any]]:
+    """Two-stage ILP on one block (columns already reduced); ``x`` over its columns.
+
+    ``cuts`` are valid inequalities over the block's columns (see :func:`code_bound_cuts`).
+    """
     from scipy.optimize import Bounds, LinearConstraint, milp
 
     m = a.shape[1]
@@ -173,26 +323,44 @@ def _ilp_block(a: np.ndarray, rank: np.ndarray, deadline: float) -> tuple[
         return np.ones(1, dtype=bool), True, 1, {"stage1_s": 0.0, "tie_break_proven": True}
     t0 = time.perf_counter()
     cover = LinearConstraint(a.astype(float), lb=1.0, ub=np.inf)
+    extra = [LinearConstraint(mask.astype(float)[None, :], lb=float(rhs), ub=np.inf)
+             for mask, rhs in cuts]
+    cut_bound = max((rhs for _, rhs in cuts), default=0)
     integrality = np.ones(m)
     bounds = Bounds(0.0, 1.0)
-    limit = max(deadline - t0, 1e-3)
-    res1 = milp(np.ones(m), constraints=[cover], integrality=integrality, bounds=bounds,
-                options={"time_limit": limit, "disp": False})
-    stats: dict[str, Any] = {"stage1_status": res1.message,
-                             "stage1_nodes": int(getattr(res1, "mip_node_count", 0) or 0)}
-    optimal = res1.status == 0
-    if res1.x is None:
-        x = np.zeros(m, dtype=bool)
-        k = m + 1
+    xg = _complete_and_prune(a, rank, np.zeros(m, dtype=bool))
+    stats: dict[str, Any] = {"cut_bound": cut_bound} if cuts else {}
+    if cut_bound and int(xg.sum()) > cut_bound:
+        # A cover of the bound's size proves the count at once: look for one (bounded effort).
+        xl = cover_of_size(a, cut_bound, deadline=min(deadline, t0 + 0.4))
+        if xl is not None:
+            xg = _complete_and_prune(a, rank, xl)
+            stats["incumbent"] = "local search"
+    if int(xg.sum()) <= cut_bound:
+        # The greedy cover meets a valid lower bound: the count is proven, no branching.
+        x, k, optimal, bound = xg, int(xg.sum()), True, float(cut_bound)
+        stats.update({"stage1_status": "greedy cover meets the cut bound", "stage1_nodes": 0})
     else:
-        x = np.round(res1.x).astype(bool)
-        k = int(x.sum())
+        limit = max(deadline - t0, 1e-3)
+        res1 = milp(np.ones(m), constraints=[cover, *extra], integrality=integrality,
+                    bounds=bounds, options={"time_limit": limit, "disp": False})
+        stats.update({"stage1_status": res1.message,
+                      "stage1_nodes": int(getattr(res1, "mip_node_count", 0) or 0)})
+        optimal = res1.status == 0
+        bound = getattr(res1, "mip_dual_bound", None)
+        if res1.x is None:
+            x = np.zeros(m, dtype=bool)
+            k = m + 1
+        else:
+            x = np.round(res1.x).astype(bool)
+            k = int(x.sum())
+        if not optimal:  # time limit: never return worse than the greedy cover
+            if int(xg.sum()) < k or not is_feasible(a, x):
+                x, k = xg, int(xg.sum())
+                stats["incumbent"] = "greedy"
+            if bound is not None and np.isfinite(bound) and np.ceil(bound - 1e-6) >= k:
+                optimal = True   # HiGHS stopped on time with the bound already at the count
     stats["stage1_s"] = time.perf_counter() - t0
-    if not optimal:  # time limit: never return worse than the greedy cover
-        xg = _complete_and_prune(a, rank, np.zeros(m, dtype=bool))
-        if int(xg.sum()) < k or not is_feasible(a, x):
-            x, k = xg, int(xg.sum())
-            stats["incumbent"] = "greedy"
     # the tie-break may not cost more than the count did (at least 0.5 s), within the limit
     remaining = min(deadline - time.perf_counter(), max(0.5, stats["stage1_s"]))
     proven = False
@@ -210,24 +378,38 @@ def _ilp_block(a: np.ndarray, rank: np.ndarray, deadline: float) -> tuple[
     elif m <= 1:
         proven = True
     stats["tie_break_proven"] = bool(proven and optimal)
-    bound = getattr(res1, "mip_dual_bound", None)
     lower = int(np.ceil(bound - 1e-6)) if bound is not None and np.isfinite(bound) else None
+    if lower is not None or cut_bound:
+        lower = max(lower or 0, cut_bound)
     if optimal:
         lower = int(x.sum())
     return x, optimal, lower, stats
 
 
-def solve_ilp(a: np.ndarray, rank: np.ndarray, *, time_limit_s: float = 10.0) -> Outcome:
+def solve_ilp(a: np.ndarray, rank: np.ndarray, *, time_limit_s: float = 10.0,
+              cuts: Sequence[Cut] = ()) -> Outcome:
     """Exact 0-1 program with HiGHS (scipy.optimize.milp); lowest-rank tie-break.
 
     Exact reductions first (duplicate and superset rows, rank-safe dominated columns), then
     each independent block (:func:`blocks`) is solved on its own, in two stages: minimum count,
-    then minimum rank sum at that count. ``optimal`` is true only when HiGHS proves the count
-    of every block optimal. At the time limit, the better of HiGHS's incumbent and the greedy
-    cover is kept (so the ILP is never worse than greedy).
+    then minimum rank sum at that count. ``optimal`` is true only when the count of every block
+    is proven optimal. At the time limit, the better of HiGHS's incumbent and the greedy
+    cover is kept (so the ILP is never worse than greedy), and ``lower_bound`` is the proven
+    bound (the gap is ``count - lower_bound``).
+
+    ``cuts``: valid inequalities ``sum(x[mask]) >= rhs`` over the columns of ``a`` (every
+    feasible selection satisfies them, e.g. :func:`code_bound_cuts`). They stay valid through
+    the reductions (restricted to the kept columns, less the forced ones); a cut whose columns
+    span several blocks is dropped (still exact, only weaker).
+
+    Raises:
+        SelectionError: bad shapes, an infeasible program, or a cut mask of the wrong length.
     """
     a, rank = _check(a, rank)
     m = a.shape[1]
+    for mask, _ in cuts:
+        if np.shape(mask) != (m,):
+            raise SelectionError(f"cut mask has shape {np.shape(mask)}, expected ({m},)")
     if a.shape[0] == 0:
         return Outcome(x=np.zeros(m, dtype=bool), optimal=True, lower_bound=0,
                        stats={"blocks": 0})
@@ -243,10 +425,22 @@ def solve_ilp(a: np.ndarray, rank: np.ndarray, *, time_limit_s: float = 10.0) ->
     if len(forced):
         sub = sub[~sub[:, forced].any(axis=1)]
     optimal, lower = True, len(forced)
+    # cuts over the kept, unforced columns: rhs less the forced columns they hold
+    kept_cuts = []
+    for mask, rhs in cuts:
+        mk = np.asarray(mask, dtype=bool)
+        rest = int(rhs) - int(mk[keep[forced]].sum())
+        if rest > 0:
+            local = mk[keep].copy()
+            local[forced] = False
+            kept_cuts.append((local, rest))
+    block_list = blocks(sub)
     per_block = []
-    for rows, cols in blocks(sub):
+    for rows, cols in block_list:
+        bcuts = [(mk[cols], rhs) for mk, rhs in kept_cuts
+                 if len(block_list) == 1 or not np.delete(mk, cols).any()]
         xb, ok, lb, st = _ilp_block(reduce_rows(sub[np.ix_(rows, cols)]), rank[keep[cols]],
-                                    deadline)
+                                    deadline, bcuts)
         x[keep[cols[xb]]] = True
         optimal &= ok
         lower = None if (lower is None or lb is None) else lower + lb

@@ -29,6 +29,12 @@ REQUIRED_PARAMETERS = ("Ix", "Iy", "Iz", "w0", "J1", "J2", "J3", "K_phi", "K_the
                        "KPx", "KPy", "KPz", "KIx", "KIy", "KIz", "KDx", "KDy", "KDz")
 """Model parameters the simulator needs."""
 
+MAX_RATE_HZ = 10_000.0
+"""Highest sample rate accepted in ``rates:``, Hz (a typo such as 1e9 Hz would fill memory)."""
+
+MIN_INTEGRATION_STEP_S = 1.0e-5
+"""Smallest ``integration_step`` accepted, s (1e-300 would never finish)."""
+
 _TOP = {"model", "start_time", "rates", "integration_step", "wheel_torque_limit",
         "wheel_gyroscopic_coupling", "disturbance_torque", "gyro", "uv_sensor", "wheels", "initial"}
 
@@ -151,6 +157,9 @@ def load_sim_config(path: str | Path | None = None) -> SimConfig:
     for key in RATE_KEYS:
         default = 1.0 if key == "truth_faults" else 10.0
         rates[key] = _positive(rates_raw.get(key, default), f"rates.{key}", src)
+        if rates[key] > MAX_RATE_HZ:
+            raise ScenarioError(f"{src}: field 'rates.{key}' must be <= {MAX_RATE_HZ:g} Hz, got "
+                                f"{rates[key]:g}")
     bad = set(rates_raw) - set(RATE_KEYS)
     if bad:
         raise ScenarioError(f"{src}: field 'rates': unknown stream(s) {sorted(bad)}")
@@ -179,7 +188,7 @@ def load_sim_config(path: str | Path | None = None) -> SimConfig:
         params=dict(model.parameters),
         start_time=_finite(data.get("start_time", 0.0), "start_time", src),
         rates=rates,
-        integration_step=_positive(data.get("integration_step", 0.02), "integration_step", src),
+        integration_step=_step(data.get("integration_step", 0.02), src),
         wheel_torque_limit=_positive(data.get("wheel_torque_limit", 0.2), "wheel_torque_limit",
                                      src),
         wheel_gyroscopic_coupling=coupling,
@@ -215,6 +224,14 @@ def _positive(value: Any, what: str, src: str) -> float:
     v = _finite(value, what, src)
     if v <= 0.0:
         raise ScenarioError(f"{src}: field '{what}' must be > 0, got {value!r}")
+    return v
+
+
+def _step(value: Any, src: str) -> float:
+    v = _positive(value, "integration_step", src)
+    if v < MIN_INTEGRATION_STEP_S:
+        raise ScenarioError(f"{src}: field 'integration_step' must be >= "
+                            f"{MIN_INTEGRATION_STEP_S:g} s, got {value!r}")
     return v
 
 

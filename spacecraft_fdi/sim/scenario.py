@@ -142,6 +142,10 @@ def scenario_from_dict(data: Any, *, source: str | Path = "<memory>",
     if not isinstance(raw_faults, list):
         raise ScenarioError(f"{src}: field 'faults' must be a list")
     faults = tuple(_fault(raw, i, src) for i, raw in enumerate(raw_faults))
+    for i, f in enumerate(faults):
+        if f.start >= duration:
+            raise ScenarioError(f"{src}: faults[{i}]: field 'start' ({f.start:g} s) is at or "
+                                f"after the end of the run (duration {duration:g} s)")
     desc = data.get("description", "")
     if not isinstance(desc, str):
         raise ScenarioError(f"{src}: field 'description' must be a string")
@@ -168,6 +172,10 @@ def _fault(raw: Any, index: int, src: str) -> Fault:
         if key not in raw:
             raise ScenarioError(f"{src}: {entry}: missing field '{key}'")
     target, ftype = raw["target"], raw["type"]
+    for key, value in (("target", target), ("type", ftype)):
+        if not isinstance(value, str):
+            raise ScenarioError(f"{src}: {entry}: field '{key}' must be a name (a string), got "
+                                f"{type(value).__name__} {value!r}")
     if target not in COMPONENTS:
         raise ScenarioError(f"{src}: {entry}: field 'target': unknown component {target!r} "
                             f"(components: {', '.join(COMPONENTS)})")
@@ -203,7 +211,9 @@ def shortened(doc: dict[str, Any], *, onset_s: float = 120.0, tail_s: float = 80
     """Return a copy of a scenario document with its first fault moved to ``onset_s``.
 
     Every fault keeps its timing relative to the first one; the run ends ``tail_s`` after the
-    onset. Used for quick looks (``demo --short``) and the HIL tests (200 s instead of 2000 s).
+    onset, and faults that would then start at or after the end are left out (they would never
+    act, and a scenario refuses them). Used for quick looks (``demo --short``) and the HIL tests
+    (200 s instead of 2000 s).
 
     Example:
         >>> shortened({"duration": 2000.0, "seed": 1,
@@ -220,6 +230,6 @@ def shortened(doc: dict[str, Any], *, onset_s: float = 120.0, tail_s: float = 80
         f["start"] = f["start"] + shift
         if f.get("end") is not None:
             f["end"] = f["end"] + shift
-    out["faults"] = faults
     out["duration"] = onset_s + tail_s
+    out["faults"] = [f for f in faults if f["start"] < out["duration"]]
     return out

@@ -38,8 +38,34 @@ from spacecraft_fdi.analysis.structure.dm import alternating_reach, max_matching
 from spacecraft_fdi.analysis.structure.graph import bits
 from spacecraft_fdi.errors import AnalysisError
 
+try:  # the optional C extension built on install (setup.py); absent: the Python search
+    from spacecraft_fdi.analysis.structure import _msoc  # type: ignore[attr-defined]
+except ImportError:  # pragma: no cover - depends on the install
+    _msoc = None
+
 DEFAULT_LIMIT = 1_000_000
 """Default cap on the number of MSO sets (:class:`AnalysisError` beyond)."""
+
+ENGINES = ("auto", "native", "python")
+"""Search engines: ``auto`` (native where it applies), ``native`` (refused where it does not),
+``python`` (the pure-Python search, always available)."""
+
+NATIVE_MAX_EQUATIONS = 64
+"""Largest search block (equations of one undecomposable PSO set) the native search takes."""
+
+
+def native_available() -> bool:
+    """Whether the C extension ``_msoc`` was built and imports."""
+    return _msoc is not None
+
+
+def _native_refusal(n: int) -> str:
+    if _msoc is None:
+        return ("engine='native': the C extension spacecraft_fdi.analysis.structure._msoc is "
+                "not built (reinstall with a C compiler and Python headers, or use "
+                "engine='auto')")
+    return (f"engine='native': a search block of {n} equations exceeds "
+            f"{NATIVE_MAX_EQUATIONS}; use engine='auto'")
 
 
 def _flip_to(inc: Sequence[int], unmatched: list[int], circuits: list[int], w: int,
@@ -76,6 +102,64 @@ def _flip_to(inc: Sequence[int], unmatched: list[int], circuits: list[int], w: i
     return mate, u
 
 
+def _required_deficiency(inc: Sequence[int], s: int, mate_e: dict[int, int],
+                         mate_x: dict[int, int]) -> int:
+    """Rank deficiency of the required set ``s`` (0, 1, or 2 meaning "2 or more"), and for 1
+    whether ``s`` is itself an MSO: returns 0, 1 (``s`` is an MSO), or 2 (dead branch).
+
+    ``mate_e``/``mate_x`` is a matching of a superset of ``s``; restricted to ``s`` it is a
+    matching of ``s`` missing at most the superset's unmatched equations, which are augmented
+    by alternating paths inside ``s`` (an unknown is free when its mate is outside ``s``).
+    """
+    lo = [u for u in bits(s) if u not in mate_e]
+    if not lo:
+        return 0
+    me = {e: x for e, x in mate_e.items() if s >> e & 1}
+    mx = {x: e for e, x in me.items()}
+    failed = -1
+    for u in lo:
+        via: dict[int, int] = {}           # unknown -> the equation it was reached from
+        frontier = [u]
+        seen_e = 1 << u
+        seen_x = 0
+        found = -1
+        while frontier and found < 0:
+            nxt = []
+            for e in frontier:
+                xs = inc[e] & ~seen_x
+                seen_x |= xs
+                for x in bits(xs):
+                    via[x] = e
+                    q = mx.get(x)
+                    if q is None:
+                        found = x
+                        break
+                    if not seen_e >> q & 1:
+                        seen_e |= 1 << q
+                        nxt.append(q)
+                if found >= 0:
+                    break
+            frontier = nxt
+        if found < 0:
+            if failed >= 0:
+                return 2
+            failed = u
+            continue
+        x = found
+        while True:
+            e = via[x]
+            prev = me.get(e)
+            me[e] = x
+            mx[x] = e
+            if e == u:
+                break
+            x = prev  # type: ignore[assignment]
+    if failed < 0:
+        return 0
+    # Deficiency 1: s is an MSO iff it is all overdetermined (reach of its unmatched equation).
+    return 1 if alternating_reach(inc, 1 << failed, mx) == s else 2
+
+
 class _Search:
     __slots__ = ("incidence", "limit", "nodes", "out")
 
@@ -85,16 +169,22 @@ class _Search:
         self.limit = limit
         self.nodes = 0
 
+    def _emit(self, m: int) -> None:
+        self.out.append(m)
+        if len(self.out) > self.limit:
+            raise AnalysisError(f"more than {self.limit} MSO sets; raise the limit "
+                                "(limit=...) or analyse a smaller level")
+
     def node(self, m: int, r: int, mate_e: dict[int, int]) -> None:
-        """Append to ``out`` the MSO sets of PSO set ``m`` that contain ``m & ~r``."""
+        """Append to ``out`` the MSO sets of PSO set ``m`` that contain ``m & ~r``.
+
+        Precondition: ``m & ~r`` is independent (matchable), else the caller has settled it.
+        """
         self.nodes += 1
         inc = self.incidence
         unmatched = [u for u in bits(m) if u not in mate_e]
         if len(unmatched) == 1:
-            self.out.append(m)
-            if len(self.out) > self.limit:
-                raise AnalysisError(f"more than {self.limit} MSO sets; raise the limit "
-                                    "(limit=...) or analyse a smaller level")
+            self._emit(m)
             return
         mate_x = {x: e for e, x in mate_e.items()}
         circuits = [alternating_reach(inc, 1 << u, mate_x) for u in unmatched]
@@ -123,7 +213,7 @@ class _Search:
             c &= ~(1 << u)
             twice |= once & c
             once |= c
-        classes: list[tuple[int, dict[int, int] | None]] = []
+        classes: list[tuple[int, tuple[dict[int, int], dict[int, int]] | None]] = []
         for u, c in zip(unmatched, circuits, strict=True):
             classes.append(((1 << u) | (c & once & ~twice), None))
         shared = twice & r   # classes holding a must-keep equation are never removed
@@ -137,7 +227,7 @@ class _Search:
                     free |= 1 << u
             plus = alternating_reach(inc, free, mate2_x)
             cls = m & ~plus
-            classes.append((cls, {e: x for e, x in mate2.items() if plus >> e & 1}))
+            classes.append((cls, (mate2, mate2_x)))
             shared &= ~cls
         removable = [(cls, mt) for cls, mt in classes if not cls & ~r]
         if not removable:
@@ -145,21 +235,49 @@ class _Search:
         rest = 0
         for cls, _ in removable:
             rest |= cls
+        last = len(unmatched) == 2   # every child is an MSO (redundancy 1)
         for cls, mt in removable:
             rest &= ~cls
-            if mt is None:
-                # Class of an unmatched equation: the rest of the matching stays maximum.
-                mt = {e: x for e, x in mate_e.items() if not cls >> e & 1}
-            self.node(m & ~cls, rest, mt)
+            child = m & ~cls
+            if last:
+                self._emit(child)
+                continue
+            # An MSO of child holds the required set s; if s is dependent, s is the only
+            # candidate (proper subsets of a circuit are independent): settle it here.
+            s = child & ~rest
+            me, mx = (mate_e, mate_x) if mt is None else mt
+            d = _required_deficiency(inc, s, me, mx)
+            if d == 1:
+                self._emit(s)
+            elif d == 0:
+                if mt is None:
+                    # Class of an unmatched equation: the rest of the matching stays maximum.
+                    sub = {e: x for e, x in mate_e.items() if not cls >> e & 1}
+                else:
+                    sub = {e: x for e, x in mt[0].items() if child >> e & 1}
+                self.node(child, rest, sub)
 
 
-def _search(incidence: Sequence[int], limit: int) -> tuple[list[int], int]:
-    """Krysander search on a PSO structure (all equations); return (MSO masks, nodes)."""
+def _search(incidence: Sequence[int], limit: int, engine: str,
+            ids: list[int]) -> tuple[list[int], int]:
+    """Krysander search on a PSO structure (all equations); return (MSO masks, nodes).
+
+    Masks are over ``ids`` (local equation i = bit ``ids[i]``). The native search runs when it
+    is built and the block has at most 64 equations (``auto``), the Python one otherwise; both
+    visit the same nodes and find the same sets.
+    """
+    if engine != "python" and len(incidence) <= NATIVE_MAX_EQUATIONS and _msoc is not None:
+        if max(ids) < 64:
+            return _msoc.search(incidence, limit, ids)
+        local, nodes = _msoc.search(incidence, limit)
+        return _relabel(local, ids), nodes
+    if engine == "native":
+        raise AnalysisError(_native_refusal(len(incidence)))
     equations = (1 << len(incidence)) - 1
     mate_e = max_matching(incidence, equations)
     search = _Search(incidence, limit)
     search.node(equations, equations, mate_e)
-    return search.out, search.nodes
+    return _relabel(search.out, ids), search.nodes
 
 
 def _plus(elems: list[tuple[int, int]]) -> list[tuple[int, int]]:
@@ -209,13 +327,41 @@ def _compress(incidence: list[int]) -> list[int]:
     return out
 
 
+def _relabel(local: list[int], ids: list[int]) -> list[int]:
+    """Map masks over positions 0..len(ids)-1 to masks over ``ids`` (8-bit chunk tables)."""
+    if ids == list(range(ids[0], ids[0] + len(ids))):
+        shift = ids[0]
+        return [m << shift for m in local] if shift else local
+    tables = []
+    for lo in range(0, len(ids), 8):
+        gbits = [1 << i for i in ids[lo:lo + 8]]
+        table = [0] * (1 << len(gbits))
+        for q in range(1, len(table)):
+            low = q & -q
+            table[q] = table[q ^ low] | gbits[low.bit_length() - 1]
+        tables.append(table)
+    if len(tables) == 1:
+        t0 = tables[0]
+        return [t0[m] for m in local]
+    out = []
+    for m in local:
+        gm = 0
+        for table in tables:
+            gm |= table[m & 0xFF]
+            m >>= 8
+        out.append(gm)
+    return out
+
+
 class _Composer:
     """MSO sets by decomposition: graph components, then cut unknowns, then the search."""
 
-    def __init__(self, n_ids: int, limit: int) -> None:
+    def __init__(self, n_ids: int, limit: int, engine: str) -> None:
         self.next_id = n_ids
         self.limit = limit
+        self.engine = engine
         self.nodes = 0
+        self.direct = True
 
     def circuits(self, elems: list[tuple[int, int]]) -> list[int]:
         elems = _plus(elems)
@@ -227,19 +373,14 @@ class _Composer:
             for g in groups:
                 out += self.circuits(g)
             return out
-        best = self._cut(elems)
+        native = (self.engine != "python" and _msoc is not None
+                  and len(elems) <= NATIVE_MAX_EQUATIONS)
+        best = None if native and self.direct else self._cut(elems)
         if best is None:
             inc = _compress([vm for _, vm in elems])
-            local, nodes = _search(inc, self.limit)
+            found, nodes = _search(inc, self.limit, self.engine, [i for i, _ in elems])
             self.nodes += nodes
-            ids = [i for i, _ in elems]
-            res = []
-            for lm in local:
-                gm = 0
-                for b in bits(lm):
-                    gm |= 1 << ids[b]
-                res.append(gm)
-            return res
+            return found
         v, parts = best
         return self._compose(v, parts)
 
@@ -292,22 +433,27 @@ class _Composer:
 
 
 def find_mso_masks(incidence: Sequence[int], equations: int | None = None, *,
-                   limit: int = DEFAULT_LIMIT) -> list[int]:
+                   limit: int = DEFAULT_LIMIT, engine: str = "auto") -> list[int]:
     """Return every MSO set (bitmask of equations) among ``equations`` (default: all).
 
-    The order is the search order; sort the result for a canonical one.
+    The order is the search order; sort the result for a canonical one. ``engine`` picks the
+    inner search (:data:`ENGINES`); every engine returns the same sets.
 
     Raises:
-        AnalysisError: more than ``limit`` MSO sets.
+        AnalysisError: more than ``limit`` MSO sets; an unknown ``engine``; ``engine="native"``
+            where the C extension is not built or a search block exceeds 64 equations.
     """
-    return _find(incidence, equations, limit=limit)[0]
+    return _find(incidence, equations, limit=limit, engine=engine)[0]
 
 
-def _find(incidence: Sequence[int], equations: int | None, *, limit: int) -> tuple[list[int], int]:
+def _find(incidence: Sequence[int], equations: int | None, *, limit: int,
+          engine: str = "auto") -> tuple[list[int], int]:
+    if engine not in ENGINES:
+        raise AnalysisError(f"MSO search: unknown engine {engine!r} (one of {', '.join(ENGINES)})")
     if equations is None:
         equations = (1 << len(incidence)) - 1
     elems = [(i, incidence[i]) for i in bits(equations)]
-    composer = _Composer(len(incidence), limit)
+    composer = _Composer(len(incidence), limit, engine)
     out = composer.circuits(elems)
     if len(out) > limit:
         raise AnalysisError(f"more than {limit} MSO sets; raise the limit "
@@ -315,7 +461,7 @@ def _find(incidence: Sequence[int], equations: int | None, *, limit: int) -> tup
     return out, composer.nodes
 
 
-def count_search_nodes(incidence: Sequence[int]) -> tuple[int, int]:
+def count_search_nodes(incidence: Sequence[int], *, engine: str = "auto") -> tuple[int, int]:
     """Return (MSO count, Krysander search nodes visited): a cost measure for benchmarks."""
-    out, nodes = _find(incidence, None, limit=DEFAULT_LIMIT)
+    out, nodes = _find(incidence, None, limit=DEFAULT_LIMIT, engine=engine)
     return len(out), nodes

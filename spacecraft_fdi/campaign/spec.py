@@ -1,0 +1,524 @@
+"""Campaign files: a declarative grid of simulated runs, validated into a flat list of runs.
+
+A campaign file (format in ``docs/campaigns.md``) declares the base run (duration, simulator
+configuration, onset), the FDI configurations to compare, a grid of single faults (targets x
+type x sizes x seeds), concurrent pairs, and nominal runs. :func:`load_campaign` expands it
+into :class:`RunSpec` objects, one per simulated scenario and seed; every configuration is
+replayed over the same simulated samples, so one run gives one record per configuration.
+
+Design notes:
+
+* **Identity.** A run is named by a stable ``run_id`` built from its entry, target(s), type,
+  size label and seed (``faults[0]/gyro1/bias/medium/seed3``); the records, ``--resume`` and
+  the determinism test key on it. Duplicates are refused.
+* **Onset distributions** (``onset: {uniform: [lo, hi]}``) are drawn from a generator seeded
+  by a hash of the ``run_id``, so an onset depends on that run alone: adding an entry or
+  reordering the file never moves another run's onset.
+* **Sizes** are a mapping label -> value. For ``dropout`` the value is the outage length (s),
+  for ``stuck`` the held value (``null``: frozen at the last value), otherwise the scenario's
+  ``magnitude`` (units of the target's signal; ``scale`` a factor, ``friction`` N·m).
+* **Errors** name the file (with the YAML line where known), the entry (``faults[2]``,
+  ``pairs[0].faults[1]``, ``nominal``) and the field, in one line (:class:`CampaignError`).
+
+Example:
+    >>> c = load_campaign("smoke")                      # doctest: +SKIP
+    >>> c.runs[0].run_id                                # doctest: +SKIP
+    'faults[0]/uv_y/bias/medium/seed1'
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from spacecraft_fdi.errors import CampaignError
+from spacecraft_fdi.model.loader import read_yaml
+from spacecraft_fdi.resources import config_path
+from spacecraft_fdi.signals import COMPONENTS
+
+FAULT_TYPES: tuple[str, ...] = ("bias", "drift", "stuck", "saturation", "scale", "friction",
+                                "noise", "dropout")
+"""Fault types a campaign may inject (those of :mod:`spacecraft_fdi.sim.scenario`)."""
+
+ARR_MODES: tuple[str, ...] = ("paper", "complete", "structural")
+"""Named ARR sets (every ARR of that analysis mode); anything else is a selection file."""
+
+_LINE = "__line__"
+_TOP = {"name", "description", "duration", "sim_config", "seeds", "onset", "configurations",
+        "faults", "pairs", "nominal"}
+_ENTRY = {"targets", "type", "sizes", "seeds", "onset", "duration", "end", "note"}
+_PAIR = {"faults", "label", "seeds", "onset", "duration", "note"}
+_PAIR_FAULT = {"target", "type", "size", "delay"}
+_NOMINAL = {"count", "duration", "first_seed", "seeds"}
+_CONFIG = {"name", "arrs", "thresholds"}
+_NAME_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-.")
+
+
+@dataclass(frozen=True)
+class FdiSetup:
+    """One FDI configuration to compare.
+
+    Attributes:
+        name: Short name used in records and figures (``paper``, ``selection``...).
+        arrs: ``paper`` / ``complete`` / ``structural`` (every ARR of that mode) or an absolute
+            selection-file path (resolved against the campaign file, then ``config/``).
+        thresholds: Thresholds file (absolute path) or ``None`` for the packaged one.
+    """
+
+    name: str
+    arrs: str
+    thresholds: str | None = None
+
+
+@dataclass(frozen=True)
+class InjectedFault:
+    """One fault of a run, as the simulator gets it.
+
+    Attributes:
+        target: Component (gyro1..3, uv_x, uv_y, wheel1..3).
+        type: One of :data:`FAULT_TYPES`.
+        start_s: Onset, s from the first sample.
+        end_s: End, s (``None``: to the end of the run).
+        magnitude: Scenario magnitude (``None`` for dropout and stuck-at-last-value).
+        size: The size value as the campaign gives it (outage s for dropout).
+    """
+
+    target: str
+    type: str
+    start_s: float
+    end_s: float | None
+    magnitude: float | None
+    size: float | None
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One simulated run (replayed under every configuration).
+
+    Attributes:
+        index: Position in the campaign (records and ``runs.parquet`` are sorted by it).
+        run_id: Stable identity (module docstring).
+        kind: ``fault``, ``pair`` or ``nominal``.
+        entry: Campaign entry (``faults[0]``, ``pairs[1]``, ``nominal``).
+        size: Size label (``small``...; ``""`` for nominal).
+        seed: Simulator seed.
+        duration_s: Simulated time (s).
+        faults: Injected faults (empty for nominal).
+    """
+
+    index: int
+    run_id: str
+    kind: str
+    entry: str
+    size: str
+    seed: int
+    duration_s: float
+    faults: tuple[InjectedFault, ...] = ()
+
+    @property
+    def onset_s(self) -> float | None:
+        """First fault onset (s) or ``None``."""
+        return min((f.start_s for f in self.faults), default=None)
+
+    def scenario_doc(self) -> dict[str, Any]:
+        """The run as a scenario document (``sim.scenario.scenario_from_dict`` reads it)."""
+        faults = []
+        for f in self.faults:
+            d: dict[str, Any] = {"target": f.target, "type": f.type, "start": f.start_s}
+            if f.end_s is not None:
+                d["end"] = f.end_s
+            if f.magnitude is not None:
+                d["magnitude"] = f.magnitude
+            faults.append(d)
+        return {"duration": self.duration_s, "seed": self.seed, "faults": faults}
+
+
+@dataclass(frozen=True)
+class Campaign:
+    """A validated campaign: its runs and the configurations every run is replayed under.
+
+    Attributes:
+        name: Campaign name.
+        path: File it was read from (``None`` if built in memory).
+        description: Free text.
+        sim_config: Simulator configuration file (absolute) or ``None`` for the packaged one.
+        configurations: FDI configurations, in file order.
+        runs: Every run, in file order (faults, pairs, nominal).
+    """
+
+    name: str
+    path: Path | None
+    description: str
+    sim_config: str | None
+    configurations: tuple[FdiSetup, ...]
+    runs: tuple[RunSpec, ...]
+
+    @property
+    def digest(self) -> str:
+        """SHA-256 of what determines the records (runs, configurations, sim config content)."""
+        sim_text = Path(self.sim_config).read_text(encoding="utf-8") if self.sim_config else ""
+        doc = {"runs": [asdict(r) for r in self.runs],
+               "configurations": [asdict(c) for c in self.configurations],
+               "sim_config": sim_text}
+        return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
+
+    @property
+    def nominal_hours(self) -> float:
+        """Nominal message time the campaign simulates (h)."""
+        return sum(r.duration_s for r in self.runs if r.kind == "nominal") / 3600.0
+
+
+def campaign_path(name_or_path: str | Path) -> Path:
+    """A packaged campaign name (``smoke``, ``standard``) or a file path."""
+    text = str(name_or_path)
+    if "/" not in text and not text.endswith((".yaml", ".yml")):
+        return config_path("campaigns", f"{text}.yaml")
+    return Path(text)
+
+
+def load_campaign(name_or_path: str | Path) -> Campaign:
+    """Read and validate a campaign file (or packaged name).
+
+    Raises:
+        CampaignError: unreadable file or a bad entry (one line: file, entry, field).
+    """
+    file = campaign_path(name_or_path)
+    if not file.is_file():
+        raise CampaignError(f"{file}: no such campaign file")
+    data = read_yaml(file, error=CampaignError)
+    return campaign_from_dict(data, source=file)
+
+
+class _Ctx:
+    """Error formatting: ``file:line: entry: field 'x': message``."""
+
+    def __init__(self, source: str | Path) -> None:
+        self.src = str(source)
+        self.base = Path(source).resolve().parent if isinstance(source, Path) else Path.cwd()
+
+    def fail(self, node: Any, where: str, msg: str) -> CampaignError:
+        line = node.get(_LINE) if isinstance(node, Mapping) else None
+        loc = f"{self.src}:{line}" if line else self.src
+        return CampaignError(f"{loc}: {where}: {msg}" if where else f"{loc}: {msg}")
+
+
+def _keys(ctx: _Ctx, node: Any, where: str, allowed: set[str], what: str) -> dict[str, Any]:
+    if not isinstance(node, Mapping):
+        raise ctx.fail(None, where, f"must be a mapping ({what})")
+    bad = sorted(str(k) for k in node if k != _LINE and k not in allowed)
+    if bad:
+        raise ctx.fail(node, where, f"unknown field(s) {bad} "
+                       f"(allowed: {', '.join(sorted(allowed))})")
+    return {k: v for k, v in node.items() if k != _LINE}
+
+
+def _number(ctx: _Ctx, node: Any, where: str, field: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ctx.fail(node, where, f"field '{field}' must be a finite number, got {value!r}")
+    return float(value)
+
+
+def _positive(ctx: _Ctx, node: Any, where: str, field: str, value: Any) -> float:
+    v = _number(ctx, node, where, field, value)
+    if v <= 0:
+        raise ctx.fail(node, where, f"field '{field}' must be > 0, got {value!r}")
+    return v
+
+
+def _seeds(ctx: _Ctx, node: Any, where: str, value: Any) -> tuple[int, ...]:
+    """``[1, 2, 3]`` or ``{first: 1, count: 5}``."""
+    if isinstance(value, Mapping):
+        d = _keys(ctx, value, f"{where}: field 'seeds'", {"first", "count"}, "first, count")
+        first, count = d.get("first", 1), d.get("count")
+        for k, v in (("first", first), ("count", count)):
+            if isinstance(v, bool) or not isinstance(v, int) or v < (0 if k == "first" else 1):
+                raise ctx.fail(value, where, f"field 'seeds.{k}' must be an integer >= "
+                               f"{0 if k == 'first' else 1}, got {v!r}")
+        return tuple(range(first, first + count))
+    if not isinstance(value, list) or not value:
+        raise ctx.fail(node, where, "field 'seeds' must be a non-empty list of integers or "
+                       "{first, count}")
+    for s in value:
+        if isinstance(s, bool) or not isinstance(s, int) or s < 0:
+            raise ctx.fail(node, where, f"field 'seeds' holds {s!r}: seeds are integers >= 0")
+    if len(set(value)) != len(value):
+        raise ctx.fail(node, where, "field 'seeds' repeats a seed")
+    return tuple(value)
+
+
+def _onset(ctx: _Ctx, node: Any, where: str, value: Any) -> tuple[float, float]:
+    """A number or ``{uniform: [lo, hi]}``; returned as ``(lo, hi)`` (equal for a fixed one)."""
+    if isinstance(value, Mapping):
+        d = _keys(ctx, value, f"{where}: field 'onset'", {"uniform"}, "uniform: [lo, hi]")
+        u = d.get("uniform")
+        if not isinstance(u, list) or len(u) != 2:
+            raise ctx.fail(value, where, "field 'onset.uniform' must be [lo, hi] (s)")
+        lo = _number(ctx, value, where, "onset.uniform", u[0])
+        hi = _number(ctx, value, where, "onset.uniform", u[1])
+        if lo < 0 or hi < lo:
+            raise ctx.fail(value, where, f"field 'onset.uniform' must have 0 <= lo <= hi, got {u}")
+        return lo, hi
+    v = _number(ctx, node, where, "onset", value)
+    if v < 0:
+        raise ctx.fail(node, where, f"field 'onset' must be >= 0, got {value!r}")
+    return v, v
+
+
+def _draw_onset(bounds: tuple[float, float], run_id: str) -> float:
+    lo, hi = bounds
+    if lo == hi:
+        return lo
+    seed = int.from_bytes(hashlib.sha256(run_id.encode()).digest()[:8], "little")
+    return round(float(np.random.default_rng(seed).uniform(lo, hi)), 3)
+
+
+def _target_type(ctx: _Ctx, node: Any, where: str, target: Any, ftype: Any) -> None:
+    if target not in COMPONENTS:
+        raise ctx.fail(node, where, f"field 'target': unknown component {target!r} "
+                       f"(components: {', '.join(COMPONENTS)})")
+    if ftype not in FAULT_TYPES:
+        raise ctx.fail(node, where, f"field 'type': unknown fault type {ftype!r} "
+                       f"(types: {', '.join(FAULT_TYPES)})")
+    if ftype == "friction" and not str(target).startswith("wheel"):
+        raise ctx.fail(node, where, f"field 'type': friction applies to wheel1..wheel3, "
+                       f"not {target!r}")
+
+
+def _size_value(ctx: _Ctx, node: Any, where: str, field: str, ftype: str, value: Any
+                ) -> float | None:
+    if value is None:
+        if ftype == "stuck":
+            return None
+        raise ctx.fail(node, where, f"field '{field}' is null: only stuck takes none "
+                       "(frozen at the last value)")
+    v = _number(ctx, node, where, field, value)
+    if ftype in ("dropout", "noise") and v <= 0:
+        what = "an outage length in s" if ftype == "dropout" else "a noise sigma"
+        raise ctx.fail(node, where, f"field '{field}' must be > 0 ({what}), got {value!r}")
+    return v
+
+
+def _fault(target: str, ftype: str, start: float, end: float | None, size: float | None
+           ) -> InjectedFault:
+    if ftype == "dropout":
+        assert size is not None
+        return InjectedFault(target, ftype, start, start + size, None, size)
+    return InjectedFault(target, ftype, start, end, size, size)
+
+
+def _config(ctx: _Ctx, raw: Any, where: str) -> FdiSetup:
+    d = _keys(ctx, raw, where, _CONFIG, "name, arrs, thresholds")
+    name = d.get("name")
+    if not isinstance(name, str) or not name or not set(name) <= _NAME_CHARS:
+        raise ctx.fail(raw, where, f"field 'name' must be a word of letters, digits, _-., "
+                       f"got {name!r}")
+    arrs = d.get("arrs", "selection.yaml")
+    if not isinstance(arrs, str) or not arrs:
+        raise ctx.fail(raw, where, f"field 'arrs' must be paper, complete, structural or a "
+                       f"selection file, got {arrs!r}")
+    if arrs not in ARR_MODES:
+        arrs = str(_file(ctx, raw, where, "arrs", arrs))
+    thr = d.get("thresholds")
+    if thr is not None:
+        if not isinstance(thr, str):
+            raise ctx.fail(raw, where, f"field 'thresholds' must be a file path, got {thr!r}")
+        thr = str(_file(ctx, raw, where, "thresholds", thr))
+    return FdiSetup(name=name, arrs=arrs, thresholds=thr)
+
+
+def _file(ctx: _Ctx, node: Any, where: str, field: str, text: str) -> Path:
+    """A path relative to the campaign file, else to the packaged ``config/``."""
+    p = Path(text)
+    for cand in ((p,) if p.is_absolute() else (ctx.base / p, config_path(text))):
+        if cand.is_file():
+            return cand.resolve()
+    raise ctx.fail(node, where, f"field '{field}': no such file {text!r} (relative to "
+                   f"{ctx.base} or the packaged config/)")
+
+
+def campaign_from_dict(data: Any, *, source: str | Path = "<memory>") -> Campaign:
+    """Validate a parsed campaign document (``source`` names it in errors)."""
+    ctx = _Ctx(source)
+    top = _keys(ctx, data, "", _TOP, "a campaign: " + ", ".join(sorted(_TOP)))
+    name = top.get("name", Path(str(source)).stem)
+    if not isinstance(name, str) or not name:
+        raise ctx.fail(data, "", f"field 'name' must be a string, got {name!r}")
+    desc = top.get("description", "")
+    if not isinstance(desc, str):
+        raise ctx.fail(data, "", "field 'description' must be a string")
+    if "duration" not in top:
+        raise ctx.fail(data, "", "missing field 'duration' (s, of every fault run)")
+    duration = _positive(ctx, data, "", "duration", top["duration"])
+    seeds = _seeds(ctx, data, "top level", top["seeds"]) if "seeds" in top else (1,)
+    onset = _onset(ctx, data, "top level", top["onset"]) if "onset" in top else (
+        duration / 2, duration / 2)
+    sim_config = None
+    if top.get("sim_config") is not None:
+        if not isinstance(top["sim_config"], str):
+            raise ctx.fail(data, "", "field 'sim_config' must be a file path")
+        sim_config = str(_file(ctx, data, "top level", "sim_config", top["sim_config"]))
+
+    raw_cfgs = top.get("configurations")
+    if raw_cfgs is None:
+        configs: tuple[FdiSetup, ...] = (FdiSetup("selection", str(config_path("selection.yaml"))),)
+    else:
+        if not isinstance(raw_cfgs, list) or not raw_cfgs:
+            raise ctx.fail(data, "", "field 'configurations' must be a non-empty list of "
+                           "{name, arrs, thresholds}")
+        configs = tuple(_config(ctx, c, f"configurations[{i}]") for i, c in enumerate(raw_cfgs))
+        names = [c.name for c in configs]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise ctx.fail(data, "configurations", f"field 'name' repeats {dup}")
+
+    runs: list[RunSpec] = []
+    seen: dict[str, str] = {}
+
+    def add(run: RunSpec, node: Any, where: str) -> None:
+        if run.run_id in seen:
+            raise ctx.fail(node, where, f"run {run.run_id!r} repeats one of {seen[run.run_id]}")
+        seen[run.run_id] = where
+        runs.append(run)
+
+    raw_faults = top.get("faults") or []
+    if not isinstance(raw_faults, list):
+        raise ctx.fail(data, "", "field 'faults' must be a list of grid entries")
+    for i, raw in enumerate(raw_faults):
+        where = f"faults[{i}]"
+        e = _keys(ctx, raw, where, _ENTRY, "targets, type, sizes, seeds, onset, duration, end")
+        for k in ("targets", "type"):
+            if k not in e:
+                raise ctx.fail(raw, where, f"missing field '{k}'")
+        targets = e["targets"]
+        if isinstance(targets, str):
+            targets = [targets]
+        if not isinstance(targets, list) or not targets:
+            raise ctx.fail(raw, where, "field 'targets' must be a component or a list of them")
+        ftype = e["type"]
+        for t in targets:
+            _target_type(ctx, raw, where, t, ftype)
+        sizes = e.get("sizes")
+        if sizes is None:
+            if ftype != "stuck":
+                raise ctx.fail(raw, where, f"missing field 'sizes' (label: value, required for "
+                               f"{ftype})")
+            sizes = {"last": None}
+        if not isinstance(sizes, Mapping) or not [k for k in sizes if k != _LINE]:
+            raise ctx.fail(raw, where, "field 'sizes' must be a mapping label: value "
+                           "(e.g. {small: 1.0e-6, medium: 1.0e-5, large: 1.0e-4})")
+        size_items = [(str(k), _size_value(ctx, raw, where, f"sizes.{k}", ftype, v))
+                      for k, v in sizes.items() if k != _LINE]
+        for label, _v in size_items:
+            if not set(label) <= _NAME_CHARS:
+                raise ctx.fail(raw, where, f"field 'sizes': label {label!r} must be a word")
+        e_seeds = _seeds(ctx, raw, where, e["seeds"]) if "seeds" in e else seeds
+        e_onset = _onset(ctx, raw, where, e["onset"]) if "onset" in e else onset
+        e_dur = _positive(ctx, raw, where, "duration", e["duration"]) if "duration" in e \
+            else duration
+        if e_onset[1] >= e_dur:
+            raise ctx.fail(raw, where, f"field 'onset' ({e_onset[1]:g} s) must be before the "
+                           f"end of the run (duration {e_dur:g} s)")
+        rel_end = _positive(ctx, raw, where, "end", e["end"]) if e.get("end") is not None \
+            else None
+        for t in targets:
+            for label, value in size_items:
+                for seed in e_seeds:
+                    rid = f"{where}/{t}/{ftype}/{label}/seed{seed}"
+                    start = _draw_onset(e_onset, rid)
+                    end = None if rel_end is None else start + rel_end
+                    add(RunSpec(len(runs), rid, "fault", where, label, seed, e_dur,
+                                (_fault(t, ftype, start, end, value),)), raw, where)
+
+    raw_pairs = top.get("pairs") or []
+    if not isinstance(raw_pairs, list):
+        raise ctx.fail(data, "", "field 'pairs' must be a list of {faults: [a, b]}")
+    for i, raw in enumerate(raw_pairs):
+        where = f"pairs[{i}]"
+        e = _keys(ctx, raw, where, _PAIR, "faults, label, seeds, onset, duration")
+        pf = e.get("faults")
+        if not isinstance(pf, list) or len(pf) != 2:
+            raise ctx.fail(raw, where, "field 'faults' must list exactly two faults")
+        parts = []
+        for j, f in enumerate(pf):
+            fw = f"{where}.faults[{j}]"
+            d = _keys(ctx, f, fw, _PAIR_FAULT, "target, type, size, delay")
+            for k in ("target", "type"):
+                if k not in d:
+                    raise ctx.fail(f, fw, f"missing field '{k}'")
+            _target_type(ctx, f, fw, d["target"], d["type"])
+            if "size" not in d and d["type"] != "stuck":
+                raise ctx.fail(f, fw, f"missing field 'size' (required for {d['type']})")
+            size = _size_value(ctx, f, fw, "size", d["type"], d.get("size"))
+            delay = _number(ctx, f, fw, "delay", d.get("delay", 0.0))
+            if delay < 0:
+                raise ctx.fail(f, fw, f"field 'delay' must be >= 0 (s after the pair's onset), "
+                               f"got {delay!r}")
+            parts.append((d["target"], d["type"], size, delay))
+        if parts[0][0] == parts[1][0]:
+            raise ctx.fail(raw, where, f"field 'faults': both faults target {parts[0][0]}; a "
+                           "pair is two faults in different components")
+        label = e.get("label", "pair")
+        if not isinstance(label, str) or not set(label) <= _NAME_CHARS:
+            raise ctx.fail(raw, where, f"field 'label' must be a word, got {label!r}")
+        e_seeds = _seeds(ctx, raw, where, e["seeds"]) if "seeds" in e else seeds
+        e_onset = _onset(ctx, raw, where, e["onset"]) if "onset" in e else onset
+        e_dur = _positive(ctx, raw, where, "duration", e["duration"]) if "duration" in e \
+            else duration
+        if e_onset[1] + max(p[3] for p in parts) >= e_dur:
+            raise ctx.fail(raw, where, "field 'onset': the second fault starts after the end of "
+                           f"the run (duration {e_dur:g} s)")
+        pair_name = "+".join(f"{p[0]}.{p[1]}" for p in parts)
+        for seed in e_seeds:
+            rid = f"{where}/{pair_name}/{label}/seed{seed}"
+            start = _draw_onset(e_onset, rid)
+            faults = tuple(_fault(t, ft, start + dl, None, sz) for t, ft, sz, dl in parts)
+            add(RunSpec(len(runs), rid, "pair", where, label, seed, e_dur, faults), raw, where)
+
+    if top.get("nominal") is not None:
+        raw = top["nominal"]
+        where = "nominal"
+        e = _keys(ctx, raw, where, _NOMINAL, "count, duration, first_seed or seeds")
+        n_dur = _positive(ctx, raw, where, "duration", e["duration"]) if "duration" in e \
+            else duration
+        if "seeds" in e:
+            if "count" in e or "first_seed" in e:
+                raise ctx.fail(raw, where, "give either 'seeds' or 'count' (+ 'first_seed')")
+            n_seeds = _seeds(ctx, raw, where, e["seeds"])
+        else:
+            if "count" not in e:
+                raise ctx.fail(raw, where, "missing field 'count' (number of nominal runs)")
+            n_seeds = _seeds(ctx, raw, where, {"first": e.get("first_seed", 1000),
+                                               "count": e["count"]})
+        for seed in n_seeds:
+            add(RunSpec(len(runs), f"nominal/seed{seed}", "nominal", where, "", seed, n_dur),
+                raw, where)
+    if not runs:
+        raise ctx.fail(data, "", "the campaign has no run (give faults, pairs or nominal)")
+    return Campaign(name=name, path=source if isinstance(source, Path) else None,
+                    description=desc.strip(), sim_config=sim_config, configurations=configs,
+                    runs=tuple(runs))
+
+
+def describe(c: Campaign) -> str:
+    """One line: how many runs of each kind, records, nominal hours."""
+    kinds: dict[str, int] = {}
+    for r in c.runs:
+        kinds[r.kind] = kinds.get(r.kind, 0) + 1
+    parts = ", ".join(f"{n} {k}" for k, n in kinds.items())
+    sim_s = sum(r.duration_s for r in c.runs)
+    return (f"campaign {c.name}: {len(c.runs)} runs ({parts}) x {len(c.configurations)} "
+            f"configurations ({', '.join(x.name for x in c.configurations)}) = "
+            f"{len(c.runs) * len(c.configurations)} records; {sim_s / 3600:.1f} h simulated, "
+            f"{c.nominal_hours:.1f} h nominal")
+
+
+def seeds_of(runs: Sequence[RunSpec], kind: str) -> set[int]:
+    """Distinct seeds of the runs of one kind."""
+    return {r.seed for r in runs if r.kind == kind}

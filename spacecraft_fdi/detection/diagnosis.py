@@ -1,0 +1,297 @@
+"""Multiple-fault diagnosis: minimal hitting sets of conflicts, ranked, with their evidence.
+
+Consistency-based diagnosis (Reiter, "A theory of diagnosis from first principles", AI 32,
+1987; de Kleer & Williams, "Diagnosing multiple faults" — GDE —, AI 32, 1987). A *conflict* is
+a set of faults at least one of which must be present: the faults a fired residual is
+sensitive to (its signature row), or the single fault of the unit a signal monitor names
+(``monitor:g1:FROZEN`` -> ``{f1}``). A *diagnosis* is a set of faults that intersects every
+conflict (a hitting set); the *minimal* diagnoses (no proper subset is one) characterise all
+of them. Today's single-fault isolator is the cardinality-1 layer of this: a singleton hits
+every conflict exactly when the fault is consistent with every fired residual.
+
+Exoneration (the same rule as :mod:`spacecraft_fdi.detection.isolation`). A quiet residual
+rules a fault out only if the fault enters it strongly (the ``EXONERATING`` classes ``direct``
+and ``derivative``), and only once the fired pattern has settled — the caller decides when
+(:func:`exonerated_by` lists the faults each quiet residual rules out). Exonerated faults are
+removed from every diagnosis; a conflict left empty means no diagnosis. Like GDE this assumes
+no masking: two faults cancelling in a strongly sensitive residual are not considered.
+**Monitor evidence wins over exoneration**: a quiet residual bounds a fault's *effect* on the
+relation, while a frozen or noisy channel has a real fault whose effect can be below the
+thresholds (a gyro frozen while the body rate is steady moves no residual), so the faults a
+monitor names are never exonerated (:func:`rank_diagnoses`).
+
+Algorithm. Berge's transversal algorithm, one conflict at a time, keeping only sets within the
+cardinality bound (safe: a set over the bound only grows, and it can never be needed to prune
+a smaller one) and only minimal ones; sets are bitmasks over the allowed faults, so a call
+costs microseconds for the model's 8 faults and a handful of fired residuals.
+
+Order. :func:`minimal_diagnoses`: by cardinality, then by the members' model fault order.
+:func:`rank_diagnoses`: cardinality first (parsimony), then the evidence — monitor alarms
+naming a member directly (the strongest: they name the unit), then *explained*: the number of
+(member, conflict) pairs where the member alone explains the conflict (members that each
+account for more of the fired residuals rank higher), then the model fault order. Members of a
+diagnosis are listed sorted by name (the ``diagnoses`` key of the JSON outputs).
+
+Example:
+    >>> minimal_diagnoses([frozenset({"a", "b"}), frozenset({"b", "c"})],
+    ...                   faults=("a", "b", "c"))
+    (('b',), ('a', 'c'))
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any
+
+from spacecraft_fdi.detection.isolation import EXONERATING
+from spacecraft_fdi.errors import ConfigError
+
+MAX_CARDINALITY_LIMIT = 8
+"""Largest accepted cardinality bound (the search is exponential in it)."""
+
+
+def _check_bound(max_cardinality: Any) -> int:
+    ok = isinstance(max_cardinality, int) and not isinstance(max_cardinality, bool)
+    if not ok or not 1 <= max_cardinality <= MAX_CARDINALITY_LIMIT:
+        raise ConfigError(f"diagnosis: max_cardinality must be an integer in 1.."
+                          f"{MAX_CARDINALITY_LIMIT}, got {max_cardinality!r}")
+    return max_cardinality
+
+
+def exonerated_by(quiet: Iterable[str], signature: Mapping[str, Iterable[str]],
+                  sensitivity: Mapping[tuple[str, str], str]) -> dict[str, tuple[str, ...]]:
+    """Fault -> the quiet residuals that rule it out (sorted), for every fault some quiet
+    residual responds to strongly (``sensitivity`` class in ``EXONERATING``; a missing pair
+    counts as ``modulated``, as in :class:`~spacecraft_fdi.detection.isolation.Isolator`).
+
+    Call it only once the fired pattern has settled; before that pass ``exonerated=()``.
+
+    Raises:
+        ConfigError: a quiet residual is not in ``signature``.
+
+    Example:
+        >>> exonerated_by(["R1"], {"R1": ("a", "b")}, {("R1", "a"): "direct",
+        ...                                            ("R1", "b"): "integral"})
+        {'a': ('R1',)}
+    """
+    out: dict[str, list[str]] = {}
+    for r in sorted(set(quiet)):
+        if r not in signature:
+            raise ConfigError(f"diagnosis: quiet residual '{r}' is not in the signature "
+                              f"({', '.join(sorted(signature))})")
+        for f in signature[r]:
+            if sensitivity.get((r, f), "modulated") in EXONERATING:
+                out.setdefault(f, []).append(r)
+    return {f: tuple(rs) for f, rs in sorted(out.items())}
+
+
+def minimal_diagnoses(conflicts: Sequence[frozenset[str]], *, faults: Sequence[str],
+                      exonerated: Iterable[str] = (), max_cardinality: int = 2
+                      ) -> tuple[tuple[str, ...], ...]:
+    """All minimal hitting sets of ``conflicts`` over the faults not exonerated, up to
+    ``max_cardinality`` members.
+
+    Args:
+        conflicts: Each a set of faults one of which must be present.
+        faults: Every fault name, in model order (the tie-break of the order).
+        exonerated: Faults ruled out (a mapping's keys, e.g. :func:`exonerated_by`).
+        max_cardinality: Largest diagnosis (1 = single faults only).
+
+    Returns:
+        Diagnoses (members sorted by name), by cardinality then model fault order. ``((),)``
+        when there is no conflict (nothing to explain); ``()`` when no diagnosis within the
+        bound explains the conflicts.
+
+    Raises:
+        ConfigError: a bad bound, or a conflict/exonerated fault not in ``faults``.
+    """
+    k_max = _check_bound(max_cardinality)
+    order = {f: i for i, f in enumerate(faults)}
+    if len(order) != len(faults):
+        raise ConfigError(f"diagnosis: faults are not distinct: {list(faults)}")
+    out_set = set(exonerated)
+    unknown = sorted(out_set - set(order))
+    if unknown:
+        raise ConfigError(f"diagnosis: exonerated fault(s) {unknown} not among the faults "
+                          f"({', '.join(faults)})")
+    allowed = 0
+    for f, i in order.items():
+        if f not in out_set:
+            allowed |= 1 << i
+    masks = set()
+    for c in conflicts:
+        bad = sorted(set(c) - set(order))
+        if bad:
+            raise ConfigError(f"diagnosis: conflict {sorted(c)} names unknown fault(s) {bad} "
+                              f"(faults: {', '.join(faults)})")
+        m = 0
+        for f in c:
+            m |= 1 << order[f]
+        masks.add(m & allowed)
+    if not masks:
+        return ((),)
+    if 0 in masks:
+        return ()
+    # a conflict containing another adds nothing: keep the minimal ones, smallest first
+    family = sorted(masks, key=lambda m: (m.bit_count(), m))
+    family = [m for i, m in enumerate(family) if not any(p & m == p for p in family[:i])]
+    hs = [0]
+    for c in family:
+        keep = [h for h in hs if h & c]
+        grow = set()
+        for h in hs:
+            if h & c:
+                continue
+            if h.bit_count() >= k_max:
+                continue
+            bits = c
+            while bits:
+                b = bits & -bits
+                bits ^= b
+                grow.add(h | b)
+        # minimality: drop a grown set containing a kept one, or another grown one
+        cand = keep + sorted(grow, key=lambda m: (m.bit_count(), m))
+        new: list[int] = []
+        for m in sorted(cand, key=lambda m: (m.bit_count(), m)):
+            if not any(p & m == p for p in new):
+                new.append(m)
+        hs = new
+        if not hs:
+            return ()
+    inv = {i: f for f, i in order.items()}
+
+    def key(m: int) -> tuple[int, tuple[int, ...]]:
+        return m.bit_count(), tuple(i for i in range(m.bit_length()) if m >> i & 1)
+
+    return tuple(tuple(sorted(inv[i] for i in key(m)[1])) for m in sorted(hs, key=key))
+
+
+@dataclass(frozen=True)
+class Diagnosis:
+    """One ranked diagnosis.
+
+    Attributes:
+        faults: Its faults, sorted by name.
+        support: Fault -> ids of the evidence it explains: fired residual ids, then monitor
+            ids (``monitor:<signal>:<VERDICT>``), each group sorted.
+        rank: Position in the ranking (0 = best).
+        monitor_hits: Monitor alarms naming a member directly.
+        explained: (member, conflict) pairs where the member explains the conflict alone.
+    """
+
+    faults: tuple[str, ...]
+    support: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    rank: int = 0
+    monitor_hits: int = 0
+    explained: int = 0
+
+    @property
+    def cardinality(self) -> int:
+        return len(self.faults)
+
+    @property
+    def score(self) -> tuple[int, int, int]:
+        """The ranking key's evidence part: ``(cardinality, -monitor_hits, -explained)``
+        (smaller is better; ties then go to the model fault order)."""
+        return self.cardinality, -self.monitor_hits, -self.explained
+
+    def to_json(self) -> dict[str, Any]:
+        """``{faults, support, cardinality, monitor_hits, explained, rank}``."""
+        return {"faults": list(self.faults),
+                "support": {f: list(v) for f, v in self.support.items()},
+                "cardinality": self.cardinality, "monitor_hits": self.monitor_hits,
+                "explained": self.explained, "rank": self.rank}
+
+
+def rank_diagnoses(*, fired: Mapping[str, Iterable[str]], faults: Sequence[str],
+                   monitors: Mapping[str, Iterable[str]] | None = None,
+                   exonerated: Iterable[str] = (), max_cardinality: int = 2
+                   ) -> tuple[Diagnosis, ...]:
+    """Minimal diagnoses of the fired residuals and monitor alarms, ranked, best first.
+
+    Args:
+        fired: Fired residual id -> the faults it is sensitive to (its signature row).
+        faults: Every fault, model order: pass the model's faults (``model.faults``), not only
+            those some residual sees — a monitor can name a unit no residual covers.
+        monitors: Monitor evidence id (``monitor:g1:FROZEN``) -> the faults it names (one:
+            the channel's unit; see :func:`monitor_evidence`). Its faults are never exonerated.
+        exonerated: Faults ruled out by settled quiet residuals (:func:`exonerated_by`).
+        max_cardinality: Largest diagnosis.
+
+    Returns:
+        Ranked :class:`Diagnosis` objects (see the module docstring); ``()`` when nothing
+        within the bound explains the evidence, or when there is no evidence.
+
+    Raises:
+        ConfigError: a bad bound or an unknown fault.
+
+    Example:
+        >>> ds = rank_diagnoses(fired={"R1": ("a", "b")}, faults=("a", "b"),
+        ...                     monitors={"monitor:x:FROZEN": ("b",)})
+        >>> ds[0].faults, ds[0].support["b"]
+        (('b',), ('R1', 'monitor:x:FROZEN'))
+    """
+    mons = {k: frozenset(v) for k, v in (monitors or {}).items()}
+    res = {k: frozenset(v) for k, v in fired.items()}
+    evidence = {**res, **mons}
+    if not evidence:
+        return ()
+    named = frozenset().union(*mons.values()) if mons else frozenset()
+    exon = [f for f in exonerated if f not in named]
+    diags = minimal_diagnoses(list(evidence.values()), faults=faults, exonerated=exon,
+                              max_cardinality=max_cardinality)
+    order = {f: i for i, f in enumerate(faults)}
+    ranked = []
+    for d in diags:
+        support: dict[str, tuple[str, ...]] = {}
+        hits = explained = 0
+        for f in d:
+            rs = sorted(r for r, fs in res.items() if f in fs)
+            ms = sorted(m for m, fs in mons.items() if f in fs)
+            support[f] = tuple(rs + ms)
+            hits += len(ms)
+            explained += len(rs) + len(ms)
+        ranked.append((d, support, hits, explained))
+    ranked.sort(key=lambda t: (len(t[0]), -t[2], -t[3], sorted(order[f] for f in t[0])))
+    return tuple(Diagnosis(faults=d, support=MappingProxyType(s), rank=i, monitor_hits=h,
+                           explained=e) for i, (d, s, h, e) in enumerate(ranked))
+
+
+def monitor_evidence(alarms: Mapping[str, str], signal_fault: Mapping[str, str]
+                     ) -> dict[str, frozenset[str]]:
+    """Monitor alarms (signal -> verdict) as evidence ids -> the named unit's fault.
+
+    Args:
+        alarms: Signal -> alarm verdict (e.g. ``MonitorBank.alarms``).
+        signal_fault: Measured signal -> its unit's fault (from ``signals.COMPONENTS``:
+            ``{"g1": "f1", ...}``).
+
+    Raises:
+        ConfigError: an alarm on a signal with no unit fault.
+
+    Example:
+        >>> monitor_evidence({"g1": "FROZEN"}, {"g1": "f1"})
+        {'monitor:g1:FROZEN': frozenset({'f1'})}
+    """
+    out = {}
+    for sig, verdict in alarms.items():
+        f = signal_fault.get(sig)
+        if f is None:
+            raise ConfigError(f"diagnosis: monitor alarm on signal '{sig}', which is no unit's "
+                              f"measured signal ({', '.join(sorted(signal_fault))})")
+        out[f"monitor:{sig}:{verdict}"] = frozenset({f})
+    return out
+
+
+@dataclass(frozen=True)
+class EpisodeChange:
+    """One step of an alarm episode's story: what was added and the diagnosis after it."""
+
+    time_s: float
+    added: tuple[str, ...]
+    """Residual ids and monitor evidence ids that joined the episode's evidence."""
+    candidates: tuple[tuple[str, ...], ...]
+    best: tuple[str, ...]
+    """Faults of the best diagnosis after the change (``()``: none within the bound)."""

@@ -1,0 +1,219 @@
+"""Fault identification: size and shape of each fault of the best diagnosis, from the residuals.
+
+A residual generated from the model responds to a fault ``f`` through its fault expression
+(``Residual.fault_expr``). Two responses are simple enough to invert, and the exonerating
+classes of :mod:`spacecraft_fdi.detection.isolation` are exactly those:
+
+* ``direct``: ``r - mu = c * f`` (``ARR7 = ... - f1``, ``ARR1 = ... - f_w1``), so
+  ``y = (r - mu) / c`` *is* the fault's profile;
+* ``derivative``: ``r - mu = c * der(f)`` (``ARR4 = Ix*der(f1) + ...``, ``ARR8 = ... -
+  der(f_theta)``), so ``y = (1/c) * integral(r - mu)`` is the profile's change since the
+  integration started; the integral starts :data:`PRE_S` before the episode opened, so a step
+  that the filtered residual shows as a transient is integrated whole.
+
+``mu`` is the residual's calibrated nominal block mean (``sequential`` calibration; 0 without).
+``c`` is the constant coefficient, with the model parameters' values. For each fault of the best
+diagnosis the estimator picks, among the episode's fired residuals, one that responds
+``direct`` (else ``derivative``) and fits ``y = b + a * (t - t1)`` by least squares over the
+ticks from ``t1`` = episode start + :data:`SETTLE_S` (after the 0.1 Hz filters' transient) on.
+Shape: ``drift`` when the slope is significant (``|a| > 4 sigma_a`` and it explains the
+change over the fit window, ``|a| T > 0.5 |b|``), reported as its rate ``a`` (per s); else
+``bias`` (a step in friction torque for a wheel, N·m), reported as the mean of ``y``.
+Uncertainties come from the fit's residual scatter with the samples thinned to one per
+:data:`DECORRELATION_S` (the filtered residual is correlated over several seconds).
+A scale-factor fault is not identified (its profile depends on the unknown true signal); it
+comes out as the bias or drift that best matches it over the episode, which is what the
+numbers say and the docs state.
+
+All sums are running sums (bounded memory, O(1) per tick and fitted residual), in the same
+order in the streaming core and the batch engine, which share :class:`Estimator`.
+
+Example:
+    >>> e = Estimator({"R": {"f": ("direct", -1.0)}}, ("R",), mu=(0.0,), rate_hz=10.0)
+    >>> for k in range(2000):
+    ...     e.step(k / 10.0, [-0.5], [True], episode_start=0.0)
+    >>> est = e.estimate({"f": ("R",)})["f"]
+    >>> est["shape"], round(est["value"], 3)
+    ('bias', 0.5)
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+PRE_S = 30.0
+"""The integral of a derivative-response residual starts this long before the episode (s)."""
+
+SETTLE_S = 20.0
+"""Fits start this long after the episode opened (filter transient, s)."""
+
+DECORRELATION_S = 10.0
+"""One effectively independent sample per this long, for the uncertainties (s)."""
+
+
+class _Fit:
+    """Running least-squares sums of ``y`` against ``t`` (times relative to ``t1``)."""
+
+    __slots__ = ("n", "st", "stt", "sty", "sy", "syy")
+
+    def __init__(self) -> None:
+        self.n = 0
+        self.st = self.stt = self.sy = self.sty = self.syy = 0.0
+
+    def add(self, t: float, y: float) -> None:
+        self.n += 1
+        self.st += t
+        self.stt += t * t
+        self.sy += y
+        self.sty += t * y
+        self.syy += y * y
+
+    def solve(self, thin: float) -> dict[str, float] | None:
+        n = self.n
+        if n < 3:
+            return None
+        den = n * self.stt - self.st * self.st
+        mean = self.sy / n
+        var_y = max(self.syy / n - mean * mean, 0.0)
+        eff = max(n / thin, 2.0)
+        if den <= 0:
+            return {"mean": mean, "mean_sigma": math.sqrt(var_y / eff), "a": 0.0,
+                    "a_sigma": math.inf, "b": mean, "span": 0.0}
+        a = (n * self.sty - self.st * self.sy) / den
+        b = (self.sy - a * self.st) / n
+        sse = max(self.syy - 2 * a * self.sty - 2 * b * self.sy + a * a * self.stt
+                  + 2 * a * b * self.st + n * b * b, 0.0)
+        s2 = sse / max(n - 2, 1)
+        a_sigma = math.sqrt(s2 * n / den * thin)
+        span = self.st / n * 2.0
+        return {"mean": mean, "mean_sigma": math.sqrt(var_y / eff), "a": a, "a_sigma": a_sigma,
+                "b": b, "span": span}
+
+
+class Estimator:
+    """Least-squares fault estimates over an alarm episode (module docstring).
+
+    Args:
+        response: Residual id -> fault -> ``(class, coefficient)`` for the ``direct`` and
+            ``derivative`` responses with a constant coefficient.
+        ids: Residual ids, in the detector's order.
+        mu: Nominal mean per residual.
+        rate_hz: Tick rate (Hz).
+    """
+
+    def __init__(self, response: Mapping[str, Mapping[str, tuple[str, float]]],
+                 ids: Sequence[str], *, mu: Sequence[float], rate_hz: float) -> None:
+        self.response = {r: dict(v) for r, v in response.items()}
+        self.ids = tuple(ids)
+        self.mu = [float(m) for m in mu]
+        self.dt = 1.0 / float(rate_hz)
+        self.thin = max(1.0, DECORRELATION_S * float(rate_hz))
+        self._pre: list[deque[float]] = [deque(maxlen=max(1, round(PRE_S * rate_hz)))
+                                         for _ in self.ids]
+        self._episode: float | None = None
+        self._int: list[float] = [0.0] * len(self.ids)
+        self._fits: dict[tuple[int, str], _Fit] = {}
+        self._wanted = [r in self.response for r in self.ids]
+
+    def step(self, stamp_s: float, r: Sequence[float], valid: Sequence[bool], *,
+             episode_start: float | None) -> None:
+        """Advance one tick (``valid``: the residual is neither STALE nor INVALID)."""
+        if episode_start != self._episode:
+            self._episode = episode_start
+            self._fits = {}
+            if episode_start is not None:
+                self._int = [math.fsum(p) * self.dt for p in self._pre]
+        dt = self.dt
+        t1 = None if episode_start is None else episode_start + SETTLE_S
+        for i, want in enumerate(self._wanted):
+            if not want:
+                continue
+            ok = valid[i] and math.isfinite(r[i])
+            dev = (r[i] - self.mu[i]) if ok else 0.0
+            if episode_start is None:
+                self._pre[i].append(dev)
+                continue
+            self._int[i] += dev * dt
+            if t1 is None or stamp_s < t1 or not ok:
+                continue
+            for fault, (cls, c) in self.response[self.ids[i]].items():
+                y = dev / c if cls == "direct" else self._int[i] / c
+                fit = self._fits.get((i, fault))
+                if fit is None:
+                    fit = self._fits[(i, fault)] = _Fit()
+                fit.add(stamp_s - t1, y)
+
+    def estimate(self, support: Mapping[str, Sequence[str]]) -> dict[str, dict[str, Any]]:
+        """Fault -> ``{shape, value, sigma, residual, response, samples}`` for the faults given
+        with the residuals supporting them (the best diagnosis); faults that no supporting
+        residual responds to with a constant coefficient are left out."""
+        out: dict[str, dict[str, Any]] = {}
+        index = {r: i for i, r in enumerate(self.ids)}
+        for fault, rids in support.items():
+            best: tuple[int, str, _Fit] | None = None
+            for rid in rids:
+                i = index.get(rid)
+                resp = self.response.get(rid, {}).get(fault)
+                fit = self._fits.get((i, fault)) if i is not None else None
+                if resp is None or fit is None or fit.n < 3:
+                    continue
+                rank = 0 if resp[0] == "direct" else 1
+                if best is None or rank < best[0] or (rank == best[0] and fit.n > best[2].n):
+                    best = (rank, rid, fit)
+            if best is None:
+                continue
+            sol = best[2].solve(self.thin)
+            if sol is None:
+                continue
+            drift = (math.isfinite(sol["a_sigma"]) and abs(sol["a"]) > 4 * sol["a_sigma"]
+                     and abs(sol["a"]) * max(sol["span"], 1e-9) > 0.5 * abs(sol["b"]))
+            cls = self.response[best[1]][fault][0]
+            if drift:
+                est = {"shape": "drift", "value": sol["a"], "sigma": sol["a_sigma"],
+                       "offset": sol["b"]}
+            else:
+                est = {"shape": "bias", "value": sol["mean"], "sigma": sol["mean_sigma"]}
+            est.update({"residual": best[1], "response": cls, "samples": best[2].n})
+            out[fault] = {k: (float(f"{v:.6g}") if isinstance(v, float) else v)
+                          for k, v in est.items()}
+        return out
+
+
+def fault_coefficients(residual: Any, fault: str, *, faults: Sequence[str],
+                       parameters: Mapping[str, float], cls: str) -> float | None:
+    """The constant coefficient ``c`` of a ``direct`` (``r = c f``) or ``derivative``
+    (``r = c der(f)``) response, with the parameters' values; ``None`` otherwise."""
+    import sympy as sp
+
+    from spacecraft_fdi.model.expr import der
+    from spacecraft_fdi.residuals.generate import derivative_order
+
+    if cls not in ("direct", "derivative"):
+        return None
+    expr = residual.fault_expr
+    others = {s for s in expr.free_symbols if str(s) != fault and str(s) in set(faults)}
+    reps: dict[Any, Any] = {}
+    for app in expr.atoms(der):
+        name, _k = derivative_order(app)
+        if sp.Symbol(name) in others:
+            reps[app] = sp.Integer(0)
+    expr = sp.expand(expr.xreplace(reps).xreplace({s: sp.Integer(0) for s in others}))
+    # fault_expr is the relation with the faults kept, zero when it holds: the measured
+    # residual is what the fault terms leave, r = -(fault terms)
+    f = sp.Symbol(fault)
+    if cls == "direct":
+        c = -sp.diff(expr, f)
+    else:
+        atoms = [a for a in expr.atoms(der) if derivative_order(a) == (fault, 1)]
+        if not atoms:
+            return None
+        c = -sp.diff(expr, atoms[0])
+    c = c.xreplace({sp.Symbol(k): v for k, v in parameters.items()})
+    try:
+        value = float(c)
+    except (TypeError, ValueError):
+        return None
+    return value if math.isfinite(value) and value != 0 else None

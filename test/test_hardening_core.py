@@ -1,0 +1,154 @@
+"""Hardening of the core (issue 16, findings 1, 3, 4): stamps that jump, absurd values, and
+non-finite values must not hang the core, grow its memory, poison the filters or raise false
+alarms; the batch engine does the same as the streaming one on each."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from spacecraft_fdi.fdi import FdiConfig, FdiCore
+from spacecraft_fdi.fdi.batch import interleave, run_batch, run_streaming
+from spacecraft_fdi.fdi.replay import summarize
+from spacecraft_fdi.fdi.setup import build_pipeline
+from spacecraft_fdi.fdi.timeguard import StampGuard
+from spacecraft_fdi.sim import load_sim_config
+from spacecraft_fdi.sim.scenario import scenario_from_dict
+from spacecraft_fdi.sim.simulator import simulate
+
+NS = 1_000_000_000
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return FdiConfig.default()
+
+
+@pytest.fixture(scope="module")
+def pipe(cfg):
+    return build_pipeline(cfg)
+
+
+def _streams(faults=(), *, duration=300.0, seed=11):
+    sc = scenario_from_dict({"duration": duration, "seed": seed, "faults": list(faults)})
+    res = simulate(load_sim_config(), sc, truth=False)
+    return {s: (d.stamps_ns.copy(), d.values.copy()) for s, d in res.streams.items()}
+
+
+def _same(a, b):
+    assert len(a) == len(b)
+    for x, y in zip(a, b, strict=True):
+        assert x.stamp_s == y.stamp_s and x.states == y.states and x.fired == y.fired
+        assert x.candidates == y.candidates and dict(x.stream_status) == dict(y.stream_status)
+
+
+def test_one_stamp_far_ahead_is_quarantined_not_ticked_through(cfg, pipe):
+    streams = _streams()
+    st, _v = streams["gyro"]
+    st[1000] += 100_000 * NS                      # one gyro message 1e5 s ahead
+    core = FdiCore(cfg)
+    t0 = time.monotonic()
+    worst = 0
+    outs = []
+    for s in interleave(streams):
+        got = core.ingest(*s)
+        worst = max(worst, len(got))
+        outs += got
+    outs += core.flush()
+    assert time.monotonic() - t0 < 60.0           # was: a million ticks, 1 GB, deaf to SIGINT
+    assert worst <= cfg.max_time_jump_s * cfg.eval_rate_hz + 2
+    assert core.stats["time_jump"] == 1 and core.stats["segments"] == 0
+    assert max(o.stamp_s for o in outs) < 400.0
+    assert not any(o.fired for o in outs)
+    _same(outs, run_batch(pipe, streams))
+
+
+def test_a_zero_stamp_among_epoch_stamps_returns_and_is_counted(cfg):
+    streams = _streams(duration=120.0)
+    epoch = 1_765_000_000 * NS
+    for name in ("gyro", "uv_sensor", "wheels"):
+        st, v = streams[name]
+        streams[name] = (st + epoch, v)
+    core = FdiCore(cfg)
+    outs = []
+    for s in interleave(streams):       # torque_cmd stamped from 0 (unset clock)
+        outs += core.ingest(*s)
+    outs += core.flush()
+    assert core.stats["time_jump"] > 0
+    assert outs and all(o.stream_status["torque_cmd"] == "STALE" for o in outs[-10:])
+    assert not any(o.fired for o in outs)
+
+
+def test_a_two_day_jump_of_every_stream_starts_a_new_segment(cfg, pipe):
+    streams = _streams(duration=400.0)
+    for _name, (st, _v) in streams.items():
+        st[st >= 200 * NS] += 2 * 86400 * NS
+    outs = run_streaming(cfg, interleave(streams))
+    core_counts = FdiCore(cfg)
+    for s in interleave(streams):
+        core_counts.ingest(*s)
+    assert core_counts.stats["segments"] == 1
+    assert len(outs) < 4100                        # not a tick per period across two days
+    after = [o for o in outs if o.stamp_s > 2 * 86400]
+    assert after and after[0].states[0] == "INVALID"      # re-warm-up like at start
+    assert after[-1].states == ("OK",) * len(after[-1].states)
+    assert not any(o.fired for o in outs)
+    _same(outs, run_batch(pipe, streams))
+
+
+def test_a_restarted_clock_jumping_back_starts_a_new_segment(cfg, pipe):
+    streams = _streams(duration=400.0)
+    for _name, (st, _v) in streams.items():
+        st[st >= 200 * NS] -= 190 * NS
+    outs = run_streaming(cfg, interleave(streams))
+    assert not any(o.fired for o in outs)
+    stamps = [o.stamp_s for o in outs]
+    assert stamps[-1] == pytest.approx(209.9, abs=0.11)
+    _same(outs, run_batch(pipe, streams))
+
+
+@pytest.mark.parametrize("stream,col,value", [("torque_cmd", 0, 1e308), ("gyro", 1, 1e200),
+                                              ("wheels", 2, -1e300)])
+def test_one_absurd_finite_sample_does_not_poison_the_filters(cfg, pipe, stream, col, value):
+    streams = _streams([{"target": "wheel1", "type": "friction", "start": 300.0,
+                         "magnitude": 0.002}], duration=420.0)
+    _st, v = streams[stream]
+    v[1000, col] = value
+    outs = run_streaming(cfg, interleave(streams))
+    before = [o for o in outs if o.stamp_s < 300.0]
+    assert not any(o.fired for o in before)
+    s = summarize(outs, residual_ids=pipe.residual_ids, start_s=0.0, end_s=420.0)
+    assert s["candidates"] == [["f_w1"]] and not s["unexplained"]
+    core = FdiCore(cfg)
+    for x in interleave(streams):
+        core.ingest(*x)
+    assert core.stats["implausible"] == 1
+    _same(outs, run_batch(pipe, streams))
+
+
+def test_nan_for_10_s_then_values_back_is_masked_like_a_dropout(cfg, pipe):
+    streams = _streams(duration=400.0)
+    st, v = streams["wheels"]
+    bad = (st >= 150 * NS) & (st < 160 * NS)
+    v[bad, 0] = np.nan
+    outs = run_streaming(cfg, interleave(streams))
+    assert not any(o.fired for o in outs), [o.stamp_s for o in outs if o.fired][:3]
+    at = {round(o.stamp_s, 1): o for o in outs}
+    arr1 = 0
+    assert at[155.0].states[arr1] == "INVALID"
+    assert at[165.0].states[arr1] == "INVALID"    # re-warm-up after the values return
+    assert at[200.0].states[arr1] == "OK"
+    _same(outs, run_batch(pipe, streams))
+
+
+def test_stamp_guard_votes_only_clusters():
+    g = StampGuard(("a", "b", "c"), jump_ns=10)
+    for s, t in (("a", 0), ("b", 1), ("c", 2)):
+        assert g.accept(s, t)[0] == "accept"
+    assert g.accept("a", 10_000)[0] == "quarantine"     # bogus clock on a
+    assert g.accept("b", 500)[0] == "quarantine"        # b and c jump together, far from a
+    verdict, released = g.accept("c", 501)
+    assert verdict == "segment" and [r[0] for r in released] == ["b", "c"]
+    assert g.counts["time_jump"] == 3 and g.counts["segments"] == 1

@@ -1,0 +1,349 @@
+"""Issue 16, files and inputs: broken, hostile or absurd files and options get one-line errors.
+
+Every YAML reader (model, scenario, simulator configuration, selection, thresholds) goes through
+``model.loader.read_yaml``: UTF-8 with the byte position, duplicate keys at any depth, alias
+bombs, deep nesting, oversized files. Scenario fields are checked for types and for faults after
+the run's end; the CLI refuses ``inf``/``nan`` options and ``simulate`` runs longer than
+``--max-duration``; every CLI writer turns a full disk (``/dev/full``) into one line; ``select``
+never writes into the package's config directory unless ``--install-default``.
+The catalogue of these inputs and their results is docs/fault-catalogue.md.
+"""
+
+from __future__ import annotations
+
+import itertools
+import re
+import shutil
+import subprocess
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from spacecraft_fdi.cli import main
+from spacecraft_fdi.detection.thresholds import load_thresholds
+from spacecraft_fdi.errors import ConfigError, FdiError, ModelError, ScenarioError
+from spacecraft_fdi.model import load_model
+from spacecraft_fdi.model.loader import MAX_YAML_ALIASES, read_yaml
+from spacecraft_fdi.resources import config_path, packaged_model_path
+from spacecraft_fdi.selection import load_selection
+from spacecraft_fdi.sim import load_scenario, load_sim_config
+
+SCENARIO = "duration: 100.0\nseed: 1\nfaults:\n  - {target: gyro1, type: bias, start: 10.0, " \
+           "magnitude: 0.001}\n"
+
+# (loader, error class, packaged file to start from)
+READERS: list[tuple[Callable[[Path], Any], type[FdiError], Path]] = [
+    (load_model, ModelError, packaged_model_path()),
+    (load_scenario, ScenarioError, config_path("scenarios", "case1.yaml")),
+    (load_selection, ConfigError, config_path("selection.yaml")),
+    (load_thresholds, ConfigError, config_path("thresholds.yaml")),
+]
+IDS = ["model", "scenario", "selection", "thresholds"]
+
+
+def _copy(src: Path, tmp_path: Path, extra: bytes = b"") -> Path:
+    """Copy a packaged file next to what it refers to (model paths are relative)."""
+    out = tmp_path / src.name
+    data = src.read_bytes()
+    out.write_bytes(data + extra)
+    if src.parent == config_path():  # selection and thresholds name models/...
+        shutil.copytree(config_path("models"), tmp_path / "models", dirs_exist_ok=True)
+    return out
+
+
+@pytest.mark.parametrize(("load", "error", "src"), READERS, ids=IDS)
+def test_every_reader_refuses_non_utf8_naming_file_and_byte(load, error, src, tmp_path):
+    lines = src.read_bytes().count(b"\n")
+    offset = len(src.read_bytes()) + len(b"# caf")
+    path = _copy(src, tmp_path, b"# caf\xe9 latin-1\n")
+    message = (re.escape(f"{path}:{lines + 1}:6: not UTF-8: byte 0xe9 at byte offset {offset} ")
+               + r"\(invalid continuation byte\)$")
+    with pytest.raises(error, match=message):
+        load(path)
+    assert load(_copy(src, tmp_path)) is not None  # the clean copy loads
+
+
+def test_sim_config_refuses_non_utf8(tmp_path):
+    src = config_path("sim.yaml")
+    shutil.copytree(config_path("models"), tmp_path / "models")
+    bad = tmp_path / "sim.yaml"
+    bad.write_bytes(src.read_bytes().replace(b"model:", b"\xff\xfemodel:", 1))
+    with pytest.raises(ScenarioError, match=r"sim\.yaml:\d+:1: not UTF-8: byte 0xff"):
+        load_sim_config(bad)
+
+
+def test_non_utf8_scenario_on_the_command_line_is_one_line(tmp_path, capsys):
+    bad = tmp_path / "s.yaml"
+    bad.write_bytes(SCENARIO.encode() + b"description: \x80\n")
+    assert main(["simulate", "--scenario", str(bad), "--out", str(tmp_path / "x.mcap")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "not UTF-8: byte 0x80" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize(("text", "where", "key"), [
+    ("a: 1\nb: 2\na: 3\n", "3:1", "a"),
+    ("top:\n  inner:\n    x: 1\n    y: 2\n    x: 5\n", "5:5", "x"),
+    ("list:\n  - {p: 1, q: 2, p: 3}\n", "2:18", "p"),
+])
+def test_duplicate_keys_are_refused_at_any_depth(tmp_path, text, where, key):
+    path = tmp_path / "d.yaml"
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(ConfigError, match=re.escape(f"d.yaml:{where}: not valid YAML: "
+                                                    f"duplicate key '{key}' (first on line")):
+        read_yaml(path, error=ConfigError)
+
+
+def test_second_equations_key_in_a_model_is_refused(tmp_path):
+    text = packaged_model_path().read_text(encoding="utf-8")
+    path = tmp_path / "m.yaml"
+    path.write_text(text + "equations:\n  - {id: X, group: g, lhs: wx, expr: 'wx = 0'}\n",
+                    encoding="utf-8")
+    line = text.count("\n") + 1
+    with pytest.raises(ModelError, match=rf"m\.yaml:{line}:1: not valid YAML: duplicate key "
+                                         r"'equations' \(first on line \d+\)"):
+        load_model(path)
+
+
+def test_merge_keys_and_small_aliases_still_work(tmp_path):
+    path = tmp_path / "ok.yaml"
+    path.write_text("base: &b {x: 1, y: 2}\nd:\n  <<: *b\n  x: 3\nlist: [*b, *b]\n",
+                    encoding="utf-8")
+    data = read_yaml(path)
+    assert data["d"]["x"] == 3 and data["d"]["y"] == 2 and data["list"][1]["y"] == 2
+
+
+def _bomb(levels: int = 9, width: int = 8) -> str:
+    """Billion laughs: each level holds ``width`` aliases of the one below (8**9 strings)."""
+    node = "&a0 [" + ", ".join(['"lol"'] * width) + "]"
+    for i in range(1, levels + 1):
+        node = f"&a{i} [{node}, " + ", ".join([f"*a{i - 1}"] * (width - 1)) + "]"
+    return node
+
+
+def test_alias_bomb_in_a_scenario_description_is_refused_quickly(tmp_path, capsys):
+    path = tmp_path / "bomb.yaml"
+    path.write_text(SCENARIO + "description: " + _bomb() + "\n", encoding="utf-8")
+    with pytest.raises(ScenarioError, match=r"bomb\.yaml:5:\d+: not valid YAML: aliases expand "
+                                            r"the document past 100000 nodes \(alias bomb\?\)"):
+        load_scenario(path)
+    assert main(["simulate", "--scenario", str(path), "--out", str(tmp_path / "x.mcap")]) == 2
+    assert "alias bomb" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("a: &x [1, *x]\n", r"1:4: not valid YAML: an alias refers to a collection that contains it"),
+    ("a: &x 1\nb: [" + ", ".join(["*x"] * (MAX_YAML_ALIASES + 1)) + "]\n",
+     rf"2:\d+: not valid YAML: more than {MAX_YAML_ALIASES} aliases \(alias bomb\?\)"),
+    ("a: " + "[" * 70 + "]" * 70 + "\n", r"1:\d+: not valid YAML: nested deeper than 64 levels"),
+    ('a: "\x01"\n', r"1:5: not valid YAML: special characters are not allowed "
+                    r"\(character #x0001\)"),
+])
+def test_hostile_yaml_structures_are_one_line_errors(tmp_path, text, message):
+    path = tmp_path / "h.yaml"
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(ConfigError, match=r"h\.yaml:" + message + "$"):
+        read_yaml(path, error=ConfigError)
+
+
+def test_endless_or_huge_files_are_not_read_whole():
+    with pytest.raises(ModelError, match=r"/dev/zero: larger than 16777216 bytes, not read"):
+        load_model("/dev/zero")
+    with pytest.raises(ModelError, match=r": cannot read: Is a directory"):
+        load_model(config_path())
+
+
+# -- scenarios -------------------------------------------------------------------------------
+
+@pytest.mark.parametrize(("body", "message"), [
+    ("duration: 100\nfaults:\n  - {target: [gyro1], type: bias, start: 1, magnitude: 0.1}\n",
+     r"faults\[0\]: field 'target' must be a name \(a string\), got list \['gyro1'\]"),
+    ("duration: 100\nfaults:\n  - {target: gyro1, type: {a: 1}, start: 1, magnitude: 0.1}\n",
+     r"faults\[0\]: field 'type' must be a name \(a string\), got dict"),
+    ("duration: .inf\n", r"field 'duration' must be a finite number, got inf"),
+    ("duration: .nan\n", r"field 'duration' must be a finite number, got nan"),
+    ("duration: 100\nfaults:\n  - {target: gyro1, type: bias, start: .inf, magnitude: 0.1}\n",
+     r"faults\[0\]: field 'start' must be a finite number, got inf"),
+    ("duration: 100\nfaults:\n  - {target: gyro1, type: bias, start: 1, end: .nan, "
+     "magnitude: 0.1}\n", r"faults\[0\]: field 'end' must be a finite number, got nan"),
+    ("duration: 100\nfaults:\n  - {target: gyro1, type: bias, start: 1, magnitude: -.inf}\n",
+     r"faults\[0\]: field 'magnitude' must be a finite number, got -inf"),
+    ("duration: 100\nfaults:\n  - {target: gyro1, type: bias, start: 100, magnitude: 0.1}\n",
+     r"faults\[0\]: field 'start' \(100 s\) is at or after the end of the run \(duration 100 s\)"),
+    ("duration: 100\nfaults:\n  - {target: uv_x, type: dropout, start: 1, end: 5}\n"
+     "  - {target: gyro1, type: bias, start: 250, magnitude: 0.1}\n",
+     r"faults\[1\]: field 'start' \(250 s\) is at or after the end of the run"),
+])
+def test_bad_scenario_fields_name_file_entry_and_field(tmp_path, body, message):
+    path = tmp_path / "sc.yaml"
+    path.write_text(body, encoding="utf-8")
+    with pytest.raises(ScenarioError, match=re.escape(str(path)) + ": " + message):
+        load_scenario(path)
+
+
+def test_sim_config_refuses_infinite_values(tmp_path):
+    shutil.copytree(config_path("models"), tmp_path / "models")
+    text = config_path("sim.yaml").read_text(encoding="utf-8")
+    bad = tmp_path / "sim.yaml"
+    bad.write_text(re.sub(r"(?m)^integration_step:.*$", "integration_step: .inf", text),
+                   encoding="utf-8")
+    with pytest.raises(ScenarioError, match=r"field 'integration_step' must be a finite number"):
+        load_sim_config(bad)
+
+
+@pytest.mark.parametrize(("pattern", "value", "message"), [
+    (r"(?m)^integration_step:.*$", "integration_step: 1.0e-300",
+     r"field 'integration_step' must be >= 1e-05 s, got 1e-300"),
+    (r"(?m)^  gyro: 10\.0", "  gyro: 1.0e+9", r"field 'rates.gyro' must be <= 10000 Hz, got 1e\+09"),
+])
+def test_sim_config_refuses_absurd_rates_and_steps(tmp_path, pattern, value, message):
+    shutil.copytree(config_path("models"), tmp_path / "models")
+    text = config_path("sim.yaml").read_text(encoding="utf-8")
+    bad = tmp_path / "sim.yaml"
+    bad.write_text(re.sub(pattern, value, text, count=1), encoding="utf-8")
+    with pytest.raises(ScenarioError, match=re.escape(str(bad)) + ": " + message):
+        load_sim_config(bad)
+
+
+def test_simulate_refuses_runs_beyond_max_duration_before_writing(tmp_path, capsys):
+    out = tmp_path / "x.mcap"
+    assert main(["simulate", "--scenario", "nominal", "--duration", "1e9", "--out",
+                 str(out)]) == 2
+    assert ("--duration (1e+09 s) exceeds --max-duration (1e+06 s)"
+            in capsys.readouterr().err)
+    assert not out.exists()
+    long = tmp_path / "long.yaml"
+    long.write_text("duration: 5000\n", encoding="utf-8")
+    assert main(["simulate", "--scenario", str(long), "--max-duration", "100", "--out",
+                 str(out)]) == 2
+    assert (f"{long}: field 'duration' (5000 s) exceeds --max-duration (100 s)"
+            in capsys.readouterr().err)
+    assert not out.exists()
+    assert main(["simulate", "--scenario", "nominal", "--duration", "1", "--max-duration",
+                 "1", "--out", str(out)]) == 0
+
+
+# -- command-line options ----------------------------------------------------------------------
+
+@pytest.mark.parametrize("argv", [
+    ["replay", "x.mcap", "--rate", "inf"],
+    ["replay", "x.mcap", "--max-staleness", "nan"],
+    ["replay", "x.mcap", "--leak", "inf"],
+    ["calibrate", "--simulate", "nominal", "--margin", "nan", "--out", "t.yaml"],
+    ["calibrate", "--simulate", "nominal", "--duration", "inf", "--out", "t.yaml"],
+    ["simulate", "--scenario", "nominal", "--duration", "inf", "--out", "x.mcap"],
+    ["simulate", "--scenario", "nominal", "--max-duration", "inf", "--out", "x.mcap"],
+    ["select", "--time-limit", "nan", "--no-write"],
+    ["report", "--duration", "inf", "--out", "r"],
+])
+def test_infinite_or_nan_numeric_options_are_refused(argv, capsys):
+    option = next(a for a, v in itertools.pairwise(argv) if v in ("inf", "-inf", "nan"))
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert re.fullmatch(rf"spacecraft-fdi {argv[0]}: error: {option} must be a finite number, "
+                        r"got (inf|-inf|nan)\n", err), err
+
+
+# -- outputs on a full disk ------------------------------------------------------------------
+
+def _one_line_error(err: str, needle: str) -> None:
+    assert "Traceback" not in err, err
+    assert err.count("\n") == 1, err
+    assert needle in err, err
+
+
+@pytest.mark.parametrize(("argv", "needle"), [
+    (["analyze", "--json", "/dev/full"], "/dev/full: cannot write JSON: No space left on device"),
+    (["select", "--no-write", "--json", "/dev/full"], "/dev/full: cannot write JSON"),
+    (["select", "--out", "/dev/full"],
+     "/dev/full: cannot write the selection file: No space left on device"),
+    (["simulate", "--scenario", "nominal", "--duration", "5", "--out", "/dev/full"],
+     "/dev/full: cannot write the MCAP bag: No space left on device"),
+])
+def test_cli_writers_on_a_full_disk_are_one_line_errors(argv, needle, capsys):
+    assert main(argv) == 2
+    _one_line_error(capsys.readouterr().err, needle)
+
+
+def test_write_selection_raises_config_error_naming_the_file():
+    from spacecraft_fdi.selection import Selection, write_selection
+
+    sel = load_selection()
+    with pytest.raises(ConfigError, match=r"^/dev/full: cannot write the selection file: No "
+                                          r"space left on device$"):
+        write_selection("/dev/full", Selection(model=sel.model, level=sel.level, mode=sel.mode,
+                                               causality=None, solver="x", optimal=False,
+                                               arrs=sel.arrs))
+
+
+def test_calibrate_on_a_full_disk(tmp_path, capsys):
+    assert main(["calibrate", "--simulate", "nominal", "--seeds", "1", "--duration", "300",
+                 "--out", "/dev/full"]) == 2
+    _one_line_error(capsys.readouterr().err, "/dev/full: cannot write thresholds: No space left")
+
+
+def test_replay_outputs_on_a_full_disk(tmp_path, capsys):
+    bag = tmp_path / "n.mcap"
+    assert main(["simulate", "--scenario", "nominal", "--duration", "30", "--out",
+                 str(bag)]) == 0
+    capsys.readouterr()
+    assert main(["replay", str(bag), "--out", "/dev/full"]) == 2
+    _one_line_error(capsys.readouterr().err, "/dev/full: cannot write the results MCAP: No "
+                    "space left on device")
+    assert main(["replay", str(bag), "--json", "/dev/full"]) == 2
+    _one_line_error(capsys.readouterr().err, "/dev/full: cannot write JSON")
+
+
+def test_report_on_a_full_disk(tmp_path, capsys):
+    out = tmp_path / "rep"
+    out.mkdir()
+    (out / "report.md").symlink_to("/dev/full")  # the report's own file lands on a full device
+    assert main(["report", "--cases", "none", "--no-full-graph", "--out", str(out)]) == 2
+    _one_line_error(capsys.readouterr().err, f"{out}: cannot write the report: No space left")
+    assert main(["report", "--cases", "none", "--out", "/dev/full/r"]) == 2
+    _one_line_error(capsys.readouterr().err, "/dev/full/r")
+
+
+def test_stdout_on_a_full_disk_is_one_line(tmp_path):
+    code = "import sys; from spacecraft_fdi.cli import main; sys.exit(main(sys.argv[1:]))"
+    for args in (["analyze", "--json", "-"], ["analyze"]):
+        with open("/dev/full", "w") as full:
+            proc = subprocess.run([sys.executable, "-c", code, *args], stdout=full,
+                                  stderr=subprocess.PIPE, text=True, timeout=120, check=False)
+        assert proc.returncode == 2, proc.stderr
+        _one_line_error(proc.stderr, "<stdout>: cannot write")
+
+
+# -- select never writes into the package ----------------------------------------------------
+
+def test_select_writes_selection_yaml_in_the_cwd_and_leaves_the_packaged_file(
+        tmp_path, monkeypatch, capsys):
+    packaged = config_path("selection.yaml")
+    before = (packaged.read_bytes(), packaged.stat().st_mtime_ns)
+    monkeypatch.chdir(tmp_path)
+    assert main(["select", "--mode", "paper", "--json", str(tmp_path / "s.json")]) == 0
+    assert "selection written to selection.yaml" in capsys.readouterr().out
+    assert load_selection(tmp_path / "selection.yaml").selected == (
+        "ARR1", "ARR2", "ARR3", "ARR4", "ARR7", "ARR8")
+    assert (packaged.read_bytes(), packaged.stat().st_mtime_ns) == before
+
+
+def test_select_refuses_the_package_config_directory_without_install_default(
+        tmp_path, monkeypatch, capsys):
+    fake_pkg = tmp_path / "share" / "config"
+    fake_pkg.mkdir(parents=True)
+    monkeypatch.setattr("spacecraft_fdi.selection.default_selection_path",
+                        lambda: fake_pkg / "selection.yaml")
+    monkeypatch.chdir(fake_pkg)
+    assert main(["select", "--mode", "paper", "--no-write"]) == 0
+    capsys.readouterr()
+    assert main(["select", "--mode", "paper"]) == 2
+    assert "is in the package's config directory" in capsys.readouterr().err
+    assert main(["select", "--mode", "paper", "--out", str(fake_pkg / "other.yaml")]) == 2
+    assert "--install-default" in capsys.readouterr().err
+    assert not list(fake_pkg.iterdir())
+    assert main(["select", "--mode", "paper", "--criterion", "strong",
+                 "--install-default"]) == 0
+    assert load_selection(fake_pkg / "selection.yaml") == load_selection()

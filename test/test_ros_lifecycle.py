@@ -1,0 +1,191 @@
+"""fdi_node as a managed (lifecycle) node: transitions driven from another process.
+
+fdi_node runs as a child process with ``autostart:=false``; this test process is the lifecycle
+manager: it calls ``/fdi_node/change_state`` and ``/fdi_node/get_state`` (lifecycle_msgs) and
+watches the ROS graph, the outputs and the MCAP log after each transition.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from hil_tools import Listener, NodeProcess, fdi_node_args, kill_quietly, wait_matched
+
+pytestmark = pytest.mark.ros
+
+VALUES = {"gyro": (0.0, 0.0, 0.0), "uv_sensor": (0.0, 0.0), "wheels": (0.0, 0.0, 0.0),
+          "torque_cmd": (0.0, 0.0, 0.0)}
+
+
+class Manager(Listener):
+    """A listener that also drives fdi_node's lifecycle and feeds its inputs."""
+
+    def __init__(self) -> None:
+        super().__init__("test_lifecycle_manager")
+        from lifecycle_msgs.srv import ChangeState, GetState
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from std_msgs.msg import Float64MultiArray
+
+        from spacecraft_fdi.ros.convert import _CLASSES
+        from spacecraft_fdi.ros.qos import sensor_qos
+
+        self.change = self.node.create_client(ChangeState, "/fdi_node/change_state")
+        self.get = self.node.create_client(GetState, "/fdi_node/get_state")
+        self.thresholds: list = []
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.subs.append(self.node.create_subscription(
+            Float64MultiArray, "/fdi/thresholds", self.thresholds.append, latched))
+        self.pubs = {s: self.node.create_publisher(c, f"/{s}", sensor_qos(reliable=True,
+                                                                           depth=100))
+                     for s, c in _CLASSES.items()}
+
+    def call(self, client, request, what: str):
+        self.spin_until(client.service_is_ready, 60, f"the {what} service")
+        future = client.call_async(request)
+        self.spin_until(future.done, 60, f"the {what} response")
+        return future.result()
+
+    def state(self) -> str:
+        from lifecycle_msgs.srv import GetState
+
+        return self.call(self.get, GetState.Request(), "get_state").current_state.label
+
+    def transition(self, name: str) -> bool:
+        from lifecycle_msgs.msg import Transition
+        from lifecycle_msgs.srv import ChangeState
+
+        ids = {"configure": Transition.TRANSITION_CONFIGURE,
+               "activate": Transition.TRANSITION_ACTIVATE,
+               "deactivate": Transition.TRANSITION_DEACTIVATE,
+               "cleanup": Transition.TRANSITION_CLEANUP,
+               "shutdown": Transition.TRANSITION_ACTIVE_SHUTDOWN}
+        request = ChangeState.Request(transition=Transition(id=ids[name]))
+        return self.call(self.change, request, f"change_state ({name})").success
+
+    def fdi_subscriptions(self, topic: str = "/gyro") -> int:
+        return sum(1 for i in self.node.get_subscriptions_info_by_topic(topic)
+                   if i.node_name == "fdi_node")
+
+    def publish(self, k0: int, k1: int) -> None:
+        from spacecraft_fdi.ros.convert import sample_to_msg
+
+        for k in range(k0, k1):
+            for stream, vals in VALUES.items():
+                self.pubs[stream].publish(sample_to_msg(stream, k * 0.1, vals))
+            self.spin(0.005)
+
+
+@pytest.fixture
+def manager():
+    node = Manager()
+    yield node
+    node.close()
+
+
+def _summary(path: Path):
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as f:
+        return make_reader(f).get_summary()
+
+
+def test_lifecycle_transitions_over_services(tmp_path, ros_env, manager):
+    log = tmp_path / "fdi_log.mcap"
+    log.write_bytes(b"an earlier run")             # never overwritten (log_overwrite false)
+    fdi = NodeProcess("spacecraft_fdi.ros.fdi_node", fdi_node_args(
+        log_path=log, params={"autostart": False, "qos_depth": 100, "input_timeout_s": 5.0}),
+        env=ros_env, log=tmp_path / "fdi.log")
+    try:
+        assert manager.state() == "unconfigured"
+        assert manager.node.count_publishers("/fdi/residuals") == 0
+        assert not manager.transition("activate")   # not a transition of 'unconfigured'
+        assert manager.state() == "unconfigured"
+
+        # configure: residuals built, publishers exist (matched but silent), no inputs yet
+        assert manager.transition("configure")
+        assert manager.state() == "inactive"
+        manager.spin_until(lambda: manager.node.count_publishers("/fdi/residuals") == 1, 30,
+                           "the fdi/residuals lifecycle publisher")
+        assert manager.fdi_subscriptions() == 0 and manager.thresholds == []
+
+        # activate: subscribed, outputs flow, the latched thresholds arrive, log opened
+        assert manager.transition("activate")
+        assert manager.state() == "active"
+        wait_matched(manager, [*manager.pubs.values(), *manager.subs], timeout=60,
+                     what="fdi_node subscriptions and publications")
+        manager.publish(0, 40)
+        manager.spin_until(lambda: any(r["stamp"] >= 3.0 for r in manager.isolation), 30,
+                           "outputs while active")
+        manager.spin_until(lambda: len(manager.thresholds) == 1, 10, "the latched thresholds")
+        assert log.read_bytes() == b"an earlier run"
+        first = tmp_path / "fdi_log-1.mcap"
+        assert first.is_file()
+
+        # deactivate: inputs dropped from the graph, outputs stop
+        assert manager.transition("deactivate")
+        assert manager.state() == "inactive"
+        manager.spin_until(lambda: manager.fdi_subscriptions() == 0, 30,
+                           "fdi_node's /gyro subscription to leave the graph")
+
+        # activate again: a fresh FDI state on new samples (stamps need not continue)
+        n_before = len(manager.isolation)
+        assert manager.transition("activate")
+        manager.spin_until(lambda: manager.fdi_subscriptions("/torque_cmd") == 1, 30,
+                           "fdi_node's subscriptions back in the graph")
+        wait_matched(manager, list(manager.pubs.values()), timeout=60, what="re-subscription")
+        manager.publish(100, 140)
+        manager.spin_until(lambda: any(r["stamp"] >= 13.0 for r in manager.isolation[n_before:]),
+                           30, "outputs after re-activation")
+        again = manager.isolation[n_before:]
+        assert again[0]["stamp"] >= 10.0 - 1e-9
+        assert "INVALID" in again[0]["states"].values()           # filters re-warm up
+
+        # cleanup: everything released, the log finalised while the process lives on
+        assert manager.transition("deactivate")
+        assert manager.transition("cleanup")
+        assert manager.state() == "unconfigured"
+        manager.spin_until(lambda: manager.node.count_publishers("/fdi/residuals") == 0, 30,
+                           "the publishers to be destroyed")
+        summary = _summary(first)
+        assert summary is not None and summary.statistics.message_count > 0
+        topics = {c.topic for c in summary.channels.values()}
+        assert {"/gyro", "/fdi/isolation", "/fdi/thresholds", "/diagnostics"} <= topics
+        assert fdi.alive()
+
+        # configure + activate once more: a new log file next to the kept ones
+        assert manager.transition("configure") and manager.transition("activate")
+        second = tmp_path / "fdi_log-2.mcap"
+        assert second.is_file()
+        # shutdown from active: finalized, the process exits 0 with the log finalised
+        assert manager.transition("shutdown")
+        assert fdi.wait(30) == 0, fdi.text()[-3000:]
+    finally:
+        kill_quietly(fdi)
+    assert _summary(second) is not None
+    text = fdi.text()
+    assert "log_path" in text and "exists: logging to" in text and "fdi_log-1.mcap" in text
+    assert "Traceback" not in text
+
+
+def test_failed_configure_stays_unconfigured(tmp_path, ros_env, manager):
+    missing = tmp_path / "missing_model.yaml"
+    fdi = NodeProcess("spacecraft_fdi.ros.fdi_node",
+                      ["-p", "autostart:=false", "-p", f"model:={missing}"],
+                      env=ros_env, log=tmp_path / "fdi.log")
+    try:
+        assert manager.state() == "unconfigured"
+        assert not manager.transition("configure")
+        assert manager.state() == "unconfigured"
+        assert fdi.alive()
+        from lifecycle_msgs.msg import Transition
+        from lifecycle_msgs.srv import ChangeState
+
+        request = ChangeState.Request(
+            transition=Transition(id=Transition.TRANSITION_UNCONFIGURED_SHUTDOWN))
+        assert manager.call(manager.change, request, "change_state (shutdown)").success
+        assert fdi.wait(30) == 0, fdi.text()[-3000:]
+    finally:
+        kill_quietly(fdi)
+    assert f"configure failed: fdi_node parameter 'model': no such file: {missing}" in fdi.text()
