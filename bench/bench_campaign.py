@@ -62,7 +62,7 @@ def _warm(cluster_workers: int, campaign: Campaign):
 
     t0 = time.perf_counter()
     cluster = LocalCluster(n_workers=cluster_workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)
+                           dashboard_address=":0", silence_logs=logging.ERROR)
     client = Client(cluster)
 
     def warm(configs, sim):
@@ -75,24 +75,37 @@ def _warm(cluster_workers: int, campaign: Campaign):
     return cluster, client, time.perf_counter() - t0
 
 
+def _cpu() -> float:
+    """CPU seconds (user + system) this process has used."""
+    import resource
+
+    u = resource.getrusage(resource.RUSAGE_SELF)
+    return u.ru_utime + u.ru_stime
+
+
 def measure(campaign: Campaign, lines: list[str]) -> None:
     sim_s = sum(r.duration_s for r in campaign.runs)
     results = {}
+    cpu: dict[str, list[float]] = {}
     with tempfile.TemporaryDirectory() as tmp:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), _cpu()
         serial = run_campaign(campaign, Path(tmp) / "serial", workers=0, progress=False,
                               figures=False)
         results["serial (in-process)"] = (time.perf_counter() - t0, None)
+        cpu["serial (in-process)"] = [_cpu() - c0]
         base = comparable(serial.records)
         print(f"serial: {results['serial (in-process)'][0]:.1f} s", flush=True)
         for n in (1, 2):
             cluster, client, cold = _warm(n, campaign)
             try:
+                before = client.run(_cpu)
                 t0 = time.perf_counter()
                 out = run_campaign(campaign, Path(tmp) / f"w{n}",
                                    scheduler=cluster.scheduler_address, progress=False,
                                    figures=False)
                 wall = time.perf_counter() - t0
+                after = client.run(_cpu)
+                used = [after[w] - before[w] for w in after]
             finally:
                 client.close()
                 cluster.close()
@@ -105,27 +118,42 @@ def measure(campaign: Campaign, lines: list[str]) -> None:
                                      + "; ".join(f"{k}: {diff[0].get(k)!r} != "
                                                  f"{diff[1].get(k)!r}" for k in keys))
             results[f"LocalCluster {n} worker{'s' if n > 1 else ''}"] = (wall, cold)
+            cpu[f"LocalCluster {n} worker{'s' if n > 1 else ''}"] = used
             print(f"{n} workers: {wall:.1f} s (cold start {cold:.1f} s)", flush=True)
     load = os.getloadavg()[0]
     one = results["LocalCluster 1 worker"][0]
     two = results["LocalCluster 2 workers"][0]
     lines.append(f"Campaign: {describe(campaign)}.")
     lines.append("")
-    lines.append("| execution | wall s | runs/s | simulated s per wall s | cold start s |")
-    lines.append("|---|---:|---:|---:|---:|")
+    lines.append("| execution | wall s | runs/s | simulated s per wall s | CPU s per worker | "
+                 "cores obtained | cold start s |")
+    lines.append("|---|---:|---:|---:|---:|---:|---:|")
     for name, (wall, cold) in results.items():
         lines.append(f"| {name} | {wall:.1f} | {len(campaign.runs) / wall:.2f} | "
-                     f"{sim_s / wall:,.0f} | {'-' if cold is None else f'{cold:.1f}'} |")
+                     f"{sim_s / wall:,.0f} | {' + '.join(f'{c:.1f}' for c in cpu[name])} | "
+                     f"{sum(cpu[name]) / wall:.2f} | {'-' if cold is None else f'{cold:.1f}'} |")
     speedup = one / two
+    c1 = sum(cpu["LocalCluster 1 worker"])
+    c2 = cpu["LocalCluster 2 workers"]
+    idle = c1 / max(c2)  # each worker on a core of its own: makespan = the busiest worker's CPU
     standard = load_campaign("standard")
     std_s = sum(r.duration_s for r in standard.runs)
     est = std_s / (sim_s / two)
+    est_idle = std_s * (sum(c2) / sim_s) / 2
     lines.append("")
     lines.append(f"Speedup 2 vs 1 worker: **{speedup:.2f}** (goal >= 1.7: "
                  f"{'met' if speedup >= 1.7 else 'NOT met'}); 1-min load average at the end "
                  f"{load:.1f} on 2 cores (other jobs share them: the speedup falls with load). "
                  f"Records of the three executions are identical (checked). Cold start = "
                  f"LocalCluster start + each worker building the three pipelines, paid once.")
+    lines.append("")
+    lines.append(f"The wall-clock speedup is bounded by the cores the workers obtained (column "
+                 f"'cores obtained' = CPU s / wall s; 2.0 on an idle machine). Idle-machine "
+                 f"projection from the CPU the tasks used (makespan = the busiest worker's CPU "
+                 f"time, so load imbalance and the scheduler's overhead are included): speedup "
+                 f"**{idle:.2f}** (goal >= 1.7: {'met' if idle >= 1.7 else 'NOT met'}); the "
+                 f"standard campaign in **{est_idle / 60:.1f} min** on 2 idle workers (goal <= "
+                 f"20 min: {'met' if est_idle <= 1200 else 'NOT met'}).")
     lines.append("")
     lines.append(f"Extrapolated standard campaign ({len(standard.runs)} runs, "
                  f"{std_s / 3600:.0f} h simulated, x {len(standard.configurations)} "

@@ -12,13 +12,18 @@ Measures, and writes its section of ``bench/RESULTS.md`` (other sections are kep
 3. ILP time against size on random signature matrices (up to 200 ARRs), sparse and dense;
 4. the objective of ILP, BPSO and greedy on 50 seeded random signature matrices.
 
-Goal (issue 4): ILP selection <= 1 s for up to 200 ARRs; ILP never worse than BPSO.
+Goals: ILP selection <= 1 s for up to 200 ARRs (issue 4), proven optimal, dense covers included,
+with the proven gap reported when a time limit is hit (issue 15); ILP never worse than BPSO. The
+solver comparison (3b) runs HiGHS without and with this package's code cuts, and CP-SAT when
+OR-Tools is installed (``pip install ortools``; not a dependency: HiGHS is kept, see
+docs/selection.md).
 ``time_s`` is the whole ``select_arrs`` call (matrices, solve, diagnosability check).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import statistics
 import time
@@ -54,6 +59,115 @@ def _model_sets() -> dict[str, tuple[list[Arr], tuple[str, ...]]]:
     return sets
 
 
+def _program(family: str, n: int, seed: int):
+    """(covering matrix, rank, cuts) of one random instance, as select_arrs builds them."""
+    import numpy as np
+
+    from spacecraft_fdi.analysis.signature import signature_matrix
+    from spacecraft_fdi.selection.cover import directional_matrices, reduce_rows
+    from spacecraft_fdi.selection.solvers import code_bound_cuts
+
+    if family == "sparse":
+        arrs, faults = random_arrs(n_arrs=n, n_faults=12, support=(1, 4), seed=seed)
+    else:
+        arrs, faults = random_arrs(n_arrs=n, n_faults=20, density=0.3, seed=seed)
+    _, _, m3, _ = directional_matrices(arrs, faults)
+    cuts = code_bound_cuts(signature_matrix(arrs, faults), directional=True)
+    return reduce_rows(m3), np.arange(len(arrs)), cuts
+
+
+def _cpsat_count(a, rank, cuts, limit: float) -> tuple[float, bool, int, int]:
+    """CP-SAT (OR-Tools) on the same presolved program with the same cuts: stage 1 only.
+
+    Returns (s, proven, count, bound), s from after the presolve (solve_ilp's: dominated
+    columns and rows, forced columns) as solve_ilp's ``stage1_s``; 2 workers (the cores).
+    """
+    import numpy as np
+    from ortools.sat.python import cp_model
+
+    from spacecraft_fdi.selection.cover import reduce_rows
+    from spacecraft_fdi.selection.solvers import reduce_columns
+
+    keep = reduce_columns(a, rank)
+    sub = reduce_rows(a[:, keep])
+    single = sub.sum(axis=1) == 1
+    forced = np.unique(np.argmax(sub[single], axis=1)) if single.any() else np.zeros(0, int)
+    if len(forced):
+        sub = sub[~sub[:, forced].any(axis=1)]
+    t0 = time.perf_counter()   # like solve_ilp's stage1_s: after the presolve
+    model = cp_model.CpModel()
+    x = [model.NewBoolVar(f"x{j}") for j in range(sub.shape[1])]
+    for j in forced:
+        model.Add(x[int(j)] == 1)
+    for row in sub:
+        model.AddBoolOr([x[int(j)] for j in np.flatnonzero(row)])
+    for mask, rhs in cuts:
+        model.Add(sum(x[j] for j in np.flatnonzero(mask[keep])) >= rhs)
+    model.Minimize(sum(x))
+    solver = cp_model.CpSolver()
+    solver.parameters.max_time_in_seconds = max(limit - (time.perf_counter() - t0), 0.01)
+    solver.parameters.num_workers = 2
+    status = solver.Solve(model)
+    found = status in (cp_model.OPTIMAL, cp_model.FEASIBLE)
+    return (time.perf_counter() - t0, status == cp_model.OPTIMAL,
+            int(solver.ObjectiveValue()) if found else -1, int(solver.BestObjectiveBound()))
+
+
+def _solver_comparison(*, seeds: range, limit: float) -> list[str]:
+    """Stage 1 (the proven count) on identical programs: three ways, 200 ARRs."""
+    import statistics as st
+
+    from spacecraft_fdi.selection.solvers import solve_ilp
+
+    try:
+        import ortools
+
+        cpsat = f"OR-Tools {ortools.__version__} CP-SAT, 2 workers"
+    except ImportError:
+        cpsat = None
+    out = ["", "### Solvers on the same programs (200 ARRs, count stage)", "",
+           f"Each instance solved three ways with a {limit:g} s limit, same exact presolve: "
+           "**HiGHS** as before this change (no cuts); **HiGHS + cuts** (this change: the "
+           "Sperner code cut, then a bound-size local search, HiGHS only if that fails); "
+           f"**CP-SAT** ({cpsat or 'not installed: pip install ortools'}) with the same cut. "
+           "Stage-1 seconds (the proven count; the tie-break stage comes after). `gap` = count "
+           "- proven bound when the limit is hit.", "",
+           "| family | seed | HiGHS s | HiGHS count (gap) | HiGHS + cuts s | count (gap) | "
+           "CP-SAT s | count (gap) |", "|---|---:|---:|---|---:|---|---:|---|"]
+    times: dict[str, list[float]] = {"highs": [], "cuts": [], "cpsat": []}
+    proven = {"highs": 0, "cuts": 0, "cpsat": 0}
+    for family in ("sparse", "dense"):
+        for seed in seeds:
+            a, rank, cuts = _program(family, 200, seed)
+            cells = []
+            for key, use in (("highs", []), ("cuts", cuts)):
+                o = solve_ilp(a, rank, time_limit_s=limit, cuts=use)
+                s = float(o.stats["stage1_s"])
+                count = int(o.x.sum())
+                gap = 0 if o.optimal else (count - o.lower_bound
+                                           if o.lower_bound is not None else "?")
+                times[key].append(s)
+                proven[key] += o.optimal
+                cells += [f"{s:.2f}", f"{count} ({gap})"]
+            if cpsat:
+                s, ok, count, bound = _cpsat_count(a, rank, cuts, limit)
+                times["cpsat"].append(s)
+                proven["cpsat"] += ok
+                cells += [f"{s:.2f}", f"{count} ({count - bound})"]
+            else:
+                cells += ["-", "-"]
+            out.append(f"| {family} | {seed} | " + " | ".join(cells) + " |")
+            print(out[-1], flush=True)
+    n = len(times["highs"])
+    summary = [f"HiGHS {proven['highs']}/{n} proven, median {st.median(times['highs']):.2f} s",
+               f"HiGHS + cuts {proven['cuts']}/{n}, median {st.median(times['cuts']):.2f} s"]
+    if cpsat:
+        summary.append(f"CP-SAT {proven['cpsat']}/{n}, median "
+                       f"{st.median(times['cpsat']):.2f} s")
+    out += ["", "Summary: " + "; ".join(summary) + "."]
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--no-write", action="store_true", help="do not update RESULTS.md")
@@ -64,9 +178,12 @@ def main() -> None:
 
     lines = [HEADING, "",
              f"`python bench/bench_selection.py` (Python {platform.python_version()}, scipy "
-             f"{scipy.__version__} / HiGHS, 2 shared cores). Criterion: directional (default; "
-             "implies the paper's pairwise rows). Times are the whole `select_arrs` call. "
-             "Goal: ILP <= 1 s for up to 200 ARRs; ILP never worse than BPSO.", ""]
+             f"{scipy.__version__} / HiGHS, 2 cores shared with other engineers' jobs: 1-min "
+             f"load average {os.getloadavg()[0]:.1f} at the start, so times are noisy). "
+             "Criterion: directional (default; implies the paper's pairwise rows). Times are "
+             "the whole `select_arrs` call, one run per instance; tables over instances give "
+             "medians. Goals: ILP <= 1 s for up to 200 ARRs, proven optimal, dense covers "
+             "included (issue 15), gap reported otherwise; ILP never worse than BPSO.", ""]
 
     # 1. the packaged model
     sets = _model_sets()
@@ -106,12 +223,14 @@ def main() -> None:
     seeds = range(2 if args.quick else 5)
     lines += ["", "### ILP time against size (random signature matrices)", "",
               "sparse: each ARR sensitive to 1-4 of 12 faults; dense: each entry 1 with "
-              "probability 0.3, 20 faults. Time limit 10 s; `proven` counts HiGHS-proven optima.",
-              "", "| family | ARRs | instances | proven | median s | max s | median count |",
-              "|---|---:|---:|---:|---:|---:|---:|"]
+              "probability 0.3, 20 faults. Time limit 10 s; `proven` counts proven optima; "
+              "`<= 1 s` counts those proven within 1 s (the goal); `gaps` lists count - "
+              "proven bound of the unproven ones.",
+              "", "| family | ARRs | instances | proven | <= 1 s | median s | max s | "
+              "median count | gaps |", "|---|---:|---:|---:|---:|---:|---:|---:|---|"]
     for family in ("sparse", "dense"):
         for n in (25, 50, 100, 200):
-            times, counts, proven = [], [], 0
+            times, counts, proven, fast, gaps = [], [], 0, 0, []
             for seed in seeds:
                 if family == "sparse":
                     arrs, faults = random_arrs(n_arrs=n, n_faults=12, support=(1, 4), seed=seed)
@@ -121,10 +240,17 @@ def main() -> None:
                 times.append(r.time_s)
                 counts.append(r.count)
                 proven += r.optimal
-            lines.append(f"| {family} | {n} | {len(times)} | {proven} | "
+                fast += r.optimal and r.time_s <= 1.0
+                if not r.optimal:
+                    gaps.append(str(r.gap))
+            lines.append(f"| {family} | {n} | {len(times)} | {proven} | {fast} | "
                          f"{statistics.median(times):.3f} | {max(times):.3f} | "
-                         f"{statistics.median(counts):g} |")
+                         f"{statistics.median(counts):g} | {' '.join(gaps) or '-'} |")
             print(lines[-1])
+
+    # 3b. the same reduced programs: HiGHS as before, HiGHS + code cuts + local search, CP-SAT
+    lines += _solver_comparison(seeds=range(2 if args.quick else 3), limit=5.0)
+    print("\n".join(lines[-12:]))
 
     # 4. objective on 50 random matrices
     n_inst = 10 if args.quick else 50

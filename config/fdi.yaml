@@ -9,6 +9,7 @@
     model: ""                  # model file; "" = packaged config/models/deep_space_probe.yaml
     selection: ""              # ARR selection; "" = packaged config/selection.yaml
     thresholds: ""             # thresholds; "" = packaged config/thresholds.yaml
+    limits: ""                 # plausibility ranges, monitor overrides; "" = config/limits.yaml
     topics:
       gyro: /gyro              # sensor_msgs/msg/Imu; a relative name resolves in the namespace
       uv_sensor: /uv_sensor    # geometry_msgs/msg/Vector3Stamped
@@ -22,6 +23,14 @@
     persistence_on: 3          # exceedances in a row that set FAULT
     persistence_off: 10        # in-bound ticks in a row that clear FAULT
     latch: false               # keep FAULT once set
+    max_time_jump_s: 10.0      # stamp jump quarantined / new segment, s
+    episode_reset_s: 3600.0    # an alarm episode ends after this long quiet, s
+    max_diagnosis_cardinality: 2  # largest multiple-fault diagnosis
+    late_confirm_s: 120.0      # unexplained sequential-only evidence joins after this long, s
+    sequential_tests: true     # block CUSUM + long-horizon window tests (calibrated)
+    monitors: true             # signal-level channel monitors (calibrated)
+    estimates: true            # fault size/shape estimates
+    adaptive_thresholds: true  # widen nonlinear residuals' thresholds by their filtering bound
     stale_check_period_s: 0.1  # wall-clock period of the input-silence check, s
     diagnostics_period_s: 1.0  # /diagnostics at least this often (and on change), s
     log_path: ""               # MCAP log of all inputs and outputs; "" = no log

@@ -239,7 +239,7 @@ def test_existing_scheduler_gives_the_same_records(tiny, tmp_path):
 
     serial = run_campaign(tiny, tmp_path / "s", workers=0, max_runs=2, figures=False)
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
-                      dashboard_address=None, silence_logs=logging.ERROR) as cluster:
+                      dashboard_address=":0", silence_logs=logging.ERROR) as cluster:
         remote = run_campaign(tiny, tmp_path / "r", scheduler=cluster.scheduler_address,
                               max_runs=2, figures=False)
     assert remote.ran == 2 and comparable(remote.records) == comparable(serial.records)

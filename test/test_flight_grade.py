@@ -191,8 +191,13 @@ def test_a_bad_sequential_entry_in_the_thresholds_file_names_it(tmp_path):
 
     text = config_path("thresholds.yaml").read_text(encoding="utf-8")
     bad = tmp_path / "thr.yaml"
-    bad.write_text(text.replace("cusum_h:", "cusum_h: -1.0\n    old_h:", 1), encoding="utf-8")
-    with pytest.raises(ConfigError, match=r"thr\.yaml: residuals\[0\] .*unknown key|cusum_h"):
+    first_h = text[text.index("cusum_h:"):].split(",")[0]
+    bad.write_text(text.replace(first_h, "cusum_h: -1.0", 1), encoding="utf-8")
+    with pytest.raises(ConfigError, match=r"thr\.yaml: residuals\[0\] \(\w+\): "
+                                          r"sequential\.cusum_h must be positive"):
+        load_thresholds(bad)
+    bad.write_text(text.replace("blocks: 990}", "blocks: 990, blokcs: 1}", 1), encoding="utf-8")
+    with pytest.raises(ConfigError, match=r"unknown key\(s\) \['blokcs'\] in 'sequential'"):
         load_thresholds(bad)
 
 

@@ -196,7 +196,8 @@ def test_sim_config_refuses_infinite_values(tmp_path):
 @pytest.mark.parametrize(("pattern", "value", "message"), [
     (r"(?m)^integration_step:.*$", "integration_step: 1.0e-300",
      r"field 'integration_step' must be >= 1e-05 s, got 1e-300"),
-    (r"(?m)^  gyro: 10\.0", "  gyro: 1.0e+9", r"field 'rates.gyro' must be <= 10000 Hz, got 1e\+09"),
+    (r"(?m)^  gyro: 10\.0", "  gyro: 1.0e+9",
+     r"field 'rates.gyro' must be <= 10000 Hz, got 1e\+09"),
 ])
 def test_sim_config_refuses_absurd_rates_and_steps(tmp_path, pattern, value, message):
     shutil.copytree(config_path("models"), tmp_path / "models")

@@ -62,10 +62,11 @@ def test_gyro_separating_set_isolates_gyro1_from_gyro3(cases, case, expected):
     s = _summary(pipe, streams, onset)
     assert s["candidates"] == expected
     assert s["first_alarm_time"] >= onset
-    # The separating residual (README: 43 s / 107 s after onset) is what names the gyro.
+    # The separating residual (README: 40 s / 100 s after onset, its block CUSUM; the
+    # threshold test alone took 43 s / 107 s) is what names the gyro.
     separating = {"case3": "ARR12c", "case4": "ARR13c"}[case]
     when = min(a["time"] for a in s["alarms"] if a["residual"] == separating)
-    assert when - onset == pytest.approx({"case3": 43.0, "case4": 107.0}[case], abs=2.0)
+    assert when - onset == pytest.approx({"case3": 40.0, "case4": 100.0}[case], abs=2.0)
 
 
 def test_nominal_raises_no_alarm_two_seeds(paper_pipeline):

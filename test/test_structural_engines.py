@@ -64,7 +64,9 @@ def test_engines_agree_on_composed_models(packaged_model):
 
 def test_native_search_is_exercised_and_prunes():
     """Same search tree in both engines (one block, no cut): same node count."""
-    inc = list(mso._compress(list(structure_of(random_model(7004, **DENSE)).incidence)))
+    full = structure_of(random_model(7004, **DENSE)).incidence
+    plus = mso._plus(list(enumerate(full)))          # the search's input: a PSO set
+    inc = mso._compress([vm for _, vm in plus])
     ids = list(range(len(inc)))
     native, n_nodes = mso._search(inc, 10**7, "native", ids)
     python, p_nodes = mso._search(inc, 10**7, "python", ids)

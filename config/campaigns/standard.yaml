@@ -1,19 +1,20 @@
 # Standard verification campaign (issue 12; format: docs/campaigns.md).
 # Every component x every fault type that applies to it x 3 sizes x 5 seeds, 7 concurrent pairs
-# in different components, and 50 nominal runs of 7300 s (101.4 h of nominal message time).
+# in different components, and 50 nominal runs of 7210 s (100.1 h of nominal message time).
 # Sizes are in the target signal's units (gyro rad/s, UV rad, wheel tachometer rad/s; drift per
 # s; scale a factor; friction N*m; noise a per-sample sigma; dropout the outage in s; stuck the
 # held value, null = frozen at the last value; saturation the rail value). "small" sits near
 # the noise that sets the detection limit (gyro 3.2e-7 rad/s per sample, UV 1.75e-4 rad,
 # tachometer 2e-3 rad/s), "medium" a few times above, "large" far above. Noise sizes are the added
 # sigma that makes the channel's total noise x2 / x5 / x20 (issue 11's goal: a x5 increase).
-# Cost: ~1.0e6 s simulated, each replayed under 3 configurations: about 10 min on 2 workers.
+# Cost: 0.91e6 s simulated, each replayed under 2 distinct ARR sets (the packaged selection is
+# the paper's 8 ARRs: one replay serves both): see bench/RESULTS.md (bench_campaign.py).
 name: standard
 description: >
   Single faults on every component and fault type at three sizes, concurrent pairs, and 100 h of
   nominal flight; the paper's ARRs, the packaged selection and the gyro-separating set compared.
-duration: 700.0                   # s per fault run: >= 500 s after onset (slow drifts)
-onset: {uniform: [100.0, 200.0]}  # s; drawn per run from its run id (after the 19 s warm-up)
+duration: 600.0                   # s per fault run: >= 450 s after onset (slow drifts: 400 s)
+onset: {uniform: [100.0, 150.0]}  # s; drawn per run from its run id (after the 19 s warm-up)
 seeds: {first: 1, count: 5}
 configurations:
   - {name: paper, arrs: paper}
@@ -62,5 +63,5 @@ pairs:   # second fault 5 s after the first (issue 11: onsets within 10 s), medi
     label: medium
 nominal:
   count: 50            # seeds 1000..1049, none shared with the calibration seeds (101-105)
-  duration: 7300.0     # s each: 50 x 7300 s = 101.4 h of nominal message time
+  duration: 7210.0     # s each: 50 x 7210 s = 100.1 h of nominal message time
   first_seed: 1000

@@ -121,11 +121,11 @@ def _prepare(campaign: Campaign, out_dir: Path, resume: bool) -> set[str]:
                                 f"{str(old.get('digest'))[:12]} != {meta['digest'][:12]}): "
                                 "resume only the same campaign file and configuration")
     meta_path.write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
-    expected = len(campaign.configurations)
-    count: dict[str, int] = {}
+    expected = {c.name for c in campaign.configurations}
+    have: dict[str, set[str]] = {}
     for r in read_records(out_dir, repair=True):
-        count[r["run_id"]] = count.get(r["run_id"], 0) + 1
-    return {rid for rid, n in count.items() if n >= expected}
+        have.setdefault(r["run_id"], set()).add(str(r.get("configuration")))
+    return {rid for rid, cs in have.items() if expected <= cs}
 
 
 class _Sink:
@@ -188,7 +188,7 @@ def _distributed(pending: Sequence[RunSpec], campaign: Campaign, *, workers: int
                                 ) from None
     else:
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.ERROR)
+                               dashboard_address=":0", silence_logs=logging.ERROR)
         client = Client(cluster)
     try:
         by_key = {}

@@ -11,6 +11,8 @@ Design notes:
 * **Per-process caches.** The pipelines (sympy generation, lambdify, filter design; ~1 s each),
   their structural ambiguity groups and the simulator configuration are built once per worker
   process and reused by every task it runs (:func:`pipeline_for`).
+* **Shared replays.** Configurations whose ARR sets (ids, equations) and thresholds are equal
+  replay once per run (:func:`replay_key`); each still gets its own record.
 * **Determinism.** A record depends only on the run spec and the configuration; ``wall_time_s``
   is the one field that does not (:data:`NONDETERMINISTIC`).
 * **Failures.** Any exception in a run becomes a record with ``error`` set (type and message)
@@ -92,6 +94,14 @@ def simulate_run(run: RunSpec, sim_config: str | None) -> tuple[dict[str, Any], 
     streams = {s: (d.stamps_ns, d.values) for s, d in res.streams.items()}
     start = min((d.stamps_ns[0] for d in res.streams.values() if len(d)), default=0) / 1e9
     return streams, float(start)
+
+
+def replay_key(setup: FdiSetup) -> Any:
+    """What a replay depends on besides the samples: the ARRs (ids and equation sets) and the
+    thresholds. Configurations with equal keys share one replay per run (the packaged
+    selection is the paper's eight ARRs: replaying it again would give the same summary)."""
+    pipe = pipeline_for(setup)
+    return (tuple((a.id, tuple(a.equations)) for a in pipe.arrs), setup.thresholds)
 
 
 def replay_run(setup: FdiSetup, streams: Mapping[str, Any], *, start_s: float,
@@ -237,10 +247,14 @@ def execute_run(run: RunSpec, configurations: Sequence[FdiSetup], sim_config: st
         wall = time.perf_counter() - t0
         return [_failed(run, s, err, wall / len(configurations)) for s in configurations]
     t_sim = (time.perf_counter() - t0) / len(configurations)
+    done: dict[Any, dict[str, Any]] = {}
     for setup in configurations:
         t1 = time.perf_counter()
         try:
-            summary = replay_run(setup, streams, start_s=start, onset_s=run.onset_s)
+            key = replay_key(setup)
+            if key not in done:
+                done[key] = replay_run(setup, streams, start_s=start, onset_s=run.onset_s)
+            summary = done[key]
             rec = {**_base(run, setup), **judge(run, setup, summary), "error": None}
         except Exception as exc:  # noqa: BLE001
             rec = _failed(run, setup, _error(exc), 0.0)

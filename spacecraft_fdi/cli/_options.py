@@ -35,6 +35,15 @@ def add_core_options(p: argparse.ArgumentParser, *, thresholds: bool = True) -> 
                    help="state-variable filter cutoff (default: the thresholds file's, 0.1 Hz)")
     p.add_argument("--leak", type=float, default=None, metavar="S",
                    help="leaky-integrator time constant (default: thresholds file's, 1000 s)")
+    p.add_argument("--limits", default=None, metavar="FILE",
+                   help="limits file: plausibility ranges, monitor overrides (default: "
+                   "config/limits.yaml)")
+    p.add_argument("--max-time-jump", type=float, default=None, metavar="S",
+                   help="stamp jump that is quarantined or starts a new segment "
+                   f"(default {_default('max_time_jump_s'):g} s)")
+    p.add_argument("--max-cardinality", type=int, default=None, metavar="N",
+                   help="largest multiple-fault diagnosis "
+                   f"(default {_default('max_diagnosis_cardinality')})")
     if thresholds:
         p.add_argument("--thresholds", default=None, metavar="FILE",
                        help="thresholds file (default: config/thresholds.yaml)")
@@ -55,10 +64,14 @@ def config_from_args(args: argparse.Namespace, *, thresholds: bool = True) -> An
     from spacecraft_fdi.model import load_model
 
     given = {"eval_rate_hz": args.rate, "max_staleness_s": args.max_staleness,
-             "filter_cutoff_hz": args.cutoff, "leak_time_s": args.leak}
+             "filter_cutoff_hz": args.cutoff, "leak_time_s": args.leak,
+             "max_time_jump_s": args.max_time_jump,
+             "max_diagnosis_cardinality": args.max_cardinality}
     over: dict[str, Any] = {k: v for k, v in given.items() if v is not None}
     if args.model:
         over["model"] = Path(args.model)
+    if args.limits:
+        over["limits"] = Path(args.limits)
     if args.arrs in ARR_MODES:
         model = load_model(args.model) if args.model else None
         over["arrs"] = resolve_arrs(args.arrs, model=model)

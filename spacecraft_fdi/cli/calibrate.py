@@ -86,6 +86,9 @@ def run(args: argparse.Namespace) -> int:
                          f"(nominal max {e.nominal_max:.4g}, sigma {e.nominal_sigma:.3g}, "
                          f"{e.ticks} ticks)\n")
         q = e.sequential
+        if q is None and settings is not None:
+            sys.stdout.write(f"{'':8s} sequential: not calibrated (fewer than 20 valid "
+                             f"{args.block_s:g} s blocks: give longer recordings)\n")
         if q:
             win = (f", window limit {q['window_limit']:.3g} over {args.window_s:g} s"
                    if q.get("window_limit") is not None else ", no window test")
@@ -93,5 +96,7 @@ def run(args: argparse.Namespace) -> int:
                              f"{q['cusum_sigma']:.3g}, CUSUM k {q['cusum_k']:.3g} h "
                              f"{q['cusum_h']:.3g} ({args.mtbfa_h:g} h between false alarms)"
                              f"{win}\n")
+    mons = (thr.monitors or {}).get("channels", {})
+    sys.stdout.write(f"channel monitors: {', '.join(mons) or 'none (recordings too short)'}\n")
     sys.stdout.write(f"wrote {args.out}\n")
     return 0

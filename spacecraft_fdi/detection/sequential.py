@@ -69,6 +69,9 @@ import numpy as np
 
 from spacecraft_fdi.errors import ConfigError
 
+MIN_BLOCKS = 20
+"""Fewest valid nominal blocks a residual's sequential calibration needs."""
+
 LONG_RUN_BLOCKS = 10
 """Consecutive block means summed to estimate the long-run spread."""
 
@@ -283,7 +286,8 @@ def _block_means(r: np.ndarray, block_ticks: int, tick0: int) -> np.ndarray:
 
 def calibrate_sequential(recordings: Sequence[tuple[int, np.ndarray]], *,
                          settings: SequentialSettings, eval_rate_hz: float,
-                         long_horizon: bool, residual_id: str = "?") -> dict[str, Any]:
+                         long_horizon: bool, residual_id: str = "?",
+                         strict: bool = True) -> dict[str, Any] | None:
     """One residual's sequential parameters from nominal recordings.
 
     Args:
@@ -299,15 +303,18 @@ def calibrate_sequential(recordings: Sequence[tuple[int, np.ndarray]], *,
         ``blocks``.
 
     Raises:
-        ConfigError: too few valid blocks to calibrate (fewer than 20).
+        ConfigError: too few valid blocks to calibrate (fewer than :data:`MIN_BLOCKS`), when
+            ``strict``; otherwise ``None`` is returned for that residual.
     """
     bt = settings.block_ticks(eval_rate_hz)
     per = [_block_means(r, bt, t0) for t0, r in recordings]
     allb = np.concatenate(per) if per else np.zeros(0)
-    if allb.size < 20:
+    if allb.size < MIN_BLOCKS:
+        if not strict:
+            return None
         raise ConfigError(f"calibrate: residual {residual_id} has {allb.size} valid "
-                          f"{settings.block_s:g} s blocks of nominal data, need at least 20 "
-                          "(longer recordings)")
+                          f"{settings.block_s:g} s blocks of nominal data, need at least "
+                          f"{MIN_BLOCKS} (longer recordings)")
     mu = float(np.mean(allb))
     sd = float(np.std(allb))
     m = LONG_RUN_BLOCKS

@@ -351,7 +351,10 @@ def _run_segment(pipe: Pipeline, streams: StreamArrays, used: list[str], det: An
         g = gone[s] | ~good   # dropouts, and non-finite/implausible values alike
         last_gone = np.maximum.accumulate(np.where(g, tick_no, -warmup - 1))
         cold[:, j] = ~g & (tick_no - last_gone <= warmup)
-    r, warm = pipe.bank.batch(x, have)
+    r, warm, bmat = pipe.bank.batch(x, have, with_bounds=True)
+    if not cfg.adaptive_thresholds:
+        bmat = None
+    bl = bmat.tolist() if bmat is not None else None
     uses = pipe.uses
     bad_stale = (stale[:, None, :] & uses[None, :, :]).any(axis=2)
     bad_invalid = ((~valid & ~stale)[:, None, :] & uses[None, :, :]).any(axis=2)
@@ -366,11 +369,14 @@ def _run_segment(pipe: Pipeline, streams: StreamArrays, used: list[str], det: An
     nan = float("nan")
     for k in range(nt):
         t = int(ticks[k]) / _NS
-        o = det.step(t, rl[k], stale=stl[k], invalid=inv[k], monitors=mon_alarms[k])
+        o = det.step(t, rl[k], stale=stl[k], invalid=inv[k], monitors=mon_alarms[k],
+                     bounds=bl[k] if bl is not None else None)
         ss = {s: names[int(c)] for s, c in zip(STREAMS, codes[k], strict=True)}
         resid = tuple(nan if (bad_invalid[k, i] or bad_stale[k, i]) else rl[k][i]
                       for i in range(len(rl[k])))
-        fo = FdiOutput(stamp_s=t, residuals=resid, thresholds=thr, states=o.states,
+        fo = FdiOutput(stamp_s=t, residuals=resid,
+                       thresholds=thr if bl is None else tuple(det.current_thresholds),
+                       states=o.states,
                        fired=o.fired, candidates=o.candidates,
                        support=MappingProxyType(dict(o.support)),
                        stream_status=MappingProxyType(ss),

@@ -51,6 +51,8 @@ def residual_samples(config: FdiConfig, streams: Mapping[str, tuple[np.ndarray, 
 
 
 DEFAULT_SEQUENTIAL = SequentialSettings()
+MONITOR_MIN_SAMPLES = 1000
+"""Fewest samples per channel for a monitor calibration (shorter recordings: no monitors)."""
 
 
 def calibrate_monitors(pipe: Any, raw: Mapping[str, Sequence[tuple[np.ndarray, np.ndarray]]]
@@ -71,6 +73,8 @@ def calibrate_monitors(pipe: Any, raw: Mapping[str, Sequence[tuple[np.ndarray, n
         if dts.size == 0:
             continue
         rate = 1e9 / float(np.median(dts))
+        if sum(max(v.shape[0] - 2, 0) for _st, v in recs) < MONITOR_MIN_SAMPLES:
+            continue
         sig = {n: [v[:, names.index(n)] for _st, v in recs] for n in measured}
         settings += calibrate_channels(
             sig, rate_hz=rate,
@@ -134,7 +138,7 @@ def calibrate_recordings(config: FdiConfig, recordings: Sequence[Any], *, margin
     for i, e in enumerate(thr.entries):
         seq = calibrate_sequential([(t0, r[:, i]) for t0, r in per_rec], settings=sequential,
                                    eval_rate_hz=cfg.eval_rate_hz, long_horizon=lh[e.id],
-                                   residual_id=e.id)
+                                   residual_id=e.id, strict=False)
         entries.append(dataclasses.replace(e, sequential=seq))
     return dataclasses.replace(thr, entries=tuple(entries),
                                sequential=dataclasses.asdict(sequential))

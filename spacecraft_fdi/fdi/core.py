@@ -139,6 +139,11 @@ class FdiConfig:
         max_diagnosis_cardinality: Largest multiple-fault diagnosis (1..8).
         estimates: Estimate the size and shape of the best diagnosis' faults
             (``fdi/estimation.py``).
+        adaptive_thresholds: Widen each nonlinear residual's threshold by twice its
+            filtering bound at the tick (``docs/residuals.md``).
+        late_confirm_s: A residual joining an open episode through a sequential test alone,
+            unexplained by the current best diagnosis, joins once its alarm lasted this long
+            (s; 0 = at once).
     """
 
     model: Path
@@ -161,6 +166,8 @@ class FdiConfig:
     monitors: bool = True
     max_diagnosis_cardinality: int = 2
     estimates: bool = True
+    adaptive_thresholds: bool = True
+    late_confirm_s: float = 120.0
 
     def __post_init__(self) -> None:
         checks = [
@@ -175,6 +182,8 @@ class FdiConfig:
             (self.isolation_settle_s >= 0, "isolation_settle_s", ">= 0 (s)"),
             (self.episode_reset_s >= 0 and math.isfinite(self.episode_reset_s),
              "episode_reset_s", ">= 0 and finite (s)"),
+            (self.late_confirm_s >= 0 and math.isfinite(self.late_confirm_s),
+             "late_confirm_s", ">= 0 and finite (s)"),
             (math.isfinite(self.max_staleness_s), "max_staleness_s", "finite (s)"),
             (isinstance(self.max_diagnosis_cardinality, int)
              and not isinstance(self.max_diagnosis_cardinality, bool)
@@ -320,6 +329,7 @@ class FdiCore:
                                        "ticks": 0, "stale_ticks": 0, "interpolated": 0,
                                        "missing": 0}
         self._guard = StampGuard(self._used, jump_ns=round(config.max_time_jump_s * _NS))
+        self._adaptive = config.adaptive_thresholds and any(pipe.bank.nonlinear)
         self._last_out: FdiOutput | None = None
         self._last_preview: int | None = None
         self._monitors = pipe.make_monitors()
@@ -641,8 +651,10 @@ class FdiCore:
                 resid[k] = nan
             elif not warm[k] or (any_cold and any(cold_sig[i] for i in sigs)):
                 invalid_r[k] = True
+        bounds = self._runner.bounds if self._adaptive else None
         out = self._detector.step(tick_ns / _NS, rl, stale=stale_r, invalid=invalid_r,
-                                  monitors=mons.alarms if mons is not None else _NO_MON)
+                                  monitors=mons.alarms if mons is not None else _NO_MON,
+                                  bounds=bounds)
         self._next_tick = tick_ns + self._period_ns
         self._ticks += 1
         self._stats["ticks"] += 1
@@ -655,7 +667,8 @@ class FdiCore:
         self._last_out = fo = FdiOutput(
             stamp_s=tick_ns / _NS,
             residuals=tuple(resid),
-            thresholds=self.threshold_values,
+            thresholds=self.threshold_values if bounds is None else
+            tuple(self._detector.current_thresholds),
             states=out.states,
             fired=out.fired,
             candidates=out.candidates,

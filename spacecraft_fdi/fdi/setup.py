@@ -126,6 +126,8 @@ class DetectorOutput:
 
 _NO_EVIDENCE: Mapping[str, tuple[str, ...]] = MappingProxyType({})
 _NO_MON: Mapping[str, str] = MappingProxyType({})
+ADAPTIVE_FACTOR = 2.0
+"""Thresholds widen by this many times the nonlinear-term bound (``docs/residuals.md``)."""
 HISTORY_LIMIT = 32
 """Episode changes kept (the first ones: the story of how a fault was first seen)."""
 
@@ -148,9 +150,12 @@ class Detector:
                  eval_rate_hz: float = 10.0, episode_reset_s: float = 0.0,
                  faults: Sequence[str] | None = None,
                  signal_fault: Mapping[str, str] | None = None,
-                 max_cardinality: int = 2, estimator: Estimator | None = None) -> None:
+                 max_cardinality: int = 2, estimator: Estimator | None = None,
+                 residual_signals: Mapping[str, Sequence[str]] | None = None,
+                 late_confirm_s: float = 0.0) -> None:
         self.ids = tuple(ids)
         self.thresholds = [float(t) for t in thresholds]
+        self.current_thresholds: list[float] = self.thresholds
         self.persistence = Persistence(len(ids), on=on, off=off, latch=latch)
         seq = list(sequential) if sequential is not None else []
         self.sequential = SequentialTest(seq) if any(p is not None for p in seq) else None
@@ -171,10 +176,20 @@ class Detector:
         self.last_candidates: tuple[tuple[str, ...], ...] = ()
         self._dcache: dict[Any, tuple[Diagnosis, ...]] = {}
         self.estimator = estimator
+        self.residual_signals = {r: frozenset(v) for r, v in (residual_signals or {}).items()}
+        self.late_confirm_s = float(late_confirm_s)
+        self._late: dict[str, float] = {}
+        self._best: tuple[str, ...] = ()
 
     def step(self, stamp_s: float, r: Sequence[float], *, stale: Sequence[bool],
-             invalid: Sequence[bool], monitors: Mapping[str, str] = _NO_MON) -> DetectorOutput:
-        states = self.persistence.step(r, self.thresholds, stale=stale, invalid=invalid)
+             invalid: Sequence[bool], monitors: Mapping[str, str] = _NO_MON,
+             bounds: Sequence[float] | None = None) -> DetectorOutput:
+        thr = self.thresholds
+        if bounds is not None:
+            thr = [t + ADAPTIVE_FACTOR * b if b == b else t
+                   for t, b in zip(thr, bounds, strict=True)]
+        self.current_thresholds = thr
+        states = self.persistence.step(r, thr, stale=stale, invalid=invalid)
         pact = self.persistence.active
         evidence = _NO_EVIDENCE
         if self.sequential is not None:
@@ -207,7 +222,11 @@ class Detector:
                 self.history = []
                 self.last_change = stamp_s
                 self.episode_start = stamp_s
+                self._best = ()
+                self._late = {}
             new = set(fired) - self.episode
+            if new and self.episode and self.late_confirm_s > 0:
+                new = self._confirm_late(new, pact, stamp_s)
             new_mon = [m for m in mon_ids if m not in self.ep_monitors]
             if new or new_mon:
                 self.episode |= new
@@ -246,6 +265,7 @@ class Detector:
         cands, support, exon = self.isolator.candidates(fired=self.episode, quiet=quiet,
                                                         settled=settled)
         diags = self._diagnoses(quiet, settled)
+        self._best = diags[0].faults if diags else ()
         if self._pending_change is not None and len(self.history) < HISTORY_LIMIT:
             self.history.append(EpisodeChange(stamp_s, self._pending_change, cands,
                                               diags[0].faults if diags else ()))
@@ -259,6 +279,31 @@ class Detector:
                               else _NO_MON,
                               episode_start=self.episode_start, history=tuple(self.history))
 
+    def _confirm_late(self, new: set[str], pact: Sequence[bool], stamp_s: float) -> set[str]:
+        """Residuals joining an open episode through a sequential test alone, that no fault of
+        the current best diagnosis explains, join only once their alarm has lasted
+        ``late_confirm_s``: a CUSUM also accumulates the slow modelling errors of a closed
+        loop the fault drives far from its operating point (leaky integrals, small-angle
+        terms), and such late evidence must not overturn a diagnosis without persisting."""
+        best = set(self._best)
+        keep = set()
+        index = {r: i for i, r in enumerate(self.ids)}
+        for rid in new:
+            i = index[rid]
+            explained = bool(best & set(self.isolator.signature.get(rid, ())))
+            if pact[i] or explained or not best:
+                keep.add(rid)
+                self._late.pop(rid, None)
+                continue
+            first = self._late.setdefault(rid, stamp_s)
+            if stamp_s - first >= self.late_confirm_s:
+                keep.add(rid)
+                del self._late[rid]
+        for rid in list(self._late):
+            if rid not in new:
+                del self._late[rid]
+        return keep
+
     def _diagnoses(self, quiet: Sequence[str], settled: bool) -> tuple[Diagnosis, ...]:
         key = (frozenset(self.episode), frozenset(quiet) if settled else None,
                frozenset(self.ep_monitors))
@@ -267,7 +312,18 @@ class Detector:
             return hit
         sig = self.isolator.signature
         exon = exonerated_by(quiet, sig, self.isolator.sensitivity) if settled else {}
-        diags = rank_diagnoses(fired={rid: sig.get(rid, frozenset()) for rid in self.episode},
+        # a channel a monitor condemns is a bad measurement in every residual reading it,
+        # whatever the model says its unit's fault enters (a frozen tachometer moves the
+        # Euler residual, where the wheel's modelled fault does not appear)
+        bad = {m.split(":")[1]: next(iter(fs)) for m, fs in self.ep_monitors.items()}
+        fired = {}
+        for rid in self.episode:
+            row = set(sig.get(rid, frozenset()))
+            for channel, fault in bad.items():
+                if channel in self.residual_signals.get(rid, ()):
+                    row.add(fault)
+            fired[rid] = frozenset(row)
+        diags = rank_diagnoses(fired=fired,
                                faults=self.all_faults, monitors=self.ep_monitors,
                                exonerated=exon, max_cardinality=self.max_cardinality)
         if len(self._dcache) < 4096:
@@ -344,7 +400,9 @@ class Pipeline:
                         eval_rate_hz=c.eval_rate_hz, episode_reset_s=c.episode_reset_s,
                         faults=self.model.faults, signal_fault=self.signal_fault,
                         max_cardinality=c.max_diagnosis_cardinality,
-                        estimator=self.make_estimator())
+                        estimator=self.make_estimator(),
+                        residual_signals=self.residual_signals,
+                        late_confirm_s=c.late_confirm_s)
 
     def make_estimator(self) -> Estimator | None:
         """The fault-size estimator over this pipeline's residuals (``None`` when disabled)."""

@@ -502,6 +502,28 @@ def _write_case_tables(doc: Document, js: Mapping[str, Any], sets: Mapping[str, 
                "final candidates", "isolation", "nominal run (same seed)"], rows,
               caption="Detection and isolation per case and ARR set.",
               align=["l", "l", "l", "r", "l", "r", "l", "l", "l"])
+    drows = []
+    for name, c in js["cases"].items():
+        s = c["sets"].get("paper")
+        if s is None:
+            continue
+        diags = s.get("diagnoses") or []
+        best = ",".join(diags[0]["faults"]) if diags else "-"
+        mons = ", ".join(f"{a['signal']} {a['verdict']} at {a['time']:.1f} s"
+                         for a in (s.get("monitor_alarms") or [])[:3]) or "-"
+        tests = ", ".join(f"{r}: {'+'.join(v)}" for r, v in (s.get("evidence") or {}).items())
+        est = "; ".join(f"{f}: {e['shape']} {e['value']:.3g} ± {e['sigma']:.2g}"
+                        for f, e in (s.get("estimates") or {}).items()) or "-"
+        inj = "; ".join(f"{f['target']} {f['type']} {f['magnitude']}"
+                        for f in c["faults"] if f.get("magnitude") is not None) or "-"
+        drows.append([name, best, tests or "-", mons, est, inj])
+    if drows:
+        doc.table(["case", "best diagnosis", "tests that fired", "channel monitors",
+                   "fault estimate", "injected"], drows,
+                  caption="Flight-grade diagnosis on the paper's ARRs: the ranked best diagnosis "
+                  "(residuals and channel monitors), which tests fired each residual "
+                  "(threshold, CUSUM, long-horizon window), the monitor alarms, and the fault "
+                  "size/shape estimate from the residuals' fault response (docs/detection.md).")
     bad = [f"{skey}: {why if len(why) < 240 else why[:237] + '…'}"
            for skey, why in js["notes"].items()]
     if bad:

@@ -50,6 +50,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.linalg
@@ -200,6 +201,28 @@ class ResidualBank:
         args = self._fsyms + int_syms
         self._f_stream = sp.lambdify(args, list(exprs), modules="math", cse=True)
         self._f_batch = sp.lambdify(args, list(exprs), modules="numpy", cse=True)
+        # discretisation/filtering bound of the nonlinear terms (docs/residuals.md): filtering
+        # a product is not the product of the filtered factors; to second order the
+        # difference is (s2/2) * sum_jk d2e/dxj dxk * xj' * xk', s2 = n / wc^2 the variance of
+        # the filter's delay. Zero for relations linear in the signals.
+        wc0 = 2.0 * math.pi * self.spec.cutoff_hz
+        s2 = n / wc0**2
+        plain0 = [_symbol(sig, 0) for sig in self.signals]
+        bounds = []
+        for e in exprs:
+            terms = sp.Integer(0)
+            for j, xj in enumerate(plain0):
+                for k, xk in enumerate(plain0):
+                    h = sp.diff(e, xj, xk)
+                    if h != 0:
+                        terms += h * _symbol(self.signals[j], 1) * _symbol(self.signals[k], 1)
+            bounds.append(sp.Abs(sp.expand(terms)) * (s2 / 2.0) if terms != 0 else sp.Integer(0))
+        self.nonlinear = tuple(b != 0 for b in bounds)
+        self.bound_exprs = tuple(bounds)
+        self._b_stream = sp.lambdify(args, bounds, modules="math") if any(self.nonlinear) \
+            else None
+        self._b_batch = sp.lambdify(args, bounds, modules="numpy") if any(self.nonlinear) \
+            else None
         self._int_stream = [sp.lambdify(args, e, modules="math") for e in self.integrands]
         self._int_batch = [sp.lambdify(args, e, modules="numpy") for e in self.integrands]
         tau = self.spec.leak_time_s
@@ -241,8 +264,8 @@ class ResidualBank:
         return ResidualStream(self)
 
     # -- batch -------------------------------------------------------------------------------
-    def batch(self, x: np.ndarray, have: np.ndarray | None = None
-              ) -> tuple[np.ndarray, np.ndarray]:
+    def batch(self, x: np.ndarray, have: np.ndarray | None = None, *,
+              with_bounds: bool = False) -> Any:
         """Evaluate a whole recording.
 
         Args:
@@ -251,8 +274,11 @@ class ResidualBank:
             have: ``(N, S)`` bool, a good value has been seen at or before this tick (default:
                 all True).
 
+            with_bounds: Also return the nonlinear-term bounds ``(N, R)`` (``None`` when every
+                residual is linear in the signals).
+
         Returns:
-            ``(residuals (N, R), warm (N, R) bool)``.
+            ``(residuals (N, R), warm (N, R) bool)``, plus the bounds with ``with_bounds``.
         """
         x = np.asarray(x, dtype=float)
         nt, ns = x.shape
@@ -289,12 +315,19 @@ class ResidualBank:
             ints.append(scipy.signal.lfilter([self.leak_b], [1.0, -self.leak_a], e))
         vals = self._f_batch(*cols, *ints)
         r = np.column_stack([np.broadcast_to(np.asarray(v, dtype=float), (nt,)) for v in vals])
+        bmat = None
+        if with_bounds and self._b_batch is not None:
+            bv = self._b_batch(*cols, *ints)
+            bmat = np.column_stack([np.broadcast_to(np.asarray(v, dtype=float), (nt,))
+                                    for v in bv])
         warm_sig = since > self.warmup_ticks
         warm = np.ones((nt, len(self.ids)), dtype=bool)
         for i in range(len(self.ids)):
             cols_i = np.flatnonzero(self.uses[i])
             if cols_i.size:
                 warm[:, i] = warm_sig[:, cols_i].all(axis=1)
+        if with_bounds:
+            return r, warm, bmat
         return r, warm
 
 
@@ -318,6 +351,8 @@ class ResidualStream:
         self._adt = bank.ad.T.copy()
         self._bd = bank.bd.copy()[None, :]
         self.warm = np.zeros(len(bank.ids), dtype=bool)
+        self.bounds: list[float] | None = None
+        """Nonlinear-term bound of each residual at the last step (``None``: all linear)."""
 
     def step(self, x: np.ndarray, have: np.ndarray | None = None) -> np.ndarray:
         """Advance one tick with signal values ``x`` (S,) (held where bad) and ``have`` (S,)
@@ -358,6 +393,8 @@ class ResidualStream:
             e = float(f(*args, *ints[:j], *([0.0] * (nint - j))))
             ints[j] = b.leak_a * ints[j] + b.leak_b * e
         r = np.asarray(b._f_stream(*args, *ints), dtype=float)
+        if b._b_stream is not None:
+            self.bounds = b._b_stream(*args, *ints)
         if not self._all_warm:
             cold = (self._since <= b.warmup_ticks).astype(np.int64)
             self.warm = (b.uses_int @ cold) == 0

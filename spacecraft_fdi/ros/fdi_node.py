@@ -107,7 +107,9 @@ def input_types() -> dict[str, type]:
 
 
 CONFIG_PARAMS = ("eval_rate_hz", "max_staleness_s", "persistence_on", "persistence_off",
-                 "latch")
+                 "latch", "max_time_jump_s", "episode_reset_s", "max_diagnosis_cardinality",
+                 "late_confirm_s", "sequential_tests", "monitors", "estimates",
+                 "adaptive_thresholds")
 """Node parameters copied one to one into :class:`~spacecraft_fdi.fdi.core.FdiConfig` fields."""
 
 
@@ -123,7 +125,7 @@ def make_config(values: Mapping[str, Any]) -> Any:
     config = FdiConfig.default()
     names = {f.name for f in fields(config)}
     changes: dict[str, Any] = {}
-    for key in ("model", "selection", "thresholds"):
+    for key in ("model", "selection", "thresholds", "limits"):
         if values[key]:
             path = Path(values[key]).expanduser()
             if not path.is_file():

@@ -58,6 +58,8 @@ PARAMS: Mapping[str, ParamSpec] = {
     "model": ParamSpec("", "model file (YAML); empty = packaged deep_space_probe model"),
     "selection": ParamSpec("", "ARR selection file; empty = packaged config/selection.yaml"),
     "thresholds": ParamSpec("", "residual thresholds file; empty = packaged thresholds"),
+    "limits": ParamSpec("", "limits file (plausibility ranges, monitor overrides); empty = "
+                        "packaged config/limits.yaml"),
     "topics.gyro": ParamSpec("/gyro", "input topic, sensor_msgs/msg/Imu (rad/s)"),
     "topics.uv_sensor": ParamSpec("/uv_sensor",
                                   "input topic, geometry_msgs/msg/Vector3Stamped (rad)"),
@@ -79,6 +81,21 @@ PARAMS: Mapping[str, ParamSpec] = {
     "persistence_off": ParamSpec(10, "consecutive in-bound ticks that clear FAULT, ticks",
                                  (1, 100000)),
     "latch": ParamSpec(False, "keep FAULT once set (until restart)"),
+    "max_time_jump_s": ParamSpec(10.0, "a sample this far ahead of/behind the other streams' "
+                                 "clock is quarantined; a jump most streams share starts a new "
+                                 "segment, s", (0.01, 86400.0)),
+    "episode_reset_s": ParamSpec(3600.0, "an alarm episode ends after this long with nothing "
+                                 "firing (message time), s", (0.0, 1.0e7)),
+    "max_diagnosis_cardinality": ParamSpec(2, "largest multiple-fault diagnosis, faults",
+                                           (1, 8)),
+    "late_confirm_s": ParamSpec(120.0, "sequential-only evidence the best diagnosis does not "
+                                "explain joins an open episode after persisting this long, s",
+                                (0.0, 1.0e6)),
+    "sequential_tests": ParamSpec(True, "run the calibrated block CUSUM and long-horizon tests"),
+    "monitors": ParamSpec(True, "run the calibrated signal-level channel monitors"),
+    "estimates": ParamSpec(True, "estimate the size and shape of the diagnosed faults"),
+    "adaptive_thresholds": ParamSpec(True, "widen nonlinear residuals' thresholds by their "
+                                     "filtering bound"),
     "stale_check_period_s": ParamSpec(0.1, "wall-clock period of the input-silence check, s",
                                       (0.01, 60.0)),
     "diagnostics_period_s": ParamSpec(1.0, "/diagnostics at least this often (message time), "

@@ -332,18 +332,19 @@ def _ilp_block(a: np.ndarray, rank: np.ndarray, deadline: float,
     stats: dict[str, Any] = {"cut_bound": cut_bound} if cuts else {}
     if cut_bound and int(xg.sum()) > cut_bound:
         # A cover of the bound's size proves the count at once: look for one (bounded effort).
-        xl = cover_of_size(a, cut_bound, deadline=min(deadline, t0 + 0.4))
+        xl = cover_of_size(a, cut_bound, steps=1500, deadline=deadline)
         if xl is not None:
             xg = _complete_and_prune(a, rank, xl)
             stats["incumbent"] = "local search"
     if int(xg.sum()) <= cut_bound:
         # The greedy cover meets a valid lower bound: the count is proven, no branching.
         x, k, optimal, bound = xg, int(xg.sum()), True, float(cut_bound)
-        stats.update({"stage1_status": "greedy cover meets the cut bound", "stage1_nodes": 0})
+        stats.update({"stage1_status": "a cover meets the cut bound", "stage1_nodes": 0})
     else:
-        limit = max(deadline - t0, 1e-3)
+        # 15% of the time left is kept for a local-search descent should HiGHS stop on time
+        left = max(deadline - time.perf_counter(), 1e-3)
         res1 = milp(np.ones(m), constraints=[cover, *extra], integrality=integrality,
-                    bounds=bounds, options={"time_limit": limit, "disp": False})
+                    bounds=bounds, options={"time_limit": 0.85 * left, "disp": False})
         stats.update({"stage1_status": res1.message,
                       "stage1_nodes": int(getattr(res1, "mip_node_count", 0) or 0)})
         optimal = res1.status == 0
@@ -358,8 +359,19 @@ def _ilp_block(a: np.ndarray, rank: np.ndarray, deadline: float,
             if int(xg.sum()) < k or not is_feasible(a, x):
                 x, k = xg, int(xg.sum())
                 stats["incumbent"] = "greedy"
-            if bound is not None and np.isfinite(bound) and np.ceil(bound - 1e-6) >= k:
-                optimal = True   # HiGHS stopped on time with the bound already at the count
+            floor = max(cut_bound, int(np.ceil(bound - 1e-6))
+                        if bound is not None and np.isfinite(bound) else 0)
+            # descent: a cover with one ARR fewer, while the time lasts (dense covers: HiGHS's
+            # incumbent is often 1-2 ARRs above what a local search finds)
+            while k - 1 >= max(floor, 1) and time.perf_counter() < deadline:
+                xl = cover_of_size(a, k - 1, steps=1500, seed=k, deadline=deadline)
+                if xl is None:
+                    break
+                x = _complete_and_prune(a, rank, xl)
+                k = int(x.sum())
+                stats["incumbent"] = "local search"
+            if floor >= k:
+                optimal = True   # stopped on time with the bound already at the count
     stats["stage1_s"] = time.perf_counter() - t0
     # the tie-break may not cost more than the count did (at least 0.5 s), within the limit
     remaining = min(deadline - time.perf_counter(), max(0.5, stats["stage1_s"]))
@@ -367,8 +379,9 @@ def _ilp_block(a: np.ndarray, rank: np.ndarray, deadline: float,
     if remaining > 0 and m > 1:
         weights = (rank - rank.min() + 1).astype(float)
         count = LinearConstraint(np.ones((1, m)), lb=-np.inf, ub=float(k))
-        res2 = milp(weights, constraints=[cover, count], integrality=integrality, bounds=bounds,
-                    options={"time_limit": remaining, "disp": False, "mip_rel_gap": 0.0})
+        res2 = milp(weights, constraints=[cover, count, *extra], integrality=integrality,
+                    bounds=bounds, options={"time_limit": remaining, "disp": False,
+                                            "mip_rel_gap": 0.0})
         stats["stage2_status"] = res2.message
         if res2.x is not None:
             x2 = np.round(res2.x).astype(bool)

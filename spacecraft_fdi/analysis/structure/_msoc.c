@@ -8,7 +8,7 @@
  * mso.py falls back to the pure-Python search when it is missing or the block is too large.
  *
  * search(incidence, limit[, ids]) -> (masks, nodes): incidence = per equation the bitmask of
- * its unknowns (a PSO structure, every equation in M+); masks = MSO sets as equation bitmasks,
+ * its unknowns (<= 64 unknowns; the search runs on the overdetermined part M+); masks = MSO sets as equation bitmasks,
  * at most limit + 1 (the caller raises past limit), with local equation i as bit ids[i] when
  * ids (each 0..63) is given; nodes = search nodes visited.
  */
@@ -380,7 +380,6 @@ static PyObject *py_search(PyObject *self, PyObject *args)
         }
         Py_DECREF(f2);
     }
-    u64 all = n == MAXN ? ~(u64)0 : BIT(n) - 1;
     Py_BEGIN_ALLOW_THREADS
     signed char me[MAXN], mx[MAXN];
     memset(me, -1, sizeof me);
@@ -389,7 +388,14 @@ static PyObject *py_search(PyObject *self, PyObject *args)
         u64 vis = 0;
         augment(&S, e, me, mx, &vis);
     }
-    node(&S, all, all, me);
+    /* Any structure: search its overdetermined part M+ (reach of the unmatched equations). */
+    u64 unmatched = 0;
+    for (int e = 0; e < S.n; e++)
+        if (me[e] < 0)
+            unmatched |= BIT(e);
+    u64 plus = reach(&S, unmatched, mx);
+    if (plus)
+        node(&S, plus, plus, me);
     if (relabel && S.err != 2) {
         u64 tab[MAXN / 8][256];
         int nchunk = (S.n + 7) / 8;
@@ -432,8 +438,8 @@ static PyObject *py_search(PyObject *self, PyObject *args)
 
 static PyMethodDef methods[] = {
     {"search", py_search, METH_VARARGS,
-     "search(incidence, limit[, ids]) -> (MSO masks, search nodes) on a PSO structure of "
-     "<= 64 equations; ids relabels equation i as bit ids[i] (< 64)."},
+     "search(incidence, limit[, ids]) -> (MSO masks, search nodes) of a structure of <= 64 "
+     "equations and unknowns; ids relabels equation i as bit ids[i] (< 64)."},
     {NULL, NULL, 0, NULL},
 };
 

@@ -23,6 +23,19 @@ Three additions keep it fast (every step works on Python-int bitmasks):
 * **Classes without re-matching.** Class of an unmatched equation ``u``: ``u`` plus the
   matched equations that only ``u``'s fundamental circuit covers; removing it keeps the rest of
   the matching valid. Only matched equations covered by two or more circuits need a re-match.
+* **Dead branches settled at once.** A child must return the MSO sets containing its required
+  set ``S`` (the equations it may no longer remove). Proper subsets of a circuit are
+  independent, so when ``S`` is dependent the only candidate is ``S`` itself: the child is
+  replaced by "emit ``S`` if it is an MSO set" (:func:`_required_deficiency`, a few augmenting
+  paths inside ``S``). Most nodes of Krysander's search on dense random models are such dead
+  branches (85% on the benchmark's dense family). At redundancy 2 every child is an MSO set
+  and is emitted without a node.
+
+Engines. The same search exists twice: in C (``_msoc.c``, an optional extension built on
+install; 64-bit masks, so blocks of at most 64 equations and unknowns, where M+, components and
+search are one call) and here in Python (any size). ``engine="auto"`` (default) uses C wherever
+it applies, ``"python"`` forces this module's search, ``"native"`` refuses where C cannot run.
+Both return the same sets (test/test_structural_engines.py).
 
 Example:
     >>> inc = [0b01, 0b01, 0b11, 0b10]          # e0:{x0} e1:{x0} e2:{x0,x1} e3:{x1}
@@ -453,6 +466,16 @@ def _find(incidence: Sequence[int], equations: int | None, *, limit: int,
     if equations is None:
         equations = (1 << len(incidence)) - 1
     elems = [(i, incidence[i]) for i in bits(equations)]
+    if engine != "python" and _msoc is not None and 0 < len(elems) <= NATIVE_MAX_EQUATIONS:
+        # Small enough for one native call: M+, components and search all in C.
+        inc = _compress([vm for _, vm in elems])
+        ids = [i for i, _ in elems]
+        if max(inc).bit_length() <= 64:
+            out, nodes = _search(inc, limit, engine, ids)
+            if len(out) > limit:
+                raise AnalysisError(f"more than {limit} MSO sets; raise the limit "
+                                    "(limit=...) or analyse a smaller level")
+            return out, nodes
     composer = _Composer(len(incidence), limit, engine)
     out = composer.circuits(elems)
     if len(out) > limit:
