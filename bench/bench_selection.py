@@ -127,7 +127,8 @@ def _solver_comparison(*, seeds: range, limit: float) -> list[str]:
         cpsat = None
     out = ["", "### Solvers on the same programs (200 ARRs, count stage)", "",
            f"Each instance solved three ways with a {limit:g} s limit, same exact presolve: "
-           "**HiGHS** as before this change (no cuts); **HiGHS + cuts** (this change: the "
+           "**HiGHS** without the code cut (so no bound-size local search either; the descent "
+           "after a time-out runs in both); **HiGHS + cuts** (this change: the "
            "Sperner code cut, then a bound-size local search, HiGHS only if that fails); "
            f"**CP-SAT** ({cpsat or 'not installed: pip install ortools'}) with the same cut. "
            "Stage-1 seconds (the proven count; the tie-break stage comes after). `gap` = count "

@@ -152,3 +152,25 @@ def test_stamp_guard_votes_only_clusters():
     verdict, released = g.accept("c", 501)
     assert verdict == "segment" and [r[0] for r in released] == ["b", "c"]
     assert g.counts["time_jump"] == 3 and g.counts["segments"] == 1
+
+
+def test_stream_gaps_are_counted_and_shown_in_the_stream_diagnostics(cfg):
+    from spacecraft_fdi.ros.outputs import OutputBuilder
+
+    streams = _streams(duration=120.0)
+    st, v = streams["uv_sensor"]
+    keep = ~((st >= 50 * NS) & (st < 53 * NS))           # a 3 s hole: 30 samples
+    streams["uv_sensor"] = (st[keep], v[keep])
+    core = FdiCore(cfg)
+    outs = []
+    for s in interleave(streams):
+        outs += core.ingest(*s)
+    gaps = core.stream_gaps
+    assert gaps["uv_sensor"]["gaps"] == 1 and gaps["uv_sensor"]["missing_samples"] == 30
+    assert gaps["gyro"]["gaps"] == 0 and gaps["gyro"]["period_s"] == pytest.approx(0.1)
+    builder = OutputBuilder(core.residual_ids, dict(core.signature))
+    builder.stream_counters = lambda: core.stream_gaps
+    msg = builder.diagnostics_msg(outs[-1])
+    uv = next(s for s in msg.status if s.name.endswith("streams/uv_sensor"))
+    kv = {k.key: k.value for k in uv.values}
+    assert kv["gaps"] == "1" and kv["missing_samples"] == "30"

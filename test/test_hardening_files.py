@@ -23,6 +23,7 @@ from typing import Any
 import pytest
 
 from spacecraft_fdi.cli import main
+from spacecraft_fdi.detection.limits import load_limits
 from spacecraft_fdi.detection.thresholds import load_thresholds
 from spacecraft_fdi.errors import ConfigError, FdiError, ModelError, ScenarioError
 from spacecraft_fdi.model import load_model
@@ -40,8 +41,9 @@ READERS: list[tuple[Callable[[Path], Any], type[FdiError], Path]] = [
     (load_scenario, ScenarioError, config_path("scenarios", "case1.yaml")),
     (load_selection, ConfigError, config_path("selection.yaml")),
     (load_thresholds, ConfigError, config_path("thresholds.yaml")),
+    (load_limits, ConfigError, config_path("limits.yaml")),
 ]
-IDS = ["model", "scenario", "selection", "thresholds"]
+IDS = ["model", "scenario", "selection", "thresholds", "limits"]
 
 
 def _copy(src: Path, tmp_path: Path, extra: bytes = b"") -> Path:
@@ -138,6 +140,7 @@ def test_alias_bomb_in_a_scenario_description_is_refused_quickly(tmp_path, capsy
     ("a: &x 1\nb: [" + ", ".join(["*x"] * (MAX_YAML_ALIASES + 1)) + "]\n",
      rf"2:\d+: not valid YAML: more than {MAX_YAML_ALIASES} aliases \(alias bomb\?\)"),
     ("a: " + "[" * 70 + "]" * 70 + "\n", r"1:\d+: not valid YAML: nested deeper than 64 levels"),
+    ("a: 1\n__line__: 3\n", r"2:1: not valid YAML: key '__line__' is reserved \(line numbers\)"),
     ('a: "\x01"\n', r"1:5: not valid YAML: special characters are not allowed "
                     r"\(character #x0001\)"),
 ])
@@ -146,6 +149,25 @@ def test_hostile_yaml_structures_are_one_line_errors(tmp_path, text, message):
     path.write_text(text, encoding="utf-8")
     with pytest.raises(ConfigError, match=r"h\.yaml:" + message + "$"):
         read_yaml(path, error=ConfigError)
+
+
+def test_ros_params_files_get_the_same_checks(tmp_path):
+    from spacecraft_fdi.model.loader import check_params_files
+
+    good = config_path("fdi.yaml")
+    assert check_params_files(["fdi_node", "--ros-args", "--params-file", str(good), "-p",
+                               "x:=1"]) == [good]
+    assert check_params_files(["fdi_node", "--params-file", "ignored-outside-ros-args"]) == []
+    bad = tmp_path / "p.yaml"
+    bad.write_bytes(good.read_bytes() + b"# caf\xe9\n")
+    with pytest.raises(ConfigError, match=r"p\.yaml:\d+:6: not UTF-8: byte 0xe9"):
+        check_params_files(["n", "--ros-args", "--params-file", str(bad)])
+    dup = tmp_path / "d.yaml"
+    dup.write_text("fdi_node:\n  ros__parameters:\n    eval_rate_hz: 10.0\n"
+                   "    eval_rate_hz: 20.0\n", encoding="utf-8")
+    with pytest.raises(ConfigError, match=r"d\.yaml:4:5: not valid YAML: duplicate key "
+                                          r"'eval_rate_hz' \(first on line 3\)"):
+        check_params_files(["n", "--ros-args", f"--params-file={dup}"])
 
 
 def test_endless_or_huge_files_are_not_read_whole():

@@ -108,7 +108,7 @@ def _prepare(campaign: Campaign, out_dir: Path, resume: bool) -> set[str]:
             "configurations": [c.name for c in campaign.configurations]}
     meta_path = out_dir / META
     records = out_dir / RECORDS
-    if records.exists() and not resume:
+    if records.exists() and records.stat().st_size > 0 and not resume:
         raise CampaignError(f"{out_dir}: already holds campaign records ({RECORDS}); give "
                             "--resume to continue it or another --out")
     if resume and meta_path.is_file():

@@ -331,6 +331,7 @@ class FdiCore:
         self._guard = StampGuard(self._used, jump_ns=round(config.max_time_jump_s * _NS))
         self._adaptive = config.adaptive_thresholds and any(pipe.bank.nonlinear)
         self._last_out: FdiOutput | None = None
+        self._gaps: dict[str, list[int]] = {s: [0, 0] for s in STREAMS}
         self._last_preview: int | None = None
         self._monitors = pipe.make_monitors()
         self._mon_index: dict[str, list[tuple[int, str]]] = {}
@@ -350,6 +351,17 @@ class FdiCore:
         of a used stream whose sample for the tick was dropped: bridged by interpolation, or
         INVALID)."""
         return MappingProxyType({**self._stats, **self._guard.counts})
+
+    @property
+    def stream_gaps(self) -> Mapping[str, Mapping[str, float]]:
+        """Per stream: ``gaps`` (stamp intervals over 1.5 median periods), ``missing_samples``
+        (periods lost in them) and ``period_s`` (the current median period; 0 before two
+        samples), from the accepted samples' stamps."""
+        return MappingProxyType({
+            name: {"gaps": g[0], "missing_samples": g[1],
+                   "period_s": self._buffers[name].last_period / _NS
+                   if self._buffers[name].intervals else 0.0}
+            for name, g in self._gaps.items()})
 
     @property
     def signals(self) -> tuple[str, ...]:
@@ -404,7 +416,13 @@ class FdiCore:
         if not finite:
             self._stats["nan_samples"] += 1
         if buf.last_ns is not None:
-            buf.intervals.append(ns - buf.last_ns)
+            step = ns - buf.last_ns
+            if buf.intervals and 2 * step > 3 * buf.last_period:
+                # a gap in this stream's own sample sequence (stamps vs its median period)
+                g = self._gaps[buf.name]
+                g[0] += 1
+                g[1] += max(0, round(step / max(buf.last_period, 1)) - 1)
+            buf.intervals.append(step)
         iv = buf.intervals
         period = sorted(iv)[len(iv) // 2] if iv else self._stale_ns
         buf.last_ns = ns

@@ -15,13 +15,13 @@ Example:
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-from spacecraft_fdi.errors import ModelError
+from spacecraft_fdi.errors import ConfigError, ModelError
 from spacecraft_fdi.model.expr import (
     ExprSyntaxError,
     derivative_names,
@@ -99,6 +99,10 @@ class _LineLoader(yaml.SafeLoader):
                 if key_node.tag == "tag:yaml.org,2002:merge":
                     continue
                 key = self.construct_object(key_node, deep=True)
+                if key == _LINE:
+                    raise yaml.constructor.ConstructorError(
+                        None, None, f"key '{_LINE}' is reserved (line numbers)",
+                        key_node.start_mark)
                 try:
                     line = first.get(key)
                 except TypeError:
@@ -190,6 +194,31 @@ def read_yaml(path: Path, *, error: type[Exception] = ModelError) -> Any:
     except (RecursionError, MemoryError):
         raise error(f"{path}: not read: the document is nested too deeply or too large") \
             from None
+
+
+def check_params_files(argv: Sequence[str], *, error: type[Exception] = ConfigError) -> list[Path]:
+    """Read every ``--params-file PATH`` of a ROS command line with :func:`read_yaml`.
+
+    rcl parses params files itself (in C): a non-UTF-8 byte ends ``rclpy.init`` in a traceback
+    and a duplicate key keeps the last value silently. A node calls this on ``sys.argv`` before
+    ``rclpy.init`` so those files get the same one-line errors as every other file (ROS-free:
+    it only scans the arguments after ``--ros-args``, up to ``--``). Returns the paths checked.
+    """
+    paths: list[Path] = []
+    in_ros = False
+    args = list(argv)
+    for i, arg in enumerate(args):
+        if arg == "--ros-args":
+            in_ros = True
+        elif arg == "--":
+            in_ros = False
+        elif in_ros and arg == "--params-file" and i + 1 < len(args):
+            paths.append(Path(args[i + 1]))
+        elif in_ros and arg.startswith("--params-file="):
+            paths.append(Path(arg.split("=", 1)[1]))
+    for path in paths:
+        read_yaml(path, error=error)
+    return paths
 
 
 def strip_lines(value: Any) -> Any:

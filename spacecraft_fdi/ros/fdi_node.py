@@ -255,6 +255,7 @@ class FdiNode(LifecycleNode):
         self.builder = OutputBuilder(self.core.residual_ids, signature,
                                      diagnostics_period_s=self.values["diagnostics_period_s"],
                                      prefix=self.prefix)
+        self.builder.stream_counters = self._stream_gaps
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         for key, topic in self.topics.items():
             qos = reliable
@@ -367,9 +368,14 @@ class FdiNode(LifecycleNode):
         self.builder = OutputBuilder(self.core.residual_ids, signature,
                                      diagnostics_period_s=self.values["diagnostics_period_s"],
                                      prefix=self.prefix)
+        self.builder.stream_counters = self._stream_gaps
         self._newest_stamp = None
         self._all_stale = False
         self._last_stats = {}
+
+    def _stream_gaps(self) -> Mapping[str, Mapping[str, Any]]:
+        core = self.core
+        return core.stream_gaps if core is not None else {}
 
     # -- logging -------------------------------------------------------------------------------
     def _open_log(self) -> Any:

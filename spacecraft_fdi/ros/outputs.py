@@ -197,6 +197,9 @@ class OutputBuilder:
         self.residual_label = ",".join(self.residual_ids)
         self._last_diag_stamp: float | None = None
         self._last_levels: tuple[Any, ...] | None = None
+        self.stream_counters: Callable[[], Mapping[str, Mapping[str, Any]]] | None = None
+        """Per-stream counters shown in ``streams/<stream>`` (the node sets it to the
+        core's sample-gap counters, ``FdiCore.stream_gaps``)."""
 
     # -- arrays --------------------------------------------------------------------------------
     def _layout(self, array: Any) -> Any:
@@ -289,12 +292,14 @@ class OutputBuilder:
                 values=[KeyValue(key="value", value=_num(value)),
                         KeyValue(key="threshold", value=_num(thr)),
                         KeyValue(key="faults", value=",".join(self.signature[rid]))]))
+        counters = self.stream_counters() if self.stream_counters is not None else {}
         for stream in STREAMS:
             status = iso["streams"].get(stream, "OK")
+            kv = [KeyValue(key="status", value=status)]
+            kv += [KeyValue(key=k, value=_num(v)) for k, v in counters.get(stream, {}).items()]
             statuses.append(DiagnosticStatus(
                 level=level_of(status), name=f"{self.prefix}: streams/{stream}", message=status,
-                hardware_id=self.stream_hardware_ids.get(stream, ""),
-                values=[KeyValue(key="status", value=status)]))
+                hardware_id=self.stream_hardware_ids.get(stream, ""), values=kv))
         if iso["candidates"] or iso["diagnoses"]:
             level = DiagnosticStatus.ERROR
             message = "candidates: " + (" | ".join(",".join(g) for g in iso["candidates"])
