@@ -370,3 +370,20 @@ def test_select_refuses_the_package_config_directory_without_install_default(
     assert main(["select", "--mode", "paper", "--criterion", "strong",
                  "--install-default"]) == 0
     assert load_selection(fake_pkg / "selection.yaml") == load_selection()
+
+
+@pytest.mark.parametrize("node", ["fdi_node", "sim_node"])
+@pytest.mark.parametrize("content,message", [
+    (b"/**:\n  ros__parameters:\n    log_path: caf\xe9\n", r"not UTF-8: byte 0xe9"),
+    (b"/**:\n  ros__parameters:\n    latch: true\n    latch: false\n",
+     r"duplicate key 'latch'"),
+])
+def test_nodes_check_their_params_files_before_rcl(tmp_path, capsys, node, content, message):
+    import importlib
+
+    params = tmp_path / "p.yaml"
+    params.write_bytes(content)
+    mod = importlib.import_module(f"spacecraft_fdi.ros.{node}")
+    assert mod.main([node, "--ros-args", "--params-file", str(params)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"{node}: error: ") and re.search(message, err)

@@ -186,6 +186,13 @@ class SimNode(Node):
 
 def main(args: Sequence[str] | None = None) -> int:
     """Entry point (``ros2 run spacecraft_fdi sim_node``); returns the exit code."""
+    from spacecraft_fdi.model.loader import check_params_files
+
+    try:   # rcl parses params files in C: check them first for one-line errors
+        check_params_files(list(args) if args is not None else sys.argv)
+    except FdiError as exc:
+        print(f"sim_node: error: {exc}", file=sys.stderr, flush=True)
+        return 2
     rclpy.init(args=list(args) if args is not None else sys.argv,
                signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
