@@ -14,6 +14,7 @@
   <!-- Every key is checked against ros/rosdistro: test/data/rosdep_keys.yaml names the file and
        commit (test/test_rosdep_keys.py). `mcap` (Python) has no rosdep key: pip install it
        (README, "Building and running on a ROS 2 Jazzy install"). -->
+  <build_depend>python3-dev</build_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """ament_python package setup: the single list of pip dependencies lives here (extras).
 
 On a ROS 2 install, colcon builds this with the ROS-provided rclpy and message packages and the

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Benchmark: the paper's method (paper and complete modes) on the packaged model.
 
 Times ``spacecraft_fdi.analysis.analyze`` (restriction to the level, Steps 1-5, isolability) on

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Benchmark: campaign throughput on dask.distributed, speedup 2 vs 1 worker, standard campaign.
 
 Default (``python bench/bench_campaign.py``): a reduced standard campaign (the packaged

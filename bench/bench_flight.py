@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Flight-grade diagnosis goals (issue 11), measured on the packaged configuration.
 
 Each run: simulate in memory, run the batch engine (same outputs as the streaming core), read

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Lossless live run: how many samples fdi_node receives (and logs) of what sim_node publishes.
 
 The documented lossless setup (README, docs/ros.md): reliable QoS on the sensor topics at both

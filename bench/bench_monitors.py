@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Benchmark: channel monitors (issue 11 part 2) and multiple-fault diagnosis (part 3).
 
 Monitors, on synthetic channels with the noise of ``config/sim.yaml`` (gyro ARW 1e-7 rad/sqrt(s)

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """fdi_node benchmark: end-to-end latency over DDS and CPU use at 10, 100 and 1000 Hz input.
 
 Latency: this process publishes one sample per stream per step (gyro last: its stamp completes

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Benchmark: offline replay throughput (streaming FdiCore and batch), and the diagnosis table.
 
 For a 2000 s packaged case at 10 Hz (4 streams, 80 000 samples, 20 000 ticks): write the MCAP

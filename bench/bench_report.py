@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Benchmark: the whole report (``spacecraft-fdi report``) on the packaged model and five cases.
 
 Builds the report into a temporary directory (packaged model, every packaged case, their own

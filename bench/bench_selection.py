@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Benchmark ARR selection: exact ILP (HiGHS) against the paper's BPSO and a greedy baseline.
 
 Usage::

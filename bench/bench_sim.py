@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Simulator benchmark: a 2000 s scenario simulated, and simulated + written to MCAP.
 
 Runs ``simulate()`` (arrays only) and ``write_sim_bag()`` (what ``spacecraft-fdi simulate``

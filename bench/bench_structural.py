@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Benchmark: native structural analysis against the Fault Diagnosis Toolbox (FDT), same run.
 
 Cases: k = 1, 2, 3, 5, 10 independent copies of the packaged spacecraft model (system level,

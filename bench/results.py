@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Shared by the bench scripts: replace one section of bench/RESULTS.md, keeping the others."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Launch sim_node and fdi_node with the packaged params files (a ROS 2 Jazzy install).
 
     ros2 launch spacecraft_fdi fdi_demo.launch.py scenario:=case3 real_time_factor:=20.0 \

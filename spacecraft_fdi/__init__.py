@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """spacecraft_fdi: onboard fault detection and isolation for a deep-space spacecraft.
 
 The core (``model``, ``analysis``, ``selection``, ``residuals``, ``detection``, ``sim``) never

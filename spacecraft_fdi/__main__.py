@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """``python -m spacecraft_fdi`` runs the command line."""
 
 import sys

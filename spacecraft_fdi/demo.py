@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The README demo: offline analysis, a simulated fault case over ROS 2, the report.
 
 First prints the offline analysis of the packaged model (the paper's method and the structural

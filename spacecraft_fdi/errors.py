@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Exceptions raised by spacecraft_fdi.
 
 Every exception subclasses :class:`FdiError` and a builtin, so callers can catch either the

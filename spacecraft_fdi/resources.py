@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Where the package's data (config/, launch/, package.xml) lives, installed or in a source tree.
 
 Lookup order: the source tree next to this package (a checkout or an editable pip install), then

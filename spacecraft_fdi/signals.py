@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Names shared by the simulator, the FDI core and the ROS adapters (no ROS imports).
 
 A *stream* is one sensor or command topic; its values map, in order, to model signal names.

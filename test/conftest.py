@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Test hygiene shared by every test, ROS tests especially.
 
 * ``ROS_LOG_DIR`` in a temp dir, ``AMENT_PREFIX_PATH`` = the venv (for message definitions and

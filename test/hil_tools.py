@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Helpers of the node and HIL tests: node processes, a listening test node, log reading.
 
 Real processes over real DDS (the session's private ROS_DOMAIN_ID from conftest); every wait

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The paper's eight ARRs (eq. 11 and its signature table), shared by the selection tests."""
 
 from __future__ import annotations

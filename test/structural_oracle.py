@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The Fault Diagnosis Toolbox (FDT) as the oracle of the structural tests.
 
 The FDT model is built here straight from the model's sympy equations (not from

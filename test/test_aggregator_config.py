@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """config/diagnostic_aggregator.yaml: a valid aggregator params file that groups every status
 fdi_node publishes into exactly one of Components / Residuals / Streams / Node.
 

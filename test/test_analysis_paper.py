@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The paper's method on the packaged model: published lists (paper mode), complete mode, CLI."""
 
 from __future__ import annotations

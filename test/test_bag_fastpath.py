@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Fast CDR encoders/decoders and the fast MCAP chunk reader against the generic paths.
 
 * encoders (:mod:`spacecraft_fdi.bag.cdr`, ``simbag.fast_encoders``) give the bytes of the

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Campaign engine: LocalCluster = serial record for record, resume, failures recorded, outputs.
 
 Kept tiny (2 shared cores): 300 s runs, onset 100 s. The packaged smoke campaign runs once

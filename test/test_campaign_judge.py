@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Judging one run's replay summary: detection, ambiguity groups, diagnoses (issue 11 keys),
 false-alarm events, strict JSON records. Synthetic summaries; the real pipelines' analysis."""
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Campaign files: one-line errors naming file, entry and field; expansion; packaged files."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Bad input on the command line: one clear line naming what is at fault, exit code 2."""
 
 from __future__ import annotations

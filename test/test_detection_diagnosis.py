@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Multiple-fault diagnosis: minimal hitting sets (against brute force), ranking with monitor
 evidence, consistency with today's single-fault isolator on the paper's ARRs."""
 

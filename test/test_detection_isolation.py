@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Isolation against the paper's signature: candidates, ambiguity groups, exoneration rules."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Signal-level channel monitors: frozen, noise level, rail / flat top, range; streaming ==
 vectorised; calibration and the file form; bad settings refused."""
 

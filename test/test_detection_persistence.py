@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Persistence state machine: N on, M off, latch, STALE/INVALID freeze the counters."""
 
 from __future__ import annotations

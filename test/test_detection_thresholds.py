@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Thresholds: calibration method, file round trip, bad files, the calibrate command."""
 
 from __future__ import annotations

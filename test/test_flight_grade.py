@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Flight-grade diagnosis (issue 11): slow, frozen, noisy and concurrent faults, closed-loop
 transients, fault estimates; batch == streaming on each new scenario; bad options refused.
 

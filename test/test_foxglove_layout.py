@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """config/foxglove/spacecraft_fdi.json: a valid Foxglove layout whose panels read the topics
 and fields fdi_node (and ``replay --out``) publish, in the packaged selection's residual order.
 

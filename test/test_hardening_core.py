@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Hardening of the core (issue 16, findings 1, 3, 4): stamps that jump, absurd values, and
 non-finite values must not hang the core, grow its memory, poison the filters or raise false
 alarms; the batch engine does the same as the streaming one on each."""

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Issue 16, files and inputs: broken, hostile or absurd files and options get one-line errors.
 
 Every YAML reader (model, scenario, simulator configuration, selection, thresholds) goes through

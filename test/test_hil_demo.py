@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The README demo (``python -m spacecraft_fdi.demo``) end to end, on the short case3 run."""
 
 from __future__ import annotations

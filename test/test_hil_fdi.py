@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Hardware-in-the-loop style tests: sim_node and fdi_node as separate processes over real DDS.
 
 The simulator runs faster than real time (x20) on shortened scenarios written in ``tmp_path``:

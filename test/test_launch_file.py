@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """launch/fdi_demo.launch.py: compiles, names declared executables and existing params files.
 
 ``launch``/``launch_ros`` are not installable in the venv, so the file is checked statically

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The model file format (docs/model-format.md): loading, validation messages, levels."""
 
 from __future__ import annotations

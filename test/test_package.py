@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The package as users install it: metadata, LICENSE, CLI entry, colcon build, ROS-free core.
 
 Runs in the project venv and under ``colcon test`` on a ROS install alike: executables are
@@ -126,6 +127,15 @@ def test_license_file_is_the_apache_2_text_package_xml_declares():
     root = ET.parse(ROOT / "package.xml").getroot()
     assert [e.text for e in root.findall("license")] == ["Apache-2.0"]
     assert re.search(r'license="Apache-2.0"', (ROOT / "setup.py").read_text())
+
+
+def test_every_python_source_carries_the_spdx_license_identifier():
+    files = [p for d in ("spacecraft_fdi", "test", "bench", "launch")
+             for p in (ROOT / d).rglob("*.py")] + [ROOT / "setup.py"]
+    missing = [str(p.relative_to(ROOT)) for p in files
+               if "# SPDX-License-Identifier: Apache-2.0" not in
+               p.read_text(encoding="utf-8").splitlines()[:2]]
+    assert not missing, missing
 
 
 def test_pytest_config_serves_colcon_test():

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """FdiCore: stream alignment, interleaving independence, NaN/out-of-order/stale policy,
 streaming == batch."""
 

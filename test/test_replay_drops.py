@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """FdiCore and the batch engine with dropped samples (the best-effort DDS case): interpolation
 across short gaps, INVALID then STALE when a stream stops, identical numbers in both engines,
 no false alarm, faults still detected and isolated (``docs/residuals.md`` §3)."""

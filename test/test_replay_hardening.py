@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Replay of broken, edited and odd bags (issue 16, item 7; ``docs/fault-catalogue.md``).
 
 Every bag here is built in the test: simulator samples -> ``sample_to_msg`` -> rclpy

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """End-to-end acceptance on the packaged scenarios (simulated in-process, and through MCAP)."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The report built once (packaged model, case1 over 1100 s): files, figures, numbers vs the CLI.
 
 Every number of the report's tables is in report.json; these tests run ``analyze``, ``select``

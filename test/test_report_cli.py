@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """``spacecraft-fdi report``: errors on bad input, and a quick run without fault cases."""
 
 from __future__ import annotations

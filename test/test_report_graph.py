@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The report's digraph layout, name typesetting and Markdown/HTML document model."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Compiled residuals: batch == streaming, filter accuracy, NaN does not poison."""
 
 from __future__ import annotations

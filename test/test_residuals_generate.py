@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Residuals generated from the model equal the paper's eq. 11 (up to sign and scale)."""
 
 from __future__ import annotations

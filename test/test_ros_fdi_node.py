@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """fdi_node as a real process over DDS: parameters, inputs faults, logging and signals."""
 
 from __future__ import annotations

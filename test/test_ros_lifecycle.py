@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """fdi_node as a managed (lifecycle) node: transitions driven from another process.
 
 fdi_node runs as a child process with ``autostart:=false``; this test process is the lifecycle

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """fdi_node's MCAP log as rosbag2 records it (issue 13) and as a lossless, safe log (issue 16).
 
 Real rclpy over DDS (fdi_node and sim_node as processes), real MCAP files read back with the

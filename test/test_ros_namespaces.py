@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Two fdi_nodes in different namespaces: relative outputs, remapping, ``/**`` params files and
 distinct diagnostics names (separate processes over real DDS)."""
 

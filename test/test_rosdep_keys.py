@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """package.xml names only real rosdep keys, and declares everything the sources import.
 
 ``test/data/rosdep_keys.yaml`` is the record: each key with the ros/rosdistro file and commit it

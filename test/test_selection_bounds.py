@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """ILP lower bounds (Sperner-type code cuts), the bound-size local search and the reported gap."""
 
 from __future__ import annotations

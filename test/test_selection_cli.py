@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """``spacecraft-fdi select``: JSON keys, the selection file it writes, and its round trip."""
 
 from __future__ import annotations

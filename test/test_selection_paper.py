@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """ARR selection on the paper's eight ARRs: optimum 6, tie-break, matrices, errors."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """ARR selection on seeded random signature matrices: exactness, ILP never worse, checks."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The ``strong`` selection criterion: keep every pair the full set isolates robustly.
 
 A quiet residual rules a fault out only if the fault enters it directly or through its

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """MCAP bags: our writer read back by rosbags (independent reader), our reader on rosbags'
 bags, rotation, idempotent close, truncated files; conversions both ways."""
 

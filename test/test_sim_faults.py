@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Fault injection: each type changes exactly its target from start until end; determinism."""
 
 from __future__ import annotations

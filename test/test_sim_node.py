@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """sim_node in its own process, publishing over DDS to a subscriber in this process."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Simulator physics: momentum conservation and exchange, model equations on noise-free data."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Scenario and simulator configuration files: packaged ones load, bad ones raise clearly."""
 
 from __future__ import annotations

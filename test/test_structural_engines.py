@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """MSO search engines: the C extension and the pure-Python search find the same sets (and FDT's).
 
 The default (``auto``) engine is the native one wherever it applies, so the FDT comparisons in

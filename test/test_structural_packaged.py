@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Structural analysis of the packaged model, against FDT and the facts of METHOD.md section 6."""
 
 from __future__ import annotations

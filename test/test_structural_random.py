@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Structural analysis against FDT on seeded random models and on composed models."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Sensor placement against FDT's SensorPlacementIsolability/Detectability, and its CLI."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Diagnosability analysis of a model: the paper's method (paper, complete) and structural.
 
 Example:

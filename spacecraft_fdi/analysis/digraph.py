@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The paper's weighted directed graph G = (V, E, W) of a model (METHOD.md §1).
 
 Vertices are the model's signals and faults (parameters are not vertices). Every equation ``Ck``

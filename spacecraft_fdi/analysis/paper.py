@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The paper's diagnosability method on the weighted digraph: labels, AR nodes, ARRs, Step 5.
 
 Definitions and steps of Liu et al. (2019), as read in METHOD.md §2-§3 and docs/paper-method.md:

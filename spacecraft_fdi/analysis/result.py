@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Result objects shared by every analysis mode (paper, complete, structural).
 
 :class:`Arr` is one analytical-redundancy relation as a set of model equations; residual

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Fault-signature matrix, detectability and (directional) isolability of an ARR set.
 
 These are the criteria every mode shares once it has its ARRs:

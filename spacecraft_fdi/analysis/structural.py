@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Structural analysis: DM decomposition, MSO sets, causality, detectability, isolability.
 
 The established structural method (Krysander, Aslund, Nyberg; Frisk et al.; the Fault Diagnosis

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """MCAP bags in the rosbag2 profile: writer, reader, complete ros2msg schemas (ROS adapter).
 
 Example:

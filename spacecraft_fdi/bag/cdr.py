@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Fast CDR (little-endian, XCDR1 as rmw_fastrtps writes it) for the fixed sensor types.
 
 The generic path is ``rclpy.serialization`` (:func:`spacecraft_fdi.bag.serialize`,

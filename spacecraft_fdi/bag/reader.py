@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Read rosbag2 MCAP bags (ours, ``ros2 bag record`` or ``rosbags``) into ROS 2 messages.
 
 ``read_bag`` accepts a ``.mcap`` file, a rosbag2 directory (its ``metadata.yaml`` file list, or

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Bags to stream samples: the adapter between rosbag2 MCAP files and the ROS-free replay.
 
 :func:`read_bag_checked` converts every sensor message exactly as ``fdi_node`` does

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Complete ros2msg schemas (rosbag2 style) and message classes for ROS 2 message types.
 
 A schema is the type's ``.msg`` text, then for every dependency (depth first, each once) a

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """rosbag2-compatible MCAP writer: profile ``ros2``, CDR messages, complete ros2msg schemas.
 
 * Messages are serialised with ``rclpy.serialization.serialize_message``; ``log_time`` =

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Monte Carlo campaigns: many simulated runs, replayed under several FDI configurations.
 
 ``spec`` (campaign file format, validation, the run list), ``run`` (one run: simulate in

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Campaign execution on dask.distributed: streaming records, resume, final tables.
 
 Layout of the output directory ``DIR``:

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Campaign figures (``DIR/figures/*.png``), read from the records and ``summary.json``.
 
 * ``detection_<config>.png``: detection probability against fault size, one panel per fault

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """One campaign run: simulate in memory, replay under every configuration, judge, make records.
 
 A task is one :class:`~spacecraft_fdi.campaign.spec.RunSpec`: the simulator runs once

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Campaign files: a declarative grid of simulated runs, validated into a flat list of runs.
 
 A campaign file (format in ``docs/campaigns.md``) declares the base run (duration, simulator

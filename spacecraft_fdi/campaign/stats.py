@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Campaign statistics: detection curves, delays, isolation, false-alarm rate, with 95 % bounds.
 
 Design notes:

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The ``spacecraft-fdi`` command line: one subcommand per module in this package.
 
 Each subcommand module defines ``register(subparsers)``, which adds its parser and sets

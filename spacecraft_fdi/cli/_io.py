@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Output and option helpers shared by the subcommands.
 
 Every writer turns an ``OSError`` at its write site (full disk, missing directory, permission)

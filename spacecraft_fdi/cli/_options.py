@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Command-line options shared by ``replay`` and ``calibrate`` (FdiConfig from arguments).
 
 Defaults are not repeated here: an option left out keeps :class:`FdiConfig`'s default, the

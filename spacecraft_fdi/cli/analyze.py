@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """``spacecraft-fdi analyze``: diagnosability analysis of a model, as tables or JSON.
 
 Example:

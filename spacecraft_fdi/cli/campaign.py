@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """``spacecraft-fdi campaign``: run a Monte Carlo campaign file on dask.distributed.
 
 Example:

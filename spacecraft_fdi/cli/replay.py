@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """``spacecraft-fdi replay``: run the FDI core over a recorded MCAP bag, print a summary."""
 
 from __future__ import annotations

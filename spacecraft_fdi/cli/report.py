@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """``spacecraft-fdi report``: the paper's figures and tables, regenerated and extended.
 
 Example:

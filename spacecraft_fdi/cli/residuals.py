@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """``spacecraft-fdi residuals``: print the residuals generated from the model for an ARR set."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """``spacecraft-fdi select``: the fewest ARRs with the full set's detectability and isolability.
 
 Runs the analysis (``paper``, ``complete`` or ``structural`` mode), selects ARRs (exact ILP by

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """``spacecraft-fdi sensors``: minimal sets of extra measurements for full diagnosability.
 
 Example:

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """``spacecraft-fdi simulate``: run a scenario and write a rosbag2 MCAP (what sim_node
 publishes, plus ground truth on /truth/*)."""
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Detection and isolation: thresholds (calibration), persistence, signature-based isolation."""
 
 from __future__ import annotations

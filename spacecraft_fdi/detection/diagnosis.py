@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Multiple-fault diagnosis: minimal hitting sets of conflicts, ranked, with their evidence.
 
 Consistency-based diagnosis (Reiter, "A theory of diagnosis from first principles", AI 32,

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Isolation: compare fired and quiet residuals with the fault-signature matrix.
 
 Single-fault reasoning over an *episode* (from the first residual reaching FAULT until every

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The limits file: per-signal plausibility ranges and signal-level monitor settings.
 
 A sample outside its signal's plausibility range is not a measurement: it is INVALID for the

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Signal-level monitoring of every sensor channel (frozen, noise level, rail, range).
 
 Residuals see a fault only through the model: a sensor frozen at its last value while the

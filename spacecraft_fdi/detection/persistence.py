@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Persistence (debouncing) of threshold exceedances, one state machine per residual.
 
 States (``spacecraft_fdi.fdi.core.STATES``):

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Sequential change detection on residuals: block CUSUM and the long-horizon window test.
 
 The threshold + persistence test (:mod:`.persistence`) sees a fault once one filtered residual

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Residual thresholds: the file format and the calibration method.
 
 Method (``spacecraft-fdi calibrate``): run the compiled residuals over nominal recordings, drop

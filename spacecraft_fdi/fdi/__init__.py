@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The FDI core shared by the live node and offline replay (no ROS imports).
 
 Example:

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Whole-recording evaluation: the same alignment, filters and detection as ``FdiCore``, batch.
 
 :func:`run_streaming` feeds samples one by one through :class:`FdiCore` (what the node does);

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Calibrate thresholds: residuals over nominal recordings -> :class:`Thresholds`.
 
 A recording is a bag path, or ``("sim", scenario, seed, duration)`` simulated in-process with

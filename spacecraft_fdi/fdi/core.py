@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """``FdiCore``: stream alignment + residuals + detection + isolation, one code path.
 
 The live ``fdi_node`` and offline ``replay`` both feed raw samples ``(stream, stamp_s, values)``

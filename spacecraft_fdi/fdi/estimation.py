@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Fault identification: size and shape of each fault of the best diagnosis, from the residuals.
 
 A residual generated from the model responds to a fault ``f`` through its fault expression

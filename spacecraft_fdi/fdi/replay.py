@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Offline replay: run :class:`FdiCore` over recorded stream samples, as fast as it can.
 
 ROS-free: the samples come from :func:`spacecraft_fdi.bag.samples.read_bag_samples` (our bags,

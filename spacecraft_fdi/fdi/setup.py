@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Build what ``FdiCore`` runs: ARR set -> residuals -> compiled bank, thresholds, detector.
 
 Example:

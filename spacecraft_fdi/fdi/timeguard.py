@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Stamp guard: which samples enter the alignment, and where a new segment starts.
 
 One bad stamp must not make the core evaluate a tick per period across the gap it opens (one

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The declarative system model: file format, parser, validated model objects.
 
 Example:

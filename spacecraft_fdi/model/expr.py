@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The model's expression language: parsed with a whitelist, never evaluated as Python.
 
 An equation is one equality ``left = right`` of arithmetic on numbers and names:

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Load and validate model files (format: ``docs/model-format.md``).
 
 Every problem raises :class:`~spacecraft_fdi.errors.ModelError` naming the file, the line and

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Model objects: frozen dataclasses for equations and the system model.
 
 A :class:`Model` is what a model file (``docs/model-format.md``) describes: numeric parameters,

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The report: the paper's figures and tables regenerated and extended (``spacecraft-fdi report``).
 
 :func:`build_report` writes ``report.md``, ``report.html``, ``report.json`` and ``figures/*.png``

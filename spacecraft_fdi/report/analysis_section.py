@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Report sections on the offline analysis: digraph, node labels, ARRs, signatures, diagnosability.
 
 Every number comes from :func:`spacecraft_fdi.analysis.analyze` (paper, complete and structural

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Build the whole report: ``report.md``, ``report.html``, ``report.json`` and ``figures/*.png``.
 
 Each section calls the real APIs of the package (analysis, selection, sensor placement,

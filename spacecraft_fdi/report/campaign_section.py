@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Report section "Monte Carlo campaign" (``spacecraft-fdi report --campaign DIR``).
 
 Reads what ``spacecraft-fdi campaign`` wrote into ``DIR`` (``summary.json``, ``figures/*.png``)

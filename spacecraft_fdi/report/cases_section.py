@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Report section on the fault cases: residual plots (paper Figs. 2-6) and detection tables.
 
 For each case the simulator runs the scenario and the nominal scenario with the same seed and

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """A small document model rendered to both Markdown and HTML (no third-party renderer).
 
 The report is built as a list of blocks (headings, paragraphs, tables, figures, notes); the same

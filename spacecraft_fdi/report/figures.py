@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Matrix and bar figures of the report: fault-signature matrices, directional isolability.
 
 Every function writes one PNG (matplotlib, Agg backend) and returns its path. Colours are

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The weighted directed graph of a model (the paper's Fig. 1), laid out by subsystem.
 
 Layout (model-agnostic, deterministic):

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Typeset model names for figures: ``theta_u`` -> ``$\\theta_{u}$``, ``f_w1`` -> ``$f_{w1}$``.
 
 Rules (model-agnostic): a trailing ``_hat`` puts a hat on the base; ``base_sub`` makes ``sub`` a

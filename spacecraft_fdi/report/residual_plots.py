@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Residual plots of a fault case in the style of the paper's Figs. 2-6.
 
 One panel per residual: the faulty run solid, the nominal run of the same seed dashed (drawn

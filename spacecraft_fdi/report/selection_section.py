@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Report section on ARR selection: exact ILP against the paper's BPSO and a greedy baseline.
 
 Numbers come from :func:`spacecraft_fdi.selection.select.select_arrs` with its defaults (the

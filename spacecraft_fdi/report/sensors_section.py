@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Report section on sensor placement: minimal sets of extra measurements (``sensors``).
 
 Numbers come from :func:`spacecraft_fdi.sensors.place_sensors` (the call ``spacecraft-fdi

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Residuals generated from the model and ARR equation sets, compiled to numeric evaluators.
 
 * :mod:`~spacecraft_fdi.residuals.generate`: sympy derivation (no ARR formula in code).

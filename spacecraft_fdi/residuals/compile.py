@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Compile generated residuals into one numeric evaluator, run batch or streaming.
 
 Every known signal a residual reads goes through the same state-variable filter (SVF): the

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Residual generation: turn an ARR (a set of model equations) into one residual expression.
 
 For an ARR with equations E and unknowns X (|E| = |X| + 1, or more equations than needed):

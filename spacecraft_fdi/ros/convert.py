@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Stream samples <-> ROS 2 messages (both directions; strict on the way in).
 
 ========== ====================== ================================================ ==========

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """``fdi_node``: the onboard FDI as a managed (lifecycle) ROS 2 node, feeding the same FdiCore
 as replay.
 

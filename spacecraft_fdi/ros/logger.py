@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """MCAP logging of a live node on top of :class:`spacecraft_fdi.bag.BagWriter`.
 
 :class:`McapLogger` adds to the bag writer what a long-running process needs:

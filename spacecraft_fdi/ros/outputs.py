@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """FdiOutput -> standard ROS 2 messages, shared by ``fdi_node`` and ``replay --out``.
 
 One :class:`OutputBuilder` turns each :class:`~spacecraft_fdi.fdi.core.FdiOutput` (one

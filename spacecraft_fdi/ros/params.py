@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """fdi_node parameters: one table of names, defaults, descriptors (ranges, units, read-only).
 
 The table drives the node's ``declare_parameter`` calls, the params file ``config/fdi.yaml``

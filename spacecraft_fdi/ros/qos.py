@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """QoS profiles shared by the nodes.
 
 Lossless input (issue 16): a *reliable* subscription whose KEEP_LAST history fills up while

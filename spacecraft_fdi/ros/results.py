@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """``replay --out RESULTS.mcap``: FDI outputs as the live node publishes them, into an MCAP.
 
 The same :class:`~spacecraft_fdi.ros.outputs.OutputBuilder` as ``fdi_node`` builds the messages,

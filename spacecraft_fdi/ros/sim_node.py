@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """``sim_node``: publishes the simulator's samples live, at the sensor rates.
 
 Same code path and samples as ``spacecraft-fdi simulate`` (the :class:`Simulator` event

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Write a simulation to a rosbag2 MCAP: exactly the samples sim_node publishes, plus truth.
 
 Hot path: the sensor streams and the numeric truth streams are encoded straight from the

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """ARR selection (paper §2.3): the fewest ARRs with the same detectability and isolability.
 
 Example:

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The covering program of ARR selection (paper §2.3): H, M1, M2, M3.
 
 H is the fault-signature matrix (ARRs x faults, 1 where an ARR is sensitive to a fault) and

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The selection file: which ARRs the online side evaluates (``config/selection.yaml``).
 
 ``spacecraft-fdi select`` writes it; ``fdi_node``, ``replay`` and ``calibrate`` read it. It is

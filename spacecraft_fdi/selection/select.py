@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Select the fewest ARRs that keep detectability and isolability (paper §2.3).
 
 Example:

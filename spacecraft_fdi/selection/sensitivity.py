@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Strong-sensitivity matrix S of an ARR set: which faults a quiet residual can rule out.
 
 For the ``strong`` selection criterion (:func:`spacecraft_fdi.selection.select_arrs`). Each ARR's

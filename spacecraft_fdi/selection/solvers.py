@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Solvers of the covering program ``min sum(x)  s.t.  A x >= 1,  x in {0,1}^m``.
 
 ``A`` is a 0/1 matrix (rows = requirements, columns = ARRs), e.g. the row-reduced ``M3`` of

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Seeded random ARR sets (random signature matrices) for tests and benchmarks.
 
 Example:

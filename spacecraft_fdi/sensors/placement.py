@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Minimal sets of additional measurements that make a model fully diagnosable.
 
 What is computed: the candidates are the model's unknown signals (not their derivatives). A new

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Spacecraft simulator (no ROS): dynamics, flight software, sensors, faults, scenarios.
 
 Example:

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Simulator configuration: ``config/sim.yaml`` -> :class:`SimConfig`.
 
 The physical and flight-software constants come from the model file the configuration names

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Simulation scenarios: ``{duration, seed, faults: [{target, type, start, end?, magnitude?}]}``.
 
 Packaged scenarios live in ``config/scenarios/NAME.yaml`` and are loaded by name.

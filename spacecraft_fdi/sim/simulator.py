@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The closed-loop spacecraft simulator: plant, flight software, sensors, fault injection.
 
 Plant (state wx wy wz, phi theta psi, hx hy hz) follows the model equations exactly:

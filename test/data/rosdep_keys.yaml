@@ -25,6 +25,9 @@ keys:
   # --- rosdep/python.yaml (each has an `ubuntu:` entry resolving to the apt package of the
   # same name on Noble) ---
   python3-numpy: {source: python, depend: exec, imports: [numpy]}
+  # Python headers for the optional C extension of the MSO search (without them the pure-Python
+  # search runs); `python3-dev: ubuntu: [python3-dev]` in rosdep/python.yaml.
+  python3-dev: {source: python, depend: build, imports: []}
   python3-scipy: {source: python, depend: exec, imports: [scipy]}
   python3-sympy: {source: python, depend: exec, imports: [sympy]}
   python3-networkx: {source: python, depend: exec, imports: [networkx]}

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Structural analysis internals: bipartite structure, matchings, DM, MSO sets, causality.
 
 The public entry points are in :mod:`spacecraft_fdi.analysis.structural`; these modules hold

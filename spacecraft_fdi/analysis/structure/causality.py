@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Can an MSO set be turned into a residual under derivative, integral or mixed causality?
 
 Definitions (Frisk, Bregon, Aslund, Krysander, Pulido, Biswas, "Diagnosability analysis

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Maximum matching and the Dulmage-Mendelsohn decomposition on bitmask structures.
 
 A structure here is a sequence ``incidence`` of bitmasks (equation i -> unknowns). A matching

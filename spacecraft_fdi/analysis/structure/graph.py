@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The bipartite structure of a model: equations x unknowns, faults and known signals per equation.
 
 Each derivative of an unknown signal ``x`` that a model equation uses is a new unknown

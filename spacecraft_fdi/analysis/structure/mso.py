@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """MSO enumeration: Krysander, Aslund and Nyberg's algorithm, made output-sensitive.
 
 An MSO (minimal structurally overdetermined) set is a minimal set of equations with more

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Composed and random models for tests and benchmarks (built through ``model_from_dict``).
 
 * :func:`copies`: k copies of a model with every signal, fault and equation renamed per copy
