@@ -401,9 +401,12 @@ def test_lean_writer_writes_the_same_file_as_the_mcap_library(tmp_path, monkeypa
                 bag.write_serialized(topic, msgtype, data, ns + 10)
         return path.read_bytes()
 
-    lean = write(tmp_path / "lean.mcap")
+    # same file name: the rosbag2 metadata record names the file
+    (tmp_path / "lean").mkdir()
+    (tmp_path / "plain").mkdir()
+    lean = write(tmp_path / "lean" / "log.mcap")
     monkeypatch.setattr(writer_module, "_LEAN", False)
-    plain = write(tmp_path / "plain.mcap")
+    plain = write(tmp_path / "plain" / "log.mcap")
     assert lean == plain
     with open(tmp_path / "x.mcap", "wb") as f:
         assert type(writer_module._make_writer(f)).__name__ == "_LeanWriter"

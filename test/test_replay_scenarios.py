@@ -125,6 +125,26 @@ def test_replay_of_an_mcap_through_the_cli(tmp_path, capsys, monkeypatch):
     assert np.allclose(ra, rb, rtol=0, atol=1e-9 * np.nanmax(np.abs(ra)), equal_nan=True)
 
 
+def test_replay_results_bag_offers_the_thresholds_transient_local(tmp_path):
+    """``replay --out`` writes what fdi_node would log: the latched thresholds channel says
+    transient-local, so a replayed results bag delivers them to a late subscriber."""
+    from rosbags.highlevel import AnyReader
+
+    from spacecraft_fdi.ros.simbag import write_sim_bag
+    from spacecraft_fdi.sim import Simulator, load_sim_config
+    from spacecraft_fdi.sim.scenario import scenario_from_dict
+
+    bag = tmp_path / "nom.mcap"
+    write_sim_bag(bag, Simulator(load_sim_config(), scenario_from_dict(
+        {"duration": 40.0, "seed": 3, "faults": []})))
+    out = tmp_path / "results.mcap"
+    assert main(["replay", str(bag), "--arrs", "paper", "--out", str(out)]) == 0
+    with AnyReader([out]) as reader:
+        qos = {c.topic: c.ext.offered_qos_profiles for c in reader.connections}
+    assert [q.durability.name for q in qos["/fdi/thresholds"]] == ["TRANSIENT_LOCAL"]
+    assert [q.durability.name for q in qos["/fdi/residuals"]] == ["VOLATILE"]
+
+
 def test_replay_rejects_a_bag_without_sensor_topics(tmp_path):
     from spacecraft_fdi.bag import BagWriter
     from spacecraft_fdi.bag.samples import read_bag_samples

@@ -53,7 +53,9 @@ class ResultsWriter:
         self._thresholds = tuple(float(t) for t in thresholds)
         self._bag = BagWriter(path, compression=compression)
         for key, topic in self.topics.items():
-            qos = sensor_qos_yaml(reliable=True, depth=1 if key == "thresholds" else 10)
+            # as fdi_node offers them: thresholds latched (transient local, depth 1)
+            qos = sensor_qos_yaml(reliable=True, depth=1 if key == "thresholds" else 10,
+                                  transient_local=key == "thresholds")
             self._bag.add_topic(topic, msgtype_of(OUTPUT_TYPES[key]), qos=qos)
         self.count = 0
         self._started = False
