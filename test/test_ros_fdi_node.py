@@ -239,9 +239,12 @@ def test_reliable_input_subscriptions(tmp_path, ros_env, feeder):
     node, log = _start(tmp_path, ros_env, feeder, qos_reliability="reliable", qos_depth=100)
     try:
         for topic in ("/gyro", "/uv_sensor", "/wheels", "/torque_cmd"):
-            infos = [i for i in feeder.node.get_subscriptions_info_by_topic(topic)
-                     if i.node_name == "fdi_node"]
-            assert [i.qos_profile.reliability for i in infos] == [ReliabilityPolicy.RELIABLE]
+            def infos(topic=topic):
+                return [i for i in feeder.node.get_subscriptions_info_by_topic(topic)
+                        if i.node_name == "fdi_node"]
+            # the graph cache of the feeder may lag the node's subscription: wait for it
+            feeder.spin_until(lambda: bool(infos()), 10, f"fdi_node's {topic} subscription")
+            assert [i.qos_profile.reliability for i in infos()] == [ReliabilityPolicy.RELIABLE]
         _publish_all(feeder, 0, 30)
         feeder.spin_until(lambda: any(r["stamp"] >= 2.0 for r in feeder.isolation), 30,
                           "outputs")
