@@ -75,7 +75,7 @@ def test_a_small_constant_gyro_bias_is_detected_and_isolated(pipe, target, fault
 
 @pytest.mark.parametrize("target,signal,fault", [("gyro1", "g1", "f1"),
                                                   ("uv_x", "phi_u", "f_phi"),
-                                                  ("wheel2", "varpi2", "f_w2")])
+                                                  ("wheel2", "varpi2", "f_w2.sensor")])
 def test_a_frozen_channel_is_named_within_10_s(pipe, target, signal, fault):
     s, _o, _s = _run(pipe, [{"target": target, "type": "stuck", "start": 300.0}],
                      duration=400.0)
@@ -84,6 +84,36 @@ def test_a_frozen_channel_is_named_within_10_s(pipe, target, signal, fault):
     assert 300.0 < frozen[0]["time"] <= 310.0
     assert s["diagnoses"][0]["faults"] == [fault]
     assert f"monitor:{signal}:FROZEN" in s["diagnoses"][0]["support"][fault]
+
+
+@pytest.mark.parametrize("target,signal,fault", [("gyro1", "g1", "f1"),
+                                                  ("wheel3", "varpi3", "f_w3.sensor")])
+def test_a_dropped_axis_is_named_within_10_s(pipe, target, signal, fault):
+    s, _o, _s = _run(pipe, [{"target": target, "type": "dropout", "start": 300.0}],
+                     duration=360.0)
+    lost = [a for a in s["monitor_alarms"] if a["signal"] == signal]
+    assert lost and lost[0]["verdict"] == "NO_DATA" and lost[0]["time"] - 300.0 <= 10.0
+    assert s["diagnoses"][0]["faults"] == [fault]
+
+
+@pytest.mark.parametrize("fault,expected,size", [
+    ({"type": "bias", "magnitude": 5.0}, "bias", 5.0),
+    ({"type": "drift", "magnitude": 0.05}, "drift", 0.05),
+])
+def test_a_tachometer_fault_is_the_wheel_sensor_not_its_friction(pipe, fault, expected, size):
+    """The paper's f_w1 is wheel 1's friction torque (ARR1 only); a tachometer fault moves
+    every residual reading varpi1 (ARR1 and ARR4): the sensor hypothesis f_w1.sensor."""
+    s, _o, _s = _run(pipe, [{"target": "wheel1", "start": 300.0, **fault}], duration=700.0)
+    assert s["candidates"] == [["f_w1.sensor"]]
+    est = s["estimates"]["f_w1.sensor"]
+    assert est["shape"] == expected and abs(est["value"] - size) <= 0.2 * size
+
+
+def test_sensor_hypotheses_only_where_the_model_lacks_them(pipe):
+    assert [f for f in pipe.faults if f.endswith(".sensor")] == [
+        "f_w1.sensor", "f_w2.sensor", "f_w3.sensor"]
+    assert pipe.signature["ARR4"] == ("f1", "f2", "f3", "f_w1.sensor")
+    assert pipe.sensitivity[("ARR4", "f_w1.sensor")] == "derivative"
 
 
 def test_a_noise_increase_names_the_gyro_even_where_residuals_cannot(pipe):

@@ -215,7 +215,8 @@ def judge(run: RunSpec, setup: FdiSetup, summary: Mapping[str, Any]) -> dict[str
         out["first_residual"] = after[0][1]
     groups = ambiguity_of(setup)
     true = [COMPONENTS[f.target][0] for f in run.faults]
-    closure = [groups.get(t, frozenset((t,))) for t in true]
+    # a unit's sensor hypothesis (``f_w1.sensor``, its measurement) names that unit too
+    closure = [groups.get(t, frozenset((t,))) | {t + ".sensor"} for t in true]
     allowed = frozenset().union(*closure)
     hits = bool(after) and all(bool(c & set(best)) for c in closure)
     out["correct_isolation"] = hits
@@ -230,7 +231,7 @@ def diagnosed_label(best: Sequence[str]) -> str:
     """Confusion-matrix column of a best diagnosis: a component, ``a+b``, or ``none``."""
     if not best:
         return "none"
-    return "+".join(sorted(FAULT_COMPONENT.get(f, f) for f in best))
+    return "+".join(sorted(FAULT_COMPONENT.get(f.split(".", 1)[0], f) for f in best))
 
 
 def execute_run(run: RunSpec, configurations: Sequence[FdiSetup], sim_config: str | None

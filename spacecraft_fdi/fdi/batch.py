@@ -297,6 +297,18 @@ def _monitor_alarms(pipe: Pipeline, streams: StreamArrays, ticks: np.ndarray,
             if d is None:
                 d = per_tick[k] = {}
             d[sig] = VERDICTS[int(v[k])]
+        if n_used:
+            # NO_DATA: the last frozen_samples consumed raw values all non-finite
+            fin = np.isfinite(col)
+            idx = np.arange(n_used)
+            last_f = np.maximum.accumulate(np.where(fin, idx, -1))
+            run = idx - last_f
+            lost = (j >= 0) & (run[np.maximum(j, 0)] >= settings.frozen_samples)
+            for k in np.flatnonzero(lost).tolist():
+                d = per_tick[k]
+                if d is None:
+                    d = per_tick[k] = {}
+                d[sig] = "NO_DATA"
     return [MappingProxyType(d) if d else empty for d in per_tick]
 
 

@@ -335,6 +335,10 @@ class FdiCore:
         self._gaps: dict[str, list[int]] = {s: [0, 0] for s in STREAMS}
         self._last_preview: int | None = None
         self._monitors = pipe.make_monitors()
+        # NO_DATA: a channel whose last frozen_samples raw values were all non-finite (a
+        # dropped axis inside a stream that still arrives) names its unit like a monitor
+        self._nodata = {m.signal: 0 for m in pipe.monitor_settings}
+        self._nodata_limit = {m.signal: m.frozen_samples for m in pipe.monitor_settings}
         self._mon_index: dict[str, list[tuple[int, str]]] = {}
         if self._monitors is not None:
             for sig in self._monitors.signals:
@@ -444,6 +448,7 @@ class FdiCore:
         self._next_tick = None
         self._runner = self._pipe.bank.stream()
         self._monitors = self._pipe.make_monitors()
+        self._nodata = dict.fromkeys(self._nodata, 0)
         n = len(self._held_list)
         self._held_list = [0.0] * n
         self._have_list = [False] * n
@@ -579,8 +584,11 @@ class FdiCore:
                 buf.current = pend.popleft()
                 if chans:
                     raw = buf.current[4]
+                    runs = self._nodata
                     for pos, sig in chans:
-                        mons.update(sig, raw[pos])  # type: ignore[union-attr]
+                        v = raw[pos]
+                        mons.update(sig, v)  # type: ignore[union-attr]
+                        runs[sig] = 0 if math.isfinite(v) else runs[sig] + 1
             cur = buf.current
             if cur is None or tick_ns - cur[0] > stale_ns:
                 stream_status[name] = "STALE"
@@ -671,9 +679,14 @@ class FdiCore:
             elif not warm[k] or (any_cold and any(cold_sig[i] for i in sigs)):
                 invalid_r[k] = True
         bounds = self._runner.bounds if self._adaptive else None
+        alarms: Mapping[str, str] = _NO_MON
+        if mons is not None:
+            alarms = mons.alarms
+            lost = [sig for sig, n in self._nodata.items() if n >= self._nodata_limit[sig]]
+            if lost:
+                alarms = {**alarms, **{sig: "NO_DATA" for sig in lost}}
         out = self._detector.step(tick_ns / _NS, rl, stale=stale_r, invalid=invalid_r,
-                                  monitors=mons.alarms if mons is not None else _NO_MON,
-                                  bounds=bounds)
+                                  monitors=alarms, bounds=bounds)
         self._next_tick = tick_ns + self._period_ns
         self._ticks += 1
         self._stats["ticks"] += 1
@@ -709,12 +722,13 @@ def component_status(stream_status: Mapping[str, str],
                      candidates: tuple[tuple[str, ...], ...]) -> dict[str, str]:
     """Component -> state: FAULT (sole candidate), SUSPECT (in a candidate group with others),
     else its stream's STALE/INVALID, else OK."""
-    flat = [f for g in candidates for f in g]
+    # a unit's sensor hypothesis (``f_w1.sensor``) is that unit too
+    flat = [f.split(".", 1)[0] for g in candidates for f in g]
     out: dict[str, str] = {}
     for comp, (fault, signal) in COMPONENTS.items():
         st = stream_status.get(stream_of(signal), "OK")
         if fault in flat:
-            out[comp] = "FAULT" if flat == [fault] else "SUSPECT"
+            out[comp] = "FAULT" if set(flat) == {fault} else "SUSPECT"
         elif st != "OK":
             out[comp] = st
         else:

@@ -17,6 +17,7 @@ from types import MappingProxyType
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import sympy as sp
 
 from spacecraft_fdi.analysis.result import Arr, equation_sort_key
 from spacecraft_fdi.detection.diagnosis import (
@@ -355,6 +356,8 @@ class Pipeline:
     """Model signal -> plausibility range ``(lo, hi)`` (limits file; others ``+-1e9``)."""
     limits_file: Limits | None = None
     _response: dict[str, dict[str, tuple[str, float]]] | None = None
+    sensor_residuals: Mapping[str, Sequence[Any]] = field(default_factory=dict)
+    """Sensor hypothesis -> per residual its rewritten form (:func:`sensor_hypotheses`)."""
 
     def limits_of(self, stream: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
         """``(lo, hi)`` per value of a stream (plausibility ranges, in message order)."""
@@ -383,8 +386,13 @@ class Pipeline:
 
     @property
     def signal_fault(self) -> dict[str, str]:
-        """Measured signal -> the fault of its unit (the components table)."""
-        return {sig: fault for fault, sig in COMPONENTS.values()}
+        """Measured signal -> the hypothesis a monitor alarm on it names: the unit's sensor
+        hypothesis where there is one (``f_w1.sensor``), else the unit's fault (``f1``)."""
+        out = {}
+        for fault, sig in COMPONENTS.values():
+            pseudo = fault + SENSOR_SUFFIX
+            out[sig] = pseudo if pseudo in self.faults else fault
+        return out
 
     def make_monitors(self) -> MonitorBank | None:
         """A fresh bank of the signal-level monitors (``None``: none configured/enabled)."""
@@ -399,7 +407,9 @@ class Pipeline:
                         settle_s=c.isolation_settle_s,
                         sequential=self.sequential if c.sequential_tests else None,
                         eval_rate_hz=c.eval_rate_hz, episode_reset_s=c.episode_reset_s,
-                        faults=self.model.faults, signal_fault=self.signal_fault,
+                        faults=(*self.model.faults,
+                                *(f for f in self.faults if f not in self.model.faults)),
+                        signal_fault=self.signal_fault,
                         max_cardinality=c.max_diagnosis_cardinality,
                         estimator=self.make_estimator(),
                         residual_signals=self.residual_signals,
@@ -412,13 +422,17 @@ class Pipeline:
         if self._response is None:
             params = dict(self.model.parameters)
             resp: dict[str, dict[str, tuple[str, float]]] = {}
-            for a, r in zip(self.arrs, self.residuals, strict=True):
-                for f in self.model.faults:
+            for i, (a, r) in enumerate(zip(self.arrs, self.residuals, strict=True)):
+                for f in self.faults:
                     cls = self.sensitivity.get((a.id, f))
                     if cls not in ("direct", "derivative"):
                         continue
-                    c = fault_coefficients(r, f, faults=self.model.faults, parameters=params,
-                                           cls=cls)
+                    if f in self.sensor_residuals:
+                        c = fault_coefficients(self.sensor_residuals[f][i], f, faults=(f,),
+                                               parameters=params, cls=cls)
+                    else:
+                        c = fault_coefficients(r, f, faults=self.model.faults,
+                                               parameters=params, cls=cls)
                     if c is not None:
                         resp.setdefault(a.id, {})[f] = (cls, c)
             self._response = resp
@@ -435,6 +449,71 @@ class Pipeline:
             ders = any(derivative_order(app)[0] in r.known for app in r.expr.atoms(der))
             out[a.id] = has_long_horizon_form(sens, ders)
         return out
+
+
+SENSOR_SUFFIX = ".sensor"
+"""Name suffix of a sensor-fault hypothesis: ``f_w1.sensor`` is the measurement of unit
+``wheel1`` (its tachometer), beside the model's fault ``f_w1`` of that unit."""
+
+
+@dataclass(frozen=True)
+class _Shifted:
+    """A residual rewritten with a sensor fault on one measured signal (``fault_expr`` only,
+    what :func:`fault_sensitivity` and the estimator read)."""
+
+    fault_expr: sp.Expr
+
+
+def sensor_hypotheses(model: Model, arrs: Sequence[Arr], residuals: Sequence[Residual],
+                      signature: Mapping[str, Sequence[str]]
+                      ) -> dict[str, tuple[str, str, list[_Shifted | None]]]:
+    """Sensor-fault hypotheses the model's own faults do not cover.
+
+    A unit (``signals.COMPONENTS``: fault, measured signal) can fail in its measurement even
+    where the model's fault of that unit is something else: the paper's ``f_w1`` is wheel 1's
+    friction torque, entering only the wheel relation, while a tachometer bias or freeze
+    corrupts every residual that reads ``varpi1`` (ARR1 *and* the Euler relation ARR4). Where
+    the residuals reading the signal differ from the fault's signature column, a hypothesis
+    ``<fault>.sensor`` is added: the measurement is ``true + delta``, so each residual reading
+    it is rewritten with the signal replaced by ``signal - delta`` (derivatives alike) and its
+    sensitivity to ``delta`` classified like any fault's. For sensor faults the model already
+    has (gyros, UV axes: ``g1 = wx + f1``) the columns coincide and nothing is added.
+
+    Returns:
+        pseudo-fault -> (unit fault, signal, per residual the rewritten residual or ``None``).
+    """
+    out: dict[str, tuple[str, str, list[_Shifted | None]]] = {}
+    for fault, signal in COMPONENTS.values():
+        if signal not in model.measured:
+            continue
+        reading = [signal in r.known for r in residuals]
+        column = [fault in signature.get(a.id, ()) for a in arrs]
+        if not any(reading) or reading == column:
+            continue
+        pseudo = fault + SENSOR_SUFFIX
+        delta = sp.Symbol(pseudo)
+        shifted: list[_Shifted | None] = []
+        for r, reads in zip(residuals, reading, strict=True):
+            shifted.append(_Shifted(_shift(r.expr, signal, delta)) if reads else None)
+        out[pseudo] = (fault, signal, shifted)
+    return out
+
+
+def _shift(expr: sp.Expr, signal: str, delta: sp.Symbol) -> sp.Expr:
+    """``expr`` with the measured ``signal`` replaced by ``signal - delta`` (its derivatives
+    ``der^k(signal)`` by ``der^k(signal) - der^k(delta)``)."""
+    reps: dict[sp.Expr, sp.Expr] = {}
+    for app in expr.atoms(der):
+        name, k = derivative_order(app)
+        if name == signal:
+            d: sp.Expr = delta
+            for _ in range(k):
+                d = der(d)
+            reps[app] = sp.Dummy(f"d{k}"), d
+    hold = {app: dummy for app, (dummy, _d) in reps.items()}
+    back = {dummy: app - d for app, (dummy, d) in reps.items()}
+    e = expr.xreplace(hold).xreplace({sp.Symbol(signal): sp.Symbol(signal) - delta})
+    return e.xreplace(back)
 
 
 def build_pipeline(config: FdiConfig) -> Pipeline:
@@ -491,7 +570,18 @@ def build_pipeline(config: FdiConfig) -> Pipeline:
                 fs.append(f)
                 sensitivity[(a.id, f)] = cls
         signature[a.id] = tuple(fs)
-    faults = tuple(f for f in model.faults if any(f in fs for fs in signature.values()))
+    sensor = sensor_hypotheses(model, arrs, residuals, signature)
+    sensor_residuals = {p: shifted for p, (_f, _s, shifted) in sensor.items()}
+    for pseudo, (_fault, _signal, shifted) in sensor.items():
+        for a, fr in zip(arrs, shifted, strict=True):
+            if fr is None:
+                continue
+            cls = fault_sensitivity(fr, pseudo, faults=(pseudo,), parameters=model.parameters)
+            if cls != "none":
+                signature[a.id] = signature[a.id] + (pseudo,)
+                sensitivity[(a.id, pseudo)] = cls
+    faults = tuple(f for f in (*model.faults, *sensor)
+                   if any(f in fs for fs in signature.values()))
     limits = load_limits(config.limits) if config.limits is not None else None
     plaus = dict(limits.plausibility) if limits is not None else {}
     mon_settings: list[ChannelSettings] = []
@@ -517,4 +607,4 @@ def build_pipeline(config: FdiConfig) -> Pipeline:
                     thresholds=thresholds, signature=signature, sensitivity=sensitivity,
                     faults=faults, config=config, threshold_file=thr_file, uses=bank.uses,
                     sequential=seq, monitor_settings=tuple(mon_settings), plausibility=plaus,
-                    limits_file=limits)
+                    limits_file=limits, sensor_residuals=sensor_residuals)
