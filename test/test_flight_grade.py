@@ -242,3 +242,31 @@ def test_a_bad_limits_file_names_the_signal(tmp_path):
     f.write_text("plausibilty: {}\n", encoding="utf-8")
     with pytest.raises(ConfigError, match=r"unknown key\(s\) \['plausibilty'\]"):
         load_limits(f)
+
+
+def test_merging_thresholds_with_other_sequential_settings_drops_the_stale_entries():
+    import dataclasses
+
+    from spacecraft_fdi.detection.thresholds import load_thresholds
+
+    base = load_thresholds()
+    other = dataclasses.replace(base, entries=base.entries[:1],
+                                sequential={**base.sequential, "block_s": 20.0})
+    merged = base.merged(other)
+    assert merged.sequential["block_s"] == 20.0
+    kept = [e for e in merged.entries if e.id != base.entries[0].id]
+    assert kept and all(e.sequential is None for e in kept)
+    assert base.merged(dataclasses.replace(other, sequential=None)).sequential == \
+        base.sequential
+
+
+def test_disabled_sequential_settings_are_honoured(tmp_path):
+    from spacecraft_fdi.resources import config_path
+
+    text = config_path("thresholds.yaml").read_text(encoding="utf-8")
+    f = tmp_path / "thr.yaml"
+    f.write_text(text.replace("enabled: true", "enabled: false"), encoding="utf-8")
+    assert "enabled: false" in f.read_text(encoding="utf-8")
+    assert all(p is None for p in build_pipeline(FdiConfig.default(thresholds=f)).sequential)
+    with pytest.raises(ConfigError, match=r"mtbfa_h .* must be longer than one window"):
+        SequentialSettings(mtbfa_h=0.01)

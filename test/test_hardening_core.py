@@ -175,3 +175,35 @@ def test_stream_gaps_are_counted_and_shown_in_the_stream_diagnostics(cfg):
     uv = next(s for s in msg.status if s.name.endswith("streams/uv_sensor"))
     kv = {k.key: k.value for k in uv.values}
     assert kv["gaps"] == "1" and kv["missing_samples"] == "30"
+
+
+@pytest.mark.parametrize("outage_s", [10.5, 30.0])
+def test_one_stream_silent_longer_than_the_jump_bound_comes_back(cfg, pipe, outage_s):
+    """A real outage of one stream (not a bad stamp): its first sample afterwards is within
+    the others' clock, so it is accepted and the stream recovers, in both engines."""
+    streams = _streams(duration=200.0)
+    st, v = streams["gyro"]
+    keep = ~((st >= 60 * NS) & (st < round((60 + outage_s) * NS)))
+    streams["gyro"] = (st[keep], v[keep])
+    outs = run_streaming(cfg, interleave(streams))
+    core = FdiCore(cfg)
+    for s in interleave(streams):
+        core.ingest(*s)
+    assert core.stats["time_jump"] == 0
+    assert outs[-1].stream_status["gyro"] == "OK"
+    _same(outs, run_batch(pipe, streams))
+
+
+def test_batch_runs_with_a_monitored_stream_missing(cfg, pipe):
+    streams = _streams(duration=60.0)
+    del streams["uv_sensor"]
+    bat = run_batch(pipe, streams)
+    _same(run_streaming(cfg, interleave(streams)), bat)
+    assert bat and bat[-1].stream_status["uv_sensor"] == "STALE"
+
+
+def test_numpy_stamps_are_accepted(cfg):
+    core = FdiCore(cfg)
+    core.ingest("gyro", np.float64(1.0), (0.0, 0.0, 0.0))
+    core.ingest("gyro", np.int64(2), (0.0, 0.0, 0.0))
+    assert core.stats["samples"] == 2 and core.stats["bad_stamp"] == 0

@@ -115,6 +115,9 @@ class SequentialSettings:
         if self.window_s < self.block_s:
             raise ConfigError(f"sequential: window_s ({self.window_s}) must be at least "
                               f"block_s ({self.block_s})")
+        if self.mtbfa_h * 3600.0 / self.window_s <= 1.0:
+            raise ConfigError(f"sequential: mtbfa_h ({self.mtbfa_h} h) must be longer than "
+                              f"one window ({self.window_s} s)")
 
     def block_ticks(self, eval_rate_hz: float) -> int:
         return max(1, round(self.block_s * eval_rate_hz))

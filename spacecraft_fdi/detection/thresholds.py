@@ -27,6 +27,7 @@ File format (YAML)::
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -119,11 +120,16 @@ class Thresholds:
         """Entries of ``other`` replace same-equation entries of ``self``."""
         sets = {frozenset(e.equations) for e in other.entries}
         keep = tuple(e for e in self.entries if frozenset(e.equations) not in sets)
+        seq = other.sequential if other.sequential is not None else self.sequential
+        if self.sequential is not None and other.sequential is not None and \
+                dict(self.sequential) != dict(other.sequential):
+            # kept entries were calibrated with other block/window settings: drop them
+            keep = tuple(dataclasses.replace(e, sequential=None) for e in keep)
         return Thresholds(entries=keep + other.entries, eval_rate_hz=other.eval_rate_hz,
                           cutoff_hz=other.cutoff_hz, leak_time_s=other.leak_time_s,
                           margin=other.margin, k_sigma=other.k_sigma,
                           recordings=tuple(dict.fromkeys(self.recordings + other.recordings)),
-                          sequential=other.sequential,
+                          sequential=seq,
                           monitors=other.monitors or self.monitors)
 
 

@@ -72,19 +72,40 @@ def interleave(streams: StreamArrays, *, jump_ns: int = DEFAULT_JUMP_NS
 
 
 def arrival_keys(stamps_ns: np.ndarray, jump_ns: int = DEFAULT_JUMP_NS) -> np.ndarray:
-    """Where a stream's samples fall among the others' when only stamps are known: the
-    stream's own clock *unwrapped*: a step between consecutive stamps larger than ``jump_ns``
-    (either way) counts as one median sample period, a small step back as none. For
-    increasing stamps this is the stamps themselves; a single stamp far ahead does not hold
-    the rest of its stream back, and a clock that jumps back keeps its recorded order."""
+    """Where a stream's samples fall among the others' when only stamps are known.
+
+    Increasing stamps (gaps of any length included) are their own keys. A single sample far
+    ahead of both neighbours (a bad stamp) is placed right after its predecessor, so it does
+    not hold the rest of its stream back; a clock that jumps back by more than ``jump_ns``
+    continues from where it was (one median period later), so the stream keeps its recorded
+    order instead of overtaking the others with its whole second part.
+    """
     st = np.asarray(stamps_ns, dtype=np.int64)
-    if st.size < 2:
+    n = st.size
+    if n < 2:
         return st
     d = np.diff(st)
+    if bool(np.all(d > -jump_ns)) and not bool(np.any(d > jump_ns)):
+        return st   # nothing to repair (small jitter back is the guard's business)
     normal = (d > 0) & (d <= jump_ns)
     period = int(np.median(d[normal])) if normal.any() else 1
-    steps = np.where(normal, d, np.where(np.abs(d) <= jump_ns, 0, period))
-    return st[0] + np.concatenate(([0], np.cumsum(steps)))
+    vals = st.tolist()
+    keys = [vals[0]]
+    ref, refkey = vals[0], vals[0]
+    for i in range(1, n):
+        s = vals[i]
+        if s - ref > jump_ns and i + 1 < n and abs(vals[i + 1] - ref) <= jump_ns:
+            keys.append(refkey + period)          # a lone stamp far ahead
+        elif ref - s > jump_ns:
+            refkey += period                      # the clock jumped back: continue
+            ref = s
+            keys.append(refkey)
+        else:
+            if s > ref:
+                refkey += s - ref
+                ref = s
+            keys.append(refkey)
+    return np.asarray(keys, dtype=np.int64)
 
 
 def run_streaming(config: FdiConfig | FdiCore, samples: Iterable[tuple[str, float, object]],
@@ -200,8 +221,8 @@ def guard_streams(streams: StreamArrays, used: Iterable[str], *, jump_ns: int
         elif verdict == SEGMENT:
             segments.append({x: [] for x in STREAMS})
             for rs, rt, ri in released:
-                guard.accept(rs, rt, ri)
-                segments[-1][rs].append(int(ri))  # type: ignore[call-overload]
+                if guard.accept(rs, rt, ri)[0] == ACCEPT:
+                    segments[-1][rs].append(int(ri))  # type: ignore[call-overload]
     out = []
     for seg in segments:
         out.append({s: (arrays[s][0][np.asarray(ix, dtype=np.int64)],
@@ -269,7 +290,8 @@ def _monitor_alarms(pipe: Pipeline, streams: StreamArrays, ticks: np.ndarray,
         sig = settings.signal
         stream = stream_of(sig)
         st = np.asarray(streams[stream][0], dtype=np.int64)
-        raw = np.asarray(streams[stream][1], dtype=float).reshape(st.size, -1)
+        raw = np.asarray(streams[stream][1], dtype=float).reshape(st.size,
+                                                                 len(STREAMS[stream]))
         col = raw[:, STREAMS[stream].index(sig)] if st.size else np.zeros(0)
         stale_ticks = ticks[status[stream] == 2]
         # samples consumed by some tick

@@ -70,7 +70,10 @@ def calibrate_monitors(pipe: Any, raw: Mapping[str, Sequence[tuple[np.ndarray, n
         measured = [n for n in names if n in pipe.model.measured]
         if not recs or not measured:
             continue
-        dts = np.concatenate([np.diff(st) for st, _v in recs if st.size > 1])
+        diffs = [np.diff(st) for st, _v in recs if st.size > 1]
+        if not diffs:
+            continue
+        dts = np.concatenate(diffs)
         if dts.size == 0:
             continue
         rate = 1e9 / float(np.median(dts))

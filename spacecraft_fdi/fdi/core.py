@@ -38,6 +38,7 @@ Example:
 from __future__ import annotations
 
 import math
+import numbers
 from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -387,8 +388,8 @@ class FdiCore:
         if len(values) != buf.width:
             self._stats["bad_width"] += 1
             return []
-        if not (isinstance(stamp_s, (int, float)) and math.isfinite(stamp_s)
-                and abs(stamp_s) < 9.2e9):
+        if isinstance(stamp_s, bool) or not isinstance(stamp_s, numbers.Real) or \
+                not math.isfinite(stamp_s) or abs(stamp_s) >= 9.2e9:
             self._stats["bad_stamp"] += 1
             return []
         ns = round(stamp_s * _NS)
@@ -400,8 +401,9 @@ class FdiCore:
         out = self.flush()
         self._new_segment()
         for s_name, s_ns, s_vals in released:
-            self._guard.accept(s_name, s_ns, s_vals)
-            out.extend(self._accept(self._buffers[s_name], s_ns, s_vals))  # type: ignore[arg-type]
+            if self._guard.accept(s_name, s_ns, s_vals)[0] == ACCEPT:
+                out.extend(self._accept(self._buffers[s_name], s_ns,
+                                        s_vals))  # type: ignore[arg-type]
         return out
 
     def _accept(self, buf: _StreamBuffer, ns: int, values: Sequence[float]) -> list[FdiOutput]:
@@ -518,12 +520,16 @@ class FdiCore:
                 resid[k] = math.nan
         cands = prev.candidates if prev is not None else ()
         return [FdiOutput(
-            stamp_s=tick / _NS, residuals=tuple(resid), thresholds=self.threshold_values,
+            stamp_s=tick / _NS, residuals=tuple(resid),
+            thresholds=prev.thresholds if prev is not None else self.threshold_values,
             states=tuple(states), fired=prev.fired if prev is not None else (),
             candidates=cands, support=prev.support if prev is not None else {},
             stream_status=MappingProxyType(stream_status),
             component_status=MappingProxyType(component_status(stream_status, cands)),
             diagnoses=prev.diagnoses if prev is not None else (),
+            monitors=prev.monitors if prev is not None else {},
+            evidence=prev.evidence if prev is not None else {},
+            exonerated=prev.exonerated if prev is not None else {},
             episode_start=prev.episode_start if prev is not None else None,
             history=prev.history if prev is not None else (),
             estimates=prev.estimates if prev is not None else {})]

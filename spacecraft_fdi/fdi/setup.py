@@ -391,7 +391,10 @@ class Pipeline:
         out = {}
         for fault, sig in COMPONENTS.values():
             pseudo = fault + SENSOR_SUFFIX
-            out[sig] = pseudo if pseudo in self.faults else fault
+            if pseudo in self.faults:
+                out[sig] = pseudo
+            elif fault in self.model.faults:
+                out[sig] = fault
         return out
 
     def make_monitors(self) -> MonitorBank | None:
@@ -598,8 +601,9 @@ def build_pipeline(config: FdiConfig) -> Pipeline:
                 where = limits.path if limits is not None else thr_file.path
                 raise ConfigError(f"{where}: monitors.{base.signal}: {exc}") from None
     seq: tuple[SequentialParams | None, ...] = (None,) * len(arrs)
-    if thr_file is not None and thr_file.sequential:
-        settings = SequentialSettings(**thr_file.sequential)
+    settings = SequentialSettings(**thr_file.sequential) \
+        if thr_file is not None and thr_file.sequential else None
+    if settings is not None and settings.enabled:
         seq = tuple(params_from_entry(
             (e.sequential if (e := thr_file.entry(a.equations)) is not None else None),
             settings=settings, eval_rate_hz=config.eval_rate_hz) for a in arrs)
