@@ -88,8 +88,9 @@ def main() -> int:
                     f["magnitude"] = math.sqrt(24.0) * NOISE[unit]
                 s = run(pipe, [f], duration=400.0, seed=sd)
                 hits = [a["time"] - 300.0 for a in s["monitor_alarms"] if a["signal"] == sig]
+                # the unit is named by its fault or its sensor hypothesis (f_w1.sensor)
                 ok = bool(hits) and s["diagnoses"] and CHANNEL_FAULT[comp] in \
-                    s["diagnoses"][0]["faults"]
+                    {f.split(".", 1)[0] for f in s["diagnoses"][0]["faults"]}
                 delays.append(hits[0] if ok else None)
             med, mx, n = stats(delays)
             goal = "<= 10 s" if kind == "stuck" else "<= 60 s"

@@ -181,5 +181,7 @@ def test_api_surface(paper_config):
     core = FdiCore(paper_config)
     assert core.residual_ids == tuple(f"ARR{i}" for i in range(1, 9))
     assert core.signature["ARR7"] == ("f1", "f3", "f_phi")
-    assert set(core.faults) == {"f1", "f2", "f3", "f_phi", "f_theta", "f_w1", "f_w2", "f_w3"}
+    assert set(core.faults) == {"f1", "f2", "f3", "f_phi", "f_theta", "f_w1", "f_w2", "f_w3",
+                                # tachometer hypotheses (docs/detection.md)
+                                "f_w1.sensor", "f_w2.sensor", "f_w3.sensor"}
     assert core.ingest("gyro", 0.0, (0.0, 0.0, 0.0)) == []
