@@ -43,10 +43,20 @@ class Manager(Listener):
                      for s, c in _CLASSES.items()}
 
     def call(self, client, request, what: str):
+        import time
+
         self.spin_until(client.service_is_ready, 60, f"the {what} service")
-        future = client.call_async(request)
-        self.spin_until(future.done, 60, f"the {what} response")
-        return future.result()
+        # a request sent right after discovery can be lost while the server's reply writer
+        # is not matched yet (DDS service race, worse under load): ask again, bounded
+        for _attempt in range(6):
+            future = client.call_async(request)
+            deadline = time.monotonic() + 10.0
+            while time.monotonic() < deadline and not future.done():
+                self.spin(0.05)
+            if future.done():
+                return future.result()
+            client.remove_pending_request(future)
+        pytest.fail(f"no {what} response after 6 requests of 10 s")
 
     def state(self) -> str:
         from lifecycle_msgs.srv import GetState
