@@ -117,10 +117,21 @@ def run(args: argparse.Namespace) -> int:
     out.write(f"replayed {_name(bag)}: {s['duration']:.1f} s, {s['ticks']} ticks, "
               f"{len(data.samples)} samples (read {t_read:.2f} s, run {t_run:.2f} s)\n")
     out.write(f"residuals: {' '.join(s['arrs'])}\n")
-    if s["fired"]:
-        out.write(f"first alarm: {s['first_alarm_time']:.1f} s; fired: {' '.join(s['fired'])}\n")
+    if s["fired"] or s.get("monitor_alarms"):
+        first = s["first_alarm_time"]
+        out.write(f"first alarm: {'-' if first is None else f'{first:.1f} s'}; fired: "
+                  f"{' '.join(s['fired']) or '-'}\n")
+        for a in s.get("monitor_alarms", [])[:8]:
+            out.write(f"monitor: {a['signal']} {a['verdict']} at {a['time']:.1f} s\n")
         cands = "  ".join("[" + ", ".join(g) + "]" for g in s["candidates"]) or "(none)"
         out.write(f"candidates: {cands}\n")
+        diags = s.get("diagnoses") or []
+        out.write("diagnoses: " + ("  ".join("[" + ", ".join(d["faults"]) + "]"
+                                             for d in diags[:5]) or "(none: unexplained)")
+                  + "\n")
+        for f, e in (s.get("estimates") or {}).items():
+            out.write(f"estimate {f}: {e['shape']} {e['value']:.4g} +- {e['sigma']:.2g} "
+                      f"(from {e['residual']})\n")
     else:
         out.write("no alarm\n")
     if "detection_delay" in s:
