@@ -287,6 +287,15 @@ def _report(log: Path, *, onset: float | None, out_dir: Path) -> int:
                   f"supported by {', '.join(s['residuals'])}")
     else:
         print("  candidates      : none")
+    ranked = next((r for r in reversed(recs) if r.get("diagnoses")), None)
+    if ranked is not None:
+        best = ranked["diagnoses"][0]
+        fault = best["faults"][0] if best["faults"] else ""
+        print(f"  best diagnosis  : [{', '.join(best['faults'])}]  supported by "
+              f"{', '.join(best['support'].get(fault, []))}")
+        for f, e in ranked.get("estimates", {}).items():
+            print(f"  estimate        : {f} {e['shape']} {e['value']:.3g} "
+                  f"+- {e['sigma']:.2g} (from {e['residual']})")
     if first is not None:
         delay = f" (detection delay {first - onset:.1f} s)" if onset is not None else ""
         print(f"  first alarm     : t = {first:.1f} s{delay}")
