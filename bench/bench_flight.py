@@ -40,12 +40,17 @@ NOISE = {"gyro": SIGMA_G, "uv": 1.75e-4, "wheel": 2.0e-3}
 
 
 def run(pipe, faults, *, duration, seed):
+    return run_all([pipe], faults, duration=duration, seed=seed)[0]
+
+
+def run_all(pipes, faults, *, duration, seed):
+    """Simulate once, replay under each pipeline: one summary per pipeline."""
     sc = scenario_from_dict({"duration": duration, "seed": seed, "faults": faults})
     res = simulate(load_sim_config(), sc, truth=False)
-    outs = run_batch(pipe, {s: (d.stamps_ns, d.values) for s, d in res.streams.items()})
+    streams = {s: (d.stamps_ns, d.values) for s, d in res.streams.items()}
     onset = min((f["start"] for f in faults), default=None)
-    return summarize(outs, residual_ids=pipe.residual_ids, start_s=0.0, end_s=duration,
-                     fault_onset_s=onset)
+    return [summarize(run_batch(p, streams), residual_ids=p.residual_ids, start_s=0.0,
+                      end_s=duration, fault_onset_s=onset) for p in pipes]
 
 
 def stats(values):
@@ -62,40 +67,50 @@ def main() -> int:
     args = ap.parse_args()
     t0 = time.perf_counter()
     pipe = build_pipeline(FdiConfig.default())
+    # baseline, measured in the same run: the threshold + persistence test alone (no
+    # sequential tests, no channel monitors), what the online side had before issue 11
+    base = build_pipeline(FdiConfig.default(sequential_tests=False, monitors=False,
+                                            adaptive_thresholds=False))
     seeds = list(range(201, 201 + args.seeds))
     rows = []
     # 1. slow faults
     for kind, mag, goal, dur in (("drift", 1.0e-8, 400.0, 700.0), ("bias", 2.0e-6, 300.0, 600.0)):
         for g in ("gyro1", "gyro2", "gyro3"):
-            delays = []
+            delays, bdelays = [], []
             for sd in seeds:
-                s = run(pipe, [{"target": g, "type": kind, "start": 200.0, "magnitude": mag}],
-                        duration=dur, seed=sd)
+                s, b = run_all([pipe, base], [{"target": g, "type": kind, "start": 200.0,
+                                               "magnitude": mag}], duration=dur, seed=sd)
                 d = s.get("detection_delay")
                 delays.append(d if d is not None and d >= 0 else None)
+                bd = b.get("detection_delay")
+                bdelays.append(bd if bd is not None and bd >= 0 else None)
             med, mx, n = stats(delays)
+            bmed, _bmx, bn = stats(bdelays)
             rows.append(f"| {g} {kind} {mag:g} rad/s{'/s' if kind == 'drift' else ''} | "
-                        f"{n} | {med} | {mx} | <= {goal:g} s |")
+                        f"{n} | {med} | {mx} | {bn} ({bmed}) | <= {goal:g} s |")
     # 2. monitors
     mon_rows = []
     for comp, sig in CHANNEL.items():
         for kind in ("stuck", "noise"):
             delays = []
+            named_before = 0
             unit = "gyro" if sig.startswith("g") else ("uv" if "_u" in sig else "wheel")
             for sd in seeds:
                 f = {"target": comp, "type": kind, "start": 300.0}
                 if kind == "noise":
                     f["magnitude"] = math.sqrt(24.0) * NOISE[unit]
-                s = run(pipe, [f], duration=400.0, seed=sd)
+                s, b = run_all([pipe, base], [f], duration=400.0, seed=sd)
                 hits = [a["time"] - 300.0 for a in s["monitor_alarms"] if a["signal"] == sig]
                 # the unit is named by its fault or its sensor hypothesis (f_w1.sensor)
                 ok = bool(hits) and s["diagnoses"] and CHANNEL_FAULT[comp] in \
                     {f.split(".", 1)[0] for f in s["diagnoses"][0]["faults"]}
                 delays.append(hits[0] if ok else None)
+                named_before += bool(b["candidates"]) and CHANNEL_FAULT[comp] in \
+                    {f.split(".", 1)[0] for g in b["candidates"] for f in g}
             med, mx, n = stats(delays)
             goal = "<= 10 s" if kind == "stuck" else "<= 60 s"
             mon_rows.append(f"| {comp} {'frozen' if kind == 'stuck' else 'noise x5'} | {n} | "
-                            f"{med} | {mx} | {goal} |")
+                            f"{med} | {mx} | {named_before}/{len(seeds)} | {goal} |")
     # 3. concurrent pairs
     pairs = [("uv_x", "bias", 0.002, "wheel1", "friction", 0.002),
              ("gyro2", "bias", 2e-5, "wheel3", "friction", -0.003),
@@ -157,19 +172,21 @@ def main() -> int:
         f"`python bench/bench_flight.py --seeds {args.seeds} --nominal {args.nominal}` (packaged "
         "configuration: paper's 8 ARRs, config/thresholds.yaml with sequential and monitor "
         f"calibration, config/limits.yaml; batch engine; seeds {seeds[0]}..{seeds[-1]}; "
-        f"wall {wall:.0f} s on the shared 2-core machine).",
+        f"wall {wall:.0f} s on the shared 2-core machine). Baseline, same runs: the threshold "
+        "+ persistence test alone (`sequential_tests`, `monitors`, `adaptive_thresholds` off), "
+        "the online detection before the flight-grade work.",
         "",
         "### Slow faults (onset 200 s): detection delay",
         "",
-        "| fault | detected | median s | max s | goal |",
-        "|---|---:|---:|---:|---|",
+        "| fault | detected | median s | max s | baseline: detected (median s) | goal |",
+        "|---|---:|---:|---:|---:|---|",
         *rows,
         "",
         "### Signal-level monitors (onset 300 s): delay of the monitor alarm, with the unit "
         "first in the best diagnosis",
         "",
-        "| fault | named | median s | max s | goal |",
-        "|---|---:|---:|---:|---|",
+        "| fault | named | median s | max s | baseline: unit among candidates | goal |",
+        "|---|---:|---:|---:|---:|---|",
         *mon_rows,
         "",
         "### Concurrent faults: true pair among the diagnoses",

@@ -153,7 +153,6 @@ class Detector:
                  faults: Sequence[str] | None = None,
                  signal_fault: Mapping[str, str] | None = None,
                  max_cardinality: int = 2, estimator: Estimator | None = None,
-                 residual_signals: Mapping[str, Sequence[str]] | None = None,
                  late_confirm_s: float = 0.0) -> None:
         self.ids = tuple(ids)
         self.thresholds = [float(t) for t in thresholds]
@@ -178,7 +177,6 @@ class Detector:
         self.last_candidates: tuple[tuple[str, ...], ...] = ()
         self._dcache: dict[Any, tuple[Diagnosis, ...]] = {}
         self.estimator = estimator
-        self.residual_signals = {r: frozenset(v) for r, v in (residual_signals or {}).items()}
         self.late_confirm_s = float(late_confirm_s)
         self._late: dict[str, float] = {}
         self._best: tuple[str, ...] = ()
@@ -194,8 +192,9 @@ class Detector:
         states = self.persistence.step(r, thr, stale=stale, invalid=invalid)
         pact = self.persistence.active
         evidence = _NO_EVIDENCE
+        valid = [not (a or b) for a, b in zip(stale, invalid, strict=True)] \
+            if self.sequential is not None or self.estimator is not None else []
         if self.sequential is not None:
-            valid = [not (a or b) for a, b in zip(stale, invalid, strict=True)]
             bits = self.sequential.step(round(stamp_s * self.rate), r, valid)
             if any(bits) or any(pact):
                 ev: dict[str, tuple[str, ...]] = {}
@@ -254,8 +253,7 @@ class Detector:
                     self.ep_monitors = {}
                     self.quiet_since = None
         if self.estimator is not None:
-            self.estimator.step(stamp_s, r, [not (a or b) for a, b in
-                                             zip(stale, invalid, strict=True)],
+            self.estimator.step(stamp_s, r, valid,
                                 episode_start=self.episode_start if self.in_episode else None)
         if not self.in_episode:
             return DetectorOutput(tuple(states), fired, (), {}, {}, evidence,
@@ -314,17 +312,10 @@ class Detector:
             return hit
         sig = self.isolator.signature
         exon = exonerated_by(quiet, sig, self.isolator.sensitivity) if settled else {}
-        # a channel a monitor condemns is a bad measurement in every residual reading it,
-        # whatever the model says its unit's fault enters (a frozen tachometer moves the
-        # Euler residual, where the wheel's modelled fault does not appear)
-        bad = {m.split(":")[1]: next(iter(fs)) for m, fs in self.ep_monitors.items()}
-        fired = {}
-        for rid in self.episode:
-            row = set(sig.get(rid, frozenset()))
-            for channel, fault in bad.items():
-                if channel in self.residual_signals.get(rid, ()):
-                    row.add(fault)
-            fired[rid] = frozenset(row)
+        # a monitor alarm names the hypothesis whose column is every residual reading the
+        # channel (the unit's fault, or its sensor hypothesis where the two differ:
+        # Pipeline.signal_fault, sensor_hypotheses), so the signature rows need no patching
+        fired = {rid: sig.get(rid, frozenset()) for rid in self.episode}
         diags = rank_diagnoses(fired=fired,
                                faults=self.all_faults, monitors=self.ep_monitors,
                                exonerated=exon, max_cardinality=self.max_cardinality)
@@ -415,7 +406,6 @@ class Pipeline:
                         signal_fault=self.signal_fault,
                         max_cardinality=c.max_diagnosis_cardinality,
                         estimator=self.make_estimator(),
-                        residual_signals=self.residual_signals,
                         late_confirm_s=c.late_confirm_s)
 
     def make_estimator(self) -> Estimator | None:
