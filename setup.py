@@ -58,6 +58,7 @@ CAMPAIGN = [
 TEST = [
     "pytest>=7.4",
     "ruff==0.17.7",  # pinned: lint results must not change under CI
+    "mypy>=1.10",  # type checks, strict (mypy.ini; run by ./run test)
     "rosbags>=0.10",
     "faultdiagnosistoolbox==0.12.5",
     "colcon-core>=0.15",

@@ -28,7 +28,7 @@ from results import write_section
 from spacecraft_fdi.fdi import FdiConfig
 from spacecraft_fdi.fdi.batch import run_batch
 from spacecraft_fdi.fdi.replay import summarize
-from spacecraft_fdi.fdi.setup import build_pipeline
+from spacecraft_fdi.fdi.pipeline import build_pipeline
 from spacecraft_fdi.sim import load_sim_config
 from spacecraft_fdi.sim.scenario import load_scenario, scenario_from_dict
 from spacecraft_fdi.sim.simulator import simulate
@@ -171,7 +171,7 @@ def main() -> int:
         "",
         f"`python bench/bench_flight.py --seeds {args.seeds} --nominal {args.nominal}` (packaged "
         "configuration: paper's 8 ARRs, config/thresholds.yaml with sequential and monitor "
-        f"calibration, config/limits.yaml; batch engine; seeds {seeds[0]}..{seeds[-1]}; "
+        f"calibration, the interface's ranges; batch engine; seeds {seeds[0]}..{seeds[-1]}; "
         f"wall {wall:.0f} s on the shared 2-core machine). Baseline, same runs: the threshold "
         "+ persistence test alone (`sequential_tests`, `monitors`, `adaptive_thresholds` off), "
         "the online detection before the flight-grade work.",

@@ -119,7 +119,7 @@ def main() -> None:
     vec_ms = (time.perf_counter() - t0) * 1e3
 
     from spacecraft_fdi.fdi import FdiConfig
-    from spacecraft_fdi.fdi.setup import build_pipeline, resolve_arrs
+    from spacecraft_fdi.fdi.pipeline import build_pipeline, resolve_arrs
 
     pipe = build_pipeline(FdiConfig.default(arrs=resolve_arrs("paper"), thresholds=None))
     ids = pipe.residual_ids

@@ -82,7 +82,7 @@ class Bench:
         from sensor_msgs.msg import Imu
         from std_msgs.msg import Int32MultiArray, String
 
-        from spacecraft_fdi.ros.convert import _CLASSES
+        from spacecraft_fdi.ros.convert import stream_classes
         from spacecraft_fdi.ros.qos import sensor_qos
 
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
@@ -90,7 +90,7 @@ class Bench:
         self.ex = SingleThreadedExecutor()
         self.ex.add_node(self.node)
         self.pubs = {s: self.node.create_publisher(c, f"/{s}", sensor_qos(depth=100))
-                     for s, c in _CLASSES.items()}
+                     for s, c in stream_classes().items()}
         self.ping = self.node.create_publisher(Imu, "/bench/ping", sensor_qos(depth=10))
         self.t_flags: dict[int, float] = {}
         self.t_iso: dict[int, float] = {}

@@ -7,10 +7,11 @@
   ros__parameters:
     autostart: true            # configure + activate at start; false = wait for lifecycle calls
     model: ""                  # model file; "" = packaged config/models/deep_space_probe.yaml
-    selection: ""              # ARR selection; "" = packaged config/selection.yaml
-    thresholds: ""             # thresholds; "" = packaged config/thresholds.yaml
-    limits: ""                 # plausibility ranges, monitor overrides; "" = config/limits.yaml
-    topics:
+    interface: ""              # interface file; "" = the one beside the model (docs/interface-format.md)
+    selection: ""              # ARR selection; "" = the model's (packaged: config/selection.yaml)
+    thresholds: ""             # thresholds; "" = the model's (packaged: config/thresholds.yaml)
+    limits: ""                 # overrides of the interface's ranges and monitor settings; "" = none
+    topics:                    # one per stream of the interface (these: the probe's)
       gyro: /gyro              # sensor_msgs/msg/Imu; a relative name resolves in the namespace
       uv_sensor: /uv_sensor    # geometry_msgs/msg/Vector3Stamped
       wheels: /wheels          # sensor_msgs/msg/JointState

@@ -270,10 +270,12 @@ def _spin(node: Any, ctx: Any) -> None:
 def _report(log: Path, *, onset: float | None, out_dir: Path) -> int:
     from spacecraft_fdi.analysis.result import equation_sort_key
     from spacecraft_fdi.bag import bag_topics, read_bag
+    from spacecraft_fdi.interface import packaged_interface
+
+    inputs = packaged_interface().topics.values()
 
     last_input = max(m.message.header.stamp.sec + m.message.header.stamp.nanosec * 1e-9
-                     for m in read_bag(log, topics=["/gyro", "/uv_sensor", "/wheels",
-                                                    "/torque_cmd"]))
+                     for m in read_bag(log, topics=list(inputs)))
     recs = [json.loads(m.message.data) for m in read_bag(log, topics=["/fdi/isolation"])]
     recs = [r for r in recs if r["stamp"] <= last_input + 1e-9]
     fired = sorted({x for r in recs for x in r["fired"]}, key=equation_sort_key)
@@ -305,8 +307,7 @@ def _report(log: Path, *, onset: float | None, out_dir: Path) -> int:
 
     sim_log = (out_dir / "sim_node.log").read_text(encoding="utf-8", errors="replace")
     found = re.search(r"scenario done: (\d+) messages published", sim_log)
-    got = sum(topics.get(t, ("", 0))[1] for t in ("/gyro", "/uv_sensor", "/wheels",
-                                                   "/torque_cmd"))
+    got = sum(topics.get(t, ("", 0))[1] for t in inputs)
     if found:
         sent = int(found.group(1))
         lost = sent - got

@@ -2,9 +2,20 @@
 """Exceptions raised by spacecraft_fdi.
 
 Every exception subclasses :class:`FdiError` and a builtin, so callers can catch either the
-specific class, ``FdiError`` (anything from this package) or the builtin they already expect
-(``ValueError`` for bad input, ``RuntimeError`` for a computation that cannot finish).
-Messages name the file, equation, entry, field or topic at fault.
+specific class, ``FdiError`` (anything from this package) or the builtin they already expect.
+**Every bad-input error is a ``ValueError``**: a malformed file, an unknown option value (mode,
+solver, criterion, causality, engine: :class:`OptionError` and its domain subclasses) or an
+unknown name (:class:`UnknownNameError`, also a ``KeyError`` for mapping-style callers). A
+``RuntimeError`` subclass means the input was fine and a computation could not finish (a
+search bound, a solver failure). Messages name the file, equation, entry, field or topic at
+fault.
+
+Example:
+    >>> issubclass(UnknownAnalysisOption, ValueError), issubclass(UnknownAnalysisOption,
+    ...                                                            AnalysisError)
+    (True, True)
+    >>> str(UnknownNameError("no stream 'gyro9'"))
+    "no stream 'gyro9'"
 """
 
 from __future__ import annotations
@@ -50,5 +61,29 @@ class MessageError(FdiError, ValueError):
     """A ROS message cannot be converted to a stream sample (names the topic and field)."""
 
 
+class InterfaceError(FdiError, ValueError):
+    """An interface file is malformed or does not fit its model (names file, stream, field)."""
+
+
 class CampaignError(FdiError, ValueError):
     """A Monte Carlo campaign file or output directory is malformed (names file, entry, field)."""
+
+
+class OptionError(FdiError, ValueError):
+    """An option value that does not exist (unknown mode, solver, criterion, engine...)."""
+
+
+class UnknownAnalysisOption(AnalysisError, OptionError):
+    """An unknown analysis mode, causality, engine or requirement (bad input, not a failure)."""
+
+
+class UnknownSelectionOption(SelectionError, OptionError):
+    """An unknown selection solver or criterion, or a malformed ARR set given to select."""
+
+
+class UnknownNameError(FdiError, KeyError, ValueError):
+    """A name that does not exist: an equation id, ARR, stream, component, signal (the message
+    lists the known ones)."""
+
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else ""

@@ -53,5 +53,7 @@ def package_version() -> str:
         return version(PACKAGE)
     match = re.search(r"<version>\s*([^<\s]+)\s*</version>", text)
     if match is None:
-        raise RuntimeError(f"{share_dir() / 'package.xml'}: no <version> element")
+        from spacecraft_fdi.errors import ConfigError
+
+        raise ConfigError(f"{share_dir() / 'package.xml'}: no <version> element")
     return match.group(1)

@@ -79,11 +79,14 @@ def _status_names(prefix: str) -> list[str]:
     from spacecraft_fdi.fdi.core import FdiOutput
     from spacecraft_fdi.ros.outputs import OutputBuilder
     from spacecraft_fdi.selection import load_selection
-    from spacecraft_fdi.signals import COMPONENTS, STREAMS
+    from spacecraft_fdi.sim.names import COMPONENTS, STREAMS
 
     arrs = load_selection().arrs
     ids = tuple(a.id for a in arrs)
-    builder = OutputBuilder(ids, {a.id: tuple(a.faults) for a in arrs}, prefix=prefix)
+    from spacecraft_fdi.interface import load_interface
+
+    builder = OutputBuilder(ids, {a.id: tuple(a.faults) for a in arrs}, prefix=prefix,
+                            interface=load_interface())
     out = FdiOutput(stamp_s=20.0, residuals=(0.0,) * len(ids), thresholds=(1.0,) * len(ids),
                     states=("OK",) * len(ids), fired=(), candidates=(), support={},
                     stream_status=dict.fromkeys(STREAMS, "OK"),

@@ -31,6 +31,7 @@ from spacecraft_fdi.ros.convert import (
 )
 from spacecraft_fdi.ros.simbag import fast_encoders, write_sim_bag
 from spacecraft_fdi.sim import Simulator, load_scenario, load_sim_config
+from spacecraft_fdi.sim.names import message_extras
 
 NAN, INF = float("nan"), float("inf")
 VALUE_SETS = [
@@ -212,7 +213,8 @@ def _odd_samples():
         vals = (NAN if k == 3 else 0.01 * k, INF if k == 4 else -0.02, -0.0)
         rows.append(("/gyro", sample_to_msg("gyro", 0.0, vals, stamp_ns=ns,
                                             frame_id="" if k % 2 else None,
-                                            gyro_sigma=1e-5 if k % 3 else None), ns))
+                                            extra=message_extras(1e-5)["gyro"]
+                                            if k % 3 else None), ns))
         rows.append(("/uv_sensor", sample_to_msg("uv_sensor", 0.0, vals[:2], stamp_ns=ns), ns))
         rows.append(("/torque_cmd", sample_to_msg("torque_cmd", 0.0, vals, stamp_ns=ns), ns))
         j = JointState()

@@ -10,7 +10,7 @@ import pytest
 from spacecraft_fdi.campaign.spec import campaign_from_dict, describe, load_campaign
 from spacecraft_fdi.cli import main
 from spacecraft_fdi.errors import CampaignError
-from spacecraft_fdi.signals import COMPONENTS
+from spacecraft_fdi.sim.names import COMPONENTS
 
 GOOD = """\
 name: t

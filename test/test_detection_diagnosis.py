@@ -17,7 +17,7 @@ from spacecraft_fdi.detection.diagnosis import (
     rank_diagnoses,
 )
 from spacecraft_fdi.errors import ConfigError
-from spacecraft_fdi.signals import COMPONENTS
+from spacecraft_fdi.sim.names import COMPONENTS
 
 SIGNAL_FAULT = {sig: fault for fault, sig in COMPONENTS.values()}
 
@@ -25,7 +25,7 @@ SIGNAL_FAULT = {sig: fault for fault, sig in COMPONENTS.values()}
 @pytest.fixture(scope="module")
 def pipe():
     from spacecraft_fdi.fdi import FdiConfig
-    from spacecraft_fdi.fdi.setup import build_pipeline, resolve_arrs
+    from spacecraft_fdi.fdi.pipeline import build_pipeline, resolve_arrs
 
     return build_pipeline(FdiConfig.default(arrs=resolve_arrs("paper"), thresholds=None))
 

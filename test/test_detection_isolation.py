@@ -5,9 +5,10 @@ from __future__ import annotations
 
 import pytest
 
+from spacecraft_fdi.detection.detector import Detector
 from spacecraft_fdi.detection.isolation import Isolator
 from spacecraft_fdi.fdi import FdiConfig
-from spacecraft_fdi.fdi.setup import Detector, build_pipeline, resolve_arrs
+from spacecraft_fdi.fdi.pipeline import build_pipeline, resolve_arrs
 
 IDS = tuple(f"ARR{i}" for i in range(1, 9))
 

@@ -34,7 +34,7 @@ def test_method_and_round_trip(tmp_path):
 
 
 def test_packaged_thresholds_cover_paper_and_complete():
-    from spacecraft_fdi.fdi.setup import resolve_arrs
+    from spacecraft_fdi.fdi.pipeline import resolve_arrs
 
     thr = load_thresholds()
     for mode in ("paper", "complete"):

@@ -3,8 +3,9 @@
 transients, fault estimates; batch == streaming on each new scenario; bad options refused.
 
 Runs the packaged configuration (config/selection.yaml = the paper's 8 ARRs, the packaged
-thresholds with their sequential and monitor calibration, config/limits.yaml). Scenarios are
-the project's own (not the paper's), short enough for two cores.
+thresholds with their sequential and monitor calibration, the ranges and rails of
+config/interfaces/deep_space_probe.yaml). Scenarios are the project's own (not the
+paper's), short enough for two cores.
 """
 
 from __future__ import annotations
@@ -18,8 +19,8 @@ from spacecraft_fdi.detection.sequential import SequentialSettings, siegmund_h
 from spacecraft_fdi.errors import ConfigError
 from spacecraft_fdi.fdi import FdiConfig
 from spacecraft_fdi.fdi.batch import interleave, run_batch, run_streaming
+from spacecraft_fdi.fdi.pipeline import build_pipeline
 from spacecraft_fdi.fdi.replay import summarize
-from spacecraft_fdi.fdi.setup import build_pipeline
 from spacecraft_fdi.sim import load_sim_config
 from spacecraft_fdi.sim.scenario import scenario_from_dict
 from spacecraft_fdi.sim.simulator import simulate

@@ -12,8 +12,8 @@ import pytest
 
 from spacecraft_fdi.fdi import FdiConfig, FdiCore
 from spacecraft_fdi.fdi.batch import interleave, run_batch, run_streaming
+from spacecraft_fdi.fdi.pipeline import build_pipeline
 from spacecraft_fdi.fdi.replay import summarize
-from spacecraft_fdi.fdi.setup import build_pipeline
 from spacecraft_fdi.fdi.timeguard import StampGuard
 from spacecraft_fdi.sim import load_sim_config
 from spacecraft_fdi.sim.scenario import scenario_from_dict
@@ -169,7 +169,7 @@ def test_stream_gaps_are_counted_and_shown_in_the_stream_diagnostics(cfg):
     gaps = core.stream_gaps
     assert gaps["uv_sensor"]["gaps"] == 1 and gaps["uv_sensor"]["missing_samples"] == 30
     assert gaps["gyro"]["gaps"] == 0 and gaps["gyro"]["period_s"] == pytest.approx(0.1)
-    builder = OutputBuilder(core.residual_ids, dict(core.signature))
+    builder = OutputBuilder(core.residual_ids, dict(core.signature), interface=core.interface)
     builder.stream_counters = lambda: core.stream_gaps
     msg = builder.diagnostics_msg(outs[-1])
     uv = next(s for s in msg.status if s.name.endswith("streams/uv_sensor"))

@@ -24,9 +24,9 @@ from typing import Any
 import pytest
 
 from spacecraft_fdi.cli import main
-from spacecraft_fdi.detection.limits import load_limits
 from spacecraft_fdi.detection.thresholds import load_thresholds
-from spacecraft_fdi.errors import ConfigError, FdiError, ModelError, ScenarioError
+from spacecraft_fdi.errors import ConfigError, FdiError, InterfaceError, ModelError, ScenarioError
+from spacecraft_fdi.interface import load_interface
 from spacecraft_fdi.model import load_model
 from spacecraft_fdi.model.loader import MAX_YAML_ALIASES, read_yaml
 from spacecraft_fdi.resources import config_path, packaged_model_path
@@ -42,9 +42,9 @@ READERS: list[tuple[Callable[[Path], Any], type[FdiError], Path]] = [
     (load_scenario, ScenarioError, config_path("scenarios", "case1.yaml")),
     (load_selection, ConfigError, config_path("selection.yaml")),
     (load_thresholds, ConfigError, config_path("thresholds.yaml")),
-    (load_limits, ConfigError, config_path("limits.yaml")),
+    (load_interface, InterfaceError, config_path("interfaces", "deep_space_probe.yaml")),
 ]
-IDS = ["model", "scenario", "selection", "thresholds", "limits"]
+IDS = ["model", "scenario", "selection", "thresholds", "interface"]
 
 
 def _copy(src: Path, tmp_path: Path, extra: bytes = b"") -> Path:

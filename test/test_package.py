@@ -155,7 +155,7 @@ def test_pytest_config_serves_colcon_test():
 
 
 CORE_MODULES = ["model", "analysis", "selection", "sensors", "residuals", "detection", "fdi",
-                "sim", "campaign", "signals", "errors"]
+                "sim", "modelsim", "campaign", "contract", "interface", "errors"]
 
 
 ROS_PACKAGES = {"rclpy", "rcl_interfaces", "rosidl_runtime_py", "rosidl_parser", "rosgraph_msgs",

@@ -12,7 +12,7 @@ import pytest
 from spacecraft_fdi.errors import ConfigError
 from spacecraft_fdi.fdi import FdiConfig, FdiCore
 from spacecraft_fdi.fdi.batch import interleave, run_batch, run_streaming
-from spacecraft_fdi.fdi.setup import resolve_arrs
+from spacecraft_fdi.fdi.pipeline import resolve_arrs
 from spacecraft_fdi.sim import load_sim_config
 from spacecraft_fdi.sim.scenario import scenario_from_dict
 from spacecraft_fdi.sim.simulator import simulate

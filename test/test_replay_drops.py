@@ -14,8 +14,8 @@ from spacecraft_fdi.fdi import FdiConfig, FdiCore
 from spacecraft_fdi.fdi.batch import interleave, run_batch, run_streaming, sample_periods
 from spacecraft_fdi.fdi.calibration import simulate_streams
 from spacecraft_fdi.fdi.core import INTERPOLATE, MISSING, STALE, USE, sample_mode
+from spacecraft_fdi.fdi.pipeline import build_pipeline, resolve_arrs
 from spacecraft_fdi.fdi.replay import summarize
-from spacecraft_fdi.fdi.setup import build_pipeline, resolve_arrs
 from spacecraft_fdi.sim import load_sim_config
 from spacecraft_fdi.sim.scenario import scenario_from_dict
 from spacecraft_fdi.sim.simulator import simulate

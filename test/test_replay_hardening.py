@@ -36,8 +36,10 @@ from spacecraft_fdi.bag.samples import (
 )
 from spacecraft_fdi.cli import main
 from spacecraft_fdi.errors import BagError, MessageError
+from spacecraft_fdi.interface import load_interface
 from spacecraft_fdi.ros.convert import sample_to_msg
-from spacecraft_fdi.signals import DEFAULT_TOPICS
+
+DEFAULT_TOPICS = dict(load_interface().topics)
 
 P = 100_000_000            # 10 Hz (ns)
 T0 = 1_700_000_000 * 10**9  # epoch-like stamps (ns)
@@ -602,7 +604,7 @@ def test_calibrate_reads_a_rosbag2_directory(nominal, tmp_path, capsys):
 
 def test_replay_bag_api_carries_warnings_and_gaps(nominal, tmp_path):
     from spacecraft_fdi.fdi import FdiConfig
-    from spacecraft_fdi.fdi.setup import resolve_arrs
+    from spacecraft_fdi.fdi.pipeline import resolve_arrs
 
     r = replay_bag(_gapped(nominal, tmp_path),
                    config=FdiConfig.default(arrs=resolve_arrs("paper")))
@@ -630,12 +632,12 @@ def test_the_nodes_own_log_with_malformed_joint_states_replays(tmp_path, ros_env
     from hil_tools import Listener, NodeProcess, fdi_node_args, kill_quietly, wait_matched
     from sensor_msgs.msg import JointState
 
-    from spacecraft_fdi.ros.convert import _CLASSES
+    from spacecraft_fdi.ros.convert import stream_classes
     from spacecraft_fdi.ros.qos import sensor_qos
 
     feeder = Listener("h4_feeder")
     pubs = {s: feeder.node.create_publisher(c, f"/{s}", sensor_qos(reliable=True, depth=1000))
-            for s, c in _CLASSES.items()}
+            for s, c in stream_classes().items()}
     log = tmp_path / "fdi_log.mcap"
     node = NodeProcess("spacecraft_fdi.ros.fdi_node",
                        fdi_node_args(log_path=log, params={"qos_reliability": "reliable",

@@ -13,8 +13,8 @@ from spacecraft_fdi.cli import main
 from spacecraft_fdi.fdi import FdiConfig
 from spacecraft_fdi.fdi.batch import run_batch
 from spacecraft_fdi.fdi.calibration import simulate_streams
+from spacecraft_fdi.fdi.pipeline import build_pipeline, resolve_arrs
 from spacecraft_fdi.fdi.replay import summarize
-from spacecraft_fdi.fdi.setup import build_pipeline, resolve_arrs
 from spacecraft_fdi.resources import config_path
 
 PAPER_EXPECTED = {

@@ -133,3 +133,50 @@ def test_residuals_command_prints_and_writes_json(tmp_path, capsys):
     doc = json.loads(out.read_text())
     assert [r["id"] for r in doc["residuals"]] == [f"ARR{i}" for i in range(1, 9)]
     assert doc["residuals"][0]["sensitivity"] == {"f_w1": "direct"}
+
+
+def _coupled_model(third: str) -> object:
+    """Two sensors each reading two unknowns (a linear 2x2 block) and a third closing it."""
+    return model_from_dict({
+        "name": "coupled", "parameters": {"a": 2.0},
+        "signals": {"unknown": ["x", "y"], "measured": ["m1", "m2", "m3"], "inputs": []},
+        "faults": ["f1", "f2", "f3"],
+        "equations": [
+            {"id": "E1", "lhs": "m1", "expr": "m1 = x + y + f1"},
+            {"id": "E2", "lhs": "m2", "expr": "m2 = x - a*y + f2"},
+            {"id": "E3", "lhs": "m3", "expr": third},
+        ]})
+
+
+def test_a_linear_algebraic_block_is_solved_jointly():
+    """Each equation reads both unknowns: no acyclic order exists, so the unknowns are solved
+    as one linear block (how = block); the parity relation comes out exact."""
+    model = _coupled_model("m3 = 2*x + 3*y + f3")
+    r = generate_residual(model, Arr("P", ("E1", "E2", "E3"), ("f1", "f2", "f3"), ()))
+    assert [s.how for s in r.steps] == ["block", "block"]
+    m1, m2, m3, x, y = sp.symbols("m1 m2 m3 x y")
+    expr = r.numeric({"a": 2.0})
+    exact = expr.subs({m1: x + y, m2: x - 2 * y, m3: 2 * x + 3 * y})
+    assert sp.simplify(exact) == 0                  # zero whatever the unknowns
+    assert expr.subs({m1: 1.0, m2: 1.0, m3: 0.0}) != 0
+
+
+def test_the_probe_needs_no_block_and_its_residuals_are_unchanged():
+    """Blocks are a fallback: every residual of the probe's ARRs is built without one."""
+    model = load_model()
+    for a in analyze(model, mode="paper").arrs:
+        assert all(s.how != "block" for s in generate_residual(model, a).steps), a.id
+
+
+def test_a_nonlinear_block_is_still_refused():
+    nonlinear = model_from_dict({
+        "name": "coupled_nl", "parameters": {"a": 2.0},
+        "signals": {"unknown": ["x", "y"], "measured": ["m1", "m2", "m3"], "inputs": []},
+        "faults": ["f1", "f2", "f3"],
+        "equations": [
+            {"id": "E1", "lhs": "m1", "expr": "m1 = x*y + f1"},
+            {"id": "E2", "lhs": "m2", "expr": "m2 = x - a*y*y + f2"},
+            {"id": "E3", "lhs": "m3", "expr": "m3 = x + y + f3"},
+        ]})
+    with pytest.raises(ResidualError, match=r"nonlinear or differential algebraic loops"):
+        generate_residual(nonlinear, Arr("P", ("E1", "E2", "E3"), ("f1", "f2", "f3"), ()))

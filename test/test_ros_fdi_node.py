@@ -26,14 +26,14 @@ def _declare(overrides: dict):
     from rclpy.context import Context
     from rclpy.parameter import Parameter
 
-    from spacecraft_fdi.ros.params import declare_all
+    from spacecraft_fdi.ros.params import declare_all, node_params
 
     ctx = Context()
     rclpy.init(context=ctx)
     node = rclpy.create_node("fdi_node", context=ctx, parameter_overrides=[
         Parameter(k, value=v) for k, v in overrides.items()])
     try:
-        return declare_all(node)
+        return declare_all(node, node_params())
     finally:
         node.destroy_node()
         ctx.try_shutdown()
@@ -54,11 +54,12 @@ def test_bad_parameter_refused(overrides, match):
 
 
 def test_parameters_declared_with_descriptors():
-    from spacecraft_fdi.ros.params import PARAMS, descriptor
+    from spacecraft_fdi.ros.params import PARAMS, descriptor, node_params
 
     values = _declare({"eval_rate_hz": 20.0})
     assert values["eval_rate_hz"] == 20.0
-    assert set(values) == set(PARAMS)
+    assert set(values) == set(node_params()) == {*PARAMS, "topics.gyro", "topics.uv_sensor",
+                                                 "topics.wheels", "topics.torque_cmd"}
     d = descriptor("eval_rate_hz", PARAMS["eval_rate_hz"])
     assert d.read_only and d.floating_point_range[0].to_value == 1000.0 and "Hz" in d.description
     assert not descriptor("diagnostics_period_s", PARAMS["diagnostics_period_s"]).read_only
@@ -141,12 +142,12 @@ def test_missing_model_file_exits_with_message(tmp_path, ros_env):
 # -- a live node fed by a test publisher --------------------------------------------------------
 @pytest.fixture
 def feeder():
-    from spacecraft_fdi.ros.convert import _CLASSES
+    from spacecraft_fdi.ros.convert import stream_classes
     from spacecraft_fdi.ros.qos import sensor_qos
 
     listener = Listener("test_feeder")
     pubs = {s: listener.node.create_publisher(c, f"/{s}", sensor_qos(reliable=True, depth=100))
-            for s, c in _CLASSES.items()}
+            for s, c in stream_classes().items()}
     listener.pubs = pubs
     yield listener
     listener.close()
@@ -399,14 +400,14 @@ def _refuse(overrides: dict) -> None:
     from rclpy.context import Context
     from rclpy.parameter import Parameter
 
-    from spacecraft_fdi.ros.params import declare_all, refuse_unknown
+    from spacecraft_fdi.ros.params import declare_all, node_params, refuse_unknown
 
     ctx = Context()
     rclpy.init(context=ctx)
     node = rclpy.create_node("fdi_node", context=ctx, parameter_overrides=[
         Parameter(k, value=v) for k, v in overrides.items()])
     try:
-        declare_all(node)
+        declare_all(node, node_params())
         refuse_unknown(node)
     finally:
         node.destroy_node()

@@ -28,7 +28,7 @@ class Manager(Listener):
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from std_msgs.msg import Float64MultiArray
 
-        from spacecraft_fdi.ros.convert import _CLASSES
+        from spacecraft_fdi.ros.convert import stream_classes
         from spacecraft_fdi.ros.qos import sensor_qos
 
         self.change = self.node.create_client(ChangeState, "/fdi_node/change_state")
@@ -40,7 +40,7 @@ class Manager(Listener):
             Float64MultiArray, "/fdi/thresholds", self.thresholds.append, latched))
         self.pubs = {s: self.node.create_publisher(c, f"/{s}", sensor_qos(reliable=True,
                                                                            depth=100))
-                     for s, c in _CLASSES.items()}
+                     for s, c in stream_classes().items()}
 
     def call(self, client, request, what: str):
         import time

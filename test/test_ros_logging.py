@@ -175,13 +175,13 @@ def feeder():
     from rclpy.duration import Duration
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-    from spacecraft_fdi.ros.convert import _CLASSES
+    from spacecraft_fdi.ros.convert import stream_classes
 
     listener = Listener("log_feeder")
     qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=7,
                      reliability=ReliabilityPolicy.RELIABLE, lifespan=Duration(seconds=3))
     listener.pubs = {s: listener.node.create_publisher(c, f"/{s}", qos)
-                     for s, c in _CLASSES.items()}
+                     for s, c in stream_classes().items()}
     yield listener
     listener.close()
 

@@ -19,7 +19,7 @@ VALUES = {"gyro": (0.0, 0.0, 0.0), "uv_sensor": (0.0, 0.0), "wheels": (0.0, 0.0,
 def test_two_namespaced_nodes(tmp_path, ros_env):
     from std_msgs.msg import String
 
-    from spacecraft_fdi.ros.convert import _CLASSES, sample_to_msg
+    from spacecraft_fdi.ros.convert import sample_to_msg, stream_classes
     from spacecraft_fdi.ros.qos import sensor_qos
 
     params = tmp_path / "fdi_params.yaml"          # keyed "/**": applies in any namespace
@@ -38,8 +38,9 @@ def test_two_namespaced_nodes(tmp_path, ros_env):
         listener.subs.append(listener.node.create_subscription(
             String, "/sc2/fdi/isolation", lambda m: iso2.append(json.loads(m.data)), 1000))
         qos = sensor_qos(reliable=True, depth=100)
-        pubs = {s: listener.node.create_publisher(c, f"/{s}", qos) for s, c in _CLASSES.items()}
-        pubs["sc2_gyro"] = listener.node.create_publisher(_CLASSES["gyro"], "/sc2/gyro", qos)
+        classes = stream_classes()
+        pubs = {s: listener.node.create_publisher(c, f"/{s}", qos) for s, c in classes.items()}
+        pubs["sc2_gyro"] = listener.node.create_publisher(classes["gyro"], "/sc2/gyro", qos)
 
         def fdi_subs(topic: str, ns: str) -> int:
             return sum(1 for i in listener.node.get_subscriptions_info_by_topic(topic)

@@ -8,7 +8,6 @@ import math
 import numpy as np
 import pytest
 
-from spacecraft_fdi.signals import COMPONENTS
 from spacecraft_fdi.sim import (
     Fault,
     Scenario,
@@ -17,6 +16,7 @@ from spacecraft_fdi.sim import (
     load_sim_config,
     simulate,
 )
+from spacecraft_fdi.sim.names import COMPONENTS
 
 GAINS = {f"K{k}{a}": 0.0 for k in "PID" for a in "xyz"}
 CHANNEL = {"gyro1": ("gyro", 0), "gyro2": ("gyro", 1), "gyro3": ("gyro", 2),

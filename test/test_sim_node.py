@@ -36,9 +36,9 @@ def node():
 
 def _subscribe_sensors(node, qos, got: dict[str, list]) -> None:
     """Subscribe ``node`` to every sensor topic (sim_node waits for all of them)."""
-    from spacecraft_fdi.ros.convert import _CLASSES, topic_of
+    from spacecraft_fdi.ros.convert import stream_classes, topic_of
 
-    for stream, cls in _CLASSES.items():
+    for stream, cls in stream_classes().items():
         got.setdefault(stream, [])
         node.create_subscription(cls, topic_of(stream), got[stream].append, qos)
 

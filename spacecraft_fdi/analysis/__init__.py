@@ -11,7 +11,7 @@ Example:
 from __future__ import annotations
 
 from spacecraft_fdi.analysis.result import AnalysisResult, Arr, Label
-from spacecraft_fdi.errors import AnalysisError
+from spacecraft_fdi.errors import UnknownAnalysisOption
 from spacecraft_fdi.model.model import Model
 
 ANALYSIS_MODES: tuple[str, ...] = ("paper", "complete", "structural")
@@ -41,9 +41,10 @@ def analyze(model: Model, *, mode: str = "paper", level: str | None = None,
         ModelError: unknown level.
     """
     if mode not in ANALYSIS_MODES:
-        raise AnalysisError(f"unknown analysis mode '{mode}' (modes: {', '.join(ANALYSIS_MODES)})")
+        raise UnknownAnalysisOption(f"unknown analysis mode '{mode}' "
+                                    f"(modes: {', '.join(ANALYSIS_MODES)})")
     if causality not in CAUSALITIES:
-        raise AnalysisError(f"unknown causality '{causality}' "
+        raise UnknownAnalysisOption(f"unknown causality '{causality}' "
                             f"(causalities: {', '.join(CAUSALITIES)})")
     if level is None and model.level != "full":
         restricted = model  # already restricted by the caller

@@ -54,7 +54,7 @@ from spacecraft_fdi.analysis.signature import (
     not_isolable_from,
     pairwise_non_isolable,
 )
-from spacecraft_fdi.errors import AnalysisError
+from spacecraft_fdi.errors import AnalysisError, UnknownAnalysisOption
 from spacecraft_fdi.model.model import Model
 
 MODES: tuple[str, ...] = ("paper", "complete")
@@ -538,7 +538,7 @@ def derive(model: Model, *, mode: str = "paper",
         AnalysisError: unknown mode, or the complete mode's bound was hit.
     """
     if mode not in MODES:
-        raise AnalysisError(f"unknown mode '{mode}' for the label analysis "
+        raise UnknownAnalysisOption(f"unknown mode '{mode}' for the label analysis "
                             f"(modes: {', '.join(MODES)})")
     complete = mode == "complete"
     store = _Store(max_labels if complete else None)

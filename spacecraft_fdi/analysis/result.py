@@ -12,6 +12,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from spacecraft_fdi.errors import UnknownNameError
+
 
 @dataclass(frozen=True)
 class Label:
@@ -120,7 +122,7 @@ class AnalysisResult:
         for a in self.arrs:
             if a.id == arr_id:
                 return a
-        raise KeyError(f"no ARR '{arr_id}' (ids: {', '.join(a.id for a in self.arrs)})")
+        raise UnknownNameError(f"no ARR '{arr_id}' (ids: {', '.join(a.id for a in self.arrs)})")
 
     def to_json(self) -> dict[str, Any]:
         """Return the ``analyze --json`` document (keys documented in the README)."""

@@ -45,7 +45,7 @@ from spacecraft_fdi.analysis.structure.dm import DMDecomposition
 from spacecraft_fdi.analysis.structure.dm import dm_decomposition as _dm
 from spacecraft_fdi.analysis.structure.graph import Structure, bits, structure_of
 from spacecraft_fdi.analysis.structure.mso import DEFAULT_LIMIT, find_mso_masks
-from spacecraft_fdi.errors import AnalysisError
+from spacecraft_fdi.errors import UnknownAnalysisOption
 from spacecraft_fdi.model.model import Model
 
 __all__ = [
@@ -217,7 +217,7 @@ def isolability_table(arrs: Sequence[Arr], faults: Sequence[str]) -> str:
 
 def _check_causality(causality: str) -> None:
     if causality not in CAUSALITIES:
-        raise AnalysisError(f"unknown causality '{causality}' "
+        raise UnknownAnalysisOption(f"unknown causality '{causality}' "
                             f"(causalities: {', '.join(CAUSALITIES)})")
 
 

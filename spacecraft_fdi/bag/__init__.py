@@ -2,11 +2,15 @@
 """MCAP bags in the rosbag2 profile: writer, reader, complete ros2msg schemas (ROS adapter).
 
 Example:
-    >>> from spacecraft_fdi.bag import BagWriter, read_bag          # doctest: +SKIP
-    >>> with BagWriter("out.mcap") as bag:                            # doctest: +SKIP
-    ...     bag.write("/gyro", imu_msg, log_time_ns=stamp_ns)
-    >>> for m in read_bag("out.mcap"):                                # doctest: +SKIP
-    ...     print(m.topic, m.msgtype, m.log_time_ns, m.message)
+    >>> import pathlib, tempfile
+    >>> from sensor_msgs.msg import Imu
+    >>> from spacecraft_fdi.bag import BagWriter, read_bag
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "out.mcap"
+    >>> with BagWriter(path) as bag:
+    ...     bag.write("/gyro", Imu(), log_time_ns=1_000_000_000)
+    >>> for m in read_bag(path):
+    ...     print(m.topic, m.msgtype, m.log_time_ns, m.message.angular_velocity.x)
+    /gyro sensor_msgs/msg/Imu 1000000000 0.0
 """
 
 from spacecraft_fdi.bag.reader import BagMessage, RawMessage, bag_topics, read_bag, read_bag_raw

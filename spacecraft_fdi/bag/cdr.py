@@ -185,9 +185,9 @@ def encode_imu(sec: int, nanosec: int, frame_id: str, orientation: Sequence[floa
 
 @cache
 def _joint_state_struct(frame_id: str, names: tuple[str, ...], n_pos: int, n_vel: int,
-                        n_eff: int) -> tuple[struct.Struct, tuple]:
+                        n_eff: int) -> tuple[struct.Struct, tuple[int | bytes, ...]]:
     fmt, raw, pos = _header_layout(frame_id)
-    fixed: list = [len(raw), raw]
+    fixed: list[int | bytes] = [len(raw), raw]
     pad, pos = _pad(pos, 4)
     fmt += pad + "I"
     pos += 4

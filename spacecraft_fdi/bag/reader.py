@@ -231,6 +231,7 @@ def _library_rows(path: Path, f: BinaryIO, topics: frozenset[str] | None,
         for schema, channel, message in make_reader(f, validate_crcs=crc_check).iter_messages(
                 topics=list(topics) if topics is not None else None, log_time_order=False):
             _check(path, schema, channel)
+            assert schema is not None   # _check raised otherwise
             rows.append((message.log_time, channel.topic, schema.name, message.data,
                          schema.data))
     except BagError:

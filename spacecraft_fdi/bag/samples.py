@@ -2,10 +2,10 @@
 """Bags to stream samples: the adapter between rosbag2 MCAP files and the ROS-free replay.
 
 :func:`read_bag_checked` converts every sensor message exactly as ``fdi_node`` does
-(:mod:`spacecraft_fdi.ros.convert`) and reports what is wrong with the bag
-(:class:`BagReport`); :func:`read_bag_samples` is the same reading, strict about malformed
-messages, without the report; :func:`replay_bag` reads a bag and runs
-:func:`spacecraft_fdi.fdi.replay.replay_samples` on it.
+(:class:`spacecraft_fdi.bag.convert.StreamCodec`, driven by the interface file) and reports
+what is wrong with the bag (:class:`BagReport`); :func:`read_bag_samples` is the same
+reading, strict about malformed messages, without the report; :func:`replay_bag` reads a bag
+and runs :func:`spacecraft_fdi.fdi.replay.replay_samples` on it.
 
 What the report checks (design notes: ``docs/fault-catalogue.md``, ``docs/detection.md``):
 
@@ -37,15 +37,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from spacecraft_fdi.contract import FdiConfig, FdiOutput, Interface
 from spacecraft_fdi.errors import BagError, MessageError
-from spacecraft_fdi.fdi.core import FdiConfig, FdiOutput
 from spacecraft_fdi.fdi.replay import (
     TRUTH_FAULTS_TOPIC,
     BagSamples,
     ReplayResult,
     replay_samples,
 )
-from spacecraft_fdi.signals import DEFAULT_TOPICS
 
 GAP_FACTOR = 1.5
 """A sample gap is an interval longer than this many nominal (median) periods."""
@@ -139,7 +138,7 @@ class CheckedBag:
 
 def read_bag_samples(path: str | Path | Sequence[str | Path], *,
                      topics: dict[str, str] | None = None, fast: bool = True,
-                     crc_check: bool = True) -> BagSamples:
+                     crc_check: bool = True, interface: Interface | None = None) -> BagSamples:
     """Read the sensor streams (and ``/truth/faults`` if present) of a bag, strictly: a
     malformed sensor message raises (see :func:`read_bag_checked` for the lenient reading
     with a report, what ``replay`` and ``calibrate`` use).
@@ -149,52 +148,53 @@ def read_bag_samples(path: str | Path | Sequence[str | Path], *,
             topics in it.
         MessageError: a sensor message of the wrong type or with bad joint names.
     """
-    return _read(path, topics=topics, fast=fast, crc_check=crc_check, skip_malformed=False
-                 ).samples
+    return _read(path, topics=topics, fast=fast, crc_check=crc_check, skip_malformed=False,
+                 interface=interface).samples
 
 
 def read_bag_checked(path: str | Path | Sequence[str | Path], *,
                      topics: dict[str, str] | None = None, fast: bool = True,
-                     crc_check: bool = True) -> CheckedBag:
+                     crc_check: bool = True, interface: Interface | None = None) -> CheckedBag:
     """Read the sensor streams (and ``/truth/faults`` if present) of a bag, and check it.
 
     Only the sensor topics and ``/truth/faults`` are read (other chunks are skipped through
-    the MCAP chunk index). Each sensor message goes through
-    :func:`spacecraft_fdi.ros.convert.cdr_sample_decoder` when the bag's schema is the
+    the MCAP chunk index). Each sensor message goes through its stream's
+    :meth:`~spacecraft_fdi.bag.convert.StreamCodec.cdr_decoder` when the bag's schema is the
     installed definition (exactly the ``(stamp, values)`` of ``deserialize_message`` +
-    ``msg_to_sample``, strict), else, or for any buffer the fast decoder does not accept,
-    through ``deserialize_message`` + :func:`~spacecraft_fdi.ros.convert.msg_to_sample`
-    (the ``fdi_node`` path); a message that path refuses is skipped and reported.
+    ``decode``, strict), else, or for any buffer the fast decoder does not accept, through
+    ``deserialize_message`` + :meth:`~spacecraft_fdi.bag.convert.StreamCodec.decode` (the
+    ``fdi_node`` path); a message that path refuses is skipped and reported. Header-less
+    streams (``stamp: receipt``) are stamped with the message's log time.
     ``fast=False`` takes the generic path for every message.
 
     Args:
         path: ``.mcap`` file, rosbag2 directory or list of split files.
-        topics: stream -> topic (default :data:`spacecraft_fdi.signals.DEFAULT_TOPICS`).
+        topics: stream -> topic (default: the interface's topics).
         fast: Use the fast CDR decoders where they apply (default).
         crc_check: Check chunk CRCs (and data/summary CRCs where stored); default on.
+        interface: The streams (default: the packaged probe's interface).
 
     Raises:
         BagError: unreadable bag (CRC mismatch, corrupt chunk, not MCAP...), or no message
             on any sensor topic (every sensor message malformed included).
         MessageError: a sensor topic of the wrong message type.
     """
-    return _read(path, topics=topics, fast=fast, crc_check=crc_check, skip_malformed=True)
+    return _read(path, topics=topics, fast=fast, crc_check=crc_check, skip_malformed=True,
+                 interface=interface)
 
 
 def _read(path: str | Path | Sequence[str | Path], *, topics: dict[str, str] | None,
-          fast: bool, crc_check: bool, skip_malformed: bool) -> CheckedBag:
+          fast: bool, crc_check: bool, skip_malformed: bool,
+          interface: Interface | None = None) -> CheckedBag:
     from rclpy.serialization import deserialize_message
 
+    from spacecraft_fdi.bag.convert import codecs, default_interface, truth_faults_active
     from spacecraft_fdi.bag.reader import ReadIssue, read_bag_raw
     from spacecraft_fdi.bag.schema import message_class
-    from spacecraft_fdi.ros.convert import (
-        STREAM_MSGTYPES,
-        cdr_sample_decoder,
-        msg_to_sample,
-        msg_to_truth,
-    )
 
-    topic_map = dict(topics or DEFAULT_TOPICS)
+    iface = interface if interface is not None else default_interface()
+    table = codecs(iface)
+    topic_map = dict(topics or iface.topics)
     by_topic = {t: s for s, t in topic_map.items()}
     samples: list[tuple[str, float, tuple[float, ...]]] = []
     stamps: dict[str, list[float]] = {s: [] for s in topic_map}
@@ -223,30 +223,32 @@ def _read(path: str | Path | Sequence[str | Path], *, topics: dict[str, str] | N
         if topic == TRUTH_FAULTS_TOPIC:
             if onset is None:
                 try:
-                    stamp, vals = msg_to_truth("truth_faults", decode(topic, msgtype, data))
-                except (BagError, MessageError, KeyError, ValueError, TypeError) as exc:
+                    stamp, active = truth_faults_active(decode(topic, msgtype, data))
+                except (BagError, MessageError, KeyError, ValueError, TypeError,
+                        AttributeError) as exc:
                     if not skip_malformed:
                         raise
                     skipped.setdefault(topic, []).append((log_time, _reason(exc, topic)))
                     continue
-                n = len(vals) // 2
-                if any(v != 0.0 for v in vals[:n]):
+                if active:
                     onset = stamp
             continue
         stream = by_topic[topic]
+        codec = table[stream]
         key = (topic, msgtype, schema)
         try:
             fastdec = decoders[key]
         except KeyError:
-            if msgtype != STREAM_MSGTYPES[stream]:
+            if msgtype != codec.msgtype:
                 raise MessageError(f"{_where(path)}topic '{topic}': expected a "
-                                   f"{STREAM_MSGTYPES[stream]}, got {msgtype}") from None
-            fastdec = decoders[key] = (cdr_sample_decoder(stream, msgtype, schema)
-                                       if fast else None)
+                                   f"{codec.msgtype}, got {msgtype}") from None
+            fastdec = decoders[key] = (codec.cdr_decoder(msgtype, schema) if fast else None)
         got = fastdec(data) if fastdec is not None else None
         if got is None:
             try:
-                stamp, vals = msg_to_sample(stream, decode(topic, msgtype, data), topic=topic)
+                ns, vals = codec.decode(decode(topic, msgtype, data), topic=topic,
+                                        receipt_ns=log_time)
+                stamp = ns * 1e-9
             except (BagError, MessageError) as exc:
                 if not skip_malformed:
                     raise
@@ -265,7 +267,8 @@ def _read(path: str | Path | Sequence[str | Path], *, topics: dict[str, str] | N
         raise BagError(f"{path}: none of the topics {sorted(by_topic)} has a message{lost} "
                        "(is this a spacecraft_fdi bag? see the README's topic table)")
     data_out = BagSamples(samples=samples, fault_onset_s=onset,
-                          counts={s: len(v) for s, v in stamps.items()})
+                          counts={s: len(v) for s, v in stamps.items()},
+                          table=dict(iface.streams_table))
     report = _report(data_out, topic_map, stamps, zeros, skipped, issues)
     return CheckedBag(samples=data_out, report=report)
 
@@ -434,7 +437,10 @@ def replay_bag(path: str | Path | Sequence[str | Path], *, config: FdiConfig,
     Raises:
         BagError: unreadable bag or no sensor topic.
     """
-    checked = read_bag_checked(path, topics=topics, crc_check=crc_check)
+    from spacecraft_fdi.fdi.pipeline import load_pipeline_interface
+
+    checked = read_bag_checked(path, topics=topics, crc_check=crc_check,
+                               interface=load_pipeline_interface(config))
     result = replay_samples(checked.samples, config=config, engine=engine, callback=callback)
     result.summary.update(checked.report.summary_fields())
     return result

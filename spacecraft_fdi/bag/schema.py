@@ -175,10 +175,12 @@ def _fields(pkg: str, name: str) -> tuple[tuple[str, str, str, int], ...]:
 
 
 _ONE, _STR, _WSTR, _SEQP, _SEQS, _FIXS, _STRUCT = range(7)
+_Op = tuple[Any, ...]
+"""One operation: its code, then a size, a sub-plan, a count (by code)."""
 
 
 @cache
-def _plan(base: str) -> tuple[tuple, ...]:
+def _plan(base: str) -> tuple[_Op, ...]:
     """Flatten a type into length-walking operations (nested structs inlined)."""
     size = _PRIM_SIZE.get(base)
     if size is not None:
@@ -191,7 +193,7 @@ def _plan(base: str) -> tuple[tuple, ...]:
     fields = _fields(pkg, name)
     if not fields:
         return ((_ONE, 1),)  # empty struct: one dummy uint8
-    ops: list[tuple] = []
+    ops: list[_Op] = []
     for fbase, kind, _unused, n in fields:
         psize = _PRIM_SIZE.get(fbase)
         if kind == "one":
@@ -206,7 +208,7 @@ def _plan(base: str) -> tuple[tuple, ...]:
     return tuple(ops)
 
 
-def _run(plan: tuple[tuple, ...], data: bytes, pos: int) -> int:
+def _run(plan: tuple[_Op, ...], data: bytes, pos: int) -> int:
     unpack = _U32.unpack_from
     for op in plan:
         code = op[0]

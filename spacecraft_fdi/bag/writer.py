@@ -63,8 +63,9 @@ def _make_writer(stream: BinaryIO, **kwargs: Any) -> Any:
     class _LeanWriter(Writer):
         def add_message(self, channel_id: int, log_time: int, data: bytes,
                         publish_time: int, sequence: int = 0) -> None:
-            stats = self._Writer__statistics
-            cb = self._Writer__chunk_builder
+            # the library's private state (checked by _LEAN_ATTRS below): mypy cannot see it
+            stats = self._Writer__statistics  # type: ignore[attr-defined]
+            cb = self._Writer__chunk_builder  # type: ignore[attr-defined]
             if cb is None:
                 super().add_message(channel_id, log_time, data, publish_time, sequence)
                 return
@@ -92,8 +93,8 @@ def _make_writer(stream: BinaryIO, **kwargs: Any) -> Any:
             buf.write(_MSG_RECORD.pack(0x05, 22 + len(data), channel_id, sequence, log_time,
                                        publish_time))
             buf.write(data)
-            if buf.tell() > self._Writer__chunk_size:
-                self._Writer__finalize_chunk()
+            if buf.tell() > self._Writer__chunk_size:  # type: ignore[attr-defined]
+                self._Writer__finalize_chunk()  # type: ignore[attr-defined]
 
     writer = _LeanWriter(stream, **kwargs)
     cb = getattr(writer, "_Writer__chunk_builder", None)
@@ -441,11 +442,11 @@ class BagWriter:
             sid = self._writer.register_schema(name=msgtype, encoding="ros2msg",
                                                data=ros2msg_schema(msgtype).encode())
             self._schemas[msgtype] = sid
-        cid = self._writer.register_channel(
+        new_id: int = self._writer.register_channel(
             topic=topic, message_encoding="cdr", schema_id=sid,
             metadata={"offered_qos_profiles": qos, "topic_type_hash": type_hash})
-        self._channels[topic] = cid
-        return cid
+        self._channels[topic] = new_id
+        return new_id
 
     def write(self, topic: str, msg: Any, log_time_ns: int) -> None:
         """Serialise ``msg`` (CDR) and write it on ``topic`` at ``log_time_ns`` (= publish time).
@@ -481,6 +482,7 @@ class BagWriter:
                 self._writer.add_message(self._channel(topic), log_time=ns, data=data,
                                          publish_time=ns, sequence=self.message_count)
                 self.message_count += 1
+                assert self._current is not None   # set by _open_next
                 self._current.add(topic, ns)
         finally:
             self._busy = False

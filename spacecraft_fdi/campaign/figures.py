@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from spacecraft_fdi.campaign.stats import FALSE_ALARM_GOAL_PER_H, clopper_pearson
-from spacecraft_fdi.signals import COMPONENTS
+from spacecraft_fdi.interface import packaged_interface
 
 
 def _plt() -> Any:
@@ -58,7 +58,8 @@ def detection_curves(records: Sequence[Mapping[str, Any]], config: str, path: Pa
         mine = [r for r in rows if r["types"][0] == ftype]
         xs_all = [_x(ftype, r["magnitudes"][0]) for r in mine]
         floor = min((x for x in xs_all if x), default=1.0) / 3.0
-        for comp in [c for c in COMPONENTS if any(r["components"][0] == c for r in mine)]:
+        names = packaged_interface().component_table
+        for comp in [c for c in names if any(r["components"][0] == c for r in mine)]:
             cells: dict[float, list[bool]] = {}
             for r in mine:
                 if r["components"][0] == comp:
@@ -126,8 +127,9 @@ def confusion(summary: Mapping[str, Any], config: str, path: Path) -> Path:
     """Injected component -> diagnosed (best diagnosis) counts."""
     plt = _plt()
     table = summary["configurations"][config]["confusion"]
-    rows = [c for c in COMPONENTS if c in table]
-    comps = [c for c in COMPONENTS if any(c in r for r in table.values())]
+    names = packaged_interface().component_table
+    rows = [c for c in names if c in table]
+    comps = [c for c in names if any(c in r for r in table.values())]
     others = sorted({k for r in table.values() for k in r} - set(comps) - {"none"})
     cols = comps + others + ["none"]
     import numpy as np

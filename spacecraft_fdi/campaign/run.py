@@ -32,7 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from spacecraft_fdi.campaign.spec import ARR_MODES, FdiSetup, RunSpec
-from spacecraft_fdi.signals import COMPONENTS, FAULT_COMPONENT
+from spacecraft_fdi.interface import packaged_interface
 
 NONDETERMINISTIC: tuple[str, ...] = ("wall_time_s",)
 """Record fields excluded from the equality of two campaigns."""
@@ -51,12 +51,13 @@ def _key(setup: FdiSetup) -> tuple[str, str, str | None]:
 
 
 def pipeline_for(setup: FdiSetup) -> Any:
-    """The configuration's :class:`~spacecraft_fdi.fdi.setup.Pipeline`, built once per process."""
+    """The configuration's :class:`~spacecraft_fdi.fdi.pipeline.Pipeline` (built once per
+    process)."""
     key = _key(setup)
     if key not in _PIPELINES:
         from spacecraft_fdi.analysis.signature import ambiguity_groups, pairwise_non_isolable
         from spacecraft_fdi.fdi.core import FdiConfig
-        from spacecraft_fdi.fdi.setup import build_pipeline, resolve_arrs
+        from spacecraft_fdi.fdi.pipeline import build_pipeline, resolve_arrs
 
         over: dict[str, Any] = {"arrs": resolve_arrs(setup.arrs if setup.arrs in ARR_MODES
                                                      else Path(setup.arrs))}
@@ -127,7 +128,7 @@ def _base(run: RunSpec, setup: FdiSetup) -> dict[str, Any]:
         "kind": run.kind,
         "entry": run.entry,
         "components": [x.target for x in f],
-        "faults": [COMPONENTS[x.target][0] for x in f],
+        "faults": [packaged_interface().component(x.target).fault for x in f],
         "types": [x.type for x in f],
         "size": run.size,
         "magnitudes": [x.size for x in f],
@@ -214,7 +215,7 @@ def judge(run: RunSpec, setup: FdiSetup, summary: Mapping[str, Any]) -> dict[str
         out["detection_delay_s"] = round(after[0][0] - onset, 6)
         out["first_residual"] = after[0][1]
     groups = ambiguity_of(setup)
-    true = [COMPONENTS[f.target][0] for f in run.faults]
+    true = [packaged_interface().component(f.target).fault for f in run.faults]
     # a unit's sensor hypothesis (``f_w1.sensor``, its measurement) names that unit too
     closure = [groups.get(t, frozenset((t,))) | {t + ".sensor"} for t in true]
     allowed = frozenset().union(*closure)
@@ -231,7 +232,8 @@ def diagnosed_label(best: Sequence[str]) -> str:
     """Confusion-matrix column of a best diagnosis: a component, ``a+b``, or ``none``."""
     if not best:
         return "none"
-    return "+".join(sorted(FAULT_COMPONENT.get(f.split(".", 1)[0], f) for f in best))
+    units = packaged_interface().fault_component
+    return "+".join(sorted(units.get(f.split(".", 1)[0], f) for f in best))
 
 
 def execute_run(run: RunSpec, configurations: Sequence[FdiSetup], sim_config: str | None

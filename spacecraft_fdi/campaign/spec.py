@@ -22,9 +22,9 @@ Design notes:
   ``pairs[0].faults[1]``, ``nominal``) and the field, in one line (:class:`CampaignError`).
 
 Example:
-    >>> c = load_campaign("smoke")                      # doctest: +SKIP
-    >>> c.runs[0].run_id                                # doctest: +SKIP
-    'faults[0]/uv_y/bias/medium/seed1'
+    >>> c = load_campaign("smoke")
+    >>> c.runs[0].run_id
+    'faults[0]/uv_y/bias/small/seed1'
 """
 
 from __future__ import annotations
@@ -40,9 +40,9 @@ from typing import Any
 import numpy as np
 
 from spacecraft_fdi.errors import CampaignError
+from spacecraft_fdi.interface import packaged_interface
 from spacecraft_fdi.model.loader import read_yaml
 from spacecraft_fdi.resources import config_path
-from spacecraft_fdi.signals import COMPONENTS
 
 FAULT_TYPES: tuple[str, ...] = ("bias", "drift", "stuck", "saturation", "scale", "friction",
                                 "noise", "dropout")
@@ -281,9 +281,10 @@ def _draw_onset(bounds: tuple[float, float], run_id: str) -> float:
 
 
 def _target_type(ctx: _Ctx, node: Any, where: str, target: Any, ftype: Any) -> None:
-    if target not in COMPONENTS:
+    comps = packaged_interface().component_table   # campaigns run the probe's simulator
+    if target not in comps:
         raise ctx.fail(node, where, f"field 'target': unknown component {target!r} "
-                       f"(components: {', '.join(COMPONENTS)})")
+                       f"(components: {', '.join(comps)})")
     if ftype not in FAULT_TYPES:
         raise ctx.fail(node, where, f"field 'type': unknown fault type {ftype!r} "
                        f"(types: {', '.join(FAULT_TYPES)})")

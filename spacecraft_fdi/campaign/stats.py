@@ -121,7 +121,9 @@ def noise_levels(sim_config: Any = None) -> dict[str, Any]:
     from spacecraft_fdi.sim import load_sim_config
 
     cfg = sim_config if sim_config is not None else load_sim_config()
-    units = {"gyro": "rad/s", "uv_sensor": "rad", "wheels": "rad/s"}
+    from spacecraft_fdi.sim.names import SENSOR_UNITS
+
+    units = SENSOR_UNITS
     return {name: {"sigma_per_sample": getattr(cfg, name).sigma,
                    "bias": list(getattr(cfg, name).bias),
                    "rate_hz": float(cfg.rates[name]), "unit": unit}

@@ -26,7 +26,11 @@ def add_core_options(p: argparse.ArgumentParser, *, thresholds: bool = True) -> 
                    help="ARR set: every ARR of an analysis mode (unselected) or a selection "
                    "file (default: config/selection.yaml, what fdi_node uses)")
     p.add_argument("--model", default=None, metavar="FILE",
-                   help="model file (default: the packaged deep_space_probe)")
+                   help="model file (default: the packaged model); its interface, selection "
+                   "and thresholds default to the files beside it (docs/interface-format.md)")
+    p.add_argument("--interface", default=None, metavar="FILE",
+                   help="interface file: streams, topics, message fields, components "
+                   "(default: interfaces/NAME.yaml beside the model's models/NAME.yaml)")
     p.add_argument("--rate", type=float, default=None, metavar="HZ",
                    help=f"evaluation rate (default {_default('eval_rate_hz'):g} Hz)")
     p.add_argument("--max-staleness", type=float, default=None, metavar="S",
@@ -37,8 +41,8 @@ def add_core_options(p: argparse.ArgumentParser, *, thresholds: bool = True) -> 
     p.add_argument("--leak", type=float, default=None, metavar="S",
                    help="leaky-integrator time constant (default: thresholds file's, 1000 s)")
     p.add_argument("--limits", default=None, metavar="FILE",
-                   help="limits file: plausibility ranges, monitor overrides (default: "
-                   "config/limits.yaml)")
+                   help="limits file overriding the interface's plausibility ranges and "
+                   "monitor settings (default: none)")
     p.add_argument("--max-time-jump", type=float, default=None, metavar="S",
                    help="stamp jump that is quarantined or starts a new segment "
                    f"(default {_default('max_time_jump_s'):g} s)")
@@ -61,7 +65,7 @@ def add_core_options(p: argparse.ArgumentParser, *, thresholds: bool = True) -> 
 def config_from_args(args: argparse.Namespace, *, thresholds: bool = True) -> Any:
     """Build the :class:`~spacecraft_fdi.fdi.core.FdiConfig` the options describe."""
     from spacecraft_fdi.fdi.core import FdiConfig
-    from spacecraft_fdi.fdi.setup import ARR_MODES, resolve_arrs
+    from spacecraft_fdi.fdi.pipeline import ARR_MODES, resolve_arrs
     from spacecraft_fdi.model import load_model
 
     given = {"eval_rate_hz": args.rate, "max_staleness_s": args.max_staleness,
@@ -71,6 +75,8 @@ def config_from_args(args: argparse.Namespace, *, thresholds: bool = True) -> An
     over: dict[str, Any] = {k: v for k, v in given.items() if v is not None}
     if args.model:
         over["model"] = Path(args.model)
+    if getattr(args, "interface", None):
+        over["interface"] = Path(args.interface)
     if args.limits:
         over["limits"] = Path(args.limits)
     if args.arrs in ARR_MODES:
@@ -86,4 +92,6 @@ def config_from_args(args: argparse.Namespace, *, thresholds: bool = True) -> An
         over.update({k: v for k, v in persistence.items() if v is not None})
     else:
         over["thresholds"] = None
+    if args.model:
+        return FdiConfig.for_model(over.pop("model"), **over)
     return FdiConfig.default(**over)

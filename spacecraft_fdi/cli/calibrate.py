@@ -74,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
     settings = None if args.no_sequential else SequentialSettings(
         block_s=args.block_s, window_s=args.window_s, delta=args.delta, mtbfa_h=args.mtbfa_h)
     thr = calibrate_recordings(config, recordings, margin=args.margin, k_sigma=args.k_sigma,
-                               load=lambda path: read_checked(args, path).samples.arrays(),
+                               load=lambda path: read_checked(args, path, config).samples.arrays(),
                                sequential=settings)
     if args.merge:
         thr = load_thresholds(args.merge).merged(thr)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from spacecraft_fdi.cli._io import write_json
 from spacecraft_fdi.cli._options import add_core_options, config_from_args
@@ -54,14 +54,20 @@ def add_bag_check_options(p: argparse.ArgumentParser) -> None:
                    help="do not check chunk/data CRCs (read an edited or damaged bag anyway)")
 
 
-def read_checked(args: argparse.Namespace, bag: str | Path | list[str]) -> CheckedBag:
+def read_checked(args: argparse.Namespace, bag: str | Path | list[str],
+                 config: Any = None) -> CheckedBag:
     """Read ``bag`` with :func:`~spacecraft_fdi.bag.samples.read_bag_checked`, print each
     warning on stderr (``spacecraft-fdi COMMAND: warning: ...``); with ``--strict`` any
     warning is a :class:`~spacecraft_fdi.errors.BagError`. Returns the ``CheckedBag``."""
     from spacecraft_fdi.bag.samples import read_bag_checked
     from spacecraft_fdi.errors import BagError
 
-    checked = read_bag_checked(bag, crc_check=not args.no_crc_check)
+    iface = None
+    if config is not None:
+        from spacecraft_fdi.fdi.pipeline import load_pipeline_interface
+
+        iface = load_pipeline_interface(config)
+    checked = read_bag_checked(bag, crc_check=not args.no_crc_check, interface=iface)
     warnings = checked.report.warnings
     for w in warnings:
         sys.stderr.write(f"spacecraft-fdi {args.command}: warning: {w.message}\n")
@@ -84,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
     config = config_from_args(args)
     bag = args.bag[0] if len(args.bag) == 1 else args.bag
     t0 = time.perf_counter()
-    checked = read_checked(args, bag)
+    checked = read_checked(args, bag, config)
     data = checked.samples
     t_read = time.perf_counter() - t0
     writer = None

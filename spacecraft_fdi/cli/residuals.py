@@ -1,5 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
-"""``spacecraft-fdi residuals``: print the residuals generated from the model for an ARR set."""
+"""``spacecraft-fdi residuals``: print the residuals generated from the model for an ARR set,
+or show/clear the on-disk residual cache (``--cache-info``, ``--clear-cache``;
+``spacecraft_fdi/residuals/cache.py``)."""
 
 from __future__ import annotations
 
@@ -29,15 +31,44 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--pretty", action="store_true", help="sympy pretty-printing")
     p.add_argument("--steps", action="store_true", help="also print how each unknown is computed")
     p.add_argument("--json", default=None, metavar="FILE", help="write the residuals as JSON")
+    p.add_argument("--cache-info", action="store_true",
+                   help="print where the residual cache is, its entries and size, and exit "
+                   "(with --json: that as JSON)")
+    p.add_argument("--clear-cache", action="store_true",
+                   help="delete every residual cache entry and exit (the next start derives "
+                   "the residuals again, with sympy)")
     p.set_defaults(func=run)
 
 
+def _cache(args: argparse.Namespace) -> int:
+    from spacecraft_fdi.residuals import cache
+
+    if args.clear_cache:
+        n = cache.clear_cache()
+        sys.stdout.write(f"residual cache {cache.cache_dir()}: removed {n} file(s)\n")
+    if args.cache_info:
+        info = cache.cache_info()
+        if args.json:
+            write_json(args.json, info)
+            return 0
+        if not info["enabled"]:
+            sys.stdout.write(f"residual cache: off (${cache.ENV_VAR})\n")
+            return 0
+        kinds = ", ".join(f"{k} {n}" for k, n in sorted(info["entries"].items())) or "none"
+        sys.stdout.write(f"residual cache: {info['dir']}\n  entries: {kinds}\n"
+                         f"  size: {info['bytes'] / 1024:.1f} KiB\n"
+                         f"  generator version: {info['generator_version']}\n")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
-    """Generate and print."""
+    """Generate and print (or the cache options)."""
+    if args.cache_info or args.clear_cache:
+        return _cache(args)
     import sympy as sp
 
     from spacecraft_fdi.detection.isolation import fault_sensitivity
-    from spacecraft_fdi.fdi.setup import resolve_arrs
+    from spacecraft_fdi.fdi.pipeline import resolve_arrs
     from spacecraft_fdi.model import load_model
     from spacecraft_fdi.residuals import generate_residual
 

@@ -69,7 +69,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      "replay --arrs, calibrate --arrs or fdi_node -p selection:=FILE)")
     out.add_argument("--no-write", action="store_true", help="do not write a selection file")
     out.add_argument("--install-default", action="store_true",
-                     help="write the package's config/selection.yaml, the default of fdi_node, "
+                     help="write the model's default selection (packaged model: "
+                     "config/selection.yaml; a model X/models/NAME.yaml: "
+                     "X/selections/NAME.yaml), the default of fdi_node, "
                      "replay and calibrate (the packaged one is --mode paper --criterion strong)")
     p.set_defaults(func=run)
 
@@ -90,6 +92,18 @@ def run(args: argparse.Namespace) -> int:
     if args.causality is not None and args.mode != "structural":
         raise ConfigError(f"--causality applies to --mode structural only (mode is {args.mode})")
     model = load_model(args.model)
+    # where to write is checked before the (possibly long) computation
+    from spacecraft_fdi.contract import FdiConfig
+
+    model_default = (default_selection_path() if args.model is None else
+                     Path(FdiConfig.for_model(Path(args.model)).selection))
+    target = model_default if args.install_default else Path(args.out or DEFAULT_OUT)
+    packaged = default_selection_path().parent.resolve()
+    if not args.no_write and not args.install_default and \
+            target.resolve().is_relative_to(packaged):
+        raise ConfigError(f"{target}: is in the package's config directory {packaged}; "
+                          "give --install-default to replace the model's default selection "
+                          f"({model_default}), or --out elsewhere")
     result = analyze(model, mode=args.mode, level=args.level,
                      causality=args.causality or "mixed")
     sel = select_arrs(result.arrs, result.faults, solver=args.solver, criterion=args.criterion,
@@ -101,14 +115,7 @@ def run(args: argparse.Namespace) -> int:
             raise SelectionError(f"{model.source}: no fault is detectable in {args.mode} mode, "
                                  "so no ARR is selected and there is no selection file to write "
                                  "(use --no-write)")
-        target = (default_selection_path() if args.install_default
-                  else Path(args.out or DEFAULT_OUT))
-        packaged = default_selection_path().parent.resolve()
-        if not args.install_default and target.resolve().is_relative_to(packaged):
-            raise ConfigError(f"{target}: is in the package's config directory {packaged}; "
-                              "give --install-default to replace the packaged selection, or "
-                              "--out elsewhere")
-        if args.install_default and sel.criterion != "strong":
+        if args.install_default and args.model is None and sel.criterion != "strong":
             print(f"note: {target} is what fdi_node and replay read by default; the packaged one "
                   "is `select --mode paper --criterion strong` (the structural optimum loses "
                   "practical isolation, docs/selection.md)", file=sys.stderr)

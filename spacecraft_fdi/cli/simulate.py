@@ -1,6 +1,12 @@
 # SPDX-License-Identifier: Apache-2.0
 """``spacecraft-fdi simulate``: run a scenario and write a rosbag2 MCAP (what sim_node
-publishes, plus ground truth on /truth/*)."""
+publishes, plus ground truth on /truth/*).
+
+Without ``--model`` it runs the probe's dedicated closed-loop simulator (``spacecraft_fdi.sim``);
+with ``--model M`` the model-driven simulator (``spacecraft_fdi.modelsim``) integrates M for a
+model scenario file and writes the topics of the interface file (``--interface``, default the
+one beside the model), plus /truth/faults and /truth/states (docs/simulator.md, "Model-driven
+simulator")."""
 
 from __future__ import annotations
 
@@ -21,10 +27,20 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="simulate a scenario and write an MCAP bag",
         description="Simulate the spacecraft (closed loop, sensors, faults) for a scenario and "
         "write a rosbag2-compatible MCAP: /gyro /uv_sensor /wheels /torque_cmd exactly as "
-        "sim_node publishes them, plus ground truth on /truth/*.",
+        "sim_node publishes them, plus ground truth on /truth/*. With --model: the "
+        "model-driven simulator integrates that model for a model scenario file and writes "
+        "the topics of its interface file, plus /truth/faults and /truth/states.",
     )
     p.add_argument("--scenario", required=True, metavar="NAME|FILE",
-                   help="packaged scenario (nominal, case1..case5) or a scenario YAML file")
+                   help="packaged scenario (nominal, case1..case5) or a scenario YAML file; "
+                   "with --model: a model scenario file, or a name in scenarios/NAME/ beside "
+                   "the model's models/NAME.yaml")
+    p.add_argument("--model", default=None, metavar="FILE",
+                   help="run the model-driven simulator on this model file instead of the "
+                   "probe's closed-loop simulator")
+    p.add_argument("--interface", default=None, metavar="FILE",
+                   help="with --model: interface file (topics, types, fields; default the one "
+                   "beside the model: .../interfaces/<model file name>)")
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="simulated time in s (default: the scenario's)")
     p.add_argument("--seed", type=int, default=None, metavar="N",
@@ -63,6 +79,12 @@ class _Progress:
 def run(args: argparse.Namespace) -> int:
     """Simulate and write the bag; print a one-line summary."""
     from spacecraft_fdi.errors import BagError, ScenarioError
+
+    if args.model is not None:
+        return _run_model(args)
+    if args.interface is not None:
+        raise ScenarioError("--interface needs --model (the probe's simulator writes the "
+                            "packaged probe interface)")
     from spacecraft_fdi.ros.simbag import write_sim_bag
     from spacecraft_fdi.sim import Simulator, load_scenario, load_sim_config
 
@@ -90,4 +112,47 @@ def run(args: argparse.Namespace) -> int:
     total = sum(counts.values())
     print(f"{args.out}: scenario {scenario.name} seed {sim.seed}, {sim.duration:g} s simulated "
           f"in {wall:.2f} s, {total} messages on {len(counts)} topics")
+    return 0
+
+
+def _run_model(args: argparse.Namespace) -> int:
+    """``simulate --model M --interface I --scenario S --out X.mcap``."""
+    from spacecraft_fdi.bag.modelbag import write_model_bag
+    from spacecraft_fdi.errors import BagError, ScenarioError
+    from spacecraft_fdi.interface import interface_path_for, load_interface
+    from spacecraft_fdi.model import load_model
+    from spacecraft_fdi.modelsim import compile_model, load_model_scenario, simulate
+    from spacecraft_fdi.modelsim.scenario import scenario_path_for
+
+    if args.config is not None:
+        raise ScenarioError("--config is the probe simulator's configuration; it does not "
+                            "apply with --model")
+    if args.duration is not None and not args.duration > 0:
+        raise ScenarioError(f"--duration must be > 0 s, got {args.duration}")
+    if not args.max_duration > 0:
+        raise ScenarioError(f"--max-duration must be > 0 s, got {args.max_duration}")
+    model = load_model(args.model)
+    iface_path = args.interface if args.interface is not None else \
+        interface_path_for(args.model)
+    interface = load_interface(iface_path, model=model)
+    scenario = load_model_scenario(scenario_path_for(args.model, args.scenario))
+    duration = scenario.duration if args.duration is None else args.duration
+    if duration > args.max_duration:
+        what = "--duration" if args.duration is not None else \
+            f"{scenario.source}: field 'duration'"
+        raise ScenarioError(f"{what} ({duration:g} s) exceeds --max-duration "
+                            f"({args.max_duration:g} s); raise --max-duration to run it")
+    t0 = time.monotonic()
+    system = compile_model(model.restrict(scenario.level))
+    result = simulate(system, scenario, seed=args.seed, duration=args.duration)
+    try:
+        counts = write_model_bag(result, interface, args.out, truth=not args.no_truth,
+                                 compression=args.compression)
+    except OSError as exc:
+        raise BagError(f"{args.out}: cannot write the MCAP bag: {exc.strerror or exc}") from None
+    wall = time.monotonic() - t0
+    print(f"{args.out}: model {model.name} (level {system.level}) scenario {scenario.name} "
+          f"seed {result.seed}, {len(result.stamps_ns)} samples "
+          f"({len(result.stamps_ns) / scenario.rate_hz:g} s) in {wall:.2f} s, "
+          f"{sum(counts.values())} messages on {len(counts)} topics")
     return 0

@@ -266,7 +266,7 @@ def monitor_evidence(alarms: Mapping[str, str], signal_fault: Mapping[str, str]
 
     Args:
         alarms: Signal -> alarm verdict (e.g. ``MonitorBank.alarms``).
-        signal_fault: Measured signal -> its unit's fault (from ``signals.COMPONENTS``:
+        signal_fault: Measured signal -> its unit's fault (from the interface's components:
             ``{"g1": "f1", ...}``).
 
     Raises:

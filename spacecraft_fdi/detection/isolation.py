@@ -40,11 +40,12 @@ Example:
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
+from typing import TYPE_CHECKING
 
-import sympy as sp
+if TYPE_CHECKING:  # sympy only to classify (build time; the Isolator itself needs none)
+    import sympy as sp
 
-from spacecraft_fdi.model.expr import der, integral
-from spacecraft_fdi.residuals.generate import Residual, derivative_order
+    from spacecraft_fdi.residuals.generate import Residual
 
 SENSITIVITY_CLASSES: tuple[str, ...] = ("direct", "derivative", "modulated", "integral", "none")
 """How a fault enters a residual; the first two exonerate (see the module docstring)."""
@@ -66,6 +67,11 @@ def fault_sensitivity(residual: Residual, fault: str, *, faults: Iterable[str],
         ...  for f in ("f1", "f3", "f_phi")]
         ['direct', 'integral', 'derivative']
     """
+    import sympy as sp
+
+    from spacecraft_fdi.model.expr import der, integral
+    from spacecraft_fdi.residuals.generate import derivative_order
+
     params = {str(p) for p in parameters}
     expr = residual.fault_expr
     names = set(faults)

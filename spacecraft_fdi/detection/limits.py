@@ -1,5 +1,10 @@
 # SPDX-License-Identifier: Apache-2.0
-"""The limits file: per-signal plausibility ranges and signal-level monitor settings.
+r"""The limits file: site overrides of the interface's plausibility ranges and monitor settings.
+
+The ranges and monitor settings of a model's channels are declared in its interface file
+(``config/interfaces/NAME.yaml``, ``range:`` and ``monitor:`` per field). A limits file, given
+with ``FdiConfig.limits`` (``--limits``, parameter ``limits``), overrides them signal by signal
+without editing the interface: a unit swapped for one with another full scale, a test bench.
 
 A sample outside its signal's plausibility range is not a measurement: it is INVALID for the
 tick, never enters a filter, and the residuals reading the signal re-warm once good values are
@@ -9,7 +14,7 @@ in FAULT for hundreds of seconds. Signals the file does not list get ``|value| <
 (:data:`DEFAULT_ABS_LIMIT`): beyond that no SI spacecraft signal is physical, and squares stay
 finite.
 
-File format (YAML; the packaged one is ``config/limits.yaml``)::
+File format (YAML)::
 
     plausibility:            # model signal -> [lo, hi] in the signal's units
       g1: [-1.0, 1.0]        # rad/s
@@ -17,9 +22,11 @@ File format (YAML; the packaged one is ``config/limits.yaml``)::
       g1: {lsb: 0.0, rail: 0.02}
 
 Example:
-    >>> lim = load_limits()
-    >>> lim.plausibility["g1"]
-    (-1.0, 1.0)
+    >>> import tempfile, pathlib
+    >>> f = pathlib.Path(tempfile.mkdtemp()) / "limits.yaml"
+    >>> _ = f.write_text("plausibility:\n  g1: [-2.0, 2.0]\n")
+    >>> load_limits(f).plausibility["g1"]
+    (-2.0, 2.0)
 """
 
 from __future__ import annotations
@@ -32,7 +39,6 @@ from typing import Any
 
 from spacecraft_fdi.errors import ConfigError
 from spacecraft_fdi.model.loader import read_yaml, strip_lines
-from spacecraft_fdi.resources import config_path
 
 DEFAULT_ABS_LIMIT = 1e9
 """Plausibility bound of signals the limits file does not list (signal units)."""
@@ -47,14 +53,14 @@ class Limits:
     path: Path | None = None
 
 
-def load_limits(path: str | Path | None = None) -> Limits:
-    """Read a limits file (default ``config/limits.yaml``).
+def load_limits(path: str | Path) -> Limits:
+    """Read a limits file.
 
     Raises:
         ConfigError: unreadable file, unknown key, or a range that is not ``[lo, hi]`` with
             finite ``lo < hi`` (the message names the file and the signal).
     """
-    file = config_path("limits.yaml") if path is None else Path(path)
+    file = Path(path)
     raw = read_yaml(file, error=ConfigError)
     if raw is None:
         raw = {}

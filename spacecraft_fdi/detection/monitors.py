@@ -223,6 +223,16 @@ def noise_bounds(window: int, pfa: float) -> tuple[float, float]:
         >>> round(lo, 2), round(hi, 2)
         (0.53, 1.72)
     """
+    # scipy.stats takes about 1 s to import: the two numbers are kept in the residual cache
+    # (residuals/cache.py), so a node starting from it does not import scipy
+    from spacecraft_fdi.residuals.cache import cached_values
+
+    lo, hi = cached_values("noise", {"window": int(window), "pfa": float(pfa)},
+                           lambda: _noise_bounds(int(window), float(pfa)))
+    return lo, hi
+
+
+def _noise_bounds(window: int, pfa: float) -> tuple[float, float]:
     from scipy.stats import chi2
 
     t1, t2, t3 = _second_difference_traces(int(window))

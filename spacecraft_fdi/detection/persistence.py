@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """Persistence (debouncing) of threshold exceedances, one state machine per residual.
 
-States (``spacecraft_fdi.fdi.core.STATES``):
+States (:class:`spacecraft_fdi.contract.ResidualState`):
 
 * ``OK``: in bounds (or an active fault clearing has not started);
 * ``PENDING``: exceeding its threshold for fewer than ``on`` consecutive ticks;
@@ -12,7 +12,7 @@ States (``spacecraft_fdi.fdi.core.STATES``):
 
 Example:
     >>> p = Persistence(1, on=2, off=2)
-    >>> [p.step([v], [1.0])[0] for v in (2, 2, 0, 0, 0)]
+    >>> [str(p.step([v], [1.0])[0]) for v in (2, 2, 0, 0, 0)]
     ['PENDING', 'FAULT', 'FAULT', 'OK', 'OK']
 """
 
@@ -20,7 +20,11 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from spacecraft_fdi.contract import ResidualState
 from spacecraft_fdi.errors import ConfigError
+
+_OK, _PENDING, _FAULT = ResidualState.OK, ResidualState.PENDING, ResidualState.FAULT
+_STALE, _INVALID = ResidualState.STALE, ResidualState.INVALID
 
 
 class Persistence:
@@ -43,15 +47,15 @@ class Persistence:
 
     def step(self, values: Sequence[float], thresholds: Sequence[float], *,
              stale: Sequence[bool] | None = None,
-             invalid: Sequence[bool] | None = None) -> list[str]:
+             invalid: Sequence[bool] | None = None) -> list[ResidualState]:
         """Advance one tick; return the state of each residual."""
-        out: list[str] = []
+        out: list[ResidualState] = []
         for i, v in enumerate(values):
             if stale is not None and stale[i]:
-                out.append("STALE")
+                out.append(_STALE)
                 continue
             if invalid is not None and invalid[i]:
-                out.append("INVALID")
+                out.append(_INVALID)
                 continue
             if abs(v) > thresholds[i]:
                 self.on_count[i] += 1
@@ -64,9 +68,9 @@ class Persistence:
                 if self.active[i] and not self.latch and self.off_count[i] >= self.off:
                     self.active[i] = False
             if self.active[i]:
-                out.append("FAULT")
+                out.append(_FAULT)
             elif self.on_count[i] > 0:
-                out.append("PENDING")
+                out.append(_PENDING)
             else:
-                out.append("OK")
+                out.append(_OK)
         return out

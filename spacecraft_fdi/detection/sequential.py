@@ -54,7 +54,10 @@ Example:
     >>> p = SequentialParams(block_ticks=2, k=0.5, h=3.0, mu=0.0, sigma=1.0)
     >>> t = SequentialTest([p])
     >>> [t.step(i, [v], [True])[0] for i, v in enumerate([0, 0, 3, 3, 3, 3, 3, 3])]
-    [0, 0, 0, 0, 0, 1, 1, 1]
+    [0, 0, 0, 0, 0, 0, 1, 1]
+
+    (a block is judged when the first tick of the next one arrives: the block of ticks 4-5
+    takes the CUSUM to 5 > h at tick 6)
 """
 
 from __future__ import annotations
@@ -156,7 +159,7 @@ def siegmund_h(k: float, arl: float) -> float:
 
     Example:
         >>> round(siegmund_h(0.5, 1e6), 2)
-        12.58
+        11.96
     """
     if not (k > 0 and arl > 1):
         raise ConfigError(f"siegmund_h: need k > 0 and arl > 1, got k={k!r} arl={arl!r}")

@@ -9,37 +9,32 @@ samples known in advance (a recording) both give the same outputs (``test_replay
 Streams are given as ``{stream: (stamps_ns (n,) int64, values (n, k) float)}``.
 
 Example:
-    >>> from spacecraft_fdi.fdi.core import FdiConfig
-    >>> from spacecraft_fdi.fdi.setup import resolve_arrs
+    >>> from spacecraft_fdi.contract import FdiConfig
+    >>> from spacecraft_fdi.fdi.pipeline import resolve_arrs
     >>> import numpy as np
     >>> t = np.arange(0, 30_000_000_000, 100_000_000)
     >>> data = {s: (t, np.zeros((t.size, k))) for s, k in
     ...         (("gyro", 3), ("uv_sensor", 2), ("wheels", 3), ("torque_cmd", 3))}
     >>> outs = run_batch(FdiConfig.default(arrs=resolve_arrs("paper")[:1], thresholds=None), data)
-    >>> len(outs), outs[-1].states
-    (300, ('OK',))
+    >>> len(outs), [str(s) for s in outs[-1].states]
+    (300, ['OK'])
 """
 
 from __future__ import annotations
 
 import heapq
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from types import MappingProxyType
-from typing import Any
+from typing import cast
 
 import numpy as np
 
+from spacecraft_fdi.contract import FdiConfig, FdiOutput, StreamState
+from spacecraft_fdi.detection.detector import Detector
 from spacecraft_fdi.detection.monitors import ALARMS, CODES, VERDICTS, run_channel
-from spacecraft_fdi.fdi.core import (
-    PERIOD_WINDOW,
-    FdiConfig,
-    FdiCore,
-    FdiOutput,
-    component_status,
-)
-from spacecraft_fdi.fdi.setup import Pipeline, build_pipeline
+from spacecraft_fdi.fdi.core import PERIOD_WINDOW, FdiCore, component_status
+from spacecraft_fdi.fdi.pipeline import Pipeline, build_pipeline
 from spacecraft_fdi.fdi.timeguard import ACCEPT, SEGMENT, StampGuard
-from spacecraft_fdi.signals import STREAMS, stream_of
 
 _NS = 1_000_000_000
 WARMUP_CODE = CODES["WARMUP"]
@@ -51,20 +46,21 @@ DEFAULT_JUMP_NS = 10 * _NS
 """``FdiConfig.max_time_jump_s`` default, ns."""
 
 
-def interleave(streams: StreamArrays, *, jump_ns: int = DEFAULT_JUMP_NS
-               ) -> list[tuple[str, float, tuple[float, ...]]]:
-    """All samples ``(stream, stamp_s, values)`` in stamp order (ties: STREAMS order), each
+def interleave(streams: StreamArrays, *, order: Sequence[str] | None = None,
+               jump_ns: int = DEFAULT_JUMP_NS) -> list[tuple[str, float, tuple[float, ...]]]:
+    """All samples ``(stream, stamp_s, values)`` in stamp order (ties: ``order``, the
+    interface's stream names; default the mapping's order; other streams are left out), each
     stream keeping its own sequence: a k-way merge on :func:`arrival_keys` (a stream whose
     stamps jump back is not re-sorted; a single bad stamp does not hold its stream back).
     This is the order the batch engine assumes; the streaming core fed with it gives the
     same outputs."""
-    order = {s: i for i, s in enumerate(STREAMS)}
+    rank = {s: i for i, s in enumerate(streams if order is None else order)}
     per = []
     for name, (stamps, values) in streams.items():
-        if name not in STREAMS:
+        if name not in rank:
             continue
         st = np.asarray(stamps, dtype=np.int64)
-        per.append([(int(k), order[name], name, int(ns), tuple(vals)) for k, ns, vals in
+        per.append([(int(k), rank[name], name, int(ns), tuple(vals)) for k, ns, vals in
                     zip(arrival_keys(st, jump_ns).tolist(), st.tolist(),
                         np.asarray(values).tolist(), strict=True)])
     rows = heapq.merge(*per, key=lambda r: (r[0], r[1]))
@@ -108,14 +104,15 @@ def arrival_keys(stamps_ns: np.ndarray, jump_ns: int = DEFAULT_JUMP_NS) -> np.nd
     return np.asarray(keys, dtype=np.int64)
 
 
-def run_streaming(config: FdiConfig | FdiCore, samples: Iterable[tuple[str, float, object]],
+def run_streaming(config: FdiConfig | FdiCore,
+                  samples: Iterable[tuple[str, float, Sequence[float]]],
                   callback: Callable[[FdiOutput], None] | None = None) -> list[FdiOutput]:
     """Feed samples through :class:`FdiCore` and flush; return (and pass to ``callback``)
     every output."""
     core = config if isinstance(config, FdiCore) else FdiCore(config)
     out: list[FdiOutput] = []
     for stream, stamp, values in samples:
-        got = core.ingest(stream, stamp, values)  # type: ignore[arg-type]
+        got = core.ingest(stream, stamp, values)
         if got:
             out.extend(got)
             if callback is not None:
@@ -194,35 +191,37 @@ def _align(st: np.ndarray, vals: np.ndarray, ticks: np.ndarray, *, stale_ns: int
     return v, code, interp, missing
 
 
-def guard_streams(streams: StreamArrays, used: Iterable[str], *, jump_ns: int
+def guard_streams(streams: StreamArrays, used: Iterable[str], *, jump_ns: int,
+                  table: Mapping[str, Sequence[str]]
                   ) -> tuple[list[dict[str, tuple[np.ndarray, np.ndarray]]], dict[str, int]]:
     """Run the stamp guard (:mod:`spacecraft_fdi.fdi.timeguard`) over the samples in the order
     of :func:`interleave`, as :class:`FdiCore` does when fed that way; return the accepted
-    samples per segment and the guard's counters."""
+    samples per segment and the guard's counters. ``table``: stream -> its signals (the
+    interface's ``streams_table``)."""
     arrays = {s: (np.asarray(streams[s][0], dtype=np.int64),
-                  np.asarray(streams[s][1], dtype=float).reshape(-1, len(STREAMS[s])))
-              if s in streams else (np.zeros(0, dtype=np.int64), np.zeros((0, len(STREAMS[s]))))
-              for s in STREAMS}
+                  np.asarray(streams[s][1], dtype=float).reshape(-1, len(table[s])))
+              if s in streams else (np.zeros(0, dtype=np.int64), np.zeros((0, len(table[s]))))
+              for s in table}
     guard = StampGuard(used, jump_ns=jump_ns)
     if _guard_is_silent(arrays, used, jump_ns):
         return [arrays], dict(guard.counts)
-    order = {s: i for i, s in enumerate(STREAMS)}
+    order = {s: i for i, s in enumerate(table)}
     # k-way merge by stamp that keeps each stream's own sequence (a stream whose clock jumps
     # back stays in its recorded order, as a node receives it)
     keys = heapq.merge(*[[(int(k), order[s], s, i, int(t)) for i, (k, t) in
                           enumerate(zip(arrival_keys(st, jump_ns).tolist(), st.tolist(),
                                         strict=True))]
                          for s, (st, _v) in arrays.items()])
-    segments: list[dict[str, list[int]]] = [{s: [] for s in STREAMS}]
+    segments: list[dict[str, list[int]]] = [{s: [] for s in table}]
     for _k, _o, s, i, t in keys:
         verdict, released = guard.accept(s, t, i)
         if verdict == ACCEPT:
             segments[-1][s].append(i)
         elif verdict == SEGMENT:
-            segments.append({x: [] for x in STREAMS})
+            segments.append({x: [] for x in table})
             for rs, rt, ri in released:
                 if guard.accept(rs, rt, ri)[0] == ACCEPT:
-                    segments[-1][rs].append(int(ri))  # type: ignore[call-overload]
+                    segments[-1][rs].append(cast(int, ri))   # the sample index given
     out = []
     for seg in segments:
         out.append({s: (arrays[s][0][np.asarray(ix, dtype=np.int64)],
@@ -257,9 +256,10 @@ def run_batch(config: FdiConfig | Pipeline, streams: StreamArrays,
     order: the same stamp guard, segments, plausibility ranges, filters and detector)."""
     pipe = config if isinstance(config, Pipeline) else build_pipeline(config)
     cfg = pipe.config
-    used = [s for s in STREAMS if any(stream_of(n) == s for n in pipe.signals)]
-    segments, _counts = guard_streams(streams, used,
-                                      jump_ns=round(cfg.max_time_jump_s * _NS))
+    iface = pipe.interface
+    used = [s for s in iface.stream_names if any(iface.stream_of(n) == s for n in pipe.signals)]
+    segments, _counts = guard_streams(streams, used, jump_ns=round(cfg.max_time_jump_s * _NS),
+                                      table=iface.streams_table)
     det = pipe.make_detector()
     out: list[FdiOutput] = []
     for seg in segments:
@@ -288,11 +288,11 @@ def _monitor_alarms(pipe: Pipeline, streams: StreamArrays, ticks: np.ndarray,
     per_tick: list[dict[str, str] | None] = [None] * nt
     for settings in pipe.monitor_settings:
         sig = settings.signal
-        stream = stream_of(sig)
+        stream, pos = pipe.interface.locate(sig)
         st = np.asarray(streams[stream][0], dtype=np.int64)
-        raw = np.asarray(streams[stream][1], dtype=float).reshape(st.size,
-                                                                 len(STREAMS[stream]))
-        col = raw[:, STREAMS[stream].index(sig)] if st.size else np.zeros(0)
+        width = len(pipe.interface.streams_table[stream])
+        raw = np.asarray(streams[stream][1], dtype=float).reshape(st.size, width)
+        col = raw[:, pos] if st.size else np.zeros(0)
         stale_ticks = ticks[status[stream] == 2]
         # samples consumed by some tick
         n_used = int(np.searchsorted(st, ticks[-1], side="right"))
@@ -334,13 +334,13 @@ def _monitor_alarms(pipe: Pipeline, streams: StreamArrays, ticks: np.ndarray,
     return [MappingProxyType(d) if d else empty for d in per_tick]
 
 
-def _run_segment(pipe: Pipeline, streams: StreamArrays, used: list[str], det: Any,
+def _run_segment(pipe: Pipeline, streams: StreamArrays, used: list[str], det: Detector,
                  out: list[FdiOutput], callback: Callable[[FdiOutput], None] | None) -> None:
     cfg = pipe.config
     period = round(_NS / cfg.eval_rate_hz)
     stale_ns = round(cfg.max_staleness_s * _NS)
     clean = {s: (np.asarray(streams[s][0], dtype=np.int64), _plausible(pipe, s, streams[s][1]))
-             for s in STREAMS}
+             for s in pipe.interface.stream_names}
     firsts = [clean[s][0][0] for s in used if clean[s][0].size]
     if not firsts:
         return
@@ -354,10 +354,11 @@ def _run_segment(pipe: Pipeline, streams: StreamArrays, used: list[str], det: An
     status: dict[str, np.ndarray] = {}
     picked: dict[str, np.ndarray] = {}
     gone: dict[str, np.ndarray] = {}   # no data for the tick (MISSING or STALE)
-    for s in STREAMS:
+    table = pipe.interface.streams_table
+    for s in table:
         st, vals = clean[s]
         v, code, _interp, missing = _align(
-            st, vals.reshape(st.size, len(STREAMS[s])), ticks, stale_ns=stale_ns,
+            st, vals.reshape(st.size, len(table[s])), ticks, stale_ns=stale_ns,
             default_period_ns=stale_ns, dropped_policy=s in used)
         status[s] = code  # 0 OK, 1 INVALID, 2 STALE
         picked[s] = v
@@ -371,8 +372,8 @@ def _run_segment(pipe: Pipeline, streams: StreamArrays, used: list[str], det: An
     tick_no = np.arange(nt)
     warmup = pipe.bank.warmup_ticks
     for j, name in enumerate(sig):
-        s = stream_of(name)
-        col = picked[s][:, STREAMS[s].index(name)]
+        s, pos = pipe.interface.locate(name)
+        col = picked[s][:, pos]
         good = np.isfinite(col)
         # forward fill the last good value (hold)
         last_good = np.where(good, np.arange(nt), -1)
@@ -394,8 +395,9 @@ def _run_segment(pipe: Pipeline, streams: StreamArrays, used: list[str], det: An
     bad_stale = (stale[:, None, :] & uses[None, :, :]).any(axis=2)
     bad_invalid = ((~valid & ~stale)[:, None, :] & uses[None, :, :]).any(axis=2)
     thr = tuple(float(v) for v in pipe.thresholds)
-    names = {0: "OK", 1: "INVALID", 2: "STALE"}
-    codes = np.column_stack([status[s] for s in STREAMS])
+    iface = pipe.interface
+    names = {0: StreamState.OK, 1: StreamState.INVALID, 2: StreamState.STALE}
+    codes = np.column_stack([status[s] for s in iface.stream_names])
     rl = r.tolist()
     mon_alarms = _monitor_alarms(pipe, streams, ticks, status)
     rewarm = (cold[:, None, :] & uses[None, :, :]).any(axis=2)
@@ -406,7 +408,7 @@ def _run_segment(pipe: Pipeline, streams: StreamArrays, used: list[str], det: An
         t = int(ticks[k]) / _NS
         o = det.step(t, rl[k], stale=stl[k], invalid=inv[k], monitors=mon_alarms[k],
                      bounds=bl[k] if bl is not None else None)
-        ss = {s: names[int(c)] for s, c in zip(STREAMS, codes[k], strict=True)}
+        ss = {s: names[int(c)] for s, c in zip(iface.stream_names, codes[k], strict=True)}
         resid = tuple(nan if (bad_invalid[k, i] or bad_stale[k, i]) else rl[k][i]
                       for i in range(len(rl[k])))
         fo = FdiOutput(stamp_s=t, residuals=resid,
@@ -415,7 +417,7 @@ def _run_segment(pipe: Pipeline, streams: StreamArrays, used: list[str], det: An
                        fired=o.fired, candidates=o.candidates,
                        support=MappingProxyType(dict(o.support)),
                        stream_status=MappingProxyType(ss),
-                       component_status=MappingProxyType(component_status(ss, o.candidates)),
+                       component_status=MappingProxyType(component_status(ss, o.candidates, iface)),
                        exonerated=MappingProxyType(dict(o.exonerated)),
                        evidence=MappingProxyType(dict(o.evidence)),
                        diagnoses=o.diagnoses, monitors=o.monitors,

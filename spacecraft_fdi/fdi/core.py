@@ -30,8 +30,8 @@ Alignment policy (``docs/residuals.md``):
   filters hold the last good value of that signal (they are never fed NaN).
 
 Example:
-    >>> core = FdiCore(FdiConfig.default())                      # doctest: +SKIP
-    >>> core.ingest("gyro", 0.0, (0.0, 0.0, 0.0))                # doctest: +SKIP
+    >>> core = FdiCore(FdiConfig.default())
+    >>> core.ingest("gyro", 0.0, (0.0, 0.0, 0.0))
     []
 """
 
@@ -41,27 +41,29 @@ import math
 import numbers
 from collections import deque
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
-from pathlib import Path
 from types import MappingProxyType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from spacecraft_fdi.detection.diagnosis import Diagnosis, EpisodeChange
-from spacecraft_fdi.errors import ConfigError
+from spacecraft_fdi.contract import (
+    ComponentState,
+    FdiConfig,
+    FdiOutput,
+    Interface,
+    ResidualState,
+    StreamState,
+)
 from spacecraft_fdi.fdi.timeguard import ACCEPT, SEGMENT, StampGuard
-from spacecraft_fdi.signals import COMPONENTS, STREAMS, stream_of
 
-STATES: tuple[str, ...] = ("OK", "PENDING", "FAULT", "STALE", "INVALID")
-"""Residual states. OK: in bounds; PENDING: exceeding, fewer than ``persistence_on`` ticks in a
-row; FAULT: ``persistence_on`` exceedances in a row, cleared by ``persistence_off`` in-bounds ticks
-(never when latched); STALE: an input stream is stale; INVALID: a non-finite input, a dropped
-sample that cannot be bridged, or filter warm-up (at start and after a data outage)."""
+if TYPE_CHECKING:
+    from spacecraft_fdi.fdi.pipeline import Pipeline
 
-COMPONENT_STATES: tuple[str, ...] = ("OK", "SUSPECT", "FAULT", "STALE", "INVALID")
-"""Component states: FAULT when the component's fault is the only isolated candidate, SUSPECT when
-it is in a candidate group with others, STALE/INVALID when its stream is, else OK."""
+STATES: tuple[ResidualState, ...] = tuple(ResidualState)
+"""Residual states in code order (:class:`~spacecraft_fdi.contract.ResidualState`)."""
+
+COMPONENT_STATES: tuple[ComponentState, ...] = tuple(ComponentState)
+"""Component states (:class:`~spacecraft_fdi.contract.ComponentState`)."""
 
 _NS = 1_000_000_000
 _NO_MON: Mapping[str, str] = MappingProxyType({})
@@ -104,158 +106,6 @@ def sample_mode(age_ns: int, gap_ns: int | None, period_ns: int, stale_ns: int) 
     return USE if 2 * age_ns <= 3 * period_ns else MISSING
 
 
-@dataclass(frozen=True)
-class FdiConfig:
-    """What ``FdiCore`` evaluates and how.
-
-    Attributes:
-        model: Model file.
-        selection: Selection file (``config/selection.yaml``); its ARRs are evaluated unless
-            ``arrs`` is given.
-        thresholds: Thresholds file (``None``: every residual gets an infinite threshold, so
-            nothing fires; used by ``calibrate``).
-        eval_rate_hz: Evaluation clock rate (Hz).
-        max_staleness_s: A stream whose latest sample is older than this at a tick is STALE (s).
-        persistence_on: Consecutive exceedances that set FAULT.
-        persistence_off: Consecutive in-bounds ticks that clear FAULT.
-        latch: Keep FAULT once set.
-        arrs: Optional ARR set overriding the selection file (``replay --arrs paper``).
-        level: Model level for the ARRs (``None``: the selection's level, else the default).
-        filter_cutoff_hz: State-variable filter cutoff (``None``: from the thresholds file,
-            else 0.1 Hz; see ``docs/residuals.md``).
-        leak_time_s: Leaky-integrator forgetting time constant (``None``: thresholds file,
-            else 1000 s).
-        isolation_settle_s: Time a fired pattern must be unchanged before quiet residuals
-            exonerate faults (s).
-        sequential_tests: Run the block CUSUM and long-horizon window tests where the
-            thresholds file calibrated them (``detection/sequential.py``).
-        episode_reset_s: An alarm episode ends once every residual has been quiet this long
-            (s); until then what fired stays in the episode's evidence.
-        max_time_jump_s: A sample this far ahead of (or behind) the clock of the other
-            streams is quarantined; a jump shared by most streams starts a new segment
-            (``fdi/timeguard.py``) (s). Must exceed ``max_staleness_s`` and the slowest
-            stream's sample period.
-        limits: Limits file (``config/limits.yaml``): per-signal plausibility ranges and the
-            signal-level monitor settings (``None``: generic ``|value| <= 1e9``).
-        monitors: Run the signal-level monitors the thresholds file calibrated.
-        max_diagnosis_cardinality: Largest multiple-fault diagnosis (1..8).
-        estimates: Estimate the size and shape of the best diagnosis' faults
-            (``fdi/estimation.py``).
-        adaptive_thresholds: Widen each nonlinear residual's threshold by twice its
-            filtering bound at the tick (``docs/residuals.md``).
-        late_confirm_s: A residual joining an open episode through a sequential test alone,
-            unexplained by the current best diagnosis, joins once its alarm lasted this long
-            (s; 0 = at once).
-    """
-
-    model: Path
-    selection: Path
-    thresholds: Path | None
-    eval_rate_hz: float = 10.0
-    max_staleness_s: float = 0.5
-    persistence_on: int = 3
-    persistence_off: int = 10
-    latch: bool = False
-    arrs: tuple[Any, ...] | None = field(default=None, compare=False)
-    level: str | None = None
-    filter_cutoff_hz: float | None = None
-    leak_time_s: float | None = None
-    isolation_settle_s: float = 10.0
-    sequential_tests: bool = True
-    episode_reset_s: float = 3600.0
-    max_time_jump_s: float = 10.0
-    limits: Path | None = None
-    monitors: bool = True
-    max_diagnosis_cardinality: int = 2
-    estimates: bool = True
-    adaptive_thresholds: bool = True
-    late_confirm_s: float = 120.0
-
-    def __post_init__(self) -> None:
-        checks = [
-            (self.eval_rate_hz > 0 and math.isfinite(self.eval_rate_hz), "eval_rate_hz",
-             "a positive finite rate in Hz"),
-            (self.max_staleness_s > 0, "max_staleness_s", "positive (s)"),
-            (self.persistence_on >= 1, "persistence_on", "an integer >= 1"),
-            (self.persistence_off >= 1, "persistence_off", "an integer >= 1"),
-            (self.filter_cutoff_hz is None or self.filter_cutoff_hz > 0, "filter_cutoff_hz",
-             "positive (Hz)"),
-            (self.leak_time_s is None or self.leak_time_s > 0, "leak_time_s", "positive (s)"),
-            (self.isolation_settle_s >= 0, "isolation_settle_s", ">= 0 (s)"),
-            (self.episode_reset_s >= 0 and math.isfinite(self.episode_reset_s),
-             "episode_reset_s", ">= 0 and finite (s)"),
-            (self.late_confirm_s >= 0 and math.isfinite(self.late_confirm_s),
-             "late_confirm_s", ">= 0 and finite (s)"),
-            (math.isfinite(self.max_staleness_s), "max_staleness_s", "finite (s)"),
-            (isinstance(self.max_diagnosis_cardinality, int)
-             and not isinstance(self.max_diagnosis_cardinality, bool)
-             and 1 <= self.max_diagnosis_cardinality <= 8, "max_diagnosis_cardinality",
-             "an integer in 1..8"),
-            (math.isfinite(self.max_time_jump_s) and self.max_time_jump_s > self.max_staleness_s,
-             "max_time_jump_s", "finite and larger than max_staleness_s (s)"),
-        ]
-        for ok, name, what in checks:
-            if not ok:
-                raise ConfigError(f"FdiConfig: {name} must be {what}, got {getattr(self, name)!r}")
-
-    @classmethod
-    def default(cls, **overrides: Any) -> FdiConfig:
-        """The packaged model, ``config/selection.yaml`` and ``config/thresholds.yaml``."""
-        from spacecraft_fdi.resources import config_path, packaged_model_path
-
-        thresholds = config_path("thresholds.yaml")
-        limits = config_path("limits.yaml")
-        base: dict[str, Any] = {
-            "model": packaged_model_path(),
-            "selection": config_path("selection.yaml"),
-            "thresholds": thresholds if thresholds.is_file() else None,
-            "limits": limits if limits.is_file() else None,
-        }
-        base.update(overrides)
-        return cls(**base)
-
-
-@dataclass(frozen=True)
-class FdiOutput:
-    """The result of one evaluation tick.
-
-    Attributes:
-        stamp_s: Tick time (s, same clock as the message stamps).
-        residuals: Residual values in ``FdiCore.residual_ids`` order (NaN when INVALID/STALE).
-        thresholds: Thresholds, same order.
-        states: Per-residual state (:data:`STATES`).
-        fired: Ids of the residuals in FAULT now.
-        candidates: Isolation: groups of candidate faults (each sorted; empty when nothing fired).
-        support: Candidate fault -> fired residuals it explains.
-        stream_status: Stream -> ``OK`` / ``STALE`` / ``INVALID``.
-        component_status: Component (gyro1..wheel3) -> :data:`COMPONENT_STATES`.
-    """
-
-    stamp_s: float
-    residuals: tuple[float, ...]
-    thresholds: tuple[float, ...]
-    states: tuple[str, ...]
-    fired: tuple[str, ...]
-    candidates: tuple[tuple[str, ...], ...]
-    support: Mapping[str, tuple[str, ...]]
-    stream_status: Mapping[str, str]
-    component_status: Mapping[str, str]
-    exonerated: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
-    """Fault ruled out -> the quiet residuals that exonerated it (``docs/detection.md``)."""
-    evidence: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
-    """Residual in FAULT -> the tests that put it there: ``threshold``, ``cusum``, ``window``."""
-    diagnoses: tuple[Diagnosis, ...] = ()
-    """Ranked minimal diagnoses (single and multiple faults, residual and monitor evidence),
-    best first; empty outside an alarm episode (``docs/detection.md``)."""
-    monitors: Mapping[str, str] = field(default_factory=dict)
-    """Signal -> signal-level monitor alarm (``FROZEN``, ``NOISE_HIGH`` ...) now."""
-    episode_start: float | None = None
-    """Stamp (s) at which the current alarm episode opened (``None``: no episode)."""
-    history: tuple[EpisodeChange, ...] = ()
-    """The episode's story: each change of its evidence and the diagnosis after it."""
-    estimates: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
-    """Fault of the best diagnosis -> its size and shape estimate (``fdi/estimation.py``)."""
-
 
 class _StreamBuffer:
     """One stream's samples not yet consumed by a tick (bounded by the staleness window)."""
@@ -292,7 +142,7 @@ class FdiCore:
     """
 
     def __init__(self, config: FdiConfig) -> None:
-        from spacecraft_fdi.fdi.setup import build_pipeline
+        from spacecraft_fdi.fdi.pipeline import build_pipeline
 
         self.config = config
         pipe = build_pipeline(config)
@@ -305,9 +155,11 @@ class FdiCore:
         self.threshold_values: tuple[float, ...] = tuple(float(v) for v in pipe.thresholds)
         self._period_ns = round(_NS / config.eval_rate_hz)
         self._stale_ns = round(config.max_staleness_s * _NS)
-        self._buffers = {s: _StreamBuffer(s, len(v)) for s, v in STREAMS.items()}
-        used = {stream_of(n) for n in pipe.signals}
-        self._wm = [self._buffers[s] for s in STREAMS if s in used]
+        iface = self.interface = pipe.interface
+        table = iface.streams_table
+        self._buffers = {s: _StreamBuffer(s, len(v)) for s, v in table.items()}
+        used = {iface.stream_of(n) for n in pipe.signals}
+        self._wm = [self._buffers[s] for s in table if s in used]
         self._used = frozenset(used)
         self._next_tick: int | None = None
         self._runner = pipe.bank.stream()
@@ -320,11 +172,10 @@ class FdiCore:
         self._rewarm = [0] * nsig           # ticks of re-warm-up left after a data outage
         self._warmup_ticks = pipe.bank.warmup_ticks
         self._all_have = False
-        self._sig_table = [(i, stream_of(n), STREAMS[stream_of(n)].index(n))
-                           for i, n in enumerate(pipe.signals)]
+        self._sig_table = [(i, *iface.locate(n)) for i, n in enumerate(pipe.signals)]
         self._res_sigs = [[j for j in range(nsig) if pipe.uses[k, j]]
                           for k in range(len(pipe.residual_ids))]
-        self._comp_cache: dict[object, Mapping[str, str]] = {}
+        self._comp_cache: dict[object, Mapping[str, ComponentState]] = {}
         self._ticks = 0
         self._stats: dict[str, int] = {"samples": 0, "nan_samples": 0, "implausible": 0,
                                        "unknown_stream": 0, "bad_width": 0, "bad_stamp": 0,
@@ -333,7 +184,7 @@ class FdiCore:
         self._guard = StampGuard(self._used, jump_ns=round(config.max_time_jump_s * _NS))
         self._adaptive = config.adaptive_thresholds and any(pipe.bank.nonlinear)
         self._last_out: FdiOutput | None = None
-        self._gaps: dict[str, list[int]] = {s: [0, 0] for s in STREAMS}
+        self._gaps: dict[str, list[int]] = {s: [0, 0] for s in table}
         self._last_preview: int | None = None
         self._monitors = pipe.make_monitors()
         # NO_DATA: a channel whose last frozen_samples raw values were all non-finite (a
@@ -343,11 +194,16 @@ class FdiCore:
         self._mon_index: dict[str, list[tuple[int, str]]] = {}
         if self._monitors is not None:
             for sig in self._monitors.signals:
-                st = stream_of(sig)
-                self._mon_index.setdefault(st, []).append((STREAMS[st].index(sig), sig))
-        self._limits = {s: pipe.limits_of(s) for s in STREAMS}
+                st, pos = iface.locate(sig)
+                self._mon_index.setdefault(st, []).append((pos, sig))
+        self._limits = {s: pipe.limits_of(s) for s in table}
 
     # -- public API -------------------------------------------------------------------------
+    @property
+    def pipeline(self) -> Pipeline:
+        """What this core runs (:func:`~spacecraft_fdi.fdi.pipeline.build_pipeline`)."""
+        return self._pipe
+
     @property
     def stats(self) -> Mapping[str, int]:
         """Counters: samples, nan_samples (non-finite or implausible), implausible (outside
@@ -377,7 +233,7 @@ class FdiCore:
     def ingest(self, stream: str, stamp_s: float, values: Sequence[float]) -> list[FdiOutput]:
         """Accept one sample; return the outputs of the ticks it completed (possibly none).
 
-        ``stream`` is a key of :data:`spacecraft_fdi.signals.STREAMS`; ``values`` its signals in
+        ``stream`` is a stream of the interface (``self.interface``); ``values`` its signals in
         order (unknown streams and wrong widths are counted and ignored, never raised: a live
         node must not crash on a bad message).
         """
@@ -402,8 +258,7 @@ class FdiCore:
         self._new_segment()
         for s_name, s_ns, s_vals in released:
             if self._guard.accept(s_name, s_ns, s_vals)[0] == ACCEPT:
-                out.extend(self._accept(self._buffers[s_name], s_ns,
-                                        s_vals))  # type: ignore[arg-type]
+                out.extend(self._accept(self._buffers[s_name], s_ns, s_vals))
         return out
 
     def _accept(self, buf: _StreamBuffer, ns: int, values: Sequence[float]) -> list[FdiOutput]:
@@ -489,33 +344,33 @@ class FdiCore:
         if (self._next_tick is not None and tick < self._next_tick) or \
                 tick == self._last_preview:
             return []
-        stream_status: dict[str, str] = {}
+        stream_status: dict[str, StreamState] = {}
         for name, buf in self._buffers.items():
             last = buf.last_ns
             if last is None or tick - last > self._stale_ns:
-                stream_status[name] = "STALE"
+                stream_status[name] = StreamState.STALE
             elif 10 * (tick - last) <= buf.last_period or \
                     2 * (tick - last) <= 3 * max(buf.last_period, 1):
-                stream_status[name] = "OK"
+                stream_status[name] = StreamState.OK
             else:
-                stream_status[name] = "INVALID"
-        if all(stream_status[b.name] == "OK" for b in self._wm):
+                stream_status[name] = StreamState.INVALID
+        if all(stream_status[b.name] is StreamState.OK for b in self._wm):
             return []     # data is flowing: the ticks will come with it
         self._last_preview = tick
         prev = self._last_out
         n = len(self.residual_ids)
-        states = list(prev.states) if prev is not None else ["INVALID"] * n
+        states = list(prev.states) if prev is not None else [ResidualState.INVALID] * n
         resid = list(prev.residuals) if prev is not None else [math.nan] * n
         for k, sigs in enumerate(self._res_sigs):
-            worst = "OK"
+            worst = ResidualState.OK
             for i in sigs:
                 st = stream_status[self._sig_table[i][1]]
-                if st == "STALE":
-                    worst = "STALE"
+                if st is StreamState.STALE:
+                    worst = ResidualState.STALE
                     break
-                if st == "INVALID":
-                    worst = "INVALID"
-            if worst != "OK":
+                if st is StreamState.INVALID:
+                    worst = ResidualState.INVALID
+            if worst is not ResidualState.OK:
                 states[k] = worst
                 resid[k] = math.nan
         cands = prev.candidates if prev is not None else ()
@@ -525,7 +380,8 @@ class FdiCore:
             states=tuple(states), fired=prev.fired if prev is not None else (),
             candidates=cands, support=prev.support if prev is not None else {},
             stream_status=MappingProxyType(stream_status),
-            component_status=MappingProxyType(component_status(stream_status, cands)),
+            component_status=MappingProxyType(component_status(stream_status, cands,
+                                                               self.interface)),
             diagnoses=prev.diagnoses if prev is not None else (),
             monitors=prev.monitors if prev is not None else {},
             evidence=prev.evidence if prev is not None else {},
@@ -556,7 +412,7 @@ class FdiCore:
         while True:
             t = self._next_tick
             assert t is not None
-            watermark = None not in lasts and min(lasts) >= t  # type: ignore[type-var]
+            watermark = len(known) == len(lasts) and min(known) >= t
             if not (watermark or (newest > t + self._stale_ns and self._decided(t, newest))):
                 break
             out.append(self._evaluate(t))
@@ -578,7 +434,7 @@ class FdiCore:
         return True
 
     def _evaluate(self, tick_ns: int) -> FdiOutput:
-        stream_status: dict[str, str] = {}
+        stream_status: dict[str, StreamState] = {}
         values: dict[str, tuple[float, ...] | None] = {}
         stale_ns = self._stale_ns
         mons = self._monitors
@@ -588,20 +444,20 @@ class FdiCore:
             chans = mon_index.get(name) if mons is not None else None
             while pend and pend[0][0] <= tick_ns:
                 buf.current = pend.popleft()
-                if chans:
+                if chans and mons is not None:
                     raw = buf.current[4]
                     runs = self._nodata
                     for pos, sig in chans:
                         v = raw[pos]
-                        mons.update(sig, v)  # type: ignore[union-attr]
+                        mons.update(sig, v)
                         runs[sig] = 0 if math.isfinite(v) else runs[sig] + 1
             cur = buf.current
             if cur is None or tick_ns - cur[0] > stale_ns:
-                stream_status[name] = "STALE"
+                stream_status[name] = StreamState.STALE
                 values[name] = None
-                if chans:
+                if chans and mons is not None:
                     for _pos, sig in chans:
-                        mons.reset(sig)  # type: ignore[union-attr]
+                        mons.reset(sig)
                 continue
             mode = USE
             if name in self._used:
@@ -610,17 +466,18 @@ class FdiCore:
                                    cur[3], stale_ns)
             if mode == USE:
                 values[name] = cur[1]
-                stream_status[name] = "OK" if cur[2] else "INVALID"
+                stream_status[name] = StreamState.OK if cur[2] else StreamState.INVALID
             elif mode == INTERPOLATE:
                 assert nxt is not None
                 w = float(tick_ns - cur[0]) / float(nxt[0] - cur[0])
                 v = tuple(a + (b - a) * w for a, b in zip(cur[1], nxt[1], strict=True))
                 values[name] = v
-                stream_status[name] = "OK" if all(map(math.isfinite, v)) else "INVALID"
+                stream_status[name] = StreamState.OK if all(map(math.isfinite, v)) \
+                    else StreamState.INVALID
                 self._stats["interpolated"] += 1
             else:
                 values[name] = None
-                stream_status[name] = "INVALID"
+                stream_status[name] = StreamState.INVALID
                 self._stats["missing"] += 1
         held = self._held_list
         have = self._have_list
@@ -630,7 +487,7 @@ class FdiCore:
         cold_sig = [False] * len(held)
         for i, stream, pos in self._sig_table:
             st = stream_status[stream]
-            if st == "STALE":
+            if st is StreamState.STALE:
                 bad_sig[i] = 2
                 any_stale = True
                 rewarm[i] = self._warmup_ticks
@@ -644,7 +501,7 @@ class FdiCore:
                 cold_sig[i] = True
                 rewarm[i] -= 1
             v = vals[pos]
-            if st == "OK" or math.isfinite(v):
+            if st is StreamState.OK or math.isfinite(v):
                 held[i] = v
                 have[i] = True
                 bad_sig[i] = 0
@@ -699,7 +556,8 @@ class FdiCore:
         key = (tuple(stream_status.values()), out.candidates)
         comp = self._comp_cache.get(key)
         if comp is None:
-            comp = MappingProxyType(component_status(stream_status, out.candidates))
+            comp = MappingProxyType(component_status(stream_status, out.candidates,
+                                                     self.interface))
             if len(self._comp_cache) < 1024:
                 self._comp_cache[key] = comp
         self._last_out = fo = FdiOutput(
@@ -725,18 +583,20 @@ class FdiCore:
 
 
 def component_status(stream_status: Mapping[str, str],
-                     candidates: tuple[tuple[str, ...], ...]) -> dict[str, str]:
+                     candidates: tuple[tuple[str, ...], ...],
+                     interface: Interface) -> dict[str, ComponentState]:
     """Component -> state: FAULT (sole candidate), SUSPECT (in a candidate group with others),
-    else its stream's STALE/INVALID, else OK."""
+    else its stream's STALE/INVALID, else OK (the interface's components)."""
     # a unit's sensor hypothesis (``f_w1.sensor``) is that unit too
     flat = [f.split(".", 1)[0] for g in candidates for f in g]
-    out: dict[str, str] = {}
-    for comp, (fault, signal) in COMPONENTS.items():
-        st = stream_status.get(stream_of(signal), "OK")
-        if fault in flat:
-            out[comp] = "FAULT" if set(flat) == {fault} else "SUSPECT"
-        elif st != "OK":
-            out[comp] = st
+    out: dict[str, ComponentState] = {}
+    for c in interface.components:
+        st = stream_status.get(interface.stream_of(c.signal), StreamState.OK)
+        if c.fault in flat:
+            out[c.name] = ComponentState.FAULT if set(flat) == {c.fault} \
+                else ComponentState.SUSPECT
+        elif st != StreamState.OK:
+            out[c.name] = ComponentState(st)
         else:
-            out[comp] = "OK"
+            out[c.name] = ComponentState.OK
     return out

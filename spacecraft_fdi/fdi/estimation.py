@@ -43,7 +43,10 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from spacecraft_fdi.residuals.generate import Residual
 
 PRE_S = 30.0
 """The integral of a derivative-response residual starts this long before the episode (s)."""
@@ -183,7 +186,7 @@ class Estimator:
         return out
 
 
-def fault_coefficients(residual: Any, fault: str, *, faults: Sequence[str],
+def fault_coefficients(residual: Residual, fault: str, *, faults: Sequence[str],
                        parameters: Mapping[str, float], cls: str) -> float | None:
     """The constant coefficient ``c`` of a ``direct`` (``r = c f``) or ``derivative``
     (``r = c der(f)``) response, with the parameters' values; ``None`` otherwise."""

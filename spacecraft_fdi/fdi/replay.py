@@ -34,7 +34,8 @@ Summary (``replay --json``) keys:
   open): the diagnosis at first confirmed detection and how later evidence changed it;
 * ``arrs``, ``ticks``, ``stats`` (the core's counters), ``start_stamp`` (s, bag clock).
 
-Example:
+Example (skipped in the doctest run: it needs a recorded bag, e.g. from ``sim_node`` or
+``spacecraft-fdi simulate``):
     >>> from spacecraft_fdi.bag.samples import replay_bag
     >>> result = replay_bag("case1.mcap", config=FdiConfig.default())   # doctest: +SKIP
     >>> result.summary["candidates"]                                    # doctest: +SKIP
@@ -43,15 +44,16 @@ Example:
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from spacecraft_fdi.analysis.result import equation_sort_key
-from spacecraft_fdi.fdi.core import FdiConfig, FdiCore, FdiOutput
-from spacecraft_fdi.signals import STREAMS
+from spacecraft_fdi.contract import FdiConfig, FdiOutput
+from spacecraft_fdi.detection.diagnosis import Diagnosis
+from spacecraft_fdi.fdi.core import FdiCore
 
 TRUTH_FAULTS_TOPIC = "/truth/faults"
 
@@ -63,6 +65,8 @@ class BagSamples:
     samples: list[tuple[str, float, tuple[float, ...]]]
     fault_onset_s: float | None = None
     counts: dict[str, int] = field(default_factory=dict)
+    table: Mapping[str, Sequence[str]] = field(default_factory=dict)
+    """Stream -> its signals (the interface's ``streams_table``)."""
 
     @property
     def start_s(self) -> float | None:
@@ -70,12 +74,13 @@ class BagSamples:
 
     def arrays(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """Per-stream ``(stamps_ns, values)`` for :func:`spacecraft_fdi.fdi.batch.run_batch`."""
-        out: dict[str, tuple[list[int], list[tuple[float, ...]]]] = {s: ([], []) for s in STREAMS}
+        out: dict[str, tuple[list[int], list[tuple[float, ...]]]] = {s: ([], [])
+                                                                     for s in self.table}
         for stream, stamp, vals in self.samples:
             out[stream][0].append(round(stamp * 1e9))
             out[stream][1].append(vals)
         return {s: (np.asarray(t, dtype=np.int64),
-                    np.asarray(v, dtype=float).reshape(-1, len(STREAMS[s])))
+                    np.asarray(v, dtype=float).reshape(-1, len(self.table[s])))
                 for s, (t, v) in out.items()}
 
 
@@ -97,7 +102,7 @@ class SummaryBuilder:
         self.prev: set[str] = set()
         self.first_alarm: float | None = None
         self.final: tuple[tuple[str, ...], ...] = ()
-        self.final_diag: tuple[Any, ...] = ()
+        self.final_diag: tuple[Diagnosis, ...] = ()
         self.support: dict[str, list[str]] = {}
         self.unexplained = False
         self.ticks = 0
@@ -230,7 +235,7 @@ def replay_samples(data: BagSamples, *, config: FdiConfig, engine: str = "stream
         ids = core.residual_ids
         stats = dict(core.stats)
     elif engine == "batch":
-        from spacecraft_fdi.fdi.setup import build_pipeline
+        from spacecraft_fdi.fdi.pipeline import build_pipeline
 
         pipe = build_pipeline(config)
         run_batch(pipe, data.arrays(), callback=sink)

@@ -24,8 +24,8 @@ Example:
     >>> left, right = parse_equality("Ix*der(wx) + (Iz - Iy)*wy*wz = -der(hx)")
     >>> sorted(str(s) for s in (left - right).free_symbols)
     ['Ix', 'Iy', 'Iz', 'hx', 'wx', 'wy', 'wz']
-    >>> derivative_names(left - right)
-    frozenset({'hx', 'wx'})
+    >>> sorted(derivative_names(left - right))
+    ['hx', 'wx']
 """
 
 from __future__ import annotations

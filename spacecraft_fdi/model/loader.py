@@ -23,12 +23,6 @@ from typing import Any
 import yaml
 
 from spacecraft_fdi.errors import ConfigError, ModelError
-from spacecraft_fdi.model.expr import (
-    ExprSyntaxError,
-    derivative_names,
-    names_in,
-    parse_equality,
-)
 from spacecraft_fdi.model.model import FULL_LEVEL, Equation, Model, make_equation
 from spacecraft_fdi.resources import packaged_model_path
 
@@ -383,6 +377,13 @@ def _equation(
     faults: frozenset[str],
     params: frozenset[str],
 ) -> Equation:
+    from spacecraft_fdi.model.expr import (  # sympy: not needed to read YAML (read_yaml)
+        ExprSyntaxError,
+        derivative_names,
+        names_in,
+        parse_equality,
+    )
+
     if not isinstance(raw, Mapping):
         raise ModelError(f"{src}: equations[{index}] must be a mapping with id, group, lhs, "
                          "expr")

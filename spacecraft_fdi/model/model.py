@@ -12,11 +12,12 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import MappingProxyType
+from typing import TYPE_CHECKING
 
-import sympy as sp
+from spacecraft_fdi.errors import ModelError, UnknownNameError
 
-from spacecraft_fdi.errors import ModelError
-from spacecraft_fdi.model.expr import derivative_names, names_in
+if TYPE_CHECKING:  # sympy only where an equation is parsed (residuals/cache.py: start-up)
+    import sympy as sp
 
 FULL_LEVEL = "full"
 """The level name that always means every equation of the file."""
@@ -125,7 +126,7 @@ class Model:
             if eq.id == eq_id:
                 return eq
         ids = ", ".join(self.equation_ids)
-        raise KeyError(f"{self.source}: no equation '{eq_id}' (ids: {ids})")
+        raise UnknownNameError(f"{self.source}: no equation '{eq_id}' (ids: {ids})")
 
     def signal_class(self, name: str) -> str:
         """Return ``"unknown"``, ``"measured"``, ``"input"``, ``"fault"`` or ``"parameter"``."""
@@ -139,7 +140,7 @@ class Model:
             return "fault"
         if name in self.parameters:
             return "parameter"
-        raise KeyError(f"{self.source}: '{name}' is not a signal, fault or parameter")
+        raise UnknownNameError(f"{self.source}: '{name}' is not a signal, fault or parameter")
 
     def fault_equations(self, fault: str) -> tuple[str, ...]:
         """Ids of the equations in which ``fault`` appears."""
@@ -205,6 +206,8 @@ def make_equation(
     parameters: frozenset[str],
 ) -> Equation:
     """Build an :class:`Equation`, classifying the names of its expression."""
+    from spacecraft_fdi.model.expr import derivative_names, names_in
+
     body = left - right
     allnames = names_in(body)
     return Equation(

@@ -4,7 +4,7 @@
 :func:`build_report` writes ``report.md``, ``report.html``, ``report.json`` and ``figures/*.png``
 into one self-contained directory (``docs/report.md`` describes every section).
 
-Example:
+Example (skipped in the doctest run: it simulates, replays and plots case 1, about a minute):
     >>> from spacecraft_fdi.report import build_report
     >>> build_report(out_dir="report", cases=["case1"], duration=600)  # doctest: +SKIP
     PosixPath('report/report.md')

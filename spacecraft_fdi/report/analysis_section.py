@@ -14,9 +14,9 @@ from pathlib import Path
 from typing import Any
 
 from spacecraft_fdi.analysis.result import AnalysisResult, Arr, Label, equation_sort_key
+from spacecraft_fdi.interface import packaged_interface
 from spacecraft_fdi.model import FULL_LEVEL, Model
 from spacecraft_fdi.report.document import Document
-from spacecraft_fdi.signals import FAULT_COMPONENT
 
 MODES: tuple[tuple[str, str, str | None, str], ...] = (
     ("paper", "paper", None, "paper"),
@@ -96,7 +96,7 @@ def fmt_groups(groups: Sequence[Sequence[str]]) -> str:
 
 
 def _comp(fault: str) -> str:
-    comp = FAULT_COMPONENT.get(fault)
+    comp = packaged_interface().fault_component.get(fault)
     return f"{fault} ({comp})" if comp else fault
 
 
@@ -350,7 +350,11 @@ def pair_explanation(an: Analyses, fa: str, fb: str) -> str:
             else:
                 bits.append(f"nothing isolates {x} from {y}")
         text += f" Under {title} causality: " + "; ".join(bits) + "."
-    if all(FAULT_COMPONENT.get(f, "").startswith("gyro") for f in (fa, fb)):
+    iface = packaged_interface()
+    units = {c.fault: c for c in iface.components}
+    if fa in units and fb in units and \
+            iface.stream_of(units[fa].signal) == iface.stream_of(units[fb].signal) and \
+            iface.stream(iface.stream_of(units[fa].signal)).msgtype == "sensor_msgs/msg/Imu":
         text += (" Separating MSOs of this kind solve one Euler equation for a body rate "
                  "through the gyroscopic term, i.e. divide by another body rate that stays "
                  "small while pointing, so they are sensitive but numerically weak (see the "

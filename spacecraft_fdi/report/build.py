@@ -6,7 +6,7 @@ simulator, replay). A section whose upstream piece is missing or fails is not sk
 the report shows an *Unavailable* note with the reason, ``report.json`` lists it under
 ``unavailable``, and :func:`build_report` with ``strict=True`` raises instead.
 
-Example:
+Example (skipped in the doctest run: it simulates, replays and plots case 1, about a minute):
     >>> from spacecraft_fdi.report import build_report
     >>> path = build_report(out_dir="/tmp/r", cases=["case1"], duration=600)  # doctest: +SKIP
     >>> path.name                                                             # doctest: +SKIP
@@ -44,7 +44,10 @@ def build_report(model_path: str | Path | None = None, *, out_dir: str | Path,
         out_dir: Output directory (created); holds ``report.md``, ``report.html``,
             ``report.json`` and ``figures/``.
         cases: Fault scenarios to simulate and replay (packaged names such as ``"case1"`` or
-            scenario files); ``None`` = every packaged ``case*`` scenario; ``[]`` = none.
+            scenario files); ``None`` = every packaged ``case*`` scenario; ``[]`` = none. For
+            a model other than the packaged probe: model scenario files or names in
+            ``X/scenarios/NAME/`` beside ``X/models/NAME.yaml`` (``None``: all of them but
+            ``nominal``), run by the model-driven simulator (``report/model_cases_section.py``).
         duration: Override every scenario's duration (s).
         seed: Override every scenario's seed (one nominal run is then shared by all cases).
         full_graph: Also draw the digraph of level ``full``.
@@ -71,12 +74,18 @@ def build_report(model_path: str | Path | None = None, *, out_dir: str | Path,
 
         load_campaign_summary(campaign)
     model = load_model(model_path)
+    probe = _is_probe(model)
+    if probe:
+        case_list = _resolve_cases(cases)
+    else:  # another model: its scenarios beside it, model-driven simulator (docs/report.md)
+        from spacecraft_fdi.report.model_cases_section import resolve_model_cases
+
+        case_list = resolve_model_cases(model.path, cases)
     out = Path(out_dir)
     figures = out / FIGURES_DIR
     figures.mkdir(parents=True, exist_ok=True)
     for old in figures.glob("*.png"):
         old.unlink()
-    case_list = _resolve_cases(cases)
 
     doc = Document(f"FDI report: {model.name}")
     data: dict[str, Any] = {
@@ -143,8 +152,12 @@ def build_report(model_path: str | Path | None = None, *, out_dir: str | Path,
             doc.note(reason, kind="unavailable")
             unavailable[title] = reason
     section("Sensor placement", lambda: _sensors(doc, model, data))
-    fig_list += section("Fault cases", lambda: _cases(
-        doc, model, case_list, duration, seed, figures, data, workers)) or []
+    if probe:
+        fig_list += section("Fault cases", lambda: _cases(
+            doc, model, case_list, duration, seed, figures, data, workers)) or []
+    else:
+        section("Fault cases", lambda: _model_cases(doc, model, case_list, duration, seed,
+                                                    data))
     if campaign is not None:
         fig_list += section("Monte Carlo campaign", lambda: _campaign(
             doc, campaign, figures, data)) or []
@@ -192,7 +205,7 @@ def _analyses_and_labels(doc: Document, model, data: dict[str, Any]):
             data["unavailable"][f"analysis {title}"] = reason
     paper = an.get("paper")
     if paper is None:
-        raise RuntimeError("paper-mode analysis failed: "
+        raise ReportError("paper-mode analysis failed: "
                            f"{an.errors[an.default_level].get('paper')}")
     data["labels"] = A.section_labels(doc, paper)
     return an
@@ -224,6 +237,19 @@ def _cases(doc: Document, model, cases: Sequence[str], duration: float | None,
     for key, why in js.get("notes", {}).items():
         data["partial"][f"Fault cases: ARR set {key}"] = why
     return figs
+
+
+def _is_probe(model: Any) -> bool:
+    from spacecraft_fdi.resources import packaged_model_path
+
+    return Path(model.path).resolve() == packaged_model_path().resolve()
+
+
+def _model_cases(doc: Document, model: Any, cases: Sequence[str], duration: float | None,
+                 seed: int | None, data: dict[str, Any]) -> None:
+    from spacecraft_fdi.report.model_cases_section import section_model_cases
+
+    data["cases"] = section_model_cases(doc, model, cases, duration=duration, seed=seed)
 
 
 def _campaign(doc: Document, campaign: str | Path, figures: Path, data: dict[str, Any]

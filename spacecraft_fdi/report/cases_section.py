@@ -30,10 +30,12 @@ from typing import Any
 
 import numpy as np
 
+from spacecraft_fdi.contract import ResidualState
+from spacecraft_fdi.errors import ReportError
+from spacecraft_fdi.interface import packaged_interface
 from spacecraft_fdi.model import Model
 from spacecraft_fdi.report.analysis_section import fmt_groups, fmt_set
 from spacecraft_fdi.report.document import Document
-from spacecraft_fdi.signals import COMPONENTS
 
 _GROUP_UNITS = {"dynamics": "N·m", "controller": "N·m", "kinematics": "rad/s", "gyro": "rad/s",
                 "uv": "rad", "estimator": "rad/s"}
@@ -58,7 +60,8 @@ def residual_unit(model: Model, residual: Any) -> str:
     return _GROUP_UNITS.get(eq.group, "model units")
 
 
-STATE_CODES: tuple[str, ...] = ("OK", "PENDING", "FAULT", "STALE", "INVALID")
+STATE_CODES: tuple[ResidualState, ...] = tuple(ResidualState)
+"""Residual states in code order (:class:`~spacecraft_fdi.contract.ResidualState`)."""
 
 
 @dataclass
@@ -87,7 +90,7 @@ _PIPES: dict[tuple[str, str, tuple[str, ...]], Any] = {}
 def _pipeline(model_path: str, key: str, arrs: tuple[Any, ...]) -> Any:
     """Build (once per process) the core's pipeline for one ARR set."""
     from spacecraft_fdi.fdi.core import FdiConfig
-    from spacecraft_fdi.fdi.setup import build_pipeline
+    from spacecraft_fdi.fdi.pipeline import build_pipeline
 
     k = (model_path, key, tuple(a.id for a in arrs))
     if k not in _PIPES:
@@ -266,7 +269,7 @@ def arr_sets(model: Model) -> tuple[dict[str, tuple[Any, ...]], dict[str, str]]:
     """The ARR sets the cases are replayed with, and notes on the ones left out."""
     from spacecraft_fdi.analysis import analyze
     from spacecraft_fdi.fdi.core import FdiConfig
-    from spacecraft_fdi.fdi.setup import resolve_arrs
+    from spacecraft_fdi.fdi.pipeline import resolve_arrs
     from spacecraft_fdi.selection.select import select_arrs
 
     sets: dict[str, tuple[Any, ...]] = {"paper": tuple(resolve_arrs("paper", model=model))}
@@ -352,7 +355,7 @@ def section_cases(doc: Document, model: Model, cases: Sequence[str], *,
             notes[key] = f"{type(exc).__name__}: {exc}"
             del sets[key]
     if "paper" not in sets:
-        raise RuntimeError(f"cannot build the paper ARR set's residuals: {notes.get('paper')}")
+        raise ReportError(f"cannot build the paper ARR set's residuals: {notes.get('paper')}")
     _pipeline(str(model.path), "union", union_set(sets)[0])  # built before the workers fork
     thr_file = _PIPES[(str(model.path), "paper", tuple(a.id for a in sets["paper"]))] \
         .threshold_file
@@ -426,8 +429,10 @@ def section_cases(doc: Document, model: Model, cases: Sequence[str], *,
 
 
 def _expected_faults(scenario: Any) -> list[str]:
-    """The model faults of the scenario's fault targets (``signals.COMPONENTS``)."""
-    return sorted({COMPONENTS[f.target][0] for f in scenario.faults if f.target in COMPONENTS})
+    """The model faults of the scenario's fault targets (the probe interface's components:
+    the cases are the probe simulator's scenarios)."""
+    comps = packaged_interface().component_table
+    return sorted({comps[f.target][0] for f in scenario.faults if f.target in comps})
 
 
 def _isolation_verdict(candidates: Sequence[Sequence[str]], expected: Sequence[str]) -> str:

@@ -48,24 +48,25 @@ Example:
 
 from __future__ import annotations
 
+import ast
+import inspect
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import scipy.linalg
-import scipy.signal
-import sympy as sp
 
 from spacecraft_fdi.errors import ResidualError
-from spacecraft_fdi.model.expr import der, integral
-from spacecraft_fdi.residuals.generate import (
-    Residual,
-    derivative_order,
-    max_derivative_order,
-    substitute_parameters,
-)
+from spacecraft_fdi.residuals.generate import substitute_parameters
+
+if TYPE_CHECKING:
+    import sympy as sp
+
+    from spacecraft_fdi.residuals.generate import Residual
+
+# sympy and scipy are imported where they are used (compiling a bank, batch filtering), so
+# that a bank loaded from the residual cache (residuals/cache.py) runs without them.
 
 
 @dataclass(frozen=True)
@@ -114,12 +115,107 @@ def svf_matrices(order: int, cutoff_hz: float, dt: float) -> tuple[np.ndarray, n
     m = np.zeros((order + 1, order + 1))
     m[:order, :order] = a
     m[:order, order] = b
+    import scipy.linalg
+
     e = scipy.linalg.expm(m * dt)
     return e[:order, :order], e[:order, order]
 
 
 def _symbol(name: str, k: int) -> sp.Symbol:
+    import sympy as sp
+
     return sp.Symbol(f"{name}__d{k}")
+
+
+# -- generated evaluators --------------------------------------------------------------------
+# The numeric functions are sympy.lambdify's generated Python source, compiled by
+# :func:`compile_source` into a fixed namespace (the math or numpy module and ``abs``), both
+# when a bank is compiled and when it is loaded from the residual cache: the same source in
+# the same namespace gives bit-for-bit the same numbers. The source is checked against a
+# whitelist of syntax (one function of arithmetic, calls of math/numpy functions) before it
+# is compiled, so a tampered cache entry cannot run arbitrary code.
+_NODES = (ast.Module, ast.FunctionDef, ast.arguments, ast.arg, ast.Return, ast.Assign,
+          ast.Name, ast.Load, ast.Store, ast.Constant, ast.BinOp, ast.UnaryOp, ast.Call,
+          ast.Attribute, ast.List, ast.Tuple, ast.operator, ast.unaryop, ast.Compare,
+          ast.cmpop, ast.IfExp, ast.BoolOp, ast.boolop)
+_BUILTINS = {"abs": abs, "min": min, "max": max, "float": float}
+
+
+def _namespace(modules: str) -> dict[str, Any]:
+    mod: Any = math if modules == "math" else np
+    ns = {k: v for k, v in vars(mod).items() if not k.startswith("_")}
+    ns.update({"math": math, "numpy": np, "__builtins__": dict(_BUILTINS)})
+    return ns
+
+
+def check_source(source: str, *, where: str = "generated evaluator") -> ast.Module:
+    """Parse ``source`` and refuse anything but one function of arithmetic and calls of the
+    math/numpy functions (no import, attribute other than ``math.x``/``numpy.x``, private
+    name, loop or definition other than the function itself).
+
+    Raises:
+        ResidualError: the source is not of that form.
+    """
+    try:
+        tree = ast.parse(source)
+    except SyntaxError as exc:
+        raise ResidualError(f"{where}: not Python source ({exc.msg})") from None
+    if len(tree.body) != 1 or not isinstance(tree.body[0], ast.FunctionDef):
+        raise ResidualError(f"{where}: expected one function definition")
+    fn = tree.body[0]
+    if fn.decorator_list or fn.returns is not None:
+        raise ResidualError(f"{where}: decorated or annotated function")
+    for node in ast.walk(tree):
+        if not isinstance(node, _NODES):
+            raise ResidualError(f"{where}: {type(node).__name__} is not allowed")
+        if isinstance(node, ast.Attribute):
+            if not (isinstance(node.value, ast.Name) and node.value.id in ("math", "numpy")
+                    and not node.attr.startswith("_")):
+                raise ResidualError(f"{where}: attribute {ast.unparse(node)} is not allowed")
+        if isinstance(node, ast.Name) and node.id.startswith("__"):
+            raise ResidualError(f"{where}: name {node.id} is not allowed")
+    return tree
+
+
+def compile_source(source: str, modules: str, *, where: str = "generated evaluator"
+                   ) -> Callable[..., Any]:
+    """The function defined by checked ``source`` (:func:`check_source`), compiled in the
+    ``math`` or ``numpy`` namespace.
+
+    Raises:
+        ResidualError: the source is refused, or uses a name the namespace does not have.
+    """
+    tree = check_source(source, where=where)
+    ns = _namespace(modules)
+    fn = tree.body[0]
+    assert isinstance(fn, ast.FunctionDef)
+    local = {a.arg for a in fn.args.args} | {
+        t.id for n in ast.walk(tree) if isinstance(n, ast.Assign) for t in n.targets
+        if isinstance(t, ast.Name)}
+    for n in ast.walk(tree):
+        if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Load) and n.id not in local \
+                and n.id not in ns and n.id not in _BUILTINS:
+            raise ResidualError(f"{where}: unknown name {n.id}")
+    exec(compile(tree, f"<{where}>", "exec"), ns)  # noqa: S102 - checked above
+    return ns[fn.name]  # type: ignore[no-any-return]
+
+
+def _lambdify(args: Sequence[Any], exprs: Any, modules: str, **kw: Any
+              ) -> tuple[Callable[..., Any], str]:
+    """``sympy.lambdify`` -> (the function compiled from its source, the source)."""
+    import sympy as sp
+
+    f = sp.lambdify(args, exprs, modules=modules, **kw)
+    source = inspect.getsource(f)
+    g = compile_source(source, modules)
+    # the namespace must resolve every global the generated code uses to the same object
+    # lambdify's own namespace does, else the numbers could differ
+    mine = _namespace(modules)
+    for name in f.__code__.co_names:
+        if name in f.__globals__ and f.__globals__[name] is not mine.get(name, _BUILTINS.get(name)):
+            raise ResidualError(f"compile_residuals: generated code uses {name}, which the "
+                                "evaluator namespace resolves differently")
+    return g, source
 
 
 class ResidualBank:
@@ -135,9 +231,20 @@ class ResidualBank:
             valid.
     """
 
+    exprs: tuple[Any, ...]
+    """The compiled expressions (sympy; their text on a bank from the residual cache)."""
+    bound_exprs: tuple[Any, ...]
+    _b_stream: Callable[..., Any] | None
+    _b_batch: Callable[..., Any] | None
+
     def __init__(self, residuals: Sequence[Residual], parameters: Mapping[str, float], *,
                  rate_hz: float, spec: FilterSpec | None = None,
                  held_inputs: Sequence[str] = ()) -> None:
+        import sympy as sp
+
+        from spacecraft_fdi.model.expr import der, integral
+        from spacecraft_fdi.residuals.generate import derivative_order, max_derivative_order
+
         if not residuals:
             raise ResidualError("compile_residuals: no residuals to compile")
         if not (rate_hz > 0 and math.isfinite(rate_hz)):
@@ -180,7 +287,7 @@ class ResidualBank:
         plain = {sp.Symbol(s): _symbol(s, 0) for s in self.signals}
         exprs = [e.xreplace(reps).xreplace(plain) for e in exprs]
         # integrals, innermost first, deduplicated
-        self.integrands: list[sp.Expr] = []
+        self.integrands: list[Any] = []
         int_syms: list[sp.Symbol] = []
         known_int: dict[sp.Expr, sp.Symbol] = {}
         while any(e.has(integral) for e in exprs):
@@ -200,8 +307,8 @@ class ResidualBank:
         self._fsyms = [_symbol(s, k) for s in self.signals for k in range(n)]
         self._isyms = int_syms
         args = self._fsyms + int_syms
-        self._f_stream = sp.lambdify(args, list(exprs), modules="math", cse=True)
-        self._f_batch = sp.lambdify(args, list(exprs), modules="numpy", cse=True)
+        self._f_stream, src_fs = _lambdify(args, list(exprs), "math", cse=True)
+        self._f_batch, src_fb = _lambdify(args, list(exprs), "numpy", cse=True)
         # discretisation/filtering bound of the nonlinear terms (docs/residuals.md): filtering
         # a product is not the product of the filtered factors; to second order the
         # difference is (s2/2) * sum_jk d2e/dxj dxk * xj' * xk', s2 = n / wc^2 the variance of
@@ -220,17 +327,24 @@ class ResidualBank:
             bounds.append(sp.Abs(sp.expand(terms)) * (s2 / 2.0) if terms != 0 else sp.Integer(0))
         self.nonlinear = tuple(b != 0 for b in bounds)
         self.bound_exprs = tuple(bounds)
-        self._b_stream = sp.lambdify(args, bounds, modules="math") if any(self.nonlinear) \
-            else None
-        self._b_batch = sp.lambdify(args, bounds, modules="numpy") if any(self.nonlinear) \
-            else None
-        self._int_stream = [sp.lambdify(args, e, modules="math") for e in self.integrands]
-        self._int_batch = [sp.lambdify(args, e, modules="numpy") for e in self.integrands]
+        src_bs = src_bb = None
+        self._b_stream = self._b_batch = None
+        if any(self.nonlinear):
+            self._b_stream, src_bs = _lambdify(args, bounds, "math")
+            self._b_batch, src_bb = _lambdify(args, bounds, "numpy")
+        ints_s = [_lambdify(args, e, "math") for e in self.integrands]
+        ints_b = [_lambdify(args, e, "numpy") for e in self.integrands]
+        self._int_stream = [f for f, _src in ints_s]
+        self._int_batch = [f for f, _src in ints_b]
+        self.sources: dict[str, Any] = {
+            "f_stream": src_fs, "f_batch": src_fb, "b_stream": src_bs, "b_batch": src_bb,
+            "int_stream": [src for _f, src in ints_s], "int_batch": [src for _f, src in ints_b]}
+        """The generated source of every evaluator (what the residual cache stores)."""
         tau = self.spec.leak_time_s
         self.leak_a = math.exp(-self.dt / tau)
         self.leak_b = tau * (1.0 - self.leak_a)
         # which signals each residual depends on (directly or through its integrals)
-        int_uses = []
+        int_uses: list[set[str]] = []
         for body in self.integrands:
             names = set()
             for s in body.free_symbols:
@@ -253,11 +367,80 @@ class ResidualBank:
         wc = 2.0 * math.pi * self.spec.cutoff_hz
         self.warmup_ticks = math.ceil(self.spec.warmup_factor * n / wc / self.dt)
         # transfer functions of each state output y[k] = Ad x[k] + Bd u[k] (batch path)
+        import scipy.signal
+
         self._tf: list[tuple[np.ndarray, np.ndarray]] = []
         for k in range(n):
             b, a = scipy.signal.ss2tf(self.ad, self.bd[:, None], self.ad[k:k + 1, :],
                                       self.bd[k:k + 1, None])
             self._tf.append((np.ravel(b), np.ravel(a)))
+
+    # -- the residual cache's plain form ----------------------------------------------------
+    _ARRAYS = ("half_delay", "ad", "bd", "uses")
+    _SCALARS = ("dt", "order", "leak_a", "leak_b", "warmup_ticks")
+
+    def to_state(self) -> dict[str, Any]:
+        """Everything the bank runs on as plain data (lists, floats, str): the generated
+        sources, the filter matrices and transfer functions, the index tables. Floats are
+        kept exactly (JSON writes ``repr``, the shortest string that reads back the same)."""
+        return {
+            "ids": list(self.ids), "signals": list(self.signals),
+            "spec": {"cutoff_hz": self.spec.cutoff_hz, "leak_time_s": self.spec.leak_time_s,
+                     "warmup_factor": self.spec.warmup_factor, "order": self.spec.order},
+            **{k: getattr(self, k) for k in self._SCALARS},
+            **{k: getattr(self, k).tolist() for k in self._ARRAYS},
+            "nonlinear": list(self.nonlinear),
+            "tf": [[b.tolist(), a.tolist()] for b, a in self._tf],
+            "sources": self.sources,
+            "exprs": [str(e) for e in self.exprs],
+            "integrands": [str(e) for e in self.integrands],
+            "bound_exprs": [str(e) for e in self.bound_exprs],
+        }
+
+    @classmethod
+    def from_state(cls, state: Mapping[str, Any]) -> ResidualBank:
+        """The bank :meth:`to_state` describes, without sympy or scipy: the evaluators are
+        compiled from their checked sources (:func:`compile_source`). ``exprs``,
+        ``integrands`` and ``bound_exprs`` are their text on such a bank.
+
+        Raises:
+            ResidualError: a source is refused; KeyError/TypeError/ValueError: malformed state.
+        """
+        self = cls.__new__(cls)
+        self.ids = tuple(str(i) for i in state["ids"])
+        self.signals = tuple(str(s) for s in state["signals"])
+        self.spec = FilterSpec(**state["spec"])
+        self.dt = float(state["dt"])
+        self.order = int(state["order"])
+        self.leak_a = float(state["leak_a"])
+        self.leak_b = float(state["leak_b"])
+        self.warmup_ticks = int(state["warmup_ticks"])
+        self.half_delay = np.array(state["half_delay"], dtype=bool)
+        self.ad = np.array(state["ad"], dtype=float)
+        self.bd = np.array(state["bd"], dtype=float)
+        self.uses = np.array(state["uses"], dtype=bool).reshape(len(self.ids), len(self.signals))
+        self.uses_int = self.uses.astype(np.int64)
+        self.nonlinear = tuple(bool(b) for b in state["nonlinear"])
+        self._tf = [(np.array(b, dtype=float), np.array(a, dtype=float)) for b, a in state["tf"]]
+        src = dict(state["sources"])
+        self.sources = src
+        self._f_stream = compile_source(src["f_stream"], "math")
+        self._f_batch = compile_source(src["f_batch"], "numpy")
+        nonlinear = src["b_stream"] is not None
+        self._b_stream = compile_source(src["b_stream"], "math") if nonlinear else None
+        self._b_batch = compile_source(src["b_batch"], "numpy") if nonlinear else None
+        self._int_stream = [compile_source(x, "math") for x in src["int_stream"]]
+        self._int_batch = [compile_source(x, "numpy") for x in src["int_batch"]]
+        self.exprs = tuple(state["exprs"])
+        self.integrands = list(state["integrands"])
+        self.bound_exprs = tuple(state["bound_exprs"])
+        n = self.order
+        if self.ad.shape != (n, n) or self.bd.shape != (n,) or len(self._tf) != n \
+                or len(self.nonlinear) != len(self.ids) \
+                or len(self._int_stream) != len(self._int_batch) \
+                or self.half_delay.shape != (len(self.signals),):
+            raise ValueError("inconsistent bank state")
+        return self
 
     # -- streaming ---------------------------------------------------------------------------
     def stream(self) -> ResidualStream:
@@ -287,6 +470,8 @@ class ResidualBank:
             raise ResidualError(f"batch: expected {len(self.signals)} columns "
                                 f"({', '.join(self.signals)}), got {ns}")
         have = np.ones_like(x, dtype=bool) if have is None else np.asarray(have, dtype=bool)
+        import scipy.signal
+
         n = self.order
         cols: list[np.ndarray] = []
         since = np.zeros((nt, ns), dtype=np.int64)
@@ -342,7 +527,7 @@ class ResidualStream:
         self._off = np.zeros(ns)
         self._started = np.zeros(ns, dtype=bool)
         self._since = np.zeros(ns, dtype=np.int64)
-        self._ints = [0.0] * len(bank.integrands)
+        self._ints = [0.0] * len(bank._int_stream)
         self._prev = np.zeros(ns)
         self._run = np.zeros(ns)          # running sums of held inputs (deviation * dt)
         self._all_started = False

@@ -7,8 +7,8 @@ For an ARR with equations E and unknowns X (|E| = |X| + 1, or more equations tha
    equations to the unknowns. Each matched equation computes its variable either
    algebraically (``sympy.solve``; the variable appears undifferentiated) or, when the variable
    appears only as ``der(x)``, by integration (``x = integral(...)``, unknown initial value).
-2. The matched equations are solved in dependency order (a cyclic order is rejected); a
-   derivative of a computed variable is obtained by the chain rule
+2. The matched equations are solved in dependency order; a derivative of a computed variable
+   is obtained by the chain rule
    (:func:`spacecraft_fdi.model.expr.time_derivative`), of an integrated one by dropping the
    integral.
 3. The residual is ``left - right`` of ``e_r`` with every unknown substituted: an expression in
@@ -18,6 +18,12 @@ For an ARR with equations E and unknowns X (|E| = |X| + 1, or more equations tha
    near-zero rate).
 4. Among the candidates the cheapest wins, by :func:`candidate_cost`: (derivative order above
    one, integrals, signal-dependent denominator, derivative order, operation count, position).
+5. Only when no candidate has an acyclic order (an ARR whose unknowns are coupled, such as
+   the parity relation of skewed gyros: each gyro reads two body rates), the candidates are
+   tried again with **linear algebraic blocks**: the unknowns of a cycle of matched equations
+   are solved jointly when every one of them appears undifferentiated and linearly, and the
+   block has exactly one solution (``how = "block"``). Nonlinear or differential cycles stay
+   refused. Being a fallback, this changes no residual that step 2 could already build.
 
 Nothing here knows the spacecraft: changing the model file changes the residuals.
 
@@ -35,13 +41,19 @@ from __future__ import annotations
 import itertools
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
-import sympy as sp
-
-from spacecraft_fdi.analysis.result import Arr
 from spacecraft_fdi.errors import ResidualError
-from spacecraft_fdi.model.expr import der, integral, time_derivative
-from spacecraft_fdi.model.model import Equation, Model
+
+if TYPE_CHECKING:
+    import sympy as sp
+
+    from spacecraft_fdi.analysis.result import Arr
+    from spacecraft_fdi.model.model import Equation, Model
+
+# sympy (and the model's expression classes built on it) is imported inside the functions:
+# importing this module for its types and helpers costs nothing, and a pipeline loaded from
+# the residual cache (residuals/cache.py) never derives a residual, so never imports sympy.
 
 _MAX_CANDIDATES = 20000
 _ENOUGH = 8
@@ -102,12 +114,16 @@ class Residual:
 
 def substitute_parameters(expr: sp.Expr, parameters: Mapping[str, float]) -> sp.Expr:
     """Replace parameter symbols (also inside ``der``/``integral``) by their values."""
+    import sympy as sp
+
     subs = {sp.Symbol(k): sp.Float(v) for k, v in parameters.items()}
     return expr.xreplace(subs)
 
 
 def derivative_order(app: sp.Expr) -> tuple[str, int]:
     """``der(der(x))`` -> ``('x', 2)``; a symbol -> ``(name, 0)``."""
+    from spacecraft_fdi.model.expr import der
+
     k = 0
     while isinstance(app, der):
         app = app.args[0]
@@ -117,6 +133,8 @@ def derivative_order(app: sp.Expr) -> tuple[str, int]:
 
 def max_derivative_order(expr: sp.Expr, names: Iterable[str] | None = None) -> int:
     """Highest derivative order of a signal in ``expr`` (restricted to ``names`` if given)."""
+    from spacecraft_fdi.model.expr import der
+
     keep = None if names is None else set(names)
     best = 0
     for app in expr.atoms(der):
@@ -138,6 +156,10 @@ def candidate_cost(expr: sp.Expr, known: Iterable[str], *, signal_denominator: b
     (unknown initial values, drift); then divisions by signals (ill-conditioned near zero);
     then keep it small.
     """
+    import sympy as sp
+
+    from spacecraft_fdi.model.expr import integral
+
     k = max_derivative_order(expr, known)
     return (max(k - 1, 0), len(expr.atoms(integral)), int(signal_denominator), k,
             int(sp.count_ops(expr)), order)
@@ -178,12 +200,10 @@ def _generate(model: Model, arr: Arr, eqs: list[Equation]) -> Residual:
     known = set(model.known)
     faults = set(model.faults)
     params = frozenset(model.parameters)
-    best: tuple[tuple[int, ...], Residual] | None = None
-    valid = 0
     # Enumerate the structures first (cheap), then solve them fewest integrations first; stop
     # once a candidate without second derivatives, integrals or signal denominators is found
     # and _ENOUGH more have been tried (large non-minimal sets have hundreds of matchings).
-    structures = []
+    structures: list[tuple[int, int, int, Equation, dict[str, Equation]]] = []
     for order, e_r in enumerate(eqs):
         rest = [e for e in eqs if e is not e_r]
         for matching in _matchings(rest, xs):
@@ -192,13 +212,34 @@ def _generate(model: Model, arr: Arr, eqs: list[Equation]) -> Residual:
             if len(structures) >= _MAX_CANDIDATES:
                 break
     structures.sort(key=lambda c: c[:3])
+    best, valid = _best(arr, structures, xs, known, faults, params, blocks=False)
+    if best is None:
+        best, valid = _best(arr, structures, xs, known, faults, params, blocks=True)
+    if best is None:
+        raise ResidualError(f"{model.source}: {arr.id}: no residual equation and matching of "
+                            f"{' '.join(arr.equations)} to the unknowns {' '.join(xs)} can be "
+                            "solved (nonlinear or differential algebraic loops, several roots, "
+                            "or only higher derivatives)")
+    res = best[1]
+    return Residual(id=res.id, equations=res.equations, faults=res.faults,
+                    residual_equation=res.residual_equation, steps=res.steps,
+                    fault_expr=res.fault_expr, expr=res.expr, known=res.known, cost=res.cost,
+                    candidates=valid)
+
+
+def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str, Equation]]],
+          xs: Sequence[str], known: set[str], faults: set[str], params: frozenset[str], *,
+          blocks: bool) -> tuple[tuple[tuple[int, ...], Residual] | None, int]:
+    """The cheapest buildable candidate of ``structures`` (and how many were buildable)."""
+    best: tuple[tuple[int, ...], Residual] | None = None
+    valid = 0
     since_good = None
     for _n_int, order, _i, e_r, matching in structures:
         if since_good is not None:
             since_good += 1
             if since_good > _ENOUGH:
                 break
-        built = _build(e_r, matching, xs, known | faults, params)
+        built = _build(e_r, matching, xs, known | faults, params, blocks=blocks)
         if built is None:
             continue
         steps, fexpr, denom = built
@@ -216,15 +257,7 @@ def _generate(model: Model, arr: Arr, eqs: list[Equation]) -> Residual:
                            steps=tuple(steps), fault_expr=fexpr, expr=rexpr,
                            known=tuple(names), cost=cost)
             best = (cost, res)
-    if best is None:
-        raise ResidualError(f"{model.source}: {arr.id}: no residual equation and matching of "
-                            f"{' '.join(arr.equations)} to the unknowns {' '.join(xs)} can be "
-                            "solved (algebraic loops, several roots, or only higher derivatives)")
-    res = best[1]
-    return Residual(id=res.id, equations=res.equations, faults=res.faults,
-                    residual_equation=res.residual_equation, steps=res.steps,
-                    fault_expr=res.fault_expr, expr=res.expr, known=res.known, cost=res.cost,
-                    candidates=valid)
+    return best, valid
 
 
 def generate_residuals(model: Model, arrs: Sequence[Arr]) -> tuple[Residual, ...]:
@@ -246,6 +279,10 @@ def _matchings(eqs: Sequence[Equation], xs: Sequence[str]) -> Iterable[dict[str,
 
 
 def _zero_faults(expr: sp.Expr, faults: set[str]) -> sp.Expr:
+    import sympy as sp
+
+    from spacecraft_fdi.model.expr import der
+
     reps: dict[sp.Expr, sp.Expr] = {}
     for app in expr.atoms(der):
         name, _k = derivative_order(app)
@@ -258,6 +295,10 @@ def _zero_faults(expr: sp.Expr, faults: set[str]) -> sp.Expr:
 
 def _appearances(eq: Equation, x: str) -> tuple[bool, set[int]]:
     """(x appears undifferentiated, set of derivative orders of x) in eq."""
+    import sympy as sp
+
+    from spacecraft_fdi.model.expr import der
+
     body = eq.residual
     sym = sp.Symbol(x)
     orders = set()
@@ -272,9 +313,17 @@ def _appearances(eq: Equation, x: str) -> tuple[bool, set[int]]:
 
 
 def _build(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[str],
-           allowed: set[str], params: frozenset[str]
+           allowed: set[str], params: frozenset[str], *, blocks: bool = False
            ) -> tuple[list[Step], sp.Expr, bool] | None:
-    """Solve the matching in dependency order and substitute into e_r; None if impossible."""
+    """Solve the matching in dependency order and substitute into e_r; None if impossible.
+    ``blocks``: solve cycles of algebraic equations jointly when linear (module docstring)."""
+    import sympy as sp
+
+    from spacecraft_fdi.model.expr import der, integral
+
+    if blocks:
+        return _build_blocks(e_r, matching, xs, allowed, params)
+
     how: dict[str, str] = {}
     for x, e in matching.items():
         plain, orders = _appearances(e, x)
@@ -322,8 +371,92 @@ def _build(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[str],
     return steps, resid, denom
 
 
+def _build_blocks(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[str],
+                  allowed: set[str], params: frozenset[str]
+                  ) -> tuple[list[Step], sp.Expr, bool] | None:
+    """:func:`_build` with the matching's dependency cycles solved as linear blocks."""
+    import networkx as nx
+    import sympy as sp
+
+    from spacecraft_fdi.model.expr import der, integral
+
+    how: dict[str, str] = {}
+    for x, e in matching.items():
+        plain, orders = _appearances(e, x)
+        if plain and not orders:
+            how[x] = "solve"
+        elif not plain and orders == {1}:
+            how[x] = "integrate"
+        else:
+            return None
+    graph = nx.DiGraph()
+    graph.add_nodes_from(xs)
+    for x in xs:
+        for y in (matching[x].signals & set(xs)) - {x}:
+            graph.add_edge(y, x)            # x needs y
+    cond = nx.condensation(graph)
+    values: dict[str, sp.Expr] = {}
+    steps: list[Step] = []
+    for comp in nx.topological_sort(cond):
+        block = sorted(cond.nodes[comp]["members"])
+        if len(block) == 1:
+            x = block[0]
+            e = matching[x]
+            body = _substitute(e.residual, values, params)
+            if body is None:
+                return None
+            if how[x] == "solve":
+                sols = _solve(body, sp.Symbol(x))
+            else:
+                d = sp.Dummy("d")
+                sols = [integral(s) for s in _solve(body.xreplace({der(sp.Symbol(x)): d}), d)]
+            if len(sols) != 1:
+                return None
+            values[x] = sols[0]
+            steps.append(Step(equation=e.id, variable=x, how=how[x], value=sols[0]))
+            continue
+        if any(how[x] != "solve" for x in block):
+            return None                     # a differential loop: not a linear block
+        syms = [sp.Symbol(x) for x in block]
+        bodies = []
+        for x in block:
+            body = _substitute(matching[x].residual, values, params)
+            if body is None:
+                return None
+            bodies.append(body)
+        atoms = {a: sp.Dummy() for b in bodies for a in b.atoms(der) | b.atoms(integral)}
+        if any(any(s in a.free_symbols for s in syms) for a in atoms):
+            return None                     # a block unknown inside der()/integral()
+        back = {v: k for k, v in atoms.items()}
+        flat = [b.xreplace(atoms) for b in bodies]
+        try:
+            if any(sp.Poly(b, *syms).total_degree() > 1 for b in flat):
+                return None
+            sols = sp.solve(flat, syms, dict=True)
+        except (NotImplementedError, ValueError, sp.PolynomialError):
+            return None
+        if len(sols) != 1 or set(sols[0]) != set(syms):
+            return None
+        for x, sym in zip(block, syms, strict=True):
+            value = sols[0][sym].xreplace(back)
+            values[x] = value
+            steps.append(Step(equation=matching[x].id, variable=x, how="block", value=value))
+    resid = _substitute(e_r.residual, values, params)
+    if resid is None:
+        return None
+    resid, denom = _clear_denominator(resid, allowed)
+    names = {str(s) for s in resid.free_symbols}
+    if names - allowed - params:
+        return None
+    return steps, resid, denom
+
+
 def _solve(body: sp.Expr, var: sp.Symbol) -> list[sp.Expr]:
     # Isolate der/integral atoms so sympy treats them as opaque symbols.
+    import sympy as sp
+
+    from spacecraft_fdi.model.expr import der, integral
+
     atoms = {a: sp.Dummy() for a in body.atoms(der) | body.atoms(integral)}
     back = {v: k for k, v in atoms.items()}
     if var in atoms:
@@ -338,6 +471,10 @@ def _solve(body: sp.Expr, var: sp.Symbol) -> list[sp.Expr]:
 def _substitute(expr: sp.Expr, values: Mapping[str, sp.Expr],
                 params: frozenset[str]) -> sp.Expr | None:
     """Replace computed unknowns and their derivatives (chain rule) in ``expr``."""
+    import sympy as sp
+
+    from spacecraft_fdi.model.expr import der, time_derivative
+
     reps: dict[sp.Expr, sp.Expr] = {}
     for app in expr.atoms(der):
         name, k = derivative_order(app)
@@ -352,6 +489,10 @@ def _substitute(expr: sp.Expr, values: Mapping[str, sp.Expr],
 
 
 def _clear_denominator(expr: sp.Expr, allowed: set[str]) -> tuple[sp.Expr, bool]:
+    import sympy as sp
+
+    from spacecraft_fdi.model.expr import der, integral
+
     atoms = {a: sp.Dummy() for a in expr.atoms(der) | expr.atoms(integral)}
     back = {v: k for k, v in atoms.items()}
     body = sp.together(expr.xreplace(atoms))

@@ -26,12 +26,16 @@ exits with code 2 and one line naming the parameter or file at fault. With
 drives it.
 
 Inputs (sensor-data QoS: best effort, KEEP_LAST ``qos_depth``; reliable with
-``qos_reliability:=reliable``) come from the ``topics.*`` parameters (default ``/gyro``,
-``/uv_sensor``, ``/wheels``, ``/torque_cmd``: absolute, like the simulator's and a driver's;
-a relative value resolves in the node's namespace; remappable with ``--ros-args -r``). Each
-message is converted with :mod:`spacecraft_fdi.ros.convert` to a sample
-``(stream, stamp_s, values)`` using its header stamp (never arrival time, so the result is the
-same with or without ``use_sim_time``) and fed to :meth:`FdiCore.ingest` — the code path of
+``qos_reliability:=reliable``) are the streams of the interface file (parameters ``model`` and
+``interface``; ``docs/interface-format.md``): one ``topics.<stream>`` parameter each, declared
+once the interface is read, defaulting to the interface's topic (the packaged probe's are
+absolute, like a driver's; a relative value resolves in the node's namespace; remappable with
+``--ros-args -r``). Each message is converted by its stream's
+:class:`~spacecraft_fdi.bag.convert.StreamCodec` to a sample ``(stream, stamp_s, values)``
+using its header stamp (never arrival time, so the result is the same with or without
+``use_sim_time``; header-less types declared ``stamp: receipt`` take the node clock at
+arrival, which is also the log time the MCAP log records) and fed to
+:meth:`FdiCore.ingest` — the code path of
 ``spacecraft-fdi replay``. Each evaluation tick is published by
 :class:`~spacecraft_fdi.ros.outputs.OutputBuilder` on the relative topics ``fdi/flags``,
 ``fdi/isolation``, ``fdi/states``, ``fdi/residuals`` (resolved in the node's namespace, each
@@ -52,12 +56,13 @@ Run::
 
 from __future__ import annotations
 
+import functools
 import os
 import sys
 import time
 import traceback
-from collections.abc import Mapping, Sequence
-from dataclasses import fields, replace
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
@@ -74,8 +79,9 @@ try:
 except ImportError:  # pragma: no cover - layout of other rclpy versions
     RCLError = RuntimeError
 
+from spacecraft_fdi.bag.convert import StreamCodec, codecs
+from spacecraft_fdi.contract import FdiConfig, FdiOutput, Interface, StreamState
 from spacecraft_fdi.errors import BagError, ConfigError, FdiError
-from spacecraft_fdi.ros.convert import msg_to_sample
 from spacecraft_fdi.ros.outputs import (
     OUTPUT_TYPES,
     OutputBuilder,
@@ -83,9 +89,8 @@ from spacecraft_fdi.ros.outputs import (
     diag_prefix,
     node_status,
 )
-from spacecraft_fdi.ros.params import declare_all, refuse_unknown
+from spacecraft_fdi.ros.params import declare_all, refuse_unknown, topic_params
 from spacecraft_fdi.ros.qos import input_depth, sensor_qos
-from spacecraft_fdi.signals import STREAMS
 
 NODE_NAME = "fdi_node"
 
@@ -98,15 +103,6 @@ FAILURE = TransitionCallbackReturn.FAILURE
 ERROR = TransitionCallbackReturn.ERROR
 
 
-def input_types() -> dict[str, type]:
-    """Stream -> ROS message class of its topic."""
-    from geometry_msgs.msg import Vector3Stamped
-    from sensor_msgs.msg import Imu, JointState
-
-    return {"gyro": Imu, "uv_sensor": Vector3Stamped, "wheels": JointState,
-            "torque_cmd": Vector3Stamped}
-
-
 CONFIG_PARAMS = ("eval_rate_hz", "max_staleness_s", "persistence_on", "persistence_off",
                  "latch", "max_time_jump_s", "episode_reset_s", "max_diagnosis_cardinality",
                  "late_confirm_s", "sequential_tests", "monitors", "estimates",
@@ -114,19 +110,17 @@ CONFIG_PARAMS = ("eval_rate_hz", "max_staleness_s", "persistence_on", "persisten
 """Node parameters copied one to one into :class:`~spacecraft_fdi.fdi.core.FdiConfig` fields."""
 
 
-def make_config(values: Mapping[str, Any]) -> Any:
-    """FdiConfig from the node parameters (empty file names keep the packaged defaults).
+def make_config(values: Mapping[str, Any]) -> FdiConfig:
+    """FdiConfig from the node parameters (empty file names keep the model's defaults:
+    :meth:`FdiConfig.for_model`).
 
     Raises:
-        ConfigError: a model/selection/thresholds file does not exist, or FdiConfig has no
-            field for one of :data:`CONFIG_PARAMS` (the node would silently ignore it).
+        ConfigError: a model/interface/selection/thresholds file does not exist, or FdiConfig
+            has no field for one of :data:`CONFIG_PARAMS` (the node would silently ignore it).
     """
-    from spacecraft_fdi.fdi.core import FdiConfig
-
-    config = FdiConfig.default()
-    names = {f.name for f in fields(config)}
+    names = {f.name for f in fields(FdiConfig)}
     changes: dict[str, Any] = {}
-    for key in ("model", "selection", "thresholds", "limits"):
+    for key in ("model", "interface", "selection", "thresholds", "limits"):
         if values[key]:
             path = Path(values[key]).expanduser()
             if not path.is_file():
@@ -137,18 +131,24 @@ def make_config(values: Mapping[str, Any]) -> Any:
             raise ConfigError(f"fdi_node parameter '{key}': spacecraft_fdi.fdi.core.FdiConfig "
                               f"has no field '{key}' (the node and the core disagree)")
         changes[key] = values[key]
-    return replace(config, **changes)
+    model = changes.pop("model", None)
+    if model is not None:
+        return FdiConfig.for_model(model, **changes)
+    return FdiConfig.default(**changes)
 
 
-def stats_dict(stats: Any) -> dict[str, Any]:
-    """Counters of the core as a flat dict (dataclass, mapping or object)."""
-    if stats is None:
-        return {}
-    if isinstance(stats, Mapping):
-        return dict(stats)
-    if hasattr(stats, "__dataclass_fields__"):
-        return {f.name: getattr(stats, f.name) for f in fields(stats)}
-    return {k: v for k, v in vars(stats).items() if not k.startswith("_")}
+def node_interface(values: Mapping[str, Any]) -> Interface:
+    """The interface the node's ``model``/``interface`` parameters name (read at construction:
+    the ``topics.<stream>`` parameters come from it).
+
+    Raises:
+        ConfigError: a missing file; InterfaceError: a bad interface file.
+    """
+    from spacecraft_fdi.fdi.pipeline import interface_file
+    from spacecraft_fdi.interface import load_interface
+
+    config = make_config({**values, **{k: values[k] for k in CONFIG_PARAMS}})
+    return load_interface(interface_file(config))
 
 
 def rss_kib() -> int:
@@ -176,10 +176,25 @@ class FdiNode(LifecycleNode):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
         self.values = declare_all(self)
-        refuse_unknown(self)
+        self.interface: Interface | None = None
+        self.interface_error: FdiError | None = None
+        try:
+            self.interface = node_interface(self.values)
+        except FdiError as exc:
+            # a missing/bad model or interface file fails *configure* (the lifecycle's
+            # place for bad files), naming the file; the node itself starts
+            self.interface_error = exc
+        self.codecs: Mapping[str, StreamCodec] = {}
+        if self.interface is not None:
+            self.values.update(declare_all(self, topic_params(self.interface)))
+            refuse_unknown(self)
+            self.codecs = codecs(self.interface)
+        else:
+            refuse_unknown(self, skip_prefix="topics.")
         self.prefix = diag_prefix(self.get_fully_qualified_name())
         self.topics = OutputTopics()
-        self.input_topics = {s: self.values[f"topics.{s}"] for s in STREAMS}
+        self.input_topics: dict[str, str] = {s: self.values[f"topics.{s}"]
+                                             for s in self.codecs}
         self.config: Any = None
         self.core: Any = None
         self.builder: OutputBuilder | None = None
@@ -219,7 +234,7 @@ class FdiNode(LifecycleNode):
         service.callback = guarded
 
     def _reset_counters(self) -> None:
-        self.counters: dict[str, int] = {f"received.{s}": 0 for s in STREAMS}
+        self.counters: dict[str, int] = {f"received.{s}": 0 for s in self.codecs}
         self.counters.update(conversion_errors=0, outputs=0, resets=0, log_errors=0,
                              internal_errors=0)
         self._last_stats: dict[str, Any] = {}
@@ -244,6 +259,8 @@ class FdiNode(LifecycleNode):
         try:
             from spacecraft_fdi.fdi.core import FdiCore
 
+            if self.interface_error is not None:
+                raise self.interface_error
             self.config = make_config(self.values)
             self.core = FdiCore(self.config)
         except FdiError as exc:
@@ -254,6 +271,7 @@ class FdiNode(LifecycleNode):
             return self._crash("configure")
         signature = {rid: tuple(f) for rid, f in dict(self.core.signature).items()}
         self.builder = OutputBuilder(self.core.residual_ids, signature,
+                                     interface=self.core.interface,
                                      diagnostics_period_s=self.values["diagnostics_period_s"],
                                      prefix=self.prefix)
         self.builder.stream_counters = self._stream_gaps
@@ -280,15 +298,14 @@ class FdiNode(LifecycleNode):
                 self.log = self._open_log()
             if self._activations:
                 self._restart_core()
-            types = input_types()
+            types = {s: c.cls for s, c in self.codecs.items()}
             reliable_in = self.values["qos_reliability"] == "reliable"
             qos = sensor_qos(reliable=reliable_in,
                              depth=input_depth(self.values["qos_depth"], reliable=reliable_in))
             for stream, topic in self.input_topics.items():
                 msg_type = types[stream]
                 sub = self.create_subscription(
-                    msg_type, topic,
-                    lambda data, s=stream, t=msg_type: self._on_input(s, t, data),
+                    msg_type, topic, functools.partial(self._on_input, stream, msg_type),
                     qos, raw=True)
                 self._subs.append(sub)
                 self._resolved[stream] = sub.topic_name
@@ -367,6 +384,7 @@ class FdiNode(LifecycleNode):
         self.core = FdiCore(self.config)  # the pipeline build is cached: ~0.1 s
         signature = {rid: tuple(f) for rid, f in dict(self.core.signature).items()}
         self.builder = OutputBuilder(self.core.residual_ids, signature,
+                                     interface=self.core.interface,
                                      diagnostics_period_s=self.values["diagnostics_period_s"],
                                      prefix=self.prefix)
         self.builder.stream_counters = self._stream_gaps
@@ -481,7 +499,7 @@ class FdiNode(LifecycleNode):
         self.counters[f"received.{stream}"] += 1
         arrival_ns = self._now_ns()
         try:
-            self._process(stream, msg_type, data)
+            self._process(stream, msg_type, data, arrival_ns)
         finally:  # logged after the outputs went out (off the latency path), at arrival time
             if self.log is not None:
                 topic = self.input_topics_resolved(stream)
@@ -489,11 +507,12 @@ class FdiNode(LifecycleNode):
                     self._log_offered(topic, msg_type)
                 self._log_write(topic, data, arrival_ns)
 
-    def _process(self, stream: str, msg_type: type, data: bytes) -> None:
+    def _process(self, stream: str, msg_type: type, data: bytes, arrival_ns: int) -> None:
         topic = self.input_topics_resolved(stream)
         try:
             msg = deserialize_message(data, msg_type)
-            stamp_s, values = msg_to_sample(stream, msg, topic=topic)
+            ns, values = self.codecs[stream].decode(msg, topic=topic, receipt_ns=arrival_ns)
+            stamp_s = ns * 1e-9
         except (FdiError, ValueError, TypeError, IndexError, KeyError) as exc:
             self.counters["conversion_errors"] += 1
             self.get_logger().warning(
@@ -533,7 +552,7 @@ class FdiNode(LifecycleNode):
         self.core = FdiCore(self.config)  # the pipeline build is cached: ~0.1 s
         self._newest_stamp = None
 
-    def _publish(self, outputs: Sequence[Any]) -> None:
+    def _publish(self, outputs: Sequence[FdiOutput]) -> None:
         assert self.builder is not None
         for out in outputs:
             self.counters["outputs"] += 1
@@ -548,7 +567,7 @@ class FdiNode(LifecycleNode):
         from diagnostic_msgs.msg import DiagnosticStatus
 
         counters: dict[str, Any] = dict(self.counters)
-        counters.update({f"core.{k}": v for k, v in stats_dict(self.core.stats).items()})
+        counters.update({f"core.{k}": v for k, v in self.core.stats.items()})
         counters["rss_kib"] = rss_kib()
         counters["qos_depth"] = input_depth(self.values["qos_depth"],
                                             reliable=self.values["qos_reliability"] == "reliable")
@@ -561,7 +580,7 @@ class FdiNode(LifecycleNode):
         return node_status(counters, prefix=self.prefix)
 
     def _warn_on_new_counts(self) -> None:
-        stats = stats_dict(self.core.stats)
+        stats = dict(self.core.stats)
         if stats != self._last_stats:
             changed = {k: v for k, v in stats.items()
                        if k in WARNING_COUNTERS and self._last_stats.get(k) != v and v}
@@ -582,8 +601,7 @@ class FdiNode(LifecycleNode):
         if outputs:
             self._publish(outputs)
             last = outputs[-1]
-            self._all_stale = all(str(getattr(v, "name", v)).upper() == "STALE"
-                                  for v in dict(last.stream_status).values())
+            self._all_stale = all(v == StreamState.STALE for v in last.stream_status.values())
             if self._all_stale:
                 self.get_logger().warning("all inputs STALE", throttle_duration_sec=5.0)
 
@@ -647,7 +665,7 @@ def main(args: Sequence[str] | None = None) -> int:
     except FdiError as exc:
         print(f"fdi_node: error: {exc}", file=sys.stderr, flush=True)
         return 2
-    rclpy.init(args=args)
+    rclpy.init(args=list(args) if args is not None else None)
     try:
         node = FdiNode()
     except FdiError as exc:
@@ -660,7 +678,9 @@ def main(args: Sequence[str] | None = None) -> int:
     rc = 0
     try:
         if node.values["autostart"]:
-            for transition in (node.trigger_configure, node.trigger_activate):
+            transitions: tuple[Callable[[], TransitionCallbackReturn], ...] = (
+                node.trigger_configure, node.trigger_activate)
+            for transition in transitions:
                 if transition() != SUCCESS:
                     print(f"fdi_node: error: {node.error or 'lifecycle transition failed'}",
                           file=sys.stderr, flush=True)

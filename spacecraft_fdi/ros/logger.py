@@ -40,11 +40,14 @@ statistics, message indexes, the ``rosbag2`` metadata record, finalize on close)
 writer's.
 
 Example:
-    >>> from std_msgs.msg import String                                   # doctest: +SKIP
-    >>> log = McapLogger(Path("out.mcap"))                                # doctest: +SKIP
-    >>> log.add_topic("/note", String)                                    # doctest: +SKIP
-    >>> log.write_msg("/note", String(data="hi"), log_time_ns=1)          # doctest: +SKIP
-    >>> log.close()                                                       # doctest: +SKIP
+    >>> import tempfile
+    >>> from std_msgs.msg import String
+    >>> log = McapLogger(Path(tempfile.mkdtemp()) / "out.mcap")
+    >>> log.add_topic("/note", String)
+    >>> log.write_msg("/note", String(data="hi"), log_time_ns=1)
+    >>> log.close()
+    >>> log.messages_written, log.files[0].name
+    (1, 'out.mcap')
 """
 
 from __future__ import annotations
@@ -55,6 +58,7 @@ import time
 from collections import deque
 from collections.abc import Iterable
 from dataclasses import dataclass
+from enum import IntEnum
 from pathlib import Path
 from typing import Any
 
@@ -137,7 +141,7 @@ def profile_dict(qos: Any, *, history: Any = None, depth: int | None = None) -> 
         ReliabilityPolicy,
     )
 
-    def name(enum: Any, value: Any) -> str:
+    def name(enum: type[IntEnum], value: Any) -> str:
         try:
             return enum(int(value)).name.lower()
         except ValueError:

@@ -37,8 +37,13 @@ hierarchy is rebuilt by analyzer paths (``startswith``/``contains`` + ``remove_p
 (Foxglove shows ``"<hardware_id>: <name>"``): the component for components, the resolved input
 topic for streams, empty for computed statuses (residuals, isolation, node).
 
+Components and streams (their statuses, names and hardware ids) come from the interface file
+(:class:`~spacecraft_fdi.contract.Interface`); states are the contract's enums.
+
 Example:
-    >>> builder = OutputBuilder(("ARR1", "ARR4"), {"ARR1": ("f_w1",), "ARR4": ("f1", "f3")})
+    >>> from spacecraft_fdi.interface import load_interface
+    >>> builder = OutputBuilder(("ARR1", "ARR4"), {"ARR1": ("f_w1",), "ARR4": ("f1", "f3")},
+    ...                         interface=load_interface())
     >>> builder.residual_label
     'ARR1,ARR4'
 """
@@ -47,7 +52,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -55,10 +60,17 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from std_msgs.msg import Float64MultiArray, Int32MultiArray, MultiArrayDimension, String
 
-from spacecraft_fdi.signals import COMPONENTS, STREAMS
+from spacecraft_fdi.contract import (
+    ComponentState,
+    FdiOutput,
+    Interface,
+    ResidualState,
+    StreamState,
+)
 
-STATE_CODES: Mapping[str, int] = {"OK": 0, "PENDING": 1, "FAULT": 2, "STALE": 3, "INVALID": 4}
-"""Residual state name -> integer code on ``/fdi/states``."""
+STATE_CODES: Mapping[ResidualState, int] = {s: i for i, s in enumerate(ResidualState)}
+"""Residual state -> integer code on ``/fdi/states`` (OK 0, PENDING 1, FAULT 2, STALE 3,
+INVALID 4: the order of :class:`~spacecraft_fdi.contract.ResidualState`)."""
 
 DIAG_PREFIX = "fdi_node"
 """Default status-name prefix (the node name): ``"fdi_node: components/gyro1"``; the live node
@@ -75,16 +87,14 @@ def diag_prefix(fully_qualified_name: str) -> str:
     return fully_qualified_name.lstrip("/")
 
 _LEVELS: Mapping[str, bytes] = {
-    "OK": DiagnosticStatus.OK,
-    "PENDING": DiagnosticStatus.WARN,
-    "SUSPECT": DiagnosticStatus.WARN,
-    "WARN": DiagnosticStatus.WARN,
-    "INVALID": DiagnosticStatus.WARN,
-    "FAULT": DiagnosticStatus.ERROR,
-    "FAULTY": DiagnosticStatus.ERROR,
-    "ERROR": DiagnosticStatus.ERROR,
-    "STALE": DiagnosticStatus.STALE,
+    ResidualState.OK: DiagnosticStatus.OK,
+    ResidualState.PENDING: DiagnosticStatus.WARN,
+    ComponentState.SUSPECT: DiagnosticStatus.WARN,
+    ResidualState.INVALID: DiagnosticStatus.WARN,
+    ResidualState.FAULT: DiagnosticStatus.ERROR,
+    ResidualState.STALE: DiagnosticStatus.STALE,
 }
+"""State (residual, stream or component: the contract's str-valued enums) -> level."""
 
 
 @dataclass(frozen=True)
@@ -128,18 +138,13 @@ OUTPUT_TYPES: Mapping[str, type] = {
 """Output key -> message class."""
 
 
-def name_of(value: Any) -> str:
-    """Return the upper-case name of a state/status given as an enum or a string."""
-    name = getattr(value, "name", None)
-    return str(name if name is not None else value).upper()
+def level_of(status: ResidualState | StreamState | ComponentState | str) -> bytes:
+    """Return the DiagnosticStatus level (bytes) of a state.
 
-
-def level_of(status: Any) -> bytes:
-    """Return the DiagnosticStatus level (bytes) for a state/status name.
-
-    Unknown names map to WARN (never silently OK).
+    Raises:
+        KeyError: not a state of the contract (a core/adapter mismatch, never silently OK).
     """
-    return _LEVELS.get(name_of(status), DiagnosticStatus.WARN)
+    return _LEVELS[str(status)]
 
 
 def stamp_msg(stamp_s: float) -> Time:
@@ -148,29 +153,9 @@ def stamp_msg(stamp_s: float) -> Time:
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
-def _per_residual(values: Any, ids: Sequence[str]) -> list[Any]:
-    if isinstance(values, Mapping):
-        return [values[rid] for rid in ids]
-    return list(values)
-
-
-def _group_list(candidates: Iterable[Any]) -> list[list[str]]:
-    groups = []
-    for group in candidates:
-        groups.append(sorted([group] if isinstance(group, str) else [str(f) for f in group]))
-    return groups
-
-
-def _support_of(support: Mapping[Any, Any], group: list[str]) -> list[str]:
-    """Residual ids supporting a candidate group, whatever key form the core uses."""
-    for key in (tuple(group), frozenset(group), ",".join(group),
-                group[0] if len(group) == 1 else None):
-        if key is not None and key in support:
-            return sorted(str(r) for r in support[key])
-    found: set[str] = set()
-    for fault in group:
-        found.update(str(r) for r in support.get(fault, ()))
-    return sorted(found)
+def _support_of(support: Mapping[str, Sequence[str]], group: Sequence[str]) -> list[str]:
+    """Residual ids supporting a candidate group (``FdiOutput.support``: fault -> residuals)."""
+    return sorted({r for fault in group for r in support.get(fault, ())})
 
 
 class OutputBuilder:
@@ -181,19 +166,22 @@ class OutputBuilder:
         signature: residual id -> faults it is sensitive to.
         diagnostics_period_s: ``/diagnostics`` is emitted at least this often (in stamp
             time) and on every change of any level; 0 emits on every tick.
+        interface: The components and streams (their statuses on ``/diagnostics``).
         prefix: status-name prefix (:func:`diag_prefix` of the publishing node).
         stream_hardware_ids: stream -> DiagnosticStatus.hardware_id of its status (the node
-            passes its resolved input topics); default the default topic names.
+            passes its resolved input topics); default the interface's topics.
     """
 
     def __init__(self, residual_ids: Sequence[str], signature: Mapping[str, Sequence[str]], *,
-                 diagnostics_period_s: float = 1.0, prefix: str = DIAG_PREFIX,
+                 interface: Interface, diagnostics_period_s: float = 1.0,
+                 prefix: str = DIAG_PREFIX,
                  stream_hardware_ids: Mapping[str, str] | None = None) -> None:
         self.residual_ids: tuple[str, ...] = tuple(residual_ids)
         self.signature = {rid: tuple(signature.get(rid, ())) for rid in self.residual_ids}
+        self.interface = interface
         self.diagnostics_period_s = float(diagnostics_period_s)
         self.prefix = prefix
-        self.stream_hardware_ids = {s: f"/{s}" for s in STREAMS}
+        self.stream_hardware_ids = dict(interface.topics)
         self.stream_hardware_ids.update(stream_hardware_ids or {})
         self.residual_label = ",".join(self.residual_ids)
         self._last_diag_stamp: float | None = None
@@ -213,59 +201,63 @@ class OutputBuilder:
         """Float64MultiArray of residual values (NaN kept: Foxglove shows a gap)."""
         return self._layout(Float64MultiArray(data=[float(v) for v in values]))
 
-    def thresholds_msg(self, thresholds: Any) -> Float64MultiArray:
+    def thresholds_msg(self, thresholds: Sequence[float]) -> Float64MultiArray:
         """Float64MultiArray of thresholds in residual order (published once, latched)."""
-        return self.residuals_msg(_per_residual(thresholds, self.residual_ids))
+        return self.residuals_msg(thresholds)
 
-    def states_msg(self, states: Sequence[Any]) -> Int32MultiArray:
+    def states_msg(self, states: Sequence[ResidualState]) -> Int32MultiArray:
         """Int32MultiArray of state codes (:data:`STATE_CODES`)."""
-        return self._layout(Int32MultiArray(data=[STATE_CODES.get(name_of(s), 4) for s in states]))
+        return self._layout(Int32MultiArray(data=[STATE_CODES[ResidualState(s)]
+                                                  for s in states]))
 
-    def flags_msg(self, states: Sequence[Any]) -> Int32MultiArray:
+    def flags_msg(self, states: Sequence[ResidualState]) -> Int32MultiArray:
         """Int32MultiArray of fault flags: 1 where the residual state is FAULT."""
-        return self._layout(Int32MultiArray(data=[int(name_of(s) == "FAULT") for s in states]))
+        return self._layout(Int32MultiArray(data=[int(s == ResidualState.FAULT)
+                                                  for s in states]))
 
     # -- isolation -----------------------------------------------------------------------------
-    def isolation_dict(self, out: Any) -> dict[str, Any]:
-        """Plain-data view of one output (the JSON of ``/fdi/isolation``)."""
-        states = [name_of(s) for s in _per_residual(out.states, self.residual_ids)]
-        groups = _group_list(out.candidates)
-        support = getattr(out, "support", {}) or {}
+    def isolation_dict(self, out: FdiOutput) -> dict[str, Any]:
+        """Plain-data view of one output (the JSON of ``/fdi/isolation``; states as their
+        words)."""
+        groups = [sorted(g) for g in out.candidates]
         return {
             "stamp": float(out.stamp_s),
             "residual_ids": list(self.residual_ids),
-            "fired": sorted(str(r) for r in out.fired),
-            "states": dict(zip(self.residual_ids, states)),
+            "fired": sorted(out.fired),
+            "states": {rid: str(s) for rid, s in zip(self.residual_ids, out.states,
+                                                     strict=True)},
             "candidates": groups,
-            "support": [{"faults": g, "residuals": _support_of(support, g)} for g in groups],
-            "components": {c: name_of(s) for c, s in dict(out.component_status).items()},
-            "streams": {s: name_of(v) for s, v in dict(out.stream_status).items()},
-            "diagnoses": [d.to_json() for d in getattr(out, "diagnoses", ())],
-            "evidence": {r: list(v) for r, v in dict(getattr(out, "evidence", {})).items()},
-            "monitors": dict(getattr(out, "monitors", {})),
-            "estimates": {f: dict(v) for f, v in dict(getattr(out, "estimates", {})).items()},
-            "episode_start": getattr(out, "episode_start", None),
-            "first_diagnosis": (list(h[0].best) if (h := getattr(out, "history", ())) else []),
+            "support": [{"faults": g, "residuals": _support_of(out.support, g)}
+                        for g in groups],
+            "components": {c: str(s) for c, s in out.component_status.items()},
+            "streams": {s: str(v) for s, v in out.stream_status.items()},
+            "diagnoses": [d.to_json() for d in out.diagnoses],
+            "evidence": {r: list(v) for r, v in out.evidence.items()},
+            "monitors": dict(out.monitors),
+            "estimates": {f: dict(v) for f, v in out.estimates.items()},
+            "episode_start": out.episode_start,
+            "first_diagnosis": list(out.history[0].best) if out.history else [],
         }
 
-    def isolation_msg(self, out: Any) -> String:
+    def isolation_msg(self, out: FdiOutput) -> String:
         """std_msgs/String holding :meth:`isolation_dict` as compact JSON (NaN-free)."""
         return String(data=json.dumps(self.isolation_dict(out), separators=(",", ":")))
 
     # -- diagnostics ---------------------------------------------------------------------------
-    def diagnostics_msg(self, out: Any, *, extra: Sequence[DiagnosticStatus] = ()) \
+    def diagnostics_msg(self, out: FdiOutput, *, extra: Sequence[DiagnosticStatus] = ()) \
             -> DiagnosticArray:
         """DiagnosticArray: components, residuals, streams and isolation (plus ``extra``)."""
         iso = self.isolation_dict(out)
-        values = _per_residual(out.residuals, self.residual_ids)
-        thresholds = _per_residual(out.thresholds, self.residual_ids)
+        values = out.residuals
+        thresholds = out.thresholds
         statuses: list[DiagnosticStatus] = []
         suspects = {f for g in iso["candidates"] for f in g}
         best = iso["diagnoses"][0]["faults"] if iso["diagnoses"] else []
-        for comp, (fault, signal) in COMPONENTS.items():
+        for unit in self.interface.components:
+            comp, fault, signal = unit.name, unit.fault, unit.signal
             status = iso["components"].get(comp, "OK")
             monitor = iso["monitors"].get(signal)
-            if monitor and status in ("OK", "SUSPECT"):
+            if monitor and status in (ComponentState.OK, ComponentState.SUSPECT):
                 status = "FAULT"     # a signal-level monitor names this unit directly
             groups = [",".join(g) for g in iso["candidates"] if fault in g]
             message = status if not groups else f"{status}: candidate in [{'; '.join(groups)}]"
@@ -280,7 +272,7 @@ class OutputBuilder:
                              KeyValue(key="estimate_sigma", value=_num(est["sigma"]))]
             statuses.append(DiagnosticStatus(
                 level=level_of(status), name=f"{self.prefix}: components/{comp}",
-                message=message, hardware_id=comp,
+                message=message, hardware_id=unit.hardware_id or comp,
                 values=[KeyValue(key="fault", value=fault), KeyValue(key="signal", value=signal),
                         KeyValue(key="status", value=status),
                         KeyValue(key="candidate", value=str(fault in suspects).lower()),
@@ -294,7 +286,7 @@ class OutputBuilder:
                         KeyValue(key="threshold", value=_num(thr)),
                         KeyValue(key="faults", value=",".join(self.signature[rid]))]))
         counters = self.stream_counters() if self.stream_counters is not None else {}
-        for stream in STREAMS:
+        for stream in self.interface.stream_names:
             status = iso["streams"].get(stream, "OK")
             kv = [KeyValue(key="status", value=status)]
             kv += [KeyValue(key=k, value=_num(v)) for k, v in counters.get(stream, {}).items()]
@@ -312,9 +304,9 @@ class OutputBuilder:
         elif any(v != "OK" for v in iso["streams"].values()):
             bad = [k for k, v in iso["streams"].items() if v != "OK"]
             level = DiagnosticStatus.STALE if all(
-                iso["streams"][k] == "STALE" for k in bad) else DiagnosticStatus.WARN
+                iso["streams"][k] == StreamState.STALE for k in bad) else DiagnosticStatus.WARN
             message = "inputs not OK: " + ", ".join(f"{k} {iso['streams'][k]}" for k in bad)
-        elif any(s == "PENDING" for s in iso["states"].values()):
+        elif any(s == ResidualState.PENDING for s in iso["states"].values()):
             level, message = DiagnosticStatus.WARN, "pending"
         else:
             level, message = DiagnosticStatus.OK, "no fault"
@@ -335,17 +327,17 @@ class OutputBuilder:
         array.header.stamp = stamp_msg(out.stamp_s)
         return array
 
-    def diagnostics_due(self, out: Any) -> bool:
+    def diagnostics_due(self, out: FdiOutput) -> bool:
         """Whether ``/diagnostics`` is emitted for this tick (period elapsed or a level changed).
 
         Deterministic in the stamps: the node and ``replay --out`` emit on the same ticks.
         """
-        levels = (tuple(name_of(s) for s in _per_residual(out.states, self.residual_ids)),
-                  tuple(sorted((c, name_of(s)) for c, s in dict(out.component_status).items())),
-                  tuple(sorted((c, name_of(s)) for c, s in dict(out.stream_status).items())),
-                  tuple(tuple(g) for g in _group_list(out.candidates)),
-                  tuple(sorted(dict(getattr(out, "monitors", {})).items())),
-                  tuple(d.faults for d in getattr(out, "diagnoses", ())[:1]))
+        levels = (tuple(str(s) for s in out.states),
+                  tuple(sorted((c, str(s)) for c, s in out.component_status.items())),
+                  tuple(sorted((c, str(s)) for c, s in out.stream_status.items())),
+                  tuple(tuple(sorted(g)) for g in out.candidates),
+                  tuple(sorted(out.monitors.items())),
+                  tuple(d.faults for d in out.diagnoses[:1]))
         due = (self._last_diag_stamp is None or levels != self._last_levels
                or out.stamp_s - self._last_diag_stamp >= self.diagnostics_period_s
                or out.stamp_s < self._last_diag_stamp)
@@ -354,7 +346,7 @@ class OutputBuilder:
             self._last_levels = levels
         return due
 
-    def iter_build(self, out: Any, *,
+    def iter_build(self, out: FdiOutput, *,
                    extra_diagnostics: Callable[[], Sequence[DiagnosticStatus]] | None = None,
                    ) -> Iterator[tuple[str, Any]]:
         """Yield ``(key, message)`` for one tick lazily, latency-critical topics first
@@ -364,16 +356,15 @@ class OutputBuilder:
         Keys are the fields of :class:`OutputTopics` (``thresholds`` is not per tick);
         ``extra_diagnostics`` is called only when ``/diagnostics`` is due.
         """
-        states = _per_residual(out.states, self.residual_ids)
-        yield "flags", self.flags_msg(states)
+        yield "flags", self.flags_msg(out.states)
         yield "isolation", self.isolation_msg(out)
-        yield "states", self.states_msg(states)
-        yield "residuals", self.residuals_msg(_per_residual(out.residuals, self.residual_ids))
+        yield "states", self.states_msg(out.states)
+        yield "residuals", self.residuals_msg(out.residuals)
         if self.diagnostics_due(out):
             extra = extra_diagnostics() if extra_diagnostics is not None else ()
             yield "diagnostics", self.diagnostics_msg(out, extra=extra)
 
-    def build(self, out: Any) -> list[tuple[str, Any]]:
+    def build(self, out: FdiOutput) -> list[tuple[str, Any]]:
         """All messages of one tick (:meth:`iter_build` as a list)."""
         return list(self.iter_build(out))
 

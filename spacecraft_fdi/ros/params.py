@@ -30,6 +30,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from spacecraft_fdi.contract import Interface
 from spacecraft_fdi.errors import ConfigError
 
 
@@ -56,17 +57,15 @@ PARAMS: Mapping[str, ParamSpec] = {
     "autostart": ParamSpec(True, "configure and activate the managed (lifecycle) node at start; "
                            "false = stay unconfigured until a lifecycle manager (or "
                            "`ros2 lifecycle set`) drives the transitions"),
-    "model": ParamSpec("", "model file (YAML); empty = packaged deep_space_probe model"),
-    "selection": ParamSpec("", "ARR selection file; empty = packaged config/selection.yaml"),
-    "thresholds": ParamSpec("", "residual thresholds file; empty = packaged thresholds"),
-    "limits": ParamSpec("", "limits file (plausibility ranges, monitor overrides); empty = "
-                        "packaged config/limits.yaml"),
-    "topics.gyro": ParamSpec("/gyro", "input topic, sensor_msgs/msg/Imu (rad/s)"),
-    "topics.uv_sensor": ParamSpec("/uv_sensor",
-                                  "input topic, geometry_msgs/msg/Vector3Stamped (rad)"),
-    "topics.wheels": ParamSpec("/wheels", "input topic, sensor_msgs/msg/JointState (rad/s)"),
-    "topics.torque_cmd": ParamSpec("/torque_cmd",
-                                   "input topic, geometry_msgs/msg/Vector3Stamped (N*m)"),
+    "model": ParamSpec("", "model file (YAML); empty = the packaged model"),
+    "interface": ParamSpec("", "interface file (streams, topics, message fields, components); "
+                           "empty = interfaces/NAME.yaml beside the model's models/NAME.yaml"),
+    "selection": ParamSpec("", "ARR selection file; empty = the model's default "
+                           "(packaged model: config/selection.yaml)"),
+    "thresholds": ParamSpec("", "residual thresholds file; empty = the model's default "
+                            "(packaged model: config/thresholds.yaml)"),
+    "limits": ParamSpec("", "limits file overriding the interface's plausibility ranges and "
+                        "monitor settings; empty = none"),
     "qos_depth": ParamSpec(10, "input subscription history depth (KEEP_LAST), messages",
                            (1, 10000)),
     "qos_reliability": ParamSpec("best_effort", "input subscriptions' reliability: best_effort "
@@ -178,9 +177,11 @@ def check_value(name: str, value: Any, *, specs: Mapping[str, ParamSpec] = PARAM
         raise ConfigError(f"{owner} parameter '{name}': empty topic name")
 
 
-def refuse_unknown(node: Any) -> None:
+def refuse_unknown(node: Any, *, skip_prefix: str | None = None) -> None:
     """Raise ConfigError if a parameter override (``-p``, params file) names no declared
-    parameter of ``node``; call it after every parameter is declared.
+    parameter of ``node``; call it after every parameter is declared. ``skip_prefix``:
+    overrides under it are not judged (fdi_node passes ``topics.`` when its interface file
+    could not be read: configure then fails on that file, naming it).
 
     Example message: ``unknown parameter 'log_pth' (did you mean 'log_path'?)``.
 
@@ -190,7 +191,8 @@ def refuse_unknown(node: Any) -> None:
     import difflib
 
     overrides = getattr(node, "_parameter_overrides", {}) or {}
-    unknown = sorted(name for name in overrides if not node.has_parameter(name))
+    unknown = sorted(name for name in overrides if not node.has_parameter(name)
+                     and not (skip_prefix and name.startswith(skip_prefix)))
     if not unknown:
         return
     name = unknown[0]
@@ -201,6 +203,24 @@ def refuse_unknown(node: Any) -> None:
     more = f"; {len(unknown) - 1} more unknown: {', '.join(unknown[1:])}" if len(unknown) > 1 \
         else ""
     raise ConfigError(f"unknown parameter '{name}'{hint}{more}")
+
+
+def topic_params(interface: Interface) -> dict[str, ParamSpec]:
+    """The ``topics.<stream>`` parameters of an interface: one per input stream, defaulting
+    to the interface's topic (declared once the ``model``/``interface`` parameters are read).
+
+    Example:
+        >>> from spacecraft_fdi.interface import load_interface
+        >>> spec = topic_params(load_interface())["topics.uv_sensor"]
+        >>> spec.default, spec.description
+        ('/uv_sensor', 'input topic, geometry_msgs/msg/Vector3Stamped (phi_u, theta_u: rad)')
+    """
+    out = {}
+    for s in interface.streams:
+        units = sorted({c.unit for c in s.channels if c.unit})
+        what = ", ".join(s.signals) + (f": {', '.join(units)}" if units else "")
+        out[f"topics.{s.name}"] = ParamSpec(s.topic, f"input topic, {s.msgtype} ({what})")
+    return out
 
 
 def declare_all(node: Any, specs: Mapping[str, ParamSpec] = PARAMS) -> dict[str, Any]:
@@ -240,11 +260,23 @@ def declare_all(node: Any, specs: Mapping[str, ParamSpec] = PARAMS) -> dict[str,
     return values
 
 
+def node_params(interface: Interface | None = None) -> dict[str, ParamSpec]:
+    """Every fdi_node parameter for an interface (default the packaged probe's): the static
+    :data:`PARAMS` and the interface's :func:`topic_params`."""
+    if interface is None:
+        from spacecraft_fdi.interface import packaged_interface
+
+        interface = packaged_interface()
+    return {**PARAMS, **topic_params(interface)}
+
+
 def params_file_text(values: Mapping[str, Any] | None = None, *,
-                     specs: Mapping[str, ParamSpec] = PARAMS, node_name: str = "/**") -> str:
+                     specs: Mapping[str, ParamSpec] | None = None,
+                     node_name: str = "/**") -> str:
     """Return a ROS params-file YAML (``/**: ros__parameters: ...``, i.e. any node in any
-    namespace; or ``node_name``): the defaults of ``specs`` updated with ``values``; dotted
-    names (``topics.gyro``) become nested maps.
+    namespace; or ``node_name``): the defaults of ``specs`` (default :func:`node_params` of
+    the packaged interface) updated with ``values``; dotted names (``topics.gyro``) become
+    nested maps.
 
     Example:
         >>> params_file_text({"eval_rate_hz": 20.0}).splitlines()[:3]
@@ -252,6 +284,8 @@ def params_file_text(values: Mapping[str, Any] | None = None, *,
     """
     import yaml
 
+    if specs is None:
+        specs = node_params()
     merged = {name: spec.default for name, spec in specs.items()}
     merged.update(values or {})
     nested: dict[str, Any] = {}
@@ -261,4 +295,5 @@ def params_file_text(values: Mapping[str, Any] | None = None, *,
             nested.setdefault(head, {})[tail] = value
         else:
             nested[name] = value
-    return yaml.safe_dump({node_name: {"ros__parameters": nested}}, sort_keys=False)
+    text: str = yaml.safe_dump({node_name: {"ros__parameters": nested}}, sort_keys=False)
+    return text

@@ -18,9 +18,13 @@ Example (what ``spacecraft-fdi replay BAG --out RESULTS.mcap`` does)::
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
+from spacecraft_fdi.contract import FdiConfig, FdiOutput
 from spacecraft_fdi.ros.outputs import DIAG_PREFIX, OUTPUT_TYPES, OutputBuilder, OutputTopics
+
+if TYPE_CHECKING:
+    from spacecraft_fdi.fdi.pipeline import Pipeline
 
 
 class ResultsWriter:
@@ -28,9 +32,8 @@ class ResultsWriter:
 
     Args:
         path: output file.
-        core: what produced the outputs: an :class:`~spacecraft_fdi.fdi.core.FdiCore` or the
-            pipeline of :func:`~spacecraft_fdi.fdi.setup.build_pipeline` (residual ids,
-            signature, thresholds).
+        pipeline: what produces the outputs (:func:`~spacecraft_fdi.fdi.pipeline.build_pipeline`,
+            or ``FdiCore.pipeline``): residual ids, signature, thresholds, interface.
         diagnostics_period_s: as the node parameter of that name.
         topics: output topic names (absolute; default: the node's, in the root namespace).
         prefix: status-name prefix of ``/diagnostics`` (default the node's ``fdi_node``).
@@ -39,18 +42,16 @@ class ResultsWriter:
         BagError: the file cannot be written.
     """
 
-    def __init__(self, path: str | Path, *, core: Any, diagnostics_period_s: float = 1.0,
+    def __init__(self, path: str | Path, *, pipeline: Pipeline, diagnostics_period_s: float = 1.0,
                  topics: OutputTopics | None = None, compression: str = "zstd",
                  prefix: str = DIAG_PREFIX) -> None:
         from spacecraft_fdi.bag import BagWriter, msgtype_of, sensor_qos_yaml
 
         self.topics = (topics or OutputTopics()).absolute()
-        self.builder = OutputBuilder(core.residual_ids, dict(core.signature),
+        self.builder = OutputBuilder(pipeline.residual_ids, dict(pipeline.signature),
+                                     interface=pipeline.interface,
                                      diagnostics_period_s=diagnostics_period_s, prefix=prefix)
-        thresholds = getattr(core, "threshold_values", None)
-        if thresholds is None:
-            thresholds = core.thresholds
-        self._thresholds = tuple(float(t) for t in thresholds)
+        self._thresholds = tuple(float(t) for t in pipeline.thresholds)
         self._bag = BagWriter(path, compression=compression)
         for key, topic in self.topics.items():
             # as fdi_node offers them: thresholds latched (transient local, depth 1)
@@ -61,15 +62,15 @@ class ResultsWriter:
         self._started = False
 
     @classmethod
-    def for_config(cls, path: str | Path, config: Any, *,
+    def for_config(cls, path: str | Path, config: FdiConfig, *,
                    diagnostics_period_s: float = 1.0) -> ResultsWriter:
         """Writer for the outputs of ``FdiCore(config)`` (builds the cached pipeline)."""
-        from spacecraft_fdi.fdi.setup import build_pipeline
+        from spacecraft_fdi.fdi.pipeline import build_pipeline
 
-        return cls(path, core=build_pipeline(config),
+        return cls(path, pipeline=build_pipeline(config),
                    diagnostics_period_s=diagnostics_period_s)
 
-    def write(self, out: Any) -> None:
+    def write(self, out: FdiOutput) -> None:
         """Write the messages of one :class:`FdiOutput`."""
         ns = round(out.stamp_s * 1e9)
         if not self._started:

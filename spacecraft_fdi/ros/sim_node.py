@@ -52,6 +52,7 @@ from spacecraft_fdi.sim import (
     load_scenario,
     load_sim_config,
 )
+from spacecraft_fdi.sim.names import message_extras
 
 NODE_NAME = "sim_node"
 
@@ -143,7 +144,7 @@ class SimNode(Node):
         # Imu.angular_velocity_covariance diagonal = the configured white noise per sample,
         # sigma^2 in rad^2/s^2 (sigma = ARW * sqrt(gyro rate), sim/config.py); set once on the
         # first message, kept by the in-place refills of the reused one
-        gyro_sigma = self.simulator.config.gyro.sigma
+        extras = message_extras(self.simulator.config.gyro.sigma)
         last_clock = None
         clock = Clock()
         for sample in self.simulator.events():
@@ -160,9 +161,9 @@ class SimNode(Node):
             stream = sample.stream
             fill = sample_to_msg if stream in SENSOR_STREAMS else truth_to_msg
             out = reuse.get(stream)
-            if out is None and stream == "gyro":
-                msg = fill(stream, sample.stamp_s, sample.values, stamp_ns=sample.stamp_ns,
-                           gyro_sigma=gyro_sigma)
+            if out is None and stream in extras:
+                msg = sample_to_msg(stream, sample.stamp_s, sample.values,
+                                    stamp_ns=sample.stamp_ns, extra=extras[stream])
             else:
                 msg = fill(stream, sample.stamp_s, sample.values, stamp_ns=sample.stamp_ns,
                            out=out)

@@ -16,16 +16,17 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from spacecraft_fdi.bag import BagWriter, cdr
+from spacecraft_fdi.bag.convert import codecs, default_interface
+from spacecraft_fdi.contract import Interface
 from spacecraft_fdi.ros.convert import (
-    FRAME_BODY,
-    FRAME_UV,
+    FRAME_TRUTH,
     msgtype_of_stream,
     sample_to_msg,
     topic_of,
     truth_to_msg,
 )
-from spacecraft_fdi.signals import WHEEL_JOINTS
 from spacecraft_fdi.sim import SENSOR_STREAMS, TRUTH_STREAMS, Simulator
+from spacecraft_fdi.sim.names import WHEEL_JOINTS
 
 Encoder = Callable[[int, Sequence[float]], bytes]
 """``(stamp_ns, values) -> CDR bytes`` of one stream sample."""
@@ -36,52 +37,38 @@ _ZERO3 = (0.0, 0.0, 0.0)
 _IDENTITY = (0.0, 0.0, 0.0, 1.0)
 
 
-def fast_encoders() -> dict[str, Encoder]:
-    """Stream -> fast CDR encoder for the streams whose message layout :mod:`cdr` knows
-    (``gyro``, ``uv_sensor``, ``wheels``, ``torque_cmd``, ``truth_angular_velocity``,
-    ``truth_attitude``, ``truth_wheels``); each gives the bytes of
-    ``serialize(sample_to_msg(stream, ...))`` (``truth_to_msg`` for truth) up to padding.
+def fast_encoders(interface: Interface | None = None) -> dict[str, Encoder]:
+    """Stream -> fast CDR encoder for the streams whose message layout :mod:`cdr` knows (the
+    interface's streams through :meth:`~spacecraft_fdi.bag.convert.StreamCodec.cdr_encoder`,
+    and ``truth_angular_velocity``, ``truth_attitude``, ``truth_wheels``); each gives the
+    bytes of ``serialize(sample_to_msg(stream, ...))`` (``truth_to_msg`` for truth) up to
+    padding.
 
     Example:
-        >>> enc = fast_encoders()["uv_sensor"]             # doctest: +SKIP
-        >>> len(enc(1_500_000_000, (0.01, -0.02)))         # doctest: +SKIP
-        48
+        >>> enc = fast_encoders()["uv_sensor"]
+        >>> len(enc(1_500_000_000, (0.01, -0.02)))
+        52
     """
     out: dict[str, Encoder] = {}
-    imu = cdr.encode_imu
+    for name, codec in codecs(interface or default_interface()).items():
+        enc = codec.cdr_encoder()
+        if enc is not None:
+            out[name] = enc
     v3s = cdr.encode_vector3_stamped
     js = cdr.encode_joint_state
     div = divmod
     giga = 1_000_000_000
-    if cdr.layout_matches("sensor_msgs/msg/Imu"):
-        def gyro(ns: int, v: Sequence[float]) -> bytes:
-            sec, nsec = div(ns, giga)
-            return imu(sec, nsec, FRAME_BODY, _IDENTITY, _NO_ORIENTATION,
-                       (float(v[0]), float(v[1]), float(v[2])), _ZERO9, _ZERO3,
-                       _NO_ORIENTATION)
-        out["gyro"] = gyro
     if cdr.layout_matches("geometry_msgs/msg/Vector3Stamped"):
-        def uv(ns: int, v: Sequence[float]) -> bytes:
-            sec, nsec = div(ns, giga)
-            return v3s(sec, nsec, FRAME_UV, float(v[0]), float(v[1]), 0.0)
-
         def vec3(ns: int, v: Sequence[float]) -> bytes:
             sec, nsec = div(ns, giga)
-            return v3s(sec, nsec, FRAME_BODY, float(v[0]), float(v[1]), float(v[2]))
-        out["uv_sensor"] = uv
-        out["torque_cmd"] = vec3
+            return v3s(sec, nsec, FRAME_TRUTH, float(v[0]), float(v[1]), float(v[2]))
         out["truth_angular_velocity"] = vec3
         out["truth_attitude"] = vec3
     if cdr.layout_matches("sensor_msgs/msg/JointState"):
-        def wheels(ns: int, v: Sequence[float]) -> bytes:
-            sec, nsec = div(ns, giga)
-            return js(sec, nsec, FRAME_BODY, WHEEL_JOINTS, (), [float(x) for x in v], ())
-
         def truth_wheels(ns: int, v: Sequence[float]) -> bytes:
             sec, nsec = div(ns, giga)
-            return js(sec, nsec, FRAME_BODY, WHEEL_JOINTS, (), [float(x) for x in v[:3]],
+            return js(sec, nsec, FRAME_TRUTH, WHEEL_JOINTS, (), [float(x) for x in v[:3]],
                       [float(x) for x in v[3:6]])
-        out["wheels"] = wheels
         out["truth_wheels"] = truth_wheels
     return out
 

@@ -21,7 +21,7 @@ import numpy as np
 
 from spacecraft_fdi.analysis.result import Arr
 from spacecraft_fdi.analysis.signature import ambiguity_groups, signature_matrix
-from spacecraft_fdi.errors import SelectionError
+from spacecraft_fdi.errors import SelectionError, UnknownSelectionOption
 from spacecraft_fdi.selection.cover import (
     CRITERIA,
     cover_matrices,
@@ -154,19 +154,20 @@ class SelectionResult:
 
 def _validate(arrs: Sequence[Arr], faults: Sequence[str], solver: str, criterion: str) -> None:
     if solver not in SOLVERS:
-        raise SelectionError(f"unknown solver '{solver}' (choose {', '.join(SOLVERS)})")
+        raise UnknownSelectionOption(f"unknown solver '{solver}' (choose {', '.join(SOLVERS)})")
     if criterion not in CRITERIA:
-        raise SelectionError(f"unknown criterion '{criterion}' (choose {', '.join(CRITERIA)})")
+        raise UnknownSelectionOption(f"unknown criterion '{criterion}' "
+                                     f"(choose {', '.join(CRITERIA)})")
     if not arrs:
-        raise SelectionError("empty ARR set: nothing to select from (did the analysis find any "
-                             "ARR?)")
+        raise UnknownSelectionOption("empty ARR set: nothing to select from (did the analysis "
+                                     "find any ARR?)")
     ids = [a.id for a in arrs]
     dup = sorted({i for i in ids if ids.count(i) > 1})
     if dup:
-        raise SelectionError(f"duplicate ARR id(s) {dup}")
+        raise UnknownSelectionOption(f"duplicate ARR id(s) {dup}")
     dupf = sorted({f for f in faults if list(faults).count(f) > 1})
     if dupf:
-        raise SelectionError(f"duplicate fault name(s) {dupf}")
+        raise UnknownSelectionOption(f"duplicate fault name(s) {dupf}")
     known = set(faults)
     for a in arrs:
         extra = [f for f in a.faults if f not in known]

@@ -33,7 +33,7 @@ from typing import Any
 
 from spacecraft_fdi.analysis.structure.causality import CAUSALITIES, causal_plus
 from spacecraft_fdi.analysis.structure.graph import Structure, structure_of
-from spacecraft_fdi.errors import AnalysisError, ModelError
+from spacecraft_fdi.errors import AnalysisError, ModelError, UnknownAnalysisOption
 from spacecraft_fdi.model.model import Model
 
 MAX_SUBSETS = 200_000
@@ -124,7 +124,7 @@ def diagnosability(s: Structure, *, causality: str = "mixed") -> Diagnosability:
         AnalysisError: unknown causality.
     """
     if causality not in CAUSALITIES:
-        raise AnalysisError(f"unknown causality '{causality}' "
+        raise UnknownAnalysisOption(f"unknown causality '{causality}' "
                             f"(causalities: {', '.join(CAUSALITIES)})")
     faults = s.faults
     feqs = _fault_eqs(s)
@@ -158,9 +158,9 @@ def place_sensors(model: Model, *, causality: str = "mixed", require: str = "iso
         ModelError: a candidate is not an unknown of the model.
     """
     if require not in ("isolability", "detectability"):
-        raise AnalysisError(f"unknown requirement '{require}' (isolability, detectability)")
+        raise UnknownAnalysisOption(f"unknown requirement '{require}' (isolability, detectability)")
     if causality not in CAUSALITIES:
-        raise AnalysisError(f"unknown causality '{causality}' "
+        raise UnknownAnalysisOption(f"unknown causality '{causality}' "
                             f"(causalities: {', '.join(CAUSALITIES)})")
     s = structure_of(model)
     cands = tuple(model.unknown) if candidates is None else tuple(candidates)

@@ -36,7 +36,7 @@ from typing import Any
 from spacecraft_fdi.errors import ScenarioError
 from spacecraft_fdi.model.loader import read_yaml, strip_lines
 from spacecraft_fdi.resources import config_path
-from spacecraft_fdi.signals import COMPONENTS
+from spacecraft_fdi.sim.names import COMPONENTS
 
 FAULT_TYPES: tuple[str, ...] = ("bias", "drift", "stuck", "saturation", "scale", "friction",
                                 "noise", "dropout")
@@ -52,7 +52,7 @@ class Fault:
     """One injected fault.
 
     Attributes:
-        target: Component (``signals.COMPONENTS``): gyro1..3, uv_x, uv_y, wheel1..3.
+        target: Component (``sim.names.COMPONENTS``): gyro1..3, uv_x, uv_y, wheel1..3.
         type: One of :data:`FAULT_TYPES`.
         start: Onset, s from the first sample.
         end: End, s (``None``: until the end of the run); active for ``start <= t < end``.

@@ -38,12 +38,12 @@ from typing import NamedTuple
 import numpy as np
 
 from spacecraft_fdi.errors import ScenarioError
-from spacecraft_fdi.signals import COMPONENTS, STREAMS
 from spacecraft_fdi.sim.config import SimConfig
+from spacecraft_fdi.sim.names import COMPONENTS, STREAMS
 from spacecraft_fdi.sim.scenario import Fault, Scenario
 
 SENSOR_STREAMS: tuple[str, ...] = ("gyro", "uv_sensor", "wheels", "torque_cmd")
-"""Published streams, in the order emitted at one instant (values as ``signals.STREAMS``)."""
+"""Published streams, in the order emitted at one instant (values as ``sim.names.STREAMS``)."""
 
 TRUTH_STREAMS: dict[str, tuple[str, ...]] = {
     "truth_angular_velocity": ("wx", "wy", "wz"),
@@ -53,7 +53,7 @@ TRUTH_STREAMS: dict[str, tuple[str, ...]] = {
                      + tuple(f"dev_{c}" for c in COMPONENTS)),
 }
 """Ground-truth streams and their values: body rate (rad/s), small-angle attitude (rad), true
-wheel speeds (rad/s) and applied wheel torques (N·m), and per component (``signals.COMPONENTS``
+wheel speeds (rad/s) and applied wheel torques (N·m), and per component (``sim.names.COMPONENTS``
 order) 1.0/0.0 fault-active flags then the deviation the fault adds to the component's output
 (sensor units; for ``friction`` the added torque, N·m)."""
 
@@ -68,7 +68,7 @@ _BLOCK = 2048
 
 
 class Sample(NamedTuple):
-    """One sample: stamp (s), stream name, values (see ``signals.STREAMS`` / TRUTH_STREAMS)."""
+    """One sample: stamp (s), stream name, values (see ``sim.names.STREAMS`` / TRUTH_STREAMS)."""
 
     stamp_s: float
     stream: str

@@ -50,7 +50,7 @@ from collections.abc import Sequence
 
 from spacecraft_fdi.analysis.structure.dm import alternating_reach, max_matching
 from spacecraft_fdi.analysis.structure.graph import bits
-from spacecraft_fdi.errors import AnalysisError
+from spacecraft_fdi.errors import AnalysisError, UnknownAnalysisOption
 
 try:  # the optional C extension built on install (setup.py); absent: the Python search
     from spacecraft_fdi.analysis.structure import _msoc  # type: ignore[attr-defined]
@@ -463,7 +463,8 @@ def find_mso_masks(incidence: Sequence[int], equations: int | None = None, *,
 def _find(incidence: Sequence[int], equations: int | None, *, limit: int,
           engine: str = "auto") -> tuple[list[int], int]:
     if engine not in ENGINES:
-        raise AnalysisError(f"MSO search: unknown engine {engine!r} (one of {', '.join(ENGINES)})")
+        raise UnknownAnalysisOption(f"MSO search: unknown engine {engine!r} "
+                                    f"(one of {', '.join(ENGINES)})")
     if equations is None:
         equations = (1 << len(incidence)) - 1
     elems = [(i, incidence[i]) for i in bits(equations)]

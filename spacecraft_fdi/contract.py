@@ -1,0 +1,443 @@
+# SPDX-License-Identifier: Apache-2.0
+"""The contract between the ROS-free core and every adapter (nodes, bags, CLI, report).
+
+One module, read by all of them, so that no adapter guesses the core's types:
+
+* the states as ``enum.Enum`` -- :class:`ResidualState`, :class:`StreamState`,
+  :class:`ComponentState`. They are ``str``-valued (``ResidualState.FAULT == "FAULT"``), so
+  they travel in JSON, ``DiagnosticStatus`` values and MCAP logs as the plain words they
+  always were, and old logs compare equal;
+* the online interface of a model (:class:`Interface`: its :class:`Stream` table and its
+  :class:`Component` list), loaded from ``config/interfaces/NAME.yaml`` by
+  :func:`spacecraft_fdi.interface.load_interface` (format: ``docs/interface-format.md``);
+* :class:`FdiConfig` (what the core evaluates and how) and :class:`FdiOutput` (what comes out
+  of each evaluation tick).
+
+Example:
+    >>> ResidualState("FAULT") is ResidualState.FAULT
+    True
+    >>> f"{ComponentState.SUSPECT}"
+    'SUSPECT'
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from enum import Enum
+from pathlib import Path
+from types import MappingProxyType
+from typing import TYPE_CHECKING, Any
+
+from spacecraft_fdi.errors import ConfigError, UnknownNameError
+
+if TYPE_CHECKING:
+    from spacecraft_fdi.analysis.result import Arr
+    from spacecraft_fdi.detection.diagnosis import Diagnosis, EpisodeChange
+    from spacecraft_fdi.interface.fieldpath import FieldPath
+
+
+
+class _Word(str, Enum):
+    """A str-valued enum that formats as its value on every Python version."""
+
+    def __str__(self) -> str:
+        return str(self.value)
+
+    def __format__(self, spec: str) -> str:
+        return format(str(self.value), spec)
+
+
+class ResidualState(_Word):
+    """State of one residual at a tick.
+
+    OK: in bounds; PENDING: exceeding, fewer than ``persistence_on`` ticks in a row; FAULT:
+    ``persistence_on`` exceedances in a row, cleared by ``persistence_off`` in-bounds ticks
+    (never when latched); STALE: an input stream is stale; INVALID: a non-finite input, a
+    dropped sample that cannot be bridged, or filter warm-up (at start and after an outage).
+    """
+
+    OK = "OK"
+    PENDING = "PENDING"
+    FAULT = "FAULT"
+    STALE = "STALE"
+    INVALID = "INVALID"
+
+
+class StreamState(_Word):
+    """State of one input stream at a tick: OK, STALE (no recent sample) or INVALID."""
+
+    OK = "OK"
+    STALE = "STALE"
+    INVALID = "INVALID"
+
+
+class ComponentState(_Word):
+    """State of one component: FAULT when its fault is the only isolated candidate, SUSPECT
+    when it is in a candidate group with others, STALE/INVALID when its stream is, else OK."""
+
+    OK = "OK"
+    SUSPECT = "SUSPECT"
+    FAULT = "FAULT"
+    STALE = "STALE"
+    INVALID = "INVALID"
+
+
+class StampSource(_Word):
+    """Where a stream sample's time comes from: the message ``header.stamp`` or, for
+    header-less types (``std_msgs/Float64MultiArray``), the receipt time (the node clock
+    live, the bag's log time in replay)."""
+
+    HEADER = "header"
+    RECEIPT = "receipt"
+
+
+@dataclass(frozen=True)
+class Channel:
+    """One model signal carried by a stream.
+
+    Attributes:
+        signal: Model signal name (measured or input).
+        path: Field of the message that carries it (``interface/fieldpath.py``).
+        unit: Unit text (``rad/s``, ``N*m``), for people and the report.
+        range: Plausibility range ``(lo, hi)`` in the unit (``None``: ``|v| <= 1e9``).
+        monitor: Signal-level monitor overrides (``rail``, ``lsb``...; docs/detection.md).
+    """
+
+    signal: str
+    path: FieldPath
+    unit: str = ""
+    range: tuple[float, float] | None = None
+    monitor: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}), hash=False)
+
+
+@dataclass(frozen=True)
+class Stream:
+    """One input topic: its message type and the model signals it carries, in order.
+
+    Attributes:
+        name: Stream name (parameter and diagnostics names: ``topics.NAME``).
+        topic: Default topic (remappable).
+        msgtype: ROS message type (``sensor_msgs/msg/Imu``).
+        channels: The signals it carries, in the order of the core's sample values.
+        rate_hz: Nominal rate (``None``: not declared).
+        frame_id: ``header.frame_id`` written by simulators ('' for header-less types).
+        stamp: Where sample stamps come from (:class:`StampSource`).
+        constants: Field path -> value written in every message built from samples (an Imu
+            says it has no orientation with ``orientation_covariance[0]: -1``).
+    """
+
+    name: str
+    topic: str
+    msgtype: str
+    channels: tuple[Channel, ...]
+    rate_hz: float | None = None
+    frame_id: str = ""
+    stamp: StampSource = StampSource.HEADER
+    constants: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}),
+                                           hash=False)
+
+    @property
+    def signals(self) -> tuple[str, ...]:
+        """Model signals carried, in sample order."""
+        return tuple(c.signal for c in self.channels)
+
+
+@dataclass(frozen=True)
+class Component:
+    """A unit that can fail.
+
+    Attributes:
+        name: Component name (diagnostics ``components/NAME``, scenario target).
+        fault: The model fault of the unit.
+        signal: The measured signal it produces (or the input it acts on).
+        hardware_id: ``DiagnosticStatus.hardware_id``.
+        fault_types: Fault shapes that apply (``bias``, ``drift``, ``frozen``...).
+    """
+
+    name: str
+    fault: str
+    signal: str
+    hardware_id: str = ""
+    fault_types: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class Interface:
+    """The online interface of a model: streams and components (docs/interface-format.md).
+
+    Example:
+        >>> from spacecraft_fdi.interface import load_interface
+        >>> iface = load_interface()
+        >>> iface.stream_of("g2"), iface.streams_table["wheels"]
+        ('gyro', ('varpi1', 'varpi2', 'varpi3'))
+    """
+
+    name: str
+    model: str
+    streams: tuple[Stream, ...]
+    components: tuple[Component, ...]
+    path: Path | None = None
+    description: str = ""
+
+    @property
+    def source(self) -> str:
+        """The file name for messages."""
+        return str(self.path) if self.path is not None else f"<interface {self.name}>"
+
+    @property
+    def stream_names(self) -> tuple[str, ...]:
+        return tuple(s.name for s in self.streams)
+
+    @property
+    def streams_table(self) -> Mapping[str, tuple[str, ...]]:
+        """Stream name -> model signals carried, in sample order."""
+        return MappingProxyType({s.name: s.signals for s in self.streams})
+
+    @property
+    def topics(self) -> Mapping[str, str]:
+        """Stream name -> default topic."""
+        return MappingProxyType({s.name: s.topic for s in self.streams})
+
+    @property
+    def component_table(self) -> Mapping[str, tuple[str, str]]:
+        """Component -> (model fault, measured signal)."""
+        return MappingProxyType({c.name: (c.fault, c.signal) for c in self.components})
+
+    @property
+    def fault_component(self) -> Mapping[str, str]:
+        """Model fault -> component."""
+        return MappingProxyType({c.fault: c.name for c in self.components})
+
+    @property
+    def plausibility(self) -> Mapping[str, tuple[float, float]]:
+        """Signal -> plausibility range, for the channels that declare one."""
+        return MappingProxyType({c.signal: c.range for s in self.streams for c in s.channels
+                                 if c.range is not None})
+
+    @property
+    def monitor_overrides(self) -> Mapping[str, Mapping[str, Any]]:
+        """Signal -> monitor setting overrides, for the channels that declare some."""
+        return MappingProxyType({c.signal: c.monitor for s in self.streams for c in s.channels
+                                 if c.monitor})
+
+    def stream(self, name: str) -> Stream:
+        """The stream called ``name``.
+
+        Raises:
+            KeyError: no such stream (the message lists them).
+        """
+        for s in self.streams:
+            if s.name == name:
+                return s
+        raise UnknownNameError(f"{self.source}: no stream '{name}' (streams: "
+                       f"{', '.join(self.stream_names)})")
+
+    def stream_of(self, signal: str) -> str:
+        """The stream that carries ``signal``.
+
+        Raises:
+            KeyError: no stream carries it.
+        """
+        for s in self.streams:
+            if signal in s.signals:
+                return s.name
+        raise UnknownNameError(f"{self.source}: no stream carries signal '{signal}'")
+
+    def locate(self, signal: str) -> tuple[str, int]:
+        """``(stream, index in its samples)`` of ``signal`` (KeyError as :meth:`stream_of`)."""
+        name = self.stream_of(signal)
+        return name, self.stream(name).signals.index(signal)
+
+    def component(self, name: str) -> Component:
+        """The component called ``name`` (KeyError naming the known ones)."""
+        for c in self.components:
+            if c.name == name:
+                return c
+        raise UnknownNameError(f"{self.source}: no component '{name}' (components: "
+                       f"{', '.join(c.name for c in self.components)})")
+
+
+@dataclass(frozen=True)
+class FdiConfig:
+    """What ``FdiCore`` evaluates and how.
+
+    Attributes:
+        model: Model file.
+        interface: Interface file (``config/interfaces/NAME.yaml``: streams, topics, message
+            fields, components); ``None``: the one beside the model
+            (``.../interfaces/<model file name>``, :func:`spacecraft_fdi.interface.
+            interface_path_for`).
+        selection: Selection file (``config/selection.yaml``); its ARRs are evaluated unless
+            ``arrs`` is given.
+        thresholds: Thresholds file (``None``: every residual gets an infinite threshold, so
+            nothing fires; used by ``calibrate``).
+        eval_rate_hz: Evaluation clock rate (Hz).
+        max_staleness_s: A stream whose latest sample is older than this at a tick is STALE (s).
+        persistence_on: Consecutive exceedances that set FAULT.
+        persistence_off: Consecutive in-bounds ticks that clear FAULT.
+        latch: Keep FAULT once set.
+        arrs: Optional ARR set overriding the selection file (``replay --arrs paper``).
+        level: Model level for the ARRs (``None``: the selection's level, else the default).
+        filter_cutoff_hz: State-variable filter cutoff (``None``: from the thresholds file,
+            else 0.1 Hz; see ``docs/residuals.md``).
+        leak_time_s: Leaky-integrator forgetting time constant (``None``: thresholds file,
+            else 1000 s).
+        isolation_settle_s: Time a fired pattern must be unchanged before quiet residuals
+            exonerate faults (s).
+        sequential_tests: Run the block CUSUM and long-horizon window tests where the
+            thresholds file calibrated them (``detection/sequential.py``).
+        episode_reset_s: An alarm episode ends once every residual has been quiet this long
+            (s); until then what fired stays in the episode's evidence.
+        max_time_jump_s: A sample this far ahead of (or behind) the clock of the other
+            streams is quarantined; a jump shared by most streams starts a new segment
+            (``fdi/timeguard.py``) (s). Must exceed ``max_staleness_s`` and the slowest
+            stream's sample period.
+        limits: Limits file overriding the interface's per-signal plausibility ranges and
+            monitor settings (``detection/limits.py``; ``None``: the interface's alone;
+            signals neither declares get ``|value| <= 1e9``).
+        monitors: Run the signal-level monitors the thresholds file calibrated.
+        max_diagnosis_cardinality: Largest multiple-fault diagnosis (1..8).
+        estimates: Estimate the size and shape of the best diagnosis' faults
+            (``fdi/estimation.py``).
+        adaptive_thresholds: Widen each nonlinear residual's threshold by twice its
+            filtering bound at the tick (``docs/residuals.md``).
+        late_confirm_s: A residual joining an open episode through a sequential test alone,
+            unexplained by the current best diagnosis, joins once its alarm lasted this long
+            (s; 0 = at once).
+    """
+
+    model: Path
+    selection: Path
+    thresholds: Path | None
+    eval_rate_hz: float = 10.0
+    max_staleness_s: float = 0.5
+    persistence_on: int = 3
+    persistence_off: int = 10
+    latch: bool = False
+    arrs: tuple[Arr, ...] | None = field(default=None, compare=False)
+    level: str | None = None
+    filter_cutoff_hz: float | None = None
+    leak_time_s: float | None = None
+    isolation_settle_s: float = 10.0
+    sequential_tests: bool = True
+    episode_reset_s: float = 3600.0
+    max_time_jump_s: float = 10.0
+    limits: Path | None = None
+    monitors: bool = True
+    max_diagnosis_cardinality: int = 2
+    estimates: bool = True
+    adaptive_thresholds: bool = True
+    late_confirm_s: float = 120.0
+    interface: Path | None = None
+
+    def __post_init__(self) -> None:
+        checks = [
+            (self.eval_rate_hz > 0 and math.isfinite(self.eval_rate_hz), "eval_rate_hz",
+             "a positive finite rate in Hz"),
+            (self.max_staleness_s > 0, "max_staleness_s", "positive (s)"),
+            (self.persistence_on >= 1, "persistence_on", "an integer >= 1"),
+            (self.persistence_off >= 1, "persistence_off", "an integer >= 1"),
+            (self.filter_cutoff_hz is None or self.filter_cutoff_hz > 0, "filter_cutoff_hz",
+             "positive (Hz)"),
+            (self.leak_time_s is None or self.leak_time_s > 0, "leak_time_s", "positive (s)"),
+            (self.isolation_settle_s >= 0, "isolation_settle_s", ">= 0 (s)"),
+            (self.episode_reset_s >= 0 and math.isfinite(self.episode_reset_s),
+             "episode_reset_s", ">= 0 and finite (s)"),
+            (self.late_confirm_s >= 0 and math.isfinite(self.late_confirm_s),
+             "late_confirm_s", ">= 0 and finite (s)"),
+            (math.isfinite(self.max_staleness_s), "max_staleness_s", "finite (s)"),
+            (isinstance(self.max_diagnosis_cardinality, int)
+             and not isinstance(self.max_diagnosis_cardinality, bool)
+             and 1 <= self.max_diagnosis_cardinality <= 8, "max_diagnosis_cardinality",
+             "an integer in 1..8"),
+            (math.isfinite(self.max_time_jump_s) and self.max_time_jump_s > self.max_staleness_s,
+             "max_time_jump_s", "finite and larger than max_staleness_s (s)"),
+        ]
+        for ok, name, what in checks:
+            if not ok:
+                raise ConfigError(f"FdiConfig: {name} must be {what}, got {getattr(self, name)!r}")
+
+    @classmethod
+    def default(cls, **overrides: Any) -> FdiConfig:
+        """The packaged model, ``config/selection.yaml`` and ``config/thresholds.yaml``."""
+        from spacecraft_fdi.resources import config_path, packaged_model_path
+
+        thresholds = config_path("thresholds.yaml")
+        base: dict[str, Any] = {
+            "model": packaged_model_path(),
+            "selection": config_path("selection.yaml"),
+            "thresholds": thresholds if thresholds.is_file() else None,
+        }
+        base.update(overrides)
+        return cls(**base)
+
+    @classmethod
+    def for_model(cls, model: Path, **overrides: Any) -> FdiConfig:
+        """A model's configuration from the files beside it: ``X/models/NAME.yaml`` ->
+        ``X/selections/NAME.yaml`` and ``X/thresholds/NAME.yaml`` (when they exist; the
+        interface is found the same way, :func:`spacecraft_fdi.interface.interface_path_for`).
+        The packaged probe keeps its historical names: :meth:`default`.
+        """
+        from spacecraft_fdi.resources import packaged_model_path
+
+        model = Path(model)
+        if model.resolve() == packaged_model_path().resolve():
+            return cls.default(**{"model": model, **overrides})
+        root = model.parent.parent if model.parent.name == "models" else model.parent
+        thresholds = root / "thresholds" / model.name
+        base: dict[str, Any] = {
+            "model": model,
+            "selection": root / "selections" / model.name,
+            "thresholds": thresholds if thresholds.is_file() else None,
+        }
+        base.update(overrides)
+        return cls(**base)
+
+
+@dataclass(frozen=True)
+class FdiOutput:
+    """The result of one evaluation tick.
+
+    Attributes:
+        stamp_s: Tick time (s, same clock as the message stamps).
+        residuals: Residual values in ``FdiCore.residual_ids`` order (NaN when INVALID/STALE).
+        thresholds: Thresholds, same order.
+        states: Per-residual state (:data:`STATES`).
+        fired: Ids of the residuals in FAULT now.
+        candidates: Isolation: groups of candidate faults (each sorted; empty when nothing fired).
+        support: Candidate fault -> fired residuals it explains.
+        stream_status: Stream -> ``OK`` / ``STALE`` / ``INVALID``.
+        component_status: Component (gyro1..wheel3) -> :data:`COMPONENT_STATES`.
+    """
+
+    stamp_s: float
+    residuals: tuple[float, ...]
+    thresholds: tuple[float, ...]
+    states: tuple[ResidualState, ...]
+    fired: tuple[str, ...]
+    candidates: tuple[tuple[str, ...], ...]
+    support: Mapping[str, tuple[str, ...]]
+    stream_status: Mapping[str, StreamState]
+    component_status: Mapping[str, ComponentState]
+    exonerated: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    """Fault ruled out -> the quiet residuals that exonerated it (``docs/detection.md``)."""
+    evidence: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    """Residual in FAULT -> the tests that put it there: ``threshold``, ``cusum``, ``window``."""
+    diagnoses: tuple[Diagnosis, ...] = ()
+    """Ranked minimal diagnoses (single and multiple faults, residual and monitor evidence),
+    best first; empty outside an alarm episode (``docs/detection.md``)."""
+    monitors: Mapping[str, str] = field(default_factory=dict)
+    """Signal -> signal-level monitor alarm (``FROZEN``, ``NOISE_HIGH`` ...) now."""
+    episode_start: float | None = None
+    """Stamp (s) at which the current alarm episode opened (``None``: no episode)."""
+    history: tuple[EpisodeChange, ...] = ()
+    """The episode's story: each change of its evidence and the diagnosis after it."""
+    estimates: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    """Fault of the best diagnosis -> its size and shape estimate (``fdi/estimation.py``)."""
+
+
+__all__ = ["Channel", "Component", "ComponentState", "FdiConfig", "FdiOutput", "Interface",
+           "ResidualState", "StampSource", "Stream", "StreamState"]
+

@@ -1,0 +1,255 @@
+# SPDX-License-Identifier: Apache-2.0
+"""The runtime detector: what every evaluation tick runs after the residuals are computed.
+
+:class:`Detector` joins the per-residual tests (threshold + persistence,
+``persistence.py``; block CUSUM and long-horizon window, ``sequential.py``), the episode
+bookkeeping (an alarm episode and its history), the single-fault isolation
+(``isolation.py``), the multiple-fault diagnoses (``diagnosis.py``) and, for the best
+diagnosis, the fault size estimate. It is built by the pipeline
+(:meth:`spacecraft_fdi.fdi.pipeline.Pipeline.make_detector`) and run by both engines
+(``FdiCore`` tick by tick, ``run_batch`` over a recording): one policy, one place.
+Design notes: ``docs/detection.md``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import TYPE_CHECKING, Any
+
+from spacecraft_fdi.analysis.result import equation_sort_key
+from spacecraft_fdi.contract import ResidualState
+from spacecraft_fdi.detection.diagnosis import (
+    Diagnosis,
+    EpisodeChange,
+    exonerated_by,
+    rank_diagnoses,
+)
+from spacecraft_fdi.detection.isolation import Isolator
+from spacecraft_fdi.detection.persistence import Persistence
+from spacecraft_fdi.detection.sequential import CUSUM, WINDOW, SequentialParams, SequentialTest
+
+if TYPE_CHECKING:
+    from spacecraft_fdi.fdi.estimation import Estimator
+
+_QUIET = (ResidualState.OK, ResidualState.STALE, ResidualState.INVALID)
+
+
+@dataclass
+class DetectorOutput:
+    """One tick of detection: states, fired ids, isolation, diagnoses."""
+
+    states: tuple[ResidualState, ...]
+    fired: tuple[str, ...]
+    candidates: tuple[tuple[str, ...], ...]
+    support: Mapping[str, tuple[str, ...]]
+    exonerated: Mapping[str, tuple[str, ...]]
+    evidence: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    """Residual in FAULT -> the tests that put it there (``threshold``, ``cusum``, ``window``)."""
+    diagnoses: tuple[Diagnosis, ...] = ()
+    """Ranked minimal diagnoses of the episode (``detection/diagnosis.py``), best first."""
+    monitors: Mapping[str, str] = field(default_factory=dict)
+    """Signal -> monitor alarm verdict, for the channels in alarm now."""
+    episode_start: float | None = None
+    history: tuple[EpisodeChange, ...] = ()
+    estimates: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    """Fault of the best diagnosis -> size/shape estimate (``fdi/estimation.py``)."""
+
+
+_NO_EVIDENCE: Mapping[str, tuple[str, ...]] = MappingProxyType({})
+_NO_MON: Mapping[str, str] = MappingProxyType({})
+ADAPTIVE_FACTOR = 2.0
+"""Thresholds widen by this many times the nonlinear-term bound (``docs/residuals.md``)."""
+HISTORY_LIMIT = 32
+"""Episode changes kept (the first ones: the story of how a fault was first seen)."""
+
+
+class Detector:
+    """Persistence + sequential tests + episode bookkeeping + isolation + diagnoses
+    (``docs/detection.md``).
+
+    An *episode* opens when a residual reaches FAULT or a signal monitor alarms, and closes
+    once everything has been quiet for ``episode_reset_s``. Its evidence (every residual that
+    fired, every monitor alarm) only grows; single-fault candidates come from the residuals
+    (:class:`~spacecraft_fdi.detection.isolation.Isolator`, unchanged), the ranked
+    multiple-fault diagnoses from residuals and monitors together
+    (:func:`~spacecraft_fdi.detection.diagnosis.rank_diagnoses`).
+    """
+
+    def __init__(self, ids: Sequence[str], thresholds: Iterable[float], isolator: Isolator, *,
+                 on: int, off: int, latch: bool, settle_s: float,
+                 sequential: Sequence[SequentialParams | None] | None = None,
+                 eval_rate_hz: float = 10.0, episode_reset_s: float = 0.0,
+                 faults: Sequence[str] | None = None,
+                 signal_fault: Mapping[str, str] | None = None,
+                 max_cardinality: int = 2, estimator: Estimator | None = None,
+                 late_confirm_s: float = 0.0) -> None:
+        self.ids = tuple(ids)
+        self.thresholds = [float(t) for t in thresholds]
+        self.current_thresholds: list[float] = self.thresholds
+        self.persistence = Persistence(len(ids), on=on, off=off, latch=latch)
+        seq = list(sequential) if sequential is not None else []
+        self.sequential = SequentialTest(seq) if any(p is not None for p in seq) else None
+        self.rate = float(eval_rate_hz)
+        self.isolator = isolator
+        self.all_faults = tuple(faults) if faults is not None else isolator.faults
+        self.signal_fault = dict(signal_fault or {})
+        self.max_cardinality = int(max_cardinality)
+        self.settle_s = float(settle_s)
+        self.episode: set[str] = set()
+        self.ep_monitors: dict[str, frozenset[str]] = {}
+        self.in_episode = False
+        self.last_change = 0.0
+        self.reset_s = float(episode_reset_s)
+        self.quiet_since: float | None = None
+        self.episode_start: float | None = None
+        self.history: list[EpisodeChange] = []
+        self.last_candidates: tuple[tuple[str, ...], ...] = ()
+        self._dcache: dict[Any, tuple[Diagnosis, ...]] = {}
+        self.estimator = estimator
+        self.late_confirm_s = float(late_confirm_s)
+        self._late: dict[str, float] = {}
+        self._best: tuple[str, ...] = ()
+
+    def step(self, stamp_s: float, r: Sequence[float], *, stale: Sequence[bool],
+             invalid: Sequence[bool], monitors: Mapping[str, str] = _NO_MON,
+             bounds: Sequence[float] | None = None) -> DetectorOutput:
+        thr = self.thresholds
+        if bounds is not None:
+            thr = [t + ADAPTIVE_FACTOR * b if b == b else t
+                   for t, b in zip(thr, bounds, strict=True)]
+        self.current_thresholds = thr
+        states = self.persistence.step(r, thr, stale=stale, invalid=invalid)
+        pact = self.persistence.active
+        evidence = _NO_EVIDENCE
+        valid = [not (a or b) for a, b in zip(stale, invalid, strict=True)] \
+            if self.sequential is not None or self.estimator is not None else []
+        if self.sequential is not None:
+            bits = self.sequential.step(round(stamp_s * self.rate), r, valid)
+            if any(bits) or any(pact):
+                ev: dict[str, tuple[str, ...]] = {}
+                for i, b in enumerate(bits):
+                    tests = (("threshold",) if pact[i] else ()) + \
+                        (("cusum",) if b & CUSUM else ()) + (("window",) if b & WINDOW else ())
+                    if tests:
+                        ev[self.ids[i]] = tests
+                        if b and states[i] in (ResidualState.OK, ResidualState.PENDING):
+                            states[i] = ResidualState.FAULT
+                evidence = ev
+            active = [i for i in range(len(pact)) if pact[i] or bits[i]]
+        else:
+            active = [i for i, a in enumerate(pact) if a]
+            if active:
+                evidence = {self.ids[i]: ("threshold",) for i in active}
+        fired = tuple(self.ids[i] for i in active)
+        mon_ids = {f"monitor:{sig}:{v}": sig for sig, v in monitors.items()
+                   if sig in self.signal_fault}
+        if fired or mon_ids:
+            self.quiet_since = None
+            if not self.in_episode:
+                self.in_episode = True
+                self.episode = set()
+                self.ep_monitors = {}
+                self.history = []
+                self.last_change = stamp_s
+                self.episode_start = stamp_s
+                self._best = ()
+                self._late = {}
+            new = set(fired) - self.episode
+            if new and self.episode and self.late_confirm_s > 0:
+                new = self._confirm_late(new, pact, stamp_s)
+            new_mon = [m for m in mon_ids if m not in self.ep_monitors]
+            if new or new_mon:
+                self.episode |= new
+                for m in new_mon:
+                    self.ep_monitors[m] = frozenset({self.signal_fault[mon_ids[m]]})
+                self.last_change = stamp_s
+                self._pending_change: tuple[str, ...] | None = tuple(
+                    sorted(new, key=equation_sort_key)) + tuple(sorted(new_mon))
+            else:
+                self._pending_change = None
+        else:
+            self._pending_change = None
+            if self.in_episode and all(s in _QUIET for s in states):
+                # the episode stays open through a quiet spell shorter than episode_reset_s:
+                # a step fault seen through a derivative fires its residual only at onset,
+                # and what it builds up later (an integral, a window test) belongs to the
+                # same episode
+                if self.quiet_since is None:
+                    self.quiet_since = stamp_s
+                if stamp_s - self.quiet_since >= self.reset_s:
+                    self.in_episode = False
+                    self.episode = set()
+                    self.ep_monitors = {}
+                    self.quiet_since = None
+        if self.estimator is not None:
+            self.estimator.step(stamp_s, r, valid,
+                                episode_start=self.episode_start if self.in_episode else None)
+        if not self.in_episode:
+            return DetectorOutput(tuple(states), fired, (), {}, {}, evidence,
+                                  monitors=MappingProxyType(dict(monitors)) if monitors
+                                  else _NO_MON)
+        quiet = [self.ids[i] for i, s in enumerate(states)
+                 if s is ResidualState.OK and self.ids[i] not in self.episode]
+        settled = stamp_s - self.last_change >= self.settle_s
+        cands, support, exon = self.isolator.candidates(fired=self.episode, quiet=quiet,
+                                                        settled=settled)
+        diags = self._diagnoses(quiet, settled)
+        self._best = diags[0].faults if diags else ()
+        if self._pending_change is not None and len(self.history) < HISTORY_LIMIT:
+            self.history.append(EpisodeChange(stamp_s, self._pending_change, cands,
+                                              diags[0].faults if diags else ()))
+        self.last_candidates = cands
+        est: Mapping[str, Mapping[str, Any]] = {}
+        if self.estimator is not None and diags:
+            est = self.estimator.estimate(diags[0].support)
+        return DetectorOutput(tuple(states), fired, cands, support, exon, evidence,
+                              diagnoses=diags, estimates=est,
+                              monitors=MappingProxyType(dict(monitors)) if monitors
+                              else _NO_MON,
+                              episode_start=self.episode_start, history=tuple(self.history))
+
+    def _confirm_late(self, new: set[str], pact: Sequence[bool], stamp_s: float) -> set[str]:
+        """Residuals joining an open episode through a sequential test alone, that no fault of
+        the current best diagnosis explains, join only once their alarm has lasted
+        ``late_confirm_s``: a CUSUM also accumulates the slow modelling errors of a closed
+        loop the fault drives far from its operating point (leaky integrals, small-angle
+        terms), and such late evidence must not overturn a diagnosis without persisting."""
+        best = set(self._best)
+        keep = set()
+        index = {r: i for i, r in enumerate(self.ids)}
+        for rid in new:
+            i = index[rid]
+            explained = bool(best & set(self.isolator.signature.get(rid, ())))
+            if pact[i] or explained or not best:
+                keep.add(rid)
+                self._late.pop(rid, None)
+                continue
+            first = self._late.setdefault(rid, stamp_s)
+            if stamp_s - first >= self.late_confirm_s:
+                keep.add(rid)
+                del self._late[rid]
+        for rid in list(self._late):
+            if rid not in new:
+                del self._late[rid]
+        return keep
+
+    def _diagnoses(self, quiet: Sequence[str], settled: bool) -> tuple[Diagnosis, ...]:
+        key = (frozenset(self.episode), frozenset(quiet) if settled else None,
+               frozenset(self.ep_monitors))
+        hit = self._dcache.get(key)
+        if hit is not None:
+            return hit
+        sig = self.isolator.signature
+        exon = exonerated_by(quiet, sig, self.isolator.sensitivity) if settled else {}
+        # a monitor alarm names the hypothesis whose column is every residual reading the
+        # channel (the unit's fault, or its sensor hypothesis where the two differ:
+        # Pipeline.signal_fault, sensor_hypotheses), so the signature rows need no patching
+        fired = {rid: sig.get(rid, frozenset()) for rid in self.episode}
+        diags = rank_diagnoses(fired=fired,
+                               faults=self.all_faults, monitors=self.ep_monitors,
+                               exonerated=exon, max_cardinality=self.max_cardinality)
+        if len(self._dcache) < 4096:
+            self._dcache[key] = diags
+        return diags

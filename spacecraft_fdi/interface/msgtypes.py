@@ -1,0 +1,127 @@
+# SPDX-License-Identifier: Apache-2.0
+"""The field layout of the ROS 2 message types an interface file may name (ROS-free).
+
+The interface loader checks every field path against these layouts without importing a ROS
+message package, so a typo in ``angular_velocity.y`` is a one-line error on a machine without
+ROS too. The layouts are the Jazzy definitions (``ros2/common_interfaces``), leaf fields only;
+``test/test_interface.py`` compares them with the installed message classes where those import.
+
+A layout maps each field to its kind: ``float64``, ``string``, a nested type name, or an array
+``float64[9]`` (fixed) / ``float64[]`` (sequence) / ``string[]``.
+
+Example:
+    >>> field_kind("sensor_msgs/msg/Imu", ("angular_velocity", "x"))
+    'float64'
+    >>> has_header("std_msgs/msg/Float64MultiArray")
+    False
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from types import MappingProxyType
+
+from spacecraft_fdi.errors import UnknownNameError
+
+_V3 = {"x": "float64", "y": "float64", "z": "float64"}
+_TYPES: dict[str, dict[str, str]] = {
+    "std_msgs/msg/Header": {"stamp": "builtin_interfaces/msg/Time", "frame_id": "string"},
+    "builtin_interfaces/msg/Time": {"sec": "int32", "nanosec": "uint32"},
+    "geometry_msgs/msg/Vector3": dict(_V3),
+    "geometry_msgs/msg/Point": dict(_V3),
+    "geometry_msgs/msg/Quaternion": {**_V3, "w": "float64"},
+    "geometry_msgs/msg/Twist": {"linear": "geometry_msgs/msg/Vector3",
+                                "angular": "geometry_msgs/msg/Vector3"},
+    "geometry_msgs/msg/Accel": {"linear": "geometry_msgs/msg/Vector3",
+                                "angular": "geometry_msgs/msg/Vector3"},
+    "geometry_msgs/msg/Wrench": {"force": "geometry_msgs/msg/Vector3",
+                                 "torque": "geometry_msgs/msg/Vector3"},
+    "geometry_msgs/msg/Vector3Stamped": {"header": "std_msgs/msg/Header",
+                                         "vector": "geometry_msgs/msg/Vector3"},
+    "geometry_msgs/msg/PointStamped": {"header": "std_msgs/msg/Header",
+                                       "point": "geometry_msgs/msg/Point"},
+    "geometry_msgs/msg/QuaternionStamped": {"header": "std_msgs/msg/Header",
+                                            "quaternion": "geometry_msgs/msg/Quaternion"},
+    "geometry_msgs/msg/TwistStamped": {"header": "std_msgs/msg/Header",
+                                       "twist": "geometry_msgs/msg/Twist"},
+    "geometry_msgs/msg/AccelStamped": {"header": "std_msgs/msg/Header",
+                                       "accel": "geometry_msgs/msg/Accel"},
+    "geometry_msgs/msg/WrenchStamped": {"header": "std_msgs/msg/Header",
+                                        "wrench": "geometry_msgs/msg/Wrench"},
+    "sensor_msgs/msg/Imu": {
+        "header": "std_msgs/msg/Header",
+        "orientation": "geometry_msgs/msg/Quaternion", "orientation_covariance": "float64[9]",
+        "angular_velocity": "geometry_msgs/msg/Vector3",
+        "angular_velocity_covariance": "float64[9]",
+        "linear_acceleration": "geometry_msgs/msg/Vector3",
+        "linear_acceleration_covariance": "float64[9]"},
+    "sensor_msgs/msg/JointState": {"header": "std_msgs/msg/Header", "name": "string[]",
+                                   "position": "float64[]", "velocity": "float64[]",
+                                   "effort": "float64[]"},
+    "sensor_msgs/msg/MagneticField": {"header": "std_msgs/msg/Header",
+                                      "magnetic_field": "geometry_msgs/msg/Vector3",
+                                      "magnetic_field_covariance": "float64[9]"},
+    "sensor_msgs/msg/FluidPressure": {"header": "std_msgs/msg/Header",
+                                      "fluid_pressure": "float64", "variance": "float64"},
+    "sensor_msgs/msg/Temperature": {"header": "std_msgs/msg/Header",
+                                    "temperature": "float64", "variance": "float64"},
+    "std_msgs/msg/Float64MultiArray": {"layout": "std_msgs/msg/MultiArrayLayout",
+                                       "data": "float64[]"},
+    "std_msgs/msg/MultiArrayLayout": {"dim": "std_msgs/msg/MultiArrayDimension[]",
+                                      "data_offset": "uint32"},
+    "std_msgs/msg/MultiArrayDimension": {"label": "string", "size": "uint32",
+                                         "stride": "uint32"},
+    "std_msgs/msg/Float64": {"data": "float64"},
+}
+
+SUPPORTED: tuple[str, ...] = (
+    "sensor_msgs/msg/Imu", "geometry_msgs/msg/Vector3Stamped",
+    "geometry_msgs/msg/PointStamped", "geometry_msgs/msg/QuaternionStamped",
+    "geometry_msgs/msg/TwistStamped", "geometry_msgs/msg/AccelStamped",
+    "geometry_msgs/msg/WrenchStamped", "sensor_msgs/msg/JointState",
+    "sensor_msgs/msg/MagneticField", "sensor_msgs/msg/FluidPressure",
+    "sensor_msgs/msg/Temperature", "std_msgs/msg/Float64MultiArray", "std_msgs/msg/Float64",
+)
+"""Message types a stream may have (the standard ones sensor drivers publish)."""
+
+LAYOUTS: Mapping[str, Mapping[str, str]] = MappingProxyType(
+    {k: MappingProxyType(v) for k, v in _TYPES.items()})
+"""Message type -> field -> kind (module docstring)."""
+
+NUMERIC = frozenset({"float64", "float32", "int32", "uint32", "int64", "uint64"})
+"""Leaf kinds a model signal can be read from."""
+
+
+def has_header(msgtype: str) -> bool:
+    """Whether ``msgtype`` has a ``std_msgs/Header`` (else its stamp is the receipt time)."""
+    return LAYOUTS.get(msgtype, {}).get("header") == "std_msgs/msg/Header"
+
+
+def split_kind(kind: str) -> tuple[str, str | None]:
+    """``("float64", "9")`` for ``float64[9]``, ``("float64", "")`` for ``float64[]``,
+    ``("float64", None)`` for a scalar."""
+    if kind.endswith("]"):
+        base, _, size = kind[:-1].partition("[")
+        return base, size
+    return kind, None
+
+
+def field_kind(msgtype: str, attrs: Sequence[str]) -> str:
+    """The kind of the field reached through ``attrs`` (attribute names) from ``msgtype``.
+
+    Raises:
+        UnknownNameError: a name that is not a field (the message names the type and its fields).
+    """
+    kind = msgtype
+    for i, name in enumerate(attrs):
+        base, size = split_kind(kind)
+        layout = LAYOUTS.get(base)
+        if layout is None or size is not None:
+            where = ".".join(attrs[:i]) or msgtype
+            raise UnknownNameError(f"'{where}' is a {kind}, it has no field '{name}'")
+        if name not in layout:
+            where = ".".join(attrs[:i])
+            owner = f"{base} field '{where}'" if where else base
+            raise UnknownNameError(f"{owner} has no field '{name}' (fields: {', '.join(layout)})")
+        kind = layout[name]
+    return kind

@@ -1,0 +1,358 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Compile a model file into a simulable system: ``dx/dt = F(x, u, f)``, ``y = H(x, u, f)``.
+
+The model-driven simulator integrates any model of this class (``docs/simulator.md``, section
+"Model-driven simulator"), and refuses every other with one :class:`~spacecraft_fdi.errors.
+ModelError` naming the file and the equation:
+
+* every equation is **dynamic** or **algebraic**. It is dynamic when ``der(lhs)`` appears in it;
+  then, after each ``der(z)`` of an *algebraic* variable ``z`` has been replaced by the time
+  derivative of ``z``'s definition (chain rule; again and again, down to derivatives of
+  states), it must be linear in ``der(lhs)`` (``a*der(lhs) + b = 0``, ``a`` not containing
+  ``der(lhs)``, not identically 0), and the only other derivatives left must be of states.
+  Otherwise it is algebraic and must be linear in ``lhs`` (``a*lhs + b = 0``, same rule):
+  ``y = sqrt(x)`` is fine for ``lhs: y``, ``x**2 = y`` is not for ``lhs: x``;
+* each signal is the ``lhs`` of at most one equation, an input of none (inputs come from the
+  scenario's profiles), and every unknown or measured signal of an equation is the ``lhs`` of
+  one (no signal is left undetermined);
+* no derivative of an input or a fault is needed (``der(u)``, or ``der(y)`` with
+  ``y = x + f``), and no second derivative (``der(der(x))``, or ``der(a)`` with ``a = der(v)``):
+  write second-order dynamics as two first-order equations;
+* the definitions form no cycle: the algebraic variables and the state derivatives, each as a
+  function of the others, can be put in a topological order (an algebraic loop ``y = z + 1``,
+  ``z = 2*y``, or an implicit pair ``der(x) = der(y) + u``, ``der(y) = -der(x)``, is refused).
+
+States are the ``lhs`` of the dynamic equations, in equation order; a measured signal can be a
+state (a wheel tachometer when the dynamics integrate the wheel speed). Inputs are the model's
+inputs, faults its fault symbols, parameters its constants (substituted as numbers). The
+right-hand side ``F`` and the outputs ``H`` (every measured and unknown signal) are compiled
+with ``sympy.lambdify`` to one numpy function each, with common subexpressions eliminated;
+they take the values as flat positional arguments (states, inputs, faults) and accept scalars
+(one instant, inside the integrator) or arrays (every sample at once).
+
+A fault symbol that appears *additively* in exactly one equation, the definition of a measured
+signal ``y = h(x, u) + c*f`` (``c`` a nonzero number, ``h`` free of ``f``), also gets its
+fault-free ``h`` compiled: that is what a ``scale`` fault multiplies
+(:data:`CompiledModel.scale_bases`).
+
+Example (the tank of ``docs/model-format.md``, with a linear outflow):
+    >>> from spacecraft_fdi.model import model_from_dict
+    >>> tank = model_from_dict({"name": "tank", "parameters": {"A": 2.0, "k": 0.3},
+    ...     "signals": {"unknown": ["h", "q_out"], "measured": ["y_h"], "inputs": ["u"]},
+    ...     "faults": ["f_h", "f_leak"],
+    ...     "equations": [{"id": "E1", "lhs": "y_h", "expr": "y_h = h + f_h"},
+    ...                   {"id": "E3", "lhs": "q_out", "expr": "q_out = k*h"},
+    ...                   {"id": "E4", "lhs": "h", "expr": "A*der(h) = u - q_out - f_leak"}]})
+    >>> system = compile_model(tank)
+    >>> system.states, system.algebraic, system.derivatives["h"]
+    (('h',), ('y_h', 'q_out'), -0.5*f_leak - 0.15*h + 0.5*u)
+    >>> dict(system.scale_bases)
+    {'f_h': ('y_h', h, 1.0)}
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import sympy as sp  # untyped: mypy.ini's override makes it Any
+
+from spacecraft_fdi.errors import ModelError
+from spacecraft_fdi.model.expr import der, time_derivative
+from spacecraft_fdi.model.model import Equation, Model
+
+FloatArray = npt.NDArray[np.float64]
+"""A float64 numpy array."""
+
+VectorFunction = Callable[..., FloatArray]
+"""A compiled function: flat positional values (states, inputs, faults) -> stacked results."""
+
+
+@dataclass(frozen=True)
+class CompiledModel:
+    """A model compiled for simulation (module docstring for the supported class).
+
+    Attributes:
+        name: Model name.
+        source: Model file (for messages).
+        level: The level the model was restricted to.
+        states: State variables (``lhs`` of the dynamic equations), in equation order.
+        algebraic: Algebraic variables (``lhs`` of the algebraic equations), in evaluation
+            (topological) order.
+        inputs: Input signals (given by profiles), in model order.
+        faults: Fault symbols (0 unless a scenario injects them), in model order.
+        measured: Measured signals, in model order.
+        unknown: Unknown signals, in model order.
+        derivatives: State -> its derivative as a sympy expression of states, inputs, faults
+            (parameters substituted).
+        outputs_expr: Output (every measured and unknown signal, :attr:`outputs`) -> sympy
+            expression of states, inputs, faults.
+        scale_bases: Fault -> ``(measured signal, h, c)`` where the fault is additive in the
+            signal's definition ``y = h + c*f`` (``h`` fault-free, sympy; ``c`` a float).
+        equation_of: Signal -> id of the equation that defines it.
+    """
+
+    name: str
+    source: str
+    level: str
+    states: tuple[str, ...]
+    algebraic: tuple[str, ...]
+    inputs: tuple[str, ...]
+    faults: tuple[str, ...]
+    measured: tuple[str, ...]
+    unknown: tuple[str, ...]
+    derivatives: Mapping[str, sp.Expr] = field(repr=False)
+    outputs_expr: Mapping[str, sp.Expr] = field(repr=False)
+    scale_bases: Mapping[str, tuple[str, sp.Expr, float]] = field(repr=False)
+    equation_of: Mapping[str, str] = field(repr=False)
+    _rhs: VectorFunction = field(repr=False, compare=False)
+    _out: VectorFunction = field(repr=False, compare=False)
+    _scale: VectorFunction = field(repr=False, compare=False)
+
+    @property
+    def outputs(self) -> tuple[str, ...]:
+        """Signals :meth:`outputs_of` returns, in order: measured, then unknown."""
+        return (*self.measured, *self.unknown)
+
+    @property
+    def scale_faults(self) -> tuple[str, ...]:
+        """Faults that a ``scale`` fault can act on (order of :meth:`scale_base_of`)."""
+        return tuple(self.scale_bases)
+
+    def rhs(self, x: FloatArray, u: FloatArray, f: FloatArray) -> FloatArray:
+        """``dx/dt`` at one instant: states ``x`` [n_states], inputs ``u``, faults ``f``."""
+        if not self.states:
+            return np.zeros(0)
+        return np.asarray(self._rhs(*x, *u, *f), dtype=np.float64)
+
+    def outputs_of(self, x: FloatArray, u: FloatArray, f: FloatArray) -> FloatArray:
+        """Every output (:attr:`outputs`) for ``N`` instants at once: ``x`` [n_states, N], ``u``
+        [n_inputs, N], ``f`` [n_faults, N] -> [n_outputs, N]."""
+        return _stack(self._out(*x, *u, *f), len(self.outputs), _width(x, u, f))
+
+    def scale_base_of(self, x: FloatArray, u: FloatArray, f: FloatArray) -> FloatArray:
+        """``h / c`` of every :attr:`scale_faults` entry (the value a scale fault of magnitude 1
+        injects), for ``N`` instants (shapes as :meth:`outputs_of`) or one (1-D arrays)."""
+        n = _width(x, u, f)
+        out = _stack(self._scale(*x, *u, *f), len(self.scale_bases), n)
+        return out[:, 0] if np.ndim(x) == 1 and np.ndim(u) == 1 else out
+
+
+def _width(*arrays: FloatArray) -> int:
+    for a in arrays:
+        if np.ndim(a) == 2:
+            return int(np.shape(a)[1])
+    return 1
+
+
+def _stack(values: Sequence[Any] | FloatArray, rows: int, n: int) -> FloatArray:
+    out = np.empty((rows, n))
+    for i, v in enumerate(values):
+        out[i] = v
+    return out
+
+
+def compile_model(model: Model) -> CompiledModel:
+    """Compile ``model`` (already restricted to a level) for simulation.
+
+    Raises:
+        ModelError: the model is outside the supported class (module docstring); the message
+            names the file and the equation.
+    """
+    src = model.source
+
+    def fail(eq: Equation | None, msg: str) -> ModelError:
+        where = f"equation {eq.id}: " if eq is not None else ""
+        return ModelError(f"{src}: {where}{msg} (model-driven simulator, docs/simulator.md)")
+
+    by_lhs: dict[str, Equation] = {}
+    dynamic: list[Equation] = []
+    algebraic: list[Equation] = []
+    for eq in model.equations:
+        if eq.lhs in by_lhs:
+            raise fail(eq, f"'{eq.lhs}' is already the lhs of equation {by_lhs[eq.lhs].id}; "
+                       "each signal needs exactly one defining equation")
+        if eq.lhs in model.inputs:
+            raise fail(eq, f"its lhs '{eq.lhs}' is an input; inputs come from the scenario's "
+                       "profiles (simulate a level without this equation)")
+        by_lhs[eq.lhs] = eq
+        for app in eq.residual.atoms(der):
+            if isinstance(app.args[0], der):
+                raise fail(eq, f"second derivative {app} is not supported; write it as two "
+                           "first-order equations")
+        (dynamic if eq.lhs in eq.derivatives else algebraic).append(eq)
+    states = tuple(e.lhs for e in dynamic)
+    for eq in model.equations:
+        for name in sorted(eq.signals):
+            if name not in by_lhs and name not in model.inputs:
+                raise fail(eq, f"signal '{name}' is the lhs of no equation at level "
+                           f"'{model.level}', so it is undetermined")
+
+    sym = {n: sp.Symbol(n) for n in (*model.signals, *model.faults, *model.parameters)}
+    dsym = {s: sp.Symbol(f"der({s})") for s in states}   # names print as the model writes them
+
+    # Algebraic definitions: z = expression (may hold der() and other algebraic variables).
+    definition: dict[str, sp.Expr] = {}
+    for eq in algebraic:
+        z = sym[eq.lhs]
+        definition[eq.lhs] = _solve_linear(eq.residual, z, _bind(fail, eq), what=f"'{eq.lhs}'")
+
+    raw = dict(definition)
+    constants = frozenset(model.parameters)
+    memo: dict[str, sp.Expr] = {}
+
+    def rate(name: str, eq: Equation, chain: tuple[str, ...] = ()) -> sp.Expr:
+        """d/dt of signal ``name`` as an expression of state-derivative symbols and signals."""
+        if name in dsym:
+            return dsym[name]
+        if name in model.inputs:
+            via = f" (through {' -> '.join(chain)})" if chain else ""
+            raise fail(eq, f"needs der({name}) of input '{name}'{via}; input profiles are not "
+                       "differentiated")
+        if name in model.faults:
+            via = f" (through {' -> '.join(chain)})" if chain else ""
+            raise fail(eq, f"needs der({name}) of fault '{name}'{via}; fault shapes are not "
+                       "differentiated")
+        if name in memo:
+            return memo[name]
+        if name in chain:
+            raise fail(eq, f"algebraic loop through {' -> '.join((*chain, name))}")
+        body = raw[name]
+        if body.atoms(der):
+            raise fail(eq, f"needs der({name}), and '{name}' = {body} (equation "
+                       f"{by_lhs[name].id}) holds a derivative: that is a second derivative")
+        out = _replace_ders(time_derivative(body, constants), eq,
+                            lambda n, e: rate(n, e, (*chain, name)))
+        memo[name] = out
+        return out
+
+    for name in list(definition):
+        definition[name] = _replace_ders(definition[name], by_lhs[name], rate)
+
+    # Dynamic equations: solve for der(lhs) after the chain rule.
+    deriv: dict[str, sp.Expr] = {}
+    for eq in dynamic:
+        body = _replace_ders(eq.residual, eq, rate)
+        d = dsym[eq.lhs]
+        deriv[eq.lhs] = _solve_linear(body, d, _bind(fail, eq), what=f"der({eq.lhs})")
+
+    # One topological order over algebraic variables and state derivatives.
+    nodes: dict[sp.Symbol, sp.Expr] = {sym[z]: e for z, e in definition.items()}
+    nodes.update({dsym[s]: e for s, e in deriv.items()})
+    label = {sym[z]: z for z in definition} | {dsym[s]: f"der({s})" for s in deriv}
+    eq_of_node = {sym[z]: by_lhs[z] for z in definition} | {dsym[s]: by_lhs[s] for s in deriv}
+    order = _topological(nodes, label, eq_of_node, fail)
+    resolved: dict[sp.Symbol, sp.Expr] = {}
+    params = {sym[p]: sp.Float(v) for p, v in model.parameters.items()}
+    for node in order:
+        resolved[node] = nodes[node].xreplace(resolved).xreplace(params)
+
+    alg_order = tuple(label[n] for n in order if n not in dsym.values())
+    derivatives = {s: resolved[dsym[s]] for s in states}
+    outputs = (*model.measured, *model.unknown)
+    outputs_expr = {n: (sym[n] if n in states else resolved[sym[n]]) for n in outputs}
+
+    scale: dict[str, tuple[str, sp.Expr, float]] = {}
+    zero_faults = {sym[f]: sp.Integer(0) for f in model.faults}
+    for fault in model.faults:
+        eqs = model.fault_equations(fault)
+        if len(eqs) != 1:
+            continue
+        eq = model.equation(eqs[0])
+        if eq.lhs not in model.measured or eq.lhs in states:
+            continue
+        expr = outputs_expr[eq.lhs]
+        coeff = sp.diff(expr, sym[fault])
+        if coeff.free_symbols or coeff == 0:
+            continue
+        scale[fault] = (eq.lhs, sp.expand(expr.xreplace(zero_faults)), float(coeff))
+
+    args = [sym[n] for n in (*states, *model.inputs, *model.faults)]
+    return CompiledModel(
+        name=model.name, source=src, level=model.level, states=states, algebraic=alg_order,
+        inputs=model.inputs, faults=model.faults, measured=model.measured,
+        unknown=model.unknown,
+        derivatives=MappingProxyType(derivatives),
+        outputs_expr=MappingProxyType(outputs_expr),
+        scale_bases=MappingProxyType(scale),
+        equation_of=MappingProxyType({n: e.id for n, e in by_lhs.items()}),
+        _rhs=_lambdify(args, [derivatives[s] for s in states]),
+        _out=_lambdify(args, [outputs_expr[n] for n in outputs]),
+        _scale=_lambdify(args, [h / c for _y, h, c in scale.values()]),
+    )
+
+
+def _bind(fail: Callable[[Equation | None, str], ModelError],
+          eq: Equation) -> Callable[[str], ModelError]:
+    def bound(msg: str) -> ModelError:
+        return fail(eq, msg)
+    return bound
+
+
+def _lambdify(args: list[sp.Symbol], exprs: list[sp.Expr]) -> VectorFunction:
+    fn: VectorFunction = sp.lambdify(args, exprs, modules="numpy", cse=True)
+    return fn
+
+
+def _solve_linear(body: sp.Expr, target: sp.Symbol, fail: Callable[[str], ModelError], *,
+                  what: str) -> sp.Expr:
+    """Solve ``body = 0`` for ``target``, which it must contain linearly."""
+    a = sp.diff(body, target)
+    if a.has(target):
+        raise fail(f"is not linear in {what} ({body} = 0); the simulator solves each equation "
+                   f"for its lhs explicitly")
+    if a == 0:
+        raise fail(f"cannot be solved for {what}: it cancels out of {body} = 0")
+    b = body.xreplace({target: sp.Integer(0)})
+    return -b / a
+
+
+def _replace_ders(expr: sp.Expr, eq: Equation,
+                  rate: Callable[[str, Equation], sp.Expr]) -> sp.Expr:
+    """Replace every ``der(name)`` of ``expr`` by ``rate(name, eq)``."""
+    apps = expr.atoms(der)
+    if not apps:
+        return expr
+    return expr.xreplace({app: rate(str(app.args[0]), eq) for app in apps})
+
+
+def _topological(nodes: Mapping[sp.Symbol, sp.Expr], label: Mapping[sp.Symbol, str],
+                 eq_of: Mapping[sp.Symbol, Equation],
+                 fail: Callable[[Equation | None, str], ModelError]) -> list[sp.Symbol]:
+    """Depth-first topological order of ``nodes`` by the node symbols each expression holds."""
+    order: list[sp.Symbol] = []
+    state: dict[sp.Symbol, int] = {}  # 1 = on the path, 2 = done
+    for root in nodes:
+        if state.get(root) == 2:
+            continue
+        stack: list[tuple[sp.Symbol, list[sp.Symbol]]] = [
+            (root, sorted((s for s in nodes[root].free_symbols if s in nodes), key=str))]
+        state[root] = 1
+        path = [root]
+        while stack:
+            node, todo = stack[-1]
+            if not todo:
+                stack.pop()
+                path.pop()
+                state[node] = 2
+                order.append(node)
+                continue
+            nxt = todo.pop()
+            if state.get(nxt) == 2:
+                continue
+            if state.get(nxt) == 1:
+                cycle = [*path[path.index(nxt):], nxt]
+                text = " -> ".join(f"{label[n]} ({eq_of[n].id})" for n in cycle)
+                kind = "algebraic loop" if all(not label[n].startswith("der(") for n in cycle) \
+                    else "implicit loop between definitions"
+                raise fail(eq_of[nxt], f"{kind}: {text}; the simulator needs explicit "
+                           "definitions in a topological order")
+            state[nxt] = 1
+            path.append(nxt)
+            stack.append((nxt, sorted((s for s in nodes[nxt].free_symbols if s in nodes),
+                                      key=str)))
+    return order

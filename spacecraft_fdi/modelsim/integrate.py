@@ -1,0 +1,211 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Fixed-step RK4 on the sample grid, sensor noise, and the result record.
+
+The grid is the sample stamps ``t_k = k * period_ns`` (integer ns, ``period_ns =
+round(1e9 / rate_hz)``; the integrator uses ``t_k = k * period_ns * 1e-9`` s, so its times are
+exactly the stamps). Each sample interval takes ``substeps`` classical RK4 steps of
+``h = period / substeps``:
+
+* inputs: a held profile (``hold: true``, the ``step`` default) gives ``v(t_k)`` over the whole
+  interval; any other is evaluated at each RK4 stage time (``t``, ``t + h/2``, ``t + h``), so a
+  smooth profile keeps RK4's fourth order;
+* faults are evaluated at the step times (the start of each RK4 step, with the state there, for
+  ``scale``) and held through the step's four stages. A fault that only enters a measurement
+  equation is therefore exact at every sample; one that enters the dynamics sees a staircase of
+  the sub-step (use ``substeps`` to refine it);
+* the outputs (every measured and unknown signal) are computed from the states, inputs and
+  faults at the samples, all at once with the compiled output function; then white Gaussian
+  noise ``N(0, sigma^2)`` is added to each noisy measured signal, per sample. Noise is a sensor
+  effect: the model's own equations never see it.
+
+Determinism: ``numpy.random.SeedSequence(seed)`` spawns one generator per measured signal of
+the model, in model order, whether it is noisy or not; the same model, scenario and seed give
+the same samples bit for bit, and adding noise to one signal does not change another's draws.
+
+Example:
+    >>> from spacecraft_fdi.model import model_from_dict
+    >>> from spacecraft_fdi.modelsim.compile import compile_model
+    >>> from spacecraft_fdi.modelsim.scenario import model_scenario_from_dict
+    >>> m = model_from_dict({"name": "lag", "parameters": {"a": 1.0},
+    ...     "signals": {"unknown": ["x"], "measured": ["y"], "inputs": ["u"]}, "faults": ["f"],
+    ...     "equations": [{"id": "E1", "lhs": "x", "expr": "der(x) = -a*x + u"},
+    ...                   {"id": "E2", "lhs": "y", "expr": "y = x + f"}]})
+    >>> sc = model_scenario_from_dict({"duration": 1.0, "rate_hz": 10.0, "inputs": {"u": 1.0}})
+    >>> r = simulate(compile_model(m), sc)
+    >>> round(float(r.truth["x"][-1]), 6), int(r.stamps_ns[-1])     # exact: 1 - exp(-0.9)
+    (0.59343, 900000000)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+import numpy as np
+
+from spacecraft_fdi.errors import ScenarioError
+from spacecraft_fdi.modelsim.compile import CompiledModel, FloatArray
+from spacecraft_fdi.modelsim.scenario import FaultSpec, ModelScenario, Profile, check_scenario
+
+BoolArray = np.ndarray[tuple[int], np.dtype[np.bool_]]
+IntArray = np.ndarray[tuple[int], np.dtype[np.int64]]
+
+
+@dataclass(frozen=True)
+class SimResult:
+    """What one run of the model-driven simulator produced (arrays of one entry per sample).
+
+    Attributes:
+        model: Model name.
+        level: Model level simulated.
+        scenario: Scenario name.
+        seed: Noise seed used.
+        stamps_ns: Sample stamps, integer ns from 0.
+        signals: Measured signal (after faults and noise) or input (the profile at the stamp)
+            -> sampled values: what the sensors and the command stream report.
+        truth: State or unknown signal -> true value (noise-free, the model's own value).
+        faults: Fault symbol -> its value at the stamp (0 where no fault acts): ground truth.
+        active: Fault symbol -> whether a scenario fault acts on it at the stamp (its window
+            and, if intermittent, its on-phase; a scale fault on a zero ``h`` is active at 0).
+        states: State variables (keys of :attr:`truth` that the integrator carried).
+    """
+
+    model: str
+    level: str
+    scenario: str
+    seed: int
+    stamps_ns: IntArray
+    signals: Mapping[str, FloatArray] = field(repr=False)
+    truth: Mapping[str, FloatArray] = field(repr=False)
+    faults: Mapping[str, FloatArray] = field(repr=False)
+    active: Mapping[str, BoolArray] = field(repr=False)
+    states: tuple[str, ...] = ()
+
+    @property
+    def times_s(self) -> FloatArray:
+        """Sample times, s."""
+        return np.asarray(self.stamps_ns, dtype=np.float64) * 1e-9
+
+
+class _Faults:
+    """The fault vector as a function of time (and state, for scale)."""
+
+    def __init__(self, system: CompiledModel, specs: tuple[FaultSpec, ...]) -> None:
+        self.system = system
+        self.n = len(system.faults)
+        self.index = {f: i for i, f in enumerate(system.faults)}
+        self.scale_index = {f: i for i, f in enumerate(system.scale_faults)}
+        self.additive = [(self.index[s.fault], s) for s in specs if s.type != "scale"]
+        self.scaled = [(self.index[s.fault], self.scale_index[s.fault], s)
+                       for s in specs if s.type == "scale"]
+
+    def __call__(self, t: float, x: FloatArray, u: FloatArray) -> FloatArray:
+        f = np.zeros(self.n)
+        for i, spec in self.additive:
+            f[i] += spec.shape(t)
+        if self.scaled:
+            factors = [(i, j, spec.shape(t)) for i, j, spec in self.scaled]
+            if any(k != 0.0 for _i, _j, k in factors):
+                base = self.system.scale_base_of(x, u, np.zeros(self.n))
+                for i, j, k in factors:
+                    f[i] += k * base[j]
+        return f
+
+    def active(self, t: float) -> list[int]:
+        return [i for i, s in self.additive if s.active(t)] + \
+            [i for i, _j, s in self.scaled if s.active(t)]
+
+
+def simulate(system: CompiledModel, scenario: ModelScenario, *, seed: int | None = None,
+             duration: float | None = None) -> SimResult:
+    """Run ``scenario`` on ``system`` (module docstring); ``seed``/``duration`` override the
+    scenario's.
+
+    Raises:
+        ScenarioError: the scenario does not fit the model (:func:`check_scenario`), a bad
+            override, or the integration left the finite numbers (the message says at which
+            time and which state).
+    """
+    check_scenario(scenario, system)
+    if duration is not None and not (duration > 0 and np.isfinite(duration)):
+        raise ScenarioError(f"duration must be a finite number > 0 s, got {duration!r}")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
+        raise ScenarioError(f"seed must be an integer >= 0, got {seed!r}")
+    seed = scenario.seed if seed is None else seed
+    span = scenario.duration if duration is None else duration
+    n = max(1, round(span * scenario.rate_hz))
+    period_ns = scenario.period_ns
+    stamps = np.arange(n, dtype=np.int64) * period_ns
+    dt = period_ns * 1e-9
+    sub = scenario.substeps
+    h = dt / sub
+
+    profiles: list[Profile] = [scenario.inputs[name] for name in system.inputs]
+    held = [p.hold for p in profiles]
+    faults = _Faults(system, scenario.faults)
+    nx, nu, nf = len(system.states), len(system.inputs), len(system.faults)
+
+    def inputs_at(t: float, t_sample: float) -> FloatArray:
+        return np.array([p.value(t_sample if hd else t) for p, hd in zip(profiles, held)],
+                        dtype=np.float64)
+
+    x = np.array([scenario.initial.get(s, 0.0) for s in system.states], dtype=np.float64)
+    xs = np.empty((nx, n))
+    us = np.empty((nu, n))
+    fs = np.empty((nf, n))
+    act = np.zeros((nf, n), dtype=bool)
+    rhs = system.rhs
+    with np.errstate(over="ignore", invalid="ignore"):   # divergence is checked and named
+        for k in range(n):
+            tk = k * dt
+            uk = inputs_at(tk, tk)
+            xs[:, k] = x
+            us[:, k] = uk
+            fs[:, k] = faults(tk, x, uk)
+            act[faults.active(tk), k] = True
+            if k == n - 1:
+                break
+            for j in range(sub):
+                t = tk + j * h
+                u0 = uk if j == 0 else inputs_at(t, tk)
+                fv = fs[:, k] if j == 0 else faults(t, x, u0)
+                um = inputs_at(t + 0.5 * h, tk)
+                u1 = inputs_at(t + h, tk)
+                k1 = rhs(x, u0, fv)
+                k2 = rhs(x + 0.5 * h * k1, um, fv)
+                k3 = rhs(x + 0.5 * h * k2, um, fv)
+                k4 = rhs(x + h * k3, u1, fv)
+                x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            if not np.all(np.isfinite(x)):
+                bad = system.states[int(np.flatnonzero(~np.isfinite(x))[0])]
+                raise ScenarioError(f"{scenario.source}: the integration diverged: state '{bad}' "
+                                    f"is {x[system.states.index(bad)]} at t = {tk + dt:g} s "
+                                    f"(rate_hz {scenario.rate_hz:g}, substeps {sub}; a stiffer "
+                                    f"model needs more substeps)")
+
+    ys = system.outputs_of(xs, us, fs)
+    out = dict(zip(system.outputs, ys))
+    rngs = np.random.SeedSequence(seed).spawn(len(system.measured))
+    signals: dict[str, FloatArray] = {}
+    for name, ss in zip(system.measured, rngs):
+        values = np.array(out[name], dtype=np.float64)
+        sigma = scenario.noise.get(name, 0.0)
+        if sigma > 0.0:
+            values = values + np.random.default_rng(ss).normal(0.0, sigma, n)
+        signals[name] = values
+    for i, name in enumerate(system.inputs):
+        signals[name] = us[i].copy()
+    truth = {name: np.array(out[name], dtype=np.float64) for name in system.unknown}
+    for i, name in enumerate(system.states):
+        truth[name] = xs[i].copy()
+    return SimResult(
+        model=system.name, level=system.level, scenario=scenario.name, seed=seed,
+        stamps_ns=stamps,
+        signals=MappingProxyType(signals),
+        truth=MappingProxyType(truth),
+        faults=MappingProxyType({f: fs[i].copy() for i, f in enumerate(system.faults)}),
+        active=MappingProxyType({f: act[i].copy() for i, f in enumerate(system.faults)}),
+        states=system.states,
+    )
+

@@ -1,0 +1,674 @@
+# SPDX-License-Identifier: Apache-2.0
+"""On-disk cache of everything ``build_pipeline`` derives with sympy.
+
+Deriving the residuals of the packaged configuration (``generate``: solve, substitute; the
+fault sensitivities and sensor hypotheses; ``compile``: lambdify, the Hessian bounds of the
+adaptive thresholds; the estimator's fault responses) takes about 2 s and needs sympy (about
+0.2 s to import, 60 MB resident). None of it depends on anything but its inputs, so
+:func:`derive_residuals` stores the result once and later processes (each ``fdi_node``,
+``replay``, campaign worker) load it in milliseconds without importing sympy or scipy.
+
+What is stored (JSON, plain data only; never a pickle, never a lambdified function):
+
+* the model's summary (name, parameters, signal classes, faults, levels), so that a
+  :class:`CachedModel` stands in for the parsed model until something needs its equations;
+* per residual its id and known signals (the stream check runs on every start);
+* the compiled bank as ``ResidualBank.to_state()`` (``residuals/compile.py``):
+  filter matrices, transfer functions, index tables and the *generated Python source* of every
+  evaluator, which :func:`~spacecraft_fdi.residuals.compile.compile_source` checks against a
+  syntax whitelist and compiles at load, exactly as a fresh compile does (same source, same
+  namespace: the outputs are bit-for-bit identical with and without the cache; floats are
+  written by ``repr``, which reads back exactly);
+* the signature, the sensitivity classes, the fault list with the sensor hypotheses and the
+  estimator's fault responses.
+
+Key: the SHA-256 of the model file's bytes, the ARRs (id, equations, faults), the evaluation
+rate, the :class:`FilterSpec`, the interface's units (fault, measured signal: they decide the
+sensor hypotheses), the package version, :data:`GENERATOR_VERSION`, the sympy, scipy and numpy
+versions (read from their metadata, not imported), the Python version and a SHA-256 of the
+source files of the deriving modules (:data:`_DERIVING`). Any change gives a new entry.
+Bump :data:`GENERATOR_VERSION` with any change to residual generation, compilation,
+sensitivity or estimation code.
+
+Where: ``$SPACECRAFT_FDI_CACHE``, else ``$XDG_CACHE_HOME/spacecraft_fdi``, else
+``~/.cache/spacecraft_fdi``; ``SPACECRAFT_FDI_CACHE=off`` (or ``0``, ``none``) disables it.
+Entries are written atomically (a temporary file in the same directory, fsync, ``os.replace``),
+so a reader sees a whole entry or none. Each entry starts with the SHA-256 of its payload: a
+truncated, corrupt or edited entry is counted, deleted and rebuilt, never trusted (and the
+sources it holds go through the syntax whitelist regardless). A directory that cannot be
+created or written (read-only, full disk) disables writing with a counted
+:class:`CacheWarning`; it never fails the caller. The checksum guards against accidents, not
+an attacker who can write the user's cache directory (who could equally edit the installed
+package).
+
+``spacecraft-fdi residuals --cache-info`` / ``--clear-cache`` show and clear it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import sys
+import tempfile
+import warnings
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+from types import MappingProxyType
+from typing import TYPE_CHECKING, Any, cast
+
+from spacecraft_fdi.errors import ConfigError, ResidualError
+from spacecraft_fdi.residuals.compile import FilterSpec, ResidualBank
+
+if TYPE_CHECKING:
+    from spacecraft_fdi.analysis.result import Arr
+    from spacecraft_fdi.model.model import Model
+    from spacecraft_fdi.residuals.generate import Residual
+
+GENERATOR_VERSION = 1
+"""Bump with any change to how residuals are generated, compiled or classified."""
+
+ENV_VAR = "SPACECRAFT_FDI_CACHE"
+_OFF = {"off", "0", "none", "false", "no"}
+_SUFFIX = ".json"
+
+
+class CacheWarning(UserWarning):
+    """The residual cache could not be written (caching disabled for the process)."""
+
+
+@dataclass
+class CacheStats:
+    """Counters of this process's cache use (``--cache-info``, tests, the benchmark)."""
+
+    hits: int = 0
+    misses: int = 0
+    writes: int = 0
+    corrupt: int = 0
+    """Entries refused (checksum, format, key, source whitelist) and rebuilt."""
+    write_failures: int = 0
+    warnings: int = 0
+    disabled: bool = False
+    """Set after the first failed write: no further writes are tried."""
+    last: str = ""
+    """``hit``, ``miss`` or ``off`` for the last :func:`derive_residuals`."""
+
+
+STATS = CacheStats()
+
+
+# -- location, entries ----------------------------------------------------------------------
+def cache_dir() -> Path | None:
+    """The cache directory (``None``: caching is turned off by ``$SPACECRAFT_FDI_CACHE``)."""
+    env = os.environ.get(ENV_VAR)
+    if env is not None and env.strip().lower() in _OFF:
+        return None
+    if env:
+        return Path(env).expanduser()
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    try:
+        base = Path(xdg).expanduser() if xdg else Path.home() / ".cache"
+    except (RuntimeError, KeyError):  # no home directory (a service account): no cache
+        return None
+    return base / "spacecraft_fdi"
+
+
+def _digest(obj: Any) -> str:
+    text = json.dumps(obj, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def _warn(message: str) -> None:
+    STATS.warnings += 1
+    warnings.warn(message, CacheWarning, stacklevel=3)
+
+
+def _read(kind: str, key: Mapping[str, Any]) -> dict[str, Any] | None:
+    """The payload of entry ``kind-<digest(key)>``, or ``None`` (absent, or refused)."""
+    d = cache_dir()
+    if d is None:
+        return None
+    path = d / f"{kind}-{_digest(key)}{_SUFFIX}"
+    try:
+        raw = path.read_bytes()
+    except OSError:
+        return None
+    head, sep, body = raw.partition(b"\n")
+    payload: Any = None
+    if sep and hashlib.sha256(body).hexdigest().encode("ascii") == head.strip():
+        try:
+            payload = json.loads(body.decode("utf-8"))
+        except (UnicodeDecodeError, ValueError):
+            payload = None
+    if not isinstance(payload, dict) or payload.get("key") != json.loads(json.dumps(key)):
+        _refuse(path)
+        return None
+    return payload
+
+
+def _refuse(path: Path) -> None:
+    STATS.corrupt += 1
+    try:
+        path.unlink()
+    except OSError:
+        pass
+
+
+def _write(kind: str, key: Mapping[str, Any], payload: dict[str, Any]) -> bool:
+    """Write an entry atomically; on any OS error warn once and stop writing."""
+    d = cache_dir()
+    if d is None or STATS.disabled:
+        return False
+    body = json.dumps({"key": key, **payload}, separators=(",", ":")).encode("utf-8")
+    data = hashlib.sha256(body).hexdigest().encode("ascii") + b"\n" + body
+    path = d / f"{kind}-{_digest(key)}{_SUFFIX}"
+    tmp = None
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{kind}-", suffix=".tmp", dir=d)
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except OSError as exc:
+        STATS.write_failures += 1
+        STATS.disabled = True
+        if tmp is not None:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+        _warn(f"{d}: residual cache disabled ({exc.strerror or exc}); residuals are derived "
+              f"in every process (set {ENV_VAR} to a writable directory)")
+        return False
+    STATS.writes += 1
+    return True
+
+
+def cache_info() -> dict[str, Any]:
+    """Directory, entries (kind -> count), total bytes and this process's counters."""
+    d = cache_dir()
+    entries: dict[str, int] = {}
+    size = 0
+    if d is not None and d.is_dir():
+        for p in d.glob(f"*{_SUFFIX}"):
+            kind = p.name.split("-", 1)[0]
+            entries[kind] = entries.get(kind, 0) + 1
+            try:
+                size += p.stat().st_size
+            except OSError:
+                pass
+    return {"dir": str(d) if d is not None else None, "enabled": d is not None,
+            "generator_version": GENERATOR_VERSION, "entries": entries, "bytes": size,
+            "stats": {k: getattr(STATS, k) for k in ("hits", "misses", "writes", "corrupt",
+                                                     "write_failures", "warnings")}}
+
+
+def clear_cache() -> int:
+    """Delete every entry (and stray temporary files); return how many files were removed."""
+    d = cache_dir()
+    n = 0
+    if d is None or not d.is_dir():
+        return 0
+    for p in [*d.glob(f"*{_SUFFIX}"), *d.glob(".*.tmp")]:
+        try:
+            p.unlink()
+            n += 1
+        except OSError:
+            pass
+    return n
+
+
+@lru_cache(maxsize=1)
+def _version_key() -> tuple[tuple[str, Any], ...]:
+    from importlib.metadata import PackageNotFoundError, version
+
+    from spacecraft_fdi.resources import package_version
+
+    out: list[tuple[str, Any]] = [("generator", GENERATOR_VERSION), ("package", package_version())]
+    for dist in ("sympy", "scipy", "numpy"):
+        try:
+            out.append((dist, version(dist)))  # metadata only: nothing is imported
+        except PackageNotFoundError:  # pragma: no cover - all three are dependencies
+            out.append((dist, "?"))
+    out.append(("python", list(sys.version_info[:2])))
+    out.append(("sources", _source_digest()))
+    return tuple(out)
+
+
+_DERIVING = ("residuals/generate.py", "residuals/compile.py", "residuals/cache.py",
+             "detection/isolation.py", "detection/monitors.py", "fdi/estimation.py",
+             "fdi/pipeline.py", "model/expr.py", "model/loader.py", "model/model.py")
+"""The modules whose code decides what is derived (read, not imported, for the key)."""
+
+
+def _source_digest() -> str:
+    """SHA-256 over the deriving modules' source files: an edited generator invalidates the
+    cache even when nobody bumped :data:`GENERATOR_VERSION` (a working tree under
+    development); an installed package changes them only with its version."""
+    root = Path(__file__).resolve().parent.parent
+    h = hashlib.sha256()
+    for rel in _DERIVING:
+        try:
+            h.update(rel.encode() + b"\0" + (root / rel).read_bytes() + b"\0")
+        except OSError:
+            h.update(rel.encode() + b"\0?\0")
+    return h.hexdigest()
+
+
+def _versions() -> dict[str, Any]:
+    return dict(_version_key())
+
+
+def cached_values(kind: str, key: Mapping[str, Any], compute: Callable[[], Sequence[float]]
+                  ) -> tuple[float, ...]:
+    """Numbers ``compute()`` returns for ``key``, from the cache when it holds them: for
+    constants that are costly only for the modules they import (the channel monitors' noise
+    bounds need ``scipy.stats``, about 1 s to import)."""
+    full = {**key, **_versions()}
+    hit = _read(kind, full)
+    if hit is not None:
+        try:
+            vals = tuple(float(v) for v in hit["values"])
+            STATS.hits += 1
+            return vals
+        except (KeyError, TypeError, ValueError):
+            _refuse(cache_dir() / f"{kind}-{_digest(full)}{_SUFFIX}")  # type: ignore[operator]
+    vals = tuple(float(v) for v in compute())
+    _write(kind, full, {"values": list(vals)})
+    return vals
+
+
+# -- the model --------------------------------------------------------------------------------
+_SUMMARY = ("name", "parameters", "unknown", "measured", "inputs", "faults", "levels",
+            "default_level")
+
+
+class CachedModel:
+    """Stands in for a :class:`~spacecraft_fdi.model.model.Model` loaded from a file whose
+    content the cache has seen: it has the model's name, path, parameters, signal classes,
+    faults and levels (and ``known``, ``signals``, ``source``); anything else (equations,
+    ``restrict``, ...) parses the file on first use (:meth:`full`, sympy) and delegates."""
+
+    level = "full"
+
+    def __init__(self, summary: Mapping[str, Any], path: Path, sha256: str) -> None:
+        self.name: str = str(summary["name"])
+        self.path: Path = path
+        self.sha256 = sha256
+        self.parameters: Mapping[str, float] = MappingProxyType(
+            {str(k): float(v) for k, v in summary["parameters"].items()})
+        self.unknown: tuple[str, ...] = tuple(summary["unknown"])
+        self.measured: tuple[str, ...] = tuple(summary["measured"])
+        self.inputs: tuple[str, ...] = tuple(summary["inputs"])
+        self.faults: tuple[str, ...] = tuple(summary["faults"])
+        self.levels: Mapping[str, tuple[str, ...]] = MappingProxyType(
+            {str(k): tuple(v) for k, v in summary["levels"].items()})
+        self.default_level: str = str(summary["default_level"])
+        self._full: Model | None = None
+
+    @property
+    def known(self) -> tuple[str, ...]:
+        return self.measured + self.inputs
+
+    @property
+    def signals(self) -> tuple[str, ...]:
+        return self.unknown + self.measured + self.inputs
+
+    @property
+    def source(self) -> str:
+        return str(self.path)
+
+    def full(self) -> Model:
+        """The parsed model (imports sympy)."""
+        if self._full is None:
+            from spacecraft_fdi.model.loader import load_model
+
+            m = load_model(self.path)
+            if _file_sha256(self.path) != self.sha256:
+                raise ResidualError(f"{self.path}: the model file changed while in use; "
+                                    "restart to use the new model")
+            self._full = m
+        return self._full
+
+    def __getattr__(self, name: str) -> Any:
+        if name.startswith("__"):
+            raise AttributeError(name)
+        return getattr(self.full(), name)
+
+    def __repr__(self) -> str:
+        return f"CachedModel({self.name!r}, {str(self.path)!r})"
+
+
+def _file_sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _summary(model: Model) -> dict[str, Any]:
+    return {"name": model.name, "parameters": dict(model.parameters),
+            "unknown": list(model.unknown), "measured": list(model.measured),
+            "inputs": list(model.inputs), "faults": list(model.faults),
+            "levels": {k: list(v) for k, v in model.levels.items()},
+            "default_level": model.default_level}
+
+
+def load_model_cached(path: str | Path | None = None) -> Model:
+    """:func:`~spacecraft_fdi.model.loader.load_model`, or a :class:`CachedModel` when the
+    cache holds a summary of a file with these exact bytes (the file was parsed and validated
+    before).
+
+    Raises:
+        ModelError: as ``load_model`` (a file that cannot be read is parsed, which says why).
+    """
+    from spacecraft_fdi.resources import packaged_model_path
+
+    file = packaged_model_path() if path is None else Path(path)
+    try:
+        sha = _file_sha256(file)
+    except OSError:
+        sha = None
+    key = {"model_sha256": sha, **_versions()}
+    if sha is not None:
+        hit = _read("model", key)
+        if hit is not None:
+            try:
+                return cast("Model", CachedModel(hit["summary"], file, sha))
+            except (KeyError, TypeError, ValueError, AttributeError):
+                _refuse(cache_dir() / f"model-{_digest(key)}{_SUFFIX}")  # type: ignore[operator]
+    from spacecraft_fdi.model.loader import load_model
+
+    model = load_model(file)
+    if sha is not None:
+        _write("model", key, {"summary": _summary(model)})
+    return model
+
+
+def model_sha256(model: Model) -> str | None:
+    """SHA-256 of the file ``model`` was loaded from (``None``: built in memory, or a
+    restricted model, which the cache does not key)."""
+    if isinstance(model, CachedModel):
+        return model.sha256
+    if model.path is None or model.level != "full":
+        return None
+    try:
+        return _file_sha256(Path(model.path))
+    except OSError:
+        return None
+
+
+# -- the derivation -----------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Derived:
+    """Everything ``build_pipeline`` derives from the model and the ARRs.
+
+    Attributes:
+        model: The model (a :class:`CachedModel` when it came from the cache).
+        residuals: The generated residuals (on a cache hit a lazy sequence that derives them,
+            with sympy, on first access: the report and calibration read them, the core not).
+        bank: The compiled residual bank.
+        signature: Residual id -> faults it responds to (sensor hypotheses included).
+        sensitivity: (residual id, fault) -> sensitivity class.
+        faults: The faults of the signature columns, model faults first.
+        sensor_residuals: Sensor hypothesis -> per residual its rewritten form or ``None``
+            (lazy on a cache hit, like ``residuals``).
+        response: Estimator fault responses: residual id -> fault -> (class, coefficient).
+        cache: ``hit``, ``miss`` (derived and stored) or ``off`` (derived, not stored).
+    """
+
+    model: Model
+    residuals: Sequence[Residual]
+    bank: ResidualBank
+    signature: dict[str, tuple[str, ...]]
+    sensitivity: dict[tuple[str, str], str]
+    faults: tuple[str, ...]
+    sensor_residuals: Mapping[str, Sequence[Any]]
+    response: dict[str, dict[str, tuple[str, float]]]
+    known: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    cache: str = "off"
+
+
+class _LazyResiduals(Sequence["Residual"]):
+    """The residuals of a cached derivation, generated (sympy) on first access."""
+
+    def __init__(self, model: Model, arrs: Sequence[Arr]) -> None:
+        self._model = model
+        self._arrs = tuple(arrs)
+        self._items: tuple[Residual, ...] | None = None
+
+    def _load(self) -> tuple[Residual, ...]:
+        if self._items is None:
+            from spacecraft_fdi.residuals.generate import generate_residuals
+
+            full = self._model.full() if isinstance(self._model, CachedModel) else self._model
+            self._items = generate_residuals(full, self._arrs)
+        return self._items
+
+    def __len__(self) -> int:
+        return len(self._arrs)
+
+    def __getitem__(self, i: Any) -> Any:
+        return self._load()[i]
+
+    def __iter__(self) -> Iterator[Residual]:
+        return iter(self._load())
+
+
+class _LazySensor(Mapping[str, Sequence[Any]]):
+    """Sensor hypothesis -> rewritten residuals, derived (sympy) on first item access."""
+
+    def __init__(self, names: Sequence[str], residuals: _LazyResiduals, arrs: Sequence[Arr],
+                 signature: Mapping[str, Sequence[str]], units: Sequence[tuple[str, str]]
+                 ) -> None:
+        self._names = tuple(names)
+        self._args = (residuals, tuple(arrs), signature, tuple(units))
+        self._items: dict[str, Sequence[Any]] | None = None
+
+    def __getitem__(self, key: str) -> Sequence[Any]:
+        if key not in self._names:
+            raise KeyError(key)
+        if self._items is None:
+            residuals, arrs, signature, units = self._args
+            model = residuals._model
+            full = model.full() if isinstance(model, CachedModel) else model
+            # the signature without the hypotheses, as when they were first derived
+            base = {a: tuple(f for f in fs if f in full.faults) for a, fs in signature.items()}
+            sensor = _sensor_hypotheses(full, arrs, tuple(residuals), base, units)
+            self._items = {p: shifted for p, (_f, _s, shifted) in sensor.items()}
+        return self._items[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._names)
+
+    def __len__(self) -> int:
+        return len(self._names)
+
+
+def _sensor_hypotheses(model: Model, arrs: Sequence[Arr], residuals: Sequence[Residual],
+                       signature: Mapping[str, Sequence[str]],
+                       units: Sequence[tuple[str, str]]) -> dict[str, Any]:
+    from spacecraft_fdi.fdi import pipeline
+
+    return pipeline.sensor_hypotheses(model, arrs, residuals, signature, units)
+
+
+def _arr_key(arrs: Sequence[Arr]) -> list[Any]:
+    return [[a.id, list(a.equations), list(a.faults)] for a in arrs]
+
+
+def _check_streams(model: Model, known: Mapping[str, Sequence[str]], carried: set[str],
+                   where: str) -> None:
+    for rid, names in known.items():
+        missing = [s for s in names if s not in carried]
+        if missing:
+            raise ConfigError(f"{model.source}: residual {rid} reads {missing}, which no stream "
+                              f"of {where} carries")
+
+
+def derive_residuals(model: Model, arrs: Sequence[Arr], *, rate_hz: float, spec: FilterSpec,
+                     carried: Sequence[str], units: Sequence[tuple[str, str]],
+                     streams_source: str = "the interface") -> Derived:
+    """Everything ``build_pipeline`` derives with sympy, from the cache when it holds it.
+
+    Args:
+        model: The model (:func:`load_model_cached` or a parsed one).
+        arrs: The ARRs, in order.
+        rate_hz: Evaluation rate (Hz).
+        spec: Filter settings.
+        carried: Model signals the streams carry (every residual's known signals must be).
+        units: The interface's units as (fault, measured signal), for the sensor hypotheses.
+        streams_source: The interface's name, for the error message.
+
+    Raises:
+        ConfigError: a residual reads a signal no stream carries.
+        ResidualError: as generation/compilation.
+    """
+    arrs = tuple(arrs)
+    sha = model_sha256(model)
+    key: dict[str, Any] | None = None
+    if sha is not None:
+        key = {"model_sha256": sha, "arrs": _arr_key(arrs), "rate_hz": float(rate_hz),
+               "spec": [spec.cutoff_hz, spec.leak_time_s, spec.warmup_factor, spec.order],
+               "units": [list(u) for u in units], **_versions()}
+        hit = _read("residuals", key)
+        if hit is not None:
+            try:
+                d = _from_payload(hit, model, arrs, units)
+            except (KeyError, TypeError, ValueError, IndexError, ResidualError):
+                d = None
+                _refuse(cache_dir() / f"residuals-{_digest(key)}{_SUFFIX}")  # type: ignore[operator]
+            if d is not None:
+                STATS.hits += 1
+                STATS.last = "hit"
+                _check_streams(model, d.known, set(carried), streams_source)
+                return d
+        STATS.misses += 1
+    full = model.full() if isinstance(model, CachedModel) else model
+    d = _derive(full, arrs, rate_hz=rate_hz, spec=spec, carried=set(carried), units=units,
+                streams_source=streams_source)
+    stored = key is not None and _write("residuals", key, _to_payload(d))
+    STATS.last = "miss" if stored else "off"
+    return Derived(model=model, residuals=d.residuals, bank=d.bank, signature=d.signature,
+                   sensitivity=d.sensitivity, faults=d.faults,
+                   sensor_residuals=d.sensor_residuals, response=d.response, known=d.known,
+                   cache=STATS.last)
+
+
+def _derive(model: Model, arrs: tuple[Arr, ...], *, rate_hz: float, spec: FilterSpec,
+            carried: set[str], units: Sequence[tuple[str, str]], streams_source: str
+            ) -> Derived:
+    """The derivation itself (sympy), as ``build_pipeline`` did it inline."""
+    from spacecraft_fdi.detection.isolation import fault_sensitivity
+    from spacecraft_fdi.residuals.compile import compile_residuals
+    from spacecraft_fdi.residuals.generate import generate_residuals
+
+    residuals = generate_residuals(model, arrs)
+    known = {r.id: tuple(r.known) for r in residuals}
+    _check_streams(model, known, carried, streams_source)
+    bank = compile_residuals(residuals, model.parameters, rate_hz=rate_hz, spec=spec,
+                             held_inputs=model.inputs)
+    signature: dict[str, tuple[str, ...]] = {}
+    sensitivity: dict[tuple[str, str], str] = {}
+    for a, r in zip(arrs, residuals, strict=True):
+        # The signature is what the generated residual really responds to: for a non-minimal
+        # equation set the cheapest residual may use a subset (and miss some of a.faults).
+        fs = []
+        for f in model.faults:
+            cls = fault_sensitivity(r, f, faults=model.faults, parameters=model.parameters)
+            if cls != "none":
+                fs.append(f)
+                sensitivity[(a.id, f)] = cls
+        signature[a.id] = tuple(fs)
+    sensor = _sensor_hypotheses(model, arrs, residuals, signature, units)
+    sensor_residuals = {p: shifted for p, (_f, _s, shifted) in sensor.items()}
+    for pseudo, (_fault, _signal, shifted) in sensor.items():
+        for a, fr in zip(arrs, shifted, strict=True):
+            if fr is None:
+                continue
+            cls = fault_sensitivity(fr, pseudo, faults=(pseudo,), parameters=model.parameters)
+            if cls != "none":
+                signature[a.id] = signature[a.id] + (pseudo,)
+                sensitivity[(a.id, pseudo)] = cls
+    faults = tuple(f for f in (*model.faults, *sensor)
+                   if any(f in fs for fs in signature.values()))
+    response = estimator_responses(model, arrs, residuals, faults, sensitivity,
+                                   sensor_residuals)
+    return Derived(model=model, residuals=residuals, bank=bank, signature=signature,
+                   sensitivity=sensitivity, faults=faults, sensor_residuals=sensor_residuals,
+                   response=response, known=known)
+
+
+def estimator_responses(model: Model, arrs: Sequence[Arr], residuals: Sequence[Residual],
+                        faults: Sequence[str], sensitivity: Mapping[tuple[str, str], str],
+                        sensor_residuals: Mapping[str, Sequence[Any]]
+                        ) -> dict[str, dict[str, tuple[str, float]]]:
+    """Residual id -> fault -> (class, coefficient) for the fault-size estimator
+    (``fdi/estimation.py``): the direct or derivative responses (``Pipeline.make_estimator``)."""
+    from spacecraft_fdi.fdi.estimation import fault_coefficients
+
+    params = dict(model.parameters)
+    resp: dict[str, dict[str, tuple[str, float]]] = {}
+    for i, (a, r) in enumerate(zip(arrs, residuals, strict=True)):
+        for f in faults:
+            cls = sensitivity.get((a.id, f))
+            if cls not in ("direct", "derivative"):
+                continue
+            if f in sensor_residuals:
+                c = fault_coefficients(sensor_residuals[f][i], f, faults=(f,),
+                                       parameters=params, cls=cls)
+            else:
+                c = fault_coefficients(r, f, faults=model.faults, parameters=params, cls=cls)
+            if c is not None:
+                resp.setdefault(a.id, {})[f] = (cls, c)
+    return resp
+
+
+def _to_payload(d: Derived) -> dict[str, Any]:
+    return {
+        "known": {k: list(v) for k, v in d.known.items()},
+        "bank": d.bank.to_state(),
+        "signature": {k: list(v) for k, v in d.signature.items()},
+        "sensitivity": [[r, f, c] for (r, f), c in d.sensitivity.items()],
+        "faults": list(d.faults),
+        "sensor": list(d.sensor_residuals),
+        "response": {r: {f: [cls, float(c)] for f, (cls, c) in fs.items()}
+                     for r, fs in d.response.items()},
+    }
+
+
+def _from_payload(p: Mapping[str, Any], model: Model, arrs: tuple[Arr, ...],
+                  units: Sequence[tuple[str, str]]) -> Derived:
+    bank = ResidualBank.from_state(p["bank"])
+    if bank.ids != tuple(a.id for a in arrs):
+        raise ValueError("residual ids differ from the ARRs")
+    signature = {str(k): tuple(str(f) for f in v) for k, v in p["signature"].items()}
+    sensitivity = {(str(r), str(f)): str(c) for r, f, c in p["sensitivity"]}
+    response = {str(r): {str(f): (str(cls), float(c)) for f, (cls, c) in fs.items()}
+                for r, fs in p["response"].items()}
+    residuals = _LazyResiduals(model, arrs)
+    sensor = _LazySensor([str(s) for s in p["sensor"]], residuals, arrs, signature, units)
+    known = {str(k): tuple(str(s) for s in v) for k, v in p["known"].items()}
+    return Derived(model=model, residuals=residuals, bank=bank, signature=signature,
+                   sensitivity=sensitivity, faults=tuple(str(f) for f in p["faults"]),
+                   sensor_residuals=sensor, response=response, known=known, cache="hit")
+
+
+__all__ = [
+    "ENV_VAR",
+    "GENERATOR_VERSION",
+    "STATS",
+    "CacheStats",
+    "CacheWarning",
+    "CachedModel",
+    "Derived",
+    "cache_dir",
+    "cache_info",
+    "cached_values",
+    "clear_cache",
+    "derive_residuals",
+    "estimator_responses",
+    "load_model_cached",
+    "model_sha256",
+]
