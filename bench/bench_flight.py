@@ -27,8 +27,8 @@ from results import write_section
 
 from spacecraft_fdi.fdi import FdiConfig
 from spacecraft_fdi.fdi.batch import run_batch
-from spacecraft_fdi.fdi.replay import summarize
 from spacecraft_fdi.fdi.pipeline import build_pipeline
+from spacecraft_fdi.fdi.replay import summarize
 from spacecraft_fdi.sim import load_sim_config
 from spacecraft_fdi.sim.scenario import load_scenario, scenario_from_dict
 from spacecraft_fdi.sim.simulator import simulate

@@ -30,8 +30,8 @@ from spacecraft_fdi.bag.samples import read_bag_checked, read_bag_samples
 from spacecraft_fdi.fdi import FdiConfig
 from spacecraft_fdi.fdi.batch import run_batch
 from spacecraft_fdi.fdi.calibration import simulate_streams
-from spacecraft_fdi.fdi.replay import replay_samples, summarize
 from spacecraft_fdi.fdi.pipeline import build_pipeline, resolve_arrs
+from spacecraft_fdi.fdi.replay import replay_samples, summarize
 from spacecraft_fdi.resources import config_path
 
 HEADING = "## bench/bench_replay.py: replay throughput and diagnosis"

@@ -190,6 +190,11 @@ def main() -> None:
         n = args.repeat if state == "warm" else 1
         rep[state] = [timed(replay, envs[state], state) for _ in range(n)]
         print(f"replay {state}: " + ", ".join(f"{t:.2f}" for t in rep[state]) + " s")
+    # the vectorised engine (same states and candidates; residuals within 1e-9 relative, not
+    # bit for bit: hence not the default), warm cache
+    rep["batch"] = [timed([*replay, "--engine", "batch"], envs["warm"], "warm, --engine batch")
+                    for _ in range(args.repeat)]
+    print("replay warm --engine batch: " + ", ".join(f"{t:.2f}" for t in rep["batch"]) + " s")
     subprocess.run(["rm", "-rf", str(cache)], check=True)
 
     bench = Bench()
@@ -246,6 +251,7 @@ def _section(args, rep, start, mem, lat, imports, tick) -> str:
         f" | {med(start['warm']):.2f} | <= 1.5 | {ok(med(start['warm']) <= 1.5)} |",
         f"| `replay` of case3 (2000 s) end to end (s) | {rep['off'][0]:.2f} | "
         f"{rep['cold'][0]:.2f} | {med(rep['warm']):.2f} | <= 2 | {ok(med(rep['warm']) <= 2)} |",
+        f"| the same, `--engine batch` (s) | | | {med(rep['batch']):.2f} | | |",
         f"| fdi_node VmRSS after ready (MB) | {mem['off']['VmRSS']:.0f} | "
         f"{mem['cold']['VmRSS']:.0f} | {mem['warm']['VmRSS']:.0f} | <= 100 | "
         f"{ok(mem['warm']['VmRSS'] <= 100)} |",
@@ -271,8 +277,11 @@ def _section(args, rep, start, mem, lat, imports, tick) -> str:
         "",
         f"The core's share: an in-process `FdiCore.ingest` that completes a tick (case3, "
         f"packaged configuration, no ROS) takes {tick[0]:.0f} us median, {tick[1]:.0f} us p99; "
-        "the rest of the node's addition is rclpy (callbacks, serialising and publishing the "
-        "output messages).",
+        "the rest of the node's addition is rclpy (four input callbacks per tick through the "
+        "executor, serialising and publishing the output messages). The node decodes inputs "
+        "from their raw CDR (the replay's fast path, no message objects) and, without a log, "
+        "builds `/fdi/isolation`, `/fdi/states`, `/fdi/residuals` only for subscribed topics "
+        "(this benchmark subscribes to flags, isolation and diagnostics; docs/ros.md).",
         "",
         "Cumulative import time of `spacecraft_fdi.ros.fdi_node`'s largest imports, warm "
         "(`python -X importtime`, ms): " + ", ".join(f"{n} {ms:.0f}" for n, ms in imports) + ".",

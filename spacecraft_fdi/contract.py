@@ -404,12 +404,12 @@ class FdiOutput:
         stamp_s: Tick time (s, same clock as the message stamps).
         residuals: Residual values in ``FdiCore.residual_ids`` order (NaN when INVALID/STALE).
         thresholds: Thresholds, same order.
-        states: Per-residual state (:data:`STATES`).
+        states: Per-residual :class:`ResidualState`.
         fired: Ids of the residuals in FAULT now.
         candidates: Isolation: groups of candidate faults (each sorted; empty when nothing fired).
         support: Candidate fault -> fired residuals it explains.
-        stream_status: Stream -> ``OK`` / ``STALE`` / ``INVALID``.
-        component_status: Component (gyro1..wheel3) -> :data:`COMPONENT_STATES`.
+        stream_status: Stream (of the interface) -> :class:`StreamState`.
+        component_status: Component (of the interface) -> :class:`ComponentState`.
     """
 
     stamp_s: float

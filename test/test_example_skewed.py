@@ -6,7 +6,9 @@ Fault Diagnosis Toolbox), and the packaged selection is what ``select`` computes
 from __future__ import annotations
 
 import copy
+import json
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -23,12 +25,13 @@ from spacecraft_fdi.analysis.structural import (
     mso_arrs,
     structure_of,
 )
-from spacecraft_fdi.errors import InterfaceError
+from spacecraft_fdi.errors import InterfaceError, SelectionError
 from spacecraft_fdi.interface import load_interface
 from spacecraft_fdi.model import load_model, model_from_dict
 from spacecraft_fdi.model.expr import der
 from spacecraft_fdi.resources import config_path
 from spacecraft_fdi.selection import load_selection, select_arrs
+from spacecraft_fdi.selection.sensitivity import StrongSensitivity, strong_sensitivity
 
 MODEL = config_path("models", "skewed_gyros.yaml")
 INTERFACE = config_path("interfaces", "skewed_gyros.yaml")
@@ -192,13 +195,71 @@ def test_the_fourth_gyro_is_what_isolates_without_dynamics():
         assert analyze(m, mode="structural", level="gyros").arrs == ()
 
 
+# The strong-sensitivity signature of all 168 MSOs (what `select --criterion strong` generates
+# 168 residuals for, ~150 s), stored so that the re-selection below takes a second; a sample of
+# its rows is regenerated in every run (test_the_stored_signature_matches_fresh_residuals), all
+# of them with SPACECRAFT_FDI_FULL_SELECTION=1 (which also prints the file to store when the
+# residual generator changes).
+STRONG = Path(__file__).resolve().parent / "data" / "skewed_gyros_strong.json"
+FULL = os.environ.get("SPACECRAFT_FDI_FULL_SELECTION") == "1"
+
+
 @pytest.fixture(scope="module")
-def fresh_selection(model):
-    result = analyze(model, mode="structural", causality="mixed")
-    return result, select_arrs(result.arrs, result.faults, criterion="strong", model=model)
+def structural(model):
+    return analyze(model, mode="structural", causality="mixed")
 
 
-@pytest.mark.slow
+@pytest.fixture(scope="module")
+def stored_sensitivity():
+    return StrongSensitivity.from_dict(json.loads(STRONG.read_text(encoding="utf-8")))
+
+
+@pytest.fixture(scope="module")
+def fresh_selection(model, structural, stored_sensitivity):
+    """``select --criterion strong`` re-run (same ILP) on the stored signature; a generous time
+    limit so that a loaded machine cannot turn the proven optimum into a time-out."""
+    return structural, select_arrs(structural.arrs, structural.faults, criterion="strong",
+                                   model=model, sensitivity=stored_sensitivity,
+                                   time_limit_s=120.0)
+
+
+def _same_signature(fresh, stored, ids):
+    rows = {a: i for i, a in enumerate(stored.ids)}
+    for i, a in enumerate(fresh.ids):
+        assert a in rows, f"{a}: usable now, unusable in {STRONG.name}"
+        assert fresh.s[i].tolist() == stored.s[rows[a]].tolist(), a
+        assert fresh.g[i].tolist() == stored.g[rows[a]].tolist(), a
+    assert {k: v for k, v in fresh.classes.items() if k[0] in ids} == \
+        {k: v for k, v in stored.classes.items() if k[0] in ids}
+    assert set(fresh.unusable) == {a for a in stored.unusable if a in ids}
+
+
+def test_the_stored_signature_matches_fresh_residuals(model, structural, stored_sensitivity):
+    """The selected MSOs, the pure parity relation and two unusable MSOs regenerated now."""
+    assert stored_sensitivity.faults == structural.faults
+    assert {*stored_sensitivity.ids, *stored_sensitivity.unusable} == \
+        {a.id for a in structural.arrs}
+    ids = {*SELECTED, "MSO1", *sorted(stored_sensitivity.unusable)[:2]}
+    sample = [a for a in structural.arrs if a.id in ids]
+    fresh = strong_sensitivity(model, sample, structural.faults)
+    _same_signature(fresh, stored_sensitivity, ids)
+
+
+@pytest.mark.skipif(not FULL, reason="regenerates all 168 residuals (~150 s): set "
+                    "SPACECRAFT_FDI_FULL_SELECTION=1")
+def test_the_stored_signature_is_current_for_every_mso(model, structural, stored_sensitivity):
+    fresh = strong_sensitivity(model, structural.arrs, structural.faults)
+    print(json.dumps({"note": json.loads(STRONG.read_text(encoding="utf-8"))["note"],
+                      **fresh.to_dict()}, separators=(",", ":")))
+    _same_signature(fresh, stored_sensitivity, {a.id for a in structural.arrs})
+
+
+def test_a_stored_signature_of_other_arrs_is_refused(model, structural, stored_sensitivity):
+    with pytest.raises(SelectionError, match="the given sensitivity is for other ARRs"):
+        select_arrs(structural.arrs[:20], structural.faults, criterion="strong", model=model,
+                    sensitivity=stored_sensitivity)
+
+
 def test_packaged_selection_equals_a_fresh_select(fresh_selection):
     result, sel = fresh_selection
     packaged = load_selection(SELECTION)
@@ -212,7 +273,6 @@ def test_packaged_selection_equals_a_fresh_select(fresh_selection):
             (fresh.equations, fresh.faults, fresh.known)
 
 
-@pytest.mark.slow
 def test_selection_keeps_every_gyro_isolable(fresh_selection):
     _, sel = fresh_selection
     assert sel.optimal and sel.count == 9 and sel.total == 137 and len(sel.unusable) == 31

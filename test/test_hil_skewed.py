@@ -30,7 +30,14 @@ from typing import Any
 
 import pytest
 from conftest import ROOT
-from hil_tools import Listener, NodeProcess, fdi_node_args, kill_quietly, log_isolation, wait_matched
+from hil_tools import (
+    Listener,
+    NodeProcess,
+    fdi_node_args,
+    kill_quietly,
+    log_isolation,
+    wait_matched,
+)
 
 pytestmark = pytest.mark.ros
 
@@ -135,8 +142,10 @@ def test_node_isolates_the_injected_unit_and_its_log_replays_to_its_outputs(
         "input_timeout_s": 2.0}), env=ros_env, log=tmp_path / "fdi.log")
     last_s = float(streams["gyro_bus"][0][-1]) * 1e-9
     try:
-        # every input publisher matched by the node's subscriptions, /clock included
-        wait_matched(listener, hw.publishers(), 90.0, what="fdi_node to subscribe the inputs")
+        # every input publisher matched by the node's subscriptions (/clock included), and the
+        # node's outputs by the listener's, before the first sample
+        wait_matched(listener, [*hw.publishers(), *listener.subs], 90.0,
+                     what="fdi_node to match the inputs and the listener")
         hw.play(listener, streams)
         listener.spin_until(
             lambda: bool(listener.isolation)
@@ -189,7 +198,11 @@ def test_node_isolates_the_injected_unit_and_its_log_replays_to_its_outputs(
     _replay_log(log, results)
     logged = [r for r in log_isolation(log) if r["stamp"] <= last_s + 1e-9]
     replayed = log_isolation(results)
-    assert logged == live
+    # what the listener received is what the node logged (a KEEP_LAST output queue may drop
+    # a record under load: the log is the node's complete output)
+    by_stamp = {r["stamp"]: r for r in logged}
+    assert all(by_stamp.get(r["stamp"]) == r for r in live), f"{case}: live != logged"
+    print(f"{case}: {len(live)} of {len(logged)} logged isolation records received live")
     assert replayed[:len(logged)] == logged
     node_res = _residuals(log)[:len(logged)]
     rep_res = _residuals(results)[:len(logged)]

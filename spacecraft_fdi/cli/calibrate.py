@@ -23,7 +23,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="nominal MCAP bags (files or rosbag2 directories)")
     add_core_options(p, thresholds=False)
     p.add_argument("--simulate", default=None, metavar="SCENARIO",
-                   help="also simulate this scenario in-process (e.g. nominal)")
+                   help="also simulate this scenario in-process (e.g. nominal; with --model "
+                   "another than the packaged probe: the model-driven simulator, a model "
+                   "scenario file or a name in scenarios/NAME/ beside the model)")
     p.add_argument("--seeds", default="101,102,103,104,105", metavar="N,N,...",
                    help="seeds for --simulate (default 101..105)")
     p.add_argument("--duration", type=float, default=None, metavar="S",

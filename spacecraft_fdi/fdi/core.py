@@ -40,7 +40,7 @@ from __future__ import annotations
 import math
 import numbers
 from collections import deque
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any
 
@@ -191,11 +191,8 @@ class FdiCore:
         # dropped axis inside a stream that still arrives) names its unit like a monitor
         self._nodata = {m.signal: 0 for m in pipe.monitor_settings}
         self._nodata_limit = {m.signal: m.frozen_samples for m in pipe.monitor_settings}
-        self._mon_index: dict[str, list[tuple[int, str]]] = {}
-        if self._monitors is not None:
-            for sig in self._monitors.signals:
-                st, pos = iface.locate(sig)
-                self._mon_index.setdefault(st, []).append((pos, sig))
+        self._mon_index: dict[str, list[tuple[int, str, Callable[[float], str]]]] = {}
+        self._index_monitors()
         self._limits = {s: pipe.limits_of(s) for s in table}
 
     # -- public API -------------------------------------------------------------------------
@@ -305,6 +302,7 @@ class FdiCore:
         self._next_tick = None
         self._runner = self._pipe.bank.stream()
         self._monitors = self._pipe.make_monitors()
+        self._index_monitors()
         self._nodata = dict.fromkeys(self._nodata, 0)
         n = len(self._held_list)
         self._held_list = [0.0] * n
@@ -391,6 +389,16 @@ class FdiCore:
             estimates=prev.estimates if prev is not None else {})]
 
     # -- internals --------------------------------------------------------------------------
+    def _index_monitors(self) -> None:
+        """Stream -> ``(position, signal, the channel monitor's update)`` of its monitored
+        channels: the per-sample call goes straight to the channel's monitor (hot path)."""
+        index: dict[str, list[tuple[int, str, Callable[[float], str]]]] = {}
+        if self._monitors is not None:
+            for sig in self._monitors.signals:
+                st, pos = self.interface.locate(sig)
+                index.setdefault(st, []).append((pos, sig, self._monitors.monitor(sig).update))
+        self._mon_index = index
+
     def _init_clock(self) -> None:
         if self._next_tick is None:
             firsts = [b.first_ns for b in self._wm if b.first_ns is not None] or [
@@ -447,16 +455,16 @@ class FdiCore:
                 if chans and mons is not None:
                     raw = buf.current[4]
                     runs = self._nodata
-                    for pos, sig in chans:
+                    for pos, sig, update in chans:
                         v = raw[pos]
-                        mons.update(sig, v)
+                        update(v)
                         runs[sig] = 0 if math.isfinite(v) else runs[sig] + 1
             cur = buf.current
             if cur is None or tick_ns - cur[0] > stale_ns:
                 stream_status[name] = StreamState.STALE
                 values[name] = None
                 if chans and mons is not None:
-                    for _pos, sig in chans:
+                    for _pos, sig, _update in chans:
                         mons.reset(sig)
                 continue
             mode = USE

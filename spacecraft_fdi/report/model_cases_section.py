@@ -95,6 +95,28 @@ def run_model_case(model: Model, scenario: str | Path, *, seed: int | None = Non
     return summary
 
 
+def _selection_table(doc: Document, config: Any) -> dict[str, Any]:
+    """The online selection (the file beside the model) with each residual's threshold."""
+    from spacecraft_fdi.detection.thresholds import load_thresholds
+    from spacecraft_fdi.selection import load_selection
+
+    sel = load_selection(config.selection)
+    thr = {frozenset(e.equations): e for e in load_thresholds(config.thresholds).entries}
+    doc.paragraph(
+        f"Online selection `{config.selection}` ({sel.mode} mode, {sel.causality} causality, "
+        f"criterion {sel.criterion}, {len(sel.arrs)} residuals; what `fdi_node -p model:=` "
+        f"and `replay --model` evaluate) and the thresholds calibrated for it:")
+    rows = []
+    for a in sel.arrs:
+        e = thr.get(frozenset(a.equations))
+        rows.append([a.id, " ".join(a.equations), " ".join(a.faults),
+                     "—" if e is None else f"{e.threshold:.3g}",
+                     "—" if e is None else f"{e.nominal_sigma:.3g}"])
+    doc.table(["residual", "equations", "faults", "threshold", "nominal σ"], rows)
+    return {"file": str(config.selection), "arrs": [a.id for a in sel.arrs],
+            "thresholds": str(config.thresholds)}
+
+
 def _verdict(summary: dict[str, Any]) -> str:
     expected = sorted({f["fault"] for f in summary["injected"]})
     if not expected:
@@ -127,6 +149,7 @@ def section_model_cases(doc: Document, model: Model, cases: Sequence[str], *,
                             f"(spacecraft-fdi calibrate --model {model.path} --simulate "
                             f"{NOMINAL} --out FILE)")
     t0 = time.perf_counter()
+    selection = _selection_table(doc, config)
     doc.paragraph(
         f"Model-driven simulator on the scenarios of `{scenario_dir(model.path)}`, each "
         f"replayed through the same core as `fdi_node` with the selection "
@@ -171,7 +194,7 @@ def section_model_cases(doc: Document, model: Model, cases: Sequence[str], *,
                            f"{n['first_alarm_time']:.1f} s" for n in alarms) + ")."))
     wall = time.perf_counter() - t0
     doc.paragraph(f"{len(runs) + len(nominal)} runs simulated and replayed in {wall:.1f} s.")
-    return {"cases": runs, "nominal": nominal, "selection": str(config.selection),
+    return {"cases": runs, "nominal": nominal, "selection": selection,
             "thresholds": str(config.thresholds),
             "verdicts": {k: _verdict(v) for k, v in runs.items()}, "time_s": round(wall, 3)}
 

@@ -536,6 +536,8 @@ class ResidualStream:
         self.warm_list = [False] * len(bank.ids)
         self._adt = bank.ad.T.copy()
         self._bd = bank.bd.copy()[None, :]
+        self._hd_col = bank.half_delay[:, None]     # per-tick constants of step()
+        self._zero_col = np.zeros((ns, 1))
         self.warm = np.zeros(len(bank.ids), dtype=bool)
         self.bounds: list[float] | None = None
         """Nonlinear-term bound of each residual at the last step (``None``: all linear)."""
@@ -564,10 +566,11 @@ class ResidualStream:
             self._prev = np.where(hd, u, 0.0)
             u = np.where(hd, self._run, u)
         self._x = self._x @ self._adt + u[:, None] * self._bd
-        self._since += self._started
+        if not self._all_warm:      # ticks since start only matter until every one is warm
+            self._since += self._started
         if self._any_half:
-            vals = np.where(b.half_delay[:, None],
-                            np.concatenate((self._x[:, 1:], np.zeros((len(u), 1))), axis=1),
+            vals = np.where(self._hd_col,
+                            np.concatenate((self._x[:, 1:], self._zero_col), axis=1),
                             self._x)
         else:
             vals = self._x.copy()

@@ -312,6 +312,34 @@ def _appearances(eq: Equation, x: str) -> tuple[bool, set[int]]:
     return plain, orders
 
 
+def _how(matching: Mapping[str, Equation]) -> dict[str, str] | None:
+    """How each matched equation computes its variable (solve / integrate), or None."""
+    how: dict[str, str] = {}
+    for x, e in matching.items():
+        plain, orders = _appearances(e, x)
+        if plain and not orders:
+            how[x] = "solve"
+        elif not plain and orders == {1}:
+            how[x] = "integrate"
+        else:
+            return None
+    return how
+
+
+def _finish(e_r: Equation, values: Mapping[str, sp.Expr], steps: list[Step],
+            allowed: set[str], params: frozenset[str]
+            ) -> tuple[list[Step], sp.Expr, bool] | None:
+    """Substitute the computed unknowns into ``e_r``: the residual, or None."""
+    resid = _substitute(e_r.residual, values, params)
+    if resid is None:
+        return None
+    resid, denom = _clear_denominator(resid, allowed)
+    names = {str(s) for s in resid.free_symbols}
+    if names - allowed - params:
+        return None
+    return steps, resid, denom
+
+
 def _build(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[str],
            allowed: set[str], params: frozenset[str], *, blocks: bool = False
            ) -> tuple[list[Step], sp.Expr, bool] | None:
@@ -324,15 +352,9 @@ def _build(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[str],
     if blocks:
         return _build_blocks(e_r, matching, xs, allowed, params)
 
-    how: dict[str, str] = {}
-    for x, e in matching.items():
-        plain, orders = _appearances(e, x)
-        if plain and not orders:
-            how[x] = "solve"
-        elif not plain and orders == {1}:
-            how[x] = "integrate"
-        else:
-            return None
+    how = _how(matching)
+    if how is None:
+        return None
     deps = {x: (matching[x].signals & set(xs)) - {x} for x in xs}
     order: list[str] = []
     done: set[str] = set()
@@ -361,14 +383,7 @@ def _build(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[str],
         value = sols[0]
         values[x] = value
         steps.append(Step(equation=e.id, variable=x, how=how[x], value=value))
-    resid = _substitute(e_r.residual, values, params)
-    if resid is None:
-        return None
-    resid, denom = _clear_denominator(resid, allowed)
-    names = {str(s) for s in resid.free_symbols}
-    if names - allowed - params:
-        return None
-    return steps, resid, denom
+    return _finish(e_r, values, steps, allowed, params)
 
 
 def _build_blocks(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[str],
@@ -380,15 +395,9 @@ def _build_blocks(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[
 
     from spacecraft_fdi.model.expr import der, integral
 
-    how: dict[str, str] = {}
-    for x, e in matching.items():
-        plain, orders = _appearances(e, x)
-        if plain and not orders:
-            how[x] = "solve"
-        elif not plain and orders == {1}:
-            how[x] = "integrate"
-        else:
-            return None
+    how = _how(matching)
+    if how is None:
+        return None
     graph = nx.DiGraph()
     graph.add_nodes_from(xs)
     for x in xs:
@@ -441,14 +450,7 @@ def _build_blocks(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[
             value = sols[0][sym].xreplace(back)
             values[x] = value
             steps.append(Step(equation=matching[x].id, variable=x, how="block", value=value))
-    resid = _substitute(e_r.residual, values, params)
-    if resid is None:
-        return None
-    resid, denom = _clear_denominator(resid, allowed)
-    names = {str(s) for s in resid.free_symbols}
-    if names - allowed - params:
-        return None
-    return steps, resid, denom
+    return _finish(e_r, values, steps, allowed, params)
 
 
 def _solve(body: sp.Expr, var: sp.Symbol) -> list[sp.Expr]:

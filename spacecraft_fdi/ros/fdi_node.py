@@ -79,7 +79,7 @@ try:
 except ImportError:  # pragma: no cover - layout of other rclpy versions
     RCLError = RuntimeError
 
-from spacecraft_fdi.bag.convert import StreamCodec, codecs
+from spacecraft_fdi.bag.convert import Decoded, StreamCodec, codecs
 from spacecraft_fdi.contract import FdiConfig, FdiOutput, Interface, StreamState
 from spacecraft_fdi.errors import BagError, ConfigError, FdiError
 from spacecraft_fdi.ros.outputs import (
@@ -108,6 +108,27 @@ CONFIG_PARAMS = ("eval_rate_hz", "max_staleness_s", "persistence_on", "persisten
                  "late_confirm_s", "sequential_tests", "monitors", "estimates",
                  "adaptive_thresholds")
 """Node parameters copied one to one into :class:`~spacecraft_fdi.fdi.core.FdiConfig` fields."""
+
+
+def fast_decoders(table: Mapping[str, StreamCodec]
+                  ) -> dict[str, Callable[[bytes], Decoded | None]]:
+    """Stream -> raw-CDR decoder for the installed message definition
+    (:meth:`~spacecraft_fdi.bag.convert.StreamCodec.cdr_decoder`, replay's fast path), for the
+    streams that have one. The subscriptions are raw: a buffer such a decoder takes gives the
+    same ``(stamp_ns, values)`` as ``deserialize_message`` + :meth:`StreamCodec.decode`
+    without building the message object (the input path's largest cost after the core); any
+    other buffer (another layout, a JointState with other names) takes the full decode."""
+    from spacecraft_fdi.bag.schema import ros2msg_schema
+
+    out: dict[str, Callable[[bytes], Decoded | None]] = {}
+    for stream, codec in table.items():
+        try:
+            dec = codec.cdr_decoder(codec.msgtype, ros2msg_schema(codec.msgtype))
+        except BagError:     # a .msg file not found: the full decode only
+            dec = None
+        if dec is not None:
+            out[stream] = dec
+    return out
 
 
 def make_config(values: Mapping[str, Any]) -> FdiConfig:
@@ -147,8 +168,7 @@ def node_interface(values: Mapping[str, Any]) -> Interface:
     from spacecraft_fdi.fdi.pipeline import interface_file
     from spacecraft_fdi.interface import load_interface
 
-    config = make_config({**values, **{k: values[k] for k in CONFIG_PARAMS}})
-    return load_interface(interface_file(config))
+    return load_interface(interface_file(make_config(values)))
 
 
 def rss_kib() -> int:
@@ -185,10 +205,12 @@ class FdiNode(LifecycleNode):
             # place for bad files), naming the file; the node itself starts
             self.interface_error = exc
         self.codecs: Mapping[str, StreamCodec] = {}
+        self._fast: Mapping[str, Callable[[bytes], Decoded | None]] = {}
         if self.interface is not None:
             self.values.update(declare_all(self, topic_params(self.interface)))
             refuse_unknown(self)
             self.codecs = codecs(self.interface)
+            self._fast = fast_decoders(self.codecs)
         else:
             refuse_unknown(self, skip_prefix="topics.")
         self.prefix = diag_prefix(self.get_fully_qualified_name())
@@ -509,9 +531,13 @@ class FdiNode(LifecycleNode):
 
     def _process(self, stream: str, msg_type: type, data: bytes, arrival_ns: int) -> None:
         topic = self.input_topics_resolved(stream)
+        fast = self._fast.get(stream)
+        got = fast(data) if fast is not None else None
         try:
-            msg = deserialize_message(data, msg_type)
-            ns, values = self.codecs[stream].decode(msg, topic=topic, receipt_ns=arrival_ns)
+            if got is None:     # no fast path, or a buffer it does not take: the full decode
+                got = self.codecs[stream].decode(deserialize_message(data, msg_type),
+                                                 topic=topic, receipt_ns=arrival_ns)
+            ns, values = got
             stamp_s = ns * 1e-9
         except (FdiError, ValueError, TypeError, IndexError, KeyError) as exc:
             self.counters["conversion_errors"] += 1
@@ -558,10 +584,16 @@ class FdiNode(LifecycleNode):
             self.counters["outputs"] += 1
             sent = []
             for key, msg in self.builder.iter_build(
-                    out, extra_diagnostics=lambda: (self._node_status(),)):
+                    out, extra_diagnostics=lambda: (self._node_status(),), wanted=self._wanted):
                 self._send(key, msg)
                 sent.append((key, msg))
             self._log_outputs(sent, self._now_ns())
+
+    def _wanted(self, key: str) -> bool:
+        """Whether to build this tick's ``key`` message: the MCAP log records every output
+        message, subscribed or not; without a log only a topic with a subscriber gets one (a
+        late subscriber gets every tick from the next one on; docs/ros.md)."""
+        return self.log is not None or self._pubs[key].get_subscription_count() > 0
 
     def _node_status(self) -> Any:
         from diagnostic_msgs.msg import DiagnosticStatus
@@ -580,10 +612,10 @@ class FdiNode(LifecycleNode):
         return node_status(counters, prefix=self.prefix)
 
     def _warn_on_new_counts(self) -> None:
-        stats = dict(self.core.stats)
+        # only the warning counters are compared (``samples`` changes on every message)
+        stats = {k: v for k, v in self.core.stats.items() if k in WARNING_COUNTERS}
         if stats != self._last_stats:
-            changed = {k: v for k, v in stats.items()
-                       if k in WARNING_COUNTERS and self._last_stats.get(k) != v and v}
+            changed = {k: v for k, v in stats.items() if self._last_stats.get(k) != v and v}
             self._last_stats = stats
             if changed:
                 self.get_logger().warning(f"input warnings (counts): {changed}",

@@ -348,18 +348,26 @@ class OutputBuilder:
 
     def iter_build(self, out: FdiOutput, *,
                    extra_diagnostics: Callable[[], Sequence[DiagnosticStatus]] | None = None,
+                   wanted: Callable[[str], bool] | None = None,
                    ) -> Iterator[tuple[str, Any]]:
         """Yield ``(key, message)`` for one tick lazily, latency-critical topics first
         (``flags``, ``isolation``, ``states``, ``residuals``, then ``diagnostics`` when due), so
         a publisher can send each one as soon as it is built.
 
         Keys are the fields of :class:`OutputTopics` (``thresholds`` is not per tick);
-        ``extra_diagnostics`` is called only when ``/diagnostics`` is due.
+        ``extra_diagnostics`` is called only when ``/diagnostics`` is due. ``wanted(key)``,
+        asked just before ``isolation``, ``states`` and ``residuals`` are built, false skips
+        that message (the node: no subscriber and no log); each is a function of this tick
+        alone, so skipping one changes nothing later. ``flags`` and ``diagnostics`` (whose
+        period state moves with every tick) are always built.
         """
         yield "flags", self.flags_msg(out.states)
-        yield "isolation", self.isolation_msg(out)
-        yield "states", self.states_msg(out.states)
-        yield "residuals", self.residuals_msg(out.residuals)
+        if wanted is None or wanted("isolation"):
+            yield "isolation", self.isolation_msg(out)
+        if wanted is None or wanted("states"):
+            yield "states", self.states_msg(out.states)
+        if wanted is None or wanted("residuals"):
+            yield "residuals", self.residuals_msg(out.residuals)
         if self.diagnostics_due(out):
             extra = extra_diagnostics() if extra_diagnostics is not None else ()
             yield "diagnostics", self.diagnostics_msg(out, extra=extra)

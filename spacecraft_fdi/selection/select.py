@@ -42,6 +42,7 @@ from spacecraft_fdi.selection.solvers import (
 
 if TYPE_CHECKING:
     from spacecraft_fdi.model.model import Model
+    from spacecraft_fdi.selection.sensitivity import StrongSensitivity
 
 SOLVERS: tuple[str, ...] = ("ilp", "bpso", "greedy")
 """Solver names: exact ILP (HiGHS), the paper's binary PSO, set-cover greedy."""
@@ -254,8 +255,8 @@ def check_strong(full: Mapping[str, Any], sub: Mapping[str, Any],
 
 def select_arrs(arrs: Sequence[Arr], faults: Sequence[str], *, solver: str = "ilp",
                 criterion: str = "directional", model: Model | None = None, seed: int = 0,
-                time_limit_s: float = 10.0, bpso: BpsoParams | None = None
-                ) -> SelectionResult:
+                time_limit_s: float = 10.0, bpso: BpsoParams | None = None,
+                sensitivity: StrongSensitivity | None = None) -> SelectionResult:
     """Select the fewest ARRs with the same detectability and isolability as ``arrs``.
 
     Args:
@@ -277,6 +278,9 @@ def select_arrs(arrs: Sequence[Arr], faults: Sequence[str], *, solver: str = "il
         seed: BPSO random seed.
         time_limit_s: Solver time limit, s (ILP: HiGHS; BPSO: stops iterating).
         bpso: BPSO parameters (default :class:`BpsoParams`).
+        sensitivity: ``"strong"`` only: the strong-sensitivity matrix of ``arrs`` computed
+            before (:func:`~spacecraft_fdi.selection.sensitivity.strong_sensitivity` of the
+            same model, ARRs and faults), instead of generating every residual again.
 
     Ties (equal counts) go to the lowest ARR ids in natural order (``ARR2 < ARR10``): the ILP
     minimises the rank sum among minimum-count selections; greedy and the repairs prefer
@@ -311,7 +315,16 @@ def select_arrs(arrs: Sequence[Arr], faults: Sequence[str], *, solver: str = "il
                 "strong-sensitivity matrix is read from the residuals generated from it)")
         from spacecraft_fdi.selection.sensitivity import strong_sensitivity
 
-        sens = strong_sensitivity(model, arrs, faults)
+        if sensitivity is not None and (
+                sensitivity.faults != faults
+                or {*sensitivity.ids, *sensitivity.unusable} != {a_.id for a_ in arrs}):
+            raise SelectionError(
+                "select_arrs: the given sensitivity is for other ARRs or faults (it has "
+                f"{len(sensitivity.ids)} usable + {len(sensitivity.unusable)} unusable ARRs and "
+                f"faults {' '.join(sensitivity.faults)}; asked: {len(arrs)} ARRs, faults "
+                f"{' '.join(faults)})")
+        sens = (strong_sensitivity(model, arrs, faults) if sensitivity is None
+                else sensitivity)
         if not sens.ids:
             raise SelectionError(f"{model.source}: criterion 'strong': no ARR's residual can be "
                                  f"generated and run online ({dict(sens.unusable)})")

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -60,6 +61,24 @@ class StrongSensitivity:
     g: np.ndarray
     classes: Mapping[tuple[str, str], str]
     unusable: Mapping[str, str]
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-able form (:meth:`from_dict` reads it back): a signature computed once and
+        stored, e.g. a test's, instead of generating every residual again."""
+        return {"ids": list(self.ids), "faults": list(self.faults),
+                "s": self.s.astype(int).tolist(), "g": self.g.astype(int).tolist(),
+                "classes": [[a, f, c] for (a, f), c in self.classes.items()],
+                "unusable": dict(self.unusable)}
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> StrongSensitivity:
+        """Inverse of :meth:`to_dict`."""
+        shape = (len(d["ids"]), len(d["faults"]))
+        return cls(ids=tuple(d["ids"]), faults=tuple(d["faults"]),
+                   s=np.array(d["s"], dtype=np.uint8).reshape(shape),
+                   g=np.array(d["g"], dtype=np.uint8).reshape(shape),
+                   classes={(a, f): c for a, f, c in d["classes"]},
+                   unusable=dict(d["unusable"]))
 
     @property
     def strong(self) -> dict[str, tuple[str, ...]]:
