@@ -306,8 +306,12 @@ def _section(lat: dict, loads: list[dict], args: argparse.Namespace) -> str:
     for key in ("pingpong", "flags", "isolation"):
         med, p99, n = lat[key]
         lines.append(f"| {names[key]} | {med:.3f} | {p99:.3f} | {n} |")
+    p99_add = lat["flags"][1] - lat["pingpong"][1]
+    met = "met" if adds <= 0.25 and p99_add <= 1.0 else "**not met**"
     lines += ["", f"The node adds {adds:.3f} ms (flags) and {adds_iso:.3f} ms (isolation) to the "
-              f"median ping-pong. Goal: <= 0.5 ms.", "",
+              f"median ping-pong, {p99_add:.3f} ms (flags) to its p99. Goals: <= 0.5 ms median "
+              f"(issue 6); <= 0.25 ms median and <= 1 ms p99 to /fdi/flags (issue 15): {met}.",
+              "",
               f"CPU of fdi_node with all four input streams at R Hz each for {args.window:g} s "
               "(eval 10 Hz; `caught up` = last tick within 0.2 s of the last stamp within 5 s)."
               + NOTE + ":",

@@ -107,8 +107,9 @@ def _throughput(lines: list[str]) -> None:
                  + ("met by every row." if not over else
                     f"met by {len(totals) - len(over)} of {len(totals)} rows (over: "
                     f"{', '.join(over)}).")
-                 + " The `spacecraft-fdi replay` command adds imports and the sympy "
-                 "generation of the residuals (not cached across processes).")
+                 + " The `spacecraft-fdi replay` command adds process start and imports; "
+                 "the residual cache spares it the sympy generation (bench_startup.py's "
+                 "section has its end-to-end time, issue 15's goal <= 2 s).")
 
 
 def _pct(t: float, ref: float) -> str:

@@ -262,6 +262,14 @@ def _section(args, rep, start, mem, lat, imports, tick) -> str:
             f"{k} {r:.2f} s reading the bag + {u:.2f} s building and running the core" for k, (r, u)
             in SPLIT.items()) + "; the rest is process start and imports.",
         "",
+        "Why the replay misses 2 s: the default stream engine is the node's code path, one "
+        '`FdiCore.ingest` per sample (80 000) and one Python tick per 0.1 s (20 000, ~100 us '
+        'each: alignment, 8 channel monitors, residual filters, detector, isolation, output);'
+        ' the batch engine is faster but not the default because its `lfilter` residuals '
+        "agree with the stream's within 1e-9 relative, not bit for bit, and it imports "
+        'scipy.signal (~0.6 s). Meeting 2 s needs the per-tick core about twice as fast (or a'
+        ' bit-identical vectorised engine).',
+        "",
         f"After the latency run the warm node holds {mem['warm_after_latency']['VmRSS']:.0f} MB.",
         "",
         f"Latency (warm node, same run, {pp[2]} samples each in 3 interleaved blocks; "
@@ -278,7 +286,9 @@ def _section(args, rep, start, mem, lat, imports, tick) -> str:
         f"The core's share: an in-process `FdiCore.ingest` that completes a tick (case3, "
         f"packaged configuration, no ROS) takes {tick[0]:.0f} us median, {tick[1]:.0f} us p99; "
         "the rest of the node's addition is rclpy (four input callbacks per tick through the "
-        "executor, serialising and publishing the output messages). The node decodes inputs "
+        "executor, serialising and publishing the output messages). The node spins rclpy's "
+        "EventsExecutor (`SPACECRAFT_FDI_EXECUTOR=single`: the SingleThreadedExecutor), "
+        "decodes inputs "
         "from their raw CDR (the replay's fast path, no message objects) and, without a log, "
         "builds `/fdi/isolation`, `/fdi/states`, `/fdi/residuals` only for subscribed topics "
         "(this benchmark subscribes to flags, isolation and diagnostics; docs/ros.md).",

@@ -263,3 +263,29 @@ def test_imports_run_ros_to_bag_to_core_only():
                 if layer is not None and layer > mine:
                     bad.append(f"{rel}:{node.lineno}: imports {m}")
     assert not bad, "\n".join(bad)
+
+
+def test_interface_command_checks_prints_and_writes_a_params_file(tmp_path, capsys):
+    from spacecraft_fdi.cli import main
+
+    model = ROOT / "config" / "models" / "skewed_gyros.yaml"
+    out = tmp_path / "skewed_fdi.yaml"
+    assert main(["interface", str(model), "--params-file", str(out), "--json",
+                 str(tmp_path / "i.json")]) == 0
+    text = capsys.readouterr().out
+    assert "interface skewed_gyros" in text and "/gyro_bus" in text and "data[3]" in text
+    params = yaml.safe_load(out.read_text(encoding="utf-8"))["/**"]["ros__parameters"]
+    assert set(params["topics"]) == {"gyro_bus", "star_tracker", "torque_cmd"}
+    assert Path(params["model"]) == model.resolve()
+    assert params["eval_rate_hz"] == 10.0
+
+
+def test_interface_command_refuses_a_misfit_in_one_line(tmp_path, capsys):
+    from spacecraft_fdi.cli import main
+
+    data = _probe_dict()
+    del data["streams"]["torque_cmd"]
+    bad = _write(tmp_path, data)
+    assert main(["interface", "--interface", str(bad)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no stream carries the model's signal(s) ux, uy, uz" in err[0]

@@ -440,6 +440,21 @@ def test_unknown_parameter_exits_2_with_one_line(tmp_path, ros_env):
     assert lines == ["fdi_node: error: unknown parameter 'log_pth' (did you mean 'log_path'?)"]
 
 
+def test_a_topic_parameter_of_another_models_stream_is_refused_naming_the_interface(
+        tmp_path, ros_env):
+    """The probe's params file (topics.gyro ...) given to a node running another model: one
+    line naming the interface and its streams, not a silent extra subscription."""
+    model = ROOT / "config" / "models" / "skewed_gyros.yaml"
+    node = NodeProcess("spacecraft_fdi.ros.fdi_node",
+                       ["-p", f"model:={model}", "-p", "topics.gyro:=/gyro"], env=ros_env,
+                       log=tmp_path / "node.log")
+    assert node.wait(60) == 2
+    (line,) = node.text().strip().splitlines()
+    assert line.startswith("fdi_node: error: unknown parameter 'topics.gyro': interface "
+                           "skewed_gyros (")
+    assert "has no stream 'gyro' (streams: gyro_bus, star_tracker, torque_cmd)" in line
+
+
 def test_sim_node_refuses_unknown_parameter(tmp_path, ros_env):
     node = NodeProcess("spacecraft_fdi.ros.sim_node", ["-p", "real_time_factr:=5.0"],
                        env=ros_env, log=tmp_path / "sim.log")
@@ -498,3 +513,12 @@ def test_docs_parameter_table_matches_the_descriptors():
             str(spec.default)
         assert shown == expected or float(shown.replace(" ", "")) == spec.default, name
         assert (read_only == "yes") == spec.read_only, name            # "**no**" otherwise
+
+
+def test_unknown_executor_choice_is_refused(monkeypatch):
+    from spacecraft_fdi.ros.fdi_node import EXECUTOR_ENV, make_executor
+
+    monkeypatch.setenv(EXECUTOR_ENV, "threads")
+    with pytest.raises(ConfigError, match=r"SPACECRAFT_FDI_EXECUTOR='threads': expected "
+                                          r"'events' or 'single'"):
+        make_executor()

@@ -286,6 +286,53 @@ def decode_imu_angular_velocity(data: bytes) -> tuple[int, int, float, float, fl
     return h[0], h[1], x, y, z
 
 
+def decode_diagnostic_array(data: bytes
+                            ) -> tuple[int, int, tuple[tuple[tuple[str, str], ...], ...]] | None:
+    """``(sec, nanosec, statuses)`` of an exact diagnostic_msgs/DiagnosticArray buffer, each
+    status as its ``(key, value)`` pairs (level, name, message and hardware_id are checked and
+    skipped), or ``None`` (then the caller takes ``deserialize_message``). ``/truth/faults``."""
+    h = decode_header(data)
+    if h is None:
+        return None
+    pos = h[3]
+    size = len(data)
+    pos += -(pos - 4) % 4
+    if pos + 4 > size:
+        return None
+    count = _U32.unpack_from(data, pos)[0]
+    pos += 4
+    statuses = []
+    for _ in range(count):
+        pos += 1                     # level: one byte
+        for _ in range(3):           # name, message, hardware_id
+            pos += -(pos - 4) % 4
+            s = _string_at(data, pos)
+            if s is None:
+                return None
+            pos = s[1]
+        pos += -(pos - 4) % 4
+        if pos + 4 > size:
+            return None
+        nkv = _U32.unpack_from(data, pos)[0]
+        pos += 4
+        pairs = []
+        for _ in range(nkv):
+            pos += -(pos - 4) % 4
+            k = _string_at(data, pos)
+            if k is None:
+                return None
+            pos = k[1] + (-(k[1] - 4) % 4)
+            v = _string_at(data, pos)
+            if v is None:
+                return None
+            pos = v[1]
+            pairs.append((k[0], v[0]))
+        statuses.append(tuple(pairs))
+    if pos != size:
+        return None
+    return h[0], h[1], tuple(statuses)
+
+
 def decode_joint_state(data: bytes) -> tuple[int, int, tuple[str, ...], tuple[float, ...],
                                              tuple[float, ...], tuple[float, ...]] | None:
     """``(sec, nanosec, names, position, velocity, effort)`` of an exact JointState buffer,

@@ -354,6 +354,29 @@ def msg_to_sample(stream: str | Stream, msg: Any, *, interface: Interface | None
     return ns * 1e-9, values
 
 
+def truth_faults_active_cdr(msgtype: str, data: bytes) -> tuple[float, bool] | None:
+    """:func:`truth_faults_active` straight from raw CDR (the same result, without rclpy), or
+    ``None`` when the buffer is not an exact DiagnosticArray or a value is not a number (the
+    caller then deserialises and gets the same error as before)."""
+    if msgtype != "diagnostic_msgs/msg/DiagnosticArray":
+        return None
+    from spacecraft_fdi.bag import cdr
+
+    r = cdr.decode_diagnostic_array(data)
+    if r is None:
+        return None
+    active = False
+    for pairs in r[2]:
+        for key, value in pairs:
+            if key == "active":
+                try:
+                    if float(value) != 0.0:
+                        active = True
+                except ValueError:
+                    return None
+    return (r[0] * _GIGA + r[1]) * 1e-9, active
+
+
 def truth_faults_active(msg: Any) -> tuple[float, bool]:
     """``(stamp_s, any fault active)`` of a ``/truth/faults`` DiagnosticArray (one status per
     component with a value ``active`` of 1 or 0; written by both simulators)."""

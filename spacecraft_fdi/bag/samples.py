@@ -186,9 +186,12 @@ def read_bag_checked(path: str | Path | Sequence[str | Path], *,
 def _read(path: str | Path | Sequence[str | Path], *, topics: dict[str, str] | None,
           fast: bool, crc_check: bool, skip_malformed: bool,
           interface: Interface | None = None) -> CheckedBag:
-    from rclpy.serialization import deserialize_message
-
-    from spacecraft_fdi.bag.convert import codecs, default_interface, truth_faults_active
+    from spacecraft_fdi.bag.convert import (
+        codecs,
+        default_interface,
+        truth_faults_active,
+        truth_faults_active_cdr,
+    )
     from spacecraft_fdi.bag.reader import ReadIssue, read_bag_raw
     from spacecraft_fdi.bag.schema import message_class
 
@@ -207,6 +210,9 @@ def _read(path: str | Path | Sequence[str | Path], *, topics: dict[str, str] | N
     issues: list[ReadIssue] = []
 
     def decode(topic: str, msgtype: str, data: bytes) -> Any:
+        # rclpy (~0.1 s to import) only when a message has no raw-CDR path
+        from rclpy.serialization import deserialize_message
+
         cls = classes.get(msgtype)
         if cls is None:
             cls = classes[msgtype] = message_class(msgtype)
@@ -222,8 +228,10 @@ def _read(path: str | Path | Sequence[str | Path], *, topics: dict[str, str] | N
             path, topics=wanted, crc_check=crc_check, issues=issues):
         if topic == TRUTH_FAULTS_TOPIC:
             if onset is None:
+                got_truth = truth_faults_active_cdr(msgtype, data) if fast else None
                 try:
-                    stamp, active = truth_faults_active(decode(topic, msgtype, data))
+                    stamp, active = got_truth if got_truth is not None else \
+                        truth_faults_active(decode(topic, msgtype, data))
                 except (BagError, MessageError, KeyError, ValueError, TypeError,
                         AttributeError) as exc:
                     if not skip_malformed:

@@ -20,6 +20,7 @@ from spacecraft_fdi.resources import package_version
 
 SUBCOMMANDS: tuple[str, ...] = (
     "analyze",
+    "interface",
     "select",
     "sensors",
     "residuals",

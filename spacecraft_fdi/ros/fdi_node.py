@@ -68,7 +68,7 @@ from typing import Any
 
 import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
@@ -208,7 +208,7 @@ class FdiNode(LifecycleNode):
         self._fast: Mapping[str, Callable[[bytes], Decoded | None]] = {}
         if self.interface is not None:
             self.values.update(declare_all(self, topic_params(self.interface)))
-            refuse_unknown(self)
+            refuse_unknown(self, explain=self._explain_unknown)
             self.codecs = codecs(self.interface)
             self._fast = fast_decoders(self.codecs)
         else:
@@ -234,6 +234,15 @@ class FdiNode(LifecycleNode):
         self._reset_counters()
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._guard_change_state()
+
+    def _explain_unknown(self, name: str) -> str | None:
+        """A ``topics.<stream>`` override for a stream the interface lacks (a params file
+        written for another model, such as the probe's config/fdi.yaml)."""
+        if not name.startswith("topics.") or self.interface is None:
+            return None
+        return (f"interface {self.interface.name} ({self.interface.source}) has no stream "
+                f"'{name[len('topics.'):]}' (streams: {', '.join(self.interface.stream_names)}); "
+                f"a params file written for another model? (docs/ros.md, Parameters)")
 
     def _guard_change_state(self) -> None:
         """rclpy 7.1's change_state service raises RCLError (and so ends the spin: the node
@@ -684,6 +693,34 @@ class FdiNode(LifecycleNode):
         return line
 
 
+EXECUTOR_ENV = "SPACECRAFT_FDI_EXECUTOR"
+"""Environment variable choosing fdi_node's executor: ``events`` (default) or ``single``."""
+
+
+def make_executor() -> Executor:
+    """fdi_node's executor: rclpy's EventsExecutor (``rclpy.experimental``, in Jazzy's
+    rclpy 7.1) unless ``SPACECRAFT_FDI_EXECUTOR=single`` or this rclpy lacks it, then the
+    SingleThreadedExecutor. Each tick takes four input callbacks; the SingleThreadedExecutor
+    rebuilds its wait set of every entity (parameter and lifecycle services, QoS event
+    handlers, timer) in Python around them, the EventsExecutor dispatches from C++: about
+    half the node's added latency (bench/RESULTS.md, docs/ros.md).
+
+    Raises:
+        ConfigError: ``SPACECRAFT_FDI_EXECUTOR`` is neither ``events`` nor ``single``.
+    """
+    choice = os.environ.get(EXECUTOR_ENV, "events").strip().lower() or "events"
+    if choice not in ("events", "single"):
+        raise ConfigError(f"{EXECUTOR_ENV}={choice!r}: expected 'events' or 'single'")
+    if choice == "events":
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:  # an rclpy without it: the Python executor
+            pass
+        else:
+            return EventsExecutor()
+    return SingleThreadedExecutor()
+
+
 def main(args: Sequence[str] | None = None) -> int:
     """Entry point of ``ros2 run spacecraft_fdi fdi_node``; returns the exit code.
 
@@ -699,6 +736,7 @@ def main(args: Sequence[str] | None = None) -> int:
         return 2
     rclpy.init(args=list(args) if args is not None else None)
     try:
+        executor = make_executor()
         node = FdiNode()
     except FdiError as exc:
         print(f"fdi_node: error: {exc}", file=sys.stderr, flush=True)
@@ -719,11 +757,13 @@ def main(args: Sequence[str] | None = None) -> int:
                     rc = 2
                     break
         if rc == 0:
-            rclpy.spin_until_future_complete(node, node.finalized)
+            executor.add_node(node)
+            while not node.finalized.done() and node.context.ok():
+                executor.spin_once(timeout_sec=0.5)
             # finalized by a change_state request: let its response and transition event out
             deadline = time.monotonic() + 0.3
             while node.context.ok() and time.monotonic() < deadline:
-                rclpy.spin_once(node, timeout_sec=0.05)
+                executor.spin_once(timeout_sec=0.05)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass   # SIGINT while the residuals were being generated, or while spinning
     except RCLError:

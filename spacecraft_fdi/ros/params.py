@@ -26,7 +26,7 @@ Example:
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -177,11 +177,14 @@ def check_value(name: str, value: Any, *, specs: Mapping[str, ParamSpec] = PARAM
         raise ConfigError(f"{owner} parameter '{name}': empty topic name")
 
 
-def refuse_unknown(node: Any, *, skip_prefix: str | None = None) -> None:
+def refuse_unknown(node: Any, *, skip_prefix: str | None = None,
+                   explain: Callable[[str], str | None] | None = None) -> None:
     """Raise ConfigError if a parameter override (``-p``, params file) names no declared
     parameter of ``node``; call it after every parameter is declared. ``skip_prefix``:
     overrides under it are not judged (fdi_node passes ``topics.`` when its interface file
-    could not be read: configure then fails on that file, naming it).
+    could not be read: configure then fails on that file, naming it). ``explain``: a better
+    reason for a name, if it has one (fdi_node: a ``topics.<stream>`` of a stream the
+    interface does not have).
 
     Example message: ``unknown parameter 'log_pth' (did you mean 'log_path'?)``.
 
@@ -196,12 +199,15 @@ def refuse_unknown(node: Any, *, skip_prefix: str | None = None) -> None:
     if not unknown:
         return
     name = unknown[0]
+    more = f"; {len(unknown) - 1} more unknown: {', '.join(unknown[1:])}" if len(unknown) > 1 \
+        else ""
+    reason = explain(name) if explain is not None else None
+    if reason is not None:
+        raise ConfigError(f"unknown parameter '{name}': {reason}{more}")
     declared = sorted(node._parameters) if hasattr(node, "_parameters") else []
     close = difflib.get_close_matches(name, declared, n=1, cutoff=0.6)
     hint = f" (did you mean '{close[0]}'?)" if close else \
         f" (parameters: see `ros2 param list /{node.get_name()}` or docs/ros.md)"
-    more = f"; {len(unknown) - 1} more unknown: {', '.join(unknown[1:])}" if len(unknown) > 1 \
-        else ""
     raise ConfigError(f"unknown parameter '{name}'{hint}{more}")
 
 
