@@ -149,8 +149,11 @@ def test_lifecycle_transitions_over_services(tmp_path, ros_env, manager):
         manager.publish(100, 140)
         manager.spin_until(lambda: any(r["stamp"] >= 13.0 for r in manager.isolation[n_before:]),
                            30, "outputs after re-activation")
-        again = manager.isolation[n_before:]
-        assert again[0]["stamp"] >= 10.0 - 1e-9
+        # outputs of the first activation may still be in flight to this (loaded) listener:
+        # the new ones are told apart by their stamps (the new samples start at 10 s)
+        assert all(r["stamp"] < 4.0 or r["stamp"] >= 10.0 - 1e-9
+                   for r in manager.isolation[n_before:])
+        again = [r for r in manager.isolation[n_before:] if r["stamp"] >= 10.0 - 1e-9]
         assert "INVALID" in again[0]["states"].values()           # filters re-warm up
 
         # cleanup: everything released, the log finalised while the process lives on
