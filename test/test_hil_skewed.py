@@ -43,7 +43,7 @@ pytestmark = pytest.mark.ros
 
 MODEL = ROOT / "config" / "models" / "skewed_gyros.yaml"
 SCENARIOS = ROOT / "config" / "scenarios" / "skewed_gyros"
-RTF = 20.0          # simulated seconds per wall second
+RTF = 10.0          # simulated seconds per wall second (receipt stamps: see docs/examples.md)
 DURATION = 200.0    # s simulated: the packaged cases' onset is 150 s, detection within 5 s
 # case -> (component the node must name, its fault)
 CASES = {"nominal": None, "gyro_a_bias": ("gyro_a", "f_g1"), "act_y_bias": ("act_y", "f_ay")}

@@ -289,3 +289,4 @@ def test_interface_command_refuses_a_misfit_in_one_line(tmp_path, capsys):
     assert main(["interface", "--interface", str(bad)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no stream carries the model's signal(s) ux, uy, uz" in err[0]
+

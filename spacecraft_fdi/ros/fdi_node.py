@@ -226,9 +226,6 @@ class FdiNode(LifecycleNode):
         self.finalized = Future()
         self._pubs: dict[str, Any] = {}
         self._subs: list[Any] = []
-        self._inputs_on = False
-        """True between activate and deactivate: an input callback an executor still had
-        queued for a destroyed subscription is dropped, never fed to the core."""
         self._resolved: dict[str, str] = {}
         self._logged_topics: set[str] = set()
         self._offered_topics: set[str] = set()
@@ -333,7 +330,6 @@ class FdiNode(LifecycleNode):
             if self._activations:
                 self._restart_core()
             types = {s: c.cls for s, c in self.codecs.items()}
-            self._inputs_on = True
             reliable_in = self.values["qos_reliability"] == "reliable"
             qos = sensor_qos(reliable=reliable_in,
                              depth=input_depth(self.values["qos_depth"], reliable=reliable_in))
@@ -397,7 +393,6 @@ class FdiNode(LifecycleNode):
         return SUCCESS
 
     def _stop_inputs(self) -> None:
-        self._inputs_on = False
         for sub in self._subs:
             self.destroy_subscription(sub)
         self._subs = []
@@ -532,8 +527,6 @@ class FdiNode(LifecycleNode):
 
     # -- inputs --------------------------------------------------------------------------------
     def _on_input(self, stream: str, msg_type: type, data: bytes) -> None:
-        if not self._inputs_on:
-            return
         self.counters[f"received.{stream}"] += 1
         arrival_ns = self._now_ns()
         try:
