@@ -26,6 +26,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import Enum
+from functools import cached_property
 from pathlib import Path
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any
@@ -138,7 +139,7 @@ class Stream:
     constants: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}),
                                            hash=False)
 
-    @property
+    @cached_property
     def signals(self) -> tuple[str, ...]:
         """Model signals carried, in sample order."""
         return tuple(c.signal for c in self.channels)
@@ -186,37 +187,37 @@ class Interface:
         """The file name for messages."""
         return str(self.path) if self.path is not None else f"<interface {self.name}>"
 
-    @property
+    @cached_property
     def stream_names(self) -> tuple[str, ...]:
         return tuple(s.name for s in self.streams)
 
-    @property
+    @cached_property
     def streams_table(self) -> Mapping[str, tuple[str, ...]]:
         """Stream name -> model signals carried, in sample order."""
         return MappingProxyType({s.name: s.signals for s in self.streams})
 
-    @property
+    @cached_property
     def topics(self) -> Mapping[str, str]:
         """Stream name -> default topic."""
         return MappingProxyType({s.name: s.topic for s in self.streams})
 
-    @property
+    @cached_property
     def component_table(self) -> Mapping[str, tuple[str, str]]:
         """Component -> (model fault, measured signal)."""
         return MappingProxyType({c.name: (c.fault, c.signal) for c in self.components})
 
-    @property
+    @cached_property
     def fault_component(self) -> Mapping[str, str]:
         """Model fault -> component."""
         return MappingProxyType({c.fault: c.name for c in self.components})
 
-    @property
+    @cached_property
     def plausibility(self) -> Mapping[str, tuple[float, float]]:
         """Signal -> plausibility range, for the channels that declare one."""
         return MappingProxyType({c.signal: c.range for s in self.streams for c in s.channels
                                  if c.range is not None})
 
-    @property
+    @cached_property
     def monitor_overrides(self) -> Mapping[str, Mapping[str, Any]]:
         """Signal -> monitor setting overrides, for the channels that declare some."""
         return MappingProxyType({c.signal: c.monitor for s in self.streams for c in s.channels
@@ -240,10 +241,15 @@ class Interface:
         Raises:
             KeyError: no stream carries it.
         """
-        for s in self.streams:
-            if signal in s.signals:
-                return s.name
-        raise UnknownNameError(f"{self.source}: no stream carries signal '{signal}'")
+        try:
+            return self._signal_stream[signal]
+        except KeyError:
+            raise UnknownNameError(f"{self.source}: no stream carries signal "
+                                   f"'{signal}'") from None
+
+    @cached_property
+    def _signal_stream(self) -> Mapping[str, str]:
+        return MappingProxyType({sig: s.name for s in self.streams for sig in s.signals})
 
     def locate(self, signal: str) -> tuple[str, int]:
         """``(stream, index in its samples)`` of ``signal`` (KeyError as :meth:`stream_of`)."""

@@ -290,3 +290,37 @@ def test_interface_command_refuses_a_misfit_in_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no stream carries the model's signal(s) ux, uy, uz" in err[0]
 
+
+
+def test_a_short_sequence_and_a_missing_receipt_time_are_clear_message_errors():
+    """The codec's strict paths for the new field kinds: an index past a sequence's end, and a
+    header-less sample without its receipt time."""
+    pytest.importorskip("rclpy")
+    from std_msgs.msg import Float64MultiArray
+
+    from spacecraft_fdi.bag.convert import StreamCodec
+    from spacecraft_fdi.errors import MessageError
+
+    iface = interface_from_dict({"name": "bus", "model": "m", "streams": {"bus": {
+        "topic": "/bus", "type": "std_msgs/msg/Float64MultiArray",
+        "fields": {"a": "data[0]", "b": "data[3]"}}}})
+    codec = StreamCodec(iface.stream("bus"))
+    with pytest.raises(MessageError, match=r"topic '/bus': field 'data' has 2 entries, "
+                       r"'data\[3\]' needs 4"):
+        codec.decode(Float64MultiArray(data=[1.0, 2.0]), receipt_ns=5)
+    with pytest.raises(MessageError, match=r"topic '/bus': std_msgs/msg/Float64MultiArray has "
+                       r"no header; the sample needs a receipt time"):
+        codec.decode(Float64MultiArray(data=[1.0, 2.0, 3.0, 4.0]))
+    assert codec.decode(Float64MultiArray(data=[1.0, 2.0, 3.0, 4.0]), receipt_ns=5) == \
+        (5, (1.0, 4.0))
+    assert list(codec.encode(7, (1.0, 4.0)).data) == [1.0, 0.0, 0.0, 4.0]
+
+
+def test_interface_command_on_a_full_disk_is_one_line(capsys):
+    from spacecraft_fdi.cli import main
+
+    if not Path("/dev/full").exists():
+        pytest.skip("no /dev/full")
+    assert main(["interface", "--params-file", "/dev/full"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "/dev/full: cannot write the params file" in err[0]

@@ -62,8 +62,28 @@ class Equation:
         return (self.signals | self.faults) - {self.lhs}
 
 
+class SignalNames:
+    """The derived signal groups of a model (shared by :class:`Model` and the residual cache's
+    stand-in, ``residuals/cache.CachedModel``): both hold ``unknown``, ``measured``,
+    ``inputs``."""
+
+    unknown: tuple[str, ...]
+    measured: tuple[str, ...]
+    inputs: tuple[str, ...]
+
+    @property
+    def known(self) -> tuple[str, ...]:
+        """Known signals: measured outputs, then inputs."""
+        return self.measured + self.inputs
+
+    @property
+    def signals(self) -> tuple[str, ...]:
+        """All signals: unknown, measured, inputs."""
+        return self.unknown + self.measured + self.inputs
+
+
 @dataclass(frozen=True)
-class Model:
+class Model(SignalNames):
     """A system model: signals, faults, levels and equations (see ``docs/model-format.md``).
 
     Attributes:
@@ -95,16 +115,6 @@ class Model:
     def __post_init__(self) -> None:
         object.__setattr__(self, "parameters", MappingProxyType(dict(self.parameters)))
         object.__setattr__(self, "levels", MappingProxyType(dict(self.levels)))
-
-    @property
-    def known(self) -> tuple[str, ...]:
-        """Known signals: measured outputs, then inputs."""
-        return self.measured + self.inputs
-
-    @property
-    def signals(self) -> tuple[str, ...]:
-        """All signals: unknown, measured, inputs."""
-        return self.unknown + self.measured + self.inputs
 
     @property
     def equation_ids(self) -> tuple[str, ...]:

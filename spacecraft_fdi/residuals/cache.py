@@ -60,6 +60,7 @@ from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, cast
 
 from spacecraft_fdi.errors import ConfigError, ResidualError
+from spacecraft_fdi.model.model import SignalNames
 from spacecraft_fdi.residuals.compile import FilterSpec, ResidualBank
 
 if TYPE_CHECKING:
@@ -287,7 +288,7 @@ _SUMMARY = ("name", "parameters", "unknown", "measured", "inputs", "faults", "le
             "default_level")
 
 
-class CachedModel:
+class CachedModel(SignalNames):
     """Stands in for a :class:`~spacecraft_fdi.model.model.Model` loaded from a file whose
     content the cache has seen: it has the model's name, path, parameters, signal classes,
     faults and levels (and ``known``, ``signals``, ``source``); anything else (equations,
@@ -309,14 +310,6 @@ class CachedModel:
             {str(k): tuple(v) for k, v in summary["levels"].items()})
         self.default_level: str = str(summary["default_level"])
         self._full: Model | None = None
-
-    @property
-    def known(self) -> tuple[str, ...]:
-        return self.measured + self.inputs
-
-    @property
-    def signals(self) -> tuple[str, ...]:
-        return self.unknown + self.measured + self.inputs
 
     @property
     def source(self) -> str:

@@ -331,8 +331,6 @@ def _finish(e_r: Equation, values: Mapping[str, sp.Expr], steps: list[Step],
             ) -> tuple[list[Step], sp.Expr, bool] | None:
     """Substitute the computed unknowns into ``e_r``: the residual, or None."""
     resid = _substitute(e_r.residual, values, params)
-    if resid is None:
-        return None
     resid, denom = _clear_denominator(resid, allowed)
     names = {str(s) for s in resid.free_symbols}
     if names - allowed - params:
@@ -345,10 +343,6 @@ def _build(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[str],
            ) -> tuple[list[Step], sp.Expr, bool] | None:
     """Solve the matching in dependency order and substitute into e_r; None if impossible.
     ``blocks``: solve cycles of algebraic equations jointly when linear (module docstring)."""
-    import sympy as sp
-
-    from spacecraft_fdi.model.expr import der, integral
-
     if blocks:
         return _build_blocks(e_r, matching, xs, allowed, params)
 
@@ -368,22 +362,30 @@ def _build(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[str],
     values: dict[str, sp.Expr] = {}
     steps: list[Step] = []
     for x in order:
-        e = matching[x]
-        body = _substitute(e.residual, values, params)
-        if body is None:
+        if not _solve_step(matching[x], x, how[x], values, steps, params):
             return None
-        if how[x] == "solve":
-            sols = _solve(body, sp.Symbol(x))
-        else:
-            d = sp.Dummy("d")
-            sols = _solve(body.xreplace({der(sp.Symbol(x)): d}), d)
-            sols = [integral(s) for s in sols]
-        if len(sols) != 1:
-            return None
-        value = sols[0]
-        values[x] = value
-        steps.append(Step(equation=e.id, variable=x, how=how[x], value=value))
     return _finish(e_r, values, steps, allowed, params)
+
+
+def _solve_step(e: Equation, x: str, how: str, values: dict[str, sp.Expr], steps: list[Step],
+                params: frozenset[str]) -> bool:
+    """Compute ``x`` from ``e`` (solve or integrate) with the ``values`` known so far; record
+    it in ``values`` and ``steps``. False when it has not exactly one solution."""
+    import sympy as sp
+
+    from spacecraft_fdi.model.expr import der, integral
+
+    body = _substitute(e.residual, values, params)
+    if how == "solve":
+        sols = _solve(body, sp.Symbol(x))
+    else:
+        d = sp.Dummy("d")
+        sols = [integral(s) for s in _solve(body.xreplace({der(sp.Symbol(x)): d}), d)]
+    if len(sols) != 1:
+        return False
+    values[x] = sols[0]
+    steps.append(Step(equation=e.id, variable=x, how=how, value=sols[0]))
+    return True
 
 
 def _build_blocks(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[str],
@@ -409,30 +411,14 @@ def _build_blocks(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[
     for comp in nx.topological_sort(cond):
         block = sorted(cond.nodes[comp]["members"])
         if len(block) == 1:
-            x = block[0]
-            e = matching[x]
-            body = _substitute(e.residual, values, params)
-            if body is None:
+            if not _solve_step(matching[block[0]], block[0], how[block[0]], values, steps,
+                               params):
                 return None
-            if how[x] == "solve":
-                sols = _solve(body, sp.Symbol(x))
-            else:
-                d = sp.Dummy("d")
-                sols = [integral(s) for s in _solve(body.xreplace({der(sp.Symbol(x)): d}), d)]
-            if len(sols) != 1:
-                return None
-            values[x] = sols[0]
-            steps.append(Step(equation=e.id, variable=x, how=how[x], value=sols[0]))
             continue
         if any(how[x] != "solve" for x in block):
             return None                     # a differential loop: not a linear block
         syms = [sp.Symbol(x) for x in block]
-        bodies = []
-        for x in block:
-            body = _substitute(matching[x].residual, values, params)
-            if body is None:
-                return None
-            bodies.append(body)
+        bodies = [_substitute(matching[x].residual, values, params) for x in block]
         atoms = {a: sp.Dummy() for b in bodies for a in b.atoms(der) | b.atoms(integral)}
         if any(any(s in a.free_symbols for s in syms) for a in atoms):
             return None                     # a block unknown inside der()/integral()
@@ -471,7 +457,7 @@ def _solve(body: sp.Expr, var: sp.Symbol) -> list[sp.Expr]:
 
 
 def _substitute(expr: sp.Expr, values: Mapping[str, sp.Expr],
-                params: frozenset[str]) -> sp.Expr | None:
+                params: frozenset[str]) -> sp.Expr:
     """Replace computed unknowns and their derivatives (chain rule) in ``expr``."""
     import sympy as sp
 
