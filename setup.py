@@ -58,7 +58,7 @@ CAMPAIGN = [
 TEST = [
     "pytest>=7.4",
     "ruff==0.17.7",  # pinned: lint results must not change under CI
-    "mypy>=1.10",  # type checks, strict (mypy.ini; run by ./run test)
+    "mypy==2.5.0",  # pinned like ruff: a new release must not turn CI red (mypy.ini)
     "rosbags>=0.10",
     "faultdiagnosistoolbox==0.12.5",
     "colcon-core>=0.15",
@@ -71,6 +71,10 @@ TEST = [
 EXTENSIONS = [
     Extension("spacecraft_fdi.analysis.structure._msoc",
               ["spacecraft_fdi/analysis/structure/_msoc.c"], optional=True),
+    # the exact ARR-selection count search (spacecraft_fdi/selection/_coverc.c; exact.py
+    # falls back to the same search in Python)
+    Extension("spacecraft_fdi.selection._coverc",
+              ["spacecraft_fdi/selection/_coverc.c"], optional=True),
 ]
 
 setup(

@@ -15,9 +15,9 @@ Measures, and writes its section of ``bench/RESULTS.md`` (other sections are kep
 
 Goals: ILP selection <= 1 s for up to 200 ARRs (issue 4), proven optimal, dense covers included,
 with the proven gap reported when a time limit is hit (issue 15); ILP never worse than BPSO. The
-solver comparison (3b) runs HiGHS without and with this package's code cuts, and CP-SAT when
+solver comparison (3b) runs HiGHS without and with this package's code cuts, CP-SAT when
 OR-Tools is installed (``pip install ortools``; not a dependency: HiGHS is kept, see
-docs/selection.md).
+docs/selection.md), and the exact code search (selection/exact.py) that ``select_arrs`` runs.
 ``time_s`` is the whole ``select_arrs`` call (matrices, solve, diagnosability check).
 """
 
@@ -61,7 +61,8 @@ def _model_sets() -> dict[str, tuple[list[Arr], tuple[str, ...]]]:
 
 
 def _program(family: str, n: int, seed: int):
-    """(covering matrix, rank, cuts) of one random instance, as select_arrs builds them."""
+    """(covering matrix, rank, cuts, signatures) of one random instance, as select_arrs
+    builds them (signatures: the ARRs x faults matrix the exact code search reads)."""
     import numpy as np
 
     from spacecraft_fdi.analysis.signature import signature_matrix
@@ -73,8 +74,9 @@ def _program(family: str, n: int, seed: int):
     else:
         arrs, faults = random_arrs(n_arrs=n, n_faults=20, density=0.3, seed=seed)
     _, _, m3, _ = directional_matrices(arrs, faults)
-    cuts = code_bound_cuts(signature_matrix(arrs, faults), directional=True)
-    return reduce_rows(m3), np.arange(len(arrs)), cuts
+    h = signature_matrix(arrs, faults)
+    cuts = code_bound_cuts(h, directional=True)
+    return reduce_rows(m3), np.arange(len(arrs)), cuts, h
 
 
 def _cpsat_count(a, rank, cuts, limit: float) -> tuple[float, bool, int, int]:
@@ -115,10 +117,11 @@ def _cpsat_count(a, rank, cuts, limit: float) -> tuple[float, bool, int, int]:
 
 
 def _solver_comparison(*, seeds: range, limit: float) -> list[str]:
-    """Stage 1 (the proven count) on identical programs: three ways, 200 ARRs."""
+    """Stage 1 (the proven count) on identical programs: four ways, 200 ARRs."""
     import statistics as st
 
-    from spacecraft_fdi.selection.solvers import solve_ilp
+    from spacecraft_fdi.selection import exact
+    from spacecraft_fdi.selection.solvers import EXACT_SHARE, solve_ilp
 
     try:
         import ortools
@@ -126,31 +129,37 @@ def _solver_comparison(*, seeds: range, limit: float) -> list[str]:
         cpsat = f"OR-Tools {ortools.__version__} CP-SAT, 2 workers"
     except ImportError:
         cpsat = None
+    engine = "in C" if exact.native_available() else "pure Python: C extension not built"
     out = ["", "### Solvers on the same programs (200 ARRs, count stage)", "",
-           f"Each instance solved three ways with a {limit:g} s limit, same exact presolve: "
+           f"Each instance solved four ways with a {limit:g} s limit, same exact presolve: "
            "**HiGHS** without the code cut (so no bound-size local search either; the descent "
-           "after a time-out runs in both); **HiGHS + cuts** (this change: the "
+           "after a time-out runs in both); **HiGHS + cuts** (the "
            "Sperner code cut, then a bound-size local search, HiGHS only if that fails); "
-           f"**CP-SAT** ({cpsat or 'not installed: pip install ortools'}) with the same cut. "
-           "Stage-1 seconds (the proven count; the tie-break stage comes after). `gap` = count "
-           "- proven bound when the limit is hit.", "",
+           f"**CP-SAT** ({cpsat or 'not installed: pip install ortools'}) with the same cut; "
+           f"**exact B&B** (issue 15, what `select_arrs` runs: the exact code search, {engine}, "
+           f"on up to {EXACT_SHARE:g} of the limit, then HiGHS + cuts only if it stops on "
+           "time). Stage-1 seconds (the proven count; the tie-break stage comes after). "
+           "`gap` = count - proven bound when the limit is hit.", "",
            "| family | seed | HiGHS s | HiGHS count (gap) | HiGHS + cuts s | count (gap) | "
-           "CP-SAT s | count (gap) |", "|---|---:|---:|---|---:|---|---:|---|"]
-    times: dict[str, list[float]] = {"highs": [], "cuts": [], "cpsat": []}
-    proven = {"highs": 0, "cuts": 0, "cpsat": 0}
+           "CP-SAT s | count (gap) | exact B&B s | count (gap) |",
+           "|---|---:|---:|---|---:|---|---:|---|---:|---|"]
+    times: dict[str, list[float]] = {"highs": [], "cuts": [], "cpsat": [], "exact": []}
+    proven = {"highs": 0, "cuts": 0, "cpsat": 0, "exact": 0}
+
+    def ilp_cells(key: str, o) -> list[str]:
+        s = float(o.stats["stage1_s"])
+        count = int(o.x.sum())
+        gap = 0 if o.optimal else (count - o.lower_bound if o.lower_bound is not None else "?")
+        times[key].append(s)
+        proven[key] += o.optimal
+        return [f"{s:.2f}", f"{count} ({gap})"]
+
     for family in ("sparse", "dense"):
         for seed in seeds:
-            a, rank, cuts = _program(family, 200, seed)
+            a, rank, cuts, h = _program(family, 200, seed)
             cells = []
             for key, use in (("highs", []), ("cuts", cuts)):
-                o = solve_ilp(a, rank, time_limit_s=limit, cuts=use)
-                s = float(o.stats["stage1_s"])
-                count = int(o.x.sum())
-                gap = 0 if o.optimal else (count - o.lower_bound
-                                           if o.lower_bound is not None else "?")
-                times[key].append(s)
-                proven[key] += o.optimal
-                cells += [f"{s:.2f}", f"{count} ({gap})"]
+                cells += ilp_cells(key, solve_ilp(a, rank, time_limit_s=limit, cuts=use))
             if cpsat:
                 s, ok, count, bound = _cpsat_count(a, rank, cuts, limit)
                 times["cpsat"].append(s)
@@ -158,6 +167,8 @@ def _solver_comparison(*, seeds: range, limit: float) -> list[str]:
                 cells += [f"{s:.2f}", f"{count} ({count - bound})"]
             else:
                 cells += ["-", "-"]
+            cells += ilp_cells("exact", solve_ilp(a, rank, time_limit_s=limit, cuts=cuts,
+                                                  codes=(h, "directional")))
             out.append(f"| {family} | {seed} | " + " | ".join(cells) + " |")
             print(out[-1], flush=True)
     n = len(times["highs"])
@@ -166,6 +177,8 @@ def _solver_comparison(*, seeds: range, limit: float) -> list[str]:
     if cpsat:
         summary.append(f"CP-SAT {proven['cpsat']}/{n}, median "
                        f"{st.median(times['cpsat']):.2f} s")
+    summary.append(f"exact B&B {proven['exact']}/{n}, median "
+                   f"{st.median(times['exact']):.2f} s, max {max(times['exact']):.2f} s")
     out += ["", "Summary: " + "; ".join(summary) + "."]
     return out
 
@@ -225,14 +238,21 @@ def main() -> None:
     seeds = range(2 if args.quick else 5)
     lines += ["", "### ILP time against size (random signature matrices)", "",
               "sparse: each ARR sensitive to 1-4 of 12 faults; dense: each entry 1 with "
-              "probability 0.3, 20 faults. Time limit 10 s; `proven` counts proven optima; "
-              "`<= 1 s` counts those proven within 1 s (the goal); `gaps` lists count - "
-              "proven bound of the unproven ones.",
+              "probability 0.3, 20 faults. `select_arrs` defaults: the count by the exact code "
+              "search (HiGHS if it stops at its share), the tie-break (lowest rank sum at that "
+              "count) by the same search's branch and bound, for at most what the count took "
+              "(at least 0.5 s). Time limit 10 s; `proven` counts proven optima (the count); "
+              "`<= 1 s` counts those proven within 1 s, whole call (the goal); `count s` is "
+              "the count stage alone (median, max; `count <= 1 s`: proven by then); "
+              "`tie-break` counts proven lowest-rank selections; `gaps` lists count - proven "
+              "bound of the unproven ones.",
               "", "| family | ARRs | instances | proven | <= 1 s | median s | max s | "
-              "median count | gaps |", "|---|---:|---:|---:|---:|---:|---:|---:|---|"]
+              "count s | count <= 1 s | tie-break | median count | gaps |",
+              "|---|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---|"]
     for family in ("sparse", "dense"):
         for n in (25, 50, 100, 200):
             times, counts, proven, fast, gaps = [], [], 0, 0, []
+            count_s, count_fast, tie = [], 0, 0
             for seed in seeds:
                 if family == "sparse":
                     arrs, faults = random_arrs(n_arrs=n, n_faults=12, support=(1, 4), seed=seed)
@@ -243,14 +263,21 @@ def main() -> None:
                 counts.append(r.count)
                 proven += r.optimal
                 fast += r.optimal and r.time_s <= 1.0
+                s1 = float(r.stats.get("stage1_s", 0.0))
+                count_s.append(s1)
+                count_fast += r.optimal and s1 <= 1.0
+                tie += bool(r.stats.get("tie_break_proven"))
                 if not r.optimal:
                     gaps.append(str(r.gap))
             lines.append(f"| {family} | {n} | {len(times)} | {proven} | {fast} | "
                          f"{statistics.median(times):.3f} | {max(times):.3f} | "
+                         f"{statistics.median(count_s):.3f}, {max(count_s):.3f} | "
+                         f"{count_fast} | {tie} | "
                          f"{statistics.median(counts):g} | {' '.join(gaps) or '-'} |")
             print(lines[-1])
 
-    # 3b. the same reduced programs: HiGHS as before, HiGHS + code cuts + local search, CP-SAT
+    # 3b. the same reduced programs: HiGHS as before, HiGHS + code cuts + local search, CP-SAT,
+    # the exact code search
     lines += _solver_comparison(seeds=range(2 if args.quick else 3), limit=5.0)
     print("\n".join(lines[-12:]))
 

@@ -50,6 +50,30 @@ def _status(pid: int) -> dict[str, float]:
     return out
 
 
+def why_replay(rep: dict[str, list[float]], split: dict[str, tuple[float, float]]) -> list[str]:
+    """The paragraph on the replay figure, from this run's numbers (empty when it is met)."""
+    warm = statistics.median(rep["warm"])
+    if warm <= 2.0 or "warm" not in split:
+        return []
+    read, run = split["warm"]
+    rest = max(warm - read - run, 0.0)
+    per_tick = run / 20000 * 1e6
+    budget = (2.0 - rest - read) / 20000 * 1e6
+    return [
+        f"Why the replay misses 2 s: warm, {rest:.2f} s go to process start and imports, "
+        f"{read:.2f} s to reading the bag (80 000 sensor messages of 142 000) and {run:.2f} s "
+        "to the core. The default stream engine is the node's code path: one `FdiCore.ingest` "
+        f"per sample (80 000) and one Python tick per 0.1 s (20 000 ticks, {per_tick:.0f} us "
+        "each here: alignment, 8 channel monitors, residual filters, detector, sequential "
+        "tests, isolation, output). No part dominates (a sampling profile: monitors ~1/4, "
+        "detector ~1/5, the tick itself ~1/6, residual filters ~1/8, the rest input "
+        f"handling), so 2 s needs the tick at <= {budget:.0f} us, a compiled per-tick core "
+        "shared by the node and the replay (as `_msoc` is for the MSO search), not tuning. "
+        "The batch engine is no way out: its `lfilter` residuals agree with the stream's "
+        "within 1e-9 relative, not bit for bit, and it is not much faster (the row above).",
+    ]
+
+
 def _stop(proc: subprocess.Popen) -> None:
     if proc.poll() is None:
         proc.send_signal(signal.SIGINT)
@@ -262,13 +286,7 @@ def _section(args, rep, start, mem, lat, imports, tick) -> str:
             f"{k} {r:.2f} s reading the bag + {u:.2f} s building and running the core" for k, (r, u)
             in SPLIT.items()) + "; the rest is process start and imports.",
         "",
-        "Why the replay misses 2 s: the default stream engine is the node's code path, one "
-        '`FdiCore.ingest` per sample (80 000) and one Python tick per 0.1 s (20 000, ~100 us '
-        'each: alignment, 8 channel monitors, residual filters, detector, isolation, output);'
-        ' the batch engine is faster but not the default because its `lfilter` residuals '
-        "agree with the stream's within 1e-9 relative, not bit for bit, and it imports "
-        'scipy.signal (~0.6 s). Meeting 2 s needs the per-tick core about twice as fast (or a'
-        ' bit-identical vectorised engine).',
+        *why_replay(rep, SPLIT),
         "",
         f"After the latency run the warm node holds {mem['warm_after_latency']['VmRSS']:.0f} MB.",
         "",

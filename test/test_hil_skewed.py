@@ -12,7 +12,12 @@ time. The gyro bus has no stamp: the node stamps it with its clock at arrival (`
 receipt``). The node therefore runs on ``use_sim_time`` and this test publishes ``/clock``
 before each sample instant's messages, so the receipt stamps land on the simulated time line
 of the headed streams (at worst one sample period late, when the node takes a gyro message
-before the clock message that preceded it: the FDI result must not depend on it).
+before the clock message that preceded it: the FDI result must not depend on it). The
+publisher also waits, up to ``CATCH_UP_S`` per instant, for the node's output of the instant
+it just published before it advances the clock: on a loaded machine a node running behind
+would otherwise take gyro messages after later clock messages, stamp them several periods
+late, and the misaligned bus residuals would name the star tracker too (seen under a parallel
+benchmark). Real hardware should publish a stamped type (docs/examples.md).
 
 Asserted: the node detects the injected unit's fault and isolates it (``/fdi/isolation`` and
 ``/diagnostics`` ``fdi_node: components/<name>``), nominal raises nothing, and the replay of
@@ -44,6 +49,7 @@ pytestmark = pytest.mark.ros
 MODEL = ROOT / "config" / "models" / "skewed_gyros.yaml"
 SCENARIOS = ROOT / "config" / "scenarios" / "skewed_gyros"
 RTF = 10.0          # simulated seconds per wall second (receipt stamps: see docs/examples.md)
+CATCH_UP_S = 0.5    # s of wall time the publisher waits per instant for the node's output
 DURATION = 200.0    # s simulated: the packaged cases' onset is 150 s, detection within 5 s
 # case -> (component the node must name, its fault)
 CASES = {"nominal": None, "gyro_a_bias": ("gyro_a", "f_g1"), "act_y_bias": ("act_y", "f_ay")}
@@ -82,24 +88,32 @@ class Hardware:
         return [self.clock, *self.pubs.values()]
 
     def play(self, listener: Listener, streams: dict[str, tuple[Any, Any]]) -> None:
-        """Publish every sample instant (``/clock`` first, then each stream) at ``RTF``."""
+        """Publish every sample instant (``/clock`` first, then each stream) at ``RTF`` at
+        most, the next one only once the node has output this one's tick (or ``CATCH_UP_S``
+        has passed)."""
         from spacecraft_fdi.bag.convert import time_from_ns
 
         names = list(streams)
         stamps = streams[names[0]][0]
-        t0 = time.monotonic()
+        due = time.monotonic()
         for k, ns in enumerate(stamps):
             self.clock.publish(self._clock_cls(clock=time_from_ns(int(ns))))
             for name in names:
                 st, values = streams[name]
                 assert int(st[k]) == int(ns)
                 self.pubs[name].publish(self.codecs[name].encode(int(ns), values[k].tolist()))
-            due = t0 + (int(ns) * 1e-9) / RTF
+            if k + 1 < len(stamps):
+                due += (int(stamps[k + 1]) - int(ns)) * 1e-9 / RTF
+            give_up = time.monotonic() + CATCH_UP_S
+            t_s = int(ns) * 1e-9 - 1e-9
             while True:   # pace at RTF while collecting the node's outputs
                 listener.spin(0.0)
-                if time.monotonic() >= due:
+                now = time.monotonic()
+                caught_up = bool(listener.isolation) and listener.isolation[-1]["stamp"] >= t_s
+                if now >= due and (caught_up or now >= give_up):
                     break
-                time.sleep(min(0.002, max(0.0, due - time.monotonic())))
+                time.sleep(0.0005 if now >= due else min(0.002, due - now))
+            due = max(due, time.monotonic())   # a wait for the node delays what follows
 
 
 @pytest.fixture

@@ -72,10 +72,12 @@ def test_a_cover_at_the_bound_is_proven_without_branching():
 
 
 def test_time_limit_reports_the_proven_gap():
-    arrs, faults = random_arrs(n_arrs=200, n_faults=20, density=0.3, seed=0)
-    r = select_arrs(arrs, faults, time_limit_s=0.3)
+    # dense 300 ARRs x 30 faults: unproven in 10 s by the exact search and HiGHS alike (the
+    # 200 x 20 instances are now proven in well under a second)
+    arrs, faults = random_arrs(n_arrs=300, n_faults=30, density=0.3, seed=0)
+    r = select_arrs(arrs, faults, time_limit_s=1.0)
     assert not r.optimal
-    assert r.lower_bound is not None and r.lower_bound >= antichain_bound(20)
+    assert r.lower_bound is not None and r.lower_bound >= antichain_bound(30)
     assert r.gap == r.count - r.lower_bound >= 1
     assert r.to_json()["gap"] == r.gap
 

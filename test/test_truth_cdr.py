@@ -54,3 +54,59 @@ def test_anything_else_falls_back_to_rclpy():
     assert decode_diagnostic_array(good[:-1]) is None
     assert decode_diagnostic_array(good + b"\x00") is None
     assert truth_faults_active_cdr("std_msgs/msg/String", good) is None
+
+
+def _truth_bag(path, truth: list[tuple[int, object]]):
+    """A bag with one gyro sample per truth message (``truth``: (stamp ns, message))."""
+    from spacecraft_fdi.bag import BagWriter, serialize
+    from spacecraft_fdi.ros.convert import sample_to_msg
+
+    with BagWriter(path) as bag:
+        for ns, msg in truth:
+            msgtype, data = serialize(sample_to_msg("gyro", 0.0, (1.0, 2.0, 3.0), stamp_ns=ns))
+            bag.write_serialized("/gyro", msgtype, data, ns)
+            bag.write("/truth/faults", msg, ns)
+
+
+def test_repeated_quiet_truth_is_skipped_and_the_onset_is_exact(tmp_path):
+    """Quiet truth messages equal but for the stamp are skipped undecoded (bag/samples.py);
+    the first active one still gives the onset, on the fast and the generic path alike, and a
+    quiet message with other content is decoded (and found quiet) again."""
+    from spacecraft_fdi.bag.samples import read_bag_checked
+
+    quiet = [[("active", "0")], [("active", "0"), ("magnitude", "0.0")]]
+    other = [[("active", "0")], [("active", "0.0"), ("magnitude", "1.0")]]
+    active = [[("active", "0")], [("active", "1"), ("magnitude", "1.0")]]
+    truth = [(k * 100_000_000, _array(quiet, sec=k // 10, nanosec=(k % 10) * 100_000_000))
+             for k in range(30)]
+    truth[12] = (1_200_000_000, _array(other, sec=1, nanosec=200_000_000))
+    truth[25] = (2_500_000_000, _array(active, sec=2, nanosec=500_000_000))
+    _truth_bag(tmp_path / "t.mcap", truth)
+    for fast in (True, False):
+        got = read_bag_checked(tmp_path / "t.mcap", fast=fast).samples
+        assert got.fault_onset_s == pytest.approx(2.5, abs=1e-12), fast
+        assert len(got.samples) == 30
+
+
+def test_truth_that_differs_only_in_encapsulation_is_decoded(tmp_path):
+    """A buffer equal to the last quiet one beyond the stamp but with another encapsulation
+    header is not skipped: it takes the generic path, whose error (rclpy cannot deserialise
+    it) is reported as a malformed truth message; the onset is still found later."""
+    from rclpy.serialization import serialize_message
+
+    from spacecraft_fdi.bag import BagWriter, serialize
+    from spacecraft_fdi.bag.samples import read_bag_checked
+    from spacecraft_fdi.ros.convert import sample_to_msg
+
+    quiet = serialize_message(_array([[("active", "0")]], sec=0, nanosec=0))
+    odd = b"\x00\x00\x00\x00" + quiet[4:]                 # big-endian encapsulation id
+    act = serialize_message(_array([[("active", "1")]], sec=0, nanosec=300_000_000))
+    with BagWriter(tmp_path / "e.mcap") as bag:
+        for k, data in enumerate([quiet, quiet, odd, act]):
+            ns = k * 100_000_000
+            msgtype, g = serialize(sample_to_msg("gyro", 0.0, (1.0, 2.0, 3.0), stamp_ns=ns))
+            bag.write_serialized("/gyro", msgtype, g, ns)
+            bag.write_serialized("/truth/faults", TYPE, data, ns)
+    checked = read_bag_checked(tmp_path / "e.mcap")
+    assert checked.samples.fault_onset_s == pytest.approx(0.3, abs=1e-12)
+    assert "cannot deserialise" in " ".join(w.message for w in checked.report.warnings)

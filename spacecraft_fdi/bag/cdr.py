@@ -345,16 +345,26 @@ def decode_joint_state(data: bytes) -> tuple[int, int, tuple[str, ...], tuple[fl
     pos += -(pos - 4) % 4
     if pos + 4 > size:
         return None
-    count = _U32.unpack_from(data, pos)[0]
-    pos += 4
-    names = []
-    for _ in range(count):
-        pos += -(pos - 4) % 4
-        s = _string_at(data, pos)
-        if s is None:
-            return None
-        names.append(s[0])
-        pos = s[1]
+    # The names section (count and strings) repeats message after message: bytes equal to
+    # the last one decoded give the same names (offsets are relative: pos - 4 is 4-aligned).
+    memo = _JOINT_NAMES
+    if memo is not None and data[pos:pos + len(memo[0])] == memo[0]:
+        names_t = memo[1]
+        pos += len(memo[0])
+    else:
+        start = pos
+        count = _U32.unpack_from(data, pos)[0]
+        pos += 4
+        names = []
+        for _ in range(count):
+            pos += -(pos - 4) % 4
+            s = _string_at(data, pos)
+            if s is None:
+                return None
+            names.append(s[0])
+            pos = s[1]
+        names_t = tuple(names)
+        _remember_joint_names(bytes(data[start:pos]), names_t)
     seqs = []
     for _ in range(3):
         pos += -(pos - 4) % 4
@@ -372,4 +382,13 @@ def decode_joint_state(data: bytes) -> tuple[int, int, tuple[str, ...], tuple[fl
             seqs.append(())
     if pos != size:
         return None
-    return h[0], h[1], tuple(names), seqs[0], seqs[1], seqs[2]
+    return h[0], h[1], names_t, seqs[0], seqs[1], seqs[2]
+
+
+_JOINT_NAMES: tuple[bytes, tuple[str, ...]] | None = None
+"""The last JointState names section decoded: (its bytes, the names)."""
+
+
+def _remember_joint_names(raw: bytes, names: tuple[str, ...]) -> None:
+    global _JOINT_NAMES
+    _JOINT_NAMES = (raw, names)

@@ -207,6 +207,16 @@ class StreamCodec:
             dec = cdr.decode_imu_angular_velocity if base == "angular_velocity" \
                 else cdr.decode_vector3_stamped
 
+            if len(pick) == 3:
+                a, b, c = pick
+
+                def vec3(data: bytes) -> Decoded | None:
+                    r = dec(data)
+                    if r is None:
+                        return None
+                    return r[0] * _GIGA + r[1], (r[a], r[b], r[c])
+                return vec3
+
             def vec(data: bytes) -> Decoded | None:
                 r = dec(data)
                 if r is None:
@@ -218,6 +228,14 @@ class StreamCodec:
             js = cdr.decode_joint_state
             keys = self.keys
             order = tuple(keys.index(p.key) for p in self._paths)
+
+            if order == tuple(range(len(keys))):
+                def joints_all(data: bytes) -> Decoded | None:
+                    r = js(data)
+                    if r is None or r[2] != keys or len(r[4]) != len(keys):
+                        return None
+                    return r[0] * _GIGA + r[1], r[4]
+                return joints_all
 
             def joints(data: bytes) -> Decoded | None:
                 r = js(data)

@@ -223,11 +223,18 @@ def _read(path: str | Path | Sequence[str | Path], *, topics: dict[str, str] | N
                            f"{exc}") from None
 
     append = samples.append
-    # raw CDR first: ground truth is only decoded until the onset is found
+    # Ground truth is only decoded until the onset is found, from raw CDR first. Before the
+    # onset the truth messages are byte for byte the same but for the stamp (CDR bytes 4-12,
+    # the header's sec and nanosec): a buffer equal to the last quiet one outside those bytes
+    # decodes to the same "no fault active" and is skipped without decoding.
+    quiet: tuple[str, bytes, bytes] | None = None
     for log_time, topic, msgtype, data, schema in read_bag_raw(
             path, topics=wanted, crc_check=crc_check, issues=issues):
         if topic == TRUTH_FAULTS_TOPIC:
             if onset is None:
+                if quiet is not None and quiet[0] == msgtype and data[12:] == quiet[2] and \
+                        data[:4] == quiet[1]:
+                    continue
                 got_truth = truth_faults_active_cdr(msgtype, data) if fast else None
                 try:
                     stamp, active = got_truth if got_truth is not None else \
@@ -240,6 +247,8 @@ def _read(path: str | Path | Sequence[str | Path], *, topics: dict[str, str] | N
                     continue
                 if active:
                     onset = stamp
+                elif got_truth is not None and len(data) > 12:
+                    quiet = (msgtype, bytes(data[:4]), bytes(data[12:]))
             continue
         stream = by_topic[topic]
         codec = table[stream]

@@ -148,7 +148,7 @@ def calibrate_recordings(config: FdiConfig, recordings: Sequence[Any], *, margin
     Raises:
         ConfigError: a recording that is not simulated and no ``load`` was given.
     """
-    cfg = FdiConfig(**{**config.__dict__, "thresholds": None})
+    cfg = dataclasses.replace(config, thresholds=None)
     pipe = build_pipeline(cfg)
     chunks: list[np.ndarray] = []
     per_rec: list[tuple[int, np.ndarray]] = []

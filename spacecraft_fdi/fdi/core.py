@@ -42,7 +42,7 @@ import numbers
 from collections import deque
 from collections.abc import Callable, Mapping, Sequence
 from types import MappingProxyType
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -241,8 +241,11 @@ class FdiCore:
         if len(values) != buf.width:
             self._stats["bad_width"] += 1
             return []
-        if isinstance(stamp_s, bool) or not isinstance(stamp_s, numbers.Real) or \
-                not math.isfinite(stamp_s) or abs(stamp_s) >= 9.2e9:
+        # a finite float in range passes the first test alone (the hot path: one type check
+        # and a comparison, no ABC isinstance); anything else gets the full check
+        if (type(stamp_s) is not float or not -9.2e9 < stamp_s < 9.2e9) and (
+                isinstance(stamp_s, bool) or not isinstance(stamp_s, numbers.Real) or
+                not math.isfinite(stamp_s) or abs(stamp_s) >= 9.2e9):
             self._stats["bad_stamp"] += 1
             return []
         ns = round(stamp_s * _NS)
@@ -255,7 +258,9 @@ class FdiCore:
         self._new_segment()
         for s_name, s_ns, s_vals in released:
             if self._guard.accept(s_name, s_ns, s_vals)[0] == ACCEPT:
-                out.extend(self._accept(self._buffers[s_name], s_ns, s_vals))
+                # the guard's payloads are the values given to ingest (checked there)
+                out.extend(self._accept(self._buffers[s_name], s_ns,
+                                        cast("Sequence[float]", s_vals)))
         return out
 
     def _accept(self, buf: _StreamBuffer, ns: int, values: Sequence[float]) -> list[FdiOutput]:

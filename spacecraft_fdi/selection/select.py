@@ -345,7 +345,9 @@ def select_arrs(arrs: Sequence[Arr], faults: Sequence[str], *, solver: str = "il
         cuts = ([] if criterion == "strong" else
                 code_bound_cuts(signature_matrix(arrs, faults),
                                 directional=criterion == "directional"))
-        outcome = solve_ilp(a, rank, time_limit_s=time_limit_s, cuts=cuts)
+        # the same rows are code conditions: the exact code search runs first (not strong)
+        codes = (None if criterion == "strong" else (signature_matrix(arrs, faults), criterion))
+        outcome = solve_ilp(a, rank, time_limit_s=time_limit_s, cuts=cuts, codes=codes)
     elif solver == "greedy":
         outcome = solve_greedy(a, rank)
     else:

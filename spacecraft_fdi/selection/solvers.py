@@ -8,7 +8,12 @@ preferred; :func:`spacecraft_fdi.selection.select.select_arrs` ranks by natural 
 * :func:`solve_ilp`: exact, scipy.optimize.milp (HiGHS branch and cut), two stages: (1) minimise
   the count, (2) with ``sum(x) <= k*`` fixed, minimise ``sum(rank[j] x_j)`` so that among equal
   counts the lowest ids win. ``optimal`` is true only when stage 1 is proven optimal (by HiGHS,
-  or by a cover meeting a valid lower bound: see *cuts* below).
+  by a cover meeting a valid lower bound: see *cuts* below, or by the exact code search of
+  :mod:`spacecraft_fdi.selection.exact` when the caller passes ``codes``: stage 1 then runs
+  that search first and HiGHS only if it stops on time). After an exact count, stage 2 is
+  the exact search's branch and bound on the rank sum too, not HiGHS's
+  (:func:`~spacecraft_fdi.selection.exact.lightest_cover`; equal sums: the lexicographically
+  first ranks win).
 
 Cuts. The caller may pass valid inequalities ``sum(x[mask]) >= rhs`` that the covering rows do
 not imply (:func:`code_bound_cuts` derives them from the fault signatures: the selected ARRs
@@ -311,11 +316,36 @@ def blocks(a: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
     return out
 
 
+EXACT_SHARE = 0.5
+"""Share of the time limit the exact code search (:mod:`~spacecraft_fdi.selection.exact`)
+may use on a block before HiGHS takes over with the rest."""
+
+
+def _exact_stage1(a: np.ndarray, h: np.ndarray, directional: bool, xg: np.ndarray, lo: int,
+                  deadline: float, t_start: float, time_limit: float) -> tuple[np.ndarray, Any]:
+    """Count stage by the exact code search: ``(best cover, exact.Result)``.
+
+    Iterative deepening from the cut bound ``lo`` up to the greedy cover's size, within
+    :data:`EXACT_SHARE` of the time limit.
+    """
+    from spacecraft_fdi.selection import exact
+
+    until = min(deadline, t_start + EXACT_SHARE * time_limit)
+    res = exact.min_cover(a, h, directional=directional, lo=lo, k_hi=int(xg.sum()),
+                          time_limit_s=max(until - time.perf_counter(), 0.0))
+    return (res.x if res.x is not None else xg), res
+
+
 def _ilp_block(a: np.ndarray, rank: np.ndarray, deadline: float,
-               cuts: Sequence[Cut] = ()) -> tuple[np.ndarray, bool, int | None, dict[str, Any]]:
+               cuts: Sequence[Cut] = (), *, codes: tuple[np.ndarray, bool] | None = None,
+               time_limit: float = 10.0
+               ) -> tuple[np.ndarray, bool, int | None, dict[str, Any]]:
     """Two-stage ILP on one block (columns already reduced); ``x`` over its columns.
 
     ``cuts`` are valid inequalities over the block's columns (see :func:`code_bound_cuts`).
+    ``codes``: ``(h, directional)``, the block columns' fault signatures (columns x faults)
+    when the rows are code conditions: the count stage then runs the exact code search first
+    (:mod:`~spacecraft_fdi.selection.exact`); HiGHS only if it stops on time, with its bound.
     """
     from scipy.optimize import Bounds, LinearConstraint, milp
 
@@ -331,53 +361,83 @@ def _ilp_block(a: np.ndarray, rank: np.ndarray, deadline: float,
     bounds = Bounds(0.0, 1.0)
     xg = _complete_and_prune(a, rank, np.zeros(m, dtype=bool))
     stats: dict[str, Any] = {"cut_bound": cut_bound} if cuts else {}
-    if cut_bound and int(xg.sum()) > cut_bound:
-        # A cover of the bound's size proves the count at once: look for one (bounded effort).
-        xl = cover_of_size(a, cut_bound, steps=1500, deadline=deadline)
-        if xl is not None:
-            xg = _complete_and_prune(a, rank, xl)
-            stats["incumbent"] = "local search"
-    if int(xg.sum()) <= cut_bound:
-        # The greedy cover meets a valid lower bound: the count is proven, no branching.
-        x, k, optimal, bound = xg, int(xg.sum()), True, float(cut_bound)
-        stats.update({"stage1_status": "a cover meets the cut bound", "stage1_nodes": 0})
+    exact_done = False
+    if codes is not None:
+        xe, res = _exact_stage1(a, codes[0], codes[1], xg, cut_bound, deadline, t0,
+                                time_limit)
+        stats.update(res.stats())
+        if res.status != "unknown":
+            exact_done = True
+            xg = xe
+        elif res.lower_bound > cut_bound:
+            # the proven bound as a cut (every cover has at least that many columns)
+            extra.append(LinearConstraint(np.ones((1, m)), lb=float(res.lower_bound),
+                                          ub=np.inf))
+            cut_bound = res.lower_bound
+    if exact_done:
+        x, k, optimal, bound = xg, int(xg.sum()), True, float(xg.sum())
+        stats.update({"stage1_status": "exact code search", "stage1_nodes": 0})
     else:
-        # 15% of the time left is kept for a local-search descent should HiGHS stop on time
-        left = max(deadline - time.perf_counter(), 1e-3)
-        res1 = milp(np.ones(m), constraints=[cover, *extra], integrality=integrality,
-                    bounds=bounds, options={"time_limit": 0.85 * left, "disp": False})
-        stats.update({"stage1_status": res1.message,
-                      "stage1_nodes": int(getattr(res1, "mip_node_count", 0) or 0)})
-        optimal = res1.status == 0
-        bound = getattr(res1, "mip_dual_bound", None)
-        if res1.x is None:
-            x = np.zeros(m, dtype=bool)
-            k = m + 1
-        else:
-            x = np.round(res1.x).astype(bool)
-            k = int(x.sum())
-        if not optimal:  # time limit: never return worse than the greedy cover
-            if int(xg.sum()) < k or not is_feasible(a, x):
-                x, k = xg, int(xg.sum())
-                stats["incumbent"] = "greedy"
-            floor = max(cut_bound, int(np.ceil(bound - 1e-6))
-                        if bound is not None and np.isfinite(bound) else 0)
-            # descent: a cover with one ARR fewer, while the time lasts (dense covers: HiGHS's
-            # incumbent is often 1-2 ARRs above what a local search finds)
-            while k - 1 >= max(floor, 1) and time.perf_counter() < deadline:
-                xl = cover_of_size(a, k - 1, steps=1500, seed=k, deadline=deadline)
-                if xl is None:
-                    break
-                x = _complete_and_prune(a, rank, xl)
-                k = int(x.sum())
+        if cut_bound and int(xg.sum()) > cut_bound:
+            # A cover of the bound's size proves the count at once: look for one (bounded effort).
+            xl = cover_of_size(a, cut_bound, steps=1500, deadline=deadline)
+            if xl is not None:
+                xg = _complete_and_prune(a, rank, xl)
                 stats["incumbent"] = "local search"
-            if floor >= k:
-                optimal = True   # stopped on time with the bound already at the count
+        if int(xg.sum()) <= cut_bound:
+            # The greedy cover meets a valid lower bound: the count is proven, no branching.
+            x, k, optimal, bound = xg, int(xg.sum()), True, float(cut_bound)
+            stats.update({"stage1_status": "a cover meets the cut bound", "stage1_nodes": 0})
+        else:
+            # 15% of the time left is kept for a local-search descent should HiGHS stop on time
+            left = max(deadline - time.perf_counter(), 1e-3)
+            res1 = milp(np.ones(m), constraints=[cover, *extra], integrality=integrality,
+                        bounds=bounds, options={"time_limit": 0.85 * left, "disp": False})
+            stats.update({"stage1_status": res1.message,
+                          "stage1_nodes": int(getattr(res1, "mip_node_count", 0) or 0)})
+            optimal = res1.status == 0
+            bound = getattr(res1, "mip_dual_bound", None)
+            if res1.x is None:
+                x = np.zeros(m, dtype=bool)
+                k = m + 1
+            else:
+                x = np.round(res1.x).astype(bool)
+                k = int(x.sum())
+            if not optimal:  # time limit: never return worse than the greedy cover
+                if int(xg.sum()) < k or not is_feasible(a, x):
+                    x, k = xg, int(xg.sum())
+                    stats["incumbent"] = "greedy"
+                floor = max(cut_bound, int(np.ceil(bound - 1e-6))
+                            if bound is not None and np.isfinite(bound) else 0)
+                # descent: a cover with one ARR fewer, while the time lasts (dense covers: HiGHS's
+                # incumbent is often 1-2 ARRs above what a local search finds)
+                while k - 1 >= max(floor, 1) and time.perf_counter() < deadline:
+                    xl = cover_of_size(a, k - 1, steps=1500, seed=k, deadline=deadline)
+                    if xl is None:
+                        break
+                    x = _complete_and_prune(a, rank, xl)
+                    k = int(x.sum())
+                    stats["incumbent"] = "local search"
+                if floor >= k:
+                    optimal = True   # stopped on time with the bound already at the count
     stats["stage1_s"] = time.perf_counter() - t0
     # the tie-break may not cost more than the count did (at least 0.5 s), within the limit
     remaining = min(deadline - time.perf_counter(), max(0.5, stats["stage1_s"]))
     proven = False
-    if remaining > 0 and m > 1:
+    if exact_done and codes is not None and m > 1:
+        # the exact search's branch and bound on the rank sum at the proven count (HiGHS's
+        # stage 2 proves few dense tie-breaks: its LP bound is weak there); on time, the
+        # lightest cover found, never heavier than the count stage's
+        from spacecraft_fdi.selection import exact
+
+        lt = exact.lightest_cover(a, codes[0], directional=codes[1], k=k,
+                                  weights=(rank - rank.min() + 1).astype(np.int64), x0=x,
+                                  time_limit_s=max(remaining, 0.0))
+        x = lt.x
+        proven = lt.status == "optimal"
+        stats.update({"stage2_status": f"exact tie-break: {lt.status}",
+                      "stage2_nodes": lt.nodes})
+    elif remaining > 0 and m > 1:
         weights = (rank - rank.min() + 1).astype(float)
         count = LinearConstraint(np.ones((1, m)), lb=-np.inf, ub=float(k))
         res2 = milp(weights, constraints=[cover, count, *extra], integrality=integrality,
@@ -401,7 +461,8 @@ def _ilp_block(a: np.ndarray, rank: np.ndarray, deadline: float,
 
 
 def solve_ilp(a: np.ndarray, rank: np.ndarray, *, time_limit_s: float = 10.0,
-              cuts: Sequence[Cut] = ()) -> Outcome:
+              cuts: Sequence[Cut] = (), codes: tuple[np.ndarray, str] | None = None
+              ) -> Outcome:
     """Exact 0-1 program with HiGHS (scipy.optimize.milp); lowest-rank tie-break.
 
     Exact reductions first (duplicate and superset rows, rank-safe dominated columns), then
@@ -416,14 +477,34 @@ def solve_ilp(a: np.ndarray, rank: np.ndarray, *, time_limit_s: float = 10.0,
     the reductions (restricted to the kept columns, less the forced ones); a cut whose columns
     span several blocks is dropped (still exact, only weaker).
 
+    ``codes``: ``(h, criterion)`` when every row of ``a`` is a code condition of the
+    signature matrix ``h`` (columns x faults, 0/1): criterion ``"directional"`` or
+    ``"pairwise"`` (rows of :func:`~spacecraft_fdi.selection.cover.directional_matrices` /
+    ``cover_matrices``, reduced or not). Each block's count stage then runs the exact code
+    search (:mod:`~spacecraft_fdi.selection.exact`, at most :data:`EXACT_SHARE` of the time
+    limit) and HiGHS only when that stops on time (with the bound it proved as a cut). After
+    an exact count the tie-break is the exact search's too
+    (:func:`~spacecraft_fdi.selection.exact.lightest_cover`, same budget: at most what the
+    count took, at least 0.5 s); after a HiGHS count, HiGHS's.
+
     Raises:
-        SelectionError: bad shapes, an infeasible program, or a cut mask of the wrong length.
+        SelectionError: bad shapes, an infeasible program, a cut mask of the wrong length, or
+            ``codes`` of the wrong shape or criterion.
     """
     a, rank = _check(a, rank)
     m = a.shape[1]
     for mask, _ in cuts:
         if np.shape(mask) != (m,):
             raise SelectionError(f"cut mask has shape {np.shape(mask)}, expected ({m},)")
+    h_codes: np.ndarray | None = None
+    if codes is not None:
+        h_codes = np.asarray(codes[0], dtype=bool)
+        if h_codes.ndim != 2 or h_codes.shape[0] != m:
+            raise SelectionError(f"codes: signature matrix has shape {h_codes.shape}, expected "
+                                 f"({m}, faults): one row per column of the program")
+        if codes[1] not in ("directional", "pairwise"):
+            raise SelectionError(f"codes: criterion '{codes[1]}' has no code rows (use "
+                                 "'directional' or 'pairwise')")
     if a.shape[0] == 0:
         return Outcome(x=np.zeros(m, dtype=bool), optimal=True, lower_bound=0,
                        stats={"blocks": 0})
@@ -453,8 +534,12 @@ def solve_ilp(a: np.ndarray, rank: np.ndarray, *, time_limit_s: float = 10.0,
     for rows, cols in block_list:
         bcuts = [(mk[cols], rhs) for mk, rhs in kept_cuts
                  if len(block_list) == 1 or not np.delete(mk, cols).any()]
+        bcodes = None
+        if h_codes is not None and codes is not None:
+            bcodes = (h_codes[keep[cols]], codes[1] == "directional")
         xb, ok, lb, st = _ilp_block(reduce_rows(sub[np.ix_(rows, cols)]), rank[keep[cols]],
-                                    deadline, bcuts)
+                                    deadline, bcuts, codes=bcodes,
+                                    time_limit=float(time_limit_s))
         x[keep[cols[xb]]] = True
         optimal &= ok
         lower = None if (lower is None or lb is None) else lower + lb
