@@ -249,6 +249,7 @@ def main() -> None:
               "", "| family | ARRs | instances | proven | <= 1 s | median s | max s | "
               "count s | count <= 1 s | tie-break | median count | gaps |",
               "|---|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---|"]
+    total = {"instances": 0, "count": 0, "call": 0, "tie": 0}
     for family in ("sparse", "dense"):
         for n in (25, 50, 100, 200):
             times, counts, proven, fast, gaps = [], [], 0, 0, []
@@ -275,6 +276,15 @@ def main() -> None:
                          f"{count_fast} | {tie} | "
                          f"{statistics.median(counts):g} | {' '.join(gaps) or '-'} |")
             print(lines[-1])
+            for key, v in (("instances", len(times)), ("count", count_fast), ("call", fast),
+                           ("tie", tie)):
+                total[key] += v
+    met = total["count"] == total["instances"]
+    lines += ["", f"Goal (issue 15): the optimum proven within 1 s for covers of up to 200 ARRs, "
+              f"dense ones included: the count is proven within 1 s on {total['count']} of "
+              f"{total['instances']} instances ({'met' if met else '**not met**'}); the whole "
+              f"call, tie-break included, ends within 1 s on {total['call']}; the lowest-rank "
+              f"tie-break is proven on {total['tie']}."]
 
     # 3b. the same reduced programs: HiGHS as before, HiGHS + code cuts + local search, CP-SAT,
     # the exact code search
