@@ -275,19 +275,24 @@ def test_tie_break_on_time_keeps_the_lightest_found():
 
 
 def test_select_arrs_tie_break_by_the_exact_search():
-    """After an exact count the tie-break is the exact search's: proven, as HiGHS's answer."""
-    arrs, faults = random_arrs(n_arrs=60, n_faults=20, density=0.3, seed=4)
+    """After an exact count the tie-break is the exact search's: proven, with the least rank
+    sum HiGHS finds for the same stage-2 program solved on its own, without a time limit."""
+    from scipy.optimize import Bounds, LinearConstraint, milp
+
+    arrs, faults = random_arrs(n_arrs=40, n_faults=20, density=0.3, seed=4)
     r = select_arrs(arrs, faults)
     st = r.stats["block_stats"][0]
     assert st["stage1_status"] == "exact code search"
     assert st["stage2_status"] == "exact tie-break: optimal" and r.stats["tie_break_proven"]
-    a = reduce_rows(directional_matrices(arrs, faults)[2])
-    h = signature_matrix(arrs, faults)
-    old = solve_ilp(a, np.arange(len(arrs)), cuts=code_bound_cuts(h, directional=True))
+    a = reduce_rows(directional_matrices(arrs, faults)[2]).astype(float)
+    m = a.shape[1]
+    oracle = milp(np.arange(m) + 1.0, integrality=np.ones(m), bounds=Bounds(0, 1),
+                  constraints=[LinearConstraint(a, lb=1),
+                               LinearConstraint(np.ones((1, m)), lb=r.count, ub=r.count)],
+                  options={"mip_rel_gap": 0.0})
+    assert oracle.status == 0
     rank = {x.id: i for i, x in enumerate(arrs)}
-    assert old.optimal and int(old.x.sum()) == r.count
-    if old.stats["tie_break_proven"]:   # the same least rank sum (ties may differ in ids)
-        assert sum(rank[s] for s in r.selected) == int(np.flatnonzero(old.x).sum())
+    assert sum(rank[s] for s in r.selected) + r.count == round(oracle.fun)
 
 
 def test_tie_break_bad_input_is_refused():

@@ -45,12 +45,12 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from functools import cache
-from math import comb
 from typing import Any
 
 import numpy as np
 
 from spacecraft_fdi.errors import SelectionError
+from spacecraft_fdi.selection.solvers import antichain_bound, distinct_bound
 
 try:  # the optional C extension built on install (setup.py); absent: the Python search
     from spacecraft_fdi.selection import _coverc  # type: ignore[attr-defined]
@@ -195,11 +195,8 @@ def _need(t: int, directional: bool, zero: bool) -> int:
     if t <= 1:
         return 0
     if directional:
-        k = 0
-        while comb(k, k // 2) < t:  # Sperner: the largest antichain of a k-set
-            k += 1
-        return k
-    return t.bit_length() if zero else (t - 1).bit_length()
+        return antichain_bound(t)
+    return distinct_bound(t) if zero else (t - 1).bit_length()
 
 
 class _Limit(Exception):
@@ -371,6 +368,36 @@ def _members(mask: int) -> list[int]:
     return out
 
 
+def _use_native(p: Prepared, engine: str, what: str) -> bool:
+    """Whether ``engine`` runs the C search on ``p``; refuses an unknown engine, or
+    ``"native"`` where it cannot run (``what`` names the caller in the error)."""
+    if engine not in ENGINES:
+        raise SelectionError(f"unknown exact-search engine '{engine}' (choose "
+                             f"{', '.join(ENGINES)})")
+    native = engine != "python" and _coverc is not None and p.n_faults <= NATIVE_MAX_FAULTS
+    if engine == "native" and not native:
+        why = ("the C extension spacecraft_fdi.selection._coverc is not built"
+               if _coverc is None else
+               f"the program has {p.n_faults} faults, more than {NATIVE_MAX_FAULTS}")
+        raise SelectionError(f"{what} engine='native' cannot run: {why}")
+    return native
+
+
+def _native_args(p: Prepared, k: int, node_limit: int, time_limit_s: float) -> tuple[Any, ...]:
+    """The leading arguments of ``_coverc.decide`` / ``lightest`` (the buffers of
+    ``_coverc.c``'s header: rows in W words per row, one uint64 per column and per fault)."""
+    w = max(1, (len(p.colf) + 63) // 64)
+    return (b"".join(row.to_bytes(8 * w, "little") for row in p.rows), len(p.rows), w,
+            b"".join(c.to_bytes(8, "little") for c in p.colf),
+            b"".join(c.to_bytes(8, "little") for c in [*p.adj, 0]), p.n_faults, p.detf,
+            int(p.directional), int(k), min(int(node_limit), _NODE_CAP), float(time_limit_s))
+
+
+def _array_of(mask: int, m: int) -> np.ndarray:
+    """Bool array over m columns of a column bitmask."""
+    return np.array([(mask >> j) & 1 for j in range(m)], dtype=bool)
+
+
 def decide(p: Prepared, k: int, *, engine: str = "auto", node_limit: int = 10**12,
            time_limit_s: float = 1e9) -> tuple[str, int | None, int, str]:
     """Is there a cover of at most ``k`` columns? ``(status, cover mask, nodes, engine)``.
@@ -382,25 +409,8 @@ def decide(p: Prepared, k: int, *, engine: str = "auto", node_limit: int = 10**1
         SelectionError: ``engine="native"`` where the extension is missing or the program has
             more than :data:`NATIVE_MAX_FAULTS` faults; an unknown engine.
     """
-    if engine not in ENGINES:
-        raise SelectionError(f"unknown exact-search engine '{engine}' (choose "
-                             f"{', '.join(ENGINES)})")
-    native = engine != "python" and _coverc is not None and p.n_faults <= NATIVE_MAX_FAULTS
-    if engine == "native" and not native:
-        why = ("the C extension spacecraft_fdi.selection._coverc is not built"
-               if _coverc is None else
-               f"the program has {p.n_faults} faults, more than {NATIVE_MAX_FAULTS}")
-        raise SelectionError(f"exact search engine='native' cannot run: {why}")
-    if native:
-        m = len(p.colf)
-        w = max(1, (m + 63) // 64)
-        words = b"".join(row.to_bytes(8 * w, "little") for row in p.rows)
-        colf = b"".join(c.to_bytes(8, "little") for c in p.colf)
-        adj = b"".join(c.to_bytes(8, "little") for c in [*p.adj, 0])
-        st, sel, nodes = _coverc.decide(words, len(p.rows), w, colf, adj, p.n_faults, p.detf,
-                                        int(p.directional), int(k),
-                                        min(int(node_limit), _NODE_CAP),
-                                        float(time_limit_s))
+    if _use_native(p, engine, "exact search"):
+        st, sel, nodes = _coverc.decide(*_native_args(p, k, node_limit, time_limit_s))
         mask = None
         if st == 1:
             mask = 0
@@ -455,7 +465,7 @@ def min_cover(a: np.ndarray, h: np.ndarray, *, directional: bool, lo: int = 0,
             return Result("unknown", None, k, None, nodes, used)
         if st == "yes":
             assert mask is not None
-            x = np.array([(mask >> j) & 1 for j in range(m)], dtype=bool)
+            x = _array_of(mask, m)
             return Result("optimal", int(x.sum()), int(x.sum()), x, nodes, used)
         k += 1
     return Result("incumbent", hi, hi, None, nodes, used)
@@ -526,27 +536,13 @@ def lightest_cover(a: np.ndarray, h: np.ndarray, *, directional: bool, k: int,
     if int(x0.sum()) != k or not bool(np.all(a[:, x0].any(axis=1) if m else len(a) == 0)):
         raise SelectionError(f"tie-break: x0 is not a cover of {k} columns (k: the proven "
                              "minimum count)")
-    if engine not in ENGINES:
-        raise SelectionError(f"unknown exact-search engine '{engine}' (choose "
-                             f"{', '.join(ENGINES)})")
+    native = _use_native(p, engine, "tie-break")
     w = [int(v) for v in wv]
-    x0mask = 0
-    for j in np.flatnonzero(x0):
-        x0mask |= 1 << int(j)
-    native = engine != "python" and _coverc is not None and p.n_faults <= NATIVE_MAX_FAULTS
-    if engine == "native" and not native:
-        raise SelectionError("tie-break engine='native' cannot run: "
-                             + ("the C extension spacecraft_fdi.selection._coverc is not built"
-                                if _coverc is None else
-                                f"the program has {p.n_faults} faults, more than "
-                                f"{NATIVE_MAX_FAULTS}"))
+    x0mask = _bits(x0[None, :])[0]
     if native:
         words = max(1, (m + 63) // 64)
         st, sel, nodes, best = _coverc.lightest(
-            b"".join(row.to_bytes(8 * words, "little") for row in p.rows), len(p.rows), words,
-            b"".join(c.to_bytes(8, "little") for c in p.colf),
-            b"".join(c.to_bytes(8, "little") for c in [*p.adj, 0]), p.n_faults, p.detf,
-            int(p.directional), int(k), min(int(node_limit), _NODE_CAP), float(time_limit_s),
+            *_native_args(p, k, node_limit, time_limit_s),
             np.asarray(w, dtype=np.int64).tobytes(), x0mask.to_bytes(8 * words, "little"))
         x = x0.copy()
         if sel is not None:    # None: nothing beat x0
@@ -560,5 +556,4 @@ def lightest_cover(a: np.ndarray, h: np.ndarray, *, directional: bool, k: int,
         s.run(int(k))
     except _Limit:
         status = "unknown"
-    x = np.array([(s.best >> j) & 1 for j in range(m)], dtype=bool)
-    return Lightest(status, x, int(s.best_w), s.nodes, "python")
+    return Lightest(status, _array_of(s.best, m), int(s.best_w), s.nodes, "python")

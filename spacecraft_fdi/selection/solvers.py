@@ -424,6 +424,7 @@ def _ilp_block(a: np.ndarray, rank: np.ndarray, deadline: float,
     # the tie-break may not cost more than the count did (at least 0.5 s), within the limit
     remaining = min(deadline - time.perf_counter(), max(0.5, stats["stage1_s"]))
     proven = False
+    weights = rank - rank.min() + 1     # the tie-break's objective: ranks from 1
     if exact_done and codes is not None and m > 1:
         # the exact search's branch and bound on the rank sum at the proven count (HiGHS's
         # stage 2 proves few dense tie-breaks: its LP bound is weak there); on time, the
@@ -431,18 +432,17 @@ def _ilp_block(a: np.ndarray, rank: np.ndarray, deadline: float,
         from spacecraft_fdi.selection import exact
 
         lt = exact.lightest_cover(a, codes[0], directional=codes[1], k=k,
-                                  weights=(rank - rank.min() + 1).astype(np.int64), x0=x,
+                                  weights=weights, x0=x,
                                   time_limit_s=max(remaining, 0.0))
         x = lt.x
         proven = lt.status == "optimal"
         stats.update({"stage2_status": f"exact tie-break: {lt.status}",
                       "stage2_nodes": lt.nodes})
     elif remaining > 0 and m > 1:
-        weights = (rank - rank.min() + 1).astype(float)
         count = LinearConstraint(np.ones((1, m)), lb=-np.inf, ub=float(k))
-        res2 = milp(weights, constraints=[cover, count, *extra], integrality=integrality,
-                    bounds=bounds, options={"time_limit": remaining, "disp": False,
-                                            "mip_rel_gap": 0.0})
+        res2 = milp(weights.astype(float), constraints=[cover, count, *extra],
+                    integrality=integrality, bounds=bounds,
+                    options={"time_limit": remaining, "disp": False, "mip_rel_gap": 0.0})
         stats["stage2_status"] = res2.message
         if res2.x is not None:
             x2 = np.round(res2.x).astype(bool)
