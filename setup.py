@@ -8,6 +8,7 @@ rosdep keys of package.xml; ``install_requires`` is therefore only setuptools. I
 
 from __future__ import annotations
 
+import os
 from glob import glob
 from pathlib import Path
 
@@ -65,6 +66,9 @@ TEST = [
     "colcon-ros>=0.4",
     "colcon-bash>=0.5",
 ]
+# Native twins of Python code must give its bits: no multiply-add contraction (GCC and Clang;
+# MSVC does not contract by default).
+NO_CONTRACT = [] if os.name == "nt" else ["-ffp-contract=off"]
 # Optional C extension: the inner MSO search (spacecraft_fdi/analysis/structure/_msoc.c, plain
 # C and Python.h, nothing else). optional=True: without a C compiler or the Python headers the
 # install still succeeds and the pure-Python search runs (mso.native_available() tells which).
@@ -75,6 +79,27 @@ EXTENSIONS = [
     # falls back to the same search in Python)
     Extension("spacecraft_fdi.selection._coverc",
               ["spacecraft_fdi/selection/_coverc.c"], optional=True),
+    # the streaming channel monitor (spacecraft_fdi/detection/_monitorc.c; monitors.py runs
+    # the same checks in Python without it, with the same verdicts)
+    Extension("spacecraft_fdi.detection._monitorc",
+              ["spacecraft_fdi/detection/_monitorc.c"], optional=True,
+              extra_compile_args=NO_CONTRACT),
+    # the persistence and sequential-test steps of every tick (spacecraft_fdi/detection/
+    # _detectc.c, over the same Python state; persistence.py and sequential.py run the same
+    # steps in Python without it)
+    Extension("spacecraft_fdi.detection._detectc", ["spacecraft_fdi/detection/_detectc.c"],
+              optional=True),
+    # the streaming SVF tick of the residuals (spacecraft_fdi/residuals/_svfc.c; compile.py's
+    # PySvf gives the same bits without it)
+    Extension("spacecraft_fdi.residuals._svfc",
+              ["spacecraft_fdi/residuals/_svfc.c"], optional=True,
+              extra_compile_args=NO_CONTRACT),
+    # the raw-CDR decoders of the replay's hot message types (spacecraft_fdi/bag/_cdrc.c;
+    # cdr.py decodes the same buffers to the same values without it)
+    Extension("spacecraft_fdi.bag._cdrc", ["spacecraft_fdi/bag/_cdrc.c"], optional=True),
+    # the MCAP chunk record scan of the bag reader (spacecraft_fdi/bag/_mcapc.c; reader.py
+    # scans the same records in Python without it)
+    Extension("spacecraft_fdi.bag._mcapc", ["spacecraft_fdi/bag/_mcapc.c"], optional=True),
 ]
 
 setup(

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from enum import Enum
 from functools import cached_property
 from pathlib import Path
@@ -442,6 +442,32 @@ class FdiOutput:
     """The episode's story: each change of its evidence and the diagnosis after it."""
     estimates: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     """Fault of the best diagnosis -> its size and shape estimate (``fdi/estimation.py``)."""
+
+
+_OUTPUT_FIELDS = frozenset(f.name for f in fields(FdiOutput))
+
+
+def make_output(**values: Any) -> FdiOutput:
+    """An :class:`FdiOutput` with every field given (by name), the same object
+    ``FdiOutput(**values)`` makes, built in one step: the frozen dataclass's ``__init__``
+    sets its 16 fields one ``object.__setattr__`` at a time, about 2 µs of every evaluation
+    tick (the core's hot path). The result is as frozen as any other.
+
+    Raises:
+        TypeError: a field missing or unknown.
+
+    Example:
+        >>> o = make_output(**{f: () for f in _OUTPUT_FIELDS})
+        >>> o == FdiOutput(**{f: () for f in _OUTPUT_FIELDS})
+        True
+    """
+    if values.keys() != _OUTPUT_FIELDS:
+        missing = sorted(_OUTPUT_FIELDS - values.keys())
+        unknown = sorted(values.keys() - _OUTPUT_FIELDS)
+        raise TypeError(f"make_output: missing fields {missing}, unknown fields {unknown}")
+    out = object.__new__(FdiOutput)
+    object.__setattr__(out, "__dict__", values)
+    return out
 
 
 __all__ = ["Channel", "Component", "ComponentState", "FdiConfig", "FdiOutput", "Interface",

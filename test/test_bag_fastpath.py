@@ -434,18 +434,19 @@ def test_chunk_reader_reports_a_non_cdr_channel(tmp_path):
 
 
 def test_joint_names_memo_is_exact_across_frames_and_lists():
-    """decode_joint_state reuses the last names section when its bytes repeat (bag/cdr.py):
-    the result equals a decode without the memo for any sequence of frames (which shift the
-    section's offset), name lists and truncations."""
+    """The Python decode_joint_state reuses the last names section when its bytes repeat
+    (bag/cdr.py): the result equals a decode without the memo for any sequence of frames
+    (which shift the section's offset), name lists and truncations. (The C twin has no memo;
+    test_cdr_native.py compares the two.)"""
     cases = [("f", ("wheel1", "wheel2", "wheel3")), ("frame_long", ("wheel1", "wheel2", "wheel3")),
              ("", ("wheel1", "wheel2", "wheel3")), ("f", ("wheel1", "wheel2")),
              ("f", ("wheel1", "wheel2", "wheel3", "x")), ("abc", ("wheel1", "wheel2", "wheel3"))]
     for frame, names in cases * 2:
         data = cdr.encode_joint_state(1, 2, frame, names, (), tuple(range(len(names))), ())
         for buf in (data, data[:-1], data[:-8], data + b"\x00" * 8):
-            warm = cdr.decode_joint_state(buf)
+            warm = cdr.decode_joint_state_python(buf)
             cdr._JOINT_NAMES = None
-            cold = cdr.decode_joint_state(buf)
+            cold = cdr.decode_joint_state_python(buf)
             assert warm == cold, (frame, names, len(buf))
             if buf is data:
                 assert cold is not None and cold[2] == names and cold[4] == tuple(

@@ -18,6 +18,7 @@ from spacecraft_fdi.detection.monitors import (
     ChannelSettings,
     MonitorBank,
     calibrate_channels,
+    native_available,
     noise_bounds,
     nominal_sigma,
     run_channel,
@@ -186,13 +187,19 @@ def test_noise_bounds_hold_their_false_alarm_probability():
     assert 0.7 * pfa < (stat < lo).mean() < 1.3 * pfa
 
 
-def _stream(settings: ChannelSettings, x: np.ndarray) -> np.ndarray:
-    m = ChannelMonitor(settings)
+ENGINES = ["python", pytest.param("native", marks=pytest.mark.skipif(
+    not native_available(), reason="the C extension _monitorc is not built"))]
+
+
+def _stream(settings: ChannelSettings, x: np.ndarray, engine: str = "auto") -> np.ndarray:
+    m = ChannelMonitor(settings, engine=engine)
+    assert engine == "auto" or m.engine == engine
     return np.array([CODES[m.update(float(v))] for v in x], dtype=np.int8)
 
 
+@pytest.mark.parametrize("engine", ENGINES)
 @pytest.mark.parametrize("case", range(6))
-def test_vectorised_equals_streaming_sample_by_sample(case):
+def test_vectorised_equals_streaming_sample_by_sample(case, engine):
     rng = np.random.default_rng(50 + case)
     n = 6000
     sigma = 10.0 ** rng.uniform(-7, -2)
@@ -216,14 +223,15 @@ def test_vectorised_equals_streaming_sample_by_sample(case):
                         flat_samples=int(rng.integers(2, 8)),
                         noise_clip=1000.0 if case >= 4 else 4.0)
     vec = run_channel(s, x)
-    assert np.array_equal(vec, _stream(s, x))
+    assert np.array_equal(vec, _stream(s, x, engine))
     seen = {VERDICTS[c] for c in vec.tolist()}
     assert {"OK", "WARMUP", "FROZEN", "NOISE_HIGH", "NOISE_LOW"} <= seen
 
 
-def test_streaming_is_robust_to_non_finite_samples_and_reset():
+@pytest.mark.parametrize("engine", ENGINES)
+def test_streaming_is_robust_to_non_finite_samples_and_reset(engine):
     s = ChannelSettings("g1", noise_sigma=1.0, frozen_samples=10, noise_window=20)
-    m = ChannelMonitor(s)
+    m = ChannelMonitor(s, engine=engine)
     rng = np.random.default_rng(1)
     for v in rng.standard_normal(100):
         m.update(v)
@@ -234,6 +242,68 @@ def test_streaming_is_robust_to_non_finite_samples_and_reset():
     m.reset()
     assert m.verdict == "WARMUP" and math.isnan(m.noise_ratio)
     assert m.update(0.5) == "WARMUP"
+    assert m.nonfinite == 2         # a count of the monitor's life, not reset
+
+
+@pytest.mark.skipif(not native_available(), reason="the C extension _monitorc is not built")
+def test_native_and_python_monitors_agree_on_every_statistic():
+    # the noise ratio (the running sum, re-synchronised by fsum) and the counters too, on
+    # a stream with extreme values (1e300, denormals) and non-finite samples
+    rng = np.random.default_rng(9)
+    x = rng.standard_normal(3000)
+    x[100:160] = x[99]
+    x[500] = 1e300
+    x[900:905] = 5e-320
+    x[rng.integers(0, 3000, 20)] = np.nan
+    s = ChannelSettings("c", noise_sigma=1.0, frozen_samples=30, noise_window=50, rail=4.0,
+                        range=(-1e301, 1e301), noise_clip=1000.0)
+    a, b = ChannelMonitor(s, engine="native"), ChannelMonitor(s, engine="python")
+    for i, v in enumerate(x.tolist()):
+        assert a.update(v) == b.update(v), i
+        assert a.code == b.code
+        assert a.noise_ratio == b.noise_ratio or (math.isnan(a.noise_ratio)
+                                                  and math.isnan(b.noise_ratio))
+        if i == 2000:
+            a.reset()
+            b.reset()
+    assert a.nonfinite == b.nonfinite > 0
+
+
+def test_monitor_engine_errors():
+    s = ChannelSettings("g1")
+    with pytest.raises(ConfigError, match="engine must be one of auto, native, python, got 'c'"):
+        ChannelMonitor(s, engine="c")
+    with pytest.raises(ConfigError, match="engine must be one of"):
+        MonitorBank([s], engine="fast")
+    assert ChannelMonitor(s, engine="python").engine == "python"
+    assert ChannelMonitor(s).engine == ("native" if native_available() else "python")
+    if native_available():
+        m = ChannelMonitor(s, engine="native")
+        with pytest.raises(TypeError, match="must be real number, not str"):
+            m.update("1.0")  # type: ignore[arg-type]
+        assert m.verdict == "WARMUP"            # a refused sample changes nothing
+
+
+@pytest.mark.skipif(not native_available(), reason="the C extension _monitorc is not built")
+def test_native_monitor_refuses_bad_construction():
+    from spacecraft_fdi.detection import _monitorc  # type: ignore[attr-defined]
+
+    good = (VERDICTS, 50, 5, 0.0, 1.0, 0.9, False, 0.0, 0.0, 300, 1.0, 2.0, 16.0, 3, 1e-12)
+    assert _monitorc.Monitor(*good).code == CODES["WARMUP"]
+    with pytest.raises(ValueError, match="expected 7 verdicts, got 2"):
+        _monitorc.Monitor(("OK", "WARMUP"), *good[1:])
+    for pos, bad in ((1, 1), (2, 1), (9, 5), (13, 0)):
+        args = list(good)
+        args[pos] = bad
+        with pytest.raises(ValueError, match="window sizes out of range"):
+            _monitorc.Monitor(*args)
+    with pytest.raises(TypeError, match="positional arguments only"):
+        _monitorc.Monitor(*good, extra=1)
+    m = _monitorc.Monitor(*good)
+    with pytest.raises(TypeError, match="already initialised"):
+        m.__init__(*good)
+    with pytest.raises(TypeError, match="not initialised"):
+        _monitorc.Monitor.__new__(_monitorc.Monitor).update(1.0)
 
 
 def test_monitor_bank():

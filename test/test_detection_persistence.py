@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from spacecraft_fdi.detection.persistence import Persistence
+from spacecraft_fdi.detection.persistence import Persistence, native_available
 from spacecraft_fdi.errors import ConfigError
 
 
@@ -48,3 +48,70 @@ def test_vector_of_machines_is_independent():
 def test_bad_counts_are_refused():
     with pytest.raises(ConfigError, match="on and off must be >= 1"):
         Persistence(1, on=0, off=1)
+
+
+NATIVE = pytest.mark.skipif(not native_available(), reason="the C extension _detectc is not built")
+
+
+@NATIVE
+@pytest.mark.parametrize("latch", [False, True])
+def test_native_persistence_is_the_python_step(latch):
+    import random
+
+    rng = random.Random(int(latch))
+    a = Persistence(6, on=3, off=4, latch=latch)
+    b = Persistence(6, on=3, off=4, latch=latch)
+    thr = [1.0, 0.5, 2.0, 1.0, 1e-300, 1e300]
+    for _ in range(3000):
+        vals = [rng.choice([0.0, 0.9, 1.1, 3.0, -3.0, float("nan"), float("inf"), 1e308])
+                for _ in range(6)]
+        stale = [rng.random() < 0.05 for _ in range(6)] if rng.random() < 0.3 else None
+        invalid = [rng.random() < 0.05 for _ in range(6)] if rng.random() < 0.3 else None
+        assert a.step(vals, thr, stale=stale, invalid=invalid) == \
+            b.step_python(vals, thr, stale=stale, invalid=invalid)
+        assert (a.on_count, a.off_count, a.active) == (b.on_count, b.off_count, b.active)
+    assert all(type(x) is bool for x in a.active) and all(type(x) is int for x in a.on_count)
+
+
+@NATIVE
+def test_native_sequential_accumulation_is_the_python_step():
+    import random
+
+    from spacecraft_fdi.detection.sequential import SequentialParams, SequentialTest
+
+    rng = random.Random(5)
+    params = [SequentialParams(block_ticks=5, k=0.5, h=4.0, mu=0.0, sigma=1.0,
+                               window_blocks=4, window_limit=0.8), None,
+              SequentialParams(block_ticks=3, k=0.5, h=float("inf"), mu=0.1, sigma=0.5)]
+    a, b = SequentialTest(params), SequentialTest(params)
+    for tick in range(-50, 2000):
+        vals = [rng.gauss(1.5 if tick > 900 else 0.0, 1.0) for _ in range(3)]
+        if rng.random() < 0.02:
+            vals[rng.randrange(3)] = float("nan")
+        valid = [rng.random() > 0.02 for _ in range(3)]
+        assert a.step(tick, vals, valid) == b.step_python(tick, vals, valid)
+        assert (a._block, a._sum, a._count, a._bad, a.s_pos, a.s_neg, a.blocks, a.dropped) == \
+            (b._block, b._sum, b._count, b._bad, b.s_pos, b.s_neg, b.blocks, b.dropped)
+    assert any(a.alarm) and a.blocks[0] > 300
+    # a tick beyond int64 runs the Python step
+    assert a.step(2**70, [0.0] * 3, [True] * 3) == b.step_python(2**70, [0.0] * 3, [True] * 3)
+
+
+@NATIVE
+def test_native_detection_steps_refuse_bad_state():
+    from spacecraft_fdi.detection import _detectc  # type: ignore[attr-defined]
+    from spacecraft_fdi.detection.persistence import _STATES
+
+    with pytest.raises(ValueError, match="state lists must be lists of 2 entries"):
+        _detectc.persistence([0.0, 0.0], [1.0, 1.0], None, None, [0], [0, 0], [False, False],
+                             1, 1, False, _STATES)
+    with pytest.raises(ValueError, match="too few thresholds"):
+        _detectc.persistence([0.0], [], None, None, [0], [0], [False], 1, 1, False, _STATES)
+    with pytest.raises(ValueError, match="states must be a 5-tuple"):
+        _detectc.persistence([0.0], [1.0], None, None, [0], [0], [False], 1, 1, False, ())
+    with pytest.raises(TypeError, match="must be real number, not str"):
+        _detectc.persistence(["x"], [1.0], None, None, [0], [0], [False], 1, 1, False, _STATES)
+    with pytest.raises(ValueError, match="too few values or valid flags"):
+        _detectc.sequential(0, [], [], [1], [None], [0.0], [0], [False], print)
+    with pytest.raises(ZeroDivisionError):
+        _detectc.sequential(0, [1.0], [True], [1], [5], [0.0], [0], [False], lambda i: 1 / 0)

@@ -388,3 +388,87 @@ def test_nodes_check_their_params_files_before_rcl(tmp_path, capsys, node, conte
     assert mod.main([node, "--ros-args", "--params-file", str(params)]) == 2
     err = capsys.readouterr().err
     assert err.startswith(f"{node}: error: ") and re.search(message, err)
+
+
+def _both(text: str) -> tuple[Any, Any]:
+    """(PyYAML's loader, the libyaml-event loader) on ``text``: the result or the error."""
+    import yaml
+
+    from spacecraft_fdi.model.loader import _FastLineLoader, _LineLoader
+
+    out: list[Any] = []
+    for loader in (_LineLoader, _FastLineLoader):
+        try:
+            out.append(yaml.load(text, Loader=loader))
+        except (yaml.YAMLError, RecursionError, ValueError, TypeError) as exc:
+            out.append(exc)
+    return out[0], out[1]
+
+
+def _fast_loader_or_skip() -> None:
+    from spacecraft_fdi.model.loader import _FastLineLoader
+
+    if _FastLineLoader is None:
+        pytest.skip("PyYAML is built without libyaml: read_yaml has one loader")
+
+
+def _untab(data: Any) -> Any:
+    """``data`` with every tab in its strings (keys too) written as a space."""
+    if isinstance(data, str):
+        return data.replace("\t", " ")
+    if isinstance(data, list):
+        return [_untab(v) for v in data]
+    if isinstance(data, dict):
+        return {_untab(k): _untab(v) for k, v in data.items()}
+    return data
+
+
+def test_libyaml_events_load_every_repository_yaml_file_the_same():
+    _fast_loader_or_skip()
+    root = Path(__file__).resolve().parent.parent
+    files = [p for p in root.rglob("*.y*ml") if ".venv" not in p.parts and p.is_file()]
+    assert len(files) > 20
+    for path in files:
+        slow, fast = _both(path.read_text(encoding="utf-8-sig"))
+        assert not isinstance(slow, Exception), path
+        assert fast == slow, path       # the data and every mapping's __line__
+
+
+def test_libyaml_events_read_what_pyyaml_reads_and_tabs_as_the_spec_says():
+    # seeded mutations of packaged files: whenever the faster loader gives a result, PyYAML's
+    # gives the same one (read_yaml falls back to it on any error), except for one known
+    # PyYAML deviation from the YAML spec: it refuses a tab inside a plain scalar
+    # ("durat<TAB>ion: 1"), which libyaml reads, as the spec says, as part of the scalar
+    # (that key is then unknown to the file's checks, by name)
+    import random
+
+    import yaml
+
+    _fast_loader_or_skip()
+    rng = random.Random(7)
+    bases = [config_path("thresholds.yaml").read_text(encoding="utf-8"),
+             config_path("scenarios/case3.yaml").read_text(encoding="utf-8"),
+             config_path("fdi.yaml").read_text(encoding="utf-8")]
+    alphabet = [":", "-", " ", "\t", "\n", "[", "]", "{", "}", ",", "&a", "*a", "'", '"', "#",
+                "? ", "!!str ", "|", ">", "0x1F", "1e3", ".inf", "~", "yes", "\\", "%"]
+    same = tabs = 0
+    for _ in range(2000):
+        text = rng.choice(bases)[: rng.randrange(200, 1200)]
+        for _ in range(rng.randrange(1, 4)):
+            i = rng.randrange(len(text) + 1)
+            if rng.random() < 0.5:
+                text = text[:i] + rng.choice(alphabet) + text[i:]
+            else:
+                text = text[:i] + text[i + rng.randrange(1, 4):]
+        slow, fast = _both(text)
+        if isinstance(fast, Exception):
+            continue
+        if isinstance(slow, yaml.scanner.ScannerError) and \
+                slow.problem == "found character '\\t' that cannot start any token":
+            # the same as PyYAML on the text with spaces for the tabs, but for the tabs
+            assert _untab(fast) == _untab(_both(text.replace("\t", " "))[0]), text
+            tabs += 1
+        else:
+            assert fast == slow, text
+            same += 1
+    assert same > 300 and tabs > 0

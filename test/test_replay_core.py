@@ -185,3 +185,56 @@ def test_api_surface(paper_config):
                                 # tachometer hypotheses (docs/detection.md)
                                 "f_w1.sensor", "f_w2.sensor", "f_w3.sensor"}
     assert core.ingest("gyro", 0.0, (0.0, 0.0, 0.0)) == []
+
+
+def test_native_and_python_kernels_give_the_same_outputs(paper_config, short_case5,
+                                                         monkeypatch):
+    # the channel monitors and the SVF tick run in C when built (the node and the replay
+    # alike); without the extensions the Python twins give every output bit for bit,
+    # including through NaN samples, a dropout and a frozen channel
+    from spacecraft_fdi.detection import monitors
+    from spacecraft_fdi.residuals import compile as rcompile
+
+    streams = {s: (t.copy(), v.copy()) for s, (t, v) in short_case5.items()}
+    t, v = streams["gyro"]
+    v[500:505, 1] = np.nan
+    v[2200:, 0] = v[2199, 0]                             # gyro 1 frozen from 220 s
+    keep = np.ones(len(t), dtype=bool)
+    keep[1000:1030] = False                              # a 3 s gyro dropout
+    streams["gyro"] = (t[keep], v[keep])
+    samples = interleave(streams)
+    native = run_streaming(paper_config, samples)
+    monkeypatch.setattr(monitors, "_monitorc", None)
+    monkeypatch.setattr(rcompile, "_svfc", None)
+    core = FdiCore(paper_config)
+    assert core._runner.engine == "python"
+    python = run_streaming(core, samples)
+    assert len(native) == len(python) > 2000
+    for a, b in zip(native, python, strict=True):
+        assert repr(a) == repr(b)                        # every field, NaN included
+    assert any(o.monitors for o in python) and any(o.fired for o in python)
+
+
+def test_run_streaming_can_leave_the_outputs_to_its_callback(paper_config, short_case5):
+    seen = []
+    samples = interleave(short_case5)
+    assert run_streaming(paper_config, samples, seen.append, keep=False) == []
+    _same(seen, run_streaming(paper_config, samples))
+
+
+def test_make_output_is_the_dataclass_built_in_one_step():
+    import dataclasses
+
+    from spacecraft_fdi.contract import FdiOutput, make_output
+
+    names = [f.name for f in dataclasses.fields(FdiOutput)]
+    values = {n: (i,) for i, n in enumerate(names)}
+    made = make_output(**values)
+    assert made == FdiOutput(**values) and repr(made) == repr(FdiOutput(**values))
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        made.stamp_s = 1.0  # type: ignore[misc]
+    del values["estimates"]
+    with pytest.raises(TypeError, match=r"missing fields \['estimates'\], unknown fields \[\]"):
+        make_output(**values)
+    with pytest.raises(TypeError, match=r"unknown fields \['x'\]"):
+        make_output(**values, estimates=(), x=1)

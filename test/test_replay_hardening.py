@@ -677,3 +677,13 @@ def test_the_nodes_own_log_with_malformed_joint_states_replays(tmp_path, ros_env
     assert s["stats"]["samples"] == logged - 3 and s["ticks"] > 200
     code, _out, err = _replay(capsys, bag, "--strict")
     assert code == 2 and "first: malformed, /wheels" in err
+
+
+def test_bag_report_median_is_numpy_s():
+    # samples._median stands in for numpy.median (whose first call imports numpy.ma)
+    from spacecraft_fdi.bag.samples import _median
+
+    rng = np.random.default_rng(3)
+    for n in range(1, 40):
+        for x in (rng.normal(size=n), rng.integers(0, 10**12, n) * 1e-9):
+            assert _median(x) == float(np.median(x))

@@ -176,6 +176,32 @@ def test_generator_version_is_part_of_the_key(cache_dir, monkeypatch):
         cache._version_key.cache_clear()
 
 
+def test_library_installs_are_part_of_the_key(cache_dir, monkeypatch, tmp_path):
+    # another version of sympy/scipy/numpy is another __init__ file (path, size, mtime)
+    pkg = tmp_path / "site" / "fakelib"
+    pkg.mkdir(parents=True)
+    (pkg / "__init__.py").write_text("__version__ = '1'\n", encoding="utf-8")
+    monkeypatch.syspath_prepend(str(tmp_path / "site"))
+    first = cache.installed_identity("fakelib")
+    assert first[0] == str(pkg / "__init__.py") and first[1] == 18
+    (pkg / "__init__.py").write_text("__version__ = '2.0'\n", encoding="utf-8")
+    os.utime(pkg / "__init__.py", ns=(first[2] + 10**9, first[2] + 10**9))
+    assert cache.installed_identity("fakelib") != first
+    assert cache.installed_identity("no_such_library_here") == ["?"]
+    assert "fakelib" not in sys.modules                      # found, never imported
+    cfg = FdiConfig.default()
+    build_pipeline(cfg)
+    real = cache.installed_identity
+    monkeypatch.setattr(cache, "installed_identity",
+                        lambda m: [*real(m), "upgraded"] if m == "scipy" else real(m))
+    cache._version_key.cache_clear()
+    try:
+        build_pipeline(cfg)
+        assert cache.STATS.last == "miss"
+    finally:
+        cache._version_key.cache_clear()
+
+
 def test_edited_deriving_source_invalidates(cache_dir, monkeypatch):
     """A working tree whose generator code changed without a GENERATOR_VERSION bump."""
     cfg = FdiConfig.default()

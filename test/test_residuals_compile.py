@@ -12,7 +12,16 @@ from spacecraft_fdi.analysis import analyze
 from spacecraft_fdi.errors import ResidualError
 from spacecraft_fdi.model import load_model
 from spacecraft_fdi.residuals import generate_residuals
-from spacecraft_fdi.residuals.compile import FilterSpec, compile_residuals, svf_matrices
+from spacecraft_fdi.residuals.compile import (
+    FilterSpec,
+    PySvf,
+    compile_residuals,
+    native_available,
+    svf_matrices,
+)
+
+NATIVE = pytest.mark.skipif(not native_available(), reason="the C extension _svfc is not built")
+ENGINES = ["python", pytest.param("native", marks=NATIVE)]
 
 
 @pytest.fixture(scope="module")
@@ -28,12 +37,14 @@ def _signals(n: int, k: int, seed: int = 0) -> np.ndarray:
     return base + np.cumsum(rng.normal(size=(n, k)), axis=0) * 1e-3
 
 
-def test_batch_equals_streaming(bank):
+@pytest.mark.parametrize("engine", ENGINES)
+def test_batch_equals_streaming(bank, engine):
     x = _signals(5000, len(bank.signals))
     have = np.ones_like(x, dtype=bool)
     have[:40, 2] = False  # one signal starts late
     rb, wb = bank.batch(x, have)
-    st = bank.stream()
+    st = bank.stream(engine=engine)
+    assert st.engine == engine
     rows, warm = [], []
     for xi, hi in zip(x, have, strict=True):
         rows.append(st.step(xi, hi))
@@ -116,3 +127,69 @@ def test_derivative_order_beyond_the_filter_is_refused():
     compile_residuals([r], {}, rate_hz=10.0)  # order 3: second derivative fine
     with pytest.raises(ResidualError, match="needs derivative order 2"):
         compile_residuals([r], {}, rate_hz=10.0, spec=FilterSpec(order=2))
+
+
+@NATIVE
+@pytest.mark.parametrize("order", [2, 3, 5])
+def test_native_svf_tick_gives_the_python_bits(order):
+    # random filters (held inputs among them), inputs spanning 1e-300 .. 1e300, late starts
+    rng = np.random.default_rng(order)
+    from spacecraft_fdi.residuals import _svfc  # type: ignore[attr-defined]
+
+    ad = rng.normal(size=(order, order)) * 0.3
+    bd = rng.normal(size=order)
+    half = [bool(h) for h in rng.integers(0, 2, 7)]
+    a = _svfc.Svf(order, tuple(map(tuple, ad.tolist())), tuple(bd.tolist()), tuple(half), 0.1)
+    b = PySvf(order, ad.tolist(), bd.tolist(), half, 0.1)
+    for k in range(400):
+        if k % 97 == 0:
+            j = int(rng.integers(0, 7))
+            v = float(rng.normal() * 10.0 ** rng.integers(-300, 300))
+            a.start(j, v)
+            b.start(j, v)
+        x = (rng.normal(size=7) * 10.0 ** rng.integers(-300, 300, 7)).tolist()
+        assert a.update(x) == b.update(x), k
+
+
+def test_stream_engine_errors(bank):
+    with pytest.raises(ResidualError, match="engine must be one of auto, native, python, got 'c'"):
+        bank.stream(engine="c")
+    st = bank.stream(engine="python")
+    with pytest.raises(ValueError, match="expected 11 signal values, got 2"):
+        st.step([0.0, 0.0])
+    with pytest.raises(ValueError, match="Svf: x must have 11 entries, got 3"):
+        PySvf(3, [[1.0] * 3] * 3, [0.0] * 3, [False] * 11, 0.1).update([0.0] * 3)
+    with pytest.raises(ValueError, match="ad must be 3 x 3 and bd 3 long"):
+        PySvf(3, [[1.0] * 2] * 3, [0.0] * 3, [False], 0.1)
+    with pytest.raises(ResidualError, match="SVF order must be >= 2, got 1"):
+        PySvf(1, [[1.0]], [0.0], [False], 0.1)
+
+
+@NATIVE
+def test_native_svf_refuses_bad_input_and_changes_nothing():
+    from spacecraft_fdi.residuals import _svfc  # type: ignore[attr-defined]
+
+    eye = ((1.0, 0.0), (0.0, 1.0))
+    s = _svfc.Svf(2, eye, (1.0, 0.0), (False, True), 0.1)
+    with pytest.raises(ValueError, match=r"order must be in 2\.\.16, got 1"):
+        _svfc.Svf(1, ((1.0,),), (1.0,), (False,), 0.1)
+    with pytest.raises(ValueError, match="ad must have 2 rows, got 1"):
+        _svfc.Svf(2, (eye[0],), (1.0, 0.0), (False,), 0.1)
+    with pytest.raises(ValueError, match="an ad row must have 2 entries, got 3"):
+        _svfc.Svf(2, ((1.0, 0.0, 0.0), eye[1]), (1.0, 0.0), (False,), 0.1)
+    with pytest.raises(TypeError, match="positional arguments only"):
+        _svfc.Svf(2, eye, (1.0, 0.0), (False,), 0.1, extra=1)
+    with pytest.raises(TypeError, match="already initialised"):
+        s.__init__(2, eye, (1.0, 0.0), (False,), 0.1)
+    with pytest.raises(TypeError, match="not initialised"):
+        _svfc.Svf.__new__(_svfc.Svf).update([0.0, 0.0])
+    with pytest.raises(IndexError, match="signal 2 out of range \\(2 signals\\)"):
+        s.start(2, 1.0)
+    before = s.update([1.0, 2.0])
+    with pytest.raises(ValueError, match="x must have 2 entries, got 1"):
+        s.update([1.0])
+    with pytest.raises(TypeError, match="must be real number, not str"):
+        s.update([1.0, "2"])
+    after = _svfc.Svf(2, eye, (1.0, 0.0), (False, True), 0.1)
+    after.update([1.0, 2.0])
+    assert s.update([1.0, 2.0]) == after.update([1.0, 2.0]) != before   # refused: no change

@@ -14,6 +14,15 @@ writes and the FDI reads at high rate, with precompiled :mod:`struct` layouts:
 Both assume the installed ``.msg`` definitions are the ones hard-coded here;
 :func:`layout_matches` checks that (callers fall back to rclpy when it is false).
 
+The four decoders of the replay's hot path, :func:`decode_header`,
+:func:`decode_vector3_stamped`, :func:`decode_imu_angular_velocity` and
+:func:`decode_joint_state`, have C twins (``_cdrc.c``, an optional extension): when it is
+built and imports (:func:`native_available`) the public names are the C functions, else the
+Python ones; the Python code stays as ``decode_*_python`` either way. The twins give the same
+values, of the same types, and ``None`` in the same cases (test_cdr_native.py compares them on
+encoder output and on thousands of damaged buffers); the C ones take any C-contiguous buffer
+(a ``memoryview`` too, which the Python ones cannot decode).
+
 Example:
     >>> data = encode_vector3_stamped(1, 500, "body", 0.1, 0.2, 0.0)
     >>> decode_vector3_stamped(data)
@@ -23,11 +32,16 @@ Example:
 from __future__ import annotations
 
 import struct
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from functools import cache
 
 from spacecraft_fdi.bag.schema import _fields, _split, ros2msg_schema
 from spacecraft_fdi.errors import BagError
+
+try:
+    from spacecraft_fdi.bag import _cdrc  # type: ignore[attr-defined]
+except ImportError:  # pragma: no cover - depends on the install
+    _cdrc = None
 
 ENCAPSULATION = b"\x00\x01\x00\x00"
 """CDR little-endian encapsulation header (what rclpy writes)."""
@@ -221,6 +235,8 @@ def encode_joint_state(sec: int, nanosec: int, frame_id: str, names: Sequence[st
 
 # -- decoders --------------------------------------------------------------------------------
 
+_JointState = tuple[int, int, tuple[str, ...], tuple[float, ...], tuple[float, ...],
+                    tuple[float, ...]]
 _HDR = struct.Struct("<iII")
 _U32 = struct.Struct("<I")
 _D3 = struct.Struct("<3d")
@@ -243,8 +259,9 @@ def _string_at(data: bytes, pos: int) -> tuple[str, int] | None:
         return None
 
 
-def decode_header(data: bytes) -> tuple[int, int, str, int] | None:
-    """``(sec, nanosec, frame_id, end offset)`` of the leading std_msgs/Header, or ``None``."""
+def decode_header_python(data: bytes) -> tuple[int, int, str, int] | None:
+    """``(sec, nanosec, frame_id, end offset)`` of the leading std_msgs/Header, or ``None``
+    (the Python twin of :func:`decode_header`)."""
     if len(data) < 17 or data[:4] != ENCAPSULATION:
         return None
     sec, nsec, n = _HDR.unpack_from(data, 4)
@@ -260,9 +277,11 @@ def decode_header(data: bytes) -> tuple[int, int, str, int] | None:
         return None
 
 
-def decode_vector3_stamped(data: bytes) -> tuple[int, int, float, float, float] | None:
-    """``(sec, nanosec, x, y, z)`` of an exact Vector3Stamped buffer, or ``None``."""
-    h = decode_header(data)
+def decode_vector3_stamped_python(data: bytes
+                                   ) -> tuple[int, int, float, float, float] | None:
+    """``(sec, nanosec, x, y, z)`` of an exact Vector3Stamped buffer, or ``None`` (the Python
+    twin of :func:`decode_vector3_stamped`)."""
+    h = decode_header_python(data)
     if h is None:
         return None
     pos = h[3]
@@ -273,9 +292,11 @@ def decode_vector3_stamped(data: bytes) -> tuple[int, int, float, float, float] 
     return h[0], h[1], x, y, z
 
 
-def decode_imu_angular_velocity(data: bytes) -> tuple[int, int, float, float, float] | None:
-    """``(sec, nanosec, wx, wy, wz)`` (rad/s) of an exact Imu buffer, or ``None``."""
-    h = decode_header(data)
+def decode_imu_angular_velocity_python(data: bytes
+                                        ) -> tuple[int, int, float, float, float] | None:
+    """``(sec, nanosec, wx, wy, wz)`` (rad/s) of an exact Imu buffer, or ``None`` (the Python
+    twin of :func:`decode_imu_angular_velocity`)."""
+    h = decode_header_python(data)
     if h is None:
         return None
     pos = h[3]
@@ -333,11 +354,10 @@ def decode_diagnostic_array(data: bytes
     return h[0], h[1], tuple(statuses)
 
 
-def decode_joint_state(data: bytes) -> tuple[int, int, tuple[str, ...], tuple[float, ...],
-                                             tuple[float, ...], tuple[float, ...]] | None:
+def decode_joint_state_python(data: bytes) -> _JointState | None:
     """``(sec, nanosec, names, position, velocity, effort)`` of an exact JointState buffer,
-    or ``None``."""
-    h = decode_header(data)
+    or ``None`` (the Python twin of :func:`decode_joint_state`)."""
+    h = decode_header_python(data)
     if h is None:
         return None
     pos = h[3]
@@ -392,3 +412,28 @@ _JOINT_NAMES: tuple[bytes, tuple[str, ...]] | None = None
 def _remember_joint_names(raw: bytes, names: tuple[str, ...]) -> None:
     global _JOINT_NAMES
     _JOINT_NAMES = (raw, names)
+
+
+# -- native twins ----------------------------------------------------------------------------
+
+def native_available() -> bool:
+    """Whether the C extension ``_cdrc`` was built and imports (then :func:`decode_header`,
+    :func:`decode_vector3_stamped`, :func:`decode_imu_angular_velocity` and
+    :func:`decode_joint_state` are its functions, twins of the ``*_python`` ones)."""
+    return _cdrc is not None
+
+
+decode_header: Callable[[bytes], tuple[int, int, str, int] | None]
+decode_vector3_stamped: Callable[[bytes], tuple[int, int, float, float, float] | None]
+decode_imu_angular_velocity: Callable[[bytes], tuple[int, int, float, float, float] | None]
+decode_joint_state: Callable[[bytes], _JointState | None]
+if _cdrc is not None:
+    decode_header = _cdrc.decode_header
+    decode_vector3_stamped = _cdrc.decode_vector3_stamped
+    decode_imu_angular_velocity = _cdrc.decode_imu_angular_velocity
+    decode_joint_state = _cdrc.decode_joint_state
+else:  # pragma: no cover - depends on the install
+    decode_header = decode_header_python
+    decode_vector3_stamped = decode_vector3_stamped_python
+    decode_imu_angular_velocity = decode_imu_angular_velocity_python
+    decode_joint_state = decode_joint_state_python

@@ -19,6 +19,14 @@ up to its last complete record, and, when the caller passes ``issues``, a ``trun
 :class:`ReadIssue` says where it stops and what was read. ``issues`` also collects topics
 whose log times go back in file order (``log_time_back``), and files of a rosbag2 directory
 that ``metadata.yaml`` does not list or lists but that are missing.
+
+The loop over a chunk's records (:func:`_chunk_messages_python`) has a C twin (``_mcapc.c``,
+an optional extension): when it is built and imports (:func:`mcap_native_available`) the C
+scan reads every chunk, and hands the rest of a chunk to the Python loop at the first record
+it leaves to it (a header cut short, a message on a channel that is an error, an argument of
+an unusual type); otherwise the Python loop reads them all. Either way the rows, the result
+and the errors are the same (test_mcap_native.py compares them on real bags and on damaged
+chunks).
 """
 
 from __future__ import annotations
@@ -26,14 +34,20 @@ from __future__ import annotations
 import heapq
 import struct
 import zlib
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
+from functools import partial
 from operator import itemgetter
 from pathlib import Path
 from typing import Any, BinaryIO, NamedTuple
 
 from spacecraft_fdi.bag.schema import message_class
 from spacecraft_fdi.errors import BagError
+
+try:
+    from spacecraft_fdi.bag import _mcapc  # type: ignore[attr-defined]
+except ImportError:  # pragma: no cover - depends on the install
+    _mcapc = None
 
 MAGIC = b"\x89MCAP0\r\n"
 
@@ -371,16 +385,18 @@ def _fast_rows(path: Path, f: BinaryIO, summary: Any, topics: frozenset[str] | N
     return rows
 
 
-def _chunk_messages(path: Path, recs: bytes, wanted: dict[int, tuple[str, str, bytes]],
-                    bad: dict[int, tuple[Any, Any]], known: set[int] | None, rows: list[Row],
-                    registry: _Registry | None) -> bool:
+def _chunk_messages_python(path: Path, recs: bytes,
+                           wanted: dict[int, tuple[str, str, bytes]],
+                           bad: dict[int, tuple[Any, Any]], known: set[int] | None,
+                           rows: list[Row], registry: _Registry | None, pos: int = 0) -> bool:
     """Append the wanted messages of one chunk's records to ``rows``; ``False`` if a record
     does not parse or names an unknown channel. ``registry`` (sequential reading) takes the
-    Schema and Channel records found in the chunk."""
+    Schema and Channel records found in the chunk. ``pos``: the record to start at (where the
+    C scan stopped; 0 otherwise). The reference of the C twin (module docstring)."""
     unpack_msg = _MSG_HEAD.unpack_from
     unpack_u64 = _U64.unpack_from
     append = rows.append
-    pos, end = 0, len(recs)
+    end = len(recs)
     while pos < end:
         op = recs[pos]
         start = pos + 9
@@ -397,6 +413,32 @@ def _chunk_messages(path: Path, recs: bytes, wanted: dict[int, tuple[str, str, b
         elif registry is not None and op in (_OP_SCHEMA, _OP_CHANNEL):
             registry.add(op, recs[start:pos])
     return pos == end
+
+
+def _chunk_messages_native(path: Path, recs: bytes, wanted: dict[int, tuple[str, str, bytes]],
+                           bad: dict[int, tuple[Any, Any]], known: set[int] | None,
+                           rows: list[Row], registry: _Registry | None) -> bool:
+    """:func:`_chunk_messages_python` by the C scan, which returns its result, or the offset
+    of the record from which the Python loop does the rest of the chunk."""
+    got = _mcapc.chunk_messages(recs, wanted, bad, known, rows, registry)
+    if got is True or got is False:
+        return got
+    return _chunk_messages_python(path, recs, wanted, bad, known, rows, registry, got)
+
+
+def mcap_native_available() -> bool:
+    """Whether the C extension ``_mcapc`` was built and imports (then the chunk records are
+    scanned by it, a twin of :func:`_chunk_messages_python`: module docstring)."""
+    return _mcapc is not None
+
+
+_chunk_messages: Callable[[Path, bytes, dict[int, tuple[str, str, bytes]],
+                           dict[int, tuple[Any, Any]], set[int] | None, list[Row],
+                           _Registry | None], bool]
+if _mcapc is not None:
+    _chunk_messages = _chunk_messages_native
+else:  # pragma: no cover - depends on the install
+    _chunk_messages = _chunk_messages_python
 
 
 class _Registry:
@@ -603,6 +645,9 @@ class RawMessage(NamedTuple):
     schema: bytes
 
 
+_raw_message: Callable[[Row], RawMessage] = partial(tuple.__new__, RawMessage)
+
+
 def read_bag_raw(paths: str | Path | Sequence[str | Path], *,
                  topics: Iterable[str] | None = None, crc_check: bool = True,
                  issues: list[ReadIssue] | None = None) -> Iterator[RawMessage]:
@@ -616,8 +661,8 @@ def read_bag_raw(paths: str | Path | Sequence[str | Path], *,
     Raises:
         BagError: missing file, not an MCAP/ROS 2 bag, a CRC mismatch, a corrupt chunk.
     """
-    for row in _merged(paths, topics, crc_check, issues):
-        yield RawMessage(*row)
+    # RawMessage(*row) without the Python-level namedtuple __new__ (rows are 5-tuples)
+    yield from map(_raw_message, _merged(paths, topics, crc_check, issues))
 
 
 def bag_topics(paths: str | Path | Sequence[str | Path]) -> dict[str, tuple[str, int]]:

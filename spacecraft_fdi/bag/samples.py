@@ -290,6 +290,17 @@ def _read(path: str | Path | Sequence[str | Path], *, topics: dict[str, str] | N
     return CheckedBag(samples=data_out, report=report)
 
 
+def _median(x: Any) -> float:
+    """``numpy.median`` of a non-empty 1-D array of finite numbers, the same number (the
+    middle one, or the mean of the middle two), without the 20 ms of importing numpy.ma that
+    the first ``numpy.median`` of a process costs (its NaN check)."""
+    import numpy as np
+
+    s = np.sort(np.asarray(x, dtype=float))
+    n = s.size
+    return float(s[n // 2]) if n % 2 else float((s[n // 2 - 1] + s[n // 2]) / 2.0)
+
+
 def _where(path: Any) -> str:
     return f"{path}: " if isinstance(path, (str, Path)) else ""
 
@@ -372,7 +383,7 @@ def _report(data: BagSamples, topic_map: dict[str, str], stamps: dict[str, list[
         adv = np.concatenate(([True], nz[1:] > run_max[:-1]))
         seq = nz[adv]                              # what the core uses: strictly increasing
         d = np.diff(seq)
-        period = float(np.median(d)) if d.size else None
+        period = _median(d) if d.size else None
         g = StreamGaps(topic=topic, samples=int(st.size), period_s=period)
         if period is not None and period > 0.0:
             spans[stream] = (float(seq[0]), float(seq[-1]), period)
@@ -427,7 +438,7 @@ def _drop_spikes(nz: Any, name: str, start: float, warnings: list[BagWarning],
     pos = d[d > 0]
     if not pos.size:
         return nz
-    limit = GAP_FACTOR * float(np.median(pos))
+    limit = GAP_FACTOR * _median(pos)
     a, b, c = nz[:-2], nz[1:-1], nz[2:]
     spike = np.flatnonzero((b - a > limit) & (c < b) & (c >= a) & (c - a <= 2 * limit)) + 1
     if not spike.size:

@@ -59,6 +59,7 @@ class DetectorOutput:
 
 _NO_EVIDENCE: Mapping[str, tuple[str, ...]] = MappingProxyType({})
 _NO_MON: Mapping[str, str] = MappingProxyType({})
+_NO_IDS: Mapping[str, str] = MappingProxyType({})
 ADAPTIVE_FACTOR = 2.0
 """Thresholds widen by this many times the nonlinear-term bound (``docs/residuals.md``)."""
 HISTORY_LIMIT = 32
@@ -111,6 +112,7 @@ class Detector:
         self.late_confirm_s = float(late_confirm_s)
         self._late: dict[str, float] = {}
         self._best: tuple[str, ...] = ()
+        self._all_valid: list[bool] = [True] * len(self.ids)   # read-only, shared per tick
 
     def step(self, stamp_s: float, r: Sequence[float], *, stale: Sequence[bool],
              invalid: Sequence[bool], monitors: Mapping[str, str] = _NO_MON,
@@ -120,11 +122,19 @@ class Detector:
             thr = [t + ADAPTIVE_FACTOR * b if b == b else t
                    for t, b in zip(thr, bounds, strict=True)]
         self.current_thresholds = thr
-        states = self.persistence.step(r, thr, stale=stale, invalid=invalid)
+        flagged = any(stale) or any(invalid)
+        states = self.persistence.step(r, thr, stale=stale if flagged else None,
+                                       invalid=invalid if flagged else None)
         pact = self.persistence.active
         evidence = _NO_EVIDENCE
-        valid = [not (a or b) for a, b in zip(stale, invalid, strict=True)] \
-            if self.sequential is not None or self.estimator is not None else []
+        if self.sequential is None and self.estimator is None:
+            valid: Sequence[bool] = ()
+        elif flagged:
+            valid = [not (a or b) for a, b in zip(stale, invalid, strict=True)]
+        else:
+            if len(self._all_valid) != len(r):
+                self._all_valid = [True] * len(r)
+            valid = self._all_valid
         if self.sequential is not None:
             bits = self.sequential.step(round(stamp_s * self.rate), r, valid)
             if any(bits) or any(pact):
@@ -137,14 +147,16 @@ class Detector:
                         if b and states[i] in (ResidualState.OK, ResidualState.PENDING):
                             states[i] = ResidualState.FAULT
                 evidence = ev
-            active = [i for i in range(len(pact)) if pact[i] or bits[i]]
+                active = [i for i in range(len(pact)) if pact[i] or bits[i]]
+            else:
+                active = []
         else:
             active = [i for i, a in enumerate(pact) if a]
             if active:
                 evidence = {self.ids[i]: ("threshold",) for i in active}
         fired = tuple(self.ids[i] for i in active)
         mon_ids = {f"monitor:{sig}:{v}": sig for sig, v in monitors.items()
-                   if sig in self.signal_fault}
+                   if sig in self.signal_fault} if monitors else _NO_IDS
         if fired or mon_ids:
             self.quiet_since = None
             if not self.in_episode:

@@ -80,7 +80,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import KW_ONLY, dataclass, fields
 from functools import lru_cache
 from types import MappingProxyType
@@ -90,6 +90,20 @@ import numpy as np
 
 from spacecraft_fdi.errors import ConfigError
 
+try:  # the optional C extension built on install (setup.py); absent: the Python monitor
+    from spacecraft_fdi.detection import _monitorc  # type: ignore[attr-defined]
+except ImportError:  # pragma: no cover - depends on the install
+    _monitorc = None
+
+ENGINES = ("auto", "native", "python")
+"""Monitor engines (:class:`ChannelMonitor`)."""
+
+
+def native_available() -> bool:
+    """Whether the C extension ``_monitorc`` (the native channel monitor) was built and
+    imports."""
+    return _monitorc is not None
+
 VERDICTS: tuple[str, ...] = ("OK", "WARMUP", "FROZEN", "NOISE_HIGH", "NOISE_LOW", "RAIL",
                              "OUT_OF_RANGE")
 """Monitor verdicts; :func:`run_channel` returns their indices (``VERDICTS[code]``)."""
@@ -98,6 +112,7 @@ OK, WARMUP, FROZEN, NOISE_HIGH, NOISE_LOW, RAIL, OUT_OF_RANGE = range(len(VERDIC
 CODES: Mapping[str, int] = MappingProxyType({v: i for i, v in enumerate(VERDICTS)})
 ALARMS: frozenset[str] = frozenset(VERDICTS[2:])
 """Verdicts that are evidence of a fault of the channel's unit."""
+_NO_ALARMS: Mapping[str, str] = MappingProxyType({})
 
 FROZEN_RTOL = 1e-12
 """Relative floor of the 'no change' tolerance when ``lsb = 0`` (float round-off of a value
@@ -285,28 +300,73 @@ class _Extremes:
 class ChannelMonitor:
     """Streaming monitor of one channel (see the module docstring).
 
+    ``update(value) -> verdict`` feeds one raw sample (stamp order) and returns the verdict
+    after it. Two engines run the same checks with the same floating-point operations, so
+    their verdicts are equal sample for sample: the C extension ``_monitorc`` (built on
+    install, :func:`native_available`) and the Python :meth:`update_python`.
+
     Args:
         settings: The channel's :class:`ChannelSettings`.
+        engine: ``auto`` (the C monitor when built, else Python), ``native`` or ``python``.
+
+    Raises:
+        ConfigError: unknown engine, or ``native`` without the extension.
     """
 
-    def __init__(self, settings: ChannelSettings) -> None:
+    update: Callable[[float], str]
+    """Feed one raw sample (stamp order); return the verdict after it (the engine's own
+    callable: no Python frame in between on the native engine)."""
+
+    def __init__(self, settings: ChannelSettings, *, engine: str = "auto") -> None:
+        if engine not in ENGINES:
+            raise ConfigError(f"monitors: engine must be one of {', '.join(ENGINES)}, "
+                              f"got {engine!r}")
+        if engine == "native" and _monitorc is None:
+            raise ConfigError("monitors: engine 'native' asked for, but the C extension "
+                              "spacecraft_fdi.detection._monitorc is not built (reinstall "
+                              "with a C compiler, or use engine 'auto' or 'python')")
         self.settings = settings
         s = settings
         self._rail_at = (s.rail - max(s.lsb, FROZEN_RTOL * s.rail)) if s.rail is not None \
             else math.inf
         self._flat_at = s.flat_fraction * s.rail if s.rail is not None else math.inf
+        self._s_lo = self._s_hi = self._clip = 0.0
         if s.noise_sigma is not None:
             lo, hi = noise_bounds(s.noise_window, s.noise_pfa)
             var = _SEP * s.noise_sigma * s.noise_sigma
             self._s_lo = lo * var * s.noise_window
             self._s_hi = hi * var * s.noise_window
             self._clip = s.noise_clip * s.noise_clip * var
-        self.nonfinite = 0
-        """Non-finite samples given to :meth:`update` (ignored)."""
+        self._nonfinite = 0
+        self._native: Any = None
+        if engine != "python" and _monitorc is not None:
+            r = s.range
+            self._native = _monitorc.Monitor(
+                VERDICTS, s.frozen_samples, s.flat_samples if s.rail is not None else 0,
+                float(s.lsb), self._rail_at, self._flat_at, r is not None,
+                r[0] if r is not None else 0.0, r[1] if r is not None else 0.0,
+                s.noise_window if s.noise_sigma is not None else 0,
+                self._s_lo, self._s_hi, self._clip, s.repeat, FROZEN_RTOL)
+            self.update = self._native.update
+        else:
+            self.update = self.update_python
         self.reset()
+
+    @property
+    def engine(self) -> str:
+        """``native`` or ``python``: which engine this monitor runs."""
+        return "python" if self._native is None else "native"
+
+    @property
+    def nonfinite(self) -> int:
+        """Non-finite samples given to :meth:`update` (ignored)."""
+        return self._nonfinite if self._native is None else int(self._native.nonfinite)
 
     def reset(self) -> None:
         """Forget the history (after a data outage): WARMUP again."""
+        if self._native is not None:
+            self._native.reset()
+            return
         s = self.settings
         self._n = 0
         self._x1 = self._x2 = 0.0
@@ -320,24 +380,32 @@ class ChannelMonitor:
         self._verdict = WARMUP
 
     @property
+    def code(self) -> int:
+        """The current verdict's index in :data:`VERDICTS`."""
+        return self._verdict if self._native is None else int(self._native.code)
+
+    @property
     def verdict(self) -> str:
         """The current verdict (:data:`VERDICTS`)."""
-        return VERDICTS[self._verdict]
+        return VERDICTS[self.code]
 
     @property
     def noise_ratio(self) -> float:
         """Current window estimate of ``(sigma / noise_sigma)^2`` (NaN before the window is
         full or without ``noise_sigma``); clipped statistic, for diagnostics."""
         s = self.settings
-        if s.noise_sigma is None or self._m < s.noise_window:
+        m, total = (self._m, self._sum) if self._native is None else \
+            (self._native.m, self._native.sum)
+        if s.noise_sigma is None or m < s.noise_window:
             return math.nan
-        return self._sum / (_SEP * s.noise_sigma ** 2 * s.noise_window)
+        return float(total) / (_SEP * s.noise_sigma ** 2 * s.noise_window)
 
-    def update(self, value: float) -> str:
-        """Feed one raw sample (stamp order); return the verdict after it."""
+    def update_python(self, value: float) -> str:
+        """:meth:`update` in Python (the engine without the C extension; the reference the
+        native one is tested against)."""
         x = float(value)
         if not math.isfinite(x):
-            self.nonfinite += 1
+            self._nonfinite += 1
             return VERDICTS[self._verdict]
         s = self.settings
         self._n += 1
@@ -398,19 +466,22 @@ class MonitorBank:
 
     Args:
         settings: One :class:`ChannelSettings` per channel (distinct signals).
+        engine: The monitors' engine (:class:`ChannelMonitor`).
 
     Raises:
-        ConfigError: two settings for one signal.
+        ConfigError: two settings for one signal; a bad engine.
     """
 
-    def __init__(self, settings: Sequence[ChannelSettings]) -> None:
+    def __init__(self, settings: Sequence[ChannelSettings], *, engine: str = "auto") -> None:
         self._mon: dict[str, ChannelMonitor] = {}
         for s in settings:
             if not isinstance(s, ChannelSettings):
                 raise ConfigError(f"monitors: expected ChannelSettings, got {s!r}")
             if s.signal in self._mon:
                 raise ConfigError(f"monitors: channel '{s.signal}' is configured twice")
-            self._mon[s.signal] = ChannelMonitor(s)
+            self._mon[s.signal] = ChannelMonitor(s, engine=engine)
+        self._codes: tuple[tuple[str, Any], ...] = tuple(
+            (k, m if m._native is None else m._native) for k, m in self._mon.items())
 
     @property
     def signals(self) -> tuple[str, ...]:
@@ -445,8 +516,10 @@ class MonitorBank:
     @property
     def alarms(self) -> Mapping[str, str]:
         """Signal -> verdict, for the channels whose verdict is an alarm (:data:`ALARMS`)."""
-        return MappingProxyType({k: v for k, m in self._mon.items()
-                                 if (v := m.verdict) in ALARMS})
+        # the codes of ALARMS are FROZEN and above (a tick asks this of every channel; the
+        # native monitors' codes are read straight from the C objects)
+        found = {k: VERDICTS[c] for k, m in self._codes if (c := m.code) >= FROZEN}
+        return MappingProxyType(found) if found else _NO_ALARMS
 
     def evidence(self) -> tuple[str, ...]:
         """Evidence ids of the current alarms, ``monitor:<signal>:<VERDICT>`` (settings order)."""

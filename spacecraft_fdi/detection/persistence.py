@@ -10,6 +10,10 @@ States (:class:`spacecraft_fdi.contract.ResidualState`):
 * ``STALE`` / ``INVALID``: no usable input this tick. The counters are frozen and an active
   fault stays active (it is reported as STALE/INVALID but still listed as fired).
 
+:meth:`Persistence.step` runs in C when the optional extension ``_detectc`` is built (over the
+same Python lists of counters; :meth:`Persistence.step_python` is the same step in Python,
+the reference: test_detection_persistence.py compares the two tick by tick).
+
 Example:
     >>> p = Persistence(1, on=2, off=2)
     >>> [str(p.step([v], [1.0])[0]) for v in (2, 2, 0, 0, 0)]
@@ -23,8 +27,20 @@ from collections.abc import Sequence
 from spacecraft_fdi.contract import ResidualState
 from spacecraft_fdi.errors import ConfigError
 
+try:  # the optional C extension built on install (setup.py); absent: step_python
+    from spacecraft_fdi.detection import _detectc  # type: ignore[attr-defined]
+except ImportError:  # pragma: no cover - depends on the install
+    _detectc = None
+
 _OK, _PENDING, _FAULT = ResidualState.OK, ResidualState.PENDING, ResidualState.FAULT
 _STALE, _INVALID = ResidualState.STALE, ResidualState.INVALID
+_STATES = (_OK, _PENDING, _FAULT, _STALE, _INVALID)
+
+
+def native_available() -> bool:
+    """Whether the C extension ``_detectc`` (the native persistence and sequential-test
+    steps) was built and imports."""
+    return _detectc is not None
 
 
 class Persistence:
@@ -49,7 +65,20 @@ class Persistence:
              stale: Sequence[bool] | None = None,
              invalid: Sequence[bool] | None = None) -> list[ResidualState]:
         """Advance one tick; return the state of each residual."""
+        if _detectc is not None:
+            return _detectc.persistence(values, thresholds, stale, invalid,  # type: ignore[no-any-return]
+                                        self.on_count, self.off_count, self.active, self.on,
+                                        self.off, self.latch, _STATES)
+        return self.step_python(values, thresholds, stale=stale, invalid=invalid)
+
+    def step_python(self, values: Sequence[float], thresholds: Sequence[float], *,
+                    stale: Sequence[bool] | None = None,
+                    invalid: Sequence[bool] | None = None) -> list[ResidualState]:
+        """:meth:`step` in Python (without the C extension; the reference of the native
+        one)."""
         out: list[ResidualState] = []
+        on_count, off_count, active = self.on_count, self.off_count, self.active
+        on, off, latch = self.on, self.off, self.latch
         for i, v in enumerate(values):
             if stale is not None and stale[i]:
                 out.append(_STALE)
@@ -58,18 +87,19 @@ class Persistence:
                 out.append(_INVALID)
                 continue
             if abs(v) > thresholds[i]:
-                self.on_count[i] += 1
-                self.off_count[i] = 0
-                if self.on_count[i] >= self.on:
-                    self.active[i] = True
+                c = on_count[i] = on_count[i] + 1
+                off_count[i] = 0
+                if c >= on:
+                    active[i] = True
             else:
-                self.on_count[i] = 0
-                self.off_count[i] += 1
-                if self.active[i] and not self.latch and self.off_count[i] >= self.off:
-                    self.active[i] = False
-            if self.active[i]:
+                if on_count[i]:
+                    on_count[i] = 0
+                c = off_count[i] = off_count[i] + 1
+                if active[i] and not latch and c >= off:
+                    active[i] = False
+            if active[i]:
                 out.append(_FAULT)
-            elif self.on_count[i] > 0:
+            elif on_count[i] > 0:
                 out.append(_PENDING)
             else:
                 out.append(_OK)

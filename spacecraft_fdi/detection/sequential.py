@@ -71,6 +71,7 @@ from typing import Any
 
 import numpy as np
 
+from spacecraft_fdi.detection.persistence import _detectc
 from spacecraft_fdi.errors import ConfigError
 
 MIN_BLOCKS = 20
@@ -86,6 +87,8 @@ Z_CLIP = 50.0
 """Normalised block means are clipped to ``+-Z_CLIP`` (one absurd block cannot dominate)."""
 
 CUSUM, WINDOW = 1, 2
+_TICK_MAX = 2**62
+"""Ticks the native accumulation takes (int64 in C; beyond, the Python step runs)."""
 """Bits of :meth:`SequentialTest.step`'s result: which test alarms."""
 
 
@@ -212,24 +215,44 @@ class SequentialTest:
         self.alarm = [0] * n
         self.blocks = [0] * n          # blocks evaluated
         self.dropped = [0] * n         # blocks dropped (an invalid tick inside)
+        self._block_ticks = [p.block_ticks if p is not None else 0 for p in self.params]
 
     def step(self, tick: int, values: Sequence[float], valid: Sequence[bool]) -> list[int]:
+        if _detectc is not None and -_TICK_MAX <= tick <= _TICK_MAX:
+            # the accumulation in C over the same lists (detection/_detectc.c); a block
+            # closes in Python (_close), as below
+            _detectc.sequential(tick, values, valid, self._block_ticks, self._block, self._sum,
+                                self._count, self._bad, self._close_at)
+            return self.alarm
+        return self.step_python(tick, values, valid)
+
+    def _close_at(self, i: int) -> None:
+        p = self.params[i]
+        assert p is not None
+        self._close(i, p)
+
+    def step_python(self, tick: int, values: Sequence[float], valid: Sequence[bool]
+                    ) -> list[int]:
+        """:meth:`step` in Python (without the C extension, or for ticks beyond int64; the
+        reference of the native one)."""
+        block, total, count = self._block, self._sum, self._count
+        isfinite = math.isfinite
         for i, p in enumerate(self.params):
             if p is None:
                 continue
             blk = tick // p.block_ticks
-            if self._block[i] != blk:
-                if self._block[i] is not None:
+            if block[i] != blk:
+                if block[i] is not None:
                     self._close(i, p)
-                self._block[i] = blk
-                self._sum[i] = 0.0
-                self._count[i] = 0
+                block[i] = blk
+                total[i] = 0.0
+                count[i] = 0
                 self._bad[i] = False
             if valid[i]:
                 v = values[i]
-                if math.isfinite(v):
-                    self._sum[i] += v
-                    self._count[i] += 1
+                if isfinite(v):
+                    total[i] += v
+                    count[i] += 1
                 else:
                     self._bad[i] = True
             else:

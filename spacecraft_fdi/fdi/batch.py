@@ -106,20 +106,24 @@ def arrival_keys(stamps_ns: np.ndarray, jump_ns: int = DEFAULT_JUMP_NS) -> np.nd
 
 def run_streaming(config: FdiConfig | FdiCore,
                   samples: Iterable[tuple[str, float, Sequence[float]]],
-                  callback: Callable[[FdiOutput], None] | None = None) -> list[FdiOutput]:
+                  callback: Callable[[FdiOutput], None] | None = None, *,
+                  keep: bool = True) -> list[FdiOutput]:
     """Feed samples through :class:`FdiCore` and flush; return (and pass to ``callback``)
-    every output."""
+    every output (``keep=False``: return none, the callback has them; a long recording then
+    holds one output at a time, and the garbage collector has less to scan)."""
     core = config if isinstance(config, FdiCore) else FdiCore(config)
     out: list[FdiOutput] = []
     for stream, stamp, values in samples:
         got = core.ingest(stream, stamp, values)
         if got:
-            out.extend(got)
+            if keep:
+                out.extend(got)
             if callback is not None:
                 for o in got:
                     callback(o)
     tail = core.flush()
-    out.extend(tail)
+    if keep:
+        out.extend(tail)
     if callback is not None:
         for o in tail:
             callback(o)

@@ -44,8 +44,6 @@ from collections.abc import Callable, Mapping, Sequence
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, cast
 
-import numpy as np
-
 from spacecraft_fdi.contract import (
     ComponentState,
     FdiConfig,
@@ -53,6 +51,7 @@ from spacecraft_fdi.contract import (
     Interface,
     ResidualState,
     StreamState,
+    make_output,
 )
 from spacecraft_fdi.fdi.timeguard import ACCEPT, SEGMENT, StampGuard
 
@@ -67,6 +66,7 @@ COMPONENT_STATES: tuple[ComponentState, ...] = tuple(ComponentState)
 
 _NS = 1_000_000_000
 _NO_MON: Mapping[str, str] = MappingProxyType({})
+_NO_MAP: Mapping[str, Any] = MappingProxyType({})
 PERIOD_WINDOW = 9
 """Stamp intervals (the latest ones, up to and including a sample's) whose median is the
 stream's sample period ``P`` at that sample. A stream's first sample has no period yet; it gets
@@ -110,8 +110,8 @@ def sample_mode(age_ns: int, gap_ns: int | None, period_ns: int, stale_ns: int) 
 class _StreamBuffer:
     """One stream's samples not yet consumed by a tick (bounded by the staleness window)."""
 
-    __slots__ = ("current", "first_ns", "intervals", "last_ns", "last_period", "name", "pending",
-                 "width")
+    __slots__ = ("current", "first_ns", "intervals", "last_ns", "last_period", "limits", "name",
+                 "pending", "width")
 
     def __init__(self, name: str, width: int) -> None:
         self.name = name
@@ -123,6 +123,8 @@ class _StreamBuffer:
         self.first_ns: int | None = None
         self.intervals: deque[int] = deque(maxlen=PERIOD_WINDOW)
         self.last_period = 0
+        self.limits: tuple[tuple[float, ...], tuple[float, ...]] = ((), ())
+        """Plausibility ``(lo, hi)`` per value (the pipeline's, set by the core)."""
 
     def advance_to(self, tick_ns: int) -> None:
         while self.pending and self.pending[0][0] <= tick_ns:
@@ -172,11 +174,15 @@ class FdiCore:
         self._rewarm = [0] * nsig           # ticks of re-warm-up left after a data outage
         self._warmup_ticks = pipe.bank.warmup_ticks
         self._all_have = False
+        self._steady = False    # the last tick left every signal good and nothing re-warming
+        self._no_flags = [False] * len(pipe.residual_ids)
         self._sig_table = [(i, *iface.locate(n)) for i, n in enumerate(pipe.signals)]
         self._res_sigs = [[j for j in range(nsig) if pipe.uses[k, j]]
                           for k in range(len(pipe.residual_ids))]
         self._comp_cache: dict[object, Mapping[str, ComponentState]] = {}
         self._ticks = 0
+        self._samples = 0
+        # "samples" and "ticks" are counted in _samples and _ticks (the hot path), merged by stats
         self._stats: dict[str, int] = {"samples": 0, "nan_samples": 0, "implausible": 0,
                                        "unknown_stream": 0, "bad_width": 0, "bad_stamp": 0,
                                        "ticks": 0, "stale_ticks": 0, "interpolated": 0,
@@ -190,10 +196,12 @@ class FdiCore:
         # NO_DATA: a channel whose last frozen_samples raw values were all non-finite (a
         # dropped axis inside a stream that still arrives) names its unit like a monitor
         self._nodata = {m.signal: 0 for m in pipe.monitor_settings}
+        self._nodata_any = False    # some run in _nodata is not 0
         self._nodata_limit = {m.signal: m.frozen_samples for m in pipe.monitor_settings}
         self._mon_index: dict[str, list[tuple[int, str, Callable[[float], str]]]] = {}
         self._index_monitors()
-        self._limits = {s: pipe.limits_of(s) for s in table}
+        for name, b in self._buffers.items():
+            b.limits = pipe.limits_of(name)
 
     # -- public API -------------------------------------------------------------------------
     @property
@@ -209,7 +217,8 @@ class FdiCore:
         unknown_stream, bad_width, ticks, stale_ticks, interpolated and missing (stream-ticks
         of a used stream whose sample for the tick was dropped: bridged by interpolation, or
         INVALID)."""
-        return MappingProxyType({**self._stats, **self._guard.counts})
+        return MappingProxyType({**self._stats, "samples": self._samples, "ticks": self._ticks,
+                                 **self._guard.counts})
 
     @property
     def stream_gaps(self) -> Mapping[str, Mapping[str, float]]:
@@ -264,36 +273,43 @@ class FdiCore:
         return out
 
     def _accept(self, buf: _StreamBuffer, ns: int, values: Sequence[float]) -> list[FdiOutput]:
-        lo, hi = self._limits[buf.name]
-        arr = []
+        lo, hi = buf.limits
+        raw = tuple(map(float, values))
+        arr = raw
         finite = True
-        for j, v in enumerate(values):
-            v = float(v)
-            if not math.isfinite(v):
+        # plausibility limits are finite (detection/limits.py): NaN and +-inf fail this test too
+        for v, a, b in zip(raw, lo, hi):
+            if not a <= v <= b:
                 finite = False
-            elif not lo[j] <= v <= hi[j]:
-                self._stats["implausible"] += 1
-                v = math.nan
-                finite = False
-            arr.append(v)
-        self._stats["samples"] += 1
+                break
         if not finite:
+            vals = []
+            for v, a, b in zip(raw, lo, hi):
+                if math.isfinite(v) and not a <= v <= b:
+                    self._stats["implausible"] += 1
+                    v = math.nan
+                vals.append(v)
+            arr = tuple(vals)
             self._stats["nan_samples"] += 1
-        if buf.last_ns is not None:
-            step = ns - buf.last_ns
-            if buf.intervals and 2 * step > 3 * buf.last_period:
+        self._samples += 1
+        last = buf.last_ns
+        iv = buf.intervals
+        if last is not None:
+            step = ns - last
+            if iv and 2 * step > 3 * buf.last_period:
                 # a gap in this stream's own sample sequence (stamps vs its median period)
                 g = self._gaps[buf.name]
                 g[0] += 1
                 g[1] += max(0, round(step / max(buf.last_period, 1)) - 1)
-            buf.intervals.append(step)
-        iv = buf.intervals
-        period = sorted(iv)[len(iv) // 2] if iv else self._stale_ns
+            iv.append(step)
+            period = sorted(iv)[len(iv) // 2]
+        else:
+            period = sorted(iv)[len(iv) // 2] if iv else self._stale_ns
+            buf.first_ns = ns
         buf.last_ns = ns
         buf.last_period = period
-        if buf.first_ns is None:
-            buf.first_ns = ns
-        buf.pending.append((ns, tuple(arr), finite, period, values))
+        # the monitors see the raw values (a value out of its range is their evidence)
+        buf.pending.append((ns, arr, finite, period, raw))
         return self._run_ready()
 
     def _new_segment(self) -> None:
@@ -309,12 +325,14 @@ class FdiCore:
         self._monitors = self._pipe.make_monitors()
         self._index_monitors()
         self._nodata = dict.fromkeys(self._nodata, 0)
+        self._nodata_any = False
         n = len(self._held_list)
         self._held_list = [0.0] * n
         self._have_list = [False] * n
         self._bad_sig = [0] * n
         self._rewarm = [0] * n
         self._all_have = False
+        self._steady = False
 
     def flush(self) -> list[FdiOutput]:
         """End of input: evaluate every tick up to the latest stamp of any stream."""
@@ -412,21 +430,27 @@ class FdiCore:
             self._next_tick = -((-first) // self._period_ns) * self._period_ns
 
     def _run_ready(self) -> list[FdiOutput]:
-        out: list[FdiOutput] = []
         lasts = [b.last_ns for b in self._wm]
-        known = [x for x in lasts if x is not None]
-        if not known:
-            return out
+        if None in lasts:
+            known = [x for x in lasts if x is not None]
+            if not known:
+                return []
+            low = None
+        else:
+            known = cast("list[int]", lasts)
+            low = min(known)
         newest = max(known)
         if self._next_tick is None:
-            if None in lasts and newest <= min(known) + self._stale_ns:
-                return out
+            if low is None and newest <= min(known) + self._stale_ns:
+                return []
             self._init_clock()
+        out: list[FdiOutput] = []
         while True:
             t = self._next_tick
             assert t is not None
-            watermark = len(known) == len(lasts) and min(known) >= t
-            if not (watermark or (newest > t + self._stale_ns and self._decided(t, newest))):
+            # watermark: every stream has reached t; or the lagging ones are decided
+            if not ((low is not None and low >= t) or
+                    (newest > t + self._stale_ns and self._decided(t, newest))):
                 break
             out.append(self._evaluate(t))
         return out
@@ -452,46 +476,71 @@ class FdiCore:
         stale_ns = self._stale_ns
         mons = self._monitors
         mon_index = self._mon_index
+        used = self._used
+        clean = True        # every stream at this tick: its own sample, all finite (USE, OK)
         for name, buf in self._buffers.items():
             pend = buf.pending
-            chans = mon_index.get(name) if mons is not None else None
+            chans = mon_index.get(name)
             while pend and pend[0][0] <= tick_ns:
                 buf.current = pend.popleft()
-                if chans and mons is not None:
+                if chans:
                     raw = buf.current[4]
                     runs = self._nodata
                     for pos, sig, update in chans:
                         v = raw[pos]
                         update(v)
-                        runs[sig] = 0 if math.isfinite(v) else runs[sig] + 1
+                        if not math.isfinite(v):
+                            runs[sig] += 1
+                            self._nodata_any = True
+                        elif runs[sig]:
+                            runs[sig] = 0
             cur = buf.current
             if cur is None or tick_ns - cur[0] > stale_ns:
                 stream_status[name] = StreamState.STALE
                 values[name] = None
+                clean = False
                 if chans and mons is not None:
                     for _pos, sig, _update in chans:
                         mons.reset(sig)
                 continue
+            age = tick_ns - cur[0]
             mode = USE
-            if name in self._used:
+            if name in used and 10 * age > cur[3]:     # not at the tick: sample_mode decides
                 nxt = pend[0] if pend and pend[0][0] - cur[0] <= stale_ns else None
-                mode = sample_mode(tick_ns - cur[0], None if nxt is None else nxt[0] - cur[0],
+                mode = sample_mode(age, None if nxt is None else nxt[0] - cur[0],
                                    cur[3], stale_ns)
             if mode == USE:
                 values[name] = cur[1]
-                stream_status[name] = StreamState.OK if cur[2] else StreamState.INVALID
+                if cur[2]:
+                    stream_status[name] = StreamState.OK
+                else:
+                    stream_status[name] = StreamState.INVALID
+                    clean = False
             elif mode == INTERPOLATE:
                 assert nxt is not None
                 w = float(tick_ns - cur[0]) / float(nxt[0] - cur[0])
                 v = tuple(a + (b - a) * w for a, b in zip(cur[1], nxt[1], strict=True))
                 values[name] = v
+                clean = False
                 stream_status[name] = StreamState.OK if all(map(math.isfinite, v)) \
                     else StreamState.INVALID
                 self._stats["interpolated"] += 1
             else:
                 values[name] = None
+                clean = False
                 stream_status[name] = StreamState.INVALID
                 self._stats["missing"] += 1
+        if clean and self._steady:
+            # steady state (every signal good now and at the last tick, every filter past its
+            # re-warm-up): what the general path below gives, without its per-signal tests
+            held = self._held_list = [values[st][pos]  # type: ignore[index]
+                                      for _i, st, pos in self._sig_table]
+            rl = self._runner.step(held, None)
+            warm = self._runner.warm_list
+            resid = rl
+            stale_r = self._no_flags
+            invalid_r = self._no_flags if self._runner.all_warm else [not w for w in warm]
+            return self._finish(tick_ns, stream_status, rl, resid, stale_r, invalid_r)
         held = self._held_list
         have = self._have_list
         bad_sig = self._bad_sig
@@ -530,11 +579,11 @@ class FdiCore:
         if any_stale:
             self._stats["stale_ticks"] += 1
         if self._all_have:
-            r = self._runner.step(np.array(held), None)
+            rl = self._runner.step(held, None)
         else:
             self._all_have = all(have)
-            r = self._runner.step(np.array(held), np.array(have))
-        rl = r.tolist()
+            rl = self._runner.step(held, have)
+        self._steady = self._all_have and not any(bad_sig) and not any(rewarm)
         warm = self._runner.warm_list
         nres = len(rl)
         stale_r = [False] * nres
@@ -554,18 +603,26 @@ class FdiCore:
                 resid[k] = nan
             elif not warm[k] or (any_cold and any(cold_sig[i] for i in sigs)):
                 invalid_r[k] = True
+        return self._finish(tick_ns, stream_status, rl, resid, stale_r, invalid_r)
+
+    def _finish(self, tick_ns: int, stream_status: dict[str, StreamState], rl: list[float],
+                resid: list[float], stale_r: list[bool], invalid_r: list[bool]) -> FdiOutput:
+        """The tick's detection and output, from its residuals (``rl``; ``resid`` with NaN
+        where a residual is STALE or INVALID) and their flags."""
+        mons = self._monitors
         bounds = self._runner.bounds if self._adaptive else None
         alarms: Mapping[str, str] = _NO_MON
         if mons is not None:
             alarms = mons.alarms
-            lost = [sig for sig, n in self._nodata.items() if n >= self._nodata_limit[sig]]
-            if lost:
-                alarms = {**alarms, **{sig: "NO_DATA" for sig in lost}}
+            if self._nodata_any:     # some channel has had a non-finite value: count its run
+                lost = [sig for sig, n in self._nodata.items() if n >= self._nodata_limit[sig]]
+                self._nodata_any = any(self._nodata.values())
+                if lost:
+                    alarms = {**alarms, **{sig: "NO_DATA" for sig in lost}}
         out = self._detector.step(tick_ns / _NS, rl, stale=stale_r, invalid=invalid_r,
                                   monitors=alarms, bounds=bounds)
         self._next_tick = tick_ns + self._period_ns
         self._ticks += 1
-        self._stats["ticks"] += 1
         key = (tuple(stream_status.values()), out.candidates)
         comp = self._comp_cache.get(key)
         if comp is None:
@@ -573,7 +630,7 @@ class FdiCore:
                                                      self.interface))
             if len(self._comp_cache) < 1024:
                 self._comp_cache[key] = comp
-        self._last_out = fo = FdiOutput(
+        self._last_out = fo = make_output(
             stamp_s=tick_ns / _NS,
             residuals=tuple(resid),
             thresholds=self.threshold_values if bounds is None else
@@ -581,11 +638,11 @@ class FdiCore:
             states=out.states,
             fired=out.fired,
             candidates=out.candidates,
-            support=MappingProxyType(dict(out.support)),
+            support=MappingProxyType(dict(out.support)) if out.support else _NO_MAP,
             stream_status=MappingProxyType(stream_status),
             component_status=comp,
-            exonerated=MappingProxyType(dict(out.exonerated)),
-            evidence=MappingProxyType(dict(out.evidence)),
+            exonerated=MappingProxyType(dict(out.exonerated)) if out.exonerated else _NO_MAP,
+            evidence=MappingProxyType(dict(out.evidence)) if out.evidence else _NO_MAP,
             diagnoses=out.diagnoses,
             monitors=out.monitors,
             episode_start=out.episode_start,

@@ -121,6 +121,11 @@ class Estimator:
         self._int: list[float] = [0.0] * len(self.ids)
         self._fits: dict[tuple[int, str], _Fit] = {}
         self._wanted = [r in self.response for r in self.ids]
+        # per residual: (fault, direct response?, coefficient) of its responses (None: none)
+        self._resp: list[tuple[tuple[str, bool, float], ...] | None] = [
+            tuple((f, cls == "direct", c) for f, (cls, c) in self.response[r].items())
+            if r in self.response else None for r in self.ids]
+        self._index = {r: i for i, r in enumerate(self.ids)}
 
     def step(self, stamp_s: float, r: Sequence[float], valid: Sequence[bool], *,
              episode_start: float | None) -> None:
@@ -130,32 +135,39 @@ class Estimator:
             self._fits = {}
             if episode_start is not None:
                 self._int = [math.fsum(p) * self.dt for p in self._pre]
+        if episode_start is None:       # outside an episode: the pre-episode windows only
+            pre, mu = self._pre, self.mu
+            for i, want in enumerate(self._wanted):
+                if want:
+                    v = r[i]
+                    pre[i].append(v - mu[i] if valid[i] and math.isfinite(v) else 0.0)
+            return
         dt = self.dt
-        t1 = None if episode_start is None else episode_start + SETTLE_S
-        for i, want in enumerate(self._wanted):
-            if not want:
+        t1 = episode_start + SETTLE_S
+        fits, integ, mu = self._fits, self._int, self.mu
+        for i, resp in enumerate(self._resp):
+            if resp is None:
                 continue
-            ok = valid[i] and math.isfinite(r[i])
-            dev = (r[i] - self.mu[i]) if ok else 0.0
-            if episode_start is None:
-                self._pre[i].append(dev)
+            v = r[i]
+            ok = valid[i] and math.isfinite(v)
+            dev = (v - mu[i]) if ok else 0.0
+            total = integ[i] = integ[i] + dev * dt
+            if stamp_s < t1 or not ok:
                 continue
-            self._int[i] += dev * dt
-            if t1 is None or stamp_s < t1 or not ok:
-                continue
-            for fault, (cls, c) in self.response[self.ids[i]].items():
-                y = dev / c if cls == "direct" else self._int[i] / c
-                fit = self._fits.get((i, fault))
+            t = stamp_s - t1
+            for fault, direct, c in resp:
+                y = dev / c if direct else total / c
+                fit = fits.get((i, fault))
                 if fit is None:
-                    fit = self._fits[(i, fault)] = _Fit()
-                fit.add(stamp_s - t1, y)
+                    fit = fits[(i, fault)] = _Fit()
+                fit.add(t, y)
 
     def estimate(self, support: Mapping[str, Sequence[str]]) -> dict[str, dict[str, Any]]:
         """Fault -> ``{shape, value, sigma, residual, response, samples}`` for the faults given
         with the residuals supporting them (the best diagnosis); faults that no supporting
         residual responds to with a constant coefficient are left out."""
         out: dict[str, dict[str, Any]] = {}
-        index = {r: i for i, r in enumerate(self.ids)}
+        index = self._index
         for fault, rids in support.items():
             best: tuple[int, str, _Fit] | None = None
             for rid in rids:

@@ -117,6 +117,10 @@ class SummaryBuilder:
     def add(self, o: FdiOutput) -> None:
         self.ticks += 1
         self._last_stamp = o.stamp_s
+        if not (o.fired or o.monitors or o.evidence or o.candidates or o.diagnoses
+                or o.estimates or self.prev or self.mon_prev) \
+                and o.episode_start is None and self._ep_start is None:
+            return      # a quiet tick after quiet ticks: nothing below would change
         now = set(o.fired)
         if now != self.prev:
             for rid in sorted(now - self.prev, key=equation_sort_key):
@@ -231,7 +235,7 @@ def replay_samples(data: BagSamples, *, config: FdiConfig, engine: str = "stream
     core: FdiCore | None = None
     if engine == "stream":
         core = FdiCore(config)
-        run_streaming(core, data.samples, callback=sink)
+        run_streaming(core, data.samples, callback=sink, keep=False)
         ids = core.residual_ids
         stats = dict(core.stats)
     elif engine == "batch":

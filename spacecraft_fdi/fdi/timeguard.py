@@ -34,12 +34,13 @@ Example:
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 
 QUARANTINE = 64
 """Samples kept per stream while its stamps disagree with the clock."""
 
 ACCEPT, REJECT, QUARANTINED, SEGMENT = "accept", "reject", "quarantine", "segment"
+_NONE: tuple[tuple[str, int, object], ...] = ()   # nothing released (every sample but a segment's)
 
 
 class StampGuard:
@@ -59,7 +60,7 @@ class StampGuard:
         self.counts = {"duplicate": 0, "out_of_order": 0, "time_jump": 0, "segments": 0}
 
     def accept(self, stream: str, ns: int, payload: object = None
-               ) -> tuple[str, list[tuple[str, int, object]]]:
+               ) -> tuple[str, Sequence[tuple[str, int, object]]]:
         """Judge one sample.
 
         Returns:
@@ -76,28 +77,28 @@ class StampGuard:
                     and ns > prev:
                 # an unread stream on its own consistent clock: not our business
                 self.last[stream] = ns
-                return ACCEPT, []
+                return ACCEPT, _NONE
             q = self.quarantine.setdefault(stream, deque(maxlen=QUARANTINE))
             if q and ns <= q[-1][0]:
                 self.counts["duplicate" if ns == q[-1][0] else "out_of_order"] += 1
-                return REJECT, []
+                return REJECT, _NONE
             q.append((ns, payload))
             self.counts["time_jump"] += 1
             released = self._vote()
             if released is None:
-                return QUARANTINED, []
+                return QUARANTINED, _NONE
             self.counts["segments"] += 1
             return SEGMENT, released
         if prev is not None and ns <= prev:
             self.counts["duplicate" if ns == prev else "out_of_order"] += 1
-            return REJECT, []
+            return REJECT, _NONE
         self.last[stream] = ns
         if stream in self.used and (clock is None or ns > clock):
             self.clock = ns
         # a stream back in line with the clock forgets its quarantine
         if stream in self.quarantine:
             del self.quarantine[stream]
-        return ACCEPT, []
+        return ACCEPT, _NONE
 
     def _vote(self) -> list[tuple[str, int, object]] | None:
         voters = [s for s in self.used if s in self.last or s in self.quarantine]

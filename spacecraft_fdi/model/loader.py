@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import yaml
 
@@ -47,21 +47,15 @@ MAX_YAML_DEPTH = 64
 """Deepest nesting of collections in a YAML document (deeper would hit Python's recursion)."""
 
 
-class _LineLoader(yaml.SafeLoader):
-    """A hardened safe YAML loader that records the line of every mapping under ``__line__``.
+if TYPE_CHECKING:
+    _ChecksBase = yaml.SafeLoader
+else:
+    _ChecksBase = object
 
-    Besides the line numbers it refuses, with a ``yaml.MarkedYAMLError`` carrying the position:
-    a key repeated in one mapping (at any depth; YAML requires unique keys, PyYAML would keep
-    the last one silently), more than :data:`MAX_YAML_ALIASES` aliases, an alias that expands
-    the document past :data:`MAX_YAML_EXPANDED_NODES` nodes or refers to itself, and nesting
-    deeper than :data:`MAX_YAML_DEPTH`. Aliases are legal and resolved as usual below those
-    bounds; merge keys (``<<``) are not duplicates of the keys they merge.
-    """
 
-    def __init__(self, stream: str) -> None:
-        super().__init__(stream)
-        self._aliases = 0
-        self._depth = 0
+class _Checks(_ChecksBase):
+    """The checks of :class:`_LineLoader` (composer and constructor overrides), shared by the
+    loaders whatever parses the events (PyYAML's Python parser, or libyaml's)."""
 
     def compose_node(self, parent: yaml.Node | None, index: Any) -> yaml.Node:
         if self.check_event(yaml.AliasEvent):
@@ -110,6 +104,47 @@ class _LineLoader(yaml.SafeLoader):
         mapping = super().construct_mapping(node, deep=deep)
         mapping[_LINE] = node.start_mark.line + 1
         return mapping
+
+
+class _LineLoader(_Checks, yaml.SafeLoader):
+    """A hardened safe YAML loader that records the line of every mapping under ``__line__``.
+
+    Besides the line numbers it refuses, with a ``yaml.MarkedYAMLError`` carrying the position:
+    a key repeated in one mapping (at any depth; YAML requires unique keys, PyYAML would keep
+    the last one silently), more than :data:`MAX_YAML_ALIASES` aliases, an alias that expands
+    the document past :data:`MAX_YAML_EXPANDED_NODES` nodes or refers to itself, and nesting
+    deeper than :data:`MAX_YAML_DEPTH`. Aliases are legal and resolved as usual below those
+    bounds; merge keys (``<<``) are not duplicates of the keys they merge.
+    """
+
+    def __init__(self, stream: str) -> None:
+        super().__init__(stream)
+        self._aliases = 0
+        self._depth = 0
+
+
+try:     # PyYAML built with libyaml (the PyPI wheels and python3-yaml are)
+    from yaml.cyaml import CParser as _CParser
+except ImportError:  # pragma: no cover - depends on the PyYAML build
+    _CParser = None
+_FastLineLoader: Any = None
+if _CParser is not None:
+    class _FastLineLoader(_Checks, yaml.composer.Composer, _CParser,  # type: ignore[no-redef]
+                          yaml.constructor.SafeConstructor, yaml.resolver.Resolver):
+        """:class:`_LineLoader` on libyaml's scanner and parser (``yaml.CParser``, when
+        PyYAML was built with it): the Python composer, checks and constructor run on its
+        events, so the result is the same, about 3 times sooner on the thresholds file.
+        Only documents that load without error are taken from it: on any error
+        :func:`read_yaml` loads again with :class:`_LineLoader`, so what is refused and
+        the messages are PyYAML's."""
+
+        def __init__(self, stream: str) -> None:
+            _CParser.__init__(self, stream)
+            yaml.composer.Composer.__init__(self)
+            yaml.constructor.SafeConstructor.__init__(self)
+            yaml.resolver.Resolver.__init__(self)
+            self._aliases = 0
+            self._depth = 0
 
 
 def _check_expansion(root: yaml.Node) -> None:
@@ -173,6 +208,11 @@ def read_yaml(path: Path, *, error: type[Exception] = ModelError) -> Any:
     if len(data) > MAX_YAML_BYTES:
         raise error(f"{path}: larger than {MAX_YAML_BYTES} bytes, not read")
     text = _utf8(data, path, error)
+    if _FastLineLoader is not None:
+        try:
+            return yaml.load(text, Loader=_FastLineLoader)  # noqa: S506 - safe constructor
+        except (yaml.YAMLError, RecursionError, MemoryError, ValueError, TypeError):
+            pass     # PyYAML's own loader below decides, with its messages
     try:
         return yaml.load(text, Loader=_LineLoader)  # noqa: S506 - a SafeLoader subclass
     except yaml.reader.ReaderError as exc:

@@ -24,8 +24,9 @@ What is stored (JSON, plain data only; never a pickle, never a lambdified functi
 
 Key: the SHA-256 of the model file's bytes, the ARRs (id, equations, faults), the evaluation
 rate, the :class:`FilterSpec`, the interface's units (fault, measured signal: they decide the
-sensor hypotheses), the package version, :data:`GENERATOR_VERSION`, the sympy, scipy and numpy
-versions (read from their metadata, not imported), the Python version and a SHA-256 of the
+sensor hypotheses), the package version, :data:`GENERATOR_VERSION`, the installs of sympy,
+scipy and numpy (:func:`installed_identity`: their ``__init__`` file's path, size and time,
+not imported; another version is another file), the Python version and a SHA-256 of the
 source files of the deriving modules (:data:`_DERIVING`). Any change gives a new entry.
 Bump :data:`GENERATOR_VERSION` with any change to residual generation, compilation,
 sensitivity or estimation code.
@@ -223,18 +224,33 @@ def clear_cache() -> int:
     return n
 
 
+def installed_identity(module: str) -> list[Any]:
+    """What tells one install of a top-level package from another, without importing it: the
+    path, size and modification time (ns) of its ``__init__`` file, found by
+    ``importlib.util.find_spec``. Installing any other version (pip, apt, conda) rewrites
+    that file, so the identity changes with the version; ``["?"]`` when it is not installed.
+    (``importlib.metadata.version`` tells the version itself, but its import and lookups
+    take about 45 ms of every process start: the node's and the replay's.)"""
+    import importlib.util
+
+    try:
+        spec = importlib.util.find_spec(module)
+        origin = spec.origin if spec is not None else None
+        if origin is None:
+            return ["?"]
+        st = os.stat(origin)
+    except (ImportError, ValueError, OSError):  # pragma: no cover - a broken install
+        return ["?"]
+    return [origin, st.st_size, st.st_mtime_ns]
+
+
 @lru_cache(maxsize=1)
 def _version_key() -> tuple[tuple[str, Any], ...]:
-    from importlib.metadata import PackageNotFoundError, version
-
     from spacecraft_fdi.resources import package_version
 
     out: list[tuple[str, Any]] = [("generator", GENERATOR_VERSION), ("package", package_version())]
     for dist in ("sympy", "scipy", "numpy"):
-        try:
-            out.append((dist, version(dist)))  # metadata only: nothing is imported
-        except PackageNotFoundError:  # pragma: no cover - all three are dependencies
-            out.append((dist, "?"))
+        out.append((dist, installed_identity(dist)))
     out.append(("python", list(sys.version_info[:2])))
     out.append(("sources", _source_digest()))
     return tuple(out)
@@ -662,6 +678,7 @@ __all__ = [
     "clear_cache",
     "derive_residuals",
     "estimator_responses",
+    "installed_identity",
     "load_model_cached",
     "model_sha256",
 ]

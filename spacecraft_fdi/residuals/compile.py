@@ -49,16 +49,22 @@ Example:
 from __future__ import annotations
 
 import ast
+import functools
 import inspect
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
 from spacecraft_fdi.errors import ResidualError
 from spacecraft_fdi.residuals.generate import substitute_parameters
+
+try:  # the optional C extension built on install (setup.py); absent: PySvf
+    from spacecraft_fdi.residuals import _svfc  # type: ignore[attr-defined]
+except ImportError:  # pragma: no cover - depends on the install
+    _svfc = None
 
 if TYPE_CHECKING:
     import sympy as sp
@@ -443,9 +449,10 @@ class ResidualBank:
         return self
 
     # -- streaming ---------------------------------------------------------------------------
-    def stream(self) -> ResidualStream:
-        """A fresh streaming evaluator (bounded memory: one filter state per signal)."""
-        return ResidualStream(self)
+    def stream(self, *, engine: str = "auto") -> ResidualStream:
+        """A fresh streaming evaluator (bounded memory: one filter state per signal;
+        ``engine``: :class:`ResidualStream`)."""
+        return ResidualStream(self, engine=engine)
 
     # -- batch -------------------------------------------------------------------------------
     def batch(self, x: np.ndarray, have: np.ndarray | None = None, *,
@@ -517,78 +524,190 @@ class ResidualBank:
         return r, warm
 
 
-class ResidualStream:
-    """Streaming evaluation of a :class:`ResidualBank`, one tick per :meth:`step`."""
+@functools.lru_cache(maxsize=8)
+def _svf_update(order: int) -> Callable[..., None]:
+    """One tick of every signal's SVF, for filters of ``order`` states, as straight-line
+    Python (:meth:`ResidualStream.step`).
 
-    def __init__(self, bank: ResidualBank) -> None:
+    ``update(states, x, off, half, run, prev, dt, ad, bd, args)``: per signal ``j`` the input
+    is ``u = x[j] - off[j]``; a held input (``half[j]``) first becomes its running sum
+    (``run[j] += dt * prev[j]``, ``prev[j] = u``, ``u = run[j]``). The state list
+    ``states[j]`` becomes ``Ad s + Bd u`` (in place), summed left to right
+    (``((a0 s0 + a1 s1) + ...) + b u``: the same numbers on every platform), and the
+    evaluator arguments of the signal are appended to ``args``: ``(s0 + off, s1, ...)``, or
+    for a held input ``(s1 + off, s2, ..., 0)`` (its running sum's derivatives). The source
+    depends on ``order`` only (an int >= 2, no data), so it is built here rather than read
+    from anywhere."""
+    n = int(order)
+    if n < 2:
+        raise ResidualError(f"SVF order must be >= 2, got {order!r}")
+    xs = ", ".join(f"x{m}" for m in range(n))
+    news = ", ".join(f"n{m}" for m in range(n))
+    rows = ", ".join("(" + ", ".join(f"a{k}_{m}" for m in range(n)) + ",)" for k in range(n))
+    lines = ["def update(states, x, off, half, run, prev, dt, ad, bd, args):",
+             f"    ({rows},) = ad",
+             f"    ({', '.join(f'b{k}' for k in range(n))},) = bd",
+             "    j = 0",
+             "    for s, v, o, h in zip(states, x, off, half):",
+             "        u = v - o",
+             "        if h:",
+             "            r = run[j] + dt * prev[j]",
+             "            run[j] = r",
+             "            prev[j] = u",
+             "            u = r",
+             f"        ({xs},) = s"]
+    for k in range(n):
+        terms = " + ".join(f"a{k}_{m} * x{m}" for m in range(n))
+        lines.append(f"        n{k} = {terms} + b{k} * u")
+    lines += [f"        s[:] = ({news},)",
+              "        if h:",
+              f"            args += (n1 + o, {''.join(f'n{m}, ' for m in range(2, n))}0.0)",
+              "        else:",
+              f"            args += (n0 + o, {', '.join(f'n{m}' for m in range(1, n))})",
+              "        j += 1"]
+    namespace: dict[str, Any] = {"__builtins__": {"zip": zip}}
+    # the source is built above from the order alone: nothing read, nothing of the caller's
+    exec(compile("\n".join(lines) + "\n", f"<svf update, order {n}>", "exec"),  # noqa: S102
+         namespace)
+    return cast("Callable[..., None]", namespace["update"])
+
+
+class PySvf:
+    """The SVF tick of every signal of a bank in Python: the same interface and the same
+    numbers as the native ``_svfc.Svf`` (C extension), which it stands in for when that is
+    not built. ``start(j, value)`` starts signal ``j`` at rest at ``value``; ``update(x)``
+    runs one tick and returns the evaluator arguments (:func:`_svf_update`)."""
+
+    def __init__(self, order: int, ad: Sequence[Sequence[float]], bd: Sequence[float],
+                 half: Sequence[bool], dt: float) -> None:
+        self._update = _svf_update(order)
+        self._n = int(order)
+        self._ad = tuple(tuple(float(v) for v in row) for row in ad)
+        self._bd = tuple(float(v) for v in bd)
+        if len(self._ad) != self._n or any(len(r) != self._n for r in self._ad) \
+                or len(self._bd) != self._n:
+            raise ValueError(f"Svf: ad must be {self._n} x {self._n} and bd {self._n} long")
+        self._half = [bool(h) for h in half]
+        ns = len(self._half)
+        self._dt = float(dt)
+        self._x = [[0.0] * self._n for _ in range(ns)]
+        self._off = [0.0] * ns
+        self._run = [0.0] * ns
+        self._prev = [0.0] * ns
+
+    def start(self, j: int, value: float) -> None:
+        self._off[j] = float(value)
+        self._x[j][:] = [0.0] * self._n
+        self._run[j] = self._prev[j] = 0.0
+
+    def update(self, x: Sequence[float]) -> list[float]:
+        if len(x) != len(self._off):
+            raise ValueError(f"Svf: x must have {len(self._off)} entries, got {len(x)}")
+        args: list[float] = []
+        self._update(self._x, [float(v) for v in x], self._off, self._half, self._run,
+                     self._prev, self._dt, self._ad, self._bd, args)
+        return args
+
+
+SVF_ENGINES = ("auto", "native", "python")
+"""Engines of the streaming SVF tick (:class:`ResidualStream`)."""
+
+
+def native_available() -> bool:
+    """Whether the C extension ``_svfc`` (the native SVF tick) was built and imports."""
+    return _svfc is not None
+
+
+class ResidualStream:
+    """Streaming evaluation of a :class:`ResidualBank`, one tick per :meth:`step`.
+
+    Plain Python floats and lists (a tick is a few hundred flops: NumPy's per-call overhead
+    would be most of it). The filter tick runs in the C extension ``_svfc`` when it is built,
+    else in :class:`PySvf`; both give the same bits.
+
+    Args:
+        bank: What to evaluate.
+        engine: ``auto`` (native when built), ``native`` or ``python``.
+
+    Raises:
+        ResidualError: unknown engine, or ``native`` without the extension.
+    """
+
+    def __init__(self, bank: ResidualBank, *, engine: str = "auto") -> None:
+        if engine not in SVF_ENGINES:
+            raise ResidualError(f"residual stream: engine must be one of "
+                                f"{', '.join(SVF_ENGINES)}, got {engine!r}")
+        if engine == "native" and _svfc is None:
+            raise ResidualError("residual stream: engine 'native' asked for, but the C "
+                                "extension spacecraft_fdi.residuals._svfc is not built "
+                                "(reinstall with a C compiler, or use 'auto' or 'python')")
         self.bank = bank
         ns = len(bank.signals)
-        self._x = np.zeros((ns, bank.order))
-        self._off = np.zeros(ns)
-        self._started = np.zeros(ns, dtype=bool)
-        self._since = np.zeros(ns, dtype=np.int64)
+        make = _svfc.Svf if engine != "python" and _svfc is not None else PySvf
+        self.engine = "python" if make is PySvf else "native"
+        """``native`` or ``python``: which SVF tick runs."""
+        self._svf = make(bank.order, tuple(tuple(float(v) for v in row) for row in bank.ad),
+                         tuple(float(v) for v in bank.bd),
+                         tuple(bool(h) for h in bank.half_delay), float(bank.dt))
+        self._off = [0.0] * ns
+        self._started = [False] * ns
+        self._since = [0] * ns
         self._ints = [0.0] * len(bank._int_stream)
-        self._prev = np.zeros(ns)
-        self._run = np.zeros(ns)          # running sums of held inputs (deviation * dt)
         self._all_started = False
         self._all_warm = False
-        self._any_half = bool(bank.half_delay.any())
+        self._cols = [tuple(j for j in range(ns) if bank.uses[i, j])
+                      for i in range(len(bank.ids))]
         self.warm_list = [False] * len(bank.ids)
-        self._adt = bank.ad.T.copy()
-        self._bd = bank.bd.copy()[None, :]
-        self._hd_col = bank.half_delay[:, None]     # per-tick constants of step()
-        self._zero_col = np.zeros((ns, 1))
-        self.warm = np.zeros(len(bank.ids), dtype=bool)
+        """Per residual: every signal it reads is past the filter warm-up."""
         self.bounds: list[float] | None = None
         """Nonlinear-term bound of each residual at the last step (``None``: all linear)."""
 
-    def step(self, x: np.ndarray, have: np.ndarray | None = None) -> np.ndarray:
+    @property
+    def all_warm(self) -> bool:
+        """Every residual is warm (it stays so: a stream's filters never restart)."""
+        return self._all_warm
+
+    @property
+    def warm(self) -> np.ndarray:
+        """:attr:`warm_list` as a bool array (R,)."""
+        return np.array(self.warm_list, dtype=bool)
+
+    def step(self, x: Sequence[float], have: Sequence[bool] | None = None) -> list[float]:
         """Advance one tick with signal values ``x`` (S,) (held where bad) and ``have`` (S,)
         (a good value has been seen; default all); return the residuals (R,)."""
         b = self.bank
-        x = np.asarray(x, dtype=float)
         if not self._all_started:
-            hv = np.ones(len(x), dtype=bool) if have is None else np.asarray(have, dtype=bool)
-            new = hv & ~self._started
-            if new.any():
-                self._off[new] = x[new]
-                self._x[new] = 0.0
-                self._prev[new] = 0.0
-                self._run[new] = 0.0
-                self._started |= new
-            self._all_started = bool(self._started.all())
-            u = np.where(self._started, x - self._off, 0.0)
-        else:
-            u = x - self._off
-        if self._any_half:
-            hd = b.half_delay
-            self._run = self._run + b.dt * self._prev
-            self._prev = np.where(hd, u, 0.0)
-            u = np.where(hd, self._run, u)
-        self._x = self._x @ self._adt + u[:, None] * self._bd
+            off = self._off
+            started = self._started
+            if len(x) != len(off):
+                raise ValueError(f"step: expected {len(off)} signal values, got {len(x)}")
+            for j in range(len(off)):
+                if not started[j] and (have is None or have[j]):
+                    off[j] = float(x[j])
+                    self._svf.start(j, off[j])
+                    started[j] = True
+            self._all_started = all(started)
+            # a signal not started yet has input 0 (its offset minus itself)
+            x = [float(v) if st else o for v, o, st in zip(x, off, started, strict=True)]
+        args = self._svf.update(x)
         if not self._all_warm:      # ticks since start only matter until every one is warm
-            self._since += self._started
-        if self._any_half:
-            vals = np.where(self._hd_col,
-                            np.concatenate((self._x[:, 1:], self._zero_col), axis=1),
-                            self._x)
-        else:
-            vals = self._x.copy()
-        vals[:, 0] += self._off
-        args = vals.ravel().tolist()
+            since = self._since
+            for j, st in enumerate(self._started):
+                if st:
+                    since[j] += 1
         ints = self._ints
         nint = len(ints)
         for j, f in enumerate(b._int_stream):
             e = float(f(*args, *ints[:j], *([0.0] * (nint - j))))
             ints[j] = b.leak_a * ints[j] + b.leak_b * e
-        r = np.asarray(b._f_stream(*args, *ints), dtype=float)
+        r = [float(v) for v in b._f_stream(*args, *ints)]
         if b._b_stream is not None:
             self.bounds = b._b_stream(*args, *ints)
         if not self._all_warm:
-            cold = (self._since <= b.warmup_ticks).astype(np.int64)
-            self.warm = (b.uses_int @ cold) == 0
-            self.warm_list = self.warm.tolist()
-            self._all_warm = bool(self.warm.all())
+            w = b.warmup_ticks
+            since = self._since
+            self.warm_list = [all(since[j] > w for j in cols) for cols in self._cols]
+            self._all_warm = all(self.warm_list)
         return r
 
 
@@ -606,7 +725,9 @@ def compile_residuals(residuals: Sequence[Residual], parameters: Mapping[str, fl
 
 
 __all__ = [
+    "SVF_ENGINES",
     "FilterSpec",
+    "PySvf",
     "ResidualBank",
     "ResidualStream",
     "compile_residuals",
