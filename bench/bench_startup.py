@@ -8,7 +8,13 @@ cache (issue 15; spacecraft_fdi/residuals/cache.py), all measured in one run.
   core, residuals included, is built). Three cache states: ``off``
   (``SPACECRAFT_FDI_CACHE=off``: sympy derives everything, the pre-cache behaviour), ``cold``
   (an empty cache directory, filled by this start) and ``warm`` (the same directory again).
-  Goal: warm <= 1.5 s.
+  Goal: warm <= 1.5 s. Two readings of each start: *ready* as the node itself reports it
+  (the time stamp of its ``active:`` log line, written once its subscriptions exist: process
+  start to "subscribed, residuals built") and *matched* (this process sees the node's
+  endpoints: adds Fast DDS discovery). The baseline, started interleaved with the warm
+  starts, is a bare rclpy process with the same endpoints and nothing else
+  (``--bare-peer``): discovery costs it what it costs the node, so the node's share of
+  *matched* is the difference of the medians.
 * fdi_node resident memory: ``VmRSS`` (and ``VmHWM``) from ``/proc/<pid>/status`` after ready,
   and again after the latency run. Goal: <= 100 MB.
 * replay: ``spacecraft-fdi simulate --scenario case3 --out X.mcap`` (2000 s), then
@@ -23,6 +29,7 @@ Usage: ``python bench/bench_startup.py [--repeat N] [--samples N] [--no-write]``
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import re
 import signal
@@ -65,12 +72,9 @@ def why_replay(rep: dict[str, list[float]], split: dict[str, tuple[float, float]
         "to the core. The default stream engine is the node's code path: one `FdiCore.ingest` "
         f"per sample (80 000) and one Python tick per 0.1 s (20 000 ticks, {per_tick:.0f} us "
         "each here: alignment, 8 channel monitors, residual filters, detector, sequential "
-        "tests, isolation, output). No part dominates (a sampling profile: monitors ~1/4, "
-        "detector ~1/5, the tick itself ~1/6, residual filters ~1/8, the rest input "
-        f"handling), so 2 s needs the tick at <= {budget:.0f} us, a compiled per-tick core "
-        "shared by the node and the replay (as `_msoc` is for the MSO search), not tuning. "
-        "The batch engine is no way out: its `lfilter` residuals agree with the stream's "
-        "within 1e-9 relative, not bit for bit, and it is not much faster (the row above).",
+        f"tests, isolation, output); 2 s needs the tick at <= {budget:.0f} us. Check that "
+        "the native kernels are built (docs/ARCHITECTURE.md, Native kernels: without them the "
+        "Python twins run: 2.7 s against 1.7 s on 2026-12-22).",
     ]
 
 
@@ -94,20 +98,61 @@ def _unmatched(bench: Bench) -> bool:
         and not any(s.get_publisher_count() for s in bench.subs[:2])
 
 
-def start_node(bench: Bench, env: dict[str, str], log: Path) -> tuple[subprocess.Popen, float]:
-    """Start fdi_node; return (process, seconds from Popen to ready)."""
+NODE = [sys.executable, "-m", "spacecraft_fdi.ros.fdi_node", "--ros-args",
+        "-p", "qos_depth:=1000", "-p", "input_timeout_s:=5.0"]
+BARE = [sys.executable, __file__, "--bare-peer"]
+_ACTIVE = re.compile(r"\[(\d+\.\d+)\] \[[^\]]*\]: active:")
+
+
+def start_node(bench: Bench, env: dict[str, str], log: Path,
+               cmd: list[str] = NODE) -> tuple[subprocess.Popen, float, float]:
+    """Start fdi_node (or ``cmd``); return (process, s from Popen to matched, s from Popen to
+    the ``active:`` line of its log: NaN when it writes none)."""
     if not bench.spin_until(lambda: _unmatched(bench), 30):
         sys.exit("bench_startup: a previous fdi_node is still matched after 30 s")
+    t0_wall = time.time()
     t0 = time.perf_counter()
-    proc = subprocess.Popen([sys.executable, "-m", "spacecraft_fdi.ros.fdi_node", "--ros-args",
-                             "-p", "qos_depth:=1000", "-p", "input_timeout_s:=5.0"],
-                            env=env, stdout=open(log, "wb"), stderr=subprocess.STDOUT)
+    proc = subprocess.Popen(cmd, env=env, stdout=open(log, "wb"), stderr=subprocess.STDOUT)
     if not bench.spin_until(lambda: _matched(bench) or proc.poll() is not None, 120):
         _stop(proc)
-        sys.exit(f"bench_startup: fdi_node not ready in 120 s (log {log})")
+        sys.exit(f"bench_startup: {cmd[1:3]} not ready in 120 s (log {log})")
     if proc.poll() is not None:
-        sys.exit(f"bench_startup: fdi_node exited with {proc.returncode} (log {log})")
-    return proc, time.perf_counter() - t0
+        sys.exit(f"bench_startup: {cmd[1:3]} exited with {proc.returncode} (log {log})")
+    matched = time.perf_counter() - t0
+    active = float("nan")
+    for _ in range(100):     # the log line is written before the endpoints can match
+        m = _ACTIVE.search(log.read_text(errors="replace"))
+        if m or cmd is not NODE:
+            break
+        time.sleep(0.01)
+    if m:
+        active = float(m.group(1)) - t0_wall
+    return proc, matched, active
+
+
+def bare_peer() -> None:
+    """The baseline of the start-up figure: a bare rclpy process with fdi_node's endpoints
+    that the benchmark waits for (the four input subscriptions, sensor-data QoS; the
+    ``/fdi/flags`` and ``/fdi/isolation`` publishers), spinning until SIGINT."""
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray  # noqa: F401 - as the node imports it
+    from geometry_msgs.msg import Vector3Stamped
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import Imu, JointState
+    from std_msgs.msg import Int32MultiArray, String
+
+    rclpy.init()
+    node = rclpy.create_node("bare_peer")
+    for topic, cls in (("/gyro", Imu), ("/uv_sensor", Vector3Stamped), ("/wheels", JointState),
+                       ("/torque_cmd", Vector3Stamped)):
+        node.create_subscription(cls, topic, lambda _m: None, qos_profile_sensor_data)
+    node.create_publisher(Int32MultiArray, "/fdi/flags", 10)
+    node.create_publisher(String, "/fdi/isolation", 10)
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
 
 
 SPLIT: dict[str, tuple[float, float]] = {}
@@ -197,7 +242,13 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=3, help="warm starts/replays measured")
     parser.add_argument("--samples", type=int, default=200, help="latency samples per block")
     parser.add_argument("--no-write", action="store_true", help="do not update RESULTS.md")
+    parser.add_argument("--bare-peer", action="store_true",
+                        help="be the bare rclpy baseline of the start-up figure (internal)")
     args = parser.parse_args()
+    if args.bare_peer:
+        bare_peer()
+        return
+    load0 = os.getloadavg()[0]
     env = _env()
     tmp = Path(tempfile.mkdtemp(prefix="bench_startup_"))
     cache = tmp / "cache"
@@ -223,15 +274,23 @@ def main() -> None:
 
     bench = Bench()
     start: dict[str, list[float]] = {}
+    active: dict[str, list[float]] = {}
     mem: dict[str, dict[str, float]] = {}
     lat = {}
+    start["bare"] = []
     try:
         for state in ("off", "cold", "warm"):
             n = args.repeat if state == "warm" else 1
             start[state] = []
+            active[state] = []
             for i in range(n):
-                proc, t = start_node(bench, envs[state], tmp / f"fdi_{state}{i}.log")
+                if state == "warm":     # the baseline, interleaved with the warm starts
+                    peer, t, _ = start_node(bench, envs[state], tmp / f"bare{i}.log", BARE)
+                    start["bare"].append(t)
+                    _stop(peer)
+                proc, t, t_active = start_node(bench, envs[state], tmp / f"fdi_{state}{i}.log")
                 start[state].append(t)
+                active[state].append(t_active)
                 time.sleep(0.5)   # let the node settle (first timers) before reading memory
                 mem[state] = _status(proc.pid)
                 last = state == "warm" and i == n - 1
@@ -239,8 +298,11 @@ def main() -> None:
                     lat = latency(bench, args.samples, tmp, env)
                     mem["warm_after_latency"] = _status(proc.pid)
                 _stop(proc)
-            print(f"start {state}: " + ", ".join(f"{t:.2f}" for t in start[state])
+            print(f"start {state}: matched " + ", ".join(f"{t:.2f}" for t in start[state])
+                  + " s; ready " + ", ".join(f"{t:.2f}" for t in active[state])
                   + f" s; RSS {mem[state]['VmRSS']:.0f} MB")
+        print("start bare rclpy: matched " + ", ".join(f"{t:.2f}" for t in start["bare"])
+              + " s")
         for name, (med, p99, nn) in lat.items():
             print(f"latency {name:10s}: median {med:.3f} ms, p99 {p99:.3f} ms ({nn} samples)")
     finally:
@@ -250,13 +312,14 @@ def main() -> None:
     print(f"core tick: median {tick[0]:.0f} us, p99 {tick[1]:.0f} us")
     for name, ms in imports:
         print(f"import {name}: {ms:.0f} ms")
-    section = _section(args, rep, start, mem, lat, imports, tick)
+    args.load = (load0, os.getloadavg()[0])
+    section = _section(args, rep, start, active, mem, lat, imports, tick)
     print(section)
     if not args.no_write:
         print(f"wrote {write_section(HEADING, section)}")
 
 
-def _section(args, rep, start, mem, lat, imports, tick) -> str:
+def _section(args, rep, start, active, mem, lat, imports, tick) -> str:
     med = statistics.median
     pp = lat["pingpong"]
     fl, iso = lat["flags"], lat["isolation"]
@@ -265,14 +328,19 @@ def _section(args, rep, start, mem, lat, imports, tick) -> str:
         HEADING, "",
         f"One run of `python bench/bench_startup.py --repeat {args.repeat} --samples "
         f"{args.samples}`; CPython {platform.python_version()}, Fast DDS on localhost. "
-        f"**The machine has 2 cores shared with other engineers' work while this ran**: wall "
-        "times are upper bounds. Cache states: `off` = `SPACECRAFT_FDI_CACHE=off` (everything "
+        f"2 cores, 1-min load average {args.load[0]:.2f} before and {args.load[1]:.2f} "
+        "after (other work may share the cores: wall times are upper bounds). Cache "
+        "states: `off` = `SPACECRAFT_FDI_CACHE=off` (everything "
         "derived with sympy in the process, the behaviour before the cache), `cold` = an empty "
         "cache directory (derived, then stored), `warm` = the stored entries (median of "
         f"{args.repeat}).", "",
         "| figure | off (no cache) | cold | warm | goal | |", "|---|---:|---:|---:|---:|---|",
-        f"| fdi_node process start -> ready (s) | {start['off'][0]:.2f} | {start['cold'][0]:.2f}"
-        f" | {med(start['warm']):.2f} | <= 1.5 | {ok(med(start['warm']) <= 1.5)} |",
+        f"| fdi_node process start -> ready: subscribed, residuals built (s) | "
+        f"{active['off'][0]:.2f} | {active['cold'][0]:.2f} | {med(active['warm']):.2f} | "
+        f"<= 1.5 | {ok(med(active['warm']) <= 1.5)} |",
+        f"| the same to matched by this process (s; bare rclpy baseline "
+        f"{med(start['bare']):.2f}) | {start['off'][0]:.2f} | {start['cold'][0]:.2f} | "
+        f"{med(start['warm']):.2f} | | |",
         f"| `replay` of case3 (2000 s) end to end (s) | {rep['off'][0]:.2f} | "
         f"{rep['cold'][0]:.2f} | {med(rep['warm']):.2f} | <= 2 | {ok(med(rep['warm']) <= 2)} |",
         f"| the same, `--engine batch` (s) | | | {med(rep['batch']):.2f} | | |",
@@ -282,12 +350,19 @@ def _section(args, rep, start, mem, lat, imports, tick) -> str:
         f"| fdi_node VmHWM (peak RSS, MB) | {mem['off']['VmHWM']:.0f} | "
         f"{mem['cold']['VmHWM']:.0f} | {mem['warm']['VmHWM']:.0f} | | |",
         "",
+        "Start-up, all warm runs (s): ready " + ", ".join(f"{t:.2f}" for t in active["warm"])
+        + "; matched " + ", ".join(f"{t:.2f}" for t in start["warm"]) + "; bare rclpy "
+        "matched " + ", ".join(f"{t:.2f}" for t in start["bare"]) + ". *Ready* is the node's "
+        "own `active:` log line (its subscriptions exist); *matched* adds Fast DDS discovery "
+        "between two processes, which varies from run to run by whole announcement periods "
+        "and costs the bare rclpy process with the same endpoints as much: the node's share "
+        f"of it is {med(start['warm']) - med(start['bare']):+.2f} s (difference of medians).",
+        "",
         "The replay's own split (last run, its `read ... s, run ... s`): " + ", ".join(
             f"{k} {r:.2f} s reading the bag + {u:.2f} s building and running the core" for k, (r, u)
             in SPLIT.items()) + "; the rest is process start and imports.",
         "",
-        *why_replay(rep, SPLIT),
-        "",
+        *([*why, ""] if (why := why_replay(rep, SPLIT)) else []),
         f"After the latency run the warm node holds {mem['warm_after_latency']['VmRSS']:.0f} MB.",
         "",
         f"Latency (warm node, same run, {pp[2]} samples each in 3 interleaved blocks; "

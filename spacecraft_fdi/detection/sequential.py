@@ -87,9 +87,9 @@ Z_CLIP = 50.0
 """Normalised block means are clipped to ``+-Z_CLIP`` (one absurd block cannot dominate)."""
 
 CUSUM, WINDOW = 1, 2
+"""Bits of :meth:`SequentialTest.step`'s result: which test alarms."""
 _TICK_MAX = 2**62
 """Ticks the native accumulation takes (int64 in C; beyond, the Python step runs)."""
-"""Bits of :meth:`SequentialTest.step`'s result: which test alarms."""
 
 
 @dataclass(frozen=True)
