@@ -128,15 +128,7 @@ def _tables(path: Path, topics: frozenset[str] | None = None
 
     with open(path, "rb") as f:
         summary = make_reader(f).get_summary()
-    wanted: dict[int, tuple[str, str, bytes]] = {}
-    bad: dict[int, tuple[Any, Any]] = {}
-    for cid, ch in summary.channels.items():
-        if topics is None or ch.topic in topics:
-            schema = summary.schemas.get(ch.schema_id)
-            if schema is None or ch.message_encoding != "cdr":
-                bad[cid] = (schema, ch)
-            else:
-                wanted[cid] = (ch.topic, schema.name, schema.data)
+    wanted, bad = reader._channel_tables(summary, topics)
     return wanted, bad, set(summary.channels)
 
 

@@ -184,18 +184,28 @@ static PyObject *stamped(const Header *h, PyObject **items, int k)
     return t;
 }
 
+/* buf_get, then header: 1 found (b held, h->frame owned), 0 None, -1 error set (nothing held
+ * unless 1) */
+static int open_header(PyObject *obj, Buf *b, Header *h)
+{
+    int r = buf_get(obj, b);
+    if (r <= 0)
+        return r;
+    r = header(b->p, b->size, h);
+    if (r <= 0)
+        buf_release(b);
+    return r;
+}
+
 static PyObject *decode_header(PyObject *self, PyObject *obj)
 {
     (void)self;
     Buf b;
     Header h;
-    int r = buf_get(obj, &b);
+    int r = open_header(obj, &b, &h);
     if (r <= 0)
         return r < 0 ? NULL : Py_NewRef(Py_None);
-    r = header(b.p, b.size, &h);
     buf_release(&b);
-    if (r <= 0)
-        return r < 0 ? NULL : Py_NewRef(Py_None);
     PyObject *items[2] = {h.frame, PyLong_FromUnsignedLongLong(h.end)};
     return stamped(&h, items, 2);
 }
@@ -206,14 +216,9 @@ static PyObject *header_then_doubles(PyObject *obj, u64 body, u64 off)
 {
     Buf b;
     Header h;
-    int r = buf_get(obj, &b);
+    int r = open_header(obj, &b, &h);
     if (r <= 0)
         return r < 0 ? NULL : Py_NewRef(Py_None);
-    r = header(b.p, b.size, &h);
-    if (r <= 0) {
-        buf_release(&b);
-        return r < 0 ? NULL : Py_NewRef(Py_None);
-    }
     Py_DECREF(h.frame);
     u64 pos = align_to(h.end, 8);
     if (pos + body != b.size) {
@@ -295,14 +300,9 @@ static PyObject *decode_joint_state(PyObject *self, PyObject *obj)
     (void)self;
     Buf b;
     Header h;
-    int r = buf_get(obj, &b);
+    int r = open_header(obj, &b, &h);
     if (r <= 0)
         return r < 0 ? NULL : Py_NewRef(Py_None);
-    r = header(b.p, b.size, &h);
-    if (r <= 0) {
-        buf_release(&b);
-        return r < 0 ? NULL : Py_NewRef(Py_None);
-    }
     Py_DECREF(h.frame);
     PyObject *items[4] = {NULL, NULL, NULL, NULL};
     r = joint_body(b.p, b.size, h.end, items);

@@ -345,15 +345,7 @@ def _fast_rows(path: Path, f: BinaryIO, summary: Any, topics: frozenset[str] | N
     if not chunks:
         return None
     known = set(summary.channels)
-    wanted: dict[int, tuple[str, str, bytes]] = {}
-    bad: dict[int, tuple[Any, Any]] = {}   # checked (raise) at their first message, as the
-    for cid, ch in summary.channels.items():   # library path does
-        if topics is None or ch.topic in topics:
-            schema = summary.schemas.get(ch.schema_id)
-            if schema is None or ch.message_encoding != "cdr":
-                bad[cid] = (schema, ch)
-            else:
-                wanted[cid] = (ch.topic, schema.name, schema.data)
+    wanted, bad = _channel_tables(summary, topics)
     rows: list[Row] = []
     if not wanted and not bad:
         return rows
@@ -383,6 +375,24 @@ def _fast_rows(path: Path, f: BinaryIO, summary: Any, topics: frozenset[str] | N
     except (struct.error, ValueError, OSError):
         return None
     return rows
+
+
+def _channel_tables(summary: Any, topics: frozenset[str] | None
+                    ) -> tuple[dict[int, tuple[str, str, bytes]], dict[int, tuple[Any, Any]]]:
+    """``wanted`` (channel id -> topic, schema name, schema data: a CDR channel with its
+    schema, on a topic asked for) and ``bad`` (channel id -> schema or ``None``, channel: the
+    other channels asked for, checked (raise) at their first message, as the library path
+    does) of a file's summary."""
+    wanted: dict[int, tuple[str, str, bytes]] = {}
+    bad: dict[int, tuple[Any, Any]] = {}
+    for cid, ch in summary.channels.items():
+        if topics is None or ch.topic in topics:
+            schema = summary.schemas.get(ch.schema_id)
+            if schema is None or ch.message_encoding != "cdr":
+                bad[cid] = (schema, ch)
+            else:
+                wanted[cid] = (ch.topic, schema.name, schema.data)
+    return wanted, bad
 
 
 def _chunk_messages_python(path: Path, recs: bytes,
