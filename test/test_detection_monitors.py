@@ -277,11 +277,20 @@ def test_monitor_engine_errors():
         MonitorBank([s], engine="fast")
     assert ChannelMonitor(s, engine="python").engine == "python"
     assert ChannelMonitor(s).engine == ("native" if native_available() else "python")
-    if native_available():
-        m = ChannelMonitor(s, engine="native")
-        with pytest.raises(TypeError, match="must be real number, not str"):
-            m.update("1.0")  # type: ignore[arg-type]
+    for engine in ("python", "native") if native_available() else ("python",):
+        m = ChannelMonitor(s, engine=engine)
+        with pytest.raises(ValueError, match="could not convert string to float: 'x'"):
+            m.update("x")  # type: ignore[arg-type]
         assert m.verdict == "WARMUP"            # a refused sample changes nothing
+        m.update("1.5")  # type: ignore[arg-type]   # float(value), on both engines
+
+
+def test_settings_beyond_the_native_rings_run_in_python():
+    s = ChannelSettings("g1", frozen_samples=2**41)      # valid, if absurd
+    assert ChannelMonitor(s).engine == "python"
+    if native_available():
+        with pytest.raises(ConfigError, match="channel 'g1': the native monitor cannot take"):
+            ChannelMonitor(s, engine="native")
 
 
 @pytest.mark.skipif(not native_available(), reason="the C extension _monitorc is not built")
@@ -300,8 +309,20 @@ def test_native_monitor_refuses_bad_construction():
     with pytest.raises(TypeError, match="positional arguments only"):
         _monitorc.Monitor(*good, extra=1)
     m = _monitorc.Monitor(*good)
+    big = list(good)
+    big[9] = 100000             # refused before any of it is written into m
     with pytest.raises(TypeError, match="already initialised"):
-        m.__init__(*good)
+        m.__init__(*big)
+    ref = _monitorc.Monitor(*good)
+    assert [m.update(float(i % 7)) for i in range(400)] == \
+        [ref.update(float(i % 7)) for i in range(400)]
+    half = _monitorc.Monitor.__new__(_monitorc.Monitor)
+    big = list(good)
+    big[1] = 1 << 40            # the rings cannot be allocated
+    with pytest.raises(MemoryError):
+        half.__init__(*big)
+    with pytest.raises(TypeError, match="not initialised"):   # nothing half-built is used
+        half.update(1.0)
     with pytest.raises(TypeError, match="not initialised"):
         _monitorc.Monitor.__new__(_monitorc.Monitor).update(1.0)
 

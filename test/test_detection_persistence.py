@@ -6,6 +6,7 @@ from __future__ import annotations
 import pytest
 
 from spacecraft_fdi.detection.persistence import Persistence, native_available
+from spacecraft_fdi.detection.sequential import SequentialParams, SequentialTest
 from spacecraft_fdi.errors import ConfigError
 
 
@@ -109,9 +110,68 @@ def test_native_detection_steps_refuse_bad_state():
         _detectc.persistence([0.0], [], None, None, [0], [0], [False], 1, 1, False, _STATES)
     with pytest.raises(ValueError, match="states must be a 5-tuple"):
         _detectc.persistence([0.0], [1.0], None, None, [0], [0], [False], 1, 1, False, ())
-    with pytest.raises(TypeError, match="must be real number, not str"):
+    with pytest.raises(TypeError, match="bad operand type for abs"):
         _detectc.persistence(["x"], [1.0], None, None, [0], [0], [False], 1, 1, False, _STATES)
     with pytest.raises(ValueError, match="too few values or valid flags"):
         _detectc.sequential(0, [], [], [1], [None], [0.0], [0], [False], print)
     with pytest.raises(ZeroDivisionError):
         _detectc.sequential(0, [1.0], [True], [1], [5], [0.0], [0], [False], lambda i: 1 / 0)
+
+
+ENGINES = ["python", pytest.param("native", marks=NATIVE)]
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_both_steps_refuse_mismatched_input_before_any_change(engine):
+    p = Persistence(2, on=1, off=1)
+    step = p.step if engine == "native" else p.step_python
+    with pytest.raises(ValueError, match="state lists must be lists of 1 entries"):
+        step([5.0], [1.0])
+    with pytest.raises(ValueError, match="too few thresholds"):
+        step([5.0, 5.0], [1.0])
+    with pytest.raises(ValueError, match="too few stale/invalid flags"):
+        step([5.0, 5.0], [1.0, 1.0], stale=[False])
+    assert p.on_count == [0, 0] and p.active == [False, False]
+    t = SequentialTest([SequentialParams(block_ticks=10, k=0.5, h=5.0, mu=0.0, sigma=1.0)] * 2)
+    seq = t.step if engine == "native" else t.step_python
+    with pytest.raises(ValueError, match="too few values or valid flags"):
+        seq(0, [0.0], [True, True])
+
+
+def test_native_persistence_compares_as_python():
+    # ints beyond 2**53, float32 and other non-float values are compared as Python compares
+    # them; only two exact floats take the double comparison
+    import numpy as np
+
+    cases = [([2**53 + 1], [2.0**53]), ([10**400], [1.0]), ([3j], [1.0]),
+             (np.array([1.0000001], dtype=np.float32), [1.0000001]), ([-2.0], [1.0])]
+    for values, thr in cases:
+        a, b = Persistence(1, on=1, off=1), Persistence(1, on=1, off=1)
+        assert a.step(values, thr) == b.step_python(values, thr), values
+
+
+@NATIVE
+def test_native_steps_survive_lists_changed_under_them():
+    from spacecraft_fdi.detection import _detectc  # type: ignore[attr-defined]
+    from spacecraft_fdi.detection.persistence import _STATES
+
+    on, off, act = [0] * 8, [0] * 8, [False] * 8
+
+    class Clears:           # its items empty the state lists while the step runs
+        def __len__(self) -> int:
+            return 8
+
+        def __getitem__(self, i: int) -> float:
+            if i == 1:
+                on.clear(), off.clear(), act.clear()
+            return 1.0
+
+    with pytest.raises(IndexError):
+        _detectc.persistence(Clears(), [0.5] * 8, None, None, on, off, act, 2, 2, False,
+                             _STATES)
+
+
+def test_sequential_block_ticks_must_be_positive():
+    for bad in (0, -3, 1.5, True):
+        with pytest.raises(ConfigError, match="block_ticks must be an integer >= 1"):
+            SequentialParams(block_ticks=bad, k=0.5, h=5.0, mu=0.0, sigma=1.0)

@@ -188,8 +188,58 @@ def test_native_svf_refuses_bad_input_and_changes_nothing():
     before = s.update([1.0, 2.0])
     with pytest.raises(ValueError, match="x must have 2 entries, got 1"):
         s.update([1.0])
-    with pytest.raises(TypeError, match="must be real number, not str"):
-        s.update([1.0, "2"])
+    with pytest.raises(ValueError, match="could not convert string to float: 'x'"):
+        s.update([1.0, "x"])
     after = _svfc.Svf(2, eye, (1.0, 0.0), (False, True), 0.1)
     after.update([1.0, 2.0])
     assert s.update([1.0, 2.0]) == after.update([1.0, 2.0]) != before   # refused: no change
+    with pytest.raises(TypeError, match="already initialised"):    # before reading dt
+        after.__init__(2, eye, (1.0, 0.0), (False, True), 1000.0)
+    assert s.update([1.0, 2.0]) == after.update([1.0, 2.0])
+
+
+@NATIVE
+def test_native_svf_converts_as_float_and_survives_callbacks():
+    from spacecraft_fdi.residuals import _svfc  # type: ignore[attr-defined]
+
+    eye = ((1.0, 0.0), (0.0, 1.0))
+    c, p = (k(2, eye, (1.0, 0.0), (False, True), 0.1) for k in (_svfc.Svf, PySvf))
+    c.start(-1, 2.0)             # list indexing, as PySvf
+    p.start(-1, 2.0)
+    assert c.update(["1.5", 2]) == p.update(["1.5", 2])     # float(v) of each, as PySvf
+
+    xs: list[object] = []
+
+    class Clears:           # its __float__ empties the list being read
+        def __float__(self) -> float:
+            xs.clear()
+            return 1.0
+
+    xs += [Clears(), 1.5]
+    assert len(c.update(xs)) == 4           # read from a private copy: no crash
+    half: list[object] = [False]
+
+    class Fails:
+        def __bool__(self) -> bool:
+            raise RuntimeError("no truth")
+
+    half.append(Fails())
+    bad = _svfc.Svf.__new__(_svfc.Svf)
+    with pytest.raises(RuntimeError, match="no truth"):
+        bad.__init__(2, eye, (1.0, 0.0), half, 0.1)
+    with pytest.raises(TypeError, match="not initialised"):   # a failed init leaves nothing
+        bad.update([0.0, 0.0])
+
+
+def test_filter_orders_beyond_the_native_tick_run_in_python():
+    from spacecraft_fdi.residuals.compile import SVF_NATIVE_MAX_ORDER
+
+    model = load_model()
+    res = generate_residuals(model, analyze(model, mode="paper").arrs)
+    bank = compile_residuals(res[:1], model.parameters, rate_hz=10.0,
+                             spec=FilterSpec(order=SVF_NATIVE_MAX_ORDER + 1))
+    assert bank.stream().engine == "python"
+    assert len(bank.stream().step([0.1] * len(bank.signals))) == 1
+    if native_available():
+        with pytest.raises(ResidualError, match="native SVF takes orders up to 16, got 17"):
+            bank.stream(engine="native")

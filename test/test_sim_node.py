@@ -10,7 +10,7 @@ import sys
 
 import pytest
 import yaml
-from conftest import ROOT, wait_for
+from conftest import ROOT, wait_for, wait_for_matched
 
 pytestmark = pytest.mark.ros
 
@@ -166,9 +166,12 @@ def test_sim_node_waits_for_every_sensor_topic(node, ros_env):
 
     from spacecraft_fdi.ros.qos import sensor_qos
 
-    node.create_subscription(Imu, "/gyro", lambda _m: None, sensor_qos())
-    proc = _start(ros_env, "wait_for_subscribers:=1", "wait_timeout:=2.0")
+    sub = node.create_subscription(Imu, "/gyro", lambda _m: None, sensor_qos())
+    # long enough for discovery (Fast DDS between two processes: up to ~3 s here, by whole
+    # announcement periods); the match below shows it happened before the node gave up
+    proc = _start(ros_env, "wait_for_subscribers:=1", "wait_timeout:=8.0")
     try:
+        wait_for_matched(sub, 1, timeout=8.0)
         assert proc.wait(timeout=30) == 1
     finally:
         if proc.poll() is None:

@@ -18,6 +18,7 @@
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
+#include <limits.h>
 #include <math.h>
 
 static int truth(PyObject *seq, Py_ssize_t i)
@@ -30,19 +31,22 @@ static int truth(PyObject *seq, Py_ssize_t i)
     return t;
 }
 
-static int item_double(PyObject *seq, Py_ssize_t i, double *out)
+/* list[i] as a new reference, IndexError as list[i] (Python code run by the loop -- __float__,
+ * __getitem__, __bool__, close() -- may have resized the list since it was checked) */
+static PyObject *list_item(PyObject *list, Py_ssize_t i)
 {
-    PyObject *v = PySequence_GetItem(seq, i);
-    if (!v)
-        return -1;
-    *out = PyFloat_AsDouble(v);
-    Py_DECREF(v);
-    return (*out == -1.0 && PyErr_Occurred()) ? -1 : 0;
+    PyObject *o = PyList_GetItem(list, i);
+    Py_XINCREF(o);
+    return o;
 }
 
 static int item_ll(PyObject *list, Py_ssize_t i, long long *out)
 {
-    *out = PyLong_AsLongLong(PyList_GET_ITEM(list, i));
+    PyObject *o = list_item(list, i);
+    if (!o)
+        return -1;
+    *out = PyLong_AsLongLong(o);
+    Py_DECREF(o);
     return (*out == -1 && PyErr_Occurred()) ? -1 : 0;
 }
 
@@ -70,6 +74,43 @@ static int check_lists(Py_ssize_t n, PyObject **lists, int k)
         }
     }
     return 0;
+}
+
+/* abs(values[i]) > thresholds[i] as Python evaluates it (abs first, then the threshold, then
+ * the comparison of the objects: ints beyond 2**53, float32, complex...); doubles only for
+ * two exact floats. 1, 0, -1 (error set) */
+static int exceeds(PyObject *values, PyObject *thresholds, Py_ssize_t i)
+{
+    PyObject *v = PySequence_GetItem(values, i);
+    if (!v)
+        return -1;
+    PyObject *thr0 = PyFloat_CheckExact(v) ? PySequence_GetItem(thresholds, i) : NULL;
+    if (thr0 != NULL && PyFloat_CheckExact(thr0)) {   /* the core's case: two exact floats */
+        int hit = fabs(PyFloat_AS_DOUBLE(v)) > PyFloat_AS_DOUBLE(thr0);
+        Py_DECREF(v);
+        Py_DECREF(thr0);
+        return hit;
+    }
+    Py_XDECREF(thr0);
+    if (PyErr_Occurred()) {
+        Py_DECREF(v);
+        return -1;
+    }
+    PyObject *a = PyNumber_Absolute(v);
+    Py_DECREF(v);
+    if (!a)
+        return -1;
+    PyObject *thr = PySequence_GetItem(thresholds, i);
+    if (!thr) {
+        Py_DECREF(a);
+        return -1;
+    }
+    int r = PyFloat_CheckExact(a) && PyFloat_CheckExact(thr)
+                ? PyFloat_AS_DOUBLE(a) > PyFloat_AS_DOUBLE(thr)
+                : PyObject_RichCompareBool(a, thr, Py_GT);
+    Py_DECREF(a);
+    Py_DECREF(thr);
+    return r;
 }
 
 static PyObject *persistence(PyObject *self, PyObject *args)
@@ -121,15 +162,22 @@ static PyObject *persistence(PyObject *self, PyObject *args)
             PyList_SET_ITEM(out, i, s);
             continue;
         }
-        double v, thr;
         long long c_on, c_off;
-        if (item_double(values, i, &v) < 0 || item_double(thresholds, i, &thr) < 0 ||
-            item_ll(on_count, i, &c_on) < 0 || item_ll(off_count, i, &c_off) < 0)
+        int hit = exceeds(values, thresholds, i);
+        if (hit < 0 || item_ll(on_count, i, &c_on) < 0)
             goto fail;
-        int act = PyObject_IsTrue(PyList_GET_ITEM(active, i));
+        PyObject *a = list_item(active, i);
+        if (!a)
+            goto fail;
+        int act = PyObject_IsTrue(a);
+        Py_DECREF(a);
         if (act < 0)
             goto fail;
-        if (fabs(v) > thr) {
+        if (hit) {
+            if (c_on == LLONG_MAX) {
+                PyErr_SetString(PyExc_OverflowError, "persistence: counter overflow");
+                goto fail;
+            }
             c_on += 1;
             if (set_ll(on_count, i, c_on) < 0 || set_ll(off_count, i, 0) < 0)
                 goto fail;
@@ -143,6 +191,12 @@ static PyObject *persistence(PyObject *self, PyObject *args)
                 c_on = 0;
                 if (set_ll(on_count, i, 0) < 0)
                     goto fail;
+            }
+            if (item_ll(off_count, i, &c_off) < 0)
+                goto fail;
+            if (c_off == LLONG_MAX) {
+                PyErr_SetString(PyExc_OverflowError, "persistence: counter overflow");
+                goto fail;
             }
             c_off += 1;
             if (set_ll(off_count, i, c_off) < 0)
@@ -198,7 +252,9 @@ static PyObject *sequential(PyObject *self, PyObject *args)
         if (bt <= 0)
             continue;
         long long blk = floor_div(tick, bt);
-        PyObject *cur = PyList_GET_ITEM(block, i);
+        PyObject *cur = PyList_GetItem(block, i);   /* borrowed; only compared with None */
+        if (!cur)
+            return NULL;
         int same = 0;
         if (cur != Py_None) {
             long long c;
@@ -213,8 +269,10 @@ static PyObject *sequential(PyObject *self, PyObject *args)
                     return NULL;
                 Py_DECREF(r);
             }
+            if (set_ll(block, i, blk) < 0)
+                return NULL;
             PyObject *z = PyFloat_FromDouble(0.0);
-            if (set_ll(block, i, blk) < 0 || !z || PyList_SetItem(total, i, z) < 0 ||
+            if (!z || PyList_SetItem(total, i, z) < 0 ||     /* SetItem steals z, even failing */
                 set_ll(count, i, 0) < 0 || set_bool(bad, i, 0) < 0)
                 return NULL;
         }
@@ -222,20 +280,34 @@ static PyObject *sequential(PyObject *self, PyObject *args)
         if (ok < 0)
             return NULL;
         if (ok) {
-            double v;
-            if (item_double(values, i, &v) < 0)
+            PyObject *vo = PySequence_GetItem(values, i);
+            if (!vo)
                 return NULL;
+            double v = PyFloat_AsDouble(vo);            /* math.isfinite(v) converts so */
+            if (v == -1.0 && PyErr_Occurred()) {
+                Py_DECREF(vo);
+                return NULL;
+            }
             if (isfinite(v)) {
-                double s;
                 long long c;
-                s = PyFloat_AsDouble(PyList_GET_ITEM(total, i));
-                if ((s == -1.0 && PyErr_Occurred()) || item_ll(count, i, &c) < 0)
+                PyObject *t = list_item(total, i), *f = NULL;
+                if (t && PyFloat_CheckExact(t) && PyFloat_CheckExact(vo))
+                    f = PyFloat_FromDouble(PyFloat_AS_DOUBLE(t) + v);
+                else if (t)                             /* total[i] += v, Python's types */
+                    f = PyNumber_InPlaceAdd(t, vo);
+                Py_XDECREF(t);
+                Py_DECREF(vo);
+                if (!f || PyList_SetItem(total, i, f) < 0 || item_ll(count, i, &c) < 0)
                     return NULL;
-                PyObject *f = PyFloat_FromDouble(s + v);
-                if (!f || PyList_SetItem(total, i, f) < 0 || set_ll(count, i, c + 1) < 0)
+                if (c == LLONG_MAX) {
+                    PyErr_SetString(PyExc_OverflowError, "sequential: counter overflow");
+                    return NULL;
+                }
+                if (set_ll(count, i, c + 1) < 0)
                     return NULL;
                 continue;
             }
+            Py_DECREF(vo);
         }
         if (set_bool(bad, i, 1) < 0)
             return NULL;

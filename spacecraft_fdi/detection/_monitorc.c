@@ -108,6 +108,13 @@ static int ext_alloc(Extremes *x, long long size)
     return x->hi.e && x->lo.e;
 }
 
+static void ext_free(Extremes *x)
+{
+    PyMem_Free(x->hi.e);
+    PyMem_Free(x->lo.e);
+    x->hi.e = x->lo.e = NULL;
+}
+
 static void clear_state(Monitor *s)
 {
     s->n = s->m = s->run = 0;
@@ -136,6 +143,10 @@ static int Monitor_init(Monitor *s, PyObject *args, PyObject *kw)
         PyErr_SetString(PyExc_TypeError, "Monitor() takes positional arguments only");
         return -1;
     }
+    if (s->verdicts) {     /* before parsing: the arguments are written into s */
+        PyErr_SetString(PyExc_TypeError, "Monitor: already initialised");
+        return -1;
+    }
     if (!PyArg_ParseTuple(args, "O!LLdddpddLdddLd", &PyTuple_Type, &verdicts,
                           &s->frozen_samples, &s->flat_samples, &s->lsb, &s->rail_at,
                           &s->flat_at, &s->has_range, &s->lo, &s->hi, &s->noise_window,
@@ -153,19 +164,19 @@ static int Monitor_init(Monitor *s, PyObject *args, PyObject *kw)
         PyErr_SetString(PyExc_ValueError, "Monitor: window sizes out of range");
         return -1;
     }
-    if (s->verdicts) {     /* __init__ called twice: start over */
-        PyErr_SetString(PyExc_TypeError, "Monitor: already initialised");
-        return -1;
-    }
-    Py_INCREF(verdicts);
-    s->verdicts = verdicts;
     if (!ext_alloc(&s->frozen, s->frozen_samples) ||
         (s->flat_samples && !ext_alloc(&s->flat, s->flat_samples)) ||
         (s->noise_window &&
          !(s->q = PyMem_Calloc((size_t)s->noise_window, sizeof(double))))) {
+        ext_free(&s->frozen);    /* stay uninitialised: update() refuses */
+        ext_free(&s->flat);
+        PyMem_Free(s->q);
+        s->q = NULL;
         PyErr_NoMemory();
         return -1;
     }
+    Py_INCREF(verdicts);
+    s->verdicts = verdicts;
     clear_state(s);
     return 0;
 }
@@ -206,9 +217,16 @@ static PyObject *Monitor_update(Monitor *s, PyObject *arg)
         PyErr_SetString(PyExc_TypeError, "Monitor: not initialised");
         return NULL;
     }
-    double x = PyFloat_AsDouble(arg);
-    if (x == -1.0 && PyErr_Occurred())
-        return NULL;
+    double x;
+    if (PyFloat_CheckExact(arg)) {
+        x = PyFloat_AS_DOUBLE(arg);
+    } else {            /* float(value), as update_python converts it */
+        PyObject *f = PyNumber_Float(arg);
+        if (f == NULL)
+            return NULL;
+        x = PyFloat_AS_DOUBLE(f);
+        Py_DECREF(f);
+    }
     if (!isfinite(x)) {
         s->nonfinite++;
         return verdict_str(s);

@@ -341,15 +341,22 @@ class ChannelMonitor:
         self._native: Any = None
         if engine != "python" and _monitorc is not None:
             r = s.range
-            self._native = _monitorc.Monitor(
-                VERDICTS, s.frozen_samples, s.flat_samples if s.rail is not None else 0,
-                float(s.lsb), self._rail_at, self._flat_at, r is not None,
-                r[0] if r is not None else 0.0, r[1] if r is not None else 0.0,
-                s.noise_window if s.noise_sigma is not None else 0,
-                self._s_lo, self._s_hi, self._clip, s.repeat, FROZEN_RTOL)
-            self.update = self._native.update
-        else:
-            self.update = self.update_python
+            try:
+                self._native = _monitorc.Monitor(
+                    VERDICTS, s.frozen_samples, s.flat_samples if s.rail is not None else 0,
+                    float(s.lsb), self._rail_at, self._flat_at, r is not None,
+                    r[0] if r is not None else 0.0, r[1] if r is not None else 0.0,
+                    s.noise_window if s.noise_sigma is not None else 0,
+                    self._s_lo, self._s_hi, self._clip, s.repeat, FROZEN_RTOL)
+            except (ValueError, OverflowError, MemoryError) as exc:
+                # windows or counts beyond the C monitor's int64 rings (valid settings, if
+                # absurd ones): 'auto' runs the Python monitor, which takes any size
+                if engine == "native":
+                    raise ConfigError(f"monitors: channel '{s.signal}': the native monitor "
+                                      f"cannot take these settings ({exc}); use engine "
+                                      "'auto' or 'python'") from exc
+                self._native = None
+        self.update = self._native.update if self._native is not None else self.update_python
         self.reset()
 
     @property

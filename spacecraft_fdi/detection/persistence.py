@@ -76,8 +76,16 @@ class Persistence:
                     invalid: Sequence[bool] | None = None) -> list[ResidualState]:
         """:meth:`step` in Python (without the C extension; the reference of the native
         one)."""
-        out: list[ResidualState] = []
         on_count, off_count, active = self.on_count, self.off_count, self.active
+        n = len(values)
+        # the native step's checks, made up front by both (nothing changes on a refusal)
+        if not (len(on_count) == len(off_count) == len(active) == n):
+            raise ValueError(f"state lists must be lists of {n} entries")
+        if len(thresholds) < n:
+            raise ValueError("persistence: too few thresholds")
+        if (stale is not None and len(stale) < n) or (invalid is not None and len(invalid) < n):
+            raise ValueError("persistence: too few stale/invalid flags")
+        out: list[ResidualState] = []
         on, off, latch = self.on, self.off, self.latch
         for i, v in enumerate(values):
             if stale is not None and stale[i]:

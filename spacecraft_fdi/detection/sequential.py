@@ -154,6 +154,14 @@ class SequentialParams:
     window_blocks: int = 0
     window_limit: float = math.inf
 
+    def __post_init__(self) -> None:
+        # the C accumulation skips block_ticks <= 0 (its "no test" marker) where the Python
+        # step would divide by it
+        bt = self.block_ticks
+        if isinstance(bt, bool) or not isinstance(bt, (int, np.integer)) or bt < 1:
+            raise ConfigError(f"sequential: block_ticks must be an integer >= 1, got "
+                              f"{self.block_ticks!r}")
+
 
 def siegmund_h(k: float, arl: float) -> float:
     """Decision level ``h`` of a one-sided CUSUM on N(0, 1) data with reference ``k`` whose
@@ -236,6 +244,9 @@ class SequentialTest:
         """:meth:`step` in Python (without the C extension, or for ticks beyond int64; the
         reference of the native one)."""
         block, total, count = self._block, self._sum, self._count
+        n = len(self.params)
+        if len(values) < n or len(valid) < n:   # as the native step, before any change
+            raise ValueError("sequential: too few values or valid flags")
         isfinite = math.isfinite
         for i, p in enumerate(self.params):
             if p is None:

@@ -2,7 +2,8 @@
  *
  * The same arithmetic as compile.py's generated Python update (_svf_update), operation for
  * operation and in the same order, without multiply-add contraction (setup.py builds it with
- * -ffp-contract=off), so both give the same bits; test_residuals_compile.py checks it.
+ * -ffp-contract=off), so both give the same bits (NaN sign and payload aside: a NaN is a
+ * NaN in both); test_residuals_compile.py checks it.
  *
  * Svf(order, ad, bd, half, dt): ad the order x order matrix (tuple of tuples of float), bd
  *   (tuple of order floats), half (tuple of bool, one per signal: a held input), dt (s).
@@ -39,58 +40,81 @@ static void Svf_dealloc(Svf *s)
     Py_TYPE(s)->tp_free((PyObject *)s);
 }
 
+/* the n floats of seq into out, read from a private tuple (a __float__ cannot resize what
+ * is being read) */
 static int floats(PyObject *seq, double *out, Py_ssize_t n, const char *what)
 {
-    PyObject *f = PySequence_Fast(seq, what);
+    PyObject *f = PySequence_Tuple(seq);
     if (!f)
         return -1;
-    if (PySequence_Fast_GET_SIZE(f) != n) {
+    if (PyTuple_GET_SIZE(f) != n) {
         PyErr_Format(PyExc_ValueError, "Svf: %s must have %zd entries, got %zd", what, n,
-                     PySequence_Fast_GET_SIZE(f));
+                     PyTuple_GET_SIZE(f));
         Py_DECREF(f);
         return -1;
     }
     for (Py_ssize_t i = 0; i < n; i++) {
-        out[i] = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(f, i));
-        if (out[i] == -1.0 && PyErr_Occurred()) {
+        PyObject *v = PyTuple_GET_ITEM(f, i);
+        if (PyFloat_CheckExact(v)) {
+            out[i] = PyFloat_AS_DOUBLE(v);
+            continue;
+        }
+        PyObject *g = PyNumber_Float(v);    /* float(v), as PySvf converts it */
+        if (g == NULL) {
             Py_DECREF(f);
             return -1;
         }
+        out[i] = PyFloat_AS_DOUBLE(g);
+        Py_DECREF(g);
     }
     Py_DECREF(f);
     return 0;
 }
 
+static void Svf_free(Svf *s)
+{
+    PyMem_Free(s->x);
+    PyMem_Free(s->off);
+    PyMem_Free(s->run);
+    PyMem_Free(s->prev);
+    PyMem_Free(s->tmp);
+    PyMem_Free(s->half);
+    s->x = s->off = s->run = s->prev = s->tmp = NULL;
+    s->half = NULL;
+}
+
 static int Svf_init(Svf *s, PyObject *args, PyObject *kw)
 {
     int n;
+    double dt;
     PyObject *ad, *bd, *half;
     if (kw && PyDict_Size(kw)) {
         PyErr_SetString(PyExc_TypeError, "Svf() takes positional arguments only");
         return -1;
     }
-    if (!PyArg_ParseTuple(args, "iOOOd", &n, &ad, &bd, &half, &s->dt))
-        return -1;
     if (s->x) {
         PyErr_SetString(PyExc_TypeError, "Svf: already initialised");
         return -1;
     }
+    if (!PyArg_ParseTuple(args, "iOOOd", &n, &ad, &bd, &half, &dt))
+        return -1;
+    s->dt = dt;
     if (n < 2 || n > MAX_ORDER) {
         PyErr_Format(PyExc_ValueError, "Svf: order must be in 2..%d, got %d", MAX_ORDER, n);
         return -1;
     }
     s->n = n;
-    PyObject *rows = PySequence_Fast(ad, "ad must be a sequence of rows");
+    PyObject *rows = PySequence_Tuple(ad);
     if (!rows)
         return -1;
-    if (PySequence_Fast_GET_SIZE(rows) != n) {
+    if (PyTuple_GET_SIZE(rows) != n) {
         PyErr_Format(PyExc_ValueError, "Svf: ad must have %d rows, got %zd", n,
-                     PySequence_Fast_GET_SIZE(rows));
+                     PyTuple_GET_SIZE(rows));
         Py_DECREF(rows);
         return -1;
     }
     for (int k = 0; k < n; k++) {
-        if (floats(PySequence_Fast_GET_ITEM(rows, k), s->ad + k * n, n, "an ad row") < 0) {
+        if (floats(PyTuple_GET_ITEM(rows, k), s->ad + k * n, n, "an ad row") < 0) {
             Py_DECREF(rows);
             return -1;
         }
@@ -98,10 +122,10 @@ static int Svf_init(Svf *s, PyObject *args, PyObject *kw)
     Py_DECREF(rows);
     if (floats(bd, s->bd, n, "bd") < 0)
         return -1;
-    PyObject *h = PySequence_Fast(half, "half must be a sequence");
+    PyObject *h = PySequence_Tuple(half);
     if (!h)
         return -1;
-    Py_ssize_t ns = PySequence_Fast_GET_SIZE(h);
+    Py_ssize_t ns = PyTuple_GET_SIZE(h);
     s->ns = ns;
     size_t cells = (size_t)(ns ? ns : 1);
     s->x = PyMem_Calloc(cells * (size_t)n, sizeof(double));
@@ -112,13 +136,15 @@ static int Svf_init(Svf *s, PyObject *args, PyObject *kw)
     s->half = PyMem_Calloc(cells, 1);
     if (!s->x || !s->off || !s->run || !s->prev || !s->tmp || !s->half) {
         Py_DECREF(h);
+        Svf_free(s);
         PyErr_NoMemory();
         return -1;
     }
     for (Py_ssize_t j = 0; j < ns; j++) {
-        int t = PyObject_IsTrue(PySequence_Fast_GET_ITEM(h, j));
+        int t = PyObject_IsTrue(PyTuple_GET_ITEM(h, j));
         if (t < 0) {
             Py_DECREF(h);
+            Svf_free(s);     /* stay uninitialised */
             return -1;
         }
         s->half[j] = (unsigned char)t;
@@ -137,6 +163,8 @@ static PyObject *Svf_start(Svf *s, PyObject *args)
     }
     if (!PyArg_ParseTuple(args, "nd", &j, &v))
         return NULL;
+    if (j < 0)               /* list indexing, as PySvf.start */
+        j += s->ns;
     if (j < 0 || j >= s->ns) {
         PyErr_Format(PyExc_IndexError, "Svf: signal %zd out of range (%zd signals)", j, s->ns);
         return NULL;
@@ -155,7 +183,7 @@ static PyObject *Svf_update(Svf *s, PyObject *xs)
         return NULL;
     }
     /* read every input before changing any state: a refused x changes nothing */
-    if (floats(xs, s->tmp, s->ns, "x") < 0)
+    if (PyObject_Length(xs) < 0 || floats(xs, s->tmp, s->ns, "x") < 0)   /* len(x), as PySvf */
         return NULL;
     const int n = s->n;
     PyObject *out = PyList_New(s->ns * n);

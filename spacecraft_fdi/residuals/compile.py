@@ -611,6 +611,8 @@ class PySvf:
 
 SVF_ENGINES = ("auto", "native", "python")
 """Engines of the streaming SVF tick (:class:`ResidualStream`)."""
+SVF_NATIVE_MAX_ORDER = 16
+"""Largest filter order of the C tick (_svfc.c MAX_ORDER); beyond it ``auto`` runs PySvf."""
 
 
 def native_available() -> bool:
@@ -643,7 +645,12 @@ class ResidualStream:
                                 "(reinstall with a C compiler, or use 'auto' or 'python')")
         self.bank = bank
         ns = len(bank.signals)
-        make = _svfc.Svf if engine != "python" and _svfc is not None else PySvf
+        native = engine != "python" and _svfc is not None and bank.order <= SVF_NATIVE_MAX_ORDER
+        if engine == "native" and not native:
+            raise ResidualError(f"residual stream: the native SVF takes orders up to "
+                                f"{SVF_NATIVE_MAX_ORDER}, got {bank.order} (use 'auto' or "
+                                "'python')")
+        make = _svfc.Svf if native else PySvf
         self.engine = "python" if make is PySvf else "native"
         """``native`` or ``python``: which SVF tick runs."""
         self._svf = make(bank.order, tuple(tuple(float(v) for v in row) for row in bank.ad),
