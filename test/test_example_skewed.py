@@ -217,10 +217,12 @@ def stored_sensitivity():
 @pytest.fixture(scope="module")
 def fresh_selection(model, structural, stored_sensitivity):
     """``select --criterion strong`` re-run (same ILP) on the stored signature; a generous time
-    limit so that a loaded machine cannot turn the proven optimum into a time-out."""
+    limit, the tie-break's too (HiGHS proves it in ~1.5 s, more than the default budget of
+    0.5 s: with that, which 9-MSO selection comes out depends on the machine), so that a
+    loaded machine cannot turn the proven optimum into a time-out."""
     return structural, select_arrs(structural.arrs, structural.faults, criterion="strong",
                                    model=model, sensitivity=stored_sensitivity,
-                                   time_limit_s=120.0)
+                                   time_limit_s=120.0, tie_break_s=60.0)
 
 
 def _same_signature(fresh, stored, ids):
@@ -267,6 +269,7 @@ def test_packaged_selection_equals_a_fresh_select(fresh_selection):
     assert (packaged.level, packaged.mode, packaged.causality, packaged.criterion,
             packaged.solver, packaged.optimal) == \
         (result.level, "structural", "mixed", "strong", sel.solver, True)
+    assert sel.stats["tie_break_proven"], sel.stats
     assert packaged.selected == sel.selected == SELECTED
     for mine, fresh in zip(packaged.arrs, sel.arrs, strict=True):
         assert (mine.equations, mine.faults, mine.known) == \

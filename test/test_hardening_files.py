@@ -260,6 +260,7 @@ def test_simulate_refuses_runs_beyond_max_duration_before_writing(tmp_path, caps
     ["simulate", "--scenario", "nominal", "--duration", "inf", "--out", "x.mcap"],
     ["simulate", "--scenario", "nominal", "--max-duration", "inf", "--out", "x.mcap"],
     ["select", "--time-limit", "nan", "--no-write"],
+    ["select", "--tie-break", "inf", "--no-write"],
     ["report", "--duration", "inf", "--out", "r"],
 ])
 def test_infinite_or_nan_numeric_options_are_refused(argv, capsys):

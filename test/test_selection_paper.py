@@ -176,8 +176,27 @@ def test_fault_outside_the_fault_list_raises() -> None:
 def test_bad_time_limit_raises() -> None:
     with pytest.raises(SelectionError, match="time_limit_s must be > 0"):
         select_arrs(paper_arrs(), PAPER_FAULTS, time_limit_s=0)
+    for bad in (0, -1.0, float("nan")):
+        with pytest.raises(SelectionError, match="tie_break_s must be > 0"):
+            select_arrs(paper_arrs(), PAPER_FAULTS, tie_break_s=bad)
+
+
+def test_a_given_tie_break_budget_gives_the_same_proven_selection() -> None:
+    default = select_arrs(paper_arrs(), PAPER_FAULTS)
+    longer = select_arrs(paper_arrs(), PAPER_FAULTS, tie_break_s=5.0)
+    assert default.stats["tie_break_proven"] and longer.stats["tie_break_proven"]
+    assert longer.selected == default.selected
 
 
 def test_bad_bpso_params_raise() -> None:
     with pytest.raises(SelectionError, match="BPSO needs particles >= 1"):
         select_arrs(paper_arrs(), PAPER_FAULTS, solver="bpso", bpso=BpsoParams(particles=0))
+
+
+def test_a_tie_break_stopped_on_time_says_so_and_keeps_the_proven_count() -> None:
+    from spacecraft_fdi.selection.synthetic import random_arrs
+
+    arrs, faults = random_arrs(n_arrs=200, n_faults=20, density=0.3, seed=0)
+    quick = select_arrs(arrs, faults, tie_break_s=1e-9)
+    assert quick.optimal and not quick.stats["tie_break_proven"]
+    assert quick.count == select_arrs(arrs, faults).count

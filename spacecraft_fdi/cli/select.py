@@ -61,6 +61,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0, help="BPSO seed (default 0)")
     p.add_argument("--time-limit", type=float, default=10.0, metavar="S",
                    help="solver time limit in s (default 10)")
+    p.add_argument("--tie-break", type=float, default=None, metavar="S",
+                   help="ilp: s the lowest-rank choice among the fewest-ARR selections may "
+                   "take, within --time-limit (default: what the count took, at least 0.5 s; "
+                   "when it stops on time the choice may differ from machine to machine)")
     p.add_argument("--json", metavar="FILE", default=None,
                    help="write the result as JSON to FILE ('-' for stdout)")
     out = p.add_mutually_exclusive_group()
@@ -107,7 +111,13 @@ def run(args: argparse.Namespace) -> int:
     result = analyze(model, mode=args.mode, level=args.level,
                      causality=args.causality or "mixed")
     sel = select_arrs(result.arrs, result.faults, solver=args.solver, criterion=args.criterion,
-                      model=model, seed=args.seed, time_limit_s=args.time_limit)
+                      model=model, seed=args.seed, time_limit_s=args.time_limit,
+                      tie_break_s=args.tie_break)
+    if sel.solver == "ilp" and sel.optimal and not sel.stats.get("tie_break_proven", True):
+        print(f"note: the count ({sel.count}) is proven, but which {sel.count}-ARR selection "
+              "has the lowest rank sum is not (the tie-break stopped on time): another "
+              "machine may pick another of the same count; --tie-break S gives it longer",
+              file=sys.stderr)
     full = diagnosability(result.arrs, result.faults)
     written: Path | None = None
     if not args.no_write:

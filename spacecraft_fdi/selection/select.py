@@ -256,7 +256,8 @@ def check_strong(full: Mapping[str, Any], sub: Mapping[str, Any],
 def select_arrs(arrs: Sequence[Arr], faults: Sequence[str], *, solver: str = "ilp",
                 criterion: str = "directional", model: Model | None = None, seed: int = 0,
                 time_limit_s: float = 10.0, bpso: BpsoParams | None = None,
-                sensitivity: StrongSensitivity | None = None) -> SelectionResult:
+                sensitivity: StrongSensitivity | None = None,
+                tie_break_s: float | None = None) -> SelectionResult:
     """Select the fewest ARRs with the same detectability and isolability as ``arrs``.
 
     Args:
@@ -281,6 +282,11 @@ def select_arrs(arrs: Sequence[Arr], faults: Sequence[str], *, solver: str = "il
         sensitivity: ``"strong"`` only: the strong-sensitivity matrix of ``arrs`` computed
             before (:func:`~spacecraft_fdi.selection.sensitivity.strong_sensitivity` of the
             same model, ARRs and faults), instead of generating every residual again.
+        tie_break_s: ILP only: seconds the lowest-rank tie-break may take, within
+            ``time_limit_s`` (default: what the count took, at least 0.5 s). When it stops
+            on time (``stats["tie_break_proven"]`` false) the selection is the lightest found
+            of the proven count, and another machine may find another: give more for a
+            selection that does not depend on the machine.
 
     Ties (equal counts) go to the lowest ARR ids in natural order (``ARR2 < ARR10``): the ILP
     minimises the rank sum among minimum-count selections; greedy and the repairs prefer
@@ -303,6 +309,8 @@ def select_arrs(arrs: Sequence[Arr], faults: Sequence[str], *, solver: str = "il
     _validate(arrs, faults, solver, criterion)
     if not time_limit_s > 0:
         raise SelectionError(f"time_limit_s must be > 0, got {time_limit_s}")
+    if tie_break_s is not None and not tie_break_s > 0:
+        raise SelectionError(f"tie_break_s must be > 0 (or None), got {tie_break_s}")
     faults = tuple(faults)
     if solver == "ilp":
         import scipy.optimize  # noqa: F401 - import outside the timed work
@@ -347,7 +355,8 @@ def select_arrs(arrs: Sequence[Arr], faults: Sequence[str], *, solver: str = "il
                                 directional=criterion == "directional"))
         # the same rows are code conditions: the exact code search runs first (not strong)
         codes = (None if criterion == "strong" else (signature_matrix(arrs, faults), criterion))
-        outcome = solve_ilp(a, rank, time_limit_s=time_limit_s, cuts=cuts, codes=codes)
+        outcome = solve_ilp(a, rank, time_limit_s=time_limit_s, cuts=cuts, codes=codes,
+                            tie_break_s=tie_break_s)
     elif solver == "greedy":
         outcome = solve_greedy(a, rank)
     else:

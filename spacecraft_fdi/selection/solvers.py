@@ -319,6 +319,9 @@ def blocks(a: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
 EXACT_SHARE = 0.5
 """Share of the time limit the exact code search (:mod:`~spacecraft_fdi.selection.exact`)
 may use on a block before HiGHS takes over with the rest."""
+TIE_BREAK_MIN_S = 0.5
+"""Least time of a block's tie-break when ``tie_break_s`` is not given (it gets what the count
+took, at least this)."""
 
 
 def _exact_stage1(a: np.ndarray, h: np.ndarray, directional: bool, xg: np.ndarray, lo: int,
@@ -338,7 +341,7 @@ def _exact_stage1(a: np.ndarray, h: np.ndarray, directional: bool, xg: np.ndarra
 
 def _ilp_block(a: np.ndarray, rank: np.ndarray, deadline: float,
                cuts: Sequence[Cut] = (), *, codes: tuple[np.ndarray, bool] | None = None,
-               time_limit: float = 10.0
+               time_limit: float = 10.0, tie_break_s: float | None = None
                ) -> tuple[np.ndarray, bool, int | None, dict[str, Any]]:
     """Two-stage ILP on one block (columns already reduced); ``x`` over its columns.
 
@@ -421,8 +424,10 @@ def _ilp_block(a: np.ndarray, rank: np.ndarray, deadline: float,
                 if floor >= k:
                     optimal = True   # stopped on time with the bound already at the count
     stats["stage1_s"] = time.perf_counter() - t0
-    # the tie-break may not cost more than the count did (at least 0.5 s), within the limit
-    remaining = min(deadline - time.perf_counter(), max(0.5, stats["stage1_s"]))
+    # the tie-break may not cost more than the count did (at least 0.5 s), unless told
+    # (tie_break_s), within the limit
+    budget = max(TIE_BREAK_MIN_S, stats["stage1_s"]) if tie_break_s is None else tie_break_s
+    remaining = min(deadline - time.perf_counter(), budget)
     proven = False
     weights = rank - rank.min() + 1     # the tie-break's objective: ranks from 1
     if exact_done and codes is not None and m > 1:
@@ -461,8 +466,8 @@ def _ilp_block(a: np.ndarray, rank: np.ndarray, deadline: float,
 
 
 def solve_ilp(a: np.ndarray, rank: np.ndarray, *, time_limit_s: float = 10.0,
-              cuts: Sequence[Cut] = (), codes: tuple[np.ndarray, str] | None = None
-              ) -> Outcome:
+              cuts: Sequence[Cut] = (), codes: tuple[np.ndarray, str] | None = None,
+              tie_break_s: float | None = None) -> Outcome:
     """Exact 0-1 program with HiGHS (scipy.optimize.milp); lowest-rank tie-break.
 
     Exact reductions first (duplicate and superset rows, rank-safe dominated columns), then
@@ -486,6 +491,11 @@ def solve_ilp(a: np.ndarray, rank: np.ndarray, *, time_limit_s: float = 10.0,
     an exact count the tie-break is the exact search's too
     (:func:`~spacecraft_fdi.selection.exact.lightest_cover`, same budget: at most what the
     count took, at least 0.5 s); after a HiGHS count, HiGHS's.
+
+    ``tie_break_s``: seconds each block's tie-break may take (within ``time_limit_s``) instead
+    of that rule. A tie-break stopped on time (``stats["tie_break_proven"]`` false) keeps the
+    lightest selection it has found, of the proven count, so which one depends on how far the
+    solver got: on another machine, or under other load, it may be another of the same count.
 
     Raises:
         SelectionError: bad shapes, an infeasible program, a cut mask of the wrong length, or
@@ -539,7 +549,7 @@ def solve_ilp(a: np.ndarray, rank: np.ndarray, *, time_limit_s: float = 10.0,
             bcodes = (h_codes[keep[cols]], codes[1] == "directional")
         xb, ok, lb, st = _ilp_block(reduce_rows(sub[np.ix_(rows, cols)]), rank[keep[cols]],
                                     deadline, bcuts, codes=bcodes,
-                                    time_limit=float(time_limit_s))
+                                    time_limit=float(time_limit_s), tie_break_s=tie_break_s)
         x[keep[cols[xb]]] = True
         optimal &= ok
         lower = None if (lower is None or lb is None) else lower + lb
