@@ -29,7 +29,7 @@ typedef struct {
     unsigned char *half;
 } Svf;
 
-static void Svf_dealloc(Svf *s)
+static void Svf_free(Svf *s)
 {
     PyMem_Free(s->x);
     PyMem_Free(s->off);
@@ -37,6 +37,13 @@ static void Svf_dealloc(Svf *s)
     PyMem_Free(s->prev);
     PyMem_Free(s->tmp);
     PyMem_Free(s->half);
+    s->x = s->off = s->run = s->prev = s->tmp = NULL;
+    s->half = NULL;
+}
+
+static void Svf_dealloc(Svf *s)
+{
+    Svf_free(s);
     Py_TYPE(s)->tp_free((PyObject *)s);
 }
 
@@ -69,18 +76,6 @@ static int floats(PyObject *seq, double *out, Py_ssize_t n, const char *what)
     }
     Py_DECREF(f);
     return 0;
-}
-
-static void Svf_free(Svf *s)
-{
-    PyMem_Free(s->x);
-    PyMem_Free(s->off);
-    PyMem_Free(s->run);
-    PyMem_Free(s->prev);
-    PyMem_Free(s->tmp);
-    PyMem_Free(s->half);
-    s->x = s->off = s->run = s->prev = s->tmp = NULL;
-    s->half = NULL;
 }
 
 static int Svf_init(Svf *s, PyObject *args, PyObject *kw)
