@@ -12,7 +12,7 @@
   <license>Apache-2.0</license>
 
   <!-- Every key is checked against ros/rosdistro: test/data/rosdep_keys.yaml names the file and
-       commit (test/test_rosdep_keys.py). `mcap` (Python) has no rosdep key: pip install it
+       commit (test/test_rosdep_keys.py). mcap-ros2-support and python3-rosbags-pip are pip keys
        (README, "Building and running on a ROS 2 Jazzy install"). -->
   <build_depend>python3-dev</build_depend>
   <exec_depend>rclpy</exec_depend>
@@ -35,9 +35,11 @@
   <exec_depend>python3-networkx</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>mcap-ros2-support</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-catkin-pkg-modules</test_depend>
+  <test_depend>python3-rosbags-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

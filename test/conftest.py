@@ -40,7 +40,8 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 VENV_ONLY_MODULES = frozenset({"rosbags", "faultdiagnosistoolbox"})
-"""Test-only imports no rosdep key provides (``venv_only`` in test/data/rosdep_keys.yaml)."""
+"""Test-only imports a ROS install may lack (``venv_only`` in test/data/rosdep_keys.yaml, and
+rosbags, a test_depend pip key that ``rosdep install --skip-keys`` may have left out)."""
 
 
 def extras_required() -> bool:

@@ -97,7 +97,9 @@ def test_record_names_a_rosdistro_file_and_commit_for_every_key(record):
         if file == "jazzy/distribution.yaml":
             assert entry.get("repository"), f"{key}: name its repository in {file}"
         else:
-            assert key.startswith("python3-") or key.endswith("-pip"), key
+            # rosdep/python.yaml names apt-backed keys python3-*, pip-backed ones *-pip or by
+            # their PyPI name (mcap-ros2-support); a pip key records the PyPI package
+            assert key.startswith("python3-") or "pip" in entry, key
     overlap = set(record["keys"]) & (set(record["pip_only"]) | set(record["venv_only"]))
     assert not overlap, overlap
 
@@ -204,16 +206,20 @@ def test_every_message_package_named_in_the_sources_is_declared(record):
     assert not missing, f"ROS packages named but not exec_depend: {missing}"
 
 
-def test_readme_tells_a_ros_user_to_pip_install_what_rosdep_cannot(record):
+def test_readme_tells_a_ros_user_how_rosdep_installs_the_pip_keys(record):
     text = (ROOT / "README.md").read_text(encoding="utf-8")
     section = text.split("## Building and running on a ROS 2 Jazzy install", 1)[1]
     section = section.split("\n## ", 1)[0]
+    assert "rosdep install" in section
+    pip_keys = [key for key, e in record["keys"].items() if "pip" in e]
+    assert pip_keys, "no pip key recorded"
+    for key in pip_keys:        # named, for the PEP 668 note and the venv route's --skip-keys
+        assert key in section, f"README's ROS section does not name the pip key {key}"
+    # PEP 668 (Ubuntu Noble): never a bare system-wide pip install
+    assert "PIP_BREAK_SYSTEM_PACKAGES=1 rosdep install" in section
+    assert "--system-site-packages" in section
     pip_lines = [ln for ln in section.splitlines() if "pip install" in ln]
-    assert pip_lines, "the ROS section has no pip install step"
     direct = [name for name, e in record["pip_only"].items() if "via" not in e]
     for name in direct:
         assert any(re.search(rf"\b{re.escape(record['pip_only'][name]['pip'])}\b", ln)
                    for ln in pip_lines), f"README's ROS section does not pip install {name}"
-    # PEP 668 (Ubuntu Noble): never a bare system-wide pip install
-    assert "--system-site-packages" in section
-    assert "rosdep install" in section

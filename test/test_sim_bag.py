@@ -54,6 +54,31 @@ def test_rosbags_reads_our_bag_with_the_right_types_and_counts(sim_bag):
     assert list(first["/wheels"][1].name) == ["wheel1", "wheel2", "wheel3"]
 
 
+def test_mcap_ros2_decodes_every_message_of_our_bag(sim_bag):
+    """A second independent reader: Foxglove's ``mcap_ros2`` decoder (the rosdep key
+    ``mcap-ros2-support``, which is also what installs ``mcap`` on a ROS install) decodes every
+    message from the bag's embedded ``ros2msg`` schemas alone, with the same values as rclpy."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    from spacecraft_fdi.ros.convert import msg_to_sample as sample_of
+
+    counts: dict[str, int] = {}
+    gyro: list[tuple[float, ...]] = []
+    with open(sim_bag, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for schema, channel, _message, decoded in reader.iter_decoded_messages():
+            assert schema is not None and schema.encoding == "ros2msg"
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            if channel.topic == "/gyro":
+                v = decoded.angular_velocity
+                gyro.append((v.x, v.y, v.z))
+    assert counts == {t: (5 if t == "/truth/faults" else 50) for t in TOPICS}
+    ours = [sample_of("gyro", m.message, topic=m.topic)[1]
+            for m in read_bag(sim_bag, topics=["/gyro"])]
+    assert gyro == [tuple(v) for v in ours]
+
+
 def test_our_reader_returns_the_simulated_samples(sim_bag):
     ref = simulate(load_sim_config(), load_scenario("case3"), duration=5.0)
     got: dict[str, list] = {}

@@ -1,5 +1,6 @@
 # Every rosdep key package.xml may name, each checked by hand against the ros/rosdistro file and
-# commit named in `sources` (read 2026-12-15). test/test_rosdep_keys.py checks that package.xml
+# commit named in `sources` (read 2026-12-23, the newest ros/rosdistro commit reachable here,
+# 8468e88 of 2026-08-22; was 000730d / 0006cda of 2023). test/test_rosdep_keys.py checks that package.xml
 # uses only these keys, in the dependency kind given here, and that every third-party or ROS
 # package the sources, the launch file and the tests import is either declared through one of
 # these keys or listed under `pip_only` / `venv_only` with the reason.
@@ -13,11 +14,11 @@ sources:
   python:
     repo: ros/rosdistro
     file: rosdep/python.yaml
-    commit: 000730dc5f916eb05b15d3f183bd1c17bf1b4722
+    commit: 8468e88ccd523427f9131e39d2af0938f1c298b2
   jazzy:
     repo: ros/rosdistro
     file: jazzy/distribution.yaml
-    commit: 0006cdad667d515a8328dae16964acbaf8fe1ad7
+    commit: 8468e88ccd523427f9131e39d2af0938f1c298b2
 
 # key -> source it was found in, where in that file (`repository` for distribution.yaml), the
 # dependency kind package.xml declares it as, and the Python import names it provides.
@@ -36,6 +37,12 @@ keys:
   python3-pytest: {source: python, depend: test, imports: [pytest]}
   # package.xml parser of colcon-ros and rosdep (test_rosdep_keys.py validates with it)
   python3-catkin-pkg-modules: {source: python, depend: test, imports: [catkin_pkg]}
+  # pip keys (`ubuntu: pip: packages: [...]`: rosdep installs them with pip). mcap-ros2-support
+  # is the only key that brings the `mcap` Python package (its dependency, with lz4 and
+  # zstandard); the tests also decode our bags with its `mcap_ros2` decoder.
+  mcap-ros2-support: {source: python, depend: exec, pip: mcap-ros2-support,
+                      imports: [mcap, mcap_ros2, lz4, zstandard]}
+  python3-rosbags-pip: {source: python, depend: test, pip: rosbags, imports: [rosbags]}
   # --- jazzy/distribution.yaml (released ROS 2 Jazzy packages) ---
   rclpy: {source: jazzy, repository: rclpy, depend: exec, imports: [rclpy]}
   rcl_interfaces: {source: jazzy, repository: rcl_interfaces, depend: exec,
@@ -62,19 +69,14 @@ keys:
   # aggregator_node, started by fdi_demo.launch.py with aggregator:=true
   diagnostic_aggregator: {source: jazzy, repository: diagnostics, depend: exec, imports: []}
 
-# Imported by the package but without a rosdep key at the commits above: a user installs them
-# with pip (README, "Building and running on a ROS 2 Jazzy install"). rosbag2's `mcap_vendor`
-# and `rosbag2_storage_mcap` are the C++ MCAP library and storage plugin: no Python module.
-pip_only:
-  mcap: {pip: mcap, reason: "no python3-mcap key in rosdep/python.yaml; mcap_vendor is C++ only"}
-  zstandard: {pip: zstandard, via: mcap, reason: "an mcap dependency (zstd chunks); no rosdep key"}
-  lz4: {pip: lz4, via: mcap, reason: "an mcap dependency (lz4 chunks); no rosdep key"}
+# Imported by the package but without a rosdep key at the commits above: none since the
+# re-check of 2026-12-23 (`mcap` comes with the mcap-ros2-support key).
+pip_only: {}
 
 # Imported only by tests that need the venv's test extras (setup.py TEST); marked
 # `@pytest.mark.venv` and skipped with the reason when not installed (colcon test on a ROS
 # install).
 venv_only:
-  rosbags: {pip: rosbags, reason: "no rosdep key; independent rosbag2 reader the tests check logs with"}
   faultdiagnosistoolbox: {pip: faultdiagnosistoolbox, reason: "no rosdep key; reference structural analysis"}
 
 # Imported lazily (inside functions) by an optional feature behind a setup.py extra: not
