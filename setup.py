@@ -128,5 +128,9 @@ setup(
             "fdi_node = spacecraft_fdi.ros.fdi_node:main",
             "sim_node = spacecraft_fdi.ros.sim_node:main",
         ],
+        # `ros2 fdi SUBCOMMAND` on a ROS install (spacecraft_fdi/cli/ros2verb.py)
+        "ros2cli.command": [
+            "fdi = spacecraft_fdi.cli.ros2verb:FdiCommand",
+        ],
     },
 )

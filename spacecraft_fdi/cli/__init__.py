@@ -40,6 +40,15 @@ def build_parser() -> argparse.ArgumentParser:
         description="Fault detection and isolation for a deep-space spacecraft: analyse a model, "
         "select ARRs, simulate faults, replay recorded MCAP bags, write a report.",
     )
+    add_arguments(parser)
+    return parser
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add ``--version``, ``--debug`` and every subcommand to ``parser``.
+
+    Shared by ``spacecraft-fdi`` and the ``ros2 fdi`` verb (:mod:`spacecraft_fdi.cli.ros2verb`).
+    """
     parser.add_argument("--version", action="version", version=f"%(prog)s {package_version()}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -51,13 +60,17 @@ def build_parser() -> argparse.ArgumentParser:
                 continue  # not written yet
             raise
         module.register(sub)
-    return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the process exit code (2 for bad input)."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    return dispatch(parser, parser.parse_args(argv))
+
+
+def dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace, *,
+             prog: str = "spacecraft-fdi") -> int:
+    """Run the subcommand ``args`` selected; errors are one line ``PROG CMD: error: ...``."""
     if not getattr(args, "func", None):
         parser.print_help()
         return 0
@@ -69,7 +82,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except FdiError as exc:
         if args.debug:
             raise
-        print(f"spacecraft-fdi {args.command}: error: {exc}", file=sys.stderr)
+        print(f"{prog} {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:
         # Writers name their path themselves (FdiError above); this is the net for the tables
@@ -77,7 +90,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.debug:
             raise
         where = exc.filename if exc.filename is not None else "<stdout>"
-        print(f"spacecraft-fdi {args.command}: error: {where}: cannot write: "
+        print(f"{prog} {args.command}: error: {where}: cannot write: "
               f"{exc.strerror or exc}", file=sys.stderr)
         _discard_stdout()
         return 2

@@ -66,6 +66,8 @@ keys:
   launch_ros: {source: jazzy, repository: launch_ros, depend: exec, imports: [launch_ros]}
   # `ros2 launch` itself (the CLI verb), for launch/fdi_demo.launch.py
   ros2launch: {source: jazzy, repository: launch_ros, depend: exec, imports: []}
+  # `ros2 fdi ...` (spacecraft_fdi/cli/ros2verb.py, a ros2cli.command entry point)
+  ros2cli: {source: jazzy, repository: ros2cli, depend: exec, imports: [ros2cli]}
   # aggregator_node, started by fdi_demo.launch.py with aggregator:=true
   diagnostic_aggregator: {source: jazzy, repository: diagnostics, depend: exec, imports: []}
 
