@@ -145,6 +145,15 @@ class Stream:
         return tuple(c.signal for c in self.channels)
 
 
+DEFAULT_FAILURE_RATE_PER_H = 1.0e-5
+"""Failure rate of a component whose interface entry gives none (1/h; about 8 % per year of
+flight, the order of a spacecraft gyro, wheel or sun sensor)."""
+
+MAX_FAILURE_RATE_PER_H = 0.01
+"""Largest accepted failure rate (1/h: one failure per 100 h, beyond any flight unit; keeps the
+prior odds of an 8-fault diagnosis finite)."""
+
+
 @dataclass(frozen=True)
 class Component:
     """A unit that can fail.
@@ -155,6 +164,8 @@ class Component:
         signal: The measured signal it produces (or the input it acts on).
         hardware_id: ``DiagnosticStatus.hardware_id``.
         fault_types: Fault shapes that apply (``bias``, ``drift``, ``frozen``...).
+        failure_rate_per_h: Prior failure rate (1/h) that ranks diagnoses of equal evidence
+            (``detection/diagnosis.py``); ``None``: the documented default.
     """
 
     name: str
@@ -162,6 +173,7 @@ class Component:
     signal: str
     hardware_id: str = ""
     fault_types: tuple[str, ...] = ()
+    failure_rate_per_h: float | None = None
 
 
 @dataclass(frozen=True)

@@ -99,7 +99,7 @@ def test_monitor_evidence_wins_over_exoneration(pipe):
     assert [d.faults for d in ds] == [("f1",)]
     assert ds[0].to_json() == {"faults": ["f1"], "support": {"f1": ["monitor:g1:FROZEN"]},
                                "cardinality": 1, "monitor_hits": 1, "explained": 1,
-                               "rank": 0}
+                               "posterior": 1.0, "tied": False, "rank": 0}
     # a wheel-1 friction fault at the same time: the pair
     ds = _diagnose(pipe, {"ARR1"}, monitors=mons)
     assert ds[0].faults == ("f1", "f_w1")
@@ -117,13 +117,22 @@ def test_no_diagnosis_within_the_bound_is_empty(pipe):
     assert rank_diagnoses(fired={}, faults="abc") == ()
 
 
-def test_ranking_by_cardinality_then_evidence_then_model_order():
+def test_ranking_by_cardinality_then_evidence_then_priors_never_file_order():
     conflicts = {"R1": "ab", "R2": "bc", "R3": "cd", "R4": "ad"}
-    ds = rank_diagnoses(fired=conflicts, faults="dcba")
-    # {a, c} and {b, d} each explain all four conflicts twice over; model order d c b a puts
-    # {b, d} (indices 0, 2) before {a, c} (1, 3)
-    assert [d.faults for d in ds] == [("b", "d"), ("a", "c")]
+    # {a, c} and {b, d} each explain all four conflicts twice over: with equal priors they are
+    # tied, listed by name whatever the model order (was: model order d c b a put {b, d} first)
+    for order in ("dcba", "abcd", "cadb"):
+        ds = rank_diagnoses(fired=conflicts, faults=order)
+        assert [d.faults for d in ds] == [("a", "c"), ("b", "d")]
+        assert [d.tied for d in ds] == [True, True]
+        assert [d.posterior for d in ds] == pytest.approx([0.5, 0.5])
     assert ds[0].explained == 4 and ds[0].score == (2, 0, -4)
+    # a more failure-prone unit breaks the tie, in either file order
+    for order in ("dcba", "abcd"):
+        ds = rank_diagnoses(fired=conflicts, faults=order, failure_rates={"d": 1e-4})
+        assert [d.faults for d in ds] == [("b", "d"), ("a", "c")]
+        assert [d.tied for d in ds] == [False, False]
+        assert ds[0].posterior > 0.5 and sum(d.posterior for d in ds) == pytest.approx(1.0)
     ds = rank_diagnoses(fired={"R1": "ab", "R2": "ac", "R3": "ad"}, faults="abcd",
                         max_cardinality=3)
     assert [d.faults for d in ds] == [("a",), ("b", "c", "d")]
@@ -133,6 +142,25 @@ def test_ranking_by_cardinality_then_evidence_then_model_order():
     ds = rank_diagnoses(fired={"R1": "ab", "R2": "abc", "R3": "cd"}, faults="abcd")
     assert [d.faults for d in ds][:2] == [("a", "c"), ("b", "c")]
     assert [d.explained for d in ds] == [4, 4, 3, 3]
+
+
+def test_priors_rank_single_faults_and_can_outweigh_nothing_but_evidence():
+    # equal evidence: the rarer unit ranks lower; cardinality and evidence still come first
+    ds = rank_diagnoses(fired={"R1": "ab"}, faults="ab", failure_rates={"a": 1e-7, "b": 1e-5})
+    assert [d.faults for d in ds] == [("b",), ("a",)]
+    assert ds[0].posterior > 0.98
+    ds = rank_diagnoses(fired={"R1": "ab"}, faults="ab", monitors={"monitor:x:FROZEN": "a"},
+                        failure_rates={"a": 1e-9, "b": 1e-3})
+    assert [d.faults for d in ds] == [("a",)]           # the monitor names the unit
+
+
+@pytest.mark.parametrize("rate", [0.0, -1e-5, float("nan"), float("inf"), 0.5, True, "1e-5"])
+def test_bad_failure_rates_are_refused_naming_the_fault(rate):
+    with pytest.raises(ConfigError, match=r"failure rate of fault 'a' must be a number in "
+                                          r"\(0, 0.01\] \(1/h\)"):
+        rank_diagnoses(fired={"R1": "ab"}, faults="ab", failure_rates={"a": rate})
+    with pytest.raises(ConfigError, match=r"failure rate for unknown fault\(s\) \['z'\]"):
+        rank_diagnoses(fired={"R1": "ab"}, faults="ab", failure_rates={"z": 1e-5})
 
 
 def test_order_does_not_depend_on_the_conflict_order():
@@ -210,4 +238,5 @@ def test_diagnosis_json_is_plain():
                   rank=1, monitor_hits=1, explained=2)
     assert d.to_json() == {"faults": ["a", "b"],
                            "support": {"a": ["R1"], "b": ["R2", "monitor:x:FROZEN"]},
-                           "cardinality": 2, "monitor_hits": 1, "explained": 2, "rank": 1}
+                           "cardinality": 2, "monitor_hits": 1, "explained": 2,
+                           "posterior": 1.0, "tied": False, "rank": 1}

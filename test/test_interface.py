@@ -324,3 +324,34 @@ def test_interface_command_on_a_full_disk_is_one_line(capsys):
     assert main(["interface", "--params-file", "/dev/full"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "/dev/full: cannot write the params file" in err[0]
+
+
+@pytest.mark.parametrize("rate", [0, -1e-5, 0.5, True, "1e-5", ".nan"])
+def test_a_bad_failure_rate_names_the_component(tmp_path, rate):
+    data = _probe_dict()
+    data["components"]["gyro2"]["failure_rate"] = float("nan") if rate == ".nan" else rate
+    with pytest.raises(InterfaceError, match=r"components\.gyro2\.failure_rate: must be a "
+                                             r"number in \(0, 0\.01\] \(failures per hour\)"):
+        load_interface(_write(tmp_path, data))
+
+
+def test_failure_rates_reach_the_diagnosis_and_break_a_tie(tmp_path):
+    """Gyro 1 vs gyro 3 (paper case 3): tied with the default priors; a gyro 3 ten times as
+    failure-prone ranks first, whichever comes first in the files."""
+    from spacecraft_fdi.contract import FdiConfig
+    from spacecraft_fdi.fdi.pipeline import build_pipeline
+
+    data = _probe_dict()
+    data["components"]["gyro3"]["failure_rate"] = 1.0e-4
+    iface = tmp_path / "iface.yaml"
+    iface.write_text(yaml.safe_dump(data), encoding="utf-8")
+    base = build_pipeline(FdiConfig.default())
+    pipe = build_pipeline(FdiConfig.default(interface=iface))
+    assert pipe.failure_rates == {"f3": 1.0e-4}
+    assert base.failure_rates == {}
+    fired = {"ARR4", "ARR5", "ARR6", "ARR7"}
+    for p, best, tied in ((base, ("f1",), True), (pipe, ("f3",), False)):
+        det = p.make_detector()
+        det.episode = set(fired)
+        ds = det._diagnoses((), settled=False)
+        assert ds[0].faults == best and ds[0].tied is tied, ds

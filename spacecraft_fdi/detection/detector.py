@@ -85,7 +85,8 @@ class Detector:
                  faults: Sequence[str] | None = None,
                  signal_fault: Mapping[str, str] | None = None,
                  max_cardinality: int = 2, estimator: Estimator | None = None,
-                 late_confirm_s: float = 0.0) -> None:
+                 late_confirm_s: float = 0.0,
+                 failure_rates: Mapping[str, float] | None = None) -> None:
         self.ids = tuple(ids)
         self.thresholds = [float(t) for t in thresholds]
         self.current_thresholds: list[float] = self.thresholds
@@ -97,6 +98,7 @@ class Detector:
         self.all_faults = tuple(faults) if faults is not None else isolator.faults
         self.signal_fault = dict(signal_fault or {})
         self.max_cardinality = int(max_cardinality)
+        self.failure_rates = dict(failure_rates or {})
         self.settle_s = float(settle_s)
         self.episode: set[str] = set()
         self.ep_monitors: dict[str, frozenset[str]] = {}
@@ -261,7 +263,8 @@ class Detector:
         fired = {rid: sig.get(rid, frozenset()) for rid in self.episode}
         diags = rank_diagnoses(fired=fired,
                                faults=self.all_faults, monitors=self.ep_monitors,
-                               exonerated=exon, max_cardinality=self.max_cardinality)
+                               exonerated=exon, max_cardinality=self.max_cardinality,
+                               failure_rates=self.failure_rates)
         if len(self._dcache) < 4096:
             self._dcache[key] = diags
         return diags

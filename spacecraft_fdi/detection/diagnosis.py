@@ -30,8 +30,22 @@ Order. :func:`minimal_diagnoses`: by cardinality, then by the members' model fau
 :func:`rank_diagnoses`: cardinality first (parsimony), then the evidence — monitor alarms
 naming a member directly (the strongest: they name the unit), then *explained*: the number of
 (member, conflict) pairs where the member alone explains the conflict (members that each
-account for more of the fired residuals rank higher), then the model fault order. Members of a
-diagnosis are listed sorted by name (the ``diagnoses`` key of the JSON outputs).
+account for more of the fired residuals rank higher), then the **posterior** from the faults'
+prior probabilities. Members of a diagnosis are listed sorted by name (the ``diagnoses`` key of
+the JSON outputs).
+
+Priors and posterior (GDE's probabilities). Each fault ``f`` has a failure rate ``lambda_f``
+(1/h: the interface file's per-component ``failure_rate``, default
+:data:`DEFAULT_FAILURE_RATE_PER_H`), turned into the probability of having failed within the
+reference exposure :data:`PRIOR_EXPOSURE_H`, ``p_f = 1 - exp(-lambda_f * T)``. Under GDE's
+independence assumption the probability of a consistent candidate given the evidence is
+proportional to ``prod_{f in D} p_f/(1 - p_f)`` (the factors of the faults outside ``D`` are
+common to all candidates); ``posterior`` is that product normalised over the ranked
+diagnoses, so it sums to 1 over them. Diagnoses equal in cardinality, evidence and posterior
+(relative difference below :data:`TIE_RTOL`) are **tied**: ``Diagnosis.tied`` says so, and they
+are listed by their members' names, never by where a fault happens to stand in the model file.
+With the default (equal) priors a tie stays a tie: which of gyro 1 and gyro 3 failed is then
+not decided by the file.
 
 Example:
     >>> minimal_diagnoses([frozenset({"a", "b"}), frozenset({"b", "c"})],
@@ -41,16 +55,36 @@ Example:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
 
+from spacecraft_fdi.contract import DEFAULT_FAILURE_RATE_PER_H, MAX_FAILURE_RATE_PER_H
 from spacecraft_fdi.detection.isolation import EXONERATING
 from spacecraft_fdi.errors import ConfigError
 
 MAX_CARDINALITY_LIMIT = 8
 """Largest accepted cardinality bound (the search is exponential in it)."""
+
+PRIOR_EXPOSURE_H = 8766.0
+"""Exposure the priors refer to (h: one year). Only ratios matter for the ranking; ``T`` sets
+how rare a fault must be for a double fault to outweigh it."""
+
+TIE_RTOL = 1e-9
+"""Posteriors closer than this (relative) are equal: the diagnoses are tied."""
+
+
+def fault_prior(failure_rate_per_h: float) -> float:
+    """Prior probability of a fault of rate ``failure_rate_per_h`` (1/h) within
+    :data:`PRIOR_EXPOSURE_H`.
+
+    Example:
+        >>> round(fault_prior(1.0e-5), 4)
+        0.0839
+    """
+    return -math.expm1(-float(failure_rate_per_h) * PRIOR_EXPOSURE_H)
 
 
 def _check_bound(max_cardinality: Any) -> int:
@@ -180,6 +214,9 @@ class Diagnosis:
         rank: Position in the ranking (0 = best).
         monitor_hits: Monitor alarms naming a member directly.
         explained: (member, conflict) pairs where the member explains the conflict alone.
+        posterior: Probability among the ranked diagnoses from the priors (module docstring).
+        tied: Equal to a neighbour in cardinality, evidence and posterior: the evidence and the
+            priors cannot tell them apart.
     """
 
     faults: tuple[str, ...]
@@ -187,6 +224,8 @@ class Diagnosis:
     rank: int = 0
     monitor_hits: int = 0
     explained: int = 0
+    posterior: float = 1.0
+    tied: bool = False
 
     @property
     def cardinality(self) -> int:
@@ -199,16 +238,18 @@ class Diagnosis:
         return self.cardinality, -self.monitor_hits, -self.explained
 
     def to_json(self) -> dict[str, Any]:
-        """``{faults, support, cardinality, monitor_hits, explained, rank}``."""
+        """``{faults, support, cardinality, monitor_hits, explained, posterior, tied, rank}``."""
         return {"faults": list(self.faults),
                 "support": {f: list(v) for f, v in self.support.items()},
                 "cardinality": self.cardinality, "monitor_hits": self.monitor_hits,
-                "explained": self.explained, "rank": self.rank}
+                "explained": self.explained, "posterior": self.posterior, "tied": self.tied,
+                "rank": self.rank}
 
 
 def rank_diagnoses(*, fired: Mapping[str, Iterable[str]], faults: Sequence[str],
                    monitors: Mapping[str, Iterable[str]] | None = None,
-                   exonerated: Iterable[str] = (), max_cardinality: int = 2
+                   exonerated: Iterable[str] = (), max_cardinality: int = 2,
+                   failure_rates: Mapping[str, float] | None = None
                    ) -> tuple[Diagnosis, ...]:
     """Minimal diagnoses of the fired residuals and monitor alarms, ranked, best first.
 
@@ -220,20 +261,31 @@ def rank_diagnoses(*, fired: Mapping[str, Iterable[str]], faults: Sequence[str],
             the channel's unit; see :func:`monitor_evidence`). Its faults are never exonerated.
         exonerated: Faults ruled out by settled quiet residuals (:func:`exonerated_by`).
         max_cardinality: Largest diagnosis.
+        failure_rates: Fault -> failure rate (1/h, > 0); a fault not listed has
+            :data:`DEFAULT_FAILURE_RATE_PER_H`.
 
     Returns:
         Ranked :class:`Diagnosis` objects (see the module docstring); ``()`` when nothing
         within the bound explains the evidence, or when there is no evidence.
 
     Raises:
-        ConfigError: a bad bound or an unknown fault.
+        ConfigError: a bad bound, an unknown fault or a failure rate that is not a positive
+            finite number.
 
     Example:
         >>> ds = rank_diagnoses(fired={"R1": ("a", "b")}, faults=("a", "b"),
         ...                     monitors={"monitor:x:FROZEN": ("b",)})
         >>> ds[0].faults, ds[0].support["b"]
         (('b',), ('R1', 'monitor:x:FROZEN'))
+        >>> [(d.faults, d.tied) for d in rank_diagnoses(fired={"R1": ("b", "a")},
+        ...                                            faults=("b", "a"))]
+        [(('a',), True), (('b',), True)]
+        >>> ds = rank_diagnoses(fired={"R1": ("b", "a")}, faults=("b", "a"),
+        ...                     failure_rates={"b": 1e-4})
+        >>> [(d.faults, round(d.posterior, 2), d.tied) for d in ds]
+        [(('b',), 0.94, False), (('a',), 0.06, False)]
     """
+    odds = _prior_odds(faults, failure_rates)
     mons = {k: frozenset(v) for k, v in (monitors or {}).items()}
     res = {k: frozenset(v) for k, v in fired.items()}
     evidence = {**res, **mons}
@@ -254,10 +306,41 @@ def rank_diagnoses(*, fired: Mapping[str, Iterable[str]], faults: Sequence[str],
             support[f] = tuple(rs + ms)
             hits += len(ms)
             explained += len(rs) + len(ms)
-        ranked.append((d, support, hits, explained))
-    ranked.sort(key=lambda t: (len(t[0]), -t[2], -t[3], sorted(order[f] for f in t[0])))
+        weight = math.prod(odds[f] for f in d)
+        ranked.append((d, support, hits, explained, weight))
+    del order
+    total = math.fsum(t[4] for t in ranked) or 1.0
+    ranked.sort(key=lambda t: (len(t[0]), -t[2], -t[3], -t[4], t[0]))
+
+    def same(a: tuple[Any, ...], b: tuple[Any, ...]) -> bool:
+        return (len(a[0]), a[2], a[3]) == (len(b[0]), b[2], b[3]) and \
+            abs(a[4] - b[4]) <= TIE_RTOL * max(a[4], b[4])
+
+    n = len(ranked)
+    tied = [(i > 0 and same(ranked[i - 1], ranked[i])) or
+            (i + 1 < n and same(ranked[i], ranked[i + 1])) for i in range(n)]
     return tuple(Diagnosis(faults=d, support=MappingProxyType(s), rank=i, monitor_hits=h,
-                           explained=e) for i, (d, s, h, e) in enumerate(ranked))
+                           explained=e, posterior=w / total, tied=tied[i])
+                 for i, (d, s, h, e, w) in enumerate(ranked))
+
+
+def _prior_odds(faults: Sequence[str], failure_rates: Mapping[str, float] | None
+                ) -> dict[str, float]:
+    """Fault -> ``p/(1 - p)`` of its prior (:func:`fault_prior`)."""
+    rates = dict(failure_rates or {})
+    unknown = sorted(set(rates) - set(faults))
+    if unknown:
+        raise ConfigError(f"diagnosis: failure rate for unknown fault(s) {unknown} (faults: "
+                          f"{', '.join(faults)})")
+    out = {}
+    for f in faults:
+        lam = rates.get(f, DEFAULT_FAILURE_RATE_PER_H)
+        if isinstance(lam, bool) or not isinstance(lam, (int, float)) or \
+                not 0 < lam <= MAX_FAILURE_RATE_PER_H:
+            raise ConfigError(f"diagnosis: failure rate of fault '{f}' must be a number in "
+                              f"(0, {MAX_FAILURE_RATE_PER_H}] (1/h), got {lam!r}")
+        out[f] = math.expm1(float(lam) * PRIOR_EXPOSURE_H)   # p/(1-p), p = fault_prior
+    return out
 
 
 def monitor_evidence(alarms: Mapping[str, str], signal_fault: Mapping[str, str]

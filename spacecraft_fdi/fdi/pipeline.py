@@ -163,6 +163,20 @@ class Pipeline:
                 out[sig] = fault
         return out
 
+    @property
+    def failure_rates(self) -> dict[str, float]:
+        """Fault -> prior failure rate (1/h) from the interface's components (``failure_rate``);
+        a unit's sensor hypothesis (``f_w1.sensor``) has its unit's rate. Faults whose
+        component gives none are absent: the diagnosis uses the documented default."""
+        out = {}
+        for comp in self.interface.components:
+            if comp.failure_rate_per_h is None:
+                continue
+            for f in (comp.fault, comp.fault + SENSOR_SUFFIX):
+                if f in self.faults or f in self.model.faults:
+                    out[f] = comp.failure_rate_per_h
+        return out
+
     def make_monitors(self) -> MonitorBank | None:
         """A fresh bank of the signal-level monitors (``None``: none configured/enabled)."""
         if not self.monitor_settings or not self.config.monitors:
@@ -181,7 +195,8 @@ class Pipeline:
                         signal_fault=self.signal_fault,
                         max_cardinality=c.max_diagnosis_cardinality,
                         estimator=self.make_estimator(),
-                        late_confirm_s=c.late_confirm_s)
+                        late_confirm_s=c.late_confirm_s,
+                        failure_rates=self.failure_rates)
 
     def make_estimator(self) -> Estimator | None:
         """The fault-size estimator over this pipeline's residuals (``None`` when disabled)."""

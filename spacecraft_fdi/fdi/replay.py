@@ -20,8 +20,8 @@ Summary (``replay --json``) keys:
 * ``support``: candidate fault -> residuals supporting it (last episode);
 * ``diagnoses``: the last episode's ranked minimal diagnoses (single and multiple faults, up
   to ``max_diagnosis_cardinality``), best first: ``[{faults, support, cardinality,
-  monitor_hits, explained, rank}]``; ``support`` maps each fault to the residuals and monitor
-  evidence (``monitor:g1:FROZEN``) it explains;
+  monitor_hits, explained, posterior, tied, rank}]``; ``support`` maps each fault to the
+  residuals and monitor evidence (``monitor:g1:FROZEN``) it explains;
 * ``unexplained``: true when something fired (or a monitor alarmed) and no diagnosis within the
   cardinality bound explains the last episode (``candidates`` may be empty while a
   two-fault diagnosis explains it);

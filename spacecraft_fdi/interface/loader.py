@@ -25,7 +25,14 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-from spacecraft_fdi.contract import Channel, Component, Interface, StampSource, Stream
+from spacecraft_fdi.contract import (
+    MAX_FAILURE_RATE_PER_H,
+    Channel,
+    Component,
+    Interface,
+    StampSource,
+    Stream,
+)
 from spacecraft_fdi.errors import InterfaceError
 from spacecraft_fdi.interface.fieldpath import check_path, parse_path
 from spacecraft_fdi.interface.msgtypes import SUPPORTED, has_header
@@ -37,7 +44,7 @@ _TOPIC = re.compile(r"^~?/?[A-Za-z][A-Za-z0-9_]*(/[A-Za-z][A-Za-z0-9_]*)*$")
 _TOP_KEYS = {"name", "model", "description", "streams", "components"}
 _STREAM_KEYS = {"topic", "type", "rate_hz", "frame_id", "stamp", "fields", "constants"}
 _FIELD_KEYS = {"path", "unit", "range", "monitor"}
-_COMP_KEYS = {"fault", "signal", "hardware_id", "fault_types"}
+_COMP_KEYS = {"fault", "signal", "hardware_id", "fault_types", "failure_rate"}
 FAULT_TYPES: tuple[str, ...] = ("bias", "drift", "step", "intermittent", "scale", "stuck",
                                 "noise", "dropout", "saturation", "friction")
 """Fault shapes a component may list under ``fault_types``."""
@@ -264,8 +271,15 @@ def _component(name: str, raw: Any, src: str) -> Component:
     if not isinstance(types, list) or any(t not in FAULT_TYPES for t in types):
         raise _fail(src, f"{where}.fault_types", f"must be a list of {', '.join(FAULT_TYPES)}; "
                     f"got {types!r}")
+    rate = d.get("failure_rate")
+    if rate is not None:
+        if isinstance(rate, bool) or not isinstance(rate, (int, float)) or \
+                not 0 < rate <= MAX_FAILURE_RATE_PER_H:
+            raise _fail(src, f"{where}.failure_rate", f"must be a number in (0, "
+                        f"{MAX_FAILURE_RATE_PER_H}] (failures per hour), got {rate!r}")
+        rate = float(rate)
     return Component(name=name, fault=fault, signal=signal, hardware_id=hw,
-                     fault_types=tuple(types))
+                     fault_types=tuple(types), failure_rate_per_h=rate)
 
 
 def check_against_model(iface: Interface, model: Model) -> None:
