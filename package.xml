@@ -41,6 +41,7 @@
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-catkin-pkg-modules</test_depend>
   <test_depend>python3-rosbags-pip</test_depend>
+  <test_depend>python3-jsonschema</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -61,6 +61,7 @@ TEST = [
     "ruff==0.17.7",  # pinned: lint results must not change under CI
     "mypy==2.5.0",  # pinned like ruff: a new release must not turn CI red (mypy.ini)
     "rosbags>=0.10",
+    "jsonschema>=4.18",  # the result schemas checked by an independent validator
     "faultdiagnosistoolbox==0.12.5",
     "colcon-core>=0.15",
     "colcon-ros>=0.4",

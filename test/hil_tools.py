@@ -84,8 +84,7 @@ class Listener:
         self.residuals: list[Any] = []
         self.subs = [
             self.node.create_subscription(String, f"{ns}/fdi/isolation",
-                                          lambda m: self.isolation.append(json.loads(m.data)),
-                                          1000),
+                                          lambda m: self.isolation.append(_checked(m)), 1000),
             self.node.create_subscription(DiagnosticArray, "/diagnostics",
                                           self.diagnostics.append, 1000),
             self.node.create_subscription(Float64MultiArray, f"{ns}/fdi/residuals",
@@ -142,6 +141,15 @@ def fdi_node_args(*, log_path: Path | None = None, params: dict[str, Any] | None
         text = str(value).lower() if isinstance(value, bool) else str(value)
         args += ["-p", f"{key}:={text}"]
     return args
+
+
+def _checked(msg: Any) -> dict[str, Any]:
+    """The JSON of one live ``/fdi/isolation`` message, after the typed decoder validated it
+    against the shipped schema (every DDS test thereby checks the node's live output)."""
+    from spacecraft_fdi.results import IsolationResult
+
+    IsolationResult.from_msg(msg)
+    return json.loads(msg.data)
 
 
 def log_isolation(paths: Any) -> list[dict[str, Any]]:

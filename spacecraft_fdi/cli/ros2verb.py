@@ -37,7 +37,7 @@ except ImportError:  # the venv (no ros2cli on PyPI): the same interface, duck-t
     _Base = object
 
 
-class FdiCommand(_Base):  # type: ignore[misc,valid-type]
+class FdiCommand(_Base):  # type: ignore[misc]
     """Fault detection and isolation: analyze, select, simulate, replay, report, campaign..."""
 
     NAME: str | None = None

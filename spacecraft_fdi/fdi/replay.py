@@ -6,8 +6,10 @@ ROS-free: the samples come from :func:`spacecraft_fdi.bag.samples.read_bag_sampl
 :func:`spacecraft_fdi.bag.samples.replay_bag` does both. Ground truth (``/truth/faults``,
 written by the simulator) gives the fault onset for ``detection_delay``.
 
-Summary (``replay --json``) keys:
+Summary (``replay --json``) keys (JSON Schema ``config/schemas/replay_summary.schema.json``,
+``spacecraft_fdi/results.py``):
 
+* ``schema``: ``spacecraft_fdi/replay_summary/1``, the format's version;
 * ``duration``: s between the first and the last sensor sample;
 * ``first_alarm_time``: s from the first sensor sample to the first tick with a residual in
   FAULT or a signal-level monitor in alarm, or ``null``;
@@ -54,6 +56,7 @@ from spacecraft_fdi.analysis.result import equation_sort_key
 from spacecraft_fdi.contract import FdiConfig, FdiOutput
 from spacecraft_fdi.detection.diagnosis import Diagnosis
 from spacecraft_fdi.fdi.core import FdiCore
+from spacecraft_fdi.results import REPLAY_SUMMARY_SCHEMA
 
 TRUTH_FAULTS_TOPIC = "/truth/faults"
 
@@ -180,6 +183,7 @@ class SummaryBuilder:
                              "best": list(h.best)} for h in ep["history"]],
             })
         out: dict[str, Any] = {
+            "schema": REPLAY_SUMMARY_SCHEMA,
             "duration": round(end_s - start_s, 6),
             "first_alarm_time": None if first is None else round(first, 6),
             "fired": sorted(self.fired, key=equation_sort_key),

@@ -67,6 +67,7 @@ from spacecraft_fdi.contract import (
     ResidualState,
     StreamState,
 )
+from spacecraft_fdi.results import ISOLATION_SCHEMA
 
 STATE_CODES: Mapping[ResidualState, int] = {s: i for i, s in enumerate(ResidualState)}
 """Residual state -> integer code on ``/fdi/states`` (OK 0, PENDING 1, FAULT 2, STALE 3,
@@ -221,6 +222,7 @@ class OutputBuilder:
         words)."""
         groups = [sorted(g) for g in out.candidates]
         return {
+            "schema": ISOLATION_SCHEMA,
             "stamp": float(out.stamp_s),
             "residual_ids": list(self.residual_ids),
             "fired": sorted(out.fired),

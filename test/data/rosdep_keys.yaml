@@ -43,6 +43,8 @@ keys:
   mcap-ros2-support: {source: python, depend: exec, pip: mcap-ros2-support,
                       imports: [mcap, mcap_ros2, lz4, zstandard]}
   python3-rosbags-pip: {source: python, depend: test, pip: rosbags, imports: [rosbags]}
+  # the result schemas (config/schemas/) checked by an independent validator in the tests
+  python3-jsonschema: {source: python, depend: test, imports: [jsonschema]}
   # --- jazzy/distribution.yaml (released ROS 2 Jazzy packages) ---
   rclpy: {source: jazzy, repository: rclpy, depend: exec, imports: [rclpy]}
   rcl_interfaces: {source: jazzy, repository: rcl_interfaces, depend: exec,
