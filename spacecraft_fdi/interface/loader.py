@@ -28,7 +28,7 @@ from typing import Any
 from spacecraft_fdi.contract import Channel, Component, Interface, StampSource, Stream
 from spacecraft_fdi.errors import InterfaceError
 from spacecraft_fdi.interface.fieldpath import check_path, parse_path
-from spacecraft_fdi.interface.msgtypes import SUPPORTED, has_header
+from spacecraft_fdi.interface.msgtypes import has_header, unsupported_reason
 from spacecraft_fdi.model.loader import read_yaml, strip_lines
 from spacecraft_fdi.model.model import Model
 
@@ -168,9 +168,9 @@ def _stream(name: str, raw: Any, src: str) -> Stream:
     if not isinstance(topic, str) or not _TOPIC.match(topic):
         raise _fail(src, f"{where}.topic", f"not a ROS topic name: {topic!r}")
     msgtype = d["type"]
-    if msgtype not in SUPPORTED:
-        raise _fail(src, f"{where}.type", f"unsupported message type {msgtype!r} (supported: "
-                    f"{', '.join(SUPPORTED)})")
+    why = unsupported_reason(msgtype)
+    if why is not None:
+        raise _fail(src, f"{where}.type", f"unsupported message type {msgtype!r}: {why}")
     rate = d.get("rate_hz")
     if rate is not None:
         rate = _number(rate, src, f"{where}.rate_hz")
