@@ -280,8 +280,12 @@ def test_fast_decoders_refuse_what_they_do_not_fully_recognise():
     # wrong type for the stream, unknown schema text, other msg definition: no fast decoder
     assert cdr_sample_decoder("gyro", "geometry_msgs/msg/Vector3Stamped", schema) is None
     assert cdr_sample_decoder("uv_sensor", "geometry_msgs/msg/Vector3Stamped", None) is None
-    other = schema.replace("float64 z", "float32 z")
-    assert cdr_sample_decoder("uv_sensor", "geometry_msgs/msg/Vector3Stamped", other) is None
+    other = schema.replace("float64 x", "float32 x")
+    # another definition in the bag: no fixed decoder, the generic one reads the bag's layout
+    # (test_generic_cdr.py), so the installed layout's bytes read as other values
+    generic = cdr_sample_decoder("uv_sensor", "geometry_msgs/msg/Vector3Stamped", other)
+    assert generic is not None and generic is not dec
+    assert generic(good) not in (None, (1_000_000_000, (0.5, 0.25)))
     ros1_style = schema.replace("builtin_interfaces/Time stamp", "time stamp")
     assert cdr_sample_decoder("uv_sensor", "geometry_msgs/msg/Vector3Stamped",
                               ros1_style) is None

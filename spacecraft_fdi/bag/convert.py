@@ -21,6 +21,9 @@ Fast paths: for bags whose schema is the installed definition, :meth:`StreamCode
 returns a decoder of raw CDR built on :mod:`spacecraft_fdi.bag.cdr` (Imu angular velocity,
 Vector3Stamped, JointState) that gives exactly what deserialising + :meth:`StreamCodec.decode`
 gives, or ``None`` for any buffer it does not fully recognise (then the generic path runs).
+Any other type and field path is decoded from raw CDR by :mod:`spacecraft_fdi.bag.generic_cdr`,
+driven by the bag's own schema (or the installed definition online), and written by its
+generic encoder (the one hook: :meth:`StreamCodec.cdr_decoder` / :meth:`StreamCodec.cdr_encoder`).
 
 Example:
     >>> from spacecraft_fdi.interface import load_interface
@@ -176,21 +179,53 @@ class StreamCodec:
     def _set(self, msg: Any, p: FieldPath, v: float) -> None:
         owner = _walk(msg, p.steps[:-1])
         last = p.steps[-1]
+        base = split_kind(field_kind(self.msgtype, p.steps))[0]
+        if base != "float64":    # an integer field takes an int, a bool a bool (generic_cdr)
+            from spacecraft_fdi.bag.generic_cdr import leaf_value
+
+            v = leaf_value(base, v, where=f"stream '{self.stream.name}': {p.text}")
         if p.index is None:
             setattr(owner, last, v)
             return
         kind = field_kind(self.msgtype, p.steps)
         if split_kind(kind)[1] == "":     # a sequence: grow it to the index
             seq = list(getattr(owner, last))
-            seq.extend([0.0] * (p.index + 1 - len(seq)))
+            seq.extend([type(v)(0)] * (p.index + 1 - len(seq)))
             seq[p.index] = v
             setattr(owner, last, seq)
         else:
             getattr(owner, last)[p.index] = v
 
-    # -- fast raw-CDR path ------------------------------------------------------------------
+    # -- raw CDR: the fixed fast paths below, else the generic schema-driven codec ----------
+    # (spacecraft_fdi/bag/generic_cdr.py; this hook is the only place that chooses)
     def cdr_decoder(self, msgtype: str, schema: str | bytes | None
                     ) -> Callable[[bytes], Decoded | None] | None:
+        """A ``data -> (stamp_ns, values) | None`` for raw CDR giving what deserialising +
+        :meth:`decode` gives (``None`` for a buffer it does not take): the fixed fast decoder
+        where one applies, else the generic decoder driven by ``schema`` (the bag's ros2msg
+        schema record, or the installed definition online); ``None`` when neither applies
+        (another type, a header-less stream, a schema that does not parse or lacks a path)."""
+        fixed = self._fixed_cdr_decoder(msgtype, schema)
+        if fixed is not None:
+            return fixed
+        from spacecraft_fdi.bag import generic_cdr
+
+        return generic_cdr.codec_decoder(self.stream, msgtype, schema)
+
+    def cdr_encoder(self) -> Callable[[int, Sequence[float]], bytes] | None:
+        """A ``(stamp_ns, values) -> CDR bytes`` giving ``serialize(encode(...))`` up to
+        alignment padding (zeros here): the fixed fast encoder where one applies, else the
+        generic one driven by the installed definition; ``None`` when neither applies."""
+        fixed = self._fixed_cdr_encoder()
+        if fixed is not None:
+            return fixed
+        from spacecraft_fdi.bag import generic_cdr
+
+        return generic_cdr.codec_encoder(self.stream)
+
+    # -- fast raw-CDR path ------------------------------------------------------------------
+    def _fixed_cdr_decoder(self, msgtype: str, schema: str | bytes | None
+                           ) -> Callable[[bytes], Decoded | None] | None:
         """A fast ``data -> (stamp_ns, values) | None`` for raw CDR (module docstring), or
         ``None`` when none applies to this stream, type and schema."""
         from spacecraft_fdi.bag import cdr
@@ -247,7 +282,7 @@ class StreamCodec:
         return None
 
 
-    def cdr_encoder(self) -> Callable[[int, Sequence[float]], bytes] | None:
+    def _fixed_cdr_encoder(self) -> Callable[[int, Sequence[float]], bytes] | None:
         """A fast ``(stamp_ns, values) -> CDR bytes`` giving ``serialize(encode(...))`` up to
         alignment padding (zero here), for the layouts :mod:`spacecraft_fdi.bag.cdr` knows
         (Imu angular velocity with covariance constants, Vector3Stamped, JointState
