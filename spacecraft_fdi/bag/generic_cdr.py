@@ -52,7 +52,6 @@ from typing import Any
 from spacecraft_fdi.contract import StampSource, Stream
 from spacecraft_fdi.errors import MessageError
 from spacecraft_fdi.interface.fieldpath import FieldPath, parse_path
-from spacecraft_fdi.interface.msgtypes import has_header
 from spacecraft_fdi.interface.msgdef import (
     PRIMITIVE_SIZES,
     STRINGS,
@@ -61,6 +60,7 @@ from spacecraft_fdi.interface.msgdef import (
     installed_definitions,
     parse_schema,
 )
+from spacecraft_fdi.interface.msgtypes import has_header
 
 ENCAPSULATION = b"\x00\x01\x00\x00"
 _GIGA = 1_000_000_000
@@ -518,7 +518,7 @@ def _put_string(out: _Out, v: Any, bound: int, where: str) -> None:
     if not isinstance(v, str):
         raise MessageError(f"{where}: expected a string, got {type(v).__name__}")
     raw = v.encode("utf-8")
-    if bound and len(raw) > bound or b"\x00" in raw:
+    if (bound and len(raw) > bound) or b"\x00" in raw:
         raise MessageError(f"{where}: string of {len(raw)} bytes (bound {bound}) or with NUL")
     out.align(4)
     out.buf += _U32.pack(len(raw) + 1) + raw + b"\x00"
@@ -545,8 +545,8 @@ def _put_struct(out: _Out, defs: Mapping[str, MsgDef], msgtype: str, value: Mapp
             _put_one(out, defs, f, v, fw)
             continue
         items = list(v)
-        if f.array == "fixed" and len(items) != f.length or \
-                f.array == "bounded" and len(items) > f.length:
+        if (f.array == "fixed" and len(items) != f.length) or \
+                (f.array == "bounded" and len(items) > f.length):
             raise MessageError(f"{fw}: {len(items)} entries for a {f.type}"
                                f"[{'<=' if f.array == 'bounded' else ''}{f.length}]")
         if f.array != "fixed":
