@@ -18,18 +18,18 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from spacecraft_fdi.bag import read_bag, read_bag_raw  # noqa: E402
-from spacecraft_fdi.bag.convert import StreamCodec  # noqa: E402
-from spacecraft_fdi.bag.generic_cdr import encode_message  # noqa: E402
-from spacecraft_fdi.bag.modelbag import write_model_bag  # noqa: E402
-from spacecraft_fdi.bag.samples import read_bag_samples  # noqa: E402
-from spacecraft_fdi.bag.schema import ros2msg_schema  # noqa: E402
-from spacecraft_fdi.bag.writer import serialize  # noqa: E402
-from spacecraft_fdi.errors import InterfaceError  # noqa: E402
-from spacecraft_fdi.interface import load_interface  # noqa: E402
-from spacecraft_fdi.interface.msgdef import parse_schema  # noqa: E402
-from spacecraft_fdi.model import load_model  # noqa: E402
-from spacecraft_fdi.modelsim import run_model_scenario  # noqa: E402
+from spacecraft_fdi.bag import read_bag, read_bag_raw
+from spacecraft_fdi.bag.convert import StreamCodec
+from spacecraft_fdi.bag.generic_cdr import encode_message
+from spacecraft_fdi.bag.modelbag import write_model_bag
+from spacecraft_fdi.bag.samples import read_bag_samples
+from spacecraft_fdi.bag.schema import ros2msg_schema
+from spacecraft_fdi.bag.writer import serialize
+from spacecraft_fdi.errors import InterfaceError
+from spacecraft_fdi.interface import load_interface
+from spacecraft_fdi.interface.msgdef import parse_schema
+from spacecraft_fdi.model import load_model
+from spacecraft_fdi.modelsim import run_model_scenario
 
 DATA = Path(__file__).parent / "data" / "power"
 MODEL = DATA / "models" / "power.yaml"
@@ -77,7 +77,7 @@ def test_bad_battery_paths_are_one_line_errors(tmp_path, path, match):
 
 
 def test_simulated_bag_holds_battery_state_as_rclpy_reads_it(sim):
-    iface, result, out = sim
+    _iface, result, out = sim
     msgs = [m for m in read_bag(out, topics=["/eps/battery"])]
     assert len(msgs) == len(result.stamps_ns) == 60
     k = 45
