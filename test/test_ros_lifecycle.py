@@ -203,3 +203,16 @@ def test_failed_configure_stays_unconfigured(tmp_path, ros_env, manager):
     finally:
         kill_quietly(fdi)
     assert f"configure failed: fdi_node parameter 'model': no such file: {missing}" in fdi.text()
+
+
+def test_the_nav2_lifecycle_manager_example_disables_the_bond():
+    """The stated contract for nav2's lifecycle_manager (docs/ros.md): no bond, so
+    ``bond_timeout: 0.0``; fdi_node named as the node it manages."""
+    import yaml
+
+    from spacecraft_fdi.resources import config_path
+
+    doc = yaml.safe_load(config_path("nav2_lifecycle_manager.yaml").read_text(encoding="utf-8"))
+    (params,) = (v["ros__parameters"] for v in doc.values())
+    assert params["bond_timeout"] == 0.0 and params["node_names"] == ["fdi_node"]
+    assert params["autostart"] is True
