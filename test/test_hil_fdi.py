@@ -190,10 +190,20 @@ def test_sim_restart_stale_then_recovery(tmp_path, ros_env, listener):
         listener.spin_until(lambda: any(r["stamp"] >= 10.0 and not all_stale(r)
                                         for r in listener.isolation), 90,
                             "fdi_node outputs from the first simulator run")
-        sim.send(signal.SIGKILL)
-        sim.wait(20)
         gyro_diag = "fdi_node: streams/gyro"
         from diagnostic_msgs.msg import DiagnosticStatus
+
+        # diagnostic_updater's FrequencyStatus / TimeStampStatus keys (fdi/streamhealth.py)
+        listener.spin_until(lambda: any(
+            {v.key: v.value for v in st.values}.get("frequency_status") ==
+            "Desired frequency met" for st in listener.statuses(gyro_diag)), 60,
+            "the gyro stream's frequency status at its declared 10 Hz")
+        kv = {v.key: v.value for v in listener.statuses(gyro_diag)[-1].values}
+        assert kv["Target frequency (Hz)"] == "10.000000", kv
+        assert {"Events in window", "Actual frequency (Hz)", "timestamp_status",
+                "Latest timestamp delay:", "Late diagnostic update count:"} <= set(kv), kv
+        sim.send(signal.SIGKILL)
+        sim.wait(20)
 
         listener.spin_until(lambda: any(s.level == DiagnosticStatus.STALE
                                         for s in listener.statuses(gyro_diag)), 30,

@@ -220,6 +220,8 @@ class FdiNode(LifecycleNode):
         self.config: Any = None
         self.core: Any = None
         self.builder: OutputBuilder | None = None
+        self._health: dict[str, Any] = {}     # stream -> StreamHealth (configured)
+        self._stamped: set[str] = set()
         self.log: Any = None
         self.log_error: str | None = None
         self.error: str | None = None
@@ -306,6 +308,7 @@ class FdiNode(LifecycleNode):
                                      diagnostics_period_s=self.values["diagnostics_period_s"],
                                      prefix=self.prefix)
         self.builder.stream_counters = self._stream_gaps
+        self._start_health()
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         for key, topic in self.topics.items():
             qos = reliable
@@ -419,6 +422,7 @@ class FdiNode(LifecycleNode):
                                      diagnostics_period_s=self.values["diagnostics_period_s"],
                                      prefix=self.prefix)
         self.builder.stream_counters = self._stream_gaps
+        self._start_health()
         self._newest_stamp = None
         self._all_stale = False
         self._last_stats = {}
@@ -426,6 +430,23 @@ class FdiNode(LifecycleNode):
     def _stream_gaps(self) -> Mapping[str, Mapping[str, Any]]:
         core = self.core
         return core.stream_gaps if core is not None else {}
+
+    def _start_health(self) -> None:
+        """Per-stream frequency and timestamp status (fdi/streamhealth.py), on the node clock;
+        reported in each ``streams/<stream>`` status of ``/diagnostics``."""
+        from spacecraft_fdi.contract import StampSource
+        from spacecraft_fdi.fdi.streamhealth import StreamHealth
+
+        assert self.core is not None and self.builder is not None
+        now = self._now_ns()
+        streams = self.core.interface.streams
+        self._health = {s.name: StreamHealth(rate_hz=s.rate_hz, start_ns=now) for s in streams}
+        self._stamped = {s.name for s in streams if s.stamp == StampSource.HEADER}
+        self.builder.stream_health = self._health_report
+
+    def _health_report(self) -> Mapping[str, Mapping[str, str]]:
+        now = self._now_ns()
+        return {name: h.report(now_ns=now) for name, h in self._health.items()}
 
     # -- logging -------------------------------------------------------------------------------
     def _open_log(self) -> Any:
@@ -548,6 +569,10 @@ class FdiNode(LifecycleNode):
                                                  topic=topic, receipt_ns=arrival_ns)
             ns, values = got
             stamp_s = ns * 1e-9
+            health = self._health.get(stream)
+            if health is not None:
+                health.tick(arrival_ns=arrival_ns,
+                            stamp_ns=ns if stream in self._stamped else None)
         except (FdiError, ValueError, TypeError, IndexError, KeyError) as exc:
             self.counters["conversion_errors"] += 1
             self.get_logger().warning(

@@ -190,6 +190,9 @@ class OutputBuilder:
         self.stream_counters: Callable[[], Mapping[str, Mapping[str, Any]]] | None = None
         """Per-stream counters shown in ``streams/<stream>`` (the node sets it to the
         core's sample-gap counters, ``FdiCore.stream_gaps``)."""
+        self.stream_health: Callable[[], Mapping[str, Mapping[str, str]]] | None = None
+        """Per-stream frequency and timestamp status keys (``fdi/streamhealth.py``), called
+        once per ``/diagnostics`` message (each call moves their window)."""
 
     # -- arrays --------------------------------------------------------------------------------
     def _layout(self, array: Any) -> Any:
@@ -288,10 +291,12 @@ class OutputBuilder:
                         KeyValue(key="threshold", value=_num(thr)),
                         KeyValue(key="faults", value=",".join(self.signature[rid]))]))
         counters = self.stream_counters() if self.stream_counters is not None else {}
+        health = self.stream_health() if self.stream_health is not None else {}
         for stream in self.interface.stream_names:
             status = iso["streams"].get(stream, "OK")
             kv = [KeyValue(key="status", value=status)]
             kv += [KeyValue(key=k, value=_num(v)) for k, v in counters.get(stream, {}).items()]
+            kv += [KeyValue(key=k, value=v) for k, v in health.get(stream, {}).items()]
             statuses.append(DiagnosticStatus(
                 level=level_of(status), name=f"{self.prefix}: streams/{stream}", message=status,
                 hardware_id=self.stream_hardware_ids.get(stream, ""), values=kv))
