@@ -276,6 +276,10 @@ def test_log_is_finalized_on_signal(tmp_path, ros_env, feeder, sig):
         assert node.stop(sig) == 0, node.text()[-3000:]
     finally:
         kill_quietly(node)
+    # a clean shutdown message: the log's fate is said while the context is still valid
+    # (fdi_node handles the signals itself), never "Failed to publish log message to rosout"
+    assert "finalised" in node.text() and "Failed to publish" not in node.text(), \
+        node.text()[-2000:]
 
     summary = _summary(log)             # mcap: summary + statistics present
     assert summary is not None and summary.statistics.message_count > 0

@@ -58,7 +58,9 @@ from __future__ import annotations
 
 import functools
 import os
+import signal
 import sys
+import threading
 import time
 import traceback
 from collections.abc import Callable, Mapping, Sequence
@@ -72,6 +74,7 @@ from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedE
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 try:
@@ -759,16 +762,36 @@ def main(args: Sequence[str] | None = None) -> int:
     except FdiError as exc:
         print(f"fdi_node: error: {exc}", file=sys.stderr, flush=True)
         return 2
-    rclpy.init(args=list(args) if args is not None else None)
+    # SIGINT/SIGTERM are ours, not rclpy's: rclpy's handlers shut the context down at once, so
+    # the line saying what became of the MCAP log could no longer reach /rosout ("Failed to
+    # publish log message to rosout: publisher's context is invalid"). Ours raise
+    # KeyboardInterrupt until the node spins (a signal during the residual generation stops
+    # it), then only ask the spin loop to end; the log is finalised and said with the context
+    # still valid, and the context is shut down last.
+    rclpy.init(args=list(args) if args is not None else None,
+               signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    spinning = threading.Event()
+
+    def on_signal(signum: int, _frame: Any) -> None:
+        stop.set()
+        if not spinning.is_set():
+            raise KeyboardInterrupt
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         executor = make_executor()
         node = FdiNode()
     except FdiError as exc:
         print(f"fdi_node: error: {exc}", file=sys.stderr, flush=True)
         rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
         return 0
     rc = 0
     try:
@@ -781,10 +804,11 @@ def main(args: Sequence[str] | None = None) -> int:
                           file=sys.stderr, flush=True)
                     rc = 2
                     break
-        if rc == 0:
+        if rc == 0 and not stop.is_set():
             executor.add_node(node)
-            while not node.finalized.done() and node.context.ok():
-                executor.spin_once(timeout_sec=0.5)
+            spinning.set()
+            while not node.finalized.done() and node.context.ok() and not stop.is_set():
+                executor.spin_once(timeout_sec=0.2)
             # finalized by a change_state request: let its response and transition event out
             deadline = time.monotonic() + 0.3
             while node.context.ok() and time.monotonic() < deadline:
@@ -795,9 +819,14 @@ def main(args: Sequence[str] | None = None) -> int:
         if node.context.ok():
             raise
     finally:
-        node.close()        # logs what became of the MCAP log
-        node.destroy_node()
-        rclpy.try_shutdown()
+        spinning.clear()
+        try:
+            node.close()        # logs what became of the MCAP log (also on /rosout)
+            node.destroy_node()
+        finally:
+            rclpy.try_shutdown()
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
     return rc
 
 
