@@ -473,3 +473,8 @@ def make_output(**values: Any) -> FdiOutput:
 __all__ = ["Channel", "Component", "ComponentState", "FdiConfig", "FdiOutput", "Interface",
            "ResidualState", "StampSource", "Stream", "StreamState"]
 
+
+MAX_SEED = 2**63 - 1
+"""Largest noise or solver seed (scenario files, ``--seed``): an int64, what a results table's
+integer column holds; numpy's ``SeedSequence`` takes any integer >= 0, so larger values would
+run and then fail where the seed is stored."""

@@ -80,5 +80,5 @@ def test_replay_options_default_to_the_core_config():
 def test_a_bad_tie_break_budget_is_one_line_error(capsys):
     assert main(["select", "--no-write", "--tie-break", "0"]) == 2
     err = capsys.readouterr().err
-    assert "tie_break_s must be > 0 (or None), got 0.0" in err
+    assert "--tie-break must be > 0 (a number in (0, 1e+06], s), got 0" in err
     assert "Traceback" not in err

@@ -11,8 +11,10 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import re
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 from spacecraft_fdi.cli._io import check_finite_options
 from spacecraft_fdi.errors import FdiError
@@ -33,9 +35,22 @@ SUBCOMMANDS: tuple[str, ...] = (
 """Subcommand modules, in the order ``--help`` lists them."""
 
 
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one line, ``spacecraft-fdi CMD: error: ...``, exit 2
+    (argparse's own first prints the usage); a range refused by a ``type=`` function of
+    :mod:`spacecraft_fdi.cli._types` reads ``--on must be an integer in [1, 100000] ...``."""
+
+    def error(self, message: str) -> NoReturn:
+        m = re.fullmatch(r"argument ([^:]+): (must .*)", message, flags=re.DOTALL)
+        if m is not None:
+            message = f"{m.group(1).split('/')[-1]} {m.group(2)}"
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n"
+                  if m is None else f"{self.prog}: error: {message}\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Return the argument parser with every available subcommand registered."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="spacecraft-fdi",
         description="Fault detection and isolation for a deep-space spacecraft: analyse a model, "
         "select ARRs, simulate faults, replay recorded MCAP bags, write a report.",
@@ -57,7 +72,12 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the process exit code (2 for bad input)."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:   # --help and --version: 0, raised as argparse does
+        if exc.code == 2:
+            return 2            # bad option: one line on stderr (_Parser.error)
+        raise
     if not getattr(args, "func", None):
         parser.print_help()
         return 0

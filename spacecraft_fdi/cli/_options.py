@@ -2,7 +2,9 @@
 """Command-line options shared by ``replay`` and ``calibrate`` (FdiConfig from arguments).
 
 Defaults are not repeated here: an option left out keeps :class:`FdiConfig`'s default, the
-same one fdi_node's parameters start from.
+same one fdi_node's parameters start from. Nor are the ranges: an option that is also an
+fdi_node parameter takes the node's declared range (:func:`~spacecraft_fdi.cli._types.
+node_range`), so replay and the node accept the same values.
 """
 
 from __future__ import annotations
@@ -11,6 +13,15 @@ import argparse
 from dataclasses import fields
 from pathlib import Path
 from typing import Any
+
+from spacecraft_fdi.cli._types import float_in, node_range
+
+MAX_CUTOFF_HZ = 1000.0
+"""Largest ``--cutoff``, Hz (the highest evaluation rate fdi_node accepts; a cutoff at or above
+half the rate is refused by the filter design, naming the rate)."""
+
+MAX_LEAK_S = 1.0e9
+"""Largest ``--leak`` time constant, s (about 32 years: beyond it the leak is no leak)."""
 
 
 def _default(name: str) -> Any:
@@ -31,31 +42,34 @@ def add_core_options(p: argparse.ArgumentParser, *, thresholds: bool = True) -> 
     p.add_argument("--interface", default=None, metavar="FILE",
                    help="interface file: streams, topics, message fields, components "
                    "(default: interfaces/NAME.yaml beside the model's models/NAME.yaml)")
-    p.add_argument("--rate", type=float, default=None, metavar="HZ",
+    p.add_argument("--rate", type=node_range("eval_rate_hz"), default=None, metavar="HZ",
                    help=f"evaluation rate (default {_default('eval_rate_hz'):g} Hz)")
-    p.add_argument("--max-staleness", type=float, default=None, metavar="S",
+    p.add_argument("--max-staleness", type=node_range("max_staleness_s"), default=None, metavar="S",
                    help="a stream older than this at a tick is STALE "
                    f"(default {_default('max_staleness_s'):g} s)")
-    p.add_argument("--cutoff", type=float, default=None, metavar="HZ",
+    p.add_argument("--cutoff", type=float_in(0.0, MAX_CUTOFF_HZ, low_open=True, unit="Hz"),
+                   default=None, metavar="HZ",
                    help="state-variable filter cutoff (default: the thresholds file's, 0.1 Hz)")
-    p.add_argument("--leak", type=float, default=None, metavar="S",
+    p.add_argument("--leak", type=float_in(0.0, MAX_LEAK_S, low_open=True, unit="s"),
+                   default=None, metavar="S",
                    help="leaky-integrator time constant (default: thresholds file's, 1000 s)")
     p.add_argument("--limits", default=None, metavar="FILE",
                    help="limits file overriding the interface's plausibility ranges and "
                    "monitor settings (default: none)")
-    p.add_argument("--max-time-jump", type=float, default=None, metavar="S",
+    p.add_argument("--max-time-jump", type=node_range("max_time_jump_s"), default=None, metavar="S",
                    help="stamp jump that is quarantined or starts a new segment "
                    f"(default {_default('max_time_jump_s'):g} s)")
-    p.add_argument("--max-cardinality", type=int, default=None, metavar="N",
+    p.add_argument("--max-cardinality",
+                   type=node_range("max_diagnosis_cardinality"), default=None, metavar="N",
                    help="largest multiple-fault diagnosis "
                    f"(default {_default('max_diagnosis_cardinality')})")
     if thresholds:
         p.add_argument("--thresholds", default=None, metavar="FILE",
                        help="thresholds file (default: config/thresholds.yaml)")
-        p.add_argument("--on", type=int, default=None, metavar="N",
+        p.add_argument("--on", type=node_range("persistence_on"), default=None, metavar="N",
                        help="consecutive exceedances that set FAULT "
                        f"(default {_default('persistence_on')})")
-        p.add_argument("--off", type=int, default=None, metavar="M",
+        p.add_argument("--off", type=node_range("persistence_off"), default=None, metavar="M",
                        help="consecutive in-bounds ticks that clear FAULT "
                        f"(default {_default('persistence_off')})")
         p.add_argument("--latch", action="store_true", default=None,

@@ -14,7 +14,7 @@ import sys
 from collections.abc import Mapping, Sequence
 from typing import Any, TextIO
 
-from spacecraft_fdi.cli._io import write_json
+from spacecraft_fdi.cli._io import check_output, write_json
 
 MODES = ("paper", "complete", "structural")
 CAUSALITIES = ("der", "int", "mixed")
@@ -47,6 +47,7 @@ def run(args: argparse.Namespace) -> int:
     from spacecraft_fdi.analysis import analyze
     from spacecraft_fdi.model import load_model
 
+    check_output(args.json, "--json")
     model = load_model(args.model)
     from spacecraft_fdi.errors import ConfigError
 

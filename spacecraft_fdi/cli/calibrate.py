@@ -6,7 +6,10 @@ from __future__ import annotations
 import argparse
 import sys
 
+from spacecraft_fdi.cli._io import check_output
 from spacecraft_fdi.cli._options import add_core_options, config_from_args
+from spacecraft_fdi.cli._types import MAX_SEED, float_in
+from spacecraft_fdi.cli.simulate import MAX_DURATION_S
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -28,19 +31,25 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    "scenario file or a name in scenarios/NAME/ beside the model)")
     p.add_argument("--seeds", default="101,102,103,104,105", metavar="N,N,...",
                    help="seeds for --simulate (default 101..105)")
-    p.add_argument("--duration", type=float, default=None, metavar="S",
+    p.add_argument("--duration", type=float_in(0.0, MAX_DURATION_S, low_open=True, unit="s"),
+                   default=None, metavar="S",
                    help="duration for --simulate (default: the scenario's)")
-    p.add_argument("--margin", type=float, default=1.5, help="multiplier on max |r| (1.5)")
-    p.add_argument("--k-sigma", type=float, default=6.0,
+    p.add_argument("--margin", type=float_in(1.0, 1000.0), default=1.5,
+                   help="multiplier on max |r| (1.5)")
+    p.add_argument("--k-sigma", type=float_in(0.0, 1000.0, low_open=True), default=6.0,
                    help="floor in robust standard deviations (6)")
-    p.add_argument("--mtbfa-h", type=float, default=10_000.0, metavar="H",
+    p.add_argument("--mtbfa-h", type=float_in(0.0, 1.0e9, low_open=True, unit="h"),
+                   default=10_000.0, metavar="H",
                    help="sequential tests: target mean time between false alarms per residual "
                    "and test, hours of message time (10000)")
-    p.add_argument("--delta", type=float, default=1.0, metavar="SIGMAS",
+    p.add_argument("--delta", type=float_in(0.0, 1000.0, low_open=True, unit="sigmas"),
+                   default=1.0, metavar="SIGMAS",
                    help="sequential tests: minimum change of interest in block sigmas (1)")
-    p.add_argument("--block-s", type=float, default=10.0, metavar="S",
+    p.add_argument("--block-s", type=float_in(0.0, 1.0e6, low_open=True, unit="s"), default=10.0,
+                   metavar="S",
                    help="sequential tests: block length (10 s)")
-    p.add_argument("--window-s", type=float, default=300.0, metavar="S",
+    p.add_argument("--window-s", type=float_in(0.0, 1.0e7, low_open=True, unit="s"), default=300.0,
+                   metavar="S",
                    help="long-horizon window (300 s)")
     p.add_argument("--no-sequential", action="store_true",
                    help="calibrate the threshold test only")
@@ -61,6 +70,9 @@ def run(args: argparse.Namespace) -> int:
 
     if not args.bags and not args.simulate:
         raise ConfigError("calibrate: give nominal bags and/or --simulate SCENARIO")
+    # the packaged thresholds files are written by their own paths (docs/detection.md), never
+    # through another name of them
+    check_output(args.out, "--out", packaged_ok=True)
     config = config_from_args(args, thresholds=False)
     recordings: list[object] = list(args.bags)
     if args.simulate:
@@ -69,6 +81,10 @@ def run(args: argparse.Namespace) -> int:
         except ValueError:
             raise ConfigError(f"calibrate: --seeds must be integers separated by commas, got "
                               f"{args.seeds!r}") from None
+        bad = [s for s in seeds if not 0 <= s <= MAX_SEED]
+        if bad:
+            raise ConfigError(f"calibrate: --seeds must be integers in [0, {MAX_SEED}] (2**63 - "
+                              f"1), got {bad[0]}")
         recordings += [("sim", args.simulate, seed, args.duration) for seed in seeds]
     from spacecraft_fdi.cli.replay import read_checked
     from spacecraft_fdi.detection.sequential import SequentialSettings

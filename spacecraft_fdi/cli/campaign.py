@@ -12,6 +12,9 @@ from __future__ import annotations
 import argparse
 import sys
 
+from spacecraft_fdi.cli._io import check_output_dir
+from spacecraft_fdi.cli._types import MAX_WORKERS, int_in
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``campaign`` subcommand."""
@@ -27,7 +30,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("campaign", metavar="FILE.yaml",
                    help="campaign file, or a packaged name (smoke, standard)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
-    p.add_argument("--workers", type=int, default=None, metavar="N",
+    p.add_argument("--workers", type=int_in(0, MAX_WORKERS, unit="processes"), default=None,
+                   metavar="N",
                    help="local worker processes (default: the number of cores; 0 = serial, "
                    "in this process)")
     p.add_argument("--serial", action="store_true", help="same as --workers 0")
@@ -36,7 +40,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    "starting a LocalCluster")
     p.add_argument("--resume", action="store_true",
                    help="continue a campaign in DIR: skip the runs already recorded")
-    p.add_argument("--max-runs", type=int, default=None, metavar="K",
+    p.add_argument("--max-runs", type=int_in(0, 10**9, unit="runs"), default=None, metavar="K",
                    help="execute at most K pending runs, then write the (partial) tables")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-figures", action="store_true", help="skip figures/*.png")
@@ -50,6 +54,7 @@ def run(args: argparse.Namespace) -> int:
     from spacecraft_fdi.campaign.spec import describe, load_campaign
     from spacecraft_fdi.errors import CampaignError
 
+    check_output_dir(args.out, "--out")
     campaign = load_campaign(args.campaign)
     print(describe(campaign))
     if args.dry_run:

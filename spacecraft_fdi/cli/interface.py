@@ -14,7 +14,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from spacecraft_fdi.cli._io import write_json
+from spacecraft_fdi.cli._io import check_output, write_json
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -44,6 +44,8 @@ def run(args: argparse.Namespace) -> int:
     from spacecraft_fdi.model import load_model
     from spacecraft_fdi.resources import packaged_model_path
 
+    check_output(args.json, "--json")
+    check_output(args.params_file, "--params-file")
     model_path = Path(args.model) if args.model else packaged_model_path()
     model = load_model(model_path)
     path = Path(args.interface) if args.interface else interface_path_for(model_path)

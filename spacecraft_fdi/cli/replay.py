@@ -8,7 +8,7 @@ import sys
 import time
 from typing import TYPE_CHECKING, Any
 
-from spacecraft_fdi.cli._io import write_json
+from spacecraft_fdi.cli._io import check_output, write_json
 from spacecraft_fdi.cli._options import add_core_options, config_from_args
 
 if TYPE_CHECKING:
@@ -87,6 +87,8 @@ def run(args: argparse.Namespace) -> int:
     """Replay and print the summary."""
     from spacecraft_fdi.fdi.replay import replay_samples
 
+    check_output(args.json, "--json")
+    check_output(args.out, "--out")
     config = config_from_args(args)
     bag = args.bag[0] if len(args.bag) == 1 else args.bag
     t0 = time.perf_counter()

@@ -13,6 +13,10 @@ import sys
 import time
 from typing import Any
 
+from spacecraft_fdi.cli._io import check_output_dir
+from spacecraft_fdi.cli._types import MAX_WORKERS, float_in, int_in, seed
+from spacecraft_fdi.cli.simulate import MAX_DURATION_S
+
 
 def register(subparsers: Any) -> None:
     """Add the ``report`` subcommand."""
@@ -32,13 +36,15 @@ def register(subparsers: Any) -> None:
     p.add_argument("--cases", metavar="LIST", default=None,
                    help="comma-separated scenarios to simulate and replay (packaged names or "
                    "files; default: every packaged case*; 'none' for no case)")
-    p.add_argument("--duration", metavar="S", type=float, default=None,
+    p.add_argument("--duration", metavar="S",
+                   type=float_in(0.0, MAX_DURATION_S, low_open=True, unit="s"), default=None,
                    help="override every scenario's duration (s)")
-    p.add_argument("--seed", metavar="N", type=int, default=None,
+    p.add_argument("--seed", metavar="N", type=seed, default=None,
                    help="override every scenario's seed")
     p.add_argument("--no-full-graph", action="store_true",
                    help="draw only the default level's digraph, not level full's too")
-    p.add_argument("--workers", metavar="N", type=int, default=None,
+    p.add_argument("--workers", metavar="N", type=int_in(1, MAX_WORKERS, unit="processes"),
+                   default=None,
                    help="processes for the fault cases (default: 2; 1 = in this process)")
     p.add_argument("--campaign", metavar="DIR", default=None,
                    help="add the Monte Carlo campaign written by 'spacecraft-fdi campaign "
@@ -55,6 +61,7 @@ def run(args: argparse.Namespace) -> int:
     from spacecraft_fdi.errors import ReportError
     from spacecraft_fdi.report import build_report
 
+    check_output_dir(args.out, "--out")
     cases = None
     if args.cases is not None:
         cases = [] if args.cases.strip().lower() in ("", "none") else \

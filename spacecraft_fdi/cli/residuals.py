@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from spacecraft_fdi.cli._io import write_json
+from spacecraft_fdi.cli._io import check_output, write_json
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -63,6 +63,7 @@ def _cache(args: argparse.Namespace) -> int:
 
 def run(args: argparse.Namespace) -> int:
     """Generate and print (or the cache options)."""
+    check_output(args.json, "--json")
     if args.cache_info or args.clear_cache:
         return _cache(args)
     import sympy as sp

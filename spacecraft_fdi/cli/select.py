@@ -27,7 +27,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from spacecraft_fdi.cli._io import write_json
+from spacecraft_fdi.cli._io import check_output, write_json
+from spacecraft_fdi.cli._types import float_in, seed
 
 MODES = ("paper", "complete", "structural")
 CAUSALITIES = ("der", "int", "mixed")
@@ -58,10 +59,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    "pairwise Theorem 2 only, or strong: every pair the full set isolates "
                    "robustly (a quiet residual strongly sensitive to the other fault; what the "
                    "packaged online selection uses)")
-    p.add_argument("--seed", type=int, default=0, help="BPSO seed (default 0)")
-    p.add_argument("--time-limit", type=float, default=10.0, metavar="S",
+    p.add_argument("--seed", type=seed, default=0, help="BPSO seed (default 0)")
+    p.add_argument("--time-limit", type=float_in(0.0, 1.0e6, low_open=True, unit="s"),
+                   default=10.0, metavar="S",
                    help="solver time limit in s (default 10)")
-    p.add_argument("--tie-break", type=float, default=None, metavar="S",
+    p.add_argument("--tie-break", type=float_in(0.0, 1.0e6, low_open=True, unit="s"), default=None,
+                   metavar="S",
                    help="ilp: s the lowest-rank choice among the fewest-ARR selections may "
                    "take, within --time-limit (default: what the count took, at least 0.5 s; "
                    "when it stops on time the choice may differ from machine to machine)")
@@ -102,12 +105,13 @@ def run(args: argparse.Namespace) -> int:
     model_default = (default_selection_path() if args.model is None else
                      Path(FdiConfig.for_model(Path(args.model)).selection))
     target = model_default if args.install_default else Path(args.out or DEFAULT_OUT)
-    packaged = default_selection_path().parent.resolve()
-    if not args.no_write and not args.install_default and \
-            target.resolve().is_relative_to(packaged):
-        raise ConfigError(f"{target}: is in the package's config directory {packaged}; "
-                          "give --install-default to replace the model's default selection "
-                          f"({model_default}), or --out elsewhere")
+    if not args.no_write:
+        check_output(target, "--install-default" if args.install_default else "--out",
+                     packaged_ok=args.install_default,
+                     config_dir=default_selection_path().parent,
+                     hint="give --install-default to replace the model's default selection "
+                     f"({model_default}), or --out elsewhere")
+    check_output(args.json, "--json")
     result = analyze(model, mode=args.mode, level=args.level,
                      causality=args.causality or "mixed")
     sel = select_arrs(result.arrs, result.faults, solver=args.solver, criterion=args.criterion,

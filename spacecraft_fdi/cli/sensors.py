@@ -13,7 +13,8 @@ import argparse
 import sys
 from typing import Any, TextIO
 
-from spacecraft_fdi.cli._io import write_json
+from spacecraft_fdi.cli._io import check_output, write_json
+from spacecraft_fdi.cli._types import int_in
 
 CAUSALITIES = ("der", "int", "mixed")
 
@@ -39,7 +40,7 @@ def register(subparsers: Any) -> None:
                    "detectability)")
     p.add_argument("--candidates", metavar="X,Y,...", default=None,
                    help="comma-separated unknowns that may be measured (default: all)")
-    p.add_argument("--max-size", type=int, metavar="N", default=None,
+    p.add_argument("--max-size", type=int_in(0, 1000, unit="sensors"), metavar="N", default=None,
                    help="largest set size to try (default: no bound)")
     p.add_argument("--json", metavar="FILE", default=None,
                    help="write the result as JSON to FILE ('-' for stdout, no table)")
@@ -51,6 +52,7 @@ def run(args: argparse.Namespace) -> int:
     from spacecraft_fdi.model import load_model
     from spacecraft_fdi.sensors import place_sensors
 
+    check_output(args.json, "--json")
     model = load_model(args.model).restrict(args.level)
     candidates = None
     if args.candidates:

@@ -14,10 +14,20 @@ import argparse
 import sys
 import time
 
+from spacecraft_fdi.cli._io import check_output
+from spacecraft_fdi.cli._types import float_in, int_in, seed
+
 MAX_DURATION_S = 1.0e6
 """Default ``--max-duration``, s (about 11.6 days): at the packaged rates 3.3 GB of zstd MCAP
 (12 GB uncompressed) in about 16 min, measured from 1000 s runs; a 1e9 s typo is refused before
 the file is opened, a longer run needs ``--max-duration`` raised on purpose."""
+
+MAX_MESSAGES = 100_000_000
+"""Default ``--max-messages``: most messages one ``simulate`` writes (rates x duration, summed
+over the topics, checked before the simulation starts and the file is opened). The packaged
+rates (71 messages/s) reach it after 1.4e6 s, beyond the default ``--max-duration``; at the
+10 kHz ``rates:`` a configuration allows (70 000 messages/s) after 24 min instead of days at
+3.6 MB/s. About 170 bytes per message uncompressed (the probe's topics): 17 GB."""
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -41,17 +51,24 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--interface", default=None, metavar="FILE",
                    help="with --model: interface file (topics, types, fields; default the one "
                    "beside the model: .../interfaces/<model file name>)")
-    p.add_argument("--duration", type=float, default=None, metavar="S",
+    p.add_argument("--duration", type=float_in(0.0, 1.0e12, low_open=True, unit="s"), default=None,
+                   metavar="S",
                    help="simulated time in s (default: the scenario's)")
-    p.add_argument("--seed", type=int, default=None, metavar="N",
+    p.add_argument("--seed", type=seed, default=None, metavar="N",
                    help="noise seed (default: the scenario's)")
     p.add_argument("--config", default=None, metavar="FILE",
                    help="simulator configuration (default: packaged config/sim.yaml)")
     p.add_argument("--no-truth", action="store_true", help="omit the /truth/* topics")
     p.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd")
-    p.add_argument("--max-duration", type=float, default=MAX_DURATION_S, metavar="S",
+    p.add_argument("--max-duration", type=float_in(0.0, 1.0e12, low_open=True, unit="s"),
+                   default=MAX_DURATION_S, metavar="S",
                    help="refuse to simulate longer than this, s (default "
                    f"{MAX_DURATION_S:g} s, about 11.6 days: a bound on the output size)")
+    p.add_argument("--max-messages", type=int_in(1, 10**15, unit="messages"),
+                   default=MAX_MESSAGES, metavar="N",
+                   help="refuse a run that would write more messages than this (rates x "
+                   f"duration over every topic; default {MAX_MESSAGES:.0e}: a bound on the "
+                   "output size at any rate)")
     p.add_argument("--out", required=True, metavar="FILE.mcap", help="output MCAP file")
     p.set_defaults(func=run)
 
@@ -102,6 +119,9 @@ def run(args: argparse.Namespace) -> int:
                             f"({args.max_duration:g} s); raise --max-duration to run it")
     sim = Simulator(config, scenario, seed=args.seed, duration=args.duration,
                     truth=not args.no_truth)
+    _check_messages(args, sim.message_counts(), duration,
+                    f"the rates of {config.path or 'the configuration'}")
+    check_output(args.out, "--out")
     t0 = time.monotonic()
     try:
         counts = write_sim_bag(args.out, sim, compression=args.compression,
@@ -142,6 +162,15 @@ def _run_model(args: argparse.Namespace) -> int:
             f"{scenario.source}: field 'duration'"
         raise ScenarioError(f"{what} ({duration:g} s) exceeds --max-duration "
                             f"({args.max_duration:g} s); raise --max-duration to run it")
+    samples = max(1, round(duration * scenario.rate_hz))
+    topics = [s.topic for s in interface.streams]
+    if not args.no_truth:
+        from spacecraft_fdi.bag.modelbag import TRUTH_FAULTS_TOPIC, TRUTH_STATES_TOPIC
+
+        topics += [TRUTH_FAULTS_TOPIC, TRUTH_STATES_TOPIC]
+    _check_messages(args, dict.fromkeys(topics, samples), duration,
+                    f"{scenario.source}: field 'rate_hz' ({scenario.rate_hz:g} Hz)")
+    check_output(args.out, "--out")
     t0 = time.monotonic()
     system = compile_model(model.restrict(scenario.level))
     result = simulate(system, scenario, seed=args.seed, duration=args.duration)
@@ -156,3 +185,17 @@ def _run_model(args: argparse.Namespace) -> int:
           f"({len(result.stamps_ns) / scenario.rate_hz:g} s) in {wall:.2f} s, "
           f"{sum(counts.values())} messages on {len(counts)} topics")
     return 0
+
+
+def _check_messages(args: argparse.Namespace, counts: dict[str, int], duration: float,
+                    rates: str) -> None:
+    """Refuse a run whose message count (``counts``: topic or stream -> messages) exceeds
+    ``--max-messages``, naming the count, the duration and where the rates come from."""
+    from spacecraft_fdi.errors import ScenarioError
+
+    total = sum(counts.values())
+    if total > args.max_messages:
+        raise ScenarioError(f"{duration:g} s at {rates} would write {total} messages on "
+                            f"{len(counts)} topics, more than --max-messages "
+                            f"({args.max_messages}); shorten the run, lower the rates or raise "
+                            "--max-messages")

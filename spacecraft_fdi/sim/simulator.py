@@ -172,6 +172,21 @@ class Simulator:
                                 f"> 0 s, got {self.duration:g}")
         self.truth = truth
 
+    def stream_rates(self) -> dict[str, float]:
+        """Sample rate of every stream :meth:`events` yields (the truth streams with
+        ``truth``), Hz."""
+        rates = self.config.rates
+        streams = [*SENSOR_STREAMS, *(TRUTH_STREAMS if self.truth else ())]
+        return {s: rates["control"] if s == "torque_cmd" else rates["truth_faults"]
+                if s == "truth_faults" else rates["truth"] if s.startswith("truth_")
+                else rates[s] for s in streams}
+
+    def message_counts(self) -> dict[str, int]:
+        """How many samples :meth:`events` will yield per stream (before running it): stamps
+        ``k * period`` below the duration. ``simulate --max-messages`` checks their sum."""
+        end_ns = round(self.duration * 1e9)
+        return {s: -(-end_ns // round(1e9 / r)) for s, r in self.stream_rates().items()}
+
     # -- plant -------------------------------------------------------------------------------
     def _propagate(self, x: list[float], tau: tuple[float, float, float], dt: float) -> list[float]:
         p = self._p
@@ -266,10 +281,8 @@ class Simulator:
         dev = [0.0] * len(COMPONENTS)
 
         rates = cfg.rates
-        streams = [*SENSOR_STREAMS, *(TRUTH_STREAMS if self.truth else ())]
-        rate_of = {s: rates["control"] if s == "torque_cmd" else rates["truth_faults"]
-                   if s == "truth_faults" else rates["truth"] if s.startswith("truth_")
-                   else rates[s] for s in streams}
+        rate_of = self.stream_rates()
+        streams = list(rate_of)
         period = {s: round(1e9 / rate_of[s]) for s in streams}
         count = {s: 0 for s in streams}
         next_ns = {s: 0 for s in streams}
