@@ -286,7 +286,10 @@ def test_monitor_engine_errors():
 
 
 def test_settings_beyond_the_native_rings_run_in_python():
-    s = ChannelSettings("g1", frozen_samples=2**41)      # valid, if absurd
+    # files cannot give such a window (MAX_WINDOW_SAMPLES): set past the check, the engine
+    # choice still guards the native rings
+    s = ChannelSettings("g1")
+    object.__setattr__(s, "frozen_samples", 2**41)
     assert ChannelMonitor(s).engine == "python"
     if native_available():
         with pytest.raises(ConfigError, match="channel 'g1': the native monitor cannot take"):

@@ -86,5 +86,16 @@ def load_limits(path: str | Path) -> Limits:
     mon = data.get("monitors") or {}
     if not isinstance(mon, Mapping) or not all(isinstance(v, Mapping) for v in mon.values()):
         raise ConfigError(f"{file}: 'monitors' must map signal names to settings mappings")
+    from spacecraft_fdi.detection.monitors import ChannelSettings
+
+    for sig, settings in mon.items():   # checked at load: types, ranges, window bounds
+        try:
+            ChannelSettings(str(sig), **{str(k): v for k, v in settings.items()})
+        except ConfigError as exc:
+            raise ConfigError(f"{file}: monitors.{sig}: {str(exc).split(': ', 1)[-1]}") \
+                from None
+        except TypeError:
+            raise ConfigError(f"{file}: monitors.{sig}: unknown setting(s) "
+                              f"{sorted(map(str, settings))}") from None
     return Limits(plausibility=ranges, monitors={str(k): dict(v) for k, v in mon.items()},
                   path=file)

@@ -127,6 +127,13 @@ NOISE_CLIP_MAX = 1000.0
 """Largest ``noise_clip``: a bounded term keeps the running sum's round-off negligible (an
 unbounded outlier of 1e9 sigma would leave ~1e-16 x its square behind in the sum)."""
 
+MAX_WINDOW_SAMPLES = 100_000
+"""Largest ``frozen_samples``, ``noise_window``, ``flat_samples`` and ``repeat`` (samples; an
+interface, limits or thresholds file giving more is refused at load). The noise test's bounds
+come from an ``N x N`` sparse covariance: 140 MB and 1.7 s at this bound, 410 MB at 1e6, 10 GB
+and a MemoryError at 1e8 (a red-team interface file). 100 000 samples is 10 s at 10 kHz,
+100 s at 1 kHz; the packaged windows are 50 and 300."""
+
 _SEP = 6.0
 """Variance of a second difference of unit white noise."""
 
@@ -193,8 +200,8 @@ class ChannelSettings:
         for name, low in (("frozen_samples", 2), ("noise_window", 10), ("repeat", 1),
                           ("flat_samples", 2)):
             v = getattr(self, name)
-            if not (_is_int(v) and v >= low):
-                raise bad(name, f"an integer >= {low}")
+            if not (_is_int(v) and low <= v <= MAX_WINDOW_SAMPLES):
+                raise bad(name, f"an integer >= {low} and <= {MAX_WINDOW_SAMPLES} (samples)")
         if not (real(self.noise_pfa) and 0 < self.noise_pfa < 0.5):
             raise bad("noise_pfa", "a probability in (0, 0.5)")
         if self.rail is not None and not (real(self.rail) and self.rail > 0):
@@ -741,8 +748,9 @@ def calibrate_channels(signals: Mapping[str, np.ndarray | Sequence[np.ndarray]],
                               f"coarser than its noise")
         out.append(ChannelSettings(
             sig, lsb=float((lsb or {}).get(sig, 0.0)), noise_sigma=sigma,
-            frozen_samples=max(2, math.ceil(frozen_s * rate_hz - 1e-9)),
-            noise_window=max(10, math.ceil(noise_window_s * rate_hz - 1e-9)),
+            frozen_samples=min(MAX_WINDOW_SAMPLES, max(2, math.ceil(frozen_s * rate_hz - 1e-9))),
+            noise_window=min(MAX_WINDOW_SAMPLES,
+                             max(10, math.ceil(noise_window_s * rate_hz - 1e-9))),
             noise_pfa=noise_pfa, rail=(rails or {}).get(sig), range=(ranges or {}).get(sig),
             repeat=repeat))
     return out

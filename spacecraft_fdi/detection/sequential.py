@@ -92,6 +92,11 @@ _TICK_MAX = 2**62
 """Ticks the native accumulation takes (int64 in C; beyond, the Python step runs)."""
 
 
+MAX_WINDOW_BLOCKS = 100_000
+"""Most blocks in the long-horizon window (``window_s / block_s``, from a thresholds file or
+calibrate's options): the window keeps that many block means per residual (the packaged
+window is 30 blocks)."""
+
 @dataclass(frozen=True)
 class SequentialSettings:
     """Options of the sequential tests (``FdiConfig.sequential``; the thresholds file).
@@ -121,6 +126,9 @@ class SequentialSettings:
         if self.window_s < self.block_s:
             raise ConfigError(f"sequential: window_s ({self.window_s}) must be at least "
                               f"block_s ({self.block_s})")
+        if self.window_s / self.block_s > MAX_WINDOW_BLOCKS:
+            raise ConfigError(f"sequential: window_s / block_s ({self.window_s:g} / "
+                              f"{self.block_s:g}) must be at most {MAX_WINDOW_BLOCKS} blocks")
         if self.mtbfa_h * 3600.0 / self.window_s <= 1.0:
             raise ConfigError(f"sequential: mtbfa_h ({self.mtbfa_h} h) must be longer than "
                               f"one window ({self.window_s} s)")

@@ -239,6 +239,15 @@ def load_thresholds(path: str | Path | None = None) -> Thresholds:
                 not math.isfinite(thr) or thr <= 0:
             raise ConfigError(f"{file}: residuals[{i}] ({rid}): 'threshold' must be a positive "
                               f"finite number, got {thr!r}")
+        for key in ("nominal_max", "nominal_sigma"):
+            v = item.get(key, float("nan"))
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise ConfigError(f"{file}: residuals[{i}] ({rid}): '{key}' must be a number, "
+                                  f"got {v!r}")
+        ticks = item.get("ticks", 0)
+        if isinstance(ticks, bool) or not isinstance(ticks, int) or ticks < 0:
+            raise ConfigError(f"{file}: residuals[{i}] ({rid}): 'ticks' must be an integer "
+                              f">= 0, got {ticks!r}")
         entries.append(ThresholdEntry(
             id=str(rid), equations=tuple(eqs), threshold=float(thr),
             nominal_max=float(item.get("nominal_max", float("nan"))),

@@ -244,6 +244,18 @@ def _channel(signal: str, raw: Any, msgtype: str, src: str, where: str) -> Chann
     if bad:
         raise _fail(src, f"{where}.monitor", f"unknown setting(s) {bad} (settings: "
                     f"{', '.join(MONITOR_KEYS)})")
+    if mon:   # values checked now (types, ranges, window bounds), not first at configure
+        from spacecraft_fdi.detection.monitors import ChannelSettings
+        from spacecraft_fdi.errors import ConfigError
+
+        try:
+            ChannelSettings(signal, **{str(k): v for k, v in mon.items()})
+        except ConfigError as exc:
+            reason = str(exc).split(": ", 1)[-1]
+            field = next((k for k in sorted(map(str, mon), key=len, reverse=True)
+                          if reason.startswith(k)), "")
+            raise _fail(src, f"{where}.monitor" + (f".{field}" if field else ""),
+                        reason) from None
     return Channel(signal=signal, path=path, unit=unit, range=rng_t,
                    monitor=MappingProxyType(dict(mon)))
 

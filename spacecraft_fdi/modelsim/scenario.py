@@ -75,6 +75,7 @@ from typing import Any
 
 import numpy as np
 
+from spacecraft_fdi.contract import MAX_SEED
 from spacecraft_fdi.errors import ScenarioError
 from spacecraft_fdi.model.loader import read_yaml, strip_lines
 from spacecraft_fdi.modelsim.compile import CompiledModel
@@ -84,6 +85,10 @@ PROFILES: tuple[str, ...] = ("constant", "step", "ramp", "sine", "piecewise")
 
 FAULT_TYPES: tuple[str, ...] = ("bias", "drift", "step", "intermittent", "scale")
 """Fault shapes of the model-driven simulator."""
+
+MAX_SUBSTEPS = 1000
+"""Most RK4 steps per sample interval (``substeps``; more is a typo that never finishes: the
+integrator's cost is samples x substeps)."""
 
 _TOP = {"description", "duration", "rate_hz", "seed", "level", "substeps", "initial", "inputs",
         "noise", "faults"}
@@ -266,10 +271,10 @@ def _number(value: Any, src: str, where: str, *, positive: bool = False,
     return v
 
 
-def _integer(value: Any, src: str, where: str, *, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise ScenarioError(f"{src}: field '{where}' must be an integer >= {minimum}, "
-                            f"got {value!r}")
+def _integer(value: Any, src: str, where: str, *, minimum: int, maximum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not minimum <= value <= maximum:
+        raise ScenarioError(f"{src}: field '{where}' must be an integer >= {minimum} and <= "
+                            f"{maximum}, got {value!r}")
     return int(value)
 
 
@@ -307,8 +312,9 @@ def model_scenario_from_dict(raw: Any, *, source: str | Path = "<memory>") -> Mo
     if rate > 1e9:
         raise ScenarioError(f"{src}: field 'rate_hz' must be at most 1e9 (one sample per ns), "
                             f"got {rate:g}")
-    seed = _integer(raw.get("seed", 0), src, "seed", minimum=0)
-    substeps = _integer(raw.get("substeps", 1), src, "substeps", minimum=1)
+    seed = _integer(raw.get("seed", 0), src, "seed", minimum=0, maximum=MAX_SEED)
+    substeps = _integer(raw.get("substeps", 1), src, "substeps", minimum=1,
+                        maximum=MAX_SUBSTEPS)
     level = raw.get("level")
     if level is not None and (not isinstance(level, str) or not level):
         raise ScenarioError(f"{src}: field 'level' must be a level name, got {level!r}")

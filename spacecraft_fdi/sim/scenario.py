@@ -33,6 +33,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from spacecraft_fdi.contract import MAX_SEED
 from spacecraft_fdi.errors import ScenarioError
 from spacecraft_fdi.model.loader import read_yaml, strip_lines
 from spacecraft_fdi.resources import config_path
@@ -137,8 +138,9 @@ def scenario_from_dict(data: Any, *, source: str | Path = "<memory>",
     if duration <= 0:
         raise ScenarioError(f"{src}: field 'duration' must be > 0, got {data['duration']!r}")
     seed = data.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ScenarioError(f"{src}: field 'seed' must be an integer >= 0, got {seed!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
+        raise ScenarioError(f"{src}: field 'seed' must be an integer >= 0 and <= {MAX_SEED} "
+                            f"(2**63 - 1), got {seed!r}")
     raw_faults = data.get("faults") or []
     if not isinstance(raw_faults, list):
         raise ScenarioError(f"{src}: field 'faults' must be a list")
