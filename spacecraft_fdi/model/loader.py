@@ -16,7 +16,7 @@ Example:
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -327,7 +327,7 @@ def model_from_dict(data: Any, *, source: Path | str = "<memory>") -> Model:
     equations: list[Equation] = []
     ids: dict[str, int] = {}
     for index, raw in enumerate(raw_eqs):
-        eq = _equation(raw, index, src, signal_set, fault_set, param_set)
+        eq = _equation(raw, index, src, signal_set, fault_set, param_set, parameters)
         line = raw.get(_LINE, "?")
         if eq.id in ids:
             raise ModelError(f"{src}:{line}: equation {eq.id}: duplicate id "
@@ -416,6 +416,7 @@ def _equation(
     signals: frozenset[str],
     faults: frozenset[str],
     params: frozenset[str],
+    values: Mapping[str, float] | None = None,
 ) -> Equation:
     from spacecraft_fdi.model.expr import (  # sympy: not needed to read YAML (read_yaml)
         ExprSyntaxError,
@@ -464,5 +465,125 @@ def _equation(
         raise ModelError(f"{where}: lhs '{lhs}' does not appear in its expr {shown}")
     if not (names & (signals | faults)) - {lhs}:
         raise ModelError(f"{where}: relates '{lhs}' to nothing else (no other signal or fault)")
+    if values:
+        for side in (left, right):
+            reason = parameter_domain_error(side, values)
+            if reason is not None:
+                raise ModelError(f"{where}: {reason} in {shown}")
     return make_equation(eq_id=eq_id, group=group, lhs=lhs, expr=expr, left=left, right=right,
                          signals=signals, faults=faults, parameters=params)
+
+
+def parameter_domain_error(expr: Any, values: Mapping[str, float]) -> str | None:
+    """Why ``expr`` is not real once the parameters take ``values``, or ``None`` if it is.
+
+    The expression language refuses number-only parts outside their real domain in the text
+    (``log(-1)``, ``sqrt(2 - 3)``: ``model/expr.py``); a parameter is a name there, so
+    ``log(a)`` with ``a: -1.0`` passed, the residuals held ``I*pi`` and replay ended on a
+    complex number. Here every subexpression whose names are all parameters is evaluated in
+    double precision with the parameters' values, and must be a finite real: a function of
+    it (``log``, ``sqrt``, ``asin``, ``acos``...) in its domain, no division by zero, no
+    overflow, no negative base to a fractional power. Then the equation with the values
+    substituted must not simplify to ``zoo``, ``nan``, ``oo`` or ``I`` (``x/(a*x - x)`` with
+    ``a: 1.0``). Subexpressions that hold a signal are not judged: their sign is the data's.
+
+    Example:
+        >>> import sympy as sp
+        >>> a, x = sp.symbols("a x")
+        >>> parameter_domain_error(sp.log(a) * x, {"a": -1.0})
+        "'log(a)' is outside the function's real domain with a = -1"
+        >>> parameter_domain_error(x / (a - 2), {"a": 2.0})
+        "'1/(a - 2)' divides by zero with a = 2"
+        >>> parameter_domain_error(sp.log(a * x), {"a": -1.0}) is None
+        True
+    """
+    import sympy as sp
+
+    symbols = {sp.Symbol(k): float(v) for k, v in values.items()}
+    if not (expr.free_symbols & set(symbols)):
+        return None
+    memo: dict[Any, float | None] = {}
+    stack: list[tuple[Any, bool]] = [(expr, False)]
+    while stack:
+        node, done = stack.pop()
+        if node in memo:
+            continue
+        if not done:
+            stack.append((node, True))
+            stack.extend((a, False) for a in node.args if a not in memo)
+            continue
+        try:
+            memo[node] = _parameter_value(node, symbols, memo)
+        except _DomainError as exc:
+            names = sorted(str(n) for n in node.free_symbols if n in symbols)
+            shown = ", ".join(f"{n} = {values[n]:g}" for n in names)
+            return f"'{_short(node)}' {exc} with {shown}"
+    substituted = expr.xreplace({k: sp.Float(v) for k, v in symbols.items()})
+    for bad in (sp.zoo, sp.nan, sp.oo, -sp.oo, sp.I):
+        if substituted.has(bad):
+            names = ", ".join(f"{n} = {values[str(n)]:g}" for n in
+                              sorted(expr.free_symbols & set(symbols), key=str))
+            return f"evaluates to {_short(substituted)} ({bad} is not a finite real number) " \
+                f"with {names}"
+    return None
+
+
+class _DomainError(ValueError):
+    pass
+
+
+def _short(node: Any) -> str:
+    text = str(node)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+_FLOAT_FUNCS: dict[str, Callable[..., float]] = {
+    "sin": math.sin, "cos": math.cos, "tan": math.tan, "asin": math.asin, "acos": math.acos,
+    "atan": math.atan, "atan2": math.atan2, "sinh": math.sinh, "cosh": math.cosh,
+    "tanh": math.tanh, "exp": math.exp, "log": math.log, "Abs": abs,
+}
+"""Double-precision twins of the model language's functions, by sympy class name."""
+
+
+def _parameter_value(node: Any, symbols: Mapping[Any, float],
+                     memo: Mapping[Any, float | None]) -> float | None:
+    """Double value of a node whose names are all parameters (``None``: it holds a signal, a
+    derivative, or a function this check does not know)."""
+    import sympy as sp
+
+    if isinstance(node, sp.Symbol):
+        return symbols.get(node)
+    if isinstance(node, (sp.Number, sp.NumberSymbol)):
+        return float(node) if node.is_real and node.is_finite else None
+    args = [memo.get(a) for a in node.args]
+    if not args or any(v is None for v in args):
+        return None
+    vals = [float(v) for v in args if v is not None]
+    try:
+        if isinstance(node, sp.Add):
+            value: float | complex = math.fsum(vals)
+        elif isinstance(node, sp.Mul):
+            value = math.prod(vals)
+        elif isinstance(node, sp.Pow):
+            base, exponent = vals
+            if base == 0.0 and exponent < 0:
+                raise _DomainError("divides by zero")
+            value = base ** exponent
+        else:
+            func = _FLOAT_FUNCS.get(type(node).__name__)
+            if func is None:
+                return None
+            value = func(*vals)
+    except _DomainError:
+        raise
+    except ZeroDivisionError:
+        raise _DomainError("divides by zero") from None
+    except OverflowError:
+        raise _DomainError("overflows double precision") from None
+    except ValueError:
+        raise _DomainError("is outside the function's real domain") from None
+    if isinstance(value, complex):
+        raise _DomainError(f"is complex ({value:.6g})")
+    if not math.isfinite(value):
+        raise _DomainError(f"is {value}, not a finite real number")
+    return float(value)
