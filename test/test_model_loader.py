@@ -246,3 +246,52 @@ def test_packaged_model_parses_as_plain_sympy_would() -> None:
         scope = {**names, **FUNCTIONS, "der": der}
         assert eq.left == sp.sympify(left.strip(), locals=scope), eq.id
         assert eq.right == sp.sympify(right.strip(), locals=scope), eq.id
+
+
+# -- issue 23: a parameter value outside a function's domain is found at load ---------------
+
+@pytest.mark.parametrize(
+    ("params", "expr", "message"),
+    [
+        ({"a": -1.0}, "y1 = x*log(a) + f1",
+         r"'log\(a\)' is outside the function's real domain with a = -1"),
+        ({"a": 1.0, "b": 3.0}, "y1 = x + sqrt(a - b) + f1",
+         r"'sqrt\(a - b\)' is complex .* with a = 1, b = 3"),
+        ({"a": 2.0, "b": 2.0}, "y1 = x/(a - b) + f1",
+         r"'1/\(a - b\)' divides by zero with a = 2, b = 2"),
+        ({"a": 2.0}, "y1 = x + asin(a) + f1",
+         r"'asin\(a\)' is outside the function's real domain with a = 2"),
+        ({"a": 800.0}, "y1 = x*exp(a) + f1", r"'exp\(a\)' overflows double precision"),
+        ({"a": -8.0}, "y1 = x + a**(1/3) + f1", r"'a\*\*\(1/3\)' is complex"),
+        ({"a": 1.0}, "y1 = x/(a*x - x) + f1", r"evaluates to .*zoo.* with a = 1"),
+    ],
+)
+def test_parameter_values_outside_a_domain_name_the_equation(
+        tmp_path: Path, params: dict, expr: str, message: str) -> None:
+    data = _with_eq(0, expr=expr)
+    data["parameters"] = params
+    path = _write(tmp_path, data)
+    with pytest.raises(ModelError, match=re.escape(str(path)) + r":\d+: equation E1: " + message):
+        load_model(path)
+
+
+def test_analyze_refuses_a_negative_parameter_in_log(tmp_path: Path, capsys) -> None:
+    from spacecraft_fdi.cli import main
+
+    data = _with_eq(0, expr="y1 = x*log(a) + f1")
+    data["parameters"] = {"a": -1.0}
+    path = _write(tmp_path, data)
+    assert main(["analyze", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "equation E1: 'log(a)' is outside" in err, err
+
+
+def test_signal_dependent_arguments_and_the_packaged_models_still_load(tmp_path: Path) -> None:
+    from spacecraft_fdi.resources import config_path
+
+    # the sign of log(a*x) is the data's, not the file's: not judged
+    data = _with_eq(0, expr="y1 = log(a*x) + f1")
+    data["parameters"] = {"a": -1.0}
+    assert load_model(_write(tmp_path, data)).equation("E1")
+    for path in sorted(config_path("models").glob("*.yaml")):
+        assert load_model(path).equations

@@ -29,6 +29,7 @@ from spacecraft_fdi.contract import Channel, Component, Interface, StampSource, 
 from spacecraft_fdi.errors import InterfaceError
 from spacecraft_fdi.interface.fieldpath import check_path, parse_path
 from spacecraft_fdi.interface.msgtypes import SUPPORTED, has_header
+from spacecraft_fdi.interface.rosnames import topic_name_error
 from spacecraft_fdi.model.loader import read_yaml, strip_lines
 from spacecraft_fdi.model.model import Model
 
@@ -165,8 +166,13 @@ def _stream(name: str, raw: Any, src: str) -> Stream:
         if key not in d:
             raise _fail(src, where, f"missing key '{key}'")
     topic = d["topic"]
-    if not isinstance(topic, str) or not _TOPIC.match(topic):
-        raise _fail(src, f"{where}.topic", f"not a ROS topic name: {topic!r}")
+    rule = topic_name_error(topic)
+    if rule is not None:
+        raise _fail(src, f"{where}.topic", f"{topic!r} is not a valid ROS topic name: {rule}")
+    if not _TOPIC.match(topic):
+        raise _fail(src, f"{where}.topic", f"{topic!r}: an interface topic is plain: tokens of "
+                    "letters, digits and '_', each starting with a letter, separated by '/' "
+                    "(no substitutions)")
     msgtype = d["type"]
     if msgtype not in SUPPORTED:
         raise _fail(src, f"{where}.type", f"unsupported message type {msgtype!r} (supported: "

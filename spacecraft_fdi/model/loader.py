@@ -252,8 +252,33 @@ def check_params_files(argv: Sequence[str], *, error: type[Exception] = ConfigEr
         elif in_ros and arg.startswith("--params-file="):
             paths.append(Path(arg.split("=", 1)[1]))
     for path in paths:
-        read_yaml(path, error=error)
+        _check_topic_params(path, read_yaml(path, error=error), error)
     return paths
+
+
+def _check_topic_params(path: Path, doc: Any, error: type[Exception]) -> None:
+    """Refuse a ``topics.<stream>`` value of a params file that is not a valid ROS topic name
+    (rclpy would raise inside ``create_subscription``), naming the file, line and parameter."""
+    from spacecraft_fdi.interface.rosnames import topic_name_error
+
+    if not isinstance(doc, dict):
+        return
+    for node, body in doc.items():
+        params = body.get("ros__parameters") if isinstance(body, dict) else None
+        if node == _LINE or not isinstance(params, dict):
+            continue
+        found: list[tuple[str, Any, Any]] = []
+        for key, value in params.items():
+            if key == "topics" and isinstance(value, dict):
+                found += [(f"topics.{k}", v, value.get(_LINE, "?"))
+                          for k, v in value.items() if k != _LINE]
+            elif isinstance(key, str) and key.startswith("topics."):
+                found.append((key, value, params.get(_LINE, "?")))
+        for name, value, line in found:
+            rule = topic_name_error(value)
+            if rule is not None:
+                raise error(f"{path}:{line}: {node}: parameter '{name}' = {value!r}: not a "
+                            f"valid ROS topic name: {rule}")
 
 
 def strip_lines(value: Any) -> Any:

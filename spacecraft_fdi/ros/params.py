@@ -175,6 +175,13 @@ def check_value(name: str, value: Any, *, specs: Mapping[str, ParamSpec] = PARAM
                           f"{', '.join(spec.choices)}")
     if name.startswith("topics.") and not (isinstance(value, str) and value.strip()):
         raise ConfigError(f"{owner} parameter '{name}': empty topic name")
+    if name.startswith("topics."):
+        from spacecraft_fdi.interface.rosnames import topic_name_error
+
+        rule = topic_name_error(value)
+        if rule is not None:
+            raise ConfigError(f"{owner} parameter '{name}' = {value!r}: not a valid ROS topic "
+                              f"name: {rule}")
 
 
 def refuse_unknown(node: Any, *, skip_prefix: str | None = None,
