@@ -473,3 +473,160 @@ def test_libyaml_events_read_what_pyyaml_reads_and_tabs_as_the_spec_says():
             assert fast == slow, text
             same += 1
     assert same > 300 and tabs > 0
+
+
+# -- issue 23: every window and count from a file is bounded ---------------------------------
+
+def _probe_interface(tmp_path: Path, old: str, new: str) -> Path:
+    text = config_path("interfaces", "deep_space_probe.yaml").read_text(encoding="utf-8")
+    assert old in text
+    out = tmp_path / "iface.yaml"
+    out.write_text(text.replace(old, new, 1), encoding="utf-8")
+    return out
+
+
+def test_a_huge_monitor_window_in_an_interface_is_refused_at_load(tmp_path, capsys):
+    path = _probe_interface(tmp_path, "monitor: {rail: 0.02}",
+                            "monitor: {rail: 0.02, noise_window: 100000000}")
+    with pytest.raises(InterfaceError, match=re.escape(str(path)) + r": streams\.gyro\.fields\."
+                       r"g1\.monitor\.noise_window: noise_window must be an integer >= 10 and "
+                       r"<= 100000 \(samples\), got 100000000"):
+        load_interface(path)
+    assert main(["interface", "--interface", str(path)]) == 2     # was: 10 GB, a traceback
+    assert capsys.readouterr().err.count("\n") == 1
+    for value in ("0", "1.5", "true", "-3"):
+        bad = _probe_interface(tmp_path, "monitor: {rail: 0.02}",
+                               f"monitor: {{rail: 0.02, frozen_samples: {value}}}")
+        with pytest.raises(InterfaceError, match=r"g1\.monitor\.frozen_samples: frozen_samples "
+                                                 r"must be an integer"):
+            load_interface(bad)
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("monitors:\n  g1: {frozen_samples: 1000000000}\n",
+     r"monitors\.g1: frozen_samples must be an integer >= 2 and <= 100000"),
+    ("monitors:\n  g1: {repeat: 0}\n", r"monitors\.g1: repeat must be an integer >= 1"),
+    ("monitors:\n  g1: {windw: 3}\n", r"monitors\.g1: unknown setting\(s\) \['windw'\]"),
+])
+def test_limits_file_monitor_settings_are_checked_at_load(tmp_path, text, message):
+    from spacecraft_fdi.detection.limits import load_limits
+
+    path = tmp_path / "limits.yaml"
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(ConfigError, match=re.escape(str(path)) + ": " + message):
+        load_limits(path)
+
+
+def test_thresholds_file_windows_are_bounded(tmp_path):
+    import yaml
+
+    data = yaml.safe_load(config_path("thresholds.yaml").read_text(encoding="utf-8"))
+    first = next(iter(data["monitors"]["channels"]))
+    data["monitors"]["channels"][first]["noise_window"] = 10**8
+    path = tmp_path / "t.yaml"
+    path.write_text(yaml.safe_dump(data), encoding="utf-8")
+    with pytest.raises(ConfigError, match=re.escape(str(path)) + r": .*noise_window must be an "
+                                          r"integer >= 10 and <= 100000"):
+        load_thresholds(path)
+    data = yaml.safe_load(config_path("thresholds.yaml").read_text(encoding="utf-8"))
+    data["sequential"] = {**data["sequential"], "block_s": 0.001, "window_s": 1.0e6}
+    path.write_text(yaml.safe_dump(data), encoding="utf-8")
+    with pytest.raises(ConfigError, match=r"window_s / block_s .* must be at most 100000 blocks"):
+        load_thresholds(path)
+    data = yaml.safe_load(config_path("thresholds.yaml").read_text(encoding="utf-8"))
+    data["residuals"][0]["ticks"] = "many"
+    path.write_text(yaml.safe_dump(data), encoding="utf-8")
+    with pytest.raises(ConfigError, match=r"residuals\[0\] \(\w+\): 'ticks' must be an integer"):
+        load_thresholds(path)
+
+
+@pytest.mark.parametrize(("field", "value", "message"), [
+    ("substeps", 10**12, r"field 'substeps' must be an integer >= 1 and <= 1000"),
+    ("seed", 2**63, r"field 'seed' must be an integer >= 0 and <= 9223372036854775807"),
+])
+def test_model_scenario_counts_and_seeds_are_bounded(field, value, message):
+    from spacecraft_fdi.modelsim import model_scenario_from_dict
+
+    raw = {"duration": 1.0, "rate_hz": 10.0, field: value}
+    with pytest.raises(ScenarioError, match=message):
+        model_scenario_from_dict(raw)
+
+
+def test_probe_scenario_seed_is_bounded(tmp_path):
+    path = tmp_path / "s.yaml"
+    path.write_text(f"duration: 10\nseed: {2**63}\n", encoding="utf-8")
+    with pytest.raises(ScenarioError, match=r"field 'seed' must be an integer >= 0 and <= "
+                                            r"9223372036854775807 \(2\*\*63 - 1\)"):
+        load_scenario(path)
+
+
+# -- issue 23: topic names follow the ROS 2 rules before rclpy sees them ---------------------
+
+@pytest.mark.parametrize(("topic", "rule"), [
+    ("/gy ro//", "topic name must not end with a forward slash"),
+    ("/gyrö", "topic name must not contain characters other than alphanumerics"),
+    ("/1gyro", "topic name token must not start with a number"),
+    ("//gyro", "topic name must not contain repeated '/'"),
+    ("/a~b", "topic name must not have tilde '~' unless it is the first character"),
+])
+def test_params_file_topics_are_checked_with_the_ros_rules(tmp_path, capsys, topic, rule):
+    from spacecraft_fdi.model.loader import check_params_files
+    from spacecraft_fdi.ros.fdi_node import main as node_main
+
+    params = tmp_path / "p.yaml"
+    params.write_text(f'/**:\n  ros__parameters:\n    topics:\n      gyro: "{topic}"\n',
+                      encoding="utf-8")
+    argv = ["fdi_node", "--ros-args", "--params-file", str(params)]
+    with pytest.raises(ConfigError, match=re.escape(f"{params}:4: /**: parameter 'topics.gyro' "
+                                                    f"= {topic!r}: not a valid ROS topic "
+                                                    f"name: {rule}")):
+        check_params_files(argv)
+    assert node_main(argv) == 2        # was: rclpy's exception, "internal error"
+    err = capsys.readouterr().err
+    assert err.startswith("fdi_node: error: ") and err.count("\n") == 1 and rule in err, err
+
+
+def test_interface_topics_are_checked_with_the_ros_rules(tmp_path):
+    path = _probe_interface(tmp_path, "topic: /gyro", 'topic: "/gy ro//"')
+    with pytest.raises(InterfaceError, match=re.escape(str(path)) + r": streams\.gyro\.topic: "
+                       r"not a ROS topic name: '/gy ro//': topic name must not end "
+                       r"with a forward slash"):
+        load_interface(path)
+    path = _probe_interface(tmp_path, "topic: /gyro", 'topic: "/{node}/gyro"')
+    with pytest.raises(InterfaceError, match=r"an interface topic is plain"):
+        load_interface(path)
+
+
+def test_the_topic_name_rules_agree_with_rclpy():
+    rclpy = pytest.importorskip("rclpy")
+    import random
+
+    from rclpy.exceptions import InvalidTopicNameException
+    from rclpy.expand_topic_name import expand_topic_name as ros_expand
+    from rclpy.validate_full_topic_name import validate_full_topic_name
+    from rclpy.validate_topic_name import validate_topic_name
+
+    from spacecraft_fdi.interface.rosnames import expand_topic_name, topic_name_error
+
+    assert rclpy is not None
+
+    def ros(name: str) -> str | None:
+        try:
+            validate_topic_name(name)
+            full = ros_expand(name, "fdi_node", "/")
+            validate_full_topic_name(full)
+        except (InvalidTopicNameException, ValueError):
+            return None
+        return full
+
+    rng = random.Random(23)
+    names = ["/gy ro//", "/gyrö", "~x", "~xy", "~/x", "~", "{ns}", "{ns}/x", "{node}/x",
+             "{namespace}/a", "/{bad}", "/a{b/c}", "{1a}", "}", "/" + "a" * 246, "/" + "a" * 247,
+             "", "/", "a/1b", "_a/__b", "/gyro", "gyro"]
+    names += ["".join(rng.choice("ab1_/~{}ö .-") for _ in range(rng.randint(0, 9)))
+              for _ in range(5000)]
+    for name in names:
+        full = ros(name)
+        assert (topic_name_error(name) is None) == (full is not None), name
+        if full is not None:
+            assert expand_topic_name(name) == full, name

@@ -168,11 +168,11 @@ def _stream(name: str, raw: Any, src: str) -> Stream:
     topic = d["topic"]
     rule = topic_name_error(topic)
     if rule is not None:
-        raise _fail(src, f"{where}.topic", f"{topic!r} is not a valid ROS topic name: {rule}")
+        raise _fail(src, f"{where}.topic", f"not a ROS topic name: {topic!r}: {rule}")
     if not _TOPIC.match(topic):
-        raise _fail(src, f"{where}.topic", f"{topic!r}: an interface topic is plain: tokens of "
-                    "letters, digits and '_', each starting with a letter, separated by '/' "
-                    "(no substitutions)")
+        raise _fail(src, f"{where}.topic", f"not a ROS topic name here: {topic!r}: an "
+                    "interface topic is plain: tokens of letters, digits and '_', each "
+                    "starting with a letter, separated by '/' (no substitutions)")
     msgtype = d["type"]
     if msgtype not in SUPPORTED:
         raise _fail(src, f"{where}.type", f"unsupported message type {msgtype!r} (supported: "
