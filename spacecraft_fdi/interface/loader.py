@@ -36,6 +36,7 @@ from spacecraft_fdi.contract import (
 from spacecraft_fdi.errors import InterfaceError
 from spacecraft_fdi.interface.fieldpath import check_path, parse_path
 from spacecraft_fdi.interface.msgtypes import has_header, unsupported_reason
+from spacecraft_fdi.interface.rosnames import topic_name_error
 from spacecraft_fdi.model.loader import read_yaml, strip_lines
 from spacecraft_fdi.model.model import Model
 
@@ -172,8 +173,13 @@ def _stream(name: str, raw: Any, src: str) -> Stream:
         if key not in d:
             raise _fail(src, where, f"missing key '{key}'")
     topic = d["topic"]
-    if not isinstance(topic, str) or not _TOPIC.match(topic):
-        raise _fail(src, f"{where}.topic", f"not a ROS topic name: {topic!r}")
+    rule = topic_name_error(topic)
+    if rule is not None:
+        raise _fail(src, f"{where}.topic", f"not a ROS topic name: {topic!r}: {rule}")
+    if not _TOPIC.match(topic):
+        raise _fail(src, f"{where}.topic", f"not a ROS topic name here: {topic!r}: an "
+                    "interface topic is plain: tokens of letters, digits and '_', each "
+                    "starting with a letter, separated by '/' (no substitutions)")
     msgtype = d["type"]
     why = unsupported_reason(msgtype)
     if why is not None:
@@ -251,6 +257,18 @@ def _channel(signal: str, raw: Any, msgtype: str, src: str, where: str) -> Chann
     if bad:
         raise _fail(src, f"{where}.monitor", f"unknown setting(s) {bad} (settings: "
                     f"{', '.join(MONITOR_KEYS)})")
+    if mon:   # values checked now (types, ranges, window bounds), not first at configure
+        from spacecraft_fdi.detection.monitors import ChannelSettings
+        from spacecraft_fdi.errors import ConfigError
+
+        try:
+            ChannelSettings(signal, **{str(k): v for k, v in mon.items()})
+        except ConfigError as exc:
+            reason = str(exc).split(": ", 1)[-1]
+            field = next((k for k in sorted(map(str, mon), key=len, reverse=True)
+                          if reason.startswith(k)), "")
+            raise _fail(src, f"{where}.monitor" + (f".{field}" if field else ""),
+                        reason) from None
     return Channel(signal=signal, path=path, unit=unit, range=rng_t,
                    monitor=MappingProxyType(dict(mon)))
 
