@@ -243,3 +243,17 @@ def test_model_simulate_refuses_more_messages_than_max_messages(tmp_path, capsys
     err = capsys.readouterr().err
     assert "field 'rate_hz'" in err and "more than --max-messages (10)" in err, err
     assert not out.exists()
+
+
+def test_help_texts_speak_of_no_probe_in_a_generic_place(capsys):
+    """Issue 22 item 8: the commands take any model; their help names no probe topic and no
+    packaged file as a default (the probe simulator's own description may name the probe)."""
+    from spacecraft_fdi import cli
+
+    for name in cli.SUBCOMMANDS:
+        with pytest.raises(SystemExit):
+            cli.main([name, "--help"])
+        text = capsys.readouterr().out
+        for word in ("/gyro", "/uv_sensor", "/wheels", "/torque_cmd", "config/selection.yaml",
+                     "config/thresholds.yaml"):
+            assert word not in " ".join(text.split()), (name, word)

@@ -175,3 +175,22 @@ def test_case_section_reports_every_arr_set(report):
 def test_nothing_is_unavailable(report):
     _out, _md, data = report
     assert data["unavailable"] == {}
+
+
+def test_the_report_says_none_as_none_and_reproduces_with_its_model(report):
+    _out, md, _data = report
+    md = md.read_text(encoding="utf-8") if hasattr(md, "read_text") else str(md)
+    assert "None" not in md.replace("`None`", "")
+    assert "None causality" not in md
+
+
+def test_reproduce_commands_carry_the_model_path():
+    from spacecraft_fdi.report.build import _how_to_read
+    from spacecraft_fdi.report.document import Document
+
+    doc = Document("t")
+    _how_to_read(doc, "config/models/skewed_gyros.yaml", ["st_x_bias"], 100.0, 3)
+    text = doc.to_markdown()
+    assert "spacecraft-fdi report config/models/skewed_gyros.yaml --out DIR" in text
+    for cmd in ("analyze", "select"):
+        assert f"spacecraft-fdi {cmd} config/models/skewed_gyros.yaml --mode" in text, text

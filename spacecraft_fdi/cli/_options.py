@@ -35,7 +35,8 @@ def add_core_options(p: argparse.ArgumentParser, *, thresholds: bool = True) -> 
     persistence) to a parser."""
     p.add_argument("--arrs", default=None, metavar="paper|complete|structural|FILE",
                    help="ARR set: every ARR of an analysis mode (unselected) or a selection "
-                   "file (default: config/selection.yaml, what fdi_node uses)")
+                   "file (default: the model's, selections/NAME.yaml beside models/NAME.yaml "
+                   "- what fdi_node uses)")
     p.add_argument("--model", default=None, metavar="FILE",
                    help="model file (default: the packaged model); its interface, selection "
                    "and thresholds default to the files beside it (docs/interface-format.md)")
@@ -65,7 +66,8 @@ def add_core_options(p: argparse.ArgumentParser, *, thresholds: bool = True) -> 
                    f"(default {_default('max_diagnosis_cardinality')})")
     if thresholds:
         p.add_argument("--thresholds", default=None, metavar="FILE",
-                       help="thresholds file (default: config/thresholds.yaml)")
+                       help="thresholds file (default: the model's, thresholds/NAME.yaml "
+                       "beside models/NAME.yaml)")
         p.add_argument("--on", type=node_range("persistence_on"), default=None, metavar="N",
                        help="consecutive exceedances that set FAULT "
                        f"(default {_default('persistence_on')})")

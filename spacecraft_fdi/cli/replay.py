@@ -22,8 +22,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "replay",
         help="replay a recorded MCAP bag through the FDI core",
-        description="Feed a rosbag2 MCAP (ours, ros2 bag record or rosbags; topics /gyro "
-        "/uv_sensor /wheels /torque_cmd) through the same FdiCore as fdi_node, as fast as it "
+        description="Feed a rosbag2 MCAP (ours, ros2 bag record or rosbags) holding the "
+        "streams of the model's interface file (its topics and message types: `spacecraft-fdi "
+        "interface MODEL`) through the same FdiCore as fdi_node, as fast as it "
         "can, and print what fired and the isolation. --json writes the summary (keys: "
         "duration, first_alarm_time, fired, alarms, candidates, detection_delay when the bag "
         "has /truth/faults; warnings and stream_gaps: what is wrong with the bag). Chunk "

@@ -76,10 +76,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      "replay --arrs, calibrate --arrs or fdi_node -p selection:=FILE)")
     out.add_argument("--no-write", action="store_true", help="do not write a selection file")
     out.add_argument("--install-default", action="store_true",
-                     help="write the model's default selection (packaged model: "
-                     "config/selection.yaml; a model X/models/NAME.yaml: "
-                     "X/selections/NAME.yaml), the default of fdi_node, "
-                     "replay and calibrate (the packaged one is --mode paper --criterion strong)")
+                     help="write the model's default selection (for a model "
+                     "X/models/NAME.yaml: X/selections/NAME.yaml; the packaged probe keeps "
+                     "its own under config/), the default of fdi_node, replay and calibrate "
+                     "(the packaged probe's is --mode paper --criterion strong)")
     p.set_defaults(func=run)
 
 

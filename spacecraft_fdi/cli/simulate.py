@@ -35,9 +35,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "simulate",
         help="simulate a scenario and write an MCAP bag",
-        description="Simulate the spacecraft (closed loop, sensors, faults) for a scenario and "
-        "write a rosbag2-compatible MCAP: /gyro /uv_sensor /wheels /torque_cmd exactly as "
-        "sim_node publishes them, plus ground truth on /truth/*. With --model: the "
+        description="Simulate a scenario and write a rosbag2-compatible MCAP. Without --model: "
+        "the packaged probe's dedicated closed-loop simulator (attitude dynamics, estimator, "
+        "controller, sensors, faults), its topics exactly as sim_node publishes them, plus "
+        "ground truth on /truth/*. With --model: the "
         "model-driven simulator integrates that model for a model scenario file and writes "
         "the topics of its interface file, plus /truth/faults and /truth/states.",
     )

@@ -292,8 +292,11 @@ def _how_to_read(doc: Document, model_path: str | Path | None, cases: Sequence[s
         cmd.append(f"--duration {duration:g}")
     if seed is not None:
         cmd.append(f"--seed {seed}")
-    doc.code(" ".join(cmd) + "\nspacecraft-fdi analyze --mode paper --json analysis.json\n"
-             "spacecraft-fdi select --mode paper --solver ilp --json selection.json")
+    model = f" {model_path}" if model_path is not None else ""
+    doc.code(" ".join(cmd) + f"\nspacecraft-fdi analyze{model} --mode paper --json analysis.json"
+             f"\nspacecraft-fdi analyze{model} --mode structural --json structural.json"
+             f"\nspacecraft-fdi select{model} --mode paper --solver ilp --json selection.json"
+             "\n# on a ROS install: ros2 fdi report ..., ros2 fdi analyze ... (same arguments)")
 
 
 def _jsonable(value: Any) -> Any:

@@ -103,7 +103,8 @@ def _selection_table(doc: Document, config: Any) -> dict[str, Any]:
     sel = load_selection(config.selection)
     thr = {frozenset(e.equations): e for e in load_thresholds(config.thresholds).entries}
     doc.paragraph(
-        f"Online selection `{config.selection}` ({sel.mode} mode, {sel.causality} causality, "
+        f"Online selection `{config.selection}` ({sel.mode} mode"
+        f"{'' if sel.causality is None else f', {sel.causality} causality'}, "
         f"criterion {sel.criterion}, {len(sel.arrs)} residuals; what `fdi_node -p model:=` "
         f"and `replay --model` evaluate) and the thresholds calibrated for it:")
     rows = []
