@@ -35,6 +35,7 @@ from spacecraft_fdi.errors import ConfigError, UnknownNameError
 
 if TYPE_CHECKING:
     from spacecraft_fdi.analysis.result import Arr
+    from spacecraft_fdi.detection.glitch import GlitchSettings
     from spacecraft_fdi.detection.diagnosis import Diagnosis, EpisodeChange
     from spacecraft_fdi.interface.fieldpath import FieldPath
 
@@ -312,6 +313,10 @@ class FdiConfig:
         late_confirm_s: A residual joining an open episode through a sequential test alone,
             unexplained by the current best diagnosis, joins once its alarm lasted this long
             (s; 0 = at once).
+        glitch: The robust front end rejecting single-sample glitches before the filters and
+            the monitors (:class:`~spacecraft_fdi.detection.glitch.GlitchSettings`: ``k``,
+            ``half_window``...; ``None``: the defaults; ``GlitchSettings.off()`` switches it
+            off).
     """
 
     model: Path
@@ -337,6 +342,7 @@ class FdiConfig:
     adaptive_thresholds: bool = True
     late_confirm_s: float = 120.0
     interface: Path | None = None
+    glitch: GlitchSettings | None = None
 
     def __post_init__(self) -> None:
         checks = [
@@ -361,6 +367,12 @@ class FdiConfig:
             (math.isfinite(self.max_time_jump_s) and self.max_time_jump_s > self.max_staleness_s,
              "max_time_jump_s", "finite and larger than max_staleness_s (s)"),
         ]
+        from spacecraft_fdi.detection.glitch import GlitchSettings
+
+        if self.glitch is None:
+            object.__setattr__(self, "glitch", GlitchSettings())
+        elif not isinstance(self.glitch, GlitchSettings):
+            raise ConfigError(f"FdiConfig: glitch must be GlitchSettings, got {self.glitch!r}")
         for ok, name, what in checks:
             if not ok:
                 raise ConfigError(f"FdiConfig: {name} must be {what}, got {getattr(self, name)!r}")

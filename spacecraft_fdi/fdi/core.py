@@ -53,6 +53,7 @@ from spacecraft_fdi.contract import (
     StreamState,
     make_output,
 )
+from spacecraft_fdi.detection.glitch import StreamGate
 from spacecraft_fdi.fdi.timeguard import ACCEPT, SEGMENT, StampGuard
 
 if TYPE_CHECKING:
@@ -110,15 +111,23 @@ def sample_mode(age_ns: int, gap_ns: int | None, period_ns: int, stale_ns: int) 
 class _StreamBuffer:
     """One stream's samples not yet consumed by a tick (bounded by the staleness window)."""
 
-    __slots__ = ("current", "first_ns", "intervals", "last_ns", "last_period", "limits", "name",
-                 "pending", "width")
+    __slots__ = ("consumed", "current", "first_ns", "gate", "intervals", "last_ns",
+                 "last_period", "limits", "name", "pending", "rejected_at", "width")
 
     def __init__(self, name: str, width: int) -> None:
         self.name = name
         self.width = width
-        # (stamp_ns, values, finite, period_ns, raw values as received)
-        self.pending: deque[tuple[int, tuple[float, ...], bool, int, Any]] = deque()
-        self.current: tuple[int, tuple[float, ...], bool, int, Any] | None = None  # <= tick
+        # (stamp_ns, values, finite, period_ns, raw values as received (a rejected glitch
+        # replaced), per channel rejected by the glitch gate or None)
+        self.pending: deque[tuple[int, tuple[float, ...], bool, int, Any, Any]] = deque()
+        self.current: tuple[int, tuple[float, ...], bool, int, Any, Any] | None = None
+        self.gate: StreamGate | None = None
+        """The stream's glitch gate (``detection/glitch.py``; ``None``: switched off)."""
+        self.consumed = 0
+        """Samples consumed by ticks (this segment), for the repeated-glitch alarm."""
+        self.rejected_at: list[deque[int]] = [deque() for _ in range(width)]
+        """Per channel: ``consumed`` numbers of its rejected samples still in the alarm
+        window."""
         self.last_ns: int | None = None                       # latest accepted stamp
         self.first_ns: int | None = None
         self.intervals: deque[int] = deque(maxlen=PERIOD_WINDOW)
@@ -202,6 +211,13 @@ class FdiCore:
         self._index_monitors()
         for name, b in self._buffers.items():
             b.limits = pipe.limits_of(name)
+        # the robust front end (detection/glitch.py): one gate per stream
+        gs = config.glitch
+        self._glitch = gs if gs is not None and gs.enabled else None
+        self._glitch_watch = False     # some channel has rejections in its alarm window
+        if self._glitch is not None:
+            for b in self._buffers.values():
+                b.gate = StreamGate(self._glitch, b.width, self._stale_ns // 2)
 
     # -- public API -------------------------------------------------------------------------
     @property
@@ -216,19 +232,35 @@ class FdiCore:
         the stamp guard), segments, bad_stamp (non-finite or beyond the int64 ns range),
         unknown_stream, bad_width, ticks, stale_ticks, interpolated and missing (stream-ticks
         of a used stream whose sample for the tick was dropped: bridged by interpolation, or
-        INVALID)."""
+        INVALID), glitches (values rejected by the glitch gate, ``detection/glitch.py``)."""
         return MappingProxyType({**self._stats, "samples": self._samples, "ticks": self._ticks,
+                                 "glitches": sum(sum(b.gate.rejected) for b in
+                                                 self._buffers.values() if b.gate is not None),
                                  **self._guard.counts})
+
+    @property
+    def glitches(self) -> Mapping[str, Mapping[str, int]]:
+        """Per stream, per signal: values rejected by the glitch gate (``detection/
+        glitch.py``; replaced by their window's median before the filters and monitors)."""
+        table = self.interface.streams_table
+        return MappingProxyType({
+            name: MappingProxyType({sig: (b.gate.rejected[i] if b.gate is not None else 0)
+                                    for i, sig in enumerate(table[name])})
+            for name, b in self._buffers.items()})
 
     @property
     def stream_gaps(self) -> Mapping[str, Mapping[str, float]]:
         """Per stream: ``gaps`` (stamp intervals over 1.5 median periods), ``missing_samples``
         (periods lost in them) and ``period_s`` (the current median period; 0 before two
-        samples), from the accepted samples' stamps."""
+        samples), from the accepted samples' stamps; ``glitches`` (values the glitch gate
+        rejected) and ``glitches[<signal>]`` per channel (:attr:`glitches`)."""
+        gl = self.glitches
         return MappingProxyType({
             name: {"gaps": g[0], "missing_samples": g[1],
                    "period_s": self._buffers[name].last_period / _NS
-                   if self._buffers[name].intervals else 0.0}
+                   if self._buffers[name].intervals else 0.0,
+                   "glitches": sum(gl[name].values()),
+                   **{f"glitches[{sig}]": n for sig, n in gl[name].items()}}
             for name, g in self._gaps.items()})
 
     @property
@@ -292,6 +324,27 @@ class FdiCore:
             arr = tuple(vals)
             self._stats["nan_samples"] += 1
         self._samples += 1
+        gate = buf.gate
+        if gate is None:
+            self._admit(buf, ns, arr, finite, raw, None)
+            return self._run_ready()
+        for r_ns, r_vals, rej, extra in gate.push(ns, arr, (finite, raw)):
+            self._admit(buf, r_ns, r_vals, extra[0], extra[1], rej)
+        # the arrival-lag bound: a sample withheld for its median test is decided with the
+        # neighbours present once any stream is max_staleness_s past it
+        for b in self._buffers.values():
+            g = b.gate
+            if g is not None and g.queue and ns > g.queue[0][0] + self._stale_ns:
+                for r_ns, r_vals, rej, extra in g.drain():
+                    self._admit(b, r_ns, r_vals, extra[0], extra[1], rej)
+        return self._run_ready()
+
+    def _admit(self, buf: _StreamBuffer, ns: int, arr: tuple[float, ...], finite: bool,
+               raw: tuple[float, ...], rejected: tuple[bool, ...] | None) -> None:
+        """One sample past the glitch gate: its stream's period and gaps, then pending."""
+        if rejected is not None:
+            # the monitors see the replacement too (rejected before filters and monitors)
+            raw = tuple(a if r else v for v, a, r in zip(raw, arr, rejected, strict=True))
         last = buf.last_ns
         iv = buf.intervals
         if last is not None:
@@ -309,8 +362,7 @@ class FdiCore:
         buf.last_ns = ns
         buf.last_period = period
         # the monitors see the raw values (a value out of its range is their evidence)
-        buf.pending.append((ns, arr, finite, period, raw))
-        return self._run_ready()
+        buf.pending.append((ns, arr, finite, period, raw, rejected))
 
     def _new_segment(self) -> None:
         """Restart alignment and filters as at start-up; the detector carries on."""
@@ -320,6 +372,12 @@ class FdiCore:
             b.last_ns = b.first_ns = None
             b.intervals.clear()
             b.last_period = 0
+            b.consumed = 0
+            for d in b.rejected_at:
+                d.clear()
+            if b.gate is not None:
+                b.gate.reset()
+        self._glitch_watch = False
         self._next_tick = None
         self._runner = self._pipe.bank.stream()
         self._monitors = self._pipe.make_monitors()
@@ -337,6 +395,10 @@ class FdiCore:
     def flush(self) -> list[FdiOutput]:
         """End of input: evaluate every tick up to the latest stamp of any stream."""
         out: list[FdiOutput] = []
+        for b in self._buffers.values():
+            if b.gate is not None and b.gate.queue:
+                for r_ns, r_vals, rej, extra in b.gate.drain():
+                    self._admit(b, r_ns, r_vals, extra[0], extra[1], rej)
         latest = max((b.last_ns for b in self._wm if b.last_ns is not None), default=None)
         if latest is None:
             return out
@@ -483,6 +545,13 @@ class FdiCore:
             chans = mon_index.get(name)
             while pend and pend[0][0] <= tick_ns:
                 buf.current = pend.popleft()
+                buf.consumed += 1
+                rej = buf.current[5]
+                if rej is not None:
+                    for c, r in enumerate(rej):
+                        if r:
+                            buf.rejected_at[c].append(buf.consumed)
+                    self._glitch_watch = True
                 if chans:
                     raw = buf.current[4]
                     runs = self._nodata
@@ -605,6 +674,30 @@ class FdiCore:
                 invalid_r[k] = True
         return self._finish(tick_ns, stream_status, rl, resid, stale_r, invalid_r)
 
+    def _glitch_alarms(self, alarms: Mapping[str, str]) -> Mapping[str, str]:
+        """``alarms`` with ``NOISE_HIGH`` for each channel with ``alarm_count`` rejected
+        samples among its last ``alarm_window`` consumed ones (a monitor's own alarm on the
+        channel wins; NO_DATA is added after)."""
+        gs = self._glitch
+        assert gs is not None
+        found: dict[str, str] | None = None
+        watch = False
+        for name, b in self._buffers.items():
+            low = b.consumed - gs.alarm_window
+            for c, when in enumerate(b.rejected_at):
+                while when and when[0] <= low:
+                    when.popleft()
+                if when:
+                    watch = True
+                    if len(when) >= gs.alarm_count:
+                        sig = self.interface.streams_table[name][c]
+                        if sig not in alarms:
+                            if found is None:
+                                found = dict(alarms)
+                            found[sig] = "NOISE_HIGH"
+        self._glitch_watch = watch
+        return found if found is not None else alarms
+
     def _finish(self, tick_ns: int, stream_status: dict[str, StreamState], rl: list[float],
                 resid: list[float], stale_r: list[bool], invalid_r: list[bool]) -> FdiOutput:
         """The tick's detection and output, from its residuals (``rl``; ``resid`` with NaN
@@ -612,8 +705,10 @@ class FdiCore:
         mons = self._monitors
         bounds = self._runner.bounds if self._adaptive else None
         alarms: Mapping[str, str] = _NO_MON
-        if mons is not None:
-            alarms = mons.alarms
+        if mons is not None or self._glitch_watch:
+            alarms = mons.alarms if mons is not None else _NO_MON
+            if self._glitch_watch:
+                alarms = self._glitch_alarms(alarms)
             if self._nodata_any:     # some channel has had a non-finite value: count its run
                 lost = [sig for sig, n in self._nodata.items() if n >= self._nodata_limit[sig]]
                 self._nodata_any = any(self._nodata.values())
