@@ -31,6 +31,7 @@ import numpy as np
 
 from spacecraft_fdi.contract import FdiConfig, FdiOutput, StreamState
 from spacecraft_fdi.detection.detector import Detector
+from spacecraft_fdi.detection.glitch import alarm_runs, gate_arrays
 from spacecraft_fdi.detection.monitors import ALARMS, CODES, VERDICTS, run_channel
 from spacecraft_fdi.fdi.core import PERIOD_WINDOW, FdiCore, component_status
 from spacecraft_fdi.fdi.pipeline import Pipeline, build_pipeline
@@ -255,9 +256,12 @@ def _guard_is_silent(arrays: Mapping[str, tuple[np.ndarray, np.ndarray]], used: 
 
 
 def run_batch(config: FdiConfig | Pipeline, streams: StreamArrays,
-              callback: Callable[[FdiOutput], None] | None = None) -> list[FdiOutput]:
+              callback: Callable[[FdiOutput], None] | None = None, *,
+              glitches: dict[str, dict[str, int]] | None = None) -> list[FdiOutput]:
     """Evaluate a whole recording at once (same outputs as :func:`run_streaming` fed in stamp
-    order: the same stamp guard, segments, plausibility ranges, filters and detector)."""
+    order: the same stamp guard, segments, plausibility ranges, glitch gate, filters and
+    detector). ``glitches``, when given, receives the gate's counts (stream -> signal ->
+    rejected values, as ``FdiCore.glitches``)."""
     pipe = config if isinstance(config, Pipeline) else build_pipeline(config)
     cfg = pipe.config
     iface = pipe.interface
@@ -266,8 +270,11 @@ def run_batch(config: FdiConfig | Pipeline, streams: StreamArrays,
                                       table=iface.streams_table)
     det = pipe.make_detector()
     out: list[FdiOutput] = []
+    counts = {s: dict.fromkeys(iface.streams_table[s], 0) for s in iface.stream_names}
     for seg in segments:
-        _run_segment(pipe, seg, used, det, out, callback)
+        _run_segment(pipe, seg, used, det, out, callback, counts)
+    if glitches is not None:
+        glitches.update(counts)
     return out
 
 
@@ -281,15 +288,34 @@ def _plausible(pipe: Pipeline, stream: str, values: np.ndarray) -> np.ndarray:
 
 
 def _monitor_alarms(pipe: Pipeline, streams: StreamArrays, ticks: np.ndarray,
-                    status: Mapping[str, np.ndarray]) -> list[Mapping[str, str]]:
+                    status: Mapping[str, np.ndarray],
+                    rejected: Mapping[str, np.ndarray] | None = None
+                    ) -> list[Mapping[str, str]]:
     """Per tick: signal -> monitor alarm, exactly as :class:`FdiCore` updates its monitors
-    (raw samples in stamp order as ticks consume them, a restart at every STALE tick)."""
+    (raw samples in stamp order as ticks consume them, a restart at every STALE tick), and
+    the glitch gate's NOISE_HIGH (``rejected``: stream -> (n, width) rejection flags)."""
     nt = ticks.size
     empty: Mapping[str, str] = MappingProxyType({})
     bank = pipe.make_monitors()
-    if bank is None:
-        return [empty] * nt
     per_tick: list[dict[str, str] | None] = [None] * nt
+    gs = pipe.config.glitch
+    if rejected and gs is not None:
+        for stream, flags in rejected.items():
+            if not flags.any():
+                continue
+            st = np.asarray(streams[stream][0], dtype=np.int64)
+            j = np.searchsorted(st, ticks, side="right") - 1
+            for c, sig in enumerate(pipe.interface.streams_table[stream]):
+                if not flags[:, c].any():
+                    continue
+                on = alarm_runs(flags[:, c], gs)
+                for k in np.flatnonzero((j >= 0) & on[np.maximum(j, 0)]).tolist():
+                    d = per_tick[k]
+                    if d is None:
+                        d = per_tick[k] = {}
+                    d[sig] = "NOISE_HIGH"
+    if bank is None:
+        return [MappingProxyType(d) if d else empty for d in per_tick]
     for settings in pipe.monitor_settings:
         sig = settings.signal
         stream, pos = pipe.interface.locate(sig)
@@ -322,7 +348,7 @@ def _monitor_alarms(pipe: Pipeline, streams: StreamArrays, ticks: np.ndarray,
             d = per_tick[k]
             if d is None:
                 d = per_tick[k] = {}
-            d[sig] = VERDICTS[int(v[k])]
+            d[sig] = VERDICTS[int(v[k])]      # a monitor's alarm wins over the gate's
         if n_used:
             # NO_DATA: the last frozen_samples consumed raw values all non-finite
             fin = np.isfinite(col)
@@ -338,13 +364,45 @@ def _monitor_alarms(pipe: Pipeline, streams: StreamArrays, ticks: np.ndarray,
     return [MappingProxyType(d) if d else empty for d in per_tick]
 
 
+def _gate(pipe: Pipeline, streams: StreamArrays, counts: dict[str, dict[str, int]]
+          ) -> tuple[dict[str, tuple[np.ndarray, np.ndarray]], dict[str, np.ndarray],
+                     dict[str, tuple[np.ndarray, np.ndarray]]]:
+    """The plausibility test and the glitch gate per stream, as :class:`FdiCore` applies
+    them: ``(clean (stamps, values with NaN where implausible and replacements where
+    rejected), rejected flags, raw (stamps, values as received, replacements where
+    rejected) for the monitors)``."""
+    cfg = pipe.config
+    gs = cfg.glitch
+    stale_ns = round(cfg.max_staleness_s * _NS)
+    table = pipe.interface.streams_table
+    clean: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    raw: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    rejected: dict[str, np.ndarray] = {}
+    for s in pipe.interface.stream_names:
+        st = np.asarray(streams[s][0], dtype=np.int64)
+        rv = np.asarray(streams[s][1], dtype=float).reshape(st.size, len(table[s]))
+        v = _plausible(pipe, s, rv)
+        if gs is None or not gs.enabled:
+            clean[s], raw[s] = (st, v), (st, rv)
+            continue
+        g, rej, gate = gate_arrays(gs, st, v, bound_ns=stale_ns // 2)
+        for c, sig in enumerate(table[s]):
+            counts[s][sig] += gate.rejected[c]
+        clean[s] = (st, g)
+        if rej.any():
+            rv = np.where(rej, g, rv)
+            rejected[s] = rej
+        raw[s] = (st, rv)
+    return clean, rejected, raw
+
+
 def _run_segment(pipe: Pipeline, streams: StreamArrays, used: list[str], det: Detector,
-                 out: list[FdiOutput], callback: Callable[[FdiOutput], None] | None) -> None:
+                 out: list[FdiOutput], callback: Callable[[FdiOutput], None] | None,
+                 counts: dict[str, dict[str, int]]) -> None:
     cfg = pipe.config
     period = round(_NS / cfg.eval_rate_hz)
     stale_ns = round(cfg.max_staleness_s * _NS)
-    clean = {s: (np.asarray(streams[s][0], dtype=np.int64), _plausible(pipe, s, streams[s][1]))
-             for s in pipe.interface.stream_names}
+    clean, rejected, gated_raw = _gate(pipe, streams, counts)
     firsts = [clean[s][0][0] for s in used if clean[s][0].size]
     if not firsts:
         return
@@ -403,7 +461,7 @@ def _run_segment(pipe: Pipeline, streams: StreamArrays, used: list[str], det: De
     names = {0: StreamState.OK, 1: StreamState.INVALID, 2: StreamState.STALE}
     codes = np.column_stack([status[s] for s in iface.stream_names])
     rl = r.tolist()
-    mon_alarms = _monitor_alarms(pipe, streams, ticks, status)
+    mon_alarms = _monitor_alarms(pipe, gated_raw, ticks, status, rejected)
     rewarm = (cold[:, None, :] & uses[None, :, :]).any(axis=2)
     inv = (bad_invalid | ~warm | rewarm).tolist()
     stl = bad_stale.tolist()
