@@ -42,6 +42,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="write the summary JSON here (- for stdout)")
     p.add_argument("--out", default=None, metavar="RESULTS.mcap",
                    help="write residuals, flags, isolation and diagnostics on the node's topics")
+    p.add_argument("--no-glitch-gate", action="store_true",
+                   help="do not reject single-sample glitches (docs/detection.md, 'Robust "
+                   "front end')")
     add_bag_check_options(p)
     p.set_defaults(func=run)
 
@@ -88,6 +91,12 @@ def run(args: argparse.Namespace) -> int:
     from spacecraft_fdi.fdi.replay import replay_samples
 
     config = config_from_args(args)
+    if args.no_glitch_gate:
+        import dataclasses
+
+        from spacecraft_fdi.detection.glitch import GlitchSettings
+
+        config = dataclasses.replace(config, glitch=GlitchSettings.off())
     bag = args.bag[0] if len(args.bag) == 1 else args.bag
     t0 = time.perf_counter()
     checked = read_checked(args, bag, config)
@@ -144,6 +153,13 @@ def run(args: argparse.Namespace) -> int:
         d = s["detection_delay"]
         out.write(f"fault onset {s['fault_onset']:.1f} s; detection delay "
                   f"{'-' if d is None else f'{d:.1f} s'}\n")
+    bad = {st: g for st, g in s.get("glitches", {}).items() if g["samples"]}
+    if bad:
+        text = "; ".join(f"{st} {g['samples']} (" + ", ".join(
+            f"{k} {n}" for k, n in g["channels"].items() if n) + ")" for st, g in bad.items())
+        sys.stderr.write(f"spacecraft-fdi replay: warning: glitches rejected (single samples "
+                         f"implausible relative to their neighbours): {text}\n")
+        out.write(f"glitches rejected: {text}\n")
     if s["warnings"]:
         out.write(f"{len(s['warnings'])} bag warning(s) (on stderr; 'warnings' in --json)\n")
     if args.out:

@@ -23,9 +23,11 @@ finds the sample suspicious, so that nominal samples pass at once (no added late
 3. **Median test (suspicious samples only).** The stream's sample is withheld until
    ``half_window`` = h later samples of the stream within ``max_staleness_s / 2`` of its
    stamp have arrived (or a later one beyond that, or the end of the data). Then, for each
-   suspicious channel, ``m`` = the (upper) median of the last h clean values, the sample and
-   the h following raw values (finite ones; fewer than 3: accepted). ``|x_k - m| > tol``:
-   **rejected**, replaced by ``m`` for the filters and the monitors, and counted.
+   suspicious channel, ``m`` = the median of the symmetric window of the sample, the last
+   j clean finite values before it and the next j finite raw values, ``j = min(h, available
+   on each side)`` (none on one side, at the end of the data or before a gap: accepted).
+   ``|x_k - m| > tol``: **rejected**, replaced by ``m`` for the filters and the monitors,
+   and counted.
 
 A step (a fault onset, a saturation, a command stepping to its limit, a frozen sensor) or a
 ramp is the median of its own centred window, so it is accepted as it is, with no change to
@@ -293,12 +295,15 @@ class StreamGate:
             rej = [False] * self.width
             for c in sus:
                 x = vals[c]
-                win = [v for v in self.past[c]]
-                win.append(x)
-                win.extend(f[c] for f in future if f[c] == f[c])
-                if len(win) < 3:
+                past = list(self.past[c])
+                ahead = [f[c] for f in future if f[c] == f[c]]
+                side = min(len(past), len(ahead))     # a symmetric window: a ramp is its
+                if side == 0:                         # median (none on one side: accepted)
                     continue
-                m = sorted(win)[len(win) // 2]
+                win = past[len(past) - side:]
+                win.append(x)
+                win.extend(ahead[:side])
+                m = sorted(win)[side]
                 if _outside(x, m, head[3][c]):
                     vals[c] = m
                     rej[c] = True

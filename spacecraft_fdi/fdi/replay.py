@@ -32,6 +32,9 @@ Summary (``replay --json``) keys:
 * ``episodes``: one per alarm episode ``{start, end, first_candidates, first_diagnosis,
   history: [{time, added, candidates, best}]}`` (times from bag start; ``end`` null while
   open): the diagnosis at first confirmed detection and how later evidence changed it;
+* ``glitches``: per stream ``{samples: values rejected by the glitch gate, channels: {signal:
+  count}}`` (``detection/glitch.py``: single samples implausible relative to their
+  neighbours, replaced by their window's median before the filters and the monitors);
 * ``arrs``, ``ticks``, ``stats`` (the core's counters), ``start_stamp`` (s, bag clock).
 
 Example (skipped in the doctest run: it needs a recorded bag, e.g. from ``sim_node`` or
@@ -233,18 +236,21 @@ def replay_samples(data: BagSamples, *, config: FdiConfig, engine: str = "stream
             callback(o)
 
     core: FdiCore | None = None
+    glitches: dict[str, dict[str, int]] = {}
     if engine == "stream":
         core = FdiCore(config)
         run_streaming(core, data.samples, callback=sink, keep=False)
         ids = core.residual_ids
         stats = dict(core.stats)
+        glitches = {s: dict(v) for s, v in core.glitches.items()}
     elif engine == "batch":
         from spacecraft_fdi.fdi.pipeline import build_pipeline
 
         pipe = build_pipeline(config)
-        run_batch(pipe, data.arrays(), callback=sink)
+        run_batch(pipe, data.arrays(), callback=sink, glitches=glitches)
         ids = pipe.residual_ids
-        stats = {"samples": len(data.samples)}
+        stats = {"samples": len(data.samples),
+                 "glitches": sum(sum(v.values()) for v in glitches.values())}
     else:
         raise ValueError(f"engine must be 'stream' or 'batch', got {engine!r}")
     start = data.start_s or 0.0
@@ -252,5 +258,18 @@ def replay_samples(data: BagSamples, *, config: FdiConfig, engine: str = "stream
     summary = builder.result(residual_ids=ids, start_s=start, end_s=end,
                              fault_onset_s=data.fault_onset_s)
     summary["stats"] = stats
+    summary["glitches"] = glitch_summary(glitches)
     summary["start_stamp"] = start
     return ReplayResult(summary=summary, outputs=kept, core=core)
+
+
+def glitch_summary(counts: Mapping[str, Mapping[str, int]]) -> dict[str, Any]:
+    """The summary's ``glitches``: stream -> ``{samples, channels}`` (values rejected by the
+    glitch gate; the streams of ``counts``, every one listed).
+
+    Example:
+        >>> glitch_summary({"wheels": {"varpi1": 1, "varpi2": 0}})
+        {'wheels': {'samples': 1, 'channels': {'varpi1': 1, 'varpi2': 0}}}
+    """
+    return {s: {"samples": int(sum(c.values())), "channels": {k: int(v) for k, v in c.items()}}
+            for s, c in counts.items()}

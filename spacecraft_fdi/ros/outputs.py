@@ -188,7 +188,9 @@ class OutputBuilder:
         self._last_levels: tuple[Any, ...] | None = None
         self.stream_counters: Callable[[], Mapping[str, Mapping[str, Any]]] | None = None
         """Per-stream counters shown in ``streams/<stream>`` (the node sets it to the
-        core's sample-gap counters, ``FdiCore.stream_gaps``)."""
+        core's sample-gap counters, ``FdiCore.stream_gaps``: ``gaps``, ``missing_samples``,
+        ``period_s``, and ``glitches`` / ``glitches[<signal>]``, the values the glitch gate
+        rejected, docs/detection.md)."""
 
     # -- arrays --------------------------------------------------------------------------------
     def _layout(self, array: Any) -> Any:
