@@ -210,6 +210,8 @@ class StreamGate:
             """Rejected values per channel."""
             self.samples_rejected = 0
             """Stream samples with at least one rejected value."""
+            self.samples_withheld = 0
+            """Stream samples that failed the one-step test (withheld for the median test)."""
 
     @property
     def withheld(self) -> int:
@@ -234,6 +236,7 @@ class StreamGate:
             if sus is None:
                 self._keep(vals)
                 return [(stamp_ns, vals, None, extra)]
+            self.samples_withheld += 1
             self.queue.append([stamp_ns, vals, extra, self.tol, sus])
             return []
         self.queue.append([stamp_ns, vals, extra, self.tol, None])
@@ -272,6 +275,8 @@ class StreamGate:
             head = q[0]
             if head[4] is None:
                 head[4] = self._suspicious(head[1], head[3]) or ()
+                if head[4]:
+                    self.samples_withheld += 1
             sus = head[4]
             if not sus:
                 q.popleft()
