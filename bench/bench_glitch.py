@@ -75,7 +75,7 @@ def longest_alarm(outs) -> float:
 def glitch_goal(pipe_on, pipe_off, table, ranges) -> list[dict]:
     base = nominal(7, 300.0)
     rows = []
-    for stream, (st, v) in base.items():
+    for stream, (_st, v) in base.items():
         for c, sig in enumerate(table[stream]):
             lo, hi = ranges[sig]
             span = hi - lo

@@ -35,8 +35,8 @@ from spacecraft_fdi.errors import ConfigError, UnknownNameError
 
 if TYPE_CHECKING:
     from spacecraft_fdi.analysis.result import Arr
-    from spacecraft_fdi.detection.glitch import GlitchSettings
     from spacecraft_fdi.detection.diagnosis import Diagnosis, EpisodeChange
+    from spacecraft_fdi.detection.glitch import GlitchSettings
     from spacecraft_fdi.interface.fieldpath import FieldPath
 
 

@@ -97,9 +97,10 @@ def test_a_command_spike_that_returns_is_a_glitch_a_new_level_that_holds_is_not(
 def test_the_gate_switched_off_passes_everything():
     xs = _noisy()
     xs[200] = 699.0
-    vals, rej, gate = _gate_run(xs, GlitchSettings.off())
+    _vals, rej, gate = _gate_run(xs, GlitchSettings.off())
+    assert not any(rej) and gate.rejected == [0]
     st = np.arange(len(xs)) * 100 * MS
-    v, r, g = gate_arrays(GlitchSettings.off(), st, np.array(xs)[:, None], bound_ns=250 * MS)
+    v, r, _g = gate_arrays(GlitchSettings.off(), st, np.array(xs)[:, None], bound_ns=250 * MS)
     assert not r.any() and v[200, 0] == 699.0
 
 

@@ -332,11 +332,11 @@ class FdiCore:
             self._admit(buf, r_ns, r_vals, extra[0], extra[1], rej)
         # the arrival-lag bound: a sample withheld for its median test is decided with the
         # neighbours present once any stream is max_staleness_s past it
-        for b in self._buffers.values():
-            g = b.gate
+        for other in self._buffers.values():
+            g = other.gate
             if g is not None and g.queue and ns > g.queue[0][0] + self._stale_ns:
                 for r_ns, r_vals, rej, extra in g.drain():
-                    self._admit(b, r_ns, r_vals, extra[0], extra[1], rej)
+                    self._admit(other, r_ns, r_vals, extra[0], extra[1], rej)
         return self._run_ready()
 
     def _admit(self, buf: _StreamBuffer, ns: int, arr: tuple[float, ...], finite: bool,
