@@ -227,14 +227,31 @@ class StreamGate:
         """Take one sample (values after the plausibility test: NaN where implausible);
         return the samples released by it (possibly none, possibly several)."""
         vals = tuple(values)
+        if not self.settings.enabled:
+            return [(stamp_ns, vals, None, extra)]
         self.raw.append(vals)
         self.n += 1
         if scale_update(self.n, self.settings):
             self.tol = tolerances(np.asarray(self.raw, dtype=float), self.k)
         if not self.queue:
-            sus = self._suspicious(vals, self.tol)
+            tol = self.tol
+            last = self.last
+            past = self.past
+            sus = None
+            for c, x in enumerate(vals):
+                if x == x:
+                    t = tol[c]
+                    ref = last[c]
+                    if t == t and ref == ref and abs(x - ref) > t and _outside(x, ref, t):
+                        if sus is None:
+                            sus = [c]
+                        else:
+                            sus.append(c)
             if sus is None:
-                self._keep(vals)
+                for c, x in enumerate(vals):
+                    if x == x:
+                        last[c] = x
+                        past[c].append(x)
                 return [(stamp_ns, vals, None, extra)]
             self.samples_withheld += 1
             self.queue.append([stamp_ns, vals, extra, self.tol, sus])

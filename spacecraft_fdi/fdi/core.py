@@ -215,6 +215,7 @@ class FdiCore:
         gs = config.glitch
         self._glitch = gs if gs is not None and gs.enabled else None
         self._glitch_watch = False     # some channel has rejections in its alarm window
+        self._withholding = False      # some gate holds samples for their median test
         if self._glitch is not None:
             for b in self._buffers.values():
                 b.gate = StreamGate(self._glitch, b.width, self._stale_ns // 2)
@@ -330,13 +331,20 @@ class FdiCore:
             return self._run_ready()
         for r_ns, r_vals, rej, extra in gate.push(ns, arr, (finite, raw)):
             self._admit(buf, r_ns, r_vals, extra[0], extra[1], rej)
+        if gate.queue:
+            self._withholding = True
+        elif not self._withholding:
+            return self._run_ready()
         # the arrival-lag bound: a sample withheld for its median test is decided with the
         # neighbours present once any stream is max_staleness_s past it
+        self._withholding = False
         for other in self._buffers.values():
             g = other.gate
             if g is not None and g.queue and ns > g.queue[0][0] + self._stale_ns:
                 for r_ns, r_vals, rej, extra in g.drain():
                     self._admit(other, r_ns, r_vals, extra[0], extra[1], rej)
+            if g is not None and g.queue:
+                self._withholding = True
         return self._run_ready()
 
     def _admit(self, buf: _StreamBuffer, ns: int, arr: tuple[float, ...], finite: bool,
