@@ -200,11 +200,24 @@ def read_yaml(path: Path, *, error: type[Exception] = ModelError) -> Any:
     :data:`MAX_YAML_BYTES`, not UTF-8 (the byte and its offset), not YAML, a duplicate key, an
     alias bomb, or nesting too deep (see :class:`_LineLoader`).
     """
+    return parse_yaml(read_bytes(path, error=error), path, error=error)
+
+
+def read_bytes(path: Path, *, error: type[Exception] = ModelError) -> bytes:
+    """The bytes of ``path`` (at most :data:`MAX_YAML_BYTES`), or ``error`` naming it."""
     try:
         with open(path, "rb") as handle:
             data = handle.read(MAX_YAML_BYTES + 1)
     except OSError as exc:
         raise error(f"{path}: cannot read: {exc.strerror or exc}") from None
+    if len(data) > MAX_YAML_BYTES:
+        raise error(f"{path}: larger than {MAX_YAML_BYTES} bytes, not read")
+    return data
+
+
+def parse_yaml(data: bytes, path: Path, *, error: type[Exception] = ModelError) -> Any:
+    """:func:`read_yaml` of bytes already read from ``path`` (which names them in errors):
+    a caller that hashes a file parses the very bytes it hashed."""
     if len(data) > MAX_YAML_BYTES:
         raise error(f"{path}: larger than {MAX_YAML_BYTES} bytes, not read")
     text = _utf8(data, path, error)
@@ -274,6 +287,17 @@ def load_model(path: str | Path | None = None) -> Model:
     file = packaged_model_path() if path is None else Path(path)
     data = read_yaml(file)
     return model_from_dict(data, source=file)
+
+
+def load_model_bytes(data: bytes, path: str | Path) -> Model:
+    """:func:`load_model` of the bytes ``data`` read from ``path`` (the residual cache keys a
+    model by the SHA-256 of the bytes it parses: both come from one read).
+
+    Raises:
+        ModelError: as :func:`load_model`.
+    """
+    file = Path(path)
+    return model_from_dict(parse_yaml(data, file), source=file)
 
 
 def model_from_dict(data: Any, *, source: Path | str = "<memory>") -> Model:

@@ -48,11 +48,9 @@ package).
 from __future__ import annotations
 
 import hashlib
-import json
 import os
 import sys
-import tempfile
-import warnings
+import weakref
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -60,6 +58,15 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, cast
 
+from spacecraft_fdi import diskcache
+from spacecraft_fdi.diskcache import (
+    ENV_VAR,
+    STATS,
+    CacheStats,
+    CacheWarning,
+    cache_dir,
+    clear_cache,
+)
 from spacecraft_fdi.errors import ConfigError, ResidualError
 from spacecraft_fdi.model.model import SignalNames
 from spacecraft_fdi.residuals.compile import FilterSpec, ResidualBank
@@ -69,159 +76,27 @@ if TYPE_CHECKING:
     from spacecraft_fdi.model.model import Model
     from spacecraft_fdi.residuals.generate import Residual
 
-GENERATOR_VERSION = 1
-"""Bump with any change to how residuals are generated, compiled or classified."""
-
-ENV_VAR = "SPACECRAFT_FDI_CACHE"
-_OFF = {"off", "0", "none", "false", "no"}
-_SUFFIX = ".json"
-
-
-class CacheWarning(UserWarning):
-    """The residual cache could not be written (caching disabled for the process)."""
-
-
-@dataclass
-class CacheStats:
-    """Counters of this process's cache use (``--cache-info``, tests, the benchmark)."""
-
-    hits: int = 0
-    misses: int = 0
-    writes: int = 0
-    corrupt: int = 0
-    """Entries refused (checksum, format, key, source whitelist) and rebuilt."""
-    write_failures: int = 0
-    warnings: int = 0
-    disabled: bool = False
-    """Set after the first failed write: no further writes are tried."""
-    last: str = ""
-    """``hit``, ``miss`` or ``off`` for the last :func:`derive_residuals`."""
-
-
-STATS = CacheStats()
-
-
-# -- location, entries ----------------------------------------------------------------------
-def cache_dir() -> Path | None:
-    """The cache directory (``None``: caching is turned off by ``$SPACECRAFT_FDI_CACHE``)."""
-    env = os.environ.get(ENV_VAR)
-    if env is not None and env.strip().lower() in _OFF:
-        return None
-    if env:
-        return Path(env).expanduser()
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    try:
-        base = Path(xdg).expanduser() if xdg else Path.home() / ".cache"
-    except (RuntimeError, KeyError):  # no home directory (a service account): no cache
-        return None
-    return base / "spacecraft_fdi"
-
-
-def _digest(obj: Any) -> str:
-    text = json.dumps(obj, sort_keys=True, separators=(",", ":"))
-    return hashlib.sha256(text.encode("utf-8")).hexdigest()
-
-
-def _warn(message: str) -> None:
-    STATS.warnings += 1
-    warnings.warn(message, CacheWarning, stacklevel=3)
-
-
-def _read(kind: str, key: Mapping[str, Any]) -> dict[str, Any] | None:
-    """The payload of entry ``kind-<digest(key)>``, or ``None`` (absent, or refused)."""
-    d = cache_dir()
-    if d is None:
-        return None
-    path = d / f"{kind}-{_digest(key)}{_SUFFIX}"
-    try:
-        raw = path.read_bytes()
-    except OSError:
-        return None
-    head, sep, body = raw.partition(b"\n")
-    payload: Any = None
-    if sep and hashlib.sha256(body).hexdigest().encode("ascii") == head.strip():
-        try:
-            payload = json.loads(body.decode("utf-8"))
-        except (UnicodeDecodeError, ValueError):
-            payload = None
-    if not isinstance(payload, dict) or payload.get("key") != json.loads(json.dumps(key)):
-        _refuse(path)
-        return None
-    return payload
-
-
-def _refuse(path: Path) -> None:
-    STATS.corrupt += 1
-    try:
-        path.unlink()
-    except OSError:
-        pass
-
-
-def _write(kind: str, key: Mapping[str, Any], payload: dict[str, Any]) -> bool:
-    """Write an entry atomically; on any OS error warn once and stop writing."""
-    d = cache_dir()
-    if d is None or STATS.disabled:
-        return False
-    body = json.dumps({"key": key, **payload}, separators=(",", ":")).encode("utf-8")
-    data = hashlib.sha256(body).hexdigest().encode("ascii") + b"\n" + body
-    path = d / f"{kind}-{_digest(key)}{_SUFFIX}"
-    tmp = None
-    try:
-        d.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{kind}-", suffix=".tmp", dir=d)
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except OSError as exc:
-        STATS.write_failures += 1
-        STATS.disabled = True
-        if tmp is not None:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
-        _warn(f"{d}: residual cache disabled ({exc.strerror or exc}); residuals are derived "
-              f"in every process (set {ENV_VAR} to a writable directory)")
-        return False
-    STATS.writes += 1
-    return True
+GENERATOR_VERSION = 2
+"""Bump with any change to how residuals are generated, compiled or classified (2: the
+evaluators are stored as programs of expression trees, ``residuals/program.py``)."""
 
 
 def cache_info() -> dict[str, Any]:
-    """Directory, entries (kind -> count), total bytes and this process's counters."""
-    d = cache_dir()
-    entries: dict[str, int] = {}
-    size = 0
-    if d is not None and d.is_dir():
-        for p in d.glob(f"*{_SUFFIX}"):
-            kind = p.name.split("-", 1)[0]
-            entries[kind] = entries.get(kind, 0) + 1
-            try:
-                size += p.stat().st_size
-            except OSError:
-                pass
-    return {"dir": str(d) if d is not None else None, "enabled": d is not None,
-            "generator_version": GENERATOR_VERSION, "entries": entries, "bytes": size,
-            "stats": {k: getattr(STATS, k) for k in ("hits", "misses", "writes", "corrupt",
-                                                     "write_failures", "warnings")}}
+    """Directory, entries (kind -> count), total bytes and this process's counters
+    (:func:`spacecraft_fdi.diskcache.cache_info`, with :data:`GENERATOR_VERSION`)."""
+    return diskcache.cache_info(generator_version=GENERATOR_VERSION)
 
 
-def clear_cache() -> int:
-    """Delete every entry (and stray temporary files); return how many files were removed."""
-    d = cache_dir()
-    n = 0
-    if d is None or not d.is_dir():
-        return 0
-    for p in [*d.glob(f"*{_SUFFIX}"), *d.glob(".*.tmp")]:
-        try:
-            p.unlink()
-            n += 1
-        except OSError:
-            pass
-    return n
+def _read(kind: str, key: Mapping[str, Any]) -> dict[str, Any] | None:
+    return diskcache.read_entry(kind, key)
+
+
+def _write(kind: str, key: Mapping[str, Any], payload: dict[str, Any]) -> bool:
+    return diskcache.write_entry(kind, key, payload)
+
+
+def _refuse(kind: str, key: Mapping[str, Any]) -> None:
+    diskcache.refuse_entry(kind, key)
 
 
 def installed_identity(module: str) -> list[Any]:
@@ -293,7 +168,7 @@ def cached_values(kind: str, key: Mapping[str, Any], compute: Callable[[], Seque
             STATS.hits += 1
             return vals
         except (KeyError, TypeError, ValueError):
-            _refuse(cache_dir() / f"{kind}-{_digest(full)}{_SUFFIX}")  # type: ignore[operator]
+            _refuse(kind, full)
     vals = tuple(float(v) for v in compute())
     _write(kind, full, {"values": list(vals)})
     return vals
@@ -332,14 +207,21 @@ class CachedModel(SignalNames):
         return str(self.path)
 
     def full(self) -> Model:
-        """The parsed model (imports sympy)."""
-        if self._full is None:
-            from spacecraft_fdi.model.loader import load_model
+        """The parsed model (imports sympy): parsed from bytes read once and checked against
+        the SHA-256 the cache knew.
 
-            m = load_model(self.path)
-            if _file_sha256(self.path) != self.sha256:
+        Raises:
+            ResidualError: the file no longer holds those bytes.
+        """
+        if self._full is None:
+            from spacecraft_fdi.model.loader import load_model_bytes, read_bytes
+
+            data = read_bytes(self.path)
+            if hashlib.sha256(data).hexdigest() != self.sha256:
                 raise ResidualError(f"{self.path}: the model file changed while in use; "
                                     "restart to use the new model")
+            m = load_model_bytes(data, self.path)
+            _remember(m, self.sha256)
             self._full = m
         return self._full
 
@@ -352,8 +234,14 @@ class CachedModel(SignalNames):
         return f"CachedModel({self.name!r}, {str(self.path)!r})"
 
 
-def _file_sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+_PARSED: dict[int, tuple[weakref.ref[Model], str]] = {}
+"""id(model) -> (the model, SHA-256 of the bytes it was parsed from), for models parsed by
+:func:`load_model_cached` (a frozen dataclass: the digest is kept beside it, not on it)."""
+
+
+def _remember(model: Model, sha: str) -> None:
+    key = id(model)
+    _PARSED[key] = (weakref.ref(model, lambda _r: _PARSED.pop(key, None)), sha)
 
 
 def _summary(model: Model) -> dict[str, Any]:
@@ -372,40 +260,37 @@ def load_model_cached(path: str | Path | None = None) -> Model:
     Raises:
         ModelError: as ``load_model`` (a file that cannot be read is parsed, which says why).
     """
+    from spacecraft_fdi.model.loader import read_bytes
     from spacecraft_fdi.resources import packaged_model_path
 
     file = packaged_model_path() if path is None else Path(path)
-    try:
-        sha = _file_sha256(file)
-    except OSError:
-        sha = None
+    data = read_bytes(file)         # read once: the key and the model come from these bytes
+    sha = hashlib.sha256(data).hexdigest()
     key = {"model_sha256": sha, **_versions()}
-    if sha is not None:
-        hit = _read("model", key)
-        if hit is not None:
-            try:
-                return cast("Model", CachedModel(hit["summary"], file, sha))
-            except (KeyError, TypeError, ValueError, AttributeError):
-                _refuse(cache_dir() / f"model-{_digest(key)}{_SUFFIX}")  # type: ignore[operator]
-    from spacecraft_fdi.model.loader import load_model
+    hit = _read("model", key)
+    if hit is not None:
+        try:
+            return cast("Model", CachedModel(hit["summary"], file, sha))
+        except (KeyError, TypeError, ValueError, AttributeError):
+            _refuse("model", key)
+    from spacecraft_fdi.model.loader import load_model_bytes
 
-    model = load_model(file)
-    if sha is not None:
-        _write("model", key, {"summary": _summary(model)})
+    model = load_model_bytes(data, file)
+    _remember(model, sha)
+    _write("model", key, {"summary": _summary(model)})
     return model
 
 
 def model_sha256(model: Model) -> str | None:
-    """SHA-256 of the file ``model`` was loaded from (``None``: built in memory, or a
-    restricted model, which the cache does not key)."""
+    """SHA-256 of the bytes ``model`` was parsed from, for a model :func:`load_model_cached`
+    returned (``None`` for any other: built in memory, restricted, or loaded elsewhere, whose
+    bytes are not known: hashing its file now could name another text, so it is not cached)."""
     if isinstance(model, CachedModel):
         return model.sha256
-    if model.path is None or model.level != "full":
+    entry = _PARSED.get(id(model))
+    if entry is None or entry[0]() is not model:
         return None
-    try:
-        return _file_sha256(Path(model.path))
-    except OSError:
-        return None
+    return entry[1]
 
 
 # -- the derivation -----------------------------------------------------------------------------
@@ -547,7 +432,7 @@ def derive_residuals(model: Model, arrs: Sequence[Arr], *, rate_hz: float, spec:
                 d = _from_payload(hit, model, arrs, units)
             except (KeyError, TypeError, ValueError, IndexError, ResidualError):
                 d = None
-                _refuse(cache_dir() / f"residuals-{_digest(key)}{_SUFFIX}")  # type: ignore[operator]
+                _refuse("residuals", key)
             if d is not None:
                 STATS.hits += 1
                 STATS.last = "hit"

@@ -48,9 +48,7 @@ Example:
 
 from __future__ import annotations
 
-import ast
 import functools
-import inspect
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -59,6 +57,7 @@ from typing import TYPE_CHECKING, Any, cast
 import numpy as np
 
 from spacecraft_fdi.errors import ResidualError
+from spacecraft_fdi.residuals import program
 from spacecraft_fdi.residuals.generate import substitute_parameters
 
 try:  # the optional C extension built on install (setup.py); absent: PySvf
@@ -133,95 +132,10 @@ def _symbol(name: str, k: int) -> sp.Symbol:
     return sp.Symbol(f"{name}__d{k}")
 
 
-# -- generated evaluators --------------------------------------------------------------------
-# The numeric functions are sympy.lambdify's generated Python source, compiled by
-# :func:`compile_source` into a fixed namespace (the math or numpy module and ``abs``), both
-# when a bank is compiled and when it is loaded from the residual cache: the same source in
-# the same namespace gives bit-for-bit the same numbers. The source is checked against a
-# whitelist of syntax (one function of arithmetic, calls of math/numpy functions) before it
-# is compiled, so a tampered cache entry cannot run arbitrary code.
-_NODES = (ast.Module, ast.FunctionDef, ast.arguments, ast.arg, ast.Return, ast.Assign,
-          ast.Name, ast.Load, ast.Store, ast.Constant, ast.BinOp, ast.UnaryOp, ast.Call,
-          ast.Attribute, ast.List, ast.Tuple, ast.operator, ast.unaryop, ast.Compare,
-          ast.cmpop, ast.IfExp, ast.BoolOp, ast.boolop)
-_BUILTINS = {"abs": abs, "min": min, "max": max, "float": float}
-
-
-def _namespace(modules: str) -> dict[str, Any]:
-    mod: Any = math if modules == "math" else np
-    ns = {k: v for k, v in vars(mod).items() if not k.startswith("_")}
-    ns.update({"math": math, "numpy": np, "__builtins__": dict(_BUILTINS)})
-    return ns
-
-
-def check_source(source: str, *, where: str = "generated evaluator") -> ast.Module:
-    """Parse ``source`` and refuse anything but one function of arithmetic and calls of the
-    math/numpy functions (no import, attribute other than ``math.x``/``numpy.x``, private
-    name, loop or definition other than the function itself).
-
-    Raises:
-        ResidualError: the source is not of that form.
-    """
-    try:
-        tree = ast.parse(source)
-    except SyntaxError as exc:
-        raise ResidualError(f"{where}: not Python source ({exc.msg})") from None
-    if len(tree.body) != 1 or not isinstance(tree.body[0], ast.FunctionDef):
-        raise ResidualError(f"{where}: expected one function definition")
-    fn = tree.body[0]
-    if fn.decorator_list or fn.returns is not None:
-        raise ResidualError(f"{where}: decorated or annotated function")
-    for node in ast.walk(tree):
-        if not isinstance(node, _NODES):
-            raise ResidualError(f"{where}: {type(node).__name__} is not allowed")
-        if isinstance(node, ast.Attribute):
-            if not (isinstance(node.value, ast.Name) and node.value.id in ("math", "numpy")
-                    and not node.attr.startswith("_")):
-                raise ResidualError(f"{where}: attribute {ast.unparse(node)} is not allowed")
-        if isinstance(node, ast.Name) and node.id.startswith("__"):
-            raise ResidualError(f"{where}: name {node.id} is not allowed")
-    return tree
-
-
-def compile_source(source: str, modules: str, *, where: str = "generated evaluator"
-                   ) -> Callable[..., Any]:
-    """The function defined by checked ``source`` (:func:`check_source`), compiled in the
-    ``math`` or ``numpy`` namespace.
-
-    Raises:
-        ResidualError: the source is refused, or uses a name the namespace does not have.
-    """
-    tree = check_source(source, where=where)
-    ns = _namespace(modules)
-    fn = tree.body[0]
-    assert isinstance(fn, ast.FunctionDef)
-    local = {a.arg for a in fn.args.args} | {
-        t.id for n in ast.walk(tree) if isinstance(n, ast.Assign) for t in n.targets
-        if isinstance(t, ast.Name)}
-    for n in ast.walk(tree):
-        if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Load) and n.id not in local \
-                and n.id not in ns and n.id not in _BUILTINS:
-            raise ResidualError(f"{where}: unknown name {n.id}")
-    exec(compile(tree, f"<{where}>", "exec"), ns)  # noqa: S102 - checked above
-    return ns[fn.name]  # type: ignore[no-any-return]
-
-
-def _lambdify(args: Sequence[Any], exprs: Any, modules: str, **kw: Any
-              ) -> tuple[Callable[..., Any], str]:
-    """``sympy.lambdify`` -> (the function compiled from its source, the source)."""
-    import sympy as sp
-
-    f = sp.lambdify(args, exprs, modules=modules, **kw)
-    source = inspect.getsource(f)
-    g = compile_source(source, modules)
-    # the namespace must resolve every global the generated code uses to the same object
-    # lambdify's own namespace does, else the numbers could differ
-    mine = _namespace(modules)
-    for name in f.__code__.co_names:
-        if name in f.__globals__ and f.__globals__[name] is not mine.get(name, _BUILTINS.get(name)):
-            raise ResidualError(f"compile_residuals: generated code uses {name}, which the "
-                                "evaluator namespace resolves differently")
-    return g, source
+# -- evaluators ------------------------------------------------------------------------------
+# Every numeric function of a bank is a block of expression trees in the closed grammar of
+# residuals/program.py, built by program.build both when a bank is compiled and when it is
+# loaded from the residual cache: the same tree gives the same function, bit for bit.
 
 
 class ResidualBank:
@@ -313,8 +227,8 @@ class ResidualBank:
         self._fsyms = [_symbol(s, k) for s in self.signals for k in range(n)]
         self._isyms = int_syms
         args = self._fsyms + int_syms
-        self._f_stream, src_fs = _lambdify(args, list(exprs), "math", cse=True)
-        self._f_batch, src_fb = _lambdify(args, list(exprs), "numpy", cse=True)
+        programs = [program.from_sympy("residuals", mode, args, list(exprs), cse=True)
+                    for mode in program.MODES]
         # discretisation/filtering bound of the nonlinear terms (docs/residuals.md): filtering
         # a product is not the product of the filtered factors; to second order the
         # difference is (s2/2) * sum_jk d2e/dxj dxk * xj' * xk', s2 = n / wc^2 the variance of
@@ -322,30 +236,35 @@ class ResidualBank:
         wc0 = 2.0 * math.pi * self.spec.cutoff_hz
         s2 = n / wc0**2
         plain0 = [_symbol(sig, 0) for sig in self.signals]
+        # the second derivatives are taken on real symbols (the signals are real: |x|' is
+        # sign(x), not an expression in re/im) and where they exist: the Dirac impulses of
+        # min/max/abs/sign/heaviside at their kinks are dropped, as TableSlope drops the
+        # ones at a table's breakpoints (model/functions.py)
+        real = {x: sp.Dummy(x.name, real=True) for e in exprs for x in e.free_symbols}
+        back = {v: k for k, v in real.items()}
         bounds = []
         for e in exprs:
+            er = e.xreplace(real)
             terms = sp.Integer(0)
             for j, xj in enumerate(plain0):
                 for k, xk in enumerate(plain0):
-                    h = sp.diff(e, xj, xk)
+                    if xj not in real or xk not in real:
+                        continue
+                    h = sp.diff(er, real[xj], real[xk])
+                    if h.has(sp.DiracDelta):
+                        h = h.replace(sp.DiracDelta, lambda *_a: sp.Integer(0))
+                    h = h.xreplace(back)
                     if h != 0:
                         terms += h * _symbol(self.signals[j], 1) * _symbol(self.signals[k], 1)
             bounds.append(sp.Abs(sp.expand(terms)) * (s2 / 2.0) if terms != 0 else sp.Integer(0))
         self.nonlinear = tuple(b != 0 for b in bounds)
         self.bound_exprs = tuple(bounds)
-        src_bs = src_bb = None
-        self._b_stream = self._b_batch = None
         if any(self.nonlinear):
-            self._b_stream, src_bs = _lambdify(args, bounds, "math")
-            self._b_batch, src_bb = _lambdify(args, bounds, "numpy")
-        ints_s = [_lambdify(args, e, "math") for e in self.integrands]
-        ints_b = [_lambdify(args, e, "numpy") for e in self.integrands]
-        self._int_stream = [f for f, _src in ints_s]
-        self._int_batch = [f for f, _src in ints_b]
-        self.sources: dict[str, Any] = {
-            "f_stream": src_fs, "f_batch": src_fb, "b_stream": src_bs, "b_batch": src_bb,
-            "int_stream": [src for _f, src in ints_s], "int_batch": [src for _f, src in ints_b]}
-        """The generated source of every evaluator (what the residual cache stores)."""
+            programs += [program.from_sympy("bounds", mode, args, bounds)
+                         for mode in program.MODES]
+        programs += [program.from_sympy(f"integrand/{j}", mode, args, e)
+                     for j, e in enumerate(self.integrands) for mode in program.MODES]
+        self._set_programs(programs)
         tau = self.spec.leak_time_s
         self.leak_a = math.exp(-self.dt / tau)
         self.leak_b = tau * (1.0 - self.leak_a)
@@ -386,9 +305,10 @@ class ResidualBank:
     _SCALARS = ("dt", "order", "leak_a", "leak_b", "warmup_ticks")
 
     def to_state(self) -> dict[str, Any]:
-        """Everything the bank runs on as plain data (lists, floats, str): the generated
-        sources, the filter matrices and transfer functions, the index tables. Floats are
-        kept exactly (JSON writes ``repr``, the shortest string that reads back the same)."""
+        """Everything the bank runs on as plain data (lists, floats, str): the evaluators as
+        blocks of expression trees (``residuals/program.py``), the filter matrices and
+        transfer functions, the index tables. Floats are kept exactly (JSON writes ``repr``,
+        the shortest string that reads back the same)."""
         return {
             "ids": list(self.ids), "signals": list(self.signals),
             "spec": {"cutoff_hz": self.spec.cutoff_hz, "leak_time_s": self.spec.leak_time_s,
@@ -397,7 +317,7 @@ class ResidualBank:
             **{k: getattr(self, k).tolist() for k in self._ARRAYS},
             "nonlinear": list(self.nonlinear),
             "tf": [[b.tolist(), a.tolist()] for b, a in self._tf],
-            "sources": self.sources,
+            "programs": [blk.to_state() for blk in self.programs],
             "exprs": [str(e) for e in self.exprs],
             "integrands": [str(e) for e in self.integrands],
             "bound_exprs": [str(e) for e in self.bound_exprs],
@@ -406,11 +326,14 @@ class ResidualBank:
     @classmethod
     def from_state(cls, state: Mapping[str, Any]) -> ResidualBank:
         """The bank :meth:`to_state` describes, without sympy or scipy: the evaluators are
-        compiled from their checked sources (:func:`compile_source`). ``exprs``,
-        ``integrands`` and ``bound_exprs`` are their text on such a bank.
+        built from their blocks after validation against the grammar
+        (:func:`~spacecraft_fdi.residuals.program.build`); nothing is compiled from text.
+        ``exprs``, ``integrands`` and ``bound_exprs`` are their text on such a bank (for
+        display only).
 
         Raises:
-            ResidualError: a source is refused; KeyError/TypeError/ValueError: malformed state.
+            ResidualError: a block is outside the grammar (``ProgramError``);
+                KeyError/TypeError/ValueError: malformed state.
         """
         self = cls.__new__(cls)
         self.ids = tuple(str(i) for i in state["ids"])
@@ -428,25 +351,63 @@ class ResidualBank:
         self.uses_int = self.uses.astype(np.int64)
         self.nonlinear = tuple(bool(b) for b in state["nonlinear"])
         self._tf = [(np.array(b, dtype=float), np.array(a, dtype=float)) for b, a in state["tf"]]
-        src = dict(state["sources"])
-        self.sources = src
-        self._f_stream = compile_source(src["f_stream"], "math")
-        self._f_batch = compile_source(src["f_batch"], "numpy")
-        nonlinear = src["b_stream"] is not None
-        self._b_stream = compile_source(src["b_stream"], "math") if nonlinear else None
-        self._b_batch = compile_source(src["b_batch"], "numpy") if nonlinear else None
-        self._int_stream = [compile_source(x, "math") for x in src["int_stream"]]
-        self._int_batch = [compile_source(x, "numpy") for x in src["int_batch"]]
-        self.exprs = tuple(state["exprs"])
-        self.integrands = list(state["integrands"])
-        self.bound_exprs = tuple(state["bound_exprs"])
+        self.exprs = tuple(str(e) for e in state["exprs"])
+        self.integrands = [str(e) for e in state["integrands"]]
+        self.bound_exprs = tuple(str(e) for e in state["bound_exprs"])
         n = self.order
-        if self.ad.shape != (n, n) or self.bd.shape != (n,) or len(self._tf) != n \
-                or len(self.nonlinear) != len(self.ids) \
-                or len(self._int_stream) != len(self._int_batch) \
+        if n != self.spec.order or self.ad.shape != (n, n) or self.bd.shape != (n,) \
+                or len(self._tf) != n or len(self.nonlinear) != len(self.ids) \
                 or self.half_delay.shape != (len(self.signals),):
             raise ValueError("inconsistent bank state")
+        progs = state["programs"]
+        if not isinstance(progs, list) or len(progs) > 4 + 2 * program.MAX_INPUTS:
+            raise ValueError("programs must be a list of blocks")
+        self._set_programs([program.Block.from_state(b) for b in progs])
+        if (self._b_stream is not None) != any(self.nonlinear) \
+                or len(self._int_stream) != len(self.integrands):
+            raise ValueError("inconsistent bank state")
         return self
+
+    def _set_programs(self, programs: Sequence[program.Block]) -> None:
+        """Build the evaluators from their blocks (:func:`program.build`): ``residuals`` and
+        ``bounds`` (optional) and ``integrand/0..``, each in both modes; the signal, filter
+        state and integral inputs in the bank's argument order.
+
+        Raises:
+            ProgramError: a block is outside the grammar, missing, repeated or has other
+                inputs.
+        """
+        blocks: dict[tuple[str, str], program.Block] = {}
+        for blk in programs:
+            if (blk.name, blk.mode) in blocks:
+                raise program.ProgramError(f"{blk.name} ({blk.mode}): given twice")
+            blocks[(blk.name, blk.mode)] = blk
+        nint = sum(1 for name, mode in blocks if name.startswith("integrand/")
+                   and mode == "math")
+        names = ["residuals", "bounds", *(f"integrand/{j}" for j in range(nint))]
+        known = {(n, m) for n in names for m in program.MODES}
+        if set(blocks) - known:
+            raise program.ProgramError(f"unexpected blocks {sorted(set(blocks) - known)}")
+        expect = len(self.signals) * self.order + nint
+        fns: dict[tuple[str, str], Callable[..., Any]] = {}
+        for key, blk in blocks.items():
+            if len(blk.inputs) != expect:
+                raise program.ProgramError(f"{blk.name}: {len(blk.inputs)} inputs, the bank "
+                                           f"has {expect}")
+            fns[key] = program.build(blk)
+        try:
+            self._f_stream = fns[("residuals", "math")]
+            self._f_batch = fns[("residuals", "numpy")]
+            self._int_stream = [fns[(f"integrand/{j}", "math")] for j in range(nint)]
+            self._int_batch = [fns[(f"integrand/{j}", "numpy")] for j in range(nint)]
+        except KeyError as exc:
+            raise program.ProgramError(f"block {exc.args[0]} is missing") from None
+        self._b_stream = fns.get(("bounds", "math"))
+        self._b_batch = fns.get(("bounds", "numpy"))
+        if (self._b_stream is None) != (self._b_batch is None):
+            raise program.ProgramError("bounds: one mode is missing")
+        self.programs: tuple[program.Block, ...] = tuple(programs)
+        """The evaluators as data (what the residual cache stores)."""
 
     # -- streaming ---------------------------------------------------------------------------
     def stream(self, *, engine: str = "auto") -> ResidualStream:
