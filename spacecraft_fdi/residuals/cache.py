@@ -8,17 +8,19 @@ adaptive thresholds; the estimator's fault responses) takes about 2 s and needs 
 :func:`derive_residuals` stores the result once and later processes (each ``fdi_node``,
 ``replay``, campaign worker) load it in milliseconds without importing sympy or scipy.
 
-What is stored (JSON, plain data only; never a pickle, never a lambdified function):
+What is stored (JSON, plain data only; never a pickle, a lambdified function or source code:
+nothing read from the cache is ever compiled or executed):
 
 * the model's summary (name, parameters, signal classes, faults, levels), so that a
   :class:`CachedModel` stands in for the parsed model until something needs its equations;
 * per residual its id and known signals (the stream check runs on every start);
-* the compiled bank as ``ResidualBank.to_state()`` (``residuals/compile.py``):
-  filter matrices, transfer functions, index tables and the *generated Python source* of every
-  evaluator, which :func:`~spacecraft_fdi.residuals.compile.compile_source` checks against a
-  syntax whitelist and compiles at load, exactly as a fresh compile does (same source, same
-  namespace: the outputs are bit-for-bit identical with and without the cache; floats are
-  written by ``repr``, which reads back exactly);
+* the compiled bank as ``ResidualBank.to_state()`` (``residuals/compile.py``): filter
+  matrices, transfer functions, index tables and every evaluator as a block of expression
+  trees in the closed grammar of ``residuals/program.py``. At load each block is validated
+  against the grammar and the evaluator built from it by the same code a fresh compile runs
+  on the tree it has just made: the outputs are bit-for-bit identical with and without the
+  cache (floats are written by ``repr``, which reads back exactly). A block outside the
+  grammar makes the entry corrupt: counted, deleted, rebuilt;
 * the signature, the sensitivity classes, the fault list with the sensor hypotheses and the
   estimator's fault responses.
 
@@ -29,18 +31,19 @@ scipy and numpy (:func:`installed_identity`: their ``__init__`` file's path, siz
 not imported; another version is another file), the Python version and a SHA-256 of the
 source files of the deriving modules (:data:`_DERIVING`). Any change gives a new entry.
 Bump :data:`GENERATOR_VERSION` with any change to residual generation, compilation,
-sensitivity or estimation code.
+sensitivity or estimation code. The model file is read once (:func:`load_model_cached`):
+its key and the model the residuals are derived from come from the same bytes, so a file
+edited during a cold start cannot store the old text's residuals under the new text's key;
+:func:`model_sha256` knows only models parsed that way (any other is not cached).
 
-Where: ``$SPACECRAFT_FDI_CACHE``, else ``$XDG_CACHE_HOME/spacecraft_fdi``, else
-``~/.cache/spacecraft_fdi``; ``SPACECRAFT_FDI_CACHE=off`` (or ``0``, ``none``) disables it.
-Entries are written atomically (a temporary file in the same directory, fsync, ``os.replace``),
-so a reader sees a whole entry or none. Each entry starts with the SHA-256 of its payload: a
-truncated, corrupt or edited entry is counted, deleted and rebuilt, never trusted (and the
-sources it holds go through the syntax whitelist regardless). A directory that cannot be
-created or written (read-only, full disk) disables writing with a counted
-:class:`CacheWarning`; it never fails the caller. The checksum guards against accidents, not
-an attacker who can write the user's cache directory (who could equally edit the installed
-package).
+Where, trust, integrity (``spacecraft_fdi/diskcache.py``, the model-agnostic layer):
+``$SPACECRAFT_FDI_CACHE``, else ``$XDG_CACHE_HOME/spacecraft_fdi``, else
+``~/.cache/spacecraft_fdi``; ``off`` disables it. A directory (or entry) not owned by the
+user, or group/world-writable, is not used at all (one :class:`CacheWarning`; the process
+derives everything itself). Entries are written atomically and start with the SHA-256 of
+their payload: a truncated, corrupt or edited entry is counted, deleted and rebuilt. A
+directory that cannot be created or written disables writing with a counted
+:class:`CacheWarning`; it never fails the caller.
 
 ``spacecraft-fdi residuals --cache-info`` / ``--clear-cache`` show and clear it.
 """
@@ -131,7 +134,8 @@ def _version_key() -> tuple[tuple[str, Any], ...]:
     return tuple(out)
 
 
-_DERIVING = ("residuals/generate.py", "residuals/compile.py", "residuals/cache.py",
+_DERIVING = ("residuals/generate.py", "residuals/compile.py", "residuals/program.py",
+             "residuals/cache.py", "model/functions.py",
              "detection/isolation.py", "detection/monitors.py", "fdi/estimation.py",
              "fdi/pipeline.py", "model/expr.py", "model/loader.py", "model/model.py")
 """The modules whose code decides what is derived (read, not imported, for the key)."""

@@ -30,6 +30,16 @@ discretisation transient in the wheel relations (an earlier half-sample averagin
 of about ``J1*dt/2`` times the command's jerk, enough to cross the threshold when a command
 jumped to the 0.2 N*m limit). A held input may appear with derivative order up to ``n - 2``.
 
+Evaluators: every numeric function of a bank (the residuals, the nonlinear-term bounds below,
+each integrand; a ``math`` form for the streaming tick, a ``numpy`` form for the batch path)
+is a block of expression trees in the closed grammar of ``residuals/program.py``, made from
+the sympy expressions (lambdify's printed code, translated in-process) and built into a
+function by ``program.build``. A bank loaded from the residual cache (:meth:`ResidualBank.
+from_state`) builds its functions from the stored blocks by the same code, after validating
+them: nothing read from disk is compiled as source, and the same tree gives the same bits.
+The bounds' second derivatives are taken on real symbols, and the Dirac impulses of
+``min``/``max``/``abs``/``sign``/``heaviside`` at their kinks are dropped.
+
 Two ways to run the same discrete filters: :meth:`ResidualBank.batch` (whole recording,
 ``scipy.signal.lfilter`` with the transfer functions of the same state-space matrices) and
 :meth:`ResidualBank.stream` (one tick at a time, bounded memory). Both start each signal's filter
