@@ -462,7 +462,7 @@ def _one_cache_warning(record) -> str:
 
 
 @pytest.mark.parametrize("how", ["mode0777", "group_writable", "other_owner"])
-def test_untrusted_directory_runs_uncached(tmp_path, monkeypatch, how, case3):
+def test_untrusted_directory_runs_uncached(tmp_path, monkeypatch, how, case3, capsys):
     d = tmp_path / "shared"
     d.mkdir()
     if how == "mode0777":
@@ -486,6 +486,8 @@ def test_untrusted_directory_runs_uncached(tmp_path, monkeypatch, how, case3):
     assert cache.STATS.last == "off" and cache.STATS.writes == 0
     assert list(d.iterdir()) == []
     assert cache.cache_info()["enabled"] is False
+    assert main(["residuals", "--cache-info"]) == 0
+    assert "not used (" in capsys.readouterr().out
     assert cache.clear_cache() == 0
     monkeypatch.setenv(cache.ENV_VAR, "off")
     assert _outputs(pipe, case3) == _outputs(build_pipeline(FdiConfig.default()), case3)

@@ -51,6 +51,9 @@ def _cache(args: argparse.Namespace) -> int:
         if args.json:
             write_json(args.json, info)
             return 0
+        if info.get("refused"):
+            sys.stdout.write(f"residual cache: {info['dir']}: not used ({info['refused']})\n")
+            return 0
         if not info["enabled"]:
             sys.stdout.write(f"residual cache: off (${cache.ENV_VAR})\n")
             return 0
