@@ -69,7 +69,7 @@ def fault_sensitivity(residual: Residual, fault: str, *, faults: Iterable[str],
     """
     import sympy as sp
 
-    from spacecraft_fdi.model.expr import der, integral
+    from spacecraft_fdi.model.expr import der, integral, real_diff
     from spacecraft_fdi.residuals.generate import derivative_order
 
     params = {str(p) for p in parameters}
@@ -106,11 +106,11 @@ def fault_sensitivity(residual: Residual, fault: str, *, faults: Iterable[str],
             at_zero[d] = integral(sp.expand(z)) if z != 0 else sp.Integer(0)
         else:
             at_zero[d] = sp.Integer(0)
-    plain = sp.diff(body, f).xreplace({f: 0, **at_zero})
+    plain = real_diff(body, f).xreplace({f: 0, **at_zero})
     if plain != 0:
         return "direct" if constant(sp.simplify(plain)) else "modulated"
     if ders:
-        coeffs = [sp.diff(body, dummies[a]).xreplace({f: 0, **at_zero}) for a in ders]
+        coeffs = [real_diff(body, dummies[a]).xreplace({f: 0, **at_zero}) for a in ders]
         if any(c != 0 for c in coeffs):
             return "derivative" if all(constant(sp.simplify(c)) or c == 0 for c in coeffs) \
                 else "modulated"

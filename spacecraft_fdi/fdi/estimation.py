@@ -204,7 +204,7 @@ def fault_coefficients(residual: Residual, fault: str, *, faults: Sequence[str],
     (``r = c der(f)``) response, with the parameters' values; ``None`` otherwise."""
     import sympy as sp
 
-    from spacecraft_fdi.model.expr import der
+    from spacecraft_fdi.model.expr import der, real_diff
     from spacecraft_fdi.residuals.generate import derivative_order
 
     if cls not in ("direct", "derivative"):
@@ -221,12 +221,12 @@ def fault_coefficients(residual: Residual, fault: str, *, faults: Sequence[str],
     # residual is what the fault terms leave, r = -(fault terms)
     f = sp.Symbol(fault)
     if cls == "direct":
-        c = -sp.diff(expr, f)
+        c = -real_diff(expr, f)
     else:
         atoms = [a for a in expr.atoms(der) if derivative_order(a) == (fault, 1)]
         if not atoms:
             return None
-        c = -sp.diff(expr, atoms[0])
+        c = -real_diff(expr, atoms[0])
     c = c.xreplace({sp.Symbol(k): v for k, v in parameters.items()})
     try:
         value = float(c)

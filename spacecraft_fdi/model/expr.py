@@ -36,6 +36,15 @@ from collections.abc import Callable
 
 import sympy as sp
 
+from spacecraft_fdi.model.functions import (
+    MAX_TABLE_POINTS,
+    Table,
+    TableSlope,
+    clip,
+    make_table,
+    table_value,
+)
+
 der = sp.Function("der")
 """``der(x)``: time derivative of the signal ``x`` (an undefined sympy function)."""
 
@@ -57,8 +66,31 @@ FUNCTIONS: dict[str, Callable[..., sp.Expr]] = {
     "log": sp.log,
     "sqrt": sp.sqrt,
     "abs": sp.Abs,
+    "sign": sp.sign,
+    "min": sp.Min,
+    "max": sp.Max,
+    "clip": clip,
+    "table": make_table,
 }
-"""Functions allowed in model expressions, by name, with their arity checked by sympy."""
+"""Functions allowed in model expressions, by name (arity: :data:`ARITY`)."""
+
+ARITY: dict[str, tuple[int, int | None]] = {
+    **{name: (1, 1) for name in FUNCTIONS}, "atan2": (2, 2), "min": (2, None),
+    "max": (2, None), "clip": (3, 3), "table": (3, 3),
+}
+"""Least and most arguments of each function (``None``: no upper bound)."""
+
+NONSMOOTH: dict[type, str] = {
+    sp.Abs: "abs", sp.sign: "sign", sp.Min: "min", sp.Max: "max",
+    sp.Heaviside: "Heaviside (the derivative of min/max)", Table: "table",
+    TableSlope: "TableSlope (the derivative of table)",
+}
+"""Non-smooth sympy classes of the language (and of its derivatives) -> their name in messages.
+``clip`` is ``Min(Max(...))``."""
+
+MAX_TABLE_TEXT_CHARS = 1_000_000
+"""Most characters of table lists (``[...]``) in one equation, on top of
+:data:`MAX_EXPR_CHARS` for the rest of its text."""
 
 MAX_EXPR_CHARS = 2000
 """Longest equation text, characters (the packaged model's longest is 57)."""
@@ -79,6 +111,8 @@ _FLOAT_FUNCTIONS: dict[str, Callable[..., float]] = {
     "sin": math.sin, "cos": math.cos, "tan": math.tan, "asin": math.asin, "acos": math.acos,
     "atan": math.atan, "atan2": math.atan2, "sinh": math.sinh, "cosh": math.cosh,
     "tanh": math.tanh, "exp": math.exp, "log": math.log, "sqrt": math.sqrt, "abs": abs,
+    "sign": lambda v: float((v > 0) - (v < 0)), "min": min, "max": max,
+    "clip": lambda v, lo, hi: min(max(v, lo), hi),
 }
 """Double-precision twins of :data:`FUNCTIONS`, for the number-only subtrees."""
 
@@ -136,9 +170,7 @@ def parse_side(text: str, *, offset: int = 0) -> sp.Expr:
     if not stripped:
         raise ExprSyntaxError("empty side of '='", offset + 1)
     lead = len(text) - len(text.lstrip())
-    if len(stripped) > MAX_EXPR_CHARS:
-        raise ExprSyntaxError(f"expression longer than {MAX_EXPR_CHARS} characters "
-                              f"({len(stripped)})", offset + lead + MAX_EXPR_CHARS + 1)
+    _check_length(stripped, offset + lead, "expression")
     try:
         tree = ast.parse(stripped, mode="eval")
     except SyntaxError as exc:
@@ -156,11 +188,43 @@ def parse_side(text: str, *, offset: int = 0) -> sp.Expr:
 
 def parse_equality(text: str) -> tuple[sp.Expr, sp.Expr]:
     """Parse ``left = right`` into two sympy expressions."""
-    if len(text) > MAX_EXPR_CHARS:
-        raise ExprSyntaxError(f"equation longer than {MAX_EXPR_CHARS} characters ({len(text)})",
-                              MAX_EXPR_CHARS + 1)
+    _check_length(text, 0, "equation")
     left, right, right_offset = split_equality(text)
     return parse_side(left, offset=0), parse_side(right, offset=right_offset)
+
+
+def _check_length(text: str, offset: int, what: str) -> None:
+    """Refuse ``text`` longer than :data:`MAX_EXPR_CHARS` outside its ``[...]`` lists (a
+    lookup table's breakpoints and values), or with more than :data:`MAX_TABLE_TEXT_CHARS`
+    inside them; ``offset`` shifts reported columns."""
+    if len(text) <= MAX_EXPR_CHARS:
+        return
+    outside: list[tuple[int, int]] = []     # spans of text outside the lists
+    inside = 0
+    first_list = -1
+    pos = 0
+    while pos < len(text):
+        start = text.find("[", pos)
+        if start < 0:
+            outside.append((pos, len(text)))
+            break
+        end = text.find("]", start)
+        end = len(text) if end < 0 else end + 1
+        outside.append((pos, start))
+        inside += end - start
+        first_list = start if first_list < 0 else first_list
+        pos = end
+    count = 0
+    for a, b in outside:
+        if count + (b - a) > MAX_EXPR_CHARS:
+            total = sum(b2 - a2 for a2, b2 in outside)
+            where = " outside table lists" if first_list >= 0 else ""
+            raise ExprSyntaxError(f"{what} longer than {MAX_EXPR_CHARS} characters "
+                                  f"({total}){where}", offset + a + MAX_EXPR_CHARS - count + 1)
+        count += b - a
+    if inside > MAX_TABLE_TEXT_CHARS:
+        raise ExprSyntaxError(f"table lists longer than {MAX_TABLE_TEXT_CHARS} characters "
+                              f"({inside}) in one {what}", offset + first_list + 1)
 
 
 def _check_depth(root: ast.AST, offset: int) -> None:
@@ -264,12 +328,20 @@ def _convert(node: ast.AST, offset: int) -> tuple[sp.Expr, float | None]:
                 return -inner, None if value is None else -value
             return inner, value
         raise ExprSyntaxError(f"unary operator {type(node.op).__name__} is not allowed", col)
+    if isinstance(node, ast.List):
+        raise ExprSyntaxError("a list is allowed only as table()'s breakpoints and values, "
+                              "table(x, [x0, x1, ...], [y0, y1, ...])", col)
     if isinstance(node, ast.Call):
         if not isinstance(node.func, ast.Name):
             raise ExprSyntaxError("only named functions can be called", col)
         if node.keywords:
             raise ExprSyntaxError(f"{node.func.id}() takes no keyword arguments", col)
         name = node.func.id
+        if name == "table":
+            return _table(node, offset, col)
+        if name != "der" and name not in FUNCTIONS:
+            allowed = ", ".join(sorted([*FUNCTIONS, "der"]))
+            raise ExprSyntaxError(f"unknown function '{name}' (allowed: {allowed})", col)
         converted = [_convert(a, offset) for a in node.args]
         args = [c[0] for c in converted]
         if name == "der":
@@ -284,28 +356,85 @@ def _convert(node: ast.AST, offset: int) -> tuple[sp.Expr, float | None]:
             if not ok:
                 raise ExprSyntaxError("der() takes a signal name, e.g. der(wx)", col)
             return der(args[0]), None
-        func = FUNCTIONS.get(name)
-        if func is None:
-            allowed = ", ".join(sorted([*FUNCTIONS, "der"]))
-            raise ExprSyntaxError(f"unknown function '{name}' (allowed: {allowed})", col)
+        _check_arity(name, len(args), col)
+        func = FUNCTIONS[name]
         value = None
         values = [c[1] for c in converted]
+        if name == "clip" and values[1] is not None and values[2] is not None \
+                and values[1] > values[2]:
+            raise ExprSyntaxError(f"clip(): the lower bound {values[1]:g} is above the upper "
+                                  f"bound {values[2]:g}", col)
         if values and all(v is not None for v in values):
-            try:
-                value = _float_op(_FLOAT_FUNCTIONS[name], values, f"'{_text(node)}'", col)
-            except TypeError:
-                raise ExprSyntaxError(f"wrong number of arguments for {name}()", col) from None
-        try:
-            return func(*args), value
-        except TypeError:
-            raise ExprSyntaxError(f"wrong number of arguments for {name}()", col) from None
+            value = _float_op(_FLOAT_FUNCTIONS[name], values, f"'{_text(node)}'", col)
+        return func(*args), value
     raise ExprSyntaxError(f"{type(node).__name__} is not allowed in a model expression", col)
+
+
+def _check_arity(name: str, n: int, col: int) -> None:
+    least, most = ARITY[name]
+    if n < least or (most is not None and n > most):
+        takes = (f"exactly {least}" if least == most else
+                 f"at least {least}" if most is None else f"{least} to {most}")
+        raise ExprSyntaxError(f"wrong number of arguments for {name}(): it takes {takes}, "
+                              f"got {n}", col)
+
+
+def _number_list(node: ast.AST, what: str, offset: int) -> list[float]:
+    """The literal numbers of a table's list ``node`` (``-`` allowed before a number)."""
+    col = offset + getattr(node, "col_offset", 0) + 1
+    if not isinstance(node, ast.List):
+        raise ExprSyntaxError(f"table()'s {what} must be a list of numbers [a, b, ...], not "
+                              f"'{_text(node)}'", col)
+    if len(node.elts) > MAX_TABLE_POINTS:
+        raise ExprSyntaxError(f"table has {len(node.elts)} {what} (at most "
+                              f"{MAX_TABLE_POINTS})", col)
+    out: list[float] = []
+    for elt in node.elts:
+        ecol = offset + getattr(elt, "col_offset", 0) + 1
+        sign, inner = 1.0, elt
+        if isinstance(inner, ast.UnaryOp) and isinstance(inner.op, (ast.USub, ast.UAdd)):
+            sign, inner = (-1.0 if isinstance(inner.op, ast.USub) else 1.0), inner.operand
+        if not (isinstance(inner, ast.Constant) and isinstance(inner.value, (int, float))
+                and not isinstance(inner.value, bool)):
+            raise ExprSyntaxError(f"table {what} must be literal numbers, not "
+                                  f"'{_text(elt)}'", ecol)
+        v = inner.value
+        if isinstance(v, int) and abs(v) > MAX_INT_LITERAL:
+            raise ExprSyntaxError(f"integer literal larger than {MAX_INT_LITERAL} (2**53) in "
+                                  "magnitude", ecol)
+        out.append(sign * _real(float(v), "number literal", ecol))
+    return out
+
+
+def _table(node: ast.Call, offset: int, col: int) -> tuple[sp.Expr, float | None]:
+    """``table(x, [x0, ...], [y0, ...])`` -> :class:`~spacecraft_fdi.model.functions.Table`,
+    its lists checked here (literal, finite, 2..MAX_TABLE_POINTS, same length, breakpoints
+    strictly increasing) with the column of the offending part."""
+    _check_arity("table", len(node.args), col)
+    x, xv = _convert(node.args[0], offset)
+    xs = _number_list(node.args[1], "breakpoints", offset)
+    ys = _number_list(node.args[2], "values", offset)
+    xcol = offset + node.args[1].col_offset + 1
+    if len(xs) < 2:
+        raise ExprSyntaxError(f"table needs at least 2 breakpoints, got {len(xs)}", xcol)
+    if len(ys) != len(xs):
+        raise ExprSyntaxError(f"table has {len(xs)} breakpoints but {len(ys)} values",
+                              offset + node.args[2].col_offset + 1)
+    for i in range(1, len(xs)):
+        if not xs[i] > xs[i - 1]:
+            ecol = offset + node.args[1].elts[i].col_offset + 1  # type: ignore[attr-defined]
+            raise ExprSyntaxError(f"table breakpoints must be strictly increasing "
+                                  f"({xs[i - 1]:g} then {xs[i]:g})", ecol)
+    value = None if xv is None else table_value(xv, xs, ys)
+    return make_table(x, xs, ys), value
 
 
 _SYMPY_FLOAT: dict[type, Callable[..., float]] = {
     sp.sin: math.sin, sp.cos: math.cos, sp.tan: math.tan, sp.asin: math.asin,
     sp.acos: math.acos, sp.atan: math.atan, sp.atan2: math.atan2, sp.sinh: math.sinh,
     sp.cosh: math.cosh, sp.tanh: math.tanh, sp.exp: math.exp, sp.log: math.log, sp.Abs: abs,
+    sp.sign: _FLOAT_FUNCTIONS["sign"], sp.Min: min, sp.Max: max,
+    sp.Heaviside: lambda v, h0=0.5: 0.0 if v < 0 else 1.0 if v > 0 else h0,
 }
 
 
@@ -341,6 +470,8 @@ def _check_result(expr: sp.Expr, offset: int) -> None:
     stack = [expr]
     while stack:
         sub = stack.pop()
+        if isinstance(sub, sp.Tuple):
+            continue                        # a table's lists, checked when parsed
         if not sub.free_symbols:
             if not isinstance(sub, sp.Number):
                 _sympy_value(sub, col)
@@ -364,33 +495,97 @@ def derivative_names(expr: sp.Expr) -> frozenset[str]:
     return frozenset(out)
 
 
+def nonsmooth_around(expr: sp.Expr, target: sp.Expr) -> str | None:
+    """Name of a non-smooth function (:data:`NONSMOOTH`) of ``expr`` whose arguments hold
+    ``target`` (a symbol or a ``der`` application), or ``None``: solving ``expr = 0`` for
+    ``target`` would then invert that function, which has no unique inverse (``|x| = 1``)
+    or none in closed form (a table).
+
+    Example:
+        >>> x, y = sp.symbols("x y")
+        >>> nonsmooth_around(y - sp.Abs(x), x), nonsmooth_around(x - sp.Abs(y), x)
+        ('abs', None)
+    """
+    stack = [expr]
+    while stack:
+        node = stack.pop()
+        name = NONSMOOTH.get(type(node))
+        if name is not None and any(a.has(target) for a in node.args):
+            return name
+        stack.extend(node.args)
+    return None
+
+
+def _realify(expr: sp.Expr) -> tuple[sp.Expr, dict[sp.Expr, sp.Dummy], dict[sp.Dummy, sp.Expr]]:
+    """``expr`` with every ``der``/``integral`` application and every symbol replaced by a real
+    dummy (signals are real: ``d|x|/dx`` is then ``sign(x)``, not sympy's complex form)."""
+    atoms = {app: sp.Dummy("D", real=True) for app in expr.atoms(der) | expr.atoms(integral)}
+    # xreplace works top-down: der(der(x)) is replaced whole, before its inner der(x).
+    body = expr.xreplace(atoms)
+    syms = {s: sp.Dummy(s.name, real=True) for s in body.free_symbols
+            if s not in atoms.values()}
+    body = body.xreplace(syms)
+    fwd: dict[sp.Expr, sp.Dummy] = {**atoms, **syms}
+    return body, fwd, {d: a for a, d in fwd.items()}
+
+
+def _drop_impulses(expr: sp.Expr) -> sp.Expr:
+    deltas = expr.atoms(sp.DiracDelta)
+    return expr.xreplace({d: sp.Integer(0) for d in deltas}) if deltas else expr
+
+
+def real_diff(expr: sp.Expr, var: sp.Expr) -> sp.Expr:
+    """Partial derivative of ``expr`` with respect to the symbol (or ``der``/``integral``
+    application) ``var``, every name being a real signal.
+
+    The non-smooth functions differentiate to their derivative almost everywhere:
+    ``d|u| = sign(u) du``, ``d sign(u) = 0``, ``d min(u, v) = Heaviside(v - u) du + ...``
+    (``Heaviside(0) = 1/2``), ``d table(u) = TableSlope(u) du``; the impulses at switching
+    points (sympy's ``DiracDelta``) are dropped. Every place that differentiates a model
+    expression (chain rule, fault sensitivity, linearity checks) uses this, never
+    ``sympy.diff`` on the plain symbols, whose ``Abs`` derivative is complex
+    (``re(x)*Derivative(re(x), x)``...).
+
+    Example:
+        >>> x, y = sp.symbols("x y")
+        >>> real_diff(sp.Abs(x) * y, x), real_diff(sp.Max(x, y), y)
+        (y*sign(x), Heaviside(-x + y))
+    """
+    body, fwd, back = _realify(expr)
+    v = fwd.get(var)
+    if v is None:
+        return sp.Integer(0)
+    return _drop_impulses(sp.diff(body, v)).xreplace(back)
+
+
 def time_derivative(expr: sp.Expr, constants: frozenset[str] = frozenset()) -> sp.Expr:
     """Return d/dt of ``expr`` by the chain rule; names in ``constants`` have zero derivative.
 
     Signals are symbols, their derivatives ``der(x)``, ``der(der(x))``...; ``integral(e)``
-    differentiates to ``e``.
+    differentiates to ``e``. Non-smooth functions differentiate as in :func:`real_diff`
+    (``d|x|/dt = sign(x)*der(x)``, ``d table(x)/dt = TableSlope(x)*der(x)``).
 
     Example:
         >>> x, y = sp.symbols("x y")
         >>> time_derivative(x * y + der(x))
         x*der(y) + y*der(x) + der(der(x))
+        >>> time_derivative(sp.Abs(x)), time_derivative(sp.Min(x, y))
+        (der(x)*sign(x), der(x)*Heaviside(-x + y) + der(y)*Heaviside(x - y))
     """
-    ders = {app: sp.Dummy("D") for app in expr.atoms(der)}
-    ints = {app: sp.Dummy("I") for app in expr.atoms(integral)}
-    # xreplace works top-down: der(der(x)) is replaced whole, before its inner der(x).
-    body = expr.xreplace({**ders, **ints})
-    back = {dummy: app for app, dummy in {**ders, **ints}.items()}
+    body, _fwd, back = _realify(expr)
     result = sp.Integer(0)
-    for sym in body.free_symbols:
+    for sym in sorted(body.free_symbols, key=sp.default_sort_key):
         partial = sp.diff(body, sym)
         if partial == 0:
             continue
-        if sym in back:
-            app = back[sym]
-            rate = app.args[0] if isinstance(app, integral) else der(app)
-        elif str(sym) in constants:
+        app = back[sym]
+        if isinstance(app, integral):
+            rate = app.args[0]
+        elif isinstance(app, der):
+            rate = der(app)
+        elif str(app) in constants:
             continue
         else:
-            rate = der(sym)
-        result += partial.xreplace(back) * rate
+            rate = der(app)
+        result += _drop_impulses(partial).xreplace(back) * rate
     return result

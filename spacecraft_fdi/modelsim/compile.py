@@ -28,7 +28,14 @@ inputs, faults its fault symbols, parameters its constants (substituted as numbe
 right-hand side ``F`` and the outputs ``H`` (every measured and unknown signal) are compiled
 with ``sympy.lambdify`` to one numpy function each, with common subexpressions eliminated;
 they take the values as flat positional arguments (states, inputs, faults) and accept scalars
-(one instant, inside the integrator) or arrays (every sample at once).
+(one instant, inside the integrator) or arrays (every sample at once). The expressions are
+checked against a closed set of sympy classes first (:data:`SIM_FUNCTIONS`: arithmetic, the
+model language's functions and the derivatives of its non-smooth ones); each non-smooth class
+is printed as a call of one fixed numpy function of :data:`SIM_NAMESPACE` (``Abs`` ->
+``numpy.abs``, ``sign`` -> ``numpy.sign``, ``Min``/``Max`` -> ``numpy.minimum``/``maximum``
+folded, ``Heaviside`` -> ``numpy.heaviside``, ``Table``/``TableSlope`` ->
+:func:`~spacecraft_fdi.model.functions.table_numpy`/``slope_numpy``). The code is generated
+from the sympy trees built in this process, never from text read from disk.
 
 A fault symbol that appears *additively* in exactly one equation, the definition of a measured
 signal ``y = h(x, u) + c*f`` (``c`` a nonzero number, ``h`` free of ``f``), also gets its
@@ -52,6 +59,7 @@ Example (the tank of ``docs/model-format.md``, with a linear outflow):
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -62,7 +70,8 @@ import numpy.typing as npt
 import sympy as sp  # untyped: mypy.ini's override makes it Any
 
 from spacecraft_fdi.errors import ModelError
-from spacecraft_fdi.model.expr import der, time_derivative
+from spacecraft_fdi.model.expr import der, real_diff, time_derivative
+from spacecraft_fdi.model.functions import Table, TableSlope, slope_numpy, table_numpy
 from spacecraft_fdi.model.model import Equation, Model
 
 FloatArray = npt.NDArray[np.float64]
@@ -266,11 +275,13 @@ def compile_model(model: Model) -> CompiledModel:
         if eq.lhs not in model.measured or eq.lhs in states:
             continue
         expr = outputs_expr[eq.lhs]
-        coeff = sp.diff(expr, sym[fault])
+        coeff = real_diff(expr, sym[fault])
         if coeff.free_symbols or coeff == 0:
             continue
         scale[fault] = (eq.lhs, sp.expand(expr.xreplace(zero_faults)), float(coeff))
 
+    for n, e in (*derivatives.items(), *outputs_expr.items()):
+        _check_closed(e, _bind(fail, by_lhs[n]))
     args = [sym[n] for n in (*states, *model.inputs, *model.faults)]
     return CompiledModel(
         name=model.name, source=src, level=model.level, states=states, algebraic=alg_order,
@@ -293,15 +304,80 @@ def _bind(fail: Callable[[Equation | None, str], ModelError],
     return bound
 
 
+def _np_min(*args: Any) -> Any:
+    return functools.reduce(np.minimum, args)
+
+
+def _np_max(*args: Any) -> Any:
+    return functools.reduce(np.maximum, args)
+
+
+def _np_heaviside(x: Any, h0: Any = 0.5) -> Any:
+    return np.heaviside(x, h0)
+
+
+SIM_NAMESPACE: dict[str, Callable[..., Any]] = {
+    "sim_abs": np.abs, "sim_sign": np.sign, "sim_min": _np_min, "sim_max": _np_max,
+    "sim_heaviside": _np_heaviside, "sim_table": table_numpy, "sim_table_slope": slope_numpy,
+}
+"""The numpy function each non-smooth class is printed as (module docstring)."""
+
+_PRINTED_AS = {sp.Abs: "sim_abs", sp.sign: "sim_sign", sp.Min: "sim_min", sp.Max: "sim_max",
+               sp.Heaviside: "sim_heaviside", Table: "sim_table",
+               TableSlope: "sim_table_slope"}
+
+SIM_FUNCTIONS: tuple[type, ...] = (
+    sp.Add, sp.Mul, sp.Pow, sp.Symbol, sp.Number, sp.NumberSymbol, sp.sin, sp.cos, sp.tan,
+    sp.asin, sp.acos, sp.atan, sp.atan2, sp.sinh, sp.cosh, sp.tanh, sp.exp, sp.log,
+    *_PRINTED_AS)
+"""The sympy classes the simulator compiles (a table's ``Tuple`` lists besides)."""
+
+
+def _printer() -> Any:
+    from sympy.printing.numpy import NumPyPrinter
+
+    class SimPrinter(NumPyPrinter):  # type: ignore[misc]
+        def _print_Function(self, expr: Any) -> str:
+            name = _PRINTED_AS.get(type(expr))
+            if name is None:
+                return super()._print_Function(expr)  # type: ignore[no-any-return]
+            return f"{name}({', '.join(self._print(a) for a in expr.args)})"
+
+        _print_Abs = _print_sign = _print_Heaviside = _print_Function
+
+        def _print_Min(self, expr: Any) -> str:
+            return self._print_Function(expr)
+
+        _print_Max = _print_Min
+
+    return SimPrinter({"fully_qualified_modules": False, "inline": True,
+                       "allow_unknown_functions": False, "user_functions": {}})
+
+
+def _check_closed(expr: sp.Expr, fail: Callable[[str], ModelError]) -> None:
+    """Refuse a class outside :data:`SIM_FUNCTIONS` (a table's lists of numbers allowed)."""
+    stack: list[Any] = [expr]
+    while stack:
+        node: Any = stack.pop()
+        if isinstance(node, (Table, TableSlope)):
+            stack.append(node.args[0])
+            continue
+        if not isinstance(node, SIM_FUNCTIONS):
+            raise fail(f"{type(node).__name__} ({node}) is not a function the simulator "
+                       "evaluates")
+        stack.extend(node.args)
+
+
 def _lambdify(args: list[sp.Symbol], exprs: list[sp.Expr]) -> VectorFunction:
-    fn: VectorFunction = sp.lambdify(args, exprs, modules="numpy", cse=True)
+    fn: VectorFunction = sp.lambdify(args, exprs, modules=[SIM_NAMESPACE, "numpy"],
+                                     printer=_printer(), cse=True)
     return fn
 
 
 def _solve_linear(body: sp.Expr, target: sp.Symbol, fail: Callable[[str], ModelError], *,
                   what: str) -> sp.Expr:
     """Solve ``body = 0`` for ``target``, which it must contain linearly."""
-    a = sp.diff(body, target)
+    a = real_diff(body, target)
     if a.has(target):
         raise fail(f"is not linear in {what} ({body} = 0); the simulator solves each equation "
                    f"for its lhs explicitly")

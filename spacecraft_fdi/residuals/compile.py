@@ -147,9 +147,20 @@ _NODES = (ast.Module, ast.FunctionDef, ast.arguments, ast.arg, ast.Return, ast.A
 _BUILTINS = {"abs": abs, "min": min, "max": max, "float": float}
 
 
+def _model_functions(modules: str) -> dict[str, Any]:
+    # lang (issue 22): the model language's tables (and reduce, which lambdify's numpy printer
+    # folds min/max with), until the closed-grammar evaluator replaces lambdify here
+    from spacecraft_fdi.model import tables as fn
+
+    if modules == "math":
+        return {"Table": fn.table_value, "TableSlope": fn.table_slope}
+    return {"Table": fn.table_numpy, "TableSlope": fn.slope_numpy, "reduce": functools.reduce}
+
+
 def _namespace(modules: str) -> dict[str, Any]:
     mod: Any = math if modules == "math" else np
     ns = {k: v for k, v in vars(mod).items() if not k.startswith("_")}
+    ns.update(_model_functions(modules))
     ns.update({"math": math, "numpy": np, "__builtins__": dict(_BUILTINS)})
     return ns
 
@@ -211,7 +222,7 @@ def _lambdify(args: Sequence[Any], exprs: Any, modules: str, **kw: Any
     """``sympy.lambdify`` -> (the function compiled from its source, the source)."""
     import sympy as sp
 
-    f = sp.lambdify(args, exprs, modules=modules, **kw)
+    f = sp.lambdify(args, exprs, modules=[_model_functions(modules), modules], **kw)
     source = inspect.getsource(f)
     g = compile_source(source, modules)
     # the namespace must resolve every global the generated code uses to the same object
@@ -248,7 +259,7 @@ class ResidualBank:
                  held_inputs: Sequence[str] = ()) -> None:
         import sympy as sp
 
-        from spacecraft_fdi.model.expr import der, integral
+        from spacecraft_fdi.model.expr import der, integral, real_diff
         from spacecraft_fdi.residuals.generate import derivative_order, max_derivative_order
 
         if not residuals:
@@ -327,7 +338,7 @@ class ResidualBank:
             terms = sp.Integer(0)
             for j, xj in enumerate(plain0):
                 for k, xk in enumerate(plain0):
-                    h = sp.diff(e, xj, xk)
+                    h = real_diff(real_diff(e, xj), xk)  # lang: |x|'' etc. (issue 22)
                     if h != 0:
                         terms += h * _symbol(self.signals[j], 1) * _symbol(self.signals[k], 1)
             bounds.append(sp.Abs(sp.expand(terms)) * (s2 / 2.0) if terms != 0 else sp.Integer(0))

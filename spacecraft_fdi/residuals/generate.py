@@ -212,14 +212,22 @@ def _generate(model: Model, arr: Arr, eqs: list[Equation]) -> Residual:
             if len(structures) >= _MAX_CANDIDATES:
                 break
     structures.sort(key=lambda c: c[:3])
-    best, valid = _best(arr, structures, xs, known, faults, params, blocks=False)
+    refused: list[str] = []     # candidates refused with a reason (non-smooth inversions)
+    best, valid = _best(arr, structures, xs, known, faults, params, blocks=False,
+                        refused=refused)
     if best is None:
-        best, valid = _best(arr, structures, xs, known, faults, params, blocks=True)
+        best, valid = _best(arr, structures, xs, known, faults, params, blocks=True,
+                            refused=refused)
     if best is None:
+        why = ""
+        if refused:
+            distinct = list(dict.fromkeys(refused))
+            why = "; refused: " + "; ".join(distinct[:3]) + (
+                f" (and {len(distinct) - 3} more)" if len(distinct) > 3 else "")
         raise ResidualError(f"{model.source}: {arr.id}: no residual equation and matching of "
                             f"{' '.join(arr.equations)} to the unknowns {' '.join(xs)} can be "
                             "solved (nonlinear or differential algebraic loops, several roots, "
-                            "or only higher derivatives)")
+                            f"non-smooth functions to invert, or only higher derivatives){why}")
     res = best[1]
     return Residual(id=res.id, equations=res.equations, faults=res.faults,
                     residual_equation=res.residual_equation, steps=res.steps,
@@ -229,8 +237,10 @@ def _generate(model: Model, arr: Arr, eqs: list[Equation]) -> Residual:
 
 def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str, Equation]]],
           xs: Sequence[str], known: set[str], faults: set[str], params: frozenset[str], *,
-          blocks: bool) -> tuple[tuple[tuple[int, ...], Residual] | None, int]:
-    """The cheapest buildable candidate of ``structures`` (and how many were buildable)."""
+          blocks: bool, refused: list[str] | None = None
+          ) -> tuple[tuple[tuple[int, ...], Residual] | None, int]:
+    """The cheapest buildable candidate of ``structures`` (and how many were buildable);
+    the reasons of candidates refused by :class:`NonSmoothInversion` go to ``refused``."""
     best: tuple[tuple[int, ...], Residual] | None = None
     valid = 0
     since_good = None
@@ -239,7 +249,12 @@ def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str
             since_good += 1
             if since_good > _ENOUGH:
                 break
-        built = _build(e_r, matching, xs, known | faults, params, blocks=blocks)
+        try:
+            built = _build(e_r, matching, xs, known | faults, params, blocks=blocks)
+        except NonSmoothInversion as exc:
+            if refused is not None:
+                refused.append(str(exc))
+            continue
         if built is None:
             continue
         steps, fexpr, denom = built
@@ -266,6 +281,23 @@ def generate_residuals(model: Model, arrs: Sequence[Arr]) -> tuple[Residual, ...
 
 
 # -- internals -------------------------------------------------------------------------------
+class NonSmoothInversion(ResidualError):
+    """A candidate would have to invert a non-smooth function (``abs``, ``sign``, ``min``,
+    ``max``, ``clip``, ``table``) to compute an unknown: refused, naming the equation; the
+    generator tries the other candidates (``docs/model-format.md``)."""
+
+
+def _check_invertible(e: Equation, x: str, body: sp.Expr, target: sp.Expr) -> None:
+    """Raise :class:`NonSmoothInversion` when ``target`` (``x`` or ``der(x)``) sits inside a
+    non-smooth function of ``body``: ``sympy.solve`` would have to invert it."""
+    from spacecraft_fdi.model.expr import nonsmooth_around
+
+    name = nonsmooth_around(body, target)
+    if name is not None:
+        raise NonSmoothInversion(f"equation {e.id} would compute {target} by inverting "
+                                 f"{name}(), which is not invertible")
+
+
 def _matchings(eqs: Sequence[Equation], xs: Sequence[str]) -> Iterable[dict[str, Equation]]:
     """Every assignment of distinct equations to the unknowns xs (each containing its var)."""
     if len(eqs) < len(xs):
@@ -370,12 +402,17 @@ def _build(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[str],
 def _solve_step(e: Equation, x: str, how: str, values: dict[str, sp.Expr], steps: list[Step],
                 params: frozenset[str]) -> bool:
     """Compute ``x`` from ``e`` (solve or integrate) with the ``values`` known so far; record
-    it in ``values`` and ``steps``. False when it has not exactly one solution."""
+    it in ``values`` and ``steps``. False when it has not exactly one solution.
+
+    Raises:
+        NonSmoothInversion: ``x`` (or ``der(x)``) is inside a non-smooth function of ``e``.
+    """
     import sympy as sp
 
     from spacecraft_fdi.model.expr import der, integral
 
     body = _substitute(e.residual, values, params)
+    _check_invertible(e, x, body, sp.Symbol(x) if how == "solve" else der(sp.Symbol(x)))
     if how == "solve":
         sols = _solve(body, sp.Symbol(x))
     else:
@@ -419,6 +456,9 @@ def _build_blocks(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[
             return None                     # a differential loop: not a linear block
         syms = [sp.Symbol(x) for x in block]
         bodies = [_substitute(matching[x].residual, values, params) for x in block]
+        for x, b in zip(block, bodies, strict=True):
+            for sym in syms:
+                _check_invertible(matching[x], x, b, sym)
         atoms = {a: sp.Dummy() for b in bodies for a in b.atoms(der) | b.atoms(integral)}
         if any(any(s in a.free_symbols for s in syms) for a in atoms):
             return None                     # a block unknown inside der()/integral()
