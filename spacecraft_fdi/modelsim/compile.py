@@ -362,7 +362,7 @@ def _check_closed(expr: sp.Expr, fail: Callable[[str], ModelError]) -> None:
         if isinstance(node, (Table, TableSlope)):
             stack.append(node.args[0])
             continue
-        if not isinstance(node, SIM_FUNCTIONS):
+        if not issubclass(type(node), SIM_FUNCTIONS):
             raise fail(f"{type(node).__name__} ({node}) is not a function the simulator "
                        "evaluates")
         stack.extend(node.args)
