@@ -39,6 +39,7 @@ import sympy as sp
 from spacecraft_fdi.model.functions import (
     MAX_TABLE_POINTS,
     Table,
+    TableData,
     TableSlope,
     clip,
     make_table,
@@ -470,13 +471,53 @@ def _check_result(expr: sp.Expr, offset: int) -> None:
     stack = [expr]
     while stack:
         sub = stack.pop()
-        if isinstance(sub, sp.Tuple):
+        if isinstance(sub, TableData):
             continue                        # a table's lists, checked when parsed
         if not sub.free_symbols:
             if not isinstance(sub, sp.Number):
                 _sympy_value(sub, col)
             continue
         stack.extend(sub.args)
+
+
+def display_text(text: str) -> str:
+    """``text`` (an equation or expression of the language) with each lookup table's lists
+    shortened to their size, for reports and messages: ``table(soc; 5 points)``. Text that does
+    not parse is returned unchanged.
+
+    Example:
+        >>> display_text("V = table(soc, [0, 0.5, 1], [24, 27, 29]) - R*I")
+        'V = table(soc; 3 points) - R*I'
+    """
+    if "[" not in text:
+        return text
+    try:
+        left, right, offset = split_equality(text)
+        sides = [(left, 0), (right, offset)]
+    except ExprSyntaxError:
+        sides = [(text, 0)]
+    raw = text.encode()
+    cuts: list[tuple[int, int, bytes]] = []
+    for side, start in sides:
+        lead = len(side) - len(side.lstrip())
+        base = len(text[:start + lead].encode())
+        try:
+            tree = ast.parse(side.strip(), mode="eval")
+        except (SyntaxError, ValueError, RecursionError, MemoryError):
+            return text
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) \
+                    and node.func.id == "table" and len(node.args) == 3 \
+                    and isinstance(node.args[1], ast.List) and node.lineno == node.end_lineno:
+                a, last = node.args[0], node.args[2]
+                if a.end_col_offset is None or last.end_col_offset is None:
+                    continue
+                n = len(node.args[1].elts)
+                cuts.append((base + a.end_col_offset, base + last.end_col_offset,
+                             f"; {n} points".encode()))
+    for a, b, new in sorted(cuts, reverse=True):
+        raw = raw[:a] + new + raw[b:]
+    return raw.decode()
 
 
 def names_in(expr: sp.Expr) -> frozenset[str]:

@@ -343,6 +343,9 @@ def _printer() -> Any:
                 return super()._print_Function(expr)  # type: ignore[no-any-return]
             return f"{name}({', '.join(self._print(a) for a in expr.args)})"
 
+        def _print_TableData(self, expr: Any) -> str:
+            return expr._literal()  # type: ignore[no-any-return]
+
         _print_Abs = _print_sign = _print_Heaviside = _print_Function
 
         def _print_Min(self, expr: Any) -> str:

@@ -111,7 +111,9 @@ def _witness(arrs: Sequence[Arr], fi: str, fj: str) -> Arr | None:
 
 def section_model(doc: Document, model: Model, figures: Path, rel: str,
                   *, full_graph: bool) -> list[str]:
-    """The model's equations and its weighted digraph(s). Returns the figure paths written."""
+    """The model's equations and its weighted digraph(s). Returns the figure paths written.
+    A lookup table's lists are shown by their size (``table(soc; 5 points)``)."""
+    from spacecraft_fdi.model.expr import display_text
     from spacecraft_fdi.report.graph import plot_digraph
 
     restricted = model.restrict()
@@ -122,7 +124,7 @@ def section_model(doc: Document, model: Model, figures: Path, rel: str,
         f"equations, {len(restricted.unknown)} unknown, {len(restricted.measured)} measured, "
         f"{len(restricted.inputs)} known inputs, {len(restricted.faults)} faults.")
     doc.table(["id", "group", "lhs", "equation", f"in level {model.default_level}"],
-              [[e.id, e.group, e.lhs, f"`{e.expr}`",
+              [[e.id, e.group, e.lhs, f"`{display_text(e.expr)}`",
                 "yes" if e.id in restricted.equation_ids else "—"] for e in model.equations],
               caption="Model equations (the lhs is the vertex each equation computes).")
     out = []
