@@ -246,3 +246,112 @@ def test_packaged_model_parses_as_plain_sympy_would() -> None:
         scope = {**names, **FUNCTIONS, "der": der}
         assert eq.left == sp.sympify(left.strip(), locals=scope), eq.id
         assert eq.right == sp.sympify(right.strip(), locals=scope), eq.id
+
+
+# -- non-smooth functions and lookup tables (issue 22) -----------------------------------------
+def test_nonsmooth_functions_and_tables_parse_to_their_sympy_forms(tmp_path: Path) -> None:
+    import sympy as sp
+
+    from spacecraft_fdi.model.functions import Table, table_points
+
+    expr = ("y1 = abs(x) + sign(u) + min(x, u, a) + max(x, 2) + clip(x, -1, 1) + f1"
+            " + table(x, [0, 1, 2.5], [-1, 0, 3e2])")
+    eq = load_model(_write(tmp_path, _with_eq(0, expr=expr))).equation("E1")
+    x, u, a = sp.symbols("x u a")
+    tables = list(eq.right.atoms(Table))
+    assert len(tables) == 1 and tables[0].args[0] == x
+    assert table_points(tables[0]) == ((0.0, 1.0, 2.5), (-1.0, 0.0, 300.0))
+    rest = eq.right - tables[0]
+    assert rest == (sp.Abs(x) + sp.sign(u) + sp.Min(x, u, a) + sp.Max(x, 2)
+                    + sp.Min(sp.Max(x, -1), 1) + sp.Symbol("f1"))
+    assert eq.signals == frozenset({"y1", "x", "u"}) and eq.parameters == frozenset({"a"})
+
+
+def test_number_only_calls_of_the_new_functions_are_evaluated(tmp_path: Path) -> None:
+    import sympy as sp
+
+    expr = ("y1 = x + f1 + min(1, 2) + max(-3, -4, 0.5) + sign(-3) + clip(5, 0, 1)"
+            " + table(0.25, [0, 1], [0, 10]) + abs(-2)")
+    eq = load_model(_write(tmp_path, _with_eq(0, expr=expr))).equation("E1")
+    assert sp.simplify(eq.right - sp.Symbol("x") - sp.Symbol("f1")) == 6.0
+
+
+@pytest.mark.parametrize(
+    ("expr", "message"),
+    [
+        ("y1 = x + f1 + min(x)", r"column 15: wrong number of arguments for min\(\): it takes "
+                                 r"at least 2, got 1"),
+        ("y1 = x + f1 + max()", r"column 15: wrong number of arguments for max\(\)"),
+        ("y1 = x + f1 + sign(x, u)", r"column 15: wrong number of arguments for sign\(\): it "
+                                     r"takes exactly 1, got 2"),
+        ("y1 = x + f1 + clip(x, 1)", r"column 15: wrong number of arguments for clip\(\)"),
+        ("y1 = x + f1 + clip(x, 2, 1)", r"column 15: clip\(\): the lower bound 2 is above the "
+                                        r"upper bound 1"),
+        ("y1 = x + f1 + table(x, [0, 1])", r"column 15: wrong number of arguments for "
+                                           r"table\(\): it takes exactly 3, got 2"),
+        ("y1 = x + f1 + table(x, [0, 0], [1, 2])", r"column 28: table breakpoints must be "
+                                                   r"strictly increasing \(0 then 0\)"),
+        ("y1 = x + f1 + table(x, [0, 2, 1], [1, 2, 3])", r"column 31: table breakpoints must "
+                                                         r"be strictly increasing \(2 then 1\)"),
+        ("y1 = x + f1 + table(x, [0, 1], [1, 2, 3])", r"column 32: table has 2 breakpoints "
+                                                      r"but 3 values"),
+        ("y1 = x + f1 + table(x, [0], [1])", r"column 24: table needs at least 2 breakpoints, "
+                                             r"got 1"),
+        ("y1 = x + f1 + table(x, [], [])", r"column 24: table needs at least 2 breakpoints"),
+        ("y1 = x + f1 + table(x, [0, a], [1, 2])", r"column 28: table breakpoints must be "
+                                                   r"literal numbers, not 'a'"),
+        ("y1 = x + f1 + table(x, [0, 1], [1, 1 + 1])", r"column 36: table values must be "
+                                                       r"literal numbers, not '1 \+ 1'"),
+        ("y1 = x + f1 + table(x, [0, 1e999], [1, 2])", r"column 28: number literal is inf"),
+        ("y1 = x + f1 + table(x, (0, 1), [1, 2])", r"column 24: table\(\)'s breakpoints must "
+                                                   r"be a list of numbers"),
+        ("y1 = x + f1 + table(x, 0, [1, 2])", r"column 24: table\(\)'s breakpoints must be a "
+                                              r"list"),
+        ("y1 = x + f1 + [1, 2]", r"column 15: a list is allowed only as table\(\)'s "
+                                 r"breakpoints and values"),
+        ("y1 = x + f1 + min([1, 2], x)", r"column 19: a list is allowed only as table"),
+        ("y1 = x + f1 + lookup(x)", r"column 15: unknown function 'lookup' \(allowed: abs, "
+                                    r"acos, asin, atan, atan2, clip, cos, cosh, der, exp, log, "
+                                    r"max, min, sign, sin, sinh, sqrt, table, tan, tanh\)"),
+        ("y1 = x + f1 + table", r"column 15: 'table' is a function and needs arguments"),
+        ("y1 = x + f1 + table(x, [0, 1], [1, 2], x)", r"column 15: wrong number of arguments"),
+    ],
+)
+def test_bad_nonsmooth_calls_and_tables_name_the_column(tmp_path: Path, expr: str,
+                                                       message: str) -> None:
+    path = _write(tmp_path, _with_eq(0, expr=expr))
+    with pytest.raises(ModelError, match=re.escape(str(path)) + r":\d+: equation E1: " + message):
+        load_model(path)
+
+
+def test_a_table_of_10000_points_loads_and_10001_is_refused(tmp_path: Path) -> None:
+    from spacecraft_fdi.model.functions import Table, table_points
+
+    def text(n: int) -> str:
+        xs = ", ".join(f"{i / 1000:.3f}" for i in range(n))
+        ys = ", ".join(f"{(i % 7) * 0.5:.1f}" for i in range(n))
+        return f"y1 = x + f1 + table(x, [{xs}], [{ys}])"
+
+    eq = load_model(_write(tmp_path, _with_eq(0, expr=text(10000)))).equation("E1")
+    (table,) = eq.right.atoms(Table)
+    assert len(table_points(table)[0]) == 10000
+    assert "10000 points" in str(table)
+    path = _write(tmp_path, _with_eq(0, expr=text(10001)))
+    with pytest.raises(ModelError, match=r"column 24: table has 10001 breakpoints \(at most "
+                                         r"10000\)"):
+        load_model(path)
+    # the 2000-character bound still holds for the text outside the lists
+    long = text(3)[:-1] + ")" + " + x" * 600
+    with pytest.raises(ModelError, match=r"equation longer than 2000 characters \(\d+\) outside "
+                                         r"table lists"):
+        load_model(_write(tmp_path, _with_eq(0, expr=long)))
+
+
+def test_table_display_text_and_sympy_str() -> None:
+    from spacecraft_fdi.model.expr import display_text, parse_equality
+
+    text = "V = table(soc, [0, 0.5, 1], [24, 27, 29]) - R*I"
+    assert display_text(text) == "V = table(soc; 3 points) - R*I"
+    assert display_text("y = x + 1") == "y = x + 1"
+    _left, right = parse_equality(text)
+    assert str(right) == "-I*R + Table(soc, (0.0, 0.5, 1.0), (24.0, 27.0, 29.0))"

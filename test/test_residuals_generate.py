@@ -3,13 +3,18 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
+import numpy as np
 import pytest
 import sympy as sp
+import yaml
 
 from spacecraft_fdi.analysis import analyze
 from spacecraft_fdi.analysis.result import Arr
 from spacecraft_fdi.errors import ResidualError
 from spacecraft_fdi.model import der, integral, load_model, model_from_dict
+from spacecraft_fdi.model.functions import TableData, TableSlope, make_table
 from spacecraft_fdi.residuals import generate_residual
 
 S = sp.Symbol
@@ -180,3 +185,174 @@ def test_a_nonlinear_block_is_still_refused():
         ]})
     with pytest.raises(ResidualError, match=r"nonlinear or differential algebraic loops"):
         generate_residual(nonlinear, Arr("P", ("E1", "E2", "E3"), ("f1", "f2", "f3"), ()))
+
+
+# -- non-smooth functions and lookup tables (issue 22) -----------------------------------------
+POWER_THERMAL = Path(__file__).parent / "data" / "models" / "power_thermal.yaml"
+
+
+def _rate_model(definition: str) -> object:
+    """An actuator position ``z`` defined by ``definition`` and a rate sensor ``y = der(z)``:
+    the only finite-cost residual differentiates the definition."""
+    return model_from_dict({
+        "name": "rate", "parameters": {"k": 2.0},
+        "signals": {"unknown": ["z"], "measured": ["y"], "inputs": ["u"]}, "faults": ["f"],
+        "equations": [{"id": "E1", "lhs": "z", "expr": f"z = {definition}"},
+                      {"id": "E2", "lhs": "y", "expr": "y = der(z) + f"}]})
+
+
+@pytest.mark.parametrize(
+    ("definition", "rate"),
+    [
+        ("abs(u)", lambda u: sp.sign(u) * der(u)),
+        ("k*min(u, 1)", lambda u: 2 * sp.Heaviside(1 - u) * der(u)),
+        ("max(u, -1)", lambda u: sp.Heaviside(u + 1) * der(u)),
+        ("clip(u, -1, 1)",
+         lambda u: sp.Heaviside(1 - sp.Max(-1, u)) * sp.Heaviside(u + 1) * der(u)),
+        ("table(u, [0, 1, 3], [0, 2, 3])",
+         lambda u: TableSlope(u, TableData((0, 1, 3)), TableData((0, 2, 3))) * der(u)),
+    ],
+)
+def test_a_derivative_causality_differentiates_nonsmooth_functions_explicitly(definition, rate):
+    from spacecraft_fdi.analysis.result import Arr
+
+    m = _rate_model(definition)
+    r = generate_residual(m, Arr("A", ("E1", "E2"), ("f",), ()))
+    u = sp.Symbol("u")
+    expected = sp.Symbol("y") - rate(u).xreplace({sp.Symbol("k"): 2})
+    assert sp.simplify(r.numeric(m.parameters) - expected) == 0, r.expr
+    assert not r.expr.has(sp.Derivative, sp.re, sp.im, sp.DiracDelta)
+
+
+def test_real_diff_and_time_derivative_of_each_function():
+    from spacecraft_fdi.model.expr import real_diff, time_derivative
+
+    x, y = sp.symbols("x y")
+    t = make_table(x, (0, 1, 2), (0, 1, 4))
+    assert real_diff(sp.Abs(x), x) == sp.sign(x)
+    assert real_diff(sp.sign(x), x) == 0
+    assert real_diff(sp.Heaviside(x), x) == 0
+    assert real_diff(sp.Min(x, y), x) == sp.Heaviside(y - x)
+    assert real_diff(sp.Max(x, y), y) == sp.Heaviside(y - x)
+    assert real_diff(t, x) == TableSlope(*t.args) and real_diff(TableSlope(*t.args), x) == 0
+    assert time_derivative(sp.Abs(x) * y) == sp.Abs(x) * der(y) + y * sp.sign(x) * der(x)
+    assert time_derivative(t) == TableSlope(*t.args) * der(x)
+
+
+def test_inverting_a_nonsmooth_function_is_refused_naming_the_equation():
+    from spacecraft_fdi.analysis.result import Arr
+
+    for fn in ("abs(x)", "table(x, [0, 1], [0, 2])", "clip(x, 0, 1)", "min(x, 1)", "sign(x)"):
+        m = model_from_dict({
+            "name": "inv", "signals": {"unknown": ["x"], "measured": ["y1", "y2"]},
+            "faults": ["f1", "f2"],
+            "equations": [{"id": "E1", "lhs": "y1", "expr": f"y1 = {fn} + f1"},
+                          {"id": "E2", "lhs": "y2", "expr": f"y2 = 3*{fn} + f2"}]})
+        name = fn.split("(")[0]
+        name = "min" if name == "clip" else name
+        with pytest.raises(ResidualError, match=rf"A: no residual equation .* refused: equation "
+                                                rf"E\d would compute x by inverting {name}\(\), "
+                                                "which is not invertible"):
+            generate_residual(m, Arr("A", ("E1", "E2"), ("f1", "f2"), ()))
+
+
+def test_a_refused_inversion_falls_back_to_another_candidate():
+    from spacecraft_fdi.analysis.result import Arr
+
+    m = model_from_dict({
+        "name": "fallback", "signals": {"unknown": ["x"], "measured": ["y1", "y2"]},
+        "faults": ["f1", "f2"],
+        "equations": [{"id": "E1", "lhs": "y1", "expr": "y1 = abs(x) + f1"},
+                      {"id": "E2", "lhs": "y2", "expr": "y2 = x + f2"}]})
+    r = generate_residual(m, Arr("A", ("E1", "E2"), ("f1", "f2"), ()))
+    assert r.residual_equation == "E1" and r.expr == sp.Symbol("y1") - sp.Abs(sp.Symbol("y2"))
+
+
+def test_linear_block_with_a_nonsmooth_unknown_is_refused_not_a_traceback():
+    from spacecraft_fdi.analysis.result import Arr
+
+    m = model_from_dict({
+        "name": "blk", "signals": {"unknown": ["a", "b"], "measured": ["y1", "y2", "y3"]},
+        "faults": ["f1"],
+        "equations": [{"id": "E1", "lhs": "y1", "expr": "y1 = a + abs(b) + f1"},
+                      {"id": "E2", "lhs": "y2", "expr": "y2 = abs(a) + b"},
+                      {"id": "E3", "lhs": "y3", "expr": "y3 = abs(a) + abs(b)"}]})
+    with pytest.raises(ResidualError, match=r"refused: equation E\d would compute [ab] by "
+                                            r"inverting abs\(\)"):
+        generate_residual(m, Arr("A", ("E1", "E2", "E3"), ("f1",), ()))
+
+
+def test_residuals_cli_on_a_model_with_every_function(capsys):
+    from spacecraft_fdi.cli import main
+
+    assert main(["residuals", str(POWER_THERMAL), "--mode", "structural"]) == 0
+    out = capsys.readouterr().out
+    assert "r = y_I - Min(I_load, I_max)" in out
+    assert "Abs(T_env - y_T)" in out and "Max(0, u_h)" in out and "Table(" in out
+    assert "Traceback" not in out
+
+
+def test_residuals_cli_refusal_is_one_line_exit_2(tmp_path, capsys):
+    from spacecraft_fdi.cli import main
+
+    path = tmp_path / "inv.yaml"
+    path.write_text(yaml.safe_dump({
+        "name": "inv", "signals": {"unknown": ["x"], "measured": ["y1", "y2"]},
+        "faults": ["f1", "f2"],
+        "equations": [{"id": "E1", "lhs": "y1", "expr": "y1 = abs(x) + f1"},
+                      {"id": "E2", "lhs": "y2", "expr": "y2 = abs(x) + f2"}]}))
+    # (structural mode leaves an MSO without a residual out, fdi/pipeline.py SKIPPED_MSOS)
+    assert main(["residuals", str(path), "--mode", "paper"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "inverting abs()" in err and "Traceback" not in err
+
+
+# End-to-end through the residual evaluator (residuals/compile.py). These assert behaviour only
+# (the compiled residual's numbers against the sympy expression evaluated on the filtered
+# signals), so they hold for the lambdify evaluator and for the closed-grammar one replacing it.
+_HEAVISIDE_PENDING = pytest.mark.xfail(
+    raises=ResidualError, strict=False,
+    reason="lambdify's numpy printer writes Heaviside with a keyword argument, which the "
+           "current evaluator's source check refuses; the closed-grammar evaluator evaluates it")
+
+
+@pytest.mark.parametrize(
+    ("definition", "measured"),
+    [
+        ("table(u, [0, 1, 3, 6], [0, 2, 3, 0]) + abs(u - 2)", "0"),
+        pytest.param("clip(u, 0, 4)", "max(u, 1, k)", marks=_HEAVISIDE_PENDING),
+    ],
+)
+def test_compiled_nonsmooth_residual_values_match_sympy_on_a_ramp(definition, measured):
+    from spacecraft_fdi.analysis.result import Arr
+    from spacecraft_fdi.residuals.compile import compile_residuals
+
+    m = model_from_dict({
+        "name": "ramp", "parameters": {"k": 2.0},
+        "signals": {"unknown": ["z"], "measured": ["y"], "inputs": ["u"]}, "faults": ["f"],
+        "equations": [{"id": "E1", "lhs": "z", "expr": f"z = {definition}"},
+                      {"id": "E2", "lhs": "y", "expr": f"y = der(z) + {measured} + f"}]})
+    r = generate_residual(m, Arr("A", ("E1", "E2"), ("f",), ()))
+    rate, c, cutoff = 10.0, 0.01, 0.1
+    bank = compile_residuals([r], m.parameters, rate_hz=rate)
+    t = np.arange(0, 520.0, 1 / rate)
+    u = c * t                                   # 0 .. 5.2 through every segment and kink
+    cols = {"u": u, "y": np.full_like(t, 0.7)}
+    res, warm = bank.batch(np.column_stack([cols[s] for s in bank.signals]))
+    # on a ramp the SVF output lags by n/wc and its derivative is the slope exactly
+    lag = bank.order / (2 * np.pi * cutoff)
+    expr = r.numeric(m.parameters)
+    us, ys = sp.symbols("u y")
+    checked = 0
+    for i in range(len(t) // 4, len(t), 97):
+        uf = c * (t[i] - lag)
+        if min(abs(uf - b) for b in (0.0, 1.0, 2.0, 3.0, 4.0)) < 0.05:
+            continue                                # the filter's transient at a kink
+        want = float(expr.xreplace({der(us): c}).xreplace({us: uf, ys: 0.7}))
+        assert warm[i, 0]
+        assert res[i, 0] == pytest.approx(want, abs=2e-3), (t[i], uf)
+        checked += 1
+    assert checked > 20
+    stream = bank.stream()
+    out = [stream.step([cols[s][i] for s in bank.signals]) for i in range(len(t))]
+    assert np.allclose(np.array(out)[:, 0], res[:, 0], atol=1e-9)
