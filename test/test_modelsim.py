@@ -503,3 +503,91 @@ def test_an_algebraic_output_of_a_state_derivative_and_a_model_without_states(tm
                                            "magnitude": 1.0}]))
     t = r.times_s
     np.testing.assert_allclose(r.signals["y"], np.where(t >= 5.0, 4 * t, 2 * t), atol=1e-12)
+
+
+# -- non-smooth functions and lookup tables (issue 22) -----------------------------------------
+POWER_THERMAL = Path(__file__).parent / "data" / "models" / "power_thermal.yaml"
+
+
+def test_simulating_every_nonsmooth_function_matches_numpy():
+    """test/data/models/power_thermal.yaml uses clip, abs, min and table; its outputs are
+    recomputed here in numpy from the simulated states and inputs, and its state derivative
+    against the same right-hand side written in numpy and integrated by solve_ivp."""
+    from scipy.integrate import solve_ivp
+
+    model = load_model(POWER_THERMAL)
+    system = compile_model(model)
+    assert system.states == ("T", "soc")
+    sc = load_model_scenario(POWER_THERMAL.parent.parent / "scenarios" / "power_thermal"
+                             / "nominal.yaml")
+    r = simulate(system, sc)
+    p = model.parameters
+    u_h, i_load = r.signals["u_h"], r.signals["I_load"]
+    T, soc = r.truth["T"], r.truth["soc"]
+    p_h = p["P_max"] * np.clip(u_h, 0.0, 1.0)
+    i_b = np.minimum(i_load, p["I_max"])
+    v = np.interp(soc, [0, 0.2, 0.5, 0.8, 1], [24.0, 26.5, 27.5, 28.5, 29.4]) - p["R"] * i_b
+    np.testing.assert_allclose(r.truth["P_h"], p_h, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(r.truth["I_b"], i_b, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(r.truth["V"], v, rtol=0, atol=1e-12)
+    # the run exercises every branch: both saturations, the current limit, T across T_env
+    assert (u_h < 0).any() and (u_h > 1).any() and (i_load > p["I_max"]).any()
+    assert (T < p["T_env"]).any() and (T > p["T_env"]).any()
+
+    def rhs(t: float, x: np.ndarray) -> list[float]:
+        uh = 0.5 + 0.8 * math.sin(2 * math.pi * t / 300.0)
+        il = 3.0 + 2.0 * math.sin(2 * math.pi * t / 200.0)
+        d = x[0] - p["T_env"]
+        ph = p["P_max"] * min(max(uh, 0.0), 1.0)
+        return [(ph - p["G"] * d - p["k_r"] * abs(d) * d) / p["C"],
+                -min(il, p["I_max"]) / p["Q"]]
+
+    ref = solve_ivp(rhs, (0.0, r.times_s[-1]), [280.0, 0.7], t_eval=r.times_s, rtol=1e-10,
+                    atol=1e-12, max_step=0.5)
+    assert np.max(np.abs(ref.y[0] - T)) < 1e-4
+    assert np.max(np.abs(ref.y[1] - soc)) < 1e-7     # RK4 across the min() kinks
+
+
+def test_compiled_functions_are_the_explicit_numpy_mapping():
+    import inspect
+
+    import sympy as sp
+
+    from spacecraft_fdi.model.functions import table_numpy
+    from spacecraft_fdi.modelsim.compile import SIM_NAMESPACE
+
+    system = compile_model(load_model(POWER_THERMAL))
+    src = inspect.getsource(system._out)
+    for name in ("sim_min", "sim_max", "sim_table"):
+        assert name in src
+    assert "sim_abs" in inspect.getsource(system._rhs)
+    assert SIM_NAMESPACE["sim_table"] is table_numpy and SIM_NAMESPACE["sim_abs"] is np.abs
+    # scalars (inside the integrator) and arrays (every sample) give the same numbers
+    x = np.array([[280.0, 290.0], [0.1, 0.9]])
+    u = np.array([[-0.5, 1.5], [6.0, 1.0]])
+    f = np.zeros((len(system.faults), 2))
+    both = system.outputs_of(x, u, f)
+    for k in range(2):
+        one = system.outputs_of(x[:, k:k + 1], u[:, k:k + 1], f[:, k:k + 1])
+        np.testing.assert_array_equal(one[:, 0], both[:, k])
+    from spacecraft_fdi.modelsim.compile import SIM_FUNCTIONS
+
+    assert sp.Heaviside in SIM_FUNCTIONS  # the derivative classes are mapped too
+
+
+def test_a_derivative_of_a_nonsmooth_definition_is_simulated(tmp_path):
+    """der(z) of an algebraic z = abs(x) goes through the chain rule as sign(x)*der(x)."""
+    data = {
+        "name": "chain",
+        "signals": {"unknown": ["x", "z", "w"], "measured": ["y"], "inputs": ["u"]},
+        "faults": ["f"],
+        "equations": [
+            {"id": "E1", "lhs": "x", "expr": "der(x) = u"},
+            {"id": "E2", "lhs": "z", "expr": "z = abs(x)"},
+            {"id": "E3", "lhs": "w", "expr": "der(w) = der(z)"},
+            {"id": "E4", "lhs": "y", "expr": "y = w + f"},
+        ],
+    }
+    system = compile_model(model_of(tmp_path, data))
+    r = simulate(system, scenario(inputs={"u": -1.0}, initial={"x": 2.0}, duration=4.0))
+    np.testing.assert_allclose(r.truth["w"], np.abs(2.0 - r.times_s) - 2.0, atol=1e-3)
