@@ -576,7 +576,10 @@ def test_compiled_functions_are_the_explicit_numpy_mapping():
 
 
 def test_a_derivative_of_a_nonsmooth_definition_is_simulated(tmp_path):
-    """der(z) of an algebraic z = abs(x) goes through the chain rule as sign(x)*der(x)."""
+    """der(z) of an algebraic z = abs(x) goes through the chain rule as sign(x)*der(x).
+
+    Fixed-step RK4 is only first-order accurate over a step holding the switching instant
+    (docs/model-format.md): the error there is a fraction of h*|u| and shrinks with substeps."""
     data = {
         "name": "chain",
         "signals": {"unknown": ["x", "z", "w"], "measured": ["y"], "inputs": ["u"]},
@@ -589,5 +592,11 @@ def test_a_derivative_of_a_nonsmooth_definition_is_simulated(tmp_path):
         ],
     }
     system = compile_model(model_of(tmp_path, data))
-    r = simulate(system, scenario(inputs={"u": -1.0}, initial={"x": 2.0}, duration=4.0))
-    np.testing.assert_allclose(r.truth["w"], np.abs(2.0 - r.times_s) - 2.0, atol=1e-3)
+    errors = []
+    for substeps in (1, 10):
+        r = simulate(system, scenario(inputs={"u": -1.0}, initial={"x": 2.0}, duration=4.0,
+                                      substeps=substeps))
+        exact = np.abs(2.0 - r.times_s) - 2.0
+        np.testing.assert_allclose(r.truth["w"][:20], exact[:20], atol=1e-12)  # before it
+        errors.append(float(np.max(np.abs(r.truth["w"] - exact))))
+    assert errors[0] < 0.1 * 0.5 and errors[1] < errors[0] / 5
