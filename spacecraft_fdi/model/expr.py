@@ -3,7 +3,11 @@
 
 An equation is one equality ``left = right`` of arithmetic on numbers and names:
 ``+ - * / **``, unary minus, parentheses, ``der(x)`` (the time derivative of the signal ``x``)
-and the functions in :data:`FUNCTIONS`. The text is parsed with :mod:`ast`, every node is checked
+and the functions in :data:`FUNCTIONS`, among them the non-smooth ``abs sign min max clip`` and
+the lookup table ``table(x, [x0, ...], [y0, ...])`` (its two lists literal numbers, checked
+here; :mod:`spacecraft_fdi.model.functions`). Derivatives of model expressions are taken for
+real signals by :func:`real_diff` (``d|x| = sign(x) dx``, min/max through ``Heaviside``, a
+table through ``TableSlope``). The text is parsed with :mod:`ast`, every node is checked
 against the whitelist, and the tree is turned into a :mod:`sympy` expression node by node.
 
 Hostile text is bounded before sympy sees it (sympy evaluates numbers eagerly: ``9**9**9`` would

@@ -7,6 +7,11 @@ For an ARR with equations E and unknowns X (|E| = |X| + 1, or more equations tha
    equations to the unknowns. Each matched equation computes its variable either
    algebraically (``sympy.solve``; the variable appears undifferentiated) or, when the variable
    appears only as ``der(x)``, by integration (``x = integral(...)``, unknown initial value).
+   A candidate that would have to invert a non-smooth function (the unknown inside ``abs``,
+   ``sign``, ``min``, ``max``, ``clip`` or ``table``) is refused with a reason naming the
+   equation (:class:`NonSmoothInversion`); the reasons end up in the ARR's error when no
+   candidate is left. Derivatives of non-smooth functions are explicit (``sign``,
+   ``Heaviside``, ``TableSlope``: :func:`spacecraft_fdi.model.expr.real_diff`).
 2. The matched equations are solved in dependency order; a derivative of a computed variable
    is obtained by the chain rule
    (:func:`spacecraft_fdi.model.expr.time_derivative`), of an integrated one by dropping the
