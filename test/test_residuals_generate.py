@@ -356,3 +356,25 @@ def test_compiled_nonsmooth_residual_values_match_sympy_on_a_ramp(definition, me
     stream = bank.stream()
     out = [stream.step([cols[s][i] for s in bank.signals]) for i in range(len(t))]
     assert np.allclose(np.array(out)[:, 0], res[:, 0], atol=1e-9)
+
+
+def test_every_analysis_mode_treats_the_nonsmooth_functions_like_any_function():
+    m = load_model(POWER_THERMAL)
+    counts = {mode: len(analyze(m, mode=mode).arrs) for mode in ("paper", "complete")}
+    counts["structural"] = len(analyze(m, mode="structural", causality="mixed").arrs)
+    assert counts == {"paper": 4, "complete": 8, "structural": 6}
+    mso = {a.equations for a in analyze(m, mode="structural", causality="mixed").arrs}
+    assert ("E1", "E2", "E3") in mso and ("E5", "E7", "E8", "E9") in mso   # clip/abs, min/table
+
+
+def test_calibrate_cli_on_a_model_with_every_function(tmp_path, capsys):
+    from spacecraft_fdi.cli import main
+
+    out = tmp_path / "thr.yaml"
+    code = main(["calibrate", "--model", str(POWER_THERMAL), "--arrs", "structural", "--rate",
+                 "2", "--simulate", "nominal", "--seeds", "1", "--duration", "300",
+                 "--no-sequential", "--out", str(out)])
+    assert code == 0, capsys.readouterr().err
+    doc = yaml.safe_load(out.read_text())
+    assert len(doc["residuals"]) == 6
+    assert all(r["threshold"] > 0 for r in doc["residuals"])
