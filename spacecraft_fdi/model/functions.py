@@ -4,106 +4,116 @@
 The model language (``model/expr.py``) writes ``table(x, [x0, x1, ...], [y0, y1, ...])``: a
 piecewise-linear lookup table, breakpoints ``x0 < x1 < ...`` strictly increasing, held constant
 outside ``[x0, xn]`` (the way Modelica's ``CombiTable1Ds`` extrapolates with ``HoldLastPoint``
-and :func:`numpy.interp` evaluates). In sympy it is :class:`Table` ``(x, Tuple(xs), Tuple(ys))``;
-its derivative with respect to ``x`` is :class:`TableSlope` with the same arguments, the slope of
-the segment holding ``x`` (0 outside the breakpoints; at a breakpoint the right-hand segment's).
+and :func:`numpy.interp` evaluates). In sympy it is :class:`Table` ``(x, TableData(xs),
+TableData(ys))`` (each list one atom, read with :func:`table_points`); its derivative with
+respect to ``x`` is :class:`TableSlope` with the same arguments, the slope of the segment
+holding ``x`` (0 outside the breakpoints; at a breakpoint the right-hand segment's).
 
-Everything numeric about them is here, once: :func:`table_value` and :func:`table_slope`
-evaluate one point, :func:`table_numpy` / :func:`slope_numpy` arrays. Evaluators (the residual
-evaluator, the model-driven simulator) map the two classes by name to these functions; nothing
-is lambdified from text.
+Everything numeric about them is in :mod:`spacecraft_fdi.model.tables` (no sympy), once:
+:func:`table_value` and :func:`table_slope` evaluate one point, :func:`table_numpy` /
+:func:`slope_numpy` arrays (re-exported here). Evaluators (the residual evaluator, the
+model-driven simulator) map the two classes by name to these functions; nothing is lambdified
+from text.
 
 Example:
     >>> table_value(0.5, (0.0, 1.0), (0.0, 10.0)), table_value(2.0, (0.0, 1.0), (0.0, 10.0))
     (5.0, 10.0)
     >>> table_slope(0.5, (0.0, 1.0), (0.0, 10.0)), table_slope(-1.0, (0.0, 1.0), (0.0, 10.0))
     (10.0, 0.0)
+    >>> x = sp.Symbol("x")
+    >>> make_table(x, (0, 1), (0, 10)), make_table(x, range(10), range(10))
+    (Table(x, (0.0, 1.0), (0.0, 10.0)), Table(x; 10 points))
 """
 
 from __future__ import annotations
 
-import bisect
-import itertools
-import math
 from collections.abc import Sequence
-from typing import Any
 
-import numpy as np
 import sympy as sp
 
-MAX_TABLE_POINTS = 10000
-"""Most breakpoints one lookup table may have."""
+from spacecraft_fdi.model.tables import (
+    MAX_TABLE_POINTS,
+    check_table,
+    slope_numpy,
+    table_numpy,
+    table_slope,
+    table_value,
+)
+
+__all__ = ["MAX_TABLE_POINTS", "Table", "TableData", "TableSlope", "check_table", "clip",
+           "make_table", "slope_numpy", "table_numpy", "table_points", "table_slope",
+           "table_value"]
 
 
-def check_table(xs: Sequence[float], ys: Sequence[float]) -> str | None:
-    """Return why ``(xs, ys)`` is not a valid table, or ``None`` when it is."""
-    if len(xs) != len(ys):
-        return f"table has {len(xs)} breakpoints but {len(ys)} values"
-    if len(xs) < 2:
-        return "table needs at least 2 breakpoints"
-    if len(xs) > MAX_TABLE_POINTS:
-        return f"table has {len(xs)} breakpoints (at most {MAX_TABLE_POINTS})"
-    for seq, what in ((xs, "breakpoint"), (ys, "value")):
-        for v in seq:
-            if not math.isfinite(v):
-                return f"table {what} {v} is not a finite number"
-    for a, b in itertools.pairwise(xs):
-        if not b > a:
-            return f"table breakpoints must be strictly increasing ({a} then {b})"
-    return None
+class TableData(sp.Atom):
+    """The breakpoints or the values of a table: one sympy atom holding a tuple of floats.
+
+    An atom, not a ``Tuple`` of ``Float``: sympy walks every argument of an expression in
+    each ``atoms``/``xreplace``/``has``, and a 10000-point table as 20000 ``Float`` nodes made
+    residual generation take minutes. Evaluators read the numbers with :func:`table_points`.
+    Printed (``str`` and the code printers) as a tuple literal."""
+
+    is_number = False
+    is_commutative = True
+
+    def __new__(cls, values: Sequence[float] | sp.Tuple) -> TableData:
+        vals = values.args if isinstance(values, sp.Tuple) else values
+        obj = super().__new__(cls)
+        obj.values = tuple(float(v) for v in vals)
+        return obj
+
+    values: tuple[float, ...]
+
+    def _hashable_content(self) -> tuple[tuple[float, ...]]:
+        return (self.values,)
+
+    def __getnewargs__(self) -> tuple[tuple[float, ...]]:
+        return (self.values,)
+
+    def _literal(self, *_printer: object) -> str:
+        return "(" + ", ".join(repr(v) for v in self.values) + ("," if len(self.values) == 1
+                                                                else "") + ")"
+
+    _sympystr = _pythoncode = _numpycode = _lambdacode = _mpmathcode = _literal
+
+    def __len__(self) -> int:
+        return len(self.values)
 
 
-def table_value(x: float, xs: Sequence[float], ys: Sequence[float]) -> float:
-    """Piecewise-linear interpolation of ``ys`` over ``xs`` at ``x``, held outside."""
-    if x != x:
-        return math.nan
-    if x <= xs[0]:
-        return float(ys[0])
-    if x >= xs[-1]:
-        return float(ys[-1])
-    i = bisect.bisect_right(xs, x) - 1
-    t = (x - xs[i]) / (xs[i + 1] - xs[i])
-    return float(ys[i] + t * (ys[i + 1] - ys[i]))
+def table_points(table: sp.Basic) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """``(breakpoints, values)`` of a :class:`Table` or :class:`TableSlope`, as floats."""
+    return table.args[1].values, table.args[2].values
 
 
-def table_slope(x: float, xs: Sequence[float], ys: Sequence[float]) -> float:
-    """d table / dx at ``x``: the segment's slope, 0 outside ``[xs[0], xs[-1])``."""
-    if x != x:
-        return math.nan
-    if x < xs[0] or x >= xs[-1]:
-        return 0.0
-    i = bisect.bisect_right(xs, x) - 1
-    return float((ys[i + 1] - ys[i]) / (xs[i + 1] - xs[i]))
+def _data(xs: sp.Basic, ys: sp.Basic) -> tuple[TableData, TableData]:
+    return (xs if isinstance(xs, TableData) else TableData(xs),
+            ys if isinstance(ys, TableData) else TableData(ys))
 
 
-def table_numpy(x: Any, xs: Sequence[float], ys: Sequence[float]) -> Any:
-    """Array form of :func:`table_value`."""
-    return np.interp(x, np.asarray(xs, float), np.asarray(ys, float))
+SHOW_TABLE_POINTS = 6
+"""``str()`` of a :class:`Table` lists its points up to this many, else only their number."""
 
 
-def slope_numpy(x: Any, xs: Sequence[float], ys: Sequence[float]) -> Any:
-    """Array form of :func:`table_slope`."""
-    xa = np.asarray(xs, float)
-    slopes = np.append(np.diff(np.asarray(ys, float)) / np.diff(xa), 0.0)
-    x = np.asarray(x, float)
-    i = np.clip(np.searchsorted(xa, x, side="right") - 1, 0, len(xa) - 1)
-    out = np.where((x < xa[0]) | (x >= xa[-1]), 0.0, slopes[i])
-    return np.where(np.isnan(x), np.nan, out)
-
-
-def _floats(t: sp.Basic) -> tuple[float, ...]:
-    return tuple(float(v) for v in t.args)
+def _short(self: sp.Function, printer: sp.printing.str.StrPrinter) -> str:
+    n = len(self.args[1])
+    name = type(self).__name__
+    if n <= SHOW_TABLE_POINTS:
+        return f"{name}({', '.join(printer.doprint(a) for a in self.args)})"
+    return f"{name}({printer.doprint(self.args[0])}; {n} points)"
 
 
 class TableSlope(sp.Function):
     """``TableSlope(x, xs, ys)``: the slope of :class:`Table` at ``x`` (piecewise constant)."""
 
     nargs = 3
+    _sympystr = _short
 
     @classmethod
-    def eval(cls, x: sp.Expr, xs: sp.Tuple, ys: sp.Tuple) -> sp.Expr | None:
+    def eval(cls, x: sp.Expr, xs: sp.Basic, ys: sp.Basic) -> sp.Expr | None:
+        if not (isinstance(xs, TableData) and isinstance(ys, TableData)):
+            return cls(x, *_data(xs, ys))
         if x.is_Number:
-            return sp.Float(table_slope(float(x), _floats(xs), _floats(ys)))
+            return sp.Float(table_slope(float(x), xs.values, ys.values))
         return None
 
     def fdiff(self, argindex: int = 1) -> sp.Expr:
@@ -117,14 +127,18 @@ class TableSlope(sp.Function):
 
 
 class Table(sp.Function):
-    """``Table(x, Tuple(xs), Tuple(ys))``: the model language's ``table(x, [xs], [ys])``."""
+    """``Table(x, xs, ys)``: the model language's ``table(x, [xs], [ys])``; ``xs``, ``ys`` are
+    :class:`TableData` (a ``Tuple`` or a sequence given is converted)."""
 
     nargs = 3
+    _sympystr = _short
 
     @classmethod
-    def eval(cls, x: sp.Expr, xs: sp.Tuple, ys: sp.Tuple) -> sp.Expr | None:
+    def eval(cls, x: sp.Expr, xs: sp.Basic, ys: sp.Basic) -> sp.Expr | None:
+        if not (isinstance(xs, TableData) and isinstance(ys, TableData)):
+            return cls(x, *_data(xs, ys))
         if x.is_Number:
-            return sp.Float(table_value(float(x), _floats(xs), _floats(ys)))
+            return sp.Float(table_value(float(x), xs.values, ys.values))
         return None
 
     def fdiff(self, argindex: int = 1) -> sp.Expr:
@@ -142,7 +156,7 @@ def make_table(x: sp.Expr, xs: Sequence[float], ys: Sequence[float]) -> sp.Expr:
     reason = check_table(xs, ys)
     if reason is not None:
         raise ValueError(reason)
-    return Table(x, sp.Tuple(*(sp.Float(v) for v in xs)), sp.Tuple(*(sp.Float(v) for v in ys)))
+    return Table(x, TableData(xs), TableData(ys))
 
 
 def clip(x: sp.Expr, lo: sp.Expr, hi: sp.Expr) -> sp.Expr:

@@ -135,7 +135,7 @@ def _version_key() -> tuple[tuple[str, Any], ...]:
 
 
 _DERIVING = ("residuals/generate.py", "residuals/compile.py", "residuals/program.py",
-             "residuals/cache.py", "model/functions.py",
+             "residuals/cache.py", "model/functions.py", "model/tables.py",
              "detection/isolation.py", "detection/monitors.py", "fdi/estimation.py",
              "fdi/pipeline.py", "model/expr.py", "model/loader.py", "model/model.py")
 """The modules whose code decides what is derived (read, not imported, for the key)."""

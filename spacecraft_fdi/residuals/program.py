@@ -128,9 +128,9 @@ def _heaviside(x: float, h0: float) -> float:
 
 
 def _table_fns(mode: str) -> tuple[Callable[..., Any], Callable[..., Any]]:
-    # model/functions.py holds the one numeric definition of a lookup table; it imports sympy
-    # (its classes are sympy functions), so only a bank that has a table pays for it
-    from spacecraft_fdi.model import functions
+    # model/tables.py holds the one numeric definition of a lookup table (sympy-free: a bank
+    # loaded from the cache never imports sympy, tables or not)
+    from spacecraft_fdi.model import tables as functions
 
     if mode == "math":
         return functions.table_value, functions.table_slope
@@ -383,7 +383,9 @@ def _printer(mode: str) -> Any:
 
     def _table(name: str) -> Callable[[Any, Any], str]:
         def pr(self: Any, e: Any) -> str:
-            xs, ys = ([repr(float(v)) for v in t.args] for t in e.args[1:])
+            from spacecraft_fdi.model.functions import table_points
+
+            xs, ys = ([repr(float(v)) for v in t] for t in table_points(e))
             return f"{name}({self._print(e.args[0])}, ({', '.join(xs)},), ({', '.join(ys)},))"
         return pr
 
