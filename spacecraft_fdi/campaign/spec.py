@@ -20,6 +20,16 @@ Design notes:
   ``magnitude`` (units of the target's signal; ``scale`` a factor, ``friction`` N·m).
 * **Errors** name the file (with the YAML line where known), the entry (``faults[2]``,
   ``pairs[0].faults[1]``, ``nominal``) and the field, in one line (:class:`CampaignError`).
+* **Bounds before expansion** (issue 23). Every entry is validated into a plan whose run count
+  (targets x sizes x seeds) and simulated time are computed arithmetically, and the totals are
+  checked against :class:`CampaignLimits` (runs, simulated hours, per-run duration) *before* a
+  single :class:`RunSpec` is built: ``nominal: {count: 1000000000}`` is a one-line error in
+  milliseconds, not 10 GB. Seeds (and ``first + count - 1``) must fit an int64, the type of the
+  ``seed`` column of ``runs.parquet``: a record that cannot be written is refused at load, not
+  after the runs.
+* **Paths** are checked at load: a regular file (not a directory, FIFO or device), parsed by its
+  own loader (selection, thresholds, simulator configuration); a selection must be one of the
+  model the campaign's FDI runs (the packaged probe model) and name only its equations.
 
 Example:
     >>> c = load_campaign("smoke")
@@ -32,7 +42,9 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from collections.abc import Mapping, Sequence
+import os
+import stat
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -60,6 +72,43 @@ _PAIR_FAULT = {"target", "type", "size", "delay"}
 _NOMINAL = {"count", "duration", "first_seed", "seeds"}
 _CONFIG = {"name", "arrs", "thresholds"}
 _NAME_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-.")
+
+MAX_SEED = 2**63 - 1
+"""Largest seed: the ``seed`` column of ``runs.parquet`` is int64 (numpy takes any size)."""
+
+MAX_RUNS = 100_000
+"""Default bound on the runs of a campaign (``--max-total-runs``; standard: 970)."""
+
+MAX_HOURS = 10_000.0
+"""Default bound on the total simulated time, h (``--max-total-hours``; standard: 253 h)."""
+
+MAX_DURATION_S = 1.0e5
+"""Default bound on one run's simulated time, s (``--max-duration``, about 28 h; standard:
+7210 s). A run is simulated and replayed in the memory of one worker: about 0.1 GB per 10^4 s
+at the packaged 10 Hz rates."""
+
+
+@dataclass(frozen=True)
+class CampaignLimits:
+    """Bounds checked at load, before any run is expanded (documented in docs/campaigns.md).
+
+    Attributes:
+        max_runs: Most runs (simulated scenarios; records = runs x configurations).
+        max_hours: Most simulated time over every run, h.
+        max_duration_s: Longest run, s.
+    """
+
+    max_runs: int = MAX_RUNS
+    max_hours: float = MAX_HOURS
+    max_duration_s: float = MAX_DURATION_S
+
+    def __post_init__(self) -> None:
+        for name, value in (("--max-total-runs", self.max_runs),
+                            ("--max-total-hours", self.max_hours),
+                            ("--max-duration", self.max_duration_s)):
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or not math.isfinite(value) or value <= 0:
+                raise CampaignError(f"campaign: {name} must be a finite number > 0, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -184,17 +233,20 @@ def campaign_path(name_or_path: str | Path) -> Path:
     return Path(text)
 
 
-def load_campaign(name_or_path: str | Path) -> Campaign:
-    """Read and validate a campaign file (or packaged name).
+def load_campaign(name_or_path: str | Path, *, limits: CampaignLimits | None = None
+                  ) -> Campaign:
+    """Read and validate a campaign file (or packaged name) within ``limits`` (default
+    :class:`CampaignLimits`).
 
     Raises:
-        CampaignError: unreadable file or a bad entry (one line: file, entry, field).
+        CampaignError: unreadable file, a bad entry or path, or a bound exceeded (one line:
+            file, entry, field).
     """
     file = campaign_path(name_or_path)
     if not file.is_file():
         raise CampaignError(f"{file}: no such campaign file")
     data = read_yaml(file, error=CampaignError)
-    return campaign_from_dict(data, source=file)
+    return campaign_from_dict(data, source=file, limits=limits)
 
 
 class _Ctx:
@@ -233,8 +285,9 @@ def _positive(ctx: _Ctx, node: Any, where: str, field: str, value: Any) -> float
     return v
 
 
-def _seeds(ctx: _Ctx, node: Any, where: str, value: Any) -> tuple[int, ...]:
-    """``[1, 2, 3]`` or ``{first: 1, count: 5}``."""
+def _seeds(ctx: _Ctx, node: Any, where: str, value: Any) -> Sequence[int]:
+    """``[1, 2, 3]`` or ``{first: 1, count: 5}`` (a ``range``: no memory for a large count).
+    Every seed is an integer in ``0 .. MAX_SEED``."""
     if isinstance(value, Mapping):
         d = _keys(ctx, value, f"{where}: field 'seeds'", {"first", "count"}, "first, count")
         first, count = d.get("first", 1), d.get("count")
@@ -242,16 +295,27 @@ def _seeds(ctx: _Ctx, node: Any, where: str, value: Any) -> tuple[int, ...]:
             if isinstance(v, bool) or not isinstance(v, int) or v < (0 if k == "first" else 1):
                 raise ctx.fail(value, where, f"field 'seeds.{k}' must be an integer >= "
                                f"{0 if k == 'first' else 1}, got {v!r}")
-        return tuple(range(first, first + count))
+        if first + count - 1 > MAX_SEED:
+            raise ctx.fail(value, where, f"field 'seeds': the last seed {first} + {count} - 1 "
+                           f"exceeds {MAX_SEED} (2^63 - 1, the int64 seed column)")
+        return range(first, first + count)
     if not isinstance(value, list) or not value:
         raise ctx.fail(node, where, "field 'seeds' must be a non-empty list of integers or "
                        "{first, count}")
     for s in value:
         if isinstance(s, bool) or not isinstance(s, int) or s < 0:
             raise ctx.fail(node, where, f"field 'seeds' holds {s!r}: seeds are integers >= 0")
+        if s > MAX_SEED:
+            raise ctx.fail(node, where, f"field 'seeds' holds {s}: seeds are at most {MAX_SEED} "
+                           "(2^63 - 1, the int64 seed column)")
     if len(set(value)) != len(value):
         raise ctx.fail(node, where, "field 'seeds' repeats a seed")
     return tuple(value)
+
+
+def _count(seeds: Sequence[int]) -> int:
+    """Number of seeds, without ``len`` (a range of 2^63 seeds overflows it)."""
+    return seeds.stop - seeds.start if isinstance(seeds, range) else len(seeds)
 
 
 def _onset(ctx: _Ctx, node: Any, where: str, value: Any) -> tuple[float, float]:
@@ -326,27 +390,116 @@ def _config(ctx: _Ctx, raw: Any, where: str) -> FdiSetup:
         raise ctx.fail(raw, where, f"field 'arrs' must be paper, complete, structural or a "
                        f"selection file, got {arrs!r}")
     if arrs not in ARR_MODES:
-        arrs = str(_file(ctx, raw, where, "arrs", arrs))
+        path = _file(ctx, raw, where, "arrs", arrs)
+        _check_selection(ctx, raw, where, path)
+        arrs = str(path)
     thr = d.get("thresholds")
     if thr is not None:
         if not isinstance(thr, str):
             raise ctx.fail(raw, where, f"field 'thresholds' must be a file path, got {thr!r}")
-        thr = str(_file(ctx, raw, where, "thresholds", thr))
+        path = _file(ctx, raw, where, "thresholds", thr)
+        from spacecraft_fdi.detection.thresholds import load_thresholds
+
+        _parsed(ctx, raw, where, "thresholds", "a thresholds file", load_thresholds, path)
+        thr = str(path)
     return FdiSetup(name=name, arrs=arrs, thresholds=thr)
 
 
+def _parsed(ctx: _Ctx, node: Any, where: str, field: str, what: str, loader: Any,
+            path: Path) -> Any:
+    """``loader(path)``, its one-line error prefixed with the campaign file, entry and field."""
+    from spacecraft_fdi.errors import FdiError
+
+    try:
+        return loader(path)
+    except (FdiError, OSError, ValueError) as exc:
+        msg = " ".join(str(exc).split())
+        raise ctx.fail(node, where, f"field '{field}': not {what}: {msg}") from None
+
+
+def _check_selection(ctx: _Ctx, node: Any, where: str, path: Path) -> None:
+    """A selection file of the model the campaign's FDI runs (the packaged probe model),
+    naming only equations of it."""
+    from spacecraft_fdi.model.loader import load_model
+    from spacecraft_fdi.resources import packaged_model_path
+    from spacecraft_fdi.selection.file import load_selection
+
+    sel = _parsed(ctx, node, where, "arrs", "a selection file", load_selection, path)
+    model_file = packaged_model_path()
+    same = False
+    try:
+        same = sel.model.is_file() and (os.path.samefile(sel.model, model_file)
+                                        or sel.model.read_bytes() == model_file.read_bytes())
+    except OSError:
+        same = False
+    if not same:
+        raise ctx.fail(node, where, f"field 'arrs': {path}: a selection of the model "
+                       f"{sel.model}, not of the campaign's model {model_file}")
+    known = set(load_model(model_file).equation_ids)
+    for arr in sel.arrs:
+        bad = sorted(set(arr.equations) - known)
+        if bad:
+            raise ctx.fail(node, where, f"field 'arrs': {path}: {arr.id} names equation(s) "
+                           f"{bad} that the model {model_file.name} does not have")
+
+
 def _file(ctx: _Ctx, node: Any, where: str, field: str, text: str) -> Path:
-    """A path relative to the campaign file, else to the packaged ``config/``."""
+    """A regular file, relative to the campaign file, else to the packaged ``config/``."""
     p = Path(text)
     for cand in ((p,) if p.is_absolute() else (ctx.base / p, config_path(text))):
-        if cand.is_file():
-            return cand.resolve()
+        try:
+            st = cand.stat()
+        except (OSError, ValueError):
+            continue
+        if not stat.S_ISREG(st.st_mode):
+            raise ctx.fail(node, where, f"field '{field}': {str(cand)!r} is not a regular file")
+        return cand.resolve()
     raise ctx.fail(node, where, f"field '{field}': no such file {text!r} (relative to "
                    f"{ctx.base} or the packaged config/)")
 
 
-def campaign_from_dict(data: Any, *, source: str | Path = "<memory>") -> Campaign:
-    """Validate a parsed campaign document (``source`` names it in errors)."""
+@dataclass
+class _Plan:
+    """A validated entry, not yet expanded: its run count and simulated time are known."""
+
+    where: str
+    node: Any
+    runs: int
+    duration_s: float
+    expand: Callable[[], Iterator[tuple[str, str, str, int, float, tuple[InjectedFault, ...]]]]
+
+
+def _check_duration(ctx: _Ctx, node: Any, where: str, duration: float,
+                    limits: CampaignLimits) -> None:
+    if duration > limits.max_duration_s:
+        raise ctx.fail(node, where or "top level", f"field 'duration' ({duration:g} s) exceeds "
+                       f"the per-run bound {limits.max_duration_s:g} s (raise --max-duration "
+                       "to run it)")
+
+
+def _check_totals(ctx: _Ctx, data: Any, plans: Sequence[_Plan], limits: CampaignLimits
+                  ) -> None:
+    """Runs and simulated hours, from the plans' counts (nothing expanded yet)."""
+    runs = sum(p.runs for p in plans)
+    if runs > limits.max_runs:
+        big = max(plans, key=lambda p: p.runs)
+        raise ctx.fail(big.node, big.where, f"{big.runs} runs here, {runs} in the campaign: "
+                       f"more than the bound of {limits.max_runs} runs (raise "
+                       "--max-total-runs to run it)")
+    hours = sum(p.runs * p.duration_s for p in plans) / 3600.0
+    if hours > limits.max_hours:
+        big = max(plans, key=lambda p: p.runs * p.duration_s)
+        raise ctx.fail(big.node, big.where, f"{big.runs * big.duration_s / 3600:.4g} h "
+                       f"simulated here, {hours:.4g} h in the campaign: more than the bound of "
+                       f"{limits.max_hours:g} h (raise --max-total-hours to run it)")
+
+
+def campaign_from_dict(data: Any, *, source: str | Path = "<memory>",
+                       limits: CampaignLimits | None = None) -> Campaign:
+    """Validate a parsed campaign document (``source`` names it in errors) within ``limits``
+    (default :class:`CampaignLimits`): every entry is validated and counted first, the bounds
+    checked, and only then are the runs expanded."""
+    lim = CampaignLimits() if limits is None else limits
     ctx = _Ctx(source)
     top = _keys(ctx, data, "", _TOP, "a campaign: " + ", ".join(sorted(_TOP)))
     name = top.get("name", Path(str(source)).stem)
@@ -358,6 +511,7 @@ def campaign_from_dict(data: Any, *, source: str | Path = "<memory>") -> Campaig
     if "duration" not in top:
         raise ctx.fail(data, "", "missing field 'duration' (s, of every fault run)")
     duration = _positive(ctx, data, "", "duration", top["duration"])
+    _check_duration(ctx, data, "", duration, lim)
     seeds = _seeds(ctx, data, "top level", top["seeds"]) if "seeds" in top else (1,)
     onset = _onset(ctx, data, "top level", top["onset"]) if "onset" in top else (
         duration / 2, duration / 2)
@@ -365,7 +519,12 @@ def campaign_from_dict(data: Any, *, source: str | Path = "<memory>") -> Campaig
     if top.get("sim_config") is not None:
         if not isinstance(top["sim_config"], str):
             raise ctx.fail(data, "", "field 'sim_config' must be a file path")
-        sim_config = str(_file(ctx, data, "top level", "sim_config", top["sim_config"]))
+        path = _file(ctx, data, "top level", "sim_config", top["sim_config"])
+        from spacecraft_fdi.sim import load_sim_config
+
+        _parsed(ctx, data, "top level", "sim_config", "a simulator configuration",
+                load_sim_config, path)
+        sim_config = str(path)
 
     raw_cfgs = top.get("configurations")
     if raw_cfgs is None:
@@ -380,132 +539,161 @@ def campaign_from_dict(data: Any, *, source: str | Path = "<memory>") -> Campaig
         if dup:
             raise ctx.fail(data, "configurations", f"field 'name' repeats {dup}")
 
-    runs: list[RunSpec] = []
-    seen: dict[str, str] = {}
-
-    def add(run: RunSpec, node: Any, where: str) -> None:
-        if run.run_id in seen:
-            raise ctx.fail(node, where, f"run {run.run_id!r} repeats one of {seen[run.run_id]}")
-        seen[run.run_id] = where
-        runs.append(run)
-
+    plans: list[_Plan] = []
     raw_faults = top.get("faults") or []
     if not isinstance(raw_faults, list):
         raise ctx.fail(data, "", "field 'faults' must be a list of grid entries")
     for i, raw in enumerate(raw_faults):
-        where = f"faults[{i}]"
-        e = _keys(ctx, raw, where, _ENTRY, "targets, type, sizes, seeds, onset, duration, end")
-        for k in ("targets", "type"):
-            if k not in e:
-                raise ctx.fail(raw, where, f"missing field '{k}'")
-        targets = e["targets"]
-        if isinstance(targets, str):
-            targets = [targets]
-        if not isinstance(targets, list) or not targets:
-            raise ctx.fail(raw, where, "field 'targets' must be a component or a list of them")
-        ftype = e["type"]
-        for t in targets:
-            _target_type(ctx, raw, where, t, ftype)
-        sizes = e.get("sizes")
-        if sizes is None:
-            if ftype != "stuck":
-                raise ctx.fail(raw, where, f"missing field 'sizes' (label: value, required for "
-                               f"{ftype})")
-            sizes = {"last": None}
-        if not isinstance(sizes, Mapping) or not [k for k in sizes if k != _LINE]:
-            raise ctx.fail(raw, where, "field 'sizes' must be a mapping label: value "
-                           "(e.g. {small: 1.0e-6, medium: 1.0e-5, large: 1.0e-4})")
-        size_items = [(str(k), _size_value(ctx, raw, where, f"sizes.{k}", ftype, v))
-                      for k, v in sizes.items() if k != _LINE]
-        for label, _v in size_items:
-            if not set(label) <= _NAME_CHARS:
-                raise ctx.fail(raw, where, f"field 'sizes': label {label!r} must be a word")
-        e_seeds = _seeds(ctx, raw, where, e["seeds"]) if "seeds" in e else seeds
-        e_onset = _onset(ctx, raw, where, e["onset"]) if "onset" in e else onset
-        e_dur = _positive(ctx, raw, where, "duration", e["duration"]) if "duration" in e \
-            else duration
-        if e_onset[1] >= e_dur:
-            raise ctx.fail(raw, where, f"field 'onset' ({e_onset[1]:g} s) must be before the "
-                           f"end of the run (duration {e_dur:g} s)")
-        rel_end = _positive(ctx, raw, where, "end", e["end"]) if e.get("end") is not None \
-            else None
+        plans.append(_fault_plan(ctx, raw, f"faults[{i}]", seeds, onset, duration, lim))
+
+    raw_pairs = top.get("pairs") or []
+    if not isinstance(raw_pairs, list):
+        raise ctx.fail(data, "", "field 'pairs' must be a list of {faults: [a, b]}")
+    for i, raw in enumerate(raw_pairs):
+        plans.append(_pair_plan(ctx, raw, f"pairs[{i}]", seeds, onset, duration, lim))
+
+    if top.get("nominal") is not None:
+        plans.append(_nominal_plan(ctx, top["nominal"], duration, lim))
+    if not plans or not sum(p.runs for p in plans):
+        raise ctx.fail(data, "", "the campaign has no run (give faults, pairs or nominal)")
+    _check_totals(ctx, data, plans, lim)
+
+    runs: list[RunSpec] = []
+    seen: dict[str, str] = {}
+    for plan in plans:
+        for rid, kind, size, seed, dur, faults in plan.expand():
+            if rid in seen:
+                raise ctx.fail(plan.node, plan.where, f"run {rid!r} repeats one of {seen[rid]}")
+            seen[rid] = plan.where
+            runs.append(RunSpec(len(runs), rid, kind, plan.where, size, seed, dur, faults))
+    return Campaign(name=name, path=source if isinstance(source, Path) else None,
+                    description=desc.strip(), sim_config=sim_config, configurations=configs,
+                    runs=tuple(runs))
+
+
+def _entry_common(ctx: _Ctx, raw: Any, where: str, e: Mapping[str, Any], seeds: Sequence[int],
+                  onset: tuple[float, float], duration: float, lim: CampaignLimits
+                  ) -> tuple[Sequence[int], tuple[float, float], float]:
+    e_seeds = _seeds(ctx, raw, where, e["seeds"]) if "seeds" in e else seeds
+    e_onset = _onset(ctx, raw, where, e["onset"]) if "onset" in e else onset
+    e_dur = _positive(ctx, raw, where, "duration", e["duration"]) if "duration" in e \
+        else duration
+    _check_duration(ctx, raw, where, e_dur, lim)
+    return e_seeds, e_onset, e_dur
+
+
+def _fault_plan(ctx: _Ctx, raw: Any, where: str, seeds: Sequence[int],
+                onset: tuple[float, float], duration: float, lim: CampaignLimits) -> _Plan:
+    e = _keys(ctx, raw, where, _ENTRY, "targets, type, sizes, seeds, onset, duration, end")
+    for k in ("targets", "type"):
+        if k not in e:
+            raise ctx.fail(raw, where, f"missing field '{k}'")
+    targets = e["targets"]
+    if isinstance(targets, str):
+        targets = [targets]
+    if not isinstance(targets, list) or not targets:
+        raise ctx.fail(raw, where, "field 'targets' must be a component or a list of them")
+    ftype = e["type"]
+    for t in targets:
+        _target_type(ctx, raw, where, t, ftype)
+    sizes = e.get("sizes")
+    if sizes is None:
+        if ftype != "stuck":
+            raise ctx.fail(raw, where, f"missing field 'sizes' (label: value, required for "
+                           f"{ftype})")
+        sizes = {"last": None}
+    if not isinstance(sizes, Mapping) or not [k for k in sizes if k != _LINE]:
+        raise ctx.fail(raw, where, "field 'sizes' must be a mapping label: value "
+                       "(e.g. {small: 1.0e-6, medium: 1.0e-5, large: 1.0e-4})")
+    size_items = [(str(k), _size_value(ctx, raw, where, f"sizes.{k}", ftype, v))
+                  for k, v in sizes.items() if k != _LINE]
+    for label, _v in size_items:
+        if not set(label) <= _NAME_CHARS:
+            raise ctx.fail(raw, where, f"field 'sizes': label {label!r} must be a word")
+    e_seeds, e_onset, e_dur = _entry_common(ctx, raw, where, e, seeds, onset, duration, lim)
+    if e_onset[1] >= e_dur:
+        raise ctx.fail(raw, where, f"field 'onset' ({e_onset[1]:g} s) must be before the "
+                       f"end of the run (duration {e_dur:g} s)")
+    rel_end = _positive(ctx, raw, where, "end", e["end"]) if e.get("end") is not None \
+        else None
+
+    def expand() -> Iterator[tuple[str, str, str, int, float, tuple[InjectedFault, ...]]]:
         for t in targets:
             for label, value in size_items:
                 for seed in e_seeds:
                     rid = f"{where}/{t}/{ftype}/{label}/seed{seed}"
                     start = _draw_onset(e_onset, rid)
                     end = None if rel_end is None else start + rel_end
-                    add(RunSpec(len(runs), rid, "fault", where, label, seed, e_dur,
-                                (_fault(t, ftype, start, end, value),)), raw, where)
+                    yield rid, "fault", label, seed, e_dur, (_fault(t, ftype, start, end, value),)
 
-    raw_pairs = top.get("pairs") or []
-    if not isinstance(raw_pairs, list):
-        raise ctx.fail(data, "", "field 'pairs' must be a list of {faults: [a, b]}")
-    for i, raw in enumerate(raw_pairs):
-        where = f"pairs[{i}]"
-        e = _keys(ctx, raw, where, _PAIR, "faults, label, seeds, onset, duration")
-        pf = e.get("faults")
-        if not isinstance(pf, list) or len(pf) != 2:
-            raise ctx.fail(raw, where, "field 'faults' must list exactly two faults")
-        parts = []
-        for j, f in enumerate(pf):
-            fw = f"{where}.faults[{j}]"
-            d = _keys(ctx, f, fw, _PAIR_FAULT, "target, type, size, delay")
-            for k in ("target", "type"):
-                if k not in d:
-                    raise ctx.fail(f, fw, f"missing field '{k}'")
-            _target_type(ctx, f, fw, d["target"], d["type"])
-            if "size" not in d and d["type"] != "stuck":
-                raise ctx.fail(f, fw, f"missing field 'size' (required for {d['type']})")
-            size = _size_value(ctx, f, fw, "size", d["type"], d.get("size"))
-            delay = _number(ctx, f, fw, "delay", d.get("delay", 0.0))
-            if delay < 0:
-                raise ctx.fail(f, fw, f"field 'delay' must be >= 0 (s after the pair's onset), "
-                               f"got {delay!r}")
-            parts.append((d["target"], d["type"], size, delay))
-        if parts[0][0] == parts[1][0]:
-            raise ctx.fail(raw, where, f"field 'faults': both faults target {parts[0][0]}; a "
-                           "pair is two faults in different components")
-        label = e.get("label", "pair")
-        if not isinstance(label, str) or not set(label) <= _NAME_CHARS:
-            raise ctx.fail(raw, where, f"field 'label' must be a word, got {label!r}")
-        e_seeds = _seeds(ctx, raw, where, e["seeds"]) if "seeds" in e else seeds
-        e_onset = _onset(ctx, raw, where, e["onset"]) if "onset" in e else onset
-        e_dur = _positive(ctx, raw, where, "duration", e["duration"]) if "duration" in e \
-            else duration
-        if e_onset[1] + max(p[3] for p in parts) >= e_dur:
-            raise ctx.fail(raw, where, "field 'onset': the second fault starts after the end of "
-                           f"the run (duration {e_dur:g} s)")
-        pair_name = "+".join(f"{p[0]}.{p[1]}" for p in parts)
+    return _Plan(where, raw, len(targets) * len(size_items) * _count(e_seeds), e_dur, expand)
+
+
+def _pair_plan(ctx: _Ctx, raw: Any, where: str, seeds: Sequence[int],
+               onset: tuple[float, float], duration: float, lim: CampaignLimits) -> _Plan:
+    e = _keys(ctx, raw, where, _PAIR, "faults, label, seeds, onset, duration")
+    pf = e.get("faults")
+    if not isinstance(pf, list) or len(pf) != 2:
+        raise ctx.fail(raw, where, "field 'faults' must list exactly two faults")
+    parts = []
+    for j, f in enumerate(pf):
+        fw = f"{where}.faults[{j}]"
+        d = _keys(ctx, f, fw, _PAIR_FAULT, "target, type, size, delay")
+        for k in ("target", "type"):
+            if k not in d:
+                raise ctx.fail(f, fw, f"missing field '{k}'")
+        _target_type(ctx, f, fw, d["target"], d["type"])
+        if "size" not in d and d["type"] != "stuck":
+            raise ctx.fail(f, fw, f"missing field 'size' (required for {d['type']})")
+        size = _size_value(ctx, f, fw, "size", d["type"], d.get("size"))
+        delay = _number(ctx, f, fw, "delay", d.get("delay", 0.0))
+        if delay < 0:
+            raise ctx.fail(f, fw, f"field 'delay' must be >= 0 (s after the pair's onset), "
+                           f"got {delay!r}")
+        parts.append((d["target"], d["type"], size, delay))
+    if parts[0][0] == parts[1][0]:
+        raise ctx.fail(raw, where, f"field 'faults': both faults target {parts[0][0]}; a "
+                       "pair is two faults in different components")
+    label = e.get("label", "pair")
+    if not isinstance(label, str) or not set(label) <= _NAME_CHARS:
+        raise ctx.fail(raw, where, f"field 'label' must be a word, got {label!r}")
+    e_seeds, e_onset, e_dur = _entry_common(ctx, raw, where, e, seeds, onset, duration, lim)
+    if e_onset[1] + max(p[3] for p in parts) >= e_dur:
+        raise ctx.fail(raw, where, "field 'onset': the second fault starts after the end of "
+                       f"the run (duration {e_dur:g} s)")
+    pair_name = "+".join(f"{p[0]}.{p[1]}" for p in parts)
+
+    def expand() -> Iterator[tuple[str, str, str, int, float, tuple[InjectedFault, ...]]]:
         for seed in e_seeds:
             rid = f"{where}/{pair_name}/{label}/seed{seed}"
             start = _draw_onset(e_onset, rid)
             faults = tuple(_fault(t, ft, start + dl, None, sz) for t, ft, sz, dl in parts)
-            add(RunSpec(len(runs), rid, "pair", where, label, seed, e_dur, faults), raw, where)
+            yield rid, "pair", label, seed, e_dur, faults
 
-    if top.get("nominal") is not None:
-        raw = top["nominal"]
-        where = "nominal"
-        e = _keys(ctx, raw, where, _NOMINAL, "count, duration, first_seed or seeds")
-        n_dur = _positive(ctx, raw, where, "duration", e["duration"]) if "duration" in e \
-            else duration
-        if "seeds" in e:
-            if "count" in e or "first_seed" in e:
-                raise ctx.fail(raw, where, "give either 'seeds' or 'count' (+ 'first_seed')")
-            n_seeds = _seeds(ctx, raw, where, e["seeds"])
-        else:
-            if "count" not in e:
-                raise ctx.fail(raw, where, "missing field 'count' (number of nominal runs)")
-            n_seeds = _seeds(ctx, raw, where, {"first": e.get("first_seed", 1000),
-                                               "count": e["count"]})
+    return _Plan(where, raw, _count(e_seeds), e_dur, expand)
+
+
+def _nominal_plan(ctx: _Ctx, raw: Any, duration: float, lim: CampaignLimits) -> _Plan:
+    where = "nominal"
+    e = _keys(ctx, raw, where, _NOMINAL, "count, duration, first_seed or seeds")
+    n_dur = _positive(ctx, raw, where, "duration", e["duration"]) if "duration" in e \
+        else duration
+    _check_duration(ctx, raw, where, n_dur, lim)
+    if "seeds" in e:
+        if "count" in e or "first_seed" in e:
+            raise ctx.fail(raw, where, "give either 'seeds' or 'count' (+ 'first_seed')")
+        n_seeds = _seeds(ctx, raw, where, e["seeds"])
+    else:
+        if "count" not in e:
+            raise ctx.fail(raw, where, "missing field 'count' (number of nominal runs)")
+        n_seeds = _seeds(ctx, raw, where, {"first": e.get("first_seed", 1000),
+                                           "count": e["count"]})
+
+    def expand() -> Iterator[tuple[str, str, str, int, float, tuple[InjectedFault, ...]]]:
         for seed in n_seeds:
-            add(RunSpec(len(runs), f"nominal/seed{seed}", "nominal", where, "", seed, n_dur),
-                raw, where)
-    if not runs:
-        raise ctx.fail(data, "", "the campaign has no run (give faults, pairs or nominal)")
-    return Campaign(name=name, path=source if isinstance(source, Path) else None,
-                    description=desc.strip(), sim_config=sim_config, configurations=configs,
-                    runs=tuple(runs))
+            yield f"nominal/seed{seed}", "nominal", "", seed, n_dur, ()
+
+    return _Plan(where, raw, _count(n_seeds), n_dur, expand)
 
 
 def describe(c: Campaign) -> str:

@@ -12,6 +12,18 @@ from __future__ import annotations
 import argparse
 import sys
 
+from spacecraft_fdi.campaign.spec import MAX_DURATION_S, MAX_HOURS, MAX_RUNS
+
+RETRIES = 2
+"""Default ``--retries`` (a value of :mod:`spacecraft_fdi.campaign.engine`, repeated here so
+that ``--help`` does not import dask)."""
+
+RUN_TIMEOUT_S = 3600.0
+"""Default ``--run-timeout``, s."""
+
+NO_WORKER_TIMEOUT_S = 60.0
+"""Default ``--no-worker-timeout``, s."""
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``campaign`` subcommand."""
@@ -42,15 +54,37 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--no-figures", action="store_true", help="skip figures/*.png")
     p.add_argument("--dry-run", action="store_true",
                    help="validate the file, print the run count and exit")
+    p.add_argument("--max-total-runs", type=int, default=MAX_RUNS, metavar="N",
+                   help=f"refuse at load a campaign of more than N runs (default {MAX_RUNS})")
+    p.add_argument("--max-total-hours", type=float, default=MAX_HOURS, metavar="H",
+                   help=f"refuse at load a campaign simulating more than H hours in all "
+                   f"(default {MAX_HOURS:g})")
+    p.add_argument("--max-duration", type=float, default=MAX_DURATION_S, metavar="S",
+                   help=f"refuse at load a run longer than S seconds (default "
+                   f"{MAX_DURATION_S:g} s, about 28 h)")
+    p.add_argument("--retries", type=int, default=RETRIES, metavar="K",
+                   help=f"re-run a run lost to the infrastructure (worker killed or lost, "
+                   f"--run-timeout) up to K times (default {RETRIES}); then it is recorded as "
+                   "an infrastructure failure, which --resume runs again")
+    p.add_argument("--run-timeout", type=float, default=RUN_TIMEOUT_S, metavar="S",
+                   help=f"a run taking longer than S seconds of wall time is stopped and "
+                   f"counted as an infrastructure failure (default {RUN_TIMEOUT_S:g} s; 0 = "
+                   "none)")
+    p.add_argument("--no-worker-timeout", type=float, default=NO_WORKER_TIMEOUT_S,
+                   metavar="S", help=f"stop with an error when the cluster has had no worker "
+                   f"for S seconds (default {NO_WORKER_TIMEOUT_S:g} s); the finished records "
+                   "are kept (--resume)")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Validate, run (or resume), print the outcome and the goals."""
-    from spacecraft_fdi.campaign.spec import describe, load_campaign
+    from spacecraft_fdi.campaign.spec import CampaignLimits, describe, load_campaign
     from spacecraft_fdi.errors import CampaignError
 
-    campaign = load_campaign(args.campaign)
+    limits = CampaignLimits(max_runs=args.max_total_runs, max_hours=args.max_total_hours,
+                            max_duration_s=args.max_duration)
+    campaign = load_campaign(args.campaign, limits=limits)
     print(describe(campaign))
     if args.dry_run:
         return 0
@@ -65,7 +99,9 @@ def run(args: argparse.Namespace) -> int:
     outcome = run_campaign(campaign, args.out, workers=workers, scheduler=args.scheduler,
                            resume=args.resume, max_runs=args.max_runs,
                            progress=False if args.no_progress else None,
-                           figures=not args.no_figures)
+                           figures=not args.no_figures, retries=args.retries,
+                           run_timeout_s=args.run_timeout or None,
+                           no_worker_timeout_s=args.no_worker_timeout)
     print(f"ran {outcome.ran} runs in {outcome.wall_s:.1f} s ({outcome.skipped} already "
           f"recorded, {outcome.remaining} remaining, {outcome.failed} failed records); "
           f"wrote {outcome.out_dir}/runs.parquet, summary.json"
@@ -86,4 +122,9 @@ def run(args: argparse.Namespace) -> int:
     if outcome.failed:
         print(f"spacecraft-fdi campaign: warning: {outcome.failed} records hold an error "
               "(column 'error' of runs.parquet)", file=sys.stderr)
+    if outcome.infrastructure:
+        print(f"spacecraft-fdi campaign: warning: {outcome.infrastructure} runs lost to the "
+              f"infrastructure after {args.retries} retries (column 'failure' = "
+              "'infrastructure'): run the same command with --resume to run them again",
+              file=sys.stderr)
     return 0
