@@ -21,15 +21,43 @@ dropped on resume). Parquet is then the analysis table: typed, columnar, lists k
 Execution: ``workers == 0`` runs in this process (tests, debugging); otherwise a
 ``LocalCluster(processes=True, n_workers=N, threads_per_worker=1)`` is started, or
 ``scheduler="tcp://host:8786"`` submits to an existing cluster unchanged. One task per run;
-pipelines are cached per worker process (:mod:`spacecraft_fdi.campaign.run`). A task that dies
-(worker lost) is recorded with its error like a run that raises.
+pipelines are cached per worker process (:mod:`spacecraft_fdi.campaign.run`).
+
+Failures (issue 23) are of two kinds, told apart by the record's ``failure`` field:
+
+* ``run``: the run raised (a bad scenario, a configuration that does not build). The run's own
+  fault: recorded once with its ``error``, never retried, not re-run by ``--resume``.
+* ``infrastructure``: the task never produced records: its worker was killed or lost
+  (``KilledWorker``, a closed connection, a cancelled future) or it exceeded ``run_timeout_s``.
+  It is submitted again, at most ``retries`` times; still failing, it is recorded with
+  ``failure: infrastructure`` and ``--resume`` runs it again. The local cluster is started with
+  ``distributed.scheduler.allowed-failures = 0`` so that this count is the only one (an
+  existing scheduler keeps its own, which adds to it).
+* The per-run timeout is enforced inside the task: a watchdog thread raises
+  :class:`RunTimeout` (a ``BaseException``, so the run's own ``except Exception`` does not
+  record it as a run error) in the thread running it, at its next Python bytecode; a task stuck
+  inside native code for ``TIMEOUT_GRACE_S`` more ends its worker process (``os._exit``: the
+  nanny starts a fresh one and the run counts as lost). In-process (``workers=0``) there is
+  no such last resort.
+* A cluster with no worker for ``no_worker_timeout_s`` (every worker killed, a scheduler whose
+  workers are gone) stops the campaign with a one-line :class:`CampaignError`; the records
+  already on disk stay, and ``--resume`` continues.
+
+Records are checked against the ``runs.parquet`` schema twice before the final write: every
+pending run's identity fields before anything runs (a seed that does not fit the int64 column
+would otherwise fail the table after hours of runs), and each run's records as they arrive (a
+record that does not fit becomes a ``run`` failure naming the field, so the final table is
+always writable). If the final write fails all the same (a full disk), the error is one line
+and ``records.jsonl`` still holds every record: ``--resume`` writes the tables again.
 """
 
 from __future__ import annotations
 
+import ctypes
 import json
 import os
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
@@ -37,12 +65,37 @@ from pathlib import Path
 from typing import Any
 
 from spacecraft_fdi.campaign.run import _failed, execute_run
-from spacecraft_fdi.campaign.spec import Campaign, RunSpec
+from spacecraft_fdi.campaign.spec import Campaign, FdiSetup, RunSpec
 from spacecraft_fdi.errors import CampaignError
 
 RECORDS = "records.jsonl"
 META = "campaign.json"
 TABLE = "runs.parquet"
+
+RETRIES = 2
+"""Default number of re-submissions of a run lost to the infrastructure (``--retries``)."""
+
+RUN_TIMEOUT_S = 3600.0
+"""Default per-run wall-time limit, s (``--run-timeout``; a 7210 s nominal run takes ~10 s)."""
+
+NO_WORKER_TIMEOUT_S = 60.0
+"""Default time the cluster may have no worker before the campaign stops, s
+(``--no-worker-timeout``)."""
+
+TIMEOUT_GRACE_S = 60.0
+"""After a timeout, how long a run stuck in native code may take to notice it before its
+worker process is ended, s."""
+
+POLL_S = 0.5
+"""How often the client looks at the cluster while no run finishes, s."""
+
+INFRASTRUCTURE = "infrastructure"
+"""``failure`` of a record lost to the infrastructure (``run``: the run's own error)."""
+
+
+class RunTimeout(BaseException):
+    """Raised by the watchdog in the thread of a run that exceeded its time (see module
+    docstring; a ``BaseException`` so that ``execute_run`` does not record it as a run error)."""
 
 
 @dataclass(frozen=True)
@@ -54,9 +107,12 @@ class CampaignOutcome:
         ran: Runs executed by this invocation.
         skipped: Runs already recorded (``--resume``).
         remaining: Runs still not recorded (``max_runs`` stopped early).
-        failed: Records of this invocation with an error.
+        failed: Records of this invocation with an error (run or infrastructure).
         wall_s: Wall time of the execution (s).
         records: Every record in ``DIR`` after this invocation (sorted).
+        infrastructure: Runs of this invocation lost to the infrastructure after every retry
+            (``--resume`` runs them again).
+        retried: Re-submissions of runs lost to the infrastructure.
     """
 
     out_dir: Path
@@ -66,6 +122,8 @@ class CampaignOutcome:
     failed: int
     wall_s: float
     records: tuple[dict[str, Any], ...]
+    infrastructure: int = 0
+    retried: int = 0
 
 
 def read_records(out_dir: Path, *, repair: bool = False) -> list[dict[str, Any]]:
@@ -125,6 +183,8 @@ def _prepare(campaign: Campaign, out_dir: Path, resume: bool) -> set[str]:
     expected = {c.name for c in campaign.configurations}
     have: dict[str, set[str]] = {}
     for r in read_records(out_dir, repair=True):
+        if r.get("failure") == INFRASTRUCTURE:
+            continue  # lost to the infrastructure: not recorded, run again
         have.setdefault(r["run_id"], set()).add(str(r.get("configuration")))
     return {rid for rid, cs in have.items() if expected <= cs}
 
@@ -169,17 +229,97 @@ def _progress(total: int, enabled: bool | None, desc: str) -> Any:
                 smoothing=0.05)
 
 
-def _serial(pending: Sequence[RunSpec], campaign: Campaign) -> Iterator[list[dict[str, Any]]]:
+RunFn = Callable[[RunSpec, Sequence[FdiSetup], "str | None"], list[dict[str, Any]]]
+"""What a task runs: :func:`~spacecraft_fdi.campaign.run.execute_run` (tests give others)."""
+
+
+def attempt(run_fn: RunFn, run: RunSpec, configurations: Sequence[FdiSetup],
+            sim_config: str | None, timeout_s: float | None, hard_exit: bool
+            ) -> tuple[list[dict[str, Any]] | None, str | None]:
+    """One attempt of a run: ``(records, None)``, or ``(None, why)`` when it exceeded
+    ``timeout_s`` (module docstring). ``hard_exit``: in a worker process, end it when the run
+    does not stop within :data:`TIMEOUT_GRACE_S` of the timeout."""
+    if not timeout_s:
+        return run_fn(run, configurations, sim_config), None
+    tid = threading.get_ident()
+    lock = threading.Lock()
+    state = {"finished": False, "fired": False}
+    finished = threading.Event()
+
+    def watchdog() -> None:
+        if finished.wait(timeout_s):
+            return
+        with lock:
+            if state["finished"]:
+                return
+            state["fired"] = True
+            ctypes.pythonapi.PyThreadState_SetAsyncExc(ctypes.c_ulong(tid),
+                                                       ctypes.py_object(RunTimeout))
+        if hard_exit and not finished.wait(TIMEOUT_GRACE_S):
+            os._exit(70)  # stuck in native code: the nanny starts a fresh worker
+
+    threading.Thread(target=watchdog, name=f"timeout-{run.index}", daemon=True).start()
+    why = f"RunTimeout: the run took longer than {timeout_s:g} s (--run-timeout)"
+    try:
+        try:
+            return run_fn(run, configurations, sim_config), None
+        finally:
+            with lock:
+                state["finished"] = True
+                if state["fired"]:  # not raised yet: take it back
+                    ctypes.pythonapi.PyThreadState_SetAsyncExc(ctypes.c_ulong(tid), None)
+            finished.set()
+    except RunTimeout:
+        return None, why
+
+
+def _lost(run: RunSpec, campaign: Campaign, why: str, attempts: int) -> list[dict[str, Any]]:
+    """The records of a run lost to the infrastructure after ``attempts`` attempts."""
+    recs = [_failed(run, s, why, 0.0, failure=INFRASTRUCTURE) for s in campaign.configurations]
+    for r in recs:
+        r["attempts"] = attempts
+    return recs
+
+
+def _done(recs: list[dict[str, Any]], attempts: int) -> list[dict[str, Any]]:
+    for r in recs:
+        r["attempts"] = attempts
+    return recs
+
+
+def _serial(pending: Sequence[RunSpec], campaign: Campaign, run_fn: RunFn, retries: int,
+            timeout_s: float | None, stats: dict[str, int]) -> Iterator[list[dict[str, Any]]]:
     for run in pending:
-        yield execute_run(run, campaign.configurations, campaign.sim_config)
+        for n in range(1, retries + 2):
+            recs, why = attempt(run_fn, run, campaign.configurations, campaign.sim_config,
+                                timeout_s, False)
+            if recs is not None:
+                yield _done(recs, n)
+                break
+            if n <= retries:
+                stats["retried"] += 1
+        else:
+            yield _lost(run, campaign, str(why), retries + 1)
+
+
+def _workers(client: Any) -> int:
+    """Workers the scheduler knows (0 when it cannot be asked)."""
+    try:
+        return len(client.nthreads())
+    except Exception:  # noqa: BLE001 - an unreachable scheduler has no worker for us
+        return 0
 
 
 def _distributed(pending: Sequence[RunSpec], campaign: Campaign, *, workers: int,
-                 scheduler: str | None) -> Iterator[list[dict[str, Any]]]:
+                 scheduler: str | None, run_fn: RunFn, retries: int, timeout_s: float | None,
+                 no_worker_timeout_s: float, stats: dict[str, int]
+                 ) -> Iterator[list[dict[str, Any]]]:
     import logging
 
+    import dask
+
     dd = need("distributed")
-    Client, LocalCluster, as_completed = dd.Client, dd.LocalCluster, dd.as_completed
+    Client, LocalCluster = dd.Client, dd.LocalCluster
     cluster = None
     if scheduler:
         try:
@@ -188,29 +328,59 @@ def _distributed(pending: Sequence[RunSpec], campaign: Campaign, *, workers: int
             raise CampaignError(f"campaign: --scheduler {scheduler}: cannot connect ({exc})"
                                 ) from None
     else:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=":0", silence_logs=logging.ERROR)
+        # a worker lost once fails its task at once: the retries below are the only ones
+        with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=":0", silence_logs=logging.ERROR)
         client = Client(cluster)
+    prefix = f"campaign-{campaign.digest[:12]}"
+    live: dict[Any, tuple[RunSpec, int]] = {}
+
+    def submit(run: RunSpec, n: int) -> None:
+        fut = client.submit(attempt, run_fn, run, campaign.configurations, campaign.sim_config,
+                            timeout_s, True, key=f"{prefix}-{run.index}-a{n}", pure=False,
+                            retries=0)
+        live[fut] = (run, n)
+
     try:
-        by_key = {}
-        futures = []
         # longest runs first (dask runs tasks in submission order): no long nominal run is
         # left alone at the end while the other workers idle
         for run in sorted(pending, key=lambda r: (-r.duration_s, r.index)):
-            fut = client.submit(execute_run, run, campaign.configurations, campaign.sim_config,
-                                key=f"campaign-{campaign.digest[:12]}-{run.index}", pure=False,
-                                retries=0)
-            by_key[fut.key] = run
-            futures.append(fut)
-        for fut in as_completed(futures):
-            run = by_key[fut.key]
+            submit(run, 1)
+        idle_since: float | None = None
+        while live:
             try:
-                yield fut.result()
-            except Exception as exc:  # noqa: BLE001 - lost worker etc.: recorded
-                err = f"{type(exc).__name__}: {exc} (task failed on the cluster)"
-                yield [_failed(run, s, err, 0.0) for s in campaign.configurations]
-            fut.release()
+                done = dd.wait(list(live), timeout=POLL_S, return_when="FIRST_COMPLETED").done
+            except TimeoutError:
+                done = set()
+            for fut in done:
+                run, n = live.pop(fut)
+                why: str | None
+                try:
+                    recs, why = fut.result()
+                except Exception as exc:  # noqa: BLE001 - the task itself never raises
+                    recs, why = None, f"{type(exc).__name__}: {exc} (worker lost)"
+                fut.release()
+                if recs is not None:
+                    yield _done(recs, n)
+                elif n <= retries:
+                    stats["retried"] += 1
+                    submit(run, n + 1)
+                else:
+                    yield _lost(run, campaign, f"{why} after {n} attempts", n)
+            if done or _workers(client):
+                idle_since = None
+                continue
+            now = time.monotonic()
+            idle_since = now if idle_since is None else idle_since
+            if now - idle_since >= no_worker_timeout_s:
+                raise CampaignError(
+                    f"campaign: the cluster ({scheduler or 'local'}) has had no worker for "
+                    f"{no_worker_timeout_s:g} s (--no-worker-timeout) with {len(live)} runs "
+                    "pending: stopped; the finished records are kept, run again with --resume")
     finally:
+        for fut in live:
+            fut.cancel()
         client.close()
         if cluster is not None:
             cluster.close()
@@ -220,28 +390,47 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, *, workers: int | None
                  scheduler: str | None = None, resume: bool = False,
                  max_runs: int | None = None, progress: bool | None = None,
                  figures: bool = True,
-                 on_records: Callable[[list[dict[str, Any]]], None] | None = None
-                 ) -> CampaignOutcome:
+                 on_records: Callable[[list[dict[str, Any]]], None] | None = None,
+                 retries: int = RETRIES, run_timeout_s: float | None = RUN_TIMEOUT_S,
+                 no_worker_timeout_s: float = NO_WORKER_TIMEOUT_S,
+                 run_fn: RunFn = execute_run) -> CampaignOutcome:
     """Run (or resume) a campaign into ``out_dir`` (module docstring).
 
     Args:
         workers: Local worker processes (``None``: ``os.cpu_count()``; ``0``: in-process).
         scheduler: Address of an existing dask scheduler (``workers`` is then ignored).
-        resume: Continue a directory that already holds records (skip recorded runs).
+        resume: Continue a directory that already holds records (skip recorded runs; runs
+            lost to the infrastructure are run again).
         max_runs: Execute at most this many pending runs, then finalise (partial tables).
         progress: Progress bar (``None``: only when stderr is a terminal).
         figures: Write ``figures/*.png``.
         on_records: Called with each finished run's records (after they are on disk).
+        retries: Re-submissions of a run lost to the infrastructure (worker lost, timeout).
+        run_timeout_s: Wall-time limit of one run, s (``None``: none).
+        no_worker_timeout_s: Stop when the cluster has had no worker this long, s.
+        run_fn: What a task runs (:func:`~spacecraft_fdi.campaign.run.execute_run`; must be
+            picklable by value or importable on the workers).
 
     Raises:
         CampaignError: a non-empty ``out_dir`` without ``resume``, a different campaign's
-            directory, a bad ``workers``/``max_runs``, or an unreachable scheduler.
+            directory, a bad option, an unreachable scheduler, a cluster without workers for
+            ``no_worker_timeout_s``, a run whose identity does not fit the table, or a failed
+            final write (the records stay in ``records.jsonl``).
     """
     out = Path(out_dir)
     if workers is not None and workers < 0:
         raise CampaignError(f"campaign: --workers must be >= 0, got {workers}")
     if max_runs is not None and max_runs < 0:
         raise CampaignError(f"campaign: --max-runs must be >= 0, got {max_runs}")
+    if isinstance(retries, bool) or not isinstance(retries, int) or not 0 <= retries <= 100:
+        raise CampaignError(f"campaign: --retries must be an integer in 0..100, got {retries!r}")
+    for name, value in (("--run-timeout", run_timeout_s),
+                        ("--no-worker-timeout", no_worker_timeout_s)):
+        if value is not None and not (isinstance(value, (int, float))
+                                      and 0 < value < float("inf")):
+            raise CampaignError(f"campaign: {name} must be a finite number of seconds > 0, "
+                                f"got {value!r}")
+    _preflight(campaign)
     done = _prepare(campaign, out, resume)
     pending = [r for r in campaign.runs if r.run_id not in done]
     skipped = len(campaign.runs) - len(pending)
@@ -249,21 +438,27 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, *, workers: int | None
         pending = pending[:max_runs]
     n_workers = (os.cpu_count() or 1) if workers is None else workers
     sink = _Sink(out / RECORDS)
-    failed = ran = 0
+    failed = ran = lost = 0
+    stats = {"retried": 0}
+    by_index = {r.index: r for r in pending}
     t0 = time.perf_counter()
     bar = _progress(len(pending), progress, campaign.name)
     try:
         if not pending:
             stream: Iterator[list[dict[str, Any]]] = iter(())
         elif scheduler is None and n_workers == 0:
-            stream = _serial(pending, campaign)
+            stream = _serial(pending, campaign, run_fn, retries, run_timeout_s, stats)
         else:
             stream = _distributed(pending, campaign, workers=max(n_workers, 1),
-                                  scheduler=scheduler)
+                                  scheduler=scheduler, run_fn=run_fn, retries=retries,
+                                  timeout_s=run_timeout_s,
+                                  no_worker_timeout_s=no_worker_timeout_s, stats=stats)
         for recs in stream:
+            recs = _checked(recs, by_index, campaign)
             sink.write(recs)
             ran += 1
             failed += sum(1 for r in recs if r.get("error"))
+            lost += any(r.get("failure") == INFRASTRUCTURE for r in recs)
             bar.update(1)
             if on_records is not None:
                 on_records(recs)
@@ -272,29 +467,73 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, *, workers: int | None
         sink.close()
     wall = time.perf_counter() - t0
     records = finalize(campaign, out, figures=figures)
-    remaining = len(campaign.runs) - skipped - ran
+    remaining = len(campaign.runs) - skipped - ran + lost
     return CampaignOutcome(out_dir=out, ran=ran, skipped=skipped, remaining=remaining,
-                           failed=failed, wall_s=wall, records=tuple(records))
+                           failed=failed, wall_s=wall, records=tuple(records),
+                           infrastructure=lost, retried=stats["retried"])
+
+
+def _preflight(campaign: Campaign) -> None:
+    """Every run's identity fields through the table schema, before anything runs."""
+    rows = [_failed(r, c, "", 0.0) for r in campaign.runs for c in campaign.configurations]
+    try:
+        _table(rows)
+    except CampaignError as exc:
+        raise CampaignError(f"{campaign.path or campaign.name}: {exc}") from None
+
+
+def _checked(recs: list[dict[str, Any]], by_index: dict[int, RunSpec], campaign: Campaign
+             ) -> list[dict[str, Any]]:
+    """A run's records, each through the table schema; one that does not fit becomes a run
+    failure naming the field (the final ``runs.parquet`` must always be writable)."""
+    out = []
+    for r in recs:
+        try:
+            _table([r])
+        except CampaignError as exc:
+            run = by_index.get(int(r.get("index", -1)))
+            setup = next((c for c in campaign.configurations
+                          if c.name == r.get("configuration")), None)
+            if run is None or setup is None:
+                raise CampaignError(f"campaign: a record of no pending run ({exc})") from None
+            bad = _failed(run, setup, f"RecordError: {exc}", float(r.get("wall_time_s") or 0.0))
+            bad["attempts"] = r.get("attempts")
+            r = bad
+        out.append(r)
+    return out
 
 
 def finalize(campaign: Campaign | None, out_dir: Path, *, figures: bool = True
              ) -> list[dict[str, Any]]:
-    """Write ``runs.parquet``, ``summary.json`` and the figures from ``records.jsonl``."""
+    """Write ``runs.parquet``, ``summary.json`` and the figures from ``records.jsonl``.
+
+    A run recorded more than once (re-executed after a torn write, or after an infrastructure
+    failure on ``--resume``) keeps its first record that is not an infrastructure failure.
+
+    Raises:
+        CampaignError: a table that cannot be written (one line; ``records.jsonl`` is intact).
+    """
     from spacecraft_fdi.campaign.stats import summarize_records
 
     records = sorted(read_records(out_dir), key=lambda r: (r["index"], r["configuration"]))
-    # a run re-executed after a torn write may appear twice: keep the first of each
-    seen: set[tuple[str, str]] = set()
-    unique = []
+    best: dict[tuple[str, str], dict[str, Any]] = {}
     for r in records:
         k = (r["run_id"], r["configuration"])
-        if k not in seen:
-            seen.add(k)
-            unique.append(r)
-    write_table(unique, out_dir / TABLE)
-    summary = summarize_records(unique, campaign=campaign)
-    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n",
-                                          encoding="utf-8")
+        old = best.get(k)
+        if old is None or (old.get("failure") == INFRASTRUCTURE
+                           and r.get("failure") != INFRASTRUCTURE):
+            best[k] = r
+    unique = sorted(best.values(), key=lambda r: (r["index"], r["configuration"]))
+    n = len(records)
+    try:
+        write_table(unique, out_dir / TABLE)
+        summary = summarize_records(unique, campaign=campaign)
+        (out_dir / "summary.json").write_text(
+            json.dumps(summary, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    except OSError as exc:
+        raise CampaignError(f"{out_dir}: cannot write the tables: {exc.strerror or exc}; the "
+                            f"{n} records are kept in {RECORDS} (--resume writes them again)"
+                            ) from None
     if figures:
         from spacecraft_fdi.campaign.figures import write_figures
 
@@ -306,10 +545,13 @@ _JSON_COLUMNS = ("estimates",)
 """Columns whose values are mappings with open keys: stored as JSON text in Parquet."""
 
 
-def write_table(records: Sequence[dict[str, Any]], path: Path) -> None:
-    """``runs.parquet`` (explicit schema; ``estimates`` as JSON text). Atomic replace."""
+def _table(records: Sequence[dict[str, Any]]) -> Any:
+    """The records as a pyarrow table with the explicit schema (``estimates`` as JSON text).
+
+    Raises:
+        CampaignError: a value that does not fit its column (names the run and the field).
+    """
     pa = need("pyarrow")
-    pq = need("pyarrow.parquet")
 
     s, f, i, b = pa.string(), pa.float64(), pa.int64(), pa.bool_()
     schema = pa.schema([
@@ -321,7 +563,8 @@ def write_table(records: Sequence[dict[str, Any]], path: Path) -> None:
         ("diagnoses", pa.list_(pa.list_(s))), ("best_diagnosis", pa.list_(s)),
         ("isolation_source", s), ("estimates", s), ("unexplained", b),
         ("false_alarms", i), ("message_time_s", f), ("correct_isolation", b),
-        ("exact_isolation", b), ("pair_in_diagnoses", b), ("error", s), ("wall_time_s", f),
+        ("exact_isolation", b), ("pair_in_diagnoses", b), ("error", s), ("failure", s),
+        ("attempts", i), ("wall_time_s", f),
     ])
     cols: dict[str, list[Any]] = {name: [] for name in schema.names}
     for r in records:
@@ -330,7 +573,40 @@ def write_table(records: Sequence[dict[str, Any]], path: Path) -> None:
             if name in _JSON_COLUMNS:
                 v = json.dumps(v or {}, sort_keys=True)
             cols[name].append(v)
-    table = pa.Table.from_pydict(cols, schema=schema)
+    try:
+        return pa.Table.from_pydict(cols, schema=schema)
+    except (pa.ArrowException, OverflowError, TypeError, ValueError):
+        pass
+    for r in records:   # find the record and the field at fault
+        for name, typ in zip(schema.names, schema.types):
+            v = r.get(name)
+            if name in _JSON_COLUMNS:
+                continue
+            try:
+                pa.array([v], type=typ)
+            except (pa.ArrowException, OverflowError, TypeError, ValueError) as exc:
+                msg = " ".join(str(exc).split())[:200]
+                raise CampaignError(f"run {r.get('run_id')!r} ({r.get('configuration')}): "
+                                    f"field '{name}' = {str(v)[:80]} does not fit the "
+                                    f"{typ} column of {TABLE} ({type(exc).__name__}: {msg})"
+                                    ) from None
+    raise CampaignError(f"the records do not fit the {TABLE} schema")
+
+
+def write_table(records: Sequence[dict[str, Any]], path: Path) -> None:
+    """``runs.parquet`` (explicit schema, :func:`_table`). Atomic replace.
+
+    Raises:
+        CampaignError: a record that does not fit the schema.
+        OSError: the file cannot be written.
+    """
+    pq = need("pyarrow.parquet")
+
+    table = _table(records)
     tmp = path.with_suffix(".parquet.tmp")
-    pq.write_table(table, tmp)
-    tmp.replace(path)
+    try:
+        pq.write_table(table, tmp)
+        tmp.replace(path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()

@@ -16,8 +16,10 @@ Design notes:
   replay once per run (:func:`replay_key`); each still gets its own record.
 * **Determinism.** A record depends only on the run spec and the configuration; ``wall_time_s``
   is the one field that does not (:data:`NONDETERMINISTIC`).
-* **Failures.** Any exception in a run becomes a record with ``error`` set (type and message)
-  and the judgement fields empty, one per configuration; nothing is dropped.
+* **Failures.** Any exception in a run becomes a record with ``error`` set (type and message),
+  ``failure: run`` and the judgement fields empty, one per configuration; nothing is dropped.
+  (A run lost to the infrastructure never reaches here: the engine records it with
+  ``failure: infrastructure``.)
 * **Forward compatibility.** The summary keys that the flight-grade diagnosis adds
   (``diagnoses``, ``estimates``, ``episodes``) are read with defaults: without ``diagnoses``
   the isolation is judged on the final single-fault ``candidates``.
@@ -34,7 +36,7 @@ from typing import Any
 from spacecraft_fdi.campaign.spec import ARR_MODES, FdiSetup, RunSpec
 from spacecraft_fdi.interface import packaged_interface
 
-NONDETERMINISTIC: tuple[str, ...] = ("wall_time_s",)
+NONDETERMINISTIC: tuple[str, ...] = ("wall_time_s", "attempts")
 """Record fields excluded from the equality of two campaigns."""
 
 FALSE_ALARM_GAP_S = 10.0
@@ -259,7 +261,8 @@ def execute_run(run: RunSpec, configurations: Sequence[FdiSetup], sim_config: st
             if key not in done:
                 done[key] = replay_run(setup, streams, start_s=start, onset_s=run.onset_s)
             summary = done[key]
-            rec = {**_base(run, setup), **judge(run, setup, summary), "error": None}
+            rec = {**_base(run, setup), **judge(run, setup, summary), "error": None,
+                   "failure": None}
         except Exception as exc:  # noqa: BLE001
             rec = _failed(run, setup, _error(exc), 0.0)
         rec["wall_time_s"] = round(t_sim + time.perf_counter() - t1, 4)
@@ -295,13 +298,15 @@ def _error(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}{where}"
 
 
-def _failed(run: RunSpec, setup: FdiSetup, error: str, wall: float) -> dict[str, Any]:
+def _failed(run: RunSpec, setup: FdiSetup, error: str, wall: float, *, failure: str = "run"
+            ) -> dict[str, Any]:
+    """A record without judgement: ``failure`` ``run`` (the run raised) or ``infrastructure``."""
     blank = {k: None for k in ("detected", "detection_delay_s", "first_residual",
                                "correct_isolation", "exact_isolation", "pair_in_diagnoses")}
     rec = {**_base(run, setup), **blank, "fired": [], "candidates": [], "diagnoses": [],
            "best_diagnosis": [], "isolation_source": None, "estimates": {},
            "unexplained": False, "false_alarms": None, "message_time_s": None, "error": error,
-           "wall_time_s": round(wall, 4)}
+           "failure": failure, "wall_time_s": round(wall, 4)}
     return rec
 
 

@@ -12,7 +12,9 @@ Design notes:
   One-sided because the question is "how bad could it be", and the goal is a ceiling.
 * **Goals** (issue 12) are evaluated in ``goals``: 0 false alarms with upper bound <= 0.03/h,
   detection >= 99 % and correct isolation >= 95 % over the medium and large sizes, per
-  configuration. Runs whose record holds an ``error`` are counted apart, never as misses.
+  configuration. Runs whose record holds an ``error`` are counted apart, never as misses;
+  ``infrastructure_failures`` counts the runs lost to the cluster (``complete`` is then false:
+  ``--resume`` runs them again).
 * Delays are summarised by median, 90th percentile and maximum (s after onset) over the
   detected runs.
 """
@@ -138,12 +140,15 @@ def summarize_records(records: Iterable[Mapping[str, Any]], *, campaign: Any = N
     if campaign is not None:  # file order first
         order = [c.name for c in campaign.configurations]
         configs = [c for c in order if c in configs] + [c for c in configs if c not in order]
+    lost = {r["run_id"] for r in rows if r.get("failure") == "infrastructure"}
     out: dict[str, Any] = {
         "campaign": getattr(campaign, "name", None),
-        "complete": campaign is None or len({r["run_id"] for r in rows}) == len(campaign.runs),
+        "complete": not lost and (campaign is None
+                                  or len({r["run_id"] for r in rows}) == len(campaign.runs)),
         "runs": len({r["run_id"] for r in rows}),
         "records": len(rows),
         "errors": sum(1 for r in rows if r.get("error")),
+        "infrastructure_failures": len(lost),
         "configurations": {},
     }
     try:

@@ -12,11 +12,19 @@ from __future__ import annotations
 import argparse
 import sys
 
-from spacecraft_fdi.campaign.spec import MAX_DURATION_S, MAX_HOURS, MAX_RUNS
+# Defaults of spacecraft_fdi.campaign.spec / .engine, repeated here so that registering the
+# subcommand imports neither numpy nor dask (test_campaign_spec checks that they agree).
+MAX_RUNS = 100_000
+"""Default ``--max-total-runs``."""
+
+MAX_HOURS = 10_000.0
+"""Default ``--max-total-hours``, h."""
+
+MAX_DURATION_S = 1.0e5
+"""Default ``--max-duration``, s."""
 
 RETRIES = 2
-"""Default ``--retries`` (a value of :mod:`spacecraft_fdi.campaign.engine`, repeated here so
-that ``--help`` does not import dask)."""
+"""Default ``--retries``."""
 
 RUN_TIMEOUT_S = 3600.0
 """Default ``--run-timeout``, s."""
