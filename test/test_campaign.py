@@ -163,6 +163,8 @@ def test_a_run_that_raises_is_recorded_with_its_error(tmp_path):
     assert all(r["error"].startswith("ConfigError: ") and "eval_rate_hz=5.0" in r["error"]
                for r in broken)
     assert all(r["detected"] is None and r["wall_time_s"] >= 0 for r in broken)
+    # the run's own fault: a run failure, not retried (issue 23)
+    assert all(r["failure"] == "run" and r["attempts"] == 1 for r in broken)
     ok = [r for r in serial.records if r["configuration"] == "paper"]
     assert all(r["error"] is None for r in ok) and ok[0]["detected"]
     summary = json.loads((tmp_path / "s" / "summary.json").read_text())
@@ -244,3 +246,162 @@ def test_existing_scheduler_gives_the_same_records(tiny, tmp_path):
         remote = run_campaign(tiny, tmp_path / "r", scheduler=cluster.scheduler_address,
                               max_runs=2, figures=False)
     assert remote.ran == 2 and comparable(remote.records) == comparable(serial.records)
+
+
+# --- issue 23: infrastructure failures, no-worker timeout, records that always fit the table ---
+
+def _killer(marker_dir, always, once, run, configurations, sim_config):
+    """Run function of the cluster tests: kills its own worker process (SIGKILL) when the run's
+    index is in ``always``, or in ``once`` on its first attempt (marker file); else the real
+    run. Pickled by value (the workers do not import the test module)."""
+    import os
+    import signal
+    from pathlib import Path
+
+    from spacecraft_fdi.campaign.run import execute_run
+
+    marker = Path(marker_dir) / f"run{run.index}"
+    if run.index in always or (run.index in once and not marker.exists()):
+        marker.write_text("killed")
+        os.kill(os.getpid(), signal.SIGKILL)
+    return execute_run(run, configurations, sim_config)
+
+
+def _hang(run, configurations, sim_config):
+    """A run that never ends (a Python loop: the timeout's exception gets in between sleeps)."""
+    import time
+
+    while True:
+        time.sleep(0.02)
+
+
+def _by_value():
+    import sys
+
+    import cloudpickle
+
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])
+
+
+def test_killed_worker_is_retried_then_an_infrastructure_failure_resume_reruns_it(tiny,
+                                                                                  tmp_path):
+    import functools
+
+    import pyarrow.parquet as pq
+
+    _by_value()
+    serial = run_campaign(tiny, tmp_path / "s", workers=0, max_runs=3, figures=False)
+    out = tmp_path / "c"
+    # run 0 kills its worker at every attempt; run 1 only at its first one
+    fn = functools.partial(_killer, str(tmp_path), {0}, {1})
+    got = run_campaign(tiny, out, workers=1, max_runs=3, retries=1, figures=False, run_fn=fn)
+    assert (got.ran, got.infrastructure, got.retried) == (3, 1, 2)
+    assert got.remaining == len(tiny.runs) - 2       # the lost run is still to do
+    by = {r["index"]: r for r in got.records}
+    lost = by[0]
+    assert lost["failure"] == "infrastructure" and lost["attempts"] == 2
+    assert lost["error"].startswith("KilledWorker") and "after 2 attempts" in lost["error"]
+    assert lost["detected"] is None
+    assert by[1]["error"] is None and by[1]["failure"] is None and by[1]["attempts"] == 2
+    assert by[2]["attempts"] == 1
+    assert comparable([by[1], by[2]]) == comparable(
+        r for r in serial.records if r["index"] in (1, 2))
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["infrastructure_failures"] == 1 and summary["complete"] is False
+    assert pq.read_table(out / "runs.parquet").column("failure").to_pylist() == \
+        ["infrastructure", None, None]
+    # --resume runs the lost run again (and only it, with --max-runs 1)
+    seen = []
+    again = run_campaign(tiny, out, workers=0, resume=True, max_runs=1, figures=False,
+                         on_records=seen.append)
+    assert again.ran == 1 and [r[0]["index"] for r in seen] == [0]
+    assert again.skipped == 2 and again.infrastructure == 0
+    assert comparable(again.records) == comparable(serial.records)
+    assert len(read_records(out)) == 4     # the infrastructure record stays in the log
+
+
+def test_a_run_that_exceeds_the_timeout_is_an_infrastructure_failure(tiny, tmp_path):
+    got = run_campaign(tiny, tmp_path / "o", workers=0, max_runs=1, retries=1,
+                       run_timeout_s=0.3, figures=False, run_fn=_hang)
+    (rec,) = got.records
+    assert (got.infrastructure, got.retried) == (1, 1)
+    assert rec["failure"] == "infrastructure" and rec["attempts"] == 2
+    assert rec["error"].startswith("RunTimeout: the run took longer than 0.3 s")
+
+
+def test_timeout_on_a_worker(tiny, tmp_path):
+    _by_value()
+    got = run_campaign(tiny, tmp_path / "o", workers=1, max_runs=1, retries=0,
+                       run_timeout_s=0.5, figures=False, run_fn=_hang)
+    (rec,) = got.records
+    assert rec["failure"] == "infrastructure" and rec["error"].startswith("RunTimeout")
+
+
+def test_a_cluster_without_workers_is_an_error_and_keeps_the_records(tiny, tmp_path, capsys):
+    import logging
+    import time
+
+    from distributed import Client, LocalCluster
+
+    out = tmp_path / "o"
+    run_campaign(tiny, out, workers=0, max_runs=1, figures=False)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                      dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
+            Client(cluster) as client:
+        cluster.scale(0)                               # every worker gone
+        while client.nthreads():
+            time.sleep(0.1)
+        with pytest.raises(CampaignError, match=r"has had no worker for 1 s "
+                           r"\(--no-worker-timeout\) with 4 runs pending.*--resume"):
+            run_campaign(tiny, out, scheduler=cluster.scheduler_address, resume=True,
+                         no_worker_timeout_s=1.0, figures=False)
+        camp = tmp_path / "t.yaml"
+        camp.write_text(TINY, encoding="utf-8")
+        assert main(["campaign", str(camp), "--out", str(out), "--resume", "--scheduler",
+                     cluster.scheduler_address, "--no-worker-timeout", "1"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "no worker for 1 s" in err[0]
+    assert len(read_records(out)) == 1
+    rest = run_campaign(tiny, out, workers=0, resume=True, figures=False)
+    assert rest.skipped == 1 and rest.ran == len(tiny.runs) - 1
+
+
+def _bad_field(run, configurations, sim_config):
+    from spacecraft_fdi.campaign.run import execute_run
+
+    recs = execute_run(run, configurations, sim_config)
+    recs[0]["false_alarms"] = 2**70          # does not fit the int64 column
+    return recs
+
+
+def test_a_record_that_does_not_fit_the_table_is_a_run_failure(tiny, tmp_path):
+    import pyarrow.parquet as pq
+
+    got = run_campaign(tiny, tmp_path / "o", workers=0, max_runs=1, figures=False,
+                       run_fn=_bad_field)
+    (rec,) = got.records
+    assert rec["failure"] == "run" and rec["error"].startswith("RecordError: run ")
+    assert "field 'false_alarms'" in rec["error"] and "int64" in rec["error"]
+    assert pq.read_table(tmp_path / "o" / "runs.parquet").num_rows == 1
+
+
+def test_a_failed_final_write_is_one_line_and_keeps_the_records(tiny, tmp_path):
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "runs.parquet.tmp").mkdir()           # the table cannot be written
+    with pytest.raises(CampaignError, match=r"cannot write the tables: .*the 1 records are "
+                       r"kept in records\.jsonl \(--resume writes them again\)") as info:
+        run_campaign(tiny, out, workers=0, max_runs=1, figures=False)
+    assert "\n" not in str(info.value)
+    assert len(read_records(out)) == 1
+    (out / "runs.parquet.tmp").rmdir()
+    again = run_campaign(tiny, out, workers=0, resume=True, max_runs=0, figures=False)
+    assert again.ran == 0 and len(again.records) == 1 and (out / "runs.parquet").is_file()
+
+
+def test_bad_engine_options(tiny, tmp_path):
+    for kw, match in (({"retries": -1}, "--retries must be an integer"),
+                      ({"run_timeout_s": 0.0}, "--run-timeout must be"),
+                      ({"no_worker_timeout_s": float("inf")}, "--no-worker-timeout must be")):
+        with pytest.raises(CampaignError, match=match):
+            run_campaign(tiny, tmp_path / "o", workers=0, **kw)

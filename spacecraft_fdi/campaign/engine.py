@@ -32,7 +32,9 @@ Failures (issue 23) are of two kinds, told apart by the record's ``failure`` fie
   It is submitted again, at most ``retries`` times; still failing, it is recorded with
   ``failure: infrastructure`` and ``--resume`` runs it again. The local cluster is started with
   ``distributed.scheduler.allowed-failures = 0`` so that this count is the only one (an
-  existing scheduler keeps its own, which adds to it).
+  existing scheduler keeps its own, which adds to it). At most one run per worker thread is
+  in flight (the client submits the next as one finishes), so a worker lost charges only the
+  runs it was running, never one merely queued on it.
 * The per-run timeout is enforced inside the task: a watchdog thread raises
   :class:`RunTimeout` (a ``BaseException``, so the run's own ``except Exception`` does not
   record it as a run error) in the thread running it, at its next Python bytecode; a task stuck
@@ -302,10 +304,10 @@ def _serial(pending: Sequence[RunSpec], campaign: Campaign, run_fn: RunFn, retri
             yield _lost(run, campaign, str(why), retries + 1)
 
 
-def _workers(client: Any) -> int:
-    """Workers the scheduler knows (0 when it cannot be asked)."""
+def _threads(client: Any) -> int:
+    """Worker threads the scheduler knows (0 when it cannot be asked)."""
     try:
-        return len(client.nthreads())
+        return int(sum(client.nthreads().values()))
     except Exception:  # noqa: BLE001 - an unreachable scheduler has no worker for us
         return 0
 
@@ -343,12 +345,16 @@ def _distributed(pending: Sequence[RunSpec], campaign: Campaign, *, workers: int
         live[fut] = (run, n)
 
     try:
-        # longest runs first (dask runs tasks in submission order): no long nominal run is
-        # left alone at the end while the other workers idle
-        for run in sorted(pending, key=lambda r: (-r.duration_s, r.index)):
-            submit(run, 1)
+        # longest runs first: no long nominal run is left alone at the end while the other
+        # workers idle. At most one run per worker thread is in flight (submitted as others
+        # finish): a worker lost then charges only the runs it was running.
+        queue = [(run, 1) for run in sorted(pending, key=lambda r: (-r.duration_s, r.index))]
+        queue.reverse()                       # pop() from the end
         idle_since: float | None = None
-        while live:
+        while live or queue:
+            slots = max(_threads(client), 1)
+            while queue and len(live) < slots:
+                submit(*queue.pop())
             try:
                 done = dd.wait(list(live), timeout=POLL_S, return_when="FIRST_COMPLETED").done
             except TimeoutError:
@@ -365,10 +371,10 @@ def _distributed(pending: Sequence[RunSpec], campaign: Campaign, *, workers: int
                     yield _done(recs, n)
                 elif n <= retries:
                     stats["retried"] += 1
-                    submit(run, n + 1)
+                    queue.append((run, n + 1))   # next to go
                 else:
                     yield _lost(run, campaign, f"{why} after {n} attempts", n)
-            if done or _workers(client):
+            if done or _threads(client):
                 idle_since = None
                 continue
             now = time.monotonic()
@@ -376,8 +382,9 @@ def _distributed(pending: Sequence[RunSpec], campaign: Campaign, *, workers: int
             if now - idle_since >= no_worker_timeout_s:
                 raise CampaignError(
                     f"campaign: the cluster ({scheduler or 'local'}) has had no worker for "
-                    f"{no_worker_timeout_s:g} s (--no-worker-timeout) with {len(live)} runs "
-                    "pending: stopped; the finished records are kept, run again with --resume")
+                    f"{no_worker_timeout_s:g} s (--no-worker-timeout) with "
+                    f"{len(live) + len(queue)} runs pending: stopped; the finished records "
+                    "are kept, run again with --resume")
     finally:
         for fut in live:
             fut.cancel()
@@ -608,5 +615,5 @@ def write_table(records: Sequence[dict[str, Any]], path: Path) -> None:
         pq.write_table(table, tmp)
         tmp.replace(path)
     finally:
-        if tmp.exists():
+        if tmp.is_file():
             tmp.unlink()
