@@ -170,3 +170,150 @@ def test_packaged_standard_covers_the_issue_grid():
     nominal = [r for r in c.runs if r.kind == "nominal"]
     assert c.nominal_hours >= 100.0 and len({r.seed for r in nominal}) >= 50
     assert [x.name for x in c.configurations] == ["paper", "selection", "gyro_separating"]
+
+
+# --- issue 23: bounds before expansion, seeds that fit int64, every path checked at load ---
+
+def test_a_billion_nominal_runs_is_refused_before_expansion(tmp_path, capsys):
+    import time
+    import tracemalloc
+
+    path = _write(tmp_path, "duration: 300\nnominal: {count: 1000000000}\n")
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    with pytest.raises(CampaignError, match=r"camp\.yaml:2: nominal: 1000000000 runs here, "
+                       r"1000000000 in the campaign: more than the bound of 100000 runs "
+                       r"\(raise --max-total-runs"):
+        load_campaign(path)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < 20e6 and time.perf_counter() - t0 < 10     # nothing expanded
+    assert main(["campaign", str(path), "--out", str(tmp_path / "o"), "--dry-run"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--max-total-runs" in err[0]
+
+
+def test_grid_counts_are_multiplied_before_expansion(tmp_path):
+    # 3 targets x 2 sizes x 20000 seeds = 120000 runs
+    path = _write(tmp_path, "duration: 300\nseeds: {first: 1, count: 20000}\nfaults:\n"
+                  "  - {targets: [gyro1, gyro2, gyro3], type: bias, sizes: {a: 1.0, b: 2.0}}\n")
+    with pytest.raises(CampaignError, match=r"camp\.yaml:4: faults\[0\]: 120000 runs here"):
+        load_campaign(path)
+
+
+BOUNDS = [
+    ("duration: 1.0e+12\nnominal: {count: 1}\n",
+     r"camp\.yaml:1: top level: field 'duration' \(1e\+12 s\) exceeds the per-run bound "
+     r"50000 s \(raise --max-duration"),
+    ("duration: 300\nnominal: {count: 1, duration: 2.0e+5}\n",
+     r"camp\.yaml:2: nominal: field 'duration' \(200000 s\) exceeds the per-run bound"),
+    ("duration: 300\nfaults:\n  - {targets: gyro1, type: bias, sizes: {a: 1}, duration: 1.0e+6}\n",
+     r"camp\.yaml:3: faults\[0\]: field 'duration' \(1e\+06 s\) exceeds the per-run bound"),
+    ("duration: 300\nnominal: {count: 4000, duration: 45000}\n",
+     r"camp\.yaml:2: nominal: 5e\+04 h simulated here, 5e\+04 h in the campaign: more "
+     r"than the bound of 10000 h \(raise --max-total-hours"),
+    ("duration: 300\nseeds: [100000000000000000000000000]\n"
+     "faults:\n  - {targets: uv_y, type: bias, sizes: {large: 5.0e-3}}\n",
+     r"camp\.yaml:1: top level: field 'seeds' holds 100000000000000000000000000: seeds are "
+     r"at most 9223372036854775807"),
+    ("duration: 300\nnominal: {count: 2, first_seed: 9223372036854775807}\n",
+     r"nominal: field 'seeds': the last seed 9223372036854775807 \+ 2 - 1 exceeds"),
+    ("duration: 300\nnominal: {seeds: {first: 0, count: 9223372036854775808}}\n",
+     r"nominal: 9223372036854775808 runs here"),       # fits int64; the run bound refuses
+]
+
+
+@pytest.mark.parametrize(("text", "match"), BOUNDS)
+def test_bounds_are_one_line_errors_at_load(tmp_path, text, match):
+    path = _write(tmp_path, text)
+    with pytest.raises(CampaignError, match=match) as info:
+        load_campaign(path)
+    assert "\n" not in str(info.value) and str(path) in str(info.value)
+
+
+def test_bounds_are_overridable(tmp_path, capsys):
+    from spacecraft_fdi.campaign.spec import CampaignLimits
+
+    path = _write(tmp_path, GOOD)               # 18 runs, 600 s nominal runs, 1.7 h
+    assert len(load_campaign(path).runs) == 18
+    for lim, match in ((CampaignLimits(max_runs=17), "more than the bound of 17 runs"),
+                       (CampaignLimits(max_duration_s=599.0), "nominal: field 'duration'"),
+                       (CampaignLimits(max_hours=1.0), "more than the bound of 1 h")):
+        with pytest.raises(CampaignError, match=match):
+            load_campaign(path, limits=lim)
+    with pytest.raises(CampaignError, match=r"--max-total-runs must be a finite number > 0"):
+        CampaignLimits(max_runs=0)
+    assert main(["campaign", str(path), "--out", "o", "--dry-run", "--max-total-runs",
+                 "17"]) == 2
+    assert "bound of 17 runs" in capsys.readouterr().err
+    assert main(["campaign", str(path), "--out", "o", "--dry-run", "--max-duration",
+                 "nan"]) == 2
+    capsys.readouterr()
+    long = _write(tmp_path, "duration: 2.0e+5\nnominal: {count: 1}\n", "long.yaml")
+    assert main(["campaign", str(long), "--out", "o", "--dry-run"]) == 2
+    assert main(["campaign", str(long), "--out", "o", "--dry-run", "--max-duration",
+                 "3e5"]) == 0
+    assert "1 runs" in capsys.readouterr().out
+
+
+def test_the_largest_seed_fits_the_table(tmp_path):
+    from spacecraft_fdi.campaign.engine import _preflight
+
+    c = load_campaign(_write(tmp_path, "duration: 300\nnominal: {seeds: [9223372036854775807]}\n"))
+    assert c.runs[0].seed == 2**63 - 1
+    _preflight(c)                                  # the int64 seed column takes it
+
+
+def test_cli_defaults_agree_with_the_library():
+    from spacecraft_fdi.campaign import engine, spec
+    from spacecraft_fdi.cli import campaign as cli
+
+    assert (cli.MAX_RUNS, cli.MAX_HOURS, cli.MAX_DURATION_S) == (
+        spec.MAX_RUNS, spec.MAX_HOURS, spec.MAX_DURATION_S)
+    assert (cli.RETRIES, cli.RUN_TIMEOUT_S, cli.NO_WORKER_TIMEOUT_S) == (
+        engine.RETRIES, engine.RUN_TIMEOUT_S, engine.NO_WORKER_TIMEOUT_S)
+
+
+def _config_with(field, value):
+    extra = f", {field}: {value}" if field != "arrs" else ""
+    arrs = value if field == "arrs" else "paper"
+    return (f"duration: 300\nconfigurations:\n  - {{name: a, arrs: {arrs}{extra}}}\n"
+            "nominal: {count: 1}\n")
+
+
+def test_every_path_is_checked_at_load(tmp_path):
+    from spacecraft_fdi.resources import config_path
+
+    sel = config_path("selection.yaml").read_text(encoding="utf-8")
+    model = str(config_path("models", "deep_space_probe.yaml"))
+    (tmp_path / "other_model.yaml").write_text("name: x\n", encoding="utf-8")
+    (tmp_path / "sel_other.yaml").write_text(
+        sel.replace("models/deep_space_probe.yaml", str(tmp_path / "other_model.yaml")),
+        encoding="utf-8")
+    (tmp_path / "sel_eq.yaml").write_text(
+        sel.replace("models/deep_space_probe.yaml", model).replace("C18", "C999", 1),
+        encoding="utf-8")
+    (tmp_path / "adir").mkdir()
+    cases = [
+        ("arrs", "/etc/passwd", r"configurations\[0\]: field 'arrs': not a selection file: "
+         r"/etc/passwd: "),
+        ("arrs", "/dev/null", r"configurations\[0\]: field 'arrs': '/dev/null' is not a "
+         r"regular file"),
+        ("arrs", "adir", r"field 'arrs': '.*adir' is not a regular file"),
+        ("arrs", "sel_other.yaml", r"field 'arrs': .*sel_other\.yaml: a selection of the model "
+         r".*other_model\.yaml, not of the campaign's model"),
+        ("arrs", "sel_eq.yaml", r"field 'arrs': .*sel_eq\.yaml: ARR\d+ names equation\(s\) "
+         r"\['C999'\]"),
+        ("thresholds", "/etc/passwd", r"configurations\[0\]: field 'thresholds': not a "
+         r"thresholds file: /etc/passwd: "),
+    ]
+    for field, value, match in cases:
+        path = _write(tmp_path, _config_with(field, value))
+        with pytest.raises(CampaignError, match=match) as info:
+            load_campaign(path)
+        msg = str(info.value)
+        assert "\n" not in msg and msg.startswith(f"{path}:3: "), msg
+    path = _write(tmp_path, "duration: 300\nsim_config: /etc/passwd\nnominal: {count: 1}\n")
+    with pytest.raises(CampaignError, match=r"camp\.yaml:1: top level: field 'sim_config': "
+                       r"not a simulator configuration: /etc/passwd"):
+        load_campaign(path)

@@ -82,10 +82,11 @@ MAX_RUNS = 100_000
 MAX_HOURS = 10_000.0
 """Default bound on the total simulated time, h (``--max-total-hours``; standard: 253 h)."""
 
-MAX_DURATION_S = 1.0e5
-"""Default bound on one run's simulated time, s (``--max-duration``, about 28 h; standard:
-7210 s). A run is simulated and replayed in the memory of one worker: about 0.1 GB per 10^4 s
-at the packaged 10 Hz rates."""
+MAX_DURATION_S = 5.0e4
+"""Default bound on one run's simulated time, s (``--max-duration``, about 14 h; standard:
+7210 s). A run is simulated and replayed in the memory of one worker process: about 0.37 GB
+per 10^4 s at the packaged 10 Hz rates (measured peak: 0.44 GB for 7210 s, 0.93 GB for
+20000 s), so the default keeps a worker under about 2 GB."""
 
 
 @dataclass(frozen=True)
