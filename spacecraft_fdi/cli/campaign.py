@@ -69,7 +69,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    f"(default {MAX_HOURS:g})")
     p.add_argument("--max-duration", type=float, default=MAX_DURATION_S, metavar="S",
                    help=f"refuse at load a run longer than S seconds (default "
-                   f"{MAX_DURATION_S:g} s, about 14 h: a worker holds a run in memory, ~0.37 GB per 10^4 s)")
+                   f"{MAX_DURATION_S:g} s, about 14 h: a worker holds a run in memory, "
+                   "~0.37 GB per 10^4 s)")
     p.add_argument("--retries", type=int, default=RETRIES, metavar="K",
                    help=f"re-run a run lost to the infrastructure (worker killed or lost, "
                    f"--run-timeout) up to K times (default {RETRIES}); then it is recorded as "
