@@ -197,6 +197,32 @@ def test_native_equals_python_on_damaged_buffers():
     assert all(v > 500 for v in found.values()), found
 
 
+REPEATED = (("wheel1", "wheel1"), ("wheel1", "wheel2", "wheel1"), ("a", "b", "c", "c"),
+            ("", ""), ("é", "é", "é"))
+
+
+def test_repeated_joint_names_are_refused_by_both_twins():
+    """A JointState that names a joint twice decodes to ``None`` in C and in Python
+    (issue 23: which velocity is the joint's is unknown), damaged variants agree, and the
+    Python memo never keeps such a names section."""
+    rng = random.Random(23)
+    for names in REPEATED:
+        for frame in ("", "body"):
+            buf = cdr.encode_joint_state(1, 2, frame, names, (), (1.0,) * len(names), ())
+            assert _check(buf)["decode_joint_state"] is None
+            cdr._JOINT_NAMES = None
+            assert cdr.decode_joint_state_python(buf) is None and cdr._JOINT_NAMES is None
+            for m in _mutations(buf, rng):
+                _check(m)
+    # distinct names that share a prefix or differ only in one byte still decode
+    buf = cdr.encode_joint_state(1, 2, "f", ("w1", "w11", "w2"), (), (1.0, 2.0, 3.0), ())
+    assert _check(buf)["decode_joint_state"][2] == ("w1", "w11", "w2")
+    # a names memo of ("a", "b") does not make ("a", "a") decode
+    cdr.decode_joint_state_python(cdr.encode_joint_state(1, 2, "f", ("a", "b"), (), (), ()))
+    assert cdr.decode_joint_state_python(
+        cdr.encode_joint_state(1, 2, "f", ("a", "a"), (), (), ())) is None
+
+
 def test_crafted_strings_are_refused_as_in_python():
     for buf in _crafted():
         _check(buf)

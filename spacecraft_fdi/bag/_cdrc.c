@@ -6,7 +6,8 @@
  * types (sec an int32, nanosec a uint32, strings strict UTF-8 without NUL, float64 as the
  * struct module reads them, tuples), and None in the same cases (other encapsulation, a
  * string of length 0, past the end, without its NUL terminator, with a NUL inside or not
- * UTF-8, a sequence past the end, bytes left over); test_cdr_native.py fuzzes both.
+ * UTF-8, a joint name repeated, a sequence past the end, bytes left over);
+ * test_cdr_native.py fuzzes both.
  * cdr.py's joint-names memo is a speed trick of the Python decoder only (its results equal a
  * decode without it): the names are decoded here every time and the memo is not touched.
  *
@@ -269,6 +270,15 @@ static int joint_body(const unsigned char *p, u64 size, u64 pos, PyObject **out)
         if (r <= 0)
             return r;
         PyTuple_SET_ITEM(names, (Py_ssize_t)i, s);
+    }
+    if (count > 1) {   /* a name repeated: None (cdr.py: len(set(names)) != count) */
+        PyObject *set = PySet_New(names);
+        if (set == NULL)
+            return -1;
+        Py_ssize_t distinct = PySet_GET_SIZE(set);
+        Py_DECREF(set);
+        if ((u64)distinct != count)
+            return 0;
     }
     for (int k = 1; k <= 3; k++) {
         pos = align_to(pos, 4);

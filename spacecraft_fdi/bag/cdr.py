@@ -9,10 +9,25 @@ writes and the FDI reads at high rate, with precompiled :mod:`struct` layouts:
   (rclpy serialisation trimmed to the encoded length);
 * decoders (``decode_*``) are strict: they return ``None`` for anything they do not fully
   recognise (other encapsulation, truncated or longer buffers, strings that are not clean
-  UTF-8, other joint names...), and the caller then takes the generic rclpy path.
+  UTF-8, a joint name repeated, other joint names...), and the caller then takes the
+  generic rclpy path (which refuses what is not a whole message: :func:`length_problem`).
 
 Both assume the installed ``.msg`` definitions are the ones hard-coded here;
 :func:`layout_matches` checks that (callers fall back to rclpy when it is false).
+
+The generic path is made as strict by :func:`length_problem` (issue 23): rclpy's
+``deserialize_message`` reads the fields it needs and ignores what follows, so the bytes of
+an Imu decode "fine" as a Vector3Stamped (272 bytes left over) and a JointState with bytes
+appended passes. Before the generic path decodes a buffer, its length is walked from the
+installed definition of the declared type (every string and sequence length read from the
+buffer): a buffer that ends inside the message, or that has more bytes after it than a
+writer leaves there, is refused with the reason. What a writer leaves after the last field
+(checked against ``rclpy.serialization.serialize_message`` of every supported type and
+more, test_bag_hardening.py): padding of the whole buffer to a multiple of 4 bytes (rclpy
+pads a ``std_msgs/Bool`` of 5 bytes to 8), and, after a message with sequences, the tail of
+rmw_fastrtps's size estimate, which aligns each empty sequence of 8-byte elements as if it
+had one element (a JointState with empty ``position`` and ``effort``: up to 12 bytes,
+uninitialised). Nothing past those ends is accepted; what lies there is never decoded.
 
 The four decoders of the replay's hot path, :func:`decode_header`,
 :func:`decode_vector3_stamped`, :func:`decode_imu_angular_velocity` and
@@ -35,7 +50,18 @@ import struct
 from collections.abc import Callable, Sequence
 from functools import cache
 
-from spacecraft_fdi.bag.schema import _fields, _split, ros2msg_schema
+from spacecraft_fdi.bag.schema import (
+    _FIXS,
+    _ONE,
+    _SEQP,
+    _SEQS,
+    _STR,
+    _WSTR,
+    _fields,
+    _plan,
+    _split,
+    ros2msg_schema,
+)
 from spacecraft_fdi.errors import BagError
 
 try:
@@ -139,6 +165,120 @@ def schema_matches(msgtype: str, schema: str | bytes | None) -> bool:
         return _normalize(text, msgtype) == _local_normalized(msgtype)
     except BagError:
         return False
+
+
+# -- strict length ---------------------------------------------------------------------------
+
+_U32BE = struct.Struct(">I")
+
+
+def _walk(plan: tuple[tuple[object, ...], ...], data: bytes, pos: int, est: int,
+          u32: struct.Struct) -> tuple[int, int]:
+    """(end of the message, end of rmw_fastrtps's size estimate) of ``plan`` from ``pos``
+    (``est``: the estimate's offset; both counted from the buffer start, the body at 4).
+    Raises ``struct.error`` when a length field lies past the end of ``data``, and
+    ``ValueError`` when the message would end past it."""
+    unpack = u32.unpack_from
+    size = len(data)
+    for op in plan:
+        code = op[0]
+        if code == _ONE:
+            s = op[1]
+            assert isinstance(s, int)
+            pos += (-(pos - 4) % s) + s
+            est += (-(est - 4) % s) + s
+        elif code == _STR or code == _WSTR:
+            pos += -(pos - 4) % 4
+            est += -(est - 4) % 4
+            n = unpack(data, pos)[0]
+            k = 4 + (n if code == _STR else 4 * n)
+            pos += k
+            est += k
+        elif code == _SEQP:
+            pos += -(pos - 4) % 4
+            est += -(est - 4) % 4
+            n = unpack(data, pos)[0]
+            pos += 4
+            est += 4
+            s = op[1]
+            assert isinstance(s, int)
+            if n:
+                pos += (-(pos - 4) % s) + n * s
+            est += (-(est - 4) % s) + n * s   # the estimate aligns an empty one too
+        elif code == _SEQS:
+            pos += -(pos - 4) % 4
+            est += -(est - 4) % 4
+            n = unpack(data, pos)[0]
+            pos += 4
+            est += 4
+            if n > size - pos:   # every element takes at least one byte
+                raise ValueError("a sequence count runs past the end")
+            sub = op[1]
+            assert isinstance(sub, tuple)
+            for _ in range(n):
+                pos, est = _walk(sub, data, pos, est, u32)
+        elif code == _FIXS:
+            sub = op[1]
+            assert isinstance(sub, tuple) and isinstance(op[2], int)
+            for _ in range(op[2]):
+                pos, est = _walk(sub, data, pos, est, u32)
+        if pos > size:
+            raise ValueError("past the end")
+    return pos, est
+
+
+def require_definition(msgtype: str) -> None:
+    """Raise :class:`BagError` (naming the type and where it looked) unless the installed
+    definition of ``msgtype`` that :func:`message_extent` walks is found."""
+    pkg, name = _split(msgtype)
+    _plan(f"{pkg}/{name}")
+
+
+def message_extent(msgtype: str, data: bytes) -> tuple[int, int]:
+    """``(end, allowed)`` of a CDR buffer of ``msgtype`` (installed definition): the byte
+    offset where its last field ends, and the last offset a writer may still fill (module
+    docstring: padding to 4, rmw_fastrtps's estimate).
+
+    Raises:
+        ValueError: the buffer ends inside the message (with what), or has an encapsulation
+            other than plain CDR (XCDR1) little- or big-endian.
+        BagError: no installed definition of ``msgtype``.
+
+    Example:
+        >>> message_extent("geometry_msgs/msg/Vector3Stamped",
+        ...                encode_vector3_stamped(1, 2, "body", 0.0, 0.0, 0.0))
+        (52, 52)
+    """
+    if len(data) < 4 or data[0] != 0 or data[1] > 1:
+        head = bytes(data[:2]).hex() or "none"
+        raise ValueError(f"encapsulation 0x{head} is not plain CDR (XCDR1)")
+    pkg, name = _split(msgtype)
+    plan = _plan(f"{pkg}/{name}")
+    try:
+        end, est = _walk(plan, data, 4, 4, _U32 if data[1] else _U32BE)
+    except (struct.error, ValueError):
+        raise ValueError(f"{len(data)} bytes end inside a {msgtype}") from None
+    return end, max(est, end + (-end % 4))
+
+
+def length_problem(msgtype: str, data: bytes) -> str | None:
+    """Why a CDR buffer is not one whole ``msgtype`` (:func:`message_extent`), or ``None``.
+
+    Example:
+        >>> data = encode_vector3_stamped(1, 2, "body", 0.0, 0.0, 0.0)
+        >>> length_problem("geometry_msgs/msg/Vector3Stamped", data) is None
+        True
+        >>> length_problem("geometry_msgs/msg/Vector3Stamped", data + bytes(8))
+        '8 bytes after the end of the geometry_msgs/msg/Vector3Stamped (60 bytes, the message ends at byte 52): not that type, or damaged'
+    """
+    try:
+        end, allowed = message_extent(msgtype, data)
+    except ValueError as exc:
+        return str(exc)
+    if len(data) > allowed:
+        return (f"{len(data) - end} bytes after the end of the {msgtype} ({len(data)} bytes, "
+                f"the message ends at byte {end}): not that type, or damaged")
+    return None
 
 
 # -- encoders --------------------------------------------------------------------------------
@@ -384,6 +524,8 @@ def decode_joint_state_python(data: bytes) -> _JointState | None:
             names.append(s[0])
             pos = s[1]
         names_t = tuple(names)
+        if len(set(names_t)) != count:
+            return None              # a name repeated: which entry is meant is unknown
         _remember_joint_names(bytes(data[start:pos]), names_t)
     seqs = []
     for _ in range(3):

@@ -8,8 +8,9 @@ stream's channels out of a message by their field paths (``angular_velocity.x``,
 tests). ``fdi_node`` (live) and :mod:`spacecraft_fdi.bag.samples` (replay) use the same codec,
 so a message converts the same way in both.
 
-Strict on the way in: a message of another type, a JointState whose ``name`` lacks a key or
-whose keyed sequence does not match ``name`` in length, a sequence too short for an index:
+Strict on the way in: a message of another type, a JointState whose ``name`` lacks a key,
+repeats a name or whose keyed sequence does not match ``name`` in length, a sequence too
+short for an index:
 :class:`~spacecraft_fdi.errors.MessageError` naming the topic and the field. Non-finite values
 pass through (the FDI core marks them INVALID).
 
@@ -112,6 +113,10 @@ class StreamCodec:
         if self._plain:
             return ns, tuple(float(_walk(msg, p.steps)) for p in self._paths)
         names = list(msg.name) if self._keyed else []
+        if len(set(names)) != len(names):
+            dup = sorted({n for n in names if names.count(n) > 1})
+            raise MessageError(f"topic '{where}': field 'name' repeats joint(s) {dup} (got "
+                               f"{names}): which entry is meant is unknown")
         out = []
         for p in self._paths:
             seq = _walk(msg, p.steps)

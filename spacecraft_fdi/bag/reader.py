@@ -301,7 +301,15 @@ def _check_section_crcs(path: Path, f: BinaryIO) -> None:
 
 def _decompress(path: Path, offset: int, kind: str, data: bytes, size: int, crc: int,
                 crc_check: bool) -> bytes:
-    """A chunk's records, decompressed and (``crc_check``) checked against ``crc``."""
+    """A chunk's records, decompressed and (``crc_check``) checked against ``crc``.
+
+    The chunk header's uncompressed ``size`` bounds the output before anything is allocated:
+    a zstd/lz4 frame that states another size is refused without decompressing it, and the
+    decompression streams in blocks of at most :data:`_BLOCK_BYTES` and stops one byte past
+    ``size`` (zstandard's one-shot ``decompress`` trusts the frame's own size over
+    ``max_output_size``, and lz4's has no bound: a 1 kB frame of 3 GiB of zeros took 3-6 GB
+    before the length check, issue 23).
+    """
     where = f"{path}: chunk at byte {offset}"
     if size > _MAX_CHUNK_BYTES:
         raise BagError(f"{where}: the header says {size} bytes uncompressed (more than "
@@ -310,14 +318,9 @@ def _decompress(path: Path, offset: int, kind: str, data: bytes, size: int, crc:
         recs = data
     elif kind in ("zstd", "lz4"):
         try:
-            if kind == "zstd":
-                import zstandard
-
-                recs = zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
-            else:
-                import lz4.frame
-
-                recs = lz4.frame.decompress(data)
+            recs = _inflate(where, kind, data, size)
+        except BagError:
+            raise
         except Exception as exc:  # noqa: BLE001 - zstandard.ZstdError, lz4's RuntimeError
             raise BagError(f"{where}: corrupt {kind} data ({exc})") from None
     else:
@@ -330,6 +333,56 @@ def _decompress(path: Path, offset: int, kind: str, data: bytes, size: int, crc:
             raise BagError(f"{where}: CRC mismatch (stored 0x{crc:08x}, computed 0x{got:08x}): "
                            "the file was modified or damaged (--no-crc-check reads it anyway)")
     return recs
+
+
+_BLOCK_BYTES = 1 << 24
+"""Largest block a chunk is decompressed in (16 MiB; chunks of our writer are 256 KiB)."""
+
+
+def _inflate(where: str, kind: str, data: bytes, size: int) -> bytes:
+    """At most ``size`` + 1 bytes of a zstd or lz4 frame, in bounded blocks (the caller
+    compares the length with ``size``); :class:`BagError` when the frame states, or holds,
+    more than ``size``."""
+    read: Callable[[int], bytes]
+    if kind == "zstd":
+        import zstandard
+
+        try:
+            stated = zstandard.frame_content_size(data)
+        except zstandard.ZstdError:
+            stated = -1            # no frame header: the decompression says what is wrong
+        reader = zstandard.ZstdDecompressor().stream_reader(data)
+        read = reader.read
+    else:
+        import lz4.frame
+
+        try:
+            stated = int(lz4.frame.get_frame_info(data)["content_size"]) or -1
+        except Exception:  # noqa: BLE001 - RuntimeError: the decompression says it again
+            stated = -1
+        dec = lz4.frame.LZ4FrameDecompressor()
+        feed = [data]
+
+        def read(n: int) -> bytes:
+            if dec.eof:
+                return b""
+            chunk = feed.pop() if feed else b""
+            return bytes(dec.decompress(chunk, max_length=n))
+    if stated >= 0 and stated != size:
+        raise BagError(f"{where}: the {kind} frame says {stated} bytes uncompressed, the "
+                       f"chunk header says {size}: damaged or crafted (not decompressed)")
+    parts: list[bytes] = []
+    got = 0
+    while got < size:
+        block = read(min(size - got, _BLOCK_BYTES))
+        if not block:
+            break
+        parts.append(block)
+        got += len(block)
+    if got >= size and read(1):
+        raise BagError(f"{where}: the {kind} data holds more than the {size} bytes the chunk "
+                       "header says (decompression stopped there): damaged or crafted")
+    return parts[0] if len(parts) == 1 else b"".join(parts)
 
 
 def _fast_rows(path: Path, f: BinaryIO, summary: Any, topics: frozenset[str] | None,

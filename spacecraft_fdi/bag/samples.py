@@ -192,6 +192,7 @@ def _read(path: str | Path | Sequence[str | Path], *, topics: dict[str, str] | N
         truth_faults_active,
         truth_faults_active_cdr,
     )
+    from spacecraft_fdi.bag.cdr import length_problem, require_definition
     from spacecraft_fdi.bag.reader import ReadIssue, read_bag_raw
     from spacecraft_fdi.bag.schema import message_class
 
@@ -215,7 +216,13 @@ def _read(path: str | Path | Sequence[str | Path], *, topics: dict[str, str] | N
 
         cls = classes.get(msgtype)
         if cls is None:
-            cls = classes[msgtype] = message_class(msgtype)
+            cls = message_class(msgtype)
+            require_definition(msgtype)   # BagError (not skipped): no .msg to check with
+            classes[msgtype] = cls
+        # rclpy ignores what follows the fields it reads: the length is checked first
+        problem = length_problem(msgtype, data)
+        if problem is not None:
+            raise MessageError(f"{_where(path)}topic '{topic}': {problem}")
         try:
             return deserialize_message(data, cls)
         except Exception as exc:  # noqa: BLE001 - rclpy raises plain exceptions
