@@ -292,13 +292,32 @@ def test_fast_decoders_refuse_what_they_do_not_fully_recognise():
     assert not cdr.layout_matches("diagnostic_msgs/msg/DiagnosticArray")
 
 
-def test_longer_buffers_take_the_generic_path_with_the_same_result(tmp_path):
+def test_longer_buffers_are_refused_by_both_paths(tmp_path):
+    """Bytes after a whole message (issue 23, finding 4: were decoded by the generic path,
+    the tail ignored) are refused by the fast and the generic path alike; the tail that
+    rclpy's own serialisation leaves after a JointState (rmw_fastrtps's size estimate) is
+    not "after the message" and reads the same both ways."""
+    from rclpy.serialization import serialize_message
+
     path = tmp_path / "tail.mcap"
     with BagWriter(path) as bag:
         for k in range(5):
             ns = k * 100_000_000
             msgtype, data = serialize(sample_to_msg("gyro", 0.0, (k, 2.0, 3.0), stamp_ns=ns))
             bag.write_serialized("/gyro", msgtype, data + b"\x00" * 8, ns)
+    for fast in (True, False):
+        with pytest.raises(MessageError, match=r"tail\.mcap: topic '/gyro': 8 bytes after "
+                           r"the end of the sensor_msgs/msg/Imu \(\d+ bytes, the message ends "
+                           r"at byte \d+\): not that type, or damaged"):
+            read_bag_samples(path, fast=fast)
+    path = tmp_path / "rclpy_tail.mcap"
+    with BagWriter(path) as bag:
+        for k in range(5):
+            ns = k * 100_000_000
+            msg = sample_to_msg("wheels", 0.0, (k, 2.0, 3.0), stamp_ns=ns)
+            raw = serialize_message(msg)           # untrimmed: the estimate's tail
+            assert len(raw) > len(serialize(msg)[1])
+            bag.write_serialized("/wheels", "sensor_msgs/msg/JointState", raw, ns)
     fast, slow = read_bag_samples(path), read_bag_samples(path, fast=False)
     assert _same(fast.samples, slow.samples) and len(fast.samples) == 5
 

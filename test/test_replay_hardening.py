@@ -212,7 +212,8 @@ def test_corrupt_compressed_chunk_is_a_one_line_error(nominal, tmp_path, capsys,
 @pytest.mark.parametrize(("size", "why"), [
     (1 << 40, r"the header says 1099511627776 bytes uncompressed \(more than 4294967296: "
               r"corrupt\)"),
-    (None, r"\d+ bytes uncompressed, the chunk header says \d+"),
+    (None, r"the zstd frame says \d+ bytes uncompressed, the chunk header says \d+: damaged "
+           r"or crafted \(not decompressed\)"),
 ])
 def test_edited_chunk_size_is_a_one_line_error(nominal, tmp_path, size, why):
     bag = _write(tmp_path / "size.mcap", _rows(nominal), compression="zstd")
@@ -405,7 +406,7 @@ def test_malformed_messages_are_skipped_with_count_and_log_times(nominal, tmp_pa
     mal = {w["source"]: w for w in s["warnings"] if w["kind"] == "malformed"}
     assert mal["/wheels"]["count"] == 3
     assert mal["/wheels"]["times"] == pytest.approx([t * 1e-9 for t in bad_times])
-    assert mal["/gyro"]["count"] == 1 and "cannot deserialise a sensor_msgs/msg/Imu" in \
+    assert mal["/gyro"]["count"] == 1 and "5 bytes end inside a sensor_msgs/msg/Imu" in \
         mal["/gyro"]["message"]
     assert ("topic '/wheels': skipped 3 malformed messages (field 'name' lacks joint 'wheel3' "
             "(got ['wheel1', 'wheel2', 'wheelX']; expected ['wheel1', 'wheel2', 'wheel3']); and "

@@ -268,8 +268,10 @@ def length_problem(msgtype: str, data: bytes) -> str | None:
         >>> data = encode_vector3_stamped(1, 2, "body", 0.0, 0.0, 0.0)
         >>> length_problem("geometry_msgs/msg/Vector3Stamped", data) is None
         True
-        >>> length_problem("geometry_msgs/msg/Vector3Stamped", data + bytes(8))
-        '8 bytes after the end of the geometry_msgs/msg/Vector3Stamped (60 bytes, the message ends at byte 52): not that type, or damaged'
+        >>> print(length_problem("geometry_msgs/msg/Vector3Stamped", data + bytes(8)))
+        ... # doctest: +NORMALIZE_WHITESPACE
+        8 bytes after the end of the geometry_msgs/msg/Vector3Stamped (60 bytes, the
+        message ends at byte 52): not that type, or damaged
     """
     try:
         end, allowed = message_extent(msgtype, data)

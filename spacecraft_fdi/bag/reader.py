@@ -183,7 +183,7 @@ _U32 = struct.Struct("<I")
 _U16 = struct.Struct("<H")
 _FOOTER = struct.Struct("<BQQQI")
 _OP_HEADER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK = 0x01, 0x03, 0x04, 0x05, 0x06
-_OP_FOOTER, _OP_DATA_END = 0x02, 0x0F
+_OP_FOOTER, _OP_DATA_END, _OP_MESSAGE_INDEX = 0x02, 0x0F, 0x07
 
 _MAX_CHUNK_BYTES = 1 << 32
 """Largest uncompressed chunk accepted (the mcap library's record size limit, 4 GiB)."""
@@ -201,20 +201,59 @@ def _iter_file(path: Path, topics: frozenset[str] | None, *, crc_check: bool = T
     with f:
         if f.read(8) != MAGIC:
             raise BagError(f"{path}: not an MCAP file (bad magic)")
-        rows = _summary_rows(path, f, topics, crc_check)
+        tally = _CrcTally()
+        found: list[ReadIssue] = []
+        rows = _summary_rows(path, f, topics, crc_check, found, tally)
         if rows is None:
-            # no summary (writer killed, file cut) or an unreadable one: sequential read
+            # no summary (writer killed, file cut), an unreadable one, or one that the data
+            # section contradicts (found says so): read the data section record by record
+            tally = _CrcTally()
             f.seek(0)
-            rows = _sequential_rows(path, f.read(), topics, crc_check, issues)
+            rows = _sequential_rows(path, f.read(), topics, crc_check, issues,
+                                    contradicted=bool(found), tally=tally)
     if issues is not None:
+        issues.extend(found)
+        tally.report(path, issues)
         _log_time_issues(path, rows, issues)
     rows.sort(key=itemgetter(0))
     yield from rows
 
 
+class _CrcTally:
+    """Chunks read with and without a stored CRC (0 = "none", allowed by the spec): one chunk
+    without among chunks with one is what an edit that zeroes the CRC leaves (issue 23)."""
+
+    def __init__(self) -> None:
+        self.with_crc = 0
+        self.without: list[int] = []
+
+    def add(self, offset: int, crc: int) -> None:
+        if crc:
+            self.with_crc += 1
+        else:
+            self.without.append(offset)
+
+    def report(self, path: Path, issues: list[ReadIssue]) -> None:
+        if not (self.without and self.with_crc):
+            return
+        n = len(self.without)
+        at = ", ".join(map(str, self.without[:5])) + (", ..." if n > 5 else "")
+        issues.append(ReadIssue(
+            "chunk_crc_missing", str(path),
+            f"{path}: {n} of {n + self.with_crc} chunks have no CRC (stored 0), at byte(s) "
+            f"{at}, while the others have one: their records are not checked (edited?)",
+            count=n))
+
+
+class _Contradiction(Exception):
+    """The summary contradicts the data section (the message says where)."""
+
+
 def _summary_rows(path: Path, f: BinaryIO, topics: frozenset[str] | None,
-                  crc_check: bool) -> list[Row] | None:
-    """Rows (file order) of a file with a readable summary, or ``None`` without one."""
+                  crc_check: bool, found: list[ReadIssue], tally: _CrcTally
+                  ) -> list[Row] | None:
+    """Rows (file order) of a file with a readable summary, or ``None`` without one (or
+    when the data section contradicts it: then ``found`` gets the issue)."""
     from mcap.reader import make_reader
 
     try:
@@ -226,7 +265,13 @@ def _summary_rows(path: Path, f: BinaryIO, topics: frozenset[str] | None,
         return None
     if crc_check:
         _check_section_crcs(path, f)
-    rows = _fast_rows(path, f, summary, topics, crc_check)
+    try:
+        rows = _fast_rows(path, f, summary, topics, crc_check, tally)
+    except _Contradiction as exc:
+        kind, text = exc.args
+        found.append(ReadIssue(kind, str(path), f"{path}: {text}: read from the data section, "
+                               "record by record"))
+        return None
     if rows is not None:
         return rows
     return _library_rows(path, f, topics, crc_check)
@@ -268,6 +313,8 @@ def _check_section_crcs(path: Path, f: BinaryIO) -> None:
     op, _len, summary_start, _offsets, summary_crc = _FOOTER.unpack(f.read(_FOOTER.size))
     if op != _OP_FOOTER:
         return
+    if summary_start > fpos:
+        return       # a footer pointing past itself: the mcap library found no summary
     if summary_start and summary_crc:
         f.seek(summary_start)
         got = zlib.crc32(f.read(fpos + _FOOTER.size - 4 - summary_start))
@@ -386,32 +433,46 @@ def _inflate(where: str, kind: str, data: bytes, size: int) -> bytes:
 
 
 def _fast_rows(path: Path, f: BinaryIO, summary: Any, topics: frozenset[str] | None,
-               crc_check: bool) -> list[Row] | None:
+               crc_check: bool, tally: _CrcTally) -> list[Row] | None:
     """Every wanted message of a chunked file with summary (file order), read chunk by chunk
     with one tight loop per chunk (the mcap library builds several objects per message).
+
+    The chunks read are the ones the data section holds (a walk over its record headers,
+    :func:`_data_records`), not the ones the summary's chunk index says it holds: an index
+    that names another offset, length, compression, size or time range than the chunk's own
+    header, or misses a chunk, raises :class:`_Contradiction` (the caller reads the data
+    section sequentially, with a ``chunk_index`` warning naming the chunk). A chunk is
+    skipped only when its index lists no wanted channel *and* that list is the one of the
+    MessageIndex records written after the chunk in the data section; Schema and Channel
+    records met in the data section must be the summary's (else ``summary_channels``).
 
     Returns ``None`` (caller uses the mcap library) for anything unusual: no chunk index,
     a message on a channel the summary lacks, a record that does not parse. A chunk that
     does not decompress or fails its CRC raises :class:`BagError`.
     """
-    chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
-    if not chunks:
+    indexes = summary.chunk_indexes
+    if not indexes:
         return None
     known = set(summary.channels)
     wanted, bad = _channel_tables(summary, topics)
     rows: list[Row] = []
     if not wanted and not bad:
         return rows
+    check = _SummaryCheck(summary)
+    size = f.seek(0, 2)
+    walked = _data_records(path, f, size)
+    _compare_index(indexes, walked)
+    by_offset = {ci.chunk_start_offset: ci for ci in indexes}
     try:
-        for ci in chunks:
-            offsets = ci.message_index_offsets
-            if offsets and not any(cid in wanted or cid in bad for cid in offsets):
+        for offset, length, op, idx in walked:
+            f.seek(offset)
+            buf = f.read(length)
+            if op != _OP_CHUNK:     # a Schema, Channel or Message record outside any chunk
+                if not _chunk_messages(path, buf, wanted, bad, known, rows, check):
+                    return None
                 continue
-            f.seek(ci.chunk_start_offset)
-            buf = f.read(ci.chunk_length)
-            op, _length, _t0, _t1, size, crc, n = _CHUNK_HEAD.unpack_from(buf, 0)
-            if op != _OP_CHUNK:
-                return None
+            ci = by_offset[offset]
+            _op, _length, t0, t1, usize, crc, n = _CHUNK_HEAD.unpack_from(buf, 0)
             pos = _CHUNK_HEAD.size
             kind = buf[pos:pos + n].decode("utf-8")
             pos += n
@@ -419,15 +480,139 @@ def _fast_rows(path: Path, f: BinaryIO, summary: Any, topics: frozenset[str] | N
             pos += 8
             if pos + rlen > len(buf):
                 return None
-            recs = _decompress(path, ci.chunk_start_offset, kind, buf[pos:pos + rlen], size,
-                               crc, crc_check)
-            if not _chunk_messages(path, recs, wanted, bad, known, rows, None):
+            said = (ci.compression, ci.uncompressed_size, ci.compressed_size,
+                    ci.message_start_time, ci.message_end_time)
+            if said != (kind, usize, rlen, t0, t1):
+                raise _Contradiction("chunk_index", f"chunk at byte {offset}: its chunk index "
+                                     f"says (compression, size, compressed size, start, end "
+                                     f"time) {said}, its header {(kind, usize, rlen, t0, t1)}:"
+                                     " the summary contradicts the data")
+            listed = ci.message_index_offsets
+            if listed and listed == idx and not any(c in wanted or c in bad for c in listed):
+                continue
+            tally.add(offset, crc)
+            recs = _decompress(path, offset, kind, buf[pos:pos + rlen], usize, crc, crc_check)
+            before = len(rows)
+            if not _chunk_messages(path, recs, wanted, bad, known, rows, check):
                 return None
-    except BagError:
+            if listed and len(rows) > before:
+                _check_listed(offset, listed, wanted, rows, before)
+    except (BagError, _Contradiction):
         raise
     except (struct.error, ValueError, OSError):
         return None
     return rows
+
+
+def _check_listed(offset: int, listed: dict[int, int],
+                  wanted: dict[int, tuple[str, str, bytes]], rows: list[Row],
+                  before: int) -> None:
+    """Raise :class:`_Contradiction` when a chunk held messages on wanted topics that its
+    index does not list (only checked when the index lists fewer wanted channels than
+    there are)."""
+    named = {wanted[c][0] for c in listed if c in wanted}
+    if len(named) == len({t for t, *_r in wanted.values()}):
+        return
+    got = {r[1] for r in rows[before:]} - named
+    if got:
+        raise _Contradiction("chunk_index", f"chunk at byte {offset}: its chunk index "
+                             f"lists channels {sorted(listed)}, but the chunk holds messages "
+                             f"on {sorted(got)}: the summary contradicts the data")
+
+
+class _SummaryCheck:
+    """The registry of the chunk scan on the summary path: each Schema and Channel record
+    met in the data section must be the summary's (:class:`_Contradiction`
+    ``summary_channels`` otherwise: a summary whose channels were swapped or edited)."""
+
+    def __init__(self, summary: Any) -> None:
+        self.schemas = {sid: (sc.name, sc.encoding, bytes(sc.data))
+                        for sid, sc in summary.schemas.items()}
+        self.channels = {cid: (ch.schema_id, ch.topic, ch.message_encoding)
+                         for cid, ch in summary.channels.items()}
+
+    def add(self, op: int, body: bytes) -> None:
+        if op == _OP_SCHEMA:
+            sid = _U16.unpack_from(body, 0)[0]
+            name, pos = _string(body, 2)
+            enc, pos = _string(body, pos)
+            n = _U32.unpack_from(body, pos)[0]
+            got: tuple[Any, ...] = (name, enc, bytes(body[pos + 4:pos + 4 + n]))
+            summ = self.schemas.get(sid)
+            what = f"schema {sid}"
+            shown = (got[0], summ[0] if summ is not None else None)
+        else:
+            cid, sid = struct.unpack_from("<HH", body, 0)
+            topic, pos = _string(body, 4)
+            enc, pos = _string(body, pos)
+            got = (sid, topic, enc)
+            summ = self.channels.get(cid)
+            what = f"channel {cid}"
+            shown = (got[1:], summ[1:] if summ is not None else None)
+        if summ is not None and summ != got:
+            raise _Contradiction("summary_channels", f"{what} is {shown[0]} in the data "
+                                 f"section but {shown[1]} in the summary: the summary "
+                                 "contradicts the data")
+
+
+_DataRecord = tuple[int, int, int, dict[int, int]]
+"""``(offset, record length with its 9-byte head, opcode, {channel id: offset of its
+MessageIndex record after the chunk})`` (the dict is empty but for chunks)."""
+
+
+def _data_records(path: Path, f: BinaryIO, size: int) -> list[_DataRecord]:
+    """The chunks of the data section, and the Schema, Channel and Message records outside
+    them, from a walk over the record heads (opcode, length) from the magic to DataEnd,
+    each length bounded by the file; the MessageIndex records after a chunk are noted with
+    it. :class:`_Contradiction` (``chunk_index``) when a record runs past the end of the
+    file or there is no DataEnd (the summary then describes a file that is not this one)."""
+    out: list[_DataRecord] = []
+    last: dict[int, int] | None = None
+    pos = 8
+    read, seek = f.read, f.seek
+    while True:
+        seek(pos)
+        head = read(11)
+        if len(head) < 9:
+            raise _Contradiction("chunk_index", f"the data section has no DataEnd record "
+                                 f"before the end of the file (byte {pos})")
+        op = head[0]
+        length = 9 + _U64.unpack_from(head, 1)[0]
+        if pos + length > size:
+            raise _Contradiction("chunk_index", f"record at byte {pos} (opcode 0x{op:02x}) "
+                                 f"says {length} bytes, past the end of the file ({size})")
+        if op == _OP_DATA_END:
+            return out
+        if op == _OP_CHUNK:
+            last = {}
+            out.append((pos, length, op, last))
+        elif op == _OP_MESSAGE_INDEX and last is not None and len(head) == 11:
+            last[_U16.unpack_from(head, 9)[0]] = pos
+        elif op in (_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE):
+            out.append((pos, length, op, {}))
+        pos += length
+
+
+def _compare_index(indexes: Sequence[Any], walked: list[_DataRecord]) -> None:
+    """:class:`_Contradiction` (``chunk_index``) naming the first chunk whose index entry
+    is not the chunk the data section holds there (offset, length), or a chunk without
+    an index entry."""
+    chunks = {off: length for off, length, op, _i in walked if op == _OP_CHUNK}
+    seen: set[int] = set()
+    for ci in sorted(indexes, key=lambda c: c.chunk_start_offset):
+        off = ci.chunk_start_offset
+        if chunks.get(off) != ci.chunk_length:
+            what = ("no chunk starts there" if off not in chunks else
+                    f"the chunk there is {chunks[off]} bytes long")
+            raise _Contradiction("chunk_index", f"the chunk index says a chunk of "
+                                 f"{ci.chunk_length} bytes at byte {off}, but {what}: the "
+                                 "summary contradicts the data")
+        seen.add(off)
+    missing = sorted(set(chunks) - seen)
+    if missing:
+        raise _Contradiction("chunk_index", f"chunk at byte {missing[0]} "
+                             f"({len(missing)} chunk(s) in all) has no chunk index entry: "
+                             "the summary contradicts the data")
 
 
 def _channel_tables(summary: Any, topics: frozenset[str] | None
@@ -554,8 +739,11 @@ def _string(buf: bytes, pos: int) -> tuple[str, int]:
 
 
 def _sequential_rows(path: Path, data: bytes, topics: frozenset[str] | None, crc_check: bool,
-                     issues: list[ReadIssue] | None) -> list[Row]:
-    """Rows (file order) of a file read record by record, up to the last complete one."""
+                     issues: list[ReadIssue] | None, *, contradicted: bool = False,
+                     tally: _CrcTally | None = None) -> list[Row]:
+    """Rows (file order) of a file read record by record, up to the last complete one.
+    ``contradicted``: the file has a summary that the data section contradicts (already
+    reported): no ``summary_unreadable`` issue when the data section is complete."""
     reg = _Registry(path, topics)
     rows: list[Row] = []
     n = len(data)
@@ -592,6 +780,8 @@ def _sequential_rows(path: Path, data: bytes, topics: frozenset[str] | None, crc
                 rlen = _U64.unpack_from(body, p)[0]
                 if p + 8 + rlen > len(body):
                     raise struct.error("the records run past the chunk record")
+                if tally is not None:
+                    tally.add(pos, crc)
                 recs = _decompress(path, pos, kind, body[p + 8:p + 8 + rlen], size, crc,
                                    crc_check)
                 if not _chunk_messages(path, recs, reg.wanted, reg.bad, None, rows, reg):
@@ -612,7 +802,7 @@ def _sequential_rows(path: Path, data: bytes, topics: frozenset[str] | None, crc
         pos = end
     if not header:
         raise BagError(f"{path}: not an MCAP file (ends at byte {n}, before its header record)")
-    if issues is not None:
+    if issues is not None and (stop or not contradicted):
         last = max((r[0] for r in rows), default=None)
         tail = "" if last is None else f", the last logged at {last * 1e-9:.3f} s"
         if stop:

@@ -186,13 +186,13 @@ def read_bag_checked(path: str | Path | Sequence[str | Path], *,
 def _read(path: str | Path | Sequence[str | Path], *, topics: dict[str, str] | None,
           fast: bool, crc_check: bool, skip_malformed: bool,
           interface: Interface | None = None) -> CheckedBag:
+    from spacecraft_fdi.bag.cdr import length_problem, require_definition
     from spacecraft_fdi.bag.convert import (
         codecs,
         default_interface,
         truth_faults_active,
         truth_faults_active_cdr,
     )
-    from spacecraft_fdi.bag.cdr import length_problem, require_definition
     from spacecraft_fdi.bag.reader import ReadIssue, read_bag_raw
     from spacecraft_fdi.bag.schema import message_class
 
