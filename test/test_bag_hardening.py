@@ -84,7 +84,7 @@ def _kinds(checked) -> list[str]:
     return [w.kind for w in checked.report.warnings]
 
 
-# -- MCAP surgery --------------------------------------------------------------------------------
+# -- MCAP surgery ------------------------------------------------------------------------
 
 def _records(data: bytes | bytearray, pos: int, end: int) -> Iterator[tuple[int, int, int]]:
     """``(offset, opcode, end)`` of the records from ``pos`` to ``end``."""
@@ -151,7 +151,7 @@ def _swap_channel_ids(data: bytearray, a: str, b: str, *, summary: bool, chunks:
         data[pa:pa + 2], data[pb:pb + 2] = data[pb:pb + 2], data[pa:pa + 2]
 
 
-# -- finding 4: strict decoding ------------------------------------------------------------------
+# -- finding 4: strict decoding ----------------------------------------------------------
 
 def test_imu_bytes_on_a_vector3stamped_channel_are_refused_not_decoded(nominal, tmp_path,
                                                                          capsys):
@@ -292,7 +292,7 @@ def test_rclpy_serialisation_is_a_whole_message_and_nothing_past_it_is():
                                                         b"\x00\x07\x00\x00abcd"))
 
 
-# -- finding 7 (and 9): bounded sizes ------------------------------------------------------------
+# -- finding 7 (and 9): bounded sizes ----------------------------------------------------
 
 def _zstd_zeros(n: int, *, stated: bool) -> bytes:
     """A zstd frame of ``n`` zero bytes from RLE blocks (a few bytes per 128 KiB, built
@@ -451,7 +451,7 @@ def test_sizes_of_2_40_from_the_file_are_warnings_not_memory_errors(nominal, tmp
     assert err.splitlines()[-1].startswith(f"spacecraft-fdi replay: error: {bag}: ")
 
 
-# -- finding 8: a chunk index that contradicts its chunk -------------------------------------------
+# -- finding 8: a chunk index that contradicts its chunk -----------------------------------
 
 def _edit_index(data: bytearray, how: str) -> int:
     """Edit the summary's chunk index of the third chunk; return that chunk's offset."""
@@ -494,7 +494,7 @@ def test_a_chunk_index_that_contradicts_its_chunk_is_a_warning_and_the_chunk_is_
     assert [x["kind"] for x in summary["warnings"]] == ["chunk_index"]
 
 
-# -- finding 10: a chunk without CRC among chunks with one ------------------------------------------
+# -- finding 10: a chunk without CRC among chunks with one ----------------------------------
 
 def test_a_chunk_whose_crc_was_zeroed_is_a_warning(nominal, tmp_path, capsys):
     bag = _write(tmp_path / "crc0.mcap", nominal, compression="zstd")

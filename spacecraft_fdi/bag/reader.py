@@ -39,7 +39,7 @@ from dataclasses import dataclass
 from functools import partial
 from operator import itemgetter
 from pathlib import Path
-from typing import Any, BinaryIO, NamedTuple
+from typing import Any, BinaryIO, NamedTuple, Protocol
 
 from spacecraft_fdi.bag.schema import message_class
 from spacecraft_fdi.errors import BagError
@@ -256,6 +256,8 @@ def _summary_rows(path: Path, f: BinaryIO, topics: frozenset[str] | None,
     when the data section contradicts it: then ``found`` gets the issue)."""
     from mcap.reader import make_reader
 
+    if not _summary_fits(f):
+        return None
     try:
         f.seek(0)
         summary = make_reader(f).get_summary()
@@ -275,6 +277,29 @@ def _summary_rows(path: Path, f: BinaryIO, topics: frozenset[str] | None,
     if rows is not None:
         return rows
     return _library_rows(path, f, topics, crc_check)
+
+
+def _summary_fits(f: BinaryIO) -> bool:
+    """Whether the footer's summary section lies inside the file and each of its records
+    fits in it (a walk over the record heads), so that the mcap library, which allocates
+    what a record length says, never gets a length from the file that the file cannot
+    hold. ``False``: read sequentially (``summary_unreadable``)."""
+    size = f.seek(0, 2)
+    fpos = size - 8 - _FOOTER.size
+    if fpos < 8:
+        return False
+    f.seek(fpos)
+    op, _len, start, _offsets, _crc = _FOOTER.unpack(f.read(_FOOTER.size))
+    if op != _OP_FOOTER or start > fpos or (start and start < 8):
+        return False
+    pos = start or fpos
+    while pos < fpos:
+        f.seek(pos)
+        head = f.read(9)
+        if len(head) < 9:
+            return False
+        pos += 9 + _U64.unpack_from(head, 1)[0]
+    return pos == fpos
 
 
 def _library_rows(path: Path, f: BinaryIO, topics: frozenset[str] | None,
@@ -633,10 +658,17 @@ def _channel_tables(summary: Any, topics: frozenset[str] | None
     return wanted, bad
 
 
+class _Sink(Protocol):
+    """What the chunk scan hands the Schema and Channel records it meets (``add(op, body)``):
+    the sequential reader's :class:`_Registry`, the summary path's :class:`_SummaryCheck`."""
+
+    def add(self, op: int, body: bytes) -> None: ...
+
+
 def _chunk_messages_python(path: Path, recs: bytes,
                            wanted: dict[int, tuple[str, str, bytes]],
                            bad: dict[int, tuple[Any, Any]], known: set[int] | None,
-                           rows: list[Row], registry: _Registry | None, pos: int = 0) -> bool:
+                           rows: list[Row], registry: _Sink | None, pos: int = 0) -> bool:
     """Append the wanted messages of one chunk's records to ``rows``; ``False`` if a record
     does not parse or names an unknown channel. ``registry`` (sequential reading) takes the
     Schema and Channel records found in the chunk. ``pos``: the record to start at (where the
@@ -665,7 +697,7 @@ def _chunk_messages_python(path: Path, recs: bytes,
 
 def _chunk_messages_native(path: Path, recs: bytes, wanted: dict[int, tuple[str, str, bytes]],
                            bad: dict[int, tuple[Any, Any]], known: set[int] | None,
-                           rows: list[Row], registry: _Registry | None) -> bool:
+                           rows: list[Row], registry: _Sink | None) -> bool:
     """:func:`_chunk_messages_python` by the C scan, which returns its result, or the offset
     of the record from which the Python loop does the rest of the chunk."""
     got = _mcapc.chunk_messages(recs, wanted, bad, known, rows, registry)
@@ -682,7 +714,7 @@ def mcap_native_available() -> bool:
 
 _chunk_messages: Callable[[Path, bytes, dict[int, tuple[str, str, bytes]],
                            dict[int, tuple[Any, Any]], set[int] | None, list[Row],
-                           _Registry | None], bool]
+                           _Sink | None], bool]
 if _mcapc is not None:
     _chunk_messages = _chunk_messages_native
 else:  # pragma: no cover - depends on the install
