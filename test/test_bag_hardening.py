@@ -538,3 +538,44 @@ def test_a_writer_that_stores_no_crc_at_all_is_not_warned(nominal, tmp_path):
     checked = read_bag_checked(bag)
     assert "chunk_crc_missing" not in _kinds(checked)
     assert len(checked.samples.samples) == 400
+
+
+# -- what the summary path now reads itself -------------------------------------------------------
+
+def _library_bag(path: Path, nominal, *, chunked: bool, stray: bool = False) -> Path:
+    """A /gyro bag of the mcap library's writer; ``stray``: plus a message on channel 7,
+    which no Channel record defines, in the first chunk."""
+    from mcap.writer import CompressionType, Writer
+    from rclpy.serialization import serialize_message
+
+    from spacecraft_fdi.bag.schema import ros2msg_schema
+
+    with open(path, "wb") as f:
+        w = Writer(f, compression=CompressionType.LZ4, use_chunking=chunked, chunk_size=4096)
+        w.start(profile="ros2", library="test")
+        sid = w.register_schema(name="sensor_msgs/msg/Imu", encoding="ros2msg",
+                                data=ros2msg_schema("sensor_msgs/msg/Imu").encode())
+        cid = w.register_channel(topic="/gyro", message_encoding="cdr", schema_id=sid)
+        st, v = nominal["gyro"]
+        for k, (ns, vals) in enumerate(zip(st.tolist(), v.tolist(), strict=True)):
+            msg = sample_to_msg("gyro", ns * 1e-9, vals, stamp_ns=ns)
+            w.add_message(cid, log_time=ns, data=serialize_message(msg), publish_time=ns)
+            if stray and k == 3:
+                w.add_message(7, log_time=ns, data=b"\x00\x01\x00\x00", publish_time=ns)
+        w.finish()
+    return path
+
+
+def test_an_unchunked_bag_reads_without_warning(nominal, tmp_path):
+    checked = read_bag_checked(_library_bag(tmp_path / "flat.mcap", nominal, chunked=False))
+    assert len(checked.samples.samples) == 400
+    assert _kinds(checked) == ["missing_stream"] * 3      # uv_sensor, wheels, torque_cmd
+
+
+def test_a_message_on_a_channel_the_summary_lacks_is_a_warning(nominal, tmp_path):
+    """(Was: handed to the mcap library, whose decompression has no bound.)"""
+    bag = _library_bag(tmp_path / "stray.mcap", nominal, chunked=True, stray=True)
+    checked = read_bag_checked(bag)
+    assert len(checked.samples.samples) == 400
+    (w,) = [w for w in checked.report.warnings if w.kind == "summary_channels"]
+    assert "holds messages on a channel that the summary does not list" in w.message

@@ -204,13 +204,15 @@ def _iter_file(path: Path, topics: frozenset[str] | None, *, crc_check: bool = T
         tally = _CrcTally()
         found: list[ReadIssue] = []
         rows = _summary_rows(path, f, topics, crc_check, found, tally)
-        if rows is None:
-            # no summary (writer killed, file cut), an unreadable one, or one that the data
-            # section contradicts (found says so): read the data section record by record
+        if rows is None or rows is _UNCHUNKED:
+            # no summary (writer killed, file cut), an unreadable one, one that the data
+            # section contradicts (found says so), or no chunk: read the data section record
+            # by record
             tally = _CrcTally()
             f.seek(0)
             rows = _sequential_rows(path, f.read(), topics, crc_check, issues,
-                                    contradicted=bool(found), tally=tally)
+                                    contradicted=bool(found) or rows is _UNCHUNKED,
+                                    tally=tally)
     if issues is not None:
         issues.extend(found)
         tally.report(path, issues)
@@ -245,6 +247,11 @@ class _CrcTally:
             count=n))
 
 
+_UNCHUNKED: list[Row] = []
+"""What :func:`_summary_rows` returns for a file with a summary but no chunk index (read
+sequentially, with no issue: such a file is legal)."""
+
+
 class _Contradiction(Exception):
     """The summary contradicts the data section (the message says where)."""
 
@@ -253,7 +260,8 @@ def _summary_rows(path: Path, f: BinaryIO, topics: frozenset[str] | None,
                   crc_check: bool, found: list[ReadIssue], tally: _CrcTally
                   ) -> list[Row] | None:
     """Rows (file order) of a file with a readable summary, or ``None`` without one (or
-    when the data section contradicts it: then ``found`` gets the issue)."""
+    when the data section contradicts it: then ``found`` gets the issue), or
+    :data:`_UNCHUNKED`."""
     from mcap.reader import make_reader
 
     if not _summary_fits(f):
@@ -269,14 +277,14 @@ def _summary_rows(path: Path, f: BinaryIO, topics: frozenset[str] | None,
         _check_section_crcs(path, f)
     try:
         rows = _fast_rows(path, f, summary, topics, crc_check, tally)
+        if rows is None:
+            return _UNCHUNKED
     except _Contradiction as exc:
         kind, text = exc.args
         found.append(ReadIssue(kind, str(path), f"{path}: {text}: read from the data section, "
                                "record by record"))
         return None
-    if rows is not None:
-        return rows
-    return _library_rows(path, f, topics, crc_check)
+    return rows
 
 
 def _summary_fits(f: BinaryIO) -> bool:
@@ -300,32 +308,6 @@ def _summary_fits(f: BinaryIO) -> bool:
             return False
         pos += 9 + _U64.unpack_from(head, 1)[0]
     return pos == fpos
-
-
-def _library_rows(path: Path, f: BinaryIO, topics: frozenset[str] | None,
-                  crc_check: bool) -> list[Row]:
-    """The mcap library's reading (files the fast reader does not handle), errors as
-    :class:`BagError`."""
-    from mcap.reader import make_reader
-    from mcap.stream_reader import CRCValidationError
-
-    f.seek(0)
-    rows: list[Row] = []
-    try:
-        for schema, channel, message in make_reader(f, validate_crcs=crc_check).iter_messages(
-                topics=list(topics) if topics is not None else None, log_time_order=False):
-            _check(path, schema, channel)
-            assert schema is not None   # _check raised otherwise
-            rows.append((message.log_time, channel.topic, schema.name, message.data,
-                         schema.data))
-    except BagError:
-        raise
-    except CRCValidationError as exc:
-        raise BagError(f"{path}: {exc}: the file was modified or damaged (--no-crc-check "
-                       "reads it anyway)") from None
-    except Exception as exc:  # noqa: BLE001 - the library raises many kinds
-        raise BagError(f"{path}: unreadable MCAP ({type(exc).__name__}: {exc})") from None
-    return rows
 
 
 def _check_section_crcs(path: Path, f: BinaryIO) -> None:
@@ -471,9 +453,11 @@ def _fast_rows(path: Path, f: BinaryIO, summary: Any, topics: frozenset[str] | N
     MessageIndex records written after the chunk in the data section; Schema and Channel
     records met in the data section must be the summary's (else ``summary_channels``).
 
-    Returns ``None`` (caller uses the mcap library) for anything unusual: no chunk index,
-    a message on a channel the summary lacks, a record that does not parse. A chunk that
-    does not decompress or fails its CRC raises :class:`BagError`.
+    Returns ``None`` only for a file without chunk index (the caller reads it sequentially:
+    an unchunked file). A chunk that does not decompress, fails its CRC or whose records do
+    not parse raises :class:`BagError` naming it; a message on a channel the summary lacks
+    raises :class:`_Contradiction` (``summary_channels``). The mcap library's own reading is
+    never used for messages: its decompression is unbounded (issue 23).
     """
     indexes = summary.chunk_indexes
     if not indexes:
@@ -488,23 +472,26 @@ def _fast_rows(path: Path, f: BinaryIO, summary: Any, topics: frozenset[str] | N
     walked = _data_records(path, f, size)
     _compare_index(indexes, walked)
     by_offset = {ci.chunk_start_offset: ci for ci in indexes}
+    offset = 0
     try:
         for offset, length, op, idx in walked:
             f.seek(offset)
-            buf = f.read(length)
             if op != _OP_CHUNK:     # a Schema, Channel or Message record outside any chunk
-                if not _chunk_messages(path, buf, wanted, bad, known, rows, check):
-                    return None
+                _scan(path, offset, f.read(length), wanted, bad, known, rows, check)
                 continue
-            ci = by_offset[offset]
+            buf = f.read(min(length, 1024))
             _op, _length, t0, t1, usize, crc, n = _CHUNK_HEAD.unpack_from(buf, 0)
-            pos = _CHUNK_HEAD.size
-            kind = buf[pos:pos + n].decode("utf-8")
-            pos += n
+            pos = _CHUNK_HEAD.size + n
+            if pos + 8 > length:
+                raise struct.error("the compression name runs past the chunk record")
+            if pos + 8 > len(buf):
+                buf += f.read(pos + 8 - len(buf))
+            kind = buf[_CHUNK_HEAD.size:pos].decode("utf-8")
             rlen = _U64.unpack_from(buf, pos)[0]
             pos += 8
-            if pos + rlen > len(buf):
-                return None
+            if pos + rlen > length:
+                raise struct.error("the records run past the chunk record")
+            ci = by_offset[offset]
             said = (ci.compression, ci.uncompressed_size, ci.compressed_size,
                     ci.message_start_time, ci.message_end_time)
             if said != (kind, usize, rlen, t0, t1):
@@ -515,18 +502,39 @@ def _fast_rows(path: Path, f: BinaryIO, summary: Any, topics: frozenset[str] | N
             listed = ci.message_index_offsets
             if listed and listed == idx and not any(c in wanted or c in bad for c in listed):
                 continue
+            if len(buf) < length:
+                buf += f.read(length - len(buf))
             tally.add(offset, crc)
             recs = _decompress(path, offset, kind, buf[pos:pos + rlen], usize, crc, crc_check)
             before = len(rows)
-            if not _chunk_messages(path, recs, wanted, bad, known, rows, check):
-                return None
+            _scan(path, offset, recs, wanted, bad, known, rows, check)
             if listed and len(rows) > before:
                 _check_listed(offset, listed, wanted, rows, before)
     except (BagError, _Contradiction):
         raise
-    except (struct.error, ValueError, OSError):
-        return None
+    except (struct.error, UnicodeDecodeError) as exc:
+        raise BagError(f"{path}: chunk at byte {offset}: malformed records ({exc})") from None
+    except OSError as exc:
+        raise BagError(f"{path}: cannot read: {exc.strerror or exc}") from None
     return rows
+
+
+def _scan(path: Path, offset: int, recs: bytes, wanted: dict[int, tuple[str, str, bytes]],
+          bad: dict[int, tuple[Any, Any]], known: set[int], rows: list[Row],
+          check: _SummaryCheck) -> None:
+    """:func:`_chunk_messages` on the summary path: a record running past the end is a
+    :class:`BagError`, a message on a channel the summary lacks a :class:`_Contradiction`."""
+    if _chunk_messages(path, recs, wanted, bad, known, rows, check):
+        return
+    pos, end = 0, len(recs)
+    while pos + 9 <= end:
+        pos += 9 + _U64.unpack_from(recs, pos + 1)[0]
+    if pos != end:
+        raise BagError(f"{path}: chunk at byte {offset}: malformed records (a record runs "
+                       "past the end of the chunk)")
+    raise _Contradiction("summary_channels", f"chunk at byte {offset} holds messages on a "
+                         "channel that the summary does not list: the summary contradicts the "
+                         "data")
 
 
 def _check_listed(offset: int, listed: dict[int, int],
