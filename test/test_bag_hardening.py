@@ -198,8 +198,11 @@ def test_a_summary_that_swaps_two_channels_is_read_from_the_data_section(nominal
     assert checked.samples.samples == read_bag_checked(clean).samples.samples
     (w,) = checked.report.warnings
     assert w.kind == "summary_channels"
-    assert w.message.startswith(f"{bag}: channel ")
-    assert "in the data section but" in w.message and "read from the data section" in w.message
+    assert re.fullmatch(rf"{re.escape(str(bag))}: channel (\d+) is topic '/(gyro|uv_sensor)' "
+                        r"\(schema \d+, cdr\) in the data section but topic "
+                        r"'/(uv_sensor|gyro)' \(schema \d+, cdr\) in the summary: the summary "
+                        r"contradicts the data: read from the data section, record by record",
+                        w.message), w.message
 
 
 def test_joint_states_with_bytes_appended_cut_or_a_repeated_name_are_skipped(nominal, tmp_path):

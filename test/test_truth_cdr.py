@@ -90,8 +90,9 @@ def test_repeated_quiet_truth_is_skipped_and_the_onset_is_exact(tmp_path):
 
 def test_truth_that_differs_only_in_encapsulation_is_decoded(tmp_path):
     """A buffer equal to the last quiet one beyond the stamp but with another encapsulation
-    header is not skipped: it takes the generic path, whose error (rclpy cannot deserialise
-    it) is reported as a malformed truth message; the onset is still found later."""
+    header is not skipped: it takes the generic path, whose error (its length check: the
+    counts read big-endian run past the end) is reported as a malformed truth message; the
+    onset is still found later."""
     from rclpy.serialization import serialize_message
 
     from spacecraft_fdi.bag import BagWriter, serialize
@@ -109,4 +110,6 @@ def test_truth_that_differs_only_in_encapsulation_is_decoded(tmp_path):
             bag.write_serialized("/truth/faults", TYPE, data, ns)
     checked = read_bag_checked(tmp_path / "e.mcap")
     assert checked.samples.fault_onset_s == pytest.approx(0.3, abs=1e-12)
-    assert "cannot deserialise" in " ".join(w.message for w in checked.report.warnings)
+    # the generic path's length check refuses it first (its counts read big-endian)
+    assert "bytes end inside a diagnostic_msgs/msg/DiagnosticArray" in " ".join(
+        w.message for w in checked.report.warnings)

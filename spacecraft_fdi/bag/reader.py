@@ -20,6 +20,21 @@ up to its last complete record, and, when the caller passes ``issues``, a ``trun
 whose log times go back in file order (``log_time_back``), and files of a rosbag2 directory
 that ``metadata.yaml`` does not list or lists but that are missing.
 
+The summary is an index, the data section the record (issue 23): the summary path reads the
+chunks a walk over the data section's record heads finds, each length bounded by the file,
+and checks the summary against them: a chunk index that names another offset, length,
+compression, size or time range than its chunk, lists other channels than the chunk holds,
+or misses a chunk (``chunk_index``), or Schema/Channel records that differ from the data
+section's (``summary_channels``, e.g. two channels' topics swapped), make the file read from
+the data section record by record, with the issue naming the chunk or channel. A chunk
+with CRC 0 ("none", allowed) among chunks with one is a ``chunk_crc_missing`` issue.
+Every size taken from the file is bounded before anything is allocated: record lengths by
+the file (the summary section walked before the mcap library parses it), a chunk's output
+by its header's uncompressed size (:func:`_decompress`: a frame stating another size is
+refused, decompression streams in bounded blocks and stops one byte past the header's size),
+that size by :data:`_MAX_CHUNK_BYTES`. The mcap library reads only the summary, never
+messages (its decompression has no bound).
+
 The loop over a chunk's records (:func:`_chunk_messages_python`) has a C twin (``_mcapc.c``,
 an optional extension): when it is built and imports (:func:`mcap_native_available`) the C
 scan reads every chunk, and hands the rest of a chunk to the Python loop at the first record
@@ -570,21 +585,23 @@ class _SummaryCheck:
             name, pos = _string(body, 2)
             enc, pos = _string(body, pos)
             n = _U32.unpack_from(body, pos)[0]
-            got: tuple[Any, ...] = (name, enc, bytes(body[pos + 4:pos + 4 + n]))
-            summ = self.schemas.get(sid)
-            what = f"schema {sid}"
-            shown = (got[0], summ[0] if summ is not None else None)
-        else:
-            cid, sid = struct.unpack_from("<HH", body, 0)
-            topic, pos = _string(body, 4)
-            enc, pos = _string(body, pos)
-            got = (sid, topic, enc)
-            summ = self.channels.get(cid)
-            what = f"channel {cid}"
-            shown = (got[1:], summ[1:] if summ is not None else None)
-        if summ is not None and summ != got:
-            raise _Contradiction("summary_channels", f"{what} is {shown[0]} in the data "
-                                 f"section but {shown[1]} in the summary: the summary "
+            sc = (name, enc, bytes(body[pos + 4:pos + 4 + n]))
+            other = self.schemas.get(sid)
+            if other is not None and other != sc:
+                how = (f"'{name}' in the data section but '{other[0]}' in the summary"
+                       if name != other[0] else "another text in the data section than in the "
+                       "summary")
+                raise _Contradiction("summary_channels", f"schema {sid} is {how}: the summary "
+                                     "contradicts the data")
+            return
+        cid, sid = struct.unpack_from("<HH", body, 0)
+        topic, pos = _string(body, 4)
+        enc, pos = _string(body, pos)
+        got = self.channels.get(cid)
+        if got is not None and got != (sid, topic, enc):
+            raise _Contradiction("summary_channels", f"channel {cid} is topic '{topic}' (schema "
+                                 f"{sid}, {enc}) in the data section but topic '{got[1]}' "
+                                 f"(schema {got[0]}, {got[2]}) in the summary: the summary "
                                  "contradicts the data")
 
 

@@ -13,10 +13,13 @@ What the report checks (design notes: ``docs/fault-catalogue.md``, ``docs/detect
   written by a killed process) read up to its last complete record; log times that go back
   in file order; files of a rosbag2 directory not listed in ``metadata.yaml`` or missing;
 * **malformed messages**: a sensor message that does not convert (a JointState without
-  wheel1..3 or with mismatched lengths, CDR that does not deserialise) is skipped and
-  counted with its log time, as ``fdi_node`` skips and counts it (``conversion_errors``), so
-  the node's own log always replays. A topic of the wrong *type* is still an error: that is
-  a different bag, not a bad message;
+  wheel1..3, with a joint named twice or with mismatched lengths, CDR that does not
+  deserialise, bytes that are not one whole message of the declared type: cut short, or
+  with bytes after it, e.g. an Imu under a Vector3Stamped channel,
+  :func:`spacecraft_fdi.bag.cdr.length_problem`) is skipped and counted with its log time
+  and reason, never decoded into values, as ``fdi_node`` skips and counts it
+  (``conversion_errors``), so the node's own log always replays. A topic of the wrong
+  *type* is still an error: that is a different bag, not a bad message;
 * **per stream**, from the message stamps in log-time order: no message at all; zero
   (unset) stamps (every stamp 0, or a 0 after the stream's first sample: a first stamp of 0
   is a simulation clock starting at 0); single stamps far ahead of both neighbours (spikes,
@@ -60,7 +63,8 @@ class BagWarning:
     """One thing wrong with a bag that replay goes on with (``--strict``: exit 2).
 
     ``kind``: ``truncated``, ``summary_unreadable``, ``log_time_back``, ``unlisted_file``,
-    ``missing_file`` (file level), ``malformed`` (messages skipped), ``missing_stream``,
+    ``missing_file``, ``chunk_index``, ``summary_channels``, ``chunk_crc_missing`` (file
+    level), ``malformed`` (messages skipped), ``missing_stream``,
     ``zero_stamps``, ``stamp_spikes``, ``stamps_back``, ``gaps``, ``late_start``,
     ``early_end`` (per stream).
     ``source``: the file or topic at fault. ``time_s``: s from the bag start (stamp clock);
