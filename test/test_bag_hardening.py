@@ -582,3 +582,52 @@ def test_a_message_on_a_channel_the_summary_lacks_is_a_warning(nominal, tmp_path
     assert len(checked.samples.samples) == 400
     (w,) = [w for w in checked.report.warnings if w.kind == "summary_channels"]
     assert "holds messages on a channel that the summary does not list" in w.message
+
+
+def test_fast_and_generic_paths_agree_on_damaged_buffers():
+    """On damaged sensor buffers (cut, lengthened, counts and lengths rewritten, bytes
+    flipped) the fast decoder and the generic path (length check, ``deserialize_message``,
+    ``StreamCodec.decode``) agree: whatever the fast one accepts the generic one accepts
+    with the same stamp and values; what the generic one refuses the fast one refuses."""
+    from rclpy.serialization import deserialize_message
+
+    from spacecraft_fdi.bag.convert import codecs, default_interface
+    from spacecraft_fdi.bag.schema import message_class, ros2msg_schema
+
+    rng = random.Random(5)
+    table = codecs(default_interface())
+    both = fast_only = refused = 0
+    for stream, codec in table.items():
+        fast = codec.cdr_decoder(codec.msgtype, ros2msg_schema(codec.msgtype))
+        assert fast is not None
+        cls = message_class(codec.msgtype)
+        enc = codec.cdr_encoder()
+        assert enc is not None
+        base = enc(T0 + 123, tuple(rng.uniform(-1, 1) for _ in range(codec.width)))
+        muts = [base[:k] for k in range(len(base))] + [base + bytes(k) for k in range(1, 17)]
+        for _ in range(400):
+            b = bytearray(base)
+            i = rng.randrange(4, len(b) - 3)
+            if rng.random() < 0.5:
+                struct.pack_into("<I", b, i, rng.choice([0, 1, 2, 3, 4, 5, 7, 8, 255, 2**31]))
+            else:
+                b[i] ^= 1 << rng.randrange(8)
+            muts.append(bytes(b))
+        for m in muts:
+            got = fast(m)
+            try:
+                if cdr.length_problem(codec.msgtype, m) is not None:
+                    raise MessageError("length")
+                ref = codec.decode(deserialize_message(m, cls), receipt_ns=0)
+            except (MessageError, Exception):  # noqa: BLE001 - rclpy's RMWError included
+                ref = None
+            if got is not None:
+                assert ref is not None and ref[0] == got[0], (stream, m.hex())
+                assert struct.pack(f"<{len(ref[1])}d", *ref[1]) == \
+                    struct.pack(f"<{len(got[1])}d", *got[1])
+                both += 1
+            elif ref is not None:
+                fast_only += 1       # e.g. nonzero padding or a name other than the keys
+            else:
+                refused += 1
+    assert both > 100 and refused > 100

@@ -984,7 +984,9 @@ def bag_topics(paths: str | Path | Sequence[str | Path]) -> dict[str, tuple[str,
         with open(path, "rb") as f:
             summary = None
             try:
-                summary = make_reader(f).get_summary()
+                if _summary_fits(f):
+                    f.seek(0)
+                    summary = make_reader(f).get_summary()
             except Exception:  # noqa: BLE001, S110 - fall back to counting
                 pass
         if summary is not None and summary.statistics is not None:
