@@ -484,7 +484,9 @@ def _fast_rows(path: Path, f: BinaryIO, summary: Any, topics: frozenset[str] | N
         return rows
     check = _SummaryCheck(summary)
     size = f.seek(0, 2)
-    walked = _data_records(path, f, size)
+    f.seek(size - 8 - _FOOTER.size)
+    end = _FOOTER.unpack(f.read(_FOOTER.size))[2] or size   # the summary's start
+    walked = _data_records(path, f, min(end, size))
     _compare_index(indexes, walked)
     by_offset = {ci.chunk_start_offset: ci for ci in indexes}
     offset = 0
@@ -612,25 +614,28 @@ MessageIndex record after the chunk})`` (the dict is empty but for chunks)."""
 
 def _data_records(path: Path, f: BinaryIO, size: int) -> list[_DataRecord]:
     """The chunks of the data section, and the Schema, Channel and Message records outside
-    them, from a walk over the record heads (opcode, length) from the magic to DataEnd,
-    each length bounded by the file; the MessageIndex records after a chunk are noted with
-    it. :class:`_Contradiction` (``chunk_index``) when a record runs past the end of the
-    file or there is no DataEnd (the summary then describes a file that is not this one)."""
+    them, from a walk over the record heads (opcode, length) from the magic to DataEnd (or
+    to ``size``, the summary's start), each length bounded by ``size``; the MessageIndex
+    records after a chunk are noted with it. :class:`_Contradiction` (``chunk_index``) when
+    a record runs past ``size`` (the summary then describes a file that is not this one)."""
     out: list[_DataRecord] = []
     last: dict[int, int] | None = None
     pos = 8
     read, seek = f.read, f.seek
     while True:
+        if pos == size:
+            return out
         seek(pos)
         head = read(11)
-        if len(head) < 9:
-            raise _Contradiction("chunk_index", f"the data section has no DataEnd record "
-                                 f"before the end of the file (byte {pos})")
+        if len(head) < 9 or pos + 9 > size:
+            raise _Contradiction("chunk_index", f"the data section ends inside a record head "
+                                 f"at byte {pos} (the summary starts at byte {size})")
         op = head[0]
         length = 9 + _U64.unpack_from(head, 1)[0]
         if pos + length > size:
             raise _Contradiction("chunk_index", f"record at byte {pos} (opcode 0x{op:02x}) "
-                                 f"says {length} bytes, past the end of the file ({size})")
+                                 f"says {length} bytes, past the end of the data section "
+                                 f"(byte {size})")
         if op == _OP_DATA_END:
             return out
         if op == _OP_CHUNK:
