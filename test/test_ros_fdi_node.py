@@ -180,6 +180,31 @@ def _start(tmp_path, ros_env, feeder, **params):
     return node, log
 
 
+def test_a_live_message_with_trailing_bytes_is_refused_and_counted(tmp_path, ros_env, feeder):
+    """Issue 23 finding 4, live: rclpy's deserialisation ignores bytes after the message; the
+    node refuses such a buffer as the replay does (counted, warned), never decodes it."""
+    from rclpy.serialization import serialize_message
+
+    from spacecraft_fdi.ros.convert import sample_to_msg
+
+    node, _log = _start(tmp_path, ros_env, feeder)
+    try:
+        _publish_all(feeder, 0, 20)
+        feeder.spin_until(lambda: any(r["stamp"] >= 1.0 for r in feeder.isolation), 30,
+                          "outputs of the clean samples")
+        raw = serialize_message(sample_to_msg("gyro", 2.05, (0.0, 0.0, 0.0))) + bytes(16)
+        for _ in range(3):
+            feeder.pubs["gyro"].publish(raw)      # a serialized message, bytes as they are
+            feeder.spin(0.05)
+        feeder.spin_until(lambda: int(feeder.node_counters().get("conversion_errors", "0"))
+                          >= 3, 30, "the node to count the three damaged gyro messages")
+        assert node.stop(signal.SIGINT) == 0
+    finally:
+        kill_quietly(node)
+    assert "16 bytes after the end of the sensor_msgs/msg/Imu" in node.text(), \
+        node.text()[-2000:]
+
+
 def test_nan_out_of_order_and_burst_are_counted_never_crash(tmp_path, ros_env, feeder):
     node, _log = _start(tmp_path, ros_env, feeder, qos_depth=50, diagnostics_period_s=0.0)
     try:

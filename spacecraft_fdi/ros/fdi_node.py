@@ -82,9 +82,10 @@ try:
 except ImportError:  # pragma: no cover - layout of other rclpy versions
     RCLError = RuntimeError
 
+from spacecraft_fdi.bag.cdr import length_problem
 from spacecraft_fdi.bag.convert import Decoded, StreamCodec, codecs
 from spacecraft_fdi.contract import FdiConfig, FdiOutput, Interface, StreamState
-from spacecraft_fdi.errors import BagError, ConfigError, FdiError
+from spacecraft_fdi.errors import BagError, ConfigError, FdiError, MessageError
 from spacecraft_fdi.ros.outputs import (
     OUTPUT_TYPES,
     OutputBuilder,
@@ -568,6 +569,11 @@ class FdiNode(LifecycleNode):
         got = fast(data) if fast is not None else None
         try:
             if got is None:     # no fast path, or a buffer it does not take: the full decode
+                # as strict as the replay (issue 23): rclpy ignores bytes after the message and
+                # would decode another type's bytes as this one's
+                problem = length_problem(self.codecs[stream].stream.msgtype, data)
+                if problem is not None:
+                    raise MessageError(problem)
                 got = self.codecs[stream].decode(deserialize_message(data, msg_type),
                                                  topic=topic, receipt_ns=arrival_ns)
             ns, values = got
