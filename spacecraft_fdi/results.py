@@ -58,6 +58,10 @@ from spacecraft_fdi.errors import ConfigError, MessageError
 ISOLATION_SCHEMA = "spacecraft_fdi/isolation/1"
 """``schema`` value of ``/fdi/isolation`` messages (``config/schemas/isolation.schema.json``)."""
 
+COMMAND_SCHEMA = "spacecraft_fdi/command/1"
+"""``schema`` value of the operator commands fdi_node executed and published on
+``fdi/commands`` (``config/schemas/command.schema.json``)."""
+
 REPLAY_SUMMARY_SCHEMA = "spacecraft_fdi/replay_summary/1"
 """``schema`` value of ``replay --json`` summaries
 (``config/schemas/replay_summary.schema.json``)."""
@@ -65,6 +69,7 @@ REPLAY_SUMMARY_SCHEMA = "spacecraft_fdi/replay_summary/1"
 SCHEMA_FILES: Mapping[str, str] = MappingProxyType({
     ISOLATION_SCHEMA: "isolation.schema.json",
     REPLAY_SUMMARY_SCHEMA: "replay_summary.schema.json",
+    COMMAND_SCHEMA: "command.schema.json",
 })
 """Schema id -> its file under ``config/schemas/``."""
 

@@ -247,3 +247,67 @@ def test_replay_cli_out_holds_the_node_topics(tmp_path, ros_env):
     assert {"/fdi/states", "/fdi/flags", "/fdi/thresholds"} <= set(topics)
     mine = replay(bag)
     assert (mine["fired"], mine["candidates"]) == (summary["fired"], summary["candidates"])
+
+
+def test_reset_service_clears_the_episode_and_the_log_replays_it(tmp_path, ros_env, listener):
+    """Issue 25: ``fdi/reset`` (std_srvs/srv/Trigger) clears latched states and the episode of
+    a fault that has ended; the command is published and logged on /fdi/commands, and the
+    replay of the MCAP log clears at the same place, ending with the node's result."""
+    import time
+
+    from std_srvs.srv import Trigger
+
+    from spacecraft_fdi.bag import read_bag
+    from spacecraft_fdi.fdi.replay import COMMANDS_TOPIC
+
+    scenario = tmp_path / "uv_blip.yaml"     # a UV x bias for 10 s, then nominal again
+    scenario.write_text("duration: 600.0\nseed: 21\nfaults:\n  - {target: uv_x, type: bias, "
+                        "start: 60.0, end: 70.0, magnitude: 5.0e-3}\n", encoding="utf-8")
+    fdi, sim, log = start_pair(tmp_path, ros_env, listener, scenario, 21, 600.0,
+                               use_sim_time=True, reliable=True)
+    client = listener.node.create_client(Trigger, "/fdi/reset")
+    try:
+        listener.spin_until(lambda: any(r["stamp"] >= 90.0 and r["candidates"]
+                                        for r in listener.isolation), 120,
+                            "the episode of the UV bias, still open after it ended")
+        listener.spin_until(client.service_is_ready, 60, "the fdi/reset service")
+        reply = None
+        # a request right after discovery can be lost (DDS race): asked again, so the node
+        # may execute more than one reset (each is logged; the replay repeats each)
+        for _attempt in range(4):
+            future = client.call_async(Trigger.Request())
+            deadline = time.monotonic() + 30.0
+            while time.monotonic() < deadline and not future.done():
+                listener.spin(0.05)
+            if future.done():
+                reply = future.result()
+                break
+            client.remove_pending_request(future)
+        assert reply is not None and reply.success, reply
+        n = len(listener.isolation)
+        listener.spin_until(lambda: len(listener.isolation) > n + 100, 60,
+                            "outputs after the reset")
+        assert not listener.isolation[-1]["candidates"]
+        assert listener.isolation[-1]["episode_start"] is None
+        assert sim.wait(120) == 0
+        listener.spin(1.0)
+        assert fdi.stop(signal.SIGINT) == 0
+    finally:
+        kill_quietly(fdi, sim)
+    commands = list(read_bag(log, topics=[COMMANDS_TOPIC]))
+    assert commands and all('"command":"reset"' in c.message.data for c in commands)
+    summary = replay_summary(log, tmp_path, ros_env)
+    assert summary["stats"]["detection_resets"] == len(commands)
+    assert summary["episodes"][0]["first_candidates"]       # the episode before the reset
+    # the replay clears where the node did: its outputs' candidates equal the node's (its
+    # logged isolation), tick by tick, before and after the reset
+    from spacecraft_fdi.bag.samples import replay_bag
+    from spacecraft_fdi.contract import FdiConfig
+
+    node = {round(r["stamp"], 3): r["candidates"] for r in log_isolation(log)}
+    result = replay_bag(log, config=FdiConfig.default())
+    pairs = [(node[round(o.stamp_s, 3)], [sorted(g) for g in o.candidates])
+             for o in result.outputs if round(o.stamp_s, 3) in node]
+    assert len(pairs) > 0.9 * len(node)
+    assert all(a == b for a, b in pairs), next((a, b) for a, b in pairs if a != b)
+    assert any(a for a, _b in pairs) and not pairs[-1][0]  # an episode, then cleared

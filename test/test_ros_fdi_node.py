@@ -551,3 +551,4 @@ def test_unknown_executor_choice_is_refused(monkeypatch):
     with pytest.raises(ConfigError, match=r"SPACECRAFT_FDI_EXECUTOR='threads': expected "
                                           r"'events' or 'single'"):
         make_executor()
+

@@ -401,6 +401,22 @@ def _string_at(data: bytes, pos: int) -> tuple[str, int] | None:
         return None
 
 
+def read_string_message(data: bytes) -> str | None:
+    """The text of a CDR ``std_msgs/msg/String``, strict (whole buffer, UTF-8, one NUL), or
+    ``None``.
+
+    Example:
+        >>> read_string_message(ENCAPSULATION + _U32.pack(3) + b"hi\\x00" + bytes(3))
+        'hi'
+    """
+    if len(data) < 9 or data[:4] != ENCAPSULATION:
+        return None
+    got = _string_at(data, 4)
+    if got is None or len(data) - got[1] > 3:    # at most the padding to 4
+        return None
+    return got[0]
+
+
 def decode_header_python(data: bytes) -> tuple[int, int, str, int] | None:
     """``(sec, nanosec, frame_id, end offset)`` of the leading std_msgs/Header, or ``None``
     (the Python twin of :func:`decode_header`)."""

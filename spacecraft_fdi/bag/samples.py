@@ -43,6 +43,7 @@ from typing import Any
 from spacecraft_fdi.contract import FdiConfig, FdiOutput, Interface
 from spacecraft_fdi.errors import BagError, MessageError
 from spacecraft_fdi.fdi.replay import (
+    COMMANDS_TOPIC,
     TRUTH_FAULTS_TOPIC,
     BagSamples,
     ReplayResult,
@@ -209,7 +210,8 @@ def _read(path: str | Path | Sequence[str | Path], *, topics: dict[str, str] | N
     zeros: dict[str, list[int]] = {}
     skipped: dict[str, list[tuple[int, str]]] = {}
     onset = None
-    wanted = [*by_topic, TRUTH_FAULTS_TOPIC]
+    wanted = [*by_topic, TRUTH_FAULTS_TOPIC, COMMANDS_TOPIC]
+    resets: list[int] = []
     classes: dict[str, Any] = {}
     decoders: dict[tuple[str, str, bytes], Any] = {}
     issues: list[ReadIssue] = []
@@ -241,6 +243,16 @@ def _read(path: str | Path | Sequence[str | Path], *, topics: dict[str, str] | N
     quiet: tuple[str, bytes, bytes] | None = None
     for log_time, topic, msgtype, data, schema in read_bag_raw(
             path, topics=wanted, crc_check=crc_check, issues=issues):
+        if topic == COMMANDS_TOPIC:
+            # an operator command fdi_node executed (its fdi/reset service): the replay clears
+            # detection before the samples logged after it, as the node did
+            command = _command(bytes(data), msgtype)
+            if command is None:
+                skipped.setdefault(topic, []).append(
+                    (log_time, "not a spacecraft_fdi/command/1 JSON std_msgs/msg/String"))
+            elif command == "reset":
+                resets.append(len(samples))
+            continue
         if topic == TRUTH_FAULTS_TOPIC:
             if onset is None:
                 if quiet is not None and quiet[0] == msgtype and data[12:] == quiet[2] and \
@@ -296,9 +308,31 @@ def _read(path: str | Path | Sequence[str | Path], *, topics: dict[str, str] | N
                        "(is this a spacecraft_fdi bag? see the README's topic table)")
     data_out = BagSamples(samples=samples, fault_onset_s=onset,
                           counts={s: len(v) for s, v in stamps.items()},
-                          table=dict(iface.streams_table))
+                          table=dict(iface.streams_table), resets=tuple(resets))
     report = _report(data_out, topic_map, stamps, zeros, skipped, issues)
     return CheckedBag(samples=data_out, report=report)
+
+
+def _command(data: bytes, msgtype: str) -> str | None:
+    """The ``command`` of a ``/fdi/commands`` message (``std_msgs/msg/String`` holding
+    ``{"schema": "spacecraft_fdi/command/1", "command": ...}``), or ``None`` if it is not one."""
+    import json
+
+    from spacecraft_fdi.bag.cdr import read_string_message
+
+    if msgtype != "std_msgs/msg/String":
+        return None
+    text = read_string_message(data)
+    if text is None or len(text) > 4096:
+        return None
+    try:
+        doc = json.loads(text)
+    except ValueError:
+        return None
+    if not isinstance(doc, dict) or doc.get("schema") != "spacecraft_fdi/command/1":
+        return None
+    command = doc.get("command")
+    return command if isinstance(command, str) else None
 
 
 def _median(x: Any) -> float:

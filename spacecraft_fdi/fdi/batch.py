@@ -108,13 +108,20 @@ def arrival_keys(stamps_ns: np.ndarray, jump_ns: int = DEFAULT_JUMP_NS) -> np.nd
 def run_streaming(config: FdiConfig | FdiCore,
                   samples: Iterable[tuple[str, float, Sequence[float]]],
                   callback: Callable[[FdiOutput], None] | None = None, *,
-                  keep: bool = True) -> list[FdiOutput]:
+                  keep: bool = True, resets: Sequence[int] = ()) -> list[FdiOutput]:
     """Feed samples through :class:`FdiCore` and flush; return (and pass to ``callback``)
     every output (``keep=False``: return none, the callback has them; a long recording then
-    holds one output at a time, and the garbage collector has less to scan)."""
+    holds one output at a time, and the garbage collector has less to scan). ``resets``:
+    sample indices before which :meth:`FdiCore.clear_detection` runs (a recorded operator
+    reset)."""
     core = config if isinstance(config, FdiCore) else FdiCore(config)
     out: list[FdiOutput] = []
-    for stream, stamp, values in samples:
+    pending = sorted(resets)
+    at = pending.pop(0) if pending else -1
+    for i, (stream, stamp, values) in enumerate(samples):
+        while i == at:
+            core.clear_detection()
+            at = pending.pop(0) if pending else -1
         got = core.ingest(stream, stamp, values)
         if got:
             if keep:
@@ -122,6 +129,9 @@ def run_streaming(config: FdiConfig | FdiCore,
             if callback is not None:
                 for o in got:
                     callback(o)
+    while at >= 0:              # resets after the last sample (the node's last outputs came)
+        core.clear_detection()
+        at = pending.pop(0) if pending else -1
     tail = core.flush()
     if keep:
         out.extend(tail)

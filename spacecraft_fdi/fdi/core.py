@@ -221,6 +221,17 @@ class FdiCore:
                 b.gate = StreamGate(self._glitch, b.width, self._stale_ns // 2)
 
     # -- public API -------------------------------------------------------------------------
+    def clear_detection(self) -> None:
+        """The operator's reset: clear every latched residual state, the sequential tests and
+        the alarm episode (its evidence, candidates, diagnoses, history and estimates), as if
+        detection had just started; the residual filters, the channel monitors, the glitch
+        gates and the streams' state are kept, so nothing re-warms and a fault still present
+        is found again from the next ticks. fdi_node's ``fdi/reset`` service calls it; a
+        replay of a log that recorded a reset calls it at the same place in the samples
+        (``BagSamples.resets``). Counted in ``stats['detection_resets']``."""
+        self._detector = self._pipe.make_detector()
+        self._stats["detection_resets"] = self._stats.get("detection_resets", 0) + 1
+
     @property
     def pipeline(self) -> Pipeline:
         """What this core runs (:func:`~spacecraft_fdi.fdi.pipeline.build_pipeline`)."""

@@ -63,6 +63,10 @@ from spacecraft_fdi.results import REPLAY_SUMMARY_SCHEMA
 
 TRUTH_FAULTS_TOPIC = "/truth/faults"
 
+COMMANDS_TOPIC = "/fdi/commands"
+"""Where fdi_node publishes and logs the operator commands it executed (``reset``), as
+``std_msgs/msg/String`` JSON of schema ``spacecraft_fdi/command/1``."""
+
 
 @dataclass
 class BagSamples:
@@ -73,6 +77,10 @@ class BagSamples:
     counts: dict[str, int] = field(default_factory=dict)
     table: Mapping[str, Sequence[str]] = field(default_factory=dict)
     """Stream -> its signals (the interface's ``streams_table``)."""
+    resets: tuple[int, ...] = ()
+    """Operator resets recorded in the bag (``/fdi/commands``, :data:`COMMANDS_TOPIC`): each
+    the index of the first sample logged after it; the replay clears detection there
+    (:meth:`FdiCore.clear_detection`), as the node did."""
 
     @property
     def start_s(self) -> float | None:
@@ -241,9 +249,15 @@ def replay_samples(data: BagSamples, *, config: FdiConfig, engine: str = "stream
 
     core: FdiCore | None = None
     glitches: dict[str, dict[str, int]] = {}
+    if data.resets and engine != "stream":
+        from spacecraft_fdi.errors import OptionError
+
+        raise OptionError(f"the bag records {len(data.resets)} operator reset(s) "
+                          f"({COMMANDS_TOPIC}); only the stream engine reproduces them: "
+                          "use engine 'stream'")
     if engine == "stream":
         core = FdiCore(config)
-        run_streaming(core, data.samples, callback=sink, keep=False)
+        run_streaming(core, data.samples, callback=sink, keep=False, resets=data.resets)
         ids = core.residual_ids
         stats = dict(core.stats)
         glitches = {s: dict(v) for s, v in core.glitches.items()}

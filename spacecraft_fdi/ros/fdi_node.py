@@ -57,6 +57,7 @@ Run::
 from __future__ import annotations
 
 import functools
+import json
 import os
 import signal
 import sys
@@ -86,6 +87,8 @@ from spacecraft_fdi.bag.cdr import length_problem
 from spacecraft_fdi.bag.convert import Decoded, StreamCodec, codecs
 from spacecraft_fdi.contract import FdiConfig, FdiOutput, Interface, StreamState
 from spacecraft_fdi.errors import BagError, ConfigError, FdiError, MessageError
+from spacecraft_fdi.fdi.replay import COMMANDS_TOPIC
+from spacecraft_fdi.results import COMMAND_SCHEMA
 from spacecraft_fdi.ros.outputs import (
     OUTPUT_TYPES,
     OutputBuilder,
@@ -184,6 +187,10 @@ def rss_kib() -> int:
         return 0
 
 
+RESET_SERVICE = "fdi/reset"
+"""The operator's reset service (``std_srvs/srv/Trigger``, relative to the node's namespace)."""
+
+
 class FdiNode(LifecycleNode):
     """The FDI node (unconfigured after construction). Build it after ``rclpy.init()``; drive
     it with :meth:`trigger_configure` / :meth:`trigger_activate` (or the lifecycle services);
@@ -240,6 +247,34 @@ class FdiNode(LifecycleNode):
         self._reset_counters()
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._guard_change_state()
+        from std_srvs.srv import Trigger
+
+        # the operator's reset (docs/ros.md, "Reset"): relative, like the outputs
+        self._reset_service = self.create_service(Trigger, RESET_SERVICE, self._on_reset)
+
+    def _on_reset(self, request: Any, response: Any) -> Any:
+        """``fdi/reset`` (std_srvs/srv/Trigger): clear latched states and the alarm episode
+        (:meth:`FdiCore.clear_detection`), publish and log the command on ``fdi/commands`` so
+        that a replay of the log clears at the same place."""
+        del request
+        if self.core is None or not self._subs:
+            response.success = False
+            response.message = "fdi_node is not active: nothing to reset"
+            return response
+        self.core.clear_detection()
+        self.counters["detection_resets"] = self.counters.get("detection_resets", 0) + 1
+        stamp = self._newest_stamp
+        doc = {"schema": COMMAND_SCHEMA, "command": "reset", "stamp": stamp,
+               "source": RESET_SERVICE}
+        self._emit("commands", OUTPUT_TYPES["commands"](
+            data=json.dumps(doc, separators=(",", ":"))))
+        where = ("before any sample" if stamp is None
+                 else f"after the sample stamped {stamp:.3f} s")
+        self.get_logger().info(f"reset: latched states, episode and diagnoses cleared "
+                               f"({where})")
+        response.success = True
+        response.message = f"detection cleared {where}"
+        return response
 
     def _explain_unknown(self, name: str) -> str | None:
         """A ``topics.<stream>`` override for a stream the interface lacks (a params file
@@ -320,6 +355,8 @@ class FdiNode(LifecycleNode):
                 qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
             self._pubs[key] = self.create_lifecycle_publisher(OUTPUT_TYPES[key], topic, qos)
+        self._pubs["commands"] = self.create_lifecycle_publisher(
+            OUTPUT_TYPES["commands"], COMMANDS_TOPIC.lstrip("/"), reliable)
         self._reset_counters()
         self._activations = 0
         self.error = None

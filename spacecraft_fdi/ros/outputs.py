@@ -135,8 +135,9 @@ OUTPUT_TYPES: Mapping[str, type] = {
     "isolation": String,
     "thresholds": Float64MultiArray,
     "diagnostics": DiagnosticArray,
+    "commands": String,
 }
-"""Output key -> message class."""
+"""Output key -> message class (``commands``: the operator commands executed, fdi/commands)."""
 
 
 def level_of(status: ResidualState | StreamState | ComponentState | str) -> bytes:

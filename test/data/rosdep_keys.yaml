@@ -62,6 +62,8 @@ keys:
                   imports: [geometry_msgs]}
   diagnostic_msgs: {source: jazzy, repository: common_interfaces, depend: exec,
                     imports: [diagnostic_msgs]}
+  # fdi_node's fdi/reset service (std_srvs/srv/Trigger)
+  std_srvs: {source: jazzy, repository: common_interfaces, depend: exec, imports: [std_srvs]}
   ament_index_python: {source: jazzy, repository: ament_index, depend: exec,
                        imports: [ament_index_python]}
   launch: {source: jazzy, repository: launch, depend: exec, imports: [launch]}
