@@ -87,3 +87,24 @@ class UnknownNameError(FdiError, KeyError, ValueError):
 
     def __str__(self) -> str:
         return str(self.args[0]) if self.args else ""
+
+
+class BudgetExceeded(FdiError, TimeoutError):
+    """A symbolic step ran out of its time budget (``spacecraft_fdi/budget.py``).
+
+    Attributes:
+        what: The step, e.g. ``MSO12: candidate B4/...``.
+        seconds: Its budget, s.
+        scope: The deadline object that ran out (to tell nested budgets apart).
+    """
+
+    def __init__(self, what: str, seconds: float, *, scope: object = None) -> None:
+        super().__init__(f"{what}: out of its time budget ({seconds:g} s)")
+        self.what = what
+        self.seconds = seconds
+        self.scope = scope
+
+
+class ResidualTimeout(ResidualError):
+    """No residual of an ARR could be derived within its time budget (a ``ResidualError``, so
+    every caller that skips an unbuildable ARR skips it too, with this reason)."""

@@ -95,3 +95,31 @@ def config_from_args(args: argparse.Namespace, *, thresholds: bool = True) -> An
     if args.model:
         return FdiConfig.for_model(over.pop("model"), **over)
     return FdiConfig.default(**over)
+
+
+def add_budget_options(p: argparse.ArgumentParser) -> None:
+    """Add ``--time-budget S`` and ``--quiet`` (symbolic time budget, progress on stderr;
+    ``spacecraft_fdi/budget.py``)."""
+    from spacecraft_fdi.budget import DEFAULT_TOTAL_S, TimeBudget
+
+    d = TimeBudget()
+    p.add_argument("--time-budget", type=float, default=DEFAULT_TOTAL_S, metavar="S",
+                   help="seconds for all the symbolic work (residual derivation, fault "
+                   f"sensitivity; default {DEFAULT_TOTAL_S:g}); each residual also has "
+                   f"{d.residual_s:g} s, each candidate {d.candidate_s:g} s, each symbolic "
+                   f"sensitivity {d.sensitivity_s:g} s, then a numeric one (docs/residuals.md, "
+                   "'Time budgets')")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress on stderr (a bar on a terminal, else a line every 5 s)")
+
+
+def budget_session(args: argparse.Namespace) -> Any:
+    """The :func:`spacecraft_fdi.budget.session` the options describe (a context manager).
+
+    Raises:
+        OptionError: ``--time-budget`` not a positive number of seconds.
+    """
+    from spacecraft_fdi.budget import Progress, TimeBudget, check_seconds, session
+
+    total = check_seconds(args.time_budget, "--time-budget")
+    return session(TimeBudget(total_s=total), progress=Progress(enabled=not args.quiet))

@@ -7,8 +7,10 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 
 from spacecraft_fdi.cli._io import write_json
+from spacecraft_fdi.cli._options import add_budget_options, budget_session
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -37,6 +39,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--clear-cache", action="store_true",
                    help="delete every residual cache entry and exit (the next start derives "
                    "the residuals again, with sympy)")
+    add_budget_options(p)
     p.set_defaults(func=run)
 
 
@@ -67,37 +70,72 @@ def run(args: argparse.Namespace) -> int:
         return _cache(args)
     import sympy as sp
 
-    from spacecraft_fdi.detection.isolation import fault_sensitivity
+    from spacecraft_fdi import budget
+    from spacecraft_fdi.detection.isolation import classify_fault
+    from spacecraft_fdi.errors import ResidualTimeout
+    from spacecraft_fdi.fdi import pipeline
     from spacecraft_fdi.fdi.pipeline import resolve_arrs
     from spacecraft_fdi.model import load_model
     from spacecraft_fdi.residuals import generate_residual
 
-    model = load_model(args.model)
-    if args.selection:
-        arrs = resolve_arrs(args.selection)
-    else:
-        arrs = resolve_arrs(args.mode or "paper", model=model, level=args.level)
-    out = sys.stderr if args.json == "-" else sys.stdout
-    docs = []
-    for a in arrs:
-        r = generate_residual(model, a)
-        sens = {f: fault_sensitivity(r, f, faults=model.faults, parameters=model.parameters)
-                for f in model.faults}
-        sens = {f: c for f, c in sens.items() if c != "none"}
-        out.write(f"{a.id}  equations {{{' '.join(a.equations)}}}  faults "
-                  f"{{{' '.join(a.faults)}}}  residual equation {r.residual_equation}\n")
-        if args.steps:
-            for s in r.steps:
-                out.write(f"    {s.variable} = {s.value}    ({s.equation}, {s.how})\n")
-        body = sp.pretty(r.expr, use_unicode=True) if args.pretty else f"r = {r.expr}"
-        out.write("    " + body.replace("\n", "\n    ") + "\n")
-        out.write("    fault response: " + ", ".join(f"{f} {c}" for f, c in sens.items()) + "\n")
-        docs.append({"id": a.id, "equations": list(a.equations), "faults": list(a.faults),
-                     "residual_equation": r.residual_equation, "residual": str(r.expr),
-                     "fault_residual": str(r.fault_expr), "known": list(r.known),
-                     "steps": [{"variable": s.variable, "equation": s.equation, "how": s.how,
-                                "value": str(s.value)} for s in r.steps],
-                     "sensitivity": sens, "cost": list(r.cost)})
+    with budget_session(args) as ses:
+        model = load_model(args.model)
+        mode = None if args.selection else (args.mode or "paper")
+        if args.selection:
+            arrs = resolve_arrs(args.selection)
+        else:
+            arrs = resolve_arrs(mode or "paper", model=model, level=args.level)
+        skipped = dict(pipeline.SKIPPED_WHY) if mode == "structural" else {}
+        out = sys.stderr if args.json == "-" else sys.stdout
+        docs = []
+        numeric = 0
+        with budget.task("fault sensitivity", len(arrs)) as step:
+            for k, a in enumerate(arrs):
+                step(k, a.id)
+                try:
+                    r = generate_residual(model, a)
+                except ResidualTimeout as exc:   # out of time: skipped, with the reason
+                    skipped[a.id] = str(exc)
+                    out.write(f"{a.id}  equations {{{' '.join(a.equations)}}}  skipped: {exc}\n")
+                    continue
+                sens: dict[str, str] = {}
+                methods: dict[str, str] = {}
+                for f in model.faults:
+                    c, how = classify_fault(r, f, faults=model.faults,
+                                            parameters=model.parameters)
+                    if c != "none":
+                        sens[f] = c
+                        methods[f] = how
+                numeric += sum(1 for h in methods.values() if h == "numeric")
+                out.write(f"{a.id}  equations {{{' '.join(a.equations)}}}  faults "
+                          f"{{{' '.join(a.faults)}}}  residual equation {r.residual_equation}\n")
+                if args.steps:
+                    for s in r.steps:
+                        out.write(f"    {s.variable} = {s.value}    ({s.equation}, {s.how})\n")
+                body = sp.pretty(r.expr, use_unicode=True) if args.pretty else f"r = {r.expr}"
+                out.write("    " + body.replace("\n", "\n    ") + "\n")
+                out.write("    fault response: " + ", ".join(
+                    f"{f} {c}" + (" (numeric)" if methods[f] == "numeric" else "")
+                    for f, c in sens.items()) + "\n")
+                docs.append({"id": a.id, "equations": list(a.equations),
+                             "faults": list(a.faults),
+                             "residual_equation": r.residual_equation, "residual": str(r.expr),
+                             "fault_residual": str(r.fault_expr), "known": list(r.known),
+                             "steps": [{"variable": s.variable, "equation": s.equation,
+                                        "how": s.how, "value": str(s.value)} for s in r.steps],
+                             "sensitivity": sens, "sensitivity_method": methods,
+                             "cost": list(r.cost)})
+        elapsed = time.monotonic() - ses.started
+        timed_out = {i: w for i, w in skipped.items() if "time budget" in w}
+        if timed_out or numeric or ses.notes:
+            sys.stderr.write(
+                f"note: time budget {args.time_budget:g} s (used {elapsed:.1f} s): "
+                f"{len(timed_out)} ARR(s) skipped on time ({' '.join(timed_out) or '-'}), "
+                f"{numeric} fault sensitivit{'y' if numeric == 1 else 'ies'} classified "
+                f"numerically (marked 'numeric'), {len(ses.notes)} note(s)"
+                f"{'; --json lists them' if args.json else ''}\n")
     if args.json:
-        write_json(args.json, {"model": model.name, "residuals": docs})
+        write_json(args.json, {"model": model.name, "residuals": docs, "skipped": skipped,
+                               "time_budget_s": args.time_budget,
+                               "time_s": round(elapsed, 3), "notes": list(ses.notes)})
     return 0

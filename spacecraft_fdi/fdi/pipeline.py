@@ -50,6 +50,8 @@ ARR_MODES: tuple[str, ...] = ("paper", "complete", "structural")
 
 SKIPPED_MSOS: list[str] = []
 """Ids of the structural MSOs the last ``resolve_arrs("structural")`` left out."""
+SKIPPED_WHY: dict[str, str] = {}
+"""Why each of :data:`SKIPPED_MSOS` was left out (no residual, time budget, derivative order)."""
 
 DEFAULT_CUTOFF_HZ = 0.1
 DEFAULT_LEAK_S = 1000.0
@@ -78,19 +80,28 @@ def resolve_arrs(spec: str | Path, *, model: Model | None = None, level: str | N
         from spacecraft_fdi.errors import ResidualError
         from spacecraft_fdi.residuals.generate import generate_residual, max_derivative_order
 
+        from spacecraft_fdi import budget
+
         keep = []
         SKIPPED_MSOS.clear()
+        SKIPPED_WHY.clear()
         limit = FilterSpec().order - 1
-        for a in arrs:
-            try:
-                r = generate_residual(m, a)
-            except ResidualError:
-                SKIPPED_MSOS.append(a.id)
-                continue
-            if max_derivative_order(r.expr) > limit:  # beyond the state-variable filter
-                SKIPPED_MSOS.append(a.id)
-                continue
-            keep.append(a)
+        with budget.task("deriving residuals", len(arrs)) as step:
+            for k, a in enumerate(arrs):
+                step(k, a.id)
+                try:
+                    r = generate_residual(m, a)
+                except ResidualError as exc:
+                    SKIPPED_MSOS.append(a.id)
+                    SKIPPED_WHY[a.id] = str(exc)
+                    continue
+                order = max_derivative_order(r.expr)
+                if order > limit:  # beyond the state-variable filter
+                    SKIPPED_MSOS.append(a.id)
+                    SKIPPED_WHY[a.id] = (f"needs a derivative of order {order}, beyond the "
+                                         f"state-variable filter (order <= {limit})")
+                    continue
+                keep.append(a)
         return tuple(keep)
     from spacecraft_fdi.selection.file import load_selection
 

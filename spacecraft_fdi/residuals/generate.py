@@ -43,6 +43,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
+from spacecraft_fdi import budget as _budget
 from spacecraft_fdi.errors import ResidualError
 
 if TYPE_CHECKING:
@@ -186,8 +187,28 @@ def generate_residual(model: Model, arr: Arr) -> Residual:
            model.unknown, model.known, model.faults, tuple(sorted(model.parameters)))
     hit = _CACHE.get(key)
     if hit is None:
-        hit = _CACHE[key] = _generate(model, arr, eqs)
+        hit = _CACHE[key] = _bounded(model, arr, eqs)   # a timeout is raised, never cached
     return hit
+
+
+def _bounded(model: Model, arr: Arr, eqs: list[Equation]) -> Residual:
+    """:func:`_generate` within the session's time budget (``spacecraft_fdi/budget.py``)."""
+    from spacecraft_fdi import budget
+    from spacecraft_fdi.errors import BudgetExceeded, ResidualTimeout
+
+    ses = budget.current()
+    if ses.remaining() <= 0:
+        raise ResidualTimeout(f"{model.source}: {arr.id}: not derived: the total time budget "
+                              f"({ses.budget.total_s:g} s) is spent")
+    seconds = ses.limit(ses.budget.residual_s)
+    ok, out = budget.attempt(seconds, f"{arr.id}: residual derivation", _generate, model, arr,
+                             eqs)
+    if not ok:
+        assert isinstance(out, BudgetExceeded)
+        raise ResidualTimeout(f"{model.source}: {arr.id}: no residual within its time budget "
+                              f"({out.seconds:.3g} s)") from None
+    assert isinstance(out, Residual)
+    return out
 
 
 def _generate(model: Model, arr: Arr, eqs: list[Equation]) -> Residual:
@@ -239,7 +260,14 @@ def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str
             since_good += 1
             if since_good > _ENOUGH:
                 break
-        built = _build(e_r, matching, xs, known | faults, params, blocks=blocks)
+        ok, built = _budget.attempt(  # a candidate that runs out is skipped with a note
+            _budget.current().limit(_budget.current().budget.candidate_s),
+            f"{arr.id}: candidate with residual equation {e_r.id}", _build, e_r, matching, xs,
+            known | faults, params, blocks=blocks)
+        if not ok:
+            _budget.current().note(f"{arr.id}: skipped a candidate (residual equation "
+                                   f"{e_r.id}): {built}")
+            continue
         if built is None:
             continue
         steps, fexpr, denom = built

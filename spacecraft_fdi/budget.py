@@ -1,0 +1,406 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Time budgets for symbolic work, and progress on stderr (issue 22: "nothing symbolic without
+a bound"; design note in ``docs/residuals.md``, section "Time budgets").
+
+**Settings, one place.** :class:`TimeBudget` holds every limit with its default and unit
+(seconds): ``total_s`` for a whole command's symbolic work (``--time-budget S`` on
+``residuals`` and ``select``), ``residual_s`` for one ARR's derivation, ``candidate_s`` for one
+(residual equation, matching) candidate, ``sensitivity_s`` for the symbolic classification of
+one fault in one residual (then the numeric fallback, ``numeric_s`` at most).
+
+**Mechanism: an asynchronous exception, delivered by a watchdog thread.** sympy cannot be
+stopped cooperatively, and its long calls (the heuristic polynomial GCD under
+``solve -> simplify -> cancel`` that ran for 42 minutes on a power-subsystem model) are
+pure-Python loops: with sympy's default ``python`` ground types (no gmpy2/flint here) every
+step returns to the interpreter loop within microseconds. A :class:`Deadline` registers the
+calling thread with one watchdog thread; when the deadline passes, the watchdog calls CPython's
+``PyThreadState_SetAsyncExc`` to raise :class:`_Interrupt` in that thread at its next bytecode.
+``_Interrupt`` derives from ``BaseException``, so sympy's ``except Exception`` blocks never
+swallow it (sympy 1.14 has no bare ``except:`` in core/polys/solvers/simplify); the deadline
+turns it into :class:`~spacecraft_fdi.errors.BudgetExceeded` on the way out of its ``with``.
+If something swallowed it anyway, the watchdog raises it again every ``_REFIRE_S`` until the
+block ends. sympy objects are immutable and its caches memoise only completed calls, so an
+interrupted call leaves nothing half-built (as with Ctrl-C). Why not the alternatives: SIGALRM
+works in the main thread only and takes over a process-wide signal that a ROS executor or the
+caller may own; the watchdog never interrupts a thread inside an import (it waits for the
+import to finish: an interrupted import leaves a half-initialised module behind); a forked
+child per step costs a fork of a ~150 MB process (thousands of
+candidates on a 30-equation model) and is unsafe in a process with threads (rclpy); the
+asynchronous exception works in any thread at no cost per step. Its limit: a single C call is
+not interrupted until it returns (none of sympy's calls on these models is long in C). Without
+CPython's C API (another interpreter) deadlines are checked only between steps.
+
+Deadlines nest (a candidate inside a residual); the exception names the scope that ran out
+(``BudgetExceeded.scope``), so a loop over candidates catches its own and lets an outer one
+through (:func:`attempt`).
+
+**Progress** (:class:`Progress`): a ``tqdm`` bar on a TTY, otherwise a line when a task starts,
+every ``interval_s`` (default 5 s), and when it ends; silent with ``--quiet``.
+
+Example:
+    >>> import time
+    >>> def spin():
+    ...     while True:
+    ...         time.sleep(0.001)
+    >>> ok, value = attempt(0.05, "spin", spin)
+    >>> ok, type(value).__name__
+    (False, 'BudgetExceeded')
+    >>> attempt(1.0, "quick", lambda: 42)
+    (True, 42)
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from typing import IO, Any, TypeVar
+
+from spacecraft_fdi.errors import BudgetExceeded, OptionError
+
+T = TypeVar("T")
+
+_REFIRE_S = 0.1
+"""s: after a deadline, the interrupt is raised again this often until its block ends."""
+
+
+@dataclass(frozen=True)
+class TimeBudget:
+    """Time limits (s) of the symbolic steps; defaults chosen so that ``residuals`` and
+    ``select --criterion strong`` finish within 60 s on models of up to 30 equations
+    (bench/bench_budgets.py).
+
+    Attributes:
+        total_s: The whole command's symbolic work (every residual and sensitivity); what is
+            left when it runs out is skipped with a reason (residuals) or classified
+            numerically (sensitivities). ``inf``: no total (library default).
+        residual_s: One ARR's derivation (all its candidates), s.
+        candidate_s: One (residual equation, matching) candidate, s; a candidate that runs
+            out is skipped with a recorded reason and the next one is tried.
+        sensitivity_s: The symbolic classification of one fault in one residual, s; then the
+            numeric classification (partial derivatives at sampled points).
+        numeric_s: The numeric classification of one fault, s; when it runs out too, the
+            fault counts as ``modulated`` (it never exonerates: the safe side).
+    """
+
+    total_s: float = math.inf
+    residual_s: float = 10.0
+    candidate_s: float = 2.0
+    sensitivity_s: float = 2.0
+    numeric_s: float = 5.0
+
+    def __post_init__(self) -> None:
+        for name in ("total_s", "residual_s", "candidate_s", "sensitivity_s", "numeric_s"):
+            check_seconds(getattr(self, name), name)
+
+
+DEFAULT_TOTAL_S = 40.0
+"""s: ``--time-budget`` default of ``residuals`` and ``select`` (leaves the 60 s goal room for
+the analysis, the ILP's 10 s and printing)."""
+
+
+def check_seconds(value: Any, name: str) -> float:
+    """``value`` as a positive number of seconds (``inf`` allowed), else :class:`OptionError`.
+
+    Example:
+        >>> check_seconds(2, "--time-budget")
+        2.0
+        >>> check_seconds(-1, "--time-budget")
+        Traceback (most recent call last):
+        ...
+        spacecraft_fdi.errors.OptionError: --time-budget must be a positive number of seconds, got -1
+    """
+    try:
+        s = float(value)
+    except (TypeError, ValueError):
+        raise OptionError(f"{name} must be a positive number of seconds, got {value!r}"
+                          ) from None
+    if isinstance(value, bool) or math.isnan(s) or s <= 0:
+        raise OptionError(f"{name} must be a positive number of seconds, got {value!r}")
+    return s
+
+
+def parse_seconds(text: str) -> float:
+    """argparse ``type=`` for ``--time-budget S``: a one-line error for a bad value."""
+    import argparse
+
+    try:
+        return check_seconds(text, "time budget")
+    except OptionError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+# -- the interrupt -----------------------------------------------------------------------------
+class _Interrupt(BaseException):
+    """Raised asynchronously in a thread whose deadline passed (never escapes a Deadline)."""
+
+
+try:
+    _SET_ASYNC = ctypes.pythonapi.PyThreadState_SetAsyncExc
+    _SET_ASYNC.argtypes = (ctypes.c_ulong, ctypes.py_object)
+    _SET_ASYNC.restype = ctypes.c_int
+    # the same function called with NULL (clears a pending one); PYFUNCTYPE keeps the GIL
+    _CLEAR_ASYNC = ctypes.PYFUNCTYPE(ctypes.c_int, ctypes.c_ulong, ctypes.c_void_p)(
+        ("PyThreadState_SetAsyncExc", ctypes.pythonapi))
+    CAN_INTERRUPT = True
+except (AttributeError, TypeError):  # not CPython: deadlines are checked between steps only
+    CAN_INTERRUPT = False
+
+
+class _Watchdog:
+    """One daemon thread raising :class:`_Interrupt` in threads whose innermost deadline passed."""
+
+    def __init__(self) -> None:
+        self.cv = threading.Condition()
+        self.top: dict[int, Deadline] = {}   # thread id -> innermost open deadline
+        self.thread: threading.Thread | None = None
+
+    def set_top(self, tid: int, d: Deadline | None) -> None:
+        """Arm ``d`` for thread ``tid`` (``None``: disarm); call with ``cv`` held."""
+        if d is None:
+            self.top.pop(tid, None)
+        else:
+            self.top[tid] = d
+        if self.thread is None and CAN_INTERRUPT:
+            self.thread = threading.Thread(target=self._run, name="fdi-budget-watchdog",
+                                           daemon=True)
+            self.thread.start()
+        self.cv.notify()
+
+    def _run(self) -> None:
+        with self.cv:
+            while True:
+                now = time.monotonic()
+                wait = math.inf
+                for tid, d in self.top.items():
+                    due = d.effective if d.fired_at is None else d.fired_at + _REFIRE_S
+                    if due <= now and _importing(tid):
+                        due = now + 0.01         # never interrupt an import: retry soon
+                    elif due <= now:
+                        d.fired_at = now
+                        _SET_ASYNC(tid, _Interrupt)
+                        due = now + _REFIRE_S
+                    wait = min(wait, due - now)
+                self.cv.wait(None if wait == math.inf else max(wait, 1e-4))
+
+
+def _importing(tid: int) -> bool:
+    """True while thread ``tid`` runs an import: an exception there would leave a
+    half-initialised module in ``sys.modules`` (seen with networkx's lazy imports)."""
+    frame = sys._current_frames().get(tid)
+    while frame is not None:
+        if frame.f_code.co_filename.startswith("<frozen importlib"):
+            return True
+        frame = frame.f_back
+    return False
+
+
+_WATCHDOG = _Watchdog()
+_LOCAL = threading.local()
+
+
+def _stack() -> list[Deadline]:
+    st = getattr(_LOCAL, "stack", None)
+    if st is None:
+        st = _LOCAL.stack = []
+    return st
+
+
+class Deadline:
+    """``with Deadline(seconds, what):`` raises :class:`BudgetExceeded` (``scope`` = the
+    outermost open deadline that ran out) when the block is not done in time. Nests."""
+
+    def __init__(self, seconds: float, what: str) -> None:
+        self.seconds = float(seconds)
+        self.what = what
+        self.deadline = math.inf
+        self.effective = math.inf
+        self.fired_at: float | None = None
+        self._tid = 0
+        self._open = False
+
+    def expired(self) -> bool:
+        """True once this deadline's own time has passed."""
+        return time.monotonic() >= self.deadline
+
+    def __enter__(self) -> Deadline:
+        st = _stack()
+        self.deadline = time.monotonic() + self.seconds
+        self.effective = min(self.deadline, st[-1].effective if st else math.inf)
+        self._tid = threading.get_ident()
+        for d in st:                       # an enclosing one already ran out: do not start
+            if d.expired():
+                raise BudgetExceeded(d.what, d.seconds, scope=d)
+        with _WATCHDOG.cv:
+            st.append(self)
+            self._open = True
+            if self.effective < math.inf:
+                _WATCHDOG.set_top(self._tid, self)
+        return self
+
+    def _close(self) -> None:
+        with _WATCHDOG.cv:
+            if not self._open:
+                return
+            st = _stack()
+            if st and st[-1] is self:
+                st.pop()
+            parent = st[-1] if st else None
+            _WATCHDOG.set_top(self._tid, parent if parent is not None and
+                              parent.effective < math.inf else None)
+            if self.fired_at is not None and CAN_INTERRUPT:
+                _CLEAR_ASYNC(self._tid, None)   # drop an interrupt not yet delivered
+            self._open = False
+
+    def __exit__(self, et: type[BaseException] | None, ev: BaseException | None,
+                 tb: Any) -> bool:
+        interrupted = et is _Interrupt
+        while True:                        # an interrupt may land inside _close itself
+            try:
+                self._close()
+                break
+            except _Interrupt:
+                interrupted = True
+        if not interrupted:
+            return False                   # done (or another exception: let it through)
+        expired = [d for d in (*_stack(), self) if d.expired()]
+        scope = expired[0] if expired else self
+        raise BudgetExceeded(scope.what, scope.seconds, scope=scope) from None
+
+
+def check(what: str = "") -> None:
+    """Raise :class:`BudgetExceeded` if an open deadline of this thread has run out (the
+    cooperative check, for interpreters without asynchronous exceptions)."""
+    for d in _stack():
+        if d.expired():
+            raise BudgetExceeded(d.what, d.seconds, scope=d)
+
+
+def attempt(seconds: float, what: str, fn: Callable[..., T], *args: Any,
+            **kwargs: Any) -> tuple[bool, T | BudgetExceeded]:
+    """``(True, fn(*args))``, or ``(False, BudgetExceeded)`` when ``fn`` ran out of its own
+    ``seconds``; an enclosing deadline that runs out is raised, not returned."""
+    d = Deadline(seconds, what)
+    try:
+        with d:
+            return True, fn(*args, **kwargs)
+    except BudgetExceeded as exc:
+        if exc.scope is not d:
+            raise
+        return False, exc
+
+
+# -- the session: a command's total, its notes and its progress --------------------------------
+@dataclass
+class Session:
+    """What a command set up (:func:`session`): limits, the total's deadline, notes."""
+
+    budget: TimeBudget = field(default_factory=TimeBudget)
+    progress: Progress | None = None
+    started: float = field(default_factory=time.monotonic)
+    notes: list[str] = field(default_factory=list)
+
+    def remaining(self) -> float:
+        """s left of ``budget.total_s`` (``inf`` without a total)."""
+        return self.budget.total_s - (time.monotonic() - self.started)
+
+    def limit(self, seconds: float) -> float:
+        """``seconds`` capped by what is left of the total (>= 1 ms)."""
+        return max(min(seconds, self.remaining()), 1e-3)
+
+    def note(self, text: str) -> None:
+        """Record one note (printed by the CLI, counted in results)."""
+        self.notes.append(text)
+
+
+_SESSIONS: list[Session] = []
+
+
+def current() -> Session:
+    """The innermost open session, or a default one (default limits, no total, no progress)."""
+    return _SESSIONS[-1] if _SESSIONS else Session()
+
+
+@contextmanager
+def session(budget: TimeBudget | None = None, *, progress: Progress | None = None
+            ) -> Iterator[Session]:
+    """Open a session: the symbolic steps inside use ``budget`` and report to ``progress``."""
+    s = Session(budget=budget or TimeBudget(), progress=progress)
+    _SESSIONS.append(s)
+    try:
+        yield s
+    finally:
+        _SESSIONS.remove(s)
+
+
+# -- progress ----------------------------------------------------------------------------------
+class Progress:
+    """Progress on ``stream`` (stderr): a bar on a TTY, periodic lines otherwise.
+
+    Args:
+        stream: Where to write (default ``sys.stderr``).
+        enabled: False: nothing at all (``--quiet``).
+        interval_s: Non-TTY: seconds between lines of a running task.
+        tty: Force the bar (True) or lines (False); default ``stream.isatty()``.
+    """
+
+    def __init__(self, stream: IO[str] | None = None, *, enabled: bool = True,
+                 interval_s: float = 5.0, tty: bool | None = None) -> None:
+        self.stream = stream if stream is not None else sys.stderr
+        self.enabled = enabled
+        self.interval_s = interval_s
+        isatty = getattr(self.stream, "isatty", None)
+        self.tty = bool(isatty()) if tty is None and callable(isatty) else bool(tty)
+
+    @contextmanager
+    def task(self, label: str, total: int) -> Iterator[Callable[[int, str], None]]:
+        """``with progress.task("residuals", n) as step: step(k, "MSO12")`` (k: 0-based)."""
+        if not self.enabled or total <= 0:
+            yield lambda k, item: None
+            return
+        t0 = time.monotonic()
+        if self.tty:
+            from tqdm import tqdm
+
+            bar = tqdm(total=total, desc=label, file=self.stream, leave=False,
+                       dynamic_ncols=True)
+            try:
+                def step_bar(k: int, item: str) -> None:
+                    bar.set_postfix_str(item, refresh=False)
+                    bar.update(k + 1 - bar.n)
+
+                yield step_bar
+            finally:
+                bar.close()
+            self._line(f"{label}: {total} of {total} in {time.monotonic() - t0:.1f} s")
+            return
+        last = [-math.inf]
+
+        def step_line(k: int, item: str) -> None:
+            now = time.monotonic()
+            if now - last[0] >= self.interval_s:
+                last[0] = now
+                self._line(f"{label}: {item} ({k + 1} of {total}), {now - t0:.1f} s")
+
+        yield step_line
+        self._line(f"{label}: {total} of {total} done in {time.monotonic() - t0:.1f} s")
+
+    def _line(self, text: str) -> None:
+        self.stream.write(text + "\n")
+        self.stream.flush()
+
+
+@contextmanager
+def task(label: str, total: int) -> Iterator[Callable[[int, str], None]]:
+    """The current session's progress task (a no-op without one)."""
+    p = current().progress
+    if p is None:
+        yield lambda k, item: None
+        return
+    with p.task(label, total) as step:
+        yield step
