@@ -3,7 +3,8 @@
 a bound"; design note in ``docs/residuals.md``, section "Time budgets").
 
 **Settings, one place.** :class:`TimeBudget` holds every limit with its default and unit
-(seconds): ``total_s`` for a whole command's symbolic work (``--time-budget S`` on
+(seconds of CPU time of the deriving thread, :func:`now`; not wall time, so that the results
+do not depend on the machine's load): ``total_s`` for a whole command's symbolic work (``--time-budget S`` on
 ``residuals`` and ``select``), ``residual_s`` for one ARR's derivation, ``candidate_s`` for one
 (residual equation, matching) candidate, ``sensitivity_s`` for the symbolic classification of
 one fault in one residual (then the numeric fallback, ``numeric_s`` at most).
@@ -38,10 +39,10 @@ through (:func:`attempt`).
 every ``interval_s`` (default 5 s), and when it ends; silent with ``--quiet``.
 
 Example:
-    >>> import time
     >>> def spin():
+    ...     n = 0
     ...     while True:
-    ...         time.sleep(0.001)
+    ...         n += 1
     >>> ok, value = attempt(0.05, "spin", spin)
     >>> ok, type(value).__name__
     (False, 'BudgetExceeded')
@@ -135,6 +136,24 @@ def parse_seconds(text: str) -> float:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
+# -- the clock: CPU time of the deriving thread -------------------------------------------------
+def _clock_of(tid: int) -> Callable[[], float]:
+    """The CPU-time clock (s) of thread ``tid`` (wall time where the OS has none)."""
+    try:
+        cid = time.pthread_getcpuclockid(tid)
+        time.clock_gettime(cid)
+    except (AttributeError, OSError):
+        return time.monotonic
+    return lambda: time.clock_gettime(cid)
+
+
+def now() -> float:
+    """CPU time of the calling thread, s: what every budget counts. CPU time, not wall time,
+    so that what is derived symbolically (and so the results) does not depend on how loaded
+    the machine is; on an idle machine the two agree."""
+    return time.thread_time()
+
+
 # -- the interrupt -----------------------------------------------------------------------------
 class _Interrupt(BaseException):
     """Raised asynchronously in a thread whose deadline passed (never escapes a Deadline)."""
@@ -175,17 +194,17 @@ class _Watchdog:
     def _run(self) -> None:
         with self.cv:
             while True:
-                now = time.monotonic()
                 wait = math.inf
                 for tid, d in self.top.items():
+                    t = d.clock()               # the thread's CPU time
                     due = d.effective if d.fired_at is None else d.fired_at + _REFIRE_S
-                    if due <= now and _importing(tid):
-                        due = now + 0.01         # never interrupt an import: retry soon
-                    elif due <= now:
-                        d.fired_at = now
+                    if due <= t and _importing(tid):
+                        due = t + 0.01           # never interrupt an import: retry soon
+                    elif due <= t:
+                        d.fired_at = t
                         _SET_ASYNC(tid, _Interrupt)
-                        due = now + _REFIRE_S
-                    wait = min(wait, due - now)
+                        due = t + _REFIRE_S
+                    wait = min(wait, due - t)   # CPU time advances at most as fast as wall
                 self.cv.wait(None if wait == math.inf else max(wait, 1e-4))
 
 
@@ -223,16 +242,18 @@ class Deadline:
         self.fired_at: float | None = None
         self._tid = 0
         self._open = False
+        self.clock: Callable[[], float] = now
 
     def expired(self) -> bool:
-        """True once this deadline's own time has passed."""
-        return time.monotonic() >= self.deadline
+        """True once this deadline's own time (CPU time of its thread) has passed."""
+        return now() >= self.deadline
 
     def __enter__(self) -> Deadline:
         st = _stack()
-        self.deadline = time.monotonic() + self.seconds
-        self.effective = min(self.deadline, st[-1].effective if st else math.inf)
         self._tid = threading.get_ident()
+        self.clock = st[-1].clock if st else _clock_of(self._tid)
+        self.deadline = now() + self.seconds
+        self.effective = min(self.deadline, st[-1].effective if st else math.inf)
         for d in st:                       # an enclosing one already ran out: do not start
             if d.expired():
                 raise BudgetExceeded(d.what, d.seconds, scope=d)
@@ -302,12 +323,12 @@ class Session:
 
     budget: TimeBudget = field(default_factory=TimeBudget)
     progress: Progress | None = None
-    started: float = field(default_factory=time.monotonic)
+    started: float = field(default_factory=now)
     notes: list[str] = field(default_factory=list)
 
     def remaining(self) -> float:
         """s left of ``budget.total_s`` (``inf`` without a total)."""
-        return self.budget.total_s - (time.monotonic() - self.started)
+        return self.budget.total_s - (now() - self.started)
 
     def limit(self, seconds: float) -> float:
         """``seconds`` capped by what is left of the total (>= 1 ms)."""

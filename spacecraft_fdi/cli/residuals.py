@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 
 from spacecraft_fdi.cli._io import write_json
 from spacecraft_fdi.cli._options import add_budget_options, budget_session
@@ -125,11 +124,11 @@ def run(args: argparse.Namespace) -> int:
                                         "how": s.how, "value": str(s.value)} for s in r.steps],
                              "sensitivity": sens, "sensitivity_method": methods,
                              "cost": list(r.cost)})
-        elapsed = time.monotonic() - ses.started
+        elapsed = budget.now() - ses.started
         timed_out = {i: w for i, w in skipped.items() if "time budget" in w}
         if timed_out or numeric or ses.notes:
             sys.stderr.write(
-                f"note: time budget {args.time_budget:g} s (used {elapsed:.1f} s): "
+                f"note: time budget {args.time_budget:g} s (used {elapsed:.1f} s of CPU): "
                 f"{len(timed_out)} ARR(s) skipped on time ({' '.join(timed_out) or '-'}), "
                 f"{numeric} fault sensitivit{'y' if numeric == 1 else 'ies'} classified "
                 f"numerically (marked 'numeric'), {len(ses.notes)} note(s)"
@@ -137,5 +136,5 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         write_json(args.json, {"model": model.name, "residuals": docs, "skipped": skipped,
                                "time_budget_s": args.time_budget,
-                               "time_s": round(elapsed, 3), "notes": list(ses.notes)})
+                               "cpu_s": round(elapsed, 3), "notes": list(ses.notes)})
     return 0

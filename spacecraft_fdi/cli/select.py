@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from spacecraft_fdi.cli._io import write_json
+from spacecraft_fdi.cli._options import add_budget_options, budget_session
 
 MODES = ("paper", "complete", "structural")
 CAUSALITIES = ("der", "int", "mixed")
@@ -77,6 +78,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      "config/selection.yaml; a model X/models/NAME.yaml: "
                      "X/selections/NAME.yaml), the default of fdi_node, "
                      "replay and calibrate (the packaged one is --mode paper --criterion strong)")
+    add_budget_options(p)
     p.set_defaults(func=run)
 
 
@@ -108,11 +110,19 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"{target}: is in the package's config directory {packaged}; "
                           "give --install-default to replace the model's default selection "
                           f"({model_default}), or --out elsewhere")
-    result = analyze(model, mode=args.mode, level=args.level,
-                     causality=args.causality or "mixed")
-    sel = select_arrs(result.arrs, result.faults, solver=args.solver, criterion=args.criterion,
-                      model=model, seed=args.seed, time_limit_s=args.time_limit,
-                      tie_break_s=args.tie_break)
+    with budget_session(args) as ses:
+        result = analyze(model, mode=args.mode, level=args.level,
+                         causality=args.causality or "mixed")
+        sel = select_arrs(result.arrs, result.faults, solver=args.solver,
+                          criterion=args.criterion, model=model, seed=args.seed,
+                          time_limit_s=args.time_limit, tie_break_s=args.tie_break)
+    timed_out = [a for a, why in sel.unusable.items() if "time budget" in why]
+    if timed_out or sel.numeric:
+        print(f"note: time budget {args.time_budget:g} s: {len(timed_out)} ARR(s) left out "
+              f"because their residual was not derived in time ({' '.join(timed_out[:10])}"
+              f"{' ...' if len(timed_out) > 10 else ''}), {len(sel.numeric)} sensitivity "
+              f"class(es) decided numerically; {len(ses.notes)} note(s) (--json lists them); "
+              "--time-budget S gives more", file=sys.stderr)
     if sel.solver == "ilp" and sel.optimal and not sel.stats.get("tie_break_proven", True):
         print(f"note: the count ({sel.count}) is proven, but which {sel.count}-ARR selection "
               "has the lowest rank sum is not (the tie-break stopped on time): another "
@@ -148,6 +158,8 @@ def run(args: argparse.Namespace) -> int:
             "isolability": {f: list(v) for f, v in full["isolability"].items()},
         },
         "selection_file": str(written) if written else None,
+        "time_budget_s": args.time_budget,
+        "notes": list(ses.notes),
     }
     if args.json == "-":
         write_json("-", doc)

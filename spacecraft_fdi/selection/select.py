@@ -86,6 +86,8 @@ class SelectionResult:
             the full set the selection is compared with).
         structural_kept: ``strong`` only: whether the selection also keeps the full set's
             Theorem-2 pairs and directional isolability (reported, not required).
+        numeric: ``strong`` only: ``(ARR id, fault)`` pairs whose sensitivity class was decided
+            numerically because the symbolic step ran out of its time budget.
     """
 
     selected: tuple[str, ...]
@@ -111,6 +113,7 @@ class SelectionResult:
     strong: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
     unusable: Mapping[str, str] = field(default_factory=dict)
     structural_kept: bool | None = None
+    numeric: tuple[tuple[str, str], ...] = ()
 
     @property
     def gap(self) -> int | None:
@@ -149,6 +152,7 @@ class SelectionResult:
                 "strong_sensitivity": {a: list(v) for a, v in self.strong.items()},
                 "unusable": dict(self.unusable),
                 "structural_kept": self.structural_kept,
+                "sensitivity_numeric": [list(p) for p in self.numeric],
             })
         return doc
 
@@ -382,6 +386,7 @@ def select_arrs(arrs: Sequence[Arr], faults: Sequence[str], *, solver: str = "il
             "unusable": dict(sens.unusable),
             "structural_kept": bool(full["pairs"] == sub["pairs"]
                                     and full["isolability"] == sub["isolability"]),
+            "numeric": tuple(sens.numeric),
         }
     else:
         check_same(full, sub, criterion=criterion, solver=solver)

@@ -35,7 +35,8 @@ from typing import Any
 import numpy as np
 
 from spacecraft_fdi.analysis.result import Arr
-from spacecraft_fdi.detection.isolation import EXONERATING, fault_sensitivity
+from spacecraft_fdi import budget
+from spacecraft_fdi.detection.isolation import EXONERATING, classify_fault
 from spacecraft_fdi.errors import ResidualError
 from spacecraft_fdi.model.model import Model
 from spacecraft_fdi.residuals.compile import FilterSpec
@@ -52,7 +53,10 @@ class StrongSensitivity:
         s: Strong-sensitivity matrix, uint8 (usable ARRs x faults).
         g: Generated-residual signature, uint8 (1 where the class is not ``none``).
         classes: ``(arr id, fault) -> class`` for every fault of the ARR's structural signature.
-        unusable: ARR id -> why its residual cannot run online (not generated / derivative order).
+        unusable: ARR id -> why its residual cannot run online (not generated / derivative order /
+            not derived within the time budget).
+        numeric: ``(arr id, fault)`` pairs whose class was decided numerically (the symbolic
+            step ran out of its time budget; ``spacecraft_fdi/budget.py``).
     """
 
     ids: tuple[str, ...]
@@ -61,6 +65,7 @@ class StrongSensitivity:
     g: np.ndarray
     classes: Mapping[tuple[str, str], str]
     unusable: Mapping[str, str]
+    numeric: tuple[tuple[str, str], ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-able form (:meth:`from_dict` reads it back): a signature computed once and
@@ -68,7 +73,8 @@ class StrongSensitivity:
         return {"ids": list(self.ids), "faults": list(self.faults),
                 "s": self.s.astype(int).tolist(), "g": self.g.astype(int).tolist(),
                 "classes": [[a, f, c] for (a, f), c in self.classes.items()],
-                "unusable": dict(self.unusable)}
+                "unusable": dict(self.unusable),
+                "numeric": [list(p) for p in self.numeric]}
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> StrongSensitivity:
@@ -78,7 +84,8 @@ class StrongSensitivity:
                    s=np.array(d["s"], dtype=np.uint8).reshape(shape),
                    g=np.array(d["g"], dtype=np.uint8).reshape(shape),
                    classes={(a, f): c for a, f, c in d["classes"]},
-                   unusable=dict(d["unusable"]))
+                   unusable=dict(d["unusable"]),
+                   numeric=tuple((a, f) for a, f in d.get("numeric", ())))
 
     @property
     def strong(self) -> dict[str, tuple[str, ...]]:
@@ -107,35 +114,48 @@ def strong_sensitivity(model: Model, arrs: Sequence[Arr], faults: Sequence[str]
     g_rows: list[list[int]] = []
     classes: dict[tuple[str, str], str] = {}
     unusable: dict[str, str] = {}
-    for a in arrs:
-        try:
-            r = generate_residual(model, a)
-        except ResidualError as exc:
-            unusable[a.id] = f"no residual: {exc}"
-            continue
-        order = max_derivative_order(r.expr)
-        if order > limit:
-            unusable[a.id] = (f"needs a derivative of order {order}, beyond the state-variable "
-                              f"filter (order <= {limit})")
-            continue
-        own = set(a.faults)
-        s_row, g_row = [], []
-        for f in faults:
-            cls = (fault_sensitivity(r, f, faults=model.faults, parameters=model.parameters)
-                   if f in own else "none")
-            if f in own:
-                classes[(a.id, f)] = cls
-            s_row.append(int(cls in EXONERATING))
-            g_row.append(int(cls != "none"))
-        ids.append(a.id)
-        s_rows.append(s_row)
-        g_rows.append(g_row)
+    numeric: list[tuple[str, str]] = []
+    with budget.task("strong sensitivity", len(arrs)) as step:
+        for k, a in enumerate(arrs):
+            step(k, a.id)
+            _row(model, a, faults, limit, ids, s_rows, g_rows, classes, unusable, numeric)
     shape = (len(ids), len(faults))
     return StrongSensitivity(
         ids=tuple(ids), faults=faults,
         s=np.array(s_rows, dtype=np.uint8).reshape(shape),
         g=np.array(g_rows, dtype=np.uint8).reshape(shape),
-        classes=classes, unusable=unusable)
+        classes=classes, unusable=unusable, numeric=tuple(numeric))
+
+
+def _row(model: Model, a: Arr, faults: tuple[str, ...], limit: int, ids: list[str],
+         s_rows: list[list[int]], g_rows: list[list[int]],
+         classes: dict[tuple[str, str], str], unusable: dict[str, str],
+         numeric: list[tuple[str, str]]) -> None:
+    """One ARR's row of ``s`` and ``g`` (or its reason in ``unusable``)."""
+    try:
+        r = generate_residual(model, a)
+    except ResidualError as exc:
+        unusable[a.id] = f"no residual: {exc}"
+        return
+    order = max_derivative_order(r.expr)
+    if order > limit:
+        unusable[a.id] = (f"needs a derivative of order {order}, beyond the state-variable "
+                          f"filter (order <= {limit})")
+        return
+    own = set(a.faults)
+    s_row, g_row = [], []
+    for f in faults:
+        cls, how = (classify_fault(r, f, faults=model.faults, parameters=model.parameters)
+                    if f in own else ("none", "symbolic"))
+        if f in own:
+            classes[(a.id, f)] = cls
+            if how == "numeric":
+                numeric.append((a.id, f))
+        s_row.append(int(cls in EXONERATING))
+        g_row.append(int(cls != "none"))
+    ids.append(a.id)
+    s_rows.append(s_row)
+    g_rows.append(g_row)
 
 
 def robust_pairs(s: np.ndarray, g: np.ndarray, faults: Sequence[str]
