@@ -4,10 +4,11 @@ a bound"; design note in ``docs/residuals.md``, section "Time budgets").
 
 **Settings, one place.** :class:`TimeBudget` holds every limit with its default and unit
 (seconds of CPU time of the deriving thread, :func:`now`; not wall time, so that the results
-do not depend on the machine's load): ``total_s`` for a whole command's symbolic work (``--time-budget S`` on
-``residuals`` and ``select``), ``residual_s`` for one ARR's derivation, ``candidate_s`` for one
-(residual equation, matching) candidate, ``sensitivity_s`` for the symbolic classification of
-one fault in one residual (then the numeric fallback, ``numeric_s`` at most).
+do not depend on the machine's load): ``total_s`` for a whole command's symbolic work
+(``--time-budget S`` on ``residuals`` and ``select``), ``residual_s`` for one ARR's
+derivation, ``candidate_s`` for one (residual equation, matching) candidate,
+``sensitivity_s`` for the symbolic classification of one fault in one residual (then the
+numeric fallback, ``numeric_s`` at most).
 
 **Mechanism: an asynchronous exception, delivered by a watchdog thread.** sympy cannot be
 stopped cooperatively, and its long calls (the heuristic polynomial GCD under
@@ -111,10 +112,11 @@ def check_seconds(value: Any, name: str) -> float:
     Example:
         >>> check_seconds(2, "--time-budget")
         2.0
-        >>> check_seconds(-1, "--time-budget")
-        Traceback (most recent call last):
-        ...
-        spacecraft_fdi.errors.OptionError: --time-budget must be a positive number of seconds, got -1
+        >>> try:
+        ...     check_seconds(-1, "--time-budget")
+        ... except OptionError as exc:
+        ...     print(exc)
+        --time-budget must be a positive number of seconds, got -1
     """
     try:
         s = float(value)

@@ -44,7 +44,7 @@ def test_a_deadline_interrupts_a_pure_python_loop() -> None:
 
 def test_nested_deadlines_name_the_scope_that_ran_out() -> None:
     def inner() -> None:
-        ok, _ = budget.attempt(10.0, "inner", _spin)   # the outer one runs out first
+        budget.attempt(10.0, "inner", _spin)   # the outer one runs out first
         raise AssertionError("the outer deadline must be raised through attempt()")
 
     outer = budget.Deadline(0.1, "outer")
@@ -79,7 +79,7 @@ def test_total_budget_spent_skips_with_a_reason() -> None:
     arr = Arr("ARRX", ("C2", "C5", "C16"), ("f2", "f_theta"), ())
     with budget.session(budget.TimeBudget(total_s=1e-9)):
         budget.attempt(0.01, "burn", _spin)
-        with pytest.raises(ResidualTimeout, match="total time budget .* is spent"):
+        with pytest.raises(ResidualTimeout, match=r"total time budget .* is spent"):
             generate_residual(m, arr)
 
 
@@ -136,9 +136,9 @@ def test_progress_lines_when_not_a_tty_and_quiet() -> None:
 @pytest.mark.parametrize("value", ["0", "-3", "nan", "inf", "two"])
 def test_bad_budget_values_are_refused_in_one_line(value: str) -> None:
     out = _cli("residuals", "--time-budget", value)
-    assert out.returncode == 2
-    assert len(out.stderr.strip().splitlines()) <= 2 and "Traceback" not in out.stderr
-    assert "time-budget" in out.stderr or "time budget" in out.stderr
+    assert out.returncode == 2 and "Traceback" not in out.stderr
+    last = out.stderr.strip().splitlines()[-1]     # argparse puts its usage above the error
+    assert "error:" in last and "time-budget" in last
 
 
 def test_check_seconds_refuses() -> None:

@@ -92,21 +92,22 @@ def classify_fault(residual: Residual, fault: str, *, faults: Iterable[str],
 
     faults = tuple(faults)
     ses = budget.current()
+    rid = getattr(residual, "id", "sensor hypothesis")   # shifted residuals have no id
     if ses.remaining() > 0:
         ok, out = budget.attempt(ses.limit(ses.budget.sensitivity_s),
-                                 f"{residual.id}: sensitivity to {fault}", _symbolic_sensitivity,
+                                 f"{rid}: sensitivity to {fault}", _symbolic_sensitivity,
                                  residual, fault, faults=faults, parameters=parameters)
         if ok:
             assert isinstance(out, str)
             return out, "symbolic"
-    ok, out = budget.attempt(ses.budget.numeric_s, f"{residual.id}: numeric sensitivity to "
+    ok, out = budget.attempt(ses.budget.numeric_s, f"{rid}: numeric sensitivity to "
                              f"{fault}", numeric_sensitivity, residual, fault, faults=faults,
                              parameters=parameters, ranges=ranges)
     if ok:
         assert isinstance(out, str)
-        ses.note(f"{residual.id}: sensitivity to {fault} classified numerically ({out})")
+        ses.note(f"{rid}: sensitivity to {fault} classified numerically ({out})")
         return out, "numeric"
-    ses.note(f"{residual.id}: sensitivity to {fault}: numeric classification out of time too; "
+    ses.note(f"{rid}: sensitivity to {fault}: numeric classification out of time too; "
              "counted as modulated (never exonerates)")
     return "modulated", "numeric"
 

@@ -77,10 +77,9 @@ def resolve_arrs(spec: str | Path, *, model: Model | None = None, level: str | N
         # (a loop through integrals, e.g. {C1 C12 C13 C14 C21 C22 C23}) cannot be generated
         # as one expression, and third derivatives are beyond the state-variable filter; they
         # are left out (listed in SKIPPED_MSOS).
+        from spacecraft_fdi import budget
         from spacecraft_fdi.errors import ResidualError
         from spacecraft_fdi.residuals.generate import generate_residual, max_derivative_order
-
-        from spacecraft_fdi import budget
 
         keep = []
         SKIPPED_MSOS.clear()

@@ -34,8 +34,8 @@ from typing import Any
 
 import numpy as np
 
-from spacecraft_fdi.analysis.result import Arr
 from spacecraft_fdi import budget
+from spacecraft_fdi.analysis.result import Arr
 from spacecraft_fdi.detection.isolation import EXONERATING, classify_fault
 from spacecraft_fdi.errors import ResidualError
 from spacecraft_fdi.model.model import Model
