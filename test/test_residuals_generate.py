@@ -302,7 +302,7 @@ def test_residuals_cli_refusal_is_one_line_exit_2(tmp_path, capsys):
         "equations": [{"id": "E1", "lhs": "y1", "expr": "y1 = abs(x) + f1"},
                       {"id": "E2", "lhs": "y2", "expr": "y2 = abs(x) + f2"}]}))
     # (structural mode leaves an MSO without a residual out, fdi/pipeline.py SKIPPED_MSOS)
-    assert main(["residuals", str(path), "--mode", "paper"]) == 2
+    assert main(["residuals", str(path), "--mode", "paper", "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "inverting abs()" in err and "Traceback" not in err
 
