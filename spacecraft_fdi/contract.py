@@ -23,13 +23,14 @@ Example:
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Mapping
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from enum import Enum
 from functools import cached_property
 from pathlib import Path
 from types import MappingProxyType
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 from spacecraft_fdi.errors import ConfigError, UnknownNameError
 
@@ -277,6 +278,104 @@ class Interface:
                        f"{', '.join(c.name for c in self.components)})")
 
 
+# -- Settings: one declaration each -----------------------------------------------------------
+# A core setting (a scalar FdiConfig field) is declared once, here, with ``setting(default,
+# doc=..., unit=..., range=...)``: its default, range, unit and one-line doc live in the field's
+# metadata (:class:`Setting`). Everything else reads them: FdiConfig's own check
+# (``__post_init__``), fdi_node's parameter table (``ros/params.py``), the command-line options
+# (``cli/_options.py``), config/fdi.yaml and the docs/ros.md table (checked by
+# test/test_settings.py). A new setting is one more ``setting(...)`` field; nothing else repeats
+# its numbers (docs/ARCHITECTURE.md, "Settings").
+
+SETTING_KEY = "spacecraft_fdi.setting"
+"""Key of a field's :class:`Setting` in ``dataclasses.Field.metadata``."""
+
+
+@dataclass(frozen=True)
+class Setting:
+    """The declaration of one core setting (read from the field metadata).
+
+    Attributes:
+        default: Default value; its type (bool, int, float) is the setting's type. ``None``:
+            the value comes from elsewhere, said in ``doc`` (the filter settings: the
+            thresholds file's, else ``FilterSpec``'s).
+        doc: One line: what it does (descriptors, ``--help``, docs tables).
+        unit: Unit of the value (``Hz``, ``s``, ``ticks``; '' for flags and counts).
+        range: Inclusive ``(low, high)`` of accepted values (``None``: any value of its type).
+        low_open: ``low`` itself is refused (``(low, high]``): a positive quantity.
+        node: Also an fdi_node parameter (its :class:`~spacecraft_fdi.ros.params.ParamSpec` is
+            derived from this declaration).
+        kind: The value type (``float`` for a ``None`` default of a number setting).
+        name: The field name (filled in by :meth:`FdiConfig.settings`).
+    """
+
+    default: Any
+    doc: str
+    unit: str = ""
+    range: tuple[float, float] | None = None
+    low_open: bool = False
+    node: bool = True
+    kind: type = float
+    name: str = ""
+
+    @property
+    def description(self) -> str:
+        """The one-line description with its unit (``evaluation clock rate ..., Hz``)."""
+        return f"{self.doc}, {self.unit}" if self.unit else self.doc
+
+    def check(self, value: Any, *, owner: str = "FdiConfig") -> None:
+        """Raise ConfigError unless ``value`` is of the setting's type and in its range
+        (``None`` accepted where the default is ``None``).
+
+        Example:
+            >>> FdiConfig.settings()["persistence_on"].what()
+            'an integer in [1, 100000] (ticks)'
+            >>> FdiConfig.settings()["persistence_on"].check(0)  # doctest: +ELLIPSIS
+            Traceback (most recent call last):
+            ...
+            spacecraft_fdi.errors.ConfigError: FdiConfig: persistence_on must be an integer ...
+        """
+        if value is None and self.default is None:
+            return
+        what = self.what()
+        number = isinstance(value, numbers.Real) and not isinstance(value, bool)
+        if self.kind is bool:
+            ok = isinstance(value, bool)
+        elif self.kind is int:
+            ok = number and isinstance(value, numbers.Integral)
+        else:
+            ok = number and math.isfinite(value)
+        if ok and self.range is not None:
+            low, high = self.range
+            ok = (value > low if self.low_open else value >= low) and value <= high
+        if not ok:
+            raise ConfigError(f"{owner}: {self.name} must be {what}, got {value!r}")
+
+    def what(self) -> str:
+        """The accepted values in words (``a number in [0.1, 1000] (Hz)``)."""
+        unit = f" ({self.unit})" if self.unit else ""
+        if self.kind is bool:
+            return "true or false"
+        noun = "an integer" if self.kind is int else "a finite number"
+        if self.range is None:
+            return noun + unit
+        low, high = (f"{x:g}" if isinstance(x, float) else str(x) for x in self.range)
+        return f"{noun} in {'(' if self.low_open else '['}{low}, {high}]{unit}"
+
+
+def setting(default: Any, *, doc: str, unit: str = "", range: tuple[float, float] | None = None,
+            low_open: bool = False, node: bool = True, kind: type | None = None) -> Any:
+    """A dataclass field declaring a core setting (:class:`Setting` in its metadata).
+
+    Example:
+        >>> FdiConfig.settings()["eval_rate_hz"].range
+        (0.1, 1000.0)
+    """
+    spec = Setting(default=default, doc=doc, unit=unit, range=range, low_open=low_open,
+                   node=node, kind=kind or type(default))
+    return field(default=default, metadata={SETTING_KEY: spec})
+
+
 @dataclass(frozen=True)
 class FdiConfig:
     """What ``FdiCore`` evaluates and how.
@@ -291,91 +390,79 @@ class FdiConfig:
             ``arrs`` is given.
         thresholds: Thresholds file (``None``: every residual gets an infinite threshold, so
             nothing fires; used by ``calibrate``).
-        eval_rate_hz: Evaluation clock rate (Hz).
-        max_staleness_s: A stream whose latest sample is older than this at a tick is STALE (s).
-        persistence_on: Consecutive exceedances that set FAULT.
-        persistence_off: Consecutive in-bounds ticks that clear FAULT.
-        latch: Keep FAULT once set.
         arrs: Optional ARR set overriding the selection file (``replay --arrs paper``).
         level: Model level for the ARRs (``None``: the selection's level, else the default).
-        filter_cutoff_hz: State-variable filter cutoff (``None``: from the thresholds file,
-            else 0.1 Hz; see ``docs/residuals.md``).
-        leak_time_s: Leaky-integrator forgetting time constant (``None``: thresholds file,
-            else 1000 s).
-        isolation_settle_s: Time a fired pattern must be unchanged before quiet residuals
-            exonerate faults (s).
-        sequential_tests: Run the block CUSUM and long-horizon window tests where the
-            thresholds file calibrated them (``detection/sequential.py``).
-        episode_reset_s: An alarm episode ends once every residual has been quiet this long
-            (s); until then what fired stays in the episode's evidence.
-        max_time_jump_s: A sample this far ahead of (or behind) the clock of the other
-            streams is quarantined; a jump shared by most streams starts a new segment
-            (``fdi/timeguard.py``) (s). Must exceed ``max_staleness_s`` and the slowest
-            stream's sample period.
         limits: Limits file overriding the interface's per-signal plausibility ranges and
             monitor settings (``detection/limits.py``; ``None``: the interface's alone;
             signals neither declares get ``|value| <= 1e9``).
-        monitors: Run the signal-level monitors the thresholds file calibrated.
-        max_diagnosis_cardinality: Largest multiple-fault diagnosis (1..8).
-        estimates: Estimate the size and shape of the best diagnosis' faults
-            (``fdi/estimation.py``).
-        adaptive_thresholds: Widen each nonlinear residual's threshold by twice its
-            filtering bound at the tick (``docs/residuals.md``).
-        late_confirm_s: A residual joining an open episode through a sequential test alone,
-            unexplained by the current best diagnosis, joins once its alarm lasted this long
-            (s; 0 = at once).
+
+    The settings (each declared once with :func:`setting`: default, range, unit, doc; the
+    list below is generated from the declarations, :meth:`settings`):
     """
 
     model: Path
     selection: Path
     thresholds: Path | None
-    eval_rate_hz: float = 10.0
-    max_staleness_s: float = 0.5
-    persistence_on: int = 3
-    persistence_off: int = 10
-    latch: bool = False
+    eval_rate_hz: float = setting(10.0, unit="Hz", range=(0.1, 1000.0),
+                                  doc="evaluation clock rate of the residuals")
+    max_staleness_s: float = setting(0.5, unit="s", range=(0.001, 3600.0),
+                                     doc="a stream older than this (message time) is STALE")
+    persistence_on: int = setting(3, unit="ticks", range=(1, 100000),
+                                  doc="consecutive exceedances that set FAULT")
+    persistence_off: int = setting(10, unit="ticks", range=(1, 100000),
+                                   doc="consecutive in-bound ticks that clear FAULT")
+    latch: bool = setting(False, doc="keep FAULT once set (until restart)")
     arrs: tuple[Arr, ...] | None = field(default=None, compare=False)
     level: str | None = None
-    filter_cutoff_hz: float | None = None
-    leak_time_s: float | None = None
-    isolation_settle_s: float = 10.0
-    sequential_tests: bool = True
-    episode_reset_s: float = 3600.0
-    max_time_jump_s: float = 10.0
+    filter_cutoff_hz: float | None = setting(
+        None, kind=float, unit="Hz", range=(0.0, 1000.0), low_open=True, node=False,
+        doc="state-variable filter cutoff; none = the thresholds file's, else the filter's "
+            "default (FilterSpec; docs/residuals.md)")
+    leak_time_s: float | None = setting(
+        None, kind=float, unit="s", range=(0.0, 1.0e9), low_open=True, node=False,
+        doc="leaky-integrator forgetting time constant; none = the thresholds file's, else "
+            "the filter's default (FilterSpec)")
+    isolation_settle_s: float = setting(10.0, unit="s", range=(0.0, 1.0e6),
+                                        doc="time a fired pattern must stay unchanged before "
+                                            "quiet residuals exonerate faults")
+    sequential_tests: bool = setting(True, doc="run the calibrated block CUSUM and "
+                                               "long-horizon window tests")
+    episode_reset_s: float = setting(3600.0, unit="s", range=(0.0, 1.0e7),
+                                     doc="an alarm episode ends after this long with nothing "
+                                         "firing (message time)")
+    max_time_jump_s: float = setting(10.0, unit="s", range=(0.01, 86400.0),
+                                     doc="a sample this far ahead of/behind the other streams' "
+                                         "clock is quarantined; a jump most streams share "
+                                         "starts a new segment (must exceed max_staleness_s)")
     limits: Path | None = None
-    monitors: bool = True
-    max_diagnosis_cardinality: int = 2
-    estimates: bool = True
-    adaptive_thresholds: bool = True
-    late_confirm_s: float = 120.0
+    monitors: bool = setting(True, doc="run the calibrated signal-level channel monitors")
+    max_diagnosis_cardinality: int = setting(2, unit="faults", range=(1, 8),
+                                             doc="largest multiple-fault diagnosis")
+    estimates: bool = setting(True, doc="estimate the size and shape of the diagnosed faults")
+    adaptive_thresholds: bool = setting(True, doc="widen nonlinear residuals' thresholds by "
+                                                  "their filtering bound")
+    late_confirm_s: float = setting(120.0, unit="s", range=(0.0, 1.0e6),
+                                    doc="sequential-only evidence the best diagnosis does not "
+                                        "explain joins an open episode after persisting this "
+                                        "long")
     interface: Path | None = None
 
+    @classmethod
+    def settings(cls) -> Mapping[str, Setting]:
+        """Field name -> :class:`Setting`, for every declared setting, in field order."""
+        return _settings(cls)
+
+    @classmethod
+    def setting_default(cls, name: str) -> Any:
+        """The declared default of setting ``name`` (KeyError if it is none)."""
+        return _settings(cls)[name].default
+
     def __post_init__(self) -> None:
-        checks = [
-            (self.eval_rate_hz > 0 and math.isfinite(self.eval_rate_hz), "eval_rate_hz",
-             "a positive finite rate in Hz"),
-            (self.max_staleness_s > 0, "max_staleness_s", "positive (s)"),
-            (self.persistence_on >= 1, "persistence_on", "an integer >= 1"),
-            (self.persistence_off >= 1, "persistence_off", "an integer >= 1"),
-            (self.filter_cutoff_hz is None or self.filter_cutoff_hz > 0, "filter_cutoff_hz",
-             "positive (Hz)"),
-            (self.leak_time_s is None or self.leak_time_s > 0, "leak_time_s", "positive (s)"),
-            (self.isolation_settle_s >= 0, "isolation_settle_s", ">= 0 (s)"),
-            (self.episode_reset_s >= 0 and math.isfinite(self.episode_reset_s),
-             "episode_reset_s", ">= 0 and finite (s)"),
-            (self.late_confirm_s >= 0 and math.isfinite(self.late_confirm_s),
-             "late_confirm_s", ">= 0 and finite (s)"),
-            (math.isfinite(self.max_staleness_s), "max_staleness_s", "finite (s)"),
-            (isinstance(self.max_diagnosis_cardinality, int)
-             and not isinstance(self.max_diagnosis_cardinality, bool)
-             and 1 <= self.max_diagnosis_cardinality <= 8, "max_diagnosis_cardinality",
-             "an integer in 1..8"),
-            (math.isfinite(self.max_time_jump_s) and self.max_time_jump_s > self.max_staleness_s,
-             "max_time_jump_s", "finite and larger than max_staleness_s (s)"),
-        ]
-        for ok, name, what in checks:
-            if not ok:
-                raise ConfigError(f"FdiConfig: {name} must be {what}, got {getattr(self, name)!r}")
+        for spec in _settings(type(self)).values():
+            spec.check(getattr(self, spec.name))
+        if not self.max_time_jump_s > self.max_staleness_s:
+            raise ConfigError(f"FdiConfig: max_time_jump_s must be larger than max_staleness_s "
+                              f"({self.max_staleness_s!r} s), got {self.max_time_jump_s!r}")
 
     @classmethod
     def default(cls, **overrides: Any) -> FdiConfig:
@@ -412,6 +499,29 @@ class FdiConfig:
         }
         base.update(overrides)
         return cls(**base)
+
+
+def _settings(cls: type) -> Mapping[str, Setting]:
+    cached = cls.__dict__.get("_settings_table")
+    if cached is None:
+        cached = MappingProxyType({
+            f.name: replace(f.metadata[SETTING_KEY], name=f.name) for f in fields(cls)
+            if SETTING_KEY in f.metadata})
+        type.__setattr__(cls, "_settings_table", cached)
+    return cast("Mapping[str, Setting]", cached)
+
+
+def settings_doc(cls: type, indent: str = "    ") -> str:
+    """A docstring block listing the declared settings of a dataclass (name, default, range,
+    unit, doc), appended to its ``__doc__`` so that ``help()`` shows the declarations."""
+    lines = []
+    for s in _settings(cls).values():
+        rng = f", {s.what()}" if s.kind is not bool else ""
+        lines.append(f"{indent}    {s.name}: {s.doc} (default {s.default!r}{rng}).")
+    return "\n" + "\n".join(lines) + "\n"
+
+
+FdiConfig.__doc__ = (FdiConfig.__doc__ or "") + settings_doc(FdiConfig)
 
 
 @dataclass(frozen=True)
@@ -483,7 +593,7 @@ def make_output(**values: Any) -> FdiOutput:
 
 
 __all__ = ["Channel", "Component", "ComponentState", "FdiConfig", "FdiOutput", "Interface",
-           "ResidualState", "StampSource", "Stream", "StreamState"]
+           "ResidualState", "Setting", "StampSource", "Stream", "StreamState", "setting"]
 
 
 MAX_SEED = 2**63 - 1

@@ -79,7 +79,9 @@ def test_unexplained_pattern_gives_no_candidate(iso):
 
 
 def test_detector_refines_monotonically_without_flapping(pipe):
-    det = Detector(IDS, [1.0] * 8, pipe.make_isolator(), on=1, off=3, latch=False, settle_s=1.0)
+    det = Detector(IDS, [1.0] * 8, pipe.make_isolator(), on=1, off=3, latch=False, settle_s=1.0,
+                   eval_rate_hz=10.0, episode_reset_s=0.0, max_cardinality=2,
+                   late_confirm_s=0.0)
     i7, i4 = IDS.index("ARR7"), IDS.index("ARR4")
 
     def tick(t, hot):

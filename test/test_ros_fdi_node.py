@@ -61,7 +61,10 @@ def test_parameters_declared_with_descriptors():
     assert set(values) == set(node_params()) == {*PARAMS, "topics.gyro", "topics.uv_sensor",
                                                  "topics.wheels", "topics.torque_cmd"}
     d = descriptor("eval_rate_hz", PARAMS["eval_rate_hz"])
-    assert d.read_only and d.floating_point_range[0].to_value == 1000.0 and "Hz" in d.description
+    assert d.floating_point_range[0].to_value == 1000.0 and "Hz" in d.description
+    # writable while unconfigured (read at configure); autostart only at start
+    assert not d.read_only and "read at configure" in d.additional_constraints
+    assert descriptor("autostart", PARAMS["autostart"]).read_only
     assert not descriptor("diagnostics_period_s", PARAMS["diagnostics_period_s"]).read_only
 
 
@@ -498,10 +501,11 @@ def test_failing_log_is_error_status_and_exit_0(tmp_path, ros_env, feeder):
 
 
 def test_docs_parameter_table_matches_the_descriptors():
-    """docs/ros.md's fdi_node table lists exactly PARAMS, with each default and read-only flag."""
+    """docs/ros.md's fdi_node table lists exactly PARAMS, with each default and when it is
+    writable."""
     import re
 
-    from spacecraft_fdi.ros.params import PARAMS
+    from spacecraft_fdi.ros.params import _WRITABLE_WORDS, PARAMS
 
     text = (ROOT / "docs" / "ros.md").read_text()
     section = text.split("## Parameters", 1)[1].split("\n## ", 1)[0]
@@ -510,13 +514,13 @@ def test_docs_parameter_table_matches_the_descriptors():
     assert set(rows) == set(PARAMS)
     kinds = {bool: "bool", int: "int", float: "double", str: "string"}
     for name, spec in PARAMS.items():
-        kind, default, read_only = (c.strip() for c in rows[name])
+        kind, default, writable = (c.strip() for c in rows[name])
         assert kind == kinds[type(spec.default)], name
         shown = default.strip("`").replace("\"", "")
         expected = str(spec.default).lower() if isinstance(spec.default, bool) else \
             str(spec.default)
         assert shown == expected or float(shown.replace(" ", "")) == spec.default, name
-        assert (read_only == "yes") == spec.read_only, name            # "**no**" otherwise
+        assert writable == _WRITABLE_WORDS[spec.read_at], name
 
 
 def test_unknown_executor_choice_is_refused(monkeypatch):

@@ -1,33 +1,44 @@
 # SPDX-License-Identifier: Apache-2.0
 """Command-line options shared by ``replay`` and ``calibrate`` (FdiConfig from arguments).
 
-Defaults are not repeated here: an option left out keeps :class:`FdiConfig`'s default, the
-same one fdi_node's parameters start from. Nor are the ranges: an option that is also an
-fdi_node parameter takes the node's declared range (:func:`~spacecraft_fdi.cli._types.
-node_range`), so replay and the node accept the same values.
+Defaults, ranges and help are not repeated here: an option that sets a core setting is added
+with :func:`add_setting_option`, which reads the setting's one declaration
+(:meth:`~spacecraft_fdi.contract.FdiConfig.settings`: range, unit, doc, default) and records
+the option in :data:`SETTING_OPTIONS`; an option left out keeps FdiConfig's default, the same
+one fdi_node's parameters start from. The filter defaults are ``FilterSpec``'s
+(``residuals/compile.py``), said in the help by name (importing it here would make ``--help``
+load numpy).
 """
 
 from __future__ import annotations
 
 import argparse
-from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
-from spacecraft_fdi.cli._types import float_in, node_range
+from spacecraft_fdi.cli._types import setting_help, setting_type
+from spacecraft_fdi.contract import FdiConfig
 
-MAX_CUTOFF_HZ = 1000.0
-"""Largest ``--cutoff``, Hz (the highest evaluation rate fdi_node accepts; a cutoff at or above
-half the rate is refused by the filter design, naming the rate)."""
+SETTING_OPTIONS: dict[str, str] = {}
+"""argparse ``dest`` of an option -> the FdiConfig setting it sets (every option added by
+:func:`add_setting_option`; :func:`config_from_args` copies them)."""
 
-MAX_LEAK_S = 1.0e9
-"""Largest ``--leak`` time constant, s (about 32 years: beyond it the leak is no leak)."""
+_FALLBACK = {"filter_cutoff_hz": "the thresholds file's, else FilterSpec's cutoff_hz",
+             "leak_time_s": "the thresholds file's, else FilterSpec's leak_time_s"}
 
 
-def _default(name: str) -> Any:
-    from spacecraft_fdi.fdi.core import FdiConfig
-
-    return next(f.default for f in fields(FdiConfig) if f.name == name)
+def add_setting_option(p: argparse.ArgumentParser, flag: str, name: str, *,
+                       metavar: str | None = None) -> None:
+    """Add option ``flag`` setting core setting ``name`` (type, range and help from its
+    declaration; a flag for a bool setting)."""
+    spec = FdiConfig.settings()[name]
+    dest = flag.lstrip("-").replace("-", "_")
+    if spec.kind is bool:
+        p.add_argument(flag, action="store_true", default=None, help=setting_help(name))
+    else:
+        p.add_argument(flag, type=setting_type(name), default=None, metavar=metavar,
+                       help=setting_help(name, _FALLBACK.get(name)))
+    SETTING_OPTIONS[dest] = name
 
 
 def add_core_options(p: argparse.ArgumentParser, *, thresholds: bool = True) -> None:
@@ -42,51 +53,30 @@ def add_core_options(p: argparse.ArgumentParser, *, thresholds: bool = True) -> 
     p.add_argument("--interface", default=None, metavar="FILE",
                    help="interface file: streams, topics, message fields, components "
                    "(default: interfaces/NAME.yaml beside the model's models/NAME.yaml)")
-    p.add_argument("--rate", type=node_range("eval_rate_hz"), default=None, metavar="HZ",
-                   help=f"evaluation rate (default {_default('eval_rate_hz'):g} Hz)")
-    p.add_argument("--max-staleness", type=node_range("max_staleness_s"), default=None, metavar="S",
-                   help="a stream older than this at a tick is STALE "
-                   f"(default {_default('max_staleness_s'):g} s)")
-    p.add_argument("--cutoff", type=float_in(0.0, MAX_CUTOFF_HZ, low_open=True, unit="Hz"),
-                   default=None, metavar="HZ",
-                   help="state-variable filter cutoff (default: the thresholds file's, 0.1 Hz)")
-    p.add_argument("--leak", type=float_in(0.0, MAX_LEAK_S, low_open=True, unit="s"),
-                   default=None, metavar="S",
-                   help="leaky-integrator time constant (default: thresholds file's, 1000 s)")
+    add_setting_option(p, "--rate", "eval_rate_hz", metavar="HZ")
+    add_setting_option(p, "--max-staleness", "max_staleness_s", metavar="S")
+    add_setting_option(p, "--cutoff", "filter_cutoff_hz", metavar="HZ")
+    add_setting_option(p, "--leak", "leak_time_s", metavar="S")
     p.add_argument("--limits", default=None, metavar="FILE",
                    help="limits file overriding the interface's plausibility ranges and "
                    "monitor settings (default: none)")
-    p.add_argument("--max-time-jump", type=node_range("max_time_jump_s"), default=None, metavar="S",
-                   help="stamp jump that is quarantined or starts a new segment "
-                   f"(default {_default('max_time_jump_s'):g} s)")
-    p.add_argument("--max-cardinality",
-                   type=node_range("max_diagnosis_cardinality"), default=None, metavar="N",
-                   help="largest multiple-fault diagnosis "
-                   f"(default {_default('max_diagnosis_cardinality')})")
+    add_setting_option(p, "--max-time-jump", "max_time_jump_s", metavar="S")
+    add_setting_option(p, "--max-cardinality", "max_diagnosis_cardinality", metavar="N")
     if thresholds:
         p.add_argument("--thresholds", default=None, metavar="FILE",
                        help="thresholds file (default: config/thresholds.yaml)")
-        p.add_argument("--on", type=node_range("persistence_on"), default=None, metavar="N",
-                       help="consecutive exceedances that set FAULT "
-                       f"(default {_default('persistence_on')})")
-        p.add_argument("--off", type=node_range("persistence_off"), default=None, metavar="M",
-                       help="consecutive in-bounds ticks that clear FAULT "
-                       f"(default {_default('persistence_off')})")
-        p.add_argument("--latch", action="store_true", default=None,
-                       help="keep FAULT once set")
+        add_setting_option(p, "--on", "persistence_on", metavar="N")
+        add_setting_option(p, "--off", "persistence_off", metavar="M")
+        add_setting_option(p, "--latch", "latch")
 
 
 def config_from_args(args: argparse.Namespace, *, thresholds: bool = True) -> Any:
     """Build the :class:`~spacecraft_fdi.fdi.core.FdiConfig` the options describe."""
-    from spacecraft_fdi.fdi.core import FdiConfig
     from spacecraft_fdi.fdi.pipeline import ARR_MODES, resolve_arrs
     from spacecraft_fdi.model import load_model
 
-    given = {"eval_rate_hz": args.rate, "max_staleness_s": args.max_staleness,
-             "filter_cutoff_hz": args.cutoff, "leak_time_s": args.leak,
-             "max_time_jump_s": args.max_time_jump,
-             "max_diagnosis_cardinality": args.max_cardinality}
-    over: dict[str, Any] = {k: v for k, v in given.items() if v is not None}
+    over: dict[str, Any] = {name: getattr(args, dest) for dest, name in SETTING_OPTIONS.items()
+                            if getattr(args, dest, None) is not None}
     if args.model:
         over["model"] = Path(args.model)
     if getattr(args, "interface", None):
@@ -101,9 +91,6 @@ def config_from_args(args: argparse.Namespace, *, thresholds: bool = True) -> An
     if thresholds:
         if args.thresholds:
             over["thresholds"] = Path(args.thresholds)
-        persistence = {"persistence_on": args.on, "persistence_off": args.off,
-                       "latch": args.latch}
-        over.update({k: v for k, v in persistence.items() if v is not None})
     else:
         over["thresholds"] = None
     if args.model:

@@ -6,13 +6,15 @@ Python integers are unbounded and ``float()`` takes ``1e300``: an option such as
 kernel or an integer conversion and end in a traceback. Each numeric option of the command
 line is parsed by :func:`int_in` or :func:`float_in`, which refuse a value outside the
 option's range with one line stating the bound broken and the range (``--on must be <=
-100000 (an integer in [1, 100000], ticks), got 99999999999999999999``), exit code 2. The
-settings fdi_node has as parameters take the node's own declared ranges (:func:`node_range`,
-from :data:`spacecraft_fdi.ros.params.PARAMS`), so ``replay --rate 5000`` is refused as the
-node refuses ``eval_rate_hz:=5000.0``.
+100000 (an integer in [1, 100000], ticks), got 99999999999999999999``), exit code 2. An
+option that sets a core setting takes the range, unit and help of the setting's one
+declaration (:func:`setting_type`, :func:`setting_help`, from
+:meth:`spacecraft_fdi.contract.FdiConfig.settings`), the ones fdi_node's parameter of that name
+is declared with too, so ``replay --rate 5000`` is refused as the node refuses
+``eval_rate_hz:=5000.0``.
 
 Example:
-    >>> on = node_range("persistence_on")
+    >>> on = setting_type("persistence_on")
     >>> on("5")
     5
     >>> on("0")
@@ -31,9 +33,10 @@ import argparse
 import math
 from collections.abc import Callable
 
-from spacecraft_fdi.contract import MAX_SEED
+from spacecraft_fdi.contract import MAX_SEED, FdiConfig
 
-__all__ = ["MAX_SEED", "MAX_WORKERS", "float_in", "int_in", "node_range", "seed"]
+__all__ = ["MAX_SEED", "MAX_WORKERS", "float_in", "int_in", "node_range", "seed", "setting_help",
+           "setting_type"]
 
 MAX_WORKERS = 1024
 """Largest ``--workers`` (worker processes of report and campaign)."""
@@ -86,19 +89,42 @@ def float_in(low: float, high: float, *, low_open: bool = False,
     return parse
 
 
-def node_range(name: str) -> Callable[[str], float] | Callable[[str], int]:
-    """The argparse type of an option that is also fdi_node parameter ``name``: the node's
-    declared range (one declaration: :data:`spacecraft_fdi.ros.params.PARAMS`), its unit
-    from the parameter's description (the text after the last comma)."""
-    from spacecraft_fdi.ros.params import PARAMS
-
-    spec = PARAMS[name]
-    assert spec.range is not None, name
-    unit = spec.description.rsplit(",", 1)[-1].strip() if "," in spec.description else ""
+def setting_type(name: str) -> Callable[[str], float] | Callable[[str], int]:
+    """The argparse type of an option that sets core setting ``name``: the range and unit of
+    its one declaration (:meth:`spacecraft_fdi.contract.FdiConfig.settings`), the same that
+    fdi_node's parameter of that name is declared with (ros/params.core_params)."""
+    spec = FdiConfig.settings()[name]
+    assert spec.range is not None and spec.kind in (int, float), name
     low, high = spec.range
-    if isinstance(spec.default, int):
-        return int_in(int(low), int(high), unit=unit)
-    return float_in(float(low), float(high), unit=unit)
+    parse: Callable[[str], float] | Callable[[str], int]
+    if spec.kind is int:
+        parse = int_in(int(low), int(high), unit=spec.unit)
+    else:
+        parse = float_in(float(low), float(high), low_open=spec.low_open, unit=spec.unit)
+    parse.setting = name  # type: ignore[union-attr]  # test/test_settings.py reads it
+    return parse
+
+
+node_range = setting_type
+"""The former name of :func:`setting_type`."""
+
+
+def setting_help(name: str, fallback: str | None = None) -> str:
+    """``--help`` text of an option that sets core setting ``name``: its declared doc and
+    default with the unit (``fallback``: what a ``None`` default means).
+
+    Example:
+        >>> setting_help("eval_rate_hz")
+        'evaluation clock rate of the residuals (default 10 Hz)'
+    """
+    spec = FdiConfig.settings()[name]
+    if spec.default is None:
+        return f"{spec.doc.split(';')[0]} (default: {fallback or 'none'})"
+    if spec.kind is bool:
+        return spec.doc
+    shown = f"{spec.default:g}" if isinstance(spec.default, float) else str(spec.default)
+    unit = f" {spec.unit}" if spec.unit and spec.kind is float else ""
+    return f"{spec.doc} (default {shown}{unit})"
 
 
 seed = int_in(0, MAX_SEED)

@@ -76,16 +76,21 @@ class Detector:
     (:class:`~spacecraft_fdi.detection.isolation.Isolator`, unchanged), the ranked
     multiple-fault diagnoses from residuals and monitors together
     (:func:`~spacecraft_fdi.detection.diagnosis.rank_diagnoses`).
+
+    The settings (``on``, ``off``, ``latch``, ``settle_s``, ``eval_rate_hz``,
+    ``episode_reset_s``, ``max_cardinality``, ``late_confirm_s``) have no defaults here: they
+    are :class:`~spacecraft_fdi.contract.FdiConfig`'s, declared once there and passed by
+    :meth:`~spacecraft_fdi.fdi.pipeline.Pipeline.make_detector`.
     """
 
     def __init__(self, ids: Sequence[str], thresholds: Iterable[float], isolator: Isolator, *,
                  on: int, off: int, latch: bool, settle_s: float,
+                 eval_rate_hz: float, episode_reset_s: float, max_cardinality: int,
+                 late_confirm_s: float,
                  sequential: Sequence[SequentialParams | None] | None = None,
-                 eval_rate_hz: float = 10.0, episode_reset_s: float = 0.0,
                  faults: Sequence[str] | None = None,
                  signal_fault: Mapping[str, str] | None = None,
-                 max_cardinality: int = 2, estimator: Estimator | None = None,
-                 late_confirm_s: float = 0.0,
+                 estimator: Estimator | None = None,
                  failure_rates: Mapping[str, float] | None = None) -> None:
         self.ids = tuple(ids)
         self.thresholds = [float(t) for t in thresholds]

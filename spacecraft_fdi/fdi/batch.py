@@ -42,8 +42,8 @@ ALARM_CODES = np.array(sorted(CODES[a] for a in ALARMS), dtype=np.int8)
 StreamArrays = Mapping[str, tuple[np.ndarray, np.ndarray]]
 
 
-DEFAULT_JUMP_NS = 10 * _NS
-"""``FdiConfig.max_time_jump_s`` default, ns."""
+DEFAULT_JUMP_NS = round(FdiConfig.setting_default("max_time_jump_s") * _NS)
+"""``FdiConfig.max_time_jump_s`` default, ns (read from its declaration)."""
 
 
 def interleave(streams: StreamArrays, *, order: Sequence[str] | None = None,

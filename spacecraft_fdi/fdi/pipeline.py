@@ -22,7 +22,6 @@ from spacecraft_fdi.contract import Interface
 from spacecraft_fdi.detection.detector import Detector
 from spacecraft_fdi.detection.isolation import Isolator
 from spacecraft_fdi.detection.limits import DEFAULT_ABS_LIMIT, Limits, load_limits
-from spacecraft_fdi.detection.monitors import _FIELDS as MONITOR_FIELDS
 from spacecraft_fdi.detection.monitors import ChannelSettings, MonitorBank, settings_from_dict
 from spacecraft_fdi.detection.sequential import (
     SequentialParams,
@@ -51,8 +50,69 @@ ARR_MODES: tuple[str, ...] = ("paper", "complete", "structural")
 SKIPPED_MSOS: list[str] = []
 """Ids of the structural MSOs the last ``resolve_arrs("structural")`` left out."""
 
-DEFAULT_CUTOFF_HZ = 0.1
-DEFAULT_LEAK_S = 1000.0
+DEFAULT_CUTOFF_HZ: float = FilterSpec.cutoff_hz
+"""SVF cutoff without a thresholds file or ``FdiConfig.filter_cutoff_hz`` (Hz): FilterSpec's."""
+DEFAULT_LEAK_S: float = FilterSpec.leak_time_s
+"""Leaky-integrator time constant without either (s): FilterSpec's."""
+
+MONITOR_PRECEDENCE: tuple[str, ...] = ("defaults", "thresholds file", "interface", "limits file")
+"""Where a monitored channel's settings come from, lowest precedence first
+(:func:`resolve_monitor_settings`)."""
+
+
+def resolve_monitor_settings(calibrated: Sequence[ChannelSettings], *, interface: Interface,
+                             limits: Limits | None = None) -> tuple[ChannelSettings, ...]:
+    """The monitor settings of each calibrated channel, one source over the other
+    (:data:`MONITOR_PRECEDENCE`), field by field:
+
+    1. **defaults**: :class:`~spacecraft_fdi.detection.monitors.ChannelSettings`' own;
+    2. **thresholds file**: its calibrated ``monitors.channels.<signal>`` entry (``calibrated``,
+       from :func:`~spacecraft_fdi.detection.monitors.settings_from_dict`: the defaults filled
+       in); only these channels are monitored;
+    3. **interface**: the channel's ``monitor:`` overrides, then its ``range``;
+    4. **limits file**: ``monitors.<signal>``, then ``plausibility.<signal>`` as the range.
+
+    Raises:
+        ConfigError: a merged value the settings refuse, naming the highest source that set
+            a field of that channel (``limits.yaml: monitors.g1: ...``).
+
+    Example:
+        >>> from spacecraft_fdi.detection.limits import Limits
+        >>> from spacecraft_fdi.detection.monitors import ChannelSettings
+        >>> from spacecraft_fdi.interface import load_interface
+        >>> cal = [ChannelSettings("g1", lsb=1e-6)]
+        >>> site = Limits(plausibility={"g1": (-1.0, 1.0)}, monitors={"g1": {"lsb": 2e-6}})
+        >>> (s,) = resolve_monitor_settings(cal, interface=load_interface(), limits=site)
+        >>> s.lsb, s.range
+        (2e-06, (-1.0, 1.0))
+    """
+    from dataclasses import fields as dc_fields
+
+    names = tuple(f.name for f in dc_fields(ChannelSettings) if f.init and f.name != "signal")
+    out = []
+    for base in calibrated:
+        sig = base.signal
+        layers: list[tuple[str, dict[str, Any]]] = []
+        own = dict(interface.monitor_overrides.get(sig, {}))
+        if sig in interface.plausibility:
+            own["range"] = interface.plausibility[sig]
+        layers.append((interface.source, own))
+        if limits is not None:
+            site = dict(limits.monitors.get(sig, {}))
+            if sig in limits.plausibility:
+                site["range"] = limits.plausibility[sig]
+            layers.append((str(limits.path or "limits file"), site))
+        kw = {name: getattr(base, name) for name in names}
+        where = "thresholds file"
+        for source, values in layers:
+            kw.update(values)
+            if values:
+                where = source
+        try:
+            out.append(ChannelSettings(sig, **kw))
+        except (ConfigError, TypeError) as exc:
+            raise ConfigError(f"{where}: monitors.{sig}: {exc}") from None
+    return tuple(out)
 
 
 def resolve_arrs(spec: str | Path, *, model: Model | None = None, level: str | None = None
@@ -353,24 +413,13 @@ def build_pipeline(config: FdiConfig) -> Pipeline:
     else:
         thresholds = np.full(len(arrs), np.inf)
     limits = load_limits(config.limits) if config.limits is not None else None
-    # the interface's channel ranges and monitor settings, a limits file overriding them
+    # the interface's channel ranges, a limits file overriding them
     plaus = {**iface.plausibility, **(limits.plausibility if limits is not None else {})}
-    over: dict[str, dict[str, Any]] = {k: dict(v) for k, v in iface.monitor_overrides.items()}
-    if limits is not None:
-        for sig, extra in limits.monitors.items():
-            over.setdefault(sig, {}).update(extra)
-    mon_settings: list[ChannelSettings] = []
+    mon_settings: tuple[ChannelSettings, ...] = ()
     if thr_file is not None and thr_file.monitors:
-        for base in settings_from_dict(thr_file.monitors, source=str(thr_file.path)):
-            kw = {f: getattr(base, f) for f in MONITOR_FIELDS}
-            kw.update(over.get(base.signal, {}))
-            if base.signal in plaus:
-                kw["range"] = plaus[base.signal]
-            try:
-                mon_settings.append(ChannelSettings(base.signal, **kw))
-            except (ConfigError, TypeError) as exc:
-                where = limits.path if limits is not None else iface.source
-                raise ConfigError(f"{where}: monitors.{base.signal}: {exc}") from None
+        mon_settings = resolve_monitor_settings(
+            settings_from_dict(thr_file.monitors, source=str(thr_file.path)),
+            interface=iface, limits=limits)
     seq: tuple[SequentialParams | None, ...] = (None,) * len(arrs)
     settings = SequentialSettings(**thr_file.sequential) \
         if thr_file is not None and thr_file.sequential else None

@@ -56,6 +56,7 @@ Run::
 
 from __future__ import annotations
 
+import copy
 import functools
 import os
 import signal
@@ -73,6 +74,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
@@ -92,7 +94,17 @@ from spacecraft_fdi.ros.outputs import (
     diag_prefix,
     node_status,
 )
-from spacecraft_fdi.ros.params import declare_all, refuse_unknown, topic_params
+from spacecraft_fdi.ros.params import (
+    PARAMS,
+    QOS_PREFIX,
+    ParamSpec,
+    check_value,
+    declare_all,
+    qos_override_error,
+    refuse_unknown,
+    topic_params,
+    write_refusal,
+)
 from spacecraft_fdi.ros.qos import input_depth, sensor_qos
 
 NODE_NAME = "fdi_node"
@@ -106,11 +118,16 @@ FAILURE = TransitionCallbackReturn.FAILURE
 ERROR = TransitionCallbackReturn.ERROR
 
 
-CONFIG_PARAMS = ("eval_rate_hz", "max_staleness_s", "persistence_on", "persistence_off",
-                 "latch", "max_time_jump_s", "episode_reset_s", "max_diagnosis_cardinality",
-                 "late_confirm_s", "sequential_tests", "monitors", "estimates",
-                 "adaptive_thresholds")
-"""Node parameters copied one to one into :class:`~spacecraft_fdi.fdi.core.FdiConfig` fields."""
+CONFIG_PARAMS: tuple[str, ...] = tuple(name for name, s in FdiConfig.settings().items()
+                                      if s.node)
+"""Node parameters copied one to one into :class:`~spacecraft_fdi.fdi.core.FdiConfig` fields:
+the core settings declared with ``node=True`` (``contract.setting``; ros/params.core_params)."""
+
+
+def qos_options() -> QoSOverridingOptions:
+    """What every fdi_node subscription and publisher lets ``qos_overrides.<topic>.<entity>.*``
+    change (rclpy's default policies: history, depth, reliability)."""
+    return QoSOverridingOptions.with_default_policies()
 
 
 def fast_decoders(table: Mapping[str, StreamCodec]
@@ -207,17 +224,23 @@ class FdiNode(LifecycleNode):
             # a missing/bad model or interface file fails *configure* (the lifecycle's
             # place for bad files), naming the file; the node itself starts
             self.interface_error = exc
+        self._interface_key = (self.values["model"], self.values["interface"])
+        self._specs: dict[str, ParamSpec] = dict(PARAMS)
+        self._declaring = False
         self.codecs: Mapping[str, StreamCodec] = {}
         self._fast: Mapping[str, Callable[[bytes], Decoded | None]] = {}
+        self.topics = OutputTopics()
         if self.interface is not None:
-            self.values.update(declare_all(self, topic_params(self.interface)))
-            refuse_unknown(self, explain=self._explain_unknown)
+            specs = topic_params(self.interface)
+            self._specs.update(specs)
+            self.values.update(declare_all(self, specs))
             self.codecs = codecs(self.interface)
             self._fast = fast_decoders(self.codecs)
+            refuse_unknown(self, explain=self._explain_unknown, accept=self._qos_override_ok)
         else:
-            refuse_unknown(self, skip_prefix="topics.")
+            refuse_unknown(self, skip_prefix="topics.", explain=self._explain_unknown,
+                           accept=self._qos_override_ok)
         self.prefix = diag_prefix(self.get_fully_qualified_name())
-        self.topics = OutputTopics()
         self.input_topics: dict[str, str] = {s: self.values[f"topics.{s}"]
                                              for s in self.codecs}
         self.config: Any = None
@@ -240,9 +263,30 @@ class FdiNode(LifecycleNode):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._guard_change_state()
 
+    def _qos_topics(self) -> tuple[list[str], list[str]]:
+        """The node's (resolved) subscription and publisher topics, as ``qos_overrides`` name
+        them."""
+        subs = [self.resolve_topic_name(self.values[f"topics.{s}"]) for s in self.codecs]
+        pubs = [self.resolve_topic_name(t) for _key, t in self.topics.items()]
+        return subs, pubs
+
+    def _qos_override_error(self, name: str) -> str | None:
+        given = self._parameter_overrides.get(name)
+        subs, pubs = self._qos_topics()
+        if self.interface is None and ".subscription." in name:
+            return None            # the inputs are unknown until the model can be read
+        return qos_override_error(name, given.value if given is not None else None,
+                                  subscriptions=subs, publishers=pubs)
+
+    def _qos_override_ok(self, name: str) -> bool:
+        return name.startswith(QOS_PREFIX) and self._qos_override_error(name) is None
+
     def _explain_unknown(self, name: str) -> str | None:
-        """A ``topics.<stream>`` override for a stream the interface lacks (a params file
-        written for another model, such as the probe's config/fdi.yaml)."""
+        """A ``qos_overrides.*`` that would not apply, or a ``topics.<stream>`` override for a
+        stream the interface lacks (a params file written for another model, such as the
+        probe's config/fdi.yaml)."""
+        if name.startswith(QOS_PREFIX):
+            return self._qos_override_error(name)
         if not name.startswith("topics.") or self.interface is None:
             return None
         return (f"interface {self.interface.name} ({self.interface.source}) has no stream "
@@ -295,8 +339,7 @@ class FdiNode(LifecycleNode):
         try:
             from spacecraft_fdi.fdi.core import FdiCore
 
-            if self.interface_error is not None:
-                raise self.interface_error
+            self._refresh_interface()
             self.config = make_config(self.values)
             self.core = FdiCore(self.config)
         except FdiError as exc:
@@ -312,13 +355,13 @@ class FdiNode(LifecycleNode):
                                      prefix=self.prefix)
         self.builder.stream_counters = self._stream_gaps
         self._start_health()
-        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         for key, topic in self.topics.items():
-            qos = reliable
+            qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
             if key == "thresholds":
                 qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
-            self._pubs[key] = self.create_lifecycle_publisher(OUTPUT_TYPES[key], topic, qos)
+            self._pubs[key] = self.create_lifecycle_publisher(
+                OUTPUT_TYPES[key], topic, qos, qos_overriding_options=qos_options())
         self._reset_counters()
         self._activations = 0
         self.error = None
@@ -336,18 +379,22 @@ class FdiNode(LifecycleNode):
             if self._activations:
                 self._restart_core()
             types = {s: c.cls for s, c in self.codecs.items()}
+            self.input_topics = {s: self.values[f"topics.{s}"] for s in self.codecs}
             reliable_in = self.values["qos_reliability"] == "reliable"
             qos = sensor_qos(reliable=reliable_in,
                              depth=input_depth(self.values["qos_depth"], reliable=reliable_in))
             for stream, topic in self.input_topics.items():
                 msg_type = types[stream]
+                # a copy each: rclpy applies qos_overrides to the profile it is given
                 sub = self.create_subscription(
                     msg_type, topic, functools.partial(self._on_input, stream, msg_type),
-                    qos, raw=True)
+                    copy.copy(qos), raw=True, qos_overriding_options=qos_options())
                 self._subs.append(sub)
                 self._resolved[stream] = sub.topic_name
-                self._log_topic(sub.topic_name, msg_type, reliable=reliable_in,
-                                depth=self.values["qos_depth"])
+                got = sub.qos_profile
+                self._log_topic(sub.topic_name, msg_type,
+                                reliable=got.reliability == ReliabilityPolicy.RELIABLE,
+                                depth=got.depth)
             for key, pub in self._pubs.items():
                 if self.log is not None:
                     qos_text, type_hash = self._own_offered(pub)
@@ -674,23 +721,80 @@ class FdiNode(LifecycleNode):
             if self._all_stale:
                 self.get_logger().warning("all inputs STALE", throttle_duration_sec=5.0)
 
+    def _refresh_interface(self) -> None:
+        """At configure: read the interface again if ``model`` or ``interface`` changed while
+        unconfigured (or could not be read before); its ``topics.<stream>`` parameters follow
+        (a stream's parameter kept when the new interface has that stream too).
+
+        Raises:
+            FdiError: the files cannot be read (configure fails, naming them).
+        """
+        key = (self.values["model"], self.values["interface"])
+        if key == self._interface_key and self.interface_error is None:
+            return
+        self._interface_key = key
+        try:
+            interface = node_interface(self.values)
+        except FdiError as exc:
+            self.interface_error = exc
+            raise
+        self.interface_error = None
+        new = topic_params(interface)
+        for name in [n for n in self._specs if n.startswith("topics.") and n not in new]:
+            self.undeclare_parameter(name)
+            del self._specs[name]
+            self.values.pop(name, None)
+        fresh = {n: spec for n, spec in new.items() if not self.has_parameter(n)}
+        self._declaring = True
+        try:
+            self.values.update(declare_all(self, fresh))
+        finally:
+            self._declaring = False
+        self._specs.update(new)
+        self.interface = interface
+        self.codecs = codecs(interface)
+        self._fast = fast_decoders(self.codecs)
+        self.input_topics = {s: self.values[f"topics.{s}"] for s in self.codecs}
+        self.get_logger().info(f"interface {interface.name} ({interface.source}): inputs "
+                               f"{', '.join(self.input_topics.values())}")
+
+    def _lifecycle_state(self) -> str:
+        return str(self._state_machine.current_state[1])
+
     def _on_set_parameters(self, params: list[Any]) -> Any:
+        """Accept a write only in the states its parameter allows (``ParamSpec.read_at``:
+        docs/ros.md, Parameters), with a checked value; then the node reads it where it reads
+        that parameter (``on_configure``, ``on_activate`` or at once)."""
         from rcl_interfaces.msg import SetParametersResult
 
-        from spacecraft_fdi.ros.params import check_value
-
+        state = self._lifecycle_state()
         for param in params:
-            if param.name == "use_sim_time":
-                continue
+            name = param.name
+            if name in ("use_sim_time", "start_type_description_service") \
+                    or name.startswith(QOS_PREFIX):
+                continue     # rclpy's own (qos_overrides: declared read-only by rclpy)
+            spec = self._specs.get(name)
+            if spec is None:
+                return SetParametersResult(successful=False,
+                                           reason=f"unknown parameter '{name}'")
+            if not self._declaring:
+                reason = write_refusal(name, spec, state)
+                if reason is not None:
+                    return SetParametersResult(successful=False, reason=reason)
             try:
-                check_value(param.name, param.value)
-            except (FdiError, KeyError) as exc:
+                check_value(name, param.value, specs=self._specs)
+            except FdiError as exc:
                 return SetParametersResult(successful=False, reason=str(exc))
         for param in params:
-            if param.name == "diagnostics_period_s":
-                self.values["diagnostics_period_s"] = float(param.value)
-                if self.builder is not None:
-                    self.builder.diagnostics_period_s = float(param.value)
+            spec = self._specs.get(param.name)
+            if spec is None or self._declaring:
+                continue
+            value = param.value
+            if isinstance(spec.default, float) and isinstance(value, int):
+                value = float(value)
+            self.values[param.name] = value
+            if param.name == "diagnostics_period_s" and self.builder is not None:
+                self.builder.diagnostics_period_s = float(value)
         return SetParametersResult(successful=True)
 
     def close(self) -> str:

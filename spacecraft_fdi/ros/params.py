@@ -1,11 +1,23 @@
 # SPDX-License-Identifier: Apache-2.0
-"""fdi_node parameters: one table of names, defaults, descriptors (ranges, units, read-only).
+"""fdi_node parameters: one table of names, defaults, descriptors (ranges, units, when writable).
 
-The table drives the node's ``declare_parameter`` calls, the params file ``config/fdi.yaml``
-check and the docs. Values out of range or of the wrong type are refused by rclpy at declare
-time; :func:`declare_all` turns that into one :class:`~spacecraft_fdi.errors.ConfigError` that
-names the node, the parameter, the value given and the accepted range. ``sim_node`` has its own
-table (:data:`spacecraft_fdi.ros.sim_node.PARAMS`) and passes it as ``specs``.
+The settings of the core are not declared here: each is a field of
+:class:`~spacecraft_fdi.contract.FdiConfig` declared once with its default, range, unit and doc
+(``contract.setting``), and :func:`core_params` derives its :class:`ParamSpec` from that
+declaration. Only the node's own parameters (files, QoS, log, timers) are declared in this
+module. The table drives the node's ``declare_parameter`` calls, ``config/fdi.yaml``
+(:func:`params_file_text`) and the docs/ros.md table (:func:`docs_table`); both files are
+generated (``python -m spacecraft_fdi.ros.params --write``) and a test checks that they are up
+to date. Values out of range or of the wrong type are refused by rclpy at declare time;
+:func:`declare_all` turns that into one :class:`~spacecraft_fdi.errors.ConfigError` that names
+the node, the parameter, the value given and the accepted range. ``sim_node`` has its own table
+(:data:`spacecraft_fdi.ros.sim_node.PARAMS`) and passes it as ``specs``.
+
+When a parameter can change (``ParamSpec.read_at``): ``start`` ones only at start (params file,
+``-p``; read-only descriptors); ``configure`` ones while the lifecycle node is *unconfigured*
+(read by ``on_configure``); ``activate`` ones while *unconfigured* or *inactive* (read by
+``on_activate``); ``always`` ones in any state. fdi_node refuses a write in another state with
+the reason (:func:`write_refusal`).
 
 Unknown names are refused too (:func:`refuse_unknown`): rclpy keeps every ``-p`` / params-file
 override for the node in ``Node._parameter_overrides`` whether or not it is ever declared, so a
@@ -13,8 +25,10 @@ misspelled ``-p log_pth:=x`` would otherwise run silently without a log. After
 :func:`declare_all` (and rclpy's own ``use_sim_time`` and ``start_type_description_service``)
 any override that names no declared parameter stops the node with
 ``unknown parameter 'log_pth' (did you mean 'log_path'?)`` (``difflib.get_close_matches``).
-``qos_overrides.*`` are refused as well: the nodes do not enable rclpy's QoS overriding, so
-they would be ignored.
+``qos_overrides.<topic>.<publisher|subscription>.<policy>`` are rclpy's QoS overrides: fdi_node
+creates every subscription and publisher with ``QoSOverridingOptions.with_default_policies()``
+(history, depth, reliability), so they are accepted when they name one of its topics and one of
+those policies (:func:`qos_override_error`); anything else under ``qos_overrides.`` is refused.
 
 Params files are keyed ``/**:`` (every node, any namespace), so one file applies to a node
 started under any namespace or name; :func:`params_file_text` writes that key by default.
@@ -22,16 +36,26 @@ started under any namespace or name; :func:`params_file_text` writes that key by
 Example:
     >>> PARAMS["eval_rate_hz"].range
     (0.1, 1000.0)
+    >>> PARAMS["eval_rate_hz"].read_at, PARAMS["autostart"].read_at
+    ('configure', 'start')
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from spacecraft_fdi.contract import Interface
+from spacecraft_fdi.contract import FdiConfig, Interface
 from spacecraft_fdi.errors import ConfigError
+
+READ_AT = ("start", "configure", "activate", "always")
+"""When a node parameter is read, hence when it may be written (module docstring)."""
+
+WRITABLE_IN = {"start": (), "configure": ("unconfigured",),
+               "activate": ("unconfigured", "inactive"),
+               "always": ("unconfigured", "inactive", "active")}
+"""``read_at`` -> the lifecycle states in which a write is accepted."""
 
 
 @dataclass(frozen=True)
@@ -42,84 +66,137 @@ class ParamSpec:
         default: default value (its Python type fixes the ROS parameter type).
         description: one line, with the unit.
         range: inclusive (min, max) for numbers, or None.
-        read_only: cannot change after start (only via a params file / --ros-args -p).
         choices: the accepted values of a string parameter, or None (any).
+        read_at: when the node reads it (:data:`READ_AT`): ``start`` parameters are read-only
+            (params file / ``-p`` only); the others are writable in the states of
+            :data:`WRITABLE_IN`.
+        unit: the unit of a number ('' for flags, names and counts without one).
     """
 
     default: Any
     description: str
     range: tuple[float, float] | None = None
-    read_only: bool = True
     choices: tuple[str, ...] | None = None
+    read_at: str = "start"
+    unit: str = ""
+
+    def __post_init__(self) -> None:
+        if self.read_at not in READ_AT:
+            raise ConfigError(f"ParamSpec: read_at must be one of {', '.join(READ_AT)}, got "
+                              f"{self.read_at!r}")
+
+    @property
+    def read_only(self) -> bool:
+        """Only given at start (a read-only descriptor)."""
+        return self.read_at == "start"
 
 
-PARAMS: Mapping[str, ParamSpec] = {
+def core_params() -> dict[str, ParamSpec]:
+    """The fdi_node parameters that are core settings, derived from their one declaration
+    (:meth:`~spacecraft_fdi.contract.FdiConfig.settings`, those with ``node=True``); read at
+    configure (:func:`~spacecraft_fdi.ros.fdi_node.make_config`).
+
+    Example:
+        >>> spec = core_params()["persistence_on"]
+        >>> spec.default, spec.range, spec.description
+        (3, (1, 100000), 'consecutive exceedances that set FAULT, ticks')
+    """
+    out: dict[str, ParamSpec] = {}
+    for name, s in FdiConfig.settings().items():
+        if not s.node:
+            continue
+        if s.low_open or s.default is None:   # rclpy ranges are closed; a value is needed
+            raise ConfigError(f"FdiConfig setting '{name}': a node parameter needs a default "
+                              f"and a closed range")
+        out[name] = ParamSpec(s.default, s.description, s.range, read_at="configure",
+                              unit=s.unit)
+    return out
+
+
+_NODE_HEAD: Mapping[str, ParamSpec] = {
     "autostart": ParamSpec(True, "configure and activate the managed (lifecycle) node at start; "
                            "false = stay unconfigured until a lifecycle manager (or "
                            "`ros2 lifecycle set`) drives the transitions"),
-    "model": ParamSpec("", "model file (YAML); empty = the packaged model"),
+    "model": ParamSpec("", "model file (YAML); empty = the packaged model", read_at="configure"),
     "interface": ParamSpec("", "interface file (streams, topics, message fields, components); "
-                           "empty = interfaces/NAME.yaml beside the model's models/NAME.yaml"),
+                           "empty = interfaces/NAME.yaml beside the model's models/NAME.yaml",
+                           read_at="configure"),
     "selection": ParamSpec("", "ARR selection file; empty = the model's default "
-                           "(packaged model: config/selection.yaml)"),
+                           "(packaged model: config/selection.yaml)", read_at="configure"),
     "thresholds": ParamSpec("", "residual thresholds file; empty = the model's default "
-                            "(packaged model: config/thresholds.yaml)"),
+                            "(packaged model: config/thresholds.yaml)", read_at="configure"),
     "limits": ParamSpec("", "limits file overriding the interface's plausibility ranges and "
-                        "monitor settings; empty = none"),
-    "qos_depth": ParamSpec(10, "input subscription history depth (KEEP_LAST), messages",
-                           (1, 10000)),
+                        "monitor settings; empty = none", read_at="configure"),
+    "qos_depth": ParamSpec(10, "input subscription history depth (KEEP_LAST; reliable inputs "
+                           "use at least 5000, ros/qos.py), messages", (1, 10000),
+                           read_at="activate", unit="messages"),
     "qos_reliability": ParamSpec("best_effort", "input subscriptions' reliability: best_effort "
                                  "(sensor-data QoS) or reliable (matches reliable publishers "
-                                 "only)", choices=("best_effort", "reliable")),
-    "eval_rate_hz": ParamSpec(10.0, "evaluation clock rate of the residuals, Hz", (0.1, 1000.0)),
-    "max_staleness_s": ParamSpec(0.5, "a stream older than this (message time) is STALE, s",
-                                 (0.001, 3600.0)),
+                                 "only)", choices=("best_effort", "reliable"),
+                                 read_at="activate"),
+}
+
+_NODE_TAIL: Mapping[str, ParamSpec] = {
     "input_timeout_s": ParamSpec(0.5, "wall-clock input silence before the STALE check runs, "
                                  "s (guards fast simulations against CPU hiccups)",
-                                 (0.001, 3600.0)),
-    "persistence_on": ParamSpec(3, "consecutive exceedances that set FAULT, ticks", (1, 100000)),
-    "persistence_off": ParamSpec(10, "consecutive in-bound ticks that clear FAULT, ticks",
-                                 (1, 100000)),
-    "latch": ParamSpec(False, "keep FAULT once set (until restart)"),
-    "max_time_jump_s": ParamSpec(10.0, "a sample this far ahead of/behind the other streams' "
-                                 "clock is quarantined; a jump most streams share starts a new "
-                                 "segment, s", (0.01, 86400.0)),
-    "episode_reset_s": ParamSpec(3600.0, "an alarm episode ends after this long with nothing "
-                                 "firing (message time), s", (0.0, 1.0e7)),
-    "max_diagnosis_cardinality": ParamSpec(2, "largest multiple-fault diagnosis, faults",
-                                           (1, 8)),
-    "late_confirm_s": ParamSpec(120.0, "sequential-only evidence the best diagnosis does not "
-                                "explain joins an open episode after persisting this long, s",
-                                (0.0, 1.0e6)),
-    "sequential_tests": ParamSpec(True, "run the calibrated block CUSUM and long-horizon tests"),
-    "monitors": ParamSpec(True, "run the calibrated signal-level channel monitors"),
-    "estimates": ParamSpec(True, "estimate the size and shape of the diagnosed faults"),
-    "adaptive_thresholds": ParamSpec(True, "widen nonlinear residuals' thresholds by their "
-                                     "filtering bound"),
+                                 (0.001, 3600.0), read_at="always", unit="s"),
     "stale_check_period_s": ParamSpec(0.1, "wall-clock period of the input-silence check, s",
-                                      (0.01, 60.0)),
+                                      (0.01, 60.0), read_at="activate", unit="s"),
     "diagnostics_period_s": ParamSpec(1.0, "/diagnostics at least this often (message time), "
                                       "and on every level change, s", (0.0, 3600.0),
-                                      read_only=False),
-    "log_path": ParamSpec("", "MCAP log of every input and output; empty = no log"),
+                                      read_at="always", unit="s"),
+    "log_path": ParamSpec("", "MCAP log of every input and output; empty = no log",
+                          read_at="configure"),
     "log_overwrite": ParamSpec(False, "overwrite an existing log_path; false = log to the first "
-                               "free STEM-<k>.mcap instead (said in the node's log)"),
-    "log_split_size_mb": ParamSpec(0.0, "split the log past this size, MiB (a rosbag2 bag "
-                                   "directory); 0 = one MCAP file",
-                                   (0.0, 1.0e6)),
+                               "free STEM-<k>.mcap instead (said in the node's log)",
+                               read_at="configure"),
+    "log_split_size_mb": ParamSpec(0.0, "split the log past this size (a rosbag2 bag "
+                                   "directory); 0 = one MCAP file, MiB",
+                                   (0.0, 1.0e6), read_at="configure", unit="MiB"),
     "log_max_files": ParamSpec(0, "keep at most this many split files (oldest deleted); "
-                               "0 = keep all", (0, 100000)),
-    "log_chunk_size_kb": ParamSpec(256, "MCAP chunk size, KiB: after SIGKILL the log is "
-                                   "recoverable up to the last complete chunk", (1, 1048576)),
+                               "0 = keep all", (0, 100000), read_at="configure"),
+    "log_chunk_size_kb": ParamSpec(256, "MCAP chunk size: after SIGKILL the log is "
+                                   "recoverable up to the last complete chunk, KiB",
+                                   (1, 1048576), read_at="configure", unit="KiB"),
     "log_flush_period_s": ParamSpec(2.0, "also end an MCAP chunk after this much wall time, s",
-                                    (0.01, 3600.0)),
+                                    (0.01, 3600.0), read_at="configure", unit="s"),
     "log_compression": ParamSpec("zstd", "MCAP chunk compression: zstd, lz4 or none",
-                                 choices=("zstd", "lz4", "none")),
+                                 choices=("zstd", "lz4", "none"), read_at="configure"),
     "log_queue_size": ParamSpec(100000, "messages queued for the log's writer thread; beyond "
                                 "that a message is dropped and counted (log_dropped)",
-                                (1, 10000000)),
+                                (1, 10000000), read_at="configure"),
 }
-"""fdi_node parameter name -> spec, in declaration order."""
+
+PARAMS: Mapping[str, ParamSpec] = {**_NODE_HEAD, **core_params(), **_NODE_TAIL}
+"""fdi_node parameter name -> spec, in declaration order: the node's files and QoS, the core
+settings (:func:`core_params`, from FdiConfig's declarations), the node's timers and log."""
+
+NODE_ONLY: frozenset[str] = frozenset({*_NODE_HEAD, *_NODE_TAIL})
+"""The fdi_node parameters declared here (not core settings)."""
+
+
+def write_refusal(name: str, spec: ParamSpec, state: str) -> str | None:
+    """Why a write of parameter ``name`` in lifecycle ``state`` is refused (``None``: it is
+    accepted).
+
+    Example:
+        >>> write_refusal("eval_rate_hz", PARAMS["eval_rate_hz"], "active")
+        "'eval_rate_hz' is read at configure: deactivate and cleanup first"
+        >>> write_refusal("eval_rate_hz", PARAMS["eval_rate_hz"], "unconfigured") is None
+        True
+    """
+    if state in WRITABLE_IN[spec.read_at]:
+        return None
+    if spec.read_at == "start":
+        return f"'{name}' is read at start only (a params file or -p)"
+    if state not in ("inactive", "active"):
+        return f"'{name}' cannot be set while the node is {state}"
+    if spec.read_at == "configure":
+        steps = "deactivate and cleanup first" if state == "active" else "cleanup first"
+    else:
+        steps = "deactivate first"
+    return f"'{name}' is read at {spec.read_at}: {steps}"
+
 
 CHOICES: Mapping[str, tuple[str, ...]] = {name: spec.choices for name, spec in PARAMS.items()
                                           if spec.choices is not None}
@@ -139,8 +216,13 @@ def descriptor(name: str, spec: ParamSpec) -> Any:
              float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
     desc = ParameterDescriptor(name=name, type=kinds[type(spec.default)],
                                description=spec.description, read_only=spec.read_only)
+    constraints = []
     if spec.choices is not None:
-        desc.additional_constraints = "one of: " + ", ".join(spec.choices)
+        constraints.append("one of: " + ", ".join(spec.choices))
+    if not spec.read_only:
+        constraints.append(f"read at {spec.read_at}: writable while "
+                           + " or ".join(WRITABLE_IN[spec.read_at]))
+    desc.additional_constraints = "; ".join(constraints)
     if spec.range is not None:
         low, high = spec.range
         if isinstance(spec.default, float):
@@ -185,13 +267,15 @@ def check_value(name: str, value: Any, *, specs: Mapping[str, ParamSpec] = PARAM
 
 
 def refuse_unknown(node: Any, *, skip_prefix: str | None = None,
-                   explain: Callable[[str], str | None] | None = None) -> None:
+                   explain: Callable[[str], str | None] | None = None,
+                   accept: Callable[[str], bool] | None = None) -> None:
     """Raise ConfigError if a parameter override (``-p``, params file) names no declared
     parameter of ``node``; call it after every parameter is declared. ``skip_prefix``:
     overrides under it are not judged (fdi_node passes ``topics.`` when its interface file
     could not be read: configure then fails on that file, naming it). ``explain``: a better
     reason for a name, if it has one (fdi_node: a ``topics.<stream>`` of a stream the
-    interface does not have).
+    interface does not have). ``accept``: a name that is valid though not declared (yet):
+    fdi_node's ``qos_overrides.*`` of its topics, declared by rclpy when the entity is created.
 
     Example message: ``unknown parameter 'log_pth' (did you mean 'log_path'?)``.
 
@@ -202,7 +286,8 @@ def refuse_unknown(node: Any, *, skip_prefix: str | None = None,
 
     overrides = getattr(node, "_parameter_overrides", {}) or {}
     unknown = sorted(name for name in overrides if not node.has_parameter(name)
-                     and not (skip_prefix and name.startswith(skip_prefix)))
+                     and not (skip_prefix and name.startswith(skip_prefix))
+                     and not (accept is not None and accept(name)))
     if not unknown:
         return
     name = unknown[0]
@@ -232,7 +317,8 @@ def topic_params(interface: Interface) -> dict[str, ParamSpec]:
     for s in interface.streams:
         units = sorted({c.unit for c in s.channels if c.unit})
         what = ", ".join(s.signals) + (f": {', '.join(units)}" if units else "")
-        out[f"topics.{s.name}"] = ParamSpec(s.topic, f"input topic, {s.msgtype} ({what})")
+        out[f"topics.{s.name}"] = ParamSpec(s.topic, f"input topic, {s.msgtype} ({what})",
+                                            read_at="activate")
     return out
 
 
@@ -310,3 +396,178 @@ def params_file_text(values: Mapping[str, Any] | None = None, *,
             nested[name] = value
     text: str = yaml.safe_dump({node_name: {"ros__parameters": nested}}, sort_keys=False)
     return text
+
+
+QOS_PREFIX = "qos_overrides."
+QOS_POLICIES: Mapping[str, tuple[str, ...] | None] = {
+    "history": ("keep_last", "keep_all", "system_default"),
+    "depth": None,
+    "reliability": ("reliable", "best_effort", "system_default"),
+}
+"""The policies fdi_node lets ``qos_overrides`` change
+(``QoSOverridingOptions.with_default_policies()``) -> their accepted words (depth: an integer)."""
+
+
+def qos_override_error(name: str, value: Any, *, subscriptions: Iterable[str],
+                       publishers: Iterable[str]) -> str | None:
+    """Why ``qos_overrides.<topic>.<subscription|publisher>.<policy>`` = ``value`` would not
+    apply to a node with these (resolved) topics (``None``: it applies). rclpy would otherwise
+    ignore a misspelled one, or fail at activate on a bad value.
+
+    Example:
+        >>> qos_override_error("qos_overrides./gyro.subscription.reliability", "reliable",
+        ...                    subscriptions=["/gyro"], publishers=[]) is None
+        True
+        >>> qos_override_error("qos_overrides./gyro.publisher.depth", 5,
+        ...                    subscriptions=["/gyro"], publishers=["/fdi/flags"])
+        'fdi_node has no publisher on /gyro (publishers: /fdi/flags)'
+    """
+    parts = name[len(QOS_PREFIX):].split(".") if name.startswith(QOS_PREFIX) else []
+    if len(parts) != 3:
+        return ("expected qos_overrides.<topic>.<publisher|subscription>.<policy> "
+                "(docs/ros.md, Parameters)")
+    topic, entity, policy = parts
+    topics = {"subscription": sorted(subscriptions), "publisher": sorted(publishers)}
+    if entity not in topics:
+        return f"'{entity}' is neither 'publisher' nor 'subscription'"
+    if topic not in topics[entity]:
+        return (f"fdi_node has no {entity} on {topic} ({entity}s: "
+                f"{', '.join(topics[entity]) or 'none'})")
+    if policy not in QOS_POLICIES:
+        return (f"policy '{policy}' cannot be overridden (fdi_node allows "
+                f"{', '.join(QOS_POLICIES)})")
+    words = QOS_POLICIES[policy]
+    if words is None:
+        if not isinstance(value, int) or isinstance(value, bool) or not 0 <= value <= 100000:
+            return f"depth must be an integer in [0, 100000], got {value!r}"
+    elif value not in words:
+        return f"{policy} must be one of {', '.join(words)}, got {value!r}"
+    return None
+
+
+_TYPES = {bool: "bool", int: "int", float: "double", str: "string"}
+_WRITABLE_WORDS = {"start": "no (start only)", "configure": "unconfigured",
+                   "activate": "unconfigured, inactive", "always": "any state"}
+"""docs/ros.md's words for :data:`WRITABLE_IN`."""
+
+
+def _shown(value: Any) -> str:
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, str):
+        return f"`{value}`" if value else '`""`'
+    return str(value)
+
+
+def _shown_range(spec: ParamSpec) -> str:
+    if spec.choices is not None:
+        return ", ".join(spec.choices)
+    if spec.range is None:
+        return ""
+    def num(x: float) -> str:
+        if isinstance(x, int):
+            return str(x)
+        return f"{x:g}".replace("e+0", "e").replace("e+", "e")
+
+    return " – ".join(num(x) for x in spec.range)
+
+
+def docs_table(specs: Mapping[str, ParamSpec] | None = None) -> str:
+    """The docs/ros.md parameter table (Markdown), generated from :data:`PARAMS`: name, type,
+    default, range, when writable, meaning (the description; a core setting's is its
+    FdiConfig declaration).
+
+    Example:
+        >>> docs_table().splitlines()[0]
+        '| name | type | default | range | writable | meaning |'
+    """
+    rows = ["| name | type | default | range | writable | meaning |",
+            "|---|---|---|---|---|---|"]
+    for name, spec in (PARAMS if specs is None else specs).items():
+        origin = "" if name in NODE_ONLY else " (core setting: `FdiConfig`)"
+        rows.append(f"| `{name}` | {_TYPES[type(spec.default)]} | {_shown(spec.default)} | "
+                    f"{_shown_range(spec)} | {_WRITABLE_WORDS[spec.read_at]} | "
+                    f"{spec.description}{origin} |")
+    return "\n".join(rows) + "\n"
+
+
+PARAMS_FILE_HEAD = """\
+# fdi_node parameters (ROS 2 params-file format):
+#   ros2 run spacecraft_fdi fdi_node --ros-args --params-file config/fdi.yaml
+# Every parameter, its unit, range and when it can be set: docs/ros.md (or `ros2 param describe
+# /fdi_node NAME`). Keyed "/**" (any node name, any namespace): the file applies under
+# -r __ns:=/sc1 too. An unknown (e.g. misspelled) parameter stops the node with exit code 2.
+# GENERATED from the declarations (contract.FdiConfig, ros/params.py):
+#   python -m spacecraft_fdi.ros.params --write
+"""
+
+
+def commented_params_file() -> str:
+    """``config/fdi.yaml``: :func:`params_file_text` of the packaged interface's parameters,
+    each line commented with its description (written by ``python -m
+    spacecraft_fdi.ros.params --write``; a test checks that the shipped file is this)."""
+    specs = node_params()
+    lines = [line for line in params_file_text(specs=specs).splitlines()]
+    out = []
+    names = iter(specs)
+    for line in lines:
+        stripped = line.strip()
+        if (line.startswith("    ") and not stripped.endswith(":")) or line.startswith("      "):
+            name = next(names)
+            out.append(f"{line}  # {specs[name].description}")
+        elif stripped == "topics:":
+            out.append(f"{line}  # one per stream of the interface (these: the probe's)")
+        else:
+            out.append(line)
+    return PARAMS_FILE_HEAD + "\n".join(out) + "\n"
+
+
+DOCS_BEGIN = "<!-- parameters table: generated by python -m spacecraft_fdi.ros.params --write -->"
+DOCS_END = "<!-- end of the generated parameters table -->"
+
+
+def docs_with_table(text: str) -> str:
+    """docs/ros.md's text with the table between :data:`DOCS_BEGIN` and :data:`DOCS_END`
+    replaced by :func:`docs_table`.
+
+    Raises:
+        ConfigError: the markers are missing.
+    """
+    if DOCS_BEGIN not in text or DOCS_END not in text:
+        raise ConfigError(f"docs/ros.md: the markers {DOCS_BEGIN!r} and {DOCS_END!r} are "
+                          f"missing")
+    head, rest = text.split(DOCS_BEGIN, 1)
+    _old, tail = rest.split(DOCS_END, 1)
+    return f"{head}{DOCS_BEGIN}\n{docs_table()}{DOCS_END}{tail}"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m spacecraft_fdi.ros.params [--write | --check] [ROOT]``: regenerate (or check)
+    config/fdi.yaml and the docs/ros.md parameter table from the declarations."""
+    import argparse
+    from pathlib import Path
+
+    p = argparse.ArgumentParser(prog="python -m spacecraft_fdi.ros.params")
+    p.add_argument("--write", action="store_true", help="rewrite the files")
+    p.add_argument("root", nargs="?", default=str(Path(__file__).resolve().parents[2]))
+    args = p.parse_args(argv)
+    root = Path(args.root)
+    targets = {root / "config" / "fdi.yaml": commented_params_file(),
+               root / "docs" / "ros.md": docs_with_table(
+                   (root / "docs" / "ros.md").read_text(encoding="utf-8"))}
+    stale = [path for path, text in targets.items()
+             if path.read_text(encoding="utf-8") != text]
+    if args.write:
+        for path in stale:
+            path.write_text(targets[path], encoding="utf-8")
+            print(f"wrote {path}")
+        return 0
+    for path in stale:
+        print(f"{path}: out of date (python -m spacecraft_fdi.ros.params --write)")
+    return 1 if stale else 0
+
+
+if __name__ == "__main__":
+    import sys
+
+    sys.exit(main())
