@@ -188,7 +188,8 @@ def node_interface(values: Mapping[str, Any]) -> Interface:
     from spacecraft_fdi.fdi.pipeline import interface_file
     from spacecraft_fdi.interface import load_interface
 
-    return load_interface(interface_file(make_config(values)))
+    only = {**values, "selection": "", "thresholds": "", "limits": ""}  # checked at configure
+    return load_interface(interface_file(make_config(only)))
 
 
 def rss_kib() -> int:
@@ -745,12 +746,12 @@ class FdiNode(LifecycleNode):
             del self._specs[name]
             self.values.pop(name, None)
         fresh = {n: spec for n, spec in new.items() if not self.has_parameter(n)}
+        self._specs.update(new)
         self._declaring = True
         try:
             self.values.update(declare_all(self, fresh))
         finally:
             self._declaring = False
-        self._specs.update(new)
         self.interface = interface
         self.codecs = codecs(interface)
         self._fast = fast_decoders(self.codecs)
