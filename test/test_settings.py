@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import inspect
 import math
+import re
 from dataclasses import fields
 
 import pytest
@@ -219,7 +220,7 @@ def test_params_file_and_docs_table_are_up_to_date():
 def test_docs_markers_missing_is_a_clear_error():
     from spacecraft_fdi.ros.params import docs_with_table
 
-    with pytest.raises(ConfigError, match="docs/ros.md: the markers"):
+    with pytest.raises(ConfigError, match=r"docs/ros\.md: the markers"):
         docs_with_table("# no table here\n")
 
 
@@ -326,7 +327,7 @@ def test_qos_override_names_and_values_are_checked(name, value, match):
     if match is None:
         assert got is None
     else:
-        assert got is not None and __import__("re").search(match, got), got
+        assert got is not None and re.search(match, got), got
 
 
 @pytest.mark.ros
