@@ -216,3 +216,106 @@ def test_the_nav2_lifecycle_manager_example_disables_the_bond():
     (params,) = (v["ros__parameters"] for v in doc.values())
     assert params["bond_timeout"] == 0.0 and params["node_names"] == ["fdi_node"]
     assert params["autostart"] is True
+
+
+# -- issue 25 item 2: parameters written through the lifecycle; qos_overrides -----------------
+def _set_parameter(manager: Manager, name: str, value):
+    """``ros2 param set /fdi_node NAME VALUE``: the SetParameters service's one result."""
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+
+    client = manager.node.create_client(SetParameters, "/fdi_node/set_parameters")
+    request = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
+    return manager.call(client, request, f"set_parameters ({name})").results[0]
+
+
+def _stamp_steps(records: list, t0: float) -> set[float]:
+    stamps = sorted({r["stamp"] for r in records if r["stamp"] >= t0})
+    return {round(b - a, 6) for a, b in zip(stamps, stamps[1:])}
+
+
+def test_parameters_are_read_at_configure_and_refused_while_active(tmp_path, ros_env, manager):
+    """eval_rate_hz (with a thresholds file calibrated at that rate) written after cleanup
+    takes effect on the next configure; while active it is refused with the reason."""
+    import yaml
+
+    from spacecraft_fdi.resources import config_path
+
+    doc = yaml.safe_load(config_path("thresholds.yaml").read_text(encoding="utf-8"))
+    doc["eval_rate_hz"] = 20.0            # the same thresholds, said to be at 20 Hz
+    at20 = tmp_path / "thresholds_20hz.yaml"
+    at20.write_text(yaml.safe_dump(doc), encoding="utf-8")
+    fdi = NodeProcess("spacecraft_fdi.ros.fdi_node", fdi_node_args(
+        params={"autostart": False, "qos_depth": 100, "input_timeout_s": 5.0}),
+        env=ros_env, log=tmp_path / "fdi.log")
+    try:
+        assert manager.state() == "unconfigured"
+        assert manager.transition("configure") and manager.transition("activate")
+        wait_matched(manager, [*manager.pubs.values(), *manager.subs], timeout=60,
+                     what="fdi_node subscriptions and publications")
+        manager.publish(0, 40)
+        manager.spin_until(lambda: any(r["stamp"] >= 3.0 for r in manager.isolation), 30,
+                           "outputs at 10 Hz")
+        assert _stamp_steps(manager.isolation, 0.0) == {0.1}
+
+        refused = _set_parameter(manager, "eval_rate_hz", 20.0)
+        assert not refused.successful
+        assert refused.reason == "'eval_rate_hz' is read at configure: deactivate and cleanup first"
+        assert manager.transition("deactivate")
+        refused = _set_parameter(manager, "eval_rate_hz", 20.0)
+        assert refused.reason == "'eval_rate_hz' is read at configure: cleanup first"
+        assert manager.transition("cleanup")
+        for name, value in (("eval_rate_hz", 20.0), ("thresholds", str(at20))):
+            result = _set_parameter(manager, name, value)
+            assert result.successful, result.reason     # was "Trying to set a read-only ..."
+        assert manager.transition("configure") and manager.transition("activate")
+        manager.spin_until(lambda: manager.fdi_subscriptions("/torque_cmd") == 1, 30,
+                           "fdi_node's subscriptions back in the graph")
+        wait_matched(manager, list(manager.pubs.values()), timeout=60, what="re-subscription")
+        manager.publish(100, 140)
+        manager.spin_until(lambda: any(r["stamp"] >= 13.0 for r in manager.isolation), 30,
+                           "outputs at 20 Hz")
+        assert _stamp_steps(manager.isolation, 10.0 - 1e-9) == {0.05}
+        assert manager.transition("shutdown")
+        assert fdi.wait(30) == 0, fdi.text()[-3000:]
+    finally:
+        kill_quietly(fdi)
+    text = fdi.text()
+    assert "eval 10.0 Hz" in text and "eval 20.0 Hz" in text and "Traceback" not in text
+
+
+def test_qos_overrides_apply_to_subscriptions_and_publishers(tmp_path, ros_env, manager):
+    """``qos_overrides./gyro.subscription.reliability:=reliable`` (the standard rclpy
+    parameter) makes fdi_node's /gyro subscription reliable, the others keep the sensor-data
+    QoS; a publisher's override likewise."""
+    from rclpy.qos import ReliabilityPolicy
+
+    fdi = NodeProcess("spacecraft_fdi.ros.fdi_node", fdi_node_args(params={
+        "qos_overrides./gyro.subscription.reliability": "reliable",
+        "qos_overrides./fdi/flags.publisher.reliability": "best_effort",
+        "qos_overrides./fdi/flags.publisher.depth": 7}),
+        env=ros_env, log=tmp_path / "fdi.log")
+
+    def mine(infos):
+        return [i for i in infos if i.node_name == "fdi_node"]
+
+    try:
+        manager.spin_until(lambda: mine(manager.node.get_subscriptions_info_by_topic("/gyro"))
+                           and mine(manager.node.get_subscriptions_info_by_topic("/wheels")),
+                           90, "fdi_node's input subscriptions")
+        (gyro,) = mine(manager.node.get_subscriptions_info_by_topic("/gyro"))
+        (wheels,) = mine(manager.node.get_subscriptions_info_by_topic("/wheels"))
+        assert gyro.qos_profile.reliability == ReliabilityPolicy.RELIABLE
+        assert wheels.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
+        manager.spin_until(lambda: mine(manager.node.get_publishers_info_by_topic("/fdi/flags")),
+                           30, "fdi_node's /fdi/flags publisher")
+        (flags,) = mine(manager.node.get_publishers_info_by_topic("/fdi/flags"))
+        (states,) = mine(manager.node.get_publishers_info_by_topic("/fdi/states"))
+        assert flags.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
+        # (DDS discovery does not carry the history depth: the depth override is checked in
+        # process, test_settings.py)
+        assert states.qos_profile.reliability == ReliabilityPolicy.RELIABLE
+        assert fdi.alive()
+    finally:
+        kill_quietly(fdi)
+    assert "unknown parameter" not in fdi.text()
