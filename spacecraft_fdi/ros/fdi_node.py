@@ -6,8 +6,14 @@ Lifecycle (rclpy's ``rclpy.lifecycle.LifecycleNode``; the standard services
 ``<node>/change_state``, ``<node>/get_state``, ... and ``<node>/transition_event``):
 
 * **unconfigured** (after construction): only the parameters exist (declared with descriptors
-  and checked; an unknown name is refused at once, before any transition).
-* **configure**: load the model, selection and thresholds, generate and compile the residuals
+  and checked; an unknown name is refused at once, before any transition). Every parameter
+  that shapes the pipeline is writable here and read by the next configure; each parameter's
+  ``read_at`` (``ros/params.py``) says in which states a write is accepted, and a write in
+  another state is refused with the reason (``'eval_rate_hz' is read at configure: deactivate
+  and cleanup first``; docs/ros.md, Parameters).
+* **configure**: read the interface again if ``model``/``interface`` changed (its
+  ``topics.<stream>`` parameters follow), load the model, selection and thresholds, generate
+  and compile the residuals
   (:class:`FdiCore`), create the output publishers (lifecycle publishers: matched, silent).
   A bad file fails the transition (back to *unconfigured*; the reason is logged).
 * **activate**: open the MCAP log (first activation after configure), subscribe to the inputs,
@@ -26,7 +32,8 @@ exits with code 2 and one line naming the parameter or file at fault. With
 drives it.
 
 Inputs (sensor-data QoS: best effort, KEEP_LAST ``qos_depth``; reliable with
-``qos_reliability:=reliable``) are the streams of the interface file (parameters ``model`` and
+``qos_reliability:=reliable``; every subscription and publisher also takes rclpy's standard
+``qos_overrides.<topic>.<entity>.<history|depth|reliability>``, :func:`qos_options`) are the streams of the interface file (parameters ``model`` and
 ``interface``; ``docs/interface-format.md``): one ``topics.<stream>`` parameter each, declared
 once the interface is read, defaulting to the interface's topic (the packaged probe's are
 absolute, like a driver's; a relative value resolves in the node's namespace; remappable with
