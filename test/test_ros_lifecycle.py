@@ -8,6 +8,7 @@ watches the ROS graph, the outputs and the MCAP log after each transition.
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 import pytest
@@ -231,7 +232,7 @@ def _set_parameter(manager: Manager, name: str, value):
 
 def _stamp_steps(records: list, t0: float) -> set[float]:
     stamps = sorted({r["stamp"] for r in records if r["stamp"] >= t0})
-    return {round(b - a, 6) for a, b in zip(stamps, stamps[1:])}
+    return {round(b - a, 6) for a, b in itertools.pairwise(stamps)}
 
 
 def test_parameters_are_read_at_configure_and_refused_while_active(tmp_path, ros_env, manager):

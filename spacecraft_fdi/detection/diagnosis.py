@@ -61,12 +61,17 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
 
-from spacecraft_fdi.contract import DEFAULT_FAILURE_RATE_PER_H, MAX_FAILURE_RATE_PER_H
+from spacecraft_fdi.contract import DEFAULT_FAILURE_RATE_PER_H, MAX_FAILURE_RATE_PER_H, FdiConfig
 from spacecraft_fdi.detection.isolation import EXONERATING
 from spacecraft_fdi.errors import ConfigError
 
-MAX_CARDINALITY_LIMIT = 8
-"""Largest accepted cardinality bound (the search is exponential in it)."""
+_CARDINALITY: int = FdiConfig.setting_default("max_diagnosis_cardinality")
+"""Default largest diagnosis: FdiConfig's declaration."""
+
+_CARDINALITY_RANGE = FdiConfig.settings()["max_diagnosis_cardinality"].range or (1, 8)
+MAX_CARDINALITY_LIMIT = int(_CARDINALITY_RANGE[1])
+"""Largest accepted cardinality bound (the search is exponential in it): the top of
+FdiConfig's declared range."""
 
 PRIOR_EXPOSURE_H = 8766.0
 """Exposure the priors refer to (h: one year). Only ratios matter for the ranking; ``T`` sets
@@ -123,7 +128,7 @@ def exonerated_by(quiet: Iterable[str], signature: Mapping[str, Iterable[str]],
 
 
 def minimal_diagnoses(conflicts: Sequence[frozenset[str]], *, faults: Sequence[str],
-                      exonerated: Iterable[str] = (), max_cardinality: int = 2
+                      exonerated: Iterable[str] = (), max_cardinality: int = _CARDINALITY
                       ) -> tuple[tuple[str, ...], ...]:
     """All minimal hitting sets of ``conflicts`` over the faults not exonerated, up to
     ``max_cardinality`` members.
@@ -248,7 +253,7 @@ class Diagnosis:
 
 def rank_diagnoses(*, fired: Mapping[str, Iterable[str]], faults: Sequence[str],
                    monitors: Mapping[str, Iterable[str]] | None = None,
-                   exonerated: Iterable[str] = (), max_cardinality: int = 2,
+                   exonerated: Iterable[str] = (), max_cardinality: int = _CARDINALITY,
                    failure_rates: Mapping[str, float] | None = None
                    ) -> tuple[Diagnosis, ...]:
     """Minimal diagnoses of the fired residuals and monitor alarms, ranked, best first.

@@ -33,8 +33,9 @@ drives it.
 
 Inputs (sensor-data QoS: best effort, KEEP_LAST ``qos_depth``; reliable with
 ``qos_reliability:=reliable``; every subscription and publisher also takes rclpy's standard
-``qos_overrides.<topic>.<entity>.<history|depth|reliability>``, :func:`qos_options`) are the streams of the interface file (parameters ``model`` and
-``interface``; ``docs/interface-format.md``): one ``topics.<stream>`` parameter each, declared
+``qos_overrides.<topic>.<entity>.<history|depth|reliability>``, :func:`qos_options`) are
+the streams of the interface file (parameters ``model`` and ``interface``;
+``docs/interface-format.md``): one ``topics.<stream>`` parameter each, declared
 once the interface is read, defaulting to the interface's topic (the packaged probe's are
 absolute, like a driver's; a relative value resolves in the node's namespace; remappable with
 ``--ros-args -r``). Each message is converted by its stream's
