@@ -400,10 +400,12 @@ class FdiNode(LifecycleNode):
                     copy.copy(qos), raw=True, qos_overriding_options=qos_options())
                 self._subs.append(sub)
                 self._resolved[stream] = sub.topic_name
-                got = sub.qos_profile
+                got = sub.qos_profile        # with its qos_overrides applied
+                depth_override = f"{QOS_PREFIX}{sub.topic_name}.subscription.depth"
                 self._log_topic(sub.topic_name, msg_type,
                                 reliable=got.reliability == ReliabilityPolicy.RELIABLE,
-                                depth=got.depth)
+                                depth=got.depth if depth_override in self._parameter_overrides
+                                else self.values["qos_depth"])
             for key, pub in self._pubs.items():
                 if self.log is not None:
                     qos_text, type_hash = self._own_offered(pub)
