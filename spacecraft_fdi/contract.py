@@ -37,6 +37,7 @@ from spacecraft_fdi.errors import ConfigError, UnknownNameError
 if TYPE_CHECKING:
     from spacecraft_fdi.analysis.result import Arr
     from spacecraft_fdi.detection.diagnosis import Diagnosis, EpisodeChange
+    from spacecraft_fdi.detection.glitch import GlitchSettings
     from spacecraft_fdi.interface.fieldpath import FieldPath
 
 
@@ -395,6 +396,10 @@ class FdiConfig:
         limits: Limits file overriding the interface's per-signal plausibility ranges and
             monitor settings (``detection/limits.py``; ``None``: the interface's alone;
             signals neither declares get ``|value| <= 1e9``).
+        glitch: The robust front end rejecting single-sample glitches before the filters and
+            the monitors (:class:`~spacecraft_fdi.detection.glitch.GlitchSettings`: ``k``,
+            ``half_window``...; ``None``: the defaults; ``GlitchSettings.off()`` switches it
+            off). A structured setting: its own numbers are declared in GlitchSettings.
 
     The settings (each declared once with :func:`setting`: default, range, unit, doc; the
     list below is generated from the declarations, :meth:`settings`):
@@ -446,6 +451,7 @@ class FdiConfig:
                                         "explain joins an open episode after persisting this "
                                         "long")
     interface: Path | None = None
+    glitch: GlitchSettings | None = None
 
     @classmethod
     def settings(cls) -> Mapping[str, Setting]:
@@ -463,6 +469,12 @@ class FdiConfig:
         if not self.max_time_jump_s > self.max_staleness_s:
             raise ConfigError(f"FdiConfig: max_time_jump_s must be larger than max_staleness_s "
                               f"({self.max_staleness_s!r} s), got {self.max_time_jump_s!r}")
+        from spacecraft_fdi.detection.glitch import GlitchSettings
+
+        if self.glitch is None:
+            object.__setattr__(self, "glitch", GlitchSettings())
+        elif not isinstance(self.glitch, GlitchSettings):
+            raise ConfigError(f"FdiConfig: glitch must be GlitchSettings, got {self.glitch!r}")
 
     @classmethod
     def default(cls, **overrides: Any) -> FdiConfig:

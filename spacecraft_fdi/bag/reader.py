@@ -20,6 +20,21 @@ up to its last complete record, and, when the caller passes ``issues``, a ``trun
 whose log times go back in file order (``log_time_back``), and files of a rosbag2 directory
 that ``metadata.yaml`` does not list or lists but that are missing.
 
+The summary is an index, the data section the record (issue 23): the summary path reads the
+chunks a walk over the data section's record heads finds, each length bounded by the file,
+and checks the summary against them: a chunk index that names another offset, length,
+compression, size or time range than its chunk, lists other channels than the chunk holds,
+or misses a chunk (``chunk_index``), or Schema/Channel records that differ from the data
+section's (``summary_channels``, e.g. two channels' topics swapped), make the file read from
+the data section record by record, with the issue naming the chunk or channel. A chunk
+with CRC 0 ("none", allowed) among chunks with one is a ``chunk_crc_missing`` issue.
+Every size taken from the file is bounded before anything is allocated: record lengths by
+the file (the summary section walked before the mcap library parses it), a chunk's output
+by its header's uncompressed size (:func:`_decompress`: a frame stating another size is
+refused, decompression streams in bounded blocks and stops one byte past the header's size),
+that size by :data:`_MAX_CHUNK_BYTES`. The mcap library reads only the summary, never
+messages (its decompression has no bound).
+
 The loop over a chunk's records (:func:`_chunk_messages_python`) has a C twin (``_mcapc.c``,
 an optional extension): when it is built and imports (:func:`mcap_native_available`) the C
 scan reads every chunk, and hands the rest of a chunk to the Python loop at the first record
@@ -39,7 +54,7 @@ from dataclasses import dataclass
 from functools import partial
 from operator import itemgetter
 from pathlib import Path
-from typing import Any, BinaryIO, NamedTuple
+from typing import Any, BinaryIO, NamedTuple, Protocol
 
 from spacecraft_fdi.bag.schema import message_class
 from spacecraft_fdi.errors import BagError
@@ -183,7 +198,7 @@ _U32 = struct.Struct("<I")
 _U16 = struct.Struct("<H")
 _FOOTER = struct.Struct("<BQQQI")
 _OP_HEADER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK = 0x01, 0x03, 0x04, 0x05, 0x06
-_OP_FOOTER, _OP_DATA_END = 0x02, 0x0F
+_OP_FOOTER, _OP_DATA_END, _OP_MESSAGE_INDEX = 0x02, 0x0F, 0x07
 
 _MAX_CHUNK_BYTES = 1 << 32
 """Largest uncompressed chunk accepted (the mcap library's record size limit, 4 GiB)."""
@@ -201,22 +216,71 @@ def _iter_file(path: Path, topics: frozenset[str] | None, *, crc_check: bool = T
     with f:
         if f.read(8) != MAGIC:
             raise BagError(f"{path}: not an MCAP file (bad magic)")
-        rows = _summary_rows(path, f, topics, crc_check)
-        if rows is None:
-            # no summary (writer killed, file cut) or an unreadable one: sequential read
+        tally = _CrcTally()
+        found: list[ReadIssue] = []
+        rows = _summary_rows(path, f, topics, crc_check, found, tally)
+        if rows is None or rows is _UNCHUNKED:
+            # no summary (writer killed, file cut), an unreadable one, one that the data
+            # section contradicts (found says so), or no chunk: read the data section record
+            # by record
+            tally = _CrcTally()
             f.seek(0)
-            rows = _sequential_rows(path, f.read(), topics, crc_check, issues)
+            rows = _sequential_rows(path, f.read(), topics, crc_check, issues,
+                                    contradicted=bool(found) or rows is _UNCHUNKED,
+                                    tally=tally)
     if issues is not None:
+        issues.extend(found)
+        tally.report(path, issues)
         _log_time_issues(path, rows, issues)
     rows.sort(key=itemgetter(0))
     yield from rows
 
 
+class _CrcTally:
+    """Chunks read with and without a stored CRC (0 = "none", allowed by the spec): one chunk
+    without among chunks with one is what an edit that zeroes the CRC leaves (issue 23)."""
+
+    def __init__(self) -> None:
+        self.with_crc = 0
+        self.without: list[int] = []
+
+    def add(self, offset: int, crc: int) -> None:
+        if crc:
+            self.with_crc += 1
+        else:
+            self.without.append(offset)
+
+    def report(self, path: Path, issues: list[ReadIssue]) -> None:
+        if not (self.without and self.with_crc):
+            return
+        n = len(self.without)
+        at = ", ".join(map(str, self.without[:5])) + (", ..." if n > 5 else "")
+        issues.append(ReadIssue(
+            "chunk_crc_missing", str(path),
+            f"{path}: {n} of {n + self.with_crc} chunks have no CRC (stored 0), at byte(s) "
+            f"{at}, while the others have one: their records are not checked (edited?)",
+            count=n))
+
+
+_UNCHUNKED: list[Row] = []
+"""What :func:`_summary_rows` returns for a file with a summary but no chunk index (read
+sequentially, with no issue: such a file is legal)."""
+
+
+class _Contradiction(Exception):
+    """The summary contradicts the data section (the message says where)."""
+
+
 def _summary_rows(path: Path, f: BinaryIO, topics: frozenset[str] | None,
-                  crc_check: bool) -> list[Row] | None:
-    """Rows (file order) of a file with a readable summary, or ``None`` without one."""
+                  crc_check: bool, found: list[ReadIssue], tally: _CrcTally
+                  ) -> list[Row] | None:
+    """Rows (file order) of a file with a readable summary, or ``None`` without one (or
+    when the data section contradicts it: then ``found`` gets the issue), or
+    :data:`_UNCHUNKED`."""
     from mcap.reader import make_reader
 
+    if not _summary_fits(f):
+        return None
     try:
         f.seek(0)
         summary = make_reader(f).get_summary()
@@ -226,36 +290,39 @@ def _summary_rows(path: Path, f: BinaryIO, topics: frozenset[str] | None,
         return None
     if crc_check:
         _check_section_crcs(path, f)
-    rows = _fast_rows(path, f, summary, topics, crc_check)
-    if rows is not None:
-        return rows
-    return _library_rows(path, f, topics, crc_check)
-
-
-def _library_rows(path: Path, f: BinaryIO, topics: frozenset[str] | None,
-                  crc_check: bool) -> list[Row]:
-    """The mcap library's reading (files the fast reader does not handle), errors as
-    :class:`BagError`."""
-    from mcap.reader import make_reader
-    from mcap.stream_reader import CRCValidationError
-
-    f.seek(0)
-    rows: list[Row] = []
     try:
-        for schema, channel, message in make_reader(f, validate_crcs=crc_check).iter_messages(
-                topics=list(topics) if topics is not None else None, log_time_order=False):
-            _check(path, schema, channel)
-            assert schema is not None   # _check raised otherwise
-            rows.append((message.log_time, channel.topic, schema.name, message.data,
-                         schema.data))
-    except BagError:
-        raise
-    except CRCValidationError as exc:
-        raise BagError(f"{path}: {exc}: the file was modified or damaged (--no-crc-check "
-                       "reads it anyway)") from None
-    except Exception as exc:  # noqa: BLE001 - the library raises many kinds
-        raise BagError(f"{path}: unreadable MCAP ({type(exc).__name__}: {exc})") from None
+        rows = _fast_rows(path, f, summary, topics, crc_check, tally)
+        if rows is None:
+            return _UNCHUNKED
+    except _Contradiction as exc:
+        kind, text = exc.args
+        found.append(ReadIssue(kind, str(path), f"{path}: {text}: read from the data section, "
+                               "record by record"))
+        return None
     return rows
+
+
+def _summary_fits(f: BinaryIO) -> bool:
+    """Whether the footer's summary section lies inside the file and each of its records
+    fits in it (a walk over the record heads), so that the mcap library, which allocates
+    what a record length says, never gets a length from the file that the file cannot
+    hold. ``False``: read sequentially (``summary_unreadable``)."""
+    size = f.seek(0, 2)
+    fpos = size - 8 - _FOOTER.size
+    if fpos < 8:
+        return False
+    f.seek(fpos)
+    op, _len, start, _offsets, _crc = _FOOTER.unpack(f.read(_FOOTER.size))
+    if op != _OP_FOOTER or start > fpos or (start and start < 8):
+        return False
+    pos = start or fpos
+    while pos < fpos:
+        f.seek(pos)
+        head = f.read(9)
+        if len(head) < 9:
+            return False
+        pos += 9 + _U64.unpack_from(head, 1)[0]
+    return pos == fpos
 
 
 def _check_section_crcs(path: Path, f: BinaryIO) -> None:
@@ -268,6 +335,8 @@ def _check_section_crcs(path: Path, f: BinaryIO) -> None:
     op, _len, summary_start, _offsets, summary_crc = _FOOTER.unpack(f.read(_FOOTER.size))
     if op != _OP_FOOTER:
         return
+    if summary_start > fpos:
+        return       # a footer pointing past itself: the mcap library found no summary
     if summary_start and summary_crc:
         f.seek(summary_start)
         got = zlib.crc32(f.read(fpos + _FOOTER.size - 4 - summary_start))
@@ -301,7 +370,15 @@ def _check_section_crcs(path: Path, f: BinaryIO) -> None:
 
 def _decompress(path: Path, offset: int, kind: str, data: bytes, size: int, crc: int,
                 crc_check: bool) -> bytes:
-    """A chunk's records, decompressed and (``crc_check``) checked against ``crc``."""
+    """A chunk's records, decompressed and (``crc_check``) checked against ``crc``.
+
+    The chunk header's uncompressed ``size`` bounds the output before anything is allocated:
+    a zstd/lz4 frame that states another size is refused without decompressing it, and the
+    decompression streams in blocks of at most :data:`_BLOCK_BYTES` and stops one byte past
+    ``size`` (zstandard's one-shot ``decompress`` trusts the frame's own size over
+    ``max_output_size``, and lz4's has no bound: a 1 kB frame of 3 GiB of zeros took 3-6 GB
+    before the length check, issue 23).
+    """
     where = f"{path}: chunk at byte {offset}"
     if size > _MAX_CHUNK_BYTES:
         raise BagError(f"{where}: the header says {size} bytes uncompressed (more than "
@@ -310,14 +387,9 @@ def _decompress(path: Path, offset: int, kind: str, data: bytes, size: int, crc:
         recs = data
     elif kind in ("zstd", "lz4"):
         try:
-            if kind == "zstd":
-                import zstandard
-
-                recs = zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
-            else:
-                import lz4.frame
-
-                recs = lz4.frame.decompress(data)
+            recs = _inflate(where, kind, data, size)
+        except BagError:
+            raise
         except Exception as exc:  # noqa: BLE001 - zstandard.ZstdError, lz4's RuntimeError
             raise BagError(f"{where}: corrupt {kind} data ({exc})") from None
     else:
@@ -332,49 +404,270 @@ def _decompress(path: Path, offset: int, kind: str, data: bytes, size: int, crc:
     return recs
 
 
+_BLOCK_BYTES = 1 << 24
+"""Largest block a chunk is decompressed in (16 MiB; chunks of our writer are 256 KiB)."""
+
+
+def _inflate(where: str, kind: str, data: bytes, size: int) -> bytes:
+    """At most ``size`` + 1 bytes of a zstd or lz4 frame, in bounded blocks (the caller
+    compares the length with ``size``); :class:`BagError` when the frame states, or holds,
+    more than ``size``."""
+    read: Callable[[int], bytes]
+    if kind == "zstd":
+        import zstandard
+
+        try:
+            stated = zstandard.frame_content_size(data)
+        except zstandard.ZstdError:
+            stated = -1            # no frame header: the decompression says what is wrong
+        reader = zstandard.ZstdDecompressor().stream_reader(data)
+        read = reader.read
+    else:
+        import lz4.frame
+
+        try:
+            stated = int(lz4.frame.get_frame_info(data)["content_size"]) or -1
+        except Exception:  # noqa: BLE001 - RuntimeError: the decompression says it again
+            stated = -1
+        dec = lz4.frame.LZ4FrameDecompressor()
+        feed = [data]
+
+        def read(n: int) -> bytes:
+            if dec.eof:
+                return b""
+            chunk = feed.pop() if feed else b""
+            return bytes(dec.decompress(chunk, max_length=n))
+    if stated >= 0 and stated != size:
+        raise BagError(f"{where}: the {kind} frame says {stated} bytes uncompressed, the "
+                       f"chunk header says {size}: damaged or crafted (not decompressed)")
+    parts: list[bytes] = []
+    got = 0
+    while got < size:
+        block = read(min(size - got, _BLOCK_BYTES))
+        if not block:
+            break
+        parts.append(block)
+        got += len(block)
+    if got >= size and read(1):
+        raise BagError(f"{where}: the {kind} data holds more than the {size} bytes the chunk "
+                       "header says (decompression stopped there): damaged or crafted")
+    return parts[0] if len(parts) == 1 else b"".join(parts)
+
+
 def _fast_rows(path: Path, f: BinaryIO, summary: Any, topics: frozenset[str] | None,
-               crc_check: bool) -> list[Row] | None:
+               crc_check: bool, tally: _CrcTally) -> list[Row] | None:
     """Every wanted message of a chunked file with summary (file order), read chunk by chunk
     with one tight loop per chunk (the mcap library builds several objects per message).
 
-    Returns ``None`` (caller uses the mcap library) for anything unusual: no chunk index,
-    a message on a channel the summary lacks, a record that does not parse. A chunk that
-    does not decompress or fails its CRC raises :class:`BagError`.
+    The chunks read are the ones the data section holds (a walk over its record headers,
+    :func:`_data_records`), not the ones the summary's chunk index says it holds: an index
+    that names another offset, length, compression, size or time range than the chunk's own
+    header, or misses a chunk, raises :class:`_Contradiction` (the caller reads the data
+    section sequentially, with a ``chunk_index`` warning naming the chunk). A chunk is
+    skipped only when its index lists no wanted channel *and* that list is the one of the
+    MessageIndex records written after the chunk in the data section; Schema and Channel
+    records met in the data section must be the summary's (else ``summary_channels``).
+
+    Returns ``None`` only for a file without chunk index (the caller reads it sequentially:
+    an unchunked file). A chunk that does not decompress, fails its CRC or whose records do
+    not parse raises :class:`BagError` naming it; a message on a channel the summary lacks
+    raises :class:`_Contradiction` (``summary_channels``). The mcap library's own reading is
+    never used for messages: its decompression is unbounded (issue 23).
     """
-    chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
-    if not chunks:
+    indexes = summary.chunk_indexes
+    if not indexes:
         return None
     known = set(summary.channels)
     wanted, bad = _channel_tables(summary, topics)
     rows: list[Row] = []
     if not wanted and not bad:
         return rows
+    check = _SummaryCheck(summary)
+    size = f.seek(0, 2)
+    f.seek(size - 8 - _FOOTER.size)
+    end = _FOOTER.unpack(f.read(_FOOTER.size))[2] or size   # the summary's start
+    walked = _data_records(path, f, min(end, size))
+    _compare_index(indexes, walked)
+    by_offset = {ci.chunk_start_offset: ci for ci in indexes}
+    offset = 0
     try:
-        for ci in chunks:
-            offsets = ci.message_index_offsets
-            if offsets and not any(cid in wanted or cid in bad for cid in offsets):
+        for offset, length, op, idx in walked:
+            f.seek(offset)
+            if op != _OP_CHUNK:     # a Schema, Channel or Message record outside any chunk
+                _scan(path, offset, f.read(length), wanted, bad, known, rows, check)
                 continue
-            f.seek(ci.chunk_start_offset)
-            buf = f.read(ci.chunk_length)
-            op, _length, _t0, _t1, size, crc, n = _CHUNK_HEAD.unpack_from(buf, 0)
-            if op != _OP_CHUNK:
-                return None
-            pos = _CHUNK_HEAD.size
-            kind = buf[pos:pos + n].decode("utf-8")
-            pos += n
+            buf = f.read(min(length, 1024))
+            _op, _length, t0, t1, usize, crc, n = _CHUNK_HEAD.unpack_from(buf, 0)
+            pos = _CHUNK_HEAD.size + n
+            if pos + 8 > length:
+                raise struct.error("the compression name runs past the chunk record")
+            if pos + 8 > len(buf):
+                buf += f.read(pos + 8 - len(buf))
+            kind = buf[_CHUNK_HEAD.size:pos].decode("utf-8")
             rlen = _U64.unpack_from(buf, pos)[0]
             pos += 8
-            if pos + rlen > len(buf):
-                return None
-            recs = _decompress(path, ci.chunk_start_offset, kind, buf[pos:pos + rlen], size,
-                               crc, crc_check)
-            if not _chunk_messages(path, recs, wanted, bad, known, rows, None):
-                return None
-    except BagError:
+            if pos + rlen > length:
+                raise struct.error("the records run past the chunk record")
+            ci = by_offset[offset]
+            said = (ci.compression, ci.uncompressed_size, ci.compressed_size,
+                    ci.message_start_time, ci.message_end_time)
+            if said != (kind, usize, rlen, t0, t1):
+                raise _Contradiction("chunk_index", f"chunk at byte {offset}: its chunk index "
+                                     f"says (compression, size, compressed size, start, end "
+                                     f"time) {said}, its header {(kind, usize, rlen, t0, t1)}:"
+                                     " the summary contradicts the data")
+            listed = ci.message_index_offsets
+            if listed and listed == idx and not any(c in wanted or c in bad for c in listed):
+                continue
+            if len(buf) < length:
+                buf += f.read(length - len(buf))
+            tally.add(offset, crc)
+            recs = _decompress(path, offset, kind, buf[pos:pos + rlen], usize, crc, crc_check)
+            before = len(rows)
+            _scan(path, offset, recs, wanted, bad, known, rows, check)
+            if listed and len(rows) > before:
+                _check_listed(offset, listed, wanted, rows, before)
+    except (BagError, _Contradiction):
         raise
-    except (struct.error, ValueError, OSError):
-        return None
+    except (struct.error, UnicodeDecodeError) as exc:
+        raise BagError(f"{path}: chunk at byte {offset}: malformed records ({exc})") from None
+    except OSError as exc:
+        raise BagError(f"{path}: cannot read: {exc.strerror or exc}") from None
     return rows
+
+
+def _scan(path: Path, offset: int, recs: bytes, wanted: dict[int, tuple[str, str, bytes]],
+          bad: dict[int, tuple[Any, Any]], known: set[int], rows: list[Row],
+          check: _SummaryCheck) -> None:
+    """:func:`_chunk_messages` on the summary path: a record running past the end is a
+    :class:`BagError`, a message on a channel the summary lacks a :class:`_Contradiction`."""
+    if _chunk_messages(path, recs, wanted, bad, known, rows, check):
+        return
+    pos, end = 0, len(recs)
+    while pos + 9 <= end:
+        pos += 9 + _U64.unpack_from(recs, pos + 1)[0]
+    if pos != end:
+        raise BagError(f"{path}: chunk at byte {offset}: malformed records (a record runs "
+                       "past the end of the chunk)")
+    raise _Contradiction("summary_channels", f"chunk at byte {offset} holds messages on a "
+                         "channel that the summary does not list: the summary contradicts the "
+                         "data")
+
+
+def _check_listed(offset: int, listed: dict[int, int],
+                  wanted: dict[int, tuple[str, str, bytes]], rows: list[Row],
+                  before: int) -> None:
+    """Raise :class:`_Contradiction` when a chunk held messages on wanted topics that its
+    index does not list (only checked when the index lists fewer wanted channels than
+    there are)."""
+    named = {wanted[c][0] for c in listed if c in wanted}
+    if len(named) == len({t for t, *_r in wanted.values()}):
+        return
+    got = {r[1] for r in rows[before:]} - named
+    if got:
+        raise _Contradiction("chunk_index", f"chunk at byte {offset}: its chunk index "
+                             f"lists channels {sorted(listed)}, but the chunk holds messages "
+                             f"on {sorted(got)}: the summary contradicts the data")
+
+
+class _SummaryCheck:
+    """The registry of the chunk scan on the summary path: each Schema and Channel record
+    met in the data section must be the summary's (:class:`_Contradiction`
+    ``summary_channels`` otherwise: a summary whose channels were swapped or edited)."""
+
+    def __init__(self, summary: Any) -> None:
+        self.schemas = {sid: (sc.name, sc.encoding, bytes(sc.data))
+                        for sid, sc in summary.schemas.items()}
+        self.channels = {cid: (ch.schema_id, ch.topic, ch.message_encoding)
+                         for cid, ch in summary.channels.items()}
+
+    def add(self, op: int, body: bytes) -> None:
+        if op == _OP_SCHEMA:
+            sid = _U16.unpack_from(body, 0)[0]
+            name, pos = _string(body, 2)
+            enc, pos = _string(body, pos)
+            n = _U32.unpack_from(body, pos)[0]
+            sc = (name, enc, bytes(body[pos + 4:pos + 4 + n]))
+            other = self.schemas.get(sid)
+            if other is not None and other != sc:
+                how = (f"'{name}' in the data section but '{other[0]}' in the summary"
+                       if name != other[0] else "another text in the data section than in the "
+                       "summary")
+                raise _Contradiction("summary_channels", f"schema {sid} is {how}: the summary "
+                                     "contradicts the data")
+            return
+        cid, sid = struct.unpack_from("<HH", body, 0)
+        topic, pos = _string(body, 4)
+        enc, pos = _string(body, pos)
+        got = self.channels.get(cid)
+        if got is not None and got != (sid, topic, enc):
+            raise _Contradiction("summary_channels", f"channel {cid} is topic '{topic}' (schema "
+                                 f"{sid}, {enc}) in the data section but topic '{got[1]}' "
+                                 f"(schema {got[0]}, {got[2]}) in the summary: the summary "
+                                 "contradicts the data")
+
+
+_DataRecord = tuple[int, int, int, dict[int, int]]
+"""``(offset, record length with its 9-byte head, opcode, {channel id: offset of its
+MessageIndex record after the chunk})`` (the dict is empty but for chunks)."""
+
+
+def _data_records(path: Path, f: BinaryIO, size: int) -> list[_DataRecord]:
+    """The chunks of the data section, and the Schema, Channel and Message records outside
+    them, from a walk over the record heads (opcode, length) from the magic to DataEnd (or
+    to ``size``, the summary's start), each length bounded by ``size``; the MessageIndex
+    records after a chunk are noted with it. :class:`_Contradiction` (``chunk_index``) when
+    a record runs past ``size`` (the summary then describes a file that is not this one)."""
+    out: list[_DataRecord] = []
+    last: dict[int, int] | None = None
+    pos = 8
+    read, seek = f.read, f.seek
+    while True:
+        if pos == size:
+            return out
+        seek(pos)
+        head = read(11)
+        if len(head) < 9 or pos + 9 > size:
+            raise _Contradiction("chunk_index", f"the data section ends inside a record head "
+                                 f"at byte {pos} (the summary starts at byte {size})")
+        op = head[0]
+        length = 9 + _U64.unpack_from(head, 1)[0]
+        if pos + length > size:
+            raise _Contradiction("chunk_index", f"record at byte {pos} (opcode 0x{op:02x}) "
+                                 f"says {length} bytes, past the end of the data section "
+                                 f"(byte {size})")
+        if op == _OP_DATA_END:
+            return out
+        if op == _OP_CHUNK:
+            last = {}
+            out.append((pos, length, op, last))
+        elif op == _OP_MESSAGE_INDEX and last is not None and len(head) == 11:
+            last[_U16.unpack_from(head, 9)[0]] = pos
+        elif op in (_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE):
+            out.append((pos, length, op, {}))
+        pos += length
+
+
+def _compare_index(indexes: Sequence[Any], walked: list[_DataRecord]) -> None:
+    """:class:`_Contradiction` (``chunk_index``) naming the first chunk whose index entry
+    is not the chunk the data section holds there (offset, length), or a chunk without
+    an index entry."""
+    chunks = {off: length for off, length, op, _i in walked if op == _OP_CHUNK}
+    seen: set[int] = set()
+    for ci in sorted(indexes, key=lambda c: c.chunk_start_offset):
+        off = ci.chunk_start_offset
+        if chunks.get(off) != ci.chunk_length:
+            what = ("no chunk starts there" if off not in chunks else
+                    f"the chunk there is {chunks[off]} bytes long")
+            raise _Contradiction("chunk_index", f"the chunk index says a chunk of "
+                                 f"{ci.chunk_length} bytes at byte {off}, but {what}: the "
+                                 "summary contradicts the data")
+        seen.add(off)
+    missing = sorted(set(chunks) - seen)
+    if missing:
+        raise _Contradiction("chunk_index", f"chunk at byte {missing[0]} "
+                             f"({len(missing)} chunk(s) in all) has no chunk index entry: "
+                             "the summary contradicts the data")
 
 
 def _channel_tables(summary: Any, topics: frozenset[str] | None
@@ -395,10 +688,17 @@ def _channel_tables(summary: Any, topics: frozenset[str] | None
     return wanted, bad
 
 
+class _Sink(Protocol):
+    """What the chunk scan hands the Schema and Channel records it meets (``add(op, body)``):
+    the sequential reader's :class:`_Registry`, the summary path's :class:`_SummaryCheck`."""
+
+    def add(self, op: int, body: bytes) -> None: ...
+
+
 def _chunk_messages_python(path: Path, recs: bytes,
                            wanted: dict[int, tuple[str, str, bytes]],
                            bad: dict[int, tuple[Any, Any]], known: set[int] | None,
-                           rows: list[Row], registry: _Registry | None, pos: int = 0) -> bool:
+                           rows: list[Row], registry: _Sink | None, pos: int = 0) -> bool:
     """Append the wanted messages of one chunk's records to ``rows``; ``False`` if a record
     does not parse or names an unknown channel. ``registry`` (sequential reading) takes the
     Schema and Channel records found in the chunk. ``pos``: the record to start at (where the
@@ -427,7 +727,7 @@ def _chunk_messages_python(path: Path, recs: bytes,
 
 def _chunk_messages_native(path: Path, recs: bytes, wanted: dict[int, tuple[str, str, bytes]],
                            bad: dict[int, tuple[Any, Any]], known: set[int] | None,
-                           rows: list[Row], registry: _Registry | None) -> bool:
+                           rows: list[Row], registry: _Sink | None) -> bool:
     """:func:`_chunk_messages_python` by the C scan, which returns its result, or the offset
     of the record from which the Python loop does the rest of the chunk."""
     got = _mcapc.chunk_messages(recs, wanted, bad, known, rows, registry)
@@ -444,7 +744,7 @@ def mcap_native_available() -> bool:
 
 _chunk_messages: Callable[[Path, bytes, dict[int, tuple[str, str, bytes]],
                            dict[int, tuple[Any, Any]], set[int] | None, list[Row],
-                           _Registry | None], bool]
+                           _Sink | None], bool]
 if _mcapc is not None:
     _chunk_messages = _chunk_messages_native
 else:  # pragma: no cover - depends on the install
@@ -501,8 +801,11 @@ def _string(buf: bytes, pos: int) -> tuple[str, int]:
 
 
 def _sequential_rows(path: Path, data: bytes, topics: frozenset[str] | None, crc_check: bool,
-                     issues: list[ReadIssue] | None) -> list[Row]:
-    """Rows (file order) of a file read record by record, up to the last complete one."""
+                     issues: list[ReadIssue] | None, *, contradicted: bool = False,
+                     tally: _CrcTally | None = None) -> list[Row]:
+    """Rows (file order) of a file read record by record, up to the last complete one.
+    ``contradicted``: the file has a summary that the data section contradicts (already
+    reported): no ``summary_unreadable`` issue when the data section is complete."""
     reg = _Registry(path, topics)
     rows: list[Row] = []
     n = len(data)
@@ -539,6 +842,8 @@ def _sequential_rows(path: Path, data: bytes, topics: frozenset[str] | None, crc
                 rlen = _U64.unpack_from(body, p)[0]
                 if p + 8 + rlen > len(body):
                     raise struct.error("the records run past the chunk record")
+                if tally is not None:
+                    tally.add(pos, crc)
                 recs = _decompress(path, pos, kind, body[p + 8:p + 8 + rlen], size, crc,
                                    crc_check)
                 if not _chunk_messages(path, recs, reg.wanted, reg.bad, None, rows, reg):
@@ -559,7 +864,7 @@ def _sequential_rows(path: Path, data: bytes, topics: frozenset[str] | None, crc
         pos = end
     if not header:
         raise BagError(f"{path}: not an MCAP file (ends at byte {n}, before its header record)")
-    if issues is not None:
+    if issues is not None and (stop or not contradicted):
         last = max((r[0] for r in rows), default=None)
         tail = "" if last is None else f", the last logged at {last * 1e-9:.3f} s"
         if stop:
@@ -684,7 +989,9 @@ def bag_topics(paths: str | Path | Sequence[str | Path]) -> dict[str, tuple[str,
         with open(path, "rb") as f:
             summary = None
             try:
-                summary = make_reader(f).get_summary()
+                if _summary_fits(f):
+                    f.seek(0)
+                    summary = make_reader(f).get_summary()
             except Exception:  # noqa: BLE001, S110 - fall back to counting
                 pass
         if summary is not None and summary.statistics is not None:

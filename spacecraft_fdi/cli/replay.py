@@ -22,8 +22,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "replay",
         help="replay a recorded MCAP bag through the FDI core",
-        description="Feed a rosbag2 MCAP (ours, ros2 bag record or rosbags; topics /gyro "
-        "/uv_sensor /wheels /torque_cmd) through the same FdiCore as fdi_node, as fast as it "
+        description="Feed a rosbag2 MCAP (ours, ros2 bag record or rosbags) holding the "
+        "streams of the model's interface file (its topics and message types: `spacecraft-fdi "
+        "interface MODEL`) through the same FdiCore as fdi_node, as fast as it "
         "can, and print what fired and the isolation. --json writes the summary (keys: "
         "duration, first_alarm_time, fired, alarms, candidates, detection_delay when the bag "
         "has /truth/faults; warnings and stream_gaps: what is wrong with the bag). Chunk "
@@ -42,6 +43,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="write the summary JSON here (- for stdout)")
     p.add_argument("--out", default=None, metavar="RESULTS.mcap",
                    help="write residuals, flags, isolation and diagnostics on the node's topics")
+    p.add_argument("--no-glitch-gate", action="store_true",
+                   help="do not reject single-sample glitches (docs/detection.md, 'Robust "
+                   "front end')")
     add_bag_check_options(p)
     p.set_defaults(func=run)
 
@@ -90,6 +94,12 @@ def run(args: argparse.Namespace) -> int:
     check_output(args.json, "--json")
     check_output(args.out, "--out")
     config = config_from_args(args)
+    if args.no_glitch_gate:
+        import dataclasses
+
+        from spacecraft_fdi.detection.glitch import GlitchSettings
+
+        config = dataclasses.replace(config, glitch=GlitchSettings.off())
     bag = args.bag[0] if len(args.bag) == 1 else args.bag
     t0 = time.perf_counter()
     checked = read_checked(args, bag, config)
@@ -146,6 +156,13 @@ def run(args: argparse.Namespace) -> int:
         d = s["detection_delay"]
         out.write(f"fault onset {s['fault_onset']:.1f} s; detection delay "
                   f"{'-' if d is None else f'{d:.1f} s'}\n")
+    bad = {st: g for st, g in s.get("glitches", {}).items() if g["samples"]}
+    if bad:
+        text = "; ".join(f"{st} {g['samples']} (" + ", ".join(
+            f"{k} {n}" for k, n in g["channels"].items() if n) + ")" for st, g in bad.items())
+        sys.stderr.write(f"spacecraft-fdi replay: warning: glitches rejected (single samples "
+                         f"implausible relative to their neighbours): {text}\n")
+        out.write(f"glitches rejected: {text}\n")
     if s["warnings"]:
         out.write(f"{len(s['warnings'])} bag warning(s) (on stderr; 'warnings' in --json)\n")
     if args.out:
