@@ -774,6 +774,11 @@ class FdiNode(LifecycleNode):
         self.input_topics = {s: self.values[f"topics.{s}"] for s in self.codecs}
         self.get_logger().info(f"interface {interface.name} ({interface.source}): inputs "
                                f"{', '.join(self.input_topics.values())}")
+        stray = sorted(n for n in self._parameter_overrides
+                       if n.startswith("topics.") and not self.has_parameter(n))
+        if stray:     # given at start for the former interface: said, not silently dropped
+            self.get_logger().warning(f"start-time override(s) {', '.join(stray)} ignored: "
+                                      f"{self._explain_unknown(stray[0])}")
 
     def _lifecycle_state(self) -> str:
         return str(self._state_machine.current_state[1])
