@@ -171,7 +171,11 @@ def test_disk_full_mid_run_keeps_what_reached_disk(tmp_path, ros_env):
 # -- fdi_node over DDS -----------------------------------------------------------------------------
 @pytest.fixture
 def feeder():
-    """Publishers of the four inputs with a distinctive QoS (reliable, depth 7, lifespan 3 s)."""
+    """Publishers of the four inputs with a distinctive QoS (reliable, depth 7, lifespan 30 s).
+
+    The lifespan was 3 s: under load (load average ~5 on 2 cores) fdi_node did not take every
+    sample from its reader queue within 3 s, DDS expired them, and the log held 24 of 30
+    (issue 24). 30 s is as distinctive in the recorded QoS and leaves the node time."""
     from rclpy.duration import Duration
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -179,7 +183,7 @@ def feeder():
 
     listener = Listener("log_feeder")
     qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=7,
-                     reliability=ReliabilityPolicy.RELIABLE, lifespan=Duration(seconds=3))
+                     reliability=ReliabilityPolicy.RELIABLE, lifespan=Duration(seconds=30))
     listener.pubs = {s: listener.node.create_publisher(c, f"/{s}", qos)
                      for s, c in stream_classes().items()}
     yield listener
@@ -187,12 +191,17 @@ def feeder():
 
 
 def _publish_all(feeder, k0: int, k1: int) -> None:
+    from rclpy.duration import Duration
+
     from spacecraft_fdi.ros.convert import sample_to_msg
 
     for k in range(k0, k1):
         for stream, vals in STREAM_VALUES.items():
             feeder.pubs[stream].publish(sample_to_msg(stream, k * 0.1, vals))
         feeder.spin(0.005)
+        if (k - k0) % 5 == 4:   # KEEP_LAST 7: let the reader ack before the history wraps
+            for pub in feeder.pubs.values():
+                pub.wait_for_all_acked(Duration(seconds=10))
 
 
 def _start(tmp_path, ros_env, feeder, log: Path, **params) -> NodeProcess:
@@ -242,7 +251,7 @@ def test_log_records_offered_qos_and_rosbag2_metadata(tmp_path, ros_env, feeder)
         (qos,) = conns[topic].ext.offered_qos_profiles
         assert qos.reliability == QosReliability.RELIABLE
         assert qos.durability == QosDurability.VOLATILE
-        assert (qos.lifespan.sec, qos.lifespan.nsec) == (3, 0)
+        assert (qos.lifespan.sec, qos.lifespan.nsec) == (30, 0)
         assert (qos.history, qos.depth) == (QosHistory.UNKNOWN, 0)
         assert counts[topic] == 30
     (thr,) = conns["/fdi/thresholds"].ext.offered_qos_profiles
