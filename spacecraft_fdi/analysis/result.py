@@ -4,11 +4,19 @@
 :class:`Arr` is one analytical-redundancy relation as a set of model equations; residual
 generation, selection and isolation all work from these. :class:`AnalysisResult` carries what
 ``spacecraft-fdi analyze --json`` writes.
+
+Structural results can hold tens of thousands of records: their ``arrs`` and ``msos`` may be
+lazy read-only sequences (``analysis.structure.records.RecordView``, records built on access)
+that also stream their own JSON text; :meth:`AnalysisResult.json_chunks` splices that text into
+the document, giving the bytes of ``json.dumps(result.to_json(), indent=2)`` without a dict per
+record.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import json
+import secrets
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -88,7 +96,7 @@ class AnalysisResult:
         level: Diagnosis level analysed.
         mode: ``"paper"``, ``"complete"`` or ``"structural"``.
         faults: Faults of the (restricted) model, in model order.
-        arrs: The ARRs found (structural: MSOs usable under ``causality``).
+        arrs: The ARRs found (structural: MSOs usable under ``causality``; a lazy sequence).
         detectable: Detectable faults, in model order.
         undetectable: Undetectable faults, in model order.
         non_isolable: Ambiguity groups (each sorted; a fault isolable from all others is in none).
@@ -97,7 +105,7 @@ class AnalysisResult:
         strongly_derivable: Vertex -> labels (paper/complete).
         fault_derivable: Vertex -> labels (paper/complete).
         causality: Causality assumed (structural) or ``None``.
-        msos: Structural mode: every MSO as a JSON-ready dict.
+        msos: Structural mode: every MSO as a JSON-ready dict (a lazy sequence).
         extra: Further mode-specific JSON-ready data (e.g. Step 5 trace, timings).
     """
 
@@ -105,7 +113,7 @@ class AnalysisResult:
     level: str
     mode: str
     faults: tuple[str, ...]
-    arrs: tuple[Arr, ...]
+    arrs: Sequence[Arr]
     detectable: tuple[str, ...]
     undetectable: tuple[str, ...]
     non_isolable: tuple[tuple[str, ...], ...]
@@ -114,7 +122,7 @@ class AnalysisResult:
     strongly_derivable: Mapping[str, tuple[Label, ...]] = field(default_factory=dict)
     fault_derivable: Mapping[str, tuple[Label, ...]] = field(default_factory=dict)
     causality: str | None = None
-    msos: tuple[Mapping[str, Any], ...] | None = None
+    msos: Sequence[Mapping[str, Any]] | None = None
     extra: Mapping[str, Any] = field(default_factory=dict)
 
     def arr(self, arr_id: str) -> Arr:
@@ -126,6 +134,12 @@ class AnalysisResult:
 
     def to_json(self) -> dict[str, Any]:
         """Return the ``analyze --json`` document (keys documented in the README)."""
+        return self._doc({})
+
+    def _doc(self, placeholders: Mapping[str, str]) -> dict[str, Any]:
+        def records(key: str, seq: Any, fn: Any) -> Any:
+            return placeholders[key] if key in placeholders else [fn(x) for x in seq]
+
         out: dict[str, Any] = {
             "model": self.model,
             "level": self.level,
@@ -137,17 +151,45 @@ class AnalysisResult:
             "non_isolable": [list(g) for g in self.non_isolable],
             "isolability": {f: list(v) for f, v in self.isolability.items()},
             "ar_nodes": list(self.ar_nodes),
-            "arrs": [a.to_json() for a in self.arrs],
+            "arrs": records("arrs", self.arrs, lambda a: a.to_json()),
             "strongly_derivable": {v: [lab.to_json() for lab in labs]
                                    for v, labs in sorted(self.strongly_derivable.items())},
             "fault_derivable": {v: [lab.to_json() for lab in labs]
                                 for v, labs in sorted(self.fault_derivable.items())},
         }
         if self.msos is not None:
-            out["msos"] = [dict(m) for m in self.msos]
+            out["msos"] = records("msos", self.msos, dict)
         out.update(self.extra)
         return out
 
+    def json_chunks(self) -> Iterator[str]:
+        """The text of ``json.dumps(self.to_json(), indent=2)``, in chunks.
+
+        ``arrs``/``msos`` sequences with a ``json_chunks(level)`` method (the structural
+        mode's lazy records) write their own list text; the rest of the document goes through
+        ``json.dumps`` with a unique placeholder string where each list goes.
+        """
+        fast = {k: seq for k, seq in (("arrs", self.arrs), ("msos", self.msos))
+                if hasattr(seq, "json_chunks") and k not in self.extra}
+        if not fast:
+            yield json.dumps(self.to_json(), indent=2)
+            return
+        token = f"\x00records-{secrets.token_hex(8)}-"
+        marks = {k: token + k for k in fast}
+        text = json.dumps(self._doc(marks), indent=2)
+        spots = []
+        for k, mark in marks.items():
+            enc = json.dumps(mark)
+            if text.count(enc) != 1:  # pragma: no cover - a 64-bit random token
+                yield json.dumps(self.to_json(), indent=2)
+                return
+            spots.append((text.index(enc), len(enc), k))
+        pos = 0
+        for at, size, k in sorted(spots):
+            yield text[pos:at]
+            yield from fast[k].json_chunks(1)
+            pos = at + size
+        yield text[pos:]
 
 def equation_sort_key(eq_id: str) -> tuple[str, int, str]:
     """Sort key that orders ``C2`` before ``C10`` and ``C9`` before ``C9a``."""

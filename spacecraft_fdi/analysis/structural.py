@@ -45,20 +45,25 @@ from spacecraft_fdi.analysis.structure.dm import DMDecomposition
 from spacecraft_fdi.analysis.structure.dm import dm_decomposition as _dm
 from spacecraft_fdi.analysis.structure.graph import Structure, bits, structure_of
 from spacecraft_fdi.analysis.structure.mso import DEFAULT_LIMIT, find_mso_masks
+from spacecraft_fdi.analysis.structure.records import MsoTable, RecordView
 from spacecraft_fdi.errors import UnknownAnalysisOption
 from spacecraft_fdi.model.model import Model
 
 __all__ = [
     "CAUSALITIES",
     "Mso",
+    "MsoTable",
     "Structure",
     "analyze_structural",
+    "analyze_structural_reference",
     "dm_decomposition",
     "dm_json",
     "find_msos",
+    "find_msos_reference",
     "isolability_matrix",
     "isolability_table",
     "mso_arrs",
+    "mso_table",
     "structure_of",
 ]
 
@@ -137,16 +142,51 @@ def _order_key(s: Structure, mask: int) -> tuple[int, int, tuple[int, ...]]:
     return (bin(mask & s.model_mask).count("1"), bin(mask).count("1"), tuple(bits(mask)))
 
 
+def _mso_of(t: MsoTable, i: int) -> Mso:
+    return Mso(id=f"MSO{i + 1}", mask=t.masks[i], equations=t.equations(i),
+               constraints=t.constraints(i), faults=t.faults(i), known=t.known(i),
+               causality=t.causality(i))
+
+
+def _arr_of(t: MsoTable, i: int) -> Arr:
+    return Arr(id=f"MSO{i + 1}", equations=t.equations(i), faults=t.faults(i), known=t.known(i),
+               causality=t.causality(i))
+
+
+def _mso_json_of(t: MsoTable, i: int) -> dict[str, Any]:
+    return _mso_of(t, i).to_json()
+
+
+def mso_table(model_or_structure: Model | Structure, *, limit: int = DEFAULT_LIMIT,
+              with_causality: bool = True) -> MsoTable:
+    """Every MSO set of the model as a bulk :class:`MsoTable` (id order; records on demand).
+
+    Raises:
+        AnalysisError: more than ``limit`` MSO sets.
+    """
+    s = _structure(model_or_structure)
+    return MsoTable.build(s, find_mso_masks(s.incidence, limit=limit),
+                          with_causality=with_causality)
+
+
 def find_msos(model_or_structure: Model | Structure, *, limit: int = DEFAULT_LIMIT,
               with_causality: bool = True) -> tuple[Mso, ...]:
     """Every MSO set of the model, in id order (``MSO1`` first).
 
     ``with_causality=False`` skips the causality test (every flag then ``True``) when only the
-    sets are wanted.
+    sets are wanted. Built in bulk (:func:`mso_table`); equal to :func:`find_msos_reference`.
 
     Raises:
         AnalysisError: more than ``limit`` MSO sets.
     """
+    t = mso_table(model_or_structure, limit=limit, with_causality=with_causality)
+    return tuple(_mso_of(t, i) for i in range(len(t)))
+
+
+def find_msos_reference(model_or_structure: Model | Structure, *, limit: int = DEFAULT_LIMIT,
+                        with_causality: bool = True) -> tuple[Mso, ...]:
+    """:func:`find_msos` record by record (one set, one bit at a time): the definition the
+    bulk path is tested against (test/test_structural_bulk.py)."""
     s = _structure(model_or_structure)
     masks = sorted(find_mso_masks(s.incidence, limit=limit), key=lambda m: _order_key(s, m))
     out = []
@@ -221,6 +261,18 @@ def _check_causality(causality: str) -> None:
                             f"(causalities: {', '.join(CAUSALITIES)})")
 
 
+def _structural_extra(s: Structure, counts: Mapping[str, int]) -> dict[str, Any]:
+    dm = _dm(s.incidence, s.all_equations)
+    return {
+        "structural": {
+            "redundancy": dm.redundancy,
+            "overdetermined": list(s.model_names(dm.plus_equations)),
+            "differential_constraints": [s.equations[d] for d in sorted(s.differential)],
+            "mso_count": {c: counts[c] for c in CAUSALITIES},
+        }
+    }
+
+
 def analyze_structural(model: Model, *, causality: str = "mixed",
                        limit: int = DEFAULT_LIMIT) -> AnalysisResult:
     """Structural analysis of ``model`` (already restricted to a level) under ``causality``.
@@ -230,26 +282,73 @@ def analyze_structural(model: Model, *, causality: str = "mixed",
     ``non_isolable`` holds the groups of mutually non-isolable detectable faults. Extra JSON key
     ``structural``: redundancy, the DM parts and the MSO count usable under each causality.
 
+    The MSO sets are an :class:`MsoTable` (bulk arrays): ``arrs`` and ``msos`` are lazy
+    read-only sequences whose records are built when looked at, and the fault criteria work
+    on the distinct fault signatures (bitmasks). The result equals
+    :func:`analyze_structural_reference` (every record, and ``analyze --json`` byte for byte).
+
     Raises:
         AnalysisError: unknown causality; more than ``limit`` MSO sets.
     """
     _check_causality(causality)
     s = structure_of(model)
-    msos = find_msos(s, limit=limit)
+    table = mso_table(s, limit=limit)
+    usable = table.usable(causality)
+    arrs: RecordView[Arr] = RecordView(table, usable, "arr", _arr_of)
+    msos: RecordView[dict[str, Any]] = RecordView(table, range(len(table)), "mso",
+                                                  _mso_json_of)
+    faults = model.faults
+    sigs = table.fault_signatures(usable)
+    seen = 0
+    for sig in sigs:
+        seen |= sig
+    everything = (1 << len(faults)) - 1
+    # fi is not isolable from fj iff every usable set reacting to fi also reacts to fj.
+    common = []
+    for j in range(len(faults)):
+        c = everything
+        for sig in sigs:
+            if sig >> j & 1:
+                c &= sig
+        common.append(c & ~(1 << j))
+    isolability = {fi: tuple(faults[k] for k in bits(common[j])) for j, fi in enumerate(faults)}
+    det = [j for j in range(len(faults)) if seen >> j & 1]
+    detectable = tuple(faults[j] for j in det)
+    undetectable = tuple(f for j, f in enumerate(faults) if not seen >> j & 1)
+    # Theorem 2: no usable set holds exactly one of fi, fj (both detectable).
+    pairs = [(faults[i], faults[j]) for a, i in enumerate(det) for j in det[a + 1:]
+             if common[i] >> j & 1 and common[j] >> i & 1]
+    groups = ambiguity_groups(pairs, faults)
+    counts = {c: table.count(c) for c in CAUSALITIES}
+    return AnalysisResult(
+        model=model.name,
+        level=model.level,
+        mode="structural",
+        faults=faults,
+        arrs=arrs,
+        detectable=detectable,
+        undetectable=undetectable,
+        non_isolable=groups,
+        isolability=isolability,
+        causality=causality,
+        msos=msos,
+        extra=_structural_extra(s, counts),
+    )
+
+
+def analyze_structural_reference(model: Model, *, causality: str = "mixed",
+                                 limit: int = DEFAULT_LIMIT) -> AnalysisResult:
+    """:func:`analyze_structural` record by record (:func:`find_msos_reference`, tuples of
+    records, the signature functions on them): the reference of the bulk path."""
+    _check_causality(causality)
+    s = structure_of(model)
+    msos = find_msos_reference(s, limit=limit)
     arrs = mso_arrs(msos, causality)
     faults = model.faults
     detectable = detectable_faults(arrs, faults)
     undetectable = tuple(f for f in faults if f not in detectable)
     groups = ambiguity_groups(pairwise_non_isolable(arrs, faults), faults)
-    dm = _dm(s.incidence, s.all_equations)
-    extra = {
-        "structural": {
-            "redundancy": dm.redundancy,
-            "overdetermined": list(s.model_names(dm.plus_equations)),
-            "differential_constraints": [s.equations[d] for d in sorted(s.differential)],
-            "mso_count": {c: sum(1 for m in msos if m.causality[c]) for c in CAUSALITIES},
-        }
-    }
+    counts = {c: sum(1 for m in msos if m.causality[c]) for c in CAUSALITIES}
     return AnalysisResult(
         model=model.name,
         level=model.level,
@@ -262,5 +361,5 @@ def analyze_structural(model: Model, *, causality: str = "mixed",
         isolability=not_isolable_from(arrs, faults),
         causality=causality,
         msos=tuple(m.to_json() for m in msos),
-        extra=extra,
+        extra=_structural_extra(s, counts),
     )

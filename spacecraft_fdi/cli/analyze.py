@@ -5,16 +5,22 @@ Example:
     spacecraft-fdi analyze                           # packaged model, paper mode, default level
     spacecraft-fdi analyze --mode complete --level full --json result.json
     spacecraft-fdi analyze my_model.yaml --json -    # JSON to stdout
+
+Structural results with tens of thousands of MSO sets are written without a Python record per
+set: the JSON is streamed from the result's chunks (``AnalysisResult.json_chunks``, the bytes
+of ``json.dumps(doc, indent=2)``), and the ARR and signature tables are built from the bulk
+MSO table's columns (the same text as the row-by-row tables of the other modes).
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
 from typing import Any, TextIO
 
-from spacecraft_fdi.cli._io import write_json
+from spacecraft_fdi.errors import ConfigError
 
 MODES = ("paper", "complete", "structural")
 CAUSALITIES = ("der", "int", "mixed")
@@ -48,20 +54,45 @@ def run(args: argparse.Namespace) -> int:
     from spacecraft_fdi.model import load_model
 
     model = load_model(args.model)
-    from spacecraft_fdi.errors import ConfigError
-
     if args.causality is not None and args.mode != "structural":
         raise ConfigError(f"--causality applies to --mode structural only (mode is {args.mode})")
     result = analyze(model, mode=args.mode, level=args.level,
                      causality=args.causality or "mixed")
-    doc = result.to_json()
     if args.json == "-":
-        write_json("-", doc)
+        write_json_chunks("-", result.json_chunks())
         return 0
     print_tables(result, out=sys.stdout)
     if args.json:
-        print(f"\nJSON written to {write_json(args.json, doc)}")
+        print(f"\nJSON written to {write_json_chunks(args.json, result.json_chunks())}")
     return 0
+
+
+def write_json_chunks(dest: str, chunks: Iterable[str]) -> Path | None:
+    """Stream JSON text chunks, then a newline, to ``dest`` (``-`` = stdout; parent dirs are
+    created): what ``cli._io.write_json`` writes for the whole document, without building it.
+
+    Raises:
+        ConfigError: the file cannot be written (the message names it).
+    """
+    if dest == "-":
+        try:
+            for chunk in chunks:
+                sys.stdout.write(chunk)
+            sys.stdout.write("\n")
+            sys.stdout.flush()
+        except OSError as exc:
+            raise ConfigError(f"<stdout>: cannot write JSON: {exc.strerror or exc}") from None
+        return None
+    path = Path(dest)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with path.open("w", encoding="utf-8") as f:
+            for chunk in chunks:
+                f.write(chunk)
+            f.write("\n")
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot write JSON: {exc.strerror or exc}") from None
+    return path
 
 
 def _fmt_label(lab: Any) -> str:
@@ -92,18 +123,10 @@ def _labels_table(title: str, labels: Mapping[str, Sequence[Any]], out: TextIO) 
         out.write("  (none)\n")
 
 
-def print_tables(result: Any, *, out: TextIO) -> None:
-    """Write the human-readable report of an :class:`AnalysisResult` to ``out``."""
+def _arr_tables(result: Any, out: TextIO) -> None:
+    """The ARR table and the fault signature matrix, row by row."""
     from spacecraft_fdi.analysis.signature import signature_matrix
 
-    extra = f", causality {result.causality}" if result.causality else ""
-    out.write(f"model {result.model}, level {result.level}, mode {result.mode}{extra}: "
-              f"{len(result.arrs)} ARRs, {len(result.faults)} faults\n")
-    if result.mode != "structural":
-        _labels_table("Strongly derivable vertices (Def. 4)", result.strongly_derivable, out)
-        _labels_table("Fault-dependent derivable vertices (Def. 5)", result.fault_derivable, out)
-        out.write(f"\nAR nodes (Def. 6): {' '.join(result.ar_nodes) or '(none)'}\n")
-    out.write("\nARRs\n")
     rows = []
     for a in result.arrs:
         labels = " | ".join(_fmt_label(x) for x in a.labels) if a.labels else ""
@@ -121,6 +144,62 @@ def print_tables(result: Any, *, out: TextIO) -> None:
     h = signature_matrix(result.arrs, result.faults)
     _table([(a.id, *("1" if x else "." for x in row)) for a, row in zip(result.arrs, h)],
            ("", *result.faults), out)
+
+
+def _write_rows(header: Sequence[str], columns: Sequence[Sequence[str]], out: TextIO) -> None:
+    """:func:`_table` over columns of strings: the same text, one formatted line per row."""
+    widths = [max(len(h), max(map(len, col), default=0)) for h, col in zip(header, columns)]
+    line = "  ".join(h.ljust(w) for h, w in zip(header, widths))
+    out.write(line.rstrip() + "\n")
+    out.write("  ".join("-" * w for w in widths) + "\n")
+    lines = ["  ".join(c.ljust(w) for c, w in zip(row, widths)).rstrip() + "\n"
+             for row in zip(*columns)]
+    for lo in range(0, len(lines), 256):
+        out.write("".join(lines[lo:lo + 256]))
+
+
+def _structural_tables(result: Any, table: Any, out: TextIO) -> None:
+    """:func:`_arr_tables` for the structural mode's bulk MSO table (no record per set)."""
+    idx = result.arrs.indices
+    ids = [f"MSO{i + 1}" for i in idx]
+    _write_rows(("id", "node", "equations", "faults", "known"),
+                (ids, [""] * len(idx), table.joined("eq", idx), table.joined("f", idx),
+                 table.joined("k", idx)), out)
+    out.write("\nFault signature matrix (1: the ARR reacts to the fault)\n")
+    faults = list(result.faults)
+    header = ("", *faults)
+    w0 = max(len(x) for x in ids)
+    widths = [max(len(f), 1) for f in faults]
+    out.write("  ".join(h.ljust(w) for h, w in zip(header, [w0, *widths])).rstrip() + "\n")
+    out.write("  ".join("-" * w for w in [w0, *widths]) + "\n")
+    cells: dict[int, str] = {}
+    lines = []
+    for i, rid in zip(idx, ids):
+        fm = table.fault_masks[i]
+        rest = cells.get(fm)
+        if rest is None:
+            rest = cells[fm] = "".join("  " + ("1" if fm >> j & 1 else ".").ljust(w)
+                                       for j, w in enumerate(widths))
+        lines.append((rid.ljust(w0) + rest).rstrip() + "\n")
+    for lo in range(0, len(lines), 256):
+        out.write("".join(lines[lo:lo + 256]))
+
+
+def print_tables(result: Any, *, out: TextIO) -> None:
+    """Write the human-readable report of an :class:`AnalysisResult` to ``out``."""
+    extra = f", causality {result.causality}" if result.causality else ""
+    out.write(f"model {result.model}, level {result.level}, mode {result.mode}{extra}: "
+              f"{len(result.arrs)} ARRs, {len(result.faults)} faults\n")
+    if result.mode != "structural":
+        _labels_table("Strongly derivable vertices (Def. 4)", result.strongly_derivable, out)
+        _labels_table("Fault-dependent derivable vertices (Def. 5)", result.fault_derivable, out)
+        out.write(f"\nAR nodes (Def. 6): {' '.join(result.ar_nodes) or '(none)'}\n")
+    out.write("\nARRs\n")
+    table = getattr(result.arrs, "table", None) if result.mode == "structural" else None
+    if table is not None and len(result.arrs):
+        _structural_tables(result, table, out)
+    else:
+        _arr_tables(result, out)
     out.write(f"\nDetectable (Theorem 1): {' '.join(result.detectable) or '(none)'}\n")
     out.write(f"Undetectable: {' '.join(result.undetectable) or '(none)'}\n")
     groups = ", ".join("{" + " ".join(g) + "}" for g in result.non_isolable)

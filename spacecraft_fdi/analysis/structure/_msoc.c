@@ -436,10 +436,181 @@ static PyObject *py_search(PyObject *self, PyObject *args)
     return Py_BuildValue("(NL)", list, S.nodes);
 }
 
+/* ---- Causality of MSO sets (the twin of causality.py's derivative_ok / integral_ok) ----
+ *
+ * causality(incidence, diffs, masks) -> bytes: per MSO mask one byte, bit 0 = a residual
+ * generator exists in derivative causality, bit 1 = in integral causality (mixed: always).
+ * incidence: per equation (<= 64) the bitmask of its unknowns (< 64); diffs: (d, x, der(x))
+ * per differential constraint d. The same tests as causality.py, on uint64 masks:
+ * integral <=> the graph with every D_x -- der(x) edge cut still matches all unknowns of M;
+ * derivative <=> with every D_x -- x edge cut, M matches all its unknowns and for some
+ * residual equation e (the overdetermined part of that restricted graph) the perfect matching
+ * of M \ {e} puts no D_x in the Hall component (dependency loop) of the equation computing x.
+ * Which maximum matching is used does not change either answer (M+ and the Hall components
+ * with their order are unique), so the C and Python twins agree (test_structural_bulk.py). */
+
+static int match_into(const Search *S, u64 eqs, signed char *me, signed char *mx)
+{
+    memset(me, -1, MAXN);
+    memset(mx, -1, MAXN);
+    int n = 0;
+    for (u64 t = eqs; t; t &= t - 1) {
+        u64 vis = 0;
+        n += augment(S, low(t), me, mx, &vis);
+    }
+    return n;
+}
+
+static int derivative_ok_c(const Search *full, const Search *res, const int *dd, const int *dlo,
+                           int nd, u64 m, int nx)
+{
+    signed char me[MAXN], mx[MAXN];
+    if (match_into(res, m, me, mx) != nx)
+        return 0;
+    u64 freeq = 0;
+    for (u64 t = m; t; t &= t - 1)
+        if (me[low(t)] < 0)
+            freeq |= BIT(low(t));
+    u64 cand = reach(res, freeq, mx);
+    for (u64 c = cand; c; c &= c - 1) {
+        int e = low(c);
+        signed char me2[MAXN], mx2[MAXN];
+        memcpy(me2, me, MAXN);
+        memcpy(mx2, mx, MAXN);
+        if (me2[e] >= 0) {
+            mx2[(int)me2[e]] = -1;
+            me2[e] = -1;
+        }
+        int ok = 1;
+        for (u64 f = freeq & ~BIT(e); f; f &= f - 1) {
+            u64 vis = 0;
+            if (!augment(res, low(f), me2, mx2, &vis))
+                ok = 0;
+        }
+        if (!ok)
+            continue;
+        for (int j = 0; j < nd && ok; j++) {
+            int d = dd[j];
+            if (d == e || !(m >> d & 1))
+                continue;
+            int q = mx2[dlo[j]];
+            if (q < 0 || (reach(full, BIT(q), mx2) >> d & 1))
+                ok = 0;
+        }
+        if (ok)
+            return 1;
+    }
+    return 0;
+}
+
+static PyObject *py_causality(PyObject *self, PyObject *args)
+{
+    (void)self;
+    PyObject *inc_seq, *diff_seq, *mask_seq;
+    if (!PyArg_ParseTuple(args, "OOO", &inc_seq, &diff_seq, &mask_seq))
+        return NULL;
+    Search full, res, cut;
+    memset(&full, 0, sizeof full);
+    PyObject *fast = PySequence_Fast(inc_seq, "_msoc.causality: incidence must be a sequence");
+    if (!fast)
+        return NULL;
+    Py_ssize_t n = PySequence_Fast_GET_SIZE(fast);
+    if (n < 1 || n > MAXN) {
+        Py_DECREF(fast);
+        PyErr_Format(PyExc_ValueError, "_msoc.causality: need 1..%d equations, got %zd", MAXN, n);
+        return NULL;
+    }
+    full.n = (int)n;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        full.inc[i] = PyLong_AsUnsignedLongLong(PySequence_Fast_GET_ITEM(fast, i));
+        if (PyErr_Occurred()) {
+            Py_DECREF(fast);
+            return NULL;
+        }
+    }
+    Py_DECREF(fast);
+    res = full;
+    cut = full;
+    int dd[MAXN], dlo[MAXN], nd = 0;
+    u64 dmask = 0;
+    fast = PySequence_Fast(diff_seq, "_msoc.causality: diffs must be a sequence");
+    if (!fast)
+        return NULL;
+    Py_ssize_t ndiff = PySequence_Fast_GET_SIZE(fast);
+    for (Py_ssize_t i = 0; i < ndiff; i++) {
+        int d, lo, hi;
+        if (!PyArg_ParseTuple(PySequence_Fast_GET_ITEM(fast, i), "iii", &d, &lo, &hi)) {
+            Py_DECREF(fast);
+            return NULL;
+        }
+        if (d < 0 || d >= n || lo < 0 || lo >= 64 || hi < 0 || hi >= 64 || nd >= MAXN
+            || (dmask >> d & 1)) {
+            Py_DECREF(fast);
+            PyErr_SetString(PyExc_ValueError, "_msoc.causality: bad differential constraint");
+            return NULL;
+        }
+        dd[nd] = d;
+        dlo[nd++] = lo;
+        dmask |= BIT(d);
+        res.inc[d] = BIT(hi);
+        cut.inc[d] = BIT(lo);
+    }
+    Py_DECREF(fast);
+    fast = PySequence_Fast(mask_seq, "_msoc.causality: masks must be a sequence of ints");
+    if (!fast)
+        return NULL;
+    Py_ssize_t nm = PySequence_Fast_GET_SIZE(fast);
+    u64 *masks = (u64 *)malloc((size_t)(nm ? nm : 1) * sizeof(u64));
+    if (!masks) {
+        Py_DECREF(fast);
+        return PyErr_NoMemory();
+    }
+    u64 all = n == 64 ? ~(u64)0 : BIT(n) - 1;
+    for (Py_ssize_t i = 0; i < nm; i++) {
+        masks[i] = PyLong_AsUnsignedLongLong(PySequence_Fast_GET_ITEM(fast, i));
+        if (PyErr_Occurred() || (masks[i] & ~all)) {
+            if (!PyErr_Occurred())
+                PyErr_SetString(PyExc_ValueError, "_msoc.causality: mask outside the equations");
+            Py_DECREF(fast);
+            free(masks);
+            return NULL;
+        }
+    }
+    Py_DECREF(fast);
+    PyObject *outb = PyBytes_FromStringAndSize(NULL, nm);
+    if (!outb) {
+        free(masks);
+        return NULL;
+    }
+    char *out = PyBytes_AS_STRING(outb);
+    Py_BEGIN_ALLOW_THREADS
+    for (Py_ssize_t i = 0; i < nm; i++) {
+        u64 m = masks[i];
+        if (!(m & dmask)) {
+            out[i] = 3;
+            continue;
+        }
+        u64 xs = 0;
+        for (u64 t = m; t; t &= t - 1)
+            xs |= full.inc[low(t)];
+        int nx = __builtin_popcountll(xs);
+        signed char me[MAXN], mx[MAXN];
+        int in = match_into(&cut, m, me, mx) == nx;
+        int de = derivative_ok_c(&full, &res, dd, dlo, nd, m, nx);
+        out[i] = (char)(de | in << 1);
+    }
+    Py_END_ALLOW_THREADS
+    free(masks);
+    return outb;
+}
+
 static PyMethodDef methods[] = {
     {"search", py_search, METH_VARARGS,
      "search(incidence, limit[, ids]) -> (MSO masks, search nodes) of a structure of <= 64 "
      "equations and unknowns; ids relabels equation i as bit ids[i] (< 64)."},
+    {"causality", py_causality, METH_VARARGS,
+     "causality(incidence, diffs, masks) -> bytes: per MSO bit 0 derivative, bit 1 integral "
+     "causality usable (<= 64 equations and unknowns; diffs = (d, x, der(x)) triples)."},
     {NULL, NULL, 0, NULL},
 };
 

@@ -42,6 +42,11 @@ from spacecraft_fdi.analysis.structure.dm import (
 )
 from spacecraft_fdi.analysis.structure.graph import bits
 
+try:  # the optional C extension (setup.py); absent: the Python tests below, same answers
+    from spacecraft_fdi.analysis.structure import _msoc  # type: ignore[attr-defined]
+except ImportError:  # pragma: no cover - depends on the install
+    _msoc = None
+
 CAUSALITIES: tuple[str, ...] = ("der", "int", "mixed")
 """Causality names: derivative, integral, mixed."""
 
@@ -110,6 +115,41 @@ def mso_causality(incidence: Sequence[int], differential: Mapping[int, tuple[int
         "int": integral_ok(incidence, differential, mso),
         "mixed": True,
     }
+
+
+DER = 1
+"""Bit of :func:`causality_flags`: usable in derivative causality."""
+INT = 2
+"""Bit of :func:`causality_flags`: usable in integral causality."""
+
+
+def causality_flags(incidence: Sequence[int], differential: Mapping[int, tuple[int, int]],
+                    masks: Sequence[int], *, engine: str = "auto") -> bytes:
+    """:func:`mso_causality` of many MSO sets at once: one byte per mask, ``DER | INT`` bits.
+
+    ``engine="auto"`` runs the C twin (``_msoc.causality``) when it is built and the structure
+    has at most 64 equations and unknowns, the Python tests above otherwise; ``"python"``
+    forces them. Both give the same bytes (test/test_structural_bulk.py).
+
+    Example:
+        >>> list(causality_flags([0b01, 0b11, 0b10], {1: (0, 1)}, [0b111]))
+        [3]
+    """
+    width = max((m.bit_length() for m in incidence), default=0)
+    if engine != "python" and _msoc is not None and 0 < len(incidence) <= 64 and width <= 64:
+        diffs = [(d, lo, hi) for d, (lo, hi) in differential.items()]
+        return bytes(_msoc.causality(list(incidence), diffs, list(masks)))
+    dmask = 0
+    for d in differential:
+        dmask |= 1 << d
+    out = bytearray(len(masks))
+    for i, m in enumerate(masks):
+        if not m & dmask:
+            out[i] = DER | INT
+            continue
+        out[i] = (DER if derivative_ok(incidence, differential, m) else 0) | (
+            INT if integral_ok(incidence, differential, m) else 0)
+    return bytes(out)
 
 
 def _plus_of(incidence: Sequence[int], mask: int) -> int:
