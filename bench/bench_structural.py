@@ -15,6 +15,16 @@ The MSO counts of both are compared whenever FDT finishes. Writes its section of
 ``bench/RESULTS.md`` (other sections are kept)::
 
     python bench/bench_structural.py [--limit 150] [--no-write]
+
+``--scale`` runs only the analysis-at-scale section (issue 26), written under its own heading:
+family C, eight seeded random models of 26 equations with 4,000-23,000 MSO sets each (see
+:func:`scale_family`), the *whole* ``analyze --mode structural --json`` work in process
+(structure, MSO sets, causality of every set, fault sets, detectability, isolability, the
+JSON document streamed to ``/dev/null``) against FDT's bare ``MSO()`` on the same structures,
+rounds interleaved (ours, FDT, ours...) with the load average of each round; the
+record-by-record path of before (``analyze_structural_reference`` + ``json.dumps``) once::
+
+    python bench/bench_structural.py --scale [--rounds 3] [--no-write]
 """
 
 from __future__ import annotations
@@ -33,7 +43,7 @@ from pathlib import Path
 
 from results import RESULTS, write_section
 
-from spacecraft_fdi.analysis.structural import analyze_structural
+from spacecraft_fdi.analysis.structural import analyze_structural, analyze_structural_reference
 from spacecraft_fdi.analysis.structure.graph import Structure, bits, structure_of
 from spacecraft_fdi.analysis.structure.mso import count_search_nodes, find_mso_masks
 from spacecraft_fdi.analysis.structure.samples import copies, random_model
@@ -131,6 +141,150 @@ def _load() -> str:
     return f"{os.getloadavg()[0]:.1f}"
 
 
+SCALE_HEADING = "## bench/bench_structural.py --scale: full structural analysis at scale"
+SCALE_FROM = 26000
+SCALE_EQUATIONS = 26
+SCALE_RANGE = (4000, 23000)
+
+
+def scale_family(n: int = 8) -> list[Model]:
+    """Family C: ``random_model(seed, **DENSE)`` for seeds 26000, 26001..., keeping the first
+    ``n`` whose structure has exactly 26 equations (20 model equations and 6 differential
+    constraints) and 4,000 to 23,000 MSO sets (seeds 26001 26006 26013 26014 26025 26044
+    26097 26100)."""
+    out = []
+    seed = SCALE_FROM
+    while len(out) < n:
+        m = random_model(seed, **DENSE)
+        s = structure_of(m)
+        if len(s.equations) == SCALE_EQUATIONS:
+            count = len(find_mso_masks(s.incidence))
+            if SCALE_RANGE[0] <= count <= SCALE_RANGE[1]:
+                out.append(m)
+        seed += 1
+    return out
+
+
+def _full_json(model: Model) -> int:
+    """What ``analyze --mode structural --json FILE`` computes and writes; returns bytes."""
+    r = analyze_structural(model)
+    n = 0
+    with open(os.devnull, "w", encoding="utf-8") as f:
+        for chunk in r.json_chunks():
+            n += len(chunk)
+            f.write(chunk)
+        f.write("\n")
+    return n + 1
+
+
+def _reference_json(model: Model) -> int:
+    r = analyze_structural_reference(model)
+    text = json.dumps(r.to_json(), indent=2) + "\n"
+    with open(os.devnull, "w", encoding="utf-8") as f:
+        f.write(text)
+    return len(text)
+
+
+def _timed(fn: Callable[[], object]) -> float:
+    t = time.perf_counter()
+    fn()
+    return time.perf_counter() - t
+
+
+def scale_main(args: argparse.Namespace) -> None:
+    """The analysis-at-scale section (issue 26)."""
+    models = scale_family()
+    structs = [structure_of(m) for m in models]
+    counts = [len(find_mso_masks(s.incidence)) for s in structs]
+    sizes = [_full_json(m) for m in models]          # warm-up, and the JSON sizes
+    print(f"family C: {[m.name for m in models]}, {sum(counts)} MSO sets", flush=True)
+    per_model: dict[str, list[list[float]]] = {"search": [], "full": [], "fdt": []}
+    rounds = []
+    for k in range(args.rounds):
+        load0 = _load()
+        search = [_timed(lambda s=s: find_mso_masks(s.incidence)) for s in structs]
+        full = [_timed(lambda m=m: _full_json(m)) for m in models]
+        fdt = []
+        for s, n in zip(structs, counts, strict=True):
+            res = run_fdt([s], args.limit, repeat=1)
+            if res is None:
+                raise SystemExit(f"FDT did not finish within {args.limit:g} s")
+            if res[1] != n:
+                raise SystemExit(f"FDT found {res[1]} MSO sets, we found {n}")
+            fdt.append(res[0])
+        search2 = [_timed(lambda s=s: find_mso_masks(s.incidence)) for s in structs]
+        full2 = [_timed(lambda m=m: _full_json(m)) for m in models]
+        load1 = _load()
+        search = [min(a, b) for a, b in zip(search, search2, strict=True)]
+        full = [min(a, b) for a, b in zip(full, full2, strict=True)]
+        per_model["search"].append(search)
+        per_model["full"].append(full)
+        per_model["fdt"].append(fdt)
+        rounds.append((k + 1, load0, load1, sum(search), sum(full), sum(fdt)))
+        print(rounds[-1], flush=True)
+    print("reference (record by record, before) ...", flush=True)
+    load_ref = _load()
+    ref = [_timed(lambda m=m: _reference_json(m)) for m in models]
+    load_ref1 = _load()
+
+    def med(key: str, i: int) -> float:
+        return statistics.median(r[i] for r in per_model[key])
+
+    lines = [SCALE_HEADING, ""]
+    lines.append(
+        f"Python {platform.python_version()}, {os.cpu_count()} cores shared with other "
+        "helpers' jobs. Family C (`scale_family()`): `random_model(seed, n_unknown=10, "
+        "n_known=5, n_equations=20)` (family B's generator) for seeds 26000, 26001..., keeping "
+        "the first eight whose structure has exactly 26 equations (20 model equations + 6 "
+        "differential constraints) and 4,000-23,000 MSO sets. \"ours full\" = everything "
+        "`spacecraft-fdi analyze --mode structural --json FILE` does after loading the model, "
+        "in process: structure, MSO sets, der/int causality of every set, fault and "
+        "known-signal sets, detectability, isolability, ambiguity groups, DM, and the JSON "
+        "document streamed to /dev/null. \"search\" = `find_mso_masks` (C engine). FDT "
+        "0.12.5 = bare `DiagnosisModel.MSO()` on the same structures (`MatrixStruc`), one "
+        "subprocess per model, its time measured inside the subprocess (no import or start-up "
+        f"counted). {args.rounds} rounds, interleaved: ours (search, full), then FDT, then "
+        "ours again (the better of our two runs in the round); medians over rounds. "
+        "\"before\" = the record-by-record path this replaced (`analyze_structural_reference` "
+        "+ `json.dumps(result.to_json(), indent=2)`, the same bytes), once.")
+    lines.append("")
+    lines.append("| round | load (1-min) before / after | ours search | ours full | FDT MSO() |")
+    lines.append("|---:|---|---:|---:|---:|")
+    for k, l0, l1, a, b, c in rounds:
+        lines.append(f"| {k} | {l0} / {l1} | {_fmt(a, 0)} | {_fmt(b, 0)} | {_fmt(c, 0)} |")
+    lines.append("")
+    lines.append("| model | equations | MSOs | JSON | ours search | ours full | FDT MSO() | "
+                 "search speedup | full speedup | before (full) |")
+    lines.append("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    tot = {"search": 0.0, "full": 0.0, "fdt": 0.0}
+    for i, (m, s) in enumerate(zip(models, structs, strict=True)):
+        a, b, c = med("search", i), med("full", i), med("fdt", i)
+        tot["search"] += a
+        tot["full"] += b
+        tot["fdt"] += c
+        lines.append(f"| {m.name} | {len(s.equations)} | {counts[i]} | {sizes[i] / 1e6:.1f} MB "
+                     f"| {_fmt(a, 0)} | {_fmt(b, 0)} | {_fmt(c, 0)} | {c / a:.0f}x | "
+                     f"{c / b:.1f}x | {_fmt(ref[i], 0)} |")
+    s_ratio, f_ratio = tot["fdt"] / tot["search"], tot["fdt"] / tot["full"]
+    lines.append(f"| **family C** | | **{sum(counts)}** | {sum(sizes) / 1e6:.0f} MB | "
+                 f"**{_fmt(tot['search'], 0)}** | **{_fmt(tot['full'], 0)}** | "
+                 f"**{_fmt(tot['fdt'], 0)}** | **{s_ratio:.0f}x** | **{f_ratio:.1f}x** | "
+                 f"{_fmt(sum(ref), 0)} |")
+    lines.append("")
+    lines.append(
+        f"Goals (issue 26): full analysis faster than FDT's bare `MSO()` on the family: "
+        f"{'met' if f_ratio > 1 else 'NOT met'} ({f_ratio:.1f}x); the search alone >= 20x: "
+        f"{'met' if s_ratio >= 20 else 'NOT met'} ({s_ratio:.0f}x). Before, the full path took "
+        f"{_fmt(sum(ref), 0)} (load {load_ref} / {load_ref1}), "
+        f"{sum(ref) / tot['full']:.0f}x the bulk path. Per-model figures are medians over the "
+        "rounds, so the rows need not add up to a round's sum.")
+    section = "\n".join(lines) + "\n"
+    print(section)
+    if not args.no_write:
+        write_section(SCALE_HEADING, section)
+        print(f"updated {RESULTS}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--limit", type=float, default=150.0, help="FDT time limit per case, s")
@@ -138,7 +292,13 @@ def main() -> None:
     parser.add_argument("--dense", type=int, default=12, help="number of dense random models")
     parser.add_argument("--repeat", type=int, default=5, help="repeats (medians reported)")
     parser.add_argument("--no-write", action="store_true", help="do not update RESULTS.md")
+    parser.add_argument("--scale", action="store_true",
+                        help="only the analysis-at-scale section (family C, issue 26)")
+    parser.add_argument("--rounds", type=int, default=3, help="--scale: interleaved rounds")
     args = parser.parse_args()
+    if args.scale:
+        scale_main(args)
+        return
 
     system = load_model().restrict("system")
     # (name, models, goal as a minimum speedup over FDT, run the full analysis)
