@@ -11,6 +11,10 @@
  * its unknowns (<= 64 unknowns; the search runs on the overdetermined part M+); masks = MSO sets as equation bitmasks,
  * at most limit + 1 (the caller raises past limit), with local equation i as bit ids[i] when
  * ids (each 0..63) is given; nodes = search nodes visited.
+ *
+ * causality(incidence, diffs, masks) -> bytes: the derivative/integral causality verdict of
+ * every MSO set in one call (the twin of causality.py's derivative_ok / integral_ok; see the
+ * comment above py_causality).
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
