@@ -185,6 +185,49 @@ def _reference_json(model: Model) -> int:
     return len(text)
 
 
+_FDT_E2E = r"""
+import json, sys
+import numpy as np
+import faultdiagnosistoolbox as fdt
+c = json.load(open(sys.argv[1]))
+X = np.zeros((c["ne"], c["nx"]), dtype=np.int64)
+for i, row in enumerate(c["rows"]):
+    for j in row:
+        X[i, j] = 1
+for d, lo, hi in c["diff"]:
+    X[d, lo] = 2
+    X[d, hi] = 3
+print(len(fdt.DiagnosisModel({"type": "MatrixStruc", "X": X, "F": [], "Z": []}).MSO()))
+"""
+
+
+def _end_to_end(models: list[Model], structs: list[Structure]) -> list[tuple[float, float]]:
+    """Per model, wall time of one process each: ``spacecraft-fdi analyze FILE --mode
+    structural --json OUT`` (start-up, model file, analysis, JSON) and a Python process that
+    imports FDT, builds its model from the structure and runs ``MSO()``; interleaved."""
+    import yaml
+
+    from spacecraft_fdi.analysis.structure.samples import model_dict
+
+    out = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for m, st in zip(models, structs, strict=True):
+            path = Path(tmp) / f"{m.name}.yaml"
+            path.write_text(yaml.safe_dump(model_dict(m), sort_keys=False), encoding="utf-8")
+            case = Path(tmp) / f"{m.name}.fdt.json"
+            case.write_text(json.dumps(_fdt_case(st)), encoding="utf-8")
+            t = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "spacecraft_fdi", "analyze", str(path),
+                            "--mode", "structural", "--json", str(Path(tmp) / "out.json")],
+                           check=True, capture_output=True, env=dict(os.environ))
+            ours = time.perf_counter() - t
+            t = time.perf_counter()
+            subprocess.run([sys.executable, "-c", _FDT_E2E, str(case)], check=True,
+                           capture_output=True, env=dict(os.environ))
+            out.append((ours, time.perf_counter() - t))
+    return out
+
+
 def _timed(fn: Callable[[], object]) -> float:
     t = time.perf_counter()
     fn()
@@ -226,6 +269,10 @@ def scale_main(args: argparse.Namespace) -> None:
     load_ref = _load()
     ref = [_timed(lambda m=m: _reference_json(m)) for m in models]
     load_ref1 = _load()
+    print("end to end (one process per model) ...", flush=True)
+    load_e2e = _load()
+    e2e = _end_to_end(models, structs)
+    load_e2e1 = _load()
 
     def med(key: str, i: int) -> float:
         return statistics.median(r[i] for r in per_model[key])
@@ -278,6 +325,16 @@ def scale_main(args: argparse.Namespace) -> None:
         f"{_fmt(sum(ref), 0)} (load {load_ref} / {load_ref1}), "
         f"{sum(ref) / tot['full']:.0f}x the bulk path. Per-model figures are medians over the "
         "rounds, so the rows need not add up to a round's sum.")
+    lines.append("")
+    e_ours, e_fdt = sum(a for a, _ in e2e), sum(b for _, b in e2e)
+    lines.append(
+        f"End to end, one process per model (load {load_e2e} / {load_e2e1}), interleaved: "
+        f"`spacecraft-fdi analyze FILE --mode structural --json OUT` {_fmt(e_ours, 0)} for the "
+        f"eight model files (Python start-up, imports, the model file parsed with sympy, the "
+        f"analysis, {sum(sizes) / 1e6:.0f} MB of JSON written), against {_fmt(e_fdt, 0)} for "
+        "eight Python processes that import FDT, build its model from the structure and run "
+        f"`MSO()` ({e_fdt / e_ours:.1f}x). Most of our time per process is start-up and the "
+        "model file, not the analysis.")
     section = "\n".join(lines) + "\n"
     print(section)
     if not args.no_write:
