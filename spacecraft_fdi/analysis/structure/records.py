@@ -233,7 +233,7 @@ class MsoTable:
         s = self.structure
         if self._eq_names is None:
             n = len(s.equations)
-            model = [e if i < s.n_model else None for i, e in enumerate(s.equations)]
+            model = [e if j < s.n_model else None for j, e in enumerate(s.equations)]
             self._eq_names = _chunk_name_tables(model, n)
         m = self.masks[i] & s.model_mask
         out: tuple[str, ...] = ()
