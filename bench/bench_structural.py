@@ -25,6 +25,11 @@ rounds interleaved (ours, FDT, ours...) with the load average of each round; the
 record-by-record path of before (``analyze_structural_reference`` + ``json.dumps``) once::
 
     python bench/bench_structural.py --scale [--rounds 3] [--no-write]
+
+``--digests OUT`` writes the sha256 of every output (``--json -`` and the tables) of
+``analyze --mode structural`` on both packaged models (every level and causality) and 12
+random or composed models; it imports only what the code before issue 26 had, so the same
+command with ``PYTHONPATH`` on an older checkout gives the "before" file to ``diff``.
 """
 
 from __future__ import annotations
@@ -43,7 +48,7 @@ from pathlib import Path
 
 from results import RESULTS, write_section
 
-from spacecraft_fdi.analysis.structural import analyze_structural, analyze_structural_reference
+from spacecraft_fdi.analysis.structural import analyze_structural
 from spacecraft_fdi.analysis.structure.graph import Structure, bits, structure_of
 from spacecraft_fdi.analysis.structure.mso import count_search_nodes, find_mso_masks
 from spacecraft_fdi.analysis.structure.samples import copies, random_model
@@ -178,6 +183,8 @@ def _full_json(model: Model) -> int:
 
 
 def _reference_json(model: Model) -> int:
+    from spacecraft_fdi.analysis.structural import analyze_structural_reference
+
     r = analyze_structural_reference(model)
     text = json.dumps(r.to_json(), indent=2) + "\n"
     with open(os.devnull, "w", encoding="utf-8") as f:
@@ -226,6 +233,53 @@ def _end_to_end(models: list[Model], structs: list[Structure]) -> list[tuple[flo
                            capture_output=True, env=dict(os.environ))
             out.append((ours, time.perf_counter() - t))
     return out
+
+
+def digests(out: Path) -> int:
+    """Write ``sha256 size argv`` of each ``analyze --mode structural`` output; return count."""
+    import contextlib
+    import hashlib
+    import io
+
+    import yaml
+
+    from spacecraft_fdi.analysis.structure.samples import model_dict
+    from spacecraft_fdi.cli import main as cli_main
+    from spacecraft_fdi.resources import packaged_model_path
+
+    models_dir = packaged_model_path().parent
+    cases: list[list[str]] = []
+    for name, levels in (("deep_space_probe", ("assembly", "subsystem", "system", "full")),
+                         ("skewed_gyros", ("gyros", "attitude", "system"))):
+        for lv in levels:
+            cases += [[str(models_dir / f"{name}.yaml"), "--level", lv, "--causality", c]
+                      for c in ("der", "int", "mixed")]
+    randoms: list[Model] = [random_model(s) for s in (0, 3, 7, 11, 42)]
+    randoms += [random_model(s, **DENSE) for s in (7001, 7005)]
+    randoms += [random_model(s, n_unknown=14, n_known=5, n_equations=26, p_derivative=0.0)
+                for s in (26000, 26002)]
+    randoms += [random_model(s, n_unknown=16, n_known=5, n_equations=26)
+                for s in (26000, 26007)]
+    randoms.append(copies(load_model().restrict("system"), 2, coupled=True))
+    lines = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for k, m in enumerate(randoms):
+            path = Path(tmp) / f"m{k:02d}_{m.name}.yaml"
+            path.write_text(yaml.safe_dump(model_dict(m), sort_keys=False), encoding="utf-8")
+            cases += [[str(path), "--causality", c] for c in ("der", "int", "mixed")]
+        for case in cases:
+            for js in (["--json", "-"], []):
+                argv = ["analyze", case[0], "--mode", "structural", *case[1:], *js]
+                buf = io.StringIO()
+                with contextlib.redirect_stdout(buf):
+                    rc = cli_main(argv)
+                data = buf.getvalue().encode()
+                shown = [Path(a).name if a.startswith((tmp, str(models_dir))) else a
+                         for a in argv]
+                lines.append(f"{hashlib.sha256(data).hexdigest()} {len(data):9d} rc={rc} "
+                             + " ".join(shown))
+    out.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return len(lines)
 
 
 def _timed(fn: Callable[[], object]) -> float:
@@ -352,7 +406,12 @@ def main() -> None:
     parser.add_argument("--scale", action="store_true",
                         help="only the analysis-at-scale section (family C, issue 26)")
     parser.add_argument("--rounds", type=int, default=3, help="--scale: interleaved rounds")
+    parser.add_argument("--digests", type=Path, default=None, metavar="OUT",
+                        help="only write the sha256 of every analyze --mode structural output")
     args = parser.parse_args()
+    if args.digests is not None:
+        print(f"{digests(args.digests)} outputs -> {args.digests}")
+        return
     if args.scale:
         scale_main(args)
         return
