@@ -27,7 +27,7 @@ from spacecraft_fdi.analysis.structure.records import MsoTable, RecordView
 from spacecraft_fdi.analysis.structure.samples import copies, random_model
 from spacecraft_fdi.cli import main
 from spacecraft_fdi.cli.analyze import print_tables, write_json_chunks
-from spacecraft_fdi.errors import ConfigError
+from spacecraft_fdi.errors import ConfigError, UnknownAnalysisOption
 from spacecraft_fdi.model import model_from_dict
 
 DENSE = {"n_unknown": 10, "n_known": 5, "n_equations": 20}   # the bench's families B and C
@@ -72,6 +72,14 @@ def test_native_causality_refuses_bad_input():
         _msoc.causality([1, 3], [(5, 0, 1)], [3])
     with pytest.raises(ValueError, match="mask outside the equations"):
         _msoc.causality([1, 3], [(1, 0, 1)], [4])
+
+
+def test_unknown_engines_are_refused():
+    s = structure_of(random_model(3))
+    with pytest.raises(UnknownAnalysisOption, match="unknown engine 'fast'"):
+        MsoTable.build(s, [], engine="fast")
+    with pytest.raises(UnknownAnalysisOption, match="unknown engine 'C'"):
+        causality_flags(s.incidence, s.differential, [], engine="C")
 
 
 def test_bulk_table_equals_the_python_table():

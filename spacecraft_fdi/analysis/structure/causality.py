@@ -41,6 +41,7 @@ from spacecraft_fdi.analysis.structure.dm import (
     underdetermined_reach,
 )
 from spacecraft_fdi.analysis.structure.graph import bits
+from spacecraft_fdi.errors import UnknownAnalysisOption
 
 try:  # the optional C extension (setup.py); absent: the Python tests below, same answers
     from spacecraft_fdi.analysis.structure import _msoc  # type: ignore[attr-defined]
@@ -134,7 +135,12 @@ def causality_flags(incidence: Sequence[int], differential: Mapping[int, tuple[i
     Example:
         >>> list(causality_flags([0b01, 0b11, 0b10], {1: (0, 1)}, [0b111]))
         [3]
+
+    Raises:
+        AnalysisError: an unknown ``engine``.
     """
+    if engine not in ("auto", "python"):
+        raise UnknownAnalysisOption(f"causality: unknown engine {engine!r} (auto, python)")
     width = max((m.bit_length() for m in incidence), default=0)
     if engine != "python" and _msoc is not None and 0 < len(incidence) <= 64 and width <= 64:
         diffs = [(d, lo, hi) for d, (lo, hi) in differential.items()]

@@ -46,6 +46,7 @@ import numpy as np
 
 from spacecraft_fdi.analysis.structure.causality import DER, INT, causality_flags
 from spacecraft_fdi.analysis.structure.graph import Structure, bits
+from spacecraft_fdi.errors import UnknownAnalysisOption
 
 T = TypeVar("T")
 
@@ -145,7 +146,12 @@ class MsoTable:
         ``engine="python"`` takes the record-by-record reference steps (Python ints, the
         order key of the module docstring, the Python causality tests) whatever the size;
         ``"auto"`` the bulk ones wherever they apply. Both give the same table.
+
+        Raises:
+            AnalysisError: an unknown ``engine``.
         """
+        if engine not in ("auto", "python"):
+            raise UnknownAnalysisOption(f"MSO table: unknown engine {engine!r} (auto, python)")
         n = len(s.equations)
         bulk = (engine != "python" and n <= 64 and len(s.faults) <= 64
                 and len(s.known) <= 64 and len(masks) > 0)
