@@ -13,10 +13,13 @@ What the report checks (design notes: ``docs/fault-catalogue.md``, ``docs/detect
   written by a killed process) read up to its last complete record; log times that go back
   in file order; files of a rosbag2 directory not listed in ``metadata.yaml`` or missing;
 * **malformed messages**: a sensor message that does not convert (a JointState without
-  wheel1..3 or with mismatched lengths, CDR that does not deserialise) is skipped and
-  counted with its log time, as ``fdi_node`` skips and counts it (``conversion_errors``), so
-  the node's own log always replays. A topic of the wrong *type* is still an error: that is
-  a different bag, not a bad message;
+  wheel1..3, with a joint named twice or with mismatched lengths, CDR that does not
+  deserialise, bytes that are not one whole message of the declared type: cut short, or
+  with bytes after it, e.g. an Imu under a Vector3Stamped channel,
+  :func:`spacecraft_fdi.bag.cdr.length_problem`) is skipped and counted with its log time
+  and reason, never decoded into values, as ``fdi_node`` skips and counts it
+  (``conversion_errors``), so the node's own log always replays. A topic of the wrong
+  *type* is still an error: that is a different bag, not a bad message;
 * **per stream**, from the message stamps in log-time order: no message at all; zero
   (unset) stamps (every stamp 0, or a 0 after the stream's first sample: a first stamp of 0
   is a simulation clock starting at 0); single stamps far ahead of both neighbours (spikes,
@@ -40,6 +43,7 @@ from typing import Any
 from spacecraft_fdi.contract import FdiConfig, FdiOutput, Interface
 from spacecraft_fdi.errors import BagError, MessageError
 from spacecraft_fdi.fdi.replay import (
+    COMMANDS_TOPIC,
     TRUTH_FAULTS_TOPIC,
     BagSamples,
     ReplayResult,
@@ -60,7 +64,8 @@ class BagWarning:
     """One thing wrong with a bag that replay goes on with (``--strict``: exit 2).
 
     ``kind``: ``truncated``, ``summary_unreadable``, ``log_time_back``, ``unlisted_file``,
-    ``missing_file`` (file level), ``malformed`` (messages skipped), ``missing_stream``,
+    ``missing_file``, ``chunk_index``, ``summary_channels``, ``chunk_crc_missing`` (file
+    level), ``malformed`` (messages skipped), ``missing_stream``,
     ``zero_stamps``, ``stamp_spikes``, ``stamps_back``, ``gaps``, ``late_start``,
     ``early_end`` (per stream).
     ``source``: the file or topic at fault. ``time_s``: s from the bag start (stamp clock);
@@ -186,6 +191,7 @@ def read_bag_checked(path: str | Path | Sequence[str | Path], *,
 def _read(path: str | Path | Sequence[str | Path], *, topics: dict[str, str] | None,
           fast: bool, crc_check: bool, skip_malformed: bool,
           interface: Interface | None = None) -> CheckedBag:
+    from spacecraft_fdi.bag.cdr import length_problem, require_definition
     from spacecraft_fdi.bag.convert import (
         codecs,
         default_interface,
@@ -204,7 +210,8 @@ def _read(path: str | Path | Sequence[str | Path], *, topics: dict[str, str] | N
     zeros: dict[str, list[int]] = {}
     skipped: dict[str, list[tuple[int, str]]] = {}
     onset = None
-    wanted = [*by_topic, TRUTH_FAULTS_TOPIC]
+    wanted = [*by_topic, TRUTH_FAULTS_TOPIC, COMMANDS_TOPIC]
+    resets: list[int] = []
     classes: dict[str, Any] = {}
     decoders: dict[tuple[str, str, bytes], Any] = {}
     issues: list[ReadIssue] = []
@@ -215,7 +222,13 @@ def _read(path: str | Path | Sequence[str | Path], *, topics: dict[str, str] | N
 
         cls = classes.get(msgtype)
         if cls is None:
-            cls = classes[msgtype] = message_class(msgtype)
+            cls = message_class(msgtype)
+            require_definition(msgtype)   # BagError (not skipped): no .msg to check with
+            classes[msgtype] = cls
+        # rclpy ignores what follows the fields it reads: the length is checked first
+        problem = length_problem(msgtype, data)
+        if problem is not None:
+            raise MessageError(f"{_where(path)}topic '{topic}': {problem}")
         try:
             return deserialize_message(data, cls)
         except Exception as exc:  # noqa: BLE001 - rclpy raises plain exceptions
@@ -230,6 +243,16 @@ def _read(path: str | Path | Sequence[str | Path], *, topics: dict[str, str] | N
     quiet: tuple[str, bytes, bytes] | None = None
     for log_time, topic, msgtype, data, schema in read_bag_raw(
             path, topics=wanted, crc_check=crc_check, issues=issues):
+        if topic == COMMANDS_TOPIC:
+            # an operator command fdi_node executed (its fdi/reset service): the replay clears
+            # detection before the samples logged after it, as the node did
+            command = _command(bytes(data), msgtype)
+            if command is None:
+                skipped.setdefault(topic, []).append(
+                    (log_time, "not a spacecraft_fdi/command/1 JSON std_msgs/msg/String"))
+            elif command == "reset":
+                resets.append(len(samples))
+            continue
         if topic == TRUTH_FAULTS_TOPIC:
             if onset is None:
                 if quiet is not None and quiet[0] == msgtype and data[12:] == quiet[2] and \
@@ -285,9 +308,31 @@ def _read(path: str | Path | Sequence[str | Path], *, topics: dict[str, str] | N
                        "(is this a spacecraft_fdi bag? see the README's topic table)")
     data_out = BagSamples(samples=samples, fault_onset_s=onset,
                           counts={s: len(v) for s, v in stamps.items()},
-                          table=dict(iface.streams_table))
+                          table=dict(iface.streams_table), resets=tuple(resets))
     report = _report(data_out, topic_map, stamps, zeros, skipped, issues)
     return CheckedBag(samples=data_out, report=report)
+
+
+def _command(data: bytes, msgtype: str) -> str | None:
+    """The ``command`` of a ``/fdi/commands`` message (``std_msgs/msg/String`` holding
+    ``{"schema": "spacecraft_fdi/command/1", "command": ...}``), or ``None`` if it is not one."""
+    import json
+
+    from spacecraft_fdi.bag.cdr import read_string_message
+
+    if msgtype != "std_msgs/msg/String":
+        return None
+    text = read_string_message(data)
+    if text is None or len(text) > 4096:
+        return None
+    try:
+        doc = json.loads(text)
+    except ValueError:
+        return None
+    if not isinstance(doc, dict) or doc.get("schema") != "spacecraft_fdi/command/1":
+        return None
+    command = doc.get("command")
+    return command if isinstance(command, str) else None
 
 
 def _median(x: Any) -> float:

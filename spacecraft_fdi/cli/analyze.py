@@ -20,6 +20,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, TextIO
 
+from spacecraft_fdi.cli._io import check_output
 from spacecraft_fdi.errors import ConfigError
 
 MODES = ("paper", "complete", "structural")
@@ -53,6 +54,7 @@ def run(args: argparse.Namespace) -> int:
     from spacecraft_fdi.analysis import analyze
     from spacecraft_fdi.model import load_model
 
+    check_output(args.json, "--json")
     model = load_model(args.model)
     if args.causality is not None and args.mode != "structural":
         raise ConfigError(f"--causality applies to --mode structural only (mode is {args.mode})")
@@ -69,10 +71,12 @@ def run(args: argparse.Namespace) -> int:
 
 def write_json_chunks(dest: str, chunks: Iterable[str]) -> Path | None:
     """Stream JSON text chunks, then a newline, to ``dest`` (``-`` = stdout; parent dirs are
-    created): what ``cli._io.write_json`` writes for the whole document, without building it.
+    created): what ``cli._io.write_json`` writes for the whole document, without building it,
+    with the same checks (``check_output``) and errors.
 
     Raises:
-        ConfigError: the file cannot be written (the message names it).
+        ConfigError: the file cannot be written (the message names it), or is refused by
+            ``check_output`` (inside the package's ``config/``).
     """
     if dest == "-":
         try:
@@ -84,6 +88,7 @@ def write_json_chunks(dest: str, chunks: Iterable[str]) -> Path | None:
             raise ConfigError(f"<stdout>: cannot write JSON: {exc.strerror or exc}") from None
         return None
     path = Path(dest)
+    check_output(path, "JSON output")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         with path.open("w", encoding="utf-8") as f:

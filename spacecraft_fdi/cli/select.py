@@ -27,7 +27,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from spacecraft_fdi.cli._io import write_json
+from spacecraft_fdi.cli._io import check_output, write_json
+from spacecraft_fdi.cli._options import add_budget_options, budget_session
+from spacecraft_fdi.cli._types import float_in, seed
 
 MODES = ("paper", "complete", "structural")
 CAUSALITIES = ("der", "int", "mixed")
@@ -58,10 +60,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    "pairwise Theorem 2 only, or strong: every pair the full set isolates "
                    "robustly (a quiet residual strongly sensitive to the other fault; what the "
                    "packaged online selection uses)")
-    p.add_argument("--seed", type=int, default=0, help="BPSO seed (default 0)")
-    p.add_argument("--time-limit", type=float, default=10.0, metavar="S",
+    p.add_argument("--seed", type=seed, default=0, help="BPSO seed (default 0)")
+    p.add_argument("--time-limit", type=float_in(0.0, 1.0e6, low_open=True, unit="s"),
+                   default=10.0, metavar="S",
                    help="solver time limit in s (default 10)")
-    p.add_argument("--tie-break", type=float, default=None, metavar="S",
+    p.add_argument("--tie-break", type=float_in(0.0, 1.0e6, low_open=True, unit="s"), default=None,
+                   metavar="S",
                    help="ilp: s the lowest-rank choice among the fewest-ARR selections may "
                    "take, within --time-limit (default: what the count took, at least 0.5 s; "
                    "when it stops on time the choice may differ from machine to machine)")
@@ -73,10 +77,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      "replay --arrs, calibrate --arrs or fdi_node -p selection:=FILE)")
     out.add_argument("--no-write", action="store_true", help="do not write a selection file")
     out.add_argument("--install-default", action="store_true",
-                     help="write the model's default selection (packaged model: "
-                     "config/selection.yaml; a model X/models/NAME.yaml: "
-                     "X/selections/NAME.yaml), the default of fdi_node, "
-                     "replay and calibrate (the packaged one is --mode paper --criterion strong)")
+                     help="write the model's default selection (for a model "
+                     "X/models/NAME.yaml: X/selections/NAME.yaml; the packaged probe keeps "
+                     "its own under config/), the default of fdi_node, replay and calibrate "
+                     "(the packaged probe's is --mode paper --criterion strong)")
+    add_budget_options(p)
     p.set_defaults(func=run)
 
 
@@ -102,17 +107,26 @@ def run(args: argparse.Namespace) -> int:
     model_default = (default_selection_path() if args.model is None else
                      Path(FdiConfig.for_model(Path(args.model)).selection))
     target = model_default if args.install_default else Path(args.out or DEFAULT_OUT)
-    packaged = default_selection_path().parent.resolve()
-    if not args.no_write and not args.install_default and \
-            target.resolve().is_relative_to(packaged):
-        raise ConfigError(f"{target}: is in the package's config directory {packaged}; "
-                          "give --install-default to replace the model's default selection "
-                          f"({model_default}), or --out elsewhere")
-    result = analyze(model, mode=args.mode, level=args.level,
-                     causality=args.causality or "mixed")
-    sel = select_arrs(result.arrs, result.faults, solver=args.solver, criterion=args.criterion,
-                      model=model, seed=args.seed, time_limit_s=args.time_limit,
-                      tie_break_s=args.tie_break)
+    if not args.no_write:
+        check_output(target, "--install-default" if args.install_default else "--out",
+                     packaged_ok=args.install_default,
+                     config_dir=default_selection_path().parent,
+                     hint="give --install-default to replace the model's default selection "
+                     f"({model_default}), or --out elsewhere")
+    check_output(args.json, "--json")
+    with budget_session(args) as ses:
+        result = analyze(model, mode=args.mode, level=args.level,
+                         causality=args.causality or "mixed")
+        sel = select_arrs(result.arrs, result.faults, solver=args.solver,
+                          criterion=args.criterion, model=model, seed=args.seed,
+                          time_limit_s=args.time_limit, tie_break_s=args.tie_break)
+    timed_out = [a for a, why in sel.unusable.items() if "time budget" in why]
+    if timed_out or sel.numeric:
+        print(f"note: time budget {args.time_budget:g} s: {len(timed_out)} ARR(s) left out "
+              f"because their residual was not derived in time ({' '.join(timed_out[:10])}"
+              f"{' ...' if len(timed_out) > 10 else ''}), {len(sel.numeric)} sensitivity "
+              f"class(es) decided numerically; {len(ses.notes)} note(s) (--json lists them); "
+              "--time-budget S gives more", file=sys.stderr)
     if sel.solver == "ilp" and sel.optimal and not sel.stats.get("tie_break_proven", True):
         print(f"note: the count ({sel.count}) is proven, but which {sel.count}-ARR selection "
               "has the lowest rank sum is not (the tie-break stopped on time): another "
@@ -148,6 +162,8 @@ def run(args: argparse.Namespace) -> int:
             "isolability": {f: list(v) for f, v in full["isolability"].items()},
         },
         "selection_file": str(written) if written else None,
+        "time_budget_s": args.time_budget,
+        "notes": list(ses.notes),
     }
     if args.json == "-":
         write_json("-", doc)

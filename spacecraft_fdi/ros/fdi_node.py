@@ -57,8 +57,11 @@ Run::
 from __future__ import annotations
 
 import functools
+import json
 import os
+import signal
 import sys
+import threading
 import time
 import traceback
 from collections.abc import Callable, Mapping, Sequence
@@ -72,6 +75,7 @@ from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedE
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 try:
@@ -79,9 +83,12 @@ try:
 except ImportError:  # pragma: no cover - layout of other rclpy versions
     RCLError = RuntimeError
 
+from spacecraft_fdi.bag.cdr import length_problem
 from spacecraft_fdi.bag.convert import Decoded, StreamCodec, codecs
 from spacecraft_fdi.contract import FdiConfig, FdiOutput, Interface, StreamState
-from spacecraft_fdi.errors import BagError, ConfigError, FdiError
+from spacecraft_fdi.errors import BagError, ConfigError, FdiError, MessageError
+from spacecraft_fdi.fdi.replay import COMMANDS_TOPIC
+from spacecraft_fdi.results import COMMAND_SCHEMA
 from spacecraft_fdi.ros.outputs import (
     OUTPUT_TYPES,
     OutputBuilder,
@@ -180,6 +187,10 @@ def rss_kib() -> int:
         return 0
 
 
+RESET_SERVICE = "fdi/reset"
+"""The operator's reset service (``std_srvs/srv/Trigger``, relative to the node's namespace)."""
+
+
 class FdiNode(LifecycleNode):
     """The FDI node (unconfigured after construction). Build it after ``rclpy.init()``; drive
     it with :meth:`trigger_configure` / :meth:`trigger_activate` (or the lifecycle services);
@@ -220,6 +231,8 @@ class FdiNode(LifecycleNode):
         self.config: Any = None
         self.core: Any = None
         self.builder: OutputBuilder | None = None
+        self._health: dict[str, Any] = {}     # stream -> StreamHealth (configured)
+        self._stamped: set[str] = set()
         self.log: Any = None
         self.log_error: str | None = None
         self.error: str | None = None
@@ -234,6 +247,34 @@ class FdiNode(LifecycleNode):
         self._reset_counters()
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._guard_change_state()
+        from std_srvs.srv import Trigger
+
+        # the operator's reset (docs/ros.md, "Reset"): relative, like the outputs
+        self._reset_service = self.create_service(Trigger, RESET_SERVICE, self._on_reset)
+
+    def _on_reset(self, request: Any, response: Any) -> Any:
+        """``fdi/reset`` (std_srvs/srv/Trigger): clear latched states and the alarm episode
+        (:meth:`FdiCore.clear_detection`), publish and log the command on ``fdi/commands`` so
+        that a replay of the log clears at the same place."""
+        del request
+        if self.core is None or not self._subs:
+            response.success = False
+            response.message = "fdi_node is not active: nothing to reset"
+            return response
+        self.core.clear_detection()
+        self.counters["detection_resets"] = self.counters.get("detection_resets", 0) + 1
+        stamp = self._newest_stamp
+        doc = {"schema": COMMAND_SCHEMA, "command": "reset", "stamp": stamp,
+               "source": RESET_SERVICE}
+        self._emit("commands", OUTPUT_TYPES["commands"](
+            data=json.dumps(doc, separators=(",", ":"))))
+        where = ("before any sample" if stamp is None
+                 else f"after the sample stamped {stamp:.3f} s")
+        self.get_logger().info(f"reset: latched states, episode and diagnoses cleared "
+                               f"({where})")
+        response.success = True
+        response.message = f"detection cleared {where}"
+        return response
 
     def _explain_unknown(self, name: str) -> str | None:
         """A ``topics.<stream>`` override for a stream the interface lacks (a params file
@@ -306,6 +347,7 @@ class FdiNode(LifecycleNode):
                                      diagnostics_period_s=self.values["diagnostics_period_s"],
                                      prefix=self.prefix)
         self.builder.stream_counters = self._stream_gaps
+        self._start_health()
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         for key, topic in self.topics.items():
             qos = reliable
@@ -313,6 +355,8 @@ class FdiNode(LifecycleNode):
                 qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
             self._pubs[key] = self.create_lifecycle_publisher(OUTPUT_TYPES[key], topic, qos)
+        self._pubs["commands"] = self.create_lifecycle_publisher(
+            OUTPUT_TYPES["commands"], COMMANDS_TOPIC.lstrip("/"), reliable)
         self._reset_counters()
         self._activations = 0
         self.error = None
@@ -419,6 +463,7 @@ class FdiNode(LifecycleNode):
                                      diagnostics_period_s=self.values["diagnostics_period_s"],
                                      prefix=self.prefix)
         self.builder.stream_counters = self._stream_gaps
+        self._start_health()
         self._newest_stamp = None
         self._all_stale = False
         self._last_stats = {}
@@ -426,6 +471,23 @@ class FdiNode(LifecycleNode):
     def _stream_gaps(self) -> Mapping[str, Mapping[str, Any]]:
         core = self.core
         return core.stream_gaps if core is not None else {}
+
+    def _start_health(self) -> None:
+        """Per-stream frequency and timestamp status (fdi/streamhealth.py), on the node clock;
+        reported in each ``streams/<stream>`` status of ``/diagnostics``."""
+        from spacecraft_fdi.contract import StampSource
+        from spacecraft_fdi.fdi.streamhealth import StreamHealth
+
+        assert self.core is not None and self.builder is not None
+        now = self._now_ns()
+        streams = self.core.interface.streams
+        self._health = {s.name: StreamHealth(rate_hz=s.rate_hz, start_ns=now) for s in streams}
+        self._stamped = {s.name for s in streams if s.stamp == StampSource.HEADER}
+        self.builder.stream_health = self._health_report
+
+    def _health_report(self) -> Mapping[str, Mapping[str, str]]:
+        now = self._now_ns()
+        return {name: h.report(now_ns=now) for name, h in self._health.items()}
 
     # -- logging -------------------------------------------------------------------------------
     def _open_log(self) -> Any:
@@ -544,10 +606,19 @@ class FdiNode(LifecycleNode):
         got = fast(data) if fast is not None else None
         try:
             if got is None:     # no fast path, or a buffer it does not take: the full decode
+                # as strict as the replay (issue 23): rclpy ignores bytes after the message and
+                # would decode another type's bytes as this one's
+                problem = length_problem(self.codecs[stream].stream.msgtype, data)
+                if problem is not None:
+                    raise MessageError(problem)
                 got = self.codecs[stream].decode(deserialize_message(data, msg_type),
                                                  topic=topic, receipt_ns=arrival_ns)
             ns, values = got
             stamp_s = ns * 1e-9
+            health = self._health.get(stream)
+            if health is not None:
+                health.tick(arrival_ns=arrival_ns,
+                            stamp_ns=ns if stream in self._stamped else None)
         except (FdiError, ValueError, TypeError, IndexError, KeyError) as exc:
             self.counters["conversion_errors"] += 1
             self.get_logger().warning(
@@ -734,16 +805,36 @@ def main(args: Sequence[str] | None = None) -> int:
     except FdiError as exc:
         print(f"fdi_node: error: {exc}", file=sys.stderr, flush=True)
         return 2
-    rclpy.init(args=list(args) if args is not None else None)
+    # SIGINT/SIGTERM are ours, not rclpy's: rclpy's handlers shut the context down at once, so
+    # the line saying what became of the MCAP log could no longer reach /rosout ("Failed to
+    # publish log message to rosout: publisher's context is invalid"). Ours raise
+    # KeyboardInterrupt until the node spins (a signal during the residual generation stops
+    # it), then only ask the spin loop to end; the log is finalised and said with the context
+    # still valid, and the context is shut down last.
+    rclpy.init(args=list(args) if args is not None else None,
+               signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    spinning = threading.Event()
+
+    def on_signal(signum: int, _frame: Any) -> None:
+        stop.set()
+        if not spinning.is_set():
+            raise KeyboardInterrupt
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         executor = make_executor()
         node = FdiNode()
     except FdiError as exc:
         print(f"fdi_node: error: {exc}", file=sys.stderr, flush=True)
         rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
         return 0
     rc = 0
     try:
@@ -756,10 +847,11 @@ def main(args: Sequence[str] | None = None) -> int:
                           file=sys.stderr, flush=True)
                     rc = 2
                     break
-        if rc == 0:
+        if rc == 0 and not stop.is_set():
             executor.add_node(node)
-            while not node.finalized.done() and node.context.ok():
-                executor.spin_once(timeout_sec=0.5)
+            spinning.set()
+            while not node.finalized.done() and node.context.ok() and not stop.is_set():
+                executor.spin_once(timeout_sec=0.2)
             # finalized by a change_state request: let its response and transition event out
             deadline = time.monotonic() + 0.3
             while node.context.ok() and time.monotonic() < deadline:
@@ -770,9 +862,14 @@ def main(args: Sequence[str] | None = None) -> int:
         if node.context.ok():
             raise
     finally:
-        node.close()        # logs what became of the MCAP log
-        node.destroy_node()
-        rclpy.try_shutdown()
+        spinning.clear()
+        try:
+            node.close()        # logs what became of the MCAP log (also on /rosout)
+            node.destroy_node()
+        finally:
+            rclpy.try_shutdown()
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
     return rc
 
 
