@@ -163,7 +163,8 @@ class Component:
     Attributes:
         name: Component name (diagnostics ``components/NAME``, scenario target).
         fault: The model fault of the unit.
-        signal: The measured signal it produces (or the input it acts on).
+        signal: The measured signal it produces (or the input it acts on); ``""`` for a
+            process fault no measurement of its own reports (the interface gives none).
         hardware_id: ``DiagnosticStatus.hardware_id``.
         fault_types: Fault shapes that apply (``bias``, ``drift``, ``frozen``...).
         failure_rate_per_h: Prior failure rate (1/h) that ranks diagnoses of equal evidence

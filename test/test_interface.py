@@ -355,3 +355,55 @@ def test_failure_rates_reach_the_diagnosis_and_break_a_tie(tmp_path):
         det.episode = set(fired)
         ds = det._diagnoses((), settled=False)
         assert ds[0].faults == best and ds[0].tied is tied, ds
+
+
+def test_a_process_fault_component_names_no_signal_and_gets_no_sensor_hypothesis(tmp_path):
+    """Issue 22 item 5: wheel 1's fault f_w1 is a friction torque (a process fault); without a
+    signal the unit has no sensor hypothesis, no channel monitor names it, and its status
+    comes from the candidates alone."""
+    from spacecraft_fdi.contract import FdiConfig, StreamState
+    from spacecraft_fdi.fdi.core import component_status
+    from spacecraft_fdi.fdi.pipeline import build_pipeline
+
+    data = _probe_dict()
+    del data["components"]["wheel1"]["signal"]
+    data["components"]["wheel2"]["signal"] = None
+    iface = load_interface(_write(tmp_path, data), model=load_model())
+    unit = next(c for c in iface.components if c.name == "wheel1")
+    assert unit.signal == "" and next(c for c in iface.components
+                                      if c.name == "wheel2").signal == ""
+    pipe = build_pipeline(FdiConfig.default(interface=tmp_path / "iface.yaml"))
+    assert "f_w1.sensor" not in pipe.faults and "f_w2.sensor" not in pipe.faults
+    assert "f_w3.sensor" in pipe.faults                 # wheel 3 still names its tachometer
+    assert "varpi1" not in pipe.signal_fault and pipe.signal_fault["varpi3"] == "f_w3.sensor"
+    status = component_status({s: StreamState.STALE for s in iface.stream_names},
+                              (("f_w1",),), iface)
+    assert status["wheel1"] == "FAULT" and status["wheel3"] == "STALE"
+
+
+def test_no_sensor_hypothesis_duplicates_a_real_sensor_fault():
+    """A process fault naming the measured signal its unit's current sensor reports: the
+    sensor's own fault already is that signal's sensor fault, so nothing is invented."""
+    from spacecraft_fdi.analysis.result import Arr
+    from spacecraft_fdi.fdi.pipeline import sensor_hypotheses
+    from spacecraft_fdi.model.loader import model_from_dict
+    from spacecraft_fdi.residuals.generate import generate_residual
+
+    model = model_from_dict({
+        "name": "array", "parameters": {"n": 4.0, "R": 0.5},
+        "signals": {"unknown": ["I"], "measured": ["y_I", "i_s", "V"], "inputs": []},
+        "faults": ["f_string", "f_isens"],
+        "equations": [
+            {"id": "E1", "lhs": "I", "expr": "I = n*i_s - f_string"},
+            {"id": "E2", "lhs": "y_I", "expr": "y_I = I + f_isens"},
+            {"id": "E3", "lhs": "V", "expr": "V = R*I"},
+        ]})
+    arrs = [Arr("A1", ("E1", "E2"), ("f_string", "f_isens"), ()),
+            Arr("A2", ("E1", "E3"), ("f_string",), ())]
+    residuals = [generate_residual(model, a) for a in arrs]
+    signature = {a.id: a.faults for a in arrs}
+    both = sensor_hypotheses(model, arrs, residuals, signature,
+                             [("f_string", "y_I"), ("f_isens", "y_I")])
+    assert both == {}                       # f_isens covers y_I: no f_string.sensor
+    alone = sensor_hypotheses(model, arrs, residuals, signature, [("f_string", "y_I")])
+    assert list(alone) == ["f_string.sensor"]   # without the sensor's unit it is needed

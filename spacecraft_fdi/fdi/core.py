@@ -775,7 +775,8 @@ def component_status(stream_status: Mapping[str, str],
     flat = [f.split(".", 1)[0] for g in candidates for f in g]
     out: dict[str, ComponentState] = {}
     for c in interface.components:
-        st = stream_status.get(interface.stream_of(c.signal), StreamState.OK)
+        st = (stream_status.get(interface.stream_of(c.signal), StreamState.OK) if c.signal
+              else StreamState.OK)    # a process fault's unit has no stream of its own
         if c.fault in flat:
             out[c.name] = ComponentState.FAULT if set(flat) == {c.fault} \
                 else ComponentState.SUSPECT

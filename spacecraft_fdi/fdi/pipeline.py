@@ -226,6 +226,8 @@ class Pipeline:
         hypothesis where there is one (``f_w1.sensor``), else the unit's fault (``f1``)."""
         out = {}
         for fault, sig in self.interface.component_table.values():
+            if not sig:     # a process fault: no channel of its own to alarm on
+                continue
             pseudo = fault + SENSOR_SUFFIX
             if pseudo in self.faults:
                 out[sig] = pseudo
@@ -342,8 +344,13 @@ def sensor_hypotheses(model: Model, arrs: Sequence[Arr], residuals: Sequence[Res
     import sympy as sp
 
     out: dict[str, tuple[str, str, list[_Shifted | None]]] = {}
+    # a signal whose own sensor fault some unit already has (its column is exactly the
+    # residuals reading the signal) gets no invented duplicate from another unit naming it
+    covered = {signal for fault, signal in units if signal in model.measured
+               and [signal in r.known for r in residuals]
+               == [fault in signature.get(a.id, ()) for a in arrs]}
     for fault, signal in units:
-        if signal not in model.measured:
+        if signal not in model.measured or signal in covered:
             continue
         reading = [signal in r.known for r in residuals]
         column = [fault in signature.get(a.id, ()) for a in arrs]

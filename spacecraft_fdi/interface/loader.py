@@ -277,11 +277,12 @@ def _component(name: str, raw: Any, src: str) -> Component:
     where = f"components.{name}"
     _name(name, src, where)
     d = _keys(raw, _COMP_KEYS, src, where)
-    for key in ("fault", "signal"):
-        if key not in d:
-            raise _fail(src, where, f"missing key '{key}'")
+    if "fault" not in d:
+        raise _fail(src, where, "missing key 'fault'")
     fault = _name(d["fault"], src, f"{where}.fault")
-    signal = _name(d["signal"], src, f"{where}.signal")
+    # no signal (absent or null): a process fault (a lost solar-array string, a resistance
+    # increase) that no measurement of its own reports; no sensor hypothesis, no monitor
+    signal = "" if d.get("signal") is None else _name(d["signal"], src, f"{where}.signal")
     hw = d.get("hardware_id", name)
     if not isinstance(hw, str):
         raise _fail(src, f"{where}.hardware_id", f"must be a string, got {hw!r}")
@@ -331,6 +332,6 @@ def check_against_model(iface: Interface, model: Model) -> None:
             raise _fail(src, f"components.{comp.name}.fault",
                         f"'{comp.fault}' is not a fault of model {model.name} (faults: "
                         f"{', '.join(model.faults)})")
-        if comp.signal not in carried:
+        if comp.signal and comp.signal not in carried:
             raise _fail(src, f"components.{comp.name}.signal",
                         f"no stream carries '{comp.signal}'")

@@ -354,7 +354,7 @@ def pair_explanation(an: Analyses, fa: str, fb: str) -> str:
         text += f" Under {title} causality: " + "; ".join(bits) + "."
     iface = packaged_interface()
     units = {c.fault: c for c in iface.components}
-    if fa in units and fb in units and \
+    if fa in units and fb in units and units[fa].signal and units[fb].signal and \
             iface.stream_of(units[fa].signal) == iface.stream_of(units[fb].signal) and \
             iface.stream(iface.stream_of(units[fa].signal)).msgtype == "sensor_msgs/msg/Imu":
         text += (" Separating MSOs of this kind solve one Euler equation for a body rate "
