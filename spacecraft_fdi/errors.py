@@ -89,7 +89,7 @@ class UnknownNameError(FdiError, KeyError, ValueError):
         return str(self.args[0]) if self.args else ""
 
 
-class BudgetExceeded(FdiError, TimeoutError):
+class BudgetExceeded(FdiError, RuntimeError):
     """A symbolic step ran out of its time budget (``spacecraft_fdi/budget.py``).
 
     Attributes:
