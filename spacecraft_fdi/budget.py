@@ -36,8 +36,10 @@ Deadlines nest (a candidate inside a residual); the exception names the scope th
 (``BudgetExceeded.scope``), so a loop over candidates catches its own and lets an outer one
 through (:func:`attempt`).
 
-**Progress** (:class:`Progress`): a ``tqdm`` bar on a TTY, otherwise a line when a task starts,
-every ``interval_s`` (default 5 s), and when it ends; silent with ``--quiet``.
+**Progress** (:class:`~spacecraft_fdi.progress.Progress`, defined in
+:mod:`spacecraft_fdi.progress` and imported here for this module's users): a ``tqdm`` bar on a
+TTY, otherwise a line when a task starts, every ``interval_s`` (default 5 s), and when it ends;
+silent with ``--quiet``.
 
 Example:
     >>> def spin():
@@ -61,9 +63,10 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import IO, Any, TypeVar
+from typing import Any, TypeVar
 
 from spacecraft_fdi.errors import BudgetExceeded, OptionError
+from spacecraft_fdi.progress import Progress, Step
 
 T = TypeVar("T")
 
@@ -377,65 +380,8 @@ def session(budget: TimeBudget | None = None, *, progress: Progress | None = Non
         _SESSIONS.remove(s)
 
 
-# -- progress ----------------------------------------------------------------------------------
-class Progress:
-    """Progress on ``stream`` (stderr): a bar on a TTY, periodic lines otherwise.
-
-    Args:
-        stream: Where to write (default ``sys.stderr``).
-        enabled: False: nothing at all (``--quiet``).
-        interval_s: Non-TTY: seconds between lines of a running task.
-        tty: Force the bar (True) or lines (False); default ``stream.isatty()``.
-    """
-
-    def __init__(self, stream: IO[str] | None = None, *, enabled: bool = True,
-                 interval_s: float = 5.0, tty: bool | None = None) -> None:
-        self.stream = stream if stream is not None else sys.stderr
-        self.enabled = enabled
-        self.interval_s = interval_s
-        isatty = getattr(self.stream, "isatty", None)
-        self.tty = bool(isatty()) if tty is None and callable(isatty) else bool(tty)
-
-    @contextmanager
-    def task(self, label: str, total: int) -> Iterator[Callable[[int, str], None]]:
-        """``with progress.task("residuals", n) as step: step(k, "MSO12")`` (k: 0-based)."""
-        if not self.enabled or total <= 0:
-            yield lambda k, item: None
-            return
-        t0 = time.monotonic()
-        if self.tty:
-            from tqdm import tqdm
-
-            bar = tqdm(total=total, desc=label, file=self.stream, leave=False,
-                       dynamic_ncols=True)
-            try:
-                def step_bar(k: int, item: str) -> None:
-                    bar.set_postfix_str(item, refresh=False)
-                    bar.update(k + 1 - bar.n)
-
-                yield step_bar
-            finally:
-                bar.close()
-            self._line(f"{label}: {total} of {total} in {time.monotonic() - t0:.1f} s")
-            return
-        last = [-math.inf]
-
-        def step_line(k: int, item: str) -> None:
-            now = time.monotonic()
-            if now - last[0] >= self.interval_s:
-                last[0] = now
-                self._line(f"{label}: {item} ({k + 1} of {total}), {now - t0:.1f} s")
-
-        yield step_line
-        self._line(f"{label}: {total} of {total} done in {time.monotonic() - t0:.1f} s")
-
-    def _line(self, text: str) -> None:
-        self.stream.write(text + "\n")
-        self.stream.flush()
-
-
 @contextmanager
-def task(label: str, total: int) -> Iterator[Callable[[int, str], None]]:
+def task(label: str, total: int) -> Iterator[Step]:
     """The current session's progress task (a no-op without one)."""
     p = current().progress
     if p is None:
@@ -443,3 +389,8 @@ def task(label: str, total: int) -> Iterator[Callable[[int, str], None]]:
         return
     with p.task(label, total) as step:
         yield step
+
+
+__all__ = ["CAN_INTERRUPT", "DEFAULT_TOTAL_S", "Deadline", "Progress", "Session", "TimeBudget",
+           "attempt", "check", "check_seconds", "current", "now", "parse_seconds", "session",
+           "task"]

@@ -59,11 +59,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     from spacecraft_fdi.cli.replay import add_bag_check_options
 
     add_bag_check_options(p)
+    from spacecraft_fdi.progress import add_quiet_option
+
+    add_quiet_option(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Calibrate and write the thresholds file."""
+    """Calibrate and write the thresholds file (progress per recording on stderr)."""
+    from spacecraft_fdi import progress
+
+    with progress.using(progress.from_args(args)):
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     from spacecraft_fdi.detection.thresholds import load_thresholds, write_thresholds
     from spacecraft_fdi.errors import ConfigError
     from spacecraft_fdi.fdi.calibration import calibrate_recordings

@@ -4,12 +4,14 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from typing import TYPE_CHECKING, Any
 
 from spacecraft_fdi.cli._io import check_output, write_json
 from spacecraft_fdi.cli._options import add_core_options, config_from_args
+from spacecraft_fdi.progress import add_quiet_option
 
 if TYPE_CHECKING:
     from pathlib import Path
@@ -47,7 +49,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="do not reject single-sample glitches (docs/detection.md, 'Robust "
                    "front end')")
     add_bag_check_options(p)
+    add_quiet_option(p)
     p.set_defaults(func=run)
+
+
+PROGRESS_TICKS = 16
+"""Replay progress: the message time is looked at every this many ticks (not per sample)."""
 
 
 def add_bag_check_options(p: argparse.ArgumentParser) -> None:
@@ -73,8 +80,10 @@ def read_checked(args: argparse.Namespace, bag: str | Path | list[str],
         iface = load_pipeline_interface(config)
     checked = read_bag_checked(bag, crc_check=not args.no_crc_check, interface=iface)
     warnings = checked.report.warnings
-    for w in warnings:
-        sys.stderr.write(f"spacecraft-fdi {args.command}: warning: {w.message}\n")
+    from spacecraft_fdi.progress import echo
+
+    for w in warnings:   # through an open progress bar (calibrate), never on its line
+        echo(f"spacecraft-fdi {args.command}: warning: {w.message}")
     if warnings and args.strict:
         raise BagError(f"{_name(bag)}: {len(warnings)} warning(s) and --strict "
                        f"(first: {warnings[0].kind}, {warnings[0].source})")
@@ -89,6 +98,30 @@ def _name(bag: str | Path | list[str]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Replay and print the summary."""
+    from spacecraft_fdi import progress
+
+    with progress.using(progress.from_args(args)):
+        return _run(args)
+
+
+def _ticking(callback: Any, step: Any, start_s: float) -> Any:
+    """``callback`` (or nothing) plus the progress ``step`` every :data:`PROGRESS_TICKS`
+    outputs, with the message time (s from the start) reached."""
+    n = [0]
+
+    def sink(o: Any) -> None:
+        if callback is not None:
+            callback(o)
+        n[0] += 1
+        if n[0] >= PROGRESS_TICKS:
+            n[0] = 0
+            step(int(o.stamp_s - start_s), "")
+
+    return sink
+
+
+def _run(args: argparse.Namespace) -> int:
+    from spacecraft_fdi import progress
     from spacecraft_fdi.fdi.replay import replay_samples
 
     check_output(args.json, "--json")
@@ -115,8 +148,13 @@ def run(args: argparse.Namespace) -> int:
             callback = writer.write
         try:
             t1 = time.perf_counter()
-            result = replay_samples(data, config=config, engine=args.engine, callback=callback,
-                                    keep_outputs=False)
+            start = data.start_s or 0.0
+            span = max((st for _s, st, _v in data.samples), default=start) - start
+            with progress.task("replay", max(1, math.ceil(span)),
+                               unit="s message time") as step:
+                result = replay_samples(data, config=config, engine=args.engine,
+                                        callback=_ticking(callback, step, start),
+                                        keep_outputs=False)
             t_run = time.perf_counter() - t1
         finally:
             if writer is not None:

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from spacecraft_fdi import progress
 from spacecraft_fdi.contract import FdiConfig, ResidualState
 from spacecraft_fdi.detection.monitors import calibrate_channels, settings_to_dict
 from spacecraft_fdi.detection.sequential import SequentialSettings, calibrate_sequential
@@ -154,24 +155,30 @@ def calibrate_recordings(config: FdiConfig, recordings: Sequence[Any], *, margin
     per_rec: list[tuple[int, np.ndarray]] = []
     raw: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
     names: list[str] = []
-    for rec in recordings:
-        streams: Mapping[str, tuple[np.ndarray, np.ndarray]]
-        if isinstance(rec, tuple) and rec and rec[0] == "sim":
-            _tag, scenario, seed, duration = rec
-            streams, _ = simulate_streams(scenario, seed=seed, duration=duration, config=cfg)
-            names.append(f"simulated {scenario} seed {seed}"
-                         + (f" {duration:g} s" if duration else ""))
-        else:
-            if load is None:
-                raise ConfigError(f"calibrate: cannot load recording {rec!r} (no loader given)")
-            streams = load(rec)
-            names.append(str(rec))
-        for stream_name, (st, vals) in streams.items():
-            raw.setdefault(stream_name, []).append((np.asarray(st), np.asarray(vals)))
-        t, r = residual_samples(cfg, streams, pipe)
-        chunks.append(r)
-        if t.size:
-            per_rec.append((round(float(t[0]) * cfg.eval_rate_hz), r))
+    with progress.task("calibrate", len(recordings)) as step:   # the command's, if any
+        for k, rec in enumerate(recordings):
+            streams: Mapping[str, tuple[np.ndarray, np.ndarray]]
+            if isinstance(rec, tuple) and rec and rec[0] == "sim":
+                _tag, scenario, seed, duration = rec
+                name = f"simulated {scenario} seed {seed}" + (f" {duration:g} s" if duration
+                                                             else "")
+                step(k, name)
+                streams, _ = simulate_streams(scenario, seed=seed, duration=duration,
+                                              config=cfg)
+            else:
+                if load is None:
+                    raise ConfigError(f"calibrate: cannot load recording {rec!r} (no loader "
+                                      "given)")
+                name = str(rec)
+                step(k, name)
+                streams = load(rec)
+            names.append(name)
+            for stream_name, (st, vals) in streams.items():
+                raw.setdefault(stream_name, []).append((np.asarray(st), np.asarray(vals)))
+            t, r = residual_samples(cfg, streams, pipe)
+            chunks.append(r)
+            if t.size:
+                per_rec.append((round(float(t[0]) * cfg.eval_rate_hz), r))
     allr = np.vstack(chunks)
     spec = pipe.bank.spec
     thr = calibrate_thresholds(
