@@ -51,11 +51,22 @@ def register(subparsers: Any) -> None:
                    "--out DIR' (summary tables and figures)")
     p.add_argument("--strict", action="store_true",
                    help="fail (exit 2) if any section cannot be built instead of noting it")
+    from spacecraft_fdi.progress import add_quiet_option
+
+    add_quiet_option(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Build the report; print where it is and which sections are unavailable."""
+    """Build the report; print where it is and which sections are unavailable (progress on
+    stderr: which section, and in the fault cases which case)."""
+    from spacecraft_fdi import progress
+
+    with progress.using(progress.from_args(args)):
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     import json
 
     from spacecraft_fdi.errors import ReportError

@@ -11,8 +11,9 @@ simulator")."""
 from __future__ import annotations
 
 import argparse
-import sys
+import math
 import time
+from typing import Any
 
 from spacecraft_fdi.cli._io import check_output
 from spacecraft_fdi.cli._types import float_in, int_in, seed
@@ -71,31 +72,29 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    f"duration over every topic; default {MAX_MESSAGES:.0e}: a bound on the "
                    "output size at any rate)")
     p.add_argument("--out", required=True, metavar="FILE.mcap", help="output MCAP file")
+    from spacecraft_fdi.progress import add_quiet_option
+
+    add_quiet_option(p)
     p.set_defaults(func=run)
 
 
-class _Progress:
-    """A one-line progress bar on stderr (only when stderr is a terminal)."""
-
-    def __init__(self, total: float) -> None:
-        self.total = max(total, 1e-9)
-        self.enabled = sys.stderr.isatty()
-        self.t0 = time.monotonic()
-
-    def __call__(self, t: float) -> None:
-        if not self.enabled:
-            return
-        frac = min(1.0, t / self.total)
-        bar = "#" * int(30 * frac)
-        sys.stderr.write(f"\rsimulate [{bar:<30}] {t:7.1f}/{self.total:.1f} s sim "
-                         f"({time.monotonic() - self.t0:4.1f} s)")
-        if frac >= 1.0:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
-
-
 def run(args: argparse.Namespace) -> int:
-    """Simulate and write the bag; print a one-line summary."""
+    """Simulate and write the bag; print a one-line summary (progress in simulated time on
+    stderr)."""
+    from spacecraft_fdi import progress
+
+    with progress.using(progress.from_args(args)):
+        return _run(args)
+
+
+def _sim_task(duration_s: float) -> Any:
+    """The progress task of a simulation: simulated seconds of ``duration_s``."""
+    from spacecraft_fdi import progress
+
+    return progress.task("simulate", max(1, math.ceil(duration_s)), unit="s simulated")
+
+
+def _run(args: argparse.Namespace) -> int:
     from spacecraft_fdi.errors import BagError, ScenarioError
 
     if args.model is not None:
@@ -125,8 +124,9 @@ def run(args: argparse.Namespace) -> int:
     check_output(args.out, "--out")
     t0 = time.monotonic()
     try:
-        counts = write_sim_bag(args.out, sim, compression=args.compression,
-                               progress=_Progress(sim.duration))
+        with _sim_task(sim.duration) as step:
+            counts = write_sim_bag(args.out, sim, compression=args.compression,
+                                   progress=lambda t: step(int(t), ""))
     except OSError as exc:
         raise BagError(f"{args.out}: cannot write the MCAP bag: {exc.strerror or exc}") from None
     wall = time.monotonic() - t0
@@ -174,7 +174,9 @@ def _run_model(args: argparse.Namespace) -> int:
     check_output(args.out, "--out")
     t0 = time.monotonic()
     system = compile_model(model.restrict(scenario.level))
-    result = simulate(system, scenario, seed=args.seed, duration=args.duration)
+    with _sim_task(duration) as step:
+        result = simulate(system, scenario, seed=args.seed, duration=args.duration,
+                          progress=lambda t: step(int(t), ""))
     try:
         counts = write_model_bag(result, interface, args.out, truth=not args.no_truth,
                                  compression=args.compression)

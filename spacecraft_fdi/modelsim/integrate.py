@@ -38,7 +38,7 @@ Example:
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
@@ -117,10 +117,16 @@ class _Faults:
             [i for i, _j, s in self.scaled if s.active(t)]
 
 
+PROGRESS_STEPS = 256
+"""``simulate(progress=...)`` is called every this many samples (not per step)."""
+
+
 def simulate(system: CompiledModel, scenario: ModelScenario, *, seed: int | None = None,
-             duration: float | None = None) -> SimResult:
+             duration: float | None = None,
+             progress: Callable[[float], None] | None = None) -> SimResult:
     """Run ``scenario`` on ``system`` (module docstring); ``seed``/``duration`` override the
-    scenario's.
+    scenario's. ``progress`` (optional) is called with the simulated time (s from the start)
+    every :data:`PROGRESS_STEPS` samples and at the end.
 
     Raises:
         ScenarioError: the scenario does not fit the model (:func:`check_scenario`), a bad
@@ -166,6 +172,8 @@ def simulate(system: CompiledModel, scenario: ModelScenario, *, seed: int | None
             act[faults.active(tk), k] = True
             if k == n - 1:
                 break
+            if progress is not None and not k % PROGRESS_STEPS:
+                progress(tk)
             for j in range(sub):
                 t = tk + j * h
                 u0 = uk if j == 0 else inputs_at(t, tk)
@@ -184,6 +192,8 @@ def simulate(system: CompiledModel, scenario: ModelScenario, *, seed: int | None
                                     f"(rate_hz {scenario.rate_hz:g}, substeps {sub}; a stiffer "
                                     f"model needs more substeps)")
 
+    if progress is not None:
+        progress(span)
     ys = system.outputs_of(xs, us, fs)
     out = dict(zip(system.outputs, ys))
     rngs = np.random.SeedSequence(seed).spawn(len(system.measured))

@@ -23,6 +23,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
+from spacecraft_fdi import progress
 from spacecraft_fdi.errors import ReportError, ScenarioError
 from spacecraft_fdi.model import load_model
 from spacecraft_fdi.report.document import Document
@@ -105,7 +106,14 @@ def build_report(model_path: str | Path | None = None, *, out_dir: str | Path,
     timings: dict[str, float] = data["timings_s"]
     intro_at = len(doc.blocks)
 
+    done = [0]
+
+    def mark(title: str) -> None:  # progress: which section (the command's, if any)
+        step(done[0], title)
+        done[0] += 1
+
     def section(title: str, fn: Callable[[], Any]) -> Any:
+        mark(title)
         start = len(doc.blocks)
         t0 = time.perf_counter()
         try:
@@ -127,6 +135,34 @@ def build_report(model_path: str | Path | None = None, *, out_dir: str | Path,
         unavailable[title] = reason
         return None
 
+    with progress.task("report", N_SECTIONS + (campaign is not None)) as step:
+        _sections(section, mark, doc, model, data, figures, full_graph, probe, case_list, duration,
+                  seed, workers, campaign, fig_list, unavailable)
+    _how_to_read(doc, model_path, case_list, duration, seed)
+
+    timings["total"] = round(time.perf_counter() - t_start, 3)
+    _intro(doc, intro_at, model, data)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "report.md").write_text(doc.to_markdown(), encoding="utf-8")
+    (out / "report.html").write_text(doc.to_html(), encoding="utf-8")
+    fig_list[:] = [f"{FIGURES_DIR}/{f}" for f in fig_list]
+    (out / "report.json").write_text(json.dumps(_jsonable(data), indent=1, sort_keys=False),
+                                     encoding="utf-8")
+    return out / "report.md"
+
+
+N_SECTIONS = 8
+"""Sections :func:`build_report` builds (the campaign's one more): the progress total."""
+
+
+def _sections(section: Callable[[str, Callable[[], Any]], Any], mark: Callable[[str], None],
+              doc: Document, model: Any,
+              data: dict[str, Any], figures: Path, full_graph: bool, probe: bool,
+              case_list: Sequence[str], duration: float | None, seed: int | None,
+              workers: int | None, campaign: str | Path | None, fig_list: list[str],
+              unavailable: dict[str, str]) -> None:
+    """Every section in order, each through ``section`` (its progress step and its note when
+    it cannot be built); ``mark``: the progress step of a section not attempted."""
     from spacecraft_fdi.report import analysis_section as A
 
     fig_list += section("Model and weighted digraph", lambda: A.section_model(
@@ -147,6 +183,7 @@ def build_report(model_path: str | Path | None = None, *, out_dir: str | Path,
         for title in ("ARRs and fault-signature matrices",
                       "Detectability and isolability by mode", "Per diagnosis level",
                       "ARR selection"):
+            mark(title)
             doc.heading(title)
             reason = "needs the analysis (spacecraft_fdi.analysis.analyze), unavailable above"
             doc.note(reason, kind="unavailable")
@@ -161,17 +198,6 @@ def build_report(model_path: str | Path | None = None, *, out_dir: str | Path,
     if campaign is not None:
         fig_list += section("Monte Carlo campaign", lambda: _campaign(
             doc, campaign, figures, data)) or []
-    _how_to_read(doc, model_path, case_list, duration, seed)
-
-    timings["total"] = round(time.perf_counter() - t_start, 3)
-    _intro(doc, intro_at, model, data)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "report.md").write_text(doc.to_markdown(), encoding="utf-8")
-    (out / "report.html").write_text(doc.to_html(), encoding="utf-8")
-    fig_list[:] = [f"{FIGURES_DIR}/{f}" for f in fig_list]
-    (out / "report.json").write_text(json.dumps(_jsonable(data), indent=1, sort_keys=False),
-                                     encoding="utf-8")
-    return out / "report.md"
 
 
 def _resolve_cases(cases: Sequence[str] | None) -> tuple[str, ...]:

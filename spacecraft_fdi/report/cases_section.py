@@ -336,62 +336,79 @@ def section_cases(doc: Document, model: Model, cases: Sequence[str], *,
         doc.note("no fault case requested (--cases none)")
         return [], {}
     t_all = time.perf_counter()
-    sets, notes = arr_sets(model)
-    thr_path = FdiConfig.default(model=model.path).thresholds
-    if thr_path is not None:  # a set without calibrated thresholds cannot fire: say so early
-        from spacecraft_fdi.detection.thresholds import load_thresholds
+    from spacecraft_fdi import progress
 
-        thr = load_thresholds(thr_path)
-        for key in [k for k in sets if k != "paper"]:
-            missing = [a.id for a in sets[key] if not _has_threshold(thr, a)]
-            if missing:
-                notes[key] = (f"{thr_path} has no calibrated threshold for "
-                              f"{' '.join(missing)} (spacecraft-fdi calibrate --arrs ...)")
+    # progress (the command's, if any): the pipelines, the nominal runs, then each case as
+    # it is waited for
+    with progress.task("fault cases", len(cases) + 2) as step:
+        step(0, "residual pipelines of the ARR sets")
+        sets, notes = arr_sets(model)
+        thr_path = FdiConfig.default(model=model.path).thresholds
+        if thr_path is not None:  # a set without calibrated thresholds cannot fire: say so early
+            from spacecraft_fdi.detection.thresholds import load_thresholds
+
+            thr = load_thresholds(thr_path)
+            for key in [k for k in sets if k != "paper"]:
+                missing = [a.id for a in sets[key] if not _has_threshold(thr, a)]
+                if missing:
+                    notes[key] = (f"{thr_path} has no calibrated threshold for "
+                                  f"{' '.join(missing)} (spacecraft-fdi calibrate --arrs ...)")
+                    del sets[key]
+        for key in list(sets):  # build once here: a set whose residuals fail is noted, not fatal
+            try:
+                _pipeline(str(model.path), key, sets[key])
+            except Exception as exc:  # noqa: BLE001 - reported in the table notes
+                notes[key] = f"{type(exc).__name__}: {exc}"
                 del sets[key]
-    for key in list(sets):  # build once here: a set whose residuals fail is noted, not fatal
-        try:
-            _pipeline(str(model.path), key, sets[key])
-        except Exception as exc:  # noqa: BLE001 - reported in the table notes
-            notes[key] = f"{type(exc).__name__}: {exc}"
-            del sets[key]
-    if "paper" not in sets:
-        raise ReportError(f"cannot build the paper ARR set's residuals: {notes.get('paper')}")
-    _pipeline(str(model.path), "union", union_set(sets)[0])  # built before the workers fork
-    thr_file = _PIPES[(str(model.path), "paper", tuple(a.id for a in sets["paper"]))] \
-        .threshold_file
-    if thr_file is None:
-        doc.note("no thresholds file (config/thresholds.yaml): every threshold is infinite "
-                 "and nothing can fire; run spacecraft-fdi calibrate", kind="unavailable")
-    t_setup = time.perf_counter() - t_all
-    scns = {name: load_scenario(name) for name in cases}
-    eff = {name: (int(seed if seed is not None else s.seed),
-                  float(duration if duration is not None else s.duration))
-           for name, s in scns.items()}
-    keys = sorted(set(eff.values()))
-    path = str(model.path)
-    t0 = time.perf_counter()
-    pool, n_workers = _pool(max(len(keys), len(cases)), workers)
-    try:
-        if pool is None:
-            nominal = {k: _nominal_task(path, k[0], k[1], sets) for k in keys}
-        else:
-            futs = {k: pool.submit(_nominal_task, path, k[0], k[1], sets) for k in keys}
-            nominal = {k: f.result() for k, f in futs.items()}
-        t_nominal = time.perf_counter() - t0
+        if "paper" not in sets:
+            raise ReportError(f"cannot build the paper ARR set's residuals: {notes.get('paper')}")
+        _pipeline(str(model.path), "union", union_set(sets)[0])  # built before the workers fork
+        thr_file = _PIPES[(str(model.path), "paper", tuple(a.id for a in sets["paper"]))] \
+            .threshold_file
+        if thr_file is None:
+            doc.note("no thresholds file (config/thresholds.yaml): every threshold is infinite "
+                     "and nothing can fire; run spacecraft-fdi calibrate", kind="unavailable")
+        t_setup = time.perf_counter() - t_all
+        scns = {name: load_scenario(name) for name in cases}
+        eff = {name: (int(seed if seed is not None else s.seed),
+                      float(duration if duration is not None else s.duration))
+               for name, s in scns.items()}
+        keys = sorted(set(eff.values()))
+        path = str(model.path)
         t0 = time.perf_counter()
-        jobs = {}
-        for name in cases:
-            desc = (getattr(scns[name], "description", "") or "").strip()
-            title = f"{name}: " + (" ".join(desc.split(". ")[0].split()) if desc
-                                   else "fault case")
-            args = (path, name, eff[name][0], eff[name][1], sets, nominal[eff[name]],
-                    str(figures / f"case_{Path(name).stem}_paper.png"), title)
-            jobs[name] = (pool.submit(_case_task, *args) if pool is not None
-                          else _case_task(*args))
-        results = {n: (j.result() if pool is not None else j) for n, j in jobs.items()}
-    finally:
-        if pool is not None:
-            pool.shutdown()
+        pool, n_workers = _pool(max(len(keys), len(cases)), workers)
+        try:
+            nominal: dict[Any, Any] = {}
+            if pool is None:
+                for k in keys:
+                    step(1, f"nominal run, seed {k[0]}, {k[1]:g} s")
+                    nominal[k] = _nominal_task(path, k[0], k[1], sets)
+            else:
+                futs = {k: pool.submit(_nominal_task, path, k[0], k[1], sets) for k in keys}
+                for k, f in futs.items():
+                    step(1, f"nominal run, seed {k[0]}, {k[1]:g} s")
+                    nominal[k] = f.result()
+            t_nominal = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            jobs: dict[str, Any] = {}
+            results: dict[str, Any] = {}
+            for i, name in enumerate(cases):
+                desc = (getattr(scns[name], "description", "") or "").strip()
+                title = f"{name}: " + (" ".join(desc.split(". ")[0].split()) if desc
+                                       else "fault case")
+                args = (path, name, eff[name][0], eff[name][1], sets, nominal[eff[name]],
+                        str(figures / f"case_{Path(name).stem}_paper.png"), title)
+                if pool is not None:
+                    jobs[name] = pool.submit(_case_task, *args)
+                else:
+                    step(2 + i, name)
+                    results[name] = _case_task(*args)
+            for i, (name, job) in enumerate(jobs.items()):
+                step(2 + i, name)
+                results[name] = job.result()
+        finally:
+            if pool is not None:
+                pool.shutdown()
     t_cases = time.perf_counter() - t0
     js: dict[str, Any] = {"sets": {k: [a.id for a in v] for k, v in sets.items()},
                           "notes": notes, "small_mso": SMALL_MSO, "cases": {}}

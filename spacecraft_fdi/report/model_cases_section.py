@@ -160,16 +160,20 @@ def section_model_cases(doc: Document, model: Model, cases: Sequence[str], *,
         "fault.")
     rows = []
     runs: dict[str, Any] = {}
-    for case in cases:
-        s = run_model_case(model, case, seed=seed, duration=duration)
-        runs[s["scenario"]] = s
-        inj = "; ".join(f"{f['fault']} {f['type']} {f['magnitude']:g} @ {f['start']:g} s"
-                        for f in s["injected"])
-        best = s["diagnoses"][0]["faults"] if s["diagnoses"] else []
-        rows.append([s["scenario"], inj, _fmt(s["first_alarm_time"]),
-                     _fmt(s.get("detection_delay")), " ".join(s["fired"]) or "—",
-                     " | ".join(",".join(g) for g in s["candidates"]) or "—",
-                     ",".join(best) or "—", _verdict(s)])
+    from spacecraft_fdi import progress
+
+    with progress.task("fault cases", len(cases)) as step:   # the command's, if any
+        for i, case in enumerate(cases):
+            step(i, str(case))
+            s = run_model_case(model, case, seed=seed, duration=duration)
+            runs[s["scenario"]] = s
+            inj = "; ".join(f"{f['fault']} {f['type']} {f['magnitude']:g} @ {f['start']:g} s"
+                            for f in s["injected"])
+            best = s["diagnoses"][0]["faults"] if s["diagnoses"] else []
+            rows.append([s["scenario"], inj, _fmt(s["first_alarm_time"]),
+                         _fmt(s.get("detection_delay")), " ".join(s["fired"]) or "—",
+                         " | ".join(",".join(g) for g in s["candidates"]) or "—",
+                         ",".join(best) or "—", _verdict(s)])
     if rows:
         doc.table(["case", "injected", "first alarm (s)", "delay (s)", "fired", "candidates",
                    "best diagnosis", "verdict"], rows)
