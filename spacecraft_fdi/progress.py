@@ -12,9 +12,10 @@ after it starts a line of its own; a bar is closed (cleared) before the error pr
 the bar's line.
 
 **Two kinds of task.** Items (``unit=None``): ``step(k, item)`` as item ``k`` (0-based)
-starts: ``deriving residuals: MSO12 (3 of 40), 1.2 s``. Quantities (``unit="s"``,
-``"runs"``): ``step(done, item)`` with the amount done: ``replay: 120 of 600 s message time,
-2.0 s, ETA 8 s``. Both end with ``LABEL: N of N ... done in T s``.
+starts: ``deriving residuals: MSO12 (3 of 40), 1.2 s elapsed, ETA 15 s``. Quantities
+(``unit="s message time"``, ``"runs"``): ``step(done, item)`` with the amount done, and a
+line as the task starts: ``replay: 120 of 600 s message time, 2.0 s elapsed, ETA 8 s`` (the
+ETA from the rate since the first line past 0, so that a slow start does not skew it). Both end with ``LABEL: N of N ... done in T s``.
 
 **Cost.** A step on a non-terminal stream is one ``time.monotonic()`` (vDSO, no system call)
 and a comparison; the hot loops (replay ticks, simulation steps) call it every few hundred
@@ -141,7 +142,7 @@ class Progress:
                 now = clock()
                 if now - last[0] >= interval:
                     last[0] = now
-                    self._line(f"{label}: {item} ({k + 1} of {total}), {now - t0:.1f} s"
+                    self._line(f"{label}: {item} ({k + 1} of {total}), {now - t0:.1f} s elapsed"
                                + _eta(now - t0, k, total))
         else:
             anchor: list[float] = []    # (time, amount) of the first step past 0: the ETA's
@@ -156,15 +157,18 @@ class Progress:
                     eta = "" if not anchor or k <= anchor[1] else _eta(
                         now - anchor[0], k - int(anchor[1]), total - int(anchor[1]))
                     self._line(f"{label}: {k} of {total}{tail}"
-                               + (f" ({item})" if item else "") + f", {now - t0:.1f} s" + eta)
+                               + (f" ({item})" if item else "") + f", {now - t0:.1f} s elapsed"
+                               + eta)
             step(0, "")                # the line when the task starts
         yield step
         self._line(f"{label}: {total} of {total}{tail} done in {time.monotonic() - t0:.1f} s")
 
     def _bar(self, tqdm: Any, label: str, total: int, unit: str | None, t0: float,
              tail: str) -> Iterator[Step]:
+        word = (unit or "it").split()[0]           # "runs" -> "run/s", "s simulated" -> "s/s"
         bar = tqdm(total=total, desc=label, file=self.stream, leave=False, dynamic_ncols=True,
-                   unit=(unit or "it").split()[0], smoothing=0.05)
+                   unit=word[:-1] if len(word) > 1 and word.endswith("s") else word,
+                   smoothing=0.05)
         _BARS.append(bar)
         try:
             if unit is None:

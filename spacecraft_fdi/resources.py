@@ -9,6 +9,7 @@ checkout, a venv and ``ros2 run``.
 from __future__ import annotations
 
 import re
+import sys
 from functools import lru_cache
 from pathlib import Path
 
@@ -57,3 +58,27 @@ def package_version() -> str:
 
         raise ConfigError(f"{share_dir() / 'package.xml'}: no <version> element")
     return match.group(1)
+
+
+def install_kind() -> str:
+    """``"ros"`` when this package was installed by colcon and found through the ament index
+    (``AMENT_PREFIX_PATH``, :func:`share_dir`), else ``"pip"`` (a checkout, an editable or a
+    wheel install into a venv): what to say when an optional dependency is missing.
+
+    A colcon install is told by colcon's marker ``PREFIX/share/colcon-core/packages/
+    spacecraft_fdi`` beside the share directory, or by the module living outside the running
+    interpreter's prefix (the README's ROS venv, ``--system-site-packages``, runs the package
+    from ``~/ws/install``).
+    """
+    source = Path(__file__).resolve().parent.parent
+    if (source / "package.xml").is_file() and (source / "config").is_dir():
+        return "pip"                      # a checkout or an editable install
+    try:
+        share = share_dir()
+    except FileNotFoundError:
+        return "pip"
+    prefix = share.resolve().parent.parent
+    if (prefix / "share" / "colcon-core" / "packages" / PACKAGE).is_file():
+        return "ros"
+    here = Path(__file__).resolve()
+    return "pip" if here.is_relative_to(Path(sys.prefix).resolve()) else "ros"

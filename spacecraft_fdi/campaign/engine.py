@@ -58,7 +58,6 @@ from __future__ import annotations
 import ctypes
 import json
 import os
-import sys
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -69,6 +68,7 @@ from typing import Any
 from spacecraft_fdi.campaign.run import _failed, execute_run
 from spacecraft_fdi.campaign.spec import Campaign, FdiSetup, RunSpec
 from spacecraft_fdi.errors import CampaignError
+from spacecraft_fdi.progress import Progress, Step
 
 RECORDS = "records.jsonl"
 META = "campaign.json"
@@ -219,16 +219,42 @@ def need(module: str) -> Any:
         return importlib.import_module(module)
     except ImportError:
         raise CampaignError(f"campaign: the Python module '{module}' is not installed: "
-                            "pip install 'spacecraft_fdi[campaign]' (dask[distributed], "
-                            "pyarrow, tqdm)") from None
+                            f"{install_hint()}") from None
 
 
-def _progress(total: int, enabled: bool | None, desc: str) -> Any:
-    tqdm = need("tqdm").tqdm
+def install_hint(kind: str | None = None) -> str:
+    """How to install the campaign's optional dependencies, by install kind
+    (:func:`~spacecraft_fdi.resources.install_kind`; ``kind`` overrides it): the package's
+    ``campaign`` extra in a pip install; on a ROS (colcon) install, where the package is not a
+    pip distribution, the modules by their pip names into the venv of the README's ROS
+    section (Noble's system Python refuses pip installs, PEP 668)."""
+    if kind is None:
+        from spacecraft_fdi.resources import install_kind
 
-    show = sys.stderr.isatty() if enabled is None else enabled
-    return tqdm(total=total, disable=not show, desc=desc, unit="run", dynamic_ncols=True,
-                smoothing=0.05)
+        kind = install_kind()
+    if kind == "ros":
+        return ("pip install 'dask[distributed]' pyarrow tqdm (on this ROS install: in a venv "
+                "created with --system-site-packages, as the README's ROS section describes; "
+                "Noble's system Python refuses pip installs, PEP 668)")
+    return "pip install 'spacecraft_fdi[campaign]' (dask[distributed], pyarrow, tqdm)"
+
+
+def _progress(enabled: bool | Progress | None) -> Progress:
+    """The campaign's progress: a given one; True: a bar (lines off a terminal); False:
+    none; None: the command's (:func:`spacecraft_fdi.progress.using`), else a bar on a
+    terminal only (a library call prints nothing to a pipe)."""
+    from spacecraft_fdi import progress
+
+    if isinstance(enabled, Progress):
+        return enabled
+    if enabled is None:
+        cur = progress.current()
+        if cur is not None:
+            return cur
+        p = Progress()
+        p.enabled = p.tty
+        return p
+    return Progress(enabled=enabled, tty=True if enabled else None)
 
 
 RunFn = Callable[[RunSpec, Sequence[FdiSetup], "str | None"], list[dict[str, Any]]]
@@ -395,7 +421,7 @@ def _distributed(pending: Sequence[RunSpec], campaign: Campaign, *, workers: int
 
 def run_campaign(campaign: Campaign, out_dir: str | Path, *, workers: int | None = None,
                  scheduler: str | None = None, resume: bool = False,
-                 max_runs: int | None = None, progress: bool | None = None,
+                 max_runs: int | None = None, progress: bool | Progress | None = None,
                  figures: bool = True,
                  on_records: Callable[[list[dict[str, Any]]], None] | None = None,
                  retries: int = RETRIES, run_timeout_s: float | None = RUN_TIMEOUT_S,
@@ -409,7 +435,10 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, *, workers: int | None
         resume: Continue a directory that already holds records (skip recorded runs; runs
             lost to the infrastructure are run again).
         max_runs: Execute at most this many pending runs, then finalise (partial tables).
-        progress: Progress bar (``None``: only when stderr is a terminal).
+        progress: A :class:`~spacecraft_fdi.progress.Progress`, or True (a bar, even when
+            stderr is not a terminal), False (none), ``None`` (the command's
+            progress, :func:`spacecraft_fdi.progress.using`; else a bar only when stderr is a
+            terminal).
         figures: Write ``figures/*.png``.
         on_records: Called with each finished run's records (after they are on disk).
         retries: Re-submissions of a run lost to the infrastructure (worker lost, timeout).
@@ -445,11 +474,30 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, *, workers: int | None
         pending = pending[:max_runs]
     n_workers = (os.cpu_count() or 1) if workers is None else workers
     sink = _Sink(out / RECORDS)
-    failed = ran = lost = 0
+    counts = {"ran": 0, "failed": 0, "lost": 0}
     stats = {"retried": 0}
     by_index = {r.index: r for r in pending}
     t0 = time.perf_counter()
-    bar = _progress(len(pending), progress, campaign.name)
+    with _progress(progress).task(f"campaign {campaign.name}", len(pending),
+                                  unit="runs") as step:
+        _execute(pending, campaign, scheduler, n_workers, run_fn, retries, run_timeout_s,
+                 no_worker_timeout_s, stats, by_index, sink, counts, step, on_records)
+    ran, failed, lost = counts["ran"], counts["failed"], counts["lost"]
+    wall = time.perf_counter() - t0
+    records = finalize(campaign, out, figures=figures)
+    remaining = len(campaign.runs) - skipped - ran + lost
+    return CampaignOutcome(out_dir=out, ran=ran, skipped=skipped, remaining=remaining,
+                           failed=failed, wall_s=wall, records=tuple(records),
+                           infrastructure=lost, retried=stats["retried"])
+
+
+def _execute(pending: Sequence[RunSpec], campaign: Campaign, scheduler: str | None,
+             n_workers: int, run_fn: RunFn, retries: int, run_timeout_s: float | None,
+             no_worker_timeout_s: float, stats: dict[str, int], by_index: dict[int, RunSpec],
+             sink: _Sink, counts: dict[str, int], step: Step,
+             on_records: Callable[[list[dict[str, Any]]], None] | None) -> None:
+    """Run ``pending`` and stream their records into ``sink`` (``counts``: ran, failed,
+    lost; ``step``: the progress, runs done)."""
     try:
         if not pending:
             stream: Iterator[list[dict[str, Any]]] = iter(())
@@ -463,21 +511,14 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, *, workers: int | None
         for recs in stream:
             recs = _checked(recs, by_index, campaign)
             sink.write(recs)
-            ran += 1
-            failed += sum(1 for r in recs if r.get("error"))
-            lost += any(r.get("failure") == INFRASTRUCTURE for r in recs)
-            bar.update(1)
+            counts["ran"] += 1
+            counts["failed"] += sum(1 for r in recs if r.get("error"))
+            counts["lost"] += any(r.get("failure") == INFRASTRUCTURE for r in recs)
+            step(counts["ran"], "")
             if on_records is not None:
                 on_records(recs)
     finally:
-        bar.close()
         sink.close()
-    wall = time.perf_counter() - t0
-    records = finalize(campaign, out, figures=figures)
-    remaining = len(campaign.runs) - skipped - ran + lost
-    return CampaignOutcome(out_dir=out, ran=ran, skipped=skipped, remaining=remaining,
-                           failed=failed, wall_s=wall, records=tuple(records),
-                           infrastructure=lost, retried=stats["retried"])
 
 
 def _preflight(campaign: Campaign) -> None:

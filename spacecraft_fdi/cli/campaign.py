@@ -62,7 +62,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="continue a campaign in DIR: skip the runs already recorded")
     p.add_argument("--max-runs", type=int_in(0, 10**9, unit="runs"), default=None, metavar="K",
                    help="execute at most K pending runs, then write the (partial) tables")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    from spacecraft_fdi.progress import add_quiet_option
+
+    add_quiet_option(p, "--no-progress")   # --no-progress: the older name, kept
     p.add_argument("--no-figures", action="store_true", help="skip figures/*.png")
     p.add_argument("--dry-run", action="store_true",
                    help="validate the file, print the run count and exit")
@@ -107,12 +109,13 @@ def run(args: argparse.Namespace) -> int:
     if args.scheduler and (args.serial or args.workers is not None):
         raise CampaignError("campaign: --scheduler uses the cluster's workers; drop "
                             "--workers/--serial")
+    from spacecraft_fdi import progress
     from spacecraft_fdi.campaign.engine import run_campaign
 
     workers = 0 if args.serial else args.workers
     outcome = run_campaign(campaign, args.out, workers=workers, scheduler=args.scheduler,
                            resume=args.resume, max_runs=args.max_runs,
-                           progress=False if args.no_progress else None,
+                           progress=progress.from_args(args),
                            figures=not args.no_figures, retries=args.retries,
                            run_timeout_s=args.run_timeout or None,
                            no_worker_timeout_s=args.no_worker_timeout)
