@@ -15,7 +15,8 @@ the bar's line.
 starts: ``deriving residuals: MSO12 (3 of 40), 1.2 s elapsed, ETA 15 s``. Quantities
 (``unit="s message time"``, ``"runs"``): ``step(done, item)`` with the amount done, and a
 line as the task starts: ``replay: 120 of 600 s message time, 2.0 s elapsed, ETA 8 s`` (the
-ETA from the rate since the first line past 0, so that a slow start does not skew it). Both end with ``LABEL: N of N ... done in T s``.
+ETA from the rate since the first line past 0, so that a slow start does not skew it).
+Both end with ``LABEL: N of N ... done in T s``.
 
 **Cost.** A step on a non-terminal stream is one ``time.monotonic()`` (vDSO, no system call)
 and a comparison; the hot loops (replay ticks, simulation steps) call it every few hundred
