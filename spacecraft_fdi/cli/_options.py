@@ -112,8 +112,9 @@ def add_budget_options(p: argparse.ArgumentParser) -> None:
                    f"{d.residual_s:g} s, each candidate {d.candidate_s:g} s, each symbolic "
                    f"sensitivity {d.sensitivity_s:g} s, then a numeric one (docs/residuals.md, "
                    "'Time budgets')")
-    p.add_argument("--quiet", action="store_true",
-                   help="no progress on stderr (a bar on a terminal, else a line every 5 s)")
+    from spacecraft_fdi.progress import add_quiet_option
+
+    add_quiet_option(p)
 
 
 def budget_session(args: argparse.Namespace) -> Any:
