@@ -69,6 +69,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="ilp: s the lowest-rank choice among the fewest-ARR selections may "
                    "take, within --time-limit (default: what the count took, at least 0.5 s; "
                    "when it stops on time the choice may differ from machine to machine)")
+    p.add_argument("--no-keep-detection", dest="keep_detection", action="store_false",
+                   help="strong: drop the fast-detection rows (by default every fault keeps a "
+                   "residual whose fault-to-noise ratio is within a factor 2 of the full set's "
+                   "best; docs/selection.md)")
+    p.add_argument("--thresholds", metavar="FILE", default=None,
+                   help="strong: thresholds file whose nominal sigmas rate the fault-to-noise "
+                   "ratios (default: the model's own)")
     p.add_argument("--json", metavar="FILE", default=None,
                    help="write the result as JSON to FILE ('-' for stdout)")
     out = p.add_mutually_exclusive_group()
@@ -119,7 +126,9 @@ def run(args: argparse.Namespace) -> int:
                          causality=args.causality or "mixed")
         sel = select_arrs(result.arrs, result.faults, solver=args.solver,
                           criterion=args.criterion, model=model, seed=args.seed,
-                          time_limit_s=args.time_limit, tie_break_s=args.tie_break)
+                          time_limit_s=args.time_limit, tie_break_s=args.tie_break,
+                          thresholds=None if args.thresholds is None else Path(args.thresholds),
+                          keep_detection=args.keep_detection)
     timed_out = [a for a, why in sel.unusable.items() if "time budget" in why]
     if timed_out or sel.numeric:
         print(f"note: time budget {args.time_budget:g} s: {len(timed_out)} ARR(s) left out "
@@ -146,7 +155,7 @@ def run(args: argparse.Namespace) -> int:
         written = write_selection(target, Selection(
             model=Path(model.source), level=result.level, mode=result.mode,
             causality=result.causality, solver=sel.solver, optimal=sel.optimal, arrs=sel.arrs,
-            criterion=sel.criterion))
+            criterion=sel.criterion, detection=_file_detection(sel.detection)))
     doc: dict[str, Any] = {
         "model": result.model,
         "model_file": model.source,
@@ -174,6 +183,21 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _file_detection(det: Any) -> dict[str, Any] | None:
+    """The selection file's ``detection`` summary: per fault the best residual and F/N of the
+    full set and of the selection, or why it was given up (no machine-specific paths)."""
+    if not det:
+        return None
+    out: dict[str, Any] = {}
+    for f, row in det["faults"].items():
+        if "given_up" in row:
+            out[f] = {"given_up": row["given_up"]}
+        else:
+            out[f] = {"full": [row["full"]["arr"], row["full"]["fn"]],
+                      "selected": [row["selected"]["arr"], row["selected"]["fn"]]}
+    return {"factor": det["factor"], "faults": out}
+
+
 def _print_table(doc: dict[str, Any], arrs: tuple[Any, ...]) -> None:
     mode = doc["mode"] + (f" ({doc['causality']})" if doc["causality"] else "")
     print(f"model {doc['model']}  level {doc['level']}  mode {mode}")
@@ -197,8 +221,27 @@ def _print_table(doc: dict[str, Any], arrs: tuple[Any, ...]) -> None:
                   f"{f} is strongly sensitive to them)")
         for a, why in doc["unusable"].items():
             print(f"  left out {a}: {why}")
+        _print_detection(doc.get("detection") or {})
     else:
         print(f"non-isolable groups: {groups}  (same as the full set: checked, criterion "
               f"{doc['criterion']})")
     if doc["selection_file"]:
         print(f"selection written to {doc['selection_file']}")
+
+
+def _print_detection(det: dict[str, Any]) -> None:
+    """Per fault: the best fault-to-noise residual of the full set and of the selection."""
+    if not det:
+        print("fast detection: not checked (--no-keep-detection)")
+        return
+    print(f"fast detection (per fault, best fault-to-noise ratio F/N of a unit step; kept "
+          f"within a factor {det['factor']:g} of the full set's; sigmas from "
+          f"{det['thresholds_file'] or 'no thresholds file'}):")
+    for f, row in det["faults"].items():
+        if "given_up" in row:
+            print(f"  {f:<10} given up: {row['given_up']}")
+            continue
+        sel = row["selected"]
+        note = f"  ({len(row['unrated'])} strong residual(s) not rated)" if row["unrated"] else ""
+        print(f"  {f:<10} full {row['full']['arr']} {row['full']['fn']:.3g}  selected "
+              f"{sel['arr']} {sel['fn']:.3g}  ratio {row['ratio']:.2f}{note}")

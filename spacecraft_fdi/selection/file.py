@@ -13,6 +13,9 @@ analysis. Format (YAML)::
     solver: ilp
     criterion: strong                     # optional: directional | pairwise | strong
     optimal: true
+    detection:                            # optional (strong): fast-detection check, per fault
+      factor: 2.0                         # the best F/N of the full set and of the selection
+      faults: {f_w1: {full: [ARR1, 2.58e5], selected: [ARR1, 2.58e5]}}
     arrs:
       - {id: ARR1, node: varpi1, equations: [C18, C21], faults: [f_w1], known: [ux, varpi1]}
 """
@@ -20,7 +23,8 @@ analysis. Format (YAML)::
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -31,7 +35,8 @@ from spacecraft_fdi.errors import ConfigError
 from spacecraft_fdi.model.loader import read_yaml
 from spacecraft_fdi.resources import config_path
 
-_KEYS = {"model", "level", "mode", "causality", "solver", "criterion", "optimal", "arrs", "note"}
+_KEYS = {"model", "level", "mode", "causality", "solver", "criterion", "optimal", "arrs", "note",
+         "detection"}
 
 
 def default_selection_path() -> Path:
@@ -53,6 +58,9 @@ class Selection:
         arrs: The selected ARRs.
         criterion: Isolability criterion of the selection (``None``: not recorded, e.g. a
             hand-written set).
+        detection: The fast-detection check's summary (``strong``; docs/selection.md): per
+            fault ``{"full": [ARR, F/N], "selected": [ARR, F/N]}`` or ``{"given_up": why}``;
+            ``None``: not recorded. Metadata only: the online side does not read it.
     """
 
     model: Path
@@ -63,6 +71,7 @@ class Selection:
     optimal: bool
     arrs: tuple[Arr, ...]
     criterion: str | None = None
+    detection: Mapping[str, Any] | None = field(default=None, compare=False)
 
     @property
     def selected(self) -> tuple[str, ...]:
@@ -90,6 +99,7 @@ def write_selection(path: str | Path, selection: Selection) -> Path:
         "solver": selection.solver,
         **({"criterion": selection.criterion} if selection.criterion else {}),
         "optimal": bool(selection.optimal),
+        **({"detection": dict(selection.detection)} if selection.detection else {}),
         "arrs": [
             {"id": a.id, "node": a.node, "equations": list(a.equations),
              "faults": list(a.faults), "known": list(a.known)}
@@ -159,4 +169,5 @@ def load_selection(path: str | Path | None = None) -> Selection:
         optimal=bool(data.get("optimal", False)),
         arrs=tuple(arrs),
         criterion=None if data.get("criterion") is None else str(data["criterion"]),
+        detection=data["detection"] if isinstance(data.get("detection"), dict) else None,
     )

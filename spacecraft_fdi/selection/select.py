@@ -41,6 +41,9 @@ from spacecraft_fdi.selection.solvers import (
 )
 
 if TYPE_CHECKING:
+    from pathlib import Path
+
+    from spacecraft_fdi.detection.thresholds import Thresholds
     from spacecraft_fdi.model.model import Model
     from spacecraft_fdi.selection.sensitivity import StrongSensitivity
 
@@ -88,6 +91,10 @@ class SelectionResult:
             Theorem-2 pairs and directional isolability (reported, not required).
         numeric: ``strong`` only: ``(ARR id, fault)`` pairs whose sensitivity class was decided
             numerically because the symbolic step ran out of its time budget.
+        detection: ``strong`` only: the fault-to-noise check
+            (:func:`~spacecraft_fdi.selection.detection.detection_report`): per fault the best
+            residual and F/N of the full set and of the selection, and the faults given up
+            with the reason; empty when ``keep_detection`` is false.
     """
 
     selected: tuple[str, ...]
@@ -114,6 +121,7 @@ class SelectionResult:
     unusable: Mapping[str, str] = field(default_factory=dict)
     structural_kept: bool | None = None
     numeric: tuple[tuple[str, str], ...] = ()
+    detection: Mapping[str, Any] = field(default_factory=dict)
 
     @property
     def gap(self) -> int | None:
@@ -153,6 +161,7 @@ class SelectionResult:
                 "unusable": dict(self.unusable),
                 "structural_kept": self.structural_kept,
                 "sensitivity_numeric": [list(p) for p in self.numeric],
+                "detection": dict(self.detection),
             })
         return doc
 
@@ -257,11 +266,29 @@ def check_strong(full: Mapping[str, Any], sub: Mapping[str, Any],
                              f"diagnosability (criterion strong): {'; '.join(problems)}")
 
 
+def _thresholds_for(model: Model, thresholds: Thresholds | Path | None) -> Thresholds | None:
+    """The thresholds to rate F/N with: given, read from a path, or the model's default."""
+    from pathlib import Path
+
+    from spacecraft_fdi.detection.thresholds import Thresholds, load_thresholds
+
+    if isinstance(thresholds, Thresholds):
+        return thresholds
+    if thresholds is not None:
+        return load_thresholds(thresholds)
+    from spacecraft_fdi.contract import FdiConfig
+
+    path = FdiConfig.for_model(Path(model.source)).thresholds
+    return None if path is None else load_thresholds(path)
+
+
 def select_arrs(arrs: Sequence[Arr], faults: Sequence[str], *, solver: str = "ilp",
                 criterion: str = "directional", model: Model | None = None, seed: int = 0,
                 time_limit_s: float = 10.0, bpso: BpsoParams | None = None,
                 sensitivity: StrongSensitivity | None = None,
-                tie_break_s: float | None = None) -> SelectionResult:
+                tie_break_s: float | None = None,
+                thresholds: Thresholds | Path | None = None,
+                keep_detection: bool = True) -> SelectionResult:
     """Select the fewest ARRs with the same detectability and isolability as ``arrs``.
 
     Args:
@@ -291,6 +318,13 @@ def select_arrs(arrs: Sequence[Arr], faults: Sequence[str], *, solver: str = "il
             on time (``stats["tie_break_proven"]`` false) the selection is the lightest found
             of the proven count, and another machine may find another: give more for a
             selection that does not depend on the machine.
+        thresholds: ``"strong"`` only: the thresholds file (or its path) whose nominal sigmas
+            rate each residual's fault-to-noise ratio (default ``None``: the model's own,
+            ``FdiConfig.for_model``; none there: every fault is given up, said in
+            ``detection``).
+        keep_detection: ``"strong"`` only: add the detection rows
+            (:mod:`spacecraft_fdi.selection.detection`): for every fault the selection keeps a
+            residual whose F/N is within a factor 2 of the full set's best (default true).
 
     Ties (equal counts) go to the lowest ARR ids in natural order (``ARR2 < ARR10``): the ILP
     minimises the rank sum among minimum-count selections; greedy and the repairs prefer
@@ -343,6 +377,15 @@ def select_arrs(arrs: Sequence[Arr], faults: Sequence[str], *, solver: str = "il
         usable = set(sens.ids)
         arrs = [a for a in arrs if a.id in usable]
         _, _, m3, _ = strong_matrices(arrs, faults, sens.s, sens.g)
+        if keep_detection:
+            from spacecraft_fdi.selection.detection import detection_rows, fault_to_noise
+
+            fn = fault_to_noise(sens, arrs, _thresholds_for(model, thresholds))
+            fast, _labels, given_up = detection_rows(fn)
+            col = {aid: i for i, aid in enumerate(sens.ids)}
+            perm = [col[a_.id] for a_ in arrs]
+            fast = fast[:, perm]
+            m3 = np.vstack([m3, fast]).astype(np.uint8)
     else:
         build = directional_matrices if criterion == "directional" else cover_matrices
         _, _, m3, _ = build(arrs, faults)
@@ -378,6 +421,20 @@ def select_arrs(arrs: Sequence[Arr], faults: Sequence[str], *, solver: str = "il
         pairs_full = robust_pairs(sens.s, sens.g, faults)
         pairs_sub = robust_pairs(sens.s[keep], sens.g[keep], faults)
         check_strong(full, sub, pairs_full, pairs_sub, solver=solver)
+        report: dict[str, Any] = {}
+        if keep_detection:
+            from spacecraft_fdi.selection.detection import detection_report
+
+            missed = [lab[0] for lab, row in zip(_labels, fast, strict=True)
+                      if not np.any(row.astype(bool) & keep)]
+            if missed:
+                raise SelectionError(f"solver '{solver}' returned a selection that loses fast "
+                                     f"detection (no residual within a factor 2 of the full "
+                                     f"set's best fault-to-noise ratio) for {missed}")
+            keep_fn = np.zeros(len(sens.ids), dtype=bool)
+            for i in range(len(arrs)):
+                keep_fn[perm[i]] = keep[i]
+            report = detection_report(fn, keep_fn, given_up)
         extra = {
             "robust_pairs": pairs_full,
             "robust_kept": True,
@@ -387,6 +444,7 @@ def select_arrs(arrs: Sequence[Arr], faults: Sequence[str], *, solver: str = "il
             "structural_kept": bool(full["pairs"] == sub["pairs"]
                                     and full["isolability"] == sub["isolability"]),
             "numeric": tuple(sens.numeric),
+            "detection": report,
         }
     else:
         check_same(full, sub, criterion=criterion, solver=solver)

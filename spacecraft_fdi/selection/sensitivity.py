@@ -29,7 +29,7 @@ Example:
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -57,6 +57,10 @@ class StrongSensitivity:
             not derived within the time budget).
         numeric: ``(arr id, fault)`` pairs whose class was decided numerically (the symbolic
             step ran out of its time budget; ``spacecraft_fdi/budget.py``).
+        coefficients: ``(arr id, fault) -> c`` for the strong pairs whose constant coefficient
+            is known (``r = c f`` direct, ``r = c der(f)`` derivative, with the parameters'
+            values; :func:`spacecraft_fdi.fdi.estimation.fault_coefficients`): the size of the
+            response, for the fault-to-noise check (:mod:`spacecraft_fdi.selection.detection`).
     """
 
     ids: tuple[str, ...]
@@ -66,6 +70,7 @@ class StrongSensitivity:
     classes: Mapping[tuple[str, str], str]
     unusable: Mapping[str, str]
     numeric: tuple[tuple[str, str], ...] = ()
+    coefficients: Mapping[tuple[str, str], float] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-able form (:meth:`from_dict` reads it back): a signature computed once and
@@ -74,7 +79,8 @@ class StrongSensitivity:
                 "s": self.s.astype(int).tolist(), "g": self.g.astype(int).tolist(),
                 "classes": [[a, f, c] for (a, f), c in self.classes.items()],
                 "unusable": dict(self.unusable),
-                "numeric": [list(p) for p in self.numeric]}
+                "numeric": [list(p) for p in self.numeric],
+                "coefficients": [[a, f, c] for (a, f), c in self.coefficients.items()]}
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> StrongSensitivity:
@@ -85,7 +91,8 @@ class StrongSensitivity:
                    g=np.array(d["g"], dtype=np.uint8).reshape(shape),
                    classes={(a, f): c for a, f, c in d["classes"]},
                    unusable=dict(d["unusable"]),
-                   numeric=tuple((a, f) for a, f in d.get("numeric", ())))
+                   numeric=tuple((a, f) for a, f in d.get("numeric", ())),
+                   coefficients={(a, f): float(c) for a, f, c in d.get("coefficients", ())})
 
     @property
     def strong(self) -> dict[str, tuple[str, ...]]:
@@ -115,22 +122,24 @@ def strong_sensitivity(model: Model, arrs: Sequence[Arr], faults: Sequence[str]
     classes: dict[tuple[str, str], str] = {}
     unusable: dict[str, str] = {}
     numeric: list[tuple[str, str]] = []
+    coefficients: dict[tuple[str, str], float] = {}
     with budget.task("strong sensitivity", len(arrs)) as step:
         for k, a in enumerate(arrs):
             step(k, a.id)
-            _row(model, a, faults, limit, ids, s_rows, g_rows, classes, unusable, numeric)
+            _row(model, a, faults, limit, ids, s_rows, g_rows, classes, unusable, numeric,
+                 coefficients)
     shape = (len(ids), len(faults))
     return StrongSensitivity(
         ids=tuple(ids), faults=faults,
         s=np.array(s_rows, dtype=np.uint8).reshape(shape),
         g=np.array(g_rows, dtype=np.uint8).reshape(shape),
-        classes=classes, unusable=unusable, numeric=tuple(numeric))
+        classes=classes, unusable=unusable, numeric=tuple(numeric), coefficients=coefficients)
 
 
 def _row(model: Model, a: Arr, faults: tuple[str, ...], limit: int, ids: list[str],
          s_rows: list[list[int]], g_rows: list[list[int]],
          classes: dict[tuple[str, str], str], unusable: dict[str, str],
-         numeric: list[tuple[str, str]]) -> None:
+         numeric: list[tuple[str, str]], coefficients: dict[tuple[str, str], float]) -> None:
     """One ARR's row of ``s`` and ``g`` (or its reason in ``unusable``)."""
     try:
         r = generate_residual(model, a)
@@ -151,11 +160,26 @@ def _row(model: Model, a: Arr, faults: tuple[str, ...], limit: int, ids: list[st
             classes[(a.id, f)] = cls
             if how == "numeric":
                 numeric.append((a.id, f))
+            if cls in EXONERATING:
+                c = _coefficient(r, f, model, cls)
+                if c is not None:
+                    coefficients[(a.id, f)] = c
         s_row.append(int(cls in EXONERATING))
         g_row.append(int(cls != "none"))
     ids.append(a.id)
     s_rows.append(s_row)
     g_rows.append(g_row)
+
+
+def _coefficient(r: Any, fault: str, model: Model, cls: str) -> float | None:
+    """The response coefficient of a strong pair, or ``None`` (not constant, not derived)."""
+    from spacecraft_fdi.fdi.estimation import fault_coefficients
+
+    try:
+        return fault_coefficients(r, fault, faults=model.faults, parameters=model.parameters,
+                                  cls=cls)
+    except (ResidualError, ValueError, TypeError, ZeroDivisionError):
+        return None
 
 
 def robust_pairs(s: np.ndarray, g: np.ndarray, faults: Sequence[str]
