@@ -11,7 +11,7 @@ set-cover rows of the same program, so the optimum stays exact.
 * **Response to a unit step of the fault** (the size of an additive/step fault as the filtered
   residual shows it): ``direct`` (``r = c f``) gives ``|c|``; ``derivative`` (``r = c der(f)``)
   gives ``|c| x p``, ``p`` the peak of the state-variable filter's first derivative of a unit
-  step (:func:`derivative_step_peak`, 1/s; 0.17 /s at the packaged 0.1 Hz, order 3). ``c`` is the
+  step (:func:`derivative_step_peak`, 1/s; 0.170 /s at the packaged 0.1 Hz, order 3). ``c`` is the
   constant coefficient with the model's parameter values
   (:func:`spacecraft_fdi.fdi.estimation.fault_coefficients`). Weak classes (``modulated``,
   ``integral``: the isolator never lets them exonerate, and their size depends on the operating
@@ -40,7 +40,7 @@ Example (the packaged probe's paper ARRs: gyro 3 is seen fast only by ARR6):
     >>> [fn.ids[i] for i in rows[labels.index(("f3", "fast"))].nonzero()[0]], given_up
     (['ARR6'], {})
     >>> round(derivative_step_peak(FilterSpec()), 4)
-    0.17
+    0.1701
 """
 
 from __future__ import annotations
