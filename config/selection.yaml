@@ -6,6 +6,33 @@ causality: null
 solver: ilp
 criterion: strong
 optimal: true
+detection:
+  factor: 2.0
+  faults:
+    f1:
+      full: [ARR4, 13420000.0]
+      selected: [ARR4, 13420000.0]
+    f2:
+      full: [ARR5, 13110000.0]
+      selected: [ARR5, 13110000.0]
+    f3:
+      full: [ARR6, 12520000.0]
+      selected: [ARR6, 12520000.0]
+    f_phi:
+      full: [ARR7, 24440.0]
+      selected: [ARR7, 24440.0]
+    f_theta:
+      full: [ARR8, 24580.0]
+      selected: [ARR8, 24580.0]
+    f_w1:
+      full: [ARR1, 257700.0]
+      selected: [ARR1, 257700.0]
+    f_w2:
+      full: [ARR2, 254400.0]
+      selected: [ARR2, 254400.0]
+    f_w3:
+      full: [ARR3, 250600.0]
+      selected: [ARR3, 250600.0]
 arrs:
 - id: ARR1
   node: varpi1
