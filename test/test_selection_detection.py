@@ -35,8 +35,8 @@ from spacecraft_fdi.selection.sensitivity import StrongSensitivity, strong_sensi
 ROOT = Path(__file__).resolve().parent.parent
 SKEWED_MODEL = ROOT / "config" / "models" / "skewed_gyros.yaml"
 SKEWED_SELECTION = ROOT / "config" / "selections" / "skewed_gyros.yaml"
-SKEWED_THRESHOLDS = ROOT / "config" / "thresholds" / "skewed_gyros.yaml"
 SKEWED_STRONG = ROOT / "test" / "data" / "skewed_gyros_strong.json"
+SKEWED_FULL_THRESHOLDS = ROOT / "test" / "data" / "skewed_gyros_full_thresholds.yaml"
 
 
 def _keeps_detection(sel) -> None:
@@ -168,15 +168,38 @@ def test_missing_thresholds_file_is_a_clear_error(tmp_path: Path) -> None:
                     thresholds=tmp_path / "nope.yaml")
 
 
-@pytest.mark.skipif(not SKEWED_STRONG.is_file(), reason="stored skewed-gyro signature missing")
-def test_skewed_gyros_packaged_selection_keeps_detection() -> None:
-    """The packaged settings (`select MODEL --mode structural --criterion strong`), re-run on the
-    stored signature (with its response coefficients) and the packaged thresholds."""
+@pytest.fixture(scope="module")
+def skewed():
     m = load_model(SKEWED_MODEL)
     res = analyze(m, mode="structural", causality="mixed")
     sens = StrongSensitivity.from_dict(json.loads(SKEWED_STRONG.read_text(encoding="utf-8")))
     assert sens.coefficients, "stored signature without response coefficients"
+    return m, res, sens
+
+
+def test_skewed_gyros_packaged_selection_keeps_detection_against_every_mso(skewed) -> None:
+    """The packaged settings (`select MODEL --mode structural --criterion strong`), re-run on the
+    stored signature with the nominal sigmas of all 137 usable MSOs: for every fault the
+    packaged nine keep a residual within a factor 2 of the best of the 137."""
+    m, res, sens = skewed
     sel = select_arrs(res.arrs, res.faults, criterion="strong", model=m, sensitivity=sens,
-                      thresholds=SKEWED_THRESHOLDS, time_limit_s=120.0, tie_break_s=60.0)
+                      thresholds=SKEWED_FULL_THRESHOLDS, time_limit_s=120.0, tie_break_s=60.0)
+    _keeps_detection(sel)
+    assert sel.detection["given_up"] == {}
+    assert sel.selected == load_selection(SKEWED_SELECTION).selected  # unchanged
+    det = sel.detection["faults"]
+    # the best of the full set is often outside the nine (f_g1: MSO41), yet within 2x
+    assert det["f_g1"]["full"]["arr"] == "MSO41" and det["f_g1"]["selected"]["arr"] == "MSO5"
+    assert max(len(row["unrated"]) for row in det.values()) <= 2  # 6 pairs: no constant c
+
+
+def test_skewed_gyros_with_the_packaged_thresholds_rates_only_the_nine(skewed) -> None:
+    """The model's own thresholds file holds the nine selected MSOs only: the check is made
+    among them and each fault lists the strong residuals it could not rate."""
+    m, res, sens = skewed
+    sel = select_arrs(res.arrs, res.faults, criterion="strong", model=m, sensitivity=sens,
+                      time_limit_s=120.0, tie_break_s=60.0)
     _keeps_detection(sel)
     assert sel.selected == load_selection(SKEWED_SELECTION).selected
+    assert sel.detection["thresholds_file"].endswith("thresholds/skewed_gyros.yaml")
+    assert all(len(row["unrated"]) >= 16 for row in sel.detection["faults"].values())
