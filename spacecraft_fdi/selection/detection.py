@@ -54,6 +54,7 @@ import numpy as np
 
 from spacecraft_fdi.analysis.result import Arr
 from spacecraft_fdi.residuals.compile import FilterSpec
+from spacecraft_fdi.selection.cover import natural_key
 
 if TYPE_CHECKING:
     from spacecraft_fdi.detection.thresholds import Thresholds
@@ -139,7 +140,8 @@ def fault_to_noise(sens: StrongSensitivity, arrs: Sequence[Arr],
                 unrated[(aid, f)] = f"{cls} response without a constant coefficient"
             elif sigma[aid] is None:
                 fn[i, j] = np.nan
-                unrated[(aid, f)] = "no nominal sigma in the thresholds file"
+                unrated[(aid, f)] = ("no thresholds file for the model" if thresholds is None
+                                     else "no nominal sigma in the thresholds file")
             else:
                 gain = abs(c) * (peak if cls == "derivative" else 1.0)
                 fn[i, j] = gain / float(sigma[aid])  # type: ignore[arg-type]
@@ -179,8 +181,8 @@ def _why_unrated(fn: FaultToNoise, fault: str) -> str:
                 "weak (modulated/integral) responses, whose size is not rated")
     parts = sorted(set(why.values()))
     hint = ("; calibrate them for a complete check"
-            if any("no nominal sigma" in p for p in parts) else "")
-    return (f"its strong residual(s) {' '.join(sorted(why))} are not rated "
+            if any("no nominal sigma" in p or "no thresholds" in p for p in parts) else "")
+    return (f"its strong residual(s) {' '.join(sorted(why, key=natural_key))} are not rated "
             f"({'; '.join(parts)}{hint})")
 
 
@@ -194,7 +196,7 @@ def detection_report(fn: FaultToNoise, keep: np.ndarray, given_up: Mapping[str, 
     """
     out: dict[str, Any] = {}
     for f in fn.faults:
-        unrated = sorted(a for (a, g) in fn.unrated if g == f)
+        unrated = sorted((a for (a, g) in fn.unrated if g == f), key=natural_key)
         if f in given_up:
             out[f] = {"given_up": given_up[f], "unrated": unrated}
             continue

@@ -172,14 +172,26 @@ def _row(model: Model, a: Arr, faults: tuple[str, ...], limit: int, ids: list[st
 
 
 def _coefficient(r: Any, fault: str, model: Model, cls: str) -> float | None:
-    """The response coefficient of a strong pair, or ``None`` (not constant, not derived)."""
+    """The response coefficient of a strong pair, or ``None`` (not constant, or not derived
+    within the session's ``sensitivity_s``: noted, the pair is then not rated)."""
     from spacecraft_fdi.fdi.estimation import fault_coefficients
 
+    ses = budget.current()
+    if ses.remaining() <= 0:
+        ses.note(f"{r.id}: coefficient of {fault}: time budget spent; not rated")
+        return None
     try:
-        return fault_coefficients(r, fault, faults=model.faults, parameters=model.parameters,
-                                  cls=cls)
+        ok, out = budget.attempt(ses.limit(ses.budget.sensitivity_s),
+                                 f"{r.id}: coefficient of {fault}", fault_coefficients, r,
+                                 fault, faults=model.faults, parameters=model.parameters,
+                                 cls=cls)
     except (ResidualError, ValueError, TypeError, ZeroDivisionError):
         return None
+    if not ok:
+        ses.note(f"{r.id}: coefficient of {fault} not derived within the time budget; "
+                 "not rated")
+        return None
+    return out if isinstance(out, float) else None
 
 
 def robust_pairs(s: np.ndarray, g: np.ndarray, faults: Sequence[str]
