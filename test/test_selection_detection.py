@@ -168,6 +168,14 @@ def test_missing_thresholds_file_is_a_clear_error(tmp_path: Path) -> None:
                     thresholds=tmp_path / "nope.yaml")
 
 
+def test_cli_missing_thresholds_file_is_one_line(tmp_path: Path,
+                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["select", "--mode", "paper", "--criterion", "strong", "--no-write",
+                 "--thresholds", str(tmp_path / "nope.yaml")]) == 2  # before any residual
+    err = capsys.readouterr().err.strip()
+    assert "nope.yaml" in err and len(err.splitlines()) == 1 and "Traceback" not in err
+
+
 @pytest.fixture(scope="module")
 def skewed():
     m = load_model(SKEWED_MODEL)
@@ -203,3 +211,14 @@ def test_skewed_gyros_with_the_packaged_thresholds_rates_only_the_nine(skewed) -
     assert sel.selected == load_selection(SKEWED_SELECTION).selected
     assert sel.detection["thresholds_file"].endswith("thresholds/skewed_gyros.yaml")
     assert all(len(row["unrated"]) >= 16 for row in sel.detection["faults"].values())
+
+
+def test_stored_coefficients_match_fresh_residuals(skewed) -> None:
+    """The stored response coefficients of a sample (the best residuals and the packaged
+    nine's best) are what the residual generator gives now."""
+    m, res, sens = skewed
+    ids = {"MSO5", "MSO41", "MSO132", "MSO17"}
+    fresh = strong_sensitivity(m, [a for a in res.arrs if a.id in ids], res.faults)
+    assert fresh.coefficients == pytest.approx(
+        {k: v for k, v in sens.coefficients.items() if k[0] in ids})
+    assert fresh.coefficients

@@ -121,13 +121,18 @@ def run(args: argparse.Namespace) -> int:
                      hint="give --install-default to replace the model's default selection "
                      f"({model_default}), or --out elsewhere")
     check_output(args.json, "--json")
+    thresholds = None
+    if args.thresholds is not None:  # read before the (possibly long) computation
+        from spacecraft_fdi.detection.thresholds import load_thresholds
+
+        thresholds = load_thresholds(args.thresholds)
     with budget_session(args) as ses:
         result = analyze(model, mode=args.mode, level=args.level,
                          causality=args.causality or "mixed")
         sel = select_arrs(result.arrs, result.faults, solver=args.solver,
                           criterion=args.criterion, model=model, seed=args.seed,
                           time_limit_s=args.time_limit, tie_break_s=args.tie_break,
-                          thresholds=None if args.thresholds is None else Path(args.thresholds),
+                          thresholds=thresholds,
                           keep_detection=args.keep_detection)
     timed_out = [a for a, why in sel.unusable.items() if "time budget" in why]
     if timed_out or sel.numeric:
@@ -194,7 +199,8 @@ def _file_detection(det: Any) -> dict[str, Any] | None:
             out[f] = {"given_up": row["given_up"]}
         else:
             out[f] = {"full": [row["full"]["arr"], row["full"]["fn"]],
-                      "selected": [row["selected"]["arr"], row["selected"]["fn"]]}
+                      "selected": [row["selected"]["arr"], row["selected"]["fn"]],
+                      **({"unrated": len(row["unrated"])} if row["unrated"] else {})}
     return {"factor": det["factor"], "faults": out}
 
 

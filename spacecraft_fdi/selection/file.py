@@ -59,7 +59,8 @@ class Selection:
         criterion: Isolability criterion of the selection (``None``: not recorded, e.g. a
             hand-written set).
         detection: The fast-detection check's summary (``strong``; docs/selection.md): per
-            fault ``{"full": [ARR, F/N], "selected": [ARR, F/N]}`` or ``{"given_up": why}``;
+            fault ``{"full": [ARR, F/N], "selected": [ARR, F/N]}`` (plus ``unrated``: how many
+            strong residuals had no F/N, when any) or ``{"given_up": why}``;
             ``None``: not recorded. Metadata only: the online side does not read it.
     """
 
