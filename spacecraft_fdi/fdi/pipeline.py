@@ -136,7 +136,8 @@ def resolve_arrs(spec: str | Path, *, model: Model | None = None, level: str | N
         # Structural MSOs whose residual needs a simultaneous integration of coupled states
         # (a loop through integrals, e.g. {C1 C12 C13 C14 C21 C22 C23}) cannot be generated
         # as one expression, and third derivatives are beyond the state-variable filter; they
-        # are left out (listed in SKIPPED_MSOS).
+        # are left out (listed in SKIPPED_MSOS). Integrated states (a lag tau*der(x) = u - x
+        # computing x: generate.py, how = "state") are generated and count as covered.
         from spacecraft_fdi import budget
         from spacecraft_fdi.errors import ResidualError
         from spacecraft_fdi.residuals.generate import generate_residual, max_derivative_order
@@ -154,7 +155,8 @@ def resolve_arrs(spec: str | Path, *, model: Model | None = None, level: str | N
                     SKIPPED_MSOS.append(a.id)
                     SKIPPED_WHY[a.id] = str(exc)
                     continue
-                order = max_derivative_order(r.expr)
+                order = max(max_derivative_order(e)
+                            for e in (r.expr, *(g for _n, g in r.states)))
                 if order > limit:  # beyond the state-variable filter
                     SKIPPED_MSOS.append(a.id)
                     SKIPPED_WHY[a.id] = (f"needs a derivative of order {order}, beyond the "

@@ -79,9 +79,10 @@ if TYPE_CHECKING:
     from spacecraft_fdi.model.model import Model
     from spacecraft_fdi.residuals.generate import Residual
 
-GENERATOR_VERSION = 2
+GENERATOR_VERSION = 3
 """Bump with any change to how residuals are generated, compiled or classified (2: the
-evaluators are stored as programs of expression trees, ``residuals/program.py``)."""
+evaluators are stored as programs of expression trees, ``residuals/program.py``; 3:
+integrated states, ``ode`` blocks)."""
 
 
 def cache_info() -> dict[str, Any]:

@@ -183,17 +183,42 @@ class ResidualBank:
         self.ids = tuple(r.id for r in residuals)
         self.dt = 1.0 / rate_hz
         exprs = [r.numeric(parameters) for r in residuals]
-        leftover = set().union(*(e.free_symbols for e in exprs)) - {
-            sp.Symbol(n) for r in residuals for n in r.known}
+        # integrated states (generate.py, how = "state"): renamed S__j over the bank, in
+        # evaluation order per residual; their rates and initial values go through the same
+        # substitutions as the residuals
+        state_syms: list[sp.Symbol] = []
+        self.state_residual: list[int] = []
+        rates: list[Any] = []
+        inits: list[Any] = []
+        for i, r in enumerate(residuals):
+            sts = r.numeric_states(parameters)
+            if not sts:
+                continue
+            ren = {sp.Symbol(name): sp.Symbol(f"S__{len(state_syms) + k}")
+                   for k, (name, _g) in enumerate(sts)}
+            for name, g in sts:
+                state_syms.append(ren[sp.Symbol(name)])
+                self.state_residual.append(i)
+                rates.append(g.xreplace(ren))
+                inits.append(None)
+            if r.state_init is not None and len(sts) == 1:
+                inits[-1] = substitute_parameters(r.state_init, parameters).xreplace(ren)
+            exprs[i] = exprs[i].xreplace(ren)
+        nst = len(state_syms)
+        extra = rates + [e for e in inits if e is not None]
+        leftover = set().union(*(e.free_symbols for e in exprs + extra)) - {
+            sp.Symbol(n) for r in residuals for n in r.known} - set(state_syms)
         if leftover:
             raise ResidualError(f"compile_residuals: symbols {sorted(map(str, leftover))} are "
                                 "neither known signals nor model parameters")
         self.signals = tuple(sorted({n for r in residuals for n in r.known}))
         held = set(held_inputs)
         self.half_delay = np.array([s in held for s in self.signals], dtype=bool)
-        kmax = max(max_derivative_order(e) for e in exprs)
+        kmax = max(max_derivative_order(e) for e in exprs + extra)
         self.order = n = self.spec.order
-        for r, e in zip(residuals, exprs, strict=True):
+        owner = [residuals[i] for i in self.state_residual]
+        for r, e in [*zip(residuals, exprs, strict=True), *zip(owner, rates, strict=True),
+                     *((o, e) for o, e in zip(owner, inits, strict=True) if e is not None)]:
             for app in e.atoms(der):
                 name, k = derivative_order(app)
                 if name in held and k >= n - 1:
@@ -202,7 +227,8 @@ class ResidualBank:
                         f"held input {name}; held inputs go through the filter as their running "
                         f"sum, which gives up to order {n - 2} (FilterSpec.order)")
         if kmax >= n:
-            worst = next(r.id for r, e in zip(residuals, exprs, strict=True)
+            worst = next(r.id for r, e in [*zip(residuals, exprs, strict=True),
+                                           *zip(owner, rates, strict=True)]
                          if max_derivative_order(e) == kmax)
             raise ResidualError(f"compile_residuals: residual {worst} needs derivative order "
                                 f"{kmax}, the state-variable filter of order {n} gives up to "
@@ -210,16 +236,19 @@ class ResidualBank:
         self.ad, self.bd = svf_matrices(n, self.spec.cutoff_hz, self.dt)
         # derivative atoms -> filter state symbols
         reps: dict[sp.Expr, sp.Expr] = {}
-        for e in exprs:
+        for e in exprs + extra:
             for app in e.atoms(der):
                 name, k = derivative_order(app)
                 reps[app] = _symbol(name, k)
         plain = {sp.Symbol(s): _symbol(s, 0) for s in self.signals}
-        exprs = [e.xreplace(reps).xreplace(plain) for e in exprs]
+        nex = len(exprs)
+        everything = [e.xreplace(reps).xreplace(plain) for e in exprs + rates] + [
+            None if e is None else e.xreplace(reps).xreplace(plain) for e in inits]
         # integrals, innermost first, deduplicated
         self.integrands: list[Any] = []
         int_syms: list[sp.Symbol] = []
         known_int: dict[sp.Expr, sp.Symbol] = {}
+        exprs = [e for e in everything if e is not None]
         while any(e.has(integral) for e in exprs):
             inner = {a for e in exprs for a in e.atoms(integral) if not a.args[0].has(integral)}
             step: dict[sp.Expr, sp.Symbol] = {}
@@ -233,10 +262,19 @@ class ResidualBank:
                     self.integrands.append(body)
                 step[app] = sym
             exprs = [e.xreplace(step) for e in exprs]
+            everything = [None if e is None else e.xreplace(step) for e in everything]
+        if any(set(state_syms) & b.free_symbols for b in self.integrands):
+            raise ResidualError("compile_residuals: an integral of an integrated state (not "
+                                "supported: states and integrals are integrated separately)")
+        exprs = everything[:nex]
+        rates = everything[nex:nex + nst]
+        inits = everything[nex + nst:]
         self.exprs = tuple(exprs)
+        self.rates = tuple(rates)
+        """Each state's rate (sympy; text on a bank from the residual cache)."""
         self._fsyms = [_symbol(s, k) for s in self.signals for k in range(n)]
         self._isyms = int_syms
-        args = self._fsyms + int_syms
+        args = self._fsyms + int_syms + state_syms
         programs = [program.from_sympy("residuals", mode, args, list(exprs), cse=True)
                     for mode in program.MODES]
         # discretisation/filtering bound of the nonlinear terms (docs/residuals.md): filtering
@@ -274,6 +312,30 @@ class ResidualBank:
                          for mode in program.MODES]
         programs += [program.from_sympy(f"integrand/{j}", mode, args, e)
                      for j, e in enumerate(self.integrands) for mode in program.MODES]
+        # integrated states: the rule by the rate's form (docs/residuals.md)
+        wc = 2.0 * math.pi * self.spec.cutoff_hz
+        filter_ticks = math.ceil(self.spec.warmup_factor * n / wc / self.dt)
+        self.state_warmup: list[int] = []
+        nf = len(self._fsyms) + len(int_syms)
+        for j, (sym, g, x0) in enumerate(zip(state_syms, rates, inits, strict=True)):
+            coeff = sp.diff(g, sym)
+            rid = self.ids[self.state_residual[j]]
+            a: float | None = None
+            if not coeff.free_symbols and not coeff.has(der, integral):
+                a = float(coeff)
+                if not a < 0:
+                    raise ResidualError(
+                        f"compile_residuals: residual {rid}: its integrated state "
+                        f"{residuals[self.state_residual[j]].states[0][0]} is not stable "
+                        f"(rate coefficient {a:g} 1/s >= 0): an initial error would never "
+                        "decay")
+            rule = "zoh" if a is not None else "rk4"
+            ticks = 0 if x0 is not None else (
+                filter_ticks if a is None else max(
+                    filter_ticks, math.ceil(self.spec.warmup_factor / abs(a) / self.dt)))
+            self.state_warmup.append(ticks)
+            programs += [program.ode_from_sympy(f"state/{j}", mode, args, g, x0, state=nf + j,
+                                                rule=rule, a=a) for mode in program.MODES]
         self._set_programs(programs)
         tau = self.spec.leak_time_s
         self.leak_a = math.exp(-self.dt / tau)
@@ -289,9 +351,16 @@ class ResidualBank:
                     names.add(str(s).rsplit("__d", 1)[0])
             int_uses.append(names)
         self.uses = np.zeros((len(self.ids), len(self.signals)), dtype=bool)
-        for i, e in enumerate(exprs):
+        syms_of: list[set[Any]] = [set(e.free_symbols) for e in exprs]
+        for j, i in enumerate(self.state_residual):
+            syms_of[i] |= rates[j].free_symbols
+            if inits[j] is not None:
+                syms_of[i] |= inits[j].free_symbols
+        for i, fs in enumerate(syms_of):
             names = set()
-            for s in e.free_symbols:
+            for s in fs:
+                if str(s).startswith("S__"):
+                    continue
                 if str(s).startswith("I__"):
                     names |= int_uses[int(str(s)[3:])]
                 else:
@@ -331,6 +400,9 @@ class ResidualBank:
             "exprs": [str(e) for e in self.exprs],
             "integrands": [str(e) for e in self.integrands],
             "bound_exprs": [str(e) for e in self.bound_exprs],
+            "state_residual": list(self.state_residual),
+            "state_warmup": list(self.state_warmup),
+            "rates": [str(e) for e in self.rates],
         }
 
     @classmethod
@@ -364,6 +436,13 @@ class ResidualBank:
         self.exprs = tuple(str(e) for e in state["exprs"])
         self.integrands = [str(e) for e in state["integrands"]]
         self.bound_exprs = tuple(str(e) for e in state["bound_exprs"])
+        self.state_residual = [int(i) for i in state["state_residual"]]
+        self.state_warmup = [int(w) for w in state["state_warmup"]]
+        self.rates = tuple(str(e) for e in state["rates"])
+        if not (len(self.state_warmup) == len(self.state_residual) == len(self.rates)) \
+                or any(not 0 <= i < len(self.ids) for i in self.state_residual) \
+                or any(w < 0 for w in self.state_warmup):
+            raise ValueError("inconsistent bank state")
         n = self.order
         if n != self.spec.order or self.ad.shape != (n, n) or self.bd.shape != (n,) \
                 or len(self._tf) != n or len(self.nonlinear) != len(self.ids) \
@@ -374,14 +453,16 @@ class ResidualBank:
             raise ValueError("programs must be a list of blocks")
         self._set_programs([program.Block.from_state(b) for b in progs])
         if (self._b_stream is not None) != any(self.nonlinear) \
-                or len(self._int_stream) != len(self.integrands):
+                or len(self._int_stream) != len(self.integrands) \
+                or len(self._ode_stream) != len(self.state_residual):
             raise ValueError("inconsistent bank state")
         return self
 
     def _set_programs(self, programs: Sequence[program.Block]) -> None:
         """Build the evaluators from their blocks (:func:`program.build`): ``residuals`` and
-        ``bounds`` (optional) and ``integrand/0..``, each in both modes; the signal, filter
-        state and integral inputs in the bank's argument order.
+        ``bounds`` (optional), ``integrand/0..`` and the ``ode`` blocks ``state/0..``
+        (:func:`program.build_ode`), each in both modes; the signal, filter state, integral
+        and state inputs in the bank's argument order.
 
         Raises:
             ProgramError: a block is outside the grammar, missing, repeated or has other
@@ -394,24 +475,43 @@ class ResidualBank:
             blocks[(blk.name, blk.mode)] = blk
         nint = sum(1 for name, mode in blocks if name.startswith("integrand/")
                    and mode == "math")
-        names = ["residuals", "bounds", *(f"integrand/{j}" for j in range(nint))]
+        nst = sum(1 for name, mode in blocks if name.startswith("state/") and mode == "math")
+        names = ["residuals", "bounds", *(f"integrand/{j}" for j in range(nint)),
+                 *(f"state/{j}" for j in range(nst))]
         known = {(n, m) for n in names for m in program.MODES}
         if set(blocks) - known:
             raise program.ProgramError(f"unexpected blocks {sorted(set(blocks) - known)}")
-        expect = len(self.signals) * self.order + nint
+        nf = len(self.signals) * self.order + nint
+        expect = nf + nst
         fns: dict[tuple[str, str], Callable[..., Any]] = {}
+        odes: dict[tuple[str, str], tuple[Callable[..., Any], Callable[..., Any] | None,
+                                          program.OdeSpec]] = {}
         for key, blk in blocks.items():
             if len(blk.inputs) != expect:
                 raise program.ProgramError(f"{blk.name}: {len(blk.inputs)} inputs, the bank "
                                            f"has {expect}")
-            fns[key] = program.build(blk)
+            if (blk.kind == "ode") != key[0].startswith("state/"):
+                raise program.ProgramError(f"{blk.name}: a block of kind {blk.kind}")
+            if blk.ode is not None:
+                if blk.ode.state != nf + int(key[0][6:]):
+                    raise program.ProgramError(f"{blk.name}: its state is input "
+                                               f"{blk.ode.state}, not its own")
+                g, x0 = program.build_ode(blk)
+                odes[key] = (g, x0, blk.ode)
+            else:
+                fns[key] = program.build(blk)
         try:
             self._f_stream = fns[("residuals", "math")]
             self._f_batch = fns[("residuals", "numpy")]
             self._int_stream = [fns[(f"integrand/{j}", "math")] for j in range(nint)]
             self._int_batch = [fns[(f"integrand/{j}", "numpy")] for j in range(nint)]
+            self._ode_stream = [odes[(f"state/{j}", "math")] for j in range(nst)]
+            self._ode_batch = [odes[(f"state/{j}", "numpy")] for j in range(nst)]
         except KeyError as exc:
             raise program.ProgramError(f"block {exc.args[0]} is missing") from None
+        for j in range(nst):
+            if self._ode_stream[j][2] != self._ode_batch[j][2]:
+                raise program.ProgramError(f"state/{j}: the two modes integrate differently")
         self._b_stream = fns.get(("bounds", "math"))
         self._b_batch = fns.get(("bounds", "numpy"))
         if (self._b_stream is None) != (self._b_batch is None):
@@ -473,15 +573,17 @@ class ResidualBank:
             cols.extend(out[:, k] for k in range(n))
         ints: list[np.ndarray] = []
         zeros = np.zeros(nt)
+        nst = len(self._ode_batch)
         for j, f in enumerate(self._int_batch):
-            later = [zeros] * (len(self._int_batch) - j)
+            later = [zeros] * (len(self._int_batch) - j + nst)
             e = np.broadcast_to(np.asarray(f(*cols, *ints, *later), dtype=float), (nt,))
             ints.append(scipy.signal.lfilter([self.leak_b], [1.0, -self.leak_a], e))
-        vals = self._f_batch(*cols, *ints)
+        states, st_since = self._batch_states(cols, ints, have, since)
+        vals = self._f_batch(*cols, *ints, *states)
         r = np.column_stack([np.broadcast_to(np.asarray(v, dtype=float), (nt,)) for v in vals])
         bmat = None
         if with_bounds and self._b_batch is not None:
-            bv = self._b_batch(*cols, *ints)
+            bv = self._b_batch(*cols, *ints, *states)
             bmat = np.column_stack([np.broadcast_to(np.asarray(v, dtype=float), (nt,))
                                     for v in bv])
         warm_sig = since > self.warmup_ticks
@@ -490,9 +592,56 @@ class ResidualBank:
             cols_i = np.flatnonzero(self.uses[i])
             if cols_i.size:
                 warm[:, i] = warm_sig[:, cols_i].all(axis=1)
+        for j, i in enumerate(self.state_residual):
+            warm[:, i] &= st_since[j] > self.state_warmup[j]
         if with_bounds:
             return r, warm, bmat
         return r, warm
+
+
+    def _batch_states(self, cols: list[np.ndarray], ints: list[np.ndarray], have: np.ndarray,
+                      since: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """The integrated states over the recording (docs/residuals.md), in order, and the
+        ticks since each started (1 at its start tick; 0 before). A state starts at the
+        first tick every signal of its residual has started, at its initial value (or 0)."""
+        nt = since.shape[0]
+        states: list[np.ndarray] = [np.zeros(nt) for _ in self._ode_batch]
+        st_since: list[np.ndarray] = [np.zeros(nt, dtype=np.int64) for _ in self._ode_batch]
+        for j, (g, x0f, spec) in enumerate(self._ode_batch):
+            cols_i = np.flatnonzero(self.uses[self.state_residual[j]])
+            started = (since[:, cols_i] > 0).all(axis=1) if cols_i.size \
+                else np.ones(nt, dtype=bool)
+            if not started.any():
+                continue
+            k0 = int(np.argmax(started))
+            st_since[j][k0:] = np.arange(1, nt - k0 + 1)
+            idx = spec.state
+            if spec.rule == "zoh":
+                assert spec.a is not None
+                vin = [*cols, *ints, *states]
+                vin[idx] = np.zeros(nt)
+                b = np.broadcast_to(np.asarray(g(*vin), dtype=float), (nt,)).tolist()
+                x = 0.0
+                if x0f is not None:
+                    x = float(np.broadcast_to(np.asarray(x0f(*vin), dtype=float), (nt,))[k0])
+                ea, ca = _zoh(spec.a, self.dt)
+                out = [0.0] * nt
+                out[k0] = x
+                for k in range(k0 + 1, nt):
+                    x = ea * x + ca * ((b[k - 1] + b[k]) * 0.5)
+                    out[k] = x
+                states[j] = np.array(out)
+            else:
+                gm, x0m, _spec = self._ode_stream[j]
+                rows = np.column_stack([*cols, *ints, *states]).tolist()
+                x = float(x0m(*rows[k0])) if x0m is not None else 0.0
+                out = [0.0] * nt
+                out[k0] = x
+                for k in range(k0 + 1, nt):
+                    x = _rk4(gm, idx, x, rows[k - 1], rows[k], self.dt)
+                    out[k] = x
+                states[j] = np.array(out)
+        return states, st_since
 
 
 @functools.lru_cache(maxsize=8)
@@ -580,6 +729,37 @@ class PySvf:
         return args
 
 
+def _rk4(g: Callable[..., Any], idx: int, x: float, pv: Sequence[float],
+         v: Sequence[float], h: float) -> float:
+    """One classical Runge-Kutta step of ``x' = g(inputs)`` over a sample interval ``h``
+    (s), from the inputs ``pv`` at its start to ``v`` at its end, linearly interpolated
+    (the midpoint stages see their mean); the state is input ``idx``."""
+    mid = [(p + c) * 0.5 for p, c in zip(pv, v, strict=True)]
+    w = list(pv)
+    w[idx] = x
+    k1 = float(g(*w))
+    mid[idx] = x + 0.5 * h * k1
+    k2 = float(g(*mid))
+    mid[idx] = x + 0.5 * h * k2
+    k3 = float(g(*mid))
+    w = list(v)
+    w[idx] = x + h * k3
+    k4 = float(g(*w))
+    return x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+def _zoh(a: float, dt: float) -> tuple[float, float]:
+    """``(exp(a dt), (exp(a dt) - 1)/a)``: the exact discretisation of ``x' = a x + b``
+    with ``b`` held over the interval."""
+    return math.exp(a * dt), math.expm1(a * dt) / a
+
+
+def _zeroed(v: Sequence[float], idx: int) -> list[float]:
+    w = list(v)
+    w[idx] = 0.0
+    return w
+
+
 SVF_ENGINES = ("auto", "native", "python")
 """Engines of the streaming SVF tick (:class:`ResidualStream`)."""
 SVF_NATIVE_MAX_ORDER = 16
@@ -631,6 +811,13 @@ class ResidualStream:
         self._started = [False] * ns
         self._since = [0] * ns
         self._ints = [0.0] * len(bank._int_stream)
+        nst = len(bank._ode_stream)
+        self._states = [0.0] * nst
+        self._st_since = [0] * nst
+        self._bprev = [0.0] * nst
+        self._prev: list[float] = []
+        self._zoh = [_zoh(spec.a, bank.dt) if spec.a is not None else (0.0, 0.0)
+                     for _g, _x0, spec in bank._ode_stream]
         self._all_started = False
         self._all_warm = False
         self._cols = [tuple(j for j in range(ns) if bank.uses[i, j])
@@ -675,18 +862,53 @@ class ResidualStream:
                     since[j] += 1
         ints = self._ints
         nint = len(ints)
+        states = self._states
+        nst = len(states)
         for j, f in enumerate(b._int_stream):
-            e = float(f(*args, *ints[:j], *([0.0] * (nint - j))))
+            e = float(f(*args, *ints[:j], *([0.0] * (nint - j + nst))))
             ints[j] = b.leak_a * ints[j] + b.leak_b * e
-        r = [float(v) for v in b._f_stream(*args, *ints)]
+        if nst:
+            self._step_states(args)
+        r = [float(v) for v in b._f_stream(*args, *ints, *states)]
         if b._b_stream is not None:
-            self.bounds = b._b_stream(*args, *ints)
+            self.bounds = b._b_stream(*args, *ints, *states)
         if not self._all_warm:
             w = b.warmup_ticks
             since = self._since
-            self.warm_list = [all(since[j] > w for j in cols) for cols in self._cols]
-            self._all_warm = all(self.warm_list)
+            warm = [all(since[j] > w for j in cols) for cols in self._cols]
+            for j, i in enumerate(b.state_residual):
+                if self._st_since[j] <= b.state_warmup[j]:
+                    warm[i] = False
+            self.warm_list = warm
+            self._all_warm = all(warm)
         return r
+
+    def _step_states(self, args: Sequence[float]) -> None:
+        """Advance every integrated state to this tick (the batch path's rules, in the same
+        order: docs/residuals.md)."""
+        b = self.bank
+        states = self._states
+        v = [*args, *self._ints, *states]
+        for j, (g, x0f, spec) in enumerate(b._ode_stream):
+            idx = spec.state
+            if self._st_since[j] == 0:
+                if not all(self._started[c] for c in self._cols[b.state_residual[j]]):
+                    continue
+                x = float(x0f(*v)) if x0f is not None else 0.0
+                if spec.rule == "zoh":
+                    self._bprev[j] = float(g(*_zeroed(v, idx)))
+            elif spec.rule == "zoh":
+                bnow = float(g(*_zeroed(v, idx)))
+                ea, ca = self._zoh[j]
+                x = ea * states[j] + ca * ((self._bprev[j] + bnow) * 0.5)
+                self._bprev[j] = bnow
+            else:
+                x = _rk4(g, idx, states[j], self._prev, v, b.dt)
+            states[j] = x
+            v[idx] = x
+            if self._st_since[j] <= b.state_warmup[j]:
+                self._st_since[j] += 1
+        self._prev = v
 
 
 def compile_residuals(residuals: Sequence[Residual], parameters: Mapping[str, float], *,

@@ -63,6 +63,8 @@ if TYPE_CHECKING:
 
 _MAX_CANDIDATES = 20000
 _ENOUGH = 8
+STATE_SUFFIX = "__state"
+"""An integrated state ``x`` is the symbol ``x__state`` in a residual (``how = "state"``)."""
 
 
 @dataclass(frozen=True)
@@ -89,6 +91,11 @@ class Residual:
         expr: The computable residual (faults = 0); symbols are known signals and parameters,
             with ``der(...)`` and ``integral(...)``.
         known: Known signals it reads, sorted.
+        states: Integrated states (``how = "state"``), in evaluation order: the state's symbol
+            (``x__state``, also in ``expr``) and its rate ``der(x) = g`` (faults zero), an
+            expression in known signals, earlier states and the state itself.
+        state_init: The state's value making the residual equation hold (faults zero), when
+            the residual has exactly one state and is linear in it; else None (start at 0).
         cost: The :func:`candidate_cost` tuple that chose it.
         candidates: How many (residual equation, matching) candidates were valid.
     """
@@ -103,6 +110,13 @@ class Residual:
     known: tuple[str, ...] = ()
     cost: tuple[int, ...] = ()
     candidates: int = 0
+    states: tuple[tuple[str, sp.Expr], ...] = field(default=(), compare=False)
+    state_init: sp.Expr | None = field(default=None, compare=False)
+
+    def numeric_states(self, parameters: Mapping[str, float]
+                       ) -> tuple[tuple[str, sp.Expr], ...]:
+        """``states`` with the model parameters substituted."""
+        return tuple((n, substitute_parameters(g, parameters)) for n, g in self.states)
 
     def numeric(self, parameters: Mapping[str, float]) -> sp.Expr:
         """``expr`` with the model parameters substituted."""
@@ -113,7 +127,11 @@ class Residual:
         lines = [f"{self.id}: equations {' '.join(self.equations)}; faults "
                  f"{' '.join(self.faults) or '-'}; residual equation {self.residual_equation}"]
         for s in self.steps:
-            lines.append(f"  {s.variable} from {s.equation} ({s.how}): {s.value}")
+            if s.how == "state":
+                lines.append(f"  {s.variable} from {s.equation} (state): der({s.variable}) = "
+                             f"{s.value}")
+            else:
+                lines.append(f"  {s.variable} from {s.equation} ({s.how}): {s.value}")
         lines.append(f"  r = {self.expr}")
         return "\n".join(lines)
 
@@ -151,7 +169,7 @@ def max_derivative_order(expr: sp.Expr, names: Iterable[str] | None = None) -> i
 
 
 def candidate_cost(expr: sp.Expr, known: Iterable[str], *, signal_denominator: bool,
-                   order: int) -> tuple[int, int, int, int, int, int]:
+                   order: int, states: int = 0) -> tuple[int, int, int, int, int, int]:
     """Cost of a candidate residual, smallest wins (documented in ``docs/residuals.md``).
 
     ``(derivative order above 1, number of integrals, 1 if a signal-dependent denominator had
@@ -160,22 +178,26 @@ def candidate_cost(expr: sp.Expr, known: Iterable[str], *, signal_denominator: b
     signal goes through anyway (noise gain ~ bandwidth); each further order multiplies the
     noise by the bandwidth again, so second derivatives are avoided first; then integrals
     (unknown initial values, drift); then divisions by signals (ill-conditioned near zero);
-    then keep it small.
+    then keep it small. Integrated states (``states``) count as integrals.
     """
     import sympy as sp
 
     from spacecraft_fdi.model.expr import integral
 
     k = max_derivative_order(expr, known)
-    return (max(k - 1, 0), len(expr.atoms(integral)), int(signal_denominator), k,
+    return (max(k - 1, 0), len(expr.atoms(integral)) + states, int(signal_denominator), k,
             int(sp.count_ops(expr)), order)
 
 
 _CACHE: dict[tuple[object, ...], Residual] = {}
 
 
-def generate_residual(model: Model, arr: Arr) -> Residual:
+def generate_residual(model: Model, arr: Arr, *, prefer_states: bool = False) -> Residual:
     """Derive the residual of ``arr`` from ``model`` (see the module docstring).
+
+    ``prefer_states``: try candidates with integrated states (``how = "state"``) first (the
+    integral causality of FDT's ``SeqResGen``); by default they are tried only when no other
+    candidate can be built or the best one needs derivatives beyond the state-variable filter.
 
     Results are cached per process by content (the ARR's equation texts, the signal classes
     and parameter names), so a changed model file gives a fresh derivation.
@@ -189,14 +211,16 @@ def generate_residual(model: Model, arr: Arr) -> Residual:
     except KeyError as exc:
         raise ResidualError(f"{arr.id}: {exc.args[0]}") from None
     key = (arr.id, tuple(arr.faults), tuple((e.id, e.lhs, e.expr) for e in eqs),
-           model.unknown, model.known, model.faults, tuple(sorted(model.parameters)))
+           model.unknown, model.known, model.faults, tuple(sorted(model.parameters)),
+           prefer_states)
     hit = _CACHE.get(key)
-    if hit is None:
-        hit = _CACHE[key] = _bounded(model, arr, eqs)   # a timeout is raised, never cached
+    if hit is None:     # a timeout is raised, never cached
+        hit = _CACHE[key] = _bounded(model, arr, eqs, prefer_states)
     return hit
 
 
-def _bounded(model: Model, arr: Arr, eqs: list[Equation]) -> Residual:
+def _bounded(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool = False
+             ) -> Residual:
     """:func:`_generate` within the session's time budget (``spacecraft_fdi/budget.py``)."""
     from spacecraft_fdi import budget
     from spacecraft_fdi.errors import BudgetExceeded, ResidualTimeout
@@ -207,7 +231,7 @@ def _bounded(model: Model, arr: Arr, eqs: list[Equation]) -> Residual:
                               f"({ses.budget.total_s:g} s) is spent")
     seconds = ses.limit(ses.budget.residual_s)
     ok, out = budget.attempt(seconds, f"{arr.id}: residual derivation", _generate, model, arr,
-                             eqs)
+                             eqs, prefer_states)
     if not ok:
         assert isinstance(out, BudgetExceeded)
         raise ResidualTimeout(f"{model.source}: {arr.id}: no residual within its time budget "
@@ -216,7 +240,8 @@ def _bounded(model: Model, arr: Arr, eqs: list[Equation]) -> Residual:
     return out
 
 
-def _generate(model: Model, arr: Arr, eqs: list[Equation]) -> Residual:
+def _generate(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool = False
+              ) -> Residual:
     unknown = set(model.unknown)
     xs = sorted(set().union(*(e.signals for e in eqs)) & unknown)
     if len(eqs) < len(xs) + 1:
@@ -239,11 +264,26 @@ def _generate(model: Model, arr: Arr, eqs: list[Equation]) -> Residual:
                 break
     structures.sort(key=lambda c: c[:3])
     refused: list[str] = []     # candidates refused with a reason (non-smooth inversions)
-    best, valid = _best(arr, structures, xs, known, faults, params, blocks=False,
-                        refused=refused)
+
+    def passes(states: bool) -> tuple[tuple[tuple[int, ...], Residual] | None, int]:
+        best, valid = _best(arr, structures, xs, known, faults, params, blocks=False,
+                            refused=refused, states=states)
+        if best is None:
+            best, valid = _best(arr, structures, xs, known, faults, params, blocks=True,
+                                refused=refused, states=states)
+        return best, valid
+
+    from spacecraft_fdi.residuals.compile import FilterSpec
+
+    limit = FilterSpec().order - 1      # derivatives the state-variable filter gives
+    best, valid = passes(prefer_states)
     if best is None:
-        best, valid = _best(arr, structures, xs, known, faults, params, blocks=True,
-                            refused=refused)
+        best, valid = passes(not prefer_states)
+    elif not prefer_states and best[0][3] > limit:
+        # beyond the filter: a candidate with integrated states that stays within it wins
+        alt, n_alt = passes(True)
+        if alt is not None and alt[0][3] <= limit:
+            best, valid = alt, n_alt
     if best is None:
         why = ""
         if refused:
@@ -253,17 +293,18 @@ def _generate(model: Model, arr: Arr, eqs: list[Equation]) -> Residual:
         raise ResidualError(f"{model.source}: {arr.id}: no residual equation and matching of "
                             f"{' '.join(arr.equations)} to the unknowns {' '.join(xs)} can be "
                             "solved (nonlinear or differential algebraic loops, several roots, "
-                            f"non-smooth functions to invert, or only higher derivatives){why}")
+                            "non-smooth functions to invert, only higher derivatives, or states "
+                            f"that are not first order in der(x)){why}")
     res = best[1]
     return Residual(id=res.id, equations=res.equations, faults=res.faults,
                     residual_equation=res.residual_equation, steps=res.steps,
                     fault_expr=res.fault_expr, expr=res.expr, known=res.known, cost=res.cost,
-                    candidates=valid)
+                    candidates=valid, states=res.states, state_init=res.state_init)
 
 
 def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str, Equation]]],
           xs: Sequence[str], known: set[str], faults: set[str], params: frozenset[str], *,
-          blocks: bool, refused: list[str] | None = None
+          blocks: bool, refused: list[str] | None = None, states: bool = False
           ) -> tuple[tuple[tuple[int, ...], Residual] | None, int]:
     """The cheapest buildable candidate of ``structures`` (and how many were buildable);
     the reasons of candidates refused by :class:`NonSmoothInversion` go to ``refused``."""
@@ -279,7 +320,7 @@ def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str
             ok, built = _budget.attempt(  # a candidate that runs out is skipped with a note
                 _budget.current().limit(_budget.current().budget.candidate_s),
                 f"{arr.id}: candidate with residual equation {e_r.id}", _build, e_r, matching,
-                xs, known | faults, params, blocks=blocks)
+                xs, known | faults, params, blocks=blocks, states=states)
         except NonSmoothInversion as exc:
             if refused is not None:
                 refused.append(str(exc))
@@ -295,15 +336,23 @@ def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str
         rexpr = _zero_faults(fexpr, faults)
         if rexpr == 0:
             continue
-        cost = candidate_cost(rexpr, known, signal_denominator=denom, order=order)
+        sdefs = tuple((f"{s.variable}{STATE_SUFFIX}", _zero_faults(s.value, faults))
+                      for s in steps if s.how == "state")
+        if sdefs and not {f"{s.variable}{STATE_SUFFIX}" for s in steps if s.how == "state"} \
+                & {str(v) for v in rexpr.free_symbols}:
+            continue                    # the states cancelled out of the residual
+        cost = candidate_cost(rexpr, known, signal_denominator=denom, order=order,
+                              states=len(sdefs))
         if since_good is None and cost[:3] == (0, 0, 0):
             since_good = 0
         if best is None or cost < best[0]:
-            names = sorted(str(s) for s in rexpr.free_symbols if str(s) in known)
+            syms = rexpr.free_symbols.union(*(g.free_symbols for _n, g in sdefs))
+            names = sorted(str(s) for s in syms if str(s) in known)
             res = Residual(id=arr.id, equations=tuple(arr.equations),
                            faults=tuple(arr.faults), residual_equation=e_r.id,
                            steps=tuple(steps), fault_expr=fexpr, expr=rexpr,
-                           known=tuple(names), cost=cost)
+                           known=tuple(names), cost=cost, states=sdefs,
+                           state_init=_state_init(rexpr, sdefs))
             best = (cost, res)
     return best, valid
 
@@ -377,8 +426,9 @@ def _appearances(eq: Equation, x: str) -> tuple[bool, set[int]]:
     return plain, orders
 
 
-def _how(matching: Mapping[str, Equation]) -> dict[str, str] | None:
-    """How each matched equation computes its variable (solve / integrate), or None."""
+def _how(matching: Mapping[str, Equation], states: bool = False) -> dict[str, str] | None:
+    """How each matched equation computes its variable (solve / integrate / state), or None.
+    ``states``: an equation holding ``x`` and ``der(x)`` integrates ``x`` as a state."""
     how: dict[str, str] = {}
     for x, e in matching.items():
         plain, orders = _appearances(e, x)
@@ -386,32 +436,95 @@ def _how(matching: Mapping[str, Equation]) -> dict[str, str] | None:
             how[x] = "solve"
         elif not plain and orders == {1}:
             how[x] = "integrate"
+        elif states and plain and orders == {1}:
+            how[x] = "state"
         else:
             return None
+    if states and "state" not in how.values():
+        return None                 # tried already without states
     return how
+
+
+def _state_rates(expr: sp.Expr, rates: Mapping[str, sp.Expr]) -> sp.Expr | None:
+    """``der(x__state)`` -> its rate ``g``; None for a higher derivative of a state, or a
+    state inside an integral (the bank integrates states and integrals separately)."""
+    from spacecraft_fdi.model.expr import der, integral
+
+    if not rates:
+        return expr
+    reps: dict[sp.Expr, sp.Expr] = {}
+    for app in expr.atoms(der):
+        name, k = derivative_order(app)
+        if name in rates:
+            if k != 1:
+                return None
+            reps[app] = rates[name]
+    out = expr.xreplace(reps)
+    for app in out.atoms(integral):
+        if {str(v) for v in app.free_symbols} & set(rates):
+            return None
+    for app in out.atoms(der):
+        if derivative_order(app)[0] in rates:
+            return None
+    return out
+
+
+def _state_init(rexpr: sp.Expr, sdefs: Sequence[tuple[str, sp.Expr]]) -> sp.Expr | None:
+    """The one state's value making ``rexpr`` zero (linear, unique), else None."""
+    import sympy as sp
+
+    if len(sdefs) != 1:
+        return None
+    sym = sp.Symbol(sdefs[0][0])
+    try:
+        if sp.Poly(_opaque(rexpr)[0], sym).degree() != 1:
+            return None
+    except (sp.PolynomialError, sp.GeneratorsNeeded, ValueError, NotImplementedError):
+        return None
+    sols = _solve(rexpr, sym)
+    if len(sols) != 1 or sym in sols[0].free_symbols:
+        return None
+    return sp.expand(sols[0])
+
+
+def _opaque(expr: sp.Expr) -> tuple[sp.Expr, dict[sp.Expr, sp.Expr]]:
+    """``expr`` with der/integral atoms replaced by dummies, and the way back."""
+    import sympy as sp
+
+    from spacecraft_fdi.model.expr import der, integral
+
+    atoms = {a: sp.Dummy() for a in expr.atoms(der) | expr.atoms(integral)}
+    return expr.xreplace(atoms), {v: k for k, v in atoms.items()}
 
 
 def _finish(e_r: Equation, values: Mapping[str, sp.Expr], steps: list[Step],
             allowed: set[str], params: frozenset[str]
             ) -> tuple[list[Step], sp.Expr, bool] | None:
     """Substitute the computed unknowns into ``e_r``: the residual, or None."""
-    resid = _substitute(e_r.residual, values, params)
+    rates = {f"{s.variable}{STATE_SUFFIX}": s.value for s in steps if s.how == "state"}
+    resid = _state_rates(_substitute(e_r.residual, values, params), rates)
+    if resid is None:
+        return None
     resid, denom = _clear_denominator(resid, allowed)
     names = {str(s) for s in resid.free_symbols}
-    if names - allowed - params:
+    if names - allowed - params - set(rates):
         return None
+    for g in rates.values():
+        if {str(s) for s in g.free_symbols} - allowed - params - set(rates):
+            return None
     return steps, resid, denom
 
 
 def _build(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[str],
-           allowed: set[str], params: frozenset[str], *, blocks: bool = False
-           ) -> tuple[list[Step], sp.Expr, bool] | None:
+           allowed: set[str], params: frozenset[str], *, blocks: bool = False,
+           states: bool = False) -> tuple[list[Step], sp.Expr, bool] | None:
     """Solve the matching in dependency order and substitute into e_r; None if impossible.
-    ``blocks``: solve cycles of algebraic equations jointly when linear (module docstring)."""
+    ``blocks``: solve cycles of algebraic equations jointly when linear (module docstring);
+    ``states``: integrate states (``how = "state"``; only candidates with one)."""
     if blocks:
-        return _build_blocks(e_r, matching, xs, allowed, params)
+        return _build_blocks(e_r, matching, xs, allowed, params, states=states)
 
-    how = _how(matching)
+    how = _how(matching, states)
     if how is None:
         return None
     deps = {x: (matching[x].signals & set(xs)) - {x} for x in xs}
@@ -444,10 +557,30 @@ def _solve_step(e: Equation, x: str, how: str, values: dict[str, sp.Expr], steps
 
     from spacecraft_fdi.model.expr import der, integral
 
-    body = _substitute(e.residual, values, params)
+    rates = {f"{s.variable}{STATE_SUFFIX}": s.value for s in steps if s.how == "state"}
+    body = _state_rates(_substitute(e.residual, values, params), rates)
+    if body is None:
+        return False
     _check_invertible(e, x, body, sp.Symbol(x) if how == "solve" else der(sp.Symbol(x)))
     if how == "solve":
         sols = _solve(body, sp.Symbol(x))
+    elif how == "state":
+        # der(x) = g(x, ...): linear in der(x), one solution; x becomes the state x__state
+        d = sp.Dummy("d")
+        flat = body.xreplace({der(sp.Symbol(x)): d})
+        try:
+            if sp.Poly(_opaque(flat)[0], d).degree() != 1:
+                return False
+        except (sp.PolynomialError, sp.GeneratorsNeeded, ValueError, NotImplementedError):
+            return False
+        sols = _solve(flat, d)
+        if len(sols) != 1 or d in sols[0].free_symbols or sols[0].has(der(sp.Symbol(x))):
+            return False
+        state = sp.Symbol(f"{x}{STATE_SUFFIX}")
+        rate = sols[0].xreplace({sp.Symbol(x): state})
+        values[x] = state
+        steps.append(Step(equation=e.id, variable=x, how=how, value=rate))
+        return True
     else:
         d = sp.Dummy("d")
         sols = [integral(s) for s in _solve(body.xreplace({der(sp.Symbol(x)): d}), d)]
@@ -459,7 +592,7 @@ def _solve_step(e: Equation, x: str, how: str, values: dict[str, sp.Expr], steps
 
 
 def _build_blocks(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[str],
-                  allowed: set[str], params: frozenset[str]
+                  allowed: set[str], params: frozenset[str], *, states: bool = False
                   ) -> tuple[list[Step], sp.Expr, bool] | None:
     """:func:`_build` with the matching's dependency cycles solved as linear blocks."""
     import networkx as nx
@@ -467,7 +600,7 @@ def _build_blocks(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[
 
     from spacecraft_fdi.model.expr import der, integral
 
-    how = _how(matching)
+    how = _how(matching, states)
     if how is None:
         return None
     graph = nx.DiGraph()
@@ -488,7 +621,12 @@ def _build_blocks(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[
         if any(how[x] != "solve" for x in block):
             return None                     # a differential loop: not a linear block
         syms = [sp.Symbol(x) for x in block]
-        bodies = [_substitute(matching[x].residual, values, params) for x in block]
+        rates = {f"{s.variable}{STATE_SUFFIX}": s.value for s in steps if s.how == "state"}
+        maybe = [_state_rates(_substitute(matching[x].residual, values, params), rates)
+                 for x in block]
+        if any(b is None for b in maybe):
+            return None
+        bodies = [b for b in maybe if b is not None]
         for x, b in zip(block, bodies, strict=True):
             for sym in syms:
                 _check_invertible(matching[x], x, b, sym)

@@ -47,12 +47,14 @@ operations in the same order on the same functions: the numbers are those lambdi
 function gives, bit for bit (test_residual_cache.py).
 
 Growing it: a bank's stored form is a list of named blocks (``kind: "expr"``, a pure
-function of its inputs). Integrated states and algebraic loops can come as further kinds
-without changing the grammar of expressions: a ``"ode"`` block (named states, one derivative
-tree each over inputs and states, an integration rule by name from a fixed list) and a
-``"newton"`` block (named unknowns, residual trees and their Jacobian trees, an iteration
-bound and tolerance as floats), each validated the same way and built by code of ours;
-:func:`validate` refuses kinds it does not know.
+function of its inputs). Integrated states are the kind ``"ode"`` (:class:`OdeSpec`): one
+state, its rate tree over the inputs (the state among them) and optionally its initial-value
+tree, an integration rule by name from the fixed list :data:`RULES` (with its coefficient as
+a float), validated the same way; :func:`build_ode` builds the two functions, the bank
+(``residuals/compile.py``) runs the rule. Algebraic loops can come as a further kind without
+changing the grammar of expressions (a ``"newton"`` block: named unknowns, residual trees and
+their Jacobian trees, an iteration bound and tolerance as floats); :func:`validate` refuses
+kinds it does not know.
 
 Example:
     >>> blk = Block("f", "math", ("x", "y"), (), (["+", ["*", ["c", 2.0], ["x", 0]],
@@ -88,8 +90,13 @@ if TYPE_CHECKING:
 
 MODES = ("math", "numpy")
 """``math``: a function of Python floats (the streaming tick); ``numpy``: of arrays."""
-KINDS = ("expr",)
-"""Block kinds :func:`validate` knows (see the module docstring for the ones to come)."""
+KINDS = ("expr", "ode")
+"""Block kinds :func:`validate` knows (``ode``: an integrated state, :class:`OdeSpec`)."""
+RULES = ("zoh", "rk4")
+"""Integration rules of an ``ode`` block (``residuals/compile.py`` runs them; the rules are
+code of ours, chosen by name): ``zoh`` the exact discretisation of ``x' = a*x + b(t)``, ``a``
+a negative constant; ``rk4`` classical Runge-Kutta on inputs interpolated linearly over the
+sample interval."""
 MAX_DEPTH = 200
 """Deepest expression tree (the packaged residuals' deepest is 6)."""
 MAX_NODES = 200_000
@@ -161,6 +168,29 @@ _UNARY: dict[str, type[ast.unaryop]] = {"neg": ast.USub, "pos": ast.UAdd}
 
 # -- blocks ---------------------------------------------------------------------------------
 _KEYS = {"kind", "name", "mode", "inputs", "let", "out", "single"}
+_ODE_KEYS = {"state", "rule", "a", "init"}
+
+
+@dataclass(frozen=True)
+class OdeSpec:
+    """What makes a block an integrated state (kind ``ode``).
+
+    Attributes:
+        state: Index of the state among the block's inputs (its own value).
+        rule: Integration rule, one of :data:`RULES`.
+        a: ``zoh``: the constant coefficient of the state in its rate (1/s, negative);
+            ``rk4``: None.
+        init: ``out[1]`` is the state's initial value (a tree over the inputs); else it
+            starts at 0.
+    """
+
+    state: int
+    rule: str
+    a: float | None
+    init: bool
+
+    def to_state(self) -> dict[str, Any]:
+        return {"state": self.state, "rule": self.rule, "a": self.a, "init": self.init}
 
 
 @dataclass(frozen=True)
@@ -174,7 +204,9 @@ class Block:
         let: Common subexpressions ``t0, t1, ...``, in order.
         out: Output trees.
         single: Return ``out[0]`` itself, not a list.
-        kind: ``expr`` (the only kind so far).
+        kind: ``expr``, or ``ode``: ``out[0]`` is the rate of the state ``inputs[ode.state]``
+            (and ``out[1]`` its initial value when ``ode.init``), :func:`build_ode`.
+        ode: The state's integration (kind ``ode`` only).
     """
 
     name: str
@@ -184,12 +216,16 @@ class Block:
     out: tuple[Any, ...]
     single: bool = False
     kind: str = "expr"
+    ode: OdeSpec | None = None
 
     def to_state(self) -> dict[str, Any]:
         """The block as JSON-ready data."""
-        return {"kind": self.kind, "name": self.name, "mode": self.mode,
-                "inputs": list(self.inputs), "let": list(self.let), "out": list(self.out),
-                "single": self.single}
+        out = {"kind": self.kind, "name": self.name, "mode": self.mode,
+               "inputs": list(self.inputs), "let": list(self.let), "out": list(self.out),
+               "single": self.single}
+        if self.ode is not None:
+            out["ode"] = self.ode.to_state()
+        return out
 
     @classmethod
     def from_state(cls, state: Any) -> Block:
@@ -200,8 +236,9 @@ class Block:
         """
         if not isinstance(state, dict):
             raise ProgramError("a residual program block must be a mapping")
-        if set(state) != _KEYS:
-            raise ProgramError(f"a residual program block has the keys {sorted(_KEYS)}, "
+        keys = _KEYS | {"ode"} if state.get("kind") == "ode" else _KEYS
+        if set(state) != keys:
+            raise ProgramError(f"a residual program block has the keys {sorted(keys)}, "
                                f"not {sorted(map(str, state))[:10]}")
         name = state.get("name")
         if not isinstance(name, str) or len(name) > 100:
@@ -212,7 +249,14 @@ class Block:
                 and isinstance(single, bool) and isinstance(kind, str)
                 and isinstance(mode, str)):
             raise ProgramError(f"{name}: malformed block")
-        blk = cls(name, mode, tuple(inputs), tuple(let), tuple(out), single, kind)
+        ode = None
+        if kind == "ode":
+            spec = state["ode"]
+            if not (isinstance(spec, dict) and set(spec) == _ODE_KEYS):
+                raise ProgramError(f"{name}: an ode block's 'ode' has the keys "
+                                   f"{sorted(_ODE_KEYS)}")
+            ode = OdeSpec(spec["state"], spec["rule"], spec["a"], spec["init"])
+        blk = cls(name, mode, tuple(inputs), tuple(let), tuple(out), single, kind, ode)
         validate(blk)
         return blk
 
@@ -233,6 +277,22 @@ def validate(block: Block) -> None:
         raise ProgramError(f"{where}: inputs must be at most {MAX_INPUTS} names")
     if not block.out or (block.single and len(block.out) != 1):
         raise ProgramError(f"{where}: {len(block.out)} outputs")
+    if (block.kind == "ode") != (block.ode is not None):
+        raise ProgramError(f"{where}: an ode block (and only one) has an integration spec")
+    if block.ode is not None:
+        o = block.ode
+        if type(o.state) is not int or not 0 <= o.state < len(block.inputs):
+            raise ProgramError(f"{where}: the state must be one of the inputs")
+        if o.rule not in RULES:
+            raise ProgramError(f"{where}: integration rule {str(o.rule)[:20]!r} is not one "
+                               f"of {', '.join(RULES)}")
+        if o.rule == "zoh" and not (_is_float(o.a) and o.a < 0):
+            raise ProgramError(f"{where}: zoh needs a negative finite coefficient a")
+        if o.rule != "zoh" and o.a is not None:
+            raise ProgramError(f"{where}: only zoh takes a coefficient a")
+        if type(o.init) is not bool or block.single or len(block.out) != 1 + o.init:
+            raise ProgramError(f"{where}: an ode block has the rate (and the initial value "
+                               "when init) as outputs, as a list")
     budget = [MAX_NODES]
     n = len(block.inputs)
     for k, node in enumerate(block.let):
@@ -369,6 +429,21 @@ def build(block: Block) -> Callable[..., Any]:
     return fn
 
 
+def build_ode(block: Block) -> tuple[Callable[..., Any], Callable[..., Any] | None]:
+    """The rate function and the initial-value function (None: start at 0) of an ``ode``
+    block, each built by :func:`build` from the block's trees.
+
+    Raises:
+        ProgramError: not an ``ode`` block of the grammar.
+    """
+    validate(block)
+    if block.ode is None:
+        raise ProgramError(f"{block.name}: not an ode block")
+    fns = [build(Block(block.name, block.mode, block.inputs, block.let, (out,), single=True))
+           for out in block.out]
+    return fns[0], (fns[1] if block.ode.init else None)
+
+
 # -- from sympy (a fresh compile) -----------------------------------------------------------
 def _printer(mode: str) -> Any:
     """lambdify's own printer for ``mode`` with its own settings, extended to print the
@@ -502,6 +577,22 @@ def from_source(name: str, mode: str, source: str, *, single: bool) -> Block:
     return blk
 
 
+def ode_from_sympy(name: str, mode: str, inputs: Sequence[sp.Symbol], rate: sp.Expr,
+                   init: sp.Expr | None, *, state: int, rule: str, a: float | None) -> Block:
+    """The ``ode`` block of a state's ``rate`` (and ``init``) over ``inputs``
+    (:func:`from_sympy`'s translation), validated.
+
+    Raises:
+        ProgramError: an expression uses something outside the grammar, or a bad spec.
+    """
+    exprs = [rate] if init is None else [rate, init]
+    blk = from_sympy(name, mode, inputs, exprs)
+    out = Block(name, mode, blk.inputs, blk.let, blk.out, False, "ode",
+                OdeSpec(state, rule, None if a is None else float(a), init is not None))
+    validate(out)
+    return out
+
+
 def from_sympy(name: str, mode: str, inputs: Sequence[sp.Symbol], exprs: Any, *,
                cse: bool = False) -> Block:
     """The block computing ``exprs`` (one expression, or a list) of ``inputs`` in ``mode``:
@@ -524,10 +615,14 @@ __all__ = [
     "MAX_DEPTH",
     "MAX_NODES",
     "MODES",
+    "RULES",
     "Block",
+    "OdeSpec",
     "ProgramError",
     "build",
+    "build_ode",
     "from_source",
     "from_sympy",
+    "ode_from_sympy",
     "validate",
 ]
