@@ -214,3 +214,19 @@ def test_a_bank_state_with_a_foreign_state_index_is_refused():
             b["ode"]["state"] = 0
     with pytest.raises(program.ProgramError, match="its state is input 0, not its own"):
         ResidualBank.from_state(state)
+
+
+def test_a_fault_in_the_rate_of_a_state_is_seen_through_it():
+    from spacecraft_fdi.detection.isolation import fault_sensitivity
+
+    m = model_from_dict({
+        "name": "lag", "parameters": {"tau": TAU},
+        "signals": {"unknown": ["x"], "measured": ["y"], "inputs": ["u"]},
+        "faults": ["f", "fu"],
+        "equations": [{"id": "E1", "group": "lag", "lhs": "x",
+                       "expr": "tau*der(x) = u + fu - x"},
+                      {"id": "E2", "group": "sensor", "lhs": "y", "expr": "y = x**2 + f"}]})
+    r = generate_residual(m, Arr("A", ("E1", "E2"), ("f", "fu"), ()))
+    assert [s.how for s in r.steps] == ["state"]
+    assert "fu" in str(r.fault_expr) and "fu" not in str(r.expr)
+    assert fault_sensitivity(r, "fu", faults=m.faults, parameters=m.parameters) != "none"

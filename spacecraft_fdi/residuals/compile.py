@@ -17,6 +17,13 @@ makes is the integrated state's content below ``1/tau`` (its slow mean), small f
 attitude angles and rates it integrates here; a constant gyro bias b gives at most ``tau*b``
 instead of a ramp. See ``docs/residuals.md``.
 
+Integrated states (``Residual.states``, ``how = "state"`` in generation) are integrated per
+tick from the filtered signals: exact ZOH when the rate is ``a*x + b`` with a constant
+``a < 0``, RK4 with linearly interpolated inputs otherwise; they start at the value making the
+residual equation hold (one state, linear) or at 0 with a warm-up of ``warmup_factor/|a|``
+(or the filters'). Each is an ``ode`` block of ``residuals/program.py``
+(:meth:`ResidualBank._batch_states`, :meth:`ResidualStream._step_states`).
+
 Sampling: a measurement sample is the signal's value at its stamp; a command (model input, e.g.
 the torque ``u``) is piecewise constant from its stamp (sample and hold). For a relation such as
 ``ARR1 = J1*der(varpi1) + ux`` the hold makes the discrete relation *exact*: the wheel speed

@@ -29,6 +29,11 @@ For an ARR with equations E and unknowns X (|E| = |X| + 1, or more equations tha
    are solved jointly when every one of them appears undifferentiated and linearly, and the
    block has exactly one solution (``how = "block"``). Nonlinear or differential cycles stay
    refused. Being a fallback, this changes no residual that step 2 could already build.
+6. Then (or when the best candidate needs derivatives beyond the state-variable filter), the
+   candidates are tried with **integrated states** (``how = "state"``): a matched equation
+   holding both ``x`` and ``der(x)`` (``tau*der(x) = u - x``) is solved for ``der(x) = g`` and
+   ``x`` becomes the state ``x__state`` of the residual generator (``Residual.states``),
+   integrated by the compiled bank (``residuals/compile.py``; ``docs/residuals.md``).
 
 Nothing here knows the spacecraft: changing the model file changes the residuals.
 
@@ -343,6 +348,8 @@ def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str
             continue                    # the states cancelled out of the residual
         cost = candidate_cost(rexpr, known, signal_denominator=denom, order=order,
                               states=len(sdefs))
+        if sdefs:
+            fexpr = _state_fault_paths(fexpr, steps, faults)
         if since_good is None and cost[:3] == (0, 0, 0):
             since_good = 0
         if best is None or cost < best[0]:
@@ -467,6 +474,26 @@ def _state_rates(expr: sp.Expr, rates: Mapping[str, sp.Expr]) -> sp.Expr | None:
         if derivative_order(app)[0] in rates:
             return None
     return out
+
+
+def _state_fault_paths(fexpr: sp.Expr, steps: Sequence[Step], faults: set[str]) -> sp.Expr:
+    """The fault response with each state's fault path kept: a fault in a state's rate
+    moves the state by (to first order) the integral of its contribution, so the state
+    ``S`` stands as ``S + integral(g - g|faults=0)`` in ``fault_expr`` (class ``integral``
+    for such a fault: sensitive, never exonerating; ``detection/isolation.py``)."""
+    import sympy as sp
+
+    from spacecraft_fdi.model.expr import integral
+
+    reps: dict[sp.Expr, sp.Expr] = {}
+    for s in steps:
+        if s.how != "state":
+            continue
+        extra = sp.expand(s.value - _zero_faults(s.value, faults))
+        if extra != 0:
+            sym = sp.Symbol(f"{s.variable}{STATE_SUFFIX}")
+            reps[sym] = sym + integral(extra)
+    return fexpr.xreplace(reps) if reps else fexpr
 
 
 def _state_init(rexpr: sp.Expr, sdefs: Sequence[tuple[str, sp.Expr]]) -> sp.Expr | None:
