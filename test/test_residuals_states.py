@@ -230,3 +230,25 @@ def test_a_fault_in_the_rate_of_a_state_is_seen_through_it():
     assert [s.how for s in r.steps] == ["state"]
     assert "fu" in str(r.fault_expr) and "fu" not in str(r.expr)
     assert fault_sensitivity(r, "fu", faults=m.faults, parameters=m.parameters) != "none"
+
+
+def test_states_replace_derivatives_beyond_the_filter():
+    # three lags in series, only the last measured: the derivative form needs der^3(y),
+    # beyond the SVF; two integrated states keep the residual within it
+    m = model_from_dict({
+        "name": "chain", "parameters": {"t1": 1.0, "t2": 2.0, "t3": 3.0},
+        "signals": {"unknown": ["x1", "x2", "x3"], "measured": ["y"], "inputs": ["u"]},
+        "faults": ["f"],
+        "equations": [
+            {"id": "E1", "group": "a", "lhs": "x1", "expr": "t1*der(x1) = u - x1"},
+            {"id": "E2", "group": "a", "lhs": "x2", "expr": "t2*der(x2) = x1 - x2"},
+            {"id": "E3", "group": "a", "lhs": "x3", "expr": "t3*der(x3) = x2 - x3"},
+            {"id": "E4", "group": "s", "lhs": "y", "expr": "y = x3 + f"}]})
+    r = generate_residual(m, Arr("A", ("E1", "E2", "E3", "E4"), ("f",), ()))
+    assert r.states and r.cost[3] <= 2
+    bank = compile_residuals([r], m.parameters, rate_hz=RATE_HZ)
+    t = np.arange(0.0, 150.0, DT)
+    sol = solve_ivp(lambda _t, x: [1.0 - x[0], (x[0] - x[1]) / 2.0, (x[1] - x[2]) / 3.0],
+                    (0.0, 150.0), [1.0, 1.0, 0.0], t_eval=t, rtol=1e-10, atol=1e-12)
+    res, warm = bank.batch(_columns(bank, u=np.ones_like(t), y=sol.y[2]))
+    assert warm[:, 0].any() and np.abs(res[warm[:, 0], 0]).max() < 1e-3
