@@ -350,8 +350,8 @@ def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str
                               states=len(sdefs))
         if sdefs:
             fexpr = _state_fault_paths(fexpr, steps, faults)
-        if since_good is None and cost[:3] == (0, 0, 0):
-            since_good = 0
+        if since_good is None and cost[0] == cost[2] == 0 and (cost[1] == 0 or states):
+            since_good = 0          # with states: integrals/states are expected, stop early
         if best is None or cost < best[0]:
             syms = rexpr.free_symbols.union(*(g.free_symbols for _n, g in sdefs))
             names = sorted(str(s) for s in syms if str(s) in known)
