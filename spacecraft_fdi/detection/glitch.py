@@ -19,7 +19,13 @@ finds the sample suspicious, so that nominal samples pass at once (no added late
    tolerance is ``tol = k * sigma``, never below ``1e-12 |x|`` (round-off). Before the first
    scale the gate passes everything (``scale_first`` samples, 2 s at 10 Hz).
 2. **One-step test.** The sample is *consistent* when ``|x_k - y|`` <= ``tol``, ``y`` the
-   channel's last released (clean) finite value. Consistent samples are released at once.
+   linear prediction ``2 c_1 - c_2`` from the channel's last two released (clean) finite
+   values (the last one alone until there are two): the innovation is the second difference
+   the scale is taken from, so a signal that moves faster than its noise (a star tracker's
+   quaternion while the body turns) passes at once instead of every sample waiting for the
+   median test (issue 23 follow-up: with the last value as ``y`` a smooth, low-noise stream
+   was withheld sample after sample, and the live node's outputs came h samples late).
+   Consistent samples are released at once.
 3. **Median test (suspicious samples only).** The stream's sample is withheld until
    ``half_window`` = h later samples of the stream within ``max_staleness_s / 2`` of its
    stamp have arrived (or a later one beyond that, or the end of the data). Then, for each
@@ -71,7 +77,8 @@ import numpy as np
 
 from spacecraft_fdi.errors import ConfigError
 
-GLITCH_METHOD = ("Hampel identifier on suspicious samples: |x - last clean| > k*sigma sends the "
+GLITCH_METHOD = ("Hampel identifier on suspicious samples: |x - linear prediction from the last "
+                 "two clean| > k*sigma sends the "
                  "sample to a centred median test over h clean past, h raw future samples; "
                  "sigma = 1.4826 median|second difference| / sqrt(6) over scale_window")
 
@@ -241,7 +248,8 @@ class StreamGate:
             for c, x in enumerate(vals):
                 if x == x:
                     t = tol[c]
-                    ref = last[c]
+                    pc = past[c]
+                    ref = 2.0 * pc[-1] - pc[-2] if len(pc) == 2 else last[c]
                     if t == t and ref == ref and abs(x - ref) > t and _outside(x, ref, t):
                         if sus is None:
                             sus = [c]
@@ -267,9 +275,11 @@ class StreamGate:
     # -- internals ------------------------------------------------------------------------
     def _suspicious(self, vals: tuple[float, ...], tol: list[float]) -> list[int] | None:
         sus = None
-        last = self.last
+        last, past = self.last, self.past
         for c, x in enumerate(vals):
-            if x == x and _outside(x, last[c], tol[c]):
+            pc = past[c]
+            ref = 2.0 * pc[-1] - pc[-2] if len(pc) == 2 else last[c]
+            if x == x and _outside(x, ref, tol[c]):
                 if sus is None:
                     sus = [c]
                 else:
@@ -391,7 +401,11 @@ def _any_suspicious(settings: GlitchSettings, v: np.ndarray) -> bool:
     idx = np.where(finite, np.arange(n)[:, None], -1)
     prev = np.maximum.accumulate(idx, axis=0)
     prev = np.vstack([np.full((1, width), -1), prev[:-1]])
-    ref = np.where(prev >= 0, np.take_along_axis(v, np.maximum(prev, 0), axis=0), np.nan)
+    # the finite value before that one: the one-step prediction is linear when both exist
+    prev2 = np.where(prev >= 0, np.take_along_axis(prev, np.maximum(prev, 0), axis=0), -1)
+    last = np.where(prev >= 0, np.take_along_axis(v, np.maximum(prev, 0), axis=0), np.nan)
+    before = np.where(prev2 >= 0, np.take_along_axis(v, np.maximum(prev2, 0), axis=0), np.nan)
+    ref = np.where(prev2 >= 0, 2.0 * last - before, last)
     t = np.maximum(tol, _RTOL * np.abs(v)) * (1.0 - 1e-6)
     with np.errstate(invalid="ignore"):
         bad = finite & np.isfinite(ref) & np.isfinite(tol) & (np.abs(v - ref) > t)
