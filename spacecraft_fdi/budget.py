@@ -181,15 +181,30 @@ class _Interrupt(BaseException):
 
 
 try:
-    _SET_ASYNC = ctypes.pythonapi.PyThreadState_SetAsyncExc
-    _SET_ASYNC.argtypes = (ctypes.c_ulong, ctypes.py_object)
-    _SET_ASYNC.restype = ctypes.c_int
-    # the same function called with NULL (clears a pending one); PYFUNCTYPE keeps the GIL
+    # private prototypes of CPython's function (PYFUNCTYPE keeps the GIL): setting argtypes on
+    # the shared ``ctypes.pythonapi`` attribute would change it for every other caller (the
+    # campaign's run timeout passed None to clear and got "exception None is not a
+    # BaseException subclass")
+    _SET_ASYNC = ctypes.PYFUNCTYPE(ctypes.c_int, ctypes.c_ulong, ctypes.py_object)(
+        ("PyThreadState_SetAsyncExc", ctypes.pythonapi))
+    # the same function called with NULL: clears a pending one
     _CLEAR_ASYNC = ctypes.PYFUNCTYPE(ctypes.c_int, ctypes.c_ulong, ctypes.c_void_p)(
         ("PyThreadState_SetAsyncExc", ctypes.pythonapi))
     CAN_INTERRUPT = True
 except (AttributeError, TypeError):  # not CPython: deadlines are checked between steps only
     CAN_INTERRUPT = False
+
+
+def raise_in_thread(tid: int, exc: type[BaseException]) -> None:
+    """Raise ``exc`` asynchronously in thread ``tid`` at its next bytecode (CPython)."""
+    if CAN_INTERRUPT:
+        _SET_ASYNC(tid, exc)
+
+
+def clear_in_thread(tid: int) -> None:
+    """Take back an asynchronous exception not yet raised in thread ``tid``."""
+    if CAN_INTERRUPT:
+        _CLEAR_ASYNC(tid, None)
 
 
 class _Watchdog:

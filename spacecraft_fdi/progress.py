@@ -4,10 +4,12 @@
 One class, :class:`Progress`, for every command that can run over 5 s (``residuals``,
 ``select``, ``replay``, ``calibrate``, ``report``, ``campaign``, ``simulate``): a ``tqdm`` bar
 when the stream is a terminal (a plain line-per-interval fallback when tqdm, an optional
-dependency of the ``campaign`` extra, is missing), otherwise a line when a task starts, every
-``interval_s`` while it runs and when it ends; nothing with ``--quiet``. Progress never writes
-to stdout (tests and scripts parse it), and every line it writes is complete, so an error line
-after it starts a line of its own; a bar is closed (cleared) before the error propagates.
+dependency of the ``campaign`` extra, is missing), otherwise a line every ``interval_s``
+(default 5 s) once a task has run that long, and one when such a task ends: a command that
+finishes within the interval prints nothing more than its own output (and, on bad input, its
+one-line error); ``interval_s`` 0 prints every step from the start; nothing with
+``--quiet``. Progress never writes to stdout (tests and scripts parse it), and every line it
+writes is complete, so an error line after it starts a line of its own; a bar is closed (cleared) before the error propagates.
 :func:`echo` writes a warning through the open bar (``tqdm.write``) so that it does not land on
 the bar's line.
 
@@ -134,17 +136,26 @@ class Progress:
             if tqdm is not None:
                 yield from self._bar(tqdm, label, total, unit, t0, tail)
                 return
-        last = [-math.inf]
+        # off a terminal a task says nothing until it has run interval_s (then a line every
+        # interval_s and one when it ends): a command that finishes within interval_s prints
+        # only its own output and, on bad input, its one-line error (interval 0: every step)
+        last = [t0 if self.interval_s > 0 else -math.inf]
+        said = [False]
         interval = self.interval_s
         clock = time.monotonic
+        line = self._line
+
+        def say(text: str) -> None:
+            said[0] = True
+            line(text)
 
         if unit is None:
             def step(k: int, item: str) -> None:
                 now = clock()
                 if now - last[0] >= interval:
                     last[0] = now
-                    self._line(f"{label}: {item} ({k + 1} of {total}), {now - t0:.1f} s elapsed"
-                               + _eta(now - t0, k, total))
+                    say(f"{label}: {item} ({k + 1} of {total}), {now - t0:.1f} s elapsed"
+                        + _eta(now - t0, k, total))
         else:
             anchor: list[float] = []    # (time, amount) of the first step past 0: the ETA's
             #                              rate leaves out a slow start (building a pipeline)
@@ -157,12 +168,13 @@ class Progress:
                         anchor[:] = (now, k)
                     eta = "" if not anchor or k <= anchor[1] else _eta(
                         now - anchor[0], k - int(anchor[1]), total - int(anchor[1]))
-                    self._line(f"{label}: {k} of {total}{tail}"
-                               + (f" ({item})" if item else "") + f", {now - t0:.1f} s elapsed"
-                               + eta)
-            step(0, "")                # the line when the task starts
+                    say(f"{label}: {k} of {total}{tail}"
+                        + (f" ({item})" if item else "") + f", {now - t0:.1f} s elapsed"
+                        + eta)
+            step(0, "")                # the line when the task starts (interval 0)
         yield step
-        self._line(f"{label}: {total} of {total}{tail} done in {time.monotonic() - t0:.1f} s")
+        if said[0]:
+            line(f"{label}: {total} of {total}{tail} done in {time.monotonic() - t0:.1f} s")
 
     def _bar(self, tqdm: Any, label: str, total: int, unit: str | None, t0: float,
              tail: str) -> Iterator[Step]:

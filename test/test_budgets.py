@@ -154,7 +154,7 @@ def test_power_model_residuals_within_a_small_budget_progress_and_quiet(tmp_path
     pipe here, not a TTY); --quiet silences the progress."""
     js = tmp_path / "r.json"
     out = _cli("residuals", str(POWER), "--mode", "structural", "--time-budget", "2",
-               "--json", str(js))
+               "--json", str(js), env_extra={"SPACECRAFT_FDI_PROGRESS_INTERVAL": "0"})
     assert out.returncode == 0, out.stderr
     assert "deriving residuals: MSO1 (1 of 888)" in out.stderr
     assert "note: time budget 2 s" in out.stderr

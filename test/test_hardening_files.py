@@ -274,9 +274,13 @@ def test_infinite_or_nan_numeric_options_are_refused(argv, capsys):
 # -- outputs on a full disk ------------------------------------------------------------------
 
 def _one_line_error(err: str, needle: str) -> None:
+    """The error is one line, the last one; a long command's progress lines (stderr, every
+    5 s off a terminal: spacecraft_fdi/progress.py) may come before it, never after."""
     assert "Traceback" not in err, err
-    assert err.count("\n") == 1, err
-    assert needle in err, err
+    lines = err.splitlines()
+    assert err.endswith("\n") and lines, err
+    assert needle in lines[-1] and ": error: " in lines[-1], err
+    assert not any("error" in ln for ln in lines[:-1]), err
 
 
 @pytest.mark.parametrize(("argv", "needle"), [

@@ -173,7 +173,13 @@ def test_interval_throttles_lines() -> None:
     with progress.Progress(buf, interval_s=3600.0).task("job", 10 ** 5) as step:
         for k in range(10 ** 5):
             step(k, "x")
-    assert len(buf.getvalue().splitlines()) == 2      # the first step and the end
+    # off a terminal a task shorter than the interval says nothing at all
+    assert buf.getvalue() == ""
+    buf = io.StringIO()
+    with progress.Progress(buf, interval_s=0.0).task("job", 3) as step:
+        for k in range(3):
+            step(k, "x")
+    assert len(buf.getvalue().splitlines()) == 4      # every step, then the end
 
 
 def test_a_failing_task_has_no_done_line() -> None:

@@ -55,7 +55,6 @@ and ``records.jsonl`` still holds every record: ``--resume`` writes the tables a
 
 from __future__ import annotations
 
-import ctypes
 import json
 import os
 import threading
@@ -65,6 +64,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from spacecraft_fdi.budget import clear_in_thread, raise_in_thread
 from spacecraft_fdi.campaign.run import _failed, execute_run
 from spacecraft_fdi.campaign.spec import Campaign, FdiSetup, RunSpec
 from spacecraft_fdi.errors import CampaignError
@@ -281,8 +281,7 @@ def attempt(run_fn: RunFn, run: RunSpec, configurations: Sequence[FdiSetup],
             if state["finished"]:
                 return
             state["fired"] = True
-            ctypes.pythonapi.PyThreadState_SetAsyncExc(ctypes.c_ulong(tid),
-                                                       ctypes.py_object(RunTimeout))
+            raise_in_thread(tid, RunTimeout)
         if hard_exit and not finished.wait(TIMEOUT_GRACE_S):
             os._exit(70)  # stuck in native code: the nanny starts a fresh worker
 
@@ -295,7 +294,7 @@ def attempt(run_fn: RunFn, run: RunSpec, configurations: Sequence[FdiSetup],
             with lock:
                 state["finished"] = True
                 if state["fired"]:  # not raised yet: take it back
-                    ctypes.pythonapi.PyThreadState_SetAsyncExc(ctypes.c_ulong(tid), None)
+                    clear_in_thread(tid)
             finished.set()
     except RunTimeout:
         return None, why
