@@ -9,7 +9,8 @@ dependency of the ``campaign`` extra, is missing), otherwise a line every ``inte
 finishes within the interval prints nothing more than its own output (and, on bad input, its
 one-line error); ``interval_s`` 0 prints every step from the start; nothing with
 ``--quiet``. Progress never writes to stdout (tests and scripts parse it), and every line it
-writes is complete, so an error line after it starts a line of its own; a bar is closed (cleared) before the error propagates.
+writes is complete, so an error line after it starts a line of its own; a bar is closed
+(cleared) before the error propagates.
 :func:`echo` writes a warning through the open bar (``tqdm.write``) so that it does not land on
 the bar's line.
 
