@@ -214,11 +214,18 @@ def test_a_repeated_glitch_is_a_noise_high_alarm_naming_the_unit(nominal, pipe):
 
 
 def test_a_repeated_command_glitch_is_an_alarm_but_names_no_unit(nominal, pipe):
+    # two glitches (below alarm_count): rejected and replaced, nothing fires
+    two = _summary(run_batch(pipe, _with(nominal, "torque_cmd", 1, range(800, 840, 20), 0.5)),
+                   pipe)
+    assert two["fired"] == [] and two["diagnoses"] == [] and two["monitor_alarms"] == []
+    # ten: NOISE_HIGH on the command channel (no unit: it opens no diagnosis of its own);
+    # from the alarm_count-th rejection on the values are passed as they are (repeated
+    # glitches are never a silent mask), so the wheel relation may see them
     streams = _with(nominal, "torque_cmd", 1, range(800, 1000, 20), 0.5)
     s = _summary(run_batch(pipe, streams), pipe)
     assert [(a["signal"], a["verdict"]) for a in s["monitor_alarms"]][:1] == \
         [("uy", "NOISE_HIGH")]
-    assert s["fired"] == [] and s["diagnoses"] == []
+    assert all("monitor:uy" not in ids for d in s["diagnoses"] for ids in d["support"].values())
 
 
 @pytest.mark.parametrize("fault", [

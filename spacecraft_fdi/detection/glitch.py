@@ -44,7 +44,11 @@ implausible relative to both sides. A sample-and-hold command that steps to a ne
 holds it for more than h samples is a new level; one that returns at once is a glitch.
 
 **Repeated glitches are an alarm, never a silent mask.** ``alarm_count`` rejections among a
-channel's last ``alarm_window`` samples give the channel monitor verdict ``NOISE_HIGH``
+channel's last ``alarm_window`` samples give the channel monitor verdict ``NOISE_HIGH``, and
+from the ``alarm_count``-th such rejection on the values are flagged but passed on as they
+are (impulsive noise is not masked: the standard campaign showed medians replacing a noisy
+gyro's torque commands make the wheel relations fire, turning gyro-noise diagnoses into
+gyro+wheel pairs)
 (impulsive noise is noise: the same unit, the same evidence ``monitor:<signal>:NOISE_HIGH``
 as the variance test, which it precedes when a noise increase starts as spikes); it clears
 once fewer remain in the window. It is added by the core beside the monitors' own verdicts
@@ -212,6 +216,10 @@ class StreamGate:
         self.raw: deque[tuple[float, ...]] = deque(maxlen=self.settings.scale_window)
         # withheld: [stamp_ns, values, extra, tolerances, suspicious channels or None]
         self.queue: deque[list[Any]] = deque()
+        # per channel the sample numbers of its last alarm_count rejections: alarm_count of
+        # them within alarm_window samples is noise (NOISE_HIGH), no longer masked
+        self.recent: list[deque[int]] = [deque(maxlen=self.settings.alarm_count)
+                                         for _ in range(w)]
         if not hasattr(self, "rejected"):
             self.rejected = [0] * w
             """Rejected values per channel."""
@@ -337,9 +345,15 @@ class StreamGate:
                 win.extend(ahead[:side])
                 m = sorted(win)[side]
                 if _outside(x, m, head[3][c]):
-                    vals[c] = m
                     rej[c] = True
                     self.rejected[c] += 1
+                    rec = self.recent[c]
+                    rec.append(self.n)
+                    # repeated rejections are noise, not glitches: still flagged (the alarm
+                    # window counts them: NOISE_HIGH), no longer replaced (a controller's
+                    # noisy command replaced by medians no longer matches the wheel it drove)
+                    if len(rec) < rec.maxlen or self.n - rec[0] >= self.settings.alarm_window:
+                        vals[c] = m
             tv = tuple(vals)
             self._keep(tv)
             if any(rej):
