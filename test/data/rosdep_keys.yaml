@@ -83,6 +83,8 @@ pip_only: {}
 # `@pytest.mark.venv` and skipped with the reason when not installed (colcon test on a ROS
 # install).
 venv_only:
+  # a dask.distributed dependency: the campaign tests send their test module by value
+  cloudpickle: {pip: cloudpickle, reason: "comes with the campaign extra (dask); no rosdep key"}
   faultdiagnosistoolbox: {pip: faultdiagnosistoolbox, reason: "no rosdep key; reference structural analysis"}
 
 # Imported lazily (inside functions) by an optional feature behind a setup.py extra: not
@@ -95,3 +97,5 @@ optional:
   pyarrow: {extra: campaign, pip: pyarrow, reason: "campaign runs.parquet; no rosdep key"}
   distributed: {extra: campaign, pip: distributed,
                 reason: "campaign workers (dask.distributed); no rosdep key"}
+  dask: {extra: campaign, pip: dask,
+         reason: "the campaign cluster's configuration (no automatic re-runs); no rosdep key"}
