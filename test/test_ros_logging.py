@@ -191,17 +191,20 @@ def feeder():
 
 
 def _publish_all(feeder, k0: int, k1: int) -> None:
-    from rclpy.duration import Duration
-
+    """Publish steps k0..k1-1, every 5 steps waiting until the node's outputs reached 3 steps
+    back (the writers keep the last 7: the node never falls further behind than they hold, on
+    any machine load; issue 24 item 6)."""
     from spacecraft_fdi.ros.convert import sample_to_msg
 
     for k in range(k0, k1):
         for stream, vals in STREAM_VALUES.items():
             feeder.pubs[stream].publish(sample_to_msg(stream, k * 0.1, vals))
         feeder.spin(0.005)
-        if (k - k0) % 5 == 4:   # KEEP_LAST 7: let the reader ack before the history wraps
-            for pub in feeder.pubs.values():
-                pub.wait_for_all_acked(Duration(seconds=10))
+        if (k - k0) % 5 == 4 and k - k0 >= 9:
+            due = (k - 3) * 0.1 - 0.05
+            feeder.spin_until(lambda due=due: bool(feeder.isolation) and
+                              feeder.isolation[-1]["stamp"] >= due, 60,
+                              "fdi_node to keep up with the feeder")
 
 
 def _start(tmp_path, ros_env, feeder, log: Path, **params) -> NodeProcess:
@@ -278,8 +281,11 @@ def test_split_log_is_a_rosbag2_directory(tmp_path, ros_env, feeder):
     from rosbags.interfaces import QosDurability
     from rosbags.rosbag2 import Reader
 
+    # reliable at both ends: a best-effort reader may lose samples of the depth-7 writer on
+    # a loaded machine, and the test counts every one (it failed so under the full suite)
     node = _run(tmp_path, ros_env, feeder, tmp_path / "fdi_log.mcap", 150, sig=signal.SIGTERM,
-                log_split_size_mb=0.02, log_chunk_size_kb=4, qos_depth=200)
+                log_split_size_mb=0.02, log_chunk_size_kb=4, qos_depth=200,
+                qos_reliability="reliable")
     bag = tmp_path / "fdi_log"
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     parts = sorted(p.name for p in bag.glob("fdi_log_*.mcap"))
