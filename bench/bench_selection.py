@@ -66,8 +66,8 @@ def _program(family: str, n: int, seed: int):
     import numpy as np
 
     from spacecraft_fdi.analysis.signature import signature_matrix
+    from spacecraft_fdi.selection.bounds import code_bound_cuts
     from spacecraft_fdi.selection.cover import directional_matrices, reduce_rows
-    from spacecraft_fdi.selection.solvers import code_bound_cuts
 
     if family == "sparse":
         arrs, faults = random_arrs(n_arrs=n, n_faults=12, support=(1, 4), seed=seed)

@@ -37,7 +37,6 @@ from spacecraft_fdi.errors import ConfigError, UnknownNameError
 if TYPE_CHECKING:
     from spacecraft_fdi.analysis.result import Arr
     from spacecraft_fdi.detection.diagnosis import Diagnosis, EpisodeChange
-    from spacecraft_fdi.detection.glitch import GlitchSettings
     from spacecraft_fdi.interface.fieldpath import FieldPath
 
 
@@ -289,6 +288,64 @@ class Interface:
 # test/test_settings.py). A new setting is one more ``setting(...)`` field; nothing else repeats
 # its numbers (docs/ARCHITECTURE.md, "Settings").
 
+def _is_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+@dataclass(frozen=True)
+class GlitchSettings:
+    """Settings of the robust front end (``FdiConfig.glitch``; module docstring).
+
+    Attributes:
+        enabled: Run the gate (``False``: every sample passes, nothing is counted).
+        k: Tolerance in robust noise sigmas (dimensionless; default 10: a rejection of a
+            nominal sample is a >10 sigma event of the median test).
+        half_window: h, samples on each side of the median test (default 2: glitches of one
+            or two samples are rejected, a deviation lasting h + 1 = 3 samples is accepted;
+            also the withholding of a suspicious sample, samples).
+        scale_window: Samples whose second differences give the scale (default 300 = 30 s at
+            10 Hz).
+        scale_first: Samples before the first scale (default 20 = 2 s at 10 Hz).
+        scale_every: Samples between scale updates after the first (default 50).
+        alarm_count: Rejections within ``alarm_window`` that give ``NOISE_HIGH`` (default 3).
+        alarm_window: Samples of a channel over which rejections are counted for the alarm
+            (default 300 = 30 s at 10 Hz).
+    """
+
+    enabled: bool = True
+    k: float = 10.0
+    half_window: int = 2
+    scale_window: int = 300
+    scale_first: int = 20
+    scale_every: int = 50
+    alarm_count: int = 3
+    alarm_window: int = 300
+
+    def __post_init__(self) -> None:
+        def bad(name: str, what: str) -> ConfigError:
+            return ConfigError(f"glitch gate: {name} must be {what}, got "
+                               f"{getattr(self, name)!r}")
+
+        if not isinstance(self.enabled, bool):
+            raise bad("enabled", "true or false")
+        if isinstance(self.k, bool) or not isinstance(self.k, (int, float)) or \
+                not (math.isfinite(self.k) and self.k >= 1.0):
+            raise bad("k", "a finite number >= 1 (noise sigmas)")
+        for name, low, high in (("half_window", 1, 16), ("scale_window", 10, 100_000),
+                                ("scale_first", 5, 100_000), ("scale_every", 1, 100_000),
+                                ("alarm_count", 1, 100_000), ("alarm_window", 1, 1_000_000)):
+            v = getattr(self, name)
+            if not (_is_int(v) and low <= v <= high):
+                raise bad(name, f"an integer in {low}..{high} (samples)")
+        if self.alarm_count > self.alarm_window:
+            raise bad("alarm_count", f"at most alarm_window ({self.alarm_window})")
+
+    @classmethod
+    def off(cls) -> GlitchSettings:
+        """The gate switched off."""
+        return cls(enabled=False)
+
+
 SETTING_KEY = "spacecraft_fdi.setting"
 """Key of a field's :class:`Setting` in ``dataclasses.Field.metadata``."""
 
@@ -398,7 +455,7 @@ class FdiConfig:
             monitor settings (``detection/limits.py``; ``None``: the interface's alone;
             signals neither declares get ``|value| <= 1e9``).
         glitch: The robust front end rejecting single-sample glitches before the filters and
-            the monitors (:class:`~spacecraft_fdi.detection.glitch.GlitchSettings`: ``k``,
+            the monitors (:class:`GlitchSettings`: ``k``,
             ``half_window``...; ``None``: the defaults; ``GlitchSettings.off()`` switches it
             off). A structured setting: its own numbers are declared in GlitchSettings.
 
@@ -470,8 +527,6 @@ class FdiConfig:
         if not self.max_time_jump_s > self.max_staleness_s:
             raise ConfigError(f"FdiConfig: max_time_jump_s must be larger than max_staleness_s "
                               f"({self.max_staleness_s!r} s), got {self.max_time_jump_s!r}")
-        from spacecraft_fdi.detection.glitch import GlitchSettings
-
         if self.glitch is None:
             object.__setattr__(self, "glitch", GlitchSettings())
         elif not isinstance(self.glitch, GlitchSettings):

@@ -84,10 +84,10 @@ def test_total_budget_spent_skips_with_a_reason() -> None:
 
 
 def test_numeric_sensitivity_agrees_with_the_symbolic_rule_on_the_packaged_models() -> None:
-    from spacecraft_fdi.detection.isolation import _symbolic_sensitivity, numeric_sensitivity
     from spacecraft_fdi.fdi.pipeline import resolve_arrs
     from spacecraft_fdi.model import load_model
     from spacecraft_fdi.residuals.generate import generate_residual
+    from spacecraft_fdi.residuals.sensitivity import _symbolic_sensitivity, numeric_sensitivity
 
     checked = 0
     for path, mode in ((None, "complete"), (ROOT / "config/models/skewed_gyros.yaml", "paper")):
@@ -105,8 +105,8 @@ def test_numeric_sensitivity_agrees_with_the_symbolic_rule_on_the_packaged_model
 def test_a_symbolic_sensitivity_out_of_time_is_numeric_and_said_so() -> None:
     import sympy as sp
 
-    from spacecraft_fdi.detection.isolation import classify_fault
     from spacecraft_fdi.residuals.generate import Residual
+    from spacecraft_fdi.residuals.sensitivity import classify_fault
 
     y, v, f = sp.symbols("y V f")
     r = Residual("R", (), ("f",), "E", (), fault_expr=(y + f) * v / v - y, expr=sp.Integer(0))

@@ -153,7 +153,7 @@ def test_hostile_yaml_structures_are_one_line_errors(tmp_path, text, message):
 
 
 def test_ros_params_files_get_the_same_checks(tmp_path):
-    from spacecraft_fdi.model.loader import check_params_files
+    from spacecraft_fdi.ros.paramsfile import check_params_files
 
     good = config_path("fdi.yaml")
     assert check_params_files(["fdi_node", "--ros-args", "--params-file", str(good), "-p",
@@ -574,8 +574,8 @@ def test_probe_scenario_seed_is_bounded(tmp_path):
     ("/a~b", "topic name must not have tilde '~' unless it is the first character"),
 ])
 def test_params_file_topics_are_checked_with_the_ros_rules(tmp_path, capsys, topic, rule):
-    from spacecraft_fdi.model.loader import check_params_files
     from spacecraft_fdi.ros.fdi_node import main as node_main
+    from spacecraft_fdi.ros.paramsfile import check_params_files
 
     params = tmp_path / "p.yaml"
     params.write_text(f'/**:\n  ros__parameters:\n    topics:\n      gyro: "{topic}"\n',

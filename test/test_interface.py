@@ -385,7 +385,7 @@ def test_no_sensor_hypothesis_duplicates_a_real_sensor_fault():
     """A process fault naming the measured signal its unit's current sensor reports: the
     sensor's own fault already is that signal's sensor fault, so nothing is invented."""
     from spacecraft_fdi.analysis.result import Arr
-    from spacecraft_fdi.fdi.pipeline import sensor_hypotheses
+    from spacecraft_fdi.fdi.derivation import sensor_hypotheses
     from spacecraft_fdi.model.loader import model_from_dict
     from spacecraft_fdi.residuals.generate import generate_residual
 

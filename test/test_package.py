@@ -154,8 +154,12 @@ def test_pytest_config_serves_colcon_test():
     assert "venv" in registered
 
 
-CORE_MODULES = ["model", "analysis", "selection", "sensors", "residuals", "detection", "fdi",
-                "sim", "modelsim", "campaign", "contract", "interface", "errors"]
+ADAPTERS_AND_ENTRIES = {"bag", "ros", "cli", "demo", "__main__", "__init__"}
+CORE_MODULES = sorted(p.stem for p in (ROOT / "spacecraft_fdi").iterdir()
+                      if (p.suffix == ".py" or (p / "__init__.py").is_file())
+                      and p.stem not in ADAPTERS_AND_ENTRIES)
+"""Everything below the bag adapter (docs/ARCHITECTURE.md, "Layers"): found, not listed, so
+a new core module or package (report/, budget.py...) is covered the day it is added."""
 
 
 ROS_PACKAGES = {"rclpy", "rcl_interfaces", "rosidl_runtime_py", "rosidl_parser", "rosgraph_msgs",

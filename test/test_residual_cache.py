@@ -25,6 +25,7 @@ from spacecraft_fdi.errors import ConfigError, ResidualError
 from spacecraft_fdi.fdi import FdiConfig
 from spacecraft_fdi.fdi.batch import interleave, run_batch, run_streaming
 from spacecraft_fdi.fdi.calibration import simulate_streams
+from spacecraft_fdi.fdi.derivation import derive_residuals
 from spacecraft_fdi.fdi.pipeline import build_pipeline, resolve_arrs
 from spacecraft_fdi.residuals import cache, program
 from spacecraft_fdi.residuals.compile import FilterSpec
@@ -239,10 +240,10 @@ def test_stream_check_runs_on_a_cache_hit(cache_dir):
     model = cache.load_model_cached(None)
     arrs = resolve_arrs("paper")
     kw = {"rate_hz": 10.0, "spec": FilterSpec(), "units": ()}
-    cache.derive_residuals(model, arrs, carried=list(model.known), **kw)
+    derive_residuals(model, arrs, carried=list(model.known), **kw)
     with pytest.raises(ConfigError, match=r"residual ARR1 reads \['ux'\], which no stream"):
-        cache.derive_residuals(cache.load_model_cached(None), arrs,
-                               carried=[s for s in model.known if s != "ux"], **kw)
+        derive_residuals(cache.load_model_cached(None), arrs,
+                         carried=[s for s in model.known if s != "ux"], **kw)
     assert cache.STATS.last == "hit"
 
 

@@ -217,7 +217,7 @@ def test_a_bank_state_with_a_foreign_state_index_is_refused():
 
 
 def test_a_fault_in_the_rate_of_a_state_is_seen_through_it():
-    from spacecraft_fdi.detection.isolation import fault_sensitivity
+    from spacecraft_fdi.residuals.sensitivity import fault_sensitivity
 
     m = model_from_dict({
         "name": "lag", "parameters": {"tau": TAU},

@@ -12,8 +12,9 @@ from spacecraft_fdi.analysis.result import Arr
 from spacecraft_fdi.analysis.signature import signature_matrix
 from spacecraft_fdi.errors import SelectionError
 from spacecraft_fdi.selection import exact, select_arrs
+from spacecraft_fdi.selection.bounds import code_bound_cuts
 from spacecraft_fdi.selection.cover import cover_matrices, directional_matrices, reduce_rows
-from spacecraft_fdi.selection.solvers import code_bound_cuts, is_feasible, solve_ilp
+from spacecraft_fdi.selection.solvers import is_feasible, solve_ilp
 from spacecraft_fdi.selection.synthetic import random_arrs
 
 native = pytest.mark.skipif(not exact.native_available(),

@@ -11,15 +11,9 @@ import pytest
 from spacecraft_fdi.analysis.signature import signature_matrix
 from spacecraft_fdi.errors import SelectionError
 from spacecraft_fdi.selection import select_arrs
+from spacecraft_fdi.selection.bounds import antichain_bound, code_bound_cuts, distinct_bound
 from spacecraft_fdi.selection.cover import cover_matrices, directional_matrices
-from spacecraft_fdi.selection.solvers import (
-    antichain_bound,
-    code_bound_cuts,
-    cover_of_size,
-    distinct_bound,
-    is_feasible,
-    solve_ilp,
-)
+from spacecraft_fdi.selection.solvers import cover_of_size, is_feasible, solve_ilp
 from spacecraft_fdi.selection.synthetic import random_arrs
 
 

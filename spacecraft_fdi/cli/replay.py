@@ -130,7 +130,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.no_glitch_gate:
         import dataclasses
 
-        from spacecraft_fdi.detection.glitch import GlitchSettings
+        from spacecraft_fdi.contract import GlitchSettings
 
         config = dataclasses.replace(config, glitch=GlitchSettings.off())
     bag = args.bag[0] if len(args.bag) == 1 else args.bag

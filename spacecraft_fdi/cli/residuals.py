@@ -74,12 +74,12 @@ def run(args: argparse.Namespace) -> int:
     import sympy as sp
 
     from spacecraft_fdi import budget
-    from spacecraft_fdi.detection.isolation import classify_fault
     from spacecraft_fdi.errors import ResidualTimeout
     from spacecraft_fdi.fdi import pipeline
     from spacecraft_fdi.fdi.pipeline import resolve_arrs
     from spacecraft_fdi.model import load_model
     from spacecraft_fdi.residuals import generate_residual
+    from spacecraft_fdi.residuals.sensitivity import classify_fault
 
     with budget_session(args) as ses:
         model = load_model(args.model)

@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-from spacecraft_fdi.detection.isolation import Isolator, fault_sensitivity
+from spacecraft_fdi.detection.isolation import Isolator
 from spacecraft_fdi.detection.persistence import Persistence
 
-__all__ = ["Isolator", "Persistence", "fault_sensitivity"]
+__all__ = ["Isolator", "Persistence"]

@@ -74,12 +74,11 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from spacecraft_fdi.errors import ConfigError
+from spacecraft_fdi.contract import GlitchSettings
 
 GLITCH_METHOD = ("Hampel identifier on suspicious samples: |x - linear prediction from the last "
                  "two clean| > k*sigma sends the "
@@ -91,64 +90,6 @@ _SQRT6 = math.sqrt(6.0)
 _RTOL = 1e-12
 MIN_SCALE_DIFFS = 10
 """Fewest finite second differences for a scale (else the channel is not gated yet)."""
-
-
-def _is_int(v: Any) -> bool:
-    return isinstance(v, int) and not isinstance(v, bool)
-
-
-@dataclass(frozen=True)
-class GlitchSettings:
-    """Settings of the robust front end (``FdiConfig.glitch``; module docstring).
-
-    Attributes:
-        enabled: Run the gate (``False``: every sample passes, nothing is counted).
-        k: Tolerance in robust noise sigmas (dimensionless; default 10: a rejection of a
-            nominal sample is a >10 sigma event of the median test).
-        half_window: h, samples on each side of the median test (default 2: glitches of one
-            or two samples are rejected, a deviation lasting h + 1 = 3 samples is accepted;
-            also the withholding of a suspicious sample, samples).
-        scale_window: Samples whose second differences give the scale (default 300 = 30 s at
-            10 Hz).
-        scale_first: Samples before the first scale (default 20 = 2 s at 10 Hz).
-        scale_every: Samples between scale updates after the first (default 50).
-        alarm_count: Rejections within ``alarm_window`` that give ``NOISE_HIGH`` (default 3).
-        alarm_window: Samples of a channel over which rejections are counted for the alarm
-            (default 300 = 30 s at 10 Hz).
-    """
-
-    enabled: bool = True
-    k: float = 10.0
-    half_window: int = 2
-    scale_window: int = 300
-    scale_first: int = 20
-    scale_every: int = 50
-    alarm_count: int = 3
-    alarm_window: int = 300
-
-    def __post_init__(self) -> None:
-        def bad(name: str, what: str) -> ConfigError:
-            return ConfigError(f"glitch gate: {name} must be {what}, got "
-                               f"{getattr(self, name)!r}")
-
-        if not isinstance(self.enabled, bool):
-            raise bad("enabled", "true or false")
-        if isinstance(self.k, bool) or not isinstance(self.k, (int, float)) or \
-                not (math.isfinite(self.k) and self.k >= 1.0):
-            raise bad("k", "a finite number >= 1 (noise sigmas)")
-        for name, low, high in (("half_window", 1, 16), ("scale_window", 10, 100_000),
-                                ("scale_first", 5, 100_000), ("scale_every", 1, 100_000),
-                                ("alarm_count", 1, 100_000), ("alarm_window", 1, 1_000_000)):
-            v = getattr(self, name)
-            if not (_is_int(v) and low <= v <= high):
-                raise bad(name, f"an integer in {low}..{high} (samples)")
-        if self.alarm_count > self.alarm_window:
-            raise bad("alarm_count", f"at most alarm_window ({self.alarm_window})")
-
-    @classmethod
-    def off(cls) -> GlitchSettings:
-        """The gate switched off."""
-        return cls(enabled=False)
 
 
 def tolerances(window: np.ndarray, k: float) -> list[float]:

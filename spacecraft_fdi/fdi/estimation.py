@@ -43,10 +43,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Mapping, Sequence
-from typing import TYPE_CHECKING, Any
-
-if TYPE_CHECKING:
-    from spacecraft_fdi.residuals.generate import Residual
+from typing import Any
 
 PRE_S = 30.0
 """The integral of a derivative-response residual starts this long before the episode (s)."""
@@ -196,40 +193,3 @@ class Estimator:
             out[fault] = {k: (float(f"{v:.6g}") if isinstance(v, float) else v)
                           for k, v in est.items()}
         return out
-
-
-def fault_coefficients(residual: Residual, fault: str, *, faults: Sequence[str],
-                       parameters: Mapping[str, float], cls: str) -> float | None:
-    """The constant coefficient ``c`` of a ``direct`` (``r = c f``) or ``derivative``
-    (``r = c der(f)``) response, with the parameters' values; ``None`` otherwise."""
-    import sympy as sp
-
-    from spacecraft_fdi.model.expr import der, real_diff
-    from spacecraft_fdi.residuals.generate import derivative_order
-
-    if cls not in ("direct", "derivative"):
-        return None
-    expr = residual.fault_expr
-    others = {s for s in expr.free_symbols if str(s) != fault and str(s) in set(faults)}
-    reps: dict[Any, Any] = {}
-    for app in expr.atoms(der):
-        name, _k = derivative_order(app)
-        if sp.Symbol(name) in others:
-            reps[app] = sp.Integer(0)
-    expr = sp.expand(expr.xreplace(reps).xreplace({s: sp.Integer(0) for s in others}))
-    # fault_expr is the relation with the faults kept, zero when it holds: the measured
-    # residual is what the fault terms leave, r = -(fault terms)
-    f = sp.Symbol(fault)
-    if cls == "direct":
-        c = -real_diff(expr, f)
-    else:
-        atoms = [a for a in expr.atoms(der) if derivative_order(a) == (fault, 1)]
-        if not atoms:
-            return None
-        c = -real_diff(expr, atoms[0])
-    c = c.xreplace({sp.Symbol(k): v for k, v in parameters.items()})
-    try:
-        value = float(c)
-    except (TypeError, ValueError):
-        return None
-    return value if math.isfinite(value) and value != 0 else None

@@ -31,16 +31,17 @@ from spacecraft_fdi.detection.sequential import (
 )
 from spacecraft_fdi.detection.thresholds import Thresholds, load_thresholds
 from spacecraft_fdi.errors import ConfigError
-from spacecraft_fdi.fdi.estimation import Estimator, fault_coefficients
+from spacecraft_fdi.fdi.derivation import SENSOR_SUFFIX, derive_residuals
+from spacecraft_fdi.fdi.estimation import Estimator
 from spacecraft_fdi.interface import interface_path_for, load_interface
 from spacecraft_fdi.model.loader import load_model
 from spacecraft_fdi.model.model import Model
-from spacecraft_fdi.residuals.cache import derive_residuals, load_model_cached
+from spacecraft_fdi.residuals.cache import load_model_cached
 from spacecraft_fdi.residuals.compile import FilterSpec, ResidualBank
 from spacecraft_fdi.residuals.generate import Residual, derivative_order
+from spacecraft_fdi.residuals.sensitivity import fault_coefficients
 
 if TYPE_CHECKING:
-    import sympy as sp  # imported where residuals are derived: not on a residual-cache hit
 
     from spacecraft_fdi.contract import FdiConfig
 
@@ -308,84 +309,6 @@ class Pipeline:
             ders = any(derivative_order(app)[0] in r.known for app in r.expr.atoms(der))
             out[a.id] = has_long_horizon_form(sens, ders)
         return out
-
-
-SENSOR_SUFFIX = ".sensor"
-"""Name suffix of a sensor-fault hypothesis: ``f_w1.sensor`` is the measurement of unit
-``wheel1`` (its tachometer), beside the model's fault ``f_w1`` of that unit."""
-
-
-@dataclass(frozen=True)
-class _Shifted:
-    """A residual rewritten with a sensor fault on one measured signal (``fault_expr`` only,
-    what :func:`fault_sensitivity` and the estimator read)."""
-
-    fault_expr: sp.Expr
-
-
-def sensor_hypotheses(model: Model, arrs: Sequence[Arr], residuals: Sequence[Residual],
-                      signature: Mapping[str, Sequence[str]],
-                      units: Sequence[tuple[str, str]]
-                      ) -> dict[str, tuple[str, str, list[_Shifted | None]]]:
-    """Sensor-fault hypotheses the model's own faults do not cover.
-
-    A unit (``units``: the interface's components as (fault, measured signal)) can fail in its
-    measurement even where the model's fault of that unit is something else: the paper's
-    ``f_w1`` is wheel 1's friction torque, entering only the wheel relation, while a
-    tachometer bias or freeze corrupts every residual that reads ``varpi1`` (ARR1 *and* the
-    Euler relation ARR4). Where the residuals reading the signal differ from the fault's
-    signature column, a hypothesis
-    ``<fault>.sensor`` is added: the measurement is ``true + delta``, so each residual reading
-    it is rewritten with the signal replaced by ``signal - delta`` (derivatives alike) and its
-    sensitivity to ``delta`` classified like any fault's. For sensor faults the model already
-    has (gyros, UV axes: ``g1 = wx + f1``) the columns coincide and nothing is added.
-
-    Returns:
-        pseudo-fault -> (unit fault, signal, per residual the rewritten residual or ``None``).
-    """
-    import sympy as sp
-
-    out: dict[str, tuple[str, str, list[_Shifted | None]]] = {}
-    # a signal whose own sensor fault some unit already has (its column is exactly the
-    # residuals reading the signal) gets no invented duplicate from another unit naming it
-    covered = {signal for fault, signal in units if signal in model.measured
-               and [signal in r.known for r in residuals]
-               == [fault in signature.get(a.id, ()) for a in arrs]}
-    for fault, signal in units:
-        if signal not in model.measured or signal in covered:
-            continue
-        reading = [signal in r.known for r in residuals]
-        column = [fault in signature.get(a.id, ()) for a in arrs]
-        if not any(reading) or reading == column:
-            continue
-        pseudo = fault + SENSOR_SUFFIX
-        delta = sp.Symbol(pseudo)
-        shifted: list[_Shifted | None] = []
-        for r, reads in zip(residuals, reading, strict=True):
-            shifted.append(_Shifted(_shift(r.expr, signal, delta)) if reads else None)
-        out[pseudo] = (fault, signal, shifted)
-    return out
-
-
-def _shift(expr: sp.Expr, signal: str, delta: sp.Symbol) -> sp.Expr:
-    """``expr`` with the measured ``signal`` replaced by ``signal - delta`` (its derivatives
-    ``der^k(signal)`` by ``der^k(signal) - der^k(delta)``)."""
-    import sympy as sp
-
-    from spacecraft_fdi.model.expr import der
-
-    reps: dict[sp.Expr, sp.Expr] = {}
-    for app in expr.atoms(der):
-        name, k = derivative_order(app)
-        if name == signal:
-            d: sp.Expr = delta
-            for _ in range(k):
-                d = der(d)
-            reps[app] = sp.Dummy(f"d{k}"), d
-    hold = {app: dummy for app, (dummy, _d) in reps.items()}
-    back = {dummy: app - d for app, (dummy, d) in reps.items()}
-    e = expr.xreplace(hold).xreplace({sp.Symbol(signal): sp.Symbol(signal) - delta})
-    return e.xreplace(back)
 
 
 def build_pipeline(config: FdiConfig) -> Pipeline:

@@ -4,7 +4,7 @@
 A topic name from an interface file (``streams.<s>.topic``) or a params file
 (``topics.<stream>``) reached rclpy unchecked: ``"/gy ro//"`` or ``"/gyrö"`` raised
 ``InvalidTopicNameException`` inside ``create_subscription`` and fdi_node stopped on an
-"internal error". The interface loader and ``model.loader.check_params_files`` (run by the
+"internal error". The interface loader and ``ros.paramsfile.check_params_files`` (run by the
 nodes before ``rclpy.init``) call :func:`topic_name_error` instead and give one line naming the
 file, the field or parameter and the rule broken.
 

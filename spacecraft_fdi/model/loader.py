@@ -16,13 +16,13 @@ Example:
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import yaml
 
-from spacecraft_fdi.errors import ConfigError, ModelError
+from spacecraft_fdi.errors import ModelError
 from spacecraft_fdi.model.model import FULL_LEVEL, Equation, Model, make_equation
 from spacecraft_fdi.resources import packaged_model_path
 
@@ -31,6 +31,8 @@ _TOP_KEYS = {"name", "description", "parameters", "signals", "faults", "levels",
 _SIGNAL_KEYS = ("unknown", "measured", "inputs")
 _EQ_KEYS = {"id", "group", "lhs", "expr", "note"}
 _LINE = "__line__"
+LINE_KEY = _LINE
+"""The key under which :func:`read_yaml` records a mapping's line number (reserved)."""
 _RESERVED = {"der", "integral", "t"}
 
 
@@ -242,56 +244,6 @@ def parse_yaml(data: bytes, path: Path, *, error: type[Exception] = ModelError) 
     except (RecursionError, MemoryError):
         raise error(f"{path}: not read: the document is nested too deeply or too large") \
             from None
-
-
-def check_params_files(argv: Sequence[str], *, error: type[Exception] = ConfigError) -> list[Path]:
-    """Read every ``--params-file PATH`` of a ROS command line with :func:`read_yaml`.
-
-    rcl parses params files itself (in C): a non-UTF-8 byte ends ``rclpy.init`` in a traceback
-    and a duplicate key keeps the last value silently. A node calls this on ``sys.argv`` before
-    ``rclpy.init`` so those files get the same one-line errors as every other file (ROS-free:
-    it only scans the arguments after ``--ros-args``, up to ``--``). Returns the paths checked.
-    """
-    paths: list[Path] = []
-    in_ros = False
-    args = list(argv)
-    for i, arg in enumerate(args):
-        if arg == "--ros-args":
-            in_ros = True
-        elif arg == "--":
-            in_ros = False
-        elif in_ros and arg == "--params-file" and i + 1 < len(args):
-            paths.append(Path(args[i + 1]))
-        elif in_ros and arg.startswith("--params-file="):
-            paths.append(Path(arg.split("=", 1)[1]))
-    for path in paths:
-        _check_topic_params(path, read_yaml(path, error=error), error)
-    return paths
-
-
-def _check_topic_params(path: Path, doc: Any, error: type[Exception]) -> None:
-    """Refuse a ``topics.<stream>`` value of a params file that is not a valid ROS topic name
-    (rclpy would raise inside ``create_subscription``), naming the file, line and parameter."""
-    from spacecraft_fdi.interface.rosnames import topic_name_error
-
-    if not isinstance(doc, dict):
-        return
-    for node, body in doc.items():
-        params = body.get("ros__parameters") if isinstance(body, dict) else None
-        if node == _LINE or not isinstance(params, dict):
-            continue
-        found: list[tuple[str, Any, Any]] = []
-        for key, value in params.items():
-            if key == "topics" and isinstance(value, dict):
-                found += [(f"topics.{k}", v, value.get(_LINE, "?"))
-                          for k, v in value.items() if k != _LINE]
-            elif isinstance(key, str) and key.startswith("topics."):
-                found.append((key, value, params.get(_LINE, "?")))
-        for name, value, line in found:
-            rule = topic_name_error(value)
-            if rule is not None:
-                raise error(f"{path}:{line}: {node}: parameter '{name}' = {value!r}: not a "
-                            f"valid ROS topic name: {rule}")
 
 
 def strip_lines(value: Any) -> Any:

@@ -1,5 +1,11 @@
 # SPDX-License-Identifier: Apache-2.0
-"""On-disk cache of everything ``build_pipeline`` derives with sympy.
+"""On-disk cache of everything ``build_pipeline`` derives with sympy: its keys and the model.
+
+This module holds the cache's residual-specific half: the key (:func:`versions`), the parsed
+model's stand-in (:class:`CachedModel`, :func:`load_model_cached`) and small numeric entries
+(:func:`cached_values`). The derivation whose result it stores lives above, in the fdi layer
+(``fdi/derivation.py``: :func:`~spacecraft_fdi.fdi.derivation.derive_residuals`), and the
+model-agnostic mechanics below (``spacecraft_fdi/diskcache.py``).
 
 Deriving the residuals of the packaged configuration (``generate``: solve, substitute; the
 fault sensitivities and sensor hypotheses; ``compile``: lambdify, the Hessian bounds of the
@@ -54,8 +60,7 @@ import hashlib
 import os
 import sys
 import weakref
-from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable, Mapping, Sequence
 from functools import lru_cache
 from pathlib import Path
 from types import MappingProxyType
@@ -70,14 +75,11 @@ from spacecraft_fdi.diskcache import (
     cache_dir,
     clear_cache,
 )
-from spacecraft_fdi.errors import ConfigError, ResidualError
+from spacecraft_fdi.errors import ResidualError
 from spacecraft_fdi.model.model import SignalNames
-from spacecraft_fdi.residuals.compile import FilterSpec, ResidualBank
 
 if TYPE_CHECKING:
-    from spacecraft_fdi.analysis.result import Arr
     from spacecraft_fdi.model.model import Model
-    from spacecraft_fdi.residuals.generate import Residual
 
 GENERATOR_VERSION = 3
 """Bump with any change to how residuals are generated, compiled or classified (2: the
@@ -137,8 +139,9 @@ def _version_key() -> tuple[tuple[str, Any], ...]:
 
 _DERIVING = ("residuals/generate.py", "residuals/compile.py", "residuals/program.py",
              "residuals/cache.py", "model/functions.py", "model/tables.py",
-             "detection/isolation.py", "detection/monitors.py", "fdi/estimation.py",
-             "fdi/pipeline.py", "model/expr.py", "model/loader.py", "model/model.py")
+             "residuals/sensitivity.py", "detection/monitors.py", "fdi/estimation.py",
+             "fdi/pipeline.py", "fdi/derivation.py", "model/expr.py", "model/loader.py",
+             "model/model.py")
 """The modules whose code decides what is derived (read, not imported, for the key)."""
 
 
@@ -156,7 +159,8 @@ def _source_digest() -> str:
     return h.hexdigest()
 
 
-def _versions() -> dict[str, Any]:
+def versions() -> dict[str, Any]:
+    """What every cache key carries besides its own inputs (:func:`_version_key`)."""
     return dict(_version_key())
 
 
@@ -165,7 +169,7 @@ def cached_values(kind: str, key: Mapping[str, Any], compute: Callable[[], Seque
     """Numbers ``compute()`` returns for ``key``, from the cache when it holds them: for
     constants that are costly only for the modules they import (the channel monitors' noise
     bounds need ``scipy.stats``, about 1 s to import)."""
-    full = {**key, **_versions()}
+    full = {**key, **versions()}
     hit = _read(kind, full)
     if hit is not None:
         try:
@@ -271,7 +275,7 @@ def load_model_cached(path: str | Path | None = None) -> Model:
     file = packaged_model_path() if path is None else Path(path)
     data = read_bytes(file)         # read once: the key and the model come from these bytes
     sha = hashlib.sha256(data).hexdigest()
-    key = {"model_sha256": sha, **_versions()}
+    key = {"model_sha256": sha, **versions()}
     hit = _read("model", key)
     if hit is not None:
         try:
@@ -298,262 +302,6 @@ def model_sha256(model: Model) -> str | None:
     return entry[1]
 
 
-# -- the derivation -----------------------------------------------------------------------------
-@dataclass(frozen=True)
-class Derived:
-    """Everything ``build_pipeline`` derives from the model and the ARRs.
-
-    Attributes:
-        model: The model (a :class:`CachedModel` when it came from the cache).
-        residuals: The generated residuals (on a cache hit a lazy sequence that derives them,
-            with sympy, on first access: the report and calibration read them, the core not).
-        bank: The compiled residual bank.
-        signature: Residual id -> faults it responds to (sensor hypotheses included).
-        sensitivity: (residual id, fault) -> sensitivity class.
-        faults: The faults of the signature columns, model faults first.
-        sensor_residuals: Sensor hypothesis -> per residual its rewritten form or ``None``
-            (lazy on a cache hit, like ``residuals``).
-        response: Estimator fault responses: residual id -> fault -> (class, coefficient).
-        cache: ``hit``, ``miss`` (derived and stored) or ``off`` (derived, not stored).
-    """
-
-    model: Model
-    residuals: Sequence[Residual]
-    bank: ResidualBank
-    signature: dict[str, tuple[str, ...]]
-    sensitivity: dict[tuple[str, str], str]
-    faults: tuple[str, ...]
-    sensor_residuals: Mapping[str, Sequence[Any]]
-    response: dict[str, dict[str, tuple[str, float]]]
-    known: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
-    cache: str = "off"
-
-
-class _LazyResiduals(Sequence["Residual"]):
-    """The residuals of a cached derivation, generated (sympy) on first access."""
-
-    def __init__(self, model: Model, arrs: Sequence[Arr]) -> None:
-        self._model = model
-        self._arrs = tuple(arrs)
-        self._items: tuple[Residual, ...] | None = None
-
-    def _load(self) -> tuple[Residual, ...]:
-        if self._items is None:
-            from spacecraft_fdi.residuals.generate import generate_residuals
-
-            full = self._model.full() if isinstance(self._model, CachedModel) else self._model
-            self._items = generate_residuals(full, self._arrs)
-        return self._items
-
-    def __len__(self) -> int:
-        return len(self._arrs)
-
-    def __getitem__(self, i: Any) -> Any:
-        return self._load()[i]
-
-    def __iter__(self) -> Iterator[Residual]:
-        return iter(self._load())
-
-
-class _LazySensor(Mapping[str, Sequence[Any]]):
-    """Sensor hypothesis -> rewritten residuals, derived (sympy) on first item access."""
-
-    def __init__(self, names: Sequence[str], residuals: _LazyResiduals, arrs: Sequence[Arr],
-                 signature: Mapping[str, Sequence[str]], units: Sequence[tuple[str, str]]
-                 ) -> None:
-        self._names = tuple(names)
-        self._args = (residuals, tuple(arrs), signature, tuple(units))
-        self._items: dict[str, Sequence[Any]] | None = None
-
-    def __getitem__(self, key: str) -> Sequence[Any]:
-        if key not in self._names:
-            raise KeyError(key)
-        if self._items is None:
-            residuals, arrs, signature, units = self._args
-            model = residuals._model
-            full = model.full() if isinstance(model, CachedModel) else model
-            # the signature without the hypotheses, as when they were first derived
-            base = {a: tuple(f for f in fs if f in full.faults) for a, fs in signature.items()}
-            sensor = _sensor_hypotheses(full, arrs, tuple(residuals), base, units)
-            self._items = {p: shifted for p, (_f, _s, shifted) in sensor.items()}
-        return self._items[key]
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self._names)
-
-    def __len__(self) -> int:
-        return len(self._names)
-
-
-def _sensor_hypotheses(model: Model, arrs: Sequence[Arr], residuals: Sequence[Residual],
-                       signature: Mapping[str, Sequence[str]],
-                       units: Sequence[tuple[str, str]]) -> dict[str, Any]:
-    from spacecraft_fdi.fdi import pipeline
-
-    return pipeline.sensor_hypotheses(model, arrs, residuals, signature, units)
-
-
-def _arr_key(arrs: Sequence[Arr]) -> list[Any]:
-    return [[a.id, list(a.equations), list(a.faults)] for a in arrs]
-
-
-def _check_streams(model: Model, known: Mapping[str, Sequence[str]], carried: set[str],
-                   where: str) -> None:
-    for rid, names in known.items():
-        missing = [s for s in names if s not in carried]
-        if missing:
-            raise ConfigError(f"{model.source}: residual {rid} reads {missing}, which no stream "
-                              f"of {where} carries")
-
-
-def derive_residuals(model: Model, arrs: Sequence[Arr], *, rate_hz: float, spec: FilterSpec,
-                     carried: Sequence[str], units: Sequence[tuple[str, str]],
-                     streams_source: str = "the interface") -> Derived:
-    """Everything ``build_pipeline`` derives with sympy, from the cache when it holds it.
-
-    Args:
-        model: The model (:func:`load_model_cached` or a parsed one).
-        arrs: The ARRs, in order.
-        rate_hz: Evaluation rate (Hz).
-        spec: Filter settings.
-        carried: Model signals the streams carry (every residual's known signals must be).
-        units: The interface's units as (fault, measured signal), for the sensor hypotheses.
-        streams_source: The interface's name, for the error message.
-
-    Raises:
-        ConfigError: a residual reads a signal no stream carries.
-        ResidualError: as generation/compilation.
-    """
-    arrs = tuple(arrs)
-    sha = model_sha256(model)
-    key: dict[str, Any] | None = None
-    if sha is not None:
-        key = {"model_sha256": sha, "arrs": _arr_key(arrs), "rate_hz": float(rate_hz),
-               "spec": [spec.cutoff_hz, spec.leak_time_s, spec.warmup_factor, spec.order],
-               "units": [list(u) for u in units], **_versions()}
-        hit = _read("residuals", key)
-        if hit is not None:
-            try:
-                d = _from_payload(hit, model, arrs, units)
-            except (KeyError, TypeError, ValueError, IndexError, ResidualError):
-                d = None
-                _refuse("residuals", key)
-            if d is not None:
-                STATS.hits += 1
-                STATS.last = "hit"
-                _check_streams(model, d.known, set(carried), streams_source)
-                return d
-        STATS.misses += 1
-    full = model.full() if isinstance(model, CachedModel) else model
-    d = _derive(full, arrs, rate_hz=rate_hz, spec=spec, carried=set(carried), units=units,
-                streams_source=streams_source)
-    stored = key is not None and _write("residuals", key, _to_payload(d))
-    STATS.last = "miss" if stored else "off"
-    return Derived(model=model, residuals=d.residuals, bank=d.bank, signature=d.signature,
-                   sensitivity=d.sensitivity, faults=d.faults,
-                   sensor_residuals=d.sensor_residuals, response=d.response, known=d.known,
-                   cache=STATS.last)
-
-
-def _derive(model: Model, arrs: tuple[Arr, ...], *, rate_hz: float, spec: FilterSpec,
-            carried: set[str], units: Sequence[tuple[str, str]], streams_source: str
-            ) -> Derived:
-    """The derivation itself (sympy), as ``build_pipeline`` did it inline."""
-    from spacecraft_fdi.detection.isolation import fault_sensitivity
-    from spacecraft_fdi.residuals.compile import compile_residuals
-    from spacecraft_fdi.residuals.generate import generate_residuals
-
-    residuals = generate_residuals(model, arrs)
-    known = {r.id: tuple(r.known) for r in residuals}
-    _check_streams(model, known, carried, streams_source)
-    bank = compile_residuals(residuals, model.parameters, rate_hz=rate_hz, spec=spec,
-                             held_inputs=model.inputs)
-    signature: dict[str, tuple[str, ...]] = {}
-    sensitivity: dict[tuple[str, str], str] = {}
-    for a, r in zip(arrs, residuals, strict=True):
-        # The signature is what the generated residual really responds to: for a non-minimal
-        # equation set the cheapest residual may use a subset (and miss some of a.faults).
-        fs = []
-        for f in model.faults:
-            cls = fault_sensitivity(r, f, faults=model.faults, parameters=model.parameters)
-            if cls != "none":
-                fs.append(f)
-                sensitivity[(a.id, f)] = cls
-        signature[a.id] = tuple(fs)
-    sensor = _sensor_hypotheses(model, arrs, residuals, signature, units)
-    sensor_residuals = {p: shifted for p, (_f, _s, shifted) in sensor.items()}
-    for pseudo, (_fault, _signal, shifted) in sensor.items():
-        for a, fr in zip(arrs, shifted, strict=True):
-            if fr is None:
-                continue
-            cls = fault_sensitivity(fr, pseudo, faults=(pseudo,), parameters=model.parameters)
-            if cls != "none":
-                signature[a.id] = signature[a.id] + (pseudo,)
-                sensitivity[(a.id, pseudo)] = cls
-    faults = tuple(f for f in (*model.faults, *sensor)
-                   if any(f in fs for fs in signature.values()))
-    response = estimator_responses(model, arrs, residuals, faults, sensitivity,
-                                   sensor_residuals)
-    return Derived(model=model, residuals=residuals, bank=bank, signature=signature,
-                   sensitivity=sensitivity, faults=faults, sensor_residuals=sensor_residuals,
-                   response=response, known=known)
-
-
-def estimator_responses(model: Model, arrs: Sequence[Arr], residuals: Sequence[Residual],
-                        faults: Sequence[str], sensitivity: Mapping[tuple[str, str], str],
-                        sensor_residuals: Mapping[str, Sequence[Any]]
-                        ) -> dict[str, dict[str, tuple[str, float]]]:
-    """Residual id -> fault -> (class, coefficient) for the fault-size estimator
-    (``fdi/estimation.py``): the direct or derivative responses (``Pipeline.make_estimator``)."""
-    from spacecraft_fdi.fdi.estimation import fault_coefficients
-
-    params = dict(model.parameters)
-    resp: dict[str, dict[str, tuple[str, float]]] = {}
-    for i, (a, r) in enumerate(zip(arrs, residuals, strict=True)):
-        for f in faults:
-            cls = sensitivity.get((a.id, f))
-            if cls not in ("direct", "derivative"):
-                continue
-            if f in sensor_residuals:
-                c = fault_coefficients(sensor_residuals[f][i], f, faults=(f,),
-                                       parameters=params, cls=cls)
-            else:
-                c = fault_coefficients(r, f, faults=model.faults, parameters=params, cls=cls)
-            if c is not None:
-                resp.setdefault(a.id, {})[f] = (cls, c)
-    return resp
-
-
-def _to_payload(d: Derived) -> dict[str, Any]:
-    return {
-        "known": {k: list(v) for k, v in d.known.items()},
-        "bank": d.bank.to_state(),
-        "signature": {k: list(v) for k, v in d.signature.items()},
-        "sensitivity": [[r, f, c] for (r, f), c in d.sensitivity.items()],
-        "faults": list(d.faults),
-        "sensor": list(d.sensor_residuals),
-        "response": {r: {f: [cls, float(c)] for f, (cls, c) in fs.items()}
-                     for r, fs in d.response.items()},
-    }
-
-
-def _from_payload(p: Mapping[str, Any], model: Model, arrs: tuple[Arr, ...],
-                  units: Sequence[tuple[str, str]]) -> Derived:
-    bank = ResidualBank.from_state(p["bank"])
-    if bank.ids != tuple(a.id for a in arrs):
-        raise ValueError("residual ids differ from the ARRs")
-    signature = {str(k): tuple(str(f) for f in v) for k, v in p["signature"].items()}
-    sensitivity = {(str(r), str(f)): str(c) for r, f, c in p["sensitivity"]}
-    response = {str(r): {str(f): (str(cls), float(c)) for f, (cls, c) in fs.items()}
-                for r, fs in p["response"].items()}
-    residuals = _LazyResiduals(model, arrs)
-    sensor = _LazySensor([str(s) for s in p["sensor"]], residuals, arrs, signature, units)
-    known = {str(k): tuple(str(s) for s in v) for k, v in p["known"].items()}
-    return Derived(model=model, residuals=residuals, bank=bank, signature=signature,
-                   sensitivity=sensitivity, faults=tuple(str(f) for f in p["faults"]),
-                   sensor_residuals=sensor, response=response, known=known, cache="hit")
-
-
 __all__ = [
     "ENV_VAR",
     "GENERATOR_VERSION",
@@ -561,14 +309,12 @@ __all__ = [
     "CacheStats",
     "CacheWarning",
     "CachedModel",
-    "Derived",
     "cache_dir",
     "cache_info",
     "cached_values",
     "clear_cache",
-    "derive_residuals",
-    "estimator_responses",
     "installed_identity",
     "load_model_cached",
     "model_sha256",
+    "versions",
 ]

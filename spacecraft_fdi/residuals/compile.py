@@ -75,7 +75,7 @@ import numpy as np
 
 from spacecraft_fdi.errors import ResidualError
 from spacecraft_fdi.residuals import program
-from spacecraft_fdi.residuals.generate import substitute_parameters
+from spacecraft_fdi.residuals.generate import DEFAULT_FILTER_ORDER, substitute_parameters
 
 try:  # the optional C extension built on install (setup.py); absent: PySvf
     from spacecraft_fdi.residuals import _svfc  # type: ignore[attr-defined]
@@ -108,7 +108,7 @@ class FilterSpec:
     cutoff_hz: float = 0.1
     leak_time_s: float = 1000.0
     warmup_factor: float = 4.0
-    order: int = 3
+    order: int = DEFAULT_FILTER_ORDER
 
     def __post_init__(self) -> None:
         if not (isinstance(self.order, int) and self.order >= 2):

@@ -71,6 +71,11 @@ _ENOUGH = 8
 STATE_SUFFIX = "__state"
 """An integrated state ``x`` is the symbol ``x__state`` in a residual (``how = "state"``)."""
 
+DEFAULT_FILTER_ORDER = 3
+"""Order of the state-variable filter that gives a residual its derivatives (``FilterSpec.order``
+in ``residuals/compile.py``): derivatives up to order 2 come from the filter, beyond it a
+candidate with integrated states is preferred."""
+
 
 @dataclass(frozen=True)
 class Step:
@@ -139,6 +144,7 @@ class Residual:
                 lines.append(f"  {s.variable} from {s.equation} ({s.how}): {s.value}")
         lines.append(f"  r = {self.expr}")
         return "\n".join(lines)
+
 
 
 def substitute_parameters(expr: sp.Expr, parameters: Mapping[str, float]) -> sp.Expr:
@@ -278,9 +284,7 @@ def _generate(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool =
                                 refused=refused, states=states)
         return best, valid
 
-    from spacecraft_fdi.residuals.compile import FilterSpec
-
-    limit = FilterSpec().order - 1      # derivatives the state-variable filter gives
+    limit = DEFAULT_FILTER_ORDER - 1    # derivatives the state-variable filter gives
     best, valid = passes(prefer_states)
     if best is None:
         best, valid = passes(not prefer_states)

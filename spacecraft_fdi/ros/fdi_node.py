@@ -921,7 +921,7 @@ def main(args: Sequence[str] | None = None) -> int:
     Exit codes: 0 after SIGINT/SIGTERM or the lifecycle shutdown transition (log finalised,
     or its state said), 2 for bad or unknown parameters, files, or a failed autostart.
     """
-    from spacecraft_fdi.model.loader import check_params_files
+    from spacecraft_fdi.ros.paramsfile import check_params_files
 
     try:   # rcl parses params files in C: check them first for one-line errors
         check_params_files(list(args) if args is not None else sys.argv)

@@ -188,7 +188,7 @@ class SimNode(Node):
 
 def main(args: Sequence[str] | None = None) -> int:
     """Entry point (``ros2 run spacecraft_fdi sim_node``); returns the exit code."""
-    from spacecraft_fdi.model.loader import check_params_files
+    from spacecraft_fdi.ros.paramsfile import check_params_files
 
     try:   # rcl parses params files in C: check them first for one-line errors
         check_params_files(list(args) if args is not None else sys.argv)

@@ -13,7 +13,7 @@ set-cover rows of the same program, so the optimum stays exact.
   gives ``|c| x p``, ``p`` the peak of the state-variable filter's first derivative of a unit
   step (:func:`derivative_step_peak`, 1/s; 0.170 /s at the packaged 0.1 Hz, order 3). ``c`` is the
   constant coefficient with the model's parameter values
-  (:func:`spacecraft_fdi.fdi.estimation.fault_coefficients`). Weak classes (``modulated``,
+  (:func:`spacecraft_fdi.residuals.sensitivity.fault_coefficients`). Weak classes (``modulated``,
   ``integral``: the isolator never lets them exonerate, and their size depends on the operating
   point or grows with time) and coefficients that are not constant are **not rated**.
 * **Noise**: the residual's nominal sigma from the thresholds file, matched by equation set

@@ -50,7 +50,7 @@ from typing import Any
 import numpy as np
 
 from spacecraft_fdi.errors import SelectionError
-from spacecraft_fdi.selection.solvers import antichain_bound, distinct_bound
+from spacecraft_fdi.selection.bounds import antichain_bound, distinct_bound
 
 try:  # the optional C extension built on install (setup.py); absent: the Python search
     from spacecraft_fdi.selection import _coverc  # type: ignore[attr-defined]

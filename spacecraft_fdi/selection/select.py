@@ -22,6 +22,7 @@ import numpy as np
 from spacecraft_fdi.analysis.result import Arr
 from spacecraft_fdi.analysis.signature import ambiguity_groups, signature_matrix
 from spacecraft_fdi.errors import SelectionError, UnknownSelectionOption
+from spacecraft_fdi.selection.bounds import code_bound_cuts
 from spacecraft_fdi.selection.cover import (
     CRITERIA,
     cover_matrices,
@@ -33,7 +34,6 @@ from spacecraft_fdi.selection.cover import (
 from spacecraft_fdi.selection.solvers import (
     BpsoParams,
     Outcome,
-    code_bound_cuts,
     is_feasible,
     solve_bpso,
     solve_greedy,

@@ -4,7 +4,7 @@
 For the ``strong`` selection criterion (:func:`spacecraft_fdi.selection.select_arrs`). Each ARR's
 residual is generated from the model (:func:`spacecraft_fdi.residuals.generate_residual`) and
 each fault's way into it is classified by the isolator's own rule
-(:func:`spacecraft_fdi.detection.isolation.fault_sensitivity`): ``direct`` and ``derivative``
+(:func:`spacecraft_fdi.residuals.sensitivity.fault_sensitivity`): ``direct`` and ``derivative``
 are *strong* (a quiet residual exonerates the fault, ``EXONERATING``); ``modulated`` and
 ``integral`` are weak (never exonerate); ``none`` means the generated residual does not contain
 the fault at all (possible for non-minimal equation sets, whose cheapest residual may use a
@@ -36,11 +36,11 @@ import numpy as np
 
 from spacecraft_fdi import budget
 from spacecraft_fdi.analysis.result import Arr
-from spacecraft_fdi.detection.isolation import EXONERATING, classify_fault
 from spacecraft_fdi.errors import ResidualError
 from spacecraft_fdi.model.model import Model
 from spacecraft_fdi.residuals.compile import FilterSpec
 from spacecraft_fdi.residuals.generate import generate_residual, max_derivative_order
+from spacecraft_fdi.residuals.sensitivity import EXONERATING, classify_fault
 
 
 @dataclass(frozen=True)
@@ -59,8 +59,9 @@ class StrongSensitivity:
             step ran out of its time budget; ``spacecraft_fdi/budget.py``).
         coefficients: ``(arr id, fault) -> c`` for the strong pairs whose constant coefficient
             is known (``r = c f`` direct, ``r = c der(f)`` derivative, with the parameters'
-            values; :func:`spacecraft_fdi.fdi.estimation.fault_coefficients`): the size of the
-            response, for the fault-to-noise check (:mod:`spacecraft_fdi.selection.detection`).
+            values; :func:`spacecraft_fdi.residuals.sensitivity.fault_coefficients`): the size
+            of the response, for the fault-to-noise check
+            (:mod:`spacecraft_fdi.selection.detection`).
     """
 
     ids: tuple[str, ...]
@@ -174,7 +175,7 @@ def _row(model: Model, a: Arr, faults: tuple[str, ...], limit: int, ids: list[st
 def _coefficient(r: Any, fault: str, model: Model, cls: str) -> float | None:
     """The response coefficient of a strong pair, or ``None`` (not constant, or not derived
     within the session's ``sensitivity_s``: noted, the pair is then not rated)."""
-    from spacecraft_fdi.fdi.estimation import fault_coefficients
+    from spacecraft_fdi.residuals.sensitivity import fault_coefficients
 
     ses = budget.current()
     if ses.remaining() <= 0:
