@@ -70,37 +70,23 @@ TEST = [
 # Native twins of Python code must give its bits: no multiply-add contraction (GCC and Clang;
 # MSVC does not contract by default).
 NO_CONTRACT = [] if os.name == "nt" else ["-ffp-contract=off"]
-# Optional C extension: the inner MSO search (spacecraft_fdi/analysis/structure/_msoc.c, plain
-# C and Python.h, nothing else). optional=True: without a C compiler or the Python headers the
-# install still succeeds and the pure-Python search runs (mso.native_available() tells which).
+# Optional C extensions, the native kernels (spacecraft_fdi/native/, plain C and Python.h,
+# nothing else; the switch and its table: spacecraft_fdi/native/__init__.py). Each is a twin of
+# Python code that stays in the package. optional=True: without a C compiler or the Python
+# headers the install still succeeds and the Python twins run (native.available() tells which).
+_KERNELS = {
+    "_msoc": [],            # the inner MSO search and causality (analysis/structure/mso.py)
+    "_coverc": [],          # the exact ARR-selection code search (selection/exact.py)
+    "_monitorc": NO_CONTRACT,   # the streaming channel monitor (detection/monitors.py)
+    "_detectc": [],         # persistence and sequential-test steps (detection/persistence.py)
+    "_svfc": NO_CONTRACT,   # the streaming SVF tick of the residuals (residuals/compile.py)
+    "_cdrc": [],            # raw-CDR decoders of the hot message types (bag/cdr.py)
+    "_mcapc": [],           # the MCAP chunk record scan (bag/reader.py)
+}
 EXTENSIONS = [
-    Extension("spacecraft_fdi.analysis.structure._msoc",
-              ["spacecraft_fdi/analysis/structure/_msoc.c"], optional=True),
-    # the exact ARR-selection count search (spacecraft_fdi/selection/_coverc.c; exact.py
-    # falls back to the same search in Python)
-    Extension("spacecraft_fdi.selection._coverc",
-              ["spacecraft_fdi/selection/_coverc.c"], optional=True),
-    # the streaming channel monitor (spacecraft_fdi/detection/_monitorc.c; monitors.py runs
-    # the same checks in Python without it, with the same verdicts)
-    Extension("spacecraft_fdi.detection._monitorc",
-              ["spacecraft_fdi/detection/_monitorc.c"], optional=True,
-              extra_compile_args=NO_CONTRACT),
-    # the persistence and sequential-test steps of every tick (spacecraft_fdi/detection/
-    # _detectc.c, over the same Python state; persistence.py and sequential.py run the same
-    # steps in Python without it)
-    Extension("spacecraft_fdi.detection._detectc", ["spacecraft_fdi/detection/_detectc.c"],
-              optional=True),
-    # the streaming SVF tick of the residuals (spacecraft_fdi/residuals/_svfc.c; compile.py's
-    # PySvf gives the same bits without it)
-    Extension("spacecraft_fdi.residuals._svfc",
-              ["spacecraft_fdi/residuals/_svfc.c"], optional=True,
-              extra_compile_args=NO_CONTRACT),
-    # the raw-CDR decoders of the replay's hot message types (spacecraft_fdi/bag/_cdrc.c;
-    # cdr.py decodes the same buffers to the same values without it)
-    Extension("spacecraft_fdi.bag._cdrc", ["spacecraft_fdi/bag/_cdrc.c"], optional=True),
-    # the MCAP chunk record scan of the bag reader (spacecraft_fdi/bag/_mcapc.c; reader.py
-    # scans the same records in Python without it)
-    Extension("spacecraft_fdi.bag._mcapc", ["spacecraft_fdi/bag/_mcapc.c"], optional=True),
+    Extension(f"spacecraft_fdi.native.{name}", [f"spacecraft_fdi/native/{name}.c"],
+              optional=True, extra_compile_args=flags)
+    for name, flags in _KERNELS.items()
 ]
 
 setup(

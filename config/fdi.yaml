@@ -28,6 +28,7 @@
     max_diagnosis_cardinality: 2  # largest multiple-fault diagnosis, faults
     estimates: true  # estimate the size and shape of the diagnosed faults
     adaptive_thresholds: true  # widen nonlinear residuals' thresholds by their filtering bound
+    native: auto  # native kernels (spacecraft_fdi/native): auto (C where built), native (C or refuse), python (the Python twins)
     late_confirm_s: 120.0  # sequential-only evidence the best diagnosis does not explain joins an open episode after persisting this long, s
     input_timeout_s: 0.5  # wall-clock input silence before the STALE check runs, s (guards fast simulations against CPU hiccups)
     stale_check_period_s: 0.1  # wall-clock period of the input-silence check, s

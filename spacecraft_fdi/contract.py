@@ -365,6 +365,7 @@ class Setting:
         node: Also an fdi_node parameter (its :class:`~spacecraft_fdi.ros.params.ParamSpec` is
             derived from this declaration).
         kind: The value type (``float`` for a ``None`` default of a number setting).
+        choices: The accepted words of a ``str`` setting (``None`` for numbers and flags).
         name: The field name (filled in by :meth:`FdiConfig.settings`).
     """
 
@@ -375,6 +376,7 @@ class Setting:
     low_open: bool = False
     node: bool = True
     kind: type = float
+    choices: tuple[str, ...] | None = None
     name: str = ""
 
     @property
@@ -398,7 +400,9 @@ class Setting:
             return
         what = self.what()
         number = isinstance(value, numbers.Real) and not isinstance(value, bool)
-        if self.kind is bool:
+        if self.kind is str:
+            ok = isinstance(value, str) and (self.choices is None or value in self.choices)
+        elif self.kind is bool:
             ok = isinstance(value, bool)
         elif self.kind is int:
             ok = number and isinstance(value, numbers.Integral)
@@ -413,6 +417,8 @@ class Setting:
     def what(self) -> str:
         """The accepted values in words (``a number in [0.1, 1000] (Hz)``)."""
         unit = f" ({self.unit})" if self.unit else ""
+        if self.kind is str:
+            return "one of " + ", ".join(self.choices or ()) if self.choices else "a string"
         if self.kind is bool:
             return "true or false"
         noun = "an integer" if self.kind is int else "a finite number"
@@ -423,7 +429,8 @@ class Setting:
 
 
 def setting(default: Any, *, doc: str, unit: str = "", range: tuple[float, float] | None = None,
-            low_open: bool = False, node: bool = True, kind: type | None = None) -> Any:
+            low_open: bool = False, node: bool = True, kind: type | None = None,
+            choices: tuple[str, ...] | None = None) -> Any:
     """A dataclass field declaring a core setting (:class:`Setting` in its metadata).
 
     Example:
@@ -431,7 +438,7 @@ def setting(default: Any, *, doc: str, unit: str = "", range: tuple[float, float
         (0.1, 1000.0)
     """
     spec = Setting(default=default, doc=doc, unit=unit, range=range, low_open=low_open,
-                   node=node, kind=kind or type(default))
+                   node=node, kind=kind or type(default), choices=choices)
     return field(default=default, metadata={SETTING_KEY: spec})
 
 
@@ -504,6 +511,9 @@ class FdiConfig:
     estimates: bool = setting(True, doc="estimate the size and shape of the diagnosed faults")
     adaptive_thresholds: bool = setting(True, doc="widen nonlinear residuals' thresholds by "
                                                   "their filtering bound")
+    native: str = setting("auto", choices=("auto", "native", "python"),
+                          doc="native kernels (spacecraft_fdi/native): auto (C where built), "
+                          "native (C or refuse), python (the Python twins)")
     late_confirm_s: float = setting(120.0, unit="s", range=(0.0, 1.0e6),
                                     doc="sequential-only evidence the best diagnosis does not "
                                         "explain joins an open episode after persisting this "

@@ -73,6 +73,11 @@ class OptionError(FdiError, ValueError):
     """An option value that does not exist (unknown mode, solver, criterion, engine...)."""
 
 
+class UnknownEngine(OptionError):
+    """An engine switch outside ``auto``, ``native``, ``python``, or ``native`` where the C
+    kernel is not built (``spacecraft_fdi/native``: the one switch of every native kernel)."""
+
+
 class UnknownAnalysisOption(AnalysisError, OptionError):
     """An unknown analysis mode, causality, engine or requirement (bad input, not a failure)."""
 

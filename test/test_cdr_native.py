@@ -13,6 +13,7 @@ from typing import Any
 
 import pytest
 
+from spacecraft_fdi import native as switch
 from spacecraft_fdi.bag import cdr
 from spacecraft_fdi.bag.cdr import native_available
 
@@ -28,7 +29,7 @@ SPECIAL = (0.0, -0.0, 1.5, -2.25e-3, math.inf, -math.inf, math.nan, 5e-324, 1e30
 
 
 PAIRS: list[tuple[str, Callable[[Any], Any], Callable[[Any], Any]]] = [
-    (n, getattr(cdr._cdrc, n), getattr(cdr, n + "_python")) for n in NAMES
+    (n, getattr(switch.built("cdr"), n), getattr(cdr, n + "_python")) for n in NAMES
 ] if native_available() else []
 """(name, C decoder, Python twin)."""
 
@@ -83,7 +84,7 @@ def _valid() -> Iterator[tuple[str, bytes]]:
 
 def test_public_decoders_are_the_native_ones():
     for name in NAMES:
-        assert getattr(cdr, name) is getattr(cdr._cdrc, name)
+        assert getattr(cdr, name) is getattr(switch.built("cdr"), name)
         assert callable(getattr(cdr, name + "_python"))
 
 
@@ -238,7 +239,7 @@ def test_crafted_strings_are_refused_as_in_python():
 def test_python_joint_names_memo_unaffected_by_native_calls():
     """The Python twin's names memo stays exact when native and Python decodes interleave
     (the C decoder neither reads nor writes it)."""
-    native = cdr._cdrc.decode_joint_state
+    native = switch.built("cdr").decode_joint_state
     py = cdr.decode_joint_state_python
     cases = [("f", ("wheel1", "wheel2", "wheel3")), ("frame_long", ("wheel1", "wheel2")),
              ("", ("wheel1", "wheel2", "wheel3")), ("é", ("wheel1", "x"))]

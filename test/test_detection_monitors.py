@@ -25,7 +25,7 @@ from spacecraft_fdi.detection.monitors import (
     settings_from_dict,
     settings_to_dict,
 )
-from spacecraft_fdi.errors import ConfigError
+from spacecraft_fdi.errors import ConfigError, UnknownEngine
 
 RATE = 10.0
 # config/sim.yaml: gyro ARW 1e-7 rad/sqrt(s) at 10 Hz, UV 1.75e-4 rad, tachometer 2e-3 rad/s
@@ -271,9 +271,10 @@ def test_native_and_python_monitors_agree_on_every_statistic():
 
 def test_monitor_engine_errors():
     s = ChannelSettings("g1")
-    with pytest.raises(ConfigError, match="engine must be one of auto, native, python, got 'c'"):
+    with pytest.raises(UnknownEngine, match=r"monitors: unknown engine 'c' \(choose auto, "
+                                            r"native, python\)"):
         ChannelMonitor(s, engine="c")
-    with pytest.raises(ConfigError, match="engine must be one of"):
+    with pytest.raises(UnknownEngine, match="unknown engine 'fast'"):
         MonitorBank([s], engine="fast")
     assert ChannelMonitor(s, engine="python").engine == "python"
     assert ChannelMonitor(s).engine == ("native" if native_available() else "python")
@@ -298,7 +299,7 @@ def test_settings_beyond_the_native_rings_run_in_python():
 
 @pytest.mark.skipif(not native_available(), reason="the C extension _monitorc is not built")
 def test_native_monitor_refuses_bad_construction():
-    from spacecraft_fdi.detection import _monitorc  # type: ignore[attr-defined]
+    from spacecraft_fdi.native import _monitorc  # type: ignore[attr-defined]
 
     good = (VERDICTS, 50, 5, 0.0, 1.0, 0.9, False, 0.0, 0.0, 300, 1.0, 2.0, 16.0, 3, 1e-12)
     assert _monitorc.Monitor(*good).code == CODES["WARMUP"]

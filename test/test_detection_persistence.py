@@ -100,8 +100,8 @@ def test_native_sequential_accumulation_is_the_python_step():
 
 @NATIVE
 def test_native_detection_steps_refuse_bad_state():
-    from spacecraft_fdi.detection import _detectc  # type: ignore[attr-defined]
     from spacecraft_fdi.detection.persistence import _STATES
+    from spacecraft_fdi.native import _detectc  # type: ignore[attr-defined]
 
     with pytest.raises(ValueError, match="state lists must be lists of 2 entries"):
         _detectc.persistence([0.0, 0.0], [1.0, 1.0], None, None, [0], [0, 0], [False, False],
@@ -152,8 +152,8 @@ def test_native_persistence_compares_as_python():
 
 @NATIVE
 def test_native_steps_survive_lists_changed_under_them():
-    from spacecraft_fdi.detection import _detectc  # type: ignore[attr-defined]
     from spacecraft_fdi.detection.persistence import _STATES
+    from spacecraft_fdi.native import _detectc  # type: ignore[attr-defined]
 
     on, off, act = [0] * 8, [0] * 8, [False] * 8
 

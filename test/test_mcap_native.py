@@ -18,6 +18,7 @@ from typing import Any
 
 import pytest
 
+from spacecraft_fdi import native as switch
 from spacecraft_fdi.bag import BagWriter, read_bag_raw, reader
 from spacecraft_fdi.bag.reader import ReadIssue, mcap_native_available
 
@@ -28,7 +29,7 @@ PATH = Path("fuzz.mcap")
 OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_DATA_END = 0x03, 0x04, 0x05, 0x06, 0x0F
 Scan = Callable[..., bool]
 PY: Scan = reader._chunk_messages_python
-C: Scan = reader._chunk_messages_native
+C: Scan = reader._chunk_messages          # the C scan under the default engine (auto)
 
 
 # -- bags --------------------------------------------------------------------------------------
@@ -185,8 +186,19 @@ def _compare(recs: Any, wanted: dict, bad: dict, known: Any = None, *,
 
 # -- real bags ---------------------------------------------------------------------------------
 
-def test_the_reader_uses_the_c_scan() -> None:
-    assert reader._chunk_messages is reader._chunk_messages_native
+def test_the_reader_uses_the_c_scan_unless_switched_off(monkeypatch) -> None:
+    assert switch.kernel("mcap") is switch.built("mcap") is not None
+    seen: list[int] = []
+    real = reader._chunk_messages_python
+
+    def spy(*args: object) -> bool:
+        seen.append(1)
+        return real(*args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(reader, "_chunk_messages_python", spy)
+    with switch.use("python"):
+        reader._chunk_messages(PATH, b"", {}, {}, None, [], None)
+    assert seen == [1]
 
 
 @pytest.mark.parametrize("name", ["zstd", "lz4", "none", "sim"])
@@ -216,12 +228,13 @@ def test_input_types_give_the_python_results(bags) -> None:
         _compare(buf, wanted, bad, known)
         _compare(buf, wanted, bad, None)
     rows: list = []
-    assert reader._mcapc.chunk_messages(memoryview(recs), wanted, bad, known, rows, None) is True
+    scan = switch.built("mcap").chunk_messages
+    assert scan(memoryview(recs), wanted, bad, known, rows, None) is True
     assert type(rows[0][3]) is memoryview
     odd = [(recs, wanted, bad, sorted(known)), (recs, type("D", (dict,), {})(wanted), bad, known),
            (memoryview(recs).cast("c"), wanted, bad, known)]
     for buf, w, b, k in odd:
-        assert reader._mcapc.chunk_messages(buf, w, b, k, [], None) == 0
+        assert switch.built("mcap").chunk_messages(buf, w, b, k, [], None) == 0
         _compare(buf, w, b, k)
     released = memoryview(recs)
     released.release()
@@ -376,11 +389,12 @@ def test_the_c_scan_hands_over_at_the_record_it_leaves(bags) -> None:
     messages = [pos for pos, op, _n in _records(recs) if op == OP_MESSAGE]
     last = messages[-1]
     rows: list = []
-    assert reader._mcapc.chunk_messages(recs[:last + 20], wanted, bad, known, rows, None) == last
+    scan = switch.built("mcap").chunk_messages
+    assert scan(recs[:last + 20], wanted, bad, known, rows, None) == last
     ref: list = []
     assert PY(PATH, recs[:last], wanted, bad, known, ref, None) is True
     assert rows == ref and len(rows) == len(messages) - 1
     with pytest.raises(struct.error):
         C(PATH, recs[:last + 20], wanted, bad, known, [], None)
     cut = recs[:len(recs) - 3]   # the last record's length runs past the end: False
-    assert reader._mcapc.chunk_messages(cut, wanted, bad, known, [], None) is False
+    assert switch.built("mcap").chunk_messages(cut, wanted, bad, known, [], None) is False

@@ -4,6 +4,7 @@ streaming == batch."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -192,9 +193,6 @@ def test_native_and_python_kernels_give_the_same_outputs(paper_config, short_cas
     # the channel monitors and the SVF tick run in C when built (the node and the replay
     # alike); without the extensions the Python twins give every output bit for bit,
     # including through NaN samples, a dropout and a frozen channel
-    from spacecraft_fdi.detection import monitors
-    from spacecraft_fdi.residuals import compile as rcompile
-
     streams = {s: (t.copy(), v.copy()) for s, (t, v) in short_case5.items()}
     t, v = streams["gyro"]
     v[500:505, 1] = np.nan
@@ -204,10 +202,9 @@ def test_native_and_python_kernels_give_the_same_outputs(paper_config, short_cas
     streams["gyro"] = (t[keep], v[keep])
     samples = interleave(streams)
     native = run_streaming(paper_config, samples)
-    monkeypatch.setattr(monitors, "_monitorc", None)
-    monkeypatch.setattr(rcompile, "_svfc", None)
-    core = FdiCore(paper_config)
+    core = FdiCore(dataclasses.replace(paper_config, native="python"))   # the one switch
     assert core._runner.engine == "python"
+    assert core._detector.persistence._k is None
     python = run_streaming(core, samples)
     assert len(native) == len(python) > 2000
     for a, b in zip(native, python, strict=True):

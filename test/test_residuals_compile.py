@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from spacecraft_fdi.analysis import analyze
-from spacecraft_fdi.errors import ResidualError
+from spacecraft_fdi.errors import ResidualError, UnknownEngine
 from spacecraft_fdi.model import load_model
 from spacecraft_fdi.residuals import generate_residuals
 from spacecraft_fdi.residuals.compile import (
@@ -134,7 +134,7 @@ def test_derivative_order_beyond_the_filter_is_refused():
 def test_native_svf_tick_gives_the_python_bits(order):
     # random filters (held inputs among them), inputs spanning 1e-300 .. 1e300, late starts
     rng = np.random.default_rng(order)
-    from spacecraft_fdi.residuals import _svfc  # type: ignore[attr-defined]
+    from spacecraft_fdi.native import _svfc  # type: ignore[attr-defined]
 
     ad = rng.normal(size=(order, order)) * 0.3
     bd = rng.normal(size=order)
@@ -152,7 +152,7 @@ def test_native_svf_tick_gives_the_python_bits(order):
 
 
 def test_stream_engine_errors(bank):
-    with pytest.raises(ResidualError, match="engine must be one of auto, native, python, got 'c'"):
+    with pytest.raises(UnknownEngine, match="residual stream: unknown engine 'c'"):
         bank.stream(engine="c")
     st = bank.stream(engine="python")
     with pytest.raises(ValueError, match="expected 11 signal values, got 2"):
@@ -167,7 +167,7 @@ def test_stream_engine_errors(bank):
 
 @NATIVE
 def test_native_svf_refuses_bad_input_and_changes_nothing():
-    from spacecraft_fdi.residuals import _svfc  # type: ignore[attr-defined]
+    from spacecraft_fdi.native import _svfc  # type: ignore[attr-defined]
 
     eye = ((1.0, 0.0), (0.0, 1.0))
     s = _svfc.Svf(2, eye, (1.0, 0.0), (False, True), 0.1)
@@ -200,7 +200,7 @@ def test_native_svf_refuses_bad_input_and_changes_nothing():
 
 @NATIVE
 def test_native_svf_converts_as_float_and_survives_callbacks():
-    from spacecraft_fdi.residuals import _svfc  # type: ignore[attr-defined]
+    from spacecraft_fdi.native import _svfc  # type: ignore[attr-defined]
 
     eye = ((1.0, 0.0), (0.0, 1.0))
     c, p = (k(2, eye, (1.0, 0.0), (False, True), 0.1) for k in (_svfc.Svf, PySvf))

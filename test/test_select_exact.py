@@ -8,9 +8,10 @@ from itertools import combinations
 import numpy as np
 import pytest
 
+from spacecraft_fdi import native as switch
 from spacecraft_fdi.analysis.result import Arr
 from spacecraft_fdi.analysis.signature import signature_matrix
-from spacecraft_fdi.errors import SelectionError
+from spacecraft_fdi.errors import SelectionError, UnknownEngine
 from spacecraft_fdi.selection import exact, select_arrs
 from spacecraft_fdi.selection.bounds import code_bound_cuts
 from spacecraft_fdi.selection.cover import cover_matrices, directional_matrices, reduce_rows
@@ -150,7 +151,7 @@ def test_bad_input_is_refused():
     h = np.zeros((3, 2), dtype=bool)
     with pytest.raises(SelectionError, match="do not match"):
         exact.prepare(np.ones((2, 4), dtype=np.uint8), h, directional=True)
-    with pytest.raises(SelectionError, match="unknown exact-search engine"):
+    with pytest.raises(UnknownEngine, match="exact search: unknown engine 'gpu'"):
         exact.decide(exact.prepare(np.ones((1, 3)), h, directional=True), 1, engine="gpu")
     with pytest.raises(SelectionError, match="row has no column"):
         exact.min_cover(np.array([[1, 0, 0], [0, 0, 0]]), h, directional=True)
@@ -170,7 +171,7 @@ def test_bad_input_is_refused():
 
 @native
 def test_native_rejects_bad_buffers():
-    from spacecraft_fdi.selection import _coverc  # type: ignore[attr-defined]
+    from spacecraft_fdi.native import _coverc  # type: ignore[attr-defined]
 
     z = np.zeros(1, dtype=np.uint64).tobytes()
     with pytest.raises(ValueError, match="at most 64"):
@@ -186,9 +187,9 @@ def test_pure_python_path_when_not_built(monkeypatch):
     h = signature_matrix(arrs, faults)
     rank = np.arange(len(arrs))
     auto = solve_ilp(a, rank, codes=(h, "directional"))
-    monkeypatch.setattr(exact, "_coverc", None)
+    monkeypatch.setitem(switch._loaded, "cover", None)      # as if it were not built
     assert not exact.native_available()
-    with pytest.raises(SelectionError, match="not built"):
+    with pytest.raises(UnknownEngine, match="not built"):
         exact.decide(exact.prepare(a, h, directional=True), 3, engine="native")
     py = solve_ilp(a, rank, codes=(h, "directional"))
     stats = py.stats["block_stats"][0]
@@ -314,7 +315,7 @@ def test_tie_break_bad_input_is_refused():
     with pytest.raises(SelectionError, match="not a cover"):
         exact.lightest_cover(a, h, directional=True, k=3, weights=w,
                              x0=np.array([1, 1, 0], dtype=bool))
-    with pytest.raises(SelectionError, match="unknown exact-search engine"):
+    with pytest.raises(UnknownEngine, match="tie-break: unknown engine 'gpu'"):
         exact.lightest_cover(a, h, directional=True, k=3, weights=w, x0=x0, engine="gpu")
     wide = np.eye(70, dtype=np.uint8)
     with pytest.raises(SelectionError, match=r"more than 64|not built"):
@@ -325,7 +326,7 @@ def test_tie_break_bad_input_is_refused():
 
 @native
 def test_native_tie_break_rejects_bad_weights():
-    from spacecraft_fdi.selection import _coverc  # type: ignore[attr-defined]
+    from spacecraft_fdi.native import _coverc  # type: ignore[attr-defined]
 
     z = np.zeros(1, dtype=np.uint64).tobytes()
     with pytest.raises(ValueError, match="weights or x0 do not match"):

@@ -48,13 +48,15 @@ def _outside(spec: Setting) -> list[float]:
 def test_every_scalar_field_of_fdiconfig_is_a_declared_setting():
     """A new number or flag in FdiConfig must be declared with setting(...), or it would
     escape the node, the CLI and the docs."""
-    scalar = {"float", "int", "bool", "float | None", "int | None"}
+    scalar = {"float", "int", "bool", "str", "float | None", "int | None"}
     fields_ = {f.name for f in fields(FdiConfig) if f.type in scalar}
     assert fields_ == set(SETTINGS)
     for name, spec in SETTINGS.items():
-        assert spec.name == name and spec.doc and spec.kind in (bool, int, float), name
+        assert spec.name == name and spec.doc and spec.kind in (bool, int, float, str), name
         assert spec.default is None or type(spec.default) is spec.kind, name
-        if spec.kind is not bool:
+        if spec.kind is str:
+            assert spec.choices and spec.default in spec.choices, name   # words: choices
+        elif spec.kind is not bool:
             assert spec.range is not None and spec.unit, name       # numbers: range and unit
         default = FdiConfig.default()
         assert getattr(default, name) == spec.default, name
@@ -75,6 +77,17 @@ def test_fdiconfig_accepts_its_range_and_refuses_beyond(name):
     if spec.kind is float:
         with pytest.raises(ConfigError, match=rf"{name} must be a finite number"):
             FdiConfig.default(**{name: math.nan})
+
+
+def test_a_word_setting_takes_its_choices_only():
+    assert FdiConfig.default(native="python").native == "python"
+    with pytest.raises(ConfigError, match="FdiConfig: native must be one of auto, native, "
+                                          "python, got 'fast'"):
+        FdiConfig.default(native="fast")
+    args = _parser().parse_args(["--native", "python"])
+    from spacecraft_fdi.cli._options import config_from_args
+
+    assert config_from_args(args).native == "python"
 
 
 def test_flags_are_booleans_and_the_cross_check_stays():
@@ -116,7 +129,7 @@ def test_node_descriptors_carry_the_declared_range_and_description():
     from spacecraft_fdi.ros.params import PARAMS, check_value, descriptor
 
     kinds = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
-             float: ParameterType.PARAMETER_DOUBLE}
+             float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
     for name, spec in SETTINGS.items():
         if not spec.node:
             continue
@@ -129,6 +142,10 @@ def test_node_descriptors_carry_the_declared_range_and_description():
             for value in _outside(spec):
                 with pytest.raises(ConfigError):
                     check_value(name, spec.kind(value))
+        if spec.choices is not None:
+            assert all(c in d.additional_constraints for c in spec.choices), name
+            with pytest.raises(ConfigError):
+                check_value(name, "not-a-choice")
 
 
 def test_node_values_reach_fdiconfig():
@@ -160,6 +177,13 @@ def test_cli_options_take_type_range_and_help_from_the_declaration():
             assert action.const is True and action.default is None, dest
             assert getattr(config_from_args(parser.parse_args([action.option_strings[0]])),
                            name) is True
+            continue
+        if spec.kind is str:
+            assert tuple(action.choices) == spec.choices and action.default is None, dest
+            assert f"(default {spec.default}" in action.help, dest
+            for word in spec.choices:
+                args = parser.parse_args([action.option_strings[0], word])
+                assert getattr(config_from_args(args), name) == word, dest
             continue
         assert action.type.setting == name, dest
         if spec.default is not None:

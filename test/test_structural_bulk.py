@@ -27,7 +27,7 @@ from spacecraft_fdi.analysis.structure.records import MsoTable, RecordView
 from spacecraft_fdi.analysis.structure.samples import copies, random_model
 from spacecraft_fdi.cli import main
 from spacecraft_fdi.cli.analyze import print_tables, write_json_chunks
-from spacecraft_fdi.errors import ConfigError, UnknownAnalysisOption
+from spacecraft_fdi.errors import ConfigError, UnknownEngine
 from spacecraft_fdi.model import model_from_dict
 
 DENSE = {"n_unknown": 10, "n_known": 5, "n_equations": 20}   # the bench's families B and C
@@ -64,7 +64,7 @@ def test_causality_flags_are_the_per_set_verdicts():
 
 
 def test_native_causality_refuses_bad_input():
-    from spacecraft_fdi.analysis.structure import _msoc  # type: ignore[attr-defined]
+    from spacecraft_fdi.native import _msoc  # type: ignore[attr-defined]
 
     with pytest.raises(ValueError, match=r"need 1\.\.64 equations"):
         _msoc.causality([], [], [])
@@ -76,9 +76,9 @@ def test_native_causality_refuses_bad_input():
 
 def test_unknown_engines_are_refused():
     s = structure_of(random_model(3))
-    with pytest.raises(UnknownAnalysisOption, match="unknown engine 'fast'"):
+    with pytest.raises(UnknownEngine, match="MSO table: unknown engine 'fast'"):
         MsoTable.build(s, [], engine="fast")
-    with pytest.raises(UnknownAnalysisOption, match="unknown engine 'C'"):
+    with pytest.raises(UnknownEngine, match="causality: unknown engine 'C'"):
         causality_flags(s.incidence, s.differential, [], engine="C")
 
 

@@ -13,6 +13,7 @@ import random
 import pytest
 from structural_oracle import fdt_model, fdt_msos
 
+from spacecraft_fdi import native as switch
 from spacecraft_fdi.analysis.structure import mso
 from spacecraft_fdi.analysis.structure.graph import structure_of
 from spacecraft_fdi.analysis.structure.mso import (
@@ -21,7 +22,7 @@ from spacecraft_fdi.analysis.structure.mso import (
     native_available,
 )
 from spacecraft_fdi.analysis.structure.samples import copies, random_model
-from spacecraft_fdi.errors import AnalysisError
+from spacecraft_fdi.errors import AnalysisError, UnknownEngine
 
 SPARSE = {"n_unknown": 12, "n_known": 5, "n_equations": 17, "n_faults": 6}   # bench family A
 DENSE = {"n_unknown": 10, "n_known": 5, "n_equations": 20}                   # bench family B
@@ -69,8 +70,8 @@ def test_native_search_is_exercised_and_prunes():
     plus = mso._plus(list(enumerate(full)))          # the search's input: a PSO set
     inc = mso._compress([vm for _, vm in plus])
     ids = list(range(len(inc)))
-    native, n_nodes = mso._search(inc, 10**7, "native", ids)
-    python, p_nodes = mso._search(inc, 10**7, "python", ids)
+    native, n_nodes = mso._search(inc, 10**7, "native", ids, switch.built("mso"))
+    python, p_nodes = mso._search(inc, 10**7, "python", ids, None)
     assert sorted(native) == sorted(python) and n_nodes == p_nodes
     assert n_nodes < len(native) * 2       # dead branches cut: about one node per MSO set
 
@@ -83,9 +84,9 @@ def test_limit_is_enforced_by_both_engines():
 
 
 def test_unknown_engine_is_refused():
-    with pytest.raises(AnalysisError, match="unknown engine 'fast'"):
+    with pytest.raises(UnknownEngine, match="MSO search: unknown engine 'fast'"):
         find_mso_masks([0b1, 0b1], engine="fast")
-    with pytest.raises(AnalysisError, match="unknown engine 'gpu'"):
+    with pytest.raises(UnknownEngine, match="MSO search: unknown engine 'gpu'"):
         count_search_nodes([0b1, 0b1], engine="gpu")
 
 
@@ -98,7 +99,7 @@ def test_native_refuses_blocks_over_64_equations():
 
 
 def test_extension_rejects_bad_arguments():
-    c = mso._msoc
+    c = switch.built("mso")
     with pytest.raises(ValueError, match=r"need 1\.\.64 equations, got 0"):
         c.search([], 10)
     with pytest.raises(ValueError, match="ids and incidence differ in length"):

@@ -49,7 +49,9 @@ from __future__ import annotations
 import struct
 from collections.abc import Callable, Sequence
 from functools import cache
+from typing import Any
 
+from spacecraft_fdi import native
 from spacecraft_fdi.bag.schema import (
     _FIXS,
     _ONE,
@@ -62,12 +64,7 @@ from spacecraft_fdi.bag.schema import (
     _split,
     ros2msg_schema,
 )
-from spacecraft_fdi.errors import BagError
-
-try:
-    from spacecraft_fdi.bag import _cdrc  # type: ignore[attr-defined]
-except ImportError:  # pragma: no cover - depends on the install
-    _cdrc = None
+from spacecraft_fdi.errors import BagError, UnknownNameError
 
 ENCAPSULATION = b"\x00\x01\x00\x00"
 """CDR little-endian encapsulation header (what rclpy writes)."""
@@ -579,21 +576,31 @@ def _remember_joint_names(raw: bytes, names: tuple[str, ...]) -> None:
 def native_available() -> bool:
     """Whether the C extension ``_cdrc`` was built and imports (then :func:`decode_header`,
     :func:`decode_vector3_stamped`, :func:`decode_imu_angular_velocity` and
-    :func:`decode_joint_state` are its functions, twins of the ``*_python`` ones)."""
-    return _cdrc is not None
+    :func:`decode_joint_state` are its functions, twins of the ``*_python`` ones, unless the
+    process default engine says ``python``)."""
+    return native.built("cdr") is not None
 
 
-decode_header: Callable[[bytes], tuple[int, int, str, int] | None]
-decode_vector3_stamped: Callable[[bytes], tuple[int, int, float, float, float] | None]
-decode_imu_angular_velocity: Callable[[bytes], tuple[int, int, float, float, float] | None]
-decode_joint_state: Callable[[bytes], _JointState | None]
-if _cdrc is not None:
-    decode_header = _cdrc.decode_header
-    decode_vector3_stamped = _cdrc.decode_vector3_stamped
-    decode_imu_angular_velocity = _cdrc.decode_imu_angular_velocity
-    decode_joint_state = _cdrc.decode_joint_state
-else:  # pragma: no cover - depends on the install
-    decode_header = decode_header_python
-    decode_vector3_stamped = decode_vector3_stamped_python
-    decode_imu_angular_velocity = decode_imu_angular_velocity_python
-    decode_joint_state = decode_joint_state_python
+DECODERS = ("decode_header", "decode_vector3_stamped", "decode_imu_angular_velocity",
+            "decode_joint_state")
+"""The decoders with a native twin."""
+
+
+def decoder(name: str, engine: str | None = None) -> Callable[[bytes], Any]:
+    """Decoder ``name`` (one of :data:`DECODERS`) of ``engine`` (``spacecraft_fdi/native``;
+    ``None``: the process default): the C function, or its ``*_python`` twin."""
+    if name not in DECODERS:
+        raise UnknownNameError(f"CDR decoder {name!r} has no native twin (decoders: "
+                               f"{', '.join(DECODERS)})")
+    km = native.kernel("cdr", engine, what="CDR decoders")
+    return getattr(km, name) if km is not None else globals()[name + "_python"]  # type: ignore[no-any-return]
+
+
+# the module-level names follow the process default at import ($SPACECRAFT_FDI_NATIVE); code
+# that builds a decoder for a configuration asks decoder(name, engine)
+decode_header: Callable[[bytes], tuple[int, int, str, int] | None] = decoder("decode_header")
+decode_vector3_stamped: Callable[[bytes], tuple[int, int, float, float, float] | None] = \
+    decoder("decode_vector3_stamped")
+decode_imu_angular_velocity: Callable[[bytes], tuple[int, int, float, float, float] | None] = \
+    decoder("decode_imu_angular_velocity")
+decode_joint_state: Callable[[bytes], _JointState | None] = decoder("decode_joint_state")

@@ -244,8 +244,8 @@ class StreamCodec:
             if not all(p in axes for p in paths):
                 return None
             pick = tuple(axes[p] for p in paths)
-            dec = cdr.decode_imu_angular_velocity if base == "angular_velocity" \
-                else cdr.decode_vector3_stamped
+            dec = cdr.decoder("decode_imu_angular_velocity" if base == "angular_velocity"
+                              else "decode_vector3_stamped")
 
             if len(pick) == 3:
                 a, b, c = pick
@@ -265,7 +265,7 @@ class StreamCodec:
             return vec
         if msgtype == "sensor_msgs/msg/JointState" and all(
                 p.key is not None and p.steps == ("velocity",) for p in self._paths):
-            js = cdr.decode_joint_state
+            js = cdr.decoder("decode_joint_state")
             keys = self.keys
             order = tuple(keys.index(p.key) for p in self._paths)
 

@@ -56,13 +56,9 @@ from operator import itemgetter
 from pathlib import Path
 from typing import Any, BinaryIO, NamedTuple, Protocol
 
+from spacecraft_fdi import native
 from spacecraft_fdi.bag.schema import message_class
 from spacecraft_fdi.errors import BagError
-
-try:
-    from spacecraft_fdi.bag import _mcapc  # type: ignore[attr-defined]
-except ImportError:  # pragma: no cover - depends on the install
-    _mcapc = None
 
 MAGIC = b"\x89MCAP0\r\n"
 
@@ -725,12 +721,16 @@ def _chunk_messages_python(path: Path, recs: bytes,
     return pos == end
 
 
-def _chunk_messages_native(path: Path, recs: bytes, wanted: dict[int, tuple[str, str, bytes]],
-                           bad: dict[int, tuple[Any, Any]], known: set[int] | None,
-                           rows: list[Row], registry: _Sink | None) -> bool:
-    """:func:`_chunk_messages_python` by the C scan, which returns its result, or the offset
+def _chunk_messages(path: Path, recs: bytes, wanted: dict[int, tuple[str, str, bytes]],
+                    bad: dict[int, tuple[Any, Any]], known: set[int] | None,
+                    rows: list[Row], registry: _Sink | None) -> bool:
+    """:func:`_chunk_messages_python` by the C scan when the switch says so
+    (``spacecraft_fdi/native``, asked once per chunk), which returns its result, or the offset
     of the record from which the Python loop does the rest of the chunk."""
-    got = _mcapc.chunk_messages(recs, wanted, bad, known, rows, registry)
+    km = native.kernel("mcap", what="MCAP chunk scan")
+    if km is None:
+        return _chunk_messages_python(path, recs, wanted, bad, known, rows, registry)
+    got = km.chunk_messages(recs, wanted, bad, known, rows, registry)
     if got is True or got is False:
         return got
     return _chunk_messages_python(path, recs, wanted, bad, known, rows, registry, got)
@@ -739,16 +739,9 @@ def _chunk_messages_native(path: Path, recs: bytes, wanted: dict[int, tuple[str,
 def mcap_native_available() -> bool:
     """Whether the C extension ``_mcapc`` was built and imports (then the chunk records are
     scanned by it, a twin of :func:`_chunk_messages_python`: module docstring)."""
-    return _mcapc is not None
+    return native.built("mcap") is not None
 
 
-_chunk_messages: Callable[[Path, bytes, dict[int, tuple[str, str, bytes]],
-                           dict[int, tuple[Any, Any]], set[int] | None, list[Row],
-                           _Sink | None], bool]
-if _mcapc is not None:
-    _chunk_messages = _chunk_messages_native
-else:  # pragma: no cover - depends on the install
-    _chunk_messages = _chunk_messages_python
 
 
 class _Registry:

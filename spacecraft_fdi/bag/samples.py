@@ -510,10 +510,12 @@ def replay_bag(path: str | Path | Sequence[str | Path], *, config: FdiConfig,
     Raises:
         BagError: unreadable bag or no sensor topic.
     """
+    from spacecraft_fdi import native
     from spacecraft_fdi.fdi.pipeline import load_pipeline_interface
 
-    checked = read_bag_checked(path, topics=topics, crc_check=crc_check,
-                               interface=load_pipeline_interface(config))
+    with native.use(config.native):     # the bag's decoders and chunk scan too
+        checked = read_bag_checked(path, topics=topics, crc_check=crc_check,
+                                   interface=load_pipeline_interface(config))
     result = replay_samples(checked.samples, config=config, engine=engine, callback=callback)
     result.summary.update(checked.report.summary_fields())
     return result

@@ -35,6 +35,8 @@ def add_setting_option(p: argparse.ArgumentParser, flag: str, name: str, *,
     dest = flag.lstrip("-").replace("-", "_")
     if spec.kind is bool:
         p.add_argument(flag, action="store_true", default=None, help=setting_help(name))
+    elif spec.kind is str:
+        p.add_argument(flag, choices=spec.choices, default=None, help=setting_help(name))
     else:
         p.add_argument(flag, type=setting_type(name), default=None, metavar=metavar,
                        help=setting_help(name, _FALLBACK.get(name)))
@@ -63,6 +65,7 @@ def add_core_options(p: argparse.ArgumentParser, *, thresholds: bool = True) -> 
                    "monitor settings (default: none)")
     add_setting_option(p, "--max-time-jump", "max_time_jump_s", metavar="S")
     add_setting_option(p, "--max-cardinality", "max_diagnosis_cardinality", metavar="N")
+    add_setting_option(p, "--native", "native")
     if thresholds:
         p.add_argument("--thresholds", default=None, metavar="FILE",
                        help="thresholds file (default: the model's, thresholds/NAME.yaml "

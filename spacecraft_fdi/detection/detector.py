@@ -91,13 +91,15 @@ class Detector:
                  faults: Sequence[str] | None = None,
                  signal_fault: Mapping[str, str] | None = None,
                  estimator: Estimator | None = None,
-                 failure_rates: Mapping[str, float] | None = None) -> None:
+                 failure_rates: Mapping[str, float] | None = None,
+                 engine: str | None = None) -> None:
         self.ids = tuple(ids)
         self.thresholds = [float(t) for t in thresholds]
         self.current_thresholds: list[float] = self.thresholds
-        self.persistence = Persistence(len(ids), on=on, off=off, latch=latch)
+        self.persistence = Persistence(len(ids), on=on, off=off, latch=latch, engine=engine)
         seq = list(sequential) if sequential is not None else []
-        self.sequential = SequentialTest(seq) if any(p is not None for p in seq) else None
+        self.sequential = SequentialTest(seq, engine=engine) \
+            if any(p is not None for p in seq) else None
         self.rate = float(eval_rate_hz)
         self.isolator = isolator
         self.all_faults = tuple(faults) if faults is not None else isolator.faults

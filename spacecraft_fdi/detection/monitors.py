@@ -88,21 +88,17 @@ from typing import Any
 
 import numpy as np
 
+from spacecraft_fdi import native
 from spacecraft_fdi.errors import ConfigError
 
-try:  # the optional C extension built on install (setup.py); absent: the Python monitor
-    from spacecraft_fdi.detection import _monitorc  # type: ignore[attr-defined]
-except ImportError:  # pragma: no cover - depends on the install
-    _monitorc = None
-
-ENGINES = ("auto", "native", "python")
-"""Monitor engines (:class:`ChannelMonitor`)."""
+ENGINES = native.ENGINES
+"""Monitor engines (:class:`ChannelMonitor`; the switch: ``spacecraft_fdi/native``)."""
 
 
 def native_available() -> bool:
     """Whether the C extension ``_monitorc`` (the native channel monitor) was built and
     imports."""
-    return _monitorc is not None
+    return native.built("monitor") is not None
 
 VERDICTS: tuple[str, ...] = ("OK", "WARMUP", "FROZEN", "NOISE_HIGH", "NOISE_LOW", "RAIL",
                              "OUT_OF_RANGE")
@@ -314,24 +310,20 @@ class ChannelMonitor:
 
     Args:
         settings: The channel's :class:`ChannelSettings`.
-        engine: ``auto`` (the C monitor when built, else Python), ``native`` or ``python``.
+        engine: ``auto`` (the C monitor when built, else Python), ``native``, ``python``, or
+            ``None`` for the process default (``spacecraft_fdi/native``).
 
     Raises:
-        ConfigError: unknown engine, or ``native`` without the extension.
+        UnknownEngine: unknown engine, or ``native`` without the extension.
     """
 
     update: Callable[[float], str]
     """Feed one raw sample (stamp order); return the verdict after it (the engine's own
     callable: no Python frame in between on the native engine)."""
 
-    def __init__(self, settings: ChannelSettings, *, engine: str = "auto") -> None:
-        if engine not in ENGINES:
-            raise ConfigError(f"monitors: engine must be one of {', '.join(ENGINES)}, "
-                              f"got {engine!r}")
-        if engine == "native" and _monitorc is None:
-            raise ConfigError("monitors: engine 'native' asked for, but the C extension "
-                              "spacecraft_fdi.detection._monitorc is not built (reinstall "
-                              "with a C compiler, or use engine 'auto' or 'python')")
+    def __init__(self, settings: ChannelSettings, *, engine: str | None = None) -> None:
+        engine = native.resolve(engine, what="monitors")
+        km = native.kernel("monitor", engine, what="monitors")
         self.settings = settings
         s = settings
         self._rail_at = (s.rail - max(s.lsb, FROZEN_RTOL * s.rail)) if s.rail is not None \
@@ -346,10 +338,10 @@ class ChannelMonitor:
             self._clip = s.noise_clip * s.noise_clip * var
         self._nonfinite = 0
         self._native: Any = None
-        if engine != "python" and _monitorc is not None:
+        if km is not None:
             r = s.range
             try:
-                self._native = _monitorc.Monitor(
+                self._native = km.Monitor(
                     VERDICTS, s.frozen_samples, s.flat_samples if s.rail is not None else 0,
                     float(s.lsb), self._rail_at, self._flat_at, r is not None,
                     r[0] if r is not None else 0.0, r[1] if r is not None else 0.0,
@@ -486,7 +478,8 @@ class MonitorBank:
         ConfigError: two settings for one signal; a bad engine.
     """
 
-    def __init__(self, settings: Sequence[ChannelSettings], *, engine: str = "auto") -> None:
+    def __init__(self, settings: Sequence[ChannelSettings], *, engine: str | None = None
+                 ) -> None:
         self._mon: dict[str, ChannelMonitor] = {}
         for s in settings:
             if not isinstance(s, ChannelSettings):

@@ -23,14 +23,11 @@ Example:
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
+from spacecraft_fdi import native
 from spacecraft_fdi.contract import ResidualState
 from spacecraft_fdi.errors import ConfigError
-
-try:  # the optional C extension built on install (setup.py); absent: step_python
-    from spacecraft_fdi.detection import _detectc  # type: ignore[attr-defined]
-except ImportError:  # pragma: no cover - depends on the install
-    _detectc = None
 
 _OK, _PENDING, _FAULT = ResidualState.OK, ResidualState.PENDING, ResidualState.FAULT
 _STALE, _INVALID = ResidualState.STALE, ResidualState.INVALID
@@ -40,7 +37,7 @@ _STATES = (_OK, _PENDING, _FAULT, _STALE, _INVALID)
 def native_available() -> bool:
     """Whether the C extension ``_detectc`` (the native persistence and sequential-test
     steps) was built and imports."""
-    return _detectc is not None
+    return native.built("detect") is not None
 
 
 class Persistence:
@@ -51,11 +48,15 @@ class Persistence:
         on: Consecutive exceedances that set FAULT (>= 1).
         off: Consecutive in-bounds ticks that clear FAULT (>= 1).
         latch: Keep FAULT once set.
+        engine: ``auto``, ``native`` or ``python`` (``None``: the process default;
+            ``spacecraft_fdi/native``).
     """
 
-    def __init__(self, count: int, *, on: int, off: int, latch: bool = False) -> None:
+    def __init__(self, count: int, *, on: int, off: int, latch: bool = False,
+                 engine: str | None = None) -> None:
         if on < 1 or off < 1:
             raise ConfigError(f"persistence: on and off must be >= 1, got on={on} off={off}")
+        self._k: Any = native.kernel("detect", engine, what="persistence")
         self.on, self.off, self.latch = int(on), int(off), bool(latch)
         self.on_count = [0] * count
         self.off_count = [0] * count
@@ -65,10 +66,10 @@ class Persistence:
              stale: Sequence[bool] | None = None,
              invalid: Sequence[bool] | None = None) -> list[ResidualState]:
         """Advance one tick; return the state of each residual."""
-        if _detectc is not None:
-            return _detectc.persistence(values, thresholds, stale, invalid,  # type: ignore[no-any-return]
-                                        self.on_count, self.off_count, self.active, self.on,
-                                        self.off, self.latch, _STATES)
+        if self._k is not None:
+            return self._k.persistence(values, thresholds, stale, invalid,  # type: ignore[no-any-return]
+                                       self.on_count, self.off_count, self.active, self.on,
+                                       self.off, self.latch, _STATES)
         return self.step_python(values, thresholds, stale=stale, invalid=invalid)
 
     def step_python(self, values: Sequence[float], thresholds: Sequence[float], *,

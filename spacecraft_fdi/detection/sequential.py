@@ -71,7 +71,7 @@ from typing import Any
 
 import numpy as np
 
-from spacecraft_fdi.detection.persistence import _detectc
+from spacecraft_fdi import native
 from spacecraft_fdi.errors import ConfigError
 
 MIN_BLOCKS = 20
@@ -216,7 +216,9 @@ class SequentialTest:
     accumulator and ``window_blocks`` block means per residual).
     """
 
-    def __init__(self, params: Sequence[SequentialParams | None]) -> None:
+    def __init__(self, params: Sequence[SequentialParams | None], *,
+                 engine: str | None = None) -> None:
+        self._k: Any = native.kernel("detect", engine, what="sequential test")
         self.params = tuple(params)
         n = len(self.params)
         self._block = [None] * n  # type: list[int | None]
@@ -234,10 +236,10 @@ class SequentialTest:
         self._block_ticks = [p.block_ticks if p is not None else 0 for p in self.params]
 
     def step(self, tick: int, values: Sequence[float], valid: Sequence[bool]) -> list[int]:
-        if _detectc is not None and -_TICK_MAX <= tick <= _TICK_MAX:
-            # the accumulation in C over the same lists (detection/_detectc.c); a block
+        if self._k is not None and -_TICK_MAX <= tick <= _TICK_MAX:
+            # the accumulation in C over the same lists (native/_detectc.c); a block
             # closes in Python (_close), as below
-            _detectc.sequential(tick, values, valid, self._block_ticks, self._block, self._sum,
+            self._k.sequential(tick, values, valid, self._block_ticks, self._block, self._sum,
                                 self._count, self._bad, self._close_at)
             return self.alarm
         return self.step_python(tick, values, valid)

@@ -173,7 +173,7 @@ class FdiCore:
         self._wm = [self._buffers[s] for s in table if s in used]
         self._used = frozenset(used)
         self._next_tick: int | None = None
-        self._runner = pipe.bank.stream()
+        self._runner = pipe.bank.stream(engine=pipe.config.native)
         self._detector = pipe.make_detector()
         self._uses = pipe.uses
         nsig = len(pipe.signals)
@@ -398,7 +398,7 @@ class FdiCore:
                 b.gate.reset()
         self._glitch_watch = False
         self._next_tick = None
-        self._runner = self._pipe.bank.stream()
+        self._runner = self._pipe.bank.stream(engine=self._pipe.config.native)
         self._monitors = self._pipe.make_monitors()
         self._index_monitors()
         self._nodata = dict.fromkeys(self._nodata, 0)

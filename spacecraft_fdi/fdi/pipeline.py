@@ -256,7 +256,7 @@ class Pipeline:
         """A fresh bank of the signal-level monitors (``None``: none configured/enabled)."""
         if not self.monitor_settings or not self.config.monitors:
             return None
-        return MonitorBank(self.monitor_settings)
+        return MonitorBank(self.monitor_settings, engine=self.config.native)
 
     def make_detector(self) -> Detector:
         c = self.config
@@ -271,7 +271,7 @@ class Pipeline:
                         max_cardinality=c.max_diagnosis_cardinality,
                         estimator=self.make_estimator(),
                         late_confirm_s=c.late_confirm_s,
-                        failure_rates=self.failure_rates)
+                        failure_rates=self.failure_rates, engine=c.native)
 
     def make_estimator(self) -> Estimator | None:
         """The fault-size estimator over this pipeline's residuals (``None`` when disabled)."""

@@ -73,14 +73,10 @@ from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
+from spacecraft_fdi import native
 from spacecraft_fdi.errors import ResidualError
 from spacecraft_fdi.residuals import program
 from spacecraft_fdi.residuals.generate import DEFAULT_FILTER_ORDER, substitute_parameters
-
-try:  # the optional C extension built on install (setup.py); absent: PySvf
-    from spacecraft_fdi.residuals import _svfc  # type: ignore[attr-defined]
-except ImportError:  # pragma: no cover - depends on the install
-    _svfc = None
 
 if TYPE_CHECKING:
     import sympy as sp
@@ -527,7 +523,7 @@ class ResidualBank:
         """The evaluators as data (what the residual cache stores)."""
 
     # -- streaming ---------------------------------------------------------------------------
-    def stream(self, *, engine: str = "auto") -> ResidualStream:
+    def stream(self, *, engine: str | None = None) -> ResidualStream:
         """A fresh streaming evaluator (bounded memory: one filter state per signal;
         ``engine``: :class:`ResidualStream`)."""
         return ResidualStream(self, engine=engine)
@@ -767,15 +763,15 @@ def _zeroed(v: Sequence[float], idx: int) -> list[float]:
     return w
 
 
-SVF_ENGINES = ("auto", "native", "python")
-"""Engines of the streaming SVF tick (:class:`ResidualStream`)."""
+SVF_ENGINES = native.ENGINES
+"""Engines of the streaming SVF tick (:class:`ResidualStream`; ``spacecraft_fdi/native``)."""
 SVF_NATIVE_MAX_ORDER = 16
 """Largest filter order of the C tick (_svfc.c MAX_ORDER); beyond it ``auto`` runs PySvf."""
 
 
 def native_available() -> bool:
     """Whether the C extension ``_svfc`` (the native SVF tick) was built and imports."""
-    return _svfc is not None
+    return native.built("svf") is not None
 
 
 class ResidualStream:
@@ -787,28 +783,25 @@ class ResidualStream:
 
     Args:
         bank: What to evaluate.
-        engine: ``auto`` (native when built), ``native`` or ``python``.
+        engine: ``auto`` (native when built), ``native``, ``python``, or ``None`` for the
+            process default (``spacecraft_fdi/native``).
 
     Raises:
-        ResidualError: unknown engine, or ``native`` without the extension.
+        UnknownEngine: unknown engine, or ``native`` without the extension.
+        ResidualError: ``native`` beyond the C filter's order.
     """
 
-    def __init__(self, bank: ResidualBank, *, engine: str = "auto") -> None:
-        if engine not in SVF_ENGINES:
-            raise ResidualError(f"residual stream: engine must be one of "
-                                f"{', '.join(SVF_ENGINES)}, got {engine!r}")
-        if engine == "native" and _svfc is None:
-            raise ResidualError("residual stream: engine 'native' asked for, but the C "
-                                "extension spacecraft_fdi.residuals._svfc is not built "
-                                "(reinstall with a C compiler, or use 'auto' or 'python')")
+    def __init__(self, bank: ResidualBank, *, engine: str | None = None) -> None:
+        engine = native.resolve(engine, what="residual stream")
+        km = native.kernel("svf", engine, what="residual stream")
         self.bank = bank
         ns = len(bank.signals)
-        native = engine != "python" and _svfc is not None and bank.order <= SVF_NATIVE_MAX_ORDER
-        if engine == "native" and not native:
+        in_c = km is not None and bank.order <= SVF_NATIVE_MAX_ORDER
+        if engine == "native" and not in_c:
             raise ResidualError(f"residual stream: the native SVF takes orders up to "
                                 f"{SVF_NATIVE_MAX_ORDER}, got {bank.order} (use 'auto' or "
                                 "'python')")
-        make = _svfc.Svf if native else PySvf
+        make = km.Svf if in_c else PySvf
         self.engine = "python" if make is PySvf else "native"
         """``native`` or ``python``: which SVF tick runs."""
         self._svf = make(bank.order, tuple(tuple(float(v) for v in row) for row in bank.ad),

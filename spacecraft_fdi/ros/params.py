@@ -108,8 +108,8 @@ def core_params() -> dict[str, ParamSpec]:
         if s.low_open or s.default is None:   # rclpy ranges are closed; a value is needed
             raise ConfigError(f"FdiConfig setting '{name}': a node parameter needs a default "
                               f"and a closed range")
-        out[name] = ParamSpec(s.default, s.description, s.range, read_at="configure",
-                              unit=s.unit)
+        out[name] = ParamSpec(s.default, s.description, s.range, choices=s.choices,
+                              read_at="configure", unit=s.unit)
     return out
 
 

@@ -49,18 +49,14 @@ from typing import Any
 
 import numpy as np
 
+from spacecraft_fdi import native
 from spacecraft_fdi.errors import SelectionError
 from spacecraft_fdi.selection.bounds import antichain_bound, distinct_bound
-
-try:  # the optional C extension built on install (setup.py); absent: the Python search
-    from spacecraft_fdi.selection import _coverc  # type: ignore[attr-defined]
-except ImportError:  # pragma: no cover - depends on the install
-    _coverc = None
 
 NATIVE_MAX_FAULTS = 64
 """Most faults (after dropping faults no column holds) the native search takes."""
 
-ENGINES = ("auto", "native", "python")
+ENGINES = native.ENGINES
 
 _NODE_CAP = 2**62
 """Node limits above this are this (the C search counts nodes in an int64)."""
@@ -68,7 +64,7 @@ _NODE_CAP = 2**62
 
 def native_available() -> bool:
     """Whether the C extension ``_coverc`` was built and imports."""
-    return _coverc is not None
+    return native.built("cover") is not None
 
 
 @dataclass(frozen=True)
@@ -368,19 +364,17 @@ def _members(mask: int) -> list[int]:
     return out
 
 
-def _use_native(p: Prepared, engine: str, what: str) -> bool:
-    """Whether ``engine`` runs the C search on ``p``; refuses an unknown engine, or
-    ``"native"`` where it cannot run (``what`` names the caller in the error)."""
-    if engine not in ENGINES:
-        raise SelectionError(f"unknown exact-search engine '{engine}' (choose "
-                             f"{', '.join(ENGINES)})")
-    native = engine != "python" and _coverc is not None and p.n_faults <= NATIVE_MAX_FAULTS
-    if engine == "native" and not native:
-        why = ("the C extension spacecraft_fdi.selection._coverc is not built"
-               if _coverc is None else
-               f"the program has {p.n_faults} faults, more than {NATIVE_MAX_FAULTS}")
-        raise SelectionError(f"{what} engine='native' cannot run: {why}")
-    return native
+def _use_native(p: Prepared, engine: str | None, what: str) -> Any:
+    """The C search module to run on ``p`` under ``engine`` (``spacecraft_fdi/native``), or
+    ``None`` for the Python one; refuses an unknown engine, or ``native`` where C cannot run."""
+    engine = native.resolve(engine, what=what)
+    km = native.kernel("cover", engine, what=what)
+    if km is not None and p.n_faults <= NATIVE_MAX_FAULTS:
+        return km
+    if engine == "native":
+        raise SelectionError(f"{what} engine='native' cannot run: the program has {p.n_faults} "
+                             f"faults, more than {NATIVE_MAX_FAULTS}")
+    return None
 
 
 def _native_args(p: Prepared, k: int, node_limit: int, time_limit_s: float) -> tuple[Any, ...]:
@@ -398,7 +392,7 @@ def _array_of(mask: int, m: int) -> np.ndarray:
     return np.array([(mask >> j) & 1 for j in range(m)], dtype=bool)
 
 
-def decide(p: Prepared, k: int, *, engine: str = "auto", node_limit: int = 10**12,
+def decide(p: Prepared, k: int, *, engine: str | None = None, node_limit: int = 10**12,
            time_limit_s: float = 1e9) -> tuple[str, int | None, int, str]:
     """Is there a cover of at most ``k`` columns? ``(status, cover mask, nodes, engine)``.
 
@@ -409,8 +403,9 @@ def decide(p: Prepared, k: int, *, engine: str = "auto", node_limit: int = 10**1
         SelectionError: ``engine="native"`` where the extension is missing or the program has
             more than :data:`NATIVE_MAX_FAULTS` faults; an unknown engine.
     """
-    if _use_native(p, engine, "exact search"):
-        st, sel, nodes = _coverc.decide(*_native_args(p, k, node_limit, time_limit_s))
+    km = _use_native(p, engine, "exact search")
+    if km is not None:
+        st, sel, nodes = km.decide(*_native_args(p, k, node_limit, time_limit_s))
         mask = None
         if st == 1:
             mask = 0
@@ -426,7 +421,7 @@ def decide(p: Prepared, k: int, *, engine: str = "auto", node_limit: int = 10**1
 
 
 def min_cover(a: np.ndarray, h: np.ndarray, *, directional: bool, lo: int = 0,
-              k_hi: int | None = None, engine: str = "auto", node_limit: int = 10**12,
+              k_hi: int | None = None, engine: str | None = None, node_limit: int = 10**12,
               time_limit_s: float = 1e9) -> Result:
     """Fewest columns of ``a`` covering every row, proven by iterative deepening.
 
@@ -492,7 +487,7 @@ class Lightest:
 
 
 def lightest_cover(a: np.ndarray, h: np.ndarray, *, directional: bool, k: int,
-                   weights: np.ndarray, x0: np.ndarray, engine: str = "auto",
+                   weights: np.ndarray, x0: np.ndarray, engine: str | None = None,
                    node_limit: int = 10**12, time_limit_s: float = 1e9) -> Lightest:
     """The tie-break: the cover of ``k`` columns of least total weight, ``k`` the minimum count.
 
@@ -536,12 +531,12 @@ def lightest_cover(a: np.ndarray, h: np.ndarray, *, directional: bool, k: int,
     if int(x0.sum()) != k or not bool(np.all(a[:, x0].any(axis=1) if m else len(a) == 0)):
         raise SelectionError(f"tie-break: x0 is not a cover of {k} columns (k: the proven "
                              "minimum count)")
-    native = _use_native(p, engine, "tie-break")
+    km = _use_native(p, engine, "tie-break")
     w = [int(v) for v in wv]
     x0mask = _bits(x0[None, :])[0]
-    if native:
+    if km is not None:
         words = max(1, (m + 63) // 64)
-        st, sel, nodes, best = _coverc.lightest(
+        st, sel, nodes, best = km.lightest(
             *_native_args(p, k, node_limit, time_limit_s),
             np.asarray(w, dtype=np.int64).tobytes(), x0mask.to_bytes(8 * words, "little"))
         x = x0.copy()

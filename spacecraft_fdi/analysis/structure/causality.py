@@ -34,6 +34,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
+from spacecraft_fdi import native
 from spacecraft_fdi.analysis.structure.dm import (
     alternating_reach,
     dm_decomposition,
@@ -41,12 +42,6 @@ from spacecraft_fdi.analysis.structure.dm import (
     underdetermined_reach,
 )
 from spacecraft_fdi.analysis.structure.graph import bits
-from spacecraft_fdi.errors import UnknownAnalysisOption
-
-try:  # the optional C extension (setup.py); absent: the Python tests below, same answers
-    from spacecraft_fdi.analysis.structure import _msoc  # type: ignore[attr-defined]
-except ImportError:  # pragma: no cover - depends on the install
-    _msoc = None
 
 CAUSALITIES: tuple[str, ...] = ("der", "int", "mixed")
 """Causality names: derivative, integral, mixed."""
@@ -125,26 +120,28 @@ INT = 2
 
 
 def causality_flags(incidence: Sequence[int], differential: Mapping[int, tuple[int, int]],
-                    masks: Sequence[int], *, engine: str = "auto") -> bytes:
+                    masks: Sequence[int], *, engine: str | None = None) -> bytes:
     """:func:`mso_causality` of many MSO sets at once: one byte per mask, ``DER | INT`` bits.
 
     ``engine="auto"`` runs the C twin (``_msoc.causality``) when it is built and the structure
     has at most 64 equations and unknowns, the Python tests above otherwise; ``"python"``
-    forces them. Both give the same bytes (test/test_structural_bulk.py).
+    forces them; ``None`` is the process default (``spacecraft_fdi/native``). Both give the
+    same bytes (test/test_structural_bulk.py).
 
     Example:
         >>> list(causality_flags([0b01, 0b11, 0b10], {1: (0, 1)}, [0b111]))
         [3]
 
     Raises:
-        AnalysisError: an unknown ``engine``.
+        UnknownEngine: an unknown ``engine`` (``native`` is taken as ``auto``: the Python tests
+            run where C cannot).
     """
-    if engine not in ("auto", "python"):
-        raise UnknownAnalysisOption(f"causality: unknown engine {engine!r} (auto, python)")
+    engine = native.resolve(engine, what="causality")
+    km = native.kernel("mso", "auto" if engine == "native" else engine, what="causality")
     width = max((m.bit_length() for m in incidence), default=0)
-    if engine != "python" and _msoc is not None and 0 < len(incidence) <= 64 and width <= 64:
+    if km is not None and 0 < len(incidence) <= 64 and width <= 64:
         diffs = [(d, lo, hi) for d, (lo, hi) in differential.items()]
-        return bytes(_msoc.causality(list(incidence), diffs, list(masks)))
+        return bytes(km.causality(list(incidence), diffs, list(masks)))
     dmask = 0
     for d in differential:
         dmask |= 1 << d

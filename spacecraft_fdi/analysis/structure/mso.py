@@ -47,22 +47,19 @@ Example:
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
+from spacecraft_fdi import native
 from spacecraft_fdi.analysis.structure.dm import alternating_reach, max_matching
 from spacecraft_fdi.analysis.structure.graph import bits
-from spacecraft_fdi.errors import AnalysisError, UnknownAnalysisOption
-
-try:  # the optional C extension built on install (setup.py); absent: the Python search
-    from spacecraft_fdi.analysis.structure import _msoc  # type: ignore[attr-defined]
-except ImportError:  # pragma: no cover - depends on the install
-    _msoc = None
+from spacecraft_fdi.errors import AnalysisError
 
 DEFAULT_LIMIT = 1_000_000
 """Default cap on the number of MSO sets (:class:`AnalysisError` beyond)."""
 
-ENGINES = ("auto", "native", "python")
-"""Search engines: ``auto`` (native where it applies), ``native`` (refused where it does not),
-``python`` (the pure-Python search, always available)."""
+ENGINES = native.ENGINES
+"""Search engines (``spacecraft_fdi/native``): ``auto`` (native where it applies), ``native``
+(refused where it does not), ``python`` (the pure-Python search, always available)."""
 
 NATIVE_MAX_EQUATIONS = 64
 """Largest search block (equations of one undecomposable PSO set) the native search takes."""
@@ -70,12 +67,12 @@ NATIVE_MAX_EQUATIONS = 64
 
 def native_available() -> bool:
     """Whether the C extension ``_msoc`` was built and imports."""
-    return _msoc is not None
+    return native.built("mso") is not None
 
 
-def _native_refusal(n: int) -> str:
-    if _msoc is None:
-        return ("engine='native': the C extension spacecraft_fdi.analysis.structure._msoc is "
+def _native_refusal(n: int, km: Any) -> str:
+    if km is None:
+        return ("engine='native': the C extension spacecraft_fdi.native._msoc is "
                 "not built (reinstall with a C compiler and Python headers, or use "
                 "engine='auto')")
     return (f"engine='native': a search block of {n} equations exceeds "
@@ -273,20 +270,20 @@ class _Search:
 
 
 def _search(incidence: Sequence[int], limit: int, engine: str,
-            ids: list[int]) -> tuple[list[int], int]:
+            ids: list[int], km: Any) -> tuple[list[int], int]:
     """Krysander search on a PSO structure (all equations); return (MSO masks, nodes).
 
     Masks are over ``ids`` (local equation i = bit ``ids[i]``). The native search runs when it
     is built and the block has at most 64 equations (``auto``), the Python one otherwise; both
     visit the same nodes and find the same sets.
     """
-    if engine != "python" and len(incidence) <= NATIVE_MAX_EQUATIONS and _msoc is not None:
+    if km is not None and len(incidence) <= NATIVE_MAX_EQUATIONS:
         if max(ids) < 64:
-            return _msoc.search(incidence, limit, ids)
-        local, nodes = _msoc.search(incidence, limit)
+            return km.search(incidence, limit, ids)  # type: ignore[no-any-return]
+        local, nodes = km.search(incidence, limit)
         return _relabel(local, ids), nodes
     if engine == "native":
-        raise AnalysisError(_native_refusal(len(incidence)))
+        raise AnalysisError(_native_refusal(len(incidence), km))
     equations = (1 << len(incidence)) - 1
     mate_e = max_matching(incidence, equations)
     search = _Search(incidence, limit)
@@ -370,10 +367,11 @@ def _relabel(local: list[int], ids: list[int]) -> list[int]:
 class _Composer:
     """MSO sets by decomposition: graph components, then cut unknowns, then the search."""
 
-    def __init__(self, n_ids: int, limit: int, engine: str) -> None:
+    def __init__(self, n_ids: int, limit: int, engine: str, km: Any) -> None:
         self.next_id = n_ids
         self.limit = limit
         self.engine = engine
+        self.km = km
         self.nodes = 0
         self.direct = True
 
@@ -387,12 +385,11 @@ class _Composer:
             for g in groups:
                 out += self.circuits(g)
             return out
-        native = (self.engine != "python" and _msoc is not None
-                  and len(elems) <= NATIVE_MAX_EQUATIONS)
-        best = None if native and self.direct else self._cut(elems)
+        in_c = self.km is not None and len(elems) <= NATIVE_MAX_EQUATIONS
+        best = None if in_c and self.direct else self._cut(elems)
         if best is None:
             inc = _compress([vm for _, vm in elems])
-            found, nodes = _search(inc, self.limit, self.engine, [i for i, _ in elems])
+            found, nodes = _search(inc, self.limit, self.engine, [i for i, _ in elems], self.km)
             self.nodes += nodes
             return found
         v, parts = best
@@ -447,7 +444,7 @@ class _Composer:
 
 
 def find_mso_masks(incidence: Sequence[int], equations: int | None = None, *,
-                   limit: int = DEFAULT_LIMIT, engine: str = "auto") -> list[int]:
+                   limit: int = DEFAULT_LIMIT, engine: str | None = None) -> list[int]:
     """Return every MSO set (bitmask of equations) among ``equations`` (default: all).
 
     The order is the search order; sort the result for a canonical one. ``engine`` picks the
@@ -461,24 +458,23 @@ def find_mso_masks(incidence: Sequence[int], equations: int | None = None, *,
 
 
 def _find(incidence: Sequence[int], equations: int | None, *, limit: int,
-          engine: str = "auto") -> tuple[list[int], int]:
-    if engine not in ENGINES:
-        raise UnknownAnalysisOption(f"MSO search: unknown engine {engine!r} "
-                                    f"(one of {', '.join(ENGINES)})")
+          engine: str | None = None) -> tuple[list[int], int]:
+    engine = native.resolve(engine, what="MSO search")
+    km = native.kernel("mso", engine, what="MSO search")
     if equations is None:
         equations = (1 << len(incidence)) - 1
     elems = [(i, incidence[i]) for i in bits(equations)]
-    if engine != "python" and _msoc is not None and 0 < len(elems) <= NATIVE_MAX_EQUATIONS:
+    if km is not None and 0 < len(elems) <= NATIVE_MAX_EQUATIONS:
         # Small enough for one native call: M+, components and search all in C.
         inc = _compress([vm for _, vm in elems])
         ids = [i for i, _ in elems]
         if max(inc).bit_length() <= 64:
-            out, nodes = _search(inc, limit, engine, ids)
+            out, nodes = _search(inc, limit, engine, ids, km)
             if len(out) > limit:
                 raise AnalysisError(f"more than {limit} MSO sets; raise the limit "
                                     "(limit=...) or analyse a smaller level")
             return out, nodes
-    composer = _Composer(len(incidence), limit, engine)
+    composer = _Composer(len(incidence), limit, engine, km)
     out = composer.circuits(elems)
     if len(out) > limit:
         raise AnalysisError(f"more than {limit} MSO sets; raise the limit "
@@ -486,7 +482,8 @@ def _find(incidence: Sequence[int], equations: int | None, *, limit: int,
     return out, composer.nodes
 
 
-def count_search_nodes(incidence: Sequence[int], *, engine: str = "auto") -> tuple[int, int]:
+def count_search_nodes(incidence: Sequence[int], *, engine: str | None = None
+                       ) -> tuple[int, int]:
     """Return (MSO count, Krysander search nodes visited): a cost measure for benchmarks."""
     out, nodes = _find(incidence, None, limit=DEFAULT_LIMIT, engine=engine)
     return len(out), nodes

@@ -44,9 +44,9 @@ from typing import Any, TypeVar, overload
 
 import numpy as np
 
+from spacecraft_fdi import native
 from spacecraft_fdi.analysis.structure.causality import DER, INT, causality_flags
 from spacecraft_fdi.analysis.structure.graph import Structure, bits
-from spacecraft_fdi.errors import UnknownAnalysisOption
 
 T = TypeVar("T")
 
@@ -140,18 +140,18 @@ class MsoTable:
 
     @classmethod
     def build(cls, s: Structure, masks: Sequence[int], *, with_causality: bool = True,
-              engine: str = "auto") -> MsoTable:
+              engine: str | None = None) -> MsoTable:
         """Sort ``masks`` into id order and compute the per-set fault, known and causality data.
 
         ``engine="python"`` takes the record-by-record reference steps (Python ints, the
         order key of the module docstring, the Python causality tests) whatever the size;
-        ``"auto"`` the bulk ones wherever they apply. Both give the same table.
+        ``"auto"`` (and ``"native"``) the bulk ones wherever they apply; ``None`` the process
+        default (``spacecraft_fdi/native``). Both give the same table.
 
         Raises:
-            AnalysisError: an unknown ``engine``.
+            UnknownEngine: an unknown ``engine``.
         """
-        if engine not in ("auto", "python"):
-            raise UnknownAnalysisOption(f"MSO table: unknown engine {engine!r} (auto, python)")
+        engine = native.resolve(engine, what="MSO table")
         n = len(s.equations)
         bulk = (engine != "python" and n <= 64 and len(s.faults) <= 64
                 and len(s.known) <= 64 and len(masks) > 0)

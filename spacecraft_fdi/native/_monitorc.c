@@ -316,7 +316,7 @@ static PyMemberDef Monitor_members[] = {
 
 static PyTypeObject MonitorType = {
     PyVarObject_HEAD_INIT(NULL, 0)
-    .tp_name = "spacecraft_fdi.detection._monitorc.Monitor",
+    .tp_name = "spacecraft_fdi.native._monitorc.Monitor",
     .tp_basicsize = sizeof(Monitor),
     .tp_flags = Py_TPFLAGS_DEFAULT,
     .tp_doc = "Native streaming channel monitor (see monitors.py).",

@@ -235,7 +235,7 @@ static PyMethodDef Svf_methods[] = {
 
 static PyTypeObject SvfType = {
     PyVarObject_HEAD_INIT(NULL, 0)
-    .tp_name = "spacecraft_fdi.residuals._svfc.Svf",
+    .tp_name = "spacecraft_fdi.native._svfc.Svf",
     .tp_basicsize = sizeof(Svf),
     .tp_flags = Py_TPFLAGS_DEFAULT,
     .tp_doc = "Native SVF tick of a residual bank (see compile.py).",
