@@ -23,8 +23,9 @@ value is refused with one error type and one message, naming what asked.
 The kernels (:data:`KERNELS`): ``mso`` (the MSO search and causality), ``cover`` (the exact
 selection search), ``monitor`` (the channel monitor), ``detect`` (persistence and
 sequential-test accumulation), ``svf`` (the residuals' filter tick), ``cdr`` (the hot message
-decoders), ``mcap`` (the chunk record scan). :func:`available` says which are built; ``test/test_native_parity.py`` runs each against its
-twin, and ``bench/fuzz_native.py`` is the fuzz harness behind the robustness claims.
+decoders), ``mcap`` (the chunk record scan). :func:`available` says which are built;
+``test/test_native_parity.py`` runs each against its twin, and ``bench/fuzz_native.py`` is
+the fuzz harness behind the robustness claims.
 
 Example:
     >>> check_engine("python")
