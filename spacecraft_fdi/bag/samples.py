@@ -236,6 +236,8 @@ def _read(path: str | Path | Sequence[str | Path], *, topics: dict[str, str] | N
                            f"{exc}") from None
 
     append = samples.append
+    arrivals: list[float] = []
+    arrive = arrivals.append
     # Ground truth is only decoded until the onset is found, from raw CDR first. Before the
     # onset the truth messages are byte for byte the same but for the stamp (CDR bytes 4-12,
     # the header's sec and nanosec): a buffer equal to the last quiet one outside those bytes
@@ -300,6 +302,7 @@ def _read(path: str | Path | Sequence[str | Path], *, topics: dict[str, str] | N
         if stamp == 0.0 and seen:   # a first stamp of 0 is sim time starting at 0
             zeros.setdefault(stream, []).append(log_time)
         append((stream, stamp, vals))
+        arrive(log_time * 1e-9)
         seen.append(stamp)
     if not samples:
         lost = (f" ({sum(map(len, skipped.values()))} malformed messages skipped)"
@@ -308,7 +311,8 @@ def _read(path: str | Path | Sequence[str | Path], *, topics: dict[str, str] | N
                        "(is this a spacecraft_fdi bag? see the README's topic table)")
     data_out = BagSamples(samples=samples, fault_onset_s=onset,
                           counts={s: len(v) for s, v in stamps.items()},
-                          table=dict(iface.streams_table), resets=tuple(resets))
+                          table=dict(iface.streams_table), resets=tuple(resets),
+                          arrivals=arrivals)
     report = _report(data_out, topic_map, stamps, zeros, skipped, issues)
     return CheckedBag(samples=data_out, report=report)
 

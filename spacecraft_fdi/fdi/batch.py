@@ -108,20 +108,39 @@ def arrival_keys(stamps_ns: np.ndarray, jump_ns: int = DEFAULT_JUMP_NS) -> np.nd
 def run_streaming(config: FdiConfig | FdiCore,
                   samples: Iterable[tuple[str, float, Sequence[float]]],
                   callback: Callable[[FdiOutput], None] | None = None, *,
-                  keep: bool = True, resets: Sequence[int] = ()) -> list[FdiOutput]:
+                  keep: bool = True, resets: Sequence[int] = (),
+                  arrivals: Sequence[float] | None = None) -> list[FdiOutput]:
     """Feed samples through :class:`FdiCore` and flush; return (and pass to ``callback``)
     every output (``keep=False``: return none, the callback has them; a long recording then
     holds one output at a time, and the garbage collector has less to scan). ``resets``:
     sample indices before which :meth:`FdiCore.clear_detection` runs (a recorded operator
-    reset)."""
+    reset). ``arrivals``: each sample's arrival (log) time (s); where two consecutive arrivals
+    are more than ``max_staleness_s`` apart, :meth:`FdiCore.stale_check` runs at the end of
+    that silence as the node's timer did (its status output comes out, and the core's restart
+    rule sees the silence: ``core.py``, "Restart")."""
     core = config if isinstance(config, FdiCore) else FdiCore(config)
     out: list[FdiOutput] = []
     pending = sorted(resets)
     at = pending.pop(0) if pending else -1
+    silence = core.config.max_staleness_s
+    last_arrival: float | None = None
     for i, (stream, stamp, values) in enumerate(samples):
         while i == at:
             core.clear_detection()
             at = pending.pop(0) if pending else -1
+        if arrivals is not None:
+            arrival = arrivals[i]
+            newest = core.newest_stamp_s
+            if last_arrival is not None and newest is not None and \
+                    arrival - last_arrival > silence:
+                status = core.stale_check(newest + (arrival - last_arrival))
+                if status:
+                    if keep:
+                        out.extend(status)
+                    if callback is not None:
+                        for o in status:
+                            callback(o)
+            last_arrival = arrival
         got = core.ingest(stream, stamp, values)
         if got:
             if keep:

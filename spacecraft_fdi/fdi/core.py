@@ -29,6 +29,13 @@ Alignment policy (``docs/residuals.md``):
   (``stats['nan_samples']``): the residuals using that signal are INVALID for the tick and the
   filters hold the last good value of that signal (they are never fed NaN).
 
+Restart (one rule for the live node and the replay): once a status output
+(:meth:`FdiCore.stale_check`, run by the node's timer and by the replay at a silence in the log
+times) has found every stream STALE, a sample stamped more than ``max_staleness_s`` before the
+newest accepted stamp is a restarted source (a simulator started again, a recorder replaying
+from the top): the core resets itself (:meth:`FdiCore.reset`) before taking it, counted in
+``stats['resets']``. Any other backward stamp is ignored and counted (``fdi/timeguard.py``).
+
 Example:
     >>> core = FdiCore(FdiConfig.default())
     >>> core.ingest("gyro", 0.0, (0.0, 0.0, 0.0))
@@ -155,9 +162,17 @@ class FdiCore:
     def __init__(self, config: FdiConfig) -> None:
         from spacecraft_fdi.fdi.pipeline import build_pipeline
 
+        self._carried: dict[str, int] = {}
+        """Counters of the states before the last :meth:`reset` (cumulative ``stats``)."""
+        self._resets = 0
+        self._start(config, build_pipeline(config))
+
+    def _start(self, config: FdiConfig, pipe: Pipeline) -> None:
+        """The state of a just-built core over ``pipe`` (:meth:`reset` runs it again)."""
         self.config = config
-        pipe = build_pipeline(config)
         self._pipe = pipe
+        self._newest_s: float | None = None     # newest accepted stamp (the restart rule)
+        self._all_stale = False                 # the last status output had every stream STALE
         self.residual_ids: tuple[str, ...] = pipe.residual_ids
         self.faults: tuple[str, ...] = pipe.faults
         self.signature: Mapping[str, tuple[str, ...]] = MappingProxyType(dict(pipe.signature))
@@ -221,6 +236,17 @@ class FdiCore:
                 b.gate = StreamGate(self._glitch, b.width, self._stale_ns // 2)
 
     # -- public API -------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Back to the state of a just-built core, over the same pipeline (no file is read
+        again, nothing is derived again): alignment, filters, warm-up, monitors, glitch gates,
+        the stamp guard and the detector all start afresh. The counters carry on
+        (``stats`` is cumulative) and ``stats['resets']`` counts the resets. The restart rule
+        (module docstring, "Restart") calls it; so may an adapter."""
+        carried = dict(self.stats)
+        self._start(self.config, self._pipe)
+        self._resets += 1
+        self._carried = {k: v for k, v in carried.items() if isinstance(v, int)}
+
     def clear_detection(self) -> None:
         """The operator's reset: clear every latched residual state, the sequential tests and
         the alarm episode (its evidence, candidates, diagnoses, history and estimates), as if
@@ -231,6 +257,16 @@ class FdiCore:
         (``BagSamples.resets``). Counted in ``stats['detection_resets']``."""
         self._detector = self._pipe.make_detector()
         self._stats["detection_resets"] = self._stats.get("detection_resets", 0) + 1
+
+    @property
+    def resets(self) -> int:
+        """How many times this core reset itself or was reset (:meth:`reset`)."""
+        return self._resets
+
+    @property
+    def newest_stamp_s(self) -> float | None:
+        """The newest accepted stamp (s), ``None`` before the first (and after a reset)."""
+        return self._newest_s
 
     @property
     def pipeline(self) -> Pipeline:
@@ -245,10 +281,15 @@ class FdiCore:
         unknown_stream, bad_width, ticks, stale_ticks, interpolated and missing (stream-ticks
         of a used stream whose sample for the tick was dropped: bridged by interpolation, or
         INVALID), glitches (values rejected by the glitch gate, ``detection/glitch.py``)."""
-        return MappingProxyType({**self._stats, "samples": self._samples, "ticks": self._ticks,
-                                 "glitches": sum(sum(b.gate.rejected) for b in
-                                                 self._buffers.values() if b.gate is not None),
-                                 **self._guard.counts})
+        now = {**self._stats, "samples": self._samples, "ticks": self._ticks,
+               "glitches": sum(sum(b.gate.rejected) for b in
+                               self._buffers.values() if b.gate is not None),
+               **self._guard.counts}
+        if self._carried:
+            for k, v in self._carried.items():
+                now[k] = now.get(k, 0) + v
+        now["resets"] = self._resets
+        return MappingProxyType(now)
 
     @property
     def glitches(self) -> Mapping[str, Mapping[str, int]]:
@@ -301,9 +342,17 @@ class FdiCore:
                 not math.isfinite(stamp_s) or abs(stamp_s) >= 9.2e9):
             self._stats["bad_stamp"] += 1
             return []
+        if self._all_stale and self._newest_s is not None and \
+                stamp_s < self._newest_s - self.config.max_staleness_s:
+            self.reset()                            # a restarted source (module docstring)
+            buf = self._buffers[stream]
         ns = round(stamp_s * _NS)
         verdict, released = self._guard.accept(stream, ns, values)
         if verdict == ACCEPT:
+            newest = self._newest_s
+            if newest is None or stamp_s >= newest:
+                self._newest_s = stamp_s
+                self._all_stale = False
             return self._accept(buf, ns, values)
         if verdict != SEGMENT:
             return []
@@ -428,7 +477,8 @@ class FdiCore:
 
     def stale_check(self, now_s: float) -> list[FdiOutput]:
         """Live timer hook: a *status* output for the tick ``now_s - max_staleness_s`` when a
-        read stream has gone silent. Replay never calls it.
+        read stream has gone silent. Replay calls it where the recording's log times show such
+        a silence (:func:`~spacecraft_fdi.fdi.batch.run_streaming` with ``arrivals``).
 
         It does not consume ticks: the filters, detector and tick clock only move with data,
         so when inputs resume (a paused simulator whose stamps continue where they stopped,
@@ -458,6 +508,8 @@ class FdiCore:
                 stream_status[name] = StreamState.INVALID
         if all(stream_status[b.name] is StreamState.OK for b in self._wm):
             return []     # data is flowing: the ticks will come with it
+        # every input silent past max_staleness_s: a stamp far back next is a restarted source
+        self._all_stale = all(v is StreamState.STALE for v in stream_status.values())
         self._last_preview = tick
         prev = self._last_out
         n = len(self.residual_ids)

@@ -81,6 +81,10 @@ class BagSamples:
     """Operator resets recorded in the bag (``/fdi/commands``, :data:`COMMANDS_TOPIC`): each
     the index of the first sample logged after it; the replay clears detection there
     (:meth:`FdiCore.clear_detection`), as the node did."""
+    arrivals: Sequence[float] = ()
+    """Each sample's log (arrival) time (s), when the bag gave it: the replay runs the node's
+    silence check where they show one (:func:`~spacecraft_fdi.fdi.batch.run_streaming`), so
+    the core's restart rule applies as it did live."""
 
     @property
     def start_s(self) -> float | None:
@@ -257,7 +261,9 @@ def replay_samples(data: BagSamples, *, config: FdiConfig, engine: str = "stream
                           "use engine 'stream'")
     if engine == "stream":
         core = FdiCore(config)
-        run_streaming(core, data.samples, callback=sink, keep=False, resets=data.resets)
+        run_streaming(core, data.samples, callback=sink, keep=False, resets=data.resets,
+                      arrivals=data.arrivals if len(data.arrivals) == len(data.samples)
+                      else None)
         ids = core.residual_ids
         stats = dict(core.stats)
         glitches = {s: dict(v) for s, v in core.glitches.items()}

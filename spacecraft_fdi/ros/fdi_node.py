@@ -295,7 +295,7 @@ class FdiNode(LifecycleNode):
             return response
         self.core.clear_detection()
         self.counters["detection_resets"] = self.counters.get("detection_resets", 0) + 1
-        stamp = self._newest_stamp
+        stamp = self.core.newest_stamp_s
         doc = {"schema": COMMAND_SCHEMA, "command": "reset", "stamp": stamp,
                "source": RESET_SERVICE}
         self._emit("commands", OUTPUT_TYPES["commands"](
@@ -364,9 +364,8 @@ class FdiNode(LifecycleNode):
         self.counters.update(conversion_errors=0, outputs=0, resets=0, log_errors=0,
                              internal_errors=0)
         self._last_stats: dict[str, Any] = {}
-        self._newest_stamp: float | None = None
         self._newest_arrival = 0.0
-        self._all_stale = False
+        self._resets_seen = 0
 
     # -- lifecycle transitions -------------------------------------------------------------------
     def _fail(self, transition: str, exc: BaseException) -> TransitionCallbackReturn:
@@ -388,6 +387,7 @@ class FdiNode(LifecycleNode):
             self._refresh_interface()
             self.config = make_config(self.values)
             self.core = FdiCore(self.config)
+            self._resets_seen = 0
         except FdiError as exc:
             self._release()
             return self._fail("configure", exc)
@@ -515,9 +515,10 @@ class FdiNode(LifecycleNode):
         self.builder = None
 
     def _restart_core(self) -> None:
-        from spacecraft_fdi.fdi.core import FdiCore
-
-        self.core = FdiCore(self.config)  # the pipeline build is cached: ~0.1 s
+        """At a re-activation: the configured core starts afresh in place (:meth:`FdiCore.reset`:
+        the core settings are read at configure, so nothing is read or derived again)."""
+        self.core.reset()
+        self._resets_seen = self.core.resets     # not a restarted source: not counted
         signature = {rid: tuple(f) for rid, f in dict(self.core.signature).items()}
         self.builder = OutputBuilder(self.core.residual_ids, signature,
                                      interface=self.core.interface,
@@ -525,8 +526,6 @@ class FdiNode(LifecycleNode):
                                      prefix=self.prefix)
         self.builder.stream_counters = self._stream_gaps
         self._start_health()
-        self._newest_stamp = None
-        self._all_stale = False
         self._last_stats = {}
 
     def _stream_gaps(self) -> Mapping[str, Mapping[str, Any]]:
@@ -686,15 +685,10 @@ class FdiNode(LifecycleNode):
                 f"{topic}: message ignored ({exc}); "
                 f"{self.counters['conversion_errors']} so far", throttle_duration_sec=2.0)
             return
-        if self._all_stale and self._newest_stamp is not None \
-                and stamp_s < self._newest_stamp - self.values["max_staleness_s"]:
-            self._reset(stamp_s)
-        if self._newest_stamp is None or stamp_s >= self._newest_stamp:
-            self._newest_stamp = stamp_s
-            self._newest_arrival = time.monotonic()
-            self._all_stale = False
+        core = self.core
+        newest = core.newest_stamp_s
         try:
-            self._publish(self.core.ingest(stream, stamp_s, values))
+            self._publish(core.ingest(stream, stamp_s, values))
         except (ArithmeticError, ValueError, IndexError, KeyError, TypeError) as exc:
             # a numerical surprise in the core must not kill the onboard FDI: count, report
             self.counters["internal_errors"] += 1
@@ -702,22 +696,24 @@ class FdiNode(LifecycleNode):
                 f"{topic}: FDI evaluation failed ({type(exc).__name__}: "
                 f"{exc}); {self.counters['internal_errors']} so far",
                 throttle_duration_sec=5.0)
+        if core.resets != self._resets_seen:
+            self._note_reset(newest, stamp_s)
+        if core.newest_stamp_s != newest:
+            self._newest_arrival = time.monotonic()
         self._warn_on_new_counts()
 
     def input_topics_resolved(self, stream: str) -> str:
         """The resolved (remapped) topic name of a stream's subscription."""
         return self._resolved.get(stream, self.input_topics[stream])
 
-    def _reset(self, stamp_s: float) -> None:
+    def _note_reset(self, newest: float | None, stamp_s: float) -> None:
+        """The core reset itself (its restart rule, ``fdi/core.py``): count and say so."""
+        self._resets_seen = self.core.resets
         self.counters["resets"] += 1
+        back = f"from {newest:.3f} s " if newest is not None else ""
         self.get_logger().warning(
-            f"message time went back from {self._newest_stamp:.3f} s to {stamp_s:.3f} s after "
-            f"all inputs were STALE (restarted source): FDI state reset "
-            f"({self.counters['resets']} resets)")
-        from spacecraft_fdi.fdi.core import FdiCore
-
-        self.core = FdiCore(self.config)  # the pipeline build is cached: ~0.1 s
-        self._newest_stamp = None
+            f"message time went back {back}to {stamp_s:.3f} s after all inputs were STALE "
+            f"(restarted source): FDI state reset ({self.counters['resets']} resets)")
 
     def _publish(self, outputs: Sequence[FdiOutput]) -> None:
         assert self.builder is not None
@@ -764,18 +760,17 @@ class FdiNode(LifecycleNode):
 
     def _on_stale_timer(self) -> None:
         self._check_log()
-        if self._newest_stamp is None:
+        newest = self.core.newest_stamp_s if self.core is not None else None
+        if newest is None:
             return
         silence = time.monotonic() - self._newest_arrival
         if silence < self.values["input_timeout_s"]:
             return
-        now_s = self._newest_stamp + silence
-        outputs = self.core.stale_check(now_s)
+        outputs = self.core.stale_check(newest + silence)
         if outputs:
             self._publish(outputs)
             last = outputs[-1]
-            self._all_stale = all(v == StreamState.STALE for v in last.stream_status.values())
-            if self._all_stale:
+            if all(v == StreamState.STALE for v in last.stream_status.values()):
                 self.get_logger().warning("all inputs STALE", throttle_duration_sec=5.0)
 
     def _refresh_interface(self) -> None:
