@@ -84,7 +84,7 @@ from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedE
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import QoSOverridingOptions
-from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
@@ -99,6 +99,7 @@ from spacecraft_fdi.contract import FdiConfig, FdiOutput, Interface, StreamState
 from spacecraft_fdi.errors import BagError, ConfigError, FdiError, MessageError
 from spacecraft_fdi.fdi.replay import COMMANDS_TOPIC
 from spacecraft_fdi.results import COMMAND_SCHEMA
+from spacecraft_fdi.ros.nodelog import NodeLog
 from spacecraft_fdi.ros.outputs import (
     OUTPUT_TYPES,
     OutputBuilder,
@@ -265,15 +266,13 @@ class FdiNode(LifecycleNode):
         self.builder: OutputBuilder | None = None
         self._health: dict[str, Any] = {}     # stream -> StreamHealth (configured)
         self._stamped: set[str] = set()
-        self.log: Any = None
-        self.log_error: str | None = None
+        self.nodelog = NodeLog(self, self.values, {"log_errors": 0})
+        """The MCAP log (``ros/nodelog.py``)."""
         self.error: str | None = None
         self.finalized = Future()
         self._pubs: dict[str, Any] = {}
         self._subs: list[Any] = []
         self._resolved: dict[str, str] = {}
-        self._logged_topics: set[str] = set()
-        self._offered_topics: set[str] = set()
         self._stale_timer: Any = None
         self._activations = 0
         self._reset_counters()
@@ -363,6 +362,7 @@ class FdiNode(LifecycleNode):
         self.counters: dict[str, int] = {f"received.{s}": 0 for s in self.codecs}
         self.counters.update(conversion_errors=0, outputs=0, resets=0, log_errors=0,
                              internal_errors=0)
+        self.nodelog.counters = self.counters        # log_errors is counted by the log
         self._last_stats: dict[str, Any] = {}
         self._newest_arrival = 0.0
         self._resets_seen = 0
@@ -424,8 +424,8 @@ class FdiNode(LifecycleNode):
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Open the log, subscribe, start the silence timer, enable and prime the publishers."""
         try:
-            if self.log is None and self.values["log_path"]:
-                self.log = self._open_log()
+            if not self.nodelog.active and self.values["log_path"]:
+                self.nodelog.open()
             if self._activations:
                 self._restart_core()
             types = {s: c.cls for s, c in self.codecs.items()}
@@ -443,16 +443,13 @@ class FdiNode(LifecycleNode):
                 self._resolved[stream] = sub.topic_name
                 got = sub.qos_profile        # with its qos_overrides applied
                 depth_override = f"{QOS_PREFIX}{sub.topic_name}.subscription.depth"
-                self._log_topic(sub.topic_name, msg_type,
-                                reliable=got.reliability == ReliabilityPolicy.RELIABLE,
-                                depth=got.depth if depth_override in self._parameter_overrides
-                                else self.values["qos_depth"])
+                self.nodelog.add_topic(
+                    sub.topic_name, msg_type,
+                    reliable=got.reliability == ReliabilityPolicy.RELIABLE,
+                    depth=got.depth if depth_override in self._parameter_overrides
+                    else self.values["qos_depth"])
             for key, pub in self._pubs.items():
-                if self.log is not None:
-                    qos_text, type_hash = self._own_offered(pub)
-                    self._log_topic(pub.topic_name, OUTPUT_TYPES[key], reliable=True,
-                                    depth=pub.qos_profile.depth, qos=qos_text,
-                                    type_hash=type_hash)
+                self.nodelog.add_output(pub, OUTPUT_TYPES[key])
             assert self.builder is not None
             self.builder.stream_hardware_ids.update(self._resolved)
             steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -468,14 +465,14 @@ class FdiNode(LifecycleNode):
         self._activations += 1
         self._emit("thresholds", self.builder.thresholds_msg(self.core.threshold_values))
         self.get_logger().info(
-            f"active: inputs {self._resolved}, log {self._log_name()}")
+            f"active: inputs {self._resolved}, log {self.nodelog.name}")
         return result
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Stop: drop subscriptions and timer, disable the publishers, flush the log."""
         self._stop_inputs()
         result = super().on_deactivate(state)
-        self._flush_log()
+        self.nodelog.flush()
         self.get_logger().info("inactive: inputs dropped, outputs disabled, log flushed")
         return result
 
@@ -549,75 +546,16 @@ class FdiNode(LifecycleNode):
         now = self._now_ns()
         return {name: h.report(now_ns=now) for name, h in self._health.items()}
 
-    # -- logging -------------------------------------------------------------------------------
-    def _open_log(self) -> Any:
-        from spacecraft_fdi.ros.logger import McapLogger
+    # -- logging (ros/nodelog.py) -----------------------------------------------------------
+    @property
+    def log(self) -> Any:
+        """The open MCAP logger (:attr:`NodeLog.logger`), or ``None``."""
+        return self.nodelog.logger
 
-        self._logged_topics = set()
-        self._offered_topics = set()
-        self.log_error = None
-        # an existing log is kept unless log_overwrite (the logger picks NAME-<k>, says why)
-        log = McapLogger(self.values["log_path"],
-                         split_size_bytes=int(self.values["log_split_size_mb"] * 1024 * 1024),
-                         max_files=self.values["log_max_files"],
-                         chunk_size=self.values["log_chunk_size_kb"] * 1024,
-                         flush_period_s=self.values["log_flush_period_s"],
-                         compression=self.values["log_compression"],
-                         overwrite=self.values["log_overwrite"],
-                         queue_size=self.values["log_queue_size"])
-        if log.notice:
-            self.get_logger().warning(log.notice)
-        return log
-
-    def _log_name(self) -> str:
-        return str(self.log.current_path) if self.log is not None else "off"
-
-    def _log_topic(self, topic: str, msg_type: type, *, reliable: bool, depth: int,
-                   qos: str | None = None, type_hash: str = "") -> None:
-        if self.log is not None and topic not in self._logged_topics:
-            self.log.add_topic(topic, msg_type, reliable=reliable, depth=depth, qos=qos,
-                               type_hash=type_hash)
-            self._logged_topics.add(topic)
-
-    def _log_offered(self, topic: str, msg_type: type) -> None:
-        """First message on an input: record the QoS its publishers offered (as rosbag2)."""
-        from spacecraft_fdi.ros.logger import offered_qos_yaml
-
-        self._offered_topics.add(topic)
-        try:
-            infos = self.get_publishers_info_by_topic(topic)
-        except (RCLError, RuntimeError):   # shutting down: keep the subscription's QoS
-            return
-        if infos and self.log is not None:
-            qos, type_hash = offered_qos_yaml(infos)
-            self.log.add_topic(topic, msg_type, qos=qos, type_hash=type_hash)
-
-    def _own_offered(self, pub: Any) -> tuple[str, str]:
-        """This node's publisher as DDS offers it, with its own history and depth."""
-        from spacecraft_fdi.ros.logger import own_qos_yaml
-
-        mine = [i for i in self.get_publishers_info_by_topic(pub.topic_name)
-                if i.node_name == self.get_name() and i.node_namespace == self.get_namespace()]
-        return own_qos_yaml(pub.qos_profile, mine)
-
-    def _check_log(self) -> None:
-        """A failure of the log's writer thread becomes the node's log error (status ERROR)."""
-        if self.log is not None and self.log.failed and self.log_error is None:
-            self._log_failed("write", self.log.error)
-
-    def _log_failed(self, what: str, exc: BaseException) -> None:
-        self.counters["log_errors"] += 1
-        self.log_error = f"{what}: {exc}"
-        self.get_logger().warning(
-            f"MCAP log {what} failed: {exc}; {self.counters['log_errors']} log errors so far",
-            throttle_duration_sec=5.0)
-
-    def _flush_log(self) -> None:
-        if self.log is not None:
-            try:
-                self.log.flush()
-            except (OSError, BagError) as exc:
-                self._log_failed("flush", exc)
+    @property
+    def log_error(self) -> str | None:
+        """The log's last failure (one line), or ``None``."""
+        return self.nodelog.error
 
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
@@ -635,17 +573,10 @@ class FdiNode(LifecycleNode):
                 raise
             # shutting down (SIGINT/SIGTERM arrived during this callback): it is still logged
 
-    def _log_write(self, topic: str, data: bytes, log_time_ns: int) -> None:
-        # a full disk or an unopenable split file must not kill the onboard FDI: count, warn
-        try:
-            self.log.write(topic, data, log_time_ns=log_time_ns)
-        except (OSError, BagError) as exc:
-            self._log_failed(f"write on {topic}", exc)
-
     def _log_outputs(self, sent: list[tuple[str, Any]], log_time_ns: int) -> None:
-        if self.log is not None:
-            for key, msg in sent:
-                self._log_write(self._pubs[key].topic_name, serialize_message(msg), log_time_ns)
+        if self.nodelog.active:
+            self.nodelog.outputs([(self._pubs[key].topic_name, msg) for key, msg in sent],
+                                 log_time_ns)
 
     # -- inputs --------------------------------------------------------------------------------
     def _on_input(self, stream: str, msg_type: type, data: bytes) -> None:
@@ -654,11 +585,9 @@ class FdiNode(LifecycleNode):
         try:
             self._process(stream, msg_type, data, arrival_ns)
         finally:  # logged after the outputs went out (off the latency path), at arrival time
-            if self.log is not None:
-                topic = self.input_topics_resolved(stream)
-                if topic not in self._offered_topics:
-                    self._log_offered(topic, msg_type)
-                self._log_write(topic, data, arrival_ns)
+            if self.nodelog.active:
+                self.nodelog.input(self.input_topics_resolved(stream), msg_type, data,
+                                   arrival_ns)
 
     def _process(self, stream: str, msg_type: type, data: bytes, arrival_ns: int) -> None:
         topic = self.input_topics_resolved(stream)
@@ -730,7 +659,7 @@ class FdiNode(LifecycleNode):
         """Whether to build this tick's ``key`` message: the MCAP log records every output
         message, subscribed or not; without a log only a topic with a subscriber gets one (a
         late subscriber gets every tick from the next one on; docs/ros.md)."""
-        return self.log is not None or self._pubs[key].get_subscription_count() > 0
+        return self.nodelog.active or self._pubs[key].get_subscription_count() > 0
 
     def _node_status(self) -> Any:
         from diagnostic_msgs.msg import DiagnosticStatus
@@ -740,12 +669,10 @@ class FdiNode(LifecycleNode):
         counters["rss_kib"] = rss_kib()
         counters["qos_depth"] = input_depth(self.values["qos_depth"],
                                             reliable=self.values["qos_reliability"] == "reliable")
-        if self.log is not None:
-            self._check_log()
-            counters.update(self.log.counters())
-        if self.log_error is not None:
+        counters.update(self.nodelog.status())
+        if self.nodelog.error is not None:
             return node_status(counters, level=DiagnosticStatus.ERROR,
-                               message=f"log failing: {self.log_error}", prefix=self.prefix)
+                               message=f"log failing: {self.nodelog.error}", prefix=self.prefix)
         return node_status(counters, prefix=self.prefix)
 
     def _warn_on_new_counts(self) -> None:
@@ -759,7 +686,7 @@ class FdiNode(LifecycleNode):
                                           throttle_duration_sec=2.0)
 
     def _on_stale_timer(self) -> None:
-        self._check_log()
+        self.nodelog.check()
         newest = self.core.newest_stamp_s if self.core is not None else None
         if newest is None:
             return
@@ -861,24 +788,9 @@ class FdiNode(LifecycleNode):
             One line saying what became of the log ("" when there was none). A log that cannot
             be finalised (disk full) is reported, never raised: the FDI stops cleanly anyway.
         """
-        if self.log is None:
-            return ""
-        log, self.log = self.log, None
-        name = log.current_path
-        log.close()          # never raises: a failure is in log.error
-        if log.failed:
-            self.log_error = self.log_error or log.error
-            line = f"MCAP log {name} NOT finalised ({log.error}); {log.messages_on_disk} " \
-                   f"messages reached disk before the failure, {log.lost} lost, " \
-                   f"{log.dropped} dropped (recover the rest with `mcap recover`)"
-        else:
-            line = log.summary()
-            if self.log_error is not None:
-                line += f", but {self.counters['log_errors']} log errors (last: " \
-                        f"{self.log_error})"
-        self._logged_topics = set()
-        self._offered_topics = set()
-        self.get_logger().info(line)
+        line = self.nodelog.close()
+        if line:
+            self.get_logger().info(line)
         return line
 
 
