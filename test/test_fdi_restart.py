@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import pytest
 
-from spacecraft_fdi.contract import StreamState
 from spacecraft_fdi.fdi import FdiConfig, FdiCore
 from spacecraft_fdi.fdi.batch import interleave, run_streaming
 from spacecraft_fdi.fdi.pipeline import resolve_arrs
@@ -64,9 +63,7 @@ def test_a_restarted_source_after_a_silence_resets_the_core_in_replay_too(config
     assert core.resets == 1
     fresh = _key(run_streaming(config, nominal))
     assert _key(outs[-len(fresh):]) == fresh
-    # the silence's status output came out, every stream STALE, as the node publishes it
-    assert any(o.stream_status and all(v == StreamState.STALE for v in o.stream_status.values())
-               for o in outs[:-len(fresh)])
+    assert len(outs) == len(run_streaming(config, faulty)) + len(fresh)   # no status output
 
 
 def test_without_the_silence_a_backward_stamp_is_ignored_not_a_restart(config, faulty, nominal):

@@ -115,9 +115,8 @@ def run_streaming(config: FdiConfig | FdiCore,
     holds one output at a time, and the garbage collector has less to scan). ``resets``:
     sample indices before which :meth:`FdiCore.clear_detection` runs (a recorded operator
     reset). ``arrivals``: each sample's arrival (log) time (s); where two consecutive arrivals
-    are more than ``max_staleness_s`` apart, :meth:`FdiCore.stale_check` runs at the end of
-    that silence as the node's timer did (its status output comes out, and the core's restart
-    rule sees the silence: ``core.py``, "Restart")."""
+    are more than ``max_staleness_s`` apart, :meth:`FdiCore.note_silence` tells the core's
+    restart rule about that silence as the node's timer did (``core.py``, "Restart")."""
     core = config if isinstance(config, FdiCore) else FdiCore(config)
     out: list[FdiOutput] = []
     pending = sorted(resets)
@@ -133,13 +132,7 @@ def run_streaming(config: FdiConfig | FdiCore,
             newest = core.newest_stamp_s
             if last_arrival is not None and newest is not None and \
                     arrival - last_arrival > silence:
-                status = core.stale_check(newest + (arrival - last_arrival))
-                if status:
-                    if keep:
-                        out.extend(status)
-                    if callback is not None:
-                        for o in status:
-                            callback(o)
+                core.note_silence(newest + (arrival - last_arrival))
             last_arrival = arrival
         got = core.ingest(stream, stamp, values)
         if got:

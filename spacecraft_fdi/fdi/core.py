@@ -29,12 +29,13 @@ Alignment policy (``docs/residuals.md``):
   (``stats['nan_samples']``): the residuals using that signal are INVALID for the tick and the
   filters hold the last good value of that signal (they are never fed NaN).
 
-Restart (one rule for the live node and the replay): once a status output
-(:meth:`FdiCore.stale_check`, run by the node's timer and by the replay at a silence in the log
-times) has found every stream STALE, a sample stamped more than ``max_staleness_s`` before the
-newest accepted stamp is a restarted source (a simulator started again, a recorder replaying
-from the top): the core resets itself (:meth:`FdiCore.reset`) before taking it, counted in
-``stats['resets']``. Any other backward stamp is ignored and counted (``fdi/timeguard.py``).
+Restart (one rule for the live node and the replay): once every stream has gone STALE (a status
+output of :meth:`FdiCore.stale_check`, run by the node's silence timer, found them so; in a
+replay, :meth:`FdiCore.note_silence` at a silence in the log times), a sample stamped more
+than ``max_staleness_s`` before the newest accepted stamp is a restarted source (a simulator
+started again, a recorder replaying from the top): the core resets itself
+(:meth:`FdiCore.reset`) before taking it, counted in ``stats['resets']``. Any other backward
+stamp is ignored and counted (``fdi/timeguard.py``).
 
 Example:
     >>> core = FdiCore(FdiConfig.default())
@@ -475,10 +476,20 @@ class FdiCore:
             out.append(self._evaluate(self._next_tick))
         return out
 
+    def note_silence(self, now_s: float) -> None:
+        """What the node's silence timer tells the restart rule, without its status output:
+        whether every stream would be STALE at ``now_s`` (its latest sample more than
+        ``max_staleness_s`` old). The replay calls it where the log times show a silence
+        (:func:`~spacecraft_fdi.fdi.batch.run_streaming` with ``arrivals``); the node's status
+        outputs come from a wall-clock timer no recording can reproduce, so none is made."""
+        now_ns = round(now_s * _NS)
+        self._all_stale = any(b.last_ns is not None for b in self._buffers.values()) and all(
+            b.last_ns is None or now_ns - b.last_ns > self._stale_ns
+            for b in self._buffers.values())
+
     def stale_check(self, now_s: float) -> list[FdiOutput]:
         """Live timer hook: a *status* output for the tick ``now_s - max_staleness_s`` when a
-        read stream has gone silent. Replay calls it where the recording's log times show such
-        a silence (:func:`~spacecraft_fdi.fdi.batch.run_streaming` with ``arrivals``).
+        read stream has gone silent. Replay never calls it (it runs :meth:`note_silence`).
 
         It does not consume ticks: the filters, detector and tick clock only move with data,
         so when inputs resume (a paused simulator whose stamps continue where they stopped,

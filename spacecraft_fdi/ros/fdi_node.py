@@ -84,7 +84,6 @@ from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedE
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import QoSOverridingOptions
-from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
@@ -93,12 +92,12 @@ try:
 except ImportError:  # pragma: no cover - layout of other rclpy versions
     RCLError = RuntimeError
 
-from spacecraft_fdi.bag.cdr import length_problem
-from spacecraft_fdi.bag.convert import Decoded, StreamCodec, codecs
+from spacecraft_fdi.bag.convert import StreamCodec, codecs
 from spacecraft_fdi.contract import FdiConfig, FdiOutput, Interface, StreamState
-from spacecraft_fdi.errors import BagError, ConfigError, FdiError, MessageError
+from spacecraft_fdi.errors import ConfigError, FdiError
 from spacecraft_fdi.fdi.replay import COMMANDS_TOPIC
 from spacecraft_fdi.results import COMMAND_SCHEMA
+from spacecraft_fdi.ros.inputs import InputPath
 from spacecraft_fdi.ros.nodelog import NodeLog
 from spacecraft_fdi.ros.outputs import (
     OUTPUT_TYPES,
@@ -141,27 +140,6 @@ def qos_options() -> QoSOverridingOptions:
     """What every fdi_node subscription and publisher lets ``qos_overrides.<topic>.<entity>.*``
     change (rclpy's default policies: history, depth, reliability)."""
     return QoSOverridingOptions.with_default_policies()
-
-
-def fast_decoders(table: Mapping[str, StreamCodec]
-                  ) -> dict[str, Callable[[bytes], Decoded | None]]:
-    """Stream -> raw-CDR decoder for the installed message definition
-    (:meth:`~spacecraft_fdi.bag.convert.StreamCodec.cdr_decoder`, replay's fast path), for the
-    streams that have one. The subscriptions are raw: a buffer such a decoder takes gives the
-    same ``(stamp_ns, values)`` as ``deserialize_message`` + :meth:`StreamCodec.decode`
-    without building the message object (the input path's largest cost after the core); any
-    other buffer (another layout, a JointState with other names) takes the full decode."""
-    from spacecraft_fdi.bag.schema import ros2msg_schema
-
-    out: dict[str, Callable[[bytes], Decoded | None]] = {}
-    for stream, codec in table.items():
-        try:
-            dec = codec.cdr_decoder(codec.msgtype, ros2msg_schema(codec.msgtype))
-        except BagError:     # a .msg file not found: the full decode only
-            dec = None
-        if dec is not None:
-            out[stream] = dec
-    return out
 
 
 def make_config(values: Mapping[str, Any]) -> FdiConfig:
@@ -245,15 +223,14 @@ class FdiNode(LifecycleNode):
         self._interface_key = (self.values["model"], self.values["interface"])
         self._specs: dict[str, ParamSpec] = dict(PARAMS)
         self._declaring = False
-        self.codecs: Mapping[str, StreamCodec] = {}
-        self._fast: Mapping[str, Callable[[bytes], Decoded | None]] = {}
+        self.inputs = InputPath({})
+        """The input path (``ros/inputs.py``): raw message -> ``(stamp_s, values)``."""
         self.topics = OutputTopics()
         if self.interface is not None:
             specs = topic_params(self.interface)
             self._specs.update(specs)
             self.values.update(declare_all(self, specs))
-            self.codecs = codecs(self.interface)
-            self._fast = fast_decoders(self.codecs)
+            self.inputs = InputPath(codecs(self.interface))
             refuse_unknown(self, explain=self._explain_unknown, accept=self._qos_override_ok)
         else:
             refuse_unknown(self, skip_prefix="topics.", explain=self._explain_unknown,
@@ -264,8 +241,6 @@ class FdiNode(LifecycleNode):
         self.config: Any = None
         self.core: Any = None
         self.builder: OutputBuilder | None = None
-        self._health: dict[str, Any] = {}     # stream -> StreamHealth (configured)
-        self._stamped: set[str] = set()
         self.nodelog = NodeLog(self, self.values, {"log_errors": 0})
         """The MCAP log (``ros/nodelog.py``)."""
         self.error: str | None = None
@@ -538,13 +513,19 @@ class FdiNode(LifecycleNode):
         assert self.core is not None and self.builder is not None
         now = self._now_ns()
         streams = self.core.interface.streams
-        self._health = {s.name: StreamHealth(rate_hz=s.rate_hz, start_ns=now) for s in streams}
-        self._stamped = {s.name for s in streams if s.stamp == StampSource.HEADER}
+        self.inputs.health = {s.name: StreamHealth(rate_hz=s.rate_hz, start_ns=now)
+                              for s in streams}
+        self.inputs.stamped = {s.name for s in streams if s.stamp == StampSource.HEADER}
         self.builder.stream_health = self._health_report
 
     def _health_report(self) -> Mapping[str, Mapping[str, str]]:
         now = self._now_ns()
-        return {name: h.report(now_ns=now) for name, h in self._health.items()}
+        return {name: h.report(now_ns=now) for name, h in self.inputs.health.items()}
+
+    @property
+    def codecs(self) -> Mapping[str, StreamCodec]:
+        """Stream -> its codec (:attr:`InputPath.codecs`)."""
+        return self.inputs.codecs
 
     # -- logging (ros/nodelog.py) -----------------------------------------------------------
     @property
@@ -591,23 +572,9 @@ class FdiNode(LifecycleNode):
 
     def _process(self, stream: str, msg_type: type, data: bytes, arrival_ns: int) -> None:
         topic = self.input_topics_resolved(stream)
-        fast = self._fast.get(stream)
-        got = fast(data) if fast is not None else None
         try:
-            if got is None:     # no fast path, or a buffer it does not take: the full decode
-                # as strict as the replay (issue 23): rclpy ignores bytes after the message and
-                # would decode another type's bytes as this one's
-                problem = length_problem(self.codecs[stream].stream.msgtype, data)
-                if problem is not None:
-                    raise MessageError(problem)
-                got = self.codecs[stream].decode(deserialize_message(data, msg_type),
-                                                 topic=topic, receipt_ns=arrival_ns)
-            ns, values = got
-            stamp_s = ns * 1e-9
-            health = self._health.get(stream)
-            if health is not None:
-                health.tick(arrival_ns=arrival_ns,
-                            stamp_ns=ns if stream in self._stamped else None)
+            stamp_s, values = self.inputs.decode(stream, msg_type, data, topic=topic,
+                                                 arrival_ns=arrival_ns)
         except (FdiError, ValueError, TypeError, IndexError, KeyError) as exc:
             self.counters["conversion_errors"] += 1
             self.get_logger().warning(
@@ -731,8 +698,7 @@ class FdiNode(LifecycleNode):
         finally:
             self._declaring = False
         self.interface = interface
-        self.codecs = codecs(interface)
-        self._fast = fast_decoders(self.codecs)
+        self.inputs = InputPath(codecs(interface))
         self.input_topics = {s: self.values[f"topics.{s}"] for s in self.codecs}
         self.get_logger().info(f"interface {interface.name} ({interface.source}): inputs "
                                f"{', '.join(self.input_topics.values())}")
