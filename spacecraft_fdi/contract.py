@@ -105,6 +105,8 @@ class Channel:
         unit: Unit text (``rad/s``, ``N*m``), for people and the report.
         range: Plausibility range ``(lo, hi)`` in the unit (``None``: ``|v| <= 1e9``).
         monitor: Signal-level monitor overrides (``rail``, ``lsb``...; docs/detection.md).
+        checks: Extra channel checks by registered name, with their options (the
+            interface's ``monitor: {checks: [...]}``; ``detection/extensions.py``).
     """
 
     signal: str
@@ -112,6 +114,7 @@ class Channel:
     unit: str = ""
     range: tuple[float, float] | None = None
     monitor: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}), hash=False)
+    checks: tuple[tuple[str, Mapping[str, Any]], ...] = field(default=(), hash=False)
 
 
 @dataclass(frozen=True)
@@ -236,6 +239,13 @@ class Interface:
         """Signal -> monitor setting overrides, for the channels that declare some."""
         return MappingProxyType({c.signal: c.monitor for s in self.streams for c in s.channels
                                  if c.monitor})
+
+    @cached_property
+    def channel_checks(self) -> Mapping[str, tuple[tuple[str, Mapping[str, Any]], ...]]:
+        """Signal -> its extra channel checks ``(name, options)``, for the channels that
+        name some (``detection/extensions.py``)."""
+        return MappingProxyType({c.signal: c.checks for s in self.streams for c in s.channels
+                                 if c.checks})
 
     def stream(self, name: str) -> Stream:
         """The stream called ``name``.

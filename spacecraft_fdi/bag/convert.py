@@ -18,10 +18,12 @@ Stamps are ``builtin_interfaces/Time`` from integer nanoseconds (exact); a heade
 (``stamp: receipt``) is stamped with the receipt time the caller gives (node clock, bag log
 time).
 
-Fast paths: for bags whose schema is the installed definition, :meth:`StreamCodec.cdr_decoder`
-returns a decoder of raw CDR built on :mod:`spacecraft_fdi.bag.cdr` (Imu angular velocity,
-Vector3Stamped, JointState) that gives exactly what deserialising + :meth:`StreamCodec.decode`
-gives, or ``None`` for any buffer it does not fully recognise (then the generic path runs).
+Fast paths: :meth:`StreamCodec.cdr_decoder` returns the decoder of the fast codec registered
+for the stream's message type (``bag/codecs.py``, the extension point; built in,
+``bag/fastcodecs.py`` on :mod:`spacecraft_fdi.bag.cdr`: Imu angular velocity, Vector3Stamped,
+JointState, for bags whose schema is the installed definition) that gives exactly what
+deserialising + :meth:`StreamCodec.decode` gives, or ``None`` for any buffer it does not fully
+recognise (then the generic path runs).
 Any other type and field path is decoded from raw CDR by :mod:`spacecraft_fdi.bag.generic_cdr`,
 driven by the bag's own schema (or the installed definition online), and written by its
 generic encoder (the one hook: :meth:`StreamCodec.cdr_decoder` / :meth:`StreamCodec.cdr_encoder`).
@@ -41,6 +43,8 @@ from collections.abc import Callable, Mapping, Sequence
 from functools import lru_cache
 from typing import Any
 
+from spacecraft_fdi.bag import fastcodecs as _fastcodecs  # noqa: F401  (registers the built-ins)
+from spacecraft_fdi.bag.codecs import message_codec
 from spacecraft_fdi.bag.schema import message_class
 from spacecraft_fdi.contract import Interface, StampSource, Stream
 from spacecraft_fdi.errors import MessageError
@@ -228,129 +232,22 @@ class StreamCodec:
 
         return generic_cdr.codec_encoder(self.stream)
 
-    # -- fast raw-CDR path ------------------------------------------------------------------
+    # -- fast raw-CDR path: the codec registered for the type (bag/codecs.py) -------------
     def _fixed_cdr_decoder(self, msgtype: str, schema: str | bytes | None
                            ) -> Callable[[bytes], Decoded | None] | None:
-        """A fast ``data -> (stamp_ns, values) | None`` for raw CDR (module docstring), or
-        ``None`` when none applies to this stream, type and schema."""
-        from spacecraft_fdi.bag import cdr
-
-        if msgtype != self.msgtype or self.receipt or not cdr.schema_matches(msgtype, schema):
+        """The fast ``data -> (stamp_ns, values) | None`` of the codec registered for this
+        stream's type (``bag/codecs.py``), or ``None`` when none is registered or it
+        declines this stream, type or schema."""
+        if msgtype != self.msgtype or self.receipt:
             return None
-        paths = [p.text for p in self._paths]
-        if msgtype in ("sensor_msgs/msg/Imu", "geometry_msgs/msg/Vector3Stamped"):
-            base = "angular_velocity" if msgtype == "sensor_msgs/msg/Imu" else "vector"
-            axes = {f"{base}.x": 2, f"{base}.y": 3, f"{base}.z": 4}
-            if not all(p in axes for p in paths):
-                return None
-            pick = tuple(axes[p] for p in paths)
-            dec = cdr.decode_imu_angular_velocity if base == "angular_velocity" \
-                else cdr.decode_vector3_stamped
-
-            if len(pick) == 3:
-                a, b, c = pick
-
-                def vec3(data: bytes) -> Decoded | None:
-                    r = dec(data)
-                    if r is None:
-                        return None
-                    return r[0] * _GIGA + r[1], (r[a], r[b], r[c])
-                return vec3
-
-            def vec(data: bytes) -> Decoded | None:
-                r = dec(data)
-                if r is None:
-                    return None
-                return r[0] * _GIGA + r[1], tuple(r[i] for i in pick)
-            return vec
-        if msgtype == "sensor_msgs/msg/JointState" and all(
-                p.key is not None and p.steps == ("velocity",) for p in self._paths):
-            js = cdr.decode_joint_state
-            keys = self.keys
-            order = tuple(keys.index(p.key) for p in self._paths)
-
-            if order == tuple(range(len(keys))):
-                def joints_all(data: bytes) -> Decoded | None:
-                    r = js(data)
-                    if r is None or r[2] != keys or len(r[4]) != len(keys):
-                        return None
-                    return r[0] * _GIGA + r[1], r[4]
-                return joints_all
-
-            def joints(data: bytes) -> Decoded | None:
-                r = js(data)
-                if r is None or r[2] != keys or len(r[4]) != len(keys):
-                    return None
-                vel = r[4]
-                return r[0] * _GIGA + r[1], tuple(vel[i] for i in order)
-            return joints
-        return None
-
+        fast = message_codec(msgtype)
+        return fast.decoder(self.stream, schema) if fast is not None else None
 
     def _fixed_cdr_encoder(self) -> Callable[[int, Sequence[float]], bytes] | None:
-        """A fast ``(stamp_ns, values) -> CDR bytes`` giving ``serialize(encode(...))`` up to
-        alignment padding (zero here), for the layouts :mod:`spacecraft_fdi.bag.cdr` knows
-        (Imu angular velocity with covariance constants, Vector3Stamped, JointState
-        velocities); ``None`` otherwise or when the installed layout differs."""
-        from spacecraft_fdi.bag import cdr
-
-        st = self.stream
-        paths = [p.text for p in self._paths]
-        frame = st.frame_id
-        div, giga = divmod, _GIGA
-        if st.msgtype in ("sensor_msgs/msg/Imu", "geometry_msgs/msg/Vector3Stamped"):
-            base = "angular_velocity" if st.msgtype == "sensor_msgs/msg/Imu" else "vector"
-            axes = {f"{base}.x": 0, f"{base}.y": 1, f"{base}.z": 2}
-            if not all(p in axes for p in paths) or not cdr.layout_matches(st.msgtype):
-                return None
-            put = tuple(axes[p] for p in paths)
-            if base == "vector":
-                if st.constants:
-                    return None
-                v3s = cdr.encode_vector3_stamped
-
-                def vec(ns: int, v: Sequence[float]) -> bytes:
-                    xyz = [0.0, 0.0, 0.0]
-                    for i, x in zip(put, v, strict=True):
-                        xyz[i] = float(x)
-                    sec, nsec = div(ns, giga)
-                    return v3s(sec, nsec, frame, xyz[0], xyz[1], xyz[2])
-                return vec
-            cov = {"orientation_covariance": [0.0] * 9,
-                   "linear_acceleration_covariance": [0.0] * 9}
-            for key, val in st.constants.items():
-                cp = parse_path(key)
-                if cp.steps[0] not in cov or cp.index is None or len(cp.steps) != 1:
-                    return None
-                cov[cp.steps[0]][cp.index] = float(val)
-            ocov = tuple(cov["orientation_covariance"])
-            lcov = tuple(cov["linear_acceleration_covariance"])
-            imu = cdr.encode_imu
-            ident, zero9, zero3 = (0.0, 0.0, 0.0, 1.0), (0.0,) * 9, (0.0, 0.0, 0.0)
-
-            def gyro(ns: int, v: Sequence[float]) -> bytes:
-                xyz = [0.0, 0.0, 0.0]
-                for i, x in zip(put, v, strict=True):
-                    xyz[i] = float(x)
-                sec, nsec = div(ns, giga)
-                return imu(sec, nsec, frame, ident, ocov, xyz, zero9, zero3, lcov)
-            return gyro
-        if st.msgtype == "sensor_msgs/msg/JointState" and not st.constants and all(
-                p.key is not None and p.steps == ("velocity",) for p in self._paths) \
-                and cdr.layout_matches(st.msgtype):
-            js = cdr.encode_joint_state
-            keys = self.keys
-            where = tuple(keys.index(p.key) for p in self._paths)
-            n = len(keys)
-
-            def joints(ns: int, v: Sequence[float]) -> bytes:
-                vel = [math.nan] * n
-                for i, x in zip(where, v, strict=True):
-                    vel[i] = float(x)
-                sec, nsec = div(ns, giga)
-                return js(sec, nsec, frame, keys, (), vel, ())
-            return joints
-        return None
+        """The fast ``(stamp_ns, values) -> CDR bytes`` of the codec registered for this
+        stream's type, or ``None`` (none registered, or it declines the stream)."""
+        fast = message_codec(self.msgtype)
+        return fast.encoder(self.stream) if fast is not None else None
 
 
 @lru_cache(maxsize=16)

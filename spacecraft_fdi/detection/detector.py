@@ -26,9 +26,10 @@ from spacecraft_fdi.detection.diagnosis import (
     exonerated_by,
     rank_diagnoses,
 )
+from spacecraft_fdi.detection.extensions import ResidualTest
 from spacecraft_fdi.detection.isolation import Isolator
 from spacecraft_fdi.detection.persistence import Persistence
-from spacecraft_fdi.detection.sequential import CUSUM, WINDOW, SequentialParams, SequentialTest
+from spacecraft_fdi.detection.sequential import SequentialParams, SequentialTest
 
 if TYPE_CHECKING:
     from spacecraft_fdi.fdi.estimation import Estimator
@@ -66,6 +67,15 @@ HISTORY_LIMIT = 32
 """Episode changes kept (the first ones: the story of how a fault was first seen)."""
 
 
+def _label_table(test: ResidualTest) -> tuple[tuple[str, ...], ...]:
+    """Result value -> the labels of its set bits, for every value of ``test``'s bits (a
+    power-of-two long table, read at ``value & (len - 1)``; a value with no known bit gets
+    the first label)."""
+    labels = tuple(test.labels)[:8] or ("?",)
+    return tuple(tuple(lab for k, lab in enumerate(labels) if b >> k & 1) or (labels[0],)
+                 for b in range(1 << len(labels)))
+
+
 class Detector:
     """Persistence + sequential tests + episode bookkeeping + isolation + diagnoses
     (``docs/detection.md``).
@@ -88,6 +98,7 @@ class Detector:
                  eval_rate_hz: float, episode_reset_s: float, max_cardinality: int,
                  late_confirm_s: float,
                  sequential: Sequence[SequentialParams | None] | None = None,
+                 tests: Sequence[ResidualTest] = (),
                  faults: Sequence[str] | None = None,
                  signal_fault: Mapping[str, str] | None = None,
                  estimator: Estimator | None = None,
@@ -98,6 +109,14 @@ class Detector:
         self.persistence = Persistence(len(ids), on=on, off=off, latch=latch)
         seq = list(sequential) if sequential is not None else []
         self.sequential = SequentialTest(seq) if any(p is not None for p in seq) else None
+        # the residual tests after the threshold test, resolved by the pipeline
+        # (detection/extensions.py): a flat list, each with its bits -> labels table
+        self.tests: tuple[ResidualTest, ...] = (
+            *((self.sequential,) if self.sequential is not None else ()), *tests)
+        if self.sequential is None:
+            self.sequential = next((t for t in self.tests if isinstance(t, SequentialTest)),
+                                   None)
+        self._labels = tuple(_label_table(t) for t in self.tests)
         self.rate = float(eval_rate_hz)
         self.isolator = isolator
         self.all_faults = tuple(faults) if faults is not None else isolator.faults
@@ -134,7 +153,8 @@ class Detector:
                                        invalid=invalid if flagged else None)
         pact = self.persistence.active
         evidence = _NO_EVIDENCE
-        if self.sequential is None and self.estimator is None:
+        tests = self.tests
+        if not tests and self.estimator is None:
             valid: Sequence[bool] = ()
         elif flagged:
             valid = [not (a or b) for a, b in zip(stale, invalid, strict=True)]
@@ -142,19 +162,26 @@ class Detector:
             if len(self._all_valid) != len(r):
                 self._all_valid = [True] * len(r)
             valid = self._all_valid
-        if self.sequential is not None:
-            bits = self.sequential.step(round(stamp_s * self.rate), r, valid)
-            if any(bits) or any(pact):
+        if tests:
+            tick = round(stamp_s * self.rate)
+            results = [t.step(tick, r, valid) for t in tests]
+            if any(pact) or any(any(bits) for bits in results):
                 ev: dict[str, tuple[str, ...]] = {}
-                for i, b in enumerate(bits):
-                    tests = (("threshold",) if pact[i] else ()) + \
-                        (("cusum",) if b & CUSUM else ()) + (("window",) if b & WINDOW else ())
-                    if tests:
-                        ev[self.ids[i]] = tests
-                        if b and states[i] in (ResidualState.OK, ResidualState.PENDING):
+                active = []
+                for i in range(len(pact)):
+                    names: tuple[str, ...] = ("threshold",) if pact[i] else ()
+                    hit = False
+                    for bits, table in zip(results, self._labels, strict=True):
+                        b = bits[i]
+                        if b:
+                            names += table[b & (len(table) - 1)]
+                            hit = True
+                    if names:
+                        ev[self.ids[i]] = names
+                        active.append(i)
+                        if hit and states[i] in (ResidualState.OK, ResidualState.PENDING):
                             states[i] = ResidualState.FAULT
                 evidence = ev
-                active = [i for i in range(len(pact)) if pact[i] or bits[i]]
             else:
                 active = []
         else:

@@ -84,11 +84,14 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import KW_ONLY, dataclass, fields
 from functools import lru_cache
 from types import MappingProxyType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from spacecraft_fdi.errors import ConfigError
+
+if TYPE_CHECKING:
+    from spacecraft_fdi.detection.extensions import ChannelCheck
 
 try:  # the optional C extension built on install (setup.py); absent: the Python monitor
     from spacecraft_fdi.detection import _monitorc  # type: ignore[attr-defined]
@@ -312,9 +315,16 @@ class ChannelMonitor:
     their verdicts are equal sample for sample: the C extension ``_monitorc`` (built on
     install, :func:`native_available`) and the Python :meth:`update_python`.
 
+    Extra channel checks (``checks``, :class:`~spacecraft_fdi.detection.extensions.
+    ChannelCheck`, registered by name and resolved by the pipeline) see every finite sample
+    after the monitor; the first failing one's verdict (:attr:`check_alarm`) is the channel's
+    alarm when the monitor's own verdict is none (:data:`ALARMS`). Without checks ``update``
+    is the engine's own callable, as before.
+
     Args:
         settings: The channel's :class:`ChannelSettings`.
         engine: ``auto`` (the C monitor when built, else Python), ``native`` or ``python``.
+        checks: Extra checks of this channel.
 
     Raises:
         ConfigError: unknown engine, or ``native`` without the extension.
@@ -324,7 +334,12 @@ class ChannelMonitor:
     """Feed one raw sample (stamp order); return the verdict after it (the engine's own
     callable: no Python frame in between on the native engine)."""
 
-    def __init__(self, settings: ChannelSettings, *, engine: str = "auto") -> None:
+    check_alarm: str | None
+    """The verdict of the first extra check failing after the last finite sample (``None``:
+    none fails, or no checks)."""
+
+    def __init__(self, settings: ChannelSettings, *, engine: str = "auto",
+                 checks: Sequence[ChannelCheck] = ()) -> None:
         if engine not in ENGINES:
             raise ConfigError(f"monitors: engine must be one of {', '.join(ENGINES)}, "
                               f"got {engine!r}")
@@ -364,7 +379,26 @@ class ChannelMonitor:
                                       "'auto' or 'python'") from exc
                 self._native = None
         self.update = self._native.update if self._native is not None else self.update_python
+        self.checks: tuple[ChannelCheck, ...] = tuple(checks)
+        self.check_alarm = None
+        if self.checks:
+            self._base_update = self.update
+            self.update = self._update_checked
         self.reset()
+
+    def _update_checked(self, value: float) -> str:
+        """:meth:`update` with the extra checks after the monitor (finite samples only)."""
+        verdict = self._base_update(value)
+        x = float(value)
+        if math.isfinite(x):
+            alarm = None
+            for c in self.checks:
+                if c.update(x) and alarm is None:
+                    alarm = c.verdict
+            self.check_alarm = alarm
+        if self.check_alarm is None or verdict in ALARMS:
+            return verdict
+        return self.check_alarm
 
     @property
     def engine(self) -> str:
@@ -378,6 +412,10 @@ class ChannelMonitor:
 
     def reset(self) -> None:
         """Forget the history (after a data outage): WARMUP again."""
+        if self.checks:
+            for c in self.checks:
+                c.reset()
+            self.check_alarm = None
         if self._native is not None:
             self._native.reset()
             return
@@ -481,21 +519,32 @@ class MonitorBank:
     Args:
         settings: One :class:`ChannelSettings` per channel (distinct signals).
         engine: The monitors' engine (:class:`ChannelMonitor`).
+        checks: Signal -> its extra channel checks (:class:`ChannelMonitor`).
 
     Raises:
-        ConfigError: two settings for one signal; a bad engine.
+        ConfigError: two settings for one signal; a bad engine; checks of a channel without
+            settings.
     """
 
-    def __init__(self, settings: Sequence[ChannelSettings], *, engine: str = "auto") -> None:
+    def __init__(self, settings: Sequence[ChannelSettings], *, engine: str = "auto",
+                 checks: Mapping[str, Sequence[ChannelCheck]] | None = None) -> None:
         self._mon: dict[str, ChannelMonitor] = {}
+        checks = checks or {}
         for s in settings:
             if not isinstance(s, ChannelSettings):
                 raise ConfigError(f"monitors: expected ChannelSettings, got {s!r}")
             if s.signal in self._mon:
                 raise ConfigError(f"monitors: channel '{s.signal}' is configured twice")
-            self._mon[s.signal] = ChannelMonitor(s, engine=engine)
+            self._mon[s.signal] = ChannelMonitor(s, engine=engine,
+                                                 checks=checks.get(s.signal, ()))
+        extra = sorted(set(checks) - set(self._mon))
+        if extra:
+            raise ConfigError(f"monitors: checks given for {extra}, which are not monitored "
+                              f"(monitored: {', '.join(self._mon) or 'none'})")
         self._codes: tuple[tuple[str, Any], ...] = tuple(
             (k, m if m._native is None else m._native) for k, m in self._mon.items())
+        self._checked: tuple[tuple[str, ChannelMonitor], ...] = tuple(
+            (k, m) for k, m in self._mon.items() if m.checks)
 
     @property
     def signals(self) -> tuple[str, ...]:
@@ -533,6 +582,9 @@ class MonitorBank:
         # the codes of ALARMS are FROZEN and above (a tick asks this of every channel; the
         # native monitors' codes are read straight from the C objects)
         found = {k: VERDICTS[c] for k, m in self._codes if (c := m.code) >= FROZEN}
+        for k, m in self._checked:        # the extra checks: where the monitor is quiet
+            if m.check_alarm is not None and k not in found:
+                found[k] = m.check_alarm
         return MappingProxyType(found) if found else _NO_ALARMS
 
     def evidence(self) -> tuple[str, ...]:

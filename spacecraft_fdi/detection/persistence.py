@@ -25,6 +25,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from spacecraft_fdi.contract import ResidualState
+from spacecraft_fdi.detection.extensions import register_residual_test
 from spacecraft_fdi.errors import ConfigError
 
 try:  # the optional C extension built on install (setup.py); absent: step_python
@@ -112,3 +113,15 @@ class Persistence:
             else:
                 out.append(_OK)
         return out
+
+
+# the registered residual test "threshold" (detection/extensions.py): the Detector's own
+# primary test (its states); the factory has nothing extra to run. Left out of a thresholds
+# file's tests, the thresholds are infinite (Pipeline.make_detector).
+register_residual_test("threshold", lambda ctx, opts: _no_options("threshold", ctx.source, opts))
+
+
+def _no_options(name: str, source: str, options: object) -> None:
+    if options:
+        raise ConfigError(f"{source}: tests: '{name}' takes no options here (on, off and latch "
+                          "are FdiConfig settings)")

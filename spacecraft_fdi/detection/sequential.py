@@ -65,12 +65,13 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from statistics import NormalDist
 from typing import Any
 
 import numpy as np
 
+from spacecraft_fdi.detection.extensions import ResidualTestContext, register_residual_test
 from spacecraft_fdi.detection.persistence import _detectc
 from spacecraft_fdi.errors import ConfigError
 
@@ -214,7 +215,13 @@ class SequentialTest:
     the residual values and whether each is valid this tick; it returns per residual a bit set
     of the tests in alarm (:data:`CUSUM`, :data:`WINDOW`). Memory is bounded (one block
     accumulator and ``window_blocks`` block means per residual).
+
+    A :class:`~spacecraft_fdi.detection.extensions.ResidualTest`: the registered tests
+    ``cusum`` and ``window`` (:func:`sequential_test`).
     """
+
+    labels: tuple[str, ...] = ("cusum", "window")
+    """Evidence names of the result's bits (:data:`CUSUM`, :data:`WINDOW`)."""
 
     def __init__(self, params: Sequence[SequentialParams | None]) -> None:
         self.params = tuple(params)
@@ -407,3 +414,34 @@ def params_from_entry(entry: Mapping[str, Any] | None, *, settings: SequentialSe
         sigma=float(entry["cusum_sigma"]),
         window_blocks=settings.window_blocks() if wl is not None else 0,
         window_limit=float(wl) if wl is not None else math.inf)
+
+
+def sequential_test(which: str, context: ResidualTestContext, options: Mapping[str, Any]
+                    ) -> SequentialTest | None:
+    """The registered residual tests ``cusum`` and ``window`` (``detection/extensions.py``):
+    one :class:`SequentialTest` over the calibrated parameters runs both (built by ``cusum``
+    when both are selected); a test left out of the selection is switched off in it (``h``
+    infinite, no window). ``None`` when no residual is calibrated.
+
+    Raises:
+        ConfigError: options given (the parameters are calibrated per residual).
+    """
+    if options:
+        raise ConfigError(f"{context.source}: tests: '{which}' takes no options (its "
+                          f"parameters are calibrated per residual), got {sorted(options)}")
+    sel = context.selected
+    if which == "window" and "cusum" in sel:
+        return None
+    params = list(context.sequential)
+    if "window" not in sel:
+        params = [p if p is None else replace(p, window_blocks=0, window_limit=math.inf)
+                  for p in params]
+    if "cusum" not in sel:
+        params = [p if p is None else replace(p, h=math.inf) for p in params]
+    if all(p is None for p in params):
+        return None
+    return SequentialTest(params)
+
+
+register_residual_test("cusum", lambda ctx, opts: sequential_test("cusum", ctx, opts))
+register_residual_test("window", lambda ctx, opts: sequential_test("window", ctx, opts))

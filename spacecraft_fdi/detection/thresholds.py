@@ -16,7 +16,8 @@ File format (YAML)::
     note: ...
     method: "max(margin * max|r|, k_sigma * 1.4826 * MAD) over nominal recordings"
     eval_rate_hz: 10.0
-    filter: {cutoff_hz: 0.1, leak_time_s: 200.0}
+    filter: {cutoff_hz: 0.1, leak_time_s: 200.0}     # optional kind: svf, integrator: leaky
+    tests: [threshold, cusum, window]                 # optional: residual tests by name
     margin: 1.5
     k_sigma: 6.0
     recordings: [nominal seed 1, ...]
@@ -91,6 +92,14 @@ class Thresholds:
     monitors: Mapping[str, Any] | None = None
     """The ``monitors:`` section: calibrated signal-level monitor settings
     (:func:`~spacecraft_fdi.detection.monitors.settings_to_dict`), ``None`` if absent."""
+    filter_kind: str = "svf"
+    """``filter.kind``: the registered state-variable filter the thresholds were calibrated
+    with (``residuals/filters.py``)."""
+    integrator: str = "leaky"
+    """``filter.integrator``: the registered integrator they were calibrated with."""
+    tests: tuple[tuple[str, Mapping[str, Any]], ...] | None = None
+    """The ``tests:`` section: the residual tests to run, by registered name, with their
+    options (``detection/extensions.py``); ``None``: the default ones."""
 
     def entry(self, equations: Sequence[str]) -> ThresholdEntry | None:
         """The entry of the residual with this equation set, or ``None``."""
@@ -130,7 +139,9 @@ class Thresholds:
                           margin=other.margin, k_sigma=other.k_sigma,
                           recordings=tuple(dict.fromkeys(self.recordings + other.recordings)),
                           sequential=seq,
-                          monitors=other.monitors or self.monitors)
+                          monitors=other.monitors or self.monitors,
+                          filter_kind=other.filter_kind, integrator=other.integrator,
+                          tests=other.tests if other.tests is not None else self.tests)
 
 
 def calibrate_thresholds(ids: Sequence[str], equations: Sequence[Sequence[str]],
@@ -177,7 +188,11 @@ def write_thresholds(path: str | Path, thresholds: Thresholds) -> Path:
                   "ticks (after filter warm-up) of the nominal recordings",
         "eval_rate_hz": thresholds.eval_rate_hz,
         "filter": {"cutoff_hz": thresholds.cutoff_hz, "leak_time_s": thresholds.leak_time_s,
-                   "order": 3},
+                   "order": 3,
+                   **({"kind": thresholds.filter_kind} if thresholds.filter_kind != "svf"
+                      else {}),
+                   **({"integrator": thresholds.integrator}
+                      if thresholds.integrator != "leaky" else {})},
         "margin": thresholds.margin,
         "k_sigma": thresholds.k_sigma,
         "recordings": list(thresholds.recordings),
@@ -188,6 +203,8 @@ def write_thresholds(path: str | Path, thresholds: Thresholds) -> Path:
             for e in thresholds.entries
         ],
     }
+    if thresholds.tests is not None:
+        doc["tests"] = [{"name": n, **dict(o)} if o else n for n, o in thresholds.tests]
     if thresholds.sequential:
         doc["sequential"] = dict(thresholds.sequential)
     if thresholds.monitors:
@@ -222,6 +239,17 @@ def load_thresholds(path: str | Path | None = None) -> Thresholds:
                 not math.isfinite(value) or value <= 0:
             raise ConfigError(f"{file}: '{name}' must be a positive number, got {value!r}")
         nums[name] = float(value)
+    kinds = {}
+    for key, default in (("kind", "svf"), ("integrator", "leaky")):
+        v = filt.get(key, default)
+        if not isinstance(v, str) or not v:
+            raise ConfigError(f"{file}: 'filter.{key}' must be a registered name, got {v!r}")
+        kinds[key] = v
+    tests = None
+    if data.get("tests") is not None:
+        from spacecraft_fdi.detection.extensions import parse_entries
+
+        tests = parse_entries(data["tests"], where=f"{file}: tests")
     entries = []
     items = data["residuals"]
     if not isinstance(items, list) or not items:
@@ -276,7 +304,8 @@ def load_thresholds(path: str | Path | None = None) -> Thresholds:
                       margin=float(data.get("margin", 1.5)), k_sigma=float(data.get("k_sigma", 6)),
                       recordings=tuple(str(r) for r in data.get("recordings") or ()), path=file,
                       sequential=dict(seq) if seq is not None else None,
-                      monitors=dict(mon) if mon is not None else None)
+                      monitors=dict(mon) if mon is not None else None,
+                      filter_kind=kinds["kind"], integrator=kinds["integrator"], tests=tests)
 
 
 _SEQ_KEYS = ("block_mean", "block_sigma", "cusum_sigma", "cusum_k", "cusum_h", "window_sigma",

@@ -23,9 +23,10 @@ Example:
 from __future__ import annotations
 
 import heapq
+import math
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from types import MappingProxyType
-from typing import cast
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -36,6 +37,9 @@ from spacecraft_fdi.detection.monitors import ALARMS, CODES, VERDICTS, run_chann
 from spacecraft_fdi.fdi.core import PERIOD_WINDOW, FdiCore, component_status
 from spacecraft_fdi.fdi.pipeline import Pipeline, build_pipeline
 from spacecraft_fdi.fdi.timeguard import ACCEPT, SEGMENT, StampGuard
+
+if TYPE_CHECKING:
+    from spacecraft_fdi.detection.extensions import ChannelCheck
 
 _NS = 1_000_000_000
 WARMUP_CODE = CODES["WARMUP"]
@@ -359,6 +363,19 @@ def _monitor_alarms(pipe: Pipeline, streams: StreamArrays, ticks: np.ndarray,
             if d is None:
                 d = per_tick[k] = {}
             d[sig] = VERDICTS[int(v[k])]      # a monitor's alarm wins over the gate's
+        if n_used and pipe.channel_checks.get(sig):
+            # the extra channel checks (detection/extensions.py), streamed over the same
+            # samples with the same restarts; their alarm where the monitor has none
+            chk = _check_alarms(pipe.make_channel_checks(sig), col.tolist(),
+                                zip(starts.tolist(), ends.tolist(), strict=True))
+            live = (j >= 0) & (last_stale == after) & ~np.isin(v, ALARM_CODES)
+            for k in np.flatnonzero(live).tolist():
+                a = chk[int(j[k])]
+                if a is not None:
+                    d = per_tick[k]
+                    if d is None:
+                        d = per_tick[k] = {}
+                    d[sig] = a
         if n_used:
             # NO_DATA: the last frozen_samples consumed raw values all non-finite
             fin = np.isfinite(col)
@@ -372,6 +389,27 @@ def _monitor_alarms(pipe: Pipeline, streams: StreamArrays, ticks: np.ndarray,
                     d = per_tick[k] = {}
                 d[sig] = "NO_DATA"
     return [MappingProxyType(d) if d else empty for d in per_tick]
+
+
+def _check_alarms(checks: Sequence[ChannelCheck], col: list[float],
+                  runs: Iterable[tuple[int, int]]) -> list[str | None]:
+    """Per sample: the verdict of the first failing check after it (as
+    ``ChannelMonitor.check_alarm``: held over non-finite samples, cleared at a restart)."""
+    out: list[str | None] = [None] * len(col)
+    isfinite = math.isfinite
+    for a, b in runs:
+        for c in checks:
+            c.reset()
+        alarm = None
+        for k in range(a, b):
+            x = col[k]
+            if isfinite(x):
+                alarm = None
+                for c in checks:
+                    if c.update(x) and alarm is None:
+                        alarm = c.verdict
+            out[k] = alarm
+    return out
 
 
 def _gate(pipe: Pipeline, streams: StreamArrays, counts: dict[str, dict[str, int]]

@@ -29,7 +29,7 @@ from spacecraft_fdi.analysis.result import Arr
 from spacecraft_fdi.errors import ConfigError, ResidualError
 from spacecraft_fdi.model.model import Model
 from spacecraft_fdi.residuals import cache
-from spacecraft_fdi.residuals.compile import FilterSpec, ResidualBank
+from spacecraft_fdi.residuals.compile import FilterSpec, ResidualBank, filter_numbers
 from spacecraft_fdi.residuals.generate import Residual, derivative_order
 
 if TYPE_CHECKING:
@@ -213,6 +213,17 @@ def _check_streams(model: Model, known: Mapping[str, Sequence[str]], carried: se
                               f"of {where} carries")
 
 
+def _filter_key(spec: FilterSpec, rate_hz: float) -> dict[str, Any]:
+    """The filter kinds' part of the residual cache key (``residuals/filters.py``): nothing
+    for the built-in ``svf`` + ``leaky`` (the keys of existing caches stay valid); else the
+    kind names and the numbers they give (a plug-in's code is not part of the package's
+    version key)."""
+    if (spec.kind, spec.integrator) == ("svf", "leaky"):
+        return {}
+    ad, bd, la, lb = filter_numbers(spec, 1.0 / float(rate_hz))
+    return {"filter": [spec.kind, spec.integrator, ad.tolist(), bd.tolist(), la, lb]}
+
+
 def derive_residuals(model: Model, arrs: Sequence[Arr], *, rate_hz: float, spec: FilterSpec,
                      carried: Sequence[str], units: Sequence[tuple[str, str]],
                      streams_source: str = "the interface") -> Derived:
@@ -237,6 +248,7 @@ def derive_residuals(model: Model, arrs: Sequence[Arr], *, rate_hz: float, spec:
     if sha is not None:
         key = {"model_sha256": sha, "arrs": _arr_key(arrs), "rate_hz": float(rate_hz),
                "spec": [spec.cutoff_hz, spec.leak_time_s, spec.warmup_factor, spec.order],
+               **_filter_key(spec, rate_hz),
                "units": [list(u) for u in units], **cache.versions()}
         hit = diskcache.read_entry("residuals", key)
         if hit is not None:

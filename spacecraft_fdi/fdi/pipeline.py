@@ -20,6 +20,16 @@ import numpy as np
 from spacecraft_fdi.analysis.result import Arr
 from spacecraft_fdi.contract import Interface
 from spacecraft_fdi.detection.detector import Detector
+from spacecraft_fdi.detection.extensions import (
+    CHANNEL_CHECKS,
+    DEFAULT_TESTS,
+    RESIDUAL_TESTS,
+    ChannelCheck,
+    ResidualTest,
+    ResidualTestContext,
+    make_channel_check,
+    make_residual_test,
+)
 from spacecraft_fdi.detection.isolation import Isolator
 from spacecraft_fdi.detection.limits import DEFAULT_ABS_LIMIT, Limits, load_limits
 from spacecraft_fdi.detection.monitors import ChannelSettings, MonitorBank, settings_from_dict
@@ -38,6 +48,7 @@ from spacecraft_fdi.model.loader import load_model
 from spacecraft_fdi.model.model import Model
 from spacecraft_fdi.residuals.cache import load_model_cached
 from spacecraft_fdi.residuals.compile import FilterSpec, ResidualBank
+from spacecraft_fdi.residuals.filters import filter_kind, integrator_kind
 from spacecraft_fdi.residuals.generate import Residual, derivative_order
 from spacecraft_fdi.residuals.sensitivity import fault_coefficients
 
@@ -197,6 +208,13 @@ class Pipeline:
     _response: dict[str, dict[str, tuple[str, float]]] | None = None
     sensor_residuals: Mapping[str, Sequence[Any]] = field(default_factory=dict)
     """Sensor hypothesis -> per residual its rewritten form (:func:`sensor_hypotheses`)."""
+    tests: tuple[tuple[str, Mapping[str, Any]], ...] = tuple((n, {}) for n in DEFAULT_TESTS)
+    """The residual tests to run, by registered name, with their options (the thresholds
+    file's ``tests:``; names checked against the registry when the pipeline is built)."""
+    channel_checks: Mapping[str, tuple[tuple[str, Mapping[str, Any]], ...]] = field(
+        default_factory=dict)
+    """Monitored signal -> its extra channel checks by registered name, with their options
+    (the interface's ``monitor: {checks: ...}``; names checked when built)."""
 
     def limits_of(self, stream: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
         """``(lo, hi)`` per value of a stream (plausibility ranges, in message order)."""
@@ -252,18 +270,51 @@ class Pipeline:
                     out[f] = comp.failure_rate_per_h
         return out
 
+    def make_channel_checks(self, signal: str) -> tuple[ChannelCheck, ...]:
+        """Fresh instances of a monitored channel's extra checks (:attr:`channel_checks`)."""
+        names = self.channel_checks.get(signal, ())
+        if not names:
+            return ()
+        settings = next(m for m in self.monitor_settings if m.signal == signal)
+        built = (make_channel_check(n, settings, o,
+                                    where=f"{self.interface.source}: {signal}: checks")
+                 for n, o in names)
+        return tuple(c for c in built if c is not None)
+
     def make_monitors(self) -> MonitorBank | None:
-        """A fresh bank of the signal-level monitors (``None``: none configured/enabled)."""
+        """A fresh bank of the signal-level monitors (``None``: none configured/enabled),
+        with each channel's extra checks."""
         if not self.monitor_settings or not self.config.monitors:
             return None
-        return MonitorBank(self.monitor_settings)
+        checks = {sig: cs for sig in self.channel_checks
+                  if (cs := self.make_channel_checks(sig))}
+        return MonitorBank(self.monitor_settings, checks=checks)
+
+    def make_tests(self) -> tuple[ResidualTest, ...]:
+        """Fresh instances of the residual tests after the threshold test (:attr:`tests`)."""
+        c = self.config
+        selected = frozenset(n for n, _o in self.tests)
+        tf = self.threshold_file
+        ctx = ResidualTestContext(
+            ids=self.residual_ids, equations=tuple(a.equations for a in self.arrs),
+            thresholds=tuple(float(t) for t in self.thresholds),
+            entries=tuple(tf.entry(a.equations) if tf is not None else None
+                          for a in self.arrs),
+            eval_rate_hz=c.eval_rate_hz,
+            sequential=self.sequential if c.sequential_tests
+            else (None,) * len(self.residual_ids),
+            selected=selected, source=str(tf.path if tf is not None else "thresholds"))
+        built = (make_residual_test(n, ctx, o, where=f"{ctx.source}: tests")
+                 for n, o in self.tests)
+        return tuple(t for t in built if t is not None)
 
     def make_detector(self) -> Detector:
         c = self.config
-        return Detector(self.residual_ids, self.thresholds, self.make_isolator(),
+        thr = self.thresholds if any(n == "threshold" for n, _o in self.tests) \
+            else np.full(len(self.residual_ids), np.inf)
+        return Detector(self.residual_ids, thr, self.make_isolator(),
                         on=c.persistence_on, off=c.persistence_off, latch=c.latch,
-                        settle_s=c.isolation_settle_s,
-                        sequential=self.sequential if c.sequential_tests else None,
+                        settle_s=c.isolation_settle_s, tests=self.make_tests(),
                         eval_rate_hz=c.eval_rate_hz, episode_reset_s=c.episode_reset_s,
                         faults=(*self.model.faults,
                                 *(f for f in self.faults if f not in self.model.faults)),
@@ -340,10 +391,25 @@ def build_pipeline(config: FdiConfig) -> Pipeline:
                 f"{thr_file.leak_time_s}; the core runs at {config.eval_rate_hz}, {cutoff}, "
                 f"{leak}: recalibrate (spacecraft-fdi calibrate)")
     iface = load_pipeline_interface(config, model)
+    # the extension points named in the files, resolved now (docs/ARCHITECTURE.md,
+    # "Extension points"): an unknown name is refused here, naming the file
+    src = str(thr_file.path if thr_file is not None else "")
+    kind = thr_file.filter_kind if thr_file is not None else FilterSpec.kind
+    integ = thr_file.integrator if thr_file is not None else FilterSpec.integrator
+    filter_kind(kind, where=f"{src}: filter.kind")
+    integrator_kind(integ, where=f"{src}: filter.integrator")
+    tests = thr_file.tests if thr_file is not None and thr_file.tests is not None \
+        else tuple((n, {}) for n in DEFAULT_TESTS)
+    for i, (name, _opts) in enumerate(tests):
+        RESIDUAL_TESTS.lookup(name, where=f"{src}: tests[{i}]")
+    for sig, checks in iface.channel_checks.items():
+        for i, (name, _opts) in enumerate(checks):
+            CHANNEL_CHECKS.lookup(name, where=f"{iface.source}: {sig}: monitor.checks[{i}]")
     # -- everything derived with sympy (residuals, bank, sensitivities, sensor hypotheses,
     # estimator responses), from the on-disk cache when it holds it: residuals/cache.py --
     d = derive_residuals(model, arrs, rate_hz=config.eval_rate_hz,
-                         spec=FilterSpec(cutoff_hz=cutoff, leak_time_s=leak),
+                         spec=FilterSpec(cutoff_hz=cutoff, leak_time_s=leak, kind=kind,
+                                         integrator=integ),
                          carried=[s for names in iface.streams_table.values() for s in names],
                          units=tuple(iface.component_table.values()),
                          streams_source=str(iface.source))
@@ -362,6 +428,13 @@ def build_pipeline(config: FdiConfig) -> Pipeline:
         mon_settings = resolve_monitor_settings(
             settings_from_dict(thr_file.monitors, source=str(thr_file.path)),
             interface=iface, limits=limits)
+    unmonitored = sorted(set(iface.channel_checks) - {m.signal for m in mon_settings})
+    if unmonitored and mon_settings:
+        # a check that would never run is refused, not dropped (it runs beside a channel's
+        # calibrated monitor)
+        raise ConfigError(f"{iface.source}: channel checks on {', '.join(unmonitored)}, which "
+                          f"{thr_file.path if thr_file else 'the thresholds file'} does not "
+                          f"monitor (monitored: {', '.join(m.signal for m in mon_settings)})")
     seq: tuple[SequentialParams | None, ...] = (None,) * len(arrs)
     settings = SequentialSettings(**thr_file.sequential) \
         if thr_file is not None and thr_file.sequential else None
@@ -375,7 +448,9 @@ def build_pipeline(config: FdiConfig) -> Pipeline:
                     uses=bank.uses,
                     sequential=seq, monitor_settings=tuple(mon_settings), plausibility=plaus,
                     limits_file=limits, sensor_residuals=sensor_residuals,
-                    _response=d.response)
+                    _response=d.response, tests=tests,
+                    channel_checks={sig: c for sig, c in iface.channel_checks.items()
+                                    if any(m.signal == sig for m in mon_settings)})
 
 
 def interface_file(config: FdiConfig) -> Path:

@@ -253,10 +253,22 @@ def _channel(signal: str, raw: Any, msgtype: str, src: str, where: str) -> Chann
     mon = d.get("monitor") or {}
     if not isinstance(mon, Mapping):
         raise _fail(src, f"{where}.monitor", "must be a mapping setting -> value")
-    bad = sorted(set(map(str, mon)) - set(MONITOR_KEYS))
+    bad = sorted(set(map(str, mon)) - set(MONITOR_KEYS) - {"checks"})
     if bad:
         raise _fail(src, f"{where}.monitor", f"unknown setting(s) {bad} (settings: "
-                    f"{', '.join(MONITOR_KEYS)})")
+                    f"{', '.join(MONITOR_KEYS)}; checks: the channel checks by name)")
+    if "checks" in mon:   # extra channel checks by registered name (detection/extensions.py)
+        from spacecraft_fdi.detection.extensions import parse_entries
+        from spacecraft_fdi.errors import ConfigError
+
+        try:
+            checks = parse_entries(mon["checks"], where=f"{where}.monitor.checks")
+        except ConfigError as exc:
+            raise _fail(src, "", str(exc)) from None
+        check_t = tuple((n, MappingProxyType(dict(o))) for n, o in checks)
+        mon = {k: v for k, v in mon.items() if k != "checks"}
+    else:
+        check_t = ()
     if mon:   # values checked now (types, ranges, window bounds), not first at configure
         from spacecraft_fdi.detection.monitors import ChannelSettings
         from spacecraft_fdi.errors import ConfigError
@@ -270,7 +282,7 @@ def _channel(signal: str, raw: Any, msgtype: str, src: str, where: str) -> Chann
             raise _fail(src, f"{where}.monitor" + (f".{field}" if field else ""),
                         reason) from None
     return Channel(signal=signal, path=path, unit=unit, range=rng_t,
-                   monitor=MappingProxyType(dict(mon)))
+                   monitor=MappingProxyType(dict(mon)), checks=check_t)
 
 
 def _component(name: str, raw: Any, src: str) -> Component:

@@ -75,6 +75,12 @@ import numpy as np
 
 from spacecraft_fdi.errors import ResidualError
 from spacecraft_fdi.residuals import program
+from spacecraft_fdi.residuals.filters import (
+    filter_kind,
+    integrator_kind,
+    register_filter_kind,
+    register_integrator_kind,
+)
 from spacecraft_fdi.residuals.generate import DEFAULT_FILTER_ORDER, substitute_parameters
 
 try:  # the optional C extension built on install (setup.py); absent: PySvf
@@ -103,14 +109,24 @@ class FilterSpec:
         order: SVF order ``n``, the same for every bank so that a residual's numbers (and its
             calibrated threshold) do not depend on which other residuals are evaluated with it;
             derivatives up to order ``n - 1`` are available.
+        kind: The state-variable filter, by its registered name (``residuals/filters.py``;
+            built in: ``svf``, the binomial low-pass below).
+        integrator: The integrator of ``integral(e)``, by its registered name (built in:
+            ``leaky``, below).
     """
 
     cutoff_hz: float = 0.1
     leak_time_s: float = 1000.0
     warmup_factor: float = 4.0
     order: int = DEFAULT_FILTER_ORDER
+    kind: str = "svf"
+    integrator: str = "leaky"
 
     def __post_init__(self) -> None:
+        for name in ("kind", "integrator"):
+            if not (isinstance(getattr(self, name), str) and getattr(self, name)):
+                raise ResidualError(f"FilterSpec: {name} must be a registered name, got "
+                                    f"{getattr(self, name)!r}")
         if not (isinstance(self.order, int) and self.order >= 2):
             raise ResidualError(f"FilterSpec: order must be an integer >= 2, got {self.order!r}")
         for name in ("cutoff_hz", "leak_time_s", "warmup_factor"):
@@ -141,6 +157,50 @@ def svf_matrices(order: int, cutoff_hz: float, dt: float) -> tuple[np.ndarray, n
 
     e = scipy.linalg.expm(m * dt)
     return e[:order, :order], e[:order, order]
+
+
+class BinomialSvf:
+    """The built-in filter kind ``svf`` (``residuals/filters.py``): :func:`svf_matrices`."""
+
+    def matrices(self, order: int, cutoff_hz: float, dt: float
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        return svf_matrices(order, cutoff_hz, dt)
+
+
+class LeakyIntegrator:
+    """The built-in integrator kind ``leaky``: ``dI/dt = e - I/tau`` by zero-order hold,
+    ``a = exp(-dt/tau)``, ``b = tau (1 - a)``."""
+
+    def coefficients(self, tau_s: float, dt: float) -> tuple[float, float]:
+        a = math.exp(-dt / tau_s)
+        return a, tau_s * (1.0 - a)
+
+
+register_filter_kind("svf", BinomialSvf())
+register_integrator_kind("leaky", LeakyIntegrator())
+
+
+def filter_numbers(spec: FilterSpec, dt: float) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """``(Ad, Bd, a, b)`` of ``spec``'s registered filter and integrator kinds at period
+    ``dt`` (s), checked (shapes, finite).
+
+    Raises:
+        UnknownNameError: a kind that is not registered.
+        ResidualError: a kind giving matrices of the wrong shape or non-finite numbers.
+    """
+    n = spec.order
+    ad, bd = filter_kind(spec.kind, where="FilterSpec.kind").matrices(n, spec.cutoff_hz, dt)
+    ad, bd = np.asarray(ad, dtype=float), np.asarray(bd, dtype=float)
+    if ad.shape != (n, n) or bd.shape != (n,) or not (np.isfinite(ad).all()
+                                                     and np.isfinite(bd).all()):
+        raise ResidualError(f"filter kind '{spec.kind}': matrices must be finite, Ad {n} x {n} "
+                            f"and Bd {n} long, got {ad.shape} and {bd.shape}")
+    la, lb = integrator_kind(spec.integrator, where="FilterSpec.integrator").coefficients(
+        spec.leak_time_s, dt)
+    if not (math.isfinite(la) and math.isfinite(lb)):
+        raise ResidualError(f"integrator kind '{spec.integrator}': coefficients must be "
+                            f"finite, got {la!r}, {lb!r}")
+    return ad, bd, float(la), float(lb)
 
 
 def _symbol(name: str, k: int) -> sp.Symbol:
@@ -240,7 +300,7 @@ class ResidualBank:
             raise ResidualError(f"compile_residuals: residual {worst} needs derivative order "
                                 f"{kmax}, the state-variable filter of order {n} gives up to "
                                 f"{n - 1} (FilterSpec.order)")
-        self.ad, self.bd = svf_matrices(n, self.spec.cutoff_hz, self.dt)
+        self.ad, self.bd, self.leak_a, self.leak_b = filter_numbers(self.spec, self.dt)
         # derivative atoms -> filter state symbols
         reps: dict[sp.Expr, sp.Expr] = {}
         for e in exprs + extra:
@@ -344,9 +404,6 @@ class ResidualBank:
             programs += [program.ode_from_sympy(f"state/{j}", mode, args, g, x0, state=nf + j,
                                                 rule=rule, a=a) for mode in program.MODES]
         self._set_programs(programs)
-        tau = self.spec.leak_time_s
-        self.leak_a = math.exp(-self.dt / tau)
-        self.leak_b = tau * (1.0 - self.leak_a)
         # which signals each residual depends on (directly or through its integrals)
         int_uses: list[set[str]] = []
         for body in self.integrands:
@@ -398,7 +455,8 @@ class ResidualBank:
         return {
             "ids": list(self.ids), "signals": list(self.signals),
             "spec": {"cutoff_hz": self.spec.cutoff_hz, "leak_time_s": self.spec.leak_time_s,
-                     "warmup_factor": self.spec.warmup_factor, "order": self.spec.order},
+                     "warmup_factor": self.spec.warmup_factor, "order": self.spec.order,
+                     "kind": self.spec.kind, "integrator": self.spec.integrator},
             **{k: getattr(self, k) for k in self._SCALARS},
             **{k: getattr(self, k).tolist() for k in self._ARRAYS},
             "nonlinear": list(self.nonlinear),
