@@ -32,9 +32,9 @@ from spacecraft_fdi.detection.extensions import (
 from spacecraft_fdi.errors import ConfigError, OptionError, UnknownNameError
 from spacecraft_fdi.fdi.pipeline import build_pipeline
 from spacecraft_fdi.interface import load_interface
-from spacecraft_fdi.resources import config_path
 from spacecraft_fdi.residuals.compile import svf_matrices
 from spacecraft_fdi.residuals.filters import FILTERS, register_filter_kind
+from spacecraft_fdi.resources import config_path
 
 WRENCH = "geometry_msgs/msg/WrenchStamped"
 
@@ -344,3 +344,19 @@ def test_malformed_selections_and_registrations_are_refused(tmp_path, toys):
         register_filter_kind("broken", object())  # type: ignore[arg-type]
     with pytest.raises(OptionError, match="needs decoder"):
         register_codec("std_msgs/msg/Float64", object())  # type: ignore[arg-type]
+
+
+def test_the_thresholds_file_keeps_the_names_it_was_given(tmp_path):
+    from spacecraft_fdi.detection.thresholds import load_thresholds, write_thresholds
+
+    src = load_thresholds(_thresholds(tmp_path, tests=TESTS, kind="toy_euler"))
+    assert src.filter_kind == "toy_euler" and src.integrator == "leaky"
+    assert src.tests == (("threshold", {}), ("cusum", {}), ("window", {}),
+                         ("toy_level", {"factor": 0.8}))
+    again = load_thresholds(write_thresholds(tmp_path / "again.yaml", src))
+    assert (again.filter_kind, again.integrator, again.tests) == \
+        (src.filter_kind, src.integrator, src.tests)
+    plain = load_thresholds(write_thresholds(tmp_path / "plain.yaml", load_thresholds()))
+    assert (plain.filter_kind, plain.integrator, plain.tests) == ("svf", "leaky", None)
+    raw = yaml.safe_load((tmp_path / "plain.yaml").read_text())
+    assert "tests" not in raw and set(raw["filter"]) == {"cutoff_hz", "leak_time_s", "order"}

@@ -47,7 +47,8 @@ class DetectorOutput:
     support: Mapping[str, tuple[str, ...]]
     exonerated: Mapping[str, tuple[str, ...]]
     evidence: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
-    """Residual in FAULT -> the tests that put it there (``threshold``, ``cusum``, ``window``)."""
+    """Residual in FAULT -> the tests that put it there (``threshold``, ``cusum``, ``window``,
+    or a registered test's labels: ``detection/extensions.py``)."""
     diagnoses: tuple[Diagnosis, ...] = ()
     """Ranked minimal diagnoses of the episode (``detection/diagnosis.py``), best first."""
     monitors: Mapping[str, str] = field(default_factory=dict)
@@ -86,6 +87,10 @@ class Detector:
     (:class:`~spacecraft_fdi.detection.isolation.Isolator`, unchanged), the ranked
     multiple-fault diagnoses from residuals and monitors together
     (:func:`~spacecraft_fdi.detection.diagnosis.rank_diagnoses`).
+
+    The residual tests after the threshold test are ``tests`` (resolved by the pipeline from
+    the registered names, ``detection/extensions.py``; run in order every tick, a flat list),
+    preceded by a :class:`SequentialTest` over ``sequential`` when that is given.
 
     The settings (``on``, ``off``, ``latch``, ``settle_s``, ``eval_rate_hz``,
     ``episode_reset_s``, ``max_cardinality``, ``late_confirm_s``) have no defaults here: they
