@@ -170,7 +170,13 @@ class Detector:
         if tests:
             tick = round(stamp_s * self.rate)
             results = [t.step(tick, r, valid) for t in tests]
-            if any(pact) or any(any(bits) for bits in results):
+            alarm = any(pact)
+            if not alarm:
+                for bits in results:
+                    if any(bits):
+                        alarm = True
+                        break
+            if alarm:
                 ev: dict[str, tuple[str, ...]] = {}
                 active = []
                 for i in range(len(pact)):
