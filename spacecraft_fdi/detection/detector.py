@@ -26,9 +26,10 @@ from spacecraft_fdi.detection.diagnosis import (
     exonerated_by,
     rank_diagnoses,
 )
+from spacecraft_fdi.detection.extensions import ResidualTest
 from spacecraft_fdi.detection.isolation import Isolator
 from spacecraft_fdi.detection.persistence import Persistence
-from spacecraft_fdi.detection.sequential import CUSUM, WINDOW, SequentialParams, SequentialTest
+from spacecraft_fdi.detection.sequential import SequentialParams, SequentialTest
 
 if TYPE_CHECKING:
     from spacecraft_fdi.fdi.estimation import Estimator
@@ -46,7 +47,8 @@ class DetectorOutput:
     support: Mapping[str, tuple[str, ...]]
     exonerated: Mapping[str, tuple[str, ...]]
     evidence: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
-    """Residual in FAULT -> the tests that put it there (``threshold``, ``cusum``, ``window``)."""
+    """Residual in FAULT -> the tests that put it there (``threshold``, ``cusum``, ``window``,
+    or a registered test's labels: ``detection/extensions.py``)."""
     diagnoses: tuple[Diagnosis, ...] = ()
     """Ranked minimal diagnoses of the episode (``detection/diagnosis.py``), best first."""
     monitors: Mapping[str, str] = field(default_factory=dict)
@@ -66,6 +68,15 @@ HISTORY_LIMIT = 32
 """Episode changes kept (the first ones: the story of how a fault was first seen)."""
 
 
+def _label_table(test: ResidualTest) -> tuple[tuple[str, ...], ...]:
+    """Result value -> the labels of its set bits, for every value of ``test``'s bits (a
+    power-of-two long table, read at ``value & (len - 1)``; a value with no known bit gets
+    the first label)."""
+    labels = tuple(test.labels)[:8] or ("?",)
+    return tuple(tuple(lab for k, lab in enumerate(labels) if b >> k & 1) or (labels[0],)
+                 for b in range(1 << len(labels)))
+
+
 class Detector:
     """Persistence + sequential tests + episode bookkeeping + isolation + diagnoses
     (``docs/detection.md``).
@@ -76,6 +87,10 @@ class Detector:
     (:class:`~spacecraft_fdi.detection.isolation.Isolator`, unchanged), the ranked
     multiple-fault diagnoses from residuals and monitors together
     (:func:`~spacecraft_fdi.detection.diagnosis.rank_diagnoses`).
+
+    The residual tests after the threshold test are ``tests`` (resolved by the pipeline from
+    the registered names, ``detection/extensions.py``; run in order every tick, a flat list),
+    preceded by a :class:`SequentialTest` over ``sequential`` when that is given.
 
     The settings (``on``, ``off``, ``latch``, ``settle_s``, ``eval_rate_hz``,
     ``episode_reset_s``, ``max_cardinality``, ``late_confirm_s``) have no defaults here: they
@@ -88,6 +103,7 @@ class Detector:
                  eval_rate_hz: float, episode_reset_s: float, max_cardinality: int,
                  late_confirm_s: float,
                  sequential: Sequence[SequentialParams | None] | None = None,
+                 tests: Sequence[ResidualTest] = (),
                  faults: Sequence[str] | None = None,
                  signal_fault: Mapping[str, str] | None = None,
                  estimator: Estimator | None = None,
@@ -100,6 +116,14 @@ class Detector:
         seq = list(sequential) if sequential is not None else []
         self.sequential = SequentialTest(seq, engine=engine) \
             if any(p is not None for p in seq) else None
+        # the residual tests after the threshold test, resolved by the pipeline
+        # (detection/extensions.py): a flat list, each with its bits -> labels table
+        self.tests: tuple[ResidualTest, ...] = (
+            *((self.sequential,) if self.sequential is not None else ()), *tests)
+        if self.sequential is None:
+            self.sequential = next((t for t in self.tests if isinstance(t, SequentialTest)),
+                                   None)
+        self._labels = tuple(_label_table(t) for t in self.tests)
         self.rate = float(eval_rate_hz)
         self.isolator = isolator
         self.all_faults = tuple(faults) if faults is not None else isolator.faults
@@ -136,7 +160,8 @@ class Detector:
                                        invalid=invalid if flagged else None)
         pact = self.persistence.active
         evidence = _NO_EVIDENCE
-        if self.sequential is None and self.estimator is None:
+        tests = self.tests
+        if not tests and self.estimator is None:
             valid: Sequence[bool] = ()
         elif flagged:
             valid = [not (a or b) for a, b in zip(stale, invalid, strict=True)]
@@ -144,19 +169,32 @@ class Detector:
             if len(self._all_valid) != len(r):
                 self._all_valid = [True] * len(r)
             valid = self._all_valid
-        if self.sequential is not None:
-            bits = self.sequential.step(round(stamp_s * self.rate), r, valid)
-            if any(bits) or any(pact):
+        if tests:
+            tick = round(stamp_s * self.rate)
+            results = [t.step(tick, r, valid) for t in tests]
+            alarm = any(pact)
+            if not alarm:
+                for bits in results:
+                    if any(bits):
+                        alarm = True
+                        break
+            if alarm:
                 ev: dict[str, tuple[str, ...]] = {}
-                for i, b in enumerate(bits):
-                    tests = (("threshold",) if pact[i] else ()) + \
-                        (("cusum",) if b & CUSUM else ()) + (("window",) if b & WINDOW else ())
-                    if tests:
-                        ev[self.ids[i]] = tests
-                        if b and states[i] in (ResidualState.OK, ResidualState.PENDING):
+                active = []
+                for i in range(len(pact)):
+                    names: tuple[str, ...] = ("threshold",) if pact[i] else ()
+                    hit = False
+                    for bits, table in zip(results, self._labels, strict=True):
+                        b = bits[i]
+                        if b:
+                            names += table[b & (len(table) - 1)]
+                            hit = True
+                    if names:
+                        ev[self.ids[i]] = names
+                        active.append(i)
+                        if hit and states[i] in (ResidualState.OK, ResidualState.PENDING):
                             states[i] = ResidualState.FAULT
                 evidence = ev
-                active = [i for i in range(len(pact)) if pact[i] or bits[i]]
             else:
                 active = []
         else:

@@ -27,6 +27,7 @@ from typing import Any
 
 from spacecraft_fdi import native
 from spacecraft_fdi.contract import ResidualState
+from spacecraft_fdi.detection.extensions import register_residual_test
 from spacecraft_fdi.errors import ConfigError
 
 _OK, _PENDING, _FAULT = ResidualState.OK, ResidualState.PENDING, ResidualState.FAULT
@@ -113,3 +114,15 @@ class Persistence:
             else:
                 out.append(_OK)
         return out
+
+
+# the registered residual test "threshold" (detection/extensions.py): the Detector's own
+# primary test (its states); the factory has nothing extra to run. Left out of a thresholds
+# file's tests, the thresholds are infinite (Pipeline.make_detector).
+register_residual_test("threshold", lambda ctx, opts: _no_options("threshold", ctx.source, opts))
+
+
+def _no_options(name: str, source: str, options: object) -> None:
+    if options:
+        raise ConfigError(f"{source}: tests: '{name}' takes no options here (on, off and latch "
+                          "are FdiConfig settings)")
