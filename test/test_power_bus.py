@@ -79,10 +79,11 @@ def test_bad_battery_paths_are_one_line_errors(tmp_path, path, match):
 def test_simulated_bag_holds_battery_state_as_rclpy_reads_it(sim):
     _iface, result, out = sim
     msgs = [m for m in read_bag(out, topics=["/eps/battery"])]
-    assert len(msgs) == len(result.stamps_ns) == 60
-    k = 45
-    m = msgs[k].message
-    assert msgs[k].log_time_ns == result.stamps_ns[k]
+    # the battery stream at its interface rate_hz (1 Hz) on the scenario's 2 Hz grid
+    assert 2 * len(msgs) == len(result.stamps_ns) == 60
+    k = 44
+    m = msgs[k // 2].message
+    assert msgs[k // 2].log_time_ns == result.stamps_ns[k]
     assert (m.header.stamp.sec, m.header.stamp.nanosec) == divmod(int(result.stamps_ns[k]),
                                                                   1_000_000_000)
     assert m.header.frame_id == "battery"
@@ -125,9 +126,9 @@ def test_replay_reads_the_bag_with_the_generic_decoder_as_rclpy_does(sim):
     assert fast.samples == slow.samples
     battery = [v for s, _t, v in fast.samples if s == "battery"]
     np.testing.assert_array_equal([v[0] for v in battery],
-                                  [_f32(x) for x in result.signals["y_V"]])
+                                  [_f32(x) for x in result.signals["y_V"][::2]])
     np.testing.assert_array_equal([v[6] for v in battery],
-                                  [_f32(x) for x in result.signals["y_c2"]])
+                                  [_f32(x) for x in result.signals["y_c2"][::2]])
 
 
 def test_a_bag_with_its_own_battery_state_definition_is_read_by_that_definition(tmp_path):

@@ -6,8 +6,9 @@ stream's samples (:func:`spacecraft_fdi.modelsim.stream_samples`) are encoded wi
 interface's field paths by :class:`spacecraft_fdi.bag.convert.StreamCodec` (its fast CDR
 encoder where the layout is one :mod:`spacecraft_fdi.bag.cdr` knows, else the message class
 and rclpy serialisation); the log time of each message is its sample stamp. Every stream is
-written at the scenario's ``rate_hz`` (the interface's ``rate_hz`` is nominal and not
-resampled to).
+written at its interface ``rate_hz`` on the scenario's grid (a 1 Hz thermistor beside 10 Hz
+streams: every tenth instant; :func:`~spacecraft_fdi.modelsim.streams.stream_samples`), without
+the samples a ``dropout`` fault removed.
 
 Ground truth (``truth=True``), once per sample after the streams of that instant:
 
@@ -59,16 +60,18 @@ def write_model_bag(result: SimResult, interface: Interface, out_path: str | Pat
     """
     streams = stream_samples(result, interface)
     writers: list[tuple[str, str, Callable[[int, Sequence[float]], bytes] | None,
-                        StreamCodec, Any]] = []
+                        StreamCodec, Any, list[int]]] = []
     for stream in interface.streams:
         codec = StreamCodec(stream)
-        writers.append((stream.topic, stream.msgtype, codec.cdr_encoder(), codec,
-                        streams[stream.name][1]))
+        st, vals = streams[stream.name]
+        writers.append((stream.topic, stream.msgtype, codec.cdr_encoder(), codec, vals,
+                        [*st.tolist(), -1]))
+    cursor = [0] * len(writers)
     comps = component_truth(result, interface) if truth else {}
     hw = {c.name: c.hardware_id or c.name for c in interface.components}
     counts: dict[str, int] = {}
     with BagWriter(out_path, compression=compression) as bag:
-        for topic, msgtype, _enc, _codec, _values in writers:
+        for topic, msgtype, _enc, _codec, _values, _st in writers:
             bag.add_topic(topic, msgtype)
         if truth:
             bag.add_topic(TRUTH_FAULTS_TOPIC, _DIAG)
@@ -84,8 +87,12 @@ def write_model_bag(result: SimResult, interface: Interface, out_path: str | Pat
         last_rows: list[tuple[str, str, bool, float]] | None = None
         last_diag = bytearray()
         for k, ns in enumerate(result.stamps_ns.tolist()):
-            for topic, msgtype, enc, codec, values in writers:
-                row = values[k].tolist()
+            for w, (topic, msgtype, enc, codec, values, stamps) in enumerate(writers):
+                j = cursor[w]
+                if stamps[j] != ns:
+                    continue
+                cursor[w] = j + 1
+                row = values[j].tolist()
                 if enc is not None:
                     bag.write_serialized(topic, msgtype, enc(ns, row), ns)
                 else:

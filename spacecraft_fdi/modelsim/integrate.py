@@ -69,6 +69,12 @@ class SimResult:
         active: Fault symbol -> whether a scenario fault acts on it at the stamp (its window
             and, if intermittent, its on-phase; a scale fault on a zero ``h`` is active at 0).
         states: State variables (keys of :attr:`truth` that the integrator carried).
+        period_ns: The sample period of the grid (ns); streams are sampled on it
+            (:func:`~spacecraft_fdi.modelsim.streams.stream_samples`).
+        dropped: Signal -> samples a ``dropout`` fault removed (signals with one only).
+        signal_faults: Signal -> what ``signal:``-target faults changed its reading by (0
+            where none acts; signals with such a fault only).
+        signal_active: Signal -> whether a ``signal:``-target fault acts on it.
     """
 
     model: str
@@ -81,6 +87,13 @@ class SimResult:
     faults: Mapping[str, FloatArray] = field(repr=False)
     active: Mapping[str, BoolArray] = field(repr=False)
     states: tuple[str, ...] = ()
+    period_ns: int = 0
+    dropped: Mapping[str, BoolArray] = field(default_factory=lambda: MappingProxyType({}),
+                                             repr=False)
+    signal_faults: Mapping[str, FloatArray] = field(
+        default_factory=lambda: MappingProxyType({}), repr=False)
+    signal_active: Mapping[str, BoolArray] = field(
+        default_factory=lambda: MappingProxyType({}), repr=False)
 
     @property
     def times_s(self) -> FloatArray:
@@ -96,9 +109,10 @@ class _Faults:
         self.n = len(system.faults)
         self.index = {f: i for i, f in enumerate(system.faults)}
         self.scale_index = {f: i for i, f in enumerate(system.scale_faults)}
-        self.additive = [(self.index[s.fault], s) for s in specs if s.type != "scale"]
+        model = [s for s in specs if not s.sensor_effect and s.fault is not None]
+        self.additive = [(self.index[s.fault], s) for s in model if s.type != "scale"]
         self.scaled = [(self.index[s.fault], self.scale_index[s.fault], s)
-                       for s in specs if s.type == "scale"]
+                       for s in model if s.type == "scale"]
 
     def __call__(self, t: float, x: FloatArray, u: FloatArray) -> FloatArray:
         f = np.zeros(self.n)
@@ -196,16 +210,32 @@ def simulate(system: CompiledModel, scenario: ModelScenario, *, seed: int | None
         progress(span)
     ys = system.outputs_of(xs, us, fs)
     out = dict(zip(system.outputs, ys))
-    rngs = np.random.SeedSequence(seed).spawn(len(system.measured))
+    effects = [spec for spec in scenario.faults if spec.sensor_effect]
+    n_noise = sum(1 for spec in effects if spec.type == "noise")
+    rngs = np.random.SeedSequence(seed).spawn(len(system.measured) + n_noise)
     signals: dict[str, FloatArray] = {}
+    clean: dict[str, FloatArray] = {}
     for name, ss in zip(system.measured, rngs):
         values = np.array(out[name], dtype=np.float64)
+        clean[name] = values.copy()
         sigma = scenario.noise.get(name, 0.0)
         if sigma > 0.0:
             values = values + np.random.default_rng(ss).normal(0.0, sigma, n)
         signals[name] = values
     for i, name in enumerate(system.inputs):
         signals[name] = us[i].copy()
+        clean[name] = us[i].copy()
+    fault_values = {f: fs[i].copy() for i, f in enumerate(system.faults)}
+    fault_active = {f: act[i].copy() for i, f in enumerate(system.faults)}
+    dropped: dict[str, BoolArray] = {}
+    sig_dev: dict[str, FloatArray] = {}
+    sig_act: dict[str, BoolArray] = {}
+    noise_rngs = iter(rngs[len(system.measured):])
+    times = stamps.astype(np.float64) * 1e-9
+    for spec in effects:
+        _apply_effect(spec, system, times, signals, clean, dropped, sig_dev, sig_act,
+                      fault_values, fault_active,
+                      np.random.default_rng(next(noise_rngs)) if spec.type == "noise" else None)
     truth = {name: np.array(out[name], dtype=np.float64) for name in system.unknown}
     for i, name in enumerate(system.states):
         truth[name] = xs[i].copy()
@@ -214,8 +244,60 @@ def simulate(system: CompiledModel, scenario: ModelScenario, *, seed: int | None
         stamps_ns=stamps,
         signals=MappingProxyType(signals),
         truth=MappingProxyType(truth),
-        faults=MappingProxyType({f: fs[i].copy() for i, f in enumerate(system.faults)}),
-        active=MappingProxyType({f: act[i].copy() for i, f in enumerate(system.faults)}),
+        faults=MappingProxyType(fault_values),
+        active=MappingProxyType(fault_active),
         states=system.states,
+        period_ns=period_ns,
+        dropped=MappingProxyType(dropped),
+        signal_faults=MappingProxyType(sig_dev),
+        signal_active=MappingProxyType(sig_act),
     )
+
+
+def _apply_effect(spec: FaultSpec, system: CompiledModel, times: FloatArray,
+                  signals: dict[str, FloatArray], clean: Mapping[str, FloatArray],
+                  dropped: dict[str, BoolArray], sig_dev: dict[str, FloatArray],
+                  sig_act: dict[str, BoolArray], fault_values: dict[str, FloatArray],
+                  fault_active: dict[str, BoolArray],
+                  rng: np.random.Generator | None) -> None:
+    """Apply one reading-level fault (a ``signal:`` target or a sensor effect on a fault
+    symbol's measured signal) to ``signals`` in place, and record its truth."""
+    if spec.signal is not None:
+        name, coeff = spec.signal, 1.0
+    else:
+        assert spec.fault is not None
+        name, _h, coeff = system.scale_bases[spec.fault]
+    on = np.fromiter((spec.active(t) for t in times), dtype=bool, count=times.size)
+    if not on.any():
+        return
+    values = signals[name]
+    before = values.copy()
+    m = spec.magnitude
+    kind = spec.type
+    if kind == "dropout":
+        dropped[name] = dropped.get(name, np.zeros(times.size, dtype=bool)) | on
+    elif kind == "stuck":
+        if m is None:
+            first = int(np.flatnonzero(on)[0])
+            m = float(before[first - 1] if first > 0 else before[0])
+        values[on] = m
+    elif kind == "saturation":
+        assert m is not None
+        values[on] = m
+    elif kind == "noise":
+        assert m is not None and rng is not None
+        values[on] += rng.normal(0.0, m, int(on.sum()))
+    elif kind == "scale":
+        assert m is not None
+        values[on] += m * clean[name][on]
+    else:   # bias, step, drift, intermittent on a reading
+        values[on] += np.array([spec.shape(t) for t in times[on]])
+    dev = np.where(on, values - before, 0.0)
+    if spec.signal is not None:
+        sig_dev[name] = sig_dev.get(name, np.zeros(times.size)) + dev
+        sig_act[name] = sig_act.get(name, np.zeros(times.size, dtype=bool)) | on
+    else:
+        assert spec.fault is not None
+        fault_values[spec.fault] = fault_values[spec.fault] + dev / coeff
+        fault_active[spec.fault] = fault_active[spec.fault] | on
 

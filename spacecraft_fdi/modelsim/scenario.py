@@ -35,8 +35,10 @@ piecewise points [[t, v], ...], t increasing         linear interpolation; const
 whole interval ``[t_k, t_k+1)``, as a digital command is (the ``step`` default); ``hold: false``
 evaluates ``v`` at every RK4 stage time (the continuous profile).
 
-Fault types (active for ``start <= t < end``; no ``end``: until the run ends; several faults on
-one symbol add up; ``magnitude`` in the fault symbol's unit):
+Fault targets: ``fault: F`` (a model fault symbol) or ``signal: S`` (any measured or input
+signal, the sensor's output as published). Fault types (active for ``start <= t < end``; no
+``end``: until the run ends; several faults on one target add up, in file order;
+``magnitude`` in the target's unit):
 
 ============ ================================================================
 type         value of the fault symbol while active
@@ -49,8 +51,22 @@ intermittent magnitude during the first ``duty * period_s`` of every ``period_s`
              after ``start``, else 0 (``period_s`` > 0, 0 < ``duty`` <= 1)
 scale        magnitude * h(x, u) / c, where the fault is additive in one measured
              signal's equation ``y = h(x, u) + c*f``: the reading becomes
-             ``(1 + magnitude) * h`` (refused for a fault that is not)
+             ``(1 + magnitude) * h`` (refused for a fault that is not); on a
+             ``signal:`` target the noise-free reading times ``(1 + magnitude)``
+stuck        the reading held at its last value before ``start`` (noise included),
+             or at ``magnitude`` when given
+saturation   the reading pinned at ``magnitude`` (the rail)
+noise        extra white noise N(0, magnitude^2) on the reading (magnitude >= 0)
+dropout      no sample (no magnitude): a stream whose every signal drops out
+             publishes nothing, one with some left carries NaN for the others
 ============ ================================================================
+
+The last four are *sensor effects*, applied to the reading after the sensor noise, as the
+probe's simulator applies them (``docs/simulator.md``): on a ``signal:`` target directly, on a
+``fault:`` target to the measured signal whose equation holds the symbol additively (``y = h
++ c*f``, the ``scale`` rule; refused for any other symbol), the symbol's truth then being the
+change over ``c``. Every type applies to a ``signal:`` target (``bias``/``step``/``drift``/
+``intermittent`` add their value to the reading).
 
 This module checks the file alone (:func:`load_model_scenario`); :func:`check_scenario` checks
 it against a compiled model (names of states, inputs, signals and faults). Every problem is one
@@ -83,8 +99,12 @@ from spacecraft_fdi.modelsim.compile import CompiledModel
 PROFILES: tuple[str, ...] = ("constant", "step", "ramp", "sine", "piecewise")
 """Input profile kinds."""
 
-FAULT_TYPES: tuple[str, ...] = ("bias", "drift", "step", "intermittent", "scale")
+FAULT_TYPES: tuple[str, ...] = ("bias", "drift", "step", "intermittent", "scale", "stuck",
+                                "saturation", "noise", "dropout")
 """Fault shapes of the model-driven simulator."""
+
+SENSOR_EFFECTS: frozenset[str] = frozenset({"stuck", "saturation", "noise", "dropout"})
+"""Types that act on a reading (after the sensor noise), not on a fault symbol's value."""
 
 MAX_SUBSTEPS = 1000
 """Most RK4 steps per sample interval (``substeps``; more is a typo that never finishes: the
@@ -100,7 +120,8 @@ _PROFILE_FIELDS: dict[str, tuple[set[str], set[str]]] = {
     "sine": ({"amplitude", "period_s"}, {"phase", "offset"}),
     "piecewise": ({"points"}, set()),
 }
-_FAULT_KEYS = {"fault", "type", "start", "end", "magnitude", "period_s", "duty", "note"}
+_FAULT_KEYS = {"fault", "signal", "type", "start", "end", "magnitude", "period_s", "duty",
+               "note"}
 
 
 @dataclass(frozen=True)
@@ -141,22 +162,35 @@ class FaultSpec:
     """One injected fault (module table).
 
     Attributes:
-        fault: Model fault symbol.
+        fault: Model fault symbol (``None`` for a ``signal:`` target).
         type: One of :data:`FAULT_TYPES`.
         start: Onset, s from the first sample.
         end: End, s (``None``: until the run ends); active for ``start <= t < end``.
-        magnitude: Size (unit of the fault symbol; per s for drift; a factor for scale).
+        magnitude: Size (unit of the target; per s for drift; a factor for scale; the level
+            for stuck, ``None`` = the last reading; sigma for noise; unused for dropout).
         period_s: ``intermittent``: period, s.
         duty: ``intermittent``: active fraction of each period (0 < duty <= 1).
+        signal: Measured or input signal (a ``signal:`` target), else ``None``.
     """
 
-    fault: str
+    fault: str | None
     type: str
     start: float
     end: float | None
-    magnitude: float
+    magnitude: float | None
     period_s: float | None = None
     duty: float | None = None
+    signal: str | None = None
+
+    @property
+    def target(self) -> str:
+        """The fault symbol or the signal it acts on."""
+        return self.fault if self.fault is not None else str(self.signal)
+
+    @property
+    def sensor_effect(self) -> bool:
+        """Whether it acts on a reading (:data:`SENSOR_EFFECTS`, or any ``signal:`` target)."""
+        return self.signal is not None or self.type in SENSOR_EFFECTS
 
     def active(self, t: float) -> bool:
         """Whether the fault acts at ``t`` (its window and, if intermittent, its on-phase)."""
@@ -172,9 +206,10 @@ class FaultSpec:
         """The value the fault adds at ``t`` (for ``scale``: the factor, multiplied by h)."""
         if not self.active(t):
             return 0.0
+        m = 0.0 if self.magnitude is None else self.magnitude
         if self.type == "drift":
-            return self.magnitude * (t - self.start)
-        return self.magnitude
+            return m * (t - self.start)
+        return m
 
 
 @dataclass(frozen=True)
@@ -386,16 +421,25 @@ def _fault(raw: Any, src: str, where: str, duration: float) -> FaultSpec:
     if not isinstance(raw, dict):
         raise ScenarioError(f"{src}: {where} must be a mapping, got {type(raw).__name__}")
     _keys(raw, _FAULT_KEYS, src, where)
-    for key in ("fault", "type", "start", "magnitude"):
+    if ("fault" in raw) == ("signal" in raw):
+        raise ScenarioError(f"{src}: {where}: give exactly one target, 'fault' (a model fault "
+                            f"symbol) or 'signal' (a measured or input signal)")
+    for key in ("type", "start"):
         if key not in raw:
             raise ScenarioError(f"{src}: {where}: missing field '{key}'")
-    fault = raw["fault"]
-    if not isinstance(fault, str):
-        raise ScenarioError(f"{src}: field '{where}.fault' must be a fault name, got {fault!r}")
+    tkey = "fault" if "fault" in raw else "signal"
+    target = raw[tkey]
+    if not isinstance(target, str) or not target:
+        raise ScenarioError(f"{src}: field '{where}.{tkey}' must be a {tkey} name, got "
+                            f"{target!r}")
     kind = raw["type"]
     if kind not in FAULT_TYPES:
         raise ScenarioError(f"{src}: field '{where}.type' must be one of "
                             f"{', '.join(FAULT_TYPES)}, got {kind!r}")
+    if kind == "dropout" and raw.get("magnitude") is not None:
+        raise ScenarioError(f"{src}: field '{where}.magnitude': a dropout has no magnitude")
+    if kind not in ("dropout", "stuck") and "magnitude" not in raw:
+        raise ScenarioError(f"{src}: {where}: missing field 'magnitude'")
     start = _number(raw["start"], src, f"{where}.start", nonneg=True)
     if start >= duration:
         raise ScenarioError(f"{src}: field '{where}.start' ({start:g} s) is at or after the "
@@ -406,7 +450,8 @@ def _fault(raw: Any, src: str, where: str, duration: float) -> FaultSpec:
         if not end > start:
             raise ScenarioError(f"{src}: field '{where}.end' ({end:g} s) must be after start "
                                 f"({start:g} s)")
-    magnitude = _number(raw["magnitude"], src, f"{where}.magnitude")
+    magnitude = None if raw.get("magnitude") is None else \
+        _number(raw["magnitude"], src, f"{where}.magnitude", nonneg=kind == "noise")
     period = duty = None
     if kind == "intermittent":
         for key in ("period_s", "duty"):
@@ -421,8 +466,9 @@ def _fault(raw: Any, src: str, where: str, duration: float) -> FaultSpec:
             if key in raw:
                 raise ScenarioError(f"{src}: field '{where}.{key}' is for intermittent faults "
                                     f"only (type is {kind})")
-    return FaultSpec(fault=fault, type=kind, start=start, end=end, magnitude=magnitude,
-                     period_s=period, duty=duty)
+    return FaultSpec(fault=target if tkey == "fault" else None, type=kind, start=start,
+                     end=end, magnitude=magnitude, period_s=period, duty=duty,
+                     signal=target if tkey == "signal" else None)
 
 
 def check_scenario(scenario: ModelScenario, system: CompiledModel) -> None:
@@ -454,12 +500,21 @@ def check_scenario(scenario: ModelScenario, system: CompiledModel) -> None:
             raise ScenarioError(f"{src}: field 'noise.{name}': '{name}' is not a measured "
                                 f"signal of {model} (measured: "
                                 f"{', '.join(system.measured) or 'none'})")
+    readings = (*system.measured, *system.inputs)
     for i, f in enumerate(scenario.faults):
+        if f.signal is not None:
+            if f.signal not in readings:
+                raise ScenarioError(
+                    f"{src}: field 'faults[{i}].signal': '{f.signal}' is not a measured or "
+                    f"input signal of {model} (signals: {', '.join(readings) or 'none'})")
+            continue
         if f.fault not in system.faults:
             raise ScenarioError(f"{src}: field 'faults[{i}].fault': '{f.fault}' is not a fault "
                                 f"of {model} (faults: {', '.join(system.faults) or 'none'})")
-        if f.type == "scale" and f.fault not in system.scale_bases:
+        if (f.type == "scale" or f.type in SENSOR_EFFECTS) and \
+                f.fault not in system.scale_bases:
             raise ScenarioError(
-                f"{src}: field 'faults[{i}].type': scale needs '{f.fault}' additive in one "
-                f"measured signal's equation (y = h + f), which it is not in {model} (scale "
-                f"applies to: {', '.join(system.scale_faults) or 'none'})")
+                f"{src}: field 'faults[{i}].type': {f.type} needs '{f.fault}' additive in one "
+                f"measured signal's equation (y = h + f), which it is not in {model} ({f.type} "
+                f"applies to: {', '.join(system.scale_faults) or 'none'}); a reading can be "
+                f"targeted with 'signal:'")

@@ -61,17 +61,50 @@ class ComponentTruth:
     value: FloatArray
 
 
+def stream_decimation(result: SimResult, interface: Interface, stream_name: str) -> int:
+    """Every how many samples of the simulator's grid the stream ``stream_name`` publishes: 1
+    without a ``rate_hz``, else ``round(1e9/rate_hz) / period_ns``, which must be a whole
+    number (a 1 Hz thermistor beside a 10 Hz grid: 10).
+
+    Raises:
+        InterfaceError: the stream's period is not a whole multiple of the grid's (the
+            message names the stream, both rates, and what to change).
+    """
+    stream = interface.stream(stream_name)
+    base = result.period_ns or (int(result.stamps_ns[1] - result.stamps_ns[0])
+                                if len(result.stamps_ns) > 1 else 0)
+    if stream.rate_hz is None or base <= 0:
+        return 1
+    period = round(1e9 / stream.rate_hz)
+    d = period // base
+    if d < 1 or d * base != period:
+        raise InterfaceError(
+            f"{interface.source}: streams.{stream.name}.rate_hz: {stream.rate_hz:g} Hz is not "
+            f"the simulation's rate ({1e9 / base:g} Hz, the scenario's rate_hz) divided by a "
+            f"whole number; the simulator samples every stream on the scenario's grid (raise "
+            f"the scenario's rate_hz to a multiple of every stream's)")
+    return d
+
+
 def stream_samples(result: SimResult, interface: Interface
                    ) -> dict[str, tuple[IntArray, FloatArray]]:
     """``{stream: (stamps_ns [n], values [n, width])}`` for every stream of ``interface``.
 
+    Each stream at its own interface ``rate_hz`` (:func:`stream_decimation`: every d-th
+    sample of the grid, stamps on the stream's own grid ``k * round(1e9/rate_hz)``), without
+    the samples a ``dropout`` removed from all of its signals (NaN for a signal that dropped
+    out alone).
+
     Raises:
         InterfaceError: a stream carries a signal the simulated model does not produce (not a
-            measured or input signal at the simulated level).
+            measured or input signal at the simulated level), or a rate the grid cannot give.
     """
     out: dict[str, tuple[IntArray, FloatArray]] = {}
+    n = len(result.stamps_ns)
+    none = np.zeros(n, dtype=bool)
     for stream in interface.streams:
         cols = []
+        gone = []
         for signal in stream.signals:
             if signal not in result.signals:
                 raise InterfaceError(
@@ -79,24 +112,44 @@ def stream_samples(result: SimResult, interface: Interface
                     f"model {result.model} (level '{result.level}') has no measured or input "
                     f"signal '{signal}' (it has: {', '.join(result.signals)})")
             cols.append(result.signals[signal])
-        values = np.column_stack(cols) if cols else np.zeros((len(result.stamps_ns), 0))
-        out[stream.name] = (result.stamps_ns, values)
+            gone.append(result.dropped.get(signal, none))
+        d = stream_decimation(result, interface, stream.name)
+        values = np.column_stack(cols) if cols else np.zeros((n, 0))
+        stamps = result.stamps_ns
+        if gone and any(g.any() for g in gone):
+            lost = np.column_stack(gone)
+            values = np.where(lost, np.nan, values)
+            keep = ~lost.all(axis=1)
+        else:
+            keep = np.ones(n, dtype=bool)
+        if d > 1:
+            grid = np.zeros(n, dtype=bool)
+            grid[::d] = True
+            keep = keep & grid
+        if not keep.all():
+            stamps, values = stamps[keep], values[keep]
+        out[stream.name] = (stamps, values)
     return out
 
 
 def component_truth(result: SimResult, interface: Interface) -> dict[str, ComponentTruth]:
     """Component -> :class:`ComponentTruth`, in ``interface.components`` order.
 
-    A component whose fault the simulated level does not have is never active (value 0).
+    A component whose fault the simulated level does not have is never active (value 0). A
+    ``signal:``-target fault on the component's signal makes it active too, its value then
+    adding what the fault changed the reading by.
     """
     n = len(result.stamps_ns)
     out: dict[str, ComponentTruth] = {}
     for comp in interface.components:
         if comp.fault in result.faults:
-            out[comp.name] = ComponentTruth(comp.fault, result.active[comp.fault],
-                                            result.faults[comp.fault])
+            active, value = result.active[comp.fault], result.faults[comp.fault]
         else:
-            out[comp.name] = ComponentTruth(comp.fault, np.zeros(n, dtype=bool), np.zeros(n))
+            active, value = np.zeros(n, dtype=bool), np.zeros(n)
+        if comp.signal is not None and comp.signal in result.signal_active:
+            active = active | result.signal_active[comp.signal]
+            value = value + result.signal_faults[comp.signal]
+        out[comp.name] = ComponentTruth(comp.fault, active, value)
     return out
 
 
