@@ -295,10 +295,17 @@ def test_refuses_an_algebraic_equation_nonlinear_in_its_lhs(tmp_path):
            r"equation E2: is not linear in 'z'")
 
 
-def test_refuses_an_algebraic_cycle(tmp_path):
-    refuse(tmp_path, [{"id": "E1", "lhs": "x", "expr": "x = z + 1"},
-                      {"id": "E2", "lhs": "z", "expr": "z = 2*x + u"}, Y],
-           r"algebraic loop: .*x \(E1\).*z \(E2\)")
+def test_an_algebraic_cycle_is_solved_by_newton(tmp_path):
+    """Issue 22 item 7: an algebraic loop is no longer refused (test_modelsim_loops.py)."""
+    data = {"name": "cyc", "signals": {"unknown": ["x", "z"], "measured": ["y"],
+                                       "inputs": ["u"]}, "faults": ["f"],
+            "equations": [{"id": "E1", "lhs": "x", "expr": "x = z + 1"},
+                          {"id": "E2", "lhs": "z", "expr": "z = 2*x + u"}, Y]}
+    system = compile_model(load_model(write(tmp_path, "cyc.yaml", data)))
+    assert set(system.loop_variables) == {"x", "z"}
+    r = simulate(system, model_scenario_from_dict({"duration": 1.0, "rate_hz": 10.0,
+                                                   "inputs": {"u": 3.0}}))
+    np.testing.assert_allclose(r.signals["y"], -4.0, rtol=1e-12)    # x = -(1 + u)
 
 
 def test_refuses_an_implicit_derivative_loop(tmp_path):

@@ -121,6 +121,19 @@ class CompiledModel:
     _rhs: VectorFunction = field(repr=False, compare=False)
     _out: VectorFunction = field(repr=False, compare=False)
     _scale: VectorFunction = field(repr=False, compare=False)
+    loop: LoopSolver | None = field(default=None, repr=False, compare=False)
+    """The algebraic loops' Newton solver (``None``: the model has none)."""
+
+    @property
+    def loop_variables(self) -> tuple[str, ...]:
+        """Algebraic variables solved by Newton (in loops), in solver order."""
+        return self.loop.names if self.loop is not None else ()
+
+    def _args(self, x: Any, u: Any, f: Any, n: int) -> list[Any]:
+        args = [*x, *u, *f]
+        if self.loop is not None:
+            args.extend(self.loop.solve(args, n))
+        return args
 
     @property
     def outputs(self) -> tuple[str, ...]:
@@ -136,17 +149,31 @@ class CompiledModel:
         """``dx/dt`` at one instant: states ``x`` [n_states], inputs ``u``, faults ``f``."""
         if not self.states:
             return np.zeros(0)
+        if self.loop is not None:
+            cols = [np.asarray(a, dtype=np.float64).reshape(len(a), 1) for a in (x, u, f)]
+            return _stack(self._rhs(*self._args(*cols, 1)), len(self.states), 1)[:, 0]
         return np.asarray(self._rhs(*x, *u, *f), dtype=np.float64)
 
     def outputs_of(self, x: FloatArray, u: FloatArray, f: FloatArray) -> FloatArray:
         """Every output (:attr:`outputs`) for ``N`` instants at once: ``x`` [n_states, N], ``u``
         [n_inputs, N], ``f`` [n_faults, N] -> [n_outputs, N]."""
-        return _stack(self._out(*x, *u, *f), len(self.outputs), _width(x, u, f))
+        n = _width(x, u, f)
+        if self.loop is not None:
+            xs, us, fs = (np.broadcast_to(np.asarray(a, dtype=np.float64).reshape(len(a), -1),
+                                          (len(a), n)) for a in (x, u, f))
+            return _stack(self._out(*self._args(xs, us, fs, n)), len(self.outputs), n)
+        return _stack(self._out(*x, *u, *f), len(self.outputs), n)
 
     def scale_base_of(self, x: FloatArray, u: FloatArray, f: FloatArray) -> FloatArray:
         """``h / c`` of every :attr:`scale_faults` entry (the value a scale fault of magnitude 1
         injects), for ``N`` instants (shapes as :meth:`outputs_of`) or one (1-D arrays)."""
         n = _width(x, u, f)
+        if self.loop is not None:
+            one = np.ndim(x) == 1 and np.ndim(u) == 1
+            xs, us, fs = (np.broadcast_to(np.asarray(a, dtype=np.float64).reshape(len(a), -1),
+                                          (len(a), n)) for a in (x, u, f))
+            out = _stack(self._scale(*self._args(xs, us, fs, n)), len(self.scale_bases), n)
+            return out[:, 0] if one else out
         out = _stack(self._scale(*x, *u, *f), len(self.scale_bases), n)
         return out[:, 0] if np.ndim(x) == 1 and np.ndim(u) == 1 else out
 
@@ -254,16 +281,31 @@ def compile_model(model: Model) -> CompiledModel:
     nodes.update({dsym[s]: e for s, e in deriv.items()})
     label = {sym[z]: z for z in definition} | {dsym[s]: f"der({s})" for s in deriv}
     eq_of_node = {sym[z]: by_lhs[z] for z in definition} | {dsym[s]: by_lhs[s] for s in deriv}
-    order = _topological(nodes, label, eq_of_node, fail)
+    # Algebraic loops: strongly connected sets of algebraic definitions, solved together by
+    # Newton at every evaluation (their variables stay symbols, the "loop variables").
+    loops = [c for c in _components(nodes) if len(c) > 1]
+    for comp in loops:
+        if any(n in dsym.values() for n in comp):
+            first = min(comp, key=lambda n: label[n])
+            text = " -> ".join(f"{label[n]} ({eq_of_node[n].id})"
+                               for n in sorted(comp, key=lambda n: label[n]))
+            raise fail(eq_of_node[first], f"implicit loop between definitions: {text}; the "
+                       "simulator solves algebraic loops (Newton), not loops through state "
+                       "derivatives")
+    loop_nodes = [n for comp in loops for n in sorted(comp, key=str)]
+    acyclic = {n: e for n, e in nodes.items() if n not in set(loop_nodes)}
+    order = _topological(acyclic, label, eq_of_node, fail)
     resolved: dict[sp.Symbol, sp.Expr] = {}
     params = {sym[p]: sp.Float(v) for p, v in model.parameters.items()}
     for node in order:
-        resolved[node] = nodes[node].xreplace(resolved).xreplace(params)
+        resolved[node] = acyclic[node].xreplace(resolved).xreplace(params)
+    loop_defs = [nodes[n].xreplace(resolved).xreplace(params) for n in loop_nodes]
 
-    alg_order = tuple(label[n] for n in order if n not in dsym.values())
+    alg_order = tuple(label[n] for n in (*order, *loop_nodes) if n not in dsym.values())
     derivatives = {s: resolved[dsym[s]] for s in states}
     outputs = (*model.measured, *model.unknown)
-    outputs_expr = {n: (sym[n] if n in states else resolved[sym[n]]) for n in outputs}
+    outputs_expr = {n: (sym[n] if n in states else resolved.get(sym[n], sym[n]))
+                    for n in outputs}
 
     scale: dict[str, tuple[str, sp.Expr, float]] = {}
     zero_faults = {sym[f]: sp.Integer(0) for f in model.faults}
@@ -282,7 +324,18 @@ def compile_model(model: Model) -> CompiledModel:
 
     for n, e in (*derivatives.items(), *outputs_expr.items()):
         _check_closed(e, _bind(fail, by_lhs[n]))
+    for n, e in zip(loop_nodes, loop_defs):
+        _check_closed(e, _bind(fail, eq_of_node[n]))
     args = [sym[n] for n in (*states, *model.inputs, *model.faults)]
+    solver = None
+    if loop_nodes:
+        names = tuple(label[n] for n in loop_nodes)
+        eqs = tuple(eq_of_node[n].id for n in loop_nodes)
+        g = [z - d for z, d in zip(loop_nodes, loop_defs)]
+        jac = [real_diff(gi, z) for gi in g for z in loop_nodes]
+        solver = LoopSolver(names, eqs, _lambdify([*args, *loop_nodes], g),
+                            _lambdify([*args, *loop_nodes], jac))
+        args = [*args, *loop_nodes]
     return CompiledModel(
         name=model.name, source=src, level=model.level, states=states, algebraic=alg_order,
         inputs=model.inputs, faults=model.faults, measured=model.measured,
@@ -294,7 +347,138 @@ def compile_model(model: Model) -> CompiledModel:
         _rhs=_lambdify(args, [derivatives[s] for s in states]),
         _out=_lambdify(args, [outputs_expr[n] for n in outputs]),
         _scale=_lambdify(args, [h / c for _y, h, c in scale.values()]),
+        loop=solver,
     )
+
+
+def _components(nodes: Mapping[sp.Symbol, sp.Expr]) -> list[set[sp.Symbol]]:
+    """Strongly connected components of the dependency graph ``node -> symbols of its
+    expression that are nodes`` (Tarjan, iterative)."""
+    deps = {n: sorted((s for s in e.free_symbols if s in nodes), key=str)
+            for n, e in nodes.items()}
+    index: dict[sp.Symbol, int] = {}
+    low: dict[sp.Symbol, int] = {}
+    on: set[sp.Symbol] = set()
+    stack: list[sp.Symbol] = []
+    out: list[set[sp.Symbol]] = []
+    counter = 0
+    for root in sorted(nodes, key=str):
+        if root in index:
+            continue
+        work: list[tuple[sp.Symbol, int]] = [(root, 0)]
+        while work:
+            v, i = work.pop()
+            if i == 0:
+                index[v] = low[v] = counter
+                counter += 1
+                stack.append(v)
+                on.add(v)
+            recurse = False
+            for j in range(i, len(deps[v])):
+                w = deps[v][j]
+                if w not in index:
+                    work.append((v, j + 1))
+                    work.append((w, 0))
+                    recurse = True
+                    break
+                if w in on:
+                    low[v] = min(low[v], index[w])
+            if recurse:
+                continue
+            if low[v] == index[v]:
+                comp: set[sp.Symbol] = set()
+                while True:
+                    w = stack.pop()
+                    on.discard(w)
+                    comp.add(w)
+                    if w == v:
+                        break
+                out.append(comp)
+            if work:
+                u = work[-1][0]
+                low[u] = min(low[u], low[v])
+    return out
+
+
+LOOP_MAX_ITERATIONS = 50
+"""Newton iterations per evaluation of an algebraic loop before it counts as failed."""
+
+LOOP_TOLERANCE = 1e-12
+"""Newton stops when every loop residual is below this times ``1 + |z|``."""
+
+
+class LoopSolver:
+    """The algebraic loops of a compiled model, solved by damped Newton at every evaluation.
+
+    The loop variables ``z`` satisfy ``G(z) = z - def(z; x, u, f) = 0`` (each loop variable's
+    own definition, every other variable substituted); the Jacobian ``I - d def/dz`` is
+    differentiated symbolically (a non-smooth function by its derivative almost everywhere,
+    ``model.expr.real_diff``) and compiled like the rest. Warm start from the last solution
+    (the previous evaluation, so the integrator's stages start next to their answer); the
+    first guess is :attr:`guess` (``1.0`` for every variable unless set). A step that does not
+    reduce ``max|G|`` is halved, up to 30 times; no convergence within
+    :data:`LOOP_MAX_ITERATIONS` raises :class:`~spacecraft_fdi.errors.ScenarioError` naming the
+    loop's equations and variables (the simulator adds the time).
+    """
+
+    def __init__(self, names: tuple[str, ...], equations: tuple[str, ...],
+                 g: VectorFunction, jac: VectorFunction) -> None:
+        self.names = names
+        self.equations = equations
+        self._g = g
+        self._jac = jac
+        self.guess = np.ones(len(names))
+        self.last: FloatArray | None = None
+        self.iterations = 0
+
+    def set_guess(self, values: Mapping[str, float]) -> None:
+        """First guesses by loop-variable name (a scenario's ``initial`` entries)."""
+        for k, name in enumerate(self.names):
+            if name in values:
+                self.guess[k] = float(values[name])
+        self.last = None
+
+    def _residual(self, args: Sequence[Any], z: FloatArray, n: int) -> FloatArray:
+        return _stack(self._g(*args, *z), len(self.names), n)
+
+    def solve(self, args: Sequence[Any], n: int) -> FloatArray:
+        """Loop variables [m, n] for ``n`` instants (the compiled functions' flat ``args``)."""
+        from spacecraft_fdi.errors import ScenarioError
+
+        m = len(self.names)
+        start = self.last if self.last is not None else self.guess
+        z = np.repeat(start.reshape(m, 1), n, axis=1)
+        with np.errstate(all="ignore"):
+            g = self._residual(args, z, n)
+            for it in range(LOOP_MAX_ITERATIONS + 1):
+                err = np.abs(g) / (1.0 + np.abs(z))
+                if np.all(np.isfinite(err)) and float(err.max(initial=0.0)) <= LOOP_TOLERANCE:
+                    self.iterations += it
+                    self.last = z[:, -1].copy()
+                    return z
+                if it == LOOP_MAX_ITERATIONS:
+                    break
+                jac = _stack(self._jac(*args, *z), m * m, n).T.reshape(n, m, m)
+                try:
+                    step = np.linalg.solve(jac, g.T[:, :, None])[:, :, 0].T
+                except np.linalg.LinAlgError:   # a singular instant: least squares there
+                    step = np.einsum("nij,nj->in", np.linalg.pinv(jac), g.T)
+                norm = np.abs(g).max(axis=0)
+                lam = np.ones(n)
+                for _ in range(30):
+                    trial = z - lam * step
+                    gt = self._residual(args, trial, n)
+                    worse = ~(np.abs(gt).max(axis=0) < norm) & (norm > 0)
+                    if not worse.any():
+                        break
+                    lam = np.where(worse, lam / 2.0, lam)
+                z, g = trial, gt
+        bad = int(np.nanargmax(np.where(np.isfinite(err), err, np.inf).max(axis=0)))
+        raise ScenarioError(
+            f"algebraic loop {' '.join(self.equations)} ({', '.join(self.names)}): Newton did "
+            f"not converge in {LOOP_MAX_ITERATIONS} iterations (residual "
+            f"{float(np.abs(g[:, bad]).max()):.3g} at z = "
+            f"{', '.join(f'{v:.6g}' for v in z[:, bad])})")
 
 
 def _bind(fail: Callable[[Equation | None, str], ModelError],

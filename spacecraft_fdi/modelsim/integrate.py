@@ -38,7 +38,8 @@ Example:
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+import contextlib
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
@@ -170,13 +171,16 @@ def simulate(system: CompiledModel, scenario: ModelScenario, *, seed: int | None
         return np.array([p.value(t_sample if hd else t) for p, hd in zip(profiles, held)],
                         dtype=np.float64)
 
+    if system.loop is not None:
+        system.loop.set_guess(scenario.initial)
     x = np.array([scenario.initial.get(s, 0.0) for s in system.states], dtype=np.float64)
     xs = np.empty((nx, n))
     us = np.empty((nu, n))
     fs = np.empty((nf, n))
     act = np.zeros((nf, n), dtype=bool)
     rhs = system.rhs
-    with np.errstate(over="ignore", invalid="ignore"):   # divergence is checked and named
+    tk = 0.0
+    with np.errstate(over="ignore", invalid="ignore"), _at_time(scenario, lambda: tk):
         for k in range(n):
             tk = k * dt
             uk = inputs_at(tk, tk)
@@ -208,7 +212,8 @@ def simulate(system: CompiledModel, scenario: ModelScenario, *, seed: int | None
 
     if progress is not None:
         progress(span)
-    ys = system.outputs_of(xs, us, fs)
+    with _at_time(scenario, None):
+        ys = system.outputs_of(xs, us, fs)
     out = dict(zip(system.outputs, ys))
     effects = [spec for spec in scenario.faults if spec.sensor_effect]
     n_noise = sum(1 for spec in effects if spec.type == "noise")
@@ -252,6 +257,18 @@ def simulate(system: CompiledModel, scenario: ModelScenario, *, seed: int | None
         signal_faults=MappingProxyType(sig_dev),
         signal_active=MappingProxyType(sig_act),
     )
+
+
+@contextlib.contextmanager
+def _at_time(scenario: ModelScenario, when: Callable[[], float] | None) -> Iterator[None]:
+    """Name the scenario (and the simulated time) in an algebraic loop's Newton failure."""
+    try:
+        yield
+    except ScenarioError as e:
+        if str(e).startswith("algebraic loop"):
+            at = f" at t = {when():g} s" if when is not None else " (outputs at the samples)"
+            raise ScenarioError(f"{scenario.source}: {e}{at}") from None
+        raise
 
 
 def _apply_effect(spec: FaultSpec, system: CompiledModel, times: FloatArray,

@@ -482,6 +482,8 @@ def check_scenario(scenario: ModelScenario, system: CompiledModel) -> None:
     src = scenario.source
     model = f"model {system.name} at level '{system.level}'"
     for name in scenario.initial:
+        if name in system.loop_variables:    # a first guess for the loop's Newton solver
+            continue
         if name not in system.states:
             extra = " (an algebraic variable: it follows from the states)" \
                 if name in system.algebraic else ""
