@@ -159,8 +159,7 @@ class CompiledModel:
         [n_inputs, N], ``f`` [n_faults, N] -> [n_outputs, N]."""
         n = _width(x, u, f)
         if self.loop is not None:
-            xs, us, fs = (np.broadcast_to(np.asarray(a, dtype=np.float64).reshape(len(a), -1),
-                                          (len(a), n)) for a in (x, u, f))
+            xs, us, fs = (_columns(a, n) for a in (x, u, f))
             return _stack(self._out(*self._args(xs, us, fs, n)), len(self.outputs), n)
         return _stack(self._out(*x, *u, *f), len(self.outputs), n)
 
@@ -170,12 +169,19 @@ class CompiledModel:
         n = _width(x, u, f)
         if self.loop is not None:
             one = np.ndim(x) == 1 and np.ndim(u) == 1
-            xs, us, fs = (np.broadcast_to(np.asarray(a, dtype=np.float64).reshape(len(a), -1),
-                                          (len(a), n)) for a in (x, u, f))
+            xs, us, fs = (_columns(a, n) for a in (x, u, f))
             out = _stack(self._scale(*self._args(xs, us, fs, n)), len(self.scale_bases), n)
             return out[:, 0] if one else out
         out = _stack(self._scale(*x, *u, *f), len(self.scale_bases), n)
         return out[:, 0] if np.ndim(x) == 1 and np.ndim(u) == 1 else out
+
+
+def _columns(a: Any, n: int) -> FloatArray:
+    """``a`` as a [len(a), n] array (one instant's values repeated, or already N wide)."""
+    arr = np.asarray(a, dtype=np.float64)
+    if arr.size == 0:
+        return np.zeros((len(arr), n))
+    return np.broadcast_to(arr.reshape(len(arr), -1), (len(arr), n))
 
 
 def _width(*arrays: FloatArray) -> int:
