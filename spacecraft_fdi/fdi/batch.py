@@ -383,7 +383,7 @@ def _gate(pipe: Pipeline, streams: StreamArrays, counts: dict[str, dict[str, int
     rejected) for the monitors)``."""
     cfg = pipe.config
     gs = cfg.glitch
-    stale_ns = round(cfg.max_staleness_s * _NS)
+    stale_ns = pipe.stale_ns
     table = pipe.interface.streams_table
     clean: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     raw: dict[str, tuple[np.ndarray, np.ndarray]] = {}
@@ -411,7 +411,7 @@ def _run_segment(pipe: Pipeline, streams: StreamArrays, used: list[str], det: De
                  counts: dict[str, dict[str, int]]) -> None:
     cfg = pipe.config
     period = round(_NS / cfg.eval_rate_hz)
-    stale_ns = round(cfg.max_staleness_s * _NS)
+    stale_ns = pipe.stale_ns
     clean, rejected, gated_raw = _gate(pipe, streams, counts)
     firsts = [clean[s][0][0] for s in used if clean[s][0].size]
     if not firsts:

@@ -24,6 +24,9 @@ Alignment policy (``docs/residuals.md``):
   (``stats['missing']``, the filters hold the last good value), then STALE as above. After
   such an outage (MISSING or STALE ticks) the residuals reading the stream stay INVALID for
   the filter warm-up time once its data is back (the held-value transient is masked).
+* ``max_staleness_s`` above is :attr:`Pipeline.stale_ns`: the setting, raised to 1.5 nominal
+  periods of the slowest stream the residuals read (its interface ``rate_hz``), so a 1 Hz
+  thermistor beside 10 Hz streams is held between its samples (zero-order hold), not STALE.
 * Within a stream, a stamp not later than the previous one is ignored and counted
   (``stats['out_of_order']``, ``stats['duplicate']``). A non-finite value is counted
   (``stats['nan_samples']``): the residuals using that signal are INVALID for the tick and the
@@ -165,7 +168,7 @@ class FdiCore:
             dict(pipe.residual_signals))
         self.threshold_values: tuple[float, ...] = tuple(float(v) for v in pipe.thresholds)
         self._period_ns = round(_NS / config.eval_rate_hz)
-        self._stale_ns = round(config.max_staleness_s * _NS)
+        self._stale_ns = pipe.stale_ns     # max_staleness_s, or 1.5 periods of a slow stream
         iface = self.interface = pipe.interface
         table = iface.streams_table
         self._buffers = {s: _StreamBuffer(s, len(v)) for s, v in table.items()}

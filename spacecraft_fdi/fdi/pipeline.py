@@ -169,6 +169,11 @@ def resolve_arrs(spec: str | Path, *, model: Model | None = None, level: str | N
     return load_selection(spec).arrs
 
 
+SLOW_STREAM_PERIODS = 1.5
+"""A stream is STALE after this many of its nominal periods at the least (:attr:`Pipeline.
+stale_ns`)."""
+
+
 @dataclass
 class Pipeline:
     """Everything ``FdiCore`` needs, built once from an :class:`FdiConfig`."""
@@ -205,6 +210,21 @@ class Pipeline:
         hi = tuple(self.plausibility.get(n, (-DEFAULT_ABS_LIMIT, DEFAULT_ABS_LIMIT))[1]
                    for n in names)
         return lo, hi
+
+    @property
+    def stale_ns(self) -> int:
+        """The staleness bound the alignment uses (ns): ``max_staleness_s``, raised to
+        :data:`SLOW_STREAM_PERIODS` periods of the slowest stream the residuals read whose
+        interface declares a ``rate_hz`` (a 1 Hz thermistor beside 10 Hz streams is held
+        between its samples, not STALE; issue 22). Equal to ``max_staleness_s`` when every
+        such stream is faster than 1 / (max_staleness_s / 1.5)."""
+        stale = self.config.max_staleness_s
+        used = {self.interface.stream_of(n) for n in self.signals}
+        rates = [s.rate_hz for s in self.interface.streams
+                 if s.name in used and s.rate_hz is not None and s.rate_hz > 0]
+        if rates:
+            stale = max(stale, SLOW_STREAM_PERIODS / min(rates))
+        return round(stale * 1e9)
 
     @property
     def residual_ids(self) -> tuple[str, ...]:
