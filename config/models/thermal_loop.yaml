@@ -6,8 +6,8 @@
 #   * an algebraic loop                    the radiator node has no thermal mass: its
 #                                          temperature and the radiated power define each
 #                                          other (N2 <-> N3, radiation ~ T^4)
-#   * a lookup table                       the heater element's resistance against temperature
-#                                          (nickel alloy, datasheet points)           (H2)
+#   * a lookup table                       the heater element's conductance against
+#                                          temperature (nickel alloy, datasheet points) (H2)
 #   * a non-smooth function                the duty demand saturated to [0, 1]        (H1)
 #   * two stream rates                     thermistors at 1 Hz, heater line at 10 Hz
 #   * message types beyond the first 13    sensor_msgs/BatteryState for the heater line
@@ -21,7 +21,7 @@
 name: thermal_loop
 description: >
   Payload detector plate with a PWM foil heater (duty demand saturated to [0, 1], nickel element
-  resistance from a table), a thermal strap to a mass-less radiator node radiating to deep
+  conductance from a table), a thermal strap to a mass-less radiator node radiating to deep
   space (an algebraic loop), two plate thermistors and a radiator thermistor at 1 Hz, and the
   heater line's current at 10 Hz.
 parameters:
@@ -31,7 +31,7 @@ parameters:
   P_el: 4.0         # W, detector and front-end electronics dissipation on the plate (constant)
   T0: 273.15        # K, 0 degC: the thermistors report degrees Celsius (sensor_msgs/Temperature)
 signals:
-  unknown: [D, R_h, I_h, P_h, T_p, T_r, Q_r]
+  unknown: [D, G_h, I_h, P_h, T_p, T_r, Q_r]
   measured: [y_Ta, y_Tb, y_Tr, y_I]
   inputs: [u_d, V_bus]
 faults: [f_Ta, f_Tb, f_Tr, f_I, f_h]
@@ -43,14 +43,17 @@ equations:
   # Heater (PWM foil heater on the plate, fed from the bus through a switch of the PCDU).
   # The controller's duty demand u_d is saturated to the physical duty D in [0, 1].
   - {id: H1, group: heater, lhs: D, expr: "D = clip(u_d, 0, 1)"}
-  # Element resistance, ohm, against the plate temperature (nickel-alloy foil: TCR ~0.004/K,
-  # datasheet points -50 ... +75 degC; linear interpolation, held outside).
+  # Element conductance, S (1/ohm), against the plate temperature: a nickel-alloy foil (TCR
+  # ~0.004/K) of 40.6, 45.0, 49.7, 54.8, 60.2, 66.0 ohm at -50 ... +75 degC (datasheet points,
+  # linear interpolation, held outside). A conductance, not a resistance: the current is then a
+  # product, and no residual divides by a signal (docs/residuals.md: a signal-dependent
+  # denominator is multiplied out and makes the current sensor's fault response modulated).
   - id: H2
     group: heater
-    lhs: R_h
-    expr: "R_h = table(T_p, [223.15, 248.15, 273.15, 298.15, 323.15, 348.15], [40.6, 45.0, 49.7, 54.8, 60.2, 66.0])"
+    lhs: G_h
+    expr: "G_h = table(T_p, [223.15, 248.15, 273.15, 298.15, 323.15, 348.15], [0.024631, 0.022222, 0.020121, 0.018248, 0.016611, 0.015152])"
   # Line current averaged over the PWM period, A, and the heater power, W.
-  - {id: H3, group: heater, lhs: I_h, expr: "I_h = V_bus*D/R_h"}
+  - {id: H3, group: heater, lhs: I_h, expr: "I_h = V_bus*D*G_h"}
   - {id: H4, group: heater, lhs: P_h, expr: "P_h = V_bus*I_h"}
   # Plate heat balance, W: heater (less what a delaminated foil loses, f_h >= 0) and the
   # electronics, minus the heat conducted through the strap.

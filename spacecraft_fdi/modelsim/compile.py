@@ -60,6 +60,7 @@ Example (the tank of ``docs/model-format.md``, with a linear outflow):
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -150,8 +151,9 @@ class CompiledModel:
         if not self.states:
             return np.zeros(0)
         if self.loop is not None:
-            cols = [np.asarray(a, dtype=np.float64).reshape(len(a), 1) for a in (x, u, f)]
-            return _stack(self._rhs(*self._args(*cols, 1)), len(self.states), 1)[:, 0]
+            args = [float(v) for v in (*x, *u, *f)]
+            args.extend(self.loop.solve_one(args))
+            return np.asarray(self._rhs(*args), dtype=np.float64)
         return np.asarray(self._rhs(*x, *u, *f), dtype=np.float64)
 
     def outputs_of(self, x: FloatArray, u: FloatArray, f: FloatArray) -> FloatArray:
@@ -446,6 +448,37 @@ class LoopSolver:
 
     def _residual(self, args: Sequence[Any], z: FloatArray, n: int) -> FloatArray:
         return _stack(self._g(*args, *z), len(self.names), n)
+
+    def solve_one(self, args: Sequence[float]) -> list[float]:
+        """The loop variables at one instant (plain floats: the integrator's fast path; the
+        same damped Newton as :meth:`solve`, which it falls back to when it stalls)."""
+        z = list(self.last if self.last is not None else self.guess)
+        g = [float(v) for v in self._g(*args, *z)]
+        m = len(z)
+        with np.errstate(all="ignore"):
+            for it in range(LOOP_MAX_ITERATIONS):
+                if all(abs(gi) <= LOOP_TOLERANCE * (1.0 + abs(zi)) for gi, zi in zip(g, z)):
+                    self.iterations += it
+                    self.last = np.array(z)
+                    return z
+                jac = np.array([float(v) for v in self._jac(*args, *z)]).reshape(m, m)
+                try:
+                    step = np.linalg.solve(jac, np.array(g))
+                except np.linalg.LinAlgError:
+                    break
+                norm = max(abs(gi) for gi in g)
+                lam = 1.0
+                for _ in range(30):
+                    trial = [zi - lam * si for zi, si in zip(z, step.tolist())]
+                    gt = [float(v) for v in self._g(*args, *trial)]
+                    if max(abs(v) for v in gt) < norm:
+                        break
+                    lam /= 2.0
+                z, g = trial, gt
+                if not all(math.isfinite(v) for v in (*z, *g)):
+                    break
+        self.last = None     # the vectorised solver names the failure
+        return [float(v[0]) for v in self.solve([np.array([a]) for a in args], 1)]
 
     def solve(self, args: Sequence[Any], n: int) -> FloatArray:
         """Loop variables [m, n] for ``n`` instants (the compiled functions' flat ``args``)."""

@@ -81,16 +81,18 @@ def run_model_case(model: Model, scenario: str | Path, *, seed: int | None = Non
     streams = stream_samples(result, iface)
     samples: list[tuple[str, float, tuple[float, ...]]] = []
     counts = {name: 0 for name in streams}
-    for k in range(len(result.stamps_ns)):
-        for name, (st, values) in streams.items():
+    order = {name: i for i, name in enumerate(streams)}
+    for name, (st, values) in streams.items():     # each stream at its own rate
+        for k in range(len(st)):
             samples.append((name, int(st[k]) * 1e-9, tuple(float(v) for v in values[k])))
             counts[name] += 1
+    samples.sort(key=lambda s: (s[1], order[s[0]]))   # by time, streams in interface order
     onset = min((f.start for f in sc.faults), default=None)
     data = BagSamples(samples=samples, fault_onset_s=onset, counts=counts,
                       table=iface.streams_table)
     summary = dict(replay_samples(data, config=config, keep_outputs=False).summary)
     summary.update(scenario=sc.name, seed=result.seed, injected=[
-        {"fault": f.fault, "type": f.type, "start": f.start, "magnitude": f.magnitude}
+        {"fault": f.target, "type": f.type, "start": f.start, "magnitude": f.magnitude}
         for f in sc.faults])
     return summary
 
