@@ -1,7 +1,7 @@
 # Fault case of the third packaged example: heater current sensor drift 5e-5 A/s from 600 s
 # (15 mA after 300 s, 7 sigma: a Hall-sensor offset drifting with temperature).
 # Everything else (duration, inputs, noise and where the numbers come from) is nominal.yaml's.
-description: Heater current sensor drift 5e-5 A/s from 600 s.
+description: "Heater current sensor drift 5e-5 A/s from 600 s."
 duration: 1200.0
 rate_hz: 10.0
 seed: 13

@@ -1,6 +1,7 @@
-# Fault case of the third packaged example: Heater foil delamination from 600 s: 3 W of the heater's power no longer reaches the plate (a process fault, no sensor of its own).
+# Fault case of the third packaged example: Heater foil delamination from 600 s: 3 W of the
+# heater's power no longer reaches the plate (a process fault, no sensor of its own).
 # Everything else (duration, inputs, noise and where the numbers come from) is nominal.yaml's.
-description: Heater foil delamination from 600 s: 3 W of the heater's power no longer reaches the plate (a process fault, no sensor of its own).
+description: "Heater foil delamination from 600 s: 3 W of the heater's power no longer reaches the plate (a process fault, no sensor of its own)."
 duration: 1200.0
 rate_hz: 10.0
 seed: 14

@@ -8,7 +8,7 @@
 #     of the radiator loop's Newton solver (it is an algebraic variable, not a state);
 #   * noise: thermistors 0.02 K (plate, 1 sigma; a 16-bit housekeeping ADC over a bridge) and
 #     0.05 K (radiator), heater current 2 mA (a Hall sensor on a 2 A range).
-description: Payload thermal loop, nominal (duty cycle saturating at 0 and 1, bus ripple).
+description: "Payload thermal loop, nominal (duty cycle saturating at 0 and 1, bus ripple)."
 duration: 1200.0
 rate_hz: 10.0
 seed: 1

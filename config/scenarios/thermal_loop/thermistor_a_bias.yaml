@@ -1,6 +1,7 @@
-# Fault case of the third packaged example: Plate thermistor A bias +0.3 K from 600 s (15 sigma; a bridge resistor shift).
+# Fault case of the third packaged example: Plate thermistor A bias +0.3 K from 600 s (15 sigma; a
+# bridge resistor shift).
 # Everything else (duration, inputs, noise and where the numbers come from) is nominal.yaml's.
-description: Plate thermistor A bias +0.3 K from 600 s (15 sigma; a bridge resistor shift).
+description: "Plate thermistor A bias +0.3 K from 600 s (15 sigma; a bridge resistor shift)."
 duration: 1200.0
 rate_hz: 10.0
 seed: 11

@@ -1,6 +1,7 @@
-# Fault case of the third packaged example: Plate thermistor B stuck at its last reading from 600 s (a frozen ADC channel).
+# Fault case of the third packaged example: Plate thermistor B stuck at its last reading from 600
+# s (a frozen ADC channel).
 # Everything else (duration, inputs, noise and where the numbers come from) is nominal.yaml's.
-description: Plate thermistor B stuck at its last reading from 600 s (a frozen ADC channel).
+description: "Plate thermistor B stuck at its last reading from 600 s (a frozen ADC channel)."
 duration: 1200.0
 rate_hz: 10.0
 seed: 12

@@ -1,0 +1,297 @@
+# SPDX-License-Identifier: Apache-2.0
+"""The third packaged example (issue 22 item 9): a payload thermal control loop
+(config/models/thermal_loop.yaml, docs/examples.md "Third packaged example").
+
+Its chain on the structural route: model and interface (two stream rates, BatteryState, a
+process fault), the simulator class (an integrated state, a Newton-solved algebraic loop, a
+table, a saturation), the structural analysis figures, residual coverage (the loop MSO is
+expected from the loops work: xfail, not strict), the packaged selection and thresholds,
+replay of every fault case, the report's fault cases, and ``fdi_node`` over DDS (HIL: the test
+process plays the hardware, publishing each stream at its own rate).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import signal
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from spacecraft_fdi.cli import main
+from spacecraft_fdi.contract import FdiConfig
+from spacecraft_fdi.interface import load_interface
+from spacecraft_fdi.model import load_model
+from spacecraft_fdi.modelsim import compile_model, run_model_scenario, stream_samples
+from spacecraft_fdi.modelsim.scenario import load_model_scenario, scenario_path_for
+from spacecraft_fdi.resources import config_path
+
+MODEL = config_path("models", "thermal_loop.yaml")
+INTERFACE = config_path("interfaces", "thermal_loop.yaml")
+SCENARIOS = config_path("scenarios", "thermal_loop")
+# docs/examples.md, "Third packaged example": case -> the fault the replay must name
+CASES = {"thermistor_a_bias": "f_Ta", "thermistor_b_stuck": "f_Tb", "current_drift": "f_I",
+         "heater_delamination": "f_h"}
+FIRST_13 = {"sensor_msgs/msg/Imu", "geometry_msgs/msg/Vector3Stamped",
+            "geometry_msgs/msg/PointStamped", "geometry_msgs/msg/QuaternionStamped",
+            "geometry_msgs/msg/TwistStamped", "geometry_msgs/msg/AccelStamped",
+            "geometry_msgs/msg/WrenchStamped", "sensor_msgs/msg/JointState",
+            "sensor_msgs/msg/MagneticField", "sensor_msgs/msg/FluidPressure",
+            "sensor_msgs/msg/Temperature", "std_msgs/msg/Float64MultiArray",
+            "std_msgs/msg/Float64"}
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_model(MODEL)
+
+
+@pytest.fixture(scope="module")
+def iface(model):
+    return load_interface(INTERFACE, model=model)
+
+
+# ---- model, interface, simulator ------------------------------------------------------------
+
+def test_model_and_interface_fit_and_need_what_the_example_is_for(model, iface):
+    assert len(model.equations) == 11 and model.faults == ("f_Ta", "f_Tb", "f_Tr", "f_I", "f_h")
+    exprs = " ".join(e.expr for e in model.equations)
+    assert "clip(" in exprs and "table(" in exprs and "der(T_p)" in exprs
+    rates = {s.name: s.rate_hz for s in iface.streams}
+    assert rates == {"plate_a": 1.0, "plate_b": 1.0, "radiator": 1.0, "heater_line": 10.0,
+                     "heater_cmd": 10.0}
+    types = {s.msgtype for s in iface.streams}
+    assert "sensor_msgs/msg/BatteryState" in types - FIRST_13
+    assert not iface.component("heater").signal          # a process fault
+
+
+def test_the_simulator_integrates_the_plate_and_solves_the_radiator_loop(model):
+    system = compile_model(model.restrict())
+    assert system.states == ("T_p",) and set(system.loop_variables) == {"T_r", "Q_r"}
+    r = run_model_scenario(MODEL, "config/scenarios/thermal_loop/nominal.yaml", duration=400.0)
+    p = model.parameters
+    np.testing.assert_allclose(r.truth["Q_r"], p["k_rad"] * r.truth["T_r"] ** 4, rtol=1e-11)
+    assert r.truth["D"].min() == 0.0 and r.truth["D"].max() == 1.0    # saturates both ways
+    # the plate stays near 20 degC: the nominal scenario starts at its duty's steady state
+    assert 17.0 < float(np.min(r.signals["y_Ta"])) < float(np.max(r.signals["y_Ta"])) < 24.0
+
+
+def test_streams_come_at_their_own_rates(iface):
+    r = run_model_scenario(MODEL, SCENARIOS / "nominal.yaml", duration=20.0)
+    out = stream_samples(r, iface)
+    assert {k: len(v[0]) for k, v in out.items()} == {
+        "plate_a": 20, "plate_b": 20, "radiator": 20, "heater_line": 200, "heater_cmd": 200}
+
+
+def test_the_scenarios_share_the_nominal_settings():
+    nominal = load_model_scenario(SCENARIOS / "nominal.yaml")
+    assert nominal.faults == () and nominal.duration == 1200.0
+    for case, fault in CASES.items():
+        sc = load_model_scenario(scenario_path_for(MODEL, case))
+        assert [f.fault for f in sc.faults] == [fault] and sc.faults[0].start == 600.0
+        assert (sc.duration, sc.rate_hz, dict(sc.noise), dict(sc.inputs)) == \
+            (nominal.duration, nominal.rate_hz, dict(nominal.noise), dict(nominal.inputs))
+
+
+# ---- structural route -----------------------------------------------------------------------
+
+def test_structural_analysis_figures(model):
+    from spacecraft_fdi.analysis import analyze
+
+    r = analyze(model, mode="structural", causality="mixed")
+    assert len(r.arrs) == 18
+    assert r.detectable == model.faults and r.undetectable == () and r.non_isolable == ()
+    assert all(v == () for v in r.isolability.values())
+
+
+def _mso(model: Any, name: str) -> Any:
+    from spacecraft_fdi.analysis import analyze
+
+    return next(a for a in analyze(model, mode="structural").arrs if a.id == name)
+
+
+def test_the_static_and_dynamic_residuals_of_the_selection_are_generated(model):
+    from spacecraft_fdi.residuals import generate_residual
+    from spacecraft_fdi.selection import load_selection
+
+    sel = load_selection(config_path("selections", "thermal_loop.yaml"))
+    assert [a.id for a in sel.arrs] == ["MSO1", "MSO2", "MSO4", "MSO5", "MSO7", "MSO12"]
+    r1 = generate_residual(model, _mso(model, "MSO1"))
+    assert str(r1.expr) == "y_Ta - y_Tb"
+    r4 = generate_residual(model, _mso(model, "MSO4"))     # current vs table(y_Ta) and clip()
+    assert r4.expr.has(__import__("spacecraft_fdi.model.functions",
+                                  fromlist=["Table"]).Table)
+
+
+@pytest.mark.xfail(strict=False, reason="MSO18 {H1 H2 H3 H4 N1 N2 N3 S4} needs the plate "
+                   "temperature integrated through the radiator's algebraic loop (coupled "
+                   "state + Newton residuals): branch 'loops' (issue 22 item 2); flip at merge")
+def test_the_loop_mso_gets_a_residual(model):
+    from spacecraft_fdi.residuals import generate_residual
+
+    generate_residual(model, _mso(model, "MSO18"))
+
+
+def test_packaged_thresholds_cover_the_selection():
+    from spacecraft_fdi.detection.thresholds import load_thresholds
+    from spacecraft_fdi.selection import load_selection
+
+    thr = load_thresholds(config_path("thresholds", "thermal_loop.yaml"))
+    sel = load_selection(config_path("selections", "thermal_loop.yaml"))
+    assert {frozenset(e.equations) for e in thr.entries} == \
+        {frozenset(a.equations) for a in sel.arrs}
+    assert all(math.isfinite(e.threshold) and e.threshold > 0 for e in thr.entries)
+
+
+# ---- replay and report ----------------------------------------------------------------------
+
+@pytest.mark.parametrize("case", [*CASES, "nominal"])
+def test_replay_of_each_case(case, model):
+    from spacecraft_fdi.report.model_cases_section import run_model_case
+
+    s = run_model_case(model, case)
+    if case == "nominal":
+        assert s["first_alarm_time"] is None and s["fired"] == [] and s["monitor_alarms"] == []
+        return
+    fault = CASES[case]
+    assert s["diagnoses"][0]["faults"] == [fault], s["diagnoses"][:3]
+    assert any(fault in group for group in s["candidates"]), s["candidates"]
+    assert 600.0 < s["first_alarm_time"] <= 700.0
+
+
+def test_simulate_then_replay_cli_through_a_bag(tmp_path):
+    """The bag path: BatteryState by the generic encoder, three 1 Hz Temperature streams."""
+    pytest.importorskip("rclpy")
+    bag = tmp_path / "a.mcap"
+    summary = tmp_path / "a.json"
+    assert main(["simulate", "--model", str(MODEL), "--scenario", "thermistor_a_bias",
+                 "--duration", "800", "--out", str(bag)]) == 0
+    assert main(["replay", str(bag), "--model", str(MODEL), "--json", str(summary)]) == 0
+    s = json.loads(summary.read_text())
+    assert s["diagnoses"][0]["faults"] == ["f_Ta"] and s["candidates"] == [["f_Ta"]]
+    est = s["estimates"]["f_Ta"]
+    assert est["shape"] == "bias" and abs(est["value"] - 0.3) < 0.03
+
+
+def test_report_of_the_example_has_its_fault_cases(tmp_path):
+    assert main(["report", str(MODEL), "--out", str(tmp_path / "r"), "--cases",
+                 "thermistor_a_bias", "--duration", "800", "--no-full-graph"]) == 0
+    data = json.loads((tmp_path / "r" / "report.json").read_text())
+    assert "Fault cases" not in data["unavailable"]
+    assert data["cases"]["verdicts"] == {"thermistor_a_bias": "isolated"}
+
+
+# ---- HIL over DDS ---------------------------------------------------------------------------
+
+HIL_ONSET = 150.0
+HIL_DURATION = 250.0
+RTF = 20.0          # simulated s per wall s: every stream is stamped (no receipt stamps)
+CATCH_UP_S = 0.5
+HIL_CASES = {"nominal": None, "thermistor_a_bias": ("thermistor_a", "f_Ta")}
+
+
+def _hil_streams(iface: Any, case: str) -> dict[str, tuple[Any, Any]]:
+    sc = load_model_scenario(scenario_path_for(MODEL, case))
+    sc = dataclasses.replace(sc, faults=tuple(dataclasses.replace(f, start=HIL_ONSET)
+                                              for f in sc.faults))
+    return stream_samples(run_model_scenario(MODEL, sc, duration=HIL_DURATION), iface)
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("case", list(HIL_CASES))
+def test_hil_fdi_node_isolates_over_dds_with_two_stream_rates(case, tmp_path, ros_env, iface):
+    from conftest import ROOT  # noqa: F401  (the suite's root: sets the import path)
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from hil_tools import Listener, NodeProcess, fdi_node_args, kill_quietly, wait_matched
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+
+    from spacecraft_fdi.bag.convert import StreamCodec, time_from_ns
+    from spacecraft_fdi.bag.schema import message_class
+
+    streams = _hil_streams(iface, case)
+    listener = Listener("hil_thermal_listener")
+    qos = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
+    node = listener.node
+    clock = node.create_publisher(Clock, "/clock", qos)
+    codecs = {s.name: StreamCodec(s) for s in iface.streams}
+    pubs = {s.name: node.create_publisher(message_class(s.msgtype), s.topic, qos)
+            for s in iface.streams}
+    log = tmp_path / "fdi_log.mcap"
+    fdi = NodeProcess("spacecraft_fdi.ros.fdi_node", fdi_node_args(log_path=log, params={
+        "model": MODEL, "use_sim_time": True, "qos_depth": 200, "qos_reliability": "reliable",
+        "input_timeout_s": 3.0}), env=ros_env, log=tmp_path / "fdi.log")
+    try:
+        wait_matched(listener, [clock, *pubs.values(), *listener.subs], 90.0,
+                     what="fdi_node to match the inputs and the listener")
+        instants = sorted({int(ns) for st, _v in streams.values() for ns in st})
+        cursor = dict.fromkeys(streams, 0)
+        due = time.monotonic()
+        for k, ns in enumerate(instants):
+            clock.publish(Clock(clock=time_from_ns(ns)))
+            for name, (st, values) in streams.items():
+                j = cursor[name]
+                if j < len(st) and int(st[j]) == ns:
+                    pubs[name].publish(codecs[name].encode(ns, values[j].tolist()))
+                    cursor[name] = j + 1
+            if k + 1 < len(instants):
+                due += (instants[k + 1] - ns) * 1e-9 / RTF
+            give_up = time.monotonic() + CATCH_UP_S
+            t_s = ns * 1e-9 - 1.6     # the node holds a tick until the 1 Hz streams decide it
+            while True:
+                listener.spin(0.0)
+                now = time.monotonic()
+                caught = bool(listener.isolation) and listener.isolation[-1]["stamp"] >= t_s
+                if now >= due and (caught or now >= give_up):
+                    break
+                time.sleep(0.0005 if now >= due else min(0.002, due - now))
+            due = max(due, time.monotonic())
+        listener.spin_until(
+            lambda: bool(listener.isolation)
+            and all(v == "STALE" for v in listener.isolation[-1]["streams"].values()),
+            30, "fdi_node to report STALE after the last sample")
+        assert fdi.stop(signal.SIGINT) == 0, fdi.text()[-3000:]
+    finally:
+        kill_quietly(fdi)
+        listener.close()
+
+    last_s = instants[-1] * 1e-9
+    live = [r for r in listener.isolation if r["stamp"] <= last_s + 1e-9]
+    assert live, f"no isolation result from fdi_node:\n{fdi.text()[-3000:]}"
+    fired = sorted({rid for r in live for rid in r["fired"]})
+    final = next((r for r in reversed(live) if r["candidates"]), None)
+    comps = [(s.name.split("components/", 1)[1], s.level) for arr in listener.diagnostics
+             for s in arr.status if "components/" in s.name]
+    errors = {c for c, level in comps if level == DiagnosticStatus.ERROR}
+    # the 1 Hz thermistors are held between their samples: never STALE while they publish
+    stale = {s for r in live if HIL_ONSET - 50 < r["stamp"] < last_s - 5
+             for s, v in r["streams"].items() if v == "STALE"}
+    assert stale == set(), f"{case}: streams STALE mid-run: {sorted(stale)}"
+    expected = HIL_CASES[case]
+    if expected is None:
+        assert fired == [] and final is None, f"nominal: fired {fired}"
+        assert errors == set(), f"nominal: components in ERROR: {sorted(errors)}"
+        return
+    component, fault = expected
+    assert final is not None, f"{case}: nothing isolated (fired {fired})"
+    assert final["candidates"] == [[fault]], final["candidates"]
+    first = min(r["stamp"] for r in live if r["fired"])
+    assert HIL_ONSET <= first <= HIL_ONSET + 20.0, f"{case}: first alarm at {first} s"
+    assert errors == {component}, f"{case}: components in ERROR: {sorted(errors)}"
+    # the node's own log replays to its isolation records
+    from hil_tools import log_isolation
+
+    from spacecraft_fdi.bag.samples import replay_bag
+    from spacecraft_fdi.ros.results import ResultsWriter
+
+    results = tmp_path / "replayed.mcap"
+    config = FdiConfig.for_model(Path(MODEL))
+    with ResultsWriter.for_config(results, config) as writer:
+        replay_bag(log, config=config, callback=writer.write)
+    logged = [r for r in log_isolation(log) if r["stamp"] <= last_s + 1e-9]
+    assert log_isolation(results)[:len(logged)] == logged
