@@ -159,9 +159,18 @@ def test_replay_of_each_case(case, model):
         assert s["first_alarm_time"] is None and s["fired"] == [] and s["monitor_alarms"] == []
         return
     fault = CASES[case]
-    assert s["diagnoses"][0]["faults"] == [fault], s["diagnoses"][:3]
-    assert any(fault in group for group in s["candidates"]), s["candidates"]
     assert 600.0 < s["first_alarm_time"] <= 700.0
+    if case == "heater_delamination":
+        # f_h and f_Tr fire the same selected residuals (MSO7, MSO12); MSO2 stays quiet, but
+        # f_Tr enters it through the radiation term (coefficient -G_s - 4 k_rad T_r^3: it
+        # depends on a signal, "modulated"), which never exonerates (docs/detection.md):
+        # an honest tie, both named (docs/examples.md, "Limitations")
+        assert s["candidates"] == [["f_Tr"], ["f_h"]], s["candidates"]
+        assert [d["faults"] for d in s["diagnoses"][:2]] == [["f_Tr"], ["f_h"]]
+        assert all(d["tied"] for d in s["diagnoses"][:2])
+        return
+    assert s["candidates"] == [[fault]], s["candidates"]
+    assert s["diagnoses"][0]["faults"] == [fault], s["diagnoses"][:3]
 
 
 def test_simulate_then_replay_cli_through_a_bag(tmp_path):

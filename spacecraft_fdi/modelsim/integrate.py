@@ -110,10 +110,10 @@ class _Faults:
         self.n = len(system.faults)
         self.index = {f: i for i, f in enumerate(system.faults)}
         self.scale_index = {f: i for i, f in enumerate(system.scale_faults)}
-        model = [s for s in specs if not s.sensor_effect and s.fault is not None]
-        self.additive = [(self.index[s.fault], s) for s in model if s.type != "scale"]
-        self.scaled = [(self.index[s.fault], self.scale_index[s.fault], s)
-                       for s in model if s.type == "scale"]
+        model = [(s.fault, s) for s in specs if not s.sensor_effect and s.fault is not None]
+        self.additive = [(self.index[f], s) for f, s in model if s.type != "scale"]
+        self.scaled = [(self.index[f], self.scale_index[f], s)
+                       for f, s in model if s.type == "scale"]
 
     def __call__(self, t: float, x: FloatArray, u: FloatArray) -> FloatArray:
         f = np.zeros(self.n)
