@@ -10,12 +10,17 @@ classes of :mod:`spacecraft_fdi.detection.isolation` are exactly those:
 * ``derivative``: ``r - mu = c * der(f)`` (``ARR4 = Ix*der(f1) + ...``, ``ARR8 = ... -
   der(f_theta)``), so ``y = (1/c) * integral(r - mu)`` is the profile's change since the
   integration started; the integral starts :data:`PRE_S` before the episode opened, so a step
-  that the filtered residual shows as a transient is integrated whole.
+  that the filtered residual shows as a transient is integrated whole;
+* ``integral``: ``r - mu = c * I(f)`` with ``I`` the residual's leaky integral
+  (``dI/dt = f - I/tau``, ``tau`` the filter's ``leak_time_s``; ``ARR7 = ... - w0*integral(f3)``),
+  so ``y = ((r - mu) + (1/tau) * integral(r - mu)) / c`` is the integral of the fault since the
+  integration started, and its *slope* is the fault: reported as a ``bias`` of that size (a
+  drift comes out as its mean over the fit window; the shape cannot be told from one slope).
 
 ``mu`` is the residual's calibrated nominal block mean (``sequential`` calibration; 0 without).
 ``c`` is the constant coefficient, with the model parameters' values. For each fault of the best
 diagnosis the estimator picks, among the episode's fired residuals, one that responds
-``direct`` (else ``derivative``) and fits ``y = b + a * (t - t1)`` by least squares over the
+``direct`` (else ``derivative``, else ``integral``) and fits ``y = b + a * (t - t1)`` by least squares over the
 ticks from ``t1`` = episode start + :data:`SETTLE_S` (after the 0.1 Hz filters' transient) on.
 Shape: ``drift`` when the slope is significant (``|a| > 4 sigma_a`` and it explains the
 change over the fit window, ``|a| T > 0.5 |b|``), reported as its rate ``a`` (per s); else
@@ -56,6 +61,10 @@ SETTLE_S = 20.0
 
 DECORRELATION_S = 10.0
 """One effectively independent sample per this long, for the uncertainties (s)."""
+
+
+_RANK = {"direct": 0, "derivative": 1, "integral": 2}
+"""Response classes the estimator inverts, in order of preference."""
 
 
 class _Fit:
@@ -101,15 +110,18 @@ class Estimator:
     """Least-squares fault estimates over an alarm episode (module docstring).
 
     Args:
-        response: Residual id -> fault -> ``(class, coefficient)`` for the ``direct`` and
-            ``derivative`` responses with a constant coefficient.
+        response: Residual id -> fault -> ``(class, coefficient)`` for the ``direct``,
+            ``derivative`` and ``integral`` responses with a constant coefficient.
         ids: Residual ids, in the detector's order.
         mu: Nominal mean per residual.
         rate_hz: Tick rate (Hz).
+        leak_time_s: The residuals' leaky-integrator time constant (s; ``inf``: a pure
+            integral), for the ``integral`` responses.
     """
 
     def __init__(self, response: Mapping[str, Mapping[str, tuple[str, float]]],
-                 ids: Sequence[str], *, mu: Sequence[float], rate_hz: float) -> None:
+                 ids: Sequence[str], *, mu: Sequence[float], rate_hz: float,
+                 leak_time_s: float = math.inf) -> None:
         self.response = {r: dict(v) for r, v in response.items()}
         self.ids = tuple(ids)
         self.mu = [float(m) for m in mu]
@@ -121,9 +133,11 @@ class Estimator:
         self._int: list[float] = [0.0] * len(self.ids)
         self._fits: dict[tuple[int, str], _Fit] = {}
         self._wanted = [r in self.response for r in self.ids]
-        # per residual: (fault, direct response?, coefficient) of its responses (None: none)
-        self._resp: list[tuple[tuple[str, bool, float], ...] | None] = [
-            tuple((f, cls == "direct", c) for f, (cls, c) in self.response[r].items())
+        self.inv_leak = 0.0 if not math.isfinite(leak_time_s) else 1.0 / float(leak_time_s)
+        # per residual: (fault, class index, coefficient) of its responses (None: none)
+        self._resp: list[tuple[tuple[str, int, float], ...] | None] = [
+            tuple((f, _RANK[cls], c) for f, (cls, c) in self.response[r].items()
+                  if cls in _RANK)
             if r in self.response else None for r in self.ids]
         self._index = {r: i for i, r in enumerate(self.ids)}
 
@@ -155,8 +169,9 @@ class Estimator:
             if stamp_s < t1 or not ok:
                 continue
             t = stamp_s - t1
-            for fault, direct, c in resp:
-                y = dev / c if direct else total / c
+            for fault, kind, c in resp:
+                y = dev / c if kind == 0 else total / c if kind == 1 else \
+                    (dev + total * self.inv_leak) / c
                 fit = fits.get((i, fault))
                 if fit is None:
                     fit = fits[(i, fault)] = _Fit()
@@ -176,7 +191,7 @@ class Estimator:
                 fit = self._fits.get((i, fault)) if i is not None else None
                 if resp is None or fit is None or fit.n < 3:
                     continue
-                rank = 0 if resp[0] == "direct" else 1
+                rank = _RANK.get(resp[0], 9)
                 if best is None or rank < best[0] or (rank == best[0] and fit.n > best[2].n):
                     best = (rank, rid, fit)
             if best is None:
@@ -187,11 +202,15 @@ class Estimator:
             drift = (math.isfinite(sol["a_sigma"]) and abs(sol["a"]) > 4 * sol["a_sigma"]
                      and abs(sol["a"]) * max(sol["span"], 1e-9) > 0.5 * abs(sol["b"]))
             cls = self.response[best[1]][fault][0]
-            if drift:
+            if cls == "integral":      # the fit is of the fault's integral: its slope
+                est = {"shape": "bias", "value": sol["a"], "sigma": sol["a_sigma"]}
+            elif drift:
                 est = {"shape": "drift", "value": sol["a"], "sigma": sol["a_sigma"],
                        "offset": sol["b"]}
             else:
                 est = {"shape": "bias", "value": sol["mean"], "sigma": sol["mean_sigma"]}
+            if not math.isfinite(est["sigma"]):
+                continue
             est.update({"residual": best[1], "response": cls, "samples": best[2].n})
             out[fault] = {k: (float(f"{v:.6g}") if isinstance(v, float) else v)
                           for k, v in est.items()}
@@ -200,14 +219,15 @@ class Estimator:
 
 def fault_coefficients(residual: Residual, fault: str, *, faults: Sequence[str],
                        parameters: Mapping[str, float], cls: str) -> float | None:
-    """The constant coefficient ``c`` of a ``direct`` (``r = c f``) or ``derivative``
-    (``r = c der(f)``) response, with the parameters' values; ``None`` otherwise."""
+    """The constant coefficient ``c`` of a ``direct`` (``r = c f``), ``derivative``
+    (``r = c der(f)``) or ``integral`` (``r = c integral(f)``: one integral holding ``f``,
+    linear in it) response, with the parameters' values; ``None`` otherwise."""
     import sympy as sp
 
-    from spacecraft_fdi.model.expr import der, real_diff
+    from spacecraft_fdi.model.expr import der, integral, real_diff
     from spacecraft_fdi.residuals.generate import derivative_order
 
-    if cls not in ("direct", "derivative"):
+    if cls not in _RANK:
         return None
     expr = residual.fault_expr
     others = {s for s in expr.free_symbols if str(s) != fault and str(s) in set(faults)}
@@ -222,6 +242,16 @@ def fault_coefficients(residual: Residual, fault: str, *, faults: Sequence[str],
     f = sp.Symbol(fault)
     if cls == "direct":
         c = -real_diff(expr, f)
+    elif cls == "integral":
+        ints = [a for a in expr.atoms(integral) if f in a.free_symbols]
+        if len(ints) != 1:
+            return None
+        inner = real_diff(ints[0].args[0], f)
+        if inner.has(f):
+            return None
+        c = -real_diff(expr.xreplace({ints[0]: sp.Symbol("_I_")}), sp.Symbol("_I_")) * inner
+        if c.has(sp.Symbol("_I_")):
+            return None
     else:
         atoms = [a for a in expr.atoms(der) if derivative_order(a) == (fault, 1)]
         if not atoms:

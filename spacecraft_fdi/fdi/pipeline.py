@@ -302,7 +302,7 @@ class Pipeline:
             for i, (a, r) in enumerate(zip(self.arrs, self.residuals, strict=True)):
                 for f in self.faults:
                     cls = self.sensitivity.get((a.id, f))
-                    if cls not in ("direct", "derivative"):
+                    if cls not in ("direct", "derivative", "integral"):
                         continue
                     if f in self.sensor_residuals:
                         c = fault_coefficients(self.sensor_residuals[f][i], f, faults=(f,),
@@ -316,7 +316,8 @@ class Pipeline:
         mu = [p.mu if p is not None else 0.0 for p in self.sequential] or \
             [0.0] * len(self.arrs)
         return Estimator(self._response, self.residual_ids, mu=mu,
-                         rate_hz=self.config.eval_rate_hz)
+                         rate_hz=self.config.eval_rate_hz,
+                         leak_time_s=self.bank.spec.leak_time_s)
 
     def long_horizon(self) -> dict[str, bool]:
         """Residual id -> gets the long-horizon window test (``detection/sequential.py``)."""

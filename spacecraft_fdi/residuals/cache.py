@@ -504,7 +504,8 @@ def estimator_responses(model: Model, arrs: Sequence[Arr], residuals: Sequence[R
                         sensor_residuals: Mapping[str, Sequence[Any]]
                         ) -> dict[str, dict[str, tuple[str, float]]]:
     """Residual id -> fault -> (class, coefficient) for the fault-size estimator
-    (``fdi/estimation.py``): the direct or derivative responses (``Pipeline.make_estimator``)."""
+    (``fdi/estimation.py``): the direct, derivative or integral responses
+    (``Pipeline.make_estimator``)."""
     from spacecraft_fdi.fdi.estimation import fault_coefficients
 
     params = dict(model.parameters)
@@ -512,7 +513,7 @@ def estimator_responses(model: Model, arrs: Sequence[Arr], residuals: Sequence[R
     for i, (a, r) in enumerate(zip(arrs, residuals, strict=True)):
         for f in faults:
             cls = sensitivity.get((a.id, f))
-            if cls not in ("direct", "derivative"):
+            if cls not in ("direct", "derivative", "integral"):
                 continue
             if f in sensor_residuals:
                 c = fault_coefficients(sensor_residuals[f][i], f, faults=(f,),
