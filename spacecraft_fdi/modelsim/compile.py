@@ -18,9 +18,11 @@ ModelError` naming the file and the equation:
 * no derivative of an input or a fault is needed (``der(u)``, or ``der(y)`` with
   ``y = x + f``), and no second derivative (``der(der(x))``, or ``der(a)`` with ``a = der(v)``):
   write second-order dynamics as two first-order equations;
-* the definitions form no cycle: the algebraic variables and the state derivatives, each as a
-  function of the others, can be put in a topological order (an algebraic loop ``y = z + 1``,
-  ``z = 2*y``, or an implicit pair ``der(x) = der(y) + u``, ``der(y) = -der(x)``, is refused).
+* the state derivatives form no cycle with each other or the algebraic variables (an implicit
+  pair ``der(x) = der(y) + u``, ``der(y) = -der(x)`` is refused). Algebraic variables may form
+  **algebraic loops** (strongly connected definitions, ``y = z + 1``, ``z = 2*y``): their
+  variables stay symbols (:attr:`CompiledModel.loop_variables`) and :class:`LoopSolver`
+  solves them by damped Newton at every evaluation, warm-started from the last solution.
 
 States are the ``lhs`` of the dynamic equations, in equation order; a measured signal can be a
 state (a wheel tachometer when the dynamics integrate the wheel speed). Inputs are the model's
