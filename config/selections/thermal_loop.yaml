@@ -9,16 +9,26 @@ optimal: true
 detection:
   factor: 2.0
   faults:
-    f_Ta: {given_up: its strong residual(s) MSO1 MSO2 MSO6 are not rated (no thresholds
-        file for the model; calibrate them for a complete check)}
-    f_Tb: {given_up: its strong residual(s) MSO1 MSO3 MSO7 are not rated (no thresholds
-        file for the model; calibrate them for a complete check)}
-    f_Tr: {given_up: its strong residual(s) MSO6 MSO7 MSO12 MSO13 are not rated (no
-        thresholds file for the model; calibrate them for a complete check)}
-    f_I: {given_up: its strong residual(s) MSO4 MSO5 MSO11 MSO14 are not rated (no
-        thresholds file for the model; calibrate them for a complete check)}
-    f_h: {given_up: its strong residual(s) MSO6 MSO7 MSO10 MSO12 MSO13 MSO17 are not
-        rated (no thresholds file for the model; calibrate them for a complete check)}
+    f_Ta:
+      full: [MSO1, 105.2]
+      selected: [MSO1, 105.2]
+      unrated: 1
+    f_Tb:
+      full: [MSO1, 105.2]
+      selected: [MSO1, 105.2]
+      unrated: 1
+    f_Tr:
+      full: [MSO7, 0.4598]
+      selected: [MSO7, 0.4598]
+      unrated: 2
+    f_I:
+      full: [MSO4, 3218.0]
+      selected: [MSO4, 3218.0]
+      unrated: 2
+    f_h:
+      full: [MSO7, 0.4598]
+      selected: [MSO7, 0.4598]
+      unrated: 4
 arrs:
 - id: MSO1
   node: null
