@@ -20,8 +20,9 @@ classes of :mod:`spacecraft_fdi.detection.isolation` are exactly those:
 ``mu`` is the residual's calibrated nominal block mean (``sequential`` calibration; 0 without).
 ``c`` is the constant coefficient, with the model parameters' values. For each fault of the best
 diagnosis the estimator picks, among the episode's fired residuals, one that responds
-``direct`` (else ``derivative``, else ``integral``) and fits ``y = b + a * (t - t1)`` by least squares over the
-ticks from ``t1`` = episode start + :data:`SETTLE_S` (after the 0.1 Hz filters' transient) on.
+``direct`` (else ``derivative``, else ``integral``) and fits ``y = b + a * (t - t1)`` by least
+squares over the ticks from ``t1`` = episode start + :data:`SETTLE_S` (after the 0.1 Hz
+filters' transient) on.
 Shape: ``drift`` when the slope is significant (``|a| > 4 sigma_a`` and it explains the
 change over the fit window, ``|a| T > 0.5 |b|``), reported as its rate ``a`` (per s); else
 ``bias`` (a step in friction torque for a wheel, N·m), reported as the mean of ``y``.
@@ -202,15 +203,16 @@ class Estimator:
             drift = (math.isfinite(sol["a_sigma"]) and abs(sol["a"]) > 4 * sol["a_sigma"]
                      and abs(sol["a"]) * max(sol["span"], 1e-9) > 0.5 * abs(sol["b"]))
             cls = self.response[best[1]][fault][0]
+            est: dict[str, Any]
             if cls == "integral":      # the fit is of the fault's integral: its slope
+                if not math.isfinite(sol["a_sigma"]):
+                    continue
                 est = {"shape": "bias", "value": sol["a"], "sigma": sol["a_sigma"]}
             elif drift:
                 est = {"shape": "drift", "value": sol["a"], "sigma": sol["a_sigma"],
                        "offset": sol["b"]}
             else:
                 est = {"shape": "bias", "value": sol["mean"], "sigma": sol["mean_sigma"]}
-            if not math.isfinite(est["sigma"]):
-                continue
             est.update({"residual": best[1], "response": cls, "samples": best[2].n})
             out[fault] = {k: (float(f"{v:.6g}") if isinstance(v, float) else v)
                           for k, v in est.items()}
