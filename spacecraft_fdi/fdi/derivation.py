@@ -31,6 +31,7 @@ from spacecraft_fdi.model.model import Model
 from spacecraft_fdi.residuals import cache
 from spacecraft_fdi.residuals.compile import FilterSpec, ResidualBank, filter_numbers
 from spacecraft_fdi.residuals.generate import Residual, derivative_order
+from spacecraft_fdi.residuals.sensitivity import ESTIMABLE
 
 if TYPE_CHECKING:
     import sympy as sp
@@ -323,7 +324,8 @@ def estimator_responses(model: Model, arrs: Sequence[Arr], residuals: Sequence[R
                         sensor_residuals: Mapping[str, Sequence[Any]]
                         ) -> dict[str, dict[str, tuple[str, float]]]:
     """Residual id -> fault -> (class, coefficient) for the fault-size estimator
-    (``fdi/estimation.py``): the direct or derivative responses (``Pipeline.make_estimator``)."""
+    (``fdi/estimation.py``): the direct, derivative or integral responses
+    (``Pipeline.make_estimator``)."""
     from spacecraft_fdi.residuals.sensitivity import fault_coefficients
 
     params = dict(model.parameters)
@@ -331,7 +333,7 @@ def estimator_responses(model: Model, arrs: Sequence[Arr], residuals: Sequence[R
     for i, (a, r) in enumerate(zip(arrs, residuals, strict=True)):
         for f in faults:
             cls = sensitivity.get((a.id, f))
-            if cls not in ("direct", "derivative"):
+            if cls not in ESTIMABLE:
                 continue
             if f in sensor_residuals:
                 c = fault_coefficients(sensor_residuals[f][i], f, faults=(f,),

@@ -81,10 +81,10 @@ from spacecraft_fdi.model.model import SignalNames
 if TYPE_CHECKING:
     from spacecraft_fdi.model.model import Model
 
-GENERATOR_VERSION = 3
+GENERATOR_VERSION = 4
 """Bump with any change to how residuals are generated, compiled or classified (2: the
 evaluators are stored as programs of expression trees, ``residuals/program.py``; 3:
-integrated states, ``ode`` blocks)."""
+integrated states, ``ode`` blocks; 4: integral responses of the fault-size estimator)."""
 
 
 def cache_info() -> dict[str, Any]:

@@ -54,6 +54,10 @@ SENSITIVITY_CLASSES: tuple[str, ...] = ("direct", "derivative", "modulated", "in
 
 EXONERATING: frozenset[str] = frozenset({"direct", "derivative"})
 
+ESTIMABLE: tuple[str, ...] = ("direct", "derivative", "integral")
+"""Classes whose constant coefficient :func:`fault_coefficients` gives (the fault-size
+estimator inverts them, ``fdi/estimation.py``), in its order of preference."""
+
 
 def fault_sensitivity(residual: FaultForm, fault: str, *, faults: Iterable[str],
                       parameters: Iterable[str] = (),
@@ -286,14 +290,15 @@ def _symbolic_sensitivity(residual: FaultForm, fault: str, *, faults: Iterable[s
 
 def fault_coefficients(residual: FaultForm, fault: str, *, faults: Sequence[str],
                        parameters: Mapping[str, float], cls: str) -> float | None:
-    """The constant coefficient ``c`` of a ``direct`` (``r = c f``) or ``derivative``
-    (``r = c der(f)``) response, with the parameters' values; ``None`` otherwise."""
+    """The constant coefficient ``c`` of a ``direct`` (``r = c f``), ``derivative``
+    (``r = c der(f)``) or ``integral`` (``r = c integral(f)``: one integral holding ``f``,
+    linear in it) response, with the parameters' values; ``None`` otherwise."""
     import sympy as sp
 
-    from spacecraft_fdi.model.expr import der, real_diff
+    from spacecraft_fdi.model.expr import der, integral, real_diff
     from spacecraft_fdi.residuals.generate import derivative_order
 
-    if cls not in ("direct", "derivative"):
+    if cls not in ESTIMABLE:
         return None
     expr = residual.fault_expr
     others = {s for s in expr.free_symbols if str(s) != fault and str(s) in set(faults)}
@@ -308,6 +313,16 @@ def fault_coefficients(residual: FaultForm, fault: str, *, faults: Sequence[str]
     f = sp.Symbol(fault)
     if cls == "direct":
         c = -real_diff(expr, f)
+    elif cls == "integral":
+        ints = [a for a in expr.atoms(integral) if f in a.free_symbols]
+        if len(ints) != 1:
+            return None
+        inner = real_diff(ints[0].args[0], f)
+        if inner.has(f):
+            return None
+        c = -real_diff(expr.xreplace({ints[0]: sp.Symbol("_I_")}), sp.Symbol("_I_")) * inner
+        if c.has(sp.Symbol("_I_")):
+            return None
     else:
         atoms = [a for a in expr.atoms(der) if derivative_order(a) == (fault, 1)]
         if not atoms:
