@@ -38,6 +38,7 @@ if TYPE_CHECKING:
     from spacecraft_fdi.analysis.result import Arr
     from spacecraft_fdi.detection.diagnosis import Diagnosis, EpisodeChange
     from spacecraft_fdi.detection.glitch import GlitchSettings
+    from spacecraft_fdi.fdi.accommodation import Reconstruction
     from spacecraft_fdi.interface.fieldpath import FieldPath
 
 
@@ -577,6 +578,9 @@ class FdiOutput:
     """The episode's story: each change of its evidence and the diagnosis after it."""
     estimates: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     """Fault of the best diagnosis -> its size and shape estimate (``fdi/estimation.py``)."""
+    reconstructed: Mapping[str, Reconstruction] = field(default_factory=dict)
+    """Accommodation: faulty sensor signal -> its reconstructed true value and 1-sigma, or
+    ``value None`` and the reason (``fdi/accommodation.py``, ``docs/accommodation.md``)."""
 
 
 _OUTPUT_FIELDS = frozenset(f.name for f in fields(FdiOutput))
@@ -585,7 +589,7 @@ _OUTPUT_FIELDS = frozenset(f.name for f in fields(FdiOutput))
 def make_output(**values: Any) -> FdiOutput:
     """An :class:`FdiOutput` with every field given (by name), the same object
     ``FdiOutput(**values)`` makes, built in one step: the frozen dataclass's ``__init__``
-    sets its 16 fields one ``object.__setattr__`` at a time, about 2 µs of every evaluation
+    sets its 17 fields one ``object.__setattr__`` at a time, about 2 µs of every evaluation
     tick (the core's hot path). The result is as frozen as any other.
 
     Raises:

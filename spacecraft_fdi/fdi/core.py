@@ -57,6 +57,7 @@ from spacecraft_fdi.detection.glitch import StreamGate
 from spacecraft_fdi.fdi.timeguard import ACCEPT, SEGMENT, StampGuard
 
 if TYPE_CHECKING:
+    from spacecraft_fdi.fdi.accommodation import Reconstructor
     from spacecraft_fdi.fdi.pipeline import Pipeline
 
 STATES: tuple[ResidualState, ...] = tuple(ResidualState)
@@ -195,7 +196,7 @@ class FdiCore:
         self._stats: dict[str, int] = {"samples": 0, "nan_samples": 0, "implausible": 0,
                                        "unknown_stream": 0, "bad_width": 0, "bad_stamp": 0,
                                        "ticks": 0, "stale_ticks": 0, "interpolated": 0,
-                                       "missing": 0}
+                                       "missing": 0, "unreconstructed": 0}
         self._guard = StampGuard(self._used, jump_ns=round(config.max_time_jump_s * _NS))
         self._adaptive = config.adaptive_thresholds and any(pipe.bank.nonlinear)
         self._last_out: FdiOutput | None = None
@@ -207,6 +208,14 @@ class FdiCore:
         self._nodata = {m.signal: 0 for m in pipe.monitor_settings}
         self._nodata_any = False    # some run in _nodata is not 0
         self._nodata_limit = {m.signal: m.frozen_samples for m in pipe.monitor_settings}
+        # accommodation (fdi/accommodation.py): reconstructed values of isolated faulty sensors;
+        # routes need the residuals' calibrated noise, so none without a thresholds file
+        self._recon: Reconstructor | None = None
+        if pipe.threshold_file is not None:
+            from spacecraft_fdi.fdi.accommodation import Reconstructor
+
+            self._recon = Reconstructor(pipe)
+        self._sig_bad_now: list[bool] | None = None
         self._mon_index: dict[str, list[tuple[int, str, Callable[[float], str]]]] = {}
         self._index_monitors()
         for name, b in self._buffers.items():
@@ -628,6 +637,7 @@ class FdiCore:
             resid = rl
             stale_r = self._no_flags
             invalid_r = self._no_flags if self._runner.all_warm else [not w for w in warm]
+            self._sig_bad_now = None
             return self._finish(tick_ns, stream_status, rl, resid, stale_r, invalid_r)
         held = self._held_list
         have = self._have_list
@@ -664,6 +674,7 @@ class FdiCore:
             if not h and bad_sig[i] == 0:
                 bad_sig[i] = 1
         any_cold = any(cold_sig)
+        self._sig_bad_now = [b != 0 or c for b, c in zip(bad_sig, cold_sig, strict=True)]
         if any_stale:
             self._stats["stale_ticks"] += 1
         if self._all_have:
@@ -744,6 +755,17 @@ class FdiCore:
                                                      self.interface))
             if len(self._comp_cache) < 1024:
                 self._comp_cache[key] = comp
+        recon: Mapping[str, Any] = _NO_MAP
+        if self._recon is not None:
+            recon = self._recon.step(tick_ns / _NS, rl, self._runner.warm_list,
+                                     self._sig_bad_now, self._held_list,
+                                     self._runner.filtered, out.candidates,
+                                     out.episode_start)
+            if recon:
+                missing = sum(1 for r in recon.values() if r.value is None)
+                if missing:
+                    self._stats["unreconstructed"] += missing
+                recon = MappingProxyType(dict(recon))
         self._last_out = fo = make_output(
             stamp_s=tick_ns / _NS,
             residuals=tuple(resid),
@@ -762,6 +784,7 @@ class FdiCore:
             episode_start=out.episode_start,
             history=out.history,
             estimates=out.estimates,
+            reconstructed=recon,
         )
         return fo
 

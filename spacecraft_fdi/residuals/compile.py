@@ -833,6 +833,9 @@ class ResidualStream:
         """Per residual: every signal it reads is past the filter warm-up."""
         self.bounds: list[float] | None = None
         """Nonlinear-term bound of each residual at the last step (``None``: all linear)."""
+        self.filtered: Sequence[float] = [0.0] * (ns * bank.order)
+        """The filter states of the last step, ``order`` per signal (the filtered value and
+        its derivatives): the evaluator arguments (``fdi/accommodation.py`` reads them)."""
 
     @property
     def all_warm(self) -> bool:
@@ -862,6 +865,7 @@ class ResidualStream:
             # a signal not started yet has input 0 (its offset minus itself)
             x = [float(v) if st else o for v, o, st in zip(x, off, started, strict=True)]
         args = self._svf.update(x)
+        self.filtered = args
         if not self._all_warm:      # ticks since start only matter until every one is warm
             since = self._since
             for j, st in enumerate(self._started):

@@ -47,3 +47,14 @@ def message_extras(gyro_sigma: float) -> dict[str, dict[str, float]]:
 SENSOR_UNITS: MappingProxyType[str, str] = MappingProxyType({
     "gyro": "rad/s", "uv_sensor": "rad", "wheels": "rad/s"})
 """Sensor (simulator configuration section) -> unit of its noise and bias."""
+
+
+TRUTH_OF: MappingProxyType[str, tuple[str, int]] = MappingProxyType({
+    "g1": ("truth_angular_velocity", 0), "g2": ("truth_angular_velocity", 1),
+    "g3": ("truth_angular_velocity", 2),
+    "phi_u": ("truth_attitude", 0), "theta_u": ("truth_attitude", 1),
+    "varpi1": ("truth_wheels", 0), "varpi2": ("truth_wheels", 1), "varpi3": ("truth_wheels", 2),
+})
+"""Measured signal -> (truth stream, index) of the true quantity it measures (``g1`` measures
+``wx``): what an accommodated (reconstructed) signal is compared with
+(``bench/bench_accommodation.py``)."""
