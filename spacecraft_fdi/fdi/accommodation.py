@@ -103,6 +103,9 @@ class Reconstruction:
         residual: The residual solved for it ('' when none).
         order: Highest derivative of the correction solved for (0 direct, 1 integrated; -1).
         reason: Why there is no value ('' when there is one).
+        sample: The stream's sample at the tick, the values the filters were fed in channel
+            order, this signal's replaced by ``value`` (NaN for a channel no residual reads);
+            empty without a value. What ``fdi/reconstructed/<stream>`` carries.
     """
 
     signal: str
@@ -115,6 +118,7 @@ class Reconstruction:
     residual: str = ""
     order: int = -1
     reason: str = ""
+    sample: tuple[float, ...] = ()
 
     def to_json(self) -> dict[str, Any]:
         """A JSON-ready dict (numbers rounded to 9 significant digits; NaN as ``None``)."""
@@ -614,6 +618,15 @@ class _RouteState:
                              + r.lag3_s3 ** 2 * var_jerk, 0.0))
 
 
+def sensor_streams(pipe: Pipeline) -> tuple[str, ...]:
+    """The streams carrying a measured signal of a component (those a reconstruction can be
+    published on), in interface order."""
+    iface = pipe.interface
+    measured = set(pipe.model.measured)
+    have = {iface.stream_of(c.signal) for c in iface.components if c.signal in measured}
+    return tuple(s for s in iface.stream_names if s in have)
+
+
 class Reconstructor:
     """Per tick: the reconstructed value of each isolated faulty sensor (module docstring).
 
@@ -651,6 +664,9 @@ class Reconstructor:
             if s not in self._sig_pos:
                 raise ConfigError(f"accommodation: route signal {s} not in the bank")
         self._stream = {s: iface.stream_of(s) for _c, s in self.sensor.values()}
+        self._stream_signals = dict(iface.streams_table)
+        self.streams: tuple[str, ...] = sensor_streams(pipe)
+        """Streams carrying a sensor that can be reconstructed (a route or not)."""
         self._states = {s: [_RouteState(r) for r in rs] for s, rs in self.routes.items()}
         used = sorted({r.index for rs in self.routes.values() for r in rs})
         self._used = used
@@ -779,8 +795,11 @@ class Reconstructor:
                           f"({', '.join(st.route.residual for st in states)})")
             return self._none(sig, stream, comp, hyp, meas, reason)
         value, sd, r = best
+        pos = self._sig_pos
+        sample = tuple(value if c == sig else (float(held[pos[c]]) if c in pos else math.nan)
+                       for c in self._stream_signals[stream])
         return {sig: Reconstruction(sig, stream, comp, hyp, value, sd, meas, r.residual,
-                                    r.order)}
+                                    r.order, sample=sample)}
 
     def _none(self, sig: str, stream: str, comp: str, hyp: str, meas: float,
               reason: str) -> Mapping[str, Reconstruction]:

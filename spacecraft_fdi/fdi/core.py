@@ -253,7 +253,9 @@ class FdiCore:
         the stamp guard), segments, bad_stamp (non-finite or beyond the int64 ns range),
         unknown_stream, bad_width, ticks, stale_ticks, interpolated and missing (stream-ticks
         of a used stream whose sample for the tick was dropped: bridged by interpolation, or
-        INVALID), glitches (values rejected by the glitch gate, ``detection/glitch.py``)."""
+        INVALID), glitches (values rejected by the glitch gate, ``detection/glitch.py``),
+        unreconstructed (ticks x signals where an isolated faulty sensor got no reconstructed
+        value, ``fdi/accommodation.py``)."""
         return MappingProxyType({**self._stats, "samples": self._samples, "ticks": self._ticks,
                                  "glitches": sum(sum(b.gate.rejected) for b in
                                                  self._buffers.values() if b.gate is not None),
@@ -283,6 +285,15 @@ class FdiCore:
                    "glitches": sum(gl[name].values()),
                    **{f"glitches[{sig}]": n for sig, n in gl[name].items()}}
             for name, g in self._gaps.items()})
+
+    @property
+    def reconstructed_streams(self) -> tuple[str, ...]:
+        """Streams that can carry a reconstructed sensor (``FdiOutput.reconstructed``,
+        ``fdi/accommodation.py``), in interface order; empty without a thresholds file."""
+        if self._recon is None:
+            return ()
+        have = set(self._recon.streams)
+        return tuple(s for s in self.interface.stream_names if s in have)
 
     @property
     def signals(self) -> tuple[str, ...]:

@@ -127,6 +127,7 @@ class SummaryBuilder:
         self._ep_start: float | None = None
         self._last_stamp = 0.0
         self.estimates: dict[str, Any] = {}
+        self.reconstructed: dict[str, dict[str, Any]] = {}
 
     def add(self, o: FdiOutput) -> None:
         self.ticks += 1
@@ -175,6 +176,34 @@ class SummaryBuilder:
             self.unexplained = not o.diagnoses
         if o.estimates:
             self.estimates = {f: dict(v) for f, v in o.estimates.items()}
+        if o.reconstructed:
+            self._add_reconstructed(o)
+
+    def _add_reconstructed(self, o: FdiOutput) -> None:
+        """Accommodation (``fdi/accommodation.py``): per signal, the ticks with and without a
+        value, the first and last, the residuals used and the reasons for none."""
+        for sig, rec in o.reconstructed.items():
+            e = self.reconstructed.setdefault(sig, {
+                "component": rec.component, "fault": rec.fault, "stream": rec.stream,
+                "first_time": None, "last_time": None, "ticks": 0, "without": 0,
+                "value": None, "sigma": None, "max_sigma": None, "residuals": [],
+                "reasons": []})
+            if rec.value is None:
+                e["without"] += 1
+                if rec.reason not in e["reasons"]:
+                    e["reasons"].append(rec.reason)
+                continue
+            j = rec.to_json()
+            e["ticks"] += 1
+            if e["first_time"] is None:
+                e["first_time"] = o.stamp_s
+            e["last_time"] = o.stamp_s
+            e["value"], e["sigma"] = j["value"], j["sigma"]
+            if j["sigma"] is not None:
+                e["max_sigma"] = j["sigma"] if e["max_sigma"] is None else max(
+                    e["max_sigma"], j["sigma"])
+            if rec.residual not in e["residuals"]:
+                e["residuals"].append(rec.residual)
 
     def result(self, *, residual_ids: Sequence[str], start_s: float, end_s: float,
                fault_onset_s: float | None = None) -> dict[str, Any]:
@@ -209,6 +238,9 @@ class SummaryBuilder:
                                                          key=lambda kv: equation_sort_key(
                                                              kv[0]))},
             "estimates": self.estimates,
+            "reconstructed": {sig: {**e, "first_time": rel(e["first_time"]),
+                                    "last_time": rel(e["last_time"])}
+                              for sig, e in self.reconstructed.items()},
             "episodes": episodes,
             "arrs": list(residual_ids),
             "ticks": self.ticks,

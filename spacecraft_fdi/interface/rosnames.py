@@ -149,3 +149,16 @@ def topic_name_error(name: object) -> str | None:
     except TopicNameError as exc:
         return str(exc)
     return None
+
+
+def topic_token(name: str) -> str:
+    """``name`` as one valid topic-name token: every character other than an ASCII letter,
+    digit or ``_`` becomes ``_``, a leading digit (or an empty name) gets a ``_`` in front
+    (``fdi/reconstructed/<stream>`` for any stream name of an interface).
+
+    Example:
+        >>> topic_token("gyro"), topic_token("star tracker-2"), topic_token("9axis")
+        ('gyro', 'star_tracker_2', '_9axis')
+    """
+    out = "".join(c if c in _ALNUM or c == "_" else "_" for c in name)
+    return "_" + out if not out or out[0] in _DIGITS else out

@@ -270,6 +270,7 @@ class FdiNode(LifecycleNode):
         self.error: str | None = None
         self.finalized = Future()
         self._pubs: dict[str, Any] = {}
+        self._recon_pubs: Any = None    # ros/reconstructed.py, created at configure
         self._subs: list[Any] = []
         self._resolved: dict[str, str] = {}
         self._logged_topics: set[str] = set()
@@ -412,6 +413,11 @@ class FdiNode(LifecycleNode):
             OUTPUT_TYPES["commands"], COMMANDS_TOPIC.lstrip("/"),
             QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE),
             qos_overriding_options=qos_options())
+        from spacecraft_fdi.ros.reconstructed import ReconstructedPublishers
+
+        self._recon_pubs = ReconstructedPublishers(   # fdi/reconstructed/<stream> (issue 27)
+            self, self.codecs, self.core.reconstructed_streams,
+            qos_overriding_options=qos_options())
         self._reset_counters()
         self._activations = 0
         self.error = None
@@ -510,6 +516,9 @@ class FdiNode(LifecycleNode):
         for pub in self._pubs.values():
             self.destroy_lifecycle_publisher(pub)
         self._pubs = {}
+        if self._recon_pubs is not None:
+            self._recon_pubs.destroy()
+            self._recon_pubs = None
         self.close()
         self.core = None
         self.builder = None
@@ -728,6 +737,8 @@ class FdiNode(LifecycleNode):
                     out, extra_diagnostics=lambda: (self._node_status(),), wanted=self._wanted):
                 self._send(key, msg)
                 sent.append((key, msg))
+            if out.reconstructed and self._recon_pubs is not None:
+                self._recon_pubs.publish(out)
             self._log_outputs(sent, self._now_ns())
 
     def _wanted(self, key: str) -> bool:

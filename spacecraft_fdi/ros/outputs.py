@@ -278,6 +278,12 @@ class OutputBuilder:
                 extra_kv += [KeyValue(key="estimate_shape", value=str(est["shape"])),
                              KeyValue(key="estimate", value=_num(est["value"])),
                              KeyValue(key="estimate_sigma", value=_num(est["sigma"]))]
+            rec = out.reconstructed.get(signal) if signal else None
+            if rec is not None:     # accommodation (fdi/accommodation.py)
+                extra_kv += [KeyValue(key="reconstructed", value=_num(rec.value)),
+                             KeyValue(key="reconstructed_sigma", value=_num(rec.sigma)),
+                             KeyValue(key="reconstructed_from", value=rec.residual or
+                                      f"none: {rec.reason}")]
             statuses.append(DiagnosticStatus(
                 level=level_of(status), name=f"{self.prefix}: components/{comp}",
                 message=message, hardware_id=unit.hardware_id or comp,

@@ -3,7 +3,8 @@
 
 The same :class:`~spacecraft_fdi.ros.outputs.OutputBuilder` as ``fdi_node`` builds the messages,
 so a results file holds ``/fdi/residuals``, ``/fdi/states``, ``/fdi/flags``, ``/fdi/isolation``,
-``/fdi/thresholds`` and ``/diagnostics`` with the node's content (the node adds its own
+``/fdi/thresholds``, ``/diagnostics`` and ``/fdi/reconstructed/<stream>`` (accommodation,
+``ros/reconstructed.py``) with the node's content (the node adds its own
 ``fdi_node: node`` status to ``/diagnostics``). Log time = the tick stamp. The topic names are
 the node's, resolved in the root namespace (``OutputTopics().absolute()``), and the status
 names carry the default node name (``fdi_node: components/gyro1``), so a results file and the
@@ -58,6 +59,17 @@ class ResultsWriter:
             qos = sensor_qos_yaml(reliable=True, depth=1 if key == "thresholds" else 10,
                                   transient_local=key == "thresholds")
             self._bag.add_topic(topic, msgtype_of(OUTPUT_TYPES[key]), qos=qos)
+        # accommodation: fdi/reconstructed/<stream> in the stream's own type (as fdi_node)
+        from spacecraft_fdi.bag.convert import codecs
+        from spacecraft_fdi.fdi.accommodation import sensor_streams
+        from spacecraft_fdi.ros.reconstructed import reconstructed_topic
+
+        all_codecs = codecs(pipeline.interface)
+        self._codecs = {s: all_codecs[s] for s in sensor_streams(pipeline)}
+        self.reconstructed_topics = {s: "/" + reconstructed_topic(s) for s in self._codecs}
+        for s, topic in self.reconstructed_topics.items():
+            self._bag.add_topic(topic, self._codecs[s].msgtype,
+                                qos=sensor_qos_yaml(reliable=True, depth=10))
         self.count = 0
         self._started = False
 
@@ -80,6 +92,12 @@ class ResultsWriter:
         for key, msg in self.builder.build(out):
             self._bag.write(getattr(self.topics, key), msg, ns)
             self.count += 1
+        if out.reconstructed:
+            from spacecraft_fdi.ros.reconstructed import reconstructed_messages
+
+            for stream, msg in reconstructed_messages(out, self._codecs):
+                self._bag.write(self.reconstructed_topics[stream], msg, ns)
+                self.count += 1
 
     def close(self) -> None:
         """Finalize the file."""
