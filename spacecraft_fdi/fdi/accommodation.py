@@ -665,6 +665,7 @@ class Reconstructor:
                 raise ConfigError(f"accommodation: route signal {s} not in the bank")
         self._stream = {s: iface.stream_of(s) for _c, s in self.sensor.values()}
         self._stream_signals = dict(iface.streams_table)
+        self._unit_of = dict(iface.fault_component)
         self.streams: tuple[str, ...] = sensor_streams(pipe)
         """Streams carrying a sensor that can be reconstructed (a route or not)."""
         self._states = {s: [_RouteState(r) for r in rs] for s, rs in self.routes.items()}
@@ -673,6 +674,7 @@ class Reconstructor:
         self._route_sigs = sorted({r.sig_index for rs in self.routes.values() for r in rs})
         self._dt = pipe.bank.dt
         self._order = pipe.bank.order
+        self._n_res = len(pipe.bank.ids)
         rate = 1.0 / pipe.bank.dt
         self._pre: deque[tuple[list[float], list[bool], list[float]]] = deque(
             maxlen=max(1, round(PRE_S * rate)))
@@ -702,6 +704,15 @@ class Reconstructor:
             held: Per bank signal: the value the filters were fed.
             filtered: The filter states, ``order`` per bank signal (the residuals' inputs).
         """
+        if len(rl) != self._n_res or len(warm) != self._n_res:
+            raise ValueError(f"accommodation: {len(rl)} residual values, expected "
+                             f"{self._n_res} ({len(warm)} warm flags)")
+        n_sig = len(self.signals)
+        if len(held) != n_sig or (sig_bad is not None and len(sig_bad) != n_sig):
+            raise ValueError(f"accommodation: {len(held)} signal values, expected {n_sig}")
+        if len(filtered) != n_sig * self._order:
+            raise ValueError(f"accommodation: {len(filtered)} filter states, expected "
+                             f"{n_sig * self._order} ({self._order} per signal)")
         if episode_start != self._episode:
             self._episode = episode_start
             if episode_start is not None:
@@ -756,7 +767,8 @@ class Reconstructor:
         flat = {f for g in candidates for f in g}
         if not flat:
             return {}
-        units = {self.sensor[f][0] if f in self.sensor else f.split(".", 1)[0] for f in flat}
+        units = {self.sensor[f][0] if f in self.sensor else self._unit_of.get(f, f)
+                 for f in flat}
         sensors = [f for f in flat if f in self.sensor]
         if len(units) != 1 or not sensors:
             return {}
