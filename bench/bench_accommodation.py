@@ -72,7 +72,7 @@ def run_case(cfg: FdiConfig, target: str, ftype: str, mag: Any, *, onset: float,
     truth = dict(zip(tr.stamps_ns.tolist(), tr.values[:, tidx].tolist(), strict=True))
     iso = None
     worst = 0.0
-    with_value = without = bad = 0
+    with_value = without = bad = not_alone = 0
     sigmas: list[float] = []
     used: set[str] = set()
     reasons: set[str] = set()
@@ -85,9 +85,8 @@ def run_case(cfg: FdiConfig, target: str, ftype: str, mag: Any, *, onset: float,
             continue
         rec = o.reconstructed.get(sig)
         if rec is None:
-            # no longer isolated alone (the diagnosis changed): no value published, counted
-            without += 1
-            reasons.add("not isolated alone")
+            # no longer isolated alone (the diagnosis widened): nothing published, by design
+            not_alone += 1
             continue
         if rec.value is None:
             without += 1
@@ -106,7 +105,8 @@ def run_case(cfg: FdiConfig, target: str, ftype: str, mag: Any, *, onset: float,
     return {"target": target, "signal": sig, "type": ftype, "magnitude": mag,
             "isolated": iso is not None,
             "isolation_s": None if iso is None else round(iso - onset, 1),
-            "ticks": with_value, "without": without, "beyond_3sigma": bad,
+            "ticks": with_value, "without": without, "not_alone": not_alone,
+            "beyond_3sigma": bad,
             "max_z": round(worst, 2), "median_sigma": float(np.median(sigmas)) if sigmas else None,
             "residuals": sorted(used), "reasons": sorted(reasons),
             "unreconstructed": core.stats["unreconstructed"]}
@@ -140,7 +140,8 @@ def main() -> int:
                          onset=args.onset, duration=args.duration, seed=args.seed + k)
             rows.append(r)
             print(f"{r['target']:7s} {r['type']:10s} iso {r['isolation_s']!s:>6} "
-                  f"ticks {r['ticks']:5d} without {r['without']:5d} >3s "
+                  f"ticks {r['ticks']:5d} without {r['without']:5d} not alone "
+                  f"{r['not_alone']:5d} >3s "
                   f"{r['beyond_3sigma']:5d} max|z| {r['max_z']:8.2f} sigma "
                   f"{r['median_sigma'] or 0:.2e} {','.join(r['residuals'])} "
                   f"{'; '.join(r['reasons'])[:90]}", flush=True)
@@ -162,15 +163,16 @@ def main() -> int:
              f"**{len(iso)} of {len(rows)} cases isolated alone; in {len(ok)} of them the "
              f"reconstruction stays within 3 sigma of the truth at every tick with a value.**",
              "",
-             "| unit | fault | isolated after (s) | ticks with a value | without | beyond 3 "
-             "sigma | max \\|err\\|/sigma | median sigma | residual | why none |",
-             "|---|---|---:|---:|---:|---:|---:|---:|---|---|"]
+             "| unit | fault | isolated after (s) | ticks with a value | FAULT, no value | "
+             "no longer alone | beyond 3 sigma | max \\|err\\|/sigma | median sigma | "
+             "residual | why no value |",
+             "|---|---|---:|---:|---:|---:|---:|---:|---:|---|---|"]
     for r in rows:
         med = "-" if r["median_sigma"] is None else f"{r['median_sigma']:.2e}"
         lines.append(
             f"| {r['target']} | {r['type']} {'' if r['magnitude'] is None else r['magnitude']}"
             f" | {'-' if r['isolation_s'] is None else r['isolation_s']} | {r['ticks']} | "
-            f"{r['without']} | {r['beyond_3sigma']} | {r['max_z']} | "
+            f"{r['without']} | {r['not_alone']} | {r['beyond_3sigma']} | {r['max_z']} | "
             f"{med} | "
             f"{','.join(r['residuals']) or '-'} | {'; '.join(r['reasons']) or '-'} |")
     lines.append("")

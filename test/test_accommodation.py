@@ -183,3 +183,71 @@ def test_replay_summary_and_results_file_carry_the_reconstruction(tmp_path):
             writer.write(o)
     msgtype, count = bag_topics(path)["/fdi/reconstructed/gyro"]
     assert msgtype == "sensor_msgs/msg/Imu" and count == entry["ticks"]
+
+
+@pytest.mark.ros
+def test_fdi_node_publishes_the_reconstructed_stream_over_dds():
+    """fdi_node (in process, its inputs fed to its callback) offers fdi/reconstructed/<stream>
+    in the stream's own type; a subscriber in another node gets the accommodated gyro over
+    DDS once gyro 2 is isolated, the faulty channel replaced and the others as measured."""
+    import rclpy
+    from conftest import wait_for, wait_for_matched
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.lifecycle import TransitionCallbackReturn
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import Imu
+
+    from spacecraft_fdi.ros.fdi_node import FdiNode
+
+    sc = scenario_from_dict({"duration": 80.0, "seed": 4, "faults": [
+        {"target": "gyro2", "type": "saturation", "start": 50.0, "magnitude": 1e-3}]})
+    res = simulate(load_sim_config(), sc, truth=False)
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        node = FdiNode(context=ctx)
+        listener = rclpy.create_node("accommodation_listener", context=ctx)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(listener)
+        got: list[Imu] = []
+        try:
+            assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
+            assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS
+            topics = {n for n, _t in node.get_publisher_names_and_types_by_node(
+                "fdi_node", "/")}
+            assert {"/fdi/reconstructed/gyro", "/fdi/reconstructed/uv_sensor",
+                    "/fdi/reconstructed/wheels"} <= topics
+            assert "/fdi/reconstructed/torque_cmd" not in topics    # carries no sensor
+            sub = listener.create_subscription(Imu, "/fdi/reconstructed/gyro", got.append, 10)
+            wait_for_matched(sub, spin=lambda: ex.spin_once(timeout_sec=0.01),
+                             timeout=30.0)
+            samples = interleave({k: (d.stamps_ns, d.values) for k, d in res.streams.items()})
+            for k, (stream, stamp_s, values) in enumerate(samples):
+                codec = node.codecs[stream]
+                node._on_input(stream, codec.cls, serialize_message(
+                    codec.encode(round(stamp_s * 1e9), values)))
+                if k % 4 == 3:      # a tick's worth: let the listener take it (depth 10)
+                    ex.spin_once(timeout_sec=0.0)
+            reconstructed = node.core.stats["ticks"]
+            wait_for(lambda: (ex.spin_once(timeout_sec=0.05), len(got) > 100)[1],
+                     timeout=30.0, what=f"reconstructed gyro messages (got {len(got)}, "
+                                        f"{reconstructed} ticks)")
+        finally:
+            ex.shutdown()
+            node.close()
+            listener.destroy_node()
+            node.destroy_node()
+    finally:
+        ctx.try_shutdown()
+    first = got[0].header.stamp.sec + got[0].header.stamp.nanosec * 1e-9
+    assert 50.0 < first < 55.0
+    last = got[-1]
+    assert last.header.frame_id == "body"
+    # the saturated gyro 2 (1e-3 rad/s) is replaced by a rate near the true one (the body
+    # keeps about -w0 in pitch for the first seconds); gyros 1 and 3 pass as measured
+    assert abs(got[5].angular_velocity.y - 1e-3) > 1e-3
+    g = res.streams["gyro"]
+    idx = {round(ns): k for k, ns in enumerate(g.stamps_ns.tolist())}
+    ns = last.header.stamp.sec * 1_000_000_000 + last.header.stamp.nanosec
+    assert last.angular_velocity.x == pytest.approx(g.values[idx[ns], 0], abs=1e-12)
