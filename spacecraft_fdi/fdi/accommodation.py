@@ -562,6 +562,11 @@ class _RouteState:
         k = len(x)
         if not k:
             return
+        if k == 1:      # the common case (one integral): scalars
+            a0, b0 = ad[0][0], bd[0]
+            x[0] = a0 * x[0] + b0 * e
+            p[0][0] = a0 * a0 * p[0][0] + b0 * b0 * r.q
+            return
         nx = [sum(ad[i][j] * x[j] for j in range(k)) + bd[i] * e for i in range(k)]
         ap = [[sum(ad[i][m] * p[m][j] for m in range(k)) for j in range(k)] for i in range(k)]
         self.p = [[sum(ap[i][m] * ad[j][m] for m in range(k)) + bd[i] * bd[j] * r.q
@@ -575,6 +580,17 @@ class _RouteState:
         r = self.route
         c, x = r.c, self.x
         k = len(c)
+        ep, rp = self.e_prev, self.rate_prev
+        if k == 1 and r.order == 1:     # one integrator, the common case: scalars
+            y = c[0] * x[0]
+            rate = r.a[0][0] * x[0] + r.b[0] * e
+            self.e_prev, self.rate_prev = e, rate
+            return y, rate, (0.0 if rp is None else (rate - rp) / dt)
+        if not k:                       # direct, no integral: y = d e
+            y = r.d * e
+            rate = 0.0 if ep is None else r.d * (e - ep) / dt
+            self.e_prev, self.rate_prev = e, rate
+            return y, rate, (0.0 if rp is None else (rate - rp) / dt)
         y = sum(ci * xi for ci, xi in zip(c, x, strict=True)) + r.d * e
         if r.order >= 1:
             row = r.a[0]
@@ -719,9 +735,8 @@ class Reconstructor:
                 self._start()
         if episode_start is None:
             n = self._order
-            self._pre.append(([float(rl[i]) for i in self._used],
-                              [self._valid(i, warm, sig_bad) for i in self._used],
-                              [float(filtered[j * n]) for j in self._route_sigs]))
+            self._pre.append(([rl[i] for i in self._used], [warm[i] for i in self._used],
+                              [filtered[j * n] for j in self._route_sigs]))
             return {}
         n = self._order
         for rs in self._states.values():
@@ -742,9 +757,6 @@ class Reconstructor:
                 st.sol = st.track(e, float(filtered[r.sig_index * n]), self._dt)
         return self._answer(held, filtered, candidates)
 
-    def _valid(self, i: int, warm: Sequence[bool], sig_bad: Sequence[bool] | None) -> bool:
-        return bool(warm[i])
-
     def _start(self) -> None:
         """A new episode: every route restarts from zero at the start of the pre-window."""
         pos = {idx: k for k, idx in enumerate(self._used)}
@@ -755,12 +767,12 @@ class Reconstructor:
                 k = pos[st.route.index]
                 q = spos[st.route.sig_index]
                 for vals, ok, f0s in self._pre:
-                    e = vals[k] - st.route.mu
+                    e = float(vals[k]) - st.route.mu
                     if not ok[k] or not math.isfinite(e):
                         st.reset()      # not usable yet: start after it
                         continue
                     st.advance(e)
-                    st.track(e, f0s[q], self._dt)
+                    st.track(e, float(f0s[q]), self._dt)
 
     def _answer(self, held: Sequence[float], filtered: Sequence[float],
                 candidates: tuple[tuple[str, ...], ...]) -> Mapping[str, Reconstruction]:
