@@ -100,13 +100,17 @@ def test_the_reconstruction_stays_within_3_sigma_of_the_truth(target, ftype, mag
 
 
 def test_a_process_fault_reconstructs_nothing():
-    """Wheel friction (f_w1) leaves the tachometer healthy: no reconstruction, nothing
-    counted."""
+    """Wheel friction (f_w1) leaves the tachometer healthy: no value, ever. While the
+    candidates still hold both hypotheses of the unit ([f_w1] or [f_w1.sensor], the first
+    10 s) the tick says why and is counted; once [f_w1] alone, nothing at all."""
     core, outs, _res = _run({"target": "wheel1", "type": "friction", "magnitude": 0.01},
                             duration=170.0)
     assert any(o.component_status["wheel1"] is ComponentState.FAULT for o in outs)
-    assert not any(o.reconstructed for o in outs)
-    assert core.stats["unreconstructed"] == 0
+    recs = [r for o in outs for r in o.reconstructed.values()]
+    assert recs and all(r.value is None and "mix a measurement and a process fault" in r.reason
+                        for r in recs)
+    assert core.stats["unreconstructed"] == len(recs)
+    assert outs[-1].candidates == (("f_w1",),) and not outs[-1].reconstructed
 
 
 def _tick(recon, pipe, *, candidates, episode_start=0.0, sig_bad=None):
