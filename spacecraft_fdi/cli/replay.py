@@ -188,6 +188,13 @@ def _run(args: argparse.Namespace) -> int:
         for f, e in (s.get("estimates") or {}).items():
             out.write(f"estimate {f}: {e['shape']} {e['value']:.4g} +- {e['sigma']:.2g} "
                       f"(from {e['residual']})\n")
+        for sig, e in (s.get("reconstructed") or {}).items():
+            got = (f"{e['ticks']} ticks from {e['first_time']:.1f} s via "
+                   f"{', '.join(e['residuals'])}, last {e['value']:.6g} +- {e['sigma']:.2g}"
+                   if e["ticks"] else "no value")
+            none = (f"; {e['without']} ticks without ({'; '.join(e['reasons'])})"
+                    if e["without"] else "")
+            out.write(f"reconstructed {sig} ({e['component']}): {got}{none}\n")
     else:
         out.write("no alarm\n")
     if "detection_delay" in s:

@@ -37,6 +37,11 @@ Summary (``replay --json``) keys (JSON Schema ``config/schemas/replay_summary.sc
 * ``glitches``: per stream ``{samples: values rejected by the glitch gate, channels: {signal:
   count}}`` (``detection/glitch.py``: single samples implausible relative to their
   neighbours, replaced by their window's median before the filters and the monitors);
+* ``reconstructed``: accommodation (``fdi/accommodation.py``), per reconstructed sensor
+  signal ``{component, fault, stream, first_time, last_time, ticks, without, value, sigma,
+  max_sigma, residuals, reasons}``: ticks with a value and ticks its unit was FAULT without one
+  (``reasons`` says why); the stream engine only (the batch engine does not reconstruct: its
+  ``reconstructed`` is ``{}``);
 * ``arrs``, ``ticks``, ``stats`` (the core's counters), ``start_stamp`` (s, bag clock).
 
 Example (skipped in the doctest run: it needs a recorded bag, e.g. from ``sim_node`` or
