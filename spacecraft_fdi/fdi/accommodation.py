@@ -22,23 +22,31 @@ linear with constant coefficients, else the residual is no route for ``s``). No 
 the same code for any model and interface. With ``m`` the highest order whose ``a_m`` is not
 zero, the relation is a linear ODE for ``y`` driven by ``r - mu``; it is integrated exactly
 (zero-order hold, matrix exponential) from :data:`PRE_S` before the alarm episode opened (a
-fault starts after that; ``y = 0`` before it), and
+fault starts after that; ``y = 0`` before it). ``m = 0`` is the direct case (ARR8 ``g2 + w0 -
+der(theta_u)``); ``m = 1`` integrates (ARR4 ``Ix*der(g1) + ...``: a gyro rate from the wheel
+momentum). A route is kept only if the ODE is not unstable (eigenvalues with real part at most
+0) and reproduces a synthetic cubic (:func:`_delays`).
 
-    s_hat = s - y
+**The value.** ``z = H(s) - y`` (the signal's filtered value, a filter state of the bank, less
+the correction aligned with it) is ``H(s_true)``: the fault's own transient cancels (a step, a
+saturation), and so does the faulty sensor's own noise. The filter is then undone,
 
-(the value the filters were fed: the held value during a dropout). The high-frequency part of
-``s_hat`` is the measurement's own, the low-frequency part the model's: a complementary filter
-whose crossover is the SVF cutoff. ``m = 0`` is the direct case (ARR8 ``g2 + w0 -
-der(theta_u)``: ``g2_hat = H(der(theta_u)) - w0`` in effect); ``m = 1`` integrates (ARR4
-``Ix*der(g1) + ...``: a gyro rate from the wheel momentum). A route is kept only if the ODE
-is not unstable (eigenvalues with real part at most 0).
+    s_hat = z + L z' + K z'' + M z^(3)          (differences of z over the tick)
+
+the inverse of the order-3 SVF, ``(1 + s/wc)^3``, with ``L``, ``K``, ``M`` (and each route's
+alignment) measured on a cubic fed through a fresh stream of the bank: the SVF's delay and its
+discretisation's, about ``3/wc``, ``3/wc^2``, ``1/wc^3`` (without it the value lagged the
+truth by 4.7 s).
 
 **Uncertainty** (1 sigma, the signal's unit): the residual's nominal noise propagated through
 the same discrete system, ``P <- Ad P Ad' + Bd Bd' q`` with ``q = N sigma_L^2`` (``sigma_L`` the
-calibrated long-run spread of its ``N``-tick block means: ``detection/sequential.py``), plus,
-for a direct route, the tick-level nominal spread ``nominal_sigma / |a_0|``. Without a
-sequential calibration ``q = (rate / cutoff) nominal_sigma^2``; without ``nominal_sigma`` the
-threshold over ``k_sigma``. A residual with neither (no thresholds file) gives no route.
+calibrated long-run spread of its ``N``-tick block means: ``detection/sequential.py``), the
+tick-level nominal spread of the direct part and of the rate, acceleration and jerk the inverse
+uses (``3 wc^2`` per derivative order, filtered noise), and the last order's term
+``M z^(3)`` itself as the truncation estimate (a kink of the true signal the filter cannot
+follow, noise the inverse amplifies). Without a sequential calibration ``q = (rate / cutoff)
+nominal_sigma^2``; without ``nominal_sigma`` the threshold over ``k_sigma``. A residual with
+neither (no thresholds file) gives no route.
 
 **Choice.** Every route of a signal runs during an episode; each tick the valid route (the
 residual warm, every *other* signal it reads good this tick, never interrupted since its
@@ -53,9 +61,9 @@ signal, with ``value = None`` and the reason, and the core counts the tick
 measurement: nothing is reconstructed.
 
 Limits: a fault that started more than :data:`PRE_S` before its episode opened (a slow drift
-found late) leaves its value at that time uncorrected; the reconstruction follows a fast change
-of the true signal with the filter's delay (``n / (2 pi cutoff)``, about 5 s for the packaged
-filter), which the sigma does not contain.
+found late) leaves its value at that time uncorrected; the true signal's content above the
+SVF cutoff is not recovered; a wrong isolation gives a wrong value (the accommodation trusts
+the isolation). docs/accommodation.md; ``bench/bench_accommodation.py``.
 
 Example:
     >>> import math
