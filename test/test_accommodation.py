@@ -70,7 +70,9 @@ def test_the_measurement_faults_and_the_process_faults_of_the_units(recon):
     ("gyro3", "bias", 5e-5),
     ("uv_x", "bias", 5e-3),
     ("uv_y", "stuck", None),
+    ("wheel1", "scale", 1.5),
     ("wheel2", "bias", 5.0),
+    ("wheel3", "drift", 0.05),
 ])
 def test_the_reconstruction_stays_within_3_sigma_of_the_truth(target, ftype, magnitude):
     fault = {"target": target, "type": ftype}
