@@ -184,7 +184,12 @@ def main() -> int:
              f"reconstruction stays within 3 sigma of the truth at every tick with a value.** "
              f"Over all {n_ticks} ticks with a value: {n_bad} beyond 3 sigma, "
              f"{n_one / max(n_ticks, 1):.0%} within 1 sigma (68 % for an exact Gaussian "
-             f"sigma: the stated sigma is conservative).",
+             f"sigma: the stated sigma is conservative). The others: "
+             + ("; ".join(f"{r['target']} {r['type']}: "
+                          + (f"{r['beyond_3sigma']} tick(s) beyond 3 sigma (max {r['max_z']})"
+                             if r["ticks"] else "isolated, never a value ("
+                             + "; ".join(r["reasons"]) + ")")
+                          for r in iso if r not in ok) or "none") + ".",
              "",
              "| unit | fault | isolated after (s) | ticks with a value | FAULT, no value | "
              "no longer alone | beyond 3 sigma | max \\|err\\|/sigma | within 1 sigma | "
