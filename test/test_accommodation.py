@@ -257,3 +257,35 @@ def test_fdi_node_publishes_the_reconstructed_stream_over_dds():
     idx = {round(ns): k for k, ns in enumerate(g.stamps_ns.tolist())}
     ns = last.header.stamp.sec * 1_000_000_000 + last.header.stamp.nanosec
     assert last.angular_velocity.x == pytest.approx(g.values[idx[ns], 0], abs=1e-12)
+
+
+@pytest.mark.parametrize("scenario,signal,noise", [("gyro_a_bias", "g1", 4.6e-6),
+                                                   ("st_x_drift", "q_x", 6.0e-6)])
+def test_another_model_is_reconstructed_by_the_same_code(tmp_path, scenario, signal, noise):
+    """The second packaged example (skewed gyros, star tracker; open loop, so the faulty and
+    the fault-free runs of one seed share the body's motion and the noise): the reconstruction
+    of the isolated sensor follows its fault-free measurement (reference noise included)."""
+    from pathlib import Path
+
+    import yaml
+
+    from spacecraft_fdi.fdi.calibration import simulate_model_streams
+    from spacecraft_fdi.resources import config_path
+
+    cfg = FdiConfig.for_model(config_path("models/skewed_gyros.yaml"))
+    src = Path(config_path(f"scenarios/skewed_gyros/{scenario}.yaml"))
+    doc = yaml.safe_load(src.read_text())
+    doc["faults"] = []
+    clean_file = tmp_path / "clean.yaml"
+    clean_file.write_text(yaml.safe_dump(doc))
+    streams, _onset = simulate_model_streams(cfg, src)
+    clean, _ = simulate_model_streams(cfg, clean_file)
+    core = FdiCore(cfg)
+    assert set(Reconstructor(core._pipe).routes) == set(core._pipe.model.measured)
+    outs = run_streaming(core, interleave(streams))
+    stream, pos = core.interface.locate(signal)
+    ref = dict(zip(clean[stream][0].tolist(), clean[stream][1][:, pos].tolist(), strict=True))
+    z = [abs(r.value - ref[round(o.stamp_s * 1e9)]) / math.hypot(r.sigma, noise)
+         for o in outs if (r := o.reconstructed.get(signal)) is not None and r.value is not None]
+    assert len(z) > 1000 and core.stats["unreconstructed"] == 0
+    assert max(z) < 4.0 and sorted(z)[len(z) // 2] < 1.0
