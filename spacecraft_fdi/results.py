@@ -66,10 +66,15 @@ REPLAY_SUMMARY_SCHEMA = "spacecraft_fdi/replay_summary/1"
 """``schema`` value of ``replay --json`` summaries
 (``config/schemas/replay_summary.schema.json``)."""
 
+ACTION_SCHEMA = "spacecraft_fdi/action/1"
+"""``schema`` value of the recovery actions fdi_node fired and published on ``fdi/actions``
+(``config/schemas/action.schema.json``, ``recovery/engine.py``)."""
+
 SCHEMA_FILES: Mapping[str, str] = MappingProxyType({
     ISOLATION_SCHEMA: "isolation.schema.json",
     REPLAY_SUMMARY_SCHEMA: "replay_summary.schema.json",
     COMMAND_SCHEMA: "command.schema.json",
+    ACTION_SCHEMA: "action.schema.json",
 })
 """Schema id -> its file under ``config/schemas/``."""
 
