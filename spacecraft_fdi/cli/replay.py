@@ -45,6 +45,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="write the summary JSON here (- for stdout)")
     p.add_argument("--out", default=None, metavar="RESULTS.mcap",
                    help="write residuals, flags, isolation and diagnostics on the node's topics")
+    p.add_argument("--actions", default=None, metavar="ACTIONS.jsonl",
+                   help="write the recovery actions the model's recovery table fired, one "
+                   "spacecraft_fdi/action/1 JSON document a line (docs/recovery.md)")
+    p.add_argument("--no-recovery", action="store_true",
+                   help="do not run the model's recovery table (no actions)")
     p.add_argument("--no-glitch-gate", action="store_true",
                    help="do not reject single-sample glitches (docs/detection.md, 'Robust "
                    "front end')")
@@ -120,12 +125,27 @@ def _ticking(callback: Any, step: Any, start_s: float) -> Any:
     return sink
 
 
+def _write_lines(dest: str, lines: list[str]) -> None:
+    """Write ``lines`` (one JSON document each) to ``dest``, naming it in a failure."""
+    from pathlib import Path
+
+    from spacecraft_fdi.errors import ConfigError
+
+    path = Path(dest)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text("".join(t + "\n" for t in lines), encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot write the actions: {exc.strerror or exc}") from None
+
+
 def _run(args: argparse.Namespace) -> int:
     from spacecraft_fdi import progress
     from spacecraft_fdi.fdi.replay import replay_samples
 
     check_output(args.json, "--json")
     check_output(args.out, "--out")
+    check_output(args.actions, "--actions")
     config = config_from_args(args)
     if args.no_glitch_gate:
         import dataclasses
@@ -146,6 +166,13 @@ def _run(args: argparse.Namespace) -> int:
 
             writer = ResultsWriter.for_config(args.out, config)
             callback = writer.write
+        actions_out: list[str] = []
+
+        def on_action(a: Any) -> None:
+            if writer is not None:
+                writer.write_action(a)
+            actions_out.append(a.to_text())
+
         try:
             t1 = time.perf_counter()
             start = data.start_s or 0.0
@@ -154,7 +181,8 @@ def _run(args: argparse.Namespace) -> int:
                                unit="s message time") as step:
                 result = replay_samples(data, config=config, engine=args.engine,
                                         callback=_ticking(callback, step, start),
-                                        keep_outputs=False)
+                                        keep_outputs=False,
+                                        recovery=not args.no_recovery, on_action=on_action)
             t_run = time.perf_counter() - t1
         finally:
             if writer is not None:
@@ -167,6 +195,8 @@ def _run(args: argparse.Namespace) -> int:
     s = result.summary
     s.update(checked.report.summary_fields())
     s["timing"] = {"read_s": round(t_read, 3), "run_s": round(t_run, 3)}
+    if args.actions:
+        _write_lines(args.actions, actions_out)
     if args.json:  # "-": JSON alone on stdout, the readable summary on stderr
         write_json(args.json, s)
     out = sys.stderr if args.json == "-" else sys.stdout
@@ -190,6 +220,13 @@ def _run(args: argparse.Namespace) -> int:
                       f"(from {e['residual']})\n")
     else:
         out.write("no alarm\n")
+    for a in result.actions[:20]:
+        what = a.kind.value + (f" {a.target}" if a.target else "") + \
+            (f" -> {a.to}" if a.to else "") + (f" '{a.command}'" if a.command else "")
+        out.write(f"action: {what} at {a.stamp_s - (data.start_s or 0.0):.1f} s (rule "
+                  f"{a.rule}, diagnosis [{', '.join(a.diagnosis)}])\n")
+    if len(result.actions) > 20:
+        out.write(f"... {len(result.actions) - 20} more actions\n")
     if "detection_delay" in s:
         d = s["detection_delay"]
         out.write(f"fault onset {s['fault_onset']:.1f} s; detection delay "

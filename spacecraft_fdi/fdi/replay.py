@@ -105,6 +105,10 @@ class ReplayResult:
     summary: dict[str, Any]
     outputs: list[FdiOutput]
     core: FdiCore | None
+    actions: list[Any] = field(default_factory=list)
+    """Recovery actions the model's recovery table fired (``recovery/engine.py``:
+    :class:`~spacecraft_fdi.recovery.engine.FiredAction`), in firing order: what fdi_node
+    publishes on ``fdi/actions`` for the same samples."""
 
 
 class SummaryBuilder:
@@ -232,13 +236,20 @@ def summarize(outputs: Iterable[FdiOutput], *, residual_ids: Sequence[str], star
 
 def replay_samples(data: BagSamples, *, config: FdiConfig, engine: str = "stream",
                    callback: Callable[[FdiOutput], None] | None = None,
-                   keep_outputs: bool = True) -> ReplayResult:
+                   keep_outputs: bool = True, recovery: bool = True,
+                   on_action: Callable[[Any], None] | None = None) -> ReplayResult:
     """Run the core over samples already read (``engine``: ``stream`` = :class:`FdiCore`,
-    the node's code path; ``batch`` = :func:`~spacecraft_fdi.fdi.batch.run_batch`)."""
+    the node's code path; ``batch`` = :func:`~spacecraft_fdi.fdi.batch.run_batch`).
+
+    With ``recovery`` the model's recovery table (``X/recovery/NAME.yaml``, when there is one:
+    ``docs/recovery.md``) runs over the outputs as in fdi_node; the fired actions are in
+    ``ReplayResult.actions`` and each goes to ``on_action`` right after its tick's
+    ``callback``."""
     from spacecraft_fdi.fdi.batch import run_batch, run_streaming
 
     kept: list[FdiOutput] = []
     builder = SummaryBuilder()
+    rec: list[Any] = []     # [RecoveryEngine] once the pipeline is known
 
     def sink(o: FdiOutput) -> None:
         builder.add(o)
@@ -246,6 +257,10 @@ def replay_samples(data: BagSamples, *, config: FdiConfig, engine: str = "stream
             kept.append(o)
         if callback is not None:
             callback(o)
+        if rec:
+            for a in rec[0].step(o):
+                if on_action is not None:
+                    on_action(a)
 
     core: FdiCore | None = None
     glitches: dict[str, dict[str, int]] = {}
@@ -257,6 +272,8 @@ def replay_samples(data: BagSamples, *, config: FdiConfig, engine: str = "stream
                           "use engine 'stream'")
     if engine == "stream":
         core = FdiCore(config)
+        if recovery:
+            rec.extend(_recovery_engine(core.pipeline))
         run_streaming(core, data.samples, callback=sink, keep=False, resets=data.resets)
         ids = core.residual_ids
         stats = dict(core.stats)
@@ -265,6 +282,8 @@ def replay_samples(data: BagSamples, *, config: FdiConfig, engine: str = "stream
         from spacecraft_fdi.fdi.pipeline import build_pipeline
 
         pipe = build_pipeline(config)
+        if recovery:
+            rec.extend(_recovery_engine(pipe))
         run_batch(pipe, data.arrays(), callback=sink, glitches=glitches)
         ids = pipe.residual_ids
         stats = {"samples": len(data.samples),
@@ -278,7 +297,16 @@ def replay_samples(data: BagSamples, *, config: FdiConfig, engine: str = "stream
     summary["stats"] = stats
     summary["glitches"] = glitch_summary(glitches)
     summary["start_stamp"] = start
-    return ReplayResult(summary=summary, outputs=kept, core=core)
+    return ReplayResult(summary=summary, outputs=kept, core=core,
+                        actions=list(rec[0].fired) if rec else [])
+
+
+def _recovery_engine(pipe: Any) -> list[Any]:
+    """``[RecoveryEngine]`` of the pipeline's model's recovery table, ``[]`` without one."""
+    from spacecraft_fdi.recovery import RecoveryEngine, table_for_pipeline
+
+    table = table_for_pipeline(pipe)
+    return [RecoveryEngine(table)] if table is not None else []
 
 
 def glitch_summary(counts: Mapping[str, Mapping[str, int]]) -> dict[str, Any]:

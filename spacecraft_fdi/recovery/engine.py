@@ -38,7 +38,6 @@ from dataclasses import dataclass
 from typing import Any
 
 from spacecraft_fdi.contract import FdiOutput, ResidualState, StreamState
-from spacecraft_fdi.results import ACTION_SCHEMA
 from spacecraft_fdi.recovery.table import (
     ESTIMATE_TYPES,
     ActionKind,
@@ -47,7 +46,7 @@ from spacecraft_fdi.recovery.table import (
     RecoveryTable,
     Rule,
 )
-
+from spacecraft_fdi.results import ACTION_SCHEMA
 
 _BAD_RESIDUAL = (ResidualState.STALE, ResidualState.INVALID)
 _EPS_S = 1e-9
@@ -140,9 +139,9 @@ class StateGate:
         for name, st in streams.items():
             if st is not StreamState.OK:
                 return f"stream {name} is {st.value}"
-        for st in states:
-            if st in _BAD_RESIDUAL:
-                return f"a residual is {st.value}"
+        for rs in states:
+            if rs in _BAD_RESIDUAL:
+                return f"a residual is {rs.value}"
         return None
 
 
@@ -151,9 +150,9 @@ class Interlock:
 
     Example:
         >>> from spacecraft_fdi.detection.diagnosis import Diagnosis
-        >>> Interlock(0.5).lead((Diagnosis(("a",), posterior=0.7),
-        ...                      Diagnosis(("b",), posterior=0.3)))
-        (False, 0.4)
+        >>> Interlock(0.5).lead((Diagnosis(("a",), posterior=0.75),
+        ...                      Diagnosis(("b",), posterior=0.25)))
+        (True, 0.5)
     """
 
     def __init__(self, margin: float) -> None:

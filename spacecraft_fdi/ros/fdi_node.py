@@ -100,6 +100,8 @@ from spacecraft_fdi.errors import BagError, ConfigError, FdiError, MessageError
 from spacecraft_fdi.fdi.replay import COMMANDS_TOPIC
 from spacecraft_fdi.results import COMMAND_SCHEMA
 from spacecraft_fdi.ros.outputs import (
+    ACTIONS_KEY,
+    ACTIONS_TOPIC,
     OUTPUT_TYPES,
     OutputBuilder,
     OutputTopics,
@@ -204,6 +206,15 @@ def node_interface(values: Mapping[str, Any]) -> Interface:
     return load_interface(interface_file(make_config(only)))
 
 
+def _recovery_engine(core: Any) -> Any:
+    """The RecoveryEngine of the core's model's recovery table (the file beside the model,
+    docs/recovery.md), or None without one. Raises ConfigError on a bad table."""
+    from spacecraft_fdi.recovery import RecoveryEngine, table_for_pipeline
+
+    table = table_for_pipeline(core.pipeline)
+    return RecoveryEngine(table) if table is not None else None
+
+
 def rss_kib() -> int:
     """Resident set size of this process, KiB (Linux /proc; 0 elsewhere)."""
     try:
@@ -262,6 +273,8 @@ class FdiNode(LifecycleNode):
                                              for s in self.codecs}
         self.config: Any = None
         self.core: Any = None
+        self.recovery: Any = None
+        """The recovery table's engine (recovery/engine.py), None without a table."""
         self.builder: OutputBuilder | None = None
         self._health: dict[str, Any] = {}     # stream -> StreamHealth (configured)
         self._stamped: set[str] = set()
@@ -388,6 +401,7 @@ class FdiNode(LifecycleNode):
             self._refresh_interface()
             self.config = make_config(self.values)
             self.core = FdiCore(self.config)
+            self.recovery = _recovery_engine(self.core)
         except FdiError as exc:
             self._release()
             return self._fail("configure", exc)
@@ -410,6 +424,11 @@ class FdiNode(LifecycleNode):
                 OUTPUT_TYPES[key], topic, qos, qos_overriding_options=qos_options())
         self._pubs["commands"] = self.create_lifecycle_publisher(
             OUTPUT_TYPES["commands"], COMMANDS_TOPIC.lstrip("/"),
+            QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE),
+            qos_overriding_options=qos_options())
+        # recovery actions (docs/recovery.md): reliable, like the commands
+        self._pubs[ACTIONS_KEY] = self.create_lifecycle_publisher(
+            OUTPUT_TYPES[ACTIONS_KEY], ACTIONS_TOPIC,
             QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE),
             qos_overriding_options=qos_options())
         self._reset_counters()
@@ -518,6 +537,7 @@ class FdiNode(LifecycleNode):
         from spacecraft_fdi.fdi.core import FdiCore
 
         self.core = FdiCore(self.config)  # the pipeline build is cached: ~0.1 s
+        self.recovery = _recovery_engine(self.core)
         signature = {rid: tuple(f) for rid, f in dict(self.core.signature).items()}
         self.builder = OutputBuilder(self.core.residual_ids, signature,
                                      interface=self.core.interface,
@@ -717,6 +737,7 @@ class FdiNode(LifecycleNode):
         from spacecraft_fdi.fdi.core import FdiCore
 
         self.core = FdiCore(self.config)  # the pipeline build is cached: ~0.1 s
+        self.recovery = _recovery_engine(self.core)
         self._newest_stamp = None
 
     def _publish(self, outputs: Sequence[FdiOutput]) -> None:
@@ -728,7 +749,24 @@ class FdiNode(LifecycleNode):
                     out, extra_diagnostics=lambda: (self._node_status(),), wanted=self._wanted):
                 self._send(key, msg)
                 sent.append((key, msg))
+            if self.recovery is not None:
+                sent.extend(self._send_actions(out))
             self._log_outputs(sent, self._now_ns())
+
+    def _send_actions(self, out: FdiOutput) -> list[tuple[str, Any]]:
+        """Run the recovery table over this tick; publish each fired action (fdi/actions)."""
+        from std_msgs.msg import String
+
+        sent = []
+        for action in self.recovery.step(out):
+            msg = String(data=action.to_text())
+            self._send(ACTIONS_KEY, msg)
+            sent.append((ACTIONS_KEY, msg))
+            self.counters["actions"] = self.counters.get("actions", 0) + 1
+            self.get_logger().warning(
+                f"recovery action {action.seq}: {action.kind.value} {action.target} "
+                f"(rule {action.rule}, diagnosis [{', '.join(action.diagnosis)}])")
+        return sent
 
     def _wanted(self, key: str) -> bool:
         """Whether to build this tick's ``key`` message: the MCAP log records every output

@@ -136,8 +136,16 @@ OUTPUT_TYPES: Mapping[str, type] = {
     "thresholds": Float64MultiArray,
     "diagnostics": DiagnosticArray,
     "commands": String,
+    "actions": String,
 }
-"""Output key -> message class (``commands``: the operator commands executed, fdi/commands)."""
+"""Output key -> message class (``commands``: the operator commands executed, fdi/commands;
+``actions``: the recovery actions fired, fdi/actions)."""
+
+ACTIONS_KEY = "actions"
+ACTIONS_TOPIC = "fdi/actions"
+"""Where fdi_node publishes (relative: in its namespace) and logs the recovery actions its
+recovery table fired, ``std_msgs/msg/String`` JSON of schema ``spacecraft_fdi/action/1``
+(``docs/recovery.md``)."""
 
 
 def level_of(status: ResidualState | StreamState | ComponentState | str) -> bytes:

@@ -18,10 +18,17 @@ Example (what ``spacecraft-fdi replay BAG --out RESULTS.mcap`` does)::
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from spacecraft_fdi.contract import FdiConfig, FdiOutput
-from spacecraft_fdi.ros.outputs import DIAG_PREFIX, OUTPUT_TYPES, OutputBuilder, OutputTopics
+from spacecraft_fdi.ros.outputs import (
+    ACTIONS_KEY,
+    ACTIONS_TOPIC,
+    DIAG_PREFIX,
+    OUTPUT_TYPES,
+    OutputBuilder,
+    OutputTopics,
+)
 
 if TYPE_CHECKING:
     from spacecraft_fdi.fdi.pipeline import Pipeline
@@ -58,6 +65,10 @@ class ResultsWriter:
             qos = sensor_qos_yaml(reliable=True, depth=1 if key == "thresholds" else 10,
                                   transient_local=key == "thresholds")
             self._bag.add_topic(topic, msgtype_of(OUTPUT_TYPES[key]), qos=qos)
+        # recovery actions (recovery/engine.py), as fdi_node publishes them on fdi/actions:
+        # the topic is added with the first action
+        self.actions_topic = "/" + ACTIONS_TOPIC
+        self._actions_added = False
         self.count = 0
         self._started = False
 
@@ -80,6 +91,20 @@ class ResultsWriter:
         for key, msg in self.builder.build(out):
             self._bag.write(getattr(self.topics, key), msg, ns)
             self.count += 1
+
+    def write_action(self, action: Any) -> None:
+        """Write one fired recovery action (``fdi/actions``), at its tick's stamp."""
+        from std_msgs.msg import String
+
+        if not self._actions_added:
+            from spacecraft_fdi.bag import msgtype_of, sensor_qos_yaml
+
+            self._bag.add_topic(self.actions_topic, msgtype_of(OUTPUT_TYPES[ACTIONS_KEY]),
+                                qos=sensor_qos_yaml(reliable=True, depth=10))
+            self._actions_added = True
+        self._bag.write(self.actions_topic, String(data=action.to_text()),
+                        round(action.stamp_s * 1e9))
+        self.count += 1
 
     def close(self) -> None:
         """Finalize the file."""
