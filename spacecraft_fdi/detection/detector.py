@@ -23,6 +23,7 @@ from spacecraft_fdi.contract import ResidualState
 from spacecraft_fdi.detection.diagnosis import (
     Diagnosis,
     EpisodeChange,
+    consequence_conflict,
     exonerated_by,
     rank_diagnoses,
 )
@@ -91,8 +92,12 @@ class Detector:
                  faults: Sequence[str] | None = None,
                  signal_fault: Mapping[str, str] | None = None,
                  estimator: Estimator | None = None,
-                 failure_rates: Mapping[str, float] | None = None) -> None:
+                 failure_rates: Mapping[str, float] | None = None,
+                 consequences: Mapping[str, frozenset[str]] | None = None) -> None:
         self.ids = tuple(ids)
+        self.consequences = dict(consequences or {})
+        """Fault -> the hypotheses its effect reaches through the closed loop
+        (``Pipeline.consequences``): a monitor alarm they explain joins the isolated fault."""
         self.thresholds = [float(t) for t in thresholds]
         self.current_thresholds: list[float] = self.thresholds
         self.persistence = Persistence(len(ids), on=on, off=off, latch=latch)
@@ -182,7 +187,11 @@ class Detector:
             if new or new_mon:
                 self.episode |= new
                 for m in new_mon:
-                    self.ep_monitors[m] = frozenset({self.signal_fault[mon_ids[m]]})
+                    own = self.signal_fault[mon_ids[m]]
+                    self.ep_monitors[m] = frozenset({own}) if not (
+                        self.consequences and self._best) else consequence_conflict(
+                        own, m.rsplit(":", 1)[1], self._best, monitors, self.signal_fault,
+                        self.consequences)
                 self.last_change = stamp_s
                 self._pending_change: tuple[str, ...] | None = tuple(
                     sorted(new, key=equation_sort_key)) + tuple(sorted(new_mon))

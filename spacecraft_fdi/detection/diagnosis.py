@@ -384,3 +384,80 @@ class EpisodeChange:
     candidates: tuple[tuple[str, ...], ...]
     best: tuple[str, ...]
     """Faults of the best diagnosis after the change (``()``: none within the bound)."""
+
+
+CONSEQUENCE_VERDICTS: frozenset[str] = frozenset({"NOISE_HIGH", "OUT_OF_RANGE", "RAIL"})
+"""Monitor verdicts a closed-loop consequence can produce: the *true* signal moving hard or
+far (a frozen channel, a silent one or a too quiet one is the channel's own fault)."""
+
+HARD_VERDICTS: frozenset[str] = frozenset({"RAIL", "FROZEN", "NO_DATA"})
+"""Monitor verdicts of a hard sensor failure: a channel the flight software keeps using while
+it reads nothing like the truth, so that the closed loop carries its error everywhere."""
+
+
+def closed_loop_reach(equations: Iterable[Any]) -> dict[str, frozenset[str]]:
+    """Fault -> the signals its effect reaches through the model's causal structure.
+
+    Each equation computes its ``lhs`` from its other signals and faults (the weighted
+    digraph's edges, ``docs/model-format.md``); with the estimator and the controller in the
+    model (the full level) the feedback loop is part of this graph, so a sensor fault reaches
+    the commands, the actuators, the dynamics and the other sensors.
+
+    Example:
+        >>> from types import SimpleNamespace as E
+        >>> eqs = [E(lhs="g", signals=("g", "w"), faults=("f",)),
+        ...        E(lhs="u", signals=("u", "g"), faults=()),
+        ...        E(lhs="w", signals=("w", "u"), faults=()),
+        ...        E(lhs="y", signals=("y", "w"), faults=("fy",))]
+        >>> sorted(closed_loop_reach(eqs)["f"])
+        ['g', 'u', 'w', 'y']
+        >>> sorted(closed_loop_reach(eqs)["fy"])
+        ['y']
+    """
+    eqs = list(equations)
+    feeds: dict[str, set[str]] = {}     # signal or fault -> the lhs it enters
+    for e in eqs:
+        for v in (*e.signals, *e.faults):
+            if v != e.lhs:
+                feeds.setdefault(v, set()).add(e.lhs)
+    out: dict[str, frozenset[str]] = {}
+    for f in sorted({f for e in eqs for f in e.faults}):
+        seen: set[str] = set()
+        todo = list(feeds.get(f, ()))
+        while todo:
+            v = todo.pop()
+            if v in seen:
+                continue
+            seen.add(v)
+            todo.extend(feeds.get(v, ()))
+        out[f] = frozenset(seen)
+    return out
+
+
+def consequence_conflict(own: str, verdict: str, best: Iterable[str],
+                         alarms: Mapping[str, str], signal_fault: Mapping[str, str],
+                         consequences: Mapping[str, Iterable[str]]) -> frozenset[str]:
+    """The conflict of a monitor alarm naming ``own`` that joins an episode whose best
+    diagnosis is ``best``: ``{own}``, plus each member of ``best`` that explains it through
+    the closed loop — a hard failure of its own channel now (``alarms``: a verdict of
+    :data:`HARD_VERDICTS` on a signal it names) whose consequences (``consequences``: fault
+    -> the hypotheses its effect reaches) include ``own``, with a verdict a consequence can
+    produce (:data:`CONSEQUENCE_VERDICTS`). Such an alarm is attributed to the isolated fault
+    instead of opening a new candidate (issue 27 item 4; ``docs/detection.md``).
+
+    Example:
+        >>> sorted(consequence_conflict("f_w2.sensor", "NOISE_HIGH", ("f2",), {"g2": "RAIL"},
+        ...                             {"g2": "f2", "varpi2": "f_w2.sensor"},
+        ...                             {"f2": {"f_w2.sensor"}}))
+        ['f2', 'f_w2.sensor']
+        >>> sorted(consequence_conflict("f_w2.sensor", "FROZEN", ("f2",), {"g2": "RAIL"},
+        ...                             {"g2": "f2"}, {"f2": {"f_w2.sensor"}}))
+        ['f_w2.sensor']
+    """
+    if verdict not in CONSEQUENCE_VERDICTS:
+        return frozenset({own})
+    hard = {signal_fault[sig] for sig, v in alarms.items()
+            if v in HARD_VERDICTS and sig in signal_fault}
+    cause = {f for f in best if f != own and f in hard and own in consequences.get(f, ())}
+    return frozenset({own, *cause})
+

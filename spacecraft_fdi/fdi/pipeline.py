@@ -270,7 +270,24 @@ class Pipeline:
                         max_cardinality=c.max_diagnosis_cardinality,
                         estimator=self.make_estimator(),
                         late_confirm_s=c.late_confirm_s,
-                        failure_rates=self.failure_rates)
+                        failure_rates=self.failure_rates,
+                        consequences=self.consequences)
+
+    @property
+    def consequences(self) -> dict[str, frozenset[str]]:
+        """Fault -> the monitor hypotheses (:attr:`signal_fault` values) of the measured
+        signals its effect reaches through the closed loop of the model's full structure
+        (``detection/diagnosis.closed_loop_reach``): what a consequence-aware diagnosis may
+        attribute to it. A sensor hypothesis (``f_w1.sensor``) has none: the model does not
+        say that its reading feeds anything (the flight software may not use it)."""
+        from spacecraft_fdi.detection.diagnosis import closed_loop_reach
+
+        sf = self.signal_fault
+        reach = closed_loop_reach(self.model.equations)
+        out: dict[str, frozenset[str]] = {}
+        for f, sigs in reach.items():
+            out[f] = frozenset(sf[s] for s in sigs if s in sf)
+        return out
 
     def make_estimator(self) -> Estimator | None:
         """The fault-size estimator over this pipeline's residuals (``None`` when disabled)."""

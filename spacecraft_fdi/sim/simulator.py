@@ -26,11 +26,25 @@ a stream drop out, the message carries NaN for them. The flight software holds t
 it received.
 
 Determinism: one numpy Generator per noise source, spawned from ``SeedSequence(seed)``.
+
+Reconfiguration (FDIR's recovery, issue 27; ``docs/recovery.md``): :meth:`Simulator.reconfigure`
+queues a recovery action (``exclude_sensor``, ``switch_unit``, ``safe_mode``, ``command``) that
+the flight software applies at its next control cycle (sim_node calls it for each action it
+receives on ``fdi/actions``). An excluded gyro is dropped from the rate estimate: its axis rate
+is taken from the momentum balance instead, ``w_i = (H_i - J_i*varpi_i)/I_i`` with the
+tachometer reading and the total momentum ``H_i = I_i*g_i + J_i*varpi_i`` of the last control
+cycle at least 0.5 s before the action's ``since_s`` (the alarm episode's start: before the
+fault; the gyroscopic terms are neglected). An excluded UV channel no longer corrects the
+attitude estimate (its gains ``K`` act as 0). ``switch_unit`` of a wheel hands its axis to a
+cold-redundant wheel of the same axis (idealised: it takes over the wheel's momentum), so the
+switched wheel's friction no longer acts. An excluded tachometer, ``safe_mode`` and
+``command`` are recorded only (``Simulator.reconfigurations``).
 """
 
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -63,6 +77,9 @@ _CHANNELS: dict[str, tuple[str, int]] = {
     "wheel1": ("wheels", 0), "wheel2": ("wheels", 1), "wheel3": ("wheels", 2),
 }
 _COMP_INDEX = {c: i for i, c in enumerate(COMPONENTS)}
+RECONFIGURATIONS: tuple[str, ...] = ("exclude_sensor", "switch_unit", "safe_mode", "command")
+"""Recovery actions :meth:`Simulator.reconfigure` takes (``recovery/table.ActionKind``)."""
+_HISTORY_S = 120.0     # s of control-cycle readings kept for a gyro's momentum estimate
 _CHANNEL_COMP = {chan: comp for comp, chan in _CHANNELS.items()}
 _BLOCK = 2048
 
@@ -171,6 +188,24 @@ class Simulator:
             raise ScenarioError(f"{scenario.path or scenario.name}: field 'duration' must be "
                                 f"> 0 s, got {self.duration:g}")
         self.truth = truth
+        self._pending: deque[tuple[str, str, float | None]] = deque()
+        self.reconfigurations: list[tuple[float, str, str]] = []
+        """Applied recovery actions: ``(simulated time s, kind, target)``, in order."""
+
+    def reconfigure(self, kind: str, target: str = "", *, since_s: float | None = None) -> None:
+        """Queue a recovery action for the flight software's next control cycle (module
+        docstring). Safe to call from another thread while :meth:`events` runs.
+
+        Raises:
+            ScenarioError: an unknown kind, or a target that is not a component.
+        """
+        if kind not in RECONFIGURATIONS:
+            raise ScenarioError(f"reconfigure: unknown action {kind!r} (known: "
+                                f"{', '.join(RECONFIGURATIONS)})")
+        if target and target not in _CHANNELS:
+            raise ScenarioError(f"reconfigure: unknown target {target!r} (components: "
+                                f"{', '.join(_CHANNELS)})")
+        self._pending.append((kind, target, since_s))
 
     def stream_rates(self) -> dict[str, float]:
         """Sample rate of every stream :meth:`events` yields (the truth streams with
@@ -274,7 +309,16 @@ class Simulator:
                    for i in range(3)]
         else:
             eta = list(cfg.initial_integrator)
-        latest = {"gyro": list(g_trim), "uv_sensor": list(cfg.initial_attitude[:2])}
+        latest = {"gyro": list(g_trim), "uv_sensor": list(cfg.initial_attitude[:2]),
+                  "wheels": list(cfg.initial_wheel_speed)}
+        inertia = (p["Ix"], p["Iy"], p["Iz"])
+        # recovery (module docstring): gyro axis -> total momentum H_i; UV channels excluded;
+        # wheels switched to their backup; control-cycle readings for the momentum estimate
+        momentum: dict[int, float] = {}
+        uv_off: set[int] = set()
+        switched: set[int] = set()
+        readings: deque[tuple[float, tuple[float, ...], tuple[float, ...]]] = deque(
+            maxlen=max(1, round(_HISTORY_S * cfg.rates["control"])))
         u = [0.0, 0.0, 0.0]
         tau = (0.0, 0.0, 0.0)
         first_control = True
@@ -297,7 +341,7 @@ class Simulator:
             for i in range(3):
                 torque = -u[i]
                 extra = 0.0
-                for fault in friction[i]:
+                for fault in friction[i] if i not in switched else ():
                     if fault.active(t):
                         extra += fault.magnitude  # type: ignore[operator]
                 dev_index = _COMP_INDEX[f"wheel{i + 1}"]
@@ -370,11 +414,22 @@ class Simulator:
                     yield Sample(stamp, stream, tuple(out), stamp_ns)  # type: ignore[arg-type]
                 elif stream == "torque_cmd":
                     g, uv = latest["gyro"], latest["uv_sensor"]
+                    wheel = latest["wheels"]
+                    readings.append((t, tuple(g), tuple(wheel)))
+                    while self._pending:
+                        self._apply(self._pending.popleft(), t, readings, inertia, jw,
+                                    momentum, uv_off, switched)
+                    if momentum:
+                        g = list(g)
+                        for i, h_i in momentum.items():
+                            g[i] = (h_i - jw[i] * wheel[i]) / inertia[i]
+                    kx = 0.0 if 0 in uv_off else 1.0
+                    ky = 0.0 if 1 in uv_off else 1.0
                     if not first_control:
                         ph, th, ps = hat
-                        hat = [ph + dt_c * (w0 * ps + g[0] + k_phi * (uv[0] - ph)),
-                               th + dt_c * (w0 + g[1] + k_theta * (uv[1] - th)),
-                               ps + dt_c * (-w0 * ph + g[2] + k_psi * (uv[0] - ph))]
+                        hat = [ph + dt_c * (w0 * ps + g[0] + kx * k_phi * (uv[0] - ph)),
+                               th + dt_c * (w0 + g[1] + ky * k_theta * (uv[1] - th)),
+                               ps + dt_c * (-w0 * ph + g[2] + kx * k_psi * (uv[0] - ph))]
                     first_control = False
                     new_u = []
                     for i in range(3):
@@ -401,6 +456,29 @@ class Simulator:
                         if fault.active(t):
                             active[_COMP_INDEX[fault.target]] = 1.0
                     yield Sample(stamp, stream, (*active, *dev), stamp_ns)
+
+
+    def _apply(self, action: tuple[str, str, float | None], t: float,
+               readings: deque[tuple[float, tuple[float, ...], tuple[float, ...]]],
+               inertia: tuple[float, float, float], jw: tuple[float, float, float],
+               momentum: dict[int, float], uv_off: set[int], switched: set[int]) -> None:
+        """Apply one queued recovery action at control time ``t`` (s)."""
+        kind, target, since = action
+        self.reconfigurations.append((t, kind, target))
+        if not target:
+            return
+        stream, axis = _CHANNELS[target]
+        if kind == "exclude_sensor" and stream == "gyro" and axis not in momentum:
+            before = (since if since is not None else t) - 0.5
+            pick = readings[-1]
+            for r in readings:
+                if r[0] <= before:
+                    pick = r
+            momentum[axis] = inertia[axis] * pick[1][axis] + jw[axis] * pick[2][axis]
+        elif kind == "exclude_sensor" and stream == "uv_sensor":
+            uv_off.add(axis)
+        elif kind == "switch_unit" and stream == "wheels":
+            switched.add(axis)
 
 
 def _apply(fault: Fault, index: int, value: float | None, t: float, held: dict[int, float],
