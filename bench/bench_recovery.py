@@ -60,6 +60,8 @@ def closed_loop(fault: dict[str, Any], *, recovery: bool, duration: float, onset
     first_action: float | None = None
     actions: list[str] = []
     att_max = rate_max = 0.0
+    att_sq: list[float] = []
+    rate_sq: list[float] = []
     att_end = rate_end = math.nan
     last_best: tuple[str, ...] = ()
     for smp in sim.events():
@@ -76,13 +78,17 @@ def closed_loop(fault: dict[str, Any], *, recovery: bool, duration: float, onset
             att_end = math.sqrt(sum(v * v for v in smp.values))
             if smp.stamp_s >= onset:
                 att_max = max(att_max, att_end)
+                att_sq.append(att_end * att_end)
         elif smp.stream == "truth_angular_velocity":
             wx, wy, wz = smp.values
             rate_end = math.sqrt(wx * wx + (wy + w0) ** 2 + wz * wz)
             if smp.stamp_s >= onset:
                 rate_max = max(rate_max, rate_end)
+                rate_sq.append(rate_end * rate_end)
     return {"recovery": recovery, "pointing_max_rad": att_max, "pointing_end_rad": att_end,
             "rate_max_rad_s": rate_max, "rate_end_rad_s": rate_end,
+            "pointing_rms_rad": math.sqrt(sum(att_sq) / max(1, len(att_sq))),
+            "rate_rms_rad_s": math.sqrt(sum(rate_sq) / max(1, len(rate_sq))),
             "onset_to_action_s": first_action, "actions": sorted(set(actions)),
             "applied": [(round(t, 3), k, g) for t, k, g in sim.reconfigurations],
             "best": list(last_best)}

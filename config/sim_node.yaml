@@ -13,3 +13,4 @@
     wait_timeout: 30.0         # s to wait for them before exiting with code 1
     qos_reliability: best_effort  # sensor topics; or reliable
     qos_depth: 5               # sensor topics' keep-last depth
+    recovery: false            # apply the recovery actions of fdi/actions (docs/recovery.md)

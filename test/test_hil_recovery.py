@@ -6,6 +6,7 @@ them, and the replay of its log fires the same actions."""
 from __future__ import annotations
 
 import json
+import re
 import signal
 from pathlib import Path
 
@@ -85,3 +86,125 @@ def test_live_actions_are_logged_and_the_replay_reproduces_them(tmp_path, ros_en
     assert (logged[0]["action"], logged[0]["target"]) == ("exclude_sensor", "gyro2")
     replayed = [a.to_json() for a in replay_bag(log, config=FdiConfig.default()).actions]
     assert replayed == logged
+
+
+_ERRORS = re.compile(
+    r"truth errors from \S+ s: pointing rms (?P<p>\S+) max (?P<pmax>\S+) rad, rate rms "
+    r"(?P<r>\S+) max (?P<rmax>\S+) rad/s; from \S+ s: pointing rms (?P<pf>\S+) rad, "
+    r"rate rms (?P<rf>\S+) rad/s")
+
+
+def truth_errors(sim_log: str) -> dict[str, float]:
+    """The pointing and rate errors sim_node computed from every truth sample it published
+    (``sim/pointing.py``; no transport loss): rms/max from the onset, rms of the last
+    quarter (``pf``, ``rf``)."""
+    m = _ERRORS.search(sim_log)
+    assert m is not None, sim_log[-3000:]
+    return {k: float(v) for k, v in m.groupdict().items()}
+
+
+def closed_loop_run(tmp_path: Path, env: dict, scenario: Path, *, recovery: bool,
+                    duration: float) -> dict:
+    """sim_node (truth on, ``recovery``) and fdi_node over DDS, to the end of the scenario:
+    the actions, sim_node's log (its truth errors) and the last best diagnosis."""
+    tag = "on" if recovery else "off"
+    node = ActionListener()
+    fdi = NodeProcess("spacecraft_fdi.ros.fdi_node", fdi_node_args(params={
+        "qos_depth": 200, "input_timeout_s": 2.0, "qos_reliability": "reliable"}),
+        env=env, log=tmp_path / f"fdi_{tag}.log")
+    sim = None
+    try:
+        wait_matched(node, [node.subs[-1]], 60, what="fdi/actions publisher")
+        sim = NodeProcess("spacecraft_fdi.ros.sim_node", [
+            "-p", f"scenario:={scenario}", "-p", f"real_time_factor:={LOOP_RTF}",
+            "-p", "wait_for_subscribers:=1", "-p", "wait_timeout:=90.0",
+            "-p", "publish_truth:=true", "-p", "qos_depth:=200",
+            "-p", "qos_reliability:=reliable", "-p", f"recovery:={str(recovery).lower()}"],
+            env=env, log=tmp_path / f"sim_{tag}.log")
+        # with recovery, sim_node starts only once its fdi/actions subscription matched
+        # fdi_node's publisher (wait_for_subscribers)
+        assert sim.wait(timeout=duration / LOOP_RTF + 120) == 0, sim.text()[-3000:]
+        node.spin_until(lambda: bool(node.isolation) and all(
+            v == "STALE" for v in node.isolation[-1]["streams"].values()), 30,
+            "fdi_node to report STALE after the simulator ended")
+        node.spin(0.2)
+        assert fdi.stop(signal.SIGINT) == 0, fdi.text()[-3000:]
+        return {"actions": list(node.actions), "sim_log": sim.text(),
+                "best": node.isolation[-1]["diagnoses"][0]["faults"]
+                if node.isolation[-1]["diagnoses"] else []}
+    finally:
+        kill_quietly(fdi, *(p for p in (sim,) if p is not None))
+        node.close()
+
+
+ONSET = 100.0
+LOOP_RTF = 5.0
+"""Simulated s per wall s of the closed-loop runs: slower than the open-loop test's, so that
+fdi_node's lag behind the simulator (the action's latency in simulated time) stays short on a
+loaded 2-core machine."""
+CLOSED_LOOP_CASES = {
+    "gyro_saturation": ({"target": "gyro2", "type": "saturation", "magnitude": 0.02},
+                        "exclude_sensor", "gyro2"),
+    "gyro_bias": ({"target": "gyro2", "type": "bias", "magnitude": 2.0e-5},
+                  "exclude_sensor", "gyro2"),
+    "uv_stuck": ({"target": "uv_x", "type": "stuck"}, "exclude_sensor", "uv_x"),
+    "wheel_friction": ({"target": "wheel1", "type": "friction", "magnitude": 0.002},
+                       "switch_unit", "wheel1"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(CLOSED_LOOP_CASES))
+def test_closed_loop_recovery_against_none(case, tmp_path, ros_env):
+    """One run without recovery and one with (sim_node applies fdi_node's actions): the
+    action fires, sim_node applies it, and the pointing and rate errors after the onset are
+    smaller with recovery."""
+    fault, kind, target = CLOSED_LOOP_CASES[case]
+    duration = 300.0
+    scenario = write_scenario(tmp_path, case, fault, onset=ONSET, duration=duration)
+    off = closed_loop_run(tmp_path, ros_env, scenario, recovery=False, duration=duration)
+    on = closed_loop_run(tmp_path, ros_env, scenario, recovery=True, duration=duration)
+    for run in (off, on):
+        assert (run["actions"][0]["action"], run["actions"][0]["target"]) == (kind, target)
+    assert f"recovery action 1: {kind} {target}" in on["sim_log"]
+    assert "recovery action" not in off["sim_log"]
+    e_off, e_on = truth_errors(off["sim_log"]), truth_errors(on["sim_log"])
+    # pointing error from the onset on; rate error over the last quarter of the run (after
+    # the recovery's transient), except for the wheel, whose friction the integrator absorbs
+    # in the end either way: from the onset on
+    assert e_on["p"] < e_off["p"], (case, e_on, e_off)
+    rate = "r" if case == "wheel_friction" else "rf"
+    assert e_on[rate] < e_off[rate], (case, e_on, e_off)
+    if case == "gyro_saturation":
+        # without recovery the attitude diverges (radians), with it it stays far below; the
+        # diagnosis stays gyro 2 either way (consequence-aware, item 4)
+        assert e_off["pmax"] > 0.1 and e_on["p"] < 0.2 * e_off["p"], (e_off, e_on)
+        assert off["best"] == ["f2"] and on["best"] == ["f2"]
+
+
+def test_sim_node_refuses_a_malformed_action_and_goes_on():
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.parameter import Parameter
+    from std_msgs.msg import String
+
+    from spacecraft_fdi.ros.sim_node import SimNode
+
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        node = SimNode(context=ctx, parameter_overrides=[Parameter("recovery", value=True)])
+        try:
+            node._on_action(String(data="{}"))
+            node._on_action(String(data="not json"))
+            good = {"schema": "spacecraft_fdi/action/1", "seq": 1, "stamp": 1.0, "rule": "r",
+                    "action": "exclude_sensor", "target": "gyro2", "to": "", "command": "",
+                    "priority": 0, "fault": "f2", "diagnosis": ["f2"], "posterior": 1.0,
+                    "margin": None, "episode_start": 0.5, "confirmed_s": 0.5}
+            node._on_action(String(data=json.dumps({**good, "target": "gyro9"})))
+            node._on_action(String(data=json.dumps(good)))
+            assert (node.actions_refused, node.actions_received) == (3, 1)
+            assert node.actions_sub is not None and node.actions_sub.topic_name == "/fdi/actions"
+        finally:
+            node.destroy_node()
+    finally:
+        ctx.try_shutdown()

@@ -75,6 +75,8 @@ PARAMS: dict[str, ParamSpec] = {
                                  "(sensor-data QoS) or reliable",
                                  choices=("best_effort", "reliable")),
     "qos_depth": ParamSpec(5, "sensor topics' keep-last depth, messages", (1, 100000)),
+    "recovery": ParamSpec(False, "close the FDIR loop: the flight software applies the "
+                          "recovery actions received on fdi/actions (docs/recovery.md)"),
 }
 """sim_node parameter name -> spec (read-only: read once at start), in declaration order."""
 
@@ -113,9 +115,45 @@ class SimNode(Node):
         self.clock_pub = self.create_publisher(
             Clock, "/clock", QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
         self.published = 0
+        self.actions_received = 0
+        self.sim_time_s = 0.0
+        """Stamp (s) of the latest sample published."""
+        self.actions_refused = 0
+        self.recovery = bool(values["recovery"])
+        self.actions_sub = None
+        if self.recovery:
+            from std_msgs.msg import String
+
+            # relative, like fdi_node's fdi/actions: the same namespace closes the loop
+            self.actions_sub = self.create_subscription(
+                String, "fdi/actions", self._on_action,
+                QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
         self.get_logger().info(
             f"scenario {scenario.name} seed {self.simulator.seed}, {self.simulator.duration:g} s "
             f"at x{self.real_time_factor:g} real time")
+
+    def _on_action(self, msg: Any) -> None:
+        """One recovery action (``spacecraft_fdi/action/1`` JSON): queued for the flight
+        software's next control cycle (:meth:`Simulator.reconfigure`); a bad one is refused,
+        logged and counted, never fatal."""
+        import json
+
+        from spacecraft_fdi.recovery import FiredAction
+
+        try:
+            action = FiredAction.from_json(json.loads(msg.data))
+            self.simulator.reconfigure(action.kind.value, action.target,
+                                       since_s=action.episode_start_s)
+        except (ValueError, TypeError) as exc:
+            self.actions_refused += 1
+            self.get_logger().warning(f"fdi/actions: action refused ({exc}); "
+                                      f"{self.actions_refused} so far")
+            return
+        self.actions_received += 1
+        self.get_logger().info(f"recovery action {action.seq}: {action.kind.value} "
+                               f"{action.target} (rule {action.rule}, fired at "
+                               f"{action.stamp_s:.3f} s) received at simulated "
+                               f"{self.sim_time_s:.3f} s")
 
     def run(self, stop: threading.Event) -> int:
         """Publish every sample on time; return the exit code."""
@@ -127,6 +165,9 @@ class SimNode(Node):
             while True:
                 missing = [p.topic_name for p in sensors
                            if p.get_subscription_count() < self.wait_for_subscribers]
+                if self.actions_sub is not None and self.actions_sub.get_publisher_count() < 1:
+                    # recovery: the loop is closed only once fdi/actions has its publisher
+                    missing.append(self.actions_sub.topic_name)
                 if not missing:
                     break
                 if stop.is_set():
@@ -147,6 +188,7 @@ class SimNode(Node):
         extras = message_extras(self.simulator.config.gyro.sigma)
         last_clock = None
         clock = Clock()
+        stats = self._error_stats()
         for sample in self.simulator.events():
             if stop.is_set():
                 return self._stopped()
@@ -171,11 +213,29 @@ class SimNode(Node):
                 reuse[stream] = msg
             self.pubs[stream].publish(msg)
             self.published += 1
+            self.sim_time_s = sample.stamp_s
+            if stream == "truth_attitude":
+                stats.attitude(sample.stamp_s, sample.values)
+            elif stream == "truth_angular_velocity":
+                stats.rate(sample.stamp_s, sample.values)
         # reliable subscribers get everything before the process leaves
         for pub in self.pubs.values():
             pub.wait_for_all_acked(Duration(seconds=2.0))
         self.get_logger().info(f"scenario done: {self.published} messages published")
+        if self.simulator.truth:
+            self.get_logger().info(stats.line())
         return 0
+
+    def _error_stats(self) -> Any:
+        """Pointing and rate errors of the truth from the first fault's onset (or the start),
+        and over the last quarter of the run (``sim/pointing.py``)."""
+        from spacecraft_fdi.sim.pointing import ErrorStats
+
+        sim = self.simulator
+        start = sim.config.start_time
+        onset = min((f.start for f in sim.scenario.faults), default=0.0)
+        return ErrorStats(w0=dict(sim.config.params)["w0"], start_s=start + onset,
+                          final_from_s=start + 0.75 * sim.duration)
 
     def _stopped(self) -> int:
         if self.spin_error is not None:
