@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import platform
 import time
 from typing import Any
@@ -29,6 +28,7 @@ from spacecraft_fdi.fdi import FdiConfig
 from spacecraft_fdi.fdi.core import FdiCore
 from spacecraft_fdi.recovery import RecoveryEngine, table_for_pipeline
 from spacecraft_fdi.sim import SENSOR_STREAMS, load_sim_config
+from spacecraft_fdi.sim.pointing import ErrorStats
 from spacecraft_fdi.sim.scenario import scenario_from_dict
 from spacecraft_fdi.sim.simulator import Simulator
 
@@ -50,7 +50,6 @@ def closed_loop(fault: dict[str, Any], *, recovery: bool, duration: float, onset
     sc = scenario_from_dict({"duration": duration, "seed": seed,
                              "faults": [{**fault, "start": onset}]})
     cfg = load_sim_config()
-    w0 = dict(cfg.params)["w0"]
     sim = Simulator(cfg, sc, truth=True)
     core = FdiCore(FdiConfig.default())
     table = table_for_pipeline(core.pipeline)
@@ -59,10 +58,9 @@ def closed_loop(fault: dict[str, Any], *, recovery: bool, duration: float, onset
     sensors = set(SENSOR_STREAMS)
     first_action: float | None = None
     actions: list[str] = []
-    att_max = rate_max = 0.0
-    att_sq: list[float] = []
-    rate_sq: list[float] = []
-    att_end = rate_end = math.nan
+    t0 = cfg.start_time
+    stats = ErrorStats(w0=dict(cfg.params)["w0"], start_s=t0 + onset,
+                       final_from_s=t0 + 0.75 * duration)
     last_best: tuple[str, ...] = ()
     for smp in sim.events():
         if smp.stream in sensors:
@@ -70,25 +68,19 @@ def closed_loop(fault: dict[str, Any], *, recovery: bool, duration: float, onset
                 last_best = o.diagnoses[0].faults if o.diagnoses else last_best
                 for a in engine.step(o):
                     if first_action is None:
-                        first_action = a.stamp_s - onset
+                        first_action = a.stamp_s - t0 - onset
                     actions.append(f"{a.kind.value} {a.target}".strip())
                     if recovery:
                         sim.reconfigure(a.kind.value, a.target, since_s=a.episode_start_s)
         elif smp.stream == "truth_attitude":
-            att_end = math.sqrt(sum(v * v for v in smp.values))
-            if smp.stamp_s >= onset:
-                att_max = max(att_max, att_end)
-                att_sq.append(att_end * att_end)
+            stats.attitude(smp.stamp_s, smp.values)
         elif smp.stream == "truth_angular_velocity":
-            wx, wy, wz = smp.values
-            rate_end = math.sqrt(wx * wx + (wy + w0) ** 2 + wz * wz)
-            if smp.stamp_s >= onset:
-                rate_max = max(rate_max, rate_end)
-                rate_sq.append(rate_end * rate_end)
-    return {"recovery": recovery, "pointing_max_rad": att_max, "pointing_end_rad": att_end,
-            "rate_max_rad_s": rate_max, "rate_end_rad_s": rate_end,
-            "pointing_rms_rad": math.sqrt(sum(att_sq) / max(1, len(att_sq))),
-            "rate_rms_rad_s": math.sqrt(sum(rate_sq) / max(1, len(rate_sq))),
+            stats.rate(smp.stamp_s, smp.values)
+    return {"recovery": recovery, "pointing_max_rad": stats.pointing_max,
+            "pointing_rms_rad": stats.pointing_rms,
+            "pointing_final_rms_rad": stats.pointing_final_rms,
+            "rate_max_rad_s": stats.rate_max, "rate_rms_rad_s": stats.rate_rms,
+            "rate_final_rms_rad_s": stats.rate_final_rms,
             "onset_to_action_s": first_action, "actions": sorted(set(actions)),
             "applied": [(round(t, 3), k, g) for t, k, g in sim.reconfigurations],
             "best": list(last_best)}
@@ -111,23 +103,27 @@ def main() -> int:
              f"`python bench/bench_recovery.py --duration {args.duration:g}` "
              f"({platform.python_version()}, {wall:.0f} s wall): the probe's simulator, FdiCore "
              "and the packaged recovery table (`config/recovery/deep_space_probe.yaml`) in one "
-             f"closed loop; fault at {ONSET:g} s, run to {args.duration:g} s, seed 5; "
-             "with recovery the flight software applies each action at its next control "
-             "cycle (`Simulator.reconfigure`, docs/recovery.md). Pointing error "
-             "`sqrt(phi^2+theta^2+psi^2)` of the true attitude, rate error "
-             "`|w - (0, -w0, 0)|`; max after the onset / at the end.", "",
-             "| case | pointing error without (max / end, mrad) | with recovery (max / end, "
-             "mrad) | rate error without (max / end, µrad/s) | with (max / end, µrad/s) | "
-             "onset to action | action | last best diagnosis without / with |",
+             f"closed loop, fault at {ONSET:g} s, run to {args.duration:g} s, seed 5; with "
+             "recovery the flight software applies each action at its next control cycle "
+             "(`Simulator.reconfigure`, docs/recovery.md). Pointing error "
+             "`sqrt(phi^2+theta^2+psi^2)` of the true attitude (mrad), rate error "
+             "`|w - (0, -w0, 0)|` of the true body rate (µrad/s), `sim/pointing.py`: RMS and "
+             "max from the onset, RMS of the last quarter of the run. The same loop over DDS "
+             "(sim_node `recovery:=true`, fdi_node): `test/test_hil_recovery.py`.", "",
+             "| case | pointing without: rms / max / last ¼ | with recovery | rate without: "
+             "rms / max / last ¼ | with recovery | onset to action | action | best "
+             "diagnosis at the end, without / with |",
              "|---|---|---|---|---|---|---|---|"]
     for name, got in rows:
         off, on = got[False], got[True]
 
         def pe(r: dict[str, Any]) -> str:
-            return f"{r['pointing_max_rad'] * 1e3:.3g} / {r['pointing_end_rad'] * 1e3:.3g}"
+            return " / ".join(f"{r[k] * 1e3:.3g}" for k in (
+                "pointing_rms_rad", "pointing_max_rad", "pointing_final_rms_rad"))
 
         def re(r: dict[str, Any]) -> str:
-            return f"{r['rate_max_rad_s'] * 1e6:.3g} / {r['rate_end_rad_s'] * 1e6:.3g}"
+            return " / ".join(f"{r[k] * 1e6:.3g}" for k in (
+                "rate_rms_rad_s", "rate_max_rad_s", "rate_final_rms_rad_s"))
 
         dt = on["onset_to_action_s"]
         lines.append(f"| {name} | {pe(off)} | {pe(on)} | {re(off)} | {re(on)} | "

@@ -72,8 +72,9 @@ def test_live_actions_are_logged_and_the_replay_reproduces_them(tmp_path, ros_en
         # the listener's actions subscription matched with fdi_node's publisher first
         wait_matched(listener, [listener.subs[-1]], 60, what="fdi/actions publisher")
         assert sim.wait(timeout=160 / RTF + 120) == 0, sim.text()[-3000:]
+        # a poll: fdi_node may be behind the simulator on a loaded machine
         listener.spin_until(lambda: bool(listener.isolation) and all(
-            v == "STALE" for v in listener.isolation[-1]["streams"].values()), 30,
+            v == "STALE" for v in listener.isolation[-1]["streams"].values()), 120,
             "fdi_node to report STALE after the simulator ended")
         assert fdi.stop(signal.SIGINT) == 0, fdi.text()[-3000:]
     finally:
@@ -125,7 +126,7 @@ def closed_loop_run(tmp_path: Path, env: dict, scenario: Path, *, recovery: bool
         # fdi_node's publisher (wait_for_subscribers)
         assert sim.wait(timeout=duration / LOOP_RTF + 120) == 0, sim.text()[-3000:]
         node.spin_until(lambda: bool(node.isolation) and all(
-            v == "STALE" for v in node.isolation[-1]["streams"].values()), 30,
+            v == "STALE" for v in node.isolation[-1]["streams"].values()), 120,
             "fdi_node to report STALE after the simulator ended")
         node.spin(0.2)
         assert fdi.stop(signal.SIGINT) == 0, fdi.text()[-3000:]
