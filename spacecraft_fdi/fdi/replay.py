@@ -114,6 +114,10 @@ class ReplayResult:
     summary: dict[str, Any]
     outputs: list[FdiOutput]
     core: FdiCore | None
+    actions: list[Any] = field(default_factory=list)
+    """Recovery actions the model's recovery table fired (``recovery/engine.py``:
+    :class:`~spacecraft_fdi.recovery.engine.FiredAction`), in firing order: what fdi_node
+    publishes on ``fdi/actions`` for the same samples."""
 
 
 class SummaryBuilder:
@@ -273,13 +277,22 @@ def summarize(outputs: Iterable[FdiOutput], *, residual_ids: Sequence[str], star
 
 def replay_samples(data: BagSamples, *, config: FdiConfig, engine: str = "stream",
                    callback: Callable[[FdiOutput], None] | None = None,
-                   keep_outputs: bool = True) -> ReplayResult:
+                   keep_outputs: bool = True, recovery: bool = True,
+                   on_action: Callable[[Any], None] | None = None) -> ReplayResult:
     """Run the core over samples already read (``engine``: ``stream`` = :class:`FdiCore`,
-    the node's code path; ``batch`` = :func:`~spacecraft_fdi.fdi.batch.run_batch`)."""
+    the node's code path; ``batch`` = :func:`~spacecraft_fdi.fdi.batch.run_batch`).
+
+    With ``recovery`` the model's recovery table (``X/recovery/NAME.yaml``, when there is one:
+    ``docs/recovery.md``) runs over the outputs as in fdi_node; the fired actions are in
+    ``ReplayResult.actions`` and each goes to ``on_action`` right after its tick's
+    ``callback``."""
     from spacecraft_fdi.fdi.batch import run_batch, run_streaming
 
     kept: list[FdiOutput] = []
     builder = SummaryBuilder()
+    rec: list[Any] = []     # [RecoveryEngine] once the pipeline is known
+    earlier: list[Any] = []  # actions fired before a restart (the node's table restarts too)
+    resets = [0]
 
     def sink(o: FdiOutput) -> None:
         builder.add(o)
@@ -287,6 +300,14 @@ def replay_samples(data: BagSamples, *, config: FdiConfig, engine: str = "stream
             kept.append(o)
         if callback is not None:
             callback(o)
+        if rec:
+            if core is not None and core.resets != resets[0]:   # the core's restart rule
+                resets[0] = core.resets
+                earlier.extend(rec[0].fired)
+                rec[0] = _recovery_engine(core.pipeline)[0]
+            for a in rec[0].step(o):
+                if on_action is not None:
+                    on_action(a)
 
     core: FdiCore | None = None
     glitches: dict[str, dict[str, int]] = {}
@@ -298,6 +319,8 @@ def replay_samples(data: BagSamples, *, config: FdiConfig, engine: str = "stream
                           "use engine 'stream'")
     if engine == "stream":
         core = FdiCore(config)
+        if recovery:
+            rec.extend(_recovery_engine(core.pipeline))
         run_streaming(core, data.samples, callback=sink, keep=False, resets=data.resets,
                       arrivals=data.arrivals if len(data.arrivals) == len(data.samples)
                       else None)
@@ -308,6 +331,8 @@ def replay_samples(data: BagSamples, *, config: FdiConfig, engine: str = "stream
         from spacecraft_fdi.fdi.pipeline import build_pipeline
 
         pipe = build_pipeline(config)
+        if recovery:
+            rec.extend(_recovery_engine(pipe))
         run_batch(pipe, data.arrays(), callback=sink, glitches=glitches)
         ids = pipe.residual_ids
         stats = {"samples": len(data.samples),
@@ -321,7 +346,16 @@ def replay_samples(data: BagSamples, *, config: FdiConfig, engine: str = "stream
     summary["stats"] = stats
     summary["glitches"] = glitch_summary(glitches)
     summary["start_stamp"] = start
-    return ReplayResult(summary=summary, outputs=kept, core=core)
+    return ReplayResult(summary=summary, outputs=kept, core=core,
+                        actions=[*earlier, *rec[0].fired] if rec else [])
+
+
+def _recovery_engine(pipe: Any) -> list[Any]:
+    """``[RecoveryEngine]`` of the pipeline's model's recovery table, ``[]`` without one."""
+    from spacecraft_fdi.recovery import RecoveryEngine, table_for_pipeline
+
+    table = table_for_pipeline(pipe)
+    return [RecoveryEngine(table)] if table is not None else []
 
 
 def glitch_summary(counts: Mapping[str, Mapping[str, int]]) -> dict[str, Any]:

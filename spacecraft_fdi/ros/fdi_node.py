@@ -100,6 +100,8 @@ from spacecraft_fdi.results import COMMAND_SCHEMA
 from spacecraft_fdi.ros.inputs import InputPath
 from spacecraft_fdi.ros.nodelog import NodeLog
 from spacecraft_fdi.ros.outputs import (
+    ACTIONS_KEY,
+    ACTIONS_TOPIC,
     OUTPUT_TYPES,
     OutputBuilder,
     OutputTopics,
@@ -183,6 +185,15 @@ def node_interface(values: Mapping[str, Any]) -> Interface:
     return load_interface(interface_file(make_config(only)))
 
 
+def _recovery_engine(core: Any) -> Any:
+    """The RecoveryEngine of the core's model's recovery table (the file beside the model,
+    docs/recovery.md), or None without one. Raises ConfigError on a bad table."""
+    from spacecraft_fdi.recovery import RecoveryEngine, table_for_pipeline
+
+    table = table_for_pipeline(core.pipeline)
+    return RecoveryEngine(table) if table is not None else None
+
+
 def rss_kib() -> int:
     """Resident set size of this process, KiB (Linux /proc; 0 elsewhere)."""
     try:
@@ -240,6 +251,8 @@ class FdiNode(LifecycleNode):
                                              for s in self.codecs}
         self.config: Any = None
         self.core: Any = None
+        self.recovery: Any = None
+        """The recovery table's engine (recovery/engine.py), None without a table."""
         self.builder: OutputBuilder | None = None
         self.nodelog = NodeLog(self, self.values, {"log_errors": 0})
         """The MCAP log (``ros/nodelog.py``)."""
@@ -364,6 +377,7 @@ class FdiNode(LifecycleNode):
             self.config = make_config(self.values)
             self.core = FdiCore(self.config)
             self._resets_seen = 0
+            self.recovery = _recovery_engine(self.core)
         except FdiError as exc:
             self._release()
             return self._fail("configure", exc)
@@ -392,6 +406,11 @@ class FdiNode(LifecycleNode):
 
         self._recon_pubs = ReconstructedPublishers(   # fdi/reconstructed/<stream> (issue 27)
             self, self.codecs, self.core.reconstructed_streams,
+            qos_overriding_options=qos_options())
+        # recovery actions (docs/recovery.md): reliable, like the commands
+        self._pubs[ACTIONS_KEY] = self.create_lifecycle_publisher(
+            OUTPUT_TYPES[ACTIONS_KEY], ACTIONS_TOPIC,
+            QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE),
             qos_overriding_options=qos_options())
         self._reset_counters()
         self._activations = 0
@@ -500,6 +519,7 @@ class FdiNode(LifecycleNode):
         the core settings are read at configure, so nothing is read or derived again)."""
         self.core.reset()
         self._resets_seen = self.core.resets     # not a restarted source: not counted
+        self.recovery = _recovery_engine(self.core)
         signature = {rid: tuple(f) for rid, f in dict(self.core.signature).items()}
         self.builder = OutputBuilder(self.core.residual_ids, signature,
                                      interface=self.core.interface,
@@ -593,7 +613,10 @@ class FdiNode(LifecycleNode):
         core = self.core
         newest = core.newest_stamp_s
         try:
-            self._publish(core.ingest(stream, stamp_s, values))
+            outputs = core.ingest(stream, stamp_s, values)
+            if core.resets != self._resets_seen:     # before the outputs meet the table
+                self._note_reset(newest, stamp_s)
+            self._publish(outputs)
         except (ArithmeticError, ValueError, IndexError, KeyError, TypeError) as exc:
             # a numerical surprise in the core must not kill the onboard FDI: count, report
             self.counters["internal_errors"] += 1
@@ -601,8 +624,6 @@ class FdiNode(LifecycleNode):
                 f"{topic}: FDI evaluation failed ({type(exc).__name__}: "
                 f"{exc}); {self.counters['internal_errors']} so far",
                 throttle_duration_sec=5.0)
-        if core.resets != self._resets_seen:
-            self._note_reset(newest, stamp_s)
         if core.newest_stamp_s != newest:
             self._newest_arrival = time.monotonic()
         self._warn_on_new_counts()
@@ -619,6 +640,7 @@ class FdiNode(LifecycleNode):
         self.get_logger().warning(
             f"message time went back {back}to {stamp_s:.3f} s after all inputs were STALE "
             f"(restarted source): FDI state reset ({self.counters['resets']} resets)")
+        self.recovery = _recovery_engine(self.core)    # the table restarts with it
 
     def _publish(self, outputs: Sequence[FdiOutput]) -> None:
         assert self.builder is not None
@@ -631,7 +653,24 @@ class FdiNode(LifecycleNode):
                 sent.append((key, msg))
             if out.reconstructed and self._recon_pubs is not None:
                 self._recon_pubs.publish(out)
+            if self.recovery is not None:
+                sent.extend(self._send_actions(out))
             self._log_outputs(sent, self._now_ns())
+
+    def _send_actions(self, out: FdiOutput) -> list[tuple[str, Any]]:
+        """Run the recovery table over this tick; publish each fired action (fdi/actions)."""
+        from std_msgs.msg import String
+
+        sent = []
+        for action in self.recovery.step(out):
+            msg = String(data=action.to_text())
+            self._send(ACTIONS_KEY, msg)
+            sent.append((ACTIONS_KEY, msg))
+            self.counters["actions"] = self.counters.get("actions", 0) + 1
+            self.get_logger().warning(
+                f"recovery action {action.seq}: {action.kind.value} {action.target} "
+                f"(rule {action.rule}, diagnosis [{', '.join(action.diagnosis)}])")
+        return sent
 
     def _wanted(self, key: str) -> bool:
         """Whether to build this tick's ``key`` message: the MCAP log records every output

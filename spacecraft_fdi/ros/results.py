@@ -19,10 +19,17 @@ Example (what ``spacecraft-fdi replay BAG --out RESULTS.mcap`` does)::
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from spacecraft_fdi.contract import FdiConfig, FdiOutput
-from spacecraft_fdi.ros.outputs import DIAG_PREFIX, OUTPUT_TYPES, OutputBuilder, OutputTopics
+from spacecraft_fdi.ros.outputs import (
+    ACTIONS_KEY,
+    ACTIONS_TOPIC,
+    DIAG_PREFIX,
+    OUTPUT_TYPES,
+    OutputBuilder,
+    OutputTopics,
+)
 
 if TYPE_CHECKING:
     from spacecraft_fdi.fdi.pipeline import Pipeline
@@ -70,6 +77,10 @@ class ResultsWriter:
         for s, topic in self.reconstructed_topics.items():
             self._bag.add_topic(topic, self._codecs[s].msgtype,
                                 qos=sensor_qos_yaml(reliable=True, depth=10))
+        # recovery actions (recovery/engine.py), as fdi_node publishes them on fdi/actions:
+        # the topic is added with the first action
+        self.actions_topic = "/" + ACTIONS_TOPIC
+        self._actions_added = False
         self.count = 0
         self._started = False
 
@@ -98,6 +109,20 @@ class ResultsWriter:
             for stream, msg in reconstructed_messages(out, self._codecs):
                 self._bag.write(self.reconstructed_topics[stream], msg, ns)
                 self.count += 1
+
+    def write_action(self, action: Any) -> None:
+        """Write one fired recovery action (``fdi/actions``), at its tick's stamp."""
+        from std_msgs.msg import String
+
+        if not self._actions_added:
+            from spacecraft_fdi.bag import msgtype_of, sensor_qos_yaml
+
+            self._bag.add_topic(self.actions_topic, msgtype_of(OUTPUT_TYPES[ACTIONS_KEY]),
+                                qos=sensor_qos_yaml(reliable=True, depth=10))
+            self._actions_added = True
+        self._bag.write(self.actions_topic, String(data=action.to_text()),
+                        round(action.stamp_s * 1e9))
+        self.count += 1
 
     def close(self) -> None:
         """Finalize the file."""
