@@ -270,8 +270,9 @@ def test_cli_defaults_agree_with_the_library():
 
     assert (cli.MAX_RUNS, cli.MAX_HOURS, cli.MAX_DURATION_S) == (
         spec.MAX_RUNS, spec.MAX_HOURS, spec.MAX_DURATION_S)
-    assert (cli.RETRIES, cli.RUN_TIMEOUT_S, cli.NO_WORKER_TIMEOUT_S) == (
-        engine.RETRIES, engine.RUN_TIMEOUT_S, engine.NO_WORKER_TIMEOUT_S)
+    assert (cli.RETRIES, cli.RUN_TIMEOUT_S, cli.NO_WORKER_TIMEOUT_S, cli.CONNECT_TIMEOUT_S) == (
+        engine.RETRIES, engine.RUN_TIMEOUT_S, engine.NO_WORKER_TIMEOUT_S,
+        engine.CONNECT_TIMEOUT_S)
 
 
 def _config_with(field, value):

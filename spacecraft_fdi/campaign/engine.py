@@ -88,6 +88,9 @@ TIMEOUT_GRACE_S = 60.0
 """After a timeout, how long a run stuck in native code may take to notice it before its
 worker process is ended, s."""
 
+CONNECT_TIMEOUT_S = 20.0
+"""Default time to reach an existing scheduler, s (``--connect-timeout``)."""
+
 POLL_S = 0.5
 """How often the client looks at the cluster while no run finishes, s."""
 
@@ -337,10 +340,55 @@ def _threads(client: Any) -> int:
         return 0
 
 
+def check_scheduler_address(address: str) -> str:
+    """A dask scheduler address (``tcp://host:port``, ``host:port``, ``tls://...``), checked
+    without connecting: a known scheme, a host and a port in 1..65535.
+
+    Raises:
+        CampaignError: a malformed address (one line naming it and the expected form).
+    """
+    dd = need("distributed")
+    form = "expected tcp://HOST:PORT, e.g. tcp://127.0.0.1:8786"
+    text = address.strip() if isinstance(address, str) else ""
+    if not text:
+        raise CampaignError(f"campaign: --scheduler {address!r}: an empty address ({form})")
+    try:
+        scheme, loc = dd.comm.addressing.parse_address(text, strict=False)
+        dd.comm.registry.get_backend(scheme)
+        if scheme == "inproc":
+            raise ValueError("an in-process address cannot be reached from this process")
+        host, port = dd.comm.addressing.parse_host_port(loc)
+        if not host or not isinstance(port, int) or not 0 < port < 65536:
+            raise ValueError(f"port {port!r} is not in 1..65535")
+    except (ValueError, TypeError) as exc:
+        msg = " ".join(str(exc).split())
+        raise CampaignError(f"campaign: --scheduler {address!r}: not a scheduler address "
+                            f"({msg}; {form})") from None
+    return text
+
+
+def connect(address: str, timeout_s: float = CONNECT_TIMEOUT_S) -> Any:
+    """A ``distributed.Client`` of the scheduler at ``address``, connected within
+    ``timeout_s``.
+
+    Raises:
+        CampaignError: a malformed address, or no scheduler answering there within the time
+            (one line; nothing is left running).
+    """
+    dd = need("distributed")
+    text = check_scheduler_address(address)
+    try:
+        return dd.Client(text, timeout=f"{timeout_s}s")
+    except (OSError, TimeoutError, ValueError, AssertionError) as exc:
+        msg = " ".join(str(exc).split()) or type(exc).__name__
+        raise CampaignError(f"campaign: --scheduler {text}: cannot connect within "
+                            f"{timeout_s:g} s (--connect-timeout): {msg}") from None
+
+
 def _distributed(pending: Sequence[RunSpec], campaign: Campaign, *, workers: int,
                  scheduler: str | None, run_fn: RunFn, retries: int, timeout_s: float | None,
-                 no_worker_timeout_s: float, stats: dict[str, int]
-                 ) -> Iterator[list[dict[str, Any]]]:
+                 no_worker_timeout_s: float, stats: dict[str, int],
+                 connect_timeout_s: float = CONNECT_TIMEOUT_S) -> Iterator[list[dict[str, Any]]]:
     import logging
 
     import dask
@@ -349,11 +397,7 @@ def _distributed(pending: Sequence[RunSpec], campaign: Campaign, *, workers: int
     Client, LocalCluster = dd.Client, dd.LocalCluster
     cluster = None
     if scheduler:
-        try:
-            client = Client(scheduler, timeout="20s")
-        except OSError as exc:
-            raise CampaignError(f"campaign: --scheduler {scheduler}: cannot connect ({exc})"
-                                ) from None
+        client = connect(scheduler, connect_timeout_s)
     else:
         # a worker lost once fails its task at once: the retries below are the only ones
         with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
@@ -425,7 +469,8 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, *, workers: int | None
                  on_records: Callable[[list[dict[str, Any]]], None] | None = None,
                  retries: int = RETRIES, run_timeout_s: float | None = RUN_TIMEOUT_S,
                  no_worker_timeout_s: float = NO_WORKER_TIMEOUT_S,
-                 run_fn: RunFn = execute_run) -> CampaignOutcome:
+                 run_fn: RunFn = execute_run,
+                 connect_timeout_s: float = CONNECT_TIMEOUT_S) -> CampaignOutcome:
     """Run (or resume) a campaign into ``out_dir`` (module docstring).
 
     Args:
@@ -443,6 +488,7 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, *, workers: int | None
         retries: Re-submissions of a run lost to the infrastructure (worker lost, timeout).
         run_timeout_s: Wall-time limit of one run, s (``None``: none).
         no_worker_timeout_s: Stop when the cluster has had no worker this long, s.
+        connect_timeout_s: Time to reach ``scheduler``, s (then a one-line error).
         run_fn: What a task runs (:func:`~spacecraft_fdi.campaign.run.execute_run`; must be
             picklable by value or importable on the workers).
 
@@ -460,11 +506,14 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, *, workers: int | None
     if isinstance(retries, bool) or not isinstance(retries, int) or not 0 <= retries <= 100:
         raise CampaignError(f"campaign: --retries must be an integer in 0..100, got {retries!r}")
     for name, value in (("--run-timeout", run_timeout_s),
-                        ("--no-worker-timeout", no_worker_timeout_s)):
+                        ("--no-worker-timeout", no_worker_timeout_s),
+                        ("--connect-timeout", connect_timeout_s)):
         if value is not None and not (isinstance(value, (int, float))
                                       and 0 < value < float("inf")):
             raise CampaignError(f"campaign: {name} must be a finite number of seconds > 0, "
                                 f"got {value!r}")
+    if scheduler is not None:
+        scheduler = check_scheduler_address(scheduler)
     _preflight(campaign)
     done = _prepare(campaign, out, resume)
     pending = [r for r in campaign.runs if r.run_id not in done]
@@ -480,7 +529,8 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, *, workers: int | None
     with _progress(progress).task(f"campaign {campaign.name}", len(pending),
                                   unit="runs") as step:
         _execute(pending, campaign, scheduler, n_workers, run_fn, retries, run_timeout_s,
-                 no_worker_timeout_s, stats, by_index, sink, counts, step, on_records)
+                 no_worker_timeout_s, stats, by_index, sink, counts, step, on_records,
+                 connect_timeout_s)
     ran, failed, lost = counts["ran"], counts["failed"], counts["lost"]
     wall = time.perf_counter() - t0
     records = finalize(campaign, out, figures=figures)
@@ -494,7 +544,8 @@ def _execute(pending: Sequence[RunSpec], campaign: Campaign, scheduler: str | No
              n_workers: int, run_fn: RunFn, retries: int, run_timeout_s: float | None,
              no_worker_timeout_s: float, stats: dict[str, int], by_index: dict[int, RunSpec],
              sink: _Sink, counts: dict[str, int], step: Step,
-             on_records: Callable[[list[dict[str, Any]]], None] | None) -> None:
+             on_records: Callable[[list[dict[str, Any]]], None] | None,
+             connect_timeout_s: float = CONNECT_TIMEOUT_S) -> None:
     """Run ``pending`` and stream their records into ``sink`` (``counts``: ran, failed,
     lost; ``step``: the progress, runs done)."""
     try:
@@ -506,7 +557,8 @@ def _execute(pending: Sequence[RunSpec], campaign: Campaign, scheduler: str | No
             stream = _distributed(pending, campaign, workers=max(n_workers, 1),
                                   scheduler=scheduler, run_fn=run_fn, retries=retries,
                                   timeout_s=run_timeout_s,
-                                  no_worker_timeout_s=no_worker_timeout_s, stats=stats)
+                                  no_worker_timeout_s=no_worker_timeout_s, stats=stats,
+                                  connect_timeout_s=connect_timeout_s)
         for recs in stream:
             recs = _checked(recs, by_index, campaign)
             sink.write(recs)

@@ -35,6 +35,9 @@ RUN_TIMEOUT_S = 3600.0
 NO_WORKER_TIMEOUT_S = 60.0
 """Default ``--no-worker-timeout``, s."""
 
+CONNECT_TIMEOUT_S = 20.0
+"""Default ``--connect-timeout``, s."""
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``campaign`` subcommand."""
@@ -57,7 +60,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--serial", action="store_true", help="same as --workers 0")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="submit to an existing dask scheduler (tcp://host:8786) instead of "
-                   "starting a LocalCluster")
+                   "starting a LocalCluster (docs/campaigns.md, 'A campaign across machines')")
+    p.add_argument("--connect-timeout", type=float, default=CONNECT_TIMEOUT_S, metavar="S",
+                   help=f"give up reaching the --scheduler after S seconds with a one-line "
+                   f"error (default {CONNECT_TIMEOUT_S:g} s)")
     p.add_argument("--resume", action="store_true",
                    help="continue a campaign in DIR: skip the runs already recorded")
     p.add_argument("--max-runs", type=int_in(0, 10**9, unit="runs"), default=None, metavar="K",
@@ -118,7 +124,8 @@ def run(args: argparse.Namespace) -> int:
                            progress=progress.from_args(args),
                            figures=not args.no_figures, retries=args.retries,
                            run_timeout_s=args.run_timeout or None,
-                           no_worker_timeout_s=args.no_worker_timeout)
+                           no_worker_timeout_s=args.no_worker_timeout,
+                           connect_timeout_s=args.connect_timeout)
     print(f"ran {outcome.ran} runs in {outcome.wall_s:.1f} s ({outcome.skipped} already "
           f"recorded, {outcome.remaining} remaining, {outcome.failed} failed records); "
           f"wrote {outcome.out_dir}/runs.parquet, summary.json"
