@@ -191,7 +191,7 @@ def test_separate_scheduler_and_workers_a_late_one_and_a_killed_one_give_the_ser
     ("   ", "an empty address"),
 ])
 def test_a_malformed_scheduler_address_is_a_one_line_error(address, why, tmp_path, capsys):
-    with pytest.raises(CampaignError, match="not a scheduler address|empty address") as err:
+    with pytest.raises(CampaignError, match=r"not a scheduler address|empty address") as err:
         check_scheduler_address(address)
     assert why in str(err.value) and "tcp://HOST:PORT" in str(err.value)
     assert main(["campaign", "smoke", "--out", str(tmp_path / "o"), "--scheduler",

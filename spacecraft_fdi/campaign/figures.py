@@ -42,9 +42,12 @@ def _x(ftype: str, size: float | None) -> float | None:
     return abs(size - 1.0) if ftype == "scale" else abs(size)
 
 
-def detection_curves(records: Sequence[Mapping[str, Any]], config: str, path: Path) -> Path:
-    """Detection probability vs size per fault type and component (module docstring)."""
+def detection_curves(records: Sequence[Mapping[str, Any]], config: str, path: Path,
+                     components: Sequence[str] | None = None) -> Path:
+    """Detection probability vs size per fault type and component (module docstring), the
+    components in ``components`` order (default: the packaged probe's)."""
     plt = _plt()
+    order = list(components) if components else list(packaged_interface().component_table)
     rows = [r for r in records if r["configuration"] == config and r["kind"] == "fault"
             and not r.get("error")]
     types = sorted({r["types"][0] for r in rows})
@@ -58,7 +61,7 @@ def detection_curves(records: Sequence[Mapping[str, Any]], config: str, path: Pa
         mine = [r for r in rows if r["types"][0] == ftype]
         xs_all = [_x(ftype, r["magnitudes"][0]) for r in mine]
         floor = min((x for x in xs_all if x), default=1.0) / 3.0
-        names = packaged_interface().component_table
+        names = order
         for comp in [c for c in names if any(r["components"][0] == c for r in mine)]:
             cells: dict[float, list[bool]] = {}
             for r in mine:
@@ -127,7 +130,7 @@ def confusion(summary: Mapping[str, Any], config: str, path: Path) -> Path:
     """Injected component -> diagnosed (best diagnosis) counts."""
     plt = _plt()
     table = summary["configurations"][config]["confusion"]
-    names = packaged_interface().component_table
+    names = summary.get("components") or packaged_interface().component_table
     rows = [c for c in names if c in table]
     comps = [c for c in names if any(c in r for r in table.values())]
     others = sorted({k for r in table.values() for k in r} - set(comps) - {"none"})
@@ -225,7 +228,8 @@ def write_figures(records: Sequence[Mapping[str, Any]], summary: Mapping[str, An
     has_faults = any(r["kind"] == "fault" and not r.get("error") for r in records)
     for c in configs:
         if has_faults:
-            paths.append(detection_curves(records, c, out_dir / f"detection_{c}.png"))
+            paths.append(detection_curves(records, c, out_dir / f"detection_{c}.png",
+                                          summary.get("components")))
             paths.append(confusion(summary, c, out_dir / f"confusion_{c}.png"))
     if has_faults:
         paths.append(delays(records, configs, out_dir / "delays.png"))

@@ -20,6 +20,11 @@ Design notes:
   ``failure: run`` and the judgement fields empty, one per configuration; nothing is dropped.
   (A run lost to the infrastructure never reaches here: the engine records it with
   ``failure: infrastructure``.)
+* **Two simulators.** A configuration with a ``model`` (a model campaign, issue 22 item 7)
+  simulates through the model-driven simulator: the base scenario (``sim_config`` of such a
+  campaign) with the run's seed, duration and faults, the model compiled once per process and
+  level, the samples grouped by the configuration's interface (:func:`simulate_run`). Records
+  name components and faults through that interface (:func:`interface_for`).
 * **Forward compatibility.** The summary keys that the flight-grade diagnosis adds
   (``diagnoses``, ``estimates``, ``episodes``) are read with defaults: without ``diagnoses``
   the isolation is judged on the final single-fault ``candidates``.
@@ -43,13 +48,32 @@ FALSE_ALARM_GAP_S = 10.0
 """Alarms closer than this (s) count as one false-alarm event when the summary has no
 ``episodes`` (a disturbance firing four residuals is one event, not four)."""
 
-_PIPELINES: dict[tuple[str, str, str | None], Any] = {}
-_GROUPS: dict[tuple[str, str, str | None], dict[str, frozenset[str]]] = {}
+_Key = tuple[str, str, "str | None", "str | None", "str | None"]
+_PIPELINES: dict[_Key, Any] = {}
+_GROUPS: dict[_Key, dict[str, frozenset[str]]] = {}
 _SIM: dict[str | None, Any] = {}
+_INTERFACES: dict[tuple[str | None, str | None], Any] = {}
+_MODEL_SIM: dict[tuple[str, str], tuple[dict[str, Any], Any]] = {}
 
 
-def _key(setup: FdiSetup) -> tuple[str, str, str | None]:
-    return (setup.name, setup.arrs, setup.thresholds)
+def _key(setup: FdiSetup) -> _Key:
+    return (setup.name, setup.arrs, setup.thresholds, setup.model, setup.interface)
+
+
+def interface_for(setup: FdiSetup | None) -> Any:
+    """The :class:`~spacecraft_fdi.contract.Interface` a configuration's records name
+    components by: the packaged probe's, or its model's (loaded once per process)."""
+    model = None if setup is None else setup.model
+    if model is None:
+        return packaged_interface()
+    key = (model, setup.interface if setup is not None else None)
+    if key not in _INTERFACES:
+        from spacecraft_fdi.interface import interface_path_for, load_interface
+        from spacecraft_fdi.model import load_model
+
+        path = key[1] if key[1] is not None else interface_path_for(model)
+        _INTERFACES[key] = load_interface(path, model=load_model(model))
+    return _INTERFACES[key]
 
 
 def pipeline_for(setup: FdiSetup) -> Any:
@@ -61,11 +85,23 @@ def pipeline_for(setup: FdiSetup) -> Any:
         from spacecraft_fdi.fdi.core import FdiConfig
         from spacecraft_fdi.fdi.pipeline import build_pipeline, resolve_arrs
 
-        over: dict[str, Any] = {"arrs": resolve_arrs(setup.arrs if setup.arrs in ARR_MODES
-                                                     else Path(setup.arrs))}
-        if setup.thresholds is not None:
-            over["thresholds"] = Path(setup.thresholds)
-        pipe = build_pipeline(FdiConfig.default(**over))
+        if setup.model is None:
+            over: dict[str, Any] = {"arrs": resolve_arrs(setup.arrs if setup.arrs in ARR_MODES
+                                                         else Path(setup.arrs))}
+            if setup.thresholds is not None:
+                over["thresholds"] = Path(setup.thresholds)
+            pipe = build_pipeline(FdiConfig.default(**over))
+        else:
+            from spacecraft_fdi.model import load_model
+
+            model = Path(setup.model)
+            arrs = resolve_arrs(setup.arrs, model=load_model(model)) \
+                if setup.arrs in ARR_MODES else resolve_arrs(Path(setup.arrs))
+            over = {"arrs": arrs, "thresholds": None if setup.thresholds is None
+                    else Path(setup.thresholds)}
+            if setup.interface is not None:
+                over["interface"] = Path(setup.interface)
+            pipe = build_pipeline(FdiConfig.for_model(model, **over))
         faults = pipe.model.faults
         groups = ambiguity_groups(pairwise_non_isolable(pipe.arrs, faults), faults)
         _GROUPS[key] = {f: frozenset(g) for g in groups for f in g}
@@ -88,8 +124,13 @@ def sim_config_for(path: str | None) -> Any:
     return _SIM[path]
 
 
-def simulate_run(run: RunSpec, sim_config: str | None) -> tuple[dict[str, Any], float]:
-    """Simulate a run in memory: ``(streams for run_batch, start stamp s)``."""
+def simulate_run(run: RunSpec, sim_config: str | None, setup: FdiSetup | None = None
+                 ) -> tuple[dict[str, Any], float]:
+    """Simulate a run in memory: ``(streams for run_batch, start stamp s)``; through the
+    model-driven simulator when ``setup`` has a ``model`` (``sim_config`` is then the base
+    model scenario), else the probe's."""
+    if setup is not None and setup.model is not None:
+        return _simulate_model_run(run, str(sim_config), setup)
     from spacecraft_fdi.sim.scenario import scenario_from_dict
     from spacecraft_fdi.sim.simulator import simulate
 
@@ -100,12 +141,46 @@ def simulate_run(run: RunSpec, sim_config: str | None) -> tuple[dict[str, Any], 
     return streams, float(start)
 
 
+def _simulate_model_run(run: RunSpec, scenario: str, setup: FdiSetup
+                        ) -> tuple[dict[str, Any], float]:
+    from spacecraft_fdi.campaign.spec import model_scenario_doc
+    from spacecraft_fdi.modelsim import (
+        check_scenario,
+        compile_model,
+        model_scenario_from_dict,
+        simulate,
+        stream_samples,
+    )
+
+    assert setup.model is not None
+    iface = interface_for(setup)
+    if (setup.model, scenario) not in _MODEL_SIM:
+        from spacecraft_fdi.errors import ScenarioError
+        from spacecraft_fdi.model import load_model
+        from spacecraft_fdi.model.loader import read_yaml, strip_lines
+
+        base = strip_lines(read_yaml(Path(scenario), error=ScenarioError))
+        base = {k: v for k, v in base.items() if k not in ("faults", "description")}
+        level = model_scenario_from_dict(base, source=Path(scenario)).level
+        system = compile_model(load_model(setup.model).restrict(level))
+        _MODEL_SIM[(setup.model, scenario)] = (base, system)
+    base, system = _MODEL_SIM[(setup.model, scenario)]
+    sc = model_scenario_from_dict(model_scenario_doc(base, run, iface),
+                                  source=f"{scenario} ({run.run_id})")
+    check_scenario(sc, system)
+    result = simulate(system, sc)
+    streams = dict(stream_samples(result, iface))
+    start = min((int(st[0]) for st, _v in streams.values() if len(st)), default=0) / 1e9
+    return streams, float(start)
+
+
 def replay_key(setup: FdiSetup) -> Any:
     """What a replay depends on besides the samples: the ARRs (ids and equation sets) and the
     thresholds. Configurations with equal keys share one replay per run (the packaged
     selection is the paper's eight ARRs: replaying it again would give the same summary)."""
     pipe = pipeline_for(setup)
-    return (tuple((a.id, tuple(a.equations)) for a in pipe.arrs), setup.thresholds)
+    return (tuple((a.id, tuple(a.equations)) for a in pipe.arrs), setup.thresholds,
+            setup.model, setup.interface)
 
 
 def replay_run(setup: FdiSetup, streams: Mapping[str, Any], *, start_s: float,
@@ -123,6 +198,7 @@ def replay_run(setup: FdiSetup, streams: Mapping[str, Any], *, start_s: float,
 
 def _base(run: RunSpec, setup: FdiSetup) -> dict[str, Any]:
     f = run.faults
+    iface = interface_for(setup)
     return {
         "index": run.index,
         "run_id": run.run_id,
@@ -130,7 +206,7 @@ def _base(run: RunSpec, setup: FdiSetup) -> dict[str, Any]:
         "kind": run.kind,
         "entry": run.entry,
         "components": [x.target for x in f],
-        "faults": [packaged_interface().component(x.target).fault for x in f],
+        "faults": [iface.component(x.target).fault for x in f],
         "types": [x.type for x in f],
         "size": run.size,
         "magnitudes": [x.size for x in f],
@@ -217,7 +293,7 @@ def judge(run: RunSpec, setup: FdiSetup, summary: Mapping[str, Any]) -> dict[str
         out["detection_delay_s"] = round(after[0][0] - onset, 6)
         out["first_residual"] = after[0][1]
     groups = ambiguity_of(setup)
-    true = [packaged_interface().component(f.target).fault for f in run.faults]
+    true = [interface_for(setup).component(f.target).fault for f in run.faults]
     # a unit's sensor hypothesis (``f_w1.sensor``, its measurement) names that unit too
     closure = [groups.get(t, frozenset((t,))) | {t + ".sensor"} for t in true]
     allowed = frozenset().union(*closure)
@@ -230,11 +306,12 @@ def judge(run: RunSpec, setup: FdiSetup, summary: Mapping[str, Any]) -> dict[str
     return out
 
 
-def diagnosed_label(best: Sequence[str]) -> str:
-    """Confusion-matrix column of a best diagnosis: a component, ``a+b``, or ``none``."""
+def diagnosed_label(best: Sequence[str], interface: Any = None) -> str:
+    """Confusion-matrix column of a best diagnosis: a component, ``a+b``, or ``none``
+    (components of ``interface``, default the packaged probe's)."""
     if not best:
         return "none"
-    units = packaged_interface().fault_component
+    units = (interface if interface is not None else packaged_interface()).fault_component
     return "+".join(sorted(units.get(f.split(".", 1)[0], f) for f in best))
 
 
@@ -247,7 +324,7 @@ def execute_run(run: RunSpec, configurations: Sequence[FdiSetup], sim_config: st
     t0 = time.perf_counter()
     records: list[dict[str, Any]] = []
     try:
-        streams, start = simulate_run(run, sim_config)
+        streams, start = simulate_run(run, sim_config, configurations[0])
     except Exception as exc:  # noqa: BLE001 - recorded, never dropped
         err = _error(exc)
         wall = time.perf_counter() - t0

@@ -29,7 +29,18 @@ Design notes:
   after the runs.
 * **Paths** are checked at load: a regular file (not a directory, FIFO or device), parsed by its
   own loader (selection, thresholds, simulator configuration); a selection must be one of the
-  model the campaign's FDI runs (the packaged probe model) and name only its equations.
+  model the campaign's FDI runs (the packaged probe model, or the campaign's ``model:``) and
+  name only its equations.
+* **Two simulators** (issue 22 item 7). Without ``model:`` (or with the packaged probe model)
+  the runs go through the probe's closed-loop simulator (``sim/``, ``sim_config``), targets
+  and fault types are the probe's. With ``model: M`` (``interface:`` and ``scenario:``
+  optional, found beside the model) they go through the model-driven simulator
+  (``modelsim/``): targets are the interface's components, fault types those of
+  :data:`spacecraft_fdi.modelsim.FAULT_TYPES` that the component lists, and every run is the
+  base scenario (inputs, noise, rates) with the run's seed, duration and faults. Each fault of
+  the grid is checked at load by the simulator's own scenario validation (one scenario per
+  target, type and size, nothing simulated), so what the simulator accepts is what a
+  campaign accepts; ``params:`` passes the extra fields a type needs (``period_s``, ``duty``).
 
 Example:
     >>> c = load_campaign("smoke")
@@ -65,10 +76,12 @@ ARR_MODES: tuple[str, ...] = ("paper", "complete", "structural")
 
 _LINE = "__line__"
 _TOP = {"name", "description", "duration", "sim_config", "seeds", "onset", "configurations",
-        "faults", "pairs", "nominal"}
-_ENTRY = {"targets", "type", "sizes", "seeds", "onset", "duration", "end", "note"}
+        "faults", "pairs", "nominal", "model", "interface", "scenario"}
+_ENTRY = {"targets", "type", "sizes", "seeds", "onset", "duration", "end", "note", "params"}
 _PAIR = {"faults", "label", "seeds", "onset", "duration", "note"}
-_PAIR_FAULT = {"target", "type", "size", "delay"}
+_PAIR_FAULT = {"target", "type", "size", "delay", "params"}
+_OWN_FAULT_KEYS = {"fault", "type", "start", "end", "magnitude"}
+"""Scenario fault fields the campaign sets itself (``params`` may not)."""
 _NOMINAL = {"count", "duration", "first_seed", "seeds"}
 _CONFIG = {"name", "arrs", "thresholds"}
 _NAME_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-.")
@@ -121,11 +134,15 @@ class FdiSetup:
         arrs: ``paper`` / ``complete`` / ``structural`` (every ARR of that mode) or an absolute
             selection-file path (resolved against the campaign file, then ``config/``).
         thresholds: Thresholds file (absolute path) or ``None`` for the packaged one.
+        model: Model file the FDI runs (absolute; ``None``: the packaged probe model).
+        interface: Its interface file (absolute; ``None``: the one beside the model).
     """
 
     name: str
     arrs: str
     thresholds: str | None = None
+    model: str | None = None
+    interface: str | None = None
 
 
 @dataclass(frozen=True)
@@ -139,6 +156,7 @@ class InjectedFault:
         end_s: End, s (``None``: to the end of the run).
         magnitude: Scenario magnitude (``None`` for dropout and stuck-at-last-value).
         size: The size value as the campaign gives it (outage s for dropout).
+        params: Extra scenario fault fields (model-driven simulator only), sorted by name.
     """
 
     target: str
@@ -147,6 +165,7 @@ class InjectedFault:
     end_s: float | None
     magnitude: float | None
     size: float | None
+    params: tuple[tuple[str, Any], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -199,9 +218,13 @@ class Campaign:
         name: Campaign name.
         path: File it was read from (``None`` if built in memory).
         description: Free text.
-        sim_config: Simulator configuration file (absolute) or ``None`` for the packaged one.
+        sim_config: What the simulator is configured by (absolute path): the probe
+            simulator's configuration file (``None``: the packaged one), or, for a model
+            campaign (``model`` set), the base model scenario file every run starts from.
         configurations: FDI configurations, in file order.
         runs: Every run, in file order (faults, pairs, nominal).
+        model: Model file of a model-driven campaign (absolute), ``None`` for the probe's.
+        interface: Its interface file (absolute), ``None`` for the probe's.
     """
 
     name: str
@@ -210,14 +233,30 @@ class Campaign:
     sim_config: str | None
     configurations: tuple[FdiSetup, ...]
     runs: tuple[RunSpec, ...]
+    model: str | None = None
+    interface: str | None = None
 
     @property
     def digest(self) -> str:
-        """SHA-256 of what determines the records (runs, configurations, sim config content)."""
+        """SHA-256 of what determines the records (runs, configurations, sim config content;
+        for a model campaign also the model and interface files' content). Fields a probe
+        campaign leaves empty are left out, so its digest is the one it always had."""
         sim_text = Path(self.sim_config).read_text(encoding="utf-8") if self.sim_config else ""
-        doc = {"runs": [asdict(r) for r in self.runs],
-               "configurations": [asdict(c) for c in self.configurations],
-               "sim_config": sim_text}
+        runs = []
+        for r in self.runs:
+            d = asdict(r)
+            for f in d["faults"]:
+                if not f["params"]:
+                    del f["params"]
+            runs.append(d)
+        configs = [{k: v for k, v in asdict(c).items()
+                    if v is not None or k not in ("model", "interface")}
+                   for c in self.configurations]
+        doc: dict[str, Any] = {"runs": runs, "configurations": configs, "sim_config": sim_text}
+        for key in ("model", "interface"):
+            value = getattr(self, key)
+            if value is not None:
+                doc[key] = Path(value).read_text(encoding="utf-8")
         return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
 
     @property
@@ -256,6 +295,13 @@ class _Ctx:
     def __init__(self, source: str | Path) -> None:
         self.src = str(source)
         self.base = Path(source).resolve().parent if isinstance(source, Path) else Path.cwd()
+        self.world: _World | None = None
+
+    @property
+    def w(self) -> _World:
+        if self.world is None:
+            self.world = _probe_world()
+        return self.world
 
     def fail(self, node: Any, where: str, msg: str) -> CampaignError:
         line = node.get(_LINE) if isinstance(node, Mapping) else None
@@ -346,16 +392,23 @@ def _draw_onset(bounds: tuple[float, float], run_id: str) -> float:
 
 
 def _target_type(ctx: _Ctx, node: Any, where: str, target: Any, ftype: Any) -> None:
-    comps = packaged_interface().component_table   # campaigns run the probe's simulator
-    if target not in comps:
+    w = ctx.w
+    comps = w.interface.component_table
+    if not isinstance(target, str) or target not in comps:
         raise ctx.fail(node, where, f"field 'target': unknown component {target!r} "
-                       f"(components: {', '.join(comps)})")
-    if ftype not in FAULT_TYPES:
+                       f"(components{w.of}: {', '.join(comps)})")
+    if ftype not in w.types:
         raise ctx.fail(node, where, f"field 'type': unknown fault type {ftype!r} "
-                       f"(types: {', '.join(FAULT_TYPES)})")
-    if ftype == "friction" and not str(target).startswith("wheel"):
-        raise ctx.fail(node, where, f"field 'type': friction applies to wheel1..wheel3, "
-                       f"not {target!r}")
+                       f"(types{w.of}: {', '.join(w.types)})")
+    if w.model is None:
+        if ftype == "friction" and not str(target).startswith("wheel"):
+            raise ctx.fail(node, where, f"field 'type': friction applies to wheel1..wheel3, "
+                           f"not {target!r}")
+        return
+    listed = w.interface.component(target).fault_types
+    if listed and ftype not in listed:
+        raise ctx.fail(node, where, f"field 'type': {ftype} does not apply to {target} (its "
+                       f"fault_types in {w.interface.source}: {', '.join(listed)})")
 
 
 def _size_value(ctx: _Ctx, node: Any, where: str, field: str, ftype: str, value: Any
@@ -372,12 +425,164 @@ def _size_value(ctx: _Ctx, node: Any, where: str, field: str, ftype: str, value:
     return v
 
 
-def _fault(target: str, ftype: str, start: float, end: float | None, size: float | None
-           ) -> InjectedFault:
+def _fault(target: str, ftype: str, start: float, end: float | None, size: float | None,
+           params: tuple[tuple[str, Any], ...] = ()) -> InjectedFault:
     if ftype == "dropout":
         assert size is not None
-        return InjectedFault(target, ftype, start, start + size, None, size)
-    return InjectedFault(target, ftype, start, end, size, size)
+        return InjectedFault(target, ftype, start, start + size, None, size, params)
+    return InjectedFault(target, ftype, start, end, size, size, params)
+
+
+def _params(ctx: _Ctx, node: Any, where: str, value: Any) -> tuple[tuple[str, Any], ...]:
+    """``params:`` of a fault: extra scenario fault fields (model-driven simulator only)."""
+    if value is None:
+        return ()
+    if ctx.w.model is None:
+        raise ctx.fail(node, where, "field 'params' is for a model campaign (model:) only: the "
+                       "probe simulator's faults take none")
+    if not isinstance(value, Mapping):
+        raise ctx.fail(node, where, "field 'params' must be a mapping of extra scenario fault "
+                       "fields (e.g. {period_s: 4.0, duty: 0.25})")
+    d = {str(k): v for k, v in value.items() if k != _LINE}
+    own = sorted(set(d) & _OWN_FAULT_KEYS)
+    if own:
+        raise ctx.fail(node, where, f"field 'params' sets {own}: the campaign sets those "
+                       "itself (target, type, onset, end, sizes)")
+    return tuple(sorted(d.items()))
+
+
+def scenario_fault(fault: str, f: InjectedFault) -> dict[str, Any]:
+    """A run's fault as a model scenario fault (``fault`` is the component's fault symbol)."""
+    d: dict[str, Any] = {"fault": fault, "type": f.type, "start": f.start_s}
+    if f.end_s is not None:
+        d["end"] = f.end_s
+    if f.magnitude is not None:
+        d["magnitude"] = f.magnitude
+    d.update(dict(f.params))
+    return d
+
+
+def model_scenario_doc(base: Mapping[str, Any], run: RunSpec, interface: Any
+                       ) -> dict[str, Any]:
+    """The model scenario of a run: the base scenario's document (inputs, noise, rates...)
+    with the run's duration, seed and faults (their components' fault symbols)."""
+    faults = [scenario_fault(interface.component(f.target).fault, f) for f in run.faults]
+    return {**base, "duration": run.duration_s, "seed": run.seed, "faults": faults}
+
+
+@dataclass(frozen=True)
+class _World:
+    """What a campaign's targets, types and faults are checked against."""
+
+    interface: Any
+    types: tuple[str, ...]
+    model: Path | None = None
+    scenario: Path | None = None
+    base: Mapping[str, Any] | None = None
+    system: Any = None
+
+    @property
+    def of(self) -> str:
+        return "" if self.model is None else f" of {self.interface.source}"
+
+    def check(self, ctx: _Ctx, node: Any, where: str, duration: float,
+              faults: Sequence[InjectedFault]) -> None:
+        """Model campaigns: the faults through the simulator's own scenario validation."""
+        if self.model is None:
+            return
+        from spacecraft_fdi.errors import FdiError
+        from spacecraft_fdi.modelsim import check_scenario, model_scenario_from_dict
+
+        assert self.base is not None
+        doc = {**self.base, "duration": duration, "faults": [
+            scenario_fault(self.interface.component(f.target).fault, f) for f in faults]}
+        try:
+            check_scenario(model_scenario_from_dict(doc, source=str(self.scenario)),
+                           self.system)
+        except (FdiError, ValueError) as exc:
+            what = ", ".join(f"{f.target} {f.type} size {f.size}" for f in faults)
+            msg = " ".join(str(exc).split())
+            raise ctx.fail(node, where, f"{what}: refused by the model-driven simulator: "
+                           f"{msg}") from None
+
+
+def _probe_world() -> _World:
+    return _World(packaged_interface(), FAULT_TYPES)
+
+
+def _model_world(ctx: _Ctx, data: Any, top: Mapping[str, Any]) -> tuple[_World, Path | None]:
+    """The world of a campaign with ``model:`` (and its interface file), else the probe's.
+
+    The packaged probe model keeps the probe's closed-loop simulator (its thresholds are
+    calibrated for it; the model-driven simulator runs it open loop)."""
+    from spacecraft_fdi.errors import FdiError
+
+    raw = top.get("model")
+    if raw is None:
+        for key in ("interface", "scenario"):
+            if top.get(key) is not None:
+                raise ctx.fail(data, "", f"field '{key}' needs 'model' (the model-driven "
+                               "simulator); the probe simulator takes sim_config")
+        return _probe_world(), None
+    if not isinstance(raw, str) or not raw:
+        raise ctx.fail(data, "", f"field 'model' must be a model file or a packaged model "
+                       f"name, got {raw!r}")
+    text = raw if ("/" in raw or raw.endswith((".yaml", ".yml"))) else f"models/{raw}.yaml"
+    model_path = _file(ctx, data, "top level", "model", text)
+    from spacecraft_fdi.fdi.calibration import is_packaged_probe
+
+    if is_packaged_probe(model_path):
+        for key in ("interface", "scenario"):
+            if top.get(key) is not None:
+                raise ctx.fail(data, "", f"field '{key}': the packaged probe model runs the "
+                               "probe's closed-loop simulator (sim_config), which takes no "
+                               f"{key}")
+        return _probe_world(), None
+    if top.get("sim_config") is not None:
+        raise ctx.fail(data, "", "field 'sim_config' is the probe simulator's; a model "
+                       "campaign is configured by its 'scenario'")
+    from spacecraft_fdi.interface import interface_path_for, load_interface
+    from spacecraft_fdi.model import load_model
+
+    model = _parsed(ctx, data, "top level", "model", "a model file", load_model, model_path)
+    if top.get("interface") is not None:
+        if not isinstance(top["interface"], str):
+            raise ctx.fail(data, "", "field 'interface' must be a file path")
+        iface_path = _file(ctx, data, "top level", "interface", top["interface"])
+    else:
+        iface_path = interface_path_for(model_path)
+        if not iface_path.is_file():
+            raise ctx.fail(data, "", f"field 'interface': none given and no interface file "
+                           f"beside the model ({iface_path})")
+    iface = _parsed(ctx, data, "top level", "interface", "an interface of the model",
+                    lambda p: load_interface(p, model=model), iface_path)
+    from spacecraft_fdi.model.loader import strip_lines
+    from spacecraft_fdi.modelsim import FAULT_TYPES as MODEL_TYPES
+    from spacecraft_fdi.modelsim import check_scenario, compile_model, model_scenario_from_dict
+    from spacecraft_fdi.modelsim.scenario import scenario_path_for
+
+    sc_name = top.get("scenario", "nominal")
+    if not isinstance(sc_name, str) or not sc_name:
+        raise ctx.fail(data, "", f"field 'scenario' must be a model scenario file or name, "
+                       f"got {sc_name!r}")
+    given = Path(sc_name)
+    cand = given if given.is_absolute() else ctx.base / given
+    try:
+        sc_path = (cand if cand.is_file() else scenario_path_for(model_path, sc_name)).resolve()
+        base = strip_lines(read_yaml(sc_path, error=CampaignError))
+        if not isinstance(base, dict):
+            raise CampaignError(f"{sc_path}: a scenario must be a mapping")
+        if base.get("faults"):
+            raise CampaignError(f"{sc_path}: the base scenario has faults; a campaign's "
+                                "faults come from its grid (give a fault-free scenario)")
+        base = {k: v for k, v in base.items() if k not in ("faults", "description")}
+        sc = model_scenario_from_dict(base, source=sc_path)
+        system = compile_model(model.restrict(sc.level))
+        check_scenario(sc, system)
+    except (FdiError, ValueError) as exc:
+        msg = " ".join(str(exc).split())
+        raise ctx.fail(data, "top level", f"field 'scenario': {msg}") from None
+    return _World(iface, tuple(MODEL_TYPES), model_path, sc_path, base, system), iface_path
 
 
 def _config(ctx: _Ctx, raw: Any, where: str) -> FdiSetup:
@@ -386,7 +591,8 @@ def _config(ctx: _Ctx, raw: Any, where: str) -> FdiSetup:
     if not isinstance(name, str) or not name or not set(name) <= _NAME_CHARS:
         raise ctx.fail(raw, where, f"field 'name' must be a word of letters, digits, _-., "
                        f"got {name!r}")
-    arrs = d.get("arrs", "selection.yaml")
+    w = ctx.w
+    arrs = d.get("arrs", "selection.yaml" if w.model is None else str(_beside(w.model)[0]))
     if not isinstance(arrs, str) or not arrs:
         raise ctx.fail(raw, where, f"field 'arrs' must be paper, complete, structural or a "
                        f"selection file, got {arrs!r}")
@@ -403,7 +609,26 @@ def _config(ctx: _Ctx, raw: Any, where: str) -> FdiSetup:
 
         _parsed(ctx, raw, where, "thresholds", "a thresholds file", load_thresholds, path)
         thr = str(path)
-    return FdiSetup(name=name, arrs=arrs, thresholds=thr)
+    elif w.model is not None and _beside(w.model)[1] is not None:
+        thr = str(_beside(w.model)[1])
+    return _setup(ctx, name, arrs, thr)
+
+
+def _setup(ctx: _Ctx, name: str, arrs: str, thresholds: str | None) -> FdiSetup:
+    w = ctx.w
+    if w.model is None:
+        return FdiSetup(name=name, arrs=arrs, thresholds=thresholds)
+    return FdiSetup(name=name, arrs=arrs, thresholds=thresholds, model=str(w.model),
+                    interface=str(w.interface.path) if w.interface.path else None)
+
+
+def _beside(model: Path) -> tuple[Path, Path | None]:
+    """The selection and thresholds files beside a model (``FdiConfig.for_model``)."""
+    from spacecraft_fdi.contract import FdiConfig
+
+    cfg = FdiConfig.for_model(model)
+    return Path(cfg.selection).resolve(), (None if cfg.thresholds is None
+                                           else Path(cfg.thresholds).resolve())
 
 
 def _parsed(ctx: _Ctx, node: Any, where: str, field: str, what: str, loader: Any,
@@ -426,7 +651,7 @@ def _check_selection(ctx: _Ctx, node: Any, where: str, path: Path) -> None:
     from spacecraft_fdi.selection.file import load_selection
 
     sel = _parsed(ctx, node, where, "arrs", "a selection file", load_selection, path)
-    model_file = packaged_model_path()
+    model_file = packaged_model_path() if ctx.w.model is None else ctx.w.model
     same = False
     try:
         same = sel.model.is_file() and (os.path.samefile(sel.model, model_file)
@@ -516,7 +741,8 @@ def campaign_from_dict(data: Any, *, source: str | Path = "<memory>",
     seeds = _seeds(ctx, data, "top level", top["seeds"]) if "seeds" in top else (1,)
     onset = _onset(ctx, data, "top level", top["onset"]) if "onset" in top else (
         duration / 2, duration / 2)
-    sim_config = None
+    ctx.world, iface_path = _model_world(ctx, data, top)
+    sim_config = None if ctx.w.scenario is None else str(ctx.w.scenario)
     if top.get("sim_config") is not None:
         if not isinstance(top["sim_config"], str):
             raise ctx.fail(data, "", "field 'sim_config' must be a file path")
@@ -529,7 +755,7 @@ def campaign_from_dict(data: Any, *, source: str | Path = "<memory>",
 
     raw_cfgs = top.get("configurations")
     if raw_cfgs is None:
-        configs: tuple[FdiSetup, ...] = (FdiSetup("selection", str(config_path("selection.yaml"))),)
+        configs: tuple[FdiSetup, ...] = (_default_setup(ctx, data),)
     else:
         if not isinstance(raw_cfgs, list) or not raw_cfgs:
             raise ctx.fail(data, "", "field 'configurations' must be a non-empty list of "
@@ -567,9 +793,25 @@ def campaign_from_dict(data: Any, *, source: str | Path = "<memory>",
                 raise ctx.fail(plan.node, plan.where, f"run {rid!r} repeats one of {seen[rid]}")
             seen[rid] = plan.where
             runs.append(RunSpec(len(runs), rid, kind, plan.where, size, seed, dur, faults))
+    model = None if ctx.w.model is None else str(ctx.w.model)
     return Campaign(name=name, path=source if isinstance(source, Path) else None,
                     description=desc.strip(), sim_config=sim_config, configurations=configs,
-                    runs=tuple(runs))
+                    runs=tuple(runs), model=model,
+                    interface=None if iface_path is None else str(iface_path.resolve()))
+
+
+def _default_setup(ctx: _Ctx, data: Any) -> FdiSetup:
+    """The one configuration of a campaign that gives none: the model's online selection
+    (the packaged one for the probe; the files beside a campaign's ``model``)."""
+    w = ctx.w
+    if w.model is None:
+        return FdiSetup("selection", str(config_path("selection.yaml")))
+    sel, thr = _beside(w.model)
+    if not sel.is_file():
+        raise ctx.fail(data, "", f"field 'configurations': none given and no selection "
+                       f"beside the model ({sel}); give configurations")
+    _check_selection(ctx, data, "configurations", sel)
+    return _setup(ctx, "selection", str(sel), None if thr is None else str(thr))
 
 
 def _entry_common(ctx: _Ctx, raw: Any, where: str, e: Mapping[str, Any], seeds: Sequence[int],
@@ -617,6 +859,12 @@ def _fault_plan(ctx: _Ctx, raw: Any, where: str, seeds: Sequence[int],
                        f"end of the run (duration {e_dur:g} s)")
     rel_end = _positive(ctx, raw, where, "end", e["end"]) if e.get("end") is not None \
         else None
+    params = _params(ctx, raw, where, e.get("params"))
+    for t in targets:
+        for _label, value in size_items:
+            start = e_onset[0]
+            ctx.w.check(ctx, raw, where, e_dur, [_fault(
+                t, ftype, start, None if rel_end is None else start + rel_end, value, params)])
 
     def expand() -> Iterator[tuple[str, str, str, int, float, tuple[InjectedFault, ...]]]:
         for t in targets:
@@ -625,7 +873,8 @@ def _fault_plan(ctx: _Ctx, raw: Any, where: str, seeds: Sequence[int],
                     rid = f"{where}/{t}/{ftype}/{label}/seed{seed}"
                     start = _draw_onset(e_onset, rid)
                     end = None if rel_end is None else start + rel_end
-                    yield rid, "fault", label, seed, e_dur, (_fault(t, ftype, start, end, value),)
+                    yield rid, "fault", label, seed, e_dur, (
+                        _fault(t, ftype, start, end, value, params),)
 
     return _Plan(where, raw, len(targets) * len(size_items) * _count(e_seeds), e_dur, expand)
 
@@ -651,7 +900,7 @@ def _pair_plan(ctx: _Ctx, raw: Any, where: str, seeds: Sequence[int],
         if delay < 0:
             raise ctx.fail(f, fw, f"field 'delay' must be >= 0 (s after the pair's onset), "
                            f"got {delay!r}")
-        parts.append((d["target"], d["type"], size, delay))
+        parts.append((d["target"], d["type"], size, delay, _params(ctx, f, fw, d.get("params"))))
     if parts[0][0] == parts[1][0]:
         raise ctx.fail(raw, where, f"field 'faults': both faults target {parts[0][0]}; a "
                        "pair is two faults in different components")
@@ -662,13 +911,16 @@ def _pair_plan(ctx: _Ctx, raw: Any, where: str, seeds: Sequence[int],
     if e_onset[1] + max(p[3] for p in parts) >= e_dur:
         raise ctx.fail(raw, where, "field 'onset': the second fault starts after the end of "
                        f"the run (duration {e_dur:g} s)")
+    ctx.w.check(ctx, raw, where, e_dur, [_fault(t, ft, e_onset[0] + dl, None, sz, pp)
+                                         for t, ft, sz, dl, pp in parts])
     pair_name = "+".join(f"{p[0]}.{p[1]}" for p in parts)
 
     def expand() -> Iterator[tuple[str, str, str, int, float, tuple[InjectedFault, ...]]]:
         for seed in e_seeds:
             rid = f"{where}/{pair_name}/{label}/seed{seed}"
             start = _draw_onset(e_onset, rid)
-            faults = tuple(_fault(t, ft, start + dl, None, sz) for t, ft, sz, dl in parts)
+            faults = tuple(_fault(t, ft, start + dl, None, sz, pp)
+                           for t, ft, sz, dl, pp in parts)
             yield rid, "pair", label, seed, e_dur, faults
 
     return _Plan(where, raw, _count(e_seeds), e_dur, expand)
@@ -704,7 +956,8 @@ def describe(c: Campaign) -> str:
         kinds[r.kind] = kinds.get(r.kind, 0) + 1
     parts = ", ".join(f"{n} {k}" for k, n in kinds.items())
     sim_s = sum(r.duration_s for r in c.runs)
-    return (f"campaign {c.name}: {len(c.runs)} runs ({parts}) x {len(c.configurations)} "
+    sim = f" (model {Path(c.model).name}, model-driven simulator)" if c.model else ""
+    return (f"campaign {c.name}{sim}: {len(c.runs)} runs ({parts}) x {len(c.configurations)} "
             f"configurations ({', '.join(x.name for x in c.configurations)}) = "
             f"{len(c.runs) * len(c.configurations)} records; {sim_s / 3600:.1f} h simulated, "
             f"{c.nominal_hours:.1f} h nominal")

@@ -151,19 +151,51 @@ def summarize_records(records: Iterable[Mapping[str, Any]], *, campaign: Any = N
         "infrastructure_failures": len(lost),
         "configurations": {},
     }
+    iface = campaign_interface(campaign)
+    model = getattr(campaign, "model", None)
+    if model is not None:
+        out["model"] = str(model)
+        out["interface"] = str(getattr(campaign, "interface", None))
+        out["scenario"] = str(getattr(campaign, "sim_config", None))
+    out["components"] = [c.name for c in iface.components]
     try:
-        from spacecraft_fdi.campaign.run import sim_config_for
+        if model is not None:
+            out["noise"] = model_noise_levels(str(campaign.sim_config), iface)
+        else:
+            from spacecraft_fdi.campaign.run import sim_config_for
 
-        out["noise"] = noise_levels(sim_config_for(getattr(campaign, "sim_config", None)))
+            out["noise"] = noise_levels(sim_config_for(getattr(campaign, "sim_config", None)))
     except Exception:  # noqa: BLE001 - informative only
         out["noise"] = {}
     for c in configs:
         mine = [r for r in rows if r["configuration"] == c]
-        out["configurations"][c] = _config_summary(mine)
+        out["configurations"][c] = _config_summary(mine, iface)
     return out
 
 
-def _config_summary(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+def campaign_interface(campaign: Any = None) -> Any:
+    """The interface a campaign's components belong to (the packaged probe's by default)."""
+    from spacecraft_fdi.campaign.run import interface_for
+
+    configs = getattr(campaign, "configurations", None) or ()
+    return interface_for(configs[0] if configs else None)
+
+
+def model_noise_levels(scenario: str, interface: Any) -> dict[str, Any]:
+    """A model campaign's sensor noise (its base scenario's ``noise``, per-sample sigma),
+    with each signal's unit from the interface."""
+    from spacecraft_fdi.model.loader import read_yaml, strip_lines
+
+    raw = strip_lines(read_yaml(scenario))
+    units = {c.signal: c.unit for st in interface.streams for c in st.channels}
+    rate = raw.get("rate_hz")
+    return {str(name): {"sigma_per_sample": float(sigma), "rate_hz": rate,
+                        "unit": units.get(str(name))}
+            for name, sigma in (raw.get("noise") or {}).items()}
+
+
+def _config_summary(rows: Sequence[Mapping[str, Any]], interface: Any = None
+                    ) -> dict[str, Any]:
     nominal = [r for r in rows if r["kind"] == "nominal" and not r.get("error")]
     hours = sum(r.get("message_time_s") or 0.0 for r in nominal) / 3600.0
     k = sum(r.get("false_alarms") or 0 for r in nominal)
@@ -196,7 +228,8 @@ def _config_summary(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
         if r.get("error"):
             continue
         row = confusion.setdefault(r["components"][0], {})
-        col = diagnosed_label(r.get("best_diagnosis") or []) if r.get("detected") else "none"
+        col = diagnosed_label(r.get("best_diagnosis") or [], interface) \
+            if r.get("detected") else "none"
         row[col] = row.get(col, 0) + 1
     pairs = [r for r in rows if r["kind"] == "pair"]
     pair = _cell(pairs)
