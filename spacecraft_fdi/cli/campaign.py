@@ -5,6 +5,7 @@ Example:
     spacecraft-fdi campaign smoke --out /tmp/smoke --workers 2
     spacecraft-fdi campaign config/campaigns/standard.yaml --out camp/ --resume
     spacecraft-fdi campaign my.yaml --out camp/ --scheduler tcp://10.0.0.5:8786
+    spacecraft-fdi campaign skewed_gyros --out camp/   # a model campaign (model-driven sim)
 """
 
 from __future__ import annotations
@@ -51,7 +52,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "outputs: docs/campaigns.md.",
     )
     p.add_argument("campaign", metavar="FILE.yaml",
-                   help="campaign file, or a packaged name (smoke, standard)")
+                   help="campaign file, or a packaged name (smoke, standard, "
+                   "skewed_gyros)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.add_argument("--workers", type=int_in(0, MAX_WORKERS, unit="processes"), default=None,
                    metavar="N",
