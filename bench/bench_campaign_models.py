@@ -75,13 +75,17 @@ def section_for(name: str, summary: dict[str, Any], desc: str, wall: str) -> lis
                     c = sizes[size]
                     lines.append(f"| {ftype} | {size} | {_pct(c['detection'])} | "
                                  f"{_pct(c['correct_isolation'])} | {_delay(c)} |")
-        misses = []
-        for key, sizes in s["cells"].items():
-            for size, c in sizes.items():
-                if size in ("medium", "large") and c["detection"]["k"] < c["detection"]["n"]:
-                    misses.append(f"{key} {size} {c['detection']['k']}/{c['detection']['n']}")
-        lines += ["", "Medium/large cells not detected every time: "
-                  + ("; ".join(misses) if misses else "none") + "."]
+        for what, label in (("detection", "detected"), ("correct_isolation", "isolated")):
+            misses = [f"{key} {size} {c[what]['k']}/{c[what]['n']}"
+                      for key, sizes in s["cells"].items() for size, c in sizes.items()
+                      if size in ("medium", "large") and c[what]["k"] < c[what]["n"]]
+            lines += ["", f"Medium/large cells not {label} every time: "
+                      + ("; ".join(misses) if misses else "none") + "."]
+        fa = s["nominal"]
+        lines += ["", f"False alarms: {fa['false_alarms']} in {fa['hours']:.1f} nominal h "
+                  f"({fa['runs']} runs); with none the one-sided 95 % bound is 2.996 / T = "
+                  f"{fa['upper95_per_h']:.3g}/h: the bound is set by the nominal hours run "
+                  "(0.03/h needs 100 h)."]
     figs = sorted((BENCH / f"campaign_{name}" / "figures").glob("*.png"))
     if figs:
         lines += [""] + [f"![{p.stem}](campaign_{name}/figures/{p.name})" for p in figs]

@@ -36,16 +36,19 @@ def _plt() -> Any:
     return plt
 
 
-def _x(ftype: str, size: float | None) -> float | None:
+def _x(ftype: str, size: float | None, factor: bool = True) -> float | None:
+    """Plot position of a size: ``|size|``; a probe ``scale`` (a factor) as ``|factor - 1|``
+    (a model campaign's scale is already the relative error m, ``factor=False``)."""
     if size is None:
         return None
-    return abs(size - 1.0) if ftype == "scale" else abs(size)
+    return abs(size - 1.0) if ftype == "scale" and factor else abs(size)
 
 
 def detection_curves(records: Sequence[Mapping[str, Any]], config: str, path: Path,
-                     components: Sequence[str] | None = None) -> Path:
+                     components: Sequence[str] | None = None, *, factor: bool = True) -> Path:
     """Detection probability vs size per fault type and component (module docstring), the
-    components in ``components`` order (default: the packaged probe's)."""
+    components in ``components`` order (default: the packaged probe's); ``factor``: scale
+    sizes are factors (the probe's; a model campaign's are the relative error m)."""
     plt = _plt()
     order = list(components) if components else list(packaged_interface().component_table)
     rows = [r for r in records if r["configuration"] == config and r["kind"] == "fault"
@@ -59,14 +62,14 @@ def detection_curves(records: Sequence[Mapping[str, Any]], config: str, path: Pa
         ax.set_visible(False)
     for ax, ftype in zip(axes.flat, types, strict=False):
         mine = [r for r in rows if r["types"][0] == ftype]
-        xs_all = [_x(ftype, r["magnitudes"][0]) for r in mine]
+        xs_all = [_x(ftype, r["magnitudes"][0], factor) for r in mine]
         floor = min((x for x in xs_all if x), default=1.0) / 3.0
         names = order
         for comp in [c for c in names if any(r["components"][0] == c for r in mine)]:
             cells: dict[float, list[bool]] = {}
             for r in mine:
                 if r["components"][0] == comp:
-                    x = _x(ftype, r["magnitudes"][0])
+                    x = _x(ftype, r["magnitudes"][0], factor)
                     cells.setdefault(floor if not x else x, []).append(bool(r["detected"]))
             xs = sorted(cells)
             ps, lo, hi = [], [], []
@@ -82,7 +85,8 @@ def detection_curves(records: Sequence[Mapping[str, Any]], config: str, path: Pa
 
         ax.xaxis.set_minor_formatter(NullFormatter())
         ax.set_ylim(-0.05, 1.05)
-        unit = {"scale": "|factor - 1|", "dropout": "outage s", "friction": "N·m",
+        unit = {"scale": "|factor - 1|" if factor else "|m|: reading (1 + m)·h",
+                "dropout": "outage s", "friction": "N·m",
                 "drift": "per s"}.get(ftype, "signal units")
         ax.set_title(ftype)
         ax.set_xlabel(f"size ({unit})")
@@ -229,7 +233,8 @@ def write_figures(records: Sequence[Mapping[str, Any]], summary: Mapping[str, An
     for c in configs:
         if has_faults:
             paths.append(detection_curves(records, c, out_dir / f"detection_{c}.png",
-                                          summary.get("components")))
+                                          summary.get("components"),
+                                          factor="model" not in summary))
             paths.append(confusion(summary, c, out_dir / f"confusion_{c}.png"))
     if has_faults:
         paths.append(delays(records, configs, out_dir / "delays.png"))
