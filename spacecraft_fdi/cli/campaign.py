@@ -5,6 +5,7 @@ Example:
     spacecraft-fdi campaign smoke --out /tmp/smoke --workers 2
     spacecraft-fdi campaign config/campaigns/standard.yaml --out camp/ --resume
     spacecraft-fdi campaign my.yaml --out camp/ --scheduler tcp://10.0.0.5:8786
+    spacecraft-fdi campaign skewed_gyros --out camp/   # a model campaign (model-driven sim)
 """
 
 from __future__ import annotations
@@ -35,6 +36,9 @@ RUN_TIMEOUT_S = 3600.0
 NO_WORKER_TIMEOUT_S = 60.0
 """Default ``--no-worker-timeout``, s."""
 
+CONNECT_TIMEOUT_S = 20.0
+"""Default ``--connect-timeout``, s."""
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``campaign`` subcommand."""
@@ -48,7 +52,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "outputs: docs/campaigns.md.",
     )
     p.add_argument("campaign", metavar="FILE.yaml",
-                   help="campaign file, or a packaged name (smoke, standard)")
+                   help="campaign file, or a packaged name (smoke, standard, "
+                   "skewed_gyros)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.add_argument("--workers", type=int_in(0, MAX_WORKERS, unit="processes"), default=None,
                    metavar="N",
@@ -57,7 +62,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--serial", action="store_true", help="same as --workers 0")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="submit to an existing dask scheduler (tcp://host:8786) instead of "
-                   "starting a LocalCluster")
+                   "starting a LocalCluster (docs/campaigns.md, 'A campaign across machines')")
+    p.add_argument("--connect-timeout", type=float, default=CONNECT_TIMEOUT_S, metavar="S",
+                   help=f"give up reaching the --scheduler after S seconds with a one-line "
+                   f"error (default {CONNECT_TIMEOUT_S:g} s)")
     p.add_argument("--resume", action="store_true",
                    help="continue a campaign in DIR: skip the runs already recorded")
     p.add_argument("--max-runs", type=int_in(0, 10**9, unit="runs"), default=None, metavar="K",
@@ -118,7 +126,8 @@ def run(args: argparse.Namespace) -> int:
                            progress=progress.from_args(args),
                            figures=not args.no_figures, retries=args.retries,
                            run_timeout_s=args.run_timeout or None,
-                           no_worker_timeout_s=args.no_worker_timeout)
+                           no_worker_timeout_s=args.no_worker_timeout,
+                           connect_timeout_s=args.connect_timeout)
     print(f"ran {outcome.ran} runs in {outcome.wall_s:.1f} s ({outcome.skipped} already "
           f"recorded, {outcome.remaining} remaining, {outcome.failed} failed records); "
           f"wrote {outcome.out_dir}/runs.parquet, summary.json"
