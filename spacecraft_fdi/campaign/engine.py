@@ -91,6 +91,11 @@ worker process is ended, s."""
 POLL_S = 0.5
 """How often the client looks at the cluster while no run finishes, s."""
 
+BATCH_S = 3600.0
+"""Default simulated time per task, s (``--batch-seconds``): consecutive runs (longest first)
+are packed into one task up to this total, so a worker does not idle for a round trip to the
+client between two short runs (six 600 s fault runs per task; a 7210 s nominal run alone)."""
+
 INFRASTRUCTURE = "infrastructure"
 """``failure`` of a record lost to the infrastructure (``run``: the run's own error)."""
 
@@ -300,6 +305,38 @@ def attempt(run_fn: RunFn, run: RunSpec, configurations: Sequence[FdiSetup],
         return None, why
 
 
+def attempt_batch(run_fn: RunFn, runs: Sequence[RunSpec], configurations: Sequence[FdiSetup],
+                  sim_config: str | None, timeout_s: float | None, hard_exit: bool
+                  ) -> list[tuple[list[dict[str, Any]] | None, str | None]]:
+    """One task of several runs (:data:`BATCH_S`): :func:`attempt` of each in turn (each with
+    its own timeout), the outcomes in the same order."""
+    return [attempt(run_fn, run, configurations, sim_config, timeout_s, hard_exit)
+            for run in runs]
+
+
+def batches(runs: Sequence[RunSpec], batch_s: float) -> list[tuple[RunSpec, ...]]:
+    """``runs`` in their order, cut into consecutive tasks of at most ``batch_s`` simulated
+    seconds (a longer run alone; ``batch_s`` 0: one run per task).
+
+    Example:
+        >>> from types import SimpleNamespace as R
+        >>> [len(b) for b in batches([R(duration_s=d) for d in (7210, 600, 600, 600)], 1200)]
+        [1, 2, 1]
+    """
+    out: list[tuple[RunSpec, ...]] = []
+    cur: list[RunSpec] = []
+    total = 0.0
+    for run in runs:
+        if cur and total + run.duration_s > batch_s:
+            out.append(tuple(cur))
+            cur, total = [], 0.0
+        cur.append(run)
+        total += run.duration_s
+    if cur:
+        out.append(tuple(cur))
+    return out
+
+
 def _lost(run: RunSpec, campaign: Campaign, why: str, attempts: int) -> list[dict[str, Any]]:
     """The records of a run lost to the infrastructure after ``attempts`` attempts."""
     recs = [_failed(run, s, why, 0.0, failure=INFRASTRUCTURE) for s in campaign.configurations]
@@ -339,7 +376,7 @@ def _threads(client: Any) -> int:
 
 def _distributed(pending: Sequence[RunSpec], campaign: Campaign, *, workers: int,
                  scheduler: str | None, run_fn: RunFn, retries: int, timeout_s: float | None,
-                 no_worker_timeout_s: float, stats: dict[str, int]
+                 no_worker_timeout_s: float, stats: dict[str, int], batch_s: float = 0.0
                  ) -> Iterator[list[dict[str, Any]]]:
     import logging
 
@@ -361,19 +398,22 @@ def _distributed(pending: Sequence[RunSpec], campaign: Campaign, *, workers: int
                                    dashboard_address=":0", silence_logs=logging.ERROR)
         client = Client(cluster)
     prefix = f"campaign-{campaign.digest[:12]}"
-    live: dict[Any, tuple[RunSpec, int]] = {}
+    live: dict[Any, tuple[tuple[RunSpec, ...], int]] = {}
 
-    def submit(run: RunSpec, n: int) -> None:
-        fut = client.submit(attempt, run_fn, run, campaign.configurations, campaign.sim_config,
-                            timeout_s, True, key=f"{prefix}-{run.index}-a{n}", pure=False,
+    def submit(runs: tuple[RunSpec, ...], n: int) -> None:
+        fut = client.submit(attempt_batch, run_fn, runs, campaign.configurations,
+                            campaign.sim_config, timeout_s, True,
+                            key=f"{prefix}-{runs[0].index}-n{len(runs)}-a{n}", pure=False,
                             retries=0)
-        live[fut] = (run, n)
+        live[fut] = (runs, n)
 
     try:
         # longest runs first: no long nominal run is left alone at the end while the other
-        # workers idle. At most one run per worker thread is in flight (submitted as others
-        # finish): a worker lost then charges only the runs it was running.
-        queue = [(run, 1) for run in sorted(pending, key=lambda r: (-r.duration_s, r.index))]
+        # workers idle; consecutive short runs packed into tasks of batch_s. At most one task
+        # per worker thread is in flight (submitted as others finish): a worker lost then
+        # charges only the runs of the task it was running, and they are retried one by one.
+        order = sorted(pending, key=lambda r: (-r.duration_s, r.index))
+        queue = [(b, 1) for b in batches(order, batch_s)]
         queue.reverse()                       # pop() from the end
         idle_since: float | None = None
         while live or queue:
@@ -385,20 +425,21 @@ def _distributed(pending: Sequence[RunSpec], campaign: Campaign, *, workers: int
             except TimeoutError:
                 done = set()
             for fut in done:
-                run, n = live.pop(fut)
-                why: str | None
+                runs, n = live.pop(fut)
+                outcomes: list[tuple[list[dict[str, Any]] | None, str | None]]
                 try:
-                    recs, why = fut.result()
+                    outcomes = fut.result()
                 except Exception as exc:  # noqa: BLE001 - the task itself never raises
-                    recs, why = None, f"{type(exc).__name__}: {exc} (worker lost)"
+                    outcomes = [(None, f"{type(exc).__name__}: {exc} (worker lost)")] * len(runs)
                 fut.release()
-                if recs is not None:
-                    yield _done(recs, n)
-                elif n <= retries:
-                    stats["retried"] += 1
-                    queue.append((run, n + 1))   # next to go
-                else:
-                    yield _lost(run, campaign, f"{why} after {n} attempts", n)
+                for run, (recs, why) in zip(runs, outcomes, strict=True):
+                    if recs is not None:
+                        yield _done(recs, n)
+                    elif n <= retries:
+                        stats["retried"] += 1
+                        queue.append(((run,), n + 1))   # next to go, alone
+                    else:
+                        yield _lost(run, campaign, f"{why} after {n} attempts", n)
             if done or _threads(client):
                 idle_since = None
                 continue
@@ -425,7 +466,7 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, *, workers: int | None
                  on_records: Callable[[list[dict[str, Any]]], None] | None = None,
                  retries: int = RETRIES, run_timeout_s: float | None = RUN_TIMEOUT_S,
                  no_worker_timeout_s: float = NO_WORKER_TIMEOUT_S,
-                 run_fn: RunFn = execute_run) -> CampaignOutcome:
+                 run_fn: RunFn = execute_run, batch_s: float = BATCH_S) -> CampaignOutcome:
     """Run (or resume) a campaign into ``out_dir`` (module docstring).
 
     Args:
@@ -445,6 +486,8 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, *, workers: int | None
         no_worker_timeout_s: Stop when the cluster has had no worker this long, s.
         run_fn: What a task runs (:func:`~spacecraft_fdi.campaign.run.execute_run`; must be
             picklable by value or importable on the workers).
+        batch_s: Simulated time packed into one task, s (:data:`BATCH_S`; 0: one run per
+            task). The records do not depend on it.
 
     Raises:
         CampaignError: a non-empty ``out_dir`` without ``resume``, a different campaign's
@@ -465,6 +508,10 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, *, workers: int | None
                                       and 0 < value < float("inf")):
             raise CampaignError(f"campaign: {name} must be a finite number of seconds > 0, "
                                 f"got {value!r}")
+    if isinstance(batch_s, bool) or not isinstance(batch_s, (int, float)) \
+            or not 0 <= batch_s < float("inf"):
+        raise CampaignError(f"campaign: --batch-seconds must be a finite number of seconds "
+                            f">= 0, got {batch_s!r}")
     _preflight(campaign)
     done = _prepare(campaign, out, resume)
     pending = [r for r in campaign.runs if r.run_id not in done]
@@ -480,7 +527,8 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, *, workers: int | None
     with _progress(progress).task(f"campaign {campaign.name}", len(pending),
                                   unit="runs") as step:
         _execute(pending, campaign, scheduler, n_workers, run_fn, retries, run_timeout_s,
-                 no_worker_timeout_s, stats, by_index, sink, counts, step, on_records)
+                 no_worker_timeout_s, stats, by_index, sink, counts, step, on_records,
+                 float(batch_s))
     ran, failed, lost = counts["ran"], counts["failed"], counts["lost"]
     wall = time.perf_counter() - t0
     records = finalize(campaign, out, figures=figures)
@@ -494,7 +542,8 @@ def _execute(pending: Sequence[RunSpec], campaign: Campaign, scheduler: str | No
              n_workers: int, run_fn: RunFn, retries: int, run_timeout_s: float | None,
              no_worker_timeout_s: float, stats: dict[str, int], by_index: dict[int, RunSpec],
              sink: _Sink, counts: dict[str, int], step: Step,
-             on_records: Callable[[list[dict[str, Any]]], None] | None) -> None:
+             on_records: Callable[[list[dict[str, Any]]], None] | None,
+             batch_s: float = 0.0) -> None:
     """Run ``pending`` and stream their records into ``sink`` (``counts``: ran, failed,
     lost; ``step``: the progress, runs done)."""
     try:
@@ -506,7 +555,8 @@ def _execute(pending: Sequence[RunSpec], campaign: Campaign, scheduler: str | No
             stream = _distributed(pending, campaign, workers=max(n_workers, 1),
                                   scheduler=scheduler, run_fn=run_fn, retries=retries,
                                   timeout_s=run_timeout_s,
-                                  no_worker_timeout_s=no_worker_timeout_s, stats=stats)
+                                  no_worker_timeout_s=no_worker_timeout_s, stats=stats,
+                                  batch_s=batch_s)
         for recs in stream:
             recs = _checked(recs, by_index, campaign)
             sink.write(recs)

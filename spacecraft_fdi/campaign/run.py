@@ -121,6 +121,25 @@ def replay_run(setup: FdiSetup, streams: Mapping[str, Any], *, start_s: float,
                      fault_onset_s=None if onset_s is None else start_s + onset_s)
 
 
+def replay_shared(setups: Sequence[FdiSetup], streams: Mapping[str, Any], *, start_s: float,
+                  onset_s: float | None) -> list[dict[str, Any]]:
+    """The replay summaries of several configurations over the same simulated streams, in one
+    pass over the samples (:func:`~spacecraft_fdi.fdi.batch.run_batch_shared`: the stamp
+    guard, glitch gate, tick alignment and monitors once; then each configuration's filters
+    and detector). ``[replay_run(s, ...) for s in setups]``, equal summary for summary
+    (``test/test_campaign_throughput.py``)."""
+    from spacecraft_fdi.fdi.batch import run_batch_shared
+    from spacecraft_fdi.fdi.replay import SummaryBuilder
+
+    pipes = [pipeline_for(s) for s in setups]
+    builders = [SummaryBuilder() for _ in setups]
+    run_batch_shared(pipes, streams, [b.add_at for b in builders])
+    onset = None if onset_s is None else start_s + onset_s
+    return [b.result(residual_ids=p.residual_ids, start_s=start_s,
+                     end_s=b.last_stamp_s if b.ticks else start_s, fault_onset_s=onset)
+            for b, p in zip(builders, pipes, strict=True)]
+
+
 def _base(run: RunSpec, setup: FdiSetup) -> dict[str, Any]:
     f = run.faults
     return {
@@ -253,19 +272,45 @@ def execute_run(run: RunSpec, configurations: Sequence[FdiSetup], sim_config: st
         wall = time.perf_counter() - t0
         return [_failed(run, s, err, wall / len(configurations)) for s in configurations]
     t_sim = (time.perf_counter() - t0) / len(configurations)
-    done: dict[Any, dict[str, Any]] = {}
-    for setup in configurations:
-        t1 = time.perf_counter()
+    # one replay per distinct key (ARRs, thresholds), all in one pass over the samples; a
+    # configuration whose pipeline does not build gets its error record, the others go on
+    keys: dict[int, Any] = {}
+    errors: dict[int, str] = {}
+    lead: dict[Any, int] = {}
+    for i, setup in enumerate(configurations):
         try:
-            key = replay_key(setup)
-            if key not in done:
-                done[key] = replay_run(setup, streams, start_s=start, onset_s=run.onset_s)
-            summary = done[key]
-            rec = {**_base(run, setup), **judge(run, setup, summary), "error": None,
-                   "failure": None}
-        except Exception as exc:  # noqa: BLE001
-            rec = _failed(run, setup, _error(exc), 0.0)
-        rec["wall_time_s"] = round(t_sim + time.perf_counter() - t1, 4)
+            keys[i] = replay_key(setup)
+        except Exception as exc:  # noqa: BLE001 - recorded, never dropped
+            errors[i] = _error(exc)
+            continue
+        lead.setdefault(keys[i], i)
+    t1 = time.perf_counter()
+    summaries: dict[Any, dict[str, Any]] = {}
+    try:
+        got = replay_shared([configurations[i] for i in lead.values()], streams,
+                            start_s=start, onset_s=run.onset_s)
+        summaries = dict(zip(lead, got, strict=True))
+    except Exception:  # noqa: BLE001 - one configuration's error: replay each on its own
+        for key, i in lead.items():
+            try:
+                summaries[key] = replay_run(configurations[i], streams, start_s=start,
+                                            onset_s=run.onset_s)
+            except Exception as exc:  # noqa: BLE001 - recorded, never dropped
+                err = _error(exc)
+                errors.update({j: err for j, k in keys.items() if k == key})
+    t_replay = (time.perf_counter() - t1) / max(len(lead), 1)
+    for i, setup in enumerate(configurations):
+        t2 = time.perf_counter()
+        if i in errors:
+            rec = _failed(run, setup, errors[i], 0.0)
+        else:
+            try:
+                rec = {**_base(run, setup), **judge(run, setup, summaries[keys[i]]),
+                       "error": None, "failure": None}
+            except Exception as exc:  # noqa: BLE001
+                rec = _failed(run, setup, _error(exc), 0.0)
+        share = t_replay if lead.get(keys.get(i)) == i else 0.0
+        rec["wall_time_s"] = round(t_sim + share + time.perf_counter() - t2, 4)
         records.append(jsonable(rec))
     return records
 

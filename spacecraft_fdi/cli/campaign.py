@@ -35,6 +35,9 @@ RUN_TIMEOUT_S = 3600.0
 NO_WORKER_TIMEOUT_S = 60.0
 """Default ``--no-worker-timeout``, s."""
 
+BATCH_S = 3600.0
+"""Default ``--batch-seconds``, s."""
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``campaign`` subcommand."""
@@ -89,6 +92,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    metavar="S", help=f"stop with an error when the cluster has had no worker "
                    f"for S seconds (default {NO_WORKER_TIMEOUT_S:g} s); the finished records "
                    "are kept (--resume)")
+    p.add_argument("--batch-seconds", type=float, default=BATCH_S, metavar="S",
+                   help=f"pack consecutive runs into one task up to S simulated seconds "
+                   f"(default {BATCH_S:g}; 0 = one run per task): a worker does not wait for "
+                   "the client between two short runs; the records do not depend on it")
     p.set_defaults(func=run)
 
 
@@ -118,7 +125,8 @@ def run(args: argparse.Namespace) -> int:
                            progress=progress.from_args(args),
                            figures=not args.no_figures, retries=args.retries,
                            run_timeout_s=args.run_timeout or None,
-                           no_worker_timeout_s=args.no_worker_timeout)
+                           no_worker_timeout_s=args.no_worker_timeout,
+                           batch_s=args.batch_seconds)
     print(f"ran {outcome.ran} runs in {outcome.wall_s:.1f} s ({outcome.skipped} already "
           f"recorded, {outcome.remaining} remaining, {outcome.failed} failed records); "
           f"wrote {outcome.out_dir}/runs.parquet, summary.json"

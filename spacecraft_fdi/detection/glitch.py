@@ -378,7 +378,7 @@ def gate_arrays(settings: GlitchSettings, stamps_ns: np.ndarray, values: np.ndar
     rejected = np.zeros((n, width), dtype=bool)
     if not settings.enabled or n == 0 or width == 0:
         return v, rejected, gate
-    if not _any_suspicious(settings, v):
+    if not _any_rejected(settings, st, v, bound_ns):
         gate.n = n
         return v, rejected, gate
     out = np.array(v, copy=True)
@@ -424,6 +424,97 @@ def _any_suspicious(settings: GlitchSettings, v: np.ndarray) -> bool:
     with np.errstate(invalid="ignore"):
         bad = finite & np.isfinite(ref) & np.isfinite(tol) & (np.abs(v - ref) > t)
     return bool(bad.any())
+
+
+MAX_CANDIDATES = 0.02
+"""Share of a stream's samples above which :func:`_any_rejected` stops checking suspicious
+samples one by one (the gate's own loop is then as fast)."""
+
+
+def _any_rejected(settings: GlitchSettings, stamps_ns: np.ndarray, v: np.ndarray,
+                  bound_ns: int) -> bool:
+    """Whether the gate may reject some sample of the stream; False only when it provably
+    rejects none, so that its output is the input.
+
+    Argument: up to the first rejection the gate's clean values are the raw ones, so every
+    sample's one-step test (reference from the last two raw finite values, tolerance from the
+    raw scale window, as :func:`_any_suspicious` computes them) and, for a suspicious one,
+    its median test (the last h raw finite values of the channel, the next h samples of the
+    stream within ``bound_ns``, as :meth:`StreamGate._release` takes them, fewer at the end)
+    are those of the gate itself. The candidates come vectorised, with a margin
+    (:func:`_any_suspicious`); each is then decided exactly, with the gate's own
+    :func:`_outside`. If no candidate is rejected, the first rejection does not exist.
+    """
+    n = v.shape[0]
+    h = settings.half_window
+    if h != 2:
+        return True     # the gate's reference is then the last value: no vectorised superset
+    tol = _tolerance_grid(settings, v)
+    cand = _suspicious_mask(settings, v, tol)
+    if cand is None:
+        return False
+    rows, cols = np.nonzero(cand)
+    if rows.size > MAX_CANDIDATES * n + 8:
+        return True
+    st = np.asarray(stamps_ns, dtype=np.int64)
+    for k, c in zip(rows.tolist(), cols.tolist(), strict=True):
+        x = float(v[k, c])
+        t = float(tol[k, c])
+        col = v[:k, c]
+        past = col[np.isfinite(col)][-h:].tolist()
+        ref = 2.0 * past[-1] - past[-2] if len(past) == 2 else (past[-1] if past else math.nan)
+        if not _outside(x, ref, t):
+            continue                        # consistent: released at once, as it is
+        limit = int(st[k]) + int(bound_ns)
+        ahead = []
+        for j in range(k + 1, min(k + 1 + h, n)):
+            if int(st[j]) > limit:
+                break
+            f = float(v[j, c])
+            if f == f:
+                ahead.append(f)
+        side = min(len(past), len(ahead))
+        if side == 0:
+            continue
+        win = [*past[len(past) - side:], x, *ahead[:side]]
+        if _outside(x, sorted(win)[side], t):
+            return True
+    return False
+
+
+def _tolerance_grid(settings: GlitchSettings, v: np.ndarray) -> np.ndarray:
+    """Per sample and channel the gate's tolerance when it is pushed ((n, width), NaN before
+    the first scale): :func:`tolerances` over the raw window at each scale update."""
+    n, width = v.shape
+    tol = np.full((n, width), np.nan)
+    cur = [math.nan] * width
+    start = 0
+    for m in range(1, n + 1):
+        if scale_update(m, settings):
+            tol[start:m - 1] = cur
+            cur = tolerances(v[max(0, m - settings.scale_window):m], float(settings.k))
+            start = m - 1
+    tol[start:] = cur
+    return tol
+
+
+def _suspicious_mask(settings: GlitchSettings, v: np.ndarray, tol: np.ndarray
+                     ) -> np.ndarray | None:
+    """:func:`_any_suspicious` as a mask ((n, width) bool), ``None`` when empty (``tol``:
+    :func:`_tolerance_grid`)."""
+    n, width = v.shape
+    finite = np.isfinite(v)
+    idx = np.where(finite, np.arange(n)[:, None], -1)
+    prev = np.maximum.accumulate(idx, axis=0)
+    prev = np.vstack([np.full((1, width), -1), prev[:-1]])
+    prev2 = np.where(prev >= 0, np.take_along_axis(prev, np.maximum(prev, 0), axis=0), -1)
+    last = np.where(prev >= 0, np.take_along_axis(v, np.maximum(prev, 0), axis=0), np.nan)
+    before = np.where(prev2 >= 0, np.take_along_axis(v, np.maximum(prev2, 0), axis=0), np.nan)
+    ref = np.where(prev2 >= 0, 2.0 * last - before, last)
+    t = np.maximum(tol, _RTOL * np.abs(v)) * (1.0 - 1e-6)
+    with np.errstate(invalid="ignore"):
+        bad = finite & np.isfinite(ref) & np.isfinite(tol) & (np.abs(v - ref) > t)
+    return bad if bool(bad.any()) else None
 
 
 def alarm_runs(rejected: np.ndarray, settings: GlitchSettings) -> np.ndarray:

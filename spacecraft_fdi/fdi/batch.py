@@ -30,7 +30,7 @@ from typing import cast
 import numpy as np
 
 from spacecraft_fdi.contract import FdiConfig, FdiOutput, StreamState
-from spacecraft_fdi.detection.detector import Detector
+from spacecraft_fdi.detection.detector import Detector, DetectorOutput
 from spacecraft_fdi.detection.glitch import alarm_runs, gate_arrays
 from spacecraft_fdi.detection.monitors import ALARMS, CODES, VERDICTS, run_channel
 from spacecraft_fdi.fdi.core import PERIOD_WINDOW, FdiCore, component_status
@@ -275,7 +275,7 @@ def run_batch(config: FdiConfig | Pipeline, streams: StreamArrays,
     pipe = config if isinstance(config, Pipeline) else build_pipeline(config)
     cfg = pipe.config
     iface = pipe.interface
-    used = [s for s in iface.stream_names if any(iface.stream_of(n) == s for n in pipe.signals)]
+    used = used_streams(pipe)
     segments, _counts = guard_streams(streams, used, jump_ns=round(cfg.max_time_jump_s * _NS),
                                       table=iface.streams_table)
     det = pipe.make_detector()
@@ -406,26 +406,59 @@ def _gate(pipe: Pipeline, streams: StreamArrays, counts: dict[str, dict[str, int
     return clean, rejected, raw
 
 
-def _run_segment(pipe: Pipeline, streams: StreamArrays, used: list[str], det: Detector,
-                 out: list[FdiOutput], callback: Callable[[FdiOutput], None] | None,
-                 counts: dict[str, dict[str, int]]) -> None:
+class Front:
+    """One segment's shared front end (:func:`front_end`): what every pipeline with the same
+    :func:`front_key` reads from the samples. ``ticks`` is empty when the segment yields no
+    tick."""
+
+    __slots__ = ("gone", "mon_alarms", "picked", "status", "ticks")
+
+    def __init__(self, ticks: np.ndarray, status: dict[str, np.ndarray],
+                 picked: dict[str, np.ndarray], gone: dict[str, np.ndarray],
+                 mon_alarms: list[Mapping[str, str]]) -> None:
+        self.ticks, self.status, self.picked, self.gone = ticks, status, picked, gone
+        self.mon_alarms = mon_alarms
+
+
+def used_streams(pipe: Pipeline) -> list[str]:
+    """The streams whose signals the pipeline's residuals read (interface order)."""
+    iface = pipe.interface
+    return [s for s in iface.stream_names if any(iface.stream_of(n) == s for n in pipe.signals)]
+
+
+def front_key(pipe: Pipeline) -> tuple[object, ...]:
+    """What the front end (stamp guard, plausibility, glitch gate, alignment on the tick grid,
+    signal monitors) depends on besides the samples: pipelines with equal keys share it (the
+    campaign's configurations differ in their ARRs and thresholds, rarely here)."""
+    cfg = pipe.config
+    iface = pipe.interface
+    return (cfg.eval_rate_hz, cfg.max_staleness_s, cfg.max_time_jump_s, cfg.glitch,
+            cfg.monitors, tuple(iface.stream_names),
+            tuple((k, tuple(v)) for k, v in iface.streams_table.items()),
+            tuple(sorted(pipe.plausibility.items())), pipe.monitor_settings,
+            tuple(used_streams(pipe)))
+
+
+def front_end(pipe: Pipeline, streams: StreamArrays, used: list[str],
+              counts: dict[str, dict[str, int]]) -> Front:
+    """The segment's front end: plausibility, glitch gate, alignment of every stream on the
+    tick grid, and the monitors' alarms per tick (``counts``: the gate's rejections)."""
     cfg = pipe.config
     period = round(_NS / cfg.eval_rate_hz)
     stale_ns = round(cfg.max_staleness_s * _NS)
     clean, rejected, gated_raw = _gate(pipe, streams, counts)
+    status: dict[str, np.ndarray] = {}
+    picked: dict[str, np.ndarray] = {}
+    gone: dict[str, np.ndarray] = {}   # no data for the tick (MISSING or STALE)
     firsts = [clean[s][0][0] for s in used if clean[s][0].size]
     if not firsts:
-        return
+        return Front(np.zeros(0, dtype=np.int64), status, picked, gone, [])
     first = min(firsts)
     last = max(clean[s][0][-1] for s in used if clean[s][0].size)
     t0 = -((-first) // period) * period
     if last < t0:
-        return
+        return Front(np.zeros(0, dtype=np.int64), status, picked, gone, [])
     ticks = np.arange(t0, last + 1, period, dtype=np.int64)
-    nt = ticks.size
-    status: dict[str, np.ndarray] = {}
-    picked: dict[str, np.ndarray] = {}
-    gone: dict[str, np.ndarray] = {}   # no data for the tick (MISSING or STALE)
     table = pipe.interface.streams_table
     for s in table:
         st, vals = clean[s]
@@ -435,6 +468,28 @@ def _run_segment(pipe: Pipeline, streams: StreamArrays, used: list[str], det: De
         status[s] = code  # 0 OK, 1 INVALID, 2 STALE
         picked[s] = v
         gone[s] = missing | (code == 2)
+    mon_alarms = _monitor_alarms(pipe, gated_raw, ticks, status, rejected)
+    return Front(ticks, status, picked, gone, mon_alarms)
+
+
+class Back:
+    """One pipeline's per-tick inputs of the detector over a segment (:func:`back_end`)."""
+
+    __slots__ = ("bad_invalid", "bad_stale", "bounds", "invalid", "r", "stale")
+
+    def __init__(self, r: list[list[float]], stale: list[list[bool]],
+                 invalid: list[list[bool]], bounds: list[list[float]] | None,
+                 bad_invalid: np.ndarray, bad_stale: np.ndarray) -> None:
+        self.r, self.stale, self.invalid, self.bounds = r, stale, invalid, bounds
+        self.bad_invalid, self.bad_stale = bad_invalid, bad_stale
+
+
+def back_end(pipe: Pipeline, front: Front) -> Back:
+    """The pipeline's signals held on the ticks, its residuals (filters: ``bank.batch``) and
+    each tick's STALE/INVALID flags, from a shared front end."""
+    cfg = pipe.config
+    ticks, status, picked, gone = front.ticks, front.status, front.picked, front.gone
+    nt = ticks.size
     sig = pipe.signals
     x = np.zeros((nt, len(sig)))
     have = np.zeros((nt, len(sig)), dtype=bool)
@@ -466,15 +521,27 @@ def _run_segment(pipe: Pipeline, streams: StreamArrays, used: list[str], det: De
     uses = pipe.uses
     bad_stale = (stale[:, None, :] & uses[None, :, :]).any(axis=2)
     bad_invalid = ((~valid & ~stale)[:, None, :] & uses[None, :, :]).any(axis=2)
+    rewarm = (cold[:, None, :] & uses[None, :, :]).any(axis=2)
+    inv = (bad_invalid | ~warm | rewarm).tolist()
+    return Back(r.tolist(), bad_stale.tolist(), inv, bl, bad_invalid, bad_stale)
+
+
+def _run_segment(pipe: Pipeline, streams: StreamArrays, used: list[str], det: Detector,
+                 out: list[FdiOutput], callback: Callable[[FdiOutput], None] | None,
+                 counts: dict[str, dict[str, int]]) -> None:
+    front = front_end(pipe, streams, used, counts)
+    ticks = front.ticks
+    nt = ticks.size
+    if not nt:
+        return
+    back = back_end(pipe, front)
+    rl, stl, inv, bl = back.r, back.stale, back.invalid, back.bounds
+    bad_invalid, bad_stale = back.bad_invalid, back.bad_stale
+    status, mon_alarms = front.status, front.mon_alarms
     thr = tuple(float(v) for v in pipe.thresholds)
     iface = pipe.interface
     names = {0: StreamState.OK, 1: StreamState.INVALID, 2: StreamState.STALE}
     codes = np.column_stack([status[s] for s in iface.stream_names])
-    rl = r.tolist()
-    mon_alarms = _monitor_alarms(pipe, gated_raw, ticks, status, rejected)
-    rewarm = (cold[:, None, :] & uses[None, :, :]).any(axis=2)
-    inv = (bad_invalid | ~warm | rewarm).tolist()
-    stl = bad_stale.tolist()
     nan = float("nan")
     for k in range(nt):
         t = int(ticks[k]) / _NS
@@ -498,3 +565,51 @@ def _run_segment(pipe: Pipeline, streams: StreamArrays, used: list[str], det: De
         out.append(fo)
         if callback is not None:
             callback(fo)
+
+
+def run_batch_shared(pipes: Sequence[Pipeline], streams: StreamArrays,
+                     sinks: Sequence[Callable[[float, DetectorOutput], None]]) -> None:
+    """Every pipeline over one recording in one pass over its samples: the stamp guard, the
+    plausibility test, the glitch gate, the alignment on the tick grid and the monitors run
+    once per group of pipelines with an equal :func:`front_key` (the campaign's
+    configurations: one group), then each pipeline's filters and detector. ``sinks[i]``
+    receives pipeline ``i``'s ``(tick stamp s, detector output)`` per tick, in order: the
+    detector outputs that :func:`run_batch` wraps into its :class:`FdiOutput` (what a
+    summary reads; :class:`~spacecraft_fdi.fdi.replay.SummaryBuilder` ``add_at``), without
+    the per-tick stream and component status the summary does not read.
+
+    Raises:
+        ValueError: ``pipes`` and ``sinks`` of different lengths.
+    """
+    if len(pipes) != len(sinks):
+        raise ValueError(f"run_batch_shared: {len(pipes)} pipelines but {len(sinks)} sinks")
+    groups: dict[tuple[object, ...], list[int]] = {}
+    for i, pipe in enumerate(pipes):
+        groups.setdefault(front_key(pipe), []).append(i)
+    for members in groups.values():
+        lead = pipes[members[0]]
+        cfg = lead.config
+        used = used_streams(lead)
+        segments, _counts = guard_streams(streams, used, jump_ns=round(cfg.max_time_jump_s * _NS),
+                                          table=lead.interface.streams_table)
+        dets = {i: pipes[i].make_detector() for i in members}
+        iface = lead.interface
+        for seg in segments:
+            counts = {s: dict.fromkeys(iface.streams_table[s], 0) for s in iface.stream_names}
+            front = front_end(lead, seg, used, counts)
+            if not front.ticks.size:
+                continue
+            stamps = [t / _NS for t in front.ticks.tolist()]
+            mon_alarms = front.mon_alarms
+            for i in members:
+                back = back_end(pipes[i], front)
+                step, sink = dets[i].step, sinks[i]
+                rl, stl, inv, bl = back.r, back.stale, back.invalid, back.bounds
+                if bl is None:
+                    for k, t in enumerate(stamps):
+                        sink(t, step(t, rl[k], stale=stl[k], invalid=inv[k],
+                                     monitors=mon_alarms[k]))
+                else:
+                    for k, t in enumerate(stamps):
+                        sink(t, step(t, rl[k], stale=stl[k], invalid=inv[k],
+                                     monitors=mon_alarms[k], bounds=bl[k]))

@@ -57,6 +57,7 @@ import numpy as np
 
 from spacecraft_fdi.analysis.result import equation_sort_key
 from spacecraft_fdi.contract import FdiConfig, FdiOutput
+from spacecraft_fdi.detection.detector import DetectorOutput
 from spacecraft_fdi.detection.diagnosis import Diagnosis
 from spacecraft_fdi.fdi.core import FdiCore
 from spacecraft_fdi.results import REPLAY_SUMMARY_SCHEMA
@@ -128,9 +129,20 @@ class SummaryBuilder:
         self._last_stamp = 0.0
         self.estimates: dict[str, Any] = {}
 
+    @property
+    def last_stamp_s(self) -> float:
+        """Stamp of the last tick added, s (0.0 before any)."""
+        return self._last_stamp
+
     def add(self, o: FdiOutput) -> None:
+        self.add_at(o.stamp_s, o)
+
+    def add_at(self, stamp_s: float, o: FdiOutput | DetectorOutput) -> None:
+        """:meth:`add` of a tick given as its stamp (s) and what the summary reads of it: an
+        :class:`FdiOutput` or the :class:`DetectorOutput` it wraps (the campaign's shared
+        replay, :func:`~spacecraft_fdi.fdi.batch.run_batch_shared`)."""
         self.ticks += 1
-        self._last_stamp = o.stamp_s
+        self._last_stamp = stamp_s
         if not (o.fired or o.monitors or o.evidence or o.candidates or o.diagnoses
                 or o.estimates or self.prev or self.mon_prev) \
                 and o.episode_start is None and self._ep_start is None:
@@ -138,22 +150,22 @@ class SummaryBuilder:
         now = set(o.fired)
         if now != self.prev:
             for rid in sorted(now - self.prev, key=equation_sort_key):
-                self.alarms.append((rid, o.stamp_s))
+                self.alarms.append((rid, stamp_s))
             self.prev = now
         mons = o.monitors
         if mons or self.mon_prev:
             for sig, verdict in mons.items():
                 if self.mon_prev.get(sig) != verdict:
-                    self.mon_alarms.append((sig, verdict, o.stamp_s))
+                    self.mon_alarms.append((sig, verdict, stamp_s))
             self.mon_prev = dict(mons)
         if (now or mons) and self.first_alarm is None:
-            self.first_alarm = o.stamp_s
+            self.first_alarm = stamp_s
         self.fired |= now
         for rid, tests in o.evidence.items():
             self.evidence.setdefault(rid, set()).update(tests)
         if o.episode_start != self._ep_start:
             if self._ep_start is not None and self.episodes:
-                self.episodes[-1]["end"] = o.stamp_s
+                self.episodes[-1]["end"] = stamp_s
             self._ep_start = o.episode_start
             if o.episode_start is not None:
                 self.episodes.append({"start": o.episode_start, "end": None,

@@ -210,6 +210,8 @@ class Simulator:
         h = dt / n
         h2, h6 = 0.5 * h, h / 6.0
         wx, wy, wz, phi, th, psi, hx, hy, hz = x
+        if not coupled:
+            return _rk4_uncoupled(x, n, h, h2, h6, ix, iy, iz, w0, dx, dy, dz, t1, t2, t3)
         for _ in range(n):
             a1 = f((wx, wy, wz, phi, th, psi, hx, hy, hz))
             a2 = f((wx + h2 * a1[0], wy + h2 * a1[1], wz + h2 * a1[2], phi + h2 * a1[3],
@@ -331,8 +333,12 @@ class Simulator:
                         true = [x[6] / jw[0], x[7] / jw[1], x[8] / jw[2]]
                     if stream not in faulty:      # fast path: no fault ever on this stream
                         sig, lsb = model.sigma, model.quantization
-                        clean = tuple(_quantize(tv + bv + sig * zv, lsb) for tv, zv, bv
-                                      in zip(true, z, model.bias, strict=False))
+                        if lsb <= 0.0:    # _quantize is the identity: skip its call
+                            clean = tuple([tv + bv + sig * zv for tv, zv, bv
+                                           in zip(true, z, model.bias, strict=False)])
+                        else:
+                            clean = tuple([_quantize(tv + bv + sig * zv, lsb) for tv, zv, bv
+                                           in zip(true, z, model.bias, strict=False)])
                         if stream in latest:
                             latest[stream] = list(clean)
                         yield Sample(stamp, stream, clean, stamp_ns)
@@ -401,6 +407,51 @@ class Simulator:
                         if fault.active(t):
                             active[_COMP_INDEX[fault.target]] = 1.0
                     yield Sample(stamp, stream, (*active, *dev), stamp_ns)
+
+
+def _rk4_uncoupled(x: list[float], n: int, h: float, h2: float, h6: float, ix: float,
+                   iy: float, iz: float, w0: float, dx: float, dy: float, dz: float,
+                   t1: float, t2: float, t3: float) -> list[float]:
+    """:meth:`Simulator._propagate` without the wheel gyroscopic coupling, the stage function
+    written out: the same floating-point operations in the same order (bit-identical states,
+    ``test/test_campaign_throughput.py``), without a call and a tuple per stage. Without the
+    coupling the derivatives read neither theta nor the wheel momenta, so the stages skip
+    them (the momenta grow linearly over the step, as there)."""
+    wx, wy, wz, phi, th, psi, hx, hy, hz = x
+    cx, cy, cz = -(iz - iy), -(ix - iz), -(iy - ix)
+    for _ in range(n):
+        a10 = (cx * wy * wz - t1 + dx) / ix
+        a11 = (cy * wz * wx - t2 + dy) / iy
+        a12 = (cz * wx * wy - t3 + dz) / iz
+        a13, a14, a15 = wx + w0 * psi, wy + w0, wz - w0 * phi
+        bx, by, bz = wx + h2 * a10, wy + h2 * a11, wz + h2 * a12
+        bphi, bpsi = phi + h2 * a13, psi + h2 * a15
+        a20 = (cx * by * bz - t1 + dx) / ix
+        a21 = (cy * bz * bx - t2 + dy) / iy
+        a22 = (cz * bx * by - t3 + dz) / iz
+        a23, a24, a25 = bx + w0 * bpsi, by + w0, bz - w0 * bphi
+        bx, by, bz = wx + h2 * a20, wy + h2 * a21, wz + h2 * a22
+        bphi, bpsi = phi + h2 * a23, psi + h2 * a25
+        a30 = (cx * by * bz - t1 + dx) / ix
+        a31 = (cy * bz * bx - t2 + dy) / iy
+        a32 = (cz * bx * by - t3 + dz) / iz
+        a33, a34, a35 = bx + w0 * bpsi, by + w0, bz - w0 * bphi
+        bx, by, bz = wx + h * a30, wy + h * a31, wz + h * a32
+        bphi, bpsi = phi + h * a33, psi + h * a35
+        a40 = (cx * by * bz - t1 + dx) / ix
+        a41 = (cy * bz * bx - t2 + dy) / iy
+        a42 = (cz * bx * by - t3 + dz) / iz
+        a43, a44, a45 = bx + w0 * bpsi, by + w0, bz - w0 * bphi
+        wx += h6 * (a10 + 2.0 * (a20 + a30) + a40)
+        wy += h6 * (a11 + 2.0 * (a21 + a31) + a41)
+        wz += h6 * (a12 + 2.0 * (a22 + a32) + a42)
+        phi += h6 * (a13 + 2.0 * (a23 + a33) + a43)
+        th += h6 * (a14 + 2.0 * (a24 + a34) + a44)
+        psi += h6 * (a15 + 2.0 * (a25 + a35) + a45)
+        hx += h * t1
+        hy += h * t2
+        hz += h * t3
+    return [wx, wy, wz, phi, th, psi, hx, hy, hz]
 
 
 def _apply(fault: Fault, index: int, value: float | None, t: float, held: dict[int, float],
