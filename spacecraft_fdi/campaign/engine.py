@@ -94,7 +94,9 @@ POLL_S = 0.5
 BATCH_S = 3600.0
 """Default simulated time per task, s (``--batch-seconds``): consecutive runs (longest first)
 are packed into one task up to this total, so a worker does not idle for a round trip to the
-client between two short runs (six 600 s fault runs per task; a 7210 s nominal run alone)."""
+client between two short runs (six 600 s fault runs per task; a 7210 s nominal run alone).
+A task holds at most half of a worker thread's share of the campaign (a small campaign still
+spreads over every worker)."""
 
 INFRASTRUCTURE = "infrastructure"
 """``failure`` of a record lost to the infrastructure (``run``: the run's own error)."""
@@ -411,9 +413,13 @@ def _distributed(pending: Sequence[RunSpec], campaign: Campaign, *, workers: int
         # longest runs first: no long nominal run is left alone at the end while the other
         # workers idle; consecutive short runs packed into tasks of batch_s. At most one task
         # per worker thread is in flight (submitted as others finish): a worker lost then
-        # charges only the runs of the task it was running, and they are retried one by one.
+        # concerns only the runs of the task it was running; a task of one run is charged the
+        # attempt, a task of several goes again run by run, uncharged.
         order = sorted(pending, key=lambda r: (-r.duration_s, r.index))
-        queue = [(b, 1) for b in batches(order, batch_s)]
+        # a task holds at most half a worker thread's share, so a small campaign still
+        # spreads over every worker
+        share = sum(r.duration_s for r in order) / (2 * max(_threads(client), workers, 1))
+        queue = [(b, 1) for b in batches(order, min(batch_s, share))]
         queue.reverse()                       # pop() from the end
         idle_since: float | None = None
         while live or queue:
@@ -426,12 +432,20 @@ def _distributed(pending: Sequence[RunSpec], campaign: Campaign, *, workers: int
                 done = set()
             for fut in done:
                 runs, n = live.pop(fut)
-                outcomes: list[tuple[list[dict[str, Any]] | None, str | None]]
+                outcomes: list[tuple[list[dict[str, Any]] | None, str | None]] | None
                 try:
                     outcomes = fut.result()
                 except Exception as exc:  # noqa: BLE001 - the task itself never raises
-                    outcomes = [(None, f"{type(exc).__name__}: {exc} (worker lost)")] * len(runs)
+                    outcomes = None
+                    lost_why = f"{type(exc).__name__}: {exc} (worker lost)"
                 fut.release()
+                if outcomes is None:
+                    if len(runs) > 1:
+                        # a task of several runs lost: which run lost it is unknown, so none
+                        # is charged; each goes again alone, where a loss is its own
+                        queue.extend(((run,), n) for run in reversed(runs))
+                        continue
+                    outcomes = [(None, lost_why)]
                 for run, (recs, why) in zip(runs, outcomes, strict=True):
                     if recs is not None:
                         yield _done(recs, n)
