@@ -101,6 +101,10 @@ EXTENSIONS = [
     # the MCAP chunk record scan of the bag reader (spacecraft_fdi/bag/_mcapc.c; reader.py
     # scans the same records in Python without it)
     Extension("spacecraft_fdi.bag._mcapc", ["spacecraft_fdi/bag/_mcapc.c"], optional=True),
+    # the probe simulator's closed loop for a run without faults (spacecraft_fdi/sim/_simc.c;
+    # simulator.py's generator gives the same bits without it: the campaigns' nominal hours)
+    Extension("spacecraft_fdi.sim._simc", ["spacecraft_fdi/sim/_simc.c"], optional=True,
+              extra_compile_args=NO_CONTRACT),
 ]
 
 setup(

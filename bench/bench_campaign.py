@@ -13,7 +13,9 @@ throughput (simulated s per wall s) it extrapolates the standard campaign's wall
 workers. Goal (issue 12): speedup >= 1.7; standard campaign <= 20 min on 2 workers.
 
 ``--standard DIR`` runs the full standard campaign on 2 workers into DIR (resumable: run it
-again to continue) and copies its ``summary.json`` and ``figures/`` to ``bench/campaign_standard/``.
+again to continue) and copies its ``summary.json`` and ``figures/`` to ``bench/campaign_standard/``;
+``--campaign flight`` makes it the flight campaign (``config/campaigns/flight.yaml``: the
+standard fault grid and 1000 nominal hours), ``--skip-reduced`` skips the reduced measurement.
 
 Writes its section of RESULTS.md (``--no-write`` to skip).
 """
@@ -162,8 +164,8 @@ def measure(campaign: Campaign, lines: list[str]) -> None:
                  f"(goal <= 20 min: {'met' if est <= 1200 else 'NOT met'}), plus the cold start.")
 
 
-def standard(out_dir: Path, lines: list[str]) -> None:
-    c = load_campaign("standard")
+def standard(out_dir: Path, lines: list[str], name: str = "standard") -> None:
+    c = load_campaign(name)
     t0 = time.perf_counter()
     outcome = run_campaign(c, out_dir, workers=2, resume=(out_dir / "records.jsonl").exists())
     wall = time.perf_counter() - t0
@@ -174,9 +176,10 @@ def standard(out_dir: Path, lines: list[str]) -> None:
         shutil.rmtree(STANDARD_OUT / "figures")
     shutil.copytree(out_dir / "figures", STANDARD_OUT / "figures")
     lines.append("")
-    lines.append(f"Standard campaign on 2 workers: {outcome.ran} runs in {wall / 60:.1f} min "
-                 f"({outcome.skipped} resumed, {outcome.failed} failed records); summary and "
-                 f"figures in bench/campaign_standard/.")
+    lines.append(f"Campaign {c.name} on 2 workers: {outcome.ran} runs in {wall / 60:.1f} min "
+                 f"({outcome.skipped} resumed, {outcome.failed} failed records; 1-min load "
+                 f"average at the end {os.getloadavg()[0]:.1f}); summary and figures in "
+                 f"bench/campaign_standard/.")
 
 
 def main() -> None:
@@ -189,14 +192,20 @@ def main() -> None:
                         "of the reduced campaign (default 1: all; 4 on a busy machine)")
     parser.add_argument("--standard", metavar="DIR", default=None,
                         help="also run the full standard campaign into DIR (2 workers)")
+    parser.add_argument("--campaign", default="standard", choices=("standard", "flight"),
+                        help="the campaign --standard runs and commits (default standard; "
+                        "flight: the standard fault grid and 1000 nominal hours)")
+    parser.add_argument("--skip-reduced", action="store_true",
+                        help="with --standard: do not measure the reduced campaign first")
     args = parser.parse_args()
     lines = [HEADING, "",
              f"`python bench/bench_campaign.py` (Python {platform.python_version()}, 2 shared "
              "cores): in-memory simulate + batch replay under the paper ARRs, the packaged "
              "selection and the gyro-separating set, one task per run.", ""]
-    measure(reduced(args.nominal, args.seeds, args.every), lines)
+    if not (args.skip_reduced and args.standard):
+        measure(reduced(args.nominal, args.seeds, args.every), lines)
     if args.standard:
-        standard(Path(args.standard), lines)
+        standard(Path(args.standard), lines, args.campaign)
     section = "\n".join(lines) + "\n"
     print(section)
     if not args.no_write:

@@ -255,3 +255,101 @@ def test_cli_batch_seconds(tmp_path, capsys):
                  "--batch-seconds", "-5", "--no-progress"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--batch-seconds must be a finite number" in err[0]
+
+
+def _killer(always, run, configurations, sim_config):
+    """Run function: kills its own worker (SIGKILL) when the run's index is in ``always``,
+    else the real run (pickled by value: the workers do not import the test module)."""
+    import os
+    import signal
+
+    from spacecraft_fdi.campaign.run import execute_run
+
+    if run.index in always:
+        os.kill(os.getpid(), signal.SIGKILL)
+    return execute_run(run, configurations, sim_config)
+
+
+def test_a_lost_task_of_several_runs_charges_none_of_them(tmp_path):
+    """Four 300 s runs on one worker go in tasks of two; run 0 kills its worker every time:
+    its task goes again run by run, run 1 is not charged (1 attempt), run 0 is lost after
+    its own 2 attempts."""
+    pytest.importorskip("distributed")
+    import functools
+    import sys
+
+    import cloudpickle
+
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    p = tmp_path / "four.yaml"
+    p.write_text("name: four\nduration: 300.0\nonset: 100.0\nseeds: [1]\n"
+                 "configurations: [{name: paper, arrs: paper}]\n"
+                 "faults: [{targets: [uv_y, uv_x, wheel1], type: bias, sizes: {large: 5.0e-3}}]\n"
+                 "nominal: {count: 1, duration: 300.0}\n", encoding="utf-8")
+    four = load_campaign(p)
+    got = run_campaign(four, tmp_path / "o", workers=1, retries=1, figures=False,
+                       progress=False, run_fn=functools.partial(_killer, {0}),
+                       batch_s=600.0, no_worker_timeout_s=600.0)   # a busy machine restarts
+    by = {r["index"]: r for r in got.records}                          # workers slowly
+    assert (got.ran, got.infrastructure, got.retried) == (4, 1, 1)
+    assert by[0]["failure"] == "infrastructure" and by[0]["attempts"] == 2
+    assert [by[i]["attempts"] for i in (1, 2, 3)] == [1, 1, 1]
+    assert all(by[i]["error"] is None for i in (1, 2, 3))
+
+
+@pytest.mark.parametrize("duration", [300.0, 123.45])
+def test_native_closed_loop_gives_the_generators_bits(monkeypatch, duration):
+    """A run without faults: the C closed loop (``_simc``) and the Python generator give the
+    same samples, bit for bit (seeds as the campaign draws them)."""
+    from spacecraft_fdi.sim import load_sim_config, simulator
+    from spacecraft_fdi.sim.scenario import scenario_from_dict
+
+    if not simulator.native_available():
+        pytest.skip("the _simc extension is not built")
+    cfg = load_sim_config()
+    flight = load_campaign("flight")
+    run = next(r for r in flight.runs if r.kind == "nominal" and r.seed == 1499)
+    doc = {**run.scenario_doc(), "duration": duration}
+    sc = scenario_from_dict(doc, source="t", name="t")
+    native = simulator.simulate(cfg, sc, truth=False)
+    monkeypatch.setattr(simulator, "_simc", None)
+    python = simulator.simulate(cfg, sc, truth=False)
+    assert native.streams.keys() == python.streams.keys()
+    for k, d in python.streams.items():
+        assert native.streams[k].stamps_ns.tobytes() == d.stamps_ns.tobytes()
+        assert native.streams[k].values.shape == d.values.shape
+        assert native.streams[k].values.tobytes() == d.values.tobytes(), k
+
+
+def test_native_closed_loop_is_used_only_where_it_applies():
+    from dataclasses import replace
+
+    from spacecraft_fdi.sim import load_scenario, load_sim_config
+    from spacecraft_fdi.sim.simulator import Simulator, _native_applies
+
+    cfg = load_sim_config()
+    assert _native_applies(Simulator(cfg, load_scenario("nominal"), truth=False))
+    assert not _native_applies(Simulator(cfg, load_scenario("nominal"), truth=True))
+    assert not _native_applies(Simulator(replace(cfg, wheel_gyroscopic_coupling=True),
+                                         load_scenario("nominal"), truth=False))
+    faulty = next(r for r in load_campaign("smoke").runs if r.kind == "fault")
+    from spacecraft_fdi.sim.scenario import scenario_from_dict
+
+    sc = scenario_from_dict(faulty.scenario_doc(), source="t", name="t")
+    assert not _native_applies(Simulator(cfg, sc, truth=False))
+
+
+def test_native_closed_loop_refuses_buffers_of_the_wrong_size():
+    from spacecraft_fdi.sim import simulator
+
+    if not simulator.native_available():
+        pytest.skip("the _simc extension is not built")
+    z = np.zeros((10, 3))
+    with pytest.raises(ValueError, match="params or periods of the wrong size"):
+        simulator._simc.closed_loop((1.0,), (1, 1, 1, 1), 10, 0, z, z, z, z, z, z, z, z, z,
+                                    z, z)
+    params = (1.0,) * 51
+    st = np.zeros(10, dtype=np.int64)
+    with pytest.raises(ValueError, match=r"gyro: .* expected 30 items"):
+        simulator._simc.closed_loop(params, (100, 100, 100, 100), 1000, 0, np.zeros(3),
+                                    np.zeros(20), z, st, z, st, np.zeros((10, 2)), st, z, st, z)

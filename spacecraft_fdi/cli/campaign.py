@@ -51,7 +51,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "outputs: docs/campaigns.md.",
     )
     p.add_argument("campaign", metavar="FILE.yaml",
-                   help="campaign file, or a packaged name (smoke, standard)")
+                   help="campaign file, or a packaged name (smoke, standard, flight)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.add_argument("--workers", type=int_in(0, MAX_WORKERS, unit="processes"), default=None,
                    metavar="N",

@@ -42,6 +42,11 @@ from spacecraft_fdi.sim.config import SimConfig
 from spacecraft_fdi.sim.names import COMPONENTS, STREAMS
 from spacecraft_fdi.sim.scenario import Fault, Scenario
 
+try:
+    from spacecraft_fdi.sim import _simc  # type: ignore[attr-defined]
+except ImportError:  # pragma: no cover - the extension is optional (setup.py)
+    _simc = None
+
 SENSOR_STREAMS: tuple[str, ...] = ("gyro", "uv_sensor", "wheels", "torque_cmd")
 """Published streams, in the order emitted at one instant (values as ``sim.names.STREAMS``)."""
 
@@ -490,6 +495,8 @@ def simulate(config: SimConfig, scenario: Scenario, *, seed: int | None = None,
         (10, (10, 3))
     """
     sim = Simulator(config, scenario, seed=seed, duration=duration, truth=truth)
+    if _simc is not None and _native_applies(sim):
+        return _simulate_native(sim)
     widths = {**{s: len(STREAMS[s]) for s in SENSOR_STREAMS},
               **{s: len(v) for s, v in TRUTH_STREAMS.items()}}
     stamps: dict[str, list[int]] = {s: [] for s in widths}
@@ -507,3 +514,63 @@ def simulate(config: SimConfig, scenario: Scenario, *, seed: int | None = None,
         truth={s: pack(s) for s in TRUTH_STREAMS} if truth else {},
         scenario=scenario, seed=sim.seed, duration=sim.duration, config=config,
     )
+
+
+def native_available() -> bool:
+    """Whether the C closed loop (``_simc``, :func:`simulate`'s fast path) is built."""
+    return _simc is not None
+
+
+def _native_applies(sim: Simulator) -> bool:
+    """The runs the C closed loop reproduces: no fault, no truth streams, no wheel gyroscopic
+    coupling, no quantisation (the campaign's nominal runs)."""
+    cfg = sim.config
+    return (not sim.truth and not sim.scenario.faults and not cfg.wheel_gyroscopic_coupling
+            and all(m.quantization <= 0.0 and len(m.bias) >= w
+                    for m, w in ((cfg.gyro, 3), (cfg.uv_sensor, 2), (cfg.wheels, 3))))
+
+
+def _simulate_native(sim: Simulator) -> SimResult:
+    """:func:`simulate` of a run :func:`_native_applies` to, by ``_simc.closed_loop``: the
+    loop of :meth:`Simulator.events` in C, the same operations in the same order (the same
+    bits, ``test/test_campaign_throughput.py``); the noise draws are Python's, in the blocks
+    :class:`_Normals` draws them."""
+    cfg, p = sim.config, dict(sim.config.params)
+    counts = sim.message_counts()
+    jw = (p["J1"], p["J2"], p["J3"])
+    kp = (p["KPx"], p["KPy"], p["KPz"])
+    ki = (p["KIx"], p["KIy"], p["KIz"])
+    kd = (p["KDx"], p["KDy"], p["KDz"])
+    x0 = [*cfg.initial_rate, *cfg.initial_attitude,
+          *(j * v for j, v in zip(jw, cfg.initial_wheel_speed, strict=True))]
+    hat = list(cfg.initial_estimate)
+    g_trim = [w + b for w, b in zip(cfg.initial_rate, cfg.gyro.bias, strict=True)]
+    if cfg.initial_integrator is None:
+        eta = [(-(kp[i] * hat[i] + kd[i] * g_trim[i]) / ki[i]) if ki[i] != 0.0 else 0.0
+               for i in range(3)]
+    else:
+        eta = list(cfg.initial_integrator)
+    kids = np.random.SeedSequence(sim.seed).spawn(3 + len(sim.scenario.faults))
+    noise = []
+    for kid, stream, width in ((kids[0], "gyro", 3), (kids[1], "uv_sensor", 2),
+                               (kids[2], "wheels", 3)):
+        gen = np.random.default_rng(kid)
+        blocks = -(-counts[stream] // _BLOCK)
+        rows = [gen.standard_normal((_BLOCK, width)) for _ in range(blocks)]
+        noise.append(np.ascontiguousarray(
+            np.concatenate(rows)[:counts[stream]] if rows else np.zeros((0, width))))
+    params = (p["Ix"], p["Iy"], p["Iz"], p["w0"], *jw, *kp, *ki, *kd, p["K_phi"],
+              p["K_theta"], p["K_psi"], cfg.wheel_torque_limit, *cfg.disturbance_torque,
+              cfg.integration_step, 1.0 / cfg.rates["control"], cfg.gyro.sigma,
+              cfg.uv_sensor.sigma, cfg.wheels.sigma, *cfg.gyro.bias[:3], *cfg.uv_sensor.bias[:2],
+              *cfg.wheels.bias[:3], *x0, *hat, *eta)
+    rates = sim.stream_rates()
+    periods = tuple(round(1e9 / rates[s]) for s in SENSOR_STREAMS)
+    widths = {s: len(STREAMS[s]) for s in SENSOR_STREAMS}
+    out = {s: (np.zeros(counts[s], dtype=np.int64), np.zeros((counts[s], widths[s])))
+           for s in SENSOR_STREAMS}
+    _simc.closed_loop(tuple(float(v) for v in params), periods, round(sim.duration * 1e9),
+                      round(cfg.start_time * 1e9), *noise,
+                      *(a for s in SENSOR_STREAMS for a in out[s]))
+    return SimResult(streams={s: StreamData(*out[s]) for s in SENSOR_STREAMS}, truth={},
+                     scenario=sim.scenario, seed=sim.seed, duration=sim.duration, config=cfg)
