@@ -110,6 +110,11 @@ def main() -> None:
     parser.add_argument("--nominal", type=int, default=1, help="nominal runs (default 1)")
     parser.add_argument("--baseline", default=BASELINE, metavar="REV",
                         help=f"commit to compare with (default {BASELINE})")
+    parser.add_argument("--before", metavar="JSON", default=None,
+                        help="reuse a baseline measurement saved by --save-before (same "
+                        "slice; the baseline tree does not change) instead of running it")
+    parser.add_argument("--save-before", metavar="JSON", default=None,
+                        help="keep the baseline measurement in JSON")
     parser.add_argument("--measure", metavar="JSON", help=argparse.SUPPRESS)
     parser.add_argument("--no-write", action="store_true", help="do not update RESULTS.md")
     args = parser.parse_args()
@@ -123,15 +128,20 @@ def main() -> None:
 
     load0 = os.getloadavg()
     with tempfile.TemporaryDirectory() as tmp:
-        base = _baseline_tree(args.baseline, Path(tmp))
         t0 = time.perf_counter()
-        procs = {"after": _start(ROOT, args, Path(tmp) / "after.json"),
-                 "before": _start(base, args, Path(tmp) / "before.json")}
+        procs = {"after": _start(ROOT, args, Path(tmp) / "after.json")}
+        if args.before is None:
+            base = _baseline_tree(args.baseline, Path(tmp))
+            procs["before"] = _start(base, args, Path(tmp) / "before.json")
         for name, p in procs.items():
             if p.wait() != 0:
                 raise SystemExit(f"bench: the {name} measurement failed (exit {p.returncode})")
         wall = time.perf_counter() - t0
         got = {k: json.loads((Path(tmp) / f"{k}.json").read_text()) for k in procs}
+        if args.before is not None:
+            got["before"] = json.loads(Path(args.before).read_text())
+        if args.save_before:
+            Path(args.save_before).write_text(json.dumps(got["before"]), encoding="utf-8")
     load1 = os.getloadavg()
     a, b = got["after"]["records"], got["before"]["records"]
     if a != b:
@@ -144,11 +154,13 @@ def main() -> None:
     n_fault = sum(1 for r in flight.runs if r.kind != "nominal")
     n_nom = sum(1 for r in flight.runs if r.kind == "nominal")
     runs_slice = len(got["after"]["per_run"])
+    how = ("before and after measured side by side" if args.before is None else
+           "before reused from an earlier measurement of the same slice on this machine")
     lines = [HEADING, "",
              f"`python bench/bench_campaign_throughput.py --every {args.every} --nominal "
              f"{args.nominal}` (Python {platform.python_version()}, 2 shared cores; 1-min load "
              f"average {load0[0]:.1f} before, {load1[0]:.1f} after: other sessions' jobs "
-             f"shared the cores; {wall:.0f} s wall for both measurements side by side). Slice "
+             f"shared the cores; {wall:.0f} s wall; {how}). Slice "
              f"of `{Path(args.campaign).name}`: {runs_slice} runs "
              f"({st['after'].get('fault', {}).get('runs', 0)} fault/pair of 600 s, "
              f"{st['after'].get('nominal', {}).get('runs', 0)} nominal of 7210 s) x "
