@@ -353,3 +353,19 @@ def test_native_closed_loop_refuses_buffers_of_the_wrong_size():
     with pytest.raises(ValueError, match=r"gyro: .* expected 30 items"):
         simulator._simc.closed_loop(params, (100, 100, 100, 100), 1000, 0, np.zeros(3),
                                     np.zeros(20), z, st, z, st, np.zeros((10, 2)), st, z, st, z)
+
+
+def test_flight_campaign_is_the_standard_grid_and_1000_nominal_hours():
+    """config/campaigns/flight.yaml: the standard fault grid run for run (keep the two in
+    step), 500 nominal runs of 7210 s, and zero alarms there bound the rate at <= 0.003/h."""
+    from spacecraft_fdi.campaign.stats import poisson_upper
+
+    std, flight = load_campaign("standard"), load_campaign("flight")
+    grid = [(r.run_id, r.scenario_doc()) for r in std.runs if r.kind != "nominal"]
+    assert [(r.run_id, r.scenario_doc()) for r in flight.runs if r.kind != "nominal"] == grid
+    assert flight.configurations == std.configurations
+    noms = [r for r in flight.runs if r.kind == "nominal"]
+    assert len(noms) == 500 and {r.duration_s for r in noms} == {7210.0}
+    assert {r.seed for r in noms} == set(range(1000, 1500))
+    hours = sum(r.duration_s for r in noms) / 3600.0
+    assert poisson_upper(0, hours) <= 0.003 < poisson_upper(0, 100.0)
