@@ -201,7 +201,8 @@ def main() -> None:
     lines = [HEADING, "",
              f"`python bench/bench_campaign.py` (Python {platform.python_version()}, 2 shared "
              "cores): in-memory simulate + batch replay under the paper ARRs, the packaged "
-             "selection and the gyro-separating set, one task per run.", ""]
+             "selection and the gyro-separating set, runs packed into tasks of --batch-seconds "
+             "(default 3600 s).", ""]
     if not (args.skip_reduced and args.standard):
         measure(reduced(args.nominal, args.seeds, args.every), lines)
     if args.standard:

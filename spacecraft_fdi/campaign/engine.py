@@ -20,8 +20,10 @@ dropped on resume). Parquet is then the analysis table: typed, columnar, lists k
 
 Execution: ``workers == 0`` runs in this process (tests, debugging); otherwise a
 ``LocalCluster(processes=True, n_workers=N, threads_per_worker=1)`` is started, or
-``scheduler="tcp://host:8786"`` submits to an existing cluster unchanged. One task per run;
-pipelines are cached per worker process (:mod:`spacecraft_fdi.campaign.run`).
+``scheduler="tcp://host:8786"`` submits to an existing cluster unchanged. One task per few
+runs (consecutive runs, longest first, up to ``batch_s`` simulated seconds: :func:`batches`;
+a lost task of several runs goes again run by run, uncharged); pipelines are cached per worker
+process (:mod:`spacecraft_fdi.campaign.run`).
 
 Failures (issue 23) are of two kinds, told apart by the record's ``failure`` field:
 
