@@ -82,6 +82,7 @@ _KERNELS = {
     "_svfc": NO_CONTRACT,   # the streaming SVF tick of the residuals (residuals/compile.py)
     "_cdrc": [],            # raw-CDR decoders of the hot message types (bag/cdr.py)
     "_mcapc": [],           # the MCAP chunk record scan (bag/reader.py)
+    "_simc": NO_CONTRACT,   # the probe simulator's closed loop without faults (sim/simulator.py)
 }
 EXTENSIONS = [
     Extension(f"spacecraft_fdi.native.{name}", [f"spacecraft_fdi/native/{name}.c"],

@@ -192,9 +192,21 @@ def case_mcap(rng: np.random.Generator, engine: str) -> Any:
     return _outcome(scan)
 
 
+def case_sim(rng: np.random.Generator, engine: str) -> Any:
+    """A run without faults of random seed and length (the C closed loop's domain)."""
+    from spacecraft_fdi.sim import load_scenario, load_sim_config
+    from spacecraft_fdi.sim.simulator import simulate
+
+    with native.use(engine):
+        res = simulate(load_sim_config(), load_scenario("nominal"),
+                       seed=int(rng.integers(0, 2**31)),
+                       duration=float(rng.uniform(0.05, 30.0)), truth=False)
+    return {k: (d.stamps_ns.tobytes(), d.values.tobytes()) for k, d in res.streams.items()}
+
+
 CASES: dict[str, Callable[[np.random.Generator, str], Any]] = {
     "mso": case_mso, "cover": case_cover, "monitor": case_monitor, "detect": case_detect,
-    "svf": case_svf, "cdr": case_cdr, "mcap": case_mcap,
+    "svf": case_svf, "cdr": case_cdr, "mcap": case_mcap, "sim": case_sim,
 }
 
 

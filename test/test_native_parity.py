@@ -156,9 +156,20 @@ def _bag() -> Any:
     return _BAG[0]
 
 
+def _sim(engine: str) -> Any:
+    """A run without faults of the probe's simulator (the C closed loop where it applies)."""
+    from spacecraft_fdi.sim import load_scenario, load_sim_config
+    from spacecraft_fdi.sim.simulator import simulate
+
+    with native.use(engine):
+        res = simulate(load_sim_config(), load_scenario("nominal"), seed=7, duration=60.0,
+                       truth=False)
+    return {k: (d.stamps_ns.tobytes(), d.values.tobytes()) for k, d in res.streams.items()}
+
+
 CASES: dict[str, Callable[[str], Any]] = {
     "mso": _mso, "cover": _cover, "monitor": _monitor, "detect": _detect, "svf": _svf,
-    "cdr": _cdr, "mcap": _mcap,
+    "cdr": _cdr, "mcap": _mcap, "sim": _sim,
 }
 """Kernel switch name -> a run of its objects under one engine."""
 

@@ -20,8 +20,10 @@ dropped on resume). Parquet is then the analysis table: typed, columnar, lists k
 
 Execution: ``workers == 0`` runs in this process (tests, debugging); otherwise a
 ``LocalCluster(processes=True, n_workers=N, threads_per_worker=1)`` is started, or
-``scheduler="tcp://host:8786"`` submits to an existing cluster unchanged. One task per run;
-pipelines are cached per worker process (:mod:`spacecraft_fdi.campaign.run`).
+``scheduler="tcp://host:8786"`` submits to an existing cluster unchanged. One task per few
+runs (consecutive runs, longest first, up to ``batch_s`` simulated seconds: :func:`batches`;
+a lost task of several runs goes again run by run, uncharged); pipelines are cached per worker
+process (:mod:`spacecraft_fdi.campaign.run`).
 
 Failures (issue 23) are of two kinds, told apart by the record's ``failure`` field:
 
@@ -93,6 +95,13 @@ CONNECT_TIMEOUT_S = 20.0
 
 POLL_S = 0.5
 """How often the client looks at the cluster while no run finishes, s."""
+
+BATCH_S = 3600.0
+"""Default simulated time per task, s (``--batch-seconds``): consecutive runs (longest first)
+are packed into one task up to this total, so a worker does not idle for a round trip to the
+client between two short runs (six 600 s fault runs per task; a 7210 s nominal run alone).
+A task holds at most half of a worker thread's share of the campaign (a small campaign still
+spreads over every worker)."""
 
 INFRASTRUCTURE = "infrastructure"
 """``failure`` of a record lost to the infrastructure (``run``: the run's own error)."""
@@ -303,6 +312,38 @@ def attempt(run_fn: RunFn, run: RunSpec, configurations: Sequence[FdiSetup],
         return None, why
 
 
+def attempt_batch(run_fn: RunFn, runs: Sequence[RunSpec], configurations: Sequence[FdiSetup],
+                  sim_config: str | None, timeout_s: float | None, hard_exit: bool
+                  ) -> list[tuple[list[dict[str, Any]] | None, str | None]]:
+    """One task of several runs (:data:`BATCH_S`): :func:`attempt` of each in turn (each with
+    its own timeout), the outcomes in the same order."""
+    return [attempt(run_fn, run, configurations, sim_config, timeout_s, hard_exit)
+            for run in runs]
+
+
+def batches(runs: Sequence[RunSpec], batch_s: float) -> list[tuple[RunSpec, ...]]:
+    """``runs`` in their order, cut into consecutive tasks of at most ``batch_s`` simulated
+    seconds (a longer run alone; ``batch_s`` 0: one run per task).
+
+    Example:
+        >>> from types import SimpleNamespace as R
+        >>> [len(b) for b in batches([R(duration_s=d) for d in (7210, 600, 600, 600)], 1200)]
+        [1, 2, 1]
+    """
+    out: list[tuple[RunSpec, ...]] = []
+    cur: list[RunSpec] = []
+    total = 0.0
+    for run in runs:
+        if cur and total + run.duration_s > batch_s:
+            out.append(tuple(cur))
+            cur, total = [], 0.0
+        cur.append(run)
+        total += run.duration_s
+    if cur:
+        out.append(tuple(cur))
+    return out
+
+
 def _lost(run: RunSpec, campaign: Campaign, why: str, attempts: int) -> list[dict[str, Any]]:
     """The records of a run lost to the infrastructure after ``attempts`` attempts."""
     recs = [_failed(run, s, why, 0.0, failure=INFRASTRUCTURE) for s in campaign.configurations]
@@ -387,7 +428,7 @@ def connect(address: str, timeout_s: float = CONNECT_TIMEOUT_S) -> Any:
 
 def _distributed(pending: Sequence[RunSpec], campaign: Campaign, *, workers: int,
                  scheduler: str | None, run_fn: RunFn, retries: int, timeout_s: float | None,
-                 no_worker_timeout_s: float, stats: dict[str, int],
+                 no_worker_timeout_s: float, stats: dict[str, int], batch_s: float = 0.0,
                  connect_timeout_s: float = CONNECT_TIMEOUT_S) -> Iterator[list[dict[str, Any]]]:
     import logging
 
@@ -405,19 +446,26 @@ def _distributed(pending: Sequence[RunSpec], campaign: Campaign, *, workers: int
                                    dashboard_address=":0", silence_logs=logging.ERROR)
         client = Client(cluster)
     prefix = f"campaign-{campaign.digest[:12]}"
-    live: dict[Any, tuple[RunSpec, int]] = {}
+    live: dict[Any, tuple[tuple[RunSpec, ...], int]] = {}
 
-    def submit(run: RunSpec, n: int) -> None:
-        fut = client.submit(attempt, run_fn, run, campaign.configurations, campaign.sim_config,
-                            timeout_s, True, key=f"{prefix}-{run.index}-a{n}", pure=False,
+    def submit(runs: tuple[RunSpec, ...], n: int) -> None:
+        fut = client.submit(attempt_batch, run_fn, runs, campaign.configurations,
+                            campaign.sim_config, timeout_s, True,
+                            key=f"{prefix}-{runs[0].index}-n{len(runs)}-a{n}", pure=False,
                             retries=0)
-        live[fut] = (run, n)
+        live[fut] = (runs, n)
 
     try:
         # longest runs first: no long nominal run is left alone at the end while the other
-        # workers idle. At most one run per worker thread is in flight (submitted as others
-        # finish): a worker lost then charges only the runs it was running.
-        queue = [(run, 1) for run in sorted(pending, key=lambda r: (-r.duration_s, r.index))]
+        # workers idle; consecutive short runs packed into tasks of batch_s. At most one task
+        # per worker thread is in flight (submitted as others finish): a worker lost then
+        # concerns only the runs of the task it was running; a task of one run is charged the
+        # attempt, a task of several goes again run by run, uncharged.
+        order = sorted(pending, key=lambda r: (-r.duration_s, r.index))
+        # a task holds at most half a worker thread's share, so a small campaign still
+        # spreads over every worker
+        share = sum(r.duration_s for r in order) / (2 * max(_threads(client), workers, 1))
+        queue = [(b, 1) for b in batches(order, min(batch_s, share))]
         queue.reverse()                       # pop() from the end
         idle_since: float | None = None
         while live or queue:
@@ -429,20 +477,29 @@ def _distributed(pending: Sequence[RunSpec], campaign: Campaign, *, workers: int
             except TimeoutError:
                 done = set()
             for fut in done:
-                run, n = live.pop(fut)
-                why: str | None
+                runs, n = live.pop(fut)
+                outcomes: list[tuple[list[dict[str, Any]] | None, str | None]] | None
                 try:
-                    recs, why = fut.result()
+                    outcomes = fut.result()
                 except Exception as exc:  # noqa: BLE001 - the task itself never raises
-                    recs, why = None, f"{type(exc).__name__}: {exc} (worker lost)"
+                    outcomes = None
+                    lost_why = f"{type(exc).__name__}: {exc} (worker lost)"
                 fut.release()
-                if recs is not None:
-                    yield _done(recs, n)
-                elif n <= retries:
-                    stats["retried"] += 1
-                    queue.append((run, n + 1))   # next to go
-                else:
-                    yield _lost(run, campaign, f"{why} after {n} attempts", n)
+                if outcomes is None:
+                    if len(runs) > 1:
+                        # a task of several runs lost: which run lost it is unknown, so none
+                        # is charged; each goes again alone, where a loss is its own
+                        queue.extend(((run,), n) for run in reversed(runs))
+                        continue
+                    outcomes = [(None, lost_why)]
+                for run, (recs, why) in zip(runs, outcomes, strict=True):
+                    if recs is not None:
+                        yield _done(recs, n)
+                    elif n <= retries:
+                        stats["retried"] += 1
+                        queue.append(((run,), n + 1))   # next to go, alone
+                    else:
+                        yield _lost(run, campaign, f"{why} after {n} attempts", n)
             if done or _threads(client):
                 idle_since = None
                 continue
@@ -469,7 +526,7 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, *, workers: int | None
                  on_records: Callable[[list[dict[str, Any]]], None] | None = None,
                  retries: int = RETRIES, run_timeout_s: float | None = RUN_TIMEOUT_S,
                  no_worker_timeout_s: float = NO_WORKER_TIMEOUT_S,
-                 run_fn: RunFn = execute_run,
+                 run_fn: RunFn = execute_run, batch_s: float = BATCH_S,
                  connect_timeout_s: float = CONNECT_TIMEOUT_S) -> CampaignOutcome:
     """Run (or resume) a campaign into ``out_dir`` (module docstring).
 
@@ -491,6 +548,8 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, *, workers: int | None
         connect_timeout_s: Time to reach ``scheduler``, s (then a one-line error).
         run_fn: What a task runs (:func:`~spacecraft_fdi.campaign.run.execute_run`; must be
             picklable by value or importable on the workers).
+        batch_s: Simulated time packed into one task, s (:data:`BATCH_S`; 0: one run per
+            task). The records do not depend on it.
 
     Raises:
         CampaignError: a non-empty ``out_dir`` without ``resume``, a different campaign's
@@ -514,6 +573,10 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, *, workers: int | None
                                 f"got {value!r}")
     if scheduler is not None:
         scheduler = check_scheduler_address(scheduler)
+    if isinstance(batch_s, bool) or not isinstance(batch_s, (int, float)) \
+            or not 0 <= batch_s < float("inf"):
+        raise CampaignError(f"campaign: --batch-seconds must be a finite number of seconds "
+                            f">= 0, got {batch_s!r}")
     _preflight(campaign)
     done = _prepare(campaign, out, resume)
     pending = [r for r in campaign.runs if r.run_id not in done]
@@ -530,7 +593,7 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, *, workers: int | None
                                   unit="runs") as step:
         _execute(pending, campaign, scheduler, n_workers, run_fn, retries, run_timeout_s,
                  no_worker_timeout_s, stats, by_index, sink, counts, step, on_records,
-                 connect_timeout_s)
+                 float(batch_s), connect_timeout_s)
     ran, failed, lost = counts["ran"], counts["failed"], counts["lost"]
     wall = time.perf_counter() - t0
     records = finalize(campaign, out, figures=figures)
@@ -545,7 +608,7 @@ def _execute(pending: Sequence[RunSpec], campaign: Campaign, scheduler: str | No
              no_worker_timeout_s: float, stats: dict[str, int], by_index: dict[int, RunSpec],
              sink: _Sink, counts: dict[str, int], step: Step,
              on_records: Callable[[list[dict[str, Any]]], None] | None,
-             connect_timeout_s: float = CONNECT_TIMEOUT_S) -> None:
+             batch_s: float = 0.0, connect_timeout_s: float = CONNECT_TIMEOUT_S) -> None:
     """Run ``pending`` and stream their records into ``sink`` (``counts``: ran, failed,
     lost; ``step``: the progress, runs done)."""
     try:
@@ -558,7 +621,7 @@ def _execute(pending: Sequence[RunSpec], campaign: Campaign, scheduler: str | No
                                   scheduler=scheduler, run_fn=run_fn, retries=retries,
                                   timeout_s=run_timeout_s,
                                   no_worker_timeout_s=no_worker_timeout_s, stats=stats,
-                                  connect_timeout_s=connect_timeout_s)
+                                  batch_s=batch_s, connect_timeout_s=connect_timeout_s)
         for recs in stream:
             recs = _checked(recs, by_index, campaign)
             sink.write(recs)

@@ -38,6 +38,8 @@ NO_WORKER_TIMEOUT_S = 60.0
 
 CONNECT_TIMEOUT_S = 20.0
 """Default ``--connect-timeout``, s."""
+BATCH_S = 3600.0
+"""Default ``--batch-seconds``, s."""
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -52,7 +54,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "outputs: docs/campaigns.md.",
     )
     p.add_argument("campaign", metavar="FILE.yaml",
-                   help="campaign file, or a packaged name (smoke, standard, "
+                   help="campaign file, or a packaged name (smoke, standard, flight, "
                    "skewed_gyros)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.add_argument("--workers", type=int_in(0, MAX_WORKERS, unit="processes"), default=None,
@@ -97,6 +99,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    metavar="S", help=f"stop with an error when the cluster has had no worker "
                    f"for S seconds (default {NO_WORKER_TIMEOUT_S:g} s); the finished records "
                    "are kept (--resume)")
+    p.add_argument("--batch-seconds", type=float, default=BATCH_S, metavar="S",
+                   help=f"pack consecutive runs into one task up to S simulated seconds "
+                   f"(default {BATCH_S:g}; 0 = one run per task): a worker does not wait for "
+                   "the client between two short runs; the records do not depend on it")
     p.set_defaults(func=run)
 
 
@@ -127,7 +133,7 @@ def run(args: argparse.Namespace) -> int:
                            figures=not args.no_figures, retries=args.retries,
                            run_timeout_s=args.run_timeout or None,
                            no_worker_timeout_s=args.no_worker_timeout,
-                           connect_timeout_s=args.connect_timeout)
+                           batch_s=args.batch_seconds, connect_timeout_s=args.connect_timeout)
     print(f"ran {outcome.ran} runs in {outcome.wall_s:.1f} s ({outcome.skipped} already "
           f"recorded, {outcome.remaining} remaining, {outcome.failed} failed records); "
           f"wrote {outcome.out_dir}/runs.parquet, summary.json"

@@ -47,10 +47,11 @@ import math
 from collections import deque
 from collections.abc import Iterator
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
+from spacecraft_fdi import native
 from spacecraft_fdi.errors import ScenarioError
 from spacecraft_fdi.sim.config import SimConfig
 from spacecraft_fdi.sim.names import COMPONENTS, STREAMS
@@ -245,6 +246,8 @@ class Simulator:
         h = dt / n
         h2, h6 = 0.5 * h, h / 6.0
         wx, wy, wz, phi, th, psi, hx, hy, hz = x
+        if not coupled:
+            return _rk4_uncoupled(x, n, h, h2, h6, ix, iy, iz, w0, dx, dy, dz, t1, t2, t3)
         for _ in range(n):
             a1 = f((wx, wy, wz, phi, th, psi, hx, hy, hz))
             a2 = f((wx + h2 * a1[0], wy + h2 * a1[1], wz + h2 * a1[2], phi + h2 * a1[3],
@@ -375,8 +378,12 @@ class Simulator:
                         true = [x[6] / jw[0], x[7] / jw[1], x[8] / jw[2]]
                     if stream not in faulty:      # fast path: no fault ever on this stream
                         sig, lsb = model.sigma, model.quantization
-                        clean = tuple(_quantize(tv + bv + sig * zv, lsb) for tv, zv, bv
-                                      in zip(true, z, model.bias, strict=False))
+                        if lsb <= 0.0:    # _quantize is the identity: skip its call
+                            clean = tuple([tv + bv + sig * zv for tv, zv, bv
+                                           in zip(true, z, model.bias, strict=False)])
+                        else:
+                            clean = tuple([_quantize(tv + bv + sig * zv, lsb) for tv, zv, bv
+                                           in zip(true, z, model.bias, strict=False)])
                         if stream in latest:
                             latest[stream] = list(clean)
                         yield Sample(stamp, stream, clean, stamp_ns)
@@ -481,6 +488,51 @@ class Simulator:
             switched.add(axis)
 
 
+def _rk4_uncoupled(x: list[float], n: int, h: float, h2: float, h6: float, ix: float,
+                   iy: float, iz: float, w0: float, dx: float, dy: float, dz: float,
+                   t1: float, t2: float, t3: float) -> list[float]:
+    """:meth:`Simulator._propagate` without the wheel gyroscopic coupling, the stage function
+    written out: the same floating-point operations in the same order (bit-identical states,
+    ``test/test_campaign_throughput.py``), without a call and a tuple per stage. Without the
+    coupling the derivatives read neither theta nor the wheel momenta, so the stages skip
+    them (the momenta grow linearly over the step, as there)."""
+    wx, wy, wz, phi, th, psi, hx, hy, hz = x
+    cx, cy, cz = -(iz - iy), -(ix - iz), -(iy - ix)
+    for _ in range(n):
+        a10 = (cx * wy * wz - t1 + dx) / ix
+        a11 = (cy * wz * wx - t2 + dy) / iy
+        a12 = (cz * wx * wy - t3 + dz) / iz
+        a13, a14, a15 = wx + w0 * psi, wy + w0, wz - w0 * phi
+        bx, by, bz = wx + h2 * a10, wy + h2 * a11, wz + h2 * a12
+        bphi, bpsi = phi + h2 * a13, psi + h2 * a15
+        a20 = (cx * by * bz - t1 + dx) / ix
+        a21 = (cy * bz * bx - t2 + dy) / iy
+        a22 = (cz * bx * by - t3 + dz) / iz
+        a23, a24, a25 = bx + w0 * bpsi, by + w0, bz - w0 * bphi
+        bx, by, bz = wx + h2 * a20, wy + h2 * a21, wz + h2 * a22
+        bphi, bpsi = phi + h2 * a23, psi + h2 * a25
+        a30 = (cx * by * bz - t1 + dx) / ix
+        a31 = (cy * bz * bx - t2 + dy) / iy
+        a32 = (cz * bx * by - t3 + dz) / iz
+        a33, a34, a35 = bx + w0 * bpsi, by + w0, bz - w0 * bphi
+        bx, by, bz = wx + h * a30, wy + h * a31, wz + h * a32
+        bphi, bpsi = phi + h * a33, psi + h * a35
+        a40 = (cx * by * bz - t1 + dx) / ix
+        a41 = (cy * bz * bx - t2 + dy) / iy
+        a42 = (cz * bx * by - t3 + dz) / iz
+        a43, a44, a45 = bx + w0 * bpsi, by + w0, bz - w0 * bphi
+        wx += h6 * (a10 + 2.0 * (a20 + a30) + a40)
+        wy += h6 * (a11 + 2.0 * (a21 + a31) + a41)
+        wz += h6 * (a12 + 2.0 * (a22 + a32) + a42)
+        phi += h6 * (a13 + 2.0 * (a23 + a33) + a43)
+        th += h6 * (a14 + 2.0 * (a24 + a34) + a44)
+        psi += h6 * (a15 + 2.0 * (a25 + a35) + a45)
+        hx += h * t1
+        hy += h * t2
+        hz += h * t3
+    return [wx, wy, wz, phi, th, psi, hx, hy, hz]
+
+
 def _apply(fault: Fault, index: int, value: float | None, t: float, held: dict[int, float],
            last: float, fault_noise: list[np.random.Generator]) -> float | None:
     """Apply one active fault to a sensor value (``None`` = no sample)."""
@@ -517,6 +569,9 @@ def simulate(config: SimConfig, scenario: Scenario, *, seed: int | None = None,
         (10, (10, 3))
     """
     sim = Simulator(config, scenario, seed=seed, duration=duration, truth=truth)
+    km = native.kernel("sim", what="simulator") if _native_applies(sim) else None
+    if km is not None:
+        return _simulate_native(sim, km)
     widths = {**{s: len(STREAMS[s]) for s in SENSOR_STREAMS},
               **{s: len(v) for s, v in TRUTH_STREAMS.items()}}
     stamps: dict[str, list[int]] = {s: [] for s in widths}
@@ -534,3 +589,63 @@ def simulate(config: SimConfig, scenario: Scenario, *, seed: int | None = None,
         truth={s: pack(s) for s in TRUTH_STREAMS} if truth else {},
         scenario=scenario, seed=sim.seed, duration=sim.duration, config=config,
     )
+
+
+def native_available() -> bool:
+    """Whether the C closed loop (``_simc``, :func:`simulate`'s fast path) is built."""
+    return native.built("sim") is not None
+
+
+def _native_applies(sim: Simulator) -> bool:
+    """The runs the C closed loop reproduces: no fault, no truth streams, no wheel gyroscopic
+    coupling, no quantisation (the campaign's nominal runs)."""
+    cfg = sim.config
+    return (not sim.truth and not sim.scenario.faults and not cfg.wheel_gyroscopic_coupling
+            and all(m.quantization <= 0.0 and len(m.bias) >= w
+                    for m, w in ((cfg.gyro, 3), (cfg.uv_sensor, 2), (cfg.wheels, 3))))
+
+
+def _simulate_native(sim: Simulator, km: Any) -> SimResult:
+    """:func:`simulate` of a run :func:`_native_applies` to, by ``_simc.closed_loop``: the
+    loop of :meth:`Simulator.events` in C, the same operations in the same order (the same
+    bits, ``test/test_campaign_throughput.py``); the noise draws are Python's, in the blocks
+    :class:`_Normals` draws them."""
+    cfg, p = sim.config, dict(sim.config.params)
+    counts = sim.message_counts()
+    jw = (p["J1"], p["J2"], p["J3"])
+    kp = (p["KPx"], p["KPy"], p["KPz"])
+    ki = (p["KIx"], p["KIy"], p["KIz"])
+    kd = (p["KDx"], p["KDy"], p["KDz"])
+    x0 = [*cfg.initial_rate, *cfg.initial_attitude,
+          *(j * v for j, v in zip(jw, cfg.initial_wheel_speed, strict=True))]
+    hat = list(cfg.initial_estimate)
+    g_trim = [w + b for w, b in zip(cfg.initial_rate, cfg.gyro.bias, strict=True)]
+    if cfg.initial_integrator is None:
+        eta = [(-(kp[i] * hat[i] + kd[i] * g_trim[i]) / ki[i]) if ki[i] != 0.0 else 0.0
+               for i in range(3)]
+    else:
+        eta = list(cfg.initial_integrator)
+    kids = np.random.SeedSequence(sim.seed).spawn(3 + len(sim.scenario.faults))
+    noise = []
+    for kid, stream, width in ((kids[0], "gyro", 3), (kids[1], "uv_sensor", 2),
+                               (kids[2], "wheels", 3)):
+        gen = np.random.default_rng(kid)
+        blocks = -(-counts[stream] // _BLOCK)
+        rows = [gen.standard_normal((_BLOCK, width)) for _ in range(blocks)]
+        noise.append(np.ascontiguousarray(
+            np.concatenate(rows)[:counts[stream]] if rows else np.zeros((0, width))))
+    params = (p["Ix"], p["Iy"], p["Iz"], p["w0"], *jw, *kp, *ki, *kd, p["K_phi"],
+              p["K_theta"], p["K_psi"], cfg.wheel_torque_limit, *cfg.disturbance_torque,
+              cfg.integration_step, 1.0 / cfg.rates["control"], cfg.gyro.sigma,
+              cfg.uv_sensor.sigma, cfg.wheels.sigma, *cfg.gyro.bias[:3], *cfg.uv_sensor.bias[:2],
+              *cfg.wheels.bias[:3], *x0, *hat, *eta)
+    rates = sim.stream_rates()
+    periods = tuple(round(1e9 / rates[s]) for s in SENSOR_STREAMS)
+    widths = {s: len(STREAMS[s]) for s in SENSOR_STREAMS}
+    out = {s: (np.zeros(counts[s], dtype=np.int64), np.zeros((counts[s], widths[s])))
+           for s in SENSOR_STREAMS}
+    km.closed_loop(tuple(float(v) for v in params), periods, round(sim.duration * 1e9),
+                      round(cfg.start_time * 1e9), *noise,
+                      *(a for s in SENSOR_STREAMS for a in out[s]))
+    return SimResult(streams={s: StreamData(*out[s]) for s in SENSOR_STREAMS}, truth={},
+                     scenario=sim.scenario, seed=sim.seed, duration=sim.duration, config=cfg)
