@@ -79,7 +79,7 @@ if TYPE_CHECKING:
     from spacecraft_fdi.model.model import Model
     from spacecraft_fdi.residuals.generate import Residual
 
-GENERATOR_VERSION = 3
+GENERATOR_VERSION = 4
 """Bump with any change to how residuals are generated, compiled or classified (2: the
 evaluators are stored as programs of expression trees, ``residuals/program.py``; 3:
 integrated states, ``ode`` blocks)."""

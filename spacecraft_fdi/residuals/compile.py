@@ -212,9 +212,30 @@ class ResidualBank:
                 inits[-1] = substitute_parameters(r.state_init, parameters).xreplace(ren)
             exprs[i] = exprs[i].xreplace(ren)
         nst = len(state_syms)
-        extra = rates + [e for e in inits if e is not None]
+        # algebraic loops (generate.py, how = "loop"): unknowns renamed L__k over the bank,
+        # one Newton block per loop, solved each tick after the states
+        loop_syms: list[sp.Symbol] = []
+        self.loop_residual: list[int] = []
+        self.loop_sizes: list[int] = []
+        lbodies: list[Any] = []
+        for i, r in enumerate(residuals):
+            lps = r.numeric_loops(parameters)
+            if not lps:
+                continue
+            ren = {}
+            for names, _fs in lps:
+                for name in names:
+                    ren[sp.Symbol(name)] = sp.Symbol(f"L__{len(loop_syms) + len(ren)}")
+            for names, fs in lps:
+                loop_syms.extend(ren[sp.Symbol(n)] for n in names)
+                self.loop_residual.append(i)
+                self.loop_sizes.append(len(names))
+                lbodies.extend(f.xreplace(ren) for f in fs)
+            exprs[i] = exprs[i].xreplace(ren)
+        nlp = len(loop_syms)
+        extra = rates + [e for e in inits if e is not None] + lbodies
         leftover = set().union(*(e.free_symbols for e in exprs + extra)) - {
-            sp.Symbol(n) for r in residuals for n in r.known} - set(state_syms)
+            sp.Symbol(n) for r in residuals for n in r.known} - set(state_syms) - set(loop_syms)
         if leftover:
             raise ResidualError(f"compile_residuals: symbols {sorted(map(str, leftover))} are "
                                 "neither known signals nor model parameters")
@@ -224,8 +245,11 @@ class ResidualBank:
         kmax = max(max_derivative_order(e) for e in exprs + extra)
         self.order = n = self.spec.order
         owner = [residuals[i] for i in self.state_residual]
+        lowner = [residuals[i] for i, m in zip(self.loop_residual, self.loop_sizes,
+                                                 strict=True) for _ in range(m)]
         for r, e in [*zip(residuals, exprs, strict=True), *zip(owner, rates, strict=True),
-                     *((o, e) for o, e in zip(owner, inits, strict=True) if e is not None)]:
+                     *((o, e) for o, e in zip(owner, inits, strict=True) if e is not None),
+                     *zip(lowner, lbodies, strict=True)]:
             for app in e.atoms(der):
                 name, k = derivative_order(app)
                 if name in held and k >= n - 1:
@@ -250,7 +274,8 @@ class ResidualBank:
         plain = {sp.Symbol(s): _symbol(s, 0) for s in self.signals}
         nex = len(exprs)
         everything = [e.xreplace(reps).xreplace(plain) for e in exprs + rates] + [
-            None if e is None else e.xreplace(reps).xreplace(plain) for e in inits]
+            None if e is None else e.xreplace(reps).xreplace(plain) for e in inits] + [
+            e.xreplace(reps).xreplace(plain) for e in lbodies]
         # integrals, innermost first, deduplicated
         self.integrands: list[Any] = []
         int_syms: list[sp.Symbol] = []
@@ -273,15 +298,21 @@ class ResidualBank:
         if any(set(state_syms) & b.free_symbols for b in self.integrands):
             raise ResidualError("compile_residuals: an integral of an integrated state (not "
                                 "supported: states and integrals are integrated separately)")
+        if any(set(loop_syms) & b.free_symbols for b in [*self.integrands, *everything[
+                nex:nex + 2 * nst]] if b is not None):
+            raise ResidualError("compile_residuals: a loop unknown inside an integral or an "
+                                "integrated state's rate (not supported: loops are solved "
+                                "after the states and integrals of a tick)")
         exprs = everything[:nex]
         rates = everything[nex:nex + nst]
-        inits = everything[nex + nst:]
+        inits = everything[nex + nst:nex + 2 * nst]
+        lbodies = everything[nex + 2 * nst:]
         self.exprs = tuple(exprs)
         self.rates = tuple(rates)
         """Each state's rate (sympy; text on a bank from the residual cache)."""
         self._fsyms = [_symbol(s, k) for s in self.signals for k in range(n)]
         self._isyms = int_syms
-        args = self._fsyms + int_syms + state_syms
+        args = self._fsyms + int_syms + state_syms + loop_syms
         programs = [program.from_sympy("residuals", mode, args, list(exprs), cse=True)
                     for mode in program.MODES]
         # discretisation/filtering bound of the nonlinear terms (docs/residuals.md): filtering
@@ -343,6 +374,22 @@ class ResidualBank:
             self.state_warmup.append(ticks)
             programs += [program.ode_from_sympy(f"state/{j}", mode, args, g, x0, state=nf + j,
                                                 rule=rule, a=a) for mode in program.MODES]
+        # algebraic loops: F and its Jacobian (real_diff: the kinks' impulses dropped, a
+        # table's slope its segment's), one newton block each
+        from spacecraft_fdi.model.expr import real_diff
+
+        off = 0
+        first = nf + nst
+        for j, m in enumerate(self.loop_sizes):
+            fs = lbodies[off:off + m]
+            ys = loop_syms[off:off + m]
+            jac = [real_diff(f, y) for f in fs for y in ys]
+            programs += [program.newton_from_sympy(
+                f"loop/{j}", mode, args, fs, jac, unknowns=range(first + off, first + off + m),
+                max_iter=NEWTON_MAX_ITER, tol=NEWTON_TOL) for mode in program.MODES]
+            off += m
+        self.loop_eqs = tuple(lbodies)
+        """Each loop's equations ``F = 0`` (sympy; text on a bank from the residual cache)."""
         self._set_programs(programs)
         tau = self.spec.leak_time_s
         self.leak_a = math.exp(-self.dt / tau)
@@ -363,10 +410,13 @@ class ResidualBank:
             syms_of[i] |= rates[j].free_symbols
             if inits[j] is not None:
                 syms_of[i] |= inits[j].free_symbols
+        for i, f in zip([i for i, m in zip(self.loop_residual, self.loop_sizes, strict=True)
+                         for _ in range(m)], lbodies, strict=True):
+            syms_of[i] |= f.free_symbols
         for i, fs in enumerate(syms_of):
             names = set()
             for s in fs:
-                if str(s).startswith("S__"):
+                if str(s).startswith(("S__", "L__")):
                     continue
                 if str(s).startswith("I__"):
                     names |= int_uses[int(str(s)[3:])]
@@ -410,6 +460,9 @@ class ResidualBank:
             "state_residual": list(self.state_residual),
             "state_warmup": list(self.state_warmup),
             "rates": [str(e) for e in self.rates],
+            "loop_residual": list(self.loop_residual),
+            "loop_sizes": list(self.loop_sizes),
+            "loop_eqs": [str(e) for e in self.loop_eqs],
         }
 
     @classmethod
@@ -446,6 +499,13 @@ class ResidualBank:
         self.state_residual = [int(i) for i in state["state_residual"]]
         self.state_warmup = [int(w) for w in state["state_warmup"]]
         self.rates = tuple(str(e) for e in state["rates"])
+        self.loop_residual = [int(i) for i in state["loop_residual"]]
+        self.loop_sizes = [int(m) for m in state["loop_sizes"]]
+        self.loop_eqs = tuple(str(e) for e in state["loop_eqs"])
+        if len(self.loop_residual) != len(self.loop_sizes) \
+                or any(not 0 <= i < len(self.ids) for i in self.loop_residual) \
+                or any(m < 1 for m in self.loop_sizes):
+            raise ValueError("inconsistent bank state")
         if not (len(self.state_warmup) == len(self.state_residual) == len(self.rates)) \
                 or any(not 0 <= i < len(self.ids) for i in self.state_residual) \
                 or any(w < 0 for w in self.state_warmup):
@@ -461,7 +521,8 @@ class ResidualBank:
         self._set_programs([program.Block.from_state(b) for b in progs])
         if (self._b_stream is not None) != any(self.nonlinear) \
                 or len(self._int_stream) != len(self.integrands) \
-                or len(self._ode_stream) != len(self.state_residual):
+                or len(self._ode_stream) != len(self.state_residual) \
+                or [len(nw[1].unknowns) for nw in self._loops] != self.loop_sizes:
             raise ValueError("inconsistent bank state")
         return self
 
@@ -483,23 +544,31 @@ class ResidualBank:
         nint = sum(1 for name, mode in blocks if name.startswith("integrand/")
                    and mode == "math")
         nst = sum(1 for name, mode in blocks if name.startswith("state/") and mode == "math")
+        nloop = sum(1 for name, mode in blocks if name.startswith("loop/") and mode == "math")
         names = ["residuals", "bounds", *(f"integrand/{j}" for j in range(nint)),
-                 *(f"state/{j}" for j in range(nst))]
+                 *(f"state/{j}" for j in range(nst)), *(f"loop/{j}" for j in range(nloop))]
         known = {(n, m) for n in names for m in program.MODES}
         if set(blocks) - known:
             raise program.ProgramError(f"unexpected blocks {sorted(set(blocks) - known)}")
         nf = len(self.signals) * self.order + nint
-        expect = nf + nst
+        loop_math = [blocks.get((f"loop/{j}", "math")) for j in range(nloop)]
+        nlv = sum(len(b.newton.unknowns) for b in loop_math
+                  if b is not None and b.newton is not None)
+        expect = nf + nst + nlv
         fns: dict[tuple[str, str], Callable[..., Any]] = {}
+        newtons: dict[tuple[str, str], tuple[Callable[..., Any], program.NewtonSpec]] = {}
         odes: dict[tuple[str, str], tuple[Callable[..., Any], Callable[..., Any] | None,
                                           program.OdeSpec]] = {}
         for key, blk in blocks.items():
             if len(blk.inputs) != expect:
                 raise program.ProgramError(f"{blk.name}: {len(blk.inputs)} inputs, the bank "
                                            f"has {expect}")
-            if (blk.kind == "ode") != key[0].startswith("state/"):
+            if (blk.kind == "ode") != key[0].startswith("state/") \
+                    or (blk.kind == "newton") != key[0].startswith("loop/"):
                 raise program.ProgramError(f"{blk.name}: a block of kind {blk.kind}")
-            if blk.ode is not None:
+            if blk.newton is not None:
+                newtons[key] = (program.build_newton(blk), blk.newton)
+            elif blk.ode is not None:
                 if blk.ode.state != nf + int(key[0][6:]):
                     raise program.ProgramError(f"{blk.name}: its state is input "
                                                f"{blk.ode.state}, not its own")
@@ -519,6 +588,17 @@ class ResidualBank:
         for j in range(nst):
             if self._ode_stream[j][2] != self._ode_batch[j][2]:
                 raise program.ProgramError(f"state/{j}: the two modes integrate differently")
+        try:
+            self._loops = [newtons[(f"loop/{j}", "math")] for j in range(nloop)]
+            batch_specs = [newtons[(f"loop/{j}", "numpy")][1] for j in range(nloop)]
+        except KeyError as exc:
+            raise program.ProgramError(f"block {exc.args[0]} is missing") from None
+        at = nf + nst
+        for j, (_fj, spec) in enumerate(self._loops):
+            if spec != batch_specs[j] or spec.unknowns != tuple(
+                    range(at, at + len(spec.unknowns))):
+                raise program.ProgramError(f"loop/{j}: its unknowns are not its own inputs")
+            at += len(spec.unknowns)
         self._b_stream = fns.get(("bounds", "math"))
         self._b_batch = fns.get(("bounds", "numpy"))
         if (self._b_stream is None) != (self._b_batch is None):
@@ -581,16 +661,18 @@ class ResidualBank:
         ints: list[np.ndarray] = []
         zeros = np.zeros(nt)
         nst = len(self._ode_batch)
+        nlv = sum(self.loop_sizes)
         for j, f in enumerate(self._int_batch):
-            later = [zeros] * (len(self._int_batch) - j + nst)
+            later = [zeros] * (len(self._int_batch) - j + nst + nlv)
             e = np.broadcast_to(np.asarray(f(*cols, *ints, *later), dtype=float), (nt,))
             ints.append(scipy.signal.lfilter([self.leak_b], [1.0, -self.leak_a], e))
         states, st_since = self._batch_states(cols, ints, have, since)
-        vals = self._f_batch(*cols, *ints, *states)
+        loops, failed = self._batch_loops(cols, ints, states, since)
+        vals = self._f_batch(*cols, *ints, *states, *loops)
         r = np.column_stack([np.broadcast_to(np.asarray(v, dtype=float), (nt,)) for v in vals])
         bmat = None
         if with_bounds and self._b_batch is not None:
-            bv = self._b_batch(*cols, *ints, *states)
+            bv = self._b_batch(*cols, *ints, *states, *loops)
             bmat = np.column_stack([np.broadcast_to(np.asarray(v, dtype=float), (nt,))
                                     for v in bv])
         warm_sig = since > self.warmup_ticks
@@ -601,6 +683,9 @@ class ResidualBank:
                 warm[:, i] = warm_sig[:, cols_i].all(axis=1)
         for j, i in enumerate(self.state_residual):
             warm[:, i] &= st_since[j] > self.state_warmup[j]
+        if failed is not None:      # a tick whose loop did not converge: INVALID, NaN
+            warm &= ~failed
+            r = np.where(failed, np.nan, r)
         if with_bounds:
             return r, warm, bmat
         return r, warm
@@ -625,7 +710,7 @@ class ResidualBank:
             idx = spec.state
             if spec.rule == "zoh":
                 assert spec.a is not None
-                vin = [*cols, *ints, *states]
+                vin = [*cols, *ints, *states, *([np.zeros(nt)] * sum(self.loop_sizes))]
                 vin[idx] = np.zeros(nt)
                 b = np.broadcast_to(np.asarray(g(*vin), dtype=float), (nt,)).tolist()
                 x = 0.0
@@ -640,7 +725,8 @@ class ResidualBank:
                 states[j] = np.array(out)
             else:
                 gm, x0m, _spec = self._ode_stream[j]
-                rows = np.column_stack([*cols, *ints, *states]).tolist()
+                rows = np.column_stack([*cols, *ints, *states,
+                                        *([np.zeros(nt)] * sum(self.loop_sizes))]).tolist()
                 x = float(x0m(*rows[k0])) if x0m is not None else 0.0
                 out = [0.0] * nt
                 out[k0] = x
@@ -649,6 +735,160 @@ class ResidualBank:
                     out[k] = x
                 states[j] = np.array(out)
         return states, st_since
+
+    def _batch_loops(self, cols: list[np.ndarray], ints: list[np.ndarray],
+                     states: list[np.ndarray], since: np.ndarray
+                     ) -> tuple[list[np.ndarray], np.ndarray | None]:
+        """Every loop's unknowns over the recording, solved tick by tick by the streaming
+        solver (:class:`LoopSolver`: the same warm starts, the same bits), and the ``(N, R)``
+        ticks at which a residual's loop did not converge (None without loops). The counts
+        are in :attr:`last_loop_failures`."""
+        nt = since.shape[0]
+        nlv = sum(self.loop_sizes)
+        self.last_loop_failures = [0] * len(self.ids)
+        if not nlv:
+            return [], None
+        solver = LoopSolver(self)
+        rows = np.column_stack([*cols, *ints, *states, *([np.zeros(nt)] * nlv)]).tolist()
+        started = [(since[:, np.flatnonzero(self.uses[i])] > 0).all(axis=1)
+                   for i in self.loop_residual]
+        out = np.zeros((nt, nlv))
+        failed = np.zeros((nt, len(self.ids)), dtype=bool)
+        for k in range(nt):
+            v = rows[k]
+            go = [bool(st[k]) for st in started]
+            bad = solver.solve(v, go)
+            out[k] = v[len(v) - nlv:]
+            for i in bad:
+                failed[k, i] = True
+        self.last_loop_failures = list(solver.failures)
+        return [out[:, m] for m in range(nlv)], failed
+
+
+NEWTON_MAX_ITER = 30
+"""Newton iterations at most per loop and tick (then a tick INVALID for its residual)."""
+NEWTON_TOL = 1e-10
+"""Relative step tolerance of the loops' Newton iteration (``|dy| <= tol*(1 + |y|)``)."""
+NEWTON_COLD_STARTS = (1.0, 0.0, -1.0, 10.0, -10.0)
+"""Start points (every unknown at the value) when a loop has no solution to warm-start from:
+at its first tick and after a tick that did not converge."""
+_HALVINGS = 12
+
+
+def _lin_solve(a: list[float], b: list[float], m: int) -> list[float] | None:
+    """Solve ``A x = b`` (``A`` row-major ``m*m``) by Gaussian elimination with partial
+    pivoting; None when singular or not finite."""
+    rows = [[*a[i * m:(i + 1) * m], b[i]] for i in range(m)]
+    for c in range(m):
+        p = max(range(c, m), key=lambda r: abs(rows[r][c]))
+        piv = rows[p][c]
+        if not (math.isfinite(piv) and piv != 0.0):
+            return None
+        rows[c], rows[p] = rows[p], rows[c]
+        for r in range(c + 1, m):
+            f = rows[r][c] / piv
+            if f != 0.0:
+                rr, rc = rows[r], rows[c]
+                for k in range(c, m + 1):
+                    rr[k] -= f * rc[k]
+    x = [0.0] * m
+    for c in range(m - 1, -1, -1):
+        acc = rows[c][m]
+        for k in range(c + 1, m):
+            acc -= rows[c][k] * x[k]
+        x[c] = acc / rows[c][c]
+    return x if all(map(math.isfinite, x)) else None
+
+
+def newton_solve(fj: Callable[..., Any], v: list[float], unknowns: Sequence[int],
+                 start: Sequence[float], max_iter: int, tol: float) -> list[float] | None:
+    """Damped Newton on a loop: ``fj(*v)`` gives ``[F..., J...]`` (``program.build_newton``)
+    with the unknowns at ``v[unknowns]``; from ``start``, at most ``max_iter`` iterations,
+    each step halved (up to 12 times) until ``sum(F^2)`` decreases. The solution (``v`` holds
+    it), or None (no convergence, a singular or non-finite Jacobian, non-finite ``F``).
+
+    Example:
+        >>> fj = lambda y, u: [y * y - u, 2.0 * y]
+        >>> newton_solve(fj, [0.0, 2.0], (0,), (1.0,), 30, 1e-12)[0]  # doctest: +ELLIPSIS
+        1.41421356...
+    """
+    m = len(unknowns)
+    y = [float(s) for s in start]
+    for i, k in enumerate(unknowns):
+        v[k] = y[i]
+    out = fj(*v)
+    f = [float(out[i]) for i in range(m)]
+    if not all(map(math.isfinite, f)):
+        return None
+    norm = math.fsum(x * x for x in f)
+    for _ in range(max_iter):
+        dy = _lin_solve([float(out[m + i]) for i in range(m * m)], f, m)
+        if dy is None:
+            return None
+        done = all(abs(d) <= tol * (1.0 + abs(yi)) for d, yi in zip(dy, y, strict=True))
+        lam = 1.0
+        for _h in range(_HALVINGS + 1):
+            yn = [yi - lam * d for yi, d in zip(y, dy, strict=True)]
+            for i, k in enumerate(unknowns):
+                v[k] = yn[i]
+            outn = fj(*v)
+            fn = [float(outn[i]) for i in range(m)]
+            if all(map(math.isfinite, fn)):
+                nn = math.fsum(x * x for x in fn)
+                if nn < norm or nn == 0.0 or done:
+                    break
+            lam *= 0.5
+        else:
+            return None
+        y, out, f, norm = yn, outn, fn, nn
+        if done:
+            return y
+    return None
+
+
+class LoopSolver:
+    """The loops of a bank, solved tick by tick (stream and batch share it: same bits).
+
+    Each loop warm-starts from its last solution; at its first tick, and after a tick that
+    did not converge, it tries :data:`NEWTON_COLD_STARTS` in turn. A loop that does not
+    converge leaves its residual INVALID for the tick; :attr:`failures` counts such ticks
+    per residual (only ticks at which the residual's signals have all started are solved).
+    """
+
+    def __init__(self, bank: ResidualBank) -> None:
+        self._loops = bank._loops
+        self._owner = list(bank.loop_residual)
+        self._last: list[list[float] | None] = [None] * len(self._loops)
+        self.failures = [0] * len(bank.ids)
+        """Ticks whose loop did not converge, per residual."""
+
+    def solve(self, v: list[float], go: Sequence[bool]) -> list[int]:
+        """Solve every loop whose residual has started (``go``) into ``v`` (its unknowns'
+        inputs; earlier loops' solutions feed later ones); return the residuals whose loop
+        failed this tick."""
+        bad: list[int] = []
+        for j, (fj, spec) in enumerate(self._loops):
+            if not go[j]:
+                continue
+            last = self._last[j]
+            starts = [last] if last is not None else [
+                [c] * len(spec.unknowns) for c in NEWTON_COLD_STARTS]
+            y = None
+            for st in starts:
+                y = newton_solve(fj, v, spec.unknowns, st, spec.max_iter, spec.tol)
+                if y is not None:
+                    break
+            if y is None:
+                self._last[j] = None
+                for k in spec.unknowns:
+                    v[k] = math.nan
+                i = self._owner[j]
+                if i not in bad:
+                    bad.append(i)
+                    self.failures[i] += 1
+            else:
+                self._last[j] = y
+        return bad
 
 
 @functools.lru_cache(maxsize=8)
@@ -823,21 +1063,37 @@ class ResidualStream:
         self._st_since = [0] * nst
         self._bprev = [0.0] * nst
         self._prev: list[float] = []
+        self._nlv = sum(bank.loop_sizes)
+        self._loop_solver = LoopSolver(bank) if bank.loop_sizes else None
+        self._loop_cols = [self._cols_of(bank, i) for i in bank.loop_residual]
+        self._failed_now: list[int] = []
+        self._warm_base = [False] * len(bank.ids)
         self._zoh = [_zoh(spec.a, bank.dt) if spec.a is not None else (0.0, 0.0)
                      for _g, _x0, spec in bank._ode_stream]
         self._all_started = False
         self._all_warm = False
-        self._cols = [tuple(j for j in range(ns) if bank.uses[i, j])
-                      for i in range(len(bank.ids))]
+        self._cols = [self._cols_of(bank, i) for i in range(len(bank.ids))]
         self.warm_list = [False] * len(bank.ids)
         """Per residual: every signal it reads is past the filter warm-up."""
         self.bounds: list[float] | None = None
         """Nonlinear-term bound of each residual at the last step (``None``: all linear)."""
 
+    @staticmethod
+    def _cols_of(bank: ResidualBank, i: int) -> tuple[int, ...]:
+        return tuple(j for j in range(len(bank.signals)) if bank.uses[i, j])
+
+    @property
+    def loop_failures(self) -> list[int]:
+        """Ticks at which a residual's algebraic loop did not converge (INVALID), per
+        residual."""
+        s = self._loop_solver
+        return list(s.failures) if s is not None else [0] * len(self.bank.ids)
+
     @property
     def all_warm(self) -> bool:
-        """Every residual is warm (it stays so: a stream's filters never restart)."""
-        return self._all_warm
+        """Every residual is warm (it stays so: a stream's filters never restart) and no
+        loop failed at this tick."""
+        return self._all_warm and not self._failed_now
 
     @property
     def warm(self) -> np.ndarray:
@@ -872,13 +1128,20 @@ class ResidualStream:
         states = self._states
         nst = len(states)
         for j, f in enumerate(b._int_stream):
-            e = float(f(*args, *ints[:j], *([0.0] * (nint - j + nst))))
+            e = float(f(*args, *ints[:j], *([0.0] * (nint - j + nst + self._nlv))))
             ints[j] = b.leak_a * ints[j] + b.leak_b * e
         if nst:
             self._step_states(args)
-        r = [float(v) for v in b._f_stream(*args, *ints, *states)]
+        if self._loop_solver is None:
+            v = [*args, *ints, *states]
+        else:
+            v = [*args, *ints, *states, *([0.0] * self._nlv)]
+            started = self._started
+            go = [all(started[c] for c in cols) for cols in self._loop_cols]
+            self._failed_now = self._loop_solver.solve(v, go)
+        r = [float(x) for x in b._f_stream(*v)]
         if b._b_stream is not None:
-            self.bounds = b._b_stream(*args, *ints, *states)
+            self.bounds = b._b_stream(*v)
         if not self._all_warm:
             w = b.warmup_ticks
             since = self._since
@@ -886,8 +1149,17 @@ class ResidualStream:
             for j, i in enumerate(b.state_residual):
                 if self._st_since[j] <= b.state_warmup[j]:
                     warm[i] = False
+            self._warm_base = warm
             self.warm_list = warm
             self._all_warm = all(warm)
+        if self._failed_now:        # a loop that did not converge: INVALID for this tick
+            warm = list(self._warm_base if not self._all_warm else [True] * len(r))
+            for i in self._failed_now:
+                warm[i] = False
+                r[i] = math.nan
+            self.warm_list = warm
+        elif self._loop_solver is not None and self._all_warm:
+            self.warm_list = [True] * len(r)
         return r
 
     def _step_states(self, args: Sequence[float]) -> None:
@@ -895,7 +1167,7 @@ class ResidualStream:
         order: docs/residuals.md)."""
         b = self.bank
         states = self._states
-        v = [*args, *self._ints, *states]
+        v = [*args, *self._ints, *states, *([0.0] * self._nlv)]
         for j, (g, x0f, spec) in enumerate(b._ode_stream):
             idx = spec.state
             if self._st_since[j] == 0:
@@ -932,12 +1204,17 @@ def compile_residuals(residuals: Sequence[Residual], parameters: Mapping[str, fl
 
 
 __all__ = [
+    "NEWTON_COLD_STARTS",
+    "NEWTON_MAX_ITER",
+    "NEWTON_TOL",
     "SVF_ENGINES",
     "FilterSpec",
+    "LoopSolver",
     "PySvf",
     "ResidualBank",
     "ResidualStream",
     "compile_residuals",
+    "newton_solve",
     "substitute_parameters",
     "svf_matrices",
 ]

@@ -34,6 +34,21 @@ For an ARR with equations E and unknowns X (|E| = |X| + 1, or more equations tha
    holding both ``x`` and ``der(x)`` (``tau*der(x) = u - x``) is solved for ``der(x) = g`` and
    ``x`` becomes the state ``x__state`` of the residual generator (``Residual.states``),
    integrated by the compiled bank (``residuals/compile.py``; ``docs/residuals.md``).
+7. Last (a fallback again: no residual buildable before changes), the candidates are tried with
+   **algebraic loops solved numerically** (``how = "loop"``, issue 22 item 2): a strongly
+   connected block of matched algebraic equations that is not a linear block (nonlinear, a
+   constant-power load ``I = P/V`` with ``V`` depending on ``I``), or a single equation
+   sympy gives no unique root for (a quadratic, a transcendental relation, an unknown inside
+   ``table``/``min``/``max``/``clip``/``abs``), keeps its unknowns as symbols ``y__loop`` and
+   its equations as ``F(y) = 0`` (``Residual.loops``); the compiled bank solves ``F`` by damped
+   Newton each tick, warm-started from the last tick's solution, within a bounded number of
+   iterations; a tick without convergence makes the residual INVALID for that tick (counted,
+   never a silent value). Closed forms are what sympy finds within the candidate's time
+   budget; a loop never needs sympy to solve anything. A loop unknown may not appear
+   differentiated, inside an integral, or in an integrated state's rate (those candidates are
+   refused). A fault inside a loop's equations reaches the residual through the loop: its
+   response in ``fault_expr`` is kept conservatively as ``y__loop*(1 + f)`` (class
+   ``modulated``: sensitive, never exonerating).
 
 Nothing here knows the spacecraft: changing the model file changes the residuals.
 
@@ -70,16 +85,22 @@ _MAX_CANDIDATES = 20000
 _ENOUGH = 8
 STATE_SUFFIX = "__state"
 """An integrated state ``x`` is the symbol ``x__state`` in a residual (``how = "state"``)."""
+LOOP_SUFFIX = "__loop"
+"""An unknown ``y`` of an algebraic loop is the symbol ``y__loop`` in a residual
+(``how = "loop"``, solved numerically each tick)."""
 
 
 @dataclass(frozen=True)
 class Step:
-    """One matched equation: ``equation`` computes ``variable`` by ``how`` (solve/integrate)."""
+    """One matched equation: ``equation`` computes ``variable`` by ``how`` (solve, integrate,
+    block, state or loop; for ``loop`` the value is the equation ``F = 0`` it contributes and
+    ``group`` the unknowns of its loop)."""
 
     equation: str
     variable: str
     how: str
     value: sp.Expr = field(compare=False)
+    group: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -101,6 +122,9 @@ class Residual:
             expression in known signals, earlier states and the state itself.
         state_init: The state's value making the residual equation hold (faults zero), when
             the residual has exactly one state and is linear in it; else None (start at 0).
+        loops: Algebraic loops (``how = "loop"``), in evaluation order: the unknowns' symbols
+            (``y__loop``, also in ``expr``) and the equations ``F(y) = 0`` (faults zero), in
+            known signals, states, earlier loops' unknowns and its own.
         cost: The :func:`candidate_cost` tuple that chose it.
         candidates: How many (residual equation, matching) candidates were valid.
     """
@@ -117,6 +141,14 @@ class Residual:
     candidates: int = 0
     states: tuple[tuple[str, sp.Expr], ...] = field(default=(), compare=False)
     state_init: sp.Expr | None = field(default=None, compare=False)
+    loops: tuple[tuple[tuple[str, ...], tuple[sp.Expr, ...]], ...] = field(default=(),
+                                                                           compare=False)
+
+    def numeric_loops(self, parameters: Mapping[str, float]
+                      ) -> tuple[tuple[tuple[str, ...], tuple[sp.Expr, ...]], ...]:
+        """``loops`` with the model parameters substituted."""
+        return tuple((names, tuple(substitute_parameters(f, parameters) for f in fs))
+                     for names, fs in self.loops)
 
     def numeric_states(self, parameters: Mapping[str, float]
                        ) -> tuple[tuple[str, sp.Expr], ...]:
@@ -135,6 +167,9 @@ class Residual:
             if s.how == "state":
                 lines.append(f"  {s.variable} from {s.equation} (state): der({s.variable}) = "
                              f"{s.value}")
+            elif s.how == "loop":
+                lines.append(f"  {s.variable} from {s.equation} (loop {' '.join(s.group)}, "
+                             f"Newton): 0 = {s.value}")
             else:
                 lines.append(f"  {s.variable} from {s.equation} ({s.how}): {s.value}")
         lines.append(f"  r = {self.expr}")
@@ -270,7 +305,11 @@ def _generate(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool =
     structures.sort(key=lambda c: c[:3])
     refused: list[str] = []     # candidates refused with a reason (non-smooth inversions)
 
-    def passes(states: bool) -> tuple[tuple[tuple[int, ...], Residual] | None, int]:
+    def passes(states: bool, loops: bool = False
+               ) -> tuple[tuple[tuple[int, ...], Residual] | None, int]:
+        if loops:
+            return _best(arr, structures, xs, known, faults, params, blocks=True,
+                         refused=refused, states=states, loops=True)
         best, valid = _best(arr, structures, xs, known, faults, params, blocks=False,
                             refused=refused, states=states)
         if best is None:
@@ -289,6 +328,10 @@ def _generate(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool =
         alt, n_alt = passes(True)
         if alt is not None and alt[0][3] <= limit:
             best, valid = alt, n_alt
+    if best is None:        # algebraic loops solved numerically (module docstring, 7.)
+        best, valid = passes(prefer_states, True)
+        if best is None:
+            best, valid = passes(not prefer_states, True)
     if best is None:
         why = ""
         if refused:
@@ -304,13 +347,14 @@ def _generate(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool =
     return Residual(id=res.id, equations=res.equations, faults=res.faults,
                     residual_equation=res.residual_equation, steps=res.steps,
                     fault_expr=res.fault_expr, expr=res.expr, known=res.known, cost=res.cost,
-                    candidates=valid, states=res.states, state_init=res.state_init)
+                    candidates=valid, states=res.states, state_init=res.state_init,
+                    loops=res.loops)
 
 
 def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str, Equation]]],
           xs: Sequence[str], known: set[str], faults: set[str], params: frozenset[str], *,
-          blocks: bool, refused: list[str] | None = None, states: bool = False
-          ) -> tuple[tuple[tuple[int, ...], Residual] | None, int]:
+          blocks: bool, refused: list[str] | None = None, states: bool = False,
+          loops: bool = False) -> tuple[tuple[tuple[int, ...], Residual] | None, int]:
     """The cheapest buildable candidate of ``structures`` (and how many were buildable);
     the reasons of candidates refused by :class:`NonSmoothInversion` go to ``refused``."""
     best: tuple[tuple[int, ...], Residual] | None = None
@@ -325,7 +369,7 @@ def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str
             ok, built = _budget.attempt(  # a candidate that runs out is skipped with a note
                 _budget.current().limit(_budget.current().budget.candidate_s),
                 f"{arr.id}: candidate with residual equation {e_r.id}", _build, e_r, matching,
-                xs, known | faults, params, blocks=blocks, states=states)
+                xs, known | faults, params, blocks=blocks, states=states, loops=loops)
         except NonSmoothInversion as exc:
             if refused is not None:
                 refused.append(str(exc))
@@ -348,18 +392,27 @@ def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str
             continue                    # the states cancelled out of the residual
         cost = candidate_cost(rexpr, known, signal_denominator=denom, order=order,
                               states=len(sdefs))
+        ldefs = _loop_defs(steps, faults)
+        if loops and not ldefs:
+            continue                    # tried already without loops
+        if ldefs and not {n for names, _f in ldefs for n in names} \
+                & {str(v) for v in rexpr.free_symbols}:
+            continue                    # the loops cancelled out of the residual
         if sdefs:
             fexpr = _state_fault_paths(fexpr, steps, faults)
+        if ldefs:
+            fexpr = _loop_fault_paths(fexpr, steps, faults)
         if since_good is None and cost[0] == cost[2] == 0 and (cost[1] == 0 or states):
             since_good = 0          # with states: integrals/states are expected, stop early
         if best is None or cost < best[0]:
-            syms = rexpr.free_symbols.union(*(g.free_symbols for _n, g in sdefs))
+            syms = rexpr.free_symbols.union(*(g.free_symbols for _n, g in sdefs),
+                                            *(f.free_symbols for _n, fs in ldefs for f in fs))
             names = sorted(str(s) for s in syms if str(s) in known)
             res = Residual(id=arr.id, equations=tuple(arr.equations),
                            faults=tuple(arr.faults), residual_equation=e_r.id,
                            steps=tuple(steps), fault_expr=fexpr, expr=rexpr,
                            known=tuple(names), cost=cost, states=sdefs,
-                           state_init=_state_init(rexpr, sdefs))
+                           state_init=_state_init(rexpr, sdefs), loops=ldefs)
             best = (cost, res)
     return best, valid
 
@@ -496,6 +549,49 @@ def _state_fault_paths(fexpr: sp.Expr, steps: Sequence[Step], faults: set[str]) 
     return fexpr.xreplace(reps) if reps else fexpr
 
 
+def _loop_defs(steps: Sequence[Step], faults: set[str]
+               ) -> tuple[tuple[tuple[str, ...], tuple[sp.Expr, ...]], ...]:
+    """The loops of ``steps`` (``how = "loop"``), grouped, with the faults zero."""
+    out: list[tuple[tuple[str, ...], tuple[sp.Expr, ...]]] = []
+    group: tuple[str, ...] | None = None
+    bodies: list[sp.Expr] = []
+    for s in steps:
+        if s.how != "loop":
+            continue
+        if s.group != group:
+            if group is not None:
+                out.append((tuple(f"{v}{LOOP_SUFFIX}" for v in group), tuple(bodies)))
+            group, bodies = s.group, []
+        bodies.append(_zero_faults(s.value, faults))
+    if group is not None:
+        out.append((tuple(f"{v}{LOOP_SUFFIX}" for v in group), tuple(bodies)))
+    return tuple(out)
+
+
+def _loop_fault_paths(fexpr: sp.Expr, steps: Sequence[Step], faults: set[str]) -> sp.Expr:
+    """The fault response with each loop's faults kept conservatively: an unknown ``y`` of a
+    loop whose equations hold faults ``f...`` stands as ``y__loop*(1 + f + ...)`` (the
+    coefficient holds ``y__loop``, not a constant: class ``modulated``, never exonerating)."""
+    import sympy as sp
+
+    from spacecraft_fdi.model.expr import der
+
+    reps: dict[sp.Expr, sp.Expr] = {}
+    by_group: dict[tuple[str, ...], set[str]] = {}
+    for s in steps:
+        if s.how == "loop":
+            names = {str(v) for v in s.value.free_symbols} | {
+                derivative_order(a)[0] for a in s.value.atoms(der)}
+            by_group.setdefault(s.group, set()).update(names & faults)
+    for group, fs in by_group.items():
+        if fs:
+            gain = 1 + sum(sp.Symbol(f) for f in sorted(fs))
+            for v in group:
+                sym = sp.Symbol(f"{v}{LOOP_SUFFIX}")
+                reps[sym] = sym * gain
+    return fexpr.xreplace(reps) if reps else fexpr
+
+
 def _state_init(rexpr: sp.Expr, sdefs: Sequence[tuple[str, sp.Expr]]) -> sp.Expr | None:
     """The one state's value making ``rexpr`` zero (linear, unique), else None."""
     import sympy as sp
@@ -533,23 +629,45 @@ def _finish(e_r: Equation, values: Mapping[str, sp.Expr], steps: list[Step],
     if resid is None:
         return None
     resid, denom = _clear_denominator(resid, allowed)
+    lsyms = {f"{s.variable}{LOOP_SUFFIX}" for s in steps if s.how == "loop"}
     names = {str(s) for s in resid.free_symbols}
-    if names - allowed - params - set(rates):
+    if names - allowed - params - set(rates) - lsyms:
         return None
     for g in rates.values():
         if {str(s) for s in g.free_symbols} - allowed - params - set(rates):
+            return None             # a loop unknown in a state's rate: not supported
+    if lsyms:
+        bodies = [resid, *(s.value for s in steps if s.how == "loop")]
+        if not _loops_plain(bodies, lsyms):
             return None
+        for s in steps:
+            if s.how == "loop" and {str(v) for v in s.value.free_symbols} - allowed - params \
+                    - set(rates) - lsyms:
+                return None
     return steps, resid, denom
+
+
+def _loops_plain(exprs: Sequence[sp.Expr], lsyms: set[str]) -> bool:
+    """No loop unknown inside a ``der`` or an ``integral`` of ``exprs``."""
+    from spacecraft_fdi.model.expr import der, integral
+
+    for e in exprs:
+        for app in e.atoms(der) | e.atoms(integral):
+            if {str(v) for v in app.free_symbols} & lsyms:
+                return False
+    return True
 
 
 def _build(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[str],
            allowed: set[str], params: frozenset[str], *, blocks: bool = False,
-           states: bool = False) -> tuple[list[Step], sp.Expr, bool] | None:
+           states: bool = False, loops: bool = False
+           ) -> tuple[list[Step], sp.Expr, bool] | None:
     """Solve the matching in dependency order and substitute into e_r; None if impossible.
     ``blocks``: solve cycles of algebraic equations jointly when linear (module docstring);
-    ``states``: integrate states (``how = "state"``; only candidates with one)."""
+    ``states``: integrate states (``how = "state"``; only candidates with one); ``loops``:
+    blocks (and single equations) sympy cannot solve become Newton loops (``how = "loop"``)."""
     if blocks:
-        return _build_blocks(e_r, matching, xs, allowed, params, states=states)
+        return _build_blocks(e_r, matching, xs, allowed, params, states=states, loops=loops)
 
     how = _how(matching, states)
     if how is None:
@@ -619,9 +737,10 @@ def _solve_step(e: Equation, x: str, how: str, values: dict[str, sp.Expr], steps
 
 
 def _build_blocks(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[str],
-                  allowed: set[str], params: frozenset[str], *, states: bool = False
-                  ) -> tuple[list[Step], sp.Expr, bool] | None:
-    """:func:`_build` with the matching's dependency cycles solved as linear blocks."""
+                  allowed: set[str], params: frozenset[str], *, states: bool = False,
+                  loops: bool = False) -> tuple[list[Step], sp.Expr, bool] | None:
+    """:func:`_build` with the matching's dependency cycles solved as linear blocks (and,
+    with ``loops``, the others as Newton loops)."""
     import networkx as nx
     import sympy as sp
 
@@ -641,40 +760,97 @@ def _build_blocks(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[
     for comp in nx.topological_sort(cond):
         block = sorted(cond.nodes[comp]["members"])
         if len(block) == 1:
-            if not _solve_step(matching[block[0]], block[0], how[block[0]], values, steps,
-                               params):
+            x0 = block[0]
+            if loops and how[x0] == "solve":
+                try:
+                    ok = _solve_step(matching[x0], x0, how[x0], values, steps, params)
+                except NonSmoothInversion:
+                    ok = False
+                if not ok and not _loop_step(block, matching, values, steps, params):
+                    return None
+                continue
+            if not _solve_step(matching[x0], x0, how[x0], values, steps, params):
                 return None
             continue
         if any(how[x] != "solve" for x in block):
             return None                     # a differential loop: not a linear block
-        syms = [sp.Symbol(x) for x in block]
-        rates = {f"{s.variable}{STATE_SUFFIX}": s.value for s in steps if s.how == "state"}
-        maybe = [_state_rates(_substitute(matching[x].residual, values, params), rates)
-                 for x in block]
-        if any(b is None for b in maybe):
-            return None
-        bodies = [b for b in maybe if b is not None]
-        for x, b in zip(block, bodies, strict=True):
-            for sym in syms:
-                _check_invertible(matching[x], x, b, sym)
-        atoms = {a: sp.Dummy() for b in bodies for a in b.atoms(der) | b.atoms(integral)}
-        if any(any(s in a.free_symbols for s in syms) for a in atoms):
-            return None                     # a block unknown inside der()/integral()
-        back = {v: k for k, v in atoms.items()}
-        flat = [b.xreplace(atoms) for b in bodies]
-        try:
-            if any(sp.Poly(b, *syms).total_degree() > 1 for b in flat):
+        if loops:
+            try:
+                ok = _linear_block(block, matching, values, steps, params)
+            except NonSmoothInversion:
+                ok = False
+            if not ok and not _loop_step(block, matching, values, steps, params):
                 return None
-            sols = sp.solve(flat, syms, dict=True)
-        except (NotImplementedError, ValueError, sp.PolynomialError):
+            continue
+        if not _linear_block(block, matching, values, steps, params):
             return None
-        if len(sols) != 1 or set(sols[0]) != set(syms):
-            return None
-        for x, sym in zip(block, syms, strict=True):
-            value = sols[0][sym].xreplace(back)
-            values[x] = value
-            steps.append(Step(equation=matching[x].id, variable=x, how="block", value=value))
     return _finish(e_r, values, steps, allowed, params)
+
+
+def _loop_step(block: Sequence[str], matching: Mapping[str, Equation],
+               values: dict[str, sp.Expr], steps: list[Step], params: frozenset[str]) -> bool:
+    """Keep ``block``'s unknowns as loop symbols ``y__loop`` and their equations as
+    ``F(y) = 0`` (``how = "loop"``), solved numerically by the compiled bank. False when an
+    equation cannot be written in them (a state's higher derivative)."""
+    import sympy as sp
+
+    rates = {f"{s.variable}{STATE_SUFFIX}": s.value for s in steps if s.how == "state"}
+    trial = dict(values)
+    for x in block:
+        trial[x] = sp.Symbol(f"{x}{LOOP_SUFFIX}")
+    bodies = []
+    for x in block:
+        b = _state_rates(_substitute(matching[x].residual, trial, params), rates)
+        if b is None or sp.Symbol(f"{x}{LOOP_SUFFIX}") not in b.free_symbols:
+            return False
+        bodies.append(b)
+    lsyms = {f"{x}{LOOP_SUFFIX}" for x in block}
+    if not _loops_plain(bodies, lsyms):
+        return False
+    values.update(trial)
+    group = tuple(block)
+    for x, b in zip(block, bodies, strict=True):
+        steps.append(Step(equation=matching[x].id, variable=x, how="loop", value=b,
+                          group=group))
+    return True
+
+
+def _linear_block(block: Sequence[str], matching: Mapping[str, Equation],
+                  values: dict[str, sp.Expr], steps: list[Step], params: frozenset[str]
+                  ) -> bool:
+    """Solve ``block`` jointly when linear with one solution (``how = "block"``)."""
+    import sympy as sp
+
+    from spacecraft_fdi.model.expr import der, integral
+
+    syms = [sp.Symbol(x) for x in block]
+    rates = {f"{s.variable}{STATE_SUFFIX}": s.value for s in steps if s.how == "state"}
+    maybe = [_state_rates(_substitute(matching[x].residual, values, params), rates)
+             for x in block]
+    if any(b is None for b in maybe):
+        return False
+    bodies = [b for b in maybe if b is not None]
+    for x, b in zip(block, bodies, strict=True):
+        for sym in syms:
+            _check_invertible(matching[x], x, b, sym)
+    atoms = {a: sp.Dummy() for b in bodies for a in b.atoms(der) | b.atoms(integral)}
+    if any(any(s in a.free_symbols for s in syms) for a in atoms):
+        return False                     # a block unknown inside der()/integral()
+    back = {v: k for k, v in atoms.items()}
+    flat = [b.xreplace(atoms) for b in bodies]
+    try:
+        if any(sp.Poly(b, *syms).total_degree() > 1 for b in flat):
+            return False
+        sols = sp.solve(flat, syms, dict=True)
+    except (NotImplementedError, ValueError, sp.PolynomialError):
+        return False
+    if len(sols) != 1 or set(sols[0]) != set(syms):
+        return False
+    for x, sym in zip(block, syms, strict=True):
+        value = sols[0][sym].xreplace(back)
+        values[x] = value
+        steps.append(Step(equation=matching[x].id, variable=x, how="block", value=value))
+    return True
 
 
 def _solve(body: sp.Expr, var: sp.Symbol) -> list[sp.Expr]:

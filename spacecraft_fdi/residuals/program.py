@@ -52,9 +52,13 @@ state, its rate tree over the inputs (the state among them) and optionally its i
 tree, an integration rule by name from the fixed list :data:`RULES` (with its coefficient as
 a float), validated the same way; :func:`build_ode` builds the two functions, the bank
 (``residuals/compile.py``) runs the rule. Algebraic loops can come as a further kind without
-changing the grammar of expressions (a ``"newton"`` block: named unknowns, residual trees and
-their Jacobian trees, an iteration bound and tolerance as floats); :func:`validate` refuses
-kinds it does not know.
+changing the grammar of expressions: the kind ``"newton"`` (:class:`NewtonSpec`, issue 22
+item 2): the unknowns of one strongly connected block of a residual's matching, given as the
+indices of their inputs, the block's equation trees ``F(y) = 0`` followed by their Jacobian
+trees ``dF_i/dy_j`` (row-major), an iteration bound (an int) and a step tolerance (a float);
+:func:`build_newton` builds the function returning ``F`` and ``J`` together, the bank
+(``residuals/compile.py``, :func:`newton_solve`) runs damped Newton from the last tick's
+solution. :func:`validate` refuses kinds it does not know.
 
 Example:
     >>> blk = Block("f", "math", ("x", "y"), (), (["+", ["*", ["c", 2.0], ["x", 0]],
@@ -90,8 +94,13 @@ if TYPE_CHECKING:
 
 MODES = ("math", "numpy")
 """``math``: a function of Python floats (the streaming tick); ``numpy``: of arrays."""
-KINDS = ("expr", "ode")
-"""Block kinds :func:`validate` knows (``ode``: an integrated state, :class:`OdeSpec`)."""
+KINDS = ("expr", "ode", "newton")
+"""Block kinds :func:`validate` knows (``ode``: an integrated state, :class:`OdeSpec`;
+``newton``: an algebraic loop solved numerically each tick, :class:`NewtonSpec`)."""
+MAX_NEWTON_ITER = 100
+"""Largest iteration bound of a ``newton`` block."""
+MAX_LOOP_SIZE = 50
+"""Most unknowns of one ``newton`` block (its Jacobian has the square of it as trees)."""
 RULES = ("zoh", "rk4")
 """Integration rules of an ``ode`` block (``residuals/compile.py`` runs them; the rules are
 code of ours, chosen by name): ``zoh`` the exact discretisation of ``x' = a*x + b(t)``, ``a``
@@ -169,6 +178,7 @@ _UNARY: dict[str, type[ast.unaryop]] = {"neg": ast.USub, "pos": ast.UAdd}
 # -- blocks ---------------------------------------------------------------------------------
 _KEYS = {"kind", "name", "mode", "inputs", "let", "out", "single"}
 _ODE_KEYS = {"state", "rule", "a", "init"}
+_NEWTON_KEYS = {"unknowns", "max_iter", "tol"}
 
 
 @dataclass(frozen=True)
@@ -194,6 +204,27 @@ class OdeSpec:
 
 
 @dataclass(frozen=True)
+class NewtonSpec:
+    """What makes a block an algebraic loop (kind ``newton``).
+
+    Attributes:
+        unknowns: Indices of the loop's unknowns among the block's inputs (distinct); the
+            block's outputs are the ``n`` equation trees then the ``n*n`` Jacobian trees
+            (row-major: ``out[n + i*n + j] = dF_i/dy_j``).
+        max_iter: Newton iterations at most per solve (1 to :data:`MAX_NEWTON_ITER`).
+        tol: Converged when every step satisfies ``|dy_j| <= tol * (1 + |y_j|)`` and every
+            ``F_i`` is finite (relative step tolerance, > 0).
+    """
+
+    unknowns: tuple[int, ...]
+    max_iter: int
+    tol: float
+
+    def to_state(self) -> dict[str, Any]:
+        return {"unknowns": list(self.unknowns), "max_iter": self.max_iter, "tol": self.tol}
+
+
+@dataclass(frozen=True)
 class Block:
     """One named function as data (see the module docstring).
 
@@ -207,6 +238,7 @@ class Block:
         kind: ``expr``, or ``ode``: ``out[0]`` is the rate of the state ``inputs[ode.state]``
             (and ``out[1]`` its initial value when ``ode.init``), :func:`build_ode`.
         ode: The state's integration (kind ``ode`` only).
+        newton: The loop's unknowns and iteration (kind ``newton`` only).
     """
 
     name: str
@@ -217,6 +249,7 @@ class Block:
     single: bool = False
     kind: str = "expr"
     ode: OdeSpec | None = None
+    newton: NewtonSpec | None = None
 
     def to_state(self) -> dict[str, Any]:
         """The block as JSON-ready data."""
@@ -225,6 +258,8 @@ class Block:
                "single": self.single}
         if self.ode is not None:
             out["ode"] = self.ode.to_state()
+        if self.newton is not None:
+            out["newton"] = self.newton.to_state()
         return out
 
     @classmethod
@@ -236,7 +271,8 @@ class Block:
         """
         if not isinstance(state, dict):
             raise ProgramError("a residual program block must be a mapping")
-        keys = _KEYS | {"ode"} if state.get("kind") == "ode" else _KEYS
+        extra = {"ode": {"ode"}, "newton": {"newton"}}.get(str(state.get("kind")), set())
+        keys = _KEYS | extra
         if set(state) != keys:
             raise ProgramError(f"a residual program block has the keys {sorted(keys)}, "
                                f"not {sorted(map(str, state))[:10]}")
@@ -256,7 +292,16 @@ class Block:
                 raise ProgramError(f"{name}: an ode block's 'ode' has the keys "
                                    f"{sorted(_ODE_KEYS)}")
             ode = OdeSpec(spec["state"], spec["rule"], spec["a"], spec["init"])
-        blk = cls(name, mode, tuple(inputs), tuple(let), tuple(out), single, kind, ode)
+        newton = None
+        if kind == "newton":
+            spec = state["newton"]
+            if not (isinstance(spec, dict) and set(spec) == _NEWTON_KEYS
+                    and isinstance(spec["unknowns"], list)):
+                raise ProgramError(f"{name}: a newton block's 'newton' has the keys "
+                                   f"{sorted(_NEWTON_KEYS)}")
+            newton = NewtonSpec(tuple(spec["unknowns"]), spec["max_iter"], spec["tol"])
+        blk = cls(name, mode, tuple(inputs), tuple(let), tuple(out), single, kind, ode,
+                  newton)
         validate(blk)
         return blk
 
@@ -279,6 +324,24 @@ def validate(block: Block) -> None:
         raise ProgramError(f"{where}: {len(block.out)} outputs")
     if (block.kind == "ode") != (block.ode is not None):
         raise ProgramError(f"{where}: an ode block (and only one) has an integration spec")
+    if (block.kind == "newton") != (block.newton is not None):
+        raise ProgramError(f"{where}: a newton block (and only one) has a loop spec")
+    if block.newton is not None:
+        nw = block.newton
+        m = len(nw.unknowns)
+        if not 1 <= m <= MAX_LOOP_SIZE or not all(
+                type(i) is int and 0 <= i < len(block.inputs) for i in nw.unknowns) \
+                or len(set(nw.unknowns)) != m:
+            raise ProgramError(f"{where}: a loop's unknowns must be 1 to {MAX_LOOP_SIZE} "
+                               "distinct inputs")
+        if type(nw.max_iter) is not int or not 1 <= nw.max_iter <= MAX_NEWTON_ITER:
+            raise ProgramError(f"{where}: a loop's iteration bound must be an int from 1 to "
+                               f"{MAX_NEWTON_ITER}")
+        if not (_is_float(nw.tol) and nw.tol > 0):
+            raise ProgramError(f"{where}: a loop's tolerance must be a positive finite float")
+        if block.single or len(block.out) != m + m * m:
+            raise ProgramError(f"{where}: a loop of {m} unknowns has {m} equations and "
+                               f"{m * m} Jacobian entries as outputs, as a list")
     if block.ode is not None:
         o = block.ode
         if type(o.state) is not int or not 0 <= o.state < len(block.inputs):
@@ -442,6 +505,35 @@ def build_ode(block: Block) -> tuple[Callable[..., Any], Callable[..., Any] | No
     fns = [build(Block(block.name, block.mode, block.inputs, block.let, (out,), single=True))
            for out in block.out]
     return fns[0], (fns[1] if block.ode.init else None)
+
+
+def build_newton(block: Block) -> Callable[..., Any]:
+    """The function of a ``newton`` block: inputs -> ``[F_0..F_n-1, J_00, J_01, ...]``,
+    built by :func:`build` from the block's trees.
+
+    Raises:
+        ProgramError: not a ``newton`` block of the grammar.
+    """
+    validate(block)
+    if block.newton is None:
+        raise ProgramError(f"{block.name}: not a newton block")
+    return build(Block(block.name, block.mode, block.inputs, block.let, block.out))
+
+
+def newton_from_sympy(name: str, mode: str, inputs: Sequence[sp.Symbol],
+                      equations: Sequence[sp.Expr], jacobian: Sequence[sp.Expr], *,
+                      unknowns: Sequence[int], max_iter: int, tol: float) -> Block:
+    """The ``newton`` block of a loop's ``equations`` (``F = 0``) and ``jacobian``
+    (row-major) over ``inputs`` (:func:`from_sympy`'s translation), validated.
+
+    Raises:
+        ProgramError: an expression uses something outside the grammar, or a bad spec.
+    """
+    blk = from_sympy(name, mode, inputs, [*equations, *jacobian], cse=True)
+    out = Block(name, mode, blk.inputs, blk.let, blk.out, False, "newton",
+                newton=NewtonSpec(tuple(int(i) for i in unknowns), int(max_iter), float(tol)))
+    validate(out)
+    return out
 
 
 # -- from sympy (a fresh compile) -----------------------------------------------------------
@@ -614,15 +706,20 @@ __all__ = [
     "KINDS",
     "MAX_DEPTH",
     "MAX_NODES",
+    "MAX_LOOP_SIZE",
+    "MAX_NEWTON_ITER",
     "MODES",
     "RULES",
     "Block",
+    "NewtonSpec",
     "OdeSpec",
     "ProgramError",
     "build",
+    "build_newton",
     "build_ode",
     "from_source",
     "from_sympy",
+    "newton_from_sympy",
     "ode_from_sympy",
     "validate",
 ]
