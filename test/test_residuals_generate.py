@@ -173,7 +173,8 @@ def test_the_probe_needs_no_block_and_its_residuals_are_unchanged():
         assert all(s.how != "block" for s in generate_residual(model, a).steps), a.id
 
 
-def test_a_nonlinear_block_is_still_refused():
+def test_a_nonlinear_block_is_a_newton_loop():
+    # issue 22 item 2: refused before (no closed form), now solved numerically each tick
     nonlinear = model_from_dict({
         "name": "coupled_nl", "parameters": {"a": 2.0},
         "signals": {"unknown": ["x", "y"], "measured": ["m1", "m2", "m3"], "inputs": []},
@@ -183,8 +184,9 @@ def test_a_nonlinear_block_is_still_refused():
             {"id": "E2", "lhs": "m2", "expr": "m2 = x - a*y*y + f2"},
             {"id": "E3", "lhs": "m3", "expr": "m3 = x + y + f3"},
         ]})
-    with pytest.raises(ResidualError, match=r"nonlinear or differential algebraic loops"):
-        generate_residual(nonlinear, Arr("P", ("E1", "E2", "E3"), ("f1", "f2", "f3"), ()))
+    r = generate_residual(nonlinear, Arr("P", ("E1", "E2", "E3"), ("f1", "f2", "f3"), ()))
+    assert "loop" in {s.how for s in r.steps} and r.loops
+    assert "(loop " in r.describe() and "Newton" in r.describe()
 
 
 # -- non-smooth functions and lookup tables (issue 22) -----------------------------------------

@@ -194,6 +194,7 @@ class ResidualBank:
         # evaluation order per residual; their rates and initial values go through the same
         # substitutions as the residuals
         state_syms: list[sp.Symbol] = []
+        state_ren: dict[int, dict[Any, Any]] = {}
         self.state_residual: list[int] = []
         rates: list[Any] = []
         inits: list[Any] = []
@@ -203,6 +204,7 @@ class ResidualBank:
                 continue
             ren = {sp.Symbol(name): sp.Symbol(f"S__{len(state_syms) + k}")
                    for k, (name, _g) in enumerate(sts)}
+            state_ren[i] = ren
             for name, g in sts:
                 state_syms.append(ren[sp.Symbol(name)])
                 self.state_residual.append(i)
@@ -230,8 +232,11 @@ class ResidualBank:
                 loop_syms.extend(ren[sp.Symbol(n)] for n in names)
                 self.loop_residual.append(i)
                 self.loop_sizes.append(len(names))
-                lbodies.extend(f.xreplace(ren) for f in fs)
+                lbodies.extend(f.xreplace(ren).xreplace(state_ren.get(i, {})) for f in fs)
             exprs[i] = exprs[i].xreplace(ren)
+            for j, owner_i in enumerate(self.state_residual):
+                if owner_i == i:
+                    rates[j] = rates[j].xreplace(ren)
         nlp = len(loop_syms)
         extra = rates + [e for e in inits if e is not None] + lbodies
         leftover = set().union(*(e.free_symbols for e in exprs + extra)) - {
@@ -299,10 +304,10 @@ class ResidualBank:
             raise ResidualError("compile_residuals: an integral of an integrated state (not "
                                 "supported: states and integrals are integrated separately)")
         if any(set(loop_syms) & b.free_symbols for b in [*self.integrands, *everything[
-                nex:nex + 2 * nst]] if b is not None):
-            raise ResidualError("compile_residuals: a loop unknown inside an integral or an "
-                                "integrated state's rate (not supported: loops are solved "
-                                "after the states and integrals of a tick)")
+                nex + nst:nex + 2 * nst]] if b is not None):
+            raise ResidualError("compile_residuals: a loop unknown inside an integral or a "
+                                "state's initial value (not supported: loops are solved after "
+                                "the integrals of a tick)")
         exprs = everything[:nex]
         rates = everything[nex:nex + nst]
         inits = everything[nex + nst:nex + 2 * nst]
@@ -355,11 +360,23 @@ class ResidualBank:
         filter_ticks = math.ceil(self.spec.warmup_factor * n / wc / self.dt)
         self.state_warmup: list[int] = []
         nf = len(self._fsyms) + len(int_syms)
+        # coupled states (a rate holding a later state of its residual) and states whose rate
+        # holds a loop's unknowns are integrated jointly, per residual, by RK4 with the loops
+        # solved at every stage (docs/residuals.md)
+        lset = set(loop_syms)
+        self.state_joint: list[bool] = [False] * nst
+        for j, g in enumerate(rates):
+            mine = [k for k in range(nst) if self.state_residual[k] == self.state_residual[j]]
+            later = {state_syms[k] for k in mine if k > j}
+            if g.free_symbols & (lset | later):
+                for k in mine:
+                    self.state_joint[k] = True
         for j, (sym, g, x0) in enumerate(zip(state_syms, rates, inits, strict=True)):
             coeff = sp.diff(g, sym)
             rid = self.ids[self.state_residual[j]]
             a: float | None = None
-            if not coeff.free_symbols and not coeff.has(der, integral):
+            if not self.state_joint[j] and not coeff.free_symbols \
+                    and not coeff.has(der, integral):
                 a = float(coeff)
                 if not a < 0:
                     raise ResidualError(
@@ -460,6 +477,7 @@ class ResidualBank:
             "state_residual": list(self.state_residual),
             "state_warmup": list(self.state_warmup),
             "rates": [str(e) for e in self.rates],
+            "state_joint": list(self.state_joint),
             "loop_residual": list(self.loop_residual),
             "loop_sizes": list(self.loop_sizes),
             "loop_eqs": [str(e) for e in self.loop_eqs],
@@ -499,6 +517,9 @@ class ResidualBank:
         self.state_residual = [int(i) for i in state["state_residual"]]
         self.state_warmup = [int(w) for w in state["state_warmup"]]
         self.rates = tuple(str(e) for e in state["rates"])
+        self.state_joint = [bool(b) for b in state["state_joint"]]
+        if len(self.state_joint) != len(self.state_residual):
+            raise ValueError("inconsistent bank state")
         self.loop_residual = [int(i) for i in state["loop_residual"]]
         self.loop_sizes = [int(m) for m in state["loop_sizes"]]
         self.loop_eqs = tuple(str(e) for e in state["loop_eqs"])
@@ -666,8 +687,15 @@ class ResidualBank:
             later = [zeros] * (len(self._int_batch) - j + nst + nlv)
             e = np.broadcast_to(np.asarray(f(*cols, *ints, *later), dtype=float), (nt,))
             ints.append(scipy.signal.lfilter([self.leak_b], [1.0, -self.leak_a], e))
-        states, st_since = self._batch_states(cols, ints, have, since)
-        loops, failed = self._batch_loops(cols, ints, states, since)
+        solver = LoopSolver(self) if self.loop_sizes else None
+        joint_failed: list[tuple[int, int]] = []
+        states, st_since = self._batch_states(cols, ints, have, since, solver, joint_failed)
+        loops, failed = self._batch_loops(cols, ints, states, since, solver)
+        if joint_failed:
+            if failed is None:
+                failed = np.zeros((nt, len(self.ids)), dtype=bool)
+            for k, i in joint_failed:
+                failed[k, i] = True
         vals = self._f_batch(*cols, *ints, *states, *loops)
         r = np.column_stack([np.broadcast_to(np.asarray(v, dtype=float), (nt,)) for v in vals])
         bmat = None
@@ -692,14 +720,55 @@ class ResidualBank:
 
 
     def _batch_states(self, cols: list[np.ndarray], ints: list[np.ndarray], have: np.ndarray,
-                      since: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
+                      since: np.ndarray, solver: LoopSolver | None = None,
+                      joint_failed: list[tuple[int, int]] | None = None
+                      ) -> tuple[list[np.ndarray], list[np.ndarray]]:
         """The integrated states over the recording (docs/residuals.md), in order, and the
         ticks since each started (1 at its start tick; 0 before). A state starts at the
-        first tick every signal of its residual has started, at its initial value (or 0)."""
+        first tick every signal of its residual has started, at its initial value (or 0).
+        Joint groups (coupled states, rates holding loop unknowns) are stepped by
+        :func:`_joint_step` as in the stream; the ticks whose stage loops failed go to
+        ``joint_failed`` as ``(tick, residual)``."""
         nt = since.shape[0]
         states: list[np.ndarray] = [np.zeros(nt) for _ in self._ode_batch]
         st_since: list[np.ndarray] = [np.zeros(nt, dtype=np.int64) for _ in self._ode_batch]
+        nlv = sum(self.loop_sizes)
+        done: set[int] = set()
         for j, (g, x0f, spec) in enumerate(self._ode_batch):
+            if j in done:
+                continue
+            if self.state_joint[j]:
+                grp = [k for k in range(len(self._ode_batch)) if self.state_joint[k]
+                       and self.state_residual[k] == self.state_residual[j]]
+                done.update(grp)
+                cols_i = np.flatnonzero(self.uses[self.state_residual[j]])
+                started = (since[:, cols_i] > 0).all(axis=1) if cols_i.size \
+                    else np.ones(nt, dtype=bool)
+                if not started.any():
+                    continue
+                k0 = int(np.argmax(started))
+                for k in grp:
+                    st_since[k][k0:] = np.arange(1, nt - k0 + 1)
+                rows = np.column_stack([*cols, *ints, *states, *([np.zeros(nt)] * nlv)]
+                                       ).tolist()
+                fns = [self._ode_stream[k] for k in grp]
+                xs = [float(f[1](*rows[k0])) if f[1] is not None else 0.0 for f in fns]
+                outs = np.zeros((nt, len(grp)))
+                outs[k0] = xs
+                i = self.state_residual[j]
+                for k in range(k0 + 1, nt):
+                    new = _joint_step(fns, xs, rows[k - 1], rows[k], self.dt, solver, i)
+                    if new is None:
+                        if joint_failed is not None:
+                            joint_failed.append((k, i))
+                        if solver is not None:
+                            solver.count(i)
+                    else:
+                        xs = new
+                    outs[k] = xs
+                for m, k in enumerate(grp):
+                    states[k] = outs[:, m].copy()
+                continue
             cols_i = np.flatnonzero(self.uses[self.state_residual[j]])
             started = (since[:, cols_i] > 0).all(axis=1) if cols_i.size \
                 else np.ones(nt, dtype=bool)
@@ -737,7 +806,8 @@ class ResidualBank:
         return states, st_since
 
     def _batch_loops(self, cols: list[np.ndarray], ints: list[np.ndarray],
-                     states: list[np.ndarray], since: np.ndarray
+                     states: list[np.ndarray], since: np.ndarray,
+                     solver: LoopSolver | None = None
                      ) -> tuple[list[np.ndarray], np.ndarray | None]:
         """Every loop's unknowns over the recording, solved tick by tick by the streaming
         solver (:class:`LoopSolver`: the same warm starts, the same bits), and the ``(N, R)``
@@ -748,7 +818,7 @@ class ResidualBank:
         self.last_loop_failures = [0] * len(self.ids)
         if not nlv:
             return [], None
-        solver = LoopSolver(self)
+        solver = solver if solver is not None else LoopSolver(self)
         rows = np.column_stack([*cols, *ints, *states, *([np.zeros(nt)] * nlv)]).tolist()
         started = [(since[:, np.flatnonzero(self.uses[i])] > 0).all(axis=1)
                    for i in self.loop_residual]
@@ -769,7 +839,7 @@ NEWTON_MAX_ITER = 30
 """Newton iterations at most per loop and tick (then a tick INVALID for its residual)."""
 NEWTON_TOL = 1e-10
 """Relative step tolerance of the loops' Newton iteration (``|dy| <= tol*(1 + |y|)``)."""
-NEWTON_COLD_STARTS = (1.0, 0.0, -1.0, 10.0, -10.0)
+NEWTON_COLD_STARTS = (1.0, 0.0, -1.0, 10.0, -10.0, 100.0, -100.0, 1000.0, -1000.0)
 """Start points (every unknown at the value) when a loop has no solution to warm-start from:
 at its first tick and after a tick that did not converge."""
 _HALVINGS = 12
@@ -862,7 +932,17 @@ class LoopSolver:
         self.failures = [0] * len(bank.ids)
         """Ticks whose loop did not converge, per residual."""
 
-    def solve(self, v: list[float], go: Sequence[bool]) -> list[int]:
+    def solve_residual(self, i: int, v: list[float]) -> bool:
+        """Solve the loops of residual ``i`` into ``v`` (an integration stage of its joint
+        states, :func:`_joint_step`), warm-started; False if one does not converge."""
+        go = [o == i for o in self._owner]
+        return not self.solve(v, go, count=False)
+
+    def count(self, i: int) -> None:
+        """Count a tick of residual ``i`` as failed (a stage loop of its states)."""
+        self.failures[i] += 1
+
+    def solve(self, v: list[float], go: Sequence[bool], *, count: bool = True) -> list[int]:
         """Solve every loop whose residual has started (``go``) into ``v`` (its unknowns'
         inputs; earlier loops' solutions feed later ones); return the residuals whose loop
         failed this tick."""
@@ -885,7 +965,8 @@ class LoopSolver:
                 i = self._owner[j]
                 if i not in bad:
                     bad.append(i)
-                    self.failures[i] += 1
+                    if count:
+                        self.failures[i] += 1
             else:
                 self._last[j] = y
         return bad
@@ -995,6 +1076,40 @@ def _rk4(g: Callable[..., Any], idx: int, x: float, pv: Sequence[float],
     return x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
+def _joint_step(fns: Sequence[tuple[Callable[..., Any], Any, program.OdeSpec]],
+                xs: Sequence[float], pv: Sequence[float], v: Sequence[float], h: float,
+                solver: LoopSolver | None, owner: int) -> list[float] | None:
+    """One classical RK4 step of a residual's states together (coupled states, rates holding
+    loop unknowns), inputs linearly interpolated over the interval as in :func:`_rk4`; at
+    every stage the residual's loops are solved first (warm-started). None when a stage's
+    loop does not converge (the states are then held for the tick)."""
+    idxs = [f[2].state for f in fns]
+    mid = [(p + c) * 0.5 for p, c in zip(pv, v, strict=True)]
+
+    def rates(base: Sequence[float], x: Sequence[float]) -> list[float] | None:
+        w = list(base)
+        for idx, xi in zip(idxs, x, strict=True):
+            w[idx] = xi
+        if solver is not None and not solver.solve_residual(owner, w):
+            return None
+        return [float(f[0](*w)) for f in fns]
+
+    k1 = rates(pv, xs)
+    if k1 is None:
+        return None
+    k2 = rates(mid, [x + 0.5 * h * k for x, k in zip(xs, k1, strict=True)])
+    if k2 is None:
+        return None
+    k3 = rates(mid, [x + 0.5 * h * k for x, k in zip(xs, k2, strict=True)])
+    if k3 is None:
+        return None
+    k4 = rates(v, [x + h * k for x, k in zip(xs, k3, strict=True)])
+    if k4 is None:
+        return None
+    return [x + h / 6.0 * (a + 2.0 * b + 2.0 * c + d)
+            for x, a, b, c, d in zip(xs, k1, k2, k3, k4, strict=True)]
+
+
 def _zoh(a: float, dt: float) -> tuple[float, float]:
     """``(exp(a dt), (exp(a dt) - 1)/a)``: the exact discretisation of ``x' = a x + b``
     with ``b`` held over the interval."""
@@ -1067,6 +1182,7 @@ class ResidualStream:
         self._loop_solver = LoopSolver(bank) if bank.loop_sizes else None
         self._loop_cols = [self._cols_of(bank, i) for i in bank.loop_residual]
         self._failed_now: list[int] = []
+        self._state_failed: list[int] = []
         self._warm_base = [False] * len(bank.ids)
         self._zoh = [_zoh(spec.a, bank.dt) if spec.a is not None else (0.0, 0.0)
                      for _g, _x0, spec in bank._ode_stream]
@@ -1139,6 +1255,9 @@ class ResidualStream:
             started = self._started
             go = [all(started[c] for c in cols) for cols in self._loop_cols]
             self._failed_now = self._loop_solver.solve(v, go)
+            for i in self._state_failed:
+                if i not in self._failed_now:
+                    self._failed_now.append(i)
         r = [float(x) for x in b._f_stream(*v)]
         if b._b_stream is not None:
             self.bounds = b._b_stream(*v)
@@ -1168,7 +1287,14 @@ class ResidualStream:
         b = self.bank
         states = self._states
         v = [*args, *self._ints, *states, *([0.0] * self._nlv)]
+        self._state_failed = []
+        done: set[int] = set()
         for j, (g, x0f, spec) in enumerate(b._ode_stream):
+            if j in done:
+                continue
+            if b.state_joint[j]:
+                done.update(self._step_joint(j, v))
+                continue
             idx = spec.state
             if self._st_since[j] == 0:
                 if not all(self._started[c] for c in self._cols[b.state_residual[j]]):
@@ -1188,6 +1314,33 @@ class ResidualStream:
             if self._st_since[j] <= b.state_warmup[j]:
                 self._st_since[j] += 1
         self._prev = v
+
+    def _step_joint(self, j: int, v: list[float]) -> list[int]:
+        """Advance the joint group of state ``j`` (:func:`_joint_step`); its indices."""
+        b = self.bank
+        i = b.state_residual[j]
+        grp = [k for k in range(len(b._ode_stream)) if b.state_joint[k]
+               and b.state_residual[k] == i]
+        fns = [b._ode_stream[k] for k in grp]
+        if self._st_since[j] == 0:
+            if not all(self._started[c] for c in self._cols[i]):
+                return grp
+            xs: list[float] | None = [float(f[1](*v)) if f[1] is not None else 0.0
+                                      for f in fns]
+        else:
+            xs = _joint_step(fns, [self._states[k] for k in grp], self._prev, v, b.dt,
+                             self._loop_solver, i)
+            if xs is None:          # a stage loop failed: states held, the tick INVALID
+                self._state_failed.append(i)
+                if self._loop_solver is not None:
+                    self._loop_solver.count(i)
+                xs = [self._states[k] for k in grp]
+        for k, x in zip(grp, xs, strict=True):
+            self._states[k] = x
+            v[fns[grp.index(k)][2].state] = x
+            if self._st_since[k] <= b.state_warmup[k]:
+                self._st_since[k] += 1
+        return grp
 
 
 def compile_residuals(residuals: Sequence[Residual], parameters: Mapping[str, float], *,

@@ -395,8 +395,8 @@ def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str
         ldefs = _loop_defs(steps, faults)
         if loops and not ldefs:
             continue                    # tried already without loops
-        if ldefs and not {n for names, _f in ldefs for n in names} \
-                & {str(v) for v in rexpr.free_symbols}:
+        if ldefs and not {n for names, _f in ldefs for n in names} & {
+                str(v) for v in rexpr.free_symbols.union(*(g.free_symbols for _n, g in sdefs))}:
             continue                    # the loops cancelled out of the residual
         if sdefs:
             fexpr = _state_fault_paths(fexpr, steps, faults)
@@ -605,7 +605,8 @@ def _state_init(rexpr: sp.Expr, sdefs: Sequence[tuple[str, sp.Expr]]) -> sp.Expr
     except (sp.PolynomialError, sp.GeneratorsNeeded, ValueError, NotImplementedError):
         return None
     sols = _solve(rexpr, sym)
-    if len(sols) != 1 or sym in sols[0].free_symbols:
+    if len(sols) != 1 or sym in sols[0].free_symbols or any(
+            str(v).endswith(LOOP_SUFFIX) for v in sols[0].free_symbols):
         return None
     return sp.expand(sols[0])
 
@@ -624,6 +625,8 @@ def _finish(e_r: Equation, values: Mapping[str, sp.Expr], steps: list[Step],
             allowed: set[str], params: frozenset[str]
             ) -> tuple[list[Step], sp.Expr, bool] | None:
     """Substitute the computed unknowns into ``e_r``: the residual, or None."""
+    from spacecraft_fdi.model.expr import der
+
     rates = {f"{s.variable}{STATE_SUFFIX}": s.value for s in steps if s.how == "state"}
     resid = _state_rates(_substitute(e_r.residual, values, params), rates)
     if resid is None:
@@ -634,17 +637,45 @@ def _finish(e_r: Equation, values: Mapping[str, sp.Expr], steps: list[Step],
     if names - allowed - params - set(rates) - lsyms:
         return None
     for g in rates.values():
-        if {str(s) for s in g.free_symbols} - allowed - params - set(rates):
-            return None             # a loop unknown in a state's rate: not supported
+        if {str(s) for s in g.free_symbols} - allowed - params - set(rates) - lsyms:
+            return None
+        if any(derivative_order(a)[0] in rates for a in g.atoms(der)):
+            return None             # a rate holding another state's derivative
     if lsyms:
-        bodies = [resid, *(s.value for s in steps if s.how == "loop")]
+        bodies = [resid, *(s.value for s in steps if s.how in ("loop", "state"))]
         if not _loops_plain(bodies, lsyms):
             return None
         for s in steps:
-            if s.how == "loop" and {str(v) for v in s.value.free_symbols} - allowed - params \
-                    - set(rates) - lsyms:
+            if s.how == "loop" and ({str(v) for v in s.value.free_symbols} - allowed - params
+                                    - set(rates) - lsyms or any(
+                                        derivative_order(a)[0] in rates
+                                        for a in s.value.atoms(der))):
                 return None
     return steps, resid, denom
+
+
+def _two_valued(expr: sp.Expr, lsyms: set[str]) -> str | None:
+    """The name of a two-valued or flat function (``abs``, ``sign``, ``heaviside``, a
+    non-monotone ``table``) holding a loop unknown in ``expr``, else None. ``min``/``max``/
+    ``clip`` and monotone tables stay: Newton inverts them where their slope is not zero (a
+    flat stretch gives a singular Jacobian: that tick is INVALID, counted)."""
+    import itertools
+
+    import sympy as sp
+
+    from spacecraft_fdi.model.functions import Table, table_points
+
+    for fn, name in ((sp.Abs, "abs"), (sp.sign, "sign"), (sp.Heaviside, "heaviside")):
+        for app in expr.atoms(fn):
+            if {str(v) for v in app.free_symbols} & lsyms:
+                return name
+    for app in expr.atoms(Table):
+        if {str(v) for v in app.args[0].free_symbols} & lsyms:
+            ys = table_points(app)[1]
+            steps = [b - a for a, b in itertools.pairwise(ys)]
+            if not (all(d > 0 for d in steps) or all(d < 0 for d in steps)):
+                return "table"
+    return None
 
 
 def _loops_plain(exprs: Sequence[sp.Expr], lsyms: set[str]) -> bool:
@@ -746,26 +777,42 @@ def _build_blocks(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[
 
     from spacecraft_fdi.model.expr import der, integral
 
-    how = _how(matching, states)
+    how = _how(matching, states) if not (loops and states) else _how(matching, True) or \
+        _how(matching, False)
     if how is None:
         return None
+    # with loops (the last pass), a state's value is its symbol from the start and only its
+    # rate needs the other unknowns: no edge into a state, the rates are derived last (a
+    # state whose equation holds unknowns of a loop, coupled states integrated together)
+    converted: set[str] = set()
+    if loops and states:
+        # an integration whose integrand would hold a loop's unknowns is a state (its
+        # value a symbol, its rate derived last); kept only where the rate does hold them
+        converted = {x for x in xs if how[x] == "integrate"}
+        how = {x: "state" if x in converted else h for x, h in how.items()}
+        if "state" not in how.values():
+            return None
+    deferred = [x for x in xs if how[x] == "state"] if loops else []
     graph = nx.DiGraph()
     graph.add_nodes_from(xs)
     for x in xs:
+        if x in deferred:
+            continue
         for y in (matching[x].signals & set(xs)) - {x}:
             graph.add_edge(y, x)            # x needs y
     cond = nx.condensation(graph)
-    values: dict[str, sp.Expr] = {}
+    values: dict[str, sp.Expr] = {x: sp.Symbol(f"{x}{STATE_SUFFIX}") for x in deferred}
     steps: list[Step] = []
     for comp in nx.topological_sort(cond):
         block = sorted(cond.nodes[comp]["members"])
+        if len(block) == 1 and block[0] in deferred:
+            continue
         if len(block) == 1:
             x0 = block[0]
             if loops and how[x0] == "solve":
-                try:
-                    ok = _solve_step(matching[x0], x0, how[x0], values, steps, params)
-                except NonSmoothInversion:
-                    ok = False
+                # a non-smooth inversion stays refused (NonSmoothInversion): one equation
+                # through a flat or two-valued function does not determine its unknown
+                ok = _solve_step(matching[x0], x0, how[x0], values, steps, params)
                 if not ok and not _loop_step(block, matching, values, steps, params):
                     return None
                 continue
@@ -783,6 +830,13 @@ def _build_blocks(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[
                 return None
             continue
         if not _linear_block(block, matching, values, steps, params):
+            return None
+    for x in deferred:
+        rest = {k: v for k, v in values.items() if k != x}
+        if not _solve_step(matching[x], x, "state", rest, steps, params):
+            return None
+        if x in converted and not any(str(v).endswith(LOOP_SUFFIX)
+                                      for v in steps[-1].value.free_symbols):
             return None
     return _finish(e_r, values, steps, allowed, params)
 
@@ -807,6 +861,12 @@ def _loop_step(block: Sequence[str], matching: Mapping[str, Equation],
     lsyms = {f"{x}{LOOP_SUFFIX}" for x in block}
     if not _loops_plain(bodies, lsyms):
         return False
+    for x, b in zip(block, bodies, strict=True):
+        bad = _two_valued(b, lsyms)
+        if bad is not None:
+            raise NonSmoothInversion(f"equation {matching[x].id} would compute the loop "
+                                     f"{' '.join(block)} through {bad}(), which is not "
+                                     "invertible")
     values.update(trial)
     group = tuple(block)
     for x, b in zip(block, bodies, strict=True):
