@@ -309,7 +309,8 @@ def _generate(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool =
                ) -> tuple[tuple[tuple[int, ...], Residual] | None, int]:
         if loops:
             return _best(arr, structures, xs, known, faults, params, blocks=True,
-                         refused=refused, states=states, loops=True)
+                         refused=refused, states=states, loops=True,
+                         param_values=model.parameters)
         best, valid = _best(arr, structures, xs, known, faults, params, blocks=False,
                             refused=refused, states=states)
         if best is None:
@@ -354,7 +355,8 @@ def _generate(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool =
 def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str, Equation]]],
           xs: Sequence[str], known: set[str], faults: set[str], params: frozenset[str], *,
           blocks: bool, refused: list[str] | None = None, states: bool = False,
-          loops: bool = False) -> tuple[tuple[tuple[int, ...], Residual] | None, int]:
+          loops: bool = False, param_values: Mapping[str, float] | None = None
+          ) -> tuple[tuple[tuple[int, ...], Residual] | None, int]:
     """The cheapest buildable candidate of ``structures`` (and how many were buildable);
     the reasons of candidates refused by :class:`NonSmoothInversion` go to ``refused``."""
     best: tuple[tuple[int, ...], Residual] | None = None
@@ -393,8 +395,10 @@ def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str
         cost = candidate_cost(rexpr, known, signal_denominator=denom, order=order,
                               states=len(sdefs))
         ldefs = _loop_defs(steps, faults)
-        if loops and not ldefs:
+        if loops and not ldefs and not sdefs:
             continue                    # tried already without loops
+        if len(sdefs) > 1 and loops and not _hurwitz(sdefs, param_values or {}):
+            continue                    # coupled states: only a stable linear coupling
         if ldefs and not {n for names, _f in ldefs for n in names} & {
                 str(v) for v in rexpr.free_symbols.union(*(g.free_symbols for _n, g in sdefs))}:
             continue                    # the loops cancelled out of the residual
@@ -547,6 +551,28 @@ def _state_fault_paths(fexpr: sp.Expr, steps: Sequence[Step], faults: set[str]) 
             sym = sp.Symbol(f"{s.variable}{STATE_SUFFIX}")
             reps[sym] = sym + integral(extra)
     return fexpr.xreplace(reps) if reps else fexpr
+
+
+def _hurwitz(sdefs: Sequence[tuple[str, sp.Expr]], parameters: Mapping[str, float]) -> bool:
+    """The states' rates are linear in the states with a constant (after the parameters)
+    Jacobian whose eigenvalues all have a negative real part: an initial error of the
+    states, which start at 0, decays (``docs/residuals.md``, coupled states)."""
+    import numpy as np
+    import sympy as sp
+
+    syms = [sp.Symbol(n) for n, _g in sdefs]
+    rows = []
+    for _n, g in sdefs:
+        g = substitute_parameters(g, parameters)
+        row = []
+        for x in syms:
+            d = sp.diff(g, x)
+            if d.free_symbols or not d.is_number:
+                return False
+            row.append(float(d))
+        rows.append(row)
+    eig = np.linalg.eigvals(np.array(rows))
+    return bool(np.all(np.isfinite(eig)) and np.all(eig.real < 0))
 
 
 def _loop_defs(steps: Sequence[Step], faults: set[str]
@@ -835,9 +861,9 @@ def _build_blocks(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[
         rest = {k: v for k, v in values.items() if k != x}
         if not _solve_step(matching[x], x, "state", rest, steps, params):
             return None
-        if x in converted and not any(str(v).endswith(LOOP_SUFFIX)
+        if x in converted and not any(str(v).endswith((LOOP_SUFFIX, STATE_SUFFIX))
                                       for v in steps[-1].value.free_symbols):
-            return None
+            return None             # a plain integral: the integrate form has it
     return _finish(e_r, values, steps, allowed, params)
 
 
