@@ -241,3 +241,110 @@ def test_a_loop_through_abs_is_refused_naming_the_equation():
                       {"id": "E3", "lhs": "y3", "expr": "y3 = abs(a)**3 + b"}]})
     with pytest.raises(ResidualError, match=r"through abs\(\), which is not invertible"):
         generate_residual(m, Arr("A", ("E1", "E2", "E3"), ("f1",), ()))
+
+
+# -- units: a division is kept, the residual reads in a measured signal's unit ----------------
+def _cpl_sensors() -> Any:
+    return model_from_dict({
+        "name": "cpl_sensors", "parameters": {},
+        "signals": {"unknown": ["I", "V"], "measured": ["yV", "yI"], "inputs": ["P"]},
+        "faults": ["fV", "fI"],
+        "equations": [
+            {"id": "L1", "lhs": "I", "expr": "I = P/V"},
+            {"id": "S1", "lhs": "yV", "expr": "yV = V + fV"},
+            {"id": "S2", "lhs": "yI", "expr": "yI = I + fI"}]})
+
+
+def test_a_division_is_not_multiplied_out_and_the_denominator_sensor_is_exonerable():
+    from spacecraft_fdi.detection.isolation import fault_sensitivity
+
+    m = _cpl_sensors()
+    r = generate_residual(m, Arr("U", ("L1", "S1", "S2"), ("fV", "fI"), ()))
+    # a measurement equation as the residual equation: r = y - h(...), in y's unit; the
+    # division stays (multiplied out it read yI*yV - P, in watts, fV modulated by yI)
+    assert r.residual_equation in ("S1", "S2")
+    y = "yV" if r.residual_equation == "S1" else "yI"
+    other = "yI" if y == "yV" else "yV"
+    assert str(r.expr) == f"-P/{other} + {y}"
+    own = "fV" if y == "yV" else "fI"
+    assert fault_sensitivity(r, own, faults=m.faults) == "direct"     # exonerates
+    bank = compile_residuals([r], {}, rate_hz=RATE_HZ)
+    t = np.arange(0.0, 60.0, DT)
+    p = 800.0 + 0.0 * t
+    v = 28.0 + 0.0 * t
+    series = {"P": p, "yV": v, "yI": p / v}
+    series[y] = series[y] + 0.5                 # a 0.5 (V or A) bias on its own sensor
+    res, warm = bank.batch(_cols(bank, **series))
+    # the residual reads the bias itself, in the sensor's unit (no 28x or 800x scaling)
+    assert np.allclose(res[warm[:, 0], 0], 0.5, atol=1e-9)
+
+
+# -- coupled states: the three-tank MSO FDT's SeqResGen integrates (two states together) --------
+TANK = {"Rv1": 1.0, "Rv2": 2.0, "Rv3": 1.5, "CT1": 4.0, "CT2": 3.0, "CT3": 5.0}
+
+
+def _tanks() -> Any:
+    return model_from_dict({
+        "name": "three_tank", "parameters": TANK,
+        "signals": {"unknown": ["p1", "p2", "p3", "q0", "q1", "q2", "q3"],
+                    "measured": ["y2", "y3"], "inputs": []},
+        "faults": ["fV1", "fV2", "fV3", "fT1", "fT2", "fT3"],
+        "equations": [
+            {"id": "E0", "lhs": "q1", "expr": "q1 = (p1 - p2)/Rv1 + fV1"},
+            {"id": "E1", "lhs": "q2", "expr": "q2 = (p2 - p3)/Rv2 + fV2"},
+            {"id": "E2", "lhs": "q3", "expr": "q3 = p3/Rv3 + fV3"},
+            {"id": "E3", "lhs": "p1", "expr": "der(p1) = (q0 - q1)/CT1 + fT1"},
+            {"id": "E4", "lhs": "p2", "expr": "der(p2) = (q1 - q2)/CT2 + fT2"},
+            {"id": "E5", "lhs": "p3", "expr": "der(p3) = (q2 - q3)/CT3 + fT3"},
+            {"id": "E7", "lhs": "y2", "expr": "y2 = q2"},
+            {"id": "E8", "lhs": "y3", "expr": "y3 = q0"}]})
+
+
+def test_coupled_states_are_integrated_together_against_solve_ivp():
+    m = _tanks()
+    arr = Arr("T4", ("E7", "E4", "E3", "E8", "E1", "E2", "E5", "E0"),
+              ("fV1", "fV2", "fV3", "fT1", "fT2", "fT3"), ())
+    r = generate_residual(m, arr)
+    assert len(r.states) == 2               # p1 and p3, coupled (p1's rate holds p3)
+    bank = compile_residuals([r], TANK, rate_hz=RATE_HZ)
+    assert bank.state_joint == [True, True]
+    # starting at 0 the states' error decays with the slowest mode: the warm-up covers it
+    slow = min(1.0 / (TANK["CT1"] * TANK["Rv1"]), 1.0 / (TANK["CT3"] * TANK["Rv3"]))
+    assert max(bank.state_warmup) >= math.ceil(4.0 / slow / DT)
+
+    def rhs(tt: float, p: np.ndarray) -> list[float]:
+        q0 = 1.0 + 0.3 * math.sin(0.02 * tt)
+        q1 = (p[0] - p[1]) / TANK["Rv1"]
+        q2 = (p[1] - p[2]) / TANK["Rv2"]
+        q3 = p[2] / TANK["Rv3"]
+        return [(q0 - q1) / TANK["CT1"], (q1 - q2) / TANK["CT2"], (q2 - q3) / TANK["CT3"]]
+
+    t = np.arange(0.0, 600.0, DT)
+    sol = solve_ivp(rhs, (t[0], t[-1]), [4.5, 3.5, 1.5], t_eval=t, rtol=1e-10, atol=1e-12,
+                    max_step=DT)
+    p1, p2, p3 = sol.y
+    q2 = (p2 - p3) / TANK["Rv2"]
+    q0 = 1.0 + 0.3 * np.sin(0.02 * t)
+    res, warm = bank.batch(_cols(bank, y2=q2, y3=q0))
+    assert warm[:, 0].any() and not warm[: max(bank.state_warmup), 0].any()
+    # the initial error (the states start at 0) decays as e^(-t/7.5 s): 2 % of it at the end
+    # of the warm-up, nothing after ten time constants; the flows are ~1
+    w = warm[:, 0]
+    assert np.abs(res[w, 0]).max() < 0.05
+    assert np.abs(res[t > 200.0, 0]).max() < 1e-4
+    rs, ws, _st = _stream(bank, _cols(bank, y2=q2, y3=q0))
+    assert np.array_equal(ws[:, 0], warm[:, 0]) and np.allclose(rs, res, atol=1e-9)
+
+
+def test_coverage_matches_fdt_seqresgen_on_its_three_tank_model():
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parents[1] / "bench"))
+    import bench_seqresgen as bench
+    from structural_oracle import fdt
+
+    models = fdt().models
+    row = bench.run_model("three_tank", models.three_tank)
+    assert row["msos"] == 6 and row["fdt"] == 6
+    assert row["fdt_only"] == [] and row["ours"] == 6

@@ -45,12 +45,10 @@ def residual_unit(model: Model, residual: Any) -> str:
     """Unit of a residual: that of its residual equation (by group), ``"scaled"`` otherwise.
 
     The packaged model's groups: dynamics N·m (torque balance), wheels N·m with a derivative
-    (J·dϖ/dt = -u) else N·m·s (momentum), kinematics/gyro/estimator rad/s, uv rad. A residual
-    whose signal-dependent denominator was multiplied out has no simple unit (``"scaled"``).
+    (J·dϖ/dt = -u) else N·m·s (momentum), kinematics/gyro/estimator rad/s, uv rad. A
+    signal-dependent denominator is kept by the generator (issue 22), so the residual keeps its
+    equation's unit.
     """
-    cost = tuple(getattr(residual, "cost", ()) or ())
-    if len(cost) > 2 and cost[2]:
-        return "scaled"
     try:
         eq = model.equation(residual.residual_equation)
     except KeyError:

@@ -388,6 +388,8 @@ class ResidualBank:
             ticks = 0 if x0 is not None else (
                 filter_ticks if a is None else max(
                     filter_ticks, math.ceil(self.spec.warmup_factor / abs(a) / self.dt)))
+            if self.state_joint[j] and x0 is None:
+                ticks = max(ticks, self._joint_warmup(j, state_syms, rates, filter_ticks))
             self.state_warmup.append(ticks)
             programs += [program.ode_from_sympy(f"state/{j}", mode, args, g, x0, state=nf + j,
                                                 rule=rule, a=a) for mode in program.MODES]
@@ -452,6 +454,30 @@ class ResidualBank:
             b, a = scipy.signal.ss2tf(self.ad, self.bd[:, None], self.ad[k:k + 1, :],
                                       self.bd[k:k + 1, None])
             self._tf.append((np.ravel(b), np.ravel(a)))
+
+    def _joint_warmup(self, j: int, state_syms: Sequence[Any], rates: Sequence[Any],
+                      filter_ticks: int) -> int:
+        """Warm-up (ticks) of a joint group starting at 0: ``warmup_factor`` time constants
+        of its slowest mode when the coupling is linear with a constant Jacobian (the
+        generator admits several states only so, ``generate._hurwitz``), else the filters'."""
+        import sympy as sp
+
+        grp = [k for k in range(len(rates)) if self.state_joint[k]
+               and self.state_residual[k] == self.state_residual[j]]
+        rows = []
+        for k in grp:
+            row = []
+            for m in grp:
+                d = sp.diff(rates[k], state_syms[m])
+                if d.free_symbols or not d.is_number:
+                    return filter_ticks
+                row.append(float(d))
+            rows.append(row)
+        eig = np.linalg.eigvals(np.array(rows))
+        slow = float(np.min(np.abs(eig.real))) if len(eig) else 0.0
+        if not (np.all(eig.real < 0) and slow > 0):
+            return filter_ticks
+        return max(filter_ticks, math.ceil(self.spec.warmup_factor / slow / self.dt))
 
     # -- the residual cache's plain form ----------------------------------------------------
     _ARRAYS = ("half_delay", "ad", "bd", "uses")

@@ -19,8 +19,11 @@ For an ARR with equations E and unknowns X (|E| = |X| + 1, or more equations tha
 3. The residual is ``left - right`` of ``e_r`` with every unknown substituted: an expression in
    known signals, their time derivatives and integrals, and the faults (kept symbolically:
    setting them to zero gives the computable residual; keeping them gives its fault response).
-   A denominator that depends on signals is multiplied out (same zero set, no division by a
-   near-zero rate).
+   A denominator that depends on signals is kept (issue 22 item 2: multiplying it out left
+   residuals in meaningless units, a threshold of 388.9 on a voltage relation, and a sensor
+   fault in the denominator never exonerable); such candidates cost more, and among them
+   those whose residual equation is a measurement ``y = h(...)`` (the residual in ``y``'s
+   unit, its sensor fault entering directly) win.
 4. Among the candidates the cheapest wins, by :func:`candidate_cost`: (derivative order above
    one, integrals, signal-dependent denominator, derivative order, operation count, position).
 5. Only when no candidate has an acyclic order (an ARR whose unknowns are coupled, such as
@@ -209,12 +212,14 @@ def max_derivative_order(expr: sp.Expr, names: Iterable[str] | None = None) -> i
 
 
 def candidate_cost(expr: sp.Expr, known: Iterable[str], *, signal_denominator: bool,
-                   order: int, states: int = 0) -> tuple[int, int, int, int, int, int]:
+                   order: int, states: int = 0, measured_unit: bool = False
+                   ) -> tuple[int, int, int, int, int, int]:
     """Cost of a candidate residual, smallest wins (documented in ``docs/residuals.md``).
 
-    ``(derivative order above 1, number of integrals, 1 if a signal-dependent denominator had
-    to be multiplied out, highest derivative order, operation count, position of the residual
-    equation in the ARR)``. First derivatives come from the state-variable filter that every
+    ``(derivative order above 1, number of integrals, signal-dependent denominator (0: none,
+    1: one, the residual in a measured signal's unit (``measured_unit``: its residual equation
+    is a measurement), 2: one otherwise), highest derivative order, operation count, position
+    of the residual equation in the ARR)``. First derivatives come from the state-variable filter that every
     signal goes through anyway (noise gain ~ bandwidth); each further order multiplies the
     noise by the bandwidth again, so second derivatives are avoided first; then integrals
     (unknown initial values, drift); then divisions by signals (ill-conditioned near zero);
@@ -225,7 +230,8 @@ def candidate_cost(expr: sp.Expr, known: Iterable[str], *, signal_denominator: b
     from spacecraft_fdi.model.expr import integral
 
     k = max_derivative_order(expr, known)
-    return (max(k - 1, 0), len(expr.atoms(integral)) + states, int(signal_denominator), k,
+    den = 0 if not signal_denominator else (1 if measured_unit else 2)
+    return (max(k - 1, 0), len(expr.atoms(integral)) + states, den, k,
             int(sp.count_ops(expr)), order)
 
 
@@ -291,6 +297,7 @@ def _generate(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool =
     known = set(model.known)
     faults = set(model.faults)
     params = frozenset(model.parameters)
+    measured = frozenset(model.measured)
     # Enumerate the structures first (cheap), then solve them fewest integrations first; stop
     # once a candidate without second derivatives, integrals or signal denominators is found
     # and _ENOUGH more have been tried (large non-minimal sets have hundreds of matchings).
@@ -310,12 +317,12 @@ def _generate(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool =
         if loops:
             return _best(arr, structures, xs, known, faults, params, blocks=True,
                          refused=refused, states=states, loops=True,
-                         param_values=model.parameters)
+                         param_values=model.parameters, measured=measured)
         best, valid = _best(arr, structures, xs, known, faults, params, blocks=False,
-                            refused=refused, states=states)
+                            refused=refused, states=states, measured=measured)
         if best is None:
             best, valid = _best(arr, structures, xs, known, faults, params, blocks=True,
-                                refused=refused, states=states)
+                                refused=refused, states=states, measured=measured)
         return best, valid
 
     from spacecraft_fdi.residuals.compile import FilterSpec
@@ -355,7 +362,8 @@ def _generate(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool =
 def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str, Equation]]],
           xs: Sequence[str], known: set[str], faults: set[str], params: frozenset[str], *,
           blocks: bool, refused: list[str] | None = None, states: bool = False,
-          loops: bool = False, param_values: Mapping[str, float] | None = None
+          loops: bool = False, param_values: Mapping[str, float] | None = None,
+          measured: frozenset[str] = frozenset()
           ) -> tuple[tuple[tuple[int, ...], Residual] | None, int]:
     """The cheapest buildable candidate of ``structures`` (and how many were buildable);
     the reasons of candidates refused by :class:`NonSmoothInversion` go to ``refused``."""
@@ -393,7 +401,7 @@ def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str
                 & {str(v) for v in rexpr.free_symbols}:
             continue                    # the states cancelled out of the residual
         cost = candidate_cost(rexpr, known, signal_denominator=denom, order=order,
-                              states=len(sdefs))
+                              states=len(sdefs), measured_unit=e_r.lhs in measured)
         ldefs = _loop_defs(steps, faults)
         if loops and not ldefs and not sdefs:
             continue                    # tried already without loops
@@ -977,6 +985,9 @@ def _substitute(expr: sp.Expr, values: Mapping[str, sp.Expr],
 
 
 def _clear_denominator(expr: sp.Expr, allowed: set[str]) -> tuple[sp.Expr, bool]:
+    """The residual expanded, and whether a denominator depends on signals. Such a
+    denominator is kept, not multiplied out (module docstring, 3.): the residual stays in
+    its equation's unit. (Its zero set is the same; a numerator that cancels to 0 is 0.)"""
     import sympy as sp
 
     from spacecraft_fdi.model.expr import der, integral
@@ -987,5 +998,7 @@ def _clear_denominator(expr: sp.Expr, allowed: set[str]) -> tuple[sp.Expr, bool]
     num, den = sp.fraction(body)
     den_names = {str(s) for s in den.xreplace(back).free_symbols}
     if den_names & allowed:
-        return sp.expand(num.xreplace(back)), True
+        if sp.expand(num) == 0:
+            return sp.Integer(0), True
+        return sp.expand(expr), True
     return sp.expand(body.xreplace(back)), False
