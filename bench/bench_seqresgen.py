@@ -3,14 +3,18 @@
 
 FDT (``faultdiagnosistoolbox``, an oracle here, never the implementation) on its own example
 models (``faultdiagnosistoolbox.models``: three tank, electric motor): for each MSO, residual
-equation each of its equations in turn until one works, ``Gamma = model.Matching(rest)``, ``model.SeqResGen(Gamma, red,
-name)`` into a temporary directory (FDT writes source files there; they are never imported or
-run). Ours: the same model converted to the model language (``dx`` of
+equation each of its equations in turn until one works, ``Gamma = model.Matching(rest)``,
+``model.SeqResGen(Gamma, red, name)`` into a temporary directory (FDT writes source files there;
+they are never imported or run). Ours: the same model converted to the model language (``dx`` of
 ``DiffConstraint(dx, x)`` becomes ``der(x)``, the constraint dropped; parameters 1.0) and
-``generate_residual`` on the same equation set (the MSO without its differential
-constraints). A row per model: MSOs, FDT residuals, ours, both, FDT only, ours only::
+``generate_residual`` on the same equation set (the MSO without its differential constraints). A
+row per model: MSOs, FDT residuals, ours, both, FDT only, ours only::
 
-    python bench/bench_seqresgen.py [--no-write]
+    python bench/bench_seqresgen.py [--packaged] [--no-write]
+
+``--packaged`` adds both packaged examples in FDT's form (:func:`to_fdt`: FDT's own MSO sets
+of the whole model; tens of minutes of CPU on this machine, most of it FDT's SeqResGen and our
+derivation of the skewed gyros' 168 MSOs under the library's generous budgets).
 """
 
 from __future__ import annotations
@@ -26,7 +30,7 @@ from typing import Any
 
 sys.path.insert(0, os.path.dirname(__file__))
 
-from results import write_section  # noqa: E402
+from results import write_section
 
 HEADING = "## bench/bench_seqresgen.py: residual coverage against FDT SeqResGen"
 
@@ -154,7 +158,7 @@ def _fdt_generates(fmodel: Any, mso: Any, k: int) -> bool:
                 gamma = fmodel.Matching(rest)
                 fmodel.SeqResGen(gamma, int(red), f"R{k}")
             return True
-        except Exception:  # noqa: BLE001, S112 - FDT's refusals are exceptions of any kind
+        except Exception:
             continue
     return False
 
@@ -208,8 +212,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.packaged:       # no budget session open: the library's generous limits
         rows += [run_packaged(f"config/models/{n}.yaml")
                  for n in ("deep_space_probe", "skewed_gyros")]
-    lines = ["| model | MSOs | FDT SeqResGen | ours | both | FDT only | ours only | CPU FDT / ours |",
-             "|---|---:|---:|---:|---:|---|---|---|"]
+    lines = ["| model | MSOs | FDT SeqResGen | ours | both | FDT only | ours only "
+             "| CPU FDT / ours |", "|---|---:|---:|---:|---:|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['model']} | {r['msos']} | {r['fdt']} | {r['ours']} | {r['both']} | "
                      f"{r['fdt_only'] or '-'} | {r['ours_only'] or '-'} | "
@@ -217,9 +221,11 @@ def main(argv: list[str] | None = None) -> int:
     text = "\n".join(lines)
     print(text)
     if not args.no_write:
-        write_section(HEADING, "FDT's example models (faultdiagnosistoolbox.models), MSO k = "
-                      "FDT's k-th MSO; FDT counts when SeqResGen builds a generator with some residual equation of the MSO.\n\n"
-                      + text + "\n")
+        write_section(HEADING, HEADING + "\n\nFDT's example models "
+                      "(faultdiagnosistoolbox.models) and, with --packaged, the packaged "
+                      "examples in FDT's form; MSO k = FDT's k-th MSO (0-based); FDT counts "
+                      "when SeqResGen builds a generator with some residual equation of the "
+                      "MSO; ours: generate_residual on the same equations.\n\n" + text + "\n")
     return 0
 
 

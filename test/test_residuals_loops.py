@@ -322,7 +322,7 @@ def test_coupled_states_are_integrated_together_against_solve_ivp():
     t = np.arange(0.0, 600.0, DT)
     sol = solve_ivp(rhs, (t[0], t[-1]), [4.5, 3.5, 1.5], t_eval=t, rtol=1e-10, atol=1e-12,
                     max_step=DT)
-    p1, p2, p3 = sol.y
+    _p1, p2, p3 = sol.y
     q2 = (p2 - p3) / TANK["Rv2"]
     q0 = 1.0 + 0.3 * np.sin(0.02 * t)
     res, warm = bank.batch(_cols(bank, y2=q2, y3=q0))

@@ -114,7 +114,15 @@ def run(args: argparse.Namespace) -> int:
                           f"{{{' '.join(a.faults)}}}  residual equation {r.residual_equation}\n")
                 if args.steps:
                     for s in r.steps:
-                        out.write(f"    {s.variable} = {s.value}    ({s.equation}, {s.how})\n")
+                        if s.how == "loop":     # solved by Newton each tick: its equation
+                            out.write(f"    {s.variable}: 0 = {s.value}    ({s.equation}, loop "
+                                      f"{' '.join(s.group)}, Newton)\n")
+                        elif s.how == "state":
+                            out.write(f"    der({s.variable}) = {s.value}    ({s.equation}, "
+                                      "state)\n")
+                        else:
+                            out.write(f"    {s.variable} = {s.value}    ({s.equation}, "
+                                      f"{s.how})\n")
                 body = sp.pretty(r.expr, use_unicode=True) if args.pretty else f"r = {r.expr}"
                 out.write("    " + body.replace("\n", "\n    ") + "\n")
                 out.write("    fault response: " + ", ".join(

@@ -244,8 +244,11 @@ class FdiCore:
         the stamp guard), segments, bad_stamp (non-finite or beyond the int64 ns range),
         unknown_stream, bad_width, ticks, stale_ticks, interpolated and missing (stream-ticks
         of a used stream whose sample for the tick was dropped: bridged by interpolation, or
-        INVALID), glitches (values rejected by the glitch gate, ``detection/glitch.py``)."""
+        INVALID), glitches (values rejected by the glitch gate, ``detection/glitch.py``),
+        loop_failures (residual-ticks INVALID because an algebraic loop's Newton iteration did
+        not converge, ``residuals/compile.py``)."""
         return MappingProxyType({**self._stats, "samples": self._samples, "ticks": self._ticks,
+                                 "loop_failures": sum(self._runner.loop_failures),
                                  "glitches": sum(sum(b.gate.rejected) for b in
                                                  self._buffers.values() if b.gate is not None),
                                  **self._guard.counts})

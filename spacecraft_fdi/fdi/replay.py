@@ -268,7 +268,8 @@ def replay_samples(data: BagSamples, *, config: FdiConfig, engine: str = "stream
         run_batch(pipe, data.arrays(), callback=sink, glitches=glitches)
         ids = pipe.residual_ids
         stats = {"samples": len(data.samples),
-                 "glitches": sum(sum(v.values()) for v in glitches.values())}
+                 "glitches": sum(sum(v.values()) for v in glitches.values()),
+                 "loop_failures": sum(getattr(pipe.bank, "last_loop_failures", ()))}
     else:
         raise ValueError(f"engine must be 'stream' or 'batch', got {engine!r}")
     start = data.start_s or 0.0

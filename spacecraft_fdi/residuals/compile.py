@@ -170,6 +170,9 @@ class ResidualBank:
 
     exprs: tuple[Any, ...]
     """The compiled expressions (sympy; their text on a bank from the residual cache)."""
+    last_loop_failures: list[int] = []  # noqa: RUF012 - replaced per call, never mutated
+    """Per residual: ticks of the last :meth:`batch` whose algebraic loop did not converge
+    (INVALID there)."""
     bound_exprs: tuple[Any, ...]
     _b_stream: Callable[..., Any] | None
     _b_batch: Callable[..., Any] | None
@@ -237,7 +240,6 @@ class ResidualBank:
             for j, owner_i in enumerate(self.state_residual):
                 if owner_i == i:
                     rates[j] = rates[j].xreplace(ren)
-        nlp = len(loop_syms)
         extra = rates + [e for e in inits if e is not None] + lbodies
         leftover = set().union(*(e.free_symbols for e in exprs + extra)) - {
             sp.Symbol(n) for r in residuals for n in r.known} - set(state_syms) - set(loop_syms)

@@ -216,14 +216,14 @@ def candidate_cost(expr: sp.Expr, known: Iterable[str], *, signal_denominator: b
                    ) -> tuple[int, int, int, int, int, int]:
     """Cost of a candidate residual, smallest wins (documented in ``docs/residuals.md``).
 
-    ``(derivative order above 1, number of integrals, signal-dependent denominator (0: none,
-    1: one, the residual in a measured signal's unit (``measured_unit``: its residual equation
-    is a measurement), 2: one otherwise), highest derivative order, operation count, position
-    of the residual equation in the ARR)``. First derivatives come from the state-variable filter that every
-    signal goes through anyway (noise gain ~ bandwidth); each further order multiplies the
+    ``(derivative order above 1, number of integrals, signal-dependent denominator (0: none, 1:
+    one, the residual in a measured signal's unit (``measured_unit``: its residual equation is a
+    measurement), 2: one otherwise), highest derivative order, operation count, position of the
+    residual equation in the ARR)``. First derivatives come from the state-variable filter that
+    every signal goes through anyway (noise gain ~ bandwidth); each further order multiplies the
     noise by the bandwidth again, so second derivatives are avoided first; then integrals
-    (unknown initial values, drift); then divisions by signals (ill-conditioned near zero);
-    then keep it small. Integrated states (``states``) count as integrals.
+    (unknown initial values, drift); then divisions by signals (ill-conditioned near zero); then
+    keep it small. Integrated states (``states``) count as integrals.
     """
     import sympy as sp
 
@@ -809,7 +809,6 @@ def _build_blocks(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[
     import networkx as nx
     import sympy as sp
 
-    from spacecraft_fdi.model.expr import der, integral
 
     how = _how(matching, states) if not (loops and states) else _how(matching, True) or \
         _how(matching, False)
