@@ -348,3 +348,22 @@ def test_coverage_matches_fdt_seqresgen_on_its_three_tank_model():
     row = bench.run_model("three_tank", models.three_tank)
     assert row["msos"] == 6 and row["fdt"] == 6
     assert row["fdt_only"] == [] and row["ours"] == 6
+
+
+def test_a_fault_in_a_loop_feeding_a_state_is_kept_and_never_exonerates():
+    from spacecraft_fdi.detection.isolation import fault_sensitivity
+
+    m = model_from_dict({
+        "name": "thermal_f", "parameters": {"C": C_TH, "R": R_TH, "kr": K_RAD},
+        "signals": {"unknown": ["T", "Tr", "Q"], "measured": ["yT"], "inputs": ["u"]},
+        "faults": ["fT", "fQ", "fR"],
+        "equations": [
+            {"id": "N1", "lhs": "T", "expr": "C*der(T) = Q - kr*Tr**4"},
+            {"id": "N2", "lhs": "Tr", "expr": "(T - Tr)/R = kr*Tr**4 + fR"},
+            {"id": "H1", "lhs": "Q", "expr": "Q = 50*u + fQ"},
+            {"id": "S1", "lhs": "yT", "expr": "yT = T + fT"}]})
+    r = generate_residual(m, Arr("TF", ("N1", "N2", "H1", "S1"), ("fT", "fQ", "fR"), ()),
+                          prefer_states=True)
+    assert {"state", "loop"} <= {s.how for s in r.steps}
+    # fR sits in the loop, which feeds the state's rate: sensitive, never exonerating
+    assert fault_sensitivity(r, "fR", faults=m.faults, parameters=m.parameters) == "modulated"

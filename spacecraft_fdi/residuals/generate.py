@@ -604,25 +604,43 @@ def _loop_defs(steps: Sequence[Step], faults: set[str]
 
 def _loop_fault_paths(fexpr: sp.Expr, steps: Sequence[Step], faults: set[str]) -> sp.Expr:
     """The fault response with each loop's faults kept conservatively: an unknown ``y`` of a
-    loop whose equations hold faults ``f...`` stands as ``y__loop*(1 + f + ...)`` (the
-    coefficient holds ``y__loop``, not a constant: class ``modulated``, never exonerating)."""
+    loop whose equations hold faults ``f...`` (or read a loop or state that does, to a fixed
+    point) stands as ``y__loop*(1 + f + ...)``; a state whose rate reads such a loop likewise
+    (the coefficient holds ``y__loop``, not a constant: class ``modulated``, never
+    exonerating)."""
     import sympy as sp
 
     from spacecraft_fdi.model.expr import der
 
+    def names_of(e: sp.Expr) -> set[str]:
+        return {str(v) for v in e.free_symbols} | {derivative_order(a)[0]
+                                                  for a in e.atoms(der)}
+
+    own: dict[str, set[str]] = {}
+    reads: dict[str, set[str]] = {}
+    for st in steps:
+        if st.how == "loop":
+            for v in st.group:
+                sym = f"{v}{LOOP_SUFFIX}"
+                own.setdefault(sym, set()).update(names_of(st.value) & faults)
+                reads.setdefault(sym, set()).update(names_of(st.value))
+        elif st.how == "state":
+            sym = f"{st.variable}{STATE_SUFFIX}"
+            own.setdefault(sym, set())          # its own faults: _state_fault_paths
+            reads.setdefault(sym, set()).update(names_of(st.value))
+    prop = {k: set(v) for k, v in own.items()}
+    changed = True
+    while changed:
+        changed = False
+        for k in prop:
+            for d in reads[k] & set(prop):
+                if d != k and not prop[d] <= prop[k]:
+                    prop[k] |= prop[d]
+                    changed = True
     reps: dict[sp.Expr, sp.Expr] = {}
-    by_group: dict[tuple[str, ...], set[str]] = {}
-    for s in steps:
-        if s.how == "loop":
-            names = {str(v) for v in s.value.free_symbols} | {
-                derivative_order(a)[0] for a in s.value.atoms(der)}
-            by_group.setdefault(s.group, set()).update(names & faults)
-    for group, fs in by_group.items():
+    for k, fs in prop.items():
         if fs:
-            gain = 1 + sum(sp.Symbol(f) for f in sorted(fs))
-            for v in group:
-                sym = sp.Symbol(f"{v}{LOOP_SUFFIX}")
-                reps[sym] = sym * gain
+            reps[sp.Symbol(k)] = sp.Symbol(k) * (1 + sum(sp.Symbol(f) for f in sorted(fs)))
     return fexpr.xreplace(reps) if reps else fexpr
 
 
