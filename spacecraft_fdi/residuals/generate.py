@@ -379,7 +379,8 @@ def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str
             ok, built = _budget.attempt(  # a candidate that runs out is skipped with a note
                 _budget.current().limit(_budget.current().budget.candidate_s),
                 f"{arr.id}: candidate with residual equation {e_r.id}", _build, e_r, matching,
-                xs, known | faults, params, blocks=blocks, states=states, loops=loops)
+                xs, known | faults, params, blocks=blocks, states=states, loops=loops,
+                param_values=param_values)
         except NonSmoothInversion as exc:
             if refused is not None:
                 refused.append(str(exc))
@@ -407,6 +408,10 @@ def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str
             continue                    # tried already without loops
         if len(sdefs) > 1 and loops and not _hurwitz(sdefs, param_values or {}):
             continue                    # coupled states: only a stable linear coupling
+        if loops and len(sdefs) == 1 and any(str(v).endswith(LOOP_SUFFIX)
+                                             for v in sdefs[0][1].free_symbols) \
+                and _state_init(rexpr, sdefs) is None:
+            continue                    # a loop-fed state must start consistent
         if ldefs and not {n for names, _f in ldefs for n in names} & {
                 str(v) for v in rexpr.free_symbols.union(*(g.free_symbols for _n, g in sdefs))}:
             continue                    # the loops cancelled out of the residual
@@ -743,14 +748,16 @@ def _loops_plain(exprs: Sequence[sp.Expr], lsyms: set[str]) -> bool:
 
 def _build(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[str],
            allowed: set[str], params: frozenset[str], *, blocks: bool = False,
-           states: bool = False, loops: bool = False
+           states: bool = False, loops: bool = False,
+           param_values: Mapping[str, float] | None = None
            ) -> tuple[list[Step], sp.Expr, bool] | None:
     """Solve the matching in dependency order and substitute into e_r; None if impossible.
     ``blocks``: solve cycles of algebraic equations jointly when linear (module docstring);
     ``states``: integrate states (``how = "state"``; only candidates with one); ``loops``:
     blocks (and single equations) sympy cannot solve become Newton loops (``how = "loop"``)."""
     if blocks:
-        return _build_blocks(e_r, matching, xs, allowed, params, states=states, loops=loops)
+        return _build_blocks(e_r, matching, xs, allowed, params, states=states, loops=loops,
+                             param_values=param_values)
 
     how = _how(matching, states)
     if how is None:
@@ -774,7 +781,7 @@ def _build(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[str],
 
 
 def _solve_step(e: Equation, x: str, how: str, values: dict[str, sp.Expr], steps: list[Step],
-                params: frozenset[str]) -> bool:
+                params: frozenset[str], *, linear_rate: bool = False) -> bool:
     """Compute ``x`` from ``e`` (solve or integrate) with the ``values`` known so far; record
     it in ``values`` and ``steps``. False when it has not exactly one solution.
 
@@ -801,7 +808,15 @@ def _solve_step(e: Equation, x: str, how: str, values: dict[str, sp.Expr], steps
                 return False
         except (sp.PolynomialError, sp.GeneratorsNeeded, ValueError, NotImplementedError):
             return False
-        sols = _solve(flat, d)
+        if linear_rate:
+            # the tearing pass: degree 1 in d, so d = -c0/c1 without sympy.solve (whose
+            # simplification of the torn trigonometric bodies took seconds per candidate)
+            c1 = sp.diff(flat, d)
+            if c1 == 0 or d in c1.free_symbols:
+                return False
+            sols = [-flat.xreplace({d: sp.Integer(0)}) / c1]
+        else:
+            sols = _solve(flat, d)
         if len(sols) != 1 or d in sols[0].free_symbols or sols[0].has(der(sp.Symbol(x))):
             return False
         state = sp.Symbol(f"{x}{STATE_SUFFIX}")
@@ -821,7 +836,8 @@ def _solve_step(e: Equation, x: str, how: str, values: dict[str, sp.Expr], steps
 
 def _build_blocks(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[str],
                   allowed: set[str], params: frozenset[str], *, states: bool = False,
-                  loops: bool = False) -> tuple[list[Step], sp.Expr, bool] | None:
+                  loops: bool = False, param_values: Mapping[str, float] | None = None
+                  ) -> tuple[list[Step], sp.Expr, bool] | None:
     """:func:`_build` with the matching's dependency cycles solved as linear blocks (and,
     with ``loops``, the others as Newton loops)."""
     import networkx as nx
@@ -884,12 +900,36 @@ def _build_blocks(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[
             return None
     for x in deferred:
         rest = {k: v for k, v in values.items() if k != x}
-        if not _solve_step(matching[x], x, "state", rest, steps, params):
+        if not _solve_step(matching[x], x, "state", rest, steps, params, linear_rate=True):
             return None
+        rate = steps[-1].value
         if x in converted and not any(str(v).endswith((LOOP_SUFFIX, STATE_SUFFIX))
-                                      for v in steps[-1].value.free_symbols):
+                                      for v in rate.free_symbols):
             return None             # a plain integral: the integrate form has it
+        if len(deferred) == 1 and not _decays(rate, x, params, param_values or {}):
+            return None
     return _finish(e_r, values, steps, allowed, params)
+
+
+def _decays(rate: sp.Expr, x: str, params: frozenset[str],
+            param_values: Mapping[str, float]) -> bool:
+    """A torn state's initial error decays: its rate holds a loop's unknowns (no symbolic
+    check: such a state must start consistent, ``state_init``, checked by the caller), or it
+    is ``a*x + b`` with ``a`` a negative constant after the parameters. A neutral or
+    signal-dependent coefficient (the skewed gyros' Euler equations through two gyro
+    relations) is refused: an initial error would stay or grow (docs/residuals.md)."""
+    import sympy as sp
+
+    if any(str(v).endswith(LOOP_SUFFIX) for v in rate.free_symbols):
+        return True
+    a = substitute_parameters(sp.diff(_opaque(rate)[0], sp.Symbol(f"{x}{STATE_SUFFIX}")),
+                              param_values)
+    if a.free_symbols or not a.is_number:
+        return False
+    try:
+        return float(a) < 0
+    except TypeError:
+        return False
 
 
 def _loop_step(block: Sequence[str], matching: Mapping[str, Equation],
