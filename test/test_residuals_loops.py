@@ -367,3 +367,18 @@ def test_a_fault_in_a_loop_feeding_a_state_is_kept_and_never_exonerates():
     assert {"state", "loop"} <= {s.how for s in r.steps}
     # fR sits in the loop, which feeds the state's rate: sensitive, never exonerating
     assert fault_sensitivity(r, "fR", faults=m.faults, parameters=m.parameters) == "modulated"
+
+
+def test_a_sensor_read_only_inside_a_loop_gets_a_sensitive_hypothesis():
+    from spacecraft_fdi.detection.isolation import fault_sensitivity
+    from spacecraft_fdi.fdi.pipeline import sensor_hypotheses
+
+    m = _load_model()
+    r = generate_residual(m, LOAD_ARR)
+    assert "yT" in r.known and "yT" not in str(r.expr)      # read by the loop only
+    hyp = sensor_hypotheses(m, [LOAD_ARR], [r], {"L": ()}, [("fT", "yT")])
+    (pseudo, (_unit, signal, shifted)), = hyp.items()
+    assert signal == "yT" and shifted[0] is not None
+    # the shifted measurement moves the residual through the loop: never "none"
+    assert fault_sensitivity(shifted[0], pseudo, faults=(*m.faults, pseudo),
+                             parameters=m.parameters) == "modulated"

@@ -362,9 +362,26 @@ def sensor_hypotheses(model: Model, arrs: Sequence[Arr], residuals: Sequence[Res
         delta = sp.Symbol(pseudo)
         shifted: list[_Shifted | None] = []
         for r, reads in zip(residuals, reading, strict=True):
-            shifted.append(_Shifted(_shift(r.expr, signal, delta)) if reads else None)
+            shifted.append(_Shifted(_shift_through(r, signal, delta)) if reads else None)
         out[pseudo] = (fault, signal, shifted)
     return out
+
+
+def _shift_through(r: Residual, signal: str, delta: sp.Symbol) -> sp.Expr:
+    """:func:`_shift` of the residual, and where ``signal`` is read by an integrated state's
+    rate or an algebraic loop (not in ``expr`` itself) that state or loop unknown ``S`` stands
+    as ``S*(1 + delta)``: sensitive, ``modulated``, never exonerating (a conservative
+    account; ``docs/residuals.md``, algebraic loops)."""
+    import sympy as sp
+
+    e = _shift(r.expr, signal, delta)
+    reps: dict[sp.Expr, sp.Expr] = {}
+    defs = [(n, g) for n, g in getattr(r, "states", ())] + [
+        (n, f) for names, fs in getattr(r, "loops", ()) for n in names for f in fs]
+    for name, body in defs:
+        if signal in {str(v) for v in body.free_symbols}:
+            reps[sp.Symbol(name)] = sp.Symbol(name) * (1 + delta)
+    return e.xreplace(reps) if reps else e
 
 
 def _shift(expr: sp.Expr, signal: str, delta: sp.Symbol) -> sp.Expr:
