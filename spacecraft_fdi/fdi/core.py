@@ -295,8 +295,11 @@ class FdiCore:
         of a used stream whose sample for the tick was dropped: bridged by interpolation, or
         INVALID), glitches (values rejected by the glitch gate, ``detection/glitch.py``),
         unreconstructed (ticks x signals where an isolated faulty sensor got no reconstructed
-        value, ``fdi/accommodation.py``), resets (:meth:`reset`)."""
+        value, ``fdi/accommodation.py``), resets (:meth:`reset`), loop_failures
+        (residual-ticks INVALID because an algebraic loop's Newton iteration did not converge,
+        ``residuals/compile.py``)."""
         now = {**self._stats, "samples": self._samples, "ticks": self._ticks,
+               "loop_failures": sum(self._runner.loop_failures),
                "glitches": sum(sum(b.gate.rejected) for b in
                                self._buffers.values() if b.gate is not None),
                **self._guard.counts}

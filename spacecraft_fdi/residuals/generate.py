@@ -19,8 +19,11 @@ For an ARR with equations E and unknowns X (|E| = |X| + 1, or more equations tha
 3. The residual is ``left - right`` of ``e_r`` with every unknown substituted: an expression in
    known signals, their time derivatives and integrals, and the faults (kept symbolically:
    setting them to zero gives the computable residual; keeping them gives its fault response).
-   A denominator that depends on signals is multiplied out (same zero set, no division by a
-   near-zero rate).
+   A denominator that depends on signals is kept (issue 22 item 2: multiplying it out left
+   residuals in meaningless units, a threshold of 388.9 on a voltage relation, and a sensor
+   fault in the denominator never exonerable); such candidates cost more, and among them
+   those whose residual equation is a measurement ``y = h(...)`` (the residual in ``y``'s
+   unit, its sensor fault entering directly) win.
 4. Among the candidates the cheapest wins, by :func:`candidate_cost`: (derivative order above
    one, integrals, signal-dependent denominator, derivative order, operation count, position).
 5. Only when no candidate has an acyclic order (an ARR whose unknowns are coupled, such as
@@ -34,6 +37,21 @@ For an ARR with equations E and unknowns X (|E| = |X| + 1, or more equations tha
    holding both ``x`` and ``der(x)`` (``tau*der(x) = u - x``) is solved for ``der(x) = g`` and
    ``x`` becomes the state ``x__state`` of the residual generator (``Residual.states``),
    integrated by the compiled bank (``residuals/compile.py``; ``docs/residuals.md``).
+7. Last (a fallback again: no residual buildable before changes), the candidates are tried with
+   **algebraic loops solved numerically** (``how = "loop"``, issue 22 item 2): a strongly
+   connected block of matched algebraic equations that is not a linear block (nonlinear, a
+   constant-power load ``I = P/V`` with ``V`` depending on ``I``), or a single equation
+   sympy gives no unique root for (a quadratic, a transcendental relation, an unknown inside
+   ``table``/``min``/``max``/``clip``/``abs``), keeps its unknowns as symbols ``y__loop`` and
+   its equations as ``F(y) = 0`` (``Residual.loops``); the compiled bank solves ``F`` by damped
+   Newton each tick, warm-started from the last tick's solution, within a bounded number of
+   iterations; a tick without convergence makes the residual INVALID for that tick (counted,
+   never a silent value). Closed forms are what sympy finds within the candidate's time
+   budget; a loop never needs sympy to solve anything. A loop unknown may not appear
+   differentiated, inside an integral, or in an integrated state's rate (those candidates are
+   refused). A fault inside a loop's equations reaches the residual through the loop: its
+   response in ``fault_expr`` is kept conservatively as ``y__loop*(1 + f)`` (class
+   ``modulated``: sensitive, never exonerating).
 
 Nothing here knows the spacecraft: changing the model file changes the residuals.
 
@@ -70,6 +88,9 @@ _MAX_CANDIDATES = 20000
 _ENOUGH = 8
 STATE_SUFFIX = "__state"
 """An integrated state ``x`` is the symbol ``x__state`` in a residual (``how = "state"``)."""
+LOOP_SUFFIX = "__loop"
+"""An unknown ``y`` of an algebraic loop is the symbol ``y__loop`` in a residual
+(``how = "loop"``, solved numerically each tick)."""
 
 DEFAULT_FILTER_ORDER = 3
 """Order of the state-variable filter that gives a residual its derivatives (``FilterSpec.order``
@@ -79,12 +100,15 @@ candidate with integrated states is preferred."""
 
 @dataclass(frozen=True)
 class Step:
-    """One matched equation: ``equation`` computes ``variable`` by ``how`` (solve/integrate)."""
+    """One matched equation: ``equation`` computes ``variable`` by ``how`` (solve, integrate,
+    block, state or loop; for ``loop`` the value is the equation ``F = 0`` it contributes and
+    ``group`` the unknowns of its loop)."""
 
     equation: str
     variable: str
     how: str
     value: sp.Expr = field(compare=False)
+    group: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -106,6 +130,9 @@ class Residual:
             expression in known signals, earlier states and the state itself.
         state_init: The state's value making the residual equation hold (faults zero), when
             the residual has exactly one state and is linear in it; else None (start at 0).
+        loops: Algebraic loops (``how = "loop"``), in evaluation order: the unknowns' symbols
+            (``y__loop``, also in ``expr``) and the equations ``F(y) = 0`` (faults zero), in
+            known signals, states, earlier loops' unknowns and its own.
         cost: The :func:`candidate_cost` tuple that chose it.
         candidates: How many (residual equation, matching) candidates were valid.
     """
@@ -122,6 +149,14 @@ class Residual:
     candidates: int = 0
     states: tuple[tuple[str, sp.Expr], ...] = field(default=(), compare=False)
     state_init: sp.Expr | None = field(default=None, compare=False)
+    loops: tuple[tuple[tuple[str, ...], tuple[sp.Expr, ...]], ...] = field(default=(),
+                                                                           compare=False)
+
+    def numeric_loops(self, parameters: Mapping[str, float]
+                      ) -> tuple[tuple[tuple[str, ...], tuple[sp.Expr, ...]], ...]:
+        """``loops`` with the model parameters substituted."""
+        return tuple((names, tuple(substitute_parameters(f, parameters) for f in fs))
+                     for names, fs in self.loops)
 
     def numeric_states(self, parameters: Mapping[str, float]
                        ) -> tuple[tuple[str, sp.Expr], ...]:
@@ -140,6 +175,9 @@ class Residual:
             if s.how == "state":
                 lines.append(f"  {s.variable} from {s.equation} (state): der({s.variable}) = "
                              f"{s.value}")
+            elif s.how == "loop":
+                lines.append(f"  {s.variable} from {s.equation} (loop {' '.join(s.group)}, "
+                             f"Newton): 0 = {s.value}")
             else:
                 lines.append(f"  {s.variable} from {s.equation} ({s.how}): {s.value}")
         lines.append(f"  r = {self.expr}")
@@ -180,23 +218,26 @@ def max_derivative_order(expr: sp.Expr, names: Iterable[str] | None = None) -> i
 
 
 def candidate_cost(expr: sp.Expr, known: Iterable[str], *, signal_denominator: bool,
-                   order: int, states: int = 0) -> tuple[int, int, int, int, int, int]:
+                   order: int, states: int = 0, measured_unit: bool = False
+                   ) -> tuple[int, int, int, int, int, int]:
     """Cost of a candidate residual, smallest wins (documented in ``docs/residuals.md``).
 
-    ``(derivative order above 1, number of integrals, 1 if a signal-dependent denominator had
-    to be multiplied out, highest derivative order, operation count, position of the residual
-    equation in the ARR)``. First derivatives come from the state-variable filter that every
-    signal goes through anyway (noise gain ~ bandwidth); each further order multiplies the
+    ``(derivative order above 1, number of integrals, signal-dependent denominator (0: none, 1:
+    one, the residual in a measured signal's unit (``measured_unit``: its residual equation is a
+    measurement), 2: one otherwise), highest derivative order, operation count, position of the
+    residual equation in the ARR)``. First derivatives come from the state-variable filter that
+    every signal goes through anyway (noise gain ~ bandwidth); each further order multiplies the
     noise by the bandwidth again, so second derivatives are avoided first; then integrals
-    (unknown initial values, drift); then divisions by signals (ill-conditioned near zero);
-    then keep it small. Integrated states (``states``) count as integrals.
+    (unknown initial values, drift); then divisions by signals (ill-conditioned near zero); then
+    keep it small. Integrated states (``states``) count as integrals.
     """
     import sympy as sp
 
     from spacecraft_fdi.model.expr import integral
 
     k = max_derivative_order(expr, known)
-    return (max(k - 1, 0), len(expr.atoms(integral)) + states, int(signal_denominator), k,
+    den = 0 if not signal_denominator else (1 if measured_unit else 2)
+    return (max(k - 1, 0), len(expr.atoms(integral)) + states, den, k,
             int(sp.count_ops(expr)), order)
 
 
@@ -262,6 +303,7 @@ def _generate(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool =
     known = set(model.known)
     faults = set(model.faults)
     params = frozenset(model.parameters)
+    measured = frozenset(model.measured)
     # Enumerate the structures first (cheap), then solve them fewest integrations first; stop
     # once a candidate without second derivatives, integrals or signal denominators is found
     # and _ENOUGH more have been tried (large non-minimal sets have hundreds of matchings).
@@ -276,12 +318,17 @@ def _generate(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool =
     structures.sort(key=lambda c: c[:3])
     refused: list[str] = []     # candidates refused with a reason (non-smooth inversions)
 
-    def passes(states: bool) -> tuple[tuple[tuple[int, ...], Residual] | None, int]:
+    def passes(states: bool, loops: bool = False
+               ) -> tuple[tuple[tuple[int, ...], Residual] | None, int]:
+        if loops:
+            return _best(arr, structures, xs, known, faults, params, blocks=True,
+                         refused=refused, states=states, loops=True,
+                         param_values=model.parameters, measured=measured)
         best, valid = _best(arr, structures, xs, known, faults, params, blocks=False,
-                            refused=refused, states=states)
+                            refused=refused, states=states, measured=measured)
         if best is None:
             best, valid = _best(arr, structures, xs, known, faults, params, blocks=True,
-                                refused=refused, states=states)
+                                refused=refused, states=states, measured=measured)
         return best, valid
 
     limit = DEFAULT_FILTER_ORDER - 1    # derivatives the state-variable filter gives
@@ -293,6 +340,10 @@ def _generate(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool =
         alt, n_alt = passes(True)
         if alt is not None and alt[0][3] <= limit:
             best, valid = alt, n_alt
+    if best is None:        # algebraic loops solved numerically (module docstring, 7.)
+        best, valid = passes(prefer_states, True)
+        if best is None:
+            best, valid = passes(not prefer_states, True)
     if best is None:
         why = ""
         if refused:
@@ -308,12 +359,15 @@ def _generate(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool =
     return Residual(id=res.id, equations=res.equations, faults=res.faults,
                     residual_equation=res.residual_equation, steps=res.steps,
                     fault_expr=res.fault_expr, expr=res.expr, known=res.known, cost=res.cost,
-                    candidates=valid, states=res.states, state_init=res.state_init)
+                    candidates=valid, states=res.states, state_init=res.state_init,
+                    loops=res.loops)
 
 
 def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str, Equation]]],
           xs: Sequence[str], known: set[str], faults: set[str], params: frozenset[str], *,
-          blocks: bool, refused: list[str] | None = None, states: bool = False
+          blocks: bool, refused: list[str] | None = None, states: bool = False,
+          loops: bool = False, param_values: Mapping[str, float] | None = None,
+          measured: frozenset[str] = frozenset()
           ) -> tuple[tuple[tuple[int, ...], Residual] | None, int]:
     """The cheapest buildable candidate of ``structures`` (and how many were buildable);
     the reasons of candidates refused by :class:`NonSmoothInversion` go to ``refused``."""
@@ -329,7 +383,8 @@ def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str
             ok, built = _budget.attempt(  # a candidate that runs out is skipped with a note
                 _budget.current().limit(_budget.current().budget.candidate_s),
                 f"{arr.id}: candidate with residual equation {e_r.id}", _build, e_r, matching,
-                xs, known | faults, params, blocks=blocks, states=states)
+                xs, known | faults, params, blocks=blocks, states=states, loops=loops,
+                param_values=param_values)
         except NonSmoothInversion as exc:
             if refused is not None:
                 refused.append(str(exc))
@@ -351,19 +406,34 @@ def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str
                 & {str(v) for v in rexpr.free_symbols}:
             continue                    # the states cancelled out of the residual
         cost = candidate_cost(rexpr, known, signal_denominator=denom, order=order,
-                              states=len(sdefs))
+                              states=len(sdefs), measured_unit=e_r.lhs in measured)
+        ldefs = _loop_defs(steps, faults)
+        if loops and not ldefs and not sdefs:
+            continue                    # tried already without loops
+        if len(sdefs) > 1 and loops and not _hurwitz(sdefs, param_values or {}):
+            continue                    # coupled states: only a stable linear coupling
+        if loops and len(sdefs) == 1 and any(str(v).endswith(LOOP_SUFFIX)
+                                             for v in sdefs[0][1].free_symbols) \
+                and _state_init(rexpr, sdefs) is None:
+            continue                    # a loop-fed state must start consistent
+        if ldefs and not {n for names, _f in ldefs for n in names} & {
+                str(v) for v in rexpr.free_symbols.union(*(g.free_symbols for _n, g in sdefs))}:
+            continue                    # the loops cancelled out of the residual
         if sdefs:
             fexpr = _state_fault_paths(fexpr, steps, faults)
+        if ldefs:
+            fexpr = _loop_fault_paths(fexpr, steps, faults)
         if since_good is None and cost[0] == cost[2] == 0 and (cost[1] == 0 or states):
             since_good = 0          # with states: integrals/states are expected, stop early
         if best is None or cost < best[0]:
-            syms = rexpr.free_symbols.union(*(g.free_symbols for _n, g in sdefs))
+            syms = rexpr.free_symbols.union(*(g.free_symbols for _n, g in sdefs),
+                                            *(f.free_symbols for _n, fs in ldefs for f in fs))
             names = sorted(str(s) for s in syms if str(s) in known)
             res = Residual(id=arr.id, equations=tuple(arr.equations),
                            faults=tuple(arr.faults), residual_equation=e_r.id,
                            steps=tuple(steps), fault_expr=fexpr, expr=rexpr,
                            known=tuple(names), cost=cost, states=sdefs,
-                           state_init=_state_init(rexpr, sdefs))
+                           state_init=_state_init(rexpr, sdefs), loops=ldefs)
             best = (cost, res)
     return best, valid
 
@@ -500,6 +570,89 @@ def _state_fault_paths(fexpr: sp.Expr, steps: Sequence[Step], faults: set[str]) 
     return fexpr.xreplace(reps) if reps else fexpr
 
 
+def _hurwitz(sdefs: Sequence[tuple[str, sp.Expr]], parameters: Mapping[str, float]) -> bool:
+    """The states' rates are linear in the states with a constant (after the parameters)
+    Jacobian whose eigenvalues all have a negative real part: an initial error of the
+    states, which start at 0, decays (``docs/residuals.md``, coupled states)."""
+    import numpy as np
+    import sympy as sp
+
+    syms = [sp.Symbol(n) for n, _g in sdefs]
+    rows = []
+    for _n, g in sdefs:
+        g = substitute_parameters(g, parameters)
+        row = []
+        for x in syms:
+            d = sp.diff(g, x)
+            if d.free_symbols or not d.is_number:
+                return False
+            row.append(float(d))
+        rows.append(row)
+    eig = np.linalg.eigvals(np.array(rows))
+    return bool(np.all(np.isfinite(eig)) and np.all(eig.real < 0))
+
+
+def _loop_defs(steps: Sequence[Step], faults: set[str]
+               ) -> tuple[tuple[tuple[str, ...], tuple[sp.Expr, ...]], ...]:
+    """The loops of ``steps`` (``how = "loop"``), grouped, with the faults zero."""
+    out: list[tuple[tuple[str, ...], tuple[sp.Expr, ...]]] = []
+    group: tuple[str, ...] | None = None
+    bodies: list[sp.Expr] = []
+    for s in steps:
+        if s.how != "loop":
+            continue
+        if s.group != group:
+            if group is not None:
+                out.append((tuple(f"{v}{LOOP_SUFFIX}" for v in group), tuple(bodies)))
+            group, bodies = s.group, []
+        bodies.append(_zero_faults(s.value, faults))
+    if group is not None:
+        out.append((tuple(f"{v}{LOOP_SUFFIX}" for v in group), tuple(bodies)))
+    return tuple(out)
+
+
+def _loop_fault_paths(fexpr: sp.Expr, steps: Sequence[Step], faults: set[str]) -> sp.Expr:
+    """The fault response with each loop's faults kept conservatively: an unknown ``y`` of a
+    loop whose equations hold faults ``f...`` (or read a loop or state that does, to a fixed
+    point) stands as ``y__loop*(1 + f + ...)``; a state whose rate reads such a loop likewise
+    (the coefficient holds ``y__loop``, not a constant: class ``modulated``, never
+    exonerating)."""
+    import sympy as sp
+
+    from spacecraft_fdi.model.expr import der
+
+    def names_of(e: sp.Expr) -> set[str]:
+        return {str(v) for v in e.free_symbols} | {derivative_order(a)[0]
+                                                  for a in e.atoms(der)}
+
+    own: dict[str, set[str]] = {}
+    reads: dict[str, set[str]] = {}
+    for st in steps:
+        if st.how == "loop":
+            for v in st.group:
+                sym = f"{v}{LOOP_SUFFIX}"
+                own.setdefault(sym, set()).update(names_of(st.value) & faults)
+                reads.setdefault(sym, set()).update(names_of(st.value))
+        elif st.how == "state":
+            sym = f"{st.variable}{STATE_SUFFIX}"
+            own.setdefault(sym, set())          # its own faults: _state_fault_paths
+            reads.setdefault(sym, set()).update(names_of(st.value))
+    prop = {k: set(v) for k, v in own.items()}
+    changed = True
+    while changed:
+        changed = False
+        for k in prop:
+            for d in reads[k] & set(prop):
+                if d != k and not prop[d] <= prop[k]:
+                    prop[k] |= prop[d]
+                    changed = True
+    reps: dict[sp.Expr, sp.Expr] = {}
+    for k, fs in prop.items():
+        if fs:
+            reps[sp.Symbol(k)] = sp.Symbol(k) * (1 + sum(sp.Symbol(f) for f in sorted(fs)))
+    return fexpr.xreplace(reps) if reps else fexpr
+
+
 def _state_init(rexpr: sp.Expr, sdefs: Sequence[tuple[str, sp.Expr]]) -> sp.Expr | None:
     """The one state's value making ``rexpr`` zero (linear, unique), else None."""
     import sympy as sp
@@ -513,7 +666,8 @@ def _state_init(rexpr: sp.Expr, sdefs: Sequence[tuple[str, sp.Expr]]) -> sp.Expr
     except (sp.PolynomialError, sp.GeneratorsNeeded, ValueError, NotImplementedError):
         return None
     sols = _solve(rexpr, sym)
-    if len(sols) != 1 or sym in sols[0].free_symbols:
+    if len(sols) != 1 or sym in sols[0].free_symbols or any(
+            str(v).endswith(LOOP_SUFFIX) for v in sols[0].free_symbols):
         return None
     return sp.expand(sols[0])
 
@@ -532,28 +686,82 @@ def _finish(e_r: Equation, values: Mapping[str, sp.Expr], steps: list[Step],
             allowed: set[str], params: frozenset[str]
             ) -> tuple[list[Step], sp.Expr, bool] | None:
     """Substitute the computed unknowns into ``e_r``: the residual, or None."""
+    from spacecraft_fdi.model.expr import der
+
     rates = {f"{s.variable}{STATE_SUFFIX}": s.value for s in steps if s.how == "state"}
     resid = _state_rates(_substitute(e_r.residual, values, params), rates)
     if resid is None:
         return None
     resid, denom = _clear_denominator(resid, allowed)
+    lsyms = {f"{s.variable}{LOOP_SUFFIX}" for s in steps if s.how == "loop"}
     names = {str(s) for s in resid.free_symbols}
-    if names - allowed - params - set(rates):
+    if names - allowed - params - set(rates) - lsyms:
         return None
     for g in rates.values():
-        if {str(s) for s in g.free_symbols} - allowed - params - set(rates):
+        if {str(s) for s in g.free_symbols} - allowed - params - set(rates) - lsyms:
             return None
+        if any(derivative_order(a)[0] in rates for a in g.atoms(der)):
+            return None             # a rate holding another state's derivative
+    if lsyms:
+        bodies = [resid, *(s.value for s in steps if s.how in ("loop", "state"))]
+        if not _loops_plain(bodies, lsyms):
+            return None
+        for s in steps:
+            if s.how == "loop" and ({str(v) for v in s.value.free_symbols} - allowed - params
+                                    - set(rates) - lsyms or any(
+                                        derivative_order(a)[0] in rates
+                                        for a in s.value.atoms(der))):
+                return None
     return steps, resid, denom
+
+
+def _two_valued(expr: sp.Expr, lsyms: set[str]) -> str | None:
+    """The name of a two-valued or flat function (``abs``, ``sign``, ``heaviside``, a
+    non-monotone ``table``) holding a loop unknown in ``expr``, else None. ``min``/``max``/
+    ``clip`` and monotone tables stay: Newton inverts them where their slope is not zero (a
+    flat stretch gives a singular Jacobian: that tick is INVALID, counted)."""
+    import itertools
+
+    import sympy as sp
+
+    from spacecraft_fdi.model.functions import Table, table_points
+
+    for fn, name in ((sp.Abs, "abs"), (sp.sign, "sign"), (sp.Heaviside, "heaviside")):
+        for app in expr.atoms(fn):
+            if {str(v) for v in app.free_symbols} & lsyms:
+                return name
+    for app in expr.atoms(Table):
+        if {str(v) for v in app.args[0].free_symbols} & lsyms:
+            ys = table_points(app)[1]
+            steps = [b - a for a, b in itertools.pairwise(ys)]
+            if not (all(d > 0 for d in steps) or all(d < 0 for d in steps)):
+                return "table"
+    return None
+
+
+def _loops_plain(exprs: Sequence[sp.Expr], lsyms: set[str]) -> bool:
+    """No loop unknown inside a ``der`` or an ``integral`` of ``exprs``."""
+    from spacecraft_fdi.model.expr import der, integral
+
+    for e in exprs:
+        for app in e.atoms(der) | e.atoms(integral):
+            if {str(v) for v in app.free_symbols} & lsyms:
+                return False
+    return True
 
 
 def _build(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[str],
            allowed: set[str], params: frozenset[str], *, blocks: bool = False,
-           states: bool = False) -> tuple[list[Step], sp.Expr, bool] | None:
+           states: bool = False, loops: bool = False,
+           param_values: Mapping[str, float] | None = None
+           ) -> tuple[list[Step], sp.Expr, bool] | None:
     """Solve the matching in dependency order and substitute into e_r; None if impossible.
     ``blocks``: solve cycles of algebraic equations jointly when linear (module docstring);
-    ``states``: integrate states (``how = "state"``; only candidates with one)."""
+    ``states``: integrate states (``how = "state"``; only candidates with one); ``loops``:
+    blocks (and single equations) sympy cannot solve become Newton loops (``how = "loop"``)."""
     if blocks:
-        return _build_blocks(e_r, matching, xs, allowed, params, states=states)
+        return _build_blocks(e_r, matching, xs, allowed, params, states=states, loops=loops,
+                             param_values=param_values)
 
     how = _how(matching, states)
     if how is None:
@@ -577,7 +785,7 @@ def _build(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[str],
 
 
 def _solve_step(e: Equation, x: str, how: str, values: dict[str, sp.Expr], steps: list[Step],
-                params: frozenset[str]) -> bool:
+                params: frozenset[str], *, linear_rate: bool = False) -> bool:
     """Compute ``x`` from ``e`` (solve or integrate) with the ``values`` known so far; record
     it in ``values`` and ``steps``. False when it has not exactly one solution.
 
@@ -604,7 +812,15 @@ def _solve_step(e: Equation, x: str, how: str, values: dict[str, sp.Expr], steps
                 return False
         except (sp.PolynomialError, sp.GeneratorsNeeded, ValueError, NotImplementedError):
             return False
-        sols = _solve(flat, d)
+        if linear_rate:
+            # the tearing pass: degree 1 in d, so d = -c0/c1 without sympy.solve (whose
+            # simplification of the torn trigonometric bodies took seconds per candidate)
+            c1 = sp.diff(flat, d)
+            if c1 == 0 or d in c1.free_symbols:
+                return False
+            sols = [-flat.xreplace({d: sp.Integer(0)}) / c1]
+        else:
+            sols = _solve(flat, d)
         if len(sols) != 1 or d in sols[0].free_symbols or sols[0].has(der(sp.Symbol(x))):
             return False
         state = sp.Symbol(f"{x}{STATE_SUFFIX}")
@@ -623,62 +839,173 @@ def _solve_step(e: Equation, x: str, how: str, values: dict[str, sp.Expr], steps
 
 
 def _build_blocks(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[str],
-                  allowed: set[str], params: frozenset[str], *, states: bool = False
+                  allowed: set[str], params: frozenset[str], *, states: bool = False,
+                  loops: bool = False, param_values: Mapping[str, float] | None = None
                   ) -> tuple[list[Step], sp.Expr, bool] | None:
-    """:func:`_build` with the matching's dependency cycles solved as linear blocks."""
+    """:func:`_build` with the matching's dependency cycles solved as linear blocks (and,
+    with ``loops``, the others as Newton loops)."""
     import networkx as nx
     import sympy as sp
 
-    from spacecraft_fdi.model.expr import der, integral
 
-    how = _how(matching, states)
+    how = _how(matching, states) if not (loops and states) else _how(matching, True) or \
+        _how(matching, False)
     if how is None:
         return None
+    # with loops (the last pass), a state's value is its symbol from the start and only its
+    # rate needs the other unknowns: no edge into a state, the rates are derived last (a
+    # state whose equation holds unknowns of a loop, coupled states integrated together)
+    converted: set[str] = set()
+    if loops and states:
+        # an integration whose integrand would hold a loop's unknowns is a state (its
+        # value a symbol, its rate derived last); kept only where the rate does hold them
+        converted = {x for x in xs if how[x] == "integrate"}
+        how = {x: "state" if x in converted else h for x, h in how.items()}
+        if "state" not in how.values():
+            return None
+    deferred = [x for x in xs if how[x] == "state"] if loops else []
     graph = nx.DiGraph()
     graph.add_nodes_from(xs)
     for x in xs:
+        if x in deferred:
+            continue
         for y in (matching[x].signals & set(xs)) - {x}:
             graph.add_edge(y, x)            # x needs y
     cond = nx.condensation(graph)
-    values: dict[str, sp.Expr] = {}
+    values: dict[str, sp.Expr] = {x: sp.Symbol(f"{x}{STATE_SUFFIX}") for x in deferred}
     steps: list[Step] = []
     for comp in nx.topological_sort(cond):
         block = sorted(cond.nodes[comp]["members"])
+        if len(block) == 1 and block[0] in deferred:
+            continue
         if len(block) == 1:
-            if not _solve_step(matching[block[0]], block[0], how[block[0]], values, steps,
-                               params):
+            x0 = block[0]
+            if loops and how[x0] == "solve":
+                # a non-smooth inversion stays refused (NonSmoothInversion): one equation
+                # through a flat or two-valued function does not determine its unknown
+                ok = _solve_step(matching[x0], x0, how[x0], values, steps, params)
+                if not ok and not _loop_step(block, matching, values, steps, params):
+                    return None
+                continue
+            if not _solve_step(matching[x0], x0, how[x0], values, steps, params):
                 return None
             continue
         if any(how[x] != "solve" for x in block):
             return None                     # a differential loop: not a linear block
-        syms = [sp.Symbol(x) for x in block]
-        rates = {f"{s.variable}{STATE_SUFFIX}": s.value for s in steps if s.how == "state"}
-        maybe = [_state_rates(_substitute(matching[x].residual, values, params), rates)
-                 for x in block]
-        if any(b is None for b in maybe):
-            return None
-        bodies = [b for b in maybe if b is not None]
-        for x, b in zip(block, bodies, strict=True):
-            for sym in syms:
-                _check_invertible(matching[x], x, b, sym)
-        atoms = {a: sp.Dummy() for b in bodies for a in b.atoms(der) | b.atoms(integral)}
-        if any(any(s in a.free_symbols for s in syms) for a in atoms):
-            return None                     # a block unknown inside der()/integral()
-        back = {v: k for k, v in atoms.items()}
-        flat = [b.xreplace(atoms) for b in bodies]
-        try:
-            if any(sp.Poly(b, *syms).total_degree() > 1 for b in flat):
+        if loops:
+            try:
+                ok = _linear_block(block, matching, values, steps, params)
+            except NonSmoothInversion:
+                ok = False
+            if not ok and not _loop_step(block, matching, values, steps, params):
                 return None
-            sols = sp.solve(flat, syms, dict=True)
-        except (NotImplementedError, ValueError, sp.PolynomialError):
+            continue
+        if not _linear_block(block, matching, values, steps, params):
             return None
-        if len(sols) != 1 or set(sols[0]) != set(syms):
+    for x in deferred:
+        rest = {k: v for k, v in values.items() if k != x}
+        if not _solve_step(matching[x], x, "state", rest, steps, params, linear_rate=True):
             return None
-        for x, sym in zip(block, syms, strict=True):
-            value = sols[0][sym].xreplace(back)
-            values[x] = value
-            steps.append(Step(equation=matching[x].id, variable=x, how="block", value=value))
+        rate = steps[-1].value
+        if x in converted and not any(str(v).endswith((LOOP_SUFFIX, STATE_SUFFIX))
+                                      for v in rate.free_symbols):
+            return None             # a plain integral: the integrate form has it
+        if len(deferred) == 1 and not _decays(rate, x, params, param_values or {}):
+            return None
     return _finish(e_r, values, steps, allowed, params)
+
+
+def _decays(rate: sp.Expr, x: str, params: frozenset[str],
+            param_values: Mapping[str, float]) -> bool:
+    """A torn state's initial error decays: its rate holds a loop's unknowns (no symbolic
+    check: such a state must start consistent, ``state_init``, checked by the caller), or it
+    is ``a*x + b`` with ``a`` a negative constant after the parameters. A neutral or
+    signal-dependent coefficient (the skewed gyros' Euler equations through two gyro
+    relations) is refused: an initial error would stay or grow (docs/residuals.md)."""
+    import sympy as sp
+
+    if any(str(v).endswith(LOOP_SUFFIX) for v in rate.free_symbols):
+        return True
+    a = substitute_parameters(sp.diff(_opaque(rate)[0], sp.Symbol(f"{x}{STATE_SUFFIX}")),
+                              param_values)
+    if a.free_symbols or not a.is_number:
+        return False
+    try:
+        return float(a) < 0
+    except TypeError:
+        return False
+
+
+def _loop_step(block: Sequence[str], matching: Mapping[str, Equation],
+               values: dict[str, sp.Expr], steps: list[Step], params: frozenset[str]) -> bool:
+    """Keep ``block``'s unknowns as loop symbols ``y__loop`` and their equations as
+    ``F(y) = 0`` (``how = "loop"``), solved numerically by the compiled bank. False when an
+    equation cannot be written in them (a state's higher derivative)."""
+    import sympy as sp
+
+    rates = {f"{s.variable}{STATE_SUFFIX}": s.value for s in steps if s.how == "state"}
+    trial = dict(values)
+    for x in block:
+        trial[x] = sp.Symbol(f"{x}{LOOP_SUFFIX}")
+    bodies = []
+    for x in block:
+        b = _state_rates(_substitute(matching[x].residual, trial, params), rates)
+        if b is None or sp.Symbol(f"{x}{LOOP_SUFFIX}") not in b.free_symbols:
+            return False
+        bodies.append(b)
+    lsyms = {f"{x}{LOOP_SUFFIX}" for x in block}
+    if not _loops_plain(bodies, lsyms):
+        return False
+    for x, b in zip(block, bodies, strict=True):
+        bad = _two_valued(b, lsyms)
+        if bad is not None:
+            raise NonSmoothInversion(f"equation {matching[x].id} would compute the loop "
+                                     f"{' '.join(block)} through {bad}(), which is not "
+                                     "invertible")
+    values.update(trial)
+    group = tuple(block)
+    for x, b in zip(block, bodies, strict=True):
+        steps.append(Step(equation=matching[x].id, variable=x, how="loop", value=b,
+                          group=group))
+    return True
+
+
+def _linear_block(block: Sequence[str], matching: Mapping[str, Equation],
+                  values: dict[str, sp.Expr], steps: list[Step], params: frozenset[str]
+                  ) -> bool:
+    """Solve ``block`` jointly when linear with one solution (``how = "block"``)."""
+    import sympy as sp
+
+    from spacecraft_fdi.model.expr import der, integral
+
+    syms = [sp.Symbol(x) for x in block]
+    rates = {f"{s.variable}{STATE_SUFFIX}": s.value for s in steps if s.how == "state"}
+    maybe = [_state_rates(_substitute(matching[x].residual, values, params), rates)
+             for x in block]
+    if any(b is None for b in maybe):
+        return False
+    bodies = [b for b in maybe if b is not None]
+    for x, b in zip(block, bodies, strict=True):
+        for sym in syms:
+            _check_invertible(matching[x], x, b, sym)
+    atoms = {a: sp.Dummy() for b in bodies for a in b.atoms(der) | b.atoms(integral)}
+    if any(any(s in a.free_symbols for s in syms) for a in atoms):
+        return False                     # a block unknown inside der()/integral()
+    back = {v: k for k, v in atoms.items()}
+    flat = [b.xreplace(atoms) for b in bodies]
+    try:
+        if any(sp.Poly(b, *syms).total_degree() > 1 for b in flat):
+            return False
+        sols = sp.solve(flat, syms, dict=True)
+    except (NotImplementedError, ValueError, sp.PolynomialError):
+        return False
+    if len(sols) != 1 or set(sols[0]) != set(syms):
+        return False
+    for x, sym in zip(block, syms, strict=True):
+        value = sols[0][sym].xreplace(back)
+        values[x] = value
+        steps.append(Step(equation=matching[x].id, variable=x, how="block", value=value))
+    return True
 
 
 def _solve(body: sp.Expr, var: sp.Symbol) -> list[sp.Expr]:
@@ -719,6 +1046,9 @@ def _substitute(expr: sp.Expr, values: Mapping[str, sp.Expr],
 
 
 def _clear_denominator(expr: sp.Expr, allowed: set[str]) -> tuple[sp.Expr, bool]:
+    """The residual expanded, and whether a denominator depends on signals. Such a
+    denominator is kept, not multiplied out (module docstring, 3.): the residual stays in
+    its equation's unit. (Its zero set is the same; a numerator that cancels to 0 is 0.)"""
     import sympy as sp
 
     from spacecraft_fdi.model.expr import der, integral
@@ -729,5 +1059,7 @@ def _clear_denominator(expr: sp.Expr, allowed: set[str]) -> tuple[sp.Expr, bool]
     num, den = sp.fraction(body)
     den_names = {str(s) for s in den.xreplace(back).free_symbols}
     if den_names & allowed:
-        return sp.expand(num.xreplace(back)), True
+        if sp.expand(num) == 0:
+            return sp.Integer(0), True
+        return sp.expand(expr), True
     return sp.expand(body.xreplace(back)), False
