@@ -37,7 +37,7 @@ os.environ["ROS_DOMAIN_ID"] = str(1 + os.getpid() % 100)
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
 # progress lines (stderr, every 5 s off a terminal) would come before the one-line errors the
 # tests compare, on a loaded machine whenever a command runs over 5 s: off in the suite unless
-# a test sets its own interval (test_progress.py, test_budgets.py)
+# a test sets its own interval (test_progress.py, test_budget.py)
 os.environ.setdefault("SPACECRAFT_FDI_PROGRESS_INTERVAL", "3600")
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -3,7 +3,7 @@
 # currents, the bus voltage and a battery heater. It is the model whose structural residuals and
 # strong selection made sympy run for tens of minutes (rational terms: constant-power loads
 # I = P/V, a heater P = u*V^2/R, a temperature-dependent internal resistance), and it is used by
-# test/test_budgets.py and bench/bench_budgets.py to check the time budgets of docs/residuals.md.
+# test/core/test_budget.py and bench/bench_budgets.py to check the time budgets of docs/residuals.md.
 # Numbers are plausible for a ~1 kW, 28 V bus, not a particular spacecraft's.
 name: power_subsystem
 description: >

@@ -1,6 +1,6 @@
 # Every rosdep key package.xml may name, each checked by hand against the ros/rosdistro file and
 # commit named in `sources` (read 2026-12-23, the newest ros/rosdistro commit reachable here,
-# 8468e88 of 2026-08-22; was 000730d / 0006cda of 2023). test/test_rosdep_keys.py checks that package.xml
+# 8468e88 of 2026-08-22; was 000730d / 0006cda of 2023). test/project/test_rosdep_keys.py checks that package.xml
 # uses only these keys, in the dependency kind given here, and that every third-party or ROS
 # package the sources, the launch file and the tests import is either declared through one of
 # these keys or listed under `pip_only` / `venv_only` with the reason.

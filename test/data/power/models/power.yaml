@@ -1,4 +1,4 @@
-# A small power subsystem for the generic message-type tests (test/test_power_bus.py): a
+# A small power subsystem for the generic message-type tests (test/scenarios/test_scenarios_power_bus.py): a
 # 3-cell battery pack reported on sensor_msgs/msg/BatteryState (voltage, current, charge,
 # percentage, temperature, cell_voltage[i]) and a load-current command on std_msgs/msg/Float32.
 # Numbers are plausible, not a particular spacecraft's.

@@ -1,4 +1,4 @@
-description: Load step and a cell-2 voltage fault (test/test_power_bus.py)
+description: Load step and a cell-2 voltage fault (test/scenarios/test_scenarios_power_bus.py)
 duration: 30.0
 rate_hz: 2.0
 seed: 7

@@ -2,8 +2,8 @@
 """MSO search engines: the C extension and the pure-Python search find the same sets (and FDT's).
 
 The default (``auto``) engine is the native one wherever it applies, so the FDT comparisons in
-test_structural_random.py / test_structural_packaged.py exercise it; here the Python search is
-held to the same sets, on the benchmark families too (bench/bench_structural.py).
+test_analysis_structural_random.py / test_analysis_structural_packaged.py exercise it; here the
+Python search is held to the same sets, on the benchmark families too (bench/bench_structural.py).
 """
 
 from __future__ import annotations

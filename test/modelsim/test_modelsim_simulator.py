@@ -506,7 +506,7 @@ def test_an_algebraic_output_of_a_state_derivative_and_a_model_without_states(tm
 
 
 # -- non-smooth functions and lookup tables (issue 22) -----------------------------------------
-POWER_THERMAL = Path(__file__).parent / "data" / "models" / "power_thermal.yaml"
+POWER_THERMAL = Path(__file__).parent.parent / "data" / "models" / "power_thermal.yaml"
 
 
 def test_simulating_every_nonsmooth_function_matches_numpy():

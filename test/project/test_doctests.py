@@ -22,7 +22,7 @@ import pytest
 from conftest import need_extra
 
 PACKAGE = "spacecraft_fdi"
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 _NOT_IMPORTED = frozenset({f"{PACKAGE}.__main__"})
 
 

@@ -282,7 +282,7 @@ def test_fast_decoders_refuse_what_they_do_not_fully_recognise():
     assert cdr_sample_decoder("uv_sensor", "geometry_msgs/msg/Vector3Stamped", None) is None
     other = schema.replace("float64 x", "float32 x")
     # another definition in the bag: no fixed decoder, the generic one reads the bag's layout
-    # (test_generic_cdr.py), so the installed layout's bytes read as other values
+    # (test_bag_generic_cdr.py), so the installed layout's bytes read as other values
     generic = cdr_sample_decoder("uv_sensor", "geometry_msgs/msg/Vector3Stamped", other)
     assert generic is not None and generic is not dec
     assert generic(good) not in (None, (1_000_000_000, (0.5, 0.25)))
@@ -460,7 +460,7 @@ def test_joint_names_memo_is_exact_across_frames_and_lists():
     """The Python decode_joint_state reuses the last names section when its bytes repeat
     (bag/cdr.py): the result equals a decode without the memo for any sequence of frames
     (which shift the section's offset), name lists and truncations. (The C twin has no memo;
-    test_cdr_native.py compares the two.)"""
+    test_bag_cdr_native.py compares the two.)"""
     cases = [("f", ("wheel1", "wheel2", "wheel3")), ("frame_long", ("wheel1", "wheel2", "wheel3")),
              ("", ("wheel1", "wheel2", "wheel3")), ("f", ("wheel1", "wheel2")),
              ("f", ("wheel1", "wheel2", "wheel3", "x")), ("abc", ("wheel1", "wheel2", "wheel3"))]

@@ -200,7 +200,7 @@ def test_the_fourth_gyro_is_what_isolates_without_dynamics():
 # its rows is regenerated in every run (test_the_stored_signature_matches_fresh_residuals), all
 # of them with SPACECRAFT_FDI_FULL_SELECTION=1 (which also prints the file to store when the
 # residual generator changes).
-STRONG = Path(__file__).resolve().parent / "data" / "skewed_gyros_strong.json"
+STRONG = Path(__file__).resolve().parent.parent / "data" / "skewed_gyros_strong.json"
 FULL = os.environ.get("SPACECRAFT_FDI_FULL_SELECTION") == "1"
 
 

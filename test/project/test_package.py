@@ -147,7 +147,7 @@ def test_pytest_config_serves_colcon_test():
     registered = {line.split(":")[0].split("(")[0].strip()
                   for line in cfg["pytest"]["markers"].strip().splitlines()}
     used = set()
-    for path in (ROOT / "test").glob("*.py"):
+    for path in (ROOT / "test").rglob("*.py"):
         used |= set(re.findall(r"pytest\.mark\.(\w+)", path.read_text(encoding="utf-8")))
     builtin = {"parametrize", "skip", "skipif", "xfail", "usefixtures", "filterwarnings"}
     assert used - builtin <= registered, used - builtin - registered

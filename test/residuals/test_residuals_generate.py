@@ -188,7 +188,7 @@ def test_a_nonlinear_block_is_still_refused():
 
 
 # -- non-smooth functions and lookup tables (issue 22) -----------------------------------------
-POWER_THERMAL = Path(__file__).parent / "data" / "models" / "power_thermal.yaml"
+POWER_THERMAL = Path(__file__).parent.parent / "data" / "models" / "power_thermal.yaml"
 
 
 def _rate_model(definition: str) -> object:

@@ -18,7 +18,7 @@ from spacecraft_fdi import budget
 from spacecraft_fdi.analysis.result import Arr
 from spacecraft_fdi.errors import BudgetExceeded, OptionError, ResidualTimeout
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 POWER = ROOT / "test" / "data" / "power_subsystem.yaml"
 
 

@@ -31,7 +31,7 @@ from spacecraft_fdi.interface.msgdef import parse_schema
 from spacecraft_fdi.model import load_model
 from spacecraft_fdi.modelsim import run_model_scenario
 
-DATA = Path(__file__).parent / "data" / "power"
+DATA = Path(__file__).parent.parent / "data" / "power"
 MODEL = DATA / "models" / "power.yaml"
 IFACE = DATA / "interfaces" / "power.yaml"
 SCENARIO = DATA / "scenarios" / "power.yaml"

@@ -430,7 +430,7 @@ def _untab(data: Any) -> Any:
 
 def test_libyaml_events_load_every_repository_yaml_file_the_same():
     _fast_loader_or_skip()
-    root = Path(__file__).resolve().parent.parent
+    root = Path(__file__).resolve().parents[2]
     files = [p for p in root.rglob("*.y*ml") if ".venv" not in p.parts and p.is_file()]
     assert len(files) > 20
     for path in files:

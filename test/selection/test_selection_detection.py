@@ -32,7 +32,7 @@ from spacecraft_fdi.selection.detection import (
 )
 from spacecraft_fdi.selection.sensitivity import StrongSensitivity, strong_sensitivity
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 SKEWED_MODEL = ROOT / "config" / "models" / "skewed_gyros.yaml"
 SKEWED_SELECTION = ROOT / "config" / "selections" / "skewed_gyros.yaml"
 SKEWED_STRONG = ROOT / "test" / "data" / "skewed_gyros_strong.json"

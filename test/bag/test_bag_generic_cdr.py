@@ -448,7 +448,7 @@ def test_a_package_outside_the_venv_is_found_through_ament_prefix_path(tmp_path,
 
 
 def test_interface_module_stays_ros_free():
-    src = Path(__file__).resolve().parents[1] / "spacecraft_fdi" / "interface" / "msgdef.py"
+    src = Path(__file__).resolve().parents[2] / "spacecraft_fdi" / "interface" / "msgdef.py"
     text = src.read_text()
     assert "rclpy" not in text.replace("no ROS import", "")
     assert importlib.import_module("spacecraft_fdi.interface.msgdef")

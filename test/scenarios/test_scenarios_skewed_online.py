@@ -2,7 +2,7 @@
 """The second packaged example's online chain without ROS (docs/examples.md, "Online chain"):
 its scenarios, ``calibrate --simulate`` on the model-driven simulator, ``replay --model`` of
 each fault case (the figures the docs give), and its report section. The live node over DDS is
-test/test_hil_skewed.py."""
+test/hil/test_hil_skewed.py."""
 
 from __future__ import annotations
 

@@ -22,7 +22,7 @@ benchmark). Real hardware should publish a stamped type (docs/examples.md).
 Asserted: the node detects the injected unit's fault and isolates it (``/fdi/isolation`` and
 ``/diagnostics`` ``fdi_node: components/<name>``), nominal raises nothing, and the replay of
 the node's own MCAP log (the gyro bus at its log time = its receipt stamp) gives exactly the
-node's live outputs, tick by tick (the probe's check, test/test_hil_fdi.py).
+node's live outputs, tick by tick (the probe's check, test/hil/test_hil_fdi.py).
 """
 
 from __future__ import annotations

@@ -171,7 +171,7 @@ def test_every_import_of_the_package_and_launch_file_is_declared_or_pip_only(rec
 
 
 def test_every_import_of_the_tests_is_declared_pip_only_or_venv_only(record):
-    tests = sorted((ROOT / "test").glob("*.py"))
+    tests = sorted((ROOT / "test").rglob("*.py"))
     local = {p.stem for p in tests}
     found = _third_party(_imports(tests), local=local)
     provided = _provided(record, ("exec", "test"))
