@@ -12,7 +12,7 @@
   <license>Apache-2.0</license>
 
   <!-- Every key is checked against ros/rosdistro: test/data/rosdep_keys.yaml names the file and
-       commit (test/test_rosdep_keys.py). mcap-ros2-support and python3-rosbags-pip are pip keys
+       commit (test/project/test_rosdep_keys.py). mcap-ros2-support and python3-rosbags-pip are pip keys
        (README, "Building and running on a ROS 2 Jazzy install"). -->
   <build_depend>python3-dev</build_depend>
   <exec_depend>rclpy</exec_depend>

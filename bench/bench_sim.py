@@ -82,7 +82,7 @@ def main() -> None:
         "Messages are encoded by `spacecraft_fdi.bag.cdr` (precompiled struct layouts of the "
         "messages `sample_to_msg`/`truth_to_msg` build; byte-identical to the trimmed rclpy "
         "serialisation except zero instead of uninitialised padding, "
-        "test/test_bag_fastpath.py); /truth/faults still goes through rclpy.",
+        "test/bag/test_bag_fastpath.py); /truth/faults still goes through rclpy.",
         "",
     ]
     section = "\n".join(lines)

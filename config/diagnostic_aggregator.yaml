@@ -17,7 +17,7 @@
 # as an error ("Missing") instead of going stale.
 #
 # Keyed "/**": the aggregator's node is named "analyzers" by diagnostic_aggregator; the wildcard
-# also applies under a namespace or a renamed node. Checked by test/test_launch_file.py.
+# also applies under a namespace or a renamed node. Checked by test/ros/test_ros_launch_file.py.
 /**:
   ros__parameters:
     pub_rate: 1.0            # Hz, /diagnostics_agg rate

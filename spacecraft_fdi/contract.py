@@ -286,8 +286,8 @@ class Interface:
 # metadata (:class:`Setting`). Everything else reads them: FdiConfig's own check
 # (``__post_init__``), fdi_node's parameter table (``ros/params.py``), the command-line options
 # (``cli/_options.py``), config/fdi.yaml and the docs/ros.md table (checked by
-# test/test_settings.py). A new setting is one more ``setting(...)`` field; nothing else repeats
-# its numbers (docs/ARCHITECTURE.md, "Settings").
+# test/project/test_settings.py). A new setting is one more ``setting(...)`` field; nothing
+# else repeats its numbers (docs/ARCHITECTURE.md, "Settings").
 
 SETTING_KEY = "spacecraft_fdi.setting"
 """Key of a field's :class:`Setting` in ``dataclasses.Field.metadata``."""

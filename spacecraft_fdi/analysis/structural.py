@@ -186,7 +186,7 @@ def find_msos(model_or_structure: Model | Structure, *, limit: int = DEFAULT_LIM
 def find_msos_reference(model_or_structure: Model | Structure, *, limit: int = DEFAULT_LIMIT,
                         with_causality: bool = True) -> tuple[Mso, ...]:
     """:func:`find_msos` record by record (one set, one bit at a time): the definition the
-    bulk path is tested against (test/test_structural_bulk.py)."""
+    bulk path is tested against (test/analysis/test_analysis_structural_bulk.py)."""
     s = _structure(model_or_structure)
     masks = sorted(find_mso_masks(s.incidence, limit=limit), key=lambda m: _order_key(s, m))
     out = []

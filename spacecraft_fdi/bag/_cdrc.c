@@ -7,7 +7,7 @@
  * struct module reads them, tuples), and None in the same cases (other encapsulation, a
  * string of length 0, past the end, without its NUL terminator, with a NUL inside or not
  * UTF-8, a joint name repeated, a sequence past the end, bytes left over);
- * test_cdr_native.py fuzzes both.
+ * test_bag_cdr_native.py fuzzes both.
  * cdr.py's joint-names memo is a speed trick of the Python decoder only (its results equal a
  * decode without it): the names are decoded here every time and the memo is not touched.
  *

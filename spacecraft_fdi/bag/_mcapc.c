@@ -16,7 +16,7 @@
  * raises BagError), a wanted entry that is not a tuple of at least 3 items. It then returns
  * that record's offset, with every row and registry call before it already done, and
  * reader.py runs the Python loop from there: together they do what the Python loop alone
- * does (test_mcap_native.py compares the two on real bags and on thousands of damaged
+ * does (test_bag_mcap_native.py compares the two on real bags and on thousands of damaged
  * chunks). An argument of another type than the ones below gets 0 (the Python loop does it
  * all).
  *

@@ -23,7 +23,7 @@ installed definition of the declared type (every string and sequence length read
 buffer): a buffer that ends inside the message, or that has more bytes after it than a
 writer leaves there, is refused with the reason. What a writer leaves after the last field
 (checked against ``rclpy.serialization.serialize_message`` of every supported type and
-more, test_bag_hardening.py): padding of the whole buffer to a multiple of 4 bytes (rclpy
+more, test_bag_crafted.py): padding of the whole buffer to a multiple of 4 bytes (rclpy
 pads a ``std_msgs/Bool`` of 5 bytes to 8), and, after a message with sequences, the tail of
 rmw_fastrtps's size estimate, which aligns each empty sequence of 8-byte elements as if it
 had one element (a JointState with empty ``position`` and ``effort``: up to 12 bytes,
@@ -34,7 +34,7 @@ The four decoders of the replay's hot path, :func:`decode_header`,
 :func:`decode_joint_state`, have C twins (``_cdrc.c``, an optional extension): when it is
 built and imports (:func:`native_available`) the public names are the C functions, else the
 Python ones; the Python code stays as ``decode_*_python`` either way. The twins give the same
-values, of the same types, and ``None`` in the same cases (test_cdr_native.py compares them on
+values, of the same types, and ``None`` in the same cases (test_bag_cdr_native.py compares them on
 encoder output and on thousands of damaged buffers); the C ones take any C-contiguous buffer
 (a ``memoryview`` too, which the Python ones cannot decode).
 

@@ -40,7 +40,7 @@ an optional extension): when it is built and imports (:func:`mcap_native_availab
 scan reads every chunk, and hands the rest of a chunk to the Python loop at the first record
 it leaves to it (a header cut short, a message on a channel that is an error, an argument of
 an unusual type); otherwise the Python loop reads them all. Either way the rows, the result
-and the errors are the same (test_mcap_native.py compares them on real bags and on damaged
+and the errors are the same (test_bag_mcap_native.py compares them on real bags and on damaged
 chunks).
 """
 

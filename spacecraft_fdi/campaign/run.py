@@ -4,7 +4,7 @@
 A task is one :class:`~spacecraft_fdi.campaign.spec.RunSpec`: the simulator runs once
 (``simulate(..., truth=False)``, arrays in memory, no bag on disk) and every FDI configuration
 replays the same samples with the batch engine (``run_batch`` + ``summarize``: the same numbers
-as the streaming ``FdiCore`` and ``replay``, ``test/test_replay_core.py``). Each configuration
+as the streaming ``FdiCore`` and ``replay``, ``test/fdi/test_fdi_core.py``). Each configuration
 gives one record (a flat JSON-able dict, fields in ``docs/campaigns.md``).
 
 Design notes:

@@ -101,7 +101,7 @@ def setting_type(name: str) -> Callable[[str], float] | Callable[[str], int]:
         parse = int_in(int(low), int(high), unit=spec.unit)
     else:
         parse = float_in(float(low), float(high), low_open=spec.low_open, unit=spec.unit)
-    parse.setting = name  # type: ignore[union-attr]  # test/test_settings.py reads it
+    parse.setting = name  # type: ignore[union-attr]  # test/project/test_settings.py reads it
     return parse
 
 

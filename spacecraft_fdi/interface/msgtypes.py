@@ -5,7 +5,8 @@ The interface loader checks every field path against these layouts without impor
 message package, so a typo in ``angular_velocity.y`` is a one-line error on a machine without
 ROS too. The built-in layouts (:data:`SUPPORTED`) are the Jazzy definitions
 (``ros2/common_interfaces``) of the types a spacecraft bus commonly publishes;
-``test/test_interface.py`` compares them with the installed message classes where those import.
+``test/interface/test_interface_files.py`` compares them with the installed message classes
+where those import.
 
 Any other type is allowed when its definition is installed: its layout is then read from the
 ``.msg`` files of its package (:mod:`spacecraft_fdi.interface.msgdef`: ``share/<pkg>/msg/``

@@ -21,7 +21,7 @@ a relative name goes under the namespace):
 * expanded: no repeated ``/``, a known substitution, at most :data:`MAX_TOPIC_LENGTH`
   characters.
 
-``test/test_interface.py`` compares the verdicts with rclpy's own
+``test/interface/test_interface_files.py`` compares the verdicts with rclpy's own
 (``rclpy.validate_topic_name``, ``rclpy.expand_topic_name``,
 ``rclpy.validate_full_topic_name``) on a fixed list and on random names.
 

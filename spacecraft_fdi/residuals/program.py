@@ -44,7 +44,7 @@ printers extended for ``sign``, ``Min``, ``Max``, ``Heaviside``, ``Table`` and
 ``TableSlope``; the printed code is parsed in-process and translated node by node into the
 grammar (anything outside it is a :class:`ProgramError` naming the construct). The same
 operations in the same order on the same functions: the numbers are those lambdify's own
-function gives, bit for bit (test_residual_cache.py).
+function gives, bit for bit (test_residuals_cache.py).
 
 Growing it: a bank's stored form is a list of named blocks (``kind: "expr"``, a pure
 function of its inputs). Integrated states are the kind ``"ode"`` (:class:`OdeSpec`): one

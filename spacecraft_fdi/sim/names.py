@@ -5,7 +5,8 @@ This is the one place outside the packaged config where the probe's signal, stre
 component names are written: the simulator in this subpackage is the probe's dedicated
 closed-loop simulator (dynamics, estimator, controller), so it knows what it produces. Every
 other module reads names from an interface file (``config/interfaces/NAME.yaml``);
-``test/test_interface.py`` checks that these agree with ``config/interfaces/deep_space_probe.yaml``.
+``test/interface/test_interface_files.py`` checks that these agree with
+``config/interfaces/deep_space_probe.yaml``.
 """
 
 from __future__ import annotations

@@ -451,7 +451,7 @@ static PyObject *py_search(PyObject *self, PyObject *args)
  * residual equation e (the overdetermined part of that restricted graph) the perfect matching
  * of M \ {e} puts no D_x in the Hall component (dependency loop) of the equation computing x.
  * Which maximum matching is used does not change either answer (M+ and the Hall components
- * with their order are unique), so the C and Python twins agree (test_structural_bulk.py). */
+ * with their order are unique), so the C and Python twins agree (test_analysis_structural_bulk.py). */
 
 static int match_into(const Search *S, u64 eqs, signed char *me, signed char *mx)
 {

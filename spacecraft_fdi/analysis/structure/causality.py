@@ -130,7 +130,7 @@ def causality_flags(incidence: Sequence[int], differential: Mapping[int, tuple[i
 
     ``engine="auto"`` runs the C twin (``_msoc.causality``) when it is built and the structure
     has at most 64 equations and unknowns, the Python tests above otherwise; ``"python"``
-    forces them. Both give the same bytes (test/test_structural_bulk.py).
+    forces them. Both give the same bytes (test/analysis/test_analysis_structural_bulk.py).
 
     Example:
         >>> list(causality_flags([0b01, 0b11, 0b10], {1: (0, 1)}, [0b111]))

@@ -36,7 +36,7 @@ Engines. The same search exists twice: in C (``_msoc.c``, an optional extension 
 install; 64-bit masks, so blocks of at most 64 equations and unknowns, where M+, components and
 search are one call) and here in Python (any size). ``engine="auto"`` (default) uses C wherever
 it applies, ``"python"`` forces this module's search, ``"native"`` refuses where C cannot run.
-Both return the same sets (test/test_structural_engines.py).
+Both return the same sets (test/analysis/test_analysis_structural_engines.py).
 
 Example:
     >>> inc = [0b01, 0b01, 0b11, 0b10]          # e0:{x0} e1:{x0} e2:{x0,x1} e3:{x1}

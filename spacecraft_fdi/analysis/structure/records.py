@@ -21,7 +21,7 @@ dict per set for ``json.dumps``). :class:`MsoTable` does the same work in bulk:
   at (:class:`RecordView`, a lazy read-only sequence). ``analyze --json`` writes the lists
   from per-chunk tables of pre-encoded name fragments (``json.dumps`` of every name once),
   streamed in batches: the same bytes as ``json.dumps(result.to_json(), indent=2)``
-  (test/test_structural_bulk.py holds both to the record-by-record reference).
+  (test/analysis/test_analysis_structural_bulk.py holds both to the record-by-record reference).
 
 Structures wider than 64 equations (or with more than 64 faults or known signals) take the
 same steps on Python ints (the reference order key), with the same results.
