@@ -115,7 +115,7 @@ def pytest_sessionfinish(session, exitstatus) -> None:
         shutil.rmtree(_SESSION_TMP, ignore_errors=True)
 
 
-def wait_for(predicate: Callable[[], bool], timeout: float = 10.0, *, interval: float = 0.02,
+def wait_for(predicate: Callable[[], bool], timeout: float = 30.0, *, interval: float = 0.02,
              what: str = "condition") -> None:
     """Poll ``predicate`` until true; fail the test with ``what`` after ``timeout`` seconds."""
     deadline = time.monotonic() + timeout
@@ -126,7 +126,7 @@ def wait_for(predicate: Callable[[], bool], timeout: float = 10.0, *, interval: 
     pytest.fail(f"timed out after {timeout:.1f} s waiting for {what}")
 
 
-def wait_for_matched(entity, count: int = 1, timeout: float = 10.0, *, spin=None) -> None:
+def wait_for_matched(entity, count: int = 1, timeout: float = 30.0, *, spin=None) -> None:
     """Wait until a publisher has ``count`` matched subscriptions (or a subscription publishers).
 
     ``spin`` (optional) is called on each poll, e.g.

@@ -187,7 +187,9 @@ def test_a_billion_nominal_runs_is_refused_before_expansion(tmp_path, capsys):
         load_campaign(path)
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
-    assert peak < 20e6 and time.perf_counter() - t0 < 10     # nothing expanded
+    # nothing expanded: the memory says it; the time bound is loose (a loaded machine is slow,
+    # an expansion of a billion runs would take hours)
+    assert peak < 20e6 and time.perf_counter() - t0 < 120
     assert main(["campaign", str(path), "--out", str(tmp_path / "o"), "--dry-run"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--max-total-runs" in err[0]

@@ -5,8 +5,6 @@ alarms; the batch engine does the same as the streaming one on each."""
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 
@@ -50,7 +48,6 @@ def test_one_stamp_far_ahead_is_quarantined_not_ticked_through(cfg, pipe):
     st, _v = streams["gyro"]
     st[1000] += 100_000 * NS                      # one gyro message 1e5 s ahead
     core = FdiCore(cfg)
-    t0 = time.monotonic()
     worst = 0
     outs = []
     for s in interleave(streams):
@@ -58,7 +55,9 @@ def test_one_stamp_far_ahead_is_quarantined_not_ticked_through(cfg, pipe):
         worst = max(worst, len(got))
         outs += got
     outs += core.flush()
-    assert time.monotonic() - t0 < 60.0           # was: a million ticks, 1 GB, deaf to SIGINT
+    # was: a million ticks, 1 GB, deaf to SIGINT; counted, not timed (no dependence on load):
+    # no more ticks than the 300 s run holds plus the jump bound's worth
+    assert len(outs) <= (300.0 + cfg.max_time_jump_s) * cfg.eval_rate_hz + 2
     assert worst <= cfg.max_time_jump_s * cfg.eval_rate_hz + 2
     assert core.stats["time_jump"] == 1 and core.stats["segments"] == 0
     assert max(o.stamp_s for o in outs) < 400.0

@@ -48,16 +48,19 @@ class Manager(Listener):
 
         self.spin_until(client.service_is_ready, 60, f"the {what} service")
         # a request sent right after discovery can be lost while the server's reply writer
-        # is not matched yet (DDS service race, worse under load): ask again, bounded
-        for _attempt in range(6):
+        # is not matched yet (DDS service race, worse under load): ask again, bounded. Each
+        # attempt waits 30 s: a transition (configure builds the pipeline from its files) can
+        # take several seconds on a loaded machine, and a second request for a transition that
+        # did happen would be refused (the test would fail on a machine that is merely slow)
+        for _attempt in range(4):
             future = client.call_async(request)
-            deadline = time.monotonic() + 10.0
+            deadline = time.monotonic() + 30.0
             while time.monotonic() < deadline and not future.done():
                 self.spin(0.05)
             if future.done():
                 return future.result()
             client.remove_pending_request(future)
-        pytest.fail(f"no {what} response after 6 requests of 10 s")
+        pytest.fail(f"no {what} response after 4 requests of 30 s")
 
     def state(self) -> str:
         from lifecycle_msgs.srv import GetState

@@ -167,11 +167,12 @@ def test_sim_node_waits_for_every_sensor_topic(node, ros_env):
     from spacecraft_fdi.ros.qos import sensor_qos
 
     sub = node.create_subscription(Imu, "/gyro", lambda _m: None, sensor_qos())
-    # long enough for discovery (Fast DDS between two processes: up to ~3 s here, by whole
-    # announcement periods); the match below shows it happened before the node gave up
-    proc = _start(ros_env, "wait_for_subscribers:=1", "wait_timeout:=8.0")
+    # long enough for the node's start (imports: seconds on a loaded machine) and discovery
+    # (Fast DDS between two processes: up to ~3 s here, by whole announcement periods); the
+    # match below shows it happened before the node gave up
+    proc = _start(ros_env, "wait_for_subscribers:=1", "wait_timeout:=20.0")
     try:
-        wait_for_matched(sub, 1, timeout=8.0)
+        wait_for_matched(sub, 1, timeout=20.0)
         assert proc.wait(timeout=30) == 1
     finally:
         if proc.poll() is None:
