@@ -30,10 +30,28 @@ def pipe(cfg):
     return build_pipeline(cfg)
 
 
+_SIMULATED: dict[str, dict] = {}
+
+
 def _streams(faults=(), *, duration=300.0, seed=11):
-    sc = scenario_from_dict({"duration": duration, "seed": seed, "faults": list(faults)})
-    res = simulate(load_sim_config(), sc, truth=False)
-    return {s: (d.stamps_ns.copy(), d.values.copy()) for s, d in res.streams.items()}
+    """A fresh copy (the tests edit it) of the run, simulated once per module and scenario."""
+    key = repr((faults, duration, seed))
+    if key not in _SIMULATED:
+        sc = scenario_from_dict({"duration": duration, "seed": seed, "faults": list(faults)})
+        _SIMULATED[key] = simulate(load_sim_config(), sc, truth=False).streams
+    return {s: (d.stamps_ns.copy(), d.values.copy()) for s, d in _SIMULATED[key].items()}
+
+
+def _stream(cfg, streams):
+    """The streaming engine's outputs (``run_streaming``) and its counters before the flush,
+    from one core: the same numbers as a second core fed the same samples, at half the cost."""
+    core = FdiCore(cfg)
+    outs = []
+    for s in interleave(streams):
+        outs += core.ingest(*s)
+    stats = dict(core.stats)
+    outs += core.flush()
+    return outs, stats
 
 
 def _same(a, b):
@@ -85,11 +103,8 @@ def test_a_two_day_jump_of_every_stream_starts_a_new_segment(cfg, pipe):
     streams = _streams(duration=400.0)
     for _name, (st, _v) in streams.items():
         st[st >= 200 * NS] += 2 * 86400 * NS
-    outs = run_streaming(cfg, interleave(streams))
-    core_counts = FdiCore(cfg)
-    for s in interleave(streams):
-        core_counts.ingest(*s)
-    assert core_counts.stats["segments"] == 1
+    outs, stats = _stream(cfg, streams)
+    assert stats["segments"] == 1
     assert len(outs) < 4100                        # not a tick per period across two days
     after = [o for o in outs if o.stamp_s > 2 * 86400]
     assert after and after[0].states[0] == "INVALID"      # re-warm-up like at start
@@ -116,15 +131,12 @@ def test_one_absurd_finite_sample_does_not_poison_the_filters(cfg, pipe, stream,
                          "magnitude": 0.002}], duration=420.0)
     _st, v = streams[stream]
     v[1000, col] = value
-    outs = run_streaming(cfg, interleave(streams))
+    outs, stats = _stream(cfg, streams)
     before = [o for o in outs if o.stamp_s < 300.0]
     assert not any(o.fired for o in before)
     s = summarize(outs, residual_ids=pipe.residual_ids, start_s=0.0, end_s=420.0)
     assert s["candidates"] == [["f_w1"]] and not s["unexplained"]
-    core = FdiCore(cfg)
-    for x in interleave(streams):
-        core.ingest(*x)
-    assert core.stats["implausible"] == 1
+    assert stats["implausible"] == 1
     _same(outs, run_batch(pipe, streams))
 
 
@@ -184,11 +196,8 @@ def test_one_stream_silent_longer_than_the_jump_bound_comes_back(cfg, pipe, outa
     st, v = streams["gyro"]
     keep = ~((st >= 60 * NS) & (st < round((60 + outage_s) * NS)))
     streams["gyro"] = (st[keep], v[keep])
-    outs = run_streaming(cfg, interleave(streams))
-    core = FdiCore(cfg)
-    for s in interleave(streams):
-        core.ingest(*s)
-    assert core.stats["time_jump"] == 0
+    outs, stats = _stream(cfg, streams)
+    assert stats["time_jump"] == 0
     assert outs[-1].stream_status["gyro"] == "OK"
     _same(outs, run_batch(pipe, streams))
 
