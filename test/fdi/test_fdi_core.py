@@ -32,6 +32,12 @@ def short_case5():
     return {s: (d.stamps_ns, d.values) for s, d in res.streams.items()}
 
 
+@pytest.fixture(scope="module")
+def reference(paper_config, short_case5):
+    """The streaming engine's outputs on ``short_case5``, once for the module."""
+    return run_streaming(paper_config, interleave(short_case5))
+
+
 def _key(outs):
     return [(o.stamp_s, o.residuals, o.states, o.fired, o.candidates, dict(o.stream_status))
             for o in outs]
@@ -47,9 +53,9 @@ def _same(a, b):
             assert (math.isnan(u) and math.isnan(v)) or u == v
 
 
-def test_interleaving_does_not_matter(paper_config, short_case5):
+def test_interleaving_does_not_matter(paper_config, short_case5, reference):
     samples = interleave(short_case5)
-    ref = run_streaming(paper_config, samples)
+    ref = reference
     assert ref and ref[-1].fired == ("ARR1",)
     rng = np.random.default_rng(7)
     for _ in range(2):
@@ -75,8 +81,8 @@ def test_interleaving_does_not_matter(paper_config, short_case5):
         _same(run_streaming(paper_config, fixed), ref)
 
 
-def test_streaming_equals_batch(paper_config, short_case5):
-    ref = run_streaming(paper_config, interleave(short_case5))
+def test_streaming_equals_batch(paper_config, short_case5, reference):
+    ref = reference
     bat = run_batch(paper_config, short_case5)
     assert len(ref) == len(bat)
     assert [o.states for o in ref] == [o.states for o in bat]
@@ -215,11 +221,12 @@ def test_native_and_python_kernels_give_the_same_outputs(paper_config, short_cas
     assert any(o.monitors for o in python) and any(o.fired for o in python)
 
 
-def test_run_streaming_can_leave_the_outputs_to_its_callback(paper_config, short_case5):
+def test_run_streaming_can_leave_the_outputs_to_its_callback(paper_config, short_case5,
+                                                             reference):
     seen = []
     samples = interleave(short_case5)
     assert run_streaming(paper_config, samples, seen.append, keep=False) == []
-    _same(seen, run_streaming(paper_config, samples))
+    _same(seen, reference)
 
 
 def test_make_output_is_the_dataclass_built_in_one_step():

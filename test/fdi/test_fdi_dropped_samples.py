@@ -41,6 +41,13 @@ def nominal():
     return {s: (d.stamps_ns, d.values) for s, d in res.streams.items()}
 
 
+@pytest.fixture(scope="module")
+def nominal_streamed(paper_config, nominal):
+    """The streaming engine on the undropped run, once for the module: ``(core, outputs)``."""
+    core = FdiCore(paper_config)
+    return core, run_streaming(core, interleave(nominal))
+
+
 def _drop_random(streams, fraction, seed):
     rng = np.random.default_rng(seed)
     out = {}
@@ -111,9 +118,8 @@ def test_sample_periods_are_robust_medians():
     assert got[1:] == per.tolist()[1:] and got[0] == core._stale_ns
 
 
-def test_no_drop_means_no_interpolation(paper_config, nominal):
-    core = FdiCore(paper_config)
-    outs = run_streaming(core, interleave(nominal))
+def test_no_drop_means_no_interpolation(nominal_streamed):
+    core, outs = nominal_streamed
     assert core.stats["interpolated"] == 0 and core.stats["missing"] == 0
     assert len(outs) == 6000 and not _ever(outs, "FAULT")
 
@@ -225,11 +231,12 @@ def test_stale_check_after_silence_gives_invalid_then_stale(paper_config, nomina
     assert not any(o.fired for o in inv + later)
 
 
-def test_stale_check_does_not_consume_ticks_real_data_can_fill(paper_config, nominal):
+def test_stale_check_does_not_consume_ticks_real_data_can_fill(paper_config, nominal,
+                                                              nominal_streamed):
     """A paused publisher whose stamps continue where they stopped: after the pause every
     tick comes out with its real data (hardening finding 5)."""
     samples = interleave(nominal)
-    ref = {round(o.stamp_s, 3): o for o in run_streaming(paper_config, samples)}
+    ref = {round(o.stamp_s, 3): o for o in nominal_streamed[1]}
     core = FdiCore(paper_config)
     outs = []
     paused = False
