@@ -52,6 +52,7 @@ def tiny(tmp_path):
     return load_campaign(p)
 
 
+@pytest.mark.slow
 def test_smoke_serial_outputs(smoke_serial):
     import pyarrow.parquet as pq
 
@@ -81,6 +82,7 @@ def test_smoke_serial_outputs(smoke_serial):
             "false_alarms.png"} <= figs
 
 
+@pytest.mark.slow
 def test_local_cluster_equals_serial_record_for_record(smoke_serial, tmp_path):
     out, serial = smoke_serial
     cluster = run_campaign(load_campaign("smoke"), tmp_path / "cluster", workers=2,
@@ -202,6 +204,7 @@ def test_bounds():
     assert clopper_pearson(0, 0) == (0.0, 1.0) and poisson_upper(0, 0.0) == math.inf
 
 
+@pytest.mark.slow
 def test_report_campaign_section(smoke_serial, tmp_path):
     from spacecraft_fdi.report.campaign_section import section_campaign
     from spacecraft_fdi.report.document import Document
@@ -235,6 +238,7 @@ def test_progress_bar_only_on_a_terminal(tiny, tmp_path, capsys):
     assert "tiny: 100%" in err and "1/1" in err and "run/s" in err
 
 
+@pytest.mark.slow
 def test_existing_scheduler_gives_the_same_records(tiny, tmp_path):
     import logging
 
@@ -283,6 +287,7 @@ def _by_value():
     cloudpickle.register_pickle_by_value(sys.modules[__name__])
 
 
+@pytest.mark.slow
 def test_killed_worker_is_retried_then_an_infrastructure_failure_resume_reruns_it(tiny,
                                                                                   tmp_path):
     import functools
@@ -329,6 +334,7 @@ def test_a_run_that_exceeds_the_timeout_is_an_infrastructure_failure(tiny, tmp_p
     assert rec["error"].startswith("RunTimeout: the run took longer than 0.3 s")
 
 
+@pytest.mark.slow
 def test_timeout_on_a_worker(tiny, tmp_path):
     _by_value()
     got = run_campaign(tiny, tmp_path / "o", workers=1, max_runs=1, retries=0,
@@ -337,6 +343,7 @@ def test_timeout_on_a_worker(tiny, tmp_path):
     assert rec["failure"] == "infrastructure" and rec["error"].startswith("RunTimeout")
 
 
+@pytest.mark.slow
 def test_a_cluster_without_workers_is_an_error_and_keeps_the_records(tiny, tmp_path, capsys):
     import logging
     import time

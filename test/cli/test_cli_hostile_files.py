@@ -307,12 +307,14 @@ def test_write_selection_raises_config_error_naming_the_file():
                                                arrs=sel.arrs))
 
 
+@pytest.mark.slow
 def test_calibrate_on_a_full_disk(tmp_path, capsys):
     assert main(["calibrate", "--simulate", "nominal", "--seeds", "1", "--duration", "300",
                  "--out", "/dev/full"]) == 2
     _one_line_error(capsys.readouterr().err, "/dev/full: cannot write thresholds: No space left")
 
 
+@pytest.mark.slow
 def test_replay_outputs_on_a_full_disk(tmp_path, capsys):
     bag = tmp_path / "n.mcap"
     assert main(["simulate", "--scenario", "nominal", "--duration", "30", "--out",
@@ -325,6 +327,7 @@ def test_replay_outputs_on_a_full_disk(tmp_path, capsys):
     _one_line_error(capsys.readouterr().err, "/dev/full: cannot write JSON")
 
 
+@pytest.mark.slow
 def test_report_on_a_full_disk(tmp_path, capsys):
     out = tmp_path / "rep"
     out.mkdir()
@@ -335,6 +338,7 @@ def test_report_on_a_full_disk(tmp_path, capsys):
     _one_line_error(capsys.readouterr().err, "/dev/full/r")
 
 
+@pytest.mark.slow
 def test_stdout_on_a_full_disk_is_one_line(tmp_path):
     code = "import sys; from spacecraft_fdi.cli import main; sys.exit(main(sys.argv[1:]))"
     for args in (["analyze", "--json", "-"], ["analyze"]):
@@ -439,6 +443,7 @@ def test_libyaml_events_load_every_repository_yaml_file_the_same():
         assert fast == slow, path       # the data and every mapping's __line__
 
 
+@pytest.mark.slow
 def test_libyaml_events_read_what_pyyaml_reads_and_tabs_as_the_spec_says():
     # seeded mutations of packaged files: whenever the faster loader gives a result, PyYAML's
     # gives the same one (read_yaml falls back to it on any error), except for one known
@@ -521,6 +526,7 @@ def test_limits_file_monitor_settings_are_checked_at_load(tmp_path, text, messag
         load_limits(path)
 
 
+@pytest.mark.slow
 def test_thresholds_file_windows_are_bounded(tmp_path):
     import yaml
 

@@ -83,6 +83,7 @@ def test_total_budget_spent_skips_with_a_reason() -> None:
             generate_residual(m, arr)
 
 
+@pytest.mark.slow
 def test_numeric_sensitivity_agrees_with_the_symbolic_rule_on_the_packaged_models() -> None:
     from spacecraft_fdi.detection.isolation import _symbolic_sensitivity, numeric_sensitivity
     from spacecraft_fdi.fdi.pipeline import resolve_arrs
@@ -148,6 +149,7 @@ def test_check_seconds_refuses() -> None:
         budget.TimeBudget(candidate_s=-1.0)
 
 
+@pytest.mark.slow
 def test_power_model_residuals_within_a_small_budget_progress_and_quiet(tmp_path: Path) -> None:
     """A model that would take sympy for ever: with --time-budget 2 the command ends, says what
     was skipped on time, marks numeric sensitivities, and prints progress lines (stderr is a
@@ -168,6 +170,7 @@ def test_power_model_residuals_within_a_small_budget_progress_and_quiet(tmp_path
     assert "deriving residuals" not in quiet.stderr and "note: time budget" in quiet.stderr
 
 
+@pytest.mark.slow
 def test_power_model_strong_selection_within_a_small_budget(tmp_path: Path) -> None:
     js = tmp_path / "s.json"
     out = _cli("select", str(POWER), "--mode", "structural", "--criterion", "strong",

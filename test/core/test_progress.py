@@ -107,6 +107,7 @@ def test_calibrate(capsys: pytest.CaptureFixture[str], bag: Path, tmp_path: Path
               r"^calibrate: 2 of 2 done in "])
 
 
+@pytest.mark.slow
 def test_campaign(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     pytest.importorskip("distributed", reason="the campaign extra is not installed")
     spec = tmp_path / "tiny.yaml"
@@ -126,6 +127,7 @@ def test_campaign(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
         assert "campaign tiny:" not in q_err
 
 
+@pytest.mark.slow
 def test_report_sections_and_cases(capsys: pytest.CaptureFixture[str], tmp_path: Path,
                                    monkeypatch: pytest.MonkeyPatch) -> None:
     """Which section the report is on, and within the fault cases which case (the sections

@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.slow]  # processes over DDS
 
 
 def test_demo_short_case3(tmp_path, ros_env):

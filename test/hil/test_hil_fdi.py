@@ -23,7 +23,7 @@ import yaml
 from conftest import ROOT
 from hil_tools import Listener, NodeProcess, fdi_node_args, kill_quietly, log_isolation
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.slow]  # processes over DDS
 
 ONSET = 120.0       # s, fault onset in the shortened scenarios
 TAIL = 80.0         # s of run after the onset

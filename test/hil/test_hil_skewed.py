@@ -44,7 +44,7 @@ from hil_tools import (
     wait_matched,
 )
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.slow]  # processes over DDS
 
 MODEL = ROOT / "config" / "models" / "skewed_gyros.yaml"
 SCENARIOS = ROOT / "config" / "scenarios" / "skewed_gyros"

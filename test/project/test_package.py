@@ -232,6 +232,7 @@ def colcon_install(tmp_path_factory) -> Path:
     return work / "install"
 
 
+@pytest.mark.slow
 def test_colcon_build_installs_executables_index_and_share(colcon_install: Path):
     lib = colcon_install / "lib" / "spacecraft_fdi"
     for exe in ("fdi_node", "sim_node", "spacecraft-fdi"):
@@ -252,6 +253,7 @@ def test_colcon_build_installs_executables_index_and_share(colcon_install: Path)
     assert (share / "config" / "foxglove" / "spacecraft_fdi.json").is_file()
 
 
+@pytest.mark.slow
 def test_colcon_build_from_a_venv_puts_its_interpreter_in_the_executables(colcon_install: Path):
     """The README's ROS steps rely on it: ``python -m colcon build`` run by the venv's python
     (``--system-site-packages``, with the pip-only ``mcap``) writes that python into the
@@ -272,6 +274,7 @@ def _install_env(install: Path) -> dict[str, str]:
     return env
 
 
+@pytest.mark.slow
 @pytest.mark.ros
 @pytest.mark.parametrize("exe", ["fdi_node", "sim_node"])
 def test_installed_nodes_start_and_stop_on_sigint(colcon_install: Path, exe: str, tmp_path):

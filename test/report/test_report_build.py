@@ -18,6 +18,7 @@ from spacecraft_fdi.report import build_report
 from spacecraft_fdi.report.analysis_section import MODES
 
 CASE, DURATION = "case1", 1100.0  # fault onset at 1000 s
+pytestmark = pytest.mark.slow  # the report built once: 1100 s of case 1, figures
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 

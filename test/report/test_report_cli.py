@@ -43,6 +43,7 @@ def test_bad_duration_is_a_clear_error(tmp_path, duration):
         build_report(out_dir=tmp_path / "r", cases=["case1"], duration=duration)
 
 
+@pytest.mark.slow
 def test_report_without_cases_says_so(tmp_path, capsys):
     out = tmp_path / "r"
     assert main(["report", "--out", str(out), "--cases", "none", "--no-full-graph"]) == 0
@@ -62,6 +63,7 @@ def test_report_without_cases_says_so(tmp_path, capsys):
     assert got["non_isolable_now"] == expected["non_isolable_now"]
 
 
+@pytest.mark.slow
 def test_missing_upstream_module_is_reported_not_skipped(tmp_path, monkeypatch, capsys):
     import sys
 
@@ -91,6 +93,7 @@ def test_workers_must_be_positive(tmp_path):
         build_report(out_dir=tmp_path / "r", cases=[], workers=0)
 
 
+@pytest.mark.slow
 def test_process_pool_gives_the_replay_numbers(tmp_path):
     out = tmp_path / "r"
     build_report(out_dir=out, cases=["case5", "case2"], duration=300.0, workers=2,

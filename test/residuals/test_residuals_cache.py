@@ -103,6 +103,7 @@ def test_bounds_and_integrals_identical_on_the_nonlinear_bank(cache_dir):
         assert sa.bounds == sb.bounds
 
 
+@pytest.mark.slow
 def test_warm_start_imports_neither_sympy_nor_scipy(cache_dir):
     """Two fresh processes: the first fills the cache, the second builds a core from it."""
     code = ("import sys\n"

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 from hil_tools import Listener, NodeProcess, fdi_node_args, kill_quietly, wait_matched
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.slow]  # processes over DDS
 
 VALUES = {"gyro": (0.0, 0.0, 0.0), "uv_sensor": (0.0, 0.0), "wheels": (0.0, 0.0, 0.0),
           "torque_cmd": (0.0, 0.0, 0.0)}

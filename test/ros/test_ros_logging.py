@@ -151,6 +151,7 @@ print(log.summary(), flush=True)
 """
 
 
+@pytest.mark.slow
 def test_disk_full_mid_run_keeps_what_reached_disk(tmp_path, ros_env):
     """A file-size limit (as a disk filling up) hit mid-run: the log stops, says how many
     messages reached disk, and those are readable (sequential reader, no summary)."""
@@ -234,6 +235,7 @@ def _run(tmp_path, ros_env, feeder, log: Path, steps: int, sig=signal.SIGINT,
     return node
 
 
+@pytest.mark.slow
 @pytest.mark.ros
 def test_log_records_offered_qos_and_rosbag2_metadata(tmp_path, ros_env, feeder):
     from mcap.reader import make_reader
@@ -275,6 +277,7 @@ def test_log_records_offered_qos_and_rosbag2_metadata(tmp_path, ros_env, feeder)
     assert f"MCAP log {log} finalised: {sum(counts.values())} messages on disk" in node.text()
 
 
+@pytest.mark.slow
 @pytest.mark.ros
 def test_split_log_is_a_rosbag2_directory(tmp_path, ros_env, feeder):
     from rosbags.highlevel import AnyReader
@@ -307,6 +310,7 @@ def test_split_log_is_a_rosbag2_directory(tmp_path, ros_env, feeder):
         in node.text()
 
 
+@pytest.mark.slow
 @pytest.mark.ros
 def test_lossless_setup_at_x50_with_logging_loses_nothing(tmp_path, ros_env):
     """Reliable QoS at both ends (nodes' default depths), x50, logging on: 3000 samples per

@@ -10,7 +10,7 @@ import signal
 import pytest
 from hil_tools import Listener, NodeProcess, kill_quietly
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.slow]  # processes over DDS
 
 VALUES = {"gyro": (0.0, 0.0, 0.0), "uv_sensor": (0.0, 0.0), "wheels": (0.0, 0.0, 0.0),
           "torque_cmd": (0.0, 0.0, 0.0)}

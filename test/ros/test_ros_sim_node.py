@@ -12,7 +12,7 @@ import pytest
 import yaml
 from conftest import ROOT, wait_for, wait_for_matched
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.slow]  # processes over DDS
 
 
 def _start(env, *params: str) -> subprocess.Popen:

@@ -57,6 +57,7 @@ def test_packaged_thresholds_carry_the_sequential_and_monitor_calibration(pipe):
     assert [r for r, v in lh.items() if v] == ["ARR1", "ARR2", "ARR3", "ARR7", "ARR8"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("target", ["gyro1", "gyro2", "gyro3"])
 def test_a_slow_gyro_drift_is_detected_within_400_s(pipe, target):
     s, _o, _s = _run(pipe, [{"target": target, "type": "drift", "start": 200.0,
@@ -66,6 +67,7 @@ def test_a_slow_gyro_drift_is_detected_within_400_s(pipe, target):
     assert tests & {"cusum", "window"}, s["evidence"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("target,fault", [("gyro1", "f1"), ("gyro2", "f2")])
 def test_a_small_constant_gyro_bias_is_detected_and_isolated(pipe, target, fault):
     s, _o, _s = _run(pipe, [{"target": target, "type": "bias", "start": 200.0,
@@ -74,6 +76,7 @@ def test_a_small_constant_gyro_bias_is_detected_and_isolated(pipe, target, fault
     assert fault in s["diagnoses"][0]["faults"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("target,signal,fault", [("gyro1", "g1", "f1"),
                                                   ("uv_x", "phi_u", "f_phi"),
                                                   ("wheel2", "varpi2", "f_w2.sensor")])
@@ -87,6 +90,7 @@ def test_a_frozen_channel_is_named_within_10_s(pipe, target, signal, fault):
     assert f"monitor:{signal}:FROZEN" in s["diagnoses"][0]["support"][fault]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("target,signal,fault", [("gyro1", "g1", "f1"),
                                                   ("wheel3", "varpi3", "f_w3.sensor")])
 def test_a_dropped_axis_is_named_within_10_s(pipe, target, signal, fault):
@@ -97,6 +101,7 @@ def test_a_dropped_axis_is_named_within_10_s(pipe, target, signal, fault):
     assert s["diagnoses"][0]["faults"] == [fault]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fault,expected,size", [
     ({"type": "bias", "magnitude": 5.0}, "bias", 5.0),
     ({"type": "drift", "magnitude": 0.05}, "drift", 0.05),
@@ -117,6 +122,7 @@ def test_sensor_hypotheses_only_where_the_model_lacks_them(pipe):
     assert pipe.sensitivity[("ARR4", "f_w1.sensor")] == "derivative"
 
 
+@pytest.mark.slow
 def test_a_noise_increase_names_the_gyro_even_where_residuals_cannot(pipe):
     sigma = 1.0e-7 * math.sqrt(10.0)      # ARW at 10 Hz, rad/s per sample
     s, _o, _s = _run(pipe, [{"target": "gyro3", "type": "noise", "start": 300.0,
@@ -127,6 +133,7 @@ def test_a_noise_increase_names_the_gyro_even_where_residuals_cannot(pipe):
     assert s["diagnoses"][0]["faults"] == ["f3"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("faults,pair", [
     ([{"target": "uv_x", "type": "bias", "start": 300.0, "magnitude": 0.002},
       {"target": "wheel1", "type": "friction", "start": 305.0, "magnitude": 0.002}],
@@ -141,6 +148,7 @@ def test_two_concurrent_faults_have_the_true_pair_among_the_diagnoses(pipe, faul
     assert pair in _diag_sets(s), s["diagnoses"]
 
 
+@pytest.mark.slow
 def test_gyro_saturating_high_fires_no_wheel_residual_and_names_the_gyro(pipe):
     s, _o, _s = _run(pipe, [{"target": "gyro1", "type": "saturation", "start": 300.0,
                              "magnitude": 0.02}], duration=360.0)
@@ -150,6 +158,7 @@ def test_gyro_saturating_high_fires_no_wheel_residual_and_names_the_gyro(pipe):
     assert s["candidates"] == [["f1", "f3"]]
 
 
+@pytest.mark.slow
 def test_the_episode_keeps_the_diagnosis_at_first_detection(pipe):
     """A gyro-3 bias: ARR6 fires at onset (through der(f3)) and goes quiet; ARR7 integrates
     the attitude error much later. One episode, and it still says f3."""
@@ -161,6 +170,7 @@ def test_the_episode_keeps_the_diagnosis_at_first_detection(pipe):
     assert "f3" in s["diagnoses"][0]["faults"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fault,key,size,shape", [
     ({"target": "gyro2", "type": "bias", "magnitude": 2.0e-5}, "f2", 2.0e-5, "bias"),
     ({"target": "wheel1", "type": "friction", "magnitude": 0.002}, "f_w1", 0.002, "bias"),
@@ -175,12 +185,14 @@ def test_fault_size_and_shape_are_estimated_within_20_percent(pipe, fault, key, 
     assert est["sigma"] > 0
 
 
+@pytest.mark.slow
 def test_nominal_runs_stay_silent(pipe):
     for seed in (3, 4):
         s, _o, _s = _run(pipe, [], duration=2000.0, seed=seed)
         assert s["fired"] == [] and s["monitor_alarms"] == [] and s["diagnoses"] == []
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("faults", [
     [{"target": "gyro1", "type": "stuck", "start": 200.0}],
     [{"target": "uv_x", "type": "bias", "start": 200.0, "magnitude": 0.002},

@@ -44,6 +44,7 @@ def _summary(pipe, streams, onset):
                      end_s=outs[-1].stamp_s, fault_onset_s=onset)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", sorted(PAPER_EXPECTED))
 def test_paper_arrs_give_the_papers_patterns(cases, paper_pipeline, case):
     streams, onset = cases[case]
@@ -55,6 +56,7 @@ def test_paper_arrs_give_the_papers_patterns(cases, paper_pipeline, case):
     assert s["detection_delay"] == pytest.approx(PAPER_DELAYS[case], abs=0.15)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("case", "expected"), [("case3", [["f1"]]), ("case4", [["f3"]])])
 def test_gyro_separating_set_isolates_gyro1_from_gyro3(cases, case, expected):
     pipe = build_pipeline(FdiConfig.default(
@@ -70,6 +72,7 @@ def test_gyro_separating_set_isolates_gyro1_from_gyro3(cases, case, expected):
     assert when - onset == pytest.approx({"case3": 40.0, "case4": 100.0}[case], abs=2.0)
 
 
+@pytest.mark.slow
 def test_nominal_raises_no_alarm_two_seeds(paper_pipeline):
     for seed in (1, 2):
         streams, _ = simulate_streams("nominal", seed=seed)

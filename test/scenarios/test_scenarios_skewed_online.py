@@ -49,6 +49,7 @@ def test_a_scenario_name_resolves_beside_the_model_and_a_bad_one_says_where_it_l
         scenario_path_for(MODEL, "sub/nominal")   # a path is a path: not looked up by name
 
 
+@pytest.mark.slow
 def test_calibrate_simulate_runs_the_model_driven_simulator_for_the_model():
     """The probe path is unchanged (test_replay_scenarios, test_detection_thresholds); another
     model's --simulate runs modelsim with its interface's streams."""
@@ -65,6 +66,7 @@ def test_calibrate_simulate_runs_the_model_driven_simulator_for_the_model():
         calibrate_recordings(config, [("sim", "no_such_case", 5, 60.0)])
 
 
+@pytest.mark.slow
 def test_calibrate_cli_simulate_with_model(tmp_path, capsys):
     out = tmp_path / "thr.yaml"
     assert main(["calibrate", "--model", str(MODEL), "--simulate", "nominal", "--seeds", "7",
@@ -73,6 +75,7 @@ def test_calibrate_cli_simulate_with_model(tmp_path, capsys):
     assert len(load_thresholds(out).entries) == 9
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", [*CASES, "nominal"])
 def test_replay_of_each_case_detects_and_isolates_the_injected_unit(case, tmp_path):
     """``simulate --model M --scenario CASE`` then ``replay BAG --model M``: the figures of
@@ -91,6 +94,7 @@ def test_replay_of_each_case_detects_and_isolates_the_injected_unit(case, tmp_pa
     assert 0.0 < s["detection_delay"] <= (40.0 if case == "gyro_c_drift" else 10.0)
 
 
+@pytest.mark.slow
 def test_report_of_the_example_has_its_fault_cases(tmp_path):
     from spacecraft_fdi.report.model_cases_section import run_model_case
 
