@@ -152,6 +152,28 @@ def ros_env() -> dict[str, str]:
 
 
 @pytest.fixture(scope="session")
+def nominal_epoch_40s():
+    """40 s of the probe simulator's nominal run (seed 7, no truth), stamps shifted to
+    epoch-like times (+1.7e9 s): ``{stream: (stamps_ns, values)}``. Simulated once for the
+    bag tests (test_bag_crafted, test_fdi_replay_broken_bags), which only read it: copy the
+    arrays before editing them."""
+    from spacecraft_fdi.sim import load_sim_config
+    from spacecraft_fdi.sim.scenario import scenario_from_dict
+    from spacecraft_fdi.sim.simulator import simulate
+
+    t0 = 1_700_000_000 * 10**9
+    res = simulate(load_sim_config(), scenario_from_dict({"duration": 40.0, "seed": 7}),
+                   truth=False)
+    out = {}
+    for s, d in res.streams.items():
+        stamps, values = d.stamps_ns + t0, d.values
+        stamps.setflags(write=False)
+        values.setflags(write=False)
+        out[s] = (stamps, values)
+    return out
+
+
+@pytest.fixture(scope="session")
 def packaged_model():
     """The packaged deep_space_probe model."""
     from spacecraft_fdi.model import load_model

@@ -50,14 +50,10 @@ OP_CHANNEL, OP_CHUNK, OP_CHUNK_INDEX, OP_FOOTER = 0x04, 0x06, 0x08, 0x02
 
 
 @pytest.fixture(scope="module")
-def nominal() -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    from spacecraft_fdi.sim import load_sim_config
-    from spacecraft_fdi.sim.scenario import scenario_from_dict
-    from spacecraft_fdi.sim.simulator import simulate
-
-    res = simulate(load_sim_config(), scenario_from_dict({"duration": 40.0, "seed": 7}),
-                   truth=False)
-    return {s: (d.stamps_ns + T0, d.values) for s, d in res.streams.items()}
+def nominal(nominal_epoch_40s) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """The session's 40 s nominal run at epoch stamps T0 (conftest), read only."""
+    assert T0 == 1_700_000_000 * 10**9
+    return nominal_epoch_40s
 
 
 def _write(path: Path, nominal, *, compression: str = "none", extra=()) -> Path:

@@ -47,14 +47,10 @@ DURATION = 40.0            # s: past the 19 s filter warm-up
 
 
 @pytest.fixture(scope="module")
-def nominal() -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    from spacecraft_fdi.sim import load_sim_config
-    from spacecraft_fdi.sim.scenario import scenario_from_dict
-    from spacecraft_fdi.sim.simulator import simulate
-
-    res = simulate(load_sim_config(), scenario_from_dict({"duration": DURATION, "seed": 7}),
-                   truth=False)
-    return {s: (d.stamps_ns + T0, d.values) for s, d in res.streams.items()}
+def nominal(nominal_epoch_40s) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """The session's 40 s nominal run at epoch stamps T0 (conftest), read only."""
+    assert DURATION == 40.0 and T0 == 1_700_000_000 * 10**9
+    return nominal_epoch_40s
 
 
 def _rows(streams, *, stamp=None, log=None, skip=None):
@@ -85,6 +81,19 @@ def _write(path: Path, rows, *, compression="none", chunk_size=1 << 14, sort=Tru
     return path
 
 
+_NOMINAL_BAGS: dict[str, bytes] = {}
+
+
+def _nominal_bag(path: Path, nominal, *, compression: str = "none") -> Path:
+    """``_write(path, _rows(nominal), compression=...)``, the bag's bytes written once per
+    module and compression, then copied (each test edits its own copy)."""
+    if compression not in _NOMINAL_BAGS:
+        _NOMINAL_BAGS[compression] = _write(path, _rows(nominal),
+                                            compression=compression).read_bytes()
+    path.write_bytes(_NOMINAL_BAGS[compression])
+    return path
+
+
 def _replay(capsys, *argv):
     code = main(["replay", *map(str, argv), "--arrs", "paper"])
     out, err = capsys.readouterr()
@@ -104,7 +113,7 @@ def _kinds(summary) -> list[str]:
 
 # -- a clean bag: no warning ----------------------------------------------------------------
 def test_a_clean_bag_has_no_warning_and_zero_gaps(nominal, tmp_path, capsys):
-    bag = _write(tmp_path / "ok.mcap", _rows(nominal), compression="zstd")
+    bag = _nominal_bag(tmp_path / "ok.mcap", nominal, compression="zstd")
     s, out, err = _replay_json(capsys, tmp_path, bag, "--strict")
     assert s["warnings"] == [] and "warning" not in err
     assert set(s["stream_gaps"]) == set(DEFAULT_TOPICS)
@@ -133,7 +142,7 @@ def _chunk_offsets(path: Path) -> list[int]:
 
 
 def test_edited_chunk_is_a_one_line_error_naming_file_and_chunk(nominal, tmp_path, capsys):
-    bag = _write(tmp_path / "edited.mcap", _rows(nominal))
+    bag = _nominal_bag(tmp_path / "edited.mcap", nominal)
     value = float(nominal["gyro"][1][200, 0])
     at = _flip_value(bag, value)
     chunk = max(c for c in _chunk_offsets(bag) if c < at)
@@ -155,7 +164,7 @@ def test_edited_chunk_is_a_one_line_error_naming_file_and_chunk(nominal, tmp_pat
 
 
 def test_edited_chunk_of_a_truncated_bag_is_still_an_error(nominal, tmp_path):
-    bag = _write(tmp_path / "edited.mcap", _rows(nominal))
+    bag = _nominal_bag(tmp_path / "edited.mcap", nominal)
     at = _flip_value(bag, float(nominal["gyro"][1][10, 1]))
     data = bag.read_bytes()
     bag.write_bytes(data[:len(data) // 2])        # no summary: the sequential reader
@@ -194,7 +203,7 @@ def test_data_section_crc_is_checked_where_present(nominal, tmp_path):
 
 @pytest.mark.parametrize("compression", ["zstd", "lz4"])
 def test_corrupt_compressed_chunk_is_a_one_line_error(nominal, tmp_path, capsys, compression):
-    bag = _write(tmp_path / f"{compression}.mcap", _rows(nominal), compression=compression)
+    bag = _nominal_bag(tmp_path / f"{compression}.mcap", nominal, compression=compression)
     data = bytearray(bag.read_bytes())
     chunk = _chunk_offsets(bag)[1]
     n = struct.unpack_from("<I", data, chunk + 1 + 8 + 8 + 8 + 8 + 4)[0]
@@ -216,7 +225,7 @@ def test_corrupt_compressed_chunk_is_a_one_line_error(nominal, tmp_path, capsys,
            r"or crafted \(not decompressed\)"),
 ])
 def test_edited_chunk_size_is_a_one_line_error(nominal, tmp_path, size, why):
-    bag = _write(tmp_path / "size.mcap", _rows(nominal), compression="zstd")
+    bag = _nominal_bag(tmp_path / "size.mcap", nominal, compression="zstd")
     data = bytearray(bag.read_bytes())
     chunk = _chunk_offsets(bag)[0]
     old = struct.unpack_from("<Q", data, chunk + 25)[0]      # uncompressed_size
@@ -229,7 +238,7 @@ def test_edited_chunk_size_is_a_one_line_error(nominal, tmp_path, size, why):
 
 # -- 2. warnings, --strict -------------------------------------------------------------------
 def _truncated(nominal, tmp_path):
-    bag = _write(tmp_path / "cut.mcap", _rows(nominal))
+    bag = _nominal_bag(tmp_path / "cut.mcap", nominal)
     data = bag.read_bytes()
     bag.write_bytes(data[:len(data) // 2])
     return bag
@@ -459,7 +468,7 @@ def test_a_device_or_a_missing_path_as_bag_is_one_line(tmp_path, capsys):
 
 
 def test_garbage_inside_a_valid_header_is_an_error_naming_the_offset(nominal, tmp_path):
-    bag = _write(tmp_path / "ok.mcap", _rows(nominal))
+    bag = _nominal_bag(tmp_path / "ok.mcap", nominal)
     data = bytearray(bag.read_bytes())
     chunk = _chunk_offsets(bag)[2]
     data[chunk + 37:chunk + 41] = b"\xff\xff\xff\x7f"   # compression-name length: absurd
@@ -469,7 +478,7 @@ def test_garbage_inside_a_valid_header_is_an_error_naming_the_offset(nominal, tm
 
 
 def test_non_utf8_topic_in_the_summary_reads_the_checked_chunks(nominal, tmp_path):
-    bag = _write(tmp_path / "utf.mcap", _rows(nominal))
+    bag = _nominal_bag(tmp_path / "utf.mcap", nominal)
     data = bytearray(bag.read_bytes())
     at = data.rfind(b"/wheels")                     # the summary's Channel record
     assert at > _chunk_offsets(bag)[-1]
@@ -536,7 +545,7 @@ def _split_dir(nominal, tmp_path, *, metadata=True):
 
 
 def test_a_rosbag2_directory_replays_as_the_single_file(nominal, tmp_path, capsys):
-    single = _write(tmp_path / "one.mcap", _rows(nominal), compression="zstd")
+    single = _nominal_bag(tmp_path / "one.mcap", nominal, compression="zstd")
     ref = read_bag_checked(single).samples.samples
     d, names = _split_dir(nominal, tmp_path)
     got = read_bag_checked(d)
@@ -615,7 +624,7 @@ def test_replay_bag_api_carries_warnings_and_gaps(nominal, tmp_path):
 
 def test_crc_of_a_chunk_is_the_stored_crc32(nominal, tmp_path):
     """The check compares what the writer stored: crc32 of the uncompressed records."""
-    bag = _write(tmp_path / "c.mcap", _rows(nominal))
+    bag = _nominal_bag(tmp_path / "c.mcap", nominal)
     data = bag.read_bytes()
     c = _chunk_offsets(bag)[0]
     _op, _len, _t0, _t1, size, crc, n = struct.unpack_from("<BQQQQII", data, c)
