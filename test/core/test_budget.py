@@ -56,6 +56,7 @@ def test_nested_deadlines_name_the_scope_that_ran_out() -> None:
     assert budget.attempt(1.0, "after", lambda: 7) == (True, 7)
 
 
+@pytest.mark.slow
 def test_the_hanging_sympy_gcd_is_interrupted() -> None:
     """The call that ran for 42 minutes on the power model: solve -> simplify -> cancel ->
     heugcd. One of the candidate solves of MSO30 never returns within 0.5 s here."""
@@ -134,6 +135,7 @@ def test_progress_lines_when_not_a_tty_and_quiet() -> None:
     assert quiet.getvalue() == ""
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("value", ["0", "-3", "nan", "inf", "two"])
 def test_bad_budget_values_are_refused_in_one_line(value: str) -> None:
     out = _cli("residuals", "--time-budget", value)

@@ -99,6 +99,7 @@ def test_a_zero_stamp_among_epoch_stamps_returns_and_is_counted(cfg):
     assert not any(o.fired for o in outs)
 
 
+@pytest.mark.slow
 def test_a_two_day_jump_of_every_stream_starts_a_new_segment(cfg, pipe):
     streams = _streams(duration=400.0)
     for _name, (st, _v) in streams.items():
@@ -113,6 +114,7 @@ def test_a_two_day_jump_of_every_stream_starts_a_new_segment(cfg, pipe):
     _same(outs, run_batch(pipe, streams))
 
 
+@pytest.mark.slow
 def test_a_restarted_clock_jumping_back_starts_a_new_segment(cfg, pipe):
     streams = _streams(duration=400.0)
     for _name, (st, _v) in streams.items():
@@ -124,6 +126,7 @@ def test_a_restarted_clock_jumping_back_starts_a_new_segment(cfg, pipe):
     _same(outs, run_batch(pipe, streams))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("stream,col,value", [("torque_cmd", 0, 1e308), ("gyro", 1, 1e200),
                                               ("wheels", 2, -1e300)])
 def test_one_absurd_finite_sample_does_not_poison_the_filters(cfg, pipe, stream, col, value):
@@ -188,6 +191,7 @@ def test_stream_gaps_are_counted_and_shown_in_the_stream_diagnostics(cfg):
     assert kv["gaps"] == "1" and kv["missing_samples"] == "30"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("outage_s", [10.5, 30.0])
 def test_one_stream_silent_longer_than_the_jump_bound_comes_back(cfg, pipe, outage_s):
     """A real outage of one stream (not a bad stamp): its first sample afterwards is within

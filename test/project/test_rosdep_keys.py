@@ -146,6 +146,7 @@ def test_package_xml_declares_the_ros_packages_the_issue_names():
     assert not {k for k in set().union(*deps.values()) if k.startswith("python3-mcap")}
 
 
+@pytest.mark.slow
 def test_every_import_of_the_package_and_launch_file_is_declared_or_pip_only(record):
     sources = sorted((ROOT / "spacecraft_fdi").rglob("*.py")) + sorted(
         (ROOT / "launch").glob("*.py"))

@@ -104,6 +104,7 @@ def test_changing_the_model_changes_the_residual():
     assert sp.simplify(r.expr - (S("J1") * der(S("varpi1")) + S("ux") + 0.5 * S("varpi1"))) == 0
 
 
+@pytest.mark.slow
 def test_structural_mso_separating_gyros():
     model = load_model()
     r = generate_residual(model, Arr("M", ("C1", "C2", "C12", "C13", "C21", "C22"),
@@ -361,6 +362,7 @@ def test_every_analysis_mode_treats_the_nonsmooth_functions_like_any_function():
     assert ("E1", "E2", "E3") in mso and ("E5", "E7", "E8", "E9") in mso   # clip/abs, min/table
 
 
+@pytest.mark.slow
 def test_calibrate_cli_on_a_model_with_every_function(tmp_path, capsys):
     from spacecraft_fdi.cli import main
 
