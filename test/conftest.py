@@ -174,6 +174,29 @@ def nominal_epoch_40s():
 
 
 @pytest.fixture(scope="session")
+def simulated_case():
+    """``simulated_case(scenario, seed=None, duration=None)``: ``simulate_streams`` of a
+    packaged probe scenario (``(streams, onset_s)``), simulated once per session and
+    arguments and shared read-only (the arrays refuse writes: copy before editing). The
+    paper-case, dropped-sample and nominal-seed tests ask for the same runs."""
+    from spacecraft_fdi.fdi.calibration import simulate_streams
+
+    done: dict[tuple, tuple] = {}
+
+    def get(scenario: str, seed: int | None = None, duration: float | None = None):
+        key = (scenario, seed, duration)
+        if key not in done:
+            streams, onset = simulate_streams(scenario, seed=seed, duration=duration)
+            for stamps, values in streams.values():
+                stamps.setflags(write=False)
+                values.setflags(write=False)
+            done[key] = (streams, onset)
+        return done[key]
+
+    return get
+
+
+@pytest.fixture(scope="session")
 def packaged_model():
     """The packaged deep_space_probe model."""
     from spacecraft_fdi.model import load_model

@@ -12,7 +12,6 @@ import pytest
 
 from spacecraft_fdi.fdi import FdiConfig, FdiCore
 from spacecraft_fdi.fdi.batch import interleave, run_batch, run_streaming, sample_periods
-from spacecraft_fdi.fdi.calibration import simulate_streams
 from spacecraft_fdi.fdi.core import INTERPOLATE, MISSING, STALE, USE, sample_mode
 from spacecraft_fdi.fdi.pipeline import build_pipeline, resolve_arrs
 from spacecraft_fdi.fdi.replay import summarize
@@ -254,8 +253,8 @@ def test_stale_check_does_not_consume_ticks_real_data_can_fill(paper_config, nom
         assert got[t].states == ref[t].states and got[t].residuals == ref[t].residuals
 
 
-def test_fault_with_drops_is_detected_and_isolated_as_without(paper_pipeline):
-    streams, onset = simulate_streams("case3")
+def test_fault_with_drops_is_detected_and_isolated_as_without(paper_pipeline, simulated_case):
+    streams, onset = simulated_case("case3")
     clean = run_batch(paper_pipeline, streams)
     data = _drop_random(streams, 0.01, seed=5)
     dropped = run_batch(paper_pipeline, data)

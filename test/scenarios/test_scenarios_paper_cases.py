@@ -12,7 +12,6 @@ from spacecraft_fdi.bag.samples import replay_bag
 from spacecraft_fdi.cli import main
 from spacecraft_fdi.fdi import FdiConfig
 from spacecraft_fdi.fdi.batch import run_batch
-from spacecraft_fdi.fdi.calibration import simulate_streams
 from spacecraft_fdi.fdi.pipeline import build_pipeline, resolve_arrs
 from spacecraft_fdi.fdi.replay import summarize
 from spacecraft_fdi.resources import config_path
@@ -29,8 +28,8 @@ PAPER_DELAYS = {"case1": 0.6, "case2": 0.4, "case3": 0.2, "case4": 0.2, "case5":
 
 
 @pytest.fixture(scope="module")
-def cases():
-    return {c: simulate_streams(c) for c in PAPER_EXPECTED}
+def cases(simulated_case):
+    return {c: simulated_case(c) for c in PAPER_EXPECTED}
 
 
 @pytest.fixture(scope="module")
@@ -73,21 +72,22 @@ def test_gyro_separating_set_isolates_gyro1_from_gyro3(cases, case, expected):
 
 
 @pytest.mark.slow
-def test_nominal_raises_no_alarm_two_seeds(paper_pipeline):
+def test_nominal_raises_no_alarm_two_seeds(paper_pipeline, simulated_case):
     for seed in (1, 2):
-        streams, _ = simulate_streams("nominal", seed=seed)
+        streams, _ = simulated_case("nominal", seed=seed)
         s = _summary(paper_pipeline, streams, None)
         assert s["fired"] == [] and s["candidates"] == [] and s["first_alarm_time"] is None
 
 
 @pytest.mark.slow
-def test_nominal_raises_no_alarm_ten_seeds():
-    pipe = build_pipeline(FdiConfig.default(arrs=resolve_arrs("paper")))
+def test_nominal_raises_no_alarm_ten_seeds(paper_pipeline, simulated_case):
+    """Seeds 1 and 2 of the paper ARRs are test_nominal_raises_no_alarm_two_seeds (same runs,
+    stricter checks); here the other eight, and all ten with the gyro-separating set."""
     sep = build_pipeline(FdiConfig.default(
         arrs=resolve_arrs(config_path("selection_gyro_separating.yaml"))))
     for seed in range(1, 11):
-        streams, _ = simulate_streams("nominal", seed=seed)
-        for p in (pipe, sep):
+        streams, _ = simulated_case("nominal", seed=seed)
+        for p in ((paper_pipeline, sep) if seed > 2 else (sep,)):
             s = _summary(p, streams, None)
             assert s["fired"] == [], (seed, s["alarms"])
 
