@@ -289,6 +289,7 @@ def test_cli_errors(tmp_path: Path, capsys) -> None:
     assert "cannot read" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_cli_subprocess_packaged_model() -> None:
     proc = subprocess.run([sys.executable, "-m", "spacecraft_fdi", "analyze", "--json", "-"],
                           capture_output=True, text=True, env=dict(os.environ), check=True,

@@ -39,6 +39,7 @@ def _models():
     yield random_model(26014, **DENSE)      # 4,903 MSO sets, 26 equations (bench family C)
 
 
+@pytest.mark.slow
 def test_native_causality_equals_the_python_tests():
     assert native_available()
     for model in _models():
@@ -82,6 +83,7 @@ def test_unknown_engines_are_refused():
         causality_flags(s.incidence, s.differential, [], engine="C")
 
 
+@pytest.mark.slow
 def test_bulk_table_equals_the_python_table():
     for model in _models():
         s = structure_of(model)
@@ -92,6 +94,7 @@ def test_bulk_table_equals_the_python_table():
             b.masks, b.fault_masks, b.known_masks, b.flags), model.name
 
 
+@pytest.mark.slow
 def test_records_equal_the_reference():
     for model in _models():
         assert find_msos(model) == find_msos_reference(model), model.name
@@ -109,6 +112,7 @@ def test_wide_structures_take_the_python_steps(packaged_model):
     assert "".join(r.json_chunks()) == json.dumps(q.to_json(), indent=2)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("causality", CAUSALITIES)
 def test_analysis_and_json_bytes_equal_the_reference(causality, packaged_model):
     models = [packaged_model.restrict("system"), *(random_model(s) for s in range(0, 40, 3)),

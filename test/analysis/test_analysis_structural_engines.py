@@ -40,6 +40,7 @@ def test_the_extension_is_built():
     assert native_available(), "spacecraft_fdi.analysis.structure._msoc was not built"
 
 
+@pytest.mark.slow
 def test_engines_agree_on_random_models():
     for seed in range(60):
         _both(structure_of(random_model(seed)).incidence)
@@ -47,6 +48,7 @@ def test_engines_agree_on_random_models():
         _both(structure_of(random_model(seed, **SPARSE)).incidence)
 
 
+@pytest.mark.slow
 def test_engines_agree_with_fdt_on_dense_models():
     """Family B (thousands of MSO sets, many dead branches pruned): both engines equal FDT."""
     for seed in (7000, 7004):

@@ -80,6 +80,7 @@ def test_mso_sets_equal_fdt(system, msos):
     assert mine == theirs
 
 
+@pytest.mark.slow
 def test_causality_flags_equal_fdt(system, msos):
     dm, names = fdt_model(system)
     s = structure_of(system)

@@ -33,6 +33,7 @@ def _same_msos(model) -> tuple:
     return s, msos, dm, names
 
 
+@pytest.mark.slow
 def test_random_models_msos_isolability_detectability_equal_fdt():
     total = 0
     for seed in SEEDS:
@@ -49,6 +50,7 @@ def test_random_models_msos_isolability_detectability_equal_fdt():
     assert total > 3000      # the models are not trivial
 
 
+@pytest.mark.slow
 def test_random_models_causality_equals_fdt_sweep():
     checked = {"der": 0, "int": 0}
     for seed in SWEEP_SEEDS:
@@ -62,6 +64,7 @@ def test_random_models_causality_equals_fdt_sweep():
     assert checked["der"] > 10 and checked["int"] > 10   # both verdicts occur
 
 
+@pytest.mark.slow
 def test_coupled_random_copies_equal_fdt():
     """Two random models coupled through one equation: the cut-unknown decomposition."""
     for seed in range(25):
@@ -69,6 +72,7 @@ def test_coupled_random_copies_equal_fdt():
         _same_msos(copies(base, 2, coupled=True))
 
 
+@pytest.mark.slow
 def test_causal_overdetermined_part_matches_the_msos():
     """causal_plus (sensor placement's fast test) gives the MSO-based isolability."""
     for seed in range(60):
@@ -105,6 +109,7 @@ def _is_mso(s, mask: int) -> bool:
                for e in bits(mask))
 
 
+@pytest.mark.slow
 def test_coupled_packaged_pair_has_839_msos(packaged_model):
     """FDT finds 839 MSO sets for this pair (8-20 s, see bench/); each one is checked here."""
     model = copies(packaged_model.restrict("system"), 2, coupled=True)

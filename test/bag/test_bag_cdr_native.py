@@ -172,6 +172,7 @@ def _crafted() -> Iterator[bytes]:
         yield _with_strings(js, b"Q" * k, raw + b"Z")
 
 
+@pytest.mark.slow
 def test_native_equals_python_on_damaged_buffers():
     rng = random.Random(2024)
     bases = [buf for _kind, buf in _valid()]

@@ -149,6 +149,7 @@ def _swap_channel_ids(data: bytearray, a: str, b: str, *, summary: bool, chunks:
 
 # -- finding 4: strict decoding ----------------------------------------------------------
 
+@pytest.mark.slow
 def test_imu_bytes_on_a_vector3stamped_channel_are_refused_not_decoded(nominal, tmp_path,
                                                                          capsys):
     """A bag whose channels /gyro and /uv_sensor swapped ids (summary and data section
@@ -201,6 +202,7 @@ def test_a_summary_that_swaps_two_channels_is_read_from_the_data_section(nominal
                         w.message), w.message
 
 
+@pytest.mark.slow
 def test_joint_states_with_bytes_appended_cut_or_a_repeated_name_are_skipped(nominal, tmp_path):
     good = cdr.encode_joint_state(1, 0, "", ("wheel1", "wheel2", "wheel3"), (), (1.0, 2.0, 3.0),
                                   ())

@@ -342,6 +342,7 @@ def _mutations(recs: bytes, rng: random.Random, n_random: int) -> Iterator[bytes
         yield bytes(buf)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["none", "mixed"])
 def test_damaged_chunks_give_the_same_results_and_errors(bags, name) -> None:
     rng = random.Random(20240516)

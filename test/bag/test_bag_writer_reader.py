@@ -144,6 +144,7 @@ def test_writer_rotates_files_and_close_is_idempotent(tmp_path):
         bag.write("/torque_cmd", sample_to_msg("torque_cmd", 0.0, (0, 0, 0)), 0)
 
 
+@pytest.mark.slow
 def test_writer_bag_directory_is_a_rosbag2_bag(tmp_path):
     """directory=True: DIR/DIR_<i>.mcap + metadata.yaml (format 9) listing every kept part;
     rosbags' rosbag2 Reader reads every message; each part has the ``rosbag2`` metadata record;

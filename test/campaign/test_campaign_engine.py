@@ -93,6 +93,7 @@ def test_local_cluster_equals_serial_record_for_record(smoke_serial, tmp_path):
     assert comparable(read_records(tmp_path / "cluster")) == comparable(read_records(out))
 
 
+@pytest.mark.slow
 def test_resume_after_interruption(tiny, tmp_path):
     full = run_campaign(tiny, tmp_path / "full", workers=0, progress=False, figures=False)
     out = tmp_path / "part"
@@ -115,6 +116,7 @@ def test_resume_after_interruption(tiny, tmp_path):
     assert again.ran == 0 and again.skipped == len(tiny.runs)
 
 
+@pytest.mark.slow
 def test_resume_refuses_another_campaign(tiny, tmp_path):
     out = tmp_path / "o"
     run_campaign(tiny, out, workers=0, max_runs=1, progress=False, figures=False)
@@ -130,6 +132,7 @@ def test_torn_record_in_the_middle_is_an_error(tmp_path):
         read_records(tmp_path)
 
 
+@pytest.mark.slow
 def test_paper_ambiguity_group_counts_as_correct(tiny, tmp_path):
     out = run_campaign(tiny, tmp_path / "o", workers=0, progress=False, figures=False)
     gyro = next(r for r in out.records if r["run_id"] == "faults[1]/gyro1/saturation/medium/seed1")
@@ -173,6 +176,7 @@ def test_a_run_that_raises_is_recorded_with_its_error(tmp_path):
     assert summary["errors"] == 2 and summary["configurations"]["broken"]["errors"] == 2
 
 
+@pytest.mark.slow
 def test_cli_serial_max_runs_then_resume(tmp_path, capsys):
     camp = tmp_path / "t.yaml"
     camp.write_text(TINY, encoding="utf-8")
@@ -230,6 +234,7 @@ def test_report_bad_campaign_dir_is_one_line(tmp_path, capsys):
         assert "report --campaign" in err[0] and match.replace("\\", "") in err[0]
 
 
+@pytest.mark.slow
 def test_progress_bar_only_on_a_terminal(tiny, tmp_path, capsys):
     run_campaign(tiny, tmp_path / "a", workers=0, max_runs=1, figures=False)
     assert "1/1" not in capsys.readouterr().err  # stderr is not a terminal here
@@ -381,6 +386,7 @@ def _bad_field(run, configurations, sim_config):
     return recs
 
 
+@pytest.mark.slow
 def test_a_record_that_does_not_fit_the_table_is_a_run_failure(tiny, tmp_path):
     import pyarrow.parquet as pq
 

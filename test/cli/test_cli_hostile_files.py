@@ -363,6 +363,7 @@ def test_select_writes_selection_yaml_in_the_cwd_and_leaves_the_packaged_file(
     assert (packaged.read_bytes(), packaged.stat().st_mtime_ns) == before
 
 
+@pytest.mark.slow
 def test_select_refuses_the_package_config_directory_without_install_default(
         tmp_path, monkeypatch, capsys):
     fake_pkg = tmp_path / "share" / "config"

@@ -76,6 +76,7 @@ def test_the_replay_schema_copies_the_isolation_definitions_exactly():
         assert rep[name] == iso[name], name
 
 
+@pytest.mark.slow
 def test_real_isolation_outputs_validate_and_round_trip(case_outputs):
     docs, _summary, _path = case_outputs
     schema = dict(load_schema(ISOLATION_SCHEMA))
@@ -148,6 +149,7 @@ def _mutations(doc, rng, n):
         yield d
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("schema_id", [ISOLATION_SCHEMA, REPLAY_SUMMARY_SCHEMA])
 def test_the_package_validator_agrees_with_jsonschema(case_outputs, schema_id):
     docs, summary, _path = case_outputs

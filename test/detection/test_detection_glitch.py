@@ -172,6 +172,7 @@ def _same(a, b):
         np.testing.assert_allclose(x.residuals, y.residuals, rtol=1e-6, atol=1e-12)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("stream,channel,value,signal", [
     ("wheels", 0, 699.0, "varpi1"),          # range +-700 rad/s: isolated f_w1.sensor before
     ("torque_cmd", 0, 0.99, "ux"),           # range +-1 N*m: isolated f_w1 before
@@ -199,6 +200,7 @@ def test_without_the_gate_the_glitch_still_isolates_a_unit(nominal, pipe):
     assert s["fired"] and s["diagnoses"]
 
 
+@pytest.mark.slow
 def test_a_repeated_glitch_is_a_noise_high_alarm_naming_the_unit(nominal, pipe):
     streams = _with(nominal, "uv_sensor", 1, range(800, 1400, 40), 0.3)
     core = FdiCore(FdiConfig.default())
@@ -228,6 +230,7 @@ def test_a_repeated_command_glitch_is_an_alarm_but_names_no_unit(nominal, pipe):
     assert all("monitor:uy" not in ids for d in s["diagnoses"] for ids in d["support"].values())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fault", [
     {"target": "gyro1", "type": "saturation", "start": 150.0, "magnitude": 0.02},
     {"target": "uv_x", "type": "stuck", "start": 150.0},

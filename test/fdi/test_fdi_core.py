@@ -53,6 +53,7 @@ def _same(a, b):
             assert (math.isnan(u) and math.isnan(v)) or u == v
 
 
+@pytest.mark.slow
 def test_interleaving_does_not_matter(paper_config, short_case5, reference):
     samples = interleave(short_case5)
     ref = reference
@@ -193,6 +194,7 @@ def test_api_surface(paper_config):
     assert core.ingest("gyro", 0.0, (0.0, 0.0, 0.0)) == []
 
 
+@pytest.mark.slow
 def test_native_and_python_kernels_give_the_same_outputs(paper_config, short_case5,
                                                          monkeypatch):
     # the channel monitors and the SVF tick run in C when built (the node and the replay

@@ -123,6 +123,7 @@ def test_no_drop_means_no_interpolation(nominal_streamed):
     assert len(outs) == 6000 and not _ever(outs, "FAULT")
 
 
+@pytest.mark.slow
 def test_slow_and_phase_shifted_streams_without_drops_use_latest(paper_config, nominal):
     """Per-stream periods: a 5 Hz UV sensor and wheels stamped 37 ms late are not 'missing'."""
     data = dict(nominal)
@@ -136,6 +137,7 @@ def test_slow_and_phase_shifted_streams_without_drops_use_latest(paper_config, n
     _same(outs, run_batch(paper_config, data))
 
 
+@pytest.mark.slow
 def test_one_percent_random_drops_raise_no_alarm(paper_config, nominal):
     data = _drop_random(nominal, 0.01, seed=4)
     core = FdiCore(paper_config)
@@ -173,6 +175,7 @@ def test_drops_do_not_depend_on_interleaving(paper_config, nominal):
     _same(run_streaming(paper_config, fixed), ref)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("names", [("gyro",), ("gyro", "uv_sensor", "wheels", "torque_cmd")])
 def test_a_short_burst_is_bridged(paper_config, nominal, names):
     data = _drop_window(nominal, names, 300.0, 300.3)   # 300.0, 300.1, 300.2 lost
@@ -253,6 +256,7 @@ def test_stale_check_does_not_consume_ticks_real_data_can_fill(paper_config, nom
         assert got[t].states == ref[t].states and got[t].residuals == ref[t].residuals
 
 
+@pytest.mark.slow
 def test_fault_with_drops_is_detected_and_isolated_as_without(paper_pipeline, simulated_case):
     streams, onset = simulated_case("case3")
     clean = run_batch(paper_pipeline, streams)

@@ -633,6 +633,7 @@ def test_crc_of_a_chunk_is_the_stored_crc32(nominal, tmp_path):
 
 
 # -- the node's own log -------------------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.ros
 def test_the_nodes_own_log_with_malformed_joint_states_replays(tmp_path, ros_env, capsys):
     """fdi_node (a real process over DDS) counts and logs malformed JointStates; replay of its

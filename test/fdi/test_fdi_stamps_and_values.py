@@ -61,6 +61,7 @@ def _same(a, b):
         assert x.candidates == y.candidates and dict(x.stream_status) == dict(y.stream_status)
 
 
+@pytest.mark.slow
 def test_one_stamp_far_ahead_is_quarantined_not_ticked_through(cfg, pipe):
     streams = _streams()
     st, _v = streams["gyro"]
@@ -143,6 +144,7 @@ def test_one_absurd_finite_sample_does_not_poison_the_filters(cfg, pipe, stream,
     _same(outs, run_batch(pipe, streams))
 
 
+@pytest.mark.slow
 def test_nan_for_10_s_then_values_back_is_masked_like_a_dropout(cfg, pipe):
     streams = _streams(duration=400.0)
     st, v = streams["wheels"]

@@ -226,6 +226,7 @@ def test_a_process_fault_enters_the_dynamics_held_over_each_step(tmp_path):
     np.testing.assert_allclose(r.signals["y"], r.truth["x"])
 
 
+@pytest.mark.slow
 def test_noise_is_white_gaussian_seeded_and_independent_per_signal(tmp_path):
     data = {**LAG, "signals": {"unknown": ["x"], "measured": ["y", "y2"], "inputs": ["u"]},
             "equations": [*LAG["equations"], {"id": "E3", "lhs": "y2", "expr": "y2 = 2*x"}]}

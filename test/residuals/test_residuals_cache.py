@@ -58,6 +58,7 @@ def _outputs(pipe_or_cfg, streams) -> tuple[str, str]:
     return repr(batch), repr(stream)
 
 
+@pytest.mark.slow
 def test_cached_pipeline_gives_bit_identical_outputs(cache_dir, monkeypatch, case3):
     cfg = FdiConfig.default()
     cold = build_pipeline(cfg)
@@ -83,6 +84,7 @@ def test_cached_pipeline_gives_bit_identical_outputs(cache_dir, monkeypatch, cas
     assert set(warm.sensor_residuals) == set(off.sensor_residuals)
 
 
+@pytest.mark.slow
 def test_bounds_and_integrals_identical_on_the_nonlinear_bank(cache_dir):
     """The gyro-separating set has integrals and nonlinear terms: every evaluator kind."""
     from spacecraft_fdi.resources import config_path
@@ -462,6 +464,7 @@ def _one_cache_warning(record) -> str:
     return msgs[0]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("how", ["mode0777", "group_writable", "other_owner"])
 def test_untrusted_directory_runs_uncached(tmp_path, monkeypatch, how, case3, capsys):
     d = tmp_path / "shared"
@@ -494,6 +497,7 @@ def test_untrusted_directory_runs_uncached(tmp_path, monkeypatch, how, case3, ca
     assert _outputs(pipe, case3) == _outputs(build_pipeline(FdiConfig.default()), case3)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("how", ["entry0666", "symlink"])
 def test_untrusted_entry_runs_uncached(cache_dir, tmp_path, how):
     cfg = FdiConfig.default()

@@ -92,6 +92,7 @@ def test_nominal_raises_no_alarm_ten_seeds(paper_pipeline, simulated_case):
             assert s["fired"] == [], (seed, s["alarms"])
 
 
+@pytest.mark.slow
 def test_replay_of_an_mcap_through_the_cli(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     from spacecraft_fdi.ros.simbag import write_sim_bag

@@ -154,6 +154,7 @@ def test_structural_counts_and_diagnosability(model, level, causality):
         assert all(v == () for v in r.isolability.values())
 
 
+@pytest.mark.slow
 def test_mso_sets_and_isolability_equal_fdt(system):
     dm, names = fdt_model(system)
     s = structure_of(system)
@@ -236,6 +237,7 @@ def _same_signature(fresh, stored, ids):
     assert set(fresh.unusable) == {a for a in stored.unusable if a in ids}
 
 
+@pytest.mark.slow
 def test_the_stored_signature_matches_fresh_residuals(model, structural, stored_sensitivity):
     """The selected MSOs, the pure parity relation and two unusable MSOs regenerated now."""
     assert stored_sensitivity.faults == structural.faults

@@ -50,6 +50,7 @@ def test_code_cuts_hold_for_every_feasible_selection(directional):
     assert checked > 1000
 
 
+@pytest.mark.slow
 def test_cuts_change_no_optimum():
     for seed in range(8):
         arrs, faults = random_arrs(n_arrs=40, n_faults=10, support=(1, 4), seed=seed)

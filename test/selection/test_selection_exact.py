@@ -45,6 +45,7 @@ def _brute_force(a: np.ndarray) -> int:
     raise AssertionError("no cover")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("criterion", ["directional", "pairwise"])
 @pytest.mark.parametrize("family", ["sparse", "dense"])
 def test_exact_count_equals_highs_and_brute_force(criterion, family):
@@ -62,6 +63,7 @@ def test_exact_count_equals_highs_and_brute_force(criterion, family):
     assert tiny >= 5
 
 
+@pytest.mark.slow
 @native
 @pytest.mark.parametrize("criterion", ["directional", "pairwise"])
 def test_native_and_python_agree(criterion):
@@ -218,6 +220,7 @@ def _lightest_brute_force(a: np.ndarray, w: np.ndarray, k: int) -> tuple[int, ..
     return best[2]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("criterion", ["directional", "pairwise"])
 def test_tie_break_is_the_lightest_minimum_cover(criterion):
     """Against brute force on small programs; both engines node for node on all of them."""

@@ -75,6 +75,7 @@ def test_packaged_model_integral_causality(packaged_model):
                for fi in system.faults for fj in system.faults if fi != fj)
 
 
+@pytest.mark.slow
 def test_random_models_equal_fdt():
     compared = 0
     for seed in range(120):
