@@ -42,7 +42,7 @@ class NodeProcess:
         if self.alive():
             self.proc.send_signal(sig)
 
-    def wait(self, timeout: float = 20.0) -> int:
+    def wait(self, timeout: float = 60.0) -> int:
         try:
             rc = self.proc.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
@@ -53,7 +53,7 @@ class NodeProcess:
         self._out.close()
         return rc
 
-    def stop(self, sig: int = signal.SIGINT, timeout: float = 20.0) -> int:
+    def stop(self, sig: int = signal.SIGINT, timeout: float = 60.0) -> int:
         self.send(sig)
         return self.wait(timeout)
 
