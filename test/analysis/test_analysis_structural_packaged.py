@@ -71,6 +71,7 @@ def test_dm_decomposition_unknown_equation_raises(system):
         dm_decomposition(system, ["C1", "C99"])
 
 
+@pytest.mark.slow
 def test_mso_sets_equal_fdt(system, msos):
     dm, names = fdt_model(system)
     theirs = sorted(sorted(m) for m in fdt_msos(dm, names))

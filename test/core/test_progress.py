@@ -99,6 +99,7 @@ def test_replay_error_is_one_line(capsys: pytest.CaptureFixture[str], tmp_path: 
     assert err.count("\n") == 1 and err.startswith("spacecraft-fdi replay: error: "), err
 
 
+@pytest.mark.slow
 def test_calibrate(capsys: pytest.CaptureFixture[str], bag: Path, tmp_path: Path) -> None:
     _compare(capsys, ["calibrate", str(bag), "--simulate", "nominal", "--seeds", "1",
                       "--duration", "20", "--out", str(tmp_path / "t.yaml")],

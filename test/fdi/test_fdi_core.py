@@ -94,6 +94,7 @@ def test_streaming_equals_batch(paper_config, short_case5, reference):
     assert np.all(np.nanmax(np.abs(a - b), axis=0) <= 1e-9 * scale)
 
 
+@pytest.mark.slow
 def test_nan_marks_invalid_and_does_not_poison(paper_config, short_case5):
     samples = interleave(short_case5)
     bad = list(samples)

@@ -117,6 +117,7 @@ def test_sample_periods_are_robust_medians():
     assert got[1:] == per.tolist()[1:] and got[0] == core._stale_ns
 
 
+@pytest.mark.slow
 def test_no_drop_means_no_interpolation(nominal_streamed):
     core, outs = nominal_streamed
     assert core.stats["interpolated"] == 0 and core.stats["missing"] == 0
@@ -189,6 +190,7 @@ def test_a_short_burst_is_bridged(paper_config, nominal, names):
     assert all(math.isfinite(x) for t in (300.0, 300.1, 300.2) for x in by_t[t].residuals)
 
 
+@pytest.mark.slow
 def test_a_stream_that_stops_is_invalid_then_stale_never_fault(paper_config, nominal):
     data = _drop_window(nominal, ("uv_sensor",), 400.0, 1e9)   # last UV sample at 399.9 s
     core = FdiCore(paper_config)
@@ -233,6 +235,7 @@ def test_stale_check_after_silence_gives_invalid_then_stale(paper_config, nomina
     assert not any(o.fired for o in inv + later)
 
 
+@pytest.mark.slow
 def test_stale_check_does_not_consume_ticks_real_data_can_fill(paper_config, nominal,
                                                               nominal_streamed):
     """A paused publisher whose stamps continue where they stopped: after the pause every
@@ -274,6 +277,7 @@ def test_fault_with_drops_is_detected_and_isolated_as_without(paper_pipeline, si
     _same(run_streaming(paper_pipeline.config, interleave(data)), dropped)
 
 
+@pytest.mark.slow
 def test_after_an_outage_residuals_rewarm_like_at_start(paper_config, nominal):
     """A 3 s outage of every stream (too long to bridge): INVALID/STALE during it, then the
     residuals stay INVALID for the filter warm-up time (the held-value transient is masked),

@@ -591,6 +591,7 @@ def test_the_bag_writers_split_directory_replays(nominal, tmp_path, capsys):
     assert s["warnings"] == [] and s["stats"]["samples"] == 1600
 
 
+@pytest.mark.slow
 def test_calibrate_reads_a_rosbag2_directory(nominal, tmp_path, capsys):
     from spacecraft_fdi.sim import load_sim_config
     from spacecraft_fdi.sim.scenario import scenario_from_dict

@@ -373,6 +373,7 @@ def test_signal_dependent_arguments_and_the_packaged_models_still_load(tmp_path:
         assert load_model(path).equations
 
 
+@pytest.mark.slow
 def test_a_table_of_10000_points_loads_and_10001_is_refused(tmp_path: Path) -> None:
     from spacecraft_fdi.model.functions import Table, table_points
 

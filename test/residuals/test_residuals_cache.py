@@ -121,6 +121,7 @@ def test_warm_start_imports_neither_sympy_nor_scipy(cache_dir):
     assert outs[1].stdout.strip() == "hit []", outs[1].stderr
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("damage", ["truncate", "flip", "empty", "bad_program", "bad_json"])
 def test_damaged_entry_is_rebuilt_never_trusted(cache_dir, damage, case3):
     cfg = FdiConfig.default()
@@ -151,6 +152,7 @@ def test_damaged_entry_is_rebuilt_never_trusted(cache_dir, damage, case3):
     assert build_pipeline(cfg) is not None and cache.STATS.last == "hit"
 
 
+@pytest.mark.slow
 def test_key_changes_invalidate(cache_dir, tmp_path):
     arrs = resolve_arrs("paper")
     build_pipeline(FdiConfig.default(arrs=arrs, thresholds=None))
@@ -210,6 +212,7 @@ def test_library_installs_are_part_of_the_key(cache_dir, monkeypatch, tmp_path):
         cache._version_key.cache_clear()
 
 
+@pytest.mark.slow
 def test_edited_deriving_source_invalidates(cache_dir, monkeypatch):
     """A working tree whose generator code changed without a GENERATOR_VERSION bump."""
     cfg = FdiConfig.default()

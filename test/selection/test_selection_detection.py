@@ -213,6 +213,7 @@ def test_skewed_gyros_with_the_packaged_thresholds_rates_only_the_nine(skewed) -
     assert all(len(row["unrated"]) >= 16 for row in sel.detection["faults"].values())
 
 
+@pytest.mark.slow
 def test_stored_coefficients_match_fresh_residuals(skewed) -> None:
     """The stored response coefficients of a sample (the best residuals and the packaged
     nine's best) are what the residual generator gives now."""
