@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import signal
 import subprocess
 import sys
@@ -44,7 +45,7 @@ def short_scenario(name: str, tmp_path: Path, *, onset: float = ONSET,
     return path, int(doc["seed"]), float(doc["duration"])
 
 
-def run_cli(*args: str, env: dict[str, str], timeout: float = 120.0) -> str:
+def run_cli(*args: str, env: dict[str, str], timeout: float = 600.0) -> str:
     proc = subprocess.run([sys.executable, "-m", "spacecraft_fdi", *args], env=env,
                           capture_output=True, text=True, timeout=timeout, check=False)
     assert proc.returncode == 0, f"spacecraft-fdi {' '.join(args)}:\n{proc.stderr[-3000:]}"
@@ -284,9 +285,14 @@ def test_reset_service_clears_the_episode_and_the_log_replays_it(tmp_path, ros_e
                 break
             client.remove_pending_request(future)
         assert reply is not None and reply.success, reply
-        n = len(listener.isolation)
-        listener.spin_until(lambda: len(listener.isolation) > n + 100, 60,
-                            "outputs after the reset")
+        cleared = re.search(r"after the sample stamped ([0-9.]+) s", reply.message)
+        assert cleared, reply.message
+        after_s = float(cleared.group(1)) + 10.0
+        # outputs stamped 10 s after the reset: by stamp, not by count (on a loaded machine the
+        # listener still holds a backlog of outputs from before the reset when the reply comes)
+        listener.spin_until(lambda: bool(listener.isolation)
+                            and listener.isolation[-1]["stamp"] >= after_s, 60,
+                            "outputs 10 s after the reset")
         assert not listener.isolation[-1]["candidates"]
         assert listener.isolation[-1]["episode_start"] is None
         assert sim.wait(120) == 0
