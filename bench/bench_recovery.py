@@ -5,7 +5,7 @@ The probe's simulator, the FDI core and the packaged recovery table in one proce
 sensor sample goes into :class:`FdiCore` as fdi_node would get it, every output into the
 :class:`RecoveryEngine`, and (with recovery) every fired action into
 :meth:`Simulator.reconfigure` at the flight software's next control cycle — the loop
-sim_node and fdi_node close over DDS (``test/test_hil_recovery.py``), without the transport's
+sim_node and fdi_node close over DDS (``test/hil/test_hil_recovery.py``), without the transport's
 timing. Per case, one run with recovery and one without (same scenario and seed): the
 pointing error ``sqrt(phi^2 + theta^2 + psi^2)`` (true attitude, rad) and the rate error
 ``|w - (0, -w0, 0)|`` (true body rate, rad/s), their maximum over the run after the onset and
@@ -109,7 +109,7 @@ def main() -> int:
              "`sqrt(phi^2+theta^2+psi^2)` of the true attitude (mrad), rate error "
              "`|w - (0, -w0, 0)|` of the true body rate (µrad/s), `sim/pointing.py`: RMS and "
              "max from the onset, RMS of the last quarter of the run. The same loop over DDS "
-             "(sim_node `recovery:=true`, fdi_node): `test/test_hil_recovery.py`.", "",
+             "(sim_node `recovery:=true`, fdi_node): `test/hil/test_hil_recovery.py`.", "",
              "| case | pointing without: rms / max / last ¼ | with recovery | rate without: "
              "rms / max / last ¼ | with recovery | onset to action | action | best "
              "diagnosis at the end, without / with |",

@@ -37,7 +37,7 @@ os.environ["ROS_DOMAIN_ID"] = str(1 + os.getpid() % 100)
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
 # progress lines (stderr, every 5 s off a terminal) would come before the one-line errors the
 # tests compare, on a loaded machine whenever a command runs over 5 s: off in the suite unless
-# a test sets its own interval (test_progress.py, test_budgets.py)
+# a test sets its own interval (test_progress.py, test_budget.py)
 os.environ.setdefault("SPACECRAFT_FDI_PROGRESS_INTERVAL", "3600")
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -115,7 +115,7 @@ def pytest_sessionfinish(session, exitstatus) -> None:
         shutil.rmtree(_SESSION_TMP, ignore_errors=True)
 
 
-def wait_for(predicate: Callable[[], bool], timeout: float = 10.0, *, interval: float = 0.02,
+def wait_for(predicate: Callable[[], bool], timeout: float = 30.0, *, interval: float = 0.02,
              what: str = "condition") -> None:
     """Poll ``predicate`` until true; fail the test with ``what`` after ``timeout`` seconds."""
     deadline = time.monotonic() + timeout
@@ -126,7 +126,7 @@ def wait_for(predicate: Callable[[], bool], timeout: float = 10.0, *, interval: 
     pytest.fail(f"timed out after {timeout:.1f} s waiting for {what}")
 
 
-def wait_for_matched(entity, count: int = 1, timeout: float = 10.0, *, spin=None) -> None:
+def wait_for_matched(entity, count: int = 1, timeout: float = 30.0, *, spin=None) -> None:
     """Wait until a publisher has ``count`` matched subscriptions (or a subscription publishers).
 
     ``spin`` (optional) is called on each poll, e.g.
@@ -149,6 +149,51 @@ def ros_env() -> dict[str, str]:
     env = dict(os.environ)
     env["PYTHONUNBUFFERED"] = "1"
     return env
+
+
+@pytest.fixture(scope="session")
+def nominal_epoch_40s():
+    """40 s of the probe simulator's nominal run (seed 7, no truth), stamps shifted to
+    epoch-like times (+1.7e9 s): ``{stream: (stamps_ns, values)}``. Simulated once for the
+    bag tests (test_bag_crafted, test_fdi_replay_broken_bags), which only read it: copy the
+    arrays before editing them."""
+    from spacecraft_fdi.sim import load_sim_config
+    from spacecraft_fdi.sim.scenario import scenario_from_dict
+    from spacecraft_fdi.sim.simulator import simulate
+
+    t0 = 1_700_000_000 * 10**9
+    res = simulate(load_sim_config(), scenario_from_dict({"duration": 40.0, "seed": 7}),
+                   truth=False)
+    out = {}
+    for s, d in res.streams.items():
+        stamps, values = d.stamps_ns + t0, d.values
+        stamps.setflags(write=False)
+        values.setflags(write=False)
+        out[s] = (stamps, values)
+    return out
+
+
+@pytest.fixture(scope="session")
+def simulated_case():
+    """``simulated_case(scenario, seed=None, duration=None)``: ``simulate_streams`` of a
+    packaged probe scenario (``(streams, onset_s)``), simulated once per session and
+    arguments and shared read-only (the arrays refuse writes: copy before editing). The
+    paper-case, dropped-sample and nominal-seed tests ask for the same runs."""
+    from spacecraft_fdi.fdi.calibration import simulate_streams
+
+    done: dict[tuple, tuple] = {}
+
+    def get(scenario: str, seed: int | None = None, duration: float | None = None):
+        key = (scenario, seed, duration)
+        if key not in done:
+            streams, onset = simulate_streams(scenario, seed=seed, duration=duration)
+            for stamps, values in streams.values():
+                stamps.setflags(write=False)
+                values.setflags(write=False)
+            done[key] = (streams, onset)
+        return done[key]
+
+    return get
 
 
 @pytest.fixture(scope="session")

@@ -4,7 +4,7 @@
 A task is one :class:`~spacecraft_fdi.campaign.spec.RunSpec`: the simulator runs once
 (``simulate(..., truth=False)``, arrays in memory, no bag on disk) and every FDI configuration
 replays the same samples with the batch engine (``run_batch`` + ``summarize``: the same numbers
-as the streaming ``FdiCore`` and ``replay``, ``test/test_replay_core.py``). Each configuration
+as the streaming ``FdiCore`` and ``replay``, ``test/fdi/test_fdi_core.py``). Each configuration
 gives one record (a flat JSON-able dict, fields in ``docs/campaigns.md``).
 
 Design notes:
@@ -202,7 +202,7 @@ def replay_shared(setups: Sequence[FdiSetup], streams: Mapping[str, Any], *, sta
     pass over the samples (:func:`~spacecraft_fdi.fdi.batch.run_batch_shared`: the stamp
     guard, glitch gate, tick alignment and monitors once; then each configuration's filters
     and detector). ``[replay_run(s, ...) for s in setups]``, equal summary for summary
-    (``test/test_campaign_throughput.py``)."""
+    (``test/campaign/test_campaign_throughput.py``)."""
     from spacecraft_fdi.fdi.batch import run_batch_shared
     from spacecraft_fdi.fdi.replay import SummaryBuilder
 

@@ -25,7 +25,7 @@ selection search), ``monitor`` (the channel monitor), ``detect`` (persistence an
 sequential-test accumulation), ``svf`` (the residuals' filter tick), ``cdr`` (the hot message
 decoders), ``mcap`` (the chunk record scan), ``sim`` (the probe simulator's closed loop of a
 run without faults, the campaigns' nominal hours). :func:`available` says which are built;
-``test/test_native_parity.py`` runs each against its twin, and ``bench/fuzz_native.py`` is
+``test/native/test_native_parity.py`` runs each against its twin, and ``bench/fuzz_native.py`` is
 the fuzz harness behind the robustness claims.
 
 Example:

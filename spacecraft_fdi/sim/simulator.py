@@ -493,9 +493,9 @@ def _rk4_uncoupled(x: list[float], n: int, h: float, h2: float, h6: float, ix: f
                    t1: float, t2: float, t3: float) -> list[float]:
     """:meth:`Simulator._propagate` without the wheel gyroscopic coupling, the stage function
     written out: the same floating-point operations in the same order (bit-identical states,
-    ``test/test_campaign_throughput.py``), without a call and a tuple per stage. Without the
-    coupling the derivatives read neither theta nor the wheel momenta, so the stages skip
-    them (the momenta grow linearly over the step, as there)."""
+    ``test/campaign/test_campaign_throughput.py``), without a call and a tuple per stage.
+    Without the coupling the derivatives read neither theta nor the wheel momenta, so the
+    stages skip them (the momenta grow linearly over the step, as there)."""
     wx, wy, wz, phi, th, psi, hx, hy, hz = x
     cx, cy, cz = -(iz - iy), -(ix - iz), -(iy - ix)
     for _ in range(n):
@@ -608,8 +608,8 @@ def _native_applies(sim: Simulator) -> bool:
 def _simulate_native(sim: Simulator, km: Any) -> SimResult:
     """:func:`simulate` of a run :func:`_native_applies` to, by ``_simc.closed_loop``: the
     loop of :meth:`Simulator.events` in C, the same operations in the same order (the same
-    bits, ``test/test_campaign_throughput.py``); the noise draws are Python's, in the blocks
-    :class:`_Normals` draws them."""
+    bits, ``test/campaign/test_campaign_throughput.py``); the noise draws are Python's, in the
+    blocks :class:`_Normals` draws them."""
     cfg, p = sim.config, dict(sim.config.params)
     counts = sim.message_counts()
     jw = (p["J1"], p["J2"], p["J3"])
