@@ -159,6 +159,10 @@ class Derived:
     sensor_residuals: Mapping[str, Sequence[Any]]
     response: dict[str, dict[str, tuple[str, float]]]
     known: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    reach: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    """Fault -> the signals its effect reaches through the model's causal structure
+    (:func:`~spacecraft_fdi.detection.diagnosis.closed_loop_reach`: the consequence-aware
+    diagnosis; derived with the model's equations, so stored: a warm start parses none)."""
     cache: str = "off"
 
 
@@ -289,7 +293,7 @@ def derive_residuals(model: Model, arrs: Sequence[Arr], *, rate_hz: float, spec:
     return Derived(model=model, residuals=d.residuals, bank=d.bank, signature=d.signature,
                    sensitivity=d.sensitivity, faults=d.faults,
                    sensor_residuals=d.sensor_residuals, response=d.response, known=d.known,
-                   cache=diskcache.STATS.last)
+                   reach=d.reach, cache=diskcache.STATS.last)
 
 
 def _derive(model: Model, arrs: tuple[Arr, ...], *, rate_hz: float, spec: FilterSpec,
@@ -331,9 +335,12 @@ def _derive(model: Model, arrs: tuple[Arr, ...], *, rate_hz: float, spec: Filter
                    if any(f in fs for fs in signature.values()))
     response = estimator_responses(model, arrs, residuals, faults, sensitivity,
                                    sensor_residuals)
+    from spacecraft_fdi.detection.diagnosis import closed_loop_reach
+
+    reach = {f: tuple(sorted(v)) for f, v in closed_loop_reach(model.equations).items()}
     return Derived(model=model, residuals=residuals, bank=bank, signature=signature,
                    sensitivity=sensitivity, faults=faults, sensor_residuals=sensor_residuals,
-                   response=response, known=known)
+                   response=response, known=known, reach=reach)
 
 
 def estimator_responses(model: Model, arrs: Sequence[Arr], residuals: Sequence[Residual],
@@ -365,6 +372,7 @@ def estimator_responses(model: Model, arrs: Sequence[Arr], residuals: Sequence[R
 def _to_payload(d: Derived) -> dict[str, Any]:
     return {
         "known": {k: list(v) for k, v in d.known.items()},
+        "reach": {k: list(v) for k, v in d.reach.items()},
         "bank": d.bank.to_state(),
         "signature": {k: list(v) for k, v in d.signature.items()},
         "sensitivity": [[r, f, c] for (r, f), c in d.sensitivity.items()],
@@ -387,6 +395,8 @@ def _from_payload(p: Mapping[str, Any], model: Model, arrs: tuple[Arr, ...],
     residuals = _LazyResiduals(model, arrs)
     sensor = _LazySensor([str(s) for s in p["sensor"]], residuals, arrs, signature, units)
     known = {str(k): tuple(str(s) for s in v) for k, v in p["known"].items()}
+    reach = {str(k): tuple(str(s) for s in v) for k, v in p["reach"].items()}
     return Derived(model=model, residuals=residuals, bank=bank, signature=signature,
                    sensitivity=sensitivity, faults=tuple(str(f) for f in p["faults"]),
-                   sensor_residuals=sensor, response=response, known=known, cache="hit")
+                   sensor_residuals=sensor, response=response, known=known, reach=reach,
+                   cache="hit")

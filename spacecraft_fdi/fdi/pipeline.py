@@ -213,6 +213,9 @@ class Pipeline:
     _response: dict[str, dict[str, tuple[str, float]]] | None = None
     sensor_residuals: Mapping[str, Sequence[Any]] = field(default_factory=dict)
     """Sensor hypothesis -> per residual its rewritten form (:func:`sensor_hypotheses`)."""
+    reach: Mapping[str, tuple[str, ...]] | None = None
+    """Fault -> the signals its effect reaches (``Derived.reach``, from the residual cache;
+    ``None``: computed from the model's equations when asked)."""
     tests: tuple[tuple[str, Mapping[str, Any]], ...] = tuple((n, {}) for n in DEFAULT_TESTS)
     """The residual tests to run, by registered name, with their options (the thresholds
     file's ``tests:``; names checked against the registry when the pipeline is built)."""
@@ -356,7 +359,7 @@ class Pipeline:
         from spacecraft_fdi.detection.diagnosis import closed_loop_reach
 
         sf = self.signal_fault
-        reach = closed_loop_reach(self.model.equations)
+        reach = self.reach if self.reach is not None else closed_loop_reach(self.model.equations)
         out: dict[str, frozenset[str]] = {}
         for f, sigs in reach.items():
             out[f] = frozenset(sf[s] for s in sigs if s in sf)
@@ -481,7 +484,7 @@ def build_pipeline(config: FdiConfig) -> Pipeline:
         seq = tuple(params_from_entry(
             (e.sequential if (e := thr_file.entry(a.equations)) is not None else None),
             settings=settings, eval_rate_hz=config.eval_rate_hz) for a in arrs)
-    return Pipeline(model=model, arrs=arrs, residuals=residuals, bank=bank,
+    return Pipeline(model=model, arrs=arrs, residuals=residuals, bank=bank, reach=d.reach,
                     thresholds=thresholds, signature=signature, sensitivity=sensitivity,
                     faults=faults, config=config, interface=iface, threshold_file=thr_file,
                     uses=bank.uses,

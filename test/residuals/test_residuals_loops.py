@@ -337,12 +337,16 @@ def test_coupled_states_are_integrated_together_against_solve_ivp():
 
 
 def test_coverage_matches_fdt_seqresgen_on_its_three_tank_model():
-    import sys
-    from pathlib import Path
+    import importlib.util
 
-    sys.path.insert(0, str(Path(__file__).parents[2] / "bench"))
-    import bench_seqresgen as bench
+    from conftest import ROOT
     from structural_oracle import fdt
+
+    spec = importlib.util.spec_from_file_location("bench_seqresgen",
+                                                  ROOT / "bench" / "bench_seqresgen.py")
+    assert spec is not None and spec.loader is not None
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
 
     models = fdt().models
     row = bench.run_model("three_tank", models.three_tank)
