@@ -338,35 +338,6 @@ def gate_arrays(settings: GlitchSettings, stamps_ns: np.ndarray, values: np.ndar
     return out, rejected, gate
 
 
-def _any_suspicious(settings: GlitchSettings, v: np.ndarray) -> bool:
-    """Whether some sample may fail the one-step test (vectorised, with a 1e-6 relative
-    margin on the tolerance, against the previous finite value; without a rejection the
-    clean values are the raw ones, so this is the stream gate's test)."""
-    n, width = v.shape
-    tol = np.full((n, width), np.nan)
-    cur = [math.nan] * width
-    start = 0
-    for m in range(1, n + 1):
-        if scale_update(m, settings):
-            tol[start:m - 1] = cur
-            cur = tolerances(v[max(0, m - settings.scale_window):m], float(settings.k))
-            start = m - 1
-    tol[start:] = cur
-    finite = np.isfinite(v)
-    idx = np.where(finite, np.arange(n)[:, None], -1)
-    prev = np.maximum.accumulate(idx, axis=0)
-    prev = np.vstack([np.full((1, width), -1), prev[:-1]])
-    # the finite value before that one: the one-step prediction is linear when both exist
-    prev2 = np.where(prev >= 0, np.take_along_axis(prev, np.maximum(prev, 0), axis=0), -1)
-    last = np.where(prev >= 0, np.take_along_axis(v, np.maximum(prev, 0), axis=0), np.nan)
-    before = np.where(prev2 >= 0, np.take_along_axis(v, np.maximum(prev2, 0), axis=0), np.nan)
-    ref = np.where(prev2 >= 0, 2.0 * last - before, last)
-    t = np.maximum(tol, _RTOL * np.abs(v)) * (1.0 - 1e-6)
-    with np.errstate(invalid="ignore"):
-        bad = finite & np.isfinite(ref) & np.isfinite(tol) & (np.abs(v - ref) > t)
-    return bool(bad.any())
-
-
 MAX_CANDIDATES = 0.02
 """Share of a stream's samples above which :func:`_any_rejected` stops checking suspicious
 samples one by one (the gate's own loop is then as fast)."""
@@ -379,11 +350,11 @@ def _any_rejected(settings: GlitchSettings, stamps_ns: np.ndarray, v: np.ndarray
 
     Argument: up to the first rejection the gate's clean values are the raw ones, so every
     sample's one-step test (reference from the last two raw finite values, tolerance from the
-    raw scale window, as :func:`_any_suspicious` computes them) and, for a suspicious one,
+    raw scale window, as :func:`_tolerance_grid` computes them) and, for a suspicious one,
     its median test (the last h raw finite values of the channel, the next h samples of the
     stream within ``bound_ns``, as :meth:`StreamGate._release` takes them, fewer at the end)
     are those of the gate itself. The candidates come vectorised, with a margin
-    (:func:`_any_suspicious`); each is then decided exactly, with the gate's own
+    (:func:`_suspicious_mask`); each is then decided exactly, with the gate's own
     :func:`_outside`. If no candidate is rejected, the first rejection does not exist.
     """
     n = v.shape[0]
@@ -441,8 +412,10 @@ def _tolerance_grid(settings: GlitchSettings, v: np.ndarray) -> np.ndarray:
 
 def _suspicious_mask(settings: GlitchSettings, v: np.ndarray, tol: np.ndarray
                      ) -> np.ndarray | None:
-    """:func:`_any_suspicious` as a mask ((n, width) bool), ``None`` when empty (``tol``:
-    :func:`_tolerance_grid`)."""
+    """Which samples may fail the one-step test ((n, width) bool; ``None`` when none):
+    vectorised, with a 1e-6 relative margin on the tolerance (``tol``: :func:`_tolerance_grid`),
+    against the previous finite value (without a rejection the clean values are the raw ones,
+    so this is the stream gate's test)."""
     n, width = v.shape
     finite = np.isfinite(v)
     idx = np.where(finite, np.arange(n)[:, None], -1)
