@@ -14,7 +14,7 @@ import pytest
 import yaml
 from hil_tools import Listener, NodeProcess, fdi_node_args, kill_quietly, wait_matched
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.slow]  # processes over DDS
 
 RTF = 20.0
 

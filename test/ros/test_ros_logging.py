@@ -192,16 +192,18 @@ def feeder():
 
 
 def _publish_all(feeder, k0: int, k1: int) -> None:
-    """Publish steps k0..k1-1, every 5 steps waiting until the node's outputs reached 3 steps
-    back (the writers keep the last 7: the node never falls further behind than they hold, on
-    any machine load; issue 24 item 6)."""
+    """Publish steps k0..k1-1, after each step from the fourth on waiting until the node's
+    outputs reached 3 steps back: at most 4 samples per topic are ever unacknowledged, and the
+    writers keep the last 7, so a reliable writer never overwrites a sample the node has not
+    taken, on any machine load (issue 24 item 6). Waiting only every 5 steps let 8 be in
+    flight: under load the oldest was overwritten and the log held 27 of 30."""
     from spacecraft_fdi.ros.convert import sample_to_msg
 
     for k in range(k0, k1):
         for stream, vals in STREAM_VALUES.items():
             feeder.pubs[stream].publish(sample_to_msg(stream, k * 0.1, vals))
         feeder.spin(0.005)
-        if (k - k0) % 5 == 4 and k - k0 >= 9:
+        if k - k0 >= 3:
             due = (k - 3) * 0.1 - 0.05
             feeder.spin_until(lambda due=due: bool(feeder.isolation) and
                               feeder.isolation[-1]["stamp"] >= due, 60,
