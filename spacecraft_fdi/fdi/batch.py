@@ -6,7 +6,12 @@
 whole recording with ``scipy.signal.lfilter`` and runs the same :class:`Detector`. With all
 samples known in advance (a recording) both give the same outputs (``test_replay_*``).
 
-Streams are given as ``{stream: (stamps_ns (n,) int64, values (n, k) float)}``.
+Streams are given as ``{stream: (stamps_ns (n,) int64, values (n, k) float)}``. The alignment
+rules are stated once, in ``fdi/aligner.py``: the streaming ``StreamAligner`` the core uses and
+the vectorised :func:`~spacecraft_fdi.fdi.aligner.tick_grid`,
+:func:`~spacecraft_fdi.fdi.aligner.sample_periods` and
+:func:`~spacecraft_fdi.fdi.aligner.align_arrays` used here (``test_fdi_aligner.py`` runs one
+against the other).
 
 Example:
     >>> from spacecraft_fdi.contract import FdiConfig
@@ -34,7 +39,8 @@ from spacecraft_fdi.contract import FdiConfig, FdiOutput, StreamState
 from spacecraft_fdi.detection.detector import Detector, DetectorOutput
 from spacecraft_fdi.detection.glitch import alarm_runs, gate_arrays
 from spacecraft_fdi.detection.monitors import ALARMS, CODES, VERDICTS, run_channel
-from spacecraft_fdi.fdi.core import PERIOD_WINDOW, FdiCore, component_status
+from spacecraft_fdi.fdi.aligner import align_arrays, tick_grid
+from spacecraft_fdi.fdi.core import FdiCore, component_status
 from spacecraft_fdi.fdi.pipeline import Pipeline, build_pipeline
 from spacecraft_fdi.fdi.timeguard import ACCEPT, SEGMENT, StampGuard
 
@@ -165,61 +171,6 @@ def _clean(stamps: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarr
     prev = np.maximum.accumulate(np.concatenate(([np.iinfo(np.int64).min], stamps[:-1])))
     keep = stamps > prev
     return stamps[keep], np.asarray(values, dtype=float)[keep]
-
-
-def sample_periods(stamps_ns: np.ndarray, default_ns: int) -> np.ndarray:
-    """Per sample: the median of the stream's last :data:`PERIOD_WINDOW` stamp intervals up to
-    that sample (the upper median of fewer at the start; ``default_ns`` for the first sample),
-    as ``FdiCore`` computes it while ingesting (ns, int64)."""
-    st = np.asarray(stamps_ns, dtype=np.int64)
-    n = st.size
-    out = np.full(n, default_ns, dtype=np.int64)
-    d = np.diff(st)
-    for i in range(1, min(n, PERIOD_WINDOW)):
-        w = np.sort(d[:i])
-        out[i] = w[i // 2]
-    if n > PERIOD_WINDOW:
-        win = np.lib.stride_tricks.sliding_window_view(d, PERIOD_WINDOW)
-        out[PERIOD_WINDOW:] = np.sort(win, axis=1)[:, PERIOD_WINDOW // 2]
-    return out
-
-
-def _align(st: np.ndarray, vals: np.ndarray, ticks: np.ndarray, *, stale_ns: int,
-           default_period_ns: int, dropped_policy: bool) -> tuple[np.ndarray, np.ndarray,
-                                                                   np.ndarray, np.ndarray]:
-    """One stream's values at the ticks and its status code (0 OK, 1 INVALID, 2 STALE), with
-    the masks of interpolated and missing ticks (vectorised :func:`core.sample_mode`)."""
-    nt = ticks.size
-    n = st.size
-    idx = np.searchsorted(st, ticks, side="right") - 1
-    ok = idx >= 0
-    ic = np.where(ok, idx, 0)
-    age = np.where(ok, ticks - (st[ic] if n else 0), 0)
-    live = ok & (age <= stale_ns)
-    use = live.copy()
-    interp = np.zeros(nt, dtype=bool)
-    missing = np.zeros(nt, dtype=bool)
-    if dropped_policy and n:
-        period = sample_periods(st, default_period_ns)[ic]
-        inext = np.minimum(ic + 1, n - 1)
-        gap = st[inext] - st[ic]
-        has_next = ok & (ic + 1 < n) & (gap <= stale_ns)
-        exact = 10 * age <= period
-        normal = np.where(has_next, 2 * gap <= 3 * period, 2 * age <= 3 * period)
-        use = live & (exact | normal)
-        interp = live & ~use & has_next
-        missing = live & ~use & ~has_next
-    v = np.full((nt, vals.shape[1] if vals.ndim == 2 else 0), np.nan)
-    v[use] = vals[idx[use]]
-    if interp.any():
-        a = vals[ic[interp]]
-        b = vals[ic[interp] + 1]
-        w = (ticks[interp] - st[ic[interp]]).astype(float) / (
-            st[ic[interp] + 1] - st[ic[interp]]).astype(float)
-        v[interp] = a + (b - a) * w[:, None]
-    finite = np.isfinite(v).all(axis=1)
-    code = np.where(~live, 2, np.where(finite, 0, 1))
-    return v, code, interp, missing
 
 
 def guard_streams(streams: StreamArrays, used: Iterable[str], *, jump_ns: int,
@@ -500,19 +451,15 @@ def front_end(pipe: Pipeline, streams: StreamArrays, used: list[str],
     status: dict[str, np.ndarray] = {}
     picked: dict[str, np.ndarray] = {}
     gone: dict[str, np.ndarray] = {}   # no data for the tick (MISSING or STALE)
-    firsts = [clean[s][0][0] for s in used if clean[s][0].size]
-    if not firsts:
-        return Front(np.zeros(0, dtype=np.int64), status, picked, gone, [])
-    first = min(firsts)
-    last = max(clean[s][0][-1] for s in used if clean[s][0].size)
-    t0 = -((-first) // period) * period
-    if last < t0:
-        return Front(np.zeros(0, dtype=np.int64), status, picked, gone, [])
-    ticks = np.arange(t0, last + 1, period, dtype=np.int64)
+    have = [s for s in used if clean[s][0].size]
+    ticks = tick_grid([int(clean[s][0][0]) for s in have], [int(clean[s][0][-1]) for s in have],
+                      period)
+    if not ticks.size:
+        return Front(ticks, status, picked, gone, [])
     table = pipe.interface.streams_table
     for s in table:
         st, vals = clean[s]
-        v, code, _interp, missing = _align(
+        v, code, _interp, missing = align_arrays(
             st, vals.reshape(st.size, len(table[s])), ticks, stale_ns=stale_ns,
             default_period_ns=stale_ns, dropped_policy=s in used)
         status[s] = code  # 0 OK, 1 INVALID, 2 STALE

@@ -4,33 +4,20 @@
 The live ``fdi_node`` and offline ``replay`` both feed raw samples ``(stream, stamp_s, values)``
 into :meth:`FdiCore.ingest` and get :class:`FdiOutput` objects back, one per evaluation tick.
 
-Alignment policy (``docs/residuals.md``):
-
-* Evaluation ticks lie on the absolute grid ``t_k = k / eval_rate_hz`` (integer nanoseconds), the
-  first one being the first grid point at or after the earliest first stamp of any stream.
-* Tick ``t`` is evaluated once every stream has delivered a sample with stamp ``>= t``
-  (watermark), or once some stream has delivered a sample with stamp ``> t + max_staleness_s``
-  and every lagging stream's value at ``t`` is decided (see dropped samples below). Each stream
-  contributes its latest sample with stamp ``<= t``; a stream whose latest such sample is older
-  than ``t - max_staleness_s`` (or that has none) is STALE for that tick. Outputs therefore
-  depend only on each stream's own sample sequence, never on the cross-stream interleaving or
-  the arrival times (as long as no stream lags another by more than ``max_staleness_s``).
-* Dropped samples (:func:`sample_mode`): the latest sample ``p <= t`` is used when it is at
-  ``t`` (within a tenth of the stream's period ``P``, the median of its last 9 stamp intervals)
-  or when the interval to the stream's next sample ``n`` is normal (``n - p <= 1.5 P``; no
-  next sample yet: ``t - p <= 1.5 P``). Otherwise a sample is missing: with a next sample and
-  ``n - p <= max_staleness_s`` the value is interpolated linearly between ``p`` and ``n``
-  (``stats['interpolated']``); without one the stream is INVALID for the tick
-  (``stats['missing']``, the filters hold the last good value), then STALE as above. After
-  such an outage (MISSING or STALE ticks) the residuals reading the stream stay INVALID for
-  the filter warm-up time once its data is back (the held-value transient is masked).
-* ``max_staleness_s`` above is :attr:`Pipeline.stale_ns`: the setting, raised to 1.5 nominal
-  periods of the slowest stream the residuals read (its interface ``rate_hz``), so a 1 Hz
-  thermistor beside 10 Hz streams is held between its samples (zero-order hold), not STALE.
-* Within a stream, a stamp not later than the previous one is ignored and counted
-  (``stats['out_of_order']``, ``stats['duplicate']``). A non-finite value is counted
-  (``stats['nan_samples']``): the residuals using that signal are INVALID for the tick and the
-  filters hold the last good value of that signal (they are never fed NaN).
+Alignment (``docs/residuals.md`` section 3) is :class:`~spacecraft_fdi.fdi.aligner.
+StreamAligner`'s: ticks on the absolute grid ``t_k = k / eval_rate_hz``, the watermark and the
+``max_staleness_s`` rule for laggards, the dropped-sample policy (:func:`sample_mode`: use,
+interpolate, MISSING, STALE), the stamp guard's duplicates, out-of-order stamps and segments
+(``fdi/timeguard.py``). The core puts a front end before it (the stamp's type and range, the
+plausibility ranges that turn a value into NaN, the glitch gate, ``detection/glitch.py``) and
+turns each aligned tick into an output: the signals held for the filters (a STALE, MISSING or
+non-finite signal holds its last good value; the residuals reading it are STALE or INVALID,
+and after an outage stay INVALID for the filter warm-up time once its data is back), the
+residuals, the channel monitors (fed every consumed raw sample), the detector and the
+accommodation. ``max_staleness_s`` is :attr:`Pipeline.stale_ns`: the setting, raised to 1.5
+nominal periods of the slowest stream the residuals read (its interface ``rate_hz``), so a
+1 Hz thermistor beside 10 Hz streams is held between its samples, not STALE. A non-finite or
+implausible value is counted (``stats['nan_samples']``, ``stats['implausible']``).
 
 Restart (one rule for the live node and the replay): once every stream has gone STALE (a status
 output of :meth:`FdiCore.stale_check`, run by the node's silence timer, found them so; in a
@@ -65,11 +52,24 @@ from spacecraft_fdi.contract import (
     make_output,
 )
 from spacecraft_fdi.detection.glitch import StreamGate
+from spacecraft_fdi.fdi.aligner import (
+    INTERPOLATE,
+    MISSING,
+    PERIOD_WINDOW,
+    STALE,
+    USE,
+    AlignedTick,
+    StreamAligner,
+    sample_mode,
+)
 from spacecraft_fdi.fdi.timeguard import ACCEPT, SEGMENT, StampGuard
 
 if TYPE_CHECKING:
     from spacecraft_fdi.fdi.accommodation import Reconstructor
     from spacecraft_fdi.fdi.pipeline import Pipeline
+
+__all__ = ["COMPONENT_STATES", "INTERPOLATE", "MISSING", "PERIOD_WINDOW", "STALE", "STATES",
+           "USE", "FdiCore", "component_status", "sample_mode"]
 
 STATES: tuple[ResidualState, ...] = tuple(ResidualState)
 """Residual states in code order (:class:`~spacecraft_fdi.contract.ResidualState`)."""
@@ -80,59 +80,16 @@ COMPONENT_STATES: tuple[ComponentState, ...] = tuple(ComponentState)
 _NS = 1_000_000_000
 _NO_MON: Mapping[str, str] = MappingProxyType({})
 _NO_MAP: Mapping[str, Any] = MappingProxyType({})
-PERIOD_WINDOW = 9
-"""Stamp intervals (the latest ones, up to and including a sample's) whose median is the
-stream's sample period ``P`` at that sample. A stream's first sample has no period yet; it gets
-``P = max_staleness_s`` (nothing can be judged missing before the second sample)."""
-
-USE, INTERPOLATE, MISSING, STALE = 0, 1, 2, 3
-"""Modes of :func:`sample_mode`."""
 
 
-def sample_mode(age_ns: int, gap_ns: int | None, period_ns: int, stale_ns: int) -> int:
-    """How a stream's value at a tick is formed (the dropped-sample policy, both engines).
+class _Inlet:
+    """One stream's front end before the aligner: width, plausibility ranges, glitch gate."""
 
-    Args:
-        age_ns: Tick minus the stamp of the stream's latest sample at or before it (ns).
-        gap_ns: Stamp interval from that sample to the stream's next one when it is at most
-            ``stale_ns``, else ``None`` (no usable next sample: stopped, or a long gap) (ns).
-        period_ns: The stream's sample period ``P`` at that sample (ns).
-        stale_ns: ``max_staleness_s`` (ns).
-
-    Returns:
-        ``USE`` the latest sample (at the tick, or no sample missing), ``INTERPOLATE`` between
-        it and the next, ``MISSING`` (INVALID: a sample is missing, nothing later to bridge
-        with) or ``STALE``.
-
-    Example:
-        >>> P = 100_000_000
-        >>> cases = ((0, P), (P, 2 * P), (2 * P, None), (6 * P, None))
-        >>> [sample_mode(a, g, P, 5 * P) for a, g in cases]
-        [0, 1, 2, 3]
-    """
-    if age_ns > stale_ns:
-        return STALE
-    if 10 * age_ns <= period_ns:
-        return USE
-    if gap_ns is not None:
-        return USE if 2 * gap_ns <= 3 * period_ns else INTERPOLATE
-    return USE if 2 * age_ns <= 3 * period_ns else MISSING
-
-
-
-class _StreamBuffer:
-    """One stream's samples not yet consumed by a tick (bounded by the staleness window)."""
-
-    __slots__ = ("consumed", "current", "first_ns", "gate", "intervals", "last_ns",
-                 "last_period", "limits", "name", "pending", "rejected_at", "width")
+    __slots__ = ("consumed", "consumes", "gate", "limits", "name", "rejected_at", "width")
 
     def __init__(self, name: str, width: int) -> None:
         self.name = name
         self.width = width
-        # (stamp_ns, values, finite, period_ns, raw values as received (a rejected glitch
-        # replaced), per channel rejected by the glitch gate or None)
-        self.pending: deque[tuple[int, tuple[float, ...], bool, int, Any, Any]] = deque()
-        self.current: tuple[int, tuple[float, ...], bool, int, Any, Any] | None = None
         self.gate: StreamGate | None = None
         """The stream's glitch gate (``detection/glitch.py``; ``None``: switched off)."""
         self.consumed = 0
@@ -140,16 +97,11 @@ class _StreamBuffer:
         self.rejected_at: list[deque[int]] = [deque() for _ in range(width)]
         """Per channel: ``consumed`` numbers of its rejected samples still in the alarm
         window."""
-        self.last_ns: int | None = None                       # latest accepted stamp
-        self.first_ns: int | None = None
-        self.intervals: deque[int] = deque(maxlen=PERIOD_WINDOW)
-        self.last_period = 0
         self.limits: tuple[tuple[float, ...], tuple[float, ...]] = ((), ())
         """Plausibility ``(lo, hi)`` per value (the pipeline's, set by the core)."""
-
-    def advance_to(self, tick_ns: int) -> None:
-        while self.pending and self.pending[0][0] <= tick_ns:
-            self.current = self.pending.popleft()
+        self.consumes = False
+        """The core reads this stream's consumed samples (monitored channels, glitch gate):
+        its samples carry ``(raw values, rejected flags)`` through the aligner."""
 
 
 class FdiCore:
@@ -188,11 +140,14 @@ class FdiCore:
         self._stale_ns = pipe.stale_ns     # max_staleness_s, or 1.5 periods of a slow stream
         iface = self.interface = pipe.interface
         table = iface.streams_table
-        self._buffers = {s: _StreamBuffer(s, len(v)) for s, v in table.items()}
+        self._inlets = {s: _Inlet(s, len(v)) for s, v in table.items()}
         used = {iface.stream_of(n) for n in pipe.signals}
-        self._wm = [self._buffers[s] for s in table if s in used]
         self._used = frozenset(used)
-        self._next_tick: int | None = None
+        self._used_order = tuple(s for s in table if s in used)
+        self._aligner = StreamAligner(
+            {s: len(v) for s, v in table.items()}, self._used, period_ns=self._period_ns,
+            stale_ns=self._stale_ns,
+            guard=StampGuard(self._used, jump_ns=round(config.max_time_jump_s * _NS)))
         self._runner = pipe.bank.stream(engine=pipe.config.native)
         self._detector = pipe.make_detector()
         self._uses = pipe.uses
@@ -216,10 +171,8 @@ class FdiCore:
                                        "unknown_stream": 0, "bad_width": 0, "bad_stamp": 0,
                                        "ticks": 0, "stale_ticks": 0, "interpolated": 0,
                                        "missing": 0, "unreconstructed": 0}
-        self._guard = StampGuard(self._used, jump_ns=round(config.max_time_jump_s * _NS))
         self._adaptive = config.adaptive_thresholds and any(pipe.bank.nonlinear)
         self._last_out: FdiOutput | None = None
-        self._gaps: dict[str, list[int]] = {s: [0, 0] for s in table}
         self._last_preview: int | None = None
         self._monitors = pipe.make_monitors()
         # NO_DATA: a channel whose last frozen_samples raw values were all non-finite (a
@@ -236,8 +189,7 @@ class FdiCore:
             self._recon = Reconstructor(pipe)
         self._sig_bad_now: list[bool] | None = None
         self._mon_index: dict[str, list[tuple[int, str, Callable[[float], str]]]] = {}
-        self._index_monitors()
-        for name, b in self._buffers.items():
+        for name, b in self._inlets.items():
             b.limits = pipe.limits_of(name)
         # the robust front end (detection/glitch.py): one gate per stream
         gs = config.glitch
@@ -245,8 +197,9 @@ class FdiCore:
         self._glitch_watch = False     # some channel has rejections in its alarm window
         self._withholding = False      # some gate holds samples for their median test
         if self._glitch is not None:
-            for b in self._buffers.values():
+            for b in self._inlets.values():
                 b.gate = StreamGate(self._glitch, b.width, self._stale_ns // 2)
+        self._index_monitors()
 
     # -- public API -------------------------------------------------------------------------
     def reset(self) -> None:
@@ -299,10 +252,11 @@ class FdiCore:
         (residual-ticks INVALID because an algebraic loop's Newton iteration did not converge,
         ``residuals/compile.py``)."""
         now = {**self._stats, "samples": self._samples, "ticks": self._ticks,
+               **self._aligner.counts,
                "loop_failures": sum(self._runner.loop_failures),
                "glitches": sum(sum(b.gate.rejected) for b in
-                               self._buffers.values() if b.gate is not None),
-               **self._guard.counts}
+                               self._inlets.values() if b.gate is not None),
+               **self._aligner.guard.counts}
         if self._carried:
             for k, v in self._carried.items():
                 now[k] = now.get(k, 0) + v
@@ -317,7 +271,7 @@ class FdiCore:
         return MappingProxyType({
             name: MappingProxyType({sig: (b.gate.rejected[i] if b.gate is not None else 0)
                                     for i, sig in enumerate(table[name])})
-            for name, b in self._buffers.items()})
+            for name, b in self._inlets.items()})
 
     @property
     def stream_gaps(self) -> Mapping[str, Mapping[str, float]]:
@@ -326,13 +280,16 @@ class FdiCore:
         samples), from the accepted samples' stamps; ``glitches`` (values the glitch gate
         rejected) and ``glitches[<signal>]`` per channel (:attr:`glitches`)."""
         gl = self.glitches
-        return MappingProxyType({
-            name: {"gaps": g[0], "missing_samples": g[1],
-                   "period_s": self._buffers[name].last_period / _NS
-                   if self._buffers[name].intervals else 0.0,
-                   "glitches": sum(gl[name].values()),
-                   **{f"glitches[{sig}]": n for sig, n in gl[name].items()}}
-            for name, g in self._gaps.items()})
+        al = self._aligner
+        out: dict[str, Mapping[str, float]] = {}
+        for name in al.streams:
+            gaps, lost = al.gaps(name)
+            period = al.period(name)
+            out[name] = {"gaps": gaps, "missing_samples": lost,
+                         "period_s": period / _NS if period is not None else 0.0,
+                         "glitches": sum(gl[name].values()),
+                         **{f"glitches[{sig}]": n for sig, n in gl[name].items()}}
+        return MappingProxyType(out)
 
     @property
     def reconstructed_streams(self) -> tuple[str, ...]:
@@ -355,11 +312,11 @@ class FdiCore:
         order (unknown streams and wrong widths are counted and ignored, never raised: a live
         node must not crash on a bad message).
         """
-        buf = self._buffers.get(stream)
-        if buf is None:
+        inlet = self._inlets.get(stream)
+        if inlet is None:
             self._stats["unknown_stream"] += 1
             return []
-        if len(values) != buf.width:
+        if len(values) != inlet.width:
             self._stats["bad_width"] += 1
             return []
         # a finite float in range passes the first test alone (the hot path: one type check
@@ -372,28 +329,31 @@ class FdiCore:
         if self._all_stale and self._newest_s is not None and \
                 stamp_s < self._newest_s - self.config.max_staleness_s:
             self.reset()                            # a restarted source (module docstring)
-            buf = self._buffers[stream]
+            inlet = self._inlets[stream]
         ns = round(stamp_s * _NS)
-        verdict, released = self._guard.accept(stream, ns, values)
+        aligner = self._aligner
+        verdict, released = aligner.screen(stream, ns, values)
         if verdict == ACCEPT:
             newest = self._newest_s
             if newest is None or stamp_s >= newest:
                 self._newest_s = stamp_s
                 self._all_stale = False
-            return self._accept(buf, ns, values)
+            return self._accept(inlet, ns, values)
         if verdict != SEGMENT:
             return []
         out = self.flush()
         self._new_segment()
         for s_name, s_ns, s_vals in released:
-            if self._guard.accept(s_name, s_ns, s_vals)[0] == ACCEPT:
+            if aligner.screen(s_name, s_ns, s_vals)[0] == ACCEPT:
                 # the guard's payloads are the values given to ingest (checked there)
-                out.extend(self._accept(self._buffers[s_name], s_ns,
+                out.extend(self._accept(self._inlets[s_name], s_ns,
                                         cast("Sequence[float]", s_vals)))
         return out
 
-    def _accept(self, buf: _StreamBuffer, ns: int, values: Sequence[float]) -> list[FdiOutput]:
-        lo, hi = buf.limits
+    def _accept(self, inlet: _Inlet, ns: int, values: Sequence[float]) -> list[FdiOutput]:
+        """The front end (plausibility, glitch gate) of one accepted sample, then the
+        aligner; the outputs of the ticks it completed."""
+        lo, hi = inlet.limits
         raw = tuple(map(float, values))
         arr = raw
         finite = True
@@ -412,12 +372,13 @@ class FdiCore:
             arr = tuple(vals)
             self._stats["nan_samples"] += 1
         self._samples += 1
-        gate = buf.gate
+        gate = inlet.gate
         if gate is None:
-            self._admit(buf, ns, arr, finite, raw, None)
+            self._aligner.admit(inlet.name, ns, arr, finite,
+                                (raw, None) if inlet.consumes else None)
             return self._run_ready()
         for r_ns, r_vals, rej, extra in gate.push(ns, arr, (finite, raw)):
-            self._admit(buf, r_ns, r_vals, extra[0], extra[1], rej)
+            self._admit(inlet, r_ns, r_vals, extra[0], extra[1], rej)
         if gate.queue:
             self._withholding = True
         elif not self._withholding:
@@ -425,7 +386,7 @@ class FdiCore:
         # the arrival-lag bound: a sample withheld for its median test is decided with the
         # neighbours present once any stream is max_staleness_s past it
         self._withholding = False
-        for other in self._buffers.values():
+        for other in self._inlets.values():
             g = other.gate
             if g is not None and g.queue and ns > g.queue[0][0] + self._stale_ns:
                 for r_ns, r_vals, rej, extra in g.drain():
@@ -434,51 +395,31 @@ class FdiCore:
                 self._withholding = True
         return self._run_ready()
 
-    def _admit(self, buf: _StreamBuffer, ns: int, arr: tuple[float, ...], finite: bool,
+    def _admit(self, inlet: _Inlet, ns: int, arr: tuple[float, ...], finite: bool,
                raw: tuple[float, ...], rejected: tuple[bool, ...] | None) -> None:
-        """One sample past the glitch gate: its stream's period and gaps, then pending."""
+        """One sample past the glitch gate into the aligner."""
         if rejected is not None:
             # the monitors see the replacement too (rejected before filters and monitors)
             raw = tuple(a if r else v for v, a, r in zip(raw, arr, rejected, strict=True))
-        last = buf.last_ns
-        iv = buf.intervals
-        if last is not None:
-            step = ns - last
-            if iv and 2 * step > 3 * buf.last_period:
-                # a gap in this stream's own sample sequence (stamps vs its median period)
-                g = self._gaps[buf.name]
-                g[0] += 1
-                g[1] += max(0, round(step / max(buf.last_period, 1)) - 1)
-            iv.append(step)
-            period = sorted(iv)[len(iv) // 2]
-        else:
-            period = sorted(iv)[len(iv) // 2] if iv else self._stale_ns
-            buf.first_ns = ns
-        buf.last_ns = ns
-        buf.last_period = period
         # the monitors see the raw values (a value out of its range is their evidence)
-        buf.pending.append((ns, arr, finite, period, raw, rejected))
+        self._aligner.admit(inlet.name, ns, arr, finite,
+                            (raw, rejected) if inlet.consumes else None)
 
     def _new_segment(self) -> None:
         """Restart alignment and filters as at start-up; the detector carries on."""
-        for b in self._buffers.values():
-            b.pending.clear()
-            b.current = None
-            b.last_ns = b.first_ns = None
-            b.intervals.clear()
-            b.last_period = 0
+        self._aligner.new_segment()
+        for b in self._inlets.values():
             b.consumed = 0
             for d in b.rejected_at:
                 d.clear()
             if b.gate is not None:
                 b.gate.reset()
         self._glitch_watch = False
-        self._next_tick = None
         self._runner = self._pipe.bank.stream(engine=self._pipe.config.native)
         self._monitors = self._pipe.make_monitors()
-        self._index_monitors()
         self._nodata = dict.fromkeys(self._nodata, 0)
         self._nodata_any = False
+        self._index_monitors()
         n = len(self._held_list)
         self._held_list = [0.0] * n
         self._have_list = [False] * n
@@ -489,18 +430,12 @@ class FdiCore:
 
     def flush(self) -> list[FdiOutput]:
         """End of input: evaluate every tick up to the latest stamp of any stream."""
-        out: list[FdiOutput] = []
-        for b in self._buffers.values():
+        for b in self._inlets.values():
             if b.gate is not None and b.gate.queue:
                 for r_ns, r_vals, rej, extra in b.gate.drain():
                     self._admit(b, r_ns, r_vals, extra[0], extra[1], rej)
-        latest = max((b.last_ns for b in self._wm if b.last_ns is not None), default=None)
-        if latest is None:
-            return out
-        self._init_clock()
-        while self._next_tick is not None and self._next_tick <= latest:
-            out.append(self._evaluate(self._next_tick))
-        return out
+        take = self._aligner.take
+        return [self._evaluate(take(t)) for t in self._aligner.remaining_ticks()]
 
     def note_silence(self, now_s: float) -> None:
         """What the node's silence timer tells the restart rule, without its status output:
@@ -508,10 +443,7 @@ class FdiCore:
         ``max_staleness_s`` old). The replay calls it where the log times show a silence
         (:func:`~spacecraft_fdi.fdi.batch.run_streaming` with ``arrivals``); the node's status
         outputs come from a wall-clock timer no recording can reproduce, so none is made."""
-        now_ns = round(now_s * _NS)
-        self._all_stale = any(b.last_ns is not None for b in self._buffers.values()) and all(
-            b.last_ns is None or now_ns - b.last_ns > self._stale_ns
-            for b in self._buffers.values())
+        self._all_stale = self._aligner.all_stale_at(round(now_s * _NS))
 
     def stale_check(self, now_s: float) -> list[FdiOutput]:
         """Live timer hook: a *status* output for the tick ``now_s - max_staleness_s`` when a
@@ -526,24 +458,16 @@ class FdiCore:
         gives NaN for the residuals that read a silent stream, and otherwise repeats the
         last evaluated states (``docs/ros.md``).
         """
-        if all(b.last_ns is None for b in self._wm):
+        al = self._aligner
+        if not al.any_used_sample():
             return []
         limit = round(now_s * _NS) - self._stale_ns
         tick = (limit // self._period_ns) * self._period_ns
-        if (self._next_tick is not None and tick < self._next_tick) or \
-                tick == self._last_preview:
+        nxt = al.next_tick
+        if (nxt is not None and tick < nxt) or tick == self._last_preview:
             return []
-        stream_status: dict[str, StreamState] = {}
-        for name, buf in self._buffers.items():
-            last = buf.last_ns
-            if last is None or tick - last > self._stale_ns:
-                stream_status[name] = StreamState.STALE
-            elif 10 * (tick - last) <= buf.last_period or \
-                    2 * (tick - last) <= 3 * max(buf.last_period, 1):
-                stream_status[name] = StreamState.OK
-            else:
-                stream_status[name] = StreamState.INVALID
-        if all(stream_status[b.name] is StreamState.OK for b in self._wm):
+        stream_status = al.silent_status(tick)
+        if all(stream_status[s] is StreamState.OK for s in self._used_order):
             return []     # data is flowing: the ticks will come with it
         # every input silent past max_staleness_s: a stamp far back next is a restarted source
         self._all_stale = all(v is StreamState.STALE for v in stream_status.values())
@@ -584,129 +508,69 @@ class FdiCore:
     # -- internals --------------------------------------------------------------------------
     def _index_monitors(self) -> None:
         """Stream -> ``(position, signal, the channel monitor's update)`` of its monitored
-        channels: the per-sample call goes straight to the channel's monitor (hot path)."""
+        channels: the per-sample call goes straight to the channel's monitor (hot path); and
+        the aligner's consumer of each stream whose consumed samples the core reads."""
         index: dict[str, list[tuple[int, str, Callable[[float], str]]]] = {}
         if self._monitors is not None:
             for sig in self._monitors.signals:
                 st, pos = self.interface.locate(sig)
                 index.setdefault(st, []).append((pos, sig, self._monitors.monitor(sig).update))
         self._mon_index = index
+        for name, inlet in self._inlets.items():
+            chans = index.get(name)
+            inlet.consumes = bool(chans) or inlet.gate is not None
+            self._aligner.set_consumer(
+                name, self._consumer(inlet, chans or []) if inlet.consumes else None)
 
-    def _init_clock(self) -> None:
-        if self._next_tick is None:
-            firsts = [b.first_ns for b in self._wm if b.first_ns is not None] or [
-                b.first_ns for b in self._buffers.values() if b.first_ns is not None]
-            first = min(firsts)
-            self._next_tick = -((-first) // self._period_ns) * self._period_ns
+    def _consumer(self, inlet: _Inlet, chans: list[tuple[int, str, Callable[[float], str]]]
+                  ) -> Callable[[Any], None]:
+        """What a consumed sample of ``inlet``'s stream (its ``(raw values, rejected
+        flags)``) does: the glitch alarm window, then each monitored channel's monitor and
+        NO_DATA run, in stamp order."""
+        isfinite = math.isfinite
+
+        def consume(extra: tuple[tuple[float, ...], tuple[bool, ...] | None]) -> None:
+            raw, rej = extra
+            inlet.consumed += 1
+            if rej is not None:
+                for c, r in enumerate(rej):
+                    if r:
+                        inlet.rejected_at[c].append(inlet.consumed)
+                self._glitch_watch = True
+            if chans:
+                runs = self._nodata
+                for pos, sig, update in chans:
+                    v = raw[pos]
+                    update(v)
+                    if not isfinite(v):
+                        runs[sig] += 1
+                        self._nodata_any = True
+                    elif runs[sig]:
+                        runs[sig] = 0
+
+        return consume
 
     def _run_ready(self) -> list[FdiOutput]:
-        lasts = [b.last_ns for b in self._wm]
-        if None in lasts:
-            known = [x for x in lasts if x is not None]
-            if not known:
-                return []
-            low = None
-        else:
-            known = cast("list[int]", lasts)
-            low = min(known)
-        newest = max(known)
-        if self._next_tick is None:
-            if low is None and newest <= min(known) + self._stale_ns:
-                return []
-            self._init_clock()
-        out: list[FdiOutput] = []
-        while True:
-            t = self._next_tick
-            assert t is not None
-            # watermark: every stream has reached t; or the lagging ones are decided
-            if not ((low is not None and low >= t) or
-                    (newest > t + self._stale_ns and self._decided(t, newest))):
-                break
-            out.append(self._evaluate(t))
-        return out
+        ticks = self._aligner.ready()
+        if not ticks:
+            return []
+        take = self._aligner.take
+        return [self._evaluate(take(t)) for t in ticks]
 
-    def _decided(self, t: int, newest: int) -> bool:
-        """Whether every stream behind ``t`` has a known value mode at ``t``: a sample at ``t``,
-        STALE, or no next sample within ``max_staleness_s`` of its latest one can still come
-        (another stream is ``2 max_staleness_s`` past it: the arrival-lag bound)."""
-        stale = self._stale_ns
-        for b in self._wm:
-            last = b.last_ns
-            if last is None or last >= t:
-                continue
-            age = t - last
-            if age > stale or 10 * age <= b.last_period or newest > last + 2 * stale:
-                continue
-            return False
-        return True
-
-    def _evaluate(self, tick_ns: int) -> FdiOutput:
-        stream_status: dict[str, StreamState] = {}
-        values: dict[str, tuple[float, ...] | None] = {}
-        stale_ns = self._stale_ns
+    def _evaluate(self, at: AlignedTick) -> FdiOutput:
+        """One aligned tick -> its output: the held signals, the residuals and their flags
+        (the aligner's stream states and values), then :meth:`_finish`."""
+        tick_ns = at.tick_ns
+        stream_status = at.status
+        values = at.values
+        clean = at.clean
         mons = self._monitors
-        mon_index = self._mon_index
-        used = self._used
-        clean = True        # every stream at this tick: its own sample, all finite (USE, OK)
-        for name, buf in self._buffers.items():
-            pend = buf.pending
-            chans = mon_index.get(name)
-            while pend and pend[0][0] <= tick_ns:
-                buf.current = pend.popleft()
-                buf.consumed += 1
-                rej = buf.current[5]
-                if rej is not None:
-                    for c, r in enumerate(rej):
-                        if r:
-                            buf.rejected_at[c].append(buf.consumed)
-                    self._glitch_watch = True
-                if chans:
-                    raw = buf.current[4]
-                    runs = self._nodata
-                    for pos, sig, update in chans:
-                        v = raw[pos]
-                        update(v)
-                        if not math.isfinite(v):
-                            runs[sig] += 1
-                            self._nodata_any = True
-                        elif runs[sig]:
-                            runs[sig] = 0
-            cur = buf.current
-            if cur is None or tick_ns - cur[0] > stale_ns:
-                stream_status[name] = StreamState.STALE
-                values[name] = None
-                clean = False
-                if chans and mons is not None:
+        if not clean and mons is not None:
+            # a STALE stream's monitored channels restart (their next sample starts afresh)
+            for name, chans in self._mon_index.items():
+                if stream_status[name] is StreamState.STALE:
                     for _pos, sig, _update in chans:
                         mons.reset(sig)
-                continue
-            age = tick_ns - cur[0]
-            mode = USE
-            if name in used and 10 * age > cur[3]:     # not at the tick: sample_mode decides
-                nxt = pend[0] if pend and pend[0][0] - cur[0] <= stale_ns else None
-                mode = sample_mode(age, None if nxt is None else nxt[0] - cur[0],
-                                   cur[3], stale_ns)
-            if mode == USE:
-                values[name] = cur[1]
-                if cur[2]:
-                    stream_status[name] = StreamState.OK
-                else:
-                    stream_status[name] = StreamState.INVALID
-                    clean = False
-            elif mode == INTERPOLATE:
-                assert nxt is not None
-                w = float(tick_ns - cur[0]) / float(nxt[0] - cur[0])
-                v = tuple(a + (b - a) * w for a, b in zip(cur[1], nxt[1], strict=True))
-                values[name] = v
-                clean = False
-                stream_status[name] = StreamState.OK if all(map(math.isfinite, v)) \
-                    else StreamState.INVALID
-                self._stats["interpolated"] += 1
-            else:
-                values[name] = None
-                clean = False
-                stream_status[name] = StreamState.INVALID
-                self._stats["missing"] += 1
         if clean and self._steady:
             # steady state (every signal good now and at the last tick, every filter past its
             # re-warm-up): what the general path below gives, without its per-signal tests
@@ -792,7 +656,7 @@ class FdiCore:
         assert gs is not None
         found: dict[str, str] | None = None
         watch = False
-        for name, b in self._buffers.items():
+        for name, b in self._inlets.items():
             low = b.consumed - gs.alarm_window
             for c, when in enumerate(b.rejected_at):
                 while when and when[0] <= low:
@@ -826,7 +690,6 @@ class FdiCore:
                     alarms = {**alarms, **{sig: "NO_DATA" for sig in lost}}
         out = self._detector.step(tick_ns / _NS, rl, stale=stale_r, invalid=invalid_r,
                                   monitors=alarms, bounds=bounds)
-        self._next_tick = tick_ns + self._period_ns
         self._ticks += 1
         key = (tuple(stream_status.values()), out.candidates)
         comp = self._comp_cache.get(key)

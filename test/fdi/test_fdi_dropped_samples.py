@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from spacecraft_fdi.fdi import FdiConfig, FdiCore
-from spacecraft_fdi.fdi.batch import interleave, run_batch, run_streaming, sample_periods
+from spacecraft_fdi.fdi.aligner import sample_periods
+from spacecraft_fdi.fdi.batch import interleave, run_batch, run_streaming
 from spacecraft_fdi.fdi.core import INTERPOLATE, MISSING, STALE, USE, sample_mode
 from spacecraft_fdi.fdi.pipeline import build_pipeline, resolve_arrs
 from spacecraft_fdi.fdi.replay import summarize
@@ -113,7 +114,7 @@ def test_sample_periods_are_robust_medians():
     got = []
     for ns in jitter.tolist():
         core.ingest("gyro", ns / 1e9, (0.0, 0.0, 0.0))
-        got.append(core._buffers["gyro"].last_period)
+        got.append(core._aligner._streams["gyro"].last_period)
     assert got[1:] == per.tolist()[1:] and got[0] == core._stale_ns
 
 
