@@ -9,6 +9,7 @@ orders."""
 from __future__ import annotations
 
 import math
+from itertools import pairwise
 
 import numpy as np
 import pytest
@@ -403,7 +404,7 @@ def test_the_aligner_equals_the_batch_engine_on_the_probes_faulty_run(probe_run)
     # a jump of the whole system: a new segment (every stream used, so that the guard sees
     # the samples in the same order in both engines)
     got = _compare(_damage(probe_run, 6, jump=True), tuple(probe_run))
-    assert any(b[0] - a[0] > JUMP_NS for a, b in zip(got, got[1:], strict=False))
+    assert any(b[0] - a[0] > JUMP_NS for a, b in pairwise(got))
 
 
 @pytest.mark.slow
