@@ -166,7 +166,8 @@ class FdiCore:
         self._comp_cache: dict[object, Mapping[str, ComponentState]] = {}
         self._ticks = 0
         self._samples = 0
-        # "samples" and "ticks" are counted in _samples and _ticks (the hot path), merged by stats
+        # "samples" and "ticks" are counted in _samples and _ticks (the hot path), merged by stats;
+        # "interpolated" and "missing" are the aligner's (their places keep the stats' order)
         self._stats: dict[str, int] = {"samples": 0, "nan_samples": 0, "implausible": 0,
                                        "unknown_stream": 0, "bad_width": 0, "bad_stamp": 0,
                                        "ticks": 0, "stale_ticks": 0, "interpolated": 0,
