@@ -83,7 +83,8 @@ def closed_loop(fault: dict[str, Any], *, recovery: bool, duration: float, onset
             "rate_final_rms_rad_s": stats.rate_final_rms,
             "onset_to_action_s": first_action, "actions": sorted(set(actions)),
             "applied": [(round(t, 3), k, g) for t, k, g in sim.reconfigurations],
-            "best": list(last_best)}
+            "best": list(last_best), "first_action": actions[0] if actions else None,
+            "truth_line": stats.line()}
 
 
 def main() -> int:

@@ -3,7 +3,7 @@
 
 * ``ROS_LOG_DIR`` in a temp dir, ``AMENT_PREFIX_PATH`` = the venv (for message definitions and
   package lookups), ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a ``ROS_DOMAIN_ID`` distinct
-  per test session (derived from the pid), set before anything imports rclpy.
+  per test session (derived from the pid; per worker under pytest-xdist), set before anything imports rclpy.
 * ``wait_for(predicate, timeout)`` and ``wait_for_matched(...)`` wait for DDS discovery with a
   timeout instead of sleeping.
 * Tests needing the venv's test extras (``rosbags``, ``faultdiagnosistoolbox``, colcon, the
@@ -17,6 +17,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import importlib.util
 import os
 import shutil
@@ -33,7 +34,15 @@ os.environ["ROS_LOG_DIR"] = str(_SESSION_TMP / "ros_log")
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 # Domain ids 0..101 are safe for Fast DDS port arithmetic; avoid 0 (the default users run on).
-os.environ["ROS_DOMAIN_ID"] = str(1 + os.getpid() % 100)
+# Under pytest-xdist (``./run test`` runs the suite on every core) each worker takes the run's
+# base id plus its own index, so two workers of one run never share a domain.
+_WORKER = os.environ.get("PYTEST_XDIST_WORKER", "")
+_RUN = os.environ.get("PYTEST_XDIST_TESTRUNUID", "")
+if _WORKER.startswith("gw") and _WORKER[2:].isdigit() and _RUN:
+    _BASE = int(hashlib.sha256(_RUN.encode()).hexdigest(), 16)
+    os.environ["ROS_DOMAIN_ID"] = str(1 + (_BASE + int(_WORKER[2:])) % 100)
+else:
+    os.environ["ROS_DOMAIN_ID"] = str(1 + os.getpid() % 100)
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
 # progress lines (stderr, every 5 s off a terminal) would come before the one-line errors the
 # tests compare, on a loaded machine whenever a command runs over 5 s: off in the suite unless

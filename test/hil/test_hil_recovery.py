@@ -154,20 +154,60 @@ CLOSED_LOOP_CASES = {
 }
 
 
+def _bench_recovery():
+    """bench/bench_recovery.py, loaded by path (bench/ is not a package): its in-process
+    closed loop is the reference the runs without recovery are checked against."""
+    import importlib.util
+    import sys
+
+    bench = Path(__file__).resolve().parents[2] / "bench"
+    sys.path.insert(0, str(bench))        # its own ``from results import ...``
+    try:
+        spec = importlib.util.spec_from_file_location("bench_recovery",
+                                                      bench / "bench_recovery.py")
+        assert spec is not None and spec.loader is not None
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+    finally:
+        sys.path.remove(str(bench))
+    return module
+
+
+def open_loop_reference(fault: dict, duration: float) -> dict:
+    """The run without recovery, in-process: the same Simulator (scenario, seed) as sim_node
+    runs, every sensor sample through FdiCore and the recovery table, no action applied. The
+    truth does not depend on fdi_node then, so its errors are sim_node's to the printed digit
+    (checked over DDS on the saturation case)."""
+    ref = _bench_recovery().closed_loop(fault, recovery=False, duration=duration, onset=ONSET)
+    action, _, target = (ref["first_action"] or "").partition(" ")
+    return {"actions": [{"action": action, "target": target}] if action else [],
+            "sim_log": ref["truth_line"], "best": ref["best"]}
+
+
 @pytest.mark.parametrize("case", sorted(CLOSED_LOOP_CASES))
 def test_closed_loop_recovery_against_none(case, tmp_path, ros_env):
     """One run without recovery and one with (sim_node applies fdi_node's actions): the
     action fires, sim_node applies it, and the pointing and rate errors after the onset are
-    smaller with recovery."""
+    smaller with recovery.
+
+    Without recovery nothing flows back from fdi_node, so that run's truth is the simulator's
+    alone: it is computed in-process (:func:`open_loop_reference`, seconds of CPU instead of a
+    minute of DDS per case). On the saturation case it also runs over DDS, and sim_node's
+    truth errors and fdi_node's first action and last diagnosis must equal the reference's."""
     fault, kind, target = CLOSED_LOOP_CASES[case]
     duration = 300.0
     scenario = write_scenario(tmp_path, case, fault, onset=ONSET, duration=duration)
-    off = closed_loop_run(tmp_path, ros_env, scenario, recovery=False, duration=duration)
+    off = open_loop_reference(fault, duration)
+    if case == "gyro_saturation":
+        live = closed_loop_run(tmp_path, ros_env, scenario, recovery=False, duration=duration)
+        assert "recovery action" not in live["sim_log"]
+        assert truth_errors(live["sim_log"]) == truth_errors(off["sim_log"])
+        assert (live["actions"][0]["action"], live["actions"][0]["target"]) == (kind, target)
+        assert live["best"] == off["best"]
     on = closed_loop_run(tmp_path, ros_env, scenario, recovery=True, duration=duration)
     for run in (off, on):
         assert (run["actions"][0]["action"], run["actions"][0]["target"]) == (kind, target)
     assert f"recovery action 1: {kind} {target}" in on["sim_log"]
-    assert "recovery action" not in off["sim_log"]
     e_off, e_on = truth_errors(off["sim_log"]), truth_errors(on["sim_log"])
     # pointing error from the onset on; rate error over the last quarter of the run (after
     # the recovery's transient), except for the wheel, whose friction the integrator absorbs
