@@ -29,6 +29,8 @@ from spacecraft_fdi.detection.diagnosis import exonerated_by, rank_diagnoses
 from spacecraft_fdi.detection.monitors import (
     ALARMS,
     CODES,
+    NOISE_PFA,
+    NOISE_RATE_PER_H,
     VERDICTS,
     ChannelMonitor,
     calibrate_channels,
@@ -147,7 +149,9 @@ def main() -> None:
              f"{args.seeds} seeds per figure). Synthetic channels: white noise of "
              "config/sim.yaml + a slow sinusoid (20 sigma, 600 s) + a ramp, 10 Hz; settings "
              "from `calibrate_channels` on two other nominal runs (defaults: frozen 50 samples, "
-             "noise window 300, pfa 1e-7 per window and side, repeat 3). Delays from the last "
+             f"noise window 300, pfa {NOISE_PFA:.3g} per window and side = "
+             f"{NOISE_RATE_PER_H:.3g} false alarms per hour and side at 10 Hz, the flight "
+             "budget of detection/monitors.py, repeat 3). Delays from the last "
              "good sample / the onset, median / max (s). Goals: frozen <= 10 s, x5 noise "
              "<= 60 s, 0 false alarms.", "",
              "| channel | sigma/calibrated | frozen | noise x5 | noise x0.1 | false alarms "

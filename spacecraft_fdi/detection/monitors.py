@@ -36,7 +36,7 @@ Checks, per channel (a model signal; this module knows no names, it gets
     statistic sigmas, so one outlier or a command step seen by a tachometer moves ``S`` by at
     most ``16 / N`` of its mean; a five-fold noise increase still raises the mean of ``S``
     about ten-fold) is compared with bounds at a false-alarm probability ``noise_pfa`` per
-    window and per side.
+    window and per side, derived from a false-alarm *rate* budget (below).
 
 Noise bounds. Consecutive second differences are correlated (lags 0, 1, 2: ``6, -4, 1``
 ``sigma^2``), so ``S`` is not a chi-square with ``N`` degrees of freedom; it is a Gaussian
@@ -44,10 +44,26 @@ quadratic form whose cumulants are exact: ``k_j = 2^(j-1) (j-1)! tr(C^j)`` with 
 ``N x N`` Toeplitz covariance of the ``d``. The bounds are the quantiles of Pearson's
 three-moment approximation ``a + b chi2(nu)`` (mean, variance and skewness matched; for large
 ``N`` ``nu = 0.40 N``), which follows the heavier-than-chi-square upper tail of a quadratic form
-better than a two-moment (Satterthwaite) fit (Imhof 1961; Liu, Tang & Zhang 2009). Defaults:
-``noise_window`` 300 (30 s at 10 Hz), ``noise_pfa`` 1e-7: bounds ``[0.53, 1.72] x 6 N sigma^2``;
-a x5 increase is reported about 3 s after onset, a x0.1 decrease after about 18 s
-(bench/bench_monitors.py).
+better than a two-moment (Satterthwaite) fit (Imhof 1961; Liu, Tang & Zhang 2009).
+
+Noise false-alarm budget. The window slides: the test is evaluated at every sample, so the
+number of windows tested per hour is ``3600 f`` (``f`` the channel rate), not ``3600 f / N``.
+With ``noise_pfa`` fixed per window (it was 1e-7) the false-alarm rate grows with the rate and
+the mission time; measured (importance sampling, exact for white Gaussian noise): 3.4e-4 /h
+per channel on the low side, 2.0e-4 /h on the high side at N = 300, 10 Hz, 1e-7 — 4.3
+expected false alarms in a 1000-h, 8-channel campaign. So the per-window probability is
+*derived* from a rate: ``noise_pfa = noise_rate_per_h / (3600 f)`` (:func:`noise_pfa_for`), a
+union bound over every window tested (an excursion of ``S`` beyond a bound holds at least one
+tested window, so the rate of excursions is at most the rate of windows beyond it; with the
+repetition rule it is about 0.09 of it: the derivation is conservative by that factor). The
+rate per channel and per side, :data:`NOISE_RATE_PER_H`, comes from the flight budget
+declared once here: :data:`NOISE_BUDGET_ALARMS` (0.01) expected false alarms of the noise test
+in :data:`NOISE_BUDGET_HOURS` (1000 h) over :data:`NOISE_BUDGET_CHANNELS` (8) channels and
+both sides: 6.25e-7 /h; at 10 Hz ``noise_pfa`` = 1.74e-11 (:data:`NOISE_PFA`), bounds
+``[0.44, 1.97] x 6 N sigma^2`` (the Pearson fit's lower tail is 2x heavier than designed at
+this level, within the union bound's margin: measured rate 1.1e-7 /h low, 4.0e-8 /h high).
+Defaults: ``noise_window`` 300 (30 s at 10 Hz), ``noise_pfa`` :data:`NOISE_PFA`; a x5 increase
+is reported about 4 s after onset, a x0.1 decrease after about 20 s (bench/bench_monitors.py).
 
 Verdict. The *raw* status of a sample is the first of ``OUT_OF_RANGE, RAIL, FROZEN,
 NOISE_HIGH, NOISE_LOW`` whose check is ready and fails; else ``WARMUP`` while a configured check
@@ -119,7 +135,8 @@ passed through unit conversions; every sensor's noise is at least 1e-5 of its va
 
 MONITOR_METHOD = ("PUS-12 style checks per channel: FROZEN (range over frozen_samples <= lsb), "
                   "NOISE_HIGH/LOW (clipped second-difference variance vs 6 noise_sigma^2, "
-                  "Pearson 3-moment bounds at noise_pfa per window), RAIL, OUT_OF_RANGE; "
+                  "Pearson 3-moment bounds at noise_pfa per window = false alarms per hour "
+                  "and side / (3600 rate_hz)), RAIL, OUT_OF_RANGE; "
                   "verdict after `repeat` equal results; noise_sigma = 1.4826 MAD(d)/sqrt(6)")
 
 NOISE_CLIP_MAX = 1000.0
@@ -145,6 +162,48 @@ def _is_real(v: Any) -> bool:
     return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool)
 
 
+NOISE_BUDGET_ALARMS = 0.01
+"""Flight budget of the noise test: expected false alarms (both sides, every channel) in
+:data:`NOISE_BUDGET_HOURS` of nominal flight over :data:`NOISE_BUDGET_CHANNELS` channels: a
+1000-h campaign that must show zero false alarms (bound 0.003 /h) then gets one from the
+noise test with probability under 1 % (module docstring, "Noise false-alarm budget")."""
+
+NOISE_BUDGET_HOURS = 1000.0
+"""Nominal hours of the noise test's flight budget (h)."""
+
+NOISE_BUDGET_CHANNELS = 8
+"""Monitored channels of the noise test's flight budget (the probe's g1..g3, phi_u, theta_u,
+varpi1..3)."""
+
+NOISE_RATE_PER_H = NOISE_BUDGET_ALARMS / (NOISE_BUDGET_HOURS * NOISE_BUDGET_CHANNELS * 2)
+"""Design false-alarm rate of the noise test per channel and per side (1/h): 6.25e-7."""
+
+NOISE_RATE_HZ = 10.0
+"""Channel rate the default :data:`NOISE_PFA` is derived for (Hz; :func:`calibrate_channels`
+derives it for each channel's own rate)."""
+
+
+def noise_pfa_for(rate_per_h: float, rate_hz: float) -> float:
+    """False-alarm probability per window and side giving at most ``rate_per_h`` false alarms
+    per hour per side when the sliding window is tested at every sample of a ``rate_hz``
+    channel: ``rate_per_h / (3600 rate_hz)`` (union bound over the windows tested; see the
+    module docstring).
+
+    Example:
+        >>> f"{noise_pfa_for(NOISE_RATE_PER_H, 10.0):.3g}"
+        '1.74e-11'
+    """
+    if not (_is_real(rate_per_h) and _is_real(rate_hz) and rate_per_h > 0 and rate_hz > 0
+            and math.isfinite(rate_per_h) and math.isfinite(rate_hz)):
+        raise ConfigError(f"noise false-alarm rate {rate_per_h!r} /h and channel rate "
+                          f"{rate_hz!r} Hz must be finite and positive")
+    return min(float(rate_per_h) / (3600.0 * float(rate_hz)), 0.25)
+
+
+NOISE_PFA = noise_pfa_for(NOISE_RATE_PER_H, NOISE_RATE_HZ)
+"""Default ``noise_pfa`` (per window and side): :data:`NOISE_RATE_PER_H` at 10 Hz, 1.74e-11."""
+
+
 @dataclass(frozen=True)
 class ChannelSettings:
     """Monitoring settings of one channel (units of the channel's signal: rad/s, rad).
@@ -156,7 +215,8 @@ class ChannelSettings:
             (``None``: no noise test).
         frozen_samples: Window of the FROZEN check (samples, >= 2).
         noise_window: Second differences in the noise window (>= 10).
-        noise_pfa: False-alarm probability per window and per side of the noise test.
+        noise_pfa: False-alarm probability per window and per side of the noise test
+            (default :data:`NOISE_PFA`, from the flight budget; :func:`noise_pfa_for`).
         rail: Full-scale limit, symmetric ``+-rail`` (``None``: no RAIL check).
         range: Plausibility range ``(lo, hi)`` (``None``: no OUT_OF_RANGE check).
         repeat: Consecutive equal check results before the verdict changes (>= 1).
@@ -172,7 +232,7 @@ class ChannelSettings:
     noise_sigma: float | None = None
     frozen_samples: int = 50
     noise_window: int = 300
-    noise_pfa: float = 1e-7
+    noise_pfa: float = NOISE_PFA
     rail: float | None = None
     range: tuple[float, float] | None = None
     repeat: int = 3
@@ -749,7 +809,8 @@ def calibrate_channels(signals: Mapping[str, np.ndarray | Sequence[np.ndarray]],
                        rails: Mapping[str, float] | None = None,
                        ranges: Mapping[str, tuple[float, float]] | None = None,
                        rate_hz: float = 10.0, frozen_s: float = 5.0,
-                       noise_window_s: float = 30.0, noise_pfa: float = 1e-7,
+                       noise_window_s: float = 30.0, noise_pfa: float | None = None,
+                       noise_rate_per_h: float = NOISE_RATE_PER_H,
                        repeat: int = 3, min_samples: int = 1000) -> list[ChannelSettings]:
     """Settings per channel from nominal samples (the order of ``signals``).
 
@@ -762,7 +823,10 @@ def calibrate_channels(signals: Mapping[str, np.ndarray | Sequence[np.ndarray]],
         rate_hz: Sample rate of the channels (Hz), to turn the windows into samples.
         frozen_s: FROZEN window (s); the default 5 s reports a frozen channel in 5.0 s.
         noise_window_s: Noise-test window (s).
-        noise_pfa: False-alarm probability per window and side of the noise test.
+        noise_pfa: False-alarm probability per window and side of the noise test
+            (``None``: derived from ``noise_rate_per_h`` at ``rate_hz``, :func:`noise_pfa_for`).
+        noise_rate_per_h: Design false-alarm rate of the noise test per channel and side (1/h;
+            default :data:`NOISE_RATE_PER_H`, the flight budget).
         repeat: Repetition number of every check.
         min_samples: Fewest finite second differences per channel.
 
@@ -778,6 +842,7 @@ def calibrate_channels(signals: Mapping[str, np.ndarray | Sequence[np.ndarray]],
         if extra:
             raise ConfigError(f"calibrate_channels: {name} names {extra}, which are not among "
                               f"the calibrated channels {sorted(signals)}")
+    pfa = noise_pfa_for(noise_rate_per_h, rate_hz) if noise_pfa is None else noise_pfa
     out = []
     for sig, data in signals.items():
         recs = _recordings(sig, data)
@@ -795,7 +860,7 @@ def calibrate_channels(signals: Mapping[str, np.ndarray | Sequence[np.ndarray]],
             frozen_samples=min(MAX_WINDOW_SAMPLES, max(2, math.ceil(frozen_s * rate_hz - 1e-9))),
             noise_window=min(MAX_WINDOW_SAMPLES,
                              max(10, math.ceil(noise_window_s * rate_hz - 1e-9))),
-            noise_pfa=noise_pfa, rail=(rails or {}).get(sig), range=(ranges or {}).get(sig),
+            noise_pfa=pfa, rail=(rails or {}).get(sig), range=(ranges or {}).get(sig),
             repeat=repeat))
     return out
 
