@@ -435,15 +435,16 @@ residuals:
 sequential: {block_s: 10.0, window_s: 300.0, delta: 1.0, mtbfa_h: 10000.0, enabled: true}
 monitors:
   method: 'PUS-12 style checks per channel: FROZEN (range over frozen_samples <= lsb), NOISE_HIGH/LOW
-    (clipped second-difference variance vs 6 noise_sigma^2, Pearson 3-moment bounds at noise_pfa per window),
-    RAIL, OUT_OF_RANGE; verdict after `repeat` equal results; noise_sigma = 1.4826 MAD(d)/sqrt(6)'
+    (clipped second-difference variance vs 6 noise_sigma^2, Pearson 3-moment bounds at noise_pfa per window
+    = false alarms per hour and side / (3600 rate_hz)), RAIL, OUT_OF_RANGE; verdict after `repeat` equal
+    results; noise_sigma = 1.4826 MAD(d)/sqrt(6)'
   channels:
     g1:
       lsb: 0.0
       noise_sigma: 3.161077523172606e-07
       frozen_samples: 50
       noise_window: 300
-      noise_pfa: 1.0e-07
+      noise_pfa: 1.7361111111111114e-11
       rail: 0.02
       range: [-1.0, 1.0]
       repeat: 3
@@ -455,7 +456,7 @@ monitors:
       noise_sigma: 3.2056241345552016e-07
       frozen_samples: 50
       noise_window: 300
-      noise_pfa: 1.0e-07
+      noise_pfa: 1.7361111111111114e-11
       rail: 0.02
       range: [-1.0, 1.0]
       repeat: 3
@@ -467,7 +468,7 @@ monitors:
       noise_sigma: 3.1804898252664557e-07
       frozen_samples: 50
       noise_window: 300
-      noise_pfa: 1.0e-07
+      noise_pfa: 1.7361111111111114e-11
       rail: 0.02
       range: [-1.0, 1.0]
       repeat: 3
@@ -479,7 +480,7 @@ monitors:
       noise_sigma: 0.000174705703556245
       frozen_samples: 50
       noise_window: 300
-      noise_pfa: 1.0e-07
+      noise_pfa: 1.7361111111111114e-11
       rail: null
       range: [-1.6, 1.6]
       repeat: 3
@@ -491,7 +492,7 @@ monitors:
       noise_sigma: 0.0001744968793905625
       frozen_samples: 50
       noise_window: 300
-      noise_pfa: 1.0e-07
+      noise_pfa: 1.7361111111111114e-11
       rail: null
       range: [-1.6, 1.6]
       repeat: 3
@@ -503,7 +504,7 @@ monitors:
       noise_sigma: 0.001997935398027916
       frozen_samples: 50
       noise_window: 300
-      noise_pfa: 1.0e-07
+      noise_pfa: 1.7361111111111114e-11
       rail: null
       range: [-700.0, 700.0]
       repeat: 3
@@ -515,7 +516,7 @@ monitors:
       noise_sigma: 0.0019973019893195472
       frozen_samples: 50
       noise_window: 300
-      noise_pfa: 1.0e-07
+      noise_pfa: 1.7361111111111114e-11
       rail: null
       range: [-700.0, 700.0]
       repeat: 3
@@ -527,7 +528,7 @@ monitors:
       noise_sigma: 0.0019857537616444227
       frozen_samples: 50
       noise_window: 300
-      noise_pfa: 1.0e-07
+      noise_pfa: 1.7361111111111114e-11
       rail: null
       range: [-700.0, 700.0]
       repeat: 3
