@@ -83,15 +83,16 @@ residuals:
 sequential: {block_s: 10.0, window_s: 300.0, delta: 1.0, mtbfa_h: 10000.0, enabled: true}
 monitors:
   method: 'PUS-12 style checks per channel: FROZEN (range over frozen_samples <= lsb), NOISE_HIGH/LOW
-    (clipped second-difference variance vs 6 noise_sigma^2, Pearson 3-moment bounds at noise_pfa per window),
-    RAIL, OUT_OF_RANGE; verdict after `repeat` equal results; noise_sigma = 1.4826 MAD(d)/sqrt(6)'
+    (clipped second-difference variance vs 6 noise_sigma^2, Pearson 3-moment bounds at noise_pfa per window
+    = false alarms per hour and side / (3600 rate_hz)), RAIL, OUT_OF_RANGE; verdict after `repeat` equal
+    results; noise_sigma = 1.4826 MAD(d)/sqrt(6)'
   channels:
     g1:
       lsb: 0.0
       noise_sigma: 4.647585583012324e-06
       frozen_samples: 50
       noise_window: 300
-      noise_pfa: 1.0e-07
+      noise_pfa: 1.7361111111111114e-11
       rail: 0.02
       range: [-1.0, 1.0]
       repeat: 3
@@ -103,7 +104,7 @@ monitors:
       noise_sigma: 4.60973838434023e-06
       frozen_samples: 50
       noise_window: 300
-      noise_pfa: 1.0e-07
+      noise_pfa: 1.7361111111111114e-11
       rail: 0.02
       range: [-1.0, 1.0]
       repeat: 3
@@ -115,7 +116,7 @@ monitors:
       noise_sigma: 4.601698564113025e-06
       frozen_samples: 50
       noise_window: 300
-      noise_pfa: 1.0e-07
+      noise_pfa: 1.7361111111111114e-11
       rail: 0.02
       range: [-1.0, 1.0]
       repeat: 3
@@ -127,7 +128,7 @@ monitors:
       noise_sigma: 4.5739669635982105e-06
       frozen_samples: 50
       noise_window: 300
-      noise_pfa: 1.0e-07
+      noise_pfa: 1.7361111111111114e-11
       rail: 0.02
       range: [-1.0, 1.0]
       repeat: 3
@@ -139,7 +140,7 @@ monitors:
       noise_sigma: 6.044527742959109e-06
       frozen_samples: 50
       noise_window: 300
-      noise_pfa: 1.0e-07
+      noise_pfa: 1.7361111111111114e-11
       rail: null
       range: [-1.0, 1.0]
       repeat: 3
@@ -151,7 +152,7 @@ monitors:
       noise_sigma: 6.067568889513161e-06
       frozen_samples: 50
       noise_window: 300
-      noise_pfa: 1.0e-07
+      noise_pfa: 1.7361111111111114e-11
       rail: null
       range: [-1.0, 1.0]
       repeat: 3
@@ -163,7 +164,7 @@ monitors:
       noise_sigma: 3.593200077869328e-05
       frozen_samples: 50
       noise_window: 300
-      noise_pfa: 1.0e-07
+      noise_pfa: 1.7361111111111114e-11
       rail: null
       range: [-1.0, 1.0]
       repeat: 3
