@@ -59,15 +59,16 @@ residuals:
 sequential: {block_s: 10.0, window_s: 300.0, delta: 1.0, mtbfa_h: 10000.0, enabled: true}
 monitors:
   method: 'PUS-12 style checks per channel: FROZEN (range over frozen_samples <= lsb), NOISE_HIGH/LOW
-    (clipped second-difference variance vs 6 noise_sigma^2, Pearson 3-moment bounds at noise_pfa per window),
-    RAIL, OUT_OF_RANGE; verdict after `repeat` equal results; noise_sigma = 1.4826 MAD(d)/sqrt(6)'
+    (clipped second-difference variance vs 6 noise_sigma^2, Pearson 3-moment bounds at noise_pfa per window
+    = false alarms per hour and side / (3600 rate_hz)), RAIL, OUT_OF_RANGE; verdict after `repeat` equal
+    results; noise_sigma = 1.4826 MAD(d)/sqrt(6)'
   channels:
     y_Ta:
       lsb: 0.0
       noise_sigma: 0.020634942954261378
       frozen_samples: 5
       noise_window: 30
-      noise_pfa: 1.0e-07
+      noise_pfa: 1.7361111111111112e-10
       rail: null
       range: [-80.0, 120.0]
       repeat: 3
@@ -79,7 +80,7 @@ monitors:
       noise_sigma: 0.020387079363462002
       frozen_samples: 5
       noise_window: 30
-      noise_pfa: 1.0e-07
+      noise_pfa: 1.7361111111111112e-10
       rail: null
       range: [-80.0, 120.0]
       repeat: 3
@@ -91,7 +92,7 @@ monitors:
       noise_sigma: 0.04962938095842016
       frozen_samples: 5
       noise_window: 30
-      noise_pfa: 1.0e-07
+      noise_pfa: 1.7361111111111112e-10
       rail: null
       range: [-120.0, 120.0]
       repeat: 3
@@ -103,7 +104,7 @@ monitors:
       noise_sigma: 0.0019889113132449945
       frozen_samples: 50
       noise_window: 300
-      noise_pfa: 1.0e-07
+      noise_pfa: 1.7361111111111114e-11
       rail: null
       range: [-1.0, 2.0]
       repeat: 3
