@@ -58,6 +58,7 @@ CAMPAIGN = [
 ]
 TEST = [
     "pytest>=7.4",
+    "pytest-xdist>=3.5",  # ./run test runs the suite on every core
     "ruff==0.17.7",  # pinned: lint results must not change under CI
     "mypy==2.5.0",  # pinned like ruff: a new release must not turn CI red (mypy.ini)
     "rosbags>=0.10",
