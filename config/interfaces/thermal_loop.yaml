@@ -57,15 +57,16 @@ streams:
     fields:                             # x: heater H1's duty demand (before saturation)
       u_d: {path: vector.x, unit: "1", range: [-5.0, 5.0]}
 components:
-  # Sensors: every shape the model-driven simulator injects (docs/simulator.md).
+  # Sensors: every shape the model-driven simulator injects (docs/simulator.md; the campaign
+  # config/campaigns/thermal_loop.yaml runs each).
   thermistor_a: {fault: f_Ta, signal: y_Ta, hardware_id: th_plate_a,
-                 fault_types: [bias, drift, step, intermittent, scale, stuck, noise, dropout]}
+                 fault_types: [bias, drift, step, intermittent, scale, stuck, saturation, noise, dropout]}
   thermistor_b: {fault: f_Tb, signal: y_Tb, hardware_id: th_plate_b,
-                 fault_types: [bias, drift, step, intermittent, scale, stuck, noise, dropout]}
+                 fault_types: [bias, drift, step, intermittent, scale, stuck, saturation, noise, dropout]}
   thermistor_r: {fault: f_Tr, signal: y_Tr, hardware_id: th_radiator,
-                 fault_types: [bias, drift, step, intermittent, scale, stuck, noise, dropout]}
+                 fault_types: [bias, drift, step, intermittent, scale, stuck, saturation, noise, dropout]}
   current_sensor: {fault: f_I, signal: y_I, hardware_id: pcdu_ch7_current,
-                   fault_types: [bias, drift, step, intermittent, scale, stuck, noise, dropout]}
+                   fault_types: [bias, drift, step, intermittent, scale, stuck, saturation, noise, dropout]}
   # The heater foil's delamination: a process fault (heat lost before the plate), no signal of
   # its own, so no sensor hypothesis is made for it (docs/interface-format.md).
   heater: {fault: f_h, hardware_id: heater_h1, fault_types: [step, drift]}

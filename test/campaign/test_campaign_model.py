@@ -210,3 +210,40 @@ def test_a_tiny_model_campaign_end_to_end(tmp_path, capsys):
     remote = run_campaign(c, tmp_path / "remote", workers=1, max_runs=2, progress=False,
                           figures=False)
     assert comparable(remote.records) == comparable(r for r in recs if r["index"] < 2)
+
+
+def test_the_packaged_thermal_campaign_validates():
+    # every sensor x the 9 types its interface lists, the heater's process fault x 2 types,
+    # 3 sizes (stuck: last, medium, large) x 3 seeds; 3 pairs x 3 seeds; 40 x 1800 s nominal
+    c = load_campaign("thermal_loop")
+    assert c.model == str(config_path("models", "thermal_loop.yaml").resolve())
+    assert c.sim_config == str(config_path("scenarios", "thermal_loop", "nominal.yaml").resolve())
+    kinds = [r.kind for r in c.runs]
+    assert (kinds.count("fault"), kinds.count("pair"), kinds.count("nominal")) == (342, 9, 40)
+    assert c.nominal_hours == pytest.approx(20.0)
+    faults = [r.faults[0] for r in c.runs if r.kind == "fault"]
+    assert {f.target for f in faults} == {"thermistor_a", "thermistor_b", "thermistor_r",
+                                          "current_sensor", "heater"}
+    types = {(f.target, f.type) for f in faults}
+    for sensor in ("thermistor_a", "thermistor_b", "thermistor_r", "current_sensor"):
+        assert {t for s, t in types if s == sensor} == {
+            "bias", "drift", "step", "intermittent", "scale", "stuck", "saturation", "noise",
+            "dropout"}
+    assert {t for s, t in types if s == "heater"} == {"step", "drift"}
+
+
+@pytest.mark.slow
+def test_a_run_of_the_thermal_campaign_executes_and_isolates():
+    # one run of the packaged thermal campaign, shortened to 300 s: simulated by the
+    # model-driven simulator (two stream rates) and replayed under the packaged selection
+    import dataclasses
+
+    from spacecraft_fdi.campaign.run import execute_run
+
+    c = load_campaign("thermal_loop")
+    run = next(r for r in c.runs if r.run_id == "faults[0]/thermistor_a/bias/medium/seed1")
+    run = dataclasses.replace(run, duration_s=300.0)
+    (rec,) = execute_run(run, c.configurations, c.sim_config)
+    assert rec["error"] is None, rec["error"]
+    assert rec["faults"] == ["f_Ta"] and rec["detected"] and rec["correct_isolation"], rec
+    assert rec["false_alarms"] == 0 and 0 <= rec["detection_delay_s"] < 10
