@@ -57,8 +57,7 @@ streams:
     fields:                             # x: heater H1's duty demand (before saturation)
       u_d: {path: vector.x, unit: "1", range: [-5.0, 5.0]}
 components:
-  # Sensors: every shape the model-driven simulator injects (docs/simulator.md; the campaign
-  # config/campaigns/thermal_loop.yaml runs each).
+  # Sensors: every shape the model-driven simulator injects (docs/simulator.md).
   thermistor_a: {fault: f_Ta, signal: y_Ta, hardware_id: th_plate_a,
                  fault_types: [bias, drift, step, intermittent, scale, stuck, saturation, noise, dropout]}
   thermistor_b: {fault: f_Tb, signal: y_Tb, hardware_id: th_plate_b,
