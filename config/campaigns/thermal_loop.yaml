@@ -8,7 +8,7 @@
 #
 # Every component x every fault type its interface lists (bias, drift, step, intermittent,
 # scale, stuck, saturation, noise, dropout on the four sensors; step and drift on the heater's
-# process fault f_h) x 3 sizes x 3 seeds, three concurrent pairs, and 40 nominal runs of
+# process fault f_h) x 3 sizes x 2 seeds, three concurrent pairs, and 40 nominal runs of
 # 1800 s (20 h). Sizes in the fault symbol's or reading's unit, against the noise per sample
 # and the nominal readings (nominal.yaml, 1800 s):
 #   plate thermistors A, B: noise 0.02 K, reading 19.2 ... 20.9 degC;
@@ -22,8 +22,10 @@
 # reading, else held at m (the mean reading, then far off); saturation: pinned at the rail m
 # (just above the nominal maximum, then further); noise: the added sigma that makes the
 # channel's total noise x2 / x5 / x20; dropout: the outage in s (the thermistors publish at
-# 1 Hz: 2 s is one or two missing samples). Cost on one worker: ~2 s CPU per 600 s run,
-# ~5 s per 1800 s nominal run (bench/RESULTS.md, "Model campaigns").
+# 1 Hz: 2 s is one or two missing samples). Cost on one worker: ~2 s CPU per 500 s run,
+# ~5-7 s per 1800 s nominal run, ~10 min CPU in all (bench/RESULTS.md, "Model campaigns");
+# 2 seeds rather than the skewed campaign's 3 and 500 s runs, so that the whole campaign stays
+# within 25 min of CPU on one worker of the loaded shared machine.
 name: thermal_loop
 description: >
   Payload thermal control loop (plate thermistors A and B, radiator thermistor, heater current
@@ -32,9 +34,9 @@ description: >
   operation, under the packaged selection.
 model: thermal_loop               # config/models/thermal_loop.yaml (interface beside it)
 scenario: nominal                 # config/scenarios/thermal_loop/nominal.yaml
-duration: 600.0                   # s per fault run: >= 400 s after onset
+duration: 500.0                   # s per fault run: >= 300 s after onset
 onset: {uniform: [150.0, 200.0]}  # s; drawn per run from its run id
-seeds: {first: 1, count: 3}
+seeds: {first: 1, count: 2}
 faults:
   # --- plate thermistors A and B (degC; drift K/s) ---
   - {targets: [thermistor_a, thermistor_b], type: bias, sizes: {small: 0.04, medium: 0.3, large: 3.0}}

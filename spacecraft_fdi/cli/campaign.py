@@ -55,7 +55,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("campaign", metavar="FILE.yaml",
                    help="campaign file, or a packaged name (smoke, standard, flight, "
-                   "skewed_gyros)")
+                   "skewed_gyros, thermal_loop)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.add_argument("--workers", type=int_in(0, MAX_WORKERS, unit="processes"), default=None,
                    metavar="N",

@@ -214,12 +214,12 @@ def test_a_tiny_model_campaign_end_to_end(tmp_path, capsys):
 
 def test_the_packaged_thermal_campaign_validates():
     # every sensor x the 9 types its interface lists, the heater's process fault x 2 types,
-    # 3 sizes (stuck: last, medium, large) x 3 seeds; 3 pairs x 3 seeds; 40 x 1800 s nominal
+    # 3 sizes (stuck: last, medium, large) x 2 seeds; 3 pairs x 2 seeds; 40 x 1800 s nominal
     c = load_campaign("thermal_loop")
     assert c.model == str(config_path("models", "thermal_loop.yaml").resolve())
     assert c.sim_config == str(config_path("scenarios", "thermal_loop", "nominal.yaml").resolve())
     kinds = [r.kind for r in c.runs]
-    assert (kinds.count("fault"), kinds.count("pair"), kinds.count("nominal")) == (342, 9, 40)
+    assert (kinds.count("fault"), kinds.count("pair"), kinds.count("nominal")) == (228, 6, 40)
     assert c.nominal_hours == pytest.approx(20.0)
     faults = [r.faults[0] for r in c.runs if r.kind == "fault"]
     assert {f.target for f in faults} == {"thermistor_a", "thermistor_b", "thermistor_r",
