@@ -8,7 +8,9 @@ interruption) every packaged model campaign, ``config/campaigns/<model>.yaml`` f
 ``runs.parquet`` and ``figures/`` to ``bench/campaign_<model>/`` and writes the section
 "Model campaigns" of bench/RESULTS.md from the summaries. ``--wall S`` records the wall time
 of a campaign that was run by ``spacecraft-fdi campaign`` into the same directory instead
-(the resume then runs nothing and only re-reads the records).
+(the resume then runs nothing and only re-reads the records). ``--only NAME`` runs (or
+re-reads) that model's campaign alone and replaces only its subsection, keeping the others';
+``--workers N`` (default 2) sets the local workers.
 """
 
 from __future__ import annotations
@@ -50,9 +52,10 @@ def _delay(cell: dict[str, Any]) -> str:
     return "—" if d["median"] is None else f"{d['median']:.1f} / {d['max']:.1f}"
 
 
-def section_for(name: str, summary: dict[str, Any], desc: str, wall: str) -> list[str]:
+def section_for(name: str, summary: dict[str, Any], desc: str, wall: str, workers: int = 2
+                ) -> list[str]:
     lines = [f"### {name} (config/campaigns/{name}.yaml)", "",
-             f"`spacecraft-fdi campaign {name} --out DIR --workers 2`; {desc}. {wall} "
+             f"`spacecraft-fdi campaign {name} --out DIR --workers {workers}`; {desc}. {wall} "
              f"Outputs in `bench/campaign_{name}/` (`summary.json`, `runs.parquet`, "
              "`figures/`).", "",
              "| configuration | false alarms / nominal h (95 % UB per h) | detection, "
@@ -92,6 +95,32 @@ def section_for(name: str, summary: dict[str, Any], desc: str, wall: str) -> lis
     return lines
 
 
+def _subsections() -> dict[str, list[str]]:
+    """The current RESULTS.md subsections of this section (``### NAME (...)``), by name."""
+    from results import RESULTS
+
+    text = RESULTS.read_text(encoding="utf-8") if RESULTS.exists() else ""
+    start = text.find(HEADING)
+    if start < 0:
+        return {}
+    end = text.find("\n## ", start + len(HEADING))
+    body = text[start:end if end >= 0 else len(text)].splitlines()
+    out: dict[str, list[str]] = {}
+    cur: list[str] | None = None
+    for line in body:
+        if line.startswith("### "):
+            cur = out.setdefault(line[4:].split(" ", 1)[0], [])
+        if cur is not None:
+            cur.append(line)
+    return {k: _strip_blank(v) for k, v in out.items()}
+
+
+def _strip_blank(lines: list[str]) -> list[str]:
+    while lines and not lines[-1].strip():
+        lines = lines[:-1]
+    return lines
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("out", type=Path, help="campaign output root (DIR/<model>/)")
@@ -99,6 +128,9 @@ def main() -> None:
                         help="wall time of a campaign already run into DIR/<model>/ by the CLI")
     parser.add_argument("--load", default=None, help="load average to record with --wall")
     parser.add_argument("--no-write", action="store_true", help="do not update RESULTS.md")
+    parser.add_argument("--only", default=None, metavar="NAME",
+                        help="this model's campaign alone (the other subsections are kept)")
+    parser.add_argument("--workers", type=int, default=2, metavar="N", help="local workers")
     args = parser.parse_args()
     lines = [HEADING, "",
              f"`python bench/bench_campaign_models.py DIR` (Python "
@@ -106,12 +138,23 @@ def main() -> None:
              "summary is the standard campaign's (section above, `bench/campaign_standard/`); "
              "each other packaged example has its own campaign file, run on the model-driven "
              "simulator (docs/campaigns.md, \"Model campaigns\").", ""]
+    names = model_campaigns()
+    if args.only is not None:
+        if args.only not in names:
+            parser.error(f"--only {args.only}: no packaged model campaign of that name "
+                         f"({', '.join(names)})")
+        names = [args.only]
+    kept = _subsections()
     for name in model_campaigns():
+        if name not in names:
+            lines += [*kept.get(name, []), ""]
+            continue
         c = load_campaign(name)
         out = args.out / name
         load = args.load or " ".join(f"{x:.1f}" for x in os.getloadavg())
         t0 = time.perf_counter()
-        outcome = run_campaign(c, out, workers=2, resume=(out / "records.jsonl").exists())
+        outcome = run_campaign(c, out, workers=args.workers,
+                               resume=(out / "records.jsonl").exists())
         wall_s = args.wall if args.wall is not None else time.perf_counter() - t0
         dest = BENCH / f"campaign_{name}"
         dest.mkdir(exist_ok=True)
@@ -123,10 +166,12 @@ def main() -> None:
         import json
 
         summary = json.loads((dest / "summary.json").read_text(encoding="utf-8"))
-        wall = (f"Wall time {wall_s / 60:.1f} min on 2 workers (load average {load}, shared "
+        plural = "s" if args.workers != 1 else ""
+        wall = (f"Wall time {wall_s / 60:.1f} min on {args.workers} worker{plural} (load "
+                f"average {load}, shared "
                 f"with other work); {outcome.failed} failed records, "
                 f"{summary['infrastructure_failures']} lost.")
-        lines += [*section_for(name, summary, describe(c), wall), ""]
+        lines += [*section_for(name, summary, describe(c), wall, args.workers), ""]
     section = "\n".join(lines).rstrip("\n") + "\n"
     print(section)
     if not args.no_write:

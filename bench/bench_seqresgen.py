@@ -260,7 +260,7 @@ def _cached(kind: str, key: dict[str, Any], compute: Any) -> dict[str, Any]:
     hit = diskcache.read_entry(kind, key)
     if hit is not None and "result" in hit:
         return dict(hit["result"])
-    out = compute()
+    out: dict[str, Any] = compute()
     diskcache.write_entry(kind, key, {"result": out})
     return out
 
@@ -285,14 +285,15 @@ def run_packaged(path: str, *, fdt_cpu_s: float = 60.0, ours_cpu_s: float = 120.
     fmodel, ids = to_fdt(ours_model)
     msos = fmodel.MSO()
     named = {frozenset(a.equations): a.id
-             for a in analyze(ours_model, mode="structural", causality="mixed").arrs}
+             for a in analyze(ours_model, mode="structural", level="full",
+                              causality="mixed").arrs}
     ver = cache.versions()
-    rows = []
+    rows: list[dict[str, Any]] = []
     for k, mso in enumerate(msos):
         eqs = tuple(sorted(ids[int(e)] for e in mso if int(e) in ids))
         faults = tuple(f for f in ours_model.faults
                        if any(f in ours_model.equation(e).faults for e in eqs))
-        base = {"model_sha256": sha, "equations": list(eqs)}
+        base: dict[str, Any] = {"model_sha256": sha, "equations": list(eqs)}
         t0 = time.process_time()
         f = _cached("seqresgen_fdt", {**base, "fdt": fdt_version, "cpu_s": fdt_cpu_s,
                                       "check": 1,
