@@ -22,10 +22,10 @@
 # reading, else held at m (the mean reading, then far off); saturation: pinned at the rail m
 # (just above the nominal maximum, then further); noise: the added sigma that makes the
 # channel's total noise x2 / x5 / x20; dropout: the outage in s (the thermistors publish at
-# 1 Hz: 2 s is one or two missing samples). Cost on one worker: ~2 s CPU per 500 s run,
-# ~5-7 s per 1800 s nominal run, ~10 min CPU in all (bench/RESULTS.md, "Model campaigns");
-# 2 seeds rather than the skewed campaign's 3 and 500 s runs, so that the whole campaign stays
-# within 25 min of CPU on one worker of the loaded shared machine.
+# 1 Hz: 2 s is one or two missing samples). Cost on one worker: ~1.5-2 s CPU per 400 s fault
+# run, ~5-7 s per 1800 s nominal run, ~12 min CPU in all (bench/RESULTS.md, "Model
+# campaigns"); 2 seeds rather than the skewed campaign's 3, so that the whole campaign stays
+# well within 25 min of CPU on one worker of the loaded shared machine.
 name: thermal_loop
 description: >
   Payload thermal control loop (plate thermistors A and B, radiator thermistor, heater current
@@ -34,8 +34,9 @@ description: >
   operation, under the packaged selection.
 model: thermal_loop               # config/models/thermal_loop.yaml (interface beside it)
 scenario: nominal                 # config/scenarios/thermal_loop/nominal.yaml
-duration: 500.0                   # s per fault run: >= 300 s after onset
-onset: {uniform: [150.0, 200.0]}  # s; drawn per run from its run id
+duration: 400.0                   # s per fault run: >= 250 s after onset
+onset: {uniform: [100.0, 150.0]}  # s; drawn per run from its run id (0 false alarms in the
+                                  # 40 nominal runs, warm-up included)
 seeds: {first: 1, count: 2}
 faults:
   # --- plate thermistors A and B (degC; drift K/s) ---
