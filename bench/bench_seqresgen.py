@@ -93,7 +93,9 @@ def to_fdt(model: Any) -> tuple[Any, dict[int, str]]:
     for i, eq in enumerate(model.equations):
         body = eq.residual
         reps = {}
-        for app in sorted(body.atoms(der), key=lambda a: -derivative_order(a)[1]):
+        # sorted by order, then name: the differential constraints come in the same order
+        # in every process (a set's order changes with the hash seed)
+        for app in sorted(body.atoms(der), key=lambda a: (-derivative_order(a)[1], str(a))):
             name, k = derivative_order(app)
             for j in range(1, k + 1):
                 dvars.setdefault((name, j), sp.Symbol("d" * j + "_" + name))
@@ -251,7 +253,8 @@ def _ours(model: Any, arr: Any, cpu_s: float) -> dict[str, Any]:
     return out
 
 
-def _cached(kind: str, key: dict[str, Any], compute: Any) -> dict[str, Any]:
+def _cached(kind: str, key: dict[str, Any], compute: Any, *, cached_only: bool = False
+            ) -> dict[str, Any] | None:
     """``compute()`` through the on-disk cache (``$SPACECRAFT_FDI_CACHE``, kinds
     ``seqresgen_fdt`` and ``seqresgen_ours``): a re-run of the bench reuses every MSO's
     answer. A timeout is stored too (the key holds the limit: a longer one is a new entry)."""
@@ -260,17 +263,20 @@ def _cached(kind: str, key: dict[str, Any], compute: Any) -> dict[str, Any]:
     hit = diskcache.read_entry(kind, key)
     if hit is not None and "result" in hit:
         return dict(hit["result"])
+    if cached_only:
+        return None
     out: dict[str, Any] = compute()
     diskcache.write_entry(kind, key, {"result": out})
     return out
 
 
-def run_packaged(path: str, *, fdt_cpu_s: float = 60.0, ours_cpu_s: float = 120.0
-                 ) -> dict[str, Any]:
+def run_packaged(path: str, *, fdt_cpu_s: float = 60.0, ours_cpu_s: float = 120.0,
+                 cached_only: bool = False) -> dict[str, Any]:
     """Per MSO of a packaged model (FDT's own MSO sets of its FDT form, :func:`to_fdt`):
     FDT SeqResGen (:func:`fdt_limited`) and ours (:func:`_ours`), each with a CPU limit per
     MSO; both answers cached per MSO (:func:`_cached`). The MSO is named by our structural
-    analysis's id for the same equation set."""
+    analysis's id for the same equation set. ``cached_only``: MSOs without both cached
+    answers are left out and counted (``not_run``): a partial table from an interrupted run."""
     import hashlib
 
     from faultdiagnosistoolbox import __version__ as fdt_version
@@ -289,6 +295,7 @@ def run_packaged(path: str, *, fdt_cpu_s: float = 60.0, ours_cpu_s: float = 120.
                               causality="mixed").arrs}
     ver = cache.versions()
     rows: list[dict[str, Any]] = []
+    not_run = 0
     for k, mso in enumerate(msos):
         eqs = tuple(sorted(ids[int(e)] for e in mso if int(e) in ids))
         faults = tuple(f for f in ours_model.faults
@@ -297,11 +304,17 @@ def run_packaged(path: str, *, fdt_cpu_s: float = 60.0, ours_cpu_s: float = 120.
         t0 = time.process_time()
         f = _cached("seqresgen_fdt", {**base, "fdt": fdt_version, "cpu_s": fdt_cpu_s,
                                       "check": 1,
-                                      "rows": [str(fmodel.syme[int(e)]) for e in mso]},
-                    lambda mso=mso, k=k: fdt_limited(fmodel, mso, k, fdt_cpu_s))
+                                      "rows": sorted(str(fmodel.syme[int(e)])
+                                                     for e in mso)},
+                    lambda mso=mso, k=k: fdt_limited(fmodel, mso, k, fdt_cpu_s),
+                    cached_only=cached_only)
         o = _cached("seqresgen_ours", {**base, "versions": ver, "cpu_s": ours_cpu_s, "msg": 2},
                     lambda eqs=eqs, faults=faults, k=k: _ours(
-                        ours_model, Arr(f"MSO{k + 1}", eqs, faults, ()), ours_cpu_s))
+                        ours_model, Arr(f"MSO{k + 1}", eqs, faults, ()), ours_cpu_s),
+                    cached_only=cached_only)
+        if f is None or o is None:
+            not_run += 1
+            continue
         f = _our_names(f, fmodel, ids)
         rows.append({"k": k, "id": named.get(frozenset(eqs), f"fdt{k}"), "equations": eqs,
                      "fdt": f, "ours": o, "cpu_s": time.process_time() - t0})
@@ -318,7 +331,8 @@ def run_packaged(path: str, *, fdt_cpu_s: float = 60.0, ours_cpu_s: float = 120.
             "fdt_timeouts": sorted(r["id"] for r in rows if r["fdt"].get("timeout")),
             "ours_timeouts": sorted(r["id"] for r in rows if r["ours"].get("timeout")),
             "t_fdt": sum(r["fdt"].get("cpu_s", 0.0) for r in rows),
-            "t_ours": sum(r["ours"].get("cpu_s", 0.0) for r in rows), "rows": rows}
+            "t_ours": sum(r["ours"].get("cpu_s", 0.0) for r in rows), "rows": rows,
+            "not_run": not_run}
 
 
 def _our_names(f: dict[str, Any], fmodel: Any, ids: dict[int, str]) -> dict[str, Any]:
@@ -343,6 +357,14 @@ def _our_names(f: dict[str, Any], fmodel: Any, ids: dict[int, str]) -> dict[str,
         out["why"] = [sub(w).replace("/int:", ":") if not sub(w).startswith("der(") else sub(w)
                       for w in out["why"]]
     return out
+
+
+def _why_ours(why: str) -> str:
+    """Our refusal, shortened for the table (the stored text is the message's tail)."""
+    at = why.find("to the unknowns")
+    if at >= 0:
+        return "no residual equation and matching " + why[at:]
+    return why
 
 
 def _verdict(r: dict[str, Any]) -> str:
@@ -426,7 +448,7 @@ def _mso_table(r: dict[str, Any], *, all_rows: bool) -> list[str]:
                 "none: " + "; ".join(x["fdt"]["why"][:2]) + \
                 (f" (+{len(x['fdt']['why']) - 2} more)" if len(x["fdt"]["why"]) > 2 else "")
             ow = _verdict(x["ours"]) if x["ours"]["ok"] is not False else \
-                "none: " + x["ours"]["why"]
+                "none: " + _why_ours(x["ours"]["why"])
             lines.append(f"| {x['id']} | {' '.join(x['equations'])} | {fw} | {ow} |")
     else:
         lines.append("Both generate a residual for every MSO.")
@@ -449,13 +471,15 @@ def main(argv: list[str] | None = None) -> int:
                     help="CPU s per MSO for FDT's SeqResGen (a child process; default 60)")
     ap.add_argument("--ours-limit", type=float, default=120.0, metavar="S",
                     help="CPU s per MSO for our derivation (our budget; default 120)")
+    ap.add_argument("--cached-only", action="store_true",
+                    help="packaged models: only the MSOs already in the cache (a partial run)")
     args = ap.parse_args(argv)
     import faultdiagnosistoolbox.models as fm
 
     rows = [run_model(n, getattr(fm, n)) for n in ("three_tank", "electric_motor")]
     if args.packaged:
         rows += [run_packaged(f"config/models/{n}.yaml", fdt_cpu_s=args.fdt_limit,
-                              ours_cpu_s=args.ours_limit)
+                              ours_cpu_s=args.ours_limit, cached_only=args.cached_only)
                  for n in args.models.split(",") if n]
     lines = ["| model | MSOs | FDT SeqResGen (of them runnable) | ours | both | FDT only "
              "| ours only | timed out FDT / ours | CPU FDT / ours |",
@@ -464,7 +488,9 @@ def main(argv: list[str] | None = None) -> int:
         tmo = (f"{len(r['fdt_timeouts'])} / {len(r['ours_timeouts'])}"
                if "fdt_timeouts" in r else "-")
         fdt_n = f"{r['fdt']} ({r['fdt_sound']})" if "fdt_sound" in r else str(r["fdt"])
-        lines.append(f"| {r['model']} | {r['msos']} | {fdt_n} | {r['ours']} | {r['both']} | "
+        msos = (f"{r['msos'] - r['not_run']} of {r['msos']} (the others not run)"
+                if r.get("not_run") else str(r["msos"]))
+        lines.append(f"| {r['model']} | {msos} | {fdt_n} | {r['ours']} | {r['both']} | "
                      f"{', '.join(map(str, r['fdt_only'])) or '-'} | "
                      f"{', '.join(map(str, r['ours_only'])) or '-'} | {tmo} | "
                      f"{r['t_fdt']:.1f} s / {r['t_ours']:.1f} s |")
