@@ -326,10 +326,10 @@ def run_packaged(path: str, *, fdt_cpu_s: float = 60.0, ours_cpu_s: float = 120.
     sound = {r["k"] for r in rows if r["fdt"]["ok"] and not r["fdt"].get("unsound")}
     return {"model": ours_model.name, "msos": len(msos), "fdt": len(fdt_ok),
             "fdt_sound": len(sound), "ours": len(ours_ok), "both": len(fdt_ok & ours_ok),
-            "fdt_only": sorted(r["id"] for r in rows if r["k"] in fdt_ok - ours_ok),
-            "ours_only": sorted(r["id"] for r in rows if r["k"] in ours_ok - fdt_ok),
-            "fdt_timeouts": sorted(r["id"] for r in rows if r["fdt"].get("timeout")),
-            "ours_timeouts": sorted(r["id"] for r in rows if r["ours"].get("timeout")),
+            "fdt_only": [r["id"] for r in rows if r["k"] in fdt_ok - ours_ok],
+            "ours_only": [r["id"] for r in rows if r["k"] in ours_ok - fdt_ok],
+            "fdt_timeouts": [r["id"] for r in rows if r["fdt"].get("timeout")],
+            "ours_timeouts": [r["id"] for r in rows if r["ours"].get("timeout")],
             "t_fdt": sum(r["fdt"].get("cpu_s", 0.0) for r in rows),
             "t_ours": sum(r["ours"].get("cpu_s", 0.0) for r in rows), "rows": rows,
             "not_run": not_run}
