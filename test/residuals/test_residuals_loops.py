@@ -354,6 +354,57 @@ def test_coverage_matches_fdt_seqresgen_on_its_three_tank_model():
     assert row["fdt_only"] == [] and row["ours"] == 6
 
 
+def _seqresgen_bench():
+    import importlib.util
+
+    from conftest import ROOT
+
+    spec = importlib.util.spec_from_file_location("bench_seqresgen",
+                                                  ROOT / "bench" / "bench_seqresgen.py")
+    assert spec is not None and spec.loader is not None
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    return bench
+
+
+def test_an_fdt_generator_that_uses_a_loop_unknown_early_is_not_runnable():
+    # FDT's text for the thermal loop MSO (read as text, never run): Q_r before T_r, and
+    # sympy's imaginary first root of T^4
+    bench = _seqresgen_bench()
+
+    class M:
+        x = ["T_p", "T_r", "Q_r", "d_T_p"]
+
+    body = ("    T_p = state['T_p']\n\n        # Residual generator body\n"
+            "        Q_r = G_s*(T_p - T_r) # e6\n        T_r = -I*(Q_r/k_rad)**(1/4) # e7\n"
+            "        r = y - T_r # e9\n\n        # Update integrator variables\n")
+    assert bench._unsound(M, body) == "Q_r uses T_r before it is computed"
+    fixed = body.replace("Q_r = G_s*(T_p - T_r) # e6\n", "").replace(
+        "T_r = -I*(Q_r/k_rad)**(1/4) # e7", "T_r = T_p - 1 # e7")
+    assert bench._unsound(M, fixed) is None
+    assert "complex" in bench._unsound(M, fixed.replace("T_p - 1", "-I*T_p"))
+
+
+@pytest.mark.slow
+def test_every_runnable_fdt_generator_of_the_thermal_example_has_ours():
+    # the FDT comparison on the third packaged example (bench/bench_seqresgen.py --packaged):
+    # FDT "generates" all 18 MSOs, 7 of them not runnable (the radiator loop sequenced
+    # equation by equation); ours covers every runnable one, MSO18 is the FDT-only one
+    from spacecraft_fdi.resources import config_path
+    from structural_oracle import fdt
+
+    fdt()
+    bench = _seqresgen_bench()
+    row = bench.run_packaged(str(config_path("models", "thermal_loop.yaml")),
+                             fdt_cpu_s=60.0, ours_cpu_s=120.0)
+    assert row["msos"] == 18 and row["fdt"] == 18 and row["fdt_only"] == ["MSO18"]
+    runnable = {r["id"] for r in row["rows"] if r["fdt"]["ok"] and not r["fdt"].get("unsound")}
+    ours = {r["id"] for r in row["rows"] if r["ours"]["ok"]}
+    assert len(runnable) == 11 and runnable <= ours
+    (mso18,) = [r for r in row["rows"] if r["id"] == "MSO18"]
+    assert "before it is computed" in mso18["fdt"]["unsound"]
+
+
 def test_a_fault_in_a_loop_feeding_a_state_is_kept_and_never_exonerates():
     from spacecraft_fdi.residuals.sensitivity import fault_sensitivity
 
