@@ -373,7 +373,7 @@ def test_an_fdt_generator_that_uses_a_loop_unknown_early_is_not_runnable():
     bench = _seqresgen_bench()
 
     class M:
-        x = ["T_p", "T_r", "Q_r", "d_T_p"]
+        x = ("T_p", "T_r", "Q_r", "d_T_p")
 
     body = ("    T_p = state['T_p']\n\n        # Residual generator body\n"
             "        Q_r = G_s*(T_p - T_r) # e6\n        T_r = -I*(Q_r/k_rad)**(1/4) # e7\n"
@@ -390,8 +390,9 @@ def test_every_runnable_fdt_generator_of_the_thermal_example_has_ours():
     # the FDT comparison on the third packaged example (bench/bench_seqresgen.py --packaged):
     # FDT "generates" all 18 MSOs, 7 of them not runnable (the radiator loop sequenced
     # equation by equation); ours covers every runnable one, MSO18 is the FDT-only one
-    from spacecraft_fdi.resources import config_path
     from structural_oracle import fdt
+
+    from spacecraft_fdi.resources import config_path
 
     fdt()
     bench = _seqresgen_bench()
