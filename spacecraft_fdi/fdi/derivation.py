@@ -102,6 +102,12 @@ def _shift_through(r: Residual, signal: str, delta: sp.Symbol) -> sp.Expr:
     import sympy as sp
 
     e = _shift(r.expr, signal, delta)
+    if getattr(r, "observer", False):
+        # an observer residual (generate.py, step 8): the shift reaches it through the
+        # injection too; kept as one sustained-or-transient term: modulated, never exonerating
+        from spacecraft_fdi.residuals.generate import observer_functions
+
+        return r.expr + observer_functions()[1](sp.expand(e - r.expr))
     reps: dict[sp.Expr, sp.Expr] = {}
     defs = [(n, g) for n, g in getattr(r, "states", ())] + [
         (n, f) for names, fs in getattr(r, "loops", ()) for n in names for f in fs]

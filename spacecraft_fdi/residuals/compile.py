@@ -82,7 +82,11 @@ from spacecraft_fdi.residuals.filters import (
     register_filter_kind,
     register_integrator_kind,
 )
-from spacecraft_fdi.residuals.generate import DEFAULT_FILTER_ORDER, substitute_parameters
+from spacecraft_fdi.residuals.generate import (
+    DEFAULT_FILTER_ORDER,
+    OBSERVER_GAIN,
+    substitute_parameters,
+)
 
 if TYPE_CHECKING:
     import sympy as sp
@@ -118,6 +122,16 @@ class FilterSpec:
     kind: str = "svf"
     integrator: str = "leaky"
 
+    @property
+    def observer_time_s(self) -> float:
+        """Time constant ``tau_o`` (s) of an observer residual's output injection
+        (``Residual.observer``, docs/residuals.md "Observer residuals"):
+        :data:`OBSERVER_DELAYS` mean delays ``n / wc`` of the state-variable filter (19.1 s
+        at the default 0.1 Hz, n = 3: the filters' own warm-up time, so the injection never
+        acts faster than the signals it reads are filtered). Such a residual is INVALID for
+        ``warmup_factor * tau_o`` after its states start."""
+        return OBSERVER_DELAYS * self.order / (2.0 * math.pi * self.cutoff_hz)
+
     def __post_init__(self) -> None:
         for name in ("kind", "integrator"):
             if not (isinstance(getattr(self, name), str) and getattr(self, name)):
@@ -129,6 +143,14 @@ class FilterSpec:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ResidualError(f"FilterSpec: {name} must be a positive number, got {v!r}")
+
+
+OBSERVER_DELAYS = 4.0
+"""``FilterSpec.observer_time_s`` in mean delays of the state-variable filter."""
+OBSERVER_STATE_LIMIT = 1e6
+"""Runtime guard of an observer residual's states: a step that leaves a state non-finite or
+beyond this magnitude (in the state's unit) is a divergence; the states are held, the
+residual is INVALID (NaN) for the tick and the tick is counted (``loop_failures``)."""
 
 
 def svf_matrices(order: int, cutoff_hz: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -257,16 +279,24 @@ class ResidualBank:
         self.state_residual: list[int] = []
         rates: list[Any] = []
         inits: list[Any] = []
+        self.state_observer: list[bool] = []
+        """Per state: integrated as an observer (``Residual.observer``; joint RK4 with the
+        runtime guard :data:`OBSERVER_STATE_LIMIT`)."""
+        gain = {sp.Symbol(OBSERVER_GAIN): sp.Float(1.0 / self.spec.observer_time_s)}
         for i, r in enumerate(residuals):
             sts = r.numeric_states(parameters)
             if not sts:
                 continue
+            obs = bool(getattr(r, "observer", False))
+            if obs:
+                sts = tuple((name, g.xreplace(gain)) for name, g in sts)
             ren = {sp.Symbol(name): sp.Symbol(f"S__{len(state_syms) + k}")
                    for k, (name, _g) in enumerate(sts)}
             state_ren[i] = ren
             for name, g in sts:
                 state_syms.append(ren[sp.Symbol(name)])
                 self.state_residual.append(i)
+                self.state_observer.append(obs)
                 rates.append(g.xreplace(ren))
                 inits.append(None)
             if r.state_init is not None and len(sts) == 1:
@@ -426,7 +456,7 @@ class ResidualBank:
         for j, g in enumerate(rates):
             mine = [k for k in range(nst) if self.state_residual[k] == self.state_residual[j]]
             later = {state_syms[k] for k in mine if k > j}
-            if g.free_symbols & (lset | later):
+            if g.free_symbols & (lset | later) or self.state_observer[j]:
                 for k in mine:
                     self.state_joint[k] = True
         for j, (sym, g, x0) in enumerate(zip(state_syms, rates, inits, strict=True)):
@@ -448,6 +478,9 @@ class ResidualBank:
                     filter_ticks, math.ceil(self.spec.warmup_factor / abs(a) / self.dt)))
             if self.state_joint[j] and x0 is None:
                 ticks = max(ticks, self._joint_warmup(j, state_syms, rates, filter_ticks))
+            if self.state_observer[j]:      # the injection's own settling
+                ticks = max(ticks, filter_ticks, math.ceil(
+                    self.spec.warmup_factor * self.spec.observer_time_s / self.dt))
             self.state_warmup.append(ticks)
             programs += [program.ode_from_sympy(f"state/{j}", mode, args, g, x0, state=nf + j,
                                                 rule=rule, a=a) for mode in program.MODES]
@@ -560,6 +593,7 @@ class ResidualBank:
             "state_warmup": list(self.state_warmup),
             "rates": [str(e) for e in self.rates],
             "state_joint": list(self.state_joint),
+            "state_observer": list(self.state_observer),
             "loop_residual": list(self.loop_residual),
             "loop_sizes": list(self.loop_sizes),
             "loop_eqs": [str(e) for e in self.loop_eqs],
@@ -600,7 +634,10 @@ class ResidualBank:
         self.state_warmup = [int(w) for w in state["state_warmup"]]
         self.rates = tuple(str(e) for e in state["rates"])
         self.state_joint = [bool(b) for b in state["state_joint"]]
-        if len(self.state_joint) != len(self.state_residual):
+        self.state_observer = [bool(b) for b in state.get(
+            "state_observer", [False] * len(self.state_joint))]
+        if not (len(self.state_joint) == len(self.state_observer)
+                == len(self.state_residual)):
             raise ValueError("inconsistent bank state")
         self.loop_residual = [int(i) for i in state["loop_residual"]]
         self.loop_sizes = [int(m) for m in state["loop_sizes"]]
@@ -769,7 +806,7 @@ class ResidualBank:
             later = [zeros] * (len(self._int_batch) - j + nst + nlv)
             e = np.broadcast_to(np.asarray(f(*cols, *ints, *later), dtype=float), (nt,))
             ints.append(scipy.signal.lfilter([self.leak_b], [1.0, -self.leak_a], e))
-        solver = LoopSolver(self) if self.loop_sizes else None
+        solver = LoopSolver(self) if self.loop_sizes or any(self.state_observer) else None
         joint_failed: list[tuple[int, int]] = []
         states, st_since = self._batch_states(cols, ints, have, since, solver, joint_failed)
         loops, failed = self._batch_loops(cols, ints, states, since, solver)
@@ -838,8 +875,10 @@ class ResidualBank:
                 outs = np.zeros((nt, len(grp)))
                 outs[k0] = xs
                 i = self.state_residual[j]
+                limit = OBSERVER_STATE_LIMIT if self.state_observer[j] else None
                 for k in range(k0 + 1, nt):
-                    new = _joint_step(fns, xs, rows[k - 1], rows[k], self.dt, solver, i)
+                    new = _joint_step(fns, xs, rows[k - 1], rows[k], self.dt, solver, i,
+                                      limit)
                     if new is None:
                         if joint_failed is not None:
                             joint_failed.append((k, i))
@@ -898,7 +937,9 @@ class ResidualBank:
         nt = since.shape[0]
         nlv = sum(self.loop_sizes)
         self.last_loop_failures = [0] * len(self.ids)
-        if not nlv:
+        if not nlv:     # observer divergences only (counted in the states' pass)
+            if solver is not None:
+                self.last_loop_failures = list(solver.failures)
             return [], None
         solver = solver if solver is not None else LoopSolver(self)
         rows = np.column_stack([*cols, *ints, *states, *([np.zeros(nt)] * nlv)]).tolist()
@@ -1160,11 +1201,14 @@ def _rk4(g: Callable[..., Any], idx: int, x: float, pv: Sequence[float],
 
 def _joint_step(fns: Sequence[tuple[Callable[..., Any], Any, program.OdeSpec]],
                 xs: Sequence[float], pv: Sequence[float], v: Sequence[float], h: float,
-                solver: LoopSolver | None, owner: int) -> list[float] | None:
+                solver: LoopSolver | None, owner: int, limit: float | None = None
+                ) -> list[float] | None:
     """One classical RK4 step of a residual's states together (coupled states, rates holding
-    loop unknowns), inputs linearly interpolated over the interval as in :func:`_rk4`; at
-    every stage the residual's loops are solved first (warm-started). None when a stage's
-    loop does not converge (the states are then held for the tick)."""
+    loop unknowns, observer states), inputs linearly interpolated over the interval as in
+    :func:`_rk4`; at every stage the residual's loops are solved first (warm-started). None
+    when a stage's loop does not converge, or (``limit``: an observer's guard,
+    :data:`OBSERVER_STATE_LIMIT`) a new state is not finite or beyond ``limit`` in
+    magnitude (the states are then held for the tick)."""
     idxs = [f[2].state for f in fns]
     mid = [(p + c) * 0.5 for p, c in zip(pv, v, strict=True)]
 
@@ -1174,7 +1218,12 @@ def _joint_step(fns: Sequence[tuple[Callable[..., Any], Any, program.OdeSpec]],
             w[idx] = xi
         if solver is not None and not solver.solve_residual(owner, w):
             return None
-        return [float(f[0](*w)) for f in fns]
+        if limit is None:
+            return [float(f[0](*w)) for f in fns]
+        try:            # a diverging observer stage (x**2 of a huge x raises in math mode)
+            return [float(f[0](*w)) for f in fns]
+        except (OverflowError, ZeroDivisionError, ValueError):
+            return None
 
     k1 = rates(pv, xs)
     if k1 is None:
@@ -1188,8 +1237,11 @@ def _joint_step(fns: Sequence[tuple[Callable[..., Any], Any, program.OdeSpec]],
     k4 = rates(v, [x + h * k for x, k in zip(xs, k3, strict=True)])
     if k4 is None:
         return None
-    return [x + h / 6.0 * (a + 2.0 * b + 2.0 * c + d)
-            for x, a, b, c, d in zip(xs, k1, k2, k3, k4, strict=True)]
+    new = [x + h / 6.0 * (a + 2.0 * b + 2.0 * c + d)
+           for x, a, b, c, d in zip(xs, k1, k2, k3, k4, strict=True)]
+    if limit is not None and not all(math.isfinite(x) and abs(x) <= limit for x in new):
+        return None
+    return new
 
 
 def _zoh(a: float, dt: float) -> tuple[float, float]:
@@ -1258,7 +1310,8 @@ class ResidualStream:
         self._bprev = [0.0] * nst
         self._prev: list[float] = []
         self._nlv = sum(bank.loop_sizes)
-        self._loop_solver = LoopSolver(bank) if bank.loop_sizes else None
+        self._loop_solver = LoopSolver(bank) if bank.loop_sizes or any(
+            bank.state_observer) else None
         self._loop_cols = [self._cols_of(bank, i) for i in bank.loop_residual]
         self._failed_now: list[int] = []
         self._state_failed: list[int] = []
@@ -1412,7 +1465,8 @@ class ResidualStream:
                                       for f in fns]
         else:
             xs = _joint_step(fns, [self._states[k] for k in grp], self._prev, v, b.dt,
-                             self._loop_solver, i)
+                             self._loop_solver, i,
+                             OBSERVER_STATE_LIMIT if b.state_observer[j] else None)
             if xs is None:          # a stage loop failed: states held, the tick INVALID
                 self._state_failed.append(i)
                 if self._loop_solver is not None:

@@ -52,6 +52,15 @@ For an ARR with equations E and unknowns X (|E| = |X| + 1, or more equations tha
    refused). A fault inside a loop's equations reaches the residual through the loop: its
    response in ``fault_expr`` is kept conservatively as ``y__loop*(1 + f)`` (class
    ``modulated``: sensitive, never exonerating).
+8. Last of all (again a fallback: nothing buildable before changes), the **observer pass**
+   (:func:`_observer_pass`): the tearing candidates of 7. whose states the loop pass refuses
+   because their initial error would never decay (a neutral or signal-dependent coupling:
+   the skewed gyros' Euler equations read through two gyro relations) are kept with each
+   state integrated as an observer, ``x' = g(x, z) - K * dr/dx * r / |dr/dx|^2``, ``r`` the
+   residual itself (``Residual.observer``; gain ``K = 1/tau_o`` from the compiled bank's
+   ``FilterSpec``). A fault the injection can absorb is seen only as a transient (class
+   ``transient``, never exonerating, ``residuals/sensitivity.py``); candidates with
+   algebraic loops are not tried so (docs/residuals.md, "Observer residuals").
 
 Nothing here knows the spacecraft: changing the model file changes the residuals.
 
@@ -66,6 +75,7 @@ Example:
 
 from __future__ import annotations
 
+import functools
 import itertools
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -151,6 +161,10 @@ class Residual:
     state_init: sp.Expr | None = field(default=None, compare=False)
     loops: tuple[tuple[tuple[str, ...], tuple[sp.Expr, ...]], ...] = field(default=(),
                                                                            compare=False)
+    observer: bool = False
+    """The states are integrated with output injection from the residual (``how = "state"``
+    in the observer pass, module docstring 8.): each rate in ``states`` holds the injection
+    term with the gain symbol :data:`OBSERVER_GAIN` (``1/tau_o``, set by the compiled bank)."""
 
     def numeric_loops(self, parameters: Mapping[str, float]
                       ) -> tuple[tuple[tuple[str, ...], tuple[sp.Expr, ...]], ...]:
@@ -344,6 +358,9 @@ def _generate(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool =
         best, valid = passes(prefer_states, True)
         if best is None:
             best, valid = passes(not prefer_states, True)
+    if best is None:        # observer-based states (module docstring, 8.)
+        best, valid = _observer_pass(arr, structures, xs, known, faults, params, refused,
+                                     model.parameters, measured)
     if best is None:
         why = ""
         if refused:
@@ -360,17 +377,18 @@ def _generate(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool =
                     residual_equation=res.residual_equation, steps=res.steps,
                     fault_expr=res.fault_expr, expr=res.expr, known=res.known, cost=res.cost,
                     candidates=valid, states=res.states, state_init=res.state_init,
-                    loops=res.loops)
+                    loops=res.loops, observer=res.observer)
 
 
 def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str, Equation]]],
           xs: Sequence[str], known: set[str], faults: set[str], params: frozenset[str], *,
           blocks: bool, refused: list[str] | None = None, states: bool = False,
           loops: bool = False, param_values: Mapping[str, float] | None = None,
-          measured: frozenset[str] = frozenset()
+          measured: frozenset[str] = frozenset(), observer: bool = False
           ) -> tuple[tuple[tuple[int, ...], Residual] | None, int]:
     """The cheapest buildable candidate of ``structures`` (and how many were buildable);
-    the reasons of candidates refused by :class:`NonSmoothInversion` go to ``refused``."""
+    the reasons of candidates refused by :class:`NonSmoothInversion` go to ``refused``.
+    ``observer``: the observer pass (:func:`_observer_pass`; with ``loops`` and ``states``)."""
     best: tuple[tuple[int, ...], Residual] | None = None
     valid = 0
     since_good = None
@@ -384,7 +402,7 @@ def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str
                 _budget.current().limit(_budget.current().budget.candidate_s),
                 f"{arr.id}: candidate with residual equation {e_r.id}", _build, e_r, matching,
                 xs, known | faults, params, blocks=blocks, states=states, loops=loops,
-                param_values=param_values)
+                param_values=param_values, observer=observer)
         except NonSmoothInversion as exc:
             if refused is not None:
                 refused.append(str(exc))
@@ -410,16 +428,21 @@ def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str
         ldefs = _loop_defs(steps, faults)
         if loops and not ldefs and not sdefs:
             continue                    # tried already without loops
-        if len(sdefs) > 1 and loops and not _hurwitz(sdefs, param_values or {}):
+        if observer:
+            obs = _observer_candidate(rexpr, fexpr, steps, sdefs, ldefs, faults)
+            if obs is None:
+                continue
+            sdefs, fexpr = obs
+        elif len(sdefs) > 1 and loops and not _hurwitz(sdefs, param_values or {}):
             continue                    # coupled states: only a stable linear coupling
-        if loops and len(sdefs) == 1 and any(str(v).endswith(LOOP_SUFFIX)
+        if loops and not observer and len(sdefs) == 1 and any(str(v).endswith(LOOP_SUFFIX)
                                              for v in sdefs[0][1].free_symbols) \
                 and _state_init(rexpr, sdefs) is None:
             continue                    # a loop-fed state must start consistent
         if ldefs and not {n for names, _f in ldefs for n in names} & {
                 str(v) for v in rexpr.free_symbols.union(*(g.free_symbols for _n, g in sdefs))}:
             continue                    # the loops cancelled out of the residual
-        if sdefs:
+        if sdefs and not observer:
             fexpr = _state_fault_paths(fexpr, steps, faults)
         if ldefs:
             fexpr = _loop_fault_paths(fexpr, steps, faults)
@@ -433,7 +456,8 @@ def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str
                            faults=tuple(arr.faults), residual_equation=e_r.id,
                            steps=tuple(steps), fault_expr=fexpr, expr=rexpr,
                            known=tuple(names), cost=cost, states=sdefs,
-                           state_init=_state_init(rexpr, sdefs), loops=ldefs)
+                           state_init=_state_init(rexpr, sdefs), loops=ldefs,
+                           observer=observer)
             best = (cost, res)
     return best, valid
 
@@ -753,7 +777,7 @@ def _loops_plain(exprs: Sequence[sp.Expr], lsyms: set[str]) -> bool:
 def _build(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[str],
            allowed: set[str], params: frozenset[str], *, blocks: bool = False,
            states: bool = False, loops: bool = False,
-           param_values: Mapping[str, float] | None = None
+           param_values: Mapping[str, float] | None = None, observer: bool = False
            ) -> tuple[list[Step], sp.Expr, bool] | None:
     """Solve the matching in dependency order and substitute into e_r; None if impossible.
     ``blocks``: solve cycles of algebraic equations jointly when linear (module docstring);
@@ -761,7 +785,7 @@ def _build(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[str],
     blocks (and single equations) sympy cannot solve become Newton loops (``how = "loop"``)."""
     if blocks:
         return _build_blocks(e_r, matching, xs, allowed, params, states=states, loops=loops,
-                             param_values=param_values)
+                             param_values=param_values, observer=observer)
 
     how = _how(matching, states)
     if how is None:
@@ -840,10 +864,11 @@ def _solve_step(e: Equation, x: str, how: str, values: dict[str, sp.Expr], steps
 
 def _build_blocks(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[str],
                   allowed: set[str], params: frozenset[str], *, states: bool = False,
-                  loops: bool = False, param_values: Mapping[str, float] | None = None
-                  ) -> tuple[list[Step], sp.Expr, bool] | None:
+                  loops: bool = False, param_values: Mapping[str, float] | None = None,
+                  observer: bool = False) -> tuple[list[Step], sp.Expr, bool] | None:
     """:func:`_build` with the matching's dependency cycles solved as linear blocks (and,
-    with ``loops``, the others as Newton loops)."""
+    with ``loops``, the others as Newton loops; with ``observer``, a torn state need not
+    decay: its error is damped by output injection, :func:`_observer_pass`)."""
     import networkx as nx
     import sympy as sp
 
@@ -910,7 +935,8 @@ def _build_blocks(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[
         if x in converted and not any(str(v).endswith((LOOP_SUFFIX, STATE_SUFFIX))
                                       for v in rate.free_symbols):
             return None             # a plain integral: the integrate form has it
-        if len(deferred) == 1 and not _decays(rate, x, params, param_values or {}):
+        if len(deferred) == 1 and not observer \
+                and not _decays(rate, x, params, param_values or {}):
             return None
     return _finish(e_r, values, steps, allowed, params)
 
@@ -1063,3 +1089,102 @@ def _clear_denominator(expr: sp.Expr, allowed: set[str]) -> tuple[sp.Expr, bool]
             return sp.Integer(0), True
         return sp.expand(expr), True
     return sp.expand(body.xreplace(back)), False
+
+
+# -- the observer pass (issue 22 item 2: differential loops) --------------------------------
+# Kept apart from the passes above (a merge with the derivation-speed work touches those):
+# _observer_pass is called once, last, from _generate; _observer_candidate post-processes a
+# candidate of the tearing pass in _best.
+OBSERVER_GAIN = "observer__gain"
+"""Symbol of the observer gain ``1/tau_o`` (1/s) in an observer residual's state rates; the
+compiled bank substitutes it from ``FilterSpec.observer_time_s`` (``residuals/compile.py``)."""
+OBSERVER_FLOOR = 1e-300
+"""Added to ``|dr/dx|^2`` in the injection's denominator so that a tick at which the
+residual's gradient vanishes exactly divides by no zero (the injection is then ~0, the
+states run open loop for that tick; a huge correction is caught by the runtime guard)."""
+
+
+@functools.lru_cache(maxsize=1)
+def observer_functions() -> tuple[type, type]:
+    """``(transient, observed)``: the markers of an observer residual's fault response.
+
+    ``transient(e)``: a fault term the observer absorbs (a constant fault there is explained
+    by another state value: seen as a transient of about ``tau_o``, class ``transient``,
+    ``residuals/sensitivity.py``); ``observed(e)``: a term reaching the residual through a
+    state's rate (sustained, through the observer's signal-dependent gain: class
+    ``modulated``). Both are 0 at 0 (another fault zeroed leaves no term)."""
+    import sympy as sp
+
+    class transient(sp.Function):  # noqa: N801 (a sympy function's name)
+        nargs = 1
+
+        @classmethod
+        def eval(cls, x: sp.Expr) -> sp.Expr | None:
+            return sp.S.Zero if x.is_zero else None
+
+    class observed(sp.Function):  # noqa: N801
+        nargs = 1
+
+        @classmethod
+        def eval(cls, x: sp.Expr) -> sp.Expr | None:
+            return sp.S.Zero if x.is_zero else None
+
+    return transient, observed
+
+
+def _observer_pass(arr: Arr,
+                   structures: Sequence[tuple[int, int, int, Equation, dict[str, Equation]]],
+                   xs: Sequence[str], known: set[str], faults: set[str],
+                   params: frozenset[str], refused: list[str],
+                   param_values: Mapping[str, float], measured: frozenset[str]
+                   ) -> tuple[tuple[tuple[int, ...], Residual] | None, int]:
+    """The last fallback (module docstring, 8.): the tearing candidates whose states the
+    loop pass refused (a neutral or signal-dependent coupling: the skewed gyros' Euler
+    equations through two gyro relations), with the states integrated as an observer."""
+    return _best(arr, structures, xs, known, faults, params, blocks=True, refused=refused,
+                 states=True, loops=True, param_values=param_values, measured=measured,
+                 observer=True)
+
+
+def _observer_candidate(rexpr: sp.Expr, fexpr: sp.Expr, steps: Sequence[Step],
+                        sdefs: tuple[tuple[str, sp.Expr], ...],
+                        ldefs: tuple[tuple[tuple[str, ...], tuple[sp.Expr, ...]], ...],
+                        faults: set[str]
+                        ) -> tuple[tuple[tuple[str, sp.Expr], ...], sp.Expr] | None:
+    """The observer form of a candidate: ``(states, fault_expr)``, or None.
+
+    Each state rate ``g_i`` becomes ``g_i - K * dr/dx_i * r / (|dr/dx|^2 + floor)`` with ``r``
+    the residual itself (faults zero, a function of the states and the filtered signals) and
+    ``K`` the gain symbol :data:`OBSERVER_GAIN`: along the flow ``dr/dt = (open-loop rate of
+    r) - K r`` wherever the gradient does not vanish, so an initial error of the states
+    decays in ``r`` with the time constant ``1/K`` (docs/residuals.md, observer residuals).
+    Refused: candidates with algebraic loops (the gradient would need the loop's implicit
+    derivative) and states the residual does not depend on.
+
+    The fault response: the open-loop one (a fault in a state's rate kept as its integral,
+    :func:`_state_fault_paths`), its terms split: a term holding such an integral is
+    ``observed(...)`` (the observer turns the ramp of a constant fault into a sustained
+    offset), any other term ``transient(...)`` (a step in ``r`` that the injection removes
+    with ``1/K``)."""
+    import sympy as sp
+
+    from spacecraft_fdi.model.expr import integral
+
+    if ldefs or not sdefs:
+        return None
+    syms = [sp.Symbol(n) for n, _g in sdefs]
+    grads = [sp.expand(sp.diff(rexpr, s)) for s in syms]
+    if all(g == 0 for g in grads):
+        return None
+    norm = sum((g * g for g in grads), sp.Integer(0)) + sp.Float(OBSERVER_FLOOR)
+    gain = sp.Symbol(OBSERVER_GAIN)
+    obs = tuple((n, g - gain * d * rexpr / norm)
+                for (n, g), d in zip(sdefs, grads, strict=True))
+    transient, observed = observer_functions()
+    open_loop = sp.expand(_state_fault_paths(fexpr, steps, faults) - rexpr)
+    fset = {sp.Symbol(f) for f in faults}
+    out = rexpr
+    for term in sp.Add.make_args(open_loop):
+        through_rate = any(a.free_symbols & fset for a in term.atoms(integral))
+        out = out + (observed(term) if through_rate else transient(term))
+    return obs, out

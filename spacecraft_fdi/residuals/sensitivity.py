@@ -14,6 +14,10 @@ Classes (:data:`SENSITIVITY_CLASSES`):
 * ``derivative``: only through ``der(f)`` with a constant coefficient (``r = c der(f)``);
 * ``modulated``: the coefficient depends on signals (it vanishes when they are small);
 * ``integral``: only inside an integral;
+* ``transient``: only through an observer's output injection (``Residual.observer``,
+  ``residuals/generate.py`` step 8): a constant fault is explained by another state value and
+  seen for about the observer's time constant after its onset; never exonerating, no constant
+  coefficient (never estimated, unrated in the selection's fault-to-noise ranking);
 * ``none``: the residual does not respond.
 
 The symbolic classification runs under a time budget (``spacecraft_fdi/budget.py``); when it
@@ -49,7 +53,8 @@ class FaultForm(Protocol):
     @property
     def fault_expr(self) -> sp.Expr: ...
 
-SENSITIVITY_CLASSES: tuple[str, ...] = ("direct", "derivative", "modulated", "integral", "none")
+SENSITIVITY_CLASSES: tuple[str, ...] = ("direct", "derivative", "modulated", "integral",
+                                        "transient", "none")
 """How a fault enters a residual; the first two exonerate (see the module docstring)."""
 
 EXONERATING: frozenset[str] = frozenset({"direct", "derivative"})
@@ -97,6 +102,9 @@ def classify_fault(residual: FaultForm, fault: str, *, faults: Iterable[str],
     from spacecraft_fdi import budget
 
     faults = tuple(faults)
+    marked = _observer_class(residual, fault)
+    if marked is not None:
+        return marked, "symbolic"
     ses = budget.current()
     rid = getattr(residual, "id", "sensor hypothesis")   # shifted residuals have no id
     if ses.remaining() > 0:
@@ -116,6 +124,35 @@ def classify_fault(residual: FaultForm, fault: str, *, faults: Iterable[str],
     ses.note(f"{rid}: sensitivity to {fault}: numeric classification out of time too; "
              "counted as modulated (never exonerates)")
     return "modulated", "numeric"
+
+
+def _observer_class(residual: FaultForm, fault: str) -> str | None:
+    """The class of ``fault`` in an observer residual's response (the markers of
+    ``generate.observer_functions``), None for any other residual: ``modulated`` when it
+    enters an ``observed(...)`` term (through a state's rate: sustained, with the observer's
+    signal-dependent gain), else ``transient`` when it enters a ``transient(...)`` term, else
+    ``none``. Decided from the markers alone: the coefficient rules would read a derivative
+    of a marker at 0 as a constant and call the response ``direct``."""
+    transient, observed = _markers()
+    expr = residual.fault_expr
+    seen = expr.atoms(transient)
+    kept = expr.atoms(observed)
+    if not seen and not kept:
+        return None
+    if any(fault in {str(v) for v in m.free_symbols} for m in kept):
+        return "modulated"
+    if any(fault in {str(v) for v in m.free_symbols} for m in seen):
+        return "transient"
+    import sympy as sp
+
+    rest = expr.xreplace({m: sp.Integer(0) for m in seen | kept})
+    return "modulated" if fault in {str(v) for v in rest.free_symbols} else "none"
+
+
+def _markers() -> tuple[type, type]:
+    from spacecraft_fdi.residuals.generate import observer_functions
+
+    return observer_functions()
 
 
 _POINTS = 6
