@@ -1099,9 +1099,16 @@ OBSERVER_GAIN = "observer__gain"
 """Symbol of the observer gain ``1/tau_o`` (1/s) in an observer residual's state rates; the
 compiled bank substitutes it from ``FilterSpec.observer_time_s`` (``residuals/compile.py``)."""
 OBSERVER_FLOOR = 1e-300
-"""Added to ``|dr/dx|^2`` in the injection's denominator so that a tick at which the
-residual's gradient vanishes exactly divides by no zero (the injection is then ~0, the
-states run open loop for that tick; a huge correction is caught by the runtime guard)."""
+"""Added to the injection's denominator so that a tick at which the residual's gradient
+vanishes exactly (at the very start) divides by no zero."""
+OBSERVER_LEVENBERG = 0.25
+"""Where ``|dr/dx|^2`` falls below this fraction of its running mean ``m`` (over ``tau_o``,
+the observer's extra state :data:`OBSERVER_SCALE`) the injection's denominator is ``0.25 m``
+instead of ``|dr/dx|^2`` (Levenberg): the state is then nearly unobservable from the
+residual and the correction stays bounded by ``K |r| / sqrt(0.25 m)`` instead of amplifying
+noise (a gradient crossing zero)."""
+OBSERVER_SCALE = "observer_scale__state"
+"""The running mean ``m`` of ``|dr/dx|^2``: ``m' = K (|dr/dx|^2 - m)``, from 0."""
 
 
 @functools.lru_cache(maxsize=1)
@@ -1153,11 +1160,13 @@ def _observer_candidate(rexpr: sp.Expr, fexpr: sp.Expr, steps: Sequence[Step],
                         ) -> tuple[tuple[tuple[str, sp.Expr], ...], sp.Expr] | None:
     """The observer form of a candidate: ``(states, fault_expr)``, or None.
 
-    Each state rate ``g_i`` becomes ``g_i - K * dr/dx_i * r / (|dr/dx|^2 + floor)`` with ``r``
-    the residual itself (faults zero, a function of the states and the filtered signals) and
-    ``K`` the gain symbol :data:`OBSERVER_GAIN`: along the flow ``dr/dt = (open-loop rate of
-    r) - K r`` wherever the gradient does not vanish, so an initial error of the states
-    decays in ``r`` with the time constant ``1/K`` (docs/residuals.md, observer residuals).
+    Each state rate ``g_i`` becomes ``g_i - K * dr/dx_i * r / max(|dr/dx|^2, 0.25 m)`` with
+    ``r`` the residual itself (faults zero, a function of the states and the filtered
+    signals), ``K`` the gain symbol :data:`OBSERVER_GAIN` and ``m`` the running mean of
+    ``|dr/dx|^2`` (one more state, :data:`OBSERVER_SCALE`; :data:`OBSERVER_LEVENBERG`): along
+    the flow ``dr/dt = (open-loop rate of r) - K r`` wherever ``|dr/dx|^2 >= 0.25 m``, so an
+    initial error of the states decays in ``r`` with the time constant ``1/K``
+    (docs/residuals.md, "Observer residuals").
     Refused: candidates with algebraic loops (the gradient would need the loop's implicit
     derivative) and states the residual does not depend on.
 
@@ -1176,10 +1185,13 @@ def _observer_candidate(rexpr: sp.Expr, fexpr: sp.Expr, steps: Sequence[Step],
     grads = [sp.expand(sp.diff(rexpr, s)) for s in syms]
     if all(g == 0 for g in grads):
         return None
-    norm = sum((g * g for g in grads), sp.Integer(0)) + sp.Float(OBSERVER_FLOOR)
+    g2 = sum((g * g for g in grads), sp.Integer(0))
+    scale = sp.Symbol(OBSERVER_SCALE)
+    norm = sp.Max(g2, sp.Float(OBSERVER_LEVENBERG) * scale) + sp.Float(OBSERVER_FLOOR)
     gain = sp.Symbol(OBSERVER_GAIN)
     obs = tuple((n, g - gain * d * rexpr / norm)
-                for (n, g), d in zip(sdefs, grads, strict=True))
+                for (n, g), d in zip(sdefs, grads, strict=True)) + (
+        (OBSERVER_SCALE, gain * (g2 - scale)),)
     transient, observed = observer_functions()
     open_loop = sp.expand(_state_fault_paths(fexpr, steps, faults) - rexpr)
     fset = {sp.Symbol(f) for f in faults}
