@@ -1122,14 +1122,14 @@ def observer_functions() -> tuple[type, type]:
     ``modulated``). Both are 0 at 0 (another fault zeroed leaves no term)."""
     import sympy as sp
 
-    class transient(sp.Function):  # noqa: N801 (a sympy function's name)
+    class transient(sp.Function):
         nargs = 1
 
         @classmethod
         def eval(cls, x: sp.Expr) -> sp.Expr | None:
             return sp.S.Zero if x.is_zero else None
 
-    class observed(sp.Function):  # noqa: N801
+    class observed(sp.Function):
         nargs = 1
 
         @classmethod
@@ -1189,9 +1189,8 @@ def _observer_candidate(rexpr: sp.Expr, fexpr: sp.Expr, steps: Sequence[Step],
     scale = sp.Symbol(OBSERVER_SCALE)
     norm = sp.Max(g2, sp.Float(OBSERVER_LEVENBERG) * scale) + sp.Float(OBSERVER_FLOOR)
     gain = sp.Symbol(OBSERVER_GAIN)
-    obs = tuple((n, g - gain * d * rexpr / norm)
-                for (n, g), d in zip(sdefs, grads, strict=True)) + (
-        (OBSERVER_SCALE, gain * (g2 - scale)),)
+    obs = (*((n, g - gain * d * rexpr / norm) for (n, g), d in zip(sdefs, grads, strict=True)),
+           (OBSERVER_SCALE, gain * (g2 - scale)))
     transient, observed = observer_functions()
     open_loop = sp.expand(_state_fault_paths(fexpr, steps, faults) - rexpr)
     fset = {sp.Symbol(f) for f in faults}

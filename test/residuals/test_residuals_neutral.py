@@ -122,7 +122,7 @@ def test_the_initial_error_decays_with_the_observer_time_constant(skewed: Any,
     assert tau == pytest.approx(4 * 3 / (2 * math.pi * 0.1))
     # INVALID for warmup_factor observer time constants
     assert bank.state_warmup == [math.ceil(4.0 * tau * RATE_HZ)] * 2
-    ts, x = _truth(skewed, bank)
+    _ts, x = _truth(skewed, bank)
     r, warm = bank.batch(x)
     r = r[:, 0]
     assert not warm[: bank.state_warmup[0], 0].any() and warm[bank.state_warmup[0] + 1:, 0].all()
@@ -201,10 +201,43 @@ def test_a_diverging_observer_state_is_invalid_and_counted() -> None:
 
 def test_the_markers_classify_without_exonerating() -> None:
     transient, observed = observer_functions()
-    f1, f2, f3, g = sp.symbols("f1 f2 f3 g")
+    f1, f2, g = sp.symbols("f1 f2 g")
     expr = g + transient(3 * f1) + observed(g * f2) + transient(f2)
     r = Residual("R", (), ("f1", "f2", "f3"), "E", (), fault_expr=expr, expr=g)
     cls = {f: fault_sensitivity(r, f, faults=("f1", "f2", "f3")) for f in ("f1", "f2", "f3")}
     assert cls == {"f1": "transient", "f2": "modulated", "f3": "none"}
     assert transient(sp.Integer(0)) == 0 and observed(sp.Integer(0)) == 0
     assert "transient" not in EXONERATING
+
+
+def _covered(model_path: str, names: list[str]) -> dict[str, Residual]:
+    """Derive the named MSOs of a packaged model's structural analysis (only those: the
+    full derivation takes minutes), each kept as resolve_arrs keeps it (order <= 2)."""
+    from spacecraft_fdi.analysis import analyze
+    from spacecraft_fdi.residuals.generate import max_derivative_order
+
+    model = load_model(model_path)
+    arrs = {a.id: a for a in analyze(model, mode="structural", causality="mixed").arrs}
+    out = {}
+    for name in names:
+        r = generate_residual(model, arrs[name])
+        order = max(max_derivative_order(e) for e in (r.expr, *(g for _n, g in r.states)))
+        assert order <= FilterSpec().order - 1, (name, order)
+        out[name] = r
+    return out
+
+
+@pytest.mark.slow
+def test_every_structural_mso_of_the_skewed_gyros_has_a_residual() -> None:
+    """168 of 168: the 137 that derived before (the stored signature's usable rows, derived
+    unchanged: test_scenarios_skewed_offline checks them against fresh residuals) and the 31
+    it lists as unusable, all observer residuals now (about 10 min of CPU)."""
+    from pathlib import Path
+
+    stored = json.loads((Path(__file__).resolve().parents[1] / "data" /
+                         "skewed_gyros_strong.json").read_text(encoding="utf-8"))
+    refused = sorted(stored["unusable"])
+    assert len(stored["ids"]) == 137 and len(refused) == 31
+    got = _covered(SKEWED, refused)
+    assert all(r.observer for r in got.values())
+    assert len(stored["ids"]) + len(got) == 168
