@@ -369,8 +369,10 @@ def select_arrs(arrs: Sequence[Arr], faults: Sequence[str], *, solver: str = "il
                 f"{len(sensitivity.ids)} usable + {len(sensitivity.unusable)} unusable ARRs and "
                 f"faults {' '.join(sensitivity.faults)}; asked: {len(arrs)} ARRs, faults "
                 f"{' '.join(faults)})")
-        sens = (strong_sensitivity(model, arrs, faults) if sensitivity is None
-                else sensitivity)
+        from spacecraft_fdi.selection.sensitivity import prefer_non_observers
+
+        sens = prefer_non_observers(strong_sensitivity(model, arrs, faults)
+                                    if sensitivity is None else sensitivity)
         if not sens.ids:
             raise SelectionError(f"{model.source}: criterion 'strong': no ARR's residual can be "
                                  f"generated and run online ({dict(sens.unusable)})")

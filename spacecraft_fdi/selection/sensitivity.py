@@ -62,6 +62,9 @@ class StrongSensitivity:
             values; :func:`spacecraft_fdi.residuals.sensitivity.fault_coefficients`): the size
             of the response, for the fault-to-noise check
             (:mod:`spacecraft_fdi.selection.detection`).
+        observers: Ids of the usable ARRs whose residual is an observer residual
+            (``Residual.observer``: faults ``transient`` or ``modulated`` only, never strong);
+            the selection prefers the others (:func:`prefer_non_observers`).
     """
 
     ids: tuple[str, ...]
@@ -72,6 +75,7 @@ class StrongSensitivity:
     unusable: Mapping[str, str]
     numeric: tuple[tuple[str, str], ...] = ()
     coefficients: Mapping[tuple[str, str], float] = field(default_factory=dict)
+    observers: tuple[str, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-able form (:meth:`from_dict` reads it back): a signature computed once and
@@ -81,7 +85,8 @@ class StrongSensitivity:
                 "classes": [[a, f, c] for (a, f), c in self.classes.items()],
                 "unusable": dict(self.unusable),
                 "numeric": [list(p) for p in self.numeric],
-                "coefficients": [[a, f, c] for (a, f), c in self.coefficients.items()]}
+                "coefficients": [[a, f, c] for (a, f), c in self.coefficients.items()],
+                "observers": list(self.observers)}
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> StrongSensitivity:
@@ -93,7 +98,8 @@ class StrongSensitivity:
                    classes={(a, f): c for a, f, c in d["classes"]},
                    unusable=dict(d["unusable"]),
                    numeric=tuple((a, f) for a, f in d.get("numeric", ())),
-                   coefficients={(a, f): float(c) for a, f, c in d.get("coefficients", ())})
+                   coefficients={(a, f): float(c) for a, f, c in d.get("coefficients", ())},
+                   observers=tuple(d.get("observers", ())))
 
     @property
     def strong(self) -> dict[str, tuple[str, ...]]:
@@ -124,24 +130,59 @@ def strong_sensitivity(model: Model, arrs: Sequence[Arr], faults: Sequence[str]
     unusable: dict[str, str] = {}
     numeric: list[tuple[str, str]] = []
     coefficients: dict[tuple[str, str], float] = {}
+    observers: list[str] = []
     with budget.task("strong sensitivity", len(arrs)) as step:
         for k, a in enumerate(arrs):
             step(k, a.id)
             _row(model, a, faults, limit, ids, s_rows, g_rows, classes, unusable, numeric,
-                 coefficients)
+                 coefficients, observers)
     shape = (len(ids), len(faults))
     return StrongSensitivity(
         ids=tuple(ids), faults=faults,
         s=np.array(s_rows, dtype=np.uint8).reshape(shape),
         g=np.array(g_rows, dtype=np.uint8).reshape(shape),
-        classes=classes, unusable=unusable, numeric=tuple(numeric), coefficients=coefficients)
+        classes=classes, unusable=unusable, numeric=tuple(numeric), coefficients=coefficients,
+        observers=tuple(observers))
+
+
+def prefer_non_observers(sens: StrongSensitivity) -> StrongSensitivity:
+    """``sens`` without its observer rows when every fault they detect is detected by another
+    usable ARR too (they are then listed in ``unusable`` with that reason); else unchanged.
+
+    Observer residuals (``Residual.observer``) see their faults only as ``transient`` or
+    ``modulated``: they never exonerate (no strong pair, no robust pair of their own) and a
+    constant fault may be visible only for the observer's time constant. So the strong
+    selection is made among the other residuals whenever they keep detectability: the
+    observer residuals available since issue 22 item 2 change no selection that could be
+    made before (the skewed gyros' nine); they are kept only for a fault nothing else sees.
+    """
+    if not sens.observers:
+        return sens
+    obs = np.array([a in set(sens.observers) for a in sens.ids], dtype=bool)
+    seen_all = sens.g.any(axis=0)
+    seen_rest = sens.g[~obs].any(axis=0) if (~obs).any() else np.zeros_like(seen_all)
+    if not np.array_equal(seen_all, seen_rest):
+        return sens
+    keep = ~obs
+    why = ("observer residual (transient or modulated responses only): left out, every fault "
+           "it detects is detected by another residual (docs/residuals.md, observer residuals)")
+    return StrongSensitivity(
+        ids=tuple(a for a, k in zip(sens.ids, keep, strict=True) if k), faults=sens.faults,
+        s=sens.s[keep], g=sens.g[keep],
+        classes={k: v for k, v in sens.classes.items() if k[0] not in set(sens.observers)},
+        unusable={**sens.unusable, **dict.fromkeys(sens.observers, why)},
+        numeric=tuple(p for p in sens.numeric if p[0] not in set(sens.observers)),
+        coefficients={k: v for k, v in sens.coefficients.items()
+                      if k[0] not in set(sens.observers)})
 
 
 def _row(model: Model, a: Arr, faults: tuple[str, ...], limit: int, ids: list[str],
          s_rows: list[list[int]], g_rows: list[list[int]],
          classes: dict[tuple[str, str], str], unusable: dict[str, str],
-         numeric: list[tuple[str, str]], coefficients: dict[tuple[str, str], float]) -> None:
-    """One ARR's row of ``s`` and ``g`` (or its reason in ``unusable``)."""
+         numeric: list[tuple[str, str]], coefficients: dict[tuple[str, str], float],
+         observers: list[str] | None = None) -> None:
+    """One ARR's row of ``s`` and ``g`` (or its reason in ``unusable``); an observer
+    residual's id also goes to ``observers``."""
     try:
         r = generate_residual(model, a)
     except ResidualError as exc:
@@ -170,6 +211,8 @@ def _row(model: Model, a: Arr, faults: tuple[str, ...], limit: int, ids: list[st
     ids.append(a.id)
     s_rows.append(s_row)
     g_rows.append(g_row)
+    if observers is not None and getattr(r, "observer", False):
+        observers.append(a.id)
 
 
 def _coefficient(r: Any, fault: str, model: Model, cls: str) -> float | None:

@@ -180,3 +180,55 @@ def test_cli_warns_when_the_default_file_gets_a_non_strong_selection(
     assert main(["select", "--mode", "paper", "--install-default"]) == 0
     assert "--criterion strong" in capsys.readouterr().err
     assert load_selection(target).selected == ("ARR1", "ARR2", "ARR3", "ARR4", "ARR7", "ARR8")
+
+
+# -- observer residuals (issue 22 item 2): preferred against, never needed on the skewed gyros
+def test_observer_rows_are_left_out_only_when_others_detect_every_fault() -> None:
+    from spacecraft_fdi.selection.sensitivity import StrongSensitivity, prefer_non_observers
+
+    base = dict(ids=("A", "B"), faults=("f1", "f2"), s=np.array([[1, 0], [0, 0]], np.uint8),
+                classes={("A", "f1"): "direct", ("B", "f1"): "transient",
+                         ("B", "f2"): "modulated"}, unusable={}, observers=("B",))
+    needed = StrongSensitivity(g=np.array([[1, 0], [1, 1]], np.uint8), **base)
+    assert prefer_non_observers(needed) is needed           # f2: only the observer sees it
+    spare = StrongSensitivity(g=np.array([[1, 1], [1, 1]], np.uint8), **base)
+    out = prefer_non_observers(spare)
+    assert out.ids == ("A",) and "observer residual" in out.unusable["B"]
+    again = StrongSensitivity.from_dict(json.loads(json.dumps(spare.to_dict())))
+    assert again.to_dict() == spare.to_dict() and again.observers == ("B",)
+
+
+@pytest.mark.slow
+def test_skewed_gyros_strong_selection_is_unchanged_with_the_observer_residuals() -> None:
+    """The 31 MSOs that get an observer residual now join the stored signature as rows that
+    are never strong (their classes are transient or modulated) and, conservatively, see
+    every fault of their structural signature: the strong selection is still the packaged
+    nine. (Without the preference the ILP returned another nine, MSO12 and MSO160 instead
+    of MSO65 and MSO114: the extra columns change the tie-break.)"""
+    from spacecraft_fdi.analysis import analyze
+    from spacecraft_fdi.selection.sensitivity import StrongSensitivity
+
+    root = Path(__file__).resolve().parents[2]
+    m = load_model(root / "config" / "models" / "skewed_gyros.yaml")
+    res = analyze(m, mode="structural", causality="mixed")
+    old = StrongSensitivity.from_dict(json.loads(
+        (root / "test" / "data" / "skewed_gyros_strong.json").read_text(encoding="utf-8")))
+    by = {a.id: a for a in res.arrs}
+    rows = {a: (old.s[i], old.g[i]) for i, a in enumerate(old.ids)}
+    classes = dict(old.classes)
+    for a in old.unusable:
+        rows[a] = (np.zeros(len(old.faults), np.uint8),
+                   np.array([f in by[a].faults for f in old.faults], np.uint8))
+        classes.update({(a, f): "transient" for f in by[a].faults})
+    ids = tuple(a.id for a in res.arrs if a.id in rows)
+    merged = StrongSensitivity(ids=ids, faults=old.faults,
+                               s=np.array([rows[a][0] for a in ids]),
+                               g=np.array([rows[a][1] for a in ids]), classes=classes,
+                               unusable={}, numeric=old.numeric,
+                               coefficients=dict(old.coefficients),
+                               observers=tuple(sorted(old.unusable)))
+    sel = select_arrs(res.arrs, res.faults, criterion="strong", model=m, sensitivity=merged,
+                      time_limit_s=120.0, tie_break_s=60.0)
+    packaged = load_selection(root / "config" / "selections" / "skewed_gyros.yaml")
+    assert sel.selected == packaged.selected
+    assert len(sel.unusable) == 31 and all("observer" in v for v in sel.unusable.values())
