@@ -79,7 +79,7 @@ import functools
 import itertools
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from spacecraft_fdi import budget as _budget
 from spacecraft_fdi.errors import ResidualError
@@ -361,6 +361,10 @@ def _generate(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool =
     if best is None:        # observer-based states (module docstring, 8.)
         best, valid = _observer_pass(arr, structures, xs, known, faults, params, refused,
                                      model.parameters, measured)
+    elif _order_of(best[1]) > limit:
+        best, valid = _within_filter(best, valid, passes, prefer_states, arr, structures, xs,
+                                     known, faults, params, refused, model.parameters,
+                                     measured, limit)
     if best is None:
         why = ""
         if refused:
@@ -1199,3 +1203,29 @@ def _observer_candidate(rexpr: sp.Expr, fexpr: sp.Expr, steps: Sequence[Step],
         through_rate = any(a.free_symbols & fset for a in term.atoms(integral))
         out = out + (observed(term) if through_rate else transient(term))
     return obs, out
+
+
+def _order_of(r: Residual) -> int:
+    """Highest derivative order a residual needs (its expression and its states' rates)."""
+    return max(max_derivative_order(e) for e in (r.expr, *(g for _n, g in r.states)))
+
+
+def _within_filter(best: tuple[tuple[int, ...], Residual], valid: int, passes: Any,
+                   prefer_states: bool, arr: Arr,
+                   structures: Sequence[tuple[int, int, int, Equation, dict[str, Equation]]],
+                   xs: Sequence[str], known: set[str], faults: set[str],
+                   params: frozenset[str], refused: list[str],
+                   param_values: Mapping[str, float], measured: frozenset[str], limit: int
+                   ) -> tuple[tuple[tuple[int, ...], Residual], int]:
+    """The best candidate needs derivatives beyond the state-variable filter (so it can never
+    run: the compiled bank refuses it, ``resolve_arrs`` leaves the MSO out) even with
+    integrated states: the loop pass, then the observer pass, may give one within the filter
+    (the probe's MSOs whose derivative form needs ``der^3``). Only such unusable residuals are
+    replaced; otherwise ``best`` is returned unchanged."""
+    alt, n_alt = passes(prefer_states, True)
+    if alt is None or _order_of(alt[1]) > limit:
+        alt, n_alt = _observer_pass(arr, structures, xs, known, faults, params, refused,
+                                    param_values, measured)
+    if alt is not None and _order_of(alt[1]) <= limit:
+        return alt, n_alt
+    return best, valid

@@ -241,3 +241,21 @@ def test_every_structural_mso_of_the_skewed_gyros_has_a_residual() -> None:
     got = _covered(SKEWED, refused)
     assert all(r.observer for r in got.values())
     assert len(stored["ids"]) + len(got) == 168
+
+
+PROBE_REFUSED = ("MSO33", "MSO34", "MSO35", "MSO43", "MSO44", "MSO45", "MSO46", "MSO47",
+                 "MSO51", "MSO52", "MSO53", "MSO54", "MSO55")
+"""The probe's structural MSOs without a usable residual before the observer pass (42 of 55
+had one): the wheel-momentum loops {g C12 C13 C14 C21 C22 C23}, the kinematic oscillator
+C15/C17 (``phi' = wx + w0 psi``, ``psi' = wz - w0 phi``: eigenvalues +-i w0, neutral) with
+Euler equations, and MSO43/MSO44, whose cheapest residual needed ``der^3``."""
+
+
+@pytest.mark.slow
+def test_every_structural_mso_of_the_probe_has_a_residual() -> None:
+    """55 of 55: the 13 above derive now (all but MSO43/MSO44 as observer residuals of the
+    last fallback; those two replace a residual beyond the filter), each within the
+    state-variable filter (about 15 min of CPU)."""
+    got = _covered(PROBE, list(PROBE_REFUSED))
+    assert all(r.observer for r in got.values())
+    assert 42 + len(got) == 55
