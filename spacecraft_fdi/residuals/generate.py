@@ -60,7 +60,10 @@ For an ARR with equations E and unknowns X (|E| = |X| + 1, or more equations tha
    residual itself (``Residual.observer``; gain ``K = 1/tau_o`` from the compiled bank's
    ``FilterSpec``). A fault the injection can absorb is seen only as a transient (class
    ``transient``, never exonerating, ``residuals/sensitivity.py``); candidates with
-   algebraic loops are not tried so (docs/residuals.md, "Observer residuals").
+   algebraic loops are not tried so (docs/residuals.md, "Observer residuals"). When the best
+   candidate needs derivatives beyond the filter even with states (it could never run), the
+   loop pass and then this pass are tried too, and one within the filter replaces it
+   (:func:`_within_filter`).
 
 Nothing here knows the spacecraft: changing the model file changes the residuals.
 

@@ -228,18 +228,28 @@ def fresh_selection(model, structural, stored_sensitivity):
 
 def _same_signature(fresh, stored, ids):
     rows = {a: i for i, a in enumerate(stored.ids)}
+    # observer residuals (issue 22 item 2: the 31 differential loops): unusable in the stored
+    # signature, usable now but never strong, and left out by the strong selection
+    # (selection.sensitivity.prefer_non_observers) since every fault is detected without them
+    obs = set(fresh.observers)
     for i, a in enumerate(fresh.ids):
+        if a in obs:
+            assert a in stored.unusable and not fresh.s[i].any(), a
+            assert {fresh.classes[(a, f)] for f in fresh.faults if (a, f) in fresh.classes} \
+                <= {"transient", "modulated", "none"}, a
+            continue
         assert a in rows, f"{a}: usable now, unusable in {STRONG.name}"
         assert fresh.s[i].tolist() == stored.s[rows[a]].tolist(), a
         assert fresh.g[i].tolist() == stored.g[rows[a]].tolist(), a
-    assert {k: v for k, v in fresh.classes.items() if k[0] in ids} == \
+    assert {k: v for k, v in fresh.classes.items() if k[0] in ids and k[0] not in obs} == \
         {k: v for k, v in stored.classes.items() if k[0] in ids}
-    assert set(fresh.unusable) == {a for a in stored.unusable if a in ids}
+    assert set(fresh.unusable) == {a for a in stored.unusable if a in ids} - obs
 
 
 @pytest.mark.slow
 def test_the_stored_signature_matches_fresh_residuals(model, structural, stored_sensitivity):
-    """The selected MSOs, the pure parity relation and two unusable MSOs regenerated now."""
+    """The selected MSOs, the pure parity relation and two MSOs unusable in the stored
+    signature (observer residuals now) regenerated now."""
     assert stored_sensitivity.faults == structural.faults
     assert {*stored_sensitivity.ids, *stored_sensitivity.unusable} == \
         {a.id for a in structural.arrs}
