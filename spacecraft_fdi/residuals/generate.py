@@ -197,6 +197,9 @@ class Residual:
                              f"Newton): 0 = {s.value}")
             else:
                 lines.append(f"  {s.variable} from {s.equation} ({s.how}): {s.value}")
+        if self.observer:
+            lines.append(f"  observer: {', '.join(n for n, _g in self.states)} integrated with "
+                         "output injection from r (gain 1/tau_o, FilterSpec.observer_time_s)")
         lines.append(f"  r = {self.expr}")
         return "\n".join(lines)
 
