@@ -52,6 +52,18 @@ For an ARR with equations E and unknowns X (|E| = |X| + 1, or more equations tha
    refused). A fault inside a loop's equations reaches the residual through the loop: its
    response in ``fault_expr`` is kept conservatively as ``y__loop*(1 + f)`` (class
    ``modulated``: sensitive, never exonerating).
+8. Last of all (again a fallback: nothing buildable before changes), the **observer pass**
+   (:func:`_observer_pass`): the tearing candidates of 7. whose states the loop pass refuses
+   because their initial error would never decay (a neutral or signal-dependent coupling:
+   the skewed gyros' Euler equations read through two gyro relations) are kept with each
+   state integrated as an observer, ``x' = g(x, z) - K * dr/dx * r / |dr/dx|^2``, ``r`` the
+   residual itself (``Residual.observer``; gain ``K = 1/tau_o`` from the compiled bank's
+   ``FilterSpec``). A fault the injection can absorb is seen only as a transient (class
+   ``transient``, never exonerating, ``residuals/sensitivity.py``); candidates with
+   algebraic loops are not tried so (docs/residuals.md, "Observer residuals"). When the best
+   candidate needs derivatives beyond the filter even with states (it could never run), the
+   loop pass and then this pass are tried too, and one within the filter replaces it
+   (:func:`_within_filter`).
 
 Nothing here knows the spacecraft: changing the model file changes the residuals.
 
@@ -66,10 +78,11 @@ Example:
 
 from __future__ import annotations
 
+import functools
 import itertools
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from spacecraft_fdi import budget as _budget
 from spacecraft_fdi.errors import ResidualError
@@ -151,6 +164,10 @@ class Residual:
     state_init: sp.Expr | None = field(default=None, compare=False)
     loops: tuple[tuple[tuple[str, ...], tuple[sp.Expr, ...]], ...] = field(default=(),
                                                                            compare=False)
+    observer: bool = False
+    """The states are integrated with output injection from the residual (``how = "state"``
+    in the observer pass, module docstring 8.): each rate in ``states`` holds the injection
+    term with the gain symbol :data:`OBSERVER_GAIN` (``1/tau_o``, set by the compiled bank)."""
 
     def numeric_loops(self, parameters: Mapping[str, float]
                       ) -> tuple[tuple[tuple[str, ...], tuple[sp.Expr, ...]], ...]:
@@ -180,6 +197,9 @@ class Residual:
                              f"Newton): 0 = {s.value}")
             else:
                 lines.append(f"  {s.variable} from {s.equation} ({s.how}): {s.value}")
+        if self.observer:
+            lines.append(f"  observer: {', '.join(n for n, _g in self.states)} integrated with "
+                         "output injection from r (gain 1/tau_o, FilterSpec.observer_time_s)")
         lines.append(f"  r = {self.expr}")
         return "\n".join(lines)
 
@@ -344,6 +364,13 @@ def _generate(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool =
         best, valid = passes(prefer_states, True)
         if best is None:
             best, valid = passes(not prefer_states, True)
+    if best is None:        # observer-based states (module docstring, 8.)
+        best, valid = _observer_pass(arr, structures, xs, known, faults, params, refused,
+                                     model.parameters, measured)
+    elif _order_of(best[1]) > limit:
+        best, valid = _within_filter(best, valid, passes, prefer_states, arr, structures, xs,
+                                     known, faults, params, refused, model.parameters,
+                                     measured, limit)
     if best is None:
         why = ""
         if refused:
@@ -360,17 +387,18 @@ def _generate(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool =
                     residual_equation=res.residual_equation, steps=res.steps,
                     fault_expr=res.fault_expr, expr=res.expr, known=res.known, cost=res.cost,
                     candidates=valid, states=res.states, state_init=res.state_init,
-                    loops=res.loops)
+                    loops=res.loops, observer=res.observer)
 
 
 def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str, Equation]]],
           xs: Sequence[str], known: set[str], faults: set[str], params: frozenset[str], *,
           blocks: bool, refused: list[str] | None = None, states: bool = False,
           loops: bool = False, param_values: Mapping[str, float] | None = None,
-          measured: frozenset[str] = frozenset()
+          measured: frozenset[str] = frozenset(), observer: bool = False
           ) -> tuple[tuple[tuple[int, ...], Residual] | None, int]:
     """The cheapest buildable candidate of ``structures`` (and how many were buildable);
-    the reasons of candidates refused by :class:`NonSmoothInversion` go to ``refused``."""
+    the reasons of candidates refused by :class:`NonSmoothInversion` go to ``refused``.
+    ``observer``: the observer pass (:func:`_observer_pass`; with ``loops`` and ``states``)."""
     best: tuple[tuple[int, ...], Residual] | None = None
     valid = 0
     since_good = None
@@ -384,7 +412,7 @@ def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str
                 _budget.current().limit(_budget.current().budget.candidate_s),
                 f"{arr.id}: candidate with residual equation {e_r.id}", _build, e_r, matching,
                 xs, known | faults, params, blocks=blocks, states=states, loops=loops,
-                param_values=param_values)
+                param_values=param_values, observer=observer)
         except NonSmoothInversion as exc:
             if refused is not None:
                 refused.append(str(exc))
@@ -410,16 +438,21 @@ def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str
         ldefs = _loop_defs(steps, faults)
         if loops and not ldefs and not sdefs:
             continue                    # tried already without loops
-        if len(sdefs) > 1 and loops and not _hurwitz(sdefs, param_values or {}):
+        if observer:
+            obs = _observer_candidate(rexpr, fexpr, steps, sdefs, ldefs, faults)
+            if obs is None:
+                continue
+            sdefs, fexpr = obs
+        elif len(sdefs) > 1 and loops and not _hurwitz(sdefs, param_values or {}):
             continue                    # coupled states: only a stable linear coupling
-        if loops and len(sdefs) == 1 and any(str(v).endswith(LOOP_SUFFIX)
+        if loops and not observer and len(sdefs) == 1 and any(str(v).endswith(LOOP_SUFFIX)
                                              for v in sdefs[0][1].free_symbols) \
                 and _state_init(rexpr, sdefs) is None:
             continue                    # a loop-fed state must start consistent
         if ldefs and not {n for names, _f in ldefs for n in names} & {
                 str(v) for v in rexpr.free_symbols.union(*(g.free_symbols for _n, g in sdefs))}:
             continue                    # the loops cancelled out of the residual
-        if sdefs:
+        if sdefs and not observer:
             fexpr = _state_fault_paths(fexpr, steps, faults)
         if ldefs:
             fexpr = _loop_fault_paths(fexpr, steps, faults)
@@ -433,7 +466,8 @@ def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str
                            faults=tuple(arr.faults), residual_equation=e_r.id,
                            steps=tuple(steps), fault_expr=fexpr, expr=rexpr,
                            known=tuple(names), cost=cost, states=sdefs,
-                           state_init=_state_init(rexpr, sdefs), loops=ldefs)
+                           state_init=_state_init(rexpr, sdefs), loops=ldefs,
+                           observer=observer)
             best = (cost, res)
     return best, valid
 
@@ -753,7 +787,7 @@ def _loops_plain(exprs: Sequence[sp.Expr], lsyms: set[str]) -> bool:
 def _build(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[str],
            allowed: set[str], params: frozenset[str], *, blocks: bool = False,
            states: bool = False, loops: bool = False,
-           param_values: Mapping[str, float] | None = None
+           param_values: Mapping[str, float] | None = None, observer: bool = False
            ) -> tuple[list[Step], sp.Expr, bool] | None:
     """Solve the matching in dependency order and substitute into e_r; None if impossible.
     ``blocks``: solve cycles of algebraic equations jointly when linear (module docstring);
@@ -761,7 +795,7 @@ def _build(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[str],
     blocks (and single equations) sympy cannot solve become Newton loops (``how = "loop"``)."""
     if blocks:
         return _build_blocks(e_r, matching, xs, allowed, params, states=states, loops=loops,
-                             param_values=param_values)
+                             param_values=param_values, observer=observer)
 
     how = _how(matching, states)
     if how is None:
@@ -840,10 +874,11 @@ def _solve_step(e: Equation, x: str, how: str, values: dict[str, sp.Expr], steps
 
 def _build_blocks(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[str],
                   allowed: set[str], params: frozenset[str], *, states: bool = False,
-                  loops: bool = False, param_values: Mapping[str, float] | None = None
-                  ) -> tuple[list[Step], sp.Expr, bool] | None:
+                  loops: bool = False, param_values: Mapping[str, float] | None = None,
+                  observer: bool = False) -> tuple[list[Step], sp.Expr, bool] | None:
     """:func:`_build` with the matching's dependency cycles solved as linear blocks (and,
-    with ``loops``, the others as Newton loops)."""
+    with ``loops``, the others as Newton loops; with ``observer``, a torn state need not
+    decay: its error is damped by output injection, :func:`_observer_pass`)."""
     import networkx as nx
     import sympy as sp
 
@@ -910,7 +945,8 @@ def _build_blocks(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[
         if x in converted and not any(str(v).endswith((LOOP_SUFFIX, STATE_SUFFIX))
                                       for v in rate.free_symbols):
             return None             # a plain integral: the integrate form has it
-        if len(deferred) == 1 and not _decays(rate, x, params, param_values or {}):
+        if len(deferred) == 1 and not observer \
+                and not _decays(rate, x, params, param_values or {}):
             return None
     return _finish(e_r, values, steps, allowed, params)
 
@@ -1063,3 +1099,139 @@ def _clear_denominator(expr: sp.Expr, allowed: set[str]) -> tuple[sp.Expr, bool]
             return sp.Integer(0), True
         return sp.expand(expr), True
     return sp.expand(body.xreplace(back)), False
+
+
+# -- the observer pass (issue 22 item 2: differential loops) --------------------------------
+# Kept apart from the passes above (a merge with the derivation-speed work touches those):
+# _observer_pass is called once, last, from _generate; _observer_candidate post-processes a
+# candidate of the tearing pass in _best.
+OBSERVER_GAIN = "observer__gain"
+"""Symbol of the observer gain ``1/tau_o`` (1/s) in an observer residual's state rates; the
+compiled bank substitutes it from ``FilterSpec.observer_time_s`` (``residuals/compile.py``)."""
+OBSERVER_FLOOR = 1e-300
+"""Added to the injection's denominator so that a tick at which the residual's gradient
+vanishes exactly (at the very start) divides by no zero."""
+OBSERVER_LEVENBERG = 0.25
+"""Where ``|dr/dx|^2`` falls below this fraction of its running mean ``m`` (over ``tau_o``,
+the observer's extra state :data:`OBSERVER_SCALE`) the injection's denominator is ``0.25 m``
+instead of ``|dr/dx|^2`` (Levenberg): the state is then nearly unobservable from the
+residual and the correction stays bounded by ``K |r| / sqrt(0.25 m)`` instead of amplifying
+noise (a gradient crossing zero)."""
+OBSERVER_SCALE = "observer_scale__state"
+"""The running mean ``m`` of ``|dr/dx|^2``: ``m' = K (|dr/dx|^2 - m)``, from 0."""
+
+
+@functools.lru_cache(maxsize=1)
+def observer_functions() -> tuple[type, type]:
+    """``(transient, observed)``: the markers of an observer residual's fault response.
+
+    ``transient(e)``: a fault term the observer absorbs (a constant fault there is explained
+    by another state value: seen as a transient of about ``tau_o``, class ``transient``,
+    ``residuals/sensitivity.py``); ``observed(e)``: a term reaching the residual through a
+    state's rate (sustained, through the observer's signal-dependent gain: class
+    ``modulated``). Both are 0 at 0 (another fault zeroed leaves no term)."""
+    import sympy as sp
+
+    class transient(sp.Function):
+        nargs = 1
+
+        @classmethod
+        def eval(cls, x: sp.Expr) -> sp.Expr | None:
+            return sp.S.Zero if x.is_zero else None
+
+    class observed(sp.Function):
+        nargs = 1
+
+        @classmethod
+        def eval(cls, x: sp.Expr) -> sp.Expr | None:
+            return sp.S.Zero if x.is_zero else None
+
+    return transient, observed
+
+
+def _observer_pass(arr: Arr,
+                   structures: Sequence[tuple[int, int, int, Equation, dict[str, Equation]]],
+                   xs: Sequence[str], known: set[str], faults: set[str],
+                   params: frozenset[str], refused: list[str],
+                   param_values: Mapping[str, float], measured: frozenset[str]
+                   ) -> tuple[tuple[tuple[int, ...], Residual] | None, int]:
+    """The last fallback (module docstring, 8.): the tearing candidates whose states the
+    loop pass refused (a neutral or signal-dependent coupling: the skewed gyros' Euler
+    equations through two gyro relations), with the states integrated as an observer."""
+    return _best(arr, structures, xs, known, faults, params, blocks=True, refused=refused,
+                 states=True, loops=True, param_values=param_values, measured=measured,
+                 observer=True)
+
+
+def _observer_candidate(rexpr: sp.Expr, fexpr: sp.Expr, steps: Sequence[Step],
+                        sdefs: tuple[tuple[str, sp.Expr], ...],
+                        ldefs: tuple[tuple[tuple[str, ...], tuple[sp.Expr, ...]], ...],
+                        faults: set[str]
+                        ) -> tuple[tuple[tuple[str, sp.Expr], ...], sp.Expr] | None:
+    """The observer form of a candidate: ``(states, fault_expr)``, or None.
+
+    Each state rate ``g_i`` becomes ``g_i - K * dr/dx_i * r / max(|dr/dx|^2, 0.25 m)`` with
+    ``r`` the residual itself (faults zero, a function of the states and the filtered
+    signals), ``K`` the gain symbol :data:`OBSERVER_GAIN` and ``m`` the running mean of
+    ``|dr/dx|^2`` (one more state, :data:`OBSERVER_SCALE`; :data:`OBSERVER_LEVENBERG`): along
+    the flow ``dr/dt = (open-loop rate of r) - K r`` wherever ``|dr/dx|^2 >= 0.25 m``, so an
+    initial error of the states decays in ``r`` with the time constant ``1/K``
+    (docs/residuals.md, "Observer residuals").
+    Refused: candidates with algebraic loops (the gradient would need the loop's implicit
+    derivative) and states the residual does not depend on.
+
+    The fault response: the open-loop one (a fault in a state's rate kept as its integral,
+    :func:`_state_fault_paths`), its terms split: a term holding such an integral is
+    ``observed(...)`` (the observer turns the ramp of a constant fault into a sustained
+    offset), any other term ``transient(...)`` (a step in ``r`` that the injection removes
+    with ``1/K``)."""
+    import sympy as sp
+
+    from spacecraft_fdi.model.expr import integral
+
+    if ldefs or not sdefs:
+        return None
+    syms = [sp.Symbol(n) for n, _g in sdefs]
+    grads = [sp.expand(sp.diff(rexpr, s)) for s in syms]
+    if all(g == 0 for g in grads):
+        return None
+    g2 = sum((g * g for g in grads), sp.Integer(0))
+    scale = sp.Symbol(OBSERVER_SCALE)
+    norm = sp.Max(g2, sp.Float(OBSERVER_LEVENBERG) * scale) + sp.Float(OBSERVER_FLOOR)
+    gain = sp.Symbol(OBSERVER_GAIN)
+    obs = (*((n, g - gain * d * rexpr / norm) for (n, g), d in zip(sdefs, grads, strict=True)),
+           (OBSERVER_SCALE, gain * (g2 - scale)))
+    transient, observed = observer_functions()
+    open_loop = sp.expand(_state_fault_paths(fexpr, steps, faults) - rexpr)
+    fset = {sp.Symbol(f) for f in faults}
+    out = rexpr
+    for term in sp.Add.make_args(open_loop):
+        through_rate = any(a.free_symbols & fset for a in term.atoms(integral))
+        out = out + (observed(term) if through_rate else transient(term))
+    return obs, out
+
+
+def _order_of(r: Residual) -> int:
+    """Highest derivative order a residual needs (its expression and its states' rates)."""
+    return max(max_derivative_order(e) for e in (r.expr, *(g for _n, g in r.states)))
+
+
+def _within_filter(best: tuple[tuple[int, ...], Residual], valid: int, passes: Any,
+                   prefer_states: bool, arr: Arr,
+                   structures: Sequence[tuple[int, int, int, Equation, dict[str, Equation]]],
+                   xs: Sequence[str], known: set[str], faults: set[str],
+                   params: frozenset[str], refused: list[str],
+                   param_values: Mapping[str, float], measured: frozenset[str], limit: int
+                   ) -> tuple[tuple[tuple[int, ...], Residual], int]:
+    """The best candidate needs derivatives beyond the state-variable filter (so it can never
+    run: the compiled bank refuses it, ``resolve_arrs`` leaves the MSO out) even with
+    integrated states: the loop pass, then the observer pass, may give one within the filter
+    (the probe's MSOs whose derivative form needs ``der^3``). Only such unusable residuals are
+    replaced; otherwise ``best`` is returned unchanged."""
+    alt, n_alt = passes(prefer_states, True)
+    if alt is None or _order_of(alt[1]) > limit:
+        alt, n_alt = _observer_pass(arr, structures, xs, known, faults, params, refused,
+                                    param_values, measured)
+    if alt is not None and _order_of(alt[1]) <= limit:
+        return alt, n_alt
+    return best, valid
