@@ -795,6 +795,7 @@ def _solve_step(e: Equation, x: str, how: str, values: dict[str, sp.Expr], steps
     import sympy as sp
 
     from spacecraft_fdi.model.expr import der, integral
+    from spacecraft_fdi.residuals import memo
 
     rates = {f"{s.variable}{STATE_SUFFIX}": s.value for s in steps if s.how == "state"}
     body = _state_rates(_substitute(e.residual, values, params), rates)
@@ -805,7 +806,7 @@ def _solve_step(e: Equation, x: str, how: str, values: dict[str, sp.Expr], steps
         sols = _solve(body, sp.Symbol(x))
     elif how == "state":
         # der(x) = g(x, ...): linear in der(x), one solution; x becomes the state x__state
-        d = sp.Dummy("d")
+        d = memo.dummy(der(sp.Symbol(x)))   # one per target: memoised solves hit
         flat = body.xreplace({der(sp.Symbol(x)): d})
         try:
             if sp.Poly(_opaque(flat)[0], d).degree() != 1:
@@ -829,7 +830,7 @@ def _solve_step(e: Equation, x: str, how: str, values: dict[str, sp.Expr], steps
         steps.append(Step(equation=e.id, variable=x, how=how, value=rate))
         return True
     else:
-        d = sp.Dummy("d")
+        d = memo.dummy(der(sp.Symbol(x)))   # one per target: memoised solves hit
         sols = [integral(s) for s in _solve(body.xreplace({der(sp.Symbol(x)): d}), d)]
     if len(sols) != 1:
         return False
@@ -976,7 +977,7 @@ def _linear_block(block: Sequence[str], matching: Mapping[str, Equation],
     """Solve ``block`` jointly when linear with one solution (``how = "block"``)."""
     import sympy as sp
 
-    from spacecraft_fdi.model.expr import der, integral
+    from spacecraft_fdi.residuals import memo
 
     syms = [sp.Symbol(x) for x in block]
     rates = {f"{s.variable}{STATE_SUFFIX}": s.value for s in steps if s.how == "state"}
@@ -988,27 +989,47 @@ def _linear_block(block: Sequence[str], matching: Mapping[str, Equation],
     for x, b in zip(block, bodies, strict=True):
         for sym in syms:
             _check_invertible(matching[x], x, b, sym)
-    atoms = {a: sp.Dummy() for b in bodies for a in b.atoms(der) | b.atoms(integral)}
-    if any(any(s in a.free_symbols for s in syms) for a in atoms):
-        return False                     # a block unknown inside der()/integral()
-    back = {v: k for k, v in atoms.items()}
-    flat = [b.xreplace(atoms) for b in bodies]
-    try:
-        if any(sp.Poly(b, *syms).total_degree() > 1 for b in flat):
-            return False
-        sols = sp.solve(flat, syms, dict=True)
-    except (NotImplementedError, ValueError, sp.PolynomialError):
-        return False
-    if len(sols) != 1 or set(sols[0]) != set(syms):
+    sol = memo.solve_linear(bodies, syms, lambda: _block_solution(bodies, syms))
+    if sol is None:
         return False
     for x, sym in zip(block, syms, strict=True):
-        value = sols[0][sym].xreplace(back)
+        value = sol[sym]
         values[x] = value
         steps.append(Step(equation=matching[x].id, variable=x, how="block", value=value))
     return True
 
 
+def _block_solution(bodies: Sequence[sp.Expr], syms: Sequence[sp.Symbol]
+                    ) -> dict[sp.Symbol, sp.Expr] | None:
+    """The one solution of the linear block ``bodies = 0`` in ``syms``, else None."""
+    import sympy as sp
+
+    from spacecraft_fdi.model.expr import der, integral
+
+    atoms = {a: sp.Dummy() for b in bodies for a in b.atoms(der) | b.atoms(integral)}
+    if any(any(s in a.free_symbols for s in syms) for a in atoms):
+        return None                      # a block unknown inside der()/integral()
+    back = {v: k for k, v in atoms.items()}
+    flat = [b.xreplace(atoms) for b in bodies]
+    try:
+        if any(sp.Poly(b, *syms).total_degree() > 1 for b in flat):
+            return None
+        sols = sp.solve(flat, syms, dict=True)
+    except (NotImplementedError, ValueError, sp.PolynomialError):
+        return None
+    if len(sols) != 1 or set(sols[0]) != set(syms):
+        return None
+    return {sym: sols[0][sym].xreplace(back) for sym in syms}
+
+
 def _solve(body: sp.Expr, var: sp.Symbol) -> list[sp.Expr]:
+    """The roots of ``body = 0`` in ``var`` (memoised per process: residuals/memo.py)."""
+    from spacecraft_fdi.residuals import memo
+
+    return memo.solve_one(body, var, _solve_afresh)
+
+
+def _solve_afresh(body: sp.Expr, var: sp.Symbol) -> list[sp.Expr]:
     # Isolate der/integral atoms so sympy treats them as opaque symbols.
     import sympy as sp
 
