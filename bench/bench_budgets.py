@@ -4,7 +4,7 @@ bound"; spacecraft_fdi/budget.py, docs/residuals.md "Time budgets").
 
 Runs ``spacecraft-fdi residuals MODEL --mode structural`` and ``spacecraft-fdi select MODEL
 --mode structural --criterion strong --no-write`` as subprocesses (residual cache off, default
-``--time-budget``) on the power-subsystem model of test/data/ and both packaged models, and
+``--time-budget``) on the power-subsystem model of test/data/ and the three packaged models, and
 reports wall time, CPU time, MSOs derived / skipped on time and numeric sensitivities. Goal:
 each command within 60 s on any model of up to 30 equations. Writes its section of
 ``bench/RESULTS.md`` (``--no-write`` to skip). Budgets count CPU time of the deriving thread,
@@ -31,7 +31,8 @@ ROOT = Path(__file__).resolve().parent.parent
 HEADING = "## bench/bench_budgets.py: structural residuals and strong selection within a budget"
 MODELS = (("power_subsystem (test/data, 21 eq.)", "test/data/power_subsystem.yaml"),
           ("deep_space_probe (23 eq.)", "config/models/deep_space_probe.yaml"),
-          ("skewed_gyros (13 eq.)", "config/models/skewed_gyros.yaml"))
+          ("skewed_gyros (13 eq.)", "config/models/skewed_gyros.yaml"),
+          ("thermal_loop", "config/models/thermal_loop.yaml"))
 
 
 def _run(args: list[str]) -> tuple[float, float, dict, int]:
@@ -56,10 +57,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--time-budget", default=None, help="passed on (default: the CLI's)")
     parser.add_argument("--no-write", action="store_true", help="do not update RESULTS.md")
+    parser.add_argument("--models", default=None,
+                        help="comma-separated model names to run (default: all four)")
     args = parser.parse_args()
     extra = ["--time-budget", args.time_budget] if args.time_budget else []
     rows = []
+    wanted = args.models.split(",") if args.models else None
     for name, path in MODELS:
+        if wanted is not None and not any(w in path for w in wanted):
+            continue
         wall, cpu, doc, rc = _run(["residuals", path, "--mode", "structural", *extra])
         skipped = doc.get("skipped", {})
         on_time = sum(1 for w in skipped.values() if "time budget" in w)
