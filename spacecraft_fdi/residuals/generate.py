@@ -1069,7 +1069,14 @@ def _substitute(expr: sp.Expr, values: Mapping[str, sp.Expr],
 def _clear_denominator(expr: sp.Expr, allowed: set[str]) -> tuple[sp.Expr, bool]:
     """The residual expanded, and whether a denominator depends on signals. Such a
     denominator is kept, not multiplied out (module docstring, 3.): the residual stays in
-    its equation's unit. (Its zero set is the same; a numerator that cancels to 0 is 0.)"""
+    its equation's unit. (Its zero set is the same; a numerator that cancels to 0 is 0.)
+    Memoised per process (residuals/memo.py)."""
+    from spacecraft_fdi.residuals import memo
+
+    return memo.pure("clear_denominator", _clear_denominator_afresh, expr, frozenset(allowed))
+
+
+def _clear_denominator_afresh(expr: sp.Expr, allowed: frozenset[str]) -> tuple[sp.Expr, bool]:
     import sympy as sp
 
     from spacecraft_fdi.model.expr import der, integral

@@ -9,7 +9,8 @@ again: every (residual equation, matching) candidate of an MSO solves its first 
 equations for the same unknowns from the same bodies, and every MSO holding that equation
 does too (an MSO of a 13-equation model shares most of its equations with dozens of others).
 
-So the two solves of ``residuals/generate.py`` go through this memo: :func:`solve_one` (one
+So the two solves of ``residuals/generate.py`` go through this memo (and, by :func:`pure`,
+the expansion of a candidate's residual over its denominator, the next cost): :func:`solve_one` (one
 equation for one unknown, ``_solve``) and :func:`solve_linear` (a linear block jointly,
 ``_linear_block``). The key is the *input* expression (sympy expressions hash and compare by
 structure) before the ``der``/``integral`` atoms are replaced by fresh dummies, the value the
@@ -104,6 +105,16 @@ def stats() -> dict[str, int]:
     return dict(_STATS)
 
 
+_PURE: dict[tuple[object, ...], object] = {}
+
+
+def pure(name: str, fn: Callable[..., T], *args: object) -> T:
+    """``fn(*args)`` memoised by ``(name, args)``: for a pure function of sympy expressions
+    (and hashable values) that the candidates repeat, such as the residual's expansion over
+    its denominator (``_clear_denominator``)."""
+    return _lookup(_PURE, (name, *args), lambda: fn(*args))
+
+
 @contextmanager
 def disabled() -> Iterator[None]:
     """Every solve computed afresh inside (the reference of the memo's test)."""
@@ -118,7 +129,9 @@ def clear() -> None:
     """Empty the tables (tests comparing with and without the memo)."""
     _ONE.clear()
     _LINEAR.clear()
+    _PURE.clear()
     _STATS.update(hits=0, misses=0)
 
 
-__all__ = ["MAX_ENTRIES", "clear", "disabled", "dummy", "solve_linear", "solve_one", "stats"]
+__all__ = ["MAX_ENTRIES", "clear", "disabled", "dummy", "pure", "solve_linear", "solve_one",
+           "stats"]
