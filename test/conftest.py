@@ -3,7 +3,8 @@
 
 * ``ROS_LOG_DIR`` in a temp dir, ``AMENT_PREFIX_PATH`` = the venv (for message definitions and
   package lookups), ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a ``ROS_DOMAIN_ID`` distinct
-  per test session (derived from the pid; per worker under pytest-xdist), set before anything imports rclpy.
+  per test session (derived from the pid; per worker under pytest-xdist), set before anything
+  imports rclpy.
 * ``wait_for(predicate, timeout)`` and ``wait_for_matched(...)`` wait for DDS discovery with a
   timeout instead of sleeping.
 * Tests needing the venv's test extras (``rosbags``, ``faultdiagnosistoolbox``, colcon, the
