@@ -211,3 +211,38 @@ def packaged_model():
     from spacecraft_fdi.model import load_model
 
     return load_model()
+
+
+# ---- shared batch evaluations (test speed, issue 24 item 6) ----------------------------------
+
+@pytest.fixture(scope="session")
+def batch_summary(simulated_case):
+    """``batch_summary(arrs, scenario, seed=None, duration=None)``: the ``replay --json``
+    summary (``summarize`` from 0 s to the last output, with the scenario's fault onset) of
+    ``run_batch`` with the ARR set ``arrs`` (``resolve_arrs``: ``"paper"`` or a selection
+    file) on ``simulated_case(scenario, seed, duration)``. Evaluated once per session and
+    arguments (the paper-case and dropped-sample tests ask for the same runs); each call
+    returns a fresh copy."""
+    import copy
+
+    from spacecraft_fdi.fdi import FdiConfig
+    from spacecraft_fdi.fdi.batch import run_batch
+    from spacecraft_fdi.fdi.pipeline import build_pipeline, resolve_arrs
+    from spacecraft_fdi.fdi.replay import summarize
+
+    pipes: dict[str, object] = {}
+    done: dict[tuple, dict] = {}
+
+    def get(arrs, scenario: str, seed: int | None = None, duration: float | None = None):
+        key = (str(arrs), scenario, seed, duration)
+        if key not in done:
+            if str(arrs) not in pipes:
+                pipes[str(arrs)] = build_pipeline(FdiConfig.default(arrs=resolve_arrs(arrs)))
+            pipe = pipes[str(arrs)]
+            streams, onset = simulated_case(scenario, seed=seed, duration=duration)
+            outs = run_batch(pipe, streams)
+            done[key] = summarize(outs, residual_ids=pipe.residual_ids, start_s=0.0,
+                                  end_s=outs[-1].stamp_s, fault_onset_s=onset)
+        return copy.deepcopy(done[key])
+
+    return get

@@ -11,9 +11,7 @@ import pytest
 from spacecraft_fdi.bag.samples import replay_bag
 from spacecraft_fdi.cli import main
 from spacecraft_fdi.fdi import FdiConfig
-from spacecraft_fdi.fdi.batch import run_batch
-from spacecraft_fdi.fdi.pipeline import build_pipeline, resolve_arrs
-from spacecraft_fdi.fdi.replay import summarize
+from spacecraft_fdi.fdi.pipeline import resolve_arrs
 from spacecraft_fdi.resources import config_path
 
 PAPER_EXPECTED = {
@@ -27,27 +25,16 @@ PAPER_EXPECTED = {
 PAPER_DELAYS = {"case1": 0.6, "case2": 0.4, "case3": 0.2, "case4": 0.2, "case5": 0.7}
 
 
-@pytest.fixture(scope="module")
-def cases(simulated_case):
-    return {c: simulated_case(c) for c in PAPER_EXPECTED}
-
-
-@pytest.fixture(scope="module")
-def paper_pipeline():
-    return build_pipeline(FdiConfig.default(arrs=resolve_arrs("paper")))
-
-
-def _summary(pipe, streams, onset):
-    outs = run_batch(pipe, streams)
-    return summarize(outs, residual_ids=pipe.residual_ids, start_s=0.0,
-                     end_s=outs[-1].stamp_s, fault_onset_s=onset)
+SEPARATING = config_path("selection_gyro_separating.yaml")
+"""The gyro-separating ARR set; its runs, like the paper set's, come from the session's
+``batch_summary`` (test/conftest.py: each run evaluated once per session)."""
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("case", sorted(PAPER_EXPECTED))
-def test_paper_arrs_give_the_papers_patterns(cases, paper_pipeline, case):
-    streams, onset = cases[case]
-    s = _summary(paper_pipeline, streams, onset)
+def test_paper_arrs_give_the_papers_patterns(simulated_case, batch_summary, case):
+    _streams, onset = simulated_case(case)
+    s = batch_summary("paper", case)
     fired, candidates = PAPER_EXPECTED[case]
     assert s["fired"] == fired
     assert s["candidates"] == candidates
@@ -57,11 +44,10 @@ def test_paper_arrs_give_the_papers_patterns(cases, paper_pipeline, case):
 
 @pytest.mark.slow
 @pytest.mark.parametrize(("case", "expected"), [("case3", [["f1"]]), ("case4", [["f3"]])])
-def test_gyro_separating_set_isolates_gyro1_from_gyro3(cases, case, expected):
-    pipe = build_pipeline(FdiConfig.default(
-        arrs=resolve_arrs(config_path("selection_gyro_separating.yaml"))))
-    streams, onset = cases[case]
-    s = _summary(pipe, streams, onset)
+def test_gyro_separating_set_isolates_gyro1_from_gyro3(simulated_case, batch_summary, case,
+                                                       expected):
+    _streams, onset = simulated_case(case)
+    s = batch_summary(SEPARATING, case)
     assert s["candidates"] == expected
     assert s["first_alarm_time"] >= onset
     # The separating residual (README: 40 s / 100 s after onset, its block CUSUM; the
@@ -72,23 +58,19 @@ def test_gyro_separating_set_isolates_gyro1_from_gyro3(cases, case, expected):
 
 
 @pytest.mark.slow
-def test_nominal_raises_no_alarm_two_seeds(paper_pipeline, simulated_case):
+def test_nominal_raises_no_alarm_two_seeds(batch_summary):
     for seed in (1, 2):
-        streams, _ = simulated_case("nominal", seed=seed)
-        s = _summary(paper_pipeline, streams, None)
+        s = batch_summary("paper", "nominal", seed=seed)
         assert s["fired"] == [] and s["candidates"] == [] and s["first_alarm_time"] is None
 
 
 @pytest.mark.slow
-def test_nominal_raises_no_alarm_ten_seeds(paper_pipeline, simulated_case):
+def test_nominal_raises_no_alarm_ten_seeds(batch_summary):
     """Seeds 1 and 2 of the paper ARRs are test_nominal_raises_no_alarm_two_seeds (same runs,
     stricter checks); here the other eight, and all ten with the gyro-separating set."""
-    sep = build_pipeline(FdiConfig.default(
-        arrs=resolve_arrs(config_path("selection_gyro_separating.yaml"))))
     for seed in range(1, 11):
-        streams, _ = simulated_case("nominal", seed=seed)
-        for p in ((paper_pipeline, sep) if seed > 2 else (sep,)):
-            s = _summary(p, streams, None)
+        for arrs in (("paper", SEPARATING) if seed > 2 else (SEPARATING,)):
+            s = batch_summary(arrs, "nominal", seed=seed)
             assert s["fired"] == [], (seed, s["alarms"])
 
 
