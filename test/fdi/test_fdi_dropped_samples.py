@@ -261,14 +261,14 @@ def test_stale_check_does_not_consume_ticks_real_data_can_fill(paper_config, nom
 
 
 @pytest.mark.slow
-def test_fault_with_drops_is_detected_and_isolated_as_without(paper_pipeline, simulated_case):
+def test_fault_with_drops_is_detected_and_isolated_as_without(paper_pipeline, simulated_case,
+                                                             batch_summary):
     streams, onset = simulated_case("case3")
-    clean = run_batch(paper_pipeline, streams)
+    # the undropped run's summary: the paper-case test's (test/conftest.py, once per session)
+    a = batch_summary("paper", "case3")
     data = _drop_random(streams, 0.01, seed=5)
     dropped = run_batch(paper_pipeline, data)
     ids = paper_pipeline.residual_ids
-    a = summarize(clean, residual_ids=ids, start_s=0.0, end_s=clean[-1].stamp_s,
-                  fault_onset_s=onset)
     b = summarize(dropped, residual_ids=ids, start_s=0.0, end_s=dropped[-1].stamp_s,
                   fault_onset_s=onset)
     assert b["fired"] == a["fired"] == ["ARR4", "ARR5", "ARR6", "ARR7"]
