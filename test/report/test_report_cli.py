@@ -95,10 +95,20 @@ def test_workers_must_be_positive(tmp_path):
 
 @pytest.mark.slow
 def test_process_pool_gives_the_replay_numbers(tmp_path):
-    out = tmp_path / "r"
-    build_report(out_dir=out, cases=["case5", "case2"], duration=300.0, workers=2,
-                 full_graph=False)
-    data = json.loads((out / "report.json").read_text(encoding="utf-8"))
+    """The fault-case section alone (where the pool is: ``build_report`` stores its JSON part
+    as ``report.json``'s ``cases`` unchanged); the other sections, the same for every probe
+    report, are test_report_build's."""
+    from spacecraft_fdi.model import load_model
+    from spacecraft_fdi.report.build import FIGURES_DIR, _jsonable
+    from spacecraft_fdi.report.cases_section import section_cases
+    from spacecraft_fdi.report.document import Document
+
+    figures = tmp_path / "r" / FIGURES_DIR
+    figures.mkdir(parents=True)
+    _figs, cases = section_cases(Document("t"), load_model(), ["case5", "case2"],
+                                 duration=300.0, seed=None, figures=figures, rel=FIGURES_DIR,
+                                 workers=2)
+    data = json.loads(json.dumps(_jsonable({"cases": cases})))  # as report.json holds it
     assert data["cases"]["workers"] == 2 and data["cases"]["nominal_runs"] == 2
     bag = tmp_path / "case2.mcap"
     assert main(["simulate", "--scenario", "case2", "--duration", "300", "--out",
