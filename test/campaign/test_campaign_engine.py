@@ -45,6 +45,24 @@ def smoke_serial(tmp_path_factory):
     return out, outcome
 
 
+@pytest.fixture(scope="module")
+def tiny_serial(tmp_path_factory):
+    """The tiny campaign run serially once for the module (figures off): the reference records
+    of the resume, ambiguity-group, scheduler and killed-worker tests. A record depends only on
+    its run spec and configuration (campaign/run.py, "Determinism") and ``max_runs=n`` runs
+    the first n runs (test_resume_after_interruption), so a shorter serial reference is
+    :func:`_first` of this one."""
+    d = tmp_path_factory.mktemp("tiny_serial")
+    (d / "tiny.yaml").write_text(TINY, encoding="utf-8")
+    return run_campaign(load_campaign(d / "tiny.yaml"), d / "out", workers=0, progress=False,
+                        figures=False)
+
+
+def _first(outcome, n):
+    """The records of the first ``n`` runs of a campaign outcome."""
+    return [r for r in outcome.records if r["index"] < n]
+
+
 @pytest.fixture
 def tiny(tmp_path):
     p = tmp_path / "tiny.yaml"
@@ -94,8 +112,8 @@ def test_local_cluster_equals_serial_record_for_record(smoke_serial, tmp_path):
 
 
 @pytest.mark.slow
-def test_resume_after_interruption(tiny, tmp_path):
-    full = run_campaign(tiny, tmp_path / "full", workers=0, progress=False, figures=False)
+def test_resume_after_interruption(tiny, tiny_serial, tmp_path):
+    full = tiny_serial
     out = tmp_path / "part"
     first = run_campaign(tiny, out, workers=0, max_runs=2, progress=False, figures=False)
     assert (first.ran, first.remaining) == (2, len(tiny.runs) - 2)
@@ -133,8 +151,8 @@ def test_torn_record_in_the_middle_is_an_error(tmp_path):
 
 
 @pytest.mark.slow
-def test_paper_ambiguity_group_counts_as_correct(tiny, tmp_path):
-    out = run_campaign(tiny, tmp_path / "o", workers=0, progress=False, figures=False)
+def test_paper_ambiguity_group_counts_as_correct(tiny_serial):
+    out = tiny_serial
     gyro = next(r for r in out.records if r["run_id"] == "faults[1]/gyro1/saturation/medium/seed1")
     assert gyro["detected"] and gyro["candidates"] == [["f1", "f3"]]
     assert gyro["best_diagnosis"] == ["f1", "f3"] or gyro["isolation_source"] == "diagnoses"
@@ -244,17 +262,17 @@ def test_progress_bar_only_on_a_terminal(tiny, tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_existing_scheduler_gives_the_same_records(tiny, tmp_path):
+def test_existing_scheduler_gives_the_same_records(tiny, tiny_serial, tmp_path):
     import logging
 
     from distributed import LocalCluster
 
-    serial = run_campaign(tiny, tmp_path / "s", workers=0, max_runs=2, figures=False)
+    serial = _first(tiny_serial, 2)
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
                       dashboard_address=":0", silence_logs=logging.ERROR) as cluster:
         remote = run_campaign(tiny, tmp_path / "r", scheduler=cluster.scheduler_address,
                               max_runs=2, figures=False)
-    assert remote.ran == 2 and comparable(remote.records) == comparable(serial.records)
+    assert remote.ran == 2 and comparable(remote.records) == comparable(serial)
 
 
 # --- issue 23: infrastructure failures, no-worker timeout, records that always fit the table ---
@@ -293,14 +311,14 @@ def _by_value():
 
 
 @pytest.mark.slow
-def test_killed_worker_is_retried_then_an_infrastructure_failure_resume_reruns_it(tiny,
-                                                                                  tmp_path):
+def test_killed_worker_is_retried_then_an_infrastructure_failure_resume_reruns_it(
+        tiny, tiny_serial, tmp_path):
     import functools
 
     import pyarrow.parquet as pq
 
     _by_value()
-    serial = run_campaign(tiny, tmp_path / "s", workers=0, max_runs=3, figures=False)
+    serial = _first(tiny_serial, 3)
     out = tmp_path / "c"
     # run 0 kills its worker at every attempt; run 1 only at its first one
     fn = functools.partial(_killer, str(tmp_path), {0}, {1})
@@ -315,7 +333,7 @@ def test_killed_worker_is_retried_then_an_infrastructure_failure_resume_reruns_i
     assert by[1]["error"] is None and by[1]["failure"] is None and by[1]["attempts"] == 2
     assert by[2]["attempts"] == 1
     assert comparable([by[1], by[2]]) == comparable(
-        r for r in serial.records if r["index"] in (1, 2))
+        r for r in serial if r["index"] in (1, 2))
     summary = json.loads((out / "summary.json").read_text())
     assert summary["infrastructure_failures"] == 1 and summary["complete"] is False
     assert pq.read_table(out / "runs.parquet").column("failure").to_pylist() == \
@@ -326,7 +344,7 @@ def test_killed_worker_is_retried_then_an_infrastructure_failure_resume_reruns_i
                          on_records=seen.append)
     assert again.ran == 1 and [r[0]["index"] for r in seen] == [0]
     assert again.skipped == 2 and again.infrastructure == 0
-    assert comparable(again.records) == comparable(serial.records)
+    assert comparable(again.records) == comparable(serial)
     assert len(read_records(out)) == 4     # the infrastructure record stays in the log
 
 
