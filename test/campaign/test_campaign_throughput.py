@@ -35,26 +35,41 @@ def smoke():
     return load_campaign("smoke")
 
 
-def test_one_pass_equals_each_configuration_on_its_own_on_the_smoke_campaign(smoke):
+@pytest.fixture(scope="module")
+def smoke_alone(smoke):
+    """Every run of the smoke campaign simulated once for the module, with each
+    configuration's own replay (``replay_run``, the reference path): ``{run_id: (streams,
+    start_s, [summary per configuration])}``; the arrays refuse writes (copy to edit)."""
+    out = {}
+    for run in smoke.runs:
+        streams, start = R.simulate_run(run, smoke.sim_config)
+        for st, v in streams.values():
+            st.setflags(write=False)
+            v.setflags(write=False)
+        alone = [R.replay_run(s, streams, start_s=start, onset_s=run.onset_s)
+                 for s in smoke.configurations]
+        out[run.run_id] = (streams, start, alone)
+    return out
+
+
+def test_one_pass_equals_each_configuration_on_its_own_on_the_smoke_campaign(smoke,
+                                                                             smoke_alone):
     """Every run of the smoke campaign (faults, the pair, nominal), its three configurations:
     the shared replay's summaries are the separate replays' ones, key for key."""
     for run in smoke.runs:
-        streams, start = R.simulate_run(run, smoke.sim_config)
-        alone = [R.replay_run(s, streams, start_s=start, onset_s=run.onset_s)
-                 for s in smoke.configurations]
+        streams, start, alone = smoke_alone[run.run_id]
         shared = R.replay_shared(smoke.configurations, streams, start_s=start,
                                  onset_s=run.onset_s)
         assert shared == alone, run.run_id
 
 
-def test_one_pass_over_segments_and_dropouts_equals_run_batch(smoke):
+def test_one_pass_over_segments_and_dropouts_equals_run_batch(smoke, smoke_alone):
     """A recording with a clock jump (two segments for the stamp guard) and a dropout: the
     shared pass keeps the detector across segments as run_batch does."""
     from spacecraft_fdi.fdi.batch import run_batch, run_batch_shared
     from spacecraft_fdi.fdi.replay import SummaryBuilder, summarize
 
-    run = smoke.runs[0]
-    streams, start = R.simulate_run(run, smoke.sim_config)
+    streams, start, _alone = smoke_alone[smoke.runs[0].run_id]
     cut = {}
     for s, (st, v) in streams.items():
         st = st.copy()
@@ -82,15 +97,14 @@ def test_run_batch_shared_refuses_mismatched_sinks(smoke):
                          [lambda t, o: None])
 
 
-def test_execute_run_records_equal_the_per_configuration_replays(smoke):
+def test_execute_run_records_equal_the_per_configuration_replays(smoke, smoke_alone):
     """The records of a run from the shared replay = those judged on each configuration's
     own replay (the engine before issue 26)."""
     run = next(r for r in smoke.runs if r.kind == "pair")
     got = R.execute_run(run, smoke.configurations, smoke.sim_config)
-    streams, start = R.simulate_run(run, smoke.sim_config)
+    _streams, _start, alone = smoke_alone[run.run_id]
     ref = []
-    for s in smoke.configurations:
-        summary = R.replay_run(s, streams, start_s=start, onset_s=run.onset_s)
+    for s, summary in zip(smoke.configurations, alone, strict=True):
         ref.append(R.jsonable({**R._base(run, s), **R.judge(run, s, summary), "error": None,
                                "failure": None, "wall_time_s": 0.0}))
     assert R.comparable(got) == R.comparable(ref)
