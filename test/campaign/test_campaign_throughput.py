@@ -37,19 +37,27 @@ def smoke():
 
 @pytest.fixture(scope="module")
 def smoke_alone(smoke):
-    """Every run of the smoke campaign simulated once for the module, with each
-    configuration's own replay (``replay_run``, the reference path): ``{run_id: (streams,
-    start_s, [summary per configuration])}``; the arrays refuse writes (copy to edit)."""
-    out = {}
-    for run in smoke.runs:
-        streams, start = R.simulate_run(run, smoke.sim_config)
-        for st, v in streams.values():
-            st.setflags(write=False)
-            v.setflags(write=False)
-        alone = [R.replay_run(s, streams, start_s=start, onset_s=run.onset_s)
-                 for s in smoke.configurations]
-        out[run.run_id] = (streams, start, alone)
-    return out
+    """``smoke_alone(run, replays=True)``: a smoke-campaign run simulated once for the module
+    and (``replays``) each configuration's own replay (``replay_run``, the reference path),
+    each computed on first use: ``(streams, start_s, [summary per configuration] or None)``.
+    The arrays refuse writes (copy to edit)."""
+    sims: dict[str, tuple] = {}
+    alone: dict[str, list] = {}
+
+    def get(run, replays: bool = True):
+        if run.run_id not in sims:
+            streams, start = R.simulate_run(run, smoke.sim_config)
+            for st, v in streams.values():
+                st.setflags(write=False)
+                v.setflags(write=False)
+            sims[run.run_id] = (streams, start)
+        streams, start = sims[run.run_id]
+        if replays and run.run_id not in alone:
+            alone[run.run_id] = [R.replay_run(s, streams, start_s=start, onset_s=run.onset_s)
+                                 for s in smoke.configurations]
+        return streams, start, alone.get(run.run_id) if replays else None
+
+    return get
 
 
 def test_one_pass_equals_each_configuration_on_its_own_on_the_smoke_campaign(smoke,
@@ -57,7 +65,7 @@ def test_one_pass_equals_each_configuration_on_its_own_on_the_smoke_campaign(smo
     """Every run of the smoke campaign (faults, the pair, nominal), its three configurations:
     the shared replay's summaries are the separate replays' ones, key for key."""
     for run in smoke.runs:
-        streams, start, alone = smoke_alone[run.run_id]
+        streams, start, alone = smoke_alone(run)
         shared = R.replay_shared(smoke.configurations, streams, start_s=start,
                                  onset_s=run.onset_s)
         assert shared == alone, run.run_id
@@ -69,7 +77,7 @@ def test_one_pass_over_segments_and_dropouts_equals_run_batch(smoke, smoke_alone
     from spacecraft_fdi.fdi.batch import run_batch, run_batch_shared
     from spacecraft_fdi.fdi.replay import SummaryBuilder, summarize
 
-    streams, start, _alone = smoke_alone[smoke.runs[0].run_id]
+    streams, start, _alone = smoke_alone(smoke.runs[0], replays=False)
     cut = {}
     for s, (st, v) in streams.items():
         st = st.copy()
@@ -102,7 +110,7 @@ def test_execute_run_records_equal_the_per_configuration_replays(smoke, smoke_al
     own replay (the engine before issue 26)."""
     run = next(r for r in smoke.runs if r.kind == "pair")
     got = R.execute_run(run, smoke.configurations, smoke.sim_config)
-    _streams, _start, alone = smoke_alone[run.run_id]
+    _streams, _start, alone = smoke_alone(run)
     ref = []
     for s, summary in zip(smoke.configurations, alone, strict=True):
         ref.append(R.jsonable({**R._base(run, s), **R.judge(run, s, summary), "error": None,
