@@ -150,6 +150,7 @@ def test_packaged_thresholds_cover_the_selection():
 
 # ---- replay and report ----------------------------------------------------------------------
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", [*CASES, "nominal"])
 def test_replay_of_each_case(case, model):
     from spacecraft_fdi.report.model_cases_section import run_model_case
@@ -173,6 +174,7 @@ def test_replay_of_each_case(case, model):
     assert s["diagnoses"][0]["faults"] == [fault], s["diagnoses"][:3]
 
 
+@pytest.mark.slow
 def test_simulate_then_replay_cli_through_a_bag(tmp_path):
     """The bag path: BatteryState by the generic encoder, three 1 Hz Temperature streams."""
     pytest.importorskip("rclpy")
@@ -187,6 +189,7 @@ def test_simulate_then_replay_cli_through_a_bag(tmp_path):
     assert est["shape"] == "bias" and abs(est["value"] - 0.3) < 0.03
 
 
+@pytest.mark.slow
 def test_report_of_the_example_has_its_fault_cases(tmp_path):
     assert main(["report", str(MODEL), "--out", str(tmp_path / "r"), "--cases",
                  "thermistor_a_bias", "--duration", "800", "--no-full-graph"]) == 0
@@ -211,6 +214,7 @@ def _hil_streams(iface: Any, case: str) -> dict[str, tuple[Any, Any]]:
     return stream_samples(run_model_scenario(MODEL, sc, duration=HIL_DURATION), iface)
 
 
+@pytest.mark.slow
 @pytest.mark.ros
 @pytest.mark.parametrize("case", list(HIL_CASES))
 def test_hil_fdi_node_isolates_over_dds_with_two_stream_rates(case, tmp_path, ros_env, iface):
