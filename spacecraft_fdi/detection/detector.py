@@ -154,7 +154,8 @@ class Detector:
 
     def step(self, stamp_s: float, r: Sequence[float], *, stale: Sequence[bool],
              invalid: Sequence[bool], monitors: Mapping[str, str] = _NO_MON,
-             bounds: Sequence[float] | None = None) -> DetectorOutput:
+             bounds: Sequence[float] | None = None,
+             filtered: Sequence[float] | None = None) -> DetectorOutput:
         thr = self.thresholds
         if bounds is not None:
             thr = [t + ADAPTIVE_FACTOR * b if b == b else t
@@ -253,7 +254,8 @@ class Detector:
                     self.quiet_since = None
         if self.estimator is not None:
             self.estimator.step(stamp_s, r, valid,
-                                episode_start=self.episode_start if self.in_episode else None)
+                                episode_start=self.episode_start if self.in_episode else None,
+                                filtered=filtered)
         if not self.in_episode:
             return DetectorOutput(tuple(states), fired, (), {}, {}, evidence,
                                   monitors=MappingProxyType(dict(monitors)) if monitors

@@ -472,13 +472,16 @@ def front_end(pipe: Pipeline, streams: StreamArrays, used: list[str],
 class Back:
     """One pipeline's per-tick inputs of the detector over a segment (:func:`back_end`)."""
 
-    __slots__ = ("bad_invalid", "bad_stale", "bounds", "invalid", "r", "stale")
+    __slots__ = ("bad_invalid", "bad_stale", "bounds", "filtered", "invalid", "r", "stale")
 
     def __init__(self, r: list[list[float]], stale: list[list[bool]],
                  invalid: list[list[bool]], bounds: list[list[float]] | None,
-                 bad_invalid: np.ndarray, bad_stale: np.ndarray) -> None:
+                 bad_invalid: np.ndarray, bad_stale: np.ndarray,
+                 filtered: list[list[float]] | None = None) -> None:
         self.r, self.stale, self.invalid, self.bounds = r, stale, invalid, bounds
         self.bad_invalid, self.bad_stale = bad_invalid, bad_stale
+        self.filtered = filtered
+        """Per tick the filter states (``None``: no signal-dependent estimator coefficient)."""
 
 
 def back_end(pipe: Pipeline, front: Front) -> Back:
@@ -511,7 +514,8 @@ def back_end(pipe: Pipeline, front: Front) -> Back:
         g = gone[s] | ~good   # dropouts, and non-finite/implausible values alike
         last_gone = np.maximum.accumulate(np.where(g, tick_no, -warmup - 1))
         cold[:, j] = ~g & (tick_no - last_gone <= warmup)
-    r, warm, bmat = pipe.bank.batch(x, have, with_bounds=True)
+    fcols: list[np.ndarray] | None = [] if pipe.coefficients and cfg.estimates else None
+    r, warm, bmat = pipe.bank.batch(x, have, with_bounds=True, filtered=fcols)
     if not cfg.adaptive_thresholds:
         bmat = None
     bl = bmat.tolist() if bmat is not None else None
@@ -520,7 +524,8 @@ def back_end(pipe: Pipeline, front: Front) -> Back:
     bad_invalid = ((~valid & ~stale)[:, None, :] & uses[None, :, :]).any(axis=2)
     rewarm = (cold[:, None, :] & uses[None, :, :]).any(axis=2)
     inv = (bad_invalid | ~warm | rewarm).tolist()
-    return Back(r.tolist(), bad_stale.tolist(), inv, bl, bad_invalid, bad_stale)
+    filt = np.column_stack(fcols).tolist() if fcols else None
+    return Back(r.tolist(), bad_stale.tolist(), inv, bl, bad_invalid, bad_stale, filt)
 
 
 def _run_segment(pipe: Pipeline, streams: StreamArrays, used: list[str], det: Detector,
@@ -533,6 +538,7 @@ def _run_segment(pipe: Pipeline, streams: StreamArrays, used: list[str], det: De
         return
     back = back_end(pipe, front)
     rl, stl, inv, bl = back.r, back.stale, back.invalid, back.bounds
+    fl = back.filtered
     bad_invalid, bad_stale = back.bad_invalid, back.bad_stale
     status, mon_alarms = front.status, front.mon_alarms
     thr = tuple(float(v) for v in pipe.thresholds)
@@ -543,7 +549,8 @@ def _run_segment(pipe: Pipeline, streams: StreamArrays, used: list[str], det: De
     for k in range(nt):
         t = int(ticks[k]) / _NS
         o = det.step(t, rl[k], stale=stl[k], invalid=inv[k], monitors=mon_alarms[k],
-                     bounds=bl[k] if bl is not None else None)
+                     bounds=bl[k] if bl is not None else None,
+                     filtered=fl[k] if fl is not None else None)
         ss = {s: names[int(c)] for s, c in zip(iface.stream_names, codes[k], strict=True)}
         resid = tuple(nan if (bad_invalid[k, i] or bad_stale[k, i]) else rl[k][i]
                       for i in range(len(rl[k])))
@@ -602,7 +609,14 @@ def run_batch_shared(pipes: Sequence[Pipeline], streams: StreamArrays,
                 back = back_end(pipes[i], front)
                 step, sink = dets[i].step, sinks[i]
                 rl, stl, inv, bl = back.r, back.stale, back.invalid, back.bounds
-                if bl is None:
+                fl = back.filtered
+                if fl is not None:
+                    for k, t in enumerate(stamps):
+                        sink(t, step(t, rl[k], stale=stl[k], invalid=inv[k],
+                                     monitors=mon_alarms[k],
+                                     bounds=bl[k] if bl is not None else None,
+                                     filtered=fl[k]))
+                elif bl is None:
                     for k, t in enumerate(stamps):
                         sink(t, step(t, rl[k], stale=stl[k], invalid=inv[k],
                                      monitors=mon_alarms[k]))

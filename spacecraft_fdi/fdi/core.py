@@ -150,6 +150,8 @@ class FdiCore:
             guard=StampGuard(self._used, jump_ns=round(config.max_time_jump_s * _NS)))
         self._runner = pipe.bank.stream(engine=pipe.config.native)
         self._detector = pipe.make_detector()
+        self._coeffs = bool(pipe.coefficients) and pipe.config.estimates
+        """The estimator reads the filter states (signal-dependent coefficients)."""
         self._uses = pipe.uses
         nsig = len(pipe.signals)
         self._held_list = [0.0] * nsig
@@ -690,7 +692,8 @@ class FdiCore:
                 if lost:
                     alarms = {**alarms, **{sig: "NO_DATA" for sig in lost}}
         out = self._detector.step(tick_ns / _NS, rl, stale=stale_r, invalid=invalid_r,
-                                  monitors=alarms, bounds=bounds)
+                                  monitors=alarms, bounds=bounds,
+                                  filtered=self._runner.filtered if self._coeffs else None)
         self._ticks += 1
         key = (tuple(stream_status.values()), out.candidates)
         comp = self._comp_cache.get(key)

@@ -147,6 +147,10 @@ class Derived:
         sensor_residuals: Sensor hypothesis -> per residual its rewritten form or ``None``
             (lazy on a cache hit, like ``residuals``).
         response: Estimator fault responses: residual id -> fault -> (class, coefficient).
+        coefficients: Estimator responses whose coefficient depends on signals (``modulated``,
+            ``r = c(signals) f``): residual id -> fault -> the coefficient as a program block
+            state (``residuals/program.py``) over the bank's filter states
+            (:func:`estimator_coefficients`).
         cache: ``hit``, ``miss`` (derived and stored) or ``off`` (derived, not stored).
     """
 
@@ -159,6 +163,7 @@ class Derived:
     sensor_residuals: Mapping[str, Sequence[Any]]
     response: dict[str, dict[str, tuple[str, float]]]
     known: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    coefficients: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     reach: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
     """Fault -> the signals its effect reaches through the model's causal structure
     (:func:`~spacecraft_fdi.detection.diagnosis.closed_loop_reach`: the consequence-aware
@@ -293,7 +298,7 @@ def derive_residuals(model: Model, arrs: Sequence[Arr], *, rate_hz: float, spec:
     return Derived(model=model, residuals=d.residuals, bank=d.bank, signature=d.signature,
                    sensitivity=d.sensitivity, faults=d.faults,
                    sensor_residuals=d.sensor_residuals, response=d.response, known=d.known,
-                   reach=d.reach, cache=diskcache.STATS.last)
+                   reach=d.reach, coefficients=d.coefficients, cache=diskcache.STATS.last)
 
 
 def _derive(model: Model, arrs: tuple[Arr, ...], *, rate_hz: float, spec: FilterSpec,
@@ -335,12 +340,14 @@ def _derive(model: Model, arrs: tuple[Arr, ...], *, rate_hz: float, spec: Filter
                    if any(f in fs for fs in signature.values()))
     response = estimator_responses(model, arrs, residuals, faults, sensitivity,
                                    sensor_residuals)
+    coefficients = estimator_coefficients(model, arrs, residuals, faults, sensitivity,
+                                          sensor_residuals, bank, response)
     from spacecraft_fdi.detection.diagnosis import closed_loop_reach
 
     reach = {f: tuple(sorted(v)) for f, v in closed_loop_reach(model.equations).items()}
     return Derived(model=model, residuals=residuals, bank=bank, signature=signature,
                    sensitivity=sensitivity, faults=faults, sensor_residuals=sensor_residuals,
-                   response=response, known=known, reach=reach)
+                   response=response, known=known, reach=reach, coefficients=coefficients)
 
 
 def estimator_responses(model: Model, arrs: Sequence[Arr], residuals: Sequence[Residual],
@@ -369,6 +376,72 @@ def estimator_responses(model: Model, arrs: Sequence[Arr], residuals: Sequence[R
     return resp
 
 
+def estimator_coefficients(model: Model, arrs: Sequence[Arr], residuals: Sequence[Residual],
+                           faults: Sequence[str], sensitivity: Mapping[tuple[str, str], str],
+                           sensor_residuals: Mapping[str, Sequence[Any]], bank: ResidualBank,
+                           response: Mapping[str, Mapping[str, Any]]
+                           ) -> dict[str, dict[str, Any]]:
+    """Residual id -> fault -> the coefficient ``c(signals)`` of a ``modulated`` response
+    ``r = c(signals) f`` (``residuals/sensitivity.signal_coefficient``), as the state of a
+    program block (``residuals/program.py``, mode ``math``) whose inputs are the bank's
+    filter states (``NAME__dK``, :attr:`ResidualStream.filtered` order): the fault-size
+    estimator evaluates it per tick on the very signals the residual reads
+    (``fdi/estimation.py``, which prefers a constant-coefficient response). Each derivation
+    runs within the session's ``sensitivity_s`` (``spacecraft_fdi/budget.py``); one that runs
+    out is left out, noted."""
+    import sympy as sp
+
+    from spacecraft_fdi import budget
+    from spacecraft_fdi.model.expr import der
+    from spacecraft_fdi.residuals import program
+    from spacecraft_fdi.residuals.sensitivity import signal_coefficient
+
+    params = dict(model.parameters)
+    n = bank.order
+    inputs = [sp.Symbol(f"{s}__d{k}") for s in bank.signals for k in range(n)]
+    index = {s: j for j, s in enumerate(bank.signals)}
+    ses = budget.current()
+    out: dict[str, dict[str, Any]] = {}
+    for i, (a, r) in enumerate(zip(arrs, residuals, strict=True)):
+        for f in faults:
+            if sensitivity.get((a.id, f)) != "modulated":
+                continue
+            form = sensor_residuals[f][i] if f in sensor_residuals else r
+            if form is None:
+                continue
+            fs = (f,) if f in sensor_residuals else model.faults
+            ok, c = budget.attempt(ses.limit(ses.budget.sensitivity_s),
+                                   f"{a.id}: coefficient of {f}", signal_coefficient, form, f,
+                                   faults=fs, parameters=params)
+            if not ok:
+                ses.note(f"{a.id}: coefficient of {f} out of time: no estimate through it")
+                continue
+            if c is None:
+                continue
+            assert isinstance(c, sp.Expr)
+            reps: dict[Any, Any] = {}
+            for app in c.atoms(der):
+                name, k = derivative_order(app)
+                if name not in index or k >= n:
+                    reps = {}
+                    break
+                reps[app] = sp.Symbol(f"{name}__d{k}")
+            else:
+                e = c.xreplace(reps)
+                plain = {s: sp.Symbol(f"{s}__d0") for s in map(str, e.free_symbols)
+                         if s in index}
+                e = e.xreplace({sp.Symbol(k): v for k, v in plain.items()})
+                if not set(e.free_symbols) <= set(inputs):
+                    continue
+                try:
+                    blk = program.from_sympy(f"{a.id}:{f}:coefficient", "math", inputs, e)
+                    program.build(blk)
+                except (program.ProgramError, SyntaxError, TypeError, ValueError):
+                    continue
+                out.setdefault(a.id, {})[f] = blk.to_state()
+    return out
+
+
 def _to_payload(d: Derived) -> dict[str, Any]:
     return {
         "known": {k: list(v) for k, v in d.known.items()},
@@ -380,6 +453,7 @@ def _to_payload(d: Derived) -> dict[str, Any]:
         "sensor": list(d.sensor_residuals),
         "response": {r: {f: [cls, float(c)] for f, (cls, c) in fs.items()}
                      for r, fs in d.response.items()},
+        "coefficients": {r: dict(fs) for r, fs in d.coefficients.items()},
     }
 
 
@@ -396,7 +470,14 @@ def _from_payload(p: Mapping[str, Any], model: Model, arrs: tuple[Arr, ...],
     sensor = _LazySensor([str(s) for s in p["sensor"]], residuals, arrs, signature, units)
     known = {str(k): tuple(str(s) for s in v) for k, v in p["known"].items()}
     reach = {str(k): tuple(str(s) for s in v) for k, v in p["reach"].items()}
+    from spacecraft_fdi.residuals import program
+
+    coefficients: dict[str, dict[str, Any]] = {}
+    for r, fs in p["coefficients"].items():
+        for f, st in fs.items():
+            program.build(program.Block.from_state(st))     # validated: else the entry is bad
+            coefficients.setdefault(str(r), {})[str(f)] = st
     return Derived(model=model, residuals=residuals, bank=bank, signature=signature,
                    sensitivity=sensitivity, faults=tuple(str(f) for f in p["faults"]),
                    sensor_residuals=sensor, response=response, known=known, reach=reach,
-                   cache="hit")
+                   coefficients=coefficients, cache="hit")

@@ -48,7 +48,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 PRE_S = 30.0
@@ -61,8 +61,60 @@ DECORRELATION_S = 10.0
 """One effectively independent sample per this long, for the uncertainties (s)."""
 
 
-_RANK = {"direct": 0, "derivative": 1, "integral": 2}
-"""Response classes the estimator inverts, in order of preference."""
+_RANK = {"direct": 0, "derivative": 1, "integral": 2, "modulated": 3}
+"""Response classes the estimator inverts, in order of preference (a constant coefficient
+first: ``modulated`` is ``r = c(signals) f``, weighted least squares)."""
+
+OBSERVABLE_FRACTION = 1e-3
+"""A signal-dependent coefficient whose RMS over the fit window is below this fraction of the
+largest ``|c|`` it has had in the run's episodes (or that has been 0 throughout) leaves the
+fault unobservable through that residual: no estimate, with the reason, counted."""
+
+NOT_OBSERVABLE = ("not observable: its coefficient {c} stayed near 0 over the fit window "
+                  "(RMS {rms:.3g}, largest {peak:.3g})")
+"""The reason recorded in :attr:`Estimator.no_estimate`."""
+
+
+class _WFit:
+    """Running weighted least-squares sums of ``dev = c * (b + a t)`` (module docstring):
+    the regressors ``c`` and ``c t`` of a signal-dependent coefficient."""
+
+    __slots__ = ("n", "scc", "sct", "sctt", "scty", "scy", "syy")
+
+    def __init__(self) -> None:
+        self.n = 0
+        self.scc = self.sct = self.sctt = self.scy = self.scty = self.syy = 0.0
+
+    def add(self, t: float, c: float, dev: float) -> None:
+        self.n += 1
+        cc = c * c
+        self.scc += cc
+        self.sct += cc * t
+        self.sctt += cc * t * t
+        self.scy += c * dev
+        self.scty += c * t * dev
+        self.syy += dev * dev
+
+    def solve(self, thin: float) -> dict[str, float] | None:
+        n = self.n
+        if n < 3 or self.scc <= 0:
+            return None
+        mean = self.scy / self.scc
+        s2b = max(self.syy - mean * self.scy, 0.0) / max(n - 1, 1)
+        # thinning as _Fit: n / thin effective samples (at least 2)
+        mean_sigma = math.sqrt(s2b / self.scc * min(thin, n / 2.0))
+        den = self.scc * self.sctt - self.sct * self.sct
+        span = self.sct / self.scc * 2.0
+        if den <= 1e-12 * self.scc * max(self.sctt, 1e-300):
+            return {"mean": mean, "mean_sigma": mean_sigma, "a": 0.0, "a_sigma": math.inf,
+                    "b": mean, "span": 0.0}
+        a = (self.scc * self.scty - self.sct * self.scy) / den
+        b = (self.sctt * self.scy - self.sct * self.scty) / den
+        sse = max(self.syy - b * self.scy - a * self.scty, 0.0)
+        s2 = sse / max(n - 2, 1)
+        a_sigma = math.sqrt(s2 * self.scc / den * thin)
+        return {"mean": mean, "mean_sigma": mean_sigma, "a": a, "a_sigma": a_sigma,
+                "b": b, "span": span}
 
 
 class _Fit:
@@ -115,12 +167,27 @@ class Estimator:
         rate_hz: Tick rate (Hz).
         leak_time_s: The residuals' leaky-integrator time constant (s; ``inf``: a pure
             integral), for the ``integral`` responses.
+        coefficients: Residual id -> fault -> the signal-dependent coefficient of a
+            ``modulated`` response ``r = c(signals) f``: a program block state
+            (``residuals/program.py``) over the filter states :meth:`step` is given
+            (``fdi/derivation.estimator_coefficients``), or a callable of them (tests).
     """
 
     def __init__(self, response: Mapping[str, Mapping[str, tuple[str, float]]],
                  ids: Sequence[str], *, mu: Sequence[float], rate_hz: float,
-                 leak_time_s: float = math.inf) -> None:
+                 leak_time_s: float = math.inf,
+                 coefficients: Mapping[str, Mapping[str, Any]] | None = None) -> None:
+        from spacecraft_fdi.residuals import program
+
         self.response = {r: dict(v) for r, v in response.items()}
+        self._cfn: dict[tuple[str, str], Callable[..., Any]] = {}
+        for rid, fs in (coefficients or {}).items():
+            for f, st in fs.items():
+                if f in self.response.get(rid, {}):
+                    continue            # a constant coefficient through the same residual
+                self._cfn[(rid, f)] = st if callable(st) else \
+                    program.build(program.Block.from_state(st))
+                self.response.setdefault(rid, {})[f] = ("modulated", math.nan)
         self.ids = tuple(ids)
         self.mu = [float(m) for m in mu]
         self.dt = 1.0 / float(rate_hz)
@@ -130,21 +197,44 @@ class Estimator:
         self._episode: float | None = None
         self._int: list[float] = [0.0] * len(self.ids)
         self._fits: dict[tuple[int, str], _Fit] = {}
-        self._wanted = [r in self.response for r in self.ids]
+        self._wanted = [r in self.response and any(cls != "modulated" for cls, _c in
+                                                   self.response[r].values())
+                        for r in self.ids]
         self.inv_leak = 0.0 if not math.isfinite(leak_time_s) else 1.0 / float(leak_time_s)
         # per residual: (fault, class index, coefficient) of its responses (None: none)
         self._resp: list[tuple[tuple[str, int, float], ...] | None] = [
             tuple((f, _RANK[cls], c) for f, (cls, c) in self.response[r].items()
-                  if cls in _RANK)
+                  if cls in _RANK and cls != "modulated")
             if r in self.response else None for r in self.ids]
+        # per residual: (fault, coefficient function) of its signal-dependent responses
+        self._mod: list[tuple[tuple[str, Callable[..., Any]], ...]] = [
+            tuple((f, self._cfn[(r, f)]) for f in self.response.get(r, {})
+                  if (r, f) in self._cfn) for r in self.ids]
+        for i, m in enumerate(self._mod):
+            if m and self._resp[i] is None:
+                self._resp[i] = ()
+        self._wfits: dict[tuple[int, str], _WFit] = {}
+        self._peak: dict[tuple[int, str], float] = {}
+        self.no_estimate: dict[str, str] = {}
+        """Fault -> why the last :meth:`estimate` gave none through a signal-dependent
+        coefficient (:data:`NOT_OBSERVABLE`)."""
+        self._no_seen: set[tuple[float | None, str]] = set()
         self._index = {r: i for i, r in enumerate(self.ids)}
 
+    @property
+    def no_estimate_count(self) -> int:
+        """(Episode, fault) pairs left without an estimate as not observable."""
+        return len(self._no_seen)
+
     def step(self, stamp_s: float, r: Sequence[float], valid: Sequence[bool], *,
-             episode_start: float | None) -> None:
-        """Advance one tick (``valid``: the residual is neither STALE nor INVALID)."""
+             episode_start: float | None, filtered: Sequence[float] | None = None) -> None:
+        """Advance one tick (``valid``: the residual is neither STALE nor INVALID;
+        ``filtered``: the bank's filter states, :attr:`ResidualStream.filtered`, for the
+        signal-dependent coefficients: without them those responses are not fitted)."""
         if episode_start != self._episode:
             self._episode = episode_start
             self._fits = {}
+            self._wfits = {}
             if episode_start is not None:
                 self._int = [math.fsum(p) * self.dt for p in self._pre]
         if episode_start is None:       # outside an episode: the pre-episode windows only
@@ -167,6 +257,8 @@ class Estimator:
             if stamp_s < t1 or not ok:
                 continue
             t = stamp_s - t1
+            if filtered is not None and self._mod[i]:
+                self._step_modulated(i, t, dev, filtered)
             for fault, kind, c in resp:
                 y = dev / c if kind == 0 else total / c if kind == 1 else \
                     (dev + total * self.inv_leak) / c
@@ -175,24 +267,54 @@ class Estimator:
                     fit = fits[(i, fault)] = _Fit()
                 fit.add(t, y)
 
+    def _step_modulated(self, i: int, t: float, dev: float, filtered: Sequence[float]) -> None:
+        wfits, peak = self._wfits, self._peak
+        for fault, fn in self._mod[i]:
+            c = float(fn(*filtered))
+            if not math.isfinite(c):
+                continue
+            key = (i, fault)
+            if abs(c) > peak.get(key, 0.0):
+                peak[key] = abs(c)
+            fit = wfits.get(key)
+            if fit is None:
+                fit = wfits[key] = _WFit()
+            fit.add(t, c, dev)
+
     def estimate(self, support: Mapping[str, Sequence[str]]) -> dict[str, dict[str, Any]]:
         """Fault -> ``{shape, value, sigma, residual, response, samples}`` for the faults given
         with the residuals supporting them (the best diagnosis); faults that no supporting
         residual responds to with a constant coefficient are left out."""
         out: dict[str, dict[str, Any]] = {}
         index = self._index
+        self.no_estimate = {}
         for fault, rids in support.items():
-            best: tuple[int, str, _Fit] | None = None
+            best: tuple[int, str, _Fit | _WFit] | None = None
+            unobs: tuple[str, float, float] | None = None
             for rid in rids:
                 i = index.get(rid)
                 resp = self.response.get(rid, {}).get(fault)
-                fit = self._fits.get((i, fault)) if i is not None else None
-                if resp is None or fit is None or fit.n < 3:
+                if i is None or resp is None:
+                    continue
+                fit: _Fit | _WFit | None = self._fits.get((i, fault)) \
+                    if resp[0] != "modulated" else self._wfits.get((i, fault))
+                if fit is None or fit.n < 3:
                     continue
                 rank = _RANK.get(resp[0], 9)
+                if isinstance(fit, _WFit):
+                    p = self._peak.get((i, fault), 0.0)
+                    rms = math.sqrt(fit.scc / fit.n)
+                    if p <= 0.0 or rms < OBSERVABLE_FRACTION * p:
+                        if unobs is None:
+                            unobs = (rid, rms, p)
+                        continue
                 if best is None or rank < best[0] or (rank == best[0] and fit.n > best[2].n):
                     best = (rank, rid, fit)
             if best is None:
+                if unobs is not None:
+                    self.no_estimate[fault] = NOT_OBSERVABLE.format(
+                        c=f"in {unobs[0]}", rms=unobs[1], peak=unobs[2])
+                    self._no_seen.add((self._episode, fault))
                 continue
             sol = best[2].solve(self.thin)
             if sol is None:

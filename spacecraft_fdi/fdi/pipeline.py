@@ -211,6 +211,9 @@ class Pipeline:
     """Model signal -> plausibility range ``(lo, hi)`` (limits file; others ``+-1e9``)."""
     limits_file: Limits | None = None
     _response: dict[str, dict[str, tuple[str, float]]] | None = None
+    coefficients: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    """Signal-dependent estimator coefficients (``Derived.coefficients``: residual id -> fault
+    -> program block state over the bank's filter states)."""
     sensor_residuals: Mapping[str, Sequence[Any]] = field(default_factory=dict)
     """Sensor hypothesis -> per residual its rewritten form (:func:`sensor_hypotheses`)."""
     reach: Mapping[str, tuple[str, ...]] | None = None
@@ -390,7 +393,8 @@ class Pipeline:
             [0.0] * len(self.arrs)
         return Estimator(self._response, self.residual_ids, mu=mu,
                          rate_hz=self.config.eval_rate_hz,
-                         leak_time_s=self.bank.spec.leak_time_s)
+                         leak_time_s=self.bank.spec.leak_time_s,
+                         coefficients=self.coefficients)
 
     def long_horizon(self) -> dict[str, bool]:
         """Residual id -> gets the long-horizon window test (``detection/sequential.py``)."""
@@ -490,7 +494,7 @@ def build_pipeline(config: FdiConfig) -> Pipeline:
                     uses=bank.uses,
                     sequential=seq, monitor_settings=tuple(mon_settings), plausibility=plaus,
                     limits_file=limits, sensor_residuals=sensor_residuals,
-                    _response=d.response, tests=tests,
+                    _response=d.response, coefficients=d.coefficients, tests=tests,
                     channel_checks={sig: c for sig, c in iface.channel_checks.items()
                                     if any(m.signal == sig for m in mon_settings)})
 

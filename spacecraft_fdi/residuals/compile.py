@@ -717,7 +717,7 @@ class ResidualBank:
 
     # -- batch -------------------------------------------------------------------------------
     def batch(self, x: np.ndarray, have: np.ndarray | None = None, *,
-              with_bounds: bool = False) -> Any:
+              with_bounds: bool = False, filtered: list[np.ndarray] | None = None) -> Any:
         """Evaluate a whole recording.
 
         Args:
@@ -728,6 +728,9 @@ class ResidualBank:
 
             with_bounds: Also return the nonlinear-term bounds ``(N, R)`` (``None`` when every
                 residual is linear in the signals).
+            filtered: A list to extend with the filter states' columns ``(N,)``, ``order``
+                per signal (:attr:`ResidualStream.filtered` per tick; the fault-size
+                estimator's signal-dependent coefficients read them).
 
         Returns:
             ``(residuals (N, R), warm (N, R) bool)``, plus the bounds with ``with_bounds``.
@@ -761,6 +764,8 @@ class ResidualBank:
                 out[i0:, 0] += off
                 since[i0:, j] = np.arange(1, nt - i0 + 1)
             cols.extend(out[:, k] for k in range(n))
+        if filtered is not None:
+            filtered.extend(cols)
         ints: list[np.ndarray] = []
         zeros = np.zeros(nt)
         nst = len(self._ode_batch)

@@ -334,3 +334,39 @@ def fault_coefficients(residual: FaultForm, fault: str, *, faults: Sequence[str]
     except (TypeError, ValueError):
         return None
     return value if math.isfinite(value) and value != 0 else None
+
+
+def signal_coefficient(residual: FaultForm, fault: str, *, faults: Sequence[str],
+                       parameters: Mapping[str, float]) -> sp.Expr | None:
+    """The coefficient ``c(signals)`` of a ``modulated`` response that is linear in a plain
+    ``f`` (``r = c(signals) f``: ``r = ... - V_bus*f_I``), with the parameters' values: an
+    expression in the known signals and their ``der(...)`` only (the filter states the
+    residual reads); ``None`` when the fault enters otherwise (through ``der``, an integral,
+    nonlinearly) or the coefficient reads a state, a loop unknown or an integral. Unbounded:
+    call it within a budget (``fdi/derivation.py`` does)."""
+    import sympy as sp
+
+    from spacecraft_fdi.model.expr import der, integral, real_diff
+    from spacecraft_fdi.residuals.generate import derivative_order
+
+    expr = residual.fault_expr
+    others = {s for s in expr.free_symbols if str(s) != fault and str(s) in set(faults)}
+    reps: dict[Any, Any] = {}
+    for app in expr.atoms(der):
+        name, _k = derivative_order(app)
+        if sp.Symbol(name) in others:
+            reps[app] = sp.Integer(0)
+    expr = sp.expand(expr.xreplace(reps).xreplace({s: sp.Integer(0) for s in others}))
+    f = sp.Symbol(fault)
+    if any(f in a.free_symbols for a in expr.atoms(integral)) or \
+            any(derivative_order(a)[0] == fault for a in expr.atoms(der)):
+        return None
+    c = -real_diff(expr, f)
+    if c == 0 or c.has(f) or c.has(integral):
+        return None
+    c = c.xreplace({sp.Symbol(k): sp.Float(v) for k, v in parameters.items()})
+    if any("__" in str(s) for s in c.free_symbols):     # a state or a loop unknown
+        return None
+    if not c.free_symbols:          # constant after all: the constant classes cover it
+        return None
+    return c
