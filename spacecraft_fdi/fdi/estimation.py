@@ -17,10 +17,25 @@ classes of :mod:`spacecraft_fdi.detection.isolation` are exactly those:
   integration started, and its *slope* is the fault: reported as a ``bias`` of that size (a
   drift comes out as its mean over the fit window; the shape cannot be told from one slope).
 
+* ``modulated``: ``r - mu = c(signals) * f`` with ``f`` plain and linear (the thermal loop's
+  MSO7, heater power ``V_bus * (y_I - f_I)``). The coefficient is derived by sympy at
+  derivation time (``fdi/derivation.estimator_coefficients``, within the session's
+  ``sensitivity_s``), stored as a program tree over the bank's filter states
+  (``residuals/program.py``: nothing from disk is compiled, a warm start imports no sympy)
+  and evaluated every tick on the filtered signals the residual reads (:meth:`Estimator.step`
+  ``filtered``); weighted least squares ``f = sum(c dev) / sum(c^2)`` for a bias, regressors
+  ``c`` and ``c t`` for a drift (:class:`_WFit`), so ticks where ``|c|`` is small weigh
+  little. When the coefficient's RMS over the fit window is below
+  :data:`OBSERVABLE_FRACTION` of the largest ``|c|`` of the run's episodes (or it has been 0
+  throughout) the fault is not observable through that residual: no estimate, the reason in
+  :attr:`Estimator.no_estimate`, counted (:attr:`Estimator.no_estimate_count`). Used only when
+  no supporting residual has a constant coefficient for the fault (those come first and their
+  numbers do not change).
+
 ``mu`` is the residual's calibrated nominal block mean (``sequential`` calibration; 0 without).
 ``c`` is the constant coefficient, with the model parameters' values. For each fault of the best
 diagnosis the estimator picks, among the episode's fired residuals, one that responds
-``direct`` (else ``derivative``, else ``integral``) and fits ``y = b + a * (t - t1)`` by least
+``direct`` (else ``derivative``, else ``integral``, else ``modulated``) and fits ``y = b + a * (t - t1)`` by least
 squares over the ticks from ``t1`` = episode start + :data:`SETTLE_S` (after the 0.1 Hz
 filters' transient) on.
 Shape: ``drift`` when the slope is significant (``|a| > 4 sigma_a`` and it explains the
@@ -35,7 +50,18 @@ numbers say and the docs state.
 All sums are running sums (bounded memory, O(1) per tick and fitted residual), in the same
 order in the streaming core and the batch engine, which share :class:`Estimator`.
 
-Example:
+Example (a signal-dependent coefficient: ``c`` = filter state 0, 2 then 4):
+    >>> from spacecraft_fdi.residuals.program import Block
+    >>> c = Block("R:f", "math", ("V__d0",), (), (["x", 0],), single=True).to_state()
+    >>> e = Estimator({}, ("R",), mu=(0.0,), rate_hz=10.0, coefficients={"R": {"f": c}})
+    >>> for k in range(2000):
+    ...     v = 2.0 if k < 1000 else 4.0
+    ...     e.step(k / 10.0, [v * 0.25], [True], episode_start=0.0, filtered=[v])
+    >>> est = e.estimate({"f": ("R",)})["f"]
+    >>> est["shape"], est["response"], round(est["value"], 3)
+    ('bias', 'modulated', 0.25)
+
+A constant one:
     >>> e = Estimator({"R": {"f": ("direct", -1.0)}}, ("R",), mu=(0.0,), rate_hz=10.0)
     >>> for k in range(2000):
     ...     e.step(k / 10.0, [-0.5], [True], episode_start=0.0)
