@@ -253,10 +253,14 @@ class FdiCore:
         unreconstructed (ticks x signals where an isolated faulty sensor got no reconstructed
         value, ``fdi/accommodation.py``), resets (:meth:`reset`), loop_failures
         (residual-ticks INVALID because an algebraic loop's Newton iteration did not converge,
-        ``residuals/compile.py``)."""
+        ``residuals/compile.py``), unestimated (episode x fault pairs of the best diagnosis
+        left without a size estimate because their signal-dependent coefficient stayed near
+        0, ``fdi/estimation.py``)."""
         now = {**self._stats, "samples": self._samples, "ticks": self._ticks,
                **self._aligner.counts,
                "loop_failures": sum(self._runner.loop_failures),
+               "unestimated": est.no_estimate_count if (est := self._detector.estimator)
+               is not None else 0,
                "glitches": sum(sum(b.gate.rejected) for b in
                                self._inlets.values() if b.gate is not None),
                **self._aligner.guard.counts}
