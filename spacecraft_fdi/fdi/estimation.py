@@ -36,8 +36,8 @@ classes of :mod:`spacecraft_fdi.detection.isolation` are exactly those:
 ``c`` is the constant coefficient, with the model parameters' values. For each fault of the best
 diagnosis the estimator picks, among the episode's fired residuals, one that responds
 ``direct`` (else ``derivative``, else ``integral``, else ``modulated``) and fits
-``y = b + a * (t - t1)`` by least squares over the ticks from ``t1`` = episode start + :data:`SETTLE_S` (after the 0.1 Hz
-filters' transient) on.
+``y = b + a * (t - t1)`` by least squares over the ticks from ``t1`` = episode start +
+:data:`SETTLE_S` (after the 0.1 Hz filters' transient) on.
 Shape: ``drift`` when the slope is significant (``|a| > 4 sigma_a`` and it explains the
 change over the fit window, ``|a| T > 0.5 |b|``), reported as its rate ``a`` (per s); else
 ``bias`` (a step in friction torque for a wheel, N·m), reported as the mean of ``y``.
