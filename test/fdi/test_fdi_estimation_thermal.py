@@ -69,3 +69,29 @@ def test_a_heater_current_bias_is_estimated_stream_and_batch_alike(config, magni
     assert (est["response"], est["residual"], est["shape"]) == ("modulated", "MSO7", "bias")
     err = abs(est["value"] - magnitude)
     assert err < 3 * est["sigma"] and err < 0.1 * abs(magnitude), est
+
+
+@pytest.mark.slow
+def test_the_coefficients_come_from_the_cache_without_sympy(tmp_path):
+    """Two fresh processes on the thermal loop: the second builds its core from the cache,
+    the stored coefficient programs included, and imports no sympy."""
+    import os
+    import subprocess
+    import sys
+
+    from spacecraft_fdi.residuals import cache
+
+    code = ("import sys, dataclasses\n"
+            "from spacecraft_fdi.fdi import FdiConfig, FdiCore\n"
+            "from spacecraft_fdi.residuals import cache\n"
+            "from spacecraft_fdi.resources import config_path\n"
+            "cfg = FdiConfig.for_model(config_path('models', 'thermal_loop.yaml'))\n"
+            "core = FdiCore(cfg)\n"
+            "est = core.pipeline.make_estimator()\n"
+            "print(cache.STATS.last, sorted(core.pipeline.coefficients['MSO7']),\n"
+            "      est.response['MSO7']['f_I'][0], 'sympy' in sys.modules)\n")
+    env = {**os.environ, cache.ENV_VAR: str(tmp_path / "cache")}
+    outs = [subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                           text=True, timeout=300, check=True) for _ in range(2)]
+    assert outs[0].stdout.split()[0] == "miss", outs[0].stderr
+    assert outs[1].stdout.strip() == "hit ['f_I'] modulated False", outs[1].stderr
