@@ -193,10 +193,11 @@ def main() -> int:
                        f"| {r['same']} | {r['cpu']:.1f} |")
             continue
         truth = r["magnitude"]
-        err = (e["value"] - truth) / truth if e["shape"] == r["type"] else float("nan")
+        err = f"{(e['value'] - truth) / truth:+.1%}" if e["shape"] == r["type"] else \
+            "n/a (slope not significant: reported as its mean over the window)"
         acc.append(f"| {r['type']} {truth:g} | {fmt(r['diagnosis'])} | {e['shape']} "
                    f"{e['value']:.4g} | {e['sigma']:.2g} | {e['response']} ({e['residual']}) | "
-                   f"{err:+.1%} | {r['same']} | {r['cpu']:.1f} |")
+                   f"{err} | {r['same']} | {r['cpu']:.1f} |")
         print(acc[-1], flush=True)
     lines += [*summary, "", "Per fault:", "", *detail, "",
               "Accuracy: the thermal loop's selection less MSO4 and MSO5, so that `f_I` "
