@@ -150,6 +150,8 @@ class FdiCore:
             guard=StampGuard(self._used, jump_ns=round(config.max_time_jump_s * _NS)))
         self._runner = pipe.bank.stream(engine=pipe.config.native)
         self._detector = pipe.make_detector()
+        self._coeffs = bool(pipe.coefficients) and pipe.config.estimates
+        """The estimator reads the filter states (signal-dependent coefficients)."""
         self._uses = pipe.uses
         nsig = len(pipe.signals)
         self._held_list = [0.0] * nsig
@@ -251,10 +253,14 @@ class FdiCore:
         unreconstructed (ticks x signals where an isolated faulty sensor got no reconstructed
         value, ``fdi/accommodation.py``), resets (:meth:`reset`), loop_failures
         (residual-ticks INVALID because an algebraic loop's Newton iteration did not converge,
-        ``residuals/compile.py``)."""
+        ``residuals/compile.py``), unestimated (episode x fault pairs of the best diagnosis
+        left without a size estimate because their signal-dependent coefficient stayed near
+        0, ``fdi/estimation.py``)."""
         now = {**self._stats, "samples": self._samples, "ticks": self._ticks,
                **self._aligner.counts,
                "loop_failures": sum(self._runner.loop_failures),
+               "unestimated": est.no_estimate_count if (est := self._detector.estimator)
+               is not None else 0,
                "glitches": sum(sum(b.gate.rejected) for b in
                                self._inlets.values() if b.gate is not None),
                **self._aligner.guard.counts}
@@ -690,7 +696,8 @@ class FdiCore:
                 if lost:
                     alarms = {**alarms, **{sig: "NO_DATA" for sig in lost}}
         out = self._detector.step(tick_ns / _NS, rl, stale=stale_r, invalid=invalid_r,
-                                  monitors=alarms, bounds=bounds)
+                                  monitors=alarms, bounds=bounds,
+                                  filtered=self._runner.filtered if self._coeffs else None)
         self._ticks += 1
         key = (tuple(stream_status.values()), out.candidates)
         comp = self._comp_cache.get(key)
