@@ -258,7 +258,9 @@ def test_log_records_offered_qos_and_rosbag2_metadata(tmp_path, ros_env, feeder)
         (qos,) = conns[topic].ext.offered_qos_profiles
         assert qos.reliability == QosReliability.RELIABLE
         assert qos.durability == QosDurability.VOLATILE
-        assert (qos.lifespan.sec, qos.lifespan.nsec) == (30, 0)
+        # the feeder's 30 s, as discovery reports it: once, at load 13, 29 s and a fraction
+        # (Fast DDS's discovery data, not this package's conversion, which is integer ns)
+        assert 29.0 < qos.lifespan.sec + qos.lifespan.nsec * 1e-9 <= 30.0, qos.lifespan
         assert (qos.history, qos.depth) == (QosHistory.UNKNOWN, 0)
         assert counts[topic] == 30
     (thr,) = conns["/fdi/thresholds"].ext.offered_qos_profiles
