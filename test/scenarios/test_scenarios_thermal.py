@@ -128,10 +128,10 @@ def test_the_static_and_dynamic_residuals_of_the_selection_are_generated(model):
                                   fromlist=["Table"]).Table)
 
 
-@pytest.mark.xfail(strict=True, reason="MSO18 {H1 H2 H3 H4 N1 N2 N3 S4}: its plate state "
-                   "would be integrated through the radiator's algebraic loop without a "
-                   "decaying initial error, and the observer pass does not take candidates "
-                   "with loops (docs/residuals.md, 'Observer residuals', Limits)")
+@pytest.mark.xfail(strict=True, reason="MSO18 {H1 H2 H3 H4 N1 N2 N3 S4}: its only "
+                   "candidate computes the plate temperature T_p from H2 by inverting the "
+                   "conductance table, which the generator refuses (a monotone table's "
+                   "inverse is not implemented; the other matchings are loops)")
 def test_the_loop_mso_gets_a_residual(model):
     from spacecraft_fdi.residuals import generate_residual
 
