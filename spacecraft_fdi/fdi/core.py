@@ -128,6 +128,7 @@ class FdiCore:
         """The state of a just-built core over ``pipe`` (:meth:`reset` runs it again)."""
         self.config = config
         self._pipe = pipe
+        self._unestimated = 0       # of the detectors before the last clear_detection()
         self._newest_s: float | None = None     # newest accepted stamp (the restart rule)
         self._all_stale = False                 # the last status output had every stream STALE
         self.residual_ids: tuple[str, ...] = pipe.residual_ids
@@ -224,6 +225,9 @@ class FdiCore:
         is found again from the next ticks. fdi_node's ``fdi/reset`` service calls it; a
         replay of a log that recorded a reset calls it at the same place in the samples
         (``BagSamples.resets``). Counted in ``stats['detection_resets']``."""
+        est = self._detector.estimator
+        if est is not None:         # cumulative like every counter: carried over the reset
+            self._unestimated += est.no_estimate_count
         self._detector = self._pipe.make_detector()
         self._stats["detection_resets"] = self._stats.get("detection_resets", 0) + 1
 
@@ -259,8 +263,8 @@ class FdiCore:
         now = {**self._stats, "samples": self._samples, "ticks": self._ticks,
                **self._aligner.counts,
                "loop_failures": sum(self._runner.loop_failures),
-               "unestimated": est.no_estimate_count if (est := self._detector.estimator)
-               is not None else 0,
+               "unestimated": self._unestimated + (est.no_estimate_count if (
+                   est := self._detector.estimator) is not None else 0),
                "glitches": sum(sum(b.gate.rejected) for b in
                                self._inlets.values() if b.gate is not None),
                **self._aligner.guard.counts}

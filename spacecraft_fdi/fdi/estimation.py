@@ -244,13 +244,18 @@ class Estimator:
         self.no_estimate: dict[str, str] = {}
         """Fault -> why the last :meth:`estimate` gave none through a signal-dependent
         coefficient (:data:`NOT_OBSERVABLE`)."""
-        self._no_seen: set[tuple[float | None, str]] = set()
+        self._no_now: set[str] = set()
+        """Faults of the current episode whose last :meth:`estimate` gave none (not
+        observable); an estimate later in the episode takes the fault out again."""
+        self._no_before = 0
+        """Such (episode, fault) pairs of the episodes that have ended."""
         self._index = {r: i for i, r in enumerate(self.ids)}
 
     @property
     def no_estimate_count(self) -> int:
-        """(Episode, fault) pairs left without an estimate as not observable."""
-        return len(self._no_seen)
+        """(Episode, fault) pairs left without an estimate as not observable: counted once per
+        episode, and only while no later tick of the episode gave one (bounded memory)."""
+        return self._no_before + len(self._no_now)
 
     def step(self, stamp_s: float, r: Sequence[float], valid: Sequence[bool], *,
              episode_start: float | None, filtered: Sequence[float] | None = None) -> None:
@@ -261,6 +266,8 @@ class Estimator:
             self._episode = episode_start
             self._fits = {}
             self._wfits = {}
+            self._no_before += len(self._no_now)
+            self._no_now = set()
             if episode_start is not None:
                 self._int = [math.fsum(p) * self.dt for p in self._pre]
         if episode_start is None:       # outside an episode: the pre-episode windows only
@@ -296,7 +303,10 @@ class Estimator:
     def _step_modulated(self, i: int, t: float, dev: float, filtered: Sequence[float]) -> None:
         wfits, peak = self._wfits, self._peak
         for fault, fn in self._mod[i]:
-            c = float(fn(*filtered))
+            try:
+                c = float(fn(*filtered))
+            except (ArithmeticError, ValueError):   # math mode: 1/0, overflow, domain
+                continue                            # (c = 1/V with V filtered to 0.0)
             if not math.isfinite(c):
                 continue
             key = (i, fault)
@@ -340,7 +350,7 @@ class Estimator:
                 if unobs is not None:
                     self.no_estimate[fault] = NOT_OBSERVABLE.format(
                         c=f"in {unobs[0]}", rms=unobs[1], peak=unobs[2])
-                    self._no_seen.add((self._episode, fault))
+                    self._no_now.add(fault)
                 continue
             sol = best[2].solve(self.thin)
             if sol is None:
@@ -359,6 +369,7 @@ class Estimator:
             else:
                 est = {"shape": "bias", "value": sol["mean"], "sigma": sol["mean_sigma"]}
             est.update({"residual": best[1], "response": cls, "samples": best[2].n})
+            self._no_now.discard(fault)
             out[fault] = {k: (float(f"{v:.6g}") if isinstance(v, float) else v)
                           for k, v in est.items()}
         return out

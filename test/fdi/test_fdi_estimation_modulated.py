@@ -100,3 +100,36 @@ def test_a_constant_coefficient_is_preferred_and_unchanged():
 
     alone, both = run(None), run({"R2": {"f": blk}})
     assert alone == both and both["f"]["response"] == "direct"
+
+
+def test_a_coefficient_that_divides_by_a_zero_signal_skips_the_tick_never_raises():
+    """``c = 1/V`` (a relation ``I = P/V``) with V filtered to exactly 0.0 on some ticks: the
+    math-mode program raises ZeroDivisionError there; the tick carries no weight, the
+    estimator goes on and recovers the bias from the others."""
+    v = sp.Symbol("V__d0")
+    blk = program.from_sympy("R:f:coefficient", "math", [v], 1 / v).to_state()
+    rng = np.random.default_rng(5)
+    e = Estimator({}, ("R",), mu=(0.0,), rate_hz=RATE, coefficients={"R": {"f": blk}})
+    for k in range(int(700 * RATE)):
+        t = k / RATE
+        volts = 0.0 if k % 10 == 0 else 28.0
+        c = 0.0 if volts == 0.0 else 1.0 / volts
+        r = c * (0.3 if t >= 100.0 else 0.0) + rng.normal(0.0, 1e-4)
+        e.step(t, [r], [True], episode_start=101.0 if t >= 101.0 else None, filtered=[volts])
+    est = e.estimate({"f": ("R",)})["f"]
+    assert abs(est["value"] - 0.3) < 3 * est["sigma"], est
+
+
+def test_an_episode_estimated_later_is_not_counted_and_the_count_is_per_episode():
+    """Unobservable at first (c = 0 while the episode starts), estimated once c comes up:
+    not counted; an episode that stays unobservable counts once, however many ticks."""
+    def c_of_t(t):
+        return 0.0 if t < 300.0 else 28.0
+
+    e = _run(c_of_t, lambda t: 0.2 if t >= 100.0 else 0.0, dur=250.0)
+    assert e.estimate({"f": ("R",)}) == {} and e.no_estimate_count == 1
+    assert e.estimate({"f": ("R",)}) == {} and e.no_estimate_count == 1   # same episode
+    later = _run(c_of_t, lambda t: 0.2 if t >= 100.0 else 0.0, dur=700.0)
+    for _ in range(3):
+        assert "f" in later.estimate({"f": ("R",)})
+    assert later.no_estimate_count == 0
