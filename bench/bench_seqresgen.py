@@ -257,7 +257,8 @@ def _cached(kind: str, key: dict[str, Any], compute: Any, *, cached_only: bool =
             ) -> dict[str, Any] | None:
     """``compute()`` through the on-disk cache (``$SPACECRAFT_FDI_CACHE``, kinds
     ``seqresgen_fdt`` and ``seqresgen_ours``): a re-run of the bench reuses every MSO's
-    answer. A timeout is stored too (the key holds the limit: a longer one is a new entry)."""
+    answer. A timeout is not stored: a CPU or wall limit hit on a loaded machine must not
+    become the answer of every later run (the next run tries that MSO again)."""
     from spacecraft_fdi import diskcache
 
     hit = diskcache.read_entry(kind, key)
@@ -266,7 +267,8 @@ def _cached(kind: str, key: dict[str, Any], compute: Any, *, cached_only: bool =
     if cached_only:
         return None
     out: dict[str, Any] = compute()
-    diskcache.write_entry(kind, key, {"result": out})
+    if not out.get("timeout"):
+        diskcache.write_entry(kind, key, {"result": out})
     return out
 
 
