@@ -337,14 +337,7 @@ def fault_coefficients(residual: FaultForm, fault: str, *, faults: Sequence[str]
 
     if cls not in ESTIMABLE:
         return None
-    expr = residual.fault_expr
-    others = {s for s in expr.free_symbols if str(s) != fault and str(s) in set(faults)}
-    reps: dict[Any, Any] = {}
-    for app in expr.atoms(der):
-        name, _k = derivative_order(app)
-        if sp.Symbol(name) in others:
-            reps[app] = sp.Integer(0)
-    expr = sp.expand(expr.xreplace(reps).xreplace({s: sp.Integer(0) for s in others}))
+    expr = _only_fault(residual.fault_expr, fault, faults)
     # fault_expr is the relation with the faults kept, zero when it holds: the measured
     # residual is what the fault terms leave, r = -(fault terms)
     f = sp.Symbol(fault)
@@ -373,6 +366,22 @@ def fault_coefficients(residual: FaultForm, fault: str, *, faults: Sequence[str]
     return value if math.isfinite(value) and value != 0 else None
 
 
+def _only_fault(expr: sp.Expr, fault: str, faults: Sequence[str]) -> sp.Expr:
+    """``expr`` expanded with every other fault (and its ``der``) set to zero."""
+    import sympy as sp
+
+    from spacecraft_fdi.model.expr import der
+    from spacecraft_fdi.residuals.generate import derivative_order
+
+    others = {s for s in expr.free_symbols if str(s) != fault and str(s) in set(faults)}
+    reps: dict[Any, Any] = {}
+    for app in expr.atoms(der):
+        name, _k = derivative_order(app)
+        if sp.Symbol(name) in others:
+            reps[app] = sp.Integer(0)
+    return sp.expand(expr.xreplace(reps).xreplace({s: sp.Integer(0) for s in others}))
+
+
 def signal_coefficient(residual: FaultForm, fault: str, *, faults: Sequence[str],
                        parameters: Mapping[str, float]) -> sp.Expr | None:
     """The coefficient ``c(signals)`` of a ``modulated`` response that is linear in a plain
@@ -386,14 +395,7 @@ def signal_coefficient(residual: FaultForm, fault: str, *, faults: Sequence[str]
     from spacecraft_fdi.model.expr import der, integral, real_diff
     from spacecraft_fdi.residuals.generate import derivative_order
 
-    expr = residual.fault_expr
-    others = {s for s in expr.free_symbols if str(s) != fault and str(s) in set(faults)}
-    reps: dict[Any, Any] = {}
-    for app in expr.atoms(der):
-        name, _k = derivative_order(app)
-        if sp.Symbol(name) in others:
-            reps[app] = sp.Integer(0)
-    expr = sp.expand(expr.xreplace(reps).xreplace({s: sp.Integer(0) for s in others}))
+    expr = _only_fault(residual.fault_expr, fault, faults)
     f = sp.Symbol(fault)
     if any(f in a.free_symbols for a in expr.atoms(integral)) or \
             any(derivative_order(a)[0] == fault for a in expr.atoms(der)):
