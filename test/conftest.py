@@ -14,6 +14,10 @@
   the reason. A ``ModuleNotFoundError`` for one of :data:`VENV_ONLY_MODULES` is treated the same
   way, so an unmarked test does not fail there either. ``SPACECRAFT_FDI_REQUIRE_EXTRAS=1``/``0``
   forces either behaviour.
+* ``SPACECRAFT_FDI_TEST_CPU=FILE``: every test appends a line ``nodeid wall_s cpu_s`` (setup,
+  call and teardown; CPU of the test process and of the child processes it reaped, ROS nodes
+  and campaign workers included) to FILE: where the suite's CPU goes (bench/RESULTS.md,
+  "Test suite").
 """
 
 from __future__ import annotations
@@ -117,6 +121,27 @@ def pytest_fixture_setup(fixturedef, request):
     except ModuleNotFoundError as exc:
         _skip_missing_venv_module(exc)
         raise
+
+
+def _cpu_s() -> float:
+    import resource
+
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_protocol(item, nextitem):
+    out = os.environ.get("SPACECRAFT_FDI_TEST_CPU")
+    if not out:
+        return (yield)
+    wall, cpu = time.monotonic(), _cpu_s()
+    try:
+        return (yield)
+    finally:
+        with open(out, "a", encoding="utf-8") as f:
+            f.write(f"{item.nodeid}\t{time.monotonic() - wall:.3f}\t{_cpu_s() - cpu:.3f}\n")
 
 
 def pytest_sessionfinish(session, exitstatus) -> None:

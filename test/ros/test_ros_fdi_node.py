@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import signal
+import time
 from pathlib import Path
 
 import pytest
@@ -170,6 +171,24 @@ def _publish_all(feeder, k0, k1, *, dt=0.1, values=STREAM_VALUES):
         feeder.spin(0.005)
 
 
+def _publish_until(feeder, k0, predicate, what, *, timeout=60.0, dt=0.1, values=STREAM_VALUES):
+    """Steps from ``k0`` on, one sample per stream each (paced like :func:`_publish_all`), until
+    ``predicate()`` holds: on a loaded machine a best-effort subscription may lose samples of
+    a burst, so the feed goes on until the node has shown what the test waits for, instead
+    of counting on a fixed burst to get through. Returns the next step."""
+    deadline = time.monotonic() + timeout
+    k = k0
+    while not predicate():
+        if time.monotonic() > deadline:
+            pytest.fail(f"timed out after {timeout:.0f} s waiting for {what} "
+                        f"(published steps {k0}..{k - 1})")
+        for stream, vals in values.items():
+            _publish(feeder, stream, k * dt, vals)
+        feeder.spin(0.005)
+        k += 1
+    return k
+
+
 def _start(tmp_path, ros_env, feeder, **params):
     log = tmp_path / "fdi_log.mcap"
     node = NodeProcess("spacecraft_fdi.ros.fdi_node", fdi_node_args(log_path=log, params=params),
@@ -297,9 +316,8 @@ def test_log_is_finalized_on_signal(tmp_path, ros_env, feeder, sig):
 
     node, log = _start(tmp_path, ros_env, feeder)
     try:
-        _publish_all(feeder, 0, 30)
-        feeder.spin_until(lambda: any(r["stamp"] >= 2.0 for r in feeder.isolation), 30,
-                          "outputs")
+        _publish_until(feeder, 0, lambda: any(r["stamp"] >= 2.0 for r in feeder.isolation),
+                       "outputs")
         counted = feeder.node_counters()
         assert node.stop(sig) == 0, node.text()[-3000:]
     finally:
@@ -369,9 +387,8 @@ def test_sigkill_log_keeps_completed_chunks(tmp_path, ros_env, feeder):
     node, log = _start(tmp_path, ros_env, feeder, log_chunk_size_kb=4,
                        log_flush_period_s=0.2, qos_depth=100)
     try:
-        _publish_all(feeder, 0, 100)
-        feeder.spin_until(lambda: any(r["stamp"] >= 9.0 for r in feeder.isolation), 30,
-                          "outputs")
+        _publish_until(feeder, 0, lambda: any(r["stamp"] >= 9.0 for r in feeder.isolation),
+                       "outputs")
         # inputs stopped: the node's status (sent with its STALE ticks) reports what it got
         n_diag = len(feeder.diagnostics)
         feeder.spin_until(lambda: len(feeder.diagnostics) >= n_diag + 2, 20, "STALE ticks")
@@ -405,9 +422,8 @@ def test_log_split_and_max_files(tmp_path, ros_env, feeder):
     node, log = _start(tmp_path, ros_env, feeder, log_split_size_mb=0.02, log_max_files=3,
                        log_chunk_size_kb=4, qos_depth=100)
     try:
-        _publish_all(feeder, 0, 150)
-        feeder.spin_until(lambda: any(r["stamp"] >= 14.0 for r in feeder.isolation), 30,
-                          "outputs")
+        _publish_until(feeder, 0, lambda: any(r["stamp"] >= 14.0 for r in feeder.isolation),
+                       "outputs")
         assert node.stop(signal.SIGINT) == 0, node.text()[-3000:]
     finally:
         kill_quietly(node)
