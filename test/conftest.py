@@ -123,6 +123,47 @@ def pytest_fixture_setup(fixturedef, request):
         raise
 
 
+REAL_TIME_DIRS = ("test/hil/", "test/ros/")
+"""Files whose tests mostly wait on processes running in real time (DDS nodes): under
+pytest-xdist (``./run test``: ``--dist loadgroup``) each of their tests is a work unit of its
+own, so the long ones spread over the workers instead of queueing behind each other on one;
+every other file stays one unit (its module fixtures built once)."""
+
+
+def _unit_weight(item) -> int:
+    """Scheduling order of a work unit (smaller first): real-time tests, then files with slow
+    tests, then the rest, so that the long units start first and the short ones fill the
+    tail (longest-first, the classic makespan heuristic)."""
+    path = item.nodeid.split("::")[0]
+    if path.startswith(REAL_TIME_DIRS):
+        return 0 if item.get_closest_marker("slow") else 1
+    return 2
+
+
+def pytest_collection_modifyitems(session, config, items) -> None:
+    """Work units for ``--dist loadgroup`` (:data:`REAL_TIME_DIRS`), ordered longest first;
+    a file's tests stay together and in their order."""
+    if getattr(config.option, "dist", "no") != "loadgroup":
+        return
+    files: dict[str, list] = {}
+    for item in items:
+        path = item.nodeid.split("::")[0]
+        files.setdefault(path, []).append(item)
+        if not item.get_closest_marker("xdist_group"):
+            unit = item.nodeid if path.startswith(REAL_TIME_DIRS) else path
+            item.add_marker(pytest.mark.xdist_group(unit))
+
+    def weight(path: str) -> tuple[int, int]:
+        tests = files[path]
+        rank = min(_unit_weight(t) for t in tests)
+        if rank == 2 and any(t.get_closest_marker("slow") for t in tests):
+            rank = 1
+        return rank, -sum(1 for t in tests if t.get_closest_marker("slow"))
+
+    order = sorted(files, key=weight)          # stable: collection order within a rank
+    items[:] = [item for path in order for item in files[path]]
+
+
 def _cpu_s() -> float:
     import resource
 

@@ -149,7 +149,8 @@ def test_pytest_config_serves_colcon_test():
     used = set()
     for path in (ROOT / "test").rglob("*.py"):
         used |= set(re.findall(r"pytest\.mark\.(\w+)", path.read_text(encoding="utf-8")))
-    builtin = {"parametrize", "skip", "skipif", "xfail", "usefixtures", "filterwarnings"}
+    builtin = {"parametrize", "skip", "skipif", "xfail", "usefixtures", "filterwarnings",
+               "xdist_group"}      # pytest-xdist's own, added by conftest under --dist loadgroup
     assert used - builtin <= registered, used - builtin - registered
     assert "venv" in registered
 

@@ -211,10 +211,10 @@ def test_a_live_message_with_trailing_bytes_is_refused_and_counted(tmp_path, ros
 
     node, _log = _start(tmp_path, ros_env, feeder)
     try:
-        _publish_all(feeder, 0, 20)
-        feeder.spin_until(lambda: any(r["stamp"] >= 1.0 for r in feeder.isolation), 30,
-                          "outputs of the clean samples")
-        raw = serialize_message(sample_to_msg("gyro", 2.05, (0.0, 0.0, 0.0))) + bytes(16)
+        k = _publish_until(feeder, 0, lambda: any(r["stamp"] >= 1.0 for r in feeder.isolation),
+                           "outputs of the clean samples")
+        raw = serialize_message(sample_to_msg("gyro", k * 0.1 + 0.05, (0.0, 0.0, 0.0))) \
+            + bytes(16)
         for _ in range(3):
             feeder.pubs["gyro"].publish(raw)      # a serialized message, bytes as they are
             feeder.spin(0.05)
@@ -230,20 +230,21 @@ def test_a_live_message_with_trailing_bytes_is_refused_and_counted(tmp_path, ros
 def test_nan_out_of_order_and_burst_are_counted_never_crash(tmp_path, ros_env, feeder):
     node, _log = _start(tmp_path, ros_env, feeder, qos_depth=50, diagnostics_period_s=0.0)
     try:
-        _publish_all(feeder, 0, 40)
-        feeder.spin_until(lambda: any(r["stamp"] >= 2.0 for r in feeder.isolation), 30,
-                          "outputs of the clean samples")
+        k0 = _publish_until(feeder, 0, lambda: any(r["stamp"] >= 2.0 for r in feeder.isolation),
+                            "outputs of the clean samples")
+        _publish_all(feeder, k0, 40)        # at least 4 s of clean samples, as before
+        k0 = max(k0, 40)
         # NaN gyro samples -> the residuals reading the gyro are INVALID, counted
         nan = dict(STREAM_VALUES, gyro=(math.nan, 0.0, 0.0))
-        _publish_all(feeder, 40, 45, values=nan)
+        _publish_all(feeder, k0, k0 + 5, values=nan)
         # out of order: a stamp far in the past on every stream
         for stream, vals in STREAM_VALUES.items():
             _publish(feeder, stream, 0.05, vals)
-        _publish_all(feeder, 45, 60)
+        _publish_all(feeder, k0 + 5, k0 + 20)
         feeder.spin_until(lambda: feeder.node_counters().get("core.out_of_order", "0") != "0"
                           and feeder.node_counters().get("core.nan_samples", "0") != "0", 30,
                           "nan/out-of-order counters in the node status")
-        invalid = [r for r in feeder.isolation if 4.0 <= r["stamp"] <= 4.5]
+        invalid = [r for r in feeder.isolation if k0 * 0.1 <= r["stamp"] <= k0 * 0.1 + 0.5]
         assert invalid and any("INVALID" in r["states"].values() for r in invalid)
         assert int(feeder.node_counters()["core.out_of_order"]) >= 4
         assert node.alive()
@@ -259,7 +260,7 @@ def test_nan_out_of_order_and_burst_are_counted_never_crash(tmp_path, ros_env, f
         assert feeder.node_counters()["qos_depth"] == "50"
         # bursts far faster than the evaluation rate (1 kHz stamps, no spinning between)
         rss = []
-        start = 6.0
+        start = (k0 + 20) * 0.1
         for _burst in range(3):
             for k in range(3000):
                 _publish(feeder, "gyro", start + k * 0.001, (0.0, 0.0, 0.0))
@@ -273,7 +274,7 @@ def test_nan_out_of_order_and_burst_are_counted_never_crash(tmp_path, ros_env, f
         assert node.alive()
         assert rss[2] - rss[1] < 20_000, f"resident memory grows with bursts: {rss} KiB"
         received = int(feeder.node_counters()["received.gyro"])
-        assert 0 < received <= 40 + 5 + 1 + 15 + 3 * (3000 + 5)
+        assert 0 < received <= k0 + 5 + 1 + 15 + 3 * (3000 + 5)
     finally:
         rc = node.stop(signal.SIGINT)
     assert rc == 0, node.text()[-3000:]
@@ -387,8 +388,9 @@ def test_sigkill_log_keeps_completed_chunks(tmp_path, ros_env, feeder):
     node, log = _start(tmp_path, ros_env, feeder, log_chunk_size_kb=4,
                        log_flush_period_s=0.2, qos_depth=100)
     try:
-        _publish_until(feeder, 0, lambda: any(r["stamp"] >= 9.0 for r in feeder.isolation),
-                       "outputs")
+        _publish_all(feeder, 0, 100)
+        feeder.spin_until(lambda: any(r["stamp"] >= 9.0 for r in feeder.isolation), 30,
+                          "outputs")
         # inputs stopped: the node's status (sent with its STALE ticks) reports what it got
         n_diag = len(feeder.diagnostics)
         feeder.spin_until(lambda: len(feeder.diagnostics) >= n_diag + 2, 20, "STALE ticks")
