@@ -835,6 +835,11 @@ def _solve_step(e: Equation, x: str, how: str, values: dict[str, sp.Expr], steps
     body = _state_rates(_substitute(e.residual, values, params), rates)
     if body is None:
         return False
+    inverse = _inverse_table(body, sp.Symbol(x)) if how == "solve" else None
+    if inverse is not None:
+        values[x] = inverse
+        steps.append(Step(equation=e.id, variable=x, how=how, value=inverse))
+        return True
     _check_invertible(e, x, body, sp.Symbol(x) if how == "solve" else der(sp.Symbol(x)))
     if how == "solve":
         sols = _solve(body, sp.Symbol(x))
@@ -1056,6 +1061,51 @@ def _block_solution(bodies: Sequence[sp.Expr], syms: Sequence[sp.Symbol]
     if len(sols) != 1 or set(sols[0]) != set(syms):
         return None
     return {sym: sols[0][sym].xreplace(back) for sym in syms}
+
+
+def _inverse_table(body: sp.Expr, var: sp.Symbol) -> sp.Expr | None:
+    """``var`` from ``body = 0`` when ``var`` appears only as the argument of one strictly
+    monotone lookup table (``G = table(T, [xs], [ys])``): ``T = table(G, [ys], [xs])`` (both
+    lists reversed for a decreasing table), the exact inverse of the piecewise-linear table
+    on its range. Outside the range the forward table is flat (its end values), so any ``T``
+    beyond an end breakpoint gives the same ``G``: the inverse holds that end breakpoint,
+    the one value of the flat stretch nearest the table. ``None`` when the form does not
+    apply (the caller then refuses the inversion naming the equation, as before).
+
+    Example:
+        >>> import sympy as sp
+        >>> from spacecraft_fdi.model.functions import make_table
+        >>> T, G = sp.symbols("T G")
+        >>> inv = _inverse_table(G - make_table(T, [0.0, 10.0], [5.0, 1.0]), T)
+        >>> float(inv.subs(G, 3.0))
+        5.0
+    """
+    import itertools
+
+    import sympy as sp
+
+    from spacecraft_fdi.model.functions import Table, make_table
+
+    tables = [t for t in body.atoms(Table) if t.has(var)]
+    if len(tables) != 1 or tables[0].args[0] != var:
+        return None
+    table = tables[0]
+    xs, ys = table.args[1].values, table.args[2].values
+    steps = [b - a for a, b in itertools.pairwise(ys)]
+    if all(d > 0 for d in steps):
+        inv_x, inv_y = list(ys), list(xs)
+    elif all(d < 0 for d in steps):
+        inv_x, inv_y = list(reversed(ys)), list(reversed(xs))
+    else:
+        return None                     # flat or non-monotone: no unique inverse
+    g = sp.Dummy("g")
+    flat = body.xreplace({table: g})
+    if flat.has(var):
+        return None
+    sols = _solve(flat, g)
+    if len(sols) != 1 or sols[0].has(g):
+        return None
+    return make_table(sols[0], inv_x, inv_y)
 
 
 def _solve(body: sp.Expr, var: sp.Symbol) -> list[sp.Expr]:

@@ -376,3 +376,22 @@ def test_calibrate_cli_on_a_model_with_every_function(tmp_path, capsys):
     doc = yaml.safe_load(out.read_text())
     assert len(doc["residuals"]) == 6
     assert all(r["threshold"] > 0 for r in doc["residuals"])
+
+
+def test_a_monotone_table_is_inverted_a_flat_or_shared_one_is_not():
+    """``G = table(T, ...)`` for ``T``: the table with its lists swapped (reversed when
+    decreasing); a table with a flat stretch, or ``T`` also outside the table, stays refused."""
+    import sympy as sp
+
+    from spacecraft_fdi.model.functions import make_table
+    from spacecraft_fdi.residuals.generate import _inverse_table
+
+    T, G, u = sp.symbols("T G u")
+    up = _inverse_table(2 * G - make_table(T, [0.0, 1.0, 3.0], [0.0, 10.0, 20.0]), T)
+    assert [float(up.subs(G, g)) for g in (2.5, 7.5)] == [0.5, 2.0]
+    down = _inverse_table(G - make_table(T, [0.0, 10.0], [5.0, 1.0]), T)
+    assert float(down.subs(G, 2.0)) == 7.5 and float(down.subs(G, 9.0)) == 0.0  # flat end
+    assert _inverse_table(G - make_table(T, [0.0, 1.0, 2.0], [0.0, 1.0, 1.0]), T) is None
+    assert _inverse_table(G - T * make_table(T, [0.0, 1.0], [0.0, 1.0]), T) is None
+    assert _inverse_table(G - make_table(2 * T, [0.0, 1.0], [0.0, 1.0]), T) is None
+    assert _inverse_table(G - make_table(u, [0.0, 1.0], [0.0, 1.0]), T) is None

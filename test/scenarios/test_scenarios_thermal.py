@@ -128,14 +128,18 @@ def test_the_static_and_dynamic_residuals_of_the_selection_are_generated(model):
                                   fromlist=["Table"]).Table)
 
 
-@pytest.mark.xfail(strict=True, reason="MSO18 {H1 H2 H3 H4 N1 N2 N3 S4}: its only "
-                   "candidate computes the plate temperature T_p from H2 by inverting the "
-                   "conductance table, which the generator refuses (a monotone table's "
-                   "inverse is not implemented; the other matchings are loops)")
+@pytest.mark.slow
 def test_the_loop_mso_gets_a_residual(model):
+    """MSO18 {H1 H2 H3 H4 N1 N2 N3 S4}: the plate temperature comes from H2 through the
+    inverse of the conductance table (monotone, decreasing: its lists reversed), 18 of 18."""
+    from spacecraft_fdi.model.functions import Table
     from spacecraft_fdi.residuals import generate_residual
 
-    generate_residual(model, _mso(model, "MSO18"))
+    r = generate_residual(model, _mso(model, "MSO18"))
+    (step,) = [s for s in r.steps if s.equation == "H2"]
+    assert step.variable == "T_p" and isinstance(step.value, Table)
+    assert step.value.args[2].values[0] > step.value.args[2].values[-1] or \
+        step.value.args[1].values[0] < step.value.args[1].values[-1]
 
 
 def test_packaged_thresholds_cover_the_selection():
