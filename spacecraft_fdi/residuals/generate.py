@@ -10,7 +10,8 @@ For an ARR with equations E and unknowns X (|E| = |X| + 1, or more equations tha
    A candidate that would have to invert a non-smooth function (the unknown inside ``abs``,
    ``sign``, ``min``, ``max``, ``clip`` or ``table``) is refused with a reason naming the
    equation (:class:`NonSmoothInversion`); the reasons end up in the ARR's error when no
-   candidate is left. Derivatives of non-smooth functions are explicit (``sign``,
+   candidate is left (a strictly monotone ``table`` alone is inverted, as the last fallback:
+   9.). Derivatives of non-smooth functions are explicit (``sign``,
    ``Heaviside``, ``TableSlope``: :func:`spacecraft_fdi.model.expr.real_diff`).
 2. The matched equations are solved in dependency order; a derivative of a computed variable
    is obtained by the chain rule
@@ -64,6 +65,25 @@ For an ARR with equations E and unknowns X (|E| = |X| + 1, or more equations tha
    candidate needs derivatives beyond the filter even with states (it could never run), the
    loop pass and then this pass are tried too, and one within the filter replaces it
    (:func:`_within_filter`).
+9. Only when no candidate at all is buildable (after the observer pass), the **table pass**:
+   passes 1-7 again (not the observer pass) over the candidates in which a matched equation
+   holds its unknown ``x`` as the argument of a strictly monotone lookup table,
+   ``G = table(x, [xs], [ys])`` with ``x`` nowhere else in it, and ``x`` is computed by
+   the table's exact inverse ``x = table(G, [ys], [xs])`` (both lists reversed for a
+   decreasing table; ``how = "inverse"``, :func:`_inverse_table`). Beyond its range the
+   forward table holds its end values, so the inverse holds the end breakpoints: a plate
+   hotter than the last breakpoint reads as that breakpoint (the residual is blind beyond
+   the table, as the table itself is). Only candidates that do invert a table count.
+   Why last, after the observer: the inversion is exact and smooth enough for the filter
+   (its derivative a :class:`TableSlope`), so by quality it would rank before a Newton loop
+   or an observer; but ranked anywhere earlier it could take an ARR some pass already
+   derives (the every-function test model has such a candidate) and change a residual that
+   thresholds and selections were made with. Last, it changes none: it only adds residuals
+   to ARRs that had none (the thermal example's MSO18: the plate temperature from the
+   heater's conductance table). A flat stretch (``[0, 1, 1]``) or a non-monotone table, a
+   table argument other than ``x`` itself (``table(2*x, ...)``), ``x`` also outside the
+   table, or the table entering nonlinearly (two roots) stays refused, naming the equation
+   (:class:`NonSmoothInversion`).
 
 Nothing here knows the spacecraft: changing the model file changes the residuals.
 
@@ -114,8 +134,9 @@ candidate with integrated states is preferred."""
 @dataclass(frozen=True)
 class Step:
     """One matched equation: ``equation`` computes ``variable`` by ``how`` (solve, integrate,
-    block, state or loop; for ``loop`` the value is the equation ``F = 0`` it contributes and
-    ``group`` the unknowns of its loop)."""
+    block, state, loop or inverse; for ``loop`` the value is the equation ``F = 0`` it
+    contributes and ``group`` the unknowns of its loop; ``inverse``: the inverse of a
+    strictly monotone table, the table pass, module docstring 9.)."""
 
     equation: str
     variable: str
@@ -338,32 +359,42 @@ def _generate(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool =
     structures.sort(key=lambda c: c[:3])
     refused: list[str] = []     # candidates refused with a reason (non-smooth inversions)
 
-    def passes(states: bool, loops: bool = False
+    # the table pass (module docstring, 9.) tries only the candidates that could use it
+    inverting = [c for c in structures if _may_invert_table(c[4])]
+
+    def passes(states: bool, loops: bool = False, tables: bool = False
                ) -> tuple[tuple[tuple[int, ...], Residual] | None, int]:
+        pool = inverting if tables else structures
         if loops:
-            return _best(arr, structures, xs, known, faults, params, blocks=True,
+            return _best(arr, pool, xs, known, faults, params, blocks=True,
                          refused=refused, states=states, loops=True,
-                         param_values=model.parameters, measured=measured)
-        best, valid = _best(arr, structures, xs, known, faults, params, blocks=False,
-                            refused=refused, states=states, measured=measured)
+                         param_values=model.parameters, measured=measured, tables=tables)
+        best, valid = _best(arr, pool, xs, known, faults, params, blocks=False,
+                            refused=refused, states=states, measured=measured, tables=tables)
         if best is None:
-            best, valid = _best(arr, structures, xs, known, faults, params, blocks=True,
-                                refused=refused, states=states, measured=measured)
+            best, valid = _best(arr, pool, xs, known, faults, params, blocks=True,
+                                refused=refused, states=states, measured=measured,
+                                tables=tables)
         return best, valid
 
     limit = DEFAULT_FILTER_ORDER - 1    # derivatives the state-variable filter gives
-    best, valid = passes(prefer_states)
-    if best is None:
-        best, valid = passes(not prefer_states)
-    elif not prefer_states and best[0][3] > limit:
-        # beyond the filter: a candidate with integrated states that stays within it wins
-        alt, n_alt = passes(True)
-        if alt is not None and alt[0][3] <= limit:
-            best, valid = alt, n_alt
-    if best is None:        # algebraic loops solved numerically (module docstring, 7.)
-        best, valid = passes(prefer_states, True)
+
+    def sequence(tables: bool) -> tuple[tuple[tuple[int, ...], Residual] | None, int]:
+        best, valid = passes(prefer_states, tables=tables)
         if best is None:
-            best, valid = passes(not prefer_states, True)
+            best, valid = passes(not prefer_states, tables=tables)
+        elif not prefer_states and best[0][3] > limit:
+            # beyond the filter: a candidate with integrated states that stays within it wins
+            alt, n_alt = passes(True, tables=tables)
+            if alt is not None and alt[0][3] <= limit:
+                best, valid = alt, n_alt
+        if best is None:    # algebraic loops solved numerically (module docstring, 7.)
+            best, valid = passes(prefer_states, True, tables=tables)
+            if best is None:
+                best, valid = passes(not prefer_states, True, tables=tables)
+        return best, valid
+
+    best, valid = sequence(tables=False)
     if best is None:        # observer-based states (module docstring, 8.)
         best, valid = _observer_pass(arr, structures, xs, known, faults, params, refused,
                                      model.parameters, measured)
@@ -371,6 +402,8 @@ def _generate(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool =
         best, valid = _within_filter(best, valid, passes, prefer_states, arr, structures, xs,
                                      known, faults, params, refused, model.parameters,
                                      measured, limit)
+    if best is None and inverting:  # a strictly monotone table inverted (docstring, 9.)
+        best, valid = sequence(tables=True)
     if best is None:
         why = ""
         if refused:
@@ -394,11 +427,14 @@ def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str
           xs: Sequence[str], known: set[str], faults: set[str], params: frozenset[str], *,
           blocks: bool, refused: list[str] | None = None, states: bool = False,
           loops: bool = False, param_values: Mapping[str, float] | None = None,
-          measured: frozenset[str] = frozenset(), observer: bool = False
+          measured: frozenset[str] = frozenset(), observer: bool = False,
+          tables: bool = False
           ) -> tuple[tuple[tuple[int, ...], Residual] | None, int]:
     """The cheapest buildable candidate of ``structures`` (and how many were buildable);
     the reasons of candidates refused by :class:`NonSmoothInversion` go to ``refused``.
-    ``observer``: the observer pass (:func:`_observer_pass`; with ``loops`` and ``states``)."""
+    ``observer``: the observer pass (:func:`_observer_pass`; with ``loops`` and ``states``).
+    ``tables``: the table pass (module docstring, 9.): a strictly monotone table may be
+    inverted (``how = "inverse"``), and only candidates that do invert one count."""
     best: tuple[tuple[int, ...], Residual] | None = None
     valid = 0
     since_good = None
@@ -412,7 +448,7 @@ def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str
                 _budget.current().limit(_budget.current().budget.candidate_s),
                 f"{arr.id}: candidate with residual equation {e_r.id}", _build, e_r, matching,
                 xs, known | faults, params, blocks=blocks, states=states, loops=loops,
-                param_values=param_values, observer=observer)
+                param_values=param_values, observer=observer, tables=tables)
         except NonSmoothInversion as exc:
             if refused is not None:
                 refused.append(str(exc))
@@ -424,6 +460,8 @@ def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str
         if built is None:
             continue
         steps, fexpr, denom = built
+        if tables and not any(s.how == "inverse" for s in steps):
+            continue                    # buildable without the table pass: tried before
         valid += 1
         rexpr = _zero_faults(fexpr, faults)
         if rexpr == 0:
@@ -787,15 +825,16 @@ def _loops_plain(exprs: Sequence[sp.Expr], lsyms: set[str]) -> bool:
 def _build(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[str],
            allowed: set[str], params: frozenset[str], *, blocks: bool = False,
            states: bool = False, loops: bool = False,
-           param_values: Mapping[str, float] | None = None, observer: bool = False
-           ) -> tuple[list[Step], sp.Expr, bool] | None:
+           param_values: Mapping[str, float] | None = None, observer: bool = False,
+           tables: bool = False) -> tuple[list[Step], sp.Expr, bool] | None:
     """Solve the matching in dependency order and substitute into e_r; None if impossible.
     ``blocks``: solve cycles of algebraic equations jointly when linear (module docstring);
     ``states``: integrate states (``how = "state"``; only candidates with one); ``loops``:
-    blocks (and single equations) sympy cannot solve become Newton loops (``how = "loop"``)."""
+    blocks (and single equations) sympy cannot solve become Newton loops (``how = "loop"``);
+    ``tables``: a strictly monotone table may be inverted (``how = "inverse"``)."""
     if blocks:
         return _build_blocks(e_r, matching, xs, allowed, params, states=states, loops=loops,
-                             param_values=param_values, observer=observer)
+                             param_values=param_values, observer=observer, tables=tables)
 
     how = _how(matching, states)
     if how is None:
@@ -813,15 +852,18 @@ def _build(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[str],
     values: dict[str, sp.Expr] = {}
     steps: list[Step] = []
     for x in order:
-        if not _solve_step(matching[x], x, how[x], values, steps, params):
+        if not _solve_step(matching[x], x, how[x], values, steps, params, tables=tables):
             return None
     return _finish(e_r, values, steps, allowed, params)
 
 
 def _solve_step(e: Equation, x: str, how: str, values: dict[str, sp.Expr], steps: list[Step],
-                params: frozenset[str], *, linear_rate: bool = False) -> bool:
+                params: frozenset[str], *, linear_rate: bool = False,
+                tables: bool = False) -> bool:
     """Compute ``x`` from ``e`` (solve or integrate) with the ``values`` known so far; record
-    it in ``values`` and ``steps``. False when it has not exactly one solution.
+    it in ``values`` and ``steps``. False when it has not exactly one solution. ``tables``
+    (the table pass): ``x`` only the argument of a strictly monotone table is computed by
+    the table's inverse (:func:`_inverse_table`, ``how = "inverse"``).
 
     Raises:
         NonSmoothInversion: ``x`` (or ``der(x)``) is inside a non-smooth function of ``e``.
@@ -835,10 +877,10 @@ def _solve_step(e: Equation, x: str, how: str, values: dict[str, sp.Expr], steps
     body = _state_rates(_substitute(e.residual, values, params), rates)
     if body is None:
         return False
-    inverse = _inverse_table(body, sp.Symbol(x)) if how == "solve" else None
+    inverse = _inverse_table(body, sp.Symbol(x)) if tables and how == "solve" else None
     if inverse is not None:
         values[x] = inverse
-        steps.append(Step(equation=e.id, variable=x, how=how, value=inverse))
+        steps.append(Step(equation=e.id, variable=x, how="inverse", value=inverse))
         return True
     _check_invertible(e, x, body, sp.Symbol(x) if how == "solve" else der(sp.Symbol(x)))
     if how == "solve":
@@ -881,7 +923,8 @@ def _solve_step(e: Equation, x: str, how: str, values: dict[str, sp.Expr], steps
 def _build_blocks(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[str],
                   allowed: set[str], params: frozenset[str], *, states: bool = False,
                   loops: bool = False, param_values: Mapping[str, float] | None = None,
-                  observer: bool = False) -> tuple[list[Step], sp.Expr, bool] | None:
+                  observer: bool = False, tables: bool = False
+                  ) -> tuple[list[Step], sp.Expr, bool] | None:
     """:func:`_build` with the matching's dependency cycles solved as linear blocks (and,
     with ``loops``, the others as Newton loops; with ``observer``, a torn state need not
     decay: its error is damped by output injection, :func:`_observer_pass`)."""
@@ -924,11 +967,13 @@ def _build_blocks(e_r: Equation, matching: Mapping[str, Equation], xs: Sequence[
             if loops and how[x0] == "solve":
                 # a non-smooth inversion stays refused (NonSmoothInversion): one equation
                 # through a flat or two-valued function does not determine its unknown
-                ok = _solve_step(matching[x0], x0, how[x0], values, steps, params)
+                ok = _solve_step(matching[x0], x0, how[x0], values, steps, params,
+                                 tables=tables)
                 if not ok and not _loop_step(block, matching, values, steps, params):
                     return None
                 continue
-            if not _solve_step(matching[x0], x0, how[x0], values, steps, params):
+            if not _solve_step(matching[x0], x0, how[x0], values, steps, params,
+                               tables=tables):
                 return None
             continue
         if any(how[x] != "solve" for x in block):
@@ -1063,6 +1108,27 @@ def _block_solution(bodies: Sequence[sp.Expr], syms: Sequence[sp.Symbol]
     return {sym: sols[0][sym].xreplace(back) for sym in syms}
 
 
+def _monotone(ys: Sequence[float]) -> int:
+    """1 for strictly increasing values, -1 for strictly decreasing, else 0."""
+    steps = [b - a for a, b in itertools.pairwise(ys)]
+    if all(d > 0 for d in steps):
+        return 1
+    if all(d < 0 for d in steps):
+        return -1
+    return 0
+
+
+def _may_invert_table(matching: Mapping[str, Equation]) -> bool:
+    """Some matched equation holds its unknown ``x`` as the argument of a strictly monotone
+    table (``table(x, ...)``): a candidate for the table pass (module docstring, 9.)."""
+    import sympy as sp
+
+    from spacecraft_fdi.model.functions import Table, table_points
+
+    return any(t.args[0] == sp.Symbol(x) and _monotone(table_points(t)[1]) != 0
+               for x, e in matching.items() for t in e.residual.atoms(Table))
+
+
 def _inverse_table(body: sp.Expr, var: sp.Symbol) -> sp.Expr | None:
     """``var`` from ``body = 0`` when ``var`` appears only as the argument of one strictly
     monotone lookup table (``G = table(T, [xs], [ys])``): ``T = table(G, [ys], [xs])`` (both
@@ -1080,25 +1146,20 @@ def _inverse_table(body: sp.Expr, var: sp.Symbol) -> sp.Expr | None:
         >>> float(inv.subs(G, 3.0))
         5.0
     """
-    import itertools
-
-    import sympy as sp
-
-    from spacecraft_fdi.model.functions import Table, make_table
+    from spacecraft_fdi.model.functions import Table, make_table, table_points
+    from spacecraft_fdi.residuals import memo
 
     tables = [t for t in body.atoms(Table) if t.has(var)]
     if len(tables) != 1 or tables[0].args[0] != var:
         return None
     table = tables[0]
-    xs, ys = table.args[1].values, table.args[2].values
-    steps = [b - a for a, b in itertools.pairwise(ys)]
-    if all(d > 0 for d in steps):
-        inv_x, inv_y = list(ys), list(xs)
-    elif all(d < 0 for d in steps):
-        inv_x, inv_y = list(reversed(ys)), list(reversed(xs))
-    else:
+    xs, ys = table_points(table)
+    direction = _monotone(ys)
+    if direction == 0:
         return None                     # flat or non-monotone: no unique inverse
-    g = sp.Dummy("g")
+    inv_x, inv_y = (list(ys), list(xs)) if direction > 0 else \
+        (list(reversed(ys)), list(reversed(xs)))
+    g = memo.dummy(table)               # one per table: memoised solves hit
     flat = body.xreplace({table: g})
     if flat.has(var):
         return None
