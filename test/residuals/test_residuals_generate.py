@@ -245,7 +245,10 @@ def test_real_diff_and_time_derivative_of_each_function():
 def test_inverting_a_nonsmooth_function_is_refused_naming_the_equation():
     from spacecraft_fdi.analysis.result import Arr
 
-    for fn in ("abs(x)", "table(x, [0, 1], [0, 2])", "clip(x, 0, 1)", "min(x, 1)", "sign(x)"):
+    # a strictly monotone table alone is inverted (the table pass); a non-monotone one or
+    # one with a flat stretch has no unique inverse and stays refused
+    for fn in ("abs(x)", "table(x, [0, 1, 2], [0, 2, 0])", "table(x, [0, 1, 2], [0, 1, 1])",
+               "clip(x, 0, 1)", "min(x, 1)", "sign(x)"):
         m = model_from_dict({
             "name": "inv", "signals": {"unknown": ["x"], "measured": ["y1", "y2"]},
             "faults": ["f1", "f2"],
@@ -376,6 +379,44 @@ def test_calibrate_cli_on_a_model_with_every_function(tmp_path, capsys):
     doc = yaml.safe_load(out.read_text())
     assert len(doc["residuals"]) == 6
     assert all(r["threshold"] > 0 for r in doc["residuals"])
+
+
+@pytest.mark.parametrize(("xs", "ys"), [([0.0, 1.0, 3.0], [0.0, 10.0, 20.0]),
+                                         ([223.15, 273.15, 348.15], [0.0246, 0.0201, 0.0152])])
+def test_a_monotone_table_is_inverted_exactly_with_its_ends_held(xs, ys):
+    """Increasing and decreasing: the unknown from ``y1 = table(x, ...)`` is the table's exact
+    inverse (a numeric root of the forward table inside its range; beyond the range of its
+    values, the end breakpoint, where the forward table's flat stretch starts), used only
+    because no other candidate derives (``y2 = abs(x)`` cannot be inverted)."""
+    from scipy.optimize import brentq
+
+    from spacecraft_fdi.analysis.result import Arr
+    from spacecraft_fdi.model.functions import table_value
+
+    m = model_from_dict({
+        "name": "tinv", "signals": {"unknown": ["x"], "measured": ["y1", "y2"]},
+        "faults": ["f1", "f2"],
+        "equations": [{"id": "E1", "lhs": "y1", "expr": f"y1 = table(x, {xs}, {ys}) + f1"},
+                      {"id": "E2", "lhs": "y2", "expr": "y2 = abs(x) + f2"}]})
+    r = generate_residual(m, Arr("A", ("E1", "E2"), ("f1", "f2"), ()))
+    (step,) = r.steps
+    assert (step.equation, step.variable, step.how) == ("E1", "x", "inverse")
+    assert r.residual_equation == "E2"
+    lo, hi = min(ys), max(ys)
+    span = hi - lo
+    x_of_lo, x_of_hi = (xs[0], xs[-1]) if ys[0] < ys[-1] else (xs[-1], xs[0])
+    for g in np.linspace(lo - 0.5 * span, hi + 0.5 * span, 41):
+        got = float(step.value.subs({sp.Symbol("y1"): g, sp.Symbol("f1"): 0}))
+        if lo <= g <= hi:
+            want = brentq(lambda x, g=g: table_value(x, tuple(xs), tuple(ys)) - g,
+                          xs[0], xs[-1], xtol=1e-14, rtol=1e-14)
+        else:
+            want = x_of_lo if g < lo else x_of_hi       # the ends held
+        assert got == pytest.approx(want, rel=1e-12, abs=1e-12), g
+        # the residual is zero on consistent data inside the range
+        if lo <= g <= hi:
+            val = r.expr.subs({sp.Symbol("y1"): g, sp.Symbol("y2"): abs(want)})
+            assert abs(float(val)) < 1e-9
 
 
 def test_a_monotone_table_is_inverted_a_flat_or_shared_one_is_not():

@@ -389,7 +389,8 @@ def test_an_fdt_generator_that_uses_a_loop_unknown_early_is_not_runnable():
 def test_every_runnable_fdt_generator_of_the_thermal_example_has_ours():
     # the FDT comparison on the third packaged example (bench/bench_seqresgen.py --packaged):
     # FDT "generates" all 18 MSOs, 7 of them not runnable (the radiator loop sequenced
-    # equation by equation); ours covers every runnable one, MSO18 is the FDT-only one
+    # equation by equation); ours covers every runnable one, and MSO18 too (the plate
+    # temperature through the conductance table's inverse, the table pass): in "both"
     from structural_oracle import fdt
 
     from spacecraft_fdi.resources import config_path
@@ -398,7 +399,8 @@ def test_every_runnable_fdt_generator_of_the_thermal_example_has_ours():
     bench = _seqresgen_bench()
     row = bench.run_packaged(str(config_path("models", "thermal_loop.yaml")),
                              fdt_cpu_s=60.0, ours_cpu_s=120.0)
-    assert row["msos"] == 18 and row["fdt"] == 18 and row["fdt_only"] == ["MSO18"]
+    assert row["msos"] == 18 and row["fdt"] == 18 and row["fdt_only"] == []
+    assert row["ours"] == 18 and row["both"] == 18 and row["ours_only"] == []
     runnable = {r["id"] for r in row["rows"] if r["fdt"]["ok"] and not r["fdt"].get("unsound")}
     ours = {r["id"] for r in row["rows"] if r["ours"]["ok"]}
     assert len(runnable) == 11 and runnable <= ours

@@ -4,8 +4,8 @@
 
 Its chain on the structural route: model and interface (two stream rates, BatteryState, a
 process fault), the simulator class (an integrated state, a Newton-solved algebraic loop, a
-table, a saturation), the structural analysis figures, residual coverage (the loop MSO is
-expected from the loops work: xfail, not strict), the packaged selection and thresholds,
+table, a saturation), the structural analysis figures, residual coverage (18 of 18: the loop MSO through the
+conductance table's inverse), the packaged selection and thresholds,
 replay of every fault case, the report's fault cases, and ``fdi_node`` over DDS (HIL: the test
 process plays the hardware, publishing each stream at its own rate).
 """
@@ -130,16 +130,53 @@ def test_the_static_and_dynamic_residuals_of_the_selection_are_generated(model):
 
 @pytest.mark.slow
 def test_the_loop_mso_gets_a_residual(model):
-    """MSO18 {H1 H2 H3 H4 N1 N2 N3 S4}: the plate temperature comes from H2 through the
-    inverse of the conductance table (monotone, decreasing: its lists reversed), 18 of 18."""
-    from spacecraft_fdi.model.functions import Table
-    from spacecraft_fdi.residuals import generate_residual
+    """MSO18 {H1 H2 H3 H4 N1 N2 N3 S4}, 18 of 18: the plate temperature comes from H2 through
+    the inverse of the conductance table (decreasing: its lists reversed), the generator's
+    last fallback (the table pass, residuals/generate.py 9.). On noise-free runs (the
+    derivatives by central differences, not the bank's filter) it is ~0 in W nominally,
+    undefined exactly while the heater is off (duty 0: G_h = I_h/(V_bus*D) is 0/0), and a
+    3 W heater delamination (f_h) moves it by ~3.5 W. (The compiled bank refuses it today:
+    its nonlinear-term bound is deeper than the residual grammar allows, docs/residuals.md.)"""
+    import sympy as sp
+
+    from spacecraft_fdi.model.expr import der
+    from spacecraft_fdi.model.functions import Table, table_points
+    from spacecraft_fdi.residuals import generate_residual, program
+    from spacecraft_fdi.residuals.generate import substitute_parameters
 
     r = generate_residual(model, _mso(model, "MSO18"))
     (step,) = [s for s in r.steps if s.equation == "H2"]
-    assert step.variable == "T_p" and isinstance(step.value, Table)
-    assert step.value.args[2].values[0] > step.value.args[2].values[-1] or \
-        step.value.args[1].values[0] < step.value.args[1].values[-1]
+    assert (step.variable, step.how) == ("T_p", "inverse") and isinstance(step.value, Table)
+    xs, ys = table_points(step.value)
+    assert list(xs) == sorted(xs) and list(ys) == sorted(ys, reverse=True)
+    e = substitute_parameters(r.expr, model.parameters)
+    ders = sorted(e.atoms(der), key=str)
+    dsyms = [sp.Symbol(f"d__{d.args[0]}") for d in ders]
+    names = list(r.known)
+    f = program.build(program.from_sympy(
+        "MSO18", "numpy", [*map(sp.Symbol, names), *dsyms],
+        e.xreplace(dict(zip(ders, dsyms, strict=True))), cse=True))
+
+    def run(case: str) -> tuple[Any, Any, Any]:
+        sc = dataclasses.replace(load_model_scenario(scenario_path_for(MODEL, case)),
+                                 noise={})
+        sim = run_model_scenario(MODEL, sc, duration=900.0)
+        t = np.arange(len(sim.signals["u_d"])) / sc.rate_hz
+        vals = [np.asarray(sim.signals[n], float) for n in names]
+        rates = [np.gradient(np.asarray(sim.signals[str(d.args[0])], float), t)
+                 for d in ders]
+        with np.errstate(all="ignore"):
+            res = np.asarray(f(*vals, *rates), float)
+        return t, np.clip(np.asarray(sim.signals["u_d"], float), 0.0, 1.0), res
+
+    t, duty, res = run("nominal")
+    assert np.array_equal(np.isfinite(res), duty > 0.0)     # undefined only with the heater off
+    on = duty > 0.05
+    assert np.median(np.abs(res[on])) < 0.05                 # W
+    t, duty, res = run("heater_delamination")                # f_h = 3 W from 600 s
+    on = duty > 0.05
+    assert np.median(np.abs(res[on & (t < 600.0)])) < 0.05
+    assert 2.5 < np.median(np.abs(res[on & (t > 610.0)])) < 5.0
 
 
 def test_packaged_thresholds_cover_the_selection():
