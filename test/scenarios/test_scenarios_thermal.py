@@ -4,9 +4,9 @@
 
 Its chain on the structural route: model and interface (two stream rates, BatteryState, a
 process fault), the simulator class (an integrated state, a Newton-solved algebraic loop, a
-table, a saturation), the structural analysis figures, residual coverage (18 of 18: the loop MSO through the
-conductance table's inverse), the packaged selection and thresholds,
-replay of every fault case, the report's fault cases, and ``fdi_node`` over DDS (HIL: the test
+table, a saturation), the structural analysis figures, residual coverage (18 of 18: the loop
+MSO through the conductance table's inverse), the packaged selection and thresholds, replay
+of every fault case, the report's fault cases, and ``fdi_node`` over DDS (HIL: the test
 process plays the hardware, publishing each stream at its own rate).
 """
 
