@@ -360,7 +360,7 @@ def _generate(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool =
     refused: list[str] = []     # candidates refused with a reason (non-smooth inversions)
 
     # the table pass (module docstring, 9.) tries only the candidates that could use it
-    inverting = [c for c in structures if _may_invert_table(c[4])]
+    inverting: list[tuple[int, int, int, Equation, dict[str, Equation]]] = []
 
     def passes(states: bool, loops: bool = False, tables: bool = False
                ) -> tuple[tuple[tuple[int, ...], Residual] | None, int]:
@@ -402,8 +402,10 @@ def _generate(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool =
         best, valid = _within_filter(best, valid, passes, prefer_states, arr, structures, xs,
                                      known, faults, params, refused, model.parameters,
                                      measured, limit)
-    if best is None and inverting:  # a strictly monotone table inverted (docstring, 9.)
-        best, valid = sequence(tables=True)
+    if best is None:        # a strictly monotone table inverted (module docstring, 9.)
+        inverting.extend(c for c in structures if _may_invert_table(c[4]))
+        if inverting:
+            best, valid = sequence(tables=True)
     if best is None:
         why = ""
         if refused:
