@@ -107,7 +107,8 @@ code of ours, chosen by name): ``zoh`` the exact discretisation of ``x' = a*x + 
 a negative constant; ``rk4`` classical Runge-Kutta on inputs interpolated linearly over the
 sample interval."""
 MAX_DEPTH = 200
-"""Deepest expression tree (the packaged residuals' deepest is 6)."""
+"""Deepest expression tree (the packaged residuals' deepest is 6). A printed sum whose chain
+of terms would reach it is regrouped as a balanced tree (:func:`_balanced_sum`)."""
 MAX_NODES = 200_000
 """Most nodes of one block (the packaged residual bank has about 300)."""
 MAX_INPUTS = 10_000
@@ -617,6 +618,10 @@ def _from_ast(node: ast.expr, where: str, mode: str, args: dict[str, int],
         if node.id in _CONSTANTS:
             return ["c", _CONSTANTS[node.id]]
     elif isinstance(node, ast.BinOp) and type(node.op) in _AST_BINARY:
+        if isinstance(node.op, ast.Add | ast.Sub):
+            terms = _sum_terms(node)
+            if depth + len(terms) >= MAX_DEPTH:    # the chain as printed would be too deep
+                return _balanced_sum(terms, where, mode, args, temps, depth)
         return [_AST_BINARY[type(node.op)], sub(node.left), sub(node.right)]
     elif isinstance(node, ast.UnaryOp) and type(node.op) in _AST_UNARY:
         return [_AST_UNARY[type(node.op)], sub(node.operand)]
@@ -633,6 +638,42 @@ def _from_ast(node: ast.expr, where: str, mode: str, args: dict[str, int],
         return [op, *(sub(a) for a in node.args)]
     raise ProgramError(f"{where}: {ast.unparse(node)[:80]} is outside the residual grammar "
                        "(functions: " + ", ".join(sorted(_ARITY) + list(_TABLES)) + ")")
+
+
+def _sum_terms(node: ast.expr) -> list[tuple[bool, ast.expr]]:
+    """The terms of a printed sum ``a + b - c + ...`` (Python nests it to the left, one level
+    per term), each with whether it is subtracted."""
+    terms: list[tuple[bool, ast.expr]] = []
+    while isinstance(node, ast.BinOp) and isinstance(node.op, ast.Add | ast.Sub):
+        terms.append((isinstance(node.op, ast.Sub), node.right))
+        node = node.left
+    terms.append((False, node))
+    terms.reverse()
+    return terms
+
+
+def _balanced_sum(terms: list[tuple[bool, ast.expr]], where: str, mode: str,
+                  args: dict[str, int], temps: dict[str, int], depth: int) -> list[Any]:
+    """A sum too long for :data:`MAX_DEPTH` as printed (an expanded ``T**4`` of a radiator
+    has thousands of terms) as a balanced tree: the added terms summed pairwise, minus the
+    subtracted ones summed pairwise, so its depth grows with the logarithm of the number of
+    terms. Only such sums are regrouped (the order of the additions changes the rounding):
+    every sum that fits as printed is translated as printed, operation for operation."""
+    plus = [t for neg, t in terms if not neg]
+    minus = [t for neg, t in terms if neg]
+    levels = 2 + max(len(plus), len(minus), 1).bit_length()
+
+    def tree(group: list[ast.expr]) -> list[Any]:
+        if len(group) == 1:
+            return _from_ast(group[0], where, mode, args, temps, depth + levels)
+        half = len(group) // 2
+        return ["+", tree(group[:half]), tree(group[half:])]
+
+    if not plus:
+        return ["neg", tree(minus)]
+    if not minus:
+        return tree(plus)
+    return ["-", tree(plus), tree(minus)]
 
 
 def from_source(name: str, mode: str, source: str, *, single: bool) -> Block:

@@ -354,6 +354,32 @@ def test_grammar_refuses_deep_and_large_trees():
         program.validate(program.Block("r", "math", ("u",), (), (["min", ["x", 0]],)))
 
 
+def test_a_sum_too_long_as_printed_is_regrouped_and_a_short_one_kept_as_printed():
+    """An expanded power of a radiator temperature prints as a sum of thousands of terms,
+    which Python nests one level per term: regrouped as a balanced tree it compiles (its
+    value the same to rounding); a sum that fits stays operation for operation as printed."""
+    import math
+
+    import sympy as sp
+
+    xs = sp.symbols("x0:3")
+    long_sum = sp.expand((xs[0] + 2 * xs[1] - 3 * xs[2] + 1) ** 9)      # 220 terms
+    assert len(long_sum.args) > program.MAX_DEPTH
+    for mode in ("math", "numpy"):
+        blk = program.from_sympy("r", mode, xs, long_sum)
+        program.validate(blk)
+        value = program.build(blk)(0.3, -0.2, 0.1)
+        # (0.3 - 0.4 - 0.3 + 1)**9; the expanded sum cancels terms up to ~1e4 in size
+        assert math.isclose(value, 0.6 ** 9, rel_tol=0, abs_tol=1e-10), value
+    short = xs[0] + xs[1] - xs[2] + 4.0
+    blk = program.from_sympy("r", "math", xs, short)
+    node = blk.out[0]
+    depth = 0
+    while isinstance(node, list) and node[0] in ("+", "-"):
+        node, depth = node[1], depth + 1
+    assert depth == len(short.args) - 1      # left-nested, one level per term, as printed
+
+
 def test_fresh_evaluators_match_lambdify_bit_for_bit():
     """The grammar's function of lambdify's printed code gives lambdify's own numbers."""
     import sympy as sp

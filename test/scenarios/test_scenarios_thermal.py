@@ -135,8 +135,8 @@ def test_the_loop_mso_gets_a_residual(model):
     last fallback (the table pass, residuals/generate.py 9.). On noise-free runs (the
     derivatives by central differences, not the bank's filter) it is ~0 in W nominally,
     undefined exactly while the heater is off (duty 0: G_h = I_h/(V_bus*D) is 0/0), and a
-    3 W heater delamination (f_h) moves it by ~3.5 W. (The compiled bank refuses it today:
-    its nonlinear-term bound is deeper than the residual grammar allows, docs/residuals.md.)"""
+    3 W heater delamination (f_h) moves it by ~3.5 W. (The compiled bank builds it too, its
+    long sums regrouped, test_residuals_cache.py; ~35 s of CPU, so not here.)"""
     import sympy as sp
 
     from spacecraft_fdi.model.expr import der
