@@ -130,38 +130,40 @@ own, so the long ones spread over the workers instead of queueing behind each ot
 every other file stays one unit (its module fixtures built once)."""
 
 
-def _unit_weight(item) -> int:
-    """Scheduling order of a work unit (smaller first): real-time tests, then files with slow
-    tests, then the rest, so that the long units start first and the short ones fill the
-    tail (longest-first, the classic makespan heuristic)."""
-    path = item.nodeid.split("::")[0]
-    if path.startswith(REAL_TIME_DIRS):
-        return 0 if item.get_closest_marker("slow") else 1
-    return 2
-
-
 def pytest_collection_modifyitems(session, config, items) -> None:
-    """Work units for ``--dist loadgroup`` (:data:`REAL_TIME_DIRS`), ordered longest first;
-    a file's tests stay together and in their order."""
+    """Work units for ``--dist loadgroup`` (:data:`REAL_TIME_DIRS`) and their order: the
+    real-time units (slow ones first) alternate with the other files (those with the most
+    slow tests first), so that at any time some workers wait on DDS nodes while the others
+    compute, and the long units start first and the short ones fill the tail (longest
+    first, the classic makespan heuristic). A file's tests stay together and in order."""
     if getattr(config.option, "dist", "no") != "loadgroup":
         return
     files: dict[str, list] = {}
     for item in items:
-        path = item.nodeid.split("::")[0]
-        files.setdefault(path, []).append(item)
-        if not item.get_closest_marker("xdist_group"):
-            unit = item.nodeid if path.startswith(REAL_TIME_DIRS) else path
-            item.add_marker(pytest.mark.xdist_group(unit))
+        files.setdefault(item.nodeid.split("::")[0], []).append(item)
 
-    def weight(path: str) -> tuple[int, int]:
-        tests = files[path]
-        rank = min(_unit_weight(t) for t in tests)
-        if rank == 2 and any(t.get_closest_marker("slow") for t in tests):
-            rank = 1
-        return rank, -sum(1 for t in tests if t.get_closest_marker("slow"))
+    def slow(tests: list) -> int:
+        return sum(1 for t in tests if t.get_closest_marker("slow"))
 
-    order = sorted(files, key=weight)          # stable: collection order within a rank
-    items[:] = [item for path in order for item in files[path]]
+    real_time: list[list] = []
+    other: list[list] = []
+    for path, tests in files.items():
+        if path.startswith(REAL_TIME_DIRS):
+            for t in tests:
+                if not t.get_closest_marker("xdist_group"):
+                    t.add_marker(pytest.mark.xdist_group(t.nodeid))
+                real_time.append([t])
+        else:
+            for t in tests:
+                if not t.get_closest_marker("xdist_group"):
+                    t.add_marker(pytest.mark.xdist_group(path))
+            other.append(tests)
+    real_time.sort(key=lambda unit: -slow(unit))      # stable: collection order otherwise
+    other.sort(key=lambda unit: -slow(unit))
+    order: list[list] = []
+    for k in range(max(len(real_time), len(other))):
+        order += [u[k] for u in (real_time, other) if k < len(u)]
+    items[:] = [item for unit in order for item in unit]
 
 
 def _cpu_s() -> float:
