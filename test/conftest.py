@@ -136,7 +136,10 @@ def pytest_collection_modifyitems(session, config, items) -> None:
     slow tests first), so that at any time some workers wait on DDS nodes while the others
     compute, and the long units start first and the short ones fill the tail (longest
     first, the classic makespan heuristic). A file's tests stay together and in order."""
-    if getattr(config.option, "dist", "no") != "loadgroup":
+    # the controller has ``dist``; xdist's workers (which collect) have ``dist = "no"`` and
+    # ``loadgroup`` set instead
+    if not (getattr(config.option, "loadgroup", False)
+            or getattr(config.option, "dist", "no") == "loadgroup"):
         return
     files: dict[str, list] = {}
     for item in items:
