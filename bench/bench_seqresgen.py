@@ -480,7 +480,8 @@ def main(argv: list[str] | None = None) -> int:
 
     rows = [run_model(n, getattr(fm, n)) for n in ("three_tank", "electric_motor")]
     if args.packaged:
-        rows += [run_packaged(f"config/models/{n}.yaml", fdt_cpu_s=args.fdt_limit,
+        models = Path(__file__).resolve().parent.parent / "config" / "models"
+        rows += [run_packaged(str(models / f"{n}.yaml"), fdt_cpu_s=args.fdt_limit,
                               ours_cpu_s=args.ours_limit, cached_only=args.cached_only)
                  for n in args.models.split(",") if n]
     lines = ["| model | MSOs | FDT SeqResGen (of them runnable) | ours | both | FDT only "
