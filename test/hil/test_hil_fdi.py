@@ -194,11 +194,17 @@ def test_sim_restart_stale_then_recovery(tmp_path, ros_env, listener):
         gyro_diag = "fdi_node: streams/gyro"
         from diagnostic_msgs.msg import DiagnosticStatus
 
-        # diagnostic_updater's FrequencyStatus / TimeStampStatus keys (fdi/streamhealth.py)
-        listener.spin_until(lambda: any(
-            {v.key: v.value for v in st.values}.get("frequency_status") ==
-            "Desired frequency met" for st in listener.statuses(gyro_diag)), 60,
-            "the gyro stream's frequency status at its declared 10 Hz")
+        # diagnostic_updater's FrequencyStatus / TimeStampStatus keys (fdi/streamhealth.py),
+        # on the node's clock: wall time here (no use_sim_time), and sim_node runs at x RTF, so
+        # the gyro's 10 Hz arrive at up to 10 * RTF Hz of wall time: "too high" for its
+        # declared 10 Hz. (Waiting for "Desired frequency met" passed only on a window of the
+        # start-up ramp that happened to hold ~10 Hz: flaky.)
+        def too_high(st) -> bool:
+            kv = {v.key: v.value for v in st.values}
+            return kv.get("frequency_status") == "Frequency too high." and \
+                float(kv["Actual frequency (Hz)"]) > 11.0
+        listener.spin_until(lambda: any(too_high(st) for st in listener.statuses(gyro_diag)),
+                            60, f"the gyro stream's frequency status at x{RTF:g} its 10 Hz")
         kv = {v.key: v.value for v in listener.statuses(gyro_diag)[-1].values}
         assert kv["Target frequency (Hz)"] == "10.000000", kv
         assert {"Events in window", "Actual frequency (Hz)", "timestamp_status",
