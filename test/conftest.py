@@ -151,15 +151,13 @@ def pytest_collection_modifyitems(session, config, items) -> None:
     real_time: list[list] = []
     other: list[list] = []
     for path, tests in files.items():
-        if path.startswith(REAL_TIME_DIRS):
-            for t in tests:
-                if not t.get_closest_marker("xdist_group"):
-                    t.add_marker(pytest.mark.xdist_group(t.nodeid))
-                real_time.append([t])
+        alone = path.startswith(REAL_TIME_DIRS)
+        for t in tests:
+            if not t.get_closest_marker("xdist_group"):
+                t.add_marker(pytest.mark.xdist_group(t.nodeid if alone else path))
+        if alone:
+            real_time += [[t] for t in tests]
         else:
-            for t in tests:
-                if not t.get_closest_marker("xdist_group"):
-                    t.add_marker(pytest.mark.xdist_group(path))
             other.append(tests)
     real_time.sort(key=lambda unit: -slow(unit))      # stable: collection order otherwise
     other.sort(key=lambda unit: -slow(unit))

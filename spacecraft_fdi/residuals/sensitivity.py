@@ -373,7 +373,8 @@ def _only_fault(expr: sp.Expr, fault: str, faults: Sequence[str]) -> sp.Expr:
     from spacecraft_fdi.model.expr import der
     from spacecraft_fdi.residuals.generate import derivative_order
 
-    others = {s for s in expr.free_symbols if str(s) != fault and str(s) in set(faults)}
+    names = set(faults)
+    others = {s for s in expr.free_symbols if str(s) != fault and str(s) in names}
     reps: dict[Any, Any] = {}
     for app in expr.atoms(der):
         name, _k = derivative_order(app)

@@ -158,7 +158,8 @@ def prefer_non_observers(sens: StrongSensitivity) -> StrongSensitivity:
     """
     if not sens.observers:
         return sens
-    obs = np.array([a in set(sens.observers) for a in sens.ids], dtype=bool)
+    observers = set(sens.observers)
+    obs = np.array([a in observers for a in sens.ids], dtype=bool)
     seen_all = sens.g.any(axis=0)
     seen_rest = sens.g[~obs].any(axis=0) if (~obs).any() else np.zeros_like(seen_all)
     if not np.array_equal(seen_all, seen_rest):
@@ -169,11 +170,11 @@ def prefer_non_observers(sens: StrongSensitivity) -> StrongSensitivity:
     return StrongSensitivity(
         ids=tuple(a for a, k in zip(sens.ids, keep, strict=True) if k), faults=sens.faults,
         s=sens.s[keep], g=sens.g[keep],
-        classes={k: v for k, v in sens.classes.items() if k[0] not in set(sens.observers)},
+        classes={k: v for k, v in sens.classes.items() if k[0] not in observers},
         unusable={**sens.unusable, **dict.fromkeys(sens.observers, why)},
-        numeric=tuple(p for p in sens.numeric if p[0] not in set(sens.observers)),
+        numeric=tuple(p for p in sens.numeric if p[0] not in observers),
         coefficients={k: v for k, v in sens.coefficients.items()
-                      if k[0] not in set(sens.observers)})
+                      if k[0] not in observers})
 
 
 def _row(model: Model, a: Arr, faults: tuple[str, ...], limit: int, ids: list[str],
