@@ -8,7 +8,10 @@ do not depend on the machine's load): ``total_s`` for a whole command's symbolic
 (``--time-budget S`` on ``residuals`` and ``select``), ``residual_s`` for one ARR's
 derivation, ``candidate_s`` for one (residual equation, matching) candidate,
 ``sensitivity_s`` for the symbolic classification of one fault in one residual (then the
-numeric fallback, ``numeric_s`` at most).
+numeric fallback, ``numeric_s`` at most), ``symbolic_share`` the part of the total the
+symbolic steps may use and ``fast_s`` for one ARR's fast form, the derivation's numeric
+fallback once that share (or ``residual_s``) is spent (``residuals/generate.py``, "Fast
+form").
 
 **Mechanism: an asynchronous exception, delivered by a watchdog thread.** sympy cannot be
 stopped cooperatively, and its long calls (the heuristic polynomial GCD under
@@ -99,6 +102,16 @@ class TimeBudget:
             numeric classification (partial derivatives at sampled points).
         numeric_s: The numeric classification of one fault, s; when it runs out too, the
             fault counts as ``modulated`` (it never exonerates: the safe side).
+        fast_s: One ARR's fast-form derivation (``residuals/generate.py``, "Fast form"), s:
+            what an ARR gets once its ``residual_s`` or the symbolic share of the total is
+            spent (the derivation's numeric fallback). When it runs out too, or the total
+            is spent, the ARR is skipped with the reason.
+        symbolic_share: The fraction of ``total_s`` (0 < share <= 1) the symbolic
+            derivations and sensitivities may use; then come the fast forms.
+        fast_share: The fraction of ``total_s`` (``symbolic_share <= share <= 1``) after
+            which no more ARRs are derived (fast forms included); the rest of the total is
+            for the numeric sensitivities of what was derived. After the whole total, a
+            sensitivity is left unclassified and counts as ``modulated`` (never exonerates).
     """
 
     total_s: float = math.inf
@@ -106,18 +119,37 @@ class TimeBudget:
     candidate_s: float = 120.0
     sensitivity_s: float = 60.0
     numeric_s: float = 60.0
+    fast_s: float = 60.0
+    symbolic_share: float = 1.0
+    fast_share: float = 1.0
 
     @classmethod
     def interactive(cls, total_s: float) -> TimeBudget:
-        """The command-line budget (``residuals``, ``select``): ``total_s`` for everything and
-        the tight per-step limits that let a 30-equation model finish within 60 s (10 s per
-        residual, 2 s per candidate and per symbolic sensitivity, 5 s numeric)."""
+        """The command-line budget (``residuals``, ``select``): ``total_s`` for everything,
+        half of it for symbolic derivations (then the fast forms), and the tight per-step
+        limits that let a 30-equation model finish within 60 s (10 s per residual, 2 s per
+        candidate and per symbolic sensitivity, 1 s per fast form, 5 s numeric)."""
         return cls(total_s=total_s, residual_s=10.0, candidate_s=2.0, sensitivity_s=2.0,
-                   numeric_s=5.0)
+                   numeric_s=5.0, fast_s=1.0, symbolic_share=INTERACTIVE_SYMBOLIC_SHARE,
+                   fast_share=INTERACTIVE_FAST_SHARE)
 
     def __post_init__(self) -> None:
-        for name in ("total_s", "residual_s", "candidate_s", "sensitivity_s", "numeric_s"):
+        for name in ("total_s", "residual_s", "candidate_s", "sensitivity_s", "numeric_s",
+                     "fast_s"):
             check_seconds(getattr(self, name), name)
+        for name, low in (("symbolic_share", 0.0), ("fast_share", self.symbolic_share)):
+            share = getattr(self, name)
+            if isinstance(share, bool) or not isinstance(share, (int, float)) \
+                    or not (low < share <= 1 or share == low > 0):
+                raise OptionError(f"{name} must be a fraction in ({low:g}, 1], got {share!r}")
+
+
+INTERACTIVE_SYMBOLIC_SHARE = 0.5
+"""The command-line budget's symbolic share: half of ``--time-budget`` for symbolic
+derivations and sensitivities (bench/bench_budgets.py)."""
+INTERACTIVE_FAST_SHARE = 0.75
+"""The command-line budget's derivation share: fast forms of the ARRs left until three
+quarters of ``--time-budget``; the last quarter classifies what was derived numerically."""
 
 
 DEFAULT_TOTAL_S = 40.0
@@ -361,10 +393,23 @@ class Session:
     progress: Progress | None = None
     started: float = field(default_factory=now)
     notes: list[str] = field(default_factory=list)
+    memo: dict[object, object] = field(default_factory=dict)
+    """What this session derived, by the deriver's key (``residuals/generate.py``: its fast
+    forms and failures, which depend on the budget and so never enter a process cache)."""
 
     def remaining(self) -> float:
         """s left of ``budget.total_s`` (``inf`` without a total)."""
         return self.budget.total_s - (now() - self.started)
+
+    def symbolic_remaining(self) -> float:
+        """s left of the total's symbolic share (``budget.symbolic_share``); after it,
+        residuals are derived in the fast form (``inf`` without a total)."""
+        return self.budget.total_s * self.budget.symbolic_share - (now() - self.started)
+
+    def fast_remaining(self) -> float:
+        """s left of the total's derivation share (``budget.fast_share``); after it, no
+        more ARRs are derived (``inf`` without a total)."""
+        return self.budget.total_s * self.budget.fast_share - (now() - self.started)
 
     def limit(self, seconds: float) -> float:
         """``seconds`` capped by what is left of the total (>= 1 ms)."""
@@ -406,6 +451,7 @@ def task(label: str, total: int) -> Iterator[Step]:
         yield step
 
 
-__all__ = ["CAN_INTERRUPT", "DEFAULT_TOTAL_S", "Deadline", "Progress", "Session", "TimeBudget",
+__all__ = ["CAN_INTERRUPT", "DEFAULT_TOTAL_S", "INTERACTIVE_FAST_SHARE",
+           "INTERACTIVE_SYMBOLIC_SHARE", "Deadline", "Progress", "Session", "TimeBudget",
            "attempt", "check", "check_seconds", "current", "now", "parse_seconds", "session",
            "task"]

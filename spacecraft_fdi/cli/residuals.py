@@ -91,7 +91,8 @@ def run(args: argparse.Namespace) -> int:
         skipped = dict(pipeline.SKIPPED_WHY) if mode == "structural" else {}
         out = sys.stderr if args.json == "-" else sys.stdout
         docs = []
-        numeric = 0
+        numeric = unclassified = 0
+        fast = 0
         with budget.task("fault sensitivity", len(arrs)) as step:
             for k, a in enumerate(arrs):
                 step(k, a.id)
@@ -110,8 +111,11 @@ def run(args: argparse.Namespace) -> int:
                         sens[f] = c
                         methods[f] = how
                 numeric += sum(1 for h in methods.values() if h == "numeric")
+                unclassified += sum(1 for h in methods.values() if h == "unclassified")
+                fast += r.derivation == "fast"
                 out.write(f"{a.id}  equations {{{' '.join(a.equations)}}}  faults "
-                          f"{{{' '.join(a.faults)}}}  residual equation {r.residual_equation}\n")
+                          f"{{{' '.join(a.faults)}}}  residual equation {r.residual_equation}"
+                          + ("  (fast form)" if r.derivation == "fast" else "") + "\n")
                 if args.steps:
                     for s in r.steps:
                         if s.how == "loop":     # solved by Newton each tick: its equation
@@ -126,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
                 body = sp.pretty(r.expr, use_unicode=True) if args.pretty else f"r = {r.expr}"
                 out.write("    " + body.replace("\n", "\n    ") + "\n")
                 out.write("    fault response: " + ", ".join(
-                    f"{f} {c}" + (" (numeric)" if methods[f] == "numeric" else "")
+                    f"{f} {c}" + (f" ({methods[f]})" if methods[f] != "symbolic" else "")
                     for f, c in sens.items()) + "\n")
                 docs.append({"id": a.id, "equations": list(a.equations),
                              "faults": list(a.faults),
@@ -134,17 +138,21 @@ def run(args: argparse.Namespace) -> int:
                              "fault_residual": str(r.fault_expr), "known": list(r.known),
                              "steps": [{"variable": s.variable, "equation": s.equation,
                                         "how": s.how, "value": str(s.value)} for s in r.steps],
+                             "derivation": r.derivation,
                              "sensitivity": sens, "sensitivity_method": methods,
                              "cost": list(r.cost)})
         elapsed = budget.now() - ses.started
         timed_out = {i: w for i, w in skipped.items() if "time budget" in w}
         if timed_out or numeric or ses.notes:
+            shown = " ".join(list(timed_out)[:20]) + (" ..." if len(timed_out) > 20 else "")
             sys.stderr.write(
                 f"note: time budget {args.time_budget:g} s (used {elapsed:.1f} s of CPU): "
-                f"{len(timed_out)} ARR(s) skipped on time ({' '.join(timed_out) or '-'}), "
-                f"{numeric} fault sensitivit{'y' if numeric == 1 else 'ies'} classified "
-                f"numerically (marked 'numeric'), {len(ses.notes)} note(s)"
-                f"{'; --json lists them' if args.json else ''}\n")
+                f"{len(docs) - fast} residual(s) derived symbolically, {fast} in the fast "
+                f"form (marked 'fast form'), {len(timed_out)} ARR(s) skipped on time "
+                f"({shown or '-'}), {numeric} fault sensitivit"
+                f"{'y' if numeric == 1 else 'ies'} classified numerically (marked 'numeric'), "
+                f"{unclassified} unclassified (marked 'unclassified'), {len(ses.notes)} "
+                f"note(s){'; --json lists them' if args.json else ''}\n")
     if args.json:
         write_json(args.json, {"model": model.name, "residuals": docs, "skipped": skipped,
                                "time_budget_s": args.time_budget,

@@ -98,6 +98,7 @@ Example:
 
 from __future__ import annotations
 
+import contextvars
 import functools
 import itertools
 from collections.abc import Iterable, Mapping, Sequence
@@ -119,6 +120,13 @@ if TYPE_CHECKING:
 
 _MAX_CANDIDATES = 20000
 _ENOUGH = 8
+_FAST: contextvars.ContextVar[bool] = contextvars.ContextVar("fast_derivation", default=False)
+"""True inside :func:`_generate_fast` (module docstring, "Fast form"): no ``sympy.solve``,
+no simplification, no expansion; the first buildable candidate is taken."""
+_FAST_BLOCKS: contextvars.ContextVar[bool] = contextvars.ContextVar("fast_blocks",
+                                                                    default=False)
+"""The fast form's second sweep: linear blocks by LU elimination (the first keeps them as
+Newton loops, cheaper; the second is for ARRs that need a block's unknowns differentiated)."""
 STATE_SUFFIX = "__state"
 """An integrated state ``x`` is the symbol ``x__state`` in a residual (``how = "state"``)."""
 LOOP_SUFFIX = "__loop"
@@ -185,6 +193,11 @@ class Residual:
     state_init: sp.Expr | None = field(default=None, compare=False)
     loops: tuple[tuple[tuple[str, ...], tuple[sp.Expr, ...]], ...] = field(default=(),
                                                                            compare=False)
+    derivation: str = "symbolic"
+    """``symbolic`` (the passes of the module docstring, with ``sympy.solve`` and
+    simplification) or ``fast`` (the fast form, module docstring "Fast form": what a command
+    with a time budget derives once the symbolic budget is spent; the same passes with
+    linear steps solved by coefficients, nonlinear ones and blocks by Newton, unsimplified)."""
     observer: bool = False
     """The states are integrated with output injection from the residual (``how = "state"``
     in the observer pass, module docstring 8.): each rate in ``states`` holds the injection
@@ -307,8 +320,29 @@ def generate_residual(model: Model, arr: Arr, *, prefer_states: bool = False) ->
            model.unknown, model.known, model.faults, tuple(sorted(model.parameters)),
            prefer_states)
     hit = _CACHE.get(key)
-    if hit is None:     # a timeout is raised, never cached
-        hit = _CACHE[key] = _bounded(model, arr, eqs, prefer_states)
+    if hit is not None:
+        return hit
+    # A session (a command with a time budget) remembers its own outcomes, fast forms and
+    # failures included, so that its later steps ask again for free and get the same
+    # answer; they never enter the process cache: a fast form or a timeout depends on the
+    # budget, and a later derivation without one must not inherit it.
+    from spacecraft_fdi import budget
+
+    seen = budget.current().memo
+    if key in seen:
+        out = seen[key]
+        if isinstance(out, ResidualError):
+            raise out
+        assert isinstance(out, Residual)
+        return out
+    try:
+        hit = _bounded(model, arr, eqs, prefer_states)
+    except ResidualError as exc:
+        seen[key] = exc
+        raise
+    if hit.derivation == "symbolic":
+        _CACHE[key] = hit
+    seen[key] = hit
     return hit
 
 
@@ -319,17 +353,40 @@ def _bounded(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool = 
     from spacecraft_fdi.errors import BudgetExceeded, ResidualTimeout
 
     ses = budget.current()
-    if ses.remaining() <= 0:
-        raise ResidualTimeout(f"{model.source}: {arr.id}: not derived: the total time budget "
+    if ses.symbolic_remaining() > 0:
+        seconds = max(min(ses.budget.residual_s, ses.symbolic_remaining()), 1e-3)
+        ok, out = budget.attempt(seconds, f"{arr.id}: residual derivation", _generate, model,
+                                 arr, eqs, prefer_states)
+        if ok:
+            assert isinstance(out, Residual)
+            return out
+        assert isinstance(out, BudgetExceeded)
+        why = f"no symbolic residual within its time budget ({out.seconds:.3g} s)"
+    else:
+        why = (f"the symbolic share ({ses.budget.symbolic_share:g}) of the total time budget "
+               f"({ses.budget.total_s:g} s) is spent")
+    if ses.fast_remaining() <= 0:
+        raise ResidualTimeout(f"{model.source}: {arr.id}: not derived: the derivation share "
+                              f"({ses.budget.fast_share:g}) of the total time budget "
                               f"({ses.budget.total_s:g} s) is spent")
-    seconds = ses.limit(ses.budget.residual_s)
-    ok, out = budget.attempt(seconds, f"{arr.id}: residual derivation", _generate, model, arr,
-                             eqs, prefer_states)
+    # the fast form (module docstring), within what is left of the derivation share
+    try:
+        ok, out = budget.attempt(max(min(ses.budget.fast_s, ses.fast_remaining()), 1e-3),
+                                 f"{arr.id}: fast residual derivation", _generate_fast, model,
+                                 arr, eqs, prefer_states)
+    except ResidualError as exc:
+        # the fast form's refusal is not the symbolic one's: what sympy could still solve
+        # (a quadratic's one admissible root, a bilinear block) must not read as underivable
+        raise ResidualTimeout(f"{model.source}: {arr.id}: not derived: {why}, and the fast "
+                              "form has no candidate (" + str(exc).split(": ", 2)[-1][:200]
+                              + "); a larger --time-budget may derive it symbolically"
+                              ) from None
     if not ok:
         assert isinstance(out, BudgetExceeded)
-        raise ResidualTimeout(f"{model.source}: {arr.id}: no residual within its time budget "
-                              f"({out.seconds:.3g} s)") from None
+        raise ResidualTimeout(f"{model.source}: {arr.id}: not derived: {why}, and no fast "
+                              f"form within its time budget ({out.seconds:.3g} s)") from None
     assert isinstance(out, Residual)
+    ses.note(f"{arr.id}: fast form ({why})")
     return out
 
 
@@ -422,7 +479,25 @@ def _generate(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool =
                     residual_equation=res.residual_equation, steps=res.steps,
                     fault_expr=res.fault_expr, expr=res.expr, known=res.known, cost=res.cost,
                     candidates=valid, states=res.states, state_init=res.state_init,
-                    loops=res.loops, observer=res.observer)
+                    loops=res.loops, observer=res.observer,
+                    derivation="fast" if _FAST.get() else "symbolic")
+
+
+def _generate_fast(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool = False
+                   ) -> Residual:
+    """:func:`_generate` in the fast form (module docstring, "Fast form")."""
+    token = _FAST.set(True)
+    try:
+        try:
+            return _generate(model, arr, eqs, prefer_states)
+        except ResidualError:
+            blocks = _FAST_BLOCKS.set(True)
+            try:
+                return _generate(model, arr, eqs, prefer_states)
+            finally:
+                _FAST_BLOCKS.reset(blocks)
+    finally:
+        _FAST.reset(token)
 
 
 def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str, Equation]]],
@@ -447,7 +522,8 @@ def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str
                 break
         try:
             ok, built = _budget.attempt(  # a candidate that runs out is skipped with a note
-                _budget.current().limit(_budget.current().budget.candidate_s),
+                _budget.current().budget.candidate_s if _FAST.get()   # bounded by fast_s
+                else _budget.current().limit(_budget.current().budget.candidate_s),
                 f"{arr.id}: candidate with residual equation {e_r.id}", _build, e_r, matching,
                 xs, known | faults, params, blocks=blocks, states=states, loops=loops,
                 param_values=param_values, observer=observer, tables=tables)
@@ -498,6 +574,8 @@ def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str
             fexpr = _loop_fault_paths(fexpr, steps, faults)
         if since_good is None and cost[0] == cost[2] == 0 and (cost[1] == 0 or states):
             since_good = 0          # with states: integrals/states are expected, stop early
+        if since_good is None and _FAST.get():
+            since_good = _ENOUGH        # the fast form: the first buildable candidate
         if best is None or cost < best[0]:
             syms = rexpr.free_symbols.union(*(g.free_symbols for _n, g in sdefs),
                                             *(f.free_symbols for _n, fs in ldefs for f in fs))
@@ -539,12 +617,34 @@ def _matchings(eqs: Sequence[Equation], xs: Sequence[str]) -> Iterable[dict[str,
     """Every assignment of distinct equations to the unknowns xs (each containing its var)."""
     if len(eqs) < len(xs):
         return
-    options = [[e for e in eqs if x in e.signals] for x in xs]
+    options = [[k for k, e in enumerate(eqs) if x in e.signals] for x in xs]
     if any(not o for o in options):
         return
-    for combo in itertools.product(*options):
-        if len({id(e) for e in combo}) == len(combo):
-            yield dict(zip(xs, combo, strict=True))
+    # Depth-first over the unknowns in order, each taking its options in order: the same
+    # assignments in the same (lexicographic) order as filtering itertools.product, without
+    # building the product (on 13-unknown sets it was most of a fast derivation). An unknown
+    # left without a free option prunes the branch early (forward checking).
+    n = len(xs)
+    used = [False] * len(eqs)
+    chosen = [0] * n
+
+    def feasible(i: int) -> bool:
+        return all(any(not used[k] for k in options[j]) for j in range(i, n))
+
+    def walk(i: int) -> Iterable[dict[str, Equation]]:
+        if i == n:
+            yield {x: eqs[k] for x, k in zip(xs, chosen, strict=True)}
+            return
+        for k in options[i]:
+            if used[k]:
+                continue
+            used[k] = True
+            chosen[i] = k
+            if feasible(i + 1):
+                yield from walk(i + 1)
+            used[k] = False
+
+    yield from walk(0)
 
 
 def _zero_faults(expr: sp.Expr, faults: set[str]) -> sp.Expr:
@@ -559,16 +659,22 @@ def _zero_faults(expr: sp.Expr, faults: set[str]) -> sp.Expr:
             reps[app] = sp.Integer(0)
     expr = expr.xreplace(reps)
     expr = expr.xreplace({sp.Symbol(f): sp.Integer(0) for f in faults})
-    return sp.expand(expr)
+    return expr if _FAST.get() else sp.expand(expr)
 
 
 def _appearances(eq: Equation, x: str) -> tuple[bool, set[int]]:
     """(x appears undifferentiated, set of derivative orders of x) in eq."""
+    plain, orders = _appearances_in(eq.residual, x)
+    return plain, set(orders)
+
+
+@functools.lru_cache(maxsize=4096)
+def _appearances_in(body: sp.Expr, x: str) -> tuple[bool, frozenset[int]]:
+    """:func:`_appearances` of one equation body (memoised: every candidate asks again)."""
     import sympy as sp
 
     from spacecraft_fdi.model.expr import der
 
-    body = eq.residual
     sym = sp.Symbol(x)
     orders = set()
     reps = {}
@@ -578,7 +684,7 @@ def _appearances(eq: Equation, x: str) -> tuple[bool, set[int]]:
             orders.add(k)
         reps[app] = sp.Dummy()
     plain = sym in body.xreplace(reps).free_symbols
-    return plain, orders
+    return plain, frozenset(orders)
 
 
 def _how(matching: Mapping[str, Equation], states: bool = False) -> dict[str, str] | None:
@@ -1062,7 +1168,8 @@ def _loop_step(block: Sequence[str], matching: Mapping[str, Equation],
 def _linear_block(block: Sequence[str], matching: Mapping[str, Equation],
                   values: dict[str, sp.Expr], steps: list[Step], params: frozenset[str]
                   ) -> bool:
-    """Solve ``block`` jointly when linear with one solution (``how = "block"``)."""
+    """Solve ``block`` jointly when linear with one solution (``how = "block"``; in the fast
+    form by LU elimination, unsimplified: :func:`_block_solution_fast`)."""
     import sympy as sp
 
     from spacecraft_fdi.residuals import memo
@@ -1077,7 +1184,10 @@ def _linear_block(block: Sequence[str], matching: Mapping[str, Equation],
     for x, b in zip(block, bodies, strict=True):
         for sym in syms:
             _check_invertible(matching[x], x, b, sym)
-    sol = memo.solve_linear(bodies, syms, lambda: _block_solution(bodies, syms))
+    if _FAST.get() and not _FAST_BLOCKS.get():
+        return False                # the fast form's first sweep: Newton loops instead
+    sol = _block_solution_fast(bodies, syms) if _FAST.get() else \
+        memo.solve_linear(bodies, syms, lambda: _block_solution(bodies, syms))
     if sol is None:
         return False
     for x, sym in zip(block, syms, strict=True):
@@ -1108,6 +1218,38 @@ def _block_solution(bodies: Sequence[sp.Expr], syms: Sequence[sp.Symbol]
     if len(sols) != 1 or set(sols[0]) != set(syms):
         return None
     return {sym: sols[0][sym].xreplace(back) for sym in syms}
+
+
+def _block_solution_fast(bodies: Sequence[sp.Expr], syms: Sequence[sp.Symbol]
+                         ) -> dict[sp.Symbol, sp.Expr] | None:
+    """The fast form's linear block: ``A y = b`` by LU elimination without simplification
+    (``sympy.linear_eq_to_matrix`` refuses a nonlinear block: None, the loop pass then keeps
+    it for Newton); None as well when a pivot is zero as written.
+
+    Example:
+        >>> import sympy as sp
+        >>> x, y, a = sp.symbols("x y a")
+        >>> _block_solution_fast([x + y - a, x - y], [x, y])
+        {x: a/2, y: a/2}
+    """
+    import sympy as sp
+
+    from spacecraft_fdi.model.expr import der, integral
+
+    atoms = {a: sp.Dummy() for b in bodies for a in b.atoms(der) | b.atoms(integral)}
+    if any(any(s in a.free_symbols for s in syms) for a in atoms):
+        return None
+    back = {v: k for k, v in atoms.items()}
+    try:
+        mat, rhs = sp.linear_eq_to_matrix([b.xreplace(atoms) for b in bodies], list(syms))
+        if any(any(s in e.free_symbols for s in syms) for e in mat):
+            return None
+        sol = mat.LUsolve(rhs)
+    except (ValueError, ZeroDivisionError, NotImplementedError, sp.PolynomialError):
+        return None     # NonlinearError and NonInvertibleMatrixError are ValueErrors
+    if any(v.has(sp.zoo, sp.nan, sp.oo) for v in sol):
+        return None
+    return {sym: v.xreplace(back) for sym, v in zip(syms, sol, strict=True)}
 
 
 def _monotone(ys: Sequence[float]) -> int:
@@ -1175,7 +1317,50 @@ def _solve(body: sp.Expr, var: sp.Symbol) -> list[sp.Expr]:
     """The roots of ``body = 0`` in ``var`` (memoised per process: residuals/memo.py)."""
     from spacecraft_fdi.residuals import memo
 
+    if _FAST.get():
+        return _solve_linear_fast(body, var)
     return memo.solve_one(body, var, _solve_afresh)
+
+
+def _solve_linear_fast(body: sp.Expr, var: sp.Symbol) -> list[sp.Expr]:
+    """The fast form's solve: ``var = -c0/c1`` when ``body`` is ``c1*var + c0`` with ``c1``
+    free of ``var`` (the coefficients by differentiation and substitution, unsimplified);
+    else no root (the loop pass then keeps the equation for Newton).
+
+    Example:
+        >>> import sympy as sp
+        >>> x, a, b = sp.symbols("x a b")
+        >>> _solve_linear_fast(a*x - b, x)
+        [b/a]
+        >>> _solve_linear_fast(a/x - b, x)
+        [a/b]
+        >>> _solve_linear_fast(x**2 - b, x)
+        []
+    """
+    import sympy as sp
+
+    from spacecraft_fdi.model.expr import der, integral
+
+    atoms = {a: sp.Dummy() for a in body.atoms(der) | body.atoms(integral)}
+    if var in atoms:
+        return []
+    flat = body.xreplace(atoms)
+    back = {v: k for k, v in atoms.items()}
+    c1 = sp.diff(flat, var)
+    if c1 != 0 and var not in c1.free_symbols:
+        return [(-flat.xreplace({var: sp.Integer(0)}) / c1).xreplace(back)]
+    # linear in 1/var (a conductance, a constant-power load read for its voltage)
+    u = sp.Dummy("u")
+    inv = flat.xreplace({var: 1 / u})
+    if var in inv.free_symbols:
+        return []
+    d1 = sp.diff(inv, u)
+    if d1 == 0 or u in d1.free_symbols:
+        return []
+    d0 = inv.xreplace({u: sp.Integer(0)})
+    if d0 == 0:
+        return []
+    return [(-d1 / d0).xreplace(back)]
 
 
 def _solve_afresh(body: sp.Expr, var: sp.Symbol) -> list[sp.Expr]:
@@ -1222,7 +1407,21 @@ def _clear_denominator(expr: sp.Expr, allowed: set[str]) -> tuple[sp.Expr, bool]
     Memoised per process (residuals/memo.py)."""
     from spacecraft_fdi.residuals import memo
 
+    if _FAST.get():
+        return expr, _signal_denominator(expr, allowed)
     return memo.pure("clear_denominator", _clear_denominator_afresh, expr, frozenset(allowed))
+
+
+def _signal_denominator(expr: sp.Expr, allowed: set[str]) -> bool:
+    """Some power with a negative exponent has a base holding a signal (the fast form's
+    denominator test, without ``together``)."""
+    import sympy as sp
+
+    for p in expr.atoms(sp.Pow):
+        if p.exp.is_number and p.exp.is_negative and \
+                {str(v) for v in p.base.free_symbols} & allowed:
+            return True
+    return False
 
 
 def _clear_denominator_afresh(expr: sp.Expr, allowed: frozenset[str]) -> tuple[sp.Expr, bool]:

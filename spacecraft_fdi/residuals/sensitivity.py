@@ -90,11 +90,13 @@ def classify_fault(residual: FaultForm, fault: str, *, faults: Iterable[str],
                    parameters: Iterable[str] | Mapping[str, float] = (),
                    ranges: Mapping[str, tuple[float, float]] | None = None
                    ) -> tuple[str, str]:
-    """``(class, method)``: :func:`fault_sensitivity`'s class and ``"symbolic"`` or
-    ``"numeric"``.
+    """``(class, method)``: :func:`fault_sensitivity`'s class and ``"symbolic"``,
+    ``"numeric"`` or ``"unclassified"`` (the session's total spent: ``modulated``, the class
+    that never exonerates).
 
     The symbolic rule (simplification of each coefficient) runs within the session's
-    ``sensitivity_s`` (``spacecraft_fdi/budget.py``); when it runs out, or the total is spent,
+    ``sensitivity_s`` (``spacecraft_fdi/budget.py``); when it runs out, or the total's symbolic
+    share is spent,
     :func:`numeric_sensitivity` decides the same question from the residual's partial
     derivatives evaluated at sampled points. ``parameters`` may map names to values (used by
     the numeric rule; names only: fixed sampled values).
@@ -107,13 +109,18 @@ def classify_fault(residual: FaultForm, fault: str, *, faults: Iterable[str],
         return marked, "symbolic"
     ses = budget.current()
     rid = getattr(residual, "id", "sensor hypothesis")   # shifted residuals have no id
-    if ses.remaining() > 0:
-        ok, out = budget.attempt(ses.limit(ses.budget.sensitivity_s),
+    if ses.symbolic_remaining() > 0:
+        ok, out = budget.attempt(max(min(ses.budget.sensitivity_s, ses.symbolic_remaining()),
+                                     1e-3),
                                  f"{rid}: sensitivity to {fault}", _symbolic_sensitivity,
                                  residual, fault, faults=faults, parameters=parameters)
         if ok:
             assert isinstance(out, str)
             return out, "symbolic"
+    if ses.remaining() <= 0:
+        ses.note(f"{rid}: sensitivity to {fault}: the total time budget is spent; "
+                 "unclassified, counted as modulated (never exonerates)")
+        return "modulated", "unclassified"
     ok, out = budget.attempt(ses.budget.numeric_s, f"{rid}: numeric sensitivity to "
                              f"{fault}", numeric_sensitivity, residual, fault, faults=faults,
                              parameters=parameters, ranges=ranges)

@@ -67,9 +67,16 @@ def test_the_hanging_sympy_gcd_is_interrupted() -> None:
     m = load_model(POWER)
     arrs = {a.id: a for a in analyze(m, mode="structural", causality="mixed").arrs}
     with budget.session(budget.TimeBudget(residual_s=1.0, candidate_s=0.5)) as ses:
-        with pytest.raises(ResidualTimeout, match="MSO30: no residual within its time budget"):
-            generate_residual(m, arrs["MSO30"])
+        r = generate_residual(m, arrs["MSO30"])     # then its fast form (residuals/generate.py)
+    assert r.derivation == "fast"
+    assert any(n.startswith("MSO30: fast form (no symbolic residual within its time budget")
+               for n in ses.notes)
     assert ses.remaining() == float("inf")
+    with budget.session(budget.TimeBudget(residual_s=1.0, candidate_s=0.5, fast_s=1e-3)):
+        with pytest.raises(ResidualTimeout, match=r"MSO30: not derived: no symbolic residual "
+                           r"within its time budget .*, and no fast form within its time "
+                           r"budget"):
+            generate_residual(m, arrs["MSO30"])
 
 
 def test_total_budget_spent_skips_with_a_reason() -> None:
@@ -112,12 +119,48 @@ def test_a_symbolic_sensitivity_out_of_time_is_numeric_and_said_so() -> None:
 
     y, v, f = sp.symbols("y V f")
     r = Residual("R", (), ("f",), "E", (), fault_expr=(y + f) * v / v - y, expr=sp.Integer(0))
-    with budget.session(budget.TimeBudget(total_s=1e-9)) as ses:
-        budget.attempt(0.01, "burn", _spin)          # the total is spent: numeric at once
+    with budget.session(budget.TimeBudget(total_s=1e3, symbolic_share=1e-12)) as ses:
+        budget.attempt(0.01, "burn", _spin)    # the symbolic share is spent: numeric at once
         cls, how = classify_fault(r, "f", faults=("f",))
     assert (cls, how) == ("direct", "numeric")
     assert any("classified numerically" in n for n in ses.notes)
     assert classify_fault(r, "f", faults=("f",)) == ("direct", "symbolic")
+
+
+def test_a_sensitivity_after_the_whole_total_is_unclassified_and_never_exonerates() -> None:
+    import sympy as sp
+
+    from spacecraft_fdi.residuals.generate import Residual
+    from spacecraft_fdi.residuals.sensitivity import classify_fault
+
+    y, f = sp.symbols("y f")
+    r = Residual("R", (), ("f",), "E", (), fault_expr=y + f - y, expr=sp.Integer(0))
+    with budget.session(budget.TimeBudget(total_s=1e-9)) as ses:
+        budget.attempt(0.01, "burn", _spin)
+        assert classify_fault(r, "f", faults=("f",)) == ("modulated", "unclassified")
+    assert any("unclassified, counted as modulated" in n for n in ses.notes)
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [
+    ({"symbolic_share": 0}, r"symbolic_share must be a fraction in \(0, 1\], got 0"),
+    ({"symbolic_share": 1.5}, r"symbolic_share must be a fraction"),
+    ({"symbolic_share": True}, r"symbolic_share must be a fraction"),
+    ({"symbolic_share": 0.5, "fast_share": 0.25},
+     r"fast_share must be a fraction in \(0.5, 1\], got 0.25"),
+    ({"fast_share": "1"}, r"fast_share must be a fraction"),
+    ({"fast_s": -1}, r"fast_s must be a positive number of seconds"),
+])
+def test_bad_budget_shares_are_refused(kwargs: dict[str, object], match: str) -> None:
+    with pytest.raises(OptionError, match=match):
+        budget.TimeBudget(**kwargs)  # type: ignore[arg-type]
+
+
+def test_the_interactive_budget_splits_the_total() -> None:
+    b = budget.TimeBudget.interactive(40.0)
+    assert (b.symbolic_share, b.fast_share) == (budget.INTERACTIVE_SYMBOLIC_SHARE,
+                                                budget.INTERACTIVE_FAST_SHARE)
+    assert 0 < b.symbolic_share <= b.fast_share <= 1
+    assert budget.TimeBudget().symbolic_share == budget.TimeBudget().fast_share == 1.0
 
 
 def test_progress_lines_when_not_a_tty_and_quiet() -> None:
@@ -166,6 +209,12 @@ def test_power_model_residuals_within_a_small_budget_progress_and_quiet(tmp_path
     assert any("time budget" in why for why in doc["skipped"].values())
     assert doc["residuals"], "the cheap MSOs come first and are derived"
     assert doc["time_budget_s"] == 2
+    # after the symbolic half of the budget, the ARRs left get fast forms, marked as such
+    forms = {r["derivation"] for r in doc["residuals"]}
+    assert forms == {"symbolic", "fast"}, forms
+    assert "(fast form)" in out.stdout and "in the fast form (marked 'fast form')" in out.stderr
+    assert all(not why.startswith("no residual") for why in doc["skipped"].values()
+               if "fast form" in why)
     quiet = _cli("residuals", str(POWER), "--mode", "structural", "--time-budget", "2",
                  "--quiet")
     assert quiet.returncode == 0
