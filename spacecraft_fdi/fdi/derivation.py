@@ -299,7 +299,11 @@ def derive_residuals(model: Model, arrs: Sequence[Arr], *, rate_hz: float, spec:
     full = model.full() if isinstance(model, cache.CachedModel) else model
     d = _derive(full, arrs, rate_hz=rate_hz, spec=spec, carried=set(carried), units=units,
                 streams_source=streams_source)
-    stored = key is not None and diskcache.write_entry("residuals", key, _to_payload(d))
+    # a fast form (derived under a command's time budget, residuals/generate.py) depends on
+    # that budget: it never enters the cache, whose entries later runs take as the residuals
+    fast = any(getattr(r, "derivation", "symbolic") != "symbolic" for r in d.residuals)
+    stored = key is not None and not fast and \
+        diskcache.write_entry("residuals", key, _to_payload(d))
     diskcache.STATS.last = "miss" if stored else "off"
     return Derived(model=model, residuals=d.residuals, bank=d.bank, signature=d.signature,
                    sensitivity=d.sensitivity, faults=d.faults,

@@ -85,6 +85,25 @@ For an ARR with equations E and unknowns X (|E| = |X| + 1, or more equations tha
    table, or the table entering nonlinearly (two roots) stays refused, naming the equation
    (:class:`NonSmoothInversion`).
 
+**Fast form** (issue 22 item 3, the derivation's numeric fallback; ``Residual.derivation =
+"fast"``). A command with a time budget (``residuals``, ``select``: ``spacecraft_fdi/
+budget.py``) derives symbolically only within the budget's symbolic share; an ARR whose own
+``residual_s`` runs out, or that comes after the share is spent, gets the fast form, within
+``fast_s`` and the budget's derivation share: the same passes and candidate order, but no
+``sympy.solve``, no simplification and no expansion. A step linear in its unknown (or in its
+reciprocal: ``I = P/V`` read for ``V``) is solved by its coefficients (``-c0/c1``,
+:func:`_solve_linear_fast`); anything else is kept for Newton (the loop pass, 7.); a linear
+block becomes a Newton loop too, or, on a second sweep for ARRs that need its unknowns
+differentiated, is solved by LU elimination (:func:`_block_solution_fast`); the first
+buildable candidate is taken instead of the cheapest of several. So a fast form is correct
+but not minimal: where it picks the symbolic candidate it is the same residual unsimplified
+(test/residuals/test_residuals_fast.py), elsewhere another valid one. An ARR the fast form
+cannot build (what only sympy solves: ``x = log(y)`` differentiated) is a timeout naming the
+fast form, never "no residual". Fast forms live in their session
+(``budget.Session.memo``), never in the process cache or the on-disk residual cache: the
+node, replay and calibration (no session) always derive the symbolic residuals, so the
+forms the thresholds were calibrated on never change with a command's budget.
+
 Nothing here knows the spacecraft: changing the model file changes the residuals.
 
 Example:
