@@ -110,11 +110,13 @@ def add_budget_options(p: argparse.ArgumentParser) -> None:
 
     d = TimeBudget.interactive(DEFAULT_TOTAL_S)
     p.add_argument("--time-budget", type=float, default=DEFAULT_TOTAL_S, metavar="S",
-                   help="seconds for all the symbolic work (residual derivation, fault "
-                   f"sensitivity; default {DEFAULT_TOTAL_S:g}); each residual also has "
-                   f"{d.residual_s:g} s, each candidate {d.candidate_s:g} s, each symbolic "
-                   f"sensitivity {d.sensitivity_s:g} s, then a numeric one (docs/residuals.md, "
-                   "'Time budgets')")
+                   help="CPU seconds for deriving residuals and their fault sensitivities "
+                   f"(default {DEFAULT_TOTAL_S:g}): the first {d.symbolic_share * 100:g} %% "
+                   f"symbolic (each residual {d.residual_s:g} s, each candidate "
+                   f"{d.candidate_s:g} s, each sensitivity {d.sensitivity_s:g} s), then "
+                   f"until {d.fast_share * 100:g} %% the fast form of the ARRs left ({d.fast_s:g} s "
+                   "each, no sympy.solve, marked 'fast form'), then numeric sensitivities "
+                   "(docs/residuals.md, 'Time budgets')")
     from spacecraft_fdi.progress import add_quiet_option
 
     add_quiet_option(p)
