@@ -104,8 +104,9 @@ class TimeBudget:
             fault counts as ``modulated`` (it never exonerates: the safe side).
         fast_s: One ARR's fast-form derivation (``residuals/generate.py``, "Fast form"), s:
             what an ARR gets once its ``residual_s`` or the symbolic share of the total is
-            spent (the derivation's numeric fallback). When it runs out too, or the total
-            is spent, the ARR is skipped with the reason.
+            spent (the derivation's numeric fallback), only with a finite ``total_s`` (a
+            command; the library's derivation never makes one). When it runs out too, or
+            the derivation share is spent, the ARR is skipped with the reason.
         symbolic_share: The fraction of ``total_s`` (0 < share <= 1) the symbolic
             derivations and sensitivities may use; then come the fast forms.
         fast_share: The fraction of ``total_s`` (``symbolic_share <= share <= 1``) after
@@ -124,32 +125,40 @@ class TimeBudget:
     fast_share: float = 1.0
 
     @classmethod
-    def interactive(cls, total_s: float) -> TimeBudget:
+    def interactive(cls, total_s: float, *, fast_share: float | None = None) -> TimeBudget:
         """The command-line budget (``residuals``, ``select``): ``total_s`` for everything,
         half of it for symbolic derivations (then the fast forms), and the tight per-step
         limits that let a 30-equation model finish within 60 s (10 s per residual, 2 s per
-        candidate and per symbolic sensitivity, 1 s per fast form, 5 s numeric)."""
+        candidate and per symbolic sensitivity, 1 s per fast form, 5 s numeric).
+        ``fast_share``: ``select`` derives and classifies ARR by ARR, so it takes 1 (fast
+        forms until the end; what is classified after it is ``unclassified``); ``residuals``
+        derives everything first and keeps the last quarter for the sensitivities."""
         return cls(total_s=total_s, residual_s=10.0, candidate_s=2.0, sensitivity_s=2.0,
                    numeric_s=5.0, fast_s=1.0, symbolic_share=INTERACTIVE_SYMBOLIC_SHARE,
-                   fast_share=INTERACTIVE_FAST_SHARE)
+                   fast_share=INTERACTIVE_FAST_SHARE if fast_share is None else fast_share)
 
     def __post_init__(self) -> None:
         for name in ("total_s", "residual_s", "candidate_s", "sensitivity_s", "numeric_s",
                      "fast_s"):
             check_seconds(getattr(self, name), name)
-        for name, low in (("symbolic_share", 0.0), ("fast_share", self.symbolic_share)):
-            share = getattr(self, name)
-            if isinstance(share, bool) or not isinstance(share, (int, float)) \
-                    or not (low < share <= 1 or share == low > 0):
-                raise OptionError(f"{name} must be a fraction in ({low:g}, 1], got {share!r}")
+        share = self.symbolic_share
+        if isinstance(share, bool) or not isinstance(share, (int, float)) \
+                or not 0 < share <= 1:
+            raise OptionError(f"symbolic_share must be a fraction in (0, 1], got {share!r}")
+        share = self.fast_share
+        if isinstance(share, bool) or not isinstance(share, (int, float)) \
+                or not self.symbolic_share <= share <= 1:
+            raise OptionError(f"fast_share must be a fraction in [symbolic_share = "
+                              f"{self.symbolic_share:g}, 1], got {share!r}")
 
 
 INTERACTIVE_SYMBOLIC_SHARE = 0.5
 """The command-line budget's symbolic share: half of ``--time-budget`` for symbolic
 derivations and sensitivities (bench/bench_budgets.py)."""
 INTERACTIVE_FAST_SHARE = 0.75
-"""The command-line budget's derivation share: fast forms of the ARRs left until three
-quarters of ``--time-budget``; the last quarter classifies what was derived numerically."""
+"""The command-line budget's derivation share (``residuals``): fast forms of the ARRs left
+until three quarters of ``--time-budget``; the last quarter classifies what was derived
+numerically (``select``, which classifies as it derives, uses 1)."""
 
 
 DEFAULT_TOTAL_S = 40.0

@@ -103,27 +103,30 @@ def config_from_args(args: argparse.Namespace, *, thresholds: bool = True) -> An
     return FdiConfig.default(**over)
 
 
-def add_budget_options(p: argparse.ArgumentParser) -> None:
+def add_budget_options(p: argparse.ArgumentParser, *, fast_share: float | None = None
+                       ) -> None:
     """Add ``--time-budget S`` and ``--quiet`` (symbolic time budget, progress on stderr;
-    ``spacecraft_fdi/budget.py``)."""
+    ``spacecraft_fdi/budget.py``; ``fast_share`` as the command's :func:`budget_session`)."""
     from spacecraft_fdi.budget import DEFAULT_TOTAL_S, TimeBudget
 
-    d = TimeBudget.interactive(DEFAULT_TOTAL_S)
+    d = TimeBudget.interactive(DEFAULT_TOTAL_S, fast_share=fast_share)
     p.add_argument("--time-budget", type=float, default=DEFAULT_TOTAL_S, metavar="S",
                    help="CPU seconds for deriving residuals and their fault sensitivities "
                    f"(default {DEFAULT_TOTAL_S:g}): the first {d.symbolic_share * 100:g} %% "
                    f"symbolic (each residual {d.residual_s:g} s, each candidate "
                    f"{d.candidate_s:g} s, each sensitivity {d.sensitivity_s:g} s), then "
-                   f"until {d.fast_share * 100:g} %% the fast form of the ARRs left ({d.fast_s:g} s "
-                   "each, no sympy.solve, marked 'fast form'), then numeric sensitivities "
+                   f"until {d.fast_share * 100:g} %% the fast form of the ARRs left "
+                   f"({d.fast_s:g} s each, no sympy.solve, marked 'fast form'), then numeric "
+                   "sensitivities "
                    "(docs/residuals.md, 'Time budgets')")
     from spacecraft_fdi.progress import add_quiet_option
 
     add_quiet_option(p)
 
 
-def budget_session(args: argparse.Namespace) -> Any:
-    """The :func:`spacecraft_fdi.budget.session` the options describe (a context manager).
+def budget_session(args: argparse.Namespace, *, fast_share: float | None = None) -> Any:
+    """The :func:`spacecraft_fdi.budget.session` the options describe (a context manager;
+    ``fast_share``: :meth:`TimeBudget.interactive`'s).
 
     Raises:
         OptionError: ``--time-budget`` not a positive number of seconds.
@@ -131,4 +134,5 @@ def budget_session(args: argparse.Namespace) -> Any:
     from spacecraft_fdi.budget import Progress, TimeBudget, check_seconds, session
 
     total = check_seconds(args.time_budget, "--time-budget")
-    return session(TimeBudget.interactive(total), progress=Progress(enabled=not args.quiet))
+    return session(TimeBudget.interactive(total, fast_share=fast_share),
+                   progress=Progress(enabled=not args.quiet))

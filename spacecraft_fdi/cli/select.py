@@ -32,6 +32,9 @@ from spacecraft_fdi.cli._options import add_budget_options, budget_session
 from spacecraft_fdi.cli._types import float_in, seed
 
 MODES = ("paper", "complete", "structural")
+SELECT_FAST_SHARE = 1.0
+"""``select``'s derivation share of ``--time-budget`` (budget.py): it derives and classifies
+ARR by ARR, so fast forms run to the end (a share kept for sensitivities would stay unused)."""
 CAUSALITIES = ("der", "int", "mixed")
 SOLVER_NAMES = ("ilp", "bpso", "greedy")
 CRITERION_NAMES = ("directional", "pairwise", "strong")
@@ -88,7 +91,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      "X/models/NAME.yaml: X/selections/NAME.yaml; the packaged probe keeps "
                      "its own under config/), the default of fdi_node, replay and calibrate "
                      "(the packaged probe's is --mode paper --criterion strong)")
-    add_budget_options(p)
+    add_budget_options(p, fast_share=SELECT_FAST_SHARE)
     p.set_defaults(func=run)
 
 
@@ -126,7 +129,7 @@ def run(args: argparse.Namespace) -> int:
         from spacecraft_fdi.detection.thresholds import load_thresholds
 
         thresholds = load_thresholds(args.thresholds)
-    with budget_session(args) as ses:
+    with budget_session(args, fast_share=SELECT_FAST_SHARE) as ses:
         result = analyze(model, mode=args.mode, level=args.level,
                          causality=args.causality or "mixed")
         sel = select_arrs(result.arrs, result.faults, solver=args.solver,

@@ -35,6 +35,7 @@ Example:
 from __future__ import annotations
 
 import ast
+import functools
 import math
 from collections.abc import Callable
 
@@ -617,6 +618,13 @@ def time_derivative(expr: sp.Expr, constants: frozenset[str] = frozenset()) -> s
         >>> time_derivative(sp.Abs(x)), time_derivative(sp.Min(x, y))
         (der(x)*sign(x), der(x)*Heaviside(-x + y) + der(y)*Heaviside(x - y))
     """
+    return _time_derivative(expr, frozenset(constants))
+
+
+@functools.lru_cache(maxsize=4096)
+def _time_derivative(expr: sp.Expr, constants: frozenset[str]) -> sp.Expr:
+    """:func:`time_derivative`, memoised per process (a pure function of its arguments: the
+    residual generator asks for the same derivative in every candidate sharing a step)."""
     body, _fwd, back = _realify(expr)
     result = sp.Integer(0)
     for sym in sorted(body.free_symbols, key=sp.default_sort_key):

@@ -89,14 +89,17 @@ For an ARR with equations E and unknowns X (|E| = |X| + 1, or more equations tha
 "fast"``). A command with a time budget (``residuals``, ``select``: ``spacecraft_fdi/
 budget.py``) derives symbolically only within the budget's symbolic share; an ARR whose own
 ``residual_s`` runs out, or that comes after the share is spent, gets the fast form, within
-``fast_s`` and the budget's derivation share: the same passes and candidate order, but no
+``fast_s`` and the budget's derivation share (only in a session with a finite total: the
+library's derivation never makes one): the same passes and candidate order, but no
 ``sympy.solve``, no simplification and no expansion. A step linear in its unknown (or in its
 reciprocal: ``I = P/V`` read for ``V``) is solved by its coefficients (``-c0/c1``,
 :func:`_solve_linear_fast`); anything else is kept for Newton (the loop pass, 7.); a linear
 block becomes a Newton loop too, or, on a second sweep for ARRs that need its unknowns
 differentiated, is solved by LU elimination (:func:`_block_solution_fast`); the first
-buildable candidate is taken instead of the cheapest of several. So a fast form is correct
-but not minimal: where it picks the symbolic candidate it is the same residual unsimplified
+buildable candidate is taken instead of the cheapest of several. Unexpanded expressions
+can cancel unseen, so a residual, or a coefficient divided by, that vanishes at random points
+is refused (:func:`_numerically_zero`). So a fast form is correct but not minimal: where it
+picks the symbolic candidate it is the same residual unsimplified
 (test/residuals/test_residuals_fast.py), elsewhere another valid one. An ARR the fast form
 cannot build (what only sympy solves: ``x = log(y)`` differentiated) is a timeout naming the
 fast form, never "no residual". Fast forms live in their session
@@ -120,6 +123,7 @@ from __future__ import annotations
 import contextvars
 import functools
 import itertools
+import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -380,6 +384,11 @@ def _bounded(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool = 
             assert isinstance(out, Residual)
             return out
         assert isinstance(out, BudgetExceeded)
+        if not math.isfinite(ses.budget.total_s):
+            # no command budget (build_pipeline: fdi_node, replay, calibrate, campaigns):
+            # never a fast form, whose residual would differ from the calibrated one
+            raise ResidualTimeout(f"{model.source}: {arr.id}: no residual within its time "
+                                  f"budget ({out.seconds:.3g} s)") from None
         why = f"no symbolic residual within its time budget ({out.seconds:.3g} s)"
     else:
         why = (f"the symbolic share ({ses.budget.symbolic_share:g}) of the total time budget "
@@ -394,6 +403,8 @@ def _bounded(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool = 
                                  f"{arr.id}: fast residual derivation", _generate_fast, model,
                                  arr, eqs, prefer_states)
     except ResidualError as exc:
+        if "not overdetermined" in str(exc):
+            raise                       # structural: no budget derives it
         # the fast form's refusal is not the symbolic one's: what sympy could still solve
         # (a quadratic's one admissible root, a bilinear block) must not read as underivable
         raise ResidualTimeout(f"{model.source}: {arr.id}: not derived: {why}, and the fast "
@@ -505,18 +516,17 @@ def _generate(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool =
 def _generate_fast(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool = False
                    ) -> Residual:
     """:func:`_generate` in the fast form (module docstring, "Fast form")."""
-    token = _FAST.set(True)
+    # run in a copy of the context: an interrupt (the budget's asynchronous exception) that
+    # lands between setting a flag and resetting it cannot leave the caller in the fast form
+    def sweep(blocks: bool) -> Residual:
+        _FAST.set(True)
+        _FAST_BLOCKS.set(blocks)
+        return _generate(model, arr, eqs, prefer_states)
+
     try:
-        try:
-            return _generate(model, arr, eqs, prefer_states)
-        except ResidualError:
-            blocks = _FAST_BLOCKS.set(True)
-            try:
-                return _generate(model, arr, eqs, prefer_states)
-            finally:
-                _FAST_BLOCKS.reset(blocks)
-    finally:
-        _FAST.reset(token)
+        return contextvars.copy_context().run(sweep, False)
+    except ResidualError:
+        return contextvars.copy_context().run(sweep, True)
 
 
 def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str, Equation]]],
@@ -561,8 +571,8 @@ def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str
             continue                    # buildable without the table pass: tried before
         valid += 1
         rexpr = _zero_faults(fexpr, faults)
-        if rexpr == 0:
-            continue
+        if rexpr == 0 or (_FAST.get() and _numerically_zero(rexpr)):
+            continue                    # unexpanded (fast form): zero at random points
         sdefs = tuple((f"{s.variable}{STATE_SUFFIX}", _zero_faults(s.value, faults))
                       for s in steps if s.how == "state")
         if sdefs and not {f"{s.variable}{STATE_SUFFIX}" for s in steps if s.how == "state"} \
@@ -1243,7 +1253,8 @@ def _block_solution_fast(bodies: Sequence[sp.Expr], syms: Sequence[sp.Symbol]
                          ) -> dict[sp.Symbol, sp.Expr] | None:
     """The fast form's linear block: ``A y = b`` by LU elimination without simplification
     (``sympy.linear_eq_to_matrix`` refuses a nonlinear block: None, the loop pass then keeps
-    it for Newton); None as well when a pivot is zero as written.
+    it for Newton); None as well for a singular block (sympy's LU swaps rows where a pivot is
+    zero).
 
     Example:
         >>> import sympy as sp
@@ -1367,19 +1378,69 @@ def _solve_linear_fast(body: sp.Expr, var: sp.Symbol) -> list[sp.Expr]:
     back = {v: k for k, v in atoms.items()}
     c1 = sp.diff(flat, var)
     if c1 != 0 and var not in c1.free_symbols:
-        return [(-flat.xreplace({var: sp.Integer(0)}) / c1).xreplace(back)]
-    # linear in 1/var (a conductance, a constant-power load read for its voltage)
-    u = sp.Dummy("u")
-    inv = flat.xreplace({var: 1 / u})
-    if var in inv.free_symbols:
+        # coefficients as written are unsimplified: one that is zero at random points is
+        # zero (x*(a+1)**2 - x*(a**2+2*a+1) does not determine x)
+        if _numerically_zero(c1):
+            return []
+        root = -flat.xreplace({var: sp.Integer(0)}) / c1
+    else:
+        # linear in 1/var (a conductance, a constant-power load read for its voltage)
+        u = sp.Dummy("u")
+        inv = flat.xreplace({var: 1 / u})
+        if var in inv.free_symbols:
+            return []
+        d1 = sp.diff(inv, u)
+        if d1 == 0 or u in d1.free_symbols or _numerically_zero(d1):
+            return []
+        d0 = inv.xreplace({u: sp.Integer(0)})
+        if d0 == 0 or _numerically_zero(d0):
+            return []
+        root = -d1 / d0
+    if root.has(sp.zoo, sp.nan, sp.oo, -sp.oo):
         return []
-    d1 = sp.diff(inv, u)
-    if d1 == 0 or u in d1.free_symbols:
-        return []
-    d0 = inv.xreplace({u: sp.Integer(0)})
-    if d0 == 0:
-        return []
-    return [(-d1 / d0).xreplace(back)]
+    return [root.xreplace(back)]
+
+
+_ZERO_POINTS = 3
+"""Random points at which the fast form tests an unsimplified expression for zero."""
+
+
+def _numerically_zero(expr: sp.Expr) -> bool:
+    """``expr`` (der/integral atoms and symbols drawn independently in [0.5, 2]) is zero at
+    :data:`_ZERO_POINTS` random points: the fast form's test for an expression that cancels
+    without being expanded. A non-zero rational or analytic expression vanishes at random
+    points with probability zero; points where it is undefined are dropped, and with none
+    left it counts as zero (unusable either way).
+
+    Example:
+        >>> import sympy as sp
+        >>> a, x = sp.symbols("a x")
+        >>> _numerically_zero((a + 1)**2 - a**2 - 2*a - 1), _numerically_zero(a*x - 1)
+        (True, False)
+    """
+    import random
+
+    import sympy as sp
+
+    from spacecraft_fdi.model.expr import der, integral
+
+    rng = random.Random(str(expr))
+    atoms = sorted(expr.atoms(der) | expr.atoms(integral), key=str)
+    for _ in range(_ZERO_POINTS):
+        point: dict[sp.Expr, sp.Expr] = {a: sp.Float(rng.uniform(0.5, 2.0)) for a in atoms}
+        flat = expr.xreplace(point)
+        flat = flat.xreplace({s: sp.Float(rng.uniform(0.5, 2.0)) for s in flat.free_symbols})
+        try:
+            v = complex(flat.evalf(30))
+        except (TypeError, ValueError, ZeroDivisionError):
+            continue
+        if not (math.isfinite(v.real) and math.isfinite(v.imag)):
+            continue
+        scale = max(1.0, max((abs(complex(t.evalf(30))) for t in sp.Add.make_args(flat)
+                              if t.is_number), default=1.0))
+        if abs(v) > 1e-12 * scale:
+            return False
+    return True
 
 
 def _solve_afresh(body: sp.Expr, var: sp.Symbol) -> list[sp.Expr]:

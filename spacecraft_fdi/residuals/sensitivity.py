@@ -107,6 +107,8 @@ def classify_fault(residual: FaultForm, fault: str, *, faults: Iterable[str],
     marked = _observer_class(residual, fault)
     if marked is not None:
         return marked, "symbolic"
+    if fault not in {str(v) for v in residual.fault_expr.free_symbols}:
+        return "none", "symbolic"       # not in the response at all (der/integral included)
     ses = budget.current()
     rid = getattr(residual, "id", "sensor hypothesis")   # shifted residuals have no id
     if ses.symbolic_remaining() > 0:

@@ -67,12 +67,18 @@ def test_the_hanging_sympy_gcd_is_interrupted() -> None:
     m = load_model(POWER)
     arrs = {a.id: a for a in analyze(m, mode="structural", causality="mixed").arrs}
     with budget.session(budget.TimeBudget(residual_s=1.0, candidate_s=0.5)) as ses:
-        r = generate_residual(m, arrs["MSO30"])     # then its fast form (residuals/generate.py)
+        # no command total (the library's build_pipeline): an error naming the ARR, never
+        # a fast form whose residual would differ from the calibrated one
+        with pytest.raises(ResidualTimeout, match="MSO30: no residual within its time budget"):
+            generate_residual(m, arrs["MSO30"])
+    assert ses.remaining() == float("inf")
+    with budget.session(budget.TimeBudget(total_s=600, residual_s=1.0, candidate_s=0.5)) as ses:
+        r = generate_residual(m, arrs["MSO30"])     # a command: then its fast form
     assert r.derivation == "fast"
     assert any(n.startswith("MSO30: fast form (no symbolic residual within its time budget")
                for n in ses.notes)
-    assert ses.remaining() == float("inf")
-    with budget.session(budget.TimeBudget(residual_s=1.0, candidate_s=0.5, fast_s=1e-3)):
+    with budget.session(budget.TimeBudget(total_s=600, residual_s=1.0, candidate_s=0.5,
+                                          fast_s=1e-3)):
         with pytest.raises(ResidualTimeout, match=r"MSO30: not derived: no symbolic residual "
                            r"within its time budget .*, and no fast form within its time "
                            r"budget"):
@@ -137,7 +143,9 @@ def test_a_sensitivity_after_the_whole_total_is_unclassified_and_never_exonerate
     r = Residual("R", (), ("f",), "E", (), fault_expr=y + f - y, expr=sp.Integer(0))
     with budget.session(budget.TimeBudget(total_s=1e-9)) as ses:
         budget.attempt(0.01, "burn", _spin)
-        assert classify_fault(r, "f", faults=("f",)) == ("modulated", "unclassified")
+        assert classify_fault(r, "f", faults=("f", "g")) == ("modulated", "unclassified")
+        # a fault the response does not hold is none, whatever the budget
+        assert classify_fault(r, "g", faults=("f", "g")) == ("none", "symbolic")
     assert any("unclassified, counted as modulated" in n for n in ses.notes)
 
 
@@ -146,7 +154,7 @@ def test_a_sensitivity_after_the_whole_total_is_unclassified_and_never_exonerate
     ({"symbolic_share": 1.5}, r"symbolic_share must be a fraction"),
     ({"symbolic_share": True}, r"symbolic_share must be a fraction"),
     ({"symbolic_share": 0.5, "fast_share": 0.25},
-     r"fast_share must be a fraction in \(0.5, 1\], got 0.25"),
+     r"fast_share must be a fraction in \[symbolic_share = 0.5, 1\], got 0.25"),
     ({"fast_share": "1"}, r"fast_share must be a fraction"),
     ({"fast_s": -1}, r"fast_s must be a positive number of seconds"),
 ])
@@ -160,6 +168,7 @@ def test_the_interactive_budget_splits_the_total() -> None:
     assert (b.symbolic_share, b.fast_share) == (budget.INTERACTIVE_SYMBOLIC_SHARE,
                                                 budget.INTERACTIVE_FAST_SHARE)
     assert 0 < b.symbolic_share <= b.fast_share <= 1
+    assert budget.TimeBudget.interactive(40.0, fast_share=1.0).fast_share == 1.0
     assert budget.TimeBudget().symbolic_share == budget.TimeBudget().fast_share == 1.0
 
 

@@ -62,6 +62,7 @@ def test_where_the_fast_form_picks_the_symbolic_candidate_it_is_the_same_residua
         sym = generate_residual(m, a)
         fast = gen._generate_fast(m, a, [m.equation(e) for e in a.equations])
         assert fast.derivation == "fast" and sym.derivation == "symbolic"
+        assert not gen._numerically_zero(fast.expr), a.id
         if _shape(fast) != _shape(sym) or sym.loops:
             continue
         same += 1
@@ -110,6 +111,35 @@ def test_what_only_sympy_solves_is_a_timeout_naming_the_fast_form() -> None:
         with pytest.raises(ResidualTimeout, match=r"MSO1: not derived: the symbolic share "
                            r".* and the fast form has no candidate .* a larger --time-budget"):
             generate_residual(m, arr)
+
+
+def test_a_fast_form_that_cancels_without_expansion_is_no_residual() -> None:
+    """E1 and E2 state the same relation (``x1 = u*x2 + u``) written differently: the
+    solved candidates' residuals are ``u*y - u*(y + 1) + u``-like, zero for every input once
+    expanded. The fast form expands nothing, so it tests for zero at random points and
+    refuses them, rather than a residual that never fires (and faults counted as detected by
+    it); what is left is what the symbolic derivation gives too: the loop of E1 and E2
+    (singular: INVALID at every tick, counted)."""
+    m = model_from_dict({
+        "name": "same_relation_twice",
+        "signals": {"unknown": ["x1", "x2"], "measured": ["y"], "inputs": ["u"]},
+        "faults": ["f1", "f2", "f3"],
+        "equations": [{"id": "E1", "lhs": "x1", "expr": "x1 = u*(x2 + 1) + f1"},
+                      {"id": "E2", "lhs": "x1", "expr": "x1 = u*x2 + u + f2"},
+                      {"id": "E3", "lhs": "y", "expr": "y = x2 + f3"}]})
+    arr = Arr("MSO1", ("E1", "E2", "E3"), ("f1", "f2", "f3"), ())
+    fast = gen._generate_fast(m, arr, [m.equation(e) for e in arr.equations])
+    assert not gen._numerically_zero(fast.expr)
+    assert _shape(fast) == _shape(generate_residual(m, arr))
+    assert {s.how for s in fast.steps} == {"loop"}
+
+
+def test_an_unsimplified_zero_coefficient_determines_nothing() -> None:
+    x, a, b = sp.symbols("x a b")
+    zero = (a + 1)**2 - a**2 - 2 * a - 1
+    assert gen._solve_linear_fast(x * zero - b, x) == []
+    assert gen._solve_linear_fast(zero / x - b, x) == []
+    assert gen._numerically_zero(zero) and not gen._numerically_zero(zero + der(x))
 
 
 def test_linear_steps_and_blocks_of_the_fast_form() -> None:
