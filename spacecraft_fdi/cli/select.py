@@ -107,6 +107,7 @@ def run(args: argparse.Namespace) -> int:
         select_arrs,
         write_selection,
     )
+    from spacecraft_fdi.selection.cover import natural_key
 
     if args.causality is not None and args.mode != "structural":
         raise ConfigError(f"--causality applies to --mode structural only (mode is {args.mode})")
@@ -138,6 +139,16 @@ def run(args: argparse.Namespace) -> int:
                           thresholds=thresholds,
                           keep_detection=args.keep_detection)
     timed_out = [a for a, why in sel.unusable.items() if "time budget" in why]
+    # ARRs rated on their fast form (residuals/generate.py): fdi_node and replay derive the
+    # symbolic residual instead, which may be another candidate with other fault classes
+    fast = sorted({v.id for v in ses.memo.values()
+                   if getattr(v, "derivation", "symbolic") == "fast"}, key=natural_key)
+    fast_selected = [a.id for a in sel.arrs if a.id in set(fast)]
+    if fast_selected:
+        print(f"note: {len(fast_selected)} selected ARR(s) were rated on their fast form "
+              f"({' '.join(fast_selected[:10])}{' ...' if len(fast_selected) > 10 else ''}): "
+              "fdi_node and replay derive their symbolic residuals, which may hold the "
+              "faults otherwise; a larger --time-budget rates those", file=sys.stderr)
     if timed_out or sel.numeric:
         print(f"note: time budget {args.time_budget:g} s: {len(timed_out)} ARR(s) left out "
               f"because their residual was not derived in time ({' '.join(timed_out[:10])}"
@@ -180,6 +191,8 @@ def run(args: argparse.Namespace) -> int:
         },
         "selection_file": str(written) if written else None,
         "time_budget_s": args.time_budget,
+        "fast_form": fast,
+        "fast_form_selected": fast_selected,
         "notes": list(ses.notes),
     }
     if args.json == "-":
