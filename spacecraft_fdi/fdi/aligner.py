@@ -42,6 +42,14 @@ channel monitors and the glitch gate's rejections) handed to the stream's *consu
 :meth:`StreamAligner.push` composes screen, admit, ready and take for a caller with no front
 end of its own (tests, tools).
 
+**Bounded pending.** A stream's unconsumed samples wait for the ticks, and ticks wait for the
+used streams: a stream that floods while every used stream is silent (none has delivered
+yet, or the clock is held) would queue without bound. Past :data:`MAX_PENDING` samples the
+oldest is *spilled*: consumed as a tick would consume it (its consumer runs, in stamp order,
+so the channel monitors still see every sample), and counted (``counts["spilled"]``). No
+sample a tick will still need is lost: a tick reads only its stream's latest sample at or
+before it, and the spilled ones are the oldest.
+
 Example:
     >>> from spacecraft_fdi.fdi.timeguard import StampGuard
     >>> P = 100_000_000
@@ -70,6 +78,10 @@ from spacecraft_fdi.contract import StreamState
 from spacecraft_fdi.errors import MessageError, UnknownNameError
 from spacecraft_fdi.fdi.timeguard import ACCEPT, SEGMENT, StampGuard
 
+MAX_PENDING = 65536
+"""Unconsumed samples a stream may hold before its oldest is spilled (module docstring,
+"Bounded pending"): ~11 min at 100 Hz, 65 s at 1 kHz, far beyond the staleness window the
+ticks wait at most in normal operation."""
 PERIOD_WINDOW = 9
 """Stamp intervals (the latest ones, up to and including a sample's) whose median is the
 stream's sample period ``P`` at that sample. A stream's first sample has no period yet; it gets
@@ -146,7 +158,7 @@ class AlignedTick:
 
 
 class _Stream:
-    """One stream's samples not yet consumed by a tick (bounded by the staleness window)."""
+    """One stream's samples not yet consumed by a tick (at most :data:`MAX_PENDING`)."""
 
     __slots__ = ("consumer", "current", "first_ns", "gaps", "intervals", "last_ns",
                  "last_period", "name", "pending", "used", "width")
@@ -201,9 +213,10 @@ class StreamAligner:
         self._streams = {s: _Stream(s, int(w), s in used) for s, w in streams.items()}
         self._wm = [b for b in self._streams.values() if b.used]
         self._next_tick: int | None = None
-        self.counts = {"interpolated": 0, "missing": 0}
+        self.counts = {"interpolated": 0, "missing": 0, "spilled": 0}
         """Stream-ticks of a used stream whose sample was dropped: bridged by interpolation,
-        or MISSING (INVALID)."""
+        or MISSING (INVALID); samples consumed before their tick because their stream's
+        pending queue was full (``spilled``, module docstring "Bounded pending")."""
 
     # -- the state ----------------------------------------------------------------------------
     @property
@@ -271,7 +284,13 @@ class StreamAligner:
             buf.first_ns = stamp_ns
         buf.last_ns = stamp_ns
         buf.last_period = period
-        buf.pending.append((stamp_ns, values, finite, period, extra))
+        pend = buf.pending
+        pend.append((stamp_ns, values, finite, period, extra))
+        if len(pend) > MAX_PENDING:         # module docstring, "Bounded pending"
+            got = buf.current = pend.popleft()
+            if buf.consumer is not None:
+                buf.consumer(got[4])
+            self.counts["spilled"] += 1
 
     def new_segment(self) -> None:
         """Restart the alignment as at start-up (a new segment): pending samples, periods and

@@ -174,7 +174,7 @@ class FdiCore:
         self._stats: dict[str, int] = {"samples": 0, "nan_samples": 0, "implausible": 0,
                                        "unknown_stream": 0, "bad_width": 0, "bad_stamp": 0,
                                        "ticks": 0, "stale_ticks": 0, "interpolated": 0,
-                                       "missing": 0, "unreconstructed": 0}
+                                       "missing": 0, "spilled": 0, "unreconstructed": 0}
         self._adaptive = config.adaptive_thresholds and any(pipe.bank.nonlinear)
         self._last_out: FdiOutput | None = None
         self._last_preview: int | None = None
@@ -253,8 +253,9 @@ class FdiCore:
         the stamp guard), segments, bad_stamp (non-finite or beyond the int64 ns range),
         unknown_stream, bad_width, ticks, stale_ticks, interpolated and missing (stream-ticks
         of a used stream whose sample for the tick was dropped: bridged by interpolation, or
-        INVALID), glitches (values rejected by the glitch gate, ``detection/glitch.py``),
-        unreconstructed (ticks x signals where an isolated faulty sensor got no reconstructed
+        INVALID), spilled (samples consumed before their tick because their stream's queue
+        passed ``fdi/aligner.py``'s MAX_PENDING while no tick came), glitches (values
+        rejected by the glitch gate, ``detection/glitch.py``), unreconstructed (ticks x signals where an isolated faulty sensor got no reconstructed
         value, ``fdi/accommodation.py``), resets (:meth:`reset`), loop_failures
         (residual-ticks INVALID because an algebraic loop's Newton iteration did not converge,
         ``residuals/compile.py``), unestimated (episode x fault pairs of the best diagnosis

@@ -113,7 +113,7 @@ def test_a_stream_that_stops_goes_ok_then_missing_then_stale_never_a_held_value(
     assert b[11] == (USE, OK)              # one period of grace: the next is not due yet
     assert all(b[k] == (MISSING, INVALID) for k in (12, 13, 14, 15))
     assert all(b[k] == (STALE, STALE_S) for k in range(16, 40))
-    assert al.counts == {"interpolated": 0, "missing": 4}
+    assert al.counts == {"interpolated": 0, "missing": 4, "spilled": 0}
 
 
 def test_a_laggard_is_waited_for_until_no_bridging_sample_can_come():
@@ -144,7 +144,7 @@ def test_a_dropped_sample_is_interpolated_between_its_neighbours():
     assert t.modes["a"] == INTERPOLATE and t.status["a"] is OK and not t.clean
     assert t.values["a"] == pytest.approx((10.0,))      # halfway between 9 and 11
     assert got[11].modes["a"] == USE and got[11].clean
-    assert al.counts == {"interpolated": 1, "missing": 0}
+    assert al.counts == {"interpolated": 1, "missing": 0, "spilled": 0}
 
 
 def test_duplicate_and_out_of_order_stamps_are_ignored_and_counted():
@@ -416,3 +416,30 @@ def test_the_aligner_equals_the_batch_engine_on_the_skewed_gyros_at_mixed_rates(
     assert {m for t in got for m in t[2]} == {USE, INTERPOLATE, MISSING, STALE}
     _compare(_damage(skewed_run, 8, jump=True, decimate="star_tracker"), used,
              stale_ns=15 * P // 2)
+
+
+def test_a_flooding_stream_with_the_used_ones_silent_is_bounded_and_nothing_is_lost(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """Red team: ``b`` (not used) floods while the used stream ``a`` never delivers, so no
+    tick ever comes. The queue stays at MAX_PENDING, the oldest samples are consumed as a
+    tick would consume them (the consumer sees every sample, in stamp order) and counted;
+    when ``a`` delivers, ticks flow with ``b``'s latest value."""
+    from spacecraft_fdi.fdi import aligner as mod
+
+    monkeypatch.setattr(mod, "MAX_PENDING", 50)
+    P = 100_000_000
+    al = mod.StreamAligner({"a": 1, "b": 1}, ("a",), period_ns=P, stale_ns=5 * P,
+                           guard=StampGuard(("a",), jump_ns=60 * 10**9))
+    seen: list[object] = []
+    al.set_consumer("b", seen.append)
+    for k in range(200):
+        verdict, _released = al.screen("b", k * P // 10)
+        assert verdict == "accept"
+        al.admit("b", k * P // 10, (float(k),), True, k)
+        assert al.ready() == []
+    assert len(al._streams["b"].pending) == 50
+    assert al.counts["spilled"] == 150 and seen == list(range(150))
+    ticks = al.push("a", 20 * P, (1.0,))           # the first tick, at 2 s
+    ticks += al.remaining()
+    assert seen == list(range(200))
+    assert ticks and ticks[-1].values["b"] == (199.0,)
