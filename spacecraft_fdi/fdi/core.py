@@ -255,8 +255,9 @@ class FdiCore:
         of a used stream whose sample for the tick was dropped: bridged by interpolation, or
         INVALID), spilled (samples consumed before their tick because their stream's queue
         passed ``fdi/aligner.py``'s MAX_PENDING while no tick came), glitches (values
-        rejected by the glitch gate, ``detection/glitch.py``), unreconstructed (ticks x signals where an isolated faulty sensor got no reconstructed
-        value, ``fdi/accommodation.py``), resets (:meth:`reset`), loop_failures
+        rejected by the glitch gate, ``detection/glitch.py``), unreconstructed (ticks x
+        signals where an isolated faulty sensor got no reconstructed value,
+        ``fdi/accommodation.py``), resets (:meth:`reset`), loop_failures
         (residual-ticks INVALID because an algebraic loop's Newton iteration did not converge,
         ``residuals/compile.py``), unestimated (episode x fault pairs of the best diagnosis
         left without a size estimate because their signal-dependent coefficient stayed near
