@@ -1401,22 +1401,24 @@ def _solve_linear_fast(body: sp.Expr, var: sp.Symbol) -> list[sp.Expr]:
     return [root.xreplace(back)]
 
 
-_ZERO_POINTS = 3
+_ZERO_POINTS = 4
 """Random points at which the fast form tests an unsimplified expression for zero."""
 
 
 def _numerically_zero(expr: sp.Expr) -> bool:
-    """``expr`` (der/integral atoms and symbols drawn independently in [0.5, 2]) is zero at
-    :data:`_ZERO_POINTS` random points: the fast form's test for an expression that cancels
-    without being expanded. A non-zero rational or analytic expression vanishes at random
-    points with probability zero; points where it is undefined are dropped, and with none
-    left it counts as zero (unusable either way).
+    """``expr`` (der/integral atoms and symbols drawn independently, magnitude in [0.5, 2],
+    either sign) is zero at every one of :data:`_ZERO_POINTS` random points: the fast form's
+    test for an expression that cancels without being expanded. A non-zero rational or
+    analytic expression vanishes at random points with probability zero; points where it is
+    undefined are dropped, and with none left it is not known to be zero (False).
 
     Example:
         >>> import sympy as sp
         >>> a, x = sp.symbols("a x")
         >>> _numerically_zero((a + 1)**2 - a**2 - 2*a - 1), _numerically_zero(a*x - 1)
         (True, False)
+        >>> _numerically_zero(abs(x) - x)
+        False
     """
     import random
 
@@ -1425,22 +1427,28 @@ def _numerically_zero(expr: sp.Expr) -> bool:
     from spacecraft_fdi.model.expr import der, integral
 
     rng = random.Random(str(expr))
+
+    def draw() -> sp.Float:     # either sign: abs(x) - x is not zero
+        return sp.Float(rng.choice((-1.0, 1.0)) * rng.uniform(0.5, 2.0))
+
     atoms = sorted(expr.atoms(der) | expr.atoms(integral), key=str)
+    evaluated = 0
     for _ in range(_ZERO_POINTS):
-        point: dict[sp.Expr, sp.Expr] = {a: sp.Float(rng.uniform(0.5, 2.0)) for a in atoms}
+        point: dict[sp.Expr, sp.Expr] = {a: draw() for a in atoms}
         flat = expr.xreplace(point)
-        flat = flat.xreplace({s: sp.Float(rng.uniform(0.5, 2.0)) for s in flat.free_symbols})
+        flat = flat.xreplace({s: draw() for s in flat.free_symbols})
         try:
             v = complex(flat.evalf(30))
         except (TypeError, ValueError, ZeroDivisionError):
             continue
         if not (math.isfinite(v.real) and math.isfinite(v.imag)):
             continue
+        evaluated += 1
         scale = max(1.0, max((abs(complex(t.evalf(30))) for t in sp.Add.make_args(flat)
                               if t.is_number), default=1.0))
         if abs(v) > 1e-12 * scale:
             return False
-    return True
+    return evaluated > 0
 
 
 def _solve_afresh(body: sp.Expr, var: sp.Symbol) -> list[sp.Expr]:

@@ -317,8 +317,12 @@ def test_log_is_finalized_on_signal(tmp_path, ros_env, feeder, sig):
 
     node, log = _start(tmp_path, ros_env, feeder)
     try:
-        _publish_until(feeder, 0, lambda: any(r["stamp"] >= 2.0 for r in feeder.isolation),
-                       "outputs")
+        k = _publish_until(feeder, 0, lambda: any(r["stamp"] >= 2.0 for r in feeder.isolation),
+                           "outputs")
+        # the node's diagnostics status comes at its own rate: wait for one that counted
+        # the gyro (a run under load had the outputs before the first status)
+        _publish_until(feeder, k, lambda: "received.gyro" in feeder.node_counters(),
+                       "the node's diagnostics counters")
         counted = feeder.node_counters()
         assert node.stop(sig) == 0, node.text()[-3000:]
     finally:
