@@ -234,17 +234,34 @@ def test_nan_out_of_order_and_burst_are_counted_never_crash(tmp_path, ros_env, f
                             "outputs of the clean samples")
         _publish_all(feeder, k0, 40)        # at least 4 s of clean samples, as before
         k0 = max(k0, 40)
-        # NaN gyro samples -> the residuals reading the gyro are INVALID, counted
+        # NaN gyro samples -> the residuals reading the gyro are INVALID, counted; then out
+        # of order: a stamp far in the past on every stream. Best effort may lose a round
+        # on a loaded machine, so rounds go on (as _publish_until) until the node counted
+        # both (a run lost the one round it had: "timed out ... nan/out-of-order counters")
         nan = dict(STREAM_VALUES, gyro=(math.nan, 0.0, 0.0))
-        _publish_all(feeder, k0, k0 + 5, values=nan)
-        # out of order: a stamp far in the past on every stream
-        for stream, vals in STREAM_VALUES.items():
-            _publish(feeder, stream, 0.05, vals)
-        _publish_all(feeder, k0 + 5, k0 + 20)
-        feeder.spin_until(lambda: feeder.node_counters().get("core.out_of_order", "0") != "0"
-                          and feeder.node_counters().get("core.nan_samples", "0") != "0", 30,
-                          "nan/out-of-order counters in the node status")
-        invalid = [r for r in feeder.isolation if k0 * 0.1 <= r["stamp"] <= k0 * 0.1 + 0.5]
+
+        def counted_both() -> bool:
+            c = feeder.node_counters()
+            return c.get("core.out_of_order", "0") != "0" and \
+                c.get("core.nan_samples", "0") != "0"
+
+        rounds = []
+        deadline = time.monotonic() + 60.0
+        while not counted_both():
+            if time.monotonic() > deadline:
+                pytest.fail("timed out after 60 s waiting for nan/out-of-order counters in "
+                            f"the node status ({len(rounds)} rounds)")
+            rounds.append(k0)
+            _publish_all(feeder, k0, k0 + 5, values=nan)
+            for stream, vals in STREAM_VALUES.items():
+                _publish(feeder, stream, 0.05, vals)
+            _publish_all(feeder, k0 + 5, k0 + 20)
+            k0 += 20
+            until = time.monotonic() + 3.0
+            while time.monotonic() < until and not counted_both():
+                feeder.spin(0.05)
+        invalid = [r for r in feeder.isolation
+                   if any(k * 0.1 <= r["stamp"] <= k * 0.1 + 0.5 for k in rounds)]
         assert invalid and any("INVALID" in r["states"].values() for r in invalid)
         assert int(feeder.node_counters()["core.out_of_order"]) >= 4
         assert node.alive()
@@ -260,7 +277,7 @@ def test_nan_out_of_order_and_burst_are_counted_never_crash(tmp_path, ros_env, f
         assert feeder.node_counters()["qos_depth"] == "50"
         # bursts far faster than the evaluation rate (1 kHz stamps, no spinning between)
         rss = []
-        start = (k0 + 20) * 0.1
+        start = k0 * 0.1
         for _burst in range(3):
             for k in range(3000):
                 _publish(feeder, "gyro", start + k * 0.001, (0.0, 0.0, 0.0))
