@@ -141,9 +141,10 @@ def run(args: argparse.Namespace) -> int:
     timed_out = [a for a, why in sel.unusable.items() if "time budget" in why]
     # ARRs rated on their fast form (residuals/generate.py): fdi_node and replay derive the
     # symbolic residual instead, which may be another candidate with other fault classes
-    fast = sorted({v.id for v in ses.memo.values()
-                   if getattr(v, "derivation", "symbolic") == "fast"}, key=natural_key)
-    fast_selected = [a.id for a in sel.arrs if a.id in set(fast)]
+    fast_ids = {v.id for v in ses.memo.values()
+                if getattr(v, "derivation", "symbolic") == "fast"}
+    fast = sorted(fast_ids, key=natural_key)
+    fast_selected = [a.id for a in sel.arrs if a.id in fast_ids]
     if fast_selected:
         print(f"note: {len(fast_selected)} selected ARR(s) were rated on their fast form "
               f"({' '.join(fast_selected[:10])}{' ...' if len(fast_selected) > 10 else ''}): "

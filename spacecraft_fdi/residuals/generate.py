@@ -1264,14 +1264,11 @@ def _block_solution_fast(bodies: Sequence[sp.Expr], syms: Sequence[sp.Symbol]
     """
     import sympy as sp
 
-    from spacecraft_fdi.model.expr import der, integral
-
-    atoms = {a: sp.Dummy() for b in bodies for a in b.atoms(der) | b.atoms(integral)}
-    if any(any(s in a.free_symbols for s in syms) for a in atoms):
-        return None
-    back = {v: k for k, v in atoms.items()}
+    flat, back = _opaque(sp.Tuple(*bodies))     # one dummy per atom across the block
+    if any(any(s in a.free_symbols for s in syms) for a in back.values()):
+        return None                      # a block unknown inside der()/integral()
     try:
-        mat, rhs = sp.linear_eq_to_matrix([b.xreplace(atoms) for b in bodies], list(syms))
+        mat, rhs = sp.linear_eq_to_matrix(list(flat.args), list(syms))
         if any(any(s in e.free_symbols for s in syms) for e in mat):
             return None
         sol = mat.LUsolve(rhs)
@@ -1369,13 +1366,7 @@ def _solve_linear_fast(body: sp.Expr, var: sp.Symbol) -> list[sp.Expr]:
     """
     import sympy as sp
 
-    from spacecraft_fdi.model.expr import der, integral
-
-    atoms = {a: sp.Dummy() for a in body.atoms(der) | body.atoms(integral)}
-    if var in atoms:
-        return []
-    flat = body.xreplace(atoms)
-    back = {v: k for k, v in atoms.items()}
+    flat, back = _opaque(body)
     c1 = sp.diff(flat, var)
     if c1 != 0 and var not in c1.free_symbols:
         # coefficients as written are unsimplified: one that is zero at random points is
