@@ -152,8 +152,10 @@ def resolve_arrs(spec: str | Path, *, model: Model | None = None, level: str | N
         # computing x: generate.py, how = "state") are generated and count as covered.
         from spacecraft_fdi import budget
         from spacecraft_fdi.errors import ResidualError
+        from spacecraft_fdi.residuals.cover import cover
         from spacecraft_fdi.residuals.generate import generate_residual, max_derivative_order
 
+        cover(m, arrs)      # a command's budget: every ARR first, then the best forms
         keep = []
         SKIPPED_MSOS.clear()
         SKIPPED_WHY.clear()

@@ -124,7 +124,7 @@ import contextvars
 import functools
 import itertools
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -335,13 +335,7 @@ def generate_residual(model: Model, arr: Arr, *, prefer_states: bool = False) ->
         ResidualError: an equation is not in the model, the ARR is not overdetermined, or no
             (residual equation, matching) candidate can be solved.
     """
-    try:
-        eqs = [model.equation(e) for e in arr.equations]
-    except KeyError as exc:
-        raise ResidualError(f"{arr.id}: {exc.args[0]}") from None
-    key = (arr.id, tuple(arr.faults), tuple((e.id, e.lhs, e.expr) for e in eqs),
-           model.unknown, model.known, model.faults, tuple(sorted(model.parameters)),
-           prefer_states)
+    eqs, key = _keyed(model, arr, prefer_states)
     hit = _CACHE.get(key)
     if hit is not None:
         return hit
@@ -367,6 +361,90 @@ def generate_residual(model: Model, arr: Arr, *, prefer_states: bool = False) ->
         _CACHE[key] = hit
     seen[key] = hit
     return hit
+
+
+def _keyed(model: Model, arr: Arr, prefer_states: bool = False
+           ) -> tuple[list[Equation], tuple[object, ...]]:
+    """``arr``'s equations and its derivation's cache key (content: a changed model file is a
+    fresh derivation)."""
+    try:
+        eqs = [model.equation(e) for e in arr.equations]
+    except KeyError as exc:
+        raise ResidualError(f"{arr.id}: {exc.args[0]}") from None
+    key = (arr.id, tuple(arr.faults), tuple((e.id, e.lhs, e.expr) for e in eqs),
+           model.unknown, model.known, model.faults, tuple(sorted(model.parameters)),
+           prefer_states)
+    return eqs, key
+
+
+def session_fast(model: Model, arr: Arr, seconds: float) -> Residual | None:
+    """``arr``'s fast form (module docstring, "Fast form") within ``seconds``, remembered in
+    the session (``budget.Session.memo``) so that :func:`generate_residual` returns it; or
+    the residual the process cache or the session already holds. None when the fast form
+    has no candidate or runs out (the caller may try the symbolic derivation).
+    ``residuals/cover.py`` covers a command's ARRs so.
+
+    Raises:
+        ResidualError: the ARR is not overdetermined (no budget derives it; remembered).
+    """
+    from spacecraft_fdi import budget
+    from spacecraft_fdi.errors import BudgetExceeded
+
+    eqs, key = _keyed(model, arr)
+    seen = budget.current().memo
+    hit = _CACHE.get(key) or seen.get(key)
+    if isinstance(hit, Residual):
+        return hit
+    if isinstance(hit, ResidualError):
+        raise hit
+    try:
+        ok, out = budget.attempt(seconds, f"{arr.id}: fast residual derivation",
+                                 _generate_fast, model, arr, eqs)
+    except ResidualError as exc:
+        if "not overdetermined" in str(exc):
+            seen[key] = exc
+            raise
+        return None
+    if not ok:
+        assert isinstance(out, BudgetExceeded)
+        return None
+    assert isinstance(out, Residual)
+    seen[key] = out
+    return out
+
+
+def session_symbolic(model: Model, arr: Arr, seconds: float,
+                     accept: Callable[[Residual], bool] | None = None
+                     ) -> tuple[Residual | None, bool]:
+    """``(residual, timed_out)``: ``arr``'s symbolic residual within ``seconds``, in place
+    of what the session holds (a fast form, or nothing) when ``accept(residual)`` (default:
+    always) says so; it then enters the process cache too, as :func:`generate_residual`'s
+    symbolic results do. ``(None, True)`` when it runs out, ``(None, False)`` when it is
+    refused or not accepted (the session keeps what it had). A symbolic refusal ("no
+    residual") is remembered only where the session had nothing: a fast form the symbolic
+    rules cannot match stays (``residuals/cover.py``)."""
+    from spacecraft_fdi import budget
+
+    eqs, key = _keyed(model, arr)
+    hit = _CACHE.get(key)
+    if hit is not None:
+        return hit, False
+    seen = budget.current().memo
+    try:
+        ok, out = budget.attempt(seconds, f"{arr.id}: residual derivation", _generate, model,
+                                 arr, eqs)
+    except ResidualError as exc:
+        if not isinstance(seen.get(key), Residual):
+            seen[key] = exc
+        return None, False
+    if not ok:
+        return None, True
+    assert isinstance(out, Residual) and out.derivation == "symbolic"
+    if accept is not None and not accept(out):
+        return None, False
+    _CACHE[key] = out
+    seen[key] = out
+    return out, False
 
 
 def _bounded(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool = False
@@ -485,7 +563,7 @@ def _generate(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool =
     if best is None:        # observer-based states (module docstring, 8.)
         best, valid = _observer_pass(arr, structures, xs, known, faults, params, refused,
                                      model.parameters, measured)
-    elif _order_of(best[1]) > limit:
+    elif order_of(best[1]) > limit:
         best, valid = _within_filter(best, valid, passes, prefer_states, arr, structures, xs,
                                      known, faults, params, refused, model.parameters,
                                      measured, limit)
@@ -772,7 +850,8 @@ def _state_fault_paths(fexpr: sp.Expr, steps: Sequence[Step], faults: set[str]) 
     for s in steps:
         if s.how != "state":
             continue
-        extra = sp.expand(s.value - _zero_faults(s.value, faults))
+        extra = s.value - _zero_faults(s.value, faults)
+        extra = extra if _FAST.get() else sp.expand(extra)
         if extra != 0:
             sym = sp.Symbol(f"{s.variable}{STATE_SUFFIX}")
             reps[sym] = sym + integral(extra)
@@ -1026,11 +1105,21 @@ def _solve_step(e: Equation, x: str, how: str, values: dict[str, sp.Expr], steps
         # der(x) = g(x, ...): linear in der(x), one solution; x becomes the state x__state
         d = memo.dummy(der(sp.Symbol(x)))   # one per target: memoised solves hit
         flat = body.xreplace({der(sp.Symbol(x)): d})
-        try:
-            if sp.Poly(_opaque(flat)[0], d).degree() != 1:
+        if _FAST.get():
+            # the fast form: linear in d when d/dd leaves no d (no Poly of the unexpanded
+            # body, ~50 ms each); a coefficient that vanishes at random points determines
+            # nothing
+            c1 = sp.diff(_opaque(flat)[0], d)
+            if c1 == 0 or d in c1.free_symbols or _numerically_zero(c1):
                 return False
-        except (sp.PolynomialError, sp.GeneratorsNeeded, ValueError, NotImplementedError):
-            return False
+            linear_rate = True
+        else:
+            try:
+                if sp.Poly(_opaque(flat)[0], d).degree() != 1:
+                    return False
+            except (sp.PolynomialError, sp.GeneratorsNeeded, ValueError,
+                    NotImplementedError):
+                return False
         if linear_rate:
             # the tearing pass: degree 1 in d, so d = -c0/c1 without sympy.solve (whose
             # simplification of the torn trigonometric bodies took seconds per candidate)
@@ -1610,18 +1699,22 @@ def _observer_candidate(rexpr: sp.Expr, fexpr: sp.Expr, steps: Sequence[Step],
 
     if ldefs or not sdefs:
         return None
+    fast = _FAST.get()     # the fast form: nothing expanded, zero tested numerically
     syms = [sp.Symbol(n) for n, _g in sdefs]
-    grads = [sp.expand(sp.diff(rexpr, s)) for s in syms]
-    if all(g == 0 for g in grads):
+    grads = [sp.diff(rexpr, s) if fast else sp.expand(sp.diff(rexpr, s)) for s in syms]
+    if all(g == 0 or (fast and _numerically_zero(g)) for g in grads):
         return None
     g2 = sum((g * g for g in grads), sp.Integer(0))
     scale = sp.Symbol(OBSERVER_SCALE)
-    norm = sp.Max(g2, sp.Float(OBSERVER_LEVENBERG) * scale) + sp.Float(OBSERVER_FLOOR)
+    norm = sp.Max(g2, sp.Float(OBSERVER_LEVENBERG) * scale, evaluate=not fast) \
+        + sp.Float(OBSERVER_FLOOR)
     gain = sp.Symbol(OBSERVER_GAIN)
     obs = (*((n, g - gain * d * rexpr / norm) for (n, g), d in zip(sdefs, grads, strict=True)),
            (OBSERVER_SCALE, gain * (g2 - scale)))
     transient, observed = observer_functions()
-    open_loop = sp.expand(_state_fault_paths(fexpr, steps, faults) - rexpr)
+    open_loop = _state_fault_paths(fexpr, steps, faults) - rexpr
+    if not fast:    # unexpanded, a term mixing both kinds is observed: never exonerates
+        open_loop = sp.expand(open_loop)
     fset = {sp.Symbol(f) for f in faults}
     out = rexpr
     for term in sp.Add.make_args(open_loop):
@@ -1630,7 +1723,7 @@ def _observer_candidate(rexpr: sp.Expr, fexpr: sp.Expr, steps: Sequence[Step],
     return obs, out
 
 
-def _order_of(r: Residual) -> int:
+def order_of(r: Residual) -> int:
     """Highest derivative order a residual needs (its expression and its states' rates)."""
     return max(max_derivative_order(e) for e in (r.expr, *(g for _n, g in r.states)))
 
@@ -1648,9 +1741,9 @@ def _within_filter(best: tuple[tuple[int, ...], Residual], valid: int, passes: A
     (the probe's MSOs whose derivative form needs ``der^3``). Only such unusable residuals are
     replaced; otherwise ``best`` is returned unchanged."""
     alt, n_alt = passes(prefer_states, True)
-    if alt is None or _order_of(alt[1]) > limit:
+    if alt is None or order_of(alt[1]) > limit:
         alt, n_alt = _observer_pass(arr, structures, xs, known, faults, params, refused,
                                     param_values, measured)
-    if alt is not None and _order_of(alt[1]) <= limit:
+    if alt is not None and order_of(alt[1]) <= limit:
         return alt, n_alt
     return best, valid

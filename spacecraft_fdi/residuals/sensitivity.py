@@ -104,14 +104,35 @@ def classify_fault(residual: FaultForm, fault: str, *, faults: Iterable[str],
     from spacecraft_fdi import budget
 
     faults = tuple(faults)
+    ses = budget.current()
+    # a session remembers its classifications (residuals/cover.py classifies what it
+    # covers, the command's loops ask again), by the residual object itself
+    key = ("classify", id(residual), fault, faults,
+           tuple(sorted(map(str, parameters))))
+    hit = ses.memo.get(key) if ranges is None else None
+    if isinstance(hit, tuple) and hit[0] is residual:
+        return hit[1]
+    out = _classify(residual, fault, faults, parameters, ranges, ses)
+    if ranges is None:
+        ses.memo[key] = (residual, out)
+    return out
+
+
+def _classify(residual: FaultForm, fault: str, faults: tuple[str, ...],
+              parameters: Iterable[str] | Mapping[str, float],
+              ranges: Mapping[str, tuple[float, float]] | None, ses: Any
+              ) -> tuple[str, str]:
+    from spacecraft_fdi import budget
+
     marked = _observer_class(residual, fault)
     if marked is not None:
         return marked, "symbolic"
     if fault not in {str(v) for v in residual.fault_expr.free_symbols}:
         return "none", "symbolic"       # not in the response at all (der/integral included)
-    ses = budget.current()
     rid = getattr(residual, "id", "sensor hypothesis")   # shifted residuals have no id
-    if ses.symbolic_remaining() > 0:
+    # a fast form (residuals/generate.py) is classified numerically: the symbolic rule would
+    # simplify its unexpanded expression, the very work the fast form avoids
+    if ses.symbolic_remaining() > 0 and getattr(residual, "derivation", "") != "fast":
         ok, out = budget.attempt(max(min(ses.budget.sensitivity_s, ses.symbolic_remaining()),
                                      1e-3),
                                  f"{rid}: sensitivity to {fault}", _symbolic_sensitivity,
@@ -176,7 +197,7 @@ def numeric_sensitivity(residual: FaultForm, fault: str, *, faults: Iterable[str
 
     The same structure as the symbolic rule (other faults set to zero, ``der(f)`` and the
     integrals holding ``f`` set apart), but each coefficient -- the partial derivative of the
-    residual with respect to ``f`` or ``der(f)`` at ``f = 0``, by ``sympy.diff`` without
+    residual with respect to ``f`` or ``der(f)`` at ``f = 0``, by ``real_diff`` without
     simplification -- is evaluated at ``_POINTS`` sampled points: every signal, signal
     derivative and integral in it drawn *independently* as an exact rational inside
     ``ranges[name]`` (the interface's plausibility range of the signal) or ``[0.5, 2]``
@@ -202,7 +223,7 @@ def numeric_sensitivity(residual: FaultForm, fault: str, *, faults: Iterable[str
 
     import sympy as sp
 
-    from spacecraft_fdi.model.expr import der, integral
+    from spacecraft_fdi.model.expr import der, integral, real_diff
     from spacecraft_fdi.residuals.generate import derivative_order
 
     values = dict(parameters) if isinstance(parameters, Mapping) else {}
@@ -268,11 +289,14 @@ def numeric_sensitivity(residual: FaultForm, fault: str, *, faults: Iterable[str
             return "zero"
         return "constant" if all(abs(x - fl[0]) <= 1e-15 * scale for x in fl) else "varies"
 
-    plain = evaluate(sp.diff(body, f).xreplace({f: 0, **at_zero}))
+    # real_diff, not sympy.diff: a non-smooth function (abs, min, table) differentiates to
+    # its derivative almost everywhere, never to an unevaluated Derivative
+    plain = evaluate(real_diff(body, f).xreplace({f: 0, **at_zero}))
     if plain != "zero":
         return "direct" if plain == "constant" else "modulated"
     if ders:
-        kinds = [evaluate(sp.diff(body, dummies[a]).xreplace({f: 0, **at_zero})) for a in ders]
+        kinds = [evaluate(real_diff(body, dummies[a]).xreplace({f: 0, **at_zero}))
+                 for a in ders]
         if any(k != "zero" for k in kinds):
             return "derivative" if all(k in ("constant", "zero") for k in kinds) \
                 else "modulated"

@@ -39,6 +39,7 @@ from spacecraft_fdi.analysis.result import Arr
 from spacecraft_fdi.errors import ResidualError
 from spacecraft_fdi.model.model import Model
 from spacecraft_fdi.residuals.compile import FilterSpec
+from spacecraft_fdi.residuals.cover import cover
 from spacecraft_fdi.residuals.generate import generate_residual, max_derivative_order
 from spacecraft_fdi.residuals.sensitivity import EXONERATING, classify_fault
 
@@ -131,6 +132,7 @@ def strong_sensitivity(model: Model, arrs: Sequence[Arr], faults: Sequence[str]
     numeric: list[tuple[str, str]] = []
     coefficients: dict[tuple[str, str], float] = {}
     observers: list[str] = []
+    cover(model, arrs)      # a command's budget: every ARR first, then the best forms
     with budget.task("strong sensitivity", len(arrs)) as step:
         for k, a in enumerate(arrs):
             step(k, a.id)

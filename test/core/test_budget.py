@@ -212,15 +212,17 @@ def test_power_model_residuals_within_a_small_budget_progress_and_quiet(tmp_path
     out = _cli("residuals", str(POWER), "--mode", "structural", "--time-budget", "2",
                "--json", str(js), env_extra={"SPACECRAFT_FDI_PROGRESS_INTERVAL": "0"})
     assert out.returncode == 0, out.stderr
+    assert "residuals, fast forms: MSO1 (1 of 888)" in out.stderr    # residuals/cover.py
     assert "deriving residuals: MSO1 (1 of 888)" in out.stderr
     assert "note: time budget 2 s" in out.stderr
     doc = json.loads(js.read_text())
     assert any("time budget" in why for why in doc["skipped"].values())
     assert doc["residuals"], "the cheap MSOs come first and are derived"
     assert doc["time_budget_s"] == 2
-    # after the symbolic half of the budget, the ARRs left get fast forms, marked as such
+    # every ARR gets its fast form first (residuals/cover.py): 2 s are spent before any
+    # symbolic upgrade, and the fast forms are marked as such
     forms = {r["derivation"] for r in doc["residuals"]}
-    assert forms == {"symbolic", "fast"}, forms
+    assert forms == {"fast"}, forms
     assert "(fast form)" in out.stdout and "in the fast form (marked 'fast form')" in out.stderr
     assert all(not why.startswith("no residual") for why in doc["skipped"].values()
                if "fast form" in why)

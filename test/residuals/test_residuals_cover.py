@@ -1,0 +1,88 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Covering a command's ARRs within its budget (residuals/cover.py): every ARR gets its fast
+form and its classifications first, then symbolic upgrades with the time left; the command's
+own loops read the session's answers. Checked: the packaged thermal loop is covered whole
+within a few seconds; what the library derives without a total is untouched; an upgrade is
+all or nothing; the numeric classification differentiates the non-smooth functions (fast
+forms are classified numerically, and ``abs``/``min`` made ``sympy.diff`` leave a
+``Derivative`` that failed at ``f = 0``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import sympy as sp
+
+from spacecraft_fdi import budget
+from spacecraft_fdi.analysis import analyze
+from spacecraft_fdi.model import load_model
+from spacecraft_fdi.residuals import generate as gen
+from spacecraft_fdi.residuals.cover import cover
+from spacecraft_fdi.residuals.generate import Residual, generate_residual
+from spacecraft_fdi.residuals.sensitivity import classify_fault, numeric_sensitivity
+
+ROOT = Path(__file__).resolve().parents[2]
+THERMAL = ROOT / "config" / "models" / "thermal_loop.yaml"
+
+
+def _arrs(model):
+    return tuple(analyze(model, mode="structural", causality="mixed").arrs)
+
+
+def test_a_small_budget_covers_every_arr_and_the_loops_read_the_session() -> None:
+    model = load_model(THERMAL)
+    arrs = _arrs(model)
+    gen._CACHE.clear()
+    with budget.session(budget.TimeBudget.interactive(6.0)) as ses:
+        done = cover(model, arrs)
+        assert done.covered == len(arrs) == 18 and not done.missing
+        assert done.fast + done.symbolic == 18 and done.fast > 0
+        for a in arrs:
+            r = generate_residual(model, a)          # the session's answer, no new work
+            assert r is generate_residual(model, a)
+            assert r.derivation in ("fast", "symbolic")
+            for f in model.faults:
+                key = ("classify", id(r), f, model.faults, tuple(sorted(model.parameters)))
+                assert ses.memo[key][0] is r         # classified by the cover already
+                assert classify_fault(r, f, faults=model.faults,
+                                      parameters=model.parameters) == ses.memo[key][1]
+                if r.derivation == "fast":
+                    assert ses.memo[key][1][1] in ("numeric", "symbolic")  # none: symbolic
+    # what a command upgraded is symbolic and enters the process cache; fast forms never do
+    assert all(v.derivation == "symbolic" for v in gen._CACHE.values())
+
+
+def test_without_a_total_cover_does_nothing() -> None:
+    model = load_model(THERMAL)
+    with budget.session(budget.TimeBudget()) as ses:
+        done = cover(model, _arrs(model))
+        assert (done.covered, done.fast, done.symbolic, done.missing) == (0, 0, 0, [])
+        assert not ses.memo
+
+
+def test_an_upgrade_not_accepted_keeps_the_fast_form() -> None:
+    model = load_model(THERMAL)
+    arr = _arrs(model)[0]
+    gen._CACHE.clear()
+    with budget.session(budget.TimeBudget.interactive(40.0)) as ses:
+        fast = gen.session_fast(model, arr, 5.0)
+        assert fast is not None and fast.derivation == "fast"
+        assert gen.session_symbolic(model, arr, 10.0, accept=lambda r: False) == (None, False)
+        assert generate_residual(model, arr) is fast and not gen._CACHE
+        up, timed_out = gen.session_symbolic(model, arr, 10.0)
+        assert up is not None and up.derivation == "symbolic" and not timed_out
+        assert generate_residual(model, arr) is up
+        assert any(v is up for v in ses.memo.values())
+
+
+def test_numeric_classification_of_non_smooth_functions() -> None:
+    y, u, f = sp.symbols("y u f")
+    both = {"y": (-2.0, 2.0), "u": (-2.0, 2.0)}          # ranges of either sign
+    cases = {sp.Abs(y + f) - sp.Abs(y): ("direct", "modulated"),   # d/df = sign(y)
+             sp.Min(u, y + f) - sp.Min(u, y): ("modulated", "modulated"),
+             sp.Abs(u) * (y + f) - sp.Abs(u) * y: ("modulated", "modulated"),
+             sp.Max(u, 3) + (y + f) - y - sp.Max(u, 3): ("direct", "direct")}
+    for expr, (positive, signed) in cases.items():
+        r = Residual("R", (), ("f",), "E", (), fault_expr=expr, expr=sp.Integer(0))
+        assert numeric_sensitivity(r, "f", faults=("f",)) == positive, expr
+        assert numeric_sensitivity(r, "f", faults=("f",), ranges=both) == signed, expr
