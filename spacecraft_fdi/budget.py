@@ -11,7 +11,8 @@ derivation, ``candidate_s`` for one (residual equation, matching) candidate,
 numeric fallback, ``numeric_s`` at most), ``symbolic_share`` the part of the total the
 symbolic steps may use and ``fast_s`` for one ARR's fast form, the derivation's numeric
 fallback once that share (or ``residual_s``) is spent (``residuals/generate.py``, "Fast
-form").
+form"). A command that derives a whole structural ARR set first covers it with fast forms,
+then upgrades them to symbolic ones with the time left (``residuals/cover.py``).
 
 **Mechanism: an asynchronous exception, delivered by a watchdog thread.** sympy cannot be
 stopped cooperatively, and its long calls (the heuristic polynomial GCD under

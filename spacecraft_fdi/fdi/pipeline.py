@@ -153,7 +153,11 @@ def resolve_arrs(spec: str | Path, *, model: Model | None = None, level: str | N
         from spacecraft_fdi import budget
         from spacecraft_fdi.errors import ResidualError
         from spacecraft_fdi.residuals.cover import cover
-        from spacecraft_fdi.residuals.generate import generate_residual, max_derivative_order
+        from spacecraft_fdi.residuals.generate import (
+            beyond_filter_why,
+            generate_residual,
+            max_derivative_order,
+        )
 
         cover(m, arrs)      # a command's budget: every ARR first, then the best forms
         keep = []
@@ -173,8 +177,7 @@ def resolve_arrs(spec: str | Path, *, model: Model | None = None, level: str | N
                             for e in (r.expr, *(g for _n, g in r.states)))
                 if order > limit:  # beyond the state-variable filter
                     SKIPPED_MSOS.append(a.id)
-                    SKIPPED_WHY[a.id] = (f"needs a derivative of order {order}, beyond the "
-                                         f"state-variable filter (order <= {limit})")
+                    SKIPPED_WHY[a.id] = beyond_filter_why(r, order, limit)
                     continue
                 keep.append(a)
         return tuple(keep)

@@ -20,7 +20,8 @@ and classifies them numerically in ~7 s, the probe's 55 in ~10 s, the thermal lo
 2. **Upgrade**: with what is left of the same share, the ARRs are derived symbolically in
    order, those without a usable fast form first (what only ``sympy.solve`` solves, or a
    fast form beyond the filter), each within :data:`UPGRADE_FIRST_S`, then those that ran
-   out again within ``residual_s``; a symbolic residual replaces
+   out again within ``residual_s``, then those still without a usable residual within
+   what is left of the share; a symbolic residual replaces
    the fast form once all its faults are classified (symbolically while the symbolic
    share lasts, numerically after) and none of them had to be left ``unclassified``, so
    an ARR is never left half upgraded. A symbolic refusal keeps the fast form; where
@@ -121,13 +122,22 @@ def cover(model: Model, arrs: Sequence[Arr]) -> Coverage:
     def complete(r: Residual) -> bool:
         return all(how != "unclassified" for how in _classify_all(model, r))
 
-    # two rounds: a short limit for every ARR first, so that a few slow ones cannot take
+    def usable(a: Arr) -> bool:
+        r = best.get(a.id)
+        return r is not None and order_of(r) <= limit
+
+    # three rounds: a short limit for every ARR first, so that a few slow ones cannot take
     # the time of many quick ones; then the ARR's own limit for those that ran out (what
-    # the first round solved stays memoised: residuals/memo.py)
-    for seconds in dict.fromkeys((min(UPGRADE_FIRST_S, ses.budget.residual_s),
-                                  ses.budget.residual_s)):
+    # the first round solved stays memoised: residuals/memo.py); then what is left of the
+    # share for those still without a usable residual (the probe's MSO51 needs ~16 s)
+    rounds = dict.fromkeys((min(UPGRADE_FIRST_S, ses.budget.residual_s),
+                            ses.budget.residual_s, math.inf))
+    for seconds in rounds:
+        if math.isinf(seconds):
+            order = [a for a in order if not usable(a)]
         again: list[Arr] = []
-        with budget.task(f"residuals, symbolic forms ({seconds:g} s each)",
+        with budget.task(f"residuals, symbolic forms ({seconds:g} s each)"
+                         if math.isfinite(seconds) else "residuals, symbolic forms (the rest)",
                          len(order)) as step:
             for k, a in enumerate(order):
                 step(k, a.id)

@@ -1723,6 +1723,18 @@ def _observer_candidate(rexpr: sp.Expr, fexpr: sp.Expr, steps: Sequence[Step],
     return obs, out
 
 
+def beyond_filter_why(r: Residual, order: int, limit: int) -> str:
+    """Why a residual needing derivatives of ``order`` > ``limit`` is left out: a fast form
+    took the first buildable candidate (the symbolic derivation ranks them and may find one
+    within the filter, given time)."""
+    why = (f"needs a derivative of order {order}, beyond the state-variable filter "
+           f"(order <= {limit})")
+    if r.derivation == "fast":
+        why += (" in its fast form; a larger time budget (--time-budget) may derive a "
+                "symbolic residual within the filter")
+    return why
+
+
 def order_of(r: Residual) -> int:
     """Highest derivative order a residual needs (its expression and its states' rates)."""
     return max(max_derivative_order(e) for e in (r.expr, *(g for _n, g in r.states)))

@@ -40,7 +40,11 @@ from spacecraft_fdi.errors import ResidualError
 from spacecraft_fdi.model.model import Model
 from spacecraft_fdi.residuals.compile import FilterSpec
 from spacecraft_fdi.residuals.cover import cover
-from spacecraft_fdi.residuals.generate import generate_residual, max_derivative_order
+from spacecraft_fdi.residuals.generate import (
+    beyond_filter_why,
+    generate_residual,
+    max_derivative_order,
+)
 from spacecraft_fdi.residuals.sensitivity import EXONERATING, classify_fault
 
 
@@ -193,8 +197,7 @@ def _row(model: Model, a: Arr, faults: tuple[str, ...], limit: int, ids: list[st
         return
     order = max_derivative_order(r.expr)
     if order > limit:
-        unusable[a.id] = (f"needs a derivative of order {order}, beyond the state-variable "
-                          f"filter (order <= {limit})")
+        unusable[a.id] = beyond_filter_why(r, order, limit)
         return
     own = set(a.faults)
     s_row, g_row = [], []

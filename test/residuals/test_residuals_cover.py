@@ -86,3 +86,14 @@ def test_numeric_classification_of_non_smooth_functions() -> None:
         r = Residual("R", (), ("f",), "E", (), fault_expr=expr, expr=sp.Integer(0))
         assert numeric_sensitivity(r, "f", faults=("f",)) == positive, expr
         assert numeric_sensitivity(r, "f", faults=("f",), ranges=both) == signed, expr
+
+
+def test_a_fast_form_beyond_the_filter_says_a_larger_budget_may_help() -> None:
+    from spacecraft_fdi.residuals.generate import beyond_filter_why
+
+    base = dict(id="R", equations=(), faults=(), residual_equation="E", steps=(),
+                fault_expr=sp.Integer(0), expr=sp.Integer(0))
+    sym = beyond_filter_why(Residual(**base), 3, 2)
+    fast = beyond_filter_why(Residual(**base, derivation="fast"), 3, 2)
+    assert sym == "needs a derivative of order 3, beyond the state-variable filter (order <= 2)"
+    assert fast.startswith(sym) and "time budget (--time-budget)" in fast
