@@ -57,7 +57,7 @@ def test_nested_deadlines_name_the_scope_that_ran_out() -> None:
 
 
 @pytest.mark.slow
-def test_the_hanging_sympy_gcd_is_interrupted() -> None:
+def test_the_hanging_sympy_gcd_is_interrupted(monkeypatch: pytest.MonkeyPatch) -> None:
     """The call that ran for 42 minutes on the power model: solve -> simplify -> cancel ->
     heugcd. One of the candidate solves of MSO30 never returns within 0.5 s here."""
     from spacecraft_fdi.analysis import analyze
@@ -77,8 +77,13 @@ def test_the_hanging_sympy_gcd_is_interrupted() -> None:
     assert r.derivation == "fast"
     assert any(n.startswith("MSO30: fast form (no symbolic residual within its time budget")
                for n in ses.notes)
+    # a fast form that cannot finish (a loop the deadline interrupts: a tiny fast_s alone
+    # let the memoised fast form finish before a loaded machine's watchdog ran)
+    from spacecraft_fdi.residuals import generate as gen
+
+    monkeypatch.setattr(gen, "_generate_fast", lambda *a, **k: _spin())
     with budget.session(budget.TimeBudget(total_s=600, residual_s=1.0, candidate_s=0.5,
-                                          fast_s=1e-3)):
+                                          fast_s=0.2)):
         with pytest.raises(ResidualTimeout, match=r"MSO30: not derived: no symbolic residual "
                            r"within its time budget .*, and no fast form within its time "
                            r"budget"):
