@@ -301,7 +301,12 @@ def test_reset_service_clears_the_episode_and_the_log_replays_it(tmp_path, ros_e
                             "outputs 10 s after the reset")
         assert not listener.isolation[-1]["candidates"]
         assert listener.isolation[-1]["episode_start"] is None
-        assert sim.wait(120) == 0
+        # the reset and 10 s of its aftermath are what is checked (here and in the log's
+        # replay below): the simulator is stopped there rather than run to its end (600 s,
+        # a margin for a late service discovery on a loaded machine, not needed once the
+        # reset is done; some 25 s of wall time and two nodes' CPU at x20)
+        sim.send(signal.SIGINT)
+        assert sim.wait(30) == 0, sim.text()[-3000:]
         listener.spin(1.0)
         assert fdi.stop(signal.SIGINT) == 0
     finally:
