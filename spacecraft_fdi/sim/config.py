@@ -127,8 +127,11 @@ def load_sim_config(path: str | Path | None = None) -> SimConfig:
         ScenarioError: unreadable file, unknown or missing key, bad value (names file and field),
             or a model file that lacks a parameter the simulator needs.
     """
+    # the model's parameters only: from the residual cache's summary of these exact bytes
+    # when it has one (parsed and validated before), so a process that only simulates
+    # (sim_node) neither imports sympy nor parses the equations; else parsed (load_model)
     from spacecraft_fdi.errors import ModelError
-    from spacecraft_fdi.model import load_model
+    from spacecraft_fdi.residuals.cache import load_model_cached as load_model
 
     file = config_path("sim.yaml") if path is None else Path(path)
     data = strip_lines(read_yaml(file, error=ScenarioError))

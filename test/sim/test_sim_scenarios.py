@@ -35,6 +35,32 @@ def test_packaged_config_reads_constants_from_the_model(packaged_model):
     assert cfg.rates["gyro"] == 10.0
 
 
+def test_config_from_the_cached_model_summary_is_the_parsed_ones(tmp_path, monkeypatch,
+                                                                 packaged_model):
+    """The model's parameters come from the residual cache's summary when it has one (a
+    process that only simulates, sim_node, then imports no sympy): the same numbers, keys and
+    order as the parsed model's, cold and warm, and a fresh process loads no sympy."""
+    import os
+    import subprocess
+    import sys
+
+    from spacecraft_fdi.residuals import cache
+
+    monkeypatch.setenv(cache.ENV_VAR, str(tmp_path / "cache"))
+    cold, warm = load_sim_config(), load_sim_config()
+    for cfg in (cold, warm):
+        assert list(cfg.params.items()) == list(packaged_model.parameters.items())
+        assert all(type(v) is float for v in cfg.params.values())
+    assert cold == warm
+    code = ("import sys\n"
+            "from spacecraft_fdi.sim import load_sim_config\n"
+            "load_sim_config()\n"
+            "print('sympy' in sys.modules)\n")
+    out = subprocess.run([sys.executable, "-c", code], env=dict(os.environ), text=True,
+                         capture_output=True, timeout=120, check=True)
+    assert out.stdout.strip() == "False", out.stderr
+
+
 def _write(tmp_path: Path, text: str) -> Path:
     p = tmp_path / "bad.yaml"
     p.write_text(text, encoding="utf-8")
