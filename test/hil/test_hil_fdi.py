@@ -6,6 +6,13 @@ each packaged case with its fault onset moved to ``ONSET`` s and the run ending 
 (same targets, types, magnitudes and seed). What fdi_node publishes must equal
 ``spacecraft-fdi replay`` of ``spacecraft-fdi simulate`` on the same scenario and seed, and the
 replay of the node's own MCAP log must reproduce the node's outputs tick by tick.
+
+``ONSET`` = 60 s (it was 120 s) is three times the filters' warm-up (191 ticks, 19.1 s, of the
+packaged pipeline), so the fault still starts on settled residuals: replayed offline, every
+case fires the same residuals, names the same candidates and alarms the same 0.2-0.7 s after
+the onset at 60 s as at 120 s, and nominal stays silent. ``TAIL`` is unchanged: the node and
+the replay are compared over the same 80 s after the onset. A run is 140 s instead of 200 s
+of two nodes at x20.
 """
 
 from __future__ import annotations
@@ -26,7 +33,7 @@ from hil_tools import Listener, NodeProcess, fdi_node_args, kill_quietly, log_is
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]  # processes over DDS
 
-ONSET = 120.0       # s, fault onset in the shortened scenarios
+ONSET = 60.0        # s, fault onset in the shortened scenarios (3x the warm-up: docstring)
 TAIL = 80.0         # s of run after the onset
 RTF = 20.0          # simulated seconds per wall second
 CASES = ["nominal", "case1", "case2", "case3", "case4", "case5"]
