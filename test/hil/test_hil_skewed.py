@@ -50,19 +50,32 @@ MODEL = ROOT / "config" / "models" / "skewed_gyros.yaml"
 SCENARIOS = ROOT / "config" / "scenarios" / "skewed_gyros"
 RTF = 10.0          # simulated seconds per wall second (receipt stamps: see docs/examples.md)
 CATCH_UP_S = 0.5    # s of wall time the publisher waits per instant for the node's output
-DURATION = 200.0    # s simulated: the packaged cases' onset is 150 s, detection within 5 s
+ONSET = 75.0        # s: the packaged cases' onset (150 s) moved here, as test_hil_fdi.py does
+DURATION = 125.0    # s simulated: 50 s after the onset, as before; detection within 5 s
+"""The fault onset: ~4x the filters' warm-up (191 ticks, 19.1 s), so the fault still starts
+on settled residuals. Replayed offline, each case fires the same residuals, names the same
+candidate and alarms as soon after the onset at 75 s as at the packaged 150 s (gyro_a_bias
+1.1-1.2 s, act_y_bias 2.3-2.6 s), nominal stays silent; a run is 125 s instead of 200 s of
+publishing at x10 (12 s less wall time and CPU per case)."""
 # case -> (component the node must name, its fault)
 CASES = {"nominal": None, "gyro_a_bias": ("gyro_a", "f_g1"), "act_y_bias": ("act_y", "f_ay")}
 
 
 def _simulated(case: str) -> tuple[Any, dict[str, tuple[Any, Any]]]:
+    """The packaged case with its fault onset moved to :data:`ONSET`, :data:`DURATION` s."""
+    import dataclasses
+
     from spacecraft_fdi.interface import load_interface
     from spacecraft_fdi.model import load_model
     from spacecraft_fdi.modelsim import run_model_scenario, stream_samples
+    from spacecraft_fdi.modelsim.scenario import load_model_scenario
 
     iface = load_interface(ROOT / "config" / "interfaces" / "skewed_gyros.yaml",
                            model=load_model(MODEL))
-    result = run_model_scenario(MODEL, SCENARIOS / f"{case}.yaml", duration=DURATION)
+    sc = load_model_scenario(SCENARIOS / f"{case}.yaml")
+    sc = dataclasses.replace(sc, faults=tuple(dataclasses.replace(f, start=ONSET)
+                                              for f in sc.faults))
+    result = run_model_scenario(MODEL, sc, duration=DURATION)
     return iface, stream_samples(result, iface)
 
 
@@ -191,7 +204,7 @@ def test_node_isolates_the_injected_unit_and_its_log_replays_to_its_outputs(
         assert final["candidates"] == [[fault]], f"{case}: {final['candidates']}"
         assert final["diagnoses"][0]["faults"] == [fault]
         first = min(r["stamp"] for r in live if r["fired"])
-        assert 150.0 <= first <= 160.0, f"{case}: first alarm at {first} s"
+        assert ONSET <= first <= ONSET + 10.0, f"{case}: first alarm at {first} s"
         # /diagnostics names the unit: its component status goes to ERROR, no other's does
         assert errors == {component}, f"{case}: components in ERROR: {sorted(errors)}"
 
