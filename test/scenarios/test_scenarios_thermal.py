@@ -242,8 +242,12 @@ def test_report_of_the_example_has_its_fault_cases(tmp_path):
 
 # ---- HIL over DDS ---------------------------------------------------------------------------
 
-HIL_ONSET = 150.0
-HIL_DURATION = 250.0
+HIL_ONSET = 90.0
+HIL_DURATION = 190.0
+"""The HIL runs' fault onset and length (s): the onset ~5x the filters' warm-up (191 ticks,
+19.1 s) and 100 s of run after it. Replayed offline, thermistor_a_bias fires the same
+residuals (MSO1, MSO2, MSO12), names f_Ta and alarms 1.1 s after the onset at 90 s as at
+150 s, and nominal stays silent: 190 s runs instead of 250 s at x20."""
 RTF = 20.0          # simulated s per wall s: every stream is stamped (no receipt stamps)
 CATCH_UP_S = 0.5
 HIL_CASES = {"nominal": None, "thermistor_a_bias": ("thermistor_a", "f_Ta")}
