@@ -150,10 +150,11 @@ def run(args: argparse.Namespace) -> int:
               f"({' '.join(fast_selected[:10])}{' ...' if len(fast_selected) > 10 else ''}): "
               "fdi_node and replay derive their symbolic residuals, which may hold the "
               "faults otherwise; a larger --time-budget rates those", file=sys.stderr)
-    if timed_out or sel.numeric:
+    if timed_out or sel.numeric or fast:
         print(f"note: time budget {args.time_budget:g} s: {len(timed_out)} ARR(s) left out "
               f"because their residual was not derived in time ({' '.join(timed_out[:10])}"
-              f"{' ...' if len(timed_out) > 10 else ''}), {len(sel.numeric)} sensitivity "
+              f"{' ...' if len(timed_out) > 10 else ''}), {len(fast)} rated on their fast "
+              f"form, {len(sel.numeric)} sensitivity "
               f"class(es) decided numerically; {len(ses.notes)} note(s) (--json lists them); "
               "--time-budget S gives more", file=sys.stderr)
     if sel.solver == "ilp" and sel.optimal and not sel.stats.get("tie_break_proven", True):

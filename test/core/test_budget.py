@@ -248,7 +248,8 @@ def test_power_model_strong_selection_within_a_small_budget(tmp_path: Path) -> N
     assert any("time budget" in why for why in doc["unusable"].values())
     assert "note: time budget 2 s" in out.stderr
     # what was rated on a fast form is listed, and said when it was selected
-    assert doc["fast_form"], "after the symbolic second, fast forms"
+    assert doc["fast_form"], "every ARR covered by its fast form first (residuals/cover.py)"
+    assert f"{len(doc['fast_form'])} rated on their fast form" in out.stderr
     assert set(doc["fast_form_selected"]) <= set(doc["fast_form"]) & set(doc["selected"])
     if doc["fast_form_selected"]:
         assert "rated on their fast form" in out.stderr
