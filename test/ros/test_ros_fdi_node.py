@@ -240,9 +240,9 @@ def test_nan_out_of_order_and_burst_are_counted_never_crash(tmp_path, ros_env, f
         # both (a run lost the one round it had: "timed out ... nan/out-of-order counters")
         nan = dict(STREAM_VALUES, gyro=(math.nan, 0.0, 0.0))
 
-        def counted_both() -> bool:
-            c = feeder.node_counters()
-            return c.get("core.out_of_order", "0") != "0" and \
+        def counted_both() -> bool:     # four out of order: one per stream, as many rounds
+            c = feeder.node_counters()  # as best effort needs (a run lost one: 3 of 4)
+            return int(c.get("core.out_of_order", "0")) >= 4 and \
                 c.get("core.nan_samples", "0") != "0"
 
         rounds = []
