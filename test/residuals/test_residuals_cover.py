@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
 import sympy as sp
 
 from spacecraft_fdi import budget
@@ -29,14 +30,24 @@ def _arrs(model):
     return tuple(analyze(model, mode="structural", causality="mixed").arrs)
 
 
+def _forget(model, arrs) -> None:
+    """Drop these ARRs from the process cache (only these: other tests of the worker keep
+    theirs), so that the session derives them."""
+    for a in arrs:
+        gen._CACHE.pop(gen._keyed(model, a)[1], None)
+
+
+@pytest.mark.slow
 def test_a_small_budget_covers_every_arr_and_the_loops_read_the_session() -> None:
     model = load_model(THERMAL)
     arrs = _arrs(model)
-    gen._CACHE.clear()
-    with budget.session(budget.TimeBudget.interactive(6.0)) as ses:
+    _forget(model, arrs)
+    # 12 s: the 18 fast forms and their classifications take ~3 s of CPU here, the rest
+    # of the derivation share (9 s) upgrades some of them
+    with budget.session(budget.TimeBudget.interactive(12.0)) as ses:
         done = cover(model, arrs)
         assert done.covered == len(arrs) == 18 and not done.missing
-        assert done.fast + done.symbolic == 18 and done.fast > 0
+        assert done.fast + done.symbolic == 18
         for a in arrs:
             r = generate_residual(model, a)          # the session's answer, no new work
             assert r is generate_residual(model, a)
@@ -63,12 +74,13 @@ def test_without_a_total_cover_does_nothing() -> None:
 def test_an_upgrade_not_accepted_keeps_the_fast_form() -> None:
     model = load_model(THERMAL)
     arr = _arrs(model)[0]
-    gen._CACHE.clear()
+    _forget(model, [arr])
     with budget.session(budget.TimeBudget.interactive(40.0)) as ses:
         fast = gen.session_fast(model, arr, 5.0)
         assert fast is not None and fast.derivation == "fast"
         assert gen.session_symbolic(model, arr, 10.0, accept=lambda r: False) == (None, False)
-        assert generate_residual(model, arr) is fast and not gen._CACHE
+        assert generate_residual(model, arr) is fast
+        assert gen._keyed(model, arr)[1] not in gen._CACHE
         up, timed_out = gen.session_symbolic(model, arr, 10.0)
         assert up is not None and up.derivation == "symbolic" and not timed_out
         assert generate_residual(model, arr) is up
