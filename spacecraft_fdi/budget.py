@@ -128,7 +128,9 @@ class TimeBudget:
     @classmethod
     def interactive(cls, total_s: float, *, fast_share: float | None = None) -> TimeBudget:
         """The command-line budget (``residuals``, ``select``): ``total_s`` for everything,
-        half of it for symbolic derivations (then the fast forms), and the tight per-step
+        half of it for symbolic derivations of ARRs asked for on their own (then the fast
+        forms; a whole structural ARR set is covered with fast forms first and upgraded
+        after: ``residuals/cover.py``), and the tight per-step
         limits that let a 30-equation model finish within 60 s (10 s per residual, 2 s per
         candidate and per symbolic sensitivity, 1 s per fast form, 5 s numeric).
         ``fast_share``: ``select`` derives and classifies ARR by ARR, so it takes 1 (fast
@@ -157,9 +159,10 @@ INTERACTIVE_SYMBOLIC_SHARE = 0.5
 """The command-line budget's symbolic share: half of ``--time-budget`` for symbolic
 derivations and sensitivities (bench/bench_budgets.py)."""
 INTERACTIVE_FAST_SHARE = 0.75
-"""The command-line budget's derivation share (``residuals``): fast forms of the ARRs left
-until three quarters of ``--time-budget``; the last quarter classifies what was derived
-numerically (``select``, which classifies as it derives, uses 1)."""
+"""The command-line budget's derivation share (``residuals``): fast forms and symbolic
+upgrades (``residuals/cover.py``) until three quarters of ``--time-budget``; the last quarter
+classifies what was derived numerically (``select``, which classifies as it derives, uses
+1)."""
 
 
 DEFAULT_TOTAL_S = 40.0

@@ -108,17 +108,21 @@ def add_budget_options(p: argparse.ArgumentParser, *, fast_share: float | None =
     """Add ``--time-budget S`` and ``--quiet`` (symbolic time budget, progress on stderr;
     ``spacecraft_fdi/budget.py``; ``fast_share`` as the command's :func:`budget_session`)."""
     from spacecraft_fdi.budget import DEFAULT_TOTAL_S, TimeBudget
+    from spacecraft_fdi.residuals.cover import UPGRADE_FIRST_S
 
     d = TimeBudget.interactive(DEFAULT_TOTAL_S, fast_share=fast_share)
     p.add_argument("--time-budget", type=float, default=DEFAULT_TOTAL_S, metavar="S",
                    help="CPU seconds for deriving residuals and their fault sensitivities "
-                   f"(default {DEFAULT_TOTAL_S:g}): the first {d.symbolic_share * 100:g} %% "
-                   f"symbolic (each residual {d.residual_s:g} s, each candidate "
-                   f"{d.candidate_s:g} s, each sensitivity {d.sensitivity_s:g} s), then "
-                   f"until {d.fast_share * 100:g} %% the fast form of the ARRs left "
-                   f"({d.fast_s:g} s each, no sympy.solve, marked 'fast form'), then numeric "
-                   "sensitivities "
-                   "(docs/residuals.md, 'Time budgets')")
+                   f"(default {DEFAULT_TOTAL_S:g}). A whole ARR set (residuals --mode "
+                   f"structural, select --criterion strong): until "
+                   f"{d.fast_share * 100:g} %% every ARR first gets its fast form "
+                   f"({d.fast_s:g} s each, no sympy.solve, marked 'fast form') and numeric "
+                   "sensitivities, then the time left upgrades them to symbolic residuals "
+                   f"(each {UPGRADE_FIRST_S:g} s, then {d.residual_s:g} s, then the rest). "
+                   f"An ARR asked for on its own: symbolic in the first "
+                   f"{d.symbolic_share * 100:g} %% (each residual {d.residual_s:g} s, each "
+                   f"candidate {d.candidate_s:g} s, each sensitivity {d.sensitivity_s:g} s), "
+                   "then its fast form (docs/residuals.md, 'Time budgets')")
     from spacecraft_fdi.progress import add_quiet_option
 
     add_quiet_option(p)

@@ -114,17 +114,13 @@ def cover(model: Model, arrs: Sequence[Arr]) -> Coverage:
     # first what has no usable residual: no fast form, or one beyond the state-variable
     # filter (the first buildable candidate; the symbolic derivation ranks them)
     limit = DEFAULT_FILTER_ORDER - 1
+    usable = {i for i, r in best.items() if r is not None and order_of(r) <= limit}
     fast = [a for a in arrs if (r := best.get(a.id)) is not None and r.derivation == "fast"]
     order = [a for a in arrs if a.id in best and best[a.id] is None] + \
-        [a for a in fast if order_of(best[a.id]) > limit] + \
-        [a for a in fast if order_of(best[a.id]) <= limit]
+        [a for a in fast if a.id not in usable] + [a for a in fast if a.id in usable]
 
     def complete(r: Residual) -> bool:
         return all(how != "unclassified" for how in _classify_all(model, r))
-
-    def usable(a: Arr) -> bool:
-        r = best.get(a.id)
-        return r is not None and order_of(r) <= limit
 
     # three rounds: a short limit for every ARR first, so that a few slow ones cannot take
     # the time of many quick ones; then the ARR's own limit for those that ran out (what
@@ -134,7 +130,7 @@ def cover(model: Model, arrs: Sequence[Arr]) -> Coverage:
                             ses.budget.residual_s, math.inf))
     for seconds in rounds:
         if math.isinf(seconds):
-            order = [a for a in order if not usable(a)]
+            order = [a for a in order if a.id not in usable]
         again: list[Arr] = []
         with budget.task(f"residuals, symbolic forms ({seconds:g} s each)"
                          if math.isfinite(seconds) else "residuals, symbolic forms (the rest)",
@@ -148,6 +144,8 @@ def cover(model: Model, arrs: Sequence[Arr]) -> Coverage:
                                                 accept=complete)
                 if r is not None:
                     best[a.id] = r
+                    if order_of(r) <= limit:
+                        usable.add(a.id)
                 elif timed_out:
                     again.append(a)
         order = again
