@@ -60,7 +60,7 @@ def plot_signature(arrs: Sequence[Arr], faults: Sequence[str], path: str | Path,
             for j in range(m):
                 if h[i, j]:
                     ax.text(j, i, "1", ha="center", va="center", color="white",
-                            fontsize=8 if n <= 30 else 6, weight="bold")
+                            fontsize=8 if n <= 30 else 6, weight="bold", in_layout=False)
     ax.set_xticks(range(m), [tex(f) for f in faults], fontsize=10)
     ax.xaxis.tick_top()
     ax.set_yticks(range(n), row_labels, fontsize=8 if n <= 30 else 6.5,
@@ -121,7 +121,8 @@ def plot_isolability(panels: Mapping[str, Mapping[str, Sequence[str]]],
             for j in range(m):
                 if grid[i, j] in (0, 1):
                     ax.text(j, i, "✓" if grid[i, j] == 1 else "✗", ha="center", va="center",
-                            fontsize=8, color="#1c4f8a" if grid[i, j] == 1 else "black")
+                            fontsize=8, color="#1c4f8a" if grid[i, j] == 1 else "black",
+                            in_layout=False)
         ax.set_xticks(range(m), [tex(f) for f in faults], fontsize=8, rotation=90)
         ax.set_yticks(range(m), [tex(f) for f in faults], fontsize=8)
         ax.set_xticks(np.arange(-0.5, m), minor=True)

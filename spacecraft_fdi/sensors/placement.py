@@ -140,6 +140,26 @@ def diagnosability(s: Structure, *, causality: str = "mixed") -> Diagnosability:
     return Diagnosability(det, frozenset(iso))
 
 
+def _achieves(s: Structure, target: Diagnosability, causality: str) -> bool:
+    """Whether ``s`` reaches ``target`` (``diagnosability(s).covers(target)``), stopping at the
+    first target fault or pair it misses: most subsets of the search miss, and each isolability
+    check is one causal M+ (the answer is the same; about 4x fewer M+ on the packaged levels)."""
+    feqs = dict(zip(s.faults, _fault_eqs(s), strict=True))
+    everything = s.all_equations
+    plus = causal_plus(s.incidence, s.differential, everything, causality)
+    if any(not feqs[f] & plus for f in target.detectable):
+        return False
+    by_from: dict[str, list[str]] = {}
+    for fi, fj in target.isolable:
+        by_from.setdefault(fj, []).append(fi)
+    for fj in s.faults:                       # model order: deterministic
+        if fj in by_from:
+            sub = causal_plus(s.incidence, s.differential, everything & ~feqs[fj], causality)
+            if any(not feqs[fi] & sub for fi in by_from[fj]):
+                return False
+    return True
+
+
 def place_sensors(model: Model, *, causality: str = "mixed", require: str = "isolability",
                   candidates: Sequence[str] | None = None,
                   max_size: int | None = None) -> SensorPlacement:
@@ -193,7 +213,7 @@ def place_sensors(model: Model, *, causality: str = "mixed", require: str = "iso
                 cm |= 1 << i
             if any(fm & cm == fm for fm in found_masks):
                 continue
-            if reach([cands[i] for i in combo]).covers(target):
+            if _achieves(s.with_sensors([cands[i] for i in combo]), target, causality):
                 found.append(tuple(cands[i] for i in combo))
                 found_masks.append(cm)
         if found_masks and 0 in found_masks:
