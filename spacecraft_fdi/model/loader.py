@@ -15,7 +15,11 @@ Example:
 
 from __future__ import annotations
 
+import copy
+import hashlib
 import math
+import threading
+from collections import OrderedDict
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -217,11 +221,44 @@ def read_bytes(path: Path, *, error: type[Exception] = ModelError) -> bytes:
     return data
 
 
+PARSED_MEMO_ENTRIES = 32
+"""Documents :func:`parse_yaml` keeps per process (least recently used first out)."""
+
+PARSED_MEMO_MAX_BYTES = 1 << 20
+"""Largest file, bytes, whose parsed document :func:`parse_yaml` keeps."""
+
+_parsed: OrderedDict[tuple[str, bytes], Any] = OrderedDict()
+_parsed_lock = threading.Lock()
+
+
 def parse_yaml(data: bytes, path: Path, *, error: type[Exception] = ModelError) -> Any:
     """:func:`read_yaml` of bytes already read from ``path`` (which names them in errors):
-    a caller that hashes a file parses the very bytes it hashed."""
+    a caller that hashes a file parses the very bytes it hashed.
+
+    A document parsed once is kept per process, keyed by its path and the SHA-256 of its
+    bytes (so an edited file is parsed again), and each call returns a deep copy of it:
+    building a pipeline reads the same thresholds file each time (its ~20 kB take ~14 ms to
+    parse, ~0.7 ms to copy). Only documents that parsed are kept; an error is raised afresh.
+    """
     if len(data) > MAX_YAML_BYTES:
         raise error(f"{path}: larger than {MAX_YAML_BYTES} bytes, not read")
+    if len(data) > PARSED_MEMO_MAX_BYTES:
+        return _parse_yaml(data, path, error)
+    key = (str(path), hashlib.sha256(data).digest())
+    with _parsed_lock:
+        if key in _parsed:
+            _parsed.move_to_end(key)
+            doc = _parsed[key]
+            return copy.deepcopy(doc)
+    doc = _parse_yaml(data, path, error)
+    with _parsed_lock:
+        _parsed[key] = doc
+        while len(_parsed) > PARSED_MEMO_ENTRIES:
+            _parsed.popitem(last=False)
+    return copy.deepcopy(doc)
+
+
+def _parse_yaml(data: bytes, path: Path, error: type[Exception]) -> Any:
     text = _utf8(data, path, error)
     if _FastLineLoader is not None:
         try:

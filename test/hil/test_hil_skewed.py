@@ -120,12 +120,13 @@ class Hardware:
             give_up = time.monotonic() + CATCH_UP_S
             t_s = int(ns) * 1e-9 - 1e-9
             while True:   # pace at RTF while collecting the node's outputs
-                listener.spin(0.0)
                 now = time.monotonic()
                 caught_up = bool(listener.isolation) and listener.isolation[-1]["stamp"] >= t_s
                 if now >= due and (caught_up or now >= give_up):
                     break
-                time.sleep(0.0005 if now >= due else min(0.002, due - now))
+                # block on the listener's wait set until an output arrives or the pace
+                # or the catch-up deadline is due (no polling: the node needs the CPU)
+                listener.spin(min(0.01, (give_up if now >= due else due) - now))
             due = max(due, time.monotonic())   # a wait for the node delays what follows
 
 

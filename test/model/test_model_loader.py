@@ -405,3 +405,28 @@ def test_table_display_text_and_sympy_str() -> None:
     assert display_text("y = x + 1") == "y = x + 1"
     _left, right = parse_equality(text)
     assert str(right) == "-I*R + Table(soc, (0.0, 0.5, 1.0), (24.0, 27.0, 29.0))"
+
+
+def test_parsed_documents_are_kept_as_copies_and_an_edit_is_parsed_again(tmp_path: Path) -> None:
+    """parse_yaml's per-process memo (model/loader.py): each call returns its own copy, an
+    edited file (other bytes) is parsed again, and an error is raised on every call."""
+    from spacecraft_fdi.model import loader
+
+    path = tmp_path / "doc.yaml"
+    path.write_text("a: [1, 2]\nb: {c: 3}\n", encoding="utf-8")
+    first = loader.read_yaml(path)
+    first["a"].append(99)
+    first["b"]["c"] = -1
+    second = loader.read_yaml(path)
+    assert second["a"] == [1, 2] and second["b"]["c"] == 3 and second["__line__"] == 1
+    assert second is not first and second["a"] is not first["a"]
+    path.write_text("a: [5]\n", encoding="utf-8")
+    assert loader.read_yaml(path)["a"] == [5]
+    path.write_text("a: [1\n", encoding="utf-8")
+    for _ in range(2):
+        with pytest.raises(ModelError, match=r"doc\.yaml:.*not valid YAML"):
+            loader.read_yaml(path)
+    for k in range(loader.PARSED_MEMO_ENTRIES + 5):      # bounded
+        (tmp_path / f"d{k}.yaml").write_text(f"k: {k}\n", encoding="utf-8")
+        assert loader.read_yaml(tmp_path / f"d{k}.yaml")["k"] == k
+    assert len(loader._parsed) <= loader.PARSED_MEMO_ENTRIES
