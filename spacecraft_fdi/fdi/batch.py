@@ -528,6 +528,10 @@ def back_end(pipe: Pipeline, front: Front) -> Back:
     return Back(r.tolist(), bad_stale.tolist(), inv, bl, bad_invalid, bad_stale, filt)
 
 
+_NO_MAP: Mapping[str, object] = MappingProxyType({})
+"""The empty mapping of an output field (support, exonerated, evidence) that holds nothing."""
+
+
 def _run_segment(pipe: Pipeline, streams: StreamArrays, used: list[str], det: Detector,
                  out: list[FdiOutput], callback: Callable[[FdiOutput], None] | None,
                  counts: dict[str, dict[str, int]]) -> None:
@@ -544,25 +548,39 @@ def _run_segment(pipe: Pipeline, streams: StreamArrays, used: list[str], det: De
     thr = tuple(float(v) for v in pipe.thresholds)
     iface = pipe.interface
     names = {0: StreamState.OK, 1: StreamState.INVALID, 2: StreamState.STALE}
-    codes = np.column_stack([status[s] for s in iface.stream_names])
-    nan = float("nan")
+    codes = np.column_stack([status[s] for s in iface.stream_names]).tolist()
+    # the stream and component status of a tick are functions of its stream codes and
+    # candidates, which change rarely: built once per distinct pair (read-only, shared, as
+    # FdiCore does), and an empty mapping is one shared empty proxy
+    statuses: dict[tuple[tuple[int, ...], tuple[tuple[str, ...], ...]],
+                   tuple[Mapping[str, StreamState], Mapping[str, object]]] = {}
+    # published residuals: NaN where STALE or INVALID (the same floats as rl elsewhere)
+    masked = np.where(bad_invalid | bad_stale, np.nan, np.asarray(rl, dtype=float)).tolist() \
+        if rl and rl[0] else [()] * nt
     for k in range(nt):
         t = int(ticks[k]) / _NS
         o = det.step(t, rl[k], stale=stl[k], invalid=inv[k], monitors=mon_alarms[k],
                      bounds=bl[k] if bl is not None else None,
                      filtered=fl[k] if fl is not None else None)
-        ss = {s: names[int(c)] for s, c in zip(iface.stream_names, codes[k], strict=True)}
-        resid = tuple(nan if (bad_invalid[k, i] or bad_stale[k, i]) else rl[k][i]
-                      for i in range(len(rl[k])))
+        key = (tuple(codes[k]), o.candidates)
+        pair = statuses.get(key)
+        if pair is None:
+            ss = {s: names[int(c)] for s, c in zip(iface.stream_names, codes[k], strict=True)}
+            pair = (MappingProxyType(ss),
+                    MappingProxyType(component_status(ss, o.candidates, iface)))
+            if len(statuses) < 1024:
+                statuses[key] = pair
+        resid = tuple(masked[k])
         fo = FdiOutput(stamp_s=t, residuals=resid,
                        thresholds=thr if bl is None else tuple(det.current_thresholds),
                        states=o.states,
                        fired=o.fired, candidates=o.candidates,
-                       support=MappingProxyType(dict(o.support)),
-                       stream_status=MappingProxyType(ss),
-                       component_status=MappingProxyType(component_status(ss, o.candidates, iface)),
-                       exonerated=MappingProxyType(dict(o.exonerated)),
-                       evidence=MappingProxyType(dict(o.evidence)),
+                       support=MappingProxyType(dict(o.support)) if o.support else _NO_MAP,
+                       stream_status=pair[0],
+                       component_status=pair[1],
+                       exonerated=MappingProxyType(dict(o.exonerated)) if o.exonerated
+                       else _NO_MAP,
+                       evidence=MappingProxyType(dict(o.evidence)) if o.evidence else _NO_MAP,
                        diagnoses=o.diagnoses, monitors=o.monitors,
                        episode_start=o.episode_start, history=o.history,
                        estimates=o.estimates)
