@@ -35,7 +35,7 @@ from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
-from spacecraft_fdi.contract import FdiConfig, FdiOutput, StreamState
+from spacecraft_fdi.contract import ComponentState, FdiConfig, FdiOutput, StreamState
 from spacecraft_fdi.detection.detector import Detector, DetectorOutput
 from spacecraft_fdi.detection.glitch import alarm_runs, gate_arrays
 from spacecraft_fdi.detection.monitors import ALARMS, CODES, VERDICTS, run_channel
@@ -528,7 +528,7 @@ def back_end(pipe: Pipeline, front: Front) -> Back:
     return Back(r.tolist(), bad_stale.tolist(), inv, bl, bad_invalid, bad_stale, filt)
 
 
-_NO_MAP: Mapping[str, object] = MappingProxyType({})
+_NO_MAP: Mapping[str, tuple[str, ...]] = MappingProxyType({})
 """The empty mapping of an output field (support, exonerated, evidence) that holds nothing."""
 
 
@@ -553,7 +553,7 @@ def _run_segment(pipe: Pipeline, streams: StreamArrays, used: list[str], det: De
     # candidates, which change rarely: built once per distinct pair (read-only, shared, as
     # FdiCore does), and an empty mapping is one shared empty proxy
     statuses: dict[tuple[tuple[int, ...], tuple[tuple[str, ...], ...]],
-                   tuple[Mapping[str, StreamState], Mapping[str, object]]] = {}
+                   tuple[Mapping[str, StreamState], Mapping[str, ComponentState]]] = {}
     # published residuals: NaN where STALE or INVALID (the same floats as rl elsewhere)
     masked = np.where(bad_invalid | bad_stale, np.nan, np.asarray(rl, dtype=float)).tolist() \
         if rl and rl[0] else [()] * nt
