@@ -130,6 +130,19 @@ own, so the long ones spread over the workers instead of queueing behind each ot
 every other file stays one unit (its module fixtures built once)."""
 
 
+SHARED_UNITS: dict[str, tuple[str, ...]] = {
+    # the thermal loop's MSO18, derived symbolically (~35 s of CPU, most of it one
+    # sympy.solve): the second test finds its solves in the process memo (residuals/memo.py)
+    "thermal-mso18": (
+        "test/scenarios/test_scenarios_thermal.py::test_the_loop_mso_gets_a_residual",
+        "test/residuals/test_residuals_loops.py::"
+        "test_every_runnable_fdt_generator_of_the_thermal_example_has_ours"),
+}
+"""Tests of different files that derive the same costly thing: under ``--dist loadgroup``
+each group is one work unit, so they run in one worker process and the second reuses the
+first's per-process memos instead of repeating the work on another worker."""
+
+
 def pytest_collection_modifyitems(session, config, items) -> None:
     """Work units for ``--dist loadgroup`` (:data:`REAL_TIME_DIRS`) and their order: the
     real-time units (slow ones first) alternate with the other files (those with the most
@@ -141,8 +154,11 @@ def pytest_collection_modifyitems(session, config, items) -> None:
     if not (getattr(config.option, "loadgroup", False)
             or getattr(config.option, "dist", "no") == "loadgroup"):
         return
+    shared = {nodeid: name for name, ids in SHARED_UNITS.items() for nodeid in ids}
     files: dict[str, list] = {}
     for item in items:
+        if item.nodeid in shared:
+            item.add_marker(pytest.mark.xdist_group(shared[item.nodeid]))
         files.setdefault(item.nodeid.split("::")[0], []).append(item)
 
     def slow(tests: list) -> int:
