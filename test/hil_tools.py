@@ -181,3 +181,18 @@ def kill_quietly(*procs: NodeProcess) -> None:
 
 __all__ = ["Listener", "NodeProcess", "fdi_node_args", "kill_quietly", "log_isolation",
            "os", "ros_env_with", "wait_matched"]
+
+
+def first_difference(node: Sequence[dict[str, Any]], replay: Sequence[dict[str, Any]]) -> str:
+    """Where the node's isolation records and a replay's first differ: the record's index and
+    stamp and each differing key with both values (an assertion message that says what
+    differs, not the first 200 characters of two long lists)."""
+    if len(replay) < len(node):
+        return f"the replay has {len(replay)} records, the node {len(node)}"
+    for k, (a, b) in enumerate(zip(node, replay)):
+        if a != b:
+            keys = sorted(set(a) | set(b))
+            diff = "; ".join(f"{key}: node {a.get(key)!r}, replay {b.get(key)!r}"
+                             for key in keys if a.get(key) != b.get(key))
+            return f"record {k} (stamp {a.get('stamp')}) of {len(node)}: {diff[:3000]}"
+    return "no difference"

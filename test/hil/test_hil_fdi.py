@@ -29,7 +29,14 @@ from typing import Any
 import pytest
 import yaml
 from conftest import ROOT
-from hil_tools import Listener, NodeProcess, fdi_node_args, kill_quietly, log_isolation
+from hil_tools import (
+    Listener,
+    NodeProcess,
+    fdi_node_args,
+    first_difference,
+    kill_quietly,
+    log_isolation,
+)
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]  # processes over DDS
 
@@ -89,19 +96,38 @@ def replay(bag: Path, *, out: Path | None = None) -> dict[str, Any]:
         return replay_bag(bag, config=config, callback=writer.write).summary
 
 
-def node_result(log: Path) -> tuple[list[dict[str, Any]], list[str], list[list[str]]]:
-    """The node's input-driven isolation records, fired set and final candidates (its log)."""
+def node_result(log: Path) -> tuple[list[dict[str, Any]], list[str], list[list[str]],
+                                    list[int]]:
+    """The node's evaluated isolation records up to its last input, fired set, final
+    candidates, and each record's index among the log's outputs.
+
+    Left out are the *status* outputs of the node's input-silence timer
+    (``FdiCore.stale_check``): when the inputs pause for ``input_timeout_s`` of wall time (a
+    loaded machine can stall the simulator that long), the node says which streams are silent
+    for a tick ahead of the last one it evaluated, and evaluates that tick when the data comes.
+    A replay makes none (by design: a wall-clock timer no recording reproduces), so the
+    comparison is over the evaluated ticks: a record is a status output when a later record's
+    stamp does not exceed its own (the evaluated ticks' stamps only increase)."""
     from spacecraft_fdi.bag import read_bag
 
     last_input = max(m.message.header.stamp.sec + m.message.header.stamp.nanosec * 1e-9
                      for m in read_bag(log, topics=INPUT_TOPICS))
     from spacecraft_fdi.analysis.result import equation_sort_key
 
-    records = [r for r in log_isolation(log) if r["stamp"] <= last_input + 1e-9]
+    outputs = log_isolation(log)
+    keep: list[int] = []
+    low = math.inf
+    for k in range(len(outputs) - 1, -1, -1):
+        if outputs[k]["stamp"] < low:
+            low = outputs[k]["stamp"]
+            if low <= last_input + 1e-9:
+                keep.append(k)
+    keep.reverse()
+    records = [outputs[k] for k in keep]
     fired = sorted({rid for r in records for rid in r["fired"]}, key=equation_sort_key)
     # as replay's summary: the candidates of the last alarm episode
     final = next((r["candidates"] for r in reversed(records) if r["candidates"]), [])
-    return records, fired, final
+    return records, fired, final, keep
 
 
 def residual_arrays(path: Path) -> list[list[float]]:
@@ -165,7 +191,7 @@ def test_node_equals_replay(case, tmp_path, ros_env, listener):
     finally:
         kill_quietly(fdi, sim)
 
-    records, fired, candidates = node_result(log)
+    records, fired, candidates, kept = node_result(log)
     assert records, "fdi_node published no isolation result"
 
     # the same scenario and seed simulated offline and replayed (in this process: the code
@@ -184,8 +210,9 @@ def test_node_equals_replay(case, tmp_path, ros_env, listener):
     results = tmp_path / f"{case}_results.mcap"
     replay(log, out=results)
     replayed = log_isolation(results)
-    assert replayed[:len(records)] == records
-    node_res = residual_arrays(log)[:len(records)]
+    assert replayed[:len(records)] == records, first_difference(records, replayed)
+    node_all = residual_arrays(log)
+    node_res = [node_all[k] for k in kept]
     rep_res = residual_arrays(results)[:len(records)]
     assert all(same_floats(a, b) for a, b in zip(node_res, rep_res))
 
