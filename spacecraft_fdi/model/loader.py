@@ -221,11 +221,13 @@ def read_bytes(path: Path, *, error: type[Exception] = ModelError) -> bytes:
     return data
 
 
-PARSED_MEMO_ENTRIES = 32
+PARSED_MEMO_ENTRIES = 16
 """Documents :func:`parse_yaml` keeps per process (least recently used first out)."""
 
-PARSED_MEMO_MAX_BYTES = 1 << 20
-"""Largest file, bytes, whose parsed document :func:`parse_yaml` keeps."""
+PARSED_MEMO_MAX_BYTES = 128 * 1024
+"""Largest file, bytes, whose parsed document :func:`parse_yaml` keeps (the packaged files
+are 1-21 kB; with :data:`PARSED_MEMO_ENTRIES` this bounds what a long-running node keeps to
+a few tens of MB even when every file it reads is near the limit)."""
 
 _parsed: OrderedDict[tuple[str, bytes], Any] = OrderedDict()
 _parsed_lock = threading.Lock()

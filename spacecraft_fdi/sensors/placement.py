@@ -143,7 +143,8 @@ def diagnosability(s: Structure, *, causality: str = "mixed") -> Diagnosability:
 def _achieves(s: Structure, target: Diagnosability, causality: str) -> bool:
     """Whether ``s`` reaches ``target`` (``diagnosability(s).covers(target)``), stopping at the
     first target fault or pair it misses: most subsets of the search miss, and each isolability
-    check is one causal M+ (the answer is the same; about 4x fewer M+ on the packaged levels)."""
+    check is one causal M+ (the answer is the same, in a third of the time over the packaged
+    levels and causalities)."""
     feqs = dict(zip(s.faults, _fault_eqs(s), strict=True))
     everything = s.all_equations
     plus = causal_plus(s.incidence, s.differential, everything, causality)
