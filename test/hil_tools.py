@@ -179,8 +179,8 @@ def kill_quietly(*procs: NodeProcess) -> None:
             pass
 
 
-__all__ = ["Listener", "NodeProcess", "fdi_node_args", "kill_quietly", "log_isolation",
-           "os", "ros_env_with", "wait_matched"]
+__all__ = ["Listener", "NodeProcess", "fdi_node_args", "first_difference", "kill_quietly",
+           "log_isolation", "os", "ros_env_with", "wait_matched"]
 
 
 def first_difference(node: Sequence[dict[str, Any]], replay: Sequence[dict[str, Any]]) -> str:
