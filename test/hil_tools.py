@@ -94,6 +94,17 @@ class Listener:
     def spin(self, seconds: float = 0.0) -> None:
         self.executor.spin_once(timeout_sec=seconds)
 
+    def pace(self, due: float, give_up: float, caught_up: Callable[[], bool]) -> None:
+        """A feeder's wait after publishing one instant: until ``due`` (monotonic s: the
+        pace) and then until ``caught_up()`` (the node has output that instant's tick) or
+        ``give_up``, taking outputs meanwhile. It blocks in the executor until an output
+        arrives or a deadline is due: no polling, the CPU is the node's under test."""
+        while True:
+            now = time.monotonic()
+            if now >= due and (caught_up() or now >= give_up):
+                return
+            self.spin(min(0.01, (give_up if now >= due else due) - now))
+
     def spin_until(self, predicate: Callable[[], bool], timeout: float, what: str) -> None:
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:

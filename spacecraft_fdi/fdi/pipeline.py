@@ -153,11 +153,7 @@ def resolve_arrs(spec: str | Path, *, model: Model | None = None, level: str | N
         from spacecraft_fdi import budget
         from spacecraft_fdi.errors import ResidualError
         from spacecraft_fdi.residuals.cover import cover
-        from spacecraft_fdi.residuals.generate import (
-            beyond_filter_why,
-            generate_residual,
-            max_derivative_order,
-        )
+        from spacecraft_fdi.residuals.generate import beyond_filter_why, generate_residual, order_of
 
         cover(m, arrs)      # a command's budget: every ARR first, then the best forms
         keep = []
@@ -173,8 +169,7 @@ def resolve_arrs(spec: str | Path, *, model: Model | None = None, level: str | N
                     SKIPPED_MSOS.append(a.id)
                     SKIPPED_WHY[a.id] = str(exc)
                     continue
-                order = max(max_derivative_order(e)
-                            for e in (r.expr, *(g for _n, g in r.states)))
+                order = order_of(r)
                 if order > limit:  # beyond the state-variable filter
                     SKIPPED_MSOS.append(a.id)
                     SKIPPED_WHY[a.id] = beyond_filter_why(r, order, limit)

@@ -398,12 +398,14 @@ def session_fast(model: Model, arr: Arr, seconds: float) -> Residual | None:
     if isinstance(hit, ResidualError):
         raise hit
     try:
+        _check_overdetermined(model, arr, eqs)
+    except ResidualError as exc:
+        seen[key] = exc
+        raise
+    try:
         ok, out = budget.attempt(seconds, f"{arr.id}: fast residual derivation",
                                  _generate_fast, model, arr, eqs)
-    except ResidualError as exc:
-        if "not overdetermined" in str(exc):
-            seen[key] = exc
-            raise
+    except ResidualError:
         return None
     if not ok:
         assert isinstance(out, BudgetExceeded)
@@ -454,6 +456,7 @@ def _bounded(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool = 
     from spacecraft_fdi.errors import BudgetExceeded, ResidualTimeout
 
     ses = budget.current()
+    _check_overdetermined(model, arr, eqs)      # structural: no budget derives it
     if ses.symbolic_remaining() > 0:
         seconds = max(min(ses.budget.residual_s, ses.symbolic_remaining()), 1e-3)
         ok, out = budget.attempt(seconds, f"{arr.id}: residual derivation", _generate, model,
@@ -481,8 +484,6 @@ def _bounded(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool = 
                                  f"{arr.id}: fast residual derivation", _generate_fast, model,
                                  arr, eqs, prefer_states)
     except ResidualError as exc:
-        if "not overdetermined" in str(exc):
-            raise                       # structural: no budget derives it
         # the fast form's refusal is not the symbolic one's: what sympy could still solve
         # (a quadratic's one admissible root, a bilinear block) must not read as underivable
         raise ResidualTimeout(f"{model.source}: {arr.id}: not derived: {why}, and the fast "
@@ -498,14 +499,20 @@ def _bounded(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool = 
     return out
 
 
-def _generate(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool = False
-              ) -> Residual:
-    unknown = set(model.unknown)
-    xs = sorted(set().union(*(e.signals for e in eqs)) & unknown)
+def _check_overdetermined(model: Model, arr: Arr, eqs: list[Equation]) -> list[str]:
+    """``arr``'s unknowns, sorted; :class:`ResidualError` when its equations are not more
+    than its unknowns (structural: no budget, fast or symbolic, derives a residual)."""
+    xs = sorted(set().union(*(e.signals for e in eqs)) & set(model.unknown))
     if len(eqs) < len(xs) + 1:
         raise ResidualError(f"{model.source}: {arr.id}: {len(eqs)} equations "
                             f"({' '.join(arr.equations)}) for {len(xs)} unknowns ({' '.join(xs)}):"
                             " not overdetermined, no residual")
+    return xs
+
+
+def _generate(model: Model, arr: Arr, eqs: list[Equation], prefer_states: bool = False
+              ) -> Residual:
+    xs = _check_overdetermined(model, arr, eqs)
     known = set(model.known)
     faults = set(model.faults)
     params = frozenset(model.parameters)

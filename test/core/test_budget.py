@@ -62,32 +62,36 @@ def test_the_hanging_sympy_gcd_is_interrupted(monkeypatch: pytest.MonkeyPatch) -
     heugcd. One of the candidate solves of MSO30 never returns within 0.5 s here."""
     from spacecraft_fdi.analysis import analyze
     from spacecraft_fdi.model import load_model
+    from spacecraft_fdi.residuals import generate as gen
+    from spacecraft_fdi.residuals import memo
     from spacecraft_fdi.residuals.generate import generate_residual
 
     m = load_model(POWER)
     arrs = {a.id: a for a in analyze(m, mode="structural", causality="mixed").arrs}
-    with budget.session(budget.TimeBudget(residual_s=1.0, candidate_s=0.5)) as ses:
-        # no command total (the library's build_pipeline): an error naming the ARR, never
-        # a fast form whose residual would differ from the calibrated one
-        with pytest.raises(ResidualTimeout, match="MSO30: no residual within its time budget"):
-            generate_residual(m, arrs["MSO30"])
-    assert ses.remaining() == float("inf")
-    with budget.session(budget.TimeBudget(total_s=600, residual_s=1.0, candidate_s=0.5)) as ses:
-        r = generate_residual(m, arrs["MSO30"])     # a command: then its fast form
-    assert r.derivation == "fast"
-    assert any(n.startswith("MSO30: fast form (no symbolic residual within its time budget")
-               for n in ses.notes)
-    # a fast form that cannot finish (a loop the deadline interrupts: a tiny fast_s alone
-    # let the memoised fast form finish before a loaded machine's watchdog ran)
-    from spacecraft_fdi.residuals import generate as gen
-
-    monkeypatch.setattr(gen, "_generate_fast", lambda *a, **k: _spin())
-    with budget.session(budget.TimeBudget(total_s=600, residual_s=1.0, candidate_s=0.5,
-                                          fast_s=0.2)):
-        with pytest.raises(ResidualTimeout, match=r"MSO30: not derived: no symbolic residual "
-                           r"within its time budget .*, and no fast form within its time "
-                           r"budget"):
-            generate_residual(m, arrs["MSO30"])
+    # what this worker derived before must not answer: MSO30's solves memoised by an earlier
+    # test in the same process (test_residuals_fast) let its symbolic derivation finish in 1 s
+    gen._CACHE.pop(gen._keyed(m, arrs["MSO30"])[1], None)
+    with memo.disabled():      # every solve afresh, as in a process that derived nothing
+        with budget.session(budget.TimeBudget(residual_s=1.0, candidate_s=0.5)) as ses:
+            # no command total (the library's build_pipeline): an error naming the ARR, never
+            # a fast form whose residual would differ from the calibrated one
+            with pytest.raises(ResidualTimeout, match="MSO30: no residual within its time budget"):
+                generate_residual(m, arrs["MSO30"])
+        assert ses.remaining() == float("inf")
+        with budget.session(budget.TimeBudget(total_s=600, residual_s=1.0, candidate_s=0.5)) as ses:
+            r = generate_residual(m, arrs["MSO30"])     # a command: then its fast form
+        assert r.derivation == "fast"
+        assert any(n.startswith("MSO30: fast form (no symbolic residual within its time budget")
+                   for n in ses.notes)
+        # a fast form that cannot finish (a loop the deadline interrupts: a tiny fast_s alone
+        # let the memoised fast form finish before a loaded machine's watchdog ran)
+        monkeypatch.setattr(gen, "_generate_fast", lambda *a, **k: _spin())
+        with budget.session(budget.TimeBudget(total_s=600, residual_s=1.0, candidate_s=0.5,
+                                              fast_s=0.2)):
+            with pytest.raises(ResidualTimeout, match=r"MSO30: not derived: no symbolic residual "
+                               r"within its time budget .*, and no fast form within its time "
+                               r"budget"):
+                generate_residual(m, arrs["MSO30"])
 
 
 def test_total_budget_spent_skips_with_a_reason() -> None:

@@ -119,14 +119,9 @@ class Hardware:
                 due += (int(stamps[k + 1]) - int(ns)) * 1e-9 / RTF
             give_up = time.monotonic() + CATCH_UP_S
             t_s = int(ns) * 1e-9 - 1e-9
-            while True:   # pace at RTF while collecting the node's outputs
-                now = time.monotonic()
-                caught_up = bool(listener.isolation) and listener.isolation[-1]["stamp"] >= t_s
-                if now >= due and (caught_up or now >= give_up):
-                    break
-                # block on the listener's wait set until an output arrives or the pace
-                # or the catch-up deadline is due (no polling: the node needs the CPU)
-                listener.spin(min(0.01, (give_up if now >= due else due) - now))
+            # pace at RTF while collecting the node's outputs
+            listener.pace(due, give_up, lambda t_s=t_s: bool(listener.isolation)
+                          and listener.isolation[-1]["stamp"] >= t_s)
             due = max(due, time.monotonic())   # a wait for the node delays what follows
 
 

@@ -302,14 +302,8 @@ def test_hil_fdi_node_isolates_over_dds_with_two_stream_rates(case, tmp_path, ro
                 due += (instants[k + 1] - ns) * 1e-9 / RTF
             give_up = time.monotonic() + CATCH_UP_S
             t_s = ns * 1e-9 - 1.6     # the node holds a tick until the 1 Hz streams decide it
-            while True:
-                now = time.monotonic()
-                caught = bool(listener.isolation) and listener.isolation[-1]["stamp"] >= t_s
-                if now >= due and (caught or now >= give_up):
-                    break
-                # block on the listener's wait set until an output arrives or the pace
-                # or the catch-up deadline is due (no polling: the node needs the CPU)
-                listener.spin(min(0.01, (give_up if now >= due else due) - now))
+            listener.pace(due, give_up, lambda t_s=t_s: bool(listener.isolation)
+                          and listener.isolation[-1]["stamp"] >= t_s)
             due = max(due, time.monotonic())
         listener.spin_until(
             lambda: bool(listener.isolation)
