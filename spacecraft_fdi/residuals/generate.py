@@ -125,7 +125,7 @@ import functools
 import itertools
 import math
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 from spacecraft_fdi import budget as _budget
@@ -627,6 +627,7 @@ def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str
     ``tables``: the table pass (module docstring, 9.): a strictly monotone table may be
     inverted (``how = "inverse"``), and only candidates that do invert one count."""
     best: tuple[tuple[int, ...], Residual] | None = None
+    best_observed: tuple[sp.Expr, sp.Expr, Sequence[Step]] | None = None
     valid = 0
     since_good = None
     for _n_int, order, _i, e_r, matching in structures:
@@ -669,10 +670,10 @@ def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str
         if loops and not ldefs and not sdefs:
             continue                    # tried already without loops
         if observer:
-            obs = _observer_candidate(rexpr, fexpr, steps, sdefs, ldefs, faults)
+            obs = _observer_candidate(rexpr, sdefs, ldefs)
             if obs is None:
                 continue
-            sdefs, fexpr = obs
+            sdefs = obs
         elif len(sdefs) > 1 and loops and not _hurwitz(sdefs, param_values or {}):
             continue                    # coupled states: only a stable linear coupling
         if loops and not observer and len(sdefs) == 1 and any(str(v).endswith(LOOP_SUFFIX)
@@ -701,6 +702,10 @@ def _best(arr: Arr, structures: Sequence[tuple[int, int, int, Equation, dict[str
                            state_init=_state_init(rexpr, sdefs), loops=ldefs,
                            observer=observer)
             best = (cost, res)
+            best_observed = (rexpr, fexpr, steps) if observer else None
+    if best is not None and best_observed is not None:
+        best = (best[0], replace(
+            best[1], fault_expr=_observer_fault_expr(*best_observed, faults)))
     return best, valid
 
 
@@ -1538,12 +1543,47 @@ def _numerically_zero(expr: sp.Expr) -> bool:
     return evaluated > 0
 
 
+def _explicit_root(body: sp.Expr, var: sp.Symbol) -> sp.Expr | None:
+    """The root of ``body = 0`` when ``var`` is one term ``c*var`` of the sum, ``c`` a non-zero
+    number and no other term holding ``var`` (an equation written explicitly for its unknown,
+    ``Q_r = k_rad*T_r**4``): ``-(the other terms)/c``, as they stand; else None.
+
+    Why not ``sympy.solve``: its root is the same up to form, but it simplifies it, and on
+    the thermal loop's radiator relation (the plate temperature through an inverted table,
+    under ``min``/``max``) that one call took 20 s of CPU, 60 % of MSO18's derivation.
+    Compared on every MSO of the three packaged models (both causalities, 508 derivations):
+    the same candidate and matching in each, 63 residuals in another (often shorter) form of
+    the same expression; the whole set in 310 s instead of 535 s (bench/RESULTS.md).
+
+    Example:
+        >>> import sympy as sp
+        >>> x, a, b = sp.symbols("x a b")
+        >>> _explicit_root(2*x - a*b, x)
+        a*b/2
+        >>> _explicit_root(a*x - b, x) is None, _explicit_root(x + sp.sin(x), x) is None
+        (True, True)
+    """
+    import sympy as sp
+
+    terms = sp.Add.make_args(body)
+    holding = [t for t in terms if t.has(var)]
+    if len(holding) != 1:
+        return None
+    c, rest = holding[0].as_independent(var, as_Add=False)
+    if rest != var or not c.is_number or c == 0 or not c.is_finite:
+        return None
+    return -sp.Add(*(t for t in terms if t is not holding[0])) / c
+
+
 def _solve_afresh(body: sp.Expr, var: sp.Symbol) -> list[sp.Expr]:
     # Isolate der/integral atoms so sympy treats them as opaque symbols.
     import sympy as sp
 
     from spacecraft_fdi.model.expr import der, integral
 
+    root = _explicit_root(body, var)
+    if root is not None:
+        return [root]
     atoms = {a: sp.Dummy() for a in body.atoms(der) | body.atoms(integral)}
     back = {v: k for k, v in atoms.items()}
     if var in atoms:
@@ -1678,12 +1718,12 @@ def _observer_pass(arr: Arr,
                  observer=True)
 
 
-def _observer_candidate(rexpr: sp.Expr, fexpr: sp.Expr, steps: Sequence[Step],
-                        sdefs: tuple[tuple[str, sp.Expr], ...],
-                        ldefs: tuple[tuple[tuple[str, ...], tuple[sp.Expr, ...]], ...],
-                        faults: set[str]
-                        ) -> tuple[tuple[tuple[str, sp.Expr], ...], sp.Expr] | None:
-    """The observer form of a candidate: ``(states, fault_expr)``, or None.
+def _observer_candidate(rexpr: sp.Expr, sdefs: tuple[tuple[str, sp.Expr], ...],
+                        ldefs: tuple[tuple[tuple[str, ...], tuple[sp.Expr, ...]], ...]
+                        ) -> tuple[tuple[str, sp.Expr], ...] | None:
+    """The observer form of a candidate's states, or None; its fault response is
+    :func:`_observer_fault_expr`, computed for the winning candidate only (``_best``: the
+    expansion it needs took 7 s of CPU per candidate on the skewed gyros' MSO126).
 
     Each state rate ``g_i`` becomes ``g_i - K * dr/dx_i * r / max(|dr/dx|^2, 0.25 m)`` with
     ``r`` the residual itself (faults zero, a function of the states and the filtered
@@ -1693,16 +1733,8 @@ def _observer_candidate(rexpr: sp.Expr, fexpr: sp.Expr, steps: Sequence[Step],
     initial error of the states decays in ``r`` with the time constant ``1/K``
     (docs/residuals.md, "Observer residuals").
     Refused: candidates with algebraic loops (the gradient would need the loop's implicit
-    derivative) and states the residual does not depend on.
-
-    The fault response: the open-loop one (a fault in a state's rate kept as its integral,
-    :func:`_state_fault_paths`), its terms split: a term holding such an integral is
-    ``observed(...)`` (the observer turns the ramp of a constant fault into a sustained
-    offset), any other term ``transient(...)`` (a step in ``r`` that the injection removes
-    with ``1/K``)."""
+    derivative) and states the residual does not depend on."""
     import sympy as sp
-
-    from spacecraft_fdi.model.expr import integral
 
     if ldefs or not sdefs:
         return None
@@ -1713,21 +1745,38 @@ def _observer_candidate(rexpr: sp.Expr, fexpr: sp.Expr, steps: Sequence[Step],
         return None
     g2 = sum((g * g for g in grads), sp.Integer(0))
     scale = sp.Symbol(OBSERVER_SCALE)
-    norm = sp.Max(g2, sp.Float(OBSERVER_LEVENBERG) * scale, evaluate=not fast) \
+    # unevaluated: evaluating would only try to prove one argument the larger, which it
+    # cannot (``scale`` is a free symbol in the second alone, without assumptions), and the
+    # attempt (sympy's _find_localzeros on a sum of squared gradients) took 14 of the 50 s of
+    # CPU of the probe's MSO47; the arguments are kept in the same canonical order
+    norm = sp.Max(g2, sp.Float(OBSERVER_LEVENBERG) * scale, evaluate=False) \
         + sp.Float(OBSERVER_FLOOR)
     gain = sp.Symbol(OBSERVER_GAIN)
-    obs = (*((n, g - gain * d * rexpr / norm) for (n, g), d in zip(sdefs, grads, strict=True)),
-           (OBSERVER_SCALE, gain * (g2 - scale)))
+    return (*((n, g - gain * d * rexpr / norm) for (n, g), d in zip(sdefs, grads, strict=True)),
+            (OBSERVER_SCALE, gain * (g2 - scale)))
+
+
+def _observer_fault_expr(rexpr: sp.Expr, fexpr: sp.Expr, steps: Sequence[Step],
+                         faults: set[str]) -> sp.Expr:
+    """An observer candidate's fault response (:func:`_observer_candidate`): the open-loop
+    one (a fault in a state's rate kept as its integral, :func:`_state_fault_paths`), its
+    terms split: a term holding such an integral is ``observed(...)`` (the observer turns
+    the ramp of a constant fault into a sustained offset), any other term ``transient(...)``
+    (a step in ``r`` that the injection removes with ``1/K``)."""
+    import sympy as sp
+
+    from spacecraft_fdi.model.expr import integral
+
     transient, observed = observer_functions()
     open_loop = _state_fault_paths(fexpr, steps, faults) - rexpr
-    if not fast:    # unexpanded, a term mixing both kinds is observed: never exonerates
+    if not _FAST.get():    # unexpanded, a term mixing both kinds is observed: never exonerates
         open_loop = sp.expand(open_loop)
     fset = {sp.Symbol(f) for f in faults}
     out = rexpr
     for term in sp.Add.make_args(open_loop):
         through_rate = any(a.free_symbols & fset for a in term.atoms(integral))
         out = out + (observed(term) if through_rate else transient(term))
-    return obs, out
+    return out
 
 
 def beyond_filter_why(r: Residual, order: int, limit: int) -> str:
