@@ -27,6 +27,16 @@ counted :class:`CacheWarning`; it never fails the caller. The checksum guards ag
 accidents; the ownership check against other users; the user's own account is trusted as it
 is for the installed package.
 
+One process derives, the others wait (:func:`exclusive`): processes that miss the same entry
+at once (a launch file starting several nodes on a fresh install, the test suite's workers)
+would each derive it. The first takes an advisory lock (``flock``) on ``KIND-DIGEST.lock``
+beside the entry; a process finding it held waits up to :data:`LOCK_WAIT_S` for it, then
+reads the entry the holder wrote. A holder that dies releases the lock with its descriptor
+(the kernel's doing), so a waiter then derives itself; one that takes longer than the wait is
+not waited for further (counted, :attr:`CacheStats.lock_timeouts`). Without ``fcntl``, with
+the cache off or untrusted, or when the lock file cannot be opened, every process derives as
+before: the lock only ever saves work, never withholds it.
+
 Example:
     >>> digest({"b": 1, "a": [1.5, "x"]}) == digest({"a": [1.5, "x"], "b": 1})
     True
@@ -38,12 +48,15 @@ Example:
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
 import stat
 import tempfile
+import time
 import warnings
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -53,6 +66,13 @@ ENV_VAR = "SPACECRAFT_FDI_CACHE"
 _OFF = {"off", "0", "none", "false", "no"}
 SUFFIX = ".json"
 """File name suffix of an entry: ``KIND-DIGEST.json``."""
+LOCK_SUFFIX = ".lock"
+"""File name suffix of an entry's lock (:func:`exclusive`): ``KIND-DIGEST.lock``."""
+LOCK_WAIT_S = 600.0
+"""Longest wait, in seconds, for another process deriving the same entry (:func:`exclusive`);
+a derivation is bounded by its own time budget, well within it."""
+LOCK_POLL_S = 0.05
+"""Interval, in seconds, at which a waiting process tries the lock again."""
 
 
 class CacheWarning(UserWarning):
@@ -72,6 +92,10 @@ class CacheStats:
     warnings: int = 0
     disabled: bool = False
     """Set after the first failed write: no further writes are tried."""
+    waited: int = 0
+    """Entries another process was deriving when this one missed them (:func:`exclusive`)."""
+    lock_timeouts: int = 0
+    """Of those, waits given up after :data:`LOCK_WAIT_S` (this process derived itself)."""
     last: str = ""
     """``hit``, ``miss`` or ``off`` for the last residual derivation (``residuals/cache.py``)."""
     refused: dict[str, str] = field(default_factory=dict)
@@ -269,6 +293,71 @@ def write_entry(kind: str, key: Any, payload: dict[str, Any]) -> bool:
     return True
 
 
+@contextlib.contextmanager
+def exclusive(kind: str, key: Any, *, wait_s: float | None = None) -> Iterator[bool]:
+    """Hold entry ``kind``/``key``'s lock while deriving it (module docstring, "One process
+    derives"). Yields whether another process held it first: the caller then reads the entry
+    again (:func:`read_entry`) and derives only if it is still missing. Waits at most
+    ``wait_s`` (default :data:`LOCK_WAIT_S`) seconds; yields ``False`` at once when no lock
+    can be had (cache off or untrusted, no ``fcntl``, the file not openable).
+
+    Example:
+        >>> import os, tempfile
+        >>> os.environ[ENV_VAR] = tempfile.mkdtemp()
+        >>> with exclusive("demo", {"k": 1}) as waited:
+        ...     waited
+        False
+        >>> del os.environ[ENV_VAR]
+    """
+    try:
+        import fcntl
+    except ImportError:       # not POSIX: every process derives, as without a lock
+        yield False
+        return
+    d = usable_dir()
+    fd = -1
+    if d is not None and not STATS.disabled:
+        try:
+            if not d.is_dir():
+                d.mkdir(parents=True, mode=0o700)
+            if usable_dir() is not None:
+                path = d / f"{kind}-{digest(key)}{LOCK_SUFFIX}"
+                fd = os.open(path, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0) |
+                             getattr(os, "O_CLOEXEC", 0), 0o600)
+                st = os.fstat(fd)
+                if not stat.S_ISREG(st.st_mode) or \
+                        why_untrusted(st.st_mode, st.st_uid, _euid()) is not None:
+                    os.close(fd)
+                    fd = -1
+        except OSError:
+            if fd >= 0:
+                os.close(fd)
+            fd = -1
+    if fd < 0:
+        yield False
+        return
+    waited = False
+    try:
+        deadline = time.monotonic() + (LOCK_WAIT_S if wait_s is None else float(wait_s))
+        while True:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                if not waited:
+                    waited = True
+                    STATS.waited += 1
+                if time.monotonic() >= deadline:
+                    STATS.lock_timeouts += 1
+                    break          # derive without the lock (the holder may write too)
+                time.sleep(LOCK_POLL_S)
+            except OSError:
+                break              # a file system without flock: derive without it
+        yield waited
+    finally:
+        os.close(fd)               # releases the lock
+
+
 def cache_info(**extra: Any) -> dict[str, Any]:
     """Directory, whether it is used (and why not), entries (kind -> count), total bytes,
     this process's counters, and ``extra`` (the callers' versions)."""
@@ -288,7 +377,8 @@ def cache_info(**extra: Any) -> dict[str, Any]:
             "refused": STATS.refused.get(str(d)) if d is not None else None,
             **extra, "entries": entries, "bytes": size,
             "stats": {k: getattr(STATS, k) for k in ("hits", "misses", "writes", "corrupt",
-                                                     "write_failures", "warnings")}}
+                                                     "write_failures", "warnings", "waited",
+                                                     "lock_timeouts")}}
 
 
 def clear_cache() -> int:
@@ -298,7 +388,7 @@ def clear_cache() -> int:
     n = 0
     if d is None or not d.is_dir():
         return 0
-    for p in [*d.glob(f"*{SUFFIX}"), *d.glob(".*.tmp")]:
+    for p in [*d.glob(f"*{SUFFIX}"), *d.glob(f"*{LOCK_SUFFIX}"), *d.glob(".*.tmp")]:
         try:
             p.unlink()
             n += 1
@@ -309,6 +399,9 @@ def clear_cache() -> int:
 
 __all__ = [
     "ENV_VAR",
+    "LOCK_POLL_S",
+    "LOCK_SUFFIX",
+    "LOCK_WAIT_S",
     "STATS",
     "SUFFIX",
     "CacheStats",
@@ -318,6 +411,7 @@ __all__ = [
     "clear_cache",
     "digest",
     "entry_path",
+    "exclusive",
     "read_entry",
     "refuse_entry",
     "usable_dir",

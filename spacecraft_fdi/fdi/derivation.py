@@ -20,6 +20,7 @@ Example (a sensor hypothesis is named after the unit's fault):
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -283,32 +284,50 @@ def derive_residuals(model: Model, arrs: Sequence[Arr], *, rate_hz: float, spec:
                "spec": [spec.cutoff_hz, spec.leak_time_s, spec.warmup_factor, spec.order],
                **_filter_key(spec, rate_hz),
                "units": [list(u) for u in units], **cache.versions()}
-        hit = diskcache.read_entry("residuals", key)
+        hit = _from_cache(key, model, arrs, units)
         if hit is not None:
-            try:
-                d = _from_payload(hit, model, arrs, units)
-            except (KeyError, TypeError, ValueError, IndexError, ResidualError):
-                d = None
-                diskcache.refuse_entry("residuals", key)
-            if d is not None:
-                diskcache.STATS.hits += 1
-                diskcache.STATS.last = "hit"
-                _check_streams(model, d.known, set(carried), streams_source)
-                return d
-        diskcache.STATS.misses += 1
-    full = model.full() if isinstance(model, cache.CachedModel) else model
-    d = _derive(full, arrs, rate_hz=rate_hz, spec=spec, carried=set(carried), units=units,
-                streams_source=streams_source)
-    # a fast form (derived under a command's time budget, residuals/generate.py) depends on
-    # that budget: it never enters the cache, whose entries later runs take as the residuals
-    fast = any(getattr(r, "derivation", "symbolic") != "symbolic" for r in d.residuals)
-    stored = key is not None and not fast and \
-        diskcache.write_entry("residuals", key, _to_payload(d))
+            _check_streams(model, hit.known, set(carried), streams_source)
+            return hit
+    # one process derives, the others wait for its entry (diskcache.exclusive)
+    with diskcache.exclusive("residuals", key) if key is not None else \
+            contextlib.nullcontext(False) as waited:
+        hit = _from_cache(key, model, arrs, units) if waited and key is not None else None
+        if hit is not None:
+            _check_streams(model, hit.known, set(carried), streams_source)
+            return hit
+        if key is not None:
+            diskcache.STATS.misses += 1
+        full = model.full() if isinstance(model, cache.CachedModel) else model
+        d = _derive(full, arrs, rate_hz=rate_hz, spec=spec, carried=set(carried), units=units,
+                    streams_source=streams_source)
+        # a fast form (derived under a command's time budget, residuals/generate.py) depends
+        # on that budget: it never enters the cache, whose entries later runs take as the
+        # residuals
+        fast = any(getattr(r, "derivation", "symbolic") != "symbolic" for r in d.residuals)
+        stored = key is not None and not fast and \
+            diskcache.write_entry("residuals", key, _to_payload(d))
     diskcache.STATS.last = "miss" if stored else "off"
     return Derived(model=model, residuals=d.residuals, bank=d.bank, signature=d.signature,
                    sensitivity=d.sensitivity, faults=d.faults,
                    sensor_residuals=d.sensor_residuals, response=d.response, known=d.known,
                    reach=d.reach, coefficients=d.coefficients, cache=diskcache.STATS.last)
+
+
+def _from_cache(key: Mapping[str, Any], model: Model, arrs: tuple[Arr, ...],
+                units: Sequence[tuple[str, str]]) -> Derived | None:
+    """The cached derivation for ``key`` (counted a hit), or None: absent, or refused (an
+    entry that does not load is deleted and derived again)."""
+    hit = diskcache.read_entry("residuals", key)
+    if hit is None:
+        return None
+    try:
+        d = _from_payload(hit, model, arrs, units)
+    except (KeyError, TypeError, ValueError, IndexError, ResidualError):
+        diskcache.refuse_entry("residuals", key)
+        return None
+    diskcache.STATS.hits += 1
+    diskcache.STATS.last = "hit"
+    return d
 
 
 def _derive(model: Model, arrs: tuple[Arr, ...], *, rate_hz: float, spec: FilterSpec,

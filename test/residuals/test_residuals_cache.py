@@ -593,3 +593,105 @@ def test_model_changed_during_a_cold_start_keeps_the_old_key(cache_dir, tmp_path
     assert cache.STATS.last == "miss"              # B's residuals, derived, not A's reused
     assert cache.model_sha256(second.model) == sha_b
     assert cache.model_sha256(first.model) == sha_a
+
+
+# ---- one process derives, the others wait (diskcache.exclusive) -------------------------------
+
+_HOLDER = """
+import os, sys, time
+os.environ["SPACECRAFT_FDI_CACHE"] = sys.argv[1]
+from spacecraft_fdi import diskcache
+with diskcache.exclusive("demo", {"k": 1}) as waited:
+    print("held", waited, flush=True)
+    sys.stdin.readline()                       # hold until told (or killed)
+    if sys.argv[2] == "write":
+        diskcache.write_entry("demo", {"k": 1}, {"value": 42})
+"""
+
+
+def _holder(cache_dir: Path, then: str) -> subprocess.Popen[str]:
+    """A process holding entry demo/{k: 1}'s lock; it says so, then waits for a line on its
+    stdin (and writes the entry first when ``then`` is ``write``)."""
+    p = subprocess.Popen([sys.executable, "-c", _HOLDER, str(cache_dir), then],
+                         stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    assert p.stdout is not None and p.stdout.readline().strip() == "held False"
+    return p
+
+
+def test_a_process_missing_an_entry_another_derives_waits_and_reads_it(cache_dir):
+    holder = _holder(cache_dir, "write")
+    try:
+        assert holder.stdin is not None
+        holder.stdin.write("go\n")              # it writes and releases while we wait
+        holder.stdin.flush()
+        with diskcache.exclusive("demo", {"k": 1}) as waited:
+            hit = diskcache.read_entry("demo", {"k": 1})
+        assert holder.wait(timeout=60) == 0
+    finally:
+        holder.kill()
+    # whether it had to wait depends on when the holder let go; what it reads does not
+    assert hit is not None and hit["value"] == 42
+    assert cache.STATS.lock_timeouts == 0 and cache.STATS.waited == int(waited)
+
+
+def test_a_holder_that_dies_releases_the_lock(cache_dir):
+    holder = _holder(cache_dir, "hold")
+    holder.kill()
+    holder.wait(timeout=60)
+    with diskcache.exclusive("demo", {"k": 1}, wait_s=60) as waited:
+        assert diskcache.read_entry("demo", {"k": 1}) is None   # nothing written: derive
+    assert not waited and cache.STATS.lock_timeouts == 0
+
+
+def test_a_wait_is_bounded_and_counted(cache_dir):
+    holder = _holder(cache_dir, "hold")
+    try:
+        with diskcache.exclusive("demo", {"k": 1}, wait_s=0.2) as waited:
+            assert waited
+        assert (cache.STATS.waited, cache.STATS.lock_timeouts) == (1, 1)
+        info = diskcache.cache_info()
+        assert info["stats"]["lock_timeouts"] == 1
+    finally:
+        holder.kill()
+        holder.wait(timeout=60)
+
+
+def test_no_lock_without_a_usable_cache(tmp_path, monkeypatch):
+    monkeypatch.setenv(cache.ENV_VAR, "off")
+    with diskcache.exclusive("demo", {"k": 1}, wait_s=0) as waited:
+        assert not waited
+    d = tmp_path / "open"
+    d.mkdir(mode=0o777)
+    d.chmod(0o777)
+    monkeypatch.setenv(cache.ENV_VAR, str(d))
+    with pytest.warns(diskcache.CacheWarning, match="group/world-writable"):
+        with diskcache.exclusive("demo", {"k": 1}, wait_s=0) as waited:
+            assert not waited
+    assert not list(d.iterdir())            # an untrusted directory is left untouched
+
+
+def test_clear_removes_the_lock_files(cache_dir):
+    with diskcache.exclusive("demo", {"k": 1}):
+        pass
+    assert list(cache_dir.glob("demo-*.lock"))
+    assert diskcache.clear_cache() == 1 and not list(cache_dir.iterdir())
+
+
+@pytest.mark.slow
+def test_two_processes_starting_cold_derive_once(cache_dir):
+    """Two processes build the same pipeline on an empty cache at once: one derives, the
+    other waits for its entry and loads it (a launch of several nodes on a fresh install)."""
+    code = ("from spacecraft_fdi.fdi import FdiConfig\n"
+            "from spacecraft_fdi.fdi.pipeline import build_pipeline\n"
+            "from spacecraft_fdi import diskcache as d\n"
+            "build_pipeline(FdiConfig.default())\n"
+            "print(d.STATS.misses, d.STATS.hits, d.STATS.waited, d.STATS.lock_timeouts)\n")
+    env = {**os.environ, cache.ENV_VAR: str(cache_dir)}
+    procs = [subprocess.Popen([sys.executable, "-c", code], env=env, stdout=subprocess.PIPE,
+                              text=True) for _ in range(2)]
+    outs = [p.communicate(timeout=600)[0].split() for p in procs]
+    assert all(p.returncode == 0 for p in procs), outs
+    counts = sorted(tuple(map(int, o)) for o in outs)
+    assert [c[0] for c in counts] == [0, 1], counts       # one derivation in all
+    assert all(c[3] == 0 for c in counts), counts
+    assert len(_entries(cache_dir, "residuals")) == 1
