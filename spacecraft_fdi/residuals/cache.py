@@ -81,13 +81,15 @@ from spacecraft_fdi.model.model import SignalNames
 if TYPE_CHECKING:
     from spacecraft_fdi.model.model import Model
 
-GENERATOR_VERSION = 8
+GENERATOR_VERSION = 9
 """Bump with any change to how residuals are generated, compiled or classified (2: the
 evaluators are stored as programs of expression trees, ``residuals/program.py``; 3:
 integrated states, ``ode`` blocks; 4: integral responses of the fault-size estimator;
 5: algebraic loops, ``newton`` blocks, coupled and torn states; 6: observer residuals,
 ``state_observer`` and the class ``transient``; 7: signal-dependent coefficients of the
-fault-size estimator, ``coefficients``; 8: a monotone table inverted, ``table(y, [ys], [xs])``)."""
+fault-size estimator, ``coefficients``; 8: a monotone table inverted, ``table(y, [ys], [xs])``;
+9: an equation explicit in its unknown read as written, not simplified by ``sympy.solve``:
+the same residuals in another form, ``residuals/generate.py`` ``_explicit_root``)."""
 
 
 def cache_info() -> dict[str, Any]:

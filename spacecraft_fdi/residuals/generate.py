@@ -5,7 +5,9 @@ For an ARR with equations E and unknowns X (|E| = |X| + 1, or more equations tha
 
 1. Every *candidate* is a residual equation ``e_r`` in E plus a perfect matching of |X| other
    equations to the unknowns. Each matched equation computes its variable either
-   algebraically (``sympy.solve``; the variable appears undifferentiated) or, when the variable
+   algebraically (``sympy.solve``; the variable appears undifferentiated; an equation written
+   explicitly for it, ``c*x + rest`` with ``c`` a number, is read as written:
+   :func:`_explicit_root`) or, when the variable
    appears only as ``der(x)``, by integration (``x = integral(...)``, unknown initial value).
    A candidate that would have to invert a non-smooth function (the unknown inside ``abs``,
    ``sign``, ``min``, ``max``, ``clip`` or ``table``) is refused with a reason naming the

@@ -229,11 +229,13 @@ def _covered(model_path: str, names: list[str]) -> dict[str, Residual]:
 
 
 FULL_COVERAGE = os.environ.get("SPACECRAFT_FDI_FULL_COVERAGE") == "1"
-"""The two coverage tests derive every formerly refused MSO (about 15 min of CPU each): opt-in,
-like the full 168-residual regeneration (SPACECRAFT_FDI_FULL_SELECTION). Every run derives
-the observer path on MSO18 (the tests above); the figures are in bench/RESULTS.md."""
+"""The two coverage tests derive every formerly refused MSO (about 30 s of CPU each since the
+observer's normaliser is built unevaluated and its fault response expanded for the winning
+candidate only, residuals/generate.py; 10-15 min each before): opt-in, like the full
+168-residual regeneration (SPACECRAFT_FDI_FULL_SELECTION). Every run derives the observer
+path on MSO18 (the tests above); the figures are in bench/RESULTS.md."""
 _OPT_IN = pytest.mark.skipif(not FULL_COVERAGE, reason="derives every formerly refused MSO "
-                             "(~15 min of CPU): set SPACECRAFT_FDI_FULL_COVERAGE=1")
+                             "(~30 s of CPU): set SPACECRAFT_FDI_FULL_COVERAGE=1")
 
 
 @pytest.mark.slow
@@ -241,7 +243,7 @@ _OPT_IN = pytest.mark.skipif(not FULL_COVERAGE, reason="derives every formerly r
 def test_every_structural_mso_of_the_skewed_gyros_has_a_residual() -> None:
     """168 of 168: the 137 that derived before (the stored signature's usable rows, derived
     unchanged: test_scenarios_skewed_offline checks them against fresh residuals) and the 31
-    it lists as unusable, all observer residuals now (about 10 min of CPU)."""
+    it lists as unusable, all observer residuals now (about 30 s of CPU; was 10 min)."""
     from pathlib import Path
 
     stored = json.loads((Path(__file__).resolve().parents[1] / "data" /
@@ -266,7 +268,7 @@ Euler equations, and MSO43/MSO44, whose cheapest residual needed ``der^3``."""
 def test_every_structural_mso_of_the_probe_has_a_residual() -> None:
     """55 of 55: the 13 above derive now (all but MSO43/MSO44 as observer residuals of the
     last fallback; those two replace a residual beyond the filter), each within the
-    state-variable filter (about 15 min of CPU)."""
+    state-variable filter (about 30 s of CPU; was 15 min)."""
     got = _covered(PROBE, list(PROBE_REFUSED))
     assert all(r.observer for r in got.values())
     assert 42 + len(got) == 55
