@@ -1553,9 +1553,11 @@ def _explicit_root(body: sp.Expr, var: sp.Symbol) -> sp.Expr | None:
     Why not ``sympy.solve``: its root is the same up to form, but it simplifies it, and on
     the thermal loop's radiator relation (the plate temperature through an inverted table,
     under ``min``/``max``) that one call took 20 s of CPU, 60 % of MSO18's derivation.
-    Compared on every MSO of the three packaged models (both causalities, 508 derivations):
-    the same candidate and matching in each, 63 residuals in another (often shorter) form of
-    the same expression; the whole set in 310 s instead of 535 s (bench/RESULTS.md).
+    Compared on every MSO of the three packaged models (both ``prefer_states``, 508
+    derivations), this change alone: the same candidate and matching in each, 63 residuals
+    in another (often shorter) form of the same expression, the whole set in 310 s of CPU
+    instead of 535 s (with the observer's two changes, about 80 s: docs/residuals.md,
+    "Three sympy calls that bought nothing").
 
     Example:
         >>> import sympy as sp
