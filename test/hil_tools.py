@@ -190,10 +190,6 @@ def kill_quietly(*procs: NodeProcess) -> None:
             pass
 
 
-__all__ = ["Listener", "NodeProcess", "fdi_node_args", "first_difference", "kill_quietly",
-           "log_isolation", "os", "ros_env_with", "wait_matched"]
-
-
 def first_difference(node: Sequence[dict[str, Any]], replay: Sequence[dict[str, Any]]) -> str:
     """Where the node's isolation records and a replay's first differ: the record's index and
     stamp and each differing key with both values (an assertion message that says what
@@ -207,3 +203,7 @@ def first_difference(node: Sequence[dict[str, Any]], replay: Sequence[dict[str, 
                              for key in keys if a.get(key) != b.get(key))
             return f"record {k} (stamp {a.get('stamp')}) of {len(node)}: {diff[:3000]}"
     return "no difference"
+
+
+__all__ = ["Listener", "NodeProcess", "fdi_node_args", "first_difference", "kill_quietly",
+           "log_isolation", "os", "ros_env_with", "wait_matched"]

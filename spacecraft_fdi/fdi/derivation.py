@@ -286,15 +286,13 @@ def derive_residuals(model: Model, arrs: Sequence[Arr], *, rate_hz: float, spec:
                "units": [list(u) for u in units], **cache.versions()}
         hit = _from_cache(key, model, arrs, units)
         if hit is not None:
-            _check_streams(model, hit.known, set(carried), streams_source)
-            return hit
+            return _checked(hit, carried, streams_source)
     # one process derives, the others wait for its entry (diskcache.exclusive)
     with diskcache.exclusive("residuals", key) if key is not None else \
             contextlib.nullcontext(False) as waited:
         hit = _from_cache(key, model, arrs, units) if waited and key is not None else None
         if hit is not None:
-            _check_streams(model, hit.known, set(carried), streams_source)
-            return hit
+            return _checked(hit, carried, streams_source)
         if key is not None:
             diskcache.STATS.misses += 1
         full = model.full() if isinstance(model, cache.CachedModel) else model
@@ -311,6 +309,13 @@ def derive_residuals(model: Model, arrs: Sequence[Arr], *, rate_hz: float, spec:
                    sensitivity=d.sensitivity, faults=d.faults,
                    sensor_residuals=d.sensor_residuals, response=d.response, known=d.known,
                    reach=d.reach, coefficients=d.coefficients, cache=diskcache.STATS.last)
+
+
+def _checked(d: Derived, carried: Sequence[str], streams_source: str) -> Derived:
+    """``d`` after the stream check, which runs on a hit too: it depends on the interface,
+    not on the derivation."""
+    _check_streams(d.model, d.known, set(carried), streams_source)
+    return d
 
 
 def _from_cache(key: Mapping[str, Any], model: Model, arrs: tuple[Arr, ...],

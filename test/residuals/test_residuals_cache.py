@@ -12,6 +12,7 @@ import math
 import os
 import subprocess
 import sys
+import time
 import warnings
 from collections.abc import Iterator
 from pathlib import Path
@@ -619,19 +620,35 @@ def _holder(cache_dir: Path, then: str) -> subprocess.Popen[str]:
 
 
 def test_a_process_missing_an_entry_another_derives_waits_and_reads_it(cache_dir):
+    """The holder is told to write and let go only once this process is seen waiting (its
+    ``waited`` counter), so the wait is exercised on every run, not by chance."""
+    import threading
+
     holder = _holder(cache_dir, "write")
+    got: dict[str, object] = {}
+
+    def miss() -> None:
+        with diskcache.exclusive("demo", {"k": 1}, wait_s=120) as waited:
+            got["waited"] = waited
+            got["hit"] = diskcache.read_entry("demo", {"k": 1})
+
+    waiter = threading.Thread(target=miss)
     try:
+        waiter.start()
+        deadline = time.monotonic() + 60
+        while cache.STATS.waited == 0 and time.monotonic() < deadline:
+            waiter.join(0.01)       # the waiter's first refused try is what we wait for
+        assert cache.STATS.waited == 1, "the second process did not find the lock held"
         assert holder.stdin is not None
-        holder.stdin.write("go\n")              # it writes and releases while we wait
+        holder.stdin.write("go\n")
         holder.stdin.flush()
-        with diskcache.exclusive("demo", {"k": 1}) as waited:
-            hit = diskcache.read_entry("demo", {"k": 1})
+        waiter.join(120)
         assert holder.wait(timeout=60) == 0
     finally:
         holder.kill()
-    # whether it had to wait depends on when the holder let go; what it reads does not
-    assert hit is not None and hit["value"] == 42
-    assert cache.STATS.lock_timeouts == 0 and cache.STATS.waited == int(waited)
+    assert got["waited"] is True and cache.STATS.lock_timeouts == 0
+    hit = got["hit"]
+    assert isinstance(hit, dict) and hit["value"] == 42
 
 
 def test_a_holder_that_dies_releases_the_lock(cache_dir):
@@ -668,6 +685,19 @@ def test_no_lock_without_a_usable_cache(tmp_path, monkeypatch):
         with diskcache.exclusive("demo", {"k": 1}, wait_s=0) as waited:
             assert not waited
     assert not list(d.iterdir())            # an untrusted directory is left untouched
+
+
+def test_a_lock_file_that_cannot_be_opened_means_no_lock(cache_dir):
+    """Something else where the lock file goes (here a directory): no lock, the process
+    derives as without one, and the entry is still written and read."""
+    cache_dir.mkdir()
+    lock = cache_dir / f"demo-{diskcache.digest({'k': 1})}{diskcache.LOCK_SUFFIX}"
+    lock.mkdir()
+    with diskcache.exclusive("demo", {"k": 1}, wait_s=0) as waited:
+        assert not waited
+        assert diskcache.write_entry("demo", {"k": 1}, {"value": 1})
+    hit = diskcache.read_entry("demo", {"k": 1})
+    assert hit is not None and hit["value"] == 1
 
 
 def test_clear_removes_the_lock_files(cache_dir):
