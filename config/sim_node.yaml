@@ -12,5 +12,5 @@
     wait_for_subscribers: 1    # start once every sensor topic has this many (0 = at once)
     wait_timeout: 30.0         # s to wait for them before exiting with code 1
     qos_reliability: best_effort  # sensor topics; or reliable
-    qos_depth: 5               # sensor topics' keep-last depth
+    qos_depth: 5               # sensor topics' keep-last depth (5000 at least when reliable)
     recovery: false            # apply the recovery actions of fdi/actions (docs/recovery.md)

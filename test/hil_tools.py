@@ -80,13 +80,17 @@ class Listener:
         self.executor.add_node(self.node)
         self.prefix = prefix
         self.isolation: list[dict[str, Any]] = []
-        self.diagnostics: list[Any] = []
+        # /diagnostics kept serialised and decoded when read (:attr:`diagnostics`): a node
+        # status of ~60 KeyValues per tick cost the suite's listeners ~25 s of CPU decoded
+        # on arrival, most of it never read
+        self._diagnostics_raw: list[bytes] = []
+        self._diagnostics: dict[int, Any] = {}
         self.residuals: list[Any] = []
         self.subs = [
             self.node.create_subscription(String, f"{ns}/fdi/isolation",
                                           lambda m: self.isolation.append(_checked(m)), 1000),
             self.node.create_subscription(DiagnosticArray, "/diagnostics",
-                                          self.diagnostics.append, 1000),
+                                          self._diagnostics_raw.append, 1000, raw=True),
             self.node.create_subscription(Float64MultiArray, f"{ns}/fdi/residuals",
                                           self.residuals.append, 1000),
         ]
@@ -113,13 +117,35 @@ class Listener:
                 return
         pytest.fail(f"timed out after {timeout:.0f} s waiting for {what}")
 
+    def _diagnostic(self, i: int) -> Any:
+        """The ``i``-th ``/diagnostics`` message received, decoded once."""
+        msg = self._diagnostics.get(i)
+        if msg is None:
+            from diagnostic_msgs.msg import DiagnosticArray
+            from rclpy.serialization import deserialize_message
+
+            msg = self._diagnostics[i] = deserialize_message(self._diagnostics_raw[i],
+                                                             DiagnosticArray)
+        return msg
+
+    @property
+    def diagnostics(self) -> list[Any]:
+        """Every ``/diagnostics`` message received (DiagnosticArray), in order."""
+        return [self._diagnostic(i) for i in range(len(self._diagnostics_raw))]
+
     def statuses(self, name: str) -> list[Any]:
         """Every DiagnosticStatus received with this exact name, in order."""
         return [s for arr in self.diagnostics for s in arr.status if s.name == name]
 
     def node_counters(self) -> dict[str, str]:
-        found = self.statuses(f"{self.prefix}: node")
-        return {kv.key: kv.value for kv in found[-1].values} if found else {}
+        """The counters of the newest node status (searched from the newest message back:
+        a poll decodes what arrived since the last one, not the whole history)."""
+        name = f"{self.prefix}: node"
+        for i in reversed(range(len(self._diagnostics_raw))):
+            found = [s for s in self._diagnostic(i).status if s.name == name]
+            if found:
+                return {kv.key: kv.value for kv in found[-1].values}
+        return {}
 
     def close(self) -> None:
         self.executor.shutdown()

@@ -523,9 +523,37 @@ def back_end(pipe: Pipeline, front: Front) -> Back:
     bad_stale = (stale[:, None, :] & uses[None, :, :]).any(axis=2)
     bad_invalid = ((~valid & ~stale)[:, None, :] & uses[None, :, :]).any(axis=2)
     rewarm = (cold[:, None, :] & uses[None, :, :]).any(axis=2)
-    inv = (bad_invalid | ~warm | rewarm).tolist()
+    inv = flag_rows(bad_invalid | ~warm | rewarm)
     filt = np.column_stack(fcols).tolist() if fcols else None
-    return Back(r.tolist(), bad_stale.tolist(), inv, bl, bad_invalid, bad_stale, filt)
+    return Back(r.tolist(), flag_rows(bad_stale), inv, bl, bad_invalid, bad_stale, filt)
+
+
+def _masked_rows(rows: list[list[float]], bad: np.ndarray) -> list[list[float]]:
+    """The published residuals: ``rows`` with NaN where ``bad`` (STALE or INVALID), the
+    same floats elsewhere; the rows without a bad residual are ``rows``' own lists."""
+    out = list(rows)
+    for k in np.flatnonzero(bad.any(axis=1)).tolist():
+        row = list(rows[k])
+        for j in np.flatnonzero(bad[k]).tolist():
+            row[j] = math.nan
+        out[k] = row
+    return out
+
+
+def flag_rows(flags: np.ndarray) -> list[list[bool]]:
+    """``flags`` (ticks, residuals) as per-tick lists for :meth:`Detector.step`, the ticks
+    without a flag sharing one all-False list (read-only: the detector reads them, and most
+    ticks have none; ``tolist`` of every row was a quarter of a run's CPU).
+
+    >>> rows = flag_rows(np.array([[False, False], [True, False], [False, False]]))
+    >>> rows, rows[0] is rows[2]
+    ([[False, False], [True, False], [False, False]], True)
+    """
+    clean = [False] * flags.shape[1]
+    rows = [clean] * flags.shape[0]
+    for k in np.flatnonzero(flags.any(axis=1)).tolist():
+        rows[k] = flags[k].tolist()
+    return rows
 
 
 _NO_MAP: Mapping[str, tuple[str, ...]] = MappingProxyType({})
@@ -548,24 +576,28 @@ def _run_segment(pipe: Pipeline, streams: StreamArrays, used: list[str], det: De
     thr = tuple(float(v) for v in pipe.thresholds)
     iface = pipe.interface
     names = {0: StreamState.OK, 1: StreamState.INVALID, 2: StreamState.STALE}
-    codes = np.column_stack([status[s] for s in iface.stream_names]).tolist()
+    # each tick's stream codes as the index of its distinct row (few: they change rarely)
+    code_table, code_ids = np.unique(np.column_stack([status[s] for s in iface.stream_names]),
+                                     axis=0, return_inverse=True)
+    code_rows = [tuple(r) for r in code_table.tolist()]
+    code_ids = code_ids.reshape(-1).tolist()
     # the stream and component status of a tick are functions of its stream codes and
     # candidates, which change rarely: built once per distinct pair (read-only, shared, as
     # FdiCore does), and an empty mapping is one shared empty proxy
-    statuses: dict[tuple[tuple[int, ...], tuple[tuple[str, ...], ...]],
+    statuses: dict[tuple[int, tuple[tuple[str, ...], ...]],
                    tuple[Mapping[str, StreamState], Mapping[str, ComponentState]]] = {}
     # published residuals: NaN where STALE or INVALID (the same floats as rl elsewhere)
-    masked = np.where(bad_invalid | bad_stale, np.nan, np.asarray(rl, dtype=float)).tolist() \
-        if rl and rl[0] else [()] * nt
+    masked = _masked_rows(rl, bad_invalid | bad_stale) if rl and rl[0] else [()] * nt
     for k in range(nt):
         t = int(ticks[k]) / _NS
         o = det.step(t, rl[k], stale=stl[k], invalid=inv[k], monitors=mon_alarms[k],
                      bounds=bl[k] if bl is not None else None,
                      filtered=fl[k] if fl is not None else None)
-        key = (tuple(codes[k]), o.candidates)
+        key = (code_ids[k], o.candidates)
         pair = statuses.get(key)
         if pair is None:
-            ss = {s: names[int(c)] for s, c in zip(iface.stream_names, codes[k], strict=True)}
+            ss = {s: names[int(c)] for s, c in zip(iface.stream_names, code_rows[code_ids[k]],
+                                                   strict=True)}
             pair = (MappingProxyType(ss),
                     MappingProxyType(component_status(ss, o.candidates, iface)))
             if len(statuses) < 1024:

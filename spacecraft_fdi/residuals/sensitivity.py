@@ -332,9 +332,14 @@ def _symbolic_sensitivity(residual: FaultForm, fault: str, *, faults: Iterable[s
     dummies = {a: sp.Dummy() for a in ints + ders}
     body = expr.xreplace(dummies)
 
-    def constant(c: sp.Expr) -> bool:
+    def plainly_constant(c: sp.Expr) -> bool:
         names = {str(s) for s in c.free_symbols}
         return c != 0 and names <= params and not c.has(integral) and not c.has(der)
+
+    def constant(c: sp.Expr) -> bool:
+        # ``simplify`` (seconds on a long coefficient) only for a coefficient that could be
+        # constant: one that surely varies with the signals simplifies to no constant
+        return not _surely_varies(c, params) and plainly_constant(sp.simplify(c))
 
     # value of each der/integral atom at f = 0 (a der-chain of f vanishes, an integral keeps
     # the rest of its integrand)
@@ -348,14 +353,65 @@ def _symbolic_sensitivity(residual: FaultForm, fault: str, *, faults: Iterable[s
             at_zero[d] = sp.Integer(0)
     plain = real_diff(body, f).xreplace({f: 0, **at_zero})
     if plain != 0:
-        return "direct" if constant(sp.simplify(plain)) else "modulated"
+        return "direct" if constant(plain) else "modulated"
     if ders:
         coeffs = [real_diff(body, dummies[a]).xreplace({f: 0, **at_zero}) for a in ders]
         if any(c != 0 for c in coeffs):
-            return "derivative" if all(constant(sp.simplify(c)) or c == 0 for c in coeffs) \
+            return "derivative" if all(c == 0 or constant(c) for c in coeffs) \
                 else "modulated"
         return "modulated"
     return "integral" if ints else "modulated"
+
+
+VARIES_POINTS = 2
+"""Operating points at which :func:`_surely_varies` evaluates a coefficient."""
+VARIES_DIGITS = 30
+"""Its working precision, digits: roundoff stays far below :data:`VARIES_RTOL`."""
+VARIES_RTOL = 1e-12
+"""Relative difference between the points' values above which a coefficient varies."""
+
+
+def _surely_varies(c: sp.Expr, params: set[str]) -> bool:
+    """Whether ``c`` takes different values at two operating points (its signals, ``der`` and
+    ``integral`` atoms at deterministic pseudo-random values in [0.3, 1.7], its parameters
+    at one such value each): then no simplification makes it a function of the parameters
+    alone. False decides nothing (the caller simplifies); a point where ``c`` is not a
+    finite number (a pole, a branch cut) decides nothing either.
+
+    >>> import sympy as sp
+    >>> x, k = sp.symbols("x k")
+    >>> _surely_varies(k * x, {"k"}), _surely_varies(k * (sp.sin(x)**2 + sp.cos(x)**2), {"k"})
+    (True, False)
+    """
+    import random
+
+    import sympy as sp
+
+    from spacecraft_fdi.model.expr import der, integral
+
+    atoms = sorted(c.atoms(der) | c.atoms(integral), key=sp.default_sort_key)
+    if atoms:
+        c = c.xreplace({a: sp.Dummy(f"atom{i}") for i, a in enumerate(atoms)})
+    symbols = sorted(c.free_symbols, key=sp.default_sort_key)
+    varying = [s for s in symbols if str(s) not in params or isinstance(s, sp.Dummy)]
+    if not varying:
+        return False
+    rng = random.Random(0)
+    fixed = {s: sp.Float(rng.uniform(0.3, 1.7), VARIES_DIGITS) for s in symbols
+             if s not in varying}
+    values = []
+    for _ in range(VARIES_POINTS):
+        point = {**fixed, **{s: sp.Float(rng.uniform(0.3, 1.7), VARIES_DIGITS)
+                             for s in varying}}
+        v = c.xreplace(point).evalf(VARIES_DIGITS)
+        if not v.is_number or v.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
+            return False
+        z = complex(v)
+        if not (math.isfinite(z.real) and math.isfinite(z.imag)):
+            return False
+        values.append(z)
+    scale = max(abs(z) for z in values)
+    return any(abs(z - values[0]) > VARIES_RTOL * max(scale, 1e-300) for z in values[1:])
 
 
 def fault_coefficients(residual: FaultForm, fault: str, *, faults: Sequence[str],

@@ -84,6 +84,7 @@ from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedE
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import QoSOverridingOptions
+from rclpy.serialization import serialize_message
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
@@ -119,7 +120,7 @@ from spacecraft_fdi.ros.params import (
     topic_params,
     write_refusal,
 )
-from spacecraft_fdi.ros.qos import input_depth, sensor_qos
+from spacecraft_fdi.ros.qos import history_depth, sensor_qos
 
 NODE_NAME = "fdi_node"
 
@@ -432,7 +433,7 @@ class FdiNode(LifecycleNode):
             self.input_topics = {s: self.values[f"topics.{s}"] for s in self.codecs}
             reliable_in = self.values["qos_reliability"] == "reliable"
             qos = sensor_qos(reliable=reliable_in,
-                             depth=input_depth(self.values["qos_depth"], reliable=reliable_in))
+                             depth=history_depth(self.values["qos_depth"], reliable=reliable_in))
             for stream, topic in self.input_topics.items():
                 msg_type = types[stream]
                 # a copy each: rclpy applies qos_overrides to the profile it is given
@@ -572,16 +573,24 @@ class FdiNode(LifecycleNode):
 
     def _emit(self, key: str, msg: Any) -> None:
         """Publish one message (and log it at once: for messages outside the tick path)."""
-        self._send(key, msg)
-        self._log_outputs([(key, msg)], self._now_ns())
+        self._log_outputs([(key, self._send(key, msg))], self._now_ns())
 
-    def _send(self, key: str, msg: Any) -> None:
+    def _send(self, key: str, msg: Any) -> Any:
+        """Publish ``msg`` on output ``key``; return what the log records of it.
+
+        With the MCAP log active the message is serialised once, and the same bytes are
+        published (``publish`` of bytes: rmw's serialised path) and logged: converting it twice
+        cost twice the CPU (a 12-status DiagnosticArray: 255 us published and serialised, 122
+        us serialised and published as bytes; bench/RESULTS.md). Without a log it is published
+        as the message."""
+        data = serialize_message(msg) if self.nodelog.active else msg
         try:
-            self._pubs[key].publish(msg)
+            self._pubs[key].publish(data)
         except RCLError:
             if self.context.ok():
                 raise
             # shutting down (SIGINT/SIGTERM arrived during this callback): it is still logged
+        return data
 
     def _log_outputs(self, sent: list[tuple[str, Any]], log_time_ns: int) -> None:
         if self.nodelog.active:
@@ -649,8 +658,7 @@ class FdiNode(LifecycleNode):
             sent = []
             for key, msg in self.builder.iter_build(
                     out, extra_diagnostics=lambda: (self._node_status(),), wanted=self._wanted):
-                self._send(key, msg)
-                sent.append((key, msg))
+                sent.append((key, self._send(key, msg)))
             if out.reconstructed and self._recon_pubs is not None:
                 self._recon_pubs.publish(out)
             if self.recovery is not None:
@@ -664,8 +672,7 @@ class FdiNode(LifecycleNode):
         sent = []
         for action in self.recovery.step(out):
             msg = String(data=action.to_text())
-            self._send(ACTIONS_KEY, msg)
-            sent.append((ACTIONS_KEY, msg))
+            sent.append((ACTIONS_KEY, self._send(ACTIONS_KEY, msg)))
             self.counters["actions"] = self.counters.get("actions", 0) + 1
             self.get_logger().warning(
                 f"recovery action {action.seq}: {action.kind.value} {action.target} "
@@ -684,7 +691,7 @@ class FdiNode(LifecycleNode):
         counters: dict[str, Any] = dict(self.counters)
         counters.update({f"core.{k}": v for k, v in self.core.stats.items()})
         counters["rss_kib"] = rss_kib()
-        counters["qos_depth"] = input_depth(self.values["qos_depth"],
+        counters["qos_depth"] = history_depth(self.values["qos_depth"],
                                             reliable=self.values["qos_reliability"] == "reliable")
         counters.update(self.nodelog.status())
         if self.nodelog.error is not None:

@@ -123,10 +123,12 @@ class NodeLog:
         self.write(topic, data, log_time_ns)
 
     def outputs(self, sent: Sequence[tuple[str, Any]], log_time_ns: int) -> None:
-        """Log published messages: ``(topic, message)`` pairs."""
+        """Log published messages: ``(topic, message)`` pairs, the message as the node
+        published it (its serialised bytes, or a message object, serialised here)."""
         if self.logger is not None:
             for topic, msg in sent:
-                self.write(topic, serialize_message(msg), log_time_ns)
+                self.write(topic, msg if isinstance(msg, bytes) else serialize_message(msg),
+                           log_time_ns)
 
     def write(self, topic: str, data: bytes, log_time_ns: int) -> None:
         """Write one serialised message; a failure is counted and warned, never raised."""

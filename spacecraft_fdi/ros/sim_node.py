@@ -44,7 +44,7 @@ from spacecraft_fdi.ros.convert import (
     truth_to_msg,
 )
 from spacecraft_fdi.ros.params import ParamSpec, declare_all, refuse_unknown
-from spacecraft_fdi.ros.qos import sensor_qos
+from spacecraft_fdi.ros.qos import history_depth, sensor_qos
 from spacecraft_fdi.sim import (
     SENSOR_STREAMS,
     TRUTH_STREAMS,
@@ -74,7 +74,9 @@ PARAMS: dict[str, ParamSpec] = {
     "qos_reliability": ParamSpec("best_effort", "sensor topics' reliability: best_effort "
                                  "(sensor-data QoS) or reliable",
                                  choices=("best_effort", "reliable")),
-    "qos_depth": ParamSpec(5, "sensor topics' keep-last depth, messages", (1, 100000)),
+    "qos_depth": ParamSpec(5, "sensor topics' keep-last depth, messages (raised to 5000 when "
+                           "reliable: a reliable writer keeps only its last depth samples)",
+                           (1, 100000)),
     "recovery": ParamSpec(False, "close the FDIR loop: the flight software applies the "
                           "recovery actions received on fdi/actions (docs/recovery.md)"),
 }
@@ -108,7 +110,9 @@ class SimNode(Node):
         self.simulator = Simulator(config, scenario, seed=None if seed < 0 else seed,
                                    duration=duration if duration > 0 else None,
                                    truth=bool(values["publish_truth"]))
-        qos = sensor_qos(reliable=rel == "reliable", depth=int(values["qos_depth"]))
+        reliable = rel == "reliable"
+        qos = sensor_qos(reliable=reliable,
+                         depth=history_depth(int(values["qos_depth"]), reliable=reliable))
         streams = (*SENSOR_STREAMS, *(TRUTH_STREAMS if self.simulator.truth else ()))
         self.pubs = {s: self.create_publisher(message_class(msgtype_of_stream(s)), topic_of(s),
                                               qos) for s in streams}

@@ -138,11 +138,19 @@ def closed_loop_run(tmp_path: Path, env: dict, scenario: Path, *, recovery: bool
         node.close()
 
 
-ONSET = 100.0
-LOOP_RTF = 5.0
+ONSET = 40.0
+LOOP_DURATION = 200.0
+"""Simulated s of each closed-loop run (fault at :data:`ONSET`): the rate errors are compared
+over the last quarter, 110 s after the onset, past the recovery's transient. The in-process
+closed loop with the action applied 0, 2 and 5 simulated s late (fdi_node's lag over DDS)
+keeps every comparison below with a margin: recovered/unrecovered pointing rms 0.68-0.74
+(gyro bias, wheel friction), 0.31 (UV stuck), 0.02 (gyro saturation); rate rms 0.41-0.86
+(onset 100 s, 300 s: 0.61-0.94 and 0.22-0.80)."""
+LOOP_RTF = 10.0
 """Simulated s per wall s of the closed-loop runs: slower than the open-loop test's, so that
-fdi_node's lag behind the simulator (the action's latency in simulated time) stays short on a
-loaded 2-core machine."""
+fdi_node's lag behind the simulator (the action's latency in simulated time: 0.5 s of wall
+lag is 5 simulated s, within the margins of :data:`LOOP_DURATION`) stays short on a loaded
+2-core machine."""
 CLOSED_LOOP_CASES = {
     "gyro_saturation": ({"target": "gyro2", "type": "saturation", "magnitude": 0.02},
                         "exclude_sensor", "gyro2"),
@@ -191,19 +199,13 @@ def test_closed_loop_recovery_against_none(case, tmp_path, ros_env):
     smaller with recovery.
 
     Without recovery nothing flows back from fdi_node, so that run's truth is the simulator's
-    alone: it is computed in-process (:func:`open_loop_reference`, seconds of CPU instead of a
-    minute of DDS per case). On the saturation case it also runs over DDS, and sim_node's
-    truth errors and fdi_node's first action and last diagnosis must equal the reference's."""
+    alone: it is computed in-process (:func:`open_loop_reference`, seconds of CPU instead of
+    half a minute of DDS per case), checked against a run over DDS by
+    :func:`test_without_recovery_the_dds_run_equals_the_in_process_reference`."""
     fault, kind, target = CLOSED_LOOP_CASES[case]
-    duration = 300.0
+    duration = LOOP_DURATION
     scenario = write_scenario(tmp_path, case, fault, onset=ONSET, duration=duration)
     off = open_loop_reference(fault, duration)
-    if case == "gyro_saturation":
-        live = closed_loop_run(tmp_path, ros_env, scenario, recovery=False, duration=duration)
-        assert "recovery action" not in live["sim_log"]
-        assert truth_errors(live["sim_log"]) == truth_errors(off["sim_log"])
-        assert (live["actions"][0]["action"], live["actions"][0]["target"]) == (kind, target)
-        assert live["best"] == off["best"]
     on = closed_loop_run(tmp_path, ros_env, scenario, recovery=True, duration=duration)
     for run in (off, on):
         assert (run["actions"][0]["action"], run["actions"][0]["target"]) == (kind, target)
@@ -220,6 +222,22 @@ def test_closed_loop_recovery_against_none(case, tmp_path, ros_env):
         # diagnosis stays gyro 2 either way (consequence-aware, item 4)
         assert e_off["pmax"] > 0.1 and e_on["p"] < 0.2 * e_off["p"], (e_off, e_on)
         assert off["best"] == ["f2"] and on["best"] == ["f2"]
+
+
+def test_without_recovery_the_dds_run_equals_the_in_process_reference(tmp_path, ros_env):
+    """The saturation case without recovery over DDS (sim_node with ``recovery:=false``,
+    fdi_node): sim_node's truth errors and fdi_node's first action and last diagnosis equal
+    :func:`open_loop_reference`'s, the stand-in for every case's run without recovery (a test
+    of its own: a unit of its own for the workers)."""
+    fault, kind, target = CLOSED_LOOP_CASES["gyro_saturation"]
+    scenario = write_scenario(tmp_path, "gyro_saturation", fault, onset=ONSET,
+                              duration=LOOP_DURATION)
+    off = open_loop_reference(fault, LOOP_DURATION)
+    live = closed_loop_run(tmp_path, ros_env, scenario, recovery=False, duration=LOOP_DURATION)
+    assert "recovery action" not in live["sim_log"]
+    assert truth_errors(live["sim_log"]) == truth_errors(off["sim_log"])
+    assert (live["actions"][0]["action"], live["actions"][0]["target"]) == (kind, target)
+    assert live["best"] == off["best"] == ["f2"]
 
 
 def test_sim_node_refuses_a_malformed_action_and_goes_on():

@@ -140,6 +140,33 @@ def test_sim_node_declares_its_parameter_table():
         == "one of: best_effort, reliable"
 
 
+@pytest.mark.parametrize(("reliability", "depth", "expected"), [
+    ("reliable", 5, 5000), ("reliable", 6000, 6000), ("best_effort", 5, 5)])
+def test_sim_node_reliable_publishers_keep_the_lossless_depth(reliability, depth, expected):
+    """A reliable KEEP_LAST writer promises its last ``depth`` samples only: sim_node's
+    reliable sample topics keep ros/qos.py's RELIABLE_MIN_DEPTH at least (a 5-deep one lost
+    a few of 3000 at x50 on 2 busy cores), best-effort ones ``qos_depth`` as given."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.parameter import Parameter
+
+    from spacecraft_fdi.ros.sim_node import SimNode
+
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        node = SimNode(context=ctx, parameter_overrides=[
+            Parameter("qos_reliability", value=reliability), Parameter("qos_depth", value=depth),
+            Parameter("publish_truth", value=True)])
+        try:
+            assert len(node.pubs) == 8       # four sensor topics and four truth topics
+            assert {p.qos_profile.depth for p in node.pubs.values()} == {expected}
+        finally:
+            node.destroy_node()
+    finally:
+        ctx.try_shutdown()
+
+
 def test_sim_node_params_file_lists_every_parameter():
     """config/sim_node.yaml = the defaults of sim_node's table with the demo's choices."""
     from spacecraft_fdi.ros.params import params_file_text
