@@ -577,10 +577,10 @@ def _run_segment(pipe: Pipeline, streams: StreamArrays, used: list[str], det: De
     iface = pipe.interface
     names = {0: StreamState.OK, 1: StreamState.INVALID, 2: StreamState.STALE}
     # each tick's stream codes as the index of its distinct row (few: they change rarely)
-    code_table, code_ids = np.unique(np.column_stack([status[s] for s in iface.stream_names]),
-                                     axis=0, return_inverse=True)
+    code_table, inverse = np.unique(np.column_stack([status[s] for s in iface.stream_names]),
+                                    axis=0, return_inverse=True)
     code_rows = [tuple(r) for r in code_table.tolist()]
-    code_ids = code_ids.reshape(-1).tolist()
+    code_ids: list[int] = inverse.reshape(-1).tolist()
     # the stream and component status of a tick are functions of its stream codes and
     # candidates, which change rarely: built once per distinct pair (read-only, shared, as
     # FdiCore does), and an empty mapping is one shared empty proxy
