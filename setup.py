@@ -81,6 +81,7 @@ _KERNELS = {
     "_monitorc": NO_CONTRACT,   # the streaming channel monitor (detection/monitors.py)
     "_detectc": [],         # persistence and sequential-test steps (detection/persistence.py)
     "_svfc": NO_CONTRACT,   # the streaming SVF tick of the residuals (residuals/compile.py)
+    "_lfilterc": NO_CONTRACT,   # scipy.signal.lfilter's recursion, the batch filters (same file)
     "_cdrc": [],            # raw-CDR decoders of the hot message types (bag/cdr.py)
     "_mcapc": [],           # the MCAP chunk record scan (bag/reader.py)
     "_simc": NO_CONTRACT,   # the probe simulator's closed loop without faults (sim/simulator.py)

@@ -135,6 +135,20 @@ def case_svf(rng: np.random.Generator, engine: str) -> Any:
             for _ in range(int(rng.integers(1, 300)))]
 
 
+def case_lfilter(rng: np.random.Generator, engine: str) -> Any:
+    """A random recursive filter (1 to 8 taps each side, any a[0] but 0) over a random signal
+    with non-finite and huge values; NaNs compared as NaN."""
+    from spacecraft_fdi.residuals.compile import lfilter
+
+    b = _values(rng, int(rng.integers(1, 9)), float(rng.uniform(0.01, 100.0)))
+    a = _values(rng, int(rng.integers(2, 9)), float(rng.uniform(0.01, 2.0)))
+    if a[0] == 0.0 or a[0] != a[0]:
+        a[0] = 1.0
+    x = np.array(_values(rng, int(rng.integers(1, 500)), float(rng.uniform(1e-6, 1e6))))
+    y = lfilter(b, a, x, native.kernel("lfilter", engine))
+    return np.where(np.isnan(y), math.nan, y).tobytes()
+
+
 def _damage(rng: np.random.Generator, buf: bytes) -> bytes:
     b = bytearray(buf)
     kind = int(rng.integers(0, 4))
@@ -206,7 +220,8 @@ def case_sim(rng: np.random.Generator, engine: str) -> Any:
 
 CASES: dict[str, Callable[[np.random.Generator, str], Any]] = {
     "mso": case_mso, "cover": case_cover, "monitor": case_monitor, "detect": case_detect,
-    "svf": case_svf, "cdr": case_cdr, "mcap": case_mcap, "sim": case_sim,
+    "svf": case_svf, "lfilter": case_lfilter, "cdr": case_cdr, "mcap": case_mcap,
+    "sim": case_sim,
 }
 
 

@@ -515,7 +515,8 @@ def back_end(pipe: Pipeline, front: Front) -> Back:
         last_gone = np.maximum.accumulate(np.where(g, tick_no, -warmup - 1))
         cold[:, j] = ~g & (tick_no - last_gone <= warmup)
     fcols: list[np.ndarray] | None = [] if pipe.coefficients and cfg.estimates else None
-    r, warm, bmat = pipe.bank.batch(x, have, with_bounds=True, filtered=fcols)
+    r, warm, bmat = pipe.bank.batch(x, have, with_bounds=True, filtered=fcols,
+                                    engine=cfg.native)
     if not cfg.adaptive_thresholds:
         bmat = None
     bl = bmat.tolist() if bmat is not None else None

@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """The native kernels and the one switch that chooses between them and their Python twins.
 
-Eight small C extensions (this directory's ``*.c``, built by setup.py with ``optional=True``)
+Nine small C extensions (this directory's ``*.c``, built by setup.py with ``optional=True``)
 each stand in for Python code that stays in the package and gives the same results (the
 floating-point ones bit for bit: built with ``-ffp-contract=off``, the same operations in the
 same order). This module is the only place that imports them. Every module that has a twin
@@ -22,7 +22,9 @@ value is refused with one error type and one message, naming what asked.
 
 The kernels (:data:`KERNELS`): ``mso`` (the MSO search and causality), ``cover`` (the exact
 selection search), ``monitor`` (the channel monitor), ``detect`` (persistence and
-sequential-test accumulation), ``svf`` (the residuals' filter tick), ``cdr`` (the hot message
+sequential-test accumulation), ``svf`` (the residuals' filter tick), ``lfilter`` (the batch
+engine's residual filters: ``scipy.signal.lfilter``'s recursion, so a replay or a campaign
+worker does not import ``scipy.signal``), ``cdr`` (the hot message
 decoders), ``mcap`` (the chunk record scan), ``sim`` (the probe simulator's closed loop of a
 run without faults, the campaigns' nominal hours). :func:`available` says which are built;
 ``test/native/test_native_parity.py`` runs each against its twin, and ``bench/fuzz_native.py`` is
@@ -78,6 +80,8 @@ KERNELS: Mapping[str, Kernel] = MappingProxyType({k.name: k for k in (
     Kernel("detect", "_detectc", "detection/persistence.py step_python, sequential.py "
                                  "accumulation"),
     Kernel("svf", "_svfc", "residuals/compile.py PySvf"),
+    Kernel("lfilter", "_lfilterc", "scipy.signal.lfilter (residuals/compile.py lfilter: the "
+                                   "batch filters)"),
     Kernel("cdr", "_cdrc", "bag/cdr.py decode_*_python"),
     Kernel("mcap", "_mcapc", "bag/reader.py _chunk_messages_python"),
     Kernel("sim", "_simc", "sim/simulator.py Simulator.events (a run without faults)"),

@@ -76,6 +76,11 @@ def plot_signature(arrs: Sequence[Arr], faults: Sequence[str], path: str | Path,
     return out
 
 
+GLYPH_AREA = 42.0
+"""Marker area (points^2) of an isolability cell's mark: the glyph about 8 points high, the
+size of the tick labels."""
+
+
 def plot_isolability(panels: Mapping[str, Mapping[str, Sequence[str]]],
                      detectable: Mapping[str, Sequence[str]], faults: Sequence[str],
                      path: str | Path, *, title: str, dpi: int = 150) -> Path:
@@ -117,12 +122,13 @@ def plot_isolability(panels: Mapping[str, Mapping[str, Sequence[str]]],
                 else:
                     grid[i, j] = 0 if fj in blocked else 1
         ax.imshow(grid, cmap=cmap, vmin=0, vmax=3, interpolation="nearest")
-        for i in range(m):
-            for j in range(m):
-                if grid[i, j] in (0, 1):
-                    ax.text(j, i, "✓" if grid[i, j] == 1 else "✗", ha="center", va="center",
-                            fontsize=8, color="#1c4f8a" if grid[i, j] == 1 else "black",
-                            in_layout=False)
+        # each glyph kind one scatter of text markers: a text artist per cell cost most of
+        # a report's drawing time (m^2 artists per panel, each laid out on its own)
+        for code, glyph, colour in ((1, "✓", "#1c4f8a"), (0, "✗", "black")):
+            rows, cols = np.nonzero(grid == code)
+            if rows.size:
+                ax.scatter(cols, rows, marker=f"${glyph}$", s=GLYPH_AREA, c=colour,
+                           linewidths=0)
         ax.set_xticks(range(m), [tex(f) for f in faults], fontsize=8, rotation=90)
         ax.set_yticks(range(m), [tex(f) for f in faults], fontsize=8)
         ax.set_xticks(np.arange(-0.5, m), minor=True)

@@ -177,6 +177,30 @@ def svf_matrices(order: int, cutoff_hz: float, dt: float) -> tuple[np.ndarray, n
     return e[:order, :order], e[:order, order]
 
 
+LFILTER_MAX_TAPS = 64
+"""Most coefficients of ``b`` or ``a`` the native ``lfilter`` takes (``_lfilterc.c``)."""
+
+
+def lfilter(b: Sequence[float], a: Sequence[float], x: np.ndarray,
+            kern: Any | None) -> np.ndarray:
+    """``scipy.signal.lfilter(b, a, x)`` of a 1-D float signal from rest, by the native twin
+    ``kern`` (:func:`spacecraft_fdi.native.kernel` ``"lfilter"``; the same bits, without
+    importing ``scipy.signal``, about 1 s in a fresh process) when it is given and the
+    filter is recursive and within :data:`LFILTER_MAX_TAPS`, else by scipy.
+
+    >>> lfilter((0.5,), (1.0, -0.5), np.array([1.0, 0.0, 0.0]), None).tolist()
+    [0.5, 0.25, 0.125]
+    """
+    if kern is not None and 1 < len(a) <= LFILTER_MAX_TAPS and 0 < len(b) <= LFILTER_MAX_TAPS:
+        xs = np.ascontiguousarray(x, dtype=float)
+        y = np.empty_like(xs)
+        kern.lfilter(tuple(float(v) for v in b), tuple(float(v) for v in a), xs, y)
+        return y
+    import scipy.signal
+
+    return np.asarray(scipy.signal.lfilter(b, a, x), dtype=float)
+
+
 class BinomialSvf:
     """The built-in filter kind ``svf`` (``residuals/filters.py``): :func:`svf_matrices`."""
 
@@ -754,7 +778,8 @@ class ResidualBank:
 
     # -- batch -------------------------------------------------------------------------------
     def batch(self, x: np.ndarray, have: np.ndarray | None = None, *,
-              with_bounds: bool = False, filtered: list[np.ndarray] | None = None) -> Any:
+              with_bounds: bool = False, filtered: list[np.ndarray] | None = None,
+              engine: str | None = None) -> Any:
         """Evaluate a whole recording.
 
         Args:
@@ -768,6 +793,9 @@ class ResidualBank:
             filtered: A list to extend with the filter states' columns ``(N,)``, ``order``
                 per signal (:attr:`ResidualStream.filtered` per tick; the fault-size
                 estimator's signal-dependent coefficients read them).
+            engine: The filters' recursion (:mod:`spacecraft_fdi.native` kernel ``lfilter``,
+                ``scipy.signal.lfilter``'s twin, bit for bit): ``auto`` (default: the process
+                default), ``native`` or ``python`` (scipy).
 
         Returns:
             ``(residuals (N, R), warm (N, R) bool)``, plus the bounds with ``with_bounds``.
@@ -778,8 +806,7 @@ class ResidualBank:
             raise ResidualError(f"batch: expected {len(self.signals)} columns "
                                 f"({', '.join(self.signals)}), got {ns}")
         have = np.ones_like(x, dtype=bool) if have is None else np.asarray(have, dtype=bool)
-        import scipy.signal
-
+        kern = native.kernel("lfilter", engine, what="residual batch filters")
         n = self.order
         cols: list[np.ndarray] = []
         since = np.zeros((nt, ns), dtype=np.int64)
@@ -794,10 +821,10 @@ class ResidualBank:
                     # held input: filter its running sum, read one derivative up
                     run = self.dt * np.concatenate(([0.0], np.cumsum(u[:-1])))
                     for k, (b, a) in enumerate(self._tf[1:]):
-                        out[i0:, k] = scipy.signal.lfilter(b, a, run)
+                        out[i0:, k] = lfilter(b, a, run, kern)
                 else:
                     for k, (b, a) in enumerate(self._tf):
-                        out[i0:, k] = scipy.signal.lfilter(b, a, u)
+                        out[i0:, k] = lfilter(b, a, u, kern)
                 out[i0:, 0] += off
                 since[i0:, j] = np.arange(1, nt - i0 + 1)
             cols.extend(out[:, k] for k in range(n))
@@ -810,7 +837,7 @@ class ResidualBank:
         for j, f in enumerate(self._int_batch):
             later = [zeros] * (len(self._int_batch) - j + nst + nlv)
             e = np.broadcast_to(np.asarray(f(*cols, *ints, *later), dtype=float), (nt,))
-            ints.append(scipy.signal.lfilter([self.leak_b], [1.0, -self.leak_a], e))
+            ints.append(lfilter((self.leak_b,), (1.0, -self.leak_a), e, kern))
         solver = LoopSolver(self) if self.loop_sizes or any(self.state_observer) else None
         joint_failed: list[tuple[int, int]] = []
         states, st_since = self._batch_states(cols, ints, have, since, solver, joint_failed)

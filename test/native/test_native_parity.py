@@ -112,6 +112,35 @@ def _svf(engine: str) -> Any:
     return out
 
 
+def _lfilter(engine: str) -> Any:
+    """The batch filters of the paper bank over a recording with a NaN and a gap (bit for
+    bit), and random recursive filters of 1 to 5 taps on signals with NaN, inf, 1e308, -0."""
+    from spacecraft_fdi.contract import FdiConfig
+    from spacecraft_fdi.fdi.pipeline import build_pipeline, resolve_arrs
+    from spacecraft_fdi.residuals.compile import lfilter
+
+    bank = build_pipeline(FdiConfig.default(arrs=resolve_arrs("paper"))).bank
+    rng = np.random.default_rng(3)
+    x = rng.normal(0.0, 1.0, (800, len(bank.signals)))
+    have = np.ones_like(x, dtype=bool)
+    have[:40, 1] = False
+    cols: list[np.ndarray] = []
+    r, warm = bank.batch(x, have, filtered=cols, engine=engine)
+    out = [r.tobytes(), warm.tobytes(), *(c.tobytes() for c in cols)]
+    kern = native.kernel("lfilter", engine)
+    for k in range(300):
+        b = rng.normal(size=int(rng.integers(1, 6))) * 10.0 ** rng.uniform(-3, 3)
+        a = np.concatenate(([rng.choice([-1.0, 1.0]) * rng.uniform(0.5, 2.0)],
+                            0.3 * rng.normal(size=int(rng.integers(1, 5)))))
+        sig = rng.normal(size=int(rng.integers(1, 200))) * 10.0 ** rng.uniform(-5, 5)
+        if k % 5 == 0:
+            odd = (math.nan, math.inf, -math.inf, 1e308, -0.0)[k % 25 // 5]
+            sig[rng.integers(0, sig.size)] = odd
+        y = lfilter(b, a, sig, kern)
+        out.append(np.where(np.isnan(y), math.nan, y).tobytes())   # one NaN payload
+    return out
+
+
 def _cdr(engine: str) -> Any:
     from spacecraft_fdi.bag import cdr
 
@@ -169,7 +198,7 @@ def _sim(engine: str) -> Any:
 
 CASES: dict[str, Callable[[str], Any]] = {
     "mso": _mso, "cover": _cover, "monitor": _monitor, "detect": _detect, "svf": _svf,
-    "cdr": _cdr, "mcap": _mcap, "sim": _sim,
+    "lfilter": _lfilter, "cdr": _cdr, "mcap": _mcap, "sim": _sim,
 }
 """Kernel switch name -> a run of its objects under one engine."""
 
@@ -212,6 +241,26 @@ def test_the_core_is_the_same_with_and_without_the_kernels_stream_and_batch():
     assert len(runs["native"]) > 1500 and any(o.fired for o in runs["native"])
     for a, b in zip(runs["native"], runs["python"], strict=True):
         assert repr(a) == repr(b)
+
+
+def test_the_lfilter_kernel_refuses_what_is_not_its_recursion():
+    """FIR filters (scipy convolves), a[0] = 0, more taps than it holds and buffers of two
+    lengths are refused with one line; the caller (residuals/compile.py ``lfilter``) sends
+    the first and third to scipy instead."""
+    from spacecraft_fdi.residuals.compile import LFILTER_MAX_TAPS, lfilter
+
+    kern = native.kernel("lfilter", "native")
+    x, y = np.ones(4), np.empty(4)
+    for b, a, out, match in (
+            ((1.0,), (2.0,), y, "a FIR filter"), ((1.0,), (0.0, 1.0), y, r"a\[0\] must not"),
+            ((1.0,), (1.0,) * (LFILTER_MAX_TAPS + 1), y, "1 to 64 coefficients"),
+            ((1.0,), (1.0, 0.5), np.empty(3), "one length"),
+            (("x",), (1.0, 0.5), y, "must be real number")):
+        with pytest.raises((ValueError, TypeError), match=match):
+            kern.lfilter(b, a, x, out)
+    fir = lfilter((1.0, 2.0), (2.0,), np.array([1.0, 1.0]), kern)     # scipy's path
+    long = lfilter((1.0,), (1.0,) + (0.0,) * LFILTER_MAX_TAPS, np.array([1.0, 1.0]), kern)
+    assert fir.tolist() == [0.5, 1.5] and long.tolist() == [1.0, 1.0]
 
 
 def test_the_switch_refuses_what_it_does_not_know(monkeypatch):

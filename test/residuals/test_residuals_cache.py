@@ -109,18 +109,29 @@ def test_bounds_and_integrals_identical_on_the_nonlinear_bank(cache_dir):
 
 @pytest.mark.slow
 def test_warm_start_imports_neither_sympy_nor_scipy(cache_dir):
-    """Two fresh processes: the first fills the cache, the second builds a core from it."""
+    """Two fresh processes: the first fills the cache, the second builds a core from it and
+    runs the batch engine (what a replay or a campaign worker does) over 30 s: with the
+    native ``lfilter`` built, its filters need no ``scipy.signal``."""
+    from spacecraft_fdi import native
+
     code = ("import sys\n"
+            "import numpy as np\n"
             "from spacecraft_fdi.fdi import FdiConfig, FdiCore\n"
+            "from spacecraft_fdi.fdi.batch import run_batch\n"
             "from spacecraft_fdi.residuals import cache\n"
             "core = FdiCore(FdiConfig.default())\n"
+            "t = np.arange(0, 30_000_000_000, 100_000_000)\n"
+            "data = {s: (t, np.zeros((t.size, k))) for s, k in (('gyro', 3), ('uv_sensor', 2),"
+            " ('wheels', 3), ('torque_cmd', 3))}\n"
+            "assert len(run_batch(core.pipeline, data)) == 300\n"
             "print(cache.STATS.last, sorted(m for m in ('sympy', 'scipy', 'matplotlib')\n"
             "                               if m in sys.modules))\n")
     env = {**os.environ, cache.ENV_VAR: str(cache_dir)}
     outs = [subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                            text=True, timeout=120, check=True) for _ in range(2)]
     assert outs[0].stdout.split()[0] == "miss", outs[0].stderr
-    assert outs[1].stdout.strip() == "hit []", outs[1].stderr
+    want = "hit []" if native.available()["lfilter"] else "hit ['scipy']"
+    assert outs[1].stdout.strip() == want, outs[1].stderr
 
 
 @pytest.mark.slow
