@@ -580,9 +580,8 @@ class FdiNode(LifecycleNode):
 
         With the MCAP log active the message is serialised once, and the same bytes are
         published (``publish`` of bytes: rmw's serialised path) and logged: converting it twice
-        cost twice the CPU (a 12-status DiagnosticArray: 255 us published and serialised, 122
-        us serialised and published as bytes; bench/RESULTS.md). Without a log it is published
-        as the message."""
+        cost twice the CPU (bench/bench_publish.py: a tick's messages 217 -> 119 us, its
+        DiagnosticArray 181 -> 89 us). Without a log it is published as the message."""
         data = serialize_message(msg) if self.nodelog.active else msg
         try:
             self._pubs[key].publish(data)
