@@ -1499,6 +1499,25 @@ _ZERO_POINTS = 4
 """Random points at which the fast form tests an unsimplified expression for zero."""
 
 
+def finite_value(expr: sp.Expr, digits: int = 30) -> complex | None:
+    """``expr`` (every symbol already given a number) evaluated to ``digits`` digits, as a
+    finite complex; None where it is no number, not finite, or cannot be evaluated (a pole,
+    a branch cut, a function without a numeric value): the one evaluation of the numeric
+    checks at random points (:func:`_numerically_zero`, ``residuals/sensitivity.py``
+    ``_surely_varies``).
+
+    Example:
+        >>> import sympy as sp
+        >>> finite_value(sp.sqrt(sp.Integer(-4))), finite_value(1 / sp.Integer(0))
+        (2j, None)
+    """
+    try:
+        v = complex(expr.evalf(digits))
+    except (TypeError, ValueError, ZeroDivisionError):
+        return None
+    return v if math.isfinite(v.real) and math.isfinite(v.imag) else None
+
+
 def _numerically_zero(expr: sp.Expr) -> bool:
     """``expr`` (der/integral atoms and symbols drawn independently, magnitude in [0.5, 2],
     either sign) is zero at every one of :data:`_ZERO_POINTS` random points: the fast form's
@@ -1531,11 +1550,8 @@ def _numerically_zero(expr: sp.Expr) -> bool:
         point: dict[sp.Expr, sp.Expr] = {a: draw() for a in atoms}
         flat = expr.xreplace(point)
         flat = flat.xreplace({s: draw() for s in flat.free_symbols})
-        try:
-            v = complex(flat.evalf(30))
-        except (TypeError, ValueError, ZeroDivisionError):
-            continue
-        if not (math.isfinite(v.real) and math.isfinite(v.imag)):
+        v = finite_value(flat)
+        if v is None:
             continue
         evaluated += 1
         scale = max(1.0, max((abs(complex(t.evalf(30))) for t in sp.Add.make_args(flat)

@@ -388,6 +388,7 @@ def _surely_varies(c: sp.Expr, params: set[str]) -> bool:
     import sympy as sp
 
     from spacecraft_fdi.model.expr import der, integral
+    from spacecraft_fdi.residuals.generate import finite_value
 
     atoms = sorted(c.atoms(der) | c.atoms(integral), key=sp.default_sort_key)
     if atoms:
@@ -403,11 +404,8 @@ def _surely_varies(c: sp.Expr, params: set[str]) -> bool:
     for _ in range(VARIES_POINTS):
         point = {**fixed, **{s: sp.Float(rng.uniform(0.3, 1.7), VARIES_DIGITS)
                              for s in varying}}
-        v = c.xreplace(point).evalf(VARIES_DIGITS)
-        if not v.is_number or v.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
-            return False
-        z = complex(v)
-        if not (math.isfinite(z.real) and math.isfinite(z.imag)):
+        z = finite_value(c.xreplace(point), VARIES_DIGITS)
+        if z is None:
             return False
         values.append(z)
     scale = max(abs(z) for z in values)

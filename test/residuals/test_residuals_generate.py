@@ -436,3 +436,35 @@ def test_a_monotone_table_is_inverted_a_flat_or_shared_one_is_not():
     assert _inverse_table(G - T * make_table(T, [0.0, 1.0], [0.0, 1.0]), T) is None
     assert _inverse_table(G - make_table(2 * T, [0.0, 1.0], [0.0, 1.0]), T) is None
     assert _inverse_table(G - make_table(u, [0.0, 1.0], [0.0, 1.0]), T) is None
+
+
+class _Form:
+    """A fault response alone (what the sensitivity classification reads)."""
+
+    def __init__(self, fault_expr: sp.Expr) -> None:
+        self.fault_expr = fault_expr
+
+
+@pytest.mark.parametrize(("expr", "expected"), [
+    ("k*f", "direct"),                                   # no signal: simplified as before
+    ("x*f", "modulated"),                                # varies at the two points
+    ("k*(sin(x)**2 + cos(x)**2)*f", "direct"),           # constant in x: simplify decides
+    ("k*g(x)*f", "modulated"),                           # no numeric value: simplify decides
+    ("f/(x - 1)", "modulated"),                          # a pole near the points
+    ("k*der(f) + x*f", "modulated"),
+    ("(1 + x - x)*der(f)", "derivative"),
+])
+def test_the_sensitivity_shortcut_changes_no_class(expr, expected, monkeypatch):
+    """``_surely_varies`` only skips a ``simplify`` whose answer was ``modulated``: each class
+    with the shortcut equals the class without it (every coefficient simplified)."""
+    from spacecraft_fdi.residuals import sensitivity
+
+    e = sp.sympify(expr, locals={"der": der, "g": sp.Function("g")})
+    form = _Form(e)
+
+    def classify() -> str:
+        return sensitivity._symbolic_sensitivity(form, "f", faults=("f",), parameters=("k",))
+
+    with_shortcut = classify()
+    monkeypatch.setattr(sensitivity, "_surely_varies", lambda c, params: False)
+    assert with_shortcut == classify() == expected
