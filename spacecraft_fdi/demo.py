@@ -32,6 +32,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from spacecraft_fdi import gcpolicy
+from spacecraft_fdi.errors import OptionError
+
 CASES = ("nominal", "case1", "case2", "case3", "case4", "case5")
 DISCOVERY_HELP = (
     "DDS discovery failed: {what}. Check that both processes use the same ROS_DOMAIN_ID "
@@ -341,6 +344,11 @@ def _report(log: Path, *, onset: float | None, out_dir: Path) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    try:
+        gcpolicy.apply()
+    except OptionError as exc:
+        print(f"spacecraft_fdi demo: error: {exc}", file=sys.stderr)
+        return 2
     if args.rtf <= 0:
         print("spacecraft_fdi demo: error: --rtf must be > 0", file=sys.stderr)
         return 2

@@ -14,6 +14,10 @@
   the reason. A ``ModuleNotFoundError`` for one of :data:`VENV_ONLY_MODULES` is treated the same
   way, so an unmarked test does not fail there either. ``SPACECRAFT_FDI_REQUIRE_EXTRAS=1``/``0``
   forces either behaviour.
+* The test processes run under the collector setting of the package's own processes
+  (``spacecraft_fdi/gcpolicy.py``): the tests run library code in-process, and the CLIs and
+  nodes they start apply it themselves. ``SPACECRAFT_FDI_GC=default`` runs the suite under
+  the interpreter's setting instead (bench/RESULTS.md, "Test suite": the A/B).
 * ``SPACECRAFT_FDI_TEST_CPU=FILE``: every test appends a line ``nodeid wall_s cpu_s`` (setup,
   call and teardown; CPU of the test process and of the child processes it reaped, ROS nodes
   and campaign workers included) to FILE: where the suite's CPU goes (bench/RESULTS.md,
@@ -53,6 +57,12 @@ os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
 # tests compare, on a loaded machine whenever a command runs over 5 s: off in the suite unless
 # a test sets its own interval (test_progress.py, test_budget.py)
 os.environ.setdefault("SPACECRAFT_FDI_PROGRESS_INTERVAL", "3600")
+# the test processes run library code in-process under the collector setting of the package's
+# own processes (spacecraft_fdi/gcpolicy.py; the CLIs and nodes the tests start apply it
+# themselves): without it the collector was a fifth of a worker's CPU
+from spacecraft_fdi import gcpolicy  # noqa: E402
+
+gcpolicy.apply()
 
 ROOT = Path(__file__).resolve().parent.parent
 

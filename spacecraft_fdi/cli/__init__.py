@@ -16,6 +16,7 @@ import sys
 from collections.abc import Sequence
 from typing import NoReturn
 
+from spacecraft_fdi import gcpolicy
 from spacecraft_fdi.cli._io import check_finite_options
 from spacecraft_fdi.errors import FdiError
 from spacecraft_fdi.resources import package_version
@@ -96,6 +97,7 @@ def dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace, *,
         parser.print_help()
         return 0
     try:
+        gcpolicy.apply()        # the process is the package's own (gcpolicy.py)
         check_finite_options(args)
         code = int(args.func(args) or 0)
         _flush_stdout()

@@ -93,6 +93,7 @@ try:
 except ImportError:  # pragma: no cover - layout of other rclpy versions
     RCLError = RuntimeError
 
+from spacecraft_fdi import gcpolicy
 from spacecraft_fdi.bag.convert import StreamCodec, codecs
 from spacecraft_fdi.contract import FdiConfig, FdiOutput, Interface, StreamState
 from spacecraft_fdi.errors import ConfigError, FdiError
@@ -854,6 +855,7 @@ def main(args: Sequence[str] | None = None) -> int:
 
     try:   # rcl parses params files in C: check them first for one-line errors
         check_params_files(list(args) if args is not None else sys.argv)
+        gcpolicy.apply()
     except FdiError as exc:
         print(f"fdi_node: error: {exc}", file=sys.stderr, flush=True)
         return 2

@@ -34,6 +34,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
+from spacecraft_fdi import gcpolicy
 from spacecraft_fdi.bag.schema import message_class
 from spacecraft_fdi.errors import FdiError
 from spacecraft_fdi.ros.convert import (
@@ -256,6 +257,7 @@ def main(args: Sequence[str] | None = None) -> int:
 
     try:   # rcl parses params files in C: check them first for one-line errors
         check_params_files(list(args) if args is not None else sys.argv)
+        gcpolicy.apply()
     except FdiError as exc:
         print(f"sim_node: error: {exc}", file=sys.stderr, flush=True)
         return 2
