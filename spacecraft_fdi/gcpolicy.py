@@ -28,13 +28,15 @@ interpreter's setting: to compare, or to rule the collector out when chasing mem
 other value is an :class:`~spacecraft_fdi.errors.OptionError` naming the variable.
 
 Example:
-    >>> import gc
-    >>> before = gc.get_threshold()
+    >>> import gc, os
+    >>> before, env = gc.get_threshold(), os.environ.pop(ENV_VAR, None)
     >>> gc.set_threshold(700, 10, 10)
     >>> apply()
     >>> gc.get_threshold()
     (10000, 10, 10)
     >>> gc.set_threshold(*before)
+    >>> if env is not None:
+    ...     os.environ[ENV_VAR] = env
 """
 
 from __future__ import annotations
