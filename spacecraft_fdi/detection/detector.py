@@ -18,6 +18,8 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from spacecraft_fdi.analysis.result import equation_sort_key
 from spacecraft_fdi.contract import ResidualState
 from spacecraft_fdi.detection.diagnosis import (
@@ -67,6 +69,31 @@ ADAPTIVE_FACTOR = 2.0
 """Thresholds widen by this many times the nonlinear-term bound (``docs/residuals.md``)."""
 HISTORY_LIMIT = 32
 """Episode changes kept (the first ones: the story of how a fault was first seen)."""
+
+
+def widened(thresholds: Sequence[float], bounds: Sequence[float]) -> list[float]:
+    """One tick's adaptive thresholds: ``t + ADAPTIVE_FACTOR * b``, and ``t`` where the
+    residual's nonlinear-term bound ``b`` is NaN (``docs/residuals.md``)."""
+    return [t + ADAPTIVE_FACTOR * b if b == b else t
+            for t, b in zip(thresholds, bounds, strict=True)]
+
+
+def widened_rows(thresholds: Sequence[float], bounds: np.ndarray) -> list[list[float]]:
+    """:func:`widened` of every row of ``bounds`` (ticks, residuals) at once, the same floats
+    (one multiply and one add per element, in float64 as in Python): what the batch engine
+    passes to :meth:`Detector.step` as each tick's ``thresholds``, where the per-tick list
+    had been a tenth of a batch run's detector time.
+
+    >>> widened_rows([1.0, 2.0], np.array([[0.5, np.nan], [np.inf, 1e308]]))
+    [[2.0, 2.0], [inf, inf]]
+    >>> widened_rows([1.0, 2.0], np.array([[0.5, np.nan]])) == [widened([1.0, 2.0], [0.5, np.nan])]
+    True
+    """
+    t = np.asarray(thresholds, dtype=float)
+    with np.errstate(over="ignore", invalid="ignore"):
+        rows: list[list[float]] = np.where(np.isnan(bounds), t,
+                                           t + ADAPTIVE_FACTOR * bounds).tolist()
+    return rows
 
 
 def _label_table(test: ResidualTest) -> tuple[tuple[str, ...], ...]:
@@ -155,11 +182,17 @@ class Detector:
     def step(self, stamp_s: float, r: Sequence[float], *, stale: Sequence[bool],
              invalid: Sequence[bool], monitors: Mapping[str, str] = _NO_MON,
              bounds: Sequence[float] | None = None,
-             filtered: Sequence[float] | None = None) -> DetectorOutput:
-        thr = self.thresholds
-        if bounds is not None:
-            thr = [t + ADAPTIVE_FACTOR * b if b == b else t
-                   for t, b in zip(thr, bounds, strict=True)]
+             filtered: Sequence[float] | None = None,
+             thresholds: list[float] | None = None) -> DetectorOutput:
+        """One tick. ``bounds``: the residuals' nonlinear-term bounds (adaptive thresholds:
+        :func:`widened`); or ``thresholds``: this tick's thresholds widened already
+        (:func:`widened_rows`, the batch engine), read and never changed."""
+        if thresholds is not None:
+            thr = thresholds
+        elif bounds is not None:
+            thr = widened(self.thresholds, bounds)
+        else:
+            thr = self.thresholds
         self.current_thresholds = thr
         flagged = any(stale) or any(invalid)
         states = self.persistence.step(r, thr, stale=stale if flagged else None,

@@ -36,7 +36,7 @@ from typing import TYPE_CHECKING, cast
 import numpy as np
 
 from spacecraft_fdi.contract import ComponentState, FdiConfig, FdiOutput, StreamState
-from spacecraft_fdi.detection.detector import Detector, DetectorOutput
+from spacecraft_fdi.detection.detector import Detector, DetectorOutput, widened_rows
 from spacecraft_fdi.detection.glitch import alarm_runs, gate_arrays
 from spacecraft_fdi.detection.monitors import ALARMS, CODES, VERDICTS, run_channel
 from spacecraft_fdi.fdi.aligner import align_arrays, tick_grid
@@ -475,11 +475,14 @@ class Back:
     __slots__ = ("bad_invalid", "bad_stale", "bounds", "filtered", "invalid", "r", "stale")
 
     def __init__(self, r: list[list[float]], stale: list[list[bool]],
-                 invalid: list[list[bool]], bounds: list[list[float]] | None,
+                 invalid: list[list[bool]], bounds: np.ndarray | None,
                  bad_invalid: np.ndarray, bad_stale: np.ndarray,
                  filtered: list[list[float]] | None = None) -> None:
         self.r, self.stale, self.invalid, self.bounds = r, stale, invalid, bounds
         self.bad_invalid, self.bad_stale = bad_invalid, bad_stale
+        """Per tick (rows) the residuals' nonlinear-term bounds, widened into each tick's
+        thresholds by :func:`~spacecraft_fdi.detection.detector.widened_rows` (``None``:
+        fixed thresholds)."""
         self.filtered = filtered
         """Per tick the filter states (``None``: no signal-dependent estimator coefficient)."""
 
@@ -519,14 +522,13 @@ def back_end(pipe: Pipeline, front: Front) -> Back:
                                     engine=cfg.native)
     if not cfg.adaptive_thresholds:
         bmat = None
-    bl = bmat.tolist() if bmat is not None else None
     uses = pipe.uses
     bad_stale = (stale[:, None, :] & uses[None, :, :]).any(axis=2)
     bad_invalid = ((~valid & ~stale)[:, None, :] & uses[None, :, :]).any(axis=2)
     rewarm = (cold[:, None, :] & uses[None, :, :]).any(axis=2)
     inv = flag_rows(bad_invalid | ~warm | rewarm)
     filt = np.column_stack(fcols).tolist() if fcols else None
-    return Back(r.tolist(), flag_rows(bad_stale), inv, bl, bad_invalid, bad_stale, filt)
+    return Back(r.tolist(), flag_rows(bad_stale), inv, bmat, bad_invalid, bad_stale, filt)
 
 
 def _masked_rows(rows: list[list[float]], bad: np.ndarray) -> list[list[float]]:
@@ -570,7 +572,8 @@ def _run_segment(pipe: Pipeline, streams: StreamArrays, used: list[str], det: De
     if not nt:
         return
     back = back_end(pipe, front)
-    rl, stl, inv, bl = back.r, back.stale, back.invalid, back.bounds
+    rl, stl, inv = back.r, back.stale, back.invalid
+    tl = widened_rows(det.thresholds, back.bounds) if back.bounds is not None else None
     fl = back.filtered
     bad_invalid, bad_stale = back.bad_invalid, back.bad_stale
     status, mon_alarms = front.status, front.mon_alarms
@@ -592,7 +595,7 @@ def _run_segment(pipe: Pipeline, streams: StreamArrays, used: list[str], det: De
     for k in range(nt):
         t = int(ticks[k]) / _NS
         o = det.step(t, rl[k], stale=stl[k], invalid=inv[k], monitors=mon_alarms[k],
-                     bounds=bl[k] if bl is not None else None,
+                     thresholds=tl[k] if tl is not None else None,
                      filtered=fl[k] if fl is not None else None)
         key = (code_ids[k], o.candidates)
         pair = statuses.get(key)
@@ -605,7 +608,7 @@ def _run_segment(pipe: Pipeline, streams: StreamArrays, used: list[str], det: De
                 statuses[key] = pair
         resid = tuple(masked[k])
         fo = FdiOutput(stamp_s=t, residuals=resid,
-                       thresholds=thr if bl is None else tuple(det.current_thresholds),
+                       thresholds=thr if tl is None else tuple(tl[k]),
                        states=o.states,
                        fired=o.fired, candidates=o.candidates,
                        support=MappingProxyType(dict(o.support)) if o.support else _NO_MAP,
@@ -659,19 +662,21 @@ def run_batch_shared(pipes: Sequence[Pipeline], streams: StreamArrays,
             for i in members:
                 back = back_end(pipes[i], front)
                 step, sink = dets[i].step, sinks[i]
-                rl, stl, inv, bl = back.r, back.stale, back.invalid, back.bounds
+                rl, stl, inv = back.r, back.stale, back.invalid
+                tl = widened_rows(dets[i].thresholds, back.bounds) \
+                    if back.bounds is not None else None
                 fl = back.filtered
                 if fl is not None:
                     for k, t in enumerate(stamps):
                         sink(t, step(t, rl[k], stale=stl[k], invalid=inv[k],
                                      monitors=mon_alarms[k],
-                                     bounds=bl[k] if bl is not None else None,
+                                     thresholds=tl[k] if tl is not None else None,
                                      filtered=fl[k]))
-                elif bl is None:
+                elif tl is None:
                     for k, t in enumerate(stamps):
                         sink(t, step(t, rl[k], stale=stl[k], invalid=inv[k],
                                      monitors=mon_alarms[k]))
                 else:
                     for k, t in enumerate(stamps):
                         sink(t, step(t, rl[k], stale=stl[k], invalid=inv[k],
-                                     monitors=mon_alarms[k], bounds=bl[k]))
+                                     monitors=mon_alarms[k], thresholds=tl[k]))

@@ -77,3 +77,22 @@ def test_calibrate_command_on_a_short_simulation(tmp_path, capsys):
     assert all(e.ticks > 0 for e in thr.entries)
     assert "wrote" in capsys.readouterr().out
     assert main(["calibrate", "--out", str(out)]) == 2
+
+
+def test_batch_thresholds_are_the_per_tick_rule_bit_for_bit():
+    """The batch engine widens every tick's thresholds at once (``widened_rows``); the stream
+    engine one tick at a time (``widened``): the same floats, NaN bounds, infinities, 1e308
+    (whose doubling overflows) and -0.0 included."""
+    from spacecraft_fdi.detection.detector import widened, widened_rows
+
+    rng = np.random.default_rng(24)
+    specials = np.array([np.nan, np.inf, -np.inf, 1e308, -1e308, -0.0, 0.0, 5e-324])
+    thresholds = [*rng.uniform(0.0, 3.0, 9).tolist(), np.inf]
+    bounds = rng.lognormal(-3.0, 2.0, (400, 10))
+    pick = rng.random(bounds.shape) < 0.2
+    bounds[pick] = rng.choice(specials, pick.sum())
+    rows = widened_rows(thresholds, bounds)
+    assert len(rows) == 400
+    for row, b in zip(rows, bounds.tolist()):
+        expected = widened(thresholds, b)
+        assert [x.hex() for x in row] == [x.hex() for x in expected]
