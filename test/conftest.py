@@ -18,10 +18,10 @@
   (``spacecraft_fdi/gcpolicy.py``): the tests run library code in-process, and the CLIs and
   nodes they start apply it themselves. ``SPACECRAFT_FDI_GC=default`` runs the suite under
   the interpreter's setting instead (bench/RESULTS.md, "Test suite": the A/B).
-* ``SPACECRAFT_FDI_TEST_CPU=FILE``: every test appends a line ``nodeid wall_s cpu_s`` (setup,
-  call and teardown; CPU of the test process and of the child processes it reaped, ROS nodes
-  and campaign workers included) to FILE: where the suite's CPU goes (bench/RESULTS.md,
-  "Test suite").
+* ``SPACECRAFT_FDI_TEST_CPU=FILE``: every test appends a line ``nodeid wall_s cpu_s end_s
+  worker`` (setup, call and teardown; CPU of the test process and of the child processes it
+  reaped, ROS nodes and campaign workers included; the epoch time it ended, the xdist worker)
+  to FILE: where the suite's CPU goes and what runs last (bench/RESULTS.md, "Test suite").
 """
 
 from __future__ import annotations
@@ -211,7 +211,8 @@ def pytest_runtest_protocol(item, nextitem):
         return (yield)
     finally:
         with open(out, "a", encoding="utf-8") as f:
-            f.write(f"{item.nodeid}\t{time.monotonic() - wall:.3f}\t{_cpu_s() - cpu:.3f}\n")
+            f.write(f"{item.nodeid}\t{time.monotonic() - wall:.3f}\t{_cpu_s() - cpu:.3f}\t"
+                    f"{time.time():.1f}\t{_WORKER or '-'}\n")
 
 
 def pytest_sessionfinish(session, exitstatus) -> None:
