@@ -7,9 +7,11 @@ stream): for one scenario and seed the node publishes exactly what the bag holds
 rad^2/s^2) ``/uv_sensor`` ``/wheels`` ``/torque_cmd`` (sensor-data QoS) and ground truth
 ``/truth/*``, and ``/clock`` (every new sample time, at any ``real_time_factor``, so subscribers
 can run with ``use_sim_time``). With ``wait_for_subscribers:=N`` it starts once every sensor
-topic has N matched subscriptions. Exit codes: 0 when the scenario's duration has run, or on
-SIGINT/SIGTERM after a clean shutdown; 1 when ``wait_for_subscribers`` times out; 2 on bad
-parameters (one line naming the parameter); 3 when a callback of its executor raised.
+topic has N matched subscriptions, saying on its log what it waits for each time that changes
+(a stop meanwhile says so too, and publishes nothing). Exit codes: 0 when the scenario's
+duration has run, or on SIGINT/SIGTERM after a clean shutdown; 1 when ``wait_for_subscribers``
+times out; 2 on bad parameters (one line naming the parameter); 3 when a callback of its
+executor raised.
 Before exiting at the end it waits (up to 2 s) until reliable subscribers acknowledged every
 message (``qos_reliability:=reliable``), so a test or recorder gets the complete run.
 
@@ -165,8 +167,10 @@ class SimNode(Node):
         if self.wait_for_subscribers > 0:
             # every sensor topic: a subscription matched on /gyro only would lose the first
             # samples of the other topics
+            # (a line each time what is missing changes: the operator sees what it waits for)
             deadline = time.monotonic() + self.wait_timeout
             sensors = [self.pubs[s] for s in SENSOR_STREAMS]
+            said: list[str] = []
             while True:
                 missing = [p.topic_name for p in sensors
                            if p.get_subscription_count() < self.wait_for_subscribers]
@@ -175,8 +179,13 @@ class SimNode(Node):
                     missing.append(self.actions_sub.topic_name)
                 if not missing:
                     break
+                if missing != said:
+                    self.get_logger().info(
+                        f"waiting for {self.wait_for_subscribers} subscriber(s) on "
+                        f"{', '.join(missing)} (at most {self.wait_timeout:g} s)")
+                    said = missing
                 if stop.is_set():
-                    return self._stopped()
+                    return self._stopped(waiting=missing)
                 if time.monotonic() > deadline:
                     self.get_logger().error(
                         f"timed out after {self.wait_timeout:g} s waiting for "
@@ -242,12 +251,17 @@ class SimNode(Node):
         return ErrorStats(w0=dict(sim.config.params)["w0"], start_s=start + onset,
                           final_from_s=start + 0.75 * sim.duration)
 
-    def _stopped(self) -> int:
+    def _stopped(self, waiting: Sequence[str] = ()) -> int:
         if self.spin_error is not None:
             self.get_logger().error(f"stopped: the executor failed after {self.published} "
                                     f"messages")
             return EXIT_CALLBACK
-        self.get_logger().info("stopped by signal")
+        if waiting:
+            self.get_logger().info(
+                f"stopped by signal while waiting for {self.wait_for_subscribers} "
+                f"subscriber(s) on {', '.join(waiting)}: nothing was published")
+        else:
+            self.get_logger().info("stopped by signal")
         return 0
 
 

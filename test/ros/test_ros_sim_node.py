@@ -187,22 +187,38 @@ def test_sim_node_wait_for_subscribers_times_out_with_exit_1(ros_env):
             "/torque_cmd") in proc.stdout.read()
 
 
-def test_sim_node_waits_for_every_sensor_topic(node, ros_env):
-    """A subscriber on /gyro alone does not start the run: it waits for the other topics."""
+def test_sim_node_waits_for_every_sensor_topic(node, ros_env, tmp_path):
+    """A subscriber on /gyro alone does not start the run: the node says it waits for the
+    other topics (a line each time what is missing changes), publishes nothing, and a stop
+    then says what it was waiting for. (It used to wait out a 20 s ``wait_timeout`` to show
+    the same: the last 15 s of the whole suite, this test alone on its worker.)"""
+    import rclpy
     from sensor_msgs.msg import Imu
 
     from spacecraft_fdi.ros.qos import sensor_qos
 
-    sub = node.create_subscription(Imu, "/gyro", lambda _m: None, sensor_qos())
-    # long enough for the node's start (imports: seconds on a loaded machine) and discovery
-    # (Fast DDS between two processes: up to ~3 s here, by whole announcement periods); the
-    # match below shows it happened before the node gave up
-    proc = _start(ros_env, "wait_for_subscribers:=1", "wait_timeout:=20.0")
+    got: list = []
+    sub = node.create_subscription(Imu, "/gyro", got.append, sensor_qos())
+    log = tmp_path / "sim.log"
+    waiting = "waiting for 1 subscriber(s) on /uv_sensor, /wheels, /torque_cmd (at most 120 s)"
+    with open(log, "wb") as out:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "spacecraft_fdi.ros.sim_node", "--ros-args", "-p",
+             "wait_for_subscribers:=1", "-p", "wait_timeout:=120.0"],
+            env=ros_env, stdout=out, stderr=subprocess.STDOUT)
     try:
-        wait_for_matched(sub, 1, timeout=20.0)
-        assert proc.wait(timeout=30) == 1
+        wait_for_matched(sub, 1, timeout=60.0)
+        # the node's own side of the match: its line naming only the three other topics
+        wait_for(lambda: waiting in log.read_text(errors="replace"), 60.0,
+                 what=f"sim_node to say {waiting!r}")
+        for _ in range(20):   # 1 s more: a started run would have published the gyro's 10 Hz
+            rclpy.spin_once(node, timeout_sec=0.05)
+        assert got == [] and proc.poll() is None
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=30) == 0
     finally:
         if proc.poll() is None:
             proc.kill()
-    out = proc.stdout.read()
-    assert "subscriber(s) on /uv_sensor, /wheels, /torque_cmd" in out, out
+    text = log.read_text(errors="replace")
+    assert ("stopped by signal while waiting for 1 subscriber(s) on /uv_sensor, /wheels, "
+            "/torque_cmd: nothing was published") in text, text
