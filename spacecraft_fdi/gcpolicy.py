@@ -20,8 +20,9 @@ generations' keep the interpreter's) in the package's own processes: the command
 its host's collector (call :func:`apply` yourself to get the same). Garbage is still
 collected: what reference counting cannot free, a cycle, waits at most
 :data:`YOUNG_THRESHOLD` further allocations (about a megabyte) instead of 700. A host that
-set a higher threshold, or turned collection off (``gc.disable()``, threshold 0), keeps its
-choice.
+set a higher threshold, or threshold 0 (collection off), keeps its choice; a collector turned
+off with ``gc.disable()`` stays off (only its threshold is set, for when it is turned on: the
+check does not race with a library thread that turns it off for a moment, as dask does).
 
 :data:`ENV_VAR` (``SPACECRAFT_FDI_GC``): ``tuned`` (the default) or ``default`` (leave the
 interpreter's setting: to compare, or to rule the collector out when chasing memory); any
@@ -71,13 +72,13 @@ def mode() -> str:
 
 def apply() -> None:
     """Raise the young generation's threshold to :data:`YOUNG_THRESHOLD` (module
-    docstring); nothing for ``SPACECRAFT_FDI_GC=default``, a higher threshold, or collection
-    turned off. Idempotent and cheap: every entry point calls it.
+    docstring); nothing for ``SPACECRAFT_FDI_GC=default``, a higher threshold or threshold 0.
+    Never turns the collector on. Idempotent and cheap: every entry point calls it.
 
     Raises:
         OptionError: :data:`ENV_VAR` has a value not in :data:`MODES`.
     """
-    if mode() == "default" or not gc.isenabled():
+    if mode() == "default":
         return
     young, middle, old = gc.get_threshold()
     if 0 < young < YOUNG_THRESHOLD:

@@ -61,10 +61,13 @@ def test_a_hosts_higher_threshold_or_threshold_0_is_kept(host: tuple[int, int, i
     assert gc.get_threshold() == host
 
 
-def test_a_disabled_collector_is_left_alone() -> None:
+def test_a_disabled_collector_stays_off() -> None:
+    """Only the threshold is set (for when the host turns it on): whether the collector is on
+    at the instant of the call is not looked at, a library thread may have turned it off for a
+    moment (dask does; the doctest once failed on a suite worker that way)."""
     gc.disable()
     gcpolicy.apply()
-    assert gc.get_threshold() == DEFAULT and not gc.isenabled()
+    assert gc.get_threshold()[0] == gcpolicy.YOUNG_THRESHOLD and not gc.isenabled()
 
 
 @pytest.mark.parametrize("value", ["off", "1", "fast"])
