@@ -81,8 +81,8 @@ def widened(thresholds: Sequence[float], bounds: Sequence[float]) -> list[float]
 def widened_rows(thresholds: Sequence[float], bounds: np.ndarray) -> list[list[float]]:
     """:func:`widened` of every row of ``bounds`` (ticks, residuals) at once, the same floats
     (one multiply and one add per element, in float64 as in Python): what the batch engine
-    passes to :meth:`Detector.step` as each tick's ``thresholds``, where the per-tick list
-    had been a tenth of a batch run's detector time.
+    passes to :meth:`Detector.step` as each tick's ``thresholds`` (``run_batch`` over 2000 s
+    of case 1: about 10 % less CPU than a list per tick; bench/RESULTS.md, "Test suite").
 
     >>> widened_rows([1.0, 2.0], np.array([[0.5, np.nan], [np.inf, 1e308]]))
     [[2.0, 2.0], [inf, inf]]

@@ -478,11 +478,12 @@ class Back:
                  invalid: list[list[bool]], bounds: np.ndarray | None,
                  bad_invalid: np.ndarray, bad_stale: np.ndarray,
                  filtered: list[list[float]] | None = None) -> None:
-        self.r, self.stale, self.invalid, self.bounds = r, stale, invalid, bounds
-        self.bad_invalid, self.bad_stale = bad_invalid, bad_stale
+        self.r, self.stale, self.invalid = r, stale, invalid
+        self.bounds = bounds
         """Per tick (rows) the residuals' nonlinear-term bounds, widened into each tick's
         thresholds by :func:`~spacecraft_fdi.detection.detector.widened_rows` (``None``:
         fixed thresholds)."""
+        self.bad_invalid, self.bad_stale = bad_invalid, bad_stale
         self.filtered = filtered
         """Per tick the filter states (``None``: no signal-dependent estimator coefficient)."""
 

@@ -87,6 +87,12 @@ def build_report(model_path: str | Path | None = None, *, out_dir: str | Path,
     figures.mkdir(parents=True, exist_ok=True)
     for old in figures.glob("*.png"):
         old.unlink()
+    # a full disk or a report.md that cannot be written fails now, in a second, not after the
+    # sections (minutes with fault cases): report.md says it is being built until it is
+    (out / "report.md").write_text(
+        f"# FDI report: {model.name}\n\nBeing built (started "
+        f"{datetime.now(timezone.utc).isoformat(timespec='seconds')}): if this line stays, "
+        f"the build did not finish.\n", encoding="utf-8")
 
     doc = Document(f"FDI report: {model.name}")
     data: dict[str, Any] = {

@@ -334,6 +334,8 @@ def test_report_on_a_full_disk(tmp_path, capsys):
     (out / "report.md").symlink_to("/dev/full")  # the report's own file lands on a full device
     assert main(["report", "--cases", "none", "--no-full-graph", "--out", str(out)]) == 2
     _one_line_error(capsys.readouterr().err, f"{out}: cannot write the report: No space left")
+    # before any section: report.md is written first (no figure drawn for nothing)
+    assert list((out / "figures").glob("*.png")) == []
     assert main(["report", "--cases", "none", "--out", "/dev/full/r"]) == 2
     _one_line_error(capsys.readouterr().err, "/dev/full/r")
 

@@ -43,6 +43,7 @@ def test_report_files_exist(report):
         assert (out / name).stat().st_size > 1000, name
     text = md.read_text(encoding="utf-8")
     html = (out / "report.html").read_text(encoding="utf-8")
+    assert "Being built" not in text   # the placeholder written first is replaced
     assert data["figures"], "no figure listed"
     for fig in data["figures"]:
         assert (out / fig).is_file(), fig
