@@ -66,7 +66,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from spacecraft_fdi import gcpolicy
 from spacecraft_fdi.budget import clear_in_thread, raise_in_thread
 from spacecraft_fdi.campaign.run import _failed, execute_run
 from spacecraft_fdi.campaign.spec import Campaign, FdiSetup, RunSpec
@@ -317,10 +316,7 @@ def attempt_batch(run_fn: RunFn, runs: Sequence[RunSpec], configurations: Sequen
                   sim_config: str | None, timeout_s: float | None, hard_exit: bool
                   ) -> list[tuple[list[dict[str, Any]] | None, str | None]]:
     """One task of several runs (:data:`BATCH_S`): :func:`attempt` of each in turn (each with
-    its own timeout), the outcomes in the same order. The worker process is the package's
-    own: its collector gets the package's setting (``gcpolicy.py``; the campaign command
-    checked the variable before any task was sent)."""
-    gcpolicy.apply()
+    its own timeout), the outcomes in the same order."""
     return [attempt(run_fn, run, configurations, sim_config, timeout_s, hard_exit)
             for run in runs]
 

@@ -88,8 +88,15 @@ def widened_rows(thresholds: Sequence[float], bounds: np.ndarray) -> list[list[f
     [[2.0, 2.0], [inf, inf]]
     >>> widened_rows([1.0, 2.0], np.array([[0.5, np.nan]])) == [widened([1.0, 2.0], [0.5, np.nan])]
     True
+
+    Raises:
+        ValueError: ``bounds`` is not a float64 (ticks, len(thresholds)) array (numpy would
+            broadcast one column silently, where :func:`widened` refuses the length).
     """
     t = np.asarray(thresholds, dtype=float)
+    if bounds.ndim != 2 or bounds.shape[1] != t.size or bounds.dtype != np.float64:
+        raise ValueError(f"widened_rows: bounds must be float64 (ticks, {t.size}), got "
+                         f"{bounds.dtype} {bounds.shape}")
     with np.errstate(over="ignore", invalid="ignore"):
         rows: list[list[float]] = np.where(np.isnan(bounds), t,
                                            t + ADAPTIVE_FACTOR * bounds).tolist()

@@ -22,15 +22,16 @@ DEFAULT = (700, 10, 10)  # CPython's own thresholds
 
 @pytest.fixture(autouse=True)
 def _thresholds(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
-    """Each test starts from CPython's setting, the collector on, no variable set."""
-    before, enabled = gc.get_threshold(), gc.isenabled()
+    """Each test starts from CPython's setting, the collector on, no variable set; the suite's
+    setting and the collector on afterwards (the suite always runs it on: reading whether it
+    is on could catch a library thread's moment of turning it off)."""
+    before = gc.get_threshold()
     monkeypatch.delenv(gcpolicy.ENV_VAR, raising=False)
     gc.set_threshold(*DEFAULT)
     gc.enable()
     yield
     gc.set_threshold(*before)
-    if not enabled:
-        gc.disable()
+    gc.enable()
 
 
 def test_apply_raises_the_young_threshold_only() -> None:
@@ -61,13 +62,21 @@ def test_a_hosts_higher_threshold_or_threshold_0_is_kept(host: tuple[int, int, i
     assert gc.get_threshold() == host
 
 
-def test_a_disabled_collector_stays_off() -> None:
+def test_a_disabled_collector_stays_off(monkeypatch: pytest.MonkeyPatch) -> None:
     """Only the threshold is set (for when the host turns it on): whether the collector is on
     at the instant of the call is not looked at, a library thread may have turned it off for a
-    moment (dask does; the doctest once failed on a suite worker that way)."""
+    moment (dask does; the doctest once failed on a suite worker that way). ``apply`` never
+    turns it on (checked by refusing the call, not by reading the state another thread may
+    change)."""
+    def refuse() -> None:
+        raise AssertionError("apply() turned the collector on")
+
+    real_enable = gc.enable
+    monkeypatch.setattr(gc, "enable", refuse)
     gc.disable()
     gcpolicy.apply()
-    assert gc.get_threshold()[0] == gcpolicy.YOUNG_THRESHOLD and not gc.isenabled()
+    monkeypatch.setattr(gc, "enable", real_enable)   # the fixture turns it on again
+    assert gc.get_threshold()[0] == gcpolicy.YOUNG_THRESHOLD
 
 
 @pytest.mark.parametrize("value", ["off", "1", "fast"])
@@ -96,12 +105,14 @@ def test_the_command_line_applies_it(tmp_path: Path) -> None:
     assert gc.get_threshold()[0] == gcpolicy.YOUNG_THRESHOLD
 
 
-def test_a_campaign_task_applies_it() -> None:
+def test_a_campaign_task_leaves_the_workers_collector() -> None:
+    """A task may run on a cluster the package does not own (``--scheduler``): its workers
+    keep their setting."""
     from spacecraft_fdi.campaign.engine import attempt_batch
 
     assert attempt_batch(lambda run, configurations, sim: [], [object()], [], None, None,
                          False) == [([], None)]  # type: ignore[list-item]
-    assert gc.get_threshold()[0] == gcpolicy.YOUNG_THRESHOLD
+    assert gc.get_threshold() == DEFAULT
 
 
 def test_bad_value_from_the_command_line(monkeypatch: pytest.MonkeyPatch,

@@ -96,3 +96,11 @@ def test_batch_thresholds_are_the_per_tick_rule_bit_for_bit():
     for row, b in zip(rows, bounds.tolist()):
         expected = widened(thresholds, b)
         assert [x.hex() for x in row] == [x.hex() for x in expected]
+
+
+@pytest.mark.parametrize("bounds", [np.zeros((3, 1)), np.zeros(2), np.zeros((3, 2), np.float32)])
+def test_batch_thresholds_refuse_bounds_of_another_shape_or_type(bounds):
+    from spacecraft_fdi.detection.detector import widened_rows
+
+    with pytest.raises(ValueError, match=r"widened_rows: bounds must be float64 \(ticks, 2\)"):
+        widened_rows([1.0, 2.0], bounds)

@@ -205,7 +205,9 @@ def test_sim_node_waits_for_every_sensor_topic(node, ros_env, tmp_path):
         proc = subprocess.Popen(
             [sys.executable, "-m", "spacecraft_fdi.ros.sim_node", "--ros-args", "-p",
              "wait_for_subscribers:=1", "-p", "wait_timeout:=120.0"],
-            env=ros_env, stdout=out, stderr=subprocess.STDOUT)
+            env={**ros_env, "RCUTILS_LOGGING_USE_STDOUT": "0",
+                 "RCUTILS_LOGGING_BUFFERED_STREAM": "0"},   # read while the node runs
+            stdout=out, stderr=subprocess.STDOUT)
     try:
         wait_for_matched(sub, 1, timeout=60.0)
         # the node's own side of the match: its line naming only the three other topics
